@@ -1,0 +1,78 @@
+cmake_minimum_required(VERSION 3.18)
+project(boram VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(BORAM_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+option(BORAM_WERROR "Treat warnings as errors" OFF)
+
+set(BORAM_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(BORAM_WERROR)
+  list(APPEND BORAM_WARNINGS -Werror)
+endif()
+if(BORAM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# Source lists are globbed per folder so that adding a module is adding a file.
+file(GLOB BORAM_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp)
+file(GLOB BORAM_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
+file(GLOB BORAM_SERIAL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/serial/*.c
+     ${PROJECT_SOURCE_DIR}/src/serial/*.cpp)
+file(GLOB BORAM_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
+
+# Pure computation: no files, no printing (../DESIGN.md section 3).
+add_library(boram_core STATIC ${BORAM_CORE_SOURCES})
+target_include_directories(boram_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(boram_core PUBLIC Eigen3::Eigen Ceres::ceres)
+target_compile_options(boram_core PRIVATE ${BORAM_WARNINGS})
+
+# Files, formats, headers, figures.
+add_library(boram_io STATIC ${BORAM_IO_SOURCES})
+target_include_directories(boram_io PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(boram_io PUBLIC boram_core fmt::fmt tomlplusplus::tomlplusplus
+                      nlohmann_json::nlohmann_json)
+target_compile_options(boram_io PRIVATE ${BORAM_WARNINGS})
+target_compile_definitions(boram_io PUBLIC BORAM_VERSION="${PROJECT_VERSION}")
+
+if(BORAM_SERIAL_SOURCES)
+  add_library(boram_serial STATIC ${BORAM_SERIAL_SOURCES})
+  target_include_directories(boram_serial PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  target_compile_options(boram_serial PRIVATE -Wall -Wextra)
+  find_package(PkgConfig)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(SERIALPORT IMPORTED_TARGET libserialport)
+    if(SERIALPORT_FOUND)
+      target_link_libraries(boram_serial PUBLIC PkgConfig::SERIALPORT)
+    endif()
+  endif()
+  target_link_libraries(boram_io PUBLIC boram_serial)
+endif()
+
+add_executable(boram ${BORAM_CLI_SOURCES})
+target_link_libraries(boram PRIVATE boram_io CLI11::CLI11)
+target_compile_options(boram PRIVATE ${BORAM_WARNINGS})
+
+# Optional parts (simulated rig, firmware, benchmarks) add themselves here.
+file(GLOB BORAM_EXTRA_CMAKE CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/*.cmake)
+foreach(extra ${BORAM_EXTRA_CMAKE})
+  include(${extra})
+endforeach()
+
+enable_testing()
+add_subdirectory(tests)

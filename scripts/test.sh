@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# The test command: installs what is missing, builds, runs every test through
+# CTest, then builds and runs the whole suite again under the address and
+# undefined-behaviour sanitizers.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+"$root/scripts/setup.sh"
+
+echo "== release build and tests" >&2
+BORAM_BUILD_DIR=$root/build "$root/scripts/build.sh" -DBORAM_WERROR=ON
+ctest --test-dir "$root/build" -j2 --output-on-failure
+
+echo "== sanitizer build (address, undefined) and tests" >&2
+BORAM_BUILD_DIR=$root/build-asan "$root/scripts/build.sh" -DBORAM_SANITIZE=ON \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBORAM_WERROR=ON
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  BORAM_SANITIZED=1 ctest --test-dir "$root/build-asan" -j2 --output-on-failure

@@ -1,0 +1,34 @@
+// Subcommands register themselves: one file per subcommand in src/cli/, each
+// with an options struct, a setup function that binds the flags and a run
+// function that calls the core and prints. main.cpp only parses and dispatches.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace boram::cli {
+
+// Binds a subcommand's flags below `root`. Its callback stores the command's
+// exit status in `exit_code`; expected failures throw boram::Error.
+using SetupFn = std::function<void(CLI::App& root, int& exit_code)>;
+
+struct Registration {
+  // `order` sorts the subcommands in `boram --help`.
+  Registration(int order, SetupFn setup);
+};
+
+struct RegisteredCommand {
+  int order;
+  SetupFn setup;
+};
+std::vector<RegisteredCommand>& registered_commands();
+
+// The group subcommand `name` (e.g. "fit") below `root`, created on first use.
+CLI::App& group(CLI::App& root, const std::string& name, const std::string& description);
+
+// Prints each parameter-file warning to stderr as "warning: ...".
+void print_warnings(const std::vector<std::string>& warnings);
+
+}  // namespace boram::cli

@@ -1,0 +1,160 @@
+// boram gains PARAMS... : the balancing model (eqs. 18-20), its discrete LQR
+// and the firmware's gains header.
+#include <fmt/format.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "cli/command.hpp"
+#include "cli/json_out.hpp"
+#include "core/balance_model.hpp"
+#include "core/error.hpp"
+#include "io/atomic_file.hpp"
+#include "io/gains_header.hpp"
+#include "io/params.hpp"
+
+namespace boram::cli {
+namespace {
+
+struct GainsOptions {
+  std::vector<std::string> params;
+  double ts_s = 0.02;
+  std::vector<double> q{100, 100, 1, 1};
+  double r = 1;
+  bool json = false;
+  std::string output;
+  std::string check;
+};
+
+nlohmann::json poles_json(const std::vector<std::complex<double>>& poles) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& z : poles) out.push_back({{"re", z.real()}, {"im", z.imag()}});
+  return out;
+}
+
+void print_human(const BalanceDesign& d, const std::string& sources) {
+  fmt::print("Balancing model from {}\n", sources);
+  fmt::print("state [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s], input v [V] on both motors\n\n");
+  auto matrix = [](const char* name, const Eigen::MatrixXd& M) {
+    fmt::print("{} =\n", name);
+    for (Eigen::Index i = 0; i < M.rows(); ++i) {
+      fmt::print("  ");
+      for (Eigen::Index j = 0; j < M.cols(); ++j) fmt::print(" {:>13.6g}", M(i, j));
+      fmt::print("\n");
+    }
+  };
+  matrix("A (continuous, eq. 20)", d.continuous.A);
+  matrix("B (continuous, eq. 20)", d.continuous.B);
+  matrix(fmt::format("Ad (zero-order hold, Ts = {} s)", d.ts_s).c_str(), d.Ad);
+  matrix("Bd", d.Bd);
+  fmt::print("\ncontrollability: rank {} of 4, condition number {:.3g}\n", d.controllability.rank,
+             d.controllability.condition_number);
+  fmt::print("LQR: Q = diag({}, {}, {}, {}), R = {}; DARE solved in {} doubling steps, "
+             "relative residual {:.2g}\n\n",
+             d.weights.q(0), d.weights.q(1), d.weights.q(2), d.weights.q(3), d.weights.r,
+             d.dare_iterations, d.dare_relative_residual);
+  fmt::print("gains (v = -K x + Nbar x_ref):\n");
+  fmt::print("  K_x          {:>12.6g} V/m\n", d.K(0));
+  fmt::print("  K_theta      {:>12.6g} V/rad\n", d.K(1));
+  fmt::print("  K_x_dot      {:>12.6g} V s/m\n", d.K(2));
+  fmt::print("  K_theta_dot  {:>12.6g} V s/rad\n", d.K(3));
+  fmt::print("  Nbar         {:>12.6g} V/m\n\n", d.Nbar);
+  fmt::print("{:<28} {:>8} {:>9} {:>12} {:>10}\n", "closed-loop pole z", "|z|", "damping",
+             "w_n [rad/s]", "tau [s]");
+  for (const auto& z : d.closed_loop_poles) {
+    PoleInfo p = describe_discrete_pole(z, d.ts_s);
+    fmt::print("{:<28} {:>8.4f} {:>9.3f} {:>12.4g} {:>10.4g}\n",
+               fmt::format("{:.6f} {:+.6f}i", z.real(), z.imag()), p.magnitude, p.damping_ratio,
+               p.natural_freq_rad_s, p.time_constant_s);
+  }
+  fmt::print("open-loop poles z:");
+  for (const auto& z : d.open_loop_poles) fmt::print(" {:.6g}{:+.6g}i", z.real(), z.imag());
+  fmt::print("\n");
+}
+
+int run(const GainsOptions& o) {
+  if (o.q.size() != 4) {
+    throw Error(fmt::format("--q: expected 4 weights (x, theta, x_dot, theta_dot), got {}",
+                            o.q.size()));
+  }
+  ParamSet params = ParamSet::load(o.params);
+  print_warnings(params.warnings());
+  RobotParams robot = robot_params(params);
+  LqrWeights weights;
+  weights.q = Eigen::Vector4d(o.q[0], o.q[1], o.q[2], o.q[3]);
+  weights.r = o.r;
+  BalanceDesign d;
+  try {
+    d = design_balance_controller(robot, o.ts_s, weights);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", params.files(), e.what()));
+  }
+  std::string header = gains_header(robot, d, params.files());
+
+  if (!o.check.empty()) {
+    std::string existing = read_file(o.check);
+    std::string why = gains_header_staleness(existing, header);
+    if (!why.empty()) throw Error(fmt::format("{}: stale gains header: {}", o.check, why));
+    fmt::print(stderr, "{}: up to date\n", o.check);
+    return 0;
+  }
+  if (!o.output.empty()) write_file_atomically(o.output, header);
+
+  if (o.json) {
+    nlohmann::json j;
+    j["ts_s"] = d.ts_s;
+    j["A"] = matrix_json(d.continuous.A);
+    j["B"] = vector_json(d.continuous.B);
+    j["Ad"] = matrix_json(d.Ad);
+    j["Bd"] = vector_json(d.Bd);
+    j["controllability_rank"] = d.controllability.rank;
+    j["controllability_condition_number"] = d.controllability.condition_number;
+    j["q"] = o.q;
+    j["r"] = o.r;
+    j["K"] = vector_json(d.K.transpose());
+    j["Nbar"] = d.Nbar;
+    j["closed_loop_poles"] = poles_json(d.closed_loop_poles);
+    j["open_loop_poles"] = poles_json(d.open_loop_poles);
+    j["dare_iterations"] = d.dare_iterations;
+    j["dare_relative_residual"] = d.dare_relative_residual;
+    j["input_hash"] = gains_input_hash(robot, d.ts_s, d.weights);
+    if (!o.output.empty()) j["header"] = o.output;
+    print_json(j);
+  } else {
+    print_human(d, params.files());
+    if (!o.output.empty()) fmt::print("\nwrote {}\n", o.output);
+  }
+  return 0;
+}
+
+void setup(CLI::App& root, int& exit_code) {
+  auto opts = std::make_shared<GainsOptions>();
+  CLI::App* sub = root.add_subcommand(
+      "gains", "Build the balancing model (eqs. 18-20), design the discrete LQR and write the "
+               "balancing firmware's gains header");
+  sub->add_option("params", opts->params,
+                  "Parameter files (TOML); a key in a later file overrides an earlier one")
+      ->required();
+  sub->add_option("--ts", opts->ts_s, "Sample period of the controller, in seconds")
+      ->capture_default_str();
+  sub->add_option("--q", opts->q,
+                  "State weights q for Q = diag(q), comma-separated, in the state order "
+                  "x [1/m^2], theta [1/rad^2], x_dot [s^2/m^2], theta_dot [s^2/rad^2]")
+      ->delimiter(',')
+      ->expected(4)
+      ->default_str("100,100,1,1");
+  sub->add_option("--r", opts->r, "Input weight R on the motor voltage, in 1/V^2")
+      ->capture_default_str();
+  sub->add_option("-o,--output", opts->output,
+                  "Write the firmware gains header to this file (written whole or not at all)");
+  sub->add_option("--check", opts->check,
+                  "Exit 1 when this existing header is stale for the given parameters")
+      ->excludes("--output");
+  sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
+  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+}
+
+Registration registration(50, setup);
+
+}  // namespace
+}  // namespace boram::cli

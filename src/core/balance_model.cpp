@@ -1,0 +1,113 @@
+#include "core/balance_model.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "core/error.hpp"
+
+namespace boram {
+namespace {
+
+void require_positive(double value, const char* name) {
+  if (!(value > 0) || !std::isfinite(value)) {
+    std::ostringstream why;
+    why << name << " = " << value << " must be positive and finite";
+    throw Error(why.str());
+  }
+}
+
+}  // namespace
+
+BalanceCoefficients balance_coefficients(const RobotParams& p) {
+  const double M = p.body_mass_kg, I = p.body_inertia_kgm2, l = p.body_cg_distance_m;
+  const double m = p.wheel_mass_kg, r = p.wheel_radius_m;
+  const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm, J = p.motor_inertia_kgm2;
+  // Eq. 17: tau = (J/r + r m + r M/2) x_ddot + (r M l / 2) theta_ddot.
+  const double tau_per_xddot = J / r + r * m + r * M / 2;
+  BalanceCoefficients k;
+  k.a = (R / K) * tau_per_xddot;                    // eq. 18, x_ddot
+  k.b = R * r * M * l / (2 * K);                    // eq. 18, theta_ddot
+  k.c = 2 * (J / r + r * m + (r * M + l * M) / 2);  // eq. 19, x_ddot
+  k.d = I + r * M * l + M * l * l;                  // eq. 19, theta_ddot
+  return k;
+}
+
+BalanceModel balance_model(const RobotParams& p) {
+  require_positive(p.body_mass_kg, "body mass M [kg]");
+  require_positive(p.body_inertia_kgm2, "body inertia I [kg m^2]");
+  require_positive(p.body_cg_distance_m, "centre-of-gravity distance l [m]");
+  require_positive(p.wheel_mass_kg, "wheel mass m [kg]");
+  require_positive(p.wheel_radius_m, "wheel radius r [m]");
+  require_positive(p.torque_constant_Nm_per_A, "torque constant K [N m/A]");
+  require_positive(p.resistance_ohm, "resistance R [ohm]");
+  require_positive(p.motor_inertia_kgm2, "actuator inertia J [kg m^2]");
+  require_positive(p.gravity_m_s2, "gravity g [m/s^2]");
+  const BalanceCoefficients k = balance_coefficients(p);
+  const double Mgl = p.body_mass_kg * p.gravity_m_s2 * p.body_cg_distance_m;
+  const double K = p.torque_constant_Nm_per_A, r = p.wheel_radius_m;
+  // Solve eqs. 18-19 for [x_ddot, theta_ddot] by Cramer's rule.
+  const double det = k.a * k.d - k.b * k.c;
+  if (!(std::abs(det) > 0) || !std::isfinite(det)) {
+    throw Error("eqs. 18-19 are singular for these parameters");
+  }
+  BalanceModel model;
+  model.A.setZero();
+  model.B.setZero();
+  model.A(0, 2) = 1;
+  model.A(1, 3) = 1;
+  // x_ddot = (d (v - (K/r) x_dot + K theta_dot) - b M g l theta) / det
+  model.A(2, 1) = -k.b * Mgl / det;
+  model.A(2, 2) = -k.d * K / (r * det);
+  model.A(2, 3) = k.d * K / det;
+  model.B(2) = k.d / det;
+  // theta_ddot = (a M g l theta - c (v - (K/r) x_dot + K theta_dot)) / det
+  model.A(3, 1) = k.a * Mgl / det;
+  model.A(3, 2) = k.c * K / (r * det);
+  model.A(3, 3) = -k.c * K / det;
+  model.B(3) = -k.c / det;
+  return model;
+}
+
+BalanceDesign design_balance_controller(const RobotParams& p, double ts_s,
+                                        const LqrWeights& weights) {
+  for (int i = 0; i < 4; ++i) {
+    if (!std::isfinite(weights.q(i)) || weights.q(i) < 0) {
+      std::ostringstream why;
+      why << "state weight q[" << i << "] = " << weights.q(i)
+          << ": Q = diag(q) must be positive semi-definite (every weight >= 0)";
+      throw Error(why.str());
+    }
+  }
+  if (!(weights.r > 0) || !std::isfinite(weights.r)) {
+    std::ostringstream why;
+    why << "input weight r = " << weights.r << " must be positive";
+    throw Error(why.str());
+  }
+  BalanceDesign d;
+  d.ts_s = ts_s;
+  d.weights = weights;
+  d.continuous = balance_model(p);
+  DiscreteSystem sys = zero_order_hold(d.continuous.A, d.continuous.B, ts_s);
+  d.Ad = sys.Ad;
+  d.Bd = sys.Bd;
+  d.controllability = controllability(d.Ad, d.Bd);
+  if (d.controllability.rank < 4) {
+    throw Error("the discrete model is not controllable (controllability matrix rank " +
+                std::to_string(d.controllability.rank) + " < 4)");
+  }
+  Eigen::MatrixXd Q = weights.q.asDiagonal();
+  Eigen::MatrixXd R(1, 1);
+  R(0, 0) = weights.r;
+  DareSolution dare = solve_dare(d.Ad, d.Bd, Q, R);
+  d.P = dare.P;
+  d.dare_iterations = dare.iterations;
+  d.dare_relative_residual = dare.relative_residual;
+  d.K = dlqr_gain(d.Ad, d.Bd, R, dare.P);
+  Eigen::RowVectorXd C = Eigen::RowVector4d(1, 0, 0, 0);
+  d.Nbar = reference_gain(d.Ad, d.Bd, d.K, C);
+  d.open_loop_poles = eigenvalues(d.Ad);
+  d.closed_loop_poles = eigenvalues(d.Ad - d.Bd * d.K);
+  return d;
+}
+
+}  // namespace boram

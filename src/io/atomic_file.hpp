@@ -1,0 +1,18 @@
+// Output files are written completely or not at all (../CONTRACT.md section 1):
+// the contents go to a temporary file in the same folder, are flushed to disk,
+// and the temporary file is renamed over the target.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+namespace boram {
+
+// Throws boram::Error naming `path` when the file cannot be written; an
+// existing file at `path` is then left untouched.
+void write_file_atomically(const std::string& path, std::string_view contents);
+
+// The whole contents of a file; throws boram::Error naming `path`.
+std::string read_file(const std::string& path);
+
+}  // namespace boram

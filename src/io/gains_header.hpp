@@ -1,0 +1,27 @@
+// The balancing firmware's gains header (firmware_balance/ includes it).
+// The same inputs give a byte-identical header: no time stamp, numbers printed
+// round-trip exact, and a hash of the inputs so that a build can refuse a
+// header that is stale for the current parameter files.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "core/balance_model.hpp"
+#include "core/robot.hpp"
+
+namespace boram {
+
+// FNV-1a, 64 bits, of the canonical text of every input that shapes the gains.
+std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w);
+
+// The header text for `design`, designed from `p`. `sources` names the
+// parameter files (recorded in a comment).
+std::string gains_header(const RobotParams& p, const BalanceDesign& design,
+                         const std::string& sources);
+
+// Compares an existing header with the one these inputs give. Returns an empty
+// string when it is current, otherwise why it is stale.
+std::string gains_header_staleness(const std::string& existing, const std::string& expected);
+
+}  // namespace boram

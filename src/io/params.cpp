@@ -1,0 +1,297 @@
+#include "io/params.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "core/error.hpp"
+#include "io/atomic_file.hpp"
+
+namespace boram {
+namespace {
+
+enum class Rule {
+  kPositive,     // a number > 0 (masses, inertias, lengths, R, K, voltages, g)
+  kNonNegative,  // a number >= 0 (friction, standard deviations)
+  kNumber,       // any finite number
+  kString,
+  kBool,
+  kNumberArray,  // an array of finite numbers
+};
+
+struct KeySpec {
+  std::string_view key;  // a full key, or "table.*" for any key below it
+  Rule rule;
+  std::string_view what;  // for messages: "a mass", "a resistance"
+};
+
+// Every key the project knows. A key not matched here warns (a typo must not
+// pass silently). Modules that add keys add them here, with their unit in the
+// key's name.
+constexpr KeySpec kKnownKeys[] = {
+    {"format", Rule::kString, "the format version"},
+    {"body.mass_kg", Rule::kPositive, "a mass"},
+    {"body.inertia_kgm2", Rule::kPositive, "an inertia"},
+    {"body.cg_distance_m", Rule::kPositive, "a length"},
+    {"wheel.mass_kg", Rule::kPositive, "a mass"},
+    {"wheel.radius_m", Rule::kPositive, "a radius"},
+    {"motor.torque_constant_Nm_per_A", Rule::kPositive, "a torque constant"},
+    {"motor.resistance_ohm", Rule::kPositive, "a resistance"},
+    {"motor.inertia_kgm2", Rule::kPositive, "an inertia"},
+    {"motor.friction_torque_Nm", Rule::kNonNegative, "a friction torque"},
+    {"drive.supply_V", Rule::kPositive, "a supply voltage"},
+    {"drive.pwm_hz", Rule::kPositive, "a PWM frequency"},
+    {"environment.gravity_m_s2", Rule::kPositive, "gravity"},
+    // Uncertainties of identified values (written by the fits).
+    {"motor.torque_constant_Nm_per_A_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"motor.resistance_ohm_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"motor.inertia_kgm2_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"motor.friction_torque_Nm_stddev", Rule::kNonNegative, "a standard deviation"},
+    // Where identified values came from: free-form strings and numbers.
+    {"provenance.*", Rule::kNumber, "provenance"},
+};
+
+const KeySpec* find_spec(std::string_view key) {
+  for (const KeySpec& spec : kKnownKeys) {
+    if (spec.key == key) return &spec;
+    if (spec.key.size() > 2 && spec.key.substr(spec.key.size() - 2) == ".*") {
+      std::string_view prefix = spec.key.substr(0, spec.key.size() - 1);  // "table."
+      if (key.substr(0, prefix.size()) == prefix) return &spec;
+    }
+  }
+  return nullptr;
+}
+
+std::string show(const toml::node& node) {
+  std::ostringstream out;
+  node.visit([&out](auto&& n) {
+    if constexpr (toml::is_string<decltype(n)>) {
+      out << '"' << n.get() << '"';
+    } else if constexpr (toml::is_floating_point<decltype(n)>) {
+      out << fmt::format("{}", n.get());
+    } else {
+      out << n;
+    }
+  });
+  return out.str();
+}
+
+std::string type_name(const toml::node& node) {
+  switch (node.type()) {
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::table: return "a table";
+    default: return "a date or time";
+  }
+}
+
+[[noreturn]] void reject(const std::string& file, const toml::node& node, std::string_view key,
+                         std::string_view why) {
+  throw Error(fmt::format("{}:{}: key '{}' = {}: {}", file, node.source().begin.line, key,
+                          show(node), why));
+}
+
+double checked_number(const std::string& file, const toml::node& node, std::string_view key,
+                      const KeySpec& spec) {
+  std::optional<double> value;
+  if (auto i = node.as_integer()) value = static_cast<double>(i->get());
+  if (auto f = node.as_floating_point()) value = f->get();
+  if (!value) reject(file, node, key, fmt::format("must be a number, not {}", type_name(node)));
+  if (!std::isfinite(*value)) reject(file, node, key, "must be finite");
+  if (spec.rule == Rule::kPositive && !(*value > 0)) {
+    reject(file, node, key, fmt::format("must be positive ({})", spec.what));
+  }
+  if (spec.rule == Rule::kNonNegative && *value < 0) {
+    reject(file, node, key, fmt::format("must not be negative ({})", spec.what));
+  }
+  return *value;
+}
+
+void flatten(const toml::table& table, const std::string& prefix, const std::string& file,
+             std::vector<ParamEntry>& out, std::vector<std::string>& warnings) {
+  for (auto&& [name, node] : table) {
+    std::string key = prefix.empty() ? std::string(name.str()) : prefix + "." + std::string(name.str());
+    if (auto sub = node.as_table()) {
+      flatten(*sub, key, file, out, warnings);
+      continue;
+    }
+    ParamEntry entry;
+    entry.key = key;
+    entry.file = file;
+    entry.line = static_cast<int>(node.source().begin.line);
+    const KeySpec* spec = find_spec(key);
+    if (spec == nullptr) {
+      warnings.push_back(fmt::format("{}:{}: unknown key '{}' ignored", file, entry.line, key));
+      continue;
+    }
+    switch (spec->rule) {
+      case Rule::kString:
+        if (!node.is_string()) {
+          reject(file, node, key, fmt::format("must be a string, not {}", type_name(node)));
+        }
+        entry.value = std::string(node.as_string()->get());
+        break;
+      case Rule::kBool:
+        if (!node.is_boolean()) {
+          reject(file, node, key, fmt::format("must be true or false, not {}", type_name(node)));
+        }
+        entry.value = node.as_boolean()->get();
+        break;
+      case Rule::kNumberArray: {
+        auto array = node.as_array();
+        if (array == nullptr) {
+          reject(file, node, key, fmt::format("must be an array of numbers, not {}", type_name(node)));
+        }
+        std::vector<double> values;
+        for (auto&& item : *array) values.push_back(checked_number(file, item, key, *spec));
+        entry.value = std::move(values);
+        break;
+      }
+      default:
+        if (spec->key == "provenance.*" && node.is_string()) {
+          entry.value = std::string(node.as_string()->get());
+        } else {
+          entry.value = checked_number(file, node, key, *spec);
+        }
+    }
+    out.push_back(std::move(entry));
+  }
+}
+
+bool by_key(const ParamEntry& a, const ParamEntry& b) { return a.key < b.key; }
+
+}  // namespace
+
+ParamSet ParamSet::parse(std::string_view text, const std::string& name) {
+  toml::table table;
+  try {
+    table = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    throw Error(fmt::format("{}:{}: not a valid TOML file: {}", name, e.source().begin.line,
+                            e.description()));
+  }
+  ParamSet set;
+  set.files_.push_back(name);
+  flatten(table, "", name, set.entries_, set.warnings_);
+  std::sort(set.entries_.begin(), set.entries_.end(), by_key);
+  const ParamEntry* format = set.find("format");
+  if (format == nullptr) {
+    throw Error(fmt::format("{}: missing required key 'format' (expected \"{}\")", name,
+                            kParamsFormat));
+  }
+  if (std::get<std::string>(format->value) != kParamsFormat) {
+    throw Error(fmt::format("{}:{}: key 'format' = \"{}\": unknown format (expected \"{}\")", name,
+                            format->line, std::get<std::string>(format->value), kParamsFormat));
+  }
+  return set;
+}
+
+ParamSet ParamSet::load(const std::vector<std::string>& paths) {
+  if (paths.empty()) throw Error("no parameter file given");
+  ParamSet merged;
+  for (const std::string& path : paths) {
+    std::string contents;
+    try {
+      contents = read_file(path);
+    } catch (const Error&) {
+      throw Error(fmt::format("{}: cannot open parameter file", path));
+    }
+    if (contents.find('\0') != std::string::npos) {
+      throw Error(fmt::format("{}: not a text file (contains a NUL byte)", path));
+    }
+    ParamSet one = parse(contents, path);
+    if (merged.files_.empty()) {
+      merged = std::move(one);
+    } else {
+      merged.merge(one);
+    }
+  }
+  return merged;
+}
+
+void ParamSet::merge(const ParamSet& later) {
+  for (const ParamEntry& entry : later.entries_) {
+    auto it = std::lower_bound(entries_.begin(), entries_.end(), entry, by_key);
+    if (it != entries_.end() && it->key == entry.key) {
+      *it = entry;
+    } else {
+      entries_.insert(it, entry);
+    }
+  }
+  files_.insert(files_.end(), later.files_.begin(), later.files_.end());
+  warnings_.insert(warnings_.end(), later.warnings_.begin(), later.warnings_.end());
+}
+
+const ParamEntry* ParamSet::find(std::string_view key) const {
+  auto it = std::lower_bound(entries_.begin(), entries_.end(), key,
+                             [](const ParamEntry& e, std::string_view k) { return e.key < k; });
+  if (it != entries_.end() && it->key == key) return &*it;
+  return nullptr;
+}
+
+bool ParamSet::has(std::string_view key) const { return find(key) != nullptr; }
+
+std::string ParamSet::files() const {
+  std::string out;
+  for (const std::string& f : files_) {
+    if (!out.empty()) out += ", ";
+    out += f;
+  }
+  return out;
+}
+
+std::string ParamSet::where(std::string_view key) const {
+  if (const ParamEntry* e = find(key)) return fmt::format("{}:{}", e->file, e->line);
+  return files();
+}
+
+std::optional<double> ParamSet::optional_number(std::string_view key) const {
+  const ParamEntry* e = find(key);
+  if (e == nullptr) return std::nullopt;
+  if (const double* d = std::get_if<double>(&e->value)) return *d;
+  throw Error(fmt::format("{}:{}: key '{}' must be a number", e->file, e->line, key));
+}
+
+std::optional<std::string> ParamSet::optional_string(std::string_view key) const {
+  const ParamEntry* e = find(key);
+  if (e == nullptr) return std::nullopt;
+  if (const std::string* s = std::get_if<std::string>(&e->value)) return *s;
+  throw Error(fmt::format("{}:{}: key '{}' must be a string", e->file, e->line, key));
+}
+
+std::optional<bool> ParamSet::optional_bool(std::string_view key) const {
+  const ParamEntry* e = find(key);
+  if (e == nullptr) return std::nullopt;
+  if (const bool* b = std::get_if<bool>(&e->value)) return *b;
+  throw Error(fmt::format("{}:{}: key '{}' must be true or false", e->file, e->line, key));
+}
+
+double ParamSet::number(std::string_view key) const {
+  if (auto v = optional_number(key)) return *v;
+  throw Error(fmt::format("{}: missing required key '{}'", files(), key));
+}
+
+RobotParams robot_params(const ParamSet& p) {
+  RobotParams r;
+  r.body_mass_kg = p.number("body.mass_kg");
+  r.body_inertia_kgm2 = p.number("body.inertia_kgm2");
+  r.body_cg_distance_m = p.number("body.cg_distance_m");
+  r.wheel_mass_kg = p.number("wheel.mass_kg");
+  r.wheel_radius_m = p.number("wheel.radius_m");
+  r.torque_constant_Nm_per_A = p.number("motor.torque_constant_Nm_per_A");
+  r.resistance_ohm = p.number("motor.resistance_ohm");
+  r.motor_inertia_kgm2 = p.number("motor.inertia_kgm2");
+  r.friction_torque_Nm = p.number("motor.friction_torque_Nm");
+  r.supply_V = p.number("drive.supply_V");
+  r.pwm_hz = p.number("drive.pwm_hz");
+  r.gravity_m_s2 = p.optional_number("environment.gravity_m_s2").value_or(9.81);
+  return r;
+}
+
+}  // namespace boram

@@ -1,0 +1,67 @@
+// Parameter files (TOML, ../CONTRACT.md section 2): reading, validation and
+// layering. Each file is checked on its own (types, signs, finiteness, known
+// keys); a key in a later file overrides the same key in an earlier one, and
+// every value remembers the file and line it came from, so that an error about
+// it can name them.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include "core/robot.hpp"
+
+namespace boram {
+
+inline constexpr std::string_view kParamsFormat = "boram-params/1";
+
+// One value of a parameter file, flattened: "motor.resistance_ohm".
+struct ParamEntry {
+  std::string key;
+  std::variant<double, std::string, bool, std::vector<double>> value;
+  std::string file;
+  int line = 0;
+};
+
+class ParamSet {
+ public:
+  // Reads and layers the files in order. Throws boram::Error naming the file,
+  // line, key and value for anything the contract rejects; unknown keys are
+  // collected in warnings().
+  static ParamSet load(const std::vector<std::string>& paths);
+  // Parses one file's text; `name` stands for the file in messages.
+  static ParamSet parse(std::string_view text, const std::string& name);
+
+  // Layers `later` on top of this set.
+  void merge(const ParamSet& later);
+
+  bool has(std::string_view key) const;
+  const ParamEntry* find(std::string_view key) const;
+  // The value of a required numeric key; throws boram::Error naming the
+  // files when it is missing.
+  double number(std::string_view key) const;
+  std::optional<double> optional_number(std::string_view key) const;
+  std::optional<std::string> optional_string(std::string_view key) const;
+  std::optional<bool> optional_bool(std::string_view key) const;
+  // "robot.toml:12" for a key that is present, the file list otherwise.
+  std::string where(std::string_view key) const;
+  // The files read, in order, joined by ", ".
+  std::string files() const;
+
+  // Every value after layering, sorted by key.
+  const std::vector<ParamEntry>& entries() const { return entries_; }
+  const std::vector<std::string>& warnings() const { return warnings_; }
+
+ private:
+  std::vector<ParamEntry> entries_;  // sorted by key
+  std::vector<std::string> files_;
+  std::vector<std::string> warnings_;
+};
+
+// The robot of ../CONTRACT.md section 2; every key but gravity (default
+// 9.81 m/s^2) is required. Throws boram::Error naming a missing key.
+RobotParams robot_params(const ParamSet& params);
+
+}  // namespace boram

@@ -1,0 +1,12 @@
+include(GoogleTest)
+
+# Unit tests: one executable, one file per module under test.
+file(GLOB BORAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+add_executable(boram_tests ${BORAM_TEST_SOURCES})
+target_link_libraries(boram_tests PRIVATE boram_io GTest::gtest GTest::gtest_main)
+target_compile_options(boram_tests PRIVATE ${BORAM_WARNINGS})
+target_compile_definitions(
+  boram_tests PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                      BORAM_EXE="$<TARGET_FILE:boram>")
+add_dependencies(boram_tests boram)
+gtest_discover_tests(boram_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

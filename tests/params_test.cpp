@@ -1,0 +1,119 @@
+// Parameter files: ../CONTRACT.md section 2.
+#include "io/params.hpp"
+
+#include <gtest/gtest.h>
+
+#include "core/error.hpp"
+
+namespace boram {
+namespace {
+
+const char* kRobot = R"(format = "boram-params/1"
+[body]
+mass_kg = 0.462
+inertia_kgm2 = 0.002
+cg_distance_m = 0.06
+[wheel]
+mass_kg = 0.0295
+radius_m = 0.041
+[motor]
+torque_constant_Nm_per_A = 0.4199
+resistance_ohm = 119.1
+inertia_kgm2 = 0.00053
+friction_torque_Nm = 0.0019
+[drive]
+supply_V = 9.0
+pwm_hz = 31370
+[environment]
+gravity_m_s2 = 9.81
+)";
+
+std::string message_of(const std::string& text) {
+  try {
+    ParamSet::parse(text, "robot.toml");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string with(const std::string& from, const std::string& to) {
+  std::string t = kRobot;
+  auto at = t.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return t.replace(at, from.size(), to);
+}
+
+TEST(Params, ReadsTheContractExample) {
+  RobotParams p = robot_params(ParamSet::parse(kRobot, "robot.toml"));
+  EXPECT_DOUBLE_EQ(p.body_mass_kg, 0.462);
+  EXPECT_DOUBLE_EQ(p.resistance_ohm, 119.1);
+  EXPECT_DOUBLE_EQ(p.pwm_hz, 31370);  // an integer in TOML
+  EXPECT_DOUBLE_EQ(p.gravity_m_s2, 9.81);
+}
+
+TEST(Params, ErrorsNameFileLineKeyValueAndWhy) {
+  EXPECT_EQ(message_of(with("mass_kg = 0.462", "mass_kg = -0.462")),
+            "robot.toml:3: key 'body.mass_kg' = -0.462: must be positive (a mass)");
+  EXPECT_EQ(message_of(with("resistance_ohm = 119.1", "resistance_ohm = 0")),
+            "robot.toml:11: key 'motor.resistance_ohm' = 0: must be positive (a resistance)");
+  EXPECT_EQ(message_of(with("friction_torque_Nm = 0.0019", "friction_torque_Nm = -1e-3")),
+            "robot.toml:13: key 'motor.friction_torque_Nm' = -0.001: must not be negative (a "
+            "friction torque)");
+  EXPECT_EQ(message_of(with("supply_V = 9.0", "supply_V = \"nine\"")),
+            "robot.toml:15: key 'drive.supply_V' = \"nine\": must be a number, not a string");
+  EXPECT_EQ(message_of(with("radius_m = 0.041", "radius_m = nan")),
+            "robot.toml:8: key 'wheel.radius_m' = nan: must be finite");
+  EXPECT_EQ(message_of(with("gravity_m_s2 = 9.81", "gravity_m_s2 = inf")),
+            "robot.toml:18: key 'environment.gravity_m_s2' = inf: must be finite");
+  EXPECT_EQ(message_of(with("boram-params/1", "boram-params/2")),
+            "robot.toml:1: key 'format' = \"boram-params/2\": unknown format (expected "
+            "\"boram-params/1\")");
+  EXPECT_EQ(message_of(with("format = \"boram-params/1\"", "")),
+            "robot.toml: missing required key 'format' (expected \"boram-params/1\")");
+  EXPECT_NE(message_of(with("[wheel]", "[wheel")).find("robot.toml:6: not a valid TOML file"),
+            std::string::npos);
+}
+
+TEST(Params, MissingRequiredKeyIsNamed) {
+  ParamSet p = ParamSet::parse(with("inertia_kgm2 = 0.00053\n", ""), "robot.toml");
+  try {
+    robot_params(p);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "robot.toml: missing required key 'motor.inertia_kgm2'");
+  }
+}
+
+TEST(Params, UnknownKeysWarn) {
+  ParamSet p = ParamSet::parse(with("radius_m = 0.041", "radius_m = 0.041\nradius_mm = 41"),
+                               "robot.toml");
+  ASSERT_EQ(p.warnings().size(), 1u);
+  EXPECT_EQ(p.warnings()[0], "robot.toml:9: unknown key 'wheel.radius_mm' ignored");
+  EXPECT_FALSE(p.has("wheel.radius_mm"));
+}
+
+TEST(Params, LaterFilesOverrideEarlierOnes) {
+  ParamSet base = ParamSet::parse(kRobot, "robot.toml");
+  base.merge(ParamSet::parse(
+      "format = \"boram-params/1\"\n[motor]\ninertia_kgm2 = 0.0006\ninertia_kgm2_stddev = 1e-6\n",
+      "identified.toml"));
+  RobotParams p = robot_params(base);
+  EXPECT_DOUBLE_EQ(p.motor_inertia_kgm2, 0.0006);
+  EXPECT_DOUBLE_EQ(p.resistance_ohm, 119.1);
+  EXPECT_EQ(base.where("motor.inertia_kgm2"), "identified.toml:3");
+  EXPECT_EQ(base.where("motor.resistance_ohm"), "robot.toml:11");
+  EXPECT_EQ(base.files(), "robot.toml, identified.toml");
+}
+
+TEST(Params, LoadNamesUnreadableFiles) {
+  try {
+    ParamSet::load({"/nonexistent/robot.toml"});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "/nonexistent/robot.toml: cannot open parameter file");
+  }
+}
+
+}  // namespace
+}  // namespace boram
