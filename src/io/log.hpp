@@ -1,0 +1,58 @@
+// Experiment logs (CSV, ../CONTRACT.md section 3): the reader every command
+// uses and the writer beside it (capture, synthetic data). Columns are found
+// by name in any order; unknown columns are ignored.
+//
+// Interface agreed between the modules that read and write logs; the reader
+// and writer live in log.cpp.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace boram {
+
+inline constexpr std::string_view kLogFormat = "boram-log/1";
+
+struct Log {
+  std::string path;  // for messages ("<memory>" when parsed from text)
+  // `# key = value` lines before the column header, in file order.
+  std::vector<std::pair<std::string, std::string>> metadata;
+  std::string experiment;  // drop-weight | torque-speed | imu | free
+  int encoder_cpr = 0;
+
+  // One entry per row. A column absent from the file is empty here.
+  std::vector<double> t_s;                     // required, strictly increasing
+  std::vector<std::int64_t> seq;               // frame sequence numbers
+  std::vector<std::int64_t> enc_left, enc_right;  // cumulative counts (at least one present)
+  std::vector<double> duty_left, duty_right;   // signed, [-1, 1]
+  std::vector<double> accel_x, accel_y, gyro;  // raw 10-bit ADC counts
+
+  std::size_t rows() const { return t_s.size(); }
+  // Metadata lookups. The required forms throw boram::Error naming the file
+  // and key (missing, or not a finite number).
+  std::optional<std::string> meta(std::string_view key) const;
+  std::optional<double> meta_number(std::string_view key) const;
+  double required_meta_number(std::string_view key) const;
+  // Sets or replaces a metadata value (kept in file order).
+  void set_meta(const std::string& key, const std::string& value);
+};
+
+// Reads a log; throws boram::Error naming the file and line for: an empty or
+// binary file, a missing or unknown `format`, a missing `experiment` or
+// `encoder_cpr`, a missing `t_s` or encoder column, a non-number or non-finite
+// value, a time that does not increase, a row with the wrong number of fields.
+Log read_log(const std::string& path);
+Log parse_log(std::string_view text, const std::string& name);
+
+// The text of a log: metadata (format, experiment and encoder_cpr first), the
+// header, then the rows of every non-empty column. read_log(format_log(x))
+// gives x back.
+std::string format_log(const Log& log);
+// Writes the log whole or not at all (io/atomic_file.hpp).
+void write_log(const std::string& path, const Log& log);
+
+}  // namespace boram
