@@ -17,8 +17,8 @@ Eigen::MatrixXd riccati_recursion(const Eigen::MatrixXd& A, const Eigen::MatrixX
   Eigen::MatrixXd P = Q;
   for (int k = 0; k < 200000; ++k) {
     Eigen::MatrixXd S = R + B.transpose() * P * B;
-    Eigen::MatrixXd next = Q + A.transpose() * P * A -
-                           A.transpose() * P * B * S.inverse() * B.transpose() * P * A;
+    Eigen::MatrixXd next =
+        Q + A.transpose() * P * A - A.transpose() * P * B * S.inverse() * B.transpose() * P * A;
     if ((next - P).norm() <= 1e-15 * next.norm()) return next;
     P = next;
   }
@@ -102,7 +102,7 @@ TEST(Dare, RejectsBadWeightsAndUnstabilisableSystems) {
   B << 1, 0;
   R << 1;
   EXPECT_NO_THROW(solve_dare(A, B, Q, R));  // the uncontrolled mode is stable
-  B << 0, 1;                                 // the unstable mode is out of reach
+  B << 0, 1;                                // the unstable mode is out of reach
   EXPECT_THROW(solve_dare(A, B, Q, R), Error);
   B << 1, 0;
   Eigen::MatrixXd bad_q = Q;

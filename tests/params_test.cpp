@@ -86,8 +86,8 @@ TEST(Params, MissingRequiredKeyIsNamed) {
 }
 
 TEST(Params, UnknownKeysWarn) {
-  ParamSet p = ParamSet::parse(with("radius_m = 0.041", "radius_m = 0.041\nradius_mm = 41"),
-                               "robot.toml");
+  ParamSet p =
+      ParamSet::parse(with("radius_m = 0.041", "radius_m = 0.041\nradius_mm = 41"), "robot.toml");
   ASSERT_EQ(p.warnings().size(), 1u);
   EXPECT_EQ(p.warnings()[0], "robot.toml:9: unknown key 'wheel.radius_mm' ignored");
   EXPECT_FALSE(p.has("wheel.radius_mm"));

@@ -49,10 +49,11 @@ void print_human(const BalanceDesign& d, const std::string& sources) {
   matrix("Bd", d.Bd);
   fmt::print("\ncontrollability: rank {} of 4, condition number {:.3g}\n", d.controllability.rank,
              d.controllability.condition_number);
-  fmt::print("LQR: Q = diag({}, {}, {}, {}), R = {}; DARE solved in {} doubling steps, "
-             "relative residual {:.2g}\n\n",
-             d.weights.q(0), d.weights.q(1), d.weights.q(2), d.weights.q(3), d.weights.r,
-             d.dare_iterations, d.dare_relative_residual);
+  fmt::print(
+      "LQR: Q = diag({}, {}, {}, {}), R = {}; DARE solved in {} doubling steps, "
+      "relative residual {:.2g}\n\n",
+      d.weights.q(0), d.weights.q(1), d.weights.q(2), d.weights.q(3), d.weights.r,
+      d.dare_iterations, d.dare_relative_residual);
   fmt::print("gains (v = -K x + Nbar x_ref):\n");
   fmt::print("  K_x          {:>12.6g} V/m\n", d.K(0));
   fmt::print("  K_theta      {:>12.6g} V/rad\n", d.K(1));
@@ -74,8 +75,8 @@ void print_human(const BalanceDesign& d, const std::string& sources) {
 
 int run(const GainsOptions& o) {
   if (o.q.size() != 4) {
-    throw Error(fmt::format("--q: expected 4 weights (x, theta, x_dot, theta_dot), got {}",
-                            o.q.size()));
+    throw Error(
+        fmt::format("--q: expected 4 weights (x, theta, x_dot, theta_dot), got {}", o.q.size()));
   }
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
@@ -89,7 +90,14 @@ int run(const GainsOptions& o) {
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", params.files(), e.what()));
   }
-  std::string header = gains_header(robot, d, params.files());
+  // The header names the files without their folders, so that it does not
+  // depend on where the command ran.
+  std::string names;
+  for (const std::string& path : o.params) {
+    if (!names.empty()) names += ", ";
+    names += path.substr(path.find_last_of('/') + 1);
+  }
+  std::string header = gains_header(robot, d, names);
 
   if (!o.check.empty()) {
     std::string existing = read_file(o.check);
@@ -130,8 +138,9 @@ int run(const GainsOptions& o) {
 void setup(CLI::App& root, int& exit_code) {
   auto opts = std::make_shared<GainsOptions>();
   CLI::App* sub = root.add_subcommand(
-      "gains", "Build the balancing model (eqs. 18-20), design the discrete LQR and write the "
-               "balancing firmware's gains header");
+      "gains",
+      "Build the balancing model (eqs. 18-20), design the discrete LQR and write the "
+      "balancing firmware's gains header");
   sub->add_option("params", opts->params,
                   "Parameter files (TOML); a key in a later file overrides an earlier one")
       ->required();

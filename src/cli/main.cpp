@@ -56,8 +56,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     // Usage errors: unknown flag, missing argument, bad flag value (exit 2).
-    fmt::print(stderr, "error: {}\n", e.what());
-    fmt::print(stderr, "run with --help for more information\n");
+    fmt::print(stderr, "error: {} (run with --help for usage)\n", e.what());
     return 2;
   } catch (const boram::Error& e) {
     fmt::print(stderr, "error: {}\n", e.what());

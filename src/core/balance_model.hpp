@@ -32,7 +32,7 @@ BalanceModel balance_model(const RobotParams& p);
 
 struct LqrWeights {
   Eigen::Vector4d q{100, 100, 1, 1};  // Q = diag(q)
-  double r = 1;                        // R
+  double r = 1;                       // R
 };
 
 struct BalanceDesign {
@@ -45,8 +45,8 @@ struct BalanceDesign {
   Eigen::Matrix4d P;                // DARE solution
   int dare_iterations = 0;
   double dare_relative_residual = 0;
-  Eigen::RowVector4d K;  // v = -K x + Nbar x_ref
-  double Nbar = 0;       // wheel-position reference scale
+  Eigen::RowVector4d K;                                 // v = -K x + Nbar x_ref
+  double Nbar = 0;                                      // wheel-position reference scale
   std::vector<std::complex<double>> open_loop_poles;    // eigenvalues of Ad
   std::vector<std::complex<double>> closed_loop_poles;  // eigenvalues of Ad - Bd K
 };

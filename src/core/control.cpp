@@ -1,11 +1,10 @@
 #include "core/control.hpp"
 
-#include <unsupported/Eigen/MatrixFunctions>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include "core/error.hpp"
 
@@ -121,8 +120,8 @@ DareSolution solve_dare(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
   }
   const Eigen::MatrixXd& P = out.P;
   Eigen::MatrixXd S = R + B.transpose() * P * B;
-  Eigen::MatrixXd res = A.transpose() * P * A - P -
-                        A.transpose() * P * B * S.ldlt().solve(B.transpose() * P * A) + Q;
+  Eigen::MatrixXd res =
+      A.transpose() * P * A - P - A.transpose() * P * B * S.ldlt().solve(B.transpose() * P * A) + Q;
   out.relative_residual = res.norm() / std::max(P.norm(), 1e-300);
   Eigen::MatrixXd K = dlqr_gain(A, B, R, P);
   for (std::complex<double> z : eigenvalues(A - B * K)) {
@@ -144,8 +143,8 @@ Eigen::MatrixXd dlqr_gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
   return S.ldlt().solve(B.transpose() * P * A);
 }
 
-double reference_gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
-                      const Eigen::MatrixXd& K, const Eigen::RowVectorXd& C) {
+double reference_gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& K,
+                      const Eigen::RowVectorXd& C) {
   const Eigen::Index n = A.rows();
   Eigen::MatrixXd closed = Eigen::MatrixXd::Identity(n, n) - A + B * K;
   double dc = (C * closed.partialPivLu().solve(B))(0, 0);
@@ -182,8 +181,7 @@ PoleInfo describe_discrete_pole(std::complex<double> z, double ts_s) {
   std::complex<double> s = std::log(z) / ts_s;
   p.natural_freq_rad_s = std::abs(s);
   p.damping_ratio = p.natural_freq_rad_s > 0 ? -s.real() / p.natural_freq_rad_s : 1.0;
-  p.time_constant_s =
-      s.real() < 0 ? -1.0 / s.real() : std::numeric_limits<double>::infinity();
+  p.time_constant_s = s.real() < 0 ? -1.0 / s.real() : std::numeric_limits<double>::infinity();
   return p;
 }
 

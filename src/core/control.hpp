@@ -33,8 +33,8 @@ Controllability controllability(const Eigen::MatrixXd& A, const Eigen::MatrixXd&
 bool is_stabilisable_discrete(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B);
 
 struct DareSolution {
-  Eigen::MatrixXd P;        // the stabilising solution
-  int iterations = 0;       // doubling steps taken
+  Eigen::MatrixXd P;         // the stabilising solution
+  int iterations = 0;        // doubling steps taken
   double relative_residual;  // ||A'PA - P - A'PB (R + B'PB)^-1 B'PA + Q|| / ||P||
 };
 
@@ -54,8 +54,8 @@ Eigen::MatrixXd dlqr_gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
 // The reference scale Nbar for u = -K x + Nbar r so that the output C x of the
 // closed loop follows a constant r with no steady-state error:
 // Nbar = 1 / (C (I - A + B K)^-1 B). Single input, single output.
-double reference_gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
-                      const Eigen::MatrixXd& K, const Eigen::RowVectorXd& C);
+double reference_gain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& K,
+                      const Eigen::RowVectorXd& C);
 
 std::vector<std::complex<double>> eigenvalues(const Eigen::MatrixXd& M);
 
@@ -63,9 +63,9 @@ std::vector<std::complex<double>> eigenvalues(const Eigen::MatrixXd& M);
 struct PoleInfo {
   std::complex<double> z;
   double magnitude = 0;
-  double damping_ratio = 0;        // -Re(s) / |s| (1 for a real pole in (0, 1))
-  double natural_freq_rad_s = 0;   // |s|
-  double time_constant_s = 0;      // -1 / Re(s), infinite on the unit circle
+  double damping_ratio = 0;       // -Re(s) / |s| (1 for a real pole in (0, 1))
+  double natural_freq_rad_s = 0;  // |s|
+  double time_constant_s = 0;     // -1 / Re(s), infinite on the unit circle
 };
 PoleInfo describe_discrete_pole(std::complex<double> z, double ts_s);
 

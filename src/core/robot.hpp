@@ -5,11 +5,11 @@
 namespace boram {
 
 struct RobotParams {
-  double body_mass_kg = 0;           // M: everything that tilts above the axle
-  double body_inertia_kgm2 = 0;      // I: body about its centre of gravity
-  double body_cg_distance_m = 0;     // l: axle to centre of gravity
-  double wheel_mass_kg = 0;          // m: each wheel
-  double wheel_radius_m = 0;         // r
+  double body_mass_kg = 0;              // M: everything that tilts above the axle
+  double body_inertia_kgm2 = 0;         // I: body about its centre of gravity
+  double body_cg_distance_m = 0;        // l: axle to centre of gravity
+  double wheel_mass_kg = 0;             // m: each wheel
+  double wheel_radius_m = 0;            // r
   double torque_constant_Nm_per_A = 0;  // K (= Ke in V s/rad), eq. 1 and 4
   double resistance_ohm = 0;            // R, eq. 6
   double motor_inertia_kgm2 = 0;        // J: rotor, gears, shaft and wheel

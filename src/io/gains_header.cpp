@@ -24,6 +24,13 @@ std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights
       w.q(3), w.r);
 }
 
+// A C float literal that survives the round trip to float: "9.0f", "-8.31543204f".
+std::string float_literal(double value) {
+  std::string text = fmt::format("{:.9g}", value);
+  if (text.find_first_of(".en") == std::string::npos) text += ".0";
+  return text + "f";
+}
+
 std::string find_hash(const std::string& header) {
   constexpr std::string_view tag = "#define BORAM_GAINS_INPUT_HASH \"";
   auto at = header.find(tag);
@@ -71,17 +78,17 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   add(fmt::format("#define BORAM_GAINS_HEADER_VERSION {}\n", kHeaderVersion));
   add(fmt::format("#define BORAM_GAINS_INPUT_HASH \"{}\"\n\n",
                   gains_input_hash(p, d.ts_s, d.weights)));
-  add(fmt::format("#define BORAM_TS_S {:.9g}f\n", d.ts_s));
+  add(fmt::format("#define BORAM_TS_S {}\n", float_literal(d.ts_s)));
   add(fmt::format("#define BORAM_TS_US {}L\n", static_cast<long>(d.ts_s * 1e6 + 0.5)));
-  add(fmt::format("#define BORAM_SUPPLY_V {:.9g}f\n", p.supply_V));
+  add(fmt::format("#define BORAM_SUPPLY_V {}\n", float_literal(p.supply_V)));
   add(fmt::format("#define BORAM_PWM_HZ {}L\n", static_cast<long>(p.pwm_hz + 0.5)));
-  add(fmt::format("#define BORAM_WHEEL_RADIUS_M {:.9g}f\n\n", p.wheel_radius_m));
+  add(fmt::format("#define BORAM_WHEEL_RADIUS_M {}\n\n", float_literal(p.wheel_radius_m)));
   add("// Gains, in the state order above: V/m, V/rad, V s/m, V s/rad.\n");
-  add(fmt::format("#define BORAM_K_X {:.9g}f\n", d.K(0)));
-  add(fmt::format("#define BORAM_K_THETA {:.9g}f\n", d.K(1)));
-  add(fmt::format("#define BORAM_K_X_DOT {:.9g}f\n", d.K(2)));
-  add(fmt::format("#define BORAM_K_THETA_DOT {:.9g}f\n", d.K(3)));
-  add(fmt::format("#define BORAM_NBAR {:.9g}f  // V/m\n\n", d.Nbar));
+  add(fmt::format("#define BORAM_K_X {}\n", float_literal(d.K(0))));
+  add(fmt::format("#define BORAM_K_THETA {}\n", float_literal(d.K(1))));
+  add(fmt::format("#define BORAM_K_X_DOT {}\n", float_literal(d.K(2))));
+  add(fmt::format("#define BORAM_K_THETA_DOT {}\n", float_literal(d.K(3))));
+  add(fmt::format("#define BORAM_NBAR {}  // V/m\n\n", float_literal(d.Nbar)));
   add("#endif  // BORAM_GAINS_H\n");
   return out;
 }

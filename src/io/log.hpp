@@ -25,11 +25,11 @@ struct Log {
   int encoder_cpr = 0;
 
   // One entry per row. A column absent from the file is empty here.
-  std::vector<double> t_s;                     // required, strictly increasing
-  std::vector<std::int64_t> seq;               // frame sequence numbers
+  std::vector<double> t_s;                        // required, strictly increasing
+  std::vector<std::int64_t> seq;                  // frame sequence numbers
   std::vector<std::int64_t> enc_left, enc_right;  // cumulative counts (at least one present)
-  std::vector<double> duty_left, duty_right;   // signed, [-1, 1]
-  std::vector<double> accel_x, accel_y, gyro;  // raw 10-bit ADC counts
+  std::vector<double> duty_left, duty_right;      // signed, [-1, 1]
+  std::vector<double> accel_x, accel_y, gyro;     // raw 10-bit ADC counts
 
   std::size_t rows() const { return t_s.size(); }
   // Metadata lookups. The required forms throw boram::Error naming the file

@@ -1,11 +1,11 @@
 #include "io/params.hpp"
 
 #include <fmt/format.h>
+#include <toml++/toml.h>
 
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
@@ -81,13 +81,20 @@ std::string show(const toml::node& node) {
 
 std::string type_name(const toml::node& node) {
   switch (node.type()) {
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a number";
-    case toml::node_type::boolean: return "a boolean";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::table: return "a table";
-    default: return "a date or time";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a number";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::table:
+      return "a table";
+    default:
+      return "a date or time";
   }
 }
 
@@ -116,7 +123,8 @@ double checked_number(const std::string& file, const toml::node& node, std::stri
 void flatten(const toml::table& table, const std::string& prefix, const std::string& file,
              std::vector<ParamEntry>& out, std::vector<std::string>& warnings) {
   for (auto&& [name, node] : table) {
-    std::string key = prefix.empty() ? std::string(name.str()) : prefix + "." + std::string(name.str());
+    std::string key =
+        prefix.empty() ? std::string(name.str()) : prefix + "." + std::string(name.str());
     if (auto sub = node.as_table()) {
       flatten(*sub, key, file, out, warnings);
       continue;
@@ -146,7 +154,8 @@ void flatten(const toml::table& table, const std::string& prefix, const std::str
       case Rule::kNumberArray: {
         auto array = node.as_array();
         if (array == nullptr) {
-          reject(file, node, key, fmt::format("must be an array of numbers, not {}", type_name(node)));
+          reject(file, node, key,
+                 fmt::format("must be an array of numbers, not {}", type_name(node)));
         }
         std::vector<double> values;
         for (auto&& item : *array) values.push_back(checked_number(file, item, key, *spec));
@@ -182,8 +191,8 @@ ParamSet ParamSet::parse(std::string_view text, const std::string& name) {
   std::sort(set.entries_.begin(), set.entries_.end(), by_key);
   const ParamEntry* format = set.find("format");
   if (format == nullptr) {
-    throw Error(fmt::format("{}: missing required key 'format' (expected \"{}\")", name,
-                            kParamsFormat));
+    throw Error(
+        fmt::format("{}: missing required key 'format' (expected \"{}\")", name, kParamsFormat));
   }
   if (std::get<std::string>(format->value) != kParamsFormat) {
     throw Error(fmt::format("{}:{}: key 'format' = \"{}\": unknown format (expected \"{}\")", name,

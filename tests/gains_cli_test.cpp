@@ -1,0 +1,188 @@
+// `boram gains` end to end: JSON keys and values, the golden header, --check,
+// and every kind of bad input (exit 1 or 2, one error line, no file touched).
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_runner.hpp"
+
+namespace boram {
+namespace {
+
+using testing::read_text;
+using testing::run_boram;
+using testing::run_program;
+using testing::source_path;
+using testing::TempDir;
+using testing::write_text;
+
+const std::string kPaperRobot = "datasets/boram-paper/robot.toml";
+const std::string kGolden = "firmware_balance/boram_gains.h";
+
+// One line on stderr, starting "error: " and containing `part`.
+void expect_one_error_line(const testing::RunResult& r, const std::string& part) {
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(part), std::string::npos) << part << " in: " << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
+}
+
+TEST(GainsCli, JsonHasTheContractKeysAndMatchesTheIndependentSolution) {
+  auto r = run_boram({"gains", source_path(kPaperRobot), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);  // exactly one object
+  std::ifstream ref_in(source_path("tests/reference/paper_gains.json"));
+  nlohmann::json ref = nlohmann::json::parse(ref_in);
+  for (const char* key :
+       {"ts_s", "A", "B", "Ad", "Bd", "controllability_rank", "K", "Nbar", "closed_loop_poles"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["ts_s"], 0.02);
+  EXPECT_EQ(j["controllability_rank"], 4);
+  auto rel = [](double a, double b) { return std::abs(a - b) / std::abs(b); };
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_LT(rel(j["K"][i], ref["K"][i]), 1e-6) << i;
+    EXPECT_LT(rel(j["Bd"][i], ref["Bd"][i]), 1e-6) << i;
+    for (int k = 0; k < 4; ++k) {
+      double want = ref["Ad"][i][k];
+      if (want != 0) {
+        EXPECT_LT(rel(j["Ad"][i][k], want), 1e-6) << i << k;
+      }
+    }
+  }
+  EXPECT_LT(rel(j["Nbar"], ref["Nbar"]), 1e-6);
+  ASSERT_EQ(j["closed_loop_poles"].size(), 4u);
+  for (const auto& pole : j["closed_loop_poles"]) {
+    EXPECT_LT(std::hypot(pole["re"].get<double>(), pole["im"].get<double>()), 1.0);
+  }
+}
+
+TEST(GainsCli, CommittedHeaderIsRegeneratedByteForByte) {
+  TempDir dir;
+  auto r = run_boram({"gains", source_path(kPaperRobot), "-o", dir.file("gains.h")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_text(dir.file("gains.h")), read_text(source_path(kGolden)))
+      << "regenerate with: build/boram gains " << kPaperRobot << " -o " << kGolden;
+  // Twice gives the same bytes (no time stamp).
+  auto again = run_boram({"gains", source_path(kPaperRobot), "-o", dir.file("again.h")});
+  EXPECT_EQ(read_text(dir.file("again.h")), read_text(dir.file("gains.h")));
+}
+
+TEST(GainsCli, HeaderCompilesAsC) {
+  auto r = run_program("/usr/bin/cc",
+                       {"-fsyntax-only", "-Wall", "-Werror", "-x", "c", source_path(kGolden)});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
+TEST(GainsCli, CheckAcceptsCurrentAndRefusesStaleHeaders) {
+  auto ok = run_boram({"gains", source_path(kPaperRobot), "--check", source_path(kGolden)});
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  TempDir dir;
+  write_text(dir.file("heavier.toml"), "format = \"boram-params/1\"\n[body]\nmass_kg = 0.5\n");
+  auto stale = run_boram({"gains", source_path(kPaperRobot), dir.file("heavier.toml"), "--check",
+                          source_path(kGolden)});
+  EXPECT_EQ(stale.exit_code, 1);
+  expect_one_error_line(stale, "stale gains header: it was made from other inputs");
+  auto other_q = run_boram(
+      {"gains", source_path(kPaperRobot), "--q", "10,100,1,1", "--check", source_path(kGolden)});
+  EXPECT_EQ(other_q.exit_code, 1);
+  std::string edited = read_text(source_path(kGolden));
+  edited.replace(edited.find("BORAM_K_X "), 10, "BORAM_K_X  ");
+  write_text(dir.file("edited.h"), edited);
+  auto hand = run_boram({"gains", source_path(kPaperRobot), "--check", dir.file("edited.h")});
+  EXPECT_EQ(hand.exit_code, 1);
+  expect_one_error_line(hand, "edited by hand");
+}
+
+TEST(GainsCli, LaterParameterFilesOverrideEarlierOnes) {
+  TempDir dir;
+  write_text(dir.file("r.toml"), "format = \"boram-params/1\"\n[motor]\nresistance_ohm = 200\n");
+  auto base = run_boram({"gains", source_path(kPaperRobot), "--json"});
+  auto over = run_boram({"gains", source_path(kPaperRobot), dir.file("r.toml"), "--json"});
+  ASSERT_EQ(over.exit_code, 0) << over.err;
+  EXPECT_NE(nlohmann::json::parse(base.out)["K"], nlohmann::json::parse(over.out)["K"]);
+}
+
+TEST(GainsCli, BadParameterFilesExitOneNamingFileLineAndKey) {
+  TempDir dir;
+  std::string robot = read_text(source_path(kPaperRobot));
+  struct Case {
+    std::string from, to, message;
+  } cases[] = {
+      {"mass_kg = 0.462", "mass_kg = -0.462", "robot.toml:7: key 'body.mass_kg' = -0.462"},
+      {"resistance_ohm = 119.1", "resistance_ohm = \"high\"",
+       "key 'motor.resistance_ohm' = \"high\": must be a number"},
+      {"inertia_kgm2 = 0.00053", "", "missing required key 'motor.inertia_kgm2'"},
+      {"boram-params/1", "boram-params/9", "unknown format"},
+      {"[wheel]", "[wheel", "not a valid TOML file"},
+  };
+  for (const Case& c : cases) {
+    std::string text = robot;
+    text.replace(text.find(c.from), c.from.size(), c.to);
+    write_text(dir.file("robot.toml"), text);
+    write_text(dir.file("out.h"), "previous contents\n");
+    auto r = run_boram({"gains", dir.file("robot.toml"), "-o", dir.file("out.h")});
+    EXPECT_EQ(r.exit_code, 1) << c.to;
+    expect_one_error_line(r, c.message);
+    EXPECT_EQ(read_text(dir.file("out.h")), "previous contents\n") << c.to;
+  }
+  auto missing = run_boram({"gains", dir.file("nonexistent.toml")});
+  EXPECT_EQ(missing.exit_code, 1);
+  expect_one_error_line(missing, "nonexistent.toml: cannot open parameter file");
+}
+
+TEST(GainsCli, UnknownKeysWarnButDoNotFail) {
+  TempDir dir;
+  std::string robot = read_text(source_path(kPaperRobot));
+  robot.replace(robot.find("radius_m = 0.041"), 16, "radius_m = 0.041\nradius_cm = 4.1");
+  write_text(dir.file("robot.toml"), robot);
+  auto r = run_boram({"gains", dir.file("robot.toml"), "--json"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.err.find("warning: "), std::string::npos);
+  EXPECT_NE(r.err.find("wheel.radius_cm"), std::string::npos);
+  EXPECT_NO_THROW(nlohmann::json::parse(r.out));
+}
+
+TEST(GainsCli, BadWeightsExitOneAndUsageErrorsExitTwo) {
+  TempDir dir;
+  write_text(dir.file("out.h"), "previous\n");
+  const std::string robot = source_path(kPaperRobot);
+  struct Case {
+    std::vector<std::string> args;
+    int code;
+    std::string message;
+  } cases[] = {
+      {{"--r", "0"}, 1, "input weight r = 0 must be positive"},
+      {{"--r", "-1"}, 1, "input weight r = -1 must be positive"},
+      {{"--q", "100,-1,1,1"}, 1, "positive semi-definite"},
+      {{"--q", "0,100,1,1"}, 1, "no stabilising solution"},
+      {{"--ts", "0"}, 1, "sample period 0 s must be positive"},
+      {{"--q", "1,2,3"}, 2, "--q"},
+      {{"--ts", "fast"}, 2, "--ts"},
+      {{"--frobnicate"}, 2, "--frobnicate"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args = {"gains", robot, "-o", dir.file("out.h")};
+    args.insert(args.end(), c.args.begin(), c.args.end());
+    auto r = run_boram(args);
+    EXPECT_EQ(r.exit_code, c.code) << c.args[0] << " " << r.err;
+    EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+    EXPECT_EQ(read_text(dir.file("out.h")), "previous\n");
+  }
+  auto none = run_boram({"gains"});
+  EXPECT_EQ(none.exit_code, 2);
+  auto no_command = run_boram({});
+  EXPECT_EQ(no_command.exit_code, 2);
+}
+
+TEST(GainsCli, HelpNamesUnitsAndDefaults) {
+  auto r = run_boram({"gains", "--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* part : {"--ts", "seconds", "0.02", "--q", "100,100,1,1", "--r", "1/V^2",
+                           "--json", "--check", "--output"}) {
+    EXPECT_NE(r.out.find(part), std::string::npos) << part;
+  }
+}
+
+}  // namespace
+}  // namespace boram
