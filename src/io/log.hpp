@@ -21,15 +21,19 @@ struct Log {
   std::string path;  // for messages ("<memory>" when parsed from text)
   // `# key = value` lines before the column header, in file order.
   std::vector<std::pair<std::string, std::string>> metadata;
+  // The line of each metadata entry in its file (0 when set in memory), for
+  // messages; parallel to `metadata`.
+  std::vector<int> metadata_line;
+  int header_line = 0;     // the line of the column header (0 when built in memory)
   std::string experiment;  // drop-weight | torque-speed | imu | free
   int encoder_cpr = 0;
 
   // One entry per row. A column absent from the file is empty here.
-  std::vector<double> t_s;                     // required, strictly increasing
-  std::vector<std::int64_t> seq;               // frame sequence numbers
+  std::vector<double> t_s;                        // required, strictly increasing
+  std::vector<std::int64_t> seq;                  // frame sequence numbers
   std::vector<std::int64_t> enc_left, enc_right;  // cumulative counts (at least one present)
-  std::vector<double> duty_left, duty_right;   // signed, [-1, 1]
-  std::vector<double> accel_x, accel_y, gyro;  // raw 10-bit ADC counts
+  std::vector<double> duty_left, duty_right;      // signed, [-1, 1]
+  std::vector<double> accel_x, accel_y, gyro;     // raw 10-bit ADC counts
 
   std::size_t rows() const { return t_s.size(); }
   // Metadata lookups. The required forms throw boram::Error naming the file
@@ -44,7 +48,11 @@ struct Log {
 // Reads a log; throws boram::Error naming the file and line for: an empty or
 // binary file, a missing or unknown `format`, a missing `experiment` or
 // `encoder_cpr`, a missing `t_s` or encoder column, a non-number or non-finite
-// value, a time that does not increase, a row with the wrong number of fields.
+// value, a time that does not increase, a row with the wrong number of fields,
+// a duty outside [-1, 1], a repeated column name.
+// Blank lines are skipped. `#` lines before the header without `=` are
+// comments; `# key = value` lines after the rows (e.g. a capture's closing
+// `frames_lost`) are appended to the metadata.
 Log read_log(const std::string& path);
 Log parse_log(std::string_view text, const std::string& name);
 
