@@ -1,0 +1,126 @@
+// Drop-weight identification against the paper's Table 2 and against ideal
+// closed-form runs with known truth (core/drop_weight_synth.hpp).
+#include "core/drop_weight.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/drop_weight_synth.hpp"
+#include "core/error.hpp"
+
+namespace boram {
+namespace {
+
+EncoderTrace trace_of(const DropWeightTruth& truth) {
+  SyntheticEncoder enc = ideal_drop_weight_encoder(truth);
+  return {enc.t_s, enc.counts, truth.encoder_cpr};
+}
+
+DropWeightSetup setup_of(const DropWeightTruth& truth) {
+  return {truth.load_mass_kg, truth.pulley_radius_m, truth.gravity_m_s2};
+}
+
+// The paper's Table 2: a1 = 26.039, a2 = -3.496 rad/s^2 with a 0.059 kg weight
+// on a 0.0293 m pulley give tau_g 0.0156 N m, tau_f 0.0019 N m, J 0.00053 kg m^2.
+TEST(DropWeightFormulas, ReproduceThePapersTable2) {
+  DropWeightTorques t = drop_weight_torques(26.039, -3.496, {0.059, 0.0293, 9.81});
+  EXPECT_NEAR(t.tau_g_Nm, 0.0156, 0.00005);
+  EXPECT_NEAR(t.friction_torque_Nm, 0.0019, 0.00005);
+  EXPECT_NEAR(t.inertia_kgm2, 0.00053, 0.000005);
+  // Put back into eqs. 23 and 25.
+  EXPECT_NEAR(t.inertia_kgm2 * 26.039, t.tau_g_Nm - t.friction_torque_Nm, 1e-15);
+  EXPECT_NEAR(t.inertia_kgm2 * -3.496, -t.friction_torque_Nm, 1e-15);
+}
+
+TEST(DropWeightFormulas, JacobianMatchesFiniteDifferences) {
+  const DropWeightSetup s{0.059, 0.0293, 9.81};
+  const double a1 = 26.039, a2 = -3.496, h = 1e-6;
+  Eigen::Matrix<double, 3, 2> G = drop_weight_torques_jacobian(a1, a2, s);
+  auto vec = [&](double x1, double x2) {
+    DropWeightTorques t = drop_weight_torques(x1, x2, s);
+    return Eigen::Vector3d(t.tau_g_Nm, t.inertia_kgm2, t.friction_torque_Nm);
+  };
+  Eigen::Vector3d d1 = (vec(a1 + h, a2) - vec(a1 - h, a2)) / (2 * h);
+  Eigen::Vector3d d2 = (vec(a1, a2 + h) - vec(a1, a2 - h)) / (2 * h);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(G(i, 0), d1(i), 1e-8 * (1 + std::fabs(d1(i))));
+    EXPECT_NEAR(G(i, 1), d2(i), 1e-8 * (1 + std::fabs(d2(i))));
+  }
+}
+
+TEST(DropWeightModel, AnalyticGradientMatchesFiniteDifferences) {
+  DropWeightParams p;
+  p << 0.1, 0.5, 1.6, 26.0, -3.5;
+  const double stop = 1.6 + 26.0 * 1.1 / 3.5;
+  for (double t : {0.2, 0.9, 1.3, 2.0, 5.0, stop - 0.1, stop + 0.3, 20.0}) {
+    DropWeightParams g;
+    drop_weight_angle(t, p, &g);
+    for (int k = 0; k < 5; ++k) {
+      DropWeightParams hi = p, lo = p;
+      hi(k) += 1e-7;
+      lo(k) -= 1e-7;
+      double fd = (drop_weight_angle(t, hi) - drop_weight_angle(t, lo)) / 2e-7;
+      EXPECT_NEAR(g(k), fd, 1e-5 * (1 + std::fabs(fd))) << "t " << t << " k " << k;
+    }
+  }
+}
+
+TEST(DropWeightModel, MatchesTheClosedFormGenerator) {
+  DropWeightTruth truth;
+  DropWeightMotion m = ideal_drop_weight_motion(truth);
+  DropWeightParams p;
+  p << 0, truth.release_time_s, m.detach_time_s, m.accel_rad_s2, m.decel_rad_s2;
+  for (double t = 0; t < m.duration_s; t += 0.01) {
+    EXPECT_NEAR(drop_weight_angle(t, p), ideal_drop_weight_angle(m, truth.release_time_s, t), 1e-9);
+  }
+  // The generator's physics: eqs. 23-25 hold at its own accelerations.
+  DropWeightTorques t = drop_weight_torques(m.accel_rad_s2, m.decel_rad_s2, setup_of(truth));
+  EXPECT_NEAR(t.inertia_kgm2, truth.inertia_kgm2, 1e-15);
+  EXPECT_NEAR(t.friction_torque_Nm, truth.friction_torque_Nm, 1e-15);
+}
+
+struct Case {
+  int cpr;
+  double rate_hz;
+  double mass_kg;
+  int direction;
+  double phase;
+};
+
+class DropWeightSimulated : public ::testing::TestWithParam<Case> {};
+
+TEST_P(DropWeightSimulated, RecoversJAndFrictionWithinOnePercent) {
+  const Case c = GetParam();
+  DropWeightTruth truth;
+  truth.encoder_cpr = c.cpr;
+  truth.sample_rate_hz = c.rate_hz;
+  truth.load_mass_kg = c.mass_kg;
+  truth.direction = c.direction;
+  truth.encoder_phase = c.phase;
+  truth.release_time_s = 0.5 + 0.37 / c.rate_hz;  // between two samples
+  DropWeightFit fit = fit_drop_weight(trace_of(truth), setup_of(truth));
+  DropWeightMotion m = ideal_drop_weight_motion(truth);
+  EXPECT_TRUE(fit.converged);
+  EXPECT_EQ(fit.direction, c.direction);
+  EXPECT_NEAR(fit.inertia_kgm2, truth.inertia_kgm2, 0.01 * truth.inertia_kgm2);
+  EXPECT_NEAR(fit.friction_torque_Nm, truth.friction_torque_Nm, 0.01 * truth.friction_torque_Nm);
+  EXPECT_NEAR(fit.detach_time_s, m.detach_time_s, 2 / c.rate_hz);
+  EXPECT_NEAR(fit.release_time_s, truth.release_time_s, 2 / c.rate_hz);
+  // The reported uncertainty covers the actual error.
+  EXPECT_LT(std::fabs(fit.inertia_kgm2 - truth.inertia_kgm2), 5 * fit.inertia_kgm2_stddev + 1e-9);
+  // Residuals are quantisation: about q / sqrt(12).
+  EXPECT_LT(fit.rmse_rad, 0.5 * fit.quantum_rad);
+  EXPECT_GT(fit.samples_rest, 0u);
+  EXPECT_GT(fit.samples_stopped, 0u);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    CprRateMassDirection, DropWeightSimulated,
+    ::testing::Values(Case{64, 100, 0.059, 1, 0.3}, Case{64, 1000, 0.059, -1, 0.9},
+                      Case{128, 500, 0.059, 1, 0.0}, Case{128, 200, 0.1, -1, 0.5},
+                      Case{512, 250, 0.03, 1, 0.7}, Case{512, 1000, 0.059, -1, 0.1},
+                      Case{2048, 100, 0.2, 1, 0.4}, Case{2048, 500, 0.059, -1, 0.99}));
+
+}  // namespace
+}  // namespace boram
