@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
+#include <string>
 
 #include "core/drop_weight_synth.hpp"
 #include "core/error.hpp"
@@ -121,6 +123,53 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{128, 500, 0.059, 1, 0.0}, Case{128, 200, 0.1, -1, 0.5},
                       Case{512, 250, 0.03, 1, 0.7}, Case{512, 1000, 0.059, -1, 0.1},
                       Case{2048, 100, 0.2, 1, 0.4}, Case{2048, 500, 0.059, -1, 0.99}));
+
+std::string message_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(DropWeightRefusals, FitThatDidNotConverge) {
+  DropWeightTruth truth;
+  DropWeightOptions options;
+  options.max_iterations = 1;
+  const std::string m =
+      message_of([&] { fit_drop_weight(trace_of(truth), setup_of(truth), options); });
+  EXPECT_EQ(m.rfind("the fit did not converge (NO_CONVERGENCE after ", 0), 0u) << m;
+}
+
+TEST(DropWeightRefusals, NonPositiveFrictionOrInertia) {
+  DropWeightFit fit;
+  fit.inertia_kgm2 = 0.0005;
+  fit.friction_torque_Nm = -1e-4;
+  fit.decel_rad_s2 = 0.2;
+  EXPECT_EQ(message_of([&] { check_drop_weight_physical(fit); }),
+            "tau_f = -0.0001 N m is not positive (not physical): the wheel did not slow down "
+            "after the detach (a2 = 0.2 rad/s^2)");
+  fit.inertia_kgm2 = -0.0005;
+  fit.tau_g_Nm = -0.01;
+  fit.accel_rad_s2 = 26;
+  EXPECT_EQ(message_of([&] { check_drop_weight_physical(fit); }),
+            "J = -0.0005 kg m^2 is not positive (not physical): tau_g = -0.01 N m (an "
+            "acceleration of 26 rad/s^2 at or above g / r_p: wrong mass or pulley radius?)");
+}
+
+TEST(DropWeightRefusals, WheelThatNeverMoved) {
+  EncoderTrace still{{0, 0.1, 0.2, 0.3}, {5, 5, 6, 5}, 128};
+  EXPECT_EQ(message_of([&] { detect_drop_weight_phases(still); }),
+            "the wheel never moved: its count changed by at most 1 (need at least 8 counts)");
+}
+
+TEST(DropWeightRefusals, BadSetup) {
+  EXPECT_EQ(message_of([&] {
+              drop_weight_torques(26, -3.5, {0, 0.0293, 9.81});
+            }),
+            "load_mass_kg = 0 must be positive and finite");
+}
 
 }  // namespace
 }  // namespace boram

@@ -135,6 +135,21 @@ void check_trace(const EncoderTrace& trace) {
 
 constexpr std::int64_t kMinMotionCounts = 8;
 
+void check_phase_samples(std::size_t accelerating, std::size_t coasting, std::size_t min) {
+  if (accelerating < min) {
+    throw Error(
+        fmt::format("the accelerating phase has {} samples (need at least {}): log at a "
+                    "higher rate or drop the weight further",
+                    accelerating, min));
+  }
+  if (coasting < min) {
+    throw Error(
+        fmt::format("the coasting phase has {} samples (need at least {}): the wheel "
+                    "stopped right after the detach",
+                    coasting, min));
+  }
+}
+
 }  // namespace
 
 void check_drop_weight_physical(const DropWeightFit& fit) {
@@ -246,16 +261,19 @@ DropWeightPhases detect_drop_weight_phases(const EncoderTrace& trace,
   const double motion_s = t_end - t_begin;
   const double dt = (t.back() - t.front()) / static_cast<double>(n - 1);
   const double h = std::max(motion_s / 100, 2.5 * dt);
+  // The grid stays h inside the motion, so that the end of a log cut short
+  // does not look like a slowing wheel.
   constexpr int kGrid = 400;
   std::vector<double> rate(kGrid + 1);
   int peak = 0;
+  const double grid_begin = t_begin + h, grid_s = std::max(motion_s - 2 * h, 0.0);
   for (int k = 0; k <= kGrid; ++k) {
-    const double at = t_begin + motion_s * k / kGrid;
+    const double at = grid_begin + grid_s * k / kGrid;
     rate[k] = (interpolate(t, theta, at + h) - interpolate(t, theta, at - h)) / (2 * h);
     if (rate[k] > rate[peak]) peak = k;
   }
   ph.peak_rate_rad_s = rate[peak];
-  ph.detach_time_s = t_begin + motion_s * peak / kGrid;
+  ph.detach_time_s = grid_begin + grid_s * peak / kGrid;
   bool slowed = false;
   for (int k = peak + 1; k <= kGrid; ++k) slowed = slowed || rate[k] < 0.7 * rate[peak];
   if (!slowed) {
@@ -270,18 +288,7 @@ DropWeightPhases detect_drop_weight_phases(const EncoderTrace& trace,
   const std::size_t detach = first_at_or_after(t, ph.detach_time_s);
   const std::size_t accel_samples = detach - std::min(detach, ph.first_move);
   const std::size_t coast_samples = ph.last_move + 1 - std::min(ph.last_move + 1, detach);
-  if (accel_samples < min_phase_samples) {
-    throw Error(
-        fmt::format("the accelerating phase has {} samples (need at least {}): log at a "
-                    "higher rate or drop the weight further",
-                    accel_samples, min_phase_samples));
-  }
-  if (coast_samples < min_phase_samples) {
-    throw Error(
-        fmt::format("the coasting phase has {} samples (need at least {}): the wheel "
-                    "stopped right after the detach",
-                    coast_samples, min_phase_samples));
-  }
+  check_phase_samples(accel_samples, coast_samples, min_phase_samples);
 
   // Starting values: a parabola through each phase, away from the detach.
   Parabola up, down;
@@ -385,13 +392,7 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
       ++fit.samples_stopped;
     }
   }
-  if (fit.samples_accelerating < options.min_phase_samples ||
-      fit.samples_coasting < options.min_phase_samples) {
-    throw Error(
-        fmt::format("the fitted phases have {} accelerating and {} coasting samples "
-                    "(need at least {} each)",
-                    fit.samples_accelerating, fit.samples_coasting, options.min_phase_samples));
-  }
+  check_phase_samples(fit.samples_accelerating, fit.samples_coasting, options.min_phase_samples);
 
   // Residuals: unweighted RMS in rad, weighted chi-square per degree of freedom.
   double sum_sq = 0, weight_sq = 0;

@@ -1,0 +1,226 @@
+// boram fit drop-weight LOG: the actuator assembly's inertia J and Coulomb
+// friction tau_f from one drop-weight run (the seed paper's section 6.1,
+// eqs. 23-25), fitted on the encoder angle itself (core/drop_weight.hpp).
+#include <fmt/format.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "cli/command.hpp"
+#include "cli/json_out.hpp"
+#include "core/drop_weight.hpp"
+#include "core/error.hpp"
+#include "io/identified_params.hpp"
+#include "io/log.hpp"
+
+namespace boram::cli {
+namespace {
+
+struct DropWeightOptionsCli {
+  std::string log;
+  std::string wheel;  // "", "left" or "right"
+  std::optional<double> mass_kg;
+  std::optional<double> pulley_radius_m;
+  double gravity_m_s2 = 9.81;
+  bool json = false;
+  std::string write_params;
+};
+
+std::int64_t span(const std::vector<std::int64_t>& counts) {
+  if (counts.empty()) return -1;
+  auto [lo, hi] = std::minmax_element(counts.begin(), counts.end());
+  return *hi - *lo;
+}
+
+// The wheel named by --wheel, else the one that turned the most
+// (../CONTRACT.md section 3).
+std::string choose_wheel(const Log& log, const std::string& wanted) {
+  if (!wanted.empty()) {
+    const auto& counts = wanted == "left" ? log.enc_left : log.enc_right;
+    if (counts.empty()) {
+      throw Error(fmt::format("{}: no enc_{} column (--wheel {})", log.path, wanted, wanted));
+    }
+    return wanted;
+  }
+  return span(log.enc_right) > span(log.enc_left) ? "right" : "left";
+}
+
+double setup_value(const Log& log, const std::optional<double>& flag, const char* key,
+                   const char* flag_name) {
+  double v = 0;
+  if (flag) {
+    v = *flag;
+    if (!(std::isfinite(v) && v > 0)) {
+      throw Error(fmt::format("{} {}: must be positive", flag_name, v));
+    }
+    return v;
+  }
+  std::optional<double> meta = log.meta_number(key);
+  if (!meta) {
+    throw Error(fmt::format("{}: missing metadata key '{}' (a '# {} = ...' line) and no {} given",
+                            log.path, key, key, flag_name));
+  }
+  if (!(*meta > 0)) {
+    throw Error(fmt::format("{}: metadata '{}' = {} must be positive", log.path, key, *meta));
+  }
+  return *meta;
+}
+
+std::string command_line(const DropWeightOptionsCli& o) {
+  std::string s = "boram fit drop-weight " + o.log;
+  if (!o.wheel.empty()) s += " --wheel " + o.wheel;
+  if (o.mass_kg) s += fmt::format(" --mass-kg {}", *o.mass_kg);
+  if (o.pulley_radius_m) s += fmt::format(" --pulley-radius-m {}", *o.pulley_radius_m);
+  if (o.gravity_m_s2 != 9.81) s += fmt::format(" --gravity-m-s2 {}", o.gravity_m_s2);
+  s += " --write-params " + o.write_params;
+  return s;
+}
+
+void print_human(const DropWeightFit& f, const Log& log, const std::string& wheel,
+                 const DropWeightSetup& s) {
+  fmt::print(
+      "Drop-weight fit of {} ({} wheel, turning {}): m_w = {} kg, r_p = {} m, g = {} m/s^2\n",
+      log.path, wheel, f.direction > 0 ? "forwards (counts up)" : "backwards (counts down)",
+      s.load_mass_kg, s.pulley_radius_m, s.gravity_m_s2);
+  fmt::print("(the seed paper's Table 2 layout; +- one standard deviation)\n\n");
+  fmt::print("{:<16} {:>18} {:>18} {:>14} {:>14} {:>14}\n", "", "w_accel [rad/s^2]",
+             "w_decel [rad/s^2]", "tau_g [N m]", "tau_f [N m]", "J [kg m^2]");
+  fmt::print("{:<16} {:>18.5g} {:>18.5g} {:>14.5g} {:>14.5g} {:>14.5g}\n",
+             fmt::format("Motor ({})", wheel), f.accel_rad_s2, f.decel_rad_s2, f.tau_g_Nm,
+             f.friction_torque_Nm, f.inertia_kgm2);
+  fmt::print("{:<16} {:>18.2g} {:>18.2g} {:>14.2g} {:>14.2g} {:>14.2g}\n\n", "  +-",
+             f.accel_rad_s2_stddev, f.decel_rad_s2_stddev, f.tau_g_Nm_stddev,
+             f.friction_torque_Nm_stddev, f.inertia_kgm2_stddev);
+  fmt::print(
+      "phases: rest {} samples, release at {:.5f} +- {:.2g} s; accelerating {} samples, "
+      "detach at {:.5f} +- {:.2g} s;\n        coasting {} samples, stop at {:.5f} s; "
+      "stopped {} samples\n",
+      f.samples_rest, f.release_time_s, f.release_time_s_stddev, f.samples_accelerating,
+      f.detach_time_s, f.detach_time_s_stddev, f.samples_coasting, f.stop_time_s,
+      f.samples_stopped);
+  fmt::print(
+      "residual RMS {:.4g} rad = {:.3f} counts (quantisation alone: {:.3f}); "
+      "Ceres converged in {} iterations\n",
+      f.rmse_rad, f.rmse_rad / f.quantum_rad, 1 / std::sqrt(12.0), f.iterations);
+}
+
+int run(const DropWeightOptionsCli& o) {
+  Log log = read_log(o.log);
+  if (log.experiment != "drop-weight") {
+    fmt::print(stderr, "warning: {}: experiment = '{}', not drop-weight\n", log.path,
+               log.experiment);
+  }
+  const std::string wheel = choose_wheel(log, o.wheel);
+  DropWeightSetup setup;
+  setup.load_mass_kg = setup_value(log, o.mass_kg, "load_mass_kg", "--mass-kg");
+  setup.pulley_radius_m =
+      setup_value(log, o.pulley_radius_m, "pulley_radius_m", "--pulley-radius-m");
+  if (!(std::isfinite(o.gravity_m_s2) && o.gravity_m_s2 > 0)) {
+    throw Error(fmt::format("--gravity-m-s2 {}: must be positive", o.gravity_m_s2));
+  }
+  setup.gravity_m_s2 = o.gravity_m_s2;
+
+  EncoderTrace trace{log.t_s, wheel == "left" ? log.enc_left : log.enc_right, log.encoder_cpr};
+  DropWeightFit fit;
+  try {
+    fit = fit_drop_weight(trace, setup);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {} wheel: {}", log.path, wheel, e.what()));
+  }
+  std::vector<std::string> warnings;
+  for (const std::string& w : fit.warnings) warnings.push_back(log.path + ": " + w);
+  print_warnings(warnings);
+
+  if (!o.write_params.empty()) {
+    IdentifiedUpdate update;
+    update.values = {{"motor.inertia_kgm2", fit.inertia_kgm2},
+                     {"motor.inertia_kgm2_stddev", fit.inertia_kgm2_stddev},
+                     {"motor.friction_torque_Nm", fit.friction_torque_Nm},
+                     {"motor.friction_torque_Nm_stddev", fit.friction_torque_Nm_stddev}};
+    update.provenance_name = "drop_weight";
+    update.provenance = {{"log", o.log},
+                         {"wheel", wheel},
+                         {"command", command_line(o)},
+                         {"boram_version", std::string(BORAM_VERSION)},
+                         {"load_mass_kg", setup.load_mass_kg},
+                         {"pulley_radius_m", setup.pulley_radius_m},
+                         {"gravity_m_s2", setup.gravity_m_s2},
+                         {"accel_rad_s2", fit.accel_rad_s2},
+                         {"decel_rad_s2", fit.decel_rad_s2},
+                         {"rmse_rad", fit.rmse_rad}};
+    write_identified_params(o.write_params, update);
+  }
+
+  if (o.json) {
+    nlohmann::json j;
+    j["J_kgm2"] = fit.inertia_kgm2;
+    j["J_kgm2_stddev"] = fit.inertia_kgm2_stddev;
+    j["tau_f_Nm"] = fit.friction_torque_Nm;
+    j["tau_f_Nm_stddev"] = fit.friction_torque_Nm_stddev;
+    j["accel_rad_s2"] = fit.accel_rad_s2;
+    j["accel_rad_s2_stddev"] = fit.accel_rad_s2_stddev;
+    j["decel_rad_s2"] = fit.decel_rad_s2;
+    j["decel_rad_s2_stddev"] = fit.decel_rad_s2_stddev;
+    j["tau_g_Nm"] = fit.tau_g_Nm;
+    j["tau_g_Nm_stddev"] = fit.tau_g_Nm_stddev;
+    j["release_time_s"] = fit.release_time_s;
+    j["release_time_s_stddev"] = fit.release_time_s_stddev;
+    j["detach_time_s"] = fit.detach_time_s;
+    j["detach_time_s_stddev"] = fit.detach_time_s_stddev;
+    j["stop_time_s"] = fit.stop_time_s;
+    j["rmse_rad"] = fit.rmse_rad;
+    j["rmse_counts"] = fit.rmse_rad / fit.quantum_rad;
+    j["chi2_per_dof"] = fit.chi2_per_dof;
+    j["converged"] = fit.converged;
+    j["iterations"] = fit.iterations;
+    j["samples_rest"] = fit.samples_rest;
+    j["samples_accelerating"] = fit.samples_accelerating;
+    j["samples_coasting"] = fit.samples_coasting;
+    j["samples_stopped"] = fit.samples_stopped;
+    j["wheel"] = wheel;
+    j["direction"] = fit.direction;
+    j["load_mass_kg"] = setup.load_mass_kg;
+    j["pulley_radius_m"] = setup.pulley_radius_m;
+    j["gravity_m_s2"] = setup.gravity_m_s2;
+    j["log"] = o.log;
+    if (!o.write_params.empty()) j["params_file"] = o.write_params;
+    print_json(j);
+  } else {
+    print_human(fit, log, wheel, setup);
+    if (!o.write_params.empty()) {
+      fmt::print("\nwrote {} (layer it after your parameter file: boram gains robot.toml {})\n",
+                 o.write_params, o.write_params);
+    }
+  }
+  return 0;
+}
+
+void setup(CLI::App& root, int& exit_code) {
+  auto opts = std::make_shared<DropWeightOptionsCli>();
+  CLI::App& fit = group(root, "fit", "Identify actuator parameters from logged experiments");
+  CLI::App* sub = fit.add_subcommand(
+      "drop-weight",
+      "Identify the actuator's inertia J and friction torque tau_f from a drop-weight log "
+      "(eqs. 23-25), fitting the encoder angle of the whole run");
+  sub->add_option("log", opts->log, "The drop-weight log (boram-log/1 CSV)")->required();
+  sub->add_option("--wheel", opts->wheel,
+                  "The wheel the weight turned: left or right (default: the one that turned most)")
+      ->check(CLI::IsMember({"left", "right"}));
+  sub->add_option("--mass-kg", opts->mass_kg,
+                  "The hanging weight's mass, in kg (default: the log's load_mass_kg)");
+  sub->add_option("--pulley-radius-m", opts->pulley_radius_m,
+                  "The radius of the rim the string is wound on, in m (default: the log's "
+                  "pulley_radius_m)");
+  sub->add_option("--gravity-m-s2", opts->gravity_m_s2, "Gravity, in m/s^2")->capture_default_str();
+  sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
+  sub->add_option("--write-params", opts->write_params,
+                  "Write J, tau_f and their standard deviations to this file of identified "
+                  "parameters (created, or updated if it is one; never a hand-written file)");
+  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+}
+
+Registration registration(20, setup);
+
+}  // namespace
+}  // namespace boram::cli
