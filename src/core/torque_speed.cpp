@@ -1,0 +1,707 @@
+// The only translation unit of the torque-speed fits that sees Ceres.
+#include "core/torque_speed.hpp"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+
+#include "core/error.hpp"
+
+namespace boram {
+namespace {
+
+constexpr double kDutyTolerance = 1e-4;  // duties closer than this are the same step
+constexpr std::size_t kMinStepRows = 10;
+constexpr double kRestWindow_s = 0.05;   // the wheel must be still this long before a step
+constexpr std::size_t kMaxRestRows = 5;  // rest rows included in a step's fit
+
+// ---- Model terms (one functor each) -----------------------------------------
+
+// Spin-up from rest at t0 (the solution of eq. 26 with J_eff w_dot = tau - s tau_f + tau_g):
+//   theta(t) = theta0 + w_inf (tau - T (1 - e^(-tau/T))),  tau = t - t0 > 0
+//   theta(t) = theta0                                   ,  tau <= 0
+template <typename T>
+T spin_up_angle(const T& w_inf, const T& time_constant, const T& theta0, const T& t0, double t_s) {
+  T tau = t_s - t0;
+  if (tau <= T(0)) return theta0;
+  return theta0 + w_inf * (tau + time_constant * ceres::expm1(-tau / time_constant));
+}
+
+// Per-step fit: w_inf and T free (J and tau_f known).
+struct SpinUpResidual {
+  template <typename T>
+  bool operator()(const T* const speed_and_time_constant, const T* const theta0, const T* const t0,
+                  T* residual) const {
+    residual[0] =
+        spin_up_angle(speed_and_time_constant[0], speed_and_time_constant[1], theta0[0], t0[0],
+                      t_s) -
+        angle_rad;
+    return true;
+  }
+  static ceres::CostFunction* Create(double t_s, double angle_rad) {
+    return new ceres::AutoDiffCostFunction<SpinUpResidual, 1, 2, 1, 1>(
+        new SpinUpResidual{t_s, angle_rad});
+  }
+  const double t_s, angle_rad;
+};
+
+// Joint fit, torque-speed step: the same spin-up with w_inf and T from the
+// shared [J, tau_f, K, R]: b = K^2/R, w_inf = ((K/R) v + tau_g - s tau_f) / b,
+// T = (J + m r_p^2) / b (eq. 26). Weighted by 1/(encoder resolution).
+struct JointSpinUpResidual {
+  template <typename T>
+  bool operator()(const T* const x, const T* const theta0, const T* const t0, T* residual) const {
+    const T& J = x[0];
+    const T& tau_f = x[1];
+    const T& K = x[2];
+    const T& R = x[3];
+    T b = K * K / R;
+    T w_inf = (K * voltage_V / R + load_torque_Nm - direction * tau_f) / b;
+    T time_constant = (J + load_inertia_kgm2) / b;
+    residual[0] = (spin_up_angle(w_inf, time_constant, theta0[0], t0[0], t_s) - angle_rad) * weight;
+    return true;
+  }
+  static ceres::CostFunction* Create(const JointSpinUpResidual& r) {
+    return new ceres::AutoDiffCostFunction<JointSpinUpResidual, 1, 4, 1, 1>(
+        new JointSpinUpResidual(r));
+  }
+  double t_s, angle_rad, weight, voltage_V, direction, load_torque_Nm, load_inertia_kgm2;
+};
+
+// Drop-weight run (eqs. 23-25, the paper's section 6.1), shareable with the
+// drop-weight fit: released at t_r, accelerating with
+//   a1 = s (m g r_p - tau_f) / (J + m r_p^2)     (eqs. 23 and 24 together)
+// until the string leaves the rim at t_d, then decelerating with
+//   a2 = -s tau_f / J                            (eq. 25)
+// until it stops (friction holds it).
+template <typename T>
+T drop_weight_angle(const T& J, const T& tau_f, const T& theta0, const T& t_release,
+                    const T& t_detach, double t_s, double mass_kg, double pulley_radius_m,
+                    double gravity_m_s2, double direction) {
+  T a1 = direction * (mass_kg * gravity_m_s2 * pulley_radius_m - tau_f) /
+         (J + mass_kg * pulley_radius_m * pulley_radius_m);
+  T tau = t_s - t_release;
+  if (tau <= T(0)) return theta0;
+  if (t_s <= t_detach) return theta0 + 0.5 * a1 * tau * tau;
+  T a2 = -direction * tau_f / J;
+  T spin_up = t_detach - t_release;
+  T w_detach = a1 * spin_up;
+  T theta_detach = theta0 + 0.5 * a1 * spin_up * spin_up;
+  T coast = t_s - t_detach;
+  T stop = -w_detach / a2;
+  if (coast > stop) coast = stop;
+  return theta_detach + w_detach * coast + 0.5 * a2 * coast * coast;
+}
+
+struct DropWeightResidual {
+  template <typename T>
+  bool operator()(const T* const x, const T* const theta0, const T* const times,
+                  T* residual) const {
+    residual[0] = (drop_weight_angle(x[0], x[1], theta0[0], times[0], times[1], t_s, mass_kg,
+                                     pulley_radius_m, gravity_m_s2, direction) -
+                   angle_rad) *
+                  weight;
+    return true;
+  }
+  static ceres::CostFunction* Create(const DropWeightResidual& r) {
+    return new ceres::AutoDiffCostFunction<DropWeightResidual, 1, 4, 1, 2>(
+        new DropWeightResidual(r));
+  }
+  double t_s, angle_rad, weight, mass_kg, pulley_radius_m, gravity_m_s2, direction;
+};
+
+// ---- Steps --------------------------------------------------------------------
+
+std::string step_name(const TorqueSpeedRun& run, std::size_t index, const DutyStep& s) {
+  return fmt::format("{}: step {} at t = {:.3f} s (duty {:.3f})", run.source, index + 1,
+                     run.t_s[s.first], s.duty);
+}
+
+// The rows of one step's fit and what the data say about it.
+struct StepData {
+  std::string name;
+  DutyStep step;
+  std::size_t fit_first = 0, fit_last = 0;  // rows fitted, inclusive
+  double voltage_V = 0;
+  double start_s = 0, duration_s = 0;
+  double direction = 0;  // sign of the motion seen
+  double period_s = 0;   // median sample period around the step
+};
+
+StepData prepare_step(const TorqueSpeedRun& run, std::size_t index, const DutyStep& s) {
+  StepData d;
+  d.name = step_name(run, index, s);
+  d.step = s;
+  d.voltage_V = s.duty * run.supply_V;
+  d.start_s = run.t_s[s.first];
+  std::size_t last = std::min(s.end, run.t_s.size() - 1);
+  d.duration_s = (s.end < run.t_s.size() ? run.t_s[s.end] : run.t_s.back()) - d.start_s;
+  const double q = run.encoder_resolution_rad;
+  std::size_t rows = s.end - s.first;
+  if (rows < kMinStepRows) {
+    throw Error(fmt::format("{}: too short a step: {} rows, at least {} needed", d.name, rows,
+                            kMinStepRows));
+  }
+  d.period_s = d.duration_s / static_cast<double>(std::max<std::size_t>(rows, 1));
+  // From rest: still over the rows of the last kRestWindow_s (or 3 rows) before it.
+  const double at_start = run.angle_rad[s.first];
+  std::size_t fit_first = s.first;
+  for (std::size_t i = s.first; i-- > 0;) {
+    bool in_window = run.t_s[i] >= d.start_s - kRestWindow_s || s.first - i <= 3;
+    if (!in_window) break;
+    if (std::abs(run.angle_rad[i] - at_start) > 1.01 * q) {
+      throw Error(fmt::format(
+          "{}: does not start from rest: the wheel turned {:.3f} rad in the {:.3f} s before it "
+          "(each step must start with the wheel still; leave a rest at duty 0 before it)",
+          d.name, at_start - run.angle_rad[i], d.start_s - run.t_s[i]));
+    }
+    if (s.first - i <= kMaxRestRows) fit_first = i;
+  }
+  d.fit_first = fit_first;
+  d.fit_last = last;
+  double moved = run.angle_rad[last] - at_start;
+  if (std::abs(moved) < 3 * q) {
+    throw Error(fmt::format(
+        "{}: the motor never moves ({:.0f} encoder counts in {:.3f} s); the duty may be too low "
+        "to overcome friction, or the wheel or encoder is not connected",
+        d.name, moved / q, d.duration_s));
+  }
+  d.direction = moved > 0 ? 1 : -1;
+  return d;
+}
+
+// Starting values from the data: the late part of the step is nearly the
+// line theta0 + w_inf (t - t0 - T).
+void initial_spin_up(const TorqueSpeedRun& run, const StepData& d, double& w_inf, double& T) {
+  std::size_t a = d.step.first + (d.fit_last - d.step.first) * 2 / 3;
+  std::size_t b = d.fit_last;
+  double n = 0, st = 0, sa = 0, stt = 0, sta = 0;
+  for (std::size_t i = a; i <= b; ++i) {
+    n += 1;
+    st += run.t_s[i];
+    sa += run.angle_rad[i];
+    stt += run.t_s[i] * run.t_s[i];
+    sta += run.t_s[i] * run.angle_rad[i];
+  }
+  double den = n * stt - st * st;
+  w_inf = den > 0 ? (n * sta - st * sa) / den : 0;
+  if (!(std::abs(w_inf) > 0) || w_inf * d.direction <= 0) {
+    w_inf = (run.angle_rad[b] - run.angle_rad[d.step.first]) / d.duration_s;
+  }
+  double intercept = (sa - w_inf * st) / n;
+  double crossing = (run.angle_rad[d.step.first] - intercept) / w_inf;  // t where the line = theta0
+  T = crossing - d.start_s;
+  if (!(T > 2 * d.period_s) || T > d.duration_s) T = d.duration_s / 5;
+}
+
+void check_converged(const ceres::Solver::Summary& summary, const std::string& name) {
+  if (summary.termination_type != ceres::CONVERGENCE || !summary.IsSolutionUsable()) {
+    throw Error(fmt::format("{}: the fit did not converge after {} iterations ({})", name,
+                            summary.iterations.size(), summary.message));
+  }
+}
+
+ceres::Solver::Options solver_options() {
+  ceres::Solver::Options o;
+  o.linear_solver_type = ceres::DENSE_QR;
+  o.max_num_iterations = 200;
+  o.function_tolerance = 1e-12;
+  o.gradient_tolerance = 1e-14;
+  o.parameter_tolerance = 1e-12;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  return o;
+}
+
+// Covariance of the given blocks (concatenated, in order), unscaled.
+Eigen::MatrixXd block_covariance(ceres::Problem& problem, const std::vector<double*>& blocks,
+                                 const std::vector<int>& sizes, const std::string& name) {
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.num_threads = 1;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    for (std::size_t j = i; j < blocks.size(); ++j) pairs.emplace_back(blocks[i], blocks[j]);
+  }
+  if (!cov.Compute(pairs, &problem)) {
+    throw Error(fmt::format(
+        "{}: the fitted parameters are not identifiable from the data (singular covariance)", name));
+  }
+  int n = std::accumulate(sizes.begin(), sizes.end(), 0);
+  Eigen::MatrixXd C(n, n);
+  int oi = 0;
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    int oj = oi;
+    for (std::size_t j = i; j < blocks.size(); ++j) {
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> B(sizes[i], sizes[j]);
+      cov.GetCovarianceBlock(blocks[i], blocks[j], B.data());
+      C.block(oi, oj, sizes[i], sizes[j]) = B;
+      C.block(oj, oi, sizes[j], sizes[i]) = B.transpose();
+      oj += sizes[j];
+    }
+    oi += sizes[i];
+  }
+  return C;
+}
+
+double load_torque(const TorqueSpeedRun& run, double g) {
+  return run.load_torque_sign * run.load_mass_kg * g * run.pulley_radius_m;
+}
+double load_inertia(const TorqueSpeedRun& run) {
+  return run.load_mass_kg * run.pulley_radius_m * run.pulley_radius_m;
+}
+
+void check_run(const TorqueSpeedRun& run) {
+  if (run.t_s.size() != run.angle_rad.size() || run.t_s.size() != run.duty.size()) {
+    throw Error(fmt::format("{}: the time, encoder and duty columns differ in length", run.source));
+  }
+  if (!(run.supply_V > 0) || !std::isfinite(run.supply_V)) {
+    throw Error(fmt::format("{}: the supply voltage must be positive (metadata supply_V), got {}",
+                            run.source, run.supply_V));
+  }
+  if (!(run.encoder_resolution_rad > 0)) {
+    throw Error(fmt::format("{}: the encoder resolution must be positive", run.source));
+  }
+  if (run.load_mass_kg < 0 || run.pulley_radius_m < 0 ||
+      (run.load_mass_kg > 0) != (run.pulley_radius_m > 0)) {
+    throw Error(fmt::format(
+        "{}: a hanging load needs both load_mass_kg and pulley_radius_m positive (got {} kg, {} m)",
+        run.source, run.load_mass_kg, run.pulley_radius_m));
+  }
+}
+
+void check_mechanics(const Mechanics& m, const std::string& where) {
+  if (!(m.inertia_kgm2 > 0) || !std::isfinite(m.inertia_kgm2)) {
+    throw Error(fmt::format("{}: the inertia J must be positive (motor.inertia_kgm2 or "
+                            "--inertia-kgm2), got {}",
+                            where, m.inertia_kgm2));
+  }
+  if (!(m.friction_torque_Nm >= 0) || !std::isfinite(m.friction_torque_Nm)) {
+    throw Error(fmt::format("{}: the friction torque tau_f must not be negative "
+                            "(motor.friction_torque_Nm or --friction-Nm), got {}",
+                            where, m.friction_torque_Nm));
+  }
+}
+
+// The line and the constants of one step from (w_inf, T) and their covariance,
+// with J and tau_f's own uncertainties propagated (first order).
+void fill_curve(TorqueSpeedCurve& c, const StepData& d, double w_inf, double T,
+                const Eigen::Matrix2d& cov_wT, const TorqueSpeedRun& run, const Mechanics& m) {
+  const double J_eff = m.inertia_kgm2 + load_inertia(run);
+  const double s = w_inf > 0 ? 1 : -1;
+  const double v = d.voltage_V;
+  const double b = J_eff / T;                                          // K^2/R
+  const double intercept = b * w_inf + s * m.friction_torque_Nm - load_torque(run, m.gravity_m_s2);
+  MotorConstants k = constants_from_line(-b, intercept, v);
+  // d(b, intercept) / d(w_inf, T, J, tau_f)
+  Eigen::Matrix<double, 2, 4> G;
+  G << 0, -J_eff / (T * T), 1 / T, 0,  //
+      b, -w_inf * J_eff / (T * T), w_inf / T, s;
+  Eigen::Matrix4d in = Eigen::Matrix4d::Zero();
+  in.topLeftCorner<2, 2>() = cov_wT;
+  in(2, 2) = m.inertia_kgm2_stddev * m.inertia_kgm2_stddev;
+  in(3, 3) = m.friction_torque_Nm_stddev * m.friction_torque_Nm_stddev;
+  Eigen::Matrix2d cov_bc = G * in * G.transpose();
+  // d(K, R) / d(b, intercept): K = b v / c, R = b v^2 / c^2.
+  Eigen::Matrix2d H;
+  H << v / intercept, -b * v / (intercept * intercept),  //
+      v * v / (intercept * intercept), -2 * b * v * v / (intercept * intercept * intercept);
+  Eigen::Matrix2d cov_KR = H * cov_bc * H.transpose();
+  c.slope_Nm_s_per_rad = -b;
+  c.slope_Nm_s_per_rad_stddev = std::sqrt(cov_bc(0, 0));
+  c.intercept_Nm = intercept;
+  c.intercept_Nm_stddev = std::sqrt(cov_bc(1, 1));
+  c.K_Nm_per_A = k.K_Nm_per_A;
+  c.K_Nm_per_A_stddev = std::sqrt(cov_KR(0, 0));
+  c.R_ohm = k.R_ohm;
+  c.R_ohm_stddev = std::sqrt(cov_KR(1, 1));
+  c.time_constant_s = T;
+  c.time_constant_s_stddev = std::sqrt(cov_wT(1, 1));
+  c.final_speed_rad_s = w_inf;
+  c.final_speed_rad_s_stddev = std::sqrt(cov_wT(0, 0));
+}
+
+void check_physical(const TorqueSpeedCurve& c, const std::string& name) {
+  if (!std::isfinite(c.K_Nm_per_A) || !std::isfinite(c.R_ohm)) {
+    throw Error(fmt::format("{}: non-physical result: K = {}, R = {}", name, c.K_Nm_per_A, c.R_ohm));
+  }
+  if (c.K_Nm_per_A <= 0 || c.R_ohm <= 0) {
+    throw Error(fmt::format(
+        "{}: non-physical result: K = {:.4g} N m/A, R = {:.4g} ohm (the drive torque K v / R = "
+        "{:.4g} N m has the wrong sign: the wheel turned against the duty, or J, tau_f or the "
+        "load are wrong; check the motor's and encoder's polarity)",
+        name, c.K_Nm_per_A, c.R_ohm, c.intercept_Nm));
+  }
+}
+
+TorqueSpeedCurve curve_header(const TorqueSpeedRun& run, const StepData& d) {
+  TorqueSpeedCurve c;
+  c.source = run.source;
+  c.pwm_hz = run.pwm_hz;
+  c.duty = d.step.duty;
+  c.voltage_V = d.voltage_V;
+  c.start_s = d.start_s;
+  c.duration_s = d.duration_s;
+  c.samples = d.fit_last - d.fit_first + 1;
+  return c;
+}
+
+TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Mechanics& m) {
+  double wT[2];
+  initial_spin_up(run, d, wT[0], wT[1]);
+  double theta0 = run.angle_rad[d.step.first];
+  double t0 = d.start_s;
+  ceres::Problem problem;
+  for (std::size_t i = d.fit_first; i <= d.fit_last; ++i) {
+    problem.AddResidualBlock(SpinUpResidual::Create(run.t_s[i], run.angle_rad[i]), nullptr, wT,
+                             &theta0, &t0);
+  }
+  problem.SetParameterLowerBound(wT, 1, 1e-6 * d.duration_s);
+  problem.SetParameterUpperBound(wT, 1, 100 * d.duration_s);
+  double t_lo = d.fit_first < d.step.first ? run.t_s[d.fit_first] : d.start_s - d.period_s;
+  problem.SetParameterLowerBound(&t0, 0, t_lo);
+  problem.SetParameterUpperBound(&t0, 0, d.start_s + 0.25 * d.duration_s);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options(), &problem, &summary);
+  check_converged(summary, d.name);
+
+  TorqueSpeedCurve c = curve_header(run, d);
+  c.iterations = static_cast<int>(summary.iterations.size());
+  const double n = static_cast<double>(c.samples);
+  const double ssr = 2 * summary.final_cost;
+  c.rmse_rad = std::sqrt(ssr / n);
+  c.start_offset_s = t0 - d.start_s;
+  if (wT[0] * d.direction <= 0) {
+    throw Error(fmt::format("{}: the fit did not converge to a spin-up in the direction the wheel "
+                            "turned (final speed {:.4g} rad/s)",
+                            d.name, wT[0]));
+  }
+  if (d.duration_s < 2 * wT[1]) {
+    throw Error(fmt::format(
+        "{}: too short a step: it lasts {:.3f} s, less than twice the fitted time constant "
+        "{:.3f} s (the wheel must get close to its steady speed; make the step longer)",
+        d.name, d.duration_s, wT[1]));
+  }
+  Eigen::MatrixXd C = block_covariance(problem, {wT}, {2}, d.name);
+  double dof = std::max(n - 4.0, 1.0);
+  Eigen::Matrix2d cov_wT = C * (ssr / dof);
+  fill_curve(c, d, wT[0], wT[1], cov_wT, run, m);
+  check_physical(c, d.name);
+  return c;
+}
+
+std::vector<StepData> prepare_steps(const TorqueSpeedRun& run) {
+  check_run(run);
+  std::vector<DutyStep> steps = find_duty_steps(run.duty);
+  if (steps.empty()) {
+    throw Error(fmt::format("{}: no step found: the duty column is zero throughout (a torque-speed "
+                            "log holds constant-duty steps, each from rest)",
+                            run.source));
+  }
+  std::vector<StepData> out;
+  for (std::size_t i = 0; i < steps.size(); ++i) out.push_back(prepare_step(run, i, steps[i]));
+  return out;
+}
+
+// ---- Joint fit helpers --------------------------------------------------------
+
+struct DropInit {
+  double direction = 1, theta0 = 0, t_release = 0, t_detach = 0;
+  double accel = 0, decel = 0;  // magnitudes of a1, -a2
+};
+
+DropInit initial_drop(const DropWeightRun& r) {
+  const double q = r.encoder_resolution_rad;
+  if (r.t_s.size() < 20 || r.t_s.size() != r.angle_rad.size()) {
+    throw Error(fmt::format("{}: too few rows for a drop-weight run", r.source));
+  }
+  if (!(r.load_mass_kg > 0) || !(r.pulley_radius_m > 0)) {
+    throw Error(fmt::format("{}: a drop-weight run needs load_mass_kg and pulley_radius_m "
+                            "(metadata, or --mass-kg and --pulley-radius-m)",
+                            r.source));
+  }
+  DropInit d;
+  const std::size_t n = r.t_s.size();
+  double moved = r.angle_rad.back() - r.angle_rad.front();
+  if (std::abs(moved) < 10 * q) {
+    throw Error(fmt::format("{}: the wheel never moves ({:.0f} encoder counts): no release of the "
+                            "weight in this drop-weight run",
+                            r.source, moved / q));
+  }
+  d.direction = moved > 0 ? 1 : -1;
+  d.theta0 = r.angle_rad.front();
+  std::size_t move = 0;
+  while (move < n && std::abs(r.angle_rad[move] - d.theta0) <= 1.01 * q) ++move;
+  d.t_release = r.t_s[move > 0 ? move - 1 : 0];
+  // Peak speed (central differences over ~0.05 s): the detach.
+  double best = 0;
+  std::size_t peak = move;
+  for (std::size_t i = move; i < n; ++i) {
+    std::size_t a = i, b = i;
+    while (a > 0 && r.t_s[i] - r.t_s[a] < 0.025) --a;
+    while (b + 1 < n && r.t_s[b] - r.t_s[i] < 0.025) ++b;
+    if (b == a) continue;
+    double w = d.direction * (r.angle_rad[b] - r.angle_rad[a]) / (r.t_s[b] - r.t_s[a]);
+    if (w > best) {
+      best = w;
+      peak = i;
+    }
+  }
+  d.t_detach = r.t_s[peak];
+  double spin_up = std::max(d.t_detach - d.t_release, 1e-3);
+  double gained = d.direction * (r.angle_rad[peak] - d.theta0);
+  d.accel = 2 * gained / (spin_up * spin_up);
+  double coast = d.direction * (r.angle_rad.back() - r.angle_rad[peak]);
+  double w_d = d.accel * spin_up;
+  d.decel = coast > 0 ? w_d * w_d / (2 * coast) : d.accel / 10;
+  return d;
+}
+
+}  // namespace
+
+// ---- Public functions ---------------------------------------------------------
+
+std::vector<DutyStep> find_duty_steps(const std::vector<double>& duty) {
+  std::vector<DutyStep> out;
+  std::size_t i = 0;
+  while (i < duty.size()) {
+    if (std::abs(duty[i]) <= kDutyTolerance) {
+      ++i;
+      continue;
+    }
+    DutyStep s;
+    s.first = i;
+    double sum = 0;
+    while (i < duty.size() && std::abs(duty[i] - duty[s.first]) <= kDutyTolerance) sum += duty[i++];
+    s.end = i;
+    s.duty = sum / static_cast<double>(s.end - s.first);
+    out.push_back(s);
+  }
+  return out;
+}
+
+MotorConstants constants_from_line(double slope, double intercept, double voltage_V) {
+  // Eq. 26: slope = -K^2/R, intercept = K v / R.
+  MotorConstants k;
+  k.K_Nm_per_A = -slope * voltage_V / intercept;
+  k.R_ohm = k.K_Nm_per_A * voltage_V / intercept;
+  return k;
+}
+
+double slope_spread(const std::vector<TorqueSpeedCurve>& curves) {
+  if (curves.empty()) return 0;
+  double mean = 0;
+  for (const auto& c : curves) mean += c.slope_Nm_s_per_rad;
+  mean /= static_cast<double>(curves.size());
+  double var = 0;
+  for (const auto& c : curves) var += (c.slope_Nm_s_per_rad - mean) * (c.slope_Nm_s_per_rad - mean);
+  var /= static_cast<double>(curves.size());
+  return std::sqrt(var) / std::abs(mean);
+}
+
+std::size_t reference_curve(const std::vector<TorqueSpeedCurve>& curves,
+                            std::optional<double> reference_duty) {
+  if (curves.empty()) throw Error("no torque-speed curve to choose a reference from");
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < curves.size(); ++i) {
+    if (reference_duty) {
+      if (std::abs(curves[i].duty - *reference_duty) < std::abs(curves[best].duty - *reference_duty))
+        best = i;
+    } else if (std::abs(curves[i].slope_Nm_s_per_rad) < std::abs(curves[best].slope_Nm_s_per_rad)) {
+      best = i;
+    }
+  }
+  if (reference_duty && std::abs(curves[best].duty - *reference_duty) > 0.005) {
+    std::string duties;
+    for (const auto& c : curves) duties += fmt::format("{}{:.3f}", duties.empty() ? "" : ", ", c.duty);
+    throw Error(fmt::format("--reference-duty {}: no curve at that duty (the curves' duties: {})",
+                            *reference_duty, duties));
+  }
+  return best;
+}
+
+TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech) {
+  check_mechanics(mech, run.source);
+  TorqueSpeedFit fit;
+  for (const StepData& d : prepare_steps(run)) {
+    TorqueSpeedCurve c = fit_step(run, d, mech);
+    if (c.rmse_rad > 3 * run.encoder_resolution_rad) {
+      fit.warnings.push_back(fmt::format(
+          "{}: residual RMS {:.4g} rad is {:.1f} encoder counts: the spin-up is not the ideal "
+          "motor's (nonlinear drive, slipping, or a wrong J or load)",
+          d.name, c.rmse_rad, c.rmse_rad / run.encoder_resolution_rad));
+    }
+    fit.curves.push_back(c);
+  }
+  return fit;
+}
+
+JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<TorqueSpeedRun>& runs,
+                   const Mechanics& start) {
+  if (runs.empty()) throw Error("the joint fit needs at least one torque-speed log");
+  bool loaded = std::any_of(runs.begin(), runs.end(),
+                            [](const TorqueSpeedRun& r) { return r.load_mass_kg > 0; });
+  if (drops.empty() && !loaded) {
+    throw Error("the joint fit needs a drop-weight log or a loaded torque-speed log: from unloaded "
+                "spin-ups alone J, tau_f and R are only known up to a common factor");
+  }
+  const double g = start.gravity_m_s2;
+  // Starting values: J and tau_f from the drop-weight runs (eqs. 23-25) unless given.
+  std::vector<DropInit> inits;
+  for (const DropWeightRun& r : drops) inits.push_back(initial_drop(r));
+  Mechanics m0 = start;
+  if (!(m0.inertia_kgm2 > 0)) {
+    if (drops.empty()) throw Error("the joint fit needs a starting J (--inertia-kgm2)");
+    const DropWeightRun& r = drops.front();
+    const DropInit& d = inits.front();
+    double tau_g = r.load_mass_kg * r.pulley_radius_m * (g - r.pulley_radius_m * d.accel);  // eq. 24
+    m0.inertia_kgm2 = tau_g / (d.accel + d.decel);                                   // eqs. 23, 25
+    m0.friction_torque_Nm = m0.inertia_kgm2 * d.decel;
+    if (!(m0.inertia_kgm2 > 0) || !(m0.friction_torque_Nm >= 0)) {
+      throw Error(fmt::format("{}: cannot estimate J and tau_f from this drop-weight run (a1 = "
+                              "{:.4g}, a2 = {:.4g} rad/s^2)",
+                              r.source, d.accel, -d.decel));
+    }
+  }
+  m0.inertia_kgm2_stddev = m0.friction_torque_Nm_stddev = 0;
+
+  // Per-step fits under the starting J and tau_f give K and R to start from.
+  std::vector<std::vector<StepData>> steps;
+  std::vector<double> Ks, Rs;
+  for (const TorqueSpeedRun& r : runs) {
+    steps.push_back(prepare_steps(r));
+    for (const StepData& d : steps.back()) {
+      TorqueSpeedCurve c = fit_step(r, d, m0);
+      Ks.push_back(c.K_Nm_per_A);
+      Rs.push_back(c.R_ohm);
+    }
+  }
+  std::sort(Ks.begin(), Ks.end());
+  std::sort(Rs.begin(), Rs.end());
+  double x[4] = {m0.inertia_kgm2, std::max(m0.friction_torque_Nm, 1e-6), Ks[Ks.size() / 2],
+                 Rs[Rs.size() / 2]};
+
+  ceres::Problem problem;
+  std::size_t n_res = 0;
+  std::vector<std::array<double, 3>> drop_params(drops.size());  // theta0, t_release, t_detach
+  for (std::size_t k = 0; k < drops.size(); ++k) {
+    const DropWeightRun& r = drops[k];
+    const DropInit& d = inits[k];
+    drop_params[k] = {d.theta0, d.t_release, d.t_detach};
+    double* p = drop_params[k].data();
+    for (std::size_t i = 0; i < r.t_s.size(); ++i) {
+      DropWeightResidual res{r.t_s[i],        r.angle_rad[i], 1 / r.encoder_resolution_rad,
+                             r.load_mass_kg,  r.pulley_radius_m, g, d.direction};
+      problem.AddResidualBlock(DropWeightResidual::Create(res), nullptr, x, p, p + 1);
+      ++n_res;
+    }
+    problem.SetParameterLowerBound(p + 1, 0, r.t_s.front() - 1);
+    problem.SetParameterUpperBound(p + 1, 0, r.t_s.back());
+  }
+  std::vector<std::array<double, 2>> step_params;  // theta0, t0
+  std::size_t total_steps = 0;
+  for (const auto& s : steps) total_steps += s.size();
+  step_params.reserve(total_steps);
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const TorqueSpeedRun& r = runs[k];
+    for (const StepData& d : steps[k]) {
+      step_params.push_back({r.angle_rad[d.step.first], d.start_s});
+      double* p = step_params.back().data();
+      for (std::size_t i = d.fit_first; i <= d.fit_last; ++i) {
+        JointSpinUpResidual res{r.t_s[i],  r.angle_rad[i],       1 / r.encoder_resolution_rad,
+                                d.voltage_V, d.direction, load_torque(r, g), load_inertia(r)};
+        problem.AddResidualBlock(JointSpinUpResidual::Create(res), nullptr, x, p, p + 1);
+        ++n_res;
+      }
+      double t_lo = d.fit_first < d.step.first ? r.t_s[d.fit_first] : d.start_s - d.period_s;
+      problem.SetParameterLowerBound(p + 1, 0, t_lo);
+      problem.SetParameterUpperBound(p + 1, 0, d.start_s + 0.25 * d.duration_s);
+    }
+  }
+  for (int i = 0; i < 4; ++i) problem.SetParameterLowerBound(x, i, x[i] * 1e-3);
+  ceres::Solver::Summary summary;
+  ceres::Solver::Options options = solver_options();
+  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(options.sparse_linear_algebra_library_type))
+    options.linear_solver_type = ceres::DENSE_QR;
+  ceres::Solve(options, &problem, &summary);
+  check_converged(summary, "joint fit");
+  std::vector<double*> blocks{x};
+  std::vector<int> sizes{4};
+  Eigen::MatrixXd C = block_covariance(problem, blocks, sizes, "joint fit");
+  const double chi2 = 2 * summary.final_cost;
+  const double p = static_cast<double>(4 + 3 * drops.size() + 2 * total_steps);
+  const double dof = std::max(static_cast<double>(n_res) - p, 1.0);
+
+  JointFit out;
+  out.values = Eigen::Vector4d(x[0], x[1], x[2], x[3]);
+  out.covariance = C * (chi2 / dof);
+  out.iterations = static_cast<int>(summary.iterations.size());
+  for (int i = 0; i < 4; ++i) {
+    if (!(x[i] > 0) || !std::isfinite(x[i])) {
+      throw Error(fmt::format("joint fit: non-physical result J = {}, tau_f = {}, K = {}, R = {}",
+                              x[0], x[1], x[2], x[3]));
+    }
+  }
+
+  // Residual RMS in rad, overall and per log; each step as a curve.
+  double sum_sq = 0;
+  for (std::size_t k = 0; k < drops.size(); ++k) {
+    const DropWeightRun& r = drops[k];
+    double ss = 0;
+    for (std::size_t i = 0; i < r.t_s.size(); ++i) {
+      double e = drop_weight_angle(x[0], x[1], drop_params[k][0], drop_params[k][1],
+                                   drop_params[k][2], r.t_s[i], r.load_mass_kg, r.pulley_radius_m,
+                                   g, inits[k].direction) -
+                 r.angle_rad[i];
+      ss += e * e;
+    }
+    sum_sq += ss;
+    out.drop_weight_rmse_rad.push_back(std::sqrt(ss / static_cast<double>(r.t_s.size())));
+  }
+  const double K = x[2], R = x[3];
+  Eigen::Matrix2d cov_KR = out.covariance.bottomRightCorner<2, 2>();
+  std::size_t sp = 0;
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const TorqueSpeedRun& r = runs[k];
+    for (const StepData& d : steps[k]) {
+      const auto& pr = step_params[sp++];
+      TorqueSpeedCurve c = curve_header(r, d);
+      double b = K * K / R;
+      double v = d.voltage_V;
+      c.slope_Nm_s_per_rad = -b;
+      c.intercept_Nm = K * v / R;
+      Eigen::Matrix2d G;  // d(slope, intercept) / d(K, R)
+      G << -2 * K / R, K * K / (R * R), v / R, -K * v / (R * R);
+      Eigen::Matrix2d cl = G * cov_KR * G.transpose();
+      c.slope_Nm_s_per_rad_stddev = std::sqrt(cl(0, 0));
+      c.intercept_Nm_stddev = std::sqrt(cl(1, 1));
+      c.K_Nm_per_A = K;
+      c.K_Nm_per_A_stddev = std::sqrt(out.covariance(2, 2));
+      c.R_ohm = R;
+      c.R_ohm_stddev = std::sqrt(out.covariance(3, 3));
+      c.time_constant_s = (x[0] + load_inertia(r)) / b;
+      c.final_speed_rad_s = (c.intercept_Nm + load_torque(r, g) - d.direction * x[1]) / b;
+      c.start_offset_s = pr[1] - d.start_s;
+      double ss = 0;
+      for (std::size_t i = d.fit_first; i <= d.fit_last; ++i) {
+        double e = spin_up_angle(c.final_speed_rad_s, c.time_constant_s, pr[0], pr[1], r.t_s[i]) -
+                   r.angle_rad[i];
+        ss += e * e;
+      }
+      sum_sq += ss;
+      c.rmse_rad = std::sqrt(ss / static_cast<double>(c.samples));
+      c.iterations = out.iterations;
+      out.curves.push_back(c);
+    }
+  }
+  out.rmse_rad = std::sqrt(sum_sq / static_cast<double>(n_res));
+  return out;
+}
+
+}  // namespace boram
