@@ -17,7 +17,7 @@ namespace {
 constexpr double kDutyTolerance = 1e-4;  // duties closer than this are the same step
 constexpr std::size_t kMinStepRows = 10;
 constexpr double kRestWindow_s = 0.05;   // the wheel must be still this long before a step
-constexpr std::size_t kMaxRestRows = 5;  // rest rows included in a step's fit
+constexpr std::size_t kMaxRestRows = 0;  // rest rows included in a step's fit (see fit_step)
 
 // ---- Model terms (one functor each) -----------------------------------------
 
@@ -36,10 +36,9 @@ struct SpinUpResidual {
   template <typename T>
   bool operator()(const T* const speed_and_time_constant, const T* const theta0, const T* const t0,
                   T* residual) const {
-    residual[0] =
-        spin_up_angle(speed_and_time_constant[0], speed_and_time_constant[1], theta0[0], t0[0],
-                      t_s) -
-        angle_rad;
+    residual[0] = spin_up_angle(speed_and_time_constant[0], speed_and_time_constant[1], theta0[0],
+                                t0[0], t_s) -
+                  angle_rad;
     return true;
   }
   static ceres::CostFunction* Create(double t_s, double angle_rad) {
@@ -51,14 +50,15 @@ struct SpinUpResidual {
 
 // Joint fit, torque-speed step: the same spin-up with w_inf and T from the
 // shared [J, tau_f, K, R]: b = K^2/R, w_inf = ((K/R) v + tau_g - s tau_f) / b,
-// T = (J + m r_p^2) / b (eq. 26). Weighted by 1/(encoder resolution).
+// T = (J + m r_p^2) / b (eq. 26). Weighted by 1/(encoder resolution). The
+// shared block x holds [J, tau_f, K, R] divided by `scale` (well conditioned).
 struct JointSpinUpResidual {
   template <typename T>
   bool operator()(const T* const x, const T* const theta0, const T* const t0, T* residual) const {
-    const T& J = x[0];
-    const T& tau_f = x[1];
-    const T& K = x[2];
-    const T& R = x[3];
+    T J = x[0] * scale[0];
+    T tau_f = x[1] * scale[1];
+    T K = x[2] * scale[2];
+    T R = x[3] * scale[3];
     T b = K * K / R;
     T w_inf = (K * voltage_V / R + load_torque_Nm - direction * tau_f) / b;
     T time_constant = (J + load_inertia_kgm2) / b;
@@ -70,6 +70,7 @@ struct JointSpinUpResidual {
         new JointSpinUpResidual(r));
   }
   double t_s, angle_rad, weight, voltage_V, direction, load_torque_Nm, load_inertia_kgm2;
+  std::array<double, 4> scale;
 };
 
 // Drop-weight run (eqs. 23-25, the paper's section 6.1), shareable with the
@@ -101,10 +102,11 @@ struct DropWeightResidual {
   template <typename T>
   bool operator()(const T* const x, const T* const theta0, const T* const times,
                   T* residual) const {
-    residual[0] = (drop_weight_angle(x[0], x[1], theta0[0], times[0], times[1], t_s, mass_kg,
-                                     pulley_radius_m, gravity_m_s2, direction) -
-                   angle_rad) *
-                  weight;
+    residual[0] =
+        (drop_weight_angle(T(x[0] * scale[0]), T(x[1] * scale[1]), theta0[0], times[0], times[1],
+                           t_s, mass_kg, pulley_radius_m, gravity_m_s2, direction) -
+         angle_rad) *
+        weight;
     return true;
   }
   static ceres::CostFunction* Create(const DropWeightResidual& r) {
@@ -112,6 +114,7 @@ struct DropWeightResidual {
         new DropWeightResidual(r));
   }
   double t_s, angle_rad, weight, mass_kg, pulley_radius_m, gravity_m_s2, direction;
+  std::array<double, 4> scale;  // as JointSpinUpResidual
 };
 
 // ---- Steps --------------------------------------------------------------------
@@ -230,7 +233,8 @@ Eigen::MatrixXd block_covariance(ceres::Problem& problem, const std::vector<doub
   }
   if (!cov.Compute(pairs, &problem)) {
     throw Error(fmt::format(
-        "{}: the fitted parameters are not identifiable from the data (singular covariance)", name));
+        "{}: the fitted parameters are not identifiable from the data (singular covariance)",
+        name));
   }
   int n = std::accumulate(sizes.begin(), sizes.end(), 0);
   Eigen::MatrixXd C(n, n);
@@ -277,14 +281,16 @@ void check_run(const TorqueSpeedRun& run) {
 
 void check_mechanics(const Mechanics& m, const std::string& where) {
   if (!(m.inertia_kgm2 > 0) || !std::isfinite(m.inertia_kgm2)) {
-    throw Error(fmt::format("{}: the inertia J must be positive (motor.inertia_kgm2 or "
-                            "--inertia-kgm2), got {}",
-                            where, m.inertia_kgm2));
+    throw Error(
+        fmt::format("{}: the inertia J must be positive (motor.inertia_kgm2 or "
+                    "--inertia-kgm2), got {}",
+                    where, m.inertia_kgm2));
   }
   if (!(m.friction_torque_Nm >= 0) || !std::isfinite(m.friction_torque_Nm)) {
-    throw Error(fmt::format("{}: the friction torque tau_f must not be negative "
-                            "(motor.friction_torque_Nm or --friction-Nm), got {}",
-                            where, m.friction_torque_Nm));
+    throw Error(
+        fmt::format("{}: the friction torque tau_f must not be negative "
+                    "(motor.friction_torque_Nm or --friction-Nm), got {}",
+                    where, m.friction_torque_Nm));
   }
 }
 
@@ -295,7 +301,7 @@ void fill_curve(TorqueSpeedCurve& c, const StepData& d, double w_inf, double T,
   const double J_eff = m.inertia_kgm2 + load_inertia(run);
   const double s = w_inf > 0 ? 1 : -1;
   const double v = d.voltage_V;
-  const double b = J_eff / T;                                          // K^2/R
+  const double b = J_eff / T;  // K^2/R
   const double intercept = b * w_inf + s * m.friction_torque_Nm - load_torque(run, m.gravity_m_s2);
   MotorConstants k = constants_from_line(-b, intercept, v);
   // d(b, intercept) / d(w_inf, T, J, tau_f)
@@ -328,7 +334,8 @@ void fill_curve(TorqueSpeedCurve& c, const StepData& d, double w_inf, double T,
 
 void check_physical(const TorqueSpeedCurve& c, const std::string& name) {
   if (!std::isfinite(c.K_Nm_per_A) || !std::isfinite(c.R_ohm)) {
-    throw Error(fmt::format("{}: non-physical result: K = {}, R = {}", name, c.K_Nm_per_A, c.R_ohm));
+    throw Error(
+        fmt::format("{}: non-physical result: K = {}, R = {}", name, c.K_Nm_per_A, c.R_ohm));
   }
   if (c.K_Nm_per_A <= 0 || c.R_ohm <= 0) {
     throw Error(fmt::format(
@@ -377,9 +384,10 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
   c.rmse_rad = std::sqrt(ssr / n);
   c.start_offset_s = t0 - d.start_s;
   if (wT[0] * d.direction <= 0) {
-    throw Error(fmt::format("{}: the fit did not converge to a spin-up in the direction the wheel "
-                            "turned (final speed {:.4g} rad/s)",
-                            d.name, wT[0]));
+    throw Error(
+        fmt::format("{}: the fit did not converge to a spin-up in the direction the wheel "
+                    "turned (final speed {:.4g} rad/s)",
+                    d.name, wT[0]));
   }
   if (d.duration_s < 2 * wT[1]) {
     throw Error(fmt::format(
@@ -399,9 +407,10 @@ std::vector<StepData> prepare_steps(const TorqueSpeedRun& run) {
   check_run(run);
   std::vector<DutyStep> steps = find_duty_steps(run.duty);
   if (steps.empty()) {
-    throw Error(fmt::format("{}: no step found: the duty column is zero throughout (a torque-speed "
-                            "log holds constant-duty steps, each from rest)",
-                            run.source));
+    throw Error(
+        fmt::format("{}: no step found: the duty column is zero throughout (a torque-speed "
+                    "log holds constant-duty steps, each from rest)",
+                    run.source));
   }
   std::vector<StepData> out;
   for (std::size_t i = 0; i < steps.size(); ++i) out.push_back(prepare_step(run, i, steps[i]));
@@ -421,17 +430,19 @@ DropInit initial_drop(const DropWeightRun& r) {
     throw Error(fmt::format("{}: too few rows for a drop-weight run", r.source));
   }
   if (!(r.load_mass_kg > 0) || !(r.pulley_radius_m > 0)) {
-    throw Error(fmt::format("{}: a drop-weight run needs load_mass_kg and pulley_radius_m "
-                            "(metadata, or --mass-kg and --pulley-radius-m)",
-                            r.source));
+    throw Error(
+        fmt::format("{}: a drop-weight run needs load_mass_kg and pulley_radius_m "
+                    "(metadata, or --mass-kg and --pulley-radius-m)",
+                    r.source));
   }
   DropInit d;
   const std::size_t n = r.t_s.size();
   double moved = r.angle_rad.back() - r.angle_rad.front();
   if (std::abs(moved) < 10 * q) {
-    throw Error(fmt::format("{}: the wheel never moves ({:.0f} encoder counts): no release of the "
-                            "weight in this drop-weight run",
-                            r.source, moved / q));
+    throw Error(
+        fmt::format("{}: the wheel never moves ({:.0f} encoder counts): no release of the "
+                    "weight in this drop-weight run",
+                    r.source, moved / q));
   }
   d.direction = moved > 0 ? 1 : -1;
   d.theta0 = r.angle_rad.front();
@@ -510,7 +521,8 @@ std::size_t reference_curve(const std::vector<TorqueSpeedCurve>& curves,
   std::size_t best = 0;
   for (std::size_t i = 1; i < curves.size(); ++i) {
     if (reference_duty) {
-      if (std::abs(curves[i].duty - *reference_duty) < std::abs(curves[best].duty - *reference_duty))
+      if (std::abs(curves[i].duty - *reference_duty) <
+          std::abs(curves[best].duty - *reference_duty))
         best = i;
     } else if (std::abs(curves[i].slope_Nm_s_per_rad) < std::abs(curves[best].slope_Nm_s_per_rad)) {
       best = i;
@@ -518,7 +530,8 @@ std::size_t reference_curve(const std::vector<TorqueSpeedCurve>& curves,
   }
   if (reference_duty && std::abs(curves[best].duty - *reference_duty) > 0.005) {
     std::string duties;
-    for (const auto& c : curves) duties += fmt::format("{}{:.3f}", duties.empty() ? "" : ", ", c.duty);
+    for (const auto& c : curves)
+      duties += fmt::format("{}{:.3f}", duties.empty() ? "" : ", ", c.duty);
     throw Error(fmt::format("--reference-duty {}: no curve at that duty (the curves' duties: {})",
                             *reference_duty, duties));
   }
@@ -547,8 +560,9 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
   bool loaded = std::any_of(runs.begin(), runs.end(),
                             [](const TorqueSpeedRun& r) { return r.load_mass_kg > 0; });
   if (drops.empty() && !loaded) {
-    throw Error("the joint fit needs a drop-weight log or a loaded torque-speed log: from unloaded "
-                "spin-ups alone J, tau_f and R are only known up to a common factor");
+    throw Error(
+        "the joint fit needs a drop-weight log or a loaded torque-speed log: from unloaded "
+        "spin-ups alone J, tau_f and R are only known up to a common factor");
   }
   const double g = start.gravity_m_s2;
   // Starting values: J and tau_f from the drop-weight runs (eqs. 23-25) unless given.
@@ -559,13 +573,15 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
     if (drops.empty()) throw Error("the joint fit needs a starting J (--inertia-kgm2)");
     const DropWeightRun& r = drops.front();
     const DropInit& d = inits.front();
-    double tau_g = r.load_mass_kg * r.pulley_radius_m * (g - r.pulley_radius_m * d.accel);  // eq. 24
-    m0.inertia_kgm2 = tau_g / (d.accel + d.decel);                                   // eqs. 23, 25
+    double tau_g =
+        r.load_mass_kg * r.pulley_radius_m * (g - r.pulley_radius_m * d.accel);  // eq. 24
+    m0.inertia_kgm2 = tau_g / (d.accel + d.decel);                               // eqs. 23, 25
     m0.friction_torque_Nm = m0.inertia_kgm2 * d.decel;
     if (!(m0.inertia_kgm2 > 0) || !(m0.friction_torque_Nm >= 0)) {
-      throw Error(fmt::format("{}: cannot estimate J and tau_f from this drop-weight run (a1 = "
-                              "{:.4g}, a2 = {:.4g} rad/s^2)",
-                              r.source, d.accel, -d.decel));
+      throw Error(
+          fmt::format("{}: cannot estimate J and tau_f from this drop-weight run (a1 = "
+                      "{:.4g}, a2 = {:.4g} rad/s^2)",
+                      r.source, d.accel, -d.decel));
     }
   }
   m0.inertia_kgm2_stddev = m0.friction_torque_Nm_stddev = 0;
@@ -583,8 +599,9 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
   }
   std::sort(Ks.begin(), Ks.end());
   std::sort(Rs.begin(), Rs.end());
-  double x[4] = {m0.inertia_kgm2, std::max(m0.friction_torque_Nm, 1e-6), Ks[Ks.size() / 2],
-                 Rs[Rs.size() / 2]};
+  const std::array<double, 4> scale = {m0.inertia_kgm2, std::max(m0.friction_torque_Nm, 1e-6),
+                                       Ks[Ks.size() / 2], Rs[Rs.size() / 2]};
+  double x[4] = {1, 1, 1, 1};  // [J, tau_f, K, R] / scale
 
   ceres::Problem problem;
   std::size_t n_res = 0;
@@ -595,8 +612,14 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
     drop_params[k] = {d.theta0, d.t_release, d.t_detach};
     double* p = drop_params[k].data();
     for (std::size_t i = 0; i < r.t_s.size(); ++i) {
-      DropWeightResidual res{r.t_s[i],        r.angle_rad[i], 1 / r.encoder_resolution_rad,
-                             r.load_mass_kg,  r.pulley_radius_m, g, d.direction};
+      DropWeightResidual res{r.t_s[i],
+                             r.angle_rad[i],
+                             1 / r.encoder_resolution_rad,
+                             r.load_mass_kg,
+                             r.pulley_radius_m,
+                             g,
+                             d.direction,
+                             scale};
       problem.AddResidualBlock(DropWeightResidual::Create(res), nullptr, x, p, p + 1);
       ++n_res;
     }
@@ -613,8 +636,9 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
       step_params.push_back({r.angle_rad[d.step.first], d.start_s});
       double* p = step_params.back().data();
       for (std::size_t i = d.fit_first; i <= d.fit_last; ++i) {
-        JointSpinUpResidual res{r.t_s[i],  r.angle_rad[i],       1 / r.encoder_resolution_rad,
-                                d.voltage_V, d.direction, load_torque(r, g), load_inertia(r)};
+        JointSpinUpResidual res{r.t_s[i],        r.angle_rad[i], 1 / r.encoder_resolution_rad,
+                                d.voltage_V,     d.direction,    load_torque(r, g),
+                                load_inertia(r), scale};
         problem.AddResidualBlock(JointSpinUpResidual::Create(res), nullptr, x, p, p + 1);
         ++n_res;
       }
@@ -623,7 +647,7 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
       problem.SetParameterUpperBound(p + 1, 0, d.start_s + 0.25 * d.duration_s);
     }
   }
-  for (int i = 0; i < 4; ++i) problem.SetParameterLowerBound(x, i, x[i] * 1e-3);
+  for (int i = 0; i < 4; ++i) problem.SetParameterLowerBound(x, i, 1e-3);
   ceres::Solver::Summary summary;
   ceres::Solver::Options options = solver_options();
   options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
@@ -634,6 +658,9 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
   std::vector<double*> blocks{x};
   std::vector<int> sizes{4};
   Eigen::MatrixXd C = block_covariance(problem, blocks, sizes, "joint fit");
+  const Eigen::Vector4d S(scale[0], scale[1], scale[2], scale[3]);
+  C = S.asDiagonal() * C * S.asDiagonal();
+  for (int i = 0; i < 4; ++i) x[i] *= scale[i];
   const double chi2 = 2 * summary.final_cost;
   const double p = static_cast<double>(4 + 3 * drops.size() + 2 * total_steps);
   const double dof = std::max(static_cast<double>(n_res) - p, 1.0);
@@ -655,10 +682,10 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
     const DropWeightRun& r = drops[k];
     double ss = 0;
     for (std::size_t i = 0; i < r.t_s.size(); ++i) {
-      double e = drop_weight_angle(x[0], x[1], drop_params[k][0], drop_params[k][1],
-                                   drop_params[k][2], r.t_s[i], r.load_mass_kg, r.pulley_radius_m,
-                                   g, inits[k].direction) -
-                 r.angle_rad[i];
+      double e =
+          drop_weight_angle(x[0], x[1], drop_params[k][0], drop_params[k][1], drop_params[k][2],
+                            r.t_s[i], r.load_mass_kg, r.pulley_radius_m, g, inits[k].direction) -
+          r.angle_rad[i];
       ss += e * e;
     }
     sum_sq += ss;

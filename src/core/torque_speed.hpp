@@ -28,23 +28,23 @@ namespace boram {
 
 // One wheel of one torque-speed log, as plain arrays (one entry per row).
 struct TorqueSpeedRun {
-  std::string source;              // names the log in messages ("run.csv (left wheel)")
-  std::vector<double> t_s;         // strictly increasing
-  std::vector<double> angle_rad;   // encoder angle: counts * 2 pi / cpr
-  std::vector<double> duty;        // signed duty applied during [t_i, t_i+1)
-  double supply_V = 0;             // v = duty * supply_V
+  std::string source;                 // names the log in messages ("run.csv (left wheel)")
+  std::vector<double> t_s;            // strictly increasing
+  std::vector<double> angle_rad;      // encoder angle: counts * 2 pi / cpr
+  std::vector<double> duty;           // signed duty applied during [t_i, t_i+1)
+  double supply_V = 0;                // v = duty * supply_V
   double encoder_resolution_rad = 0;  // 2 pi / cpr
-  double pwm_hz = 0;               // reported with each curve (0: unknown)
-  double load_mass_kg = 0;         // hanging weight (0: none)
+  double pwm_hz = 0;                  // reported with each curve (0: unknown)
+  double load_mass_kg = 0;            // hanging weight (0: none)
   double pulley_radius_m = 0;
-  double load_torque_sign = -1;    // s_g: +1 when the weight pulls the wheel forward
+  double load_torque_sign = -1;  // s_g: +1 when the weight pulls the wheel forward
 };
 
 // J and tau_f, known (fit torque-speed) or the starting point (joint fit).
 struct Mechanics {
-  double inertia_kgm2 = 0;              // J
-  double friction_torque_Nm = 0;        // tau_f
-  double inertia_kgm2_stddev = 0;       // propagated into K and R when given
+  double inertia_kgm2 = 0;         // J
+  double friction_torque_Nm = 0;   // tau_f
+  double inertia_kgm2_stddev = 0;  // propagated into K and R when given
   double friction_torque_Nm_stddev = 0;
   double gravity_m_s2 = 9.81;
 };
@@ -63,7 +63,7 @@ struct TorqueSpeedCurve {
   double pwm_hz = 0;
   double duty = 0;
   double voltage_V = 0;
-  double start_s = 0;       // the first row at this duty
+  double start_s = 0;  // the first row at this duty
   double duration_s = 0;
   std::size_t samples = 0;  // rows in the fit
   // The torque-speed line (eq. 26) and the constants it gives.
@@ -142,7 +142,7 @@ struct JointFit {
 // torque-speed run, and a drop-weight run or a loaded torque-speed run (else
 // J, tau_f and R are only known up to a common scale). Throws boram::Error
 // as fit_torque_speed, and when the drop-weight run shows no release.
-JointFit fit_joint(const std::vector<DropWeightRun>& drops,
-                   const std::vector<TorqueSpeedRun>& runs, const Mechanics& start);
+JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<TorqueSpeedRun>& runs,
+                   const Mechanics& start);
 
 }  // namespace boram

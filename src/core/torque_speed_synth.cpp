@@ -63,8 +63,10 @@ struct Phase {
 // The phases covering [t_a, t_b] of a segment at constant duty, from (theta, w).
 void evolve(double t_a, double t_b, double duty, bool hold_when_stopped, const IdealMotor& m,
             double supply_V, double& theta, double& w, std::vector<Phase>& out) {
-  double b = duty != 0 ? m.torque_constant_Nm_per_A * m.torque_constant_Nm_per_A / m.resistance_ohm
-                       : 0.0;
+  // v = duty * supply_V, 0 included: at duty 0 the back-emf drives a braking current.
+  double b = duty != 0 || m.brake_at_zero_duty
+                 ? m.torque_constant_Nm_per_A * m.torque_constant_Nm_per_A / m.resistance_ohm
+                 : 0.0;
   double drive = duty != 0 ? m.torque_constant_Nm_per_A * duty * supply_V / m.resistance_ohm : 0.0;
   drive += load_torque_Nm(m);
   double t = t_a;
@@ -98,8 +100,9 @@ void evolve(double t_a, double t_b, double duty, bool hold_when_stopped, const I
   }
 }
 
-SynthTrace sample(const std::vector<Phase>& phases, const std::vector<std::pair<double, double>>& duty_at,
-                  double t_end, double sample_period_s, int encoder_cpr) {
+SynthTrace sample(const std::vector<Phase>& phases,
+                  const std::vector<std::pair<double, double>>& duty_at, double t_end,
+                  double sample_period_s, int encoder_cpr) {
   SynthTrace out;
   std::size_t n = static_cast<std::size_t>(std::floor(t_end / sample_period_s + 1e-9)) + 1;
   std::size_t ph = 0, dseg = 0;

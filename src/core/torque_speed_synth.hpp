@@ -7,10 +7,10 @@
 // with v = duty * supply_V, J_eff = J + m r_p^2 and tau_g = s_g m g r_p while a
 // weight m hangs on a string round a pulley of radius r_p (s_g = +1 when the
 // weight pulls the wheel in the positive encoder direction). At duty 0 the
-// H-bridge is off (the L293D's enable low): the motor coasts, only friction
-// (and the weight) act. Between steps the wheel is held at rest once it has
-// stopped (the weight does not unwind it); a step whose rest is too short
-// starts while the wheel still turns.
+// motor sees v = 0 and brakes (or coasts: IdealMotor::brake_at_zero_duty).
+// Between steps the wheel is held at rest once it has stopped (the weight
+// does not unwind it); a step whose rest is too short starts while the wheel
+// still turns. The drop-weight run has the bridge off (eqs. 23-25).
 #pragma once
 
 #include <cstdint>
@@ -27,6 +27,10 @@ struct IdealMotor {
   double pulley_radius_m = 0;           // r_p
   double load_torque_sign = -1;         // s_g: -1 when positive duty lifts the weight
   double gravity_m_s2 = 9.81;
+  // At duty 0 the motor sees v = 0 (../CONTRACT.md section 6: exactly duty *
+  // supply_V), so the back-emf brakes it with -(K^2/R) w. False: the bridge
+  // is off and the motor coasts against friction alone.
+  bool brake_at_zero_duty = true;
 };
 
 struct SynthStep {
@@ -38,8 +42,8 @@ struct SynthStep {
 
 struct SynthTrace {
   std::vector<double> t_s;
-  std::vector<double> duty;       // applied during [t_i, t_i+1)
-  std::vector<double> angle_rad;  // exact wheel angle at t_i
+  std::vector<double> duty;          // applied during [t_i, t_i+1)
+  std::vector<double> angle_rad;     // exact wheel angle at t_i
   std::vector<std::int64_t> counts;  // floor(angle / (2 pi / cpr))
 };
 

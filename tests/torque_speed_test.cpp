@@ -1,0 +1,302 @@
+// Torque-speed identification (section 6.2 of the BoRam paper, eq. 26): the
+// per-step fits and the joint fit against simulated plants with known K, R,
+// J and tau_f, and the paper's Table 3.
+#include "core/torque_speed.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "core/error.hpp"
+#include "core/torque_speed_synth.hpp"
+
+namespace boram {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+
+IdealMotor paper_motor() {
+  IdealMotor m;
+  m.torque_constant_Nm_per_A = 0.4199;  // Table 3, 31.37 kHz 33.3 %
+  m.resistance_ohm = 119.1;
+  m.inertia_kgm2 = 0.00053;  // Table 2
+  m.friction_torque_Nm = 0.0019;
+  return m;
+}
+
+std::vector<SynthStep> schedule(const std::vector<double>& duties, const IdealMotor& m,
+                                double step_s = 3.0, double rest_s = 4.0) {
+  std::vector<SynthStep> out;
+  for (double d : duties) out.push_back({d, step_s, rest_s, m});
+  return out;
+}
+
+TorqueSpeedRun run_of(const SynthTrace& t, double supply_V, int cpr, const IdealMotor& m,
+                      const std::string& name = "sim.csv") {
+  TorqueSpeedRun r;
+  r.source = name;
+  r.t_s = t.t_s;
+  r.duty = t.duty;
+  r.encoder_resolution_rad = kTwoPi / cpr;
+  for (auto c : t.counts) r.angle_rad.push_back(static_cast<double>(c) * r.encoder_resolution_rad);
+  r.supply_V = supply_V;
+  r.pwm_hz = 31370;
+  r.load_mass_kg = m.load_mass_kg;
+  r.pulley_radius_m = m.pulley_radius_m;
+  r.load_torque_sign = m.load_torque_sign;
+  return r;
+}
+
+Mechanics mechanics_of(const IdealMotor& m) {
+  Mechanics k;
+  k.inertia_kgm2 = m.inertia_kgm2;
+  k.friction_torque_Nm = m.friction_torque_Nm;
+  k.gravity_m_s2 = m.gravity_m_s2;
+  return k;
+}
+
+std::string error_of(const TorqueSpeedRun& r, const Mechanics& m) {
+  try {
+    fit_torque_speed(r, m);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The generator against an independent numerical integration of the ODE
+// (RK4 on J_eff w_dot = (K/R) v - (K^2/R) w - tau_f sgn(w) + tau_g).
+TEST(TorqueSpeedSynth, MatchesNumericalIntegrationOfTheOde) {
+  IdealMotor m = paper_motor();
+  m.load_mass_kg = 0.02;
+  m.pulley_radius_m = 0.0293;
+  const double supply = 9.0, duty = 0.778, dt = 1e-4;
+  SynthTrace t = synthesize_torque_speed(schedule({duty}, m, 2.0, 0.0), supply, 0.01, 4096, 0.5);
+  const double b = m.torque_constant_Nm_per_A * m.torque_constant_Nm_per_A / m.resistance_ohm;
+  const double J = m.inertia_kgm2 + m.load_mass_kg * m.pulley_radius_m * m.pulley_radius_m;
+  const double drive = m.torque_constant_Nm_per_A * duty * supply / m.resistance_ohm -
+                       m.load_mass_kg * m.gravity_m_s2 * m.pulley_radius_m;
+  auto f = [&](double w) { return (drive - b * w - m.friction_torque_Nm) / J; };
+  double theta = 0, w = 0;
+  std::size_t checked = 0;
+  for (int k = 0; k < 20000; ++k) {
+    double t_s = 0.5 + k * dt;
+    std::size_t row = static_cast<std::size_t>(std::lround(t_s / 0.01));
+    if (std::abs(static_cast<double>(row) * 0.01 - t_s) < 1e-9) {
+      EXPECT_NEAR(t.angle_rad[row], theta, 1e-8) << t_s;
+      ++checked;
+    }
+    double k1 = f(w), k2 = f(w + 0.5 * dt * k1), k3 = f(w + 0.5 * dt * k2), k4 = f(w + dt * k3);
+    double l1 = w, l2 = w + 0.5 * dt * k1, l3 = w + 0.5 * dt * k2, l4 = w + dt * k3;
+    w += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    theta += dt / 6 * (l1 + 2 * l2 + 2 * l3 + l4);
+  }
+  EXPECT_GT(checked, 150u);
+}
+
+// Table 3 of the paper: each row's K and R imply a line (slope -K^2/R,
+// intercept K v / R at v = duty * 9 V); eq. 26 read backwards gives them back.
+TEST(TorqueSpeed, PaperTable3ComesBackFromItsLines) {
+  struct Row {
+    double duty, K, R;
+  } rows[] = {{0.556, 0.730, 272.6}, {1.0, 1.0636, 290.1}, {0.333, 0.4199, 119.1}};
+  for (const Row& r : rows) {
+    double v = r.duty * 9.0;
+    MotorConstants k = constants_from_line(-r.K * r.K / r.R, r.K * v / r.R, v);
+    EXPECT_NEAR(k.K_Nm_per_A, r.K, 1e-12);
+    EXPECT_NEAR(k.R_ohm, r.R, 1e-9);
+  }
+}
+
+TEST(TorqueSpeed, FindsStepsWhateverTheirNumberOrderSignAndLength) {
+  std::vector<double> duty = {0, 0, 0.5, 0.5, 0.5, 0, -0.3, -0.3, 1.0, 1.0, 1.0, 1.0, 0};
+  auto steps = find_duty_steps(duty);
+  ASSERT_EQ(steps.size(), 3u);
+  EXPECT_EQ(steps[0].first, 2u);
+  EXPECT_EQ(steps[0].end, 5u);
+  EXPECT_DOUBLE_EQ(steps[1].duty, -0.3);
+  EXPECT_EQ(steps[1].end, 8u);
+  EXPECT_EQ(steps[2].first, 8u);
+  EXPECT_EQ(steps[2].end, 12u);
+  EXPECT_TRUE(find_duty_steps({0, 0, 0}).empty());
+}
+
+struct Case {
+  std::vector<double> duties;
+  double supply_V;
+  int cpr;
+  double period_s;
+  double load_kg;
+};
+
+class SimulatedRuns : public ::testing::TestWithParam<Case> {};
+
+TEST_P(SimulatedRuns, EveryCurveGivesKAndRWithinOnePercent) {
+  const Case& c = GetParam();
+  IdealMotor m = paper_motor();
+  if (c.load_kg > 0) {
+    m.load_mass_kg = c.load_kg;
+    m.pulley_radius_m = 0.0293;
+  }
+  SynthTrace t = synthesize_torque_speed(schedule(c.duties, m), c.supply_V, c.period_s, c.cpr, 1.0,
+                                         0.37 * kTwoPi / c.cpr);
+  TorqueSpeedFit fit = fit_torque_speed(run_of(t, c.supply_V, c.cpr, m), mechanics_of(m));
+  ASSERT_EQ(fit.curves.size(), c.duties.size());
+  for (std::size_t i = 0; i < fit.curves.size(); ++i) {
+    const TorqueSpeedCurve& k = fit.curves[i];
+    SCOPED_TRACE(::testing::Message() << "duty " << k.duty);
+    EXPECT_NEAR(k.duty, c.duties[i], 1e-12);
+    EXPECT_NEAR(k.voltage_V, c.duties[i] * c.supply_V, 1e-9);
+    EXPECT_NEAR(k.K_Nm_per_A, m.torque_constant_Nm_per_A, 0.01 * m.torque_constant_Nm_per_A);
+    EXPECT_NEAR(k.R_ohm, m.resistance_ohm, 0.01 * m.resistance_ohm);
+    double b = m.torque_constant_Nm_per_A * m.torque_constant_Nm_per_A / m.resistance_ohm;
+    EXPECT_NEAR(k.slope_Nm_s_per_rad, -b, 0.02 * b);
+    double T = (m.inertia_kgm2 + m.load_mass_kg * 0.0293 * 0.0293) / b;
+    EXPECT_NEAR(k.time_constant_s, T, 0.02 * T);
+    // The reported uncertainty is that of the data: positive, and the error
+    // within a few standard deviations (quantisation noise is not white).
+    EXPECT_GT(k.K_Nm_per_A_stddev, 0);
+    EXPECT_GT(k.R_ohm_stddev, 0);
+    EXPECT_LT(std::abs(k.K_Nm_per_A - m.torque_constant_Nm_per_A), 10 * k.K_Nm_per_A_stddev + 1e-4);
+    // Quantisation alone: the residual is about one count / sqrt(12).
+    EXPECT_LT(k.rmse_rad, 0.6 * kTwoPi / c.cpr);
+  }
+  EXPECT_TRUE(fit.warnings.empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Duties, SimulatedRuns,
+    ::testing::Values(Case{{0.333, 0.556, 0.778, 1.0}, 9.0, 128, 0.002, 0},  // the paper's run
+                      Case{{1.0, 0.333, 0.778}, 9.0, 64, 0.02, 0},           // coarse, slow
+                      Case{{0.5, -0.5, -1.0, 0.8}, 7.2, 1024, 0.005, 0},     // both signs
+                      Case{{0.6, 0.9}, 12.0, 256, 0.002, 0},                 // another supply
+                      Case{{0.778, 1.0, -0.8}, 9.0, 512, 0.002, 0.02}));     // a hanging load
+
+TEST(TorqueSpeed, ReferenceIsTheSmallestSlopeUnlessADutyIsGiven) {
+  std::vector<TorqueSpeedCurve> curves(3);
+  curves[0].duty = 0.333;
+  curves[0].slope_Nm_s_per_rad = -0.002;
+  curves[1].duty = 0.556;
+  curves[1].slope_Nm_s_per_rad = -0.0012;
+  curves[2].duty = 1.0;
+  curves[2].slope_Nm_s_per_rad = -0.003;
+  EXPECT_EQ(reference_curve(curves), 1u);
+  EXPECT_EQ(reference_curve(curves, 1.0), 2u);
+  EXPECT_THROW(reference_curve(curves, 0.7), Error);
+  // Spread: population standard deviation over |mean|.
+  double mean = -(0.002 + 0.0012 + 0.003) / 3;
+  double var =
+      (std::pow(-0.002 - mean, 2) + std::pow(-0.0012 - mean, 2) + std::pow(-0.003 - mean, 2)) / 3;
+  EXPECT_NEAR(slope_spread(curves), std::sqrt(var) / std::abs(mean), 1e-12);
+}
+
+TEST(TorqueSpeed, RefusesWhatItCannotFit) {
+  IdealMotor m = paper_motor();
+  Mechanics k = mechanics_of(m);
+  SynthTrace t = synthesize_torque_speed(schedule({0.5, 0.8}, m), 9.0, 0.002, 128, 1.0);
+  TorqueSpeedRun good = run_of(t, 9.0, 128, m);
+  ASSERT_EQ(error_of(good, k), "");
+
+  TorqueSpeedRun none = good;
+  std::fill(none.duty.begin(), none.duty.end(), 0.0);
+  EXPECT_NE(error_of(none, k).find("sim.csv: no step found"), std::string::npos);
+
+  // No rest between steps: the second starts while the wheel turns.
+  SynthTrace back_to_back =
+      synthesize_torque_speed(schedule({0.5, 0.8}, m, 3.0, 0.0), 9.0, 0.002, 128, 1.0);
+  EXPECT_NE(error_of(run_of(back_to_back, 9.0, 128, m), k).find("does not start from rest"),
+            std::string::npos);
+
+  SynthTrace short_step = synthesize_torque_speed(schedule({0.5}, m, 0.01), 9.0, 0.002, 128, 1.0);
+  EXPECT_NE(error_of(run_of(short_step, 9.0, 128, m), k).find("too short a step"),
+            std::string::npos);
+  SynthTrace spin_up_only = synthesize_torque_speed(schedule({0.5}, m, 0.4), 9.0, 0.002, 128, 1.0);
+  EXPECT_NE(error_of(run_of(spin_up_only, 9.0, 128, m), k).find("twice the fitted time constant"),
+            std::string::npos);
+
+  // Duty too low to overcome friction: (K/R) v < tau_f.
+  SynthTrace stuck = synthesize_torque_speed(schedule({0.05}, m), 9.0, 0.002, 128, 1.0);
+  EXPECT_NE(error_of(run_of(stuck, 9.0, 128, m), k).find("the motor never moves"),
+            std::string::npos);
+
+  // The encoder counts backwards: K would be negative.
+  TorqueSpeedRun reversed = good;
+  for (double& a : reversed.angle_rad) a = -a;
+  EXPECT_NE(error_of(reversed, k).find("non-physical result"), std::string::npos);
+
+  Mechanics no_J = k;
+  no_J.inertia_kgm2 = 0;
+  EXPECT_NE(error_of(good, no_J).find("the inertia J must be positive"), std::string::npos);
+  TorqueSpeedRun no_supply = good;
+  no_supply.supply_V = 0;
+  EXPECT_NE(error_of(no_supply, k).find("supply voltage"), std::string::npos);
+}
+
+TEST(TorqueSpeed, UnknownStartDelayIsFitted) {
+  IdealMotor m = paper_motor();
+  SynthTrace t = synthesize_torque_speed(schedule({0.6}, m), 9.0, 0.002, 256, 1.0);
+  // The firmware logs the new duty 3 samples before the bridge applies it.
+  for (std::size_t i = 0; i + 3 < t.duty.size(); ++i) t.duty[i] = t.duty[i + 3];
+  TorqueSpeedFit fit = fit_torque_speed(run_of(t, 9.0, 256, m), mechanics_of(m));
+  ASSERT_EQ(fit.curves.size(), 1u);
+  EXPECT_NEAR(fit.curves[0].start_offset_s, 0.006, 0.001);
+  EXPECT_NEAR(fit.curves[0].K_Nm_per_A, 0.4199, 0.004);
+  EXPECT_NEAR(fit.curves[0].R_ohm, 119.1, 1.2);
+}
+
+DropWeightRun drop_run(const IdealMotor& m, int cpr, double period_s) {
+  SynthTrace t = synthesize_drop_weight(m, 0.5, 1.0, 6.0, period_s, cpr);
+  DropWeightRun r;
+  r.source = "drop.csv";
+  r.t_s = t.t_s;
+  r.encoder_resolution_rad = kTwoPi / cpr;
+  for (auto c : t.counts) r.angle_rad.push_back(static_cast<double>(c) * r.encoder_resolution_rad);
+  r.load_mass_kg = m.load_mass_kg;
+  r.pulley_radius_m = m.pulley_radius_m;
+  return r;
+}
+
+TEST(TorqueSpeedJoint, RecoversAllFourWithinOnePercent) {
+  IdealMotor m = paper_motor();
+  IdealMotor w = m;
+  w.load_mass_kg = 0.059;  // Table 2's weight and pulley
+  w.pulley_radius_m = 0.0293;
+  std::vector<DropWeightRun> drops{drop_run(w, 256, 0.002)};
+  SynthTrace t =
+      synthesize_torque_speed(schedule({0.333, 0.556, 0.778, 1.0}, m), 9.0, 0.002, 256, 1.0);
+  std::vector<TorqueSpeedRun> runs{run_of(t, 9.0, 256, m)};
+  JointFit fit = fit_joint(drops, runs, Mechanics{});  // J, tau_f estimated from the drop
+  const double truth[4] = {m.inertia_kgm2, m.friction_torque_Nm, m.torque_constant_Nm_per_A,
+                           m.resistance_ohm};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(fit.values(i), truth[i], 0.01 * truth[i]) << i;
+    EXPECT_GT(fit.covariance(i, i), 0) << i;
+  }
+  EXPECT_TRUE(fit.covariance.isApprox(fit.covariance.transpose()));
+  EXPECT_EQ(fit.curves.size(), 4u);
+  EXPECT_LT(fit.rmse_rad, kTwoPi / 256);
+}
+
+TEST(TorqueSpeedJoint, ALoadedRunAloneFixesTheScale) {
+  IdealMotor m = paper_motor();
+  IdealMotor loaded = m;
+  loaded.load_mass_kg = 0.02;
+  loaded.pulley_radius_m = 0.0293;
+  SynthTrace a = synthesize_torque_speed(schedule({0.333, 0.556, 1.0}, m), 9.0, 0.002, 1024, 1.0);
+  SynthTrace b = synthesize_torque_speed(schedule({0.778, 1.0}, loaded), 9.0, 0.002, 1024, 1.0);
+  std::vector<TorqueSpeedRun> runs{run_of(a, 9.0, 1024, m, "free.csv"),
+                                   run_of(b, 9.0, 1024, loaded, "loaded.csv")};
+  Mechanics start;
+  start.inertia_kgm2 = 0.0006;  // a rough guess
+  start.friction_torque_Nm = 0.0015;
+  JointFit fit = fit_joint({}, runs, start);
+  const double truth[4] = {m.inertia_kgm2, m.friction_torque_Nm, m.torque_constant_Nm_per_A,
+                           m.resistance_ohm};
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(fit.values(i), truth[i], 0.01 * truth[i]) << i;
+  // Without a load or a drop, the scale is not identifiable: refused.
+  EXPECT_THROW(fit_joint({}, {runs[0]}, start), Error);
+}
+
+}  // namespace
+}  // namespace boram
