@@ -1,0 +1,108 @@
+// boram fit torque-speed LOG... : K and R from constant-duty steps (section
+// 6.2 of the BoRam paper, eq. 26), each step's encoder angle fitted with the
+// closed-form spin-up (core/torque_speed.hpp).
+#include <fmt/format.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "cli/command.hpp"
+#include "cli/json_out.hpp"
+#include "cli/motor_fit_common.hpp"
+#include "core/error.hpp"
+#include "io/identified_params.hpp"
+
+namespace boram::cli {
+namespace {
+
+struct FitTorqueSpeedOptions {
+  MotorFitOptions fit;
+  double reference_duty = 0;
+  CLI::Option* reference_flag = nullptr;
+};
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string out;
+  for (const std::string& s : v) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+int run(const FitTorqueSpeedOptions& o) {
+  std::optional<ParamSet> params = load_params(o.fit);
+  const ParamSet* p = params ? &*params : nullptr;
+  Mechanics mech = resolve_mechanics(o.fit, p, true);
+  std::vector<TorqueSpeedCurve> curves;
+  for (const TorqueSpeedRun& run : torque_speed_runs(o.fit, p)) {
+    TorqueSpeedFit fit = fit_torque_speed(run, mech);
+    print_warnings(fit.warnings);
+    curves.insert(curves.end(), fit.curves.begin(), fit.curves.end());
+  }
+  std::optional<double> ref_duty;
+  if (o.reference_flag->count() > 0) ref_duty = o.reference_duty;
+  std::size_t ref = reference_curve(curves, ref_duty);
+  const TorqueSpeedCurve& r = curves[ref];
+
+  if (!o.fit.write_params.empty()) {
+    update_params_file(o.fit.write_params,
+                       {{"motor.torque_constant_Nm_per_A", r.K_Nm_per_A},
+                        {"motor.torque_constant_Nm_per_A_stddev", r.K_Nm_per_A_stddev},
+                        {"motor.resistance_ohm", r.R_ohm},
+                        {"motor.resistance_ohm_stddev", r.R_ohm_stddev},
+                        {"provenance.torque_speed_logs", joined(o.fit.logs)},
+                        {"provenance.torque_speed_reference_duty", r.duty},
+                        {"provenance.torque_speed_reference_log", r.source},
+                        {"provenance.torque_speed_inertia_kgm2", mech.inertia_kgm2},
+                        {"provenance.torque_speed_friction_torque_Nm", mech.friction_torque_Nm}});
+  }
+  if (o.fit.json) {
+    nlohmann::json j;
+    j["K_Nm_per_A"] = r.K_Nm_per_A;
+    j["K_Nm_per_A_stddev"] = r.K_Nm_per_A_stddev;
+    j["R_ohm"] = r.R_ohm;
+    j["R_ohm_stddev"] = r.R_ohm_stddev;
+    j["reference_duty"] = r.duty;
+    j["reference_log"] = r.source;
+    j["inertia_kgm2"] = mech.inertia_kgm2;
+    j["friction_torque_Nm"] = mech.friction_torque_Nm;
+    j["curves"] = nlohmann::json::array();
+    for (const auto& c : curves) j["curves"].push_back(curve_json(c));
+    if (!o.fit.write_params.empty()) j["params_file"] = o.fit.write_params;
+    print_json(j);
+  } else {
+    fmt::print(
+        "Torque-speed curves (eq. 26: tau = (K/R) v - (K^2/R) w), J = {:.6g} kg m^2, "
+        "tau_f = {:.6g} N m\n\n",
+        mech.inertia_kgm2, mech.friction_torque_Nm);
+    print_curve_table(curves, ref);
+    fmt::print(
+        "\nK = {:.5g} +- {:.2g} N m/A, R = {:.5g} +- {:.2g} ohm (reference: duty {:.3f}, {})\n",
+        r.K_Nm_per_A, r.K_Nm_per_A_stddev, r.R_ohm, r.R_ohm_stddev, r.duty,
+        ref_duty ? "--reference-duty" : "the smallest |slope|");
+    if (!o.fit.write_params.empty()) fmt::print("wrote {}\n", o.fit.write_params);
+  }
+  return 0;
+}
+
+void setup(CLI::App& root, int& exit_code) {
+  auto opts = std::make_shared<FitTorqueSpeedOptions>();
+  CLI::App& fit = group(root, "fit", "Identify the actuator's parameters from logs");
+  CLI::App* sub = fit.add_subcommand(
+      "torque-speed",
+      "Identify K and R from torque-speed logs: each constant-duty step's spin-up from rest is "
+      "fitted (the paper's section 6.2, eq. 26); J and tau_f must be known");
+  sub->add_option("logs", opts->fit.logs, "Torque-speed logs (CSV, boram-log/1)")->required();
+  bind_motor_fit_flags(*sub, opts->fit, false);
+  opts->reference_flag = sub->add_option(
+      "--reference-duty", opts->reference_duty,
+      "Duty (signed, [-1, 1]) of the curve whose K and R are reported at the top (default: the "
+      "curve with the smallest |slope|, the paper's choice)");
+  sub->add_option("--write-params", opts->fit.write_params,
+                  "Write K and R (and their standard deviations) to this parameter file, updating "
+                  "only those keys if it exists; layer it after the robot file");
+  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+}
+
+Registration registration(21, setup);
+
+}  // namespace
+}  // namespace boram::cli

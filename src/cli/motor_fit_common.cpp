@@ -1,0 +1,137 @@
+#include "cli/motor_fit_common.hpp"
+
+#include <fmt/format.h>
+
+#include "cli/command.hpp"
+#include "core/error.hpp"
+#include "io/log.hpp"
+#include "io/motor_runs.hpp"
+
+namespace boram::cli {
+
+void bind_motor_fit_flags(CLI::App& sub, MotorFitOptions& o, bool for_joint) {
+  sub.add_option("--params", o.params,
+                 "Parameter files (TOML), later ones override earlier ones: J "
+                 "(motor.inertia_kgm2), tau_f (motor.friction_torque_Nm), and the supply voltage "
+                 "and PWM frequency (drive.*) for logs whose metadata lacks them")
+      ->expected(1, -1);
+  o.inertia_flag = sub.add_option(
+      "--inertia-kgm2", o.inertia_kgm2,
+      for_joint ? "Starting J in kg m^2 (default: from the drop-weight log, eqs. 23-25)"
+                : "J, the actuator's inertia in kg m^2 (default: motor.inertia_kgm2 of --params)");
+  o.friction_flag = sub.add_option(
+      "--friction-Nm", o.friction_Nm,
+      for_joint ? "Starting tau_f in N m (default: from the drop-weight log, eqs. 23-25)"
+                : "tau_f, the constant friction torque in N m (default: motor.friction_torque_Nm "
+                  "of --params)");
+  sub.add_option("--wheel", o.wheel,
+                 "Wheel whose encoder and duty to fit: left or right (default: the one that "
+                 "turned the most)")
+      ->check(CLI::IsMember({"left", "right"}));
+  sub.add_flag("--json", o.json, "Print one JSON object on stdout");
+}
+
+std::optional<ParamSet> load_params(const MotorFitOptions& o) {
+  if (o.params.empty()) return std::nullopt;
+  ParamSet p = ParamSet::load(o.params);
+  print_warnings(p.warnings());
+  return p;
+}
+
+Mechanics resolve_mechanics(const MotorFitOptions& o, const ParamSet* params, bool required) {
+  Mechanics m;
+  if (params != nullptr) {
+    m.gravity_m_s2 = params->optional_number("environment.gravity_m_s2").value_or(9.81);
+  }
+  if (o.inertia_flag != nullptr && o.inertia_flag->count() > 0) {
+    m.inertia_kgm2 = o.inertia_kgm2;
+    if (!(m.inertia_kgm2 > 0) || !std::isfinite(m.inertia_kgm2)) {
+      throw Error(fmt::format("--inertia-kgm2 {}: must be positive", o.inertia_kgm2));
+    }
+  } else if (params != nullptr && params->has("motor.inertia_kgm2")) {
+    m.inertia_kgm2 = params->number("motor.inertia_kgm2");
+    m.inertia_kgm2_stddev = params->optional_number("motor.inertia_kgm2_stddev").value_or(0);
+  } else if (required) {
+    throw Error(
+        fmt::format("missing J: give --inertia-kgm2 or a parameter file with "
+                    "motor.inertia_kgm2 (e.g. from boram fit drop-weight){}",
+                    params != nullptr ? " (not in " + params->files() + ")" : ""));
+  }
+  if (o.friction_flag != nullptr && o.friction_flag->count() > 0) {
+    m.friction_torque_Nm = o.friction_Nm;
+    if (!(m.friction_torque_Nm >= 0) || !std::isfinite(m.friction_torque_Nm)) {
+      throw Error(fmt::format("--friction-Nm {}: must not be negative", o.friction_Nm));
+    }
+  } else if (params != nullptr && params->has("motor.friction_torque_Nm")) {
+    m.friction_torque_Nm = params->number("motor.friction_torque_Nm");
+    m.friction_torque_Nm_stddev =
+        params->optional_number("motor.friction_torque_Nm_stddev").value_or(0);
+  } else if (required) {
+    throw Error(
+        fmt::format("missing tau_f: give --friction-Nm or a parameter file with "
+                    "motor.friction_torque_Nm (e.g. from boram fit drop-weight){}",
+                    params != nullptr ? " (not in " + params->files() + ")" : ""));
+  }
+  return m;
+}
+
+std::vector<TorqueSpeedRun> torque_speed_runs(const MotorFitOptions& o, const ParamSet* params) {
+  RunDefaults defaults = run_defaults(params);
+  std::optional<std::string> wheel;
+  if (!o.wheel.empty()) wheel = o.wheel;
+  std::vector<TorqueSpeedRun> runs;
+  for (const std::string& path : o.logs) {
+    Log log = read_log(path);
+    runs.push_back(torque_speed_run(log, choose_wheel(log, wheel), defaults));
+  }
+  return runs;
+}
+
+nlohmann::json curve_json(const TorqueSpeedCurve& c) {
+  nlohmann::json j;
+  j["log"] = c.source;
+  if (c.pwm_hz > 0) {
+    j["pwm_hz"] = c.pwm_hz;
+  } else {
+    j["pwm_hz"] = nullptr;
+  }
+  j["duty"] = c.duty;
+  j["voltage_V"] = c.voltage_V;
+  j["slope_Nm_s_per_rad"] = c.slope_Nm_s_per_rad;
+  j["slope_Nm_s_per_rad_stddev"] = c.slope_Nm_s_per_rad_stddev;
+  j["intercept_Nm"] = c.intercept_Nm;
+  j["intercept_Nm_stddev"] = c.intercept_Nm_stddev;
+  j["K_Nm_per_A"] = c.K_Nm_per_A;
+  j["K_Nm_per_A_stddev"] = c.K_Nm_per_A_stddev;
+  j["R_ohm"] = c.R_ohm;
+  j["R_ohm_stddev"] = c.R_ohm_stddev;
+  j["time_constant_s"] = c.time_constant_s;
+  j["time_constant_s_stddev"] = c.time_constant_s_stddev;
+  j["final_speed_rad_s"] = c.final_speed_rad_s;
+  j["final_speed_rad_s_stddev"] = c.final_speed_rad_s_stddev;
+  j["rmse_rad"] = c.rmse_rad;
+  j["start_s"] = c.start_s;
+  j["duration_s"] = c.duration_s;
+  j["start_offset_s"] = c.start_offset_s;
+  j["samples"] = c.samples;
+  return j;
+}
+
+void print_curve_table(const std::vector<TorqueSpeedCurve>& curves,
+                       std::optional<std::size_t> reference) {
+  fmt::print("{:>8} {:>7} {:>7} {:>20} {:>18} {:>17} {:>16} {:>8} {:>9}  {}\n", "PWM [Hz]", "duty",
+             "v [V]", "slope [N m s/rad]", "intercept [N m]", "K [N m/A]", "R [ohm]", "T [s]",
+             "rms [rad]", "log");
+  for (std::size_t i = 0; i < curves.size(); ++i) {
+    const TorqueSpeedCurve& c = curves[i];
+    fmt::print(
+        "{:>8} {:>7.3f} {:>7.3f} {:>11.4e}+-{:<7.1e} {:>9.4e}+-{:<7.1e} {:>8.4f}+-{:<7.1e} "
+        "{:>7.2f}+-{:<6.2g} {:>8.4f} {:>9.2e}  {}{}\n",
+        c.pwm_hz > 0 ? fmt::format("{:g}", c.pwm_hz) : "?", c.duty, c.voltage_V,
+        c.slope_Nm_s_per_rad, c.slope_Nm_s_per_rad_stddev, c.intercept_Nm, c.intercept_Nm_stddev,
+        c.K_Nm_per_A, c.K_Nm_per_A_stddev, c.R_ohm, c.R_ohm_stddev, c.time_constant_s, c.rmse_rad,
+        c.source, reference && *reference == i ? "  <- reference" : "");
+  }
+}
+
+}  // namespace boram::cli

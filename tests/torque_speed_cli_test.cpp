@@ -1,0 +1,300 @@
+// `boram fit torque-speed`, `boram fit joint` and `boram compare-pwm` end to
+// end on logs of simulated motors with known K, R, J and tau_f: the contract's
+// JSON keys, the values, --write-params, and every refusal (exit 1, one error
+// line, no file written).
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "cli_runner.hpp"
+#include "core/torque_speed_synth.hpp"
+#include "io/log.hpp"
+#include "io/params.hpp"
+#include "io/synth_logs.hpp"
+
+namespace boram {
+namespace {
+
+using testing::read_text;
+using testing::run_boram;
+using testing::source_path;
+using testing::TempDir;
+using testing::write_text;
+
+const std::string kPaperRobot = "datasets/boram-paper/robot.toml";
+
+IdealMotor paper_motor() {
+  IdealMotor m;
+  m.torque_constant_Nm_per_A = 0.4199;
+  m.resistance_ohm = 119.1;
+  m.inertia_kgm2 = 0.00053;
+  m.friction_torque_Nm = 0.0019;
+  return m;
+}
+
+// A torque-speed log of `m` at `duties` (3 s steps, 4 s rests), written to `path`.
+void write_ts_log(const std::string& path, const std::vector<SynthStep>& steps, double pwm_hz,
+                  int cpr = 256, double supply_V = 9.0, const std::string& wheel = "left",
+                  std::vector<std::pair<std::string, std::string>> extra = {}) {
+  SynthTrace t = synthesize_torque_speed(steps, supply_V, 0.002, cpr, 1.0);
+  extra.emplace_back("supply_V", fmt::format("{}", supply_V));
+  extra.emplace_back("pwm_hz", fmt::format("{}", pwm_hz));
+  write_log(path, synthetic_log(t, "torque-speed", cpr, 0.002, extra, wheel));
+}
+
+std::vector<SynthStep> steps_of(const std::vector<double>& duties, const IdealMotor& m,
+                                double step_s = 3.0, double rest_s = 4.0) {
+  std::vector<SynthStep> out;
+  for (double d : duties) out.push_back({d, step_s, rest_s, m});
+  return out;
+}
+
+void expect_one_error_line(const testing::RunResult& r, const std::string& part) {
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(part), std::string::npos) << part << " in: " << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+TEST(FitTorqueSpeedCli, JsonHasTheContractKeysAndTheTruth) {
+  TempDir dir;
+  IdealMotor m = paper_motor();
+  write_ts_log(dir.file("ts.csv"), steps_of({0.333, 0.556, 0.778, 1.0}, m), 31370);
+  auto r = run_boram(
+      {"fit", "torque-speed", dir.file("ts.csv"), "--params", source_path(kPaperRobot), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  for (const char* key : {"K_Nm_per_A", "R_ohm", "reference_duty", "curves"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  ASSERT_EQ(j["curves"].size(), 4u);
+  double min_abs_slope = 1e9, ref_K = 0;
+  for (const auto& c : j["curves"]) {
+    for (const char* key :
+         {"pwm_hz", "duty", "voltage_V", "slope_Nm_s_per_rad", "intercept_Nm", "K_Nm_per_A",
+          "R_ohm", "K_Nm_per_A_stddev", "R_ohm_stddev", "slope_Nm_s_per_rad_stddev",
+          "intercept_Nm_stddev", "rmse_rad", "time_constant_s"}) {
+      EXPECT_TRUE(c.contains(key)) << key;
+    }
+    EXPECT_EQ(c["pwm_hz"], 31370);
+    EXPECT_NEAR(c["voltage_V"].get<double>(), c["duty"].get<double>() * 9.0, 1e-9);
+    EXPECT_NEAR(c["K_Nm_per_A"].get<double>(), 0.4199, 0.004199);
+    EXPECT_NEAR(c["R_ohm"].get<double>(), 119.1, 1.191);
+    double slope = c["slope_Nm_s_per_rad"];
+    if (std::abs(slope) < min_abs_slope) {
+      min_abs_slope = std::abs(slope);
+      ref_K = c["K_Nm_per_A"];
+    }
+  }
+  EXPECT_EQ(j["K_Nm_per_A"].get<double>(), ref_K);  // the smallest |slope|'s
+  auto d = run_boram({"fit", "torque-speed", dir.file("ts.csv"), "--inertia-kgm2", "0.00053",
+                      "--friction-Nm", "0.0019", "--reference-duty", "1.0", "--json"});
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  EXPECT_DOUBLE_EQ(nlohmann::json::parse(d.out)["reference_duty"].get<double>(), 1.0);
+  // The readable table.
+  auto h =
+      run_boram({"fit", "torque-speed", dir.file("ts.csv"), "--params", source_path(kPaperRobot)});
+  ASSERT_EQ(h.exit_code, 0) << h.err;
+  EXPECT_NE(h.out.find("<- reference"), std::string::npos) << h.out;
+}
+
+TEST(FitTorqueSpeedCli, PicksTheWheelThatTurnedAndALoadFromTheMetadata) {
+  TempDir dir;
+  IdealMotor m = paper_motor();
+  m.load_mass_kg = 0.02;
+  m.pulley_radius_m = 0.0293;
+  write_ts_log(dir.file("loaded.csv"), steps_of({0.778, 1.0}, m), 31370, 512, 9.0, "right",
+               {{"load_mass_kg", "0.02"}, {"pulley_radius_m", "0.0293"}});
+  auto r = run_boram({"fit", "torque-speed", dir.file("loaded.csv"), "--inertia-kgm2", "0.00053",
+                      "--friction-Nm", "0.0019", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  for (const auto& c : j["curves"]) {
+    EXPECT_NEAR(c["K_Nm_per_A"].get<double>(), 0.4199, 0.004199);
+    EXPECT_NEAR(c["R_ohm"].get<double>(), 119.1, 1.191);
+    EXPECT_NE(c["log"].get<std::string>().find("right wheel"), std::string::npos);
+  }
+  auto left = run_boram({"fit", "torque-speed", dir.file("loaded.csv"), "--inertia-kgm2", "0.00053",
+                         "--friction-Nm", "0.0019", "--wheel", "left"});
+  expect_one_error_line(left, "no enc_left column");
+}
+
+TEST(FitTorqueSpeedCli, WriteParamsUpdatesOnlyItsKeys) {
+  TempDir dir;
+  IdealMotor m = paper_motor();
+  write_ts_log(dir.file("ts.csv"), steps_of({0.333, 1.0}, m), 31370);
+  const std::string out = dir.file("identified.toml");
+  write_text(out,
+             "format = \"boram-params/1\"\n[motor]\ninertia_kgm2 = 0.00053\n"
+             "friction_torque_Nm = 0.0019\nresistance_ohm = 1.0\n[provenance]\n"
+             "drop_weight_log = \"drop.csv\"\n");
+  auto r = run_boram({"fit", "torque-speed", dir.file("ts.csv"), "--params", out, "--write-params",
+                      out, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ParamSet p = ParamSet::load({out});
+  EXPECT_TRUE(p.warnings().empty());
+  EXPECT_DOUBLE_EQ(p.number("motor.inertia_kgm2"), 0.00053);  // kept
+  EXPECT_DOUBLE_EQ(p.number("motor.friction_torque_Nm"), 0.0019);
+  EXPECT_EQ(p.optional_string("provenance.drop_weight_log").value_or(""), "drop.csv");
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_DOUBLE_EQ(p.number("motor.torque_constant_Nm_per_A"), j["K_Nm_per_A"].get<double>());
+  EXPECT_DOUBLE_EQ(p.number("motor.resistance_ohm"), j["R_ohm"].get<double>());  // replaced
+  EXPECT_GT(p.number("motor.resistance_ohm_stddev"), 0);
+  // Layered after the paper's robot file, it makes a complete model.
+  auto g = run_boram({"gains", source_path(kPaperRobot), out, "--json"});
+  EXPECT_EQ(g.exit_code, 0) << g.err;
+}
+
+// Every refusal: exit 1, one line naming the file and the problem, no output
+// file written and an existing one untouched.
+TEST(FitTorqueSpeedCli, RefusalsWriteNothing) {
+  TempDir dir;
+  IdealMotor m = paper_motor();
+  struct Bad {
+    std::string name;
+    std::vector<SynthStep> steps;
+    std::string message;
+  };
+  std::vector<Bad> bad = {
+      {"nostep.csv", steps_of({0.0}, m), "no step found"},
+      {"norest.csv", steps_of({0.5, 0.8}, m, 3.0, 0.0), "does not start from rest"},
+      {"short.csv", steps_of({0.5}, m, 0.01), "too short a step"},
+      {"spinup.csv", steps_of({0.5}, m, 0.4), "twice the fitted time constant"},
+      {"stuck.csv", steps_of({0.05}, m), "the motor never moves"},
+  };
+  const std::string out = dir.file("k.toml");
+  for (const Bad& b : bad) {
+    SCOPED_TRACE(b.name);
+    write_ts_log(dir.file(b.name), b.steps, 31370);
+    auto r = run_boram({"fit", "torque-speed", dir.file(b.name), "--params",
+                        source_path(kPaperRobot), "--write-params", out, "--json"});
+    expect_one_error_line(r, dir.file(b.name));
+    expect_one_error_line(r, b.message);
+    EXPECT_FALSE(std::filesystem::exists(out));
+  }
+  // The encoder counts backwards: non-physical K.
+  write_ts_log(dir.file("good.csv"), steps_of({0.5}, m), 31370);
+  Log reversed = read_log(dir.file("good.csv"));
+  for (auto& c : reversed.enc_left) c = -c;
+  write_log(dir.file("reversed.csv"), reversed);
+  write_text(out, "format = \"boram-params/1\"\n");
+  auto r = run_boram({"fit", "torque-speed", dir.file("reversed.csv"), "--params",
+                      source_path(kPaperRobot), "--write-params", out});
+  expect_one_error_line(r, "non-physical result");
+  EXPECT_EQ(read_text(out), "format = \"boram-params/1\"\n");  // untouched
+  // Missing J, missing tau_f.
+  auto j = run_boram({"fit", "torque-speed", dir.file("good.csv"), "--friction-Nm", "0.0019",
+                      "--write-params", out});
+  expect_one_error_line(j, "missing J");
+  auto f = run_boram({"fit", "torque-speed", dir.file("good.csv"), "--inertia-kgm2", "0.00053",
+                      "--write-params", out});
+  expect_one_error_line(f, "missing tau_f");
+  EXPECT_EQ(read_text(out), "format = \"boram-params/1\"\n");
+  // Not a torque-speed log; a wrong --reference-duty; a usage error (exit 2).
+  Log drop = read_log(dir.file("good.csv"));
+  drop.experiment = "drop-weight";
+  drop.set_meta("experiment", "drop-weight");
+  write_log(dir.file("drop.csv"), drop);
+  expect_one_error_line(run_boram({"fit", "torque-speed", dir.file("drop.csv"), "--params",
+                                   source_path(kPaperRobot)}),
+                        "not a torque-speed log");
+  expect_one_error_line(run_boram({"fit", "torque-speed", dir.file("good.csv"), "--params",
+                                   source_path(kPaperRobot), "--reference-duty", "0.9"}),
+                        "no curve at that duty");
+  EXPECT_EQ(run_boram({"fit", "torque-speed", dir.file("good.csv"), "--wheel", "middle"}).exit_code,
+            2);
+  EXPECT_EQ(run_boram({"fit", "torque-speed"}).exit_code, 2);
+}
+
+// A motor whose damping K^2/R grows with duty at 3.92 kHz (the paper's
+// Figure 10: the lower frequency spreads the slopes) and barely at 31.37 kHz.
+TEST(ComparePwmCli, RecommendsTheFrequencyWhoseSlopesAgree) {
+  TempDir dir;
+  std::vector<double> duties = {0.333, 0.556, 0.778, 1.0};
+  auto varying = [&](double growth) {
+    std::vector<SynthStep> steps;
+    for (double d : duties) {
+      IdealMotor m = paper_motor();
+      m.resistance_ohm = 119.1 / (1 + growth * (d - 0.333));  // damping K^2/R grows with duty
+      steps.push_back({d, 3.0, 4.0, m});
+    }
+    return steps;
+  };
+  write_ts_log(dir.file("low.csv"), varying(0.8), 3921);
+  write_ts_log(dir.file("high.csv"), varying(0.05), 31370);
+  auto r = run_boram({"compare-pwm", dir.file("low.csv"), dir.file("high.csv"), "--params",
+                      source_path(kPaperRobot), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["recommended_pwm_hz"], 31370);
+  ASSERT_EQ(j["frequencies"].size(), 2u);
+  for (const auto& f : j["frequencies"]) {
+    ASSERT_EQ(f["curves"].size(), 4u);
+    // The spread from the reported slopes (population standard deviation / |mean|).
+    double mean = 0, var = 0;
+    for (const auto& c : f["curves"]) mean += c["slope_Nm_s_per_rad"].get<double>() / 4;
+    for (const auto& c : f["curves"])
+      var += std::pow(c["slope_Nm_s_per_rad"].get<double>() - mean, 2) / 4;
+    EXPECT_NEAR(f["slope_spread"].get<double>(), std::sqrt(var) / std::abs(mean), 1e-12);
+    // The true spread of K^2/R over the duties.
+    double growth = f["pwm_hz"] == 3921 ? 0.8 : 0.05;
+    double tm = 0, tv = 0;
+    for (double d : duties) tm += (1 + growth * (d - 0.333)) / 4;
+    for (double d : duties) tv += std::pow(1 + growth * (d - 0.333) - tm, 2) / 4;
+    EXPECT_NEAR(f["slope_spread"].get<double>(), std::sqrt(tv) / tm, 0.01);
+  }
+  // The reference of the recommended frequency: its smallest |slope| (duty 0.333, R = 119.1).
+  EXPECT_NEAR(j["reference_duty"].get<double>(), 0.333, 1e-9);
+  EXPECT_NEAR(j["K_Nm_per_A"].get<double>(), 0.4199, 0.004199);
+  EXPECT_NEAR(j["R_ohm"].get<double>(), 119.1, 1.191);
+  auto h = run_boram({"compare-pwm", dir.file("low.csv"), dir.file("high.csv"), "--params",
+                      source_path(kPaperRobot)});
+  ASSERT_EQ(h.exit_code, 0) << h.err;
+  EXPECT_NE(h.out.find("<- recommended"), std::string::npos) << h.out;
+  // One curve per frequency cannot show a spread.
+  write_ts_log(dir.file("one.csv"), steps_of({0.5}, paper_motor()), 3921);
+  expect_one_error_line(
+      run_boram({"compare-pwm", dir.file("one.csv"), "--params", source_path(kPaperRobot)}),
+      "at least two curves");
+}
+
+TEST(FitJointCli, RecoversAllFourWithTheirCovariance) {
+  TempDir dir;
+  IdealMotor m = paper_motor();
+  IdealMotor w = m;
+  w.load_mass_kg = 0.059;
+  w.pulley_radius_m = 0.0293;
+  SynthTrace drop = synthesize_drop_weight(w, 0.5, 1.0, 6.0, 0.002, 256);
+  write_log(dir.file("drop.csv"),
+            synthetic_log(drop, "drop-weight", 256, 0.002,
+                          {{"load_mass_kg", "0.059"}, {"pulley_radius_m", "0.0293"}}));
+  write_ts_log(dir.file("ts.csv"), steps_of({0.333, 0.556, 0.778, 1.0}, m), 31370);
+  const std::string out = dir.file("identified.toml");
+  auto r = run_boram(
+      {"fit", "joint", dir.file("drop.csv"), dir.file("ts.csv"), "--json", "--write-params", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  const std::pair<const char*, double> truth[] = {
+      {"J_kgm2", 0.00053}, {"tau_f_Nm", 0.0019}, {"K_Nm_per_A", 0.4199}, {"R_ohm", 119.1}};
+  for (const auto& [key, value] : truth) {
+    EXPECT_NEAR(j[key].get<double>(), value, 0.01 * value) << key;
+    EXPECT_GT(j[std::string(key) + "_stddev"].get<double>(), 0) << key;
+  }
+  ASSERT_EQ(j["covariance"].size(), 4u);
+  EXPECT_EQ(j["curves"].size(), 4u);
+  ParamSet p = ParamSet::load({out});
+  EXPECT_DOUBLE_EQ(p.number("motor.inertia_kgm2"), j["J_kgm2"].get<double>());
+  EXPECT_DOUBLE_EQ(p.number("motor.resistance_ohm"), j["R_ohm"].get<double>());
+  // Unloaded torque-speed logs alone leave the scale of J, tau_f and R open.
+  expect_one_error_line(
+      run_boram({"fit", "joint", dir.file("ts.csv"), "--write-params", dir.file("no.toml")}),
+      "common factor");
+  EXPECT_FALSE(std::filesystem::exists(dir.file("no.toml")));
+}
+
+}  // namespace
+}  // namespace boram
