@@ -130,8 +130,8 @@ TEST(FitTorqueSpeedCli, WriteParamsUpdatesOnlyItsKeys) {
   const std::string out = dir.file("identified.toml");
   write_text(out,
              "format = \"boram-params/1\"\n[motor]\ninertia_kgm2 = 0.00053\n"
-             "friction_torque_Nm = 0.0019\nresistance_ohm = 1.0\n[provenance]\n"
-             "drop_weight_log = \"drop.csv\"\n");
+             "friction_torque_Nm = 0.0019\nresistance_ohm = 1.0\n[provenance.drop_weight]\n"
+             "log = \"drop.csv\"\n");
   auto r = run_boram({"fit", "torque-speed", dir.file("ts.csv"), "--params", out, "--write-params",
                       out, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -139,7 +139,7 @@ TEST(FitTorqueSpeedCli, WriteParamsUpdatesOnlyItsKeys) {
   EXPECT_TRUE(p.warnings().empty());
   EXPECT_DOUBLE_EQ(p.number("motor.inertia_kgm2"), 0.00053);  // kept
   EXPECT_DOUBLE_EQ(p.number("motor.friction_torque_Nm"), 0.0019);
-  EXPECT_EQ(p.optional_string("provenance.drop_weight_log").value_or(""), "drop.csv");
+  EXPECT_EQ(p.optional_string("provenance.drop_weight.log").value_or(""), "drop.csv");
   nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_DOUBLE_EQ(p.number("motor.torque_constant_Nm_per_A"), j["K_Nm_per_A"].get<double>());
   EXPECT_DOUBLE_EQ(p.number("motor.resistance_ohm"), j["R_ohm"].get<double>());  // replaced

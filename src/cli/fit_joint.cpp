@@ -59,15 +59,21 @@ int run(const FitJointOptions& o) {
   if (!o.fit.write_params.empty()) {
     std::string logs;
     for (const std::string& l : o.fit.logs) logs += (logs.empty() ? "" : ", ") + l;
-    update_params_file(o.fit.write_params, {{"motor.inertia_kgm2", fit.values(0)},
-                                            {"motor.inertia_kgm2_stddev", sd(0)},
-                                            {"motor.friction_torque_Nm", fit.values(1)},
-                                            {"motor.friction_torque_Nm_stddev", sd(1)},
-                                            {"motor.torque_constant_Nm_per_A", fit.values(2)},
-                                            {"motor.torque_constant_Nm_per_A_stddev", sd(2)},
-                                            {"motor.resistance_ohm", fit.values(3)},
-                                            {"motor.resistance_ohm_stddev", sd(3)},
-                                            {"provenance.joint_fit_logs", logs}});
+    IdentifiedUpdate update;
+    update.values = {{"motor.inertia_kgm2", fit.values(0)},
+                     {"motor.inertia_kgm2_stddev", sd(0)},
+                     {"motor.friction_torque_Nm", fit.values(1)},
+                     {"motor.friction_torque_Nm_stddev", sd(1)},
+                     {"motor.torque_constant_Nm_per_A", fit.values(2)},
+                     {"motor.torque_constant_Nm_per_A_stddev", sd(2)},
+                     {"motor.resistance_ohm", fit.values(3)},
+                     {"motor.resistance_ohm_stddev", sd(3)}};
+    update.provenance_name = "joint";
+    update.provenance = {{"command", std::string("boram fit joint")},
+                         {"logs", logs},
+                         {"rmse_rad", fit.rmse_rad},
+                         {"steps", static_cast<double>(fit.curves.size())}};
+    write_identified_params(o.fit.write_params, update);
   }
   if (o.fit.json) {
     nlohmann::json j;

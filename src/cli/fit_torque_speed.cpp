@@ -43,16 +43,20 @@ int run(const FitTorqueSpeedOptions& o) {
   const TorqueSpeedCurve& r = curves[ref];
 
   if (!o.fit.write_params.empty()) {
-    update_params_file(o.fit.write_params,
-                       {{"motor.torque_constant_Nm_per_A", r.K_Nm_per_A},
-                        {"motor.torque_constant_Nm_per_A_stddev", r.K_Nm_per_A_stddev},
-                        {"motor.resistance_ohm", r.R_ohm},
-                        {"motor.resistance_ohm_stddev", r.R_ohm_stddev},
-                        {"provenance.torque_speed_logs", joined(o.fit.logs)},
-                        {"provenance.torque_speed_reference_duty", r.duty},
-                        {"provenance.torque_speed_reference_log", r.source},
-                        {"provenance.torque_speed_inertia_kgm2", mech.inertia_kgm2},
-                        {"provenance.torque_speed_friction_torque_Nm", mech.friction_torque_Nm}});
+    IdentifiedUpdate update;
+    update.values = {{"motor.torque_constant_Nm_per_A", r.K_Nm_per_A},
+                     {"motor.torque_constant_Nm_per_A_stddev", r.K_Nm_per_A_stddev},
+                     {"motor.resistance_ohm", r.R_ohm},
+                     {"motor.resistance_ohm_stddev", r.R_ohm_stddev}};
+    update.provenance_name = "torque_speed";
+    update.provenance = {{"command", std::string("boram fit torque-speed")},
+                         {"logs", joined(o.fit.logs)},
+                         {"reference_duty", r.duty},
+                         {"reference_log", r.source},
+                         {"curves", static_cast<double>(curves.size())},
+                         {"inertia_kgm2", mech.inertia_kgm2},
+                         {"friction_torque_Nm", mech.friction_torque_Nm}};
+    write_identified_params(o.fit.write_params, update);
   }
   if (o.fit.json) {
     nlohmann::json j;

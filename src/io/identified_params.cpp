@@ -1,9 +1,11 @@
 #include "io/identified_params.hpp"
 
 #include <fmt/format.h>
+#include <sys/stat.h>
+#include <toml++/toml.h>
 
-#include <filesystem>
-#include <map>
+#include <cmath>
+#include <sstream>
 
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
@@ -12,100 +14,114 @@
 namespace boram {
 namespace {
 
-std::string quoted(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          out += fmt::format("\\u{:04x}", static_cast<int>(c));
-        } else {
-          out += c;
-        }
-    }
+constexpr std::string_view kHeader =
+    "# Identified parameters, written by boram (boram fit ... --write-params).\n"
+    "# Layer this file after the hand-written one: boram gains robot.toml THIS_FILE.\n"
+    "# Each fit rewrites only its own keys and its [provenance.*] table.\n";
+
+bool is_bare_key(std::string_view k) {
+  if (k.empty()) return false;
+  for (char c : k) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
   }
-  return out + "\"";
+  return true;
 }
 
-std::string number(double v) {
-  std::string s = fmt::format("{}", v);  // shortest text that reads back the same
-  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-  return s;
+std::string key_text(std::string_view k) {
+  if (is_bare_key(k)) return std::string(k);
+  std::ostringstream out;
+  out << toml::value<std::string>(std::string(k));
+  return out.str();
 }
 
-using Value = std::variant<double, std::string, bool, std::vector<double>>;
-
-std::string text_of(const Value& v) {
-  if (const double* d = std::get_if<double>(&v)) return number(*d);
-  if (const std::string* s = std::get_if<std::string>(&v)) return quoted(*s);
-  if (const bool* b = std::get_if<bool>(&v)) return *b ? "true" : "false";
-  std::string out = "[";
-  for (double d : std::get<std::vector<double>>(v)) {
-    if (out.size() > 1) out += ", ";
-    out += number(d);
+// Doubles as the shortest text that reads back the same, still a TOML float.
+std::string value_text(const toml::node& node) {
+  if (auto f = node.as_floating_point()) {
+    const double v = f->get();
+    if (std::isnan(v)) return "nan";
+    if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+    std::string s = fmt::format("{}", v);
+    if (s.find_first_of(".e") == std::string::npos) s += ".0";
+    return s;
   }
-  return out + "]";
+  std::ostringstream out;
+  node.visit([&out](auto&& v) { out << v; });
+  return out.str();
+}
+
+void emit(const toml::table& table, const std::string& path, std::string& out) {
+  for (auto&& [k, node] : table) {
+    if (node.is_table()) continue;
+    out += fmt::format("{} = {}\n", key_text(k.str()), value_text(node));
+  }
+  for (auto&& [k, node] : table) {
+    const toml::table* sub = node.as_table();
+    if (sub == nullptr) continue;
+    const std::string name = path.empty() ? key_text(k.str()) : path + "." + key_text(k.str());
+    bool has_leaf = false;
+    for (auto&& [k2, n2] : *sub) has_leaf = has_leaf || !n2.is_table();
+    if (has_leaf) out += fmt::format("\n[{}]\n", name);
+    emit(*sub, name, out);
+  }
+}
+
+toml::table& subtable(toml::table& t, std::string_view name) {
+  if (!t.contains(name) || !t[name].is_table()) t.insert_or_assign(name, toml::table{});
+  return *t[name].as_table();
 }
 
 }  // namespace
 
-std::string updated_params_text(const std::string& existing, const std::string& name,
-                                const std::vector<ParamUpdate>& updates) {
-  // table -> key -> value; "" is the top level.
-  std::map<std::string, std::map<std::string, Value>> tables;
-  if (!existing.empty()) {
-    ParamSet old = ParamSet::parse(existing, name);
-    for (const ParamEntry& e : old.entries()) {
-      auto dot = e.key.rfind('.');
-      std::string table = dot == std::string::npos ? "" : e.key.substr(0, dot);
-      std::string key = dot == std::string::npos ? e.key : e.key.substr(dot + 1);
-      tables[table][key] = e.value;
+std::string updated_identified_params(const std::optional<std::string>& existing,
+                                      const std::string& path, const IdentifiedUpdate& update) {
+  toml::table root;
+  if (existing && existing->find_first_not_of(" \t\r\n") != std::string::npos) {
+    try {
+      ParamSet::parse(*existing, path);  // a boram parameter file, valid as such
+    } catch (const Error& e) {
+      throw Error(
+          fmt::format("{} (not rewriting it: --write-params updates only boram's own "
+                      "files of identified values)",
+                      e.what()));
+    }
+    root = toml::parse(*existing, path);
+    if (!root.contains("provenance")) {
+      throw Error(fmt::format(
+          "{}: has no [provenance] table, so it is not a file of identified values written by "
+          "boram; not rewriting it (write to a new file, e.g. identified.toml, and layer it: "
+          "boram gains {} identified.toml)",
+          path, path));
     }
   }
-  for (const ParamUpdate& u : updates) {
-    auto dot = u.key.rfind('.');
-    std::string table = dot == std::string::npos ? "" : u.key.substr(0, dot);
-    std::string key = dot == std::string::npos ? u.key : u.key.substr(dot + 1);
-    if (const double* d = std::get_if<double>(&u.value)) {
-      tables[table][key] = *d;
+  root.insert_or_assign("format", std::string(kParamsFormat));
+  for (const auto& [key, value] : update.values) {
+    auto dot = key.find('.');
+    if (dot == std::string::npos) {
+      root.insert_or_assign(key, value);
     } else {
-      tables[table][key] = std::get<std::string>(u.value);
+      subtable(root, key.substr(0, dot)).insert_or_assign(key.substr(dot + 1), value);
     }
   }
-  tables[""]["format"] = std::string(kParamsFormat);
-  std::string out =
-      "# Identified values written by boram's fits; layer this file after the robot file,\n"
-      "# e.g. `boram gains robot.toml THIS_FILE`. Each fit rewrites only its own keys.\n";
-  out += fmt::format("format = {}\n", quoted(std::string(kParamsFormat)));
-  for (const auto& [key, value] : tables[""]) {
-    if (key != "format") out += fmt::format("{} = {}\n", key, text_of(value));
+  toml::table prov;
+  for (const auto& [key, value] : update.provenance) {
+    std::visit([&prov, &k = key](auto&& v) { prov.insert_or_assign(k, v); }, value);
   }
-  for (const auto& [table, keys] : tables) {
-    if (table.empty()) continue;
-    out += fmt::format("\n[{}]\n", table);
-    for (const auto& [key, value] : keys) out += fmt::format("{} = {}\n", key, text_of(value));
-  }
-  ParamSet::parse(out, name);  // the result must read back
+  subtable(root, "provenance").insert_or_assign(update.provenance_name, std::move(prov));
+
+  std::string out(kHeader);
+  out += fmt::format("format = \"{}\"\n", kParamsFormat);
+  toml::table rest = root;
+  rest.erase("format");
+  emit(rest, "", out);
+  ParamSet::parse(out, path);  // what we write reads back as a parameter file
   return out;
 }
 
-void update_params_file(const std::string& path, const std::vector<ParamUpdate>& updates) {
-  std::string existing;
-  std::error_code ec;
-  if (std::filesystem::exists(path, ec)) existing = read_file(path);
-  write_file_atomically(path, updated_params_text(existing, path, updates));
+void write_identified_params(const std::string& path, const IdentifiedUpdate& update) {
+  std::optional<std::string> existing;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0) existing = read_file(path);
+  write_file_atomically(path, updated_identified_params(existing, path, update));
 }
 
 }  // namespace boram

@@ -1,34 +1,39 @@
-// The identified-values parameter file: what the fits identified (K and R
-// from `boram fit torque-speed`, J and tau_f from `boram fit drop-weight`,
-// all four from `boram fit joint`), with their standard deviations and
-// provenance, in a parameter file of its own (../CONTRACT.md section 2) that
-// the user layers after the robot file:
-//   boram gains robot.toml identified.toml
-// Each fit updates only its own keys: the other keys of an existing file are
-// kept (its comments are not).
+// Files of identified parameters: what `boram fit ... --write-params FILE`
+// writes. Identified values never go into the user's hand-written parameter
+// file; they go to a file of their own that the user layers after it
+// (`boram gains robot.toml identified.toml`, a later file overriding an
+// earlier one, ../CONTRACT.md section 1). Each fit owns some keys (drop-weight:
+// motor.inertia_kgm2, motor.friction_torque_Nm and their _stddev) and one
+// provenance table ([provenance.drop_weight]); several fits can share one
+// file, each updating only what it owns.
 #pragma once
 
+#include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <variant>
 #include <vector>
 
 namespace boram {
 
-// One value to set: a full key ("motor.resistance_ohm") and a number or text.
-struct ParamUpdate {
-  std::string key;
-  std::variant<double, std::string> value;
+struct IdentifiedUpdate {
+  // Full keys and values: {"motor.inertia_kgm2", 0.00053}.
+  std::vector<std::pair<std::string, double>> values;
+  // The provenance table this fit owns, replaced whole: "drop_weight" is
+  // [provenance.drop_weight].
+  std::string provenance_name;
+  std::vector<std::pair<std::string, std::variant<double, std::string>>> provenance;
 };
 
-// The text of the parameter file `existing` (may be empty: a new file) with
-// `updates` set. Throws boram::Error naming `name` when `existing` is not a
-// valid parameter file, or when the result would not be one.
-std::string updated_params_text(const std::string& existing, const std::string& name,
-                                const std::vector<ParamUpdate>& updates);
+// The new text of the file at `path` whose current contents are `existing`
+// (nullopt or blank: a new file). Throws boram::Error naming `path` when the
+// existing file is not a boram parameter file, or has no [provenance] table
+// (then it is a hand-written file, and it is not rewritten).
+std::string updated_identified_params(const std::optional<std::string>& existing,
+                                      const std::string& path, const IdentifiedUpdate& update);
 
-// Reads `path` if it exists, applies `updates`, writes the file whole or not
-// at all (io/atomic_file.hpp).
-void update_params_file(const std::string& path, const std::vector<ParamUpdate>& updates);
+// Reads `path` if it exists, updates it, writes it whole or not at all.
+void write_identified_params(const std::string& path, const IdentifiedUpdate& update);
 
 }  // namespace boram
