@@ -1,11 +1,11 @@
 #include "io/params.hpp"
 
 #include <fmt/format.h>
+#include <toml++/toml.h>
 
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
@@ -52,6 +52,30 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.friction_torque_Nm_stddev", Rule::kNonNegative, "a standard deviation"},
     // Where identified values came from: free-form strings and numbers.
     {"provenance.*", Rule::kNumber, "provenance"},
+    // The simulated robot (src/core/plant.hpp, docs/simulation.md): opt-in
+    // hardware effects; without them the motor sees exactly duty * supply_V.
+    {"simulation.step_s", Rule::kPositive, "an integration step"},
+    {"simulation.pwm_switching", Rule::kBool, "whether to simulate each PWM period"},
+    {"simulation.pwm_decay", Rule::kString, "the PWM decay mode (\"fast\" or \"slow\")"},
+    {"simulation.inductance_H", Rule::kNonNegative, "an inductance"},
+    {"simulation.driver_drop_V", Rule::kNonNegative, "a voltage drop"},
+    {"simulation.diode_drop_V", Rule::kNonNegative, "a voltage drop"},
+    {"simulation.viscous_friction_Nm_s_per_rad", Rule::kNonNegative, "a viscous friction"},
+    {"simulation.voltage_limit_V", Rule::kPositive, "a voltage limit"},
+    {"simulation.friction_smoothing_rad_s", Rule::kPositive, "a speed"},
+    {"simulation.encoder_cpr", Rule::kPositive, "counts per revolution"},
+    {"simulation.encoder_phase", Rule::kNonNegative, "a fraction of a count"},
+    {"simulation.adc_reference_V", Rule::kPositive, "a reference voltage"},
+    {"simulation.accel_sensitivity_V_per_g", Rule::kPositive, "a sensitivity"},
+    {"simulation.accel_zero_V", Rule::kNonNegative, "a voltage"},
+    {"simulation.accel_noise_V", Rule::kNonNegative, "a standard deviation"},
+    {"simulation.gyro_sensitivity_V_per_deg_s", Rule::kPositive, "a sensitivity"},
+    {"simulation.gyro_null_V", Rule::kNonNegative, "a voltage"},
+    {"simulation.gyro_noise_V", Rule::kNonNegative, "a standard deviation"},
+    {"simulation.gyro_bias_rad_s", Rule::kNumber, "a gyro bias"},
+    {"simulation.gyro_bias_drift_rad_s_per_sqrt_s", Rule::kNonNegative, "a random-walk intensity"},
+    {"simulation.imu_height_m", Rule::kPositive, "a length"},
+    {"simulation.sample_jitter_s", Rule::kNonNegative, "a standard deviation"},
 };
 
 const KeySpec* find_spec(std::string_view key) {
@@ -81,13 +105,20 @@ std::string show(const toml::node& node) {
 
 std::string type_name(const toml::node& node) {
   switch (node.type()) {
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a number";
-    case toml::node_type::boolean: return "a boolean";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::table: return "a table";
-    default: return "a date or time";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a number";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::table:
+      return "a table";
+    default:
+      return "a date or time";
   }
 }
 
@@ -116,7 +147,8 @@ double checked_number(const std::string& file, const toml::node& node, std::stri
 void flatten(const toml::table& table, const std::string& prefix, const std::string& file,
              std::vector<ParamEntry>& out, std::vector<std::string>& warnings) {
   for (auto&& [name, node] : table) {
-    std::string key = prefix.empty() ? std::string(name.str()) : prefix + "." + std::string(name.str());
+    std::string key =
+        prefix.empty() ? std::string(name.str()) : prefix + "." + std::string(name.str());
     if (auto sub = node.as_table()) {
       flatten(*sub, key, file, out, warnings);
       continue;
@@ -146,7 +178,8 @@ void flatten(const toml::table& table, const std::string& prefix, const std::str
       case Rule::kNumberArray: {
         auto array = node.as_array();
         if (array == nullptr) {
-          reject(file, node, key, fmt::format("must be an array of numbers, not {}", type_name(node)));
+          reject(file, node, key,
+                 fmt::format("must be an array of numbers, not {}", type_name(node)));
         }
         std::vector<double> values;
         for (auto&& item : *array) values.push_back(checked_number(file, item, key, *spec));
@@ -182,8 +215,8 @@ ParamSet ParamSet::parse(std::string_view text, const std::string& name) {
   std::sort(set.entries_.begin(), set.entries_.end(), by_key);
   const ParamEntry* format = set.find("format");
   if (format == nullptr) {
-    throw Error(fmt::format("{}: missing required key 'format' (expected \"{}\")", name,
-                            kParamsFormat));
+    throw Error(
+        fmt::format("{}: missing required key 'format' (expected \"{}\")", name, kParamsFormat));
   }
   if (std::get<std::string>(format->value) != kParamsFormat) {
     throw Error(fmt::format("{}:{}: key 'format' = \"{}\": unknown format (expected \"{}\")", name,

@@ -1,0 +1,174 @@
+// boram simulate PARAMS... : the nonlinear robot (core/plant.hpp) under the
+// discrete LQR that `boram gains` designs, through the BoRam paper's section
+// 10 scenario or a scenario file.
+#include <fmt/format.h>
+
+#include <cmath>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "cli/command.hpp"
+#include "cli/json_out.hpp"
+#include "core/balance_model.hpp"
+#include "core/closed_loop.hpp"
+#include "core/error.hpp"
+#include "io/atomic_file.hpp"
+#include "io/params.hpp"
+#include "io/scenario.hpp"
+#include "io/simulation_params.hpp"
+
+namespace boram::cli {
+namespace {
+
+struct SimulateOptions {
+  std::vector<std::string> params;
+  std::vector<std::string> plant;
+  double ts_s = 0.02;
+  std::vector<double> q{100, 100, 1, 1};
+  double r = 1;
+  double gain_scale = 1;
+  std::string scenario;
+  std::string output;
+  bool json = false;
+};
+
+std::string trace_csv(const ClosedLoopResult& result) {
+  std::string out =
+      "t_s,x_m,theta_rad,x_dot_m_s,theta_dot_rad_s,v_left_V,v_right_V,x_ref_m,x_est_m\n";
+  for (const TraceRow& r : result.trace) {
+    out += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.6g},{:.6g},{:.6g},{:.9g}\n", r.t_s,
+                       r.x_m, r.theta_rad, r.x_dot_m_s, r.theta_dot_rad_s, r.v_left_V, r.v_right_V,
+                       r.x_ref_m, r.x_est_m);
+  }
+  return out;
+}
+
+int run(const SimulateOptions& o) {
+  if (o.q.size() != 4) {
+    throw Error(
+        fmt::format("--q: expected 4 weights (x, theta, x_dot, theta_dot), got {}", o.q.size()));
+  }
+  ParamSet params = ParamSet::load(o.params);
+  print_warnings(params.warnings());
+  RobotParams design_robot = robot_params(params);
+  // The plant: the design's files, with the --plant files layered on top.
+  ParamSet plant_set = params;
+  if (!o.plant.empty()) {
+    ParamSet extra = ParamSet::load(o.plant);
+    print_warnings(extra.warnings());
+    plant_set.merge(extra);
+  }
+  RobotParams plant_robot = robot_params(plant_set);
+  SimulationParams sim = simulation_params(plant_set);
+  Scenario scenario;
+  if (!o.scenario.empty()) {
+    ScenarioFile file = read_scenario(o.scenario);
+    print_warnings(file.warnings);
+    scenario = file.scenario;
+  }
+  LqrWeights weights;
+  weights.q = Eigen::Vector4d(o.q[0], o.q[1], o.q[2], o.q[3]);
+  weights.r = o.r;
+  BalanceDesign design;
+  try {
+    design = design_balance_controller(design_robot, o.ts_s, weights);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", params.files(), e.what()));
+  }
+  ClosedLoopOptions options;
+  options.gain_scale = o.gain_scale;
+  ClosedLoopResult result;
+  try {
+    result = simulate_closed_loop(design, plant_robot, sim, scenario, options);
+  } catch (const Error& e) {
+    throw Error(
+        fmt::format("{}: {}", o.scenario.empty() ? plant_set.files() : o.scenario, e.what()));
+  }
+  if (!o.output.empty()) write_file_atomically(o.output, trace_csv(result));
+
+  if (o.json) {
+    nlohmann::json j;
+    j["stayed_up"] = result.stayed_up;
+    j["max_abs_theta_rad"] = result.max_abs_theta_rad;
+    j["settling_time_s"] = result.settling_time_s;
+    j["final_x_error_m"] = result.final_x_error_m;
+    j["saturation_fraction"] = result.saturation_fraction;
+    j["duration_s"] = result.duration_s;
+    j["fall_time_s"] = result.fall_time_s;
+    j["max_abs_voltage_V"] = result.max_abs_voltage_V;
+    j["voltage_limit_V"] = result.voltage_limit_V;
+    j["gain_scale"] = o.gain_scale;
+    j["K"] = vector_json(design.K.transpose());
+    j["Nbar"] = design.Nbar;
+    j["ts_s"] = design.ts_s;
+    if (!o.output.empty()) j["trace"] = o.output;
+    print_json(j);
+  } else {
+    fmt::print("Closed loop: {} under the LQR designed for {} (Ts = {} s, gain scale {})\n",
+               plant_set.files(), params.files(), design.ts_s, o.gain_scale);
+    fmt::print("  stayed up            {}\n", result.stayed_up ? "yes" : "no");
+    if (!result.stayed_up) fmt::print("  fell at              {:.3f} s\n", result.fall_time_s);
+    fmt::print("  max |theta|          {:.4f} rad ({:.2f} deg)\n", result.max_abs_theta_rad,
+               result.max_abs_theta_rad * 180 / kPi);
+    if (std::isfinite(result.settling_time_s)) {
+      fmt::print("  settling time        {:.3f} s (2 % of the x step, without disturbances)\n",
+                 result.settling_time_s);
+    } else {
+      fmt::print("  settling time        none (the x step never settled within 2 %)\n");
+    }
+    fmt::print("  final x error        {:.4f} m\n", result.final_x_error_m);
+    fmt::print("  time in saturation   {:.1f} % of samples (limit {} V, max |v| asked {:.2f} V)\n",
+               100 * result.saturation_fraction, result.voltage_limit_V, result.max_abs_voltage_V);
+    fmt::print("  duration             {} s\n", result.duration_s);
+    if (!o.output.empty()) fmt::print("wrote {}\n", o.output);
+  }
+  if (!result.stayed_up) {
+    fmt::print(stderr,
+               "error: {}: the robot fell at t = {:.3f} s (|theta| reached 90 deg); see the "
+               "report above\n",
+               plant_set.files(), result.fall_time_s);
+    return 1;
+  }
+  return 0;
+}
+
+void setup(CLI::App& root, int& exit_code) {
+  auto opts = std::make_shared<SimulateOptions>();
+  CLI::App* sub = root.add_subcommand(
+      "simulate",
+      "Closed-loop simulation of the balancing robot (nonlinear plant, discrete LQR "
+      "as designed by `gains`); exit 1 when it falls");
+  sub->add_option("params", opts->params,
+                  "Parameter files (TOML) the controller is designed for; a key in a later file "
+                  "overrides an earlier one")
+      ->required();
+  sub->add_option("--plant", opts->plant,
+                  "Extra parameter files layered on top for the simulated robot only (e.g. a "
+                  "taller pendulum, without redesigning the controller)");
+  sub->add_option("--ts", opts->ts_s, "Sample period of the controller, in seconds")
+      ->capture_default_str();
+  sub->add_option("--q", opts->q,
+                  "State weights q for Q = diag(q), comma-separated, in the state order "
+                  "x [1/m^2], theta [1/rad^2], x_dot [s^2/m^2], theta_dot [s^2/rad^2]")
+      ->delimiter(',')
+      ->expected(4)
+      ->default_str("100,100,1,1");
+  sub->add_option("--r", opts->r, "Input weight R on the motor voltage, in 1/V^2")
+      ->capture_default_str();
+  sub->add_option("--gain-scale", opts->gain_scale,
+                  "Multiply the designed K and Nbar by this factor (dimensionless, e.g. 0.5 "
+                  "halves the gains)")
+      ->capture_default_str();
+  sub->add_option("--scenario", opts->scenario,
+                  "Scenario file (TOML, docs/simulation.md); default: the paper's section 10");
+  sub->add_option("-o,--output", opts->output,
+                  "Write the trace (CSV: t_s, x_m, theta_rad, x_dot_m_s, theta_dot_rad_s, "
+                  "v_left_V, v_right_V, x_ref_m, x_est_m) to this file");
+  sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
+  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+}
+
+Registration registration(60, setup);
+
+}  // namespace
+}  // namespace boram::cli

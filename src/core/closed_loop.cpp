@@ -1,0 +1,178 @@
+#include "core/closed_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "core/error.hpp"
+
+namespace boram {
+namespace {
+
+void check_scenario(const Scenario& s) {
+  auto fail = [](const char* what, double v) {
+    std::ostringstream why;
+    why << "scenario: " << what << " = " << v;
+    throw Error(why.str());
+  };
+  if (!(s.duration_s > 0) || !std::isfinite(s.duration_s) || s.duration_s > 3600) {
+    fail("duration_s must be in (0, 3600] s", s.duration_s);
+  }
+  if (!(std::abs(s.initial_theta_rad) < kPi / 2)) {
+    fail("initial_theta_rad must be within +-pi/2", s.initial_theta_rad);
+  }
+  if (s.impulse_rad_s != 0 && !(s.impulse_period_s > 0)) {
+    fail("impulse_period_s must be positive", s.impulse_period_s);
+  }
+  if (s.impulse_width_s < 0 || (s.impulse_period_s > 0 && s.impulse_width_s > s.impulse_period_s)) {
+    fail("impulse_width_s must be in [0, impulse_period_s]", s.impulse_width_s);
+  }
+  for (double v : {s.x_step_m, s.x_step_time_s, s.impulse_rad_s, s.impulse_start_s,
+                   s.theta_step_rad, s.theta_step_time_s}) {
+    if (!std::isfinite(v)) fail("every value must be finite; got", v);
+  }
+}
+
+struct Disturbance {
+  double body_rate_rad_s = 0;
+  double cg_offset_rad = 0;
+};
+
+Disturbance disturbance_at(const Scenario& s, double t) {
+  Disturbance d;
+  if (s.impulse_rad_s != 0 && t >= s.impulse_start_s) {
+    const double phase = std::fmod(t - s.impulse_start_s, s.impulse_period_s);
+    if (phase < s.impulse_width_s) d.body_rate_rad_s = s.impulse_rad_s;
+  }
+  if (s.theta_step_kind == ThetaStepKind::kCg && t >= s.theta_step_time_s) {
+    d.cg_offset_rad = s.theta_step_rad;
+  }
+  return d;
+}
+
+// Every time at which the disturbances change, sorted.
+std::vector<double> event_times(const Scenario& s) {
+  std::vector<double> t;
+  if (s.impulse_rad_s != 0) {
+    for (double start = s.impulse_start_s; start < s.duration_s; start += s.impulse_period_s) {
+      t.push_back(start);
+      t.push_back(start + s.impulse_width_s);
+    }
+  }
+  if (s.theta_step_rad != 0) t.push_back(s.theta_step_time_s);
+  std::sort(t.begin(), t.end());
+  return t;
+}
+
+ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const SimulationParams& sim,
+                     const Scenario& s, const ClosedLoopOptions& o, bool keep_trace) {
+  Apparatus apparatus;
+  apparatus.kind = ApparatusKind::kBalance;
+  Plant plant(p, sim, apparatus);
+  PlantState init;
+  init.theta_rad = s.initial_theta_rad;
+  plant.set_state(init);
+  plant.reset_encoders();
+
+  ClosedLoopResult out;
+  out.duration_s = s.duration_s;
+  out.voltage_limit_V =
+      sim.drive.voltage_limit_V > 0 ? std::min(sim.drive.voltage_limit_V, p.supply_V) : p.supply_V;
+  const double ts = design.ts_s;
+  const int chunks = std::max(1, static_cast<int>(std::lround(ts / o.trace_period_s)));
+  const std::vector<double> events = event_times(s);
+  const double cpr = sim.sensors.encoder_cpr, r = p.wheel_radius_m;
+  const auto n_samples = static_cast<long>(std::ceil(s.duration_s / ts - 1e-9));
+  double x_prev = 0;
+  long saturated = 0;
+  bool tilted = false;
+  for (long k = 0; k < n_samples && !plant.fallen(); ++k) {
+    const double t = static_cast<double>(k) * ts;
+    // Sample: encoder counts (quantised), theta and theta_dot (exact).
+    SensorReading sensed = plant.sense();
+    const PlantState& st = plant.state();
+    const double theta_rate = st.theta_dot_rad_s + disturbance_at(s, t).body_rate_rad_s;
+    // Eq. 22: the wheel's inertial angle is the encoder's plus the body's.
+    const double x_est = r * (2 * kPi * static_cast<double>(sensed.encoder_counts[0]) / cpr +
+                              st.theta_rad - s.initial_theta_rad);
+    const double x_dot_est = k == 0 ? 0 : (x_est - x_prev) / ts;
+    x_prev = x_est;
+    const double x_ref = t >= s.x_step_time_s ? s.x_step_m : 0;
+    const Eigen::Vector4d xhat(x_est, st.theta_rad, x_dot_est, theta_rate);
+    const double v_cmd = o.gain_scale * (-(design.K * xhat)(0) + design.Nbar * x_ref);
+    out.max_abs_voltage_V = std::max(out.max_abs_voltage_V, std::abs(v_cmd));
+    const double v = std::clamp(v_cmd, -out.voltage_limit_V, out.voltage_limit_V);
+    if (std::abs(v_cmd) > out.voltage_limit_V) ++saturated;
+    const DriveInput input = DriveInput::duties(v / p.supply_V, v / p.supply_V);
+    // Hold v for one period, in chunks cut at the disturbances' edges.
+    for (int c = 0; c < chunks; ++c) {
+      const double t0 = t + ts * c / chunks, t1 = t + ts * (c + 1) / chunks;
+      double now = t0;
+      while (now < t1 - 1e-12) {
+        double until = t1;
+        auto next = std::upper_bound(events.begin(), events.end(), now + 1e-12);
+        if (next != events.end() && *next < until) until = *next;
+        const Disturbance d = disturbance_at(s, now + 1e-12);
+        plant.set_body_rate_disturbance(d.body_rate_rad_s);
+        plant.set_cg_offset(d.cg_offset_rad);
+        if (s.theta_step_kind == ThetaStepKind::kTilt && !tilted &&
+            now >= s.theta_step_time_s - 1e-12) {
+          PlantState knocked = plant.state();
+          knocked.theta_rad += s.theta_step_rad;
+          plant.set_state(knocked);
+          tilted = true;
+        }
+        plant.step(until - now, input);
+        now = until;
+      }
+      const PlantState& ps = plant.state();
+      out.max_abs_theta_rad = std::max(out.max_abs_theta_rad, std::abs(ps.theta_rad));
+      if (plant.fallen() && out.stayed_up) {
+        out.stayed_up = false;
+        out.fall_time_s = t1;
+      }
+      if (keep_trace) {
+        out.trace.push_back(
+            {t1, ps.x_m, ps.theta_rad, ps.x_dot_m_s, ps.theta_dot_rad_s, v, v, x_ref, x_est});
+      }
+      if (plant.fallen()) break;
+    }
+  }
+  out.saturation_fraction =
+      n_samples > 0 ? static_cast<double>(saturated) / static_cast<double>(n_samples) : 0;
+  const double x_ref_end = s.duration_s >= s.x_step_time_s ? s.x_step_m : 0;
+  out.final_x_error_m = plant.state().x_m - x_ref_end;
+  return out;
+}
+
+}  // namespace
+
+ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotParams& plant_params,
+                                      const SimulationParams& sim, const Scenario& scenario,
+                                      const ClosedLoopOptions& options) {
+  check_scenario(scenario);
+  if (!(options.gain_scale > 0) || !std::isfinite(options.gain_scale)) {
+    throw Error("gain scale = " + std::to_string(options.gain_scale) + " must be positive");
+  }
+  ClosedLoopResult result = run(design, plant_params, sim, scenario, options, true);
+  // Settling time of the step alone: the same loop without disturbances.
+  Scenario clean = scenario;
+  clean.impulse_rad_s = 0;
+  clean.theta_step_rad = 0;
+  ClosedLoopResult step = run(design, plant_params, sim, clean, options, true);
+  if (step.stayed_up && scenario.x_step_m != 0) {
+    const double band = 0.02 * std::abs(scenario.x_step_m);
+    double last_out = -1;
+    for (const TraceRow& row : step.trace) {
+      if (row.t_s < scenario.x_step_time_s) continue;
+      if (std::abs(row.x_m - scenario.x_step_m) > band) last_out = row.t_s;
+    }
+    const double end = step.trace.empty() ? 0 : step.trace.back().t_s;
+    if (last_out < end - 1e-9) {
+      result.settling_time_s = std::max(0.0, last_out - scenario.x_step_time_s);
+    }
+  }
+  return result;
+}
+
+}  // namespace boram

@@ -1,0 +1,69 @@
+// The balancing closed loop of `boram simulate`: the nonlinear plant
+// (core/plant.hpp) under the discrete LQR of core/balance_model.hpp, with the
+// real loop's sample-and-hold, voltage saturation and encoder quantisation,
+// through the BoRam paper's section 10 scenario or another.
+#pragma once
+
+#include <limits>
+#include <vector>
+
+#include "core/balance_model.hpp"
+#include "core/plant.hpp"
+
+namespace boram {
+
+enum class ThetaStepKind {
+  kCg,    // the centre of gravity moves theta_step_rad ahead of the body axis (persistent)
+  kTilt,  // the body is knocked theta_step_rad over, once
+};
+
+// Defaults: the paper's section 10 (docs/simulation.md).
+struct Scenario {
+  double duration_s = 10;
+  double initial_theta_rad = 0;
+  double x_step_m = 0.2;  // wheel-position reference step
+  double x_step_time_s = 1;
+  double impulse_rad_s = 0.1;  // body-rate pulses added to d(theta)/dt
+  double impulse_width_s = 0.2;
+  double impulse_period_s = 2;
+  double impulse_start_s = 2;
+  double theta_step_rad = 0.1;  // body-angle step
+  double theta_step_time_s = 5;
+  ThetaStepKind theta_step_kind = ThetaStepKind::kCg;
+};
+
+struct TraceRow {
+  double t_s, x_m, theta_rad, x_dot_m_s, theta_dot_rad_s, v_left_V, v_right_V, x_ref_m, x_est_m;
+};
+
+struct ClosedLoopResult {
+  bool stayed_up = true;
+  double fall_time_s = std::numeric_limits<double>::quiet_NaN();
+  double max_abs_theta_rad = 0;
+  // 2 % settling time of the wheel-position step, from a run of the same
+  // loop with the disturbances left out; NaN when it never settles.
+  double settling_time_s = std::numeric_limits<double>::quiet_NaN();
+  double final_x_error_m = 0;      // x - x_ref at the end (true x)
+  double saturation_fraction = 0;  // of the controller's samples
+  double max_abs_voltage_V = 0;    // commanded, before saturation
+  double duration_s = 0;
+  double voltage_limit_V = 0;
+  std::vector<TraceRow> trace;
+};
+
+struct ClosedLoopOptions {
+  double gain_scale = 1;          // multiplies K and Nbar (detuning without redesign)
+  double trace_period_s = 0.002;  // trace rows (and plant chunks) per controller sample
+};
+
+// Runs the scenario on a plant with `plant_params` under the controller of
+// `design` (designed for possibly different parameters). The controller
+// measures theta and theta_dot exactly (the IMU and its Kalman filter are the
+// firmware's), x from the left encoder's counts with eq. 22, and x_dot by the
+// difference of successive x estimates. Throws boram::Error for an unusable
+// scenario.
+ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotParams& plant_params,
+                                      const SimulationParams& sim, const Scenario& scenario,
+                                      const ClosedLoopOptions& options = {});
+
+}  // namespace boram

@@ -1,0 +1,512 @@
+#include "core/plant.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "core/error.hpp"
+
+namespace boram {
+namespace {
+
+// State packing: [x, theta, x_dot, theta_dot, phi_l, phi_r, phi_dot_l,
+// phi_dot_r, motor work, friction work].
+enum : std::size_t { kX, kTh, kXd, kThd, kPhi0, kPhi1, kPhid0, kPhid1, kWm, kWf };
+
+void require(bool ok, const char* what, double value) {
+  if (!ok) {
+    std::ostringstream why;
+    why << what << " = " << value;
+    throw Error(why.str());
+  }
+}
+
+double sign(double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0); }
+
+// i(t) = i_inf + (i0 - i_inf) e^(-t/tau); returns the integral of i over h.
+double exponential_charge(double i0, double i_inf, double tau, double h) {
+  return i_inf * h - (i0 - i_inf) * tau * std::expm1(-h / tau);
+}
+
+}  // namespace
+
+std::array<bool, 2> quadrature_channels(std::int64_t count) {
+  std::int64_t phase = ((count % 4) + 4) % 4;
+  static constexpr std::array<std::array<bool, 2>, 4> kGray = {
+      {{false, false}, {true, false}, {true, true}, {false, true}}};
+  return kGray[static_cast<std::size_t>(phase)];
+}
+
+BalanceAccel balance_accelerations(const RobotParams& p, double theta_rad, double theta_dot_rad_s,
+                                   double wheel_torque_sum_Nm, double cg_offset_rad) {
+  const double M = p.body_mass_kg, I = p.body_inertia_kgm2, l = p.body_cg_distance_m;
+  const double m = p.wheel_mass_kg, r = p.wheel_radius_m, J = p.motor_inertia_kgm2;
+  const double g = p.gravity_m_s2, T = wheel_torque_sum_Nm;
+  const double psi = theta_rad + cg_offset_rad;
+  const double c = std::cos(psi), s = std::sin(psi);
+  // Eqs. 7-10 (both wheels) with eq. 12: T/r = (M + 2m + 2J/r^2) x_dd + M l (c th_dd - s th_d^2).
+  // Eq. 11 with eqs. 12-13: (I + M l^2) th_dd + M l c x_dd = -T + M g l s.
+  const double a11 = M + 2 * m + 2 * J / (r * r), a12 = M * l * c;
+  const double a21 = M * l * c, a22 = I + M * l * l;
+  const double b1 = T / r + M * l * s * theta_dot_rad_s * theta_dot_rad_s;
+  const double b2 = -T + M * g * l * s;
+  const double det = a11 * a22 - a12 * a21;  // > 0: the mass matrix is positive definite
+  BalanceAccel out;
+  out.x_ddot_m_s2 = (b1 * a22 - a12 * b2) / det;
+  out.theta_ddot_rad_s2 = (a11 * b2 - a21 * b1) / det;
+  return out;
+}
+
+double average_motor_torque_Nm(const RobotParams& p, double v, double w_enc_rad_s) {
+  const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm;
+  return (K / R) * v - (K * K / R) * w_enc_rad_s;
+}
+
+double advance_motor_current(double& i_A, double h_s, Connection c, double v_source_V, double e_V,
+                             double R_ohm, double L_H, double clamp_V) {
+  if (h_s <= 0) return i_A;
+  const double tau = L_H / R_ohm;
+  if (c == Connection::kSource) {
+    const double i_inf = (v_source_V - e_V) / R_ohm;
+    if (tau <= 0) {
+      i_A = i_inf;
+      return i_inf;
+    }
+    const double q = exponential_charge(i_A, i_inf, tau, h_s);
+    i_A = i_inf + (i_A - i_inf) * std::exp(-h_s / tau);
+    return q / h_s;
+  }
+  if (c == Connection::kRecirculate) {
+    // Slow decay: the current keeps flowing through one output and a clamp
+    // diode against clamp_V, stops at zero and does not reverse.
+    if (i_A == 0) return 0;
+    const double dir = sign(i_A);
+    const double i_inf = (-dir * clamp_V - e_V) / R_ohm;
+    if (dir * i_inf >= 0) {
+      const double q = tau > 0 ? exponential_charge(i_A, i_inf, tau, h_s) : i_inf * h_s;
+      i_A = tau > 0 ? i_inf + (i_A - i_inf) * std::exp(-h_s / tau) : i_inf;
+      return q / h_s;
+    }
+    if (tau <= 0) {
+      i_A = 0;
+      return 0;
+    }
+    const double t_z = std::min(tau * std::log((i_A - i_inf) / (-i_inf)), h_s);
+    const double q = exponential_charge(i_A, i_inf, tau, t_z);
+    i_A = t_z < h_s ? 0 : i_inf + (i_A - i_inf) * std::exp(-h_s / tau);
+    return q / h_s;
+  }
+  // Open: the diodes conduct in the direction of the current (or, from zero,
+  // when the back-emf exceeds the clamp); the terminal voltage is then
+  // -sign(i) clamp_V.
+  double dir = sign(i_A);
+  if (dir == 0) {
+    if (std::abs(e_V) <= clamp_V) return 0;  // open circuit: no current
+    dir = -sign(e_V);                        // generator driving current through the diodes
+  }
+  const double i_inf = (-dir * clamp_V - e_V) / R_ohm;
+  if (tau <= 0) {
+    i_A = dir * i_inf > 0 ? i_inf : 0;
+    return i_A;
+  }
+  if (dir * i_inf >= 0) {  // never reaches zero
+    const double q = exponential_charge(i_A, i_inf, tau, h_s);
+    i_A = i_inf + (i_A - i_inf) * std::exp(-h_s / tau);
+    return q / h_s;
+  }
+  // Decays through zero at t_z, then stays at zero.
+  const double t_z = tau * std::log((i_A - i_inf) / (-i_inf));
+  if (t_z >= h_s) {
+    const double q = exponential_charge(i_A, i_inf, tau, h_s);
+    i_A = i_inf + (i_A - i_inf) * std::exp(-h_s / tau);
+    return q / h_s;
+  }
+  const double q = exponential_charge(i_A, i_inf, tau, t_z);
+  i_A = 0;
+  return q / h_s;
+}
+
+namespace {
+
+// The connection and source voltage of one motor at PWM phase `on`.
+struct Drive {
+  Connection connection;
+  double v_source;
+};
+
+Drive drive_of(const MotorCommand& m, bool on, double supply_V, const DriveModel& d) {
+  if (m.coast) return {Connection::kOpen, 0};
+  if (m.duty == 0) return {Connection::kSource, 0};  // brake: both outputs low
+  if (!on) return {d.slow_decay ? Connection::kRecirculate : Connection::kOpen, 0};
+  return {Connection::kSource, sign(m.duty) * std::max(supply_V - d.driver_drop_V, 0.0)};
+}
+
+// Fast decay: through two clamp diodes into the supply. Slow decay: through
+// one conducting output and one clamp diode.
+double clamp_for(Connection c, const RobotParams& p, const DriveModel& d) {
+  if (c == Connection::kRecirculate) return d.diode_drop_V + d.driver_drop_V / 2;
+  return p.supply_V + 2 * d.diode_drop_V;
+}
+
+double duty_limit(const RobotParams& p, const DriveModel& d) {
+  if (d.voltage_limit_V > 0) return std::min(1.0, d.voltage_limit_V / p.supply_V);
+  return 1.0;
+}
+
+}  // namespace
+
+double switching_mean_torque_Nm(const RobotParams& p, const DriveModel& d, double duty,
+                                double pwm_hz, double w_enc_rad_s, int periods) {
+  const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm;
+  const double T = 1 / pwm_hz, e = K * w_enc_rad_s;
+  MotorCommand m;
+  m.duty = std::clamp(duty, -duty_limit(p, d), duty_limit(p, d));
+  const double t_on = std::abs(m.duty) * T;
+  double i = 0, mean = 0;
+  for (int k = 0; k < periods; ++k) {
+    Drive on = drive_of(m, true, p.supply_V, d), off = drive_of(m, false, p.supply_V, d);
+    double q = advance_motor_current(i, t_on, on.connection, on.v_source, e, R, d.inductance_H,
+                                     clamp_for(on.connection, p, d)) *
+               t_on;
+    q += advance_motor_current(i, T - t_on, off.connection, off.v_source, e, R, d.inductance_H,
+                               clamp_for(off.connection, p, d)) *
+         (T - t_on);
+    mean = q / T;
+  }
+  return K * mean;
+}
+
+Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Apparatus& apparatus,
+             std::uint64_t seed)
+    : robot_(robot), sim_(sim), apparatus_(apparatus), rng_(seed) {
+  require(robot.motor_inertia_kgm2 > 0, "actuator inertia J [kg m^2] must be positive",
+          robot.motor_inertia_kgm2);
+  require(robot.resistance_ohm > 0, "resistance R [ohm] must be positive", robot.resistance_ohm);
+  require(robot.torque_constant_Nm_per_A > 0, "torque constant K [N m/A] must be positive",
+          robot.torque_constant_Nm_per_A);
+  require(robot.supply_V > 0, "supply voltage [V] must be positive", robot.supply_V);
+  require(robot.friction_torque_Nm >= 0, "friction torque [N m] must not be negative",
+          robot.friction_torque_Nm);
+  require(sim.step_s > 0 && sim.step_s <= 0.01, "simulation.step_s [s] must be in (0, 0.01]",
+          sim.step_s);
+  require(sim.drive.inductance_H >= 0, "simulation.inductance_H must not be negative",
+          sim.drive.inductance_H);
+  require(sim.drive.friction_smoothing_rad_s > 0,
+          "simulation.friction_smoothing_rad_s must be positive",
+          sim.drive.friction_smoothing_rad_s);
+  require(sim.sensors.encoder_cpr > 0, "simulation.encoder_cpr must be positive",
+          sim.sensors.encoder_cpr);
+  if (apparatus.kind == ApparatusKind::kBalance) {
+    require(robot.body_mass_kg > 0, "body mass M [kg] must be positive", robot.body_mass_kg);
+    require(robot.body_inertia_kgm2 > 0, "body inertia I [kg m^2] must be positive",
+            robot.body_inertia_kgm2);
+    require(robot.wheel_radius_m > 0, "wheel radius r [m] must be positive", robot.wheel_radius_m);
+  }
+  if (apparatus.kind == ApparatusKind::kDropWeight) {
+    require(apparatus.load_mass_kg > 0, "drop-weight load mass [kg] must be positive",
+            apparatus.load_mass_kg);
+    require(apparatus.pulley_radius_m > 0, "drop-weight pulley radius [m] must be positive",
+            apparatus.pulley_radius_m);
+    require(apparatus.drop_m > 0, "drop-weight drop [m] must be positive", apparatus.drop_m);
+    require(apparatus.wheel == 0 || apparatus.wheel == 1, "drop-weight wheel must be 0 or 1",
+            apparatus.wheel);
+  }
+  gyro_bias_ = sim.sensors.gyro_bias_rad_s;
+  input_ = DriveInput::coasting();
+  update_derived();
+}
+
+Plant::Vec Plant::pack() const {
+  const PlantState& s = state_;
+  return {s.x_m,          s.theta_rad,      s.x_dot_m_s,           s.theta_dot_rad_s,
+          s.wheel_rad[0], s.wheel_rad[1],   s.wheel_rate_rad_s[0], s.wheel_rate_rad_s[1],
+          s.motor_work_J, s.friction_work_J};
+}
+
+void Plant::unpack(const Vec& v) {
+  PlantState& s = state_;
+  s.x_m = v[kX];
+  s.theta_rad = v[kTh];
+  s.x_dot_m_s = v[kXd];
+  s.theta_dot_rad_s = v[kThd];
+  s.wheel_rad = {v[kPhi0], v[kPhi1]};
+  s.wheel_rate_rad_s = {v[kPhid0], v[kPhid1]};
+  s.motor_work_J = v[kWm];
+  s.friction_work_J = v[kWf];
+}
+
+double Plant::motor_torque_average(int wheel, double w_enc) const {
+  const MotorCommand& m = input_.motor[static_cast<std::size_t>(wheel)];
+  if (m.coast) return 0;  // open circuit: no current (eq. 1 with i = 0)
+  const double limit = duty_limit(robot_, sim_.drive);
+  const double duty = std::clamp(m.duty, -limit, limit);
+  const double v =
+      sign(duty) * std::abs(duty) * std::max(robot_.supply_V - sim_.drive.driver_drop_V, 0.0);
+  return average_motor_torque_Nm(robot_, v, w_enc);  // eq. 26
+}
+
+double Plant::weight_drop(const Vec& s) const {
+  return apparatus_.pulley_radius_m *
+         (s[kPhi0 + static_cast<std::size_t>(apparatus_.wheel)] - release_angle_rad_);
+}
+
+Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed) const {
+  Vec d{};
+  const double tau_f = robot_.friction_torque_Nm, b = sim_.drive.viscous_friction_Nm_s_per_rad;
+  const double ws = sim_.drive.friction_smoothing_rad_s;
+  std::array<double, 2> w_enc{};
+  const bool balance = apparatus_.kind == ApparatusKind::kBalance;
+  const double theta_rate = s[kThd] + body_rate_disturbance_;
+  for (std::size_t i = 0; i < 2; ++i) {
+    w_enc[i] = balance ? s[kXd] / robot_.wheel_radius_m - theta_rate : s[kPhid0 + i];
+  }
+  std::array<double, 2> tau_m{}, tau_fr{};
+  for (std::size_t i = 0; i < 2; ++i) {
+    tau_m[i] = fixed ? (*fixed)[i] : motor_torque_average(static_cast<int>(i), w_enc[i]);
+    // Coulomb friction tau_f, smoothed over +-ws, plus viscous friction.
+    tau_fr[i] = -tau_f * std::tanh(w_enc[i] / ws) - b * w_enc[i];
+  }
+  d[kWm] = tau_m[0] * w_enc[0] + tau_m[1] * w_enc[1];
+  d[kWf] = tau_fr[0] * w_enc[0] + tau_fr[1] * w_enc[1];
+  if (balance) {
+    const double T = tau_m[0] + tau_m[1] + tau_fr[0] + tau_fr[1];
+    BalanceAccel a = balance_accelerations(robot_, s[kTh], s[kThd], T, cg_offset_rad_);
+    d[kX] = s[kXd];
+    d[kTh] = theta_rate;
+    d[kXd] = a.x_ddot_m_s2;
+    d[kThd] = a.theta_ddot_rad_s2;
+    d[kPhi0] = d[kPhi1] = s[kXd] / robot_.wheel_radius_m - theta_rate;
+    return d;
+  }
+  for (std::size_t i = 0; i < 2; ++i) {
+    double inertia = robot_.motor_inertia_kgm2, load = 0;
+    const bool weight_wheel = apparatus_.kind == ApparatusKind::kDropWeight &&
+                              static_cast<std::size_t>(apparatus_.wheel) == i;
+    if (weight_wheel && !state_.weight_detached) {
+      if (!state_.weight_released) continue;  // held by hand: the wheel stays still
+      // Eqs. 23-24: the string's tension, m_w (g - r_p w_dot), on the rim.
+      const double mw = apparatus_.load_mass_kg, rp = apparatus_.pulley_radius_m;
+      inertia += mw * rp * rp;
+      load = mw * robot_.gravity_m_s2 * rp;
+    }
+    d[kPhi0 + i] = s[kPhid0 + i];
+    d[kPhid0 + i] = (tau_m[i] + tau_fr[i] + load) / inertia;
+  }
+  return d;
+}
+
+void Plant::rk4(double h, const std::array<double, 2>* fixed, bool locate_detach) {
+  auto axpy = [](const Vec& a, double k, const Vec& b) {
+    Vec out;
+    for (std::size_t i = 0; i < a.size(); ++i) out[i] = a[i] + k * b[i];
+    return out;
+  };
+  const Vec s0 = pack();
+  const Vec k1 = derivative(s0, fixed);
+  const Vec k2 = derivative(axpy(s0, h / 2, k1), fixed);
+  const Vec k3 = derivative(axpy(s0, h / 2, k2), fixed);
+  const Vec k4 = derivative(axpy(s0, h, k3), fixed);
+  Vec s1;
+  for (std::size_t i = 0; i < s0.size(); ++i) {
+    s1[i] = s0[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+  }
+  const bool weight_falling = apparatus_.kind == ApparatusKind::kDropWeight &&
+                              state_.weight_released && !state_.weight_detached;
+  if (locate_detach && weight_falling && weight_drop(s1) >= apparatus_.drop_m) {
+    // The string leaves the rim within this step: find when (constant
+    // acceleration over the step), take the step to then, and go on without it.
+    const std::size_t w = static_cast<std::size_t>(apparatus_.wheel);
+    const double y0 = weight_drop(s0), v0 = apparatus_.pulley_radius_m * s0[kPhid0 + w];
+    const double a = apparatus_.pulley_radius_m * k1[kPhid0 + w];
+    const double gap = apparatus_.drop_m - y0;
+    double t = h;
+    if (std::abs(a) > 0) {
+      t = (-v0 + std::sqrt(std::max(v0 * v0 + 2 * a * gap, 0.0))) / a;
+    } else if (v0 > 0) {
+      t = gap / v0;
+    }
+    t = std::clamp(t, 0.0, h);
+    if (t > 0) rk4(t, fixed, false);
+    state_.weight_detached = true;
+    state_.weight_drop_m = apparatus_.drop_m;
+    state_.detach_time_s = state_.t_s + t;
+    if (h - t > 0) rk4(h - t, fixed, false);
+    return;
+  }
+  unpack(s1);
+  if (weight_falling) state_.weight_drop_m = weight_drop(s1);
+}
+
+void Plant::update_derived() {
+  const bool balance = apparatus_.kind == ApparatusKind::kBalance;
+  Vec s = pack();
+  Vec d = derivative(s, sim_.drive.switching ? &last_torque_ : nullptr);
+  if (balance) {
+    const double w = s[kXd] / robot_.wheel_radius_m - s[kThd] - body_rate_disturbance_;
+    state_.wheel_rate_rad_s = {w, w};
+    x_ddot_ = d[kXd];
+    theta_ddot_ = d[kThd];
+  } else {
+    x_ddot_ = theta_ddot_ = 0;
+  }
+}
+
+void Plant::step(double dt_s, const DriveInput& input) {
+  if (!(dt_s >= 0) || !std::isfinite(dt_s)) {
+    throw Error("simulation step dt_s = " + std::to_string(dt_s) + " must be >= 0 and finite");
+  }
+  input_ = input;
+  const double K = robot_.torque_constant_Nm_per_A, R = robot_.resistance_ohm;
+  const DriveModel& dm = sim_.drive;
+  const double pwm_hz = input.pwm_hz > 0 ? input.pwm_hz : robot_.pwm_hz;
+  const double T = 1 / pwm_hz;
+  const double limit = duty_limit(robot_, dm);
+  const double t_end = state_.t_s + dt_s;
+  while (!fallen_ && state_.t_s < t_end - 1e-12) {
+    double h = std::min(sim_.step_s, t_end - state_.t_s);
+    if (dm.switching) {
+      pwm_phase_s_ = std::fmod(pwm_phase_s_, T);
+      // On during [0, duty T) of each period; cut the step at the next edge.
+      std::array<double, 2> t_on{};
+      double edge = T - pwm_phase_s_;
+      for (std::size_t i = 0; i < 2; ++i) {
+        t_on[i] = std::min(std::abs(input.motor[i].duty), limit) * T;
+        if (pwm_phase_s_ < t_on[i]) edge = std::min(edge, t_on[i] - pwm_phase_s_);
+      }
+      h = std::min(h, edge);
+      std::array<double, 2> torque{};
+      for (std::size_t i = 0; i < 2; ++i) {
+        const bool on = pwm_phase_s_ < t_on[i];
+        MotorCommand m = input.motor[i];
+        m.duty = std::clamp(m.duty, -limit, limit);
+        Drive drv = drive_of(m, on, robot_.supply_V, dm);
+        const double e = K * state_.wheel_rate_rad_s[i];
+        const double mean =
+            advance_motor_current(state_.current_A[i], h, drv.connection, drv.v_source, e, R,
+                                  dm.inductance_H, clamp_for(drv.connection, robot_, dm));
+        torque[i] = K * mean;  // eq. 1
+      }
+      rk4(h, &torque);
+      last_torque_ = torque;
+      pwm_phase_s_ += h;
+      if (pwm_phase_s_ >= T - 1e-15) pwm_phase_s_ = 0;
+    } else {
+      rk4(h, nullptr);
+    }
+    state_.t_s += h;
+    if (apparatus_.kind == ApparatusKind::kBalance) {
+      const double w = state_.x_dot_m_s / robot_.wheel_radius_m - state_.theta_dot_rad_s -
+                       body_rate_disturbance_;
+      state_.wheel_rate_rad_s = {w, w};
+      if (std::abs(state_.theta_rad) >= kPi / 2) fallen_ = true;
+    }
+    // Gyro bias random walk.
+    if (sim_.sensors.gyro_bias_drift_rad_s_per_sqrt_s > 0) {
+      std::normal_distribution<double> n(0, 1);
+      gyro_bias_ += sim_.sensors.gyro_bias_drift_rad_s_per_sqrt_s * std::sqrt(h) * n(rng_);
+    }
+  }
+  for (std::size_t i = 0; i < 2; ++i) {
+    if (fallen_) {
+      state_.current_A[i] = 0;
+    } else if (!dm.switching) {  // eq. 6 at the end of the step
+      state_.current_A[i] =
+          motor_torque_average(static_cast<int>(i), state_.wheel_rate_rad_s[i]) / K;
+    }  // with switching, current_A is the inductor's current (a state)
+  }
+  if (fallen_) state_.t_s = t_end;
+  update_derived();
+}
+
+void Plant::set_state(const PlantState& s) {
+  state_ = s;
+  if (apparatus_.kind == ApparatusKind::kBalance) {
+    const double phi = s.x_m / robot_.wheel_radius_m - s.theta_rad;
+    state_.wheel_rad = {phi, phi};
+  }
+  fallen_ = apparatus_.kind == ApparatusKind::kBalance && std::abs(s.theta_rad) >= kPi / 2;
+  update_derived();
+}
+
+void Plant::impose_motion(const PlantState& s, double x_ddot_m_s2, double theta_ddot_rad_s2) {
+  set_state(s);
+  if (apparatus_.kind == ApparatusKind::kBalance) {
+    const double w = s.x_dot_m_s / robot_.wheel_radius_m - s.theta_dot_rad_s;
+    state_.wheel_rate_rad_s = {w, w};
+  }
+  x_ddot_ = x_ddot_m_s2;
+  theta_ddot_ = theta_ddot_rad_s2;
+}
+
+void Plant::reset_encoders() { encoder_zero_rad_ = state_.wheel_rad; }
+
+void Plant::release_weight() {
+  if (apparatus_.kind != ApparatusKind::kDropWeight || state_.weight_released) return;
+  state_.weight_released = true;
+  state_.release_time_s = state_.t_s;
+  release_angle_rad_ = state_.wheel_rad[static_cast<std::size_t>(apparatus_.wheel)];
+}
+
+double Plant::mechanical_energy_J() const {
+  const RobotParams& p = robot_;
+  const PlantState& s = state_;
+  if (apparatus_.kind == ApparatusKind::kBalance) {
+    const double M = p.body_mass_kg, I = p.body_inertia_kgm2, l = p.body_cg_distance_m;
+    const double r = p.wheel_radius_m, psi = s.theta_rad + cg_offset_rad_;
+    const double mx = M + 2 * p.wheel_mass_kg + 2 * p.motor_inertia_kgm2 / (r * r);
+    return 0.5 * mx * s.x_dot_m_s * s.x_dot_m_s +
+           M * l * std::cos(psi) * s.x_dot_m_s * s.theta_dot_rad_s +
+           0.5 * (I + M * l * l) * s.theta_dot_rad_s * s.theta_dot_rad_s +
+           M * p.gravity_m_s2 * l * std::cos(psi);
+  }
+  double e = 0;
+  for (std::size_t i = 0; i < 2; ++i) {
+    e += 0.5 * p.motor_inertia_kgm2 * s.wheel_rate_rad_s[i] * s.wheel_rate_rad_s[i];
+  }
+  if (apparatus_.kind == ApparatusKind::kDropWeight && !s.weight_detached) {
+    const double v =
+        apparatus_.pulley_radius_m * s.wheel_rate_rad_s[static_cast<std::size_t>(apparatus_.wheel)];
+    e += 0.5 * apparatus_.load_mass_kg * v * v -
+         apparatus_.load_mass_kg * p.gravity_m_s2 * s.weight_drop_m;
+  }
+  return e;
+}
+
+SensorReading Plant::sense() {
+  const SensorModel& sm = sim_.sensors;
+  SensorReading out;
+  out.t_s = state_.t_s;
+  for (std::size_t i = 0; i < 2; ++i) {
+    // Quadrature decoding: one count per edge, CPR edges per wheel turn.
+    const double counts = (state_.wheel_rad[i] - encoder_zero_rad_[i]) * sm.encoder_cpr / (2 * kPi);
+    out.encoder_counts[i] = static_cast<std::int64_t>(std::floor(counts + sm.encoder_phase)) -
+                            static_cast<std::int64_t>(std::floor(sm.encoder_phase));
+  }
+  // Specific force at the IMU (height h on the body axis), in the IMU's axes,
+  // oriented so that eq. 21, theta = atan2(ax, -ay), holds at rest.
+  const double th = state_.theta_rad, thd = state_.theta_dot_rad_s + body_rate_disturbance_;
+  const double h = sm.imu_height_m >= 0 ? sm.imu_height_m : robot_.body_cg_distance_m;
+  const double g = robot_.gravity_m_s2;
+  const double c = std::cos(th), s = std::sin(th);
+  const double ax_in = x_ddot_ + h * c * theta_ddot_ - h * s * thd * thd;
+  const double ay_in = -h * s * theta_ddot_ - h * c * thd * thd + g;  // + g: specific force
+  const double ax = -ax_in * c + ay_in * s;
+  const double ay = -ax_in * s - ay_in * c;
+  std::normal_distribution<double> n(0, 1);
+  auto adc = [&](double volts) {
+    const double code = std::floor(volts / sm.adc_reference_V * 1024);
+    return static_cast<int>(std::clamp(code, 0.0, 1023.0));
+  };
+  const double ax_noise = sm.accel_noise_V > 0 ? sm.accel_noise_V * n(rng_) : 0;
+  const double ay_noise = sm.accel_noise_V > 0 ? sm.accel_noise_V * n(rng_) : 0;
+  const double gyro_noise = sm.gyro_noise_V > 0 ? sm.gyro_noise_V * n(rng_) : 0;
+  out.accel_x = adc(sm.accel_zero_V + sm.accel_sensitivity_V_per_g * ax / g + ax_noise);
+  out.accel_y = adc(sm.accel_zero_V + sm.accel_sensitivity_V_per_g * ay / g + ay_noise);
+  out.gyro =
+      adc(sm.gyro_null_V + sm.gyro_sensitivity_V_per_rad_s * (thd + gyro_bias_) + gyro_noise);
+  out.reference = adc(2.5);
+  out.gyro_bias_rad_s = gyro_bias_;
+  return out;
+}
+
+}  // namespace boram

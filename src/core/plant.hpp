@@ -1,0 +1,243 @@
+// The simulated robot: nonlinear rigid-body dynamics of the body and wheels
+// (the BoRam paper's eqs. 7-13 without the small-angle approximation), the
+// motors and their L293D driver (eq. 26 by default; enable-pin PWM with fast
+// decay and inductance when asked), the bench apparatus (clamped body, drop
+// weight) and the sensors (quadrature encoders, ADXL203 and ADXRS300 through
+// the 10-bit ADC). Pure computation; docs/simulation.md derives every equation.
+//
+// One Plant serves three users: synthetic logs (`boram synth`), the closed
+// loop of `boram simulate`, and the simulated rig (`boram-simrig`). The
+// apparatus is chosen at construction; a user then alternates
+//   plant.step(dt_s, input);        // hold the drive input for dt_s
+//   SensorReading s = plant.sense();
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <random>
+
+#include "core/robot.hpp"
+
+namespace boram {
+
+inline constexpr double kPi = 3.14159265358979323846;
+
+// How the L293D drives each motor. The defaults are the ideal average model
+// of the paper (v = duty * supply_V into eq. 26), so that fits give back the
+// parameter file's J, tau_f, K and R exactly. Keys of the [simulation] table
+// are named in the comments.
+struct DriveModel {
+  bool switching = false;     // simulation.pwm_switching: simulate each PWM period
+  bool slow_decay = false;    // simulation.pwm_decay = "slow" (default "fast", enable-pin PWM)
+  double inductance_H = 0;    // simulation.inductance_H (switching only)
+  double driver_drop_V = 0;   // simulation.driver_drop_V: source + sink saturation
+  double diode_drop_V = 0.7;  // simulation.diode_drop_V: each clamp diode (switching)
+  double viscous_friction_Nm_s_per_rad = 0;  // simulation.viscous_friction_Nm_s_per_rad
+  double voltage_limit_V = 0;                // simulation.voltage_limit_V (0: supply_V)
+  double friction_smoothing_rad_s = 1e-3;    // simulation.friction_smoothing_rad_s
+};
+
+// Sensor constants: DESIGN.md section 2 (ADXL203 1000 mV/g, ADXRS300
+// 5 mV/(deg/s), both 2.5 V at zero, on a 5 V 10-bit ADC).
+struct SensorModel {
+  int encoder_cpr = 128;         // simulation.encoder_cpr: counts per wheel turn
+  double encoder_phase = 0.5;    // simulation.encoder_phase: start, in counts past an edge
+  double adc_reference_V = 5.0;  // simulation.adc_reference_V
+  double accel_sensitivity_V_per_g = 1.0;  // simulation.accel_sensitivity_V_per_g
+  double accel_zero_V = 2.5;               // simulation.accel_zero_V
+  double accel_noise_V = 0;                // simulation.accel_noise_V (standard deviation)
+  double gyro_sensitivity_V_per_rad_s =
+      0.005 * 180 / kPi;                        // simulation.gyro_sensitivity_V_per_deg_s
+  double gyro_null_V = 2.5;                     // simulation.gyro_null_V
+  double gyro_noise_V = 0;                      // simulation.gyro_noise_V (standard deviation)
+  double gyro_bias_rad_s = 0;                   // simulation.gyro_bias_rad_s (initial)
+  double gyro_bias_drift_rad_s_per_sqrt_s = 0;  // simulation.gyro_bias_drift_rad_s_per_sqrt_s
+  double imu_height_m = -1;                     // simulation.imu_height_m (< 0: at the CG, l)
+  double sample_jitter_s = 0;                   // simulation.sample_jitter_s (used by samplers)
+};
+
+struct SimulationParams {
+  DriveModel drive;
+  SensorModel sensors;
+  double step_s = 1e-4;  // simulation.step_s: longest integration step
+};
+
+enum class ApparatusKind {
+  kClamped,     // body held upright, wheels turn freely (torque-speed, bench)
+  kDropWeight,  // clamped, and a weight on a string wound on one wheel's rim
+  kBalance,     // standing on the floor, free to tilt and roll
+};
+
+struct Apparatus {
+  ApparatusKind kind = ApparatusKind::kClamped;
+  // Drop weight (eqs. 23-25): the string leaves the rim after `drop_m`.
+  double load_mass_kg = 0;
+  double pulley_radius_m = 0;
+  double drop_m = 0;
+  int wheel = 0;  // 0 left, 1 right
+};
+
+// One motor's drive for a step: signed duty in [-1, 1] (sign: the direction
+// pins; magnitude: the enable pin's PWM duty). `coast`: enable held low, the
+// outputs are off and the motor is open (no current but through the clamp
+// diodes). A duty of 0 without coast brakes: both outputs low, the motor
+// short-circuited (v = 0 in eq. 26).
+struct MotorCommand {
+  double duty = 0;
+  bool coast = false;
+};
+
+struct DriveInput {
+  std::array<MotorCommand, 2> motor{};  // left, right
+  double pwm_hz = 0;                    // 0: the parameter file's drive.pwm_hz
+  static DriveInput duties(double left, double right) {
+    DriveInput in;
+    in.motor[0].duty = left;
+    in.motor[1].duty = right;
+    return in;
+  }
+  static DriveInput coasting() {
+    DriveInput in;
+    in.motor[0].coast = in.motor[1].coast = true;
+    return in;
+  }
+};
+
+struct PlantState {
+  double t_s = 0;
+  // Balance: wheel travel and body tilt (eqs. 11-13), and their rates. Zero
+  // on the bench.
+  double x_m = 0, theta_rad = 0, x_dot_m_s = 0, theta_dot_rad_s = 0;
+  // Each wheel's angle relative to the body (what its encoder sees) and its
+  // rate w_enc = w - theta_dot (eq. 22).
+  std::array<double, 2> wheel_rad{}, wheel_rate_rad_s{};
+  std::array<double, 2>
+      current_A{};  // motor currents (eq. 6; with switching the inductor's current)
+  // Drop weight.
+  bool weight_released = false, weight_detached = false;
+  double weight_drop_m = 0;
+  double release_time_s = -1, detach_time_s = -1;
+  // Energy ledger, integrated with the state: work done on the wheels (relative
+  // to the body) by the motors and by friction.
+  double motor_work_J = 0, friction_work_J = 0;
+};
+
+struct SensorReading {
+  double t_s = 0;
+  std::array<std::int64_t, 2> encoder_counts{};  // cumulative, signed
+  int accel_x = 0, accel_y = 0, gyro = 0;        // 10-bit ADC counts (A1, A2, A3)
+  int reference = 0;                             // the 2.5 V reference (A0)
+  double gyro_bias_rad_s = 0;                    // the true bias at this sample
+};
+
+// The quadrature channels (A, B) of an encoder at `count`: the Gray sequence
+// 00, 10, 11, 01 repeating, one count per edge.
+std::array<bool, 2> quadrature_channels(std::int64_t count);
+
+// Accelerations of eqs. 11-13 without linearisation for the balance
+// apparatus: the 2x2 system
+//   (M + 2m + 2J/r^2) x_dd + M l cos(psi) th_dd = T/r + M l sin(psi) th_d^2
+//   M l cos(psi) x_dd + (I + M l^2) th_dd       = -T + M g l sin(psi)
+// with T the sum of the torques the wheels receive from the body (motor minus
+// friction), psi = theta + cg_offset_rad.
+struct BalanceAccel {
+  double x_ddot_m_s2 = 0, theta_ddot_rad_s2 = 0;
+};
+BalanceAccel balance_accelerations(const RobotParams& p, double theta_rad, double theta_dot_rad_s,
+                                   double wheel_torque_sum_Nm, double cg_offset_rad = 0);
+
+// Eq. 26 with eq. 6 (no inductance): tau = (K/R) v - (K^2/R) w_enc.
+double average_motor_torque_Nm(const RobotParams& p, double v, double w_enc_rad_s);
+
+// What the motor terminals are connected to during a stretch of a PWM period.
+enum class Connection {
+  kSource,       // an output pair on: terminal voltage v_source (any current direction)
+  kOpen,         // outputs off: current only through the clamp diodes, against clamp_V
+  kRecirculate,  // slow decay: one output on, the current circulates against clamp_V
+};
+
+// Advances the motor current i_A over `h_s` with the back-emf e_V held
+// constant: L di/dt = v - e - R i (eq. 5), with v = v_source (kSource) or
+// v = -sign(i) clamp_V while current flows in kOpen (fast decay into the
+// supply), the current stopping at zero. Exact (piecewise exponential), any
+// L >= 0. Returns the mean current over the stretch.
+double advance_motor_current(double& i_A, double h_s, Connection c, double v_source_V, double e_V,
+                             double R_ohm, double L_H, double clamp_V);
+
+// The mean torque of one motor held at w_enc under the switching model, in
+// periodic steady state (after `periods` PWM periods from zero current).
+double switching_mean_torque_Nm(const RobotParams& p, const DriveModel& d, double duty,
+                                double pwm_hz, double w_enc_rad_s, int periods = 400);
+
+class Plant {
+ public:
+  // Throws boram::Error for parameters the simulation cannot use.
+  Plant(const RobotParams& robot, const SimulationParams& sim, const Apparatus& apparatus,
+        std::uint64_t seed = 1);
+
+  // Holds `input` for `dt_s` and advances the state (fixed steps of at most
+  // sim.step_s; with switching, also cut at every PWM edge). A fallen robot
+  // (|theta| >= pi/2, lying on the floor) stays where it is.
+  void step(double dt_s, const DriveInput& input);
+  // Samples the sensors now (noise drawn from the plant's generator).
+  SensorReading sense();
+
+  const PlantState& state() const { return state_; }
+  // Replaces the state (initial conditions). Keeps the wheel angles of a
+  // balancing robot consistent with x and theta.
+  void set_state(const PlantState& s);
+  // The encoders count from zero at the present wheel angles (as the
+  // firmware's counters do when it starts). Construction does this too.
+  void reset_encoders();
+  // Prescribed motion (a body moved by hand, as in an imu run): sets the state
+  // and the accelerations the accelerometer sees, keeping the encoder zero.
+  void impose_motion(const PlantState& s, double x_ddot_m_s2, double theta_ddot_rad_s2);
+  // Lets the drop weight go (it is held still until then).
+  void release_weight();
+  // Balance: moves the body's centre of gravity `rad` ahead of the body axis
+  // (the paper's section 10 "change in CG").
+  void set_cg_offset(double rad) { cg_offset_rad_ = rad; }
+  // Balance: an extra body rate added to d(theta)/dt (the paper's section 10
+  // pulse on the theta-dot state).
+  void set_body_rate_disturbance(double rad_s) { body_rate_disturbance_ = rad_s; }
+  bool fallen() const { return fallen_; }
+  // Kinetic plus potential energy of the moving parts (body, wheels and
+  // actuators, the weight while it hangs on the string).
+  double mechanical_energy_J() const;
+  // Last accelerations, for the accelerometer.
+  double x_ddot_m_s2() const { return x_ddot_; }
+  double theta_ddot_rad_s2() const { return theta_ddot_; }
+
+  const RobotParams& robot() const { return robot_; }
+  const SimulationParams& sim() const { return sim_; }
+  const Apparatus& apparatus() const { return apparatus_; }
+
+ private:
+  using Vec = std::array<double, 10>;
+  Vec pack() const;
+  void unpack(const Vec& s);
+  // Derivative of the packed state; `motor_torque` per wheel is either fixed
+  // (switching) or computed from the state (average model).
+  Vec derivative(const Vec& s, const std::array<double, 2>* fixed_motor_torque) const;
+  double motor_torque_average(int wheel, double w_enc) const;
+  void rk4(double h, const std::array<double, 2>* fixed_motor_torque, bool locate_detach = true);
+  void update_derived();
+  double weight_drop(const Vec& s) const;
+
+  RobotParams robot_;
+  SimulationParams sim_;
+  Apparatus apparatus_;
+  PlantState state_;
+  DriveInput input_;
+  double pwm_phase_s_ = 0;
+  double cg_offset_rad_ = 0, body_rate_disturbance_ = 0;
+  double release_angle_rad_ = 0;
+  std::array<double, 2> encoder_zero_rad_{};
+  double gyro_bias_ = 0;
+  double x_ddot_ = 0, theta_ddot_ = 0;
+  std::array<double, 2> last_torque_{};
+  bool fallen_ = false;
+  std::mt19937_64 rng_;
+};
+
+}  // namespace boram

@@ -1,0 +1,168 @@
+#include "core/synth.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.hpp"
+
+namespace boram {
+namespace {
+
+double smoothstep(double u) {
+  u = std::clamp(u, 0.0, 1.0);
+  return u * u * (3 - 2 * u);
+}
+
+}  // namespace
+
+double imu_tilt_rad(const ExperimentSpec& s, double t) {
+  const double tau = t - s.still_s;
+  if (tau <= 0) return 0;
+  const double swing = std::max(s.duration_s - s.still_s, 1e-9);
+  const double w1 = 2 * kPi / s.tilt_period_s, w2 = 2 * kPi / s.tilt_fast_period_s;
+  // Phase: the integral of a rate blending from w1 to w2 over one slow period
+  // around the middle of the swinging, so that theta stays smooth.
+  const double mid = swing / 2, blend = s.tilt_period_s;
+  const double a = mid - blend / 2;
+  double phase;
+  if (tau <= a) {
+    phase = w1 * tau;
+  } else {
+    // Integrate numerically the blended rate from a to tau (smooth, cheap).
+    const int n = 64;
+    const double hb = (std::min(tau, a + blend) - a) / n;
+    double acc = 0;
+    for (int k = 0; k < n; ++k) {
+      const double u = (static_cast<double>(k) + 0.5) * hb / blend;
+      acc += (w1 + (w2 - w1) * smoothstep(u)) * hb;
+    }
+    phase = w1 * a + acc + (tau > a + blend ? w2 * (tau - a - blend) : 0);
+  }
+  // Amplitude fades in over the first slow period and out over the last.
+  const double env =
+      smoothstep(tau / s.tilt_period_s) * smoothstep((swing - tau) / s.tilt_period_s);
+  return s.tilt_amplitude_rad * env * std::sin(phase);
+}
+
+SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
+                    const ExperimentSpec& spec, std::uint64_t seed) {
+  if (!(spec.sample_rate_hz > 0) || !(spec.duration_s > 0)) {
+    throw Error("experiment: sample_rate_hz and duration_s must be positive");
+  }
+  Apparatus apparatus;
+  if (spec.experiment == "drop-weight") {
+    apparatus.kind = ApparatusKind::kDropWeight;
+    apparatus.load_mass_kg = spec.load_mass_kg;
+    apparatus.pulley_radius_m = spec.pulley_radius_m;
+    apparatus.drop_m = spec.drop_m;
+    apparatus.wheel = spec.drop_wheel;
+  } else if (spec.experiment == "torque-speed") {
+    apparatus.kind = ApparatusKind::kClamped;
+  } else if (spec.experiment == "imu") {
+    apparatus.kind = ApparatusKind::kBalance;  // standing on its wheels, moved by hand
+  } else {
+    throw Error("experiment '" + spec.experiment +
+                "' cannot be synthesised (drop-weight, torque-speed or imu)");
+  }
+  Plant plant(robot, sim, apparatus, seed);
+  std::mt19937_64 timing(seed ^ 0x9e3779b97f4a7c15ULL);
+  std::normal_distribution<double> normal(0, 1);
+
+  SynthRun run;
+  SynthTruth& truth = run.truth;
+  truth.experiment = spec.experiment;
+  truth.seed = seed;
+  truth.pwm_hz = spec.pwm_hz;
+  const double K = robot.torque_constant_Nm_per_A, R = robot.resistance_ohm;
+  if (spec.experiment == "drop-weight") {
+    // Eqs. 23-25 solved for the accelerations the plant must show.
+    const double mw = spec.load_mass_kg, rp = spec.pulley_radius_m, g = robot.gravity_m_s2;
+    const double J = robot.motor_inertia_kgm2, tf = robot.friction_torque_Nm;
+    truth.accel_rad_s2 = (mw * g * rp - tf) / (J + mw * rp * rp);
+    truth.decel_rad_s2 = -tf / J;
+    truth.tau_g_Nm = mw * rp * (g - rp * truth.accel_rad_s2);
+    truth.wheel = spec.drop_wheel;
+  }
+  if (spec.experiment == "torque-speed") {
+    double t = 0;
+    for (double duty : spec.duties) {
+      const double v = duty * robot.supply_V;
+      truth.steps.push_back({duty, t, t + spec.step_s, -K * K / R, K * v / R});
+      t += spec.step_s + spec.rest_s;
+    }
+  }
+  truth.gyro_bias_start_rad_s = sim.sensors.gyro_bias_rad_s;
+
+  auto command_at = [&](double t) {
+    DriveInput in = DriveInput::coasting();
+    in.pwm_hz = spec.pwm_hz;
+    if (spec.experiment == "torque-speed") {
+      in.motor[0].coast = in.motor[1].coast = false;  // brake between steps
+      for (const SynthStep& s : truth.steps) {
+        if (t >= s.start_s - 1e-12 && t < s.end_s - 1e-12) {
+          in.motor[0].duty = in.motor[1].duty = s.duty;
+        }
+      }
+    }
+    return in;
+  };
+
+  const double ts = 1 / spec.sample_rate_hz;
+  const auto n =
+      static_cast<std::int64_t>(std::floor(spec.duration_s * spec.sample_rate_hz + 1e-9));
+  const double jitter_limit = 0.45 * ts;
+  double now = 0;
+  auto advance_to = [&](double target, const DriveInput& in) {
+    if (spec.experiment == "drop-weight" && !plant.state().weight_released &&
+        target >= spec.release_s && now < spec.release_s) {
+      plant.step(spec.release_s - now, in);
+      now = spec.release_s;
+      plant.release_weight();
+    }
+    if (target > now) plant.step(target - now, in);
+    now = std::max(now, target);
+  };
+  auto impose_imu_motion = [&](double t) {
+    // Prescribed motion: the axle still, the body tilted by hand.
+    const double h = 1e-4;
+    const double th = imu_tilt_rad(spec, t);
+    const double thp = imu_tilt_rad(spec, t + h), thm = imu_tilt_rad(spec, t - h);
+    PlantState s = plant.state();
+    s.x_m = s.x_dot_m_s = 0;
+    s.theta_rad = th;
+    s.theta_dot_rad_s = (thp - thm) / (2 * h);
+    plant.impose_motion(s, 0, (thp - 2 * th + thm) / (h * h));
+    truth.max_abs_theta_rad = std::max(truth.max_abs_theta_rad, std::abs(th));
+  };
+  for (std::int64_t k = 0; k < n; ++k) {
+    const double t_k = static_cast<double>(k) * ts;
+    const DriveInput before = command_at(std::max(t_k - ts, 0.0));
+    const DriveInput in = command_at(t_k);
+    double sample_t = t_k;
+    if (sim.sensors.sample_jitter_s > 0) {
+      sample_t +=
+          std::clamp(sim.sensors.sample_jitter_s * normal(timing), -jitter_limit, jitter_limit);
+      sample_t = std::max(sample_t, now);
+    }
+    // The command changes at t_k; the sensors are read at sample_t.
+    advance_to(std::min(t_k, sample_t), before);
+    SensorReading r;
+    if (sample_t < t_k) {
+      if (spec.experiment == "imu") impose_imu_motion(sample_t);
+      r = plant.sense();
+      advance_to(t_k, before);
+    } else {
+      advance_to(sample_t, in);
+      if (spec.experiment == "imu") impose_imu_motion(sample_t);
+      r = plant.sense();
+    }
+    run.rows.push_back({t_k, k, r.encoder_counts[0], r.encoder_counts[1], in.motor[0].duty,
+                        in.motor[1].duty, r.accel_x, r.accel_y, r.gyro});
+    truth.gyro_bias_end_rad_s = r.gyro_bias_rad_s;
+  }
+  truth.release_time_s = plant.state().release_time_s;
+  truth.detach_time_s = plant.state().detach_time_s;
+  return run;
+}
+
+}  // namespace boram

@@ -1,0 +1,76 @@
+// Synthetic experiments: the plant (core/plant.hpp) run through the protocol
+// an experiment file describes (../CONTRACT.md section 5), sampled as the
+// logging firmware samples it, with the truth kept beside the samples.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/plant.hpp"
+
+namespace boram {
+
+// What the logging firmware is told to do (an experiment file, parsed).
+struct ExperimentSpec {
+  std::string experiment;  // drop-weight | torque-speed | imu | free
+  double sample_rate_hz = 500;
+  double duration_s = 0;
+  double pwm_hz = 31370;
+  // torque-speed: one step per duty, each from rest: step_s at the duty, then
+  // rest_s braked at zero duty.
+  std::vector<double> duties;
+  double step_s = 0, rest_s = 0;
+  // drop-weight: the weight, the rim, and (synthetic runs only) how far it
+  // falls before the string leaves the rim, and when it is let go.
+  double load_mass_kg = 0, pulley_radius_m = 0;
+  double drop_m = 0.5, release_s = 1.0;
+  int drop_wheel = 1;  // 0 left, 1 right (the paper's Table 2: right motor)
+  // imu (synthetic runs only): the robot held still on its wheels for
+  // still_s, then tilted by hand, theta = A sin(phase), period tilt_period_s
+  // in the first half of the swinging and tilt_fast_period_s in the second.
+  double still_s = 2, tilt_amplitude_rad = 0.3, tilt_period_s = 2, tilt_fast_period_s = 0.5;
+};
+
+struct SynthRow {
+  double t_s;
+  std::int64_t seq;
+  std::int64_t enc_left, enc_right;
+  double duty_left, duty_right;
+  int accel_x, accel_y, gyro;
+};
+
+struct SynthStep {
+  double duty, start_s, end_s;
+  double ideal_slope_Nm_s_per_rad, ideal_intercept_Nm;  // eq. 26 with v = duty * supply_V
+};
+
+struct SynthTruth {
+  std::string experiment;
+  std::uint64_t seed = 0;
+  double pwm_hz = 0;
+  // drop-weight (eqs. 23-25 with the plant's J and tau_f)
+  double release_time_s = -1, detach_time_s = -1;
+  double accel_rad_s2 = 0, decel_rad_s2 = 0, tau_g_Nm = 0;
+  int wheel = -1;
+  // torque-speed
+  std::vector<SynthStep> steps;
+  // imu
+  double gyro_bias_start_rad_s = 0, gyro_bias_end_rad_s = 0;
+  double max_abs_theta_rad = 0;
+};
+
+struct SynthRun {
+  std::vector<SynthRow> rows;
+  SynthTruth truth;
+};
+
+// Runs the experiment. Deterministic for a given seed. Throws boram::Error
+// for an experiment the simulation cannot run (e.g. "free").
+SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
+                    const ExperimentSpec& spec, std::uint64_t seed);
+
+// The body angle of the imu protocol at time t (s), in rad.
+double imu_tilt_rad(const ExperimentSpec& spec, double t_s);
+
+}  // namespace boram

@@ -1,0 +1,96 @@
+#include "io/experiment.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "core/error.hpp"
+#include "io/toml_fields.hpp"
+
+namespace boram {
+namespace {
+
+Experiment from_fields(const TomlFields& f) {
+  Experiment e;
+  e.path = f.name();
+  ExperimentSpec& s = e.spec;
+  const std::string format = f.required_string("format");
+  if (format != kExperimentFormat) {
+    f.reject("format", fmt::format("unknown format (expected \"{}\")", kExperimentFormat));
+  }
+  s.experiment = f.required_string("experiment");
+  if (s.experiment != "drop-weight" && s.experiment != "torque-speed" && s.experiment != "imu" &&
+      s.experiment != "free") {
+    f.reject("experiment", "must be one of drop-weight, torque-speed, imu, free");
+  }
+  s.sample_rate_hz = f.required_number("sample_rate_hz", Sign::kPositive);
+  if (s.sample_rate_hz > 20000) f.reject("sample_rate_hz", "must be at most 20000 Hz");
+  s.duration_s = f.required_number("duration_s", Sign::kPositive);
+  if (auto v = f.number("pwm_hz", Sign::kPositive)) {
+    if (*v != 31370 && *v != 3921) {
+      f.reject("pwm_hz", "must be 31370 or 3921 (Timer0 phase-correct, prescaler 1 or 8)");
+    }
+    s.pwm_hz = *v;
+  }
+  std::vector<std::string_view> known = {"format", "experiment", "sample_rate_hz", "duration_s",
+                                         "pwm_hz"};
+  auto only_for = [&](std::string_view kind, std::initializer_list<std::string_view> keys) {
+    for (std::string_view k : keys) {
+      known.push_back(k);
+      if (s.experiment != kind && f.has(k)) {
+        e.warnings.push_back(
+            fmt::format("{}: key '{}' applies to {} runs only; ignored", f.name(), k, kind));
+      }
+    }
+  };
+  only_for("torque-speed", {"duties", "step_s", "rest_s"});
+  only_for("drop-weight", {"load_mass_kg", "pulley_radius_m", "drop_m", "release_s", "wheel"});
+  only_for("imu", {"still_s", "tilt_amplitude_rad", "tilt_period_s", "tilt_fast_period_s"});
+
+  if (s.experiment == "torque-speed") {
+    auto duties = f.numbers("duties");
+    if (!duties) throw Error(fmt::format("{}: missing required key 'duties'", f.name()));
+    if (duties->empty()) f.reject("duties", "must hold at least one duty");
+    for (double d : *duties) {
+      if (d == 0 || std::abs(d) > 1) f.reject("duties", "every duty must be non-zero, in [-1, 1]");
+    }
+    s.duties = *duties;
+    s.step_s = f.required_number("step_s", Sign::kPositive);
+    s.rest_s = f.required_number("rest_s", Sign::kNonNegative);
+    const double needed = static_cast<double>(s.duties.size()) * (s.step_s + s.rest_s) - s.rest_s;
+    if (s.duration_s < needed - 1e-9) {
+      f.reject("duration_s",
+               fmt::format("is shorter than the {} steps need ({} s)", s.duties.size(), needed));
+    }
+  }
+  if (s.experiment == "drop-weight") {
+    s.load_mass_kg = f.required_number("load_mass_kg", Sign::kPositive);
+    s.pulley_radius_m = f.required_number("pulley_radius_m", Sign::kPositive);
+    if (auto v = f.number("drop_m", Sign::kPositive)) s.drop_m = *v;
+    if (auto v = f.number("release_s", Sign::kNonNegative)) s.release_s = *v;
+    if (s.release_s >= s.duration_s) f.reject("release_s", "must come before the end (duration_s)");
+    if (auto w = f.string("wheel")) {
+      if (*w != "left" && *w != "right") f.reject("wheel", "must be \"left\" or \"right\"");
+      s.drop_wheel = *w == "left" ? 0 : 1;
+    }
+  }
+  if (s.experiment == "imu") {
+    if (auto v = f.number("still_s", Sign::kNonNegative)) s.still_s = *v;
+    if (auto v = f.number("tilt_amplitude_rad", Sign::kNonNegative)) s.tilt_amplitude_rad = *v;
+    if (s.tilt_amplitude_rad >= 1.2) f.reject("tilt_amplitude_rad", "must be below 1.2 rad");
+    if (auto v = f.number("tilt_period_s", Sign::kPositive)) s.tilt_period_s = *v;
+    if (auto v = f.number("tilt_fast_period_s", Sign::kPositive)) s.tilt_fast_period_s = *v;
+  }
+  for (std::string& w : f.unknown_keys(known)) e.warnings.push_back(std::move(w));
+  return e;
+}
+
+}  // namespace
+
+Experiment parse_experiment(std::string_view text, const std::string& name) {
+  return from_fields(TomlFields::parse(text, name));
+}
+
+Experiment read_experiment(const std::string& path) { return from_fields(TomlFields::load(path)); }
+
+}  // namespace boram

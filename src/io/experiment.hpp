@@ -1,0 +1,35 @@
+// Experiment files (TOML, ../CONTRACT.md section 5): what the logging firmware
+// is told to do and what the log must record about the set-up. Read by
+// `boram synth` and `boram capture`; validated like parameter files (errors
+// name the file, line, key and value; unknown keys warn).
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/synth.hpp"
+
+namespace boram {
+
+inline constexpr std::string_view kExperimentFormat = "boram-experiment/1";
+
+struct Experiment {
+  std::string path;
+  ExperimentSpec spec;
+  std::vector<std::string> warnings;  // unknown keys, keys that do not apply
+};
+
+// Rules: `format`, `experiment` (drop-weight | torque-speed | imu | free),
+// `sample_rate_hz` > 0 and `duration_s` > 0 are required; `pwm_hz` is 31370
+// or 3921 (default 31370); torque-speed needs `duties` (each non-zero, in
+// [-1, 1]), `step_s` > 0 and `rest_s` >= 0, and a duration that holds every
+// step; drop-weight needs `load_mass_kg` > 0 and `pulley_radius_m` > 0
+// (optional, for synthetic runs: `drop_m` > 0, `release_s` >= 0 before the
+// end, `wheel` "left" | "right"); imu takes optional `still_s`,
+// `tilt_amplitude_rad`, `tilt_period_s`, `tilt_fast_period_s`. Throws
+// boram::Error.
+Experiment read_experiment(const std::string& path);
+Experiment parse_experiment(std::string_view text, const std::string& name);
+
+}  // namespace boram
