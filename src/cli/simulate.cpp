@@ -116,7 +116,7 @@ int run(const SimulateOptions& o) {
     } else {
       fmt::print("  settling time        none (the x step never settled within 2 %)\n");
     }
-    fmt::print("  final x error        {:.4f} m\n", result.final_x_error_m);
+    if (result.stayed_up) fmt::print("  final x error        {:.4f} m\n", result.final_x_error_m);
     fmt::print("  time in saturation   {:.1f} % of samples (limit {} V, max |v| asked {:.2f} V)\n",
                100 * result.saturation_fraction, result.voltage_limit_V, result.max_abs_voltage_V);
     fmt::print("  duration             {} s\n", result.duration_s);
@@ -124,9 +124,10 @@ int run(const SimulateOptions& o) {
   }
   if (!result.stayed_up) {
     fmt::print(stderr,
-               "error: {}: the robot fell at t = {:.3f} s (|theta| reached 90 deg); see the "
-               "report above\n",
-               plant_set.files(), result.fall_time_s);
+               "error: {}: the robot fell at t = {:.3f} s (|theta| reached 90 deg; max |v| asked "
+               "{:.1f} V, limit {} V)\n",
+               plant_set.files(), result.fall_time_s, result.max_abs_voltage_V,
+               result.voltage_limit_V);
     return 1;
   }
   return 0;

@@ -141,7 +141,8 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
   out.saturation_fraction =
       n_samples > 0 ? static_cast<double>(saturated) / static_cast<double>(n_samples) : 0;
   const double x_ref_end = s.duration_s >= s.x_step_time_s ? s.x_step_m : 0;
-  out.final_x_error_m = plant.state().x_m - x_ref_end;
+  out.final_x_error_m =
+      out.stayed_up ? plant.state().x_m - x_ref_end : std::numeric_limits<double>::quiet_NaN();
   return out;
 }
 

@@ -414,7 +414,7 @@ void Plant::step(double dt_s, const DriveInput& input) {
           motor_torque_average(static_cast<int>(i), state_.wheel_rate_rad_s[i]) / K;
     }  // with switching, current_A is the inductor's current (a state)
   }
-  if (fallen_) state_.t_s = t_end;
+  state_.t_s = t_end;  // no drift from summing sub-steps
   update_derived();
 }
 

@@ -135,7 +135,7 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     truth.max_abs_theta_rad = std::max(truth.max_abs_theta_rad, std::abs(th));
   };
   for (std::int64_t k = 0; k < n; ++k) {
-    const double t_k = static_cast<double>(k) * ts;
+    const double t_k = static_cast<double>(k) / spec.sample_rate_hz;
     const DriveInput before = command_at(std::max(t_k - ts, 0.0));
     const DriveInput in = command_at(t_k);
     double sample_t = t_k;

@@ -1,0 +1,95 @@
+// boram synth EXPERIMENT.toml --plant PARAMS... -o LOG.csv : a synthetic
+// experiment log from the simulated robot, and its truth file beside it.
+#include "core/synth.hpp"
+
+#include <fmt/format.h>
+
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "cli/command.hpp"
+#include "cli/json_out.hpp"
+#include "core/error.hpp"
+#include "io/atomic_file.hpp"
+#include "io/experiment.hpp"
+#include "io/log.hpp"
+#include "io/params.hpp"
+#include "io/simulation_params.hpp"
+#include "io/synth_output.hpp"
+
+namespace boram::cli {
+namespace {
+
+struct SynthOptions {
+  std::string experiment;
+  std::vector<std::string> plant;
+  std::string output;
+  std::uint64_t seed = 1;
+  bool json = false;
+};
+
+int run(const SynthOptions& o) {
+  Experiment experiment = read_experiment(o.experiment);
+  print_warnings(experiment.warnings);
+  ParamSet params = ParamSet::load(o.plant);
+  print_warnings(params.warnings());
+  RobotParams robot = robot_params(params);
+  SimulationParams sim = simulation_params(params);
+  SynthRun run;
+  try {
+    run = synthesize(robot, sim, experiment.spec, o.seed);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", o.experiment, e.what()));
+  }
+  SynthSource source{o.experiment, params.files()};
+  Log log = synth_log(run, experiment.spec, robot, sim, source);
+  log.path = o.output;
+  const std::string truth_path = truth_path_for(o.output);
+  write_log(o.output, log);
+  write_file_atomically(truth_path, synth_truth_toml(run, experiment.spec, robot, sim, source));
+  if (o.json) {
+    nlohmann::json j;
+    j["log"] = o.output;
+    j["truth"] = truth_path;
+    j["experiment"] = experiment.spec.experiment;
+    j["rows"] = run.rows.size();
+    j["seed"] = o.seed;
+    j["J_kgm2"] = robot.motor_inertia_kgm2;
+    j["tau_f_Nm"] = robot.friction_torque_Nm;
+    j["K_Nm_per_A"] = robot.torque_constant_Nm_per_A;
+    j["R_ohm"] = robot.resistance_ohm;
+    if (run.truth.detach_time_s >= 0) j["detach_time_s"] = run.truth.detach_time_s;
+    print_json(j);
+  } else {
+    fmt::print(stderr, "wrote {} ({} rows, {} experiment) and {}\n", o.output, run.rows.size(),
+               experiment.spec.experiment, truth_path);
+  }
+  return 0;
+}
+
+void setup(CLI::App& root, int& exit_code) {
+  auto opts = std::make_shared<SynthOptions>();
+  CLI::App* sub =
+      root.add_subcommand("synth",
+                          "Run an experiment file on the simulated robot and write its log (and a "
+                          "LOG.truth.toml with the true values beside it)");
+  sub->add_option("experiment", opts->experiment,
+                  "Experiment file (TOML, CONTRACT section 5): drop-weight, torque-speed or imu")
+      ->required();
+  sub->add_option("--plant", opts->plant,
+                  "Parameter files of the simulated robot (TOML, with an optional [simulation] "
+                  "table); a key in a later file overrides an earlier one")
+      ->required();
+  sub->add_option("-o,--output", opts->output,
+                  "The log to write (CSV, written whole or not at all)")
+      ->required();
+  sub->add_option("--seed", opts->seed, "Seed of the noise generators (same seed, same log)")
+      ->capture_default_str();
+  sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
+  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+}
+
+Registration registration(70, setup);
+
+}  // namespace
+}  // namespace boram::cli
