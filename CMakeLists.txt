@@ -67,6 +67,9 @@ endif()
 add_executable(boram ${BORAM_CLI_SOURCES})
 target_link_libraries(boram PRIVATE boram_io CLI11::CLI11)
 target_compile_options(boram PRIVATE ${BORAM_WARNINGS})
+# CLI11, fmt and nlohmann/json are heavy headers included by every subcommand.
+target_precompile_headers(boram PRIVATE <CLI/CLI.hpp> <fmt/format.h> <nlohmann/json.hpp>
+                          <Eigen/Dense>)
 
 # Optional parts (simulated rig, firmware, benchmarks) add themselves here.
 file(GLOB BORAM_EXTRA_CMAKE CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/*.cmake)

@@ -12,6 +12,7 @@ ctest --test-dir "$root/build" -j2 --output-on-failure
 
 echo "== sanitizer build (address, undefined) and tests" >&2
 BORAM_BUILD_DIR=$root/build-asan "$root/scripts/build.sh" -DBORAM_SANITIZE=ON \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBORAM_WERROR=ON
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DBORAM_WERROR=ON
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   BORAM_SANITIZED=1 ctest --test-dir "$root/build-asan" -j2 --output-on-failure

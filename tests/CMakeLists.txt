@@ -5,6 +5,7 @@ file(GLOB BORAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_tes
 add_executable(boram_tests ${BORAM_TEST_SOURCES})
 target_link_libraries(boram_tests PRIVATE boram_io GTest::gtest GTest::gtest_main)
 target_compile_options(boram_tests PRIVATE ${BORAM_WARNINGS})
+target_precompile_headers(boram_tests PRIVATE <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Dense>)
 target_compile_definitions(
   boram_tests PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                       BORAM_EXE="$<TARGET_FILE:boram>")

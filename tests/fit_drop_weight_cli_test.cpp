@@ -27,8 +27,10 @@ struct Outcome {
 
 std::string dir() {
   static const std::string d = [] {
-    std::string path = ::testing::TempDir() + "/boram_fit_drop_weight_cli";
-    ::mkdir(path.c_str(), 0755);
+    // One folder per test process: CTest runs tests (and other checkouts run
+    // theirs) at the same time.
+    std::string path = ::testing::TempDir() + "/boram_fit_drop_weight_cli-XXXXXX";
+    if (::mkdtemp(path.data()) == nullptr) std::abort();
     return path;
   }();
   return d;

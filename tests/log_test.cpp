@@ -3,6 +3,7 @@
 #include "io/log.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -112,7 +113,7 @@ TEST(Log, RoundTripsThroughTheWriter) {
 
 TEST(Log, WriteLogAndReadLogThroughAFile) {
   Log log = parse_log(kLog, "run.csv");
-  std::string path = ::testing::TempDir() + "/boram_log_test.csv";
+  std::string path = ::testing::TempDir() + "/boram_log_test-" + std::to_string(::getpid()) + ".csv";
   write_log(path, log);
   Log back = read_log(path);
   EXPECT_EQ(back.path, path);
