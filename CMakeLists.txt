@@ -39,7 +39,7 @@ file(GLOB BORAM_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cp
 # Pure computation: no files, no printing (../DESIGN.md section 3).
 add_library(boram_core STATIC ${BORAM_CORE_SOURCES})
 target_include_directories(boram_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(boram_core PUBLIC Eigen3::Eigen Ceres::ceres)
+target_link_libraries(boram_core PUBLIC Eigen3::Eigen Ceres::ceres fmt::fmt)
 target_compile_options(boram_core PRIVATE ${BORAM_WARNINGS})
 
 # Files, formats, headers, figures.
