@@ -13,6 +13,11 @@ namespace boram {
 namespace {
 
 std::string show(const toml::node& node) {
+  if (const toml::array* array = node.as_array()) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < array->size(); ++i) out += (i ? ", " : "") + show(*array->get(i));
+    return out + "]";
+  }
   std::ostringstream out;
   node.visit([&out](auto&& n) {
     if constexpr (toml::is_string<decltype(n)>) {

@@ -1,0 +1,228 @@
+// Synthetic experiments (src/core/synth.hpp), experiment files
+// (src/io/experiment.hpp) and `boram synth` end to end.
+#include "core/synth.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "cli_runner.hpp"
+#include "core/error.hpp"
+#include "io/experiment.hpp"
+#include "io/log.hpp"
+#include "io/params.hpp"
+#include "io/simulation_params.hpp"
+
+namespace boram {
+namespace {
+
+using testing::read_text;
+using testing::run_boram;
+using testing::source_path;
+using testing::TempDir;
+using testing::write_text;
+
+const std::string kPaperRobot = "datasets/boram-paper/robot.toml";
+
+RobotParams paper() { return robot_params(ParamSet::load({source_path(kPaperRobot)})); }
+
+ExperimentSpec spec_of(const std::string& file) {
+  return read_experiment(source_path("experiments/" + file)).spec;
+}
+
+std::string error_of(const std::string& text) {
+  try {
+    parse_experiment(text, "e.toml");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const std::string kTorqueSpeed =
+    "format = \"boram-experiment/1\"\nexperiment = \"torque-speed\"\nsample_rate_hz = 500\n"
+    "duration_s = 28\npwm_hz = 31370\nduties = [0.333, 0.556, 0.778, 1.0]\nstep_s = 3.0\n"
+    "rest_s = 4.0\n";
+
+std::string with(const std::string& from, const std::string& to) {
+  std::string t = kTorqueSpeed;
+  auto at = t.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return t.replace(at, from.size(), to);
+}
+
+TEST(Experiment, ReadsTheBundledFiles) {
+  const ExperimentSpec d = spec_of("drop-weight.toml");
+  EXPECT_EQ(d.experiment, "drop-weight");
+  EXPECT_EQ(d.load_mass_kg, 0.059);
+  EXPECT_EQ(d.pulley_radius_m, 0.0293);
+  const ExperimentSpec t = spec_of("torque-speed-3921.toml");
+  EXPECT_EQ(t.pwm_hz, 3921);
+  EXPECT_EQ(t.duties, (std::vector<double>{0.333, 0.556, 0.778, 1.0}));
+  EXPECT_EQ(spec_of("torque-speed-31370.toml").pwm_hz, 31370);
+  EXPECT_EQ(spec_of("imu.toml").experiment, "imu");
+  for (const char* f : {"drop-weight.toml", "torque-speed-3921.toml", "imu.toml"}) {
+    EXPECT_TRUE(read_experiment(source_path(std::string("experiments/") + f)).warnings.empty())
+        << f;
+  }
+}
+
+TEST(Experiment, ErrorsNameFileLineKeyAndValue) {
+  EXPECT_EQ(error_of(with("pwm_hz = 31370", "pwm_hz = 1000")),
+            "e.toml:5: key 'pwm_hz' = 1000: must be 31370 or 3921 (Timer0 phase-correct, "
+            "prescaler 1 or 8)");
+  EXPECT_EQ(error_of(with("[0.333, 0.556", "[0.0, 0.556")),
+            "e.toml:6: key 'duties' = [0, 0.556, 0.778, 1]: every duty must be non-zero, "
+            "in [-1, 1]");
+  EXPECT_EQ(error_of(with("duration_s = 28", "duration_s = 20")),
+            "e.toml:4: key 'duration_s' = 20: is shorter than the 4 steps need (24 s)");
+  EXPECT_EQ(error_of(with("sample_rate_hz = 500", "sample_rate_hz = \"fast\"")),
+            "e.toml:3: key 'sample_rate_hz' = \"fast\": must be a number");
+  EXPECT_EQ(error_of(with("experiment = \"torque-speed\"", "experiment = \"spin\"")),
+            "e.toml:2: key 'experiment' = \"spin\": must be one of drop-weight, torque-speed, "
+            "imu, free");
+  EXPECT_EQ(error_of(with("step_s = 3.0\n", "")), "e.toml: missing required key 'step_s'");
+  EXPECT_EQ(error_of(with("format = \"boram-experiment/1\"", "format = \"x\"")),
+            "e.toml:1: key 'format' = \"x\": unknown format (expected \"boram-experiment/1\")");
+  EXPECT_EQ(error_of("format = \"boram-experiment/1\"\nexperiment = \"drop-weight\"\n"
+                     "sample_rate_hz = 500\nduration_s = 12\npulley_radius_m = 0.0293\n"),
+            "e.toml: missing required key 'load_mass_kg'");
+  const Experiment e = parse_experiment(kTorqueSpeed + "load_mass_kg = 1\nspeed = 3\n", "e.toml");
+  ASSERT_EQ(e.warnings.size(), 2u);
+  EXPECT_EQ(e.warnings[0], "e.toml: key 'load_mass_kg' applies to drop-weight runs only; ignored");
+  EXPECT_EQ(e.warnings[1], "e.toml:10: unknown key 'speed' ignored");
+}
+
+// The drop-weight log's counts follow eqs. 23-25 to the count.
+TEST(Synth, DropWeightCountsFollowTheClosedForm) {
+  const RobotParams p = paper();
+  const ExperimentSpec s = spec_of("drop-weight.toml");
+  const SynthRun run = synthesize(p, SimulationParams{}, s, 1);
+  ASSERT_EQ(run.rows.size(), 6000u);
+  const double a1 = run.truth.accel_rad_s2, a2 = run.truth.decel_rad_s2;
+  EXPECT_NEAR(a1, 25.934, 1e-3);                  // close to the paper's measured 26.039
+  EXPECT_NEAR(a2, -3.585, 1e-3);                  // the paper: -3.496
+  EXPECT_NEAR(run.truth.tau_g_Nm, 0.0156, 1e-4);  // Table 2
+  const double t_d = std::sqrt(2 * s.drop_m / (s.pulley_radius_m * a1));
+  EXPECT_NEAR(run.truth.detach_time_s - run.truth.release_time_s, t_d, 1e-5);
+  const double per_rad = 128 / (2 * kPi);
+  for (const SynthRow& row : run.rows) {
+    const double t = row.t_s - s.release_s;
+    double phi = 0;
+    if (t > 0 && t <= t_d) phi = 0.5 * a1 * t * t;
+    if (t > t_d) {
+      const double w = a1 * t_d, u = std::min(t - t_d, -w / a2);
+      phi = 0.5 * a1 * t_d * t_d + w * u + 0.5 * a2 * u * u;
+    }
+    EXPECT_NEAR(static_cast<double>(row.enc_right), phi * per_rad, 1.0) << row.t_s;
+    EXPECT_EQ(row.enc_left, 0);
+    EXPECT_EQ(row.duty_right, 0);
+  }
+}
+
+// Each torque-speed step starts from rest and ends near eq. 26's free speed.
+TEST(Synth, TorqueSpeedStepsStartFromRest) {
+  const RobotParams p = paper();
+  const ExperimentSpec s = spec_of("torque-speed-31370.toml");
+  const SynthRun run = synthesize(p, SimulationParams{}, s, 1);
+  ASSERT_EQ(run.truth.steps.size(), 4u);
+  const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm;
+  for (const SynthStep& st : run.truth.steps) {
+    const auto at = [&run](double t) {
+      return run.rows[static_cast<std::size_t>(std::lround(t * 500))];
+    };
+    // At rest over the 0.5 s before the step.
+    if (st.start_s > 0) {
+      EXPECT_EQ(at(st.start_s - 0.5).enc_left, at(st.start_s).enc_left);
+    }
+    EXPECT_EQ(at(st.start_s).duty_left, st.duty);
+    EXPECT_EQ(at(st.end_s).duty_left, 0);
+    // Free speed (K v / R - tau_f) R / K^2 after 3 s (8 time constants).
+    const double w_free = (K * st.duty * 9 / R - p.friction_torque_Nm) * R / (K * K);
+    const double w =
+        static_cast<double>(at(st.end_s - 0.1).enc_left - at(st.end_s - 0.6).enc_left) / 0.5 * 2 *
+        kPi / 128;
+    EXPECT_NEAR(w, w_free, 0.02 * w_free + 0.03) << st.duty;
+    EXPECT_NEAR(st.ideal_slope_Nm_s_per_rad, -K * K / R, 1e-12);
+  }
+}
+
+// The IMU run: eq. 21 on the accelerometer counts gives the hand's tilt
+// while it moves slowly, and the encoders see -theta (eq. 22 with the wheels
+// still on the floor).
+TEST(Synth, ImuRunTiltAndEncoderCoupling) {
+  const ExperimentSpec s = spec_of("imu.toml");
+  const SynthRun run = synthesize(paper(), SimulationParams{}, s, 1);
+  EXPECT_NEAR(run.truth.max_abs_theta_rad, s.tilt_amplitude_rad, 0.01);
+  for (const SynthRow& row : run.rows) {
+    const double th = imu_tilt_rad(s, row.t_s);
+    EXPECT_NEAR(static_cast<double>(row.enc_left), -th * 128 / (2 * kPi), 1.0) << row.t_s;
+    if (row.t_s < 8) {  // slow swinging: the accelerometers see mostly gravity
+      const double est = std::atan2(row.accel_x - 511.5, -(row.accel_y - 511.5));
+      EXPECT_NEAR(est, th, 0.04) << row.t_s;
+    }
+  }
+}
+
+TEST(Synth, DeterministicForASeed) {
+  SimulationParams sim;
+  sim.sensors.accel_noise_V = 0.01;
+  sim.sensors.gyro_noise_V = 0.01;
+  sim.sensors.gyro_bias_drift_rad_s_per_sqrt_s = 0.001;
+  sim.sensors.sample_jitter_s = 1e-4;
+  const ExperimentSpec s = spec_of("imu.toml");
+  auto gyro = [&](std::uint64_t seed) {
+    std::vector<int> out;
+    for (const SynthRow& r : synthesize(paper(), sim, s, seed).rows) out.push_back(r.gyro);
+    return out;
+  };
+  EXPECT_EQ(gyro(7), gyro(7));
+  EXPECT_NE(gyro(7), gyro(8));
+}
+
+TEST(Synth, FreeRunsAreRefused) {
+  ExperimentSpec s;
+  s.experiment = "free";
+  s.duration_s = 1;
+  EXPECT_THROW(synthesize(paper(), SimulationParams{}, s, 1), Error);
+}
+
+TEST(SynthCli, WritesAReadableLogAndItsTruth) {
+  TempDir dir;
+  auto r = run_boram({"synth", source_path("experiments/drop-weight.toml"), "--plant",
+                      source_path(kPaperRobot), "-o", dir.file("dw.csv"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["rows"].get<int>(), 6000);
+  const Log log = read_log(dir.file("dw.csv"));
+  EXPECT_EQ(log.experiment, "drop-weight");
+  EXPECT_EQ(log.encoder_cpr, 128);
+  EXPECT_EQ(log.required_meta_number("load_mass_kg"), 0.059);
+  EXPECT_EQ(log.required_meta_number("pulley_radius_m"), 0.0293);
+  EXPECT_EQ(log.rows(), 6000u);
+  const std::string truth = read_text(dir.file("dw.truth.toml"));
+  EXPECT_NE(truth.find("J_kgm2 = 0.00053"), std::string::npos);
+  EXPECT_NE(truth.find("tau_f_Nm = 0.0019"), std::string::npos);
+  EXPECT_NE(truth.find("detach_time_s = "), std::string::npos);
+  // Same seed, same bytes.
+  r = run_boram({"synth", source_path("experiments/drop-weight.toml"), "--plant",
+                 source_path(kPaperRobot), "-o", dir.file("dw2.csv")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_text(dir.file("dw.csv")), read_text(dir.file("dw2.csv")));
+}
+
+TEST(SynthCli, BadExperimentLeavesNoFile) {
+  TempDir dir;
+  write_text(dir.file("e.toml"), with("pwm_hz = 31370", "pwm_hz = 1000"));
+  auto r = run_boram({"synth", dir.file("e.toml"), "--plant", source_path(kPaperRobot), "-o",
+                      dir.file("out.csv")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("e.toml:5: key 'pwm_hz' = 1000"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("out.csv")));
+  r = run_boram({"synth", dir.file("e.toml"), "-o", dir.file("out.csv")});
+  EXPECT_EQ(r.exit_code, 2);  // --plant is required
+}
+
+}  // namespace
+}  // namespace boram
