@@ -55,7 +55,7 @@ TEST(Plant, DropWeightFollowsTheClosedForm) {
   const RobotParams p = paper();
   const Apparatus a = drop_weight();
   Plant plant(p, SimulationParams{}, a);
-  plant.step(0.5, DriveInput::coasting());
+  plant.step(0.5, DriveInput::disconnected());
   EXPECT_EQ(plant.state().wheel_rad[1], 0);  // held until released
   plant.release_weight();
   const double mw = a.load_mass_kg, rp = a.pulley_radius_m, g = p.gravity_m_s2;
@@ -69,23 +69,23 @@ TEST(Plant, DropWeightFollowsTheClosedForm) {
   const double dw =
       p.friction_torque_Nm / (p.motor_inertia_kgm2 + mw * rp * rp) * ws * std::log(2.0) / a1;
   for (double t : {0.25, 0.5, 1.0}) {
-    plant.step(t - (plant.state().t_s - 0.5), DriveInput::coasting());
+    plant.step(t - (plant.state().t_s - 0.5), DriveInput::disconnected());
     EXPECT_NEAR(plant.state().wheel_rad[1], 0.5 * a1 * t * t, dw * t + 1e-9) << t;
     EXPECT_NEAR(plant.state().wheel_rate_rad_s[1], a1 * t, dw + 1e-9) << t;
     EXPECT_NEAR(plant.state().weight_drop_m, 0.5 * rp * a1 * t * t, rp * dw * t + 1e-9);
     EXPECT_GT(plant.state().wheel_rate_rad_s[1], a1 * t);  // the bound is not vacuous
   }
-  plant.step(t_detach + 2 - (plant.state().t_s - 0.5), DriveInput::coasting());
+  plant.step(t_detach + 2 - (plant.state().t_s - 0.5), DriveInput::disconnected());
   EXPECT_TRUE(plant.state().weight_detached);
   EXPECT_NEAR(plant.state().detach_time_s, 0.5 + t_detach, dw / a1 + 1e-9);
   const double w_detach = a1 * t_detach;
   EXPECT_NEAR(plant.state().wheel_rate_rad_s[1], w_detach + a2 * 2, 2 * dw + 1e-6);
   // The other wheel never moved; then the wheel stops and stays stopped.
   EXPECT_EQ(plant.state().wheel_rad[0], 0);
-  plant.step(-w_detach / a2, DriveInput::coasting());
+  plant.step(-w_detach / a2, DriveInput::disconnected());
   EXPECT_LT(std::abs(plant.state().wheel_rate_rad_s[1]), 0.01);
   const double rest_angle = plant.state().wheel_rad[1];
-  plant.step(2, DriveInput::coasting());
+  plant.step(2, DriveInput::disconnected());
   EXPECT_NEAR(plant.state().wheel_rad[1], rest_angle, 0.01);
   EXPECT_NEAR(rest_angle, 0.5 * a1 * t_detach * t_detach - w_detach * w_detach / (2 * a2), 0.01);
 }
@@ -99,7 +99,7 @@ TEST(Plant, FrictionlessCoastAndViscousDecay) {
   PlantState s;
   s.wheel_rate_rad_s = {10, -4};
   plant.set_state(s);
-  plant.step(3, DriveInput::coasting());
+  plant.step(3, DriveInput::disconnected());
   EXPECT_NEAR(plant.state().wheel_rad[0], 30, 1e-9);
   EXPECT_NEAR(plant.state().wheel_rad[1], -12, 1e-9);
   EXPECT_DOUBLE_EQ(plant.state().wheel_rate_rad_s[0], 10);
@@ -108,7 +108,7 @@ TEST(Plant, FrictionlessCoastAndViscousDecay) {
   sim.drive.viscous_friction_Nm_s_per_rad = 2e-4;
   Plant viscous(p, sim, clamped());
   viscous.set_state(s);
-  viscous.step(3, DriveInput::coasting());
+  viscous.step(3, DriveInput::disconnected());
   const double k = 2e-4 / p.motor_inertia_kgm2;
   EXPECT_NEAR(viscous.state().wheel_rate_rad_s[0], 10 * std::exp(-k * 3), 1e-9);
   EXPECT_NEAR(viscous.state().wheel_rad[0], 10 / k * (1 - std::exp(-k * 3)), 1e-8);
@@ -252,7 +252,7 @@ TEST(Plant, EncoderQuantisationExactToTheCount) {
   s.wheel_rate_rad_s = {3.0, -3.0};
   plant.set_state(s);
   for (int i = 1; i <= 20; ++i) {
-    plant.step(0.05, DriveInput::coasting());
+    plant.step(0.05, DriveInput::disconnected());
     const double u = 3.0 * 0.05 * i / count;
     const SensorReading r = plant.sense();
     EXPECT_EQ(r.encoder_counts[0], static_cast<std::int64_t>(std::floor(u + 0.5)));
@@ -295,7 +295,7 @@ TEST(Plant, FallenRobotStaysDown) {
   PlantState s;
   s.theta_rad = 0.2;
   plant.set_state(s);
-  plant.step(3, DriveInput::coasting());
+  plant.step(3, DriveInput::disconnected());
   EXPECT_TRUE(plant.fallen());
   EXPECT_NEAR(std::abs(plant.state().theta_rad), kPi / 2, 0.05);
   EXPECT_DOUBLE_EQ(plant.state().t_s, 3);
@@ -397,11 +397,11 @@ double slope_spread(const RobotParams& p, const DriveModel& d, double pwm_hz) {
 // decay of enable-pin PWM it is the other way round (docs/simulation.md).
 TEST(MotorCurrent, PwmFrequencySpreadsTheSlopes) {
   RobotParams p = paper();
-  p.torque_constant_Nm_per_A = 1.0;
-  p.resistance_ohm = 260;
+  p.torque_constant_Nm_per_A = 0.945;
+  p.resistance_ohm = 258;
   DriveModel d;
   d.switching = true;
-  d.inductance_H = 0.01;
+  d.inductance_H = 0.015;
   d.driver_drop_V = 1.0;
   d.slow_decay = true;
   const double slow_low = slope_spread(p, d, 3921), slow_high = slope_spread(p, d, 31370);
@@ -433,6 +433,39 @@ TEST(MotorCurrent, TimeDomainMatchesPeriodicSteadyState) {
   const double torque = (plant.state().wheel_rate_rad_s[0] - w0) / (plant.state().t_s - t0) * 10;
   const double expected = switching_mean_torque_Nm(p, sim.drive, 0.556, 3921, w0);
   EXPECT_NEAR(torque, expected, 1e-3 * std::abs(expected));
+}
+
+}  // namespace
+}  // namespace boram
+
+namespace boram {
+namespace {
+
+// A coasting (enable low) motor carries no current until its back-emf
+// exceeds supply_V + 2 diode drops; above, it charges the supply through the
+// clamp diodes and brakes: i = (K w - (V + 2 V_d)) / R. Disconnected, never.
+TEST(Plant, CoastingMotorBrakesOnlyAboveTheSupply) {
+  RobotParams p = paper();
+  p.friction_torque_Nm = 0;
+  const double K = p.torque_constant_Nm_per_A, clamp = p.supply_V + 1.4;
+  for (double w : {0.9 * clamp / K, 1.5 * clamp / K}) {
+    for (bool switching : {false, true}) {
+      SimulationParams sim;
+      sim.drive.switching = switching;
+      Plant coast(p, sim, clamped()), off(p, sim, clamped());
+      PlantState s;
+      s.wheel_rate_rad_s = {w, w};
+      coast.set_state(s);
+      off.set_state(s);
+      coast.step(1e-4, DriveInput::coasting());
+      off.step(1e-4, DriveInput::disconnected());
+      const double decel = (w - coast.state().wheel_rate_rad_s[0]) / 1e-4;
+      const double expected =
+          std::max(K * w - clamp, 0.0) * K / p.resistance_ohm / p.motor_inertia_kgm2;
+      EXPECT_NEAR(decel, expected, 1e-3 * expected + 1e-9) << w << " " << switching;
+      EXPECT_EQ(off.state().wheel_rate_rad_s[0], w);
+    }
+  }
 }
 
 }  // namespace

@@ -128,7 +128,7 @@ TEST(Synth, TorqueSpeedStepsStartFromRest) {
   const SynthRun run = synthesize(p, SimulationParams{}, s, 1);
   ASSERT_EQ(run.truth.steps.size(), 4u);
   const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm;
-  for (const SynthStep& st : run.truth.steps) {
+  for (const SynthTorqueStep& st : run.truth.steps) {
     const auto at = [&run](double t) {
       return run.rows[static_cast<std::size_t>(std::lround(t * 500))];
     };

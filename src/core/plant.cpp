@@ -237,7 +237,14 @@ void Plant::unpack(const Vec& v) {
 
 double Plant::motor_torque_average(int wheel, double w_enc) const {
   const MotorCommand& m = input_.motor[static_cast<std::size_t>(wheel)];
-  if (m.coast) return 0;  // open circuit: no current (eq. 1 with i = 0)
+  if (m.disconnected) return 0;
+  if (m.coast) {
+    // Open: no current (eq. 1 with i = 0) unless the back-emf drives it
+    // through the clamp diodes into the supply.
+    const double K = robot_.torque_constant_Nm_per_A, e = K * w_enc;
+    const double clamp = robot_.supply_V + 2 * sim_.drive.diode_drop_V;
+    return std::abs(e) > clamp ? -K * sign(e) * (std::abs(e) - clamp) / robot_.resistance_ohm : 0;
+  }
   const double limit = duty_limit(robot_, sim_.drive);
   const double duty = std::clamp(m.duty, -limit, limit);
   const double v =
@@ -379,6 +386,10 @@ void Plant::step(double dt_s, const DriveInput& input) {
         const bool on = pwm_phase_s_ < t_on[i];
         MotorCommand m = input.motor[i];
         m.duty = std::clamp(m.duty, -limit, limit);
+        if (m.disconnected) {
+          state_.current_A[i] = torque[i] = 0;
+          continue;
+        }
         Drive drv = drive_of(m, on, robot_.supply_V, dm);
         const double e = K * state_.wheel_rate_rad_s[i];
         const double mean =

@@ -80,11 +80,14 @@ struct Apparatus {
 // One motor's drive for a step: signed duty in [-1, 1] (sign: the direction
 // pins; magnitude: the enable pin's PWM duty). `coast`: enable held low, the
 // outputs are off and the motor is open (no current but through the clamp
-// diodes). A duty of 0 without coast brakes: both outputs low, the motor
-// short-circuited (v = 0 in eq. 26).
+// diodes, which conduct once the back-emf exceeds supply_V plus two diode
+// drops). A duty of 0 without coast brakes: both outputs low, the motor
+// short-circuited (v = 0 in eq. 26). `disconnected`: the motor's leads are
+// unplugged from the driver (no current at all; the drop-weight runs).
 struct MotorCommand {
   double duty = 0;
   bool coast = false;
+  bool disconnected = false;
 };
 
 struct DriveInput {
@@ -99,6 +102,11 @@ struct DriveInput {
   static DriveInput coasting() {
     DriveInput in;
     in.motor[0].coast = in.motor[1].coast = true;
+    return in;
+  }
+  static DriveInput disconnected() {
+    DriveInput in;
+    in.motor[0].disconnected = in.motor[1].disconnected = true;
     return in;
   }
 };

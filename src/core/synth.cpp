@@ -94,11 +94,14 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
   truth.gyro_bias_start_rad_s = sim.sensors.gyro_bias_rad_s;
 
   auto command_at = [&](double t) {
-    DriveInput in = DriveInput::coasting();
+    // Drop weight: the motor's leads unplugged (eqs. 23-25 assume no motor
+    // torque); imu: the driver off.
+    DriveInput in =
+        spec.experiment == "drop-weight" ? DriveInput::disconnected() : DriveInput::coasting();
     in.pwm_hz = spec.pwm_hz;
     if (spec.experiment == "torque-speed") {
       in.motor[0].coast = in.motor[1].coast = false;  // brake between steps
-      for (const SynthStep& s : truth.steps) {
+      for (const SynthTorqueStep& s : truth.steps) {
         if (t >= s.start_s - 1e-12 && t < s.end_s - 1e-12) {
           in.motor[0].duty = in.motor[1].duty = s.duty;
         }

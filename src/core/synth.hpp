@@ -40,7 +40,7 @@ struct SynthRow {
   int accel_x, accel_y, gyro;
 };
 
-struct SynthStep {
+struct SynthTorqueStep {
   double duty, start_s, end_s;
   double ideal_slope_Nm_s_per_rad, ideal_intercept_Nm;  // eq. 26 with v = duty * supply_V
 };
@@ -54,7 +54,7 @@ struct SynthTruth {
   double accel_rad_s2 = 0, decel_rad_s2 = 0, tau_g_Nm = 0;
   int wheel = -1;
   // torque-speed
-  std::vector<SynthStep> steps;
+  std::vector<SynthTorqueStep> steps;
   // imu
   double gyro_bias_start_rad_s = 0, gyro_bias_end_rad_s = 0;
   double max_abs_theta_rad = 0;

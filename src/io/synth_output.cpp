@@ -94,7 +94,7 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
   if (t.experiment == "torque-speed") {
     line("# One table per step; the lines are eq. 26 with v = duty * supply_V, exact only");
     line("# without [simulation] effects.");
-    for (const SynthStep& s : t.steps) {
+    for (const SynthTorqueStep& s : t.steps) {
       line("[[steps]]");
       line(fmt::format("duty = {}", s.duty));
       line(fmt::format("start_s = {}", s.start_s));
