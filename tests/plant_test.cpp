@@ -397,8 +397,8 @@ double slope_spread(const RobotParams& p, const DriveModel& d, double pwm_hz) {
 // decay of enable-pin PWM it is the other way round (docs/simulation.md).
 TEST(MotorCurrent, PwmFrequencySpreadsTheSlopes) {
   RobotParams p = paper();
-  p.torque_constant_Nm_per_A = 0.945;
-  p.resistance_ohm = 258;
+  p.torque_constant_Nm_per_A = 0.9454;
+  p.resistance_ohm = 229.2;
   DriveModel d;
   d.switching = true;
   d.inductance_H = 0.015;
