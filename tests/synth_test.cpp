@@ -226,3 +226,76 @@ TEST(SynthCli, BadExperimentLeavesNoFile) {
 
 }  // namespace
 }  // namespace boram
+
+namespace boram {
+namespace {
+
+const char* kRobotWith = R"(format = "boram-params/1"
+[body]
+mass_kg = 0.462
+inertia_kgm2 = 0.002
+cg_distance_m = 0.06
+[wheel]
+mass_kg = 0.0295
+radius_m = 0.041
+[motor]
+torque_constant_Nm_per_A = 0.4199
+resistance_ohm = 119.1
+inertia_kgm2 = 0.00053
+friction_torque_Nm = 0.0019
+[drive]
+supply_V = 9.0
+pwm_hz = 31370
+[simulation]
+)";
+
+std::string simulation_error(const std::string& table) {
+  try {
+    simulation_params(ParamSet::parse(std::string(kRobotWith) + table, "hw.toml"));
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(SimulationParams, ReadsEveryKeyWithItsUnit) {
+  const ParamSet set = ParamSet::parse(std::string(kRobotWith) +
+                                           "pwm_switching = true\npwm_decay = \"slow\"\n"
+                                           "inductance_H = 0.015\ndriver_drop_V = 1.0\n"
+                                           "gyro_sensitivity_V_per_deg_s = 0.005\n"
+                                           "encoder_cpr = 256\nsample_jitter_s = 2e-5\n",
+                                       "hw.toml");
+  EXPECT_TRUE(set.warnings().empty());
+  const SimulationParams s = simulation_params(set);
+  EXPECT_TRUE(s.drive.switching);
+  EXPECT_TRUE(s.drive.slow_decay);
+  EXPECT_EQ(s.drive.inductance_H, 0.015);
+  EXPECT_EQ(s.drive.driver_drop_V, 1.0);
+  EXPECT_NEAR(s.sensors.gyro_sensitivity_V_per_rad_s, 0.005 * 180 / kPi, 1e-15);
+  EXPECT_EQ(s.sensors.encoder_cpr, 256);
+  EXPECT_EQ(s.sensors.sample_jitter_s, 2e-5);
+  // Without the table: the ideal robot.
+  const SimulationParams ideal = simulation_params(ParamSet::parse(kRobotWith, "hw.toml"));
+  EXPECT_FALSE(ideal.drive.switching);
+  EXPECT_EQ(ideal.drive.driver_drop_V, 0);
+  EXPECT_EQ(ideal.sensors.accel_noise_V, 0);
+}
+
+TEST(SimulationParams, RejectsBadValuesNamingFileLineAndKey) {
+  EXPECT_EQ(simulation_error("pwm_decay = \"medium\"\n"),
+            "hw.toml:18: key 'simulation.pwm_decay' = \"medium\": must be \"fast\" or \"slow\"");
+  EXPECT_EQ(simulation_error("inductance_H = -1\n"),
+            "hw.toml:18: key 'simulation.inductance_H' = -1: must not be negative (an inductance)");
+  EXPECT_EQ(simulation_error("encoder_cpr = 12.5\n"),
+            "hw.toml:18: key 'simulation.encoder_cpr' = 12.5: must be a whole number");
+  EXPECT_EQ(
+      simulation_error("pwm_switching = 1\n"),
+      "hw.toml:18: key 'simulation.pwm_switching' = 1: must be true or false, not an integer");
+  const ParamSet typo =
+      ParamSet::parse(std::string(kRobotWith) + "inductance_mH = 15\n", "hw.toml");
+  ASSERT_EQ(typo.warnings().size(), 1u);
+  EXPECT_EQ(typo.warnings()[0], "hw.toml:18: unknown key 'simulation.inductance_mH' ignored");
+}
+
+}  // namespace
+}  // namespace boram
