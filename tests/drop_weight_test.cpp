@@ -82,6 +82,27 @@ TEST(DropWeightModel, MatchesTheClosedFormGenerator) {
   EXPECT_NEAR(t.friction_torque_Nm, truth.friction_torque_Nm, 1e-15);
 }
 
+TEST(DropWeightModel, CellResidualIsTheQuantiserLikelihood) {
+  const double q = 0.05, s = 0.02 * q;
+  for (double e :
+       {0.0, 0.3 * q, -0.49 * q, 0.5 * q, -0.51 * q, 0.55 * q, -0.6 * q, 0.9 * q, 2.0 * q}) {
+    auto [r, dr] = drop_weight_cell_residual(e, q, s);
+    // r^2 = -2 log L with L from the normal distribution function directly.
+    auto Phi = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
+    const double L = Phi((q / 2 - e) / s) - Phi((-q / 2 - e) / s);
+    if (L > 1e-300) {
+      EXPECT_NEAR(r * r, -2 * std::log(L), 1e-6 * (1 + r * r)) << e / q;
+    }
+    const double h = 1e-4 * s;
+    const double fd = (drop_weight_cell_residual(e + h, q, s).first -
+                       drop_weight_cell_residual(e - h, q, s).first) /
+                      (2 * h);
+    EXPECT_NEAR(dr, fd, 1e-4 * (1 + std::fabs(fd))) << e / q;
+  }
+  // Deep inside the cell the reading is certain: no cost.
+  EXPECT_LT(drop_weight_cell_residual(0.0, q, s).first, 1e-12);
+}
+
 struct Case {
   int cpr;
   double rate_hz;
@@ -104,6 +125,8 @@ TEST_P(DropWeightSimulated, RecoversJAndFrictionWithinOnePercent) {
   DropWeightFit fit = fit_drop_weight(trace_of(truth), setup_of(truth));
   DropWeightMotion m = ideal_drop_weight_motion(truth);
   EXPECT_TRUE(fit.converged);
+  EXPECT_TRUE(fit.cell_likelihood);
+  EXPECT_TRUE(fit.warnings.empty());
   EXPECT_EQ(fit.direction, c.direction);
   EXPECT_NEAR(fit.inertia_kgm2, truth.inertia_kgm2, 0.01 * truth.inertia_kgm2);
   EXPECT_NEAR(fit.friction_torque_Nm, truth.friction_torque_Nm, 0.01 * truth.friction_torque_Nm);
@@ -115,6 +138,29 @@ TEST_P(DropWeightSimulated, RecoversJAndFrictionWithinOnePercent) {
   EXPECT_LT(fit.rmse_rad, 0.5 * fit.quantum_rad);
   EXPECT_GT(fit.samples_rest, 0u);
   EXPECT_GT(fit.samples_stopped, 0u);
+}
+
+TEST(DropWeightSimulated, ImperfectEncoderEdgesStillWithinOnePercent) {
+  DropWeightTruth truth;
+  truth.encoder_cpr = 128;
+  truth.edge_error_counts = {0.0, 0.2, -0.15, 0.1};
+  DropWeightFit fit = fit_drop_weight(trace_of(truth), setup_of(truth));
+  EXPECT_NEAR(fit.inertia_kgm2, truth.inertia_kgm2, 0.01 * truth.inertia_kgm2);
+  EXPECT_NEAR(fit.friction_torque_Nm, truth.friction_torque_Nm, 0.01 * truth.friction_torque_Nm);
+  // The misplaced edges show in the residuals: above q / sqrt(12).
+  EXPECT_GT(fit.rmse_rad, 0.29 * fit.quantum_rad);
+}
+
+TEST(DropWeightSimulated, LeastSquaresStageAloneAlsoWithinOnePercent) {
+  DropWeightTruth truth;
+  truth.encoder_cpr = 64;
+  truth.sample_rate_hz = 100;
+  DropWeightOptions options;
+  options.cell_likelihood = false;
+  DropWeightFit fit = fit_drop_weight(trace_of(truth), setup_of(truth), options);
+  EXPECT_FALSE(fit.cell_likelihood);
+  EXPECT_NEAR(fit.inertia_kgm2, truth.inertia_kgm2, 0.01 * truth.inertia_kgm2);
+  EXPECT_LT(std::fabs(fit.inertia_kgm2 - truth.inertia_kgm2), 4 * fit.inertia_kgm2_stddev);
 }
 
 INSTANTIATE_TEST_SUITE_P(

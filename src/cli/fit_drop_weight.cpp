@@ -23,6 +23,7 @@ struct DropWeightOptionsCli {
   std::optional<double> mass_kg;
   std::optional<double> pulley_radius_m;
   double gravity_m_s2 = 9.81;
+  double edge_jitter_counts = 0.02;
   bool json = false;
   std::string write_params;
 };
@@ -73,6 +74,9 @@ std::string command_line(const DropWeightOptionsCli& o) {
   if (o.mass_kg) s += fmt::format(" --mass-kg {}", *o.mass_kg);
   if (o.pulley_radius_m) s += fmt::format(" --pulley-radius-m {}", *o.pulley_radius_m);
   if (o.gravity_m_s2 != 9.81) s += fmt::format(" --gravity-m-s2 {}", o.gravity_m_s2);
+  if (o.edge_jitter_counts != 0.02) {
+    s += fmt::format(" --edge-jitter-counts {}", o.edge_jitter_counts);
+  }
   s += " --write-params " + o.write_params;
   return s;
 }
@@ -101,8 +105,9 @@ void print_human(const DropWeightFit& f, const Log& log, const std::string& whee
       f.samples_stopped);
   fmt::print(
       "residual RMS {:.4g} rad = {:.3f} counts (quantisation alone: {:.3f}); "
-      "Ceres converged in {} iterations\n",
-      f.rmse_rad, f.rmse_rad / f.quantum_rad, 1 / std::sqrt(12.0), f.iterations);
+      "Ceres converged in {} iterations{}\n",
+      f.rmse_rad, f.rmse_rad / f.quantum_rad, 1 / std::sqrt(12.0), f.iterations,
+      f.cell_likelihood ? " (least squares, then the quantiser's likelihood)" : " (least squares)");
 }
 
 int run(const DropWeightOptionsCli& o) {
@@ -122,9 +127,16 @@ int run(const DropWeightOptionsCli& o) {
   setup.gravity_m_s2 = o.gravity_m_s2;
 
   EncoderTrace trace{log.t_s, wheel == "left" ? log.enc_left : log.enc_right, log.encoder_cpr};
+  if (!(std::isfinite(o.edge_jitter_counts) && o.edge_jitter_counts >= 0 &&
+        o.edge_jitter_counts < 0.5)) {
+    throw Error(fmt::format("--edge-jitter-counts {}: must be in [0, 0.5)", o.edge_jitter_counts));
+  }
+  DropWeightOptions options;
+  options.cell_likelihood = o.edge_jitter_counts > 0;
+  if (options.cell_likelihood) options.edge_jitter_counts = o.edge_jitter_counts;
   DropWeightFit fit;
   try {
-    fit = fit_drop_weight(trace, setup);
+    fit = fit_drop_weight(trace, setup, options);
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {} wheel: {}", log.path, wheel, e.what()));
   }
@@ -173,6 +185,8 @@ int run(const DropWeightOptionsCli& o) {
     j["rmse_counts"] = fit.rmse_rad / fit.quantum_rad;
     j["chi2_per_dof"] = fit.chi2_per_dof;
     j["converged"] = fit.converged;
+    j["quantiser_likelihood"] = fit.cell_likelihood;
+    j["edge_jitter_counts"] = o.edge_jitter_counts;
     j["iterations"] = fit.iterations;
     j["samples_rest"] = fit.samples_rest;
     j["samples_accelerating"] = fit.samples_accelerating;
@@ -213,6 +227,10 @@ void setup(CLI::App& root, int& exit_code) {
                   "The radius of the rim the string is wound on, in m (default: the log's "
                   "pulley_radius_m)");
   sub->add_option("--gravity-m-s2", opts->gravity_m_s2, "Gravity, in m/s^2")->capture_default_str();
+  sub->add_option("--edge-jitter-counts", opts->edge_jitter_counts,
+                  "Encoder edge jitter assumed by the second, quantiser-likelihood stage of the "
+                  "fit, in counts (standard deviation); 0 keeps the least-squares stage only")
+      ->capture_default_str();
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   sub->add_option("--write-params", opts->write_params,
                   "Write J, tau_f and their standard deviations to this file of identified "

@@ -68,6 +68,69 @@ struct AngleResidual {
   const double t_s, theta_rad, scale;
 };
 
+// The quantiser's own likelihood. A count n says the angle lies in one cell,
+// e = theta(t) - n q in [-q/2, q/2) once the offset c is fitted; with edges
+// jittered by N(0, s^2) (edge placement, timing), the probability of the
+// reading is L(e) = Phi((q/2 - e) / s) - Phi((-q/2 - e) / s). The cost
+// f = -log L is flat inside the cell and grows as ((|e| - q/2) / s)^2 / 2
+// outside; residual r = sqrt(2 f), so that the sum of squares is -2 log of
+// the likelihood. Returns r and dr/de.
+}  // namespace
+
+std::pair<double, double> drop_weight_cell_residual(double e, double q, double s) {
+  const double sign = e < 0 ? -1 : 1;
+  e = std::fabs(e);
+  const double x1 = (e - 0.5 * q) / s;  // > 0: outside the cell
+  const double x2 = (e + 0.5 * q) / s;
+  const double inv_sqrt2 = 1 / std::sqrt(2.0), inv_sqrt2pi = 1 / std::sqrt(2 * M_PI);
+  auto pdf = [&](double x) { return inv_sqrt2pi * std::exp(-0.5 * x * x); };
+  double f = 0, df = 0;  // f = -log L, df = d f / d e
+  if (x1 < 0) {
+    // Inside: 1 - L = Phi(x1) + Phi(-x2), both small tails.
+    const double tail = 0.5 * std::erfc(-x1 * inv_sqrt2) + 0.5 * std::erfc(x2 * inv_sqrt2);
+    f = -std::log1p(-tail);
+    df = (pdf(x1) - pdf(x2)) / (s * (1 - tail));
+  } else if (x1 < 8) {
+    const double L = 0.5 * (std::erfc(x1 * inv_sqrt2) - std::erfc(x2 * inv_sqrt2));
+    f = -std::log(L);
+    df = (pdf(x1) - pdf(x2)) / (s * L);
+  } else {
+    // Far outside: log Phi(-x) = -x^2/2 - log(x sqrt(2 pi)) + log(1 - 1/x^2 + 3/x^4).
+    const double x2inv = 1 / (x1 * x1);
+    const double series = 1 - x2inv + 3 * x2inv * x2inv;
+    f = 0.5 * x1 * x1 + std::log(x1 * std::sqrt(2 * M_PI)) - std::log(series);
+    df = x1 / (s * series);  // the Mills ratio phi(x) / Phi(-x)
+  }
+  if (!(f > 1e-300)) return {0.0, 0.0};
+  const double r = std::sqrt(2 * f);
+  return {r, sign * df / r};
+}
+
+namespace {
+
+// One encoder sample under the quantiser's likelihood (analytic derivatives,
+// from drop_weight_angle's gradient).
+class CellResidual : public ceres::SizedCostFunction<1, 5> {
+ public:
+  CellResidual(double t_s, double theta_rad, double q, double s)
+      : t_s_(t_s), theta_rad_(theta_rad), q_(q), s_(s) {}
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const DropWeightParams p = Eigen::Map<const DropWeightParams>(parameters[0]);
+    DropWeightParams g;
+    const double e = drop_weight_angle(t_s_, p, &g) - theta_rad_;
+    auto [r, dr] = drop_weight_cell_residual(e, q_, s_);
+    residuals[0] = r;
+    if (jacobians != nullptr && jacobians[0] != nullptr) {
+      for (int k = 0; k < 5; ++k) jacobians[0][k] = dr * g(k);
+    }
+    return std::isfinite(r);
+  }
+
+ private:
+  double t_s_, theta_rad_, q_, s_;
+};
+
 void check_setup(const DropWeightSetup& s) {
   auto positive = [](double v, const char* name) {
     if (!(std::isfinite(v) && v > 0)) {
@@ -367,6 +430,57 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
                             ceres::TerminationTypeToString(summary.termination_type),
                             fit.iterations, summary.message));
   }
+  // The uncertainty: the least-squares covariance at its own solution, in
+  // units of sigma_q^2, scaled up by the chi-square per degree of freedom when
+  // the residuals exceed quantisation.
+  double weight_sq = 0;
+  for (double w : weight) weight_sq += w * w;
+  fit.chi2_per_dof = 2 * summary.final_cost / std::max(weight_sq - 5, 1.0);
+  {
+    ceres::Covariance::Options cov_options;
+    cov_options.algorithm_type = ceres::DENSE_SVD;
+    cov_options.num_threads = 1;
+    ceres::Covariance covariance(cov_options);
+    std::vector<std::pair<const double*, const double*>> blocks = {{p.data(), p.data()}};
+    Eigen::Matrix<double, 5, 5, Eigen::RowMajor> cov;
+    if (!covariance.Compute(blocks, &problem) ||
+        !covariance.GetCovarianceBlock(p.data(), p.data(), cov.data()) || !cov.allFinite()) {
+      throw Error("the fit is degenerate: its covariance cannot be computed");
+    }
+    fit.covariance = cov * std::max(1.0, fit.chi2_per_dof);
+  }
+
+  // Stage 2: the quantiser's own likelihood, started from the least-squares
+  // solution. Its estimate is kept when it converges; its curvature is not
+  // used as the uncertainty (it is overconfident as soon as the encoder's
+  // edges are not evenly spaced, docs/drop-weight.md), so the least-squares
+  // covariance above stays the reported one: conservative for this estimate.
+  if (options.cell_likelihood) {
+    const DropWeightParams least_squares = p;
+    const double s = options.edge_jitter_counts * q;
+    ceres::Problem cells;
+    for (std::size_t i = 0; i < n; ++i) {
+      // A Cauchy loss beyond 3 edge-jitter deviations outside the cell: a
+      // glitched count must not pull the fit.
+      cells.AddResidualBlock(new CellResidual(trace.t_s[i], theta[i], q, s),
+                             new ceres::CauchyLoss(3.0), p.data());
+    }
+    ceres::Solver::Summary cell_summary;
+    ceres::Solve(solver, &cells, &cell_summary);
+    if (cell_summary.IsSolutionUsable() && cell_summary.termination_type == ceres::CONVERGENCE &&
+        p.allFinite() && p(2) > p(1) && p(3) > 0) {
+      fit.cell_likelihood = true;
+      fit.iterations += static_cast<int>(cell_summary.iterations.size());
+    } else {
+      p = least_squares;
+      fit.warnings.push_back(
+          fmt::format("the quantiser-likelihood refinement did not converge ({}); reporting the "
+                      "least-squares fit",
+                      ceres::TerminationTypeToString(cell_summary.termination_type)));
+    }
+  }
+
+  fit.params = p;
   fit.initial_angle_rad = p(0);
   fit.release_time_s = p(1);
   fit.detach_time_s = p(2);
@@ -394,27 +508,13 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
   }
   check_phase_samples(fit.samples_accelerating, fit.samples_coasting, options.min_phase_samples);
 
-  // Residuals: unweighted RMS in rad, weighted chi-square per degree of freedom.
-  double sum_sq = 0, weight_sq = 0;
+  // Residual RMS (unweighted, rad) of the reported solution.
+  double sum_sq = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const double r = drop_weight_angle(trace.t_s[i], p) - theta[i];
     sum_sq += r * r;
-    weight_sq += weight[i] * weight[i];
   }
   fit.rmse_rad = std::sqrt(sum_sq / static_cast<double>(n));
-  fit.chi2_per_dof = 2 * summary.final_cost / std::max(weight_sq - 5, 1.0);
-
-  ceres::Covariance::Options cov_options;
-  cov_options.algorithm_type = ceres::DENSE_SVD;
-  cov_options.num_threads = 1;
-  ceres::Covariance covariance(cov_options);
-  std::vector<std::pair<const double*, const double*>> blocks = {{p.data(), p.data()}};
-  Eigen::Matrix<double, 5, 5, Eigen::RowMajor> cov;
-  if (!covariance.Compute(blocks, &problem) ||
-      !covariance.GetCovarianceBlock(p.data(), p.data(), cov.data()) || !cov.allFinite()) {
-    throw Error("the fit is degenerate: its covariance cannot be computed");
-  }
-  fit.covariance = cov * std::max(1.0, fit.chi2_per_dof);
   auto sd = [&](int i) { return std::sqrt(std::max(0.0, fit.covariance(i, i))); };
   fit.release_time_s_stddev = sd(1);
   fit.detach_time_s_stddev = sd(2);

@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace boram {
@@ -50,6 +51,12 @@ Eigen::Matrix<double, 3, 2> drop_weight_torques_jacobian(double accel_rad_s2, do
 using DropWeightParams = Eigen::Matrix<double, 5, 1>;
 double drop_weight_angle(double t_s, const DropWeightParams& p,
                          DropWeightParams* gradient = nullptr);
+
+// The quantiser's likelihood for one sample (stage 2 of the fit): with
+// e = theta_model - theta_measured, L(e) = Phi((q/2 - e)/s) - Phi((-q/2 - e)/s)
+// is the probability of the reading when the encoder's edges are jittered by
+// N(0, s^2); returns r = sqrt(-2 log L) and dr/de.
+std::pair<double, double> drop_weight_cell_residual(double e, double q, double s);
 
 // One wheel's encoder: sample times and cumulative counts.
 struct EncoderTrace {
@@ -84,6 +91,11 @@ struct DropWeightOptions {
   // by 1/sqrt(run length) so that a run counts as one reading (see the .cpp).
   bool collapse_repeated_counts = true;
   int max_iterations = 200;
+  // Refine the least-squares fit under the quantiser's own likelihood (each
+  // count puts the angle inside one cell), with edges jittered by
+  // edge_jitter_counts counts (standard deviation).
+  bool cell_likelihood = true;
+  double edge_jitter_counts = 0.05;
 };
 
 struct DropWeightFit {
@@ -106,6 +118,7 @@ struct DropWeightFit {
   double rmse_rad = 0;      // unweighted residual RMS over all samples
   double chi2_per_dof = 0;  // weighted, in units of q^2 / 12
   bool converged = false;
+  bool cell_likelihood = false;  // the refinement under the quantiser's likelihood was used
   int iterations = 0;
   std::size_t samples_rest = 0, samples_accelerating = 0, samples_coasting = 0, samples_stopped = 0;
   std::vector<std::string> warnings;  // fit usable, but something to look at

@@ -45,8 +45,22 @@ SyntheticEncoder ideal_drop_weight_encoder(const DropWeightTruth& w) {
     const double t = static_cast<double>(i) / w.sample_rate_hz;
     const double angle = ideal_drop_weight_angle(motion, w.release_time_s, t);
     // Counts relative to the first reading: the counter starts at zero.
-    const double cell =
-        std::floor(w.encoder_phase + w.direction * angle / q) - std::floor(w.encoder_phase);
+    const double x = w.encoder_phase + w.direction * angle / q;  // in counts
+    double cell = std::floor(x);
+    if (!w.edge_error_counts.empty()) {
+      // Edge k sits at k + e(k): move the count when x is on the other side of it.
+      const auto period = static_cast<long long>(w.edge_error_counts.size());
+      auto error_of = [&](double k) {
+        long long r = static_cast<long long>(k) % period;
+        return w.edge_error_counts[static_cast<std::size_t>(r < 0 ? r + period : r)];
+      };
+      if (x < cell + error_of(cell)) {
+        cell -= 1;
+      } else if (x >= cell + 1 + error_of(cell + 1)) {
+        cell += 1;
+      }
+    }
+    cell -= std::floor(w.encoder_phase);
     out.t_s.push_back(t);
     out.counts.push_back(static_cast<std::int64_t>(cell));
   }

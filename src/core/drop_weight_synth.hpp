@@ -25,6 +25,10 @@ struct DropWeightTruth {
   int encoder_cpr = 128;       // counts per wheel revolution
   double encoder_phase = 0.3;  // [0, 1): where in a count the wheel rests at first
   int direction = +1;          // +1: counts increase as the weight falls
+  // Misplaced encoder edges, in counts, repeating with the list's length (a
+  // quadrature encoder decoded 4x: four edges per line, unevenly spaced).
+  // Empty: ideal, evenly spaced edges. Each entry must lie in (-0.5, 0.5).
+  std::vector<double> edge_error_counts;
 };
 
 // The closed form of the motion.
