@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <random>
 
 #include "bench.hpp"
@@ -19,6 +20,13 @@
 
 namespace boram::bench {
 namespace {
+
+// CPU time of this process: wall time is meaningless on a shared machine.
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 struct Stats {
   std::vector<double> x;
@@ -110,10 +118,10 @@ double crb_inertia_sd(const SyntheticEncoder& enc, const DropWeightTruth& truth,
 }
 
 void drop_weight_table(const Options& o, const std::vector<int>& cprs,
-                       const std::vector<double>& edge_errors) {
+                       const std::vector<double>& edge_errors, int runs_per_cell) {
   const std::vector<double> rates =
       o.quick ? std::vector<double>{100, 1000} : std::vector<double>{100, 300, 1000};
-  const int runs = o.quick ? std::min(o.runs, 8) : o.runs;
+  const int runs = o.quick ? std::min(runs_per_cell, 8) : runs_per_cell;
   DropWeightTruth base;
   base.edge_error_counts = edge_errors;
   if (!edge_errors.empty()) {
@@ -216,10 +224,10 @@ void drop_weight_table(const Options& o, const std::vector<int>& cprs,
 
 void drop_weight_section(const Options& o) {
   drop_weight_table(o, o.quick ? std::vector<int>{64, 512} : std::vector<int>{64, 128, 512, 2048},
-                    {});
+                    {}, o.runs);
   fmt::print("\n");
   drop_weight_table(o, o.quick ? std::vector<int>{128} : std::vector<int>{128, 512},
-                    {0.0, 0.15, -0.1, 0.1});
+                    {0.0, 0.15, -0.1, 0.1}, std::max(2, o.runs * 3 / 5));
 }
 
 SectionRegistration drop_weight("drop-weight",
@@ -251,11 +259,13 @@ void log_read_section(const Options& o) {
   write_log(path, log);
   const double write_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  double best = HUGE_VAL;
+  double best = HUGE_VAL, best_cpu = HUGE_VAL;
   std::size_t read_rows = 0;
   for (int k = 0; k < 5; ++k) {
     auto start = std::chrono::steady_clock::now();
+    const double cpu_start = cpu_seconds();
     Log back = read_log(path);
+    best_cpu = std::min(best_cpu, cpu_seconds() - cpu_start);
     best = std::min(
         best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     read_rows = back.rows();
@@ -266,9 +276,10 @@ void log_read_section(const Options& o) {
   std::fclose(f);
   std::remove(path.c_str());
   fmt::print(
-      "{} rows x 9 columns, {:.1f} MB: read_log best of 5 {:.3f} s ({:.1f} M rows/s, "
-      "{:.0f} MB/s); write_log {:.3f} s\n",
-      read_rows, mb, best, static_cast<double>(read_rows) / best / 1e6, mb / best, write_s);
+      "{} rows x 9 columns, {:.1f} MB: read_log best of 5: {:.3f} s wall, {:.3f} s CPU ({:.1f} M "
+      "rows/s, {:.0f} MB/s of CPU time); write_log {:.3f} s wall\n",
+      read_rows, mb, best, best_cpu, static_cast<double>(read_rows) / best_cpu / 1e6, mb / best_cpu,
+      write_s);
 }
 
 SectionRegistration log_read("log-read", "read_log on a one-million-row, nine-column log",

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 
 #include "bench.hpp"
 
@@ -60,9 +61,11 @@ int main(int argc, char** argv) {
       continue;
     fmt::print("== {}: {}\n", s.name, s.description);
     auto start = std::chrono::steady_clock::now();
+    const std::clock_t cpu = std::clock();
     s.run(options);
-    fmt::print("({} took {:.1f} s)\n\n", s.name,
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    fmt::print("({} took {:.1f} s wall, {:.1f} s CPU)\n\n", s.name,
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+               static_cast<double>(std::clock() - cpu) / CLOCKS_PER_SEC);
   }
   return 0;
 }

@@ -233,6 +233,21 @@ TEST(FitDropWeightCli, RefusesMissingOrBadSetup) {
                "--mass-kg -1: must be positive");
 }
 
+TEST(FitDropWeightCli, EdgeJitterChoosesTheStages) {
+  DropWeightTruth truth;
+  const std::string path = write_log_file("ok.csv", ideal_drop_weight_log(truth));
+  Outcome r = boram("fit drop-weight " + path + " --json --edge-jitter-counts 0");
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["quantiser_likelihood"], false);
+  EXPECT_NEAR(j["J_kgm2"].get<double>(), truth.inertia_kgm2, 0.01 * truth.inertia_kgm2);
+  r = boram("fit drop-weight " + path + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["quantiser_likelihood"], true);
+  expect_error(boram("fit drop-weight " + path + " --edge-jitter-counts 0.7"),
+               "--edge-jitter-counts 0.7: must be in [0, 0.5)");
+}
+
 TEST(FitDropWeightCli, UsageErrorsExitTwo) {
   const std::string path = write_log_file("ok.csv", ideal_drop_weight_log(DropWeightTruth{}));
   EXPECT_EQ(boram("fit drop-weight " + path + " --wheel middle").code, 2);

@@ -2,6 +2,7 @@
 // friction tau_f from one drop-weight run (the seed paper's section 6.1,
 // eqs. 23-25), fitted on the encoder angle itself (core/drop_weight.hpp).
 #include <fmt/format.h>
+#include <glog/logging.h>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -111,6 +112,8 @@ void print_human(const DropWeightFit& f, const Log& log, const std::string& whee
 }
 
 int run(const DropWeightOptionsCli& o) {
+  // Ceres reports through glog; failures reach the user as one "error:" line.
+  FLAGS_minloglevel = google::GLOG_FATAL;
   Log log = read_log(o.log);
   if (log.experiment != "drop-weight") {
     fmt::print(stderr, "warning: {}: experiment = '{}', not drop-weight\n", log.path,
