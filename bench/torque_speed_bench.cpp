@@ -168,8 +168,8 @@ void run() {
       DropWeightRun drop;
       drop.source = "drop";
       drop.t_s = d.t_s;
-      drop.encoder_resolution_rad = kTwoPi / cpr;
-      for (auto c : d.counts) drop.angle_rad.push_back(static_cast<double>(c) * kTwoPi / cpr);
+      drop.counts = d.counts;
+      drop.encoder_cpr = cpr;
       drop.load_mass_kg = 0.059;
       drop.pulley_radius_m = 0.0293;
       TorqueSpeedRun r = simulated_run(cpr, 1 / rate, duties);

@@ -163,7 +163,7 @@ TEST(FitTorqueSpeedCli, RefusalsWriteNothing) {
       {"nostep.csv", steps_of({0.0}, m), "no step found"},
       {"norest.csv", steps_of({0.5, 0.8}, m, 3.0, 0.0), "does not start from rest"},
       {"short.csv", steps_of({0.5}, m, 0.01), "too short a step"},
-      {"spinup.csv", steps_of({0.5}, m, 0.4), "twice the fitted time constant"},
+      {"spinup.csv", steps_of({0.5}, m, 0.25), "shorter than the fitted time constant"},
       {"stuck.csv", steps_of({0.05}, m), "the motor never moves"},
   };
   const std::string out = dir.file("k.toml");
@@ -294,6 +294,48 @@ TEST(FitJointCli, RecoversAllFourWithTheirCovariance) {
       run_boram({"fit", "joint", dir.file("ts.csv"), "--write-params", dir.file("no.toml")}),
       "common factor");
   EXPECT_FALSE(std::filesystem::exists(dir.file("no.toml")));
+}
+
+}  // namespace
+}  // namespace boram
+
+namespace boram {
+namespace {
+
+// The simulated robot of the plant module (boram synth, an independent
+// integration of the motor and wheel) runs the paper's experiment files; the
+// fits give its K, R, J and tau_f back.
+TEST(TorqueSpeedOnThePlant, FitsGiveThePlantsValuesBack) {
+  TempDir dir;
+  const std::string robot = source_path(kPaperRobot);
+  auto s1 = run_boram({"synth", source_path("experiments/torque-speed-31370.toml"), "--plant",
+                       robot, "-o", dir.file("ts.csv")});
+  ASSERT_EQ(s1.exit_code, 0) << s1.err;
+  auto s2 = run_boram({"synth", source_path("experiments/drop-weight.toml"), "--plant", robot, "-o",
+                       dir.file("drop.csv")});
+  ASSERT_EQ(s2.exit_code, 0) << s2.err;
+  auto r = run_boram({"fit", "torque-speed", dir.file("ts.csv"), "--params", robot, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["curves"].size(), 4u);
+  for (const auto& c : j["curves"]) {
+    EXPECT_NEAR(c["K_Nm_per_A"].get<double>(), 0.4199, 0.004199);
+    EXPECT_NEAR(c["R_ohm"].get<double>(), 119.1, 1.191);
+  }
+  auto joint = run_boram({"fit", "joint", dir.file("drop.csv"), dir.file("ts.csv"), "--json"});
+  ASSERT_EQ(joint.exit_code, 0) << joint.err;
+  nlohmann::json k = nlohmann::json::parse(joint.out);
+  EXPECT_NEAR(k["J_kgm2"].get<double>(), 0.00053, 0.0000053);
+  EXPECT_NEAR(k["tau_f_Nm"].get<double>(), 0.0019, 0.000019);
+  EXPECT_NEAR(k["K_Nm_per_A"].get<double>(), 0.4199, 0.004199);
+  EXPECT_NEAR(k["R_ohm"].get<double>(), 119.1, 1.191);
+  // A drop-weight log where nothing moves: refused, naming the log.
+  Log still = read_log(dir.file("drop.csv"));
+  for (auto& c : still.enc_right) c = 0;
+  for (auto& c : still.enc_left) c = 0;
+  write_log(dir.file("still.csv"), still);
+  expect_one_error_line(run_boram({"fit", "joint", dir.file("still.csv"), dir.file("ts.csv")}),
+                        "still.csv");
 }
 
 }  // namespace

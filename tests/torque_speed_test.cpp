@@ -211,9 +211,10 @@ TEST(TorqueSpeed, RefusesWhatItCannotFit) {
   SynthTrace short_step = synthesize_torque_speed(schedule({0.5}, m, 0.01), 9.0, 0.002, 128, 1.0);
   EXPECT_NE(error_of(run_of(short_step, 9.0, 128, m), k).find("too short a step"),
             std::string::npos);
-  SynthTrace spin_up_only = synthesize_torque_speed(schedule({0.5}, m, 0.4), 9.0, 0.002, 128, 1.0);
-  EXPECT_NE(error_of(run_of(spin_up_only, 9.0, 128, m), k).find("twice the fitted time constant"),
-            std::string::npos);
+  SynthTrace spin_up_only = synthesize_torque_speed(schedule({0.5}, m, 0.25), 9.0, 0.002, 128, 1.0);
+  EXPECT_NE(
+      error_of(run_of(spin_up_only, 9.0, 128, m), k).find("shorter than the fitted time constant"),
+      std::string::npos);
 
   // Duty too low to overcome friction: (K/R) v < tau_f.
   SynthTrace stuck = synthesize_torque_speed(schedule({0.05}, m), 9.0, 0.002, 128, 1.0);
@@ -250,8 +251,8 @@ DropWeightRun drop_run(const IdealMotor& m, int cpr, double period_s) {
   DropWeightRun r;
   r.source = "drop.csv";
   r.t_s = t.t_s;
-  r.encoder_resolution_rad = kTwoPi / cpr;
-  for (auto c : t.counts) r.angle_rad.push_back(static_cast<double>(c) * r.encoder_resolution_rad);
+  r.counts = t.counts;
+  r.encoder_cpr = cpr;
   r.load_mass_kg = m.load_mass_kg;
   r.pulley_radius_m = m.pulley_radius_m;
   return r;

@@ -9,11 +9,13 @@
 #include <cmath>
 #include <numeric>
 
+#include "core/drop_weight.hpp"
 #include "core/error.hpp"
 
 namespace boram {
 namespace {
 
+constexpr double kTwoPi = 6.283185307179586;
 constexpr double kDutyTolerance = 1e-4;  // duties closer than this are the same step
 constexpr std::size_t kMinStepRows = 10;
 constexpr double kRestWindow_s = 0.05;   // the wheel must be still this long before a step
@@ -73,48 +75,48 @@ struct JointSpinUpResidual {
   std::array<double, 4> scale;
 };
 
-// Drop-weight run (eqs. 23-25, the paper's section 6.1), shareable with the
-// drop-weight fit: released at t_r, accelerating with
-//   a1 = s (m g r_p - tau_f) / (J + m r_p^2)     (eqs. 23 and 24 together)
-// until the string leaves the rim at t_d, then decelerating with
-//   a2 = -s tau_f / J                            (eq. 25)
-// until it stops (friction holds it).
-template <typename T>
-T drop_weight_angle(const T& J, const T& tau_f, const T& theta0, const T& t_release,
-                    const T& t_detach, double t_s, double mass_kg, double pulley_radius_m,
-                    double gravity_m_s2, double direction) {
-  T a1 = direction * (mass_kg * gravity_m_s2 * pulley_radius_m - tau_f) /
-         (J + mass_kg * pulley_radius_m * pulley_radius_m);
-  T tau = t_s - t_release;
-  if (tau <= T(0)) return theta0;
-  if (t_s <= t_detach) return theta0 + 0.5 * a1 * tau * tau;
-  T a2 = -direction * tau_f / J;
-  T spin_up = t_detach - t_release;
-  T w_detach = a1 * spin_up;
-  T theta_detach = theta0 + 0.5 * a1 * spin_up * spin_up;
-  T coast = t_s - t_detach;
-  T stop = -w_detach / a2;
-  if (coast > stop) coast = stop;
-  return theta_detach + w_detach * coast + 0.5 * a2 * coast * coast;
-}
+// Joint fit, drop-weight run: the drop-weight fit's own piecewise model
+// (core/drop_weight.hpp, p = [c, t0, td, a1, a2], in the direction of motion)
+// with a1 and a2 from the shared J and tau_f (eqs. 23-25):
+//   a1 = (m g r_p - tau_f) / (J + m r_p^2),   a2 = -tau_f / J.
+// Analytic derivatives: drop_weight_angle's gradient and the chain rule.
+class JointDropWeightCost : public ceres::SizedCostFunction<1, 4, 1, 2> {
+ public:
+  JointDropWeightCost(double t_s, double angle_rad, double weight, double direction,
+                      const DropWeightSetup& setup, const std::array<double, 4>& scale)
+      : t_s_(t_s), angle_(direction * angle_rad), weight_(weight), setup_(setup), scale_(scale) {}
 
-struct DropWeightResidual {
-  template <typename T>
-  bool operator()(const T* const x, const T* const theta0, const T* const times,
-                  T* residual) const {
+  // x: [J, tau_f, K, R] / scale; c: the rest angle; times: [t_release, t_detach].
+  bool Evaluate(double const* const* p, double* residual, double** jacobians) const override {
+    const double J = p[0][0] * scale_[0], tau_f = p[0][1] * scale_[1];
+    const double mr2 = setup_.load_mass_kg * setup_.pulley_radius_m * setup_.pulley_radius_m;
+    const double drive = setup_.load_mass_kg * setup_.gravity_m_s2 * setup_.pulley_radius_m;
+    DropWeightParams q;
+    q << p[1][0], p[2][0], p[2][1], (drive - tau_f) / (J + mr2), -tau_f / J;
+    DropWeightParams g;
     residual[0] =
-        (drop_weight_angle(T(x[0] * scale[0]), T(x[1] * scale[1]), theta0[0], times[0], times[1],
-                           t_s, mass_kg, pulley_radius_m, gravity_m_s2, direction) -
-         angle_rad) *
-        weight;
+        (drop_weight_angle(t_s_, q, jacobians != nullptr ? &g : nullptr) - angle_) * weight_;
+    if (jacobians == nullptr) return true;
+    if (jacobians[0] != nullptr) {
+      const double da1_dJ = -(drive - tau_f) / ((J + mr2) * (J + mr2));
+      const double da1_dtau = -1 / (J + mr2);
+      const double da2_dJ = tau_f / (J * J), da2_dtau = -1 / J;
+      jacobians[0][0] = weight_ * (g(3) * da1_dJ + g(4) * da2_dJ) * scale_[0];
+      jacobians[0][1] = weight_ * (g(3) * da1_dtau + g(4) * da2_dtau) * scale_[1];
+      jacobians[0][2] = jacobians[0][3] = 0;
+    }
+    if (jacobians[1] != nullptr) jacobians[1][0] = weight_ * g(0);
+    if (jacobians[2] != nullptr) {
+      jacobians[2][0] = weight_ * g(1);
+      jacobians[2][1] = weight_ * g(2);
+    }
     return true;
   }
-  static ceres::CostFunction* Create(const DropWeightResidual& r) {
-    return new ceres::AutoDiffCostFunction<DropWeightResidual, 1, 4, 1, 2>(
-        new DropWeightResidual(r));
-  }
-  double t_s, angle_rad, weight, mass_kg, pulley_radius_m, gravity_m_s2, direction;
-  std::array<double, 4> scale;  // as JointSpinUpResidual
+
+ private:
+  double t_s_, angle_, weight_;
+  DropWeightSetup setup_;
+  std::array<double, 4> scale_;
 };
 
 // ---- Steps --------------------------------------------------------------------
@@ -389,9 +391,9 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
                     "turned (final speed {:.4g} rad/s)",
                     d.name, wT[0]));
   }
-  if (d.duration_s < 2 * wT[1]) {
+  if (d.duration_s < wT[1]) {
     throw Error(fmt::format(
-        "{}: too short a step: it lasts {:.3f} s, less than twice the fitted time constant "
+        "{}: too short a step: it lasts {:.3f} s, shorter than the fitted time constant "
         "{:.3f} s (the wheel must get close to its steady speed; make the step longer)",
         d.name, d.duration_s, wT[1]));
   }
@@ -419,58 +421,20 @@ std::vector<StepData> prepare_steps(const TorqueSpeedRun& run) {
 
 // ---- Joint fit helpers --------------------------------------------------------
 
-struct DropInit {
-  double direction = 1, theta0 = 0, t_release = 0, t_detach = 0;
-  double accel = 0, decel = 0;  // magnitudes of a1, -a2
-};
+EncoderTrace encoder_trace(const DropWeightRun& r) {
+  EncoderTrace e;
+  e.t_s = r.t_s;
+  e.counts = r.counts;
+  e.counts_per_rev = r.encoder_cpr;
+  return e;
+}
 
-DropInit initial_drop(const DropWeightRun& r) {
-  const double q = r.encoder_resolution_rad;
-  if (r.t_s.size() < 20 || r.t_s.size() != r.angle_rad.size()) {
-    throw Error(fmt::format("{}: too few rows for a drop-weight run", r.source));
-  }
-  if (!(r.load_mass_kg > 0) || !(r.pulley_radius_m > 0)) {
-    throw Error(
-        fmt::format("{}: a drop-weight run needs load_mass_kg and pulley_radius_m "
-                    "(metadata, or --mass-kg and --pulley-radius-m)",
-                    r.source));
-  }
-  DropInit d;
-  const std::size_t n = r.t_s.size();
-  double moved = r.angle_rad.back() - r.angle_rad.front();
-  if (std::abs(moved) < 10 * q) {
-    throw Error(
-        fmt::format("{}: the wheel never moves ({:.0f} encoder counts): no release of the "
-                    "weight in this drop-weight run",
-                    r.source, moved / q));
-  }
-  d.direction = moved > 0 ? 1 : -1;
-  d.theta0 = r.angle_rad.front();
-  std::size_t move = 0;
-  while (move < n && std::abs(r.angle_rad[move] - d.theta0) <= 1.01 * q) ++move;
-  d.t_release = r.t_s[move > 0 ? move - 1 : 0];
-  // Peak speed (central differences over ~0.05 s): the detach.
-  double best = 0;
-  std::size_t peak = move;
-  for (std::size_t i = move; i < n; ++i) {
-    std::size_t a = i, b = i;
-    while (a > 0 && r.t_s[i] - r.t_s[a] < 0.025) --a;
-    while (b + 1 < n && r.t_s[b] - r.t_s[i] < 0.025) ++b;
-    if (b == a) continue;
-    double w = d.direction * (r.angle_rad[b] - r.angle_rad[a]) / (r.t_s[b] - r.t_s[a]);
-    if (w > best) {
-      best = w;
-      peak = i;
-    }
-  }
-  d.t_detach = r.t_s[peak];
-  double spin_up = std::max(d.t_detach - d.t_release, 1e-3);
-  double gained = d.direction * (r.angle_rad[peak] - d.theta0);
-  d.accel = 2 * gained / (spin_up * spin_up);
-  double coast = d.direction * (r.angle_rad.back() - r.angle_rad[peak]);
-  double w_d = d.accel * spin_up;
-  d.decel = coast > 0 ? w_d * w_d / (2 * coast) : d.accel / 10;
-  return d;
+DropWeightSetup setup_of(const DropWeightRun& r, double g) {
+  DropWeightSetup s;
+  s.load_mass_kg = r.load_mass_kg;
+  s.pulley_radius_m = r.pulley_radius_m;
+  s.gravity_m_s2 = g;
+  return s;
 }
 
 }  // namespace
@@ -565,23 +529,39 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
         "spin-ups alone J, tau_f and R are only known up to a common factor");
   }
   const double g = start.gravity_m_s2;
-  // Starting values: J and tau_f from the drop-weight runs (eqs. 23-25) unless given.
-  std::vector<DropInit> inits;
-  for (const DropWeightRun& r : drops) inits.push_back(initial_drop(r));
+  // Starting values: the drop-weight fit's phase detection (core/drop_weight.hpp),
+  // and J and tau_f from its accelerations (eqs. 23-25) unless given.
+  std::vector<DropWeightPhases> inits;
+  for (const DropWeightRun& r : drops) {
+    if (!(r.load_mass_kg > 0) || !(r.pulley_radius_m > 0)) {
+      throw Error(
+          fmt::format("{}: a drop-weight run needs load_mass_kg and pulley_radius_m "
+                      "(metadata, or --mass-kg and --pulley-radius-m)",
+                      r.source));
+    }
+    try {
+      inits.push_back(detect_drop_weight_phases(encoder_trace(r)));
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", r.source, e.what()));
+    }
+  }
   Mechanics m0 = start;
   if (!(m0.inertia_kgm2 > 0)) {
     if (drops.empty()) throw Error("the joint fit needs a starting J (--inertia-kgm2)");
     const DropWeightRun& r = drops.front();
-    const DropInit& d = inits.front();
-    double tau_g =
-        r.load_mass_kg * r.pulley_radius_m * (g - r.pulley_radius_m * d.accel);  // eq. 24
-    m0.inertia_kgm2 = tau_g / (d.accel + d.decel);                               // eqs. 23, 25
-    m0.friction_torque_Nm = m0.inertia_kgm2 * d.decel;
+    const DropWeightPhases& d = inits.front();
+    try {
+      DropWeightTorques k = drop_weight_torques(d.accel_rad_s2, d.decel_rad_s2, setup_of(r, g));
+      m0.inertia_kgm2 = k.inertia_kgm2;
+      m0.friction_torque_Nm = k.friction_torque_Nm;
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", r.source, e.what()));
+    }
     if (!(m0.inertia_kgm2 > 0) || !(m0.friction_torque_Nm >= 0)) {
       throw Error(
           fmt::format("{}: cannot estimate J and tau_f from this drop-weight run (a1 = "
                       "{:.4g}, a2 = {:.4g} rad/s^2)",
-                      r.source, d.accel, -d.decel));
+                      r.source, d.accel_rad_s2, d.decel_rad_s2));
     }
   }
   m0.inertia_kgm2_stddev = m0.friction_torque_Nm_stddev = 0;
@@ -605,22 +585,18 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
 
   ceres::Problem problem;
   std::size_t n_res = 0;
-  std::vector<std::array<double, 3>> drop_params(drops.size());  // theta0, t_release, t_detach
+  std::vector<std::array<double, 3>> drop_params(drops.size());  // c, t_release, t_detach
   for (std::size_t k = 0; k < drops.size(); ++k) {
     const DropWeightRun& r = drops[k];
-    const DropInit& d = inits[k];
-    drop_params[k] = {d.theta0, d.t_release, d.t_detach};
+    const DropWeightPhases& d = inits[k];
+    drop_params[k] = {d.initial_angle_rad, d.release_time_s, d.detach_time_s};
     double* p = drop_params[k].data();
+    const double q = kTwoPi / r.encoder_cpr;
     for (std::size_t i = 0; i < r.t_s.size(); ++i) {
-      DropWeightResidual res{r.t_s[i],
-                             r.angle_rad[i],
-                             1 / r.encoder_resolution_rad,
-                             r.load_mass_kg,
-                             r.pulley_radius_m,
-                             g,
-                             d.direction,
-                             scale};
-      problem.AddResidualBlock(DropWeightResidual::Create(res), nullptr, x, p, p + 1);
+      problem.AddResidualBlock(
+          new JointDropWeightCost(r.t_s[i], static_cast<double>(r.counts[i]) * q, 1 / q,
+                                  d.direction, setup_of(r, g), scale),
+          nullptr, x, p, p + 1);
       ++n_res;
     }
     problem.SetParameterLowerBound(p + 1, 0, r.t_s.front() - 1);
@@ -681,11 +657,15 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
   for (std::size_t k = 0; k < drops.size(); ++k) {
     const DropWeightRun& r = drops[k];
     double ss = 0;
+    const double q = kTwoPi / r.encoder_cpr;
+    const DropWeightSetup st = setup_of(r, g);
+    const double mr2 = st.load_mass_kg * st.pulley_radius_m * st.pulley_radius_m;
+    DropWeightParams dp;
+    dp << drop_params[k][0], drop_params[k][1], drop_params[k][2],
+        (st.load_mass_kg * g * st.pulley_radius_m - x[1]) / (x[0] + mr2), -x[1] / x[0];
     for (std::size_t i = 0; i < r.t_s.size(); ++i) {
-      double e =
-          drop_weight_angle(x[0], x[1], drop_params[k][0], drop_params[k][1], drop_params[k][2],
-                            r.t_s[i], r.load_mass_kg, r.pulley_radius_m, g, inits[k].direction) -
-          r.angle_rad[i];
+      double e = drop_weight_angle(r.t_s[i], dp) -
+                 inits[k].direction * static_cast<double>(r.counts[i]) * q;
       ss += e * e;
     }
     sum_sq += ss;

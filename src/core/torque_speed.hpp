@@ -20,6 +20,7 @@
 
 #include <Eigen/Dense>
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -87,7 +88,7 @@ struct TorqueSpeedFit {
 // Fits every step of `run` with J and tau_f given. Throws boram::Error, with
 // `run.source` and the step's time and duty in the message, for: no step in
 // the duty column, a step that does not start from rest, a step too short
-// (fewer than 10 rows, or shorter than twice its fitted time constant), a
+// (fewer than 10 rows, or shorter than its fitted time constant), a
 // motor that never moves, a fit that does not converge or whose parameters
 // are not identifiable, non-physical results (K or R not positive), a
 // non-positive J, negative tau_f or missing supply voltage.
@@ -113,12 +114,13 @@ double slope_spread(const std::vector<TorqueSpeedCurve>& curves);
 // ---- Joint fit: J, tau_f, K, R in one problem -------------------------------
 
 // A drop-weight log's wheel (eqs. 23-25): at rest, the weight released, the
-// string leaves the rim, the wheel coasts to a stop.
+// string leaves the rim, the wheel coasts to a stop. Modelled as in the
+// drop-weight fit (core/drop_weight.hpp), whose phase detection starts it.
 struct DropWeightRun {
   std::string source;
   std::vector<double> t_s;
-  std::vector<double> angle_rad;
-  double encoder_resolution_rad = 0;
+  std::vector<std::int64_t> counts;  // cumulative encoder counts
+  int encoder_cpr = 0;
   double load_mass_kg = 0;
   double pulley_radius_m = 0;
 };

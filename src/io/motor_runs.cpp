@@ -124,8 +124,8 @@ DropWeightRun drop_weight_run(const Log& log, const std::string& wheel,
   DropWeightRun r;
   r.source = source_of(log, wheel);
   r.t_s = log.t_s;
-  r.angle_rad = angles(log, wheel);
-  r.encoder_resolution_rad = kTwoPi / log.encoder_cpr;
+  r.counts = wheel == "left" ? log.enc_left : log.enc_right;
+  r.encoder_cpr = log.encoder_cpr;
   auto mass = mass_kg ? mass_kg : log.meta_number("load_mass_kg");
   auto radius = pulley_radius_m ? pulley_radius_m : log.meta_number("pulley_radius_m");
   if (!mass) {
