@@ -163,7 +163,7 @@ TEST(FitTorqueSpeedCli, RefusalsWriteNothing) {
       {"nostep.csv", steps_of({0.0}, m), "no step found"},
       {"norest.csv", steps_of({0.5, 0.8}, m, 3.0, 0.0), "does not start from rest"},
       {"short.csv", steps_of({0.5}, m, 0.01), "too short a step"},
-      {"spinup.csv", steps_of({0.5}, m, 0.25), "shorter than the fitted time constant"},
+      {"spinup.csv", steps_of({0.5}, m, 0.25), "for a fitted time constant of"},
       {"stuck.csv", steps_of({0.05}, m), "the motor never moves"},
   };
   const std::string out = dir.file("k.toml");

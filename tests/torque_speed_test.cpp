@@ -213,7 +213,7 @@ TEST(TorqueSpeed, RefusesWhatItCannotFit) {
             std::string::npos);
   SynthTrace spin_up_only = synthesize_torque_speed(schedule({0.5}, m, 0.25), 9.0, 0.002, 128, 1.0);
   EXPECT_NE(
-      error_of(run_of(spin_up_only, 9.0, 128, m), k).find("shorter than the fitted time constant"),
+      error_of(run_of(spin_up_only, 9.0, 128, m), k).find("for a fitted time constant of"),
       std::string::npos);
 
   // Duty too low to overcome friction: (K/R) v < tau_f.

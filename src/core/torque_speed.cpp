@@ -391,16 +391,21 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
                     "turned (final speed {:.4g} rad/s)",
                     d.name, wT[0]));
   }
-  if (d.duration_s < wT[1]) {
-    throw Error(fmt::format(
-        "{}: too short a step: it lasts {:.3f} s, shorter than the fitted time constant "
-        "{:.3f} s (the wheel must get close to its steady speed; make the step longer)",
-        d.name, d.duration_s, wT[1]));
-  }
   Eigen::MatrixXd C = block_covariance(problem, {wT}, {2}, d.name);
   double dof = std::max(n - 4.0, 1.0);
   Eigen::Matrix2d cov_wT = C * (ssr / dof);
   fill_curve(c, d, wT[0], wT[1], cov_wT, run, m);
+  // Too short: the spin-up must get near its steady speed, else w_inf and T
+  // (and so the slope) are not separated. Shorter than one time constant is
+  // refused outright; shorter than three when the slope is left uncertain.
+  const double slope_rel_sd = c.slope_Nm_s_per_rad_stddev / std::abs(c.slope_Nm_s_per_rad);
+  if (d.duration_s < wT[1] || (d.duration_s < 3 * wT[1] && slope_rel_sd > 0.02)) {
+    throw Error(fmt::format(
+        "{}: too short a step: it lasts {:.3f} s for a fitted time constant of {:.3f} s, which "
+        "leaves the slope uncertain to {:.1f} % (the wheel must get close to its steady speed; "
+        "make the step longer)",
+        d.name, d.duration_s, wT[1], 100 * slope_rel_sd));
+  }
   check_physical(c, d.name);
   return c;
 }

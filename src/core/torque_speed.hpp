@@ -88,7 +88,8 @@ struct TorqueSpeedFit {
 // Fits every step of `run` with J and tau_f given. Throws boram::Error, with
 // `run.source` and the step's time and duty in the message, for: no step in
 // the duty column, a step that does not start from rest, a step too short
-// (fewer than 10 rows, or shorter than its fitted time constant), a
+// (fewer than 10 rows; shorter than its fitted time constant, or than three
+// of them with the slope uncertain to more than 2 %), a
 // motor that never moves, a fit that does not converge or whose parameters
 // are not identifiable, non-physical results (K or R not positive), a
 // non-positive J, negative tau_f or missing supply voltage.
