@@ -1,0 +1,72 @@
+# The logging firmware (firmware_logger/), built with Debian's avr-gcc and
+# Arduino core through Arduino.mk when the AVR toolchain is present. The sketch
+# is staged in the build tree with the protocol files from src/serial/ (the
+# one source; firmware_logger/ holds identical copies for Arduino IDE users,
+# checked by tests/firmware_sources_test.cpp).
+#
+# Exports BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud) to the tests.
+find_program(BORAM_AVR_GCC avr-gcc)
+find_program(BORAM_AVR_SIZE avr-size)
+set(BORAM_ARDUINO_MK /usr/share/arduino/Arduino.mk CACHE FILEPATH "Arduino.mk of arduino-mk")
+set(BORAM_ARDUINO_DIR /usr/share/arduino CACHE PATH "Arduino core (arduino-core-avr)")
+
+if(NOT BORAM_AVR_GCC OR NOT BORAM_AVR_SIZE OR NOT EXISTS ${BORAM_ARDUINO_MK}
+   OR NOT EXISTS ${BORAM_ARDUINO_DIR}/hardware/arduino/avr/cores/arduino)
+  message(STATUS "firmware: AVR toolchain or Arduino core not found, firmware not built")
+  return()
+endif()
+
+set(BORAM_FIRMWARE_SOURCES
+    ${PROJECT_SOURCE_DIR}/firmware_logger/firmware_logger.ino
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.c
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.h)
+
+# boram_logger_firmware(NAME BOARD_TAG BOARD_SUB MCU BAUD FLASH_LIMIT RAM_LIMIT)
+# adds target NAME building ${build}/firmware/NAME/obj/firmware_logger.elf.
+function(boram_logger_firmware name board_tag board_sub mcu baud flash_limit ram_limit)
+  set(dir ${CMAKE_BINARY_DIR}/firmware/${name})
+  set(elf ${dir}/obj/firmware_logger.elf)
+  set(makefile "ARDUINO_DIR = ${BORAM_ARDUINO_DIR}\n"
+               "BOARD_TAG = ${board_tag}\n")
+  if(board_sub)
+    string(APPEND makefile "BOARD_SUB = ${board_sub}\n")
+  endif()
+  # -DDECIMAL_DIG=17: Debian's avr-gcc 5.4 lacks it for the core's WString.cpp.
+  string(APPEND makefile "TARGET = firmware_logger\n"
+         "OBJDIR = obj\n"
+         "ARDUINO_LIBS =\n"
+         "CPPFLAGS += -DDECIMAL_DIG=17 -DBORAM_BAUD=${baud}UL\n"
+         "CFLAGS += -Wextra\n"
+         "include ${BORAM_ARDUINO_MK}\n")
+  file(MAKE_DIRECTORY ${dir})
+  file(WRITE ${dir}/Makefile.in ${makefile})
+  configure_file(${dir}/Makefile.in ${dir}/Makefile COPYONLY)
+  add_custom_command(
+    OUTPUT ${elf}
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${BORAM_FIRMWARE_SOURCES} ${dir}
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/firmware-build.sh ${dir} ${mcu} ${flash_limit} ${ram_limit}
+    DEPENDS ${BORAM_FIRMWARE_SOURCES} ${dir}/Makefile
+    COMMENT "firmware ${name}: ${mcu}, ${baud} baud (Arduino.mk)"
+    VERBATIM)
+  add_custom_target(${name} ALL DEPENDS ${elf})
+  set_property(GLOBAL APPEND PROPERTY BORAM_FIRMWARE_TARGETS ${name})
+endfunction()
+
+# Budgets: the ATmega168 keeps 2 KiB for the boot loader and RAM for the stack.
+boram_logger_firmware(firmware_logger_atmega168 diecimila atmega168 atmega168 250000 14336 768)
+boram_logger_firmware(firmware_logger_atmega328p uno "" atmega328p 250000 30720 1536)
+set(BORAM_FIRMWARE_LOGGER_ELF ${CMAKE_BINARY_DIR}/firmware/firmware_logger_atmega168/obj/firmware_logger.elf)
+# The baud-rate variants the benchmark runs.
+boram_logger_firmware(firmware_logger_atmega168_115200 diecimila atmega168 atmega168 115200 14336 768)
+boram_logger_firmware(firmware_logger_atmega168_1000000 diecimila atmega168 atmega168 1000000 14336 768)
+
+# The tests are added after this file: wire them up at the end of the
+# top-level directory.
+function(boram_firmware_wire_tests)
+  if(TARGET boram_tests)
+    target_compile_definitions(boram_tests PRIVATE
+                               BORAM_FIRMWARE_LOGGER_ELF="${BORAM_FIRMWARE_LOGGER_ELF}")
+    add_dependencies(boram_tests firmware_logger_atmega168)
+  endif()
+endfunction()
+cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL boram_firmware_wire_tests)

@@ -1,0 +1,511 @@
+// boram logging firmware: samples the BoRam robot at a fixed rate set by the
+// host and streams checked binary frames (docs/protocol.md, docs/firmware.md).
+//
+// Board: Arduino Diecimila (ATmega168, 16 MHz) or Uno (ATmega328P). Wiring as
+// in the BoRam paper's Tables 6 and 7:
+//   D2  INT0  ENCODER_2A (right)     D10 PB2  ENCODER_2B
+//   D3  INT1  ENCODER_1A (left)      D11 PB3  ENCODER_1B
+//   D5  OC0B  L293D 1,2EN (motor 1 = left PWM)    D4 PD4 1A   D9 PB1 2A
+//   D6  OC0A  L293D 3,4EN (motor 2 = right PWM)   D7 PD7 3A   D8 PB0 4A
+//   A0 2.5 V reference, A1 accel x, A2 accel y, A3 gyro; D13 debug (high
+//   while the sampling interrupt runs: a scope, or simavr, measures it).
+//
+// Timer0: phase-correct PWM (WGM 1) on OC0A/OC0B, prescaler 1 (31.37 kHz) or
+// 8 (3.92 kHz). This breaks millis()/delay(), so nothing here uses them: the
+// sample tick comes from Timer1 in CTC mode (WGM 4), whose OC1A/OC1B pins
+// (D9, D10) stay plain I/O. The UART is driven directly (not Serial) so that
+// the transmit buffer can be checked for room before a frame is queued: a
+// sample that does not fit is counted and reported, never dropped silently.
+//
+// The protocol code (boram_protocol.c/.h) is a copy of the project's
+// src/serial/ kept identical by a test; edit it there and run
+// scripts/sync-firmware-sources.sh.
+#include <avr/interrupt.h>
+#include <avr/io.h>
+
+#include "boram_protocol.h"
+
+#ifndef BORAM_BAUD
+#define BORAM_BAUD 250000UL
+#endif
+
+#if defined(__AVR_ATmega168__)
+#define BORAM_MCU "atmega168"
+#elif defined(__AVR_ATmega328P__)
+#define BORAM_MCU "atmega328p"
+#else
+#define BORAM_MCU "avr"
+#endif
+
+static const char kFirmwareName[] = "boram-logger 1.0";
+
+// ---- UART: interrupt-driven rings ------------------------------------------
+#define TX_SIZE 128  // power of two
+#define RX_SIZE 64
+static volatile uint8_t tx_buf[TX_SIZE];
+static volatile uint8_t tx_head, tx_tail;
+static volatile uint8_t rx_buf[RX_SIZE];
+static volatile uint8_t rx_head, rx_tail;
+
+static void uart_init(void) {
+  // Double speed: 16 MHz / (8 * (UBRR + 1)) is exact for 250k, 500k, 1M.
+  uint16_t ubrr = (uint16_t)((F_CPU + 4UL * BORAM_BAUD) / (8UL * BORAM_BAUD) - 1UL);
+  UBRR0H = (uint8_t)(ubrr >> 8);
+  UBRR0L = (uint8_t)ubrr;
+  UCSR0A = (uint8_t)(1 << U2X0);
+  UCSR0C = (uint8_t)((1 << UCSZ01) | (1 << UCSZ00));  // 8N1
+  UCSR0B = (uint8_t)((1 << RXEN0) | (1 << TXEN0) | (1 << RXCIE0));
+}
+
+static uint8_t tx_free(void) {
+  return (uint8_t)(TX_SIZE - 1 - (uint8_t)((tx_head - tx_tail) & (TX_SIZE - 1)));
+}
+
+// Queues a whole frame; the caller checked tx_free().
+static void tx_write(const uint8_t* p, uint8_t n) {
+  uint8_t head = tx_head;
+  for (uint8_t i = 0; i < n; ++i) {
+    tx_buf[head] = p[i];
+    head = (uint8_t)((head + 1) & (TX_SIZE - 1));
+  }
+  tx_head = head;
+  UCSR0B |= (uint8_t)(1 << UDRIE0);
+}
+
+ISR(USART_UDRE_vect) {
+  uint8_t tail = tx_tail;
+  if (tail == tx_head) {
+    UCSR0B &= (uint8_t) ~(1 << UDRIE0);
+    return;
+  }
+  UDR0 = tx_buf[tail];
+  tx_tail = (uint8_t)((tail + 1) & (TX_SIZE - 1));
+}
+
+ISR(USART_RX_vect) {
+  uint8_t b = UDR0;
+  uint8_t next = (uint8_t)((rx_head + 1) & (RX_SIZE - 1));
+  if (next != rx_tail) {
+    rx_buf[rx_head] = b;
+    rx_head = next;
+  }
+}
+
+// ---- Encoders: x2 decoding on the A channel's edges -------------------------
+// Forward (positive duty) turns B 90 degrees behind A, so at an A edge A != B.
+static volatile int16_t enc_left, enc_right;
+
+ISR(INT1_vect) {  // ENCODER_1A on D3 (PD3), B on D11 (PB3)
+  uint8_t a = (uint8_t)((PIND >> 3) & 1), b = (uint8_t)((PINB >> 3) & 1);
+  if (a != b) {
+    ++enc_left;
+  } else {
+    --enc_left;
+  }
+}
+
+ISR(INT0_vect) {  // ENCODER_2A on D2 (PD2), B on D10 (PB2)
+  uint8_t a = (uint8_t)((PIND >> 2) & 1), b = (uint8_t)((PINB >> 2) & 1);
+  if (a != b) {
+    ++enc_right;
+  } else {
+    --enc_right;
+  }
+}
+
+// ---- ADC: A1, A2, A3 converted in turn by the ADC interrupt -----------------
+static volatile uint16_t adc_value[3];
+static volatile uint8_t adc_channel;
+
+ISR(ADC_vect) {
+  uint16_t v = ADC;
+  adc_value[adc_channel] = v;
+  adc_channel = (uint8_t)(adc_channel == 2 ? 0 : adc_channel + 1);
+  ADMUX = (uint8_t)((1 << REFS0) | (adc_channel + 1));  // AVcc reference
+  ADCSRA |= (uint8_t)(1 << ADSC);
+}
+
+static void adc_init(void) {
+  adc_channel = 0;
+  ADMUX = (uint8_t)((1 << REFS0) | 1);
+  // Prescaler 128: 125 kHz ADC clock, 104 us a conversion.
+  ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | 7);
+}
+
+// ---- Motors: Timer0 phase-correct PWM and the L293D direction pins ----------
+static void motor_pins_init(void) {
+  DDRD |= (uint8_t)((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));  // D4 D5 D6 D7
+  DDRB |= (uint8_t)((1 << 0) | (1 << 1) | (1 << 5));             // D8 D9 D13
+  PORTD &= (uint8_t) ~((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
+  PORTB &= (uint8_t) ~((1 << 0) | (1 << 1) | (1 << 5));
+}
+
+static void pwm_start(uint8_t pwm) {
+  OCR0A = 0;
+  OCR0B = 0;
+  TCNT0 = 0;
+  // COM0A1/COM0B1: non-inverting; WGM 1: phase correct, TOP 0xff.
+  TCCR0A = (uint8_t)((1 << COM0A1) | (1 << COM0B1) | (1 << WGM00));
+  TCCR0B = (uint8_t)(pwm == BP_PWM_3921_HZ ? (1 << CS01) : (1 << CS00));
+}
+
+// Disconnects the PWM and drives every driver input low: the L293D outputs go
+// to high impedance and the motors coast.
+static void motors_off(void) {
+  TCCR0A = 0;
+  OCR0A = 0;
+  OCR0B = 0;
+  PORTD &= (uint8_t) ~((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
+  PORTB &= (uint8_t) ~((1 << 0) | (1 << 1));
+}
+
+// Signed duty -255..255 on motor 1 (left: EN D5/OC0B, 1A D4, 2A D9) and
+// motor 2 (right: EN D6/OC0A, 3A D7, 4A D8).
+static void set_duty(int16_t left, int16_t right) {
+  uint8_t d = PORTD, b = PORTB;
+  d &= (uint8_t) ~((1 << 4) | (1 << 7));
+  b &= (uint8_t) ~((1 << 0) | (1 << 1));
+  if (left > 0) d |= (uint8_t)(1 << 4);
+  if (left < 0) b |= (uint8_t)(1 << 1);
+  if (right > 0) d |= (uint8_t)(1 << 7);
+  if (right < 0) b |= (uint8_t)(1 << 0);
+  OCR0B = (uint8_t)(left < 0 ? -left : left);
+  OCR0A = (uint8_t)(right < 0 ? -right : right);
+  PORTD = d;
+  PORTB = b;
+}
+
+// ---- The run: state shared between the tick interrupt and the main loop -----
+static struct bp_configure config;
+static uint8_t configured;
+static volatile uint8_t running;
+static uint32_t watchdog_ticks;
+static volatile uint32_t silent_ticks;
+
+// Written by the tick interrupt, read by the main loop.
+static volatile uint32_t tick_count;  // samples taken
+static struct bp_sample pending;      // the newest sample
+static volatile uint8_t pending_full;
+static volatile uint16_t skipped, skipped_first;
+static volatile uint8_t overrun_flag;
+static volatile uint8_t finish_pending, finish_reason, error_pending, error_code;
+
+// Schedule (torque-speed): the duty and flags for the interval now starting.
+static uint32_t phase_left;
+static uint8_t step_index, resting;
+static int16_t duty_now;
+
+static void count_skip(uint16_t tick) {
+  if (skipped == 0) skipped_first = tick;
+  if (skipped != 0xffff) ++skipped;
+}
+
+// Stops the run from interrupt context: motors off, a FINISHED (and an ERROR)
+// queued for the main loop.
+static void stop_run(uint8_t reason, uint8_t code) {
+  running = 0;
+  TIMSK1 = 0;
+  motors_off();
+  duty_now = 0;
+  if (code != BP_ERR_NONE) {
+    error_code = code;
+    error_pending = 1;
+  }
+  finish_reason = reason;
+  finish_pending = 1;
+}
+
+static void schedule_begin(void) {
+  step_index = 0;
+  resting = 0;
+  duty_now = 0;
+  phase_left = 0;
+  if (config.experiment == BP_EXP_TORQUE_SPEED && config.n_duties > 0) {
+    duty_now = config.duties[0];
+    phase_left = config.step_ticks;
+  } else if (config.experiment == BP_EXP_FREE && config.n_duties > 0) {
+    duty_now = config.duties[0];
+  }
+}
+
+// Advances the torque-speed schedule by one sample; returns 0 at its end.
+static uint8_t schedule_advance(void) {
+  if (config.experiment != BP_EXP_TORQUE_SPEED) return 1;
+  if (--phase_left != 0) return 1;
+  if (!resting) {
+    resting = 1;
+    duty_now = 0;
+    phase_left = config.rest_ticks;
+    if (phase_left != 0) return 1;
+  }
+  resting = 0;
+  if (++step_index >= config.n_duties) return 0;
+  duty_now = config.duties[step_index];
+  phase_left = config.step_ticks;
+  return 1;
+}
+
+// The sample tick (Timer1 compare match A, CTC).
+ISR(TIMER1_COMPA_vect) {
+  PORTB |= (uint8_t)(1 << 5);
+  if (running) {
+    uint32_t t = tick_count;
+    if (pending_full) count_skip((uint16_t)(t - 1));  // the previous one never left
+    pending.tick = (uint16_t)t;
+    pending.enc_left = enc_left;
+    pending.enc_right = enc_right;
+    pending.accel_x = adc_value[0];
+    pending.accel_y = adc_value[1];
+    pending.gyro = adc_value[2];
+    pending.duty_left = duty_now;
+    pending.duty_right = duty_now;
+    uint8_t flags = (uint8_t)(step_index << BP_FLAG_STEP_SHIFT);
+    if (config.experiment != BP_EXP_DROP_WEIGHT && config.experiment != BP_EXP_IMU) {
+      flags |= BP_FLAG_DRIVER_ON;
+    }
+    if (resting) flags |= BP_FLAG_RESTING;
+    if (config.pwm == BP_PWM_3921_HZ) flags |= BP_FLAG_PWM_3921;
+    pending.flags = flags;
+    pending_full = 1;
+    // What runs from this sample to the next one.
+    if (flags & BP_FLAG_DRIVER_ON) set_duty(duty_now, duty_now);
+    tick_count = ++t;
+    if (!schedule_advance() || (config.duration_ticks != 0 && t >= config.duration_ticks)) {
+      stop_run(BP_FINISH_DONE, BP_ERR_NONE);
+    } else if (++silent_ticks > watchdog_ticks) {
+      stop_run(BP_FINISH_ERROR, BP_ERR_HOST_SILENT);
+    }
+  }
+  PORTB &= (uint8_t) ~(1 << 5);
+}
+
+// ---- Frames out -------------------------------------------------------------
+static uint8_t tx_seq;
+static uint8_t wire[BP_MAX_WIRE];
+static struct bp_message out;
+
+static uint8_t send(uint8_t type) {
+  out.type = type;
+  out.seq = tx_seq;
+  uint8_t n = (uint8_t)bp_encode(&out, wire);
+  if (tx_free() < n) return 0;
+  tx_write(wire, n);
+  ++tx_seq;
+  return 1;
+}
+
+// Blocks until the frame fits (for replies, which are rare and small).
+static void send_reply(uint8_t type) {
+  while (!send(type)) {
+  }
+}
+
+static void send_error(uint8_t code, uint8_t detail) {
+  out.u.error.code = code;
+  out.u.error.detail = detail;
+  send_reply(BP_ERROR);
+}
+
+static uint16_t free_ram(void) {
+  extern int __heap_start, *__brkval;
+  int top;
+  return (uint16_t)((int)&top - (__brkval == 0 ? (int)&__heap_start : (int)__brkval));
+}
+
+// ---- Host frames ------------------------------------------------------------
+static uint8_t configure(const struct bp_configure* c) {
+  if (c->experiment > BP_EXP_FREE || c->pwm > BP_PWM_3921_HZ || c->sample_rate_hz < 31 ||
+      c->sample_rate_hz > 10000 || c->n_duties > BP_MAX_DUTIES) {
+    return 0;
+  }
+  if (c->experiment == BP_EXP_TORQUE_SPEED && (c->n_duties == 0 || c->step_ticks == 0)) return 0;
+  for (uint8_t i = 0; i < c->n_duties; ++i) {
+    if (c->duties[i] > 255 || c->duties[i] < -255) return 0;
+  }
+  config = *c;
+  uint16_t wd = c->watchdog_ms == 0 ? 1000 : c->watchdog_ms;
+  watchdog_ticks = ((uint32_t)wd * c->sample_rate_hz + 999UL) / 1000UL;
+  configured = 1;
+  return 1;
+}
+
+// Timer1 CTC at the configured rate; returns the exact period in cycles.
+static uint32_t tick_period_cycles(uint8_t* prescale_bits, uint16_t* top) {
+  uint32_t cycles = (F_CPU + config.sample_rate_hz / 2) / config.sample_rate_hz;
+  if (cycles <= 65536UL) {
+    *prescale_bits = (uint8_t)(1 << CS10);
+    *top = (uint16_t)(cycles - 1);
+    return cycles;
+  }
+  uint32_t ticks8 = (cycles + 4) / 8;
+  *prescale_bits = (uint8_t)(1 << CS11);
+  *top = (uint16_t)(ticks8 - 1);
+  return ticks8 * 8;
+}
+
+static void start_run(void) {
+  uint8_t prescale;
+  uint16_t top;
+  tick_period_cycles(&prescale, &top);
+  cli();
+  enc_left = 0;
+  enc_right = 0;
+  tick_count = 0;
+  pending_full = 0;
+  skipped = 0;
+  overrun_flag = 0;
+  silent_ticks = 0;
+  schedule_begin();
+  motors_off();
+  if (config.experiment == BP_EXP_TORQUE_SPEED || config.experiment == BP_EXP_FREE) {
+    pwm_start(config.pwm);
+  }
+  TCCR1A = 0;
+  TCCR1B = 0;
+  TCNT1 = 0;
+  OCR1A = top;
+  TIFR1 = (uint8_t)(1 << OCF1A);
+  TIMSK1 = (uint8_t)(1 << OCIE1A);
+  TCCR1B = (uint8_t)((1 << WGM12) | prescale);  // CTC, TOP = OCR1A
+  running = 1;
+  sei();
+}
+
+static void handle(const struct bp_message* m) {
+  cli();
+  silent_ticks = 0;
+  sei();
+  switch (m->type) {
+    case BP_HELLO_REQUEST: {
+      out.u.hello.protocol_version = BP_PROTOCOL_VERSION;
+      out.u.hello.f_cpu_hz = F_CPU;
+      uint8_t i;
+      for (i = 0; i < BP_NAME_LEN; ++i) out.u.hello.name[i] = kFirmwareName[i];
+      out.u.hello.name[BP_NAME_LEN] = 0;
+      const char* mcu = BORAM_MCU;
+      for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) out.u.hello.mcu[i] = mcu[i];
+      out.u.hello.mcu[i] = 0;
+      send_reply(BP_HELLO);
+      break;
+    }
+    case BP_CONFIGURE:
+      if (running) {
+        send_error(BP_ERR_BUSY, 0);
+      } else if (!configure(&m->u.configure)) {
+        send_error(BP_ERR_BAD_CONFIG, 0);
+      } else {
+        uint8_t prescale;
+        uint16_t top;
+        out.u.configured.period_cycles = tick_period_cycles(&prescale, &top);
+        out.u.configured.free_ram_bytes = free_ram();
+        send_reply(BP_CONFIGURED);
+      }
+      break;
+    case BP_START:
+      if (!configured) {
+        send_error(BP_ERR_NOT_CONFIGURED, 0);
+      } else if (!running) {
+        start_run();
+      }
+      break;
+    case BP_STOP:
+      cli();
+      if (running) {
+        stop_run(BP_FINISH_STOPPED, BP_ERR_NONE);
+      } else {
+        finish_reason = BP_FINISH_STOPPED;
+        finish_pending = 1;
+      }
+      sei();
+      break;
+    case BP_PING:
+      break;
+    default:
+      send_error(BP_ERR_UNKNOWN_TYPE, m->type);
+      break;
+  }
+}
+
+static struct bp_reader reader;
+static struct bp_message in;
+
+void setup() {
+  cli();
+  TIMSK0 = 0;  // the core's millis() overflow interrupt: Timer0 is ours
+  TCCR1A = 0;
+  TCCR1B = 0;
+  TIMSK1 = 0;
+  motor_pins_init();
+  motors_off();
+  // Encoder inputs with pull-ups; INT0/INT1 on any change.
+  DDRD &= (uint8_t) ~((1 << 2) | (1 << 3));
+  DDRB &= (uint8_t) ~((1 << 2) | (1 << 3));
+  PORTD |= (uint8_t)((1 << 2) | (1 << 3));
+  PORTB |= (uint8_t)((1 << 2) | (1 << 3));
+  EICRA = (uint8_t)((1 << ISC10) | (1 << ISC00));
+  EIFR = (uint8_t)((1 << INTF0) | (1 << INTF1));
+  EIMSK = (uint8_t)((1 << INT0) | (1 << INT1));
+  adc_init();
+  uart_init();
+  bp_reader_init(&reader);
+  sei();
+}
+
+void loop() {
+  // Host bytes.
+  while (rx_tail != rx_head) {
+    uint8_t b = rx_buf[rx_tail];
+    rx_tail = (uint8_t)((rx_tail + 1) & (RX_SIZE - 1));
+    int r = bp_reader_feed(&reader, b, &in);
+    if (r > 0) {
+      handle(&in);
+    } else if (r < 0) {
+      cli();
+      if (running) stop_run(BP_FINISH_ERROR, BP_ERR_BAD_FRAME);
+      sei();
+      if (!error_pending) send_error(BP_ERR_BAD_FRAME, 0);
+    }
+  }
+  // Overrun report first, then the newest sample, then the end of the run.
+  cli();
+  uint16_t n_skipped = skipped;
+  uint16_t first = skipped_first;
+  sei();
+  if (n_skipped != 0) {
+    out.u.overrun.skipped = n_skipped;
+    out.u.overrun.first_tick = first;
+    if (send(BP_OVERRUN)) {
+      cli();
+      skipped = (uint16_t)(skipped - n_skipped);
+      if (skipped != 0) skipped_first = (uint16_t)(first + n_skipped);
+      overrun_flag = 1;
+      sei();
+    }
+  }
+  if (pending_full) {
+    cli();
+    out.u.sample = pending;
+    pending_full = 0;
+    sei();
+    if (overrun_flag) out.u.sample.flags |= BP_FLAG_OVERRUN;
+    if (send(BP_SAMPLE)) {
+      overrun_flag = 0;
+    } else {
+      cli();
+      count_skip(out.u.sample.tick);
+      sei();
+    }
+  }
+  if (!pending_full && error_pending) {
+    error_pending = 0;
+    send_error(error_code, 0);
+  }
+  if (!pending_full && finish_pending) {
+    out.u.finished.reason = finish_reason;
+    cli();
+    out.u.finished.ticks = tick_count;
+    finish_pending = 0;
+    sei();
+    send_reply(BP_FINISHED);
+  }
+}
