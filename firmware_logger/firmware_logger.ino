@@ -3,8 +3,8 @@
 //
 // Board: Arduino Diecimila (ATmega168, 16 MHz) or Uno (ATmega328P). Wiring as
 // in the BoRam paper's Tables 6 and 7:
-//   D2  INT0  ENCODER_2A (right)     D10 PB2  ENCODER_2B
-//   D3  INT1  ENCODER_1A (left)      D11 PB3  ENCODER_1B
+//   D2  INT0  ENCODER_2A (right)     D10 PB2  ENCODER_2B (PCINT2)
+//   D3  INT1  ENCODER_1A (left)      D11 PB3  ENCODER_1B (PCINT3)
 //   D5  OC0B  L293D 1,2EN (motor 1 = left PWM)    D4 PD4 1A   D9 PB1 2A
 //   D6  OC0A  L293D 3,4EN (motor 2 = right PWM)   D7 PD7 3A   D8 PB0 4A
 //   A0 2.5 V reference, A1 accel x, A2 accel y, A3 gyro; D13 debug (high
@@ -22,6 +22,7 @@
 // scripts/sync-firmware-sources.sh.
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/sleep.h>
 
 #include "boram_protocol.h"
 
@@ -91,26 +92,53 @@ ISR(USART_RX_vect) {
   }
 }
 
-// ---- Encoders: x2 decoding on the A channel's edges -------------------------
-// Forward (positive duty) turns B 90 degrees behind A, so at an A edge A != B.
+// ---- Encoders: x4 quadrature decoding -------------------------------------
+// Every edge of A (INT0/INT1) and of B (pin change on PB2/PB3) counts one.
+// Channel state (A << 1) | B runs 0, 2, 3, 1 forwards (A leads B), which is
+// the direction positive duty turns the wheel.
 static volatile int16_t enc_left, enc_right;
+static uint8_t enc_state_left, enc_state_right;
+static volatile uint8_t enc_errors;  // both channels changed at once
 
-ISR(INT1_vect) {  // ENCODER_1A on D3 (PD3), B on D11 (PB3)
-  uint8_t a = (uint8_t)((PIND >> 3) & 1), b = (uint8_t)((PINB >> 3) & 1);
-  if (a != b) {
-    ++enc_left;
+static int8_t quadrature_step(uint8_t from, uint8_t to) {
+  static const int8_t kStep[16] = {0, -1, 1, 2, 1, 0, 2, -1, -1, 2, 0, 1, 2, 1, -1, 0};
+  return kStep[(from << 2) | to];
+}
+
+static inline uint8_t left_channels(void) {  // 1A on D3 (PD3), 1B on D11 (PB3)
+  return (uint8_t)((((PIND >> 3) & 1) << 1) | ((PINB >> 3) & 1));
+}
+static inline uint8_t right_channels(void) {  // 2A on D2 (PD2), 2B on D10 (PB2)
+  return (uint8_t)((((PIND >> 2) & 1) << 1) | ((PINB >> 2) & 1));
+}
+
+static void update_left(void) {
+  uint8_t now = left_channels();
+  int8_t d = quadrature_step(enc_state_left, now);
+  enc_state_left = now;
+  if (d == 2) {
+    ++enc_errors;
   } else {
-    --enc_left;
+    enc_left = (int16_t)(enc_left + d);
   }
 }
 
-ISR(INT0_vect) {  // ENCODER_2A on D2 (PD2), B on D10 (PB2)
-  uint8_t a = (uint8_t)((PIND >> 2) & 1), b = (uint8_t)((PINB >> 2) & 1);
-  if (a != b) {
-    ++enc_right;
+static void update_right(void) {
+  uint8_t now = right_channels();
+  int8_t d = quadrature_step(enc_state_right, now);
+  enc_state_right = now;
+  if (d == 2) {
+    ++enc_errors;
   } else {
-    --enc_right;
+    enc_right = (int16_t)(enc_right + d);
   }
+}
+
+ISR(INT1_vect) { update_left(); }
+ISR(INT0_vect) { update_right(); }
+ISR(PCINT0_vect) {  // a B channel changed (PB2 or PB3)
+  update_left();
+  update_right();
 }
 
 // ---- ADC: A1, A2, A3 converted in turn by the ADC interrupt -----------------
@@ -160,7 +188,9 @@ static void motors_off(void) {
 }
 
 // Signed duty -255..255 on motor 1 (left: EN D5/OC0B, 1A D4, 2A D9) and
-// motor 2 (right: EN D6/OC0A, 3A D7, 4A D8).
+// motor 2 (right: EN D6/OC0A, 3A D7, 4A D8). Zero brakes: enable on, both
+// inputs low, the motor short-circuited through the L293D (v = 0), so that a
+// torque-speed rest brings the wheel to rest in a few J R / K^2.
 static void set_duty(int16_t left, int16_t right) {
   uint8_t d = PORTD, b = PORTB;
   d &= (uint8_t) ~((1 << 4) | (1 << 7));
@@ -169,8 +199,8 @@ static void set_duty(int16_t left, int16_t right) {
   if (left < 0) b |= (uint8_t)(1 << 1);
   if (right > 0) d |= (uint8_t)(1 << 7);
   if (right < 0) b |= (uint8_t)(1 << 0);
-  OCR0B = (uint8_t)(left < 0 ? -left : left);
-  OCR0A = (uint8_t)(right < 0 ? -right : right);
+  OCR0B = (uint8_t)(left == 0 ? 255 : (left < 0 ? -left : left));
+  OCR0A = (uint8_t)(right == 0 ? 255 : (right < 0 ? -right : right));
   PORTD = d;
   PORTB = b;
 }
@@ -442,11 +472,17 @@ void setup() {
   DDRB &= (uint8_t) ~((1 << 2) | (1 << 3));
   PORTD |= (uint8_t)((1 << 2) | (1 << 3));
   PORTB |= (uint8_t)((1 << 2) | (1 << 3));
+  enc_state_left = left_channels();
+  enc_state_right = right_channels();
   EICRA = (uint8_t)((1 << ISC10) | (1 << ISC00));
   EIFR = (uint8_t)((1 << INTF0) | (1 << INTF1));
   EIMSK = (uint8_t)((1 << INT0) | (1 << INT1));
+  PCMSK0 = (uint8_t)((1 << PCINT2) | (1 << PCINT3));
+  PCIFR = (uint8_t)(1 << PCIF0);
+  PCICR = (uint8_t)(1 << PCIE0);
   adc_init();
   uart_init();
+  set_sleep_mode(SLEEP_MODE_IDLE);
   bp_reader_init(&reader);
   sei();
 }
@@ -508,4 +544,14 @@ void loop() {
     sei();
     send_reply(BP_FINISHED);
   }
+  // Idle until the next interrupt when there is nothing to do (sei() lets one
+  // more instruction run, so no interrupt slips between the test and sleep).
+  cli();
+  if (!pending_full && !finish_pending && !error_pending && skipped == 0 && rx_tail == rx_head) {
+    sleep_enable();
+    sei();
+    sleep_cpu();
+    sleep_disable();
+  }
+  sei();
 }

@@ -1,0 +1,247 @@
+#include "simrig/avr_rig.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstring>
+
+extern "C" {
+#include <simavr/avr_adc.h>
+#include <simavr/avr_ioport.h>
+#include <simavr/avr_uart.h>
+#include <simavr/sim_avr.h>
+#include <simavr/sim_elf.h>
+#include <simavr/sim_interrupts.h>
+#include <simavr/sim_io.h>
+#include <simavr/sim_irq.h>
+}
+
+#include "core/error.hpp"
+
+namespace boram::simrig {
+namespace {
+
+// ATmega168/328P data-space addresses.
+constexpr int kPinB = 0x23, kPortB = 0x25, kPortD = 0x2B;
+constexpr int kTccr0A = 0x44, kTccr0B = 0x45, kOcr0A = 0x47, kOcr0B = 0x48;
+constexpr int kUcsr0A = 0xC0, kUbrr0L = 0xC4, kUbrr0H = 0xC5;
+// Encoder pins: {port, bit} of A and B for the left and right wheels.
+constexpr char kEncPort[2][2] = {{'D', 'B'}, {'D', 'B'}};
+constexpr int kEncBit[2][2] = {{3, 3}, {2, 2}};
+
+}  // namespace
+
+AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu) {
+  elf_firmware_t firmware;
+  std::memset(&firmware, 0, sizeof firmware);
+  if (elf_read_firmware(elf_path.c_str(), &firmware) != 0) {
+    throw Error(fmt::format("{}: cannot read the firmware ELF", elf_path));
+  }
+  avr_ = avr_make_mcu_by_name(mcu.c_str());
+  if (avr_ == nullptr) throw Error(fmt::format("simavr does not know the MCU '{}'", mcu));
+  avr_init(avr_);
+  avr_load_firmware(avr_, &firmware);
+  avr_->frequency = kFcpuHz;
+  avr_->vcc = avr_->avcc = avr_->aref = 5000;
+  avr_->log = 0;  // simavr's own messages (e.g. Timer0 "UNSUPPORTED") stay quiet
+
+  // Raw UART bytes (not simavr's line-buffered console).
+  std::uint32_t flags = 0;
+  avr_ioctl(avr_, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
+  flags &= ~static_cast<std::uint32_t>(AVR_UART_FLAG_STDIO);
+  avr_ioctl(avr_, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+  avr_irq_register_notify(avr_io_getirq(avr_, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
+                          &AvrRig::on_uart_byte, this);
+  avr_irq_register_notify(avr_io_getirq(avr_, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON),
+                          &AvrRig::on_xon, this);
+  avr_irq_register_notify(avr_io_getirq(avr_, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF),
+                          &AvrRig::on_xoff, this);
+  avr_irq_register_notify(avr_io_getirq(avr_, AVR_IOCTL_IOPORT_GETIRQ('B'), 5),
+                          &AvrRig::on_debug_pin, this);
+  // TIMER1_COMPA is vector 11 on the ATmega168/328P: its 'pending' IRQ rises
+  // at the compare match, its 'running' IRQ spans the interrupt routine.
+  avr_irq_t* vector = avr_get_interrupt_irq(avr_, 11);
+  avr_irq_register_notify(vector + AVR_INT_IRQ_PENDING, &AvrRig::on_timer1_compare, this);
+  avr_irq_register_notify(vector + AVR_INT_IRQ_RUNNING, &AvrRig::on_timer1_running, this);
+  // Encoders start at channel state 00; the IMU at mid-scale.
+  for (int w = 0; w < 2; ++w) set_encoder(w, false, false);
+  for (int ch = 0; ch < 4; ++ch) set_adc_mV(ch, 2500);
+}
+
+AvrRig::~AvrRig() {
+  if (avr_ != nullptr) {
+    avr_terminate(avr_);
+    std::free(avr_);
+  }
+}
+
+std::uint64_t AvrRig::cycle() const { return avr_->cycle; }
+
+std::uint8_t AvrRig::io_register(int data_address) const { return avr_->data[data_address]; }
+
+void AvrRig::on_uart_byte(avr_irq_t*, std::uint32_t value, void* self) {
+  static_cast<AvrRig*>(self)->uart_out_.push_back(static_cast<std::uint8_t>(value));
+}
+void AvrRig::on_xon(avr_irq_t*, std::uint32_t, void* self) {
+  auto* rig = static_cast<AvrRig*>(self);
+  rig->xon_ = true;
+  rig->feed_uart();
+}
+void AvrRig::on_xoff(avr_irq_t*, std::uint32_t, void* self) {
+  static_cast<AvrRig*>(self)->xon_ = false;
+}
+void AvrRig::on_debug_pin(avr_irq_t*, std::uint32_t value, void* self) {
+  auto* rig = static_cast<AvrRig*>(self);
+  DebugPin& d = rig->debug_;
+  bool high = value != 0;
+  if (high == d.high) return;
+  d.high = high;
+  const std::uint64_t now = rig->avr_->cycle;
+  if (high) {
+    d.last_rise = now;
+    ++d.rise_count;
+    if (d.record) d.rises.push_back(now);
+  } else {
+    d.high_cycles += now - d.last_rise;
+  }
+}
+
+void AvrRig::on_timer1_compare(avr_irq_t*, std::uint32_t value, void* self) {
+  auto* rig = static_cast<AvrRig*>(self);
+  if (value != 0 && rig->debug_.record) rig->timer1_matches_.push_back(rig->avr_->cycle);
+}
+void AvrRig::on_timer1_running(avr_irq_t*, std::uint32_t value, void* self) {
+  auto* rig = static_cast<AvrRig*>(self);
+  if (value != 0) {
+    rig->isr_entry_ = rig->avr_->cycle;
+  } else if (rig->isr_entry_ != 0) {
+    rig->isr_cycles_ += rig->avr_->cycle - rig->isr_entry_;
+    rig->isr_entry_ = 0;
+  }
+}
+
+void AvrRig::uart_send(const std::uint8_t* data, std::size_t n) {
+  uart_in_.insert(uart_in_.end(), data, data + n);
+  feed_uart();
+}
+
+void AvrRig::feed_uart() {
+  avr_irq_t* input = avr_io_getirq(avr_, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+  // A few bytes at a time: simavr's input FIFO signals XOFF when full.
+  int budget = 8;
+  while (xon_ && !uart_in_.empty() && budget-- > 0) {
+    std::uint8_t b = uart_in_.front();
+    uart_in_.pop_front();
+    avr_raise_irq(input, b);
+  }
+}
+
+void AvrRig::fix_uart_timing() {
+  const std::uint16_t ubrr =
+      static_cast<std::uint16_t>(avr_->data[kUbrr0L] | ((avr_->data[kUbrr0H] & 0x0f) << 8));
+  const bool u2x = (avr_->data[kUcsr0A] & 0x02) != 0;
+  const std::uint16_t key = static_cast<std::uint16_t>(ubrr | (u2x ? 0x8000 : 0));
+  if (key == uart_ubrr_seen_) return;
+  for (avr_io_t* io = avr_->io_port; io != nullptr; io = io->next) {
+    if (io->kind != nullptr && std::strcmp(io->kind, "uart") == 0) {
+      auto* uart = reinterpret_cast<avr_uart_t*>(io);
+      uart->cycles_per_byte = 10ull * (u2x ? 8u : 16u) * (ubrr + 1u);
+    }
+  }
+  uart_ubrr_seen_ = key;
+}
+
+void AvrRig::run_until(std::uint64_t target) {
+  while (avr_->cycle < target) {
+    while (!events_.empty() && events_.front().cycle <= avr_->cycle) {
+      apply(events_.front());
+      events_.pop_front();
+    }
+    int state = avr_run(avr_);
+    if (state == cpu_Done || state == cpu_Crashed) {
+      throw Error(fmt::format("simavr: the firmware {} at cycle {}",
+                              state == cpu_Done ? "stopped" : "crashed", avr_->cycle));
+    }
+    if (++polls_ >= 64) {
+      polls_ = 0;
+      if (real_uart_timing) fix_uart_timing();
+      if (!uart_in_.empty()) feed_uart();
+    }
+  }
+  while (!events_.empty() && events_.front().cycle <= avr_->cycle) {
+    apply(events_.front());
+    events_.pop_front();
+  }
+}
+
+void AvrRig::set_encoder(int wheel, bool a, bool b) { apply({avr_->cycle, wheel, a, b}); }
+
+void AvrRig::schedule_encoder(int wheel, std::uint64_t cycle, bool a, bool b) {
+  if (cycle <= avr_->cycle) {
+    apply({cycle, wheel, a, b});
+    return;
+  }
+  // Events arrive nearly in order; keep the queue sorted.
+  auto it = events_.end();
+  while (it != events_.begin() && std::prev(it)->cycle > cycle) --it;
+  events_.insert(it, Event{cycle, wheel, a, b});
+}
+
+void AvrRig::apply(const Event& e) {
+  encoder_[e.wheel] = {e.a, e.b};
+  const bool level[2] = {e.a, e.b};
+  for (int ch = 0; ch < 2; ++ch) {
+    const char port = kEncPort[e.wheel][ch];
+    const int bit = kEncBit[e.wheel][ch];
+    std::uint8_t& external = port == 'B' ? external_b_ : external_d_;
+    external =
+        static_cast<std::uint8_t>(level[ch] ? (external | (1u << bit)) : (external & ~(1u << bit)));
+    // The pins have pull-ups: simavr snaps them back high on a port write
+    // unless the external value is set too.
+    avr_ioport_external_t ext;
+    std::memset(&ext, 0, sizeof ext);
+    ext.name = static_cast<unsigned long>(port) & 0x7f;
+    ext.mask = port == 'B' ? 0x0c : 0x0c;
+    ext.value = external & 0x0c;
+    avr_ioctl(avr_, AVR_IOCTL_IOPORT_SET_EXTERNAL(port), &ext);
+    avr_raise_irq(avr_io_getirq(avr_, AVR_IOCTL_IOPORT_GETIRQ(port), bit), level[ch] ? 1 : 0);
+  }
+}
+
+void AvrRig::set_adc_mV(int channel, double mV) {
+  const double clamped = std::fmin(5000.0, std::fmax(0.0, mV));
+  avr_raise_irq(avr_io_getirq(avr_, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + channel),
+                static_cast<std::uint32_t>(std::lround(clamped)));
+}
+
+BoardDrive AvrRig::drive() const {
+  BoardDrive d;
+  const std::uint8_t tccr0a = avr_->data[kTccr0A], tccr0b = avr_->data[kTccr0B];
+  const std::uint8_t portb = avr_->data[kPortB], portd = avr_->data[kPortD];
+  const int cs = tccr0b & 0x07;
+  const bool phase_correct = (tccr0a & 0x03) == 0x01;
+  if (cs == 1) d.pwm_hz = kFcpuHz / (phase_correct ? 510.0 : 256.0);
+  if (cs == 2) d.pwm_hz = kFcpuHz / 8.0 / (phase_correct ? 510.0 : 256.0);
+  // Enable duty: from the compare register while its output is connected
+  // (COM0x1 set, non-inverting), else the port bit.
+  auto enable = [&](int com_bit, int ocr, int port_bit) {
+    if ((tccr0a & (1u << com_bit)) != 0 && cs != 0) return avr_->data[ocr] / 255.0;
+    return (portd & (1u << port_bit)) != 0 ? 1.0 : 0.0;
+  };
+  const double en[2] = {enable(5, kOcr0B, 5), enable(7, kOcr0A, 6)};
+  const bool in1[2] = {(portd & (1u << 4)) != 0, (portd & (1u << 7)) != 0};
+  const bool in2[2] = {(portb & (1u << 1)) != 0, (portb & (1u << 0)) != 0};
+  for (int m = 0; m < 2; ++m) {
+    if (en[m] <= 0) {
+      d.motor[m] = {0.0, true};
+    } else if (in1[m] == in2[m]) {
+      d.motor[m] = {0.0, false};  // brake: both outputs at the same level
+    } else {
+      d.motor[m] = {in1[m] ? en[m] : -en[m], false};
+    }
+  }
+  (void)kPinB;
+  return d;
+}
+
+}  // namespace boram::simrig

@@ -1,0 +1,115 @@
+// The logging (or any) firmware ELF running in simavr as an ATmega168 at
+// 16 MHz, wired as in the BoRam paper's Tables 6 and 7: what the outside
+// world sees of the board. Used by boram-simrig (with the plant) and by the
+// firmware tests (which drive the pins themselves).
+//
+// Pins: encoders 1A D3 (PD3), 1B D11 (PB3) for the left wheel, 2A D2 (PD2),
+// 2B D10 (PB2) for the right; L293D enables D5 (OC0B, left) and D6 (OC0A,
+// right), inputs D4/D9 (left) and D7/D8 (right); ADC A0-A3 in millivolts;
+// D13 is the firmware's debug pin (high while its sampling interrupt runs).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+struct avr_t;
+struct avr_irq_t;
+
+namespace boram::simrig {
+
+inline constexpr std::uint32_t kFcpuHz = 16000000;
+
+// One motor as the L293D drives it, read from the Timer0 compare registers
+// and the port pins (simavr does not model Timer0's phase-correct PWM).
+struct MotorDrive {
+  double duty = 0;    // signed, [-1, 1]: enable duty with the inputs' direction
+  bool coast = true;  // enable held low: outputs off
+};
+
+struct BoardDrive {
+  std::array<MotorDrive, 2> motor{};  // left, right
+  double pwm_hz = 0;                  // 0: Timer0 stopped
+};
+
+class AvrRig {
+ public:
+  // Loads the ELF; throws boram::Error naming it when it cannot.
+  explicit AvrRig(const std::string& elf_path, const std::string& mcu = "atmega168");
+  ~AvrRig();
+  AvrRig(const AvrRig&) = delete;
+  AvrRig& operator=(const AvrRig&) = delete;
+
+  std::uint64_t cycle() const;
+  // Runs instructions until the cycle counter reaches `cycle`. Throws
+  // boram::Error if the firmware crashes or stops.
+  void run_until(std::uint64_t cycle);
+
+  // Encoder channels of wheel 0 (left) / 1 (right), now or at a future cycle
+  // (events are applied in order at exactly that cycle).
+  void set_encoder(int wheel, bool a, bool b);
+  void schedule_encoder(int wheel, std::uint64_t cycle, bool a, bool b);
+  std::size_t pending_events() const { return events_.size(); }
+  // An ADC input (channel 0-5), in millivolts.
+  void set_adc_mV(int channel, double mV);
+
+  BoardDrive drive() const;
+  std::uint8_t io_register(int data_address) const;
+
+  // Bytes the firmware sent, in order (taken out by the caller).
+  std::deque<std::uint8_t>& uart_out() { return uart_out_; }
+  // Bytes for the firmware; fed into the UART as its input buffer allows.
+  void uart_send(const std::uint8_t* data, std::size_t n);
+  void uart_send(const std::vector<std::uint8_t>& bytes) { uart_send(bytes.data(), bytes.size()); }
+
+  // The debug pin D13: cycles of its rising edges (kept while `record` is
+  // set) and the total cycles it spent high.
+  struct DebugPin {
+    bool record = false;
+    std::vector<std::uint64_t> rises;
+    std::uint64_t rise_count = 0, high_cycles = 0, last_rise = 0;
+    bool high = false;
+  };
+  DebugPin& debug_pin() { return debug_; }
+  // Cycles of Timer1's compare-match A events (while debug_pin().record).
+  std::vector<std::uint64_t>& timer1_matches() { return timer1_matches_; }
+  // Cycles spent in the TIMER1_COMPA routine so far (vector entry to reti).
+  std::uint64_t sampling_isr_cycles() const { return isr_cycles_; }
+
+  // simavr counts 11 bits per byte; the rig corrects the UART's byte time to
+  // the real 10 bits (start, 8 data, stop) unless this is cleared.
+  bool real_uart_timing = true;
+
+ private:
+  struct Event {
+    std::uint64_t cycle;
+    int wheel;
+    bool a, b;
+  };
+  static void on_uart_byte(avr_irq_t* irq, std::uint32_t value, void* self);
+  static void on_xon(avr_irq_t* irq, std::uint32_t value, void* self);
+  static void on_xoff(avr_irq_t* irq, std::uint32_t value, void* self);
+  static void on_timer1_compare(avr_irq_t* irq, std::uint32_t value, void* self);
+  static void on_timer1_running(avr_irq_t* irq, std::uint32_t value, void* self);
+  static void on_debug_pin(avr_irq_t* irq, std::uint32_t value, void* self);
+  void apply(const Event& e);
+  void feed_uart();
+  void fix_uart_timing();
+
+  avr_t* avr_ = nullptr;
+  std::deque<Event> events_;
+  std::deque<std::uint8_t> uart_out_, uart_in_;
+  bool xon_ = true;
+  std::array<std::array<bool, 2>, 2> encoder_{};
+  std::uint8_t external_b_ = 0, external_d_ = 0;
+  DebugPin debug_;
+  std::vector<std::uint64_t> timer1_matches_;
+  std::uint64_t isr_entry_ = 0, isr_cycles_ = 0;
+  std::uint16_t uart_ubrr_seen_ = 0xffff;
+  unsigned polls_ = 0;
+};
+
+}  // namespace boram::simrig
