@@ -126,8 +126,7 @@ struct bp_error {
 };
 
 struct bp_overrun {
-  uint16_t skipped;    /* samples not sent since the last report */
-  uint16_t first_tick; /* tick of the first of them, mod 2^16 */
+  uint32_t total_skipped; /* samples taken but not sent since START, in all */
 };
 
 /* A decoded message. */

@@ -216,7 +216,8 @@ static volatile uint32_t silent_ticks;
 static volatile uint32_t tick_count;  // samples taken
 static struct bp_sample pending;      // the newest sample
 static volatile uint8_t pending_full;
-static volatile uint16_t skipped, skipped_first;
+static volatile uint32_t skipped_total;  // samples taken but never sent
+static uint32_t skipped_reported;
 static volatile uint8_t overrun_flag;
 static volatile uint8_t finish_pending, finish_reason, error_pending, error_code;
 
@@ -225,10 +226,7 @@ static uint32_t phase_left;
 static uint8_t step_index, resting;
 static int16_t duty_now;
 
-static void count_skip(uint16_t tick) {
-  if (skipped == 0) skipped_first = tick;
-  if (skipped != 0xffff) ++skipped;
-}
+static void count_skip(void) { ++skipped_total; }
 
 // Stops the run from interrupt context: motors off, a FINISHED (and an ERROR)
 // queued for the main loop.
@@ -280,7 +278,7 @@ ISR(TIMER1_COMPA_vect) {
   PORTB |= (uint8_t)(1 << 5);
   if (running) {
     uint32_t t = tick_count;
-    if (pending_full) count_skip((uint16_t)(t - 1));  // the previous one never left
+    if (pending_full) count_skip();  // the previous sample never left
     pending.tick = (uint16_t)t;
     pending.enc_left = enc_left;
     pending.enc_right = enc_right;
@@ -382,7 +380,8 @@ static void start_run(void) {
   enc_right = 0;
   tick_count = 0;
   pending_full = 0;
-  skipped = 0;
+  skipped_total = 0;
+  skipped_reported = 0;
   overrun_flag = 0;
   silent_ticks = 0;
   schedule_begin();
@@ -504,18 +503,13 @@ void loop() {
   }
   // Overrun report first, then the newest sample, then the end of the run.
   cli();
-  uint16_t n_skipped = skipped;
-  uint16_t first = skipped_first;
+  uint32_t total = skipped_total;
   sei();
-  if (n_skipped != 0) {
-    out.u.overrun.skipped = n_skipped;
-    out.u.overrun.first_tick = first;
+  if (total != skipped_reported) {
+    out.u.overrun.total_skipped = total;
     if (send(BP_OVERRUN)) {
-      cli();
-      skipped = (uint16_t)(skipped - n_skipped);
-      if (skipped != 0) skipped_first = (uint16_t)(first + n_skipped);
+      skipped_reported = total;
       overrun_flag = 1;
-      sei();
     }
   }
   if (pending_full) {
@@ -528,7 +522,7 @@ void loop() {
       overrun_flag = 0;
     } else {
       cli();
-      count_skip(out.u.sample.tick);
+      count_skip();
       sei();
     }
   }
@@ -536,7 +530,7 @@ void loop() {
     error_pending = 0;
     send_error(error_code, 0);
   }
-  if (!pending_full && finish_pending) {
+  if (!pending_full && finish_pending && skipped_reported == skipped_total) {
     out.u.finished.reason = finish_reason;
     cli();
     out.u.finished.ticks = tick_count;
@@ -547,7 +541,8 @@ void loop() {
   // Idle until the next interrupt when there is nothing to do (sei() lets one
   // more instruction run, so no interrupt slips between the test and sleep).
   cli();
-  if (!pending_full && !finish_pending && !error_pending && skipped == 0 && rx_tail == rx_head) {
+  if (!pending_full && !finish_pending && !error_pending && skipped_total == skipped_reported &&
+      rx_tail == rx_head) {
     sleep_enable();
     sei();
     sleep_cpu();

@@ -5,7 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <numeric>
 #include <string>
@@ -86,6 +89,291 @@ TEST(FirmwareSim, LowRateUsesThePrescalerAndReportsItsPeriod) {
   const auto& rises = b.rig.debug_pin().rises;
   ASSERT_EQ(rises.size(), 10u);
   EXPECT_NEAR(static_cast<double>(rises.back() - rises.front()) / 9.0, 320000.0, 5.0);
+}
+
+// The quadrature channels of `count` (one count per edge): 00 10 11 01.
+std::array<bool, 2> gray(std::int64_t count) {
+  const int phase = static_cast<int>(((count % 4) + 4) % 4);
+  static constexpr bool kA[4] = {false, true, true, false}, kB[4] = {false, false, true, true};
+  return {kA[phase], kB[phase]};
+}
+
+// Starts a run and returns the cycle of tick 0's compare match.
+std::uint64_t start_and_find_tick0(Board& b) {
+  b.rig.timer1_matches().clear();
+  b.send(BP_START);
+  while (b.rig.timer1_matches().empty()) b.run(200);
+  return b.rig.timer1_matches().front();
+}
+
+// Encoder edges scheduled at known cycles, up to ten times the fastest wheel
+// speed of the paper's robot (9 V / K = 21.4 rad/s: 436 counts/s at 128
+// counts per turn), both directions: every sample holds exactly the edges
+// before its tick.
+TEST(FirmwareSim, EncoderCountsAreExactAgainstTheEdges) {
+  Board b;
+  const std::uint16_t rate = 500;
+  const std::uint32_t ticks = 150;
+  const std::uint32_t period = b.configure(make_config(BP_EXP_IMU, rate, ticks));
+  const std::uint64_t t0 = start_and_find_tick0(b);
+  // Segments of 50 ticks: signed counts per second for (left, right).
+  const double speeds[3][2] = {{436, -1000}, {5000, 4360}, {-2000, 0}};
+  struct Edge {
+    std::uint64_t cycle;
+    int wheel, delta;
+  };
+  std::vector<Edge> edges;
+  for (int w = 0; w < 2; ++w) {
+    double c = static_cast<double>(t0) + 1000;
+    for (int seg = 0; seg < 3; ++seg) {
+      const double v = speeds[seg][w];
+      const double seg_end = static_cast<double>(t0 + (seg + 1) * 50ull * period);
+      if (v == 0) {
+        c = seg_end;
+        continue;
+      }
+      const double spacing = 16e6 / std::fabs(v);
+      for (; c < seg_end; c += spacing) {
+        const auto cycle = static_cast<std::uint64_t>(c);
+        // Keep edges clear of the instant the interrupt latches the counts.
+        const std::uint64_t phase = (cycle - t0) % period;
+        if (phase < 600 || phase > period - 50) continue;
+        edges.push_back({cycle, w, v > 0 ? 1 : -1});
+      }
+    }
+  }
+  std::sort(edges.begin(), edges.end(),
+            [](const Edge& x, const Edge& y) { return x.cycle < y.cycle; });
+  std::int64_t count[2] = {0, 0};
+  for (const Edge& e : edges) {
+    count[e.wheel] += e.delta;
+    auto ab = gray(count[e.wheel]);
+    b.rig.schedule_encoder(e.wheel, e.cycle, ab[0], ab[1]);
+  }
+  ASSERT_TRUE(b.wait_for(BP_FINISHED, 1.0).has_value());
+  auto samples = b.of_type(BP_SAMPLE);
+  ASSERT_EQ(samples.size(), ticks);
+  std::size_t next = 0;
+  std::int64_t expect[2] = {0, 0};
+  for (std::uint32_t k = 0; k < ticks; ++k) {
+    const std::uint64_t tick_cycle = t0 + static_cast<std::uint64_t>(k) * period;
+    for (; next < edges.size() && edges[next].cycle < tick_cycle; ++next) {
+      expect[edges[next].wheel] += edges[next].delta;
+    }
+    EXPECT_EQ(samples[k].u.sample.enc_left, static_cast<std::int16_t>(expect[0])) << "tick " << k;
+    EXPECT_EQ(samples[k].u.sample.enc_right, static_cast<std::int16_t>(expect[1])) << "tick " << k;
+  }
+  EXPECT_GT(edges.size(), 1000u);
+}
+
+// ADC: A1 -> accel_x, A2 -> accel_y, A3 -> gyro, the 10-bit result
+// unchanged. simavr converts millivolts as floor(mV * 1023 / AVcc) (the
+// datasheet's 1024 differs by under one count); the rig's set_adc_counts
+// inverts that, so that the firmware reads exactly the counts the plant asks.
+TEST(FirmwareSim, AdcChannelsMapAsSpecified) {
+  Board b;
+  const int counts[][3] = {{252, 512, 819}, {0, 1023, 511}, {1, 1022, 700}};
+  for (const auto& v : counts) {
+    for (int ch = 0; ch < 3; ++ch) b.rig.set_adc_counts(ch + 1, v[ch]);
+    b.rig.set_adc_counts(0, 512);
+    b.run_s(0.002);  // a full round of conversions (3 x 104 us)
+    b.messages.clear();
+    b.configure(make_config(BP_EXP_IMU, 500, 3));
+    b.send(BP_START);
+    ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.1).has_value());
+    auto samples = b.of_type(BP_SAMPLE);
+    ASSERT_EQ(samples.size(), 3u);
+    for (const auto& m : samples) {
+      EXPECT_EQ(m.u.sample.accel_x, v[0]);
+      EXPECT_EQ(m.u.sample.accel_y, v[1]);
+      EXPECT_EQ(m.u.sample.gyro, v[2]);
+    }
+  }
+  // Millivolts straight in: simavr's conversion.
+  b.rig.set_adc_mV(1, 2500);
+  b.rig.set_adc_mV(2, 4000);
+  b.rig.set_adc_mV(3, 1234);
+  b.run_s(0.002);
+  b.messages.clear();
+  b.configure(make_config(BP_EXP_IMU, 500, 2));
+  b.send(BP_START);
+  ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.1).has_value());
+  auto samples = b.of_type(BP_SAMPLE);
+  ASSERT_EQ(samples.size(), 2u);
+  EXPECT_EQ(samples[1].u.sample.accel_x, 2500 * 1023 / 5000);
+  EXPECT_EQ(samples[1].u.sample.accel_y, 4000 * 1023 / 5000);
+  EXPECT_EQ(samples[1].u.sample.gyro, 1234 * 1023 / 5000);
+}
+
+// Torque-speed: Timer0 phase-correct at prescaler 1 or 8, the compare
+// registers and the L293D inputs hold each step's duty while it runs, and a
+// rest brakes (enable on, inputs low).
+TEST(FirmwareSim, PwmRegistersHoldTheCommandedDutyAtBothFrequencies) {
+  for (std::uint8_t pwm : {std::uint8_t{BP_PWM_31370_HZ}, std::uint8_t{BP_PWM_3921_HZ}}) {
+    Board b;
+    bp_configure c = make_config(BP_EXP_TORQUE_SPEED, 500, 0);
+    c.pwm = pwm;
+    c.step_ticks = 20;
+    c.rest_ticks = 10;
+    c.n_duties = 3;
+    c.duties[0] = 85;
+    c.duties[1] = -142;
+    c.duties[2] = 255;
+    b.configure(c);
+    int checked = 0;
+    b.on_message = [&](const bp_message& m) {
+      if (m.type != BP_SAMPLE) return;
+      const std::uint16_t k = m.u.sample.tick;
+      const int step = k / 30, in_step = k % 30;
+      const int want = in_step < 20 ? c.duties[step] : 0;
+      EXPECT_EQ(m.u.sample.duty_left, want) << "tick " << k;
+      EXPECT_EQ(m.u.sample.duty_right, want) << "tick " << k;
+      ++checked;
+      if (k == 89) return;  // the last sample: the run ends in its interrupt
+      // Registers now: what runs from this tick to the next.
+      EXPECT_EQ(b.rig.io_register(0x44), 0xA1) << "TCCR0A at tick " << k;
+      EXPECT_EQ(b.rig.io_register(0x45), pwm == BP_PWM_3921_HZ ? 0x02 : 0x01) << "TCCR0B";
+      const int ocr = want == 0 ? 255 : std::abs(want);
+      EXPECT_EQ(b.rig.io_register(0x47), ocr) << "OCR0A at tick " << k;
+      EXPECT_EQ(b.rig.io_register(0x48), ocr) << "OCR0B at tick " << k;
+      simrig::BoardDrive d = b.rig.drive();
+      EXPECT_NEAR(d.pwm_hz, pwm == BP_PWM_3921_HZ ? 3921.57 : 31372.5, 0.1);
+      for (int w = 0; w < 2; ++w) {
+        EXPECT_FALSE(d.motor[w].coast);
+        EXPECT_NEAR(d.motor[w].duty, want / 255.0, 1e-12) << "tick " << k;
+      }
+    };
+    b.send(BP_START);
+    auto fin = b.wait_for(BP_FINISHED, 0.5);
+    ASSERT_TRUE(fin.has_value());
+    EXPECT_EQ(fin->u.finished.reason, BP_FINISH_DONE);
+    EXPECT_EQ(fin->u.finished.ticks, 90u);
+    EXPECT_EQ(checked, 90);
+    b.on_message = nullptr;
+    // After the run: driver disabled, motors coasting.
+    simrig::BoardDrive d = b.rig.drive();
+    EXPECT_TRUE(d.motor[0].coast);
+    EXPECT_TRUE(d.motor[1].coast);
+  }
+}
+
+// Drop-weight: the driver stays disabled all along.
+TEST(FirmwareSim, DropWeightKeepsTheDriverDisabled) {
+  Board b;
+  b.configure(make_config(BP_EXP_DROP_WEIGHT, 500, 50));
+  int checked = 0;
+  b.on_message = [&](const bp_message& m) {
+    if (m.type != BP_SAMPLE) return;
+    simrig::BoardDrive d = b.rig.drive();
+    EXPECT_TRUE(d.motor[0].coast && d.motor[1].coast);
+    EXPECT_EQ(m.u.sample.flags & BP_FLAG_DRIVER_ON, 0);
+    ++checked;
+  };
+  b.send(BP_START);
+  ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.5).has_value());
+  EXPECT_EQ(checked, 50);
+}
+
+// Too high a rate for the UART: samples that cannot be sent are counted and
+// reported, and every tick is either a sample received or a reported skip.
+TEST(FirmwareSim, OverrunIsReportedWhenTheRateIsTooHigh) {
+  Board b;
+  const std::uint32_t ticks = 1500;
+  b.configure(make_config(BP_EXP_IMU, 5000, ticks));  // 95 kB/s into 25 kB/s
+  b.send(BP_START);
+  auto fin = b.wait_for(BP_FINISHED, 1.0);
+  ASSERT_TRUE(fin.has_value());
+  EXPECT_EQ(fin->u.finished.ticks, ticks);
+  b.run_s(0.01);
+  std::vector<int> seen(ticks, 0);
+  std::uint32_t samples = 0, flagged = 0, total_skipped = 0, reports = 0;
+  for (const auto& m : b.messages) {
+    if (m.type == BP_SAMPLE) {
+      ++samples;
+      ++seen[m.u.sample.tick];
+      if (m.u.sample.flags & BP_FLAG_OVERRUN) ++flagged;
+    } else if (m.type == BP_OVERRUN) {
+      EXPECT_GE(m.u.overrun.total_skipped, total_skipped);  // cumulative
+      total_skipped = m.u.overrun.total_skipped;
+      ++reports;
+    }
+  }
+  EXPECT_GT(total_skipped, ticks / 2);
+  EXPECT_GT(flagged, 0u);
+  EXPECT_GT(reports, 0u);
+  // Every tick is either a sample received once or counted as skipped.
+  EXPECT_EQ(samples + total_skipped, ticks);
+  for (std::uint32_t k = 0; k < ticks; ++k) EXPECT_LE(seen[k], 1) << "tick " << k;
+  EXPECT_EQ(b.corrupt, 0);
+}
+
+// The host goes silent: the motors stop and the firmware says why.
+TEST(FirmwareSim, MotorsStopWhenTheHostIsSilent) {
+  Board b;
+  bp_configure c = make_config(BP_EXP_FREE, 500, 0);
+  c.watchdog_ms = 100;
+  c.n_duties = 1;
+  c.duties[0] = 200;
+  b.configure(c);
+  b.send(BP_START);
+  // Fed: keeps running.
+  for (int i = 0; i < 6; ++i) {
+    b.run_s(0.05);
+    b.send(BP_PING);
+  }
+  EXPECT_TRUE(b.of_type(BP_FINISHED).empty());
+  EXPECT_FALSE(b.rig.drive().motor[0].coast);
+  // Silent.
+  auto err = b.wait_for(BP_ERROR, 0.3);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_HOST_SILENT);
+  auto fin = b.wait_for(BP_FINISHED, 0.05);
+  ASSERT_TRUE(fin.has_value());
+  EXPECT_EQ(fin->u.finished.reason, BP_FINISH_ERROR);
+  // Stopped between 100 and 110 ms after the last ping.
+  EXPECT_NEAR(static_cast<double>(fin->u.finished.ticks), 0.3 * 500 + 50, 6);
+  EXPECT_TRUE(b.rig.drive().motor[0].coast);
+  EXPECT_TRUE(b.rig.drive().motor[1].coast);
+}
+
+TEST(FirmwareSim, StopEndsTheRunAndAGarbledFrameStopsTheMotors) {
+  Board b;
+  bp_configure c = make_config(BP_EXP_FREE, 500, 0);
+  c.n_duties = 1;
+  c.duties[0] = -100;
+  b.configure(c);
+  b.send(BP_START);
+  b.run_s(0.1);
+  EXPECT_NEAR(b.rig.drive().motor[0].duty, -100 / 255.0, 1e-12);
+  b.send(BP_STOP);
+  auto fin = b.wait_for(BP_FINISHED, 0.05);
+  ASSERT_TRUE(fin.has_value());
+  EXPECT_EQ(fin->u.finished.reason, BP_FINISH_STOPPED);
+  EXPECT_TRUE(b.rig.drive().motor[0].coast);
+
+  b.send(BP_START);
+  b.run_s(0.05);
+  EXPECT_FALSE(b.rig.drive().motor[1].coast);
+  const std::uint8_t garbage[] = {0x05, 0x11, 0x22, 0x33, 0x44, 0x00};
+  b.rig.uart_send(garbage, sizeof garbage);
+  auto err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_BAD_FRAME);
+  EXPECT_TRUE(b.rig.drive().motor[1].coast);
+}
+
+TEST(FirmwareSim, RejectsBadConfigurationAndStartBeforeConfigure) {
+  Board b;
+  b.send(BP_START);
+  auto err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_NOT_CONFIGURED);
+  bp_configure c = make_config(BP_EXP_TORQUE_SPEED, 500, 0);  // no duties
+  b.send(BP_CONFIGURE, &c);
+  err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_BAD_CONFIG);
+  EXPECT_TRUE(b.of_type(BP_SAMPLE).empty());
 }
 
 }  // namespace

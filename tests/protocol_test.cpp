@@ -133,8 +133,7 @@ TEST(Protocol, RoundTripEveryMessageType) {
   messages.push_back(error);
   bp_message overrun{};
   overrun.type = BP_OVERRUN;
-  overrun.u.overrun.skipped = 3;
-  overrun.u.overrun.first_tick = 65534;
+  overrun.u.overrun.total_skipped = 70000;
   messages.push_back(overrun);
   for (std::uint8_t type : {BP_HELLO_REQUEST, BP_START, BP_STOP, BP_PING}) {
     bp_message m{};

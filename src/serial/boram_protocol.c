@@ -199,8 +199,7 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out) {
       *p++ = msg->u.error.detail;
       break;
     case BP_OVERRUN:
-      p = put16(p, msg->u.overrun.skipped);
-      p = put16(p, msg->u.overrun.first_tick);
+      p = put32(p, msg->u.overrun.total_skipped);
       break;
     default:
       break;
@@ -270,8 +269,7 @@ int bp_decode(const uint8_t* frame, size_t len, struct bp_message* msg) {
       msg->u.error.detail = p[1];
       break;
     case BP_OVERRUN:
-      msg->u.overrun.skipped = get16(p);
-      msg->u.overrun.first_tick = get16(p + 2);
+      msg->u.overrun.total_skipped = get32(p);
       break;
     default:
       break;

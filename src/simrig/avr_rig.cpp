@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -212,6 +213,12 @@ void AvrRig::set_adc_mV(int channel, double mV) {
   const double clamped = std::fmin(5000.0, std::fmax(0.0, mV));
   avr_raise_irq(avr_io_getirq(avr_, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + channel),
                 static_cast<std::uint32_t>(std::lround(clamped)));
+}
+
+void AvrRig::set_adc_counts(int channel, int counts) {
+  const int c = std::min(1023, std::max(0, counts));
+  const std::uint32_t mV = static_cast<std::uint32_t>((c * 5000 + 1022) / 1023);
+  avr_raise_irq(avr_io_getirq(avr_, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + channel), mV);
 }
 
 BoardDrive AvrRig::drive() const {

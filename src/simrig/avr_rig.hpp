@@ -55,6 +55,9 @@ class AvrRig {
   std::size_t pending_events() const { return events_.size(); }
   // An ADC input (channel 0-5), in millivolts.
   void set_adc_mV(int channel, double mV);
+  // An ADC input as the 10-bit result the firmware must read: simavr converts
+  // floor(mV * 1023 / 5000), so this raises ceil(counts * 5000 / 1023) mV.
+  void set_adc_counts(int channel, int counts);
 
   BoardDrive drive() const;
   std::uint8_t io_register(int data_address) const;
