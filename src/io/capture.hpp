@@ -1,0 +1,65 @@
+// One experiment recorded from the logging firmware (docs/protocol.md) into a
+// log (../CONTRACT.md sections 3 and 5): handshake, configure, start, rows
+// written as the sample frames arrive, stop. The file is a valid log at every
+// moment: whole rows only, and the counters (frames_lost, frames_corrupt, ...)
+// are fixed-width metadata lines patched in place as the run goes.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "io/serial_port.hpp"
+
+namespace boram {
+
+// What the firmware is told to do, and what the log records about the set-up.
+struct CaptureSetup {
+  std::string experiment;  // drop-weight | torque-speed | imu | free
+  double sample_rate_hz = 500;
+  double duration_s = 0;  // firmware time; 0: until the schedule ends
+  double pwm_hz = 31370;  // 31370 or 3921
+  std::vector<double> duties;
+  double step_s = 0, rest_s = 0;
+  int encoder_cpr = 128;
+  double supply_V = 9.0;
+  // Copied into the log's metadata after the fixed keys (load_mass_kg, ...).
+  std::vector<std::pair<std::string, std::string>> extra_metadata;
+  unsigned watchdog_ms = 1000;
+};
+
+struct CaptureProgress {
+  std::uint64_t samples = 0;         // rows written
+  std::uint64_t frames_lost = 0;     // samples taken that never arrived
+  std::uint64_t frames_corrupt = 0;  // frames that failed their check
+  std::uint64_t frames_skipped = 0;  // samples the firmware could not send (overrun)
+  double t_s = 0;                    // firmware time of the last row
+  double wall_s = 0;
+};
+
+struct CaptureResult {
+  CaptureProgress progress;
+  // done | interrupted | port-lost | firmware-error | silent (no bytes for 3 s)
+  std::string end;
+  std::string firmware;    // "boram-logger 1.0 (atmega168, 16000000 Hz, protocol 1)"
+  int firmware_error = 0;  // the firmware's error code, 0 for none
+  std::string firmware_error_text;
+};
+
+// Throws boram::Error naming the link when the firmware does not answer
+// within `handshake_s`, answers with another protocol version or refuses the
+// configuration; the output file is then not touched. After the start,
+// everything ends cleanly (`stop` set, the link gone, a firmware error) with
+// the rows received kept.
+CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::string& out_path,
+                          const std::atomic<bool>& stop,
+                          const std::function<void(const CaptureProgress&)>& progress = {},
+                          double handshake_s = 3.0);
+
+// Converts a duty in [-1, 1] to the firmware's -255..255 (rounded).
+int duty_to_firmware(double duty);
+
+}  // namespace boram

@@ -1,0 +1,44 @@
+// A serial port (libserialport), or anything else bytes go through, for
+// `boram capture`. Raw 8N1, no flow control.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+struct sp_port;
+
+namespace boram {
+
+// Where capture's bytes go and come from.
+class ByteLink {
+ public:
+  virtual ~ByteLink() = default;
+  // Writes all of `n` bytes; returns false when the link is gone.
+  virtual bool write(const std::uint8_t* data, std::size_t n) = 0;
+  // Reads up to `cap` bytes, waiting at most `timeout_ms` for the first.
+  // Returns the count (0 on timeout) or -1 when the link is gone.
+  virtual long read(std::uint8_t* buf, std::size_t cap, unsigned timeout_ms) = 0;
+  virtual std::string name() const = 0;
+};
+
+class SerialPort : public ByteLink {
+ public:
+  // Opens `path` at `baud`; throws boram::Error naming the port and the
+  // reason.
+  SerialPort(const std::string& path, int baud);
+  ~SerialPort() override;
+  SerialPort(const SerialPort&) = delete;
+  SerialPort& operator=(const SerialPort&) = delete;
+
+  bool write(const std::uint8_t* data, std::size_t n) override;
+  long read(std::uint8_t* buf, std::size_t cap, unsigned timeout_ms) override;
+  std::string name() const override { return path_; }
+
+ private:
+  ::sp_port* port_ = nullptr;
+  std::string path_;
+};
+
+}  // namespace boram
