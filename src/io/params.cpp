@@ -52,6 +52,30 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.friction_torque_Nm_stddev", Rule::kNonNegative, "a standard deviation"},
     // Where identified values came from: free-form strings and numbers.
     {"provenance.*", Rule::kNumber, "provenance"},
+    // The simulated robot (src/core/plant.hpp, docs/simulation.md): opt-in
+    // hardware effects; without them the motor sees exactly duty * supply_V.
+    {"simulation.step_s", Rule::kPositive, "an integration step"},
+    {"simulation.pwm_switching", Rule::kBool, "whether to simulate each PWM period"},
+    {"simulation.pwm_decay", Rule::kString, "the PWM decay mode (\"fast\" or \"slow\")"},
+    {"simulation.inductance_H", Rule::kNonNegative, "an inductance"},
+    {"simulation.driver_drop_V", Rule::kNonNegative, "a voltage drop"},
+    {"simulation.diode_drop_V", Rule::kNonNegative, "a voltage drop"},
+    {"simulation.viscous_friction_Nm_s_per_rad", Rule::kNonNegative, "a viscous friction"},
+    {"simulation.voltage_limit_V", Rule::kPositive, "a voltage limit"},
+    {"simulation.friction_smoothing_rad_s", Rule::kPositive, "a speed"},
+    {"simulation.encoder_cpr", Rule::kPositive, "counts per revolution"},
+    {"simulation.encoder_phase", Rule::kNonNegative, "a fraction of a count"},
+    {"simulation.adc_reference_V", Rule::kPositive, "a reference voltage"},
+    {"simulation.accel_sensitivity_V_per_g", Rule::kPositive, "a sensitivity"},
+    {"simulation.accel_zero_V", Rule::kNonNegative, "a voltage"},
+    {"simulation.accel_noise_V", Rule::kNonNegative, "a standard deviation"},
+    {"simulation.gyro_sensitivity_V_per_deg_s", Rule::kPositive, "a sensitivity"},
+    {"simulation.gyro_null_V", Rule::kNonNegative, "a voltage"},
+    {"simulation.gyro_noise_V", Rule::kNonNegative, "a standard deviation"},
+    {"simulation.gyro_bias_rad_s", Rule::kNumber, "a gyro bias"},
+    {"simulation.gyro_bias_drift_rad_s_per_sqrt_s", Rule::kNonNegative, "a random-walk intensity"},
+    {"simulation.imu_height_m", Rule::kPositive, "a length"},
+    {"simulation.sample_jitter_s", Rule::kNonNegative, "a standard deviation"},
 };
 
 const KeySpec* find_spec(std::string_view key) {
