@@ -1,10 +1,10 @@
 // boram capture --port PATH --experiment FILE.toml -o LOG.csv: records one
 // experiment from the logging firmware (../CONTRACT.md section 5).
 #include "io/capture.hpp"
+#include "io/experiment.hpp"
 
 #include <fmt/format.h>
 #include <signal.h>
-#include <toml++/toml.h>
 
 #include <atomic>
 #include <cmath>
@@ -30,89 +30,28 @@ struct CaptureOptions {
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop = true; }
 
-// The experiment file (../CONTRACT.md section 5). Errors name the file, the
-// line and the key.
+// The experiment file (../CONTRACT.md section 5, io/experiment.hpp) as the
+// capture's set-up.
 CaptureSetup read_setup(const std::string& path) {
-  toml::table t;
-  try {
-    t = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    throw Error(fmt::format("{}:{}: {}", path, e.source().begin.line, e.description()));
-  }
-  auto where = [&](std::string_view key) {
-    const toml::node* n = t.get(key);
-    return n != nullptr ? fmt::format("{}:{}", path, n->source().begin.line) : path;
-  };
-  auto str = [&](std::string_view key) -> std::optional<std::string> {
-    const toml::node* n = t.get(key);
-    if (n == nullptr) return std::nullopt;
-    if (!n->is_string()) throw Error(fmt::format("{}: '{}' must be a string", where(key), key));
-    return n->value<std::string>();
-  };
-  auto num = [&](std::string_view key) -> std::optional<double> {
-    const toml::node* n = t.get(key);
-    if (n == nullptr) return std::nullopt;
-    auto v = n->value<double>();
-    if (!v || !std::isfinite(*v)) {
-      throw Error(fmt::format("{}: '{}' must be a finite number", where(key), key));
-    }
-    return v;
-  };
-  auto positive = [&](std::string_view key, bool required) -> std::optional<double> {
-    auto v = num(key);
-    if (!v && required) throw Error(fmt::format("{}: missing required key '{}'", path, key));
-    if (v && *v <= 0)
-      throw Error(fmt::format("{}: '{}' = {} must be positive", where(key), key, *v));
-    return v;
-  };
-  auto format = str("format");
-  if (!format) throw Error(fmt::format("{}: missing required key 'format'", path));
-  if (*format != "boram-experiment/1") {
-    throw Error(fmt::format("{}: unknown format '{}' (expected boram-experiment/1)",
-                            where("format"), *format));
-  }
+  Experiment x = read_experiment(path);
+  print_warnings(x.warnings);
+  const ExperimentSpec& e = x.spec;
   CaptureSetup s;
-  auto experiment = str("experiment");
-  if (!experiment) throw Error(fmt::format("{}: missing required key 'experiment'", path));
-  if (*experiment != "drop-weight" && *experiment != "torque-speed" && *experiment != "imu" &&
-      *experiment != "free") {
-    throw Error(fmt::format("{}: experiment = '{}' must be drop-weight, torque-speed, imu or free",
-                            where("experiment"), *experiment));
-  }
-  s.experiment = *experiment;
-  s.sample_rate_hz = *positive("sample_rate_hz", true);
+  s.experiment = e.experiment;
+  s.sample_rate_hz = e.sample_rate_hz;
   if (s.sample_rate_hz < 31 || s.sample_rate_hz > 10000) {
-    throw Error(fmt::format("{}: sample_rate_hz = {} must be within 31..10000 Hz",
-                            where("sample_rate_hz"), s.sample_rate_hz));
+    throw Error(fmt::format("{}: sample_rate_hz = {} must be within 31..10000 Hz for the "
+                            "logging firmware",
+                            path, s.sample_rate_hz));
   }
-  s.duration_s = positive("duration_s", false).value_or(0);
-  s.pwm_hz = num("pwm_hz").value_or(31370);
-  if (std::fabs(s.pwm_hz - 31370) > 10 && std::fabs(s.pwm_hz - 3921) > 10) {
-    throw Error(fmt::format("{}: pwm_hz = {} must be 31370 or 3921", where("pwm_hz"), s.pwm_hz));
-  }
-  if (const toml::node* d = t.get("duties")) {
-    const toml::array* a = d->as_array();
-    if (a == nullptr) throw Error(fmt::format("{}: 'duties' must be an array", where("duties")));
-    for (const toml::node& e : *a) {
-      auto v = e.value<double>();
-      if (!v || !std::isfinite(*v) || *v < -1 || *v > 1) {
-        throw Error(fmt::format("{}: every duty must be a number in [-1, 1]", where("duties")));
-      }
-      s.duties.push_back(*v);
-    }
-  }
-  s.step_s = num("step_s").value_or(0);
-  s.rest_s = num("rest_s").value_or(0);
-  if (s.experiment == "torque-speed") {
-    if (s.duties.empty()) throw Error(fmt::format("{}: torque-speed needs 'duties'", path));
-    positive("step_s", true);
-    if (s.rest_s < 0)
-      throw Error(fmt::format("{}: 'rest_s' must not be negative", where("rest_s")));
-  }
-  for (std::string_view key : {"load_mass_kg", "pulley_radius_m"}) {
-    if (auto v = positive(key, s.experiment == "drop-weight")) {
-      s.extra_metadata.emplace_back(std::string(key), fmt::format("{}", *v));
-    }
+  s.duration_s = e.duration_s;
+  s.pwm_hz = e.pwm_hz;
+  s.duties = e.duties;
+  s.step_s = e.step_s;
+  s.rest_s = e.rest_s;
+  if (e.experiment == "drop-weight" || e.load_mass_kg > 0) {
+    s.extra_metadata.emplace_back("load_mass_kg", fmt::format("{}", e.load_mass_kg));
+    s.extra_metadata.emplace_back("pulley_radius_m", fmt::format("{}", e.pulley_radius_m));
   }
   s.extra_metadata.emplace_back("experiment_file", path);
   return s;

@@ -44,7 +44,7 @@ class StreamingLog {
   // A value that changes: padded to `width`, remembered by key.
   void patchable(const std::string& key, const std::string& value, std::size_t width = 20) {
     const std::string head = fmt::format("# {} = ", key);
-    patch_[key] = {offset_ + head.size(), width};
+    patch_[key] = {offset_ + pending_.size() + head.size(), width};
     append(head + fmt::format("{:<{}}", value, width) + "\n");
   }
   void update(const std::string& key, const std::string& value) {

@@ -4,7 +4,12 @@
 #include <libserialport.h>
 #include <poll.h>
 
+#include <fcntl.h>
+#include <termios.h>
+#include <unistd.h>
+
 #include <cerrno>
+#include <cstring>
 
 #include "core/error.hpp"
 
@@ -23,7 +28,22 @@ std::string last_error() {
 SerialPort::SerialPort(const std::string& path, int baud) : path_(path) {
   if (sp_get_port_by_name(path.c_str(), &port_) != SP_OK) {
     port_ = nullptr;
-    throw Error(fmt::format("{}: cannot open the serial port: {}", path, last_error()));
+    fd_ = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+    if (fd_ < 0) {
+      throw Error(fmt::format("{}: cannot open the serial port: {}", path, std::strerror(errno)));
+    }
+    if (!::isatty(fd_)) {
+      ::close(fd_);
+      fd_ = -1;
+      throw Error(fmt::format("{}: not a serial port (not a terminal device)", path));
+    }
+    termios t{};
+    ::tcgetattr(fd_, &t);
+    ::cfmakeraw(&t);
+    t.c_cflag |= CLOCAL | CREAD;
+    ::tcsetattr(fd_, TCSANOW, &t);
+    ::tcflush(fd_, TCIOFLUSH);
+    return;
   }
   if (sp_open(port_, SP_MODE_READ_WRITE) != SP_OK) {
     std::string why = last_error();
@@ -53,6 +73,7 @@ SerialPort::SerialPort(const std::string& path, int baud) : path_(path) {
 }
 
 SerialPort::~SerialPort() {
+  if (fd_ >= 0) ::close(fd_);
   if (port_ != nullptr) {
     sp_close(port_);
     sp_free_port(port_);
@@ -60,21 +81,45 @@ SerialPort::~SerialPort() {
 }
 
 bool SerialPort::write(const std::uint8_t* data, std::size_t n) {
+  if (fd_ >= 0) {
+    std::size_t done = 0;
+    while (done < n) {
+      const ssize_t w = ::write(fd_, data + done, n - done);
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        if (errno == EAGAIN) {
+          pollfd p{fd_, POLLOUT, 0};
+          if (::poll(&p, 1, 1000) <= 0) return false;
+          continue;
+        }
+        return false;
+      }
+      done += static_cast<std::size_t>(w);
+    }
+    return true;
+  }
   if (port_ == nullptr) return false;
   const sp_return r = sp_blocking_write(port_, data, n, 1000);
   return r >= 0 && static_cast<std::size_t>(r) == n;
 }
 
 long SerialPort::read(std::uint8_t* buf, std::size_t cap, unsigned timeout_ms) {
-  if (port_ == nullptr) return -1;
-  int fd = -1;
-  if (sp_get_port_handle(port_, &fd) != SP_OK) return -1;
+  int fd = fd_;
+  if (fd < 0) {
+    if (port_ == nullptr || sp_get_port_handle(port_, &fd) != SP_OK) return -1;
+  }
   // poll() tells a vanished device (POLLHUP/POLLERR) from a quiet one.
   pollfd p{fd, POLLIN, 0};
   const int ready = ::poll(&p, 1, static_cast<int>(timeout_ms));
   if (ready < 0) return errno == EINTR ? 0 : -1;
   if (ready == 0) return 0;
   if ((p.revents & POLLIN) == 0 && (p.revents & (POLLHUP | POLLERR | POLLNVAL)) != 0) return -1;
+  if (fd_ >= 0) {
+    const ssize_t r = ::read(fd_, buf, cap);
+    if (r < 0) return errno == EAGAIN || errno == EINTR ? 0 : -1;
+    if (r == 0) return -1;
+    return static_cast<long>(r);
+  }
   const sp_return r = sp_nonblocking_read(port_, buf, cap);
   if (r < 0) return -1;
   if (r == 0 && (p.revents & (POLLHUP | POLLERR)) != 0) return -1;

@@ -26,7 +26,8 @@ class ByteLink {
 class SerialPort : public ByteLink {
  public:
   // Opens `path` at `baud`; throws boram::Error naming the port and the
-  // reason.
+  // reason. libserialport does not open pseudo-terminals (boram-simrig's
+  // link): a tty it refuses is opened with termios directly, in raw mode.
   SerialPort(const std::string& path, int baud);
   ~SerialPort() override;
   SerialPort(const SerialPort&) = delete;
@@ -37,7 +38,8 @@ class SerialPort : public ByteLink {
   std::string name() const override { return path_; }
 
  private:
-  ::sp_port* port_ = nullptr;
+  ::sp_port* port_ = nullptr;  // libserialport, for real serial ports
+  int fd_ = -1;                // plain POSIX, for what libserialport refuses (a pty)
   std::string path_;
 };
 

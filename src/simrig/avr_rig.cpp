@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
 #include <cstring>
 
 extern "C" {
@@ -32,7 +34,17 @@ constexpr int kEncBit[2][2] = {{3, 3}, {2, 2}};
 
 }  // namespace
 
+namespace {
+// simavr's messages go to stderr, errors only (stdout is
+// boram-simrig's "ready PATH" channel).
+void quiet_logger(avr_t*, const int level, const char* format, va_list ap) {
+  if (level > LOG_ERROR) return;  // not the Timer0 "UNSUPPORTED" warnings (DESIGN.md 5)
+  std::vfprintf(stderr, format, ap);
+}
+}  // namespace
+
 AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu) {
+  avr_global_logger_set(&quiet_logger);
   elf_firmware_t firmware;
   std::memset(&firmware, 0, sizeof firmware);
   if (elf_read_firmware(elf_path.c_str(), &firmware) != 0) {

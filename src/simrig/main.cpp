@@ -1,1 +1,190 @@
-int main() { return 0; }
+// boram-simrig: the logging firmware's ELF in simavr against the simulated
+// robot, its serial port on a pseudo-terminal (../CONTRACT.md section 6).
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <thread>
+
+#include "core/error.hpp"
+#include "io/params.hpp"
+#include "io/simulation_params.hpp"
+#include "simrig/rig.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop = true; }
+
+struct Options {
+  std::string firmware;
+  std::vector<std::string> plant;
+  std::string pty;
+  std::string apparatus = "free";
+  double load_mass_kg = 0.059, pulley_radius_m = 0.0293, drop_m = 0.5, release_after_s = 1.0;
+  std::string wheel = "left";
+  bool fast = false;
+  double duration_s = 0;
+};
+
+// A pseudo-terminal in raw mode, its slave linked at `link`.
+class Pty {
+ public:
+  explicit Pty(const std::string& link) : link_(link) {
+    master_ = ::posix_openpt(O_RDWR | O_NOCTTY);
+    if (master_ < 0 || ::grantpt(master_) != 0 || ::unlockpt(master_) != 0) {
+      throw boram::Error(fmt::format("cannot create a pseudo-terminal: {}", std::strerror(errno)));
+    }
+    const char* slave_name = ::ptsname(master_);
+    // Keep a slave descriptor open: the master then never reads EIO when the
+    // client closes, and the line discipline is raw before anyone opens it.
+    slave_ = ::open(slave_name, O_RDWR | O_NOCTTY);
+    termios t{};
+    ::tcgetattr(slave_, &t);
+    ::cfmakeraw(&t);
+    ::tcsetattr(slave_, TCSANOW, &t);
+    ::fcntl(master_, F_SETFL, ::fcntl(master_, F_GETFL) | O_NONBLOCK);
+    struct stat st {};
+    if (::lstat(link.c_str(), &st) == 0) {
+      if (!S_ISLNK(st.st_mode)) {
+        throw boram::Error(fmt::format("{}: exists and is not a symbolic link; not replacing it",
+                                       link));
+      }
+      ::unlink(link.c_str());
+    }
+    if (::symlink(slave_name, link.c_str()) != 0) {
+      throw boram::Error(fmt::format("{}: cannot create the link: {}", link, std::strerror(errno)));
+    }
+  }
+  ~Pty() {
+    ::unlink(link_.c_str());
+    if (slave_ >= 0) ::close(slave_);
+    if (master_ >= 0) ::close(master_);
+  }
+  int master() const { return master_; }
+
+ private:
+  std::string link_;
+  int master_ = -1, slave_ = -1;
+};
+
+int run(const Options& o) {
+  boram::ParamSet params = boram::ParamSet::load(o.plant);
+  for (const auto& w : params.warnings()) fmt::print(stderr, "warning: {}\n", w);
+  const boram::RobotParams robot = boram::robot_params(params);
+  const boram::SimulationParams sim = boram::simulation_params(params);
+  boram::simrig::RigOptions ro;
+  if (o.apparatus == "free") {
+    ro.apparatus.kind = boram::ApparatusKind::kClamped;
+  } else if (o.apparatus == "drop-weight") {
+    ro.apparatus.kind = boram::ApparatusKind::kDropWeight;
+    ro.apparatus.load_mass_kg = o.load_mass_kg;
+    ro.apparatus.pulley_radius_m = o.pulley_radius_m;
+    ro.apparatus.drop_m = o.drop_m;
+    ro.apparatus.wheel = o.wheel == "right" ? 1 : 0;
+    ro.release_after_s = o.release_after_s;
+  } else {
+    throw boram::Error(
+        "--apparatus balance: not implemented yet in boram-simrig (needs the balancing firmware)");
+  }
+  boram::simrig::Rig rig(o.firmware, robot, sim, ro);
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  Pty pty(o.pty);
+  fmt::print("ready {}\n", o.pty);
+  std::fflush(stdout);
+
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  std::uint64_t dropped = 0;
+  std::vector<std::uint8_t> out;
+  std::uint8_t in[256];
+  long steps = 0;
+  while (!g_stop) {
+    rig.step();
+    if (++steps % 50 != 0) continue;  // every millisecond of firmware time
+    // Host -> firmware.
+    for (;;) {
+      const ssize_t n = ::read(pty.master(), in, sizeof in);
+      if (n <= 0) break;
+      rig.board().uart_send(in, static_cast<std::size_t>(n));
+    }
+    // Firmware -> host.
+    auto& q = rig.board().uart_out();
+    if (!q.empty()) {
+      out.assign(q.begin(), q.end());
+      q.clear();
+      const ssize_t n = ::write(pty.master(), out.data(), out.size());
+      if (n < static_cast<ssize_t>(out.size())) dropped += out.size() - static_cast<std::size_t>(n < 0 ? 0 : n);
+    }
+    if (o.duration_s > 0 && rig.time_s() >= o.duration_s) break;
+    if (!o.fast) {
+      const double ahead =
+          rig.time_s() - std::chrono::duration<double>(Clock::now() - t0).count();
+      if (ahead > 0.002) std::this_thread::sleep_for(std::chrono::duration<double>(ahead));
+    }
+  }
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  fmt::print(stderr, "boram-simrig: {:.3f} s of firmware time in {:.3f} s ({:.2f}x real time), "
+             "{} encoder edges, {} bytes dropped (host not reading)\n",
+             rig.time_s(), wall, wall > 0 ? rig.time_s() / wall : 0.0, rig.edges(), dropped);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"boram-simrig: the logging firmware in simavr (ATmega168, 16 MHz) against the\n"
+               "simulated robot, its serial port on a pseudo-terminal"};
+  Options o;
+  app.add_option("--firmware", o.firmware, "firmware ELF")->required()->check(CLI::ExistingFile);
+  app.add_option("--plant", o.plant, "parameter file(s) of the simulated robot (TOML)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--pty", o.pty, "path of the link to the pseudo-terminal")->required();
+  app.add_option("--apparatus", o.apparatus, "free | drop-weight | balance (default free)")
+      ->check(CLI::IsMember({"free", "drop-weight", "balance"}));
+  app.add_option("--load-mass-kg", o.load_mass_kg, "drop weight's mass [kg] (default 0.059)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--pulley-radius-m", o.pulley_radius_m,
+                 "rim the string is wound on [m] (default 0.0293)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--drop-m", o.drop_m, "fall before the string leaves the rim [m] (default 0.5)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--release-after-s", o.release_after_s,
+                 "let the weight go this long after logging starts [s] (default 1)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--wheel", o.wheel, "wheel the string is wound on: left | right (default left)")
+      ->check(CLI::IsMember({"left", "right"}));
+  app.add_flag("--fast", o.fast, "run as fast as possible instead of paced to real time");
+  app.add_option("--duration", o.duration_s,
+                 "stop after this much firmware time [s] (default: until SIGINT/SIGTERM)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    return run(o);
+  } catch (const boram::Error& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,67 @@
+#include "simrig/rig.hpp"
+
+#include <cmath>
+
+namespace boram::simrig {
+namespace {
+constexpr int kTimsk1 = 0x6F;  // Timer1 interrupt mask: set when logging runs
+}
+
+Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParams& sim,
+         const RigOptions& options)
+    : board_(elf), plant_(robot, sim, options.apparatus), options_(options) {
+  step_cycles_ = static_cast<std::uint64_t>(std::llround(options.step_s * kFcpuHz));
+  if (step_cycles_ == 0) step_cycles_ = 1;
+  const SensorReading r = plant_.sense();
+  for (int w = 0; w < 2; ++w) {
+    count_[w] = r.encoder_counts[w];
+    const auto ab = quadrature_channels(count_[w]);
+    board_.set_encoder(w, ab[0], ab[1]);
+  }
+}
+
+void Rig::step() {
+  const std::uint64_t now = board_.cycle();
+  if (logging_start_cycle_ == 0 && (board_.io_register(kTimsk1) & 0x02) != 0) {
+    logging_start_cycle_ = now;
+  }
+  if (!released_ && logging_start_cycle_ != 0 &&
+      options_.apparatus.kind == ApparatusKind::kDropWeight &&
+      static_cast<double>(now - logging_start_cycle_) / kFcpuHz >= options_.release_after_s) {
+    plant_.release_weight();
+    released_ = true;
+  }
+  // The drive the firmware holds now, for the coming step.
+  const BoardDrive d = board_.drive();
+  DriveInput in;
+  for (int m = 0; m < 2; ++m) {
+    in.motor[m].duty = d.motor[m].duty;
+    in.motor[m].coast = d.motor[m].coast;
+  }
+  in.pwm_hz = d.pwm_hz;
+  plant_.step(static_cast<double>(step_cycles_) / kFcpuHz, in);
+  const SensorReading r = plant_.sense();
+  // Edges of the step, spread evenly over it.
+  for (int w = 0; w < 2; ++w) {
+    const std::int64_t target = r.encoder_counts[w];
+    const std::int64_t n = target - count_[w];
+    const std::int64_t steps = n < 0 ? -n : n;
+    for (std::int64_t j = 1; j <= steps; ++j) {
+      count_[w] += n > 0 ? 1 : -1;
+      const auto ab = quadrature_channels(count_[w]);
+      const std::uint64_t at =
+          now + static_cast<std::uint64_t>((static_cast<double>(j) - 0.5) /
+                                           static_cast<double>(steps) *
+                                           static_cast<double>(step_cycles_));
+      board_.schedule_encoder(w, at, ab[0], ab[1]);
+      ++edges_;
+    }
+  }
+  board_.set_adc_counts(0, r.reference);
+  board_.set_adc_counts(1, r.accel_x);
+  board_.set_adc_counts(2, r.accel_y);
+  board_.set_adc_counts(3, r.gyro);
+  board_.run_until(now + step_cycles_);
+}
+
+}  // namespace boram::simrig

@@ -1,0 +1,49 @@
+// The simulated robot of boram-simrig (../CONTRACT.md section 6): the
+// firmware on the simulated board (simrig/avr_rig.hpp) wired to the plant
+// (core/plant.hpp). Each plant step (20 us) reads the L293D drive from the
+// board, advances the plant, and schedules the encoder edges that the step's
+// motion produced at their cycles within the next step; the IMU's ADC inputs
+// follow the plant's sensor model.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "core/plant.hpp"
+#include "simrig/avr_rig.hpp"
+
+namespace boram::simrig {
+
+struct RigOptions {
+  Apparatus apparatus;
+  // Drop weight: let go this long after the firmware starts logging.
+  double release_after_s = 1.0;
+  double step_s = 20e-6;  // plant step (320 cycles at 16 MHz)
+};
+
+class Rig {
+ public:
+  Rig(const std::string& elf, const RobotParams& robot, const SimulationParams& sim,
+      const RigOptions& options);
+
+  // Advances board and plant together by one plant step.
+  void step();
+  double time_s() const { return static_cast<double>(board_.cycle()) / kFcpuHz; }
+  AvrRig& board() { return board_; }
+  Plant& plant() { return plant_; }
+  bool logging_started() const { return logging_start_cycle_ != 0; }
+  std::uint64_t edges() const { return edges_; }
+
+ private:
+  AvrRig board_;
+  Plant plant_;
+  RigOptions options_;
+  std::uint64_t step_cycles_;
+  std::array<std::int64_t, 2> count_{};
+  std::uint64_t logging_start_cycle_ = 0;
+  bool released_ = false;
+  std::uint64_t edges_ = 0;
+};
+
+}  // namespace boram::simrig

@@ -1,0 +1,186 @@
+// End to end: boram-simrig runs the built firmware ELF against a plant of
+// known J, tau_f, K and R (the paper's values, datasets/boram-paper/robot.toml);
+// boram capture records a drop-weight and a torque-speed experiment over the
+// pseudo-terminal; the fits must give the plant's values back within 2 %,
+// with no frame lost or corrupt.
+#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_LOGGER_ELF) && defined(BORAM_SIMRIG_EXE)
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <fcntl.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "cli_runner.hpp"
+#include "io/log.hpp"
+
+namespace boram::testing {
+namespace {
+
+// boram-simrig in the background; stopped with SIGTERM at the end.
+class Simrig {
+ public:
+  explicit Simrig(const std::vector<std::string>& args) {
+    int out[2];
+    if (pipe(out) != 0) return;
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], 1);
+      close(out[0]);
+      std::vector<char*> argv;
+      static const std::string exe = BORAM_SIMRIG_EXE;
+      argv.push_back(const_cast<char*>(exe.c_str()));
+      for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+      argv.push_back(nullptr);
+      execv(exe.c_str(), argv.data());
+      _exit(127);
+    }
+    close(out[1]);
+    out_ = out[0];
+  }
+  // The first line on stdout ("ready PATH"), or "" after `timeout_s`.
+  std::string first_line(double timeout_s) {
+    std::string line;
+    pollfd p{out_, POLLIN, 0};
+    const auto t0 = std::chrono::steady_clock::now();
+    while (line.find('\n') == std::string::npos) {
+      const double left =
+          timeout_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (left <= 0 || poll(&p, 1, static_cast<int>(left * 1000)) <= 0) return "";
+      char c;
+      if (read(out_, &c, 1) != 1) return "";
+      line += c;
+    }
+    line.pop_back();
+    return line;
+  }
+  int stop() {
+    if (pid_ <= 0) return -1;
+    kill(pid_, SIGTERM);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+  ~Simrig() {
+    stop();
+    if (out_ >= 0) close(out_);
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int out_ = -1;
+};
+
+const std::string kRobot = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/robot.toml";
+
+std::string write(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+  return path;
+}
+
+void expect_clean_log(const std::string& path, std::size_t min_rows) {
+  Log log = read_log(path);
+  EXPECT_GE(log.rows(), min_rows);
+  EXPECT_EQ(log.meta("frames_lost").value_or("?"), "0");
+  EXPECT_EQ(log.meta("frames_corrupt").value_or("?"), "0");
+  EXPECT_EQ(log.meta("frames_skipped").value_or("?"), "0");
+  EXPECT_EQ(log.meta("end").value_or("?"), "done");
+  for (std::size_t i = 1; i < log.rows(); ++i) {
+    ASSERT_EQ(log.seq[i], log.seq[i - 1] + 1) << "row " << i;
+  }
+}
+
+TEST(CaptureSimrig, DropWeightFitGivesThePlantsInertiaAndFriction) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
+              "--apparatus", "drop-weight", "--load-mass-kg", "0.059", "--pulley-radius-m",
+              "0.0293", "--drop-m", "0.3", "--release-after-s", "0.5", "--fast"});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string exp = write(dir.file("drop.toml"),
+                                "format = \"boram-experiment/1\"\n"
+                                "experiment = \"drop-weight\"\n"
+                                "sample_rate_hz = 500\nduration_s = 5\n"
+                                "load_mass_kg = 0.059\npulley_radius_m = 0.0293\n");
+  const std::string log = dir.file("drop.csv");
+  RunResult cap = run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log});
+  ASSERT_EQ(cap.exit_code, 0) << cap.err;
+  expect_clean_log(log, 2500);
+  RunResult fit = run_boram({"fit", "drop-weight", log, "--json"});
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  auto j = nlohmann::json::parse(fit.out);
+  EXPECT_NEAR(j["J_kgm2"].get<double>(), 0.00053, 0.02 * 0.00053) << fit.out;
+  EXPECT_NEAR(j["tau_f_Nm"].get<double>(), 0.0019, 0.02 * 0.0019) << fit.out;
+  EXPECT_EQ(rig.stop(), 0);
+  struct stat st {};
+  EXPECT_NE(lstat(pty.c_str(), &st), 0) << "the pty link outlived boram-simrig";
+}
+
+TEST(CaptureSimrig, TorqueSpeedFitGivesThePlantsMotorConstants) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
+              "--fast"});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string exp = write(dir.file("ts.toml"),
+                                "format = \"boram-experiment/1\"\n"
+                                "experiment = \"torque-speed\"\n"
+                                "sample_rate_hz = 500\nduration_s = 6\npwm_hz = 31370\n"
+                                "duties = [0.333, 1.0]\nstep_s = 1.5\nrest_s = 1.5\n");
+  const std::string log = dir.file("ts.csv");
+  RunResult cap = run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log});
+  ASSERT_EQ(cap.exit_code, 0) << cap.err;
+  expect_clean_log(log, 2900);
+  RunResult fit = run_boram({"fit", "torque-speed", log, "--params", kRobot, "--json"});
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  auto j = nlohmann::json::parse(fit.out);
+  ASSERT_GE(j["curves"].size(), 2u) << fit.out;
+  for (const auto& c : j["curves"]) {
+    EXPECT_NEAR(c["K_Nm_per_A"].get<double>(), 0.4199, 0.02 * 0.4199) << c.dump();
+    EXPECT_NEAR(c["R_ohm"].get<double>(), 119.1, 0.02 * 119.1) << c.dump();
+  }
+}
+
+TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
+  TempDir dir;
+  const std::string exp = write(dir.file("imu.toml"),
+                                "format = \"boram-experiment/1\"\nexperiment = \"imu\"\n"
+                                "sample_rate_hz = 500\nduration_s = 1\n");
+  const std::string log = dir.file("out.csv");
+  write(log, "keep me\n");
+  // No port at all.
+  RunResult missing = run_boram(
+      {"capture", "--port", dir.file("no-such-port"), "--experiment", exp, "-o", log});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("error: " + dir.file("no-such-port")), std::string::npos)
+      << missing.err;
+  // A port nobody answers on: a pseudo-terminal whose master stays quiet.
+  int master = posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(master, 0);
+  ASSERT_EQ(grantpt(master), 0);
+  ASSERT_EQ(unlockpt(master), 0);
+  const std::string slave = ptsname(master);
+  const auto t0 = std::chrono::steady_clock::now();
+  RunResult quiet = run_boram({"capture", "--port", slave, "--experiment", exp, "-o", log});
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  close(master);
+  EXPECT_EQ(quiet.exit_code, 1);
+  EXPECT_NE(quiet.err.find("error: " + slave + ": the logging firmware did not answer within 3 s"),
+            std::string::npos)
+      << quiet.err;
+  EXPECT_GE(waited, 2.9);
+  EXPECT_LT(waited, 6.0);
+  EXPECT_EQ(read_text(log), "keep me\n");
+}
+
+}  // namespace
+}  // namespace boram::testing
+
+#endif
