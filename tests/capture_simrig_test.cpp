@@ -5,9 +5,9 @@
 // with no frame lost or corrupt.
 #if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_LOGGER_ELF) && defined(BORAM_SIMRIG_EXE)
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <fcntl.h>
 #include <stdlib.h>
 #include <sys/stat.h>
 
@@ -125,8 +125,7 @@ TEST(CaptureSimrig, DropWeightFitGivesThePlantsInertiaAndFriction) {
 TEST(CaptureSimrig, TorqueSpeedFitGivesThePlantsMotorConstants) {
   TempDir dir;
   const std::string pty = dir.file("robot.pty");
-  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
-              "--fast"});
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty, "--fast"});
   ASSERT_EQ(rig.first_line(10), "ready " + pty);
   const std::string exp = write(dir.file("ts.toml"),
                                 "format = \"boram-experiment/1\"\n"
@@ -155,8 +154,8 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   const std::string log = dir.file("out.csv");
   write(log, "keep me\n");
   // No port at all.
-  RunResult missing = run_boram(
-      {"capture", "--port", dir.file("no-such-port"), "--experiment", exp, "-o", log});
+  RunResult missing =
+      run_boram({"capture", "--port", dir.file("no-such-port"), "--experiment", exp, "-o", log});
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.err.find("error: " + dir.file("no-such-port")), std::string::npos)
       << missing.err;

@@ -1,7 +1,6 @@
 // boram capture --port PATH --experiment FILE.toml -o LOG.csv: records one
 // experiment from the logging firmware (../CONTRACT.md section 5).
 #include "io/capture.hpp"
-#include "io/experiment.hpp"
 
 #include <fmt/format.h>
 #include <signal.h>
@@ -11,6 +10,7 @@
 
 #include "cli/command.hpp"
 #include "core/error.hpp"
+#include "io/experiment.hpp"
 #include "io/serial_port.hpp"
 
 namespace boram::cli {
@@ -40,9 +40,10 @@ CaptureSetup read_setup(const std::string& path) {
   s.experiment = e.experiment;
   s.sample_rate_hz = e.sample_rate_hz;
   if (s.sample_rate_hz < 31 || s.sample_rate_hz > 10000) {
-    throw Error(fmt::format("{}: sample_rate_hz = {} must be within 31..10000 Hz for the "
-                            "logging firmware",
-                            path, s.sample_rate_hz));
+    throw Error(
+        fmt::format("{}: sample_rate_hz = {} must be within 31..10000 Hz for the "
+                    "logging firmware",
+                    path, s.sample_rate_hz));
   }
   s.duration_s = e.duration_s;
   s.pwm_hz = e.pwm_hz;

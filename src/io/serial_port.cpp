@@ -1,10 +1,9 @@
 #include "io/serial_port.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <libserialport.h>
 #include <poll.h>
-
-#include <fcntl.h>
 #include <termios.h>
 #include <unistd.h>
 

@@ -13,6 +13,7 @@ extern "C" {
 #include <simavr/avr_ioport.h>
 #include <simavr/avr_uart.h>
 #include <simavr/sim_avr.h>
+#include <simavr/sim_cycle_timers.h>
 #include <simavr/sim_elf.h>
 #include <simavr/sim_interrupts.h>
 #include <simavr/sim_io.h>
@@ -56,6 +57,9 @@ AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu) {
   avr_load_firmware(avr_, &firmware);
   avr_->frequency = kFcpuHz;
   avr_->vcc = avr_->avcc = avr_->aref = 5000;
+  // simavr paces a sleeping CPU to real time with usleep(); the callers pace
+  // (or not) themselves.
+  avr_->sleep = [](avr_t*, avr_cycle_count_t) {};
   avr_->log = 0;  // simavr's own messages (e.g. Timer0 "UNSUPPORTED") stay quiet
 
   // Raw UART bytes (not simavr's line-buffered console).
@@ -164,7 +168,32 @@ void AvrRig::fix_uart_timing() {
   uart_ubrr_seen_ = key;
 }
 
+// Cycle timers stop simavr's fast-forward through sleep at exactly the
+// cycles that matter: the end of a run_until and the next pin event.
+avr_cycle_count_t AvrRig::on_stop_timer(avr_t*, avr_cycle_count_t, void*) { return 0; }
+
+avr_cycle_count_t AvrRig::on_event_timer(avr_t* avr, avr_cycle_count_t, void* self) {
+  auto* rig = static_cast<AvrRig*>(self);
+  while (!rig->events_.empty() && rig->events_.front().cycle <= avr->cycle) {
+    rig->apply(rig->events_.front());
+    rig->events_.pop_front();
+  }
+  return rig->events_.empty() ? 0 : rig->events_.front().cycle;
+}
+
+void AvrRig::arm_event_timer() {
+  avr_cycle_timer_cancel(avr_, &AvrRig::on_event_timer, this);
+  if (events_.empty()) return;
+  const std::uint64_t when = events_.front().cycle;
+  avr_cycle_timer_register(avr_, when > avr_->cycle ? when - avr_->cycle : 1,
+                           &AvrRig::on_event_timer, this);
+}
+
 void AvrRig::run_until(std::uint64_t target) {
+  if (target > avr_->cycle) {
+    avr_cycle_timer_cancel(avr_, &AvrRig::on_stop_timer, this);
+    avr_cycle_timer_register(avr_, target - avr_->cycle, &AvrRig::on_stop_timer, this);
+  }
   while (avr_->cycle < target) {
     while (!events_.empty() && events_.front().cycle <= avr_->cycle) {
       apply(events_.front());
@@ -197,7 +226,9 @@ void AvrRig::schedule_encoder(int wheel, std::uint64_t cycle, bool a, bool b) {
   // Events arrive nearly in order; keep the queue sorted.
   auto it = events_.end();
   while (it != events_.begin() && std::prev(it)->cycle > cycle) --it;
+  const bool first = it == events_.begin();
   events_.insert(it, Event{cycle, wheel, a, b});
+  if (first) arm_event_timer();
 }
 
 void AvrRig::apply(const Event& e) {

@@ -99,6 +99,9 @@ class AvrRig {
   static void on_timer1_running(avr_irq_t* irq, std::uint32_t value, void* self);
   static void on_debug_pin(avr_irq_t* irq, std::uint32_t value, void* self);
   void apply(const Event& e);
+  void arm_event_timer();
+  static std::uint64_t on_stop_timer(avr_t* avr, std::uint64_t when, void* self);
+  static std::uint64_t on_event_timer(avr_t* avr, std::uint64_t when, void* self);
   void feed_uart();
   void fix_uart_timing();
 

@@ -55,8 +55,8 @@ class Pty {
     struct stat st {};
     if (::lstat(link.c_str(), &st) == 0) {
       if (!S_ISLNK(st.st_mode)) {
-        throw boram::Error(fmt::format("{}: exists and is not a symbolic link; not replacing it",
-                                       link));
+        throw boram::Error(
+            fmt::format("{}: exists and is not a symbolic link; not replacing it", link));
       }
       ::unlink(link.c_str());
     }
@@ -129,17 +129,18 @@ int run(const Options& o) {
       out.assign(q.begin(), q.end());
       q.clear();
       const ssize_t n = ::write(pty.master(), out.data(), out.size());
-      if (n < static_cast<ssize_t>(out.size())) dropped += out.size() - static_cast<std::size_t>(n < 0 ? 0 : n);
+      if (n < static_cast<ssize_t>(out.size()))
+        dropped += out.size() - static_cast<std::size_t>(n < 0 ? 0 : n);
     }
     if (o.duration_s > 0 && rig.time_s() >= o.duration_s) break;
     if (!o.fast) {
-      const double ahead =
-          rig.time_s() - std::chrono::duration<double>(Clock::now() - t0).count();
+      const double ahead = rig.time_s() - std::chrono::duration<double>(Clock::now() - t0).count();
       if (ahead > 0.002) std::this_thread::sleep_for(std::chrono::duration<double>(ahead));
     }
   }
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
-  fmt::print(stderr, "boram-simrig: {:.3f} s of firmware time in {:.3f} s ({:.2f}x real time), "
+  fmt::print(stderr,
+             "boram-simrig: {:.3f} s of firmware time in {:.3f} s ({:.2f}x real time), "
              "{} encoder edges, {} bytes dropped (host not reading)\n",
              rig.time_s(), wall, wall > 0 ? rig.time_s() / wall : 0.0, rig.edges(), dropped);
   return 0;
@@ -148,8 +149,9 @@ int run(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"boram-simrig: the logging firmware in simavr (ATmega168, 16 MHz) against the\n"
-               "simulated robot, its serial port on a pseudo-terminal"};
+  CLI::App app{
+      "boram-simrig: the logging firmware in simavr (ATmega168, 16 MHz) against the\n"
+      "simulated robot, its serial port on a pseudo-terminal"};
   Options o;
   app.add_option("--firmware", o.firmware, "firmware ELF")->required()->check(CLI::ExistingFile);
   app.add_option("--plant", o.plant, "parameter file(s) of the simulated robot (TOML)")

@@ -21,6 +21,7 @@ Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParam
 }
 
 void Rig::step() {
+  if (plant_cycle_ == 0) plant_cycle_ = board_.cycle();
   const std::uint64_t now = board_.cycle();
   if (logging_start_cycle_ == 0 && (board_.io_register(kTimsk1) & 0x02) != 0) {
     logging_start_cycle_ = now;
@@ -39,20 +40,23 @@ void Rig::step() {
     in.motor[m].coast = d.motor[m].coast;
   }
   in.pwm_hz = d.pwm_hz;
-  plant_.step(static_cast<double>(step_cycles_) / kFcpuHz, in);
+  // The plant follows the board's clock exactly (run_until may end a few
+  // cycles late, at the end of an instruction).
+  const std::uint64_t target = plant_cycle_ + step_cycles_;
+  plant_.step(static_cast<double>(target - plant_cycle_) / kFcpuHz, in);
   const SensorReading r = plant_.sense();
   // Edges of the step, spread evenly over it.
   for (int w = 0; w < 2; ++w) {
-    const std::int64_t target = r.encoder_counts[w];
-    const std::int64_t n = target - count_[w];
+    const std::int64_t goal = r.encoder_counts[w];
+    const std::int64_t n = goal - count_[w];
     const std::int64_t steps = n < 0 ? -n : n;
     for (std::int64_t j = 1; j <= steps; ++j) {
       count_[w] += n > 0 ? 1 : -1;
       const auto ab = quadrature_channels(count_[w]);
       const std::uint64_t at =
-          now + static_cast<std::uint64_t>((static_cast<double>(j) - 0.5) /
-                                           static_cast<double>(steps) *
-                                           static_cast<double>(step_cycles_));
+          plant_cycle_ +
+          static_cast<std::uint64_t>((static_cast<double>(j) - 0.5) / static_cast<double>(steps) *
+                                     static_cast<double>(step_cycles_));
       board_.schedule_encoder(w, at, ab[0], ab[1]);
       ++edges_;
     }
@@ -61,7 +65,8 @@ void Rig::step() {
   board_.set_adc_counts(1, r.accel_x);
   board_.set_adc_counts(2, r.accel_y);
   board_.set_adc_counts(3, r.gyro);
-  board_.run_until(now + step_cycles_);
+  plant_cycle_ = target;
+  board_.run_until(target);
 }
 
 }  // namespace boram::simrig

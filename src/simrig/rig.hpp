@@ -40,6 +40,7 @@ class Rig {
   Plant plant_;
   RigOptions options_;
   std::uint64_t step_cycles_;
+  std::uint64_t plant_cycle_ = 0;  // the plant's time, in board cycles
   std::array<std::int64_t, 2> count_{};
   std::uint64_t logging_start_cycle_ = 0;
   bool released_ = false;
