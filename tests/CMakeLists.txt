@@ -3,7 +3,9 @@ include(GoogleTest)
 # Unit tests: one executable, one file per module under test.
 file(GLOB BORAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(boram_tests ${BORAM_TEST_SOURCES})
-target_link_libraries(boram_tests PRIVATE boram_io GTest::gtest GTest::gtest_main)
+# expat parses the figures' SVG and the report's XHTML (tests/svg_check.hpp).
+find_package(EXPAT REQUIRED)
+target_link_libraries(boram_tests PRIVATE boram_io GTest::gtest GTest::gtest_main EXPAT::EXPAT)
 target_compile_options(boram_tests PRIVATE ${BORAM_WARNINGS})
 target_compile_definitions(
   boram_tests PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -7,9 +7,11 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/plot_option.hpp"
 #include "core/balance_model.hpp"
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
+#include "io/figures.hpp"
 #include "io/gains_header.hpp"
 #include "io/params.hpp"
 
@@ -24,6 +26,7 @@ struct GainsOptions {
   bool json = false;
   std::string output;
   std::string check;
+  std::string plot;
 };
 
 nlohmann::json poles_json(const std::vector<std::complex<double>>& poles) {
@@ -106,6 +109,7 @@ int run(const GainsOptions& o) {
     fmt::print(stderr, "{}: up to date\n", o.check);
     return 0;
   }
+  if (!o.plot.empty()) plot::write_figure(figures::gains(d, names), o.plot);
   if (!o.output.empty()) write_file_atomically(o.output, header);
 
   if (o.json) {
@@ -159,6 +163,7 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("--check", opts->check,
                   "Exit 1 when this existing header is stale for the given parameters")
       ->excludes("--output");
+  add_plot_option(sub, opts->plot, "the closed- and open-loop poles in the z-plane");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   sub->callback([opts, &exit_code] { exit_code = run(*opts); });
 }

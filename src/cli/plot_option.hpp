@@ -1,0 +1,33 @@
+// The --plot FILE flag every command with a figure shares: SVG by default,
+// PNG or PDF by the file's extension, checked when the flags are parsed (an
+// unknown extension is a usage error, exit 2, before any work is done).
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "core/error.hpp"
+#include "io/plot.hpp"
+
+namespace boram::cli {
+
+inline CLI::Option* add_plot_option(CLI::App* sub, std::string& path, const std::string& what) {
+  CLI::Validator figure_path(
+      [](std::string& p) {
+        try {
+          plot::format_for_path(p);
+          return std::string();
+        } catch (const Error& e) {
+          return std::string(e.what());
+        }
+      },
+      "FILE.svg|.png|.pdf");
+  return sub
+      ->add_option("--plot", path,
+                   "Draw " + what +
+                       " into this file: SVG, or PNG/PDF by the extension .png/.pdf "
+                       "(needs gnuplot, Debian package gnuplot-nox)")
+      ->check(figure_path);
+}
+
+}  // namespace boram::cli
