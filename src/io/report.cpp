@@ -1,0 +1,318 @@
+#include "io/report.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include "core/control.hpp"
+
+namespace boram::report {
+namespace {
+
+constexpr const char* kStyle = R"(
+:root { color-scheme: light; --ink: #1b1b1b; --muted: #5b5b5b; --rule: #d0d0d0;
+        --ok: #0b6e4f; --bad: #a4262c; --band: #f4f6f8; }
+* { box-sizing: border-box; }
+body { font-family: "DejaVu Sans", system-ui, sans-serif; color: var(--ink); margin: 0 auto;
+       max-width: 60rem; padding: 1.2rem 1.4rem 3rem; line-height: 1.45; font-size: 15px; }
+h1 { font-size: 1.6rem; margin: 0 0 .2rem; }
+h2 { font-size: 1.25rem; margin: 2rem 0 .6rem; padding-bottom: .2rem;
+     border-bottom: 2px solid var(--rule); }
+p.meta { color: var(--muted); margin: 0 0 1rem; }
+nav ol { columns: 2; margin: .4rem 0 1rem; }
+.verdict { padding: .7rem 1rem; border-radius: 6px; font-weight: bold; margin: 1rem 0; }
+.verdict.ok { background: #e3f4ec; color: var(--ok); border: 1px solid var(--ok); }
+.verdict.bad { background: #fbe9ea; color: var(--bad); border: 1px solid var(--bad); }
+table { border-collapse: collapse; margin: .6rem 0 1.2rem; width: 100%; font-size: .92rem; }
+caption { text-align: left; font-weight: bold; padding: .2rem 0 .4rem; }
+th, td { border-bottom: 1px solid var(--rule); padding: .28rem .5rem; text-align: left;
+         vertical-align: top; }
+th { background: var(--band); }
+td.num { text-align: right; font-variant-numeric: tabular-nums;
+         font-family: "DejaVu Sans Mono", monospace; white-space: nowrap; }
+td.hash { font-family: "DejaVu Sans Mono", monospace; font-size: .8rem; word-break: break-all; }
+figure { margin: 1rem 0 1.6rem; break-inside: avoid; }
+figure svg { display: block; width: 100%; height: auto; max-width: 900px;
+             border: 1px solid var(--rule); }
+figcaption { color: var(--muted); font-size: .9rem; margin-top: .3rem; }
+ul.missing li { color: var(--muted); }
+@media print { body { max-width: none; font-size: 11pt; } h2 { break-after: avoid; }
+               table, figure { break-inside: avoid; } }
+)";
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return std::isnan(v) ? "NaN" : (v > 0 ? "∞" : "−∞");
+  return fmt::format("{:.6g}", v);
+}
+
+std::string table_html(const Table& t) {
+  std::string out = "<table>\n";
+  if (!t.caption.empty()) out += "<caption>" + escaped(t.caption) + "</caption>\n";
+  out += "<thead><tr>";
+  for (const std::string& h : t.header) out += "<th>" + escaped(h) + "</th>";
+  out += "</tr></thead>\n<tbody>\n";
+  for (const auto& row : t.rows) {
+    out += "<tr>";
+    for (std::size_t c = 0; c < row.size(); ++c) {
+      bool numeric = c < t.numeric.size() && t.numeric[c];
+      out += numeric ? "<td class=\"num\">" : "<td>";
+      out += escaped(row[c]) + "</td>";
+    }
+    out += "</tr>\n";
+  }
+  return out + "</tbody>\n</table>\n";
+}
+
+bool is_id_char(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' ||
+         c == '_';
+}
+
+}  // namespace
+
+std::string escaped(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  for (char c : text) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+std::string inline_svg(std::string_view svg, const std::string& prefix) {
+  std::string s(svg);
+  // Drop the XML declaration and any DOCTYPE: the page declares its own.
+  auto start = s.find("<svg");
+  if (start != std::string::npos) s.erase(0, start);
+  // Prefix ids and the references to them: id="X", id='X', href="#X",
+  // href='#X', url(#X).
+  std::string out;
+  out.reserve(s.size() + s.size() / 20);
+  for (std::size_t i = 0; i < s.size();) {
+    auto starts = [&](const char* pat) { return s.compare(i, std::strlen(pat), pat) == 0; };
+    bool boundary =
+        i > 0 && (s[i - 1] == ' ' || s[i - 1] == '\t' || s[i - 1] == '\n' || s[i - 1] == ':');
+    const char* hit = nullptr;
+    if (boundary) {
+      for (const char* pat : {"id=\"", "id='", "href=\"#", "href='#"}) {
+        if (starts(pat)) {
+          hit = pat;
+          break;
+        }
+      }
+    }
+    if (!hit && starts("url(#")) hit = "url(#";
+    if (hit) {
+      out += hit;
+      i += std::strlen(hit);
+      if (i < s.size() && is_id_char(s[i])) out += prefix;
+      continue;
+    }
+    out += s[i++];
+  }
+  return out;
+}
+
+std::string unit_of_key(std::string_view key) {
+  std::string_view k = key;
+  if (k.size() > 7 && k.substr(k.size() - 7) == "_stddev") k.remove_suffix(7);
+  struct Suffix {
+    std::string_view suffix, unit;
+  };
+  // Longest suffixes first.
+  static const Suffix kUnits[] = {
+      {"_Nm_per_A", "N·m/A"}, {"_m_s2", "m/s²"}, {"_kgm2", "kg·m²"}, {"_ohm", "Ω"},
+      {"_rad_s", "rad/s"},    {"_Nm", "N·m"},    {"_kg", "kg"},      {"_hz", "Hz"},
+      {"_rad", "rad"},        {"_m", "m"},       {"_V", "V"},        {"_s", "s"},
+  };
+  for (const Suffix& s : kUnits) {
+    if (k.size() > s.suffix.size() && k.substr(k.size() - s.suffix.size()) == s.suffix) {
+      return std::string(s.unit);
+    }
+  }
+  return "";
+}
+
+std::string html(const Page& page) {
+  std::string out;
+  out += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\"/>\n";
+  out += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"/>\n";
+  out += "<meta name=\"generator\" content=\"boram " + escaped(page.version) + "\"/>\n";
+  out += "<title>" + escaped(page.title) + "</title>\n<style>" + kStyle + "</style>\n";
+  out += "</head>\n<body>\n";
+  out += "<h1>" + escaped(page.title) + "</h1>\n";
+  out += "<p class=\"meta\">boram " + escaped(page.version) + " · generated " +
+         escaped(page.generated_utc) + " · <code>" + escaped(page.command_line) + "</code></p>\n";
+  if (page.verdict.present) {
+    out += std::string("<div class=\"verdict ") + (page.verdict.ok ? "ok" : "bad") + "\">" +
+           escaped(page.verdict.text) + "</div>\n";
+  }
+  out += "<nav><ol>\n";
+  for (const Section& s : page.sections) {
+    out += "<li><a href=\"#" + escaped(s.id) + "\">" + escaped(s.title) + "</a></li>\n";
+  }
+  out += "<li><a href=\"#inputs\">Inputs and provenance</a></li>\n";
+  if (!page.missing.empty()) out += "<li><a href=\"#missing\">Not in this report</a></li>\n";
+  out += "</ol></nav>\n";
+
+  int figure_number = 0;
+  for (const Section& s : page.sections) {
+    out += "<section id=\"" + escaped(s.id) + "\">\n<h2>" + escaped(s.title) + "</h2>\n";
+    for (const std::string& p : s.paragraphs) out += "<p>" + escaped(p) + "</p>\n";
+    for (const Table& t : s.tables) out += table_html(t);
+    for (const Figure& f : s.figures) {
+      ++figure_number;
+      out += "<figure>\n";
+      out += inline_svg(f.svg, fmt::format("f{}-", figure_number));
+      out += fmt::format("\n<figcaption>Figure {}. {}</figcaption>\n</figure>\n", figure_number,
+                         escaped(f.caption));
+    }
+    out += "</section>\n";
+  }
+
+  Table inputs;
+  inputs.caption = "Files that produced this report";
+  inputs.header = {"file", "kind", "contents", "bytes", "SHA-256"};
+  inputs.numeric = {false, false, false, true, false};
+  out += "<section id=\"inputs\">\n<h2>Inputs and provenance</h2>\n";
+  out += "<table>\n<caption>" + escaped(inputs.caption) + "</caption>\n<thead><tr>";
+  for (const std::string& h : inputs.header) out += "<th>" + escaped(h) + "</th>";
+  out += "</tr></thead>\n<tbody>\n";
+  for (const InputFile& f : page.inputs) {
+    out += "<tr><td>" + escaped(f.path) + "</td><td>" + escaped(f.kind) + "</td><td>" +
+           escaped(f.detail) + "</td><td class=\"num\">" + std::to_string(f.bytes) +
+           "</td><td class=\"hash\">" + escaped(f.sha256) + "</td></tr>\n";
+  }
+  out += "</tbody>\n</table>\n";
+  out += "<p>Produced by boram " + escaped(page.version) +
+         "; check a file with <code>sha256sum FILE</code>.</p>\n</section>\n";
+
+  if (!page.missing.empty()) {
+    out += "<section id=\"missing\">\n<h2>Not in this report</h2>\n<ul class=\"missing\">\n";
+    for (const std::string& m : page.missing) out += "<li>" + escaped(m) + "</li>\n";
+    out += "</ul>\n</section>\n";
+  }
+  out += "</body>\n</html>\n";
+  return out;
+}
+
+Section parameters_section(const ParamSet& params) {
+  Section s;
+  s.id = "parameters";
+  s.title = "Robot parameters";
+  s.paragraphs.push_back("The parameter files " + params.files() +
+                         ", layered in order (a later file overrides an earlier one). "
+                         "± is one standard deviation where the files record one.");
+  Table t;
+  t.header = {"key", "value", "± 1σ", "unit", "from"};
+  t.numeric = {false, true, true, false, false};
+  for (const ParamEntry& e : params.entries()) {
+    if (e.key.size() > 7 && e.key.compare(e.key.size() - 7, 7, "_stddev") == 0) continue;
+    std::string value;
+    if (const double* d = std::get_if<double>(&e.value)) {
+      value = num(*d);
+    } else if (const std::string* str = std::get_if<std::string>(&e.value)) {
+      value = *str;
+    } else if (const bool* b = std::get_if<bool>(&e.value)) {
+      value = *b ? "true" : "false";
+    } else if (const auto* v = std::get_if<std::vector<double>>(&e.value)) {
+      for (double x : *v) value += (value.empty() ? "" : ", ") + num(x);
+      value = "[" + value + "]";
+    }
+    std::string sigma;
+    if (auto sd = params.optional_number(e.key + "_stddev")) sigma = num(*sd);
+    t.rows.push_back(
+        {e.key, value, sigma, unit_of_key(e.key), fmt::format("{}:{}", e.file, e.line)});
+  }
+  s.tables.push_back(t);
+  return s;
+}
+
+Section gains_section(const BalanceDesign& d, const std::string& sources,
+                      const std::string& figure_svg) {
+  Section s;
+  s.id = "gains";
+  s.title = "Balancing controller (boram gains)";
+  s.paragraphs.push_back(fmt::format(
+      "Linearised model of the BoRam paper's eqs. 18-20 from {}, zero-order hold at Ts = {} s, "
+      "discrete LQR with Q = diag({}, {}, {}, {}) and R = {}, control law v = -K x + Nbar x_ref "
+      "with the state x = [x, θ, ẋ, θ̇].",
+      sources, num(d.ts_s), num(d.weights.q(0)), num(d.weights.q(1)), num(d.weights.q(2)),
+      num(d.weights.q(3)), num(d.weights.r)));
+  s.paragraphs.push_back(fmt::format(
+      "Controllability matrix of (Ad, Bd): rank {} of 4, condition number {}. The Riccati "
+      "equation was solved in {} doubling steps, relative residual {}.",
+      d.controllability.rank, num(d.controllability.condition_number), d.dare_iterations,
+      num(d.dare_relative_residual)));
+  Table gains;
+  gains.caption = "Gains";
+  gains.header = {"gain", "value", "unit"};
+  gains.numeric = {false, true, false};
+  gains.rows = {{"K_x", num(d.K(0)), "V/m"},
+                {"K_theta", num(d.K(1)), "V/rad"},
+                {"K_x_dot", num(d.K(2)), "V·s/m"},
+                {"K_theta_dot", num(d.K(3)), "V·s/rad"},
+                {"Nbar", num(d.Nbar), "V/m"}};
+  s.tables.push_back(gains);
+  Table poles;
+  poles.caption = "Poles (z-plane, and as continuous poles s = ln(z)/Ts)";
+  poles.header = {
+      "loop", "z", "|z|", "damping ratio", "natural frequency [rad/s]", "time constant [s]"};
+  poles.numeric = {false, true, true, true, true, true};
+  auto add = [&](const char* loop, const std::vector<std::complex<double>>& set) {
+    for (const auto& z : set) {
+      PoleInfo p = describe_discrete_pole(z, d.ts_s);
+      poles.rows.push_back({loop, fmt::format("{:.6f} {:+.6f}i", z.real(), z.imag()),
+                            fmt::format("{:.5f}", p.magnitude),
+                            fmt::format("{:.3f}", p.damping_ratio), num(p.natural_freq_rad_s),
+                            num(p.time_constant_s)});
+    }
+  };
+  add("closed", d.closed_loop_poles);
+  add("open", d.open_loop_poles);
+  s.tables.push_back(poles);
+  if (!figure_svg.empty()) {
+    s.figures.push_back({figure_svg,
+                         "Closed-loop poles (eigenvalues of Ad - Bd K, circles) inside the unit "
+                         "circle, with the open-loop poles (eigenvalues of Ad, crosses); right: "
+                         "close-up of the region they occupy."});
+  }
+  return s;
+}
+
+InputFile log_input(const std::string& path, const Log& log, const std::string& bytes) {
+  InputFile f;
+  f.path = path;
+  f.kind = "log: " + log.experiment;
+  f.bytes = bytes.size();
+  std::string detail = fmt::format("{} rows", log.rows());
+  if (log.rows() > 1) {
+    detail += fmt::format(", {:.3g} s", log.t_s.back() - log.t_s.front());
+  }
+  detail += fmt::format(", {} counts/rev", log.encoder_cpr);
+  for (const char* key : {"pwm_hz", "supply_V", "load_mass_kg", "frames_lost"}) {
+    if (auto v = log.meta(key)) detail += fmt::format(", {} = {}", key, *v);
+  }
+  f.detail = detail;
+  return f;
+}
+
+}  // namespace boram::report

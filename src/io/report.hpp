@@ -1,0 +1,94 @@
+// `boram report`: one self-contained HTML page (inline SVG figures, no
+// scripts, no external resources) with every identified value and its
+// uncertainty, the gains, the simulation verdict and the files and version
+// that produced them. The page is also well-formed XML, so that tests can
+// parse it whole.
+//
+// The page model is generic (sections of paragraphs, tables and figures); the
+// section builders below turn each command's result structs into a section.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/balance_model.hpp"
+#include "io/log.hpp"
+#include "io/params.hpp"
+
+namespace boram::report {
+
+struct Table {
+  std::string caption;
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::vector<bool> numeric;  // per column: right-aligned, tabular figures
+};
+
+struct Figure {
+  std::string svg;  // gnuplot's SVG, as plot::render returns it
+  std::string caption;
+};
+
+struct Section {
+  std::string id;  // the anchor; letters, digits and '-'
+  std::string title;
+  std::vector<std::string> paragraphs;  // plain text (escaped on output)
+  std::vector<Table> tables;
+  std::vector<Figure> figures;
+};
+
+struct InputFile {
+  std::string path;
+  std::string kind;    // "parameters", "log: drop-weight", ...
+  std::string detail;  // rows, duration, PWM frequency, ...
+  std::string sha256;
+  std::uintmax_t bytes = 0;
+};
+
+struct Verdict {
+  bool present = false;
+  bool ok = false;
+  std::string text;
+};
+
+struct Page {
+  std::string title;
+  std::string version;       // boram's
+  std::string command_line;  // how the page was made
+  std::string generated_utc;
+  Verdict verdict;  // the simulation's, shown at the top
+  std::vector<Section> sections;
+  std::vector<InputFile> inputs;
+  std::vector<std::string> missing;  // sections not in this page, and why
+};
+
+// The whole page.
+std::string html(const Page& page);
+
+// Text with &, <, >, " escaped for HTML and XML.
+std::string escaped(std::string_view text);
+
+// gnuplot's SVG ready to sit inline in the page: without its XML declaration,
+// every id (and every reference to one) prefixed with `prefix`, so that the
+// figures of one page do not share ids.
+std::string inline_svg(std::string_view svg, const std::string& prefix);
+
+// The unit of a parameter key from its suffix ("motor.inertia_kgm2" ->
+// "kg m^2" written with Unicode), empty when it has none.
+std::string unit_of_key(std::string_view key);
+
+// Every value of the layered parameter files, with its uncertainty where the
+// files give one (KEY_stddev) and the file and line it came from.
+Section parameters_section(const ParamSet& params);
+
+// The balancing model, controllability, the LQR gains and the closed-loop
+// poles; `figure_svg` is the gains figure (may be empty).
+Section gains_section(const BalanceDesign& design, const std::string& sources,
+                      const std::string& figure_svg);
+
+// One row of the inputs table for a log.
+InputFile log_input(const std::string& path, const Log& log, const std::string& bytes);
+
+}  // namespace boram::report
