@@ -28,6 +28,16 @@ struct SvgSummary {
   std::string width, height;
   std::vector<SvgPlot> plots;
   std::vector<std::string> texts;  // every <text> content, in order
+  std::vector<std::string> ids;    // every id attribute, in order
+  int svg_elements = 0;            // <svg> elements (figures inlined in a page)
+
+  // The first id that occurs twice, or empty.
+  std::string duplicate_id() const {
+    std::map<std::string, int> seen;
+    for (const std::string& id : ids)
+      if (++seen[id] == 2) return id;
+    return "";
+  }
 
   // The plots (not legend samples) titled `name`, in order: one per panel
   // drawing the series.
@@ -64,12 +74,14 @@ inline void svg_start(void* data, const XML_Char* name, const XML_Char** attrs) 
   std::map<std::string, std::string> a;
   for (int i = 0; attrs[i]; i += 2) a[attrs[i]] = attrs[i + 1];
   std::string n = name;
+  if (a.count("id")) s->out->ids.push_back(a["id"]);
+  if (n == "svg") ++s->out->svg_elements;
   if (s->depth == 1) {
     s->out->root = n;
     s->out->width = a["width"];
     s->out->height = a["height"];
   }
-  if (n == "g" && a["id"].rfind("gnuplot_plot_", 0) == 0) {
+  if (n == "g" && a["id"].find("gnuplot_plot_") != std::string::npos) {
     const std::string& id = a["id"];
     bool legend = id.size() > 4 && id.compare(id.size() - 4, 4, "_key") == 0;
     s->out->plots.push_back({id, id, 0, 0, legend});

@@ -1,0 +1,204 @@
+// `boram report` end to end: the page is well-formed, self-contained, records
+// every input with its SHA-256 (checked against sha256sum) and the gains of
+// `boram gains`; it opens in headless Chromium without console errors, and a
+// screenshot of it is left in the build tree (its path is printed).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <regex>
+
+#include "cli_runner.hpp"
+#include "io/log.hpp"
+#include "svg_check.hpp"
+
+namespace boram {
+namespace {
+
+using testing::check_svg;
+using testing::read_text;
+using testing::run_boram;
+using testing::run_program;
+using testing::source_path;
+using testing::TempDir;
+
+const std::string kPaperRobot = "datasets/boram-paper/robot.toml";
+
+// A short synthetic drop-weight log (constant acceleration, then coasting).
+std::string synthetic_log(const std::string& path) {
+  Log log;
+  log.experiment = "drop-weight";
+  log.encoder_cpr = 128;
+  log.set_meta("format", "boram-log/1");
+  log.set_meta("experiment", "drop-weight");
+  log.set_meta("encoder_cpr", "128");
+  log.set_meta("sample_period_s", "0.002");
+  log.set_meta("load_mass_kg", "0.059");
+  log.set_meta("pulley_radius_m", "0.0293");
+  for (int i = 0; i < 500; ++i) {
+    double t = 0.002 * i;
+    double theta = t < 0.5 ? 13.0 * t * t : 3.25 + 13.0 * (t - 0.5) - 1.75 * (t - 0.5) * (t - 0.5);
+    log.t_s.push_back(t);
+    log.seq.push_back(i);
+    log.enc_left.push_back(static_cast<std::int64_t>(theta * 128 / (2 * 3.14159265358979)));
+  }
+  write_log(path, log);
+  return path;
+}
+
+std::string first_word(const std::string& s) { return s.substr(0, s.find_first_of(" \n")); }
+
+TEST(ReportCli, PageIsWellFormedSelfContainedAndRecordsItsInputs) {
+  TempDir dir;
+  std::string log = synthetic_log(dir.file("drop.csv"));
+  std::string robot = source_path(kPaperRobot);
+  auto r = run_boram({"report", robot, log, "-o", dir.file("out/"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["report"], dir.file("out/report.html"));
+  std::string html = read_text(dir.file("out/report.html"));
+
+  auto page = check_svg(html);  // the page is XML as well as HTML
+  ASSERT_TRUE(page.well_formed) << page.error;
+  EXPECT_EQ(page.root, "html");
+  EXPECT_EQ(page.duplicate_id(), "") << "ids must be unique across inlined figures";
+  EXPECT_GE(page.svg_elements, 1);
+  EXPECT_FALSE(page.named("closed loop: eig(Ad - Bd K)").empty());
+
+  // Self-contained: no scripts, stylesheets, images or frames from elsewhere.
+  for (const char* banned :
+       {"<script", "<link", "<img", "<iframe", "src=", "href=\"http", "@import", "url(http"}) {
+    EXPECT_EQ(html.find(banned), std::string::npos) << banned;
+  }
+
+  // Each input with its SHA-256 as sha256sum computes it, and the version.
+  for (const std::string& f : {robot, log}) {
+    auto sum = run_program("/usr/bin/sha256sum", {f});
+    ASSERT_EQ(sum.exit_code, 0);
+    EXPECT_NE(html.find(first_word(sum.out)), std::string::npos) << f;
+  }
+  EXPECT_NE(html.find("boram " BORAM_VERSION), std::string::npos);
+
+  // The gains are those of `boram gains` on the same file.
+  auto g = run_boram({"gains", robot, "--json"});
+  ASSERT_EQ(g.exit_code, 0);
+  nlohmann::json gains = nlohmann::json::parse(g.out);
+  for (const auto& k : gains["K"]) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", k.get<double>());
+    EXPECT_NE(html.find(buf), std::string::npos) << buf;
+  }
+  // Every parameter key is tabled.
+  for (const char* key : {"motor.inertia_kgm2", "motor.friction_torque_Nm", "motor.resistance_ohm",
+                          "motor.torque_constant_Nm_per_A", "body.mass_kg"}) {
+    EXPECT_NE(html.find(key), std::string::npos) << key;
+  }
+  // Sections that could not be made are listed, not silently dropped.
+  EXPECT_EQ(j["sections"].size() + j["missing"].size() >= 3, true);
+}
+
+TEST(ReportCli, RefusesInputsWithoutParameters) {
+  TempDir dir;
+  std::string log = synthetic_log(dir.file("drop.csv"));
+  auto r = run_boram({"report", log, "-o", dir.file("out")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("out/report.html")));
+  auto usage = run_boram({"report", source_path(kPaperRobot)});  // no -o
+  EXPECT_EQ(usage.exit_code, 2);
+}
+
+// --- headless Chromium ------------------------------------------------------
+
+std::string find_chromium() {
+  for (const char* p :
+       {"/usr/bin/chromium", "/usr/lib/chromium/chromium", "/usr/bin/chromium-browser"}) {
+    if (std::filesystem::exists(p)) return p;
+  }
+  return "";
+}
+
+struct BrowserRun {
+  int exit_code = -1;
+  std::string dom;                   // --dump-dom
+  std::vector<std::string> console;  // messages the page logged
+  std::string screenshot;
+};
+
+// Opens `html_path` in headless Chromium with a fresh profile, writes a
+// screenshot to `screenshot` and returns the DOM it built and every console
+// message (Chromium logs them as ":CONSOLE" lines with --enable-logging).
+BrowserRun open_in_chromium(const std::string& html_path, const std::string& screenshot) {
+  BrowserRun out;
+  std::string chromium = find_chromium();
+  if (chromium.empty()) return out;
+  TempDir profile;
+  auto r = run_program(
+      "/usr/bin/timeout",
+      {"60", chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+       "--no-first-run", "--disable-background-networking", "--disable-component-update",
+       "--disable-sync", "--user-data-dir=" + profile.path(), "--enable-logging=stderr", "--v=0",
+       "--hide-scrollbars", "--window-size=1000,1400", "--screenshot=" + screenshot, "--dump-dom",
+       "file://" + std::filesystem::absolute(html_path).string()});
+  out.exit_code = r.exit_code;
+  out.dom = r.out;
+  out.screenshot = screenshot;
+  std::regex console_line(":CONSOLE[^\\]]*\\] (.*)");
+  std::smatch m;
+  std::string line;
+  std::istringstream err(r.err);
+  while (std::getline(err, line)) {
+    if (std::regex_search(line, m, console_line)) out.console.push_back(m[1]);
+  }
+  return out;
+}
+
+std::string test_output_dir() {
+  std::string dir = std::filesystem::path(BORAM_EXE).parent_path().string() + "/test-output";
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+TEST(ReportCli, OpensInHeadlessChromiumWithoutErrorsAndLeavesAScreenshot) {
+  ASSERT_FALSE(find_chromium().empty())
+      << "headless Chromium is needed: install the Debian package chromium (scripts/setup.sh)";
+  TempDir dir;
+  std::string log = synthetic_log(dir.file("drop.csv"));
+  std::string out_dir = test_output_dir();
+  auto r = run_boram({"report", source_path(kPaperRobot), log, "-o", out_dir});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string shot = out_dir + "/report-screenshot.png";
+  std::filesystem::remove(shot);
+  BrowserRun b = open_in_chromium(out_dir + "/report.html", shot);
+  ASSERT_EQ(b.exit_code, 0) << "chromium failed";
+  for (const std::string& c : b.console) ADD_FAILURE() << "console: " << c;
+  // The browser built the page: its title, the sections and the inline figure.
+  EXPECT_NE(b.dom.find("<h1>boram report: robot.toml"), std::string::npos);
+  EXPECT_NE(b.dom.find("id=\"gains\""), std::string::npos);
+  EXPECT_NE(b.dom.find("<svg"), std::string::npos);
+  // The screenshot is a PNG of the window's width, and not an empty page.
+  std::string png = read_text(shot);
+  ASSERT_GT(png.size(), 24u) << shot;
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_GT(png.size(), 30000u) << "screenshot looks blank";
+  std::cout << "report: " << out_dir << "/report.html\nscreenshot: " << shot << std::endl;
+  RecordProperty("screenshot", shot);
+}
+
+// The check above can fail: a page with script errors is caught.
+TEST(ReportCli, ChromiumConsoleErrorsAreCaught) {
+  ASSERT_FALSE(find_chromium().empty()) << "install the Debian package chromium";
+  TempDir dir;
+  testing::write_text(dir.file("bad.html"),
+                      "<!DOCTYPE html><html><head><meta charset=\"utf-8\"/><title>bad</title>"
+                      "</head><body><p>x</p><script>throw new Error('boram-probe');</script>"
+                      "</body></html>");
+  BrowserRun b = open_in_chromium(dir.file("bad.html"), dir.file("bad.png"));
+  ASSERT_EQ(b.exit_code, 0);
+  ASSERT_EQ(b.console.size(), 1u);
+  EXPECT_NE(b.console[0].find("boram-probe"), std::string::npos) << b.console[0];
+}
+
+}  // namespace
+}  // namespace boram
