@@ -8,6 +8,7 @@
 //   motor:  K = 0.4199 N m/A, R = 119.1 ohm, J = 0.00053 kg m^2, tau_f = 0.0019 N m
 //   drive:  supply = 9 V, PWM = 31370 Hz; g = 9.81 m/s^2
 //   LQR:    Ts = 0.02 s, Q = diag(100, 100, 1, 1), R = 1
+//   Kalman: Q_angle = 0.001 rad^2/s, Q_gyro = 0.003 rad^2/s^3, R_angle = 0.3 rad^2
 //
 // Control law (BoRam paper, section 8.2): v = -K x + Nbar x_ref, with the state
 // x = [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s] (wheel travel, body tilt,
@@ -17,8 +18,8 @@
 #ifndef BORAM_GAINS_H
 #define BORAM_GAINS_H
 
-#define BORAM_GAINS_HEADER_VERSION 1
-#define BORAM_GAINS_INPUT_HASH "85964e91056890f6"
+#define BORAM_GAINS_HEADER_VERSION 2
+#define BORAM_GAINS_INPUT_HASH "d5577a906251d471"
 
 #define BORAM_TS_S 0.02f
 #define BORAM_TS_US 20000L
@@ -32,5 +33,11 @@
 #define BORAM_K_X_DOT -25.3362164f
 #define BORAM_K_THETA_DOT -6.12844218f
 #define BORAM_NBAR -8.31543204f  // V/m
+
+// The attitude filter (src/serial/boram_kalman.h, the paper's section 5.3):
+// process noise densities and the accelerometer angle's variance.
+#define BORAM_KALMAN_Q_ANGLE 0.001f  // rad^2/s
+#define BORAM_KALMAN_Q_GYRO 0.003f  // rad^2/s^3
+#define BORAM_KALMAN_R_ANGLE 0.3f  // rad^2
 
 #endif  // BORAM_GAINS_H

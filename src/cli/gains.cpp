@@ -11,6 +11,7 @@
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
 #include "io/gains_header.hpp"
+#include "io/kalman_params.hpp"
 #include "io/params.hpp"
 
 namespace boram::cli {
@@ -97,7 +98,9 @@ int run(const GainsOptions& o) {
     if (!names.empty()) names += ", ";
     names += path.substr(path.find_last_of('/') + 1);
   }
-  std::string header = gains_header(robot, d, names);
+  // The attitude filter's constants: [kalman] when present, the paper's otherwise.
+  const KalmanTuning kalman = kalman_tuning(params);
+  std::string header = gains_header(robot, d, names, kalman);
 
   if (!o.check.empty()) {
     std::string existing = read_file(o.check);
@@ -125,7 +128,10 @@ int run(const GainsOptions& o) {
     j["open_loop_poles"] = poles_json(d.open_loop_poles);
     j["dare_iterations"] = d.dare_iterations;
     j["dare_relative_residual"] = d.dare_relative_residual;
-    j["input_hash"] = gains_input_hash(robot, d.ts_s, d.weights);
+    j["input_hash"] = gains_input_hash(robot, d.ts_s, d.weights, kalman);
+    j["kalman"] = {{"q_angle_rad2_per_s", kalman.q_angle_rad2_per_s},
+                   {"q_gyro_rad2_per_s3", kalman.q_gyro_rad2_per_s3},
+                   {"r_angle_rad2", kalman.r_angle_rad2}};
     if (!o.output.empty()) j["header"] = o.output;
     print_json(j);
   } else {

@@ -7,9 +7,11 @@
 namespace boram {
 namespace {
 
-constexpr int kHeaderVersion = 1;
+// 2: the attitude filter's constants (BORAM_KALMAN_*).
+constexpr int kHeaderVersion = 2;
 
-std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights& w) {
+std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights& w,
+                             const KalmanTuning& k) {
   return fmt::format(
       "boram-gains-header/{}\n"
       "body.mass_kg={:.17g}\nbody.inertia_kgm2={:.17g}\nbody.cg_distance_m={:.17g}\n"
@@ -17,11 +19,12 @@ std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights
       "motor.torque_constant_Nm_per_A={:.17g}\nmotor.resistance_ohm={:.17g}\n"
       "motor.inertia_kgm2={:.17g}\nmotor.friction_torque_Nm={:.17g}\n"
       "drive.supply_V={:.17g}\ndrive.pwm_hz={:.17g}\nenvironment.gravity_m_s2={:.17g}\n"
-      "ts_s={:.17g}\nq={:.17g},{:.17g},{:.17g},{:.17g}\nr={:.17g}\n",
+      "ts_s={:.17g}\nq={:.17g},{:.17g},{:.17g},{:.17g}\nr={:.17g}\n"
+      "kalman.q_angle={:.17g}\nkalman.q_gyro={:.17g}\nkalman.r_angle={:.17g}\n",
       kHeaderVersion, p.body_mass_kg, p.body_inertia_kgm2, p.body_cg_distance_m, p.wheel_mass_kg,
       p.wheel_radius_m, p.torque_constant_Nm_per_A, p.resistance_ohm, p.motor_inertia_kgm2,
       p.friction_torque_Nm, p.supply_V, p.pwm_hz, p.gravity_m_s2, ts_s, w.q(0), w.q(1), w.q(2),
-      w.q(3), w.r);
+      w.q(3), w.r, k.q_angle_rad2_per_s, k.q_gyro_rad2_per_s3, k.r_angle_rad2);
 }
 
 // A C float literal that survives the round trip to float: "9.0f", "-8.31543204f".
@@ -42,16 +45,18 @@ std::string find_hash(const std::string& header) {
 
 }  // namespace
 
-std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w) {
+std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w,
+                             const KalmanTuning& kalman) {
   std::uint64_t h = 1469598103934665603ULL;
-  for (unsigned char c : canonical_inputs(p, ts_s, w)) {
+  for (unsigned char c : canonical_inputs(p, ts_s, w, kalman)) {
     h ^= c;
     h *= 1099511628211ULL;
   }
   return fmt::format("{:016x}", h);
 }
 
-std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std::string& sources) {
+std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std::string& sources,
+                         const KalmanTuning& kalman) {
   const LqrWeights& w = d.weights;
   std::string out;
   auto add = [&out](std::string_view s) { out.append(s); };
@@ -69,6 +74,8 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                   p.gravity_m_s2));
   add(fmt::format("//   LQR:    Ts = {} s, Q = diag({}, {}, {}, {}), R = {}\n", d.ts_s, w.q(0),
                   w.q(1), w.q(2), w.q(3), w.r));
+  add(fmt::format("//   Kalman: Q_angle = {} rad^2/s, Q_gyro = {} rad^2/s^3, R_angle = {} rad^2\n",
+                  kalman.q_angle_rad2_per_s, kalman.q_gyro_rad2_per_s3, kalman.r_angle_rad2));
   add("//\n// Control law (BoRam paper, section 8.2): v = -K x + Nbar x_ref, with the state\n");
   add("// x = [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s] (wheel travel, body tilt,\n");
   add("// their rates) and v the voltage on both motors, saturated to +-BORAM_SUPPLY_V.\n");
@@ -77,7 +84,7 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   add("\n\n#ifndef BORAM_GAINS_H\n#define BORAM_GAINS_H\n\n");
   add(fmt::format("#define BORAM_GAINS_HEADER_VERSION {}\n", kHeaderVersion));
   add(fmt::format("#define BORAM_GAINS_INPUT_HASH \"{}\"\n\n",
-                  gains_input_hash(p, d.ts_s, d.weights)));
+                  gains_input_hash(p, d.ts_s, d.weights, kalman)));
   add(fmt::format("#define BORAM_TS_S {}\n", float_literal(d.ts_s)));
   add(fmt::format("#define BORAM_TS_US {}L\n", static_cast<long>(d.ts_s * 1e6 + 0.5)));
   add(fmt::format("#define BORAM_SUPPLY_V {}\n", float_literal(p.supply_V)));
@@ -89,6 +96,14 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   add(fmt::format("#define BORAM_K_X_DOT {}\n", float_literal(d.K(2))));
   add(fmt::format("#define BORAM_K_THETA_DOT {}\n", float_literal(d.K(3))));
   add(fmt::format("#define BORAM_NBAR {}  // V/m\n\n", float_literal(d.Nbar)));
+  add("// The attitude filter (src/serial/boram_kalman.h, the paper's section 5.3):\n");
+  add("// process noise densities and the accelerometer angle's variance.\n");
+  add(fmt::format("#define BORAM_KALMAN_Q_ANGLE {}  // rad^2/s\n",
+                  float_literal(kalman.q_angle_rad2_per_s)));
+  add(fmt::format("#define BORAM_KALMAN_Q_GYRO {}  // rad^2/s^3\n",
+                  float_literal(kalman.q_gyro_rad2_per_s3)));
+  add(fmt::format("#define BORAM_KALMAN_R_ANGLE {}  // rad^2\n\n",
+                  float_literal(kalman.r_angle_rad2)));
   add("#endif  // BORAM_GAINS_H\n");
   return out;
 }

@@ -8,17 +8,21 @@
 #include <string>
 
 #include "core/balance_model.hpp"
+#include "core/imu_kalman.hpp"
 #include "core/robot.hpp"
 
 namespace boram {
 
-// FNV-1a, 64 bits, of the canonical text of every input that shapes the gains.
-std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w);
+// FNV-1a, 64 bits, of the canonical text of every input that shapes the gains
+// and the attitude filter's constants.
+std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w,
+                             const KalmanTuning& kalman = {});
 
-// The header text for `design`, designed from `p`. `sources` names the
+// The header text for `design`, designed from `p`, with the attitude filter's
+// tuning `kalman` (the paper's section 5.3 by default). `sources` names the
 // parameter files (recorded in a comment).
 std::string gains_header(const RobotParams& p, const BalanceDesign& design,
-                         const std::string& sources);
+                         const std::string& sources, const KalmanTuning& kalman = {});
 
 // Compares an existing header with the one these inputs give. Returns an empty
 // string when it is current, otherwise why it is stale.

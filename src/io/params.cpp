@@ -52,6 +52,15 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.friction_torque_Nm_stddev", Rule::kNonNegative, "a standard deviation"},
     // Where identified values came from: free-form strings and numbers.
     {"provenance.*", Rule::kNumber, "provenance"},
+    // The attitude filter (src/core/imu_kalman.hpp, docs/kalman.md): its
+    // tuning, written by `boram kalman --write-params`, read by `boram gains`,
+    // and what the still stretch measured.
+    {"kalman.q_angle_rad2_per_s", Rule::kPositive, "a process noise density"},
+    {"kalman.q_gyro_rad2_per_s3", Rule::kPositive, "a process noise density"},
+    {"kalman.r_angle_rad2", Rule::kPositive, "a measurement variance"},
+    {"kalman.gyro_bias_rad_s", Rule::kNumber, "a gyro bias"},
+    {"kalman.gyro_noise_rad_s", Rule::kNonNegative, "a standard deviation"},
+    {"kalman.accel_angle_noise_rad", Rule::kNonNegative, "a standard deviation"},
 };
 
 const KeySpec* find_spec(std::string_view key) {
