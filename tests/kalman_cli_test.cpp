@@ -162,7 +162,7 @@ TEST(KalmanCli, WrittenTuningReachesTheGainsHeader) {
   // An existing identified file keeps its other values.
   write_text(params,
              "format = \"boram-params/1\"\n[motor]\ninertia_kgm2 = 0.0006\n"
-             "[kalman]\nr_angle_rad2 = 99.0\n");
+             "[kalman]\nr_angle_rad2 = 99.0\n[provenance.drop_weight]\nlog = \"dw.csv\"\n");
   auto r = run_boram({"kalman", log, "--write-params", params, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(r.out);
@@ -174,7 +174,8 @@ TEST(KalmanCli, WrittenTuningReachesTheGainsHeader) {
   EXPECT_EQ(p.number("kalman.q_gyro_rad2_per_s3"), sug["q_gyro_rad2_per_s3"].get<double>());
   EXPECT_EQ(p.number("kalman.r_angle_rad2"), sug["r_angle_rad2"].get<double>());
   EXPECT_EQ(p.number("kalman.gyro_bias_rad_s"), j["still"]["gyro_bias_rad_s"].get<double>());
-  EXPECT_TRUE(p.optional_string("provenance.kalman_log").has_value());
+  EXPECT_EQ(p.optional_string("provenance.kalman.log"), "imu.csv");
+  EXPECT_EQ(p.optional_string("provenance.drop_weight.log"), "dw.csv");
 
   // Replaying with the written file uses its tuning.
   auto again = run_boram({"kalman", log, "--params", params, "--json"});

@@ -12,7 +12,7 @@
 #include "core/error.hpp"
 #include "core/imu_kalman.hpp"
 #include "io/atomic_file.hpp"
-#include "io/identified_file.hpp"
+#include "io/identified_params.hpp"
 #include "io/kalman_params.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
@@ -212,18 +212,19 @@ int run(const KalmanOptions& o) {
                               o.write_params, o.log));
     }
     const KalmanTuning& t = a.suggestion.tuning;
-    write_identified_values(
-        o.write_params,
-        {{"kalman.q_angle_rad2_per_s", t.q_angle_rad2_per_s},
-         {"kalman.q_gyro_rad2_per_s3", t.q_gyro_rad2_per_s3},
-         {"kalman.r_angle_rad2", t.r_angle_rad2},
-         {"kalman.gyro_bias_rad_s", a.still.gyro_bias_rad_s},
-         {"kalman.gyro_noise_rad_s", a.still.gyro_noise_rad_s},
-         {"kalman.accel_angle_noise_rad", a.still.accel_angle_noise_rad}},
-        {{"provenance.kalman_log", o.log.substr(o.log.find_last_of('/') + 1)},
-         {"provenance.kalman_still_stretch_s",
-          fmt::format("{:.6g} to {:.6g}", a.still.t_start_s, a.still.t_end_s)},
-         {"provenance.kalman_method", "boram kalman: still-stretch noise (docs/kalman.md)"}});
+    IdentifiedUpdate update;
+    update.values = {{"kalman.q_angle_rad2_per_s", t.q_angle_rad2_per_s},
+                     {"kalman.q_gyro_rad2_per_s3", t.q_gyro_rad2_per_s3},
+                     {"kalman.r_angle_rad2", t.r_angle_rad2},
+                     {"kalman.gyro_bias_rad_s", a.still.gyro_bias_rad_s},
+                     {"kalman.gyro_noise_rad_s", a.still.gyro_noise_rad_s},
+                     {"kalman.accel_angle_noise_rad", a.still.accel_angle_noise_rad}};
+    update.provenance_name = "kalman";
+    update.provenance = {{"log", o.log.substr(o.log.find_last_of('/') + 1)},
+                         {"still_start_s", a.still.t_start_s},
+                         {"still_end_s", a.still.t_end_s},
+                         {"method", "boram kalman: still-stretch noise (docs/kalman.md)"}};
+    write_identified_params(o.write_params, update);
   }
 
   if (o.json) {
