@@ -1,4 +1,4 @@
-# boram-bench-firmware (bench/firmware_bench.cpp): the logging firmware's
+# boram-bench-firmware (bench/firmware/firmware_bench.cpp, apart from boram_bench): the logging firmware's
 # sustainable sample rate per baud rate, in simavr. Needs the firmware and
 # simrig parts. Run: cmake --build build --target bench-firmware
 # Included before firmware.cmake and simrig.cmake: wait for their targets.
@@ -6,7 +6,7 @@ function(boram_bench_firmware)
   if(NOT TARGET boram_simrig_core OR NOT TARGET firmware_logger_atmega168)
       return()
     endif()
-  add_executable(boram-bench-firmware ${PROJECT_SOURCE_DIR}/bench/firmware_bench.cpp)
+  add_executable(boram-bench-firmware ${PROJECT_SOURCE_DIR}/bench/firmware/firmware_bench.cpp)
   target_link_libraries(boram-bench-firmware PRIVATE boram_simrig_core)
   target_compile_options(boram-bench-firmware PRIVATE ${BORAM_WARNINGS})
   set(_fw ${CMAKE_BINARY_DIR}/firmware)

@@ -70,3 +70,6 @@ function(boram_firmware_wire_tests)
   endif()
 endfunction()
 cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL boram_firmware_wire_tests)
+# The baud-rate variants are for the benchmark only (bench-firmware builds them).
+set_target_properties(firmware_logger_atmega168_115200 firmware_logger_atmega168_1000000
+                      PROPERTIES EXCLUDE_FROM_ALL TRUE)
