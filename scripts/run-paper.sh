@@ -1,10 +1,46 @@
 #!/usr/bin/env bash
-# The main job on the bundled data: the paper's robot, from its parameter file
-# to the balancing firmware's gains header (out/boram_gains.h).
+# The main job on the bundled data (datasets/boram-paper/, logs of the
+# simulated robot with known truth): the whole loop of the BoRam paper.
+#   1. fit drop-weight     -> J, tau_f            (paper section 6.1, Table 2)
+#   2. compare-pwm         -> the PWM frequency   (section 6.2, Table 3)
+#   3. fit torque-speed    -> K, R at that frequency
+#   4. gains               -> the balancing firmware's header (section 8.2)
+#   5. simulate            -> the section 10 scenario on the nonlinear plant
+# Identified values go to out/identified.toml, layered after the hand-measured
+# robot file; the header goes to out/boram_gains.h.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/setup.sh"
 "$root/scripts/build.sh"
-mkdir -p "$root/out"
-"$root/build/boram" gains "$root/datasets/boram-paper/robot.toml" -o "$root/out/boram_gains.h"
-echo "wrote $root/out/boram_gains.h" >&2
+boram=$root/build/boram
+data=$root/datasets/boram-paper
+out=$root/out
+mkdir -p "$out"
+rm -f "$out/identified.toml"
+robot=$data/robot.toml
+step() { printf '\n== %s\n' "$*"; }
+
+step "1. boram fit drop-weight (J and tau_f)"
+"$boram" fit drop-weight "$data/drop-weight.csv" --write-params "$out/identified.toml"
+
+step "2. boram compare-pwm (which PWM frequency is the most linear)"
+"$boram" compare-pwm "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
+  --params "$robot" "$out/identified.toml"
+best=$("$boram" compare-pwm "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
+  --params "$robot" "$out/identified.toml" --json | sed -n 's/.*"recommended_pwm_hz":\([0-9]*\).*/\1/p')
+
+step "3. boram fit torque-speed at the recommended ${best} Hz (K and R)"
+"$boram" fit torque-speed "$data/torque-speed-${best}.csv" --params "$robot" "$out/identified.toml" \
+  --write-params "$out/identified.toml"
+
+step "4. boram gains (model, discrete LQR, firmware header)"
+"$boram" gains "$robot" "$out/identified.toml" -o "$out/boram_gains.h"
+
+step "5. boram simulate (the paper's section 10 scenario)"
+if "$boram" simulate "$robot" "$out/identified.toml" -o "$out/closed_loop.csv"; then
+  verdict="stayed up"
+else
+  verdict="fell: the gains do not hold this robot through the scenario (report above)"
+fi
+printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\n' \
+  "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv"
