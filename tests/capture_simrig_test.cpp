@@ -22,10 +22,12 @@
 namespace boram::testing {
 namespace {
 
-// boram-simrig in the background; stopped with SIGTERM at the end.
+// A program in the background (boram-simrig by default); stopped with
+// SIGTERM at the end.
 class Simrig {
  public:
-  explicit Simrig(const std::vector<std::string>& args) {
+  explicit Simrig(const std::vector<std::string>& args,
+                  const std::string& program = BORAM_SIMRIG_EXE) {
     int out[2];
     if (pipe(out) != 0) return;
     pid_ = fork();
@@ -33,7 +35,7 @@ class Simrig {
       dup2(out[1], 1);
       close(out[0]);
       std::vector<char*> argv;
-      static const std::string exe = BORAM_SIMRIG_EXE;
+      const std::string exe = program;
       argv.push_back(const_cast<char*>(exe.c_str()));
       for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
       argv.push_back(nullptr);
@@ -59,9 +61,9 @@ class Simrig {
     line.pop_back();
     return line;
   }
-  int stop() {
+  int stop(int sig = SIGTERM) {
     if (pid_ <= 0) return -1;
-    kill(pid_, SIGTERM);
+    kill(pid_, sig);
     int status = 0;
     waitpid(pid_, &status, 0);
     pid_ = -1;
@@ -143,6 +145,36 @@ TEST(CaptureSimrig, TorqueSpeedFitGivesThePlantsMotorConstants) {
   for (const auto& c : j["curves"]) {
     EXPECT_NEAR(c["K_Nm_per_A"].get<double>(), 0.4199, 0.02 * 0.4199) << c.dump();
     EXPECT_NEAR(c["R_ohm"].get<double>(), 119.1, 0.02 * 119.1) << c.dump();
+  }
+}
+
+// A run cut short keeps every row received, and the file is a valid log:
+// Ctrl-C ends it cleanly (STOP sent, the counters final), and even SIGKILL
+// leaves whole rows and readable counters.
+TEST(CaptureSimrig, RunCutShortKeepsAValidLog) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string exp = write(dir.file("free.toml"),
+                                "format = \"boram-experiment/1\"\nexperiment = \"free\"\n"
+                                "sample_rate_hz = 500\nduration_s = 60\n");
+  for (int sig : {SIGINT, SIGKILL}) {
+    const std::string log = dir.file(sig == SIGINT ? "int.csv" : "kill.csv");
+    Simrig cap({"capture", "--port", pty, "--experiment", exp, "-o", log}, BORAM_EXE);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+    const int status = cap.stop(sig);
+    Log l = read_log(log);
+    EXPECT_GT(l.rows(), 100u) << "signal " << sig;
+    if (sig == SIGINT) {
+      EXPECT_EQ(status, 0);
+      EXPECT_EQ(l.meta("end").value_or("?"), "interrupted");
+      EXPECT_EQ(l.meta("samples").value_or("?"), std::to_string(l.rows()));
+      EXPECT_EQ(l.meta("frames_lost").value_or("?"), "0");
+    } else {
+      EXPECT_EQ(l.meta("end").value_or("?"), "running");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
   }
 }
 
