@@ -35,6 +35,14 @@ constexpr int kEncBit[2][2] = {{3, 3}, {2, 2}};
 
 }  // namespace
 
+// simavr 1.6 does not free its IRQ tables at avr_terminate(): tell the leak
+// checker of the sanitizer build (scripts/test.sh) so, for every program
+// that links the simulated board.
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:avr_init_irq\nleak:avr_irq_register_notify\nleak:avr_extint_irq_notify\n"
+         "leak:avr_alloc_irq\nleak:avr_ioport\nleak:avr_make_mcu_by_name\n";
+}
+
 namespace {
 // simavr's messages go to stderr, errors only (stdout is
 // boram-simrig's "ready PATH" channel).
@@ -55,6 +63,13 @@ AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu) {
   if (avr_ == nullptr) throw Error(fmt::format("simavr does not know the MCU '{}'", mcu));
   avr_init(avr_);
   avr_load_firmware(avr_, &firmware);
+  // avr_load_firmware copied what it needs.
+  std::free(firmware.flash);
+  std::free(firmware.eeprom);
+  std::free(firmware.fuse);
+  std::free(firmware.lockbits);
+  for (std::uint32_t i = 0; i < firmware.symbolcount; ++i) std::free(firmware.symbol[i]);
+  std::free(firmware.symbol);
   avr_->frequency = kFcpuHz;
   avr_->vcc = avr_->avcc = avr_->aref = 5000;
   // simavr paces a sleeping CPU to real time with usleep(); the callers pace
