@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <toml++/toml.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -248,6 +249,28 @@ TEST(FitDropWeightCli, EdgeJitterChoosesTheStages) {
   EXPECT_EQ(nlohmann::json::parse(r.out)["quantiser_likelihood"], true);
   expect_error(boram("fit drop-weight " + path + " --edge-jitter-counts 0.7"),
                "--edge-jitter-counts 0.7: must be in [0, 0.5)");
+}
+
+// The simulated robot (boram synth: the plant integrated numerically, not the
+// closed form) gives back its own J and tau_f through the whole chain.
+TEST(FitDropWeightCli, RecoversTheSimulatedRobotsValues) {
+  const std::string log = dir() + "/synth.csv";
+  Outcome r =
+      boram(std::string("synth ") + BORAM_SOURCE_DIR + "/experiments/drop-weight.toml --plant " +
+            BORAM_SOURCE_DIR + "/datasets/boram-paper/robot.toml -o " + log);
+  ASSERT_EQ(r.code, 0) << r.err;
+  // The truth: the plant's parameter file (CONTRACT section 6: with no
+  // [simulation] table a fit must give back the file's J and tau_f).
+  const RobotParams plant = robot_params(
+      ParamSet::load({std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/robot.toml"}));
+  const double J = plant.motor_inertia_kgm2;
+  const double tau_f = plant.friction_torque_Nm;
+  r = boram("fit drop-weight " + log + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j["J_kgm2"].get<double>(), J, 0.01 * J);
+  EXPECT_NEAR(j["tau_f_Nm"].get<double>(), tau_f, 0.01 * tau_f);
+  EXPECT_LT(std::fabs(j["J_kgm2"].get<double>() - J), 5 * j["J_kgm2_stddev"].get<double>());
 }
 
 TEST(FitDropWeightCli, UsageErrorsExitTwo) {
