@@ -178,6 +178,20 @@ TEST(FitDropWeightCli, RefusesWhenTheWheelNeverMoved) {
   EXPECT_FALSE(exists(out));
 }
 
+TEST(FitDropWeightCli, WheelColumnMustExistAndExperimentIsChecked) {
+  Log log = ideal_drop_weight_log(DropWeightTruth{}, true);
+  log.enc_left.clear();
+  std::string path = write_log_file("rightonly.csv", log);
+  expect_error(boram("fit drop-weight " + path + " --wheel left"),
+               path + ": no enc_left column (--wheel left)");
+  log.experiment = "free";
+  path = write_log_file("free.csv", log);
+  Outcome r = boram("fit drop-weight " + path + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["wheel"], "right");
+  EXPECT_EQ(r.err, "warning: " + path + ": experiment = 'free', not drop-weight\n");
+}
+
 TEST(FitDropWeightCli, RefusesWithoutADetach) {
   // The log ends while the weight still pulls.
   DropWeightTruth truth;
