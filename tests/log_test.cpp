@@ -113,7 +113,8 @@ TEST(Log, RoundTripsThroughTheWriter) {
 
 TEST(Log, WriteLogAndReadLogThroughAFile) {
   Log log = parse_log(kLog, "run.csv");
-  std::string path = ::testing::TempDir() + "/boram_log_test-" + std::to_string(::getpid()) + ".csv";
+  std::string path =
+      ::testing::TempDir() + "/boram_log_test-" + std::to_string(::getpid()) + ".csv";
   write_log(path, log);
   Log back = read_log(path);
   EXPECT_EQ(back.path, path);
