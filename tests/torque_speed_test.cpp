@@ -171,7 +171,13 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{{1.0, 0.333, 0.778}, 9.0, 64, 0.02, 0},           // coarse, slow
                       Case{{0.5, -0.5, -1.0, 0.8}, 7.2, 1024, 0.005, 0},     // both signs
                       Case{{0.6, 0.9}, 12.0, 256, 0.002, 0},                 // another supply
-                      Case{{0.778, 1.0, -0.8}, 9.0, 512, 0.002, 0.02}));     // a hanging load
+                      Case{{0.778, 1.0, -0.8}, 9.0, 512, 0.002, 0.02}),      // a hanging load
+    [](const ::testing::TestParamInfo<Case>& p) {
+      const Case& c = p.param;
+      return "cpr" + std::to_string(c.cpr) + "_" + std::to_string(std::lround(1 / c.period_s)) +
+             "Hz_" + std::to_string(std::lround(c.supply_V * 10)) + "dV" +
+             (c.load_kg > 0 ? "_loaded" : "") + "_" + std::to_string(p.index);
+    });
 
 TEST(TorqueSpeed, ReferenceIsTheSmallestSlopeUnlessADutyIsGiven) {
   std::vector<TorqueSpeedCurve> curves(3);
@@ -212,9 +218,8 @@ TEST(TorqueSpeed, RefusesWhatItCannotFit) {
   EXPECT_NE(error_of(run_of(short_step, 9.0, 128, m), k).find("too short a step"),
             std::string::npos);
   SynthTrace spin_up_only = synthesize_torque_speed(schedule({0.5}, m, 0.25), 9.0, 0.002, 128, 1.0);
-  EXPECT_NE(
-      error_of(run_of(spin_up_only, 9.0, 128, m), k).find("for a fitted time constant of"),
-      std::string::npos);
+  EXPECT_NE(error_of(run_of(spin_up_only, 9.0, 128, m), k).find("for a fitted time constant of"),
+            std::string::npos);
 
   // Duty too low to overcome friction: (K/R) v < tau_f.
   SynthTrace stuck = synthesize_torque_speed(schedule({0.05}, m), 9.0, 0.002, 128, 1.0);

@@ -60,7 +60,7 @@ int run(const MotorFitOptions& o) {
   const TorqueSpeedCurve& ref = best->curves[best->reference];
   if (o.json) {
     nlohmann::json j;
-    j["recommended_pwm_hz"] = best->pwm_hz;
+    j["recommended_pwm_hz"] = hz_json(best->pwm_hz);
     j["reference_duty"] = ref.duty;
     j["K_Nm_per_A"] = ref.K_Nm_per_A;
     j["K_Nm_per_A_stddev"] = ref.K_Nm_per_A_stddev;
@@ -71,7 +71,7 @@ int run(const MotorFitOptions& o) {
     j["frequencies"] = nlohmann::json::array();
     for (const auto& [hz, f] : by_hz) {
       nlohmann::json fj;
-      fj["pwm_hz"] = f.pwm_hz;
+      fj["pwm_hz"] = hz_json(f.pwm_hz);
       if (std::isfinite(f.spread)) {
         fj["slope_spread"] = f.spread;
       } else {

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include "cli/command.hpp"
 #include "core/error.hpp"
 #include "io/log.hpp"
@@ -87,11 +89,16 @@ std::vector<TorqueSpeedRun> torque_speed_runs(const MotorFitOptions& o, const Pa
   return runs;
 }
 
+nlohmann::json hz_json(double hz) {
+  if (std::abs(hz) < 1e15 && hz == std::round(hz)) return static_cast<long long>(hz);
+  return hz;
+}
+
 nlohmann::json curve_json(const TorqueSpeedCurve& c) {
   nlohmann::json j;
   j["log"] = c.source;
   if (c.pwm_hz > 0) {
-    j["pwm_hz"] = c.pwm_hz;
+    j["pwm_hz"] = hz_json(c.pwm_hz);
   } else {
     j["pwm_hz"] = nullptr;
   }

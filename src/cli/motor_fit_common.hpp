@@ -40,6 +40,8 @@ Mechanics resolve_mechanics(const MotorFitOptions& o, const ParamSet* params, bo
 // Each torque-speed log's run (the chosen wheel).
 std::vector<TorqueSpeedRun> torque_speed_runs(const MotorFitOptions& o, const ParamSet* params);
 
+// A frequency as JSON: an integer when it is one (31370, not 31370.0).
+nlohmann::json hz_json(double hz);
 nlohmann::json curve_json(const TorqueSpeedCurve& c);
 void print_curve_table(const std::vector<TorqueSpeedCurve>& curves,
                        std::optional<std::size_t> reference);

@@ -456,10 +456,9 @@ std::vector<DutyStep> find_duty_steps(const std::vector<double>& duty) {
     }
     DutyStep s;
     s.first = i;
-    double sum = 0;
-    while (i < duty.size() && std::abs(duty[i] - duty[s.first]) <= kDutyTolerance) sum += duty[i++];
+    while (i < duty.size() && std::abs(duty[i] - duty[s.first]) <= kDutyTolerance) ++i;
     s.end = i;
-    s.duty = sum / static_cast<double>(s.end - s.first);
+    s.duty = duty[s.first];  // as logged
     out.push_back(s);
   }
   return out;
