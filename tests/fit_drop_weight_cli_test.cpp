@@ -27,8 +27,10 @@ struct Outcome {
 
 std::string dir() {
   static const std::string d = [] {
-    std::string path = ::testing::TempDir() + "/boram_fit_drop_weight_cli";
-    ::mkdir(path.c_str(), 0755);
+    // One folder per test process: CTest runs tests (and other checkouts run
+    // theirs) at the same time.
+    std::string path = ::testing::TempDir() + "/boram_fit_drop_weight_cli-XXXXXX";
+    if (::mkdtemp(path.data()) == nullptr) std::abort();
     return path;
   }();
   return d;
@@ -231,6 +233,21 @@ TEST(FitDropWeightCli, RefusesMissingOrBadSetup) {
   EXPECT_EQ(boram("fit drop-weight " + path + " --mass-kg 0.059").code, 0);
   expect_error(boram("fit drop-weight " + path + " --mass-kg -1"),
                "--mass-kg -1: must be positive");
+}
+
+TEST(FitDropWeightCli, EdgeJitterChoosesTheStages) {
+  DropWeightTruth truth;
+  const std::string path = write_log_file("ok.csv", ideal_drop_weight_log(truth));
+  Outcome r = boram("fit drop-weight " + path + " --json --edge-jitter-counts 0");
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["quantiser_likelihood"], false);
+  EXPECT_NEAR(j["J_kgm2"].get<double>(), truth.inertia_kgm2, 0.01 * truth.inertia_kgm2);
+  r = boram("fit drop-weight " + path + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["quantiser_likelihood"], true);
+  expect_error(boram("fit drop-weight " + path + " --edge-jitter-counts 0.7"),
+               "--edge-jitter-counts 0.7: must be in [0, 0.5)");
 }
 
 TEST(FitDropWeightCli, UsageErrorsExitTwo) {

@@ -7,10 +7,13 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/plot_option.hpp"
 #include "core/balance_model.hpp"
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
+#include "io/figures.hpp"
 #include "io/gains_header.hpp"
+#include "io/kalman_params.hpp"
 #include "io/params.hpp"
 
 namespace boram::cli {
@@ -24,6 +27,7 @@ struct GainsOptions {
   bool json = false;
   std::string output;
   std::string check;
+  std::string plot;
 };
 
 nlohmann::json poles_json(const std::vector<std::complex<double>>& poles) {
@@ -97,7 +101,9 @@ int run(const GainsOptions& o) {
     if (!names.empty()) names += ", ";
     names += path.substr(path.find_last_of('/') + 1);
   }
-  std::string header = gains_header(robot, d, names);
+  // The attitude filter's constants: [kalman] when present, the paper's otherwise.
+  const KalmanTuning kalman = kalman_tuning(params);
+  std::string header = gains_header(robot, d, names, kalman);
 
   if (!o.check.empty()) {
     std::string existing = read_file(o.check);
@@ -106,6 +112,7 @@ int run(const GainsOptions& o) {
     fmt::print(stderr, "{}: up to date\n", o.check);
     return 0;
   }
+  if (!o.plot.empty()) plot::write_figure(figures::gains(d, names), o.plot);
   if (!o.output.empty()) write_file_atomically(o.output, header);
 
   if (o.json) {
@@ -125,7 +132,10 @@ int run(const GainsOptions& o) {
     j["open_loop_poles"] = poles_json(d.open_loop_poles);
     j["dare_iterations"] = d.dare_iterations;
     j["dare_relative_residual"] = d.dare_relative_residual;
-    j["input_hash"] = gains_input_hash(robot, d.ts_s, d.weights);
+    j["input_hash"] = gains_input_hash(robot, d.ts_s, d.weights, kalman);
+    j["kalman"] = {{"q_angle_rad2_per_s", kalman.q_angle_rad2_per_s},
+                   {"q_gyro_rad2_per_s3", kalman.q_gyro_rad2_per_s3},
+                   {"r_angle_rad2", kalman.r_angle_rad2}};
     if (!o.output.empty()) j["header"] = o.output;
     print_json(j);
   } else {
@@ -159,6 +169,7 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("--check", opts->check,
                   "Exit 1 when this existing header is stale for the given parameters")
       ->excludes("--output");
+  add_plot_option(sub, opts->plot, "the closed- and open-loop poles in the z-plane");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   sub->callback([opts, &exit_code] { exit_code = run(*opts); });
 }
