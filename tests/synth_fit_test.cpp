@@ -3,6 +3,8 @@
 // [simulation] table), and the bundled datasets are what their README says.
 #include <gtest/gtest.h>
 
+#include <toml++/toml.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
@@ -91,6 +93,8 @@ TEST(Datasets, BundledLogsAreReproducedByTheirCommands) {
     EXPECT_EQ(read_text(dir.file(name + ".truth.toml")),
               read_text(source_path("datasets/boram-paper/" + name + ".truth.toml")))
         << name;
+    // The truth file is TOML a reader can load.
+    EXPECT_NO_THROW(toml::parse_file(dir.file(name + ".truth.toml"))) << name;
   }
 }
 

@@ -57,7 +57,7 @@ SynthTrace synthesize_torque_speed(const std::vector<SynthStep>& steps, double s
 // accelerates the wheel in direction `direction` (+1/-1) with
 // a1 = (m g r_p - tau_f) / (J + m r_p^2) until it has fallen `drop_m`
 // (the string leaves the rim), then a2 = -tau_f / J until the wheel stops.
-struct DropWeightTruth {
+struct IdealDropWeightTimes {
   double accel_rad_s2 = 0;  // a1 (positive: magnitude)
   double decel_rad_s2 = 0;  // a2 (negative)
   double detach_time_s = 0;
@@ -66,7 +66,7 @@ struct DropWeightTruth {
 SynthTrace synthesize_drop_weight(const IdealMotor& motor, double drop_m, double release_s,
                                   double duration_s, double sample_period_s, int encoder_cpr,
                                   double direction = 1, double angle0_rad = 0,
-                                  DropWeightTruth* truth = nullptr);
+                                  IdealDropWeightTimes* truth = nullptr);
 
 // The ideal step response from rest (closed form): speed and angle gained a
 // time `t` after the step starts, for a constant drive torque D = (K/R) v +

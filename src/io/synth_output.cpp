@@ -53,7 +53,7 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
   line("format = \"boram-truth/1\"");
   line(fmt::format("experiment = \"{}\"", t.experiment));
   line(fmt::format("experiment_file = \"{}\"", source.experiment_file));
-  line(fmt::format("plant = \"{}\"", source.plant_files));
+  line(fmt::format("plant_files = \"{}\"", source.plant_files));
   line(fmt::format("seed = {}", t.seed));
   line("");
   line("[plant]  # the values a fit should give back under the ideal motor model");
