@@ -70,7 +70,7 @@ endfunction()
 boram_balance_firmware(firmware_balance_atmega168 "")
 boram_balance_firmware(
   firmware_balance_scenario_atmega168
-  "-DBORAM_SCENARIO -DBB_ARM_TIME_S=0.0f -DBORAM_REFERENCE_STEP_M=0.2f -DBORAM_REFERENCE_STEP_S=1.0f")
+  "-DBORAM_SCENARIO -DBORAM_ARM_TIME_S=0.0f -DBORAM_REFERENCE_STEP_M=0.2f -DBORAM_REFERENCE_STEP_S=1.0f")
 set(BORAM_FIRMWARE_BALANCE_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_atmega168/obj/firmware_balance.elf)
 set(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF

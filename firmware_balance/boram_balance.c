@@ -149,20 +149,19 @@ float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
 
   switch (c->mode) {
     case BB_MODE_WAITING:
-    case BB_MODE_FALLEN:
       /* Held upright long enough: balance from here, at x = 0. */
       if (fabsf(c->state[1]) < BB_ARM_ANGLE_RAD) {
         c->upright_s += cfg->dt_s;
       } else {
         c->upright_s = 0.0f;
       }
-      if (c->upright_s >= BB_ARM_TIME_S) {
+      if (c->upright_s >= cfg->arm_time_s) {
         c->mode = BB_MODE_BALANCING;
         c->x_zero_m = x;
-        c->upright_s = 0.0f;
       }
       break;
     case BB_MODE_BALANCING:
+      /* Latched: a fallen robot is picked up and reset by hand. */
       if (fabsf(c->state[1]) > BB_TILT_LIMIT_RAD) c->mode = BB_MODE_FALLEN;
       break;
     default:

@@ -57,9 +57,9 @@ uint8_t bb_record_unpack(const uint8_t in[BB_RECORD_BYTES], uint32_t expected_ts
 /* ---- The control step --------------------------------------------------- */
 
 /* Modes. */
-#define BB_MODE_WAITING 0 /* motors off until held upright (|theta| < 0.05 rad for 0.5 s) */
+#define BB_MODE_WAITING 0 /* motors off until held upright (|theta| < 0.05 rad for arm_time_s) */
 #define BB_MODE_BALANCING 1
-#define BB_MODE_FALLEN 2 /* beyond the tilt limit: motors off until upright again */
+#define BB_MODE_FALLEN 2 /* went beyond the tilt limit: motors off until reset */
 #define BB_MODE_FAULT 3  /* a fault latched: motors off until reset */
 
 /* Fault bits (latched). */
@@ -70,9 +70,7 @@ uint8_t bb_record_unpack(const uint8_t in[BB_RECORD_BYTES], uint32_t expected_ts
 
 #define BB_TILT_LIMIT_RAD 0.6f /* beyond this the robot cannot recover (about 34 deg) */
 #define BB_ARM_ANGLE_RAD 0.05f
-#ifndef BB_ARM_TIME_S
-#define BB_ARM_TIME_S 0.5f /* a scenario build (simavr) sets 0: balance from the first step */
-#endif
+#define BB_ARM_TIME_S 0.5f /* the default of bb_config.arm_time_s */
 
 struct bb_controller {
   struct bk_kalman kf;
@@ -90,6 +88,7 @@ struct bb_config {
   float rad_per_count; /* 2 pi / encoder counts per wheel turn */
   float wheel_radius_m;
   float supply_V;
+  float arm_time_s; /* upright this long before balancing (0: from the first step) */
 };
 
 void bb_controller_init(struct bb_controller* c, const struct bb_gains* g);

@@ -52,6 +52,9 @@
 #define BORAM_TELEMETRY_DIVIDER 5  // one telemetry frame every 5 periods (10 Hz at 50 Hz)
 #endif
 // The scenario build (simavr): the paper's section 10 wheel-position step.
+#ifndef BORAM_ARM_TIME_S
+#define BORAM_ARM_TIME_S BB_ARM_TIME_S  // held upright this long before balancing
+#endif
 #ifndef BORAM_REFERENCE_STEP_M
 #define BORAM_REFERENCE_STEP_M 0.0f
 #endif
@@ -445,6 +448,7 @@ void setup() {
   cfg.rad_per_count = 2.0f * BK_PI / (float)BORAM_ENCODER_CPR;
   cfg.wheel_radius_m = BORAM_WHEEL_RADIUS_M;
   cfg.supply_V = BORAM_SUPPLY_V;
+  cfg.arm_time_s = BORAM_ARM_TIME_S;
   bb_controller_init(&ctl, &gains);
   // Timer1 CTC (WGM 4) at the header's period.
   TCCR1A = 0;
