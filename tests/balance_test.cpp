@@ -21,6 +21,9 @@
 #include "core/plant.hpp"
 #include "serial/boram_balance.h"
 #include "serial/boram_protocol.h"
+#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF)
+#include "simrig/rig.hpp"
+#endif
 
 namespace boram {
 namespace {
@@ -366,6 +369,126 @@ TEST(BalanceLoop, AMissingImuIsAFault) {
   EXPECT_EQ(c.faults & BB_FAULT_IMU, BB_FAULT_IMU);
   EXPECT_EQ(bb_controller_step(&c, &g, &cfg, ok, 0, 0, 0), 0.0f);  // latched
 }
+
+#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF)
+// ---- The compiled firmware in simavr ---------------------------------------------
+
+struct SimRun {
+  bool stayed_up = true, ever_driven = false;
+  double max_abs_theta_rad = 0;
+  std::vector<double> t_s, theta_rad, x_m;
+  std::vector<bb_telemetry> telemetry;
+  std::uint64_t steps = 0, step_high_cycles = 0;
+};
+
+// The scenario build of firmware_balance.ino on the simulated board
+// (src/simrig/rig.hpp) standing on the floor: the plant's section 10
+// disturbances timed from the firmware's first tick (its own reference step
+// is timed the same way).
+SimRun run_in_simavr(const Scenario& s, double initial_theta_rad = 0) {
+  simrig::RigOptions ro;
+  ro.apparatus.kind = ApparatusKind::kBalance;
+  simrig::Rig rig(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF, paper_robot(), noisy_sensors(), ro);
+  if (initial_theta_rad != 0) {
+    PlantState init;
+    init.theta_rad = initial_theta_rad;
+    rig.plant().set_state(init);
+    rig.plant().reset_encoders();
+  }
+  rig.board().debug_pin().record = false;
+  SimRun r;
+  std::vector<std::uint8_t> frame;
+  double t0 = -1, next_row = 0;
+  while (t0 < 0 || rig.time_s() - t0 < s.duration_s) {
+    rig.step();
+    if (t0 < 0 && rig.logging_started()) t0 = rig.time_s();
+    if (t0 < 0) continue;
+    const double t = rig.time_s() - t0;
+    double rate = 0;
+    if (t >= s.impulse_start_s &&
+        std::fmod(t - s.impulse_start_s, s.impulse_period_s) < s.impulse_width_s) {
+      rate = s.impulse_rad_s;
+    }
+    rig.plant().set_body_rate_disturbance(rate);
+    rig.plant().set_cg_offset(t >= s.theta_step_time_s ? s.theta_step_rad : 0);
+    const simrig::BoardDrive d = rig.board().drive();
+    if (!d.motor[0].coast || !d.motor[1].coast) r.ever_driven = true;
+    const PlantState& st = rig.plant().state();
+    r.max_abs_theta_rad = std::max(r.max_abs_theta_rad, std::abs(st.theta_rad));
+    if (rig.plant().fallen()) r.stayed_up = false;
+    if (t >= next_row) {
+      r.t_s.push_back(t);
+      r.theta_rad.push_back(st.theta_rad);
+      r.x_m.push_back(st.x_m);
+      next_row += 0.002;
+    }
+    auto& out = rig.board().uart_out();
+    while (!out.empty()) {
+      const std::uint8_t b = out.front();
+      out.pop_front();
+      if (b != 0) {
+        frame.push_back(b);
+        continue;
+      }
+      std::uint8_t type, seq;
+      union bb_body body;
+      if (bb_decode(frame.data(), frame.size(), &type, &seq, &body) && type == BB_TELEMETRY) {
+        r.telemetry.push_back(body.telemetry);
+      }
+      frame.clear();
+    }
+  }
+  r.steps = rig.board().debug_pin().rise_count;
+  r.step_high_cycles = rig.board().debug_pin().high_cycles;
+  return r;
+}
+
+// DISABLED: fails today (the compiled firmware falls in simavr; docs/balancing.md, "Open").
+TEST(FirmwareBalanceSim, DISABLED_TheCompiledFirmwareBalancesThroughTheSection10Scenario) {
+  const SimRun fw = run_in_simavr(Scenario{});
+  ASSERT_TRUE(fw.stayed_up);
+  EXPECT_LT(fw.max_abs_theta_rad, 0.3);
+  ASSERT_FALSE(fw.telemetry.empty());
+  const bb_telemetry& last = fw.telemetry.back();
+  EXPECT_EQ(last.mode, BB_MODE_BALANCING);
+  EXPECT_EQ(last.faults, 0);
+  EXPECT_EQ(last.gains_source, 0);  // blank EEPROM: the header's gains
+  // 10 Hz telemetry over 10 s.
+  EXPECT_NEAR(static_cast<double>(fw.telemetry.size()), 100, 3);
+  // The control step, worst case, against the 20 ms (320000-cycle) period.
+  std::uint16_t worst = 0;
+  for (const bb_telemetry& t : fw.telemetry) worst = std::max(worst, t.step_cycles_max);
+  EXPECT_GT(worst, 1000);
+  EXPECT_LT(worst, 320000 / 10);
+  // Against boram simulate's loop, as the host loop above.
+  const ClosedLoopResult ref =
+      simulate_closed_loop(paper_design(), paper_robot(), noisy_sensors(), Scenario{});
+  LoopResult as_loop;
+  as_loop.t_s = fw.t_s;
+  as_loop.theta_rad = fw.theta_rad;
+  as_loop.x_m = fw.x_m;
+  const Agreement a = agreement(as_loop, ref);
+  EXPECT_LT(a.rms_theta_rad, 0.07);
+  EXPECT_LT(a.rms_x_m, 0.15);
+  std::printf(
+      "simavr: control step worst %u cycles (%.3g ms of 20), mean %.0f cycles over %llu steps; "
+      "vs simulate RMS theta %.4g rad, x %.4g m; max |theta| %.4g rad\n",
+      worst, worst / 16000.0,
+      fw.steps ? static_cast<double>(fw.step_high_cycles) / static_cast<double>(fw.steps) : 0.0,
+      static_cast<unsigned long long>(fw.steps), a.rms_theta_rad, a.rms_x_m, fw.max_abs_theta_rad);
+}
+
+// DISABLED: fails today (it arms and drives; docs/balancing.md, "Open").
+TEST(FirmwareBalanceSim, DISABLED_TheCompiledFirmwareLeavesTheMotorsOffBeyondTheTiltLimit) {
+  Scenario s;
+  s.duration_s = 1.5;
+  const SimRun fw = run_in_simavr(s, 0.7);
+  EXPECT_FALSE(fw.ever_driven);
+  EXPECT_FALSE(fw.stayed_up);
+  ASSERT_FALSE(fw.telemetry.empty());
+  EXPECT_EQ(fw.telemetry.back().mode, BB_MODE_WAITING);
+}
+#endif
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -1,0 +1,195 @@
+/* The logging firmware's serial protocol (docs/protocol.md): COBS framing with
+ * a 0x00 delimiter, CRC-16/CCITT-FALSE, an 8-bit sequence number and a message
+ * type. Plain C99, compiled by the firmware (avr-gcc) and by the host, so the
+ * frame layout exists once. No allocation, no I/O.
+ *
+ * Payload (before COBS):  type u8 | seq u8 | body ... | crc16 u16 (big-endian)
+ * The CRC covers type, seq and body. Multi-byte body fields are little-endian.
+ * On the wire:            COBS(payload) 0x00
+ */
+#ifndef BORAM_PROTOCOL_H
+#define BORAM_PROTOCOL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define BP_PROTOCOL_VERSION 1
+
+/* Largest body of any message, and the buffers that hold a frame. */
+#define BP_MAX_BODY 40
+#define BP_MAX_PAYLOAD (BP_MAX_BODY + 4)
+/* COBS adds one byte per 254 and the delimiter one more. */
+#define BP_MAX_WIRE (BP_MAX_PAYLOAD + 2 + 1)
+
+/* Message types. Host to firmware: 0x01-0x7f; firmware to host: 0x80-0xff. */
+enum bp_type {
+  BP_HELLO_REQUEST = 0x01, /* empty; the firmware answers BP_HELLO */
+  BP_CONFIGURE = 0x02,     /* struct bp_configure; answered BP_CONFIGURED or BP_ERROR */
+  BP_START = 0x03,         /* empty; samples flow until finished */
+  BP_STOP = 0x04,          /* empty; motors off, answered BP_FINISHED */
+  BP_PING = 0x05,          /* empty; keeps the host-silence watchdog fed */
+  BP_HELLO = 0x81,         /* struct bp_hello */
+  BP_CONFIGURED = 0x82,    /* struct bp_configured */
+  BP_SAMPLE = 0x83,        /* struct bp_sample */
+  BP_FINISHED = 0x84,      /* struct bp_finished */
+  BP_ERROR = 0x85,         /* struct bp_error */
+  BP_OVERRUN = 0x86        /* struct bp_overrun */
+};
+
+/* Experiments (../CONTRACT.md section 5). */
+enum bp_experiment {
+  BP_EXP_DROP_WEIGHT = 0,  /* driver disabled, motors coasting */
+  BP_EXP_TORQUE_SPEED = 1, /* duty steps with rests, both motors */
+  BP_EXP_IMU = 2,          /* motors off */
+  BP_EXP_FREE = 3          /* duties[0] on both motors for the whole run */
+};
+
+enum bp_pwm { BP_PWM_31370_HZ = 0, BP_PWM_3921_HZ = 1 };
+
+enum bp_error_code {
+  BP_ERR_NONE = 0,
+  BP_ERR_BAD_FRAME = 1,      /* a host frame failed its check */
+  BP_ERR_BAD_CONFIG = 2,     /* configure values out of range */
+  BP_ERR_NOT_CONFIGURED = 3, /* start before configure */
+  BP_ERR_HOST_SILENT = 4,    /* no host frame within the watchdog time: motors stopped */
+  BP_ERR_UNKNOWN_TYPE = 5,
+  BP_ERR_BUSY = 6 /* configure while running */
+};
+
+enum bp_finish_reason {
+  BP_FINISH_DONE = 0,    /* the schedule or the duration completed */
+  BP_FINISH_STOPPED = 1, /* the host asked */
+  BP_FINISH_ERROR = 2    /* an error stopped the run (an error frame precedes it) */
+};
+
+/* Status flags of a sample. */
+#define BP_FLAG_OVERRUN 0x01   /* samples were skipped just before this one */
+#define BP_FLAG_DRIVER_ON 0x02 /* the L293D enables are driven */
+#define BP_FLAG_RESTING 0x04   /* torque-speed: in a rest between steps */
+#define BP_FLAG_PWM_3921 0x08  /* Timer0 prescaler 8 (3.92 kHz), else 31.37 kHz */
+/* Bits 4-7: torque-speed step index (0-15). */
+#define BP_FLAG_STEP_SHIFT 4
+
+#define BP_NAME_LEN 16
+#define BP_MCU_LEN 12
+#define BP_MAX_DUTIES 8
+
+struct bp_hello {
+  uint8_t protocol_version;
+  uint32_t f_cpu_hz;
+  char name[BP_NAME_LEN + 1]; /* NUL-terminated, e.g. "boram-logger 1.0" */
+  char mcu[BP_MCU_LEN + 1];   /* e.g. "atmega168" */
+};
+
+struct bp_configure {
+  uint8_t experiment;            /* enum bp_experiment */
+  uint8_t pwm;                   /* enum bp_pwm */
+  uint16_t sample_rate_hz;       /* 31..10000 */
+  uint32_t duration_ticks;       /* samples to take; 0 = until stopped or the schedule ends */
+  uint32_t step_ticks;           /* torque-speed: samples at each duty */
+  uint32_t rest_ticks;           /* torque-speed: samples at zero duty after each step */
+  uint16_t watchdog_ms;          /* motors stop when the host is silent this long; 0 = 1000 */
+  uint8_t n_duties;              /* 0..BP_MAX_DUTIES */
+  int16_t duties[BP_MAX_DUTIES]; /* -255..255: OCR0 value with the sign as direction */
+};
+
+struct bp_configured {
+  uint32_t period_cycles; /* CPU cycles between samples (exact) */
+  uint16_t free_ram_bytes;
+};
+
+/* One sample: 13 bytes of body. */
+struct bp_sample {
+  uint16_t tick;     /* sample index since start, mod 2^16 */
+  int16_t enc_left;  /* cumulative counts mod 2^16 (motor 1: D3/D11) */
+  int16_t enc_right; /* motor 2: D2/D10 */
+  int16_t duty_left; /* -255..255 as applied during this sample */
+  int16_t duty_right;
+  uint16_t accel_x; /* A1, 10 bits */
+  uint16_t accel_y; /* A2, 10 bits */
+  uint16_t gyro;    /* A3, 10 bits */
+  uint8_t flags;    /* BP_FLAG_* */
+};
+
+struct bp_finished {
+  uint8_t reason; /* enum bp_finish_reason */
+  uint32_t ticks; /* samples taken */
+};
+
+struct bp_error {
+  uint8_t code; /* enum bp_error_code */
+  uint8_t detail;
+};
+
+struct bp_overrun {
+  uint32_t total_skipped; /* samples taken but not sent since START, in all */
+};
+
+/* A decoded message. */
+struct bp_message {
+  uint8_t type;
+  uint8_t seq;
+  union {
+    struct bp_hello hello;
+    struct bp_configure configure;
+    struct bp_configured configured;
+    struct bp_sample sample;
+    struct bp_finished finished;
+    struct bp_error error;
+    struct bp_overrun overrun;
+  } u;
+};
+
+/* CRC-16/CCITT-FALSE (poly 0x1021, init 0xffff, no reflection, no xorout). */
+uint16_t bp_crc16(const uint8_t* data, size_t len);
+uint16_t bp_crc16_update(uint16_t crc, uint8_t byte);
+
+/* COBS. bp_cobs_encode writes at most len + len/254 + 1 bytes (no delimiter)
+ * and returns the count. bp_cobs_decode returns the decoded length, or 0 when
+ * the input is not valid COBS or does not fit in `cap`. */
+size_t bp_cobs_encode(const uint8_t* in, size_t len, uint8_t* out);
+size_t bp_cobs_decode(const uint8_t* in, size_t len, uint8_t* out, size_t cap);
+
+/* The body length of a message type (every type has a fixed one), or -1 for
+ * an unknown type. */
+int bp_body_length(uint8_t type);
+
+/* Encodes a message into a whole wire frame (COBS, then the 0x00 delimiter).
+ * `out` holds BP_MAX_WIRE bytes. Returns the frame's length in bytes. */
+size_t bp_encode(const struct bp_message* msg, uint8_t* out);
+
+/* The bytes on the wire of one sample frame. */
+#define BP_SAMPLE_BODY_BYTES 13
+#define BP_SAMPLE_WIRE_BYTES (BP_SAMPLE_BODY_BYTES + 4 + 1 + 1)
+
+/* Checks and unpacks one frame's COBS bytes (without the delimiter).
+ * Returns 1 and fills `msg` when the frame is valid: COBS well formed, CRC
+ * right, a known type, the body length that type requires. Returns 0 otherwise. */
+int bp_decode(const uint8_t* frame, size_t len, struct bp_message* msg);
+
+/* Splits a byte stream into frames. Feed bytes one at a time; after a 0x00
+ * returns 1 (valid message in `msg`), -1 (a frame that failed its check,
+ * counted as corrupt) or 0 (nothing: no delimiter yet, or an empty frame).
+ * Bytes beyond BP_MAX_WIRE before a delimiter make the frame corrupt. */
+struct bp_reader {
+  uint8_t buf[BP_MAX_WIRE];
+  uint8_t len;
+  uint8_t overflow;
+};
+void bp_reader_init(struct bp_reader* r);
+int bp_reader_feed(struct bp_reader* r, uint8_t byte, struct bp_message* msg);
+
+/* Unwrapping helpers for the host: the forward distance from `prev` to `next`
+ * modulo 2^8 / 2^16. */
+static inline uint8_t bp_seq_gap(uint8_t prev, uint8_t next) { return (uint8_t)(next - prev); }
+static inline uint16_t bp_tick_gap(uint16_t prev, uint16_t next) { return (uint16_t)(next - prev); }
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* BORAM_PROTOCOL_H */
