@@ -12,7 +12,9 @@
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
 #include "cli/motor_fit_common.hpp"
+#include "cli/plot_option.hpp"
 #include "core/error.hpp"
+#include "io/figures.hpp"
 
 namespace boram::cli {
 namespace {
@@ -58,6 +60,13 @@ int run(const MotorFitOptions& o) {
                                 best->pwm_hz)});
   }
   const TorqueSpeedCurve& ref = best->curves[best->reference];
+  if (!o.plot.empty()) {
+    std::vector<figures::PwmGroup> groups;
+    for (const auto& [hz, f] : by_hz) {
+      groups.push_back({f.pwm_hz, f.curves, f.reference, f.spread, &f == best});
+    }
+    plot::write_figure(figures::compare_pwm(groups, figures::file_names(o.logs)), o.plot);
+  }
   if (o.json) {
     nlohmann::json j;
     j["recommended_pwm_hz"] = best->pwm_hz;
@@ -120,6 +129,7 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("logs", opts->logs, "Torque-speed logs (CSV, boram-log/1) with pwm_hz metadata")
       ->required();
   bind_motor_fit_flags(*sub, *opts, false);
+  add_plot_option(sub, opts->plot, "the torque-speed lines per frequency and their slopes");
   sub->callback([opts, &exit_code] { exit_code = run(*opts); });
 }
 

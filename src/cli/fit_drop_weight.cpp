@@ -9,8 +9,10 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/plot_option.hpp"
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
+#include "io/figures.hpp"
 #include "io/identified_params.hpp"
 #include "io/log.hpp"
 
@@ -25,6 +27,7 @@ struct DropWeightOptionsCli {
   double gravity_m_s2 = 9.81;
   bool json = false;
   std::string write_params;
+  std::string plot;
 };
 
 std::int64_t span(const std::vector<std::int64_t>& counts) {
@@ -131,6 +134,7 @@ int run(const DropWeightOptionsCli& o) {
   std::vector<std::string> warnings;
   for (const std::string& w : fit.warnings) warnings.push_back(log.path + ": " + w);
   print_warnings(warnings);
+  if (!o.plot.empty()) plot::write_figure(figures::drop_weight(fit, trace, o.log, wheel), o.plot);
 
   if (!o.write_params.empty()) {
     IdentifiedUpdate update;
@@ -217,6 +221,8 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("--write-params", opts->write_params,
                   "Write J, tau_f and their standard deviations to this file of identified "
                   "parameters (created, or updated if it is one; never a hand-written file)");
+  add_plot_option(sub, opts->plot,
+                  "the angle, rate and residuals against time with the fitted phases");
   sub->callback([opts, &exit_code] { exit_code = run(*opts); });
 }
 

@@ -9,7 +9,9 @@
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
 #include "cli/motor_fit_common.hpp"
+#include "cli/plot_option.hpp"
 #include "core/error.hpp"
+#include "io/figures.hpp"
 #include "io/identified_params.hpp"
 
 namespace boram::cli {
@@ -32,7 +34,8 @@ int run(const FitTorqueSpeedOptions& o) {
   const ParamSet* p = params ? &*params : nullptr;
   Mechanics mech = resolve_mechanics(o.fit, p, true);
   std::vector<TorqueSpeedCurve> curves;
-  for (const TorqueSpeedRun& run : torque_speed_runs(o.fit, p)) {
+  std::vector<TorqueSpeedRun> runs = torque_speed_runs(o.fit, p);
+  for (const TorqueSpeedRun& run : runs) {
     TorqueSpeedFit fit = fit_torque_speed(run, mech);
     print_warnings(fit.warnings);
     curves.insert(curves.end(), fit.curves.begin(), fit.curves.end());
@@ -41,6 +44,10 @@ int run(const FitTorqueSpeedOptions& o) {
   if (o.reference_flag->count() > 0) ref_duty = o.reference_duty;
   std::size_t ref = reference_curve(curves, ref_duty);
   const TorqueSpeedCurve& r = curves[ref];
+  if (!o.fit.plot.empty()) {
+    plot::write_figure(figures::torque_speed(runs, curves, ref, figures::file_names(o.fit.logs)),
+                       o.fit.plot);
+  }
 
   if (!o.fit.write_params.empty()) {
     IdentifiedUpdate update;
@@ -103,6 +110,7 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("--write-params", opts->fit.write_params,
                   "Write K and R (and their standard deviations) to this parameter file, updating "
                   "only those keys if it exists; layer it after the robot file");
+  add_plot_option(sub, opts->fit.plot, "each spin-up against its fit and the torque-speed lines");
   sub->callback([opts, &exit_code] { exit_code = run(*opts); });
 }
 

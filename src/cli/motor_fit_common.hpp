@@ -25,6 +25,7 @@ struct MotorFitOptions {
   std::string wheel;  // empty: the wheel that turned the most
   bool json = false;
   std::string write_params;
+  std::string plot;  // --plot FILE (bound by the commands that draw a figure)
 };
 
 // Binds PARAMS, --params, --inertia-kgm2, --friction-Nm, --wheel, --json.

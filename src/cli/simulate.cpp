@@ -9,10 +9,12 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/plot_option.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
+#include "io/figures.hpp"
 #include "io/params.hpp"
 #include "io/scenario.hpp"
 #include "io/simulation_params.hpp"
@@ -30,6 +32,7 @@ struct SimulateOptions {
   std::string scenario;
   std::string output;
   bool json = false;
+  std::string plot;
 };
 
 std::string trace_csv(const ClosedLoopResult& result) {
@@ -83,6 +86,11 @@ int run(const SimulateOptions& o) {
   } catch (const Error& e) {
     throw Error(
         fmt::format("{}: {}", o.scenario.empty() ? plant_set.files() : o.scenario, e.what()));
+  }
+  if (!o.plot.empty()) {
+    std::vector<std::string> files = o.params;
+    files.insert(files.end(), o.plant.begin(), o.plant.end());
+    plot::write_figure(figures::simulate(result, scenario, figures::file_names(files)), o.plot);
   }
   if (!o.output.empty()) write_file_atomically(o.output, trace_csv(result));
 
@@ -165,6 +173,7 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("-o,--output", opts->output,
                   "Write the trace (CSV: t_s, x_m, theta_rad, x_dot_m_s, theta_dot_rad_s, "
                   "v_left_V, v_right_V, x_ref_m, x_est_m) to this file");
+  add_plot_option(sub, opts->plot, "x, theta and the voltage against time, saturation shaded");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   sub->callback([opts, &exit_code] { exit_code = run(*opts); });
 }

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <complex>
 
+#include "core/fitted_curves.hpp"
+
 namespace boram::figures {
 namespace {
 
@@ -16,6 +18,34 @@ using plot::Style;
 namespace colour = plot::colour;
 
 std::string short_g(double v) { return fmt::format("{:.4g}", v); }
+
+// "26.04 ± 0.012 rad/s²"
+std::string plus_minus(double v, double sd, const std::string& unit) {
+  return fmt::format("{:.5g} ± {:.2g}{}{}", v, sd, unit.empty() ? "" : " ", unit);
+}
+
+std::string base_name(const std::string& path) { return path.substr(path.find_last_of('/') + 1); }
+
+Series line(const std::string& name, std::vector<double> x, std::vector<double> y, const char* col,
+            Style style = Style::kLine, double width = 1.6) {
+  Series s;
+  s.name = name;
+  s.x = std::move(x);
+  s.y = std::move(y);
+  s.style = style;
+  s.colour = col;
+  s.width = width;
+  return s;
+}
+
+const char* const kCurveColours[] = {colour::kBlue,   colour::kVermillion, colour::kGreen,
+                                     colour::kPurple, colour::kOrange,     colour::kSky,
+                                     colour::kBlack,  colour::kGrey};
+const char* curve_colour(std::size_t i) { return kCurveColours[i % 8]; }
+
+std::string duty_label(const TorqueSpeedCurve& c) {
+  return fmt::format("duty {:.1f} %", 100 * c.duty);
+}
 
 plot::Series pole_series(const std::string& name, const std::vector<std::complex<double>>& poles,
                          Style style, const char* col) {
@@ -47,6 +77,12 @@ plot::Series unit_circle() {
 }
 
 }  // namespace
+
+std::string file_names(const std::vector<std::string>& paths) {
+  std::string out;
+  for (const std::string& p : paths) out += (out.empty() ? "" : ", ") + base_name(p);
+  return out;
+}
 
 plot::Figure gains(const BalanceDesign& d, const std::string& sources) {
   plot::Figure f;
@@ -115,6 +151,295 @@ plot::Figure gains(const BalanceDesign& d, const std::string& sources) {
 
   f.panels.push_back(whole);
   f.panels.push_back(zoom);
+  return f;
+}
+
+plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
+                         const std::string& source, const std::string& wheel) {
+  plot::Figure f;
+  f.title = fmt::format("boram fit drop-weight: {} ({} wheel)", base_name(source), wheel);
+  f.height_px = 760;
+  const std::vector<double>& t = trace.t_s;
+  std::vector<double> theta = drop_weight_measured_angle(trace, fit);
+  std::vector<double> model(t.size()), model_rate(t.size()), residual(t.size());
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    model[i] = drop_weight_angle(t[i], fit.params);
+    model_rate[i] = drop_weight_rate(t[i], fit.params);
+    residual[i] = (theta[i] - model[i]) / fit.quantum_rad;
+  }
+  // The measured rate: differences over a window long enough that one count
+  // is under 4 % of the peak rate (at least 20 ms).
+  double peak_rad_s = std::abs(fit.accel_rad_s2 * (fit.detach_time_s - fit.release_time_s));
+  double window_s = std::clamp(25 * fit.quantum_rad / std::max(peak_rad_s, 1e-9), 0.02, 0.2);
+  std::vector<double> rate = difference_rate(t, theta, window_s);
+
+  std::vector<plot::VerticalLine> events = {{fit.release_time_s, "release", colour::kGreen},
+                                            {fit.detach_time_s, "detach", colour::kVermillion},
+                                            {fit.stop_time_s, "stop", colour::kGrey}};
+
+  Panel angle;
+  angle.x = Axis{"time t", "s", std::nullopt, std::nullopt, false};
+  angle.y = Axis{"wheel angle θ", "rad", std::nullopt, std::nullopt, false};
+  angle.key = "bottom right";
+  angle.vlines = events;
+  angle.series.push_back(
+      plot::thinned(line("encoder angle (measured)", t, theta, colour::kBlack, Style::kPoints)));
+  angle.series.push_back(
+      plot::thinned(line("fitted model (eqs. 23-25)", t, model, colour::kBlue, Style::kLine, 2)));
+
+  Panel rates;
+  rates.x = angle.x;
+  // Headroom above the data for the legend.
+  rates.y = Axis{"wheel rate ω", "rad/s", std::nullopt, 1.45 * peak_rad_s, false};
+  rates.key = "top right";
+  rates.vlines = events;
+  rates.series.push_back(plot::thinned(
+      line(fmt::format("measured ({:.0f} ms differences)", 1000 * window_s), t, rate,
+           colour::kBlack, Style::kPoints)));
+  rates.series.push_back(plot::thinned(
+      line("fitted model: slopes a1, a2", t, model_rate, colour::kBlue, Style::kLine, 2)));
+  // The fitted values sit in the angle panel's empty upper left.
+  angle.notes.push_back(
+      {fmt::format("a1 = {},  a2 = {}",
+                   plus_minus(fit.accel_rad_s2, fit.accel_rad_s2_stddev, "rad/s²"),
+                   plus_minus(fit.decel_rad_s2, fit.decel_rad_s2_stddev, "rad/s²")),
+       0.02, 0.80});
+  angle.notes.push_back(
+      {fmt::format("J = {},  τf = {}",
+                   plus_minus(fit.inertia_kgm2, fit.inertia_kgm2_stddev, "kg·m²"),
+                   plus_minus(fit.friction_torque_Nm, fit.friction_torque_Nm_stddev, "N·m")),
+       0.02, 0.69});
+
+  Panel res;
+  res.x = angle.x;
+  double worst = 0.5;
+  for (double r : residual) worst = std::isfinite(r) ? std::max(worst, std::abs(r)) : worst;
+  res.y = Axis{"residual", "counts", -1.2 * worst, 2.4 * worst, false};
+  res.key = "top right";
+  res.vlines = events;
+  res.hlines = {{0.5, "±½ count (quantisation)", colour::kGrey}, {-0.5, "", colour::kGrey}};
+  res.series.push_back(plot::thinned(
+      line(fmt::format("measured − model (RMS {:.3f} counts)", fit.rmse_rad / fit.quantum_rad), t,
+           residual, colour::kVermillion, Style::kPoints)));
+
+  f.panels = {angle, rates, res};
+  return f;
+}
+
+plot::Figure torque_speed(const std::vector<TorqueSpeedRun>& runs,
+                          const std::vector<TorqueSpeedCurve>& curves, std::size_t reference,
+                          const std::string& sources) {
+  plot::Figure f;
+  f.title = "boram fit torque-speed: " + sources;
+  f.columns = 2;
+  Panel spin;
+  spin.title = "spin-ups: points measured, lines fitted";
+  spin.x = Axis{"time since the step started", "s", std::nullopt, std::nullopt, false};
+  spin.y = Axis{"wheel speed ω", "rad/s", std::nullopt, std::nullopt, false};
+  spin.key = "off";  // the colours are named in the lines' legend
+  Panel lines;
+  lines.title = "torque-speed lines (eq. 26)";
+  lines.x = Axis{"wheel speed ω", "rad/s", std::nullopt, std::nullopt, false};
+  lines.y = Axis{"torque τ", "N·m", std::nullopt, std::nullopt, false};
+  lines.key = "top right";
+
+  double tau_max = 0;
+  for (const TorqueSpeedCurve& c : curves) {
+    tau_max = std::max({tau_max, std::abs(torque_speed_line(c, 0.0)),
+                        std::abs(torque_speed_line(c, c.final_speed_rad_s))});
+  }
+  // Headroom above the lines for one legend row per curve.
+  lines.y.max = tau_max * (1.15 + 0.085 * static_cast<double>(curves.size()));
+  lines.y.min = 0.0;
+  for (std::size_t i = 0; i < curves.size(); ++i) {
+    const TorqueSpeedCurve& c = curves[i];
+    const char* col = curve_colour(i);
+    std::string name = duty_label(c);
+    if (c.pwm_hz > 0) name += fmt::format(", {:g} Hz", c.pwm_hz);
+    // The measured rate over the step, from the run it was fitted on.
+    auto run = std::find_if(runs.begin(), runs.end(),
+                            [&](const TorqueSpeedRun& r) { return r.source == c.source; });
+    if (run != runs.end()) {
+      // Differences over a window in which the wheel turns ten counts at its
+      // final speed (20 to 100 ms): one count is 10 % of that speed.
+      double window_s = std::clamp(
+          10 * run->encoder_resolution_rad / std::max(std::abs(c.final_speed_rad_s), 1e-9), 0.02,
+          0.1);
+      std::vector<double> rate = difference_rate(run->t_s, run->angle_rad, window_s);
+      Series measured = line("", {}, {}, col, Style::kPoints);
+      Series fitted = line(name, {}, {}, col, Style::kLine, 2);
+      for (std::size_t k = 0; k < run->t_s.size(); ++k) {
+        double tau = run->t_s[k] - c.start_s;
+        if (tau < 0 || tau > c.duration_s) continue;
+        measured.x.push_back(tau);
+        measured.y.push_back(rate[k]);
+        fitted.x.push_back(tau);
+        fitted.y.push_back(spin_up_speed(c, run->t_s[k]));
+      }
+      spin.series.push_back(plot::thinned(measured, 1500));
+      spin.series.push_back(plot::thinned(fitted, 1500));
+    }
+    std::string line_name = fmt::format("{}: K {:.4g} N·m/A, R {:.4g} Ω{}", name, c.K_Nm_per_A,
+                                        c.R_ohm, i == reference ? " (reference)" : "");
+    lines.series.push_back(
+        line(line_name, {0.0, c.final_speed_rad_s},
+             {torque_speed_line(c, 0.0), torque_speed_line(c, c.final_speed_rad_s)}, col,
+             Style::kLinePoints, i == reference ? 3.0 : 1.6));
+  }
+  f.panels = {spin, lines};
+  return f;
+}
+
+plot::Figure compare_pwm(const std::vector<PwmGroup>& groups, const std::string& sources) {
+  plot::Figure f;
+  f.title = "boram compare-pwm: " + sources;
+  f.columns = 2;
+  f.height_px = groups.size() + 1 > 2 ? 760 : 600;
+  // Shared axes, so that the frequencies compare at a glance.
+  double w_lo = 0, w_hi = 0, tau_lo = 0, tau_hi = 0;
+  for (const PwmGroup& g : groups) {
+    for (const TorqueSpeedCurve& c : g.curves) {
+      w_lo = std::min(w_lo, c.final_speed_rad_s);
+      w_hi = std::max(w_hi, c.final_speed_rad_s);
+      for (double tau : {torque_speed_line(c, 0.0), torque_speed_line(c, c.final_speed_rad_s)}) {
+        tau_lo = std::min(tau_lo, tau);
+        tau_hi = std::max(tau_hi, tau);
+      }
+    }
+  }
+  double w_pad = 0.05 * (w_hi - w_lo), tau_pad = 0.08 * (tau_hi - tau_lo);
+
+  Panel slopes;
+  slopes.title = "slopes of the lines (an ideal motor's are all -K²/R)";
+  slopes.x = Axis{"duty", "%", std::nullopt, std::nullopt, false};
+  slopes.y = Axis{"slope", "N·m·s/rad", std::nullopt, std::nullopt, false};
+  slopes.key = "bottom right";
+  std::size_t colour_index = 0;
+  for (const PwmGroup& g : groups) {
+    std::vector<const TorqueSpeedCurve*> sorted;
+    for (const auto& c : g.curves) sorted.push_back(&c);
+    std::sort(sorted.begin(), sorted.end(),
+              [](const auto* a, const auto* b) { return a->duty < b->duty; });
+    Series s =
+        line(fmt::format("{:g} Hz: spread {}", g.pwm_hz,
+                         std::isfinite(g.slope_spread) ? fmt::format("{:.3g}", g.slope_spread)
+                                                       : std::string("-")),
+             {}, {}, curve_colour(colour_index++), Style::kLinePoints, 2);
+    for (const auto* c : sorted) {
+      s.x.push_back(100 * c->duty);
+      s.y.push_back(c->slope_Nm_s_per_rad);
+    }
+    slopes.series.push_back(s);
+  }
+  f.panels.push_back(slopes);
+
+  for (const PwmGroup& g : groups) {
+    Panel p;
+    p.title = fmt::format("{:g} Hz{}", g.pwm_hz, g.recommended ? " (recommended)" : "");
+    p.x = Axis{"wheel speed ω", "rad/s", w_lo - w_pad, w_hi + w_pad, false};
+    p.y = Axis{"torque τ", "N·m", tau_lo - tau_pad, tau_hi + tau_pad, false};
+    p.key = "top right";
+    for (std::size_t i = 0; i < g.curves.size(); ++i) {
+      const TorqueSpeedCurve& c = g.curves[i];
+      p.series.push_back(
+          line(fmt::format("{}{}", duty_label(c), i == g.reference ? " (ref.)" : ""),
+               {0.0, c.final_speed_rad_s},
+               {torque_speed_line(c, 0.0), torque_speed_line(c, c.final_speed_rad_s)},
+               curve_colour(i), Style::kLinePoints, i == g.reference ? 3.0 : 1.6));
+    }
+    p.notes.push_back({std::isfinite(g.slope_spread)
+                           ? fmt::format("slope spread {:.3g} (σ / |mean|)", g.slope_spread)
+                           : std::string("one curve: no spread"),
+                       0.03, 0.08});
+    f.panels.push_back(p);
+  }
+  return f;
+}
+
+plot::Figure simulate(const ClosedLoopResult& r, const Scenario& sc, const std::string& sources) {
+  plot::Figure f;
+  f.title = fmt::format("boram simulate: {}: {}", sources,
+                        r.stayed_up ? "stayed up" : fmt::format("FELL at {:.3f} s", r.fall_time_s));
+  f.height_px = 760;
+  std::vector<double> t, x, x_ref, theta, v_left, v_right;
+  bool two_voltages = false;
+  for (const TraceRow& row : r.trace) {
+    t.push_back(row.t_s);
+    x.push_back(row.x_m);
+    x_ref.push_back(row.x_ref_m);
+    theta.push_back(row.theta_rad);
+    v_left.push_back(row.v_left_V);
+    v_right.push_back(row.v_right_V);
+    two_voltages = two_voltages || std::abs(row.v_left_V - row.v_right_V) > 1e-9;
+  }
+  std::vector<plot::VerticalLine> events;
+  if (sc.x_step_m != 0 && sc.x_step_time_s < r.duration_s) {
+    events.push_back({sc.x_step_time_s, "x_ref step", colour::kGrey});
+  }
+  if (sc.theta_step_rad != 0 && sc.theta_step_time_s < r.duration_s) {
+    events.push_back({sc.theta_step_time_s, "θ step", colour::kGrey});
+  }
+  if (!r.stayed_up && std::isfinite(r.fall_time_s)) {
+    events.push_back({r.fall_time_s, "fell", colour::kVermillion});
+  }
+  // Saturation: the samples where the applied voltage sits at the limit,
+  // merged into intervals (gaps under 20 ms bridged).
+  std::vector<plot::Band> bands;
+  const double limit = r.voltage_limit_V;
+  for (std::size_t i = 0; limit > 0 && i + 1 < t.size(); ++i) {
+    bool sat =
+        std::abs(v_left[i]) >= limit * (1 - 1e-6) || std::abs(v_right[i]) >= limit * (1 - 1e-6);
+    if (!sat) continue;
+    if (!bands.empty() && t[i] - bands.back().x1 < 0.02) {
+      bands.back().x1 = t[i + 1];
+    } else {
+      bands.push_back({t[i], t[i + 1]});
+    }
+  }
+
+  Panel px;
+  px.x = Axis{"time t", "s", 0.0, r.duration_s, false};
+  px.y = Axis{"wheel position x", "m", std::nullopt, std::nullopt, false};
+  px.key = "bottom right";
+  px.vlines = events;
+  px.series.push_back(plot::thinned(line("x (true)", t, x, colour::kBlue, Style::kLine, 2)));
+  px.series.push_back(
+      plot::thinned(line("reference x_ref", t, x_ref, colour::kBlack, Style::kDashed, 1.4)));
+  px.notes.push_back(
+      {fmt::format("settling {}, final x error {:.3g} m",
+                   std::isfinite(r.settling_time_s) ? fmt::format("{:.2f} s", r.settling_time_s)
+                                                    : std::string("none"),
+                   r.final_x_error_m),
+       0.02, 0.90});
+
+  Panel pt;
+  pt.x = px.x;
+  pt.y = Axis{"body angle θ", "rad", std::nullopt, std::nullopt, false};
+  pt.key = "bottom right";
+  pt.vlines = events;
+  pt.series.push_back(plot::thinned(line("θ", t, theta, colour::kVermillion, Style::kLine, 2)));
+  pt.notes.push_back(
+      {fmt::format("max |θ| = {:.3g} rad; body-rate pulses of {:g} rad/s every {:g} s",
+                   r.max_abs_theta_rad, sc.impulse_rad_s, sc.impulse_period_s),
+       0.02, 0.90});
+
+  Panel pv;
+  pv.x = px.x;
+  pv.y = Axis{"motor voltage v", "V", -1.15 * limit, 1.15 * limit, false};
+  if (!(limit > 0)) pv.y = Axis{"motor voltage v", "V", std::nullopt, std::nullopt, false};
+  pv.key = "bottom right";
+  pv.vlines = events;
+  pv.hlines = {{limit, fmt::format("supply limit ±{:g} V", limit), colour::kGrey},
+               {-limit, "", colour::kGrey}};
+  pv.bands = bands;
+  pv.bands_name = fmt::format("saturated ({:.1f} % of samples)", 100 * r.saturation_fraction);
+  pv.series.push_back(plot::thinned(line(two_voltages ? "v left" : "v (both motors)", t, v_left,
+                                         colour::kGreen, Style::kLine, 1.6)));
+  if (two_voltages) {
+    pv.series.push_back(
+        plot::thinned(line("v right", t, v_right, colour::kPurple, Style::kDashed, 1.4)));
+  }
+  f.panels = {px, pt, pv};
   return f;
 }
 

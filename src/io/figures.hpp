@@ -3,17 +3,56 @@
 // function returns a plot::Figure; plot::write_figure draws it.
 #pragma once
 
+#include <cstddef>
 #include <string>
+#include <vector>
 
 #include "core/balance_model.hpp"
+#include "core/closed_loop.hpp"
+#include "core/drop_weight.hpp"
+#include "core/torque_speed.hpp"
 #include "io/plot.hpp"
 
 namespace boram::figures {
+
+// The files' names without their folders, joined by ", " (for titles).
+std::string file_names(const std::vector<std::string>& paths);
 
 // `boram gains`: the closed-loop poles (eigenvalues of Ad - Bd K) in the
 // z-plane with the unit circle and the open-loop poles (eigenvalues of Ad),
 // beside a close-up of the region the poles occupy. `sources` names the
 // parameter files.
 plot::Figure gains(const BalanceDesign& design, const std::string& sources);
+
+// `boram fit drop-weight` (the paper's Figure 8, better): the encoder angle
+// and its rate against time with the fitted phases, release, detach and stop
+// marked, and the residuals in encoder counts. `source` names the log.
+plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
+                         const std::string& source, const std::string& wheel);
+
+// `boram fit torque-speed` (the paper's Figures 10 and 11): each step's
+// measured spin-up against its fit, and the torque-speed line of each duty.
+// `runs` are the logs' runs the curves were fitted on (matched by source).
+plot::Figure torque_speed(const std::vector<TorqueSpeedRun>& runs,
+                          const std::vector<TorqueSpeedCurve>& curves, std::size_t reference,
+                          const std::string& sources);
+
+// `boram compare-pwm`: the torque-speed lines at each PWM frequency side by
+// side on the same axes, each frequency's slope spread annotated, and the
+// slopes against duty for every frequency.
+struct PwmGroup {
+  double pwm_hz = 0;
+  std::vector<TorqueSpeedCurve> curves;
+  std::size_t reference = 0;
+  double slope_spread = 0;  // NaN with fewer than two curves
+  bool recommended = false;
+};
+plot::Figure compare_pwm(const std::vector<PwmGroup>& groups, const std::string& sources);
+
+// `boram simulate` (the paper's Figure 25): wheel position with its
+// reference, body angle and motor voltage against time, the voltage limit
+// drawn and the samples in saturation shaded, the scenario's events marked.
+plot::Figure simulate(const ClosedLoopResult& result, const Scenario& scenario,
+                      const std::string& sources);
 
 }  // namespace boram::figures
