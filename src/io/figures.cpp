@@ -180,7 +180,6 @@ plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
   Panel angle;
   angle.x = Axis{"time t", "s", std::nullopt, std::nullopt, false};
   angle.y = Axis{"wheel angle θ", "rad", std::nullopt, std::nullopt, false};
-  angle.key = "bottom right";
   angle.vlines = events;
   angle.series.push_back(
       plot::thinned(line("encoder angle (measured)", t, theta, colour::kBlack, Style::kPoints)));
@@ -191,11 +190,10 @@ plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
   rates.x = angle.x;
   // Headroom above the data for the legend.
   rates.y = Axis{"wheel rate ω", "rad/s", std::nullopt, 1.45 * peak_rad_s, false};
-  rates.key = "top right";
   rates.vlines = events;
-  rates.series.push_back(plot::thinned(
-      line(fmt::format("measured ({:.0f} ms differences)", 1000 * window_s), t, rate,
-           colour::kBlack, Style::kPoints)));
+  rates.series.push_back(
+      plot::thinned(line(fmt::format("measured ({:.0f} ms differences)", 1000 * window_s), t, rate,
+                         colour::kBlack, Style::kPoints)));
   rates.series.push_back(plot::thinned(
       line("fitted model: slopes a1, a2", t, model_rate, colour::kBlue, Style::kLine, 2)));
   // The fitted values sit in the angle panel's empty upper left.
@@ -215,7 +213,6 @@ plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
   double worst = 0.5;
   for (double r : residual) worst = std::isfinite(r) ? std::max(worst, std::abs(r)) : worst;
   res.y = Axis{"residual", "counts", -1.2 * worst, 2.4 * worst, false};
-  res.key = "top right";
   res.vlines = events;
   res.hlines = {{0.5, "±½ count (quantisation)", colour::kGrey}, {-0.5, "", colour::kGrey}};
   res.series.push_back(plot::thinned(
@@ -241,7 +238,6 @@ plot::Figure torque_speed(const std::vector<TorqueSpeedRun>& runs,
   lines.title = "torque-speed lines (eq. 26)";
   lines.x = Axis{"wheel speed ω", "rad/s", std::nullopt, std::nullopt, false};
   lines.y = Axis{"torque τ", "N·m", std::nullopt, std::nullopt, false};
-  lines.key = "top right";
 
   double tau_max = 0;
   for (const TorqueSpeedCurve& c : curves) {
@@ -313,7 +309,6 @@ plot::Figure compare_pwm(const std::vector<PwmGroup>& groups, const std::string&
   slopes.title = "slopes of the lines (an ideal motor's are all -K²/R)";
   slopes.x = Axis{"duty", "%", std::nullopt, std::nullopt, false};
   slopes.y = Axis{"slope", "N·m·s/rad", std::nullopt, std::nullopt, false};
-  slopes.key = "bottom right";
   std::size_t colour_index = 0;
   for (const PwmGroup& g : groups) {
     std::vector<const TorqueSpeedCurve*> sorted;
@@ -338,7 +333,6 @@ plot::Figure compare_pwm(const std::vector<PwmGroup>& groups, const std::string&
     p.title = fmt::format("{:g} Hz{}", g.pwm_hz, g.recommended ? " (recommended)" : "");
     p.x = Axis{"wheel speed ω", "rad/s", w_lo - w_pad, w_hi + w_pad, false};
     p.y = Axis{"torque τ", "N·m", tau_lo - tau_pad, tau_hi + tau_pad, false};
-    p.key = "top right";
     for (std::size_t i = 0; i < g.curves.size(); ++i) {
       const TorqueSpeedCurve& c = g.curves[i];
       p.series.push_back(
@@ -360,7 +354,7 @@ plot::Figure simulate(const ClosedLoopResult& r, const Scenario& sc, const std::
   plot::Figure f;
   f.title = fmt::format("boram simulate: {}: {}", sources,
                         r.stayed_up ? "stayed up" : fmt::format("FELL at {:.3f} s", r.fall_time_s));
-  f.height_px = 760;
+  f.height_px = 800;
   std::vector<double> t, x, x_ref, theta, v_left, v_right;
   bool two_voltages = false;
   for (const TraceRow& row : r.trace) {
@@ -400,37 +394,35 @@ plot::Figure simulate(const ClosedLoopResult& r, const Scenario& sc, const std::
   Panel px;
   px.x = Axis{"time t", "s", 0.0, r.duration_s, false};
   px.y = Axis{"wheel position x", "m", std::nullopt, std::nullopt, false};
-  px.key = "bottom right";
   px.vlines = events;
   px.series.push_back(plot::thinned(line("x (true)", t, x, colour::kBlue, Style::kLine, 2)));
   px.series.push_back(
       plot::thinned(line("reference x_ref", t, x_ref, colour::kBlack, Style::kDashed, 1.4)));
-  px.notes.push_back(
-      {fmt::format("settling {}, final x error {:.3g} m",
-                   std::isfinite(r.settling_time_s) ? fmt::format("{:.2f} s", r.settling_time_s)
-                                                    : std::string("none"),
-                   r.final_x_error_m),
-       0.02, 0.90});
+  px.title =
+      fmt::format("wheel position: settling time {}, final x error {:.3g} m",
+                  std::isfinite(r.settling_time_s) ? fmt::format("{:.2f} s", r.settling_time_s)
+                                                   : std::string("none"),
+                  r.final_x_error_m);
 
   Panel pt;
   pt.x = px.x;
   pt.y = Axis{"body angle θ", "rad", std::nullopt, std::nullopt, false};
-  pt.key = "bottom right";
   pt.vlines = events;
   pt.series.push_back(plot::thinned(line("θ", t, theta, colour::kVermillion, Style::kLine, 2)));
-  pt.notes.push_back(
-      {fmt::format("max |θ| = {:.3g} rad; body-rate pulses of {:g} rad/s every {:g} s",
-                   r.max_abs_theta_rad, sc.impulse_rad_s, sc.impulse_period_s),
-       0.02, 0.90});
+  pt.title =
+      fmt::format("body angle: max |θ| = {:.3g} rad; body-rate pulses of {:g} rad/s every {:g} s",
+                  r.max_abs_theta_rad, sc.impulse_rad_s, sc.impulse_period_s);
 
   Panel pv;
   pv.x = px.x;
   pv.y = Axis{"motor voltage v", "V", -1.15 * limit, 1.15 * limit, false};
   if (!(limit > 0)) pv.y = Axis{"motor voltage v", "V", std::nullopt, std::nullopt, false};
-  pv.key = "bottom right";
   pv.vlines = events;
   pv.hlines = {{limit, fmt::format("supply limit ±{:g} V", limit), colour::kGrey},
                {-limit, "", colour::kGrey}};
+  pv.title =
+      fmt::format("motor voltage: {:.1f} % of the samples saturated (max |v| asked {:.3g} V)",
+                  100 * r.saturation_fraction, r.max_abs_voltage_V);
   pv.bands = bands;
   pv.bands_name = fmt::format("saturated ({:.1f} % of samples)", 100 * r.saturation_fraction);
   pv.series.push_back(plot::thinned(line(two_voltages ? "v left" : "v (both motors)", t, v_left,

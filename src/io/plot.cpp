@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -145,6 +146,79 @@ int base_font(Format format) {
       return 9;
   }
   return 12;
+}
+
+// The corner of the panel where a legend of the panel's named series covers
+// the fewest samples, estimated in data coordinates from the series' extent
+// (or the fixed axis ranges).
+std::string auto_key(const Panel& p) {
+  double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+  std::size_t rows = 0, longest = 0;
+  for (const Series& s : p.series) {
+    if (!s.name.empty() && has_finite_point(s)) {
+      ++rows;
+      longest = std::max(longest, s.name.size());
+    }
+    for (std::size_t i = 0; i < std::min(s.x.size(), s.y.size()); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      x0 = std::min(x0, s.x[i]);
+      x1 = std::max(x1, s.x[i]);
+      y0 = std::min(y0, s.y[i]);
+      y1 = std::max(y1, s.y[i]);
+    }
+  }
+  if (!p.bands.empty() && !p.bands_name.empty()) ++rows;
+  if (p.x.min) x0 = *p.x.min;
+  if (p.x.max) x1 = *p.x.max;
+  if (p.y.min) y0 = *p.y.min;
+  if (p.y.max) y1 = *p.y.max;
+  if (!(x1 > x0) || !(y1 > y0) || p.x.log || p.y.log) return "top right";
+  // The key's size as a fraction of the panel: about 0.55 em per character
+  // on a panel some 50 em wide, and 1.2 em per row on a panel some 12 em high.
+  double w = std::min(0.9, (4.0 + 0.55 * static_cast<double>(longest)) / 50.0);
+  double h = std::min(0.9, (0.6 + 1.2 * static_cast<double>(rows)) / 12.0);
+  struct Corner {
+    const char* name;
+    double fx, fy;  // the key's lower-left corner in panel fractions
+  };
+  const Corner corners[] = {{"top right", 1 - w, 1 - h},
+                            {"top left", 0, 1 - h},
+                            {"bottom right", 1 - w, 0},
+                            {"bottom left", 0, 0}};
+  const char* best = "top right";
+  std::size_t best_count = SIZE_MAX;
+  for (const Corner& c : corners) {
+    std::size_t count = 0;
+    for (const Series& s : p.series) {
+      std::size_t n = std::min(s.x.size(), s.y.size());
+      // Lines hide more than their samples: count them densely.
+      for (std::size_t i = 0; i < n; ++i) {
+        double fx = (s.x[i] - x0) / (x1 - x0), fy = (s.y[i] - y0) / (y1 - y0);
+        if (fx >= c.fx && fx <= c.fx + w && fy >= c.fy && fy <= c.fy + h) ++count;
+        if (i + 1 < n && (s.style == Style::kLine || s.style == Style::kDashed ||
+                          s.style == Style::kLinePoints || s.style == Style::kSteps)) {
+          for (int k = 1; k < 8; ++k) {
+            double a = k / 8.0;
+            double mx = ((1 - a) * s.x[i] + a * s.x[i + 1] - x0) / (x1 - x0);
+            double my = ((1 - a) * s.y[i] + a * s.y[i + 1] - y0) / (y1 - y0);
+            if (mx >= c.fx && mx <= c.fx + w && my >= c.fy && my <= c.fy + h) ++count;
+          }
+        }
+      }
+    }
+    // Notes are text: a key over one is worse than over any number of points.
+    for (const Note& note : p.notes) {
+      double nw = 0.55 * static_cast<double>(note.text.size()) / 50.0;
+      bool apart = note.x > c.fx + w || note.x + nw < c.fx || note.y - 0.06 > c.fy + h ||
+                   note.y + 0.06 < c.fy;
+      if (!apart) count += 1000000;
+    }
+    if (count < best_count) {
+      best_count = count;
+      best = c.name;
+    }
+  }
+  return best;
 }
 
 std::string terminal(Format format, const Figure& f) {
@@ -394,7 +468,7 @@ std::string gnuplot_script(const Figure& f, Format format, const std::string& da
     if (p.key == "off") {
       s += "unset key\n";
     } else {
-      s += "set key " + p.key +
+      s += "set key " + (p.key == "auto" ? auto_key(p) : p.key) +
            " Left reverse opaque box lc rgb '#bbbbbb' samplen 2 spacing 1.1 width 1 height 0.3\n";
     }
     int tag = 1;

@@ -91,8 +91,10 @@ struct Panel {
   std::string bands_name;  // legend entry for the bands
   std::string bands_colour = colour::kVermillion;
   std::vector<Note> notes;
-  bool equal_aspect = false;      // one unit of x as long as one unit of y
-  std::string key = "top right";  // gnuplot key position, or "off"
+  bool equal_aspect = false;  // one unit of x as long as one unit of y
+  // gnuplot key position ("top right", ...), "off", or "auto": the corner
+  // where the legend hides the fewest data points.
+  std::string key = "auto";
 };
 
 struct Figure {
