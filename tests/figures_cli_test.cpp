@@ -91,3 +91,120 @@ TEST(FiguresCli, MissingGnuplotIsOneErrorLineNamingThePackage) {
 
 }  // namespace
 }  // namespace boram
+
+namespace boram {
+namespace {
+
+// Synthetic logs from `boram synth` on the paper's robot (exact motor, no
+// [simulation] effects), one experiment file each.
+std::string synth(const TempDir& dir, const std::string& experiment, const std::string& name) {
+  auto r = run_boram({"synth", source_path("experiments/" + experiment), "--plant",
+                      source_path(kPaperRobot), "-o", dir.file(name)});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return dir.file(name);
+}
+
+bool any_title_starts_with(const testing::SvgSummary& s, const std::string& prefix,
+                           std::size_t* count = nullptr) {
+  std::size_t n = 0;
+  for (const auto& p : s.plots) n += !p.legend && p.title.rfind(prefix, 0) == 0;
+  if (count) *count = n;
+  return n > 0;
+}
+
+TEST(FiguresCli, DropWeightPlotShowsAngleRateResidualsAndEvents) {
+  TempDir dir;
+  std::string log = synth(dir, "drop-weight.toml", "drop.csv");
+  auto r = run_boram({"fit", "drop-weight", log, "--plot", dir.file("d.svg")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto s = check_svg(read_text(dir.file("d.svg")));
+  ASSERT_TRUE(s.well_formed) << s.error;
+  EXPECT_EQ(s.data_plots(), 5u);  // angle: data, model; rate: data, model; residuals
+  EXPECT_EQ(s.named("encoder angle (measured)").size(), 1u);
+  EXPECT_EQ(s.named("fitted model (eqs. 23-25)").size(), 1u);
+  EXPECT_EQ(s.named("fitted model: slopes a1, a2").size(), 1u);
+  EXPECT_TRUE(any_title_starts_with(s, "measured ("));
+  EXPECT_TRUE(any_title_starts_with(s, "measured − model"));
+  EXPECT_GT(s.named("encoder angle (measured)")[0].markers, 1000);
+  for (const char* text : {"release", "detach", "stop", "drop.csv", "time t [s]",
+                           "wheel angle θ [rad]", "wheel rate ω [rad/s]", "residual [counts]"}) {
+    EXPECT_TRUE(s.has_text(text)) << text;
+  }
+}
+
+TEST(FiguresCli, TorqueSpeedPlotHasOneSpinUpAndOneLinePerCurve) {
+  TempDir dir;
+  std::string log = synth(dir, "torque-speed-31370.toml", "ts.csv");
+  auto r = run_boram({"fit", "torque-speed", log, "--params", source_path(kPaperRobot), "--json",
+                      "--plot", dir.file("t.svg")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::size_t curves = nlohmann::json::parse(r.out)["curves"].size();
+  ASSERT_GE(curves, 2u);
+  auto s = check_svg(read_text(dir.file("t.svg")));
+  ASSERT_TRUE(s.well_formed) << s.error;
+  // Per curve: measured points and fitted spin-up (panel a), its line (panel b).
+  EXPECT_EQ(s.data_plots(), 3 * curves);
+  std::size_t spinups = 0, lines = 0;
+  any_title_starts_with(s, "duty ", &spinups);
+  for (const auto& p : s.plots) lines += !p.legend && p.title.find(": K ") != std::string::npos;
+  EXPECT_EQ(lines, curves);
+  EXPECT_EQ(spinups, 2 * curves);  // the fitted spin-up and the line both start "duty"
+  EXPECT_TRUE(s.has_text("(reference)"));
+}
+
+TEST(FiguresCli, ComparePwmPlotShowsEveryFrequencyAndItsSpread) {
+  TempDir dir;
+  std::string a = synth(dir, "torque-speed-31370.toml", "a.csv");
+  std::string b = synth(dir, "torque-speed-3921.toml", "b.csv");
+  auto r = run_boram({"compare-pwm", a, b, "--params", source_path(kPaperRobot), "--json", "--plot",
+                      dir.file("c.svg")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  auto s = check_svg(read_text(dir.file("c.svg")));
+  ASSERT_TRUE(s.well_formed) << s.error;
+  std::size_t slope_series = 0;
+  for (const auto& p : s.plots)
+    slope_series += !p.legend && p.title.find(" Hz: spread ") != std::string::npos;
+  EXPECT_EQ(slope_series, j["frequencies"].size());
+  std::size_t lines = 0;
+  for (const auto& f : j["frequencies"]) lines += f["curves"].size();
+  std::size_t duty_lines = 0;
+  any_title_starts_with(s, "duty ", &duty_lines);
+  EXPECT_EQ(duty_lines, lines);
+  int recommended = 0;
+  for (const std::string& t : s.texts) recommended += t.find("(recommended)") != std::string::npos;
+  EXPECT_EQ(recommended, 1);
+  EXPECT_TRUE(s.has_text("slope spread"));
+}
+
+TEST(FiguresCli, SimulatePlotShowsStatesVoltageAndLimits) {
+  TempDir dir;
+  auto r = run_boram({"simulate", source_path(kPaperRobot), "--json", "--plot", dir.file("s.svg")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto s = check_svg(read_text(dir.file("s.svg")));
+  ASSERT_TRUE(s.well_formed) << s.error;
+  for (const char* name : {"x (true)", "reference x_ref", "θ", "v (both motors)"}) {
+    EXPECT_EQ(s.named(name).size(), 1u) << name;
+  }
+  EXPECT_TRUE(s.has_text("supply limit ±9 V"));
+  EXPECT_TRUE(s.has_text("stayed up"));
+  EXPECT_TRUE(s.has_text("x_ref step"));
+}
+
+TEST(FiguresCli, SimulatePlotShadesSaturationWhenTheVoltageClips) {
+  TempDir dir;
+  // A weak supply makes the paper's scenario clip.
+  testing::write_text(dir.file("weak.toml"),
+                      "format = \"boram-params/1\"\n[drive]\nsupply_V = 3.0\n");
+  auto r = run_boram({"simulate", source_path(kPaperRobot), dir.file("weak.toml"), "--json",
+                      "--plot", dir.file("s.svg")});
+  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  auto s = check_svg(read_text(dir.file("s.svg")));
+  ASSERT_TRUE(s.well_formed) << s.error;
+  ASSERT_GT(j["saturation_fraction"].get<double>(), 0) << "the scenario should clip at 3 V";
+  EXPECT_TRUE(any_title_starts_with(s, "saturated ("));
+}
+
+}  // namespace
+}  // namespace boram
