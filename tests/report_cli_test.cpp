@@ -49,11 +49,20 @@ std::string synthetic_log(const std::string& path) {
 
 std::string first_word(const std::string& s) { return s.substr(0, s.find_first_of(" \n")); }
 
+// A log from `boram synth` on the paper's robot.
+std::string synth(const TempDir& dir, const std::string& experiment, const std::string& name) {
+  auto r = run_boram({"synth", source_path("experiments/" + experiment), "--plant",
+                      source_path(kPaperRobot), "-o", dir.file(name)});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return dir.file(name);
+}
+
 TEST(ReportCli, PageIsWellFormedSelfContainedAndRecordsItsInputs) {
   TempDir dir;
-  std::string log = synthetic_log(dir.file("drop.csv"));
+  std::string log = synth(dir, "drop-weight.toml", "drop.csv");
+  std::string ts = synth(dir, "torque-speed-31370.toml", "ts.csv");
   std::string robot = source_path(kPaperRobot);
-  auto r = run_boram({"report", robot, log, "-o", dir.file("out/"), "--json"});
+  auto r = run_boram({"report", robot, log, ts, "-o", dir.file("out/"), "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["report"], dir.file("out/report.html"));
@@ -72,8 +81,25 @@ TEST(ReportCli, PageIsWellFormedSelfContainedAndRecordsItsInputs) {
     EXPECT_EQ(html.find(banned), std::string::npos) << banned;
   }
 
+  // Every section: fits, gains, simulation (with its figures).
+  std::string sections = j["sections"].dump();
+  for (const char* id : {"parameters", "drop-weight", "torque-speed", "gains", "simulation"}) {
+    EXPECT_NE(sections.find(id), std::string::npos) << id;
+  }
+  EXPECT_EQ(page.svg_elements, 4);  // drop-weight, torque-speed, gains, simulate
+  EXPECT_NE(html.find("class=\"verdict ok\""), std::string::npos);
+  // The drop-weight values are those of `boram fit drop-weight` on the same log.
+  auto dw = run_boram({"fit", "drop-weight", log, "--json"});
+  ASSERT_EQ(dw.exit_code, 0) << dw.err;
+  nlohmann::json dwj = nlohmann::json::parse(dw.out);
+  for (const char* key : {"J_kgm2", "tau_f_Nm"}) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g ± ", dwj[key].get<double>());
+    EXPECT_NE(html.find(buf), std::string::npos) << key << " " << buf;
+  }
+
   // Each input with its SHA-256 as sha256sum computes it, and the version.
-  for (const std::string& f : {robot, log}) {
+  for (const std::string& f : {robot, log, ts}) {
     auto sum = run_program("/usr/bin/sha256sum", {f});
     ASSERT_EQ(sum.exit_code, 0);
     EXPECT_NE(html.find(first_word(sum.out)), std::string::npos) << f;
@@ -94,8 +120,6 @@ TEST(ReportCli, PageIsWellFormedSelfContainedAndRecordsItsInputs) {
                           "motor.torque_constant_Nm_per_A", "body.mass_kg"}) {
     EXPECT_NE(html.find(key), std::string::npos) << key;
   }
-  // Sections that could not be made are listed, not silently dropped.
-  EXPECT_EQ(j["sections"].size() + j["missing"].size() >= 3, true);
 }
 
 TEST(ReportCli, RefusesInputsWithoutParameters) {
@@ -164,7 +188,7 @@ TEST(ReportCli, OpensInHeadlessChromiumWithoutErrorsAndLeavesAScreenshot) {
   ASSERT_FALSE(find_chromium().empty())
       << "headless Chromium is needed: install the Debian package chromium (scripts/setup.sh)";
   TempDir dir;
-  std::string log = synthetic_log(dir.file("drop.csv"));
+  std::string log = synth(dir, "drop-weight.toml", "drop.csv");
   std::string out_dir = test_output_dir();
   auto r = run_boram({"report", source_path(kPaperRobot), log, "-o", out_dir});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -174,7 +198,7 @@ TEST(ReportCli, OpensInHeadlessChromiumWithoutErrorsAndLeavesAScreenshot) {
   ASSERT_EQ(b.exit_code, 0) << "chromium failed";
   for (const std::string& c : b.console) ADD_FAILURE() << "console: " << c;
   // The browser built the page: its title, the sections and the inline figure.
-  EXPECT_NE(b.dom.find("<h1>boram report: robot.toml"), std::string::npos);
+  EXPECT_NE(b.dom.find("<h1>boram report: robot.toml; drop.csv"), std::string::npos);
   EXPECT_NE(b.dom.find("id=\"gains\""), std::string::npos);
   EXPECT_NE(b.dom.find("<svg"), std::string::npos);
   // The screenshot is a PNG of the window's width, and not an empty page.

@@ -5,21 +5,30 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <ctime>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/motor_fit_common.hpp"
 #include "core/balance_model.hpp"
+#include "core/closed_loop.hpp"
+#include "core/drop_weight.hpp"
 #include "core/error.hpp"
+#include "core/torque_speed.hpp"
 #include "io/atomic_file.hpp"
 #include "io/figures.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
 #include "io/plot.hpp"
 #include "io/sha256.hpp"
+#include "io/simulation_params.hpp"
 
 namespace boram::cli {
 namespace {
@@ -117,24 +126,140 @@ int run(const ReportOptions& o) {
   }
   std::string svg =
       plot::render(figures::gains(design, names), plot::Format::kSvg, "report figure (gains)");
+
+  // Drop-weight logs: J and tau_f, as `boram fit drop-weight` finds them.
+  std::optional<Mechanics> identified;
+  std::string identified_from;
+  std::vector<report::Section> fit_sections;
+  for (const auto& [path, log] : logs) {
+    if (log.experiment != "drop-weight") continue;
+    auto span = [](const std::vector<std::int64_t>& c) -> std::int64_t {
+      if (c.empty()) return -1;
+      auto [lo, hi] = std::minmax_element(c.begin(), c.end());
+      return *hi - *lo;
+    };
+    std::string wheel = span(log.enc_right) > span(log.enc_left) ? "right" : "left";
+    EncoderTrace trace{log.t_s, wheel == "left" ? log.enc_left : log.enc_right, log.encoder_cpr};
+    DropWeightSetup setup;
+    setup.load_mass_kg = log.meta_number("load_mass_kg").value_or(0);
+    setup.pulley_radius_m = log.meta_number("pulley_radius_m").value_or(0);
+    setup.gravity_m_s2 = robot.gravity_m_s2;
+    try {
+      DropWeightFit fit = fit_drop_weight(trace, setup);
+      std::string fig = plot::render(figures::drop_weight(fit, trace, path, wheel),
+                                     plot::Format::kSvg, "report figure (drop-weight)");
+      fit_sections.push_back(report::drop_weight_section(fit, path, wheel, fig));
+      if (!identified) {
+        Mechanics m;
+        m.inertia_kgm2 = fit.inertia_kgm2;
+        m.friction_torque_Nm = fit.friction_torque_Nm;
+        m.inertia_kgm2_stddev = fit.inertia_kgm2_stddev;
+        m.friction_torque_Nm_stddev = fit.friction_torque_Nm_stddev;
+        m.gravity_m_s2 = robot.gravity_m_s2;
+        identified = m;
+        identified_from = "from the drop-weight fit of " + base_name(path);
+      }
+    } catch (const Error& e) {
+      report::Section failed;
+      failed.id = "drop-weight-refused";
+      failed.title = "Drop-weight fit: " + base_name(path);
+      failed.paragraphs.push_back(std::string("The fit was refused, so no values are reported: ") +
+                                  e.what());
+      fit_sections.push_back(failed);
+    }
+  }
+
+  // Torque-speed logs: K and R per curve, and the PWM comparison.
+  std::vector<std::string> torque_logs;
+  for (const auto& [path, log] : logs) {
+    if (log.experiment == "torque-speed") torque_logs.push_back(path);
+  }
+  if (!torque_logs.empty()) {
+    try {
+      MotorFitOptions mo;
+      mo.logs = torque_logs;
+      Mechanics mech;
+      std::string from = "from the parameter files";
+      if (identified) {
+        mech = *identified;
+        from = identified_from;
+      } else {
+        mech = resolve_mechanics(mo, &params, true);
+      }
+      std::vector<TorqueSpeedRun> runs = torque_speed_runs(mo, &params);
+      std::vector<TorqueSpeedCurve> curves;
+      for (const TorqueSpeedRun& run : runs) {
+        TorqueSpeedFit fit = fit_torque_speed(run, mech);
+        curves.insert(curves.end(), fit.curves.begin(), fit.curves.end());
+      }
+      std::size_t ref = reference_curve(curves);
+      std::vector<report::Figure> figs;
+      figs.push_back(
+          {plot::render(figures::torque_speed(runs, curves, ref, figures::file_names(torque_logs)),
+                        plot::Format::kSvg, "report figure (torque-speed)"),
+           "Each step's measured spin-up (points) against its fit (lines), and the "
+           "torque-speed line of each duty (the paper's Figures 10 and 11)."});
+      // Group by PWM frequency, as `boram compare-pwm` does.
+      std::map<long long, figures::PwmGroup> by_hz;
+      for (const TorqueSpeedCurve& c : curves) {
+        auto& g = by_hz[std::llround(c.pwm_hz)];
+        g.pwm_hz = c.pwm_hz;
+        g.curves.push_back(c);
+      }
+      std::vector<report::PwmSpread> spreads;
+      if (by_hz.size() >= 2) {
+        std::vector<figures::PwmGroup> groups;
+        figures::PwmGroup* best = nullptr;
+        for (auto& [hz, g] : by_hz) {
+          g.reference = reference_curve(g.curves);
+          g.slope_spread = g.curves.size() >= 2 ? slope_spread(g.curves) : NAN;
+          if (g.curves.size() >= 2 && (best == nullptr || g.slope_spread < best->slope_spread)) {
+            best = &g;
+          }
+        }
+        for (auto& [hz, g] : by_hz) {
+          g.recommended = &g == best;
+          groups.push_back(g);
+          spreads.push_back({g.pwm_hz, g.curves.size(), g.slope_spread, g.recommended});
+        }
+        figs.push_back({plot::render(figures::compare_pwm(groups, figures::file_names(torque_logs)),
+                                     plot::Format::kSvg, "report figure (compare-pwm)"),
+                        "Torque-speed lines per PWM frequency on shared axes, and the slopes "
+                        "against duty (an ideal motor's are all -K²/R)."});
+      }
+      fit_sections.push_back(report::torque_speed_section(curves, ref, mech, from, spreads, figs));
+    } catch (const Error& e) {
+      report::Section failed;
+      failed.id = "torque-speed";
+      failed.title = "Torque-speed fit (K, R)";
+      failed.paragraphs.push_back(std::string("The fit was refused, so no values are reported: ") +
+                                  e.what());
+      fit_sections.push_back(failed);
+    }
+  }
+  if (fit_sections.empty()) {
+    page.missing.push_back(
+        "Drop-weight and torque-speed fits: no drop-weight or torque-speed log among the inputs.");
+  }
+  for (auto& section : fit_sections) page.sections.push_back(std::move(section));
   page.sections.push_back(report::gains_section(design, names, svg));
 
-  // Sections whose commands are not in this build yet.
-  int drop_logs = 0, torque_logs = 0;
-  for (const auto& [path, log] : logs) {
-    drop_logs += log.experiment == "drop-weight";
-    torque_logs += log.experiment == "torque-speed";
-  }
-  page.missing.push_back(fmt::format(
-      "Drop-weight fit (J, tau_f): `boram fit drop-weight` is not in this build ({} drop-weight "
-      "log(s) given).",
-      drop_logs));
-  page.missing.push_back(
-      fmt::format("Torque-speed fit (K, R) and PWM comparison: `boram fit torque-speed` and `boram "
-                  "compare-pwm` are not in this build ({} torque-speed log(s) given).",
-                  torque_logs));
-  page.missing.push_back(
-      "Closed-loop simulation and its verdict: `boram simulate` is not in this build.");
+  // The closed loop through the paper's section 10 scenario.
+  Scenario scenario;
+  ClosedLoopResult sim = simulate_closed_loop(design, robot, simulation_params(params), scenario);
+  page.verdict.present = true;
+  page.verdict.ok = sim.stayed_up;
+  page.verdict.text =
+      sim.stayed_up
+          ? fmt::format(
+                "Simulation: the robot stays up through the paper's scenario (max |θ| "
+                "{:.3g} rad, {:.1f} % of samples saturated).",
+                sim.max_abs_theta_rad, 100 * sim.saturation_fraction)
+          : fmt::format("Simulation: the robot FALLS at t = {:.3f} s in the paper's scenario.",
+                        sim.fall_time_s);
+  std::string sim_svg = plot::render(figures::simulate(sim, scenario, names), plot::Format::kSvg,
+                                     "report figure (simulate)");
+  page.sections.push_back(report::simulation_section(sim, sim_svg));
 
   std::filesystem::path dir(o.output_dir);
   std::error_code ec;

@@ -298,6 +298,123 @@ Section gains_section(const BalanceDesign& d, const std::string& sources,
   return s;
 }
 
+namespace {
+std::string pm(double v, double sd) { return fmt::format("{:.6g} ± {:.2g}", v, sd); }
+}  // namespace
+
+Section drop_weight_section(const DropWeightFit& f, const std::string& log,
+                            const std::string& wheel, const std::string& figure_svg) {
+  Section s;
+  s.id = "drop-weight-" + std::to_string(std::hash<std::string>{}(log) % 100000);
+  s.title = "Drop-weight fit: " + log.substr(log.find_last_of('/') + 1);
+  s.paragraphs.push_back(fmt::format(
+      "boram fit drop-weight on {} ({} wheel): the encoder angle of the whole run fitted with the "
+      "piecewise model of eqs. 23-25 (rest, accelerating, coasting, stopped); Ceres converged in "
+      "{} iterations; residual RMS {:.4g} rad = {:.3f} counts (quantisation alone 0.289).",
+      log, wheel, f.iterations, f.rmse_rad, f.rmse_rad / f.quantum_rad));
+  Table t;
+  t.caption = "Identified values (± one standard deviation)";
+  t.header = {"quantity", "value ± 1σ", "unit"};
+  t.numeric = {false, true, false};
+  t.rows = {
+      {"J (inertia of the actuator assembly)", pm(f.inertia_kgm2, f.inertia_kgm2_stddev), "kg·m²"},
+      {"τf (Coulomb friction)", pm(f.friction_torque_Nm, f.friction_torque_Nm_stddev), "N·m"},
+      {"a1 (accelerating)", pm(f.accel_rad_s2, f.accel_rad_s2_stddev), "rad/s²"},
+      {"a2 (coasting)", pm(f.decel_rad_s2, f.decel_rad_s2_stddev), "rad/s²"},
+      {"τg (string torque)", pm(f.tau_g_Nm, f.tau_g_Nm_stddev), "N·m"},
+      {"release time", pm(f.release_time_s, f.release_time_s_stddev), "s"},
+      {"detach time", pm(f.detach_time_s, f.detach_time_s_stddev), "s"}};
+  s.tables.push_back(t);
+  for (const std::string& w : f.warnings) s.paragraphs.push_back("warning: " + w);
+  if (!figure_svg.empty()) {
+    s.figures.push_back({figure_svg,
+                         "Encoder angle and rate against time with the fitted model, release, "
+                         "detach and stop marked; residuals in encoder counts."});
+  }
+  return s;
+}
+
+Section torque_speed_section(const std::vector<TorqueSpeedCurve>& curves, std::size_t reference,
+                             const Mechanics& m, const std::string& mechanics_from,
+                             const std::vector<PwmSpread>& spreads,
+                             const std::vector<Figure>& figures) {
+  Section s;
+  s.id = "torque-speed";
+  s.title = "Torque-speed fit (K, R) and PWM comparison";
+  s.paragraphs.push_back(fmt::format(
+      "boram fit torque-speed: each constant-duty step's spin-up fitted with the closed-form "
+      "solution of eq. 26, J = {} kg·m² and τf = {} N·m {}.",
+      num(m.inertia_kgm2), num(m.friction_torque_Nm), mechanics_from));
+  if (reference < curves.size()) {
+    const TorqueSpeedCurve& r = curves[reference];
+    s.paragraphs.push_back(fmt::format(
+        "Reference curve (the smallest |slope|, the paper's choice): duty {:.3f} at {:g} Hz: "
+        "K = {} N·m/A, R = {} Ω.",
+        r.duty, r.pwm_hz, pm(r.K_Nm_per_A, r.K_Nm_per_A_stddev), pm(r.R_ohm, r.R_ohm_stddev)));
+  }
+  Table t;
+  t.caption = "Curves (± one standard deviation)";
+  t.header = {"log",       "PWM [Hz]", "duty",     "v [V]", "slope [N·m·s/rad]", "intercept [N·m]",
+              "K [N·m/A]", "R [Ω]",    "RMS [rad]"};
+  t.numeric = {false, true, true, true, true, true, true, true, true};
+  for (std::size_t i = 0; i < curves.size(); ++i) {
+    const TorqueSpeedCurve& c = curves[i];
+    t.rows.push_back({c.source + (i == reference ? " (reference)" : ""),
+                      fmt::format("{:g}", c.pwm_hz), fmt::format("{:.3f}", c.duty),
+                      num(c.voltage_V), pm(c.slope_Nm_s_per_rad, c.slope_Nm_s_per_rad_stddev),
+                      pm(c.intercept_Nm, c.intercept_Nm_stddev),
+                      pm(c.K_Nm_per_A, c.K_Nm_per_A_stddev), pm(c.R_ohm, c.R_ohm_stddev),
+                      fmt::format("{:.3g}", c.rmse_rad)});
+  }
+  s.tables.push_back(t);
+  if (!spreads.empty()) {
+    Table p;
+    p.caption = "Slope spread per PWM frequency (σ / |mean| of the slopes; smallest recommended)";
+    p.header = {"PWM [Hz]", "curves", "slope spread", ""};
+    p.numeric = {true, true, true, false};
+    for (const PwmSpread& x : spreads) {
+      p.rows.push_back({fmt::format("{:g}", x.pwm_hz), std::to_string(x.curves),
+                        std::isfinite(x.slope_spread) ? fmt::format("{:.4g}", x.slope_spread) : "-",
+                        x.recommended ? "recommended" : ""});
+    }
+    s.tables.push_back(p);
+  }
+  s.figures = figures;
+  return s;
+}
+
+Section simulation_section(const ClosedLoopResult& r, const std::string& figure_svg) {
+  Section s;
+  s.id = "simulation";
+  s.title = "Closed-loop simulation (boram simulate)";
+  s.paragraphs.push_back(
+      "The nonlinear robot under the designed LQR through the paper's section 10 scenario (a "
+      "0.2 m wheel-position step at 1 s, 0.1 rad/s body-rate pulses 0.2 s wide every 2 s, a "
+      "0.1 rad body-angle step).");
+  Table t;
+  t.caption = "Verdict";
+  t.header = {"quantity", "value", "unit"};
+  t.numeric = {false, true, false};
+  t.rows = {{"stayed up", r.stayed_up ? "yes" : "no", ""},
+            {"max |θ|", num(r.max_abs_theta_rad), "rad"},
+            {"settling time (2 %, without disturbances)",
+             std::isfinite(r.settling_time_s) ? num(r.settling_time_s) : "none", "s"},
+            {"final x error", num(r.final_x_error_m), "m"},
+            {"samples in saturation", fmt::format("{:.2f}", 100 * r.saturation_fraction), "%"},
+            {"max |v| asked", num(r.max_abs_voltage_V), "V"},
+            {"voltage limit", num(r.voltage_limit_V), "V"},
+            {"duration", num(r.duration_s), "s"}};
+  if (!r.stayed_up) t.rows.push_back({"fell at", num(r.fall_time_s), "s"});
+  s.tables.push_back(t);
+  if (!figure_svg.empty()) {
+    s.figures.push_back({figure_svg,
+                         "Wheel position with its reference, body angle and motor voltage against "
+                         "time (the paper's Figure 25); the voltage limit dotted, saturation "
+                         "shaded."});
+  }
+  return s;
+}
+
 InputFile log_input(const std::string& path, const Log& log, const std::string& bytes) {
   InputFile f;
   f.path = path;

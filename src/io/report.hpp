@@ -14,6 +14,9 @@
 #include <vector>
 
 #include "core/balance_model.hpp"
+#include "core/closed_loop.hpp"
+#include "core/drop_weight.hpp"
+#include "core/torque_speed.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
 
@@ -87,6 +90,28 @@ Section parameters_section(const ParamSet& params);
 // poles; `figure_svg` is the gains figure (may be empty).
 Section gains_section(const BalanceDesign& design, const std::string& sources,
                       const std::string& figure_svg);
+
+// `boram fit drop-weight` on one log: J, tau_f and the fit's quantities with
+// their standard deviations.
+Section drop_weight_section(const DropWeightFit& fit, const std::string& log,
+                            const std::string& wheel, const std::string& figure_svg);
+
+// `boram fit torque-speed` over the torque-speed logs: every curve's line, K
+// and R with standard deviations, the reference curve, and (with two or more
+// PWM frequencies) the slope spread per frequency, as `boram compare-pwm`.
+struct PwmSpread {
+  double pwm_hz = 0;
+  std::size_t curves = 0;
+  double slope_spread = 0;
+  bool recommended = false;
+};
+Section torque_speed_section(const std::vector<TorqueSpeedCurve>& curves, std::size_t reference,
+                             const Mechanics& mechanics, const std::string& mechanics_from,
+                             const std::vector<PwmSpread>& spreads,
+                             const std::vector<Figure>& figures);
+
+// `boram simulate` with the paper's section 10 scenario.
+Section simulation_section(const ClosedLoopResult& result, const std::string& figure_svg);
 
 // One row of the inputs table for a log.
 InputFile log_input(const std::string& path, const Log& log, const std::string& bytes);
