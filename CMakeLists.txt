@@ -39,7 +39,7 @@ file(GLOB BORAM_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cp
 # Pure computation: no files, no printing (../DESIGN.md section 3).
 add_library(boram_core STATIC ${BORAM_CORE_SOURCES})
 target_include_directories(boram_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(boram_core PUBLIC Eigen3::Eigen Ceres::ceres)
+target_link_libraries(boram_core PUBLIC Eigen3::Eigen Ceres::ceres fmt::fmt)
 target_compile_options(boram_core PRIVATE ${BORAM_WARNINGS})
 
 # Files, formats, headers, figures.
@@ -67,6 +67,9 @@ endif()
 add_executable(boram ${BORAM_CLI_SOURCES})
 target_link_libraries(boram PRIVATE boram_io CLI11::CLI11)
 target_compile_options(boram PRIVATE ${BORAM_WARNINGS})
+# CLI11, fmt and nlohmann/json are heavy headers included by every subcommand.
+target_precompile_headers(boram PRIVATE <CLI/CLI.hpp> <fmt/format.h> <nlohmann/json.hpp>
+                          <Eigen/Dense>)
 
 # Optional parts (simulated rig, firmware, benchmarks) add themselves here.
 file(GLOB BORAM_EXTRA_CMAKE CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/*.cmake)

@@ -1,0 +1,294 @@
+/* See boram_balance.h. Plain C99, float only. */
+#include "boram_balance.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "boram_protocol.h"
+
+/* ---- Little-endian packing ---------------------------------------------- */
+
+static void put_u16(uint8_t* p, uint16_t v) {
+  p[0] = (uint8_t)(v & 0xff);
+  p[1] = (uint8_t)(v >> 8);
+}
+static void put_u32(uint8_t* p, uint32_t v) {
+  p[0] = (uint8_t)(v & 0xff);
+  p[1] = (uint8_t)((v >> 8) & 0xff);
+  p[2] = (uint8_t)((v >> 16) & 0xff);
+  p[3] = (uint8_t)(v >> 24);
+}
+static void put_f32(uint8_t* p, float f) {
+  uint32_t v;
+  memcpy(&v, &f, sizeof v);
+  put_u32(p, v);
+}
+static uint16_t get_u16(const uint8_t* p) { return (uint16_t)(p[0] | (uint16_t)(p[1] << 8)); }
+static uint32_t get_u32(const uint8_t* p) {
+  return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+static float get_f32(const uint8_t* p) {
+  uint32_t v = get_u32(p);
+  float f;
+  memcpy(&f, &v, sizeof f);
+  return f;
+}
+
+static void pack_gains(const struct bb_gains* g, uint8_t* p) {
+  uint8_t i;
+  put_u32(p, g->ts_us);
+  put_u32(p + 4, g->hash32);
+  for (i = 0; i < 4; ++i) put_f32(p + 8 + 4 * i, g->k[i]);
+  put_f32(p + 24, g->nbar);
+  put_f32(p + 28, g->q_angle);
+  put_f32(p + 32, g->q_gyro);
+  put_f32(p + 36, g->r_angle);
+}
+
+static void unpack_gains(const uint8_t* p, struct bb_gains* g) {
+  uint8_t i;
+  g->ts_us = get_u32(p);
+  g->hash32 = get_u32(p + 4);
+  for (i = 0; i < 4; ++i) g->k[i] = get_f32(p + 8 + 4 * i);
+  g->nbar = get_f32(p + 24);
+  g->q_angle = get_f32(p + 28);
+  g->q_gyro = get_f32(p + 32);
+  g->r_angle = get_f32(p + 36);
+}
+
+static int finite_below(float v, float limit) { return isfinite(v) && fabsf(v) < limit; }
+
+int bb_gains_valid(const struct bb_gains* g) {
+  uint8_t i;
+  for (i = 0; i < 4; ++i) {
+    if (!finite_below(g->k[i], 1e5f)) return 0;
+  }
+  if (!finite_below(g->nbar, 1e5f)) return 0;
+  if (!(finite_below(g->q_angle, 1e5f) && g->q_angle > 0.0f)) return 0;
+  if (!(finite_below(g->q_gyro, 1e5f) && g->q_gyro > 0.0f)) return 0;
+  if (!(finite_below(g->r_angle, 1e5f) && g->r_angle > 0.0f)) return 0;
+  return g->ts_us > 0;
+}
+
+/* ---- EEPROM record ------------------------------------------------------ */
+
+void bb_record_pack(const struct bb_gains* g, uint8_t out[BB_RECORD_BYTES]) {
+  uint16_t crc;
+  out[0] = 'B';
+  out[1] = 'G';
+  out[2] = BB_RECORD_LAYOUT;
+  pack_gains(g, out + 3);
+  crc = bp_crc16(out, BB_RECORD_BYTES - 2);
+  out[BB_RECORD_BYTES - 2] = (uint8_t)(crc >> 8);
+  out[BB_RECORD_BYTES - 1] = (uint8_t)(crc & 0xff);
+}
+
+uint8_t bb_record_unpack(const uint8_t in[BB_RECORD_BYTES], uint32_t expected_ts_us,
+                         struct bb_gains* g) {
+  struct bb_gains tmp;
+  uint16_t crc;
+  if (in[0] != 'B' || in[1] != 'G') return BB_RECORD_BLANK;
+  crc = bp_crc16(in, BB_RECORD_BYTES - 2);
+  if (crc != (uint16_t)((in[BB_RECORD_BYTES - 2] << 8) | in[BB_RECORD_BYTES - 1])) {
+    return BB_RECORD_CORRUPT;
+  }
+  if (in[2] != BB_RECORD_LAYOUT) return BB_RECORD_STALE;
+  unpack_gains(in + 3, &tmp);
+  if (tmp.ts_us != expected_ts_us) return BB_RECORD_STALE;
+  if (!bb_gains_valid(&tmp)) return BB_RECORD_INVALID;
+  *g = tmp;
+  return BB_RECORD_OK;
+}
+
+/* ---- The control step ----------------------------------------------------- */
+
+void bb_controller_init(struct bb_controller* c, const struct bb_gains* g) {
+  memset(c, 0, sizeof *c);
+  bk_kalman_init(&c->kf, g->q_angle, g->q_gyro, g->r_angle, 0.0f);
+  bk_wheel_init(&c->left);
+  bk_wheel_init(&c->right);
+  c->mode = BB_MODE_WAITING;
+}
+
+void bb_controller_fault(struct bb_controller* c, uint8_t faults) {
+  c->faults = (uint8_t)(c->faults | faults);
+  c->mode = BB_MODE_FAULT;
+  c->v = 0.0f;
+}
+
+float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
+                         const struct bb_config* cfg, const uint16_t adc[4], int32_t enc_left,
+                         int32_t enc_right, float x_ref_m) {
+  const float zero = (float)adc[0];
+  const float ax = bk_accel_g((float)adc[1], zero);
+  const float ay = bk_accel_g((float)adc[2], zero);
+  const float gyro = bk_gyro_rad_s((float)adc[3], zero);
+  const float angle_m = bk_accel_angle_rad(ax, ay);
+  float phi_l, phi_r, w_l, w_r, x, v;
+
+  /* The IMU's 2.5 V reference must read near 512 counts (+-0.25 V). */
+  if (adc[0] < 461 || adc[0] > 563) bb_controller_fault(c, BB_FAULT_IMU);
+
+  if (!c->started) {
+    bk_kalman_init(&c->kf, g->q_angle, g->q_gyro, g->r_angle, angle_m);
+    c->kf.rate_rad_s = gyro;
+    c->started = 1;
+  } else {
+    bk_kalman_predict(&c->kf, gyro, cfg->dt_s);
+    bk_kalman_correct(&c->kf, angle_m);
+  }
+  /* Eq. 22, per wheel, then their mean: the robot's travel and speed. */
+  bk_wheel_update(&c->left, enc_left, cfg->rad_per_count, c->kf.angle_rad, c->kf.rate_rad_s,
+                  cfg->dt_s, &phi_l, &w_l);
+  bk_wheel_update(&c->right, enc_right, cfg->rad_per_count, c->kf.angle_rad, c->kf.rate_rad_s,
+                  cfg->dt_s, &phi_r, &w_r);
+  x = 0.5f * (phi_l + phi_r) * cfg->wheel_radius_m;
+  c->state[1] = c->kf.angle_rad;
+  c->state[2] = 0.5f * (w_l + w_r) * cfg->wheel_radius_m;
+  c->state[3] = c->kf.rate_rad_s;
+
+  switch (c->mode) {
+    case BB_MODE_WAITING:
+    case BB_MODE_FALLEN:
+      /* Held upright long enough: balance from here, at x = 0. */
+      if (fabsf(c->state[1]) < BB_ARM_ANGLE_RAD) {
+        c->upright_s += cfg->dt_s;
+      } else {
+        c->upright_s = 0.0f;
+      }
+      if (c->upright_s >= BB_ARM_TIME_S) {
+        c->mode = BB_MODE_BALANCING;
+        c->x_zero_m = x;
+        c->upright_s = 0.0f;
+      }
+      break;
+    case BB_MODE_BALANCING:
+      if (fabsf(c->state[1]) > BB_TILT_LIMIT_RAD) c->mode = BB_MODE_FALLEN;
+      break;
+    default:
+      break;
+  }
+  c->state[0] = x - c->x_zero_m;
+  if (c->mode != BB_MODE_BALANCING) {
+    c->v = 0.0f;
+    return 0.0f;
+  }
+  /* Section 8.2: v = -K x + Nbar x_ref, saturated to the supply. */
+  v = g->nbar * x_ref_m - (g->k[0] * c->state[0] + g->k[1] * c->state[1] + g->k[2] * c->state[2] +
+                           g->k[3] * c->state[3]);
+  if (!isfinite(v)) {
+    bb_controller_fault(c, BB_FAULT_NUMERIC);
+    return 0.0f;
+  }
+  if (v > cfg->supply_V) v = cfg->supply_V;
+  if (v < -cfg->supply_V) v = -cfg->supply_V;
+  c->v = v;
+  return v;
+}
+
+/* ---- Messages ------------------------------------------------------------- */
+
+int bb_body_length(uint8_t type) {
+  switch (type) {
+    case BB_GAINS:
+      return BB_GAINS_BODY_BYTES;
+    case BB_REFERENCE:
+      return 4;
+    case BB_GAINS_ACK:
+      return 1;
+    case BB_TELEMETRY:
+      return BB_TELEMETRY_BODY_BYTES;
+    default:
+      return -1;
+  }
+}
+
+size_t bb_encode(uint8_t type, uint8_t seq, const union bb_body* body, uint8_t* out) {
+  uint8_t payload[BB_GAINS_BODY_BYTES + 4];
+  uint8_t* p = payload + 2;
+  int n = bb_body_length(type);
+  uint16_t crc;
+  size_t wire;
+  if (n < 0) return 0;
+  payload[0] = type;
+  payload[1] = seq;
+  switch (type) {
+    case BB_GAINS:
+      pack_gains(&body->gains, p);
+      break;
+    case BB_REFERENCE:
+      put_f32(p, body->x_ref_m);
+      break;
+    case BB_GAINS_ACK:
+      p[0] = body->ack_status;
+      break;
+    case BB_TELEMETRY: {
+      const struct bb_telemetry* t = &body->telemetry;
+      put_u16(p, t->tick);
+      p[2] = t->mode;
+      p[3] = t->faults;
+      p[4] = t->gains_source;
+      put_f32(p + 5, t->x_m);
+      put_f32(p + 9, t->theta_rad);
+      put_f32(p + 13, t->x_dot_m_s);
+      put_f32(p + 17, t->theta_dot_rad_s);
+      put_f32(p + 21, t->v_V);
+      put_f32(p + 25, t->gyro_bias_rad_s);
+      put_u16(p + 29, t->step_cycles);
+      put_u16(p + 31, t->step_cycles_max);
+      break;
+    }
+    default:
+      break;
+  }
+  crc = bp_crc16(payload, (size_t)n + 2);
+  payload[n + 2] = (uint8_t)(crc >> 8);
+  payload[n + 3] = (uint8_t)(crc & 0xff);
+  wire = bp_cobs_encode(payload, (size_t)n + 4, out);
+  out[wire] = 0;
+  return wire + 1;
+}
+
+int bb_decode(const uint8_t* frame, size_t len, uint8_t* type, uint8_t* seq, union bb_body* body) {
+  uint8_t payload[BB_GAINS_BODY_BYTES + 4];
+  const uint8_t* p = payload + 2;
+  size_t n = bp_cobs_decode(frame, len, payload, sizeof payload);
+  int expect;
+  if (n < 4) return 0;
+  if (bp_crc16(payload, n - 2) != (uint16_t)((payload[n - 2] << 8) | payload[n - 1])) return 0;
+  expect = bb_body_length(payload[0]);
+  if (expect < 0 || (size_t)expect + 4 != n) return 0;
+  *type = payload[0];
+  *seq = payload[1];
+  memset(body, 0, sizeof *body);
+  switch (payload[0]) {
+    case BB_GAINS:
+      unpack_gains(p, &body->gains);
+      break;
+    case BB_REFERENCE:
+      body->x_ref_m = get_f32(p);
+      break;
+    case BB_GAINS_ACK:
+      body->ack_status = p[0];
+      break;
+    case BB_TELEMETRY: {
+      struct bb_telemetry* t = &body->telemetry;
+      t->tick = get_u16(p);
+      t->mode = p[2];
+      t->faults = p[3];
+      t->gains_source = p[4];
+      t->x_m = get_f32(p + 5);
+      t->theta_rad = get_f32(p + 9);
+      t->x_dot_m_s = get_f32(p + 13);
+      t->theta_dot_rad_s = get_f32(p + 17);
+      t->v_V = get_f32(p + 21);
+      t->gyro_bias_rad_s = get_f32(p + 25);
+      t->step_cycles = get_u16(p + 29);
+      t->step_cycles_max = get_u16(p + 31);
+      break;
+    }
+    default:
+      break;
+  }
+  return 1;
+}

@@ -1,0 +1,485 @@
+// boram balancing firmware: keeps the BoRam robot upright with the discrete
+// LQR that `boram gains` designed (docs/balancing.md).
+//
+// Board: Arduino Diecimila (ATmega168, 16 MHz). Wiring as in the BoRam
+// paper's Tables 6 and 7 (the same as the logging firmware):
+//   D2  INT0  ENCODER_2A (right)     D10 PB2  ENCODER_2B (PCINT2)
+//   D3  INT1  ENCODER_1A (left)      D11 PB3  ENCODER_1B (PCINT3)
+//   D5  OC0B  L293D 1,2EN (motor 1 = left PWM)    D4 PD4 1A   D9 PB1 2A
+//   D6  OC0A  L293D 3,4EN (motor 2 = right PWM)   D7 PD7 3A   D8 PB0 4A
+//   A0 2.5 V reference, A1 accel x, A2 accel y, A3 gyro; D13 debug (high
+//   while the control step runs: a scope, or simavr, measures it).
+//
+// Every BORAM_TS_US (Timer1 CTC) the tick interrupt takes the encoder counts
+// and the latest ADC readings; the main loop then runs the control step
+// (boram_balance.c: the paper's Kalman filter, eq. 22 for the wheels,
+// v = -K x + Nbar x_ref saturated to the supply) and sets both motors through
+// Timer0 phase-correct PWM on D5/D6 and the L293D direction pins. The motors
+// are off until the robot is held upright, beyond the tilt limit, and after
+// any fault (a step that overran the period, a missing IMU, quadrature
+// errors, a non-finite number). Telemetry frames go out at a lower rate in
+// the logger's framing.
+//
+// Gains: those of the generated header boram_gains.h, unless EEPROM holds a
+// record uploaded by `boram gains ... --upload` with the right layout, the
+// same sample period and a good CRC (then those, from boot on).
+//
+// The shared C files (boram_kalman, boram_balance, boram_protocol) are copies
+// of the project's src/serial/, kept identical by a test; edit them there and
+// run scripts/sync-firmware-sources.sh.
+#include <avr/eeprom.h>
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <avr/sleep.h>
+#include <string.h>
+
+#include "boram_balance.h"
+#include "boram_gains.h"
+#include "boram_kalman.h"
+#include "boram_protocol.h"
+
+#if BORAM_GAINS_HEADER_VERSION != 2
+#error "boram_gains.h has another layout: regenerate it with boram gains"
+#endif
+
+#ifndef BORAM_BAUD
+#define BORAM_BAUD 250000UL
+#endif
+#ifndef BORAM_ENCODER_CPR
+#define BORAM_ENCODER_CPR 128  // x4 decoding of the paper's 32-line disk
+#endif
+#ifndef BORAM_TELEMETRY_DIVIDER
+#define BORAM_TELEMETRY_DIVIDER 5  // one telemetry frame every 5 periods (10 Hz at 50 Hz)
+#endif
+// The scenario build (simavr): the paper's section 10 wheel-position step.
+#ifndef BORAM_REFERENCE_STEP_M
+#define BORAM_REFERENCE_STEP_M 0.0f
+#endif
+#ifndef BORAM_REFERENCE_STEP_S
+#define BORAM_REFERENCE_STEP_S 1.0f
+#endif
+
+static const char kFirmwareName[] = "boram-balance 1";
+
+// ---- Timer1: the control period ---------------------------------------------
+#define PERIOD_CYCLES ((F_CPU / 1000000UL) * BORAM_TS_US)
+#if PERIOD_CYCLES <= 65536UL
+#define T1_PRESCALE 1
+#define T1_CS (1 << CS10)
+#elif PERIOD_CYCLES <= 8UL * 65536UL
+#define T1_PRESCALE 8
+#define T1_CS (1 << CS11)
+#elif PERIOD_CYCLES <= 64UL * 65536UL
+#define T1_PRESCALE 64
+#define T1_CS ((1 << CS11) | (1 << CS10))
+#else
+#error "BORAM_TS_US too long for Timer1"
+#endif
+#define T1_TOP (PERIOD_CYCLES / T1_PRESCALE - 1)
+
+// ---- UART: interrupt-driven rings (as the logger) ----------------------------
+#define TX_SIZE 128  // power of two
+#define RX_SIZE 64
+static volatile uint8_t tx_buf[TX_SIZE];
+static volatile uint8_t tx_head, tx_tail;
+static volatile uint8_t rx_buf[RX_SIZE];
+static volatile uint8_t rx_head, rx_tail;
+
+static void uart_init(void) {
+  uint16_t ubrr = (uint16_t)((F_CPU + 4UL * BORAM_BAUD) / (8UL * BORAM_BAUD) - 1UL);
+  UBRR0H = (uint8_t)(ubrr >> 8);
+  UBRR0L = (uint8_t)ubrr;
+  UCSR0A = (uint8_t)(1 << U2X0);
+  UCSR0C = (uint8_t)((1 << UCSZ01) | (1 << UCSZ00));  // 8N1
+  UCSR0B = (uint8_t)((1 << RXEN0) | (1 << TXEN0) | (1 << RXCIE0));
+}
+
+static uint8_t tx_free(void) {
+  return (uint8_t)(TX_SIZE - 1 - (uint8_t)((tx_head - tx_tail) & (TX_SIZE - 1)));
+}
+
+static void tx_write(const uint8_t* p, uint8_t n) {
+  uint8_t head = tx_head;
+  for (uint8_t i = 0; i < n; ++i) {
+    tx_buf[head] = p[i];
+    head = (uint8_t)((head + 1) & (TX_SIZE - 1));
+  }
+  tx_head = head;
+  UCSR0B |= (uint8_t)(1 << UDRIE0);
+}
+
+ISR(USART_UDRE_vect) {
+  uint8_t tail = tx_tail;
+  if (tail == tx_head) {
+    UCSR0B &= (uint8_t) ~(1 << UDRIE0);
+    return;
+  }
+  UDR0 = tx_buf[tail];
+  tx_tail = (uint8_t)((tail + 1) & (TX_SIZE - 1));
+}
+
+ISR(USART_RX_vect) {
+  uint8_t b = UDR0;
+  uint8_t next = (uint8_t)((rx_head + 1) & (RX_SIZE - 1));
+  if (next != rx_tail) {
+    rx_buf[rx_head] = b;
+    rx_head = next;
+  }
+}
+
+// ---- Encoders: x4 quadrature decoding (as the logger) ------------------------
+static volatile int16_t enc_left, enc_right;
+static uint8_t enc_state_left, enc_state_right;
+static volatile uint8_t enc_errors;
+
+static int8_t quadrature_step(uint8_t from, uint8_t to) {
+  static const int8_t kStep[16] = {0, -1, 1, 2, 1, 0, 2, -1, -1, 2, 0, 1, 2, 1, -1, 0};
+  return kStep[(from << 2) | to];
+}
+static inline uint8_t left_channels(void) {
+  return (uint8_t)((((PIND >> 3) & 1) << 1) | ((PINB >> 3) & 1));
+}
+static inline uint8_t right_channels(void) {
+  return (uint8_t)((((PIND >> 2) & 1) << 1) | ((PINB >> 2) & 1));
+}
+static void update_left(void) {
+  uint8_t now = left_channels();
+  int8_t d = quadrature_step(enc_state_left, now);
+  enc_state_left = now;
+  if (d == 2) {
+    ++enc_errors;
+  } else {
+    enc_left = (int16_t)(enc_left + d);
+  }
+}
+static void update_right(void) {
+  uint8_t now = right_channels();
+  int8_t d = quadrature_step(enc_state_right, now);
+  enc_state_right = now;
+  if (d == 2) {
+    ++enc_errors;
+  } else {
+    enc_right = (int16_t)(enc_right + d);
+  }
+}
+ISR(INT1_vect) { update_left(); }
+ISR(INT0_vect) { update_right(); }
+ISR(PCINT0_vect) {
+  update_left();
+  update_right();
+}
+
+// ---- ADC: A0..A3 converted in turn by the ADC interrupt -----------------------
+static volatile uint16_t adc_value[4];
+static volatile uint8_t adc_channel;
+
+ISR(ADC_vect) {
+  adc_value[adc_channel] = ADC;
+  adc_channel = (uint8_t)((adc_channel + 1) & 3);
+  ADMUX = (uint8_t)((1 << REFS0) | adc_channel);  // AVcc reference
+  ADCSRA |= (uint8_t)(1 << ADSC);
+}
+
+static void adc_init(void) {
+  adc_channel = 0;
+  ADMUX = (uint8_t)(1 << REFS0);
+  ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | 7);  // 125 kHz ADC clock
+}
+
+// ---- Motors: Timer0 phase-correct PWM and the L293D (as the logger) -----------
+static void motor_pins_init(void) {
+  DDRD |= (uint8_t)((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
+  DDRB |= (uint8_t)((1 << 0) | (1 << 1) | (1 << 5));
+  PORTD &= (uint8_t) ~((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
+  PORTB &= (uint8_t) ~((1 << 0) | (1 << 1) | (1 << 5));
+}
+
+static uint8_t pwm_on;
+
+static void pwm_start(void) {
+  OCR0A = 0;
+  OCR0B = 0;
+  TCNT0 = 0;
+  TCCR0A = (uint8_t)((1 << COM0A1) | (1 << COM0B1) | (1 << WGM00));
+  // 31.37 kHz (prescaler 1) or 3.92 kHz (8): the frequency the motor was identified at.
+  TCCR0B = (uint8_t)(BORAM_PWM_HZ > 10000L ? (1 << CS00) : (1 << CS01));
+  pwm_on = 1;
+}
+
+// Outputs off: the motors coast.
+static void motors_off(void) {
+  TCCR0A = 0;
+  OCR0A = 0;
+  OCR0B = 0;
+  PORTD &= (uint8_t) ~((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
+  PORTB &= (uint8_t) ~((1 << 0) | (1 << 1));
+  pwm_on = 0;
+}
+
+// Signed duty -255..255 on both motors; zero brakes (v = 0 across the motor).
+static void set_duty(int16_t duty) {
+  if (!pwm_on) pwm_start();
+  uint8_t d = PORTD, b = PORTB;
+  d &= (uint8_t) ~((1 << 4) | (1 << 7));
+  b &= (uint8_t) ~((1 << 0) | (1 << 1));
+  if (duty > 0) d |= (uint8_t)((1 << 4) | (1 << 7));
+  if (duty < 0) b |= (uint8_t)((1 << 1) | (1 << 0));
+  uint8_t mag = (uint8_t)(duty == 0 ? 255 : (duty < 0 ? -duty : duty));
+  OCR0B = mag;
+  OCR0A = mag;
+  PORTD = d;
+  PORTB = b;
+}
+
+// ---- Gains: EEPROM record or the header ---------------------------------------
+static struct bb_gains gains;
+static uint8_t gains_source;  // 0 the header, 1 EEPROM
+static uint8_t eeprom_status;
+
+static uint8_t hex_digit(char c) {
+  if (c >= '0' && c <= '9') return (uint8_t)(c - '0');
+  if (c >= 'a' && c <= 'f') return (uint8_t)(c - 'a' + 10);
+  return 0;
+}
+
+static void header_gains(struct bb_gains* g) {
+  const char* hash = BORAM_GAINS_INPUT_HASH;
+  g->ts_us = BORAM_TS_US;
+  g->hash32 = 0;
+  for (uint8_t i = 0; i < 8; ++i) g->hash32 = (g->hash32 << 4) | hex_digit(hash[i]);
+  g->k[0] = BORAM_K_X;
+  g->k[1] = BORAM_K_THETA;
+  g->k[2] = BORAM_K_X_DOT;
+  g->k[3] = BORAM_K_THETA_DOT;
+  g->nbar = BORAM_NBAR;
+  g->q_angle = BORAM_KALMAN_Q_ANGLE;
+  g->q_gyro = BORAM_KALMAN_Q_GYRO;
+  g->r_angle = BORAM_KALMAN_R_ANGLE;
+}
+
+static void load_gains(void) {
+  uint8_t record[BB_RECORD_BYTES];
+  eeprom_read_block(record, (const void*)0, sizeof record);
+  eeprom_status = bb_record_unpack(record, BORAM_TS_US, &gains);
+  if (eeprom_status == BB_RECORD_OK) {
+    gains_source = 1;
+  } else {
+    header_gains(&gains);
+    gains_source = 0;
+  }
+}
+
+// Checks and stores uploaded gains; returns an enum bb_record_status.
+static uint8_t store_gains(const struct bb_gains* g) {
+  uint8_t record[BB_RECORD_BYTES], back[BB_RECORD_BYTES];
+  if (g->ts_us != BORAM_TS_US) return BB_RECORD_STALE;
+  if (!bb_gains_valid(g)) return BB_RECORD_INVALID;
+  bb_record_pack(g, record);
+  eeprom_update_block(record, (void*)0, sizeof record);
+  eeprom_read_block(back, (const void*)0, sizeof back);
+  struct bb_gains check;
+  return bb_record_unpack(back, BORAM_TS_US, &check) == BB_RECORD_OK ? BB_RECORD_OK
+                                                                     : BB_RECORD_CORRUPT;
+}
+
+// ---- The control period ---------------------------------------------------------
+static volatile uint8_t tick_ready, overrun;
+static volatile uint16_t tick_count;
+static uint16_t snap_adc[4];
+static int16_t snap_left, snap_right;
+
+ISR(TIMER1_COMPA_vect) {
+  if (tick_ready) overrun = 1;  // the previous step has not finished
+  snap_left = enc_left;
+  snap_right = enc_right;
+  for (uint8_t i = 0; i < 4; ++i) snap_adc[i] = adc_value[i];
+  ++tick_count;
+  tick_ready = 1;
+}
+
+static struct bb_controller ctl;
+static struct bb_config cfg;
+static int32_t count_left, count_right;  // unwrapped
+static int16_t last_left, last_right;
+static float x_ref_m;
+static uint16_t step_cycles, step_cycles_max;
+
+static void control_step(void) {
+  uint16_t adc[4];
+  int16_t left, right;
+  uint16_t tick;
+  cli();
+  for (uint8_t i = 0; i < 4; ++i) adc[i] = snap_adc[i];
+  left = snap_left;
+  right = snap_right;
+  tick = tick_count;
+  uint8_t faults = overrun ? BB_FAULT_OVERRUN : 0;
+  if (enc_errors > 8) faults |= BB_FAULT_ENCODER;
+  sei();
+  count_left += (int16_t)(left - last_left);
+  count_right += (int16_t)(right - last_right);
+  last_left = left;
+  last_right = right;
+  if (faults) bb_controller_fault(&ctl, faults);
+#if defined(BORAM_SCENARIO)
+  x_ref_m = (float)tick * BORAM_TS_S >= BORAM_REFERENCE_STEP_S ? BORAM_REFERENCE_STEP_M : 0.0f;
+#else
+  (void)tick;
+#endif
+  float v = bb_controller_step(&ctl, &gains, &cfg, adc, count_left, count_right, x_ref_m);
+  if (ctl.mode == BB_MODE_BALANCING) {
+    float duty = v / cfg.supply_V * 255.0f;
+    set_duty((int16_t)(duty >= 0 ? duty + 0.5f : duty - 0.5f));
+  } else {
+    motors_off();
+  }
+}
+
+// ---- Frames ---------------------------------------------------------------------
+static uint8_t tx_seq;
+static uint8_t wire[BP_MAX_WIRE > BB_MAX_WIRE ? BP_MAX_WIRE : BB_MAX_WIRE];
+// One message of each kind, used in turn for what comes in and what goes out
+// (RAM is 1 KB): a reply is built only after the request has been used.
+static struct bp_message msg;
+static union bb_body body;
+
+static void send_reply_wire(uint8_t n) {
+  while (tx_free() < n) {
+  }
+  tx_write(wire, n);
+  ++tx_seq;
+}
+
+static void send_telemetry(void) {
+  struct bb_telemetry* t = &body.telemetry;
+  t->tick = tick_count;
+  t->mode = ctl.mode;
+  t->faults = ctl.faults;
+  t->gains_source = gains_source;
+  t->x_m = ctl.state[0];
+  t->theta_rad = ctl.state[1];
+  t->x_dot_m_s = ctl.state[2];
+  t->theta_dot_rad_s = ctl.state[3];
+  t->v_V = ctl.v;
+  t->gyro_bias_rad_s = ctl.kf.bias_rad_s;
+  t->step_cycles = step_cycles;
+  t->step_cycles_max = step_cycles_max;
+  uint8_t n = (uint8_t)bb_encode(BB_TELEMETRY, tx_seq, &body, wire);
+  if (tx_free() >= n) {  // telemetry never blocks the loop: a full buffer drops it
+    tx_write(wire, n);
+    ++tx_seq;
+  }
+}
+
+static uint8_t frame[BB_MAX_WIRE > BP_MAX_WIRE ? BB_MAX_WIRE : BP_MAX_WIRE];
+static uint8_t frame_len, frame_overflow;
+
+static void handle_frame(void) {
+  uint8_t type, seq;
+  if (bp_decode(frame, frame_len, &msg)) {
+    if (msg.type == BP_HELLO_REQUEST) {
+      memset(&msg, 0, sizeof msg);  // the names go out NUL padded
+      msg.type = BP_HELLO;
+      msg.seq = tx_seq;
+      msg.u.hello.protocol_version = BP_PROTOCOL_VERSION;
+      msg.u.hello.f_cpu_hz = F_CPU;
+      uint8_t i;
+      for (i = 0; i < BP_NAME_LEN && kFirmwareName[i]; ++i) msg.u.hello.name[i] = kFirmwareName[i];
+      msg.u.hello.name[i] = 0;
+      const char* mcu = "atmega168";
+      for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) msg.u.hello.mcu[i] = mcu[i];
+      msg.u.hello.mcu[i] = 0;
+      send_reply_wire((uint8_t)bp_encode(&msg, wire));
+    }
+    return;
+  }
+  if (!bb_decode(frame, frame_len, &type, &seq, &body)) return;
+  if (type == BB_GAINS) {
+    motors_off();  // EEPROM writes take milliseconds: do not balance through them
+    bb_controller_fault(&ctl, 0);
+    const uint8_t status = store_gains(&body.gains);
+    body.ack_status = status;
+    send_reply_wire((uint8_t)bb_encode(BB_GAINS_ACK, tx_seq, &body, wire));
+  } else if (type == BB_REFERENCE) {
+    if (body.x_ref_m > -10.0f && body.x_ref_m < 10.0f) x_ref_m = body.x_ref_m;
+  }
+}
+
+static void read_host(void) {
+  while (rx_tail != rx_head) {
+    uint8_t b = rx_buf[rx_tail];
+    rx_tail = (uint8_t)((rx_tail + 1) & (RX_SIZE - 1));
+    if (b == 0) {
+      if (frame_len > 0 && !frame_overflow) handle_frame();
+      frame_len = 0;
+      frame_overflow = 0;
+    } else if (frame_len < sizeof frame) {
+      frame[frame_len++] = b;
+    } else {
+      frame_overflow = 1;
+    }
+  }
+}
+
+void setup() {
+  cli();
+  TIMSK0 = 0;  // the core's millis() interrupt: Timer0 is the motors' PWM
+  motor_pins_init();
+  motors_off();
+  DDRD &= (uint8_t) ~((1 << 2) | (1 << 3));
+  DDRB &= (uint8_t) ~((1 << 2) | (1 << 3));
+  PORTD |= (uint8_t)((1 << 2) | (1 << 3));
+  PORTB |= (uint8_t)((1 << 2) | (1 << 3));
+  enc_state_left = left_channels();
+  enc_state_right = right_channels();
+  EICRA = (uint8_t)((1 << ISC10) | (1 << ISC00));
+  EIFR = (uint8_t)((1 << INTF0) | (1 << INTF1));
+  EIMSK = (uint8_t)((1 << INT0) | (1 << INT1));
+  PCMSK0 = (uint8_t)((1 << PCINT2) | (1 << PCINT3));
+  PCIFR = (uint8_t)(1 << PCIF0);
+  PCICR = (uint8_t)(1 << PCIE0);
+  adc_init();
+  uart_init();
+  load_gains();
+  cfg.dt_s = BORAM_TS_S;
+  cfg.rad_per_count = 2.0f * BK_PI / (float)BORAM_ENCODER_CPR;
+  cfg.wheel_radius_m = BORAM_WHEEL_RADIUS_M;
+  cfg.supply_V = BORAM_SUPPLY_V;
+  bb_controller_init(&ctl, &gains);
+  // Timer1 CTC (WGM 4) at the header's period.
+  TCCR1A = 0;
+  TCCR1B = 0;
+  TCNT1 = 0;
+  OCR1A = (uint16_t)T1_TOP;
+  TIFR1 = (uint8_t)(1 << OCF1A);
+  TIMSK1 = (uint8_t)(1 << OCIE1A);
+  TCCR1B = (uint8_t)((1 << WGM12) | T1_CS);
+  set_sleep_mode(SLEEP_MODE_IDLE);
+  sei();
+}
+
+void loop() {
+  read_host();
+  if (tick_ready) {
+    uint16_t start = TCNT1;
+    PORTB |= (uint8_t)(1 << 5);
+    control_step();
+    PORTB &= (uint8_t) ~(1 << 5);
+    uint16_t end = TCNT1;
+    uint32_t cycles = (uint32_t)(uint16_t)(end - start) * T1_PRESCALE;
+    step_cycles = (uint16_t)(cycles > 65535UL ? 65535UL : cycles);
+    if (step_cycles > step_cycles_max) step_cycles_max = step_cycles;
+    cli();
+    tick_ready = 0;
+    sei();
+    if (tick_count % BORAM_TELEMETRY_DIVIDER == 0) send_telemetry();
+  }
+  cli();
+  if (!tick_ready && rx_tail == rx_head) {
+    sleep_enable();
+    sei();
+    sleep_cpu();
+    sleep_disable();
+  }
+  sei();
+}

@@ -1,0 +1,123 @@
+// boram capture --port PATH --experiment FILE.toml -o LOG.csv: records one
+// experiment from the logging firmware (../CONTRACT.md section 5).
+#include "io/capture.hpp"
+
+#include <fmt/format.h>
+#include <signal.h>
+
+#include <atomic>
+#include <cmath>
+
+#include "cli/command.hpp"
+#include "core/error.hpp"
+#include "io/experiment.hpp"
+#include "io/serial_port.hpp"
+
+namespace boram::cli {
+namespace {
+
+struct CaptureOptions {
+  std::string port;
+  int baud = 250000;
+  std::string experiment;
+  std::string output;
+  double duration_s = 0;
+  int encoder_cpr = 128;
+  double supply_V = 9.0;
+  double handshake_s = 3.0;
+};
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop = true; }
+
+// The experiment file (../CONTRACT.md section 5, io/experiment.hpp) as the
+// capture's set-up.
+CaptureSetup read_setup(const std::string& path) {
+  Experiment x = read_experiment(path);
+  print_warnings(x.warnings);
+  const ExperimentSpec& e = x.spec;
+  CaptureSetup s;
+  s.experiment = e.experiment;
+  s.sample_rate_hz = e.sample_rate_hz;
+  if (s.sample_rate_hz < 31 || s.sample_rate_hz > 10000) {
+    throw Error(
+        fmt::format("{}: sample_rate_hz = {} must be within 31..10000 Hz for the "
+                    "logging firmware",
+                    path, s.sample_rate_hz));
+  }
+  s.duration_s = e.duration_s;
+  s.pwm_hz = e.pwm_hz;
+  s.duties = e.duties;
+  s.step_s = e.step_s;
+  s.rest_s = e.rest_s;
+  if (e.experiment == "drop-weight" || e.load_mass_kg > 0) {
+    s.extra_metadata.emplace_back("load_mass_kg", fmt::format("{}", e.load_mass_kg));
+    s.extra_metadata.emplace_back("pulley_radius_m", fmt::format("{}", e.pulley_radius_m));
+  }
+  s.extra_metadata.emplace_back("experiment_file", path);
+  return s;
+}
+
+int run(const CaptureOptions& o) {
+  CaptureSetup setup = read_setup(o.experiment);
+  if (o.duration_s > 0) setup.duration_s = o.duration_s;
+  setup.encoder_cpr = o.encoder_cpr;
+  setup.supply_V = o.supply_V;
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  SerialPort port(o.port, o.baud);
+  fmt::print(stderr, "capture: {} at {} baud, {} experiment from {}\n", o.port, o.baud,
+             setup.experiment, o.experiment);
+  auto show = [](const CaptureProgress& p) {
+    fmt::print(stderr,
+               "capture: {} samples, {:.2f} s firmware time ({:.0f} Hz), lost {}, "
+               "corrupt {}, skipped {}\n",
+               p.samples, p.t_s, p.wall_s > 0 ? static_cast<double>(p.samples) / p.wall_s : 0.0,
+               p.frames_lost, p.frames_corrupt, p.frames_skipped);
+  };
+  CaptureResult r = run_capture(port, setup, o.output, g_stop, show, o.handshake_s);
+  fmt::print(stderr, "capture: firmware {}; {} samples to {} ({})\n", r.firmware,
+             r.progress.samples, o.output, r.end);
+  if (r.end == "port-lost") {
+    throw Error(fmt::format("{}: the port went away; {} samples kept in {}", o.port,
+                            r.progress.samples, o.output));
+  }
+  if (r.end == "firmware-error") {
+    throw Error(fmt::format("{}: the firmware stopped the run: {}; {} samples kept in {}", o.port,
+                            r.firmware_error_text, r.progress.samples, o.output));
+  }
+  if (r.end == "silent") {
+    throw Error(fmt::format("{}: no data from the firmware for 3 s; {} samples kept in {}", o.port,
+                            r.progress.samples, o.output));
+  }
+  return 0;
+}
+
+void setup(CLI::App& root, int& exit_code) {
+  auto opts = std::make_shared<CaptureOptions>();
+  CLI::App* cmd = root.add_subcommand(
+      "capture", "talk to the logging firmware over a serial port and record one experiment");
+  cmd->add_option("--port", opts->port, "serial port (or boram-simrig's pty link)")->required();
+  cmd->add_option("--baud", opts->baud, "baud rate (default 250000, the firmware's)");
+  cmd->add_option("--experiment", opts->experiment, "experiment file (TOML, boram-experiment/1)")
+      ->required();
+  cmd->add_option("-o,--output", opts->output, "log file to write (CSV, boram-log/1)")->required();
+  cmd->add_option("--duration", opts->duration_s,
+                  "seconds of firmware time to log [s] (default: the experiment's duration_s)");
+  cmd->add_option("--encoder-cpr", opts->encoder_cpr,
+                  "encoder counts per wheel revolution, for the log (default 128)");
+  cmd->add_option("--supply-v", opts->supply_V, "motor supply voltage for the log [V] (default 9)");
+  cmd->add_option("--handshake-timeout", opts->handshake_s,
+                  "seconds to wait for the firmware to answer [s] (default 3)");
+  cmd->callback([opts, &exit_code]() { exit_code = run(*opts); });
+}
+
+Registration registration(10, setup);
+
+}  // namespace
+}  // namespace boram::cli
