@@ -145,7 +145,12 @@ int run(const ReportOptions& o) {
     setup.pulley_radius_m = log.meta_number("pulley_radius_m").value_or(0);
     setup.gravity_m_s2 = robot.gravity_m_s2;
     try {
-      DropWeightFit fit = fit_drop_weight(trace, setup);
+      // The defaults of `boram fit drop-weight` (least squares, then the
+      // quantiser's likelihood with 0.02 counts of edge jitter).
+      DropWeightOptions options;
+      options.cell_likelihood = true;
+      options.edge_jitter_counts = 0.02;
+      DropWeightFit fit = fit_drop_weight(trace, setup, options);
       std::string fig = plot::render(figures::drop_weight(fit, trace, path, wheel),
                                      plot::Format::kSvg, "report figure (drop-weight)");
       fit_sections.push_back(report::drop_weight_section(fit, path, wheel, fig));
