@@ -192,8 +192,8 @@ void run(const Options&) {
 
 SectionRegistration registration("torque-speed",
                                  "K and R: closed-form angle fit vs the paper's differentiated "
-                             "velocity, over encoder resolutions and sample rates",
-                             run);
+                                 "velocity, over encoder resolutions and sample rates",
+                                 run);
 
 }  // namespace
 }  // namespace boram::bench

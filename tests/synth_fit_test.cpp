@@ -2,7 +2,6 @@
 // robot's true parameters from `boram synth` logs (ideal motor: no
 // [simulation] table), and the bundled datasets are what their README says.
 #include <gtest/gtest.h>
-
 #include <toml++/toml.h>
 
 #include <cmath>

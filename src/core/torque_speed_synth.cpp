@@ -166,7 +166,8 @@ SynthTrace synthesize_torque_speed(const std::vector<SynthStep>& steps, double s
 
 SynthTrace synthesize_drop_weight(const IdealMotor& m, double drop_m, double release_s,
                                   double duration_s, double sample_period_s, int encoder_cpr,
-                                  double direction, double angle0_rad, IdealDropWeightTimes* truth) {
+                                  double direction, double angle0_rad,
+                                  IdealDropWeightTimes* truth) {
   assert(m.load_mass_kg > 0 && m.pulley_radius_m > 0 && sample_period_s > 0);
   double s = direction >= 0 ? 1 : -1;
   // Eqs. 23-24 together: (J + m r_p^2) a1 = m g r_p - tau_f; eq. 25: J a2 = -tau_f.
