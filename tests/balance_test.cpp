@@ -490,23 +490,6 @@ TEST(FirmwareBalanceSim, DISABLED_TheCompiledFirmwareLeavesTheMotorsOffBeyondThe
 }
 #endif
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-TEST(FirmwareBalanceSources, SketchCopiesMatchSrcSerial) {
-  for (const char* name : {"boram_kalman.c", "boram_kalman.h", "boram_balance.c", "boram_balance.h",
-                           "boram_protocol.c", "boram_protocol.h"}) {
-    const std::string shared = slurp(std::string(BORAM_SOURCE_DIR) + "/src/serial/" + name);
-    const std::string sketch = slurp(std::string(BORAM_SOURCE_DIR) + "/firmware_balance/" + name);
-    EXPECT_FALSE(shared.empty()) << name;
-    EXPECT_EQ(shared, sketch) << name << ": run scripts/sync-firmware-balance-sources.sh";
-  }
-}
-
 }  // namespace
 }  // namespace boram
 

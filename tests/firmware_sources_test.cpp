@@ -1,30 +1,33 @@
-// The sketch folder's copies of the protocol code are those of src/serial/
-// (the Arduino IDE builds only what is in the sketch folder; the project's
-// build stages src/serial/ itself). Fix a failure with
-// scripts/sync-firmware-sources.sh.
+// The code the firmware and the host share exists once, in src/serial/. The
+// sketch folders hold symbolic links to it, so that the Arduino IDE (which
+// builds what is in the sketch folder) compiles the very same files.
 #include <gtest/gtest.h>
 
-#include <fstream>
-#include <sstream>
+#include <filesystem>
 #include <string>
 
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  EXPECT_TRUE(in) << "cannot read " << path;
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+namespace fs = std::filesystem;
+
+void expect_links_to_src_serial(const std::string& sketch_dir,
+                                std::initializer_list<const char*> names) {
+  const fs::path root(BORAM_SOURCE_DIR);
+  for (const char* name : names) {
+    const fs::path link = root / sketch_dir / name;
+    EXPECT_TRUE(fs::is_symlink(fs::symlink_status(link))) << link << " must be a link";
+    EXPECT_EQ(fs::canonical(link), fs::canonical(root / "src/serial" / name)) << link;
+  }
 }
 
-TEST(FirmwareSources, SketchCopiesMatchSrcSerial) {
-  for (const char* name : {"boram_protocol.c", "boram_protocol.h"}) {
-    std::string shared = slurp(std::string(BORAM_SOURCE_DIR) + "/src/serial/" + name);
-    std::string sketch = slurp(std::string(BORAM_SOURCE_DIR) + "/firmware_logger/" + name);
-    EXPECT_FALSE(shared.empty());
-    EXPECT_EQ(shared, sketch) << name << ": run scripts/sync-firmware-sources.sh";
-  }
+TEST(FirmwareSources, LoggerSketchLinksTheSharedCode) {
+  expect_links_to_src_serial("firmware_logger", {"boram_protocol.c", "boram_protocol.h"});
+}
+
+TEST(FirmwareSources, BalanceSketchLinksTheSharedCode) {
+  expect_links_to_src_serial("firmware_balance",
+                             {"boram_kalman.c", "boram_kalman.h", "boram_balance.c",
+                              "boram_balance.h", "boram_protocol.c", "boram_protocol.h"});
 }
 
 }  // namespace
