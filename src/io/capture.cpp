@@ -328,7 +328,7 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   s.last_byte_ = Clock::now();
   std::string end;
   while (end.empty()) {
-    s.poll(20, on_message);
+    s.poll(10, on_message);
     if (seconds_since(last_flush) >= 0.05) {
       log.flush();
       update_counters();
@@ -344,7 +344,10 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
       end = "interrupted";
     else if (seconds_since(s.last_byte_) > 3.0)
       end = "silent";
-    if (seconds_since(last_ping) >= 0.1) {
+    // Keep the firmware's watchdog (1 s of firmware time) fed with a wide
+    // margin even when boram-simrig runs the firmware ~10x faster than real
+    // time: a ping every 20 ms of wall time.
+    if (seconds_since(last_ping) >= 0.02) {
       s.send(BP_PING);
       last_ping = Clock::now();
     }
