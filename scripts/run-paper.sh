@@ -6,6 +6,7 @@
 #   3. fit torque-speed    -> K, R at that frequency
 #   4. gains               -> the balancing firmware's header (section 8.2)
 #   5. simulate            -> the section 10 scenario on the nonlinear plant
+#   6. report              -> out/report/report.html
 # Identified values go to out/identified.toml, layered after the hand-measured
 # robot file; the header goes to out/boram_gains.h.
 set -euo pipefail
@@ -42,5 +43,10 @@ if "$boram" simulate "$robot" "$out/identified.toml" -o "$out/closed_loop.csv"; 
 else
   verdict="fell: the gains do not hold this robot through the scenario (report above)"
 fi
-printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\n' \
-  "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv"
+step "6. boram report (one HTML page: figures, every value with its uncertainty, the verdict)"
+"$boram" report "$robot" "$out/identified.toml" "$data/drop-weight.csv" \
+  "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" -o "$out/report"
+
+printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nreport:            %s\n' \
+  "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv" \
+  "$out/report/report.html"

@@ -29,10 +29,10 @@ nav ol { columns: 2; margin: .4rem 0 1rem; }
 table { border-collapse: collapse; margin: .6rem 0 1.2rem; width: 100%; font-size: .92rem; }
 caption { text-align: left; font-weight: bold; padding: .2rem 0 .4rem; }
 th, td { border-bottom: 1px solid var(--rule); padding: .28rem .5rem; text-align: left;
-         vertical-align: top; }
+         vertical-align: top; overflow-wrap: anywhere; }
 th { background: var(--band); }
 td.num { text-align: right; font-variant-numeric: tabular-nums;
-         font-family: "DejaVu Sans Mono", monospace; white-space: nowrap; }
+         font-family: "DejaVu Sans Mono", monospace; }
 td.hash { font-family: "DejaVu Sans Mono", monospace; font-size: .8rem; word-break: break-all; }
 figure { margin: 1rem 0 1.6rem; break-inside: avoid; }
 figure svg { display: block; width: 100%; height: auto; max-width: 900px;
