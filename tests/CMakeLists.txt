@@ -8,6 +8,11 @@ find_package(EXPAT REQUIRED)
 target_link_libraries(boram_tests PRIVATE boram_io GTest::gtest GTest::gtest_main EXPAT::EXPAT)
 target_compile_options(boram_tests PRIVATE ${BORAM_WARNINGS})
 target_precompile_headers(boram_tests PRIVATE <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Dense>)
+if(BORAM_SANITIZE)
+  # GCC 12 at -O1 with the sanitizers reports std::regex internals as maybe
+  # uninitialised (a false positive); the release build keeps the warning.
+  target_compile_options(boram_tests PRIVATE -Wno-maybe-uninitialized)
+endif()
 target_compile_definitions(
   boram_tests PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                       BORAM_EXE="$<TARGET_FILE:boram>")
