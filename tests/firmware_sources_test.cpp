@@ -25,9 +25,9 @@ TEST(FirmwareSources, LoggerSketchLinksTheSharedCode) {
 }
 
 TEST(FirmwareSources, BalanceSketchLinksTheSharedCode) {
-  expect_links_to_src_serial("firmware_balance",
-                             {"boram_kalman.c", "boram_kalman.h", "boram_balance.c",
-                              "boram_balance.h", "boram_protocol.c", "boram_protocol.h"});
+  expect_links_to_src_serial(
+      "firmware_balance", {"boram_kalman.c", "boram_kalman.h", "boram_balance.c", "boram_balance.h",
+                           "boram_protocol.c", "boram_protocol.h"});
 }
 
 }  // namespace
