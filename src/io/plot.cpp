@@ -17,6 +17,7 @@
 
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
+#include "io/xml_text.hpp"
 
 namespace boram::plot {
 namespace {
@@ -49,29 +50,6 @@ bool has_finite_point(const Series& s) {
     if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) return true;
   }
   return false;
-}
-
-std::string xml_escaped(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
 }
 
 std::string with_clause(const Series& s, const std::string& col) {

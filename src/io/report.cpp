@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "core/control.hpp"
+#include "io/xml_text.hpp"
 
 namespace boram::report {
 namespace {
@@ -73,29 +74,7 @@ bool is_id_char(char c) {
 
 }  // namespace
 
-std::string escaped(std::string_view text) {
-  std::string out;
-  out.reserve(text.size());
-  for (char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
+std::string escaped(std::string_view text) { return xml_escaped(text); }
 
 std::string inline_svg(std::string_view svg, const std::string& prefix) {
   std::string s(svg);
