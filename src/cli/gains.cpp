@@ -7,6 +7,7 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/lqr_options.hpp"
 #include "cli/plot_option.hpp"
 #include "core/balance_model.hpp"
 #include "core/error.hpp"
@@ -21,9 +22,7 @@ namespace {
 
 struct GainsOptions {
   std::vector<std::string> params;
-  double ts_s = 0.02;
-  std::vector<double> q{100, 100, 1, 1};
-  double r = 1;
+  LqrOptions lqr;
   bool json = false;
   std::string output;
   std::string check;
@@ -78,19 +77,13 @@ void print_human(const BalanceDesign& d, const std::string& sources) {
 }
 
 int run(const GainsOptions& o) {
-  if (o.q.size() != 4) {
-    throw Error(
-        fmt::format("--q: expected 4 weights (x, theta, x_dot, theta_dot), got {}", o.q.size()));
-  }
+  const LqrWeights weights = lqr_weights(o.lqr);
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
   RobotParams robot = robot_params(params);
-  LqrWeights weights;
-  weights.q = Eigen::Vector4d(o.q[0], o.q[1], o.q[2], o.q[3]);
-  weights.r = o.r;
   BalanceDesign d;
   try {
-    d = design_balance_controller(robot, o.ts_s, weights);
+    d = design_balance_controller(robot, o.lqr.ts_s, weights);
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", params.files(), e.what()));
   }
@@ -124,8 +117,8 @@ int run(const GainsOptions& o) {
     j["Bd"] = vector_json(d.Bd);
     j["controllability_rank"] = d.controllability.rank;
     j["controllability_condition_number"] = d.controllability.condition_number;
-    j["q"] = o.q;
-    j["r"] = o.r;
+    j["q"] = o.lqr.q;
+    j["r"] = o.lqr.r;
     j["K"] = vector_json(d.K.transpose());
     j["Nbar"] = d.Nbar;
     j["closed_loop_poles"] = poles_json(d.closed_loop_poles);
@@ -154,16 +147,7 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("params", opts->params,
                   "Parameter files (TOML); a key in a later file overrides an earlier one")
       ->required();
-  sub->add_option("--ts", opts->ts_s, "Sample period of the controller, in seconds")
-      ->capture_default_str();
-  sub->add_option("--q", opts->q,
-                  "State weights q for Q = diag(q), comma-separated, in the state order "
-                  "x [1/m^2], theta [1/rad^2], x_dot [s^2/m^2], theta_dot [s^2/rad^2]")
-      ->delimiter(',')
-      ->expected(4)
-      ->default_str("100,100,1,1");
-  sub->add_option("--r", opts->r, "Input weight R on the motor voltage, in 1/V^2")
-      ->capture_default_str();
+  add_lqr_options(*sub, opts->lqr);
   sub->add_option("-o,--output", opts->output,
                   "Write the firmware gains header to this file (written whole or not at all)");
   sub->add_option("--check", opts->check,

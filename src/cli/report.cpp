@@ -16,6 +16,7 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/lqr_options.hpp"
 #include "cli/motor_fit_common.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
@@ -36,9 +37,7 @@ namespace {
 struct ReportOptions {
   std::vector<std::string> files;
   std::string output_dir;
-  double ts_s = 0.02;
-  std::vector<double> q{100, 100, 1, 1};
-  double r = 1;
+  LqrOptions lqr;
   bool json = false;
 };
 
@@ -63,10 +62,7 @@ std::string utc_now() {
 std::string base_name(const std::string& path) { return path.substr(path.find_last_of('/') + 1); }
 
 int run(const ReportOptions& o) {
-  if (o.q.size() != 4) {
-    throw Error(
-        fmt::format("--q: expected 4 weights (x, theta, x_dot, theta_dot), got {}", o.q.size()));
-  }
+  const LqrWeights weights = lqr_weights(o.lqr);
   report::Page page;
   page.title = "boram report";
   page.version = BORAM_VERSION;
@@ -115,12 +111,9 @@ int run(const ReportOptions& o) {
   page.sections.push_back(report::parameters_section(params));
 
   RobotParams robot = robot_params(params);
-  LqrWeights weights;
-  weights.q = Eigen::Vector4d(o.q[0], o.q[1], o.q[2], o.q[3]);
-  weights.r = o.r;
   BalanceDesign design;
   try {
-    design = design_balance_controller(robot, o.ts_s, weights);
+    design = design_balance_controller(robot, o.lqr.ts_s, weights);
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", params.files(), e.what()));
   }
@@ -304,14 +297,7 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("-o,--output", opts->output_dir,
                   "Folder to write report.html into (created if missing)")
       ->required();
-  sub->add_option("--ts", opts->ts_s, "Controller sample period for the gains, in seconds")
-      ->capture_default_str();
-  sub->add_option("--q", opts->q, "LQR state weights, as for boram gains")
-      ->delimiter(',')
-      ->expected(4)
-      ->default_str("100,100,1,1");
-  sub->add_option("--r", opts->r, "LQR input weight on the motor voltage, in 1/V^2")
-      ->capture_default_str();
+  add_lqr_options(*sub, opts->lqr);
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   sub->callback([opts, &exit_code] { exit_code = run(*opts); });
 }

@@ -9,6 +9,7 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/lqr_options.hpp"
 #include "cli/plot_option.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
@@ -25,9 +26,7 @@ namespace {
 struct SimulateOptions {
   std::vector<std::string> params;
   std::vector<std::string> plant;
-  double ts_s = 0.02;
-  std::vector<double> q{100, 100, 1, 1};
-  double r = 1;
+  LqrOptions lqr;
   double gain_scale = 1;
   std::string scenario;
   std::string output;
@@ -47,10 +46,7 @@ std::string trace_csv(const ClosedLoopResult& result) {
 }
 
 int run(const SimulateOptions& o) {
-  if (o.q.size() != 4) {
-    throw Error(
-        fmt::format("--q: expected 4 weights (x, theta, x_dot, theta_dot), got {}", o.q.size()));
-  }
+  const LqrWeights weights = lqr_weights(o.lqr);
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
   RobotParams design_robot = robot_params(params);
@@ -69,12 +65,9 @@ int run(const SimulateOptions& o) {
     print_warnings(file.warnings);
     scenario = file.scenario;
   }
-  LqrWeights weights;
-  weights.q = Eigen::Vector4d(o.q[0], o.q[1], o.q[2], o.q[3]);
-  weights.r = o.r;
   BalanceDesign design;
   try {
-    design = design_balance_controller(design_robot, o.ts_s, weights);
+    design = design_balance_controller(design_robot, o.lqr.ts_s, weights);
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", params.files(), e.what()));
   }
@@ -154,16 +147,7 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("--plant", opts->plant,
                   "Extra parameter files layered on top for the simulated robot only (e.g. a "
                   "taller pendulum, without redesigning the controller)");
-  sub->add_option("--ts", opts->ts_s, "Sample period of the controller, in seconds")
-      ->capture_default_str();
-  sub->add_option("--q", opts->q,
-                  "State weights q for Q = diag(q), comma-separated, in the state order "
-                  "x [1/m^2], theta [1/rad^2], x_dot [s^2/m^2], theta_dot [s^2/rad^2]")
-      ->delimiter(',')
-      ->expected(4)
-      ->default_str("100,100,1,1");
-  sub->add_option("--r", opts->r, "Input weight R on the motor voltage, in 1/V^2")
-      ->capture_default_str();
+  add_lqr_options(*sub, opts->lqr);
   sub->add_option("--gain-scale", opts->gain_scale,
                   "Multiply the designed K and Nbar by this factor (dimensionless, e.g. 0.5 "
                   "halves the gains)")
