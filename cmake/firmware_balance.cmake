@@ -1,8 +1,8 @@
 # The balancing firmware (firmware_balance/), built with Debian's avr-gcc and
 # Arduino core through Arduino.mk, as the logging firmware is. The sketch is
 # staged in the build tree with the shared C files from src/serial/ (the one
-# source; firmware_balance/ holds identical copies for Arduino IDE users,
-# checked by tests/firmware_balance_test.cpp). The build refuses a gains header
+# source; firmware_balance/ links to them for Arduino IDE users). The build
+# refuses a gains header
 # that `boram gains BORAM_BALANCE_PARAMS --check` finds stale.
 #
 # Targets: firmware_balance_atmega168 (the robot's) and
@@ -13,7 +13,8 @@ find_program(BORAM_AVR_GCC avr-gcc)
 find_program(BORAM_AVR_SIZE avr-size)
 set(BORAM_ARDUINO_MK /usr/share/arduino/Arduino.mk CACHE FILEPATH "Arduino.mk of arduino-mk")
 set(BORAM_ARDUINO_DIR /usr/share/arduino CACHE PATH "Arduino core (arduino-core-avr)")
-set(BORAM_BALANCE_PARAMS ${PROJECT_SOURCE_DIR}/datasets/boram-paper/robot.toml
+set(BORAM_BALANCE_PARAMS
+    "${PROJECT_SOURCE_DIR}/datasets/boram-paper/robot.toml;${PROJECT_SOURCE_DIR}/datasets/boram-paper/filter.toml"
     CACHE STRING "Parameter files the committed gains header must be current for (;-separated)")
 set(BORAM_BALANCE_HEADER ${PROJECT_SOURCE_DIR}/firmware_balance/boram_gains.h
     CACHE FILEPATH "The gains header the balancing firmware includes")

@@ -24,9 +24,8 @@
 // record uploaded by `boram gains ... --upload` with the right layout, the
 // same sample period and a good CRC (then those, from boot on).
 //
-// The shared C files (boram_kalman, boram_balance, boram_protocol) are copies
-// of the project's src/serial/, kept identical by a test; edit them there and
-// run scripts/sync-firmware-sources.sh.
+// The shared C files (boram_kalman, boram_balance, boram_protocol) are
+// symbolic links to the project's src/serial/: edit them there.
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>

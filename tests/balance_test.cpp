@@ -22,7 +22,8 @@
 #include "serial/boram_balance.h"
 #include "serial/boram_protocol.h"
 #if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF)
-#include "simrig/rig.hpp"
+#include "io/gains_upload.hpp"
+#include "simrig/balance_run.hpp"
 #endif
 
 namespace boram {
@@ -147,6 +148,8 @@ struct LoopOptions {
   Scenario scenario;                       // the paper's section 10 by default
   std::array<double, 2> motor_sign{1, 1};  // -1: that motor wired the other way round
   double arm_time_s = 0;
+  int latency_pieces = 0;  // the new duty reaches the motors this many 2 ms pieces late
+  std::uint64_t seed = 5;  // the plant's sensor noise
 };
 
 struct LoopResult {
@@ -167,7 +170,7 @@ LoopResult run_loop(const bb_gains& g, const RobotParams& plant_p, const Simulat
                     const LoopOptions& o) {
   Apparatus apparatus;
   apparatus.kind = ApparatusKind::kBalance;
-  Plant plant(plant_p, sim, apparatus, 5);
+  Plant plant(plant_p, sim, apparatus, o.seed);
   PlantState init;
   init.theta_rad = o.scenario.initial_theta_rad;
   plant.set_state(init);
@@ -184,6 +187,7 @@ LoopResult run_loop(const bb_gains& g, const RobotParams& plant_p, const Simulat
   const double ts = cfg.dt_s;
   LoopResult r;
   bool tilted = false;
+  DriveInput previous = DriveInput::coasting();
   const auto n = static_cast<long>(std::lround(s.duration_s / ts));
   for (long k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * ts;
@@ -205,6 +209,7 @@ LoopResult run_loop(const bb_gains& g, const RobotParams& plant_p, const Simulat
     if (r.cut) r.v_after_cut_V = std::max(r.v_after_cut_V, std::abs(static_cast<double>(v)));
     // One period in 2 ms pieces, the disturbances as boram simulate has them.
     for (int piece = 0; piece < 10; ++piece) {
+      const DriveInput& held = piece < o.latency_pieces ? previous : in;
       const double now = t + ts * piece / 10;
       double rate = 0;
       if (s.impulse_rad_s != 0 && now >= s.impulse_start_s &&
@@ -220,8 +225,9 @@ LoopResult run_loop(const bb_gains& g, const RobotParams& plant_p, const Simulat
         plant.set_state(knocked);
         tilted = true;
       }
-      plant.step(ts / 10, in);
+      plant.step(ts / 10, held);
     }
+    previous = in;
     const PlantState& st = plant.state();
     r.max_abs_theta_rad = std::max(r.max_abs_theta_rad, std::abs(st.theta_rad));
     r.t_s.push_back(t + ts);
@@ -311,6 +317,33 @@ TEST(BalanceLoop, TooSmallAnRAngleTrustsTheAccelerometerIntoAFall) {
   EXPECT_EQ(r.final_mode, BB_MODE_FALLEN);
 }
 
+TEST(BalanceLoop, ThePapersFastBiasStateFallsWithLatencyWhereTheFilterFileHolds) {
+  // The firmware drives the motors about 1 ms after it samples (the control
+  // step's float arithmetic). With 6 ms, over 20 noise seeds: the paper's
+  // Q_gyro = 0.003 lets some runs fall after the 0.1 rad step, the
+  // Q_gyro = 0.0003 of datasets/boram-paper/filter.toml (the committed
+  // header's) none (docs/balancing.md).
+  const BalanceDesign d = paper_design();
+  int paper_falls = 0, filter_falls = 0;
+  double filter_max_theta_rad = 0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    LoopOptions o;
+    o.latency_pieces = 3;
+    o.seed = seed;
+    if (!run_loop(gains_of(d), paper_robot(), noisy_sensors(), o).stayed_up) ++paper_falls;
+    const LoopResult f =
+        run_loop(gains_of(d, {0.001, 0.0003, 0.3}), paper_robot(), noisy_sensors(), o);
+    if (!f.stayed_up) ++filter_falls;
+    filter_max_theta_rad = std::max(filter_max_theta_rad, f.max_abs_theta_rad);
+  }
+  EXPECT_GE(paper_falls, 2);
+  EXPECT_EQ(filter_falls, 0);
+  EXPECT_LT(filter_max_theta_rad, 0.25);
+  std::printf(
+      "6 ms latency, 20 seeds: paper's filter fell %d, filter.toml's %d (max |theta| %.3f rad)\n",
+      paper_falls, filter_falls, filter_max_theta_rad);
+}
+
 TEST(BalanceLoop, GainsDesignedForAnotherRobotLetItFall) {
   // Gains for a robot whose motor is ten times as strong: far too weak here.
   RobotParams other = paper_robot();
@@ -370,84 +403,27 @@ TEST(BalanceLoop, AMissingImuIsAFault) {
   EXPECT_EQ(bb_controller_step(&c, &g, &cfg, ok, 0, 0, 0), 0.0f);  // latched
 }
 
-#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF)
+#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF) && \
+    defined(BORAM_FIRMWARE_BALANCE_ELF)
 // ---- The compiled firmware in simavr ---------------------------------------------
 
-struct SimRun {
-  bool stayed_up = true, ever_driven = false;
-  double max_abs_theta_rad = 0;
-  std::vector<double> t_s, theta_rad, x_m;
-  std::vector<bb_telemetry> telemetry;
-  std::uint64_t steps = 0, step_high_cycles = 0;
-};
-
-// The scenario build of firmware_balance.ino on the simulated board
-// (src/simrig/rig.hpp) standing on the floor: the plant's section 10
-// disturbances timed from the firmware's first tick (its own reference step
-// is timed the same way).
-SimRun run_in_simavr(const Scenario& s, double initial_theta_rad = 0) {
+// The scenario build of firmware_balance.ino (the committed header: the
+// paper's gains, filter.toml's Q_gyro) on the simulated board standing on the
+// floor (simrig/balance_run.hpp, as `boram-simrig --apparatus balance`).
+simrig::BalanceRun run_in_simavr(const Scenario& s, std::uint64_t seed = 1,
+                                 std::array<int, 2> motor_sign = {1, 1}) {
   simrig::RigOptions ro;
   ro.apparatus.kind = ApparatusKind::kBalance;
+  ro.seed = seed;
+  ro.motor_sign = motor_sign;
   simrig::Rig rig(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF, paper_robot(), noisy_sensors(), ro);
-  if (initial_theta_rad != 0) {
-    PlantState init;
-    init.theta_rad = initial_theta_rad;
-    rig.plant().set_state(init);
-    rig.plant().reset_encoders();
-  }
-  rig.board().debug_pin().record = false;
-  SimRun r;
-  std::vector<std::uint8_t> frame;
-  double t0 = -1, next_row = 0;
-  while (t0 < 0 || rig.time_s() - t0 < s.duration_s) {
-    rig.step();
-    if (t0 < 0 && rig.logging_started()) t0 = rig.time_s();
-    if (t0 < 0) continue;
-    const double t = rig.time_s() - t0;
-    double rate = 0;
-    if (t >= s.impulse_start_s &&
-        std::fmod(t - s.impulse_start_s, s.impulse_period_s) < s.impulse_width_s) {
-      rate = s.impulse_rad_s;
-    }
-    rig.plant().set_body_rate_disturbance(rate);
-    rig.plant().set_cg_offset(t >= s.theta_step_time_s ? s.theta_step_rad : 0);
-    const simrig::BoardDrive d = rig.board().drive();
-    if (!d.motor[0].coast || !d.motor[1].coast) r.ever_driven = true;
-    const PlantState& st = rig.plant().state();
-    r.max_abs_theta_rad = std::max(r.max_abs_theta_rad, std::abs(st.theta_rad));
-    if (rig.plant().fallen()) r.stayed_up = false;
-    if (t >= next_row) {
-      r.t_s.push_back(t);
-      r.theta_rad.push_back(st.theta_rad);
-      r.x_m.push_back(st.x_m);
-      next_row += 0.002;
-    }
-    auto& out = rig.board().uart_out();
-    while (!out.empty()) {
-      const std::uint8_t b = out.front();
-      out.pop_front();
-      if (b != 0) {
-        frame.push_back(b);
-        continue;
-      }
-      std::uint8_t type, seq;
-      union bb_body body;
-      if (bb_decode(frame.data(), frame.size(), &type, &seq, &body) && type == BB_TELEMETRY) {
-        r.telemetry.push_back(body.telemetry);
-      }
-      frame.clear();
-    }
-  }
-  r.steps = rig.board().debug_pin().rise_count;
-  r.step_high_cycles = rig.board().debug_pin().high_cycles;
-  return r;
+  return simrig::run_balance(rig, s);
 }
 
-// DISABLED: fails today (the compiled firmware falls in simavr; docs/balancing.md, "Open").
-TEST(FirmwareBalanceSim, DISABLED_TheCompiledFirmwareBalancesThroughTheSection10Scenario) {
-  const SimRun fw = run_in_simavr(Scenario{});
+TEST(FirmwareBalanceSim, TheCompiledFirmwareBalancesThroughTheSection10Scenario) {
+  const simrig::BalanceRun fw = run_in_simavr(Scenario{});
   ASSERT_TRUE(fw.stayed_up);
-  EXPECT_LT(fw.max_abs_theta_rad, 0.3);
+  EXPECT_LT(fw.max_abs_theta_rad, 0.25);
   ASSERT_FALSE(fw.telemetry.empty());
   const bb_telemetry& last = fw.telemetry.back();
   EXPECT_EQ(last.mode, BB_MODE_BALANCING);
@@ -455,38 +431,163 @@ TEST(FirmwareBalanceSim, DISABLED_TheCompiledFirmwareBalancesThroughTheSection10
   EXPECT_EQ(last.gains_source, 0);  // blank EEPROM: the header's gains
   // 10 Hz telemetry over 10 s.
   EXPECT_NEAR(static_cast<double>(fw.telemetry.size()), 100, 3);
-  // The control step, worst case, against the 20 ms (320000-cycle) period.
+  // One control step every 20 ms.
+  EXPECT_NEAR(static_cast<double>(fw.steps), 500, 2);
+  // The control step, worst case, against the 20 ms (320000-cycle) period:
+  // the float Kalman filter and LQR take about 1 ms.
   std::uint16_t worst = 0;
   for (const bb_telemetry& t : fw.telemetry) worst = std::max(worst, t.step_cycles_max);
-  EXPECT_GT(worst, 1000);
+  EXPECT_GT(worst, 4000);
   EXPECT_LT(worst, 320000 / 10);
-  // Against boram simulate's loop, as the host loop above.
+  // Against boram simulate's loop on the same plant (exact theta, no filter,
+  // no latency, no duty quantisation): docs/balancing.md explains the rest.
   const ClosedLoopResult ref =
       simulate_closed_loop(paper_design(), paper_robot(), noisy_sensors(), Scenario{});
   LoopResult as_loop;
-  as_loop.t_s = fw.t_s;
-  as_loop.theta_rad = fw.theta_rad;
-  as_loop.x_m = fw.x_m;
+  for (const TraceRow& row : fw.trace) {
+    as_loop.t_s.push_back(row.t_s);
+    as_loop.theta_rad.push_back(row.theta_rad);
+    as_loop.x_m.push_back(row.x_m);
+  }
   const Agreement a = agreement(as_loop, ref);
-  EXPECT_LT(a.rms_theta_rad, 0.07);
-  EXPECT_LT(a.rms_x_m, 0.15);
+  EXPECT_LT(a.rms_theta_rad, 0.04);
+  EXPECT_LT(a.rms_x_m, 0.08);
+  // And against the same C control step on the host with the same filter.
+  const LoopResult host =
+      run_loop(gains_of(paper_design(), {0.001, 0.0003, 0.3}), paper_robot(), noisy_sensors(), {});
+  ASSERT_TRUE(host.stayed_up);
+  ClosedLoopResult host_trace;
+  for (std::size_t i = 0; i < host.t_s.size(); ++i) {
+    host_trace.trace.push_back({host.t_s[i], host.x_m[i], host.theta_rad[i], 0, 0, 0, 0, 0, 0});
+  }
+  const Agreement h = agreement(as_loop, host_trace);
+  EXPECT_LT(h.rms_theta_rad, a.rms_theta_rad);
   std::printf(
       "simavr: control step worst %u cycles (%.3g ms of 20), mean %.0f cycles over %llu steps; "
-      "vs simulate RMS theta %.4g rad, x %.4g m; max |theta| %.4g rad\n",
+      "vs simulate RMS theta %.4g rad, x %.4g m; vs the host loop theta %.4g rad, x %.4g m; "
+      "max |theta| %.4g rad (host loop %.4g)\n",
       worst, worst / 16000.0,
       fw.steps ? static_cast<double>(fw.step_high_cycles) / static_cast<double>(fw.steps) : 0.0,
-      static_cast<unsigned long long>(fw.steps), a.rms_theta_rad, a.rms_x_m, fw.max_abs_theta_rad);
+      static_cast<unsigned long long>(fw.steps), a.rms_theta_rad, a.rms_x_m, h.rms_theta_rad,
+      h.rms_x_m, fw.max_abs_theta_rad, host.max_abs_theta_rad);
 }
 
-// DISABLED: fails today (it arms and drives; docs/balancing.md, "Open").
-TEST(FirmwareBalanceSim, DISABLED_TheCompiledFirmwareLeavesTheMotorsOffBeyondTheTiltLimit) {
+TEST(FirmwareBalanceSim, StaysUpForEveryNoiseSeed) {
+  for (std::uint64_t seed = 2; seed <= 4; ++seed) {
+    const simrig::BalanceRun fw = run_in_simavr(Scenario{}, seed);
+    EXPECT_TRUE(fw.stayed_up) << "seed " << seed << ": fell at " << fw.fall_time_s;
+  }
+}
+
+TEST(FirmwareBalanceSim, TheCompiledFirmwareLeavesTheMotorsOffBeyondTheTiltLimit) {
   Scenario s;
   s.duration_s = 1.5;
-  const SimRun fw = run_in_simavr(s, 0.7);
+  s.initial_theta_rad = 0.7;
+  const simrig::BalanceRun fw = run_in_simavr(s);
   EXPECT_FALSE(fw.ever_driven);
   EXPECT_FALSE(fw.stayed_up);
   ASSERT_FALSE(fw.telemetry.empty());
   EXPECT_EQ(fw.telemetry.back().mode, BB_MODE_WAITING);
+}
+
+// The telemetry frames the board sent so far.
+std::vector<bb_telemetry> telemetry_of(simrig::AvrRig& board) {
+  std::vector<bb_telemetry> out;
+  std::vector<std::uint8_t> frame;
+  for (std::uint8_t b : board.uart_out()) {
+    if (b != 0) {
+      frame.push_back(b);
+      continue;
+    }
+    std::uint8_t type = 0, seq = 0;
+    bb_body body{};
+    if (bb_decode(frame.data(), frame.size(), &type, &seq, &body) != 0 && type == BB_TELEMETRY) {
+      out.push_back(body.telemetry);
+    }
+    frame.clear();
+  }
+  board.uart_out().clear();
+  return out;
+}
+
+TEST(FirmwareBalanceSim, UploadedGainsAreStoredAndUsedFromTheNextBootACorruptRecordIsNot) {
+  simrig::AvrRig board(BORAM_FIRMWARE_BALANCE_ELF);
+  // The IMU at rest, upright: reference 2.5 V, ay at -1 g.
+  board.set_adc_counts(0, 512);
+  board.set_adc_counts(1, 512);
+  board.set_adc_counts(2, 307);
+  board.set_adc_counts(3, 512);
+  std::uint64_t t = 0;
+  auto run_s = [&](double s) {
+    t += static_cast<std::uint64_t>(s * simrig::kFcpuHz);
+    board.run_until(t);
+  };
+  run_s(0.3);
+  std::vector<bb_telemetry> tm = telemetry_of(board);
+  ASSERT_FALSE(tm.empty());
+  EXPECT_EQ(tm.back().gains_source, 0);  // blank EEPROM: the header
+  // Gains for another robot, as `boram gains --upload` sends them.
+  RobotParams other = paper_robot();
+  other.torque_constant_Nm_per_A *= 2;
+  const BalanceDesign d = design_balance_controller(other, 0.02, {});
+  bb_body body{};
+  body.gains = firmware_gains(d, KalmanTuning{}, "0123abcd99");
+  std::uint8_t wire[BB_MAX_WIRE];
+  board.uart_send(wire, bb_encode(BB_GAINS, 0, &body, wire));
+  run_s(0.3);
+  int acks = 0;
+  std::vector<std::uint8_t> frame;
+  for (std::uint8_t b : board.uart_out()) {
+    if (b != 0) {
+      frame.push_back(b);
+      continue;
+    }
+    std::uint8_t type = 0, seq = 0;
+    bb_body reply{};
+    if (bb_decode(frame.data(), frame.size(), &type, &seq, &reply) != 0 && type == BB_GAINS_ACK) {
+      EXPECT_EQ(reply.ack_status, BB_RECORD_OK);
+      ++acks;
+    }
+    frame.clear();
+  }
+  board.uart_out().clear();
+  EXPECT_EQ(acks, 1);
+  // What EEPROM holds unpacks to exactly what was sent.
+  const std::vector<std::uint8_t> record = board.eeprom(0, BB_RECORD_BYTES);
+  bb_gains stored{};
+  ASSERT_EQ(bb_record_unpack(record.data(), 20000, &stored), BB_RECORD_OK);
+  EXPECT_EQ(std::memcmp(&stored, &body.gains, sizeof stored), 0);
+  EXPECT_EQ(stored.hash32, 0x0123abcdu);
+  // Still the header's until the next boot; then EEPROM's.
+  run_s(0.2);
+  tm = telemetry_of(board);
+  ASSERT_FALSE(tm.empty());
+  EXPECT_EQ(tm.back().gains_source, 0);
+  board.reset();
+  run_s(0.3);
+  tm = telemetry_of(board);
+  ASSERT_FALSE(tm.empty());
+  EXPECT_EQ(tm.back().gains_source, 1);
+  // One flipped bit in the stored record: the header again.
+  std::vector<std::uint8_t> bad = record;
+  bad[10] = static_cast<std::uint8_t>(bad[10] ^ 0x04);
+  board.set_eeprom(0, bad);
+  board.reset();
+  run_s(0.3);
+  tm = telemetry_of(board);
+  ASSERT_FALSE(tm.empty());
+  EXPECT_EQ(tm.back().gains_source, 0);
+}
+
+TEST(FirmwareBalanceSim, AReversedMotorFallsAndTheFirmwareCutsTheMotors) {
+  Scenario s;
+  s.duration_s = 4;
+  const simrig::BalanceRun fw = run_in_simavr(s, 1, {1, -1});
+  EXPECT_FALSE(fw.stayed_up);
+  EXPECT_TRUE(fw.ever_driven);
+  EXPECT_FALSE(fw.driven_after_fall);
+  ASSERT_FALSE(fw.telemetry.empty());
+  EXPECT_EQ(fw.telemetry.back().mode, BB_MODE_FALLEN);
 }
 #endif
 

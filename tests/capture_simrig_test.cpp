@@ -2,7 +2,8 @@
 // known J, tau_f, K and R (the paper's values, datasets/boram-paper/robot.toml);
 // boram capture records a drop-weight and a torque-speed experiment over the
 // pseudo-terminal; the fits must give the plant's values back within 2 %,
-// with no frame lost or corrupt.
+// with no frame lost or corrupt. And `boram gains --upload` against the
+// balancing firmware on `boram-simrig --apparatus balance`.
 #if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_LOGGER_ELF) && defined(BORAM_SIMRIG_EXE)
 
 #include <fcntl.h>
@@ -210,6 +211,44 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   EXPECT_LT(waited, 6.0);
   EXPECT_EQ(read_text(log), "keep me\n");
 }
+
+#if defined(BORAM_FIRMWARE_BALANCE_ELF)
+TEST(GainsUploadSimrig, TheBalancingFirmwareStoresGainsForItsPeriodAndRefusesOthers) {
+  TempDir dir;
+  const std::string pty = dir.file("robot");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_BALANCE_ELF, "--plant", kRobot, "--apparatus", "balance",
+              "--pty", pty});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string filter = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/filter.toml";
+  RunResult ok = run_boram({"gains", kRobot, filter, "--upload", "--port", pty, "--json"});
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  nlohmann::json j = nlohmann::json::parse(ok.out);
+  EXPECT_EQ(j["uploaded"]["port"], pty);
+  EXPECT_EQ(j["uploaded"]["firmware"].get<std::string>().rfind("boram-balance 1 (atmega168", 0),
+            0u);
+  EXPECT_NE(ok.err.find("stored the gains"), std::string::npos) << ok.err;
+  // The header's period is 20 ms: gains for 10 ms are refused, and said so.
+  RunResult other = run_boram({"gains", kRobot, "--ts", "0.01", "--upload", "--port", pty});
+  EXPECT_EQ(other.exit_code, 1);
+  EXPECT_EQ(other.err.rfind("error: " + pty +
+                                ": the firmware refused the gains: gains for another "
+                                "sample period",
+                            0),
+            0u)
+      << other.err;
+  EXPECT_EQ(other.err.find('\n'), other.err.size() - 1) << other.err;
+}
+
+TEST(GainsUploadSimrig, TheLoggingFirmwareIsNotTakenForTheBalancingOne) {
+  TempDir dir;
+  const std::string pty = dir.file("robot");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  RunResult r = run_boram({"gains", kRobot, "--upload", "--port", pty});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("not the balancing firmware"), std::string::npos) << r.err;
+}
+#endif
 
 }  // namespace
 }  // namespace boram::testing

@@ -17,6 +17,8 @@ using testing::TempDir;
 using testing::write_text;
 
 const std::string kPaperRobot = "datasets/boram-paper/robot.toml";
+// The committed header is made from the paper's robot and the filter tuning.
+const std::string kFilter = "datasets/boram-paper/filter.toml";
 const std::string kGolden = "firmware_balance/boram_gains.h";
 
 // One line on stderr, starting "error: " and containing `part`.
@@ -58,12 +60,15 @@ TEST(GainsCli, JsonHasTheContractKeysAndMatchesTheIndependentSolution) {
 
 TEST(GainsCli, CommittedHeaderIsRegeneratedByteForByte) {
   TempDir dir;
-  auto r = run_boram({"gains", source_path(kPaperRobot), "-o", dir.file("gains.h")});
+  auto r = run_boram(
+      {"gains", source_path(kPaperRobot), source_path(kFilter), "-o", dir.file("gains.h")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(read_text(dir.file("gains.h")), read_text(source_path(kGolden)))
-      << "regenerate with: build/boram gains " << kPaperRobot << " -o " << kGolden;
+      << "regenerate with: build/boram gains " << kPaperRobot << " " << kFilter << " -o "
+      << kGolden;
   // Twice gives the same bytes (no time stamp).
-  auto again = run_boram({"gains", source_path(kPaperRobot), "-o", dir.file("again.h")});
+  auto again = run_boram(
+      {"gains", source_path(kPaperRobot), source_path(kFilter), "-o", dir.file("again.h")});
   EXPECT_EQ(read_text(dir.file("again.h")), read_text(dir.file("gains.h")));
 }
 
@@ -74,21 +79,23 @@ TEST(GainsCli, HeaderCompilesAsC) {
 }
 
 TEST(GainsCli, CheckAcceptsCurrentAndRefusesStaleHeaders) {
-  auto ok = run_boram({"gains", source_path(kPaperRobot), "--check", source_path(kGolden)});
+  auto ok = run_boram(
+      {"gains", source_path(kPaperRobot), source_path(kFilter), "--check", source_path(kGolden)});
   EXPECT_EQ(ok.exit_code, 0) << ok.err;
   TempDir dir;
   write_text(dir.file("heavier.toml"), "format = \"boram-params/1\"\n[body]\nmass_kg = 0.5\n");
-  auto stale = run_boram({"gains", source_path(kPaperRobot), dir.file("heavier.toml"), "--check",
-                          source_path(kGolden)});
+  auto stale = run_boram({"gains", source_path(kPaperRobot), source_path(kFilter),
+                          dir.file("heavier.toml"), "--check", source_path(kGolden)});
   EXPECT_EQ(stale.exit_code, 1);
   expect_one_error_line(stale, "stale gains header: it was made from other inputs");
-  auto other_q = run_boram(
-      {"gains", source_path(kPaperRobot), "--q", "10,100,1,1", "--check", source_path(kGolden)});
+  auto other_q = run_boram({"gains", source_path(kPaperRobot), source_path(kFilter), "--q",
+                            "10,100,1,1", "--check", source_path(kGolden)});
   EXPECT_EQ(other_q.exit_code, 1);
   std::string edited = read_text(source_path(kGolden));
   edited.replace(edited.find("BORAM_K_X "), 10, "BORAM_K_X  ");
   write_text(dir.file("edited.h"), edited);
-  auto hand = run_boram({"gains", source_path(kPaperRobot), "--check", dir.file("edited.h")});
+  auto hand = run_boram(
+      {"gains", source_path(kPaperRobot), source_path(kFilter), "--check", dir.file("edited.h")});
   EXPECT_EQ(hand.exit_code, 1);
   expect_one_error_line(hand, "edited by hand");
 }

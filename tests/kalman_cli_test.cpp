@@ -203,8 +203,9 @@ TEST(KalmanCli, WrittenTuningReachesTheGainsHeader) {
   EXPECT_NEAR(macro("BORAM_KALMAN_R_ANGLE"), sug["r_angle_rad2"].get<double>(),
               1e-7 * sug["r_angle_rad2"].get<double>());
   // A header made without the tuning is stale for the inputs with it.
-  auto stale = run_boram({"gains", source_path("datasets/boram-paper/robot.toml"), params,
-                          "--check", source_path("firmware_balance/boram_gains.h")});
+  auto stale = run_boram({"gains", source_path("datasets/boram-paper/robot.toml"),
+                          source_path("datasets/boram-paper/filter.toml"), params, "--check",
+                          source_path("firmware_balance/boram_gains.h")});
   EXPECT_EQ(stale.exit_code, 1);
   auto paper = run_boram({"gains", source_path("datasets/boram-paper/robot.toml"), "-o", header});
   ASSERT_EQ(paper.exit_code, 0) << paper.err;

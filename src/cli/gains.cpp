@@ -14,8 +14,10 @@
 #include "io/atomic_file.hpp"
 #include "io/figures.hpp"
 #include "io/gains_header.hpp"
+#include "io/gains_upload.hpp"
 #include "io/kalman_params.hpp"
 #include "io/params.hpp"
+#include "io/serial_port.hpp"
 
 namespace boram::cli {
 namespace {
@@ -27,6 +29,9 @@ struct GainsOptions {
   std::string output;
   std::string check;
   std::string plot;
+  bool upload = false;
+  std::string port;
+  int baud = 250000;
 };
 
 nlohmann::json poles_json(const std::vector<std::complex<double>>& poles) {
@@ -107,6 +112,16 @@ int run(const GainsOptions& o) {
   }
   if (!o.plot.empty()) plot::write_figure(figures::gains(d, names), o.plot);
   if (!o.output.empty()) write_file_atomically(o.output, header);
+  std::string uploaded_to;
+  if (o.upload) {
+    const std::string hash = gains_input_hash(robot, d.ts_s, d.weights, kalman);
+    SerialPort port(o.port, o.baud);
+    const GainsUploadResult up = upload_gains(port, firmware_gains(d, kalman, hash));
+    uploaded_to = up.firmware;
+    fmt::print(stderr,
+               "{}: {} stored the gains (input hash {}); they take effect at its next boot\n",
+               o.port, up.firmware, hash.substr(0, 8));
+  }
 
   if (o.json) {
     nlohmann::json j;
@@ -130,6 +145,7 @@ int run(const GainsOptions& o) {
                    {"q_gyro_rad2_per_s3", kalman.q_gyro_rad2_per_s3},
                    {"r_angle_rad2", kalman.r_angle_rad2}};
     if (!o.output.empty()) j["header"] = o.output;
+    if (o.upload) j["uploaded"] = {{"port", o.port}, {"firmware", uploaded_to}};
     print_json(j);
   } else {
     print_human(d, params.files());
@@ -154,6 +170,16 @@ void setup(CLI::App& root, int& exit_code) {
                   "Exit 1 when this existing header is stale for the given parameters")
       ->excludes("--output");
   add_plot_option(sub, opts->plot, "the closed- and open-loop poles in the z-plane");
+  auto* upload = sub->add_flag(
+      "--upload", opts->upload,
+      "Send the gains to the balancing firmware on --port: it stores them in EEPROM (checked "
+      "by a CRC) and uses them from its next boot");
+  auto* port = sub->add_option("--port", opts->port, "Serial port of the balancing firmware");
+  sub->add_option("--baud", opts->baud, "Baud rate for --upload (default 250000, the firmware's)")
+      ->check(CLI::PositiveNumber);
+  upload->needs(port);
+  port->needs(upload);
+  upload->excludes("--check");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   sub->callback([opts, &exit_code] { exit_code = run(*opts); });
 }

@@ -19,6 +19,7 @@
 #include "io/params.hpp"
 #include "io/scenario.hpp"
 #include "io/simulation_params.hpp"
+#include "io/trace_csv.hpp"
 
 namespace boram::cli {
 namespace {
@@ -33,17 +34,6 @@ struct SimulateOptions {
   bool json = false;
   std::string plot;
 };
-
-std::string trace_csv(const ClosedLoopResult& result) {
-  std::string out =
-      "t_s,x_m,theta_rad,x_dot_m_s,theta_dot_rad_s,v_left_V,v_right_V,x_ref_m,x_est_m\n";
-  for (const TraceRow& r : result.trace) {
-    out += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.6g},{:.6g},{:.6g},{:.9g}\n", r.t_s,
-                       r.x_m, r.theta_rad, r.x_dot_m_s, r.theta_dot_rad_s, r.v_left_V, r.v_right_V,
-                       r.x_ref_m, r.x_est_m);
-  }
-  return out;
-}
 
 int run(const SimulateOptions& o) {
   const LqrWeights weights = lqr_weights(o.lqr);
@@ -85,7 +75,7 @@ int run(const SimulateOptions& o) {
     files.insert(files.end(), o.plant.begin(), o.plant.end());
     plot::write_figure(figures::simulate(result, scenario, figures::file_names(files)), o.plot);
   }
-  if (!o.output.empty()) write_file_atomically(o.output, trace_csv(result));
+  if (!o.output.empty()) write_file_atomically(o.output, closed_loop_trace_csv(result.trace, true));
 
   if (o.json) {
     nlohmann::json j;

@@ -7,7 +7,6 @@
 #include "core/error.hpp"
 
 namespace boram {
-namespace {
 
 void check_scenario(const Scenario& s) {
   auto fail = [](const char* what, double v) {
@@ -33,13 +32,8 @@ void check_scenario(const Scenario& s) {
   }
 }
 
-struct Disturbance {
-  double body_rate_rad_s = 0;
-  double cg_offset_rad = 0;
-};
-
-Disturbance disturbance_at(const Scenario& s, double t) {
-  Disturbance d;
+ScenarioDisturbance scenario_disturbance(const Scenario& s, double t) {
+  ScenarioDisturbance d;
   if (s.impulse_rad_s != 0 && t >= s.impulse_start_s) {
     const double phase = std::fmod(t - s.impulse_start_s, s.impulse_period_s);
     if (phase < s.impulse_width_s) d.body_rate_rad_s = s.impulse_rad_s;
@@ -49,6 +43,8 @@ Disturbance disturbance_at(const Scenario& s, double t) {
   }
   return d;
 }
+
+namespace {
 
 // Every time at which the disturbances change, sorted.
 std::vector<double> event_times(const Scenario& s) {
@@ -91,7 +87,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
     // Sample: encoder counts (quantised), theta and theta_dot (exact).
     SensorReading sensed = plant.sense();
     const PlantState& st = plant.state();
-    const double theta_rate = st.theta_dot_rad_s + disturbance_at(s, t).body_rate_rad_s;
+    const double theta_rate = st.theta_dot_rad_s + scenario_disturbance(s, t).body_rate_rad_s;
     // Eq. 22: the wheel's inertial angle is the encoder's plus the body's.
     const double x_est = r * (2 * kPi * static_cast<double>(sensed.encoder_counts[0]) / cpr +
                               st.theta_rad - s.initial_theta_rad);
@@ -112,7 +108,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
         double until = t1;
         auto next = std::upper_bound(events.begin(), events.end(), now + 1e-12);
         if (next != events.end() && *next < until) until = *next;
-        const Disturbance d = disturbance_at(s, now + 1e-12);
+        const ScenarioDisturbance d = scenario_disturbance(s, now + 1e-12);
         plant.set_body_rate_disturbance(d.body_rate_rad_s);
         plant.set_cg_offset(d.cg_offset_rad);
         if (s.theta_step_kind == ThetaStepKind::kTilt && !tilted &&

@@ -32,6 +32,17 @@ struct Scenario {
   ThetaStepKind theta_step_kind = ThetaStepKind::kCg;
 };
 
+// The scenario's disturbances at time t (from its start): the body-rate
+// pulse added to d(theta)/dt and the centre-of-gravity offset (kCg).
+struct ScenarioDisturbance {
+  double body_rate_rad_s = 0;
+  double cg_offset_rad = 0;
+};
+ScenarioDisturbance scenario_disturbance(const Scenario& s, double t_s);
+
+// Throws boram::Error naming the first unusable value of the scenario.
+void check_scenario(const Scenario& s);
+
 struct TraceRow {
   double t_s, x_m, theta_rad, x_dot_m_s, theta_dot_rad_s, v_left_V, v_right_V, x_ref_m, x_est_m;
 };

@@ -151,13 +151,14 @@ float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
     case BB_MODE_WAITING:
       /* Held upright long enough: balance from here, at x = 0. */
       if (fabsf(c->state[1]) < BB_ARM_ANGLE_RAD) {
+        /* arm_time_s = 0: from the first upright step, never while tilted */
+        if (c->upright_s >= cfg->arm_time_s) {
+          c->mode = BB_MODE_BALANCING;
+          c->x_zero_m = x;
+        }
         c->upright_s += cfg->dt_s;
       } else {
         c->upright_s = 0.0f;
-      }
-      if (c->upright_s >= cfg->arm_time_s) {
-        c->mode = BB_MODE_BALANCING;
-        c->x_zero_m = x;
       }
       break;
     case BB_MODE_BALANCING:

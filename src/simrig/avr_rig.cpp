@@ -10,6 +10,7 @@
 
 extern "C" {
 #include <simavr/avr_adc.h>
+#include <simavr/avr_eeprom.h>
 #include <simavr/avr_ioport.h>
 #include <simavr/avr_uart.h>
 #include <simavr/sim_avr.h>
@@ -108,6 +109,35 @@ AvrRig::~AvrRig() {
 }
 
 std::uint64_t AvrRig::cycle() const { return avr_->cycle; }
+
+void AvrRig::reset() {
+  const avr_cycle_count_t now = avr_->cycle;
+  avr_reset(avr_);
+  avr_->cycle = now;  // the rig's clock goes on
+  uart_in_.clear();
+}
+
+std::vector<std::uint8_t> AvrRig::eeprom(std::size_t offset, std::size_t n) const {
+  // simavr 1.6's EEPROM ioctls answer -1 when done and -2 for a bad range;
+  // GET points `ee` at its own memory.
+  avr_eeprom_desc_t d{};
+  d.offset = static_cast<std::uint16_t>(offset);
+  d.size = static_cast<std::uint32_t>(n);
+  if (avr_ioctl(avr_, AVR_IOCTL_EEPROM_GET, &d) == -2 || d.ee == nullptr) {
+    throw Error("simavr: cannot read the EEPROM");
+  }
+  return std::vector<std::uint8_t>(d.ee, d.ee + n);
+}
+
+void AvrRig::set_eeprom(std::size_t offset, const std::vector<std::uint8_t>& bytes) {
+  avr_eeprom_desc_t d{};
+  d.offset = static_cast<std::uint16_t>(offset);
+  d.size = static_cast<std::uint32_t>(bytes.size());
+  if (avr_ioctl(avr_, AVR_IOCTL_EEPROM_GET, &d) == -2 || d.ee == nullptr) {
+    throw Error("simavr: cannot write the EEPROM");
+  }
+  std::copy(bytes.begin(), bytes.end(), d.ee);  // simavr's own memory
+}
 
 std::uint8_t AvrRig::io_register(int data_address) const { return avr_->data[data_address]; }
 

@@ -59,6 +59,12 @@ class AvrRig {
   // floor(mV * 1023 / 5000), so this raises ceil(counts * 5000 / 1023) mV.
   void set_adc_counts(int channel, int counts);
 
+  // A reset as the RESET pin gives: the firmware starts again, EEPROM kept.
+  void reset();
+  // EEPROM contents (the ATmega168 has 512 bytes).
+  std::vector<std::uint8_t> eeprom(std::size_t offset, std::size_t n) const;
+  void set_eeprom(std::size_t offset, const std::vector<std::uint8_t>& bytes);
+
   BoardDrive drive() const;
   std::uint8_t io_register(int data_address) const;
 

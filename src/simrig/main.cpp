@@ -1,5 +1,7 @@
-// boram-simrig: the logging firmware's ELF in simavr against the simulated
-// robot, its serial port on a pseudo-terminal (../CONTRACT.md section 6).
+// boram-simrig: a firmware ELF in simavr against the simulated robot, its
+// serial port on a pseudo-terminal (../CONTRACT.md section 6); with
+// `--apparatus balance --trace`, the balancing firmware through a scenario
+// (simrig/balance_run.hpp) with no pty.
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <signal.h>
@@ -15,8 +17,12 @@
 #include <thread>
 
 #include "core/error.hpp"
+#include "io/atomic_file.hpp"
 #include "io/params.hpp"
+#include "io/scenario.hpp"
 #include "io/simulation_params.hpp"
+#include "io/trace_csv.hpp"
+#include "simrig/balance_run.hpp"
 #include "simrig/rig.hpp"
 
 namespace {
@@ -33,6 +39,9 @@ struct Options {
   std::string wheel = "left";
   bool fast = false;
   double duration_s = 0;
+  std::uint64_t seed = 1;
+  std::string trace;     // balance: run the scenario, write the plant's trace here
+  std::string scenario;  // balance: a scenario file (default: the paper's section 10)
 };
 
 // A pseudo-terminal in raw mode, its slave linked at `link`.
@@ -76,12 +85,59 @@ class Pty {
   int master_ = -1, slave_ = -1;
 };
 
+// --apparatus balance --trace: the scenario with no pty; 0 when the robot
+// stayed up, 1 when it fell.
+int run_scenario(const Options& o, boram::simrig::Rig& rig) {
+  boram::Scenario scenario;
+  if (!o.scenario.empty()) {
+    boram::ScenarioFile file = boram::read_scenario(o.scenario);
+    for (const auto& w : file.warnings) fmt::print(stderr, "warning: {}\n", w);
+    scenario = file.scenario;
+  }
+  if (o.duration_s > 0) scenario.duration_s = o.duration_s;
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const boram::simrig::BalanceRun run = boram::simrig::run_balance(rig, scenario);
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  boram::write_file_atomically(o.trace, boram::closed_loop_trace_csv(run.trace, false));
+  std::uint16_t worst = 0;
+  for (const bb_telemetry& t : run.telemetry) worst = std::max(worst, t.step_cycles_max);
+  // The firmware's control period, from the steps it ran (D13's rises).
+  const double period_cycles =
+      run.steps > 0 ? run.duration_s * boram::simrig::kFcpuHz / static_cast<double>(run.steps) : 0;
+  if (run.stayed_up) {
+    fmt::print("stayed up for {:.3f} s: max |theta| {:.4f} rad\n", run.duration_s,
+               run.max_abs_theta_rad);
+  } else {
+    fmt::print("fell at {:.3f} s{}\n", run.fall_time_s,
+               run.ever_driven
+                   ? (run.driven_after_fall ? ", motors still driven 0.2 s later" : ", motors cut")
+                   : ", motors never driven");
+  }
+  if (!run.telemetry.empty()) {
+    const bb_telemetry& last = run.telemetry.back();
+    static const char* const kModes[] = {"waiting", "balancing", "fallen", "fault"};
+    fmt::print(
+        "firmware: mode {}, faults 0x{:02x}, gains from {}; control step worst {} cycles "
+        "({:.3f} ms, {:.1f} % of the {:.0f}-cycle period) over {} steps\n",
+        last.mode < 4 ? kModes[last.mode] : "unknown", last.faults,
+        last.gains_source ? "EEPROM" : "the header", worst, worst / 16000.0,
+        period_cycles > 0 ? 100.0 * worst / period_cycles : 0.0, period_cycles, run.steps);
+  } else {
+    fmt::print("firmware: no telemetry received (not the balancing firmware?)\n");
+  }
+  fmt::print(stderr, "boram-simrig: {:.3f} s of firmware time in {:.3f} s; trace in {}\n",
+             run.duration_s, wall, o.trace);
+  return run.stayed_up ? 0 : 1;
+}
+
 int run(const Options& o) {
   boram::ParamSet params = boram::ParamSet::load(o.plant);
   for (const auto& w : params.warnings()) fmt::print(stderr, "warning: {}\n", w);
   const boram::RobotParams robot = boram::robot_params(params);
   const boram::SimulationParams sim = boram::simulation_params(params);
   boram::simrig::RigOptions ro;
+  ro.seed = o.seed;
   if (o.apparatus == "free") {
     ro.apparatus.kind = boram::ApparatusKind::kClamped;
   } else if (o.apparatus == "drop-weight") {
@@ -92,10 +148,10 @@ int run(const Options& o) {
     ro.apparatus.wheel = o.wheel == "right" ? 1 : 0;
     ro.release_after_s = o.release_after_s;
   } else {
-    throw boram::Error(
-        "--apparatus balance: not implemented yet in boram-simrig (needs the balancing firmware)");
+    ro.apparatus.kind = boram::ApparatusKind::kBalance;
   }
   boram::simrig::Rig rig(o.firmware, robot, sim, ro);
+  if (!o.trace.empty()) return run_scenario(o, rig);
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
@@ -157,7 +213,7 @@ int main(int argc, char** argv) {
   app.add_option("--plant", o.plant, "parameter file(s) of the simulated robot (TOML)")
       ->required()
       ->check(CLI::ExistingFile);
-  app.add_option("--pty", o.pty, "path of the link to the pseudo-terminal")->required();
+  auto* pty = app.add_option("--pty", o.pty, "path of the link to the pseudo-terminal");
   app.add_option("--apparatus", o.apparatus, "free | drop-weight | balance (default free)")
       ->check(CLI::IsMember({"free", "drop-weight", "balance"}));
   app.add_option("--load-mass-kg", o.load_mass_kg, "drop weight's mass [kg] (default 0.059)")
@@ -172,11 +228,27 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--wheel", o.wheel, "wheel the string is wound on: left | right (default left)")
       ->check(CLI::IsMember({"left", "right"}));
+  app.add_option("--seed", o.seed, "seed of the plant's sensor noise (default 1)");
   app.add_flag("--fast", o.fast, "run as fast as possible instead of paced to real time");
   app.add_option("--duration", o.duration_s,
-                 "stop after this much firmware time [s] (default: until SIGINT/SIGTERM)");
+                 "stop after this much firmware time [s] (default: until SIGINT/SIGTERM; "
+                 "with --trace: the scenario's duration)")
+      ->check(CLI::PositiveNumber);
+  auto* trace = app.add_option(
+      "--trace", o.trace,
+      "balance: run the scenario without a pty and write the plant's trace (CSV) here; "
+      "exit 0 if the robot stayed up, 1 if it fell");
+  app.add_option("--scenario", o.scenario,
+                 "balance with --trace: scenario file (default: the paper's section 10)")
+      ->check(CLI::ExistingFile)
+      ->needs(trace);
+  pty->excludes(trace);
   try {
     app.parse(argc, argv);
+    if (o.trace.empty() && o.pty.empty()) throw CLI::RequiredError("--pty (or --trace)");
+    if (!o.trace.empty() && o.apparatus != "balance") {
+      throw CLI::ValidationError("--trace", "needs --apparatus balance");
+    }
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }

@@ -9,7 +9,7 @@ constexpr int kTimsk1 = 0x6F;  // Timer1 interrupt mask: set when logging runs
 
 Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParams& sim,
          const RigOptions& options)
-    : board_(elf), plant_(robot, sim, options.apparatus), options_(options) {
+    : board_(elf), plant_(robot, sim, options.apparatus, options.seed), options_(options) {
   step_cycles_ = static_cast<std::uint64_t>(std::llround(options.step_s * kFcpuHz));
   if (step_cycles_ == 0) step_cycles_ = 1;
   const SensorReading r = plant_.sense();
@@ -36,7 +36,7 @@ void Rig::step() {
   const BoardDrive d = board_.drive();
   DriveInput in;
   for (int m = 0; m < 2; ++m) {
-    in.motor[m].duty = d.motor[m].duty;
+    in.motor[m].duty = options_.motor_sign[static_cast<std::size_t>(m)] * d.motor[m].duty;
     in.motor[m].coast = d.motor[m].coast;
   }
   in.pwm_hz = d.pwm_hz;

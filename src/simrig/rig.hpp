@@ -6,6 +6,7 @@
 // follow the plant's sensor model.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -19,7 +20,10 @@ struct RigOptions {
   Apparatus apparatus;
   // Drop weight: let go this long after the firmware starts logging.
   double release_after_s = 1.0;
-  double step_s = 20e-6;  // plant step (320 cycles at 16 MHz)
+  double step_s = 20e-6;   // plant step (320 cycles at 16 MHz)
+  std::uint64_t seed = 1;  // the plant's noise (core/plant.hpp)
+  // -1: that motor (left, right) wired the other way round at the L293D.
+  std::array<int, 2> motor_sign{1, 1};
 };
 
 class Rig {

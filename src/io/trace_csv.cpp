@@ -1,0 +1,18 @@
+#include "io/trace_csv.hpp"
+
+#include <fmt/format.h>
+
+namespace boram {
+
+std::string closed_loop_trace_csv(const std::vector<TraceRow>& rows, bool with_reference) {
+  std::string out = "t_s,x_m,theta_rad,x_dot_m_s,theta_dot_rad_s,v_left_V,v_right_V";
+  out += with_reference ? ",x_ref_m,x_est_m\n" : "\n";
+  for (const TraceRow& r : rows) {
+    out += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.6g},{:.6g}", r.t_s, r.x_m,
+                       r.theta_rad, r.x_dot_m_s, r.theta_dot_rad_s, r.v_left_V, r.v_right_V);
+    out += with_reference ? fmt::format(",{:.6g},{:.9g}\n", r.x_ref_m, r.x_est_m) : "\n";
+  }
+  return out;
+}
+
+}  // namespace boram
