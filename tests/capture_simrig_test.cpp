@@ -12,6 +12,7 @@
 #include <stdlib.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -212,7 +213,7 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   EXPECT_EQ(read_text(log), "keep me\n");
 }
 
-#if defined(BORAM_FIRMWARE_BALANCE_ELF)
+#if defined(BORAM_FIRMWARE_BALANCE_ELF) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF)
 TEST(GainsUploadSimrig, TheBalancingFirmwareStoresGainsForItsPeriodAndRefusesOthers) {
   TempDir dir;
   const std::string pty = dir.file("robot");
@@ -237,6 +238,42 @@ TEST(GainsUploadSimrig, TheBalancingFirmwareStoresGainsForItsPeriodAndRefusesOth
             0u)
       << other.err;
   EXPECT_EQ(other.err.find('\n'), other.err.size() - 1) << other.err;
+}
+
+TEST(SimrigBalance, TraceRunExitsZeroWhenUpAndOneWhenFallen) {
+  TempDir dir;
+  const std::string trace = dir.file("trace.csv");
+  RunResult up = run_program(BORAM_SIMRIG_EXE,
+                             {"--firmware", BORAM_FIRMWARE_BALANCE_SCENARIO_ELF, "--plant", kRobot,
+                              "--apparatus", "balance", "--duration", "3", "--trace", trace});
+  ASSERT_EQ(up.exit_code, 0) << up.err;
+  EXPECT_NE(up.out.find("stayed up for 3.000 s"), std::string::npos) << up.out;
+  EXPECT_NE(up.out.find("firmware: mode balancing, faults 0x00, gains from the header"),
+            std::string::npos)
+      << up.out;
+  const std::string text = read_text(trace);
+  EXPECT_EQ(text.rfind("t_s,x_m,theta_rad,x_dot_m_s,theta_dot_rad_s,v_left_V,v_right_V\n", 0), 0u);
+  EXPECT_NEAR(static_cast<double>(std::count(text.begin(), text.end(), '\n')), 1501, 3);
+  // The same run with the motors wired the other way round cannot be
+  // simulated from the command line; a robot twice as tall as the header's
+  // gains were designed for falls, and the trace is still written.
+  write(dir.file("tall.toml"),
+        "format = \"boram-params/1\"\n[body]\ncg_distance_m = 0.3\ninertia_kgm2 = 0.04\n");
+  const std::string fell_trace = dir.file("fell.csv");
+  RunResult fell =
+      run_program(BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_SCENARIO_ELF, "--plant",
+                                     kRobot, dir.file("tall.toml"), "--apparatus", "balance",
+                                     "--duration", "6", "--trace", fell_trace});
+  EXPECT_EQ(fell.exit_code, 1) << fell.out << fell.err;
+  EXPECT_NE(fell.out.find("fell at"), std::string::npos) << fell.out;
+  EXPECT_NE(read_text(fell_trace).find("t_s,x_m"), std::string::npos);
+  // Usage: neither a pty nor a trace; a trace without the balance.
+  RunResult neither = run_program(BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_ELF,
+                                                     "--plant", kRobot, "--apparatus", "balance"});
+  EXPECT_EQ(neither.exit_code, 2) << neither.err;
+  RunResult free = run_program(BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_ELF,
+                                                  "--plant", kRobot, "--trace", trace});
+  EXPECT_EQ(free.exit_code, 2) << free.err;
 }
 
 TEST(GainsUploadSimrig, TheLoggingFirmwareIsNotTakenForTheBalancingOne) {

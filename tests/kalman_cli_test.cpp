@@ -215,6 +215,20 @@ TEST(KalmanCli, WrittenTuningReachesTheGainsHeader) {
   EXPECT_NE(paper_text.find("#define BORAM_KALMAN_R_ANGLE 0.3f"), std::string::npos);
 }
 
+TEST(KalmanCli, WarnsThatAStillLogsRAngleIsTooSmallForBalancing) {
+  // The bundled log is still: its R_angle is the accelerometer's noise alone.
+  auto r = run_boram({"kalman", source_path("datasets/boram-paper/imu.csv"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  const double suggested = j["suggested"]["r_angle_rad2"].get<double>();
+  EXPECT_LT(suggested, 0.05);
+  EXPECT_NE(r.err.find("warning: " + source_path("datasets/boram-paper/imu.csv") +
+                       ": the suggested R_angle"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("below 0.05 rad^2"), std::string::npos) << r.err;
+}
+
 TEST(KalmanCli, RefusesToWriteFromALogWithoutAStillStretch) {
   TempDir dir;
   const std::string log = dir.file("moving.csv"), params = dir.file("identified.toml");

@@ -203,8 +203,18 @@ int run(const KalmanOptions& o) {
         "bias and noise are not those of a still sensor",
         o.log, o.still_s, a.still.gyro_noise_rad_s, kStillGyroLimit_rad_s));
   }
-  print_warnings(warnings);
-
+  // docs/kalman.md, "A still log's R_angle": the balancing loop falls with
+  // R_angle 0.01 rad^2 and holds with the paper's 0.3 (tests/balance_test.cpp).
+  constexpr double kBalancingMinR_rad2 = 0.05;
+  if (a.suggestion.tuning.r_angle_rad2 < kBalancingMinR_rad2) {
+    warnings.push_back(fmt::format(
+        "{}: the suggested R_angle {:.3g} rad^2 is below {} rad^2: measured without the motion "
+        "of balancing, it trusts the accelerometer, which takes the wheels' acceleration for "
+        "tilt (the simulated robot falls with 0.01); for the firmware use a log taken while "
+        "balancing, or keep the paper's 0.3 (docs/kalman.md)",
+        o.log, a.suggestion.tuning.r_angle_rad2, kBalancingMinR_rad2));
+  }
+  // Printed once the outputs are written: a failure is one error line.
   if (!o.output.empty()) write_file_atomically(o.output, trace_csv(a));
   if (!o.write_params.empty()) {
     if (!still) {
@@ -226,6 +236,7 @@ int run(const KalmanOptions& o) {
                          {"method", "boram kalman: still-stretch noise (docs/kalman.md)"}};
     write_identified_params(o.write_params, update);
   }
+  print_warnings(warnings);
 
   if (o.json) {
     const StillStretch& st = a.still;

@@ -250,7 +250,9 @@ int main(int argc, char** argv) {
       throw CLI::ValidationError("--trace", "needs --apparatus balance");
     }
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // Usage errors exit 2, as boram's (../CONTRACT.md section 1).
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
   }
   try {
     return run(o);
