@@ -35,7 +35,7 @@ step "3. boram fit torque-speed at the recommended ${best} Hz (K and R)"
   --write-params "$out/identified.toml"
 
 step "4. boram gains (model, discrete LQR, firmware header)"
-"$boram" gains "$robot" "$out/identified.toml" -o "$out/boram_gains.h"
+"$boram" gains "$robot" "$data/filter.toml" "$out/identified.toml" -o "$out/boram_gains.h"
 
 step "5. boram simulate (the paper's section 10 scenario)"
 if "$boram" simulate "$robot" "$out/identified.toml" -o "$out/closed_loop.csv"; then
