@@ -20,6 +20,7 @@ mkdir -p "$out"
 "$boram" compare-pwm "$tmp/ts-31370.csv" "$tmp/ts-3921.csv" --params "$robot" \
   --plot "$out/compare-pwm.png" >/dev/null
 "$boram" simulate "$robot" --plot "$out/simulate.png" >/dev/null
+"$boram" kalman "$root/datasets/boram-paper/imu.csv" --plot "$out/kalman.png" >/dev/null 2>&1
 "$boram" report "$robot" "$tmp/drop.csv" "$tmp/ts-31370.csv" "$tmp/ts-3921.csv" -o "$tmp/report" 2>/dev/null
 chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
   --disable-background-networking --disable-component-update --disable-sync \

@@ -191,6 +191,21 @@ TEST(FiguresCli, SimulatePlotShowsStatesVoltageAndLimits) {
   EXPECT_TRUE(s.has_text("x_ref step"));
 }
 
+TEST(FiguresCli, KalmanPlotShowsTheThreeAnglesAndTheBias) {
+  TempDir dir;
+  auto r = run_boram({"kalman", source_path("datasets/boram-paper/imu.csv"), "--json", "--plot",
+                      dir.file("k.svg")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto s = check_svg(read_text(dir.file("k.svg")));
+  ASSERT_TRUE(s.well_formed) << s.error;
+  for (const char* name :
+       {"accelerometer (eq. 21)", "gyro integrated", "Kalman filter", "filter's bias estimate"}) {
+    EXPECT_EQ(s.named(name).size(), 1u) << name;
+  }
+  EXPECT_TRUE(any_title_starts_with(s, "stillest stretch"));
+  EXPECT_TRUE(s.has_text("Q_gyro 0.003"));
+}
+
 TEST(FiguresCli, SimulatePlotShadesSaturationWhenTheVoltageClips) {
   TempDir dir;
   // A weak supply makes the paper's scenario clip.

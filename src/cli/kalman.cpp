@@ -9,9 +9,11 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/plot_option.hpp"
 #include "core/error.hpp"
 #include "core/imu_kalman.hpp"
 #include "io/atomic_file.hpp"
+#include "io/figures.hpp"
 #include "io/identified_params.hpp"
 #include "io/kalman_params.hpp"
 #include "io/log.hpp"
@@ -35,6 +37,7 @@ struct KalmanOptions {
   double bias_time_s = 10.0;
   double zero_counts = 512;
   std::string output;
+  std::string plot;
   std::string write_params;
   bool json = false;
 };
@@ -216,6 +219,9 @@ int run(const KalmanOptions& o) {
   }
   // Printed once the outputs are written: a failure is one error line.
   if (!o.output.empty()) write_file_atomically(o.output, trace_csv(a));
+  if (!o.plot.empty()) {
+    plot::write_figure(figures::kalman(a, figures::file_names({o.log})), o.plot);
+  }
   if (!o.write_params.empty()) {
     if (!still) {
       throw Error(fmt::format("{}: not written: {} has no still stretch to measure from",
@@ -314,6 +320,9 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("--zero-counts", opts->zero_counts,
                   "ADC counts of the sensors' 2.5 V zero (the A0 reference), in counts")
       ->capture_default_str();
+  add_plot_option(sub, opts->plot,
+                  "the accelerometer, integrated-gyro and filter angles and the bias estimate "
+                  "against time (the paper's Figures 4 and 5)");
   sub->add_option("-o,--output", opts->output,
                   "Write the trace (accelerometer angle, integrated gyro, filter) as CSV");
   sub->add_option("--write-params", opts->write_params,

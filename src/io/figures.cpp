@@ -435,4 +435,47 @@ plot::Figure simulate(const ClosedLoopResult& r, const Scenario& sc, const std::
   return f;
 }
 
+plot::Figure kalman(const ImuAnalysis& a, const std::string& source) {
+  plot::Figure f;
+  const ImuTrace& tr = a.trace;
+  f.title =
+      fmt::format("boram kalman: {}: Q_angle {:g}, Q_gyro {:g}, R_angle {:g}", source,
+                  a.tuning.q_angle_rad2_per_s, a.tuning.q_gyro_rad2_per_s3, a.tuning.r_angle_rad2);
+  f.height_px = 700;
+  const double t_end = tr.t_s.empty() ? 1.0 : tr.t_s.back();
+  std::vector<plot::Band> still;
+  if (a.still.count > 0) still.push_back({a.still.t_start_s, a.still.t_end_s});
+
+  Panel pa;
+  pa.x = Axis{"time t", "s", tr.t_s.empty() ? 0.0 : tr.t_s.front(), t_end, false};
+  pa.y = Axis{"body angle", "rad", std::nullopt, std::nullopt, false};
+  pa.bands = still;
+  pa.bands_name = "stillest stretch";
+  pa.bands_colour = colour::kGrey;
+  pa.series.push_back(plot::thinned(
+      line("accelerometer (eq. 21)", tr.t_s, tr.accel_angle_rad, colour::kSky, Style::kLine, 1)));
+  pa.series.push_back(plot::thinned(
+      line("gyro integrated", tr.t_s, tr.gyro_angle_rad, colour::kOrange, Style::kDashed, 1.6)));
+  pa.series.push_back(plot::thinned(
+      line("Kalman filter", tr.t_s, tr.kalman_angle_rad, colour::kBlue, Style::kLine, 2)));
+  pa.title = fmt::format(
+      "angle: filter minus accelerometer {:.3g} rad RMS; gyro drift {:+.3g} rad at the end",
+      a.summary.rms_kalman_minus_accel_rad, a.summary.gyro_drift_rad);
+
+  Panel pb;
+  pb.x = pa.x;
+  pb.y = Axis{"gyro bias", "rad/s", std::nullopt, std::nullopt, false};
+  pb.bands = still;
+  pb.bands_name = "stillest stretch";
+  pb.bands_colour = colour::kGrey;
+  pb.hlines = {{a.still.gyro_bias_rad_s,
+                fmt::format("still-stretch bias {:+.4g} rad/s", a.still.gyro_bias_rad_s),
+                colour::kGrey}};
+  pb.series.push_back(plot::thinned(line("filter's bias estimate", tr.t_s, tr.kalman_bias_rad_s,
+                                         colour::kVermillion, Style::kLine, 1.6)));
+  pb.title = fmt::format("gyro bias: the filter ends at {:+.4g} rad/s", a.summary.final_bias_rad_s);
+  f.panels = {pa, pb};
+  return f;
+}
+
 }  // namespace boram::figures

@@ -10,6 +10,7 @@
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
+#include "core/imu_kalman.hpp"
 #include "core/torque_speed.hpp"
 #include "io/plot.hpp"
 
@@ -54,5 +55,11 @@ plot::Figure compare_pwm(const std::vector<PwmGroup>& groups, const std::string&
 // drawn and the samples in saturation shaded, the scenario's events marked.
 plot::Figure simulate(const ClosedLoopResult& result, const Scenario& scenario,
                       const std::string& sources);
+
+// `boram kalman` (the paper's Figures 4 and 5): the accelerometer's angle
+// (eq. 21), the raw gyro integrated and the Kalman filter's angle against
+// time, the still stretch shaded; below, the filter's gyro-bias estimate
+// with the bias measured on the still stretch. `source` names the log.
+plot::Figure kalman(const ImuAnalysis& analysis, const std::string& source);
 
 }  // namespace boram::figures
