@@ -18,5 +18,19 @@ function(boram_bench_firmware)
     DEPENDS boram-bench-firmware firmware_logger_atmega168 firmware_logger_atmega168_115200
             firmware_logger_atmega168_1000000
     USES_TERMINAL)
+  # boram-bench-balance (bench/firmware/balance_bench.cpp): the balancing
+  # firmware through the section 10 scenario over noise seeds.
+  if(TARGET firmware_balance_scenario_atmega168)
+    add_executable(boram-bench-balance ${PROJECT_SOURCE_DIR}/bench/firmware/balance_bench.cpp)
+    target_link_libraries(boram-bench-balance PRIVATE boram_simrig_core)
+    target_compile_options(boram-bench-balance PRIVATE ${BORAM_WARNINGS})
+    add_custom_target(
+      bench-balance
+      COMMAND boram-bench-balance
+              ${_fw}/firmware_balance_scenario_atmega168/obj/firmware_balance.elf
+              ${PROJECT_SOURCE_DIR}/datasets/boram-paper/robot.toml
+      DEPENDS boram-bench-balance firmware_balance_scenario_atmega168
+      USES_TERMINAL)
+  endif()
 endfunction()
 cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL boram_bench_firmware)
