@@ -29,6 +29,7 @@ function(boram_bench_firmware)
       COMMAND boram-bench-balance
               ${_fw}/firmware_balance_scenario_atmega168/obj/firmware_balance.elf
               ${PROJECT_SOURCE_DIR}/datasets/boram-paper/robot.toml
+              ${PROJECT_SOURCE_DIR}/datasets/boram-paper/imu-noise.toml
       DEPENDS boram-bench-balance firmware_balance_scenario_atmega168
       USES_TERMINAL)
   endif()

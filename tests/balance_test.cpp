@@ -19,10 +19,13 @@
 #include "core/closed_loop.hpp"
 #include "core/imu_kalman.hpp"
 #include "core/plant.hpp"
+#include "io/gains_upload.hpp"
+#include "io/kalman_params.hpp"
+#include "io/params.hpp"
+#include "io/simulation_params.hpp"
 #include "serial/boram_balance.h"
 #include "serial/boram_protocol.h"
 #if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF)
-#include "io/gains_upload.hpp"
 #include "simrig/balance_run.hpp"
 #endif
 
@@ -46,19 +49,41 @@ RobotParams paper_robot() {
   return p;
 }
 
+// The record `boram gains --upload` sends (io/gains_upload.hpp).
 bb_gains gains_of(const BalanceDesign& d, const KalmanTuning& k = {}) {
-  bb_gains g{};
-  g.ts_us = static_cast<std::uint32_t>(std::lround(d.ts_s * 1e6));
-  g.hash32 = 0x85964e91u;
-  for (int i = 0; i < 4; ++i) g.k[i] = static_cast<float>(d.K(i));
-  g.nbar = static_cast<float>(d.Nbar);
-  g.q_angle = static_cast<float>(k.q_angle_rad2_per_s);
-  g.q_gyro = static_cast<float>(k.q_gyro_rad2_per_s3);
-  g.r_angle = static_cast<float>(k.r_angle_rad2);
-  return g;
+  return firmware_gains(d, k, "85964e91");
 }
 
 BalanceDesign paper_design() { return design_balance_controller(paper_robot(), 0.02, {}); }
+
+TEST(BalanceRecord, AnUploadCarriesTheCommittedHeadersNumbers) {
+  // `boram gains robot.toml filter.toml --upload` sends what the header holds.
+  const std::string dir = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/";
+  const ParamSet params = ParamSet::load({dir + "robot.toml", dir + "filter.toml"});
+  const BalanceDesign d = design_balance_controller(robot_params(params), 0.02, {});
+  std::ifstream in(std::string(BORAM_SOURCE_DIR) + "/firmware_balance/boram_gains.h");
+  std::stringstream text;
+  text << in.rdbuf();
+  auto macro = [&](const std::string& name) {
+    const std::string h = text.str();
+    const std::size_t at = h.find("#define " + name + " ");
+    EXPECT_NE(at, std::string::npos) << name;
+    return h.substr(at + 9 + name.size(), h.find('\n', at) - at - 9 - name.size());
+  };
+  std::string hash = macro("BORAM_GAINS_INPUT_HASH");
+  hash = hash.substr(1, hash.find('"', 1) - 1);
+  const bb_gains g = firmware_gains(d, kalman_tuning(params), hash);
+  EXPECT_EQ(g.hash32, static_cast<std::uint32_t>(std::stoul(hash.substr(0, 8), nullptr, 16)));
+  EXPECT_EQ(g.ts_us, static_cast<std::uint32_t>(std::stoul(macro("BORAM_TS_US"))));
+  EXPECT_EQ(g.k[0], std::stof(macro("BORAM_K_X")));
+  EXPECT_EQ(g.k[1], std::stof(macro("BORAM_K_THETA")));
+  EXPECT_EQ(g.k[2], std::stof(macro("BORAM_K_X_DOT")));
+  EXPECT_EQ(g.k[3], std::stof(macro("BORAM_K_THETA_DOT")));
+  EXPECT_EQ(g.nbar, std::stof(macro("BORAM_NBAR")));
+  EXPECT_EQ(g.q_angle, std::stof(macro("BORAM_KALMAN_Q_ANGLE")));
+  EXPECT_EQ(g.q_gyro, std::stof(macro("BORAM_KALMAN_Q_GYRO")));
+  EXPECT_EQ(g.r_angle, std::stof(macro("BORAM_KALMAN_R_ANGLE")));
+}
 
 TEST(BalanceRecord, RoundTripsAndCatchesEveryBitFlip) {
   const bb_gains g = gains_of(paper_design());
@@ -241,14 +266,11 @@ LoopResult run_loop(const bb_gains& g, const RobotParams& plant_p, const Simulat
   return r;
 }
 
-// The sensors of the balance scenario: noise on the IMU, a gyro offset, the
-// paper's encoder (x4 on 32 lines).
+// The sensors of the balance scenario (datasets/boram-paper/imu-noise.toml):
+// noise on the IMU, a gyro offset, the paper's encoder (x4 on 32 lines).
 SimulationParams noisy_sensors() {
-  SimulationParams sim;
-  sim.sensors.encoder_cpr = 128;
-  sim.sensors.accel_noise_V = 0.005;
-  sim.sensors.gyro_noise_V = 0.003;
-  sim.sensors.gyro_bias_rad_s = 0.02;
+  static const SimulationParams sim = simulation_params(
+      ParamSet::load({std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/imu-noise.toml"}));
   return sim;
 }
 
@@ -490,9 +512,9 @@ TEST(FirmwareBalanceSim, TheCompiledFirmwareLeavesTheMotorsOffBeyondTheTiltLimit
   EXPECT_EQ(fw.telemetry.back().mode, BB_MODE_WAITING);
 }
 
-// The telemetry frames the board sent so far.
-std::vector<bb_telemetry> telemetry_of(simrig::AvrRig& board) {
-  std::vector<bb_telemetry> out;
+// The balance frames the board sent so far (type and body), taken out.
+std::vector<std::pair<std::uint8_t, bb_body>> frames_of(simrig::AvrRig& board) {
+  std::vector<std::pair<std::uint8_t, bb_body>> out;
   std::vector<std::uint8_t> frame;
   for (std::uint8_t b : board.uart_out()) {
     if (b != 0) {
@@ -501,12 +523,19 @@ std::vector<bb_telemetry> telemetry_of(simrig::AvrRig& board) {
     }
     std::uint8_t type = 0, seq = 0;
     bb_body body{};
-    if (bb_decode(frame.data(), frame.size(), &type, &seq, &body) != 0 && type == BB_TELEMETRY) {
-      out.push_back(body.telemetry);
-    }
+    if (bb_decode(frame.data(), frame.size(), &type, &seq, &body) != 0)
+      out.emplace_back(type, body);
     frame.clear();
   }
   board.uart_out().clear();
+  return out;
+}
+
+std::vector<bb_telemetry> telemetry_of(simrig::AvrRig& board) {
+  std::vector<bb_telemetry> out;
+  for (const auto& [type, body] : frames_of(board)) {
+    if (type == BB_TELEMETRY) out.push_back(body.telemetry);
+  }
   return out;
 }
 
@@ -536,21 +565,11 @@ TEST(FirmwareBalanceSim, UploadedGainsAreStoredAndUsedFromTheNextBootACorruptRec
   board.uart_send(wire, bb_encode(BB_GAINS, 0, &body, wire));
   run_s(0.3);
   int acks = 0;
-  std::vector<std::uint8_t> frame;
-  for (std::uint8_t b : board.uart_out()) {
-    if (b != 0) {
-      frame.push_back(b);
-      continue;
-    }
-    std::uint8_t type = 0, seq = 0;
-    bb_body reply{};
-    if (bb_decode(frame.data(), frame.size(), &type, &seq, &reply) != 0 && type == BB_GAINS_ACK) {
-      EXPECT_EQ(reply.ack_status, BB_RECORD_OK);
-      ++acks;
-    }
-    frame.clear();
+  for (const auto& [type, reply] : frames_of(board)) {
+    if (type != BB_GAINS_ACK) continue;
+    EXPECT_EQ(reply.ack_status, BB_RECORD_OK);
+    ++acks;
   }
-  board.uart_out().clear();
   EXPECT_EQ(acks, 1);
   // What EEPROM holds unpacks to exactly what was sent.
   const std::vector<std::uint8_t> record = board.eeprom(0, BB_RECORD_BYTES);

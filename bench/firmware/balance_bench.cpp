@@ -4,7 +4,7 @@
 // `boram gains --upload` would): how often it stays up, how far it tilts, how
 // long its control step takes against the 20 ms period, how far it is from
 // `boram simulate`'s loop, and how fast simavr runs it.
-// usage: boram-bench-balance SCENARIO_ELF ROBOT.toml [--seeds N]
+// usage: boram-bench-balance SCENARIO_ELF ROBOT.toml SENSORS.toml [--seeds N]
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -19,22 +19,13 @@
 #include "core/closed_loop.hpp"
 #include "io/gains_upload.hpp"
 #include "io/params.hpp"
+#include "io/simulation_params.hpp"
 #include "serial/boram_balance.h"
 #include "simrig/balance_run.hpp"
 
 namespace {
 
 using namespace boram;
-
-// The sensors of tests/balance_test.cpp's scenario.
-SimulationParams noisy_sensors() {
-  SimulationParams sim;
-  sim.sensors.encoder_cpr = 128;
-  sim.sensors.accel_noise_V = 0.005;
-  sim.sensors.gyro_noise_V = 0.003;
-  sim.sensors.gyro_bias_rad_s = 0.02;
-  return sim;
-}
 
 // RMS of theta against the reference trace, matched by time.
 double rms_theta(const std::vector<TraceRow>& a, const std::vector<TraceRow>& ref) {
@@ -69,12 +60,13 @@ int main(int argc, char** argv) {
       pos.emplace_back(argv[i]);
     }
   }
-  if (pos.size() != 2 || seeds < 1) {
-    fmt::print(stderr, "usage: boram-bench-balance SCENARIO_ELF ROBOT.toml [--seeds N]\n");
+  if (pos.size() != 3 || seeds < 1) {
+    fmt::print(stderr,
+               "usage: boram-bench-balance SCENARIO_ELF ROBOT.toml SENSORS.toml [--seeds N]\n");
     return 2;
   }
   const RobotParams robot = robot_params(ParamSet::load({pos[1]}));
-  const SimulationParams sim = noisy_sensors();
+  const SimulationParams sim = simulation_params(ParamSet::load({pos[1], pos[2]}));
   const BalanceDesign design = design_balance_controller(robot, 0.02, {});
   const ClosedLoopResult ref = simulate_closed_loop(design, robot, sim, Scenario{});
   struct Variant {
@@ -87,10 +79,9 @@ int main(int argc, char** argv) {
       {"the paper's (Q_gyro 0.003), from EEPROM", true, KalmanTuning{}},
   };
   fmt::print(
-      "Balancing firmware (scenario build) on the ATmega168 at 16 MHz in simavr, paper's robot, "
-      "section 10 scenario (10 s), IMU noise 5/3 mV, gyro offset 0.02 rad/s, 128 counts/turn, "
-      "{} noise seeds\n\n",
-      seeds);
+      "Balancing firmware (scenario build) on the ATmega168 at 16 MHz in simavr, {} with the "
+      "sensors of {}, section 10 scenario (10 s), {} noise seeds\n\n",
+      pos[1], pos[2], seeds);
   fmt::print(
       "| Kalman filter | stayed up | max abs theta, worst [rad] | control step worst "
       "[cycles] | of the 20 ms period | RMS theta vs simulate, mean [rad] | simavr speed "
