@@ -19,7 +19,8 @@ endif()
 set(BORAM_FIRMWARE_SOURCES
     ${PROJECT_SOURCE_DIR}/firmware_logger/firmware_logger.ino
     ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.c
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.h)
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.h
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_board.h)
 
 # boram_logger_firmware(NAME BOARD_TAG BOARD_SUB MCU BAUD FLASH_LIMIT RAM_LIMIT)
 # adds target NAME building ${build}/firmware/NAME/obj/firmware_logger.elf.

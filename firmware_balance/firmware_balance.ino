@@ -24,8 +24,9 @@
 // record uploaded by `boram gains ... --upload` with the right layout, the
 // same sample period and a good CRC (then those, from boot on).
 //
-// The shared C files (boram_kalman, boram_balance, boram_protocol) are
-// symbolic links to the project's src/serial/: edit them there.
+// The shared C files (boram_kalman, boram_balance, boram_protocol, and the
+// board: boram_board.h) are symbolic links to the project's src/serial/: edit
+// them there.
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -44,6 +45,8 @@
 #ifndef BORAM_BAUD
 #define BORAM_BAUD 250000UL
 #endif
+#include "boram_board.h"
+
 #ifndef BORAM_ENCODER_CPR
 #define BORAM_ENCODER_CPR 128  // x4 decoding of the paper's 32-line disk
 #endif
@@ -79,97 +82,8 @@ static const char kFirmwareName[] = "boram-balance 1";
 #endif
 #define T1_TOP (PERIOD_CYCLES / T1_PRESCALE - 1)
 
-// ---- UART: interrupt-driven rings (as the logger) ----------------------------
-#define TX_SIZE 128  // power of two
-#define RX_SIZE 64
-static volatile uint8_t tx_buf[TX_SIZE];
-static volatile uint8_t tx_head, tx_tail;
-static volatile uint8_t rx_buf[RX_SIZE];
-static volatile uint8_t rx_head, rx_tail;
-
-static void uart_init(void) {
-  uint16_t ubrr = (uint16_t)((F_CPU + 4UL * BORAM_BAUD) / (8UL * BORAM_BAUD) - 1UL);
-  UBRR0H = (uint8_t)(ubrr >> 8);
-  UBRR0L = (uint8_t)ubrr;
-  UCSR0A = (uint8_t)(1 << U2X0);
-  UCSR0C = (uint8_t)((1 << UCSZ01) | (1 << UCSZ00));  // 8N1
-  UCSR0B = (uint8_t)((1 << RXEN0) | (1 << TXEN0) | (1 << RXCIE0));
-}
-
-static uint8_t tx_free(void) {
-  return (uint8_t)(TX_SIZE - 1 - (uint8_t)((tx_head - tx_tail) & (TX_SIZE - 1)));
-}
-
-static void tx_write(const uint8_t* p, uint8_t n) {
-  uint8_t head = tx_head;
-  for (uint8_t i = 0; i < n; ++i) {
-    tx_buf[head] = p[i];
-    head = (uint8_t)((head + 1) & (TX_SIZE - 1));
-  }
-  tx_head = head;
-  UCSR0B |= (uint8_t)(1 << UDRIE0);
-}
-
-ISR(USART_UDRE_vect) {
-  uint8_t tail = tx_tail;
-  if (tail == tx_head) {
-    UCSR0B &= (uint8_t) ~(1 << UDRIE0);
-    return;
-  }
-  UDR0 = tx_buf[tail];
-  tx_tail = (uint8_t)((tail + 1) & (TX_SIZE - 1));
-}
-
-ISR(USART_RX_vect) {
-  uint8_t b = UDR0;
-  uint8_t next = (uint8_t)((rx_head + 1) & (RX_SIZE - 1));
-  if (next != rx_tail) {
-    rx_buf[rx_head] = b;
-    rx_head = next;
-  }
-}
-
-// ---- Encoders: x4 quadrature decoding (as the logger) ------------------------
-static volatile int16_t enc_left, enc_right;
-static uint8_t enc_state_left, enc_state_right;
-static volatile uint8_t enc_errors;
-
-static int8_t quadrature_step(uint8_t from, uint8_t to) {
-  static const int8_t kStep[16] = {0, -1, 1, 2, 1, 0, 2, -1, -1, 2, 0, 1, 2, 1, -1, 0};
-  return kStep[(from << 2) | to];
-}
-static inline uint8_t left_channels(void) {
-  return (uint8_t)((((PIND >> 3) & 1) << 1) | ((PINB >> 3) & 1));
-}
-static inline uint8_t right_channels(void) {
-  return (uint8_t)((((PIND >> 2) & 1) << 1) | ((PINB >> 2) & 1));
-}
-static void update_left(void) {
-  uint8_t now = left_channels();
-  int8_t d = quadrature_step(enc_state_left, now);
-  enc_state_left = now;
-  if (d == 2) {
-    ++enc_errors;
-  } else {
-    enc_left = (int16_t)(enc_left + d);
-  }
-}
-static void update_right(void) {
-  uint8_t now = right_channels();
-  int8_t d = quadrature_step(enc_state_right, now);
-  enc_state_right = now;
-  if (d == 2) {
-    ++enc_errors;
-  } else {
-    enc_right = (int16_t)(enc_right + d);
-  }
-}
-ISR(INT1_vect) { update_left(); }
-ISR(INT0_vect) { update_right(); }
-ISR(PCINT0_vect) {
-  update_left();
-  update_right();
-}
+// The UART rings, the encoders and the motors: boram_board.h (shared with the
+// logging firmware).
 
 // ---- ADC: A0..A3 converted in turn by the ADC interrupt -----------------------
 static volatile uint16_t adc_value[4];
@@ -188,49 +102,22 @@ static void adc_init(void) {
   ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | 7);  // 125 kHz ADC clock
 }
 
-// ---- Motors: Timer0 phase-correct PWM and the L293D (as the logger) -----------
-static void motor_pins_init(void) {
-  DDRD |= (uint8_t)((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
-  DDRB |= (uint8_t)((1 << 0) | (1 << 1) | (1 << 5));
-  PORTD &= (uint8_t) ~((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
-  PORTB &= (uint8_t) ~((1 << 0) | (1 << 1) | (1 << 5));
-}
-
+// ---- Motors: the board's, with the PWM started on the first duty -----------
 static uint8_t pwm_on;
 
-static void pwm_start(void) {
-  OCR0A = 0;
-  OCR0B = 0;
-  TCNT0 = 0;
-  TCCR0A = (uint8_t)((1 << COM0A1) | (1 << COM0B1) | (1 << WGM00));
-  // 31.37 kHz (prescaler 1) or 3.92 kHz (8): the frequency the motor was identified at.
-  TCCR0B = (uint8_t)(BORAM_PWM_HZ > 10000L ? (1 << CS00) : (1 << CS01));
-  pwm_on = 1;
-}
-
-// Outputs off: the motors coast.
-static void motors_off(void) {
-  TCCR0A = 0;
-  OCR0A = 0;
-  OCR0B = 0;
-  PORTD &= (uint8_t) ~((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
-  PORTB &= (uint8_t) ~((1 << 0) | (1 << 1));
+static void motors_coast(void) {
+  motors_off();
   pwm_on = 0;
 }
 
 // Signed duty -255..255 on both motors; zero brakes (v = 0 across the motor).
-static void set_duty(int16_t duty) {
-  if (!pwm_on) pwm_start();
-  uint8_t d = PORTD, b = PORTB;
-  d &= (uint8_t) ~((1 << 4) | (1 << 7));
-  b &= (uint8_t) ~((1 << 0) | (1 << 1));
-  if (duty > 0) d |= (uint8_t)((1 << 4) | (1 << 7));
-  if (duty < 0) b |= (uint8_t)((1 << 1) | (1 << 0));
-  uint8_t mag = (uint8_t)(duty == 0 ? 255 : (duty < 0 ? -duty : duty));
-  OCR0B = mag;
-  OCR0A = mag;
-  PORTD = d;
-  PORTB = b;
+static void drive_both(int16_t duty) {
+  if (!pwm_on) {
+    // 31.37 kHz (prescaler 1) or 3.92 kHz (8): the frequency the motor was identified at.
+    pwm_start(BORAM_PWM_HZ > 10000L ? 0 : 1);
+    pwm_on = 1;
+  }
+  set_duty(duty, duty);
 }
 
 // ---- Gains: EEPROM record or the header ---------------------------------------
@@ -331,9 +218,9 @@ static void control_step(void) {
   float v = bb_controller_step(&ctl, &gains, &cfg, adc, count_left, count_right, x_ref_m);
   if (ctl.mode == BB_MODE_BALANCING) {
     float duty = v / cfg.supply_V * 255.0f;
-    set_duty((int16_t)(duty >= 0 ? duty + 0.5f : duty - 0.5f));
+    drive_both((int16_t)(duty >= 0 ? duty + 0.5f : duty - 0.5f));
   } else {
-    motors_off();
+    motors_coast();
   }
 }
 
@@ -397,7 +284,7 @@ static void handle_frame(void) {
   }
   if (!bb_decode(frame, frame_len, &type, &seq, &body)) return;
   if (type == BB_GAINS) {
-    motors_off();  // EEPROM writes take milliseconds: do not balance through them
+    motors_coast();  // EEPROM writes take milliseconds: do not balance through them
     bb_controller_fault(&ctl, 0);
     const uint8_t status = store_gains(&body.gains);
     body.ack_status = status;
@@ -410,7 +297,7 @@ static void handle_frame(void) {
 static void read_host(void) {
   while (rx_tail != rx_head) {
     uint8_t b = rx_buf[rx_tail];
-    rx_tail = (uint8_t)((rx_tail + 1) & (RX_SIZE - 1));
+    rx_tail = (uint8_t)((rx_tail + 1) & (BOARD_RX_SIZE - 1));
     if (b == 0) {
       if (frame_len > 0 && !frame_overflow) handle_frame();
       frame_len = 0;
@@ -427,19 +314,8 @@ void setup() {
   cli();
   TIMSK0 = 0;  // the core's millis() interrupt: Timer0 is the motors' PWM
   motor_pins_init();
-  motors_off();
-  DDRD &= (uint8_t) ~((1 << 2) | (1 << 3));
-  DDRB &= (uint8_t) ~((1 << 2) | (1 << 3));
-  PORTD |= (uint8_t)((1 << 2) | (1 << 3));
-  PORTB |= (uint8_t)((1 << 2) | (1 << 3));
-  enc_state_left = left_channels();
-  enc_state_right = right_channels();
-  EICRA = (uint8_t)((1 << ISC10) | (1 << ISC00));
-  EIFR = (uint8_t)((1 << INTF0) | (1 << INTF1));
-  EIMSK = (uint8_t)((1 << INT0) | (1 << INT1));
-  PCMSK0 = (uint8_t)((1 << PCINT2) | (1 << PCINT3));
-  PCIFR = (uint8_t)(1 << PCIF0);
-  PCICR = (uint8_t)(1 << PCIE0);
+  motors_coast();
+  encoders_init();
   adc_init();
   uart_init();
   load_gains();

@@ -21,13 +21,14 @@ void expect_links_to_src_serial(const std::string& sketch_dir,
 }
 
 TEST(FirmwareSources, LoggerSketchLinksTheSharedCode) {
-  expect_links_to_src_serial("firmware_logger", {"boram_protocol.c", "boram_protocol.h"});
+  expect_links_to_src_serial("firmware_logger",
+                             {"boram_protocol.c", "boram_protocol.h", "boram_board.h"});
 }
 
 TEST(FirmwareSources, BalanceSketchLinksTheSharedCode) {
   expect_links_to_src_serial(
       "firmware_balance", {"boram_kalman.c", "boram_kalman.h", "boram_balance.c", "boram_balance.h",
-                           "boram_protocol.c", "boram_protocol.h"});
+                           "boram_protocol.c", "boram_protocol.h", "boram_board.h"});
 }
 
 }  // namespace
