@@ -1,17 +1,11 @@
 # The logging firmware (firmware_logger/), built with Debian's avr-gcc and
 # Arduino core through Arduino.mk when the AVR toolchain is present. The sketch
-# is staged in the build tree with the protocol files from src/serial/ (the
-# one source; firmware_logger/ holds identical copies for Arduino IDE users,
-# checked by tests/firmware_sources_test.cpp).
+# is staged in the build tree with the protocol files and the board from
+# src/serial/ (the one source; firmware_logger/ links to them for Arduino IDE
+# users, checked by tests/firmware_sources_test.cpp).
 #
 # Exports BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud) to the tests.
-find_program(BORAM_AVR_GCC avr-gcc)
-find_program(BORAM_AVR_SIZE avr-size)
-set(BORAM_ARDUINO_MK /usr/share/arduino/Arduino.mk CACHE FILEPATH "Arduino.mk of arduino-mk")
-set(BORAM_ARDUINO_DIR /usr/share/arduino CACHE PATH "Arduino core (arduino-core-avr)")
-
-if(NOT BORAM_AVR_GCC OR NOT BORAM_AVR_SIZE OR NOT EXISTS ${BORAM_ARDUINO_MK}
-   OR NOT EXISTS ${BORAM_ARDUINO_DIR}/hardware/arduino/avr/cores/arduino)
+if(NOT BORAM_ARDUINO_FOUND)  # cmake/arduino.cmake
   message(STATUS "firmware: AVR toolchain or Arduino core not found, firmware not built")
   return()
 endif()
@@ -25,31 +19,9 @@ set(BORAM_FIRMWARE_SOURCES
 # boram_logger_firmware(NAME BOARD_TAG BOARD_SUB MCU BAUD FLASH_LIMIT RAM_LIMIT)
 # adds target NAME building ${build}/firmware/NAME/obj/firmware_logger.elf.
 function(boram_logger_firmware name board_tag board_sub mcu baud flash_limit ram_limit)
-  set(dir ${CMAKE_BINARY_DIR}/firmware/${name})
-  set(elf ${dir}/obj/firmware_logger.elf)
-  set(makefile "ARDUINO_DIR = ${BORAM_ARDUINO_DIR}\n"
-               "BOARD_TAG = ${board_tag}\n")
-  if(board_sub)
-    string(APPEND makefile "BOARD_SUB = ${board_sub}\n")
-  endif()
-  # -DDECIMAL_DIG=17: Debian's avr-gcc 5.4 lacks it for the core's WString.cpp.
-  string(APPEND makefile "TARGET = firmware_logger\n"
-         "OBJDIR = obj\n"
-         "ARDUINO_LIBS =\n"
-         "CPPFLAGS += -DDECIMAL_DIG=17 -DBORAM_BAUD=${baud}UL\n"
-         "CFLAGS += -Wextra\n"
-         "include ${BORAM_ARDUINO_MK}\n")
-  file(MAKE_DIRECTORY ${dir})
-  file(WRITE ${dir}/Makefile.in ${makefile})
-  configure_file(${dir}/Makefile.in ${dir}/Makefile COPYONLY)
-  add_custom_command(
-    OUTPUT ${elf}
-    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${BORAM_FIRMWARE_SOURCES} ${dir}
-    COMMAND ${PROJECT_SOURCE_DIR}/scripts/firmware-build.sh ${dir} ${mcu} ${flash_limit} ${ram_limit}
-    DEPENDS ${BORAM_FIRMWARE_SOURCES} ${dir}/Makefile
-    COMMENT "firmware ${name}: ${mcu}, ${baud} baud (Arduino.mk)"
-    VERBATIM)
-  add_custom_target(${name} ALL DEPENDS ${elf})
+  boram_arduino_sketch(${name} firmware_logger "${board_tag}" "${board_sub}" ${mcu}
+                       "-DBORAM_BAUD=${baud}UL" ${flash_limit} ${ram_limit}
+                       SOURCES ${BORAM_FIRMWARE_SOURCES})
   set_property(GLOBAL APPEND PROPERTY BORAM_FIRMWARE_TARGETS ${name})
 endfunction()
 

@@ -1,0 +1,56 @@
+# Building an Arduino sketch with Debian's avr-gcc and Arduino core through
+# Arduino.mk (arduino-mk), for cmake/firmware.cmake (the logger) and
+# cmake/firmware_balance.cmake (the balancing firmware). Sets
+# BORAM_ARDUINO_FOUND when the toolchain is there.
+find_program(BORAM_AVR_GCC avr-gcc)
+find_program(BORAM_AVR_SIZE avr-size)
+set(BORAM_ARDUINO_MK /usr/share/arduino/Arduino.mk CACHE FILEPATH "Arduino.mk of arduino-mk")
+set(BORAM_ARDUINO_DIR /usr/share/arduino CACHE PATH "Arduino core (arduino-core-avr)")
+if(BORAM_AVR_GCC AND BORAM_AVR_SIZE AND EXISTS ${BORAM_ARDUINO_MK}
+   AND EXISTS ${BORAM_ARDUINO_DIR}/hardware/arduino/avr/cores/arduino)
+  set(BORAM_ARDUINO_FOUND TRUE)
+else()
+  set(BORAM_ARDUINO_FOUND FALSE)
+endif()
+
+# boram_arduino_sketch(NAME SKETCH BOARD_TAG BOARD_SUB MCU CPPFLAGS FLASH_LIMIT RAM_LIMIT
+#                      SOURCES files... [EXTRA_COMMANDS_DEPENDS files...] [CHECK args...])
+# adds target NAME building ${build}/firmware/NAME/obj/SKETCH.elf: the
+# sources staged in ${build}/firmware/NAME with a generated Makefile, built by
+# scripts/firmware-build.sh within the budgets. CHECK: BORAM HEADER PARAMS...
+# for the gains-header check of the balancing firmware (HEADER is staged as
+# boram_gains.h). Sets NAME_ELF in the caller's scope.
+function(boram_arduino_sketch name sketch board_tag board_sub mcu cppflags flash_limit ram_limit)
+  cmake_parse_arguments(PARSE_ARGV 8 arg "" "" "SOURCES;DEPENDS;CHECK")
+  set(dir ${CMAKE_BINARY_DIR}/firmware/${name})
+  set(elf ${dir}/obj/${sketch}.elf)
+  set(makefile "ARDUINO_DIR = ${BORAM_ARDUINO_DIR}\nBOARD_TAG = ${board_tag}\n")
+  if(board_sub)
+    string(APPEND makefile "BOARD_SUB = ${board_sub}\n")
+  endif()
+  # -DDECIMAL_DIG=17: Debian's avr-gcc 5.4 lacks it for the core's WString.cpp.
+  string(APPEND makefile "TARGET = ${sketch}\nOBJDIR = obj\nARDUINO_LIBS =\n"
+         "CPPFLAGS += -DDECIMAL_DIG=17 ${cppflags}\n" "CFLAGS += -Wextra -std=gnu99\n"
+         "include ${BORAM_ARDUINO_MK}\n")
+  file(MAKE_DIRECTORY ${dir})
+  file(WRITE ${dir}/Makefile.in ${makefile})
+  configure_file(${dir}/Makefile.in ${dir}/Makefile COPYONLY)
+  set(stage COMMAND ${CMAKE_COMMAND} -E copy_if_different ${arg_SOURCES} ${dir})
+  set(check_args)
+  if(arg_CHECK)
+    list(GET arg_CHECK 1 header)
+    list(APPEND stage COMMAND ${CMAKE_COMMAND} -E copy_if_different ${header}
+         ${dir}/boram_gains.h)
+    set(check_args ${arg_CHECK})
+  endif()
+  add_custom_command(
+    OUTPUT ${elf}
+    ${stage}
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/firmware-build.sh ${dir} ${sketch} ${mcu} ${flash_limit}
+            ${ram_limit} ${check_args}
+    DEPENDS ${arg_SOURCES} ${arg_DEPENDS} ${dir}/Makefile
+    COMMENT "firmware ${name}: ${mcu} (Arduino.mk)"
+    VERBATIM)
+  add_custom_target(${name} ALL DEPENDS ${elf})
+  set(${name}_ELF ${elf} PARENT_SCOPE)
+endfunction()
