@@ -56,9 +56,10 @@ Mechanics mechanics_of(const IdealMotor& m) {
   return k;
 }
 
-std::string error_of(const TorqueSpeedRun& r, const Mechanics& m) {
+std::string error_of(const TorqueSpeedRun& r, const Mechanics& m,
+                     const TorqueSpeedOptions& o = {}) {
   try {
-    fit_torque_speed(r, m);
+    fit_torque_speed(r, m, o);
   } catch (const Error& e) {
     return e.what();
   }
@@ -230,6 +231,14 @@ TEST(TorqueSpeed, RefusesWhatItCannotFit) {
   TorqueSpeedRun reversed = good;
   for (double& a : reversed.angle_rad) a = -a;
   EXPECT_NE(error_of(reversed, k).find("non-physical result"), std::string::npos);
+
+  // A solve cut short: refused, not reported.
+  TorqueSpeedOptions one_iteration;
+  one_iteration.max_iterations = 1;
+  const std::string cut = error_of(good, k, one_iteration);
+  EXPECT_NE(cut.find("the fit did not converge after 1 iterations (Maximum number of iterations"),
+            std::string::npos)
+      << cut;
 
   Mechanics no_J = k;
   no_J.inertia_kgm2 = 0;

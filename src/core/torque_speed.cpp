@@ -205,15 +205,17 @@ void initial_spin_up(const TorqueSpeedRun& run, const StepData& d, double& w_inf
 
 void check_converged(const ceres::Solver::Summary& summary, const std::string& name) {
   if (summary.termination_type != ceres::CONVERGENCE || !summary.IsSolutionUsable()) {
-    throw Error(fmt::format("{}: the fit did not converge after {} iterations ({})", name,
-                            summary.iterations.size(), summary.message));
+    // Ceres lists the starting point as iteration 0.
+    const std::size_t n = summary.iterations.empty() ? 0 : summary.iterations.size() - 1;
+    throw Error(fmt::format("{}: the fit did not converge after {} iterations ({})", name, n,
+                            summary.message));
   }
 }
 
-ceres::Solver::Options solver_options() {
+ceres::Solver::Options solver_options(int max_iterations = 200) {
   ceres::Solver::Options o;
   o.linear_solver_type = ceres::DENSE_QR;
-  o.max_num_iterations = 200;
+  o.max_num_iterations = max_iterations;
   o.function_tolerance = 1e-12;
   o.gradient_tolerance = 1e-14;
   o.parameter_tolerance = 1e-12;
@@ -360,7 +362,8 @@ TorqueSpeedCurve curve_header(const TorqueSpeedRun& run, const StepData& d) {
   return c;
 }
 
-TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Mechanics& m) {
+TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Mechanics& m,
+                          int max_iterations = 200) {
   double wT[2];
   initial_spin_up(run, d, wT[0], wT[1]);
   double theta0 = run.angle_rad[d.step.first];
@@ -376,7 +379,7 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
   problem.SetParameterLowerBound(&t0, 0, t_lo);
   problem.SetParameterUpperBound(&t0, 0, d.start_s + 0.25 * d.duration_s);
   ceres::Solver::Summary summary;
-  ceres::Solve(solver_options(), &problem, &summary);
+  ceres::Solve(solver_options(max_iterations), &problem, &summary);
   check_converged(summary, d.name);
 
   TorqueSpeedCurve c = curve_header(run, d);
@@ -506,11 +509,12 @@ std::size_t reference_curve(const std::vector<TorqueSpeedCurve>& curves,
   return best;
 }
 
-TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech) {
+TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech,
+                                const TorqueSpeedOptions& options) {
   check_mechanics(mech, run.source);
   TorqueSpeedFit fit;
   for (const StepData& d : prepare_steps(run)) {
-    TorqueSpeedCurve c = fit_step(run, d, mech);
+    TorqueSpeedCurve c = fit_step(run, d, mech, options.max_iterations);
     if (c.rmse_rad > 3 * run.encoder_resolution_rad) {
       fit.warnings.push_back(fmt::format(
           "{}: residual RMS {:.4g} rad is {:.1f} encoder counts: the spin-up is not the ideal "

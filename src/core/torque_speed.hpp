@@ -93,7 +93,11 @@ struct TorqueSpeedFit {
 // motor that never moves, a fit that does not converge or whose parameters
 // are not identifiable, non-physical results (K or R not positive), a
 // non-positive J, negative tau_f or missing supply voltage.
-TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech);
+struct TorqueSpeedOptions {
+  int max_iterations = 200;  // per step's Ceres solve
+};
+TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech,
+                                const TorqueSpeedOptions& options = {});
 
 // The reference curve: the one with the smallest |slope| (the paper's choice:
 // the conservative torque estimate avoids overshoot), or the one whose duty
