@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <functional>
+#include <ostream>
 #include <string>
 
 #include "core/drop_weight_synth.hpp"
@@ -110,6 +111,12 @@ struct Case {
   int direction;
   double phase;
 };
+
+// gtest prints the case by this, not as a byte dump.
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << c.cpr << " CPR, " << c.rate_hz << " Hz, " << c.mass_kg << " kg, direction " << c.direction
+      << ", encoder phase " << c.phase;
+}
 
 class DropWeightSimulated : public ::testing::TestWithParam<Case> {};
 

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ostream>
 #include <string>
 
 #include "core/error.hpp"
@@ -130,6 +131,14 @@ struct Case {
   double period_s;
   double load_kg;
 };
+
+// gtest prints the case by this, not as a byte dump.
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << "duties";
+  for (double d : c.duties) *os << " " << d;
+  *os << ", " << c.supply_V << " V, " << c.cpr << " CPR, " << c.period_s << " s, load " << c.load_kg
+      << " kg";
+}
 
 class SimulatedRuns : public ::testing::TestWithParam<Case> {};
 
