@@ -231,6 +231,21 @@ void AvrRig::run_until(std::uint64_t target) {
   }
 }
 
+void AvrRig::reset() {
+  const std::uint64_t now = avr_->cycle;
+  avr_reset(avr_);
+  avr_->cycle = now;  // simavr 1.6 keeps it too; the plant's clock relies on it
+  ++resets_;
+  uart_in_.clear();
+  xon_ = true;
+  uart_ubrr_seen_ = 0xffff;  // the firmware sets the baud again: correct it again
+  isr_entry_ = 0;
+  // avr_reset cancelled every cycle timer and reset the ports: the encoder
+  // levels are driven again and the pending edges rescheduled.
+  for (int w = 0; w < 2; ++w) set_encoder(w, encoder_[w][0], encoder_[w][1]);
+  arm_event_timer();
+}
+
 void AvrRig::set_encoder(int wheel, bool a, bool b) { apply({avr_->cycle, wheel, a, b}); }
 
 void AvrRig::schedule_encoder(int wheel, std::uint64_t cycle, bool a, bool b) {

@@ -47,6 +47,12 @@ class AvrRig {
   // Runs instructions until the cycle counter reaches `cycle`. Throws
   // boram::Error if the firmware crashes or stops.
   void run_until(std::uint64_t cycle);
+  // Resets the MCU as its RESET pin would (simavr's avr_reset): the firmware
+  // starts again from its reset vector; the cycle counter, the pins the
+  // outside world drives and the bytes already sent are kept, the bytes not
+  // yet fed to the UART are lost.
+  void reset();
+  std::uint64_t resets() const { return resets_; }
 
   // Encoder channels of wheel 0 (left) / 1 (right), now or at a future cycle
   // (events are applied in order at exactly that cycle).
@@ -116,6 +122,7 @@ class AvrRig {
   std::uint64_t isr_entry_ = 0, isr_cycles_ = 0;
   std::uint16_t uart_ubrr_seen_ = 0xffff;
   unsigned polls_ = 0;
+  std::uint64_t resets_ = 0;
 };
 
 }  // namespace boram::simrig

@@ -22,7 +22,9 @@
 namespace {
 
 std::atomic<bool> g_stop{false};
+std::atomic<bool> g_reset{false};
 extern "C" void on_signal(int) { g_stop = true; }
+extern "C" void on_reset_signal(int) { g_reset = true; }
 
 struct Options {
   std::string firmware;
@@ -102,6 +104,12 @@ int run(const Options& o) {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+  // SIGUSR1: the firmware resets (its RESET pin pulled), as a brown-out or a
+  // loose wire would do mid-run; the plant and the pty stay.
+  struct sigaction sr {};
+  sr.sa_handler = on_reset_signal;
+  sigemptyset(&sr.sa_mask);
+  sigaction(SIGUSR1, &sr, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
   Pty pty(o.pty);
@@ -115,6 +123,11 @@ int run(const Options& o) {
   std::uint8_t in[256];
   long steps = 0;
   while (!g_stop) {
+    if (g_reset.exchange(false)) {
+      rig.reset_firmware();
+      fmt::print(stderr, "boram-simrig: firmware reset (SIGUSR1) at {:.6f} s of firmware time\n",
+                 rig.time_s());
+    }
     rig.step();
     if (++steps % 50 != 0) continue;  // every millisecond of firmware time
     // Host -> firmware.
@@ -141,8 +154,9 @@ int run(const Options& o) {
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   fmt::print(stderr,
              "boram-simrig: {:.3f} s of firmware time in {:.3f} s ({:.2f}x real time), "
-             "{} encoder edges, {} bytes dropped (host not reading)\n",
-             rig.time_s(), wall, wall > 0 ? rig.time_s() / wall : 0.0, rig.edges(), dropped);
+             "{} encoder edges, {} bytes dropped (host not reading), {} firmware resets\n",
+             rig.time_s(), wall, wall > 0 ? rig.time_s() / wall : 0.0, rig.edges(), dropped,
+             rig.board().resets());
   return 0;
 }
 
@@ -151,7 +165,9 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{
       "boram-simrig: the logging firmware in simavr (ATmega168, 16 MHz) against the\n"
-      "simulated robot, its serial port on a pseudo-terminal"};
+      "simulated robot, its serial port on a pseudo-terminal.\n"
+      "Signals: SIGINT/SIGTERM stop it (the link is removed); SIGUSR1 resets the\n"
+      "firmware (simavr's avr_reset, as the RESET pin would) and the run goes on"};
   Options o;
   app.add_option("--firmware", o.firmware, "firmware ELF")->required()->check(CLI::ExistingFile);
   app.add_option("--plant", o.plant, "parameter file(s) of the simulated robot (TOML)")

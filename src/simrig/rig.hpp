@@ -29,6 +29,11 @@ class Rig {
 
   // Advances board and plant together by one plant step.
   void step();
+  // Resets the firmware (AvrRig::reset); the plant runs on.
+  void reset_firmware() {
+    board_.reset();
+    logging_start_cycle_ = 0;
+  }
   double time_s() const { return static_cast<double>(board_.cycle()) / kFcpuHz; }
   AvrRig& board() { return board_; }
   Plant& plant() { return plant_; }
