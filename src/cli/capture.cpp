@@ -76,24 +76,42 @@ int run(const CaptureOptions& o) {
   auto show = [](const CaptureProgress& p) {
     fmt::print(stderr,
                "capture: {} samples, {:.2f} s firmware time ({:.0f} Hz), lost {}, "
-               "corrupt {}, skipped {}\n",
+               "corrupt {}, skipped {}, out of order {}\n",
                p.samples, p.t_s, p.wall_s > 0 ? static_cast<double>(p.samples) / p.wall_s : 0.0,
-               p.frames_lost, p.frames_corrupt, p.frames_skipped);
+               p.frames_lost, p.frames_corrupt, p.frames_skipped, p.frames_out_of_order);
   };
   CaptureResult r = run_capture(port, setup, o.output, g_stop, show, o.handshake_s);
   fmt::print(stderr, "capture: firmware {}; {} samples to {} ({})\n", r.firmware,
              r.progress.samples, o.output, r.end);
+  const CaptureProgress& p = r.progress;
+  // What the line did to the run, for the messages below.
+  std::string damage;
+  if (p.frames_lost + p.frames_corrupt + p.frames_out_of_order > 0) {
+    damage = fmt::format("{} frames lost, {} corrupt, {} out of order", p.frames_lost,
+                         p.frames_corrupt, p.frames_out_of_order);
+  }
+  const std::string kept = fmt::format("{} samples kept in {}{}", p.samples, o.output,
+                                       damage.empty() ? std::string() : " (" + damage + ")");
+  // A run cut short by the line or the firmware keeps its rows (a valid log
+  // up to the fault) and exits 1 with one error line (docs/reliability.md).
   if (r.end == "port-lost") {
-    throw Error(fmt::format("{}: the port went away; {} samples kept in {}", o.port,
-                            r.progress.samples, o.output));
+    throw Error(fmt::format("{}: the port went away; {}", o.port, kept));
   }
   if (r.end == "firmware-error") {
-    throw Error(fmt::format("{}: the firmware stopped the run: {}; {} samples kept in {}", o.port,
-                            r.firmware_error_text, r.progress.samples, o.output));
+    throw Error(fmt::format("{}: the firmware stopped the run: {}; {}", o.port,
+                            r.firmware_error_text, kept));
   }
   if (r.end == "silent") {
-    throw Error(fmt::format("{}: no data from the firmware for 3 s; {} samples kept in {}", o.port,
-                            r.progress.samples, o.output));
+    throw Error(fmt::format("{}: no data from the firmware for 3 s; {}", o.port, kept));
+  }
+  if (r.end == "firmware-reset") {
+    throw Error(fmt::format(
+        "{}: the firmware restarted mid-run (reset: it answers, but no longer logs); {}", o.port,
+        kept));
+  }
+  if (!damage.empty()) {
+    fmt::print(stderr, "warning: {}: {} on the line; their samples are not in {} (gaps in seq)\n",
+               o.port, damage, o.output);
   }
   return 0;
 }

@@ -268,6 +268,7 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   log.patchable("frames_lost", "0");
   log.patchable("frames_corrupt", "0");
   log.patchable("frames_skipped", "0");
+  log.patchable("frames_out_of_order", "0");
   log.patchable("end", "running");
   log.append("t_s,seq,enc_left,enc_right,duty_left,duty_right,accel_x,accel_y,gyro,flags\n");
   log.flush();
@@ -275,7 +276,7 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   // 4. Start and record.
   CaptureProgress& p = result.progress;
   const std::uint64_t corrupt_before = s.corrupt_;
-  bool have_first = false, finished = false;
+  bool have_first = false, finished = false, restarted = false;
   std::uint16_t last_tick = 0;
   std::int16_t last_enc[2] = {0, 0};
   std::int64_t tick = 0, enc[2] = {0, 0};
@@ -290,7 +291,15 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
         enc[1] = x.enc_right;
         have_first = true;
       } else {
-        tick += bp_tick_gap(last_tick, x.tick);
+        // A tick not ahead of the last row's (within half the 16-bit range)
+        // is a frame repeated or overtaken on the line: t_s must increase,
+        // so it is not a row (a sample overtaken is counted lost).
+        const std::uint16_t gap = bp_tick_gap(last_tick, x.tick);
+        if (gap == 0 || gap >= 0x8000) {
+          ++p.frames_out_of_order;
+          return;
+        }
+        tick += gap;
         enc[0] += static_cast<std::int16_t>(x.enc_left - last_enc[0]);
         enc[1] += static_cast<std::int16_t>(x.enc_right - last_enc[1]);
       }
@@ -305,8 +314,14 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
     } else if (msg.type == BP_OVERRUN) {
       p.frames_skipped = msg.u.overrun.total_skipped;
     } else if (msg.type == BP_FINISHED) {
-      finished = true;
-      fw_ticks = msg.u.finished.ticks;
+      // Fewer samples taken than rows received: the firmware restarted (a
+      // reset mid-run) and answers the STOP of a run it no longer knows.
+      if (have_first && msg.u.finished.ticks < static_cast<std::uint64_t>(tick) + 1) {
+        restarted = true;
+      } else {
+        finished = true;
+        fw_ticks = msg.u.finished.ticks;
+      }
     } else if (msg.type == BP_ERROR) {
       error_code = msg.u.error.code;
     }
@@ -320,6 +335,7 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
     log.update("frames_lost", std::to_string(p.frames_lost));
     log.update("frames_corrupt", std::to_string(p.frames_corrupt));
     log.update("frames_skipped", std::to_string(p.frames_skipped));
+    log.update("frames_out_of_order", std::to_string(p.frames_out_of_order));
   };
 
   const auto t0 = Clock::now();
@@ -334,7 +350,9 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
       update_counters();
       last_flush = Clock::now();
     }
-    if (finished)
+    if (restarted)
+      end = "firmware-reset";
+    else if (finished)
       end = error_code != 0 ? "firmware-error" : "done";
     else if (error_code != 0)
       end = "firmware-error";
@@ -358,13 +376,16 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
     }
   }
   // 5. Stop: the motors off, and the last frames in.
-  if (!s.gone_ && !finished) {
+  if (!s.gone_ && !finished && !restarted) {
     s.send(BP_STOP);
     const auto ts = Clock::now();
-    while (!finished && !s.gone_ && seconds_since(ts) < 1.0) {
+    while (!finished && !restarted && !s.gone_ && seconds_since(ts) < 1.0) {
       s.poll(20, on_message);
-      if (!finished && seconds_since(ts) > 0.3) s.send(BP_STOP);
+      if (!finished && !restarted && seconds_since(ts) > 0.3) s.send(BP_STOP);
     }
+    // A silence that was a reset: the firmware answers the STOP, but with
+    // the sample count of a run started after the rows received.
+    if (restarted && end == "silent") end = "firmware-reset";
   }
   log.flush();
   update_counters();

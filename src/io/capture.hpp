@@ -31,18 +31,27 @@ struct CaptureSetup {
   unsigned watchdog_ms = 1000;
 };
 
+// The counters, as defined in docs/firmware.md ("The log") and
+// docs/reliability.md: a sample frame that arrives failing its check is
+// corrupt; a sample the firmware took (tick below the last row's, or below
+// FINISHED's count) that has no row and was not reported skipped is lost.
 struct CaptureProgress {
   std::uint64_t samples = 0;         // rows written
-  std::uint64_t frames_lost = 0;     // samples taken that never arrived
+  std::uint64_t frames_lost = 0;     // samples taken that never became rows
   std::uint64_t frames_corrupt = 0;  // frames that failed their check
   std::uint64_t frames_skipped = 0;  // samples the firmware could not send (overrun)
-  double t_s = 0;                    // firmware time of the last row
+  // Sample frames that passed their check but arrived again or after a later
+  // sample (a line that repeats or reorders): not rows, t_s must increase.
+  std::uint64_t frames_out_of_order = 0;
+  double t_s = 0;  // firmware time of the last row
   double wall_s = 0;
 };
 
 struct CaptureResult {
   CaptureProgress progress;
-  // done | interrupted | port-lost | firmware-error | silent (no bytes for 3 s)
+  // done | interrupted | port-lost | firmware-error | silent (no bytes for
+  // 3 s) | firmware-reset (after a silence, the firmware reports fewer
+  // samples taken than were received: it restarted)
   std::string end;
   std::string firmware;    // "boram-logger 1.0 (atmega168, 16000000 Hz, protocol 1)"
   int firmware_error = 0;  // the firmware's error code, 0 for none
