@@ -16,68 +16,12 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "background_program.hpp"
 #include "cli_runner.hpp"
 #include "io/log.hpp"
 
 namespace boram::testing {
 namespace {
-
-// A program in the background (boram-simrig by default); stopped with
-// SIGTERM at the end.
-class Simrig {
- public:
-  explicit Simrig(const std::vector<std::string>& args,
-                  const std::string& program = BORAM_SIMRIG_EXE) {
-    int out[2];
-    if (pipe(out) != 0) return;
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(out[1], 1);
-      close(out[0]);
-      std::vector<char*> argv;
-      const std::string exe = program;
-      argv.push_back(const_cast<char*>(exe.c_str()));
-      for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      execv(exe.c_str(), argv.data());
-      _exit(127);
-    }
-    close(out[1]);
-    out_ = out[0];
-  }
-  // The first line on stdout ("ready PATH"), or "" after `timeout_s`.
-  std::string first_line(double timeout_s) {
-    std::string line;
-    pollfd p{out_, POLLIN, 0};
-    const auto t0 = std::chrono::steady_clock::now();
-    while (line.find('\n') == std::string::npos) {
-      const double left =
-          timeout_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (left <= 0 || poll(&p, 1, static_cast<int>(left * 1000)) <= 0) return "";
-      char c;
-      if (read(out_, &c, 1) != 1) return "";
-      line += c;
-    }
-    line.pop_back();
-    return line;
-  }
-  int stop(int sig = SIGTERM) {
-    if (pid_ <= 0) return -1;
-    kill(pid_, sig);
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  }
-  ~Simrig() {
-    stop();
-    if (out_ >= 0) close(out_);
-  }
-
- private:
-  pid_t pid_ = -1;
-  int out_ = -1;
-};
 
 const std::string kRobot = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/robot.toml";
 
