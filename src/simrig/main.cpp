@@ -2,6 +2,7 @@
 // robot, its serial port on a pseudo-terminal (../CONTRACT.md section 6).
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <termios.h>
@@ -136,14 +137,24 @@ int run(const Options& o) {
       if (n <= 0) break;
       rig.board().uart_send(in, static_cast<std::size_t>(n));
     }
-    // Firmware -> host.
+    // Firmware -> host. Paced to real time, a host that does not read in
+    // time loses bytes, as from a real board. With --fast the firmware's
+    // time is the simulation's own, so the rig waits for room in the pty
+    // instead: a loaded machine that delays the host must not lose frames
+    // that a real line would have carried.
     auto& q = rig.board().uart_out();
     if (!q.empty()) {
       out.assign(q.begin(), q.end());
       q.clear();
-      const ssize_t n = ::write(pty.master(), out.data(), out.size());
-      if (n < static_cast<ssize_t>(out.size()))
-        dropped += out.size() - static_cast<std::size_t>(n < 0 ? 0 : n);
+      std::size_t done = 0;
+      for (;;) {
+        const ssize_t n = ::write(pty.master(), out.data() + done, out.size() - done);
+        if (n > 0) done += static_cast<std::size_t>(n);
+        if (done == out.size() || !o.fast || g_stop) break;
+        pollfd p{pty.master(), POLLOUT, 0};
+        ::poll(&p, 1, 100);
+      }
+      dropped += out.size() - done;
     }
     if (o.duration_s > 0 && rig.time_s() >= o.duration_s) break;
     if (!o.fast) {
@@ -188,7 +199,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--wheel", o.wheel, "wheel the string is wound on: left | right (default left)")
       ->check(CLI::IsMember({"left", "right"}));
-  app.add_flag("--fast", o.fast, "run as fast as possible instead of paced to real time");
+  app.add_flag("--fast", o.fast,
+               "run as fast as possible instead of paced to real time (and wait for the host "
+               "to read rather than drop bytes)");
   app.add_option("--duration", o.duration_s,
                  "stop after this much firmware time [s] (default: until SIGINT/SIGTERM)");
   try {
