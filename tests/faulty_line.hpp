@@ -180,7 +180,8 @@ class FaultyLine {
 
   // Every byte the firmware sent, in order.
   const std::vector<std::uint8_t>& from_firmware() const { return from_fw_; }
-  // The bytes written to the host up to time `t`, in order.
+  // The bytes written to the host up to time `t` (a write counts from the
+  // moment it began), in order.
   std::vector<std::uint8_t> to_host_before(Clock::time_point t) const {
     std::size_t n = 0;
     for (const auto& [end, when] : writes_) {
@@ -363,11 +364,14 @@ class FaultyLine {
     const auto now = Clock::now();
     if (now < hold_until_) return;
     while (!out_.empty()) {
+      // Stamped before the write: the host may read (and act on) the bytes
+      // before this thread runs again.
+      const auto when = Clock::now();
       const ssize_t n = ::write(master_, out_.data(), out_.size());
       if (n <= 0) break;
       to_host_.insert(to_host_.end(), out_.begin(), out_.begin() + n);
       out_.erase(out_.begin(), out_.begin() + n);
-      writes_.emplace_back(to_host_.size(), Clock::now());
+      writes_.emplace_back(to_host_.size(), when);
     }
     if (vanishing_ && out_.empty()) {
       // Gone once the host has read everything sent before (or 2 s passed).

@@ -315,7 +315,12 @@ TEST_P(FaultyLineCase, LogHoldsExactlyWhatArrivedAndCountsTheRest) {
   // The relay itself: everything the firmware sent came through whole (a
   // reset cuts at most the frame in flight), every fault was applied, and no
   // damaged piece passes the check by chance (else: another seed).
-  EXPECT_NE(read_text(rig_err).find(", 0 bytes dropped"), std::string::npos) << read_text(rig_err);
+  const std::string rig_says = read_text(rig_err);
+  EXPECT_NE(rig_says.find(", 0 bytes dropped"), std::string::npos) << rig_says;
+  EXPECT_NE(
+      rig_says.find(lc.end == "firmware-reset" ? ", 1 firmware resets" : ", 0 firmware resets"),
+      std::string::npos)
+      << rig_says;
   EXPECT_LE(t.firmware_corrupt, lc.end == "firmware-reset" ? 1u : 0u);
   EXPECT_EQ(line.faults_applied(), static_cast<int>(lc.faults.size()));
   EXPECT_EQ(t.forged, 0u);
