@@ -18,3 +18,19 @@ target_compile_definitions(
                       BORAM_EXE="$<TARGET_FILE:boram>")
 add_dependencies(boram_tests boram)
 gtest_discover_tests(boram_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# The soak (capture_soak.cpp, docs/reliability.md): half an hour of firmware
+# time at most, so an executable and a CTest test of its own, in the release
+# build only (not under the sanitizers). BORAM_SOAK_MINUTES sets its length.
+if(NOT BORAM_SANITIZE AND TARGET boram-simrig AND TARGET firmware_logger_atmega168)
+  add_executable(boram_soak ${CMAKE_CURRENT_SOURCE_DIR}/capture_soak.cpp)
+  target_link_libraries(boram_soak PRIVATE GTest::gtest GTest::gtest_main)
+  target_compile_options(boram_soak PRIVATE ${BORAM_WARNINGS})
+  target_compile_definitions(
+    boram_soak PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BORAM_EXE="$<TARGET_FILE:boram>"
+                       BORAM_SIMRIG_EXE="$<TARGET_FILE:boram-simrig>"
+                       BORAM_FIRMWARE_LOGGER_ELF="${BORAM_FIRMWARE_LOGGER_ELF}")
+  add_dependencies(boram_soak boram boram-simrig firmware_logger_atmega168)
+  add_test(NAME capture_soak COMMAND boram_soak)
+  set_tests_properties(capture_soak PROPERTIES TIMEOUT 3600)
+endif()
