@@ -362,6 +362,56 @@ TEST(FirmwareSim, StopEndsTheRunAndAGarbledFrameStopsTheMotors) {
   EXPECT_TRUE(b.rig.drive().motor[1].coast);
 }
 
+// AvrRig::reset (boram-simrig's SIGUSR1): the firmware starts again as after
+// power-on: no more samples, motors off, a fresh HELLO (its frame numbering
+// back at 0), a STOP answered with 0 samples taken. The clock goes on, and a
+// new run at 1250 Hz (95 % of the line at 250000 baud) skips nothing: the
+// UART's byte time is corrected again after the firmware sets its baud.
+TEST(FirmwareSim, ResetMidRunStartsTheFirmwareAgain) {
+  Board b;
+  bp_configure c = make_config(BP_EXP_FREE, 500, 0);
+  c.n_duties = 1;
+  c.duties[0] = 200;
+  b.configure(c);
+  b.send(BP_START);
+  b.run_s(0.1);
+  ASSERT_GE(b.of_type(BP_SAMPLE).size(), 45u);
+  EXPECT_FALSE(b.rig.drive().motor[0].coast);
+  const std::uint64_t before = b.rig.cycle();
+  b.rig.reset();
+  EXPECT_EQ(b.rig.cycle(), before);
+  EXPECT_EQ(b.rig.resets(), 1u);
+  b.run_s(0.05);              // boot
+  bp_reader_init(&b.reader);  // a frame cut by the reset is not the firmware's doing
+  const std::size_t samples = b.of_type(BP_SAMPLE).size();
+  b.run_s(0.1);
+  EXPECT_EQ(b.of_type(BP_SAMPLE).size(), samples);
+  EXPECT_TRUE(b.rig.drive().motor[0].coast);
+  EXPECT_TRUE(b.rig.drive().motor[1].coast);
+  b.send(BP_HELLO_REQUEST);
+  auto hello = b.wait_for(BP_HELLO, 0.1);
+  ASSERT_TRUE(hello.has_value());
+  EXPECT_EQ(hello->seq, 0);
+  b.send(BP_STOP);
+  auto fin = b.wait_for(BP_FINISHED, 0.1);
+  ASSERT_TRUE(fin.has_value());
+  EXPECT_EQ(fin->u.finished.ticks, 0u);
+
+  const std::uint32_t ticks = 1250;
+  b.configure(make_config(BP_EXP_IMU, 1250, ticks));
+  const std::size_t first = b.messages.size();
+  b.send(BP_START);
+  fin = b.wait_for(BP_FINISHED, 1.2);
+  ASSERT_TRUE(fin.has_value());
+  EXPECT_EQ(fin->u.finished.ticks, ticks);
+  std::uint32_t new_samples = 0;
+  for (std::size_t i = first; i < b.messages.size(); ++i) {
+    EXPECT_NE(b.messages[i].type, BP_OVERRUN);
+    if (b.messages[i].type == BP_SAMPLE) ++new_samples;
+  }
+  EXPECT_EQ(new_samples, ticks);
+}
+
 TEST(FirmwareSim, RejectsBadConfigurationAndStartBeforeConfigure) {
   Board b;
   b.send(BP_START);
