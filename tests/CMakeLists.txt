@@ -32,5 +32,6 @@ if(NOT BORAM_SANITIZE AND TARGET boram-simrig AND TARGET firmware_logger_atmega1
                        BORAM_FIRMWARE_LOGGER_ELF="${BORAM_FIRMWARE_LOGGER_ELF}")
   add_dependencies(boram_soak boram boram-simrig firmware_logger_atmega168)
   add_test(NAME capture_soak COMMAND boram_soak)
-  set_tests_properties(capture_soak PROPERTIES TIMEOUT 3600)
+  # COST: started first, so that the rest of the suite runs beside it.
+  set_tests_properties(capture_soak PROPERTIES TIMEOUT 3600 COST 10000)
 endif()

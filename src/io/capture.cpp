@@ -384,7 +384,7 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
       if (!finished && !restarted && seconds_since(ts) > 0.3) s.send(BP_STOP);
     }
     // A silence that was a reset: the firmware answers the STOP, but with
-    // the sample count of a run started after the rows received.
+    // the sample count of the run it knows since (0), not of ours.
     if (restarted && end == "silent") end = "firmware-reset";
   }
   log.flush();
