@@ -319,6 +319,8 @@ class FaultyLine {
         }
         break;
       case LineFault::kStall:
+        // What came before the stall point still goes out; what follows waits.
+        hold_from_ = to_host_.size() + out_.size();
         hold_until_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                          std::chrono::duration<double>(f.stall_s));
         break;
@@ -362,12 +364,13 @@ class FaultyLine {
   void write_to_host() {
     if (master_ < 0) return;
     const auto now = Clock::now();
-    if (now < hold_until_) return;
-    while (!out_.empty()) {
+    const std::size_t free_upto = now < hold_until_ ? hold_from_ : SIZE_MAX;
+    while (!out_.empty() && to_host_.size() < free_upto) {
+      const std::size_t len = std::min(out_.size(), free_upto - to_host_.size());
       // Stamped before the write: the host may read (and act on) the bytes
       // before this thread runs again.
       const auto when = Clock::now();
-      const ssize_t n = ::write(master_, out_.data(), out_.size());
+      const ssize_t n = ::write(master_, out_.data(), len);
       if (n <= 0) break;
       to_host_.insert(to_host_.end(), out_.begin(), out_.begin() + n);
       out_.erase(out_.begin(), out_.begin() + n);
@@ -411,6 +414,7 @@ class FaultyLine {
   std::size_t pos_ = 0;  // offset in the firmware's stream of in_.front()
   std::vector<std::uint8_t> out_, to_fw_;
   Clock::time_point hold_until_{};
+  std::size_t hold_from_ = 0;  // offset in the host's stream where a stall begins
   bool run_over_ = false;
   bool vanishing_ = false;
   std::atomic<bool> vanished_{false};

@@ -324,7 +324,7 @@ TEST_P(FaultyLineCase, LogHoldsExactlyWhatArrivedAndCountsTheRest) {
   EXPECT_LE(t.firmware_corrupt, lc.end == "firmware-reset" ? 1u : 0u);
   EXPECT_EQ(line.faults_applied(), static_cast<int>(lc.faults.size()));
   EXPECT_EQ(t.forged, 0u);
-  ASSERT_GE(t.sent.size(), 900u);
+  ASSERT_GE(t.sent.size(), 900u) << cap.err;
   EXPECT_EQ(t.skipped, 0u);
 
   // Exit code and message.

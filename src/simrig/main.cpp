@@ -123,6 +123,29 @@ int run(const Options& o) {
   std::vector<std::uint8_t> out;
   std::uint8_t in[256];
   long steps = 0;
+  // With --fast the firmware's time runs ahead of the host's: capture pings
+  // every 20 ms of its own (wall) time, but a loaded machine may not run it
+  // for a few hundred ms, which at 5x real time is more than the firmware's
+  // 1 s watchdog. So, while the host has been heard within the last second
+  // of wall time, the firmware may not run more than kHostLeadS of its time
+  // past the host's last byte; a host silent for a whole second is really
+  // silent, and the firmware runs on (its watchdog trips as on a board).
+  constexpr double kHostLeadS = 0.25;
+  double host_heard_fw_s = -1;  // firmware time of the host's last byte
+  auto host_heard = Clock::now();
+  auto read_host = [&]() {
+    bool any = false;
+    for (;;) {
+      const ssize_t n = ::read(pty.master(), in, sizeof in);
+      if (n <= 0) break;
+      rig.board().uart_send(in, static_cast<std::size_t>(n));
+      any = true;
+    }
+    if (any) {
+      host_heard_fw_s = rig.time_s();
+      host_heard = Clock::now();
+    }
+  };
   while (!g_stop) {
     if (g_reset.exchange(false)) {
       rig.reset_firmware();
@@ -132,10 +155,13 @@ int run(const Options& o) {
     rig.step();
     if (++steps % 50 != 0) continue;  // every millisecond of firmware time
     // Host -> firmware.
-    for (;;) {
-      const ssize_t n = ::read(pty.master(), in, sizeof in);
-      if (n <= 0) break;
-      rig.board().uart_send(in, static_cast<std::size_t>(n));
+    read_host();
+    while (o.fast && !g_stop && host_heard_fw_s >= 0 &&
+           rig.time_s() - host_heard_fw_s > kHostLeadS &&
+           Clock::now() - host_heard < std::chrono::seconds(1)) {
+      pollfd p{pty.master(), POLLIN, 0};
+      ::poll(&p, 1, 5);
+      read_host();
     }
     // Firmware -> host. Paced to real time, a host that does not read in
     // time loses bytes, as from a real board. With --fast the firmware's
