@@ -110,13 +110,6 @@ AvrRig::~AvrRig() {
 
 std::uint64_t AvrRig::cycle() const { return avr_->cycle; }
 
-void AvrRig::reset() {
-  const avr_cycle_count_t now = avr_->cycle;
-  avr_reset(avr_);
-  avr_->cycle = now;  // the rig's clock goes on
-  uart_in_.clear();
-}
-
 std::vector<std::uint8_t> AvrRig::eeprom(std::size_t offset, std::size_t n) const {
   // simavr 1.6's EEPROM ioctls answer -1 when done and -2 for a bad range;
   // GET points `ee` at its own memory.
@@ -259,6 +252,21 @@ void AvrRig::run_until(std::uint64_t target) {
     apply(events_.front());
     events_.pop_front();
   }
+}
+
+void AvrRig::reset() {
+  const std::uint64_t now = avr_->cycle;
+  avr_reset(avr_);
+  avr_->cycle = now;  // simavr 1.6 keeps it too; the plant's clock relies on it
+  ++resets_;
+  uart_in_.clear();
+  xon_ = true;
+  uart_ubrr_seen_ = 0xffff;  // the firmware sets the baud again: correct it again
+  isr_entry_ = 0;
+  // avr_reset cancelled every cycle timer and reset the ports: the encoder
+  // levels are driven again and the pending edges rescheduled.
+  for (int w = 0; w < 2; ++w) set_encoder(w, encoder_[w][0], encoder_[w][1]);
+  arm_event_timer();
 }
 
 void AvrRig::set_encoder(int wheel, bool a, bool b) { apply({avr_->cycle, wheel, a, b}); }

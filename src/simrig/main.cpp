@@ -4,6 +4,7 @@
 // (simrig/balance_run.hpp) with no pty.
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <termios.h>
@@ -28,7 +29,9 @@
 namespace {
 
 std::atomic<bool> g_stop{false};
+std::atomic<bool> g_reset{false};
 extern "C" void on_signal(int) { g_stop = true; }
+extern "C" void on_reset_signal(int) { g_reset = true; }
 
 struct Options {
   std::string firmware;
@@ -158,6 +161,12 @@ int run(const Options& o) {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+  // SIGUSR1: the firmware resets (its RESET pin pulled), as a brown-out or a
+  // loose wire would do mid-run; the plant and the pty stay.
+  struct sigaction sr {};
+  sr.sa_handler = on_reset_signal;
+  sigemptyset(&sr.sa_mask);
+  sigaction(SIGUSR1, &sr, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
   Pty pty(o.pty);
@@ -170,23 +179,64 @@ int run(const Options& o) {
   std::vector<std::uint8_t> out;
   std::uint8_t in[256];
   long steps = 0;
-  while (!g_stop) {
-    rig.step();
-    if (++steps % 50 != 0) continue;  // every millisecond of firmware time
-    // Host -> firmware.
+  // With --fast the firmware's time runs ahead of the host's: capture pings
+  // every 20 ms of its own (wall) time, but a loaded machine may not run it
+  // for a few hundred ms, which at 5x real time is more than the firmware's
+  // 1 s watchdog. So, while the host has been heard within the last second
+  // of wall time, the firmware may not run more than kHostLeadS of its time
+  // past the host's last byte; a host silent for a whole second is really
+  // silent, and the firmware runs on (its watchdog trips as on a board).
+  constexpr double kHostLeadS = 0.25;
+  double host_heard_fw_s = -1;  // firmware time of the host's last byte
+  auto host_heard = Clock::now();
+  auto read_host = [&]() {
+    bool any = false;
     for (;;) {
       const ssize_t n = ::read(pty.master(), in, sizeof in);
       if (n <= 0) break;
       rig.board().uart_send(in, static_cast<std::size_t>(n));
+      any = true;
     }
-    // Firmware -> host.
+    if (any) {
+      host_heard_fw_s = rig.time_s();
+      host_heard = Clock::now();
+    }
+  };
+  while (!g_stop) {
+    if (g_reset.exchange(false)) {
+      rig.reset_firmware();
+      fmt::print(stderr, "boram-simrig: firmware reset (SIGUSR1) at {:.6f} s of firmware time\n",
+                 rig.time_s());
+    }
+    rig.step();
+    if (++steps % 50 != 0) continue;  // every millisecond of firmware time
+    // Host -> firmware.
+    read_host();
+    while (o.fast && !g_stop && host_heard_fw_s >= 0 &&
+           rig.time_s() - host_heard_fw_s > kHostLeadS &&
+           Clock::now() - host_heard < std::chrono::seconds(1)) {
+      pollfd p{pty.master(), POLLIN, 0};
+      ::poll(&p, 1, 5);
+      read_host();
+    }
+    // Firmware -> host. Paced to real time, a host that does not read in
+    // time loses bytes, as from a real board. With --fast the firmware's
+    // time is the simulation's own, so the rig waits for room in the pty
+    // instead: a loaded machine that delays the host must not lose frames
+    // that a real line would have carried.
     auto& q = rig.board().uart_out();
     if (!q.empty()) {
       out.assign(q.begin(), q.end());
       q.clear();
-      const ssize_t n = ::write(pty.master(), out.data(), out.size());
-      if (n < static_cast<ssize_t>(out.size()))
-        dropped += out.size() - static_cast<std::size_t>(n < 0 ? 0 : n);
+      std::size_t done = 0;
+      for (;;) {
+        const ssize_t n = ::write(pty.master(), out.data() + done, out.size() - done);
+        if (n > 0) done += static_cast<std::size_t>(n);
+        if (done == out.size() || !o.fast || g_stop) break;
+        pollfd p{pty.master(), POLLOUT, 0};
+        ::poll(&p, 1, 100);
+      }
+      dropped += out.size() - done;
     }
     if (o.duration_s > 0 && rig.time_s() >= o.duration_s) break;
     if (!o.fast) {
@@ -197,8 +247,9 @@ int run(const Options& o) {
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   fmt::print(stderr,
              "boram-simrig: {:.3f} s of firmware time in {:.3f} s ({:.2f}x real time), "
-             "{} encoder edges, {} bytes dropped (host not reading)\n",
-             rig.time_s(), wall, wall > 0 ? rig.time_s() / wall : 0.0, rig.edges(), dropped);
+             "{} encoder edges, {} bytes dropped (host not reading), {} firmware resets\n",
+             rig.time_s(), wall, wall > 0 ? rig.time_s() / wall : 0.0, rig.edges(), dropped,
+             rig.board().resets());
   return 0;
 }
 
@@ -207,7 +258,9 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   CLI::App app{
       "boram-simrig: the logging firmware in simavr (ATmega168, 16 MHz) against the\n"
-      "simulated robot, its serial port on a pseudo-terminal"};
+      "simulated robot, its serial port on a pseudo-terminal.\n"
+      "Signals: SIGINT/SIGTERM stop it (the link is removed); SIGUSR1 resets the\n"
+      "firmware (simavr's avr_reset, as the RESET pin would) and the run goes on"};
   Options o;
   app.add_option("--firmware", o.firmware, "firmware ELF")->required()->check(CLI::ExistingFile);
   app.add_option("--plant", o.plant, "parameter file(s) of the simulated robot (TOML)")
@@ -229,7 +282,9 @@ int main(int argc, char** argv) {
   app.add_option("--wheel", o.wheel, "wheel the string is wound on: left | right (default left)")
       ->check(CLI::IsMember({"left", "right"}));
   app.add_option("--seed", o.seed, "seed of the plant's sensor noise (default 1)");
-  app.add_flag("--fast", o.fast, "run as fast as possible instead of paced to real time");
+  app.add_flag("--fast", o.fast,
+               "run as fast as possible instead of paced to real time (and wait for the host "
+               "to read rather than drop bytes)");
   app.add_option("--duration", o.duration_s,
                  "stop after this much firmware time [s] (default: until SIGINT/SIGTERM; "
                  "with --trace: the scenario's duration)")
