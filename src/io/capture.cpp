@@ -281,6 +281,7 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   std::int64_t tick = 0, enc[2] = {0, 0};
   std::uint64_t fw_ticks = 0;
   int error_code = 0;
+  std::int64_t last_row_tick = 0;
   auto on_message = [&](const bp_message& msg) {
     if (msg.type == BP_SAMPLE) {
       const bp_sample& x = msg.u.sample;
@@ -297,6 +298,10 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
       last_tick = x.tick;
       last_enc[0] = x.enc_left;
       last_enc[1] = x.enc_right;
+      // A frame repeated on the line (its tick not ahead of the last row's)
+      // is not a row: t_s must increase.
+      if (p.samples > 0 && tick <= last_row_tick) return;
+      last_row_tick = tick;
       p.t_s = static_cast<double>(tick) * period_s;
       log.append(fmt::format("{:.6f},{},{},{},{:.6g},{:.6g},{},{},{},{}\n", p.t_s, tick, enc[0],
                              enc[1], x.duty_left / 255.0, x.duty_right / 255.0, x.accel_x,

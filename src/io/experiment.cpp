@@ -68,7 +68,13 @@ Experiment from_fields(const TomlFields& f) {
     s.pulley_radius_m = f.required_number("pulley_radius_m", Sign::kPositive);
     if (auto v = f.number("drop_m", Sign::kPositive)) s.drop_m = *v;
     if (auto v = f.number("release_s", Sign::kNonNegative)) s.release_s = *v;
-    if (s.release_s >= s.duration_s) f.reject("release_s", "must come before the end (duration_s)");
+    if (s.release_s >= s.duration_s) {
+      // Name the key the file holds: without release_s, the default is too late.
+      if (f.has("release_s")) f.reject("release_s", "must come before the end (duration_s)");
+      f.reject("duration_s", fmt::format("must be longer than the release time (release_s, "
+                                         "default {} s)",
+                                         s.release_s));
+    }
     if (auto w = f.string("wheel")) {
       if (*w != "left" && *w != "right") f.reject("wheel", "must be \"left\" or \"right\"");
       s.drop_wheel = *w == "left" ? 0 : 1;

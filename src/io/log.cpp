@@ -5,6 +5,7 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <locale.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -15,6 +16,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 
@@ -55,8 +57,11 @@ std::string_view trim(std::string_view s) {
 }
 
 // Parses the whole of `s` as a double; nullopt when it is not a number.
-// Out-of-range values ("1e999") parse as infinity so that they are reported
-// as non-finite rather than as non-numbers.
+// Out of range, a number too large ("1e999") parses as infinity, so that it
+// is reported as non-finite rather than as a non-number, and one too small
+// ("1e-400") as the nearest double, a signed zero: from_chars reports both as
+// out of range; strtod in the C locale (the syntax is already checked) tells
+// them apart and rounds.
 std::optional<double> parse_double(std::string_view s) {
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   if (s.empty()) return std::nullopt;
@@ -64,7 +69,9 @@ std::optional<double> parse_double(std::string_view s) {
   auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
   if (ptr != s.data() + s.size()) return std::nullopt;
   if (ec == std::errc::result_out_of_range) {
-    return s.front() == '-' ? -HUGE_VAL : HUGE_VAL;
+    static const locale_t c_locale = ::newlocale(LC_ALL_MASK, "C", locale_t{});
+    const std::string text(s);
+    return ::strtod_l(text.c_str(), nullptr, c_locale);
   }
   if (ec != std::errc()) return std::nullopt;
   return value;
@@ -156,6 +163,13 @@ class Parser {
     auto kv = split_meta(content);
     if (!kv) return;  // a comment
     auto [key, value] = *kv;
+    if (after_header && (key == "format" || key == "experiment" || key == "encoder_cpr")) {
+      // The rows were read under the values before the header.
+      fail(
+          fmt::format("'{}' after the column header (line {}): format, experiment and "
+                      "encoder_cpr belong before it",
+                      key, log_.header_line));
+    }
     if (!after_header) {
       if (key == "format" && value != kLogFormat) {
         fail(fmt::format("unknown format '{}' (expected {})", value, kLogFormat));
