@@ -1,6 +1,10 @@
 // Output files are written completely or not at all (../CONTRACT.md section 1):
-// the contents go to a temporary file in the same folder, are flushed to disk,
-// and the temporary file is renamed over the target.
+// the contents go to a temporary file ".NAME.tmp-PID-XXXXXX" in the same
+// folder, are flushed to disk (fsync), the temporary file is renamed over the
+// target and the folder is flushed too. A write killed before the rename
+// leaves its temporary file (never under the output's name); the next write
+// of the same output removes those whose process is gone
+// (docs/reliability.md, "Interrupted writes").
 #pragma once
 
 #include <string>
