@@ -78,7 +78,8 @@ bp_message message(std::uint8_t type, std::uint8_t seq) {
 
 const std::string& out_path() {
   static const std::string path = [] {
-    const char* dir = std::getenv("TMPDIR");
+    // In memory where there is a tmpfs: the file is rewritten every run.
+    const char* dir = ::access("/dev/shm", W_OK) == 0 ? "/dev/shm" : std::getenv("TMPDIR");
     return std::string(dir != nullptr ? dir : "/tmp") + "/boram-fuzz-capture-" +
            std::to_string(::getpid()) + ".csv";
   }();
