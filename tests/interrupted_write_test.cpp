@@ -41,6 +41,9 @@ using testing::TempDir;
 using testing::write_text;
 
 const char* kStrace = "/usr/bin/strace";
+// LeakSanitizer refuses to run under ptrace: in the sanitizer build, a traced
+// boram would fail at exit for that alone.
+const char* kNoLeakCheck = "ASAN_OPTIONS=detect_leaks=0";
 
 // Starts `program args...` with its output discarded.
 pid_t spawn(const std::string& program, const std::vector<std::string>& args) {
@@ -175,7 +178,7 @@ class InterruptedWrite {
 std::vector<std::pair<std::string, int>> syscalls_after(const std::vector<std::string>& args,
                                                         const std::string& dir,
                                                         const std::string& trace) {
-  std::vector<std::string> strace_args = {"-f", "-qq", "-o", trace, BORAM_EXE};
+  std::vector<std::string> strace_args = {"-f", "-qq", "-E", kNoLeakCheck, "-o", trace, BORAM_EXE};
   strace_args.insert(strace_args.end(), args.begin(), args.end());
   if (run_program(kStrace, strace_args).exit_code != 0) return {};
   std::istringstream in(read_text(trace));
@@ -236,6 +239,7 @@ void run_case(const Case& c, const TempDir& dir) {
   for (const auto& [name, k] : calls) {
     std::vector<std::string> args = {
         "-f",     "-qq",
+        "-E",     kNoLeakCheck,
         "-o",     "/dev/null",
         "-e",     "trace=" + name,
         "-e",     "inject=" + name + ":signal=KILL:when=" + std::to_string(k),
