@@ -49,7 +49,9 @@ struct Log {
 // binary file, a missing or unknown `format`, a missing `experiment` or
 // `encoder_cpr`, a missing `t_s` or encoder column, a non-number or non-finite
 // value, a time that does not increase, a row with the wrong number of fields,
-// a duty outside [-1, 1], a repeated column name.
+// a duty outside [-1, 1], a repeated column name, `format`, `experiment` or
+// `encoder_cpr` after the header. A number too small for a double ("1e-400")
+// reads as zero; one too large ("1e999") is not finite.
 // Blank lines are skipped. `#` lines before the header without `=` are
 // comments; `# key = value` lines after the rows (e.g. a capture's closing
 // `frames_lost`) are appended to the metadata.
