@@ -7,8 +7,9 @@
 # build-fuzz/artifacts/ (turn it into a test in tests/, docs/reliability.md).
 #   BORAM_FUZZ_SECONDS  seconds per target (default 30)
 #   BORAM_FUZZ_TARGETS  targets to run (default: all, e.g. "log_reader frame_decoder")
-# Prints the executions per target; the totals go to stdout as
-# "fuzz TARGET executions N seconds S".
+# Prints the executions per target as "fuzz TARGET executions N seconds S"
+# on stdout, and keeps them in build-fuzz/fuzz-summary.txt (for
+# docs/reliability.md).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${BORAM_FUZZ_BUILD_DIR:-$root/build-fuzz}
@@ -27,6 +28,8 @@ else
 fi
 
 mkdir -p "$build/artifacts"
+summary=$build/fuzz-summary.txt
+: >"$summary"
 failed=()
 for t in "${targets[@]}"; do
   seeds=$root/fuzz/corpus/$t
@@ -40,7 +43,7 @@ for t in "${targets[@]}"; do
     -error_exitcode=77 -print_final_stats=1 -artifact_prefix="$build/artifacts/$t-" \
     "$work" "$seeds" >"$log" 2>&1 || status=$?
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
-  echo "fuzz $t executions ${runs:-0} seconds $seconds"
+  echo "fuzz $t executions ${runs:-0} seconds $seconds" | tee -a "$summary"
   if ((status != 0)); then
     failed+=("$t")
     grep -E "property violated|ERROR:|runtime error|Test unit written" "$log" >&2 || tail -20 "$log" >&2
