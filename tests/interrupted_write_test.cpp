@@ -197,7 +197,11 @@ std::vector<std::pair<std::string, int>> syscalls_after(const std::vector<std::s
     }
     const int k = ++seen[name];
     on = on || (name != "execve" && line.find(dir) != std::string::npos);
-    if (on && name != "exit_group") out.emplace_back(name, k);
+    // Memory management touches no file (and the sanitizer build makes many
+    // such calls): a kill there is one of the delays'.
+    static const std::set<std::string> kMemory = {"mmap",    "munmap", "mprotect",  "brk",
+                                                  "madvise", "mremap", "exit_group"};
+    if (on && kMemory.count(name) == 0) out.emplace_back(name, k);
   }
   return out;
 }
