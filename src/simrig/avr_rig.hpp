@@ -65,7 +65,7 @@ class AvrRig {
   // floor(mV * 1023 / 5000), so this raises ceil(counts * 5000 / 1023) mV.
   void set_adc_counts(int channel, int counts);
 
-  // EEPROM contents (kept through reset()) (the ATmega168 has 512 bytes).
+  // EEPROM contents, kept through reset() (the ATmega168 has 512 bytes).
   std::vector<std::uint8_t> eeprom(std::size_t offset, std::size_t n) const;
   void set_eeprom(std::size_t offset, const std::vector<std::uint8_t>& bytes);
 
