@@ -27,18 +27,7 @@ namespace {
 using boram::fuzz::check;
 using Bytes = std::vector<std::uint8_t>;
 
-class Input {
- public:
-  Input(const std::uint8_t* data, std::size_t n) : data_(data), n_(n) {}
-  bool more() const { return pos_ < n_; }
-  std::uint8_t u8() { return pos_ < n_ ? data_[pos_++] : 0; }
-  std::uint16_t u16() { return static_cast<std::uint16_t>(u8() | (u8() << 8)); }
-  std::uint32_t u32() { return u16() | (static_cast<std::uint32_t>(u16()) << 16); }
-
- private:
-  const std::uint8_t* data_;
-  std::size_t n_, pos_ = 0;
-};
+using Input = boram::fuzz::FuzzInput;
 
 // Reads hand out one queued chunk at a time (an empty chunk is a time-out);
 // when the queue is empty the link is gone.
@@ -134,14 +123,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         tick = op & 0x80 ? in.u16() : static_cast<std::uint16_t>(tick + in.u8() % 4);
         bp_sample& s = m.u.sample;
         s.tick = tick;
-        s.enc_left = static_cast<std::int16_t>(in.u16());
-        s.enc_right = static_cast<std::int16_t>(in.u16());
-        s.duty_left = static_cast<std::int16_t>(in.u16() % 511 - 255);
-        s.duty_right = static_cast<std::int16_t>(in.u16() % 511 - 255);
-        s.accel_x = in.u16() & 0x3ff;
-        s.accel_y = in.u16() & 0x3ff;
-        s.gyro = in.u16() & 0x3ff;
-        s.flags = in.u8();
+        boram::fuzz::fill_sample(in, s);
         break;
       }
       case 3:

@@ -4,10 +4,13 @@
 // the line where there is one).
 #pragma once
 
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <string_view>
+
+#include "serial/boram_protocol.h"
 
 namespace boram::fuzz {
 
@@ -50,6 +53,33 @@ void check_error_names_file(std::string_view message, const std::string& name, l
     if (rest.substr(0, what.size() + 1) == " " + std::string(what)) return;
   }
   fail("error names no line and is not a file-level error: " + m);
+}
+
+// The fuzzer's bytes read as numbers (little-endian; zeros past the end).
+class FuzzInput {
+ public:
+  FuzzInput(const std::uint8_t* data, std::size_t n) : data_(data), n_(n) {}
+  bool more() const { return pos_ < n_; }
+  std::uint8_t u8() { return pos_ < n_ ? data_[pos_++] : 0; }
+  std::uint16_t u16() { return static_cast<std::uint16_t>(u8() | (u8() << 8)); }
+  std::uint32_t u32() { return u16() | (static_cast<std::uint32_t>(u16()) << 16); }
+
+ private:
+  const std::uint8_t* data_;
+  std::size_t n_, pos_ = 0;
+};
+
+// A sample's fields other than its tick from the input, each within what the
+// firmware sends (duties -255..255, 10-bit ADC values).
+inline void fill_sample(FuzzInput& in, bp_sample& s) {
+  s.enc_left = static_cast<std::int16_t>(in.u16());
+  s.enc_right = static_cast<std::int16_t>(in.u16());
+  s.duty_left = static_cast<std::int16_t>(in.u16() % 511 - 255);
+  s.duty_right = static_cast<std::int16_t>(in.u16() % 511 - 255);
+  s.accel_x = in.u16() & 0x3ff;
+  s.accel_y = in.u16() & 0x3ff;
+  s.gyro = in.u16() & 0x3ff;
+  s.flags = in.u8();
 }
 
 }  // namespace boram::fuzz

@@ -97,17 +97,7 @@ bool ref_valid(const std::uint8_t* frame, std::size_t n) {
 }
 
 // Reads the input as the fields of one message, in the values the wire holds.
-class Fields {
- public:
-  Fields(const std::uint8_t* data, std::size_t n) : data_(data), n_(n) {}
-  std::uint8_t u8() { return pos_ < n_ ? data_[pos_++] : 0; }
-  std::uint16_t u16() { return static_cast<std::uint16_t>(u8() | (u8() << 8)); }
-  std::uint32_t u32() { return u16() | (static_cast<std::uint32_t>(u16()) << 16); }
-
- private:
-  const std::uint8_t* data_;
-  std::size_t n_, pos_ = 0;
-};
+using Fields = boram::fuzz::FuzzInput;
 
 bp_message message_from(Fields& f) {
   static constexpr std::uint8_t kTypes[] = {0x01, 0x02, 0x03, 0x04, 0x05, 0x81,
@@ -150,14 +140,7 @@ bp_message message_from(Fields& f) {
     case BP_SAMPLE: {
       bp_sample& s = m.u.sample;
       s.tick = f.u16();
-      s.enc_left = static_cast<std::int16_t>(f.u16());
-      s.enc_right = static_cast<std::int16_t>(f.u16());
-      s.duty_left = static_cast<std::int16_t>(f.u16() % 511 - 255);
-      s.duty_right = static_cast<std::int16_t>(f.u16() % 511 - 255);
-      s.accel_x = f.u16() & 0x3ff;
-      s.accel_y = f.u16() & 0x3ff;
-      s.gyro = f.u16() & 0x3ff;
-      s.flags = f.u8();
+      boram::fuzz::fill_sample(f, s);
       break;
     }
     case BP_FINISHED:
