@@ -32,20 +32,10 @@
 namespace boram {
 namespace {
 
+// The paper's robot, from the file the committed header is made from.
 RobotParams paper_robot() {
-  RobotParams p;
-  p.body_mass_kg = 0.462;
-  p.body_inertia_kgm2 = 0.002;
-  p.body_cg_distance_m = 0.06;
-  p.wheel_mass_kg = 0.0295;
-  p.wheel_radius_m = 0.041;
-  p.torque_constant_Nm_per_A = 0.4199;
-  p.resistance_ohm = 119.1;
-  p.motor_inertia_kgm2 = 0.00053;
-  p.friction_torque_Nm = 0.0019;
-  p.supply_V = 9;
-  p.pwm_hz = 31370;
-  p.gravity_m_s2 = 9.81;
+  static const RobotParams p = robot_params(
+      ParamSet::load({std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/robot.toml"}));
   return p;
 }
 
