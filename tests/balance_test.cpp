@@ -447,8 +447,7 @@ TEST(FirmwareBalanceSim, TheCompiledFirmwareBalancesThroughTheSection10Scenario)
   EXPECT_NEAR(static_cast<double>(fw.steps), 500, 2);
   // The control step, worst case, against the 20 ms (320000-cycle) period:
   // the float Kalman filter and LQR take about 1 ms.
-  std::uint16_t worst = 0;
-  for (const bb_telemetry& t : fw.telemetry) worst = std::max(worst, t.step_cycles_max);
+  const std::uint16_t worst = fw.step_cycles_max;
   EXPECT_GT(worst, 4000);
   EXPECT_LT(worst, 320000 / 10);
   // Against boram simulate's loop on the same plant (exact theta, no filter,

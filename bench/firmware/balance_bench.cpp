@@ -111,8 +111,8 @@ int main(int argc, char** argv) {
         ++r.rms_n;
       }
       r.worst_theta_rad = std::max(r.worst_theta_rad, run.max_abs_theta_rad);
+      r.worst_cycles = std::max(r.worst_cycles, run.step_cycles_max);
       for (const bb_telemetry& t : run.telemetry) {
-        r.worst_cycles = std::max(r.worst_cycles, t.step_cycles_max);
         if (v.eeprom && t.gains_source != 1) {
           fmt::print(stderr, "error: the EEPROM record was not used (gains source {})\n",
                      t.gains_source);

@@ -67,6 +67,7 @@ BalanceRun run_balance(Rig& rig, const Scenario& s, double trace_period_s) {
       bb_body body{};
       if (bb_decode(frame.data(), frame.size(), &type, &seq, &body) != 0 && type == BB_TELEMETRY) {
         r.telemetry.push_back(body.telemetry);
+        r.step_cycles_max = std::max(r.step_cycles_max, body.telemetry.step_cycles_max);
       }
       frame.clear();
     }

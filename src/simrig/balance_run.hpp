@@ -26,6 +26,9 @@ struct BalanceRun {
   // when the driver's outputs are off); x_ref_m and x_est_m are left 0.
   std::vector<TraceRow> trace;
   std::vector<bb_telemetry> telemetry;
+  // The control step's worst case the firmware reported (telemetry's
+  // step_cycles_max), in CPU cycles; 0 without telemetry.
+  std::uint16_t step_cycles_max = 0;
   std::uint64_t steps = 0;             // control steps (debug pin D13 rises)
   std::uint64_t step_high_cycles = 0;  // cycles D13 was high, all steps
   double duration_s = 0;

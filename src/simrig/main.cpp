@@ -103,8 +103,7 @@ int run_scenario(const Options& o, boram::simrig::Rig& rig) {
   const boram::simrig::BalanceRun run = boram::simrig::run_balance(rig, scenario);
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   boram::write_file_atomically(o.trace, boram::closed_loop_trace_csv(run.trace, false));
-  std::uint16_t worst = 0;
-  for (const bb_telemetry& t : run.telemetry) worst = std::max(worst, t.step_cycles_max);
+  const std::uint16_t worst = run.step_cycles_max;
   // The firmware's control period, from the steps it ran (D13's rises).
   const double period_cycles =
       run.steps > 0 ? run.duration_s * boram::simrig::kFcpuHz / static_cast<double>(run.steps) : 0;
