@@ -146,6 +146,11 @@ ISR(TIMER1_COMPA_vect) {
     pending.duty_left = duty_now;
     pending.duty_right = duty_now;
     uint8_t flags = (uint8_t)(step_index << BP_FLAG_STEP_SHIFT);
+    /* Drop-weight and IMU runs never drive: the driver stays as start_run's
+     * motors_off() left it, enables driven low, outputs off. That brakes least:
+     * current flows only through the L293D's clamp diodes, once the back-emf
+     * K w exceeds the supply plus two diode drops (docs/drop-weight.md says
+     * when to unplug the motor leads). Zero duty would brake (short). */
     if (config.experiment != BP_EXP_DROP_WEIGHT && config.experiment != BP_EXP_IMU) {
       flags |= BP_FLAG_DRIVER_ON;
     }

@@ -161,6 +161,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   boram::CaptureSetup setup;
   setup.experiment = "free";
+  setup.encoder_cpr = 128;
+  setup.supply_V = 9.0;
   setup.sample_rate_hz = rate;
   setup.duties = {0.5};
   std::atomic<bool> stop{false};

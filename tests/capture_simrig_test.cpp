@@ -1,8 +1,8 @@
 // End to end: boram-simrig runs the built firmware ELF against a plant of
 // known J, tau_f, K and R (the paper's values, datasets/boram-paper/robot.toml);
 // boram capture records a drop-weight and a torque-speed experiment over the
-// pseudo-terminal; the fits must give the plant's values back within 2 %,
-// with no frame lost or corrupt. And `boram gains --upload` against the
+// pseudo-terminal; the fits must give the plant's values back (drop-weight
+// within 1 %, torque-speed within 2 %), with no frame lost or corrupt. And `boram gains --upload` against the
 // balancing firmware on `boram-simrig --apparatus balance`.
 #if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_LOGGER_ELF) && defined(BORAM_SIMRIG_EXE)
 
@@ -44,30 +44,61 @@ void expect_clean_log(const std::string& path, std::size_t min_rows) {
   }
 }
 
-TEST(CaptureSimrig, DropWeightFitGivesThePlantsInertiaAndFriction) {
+// One drop-weight run of the paper's robot through the logging firmware,
+// boram capture and boram fit drop-weight: the fit's JSON.
+nlohmann::json drop_weight_through_the_rig(const std::string& drop_m, const std::string& leads,
+                                           const std::string& duration_s) {
   TempDir dir;
   const std::string pty = dir.file("robot.pty");
   Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
               "--apparatus", "drop-weight", "--load-mass-kg", "0.059", "--pulley-radius-m",
-              "0.0293", "--drop-m", "0.3", "--release-after-s", "0.5", "--fast"});
-  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+              "0.0293", "--drop-m", drop_m, "--release-after-s", "0.5", "--motor-leads", leads,
+              "--fast"});
+  EXPECT_EQ(rig.first_line(10), "ready " + pty);
   const std::string exp = write(dir.file("drop.toml"),
                                 "format = \"boram-experiment/1\"\n"
                                 "experiment = \"drop-weight\"\n"
-                                "sample_rate_hz = 500\nduration_s = 5\n"
-                                "load_mass_kg = 0.059\npulley_radius_m = 0.0293\n");
+                                "sample_rate_hz = 500\nduration_s = " +
+                                    duration_s +
+                                    "\n"
+                                    "load_mass_kg = 0.059\npulley_radius_m = 0.0293\n");
   const std::string log = dir.file("drop.csv");
-  RunResult cap = run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log});
-  ASSERT_EQ(cap.exit_code, 0) << cap.err;
+  RunResult cap =
+      run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log, "--params", kRobot});
+  EXPECT_EQ(cap.exit_code, 0) << cap.err;
   expect_clean_log(log, 2500);
   RunResult fit = run_boram({"fit", "drop-weight", log, "--json"});
-  ASSERT_EQ(fit.exit_code, 0) << fit.err;
-  auto j = nlohmann::json::parse(fit.out);
-  EXPECT_NEAR(j["J_kgm2"].get<double>(), 0.00053, 0.02 * 0.00053) << fit.out;
-  EXPECT_NEAR(j["tau_f_Nm"].get<double>(), 0.0019, 0.02 * 0.0019) << fit.out;
+  EXPECT_EQ(fit.exit_code, 0) << fit.err;
   EXPECT_EQ(rig.stop(), 0);
   struct stat st {};
   EXPECT_NE(lstat(pty.c_str(), &st), 0) << "the pty link outlived boram-simrig";
+  if (fit.exit_code != 0) return nlohmann::json::object();
+  return nlohmann::json::parse(fit.out);
+}
+
+// The logger keeps the L293D disabled (outputs off) during a drop-weight
+// run: a 0.3 m drop (K w_max = 9.7 V, below the clamp at 9 + 2 x 0.7 V)
+// with the motor leads still on the driver is not braked at all, and J and
+// tau_f come back within 1 % of the plant's.
+TEST(CaptureSimrig, DropWeightBelowTheClampIsNotBraked) {
+  nlohmann::json j = drop_weight_through_the_rig("0.3", "connected", "8");
+  ASSERT_TRUE(j.contains("J_kgm2")) << j.dump();
+  EXPECT_NEAR(j["J_kgm2"].get<double>(), 0.00053, 0.01 * 0.00053) << j.dump();
+  EXPECT_NEAR(j["tau_f_Nm"].get<double>(), 0.0019, 0.01 * 0.0019) << j.dump();
+}
+
+// A 0.5 m drop (the bundled experiment; K w_max = 12.5 V) passes the clamp:
+// with the leads on the driver the clamp diodes brake the fast wheel and J
+// comes out several percent low (docs/drop-weight.md); with the leads
+// unplugged, as the docs ask, J and tau_f are within 1 %.
+TEST(CaptureSimrig, DropWeightAboveTheClampNeedsTheLeadsUnplugged) {
+  nlohmann::json braked = drop_weight_through_the_rig("0.5", "connected", "11");
+  ASSERT_TRUE(braked.contains("J_kgm2")) << braked.dump();
+  EXPECT_LT(braked["J_kgm2"].get<double>(), 0.97 * 0.00053) << braked.dump();
+  nlohmann::json j = drop_weight_through_the_rig("0.5", "unplugged", "11");
+  ASSERT_TRUE(j.contains("J_kgm2")) << j.dump();
+  EXPECT_NEAR(j["J_kgm2"].get<double>(), 0.00053, 0.01 * 0.00053) << j.dump();
+  EXPECT_NEAR(j["tau_f_Nm"].get<double>(), 0.0019, 0.01 * 0.0019) << j.dump();
 }
 
 TEST(CaptureSimrig, TorqueSpeedFitGivesThePlantsMotorConstants) {
@@ -81,7 +112,8 @@ TEST(CaptureSimrig, TorqueSpeedFitGivesThePlantsMotorConstants) {
                                 "sample_rate_hz = 500\nduration_s = 6\npwm_hz = 31370\n"
                                 "duties = [0.333, 1.0]\nstep_s = 1.5\nrest_s = 1.5\n");
   const std::string log = dir.file("ts.csv");
-  RunResult cap = run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log});
+  RunResult cap =
+      run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log, "--params", kRobot});
   ASSERT_EQ(cap.exit_code, 0) << cap.err;
   expect_clean_log(log, 2900);
   RunResult fit = run_boram({"fit", "torque-speed", log, "--params", kRobot, "--json"});
@@ -107,7 +139,9 @@ TEST(CaptureSimrig, RunCutShortKeepsAValidLog) {
                                 "sample_rate_hz = 500\nduration_s = 60\n");
   for (int sig : {SIGINT, SIGKILL}) {
     const std::string log = dir.file(sig == SIGINT ? "int.csv" : "kill.csv");
-    Simrig cap({"capture", "--port", pty, "--experiment", exp, "-o", log}, BORAM_EXE);
+    Simrig cap({"capture", "--port", pty, "--experiment", exp, "-o", log, "--supply-v", "9",
+                "--encoder-cpr", "128"},
+               BORAM_EXE);
     std::this_thread::sleep_for(std::chrono::milliseconds(2500));
     const int status = cap.stop(sig);
     Log l = read_log(log);
@@ -132,8 +166,8 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   const std::string log = dir.file("out.csv");
   write(log, "keep me\n");
   // No port at all.
-  RunResult missing =
-      run_boram({"capture", "--port", dir.file("no-such-port"), "--experiment", exp, "-o", log});
+  RunResult missing = run_boram({"capture", "--port", dir.file("no-such-port"), "--experiment", exp,
+                                 "-o", log, "--params", kRobot});
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.err.find("error: " + dir.file("no-such-port")), std::string::npos)
       << missing.err;
@@ -144,7 +178,8 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   ASSERT_EQ(unlockpt(master), 0);
   const std::string slave = ptsname(master);
   const auto t0 = std::chrono::steady_clock::now();
-  RunResult quiet = run_boram({"capture", "--port", slave, "--experiment", exp, "-o", log});
+  RunResult quiet =
+      run_boram({"capture", "--port", slave, "--experiment", exp, "-o", log, "--params", kRobot});
   const double waited =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   close(master);

@@ -89,8 +89,9 @@ TEST(CaptureSoak, HighestRateForLongLosesNothingAndMemoryStaysFlat) {
   write_text(exp_path, exp.str());
   const std::string log = dir.file("soak.csv");
   const auto t0 = std::chrono::steady_clock::now();
-  Simrig cap({"capture", "--port", pty, "--experiment", exp_path, "-o", log}, BORAM_EXE,
-             dir.file("capture.err"));
+  Simrig cap({"capture", "--port", pty, "--experiment", exp_path, "-o", log, "--supply-v", "9",
+              "--encoder-cpr", "128"},
+             BORAM_EXE, dir.file("capture.err"));
   RssTrace cap_rss, rig_rss;
   int status = -1;
   while ((status = cap.wait(2.0)) < 0) {

@@ -306,7 +306,8 @@ TEST_P(FaultyLineCase, LogHoldsExactlyWhatArrivedAndCountsTheRest) {
   const std::string exp = dir.file("ts.toml");
   write_text(exp, kExperiment);
   const std::string log = dir.file("ts.csv");
-  RunResult cap = run_boram({"capture", "--port", host_pty, "--experiment", exp, "-o", log});
+  RunResult cap = run_boram(
+      {"capture", "--port", host_pty, "--experiment", exp, "-o", log, "--params", kRobot});
   const auto ended = FaultyLine::Clock::now();
   line.stop();
   EXPECT_EQ(rig.stop(), 0);

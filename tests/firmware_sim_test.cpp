@@ -257,21 +257,32 @@ TEST(FirmwareSim, PwmRegistersHoldTheCommandedDutyAtBothFrequencies) {
   }
 }
 
-// Drop-weight: the driver stays disabled all along.
-TEST(FirmwareSim, DropWeightKeepsTheDriverDisabled) {
-  Board b;
-  b.configure(make_config(BP_EXP_DROP_WEIGHT, 500, 50));
-  int checked = 0;
-  b.on_message = [&](const bp_message& m) {
-    if (m.type != BP_SAMPLE) return;
-    simrig::BoardDrive d = b.rig.drive();
-    EXPECT_TRUE(d.motor[0].coast && d.motor[1].coast);
-    EXPECT_EQ(m.u.sample.flags & BP_FLAG_DRIVER_ON, 0);
-    ++checked;
-  };
-  b.send(BP_START);
-  ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.5).has_value());
-  EXPECT_EQ(checked, 50);
+// Drop-weight and IMU runs: the driver stays disabled all along, the state
+// that brakes least (docs/drop-weight.md): both enable pins driven low as
+// outputs (a floating TTL input would read high), the PWM disconnected from
+// them, so the L293D's outputs are off and current can flow only through its
+// clamp diodes. The rig maps that to coast, not to brake.
+TEST(FirmwareSim, DropWeightAndImuKeepTheDriverDisabled) {
+  constexpr int kDdrD = 0x2A, kPortD = 0x2B, kTccr0A = 0x44;
+  constexpr std::uint8_t kEnables = (1 << 5) | (1 << 6);  // D5 1,2EN; D6 3,4EN
+  for (std::uint8_t experiment : {std::uint8_t{BP_EXP_DROP_WEIGHT}, std::uint8_t{BP_EXP_IMU}}) {
+    Board b;
+    b.configure(make_config(experiment, 500, 50));
+    int checked = 0;
+    b.on_message = [&](const bp_message& m) {
+      if (m.type != BP_SAMPLE) return;
+      simrig::BoardDrive d = b.rig.drive();
+      EXPECT_TRUE(d.motor[0].coast && d.motor[1].coast);
+      EXPECT_EQ(b.rig.io_register(kDdrD) & kEnables, kEnables);
+      EXPECT_EQ(b.rig.io_register(kPortD) & kEnables, 0);
+      EXPECT_EQ(b.rig.io_register(kTccr0A) & 0xF0, 0);  // COM0A/COM0B: not on the pins
+      EXPECT_EQ(m.u.sample.flags & BP_FLAG_DRIVER_ON, 0);
+      ++checked;
+    };
+    b.send(BP_START);
+    ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.5).has_value());
+    EXPECT_EQ(checked, 50) << "experiment " << int{experiment};
+  }
 }
 
 // Too high a rate for the UART: samples that cannot be sent are counted and

@@ -145,6 +145,8 @@ TEST(FuzzFindings, CaptureDropsARepeatedSampleFrame) {
   testing::TempDir dir;
   CaptureSetup setup;
   setup.experiment = "free";
+  setup.encoder_cpr = 128;
+  setup.supply_V = 9.0;
   setup.duties = {0.5};
   std::atomic<bool> stop{false};
   const CaptureResult r = run_capture(link, setup, dir.file("run.csv"), stop);

@@ -1,5 +1,7 @@
 // boram capture --port PATH --experiment FILE.toml -o LOG.csv: records one
-// experiment from the logging firmware (../CONTRACT.md section 5).
+// experiment from the logging firmware (docs/firmware.md). The set-up the
+// log records and the firmware cannot tell (supply_V, encoder_cpr) comes from
+// the flags, the experiment file or the parameter files, never from a guess.
 #include "io/capture.hpp"
 
 #include <fmt/format.h>
@@ -11,7 +13,9 @@
 #include "cli/command.hpp"
 #include "core/error.hpp"
 #include "io/experiment.hpp"
+#include "io/params.hpp"
 #include "io/serial_port.hpp"
+#include "io/setup_metadata.hpp"
 
 namespace boram::cli {
 namespace {
@@ -21,19 +25,34 @@ struct CaptureOptions {
   int baud = 250000;
   std::string experiment;
   std::string output;
+  std::vector<std::string> params;
   double duration_s = 0;
-  int encoder_cpr = 128;
-  double supply_V = 9.0;
+  int encoder_cpr = 0;
+  double supply_V = 0;
   double handshake_s = 3.0;
+  CLI::Option* duration_flag = nullptr;
+  CLI::Option* encoder_cpr_flag = nullptr;
+  CLI::Option* supply_flag = nullptr;
 };
+
+// A finite number > 0 (CLI::PositiveNumber lets "nan" through).
+const CLI::Validator kPositive(
+    [](std::string& text) -> std::string {
+      double v = 0;
+      if (!CLI::detail::lexical_cast(text, v) || !std::isfinite(v) || !(v > 0)) {
+        return "must be a positive number, got " + text;
+      }
+      return {};
+    },
+    "POSITIVE");
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop = true; }
 
 // The experiment file (../CONTRACT.md section 5, io/experiment.hpp) as the
 // capture's set-up.
-CaptureSetup read_setup(const std::string& path) {
-  Experiment x = read_experiment(path);
+CaptureSetup read_setup(const std::string& path, Experiment& x) {
+  x = read_experiment(path);
   print_warnings(x.warnings);
   const ExperimentSpec& e = x.spec;
   CaptureSetup s;
@@ -58,11 +77,60 @@ CaptureSetup read_setup(const std::string& path) {
   return s;
 }
 
+// supply_V and encoder_cpr for the log: the flag, else the experiment file,
+// else the parameter files (a disagreement warns, naming both); none of them:
+// a usage error (exit 2) naming what to give.
+void resolve_metadata(const CaptureOptions& o, const Experiment& x, CaptureSetup& setup) {
+  std::optional<ParamSet> params;
+  if (!o.params.empty()) {
+    params = ParamSet::load(o.params);
+    print_warnings(params->warnings());
+  }
+  std::vector<std::string> warnings;
+  auto from_flag = [](const CLI::Option* flag, double v,
+                      const char* name) -> std::optional<SetupValue> {
+    if (flag == nullptr || flag->count() == 0) return std::nullopt;
+    return SetupValue{v, name};
+  };
+  auto supply = choose_setup_value(
+      "supply_V", "V",
+      {from_flag(o.supply_flag, o.supply_V, "--supply-v"),
+       x.supply_V ? std::optional<SetupValue>(SetupValue{*x.supply_V, x.supply_V_where})
+                  : std::nullopt,
+       params ? params_supply_V(*params) : std::nullopt},
+      warnings);
+  auto cpr = choose_setup_value(
+      "encoder_cpr", "counts/rev",
+      {from_flag(o.encoder_cpr_flag, o.encoder_cpr, "--encoder-cpr"),
+       x.encoder_cpr ? std::optional<SetupValue>(
+                           SetupValue{static_cast<double>(*x.encoder_cpr), x.encoder_cpr_where})
+                     : std::nullopt,
+       params ? params_encoder_cpr(*params) : std::nullopt},
+      warnings);
+  if (!supply) {
+    throw CLI::ValidationError(fmt::format(
+        "no motor supply voltage for the log: give --supply-v V, supply_V in {}, or a parameter "
+        "file with drive.supply_V (--params FILE){}",
+        o.experiment, params ? " (not in " + params->files() + ")" : ""));
+  }
+  if (!cpr) {
+    throw CLI::ValidationError(fmt::format(
+        "no encoder counts per wheel revolution for the log: give --encoder-cpr N, encoder_cpr "
+        "in {}, or a parameter file with sensors.encoder_cpr (--params FILE){}",
+        o.experiment, params ? " (not in " + params->files() + ")" : ""));
+  }
+  print_warnings(warnings);
+  setup.supply_V = supply->value;
+  setup.encoder_cpr = static_cast<int>(cpr->value);
+}
+
 int run(const CaptureOptions& o) {
-  CaptureSetup setup = read_setup(o.experiment);
-  if (o.duration_s > 0) setup.duration_s = o.duration_s;
-  setup.encoder_cpr = o.encoder_cpr;
-  setup.supply_V = o.supply_V;
+  // Everything the command line and the files say is checked before the
+  // port is opened.
+  Experiment x;
+  CaptureSetup setup = read_setup(o.experiment, x);
+  if (o.duration_flag != nullptr && o.duration_flag->count() > 0) setup.duration_s = o.duration_s;
+  resolve_metadata(o, x, setup);
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
@@ -121,17 +189,32 @@ void setup(CLI::App& root, int& exit_code) {
   CLI::App* cmd = root.add_subcommand(
       "capture", "talk to the logging firmware over a serial port and record one experiment");
   cmd->add_option("--port", opts->port, "serial port (or boram-simrig's pty link)")->required();
-  cmd->add_option("--baud", opts->baud, "baud rate (default 250000, the firmware's)");
+  cmd->add_option("--baud", opts->baud, "baud rate (default 250000, the firmware's)")
+      ->check(kPositive);
   cmd->add_option("--experiment", opts->experiment, "experiment file (TOML, boram-experiment/1)")
       ->required();
   cmd->add_option("-o,--output", opts->output, "log file to write (CSV, boram-log/1)")->required();
-  cmd->add_option("--duration", opts->duration_s,
-                  "seconds of firmware time to log [s] (default: the experiment's duration_s)");
-  cmd->add_option("--encoder-cpr", opts->encoder_cpr,
-                  "encoder counts per wheel revolution, for the log (default 128)");
-  cmd->add_option("--supply-v", opts->supply_V, "motor supply voltage for the log [V] (default 9)");
+  cmd->add_option("--params", opts->params,
+                  "parameter files (TOML), later ones override earlier ones: drive.supply_V and "
+                  "sensors.encoder_cpr for the log")
+      ->expected(1, -1);
+  opts->duration_flag =
+      cmd->add_option("--duration", opts->duration_s,
+                      "seconds of firmware time to log [s] (default: the experiment's duration_s)")
+          ->check(kPositive);
+  opts->encoder_cpr_flag =
+      cmd->add_option("--encoder-cpr", opts->encoder_cpr,
+                      "encoder counts per wheel revolution, for the log (default: encoder_cpr of "
+                      "the experiment file, else sensors.encoder_cpr of --params)")
+          ->check(kPositive);
+  opts->supply_flag =
+      cmd->add_option("--supply-v", opts->supply_V,
+                      "motor supply voltage for the log [V] (default: supply_V of the experiment "
+                      "file, else drive.supply_V of --params)")
+          ->check(kPositive);
   cmd->add_option("--handshake-timeout", opts->handshake_s,
-                  "seconds to wait for the firmware to answer [s] (default 3)");
+                  "seconds to wait for the firmware to answer [s] (default 3)")
+      ->check(kPositive);
   cmd->callback([opts, &exit_code]() { exit_code = run(*opts); });
 }
 

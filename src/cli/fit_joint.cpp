@@ -13,6 +13,7 @@
 #include "io/identified_params.hpp"
 #include "io/log.hpp"
 #include "io/motor_runs.hpp"
+#include "io/setup_metadata.hpp"
 
 namespace boram::cli {
 namespace {
@@ -41,6 +42,7 @@ int run(const FitJointOptions& o) {
   for (const std::string& path : o.fit.logs) {
     Log log = read_log(path);
     std::string w = choose_wheel(log, wheel);
+    print_warnings(log_setup_disagreements(log, p, log.experiment == "torque-speed"));
     if (log.experiment == "drop-weight") {
       drops.push_back(drop_weight_run(log, w, mass, radius));
     } else if (log.experiment == "torque-speed") {

@@ -8,6 +8,7 @@
 #include "core/error.hpp"
 #include "io/log.hpp"
 #include "io/motor_runs.hpp"
+#include "io/setup_metadata.hpp"
 
 namespace boram::cli {
 
@@ -84,6 +85,9 @@ std::vector<TorqueSpeedRun> torque_speed_runs(const MotorFitOptions& o, const Pa
   std::vector<TorqueSpeedRun> runs;
   for (const std::string& path : o.logs) {
     Log log = read_log(path);
+    // The log's supply_V and encoder_cpr record the run: a parameter file
+    // that says otherwise warns, naming both (stderr; --json stays clean).
+    print_warnings(log_setup_disagreements(log, params, true));
     runs.push_back(torque_speed_run(log, choose_wheel(log, wheel), defaults));
   }
   return runs;

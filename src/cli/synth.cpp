@@ -14,6 +14,7 @@
 #include "io/experiment.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
+#include "io/setup_metadata.hpp"
 #include "io/simulation_params.hpp"
 #include "io/synth_output.hpp"
 
@@ -35,6 +36,24 @@ int run(const SynthOptions& o) {
   print_warnings(params.warnings());
   RobotParams robot = robot_params(params);
   SimulationParams sim = simulation_params(params);
+  // The log records the simulated robot's supply and encoder; an experiment
+  // file that states others is told so (capture would log its values).
+  std::vector<std::string> setup_warnings;
+  choose_setup_value("supply_V", "V",
+                     {SetupValue{robot.supply_V, params.where("drive.supply_V") + " (the plant)"},
+                      experiment.supply_V ? std::optional<SetupValue>(SetupValue{
+                                                *experiment.supply_V, experiment.supply_V_where})
+                                          : std::nullopt},
+                     setup_warnings);
+  choose_setup_value(
+      "encoder_cpr", "counts/rev",
+      {SetupValue{static_cast<double>(sim.sensors.encoder_cpr), "the plant's encoder"},
+       experiment.encoder_cpr
+           ? std::optional<SetupValue>(SetupValue{static_cast<double>(*experiment.encoder_cpr),
+                                                  experiment.encoder_cpr_where})
+           : std::nullopt},
+      setup_warnings);
+  print_warnings(setup_warnings);
   SynthRun run;
   try {
     run = synthesize(robot, sim, experiment.spec, o.seed);

@@ -180,6 +180,12 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
                           const std::atomic<bool>& stop,
                           const std::function<void(const CaptureProgress&)>& progress,
                           double handshake_s) {
+  if (!(setup.encoder_cpr > 0) || !(std::isfinite(setup.supply_V) && setup.supply_V > 0)) {
+    throw Error(fmt::format(
+        "the capture needs the encoder's counts per revolution and the motor supply for the log "
+        "(got encoder_cpr = {}, supply_V = {})",
+        setup.encoder_cpr, setup.supply_V));
+  }
   Session s(link, stop);
   CaptureResult result;
 

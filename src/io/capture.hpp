@@ -24,8 +24,11 @@ struct CaptureSetup {
   double pwm_hz = 31370;  // 31370 or 3921
   std::vector<double> duties;
   double step_s = 0, rest_s = 0;
-  int encoder_cpr = 128;
-  double supply_V = 9.0;
+  // The set-up the log records; never guessed: run_capture refuses a value
+  // that is not positive (`boram capture` takes them from its flags, the
+  // experiment file or the parameter files).
+  int encoder_cpr = 0;
+  double supply_V = 0;
   // Copied into the log's metadata after the fixed keys (load_mass_kg, ...).
   std::vector<std::pair<std::string, std::string>> extra_metadata;
   unsigned watchdog_ms = 1000;
@@ -58,7 +61,8 @@ struct CaptureResult {
   std::string firmware_error_text;
 };
 
-// Throws boram::Error naming the link when the firmware does not answer
+// Throws boram::Error, before anything is sent, when setup.encoder_cpr or
+// setup.supply_V is not positive; naming the link when the firmware does not answer
 // within `handshake_s`, answers with another protocol version or refuses the
 // configuration; the output file is then not touched. After the start,
 // everything ends cleanly (`stop` set, the link gone, a firmware error) with

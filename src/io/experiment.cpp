@@ -32,8 +32,17 @@ Experiment from_fields(const TomlFields& f) {
     }
     s.pwm_hz = *v;
   }
+  if (auto v = f.number("supply_V", Sign::kPositive)) {
+    e.supply_V = *v;
+    e.supply_V_where = f.where("supply_V");
+  }
+  if (auto v = f.number("encoder_cpr", Sign::kPositive)) {
+    if (*v != std::floor(*v) || *v > 1e9) f.reject("encoder_cpr", "must be a whole number");
+    e.encoder_cpr = static_cast<int>(*v);
+    e.encoder_cpr_where = f.where("encoder_cpr");
+  }
   std::vector<std::string_view> known = {"format", "experiment", "sample_rate_hz", "duration_s",
-                                         "pwm_hz"};
+                                         "pwm_hz", "supply_V",   "encoder_cpr"};
   auto only_for = [&](std::string_view kind, std::initializer_list<std::string_view> keys) {
     for (std::string_view k : keys) {
       known.push_back(k);

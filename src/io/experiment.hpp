@@ -4,6 +4,7 @@
 // name the file, line, key and value; unknown keys warn).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -18,6 +19,14 @@ struct Experiment {
   std::string path;
   ExperimentSpec spec;
   std::vector<std::string> warnings;  // unknown keys, keys that do not apply
+  // The set-up the log records, when the file states it (any experiment):
+  // `supply_V` > 0, the motor supply; `encoder_cpr`, a positive whole number
+  // of encoder counts per wheel revolution. `boram capture` takes them from
+  // here, from parameter files or from its flags (docs/firmware.md).
+  std::optional<double> supply_V;
+  std::string supply_V_where;  // "FILE:LINE"
+  std::optional<int> encoder_cpr;
+  std::string encoder_cpr_where;
 };
 
 // Rules: `format`, `experiment` (drop-weight | torque-speed | imu | free),

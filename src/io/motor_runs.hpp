@@ -25,7 +25,8 @@ struct RunDefaults {
 RunDefaults run_defaults(const ParamSet* params);
 
 // The torque-speed run of one wheel. supply_V from the metadata (else the
-// default, else boram::Error naming the log); pwm_hz likewise (0 when
+// default, else boram::Error naming the log; callers warn when the two
+// disagree, io/setup_metadata.hpp); pwm_hz likewise (0 when
 // unknown); the hanging load from load_mass_kg and pulley_radius_m, and its
 // direction from load_torque_sign (+1: the weight pulls the wheel in the
 // positive encoder direction; default -1: positive duty lifts it).

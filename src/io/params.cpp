@@ -44,6 +44,10 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.friction_torque_Nm", Rule::kNonNegative, "a friction torque"},
     {"drive.supply_V", Rule::kPositive, "a supply voltage"},
     {"drive.pwm_hz", Rule::kPositive, "a PWM frequency"},
+    // The robot's encoders: counts per wheel revolution (a whole number;
+    // read by `boram capture` for the log, compared with a log's encoder_cpr
+    // by the fits).
+    {"sensors.encoder_cpr", Rule::kPositive, "counts per revolution"},
     {"environment.gravity_m_s2", Rule::kPositive, "gravity"},
     // Uncertainties of identified values (written by the fits).
     {"motor.torque_constant_Nm_per_A_stddev", Rule::kNonNegative, "a standard deviation"},

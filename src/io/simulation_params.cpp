@@ -33,11 +33,16 @@ SimulationParams simulation_params(const ParamSet& p) {
   number("simulation.viscous_friction_Nm_s_per_rad", s.drive.viscous_friction_Nm_s_per_rad);
   number("simulation.voltage_limit_V", s.drive.voltage_limit_V);
   number("simulation.friction_smoothing_rad_s", s.drive.friction_smoothing_rad_s);
-  if (auto v = p.optional_number("simulation.encoder_cpr")) {
+  // The simulated encoder: simulation.encoder_cpr, else the robot's own
+  // sensors.encoder_cpr (what `boram capture --params` records), else 128.
+  for (const char* key : {"simulation.encoder_cpr", "sensors.encoder_cpr"}) {
+    auto v = p.optional_number(key);
+    if (!v) continue;
     if (*v != std::floor(*v) || *v > 1e7) {
-      throw bad("simulation.encoder_cpr", fmt::format("{}", *v), "must be a whole number");
+      throw bad(key, fmt::format("{}", *v), "must be a whole number");
     }
     s.sensors.encoder_cpr = static_cast<int>(*v);
+    break;
   }
   number("simulation.encoder_phase", s.sensors.encoder_phase);
   if (s.sensors.encoder_phase >= 1) {

@@ -60,6 +60,12 @@ TomlFields TomlFields::load(const std::string& path) {
 
 bool TomlFields::has(std::string_view key) const { return table_.contains(key); }
 
+std::string TomlFields::where(std::string_view key) const {
+  const toml::node* node = table_.get(key);
+  if (node == nullptr) return name_;
+  return fmt::format("{}:{}", name_, node->source().begin.line);
+}
+
 void TomlFields::reject(std::string_view key, std::string_view why) const {
   const toml::node* node = table_.get(key);
   if (node == nullptr) throw Error(fmt::format("{}: key '{}': {}", name_, key, why));

@@ -29,6 +29,8 @@ class TomlFields {
   // The required forms throw "FILE: missing required key 'KEY'".
   double required_number(std::string_view key, Sign sign = Sign::kAny) const;
   std::string required_string(std::string_view key) const;
+  // "FILE:LINE" of a key that is present, "FILE" otherwise.
+  std::string where(std::string_view key) const;
   // "FILE:LINE: key 'KEY' = VALUE: WHY".
   [[noreturn]] void reject(std::string_view key, std::string_view why) const;
   // Warnings for the top-level keys not in `known`.

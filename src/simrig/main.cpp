@@ -40,6 +40,7 @@ struct Options {
   std::string apparatus = "free";
   double load_mass_kg = 0.059, pulley_radius_m = 0.0293, drop_m = 0.5, release_after_s = 1.0;
   std::string wheel = "left";
+  std::string motor_leads = "connected";
   bool fast = false;
   double duration_s = 0;
   std::uint64_t seed = 1;
@@ -140,6 +141,7 @@ int run(const Options& o) {
   const boram::SimulationParams sim = boram::simulation_params(params);
   boram::simrig::RigOptions ro;
   ro.seed = o.seed;
+  ro.leads_unplugged = o.motor_leads == "unplugged";
   if (o.apparatus == "free") {
     ro.apparatus.kind = boram::ApparatusKind::kClamped;
   } else if (o.apparatus == "drop-weight") {
@@ -280,6 +282,10 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--wheel", o.wheel, "wheel the string is wound on: left | right (default left)")
       ->check(CLI::IsMember({"left", "right"}));
+  app.add_option("--motor-leads", o.motor_leads,
+                 "connected | unplugged: the motors' leads at the L293D (default connected; "
+                 "unplugged: no motor current at all, as docs/drop-weight.md asks for fast drops)")
+      ->check(CLI::IsMember({"connected", "unplugged"}));
   app.add_option("--seed", o.seed, "seed of the plant's sensor noise (default 1)");
   app.add_flag("--fast", o.fast,
                "run as fast as possible instead of paced to real time (and wait for the host "

@@ -38,6 +38,7 @@ void Rig::step() {
   for (int m = 0; m < 2; ++m) {
     in.motor[m].duty = options_.motor_sign[static_cast<std::size_t>(m)] * d.motor[m].duty;
     in.motor[m].coast = d.motor[m].coast;
+    in.motor[m].disconnected = options_.leads_unplugged;
   }
   in.pwm_hz = d.pwm_hz;
   // The plant follows the board's clock exactly (run_until may end a few

@@ -24,6 +24,9 @@ struct RigOptions {
   std::uint64_t seed = 1;  // the plant's noise (core/plant.hpp)
   // -1: that motor (left, right) wired the other way round at the L293D.
   std::array<int, 2> motor_sign{1, 1};
+  // The motors' leads pulled off the driver (docs/drop-weight.md): no current
+  // whatever the firmware does, not even through the clamp diodes.
+  bool leads_unplugged = false;
 };
 
 class Rig {
