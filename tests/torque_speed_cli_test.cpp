@@ -35,9 +35,10 @@ IdealMotor paper_motor() {
   return m;
 }
 
-// A torque-speed log of `m` at `duties` (3 s steps, 4 s rests), written to `path`.
+// A torque-speed log of `m` at `duties` (3 s steps, 4 s rests), written to `path`;
+// 128 counts/rev by default, the encoder of robot.toml (sensors.encoder_cpr).
 void write_ts_log(const std::string& path, const std::vector<SynthStep>& steps, double pwm_hz,
-                  int cpr = 256, double supply_V = 9.0, const std::string& wheel = "left",
+                  int cpr = 128, double supply_V = 9.0, const std::string& wheel = "left",
                   std::vector<std::pair<std::string, std::string>> extra = {}) {
   SynthTrace t = synthesize_torque_speed(steps, supply_V, 0.002, cpr, 1.0);
   extra.emplace_back("supply_V", fmt::format("{}", supply_V));
