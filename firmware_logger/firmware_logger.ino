@@ -79,10 +79,16 @@ static uint32_t skipped_reported;
 static volatile uint8_t overrun_flag;
 static volatile uint8_t finish_pending, finish_reason, error_pending, error_code;
 
-// Schedule (torque-speed): the duty and flags for the interval now starting.
+// Schedule (torque-speed, validation): the duty and flags for the interval
+// now starting.
 static uint32_t phase_left;
 static uint8_t step_index, resting;
 static int16_t duty_now;
+
+// Validation segments (BP_SCHEDULE frames), and which have arrived since the
+// last CONFIGURE (bit i: segment i).
+static struct bp_segment segments[BP_MAX_SEGMENTS];
+static uint16_t segments_received;
 
 static void count_skip(void) { ++skipped_total; }
 
@@ -109,13 +115,33 @@ static void schedule_begin(void) {
   if (config.experiment == BP_EXP_TORQUE_SPEED && config.n_duties > 0) {
     duty_now = config.duties[0];
     phase_left = config.step_ticks;
+  } else if (config.experiment == BP_EXP_VALIDATION) {
+    duty_now = segments[0].duty;
+    phase_left = segments[0].ticks;
   } else if (config.experiment == BP_EXP_FREE && config.n_duties > 0) {
     duty_now = config.duties[0];
   }
 }
 
-// Advances the torque-speed schedule by one sample; returns 0 at its end.
+// Validation: the next segment, with no rest between; after the last, braked
+// at duty 0 (flagged resting) until duration_ticks. Returns 0 at the end.
+static uint8_t validation_advance(void) {
+  if (resting) return 1;
+  if (--phase_left != 0) return 1;
+  if (++step_index >= config.n_duties) {
+    step_index = (uint8_t)(config.n_duties - 1);
+    resting = 1;
+    duty_now = 0;
+    return config.duration_ticks != 0;
+  }
+  duty_now = segments[step_index].duty;
+  phase_left = segments[step_index].ticks;
+  return 1;
+}
+
+// Advances the schedule by one sample; returns 0 at its end.
 static uint8_t schedule_advance(void) {
+  if (config.experiment == BP_EXP_VALIDATION) return validation_advance();
   if (config.experiment != BP_EXP_TORQUE_SPEED) return 1;
   if (--phase_left != 0) return 1;
   if (!resting) {
@@ -200,18 +226,47 @@ static uint16_t free_ram(void) {
 
 // ---- Host frames ------------------------------------------------------------
 static uint8_t configure(const struct bp_configure* c) {
-  if (c->experiment > BP_EXP_FREE || c->pwm > BP_PWM_3921_HZ || c->sample_rate_hz < 31 ||
-      c->sample_rate_hz > 10000 || c->n_duties > BP_MAX_DUTIES) {
+  const uint16_t received = segments_received;
+  segments_received = 0;  // a schedule serves one CONFIGURE
+  if (c->experiment > BP_EXP_VALIDATION || c->pwm > BP_PWM_3921_HZ || c->sample_rate_hz < 31 ||
+      c->sample_rate_hz > 10000) {
     return 0;
   }
-  if (c->experiment == BP_EXP_TORQUE_SPEED && (c->n_duties == 0 || c->step_ticks == 0)) return 0;
-  for (uint8_t i = 0; i < c->n_duties; ++i) {
-    if (c->duties[i] > 255 || c->duties[i] < -255) return 0;
+  if (c->experiment == BP_EXP_VALIDATION) {
+    // Every segment of the schedule must have arrived (BP_SCHEDULE).
+    if (c->n_duties == 0 || c->n_duties > BP_MAX_SEGMENTS) return 0;
+    const uint16_t all = (uint16_t)(c->n_duties == 16 ? 0xffffu : (1u << c->n_duties) - 1u);
+    if ((received & all) != all) return 0;
+  } else {
+    if (c->n_duties > BP_MAX_DUTIES) return 0;
+    if (c->experiment == BP_EXP_TORQUE_SPEED && (c->n_duties == 0 || c->step_ticks == 0)) return 0;
+    for (uint8_t i = 0; i < c->n_duties; ++i) {
+      if (c->duties[i] > 255 || c->duties[i] < -255) return 0;
+    }
   }
   config = *c;
   uint16_t wd = c->watchdog_ms == 0 ? 1000 : c->watchdog_ms;
   watchdog_ticks = ((uint32_t)wd * c->sample_rate_hz + 999UL) / 1000UL;
   configured = 1;
+  return 1;
+}
+
+// Stores segments of a validation schedule; 0 when they are out of range.
+static uint8_t schedule(const struct bp_schedule* s) {
+  if (s->count == 0 || s->count > BP_SCHEDULE_CHUNK || s->first >= BP_MAX_SEGMENTS ||
+      s->count > BP_MAX_SEGMENTS - s->first) {
+    return 0;
+  }
+  for (uint8_t i = 0; i < s->count; ++i) {
+    const struct bp_segment* g = &s->segments[i];
+    if (g->duty > 255 || g->duty < -255 || g->ticks == 0) return 0;
+  }
+  // The configured run's segments change: it must be configured again.
+  if (config.experiment == BP_EXP_VALIDATION) configured = 0;
+  for (uint8_t i = 0; i < s->count; ++i) {
+    segments[s->first + i] = s->segments[i];
+    segments_received |= (uint16_t)(1u << (s->first + i));
+  }
   return 1;
 }
 
@@ -244,7 +299,8 @@ static void start_run(void) {
   silent_ticks = 0;
   schedule_begin();
   motors_off();
-  if (config.experiment == BP_EXP_TORQUE_SPEED || config.experiment == BP_EXP_FREE) {
+  if (config.experiment == BP_EXP_TORQUE_SPEED || config.experiment == BP_EXP_FREE ||
+      config.experiment == BP_EXP_VALIDATION) {
     pwm_start(config.pwm == BP_PWM_3921_HZ);
   }
   TCCR1A = 0;
@@ -286,6 +342,13 @@ static void handle(const struct bp_message* m) {
         out.u.configured.period_cycles = tick_period_cycles(&prescale, &top);
         out.u.configured.free_ram_bytes = free_ram();
         send_reply(BP_CONFIGURED);
+      }
+      break;
+    case BP_SCHEDULE:
+      if (running) {
+        send_error(BP_ERR_BUSY, 0);
+      } else if (!schedule(&m->u.schedule)) {
+        send_error(BP_ERR_BAD_CONFIG, m->u.schedule.first);
       }
       break;
     case BP_START:

@@ -165,8 +165,8 @@ TEST(Log, MissingOrBadRequiredKeys) {
             "run.csv: missing required metadata key 'encoder_cpr' (a '# encoder_cpr = ...' line "
             "before the column header)");
   EXPECT_EQ(message_of(with("= drop-weight", "= dropweight")),
-            "run.csv:2: unknown experiment 'dropweight' (expected drop-weight, torque-speed, imu "
-            "or free)");
+            "run.csv:2: unknown experiment 'dropweight' (expected drop-weight, torque-speed, "
+            "validation, imu or free)");
   EXPECT_EQ(message_of(with("= 128", "= 12.8")),
             "run.csv:3: encoder_cpr = '12.8' must be a positive integer (counts per wheel "
             "revolution)");

@@ -50,6 +50,7 @@ CaptureSetup read_setup(const std::string& path) {
   s.duties = e.duties;
   s.step_s = e.step_s;
   s.rest_s = e.rest_s;
+  s.segment_s = e.segment_s;
   if (e.experiment == "drop-weight" || e.load_mass_kg > 0) {
     s.extra_metadata.emplace_back("load_mass_kg", fmt::format("{}", e.load_mass_kg));
     s.extra_metadata.emplace_back("pulley_radius_m", fmt::format("{}", e.pulley_radius_m));

@@ -74,7 +74,8 @@ void setup(CLI::App& root, int& exit_code) {
                           "Run an experiment file on the simulated robot and write its log (and a "
                           "LOG.truth.toml with the true values beside it)");
   sub->add_option("experiment", opts->experiment,
-                  "Experiment file (TOML, CONTRACT section 5): drop-weight, torque-speed or imu")
+                  "Experiment file (TOML, CONTRACT section 5): drop-weight, torque-speed, "
+                  "validation or imu")
       ->required();
   sub->add_option("--plant", opts->plant,
                   "Parameter files of the simulated robot (TOML, with an optional [simulation] "

@@ -56,13 +56,13 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     apparatus.pulley_radius_m = spec.pulley_radius_m;
     apparatus.drop_m = spec.drop_m;
     apparatus.wheel = spec.drop_wheel;
-  } else if (spec.experiment == "torque-speed") {
-    apparatus.kind = ApparatusKind::kClamped;
+  } else if (spec.experiment == "torque-speed" || spec.experiment == "validation") {
+    apparatus.kind = ApparatusKind::kClamped;  // both wheels driven, off the floor
   } else if (spec.experiment == "imu") {
     apparatus.kind = ApparatusKind::kBalance;  // standing on its wheels, moved by hand
   } else {
     throw Error("experiment '" + spec.experiment +
-                "' cannot be synthesised (drop-weight, torque-speed or imu)");
+                "' cannot be synthesised (drop-weight, torque-speed, validation or imu)");
   }
   Plant plant(robot, sim, apparatus, seed);
   std::mt19937_64 timing(seed ^ 0x9e3779b97f4a7c15ULL);
@@ -91,6 +91,19 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
       t += spec.step_s + spec.rest_s;
     }
   }
+  if (spec.experiment == "validation") {
+    if (spec.segment_s.size() != spec.duties.size()) {
+      throw Error("experiment: a validation run needs one segment_s per duty");
+    }
+    // The boundaries are the running sums of segment_s, to the nanosecond
+    // (so that 5.65 stays 5.65 rather than 5.6499999999999995).
+    double t = 0;
+    for (std::size_t i = 0; i < spec.duties.size(); ++i) {
+      const double end = std::round((t + spec.segment_s[i]) * 1e9) / 1e9;
+      truth.segments.push_back({spec.duties[i], t, end});
+      t = end;
+    }
+  }
   truth.gyro_bias_start_rad_s = sim.sensors.gyro_bias_rad_s;
 
   auto command_at = [&](double t) {
@@ -102,6 +115,15 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     if (spec.experiment == "torque-speed") {
       in.motor[0].coast = in.motor[1].coast = false;  // brake between steps
       for (const SynthTorqueStep& s : truth.steps) {
+        if (t >= s.start_s - 1e-12 && t < s.end_s - 1e-12) {
+          in.motor[0].duty = in.motor[1].duty = s.duty;
+        }
+      }
+    }
+    if (spec.experiment == "validation") {
+      // Braked at zero duty once the schedule has ended, as the firmware does.
+      in.motor[0].coast = in.motor[1].coast = false;
+      for (const SynthSegment& s : truth.segments) {
         if (t >= s.start_s - 1e-12 && t < s.end_s - 1e-12) {
           in.motor[0].duty = in.motor[1].duty = s.duty;
         }

@@ -13,14 +13,18 @@ namespace boram {
 
 // What the logging firmware is told to do (an experiment file, parsed).
 struct ExperimentSpec {
-  std::string experiment;  // drop-weight | torque-speed | imu | free
+  std::string experiment;  // drop-weight | torque-speed | validation | imu | free
   double sample_rate_hz = 500;
   double duration_s = 0;
   double pwm_hz = 31370;
   // torque-speed: one step per duty, each from rest: step_s at the duty, then
   // rest_s braked at zero duty.
+  // validation: duties[i] (signed, 0 allowed) for segment_s[i], each segment
+  // straight after the one before (no rests); after the last, braked at zero
+  // duty until duration_s.
   std::vector<double> duties;
   double step_s = 0, rest_s = 0;
+  std::vector<double> segment_s;
   // drop-weight: the weight, the rim, and (synthetic runs only) how far it
   // falls before the string leaves the rim, and when it is let go.
   double load_mass_kg = 0, pulley_radius_m = 0;
@@ -45,6 +49,11 @@ struct SynthTorqueStep {
   double ideal_slope_Nm_s_per_rad, ideal_intercept_Nm;  // eq. 26 with v = duty * supply_V
 };
 
+// One validation segment: `duty` on both motors over [start_s, end_s).
+struct SynthSegment {
+  double duty, start_s, end_s;
+};
+
 struct SynthTruth {
   std::string experiment;
   std::uint64_t seed = 0;
@@ -55,6 +64,8 @@ struct SynthTruth {
   int wheel = -1;
   // torque-speed
   std::vector<SynthTorqueStep> steps;
+  // validation
+  std::vector<SynthSegment> segments;
   // imu
   double gyro_bias_start_rad_s = 0, gyro_bias_end_rad_s = 0;
   double max_abs_theta_rad = 0;

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -91,8 +92,12 @@ class Session {
   void send(std::uint8_t type, const bp_configure* c = nullptr) {
     bp_message m{};
     m.type = type;
-    m.seq = seq_++;
     if (c != nullptr) m.u.configure = *c;
+    send(m);
+  }
+  // Sends `m` (its seq set here).
+  void send(bp_message m) {
+    m.seq = seq_++;
     std::uint8_t wire[BP_MAX_WIRE + 1];
     wire[0] = 0;  // a delimiter first: the firmware's reader starts clean
     const std::size_t n = bp_encode(&m, wire + 1);
@@ -176,6 +181,31 @@ int duty_to_firmware(double duty) {
   return static_cast<int>(std::lround(d * 255.0));
 }
 
+std::vector<std::uint16_t> segment_ticks(const std::vector<double>& segment_s,
+                                         double sample_rate_hz) {
+  if (segment_s.size() > BP_MAX_SEGMENTS) {
+    throw Error(fmt::format("{} segments: the firmware takes at most {}", segment_s.size(),
+                            BP_MAX_SEGMENTS));
+  }
+  std::vector<std::uint16_t> out;
+  double end_s = 0;
+  long long start = 0;
+  for (std::size_t i = 0; i < segment_s.size(); ++i) {
+    end_s += segment_s[i];
+    const long long end = std::llround(end_s * sample_rate_hz);
+    const long long n = end - start;
+    if (n < 1 || n > static_cast<long long>(BP_MAX_SEGMENT_TICKS)) {
+      throw Error(
+          fmt::format("segment {} ({} s) is {} samples at {} Hz: the firmware takes 1 to "
+                      "{}",
+                      i + 1, segment_s[i], n, sample_rate_hz, BP_MAX_SEGMENT_TICKS));
+    }
+    out.push_back(static_cast<std::uint16_t>(n));
+    start = end;
+  }
+  return out;
+}
+
 CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::string& out_path,
                           const std::atomic<bool>& stop,
                           const std::function<void(const CaptureProgress&)>& progress,
@@ -211,6 +241,8 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
     c.experiment = BP_EXP_IMU;
   else if (setup.experiment == "free")
     c.experiment = BP_EXP_FREE;
+  else if (setup.experiment == "validation")
+    c.experiment = BP_EXP_VALIDATION;
   else
     throw Error(fmt::format("unknown experiment '{}'", setup.experiment));
   c.pwm = std::fabs(setup.pwm_hz - 3921) < 10 ? BP_PWM_3921_HZ : BP_PWM_31370_HZ;
@@ -223,13 +255,37 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   c.step_ticks = ticks(setup.step_s);
   c.rest_ticks = ticks(setup.rest_s);
   c.watchdog_ms = static_cast<std::uint16_t>(setup.watchdog_ms);
-  if (setup.duties.size() > BP_MAX_DUTIES) {
-    throw Error(fmt::format("{} duties: the firmware takes at most {}", setup.duties.size(),
-                            BP_MAX_DUTIES));
-  }
-  c.n_duties = static_cast<std::uint8_t>(setup.duties.size());
-  for (std::size_t i = 0; i < setup.duties.size(); ++i) {
-    c.duties[i] = static_cast<std::int16_t>(duty_to_firmware(setup.duties[i]));
+  // Validation: the schedule goes first, BP_SCHEDULE_CHUNK segments a frame;
+  // the CONFIGURE after it is refused unless every segment arrived.
+  std::vector<bp_segment> schedule;
+  if (c.experiment == BP_EXP_VALIDATION) {
+    if (setup.segment_s.size() != setup.duties.size() || setup.duties.empty()) {
+      throw Error(fmt::format("a validation run needs one segment_s per duty ({} for {})",
+                              setup.segment_s.size(), setup.duties.size()));
+    }
+    const std::vector<std::uint16_t> n = segment_ticks(setup.segment_s, rate);
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      schedule.push_back({static_cast<std::int16_t>(duty_to_firmware(setup.duties[i])), n[i]});
+    }
+    c.n_duties = static_cast<std::uint8_t>(schedule.size());
+    for (std::size_t first = 0; first < schedule.size(); first += BP_SCHEDULE_CHUNK) {
+      bp_message frame{};
+      frame.type = BP_SCHEDULE;
+      frame.u.schedule.first = static_cast<std::uint8_t>(first);
+      const std::size_t count = std::min<std::size_t>(BP_SCHEDULE_CHUNK, schedule.size() - first);
+      frame.u.schedule.count = static_cast<std::uint8_t>(count);
+      for (std::size_t i = 0; i < count; ++i) frame.u.schedule.segments[i] = schedule[first + i];
+      s.send(frame);
+    }
+  } else {
+    if (setup.duties.size() > BP_MAX_DUTIES) {
+      throw Error(fmt::format("{} duties: the firmware takes at most {}", setup.duties.size(),
+                              BP_MAX_DUTIES));
+    }
+    c.n_duties = static_cast<std::uint8_t>(setup.duties.size());
+    for (std::size_t i = 0; i < setup.duties.size(); ++i) {
+      c.duties[i] = static_cast<std::int16_t>(duty_to_firmware(setup.duties[i]));
+    }
   }
   s.send(BP_CONFIGURE, &c);
   if (!s.await(BP_CONFIGURED, 1.0, m)) {
@@ -254,9 +310,18 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   if (!setup.duties.empty()) {
     std::string d;
     for (std::size_t i = 0; i < setup.duties.size(); ++i) {
-      d += (i ? "," : "") + fmt::format("{:.6g}", c.duties[i] / 255.0);
+      const int duty = schedule.empty() ? c.duties[i] : schedule[i].duty;
+      d += (i ? "," : "") + fmt::format("{:.6g}", duty / 255.0);
     }
     log.meta("duties", d);
+  }
+  if (!schedule.empty()) {
+    // The segments as the firmware runs them: whole samples.
+    std::string d;
+    for (std::size_t i = 0; i < schedule.size(); ++i) {
+      d += (i ? "," : "") + fmt::format("{:.9g}", schedule[i].ticks * period_s);
+    }
+    log.meta("segment_s", d);
   }
   if (setup.step_s > 0) log.meta("step_s", number(setup.step_s));
   if (c.experiment == BP_EXP_TORQUE_SPEED) log.meta("rest_s", number(setup.rest_s));

@@ -18,12 +18,13 @@ namespace boram {
 
 // What the firmware is told to do, and what the log records about the set-up.
 struct CaptureSetup {
-  std::string experiment;  // drop-weight | torque-speed | imu | free
+  std::string experiment;  // drop-weight | torque-speed | validation | imu | free
   double sample_rate_hz = 500;
   double duration_s = 0;  // firmware time; 0: until the schedule ends
   double pwm_hz = 31370;  // 31370 or 3921
   std::vector<double> duties;
   double step_s = 0, rest_s = 0;
+  std::vector<double> segment_s;  // validation: one duration per duty, no rests
   int encoder_cpr = 128;
   double supply_V = 9.0;
   // Copied into the log's metadata after the fixed keys (load_mass_kg, ...).
@@ -70,5 +71,14 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
 
 // Converts a duty in [-1, 1] to the firmware's -255..255 (rounded).
 int duty_to_firmware(double duty);
+
+// A validation schedule in the firmware's samples: segment i spans samples
+// round(start_i * rate) .. round(end_i * rate) - 1, so that every boundary is
+// within half a sample of the schedule's time (rounding each length alone
+// would let the boundaries drift). Throws boram::Error for a segment that
+// comes out shorter than one sample or longer than BP_MAX_SEGMENT_TICKS, or
+// more segments than BP_MAX_SEGMENTS.
+std::vector<std::uint16_t> segment_ticks(const std::vector<double>& segment_s,
+                                         double sample_rate_hz);
 
 }  // namespace boram

@@ -2,13 +2,56 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.hpp"
 #include "io/toml_fields.hpp"
+#include "serial/boram_protocol.h"
 
 namespace boram {
 namespace {
+
+// Validation: duties[i] for segment_s[i], one straight after the other.
+void read_validation(const TomlFields& f, ExperimentSpec& s) {
+  auto duties = f.numbers("duties");
+  if (!duties) throw Error(fmt::format("{}: missing required key 'duties'", f.name()));
+  auto segments = f.numbers("segment_s");
+  if (!segments) throw Error(fmt::format("{}: missing required key 'segment_s'", f.name()));
+  if (duties->empty()) f.reject("duties", "must hold at least one duty");
+  if (duties->size() > BP_MAX_SEGMENTS) {
+    f.reject("duties", fmt::format("holds {} segments; the logging firmware takes at most {}",
+                                   duties->size(), BP_MAX_SEGMENTS));
+  }
+  if (segments->size() != duties->size()) {
+    f.reject("segment_s", fmt::format("holds {} durations for {} duties (one per duty)",
+                                      segments->size(), duties->size()));
+  }
+  for (double d : *duties) {
+    if (std::abs(d) > 1) f.reject("duties", "every duty must be in [-1, 1]");
+  }
+  double total = 0;
+  for (std::size_t i = 0; i < segments->size(); ++i) {
+    const double len = (*segments)[i];
+    if (!(len > 0)) f.reject("segment_s", fmt::format("segment {} must be positive", i + 1));
+    // The firmware counts a segment in 16 bits of samples.
+    const double samples = len * s.sample_rate_hz;
+    if (samples > BP_MAX_SEGMENT_TICKS + 0.5) {
+      f.reject(
+          "segment_s",
+          fmt::format("segment {} ({} s) is {} samples at {} Hz; the logging firmware "
+                      "holds at most {} per segment",
+                      i + 1, len, std::lround(samples), s.sample_rate_hz, BP_MAX_SEGMENT_TICKS));
+    }
+    total += len;
+  }
+  if (s.duration_s < total - 1e-9) {
+    f.reject("duration_s",
+             fmt::format("is shorter than the {} segments ({} s)", segments->size(), total));
+  }
+  s.duties = *duties;
+  s.segment_s = *segments;
+}
 
 Experiment from_fields(const TomlFields& f) {
   Experiment e;
@@ -19,9 +62,9 @@ Experiment from_fields(const TomlFields& f) {
     f.reject("format", fmt::format("unknown format (expected \"{}\")", kExperimentFormat));
   }
   s.experiment = f.required_string("experiment");
-  if (s.experiment != "drop-weight" && s.experiment != "torque-speed" && s.experiment != "imu" &&
-      s.experiment != "free") {
-    f.reject("experiment", "must be one of drop-weight, torque-speed, imu, free");
+  if (s.experiment != "drop-weight" && s.experiment != "torque-speed" &&
+      s.experiment != "validation" && s.experiment != "imu" && s.experiment != "free") {
+    f.reject("experiment", "must be one of drop-weight, torque-speed, validation, imu, free");
   }
   s.sample_rate_hz = f.required_number("sample_rate_hz", Sign::kPositive);
   if (s.sample_rate_hz > 20000) f.reject("sample_rate_hz", "must be at most 20000 Hz");
@@ -34,18 +77,25 @@ Experiment from_fields(const TomlFields& f) {
   }
   std::vector<std::string_view> known = {"format", "experiment", "sample_rate_hz", "duration_s",
                                          "pwm_hz"};
-  auto only_for = [&](std::string_view kind, std::initializer_list<std::string_view> keys) {
+  // Keys that apply to some experiments only: a warning elsewhere.
+  auto only_for = [&](std::initializer_list<std::string_view> kinds,
+                      std::initializer_list<std::string_view> keys) {
+    const bool applies = std::find(kinds.begin(), kinds.end(), s.experiment) != kinds.end();
+    std::string names;
+    for (std::string_view k : kinds) names += (names.empty() ? "" : " and ") + std::string(k);
     for (std::string_view k : keys) {
       known.push_back(k);
-      if (s.experiment != kind && f.has(k)) {
+      if (!applies && f.has(k)) {
         e.warnings.push_back(
-            fmt::format("{}: key '{}' applies to {} runs only; ignored", f.name(), k, kind));
+            fmt::format("{}: key '{}' applies to {} runs only; ignored", f.name(), k, names));
       }
     }
   };
-  only_for("torque-speed", {"duties", "step_s", "rest_s"});
-  only_for("drop-weight", {"load_mass_kg", "pulley_radius_m", "drop_m", "release_s", "wheel"});
-  only_for("imu", {"still_s", "tilt_amplitude_rad", "tilt_period_s", "tilt_fast_period_s"});
+  only_for({"torque-speed", "validation"}, {"duties"});
+  only_for({"torque-speed"}, {"step_s", "rest_s"});
+  only_for({"validation"}, {"segment_s"});
+  only_for({"drop-weight"}, {"load_mass_kg", "pulley_radius_m", "drop_m", "release_s", "wheel"});
+  only_for({"imu"}, {"still_s", "tilt_amplitude_rad", "tilt_period_s", "tilt_fast_period_s"});
 
   if (s.experiment == "torque-speed") {
     auto duties = f.numbers("duties");
@@ -63,6 +113,7 @@ Experiment from_fields(const TomlFields& f) {
                fmt::format("is shorter than the {} steps need ({} s)", s.duties.size(), needed));
     }
   }
+  if (s.experiment == "validation") read_validation(f, s);
   if (s.experiment == "drop-weight") {
     s.load_mass_kg = f.required_number("load_mass_kg", Sign::kPositive);
     s.pulley_radius_m = f.required_number("pulley_radius_m", Sign::kPositive);

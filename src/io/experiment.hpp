@@ -20,11 +20,14 @@ struct Experiment {
   std::vector<std::string> warnings;  // unknown keys, keys that do not apply
 };
 
-// Rules: `format`, `experiment` (drop-weight | torque-speed | imu | free),
-// `sample_rate_hz` > 0 and `duration_s` > 0 are required; `pwm_hz` is 31370
-// or 3921 (default 31370); torque-speed needs `duties` (each non-zero, in
-// [-1, 1]), `step_s` > 0 and `rest_s` >= 0, and a duration that holds every
-// step; drop-weight needs `load_mass_kg` > 0 and `pulley_radius_m` > 0
+// Rules: `format`, `experiment` (drop-weight | torque-speed | validation |
+// imu | free), `sample_rate_hz` > 0 and `duration_s` > 0 are required;
+// `pwm_hz` is 31370 or 3921 (default 31370); torque-speed needs `duties`
+// (each non-zero, in [-1, 1]), `step_s` > 0 and `rest_s` >= 0, and a duration
+// that holds every step; validation needs `duties` (each in [-1, 1], 0
+// allowed, at most 16: BP_MAX_SEGMENTS) and `segment_s` (one positive
+// duration per duty, at most 65535 samples each), whose sum fits in
+// `duration_s`; drop-weight needs `load_mass_kg` > 0 and `pulley_radius_m` > 0
 // (optional, for synthetic runs: `drop_m` > 0, `release_s` >= 0 before the
 // end, `wheel` "left" | "right"); imu takes optional `still_s`,
 // `tilt_amplitude_rad`, `tilt_period_s`, `tilt_fast_period_s`. Throws

@@ -45,8 +45,8 @@ constexpr std::array<std::string_view, kColumnCount> kColumnNames = {
 
 constexpr bool is_integer_column(int c) { return c == kSeq || c == kEncLeft || c == kEncRight; }
 
-constexpr std::array<std::string_view, 4> kExperiments = {"drop-weight", "torque-speed", "imu",
-                                                          "free"};
+constexpr std::array<std::string_view, 5> kExperiments = {"drop-weight", "torque-speed",
+                                                          "validation", "imu", "free"};
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -177,7 +177,9 @@ class Parser {
       if (key == "experiment") {
         if (std::find(kExperiments.begin(), kExperiments.end(), value) == kExperiments.end()) {
           fail(fmt::format(
-              "unknown experiment '{}' (expected drop-weight, torque-speed, imu or free)", value));
+              "unknown experiment '{}' (expected drop-weight, torque-speed, validation, imu or "
+              "free)",
+              value));
         }
         log_.experiment = std::string(value);
       }

@@ -23,6 +23,15 @@ Log synth_log(const SynthRun& run, const ExperimentSpec& spec, const RobotParams
     log.set_meta("step_s", fmt::format("{}", spec.step_s));
     log.set_meta("rest_s", fmt::format("{}", spec.rest_s));
   }
+  if (spec.experiment == "validation") {
+    std::string duties, segments;
+    for (std::size_t i = 0; i < spec.duties.size(); ++i) {
+      duties += fmt::format("{}{}", i ? "," : "", spec.duties[i]);
+      segments += fmt::format("{}{}", i ? "," : "", spec.segment_s[i]);
+    }
+    log.set_meta("duties", duties);
+    log.set_meta("segment_s", segments);
+  }
   log.set_meta("duration_s", fmt::format("{}", spec.duration_s));
   log.set_meta("source", "boram synth (simulated robot)");
   log.set_meta("experiment_file", source.experiment_file);
@@ -101,6 +110,17 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
       line(fmt::format("end_s = {}", s.end_s));
       line(fmt::format("ideal_slope_Nm_s_per_rad = {}", s.ideal_slope_Nm_s_per_rad));
       line(fmt::format("ideal_intercept_Nm = {}", s.ideal_intercept_Nm));
+    }
+  }
+  if (t.experiment == "validation") {
+    line("# One table per segment: the duty on both motors over [start_s, end_s), each");
+    line("# straight after the one before; after the last, braked at zero duty until");
+    line(fmt::format("# duration_s = {}.", spec.duration_s));
+    for (const SynthSegment& s : t.segments) {
+      line("[[segments]]");
+      line(fmt::format("duty = {}", s.duty));
+      line(fmt::format("start_s = {}", s.start_s));
+      line(fmt::format("end_s = {}", s.end_s));
     }
   }
   if (t.experiment == "imu") {

@@ -73,6 +73,8 @@ int bp_body_length(uint8_t type) {
       return 0;
     case BP_CONFIGURE:
       return 19 + 2 * BP_MAX_DUTIES;
+    case BP_SCHEDULE:
+      return 2 + 4 * BP_SCHEDULE_CHUNK;
     case BP_HELLO:
       return 5 + BP_NAME_LEN + BP_MCU_LEN;
     case BP_CONFIGURED:
@@ -174,6 +176,16 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out) {
       for (i = 0; i < BP_MAX_DUTIES; ++i) p = put16(p, (uint16_t)c->duties[i]);
       break;
     }
+    case BP_SCHEDULE: {
+      const struct bp_schedule* sc = &msg->u.schedule;
+      *p++ = sc->first;
+      *p++ = sc->count;
+      for (i = 0; i < BP_SCHEDULE_CHUNK; ++i) {
+        p = put16(p, (uint16_t)sc->segments[i].duty);
+        p = put16(p, sc->segments[i].ticks);
+      }
+      break;
+    }
     case BP_HELLO:
       *p++ = msg->u.hello.protocol_version;
       p = put32(p, msg->u.hello.f_cpu_hz);
@@ -245,6 +257,16 @@ int bp_decode(const uint8_t* frame, size_t len, struct bp_message* msg) {
       c->watchdog_ms = get16(p + 16);
       c->n_duties = p[18];
       for (i = 0; i < BP_MAX_DUTIES; ++i) c->duties[i] = (int16_t)get16(p + 19 + 2 * i);
+      break;
+    }
+    case BP_SCHEDULE: {
+      struct bp_schedule* sc = &msg->u.schedule;
+      sc->first = p[0];
+      sc->count = p[1];
+      for (i = 0; i < BP_SCHEDULE_CHUNK; ++i) {
+        sc->segments[i].duty = (int16_t)get16(p + 2 + 4 * i);
+        sc->segments[i].ticks = get16(p + 4 + 4 * i);
+      }
       break;
     }
     case BP_HELLO:

@@ -32,6 +32,8 @@ enum bp_type {
   BP_START = 0x03,         /* empty; samples flow until finished */
   BP_STOP = 0x04,          /* empty; motors off, answered BP_FINISHED */
   BP_PING = 0x05,          /* empty; keeps the host-silence watchdog fed */
+  BP_SCHEDULE = 0x06,      /* struct bp_schedule; before a validation CONFIGURE; no answer
+                              unless refused (BP_ERROR) */
   BP_HELLO = 0x81,         /* struct bp_hello */
   BP_CONFIGURED = 0x82,    /* struct bp_configured */
   BP_SAMPLE = 0x83,        /* struct bp_sample */
@@ -45,7 +47,8 @@ enum bp_experiment {
   BP_EXP_DROP_WEIGHT = 0,  /* driver disabled, motors coasting */
   BP_EXP_TORQUE_SPEED = 1, /* duty steps with rests, both motors */
   BP_EXP_IMU = 2,          /* motors off */
-  BP_EXP_FREE = 3          /* duties[0] on both motors for the whole run */
+  BP_EXP_FREE = 3,         /* duties[0] on both motors for the whole run */
+  BP_EXP_VALIDATION = 4    /* the BP_SCHEDULE segments in turn, no rests, both motors */
 };
 
 enum bp_pwm { BP_PWM_31370_HZ = 0, BP_PWM_3921_HZ = 1 };
@@ -57,7 +60,7 @@ enum bp_error_code {
   BP_ERR_NOT_CONFIGURED = 3, /* start before configure */
   BP_ERR_HOST_SILENT = 4,    /* no host frame within the watchdog time: motors stopped */
   BP_ERR_UNKNOWN_TYPE = 5,
-  BP_ERR_BUSY = 6 /* configure while running */
+  BP_ERR_BUSY = 6 /* configure or schedule while running */
 };
 
 enum bp_finish_reason {
@@ -69,14 +72,22 @@ enum bp_finish_reason {
 /* Status flags of a sample. */
 #define BP_FLAG_OVERRUN 0x01   /* samples were skipped just before this one */
 #define BP_FLAG_DRIVER_ON 0x02 /* the L293D enables are driven */
-#define BP_FLAG_RESTING 0x04   /* torque-speed: in a rest between steps */
-#define BP_FLAG_PWM_3921 0x08  /* Timer0 prescaler 8 (3.92 kHz), else 31.37 kHz */
-/* Bits 4-7: torque-speed step index (0-15). */
+#define BP_FLAG_RESTING                                                                   \
+  0x04                        /* torque-speed: in a rest between steps; validation: after \
+                                 the last segment (braked at duty 0) */
+#define BP_FLAG_PWM_3921 0x08 /* Timer0 prescaler 8 (3.92 kHz), else 31.37 kHz */
+/* Bits 4-7: torque-speed step index or validation segment index (0-15). */
 #define BP_FLAG_STEP_SHIFT 4
 
 #define BP_NAME_LEN 16
 #define BP_MCU_LEN 12
 #define BP_MAX_DUTIES 8
+/* Validation: at most BP_MAX_SEGMENTS segments, sent BP_SCHEDULE_CHUNK to a
+ * frame; each at most 65535 samples long (the firmware keeps 4 bytes a
+ * segment: 64 bytes of the ATmega168's 1 KB). */
+#define BP_MAX_SEGMENTS 16
+#define BP_SCHEDULE_CHUNK 8
+#define BP_MAX_SEGMENT_TICKS 65535u
 
 struct bp_hello {
   uint8_t protocol_version;
@@ -93,8 +104,23 @@ struct bp_configure {
   uint32_t step_ticks;           /* torque-speed: samples at each duty */
   uint32_t rest_ticks;           /* torque-speed: samples at zero duty after each step */
   uint16_t watchdog_ms;          /* motors stop when the host is silent this long; 0 = 1000 */
-  uint8_t n_duties;              /* 0..BP_MAX_DUTIES */
+  uint8_t n_duties;              /* 0..BP_MAX_DUTIES; validation: segments, 1..BP_MAX_SEGMENTS */
   int16_t duties[BP_MAX_DUTIES]; /* -255..255: OCR0 value with the sign as direction */
+};
+
+/* Segments first .. first + count - 1 of a validation schedule, each a duty
+ * held for `ticks` samples, the next following with no rest. The CONFIGURE
+ * that follows (experiment BP_EXP_VALIDATION, n_duties = the segment count)
+ * is refused unless every one of its segments arrived since the previous
+ * CONFIGURE. Entries from `count` on are ignored (zero on the wire). */
+struct bp_segment {
+  int16_t duty;   /* -255..255, 0 allowed (braked) */
+  uint16_t ticks; /* 1..BP_MAX_SEGMENT_TICKS samples */
+};
+struct bp_schedule {
+  uint8_t first; /* index of segments[0] in the schedule */
+  uint8_t count; /* 1..BP_SCHEDULE_CHUNK */
+  struct bp_segment segments[BP_SCHEDULE_CHUNK];
 };
 
 struct bp_configured {
@@ -136,6 +162,7 @@ struct bp_message {
   union {
     struct bp_hello hello;
     struct bp_configure configure;
+    struct bp_schedule schedule;
     struct bp_configured configured;
     struct bp_sample sample;
     struct bp_finished finished;
