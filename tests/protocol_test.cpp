@@ -53,6 +53,20 @@ bp_message configure_message() {
   return m;
 }
 
+// A validation schedule's second frame: segments 8-12, at their extremes.
+bp_message schedule_message() {
+  bp_message m{};
+  m.type = BP_SCHEDULE;
+  m.seq = 8;
+  bp_schedule& s = m.u.schedule;
+  s.first = 8;
+  s.count = 5;
+  const std::int16_t duties[] = {-255, 255, 0, -1, 128};
+  const std::uint16_t ticks[] = {1, 65535, 75, 256, 575};
+  for (int i = 0; i < 5; ++i) s.segments[i] = {duties[i], ticks[i]};
+  return m;
+}
+
 // Feeds bytes to a reader and collects what comes out.
 struct Collected {
   std::vector<bp_message> valid;
@@ -109,6 +123,7 @@ TEST(Protocol, RoundTripEveryMessageType) {
   std::vector<bp_message> messages;
   messages.push_back(sample_message(200, 65535));
   messages.push_back(configure_message());
+  messages.push_back(schedule_message());
   bp_message hello{};
   hello.type = BP_HELLO;
   hello.u.hello.protocol_version = BP_PROTOCOL_VERSION;
@@ -150,6 +165,49 @@ TEST(Protocol, RoundTripEveryMessageType) {
     EXPECT_EQ(back.seq, m.seq);
     EXPECT_EQ(std::memcmp(&back.u, &m.u, sizeof m.u), 0) << "type " << int(m.type);
   }
+}
+
+// A full schedule (BP_MAX_SEGMENTS) goes in BP_SCHEDULE_CHUNK-segment frames
+// that fit the buffers every reader has (BP_MAX_WIRE), and comes back whole:
+// signed duties and 16-bit lengths.
+TEST(Protocol, ScheduleFramesCarrySignedDutiesAndLengths) {
+  static_assert(BP_MAX_SEGMENTS % BP_SCHEDULE_CHUNK == 0, "whole frames");
+  EXPECT_LE(bp_body_length(BP_SCHEDULE), BP_MAX_BODY);
+  Bytes stream;
+  std::vector<bp_segment> sent;
+  for (int first = 0; first < BP_MAX_SEGMENTS; first += BP_SCHEDULE_CHUNK) {
+    bp_message m{};
+    m.type = BP_SCHEDULE;
+    m.seq = static_cast<std::uint8_t>(first);
+    m.u.schedule.first = static_cast<std::uint8_t>(first);
+    m.u.schedule.count = BP_SCHEDULE_CHUNK;
+    for (int i = 0; i < BP_SCHEDULE_CHUNK; ++i) {
+      const int k = first + i;
+      const bp_segment g{static_cast<std::int16_t>((k % 2 ? -1 : 1) * (k * 17 % 256)),
+                         static_cast<std::uint16_t>(k == 15 ? 65535 : 1 + k * 1000)};
+      m.u.schedule.segments[i] = g;
+      sent.push_back(g);
+    }
+    Bytes wire = encode(m);
+    EXPECT_LE(wire.size(), static_cast<std::size_t>(BP_MAX_WIRE));
+    stream.insert(stream.end(), wire.begin(), wire.end());
+  }
+  Collected c = feed(stream);
+  ASSERT_EQ(c.valid.size(), 2u);
+  EXPECT_EQ(c.corrupt, 0);
+  std::vector<bp_segment> back;
+  for (const bp_message& m : c.valid) {
+    ASSERT_EQ(m.type, BP_SCHEDULE);
+    EXPECT_EQ(m.u.schedule.first, back.size());
+    for (int i = 0; i < m.u.schedule.count; ++i) back.push_back(m.u.schedule.segments[i]);
+  }
+  ASSERT_EQ(back.size(), sent.size());
+  for (std::size_t i = 0; i < sent.size(); ++i) {
+    EXPECT_EQ(back[i].duty, sent[i].duty) << i;
+    EXPECT_EQ(back[i].ticks, sent[i].ticks) << i;
+  }
+  EXPECT_EQ(back[15].ticks, 65535);
+  EXPECT_EQ(back[1].duty, -17);
 }
 
 TEST(Protocol, SampleFieldsKeepTheirExtremes) {
@@ -201,6 +259,7 @@ void expect_every_flip_caught(const bp_message& m) {
 TEST(Protocol, EverySingleBitFlipIsCaught) {
   expect_every_flip_caught(sample_message(17, 4242));
   expect_every_flip_caught(configure_message());
+  expect_every_flip_caught(schedule_message());
   // Fields with zero bytes exercise the COBS code bytes.
   bp_message zeros{};
   zeros.type = BP_SAMPLE;

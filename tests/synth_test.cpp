@@ -9,6 +9,7 @@
 
 #include "cli_runner.hpp"
 #include "core/error.hpp"
+#include "core/torque_speed_synth.hpp"
 #include "io/experiment.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
@@ -81,7 +82,7 @@ TEST(Experiment, ErrorsNameFileLineKeyAndValue) {
             "e.toml:3: key 'sample_rate_hz' = \"fast\": must be a number");
   EXPECT_EQ(error_of(with("experiment = \"torque-speed\"", "experiment = \"spin\"")),
             "e.toml:2: key 'experiment' = \"spin\": must be one of drop-weight, torque-speed, "
-            "imu, free");
+            "validation, imu, free");
   EXPECT_EQ(error_of(with("step_s = 3.0\n", "")), "e.toml: missing required key 'step_s'");
   EXPECT_EQ(error_of(with("format = \"boram-experiment/1\"", "format = \"x\"")),
             "e.toml:1: key 'format' = \"x\": unknown format (expected \"boram-experiment/1\")");
@@ -92,6 +93,126 @@ TEST(Experiment, ErrorsNameFileLineKeyAndValue) {
   ASSERT_EQ(e.warnings.size(), 2u);
   EXPECT_EQ(e.warnings[0], "e.toml: key 'load_mass_kg' applies to drop-weight runs only; ignored");
   EXPECT_EQ(e.warnings[1], "e.toml:10: unknown key 'speed' ignored");
+}
+
+const std::string kValidation =
+    "format = \"boram-experiment/1\"\nexperiment = \"validation\"\nsample_rate_hz = 500\n"
+    "duration_s = 4\nduties = [0.5, -0.8, 0.0, 1.0]\nsegment_s = [1.0, 0.5, 0.1, 2.0]\n";
+
+std::string validation_with(const std::string& from, const std::string& to) {
+  std::string t = kValidation;
+  auto at = t.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return t.replace(at, from.size(), to);
+}
+
+TEST(Experiment, ReadsTheBundledValidationRun) {
+  const Experiment x = read_experiment(source_path("experiments/validation.toml"));
+  EXPECT_TRUE(x.warnings.empty());
+  const ExperimentSpec& v = x.spec;
+  EXPECT_EQ(v.experiment, "validation");
+  ASSERT_EQ(v.duties.size(), v.segment_s.size());
+  EXPECT_GT(v.duties.size(), 8u);  // two schedule frames for the firmware
+  EXPECT_LE(v.duties.size(), 16u);
+  double total = 0, lo = 1, hi = -1, shortest = 1e9, longest = 0;
+  for (std::size_t i = 0; i < v.duties.size(); ++i) {
+    total += v.segment_s[i];
+    lo = std::min(lo, v.duties[i]);
+    hi = std::max(hi, v.duties[i]);
+    shortest = std::min(shortest, v.segment_s[i]);
+    longest = std::max(longest, v.segment_s[i]);
+  }
+  EXPECT_NEAR(total, v.duration_s, 1e-9);  // the segments fill the run: no rest at the end
+  EXPECT_LT(lo, -0.5);                     // both directions
+  EXPECT_GT(hi, 0.5);
+  EXPECT_GT(longest, 5 * shortest);  // varied lengths
+}
+
+TEST(Experiment, ValidationErrorsNameTheKey) {
+  EXPECT_EQ(parse_experiment(kValidation, "e.toml").spec.segment_s,
+            (std::vector<double>{1.0, 0.5, 0.1, 2.0}));
+  EXPECT_EQ(error_of(validation_with("[1.0, 0.5, 0.1, 2.0]", "[1.0, 0.5, 2.0]")),
+            "e.toml:6: key 'segment_s' = [1, 0.5, 2]: holds 3 durations for 4 duties (one per "
+            "duty)");
+  EXPECT_EQ(error_of(validation_with("-0.8", "-1.2")),
+            "e.toml:5: key 'duties' = [0.5, -1.2, 0, 1]: every duty must be in [-1, 1]");
+  EXPECT_EQ(error_of(validation_with("0.1, 2.0]", "0.0, 2.0]")),
+            "e.toml:6: key 'segment_s' = [1, 0.5, 0, 2]: segment 3 must be positive");
+  EXPECT_EQ(error_of(validation_with("duration_s = 4", "duration_s = 3.5")),
+            "e.toml:4: key 'duration_s' = 3.5: is shorter than the 4 segments (3.6 s)");
+  EXPECT_EQ(error_of(validation_with("segment_s = [1.0, 0.5, 0.1, 2.0]\n", "")),
+            "e.toml: missing required key 'segment_s'");
+  // The firmware counts a segment in 16 bits of samples.
+  EXPECT_EQ(error_of("format = \"boram-experiment/1\"\nexperiment = \"validation\"\n"
+                     "sample_rate_hz = 500\nduration_s = 400\nduties = [0.5, -0.5]\n"
+                     "segment_s = [200, 1]\n"),
+            "e.toml:6: key 'segment_s' = [200, 1]: segment 1 (200 s) is 100000 samples at "
+            "500 Hz; the logging firmware holds at most 65535 per segment");
+  std::string duties = "duties = [", lengths = "segment_s = [";
+  for (int i = 0; i < 17; ++i) {
+    duties += i ? ", 0.5" : "0.5";
+    lengths += i ? ", 0.1" : "0.1";
+  }
+  EXPECT_EQ(error_of("format = \"boram-experiment/1\"\nexperiment = \"validation\"\n"
+                     "sample_rate_hz = 500\nduration_s = 4\n" +
+                     duties + "]\n" + lengths + "]\n"),
+            "e.toml:5: key 'duties' = [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, "
+            "0.5, 0.5, 0.5, 0.5, 0.5, 0.5]: holds 17 segments; the logging firmware takes at "
+            "most 16");
+  // Keys of the other kind warn.
+  const Experiment w = parse_experiment(kValidation + "step_s = 1\n", "e.toml");
+  ASSERT_EQ(w.warnings.size(), 1u);
+  EXPECT_EQ(w.warnings[0], "e.toml: key 'step_s' applies to torque-speed runs only; ignored");
+  const Experiment t = parse_experiment(kTorqueSpeed + "segment_s = [1, 2, 3, 4]\n", "e.toml");
+  ASSERT_EQ(t.warnings.size(), 1u);
+  EXPECT_EQ(t.warnings[0], "e.toml: key 'segment_s' applies to validation runs only; ignored");
+}
+
+// A validation run on the ideal motor: the plant's counts follow the closed
+// form of consecutive steps with no rests (core/torque_speed_synth.hpp), the
+// duty column is the schedule on both wheels, and after the last segment the
+// wheels are braked at zero duty.
+TEST(Synth, ValidationFollowsTheClosedFormOfStepsWithoutRests) {
+  const RobotParams p = paper();
+  ExperimentSpec s = spec_of("validation.toml");
+  const double tail_s = 1.0;  // braked at duty 0 after the schedule
+  s.duration_s += tail_s;
+  const SynthRun run = synthesize(p, SimulationParams{}, s, 1);
+  const auto n = static_cast<std::size_t>(std::lround(s.duration_s * 500));
+  ASSERT_EQ(run.rows.size(), n);
+  ASSERT_EQ(run.truth.segments.size(), s.duties.size());
+
+  IdealMotor m;
+  m.torque_constant_Nm_per_A = p.torque_constant_Nm_per_A;
+  m.resistance_ohm = p.resistance_ohm;
+  m.inertia_kgm2 = p.motor_inertia_kgm2;
+  m.friction_torque_Nm = p.friction_torque_Nm;
+  std::vector<SynthStep> steps;
+  for (std::size_t i = 0; i < s.duties.size(); ++i) {
+    const bool last = i + 1 == s.duties.size();
+    steps.push_back({s.duties[i], s.segment_s[i], last ? tail_s : 0.0, m});
+  }
+  const SynthTrace ideal = synthesize_torque_speed(steps, p.supply_V, 1.0 / 500, 128, 0);
+  ASSERT_GE(ideal.t_s.size(), n);
+  int moving_at_a_start = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const SynthRow& r = run.rows[i];
+    ASSERT_NEAR(r.t_s, ideal.t_s[i], 1e-9);
+    EXPECT_EQ(r.duty_left, ideal.duty[i]) << r.t_s;
+    EXPECT_EQ(r.duty_right, r.duty_left) << r.t_s;
+    EXPECT_NEAR(static_cast<double>(r.enc_left), static_cast<double>(ideal.counts[i]), 1.0)
+        << r.t_s;
+    EXPECT_NEAR(static_cast<double>(r.enc_right), static_cast<double>(ideal.counts[i]), 1.0)
+        << r.t_s;
+  }
+  // No full rests: every segment after the first starts from a moving wheel.
+  for (std::size_t k = 1; k < run.truth.segments.size(); ++k) {
+    const auto i = static_cast<std::size_t>(std::lround(run.truth.segments[k].start_s * 500));
+    if (run.rows[i].enc_left != run.rows[i - 10].enc_left) ++moving_at_a_start;
+  }
+  EXPECT_EQ(moving_at_a_start, static_cast<int>(run.truth.segments.size()) - 1);
+  EXPECT_EQ(run.truth.segments.back().end_s, s.duration_s - tail_s);
+  EXPECT_EQ(run.rows.back().duty_left, 0);
 }
 
 // The drop-weight log's counts follow eqs. 23-25 to the count.
