@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -25,8 +26,11 @@ class Board {
   void send(std::uint8_t type, const bp_configure* c = nullptr) {
     bp_message m{};
     m.type = type;
-    m.seq = tx_seq++;
     if (c != nullptr) m.u.configure = *c;
+    send(m);
+  }
+  void send(bp_message m) {
+    m.seq = tx_seq++;
     std::vector<std::uint8_t> wire(BP_MAX_WIRE);
     wire.resize(bp_encode(&m, wire.data()));
     rig.uart_send(wire);
@@ -84,6 +88,19 @@ class Board {
     auto reply = wait_for(BP_CONFIGURED, 0.2);
     EXPECT_TRUE(reply.has_value()) << "no CONFIGURED";
     return reply ? reply->u.configured.period_cycles : 0;
+  }
+
+  // Sends a validation schedule, BP_SCHEDULE_CHUNK segments a frame.
+  void send_schedule(const std::vector<bp_segment>& segments) {
+    for (std::size_t first = 0; first < segments.size(); first += BP_SCHEDULE_CHUNK) {
+      bp_message m{};
+      m.type = BP_SCHEDULE;
+      m.u.schedule.first = static_cast<std::uint8_t>(first);
+      const std::size_t n = std::min<std::size_t>(BP_SCHEDULE_CHUNK, segments.size() - first);
+      m.u.schedule.count = static_cast<std::uint8_t>(n);
+      for (std::size_t i = 0; i < n; ++i) m.u.schedule.segments[i] = segments[first + i];
+      send(m);
+    }
   }
 
   simrig::AvrRig rig;

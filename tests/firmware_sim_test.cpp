@@ -257,6 +257,115 @@ TEST(FirmwareSim, PwmRegistersHoldTheCommandedDutyAtBothFrequencies) {
   }
 }
 
+// Validation: the schedule's segments in turn with no rest between them (the
+// duty changes exactly at each segment's first tick, both motors, the segment
+// index in the flags), then braked at duty 0 and flagged resting until the
+// duration. Ten segments: two schedule frames.
+TEST(FirmwareSim, ValidationRunsTheSegmentsBackToBackThenBrakes) {
+  Board b;
+  const std::vector<bp_segment> segments = {{85, 7}, {-142, 3}, {0, 2},   {255, 11}, {-255, 5},
+                                            {40, 1}, {-40, 4},  {200, 9}, {-90, 6},  {120, 8}};
+  std::vector<int> want;  // the duty of each tick
+  std::vector<int> index;
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    for (int k = 0; k < segments[i].ticks; ++k) {
+      want.push_back(segments[i].duty);
+      index.push_back(static_cast<int>(i));
+    }
+  }
+  const std::size_t scheduled = want.size(), tail = 12;
+  b.send_schedule(segments);
+  bp_configure c =
+      make_config(BP_EXP_VALIDATION, 500, static_cast<std::uint32_t>(scheduled + tail));
+  c.n_duties = static_cast<std::uint8_t>(segments.size());
+  b.configure(c);
+  std::size_t checked = 0;
+  b.on_message = [&](const bp_message& m) {
+    if (m.type != BP_SAMPLE) return;
+    const std::uint16_t k = m.u.sample.tick;
+    const bool after = k >= scheduled;
+    const int duty = after ? 0 : want[k];
+    EXPECT_EQ(m.u.sample.duty_left, duty) << "tick " << k;
+    EXPECT_EQ(m.u.sample.duty_right, duty) << "tick " << k;
+    EXPECT_TRUE(m.u.sample.flags & BP_FLAG_DRIVER_ON) << "tick " << k;
+    EXPECT_EQ((m.u.sample.flags & BP_FLAG_RESTING) != 0, after) << "tick " << k;
+    EXPECT_EQ(m.u.sample.flags >> BP_FLAG_STEP_SHIFT,
+              after ? static_cast<int>(segments.size()) - 1 : index[k])
+        << "tick " << k;
+    ++checked;
+    if (k + 1u == scheduled + tail) return;  // the run ends in this interrupt
+    simrig::BoardDrive d = b.rig.drive();
+    for (int w = 0; w < 2; ++w) {
+      EXPECT_FALSE(d.motor[w].coast) << "tick " << k;  // duty 0 brakes
+      EXPECT_NEAR(d.motor[w].duty, duty / 255.0, 1e-12) << "tick " << k;
+    }
+  };
+  b.send(BP_START);
+  auto fin = b.wait_for(BP_FINISHED, 0.5);
+  ASSERT_TRUE(fin.has_value());
+  EXPECT_EQ(fin->u.finished.reason, BP_FINISH_DONE);
+  EXPECT_EQ(fin->u.finished.ticks, scheduled + tail);
+  EXPECT_EQ(checked, scheduled + tail);
+  b.on_message = nullptr;
+  EXPECT_EQ(b.corrupt, 0);
+}
+
+// A validation CONFIGURE needs every segment since the last CONFIGURE; a bad
+// segment is refused naming its frame; no schedule while running.
+TEST(FirmwareSim, ValidationScheduleIsCheckedAndConsumed) {
+  Board b;
+  bp_configure c = make_config(BP_EXP_VALIDATION, 500, 0);
+  c.n_duties = 10;
+  b.send_schedule({{10, 1}, {20, 1}, {30, 1}, {40, 1}, {50, 1}, {60, 1}, {70, 1}, {80, 1}});
+  b.send(BP_CONFIGURE, &c);  // segments 8 and 9 never came
+  auto err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_BAD_CONFIG);
+  // A segment of zero ticks, a duty beyond 255, a frame beyond segment 15.
+  for (bp_segment bad : {bp_segment{10, 0}, bp_segment{300, 5}}) {
+    bp_message m{};
+    m.type = BP_SCHEDULE;
+    m.u.schedule.first = 3;
+    m.u.schedule.count = 1;
+    m.u.schedule.segments[0] = bad;
+    b.send(m);
+    err = b.wait_for(BP_ERROR, 0.05);
+    ASSERT_TRUE(err.has_value());
+    EXPECT_EQ(err->u.error.code, BP_ERR_BAD_CONFIG);
+    EXPECT_EQ(err->u.error.detail, 3);
+  }
+  bp_message over{};
+  over.type = BP_SCHEDULE;
+  over.u.schedule.first = 12;
+  over.u.schedule.count = 5;
+  for (auto& g : over.u.schedule.segments) g = {1, 1};
+  b.send(over);
+  err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_BAD_CONFIG);
+  // The whole schedule: accepted; a second CONFIGURE without it: refused.
+  std::vector<bp_segment> ten(10, bp_segment{-100, 50});
+  b.send_schedule(ten);
+  EXPECT_GT(b.configure(c), 0u);
+  b.send(BP_CONFIGURE, &c);
+  err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_BAD_CONFIG);
+  b.send_schedule(ten);
+  b.configure(c);
+  b.send(BP_START);
+  ASSERT_TRUE(b.wait_for(BP_SAMPLE, 0.05).has_value());
+  b.send_schedule(ten);
+  err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_BUSY);
+  // With duration 0 the run ends with its schedule (10 x 50 samples).
+  auto fin = b.wait_for(BP_FINISHED, 1.2);
+  ASSERT_TRUE(fin.has_value());
+  EXPECT_EQ(fin->u.finished.reason, BP_FINISH_DONE);
+  EXPECT_EQ(fin->u.finished.ticks, 500u);
+}
+
 // Drop-weight: the driver stays disabled all along.
 TEST(FirmwareSim, DropWeightKeepsTheDriverDisabled) {
   Board b;
