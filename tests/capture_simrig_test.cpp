@@ -11,6 +11,7 @@
 #include <signal.h>
 #include <stdlib.h>
 #include <sys/stat.h>
+#include <toml++/toml.h>
 
 #include <algorithm>
 #include <chrono>
@@ -92,6 +93,74 @@ TEST(CaptureSimrig, TorqueSpeedFitGivesThePlantsMotorConstants) {
     EXPECT_NEAR(c["K_Nm_per_A"].get<double>(), 0.4199, 0.02 * 0.4199) << c.dump();
     EXPECT_NEAR(c["R_ohm"].get<double>(), 119.1, 0.02 * 119.1) << c.dump();
   }
+}
+
+// The bundled validation experiment through the real data path: the logger
+// runs its schedule (two schedule frames), and the captured duty column is
+// the schedule, sign and all, with every boundary within one sample of the
+// experiment file's time; both wheels turn the way their duty says.
+TEST(CaptureSimrig, ValidationRunFollowsTheSchedule) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty, "--fast"});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string exp = std::string(BORAM_SOURCE_DIR) + "/experiments/validation.toml";
+  const std::string log = dir.file("validation.csv");
+  RunResult cap = run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log});
+  ASSERT_EQ(cap.exit_code, 0) << cap.err;
+  const toml::table file = toml::parse_file(exp);
+  std::vector<double> duties, ends;
+  double t = 0;
+  for (auto&& d : *file["duties"].as_array()) duties.push_back(d.value<double>().value());
+  for (auto&& d : *file["segment_s"].as_array()) ends.push_back(t += d.value<double>().value());
+  ASSERT_EQ(duties.size(), ends.size());
+  const double rate = file["sample_rate_hz"].value<double>().value();
+  const auto rows = static_cast<std::size_t>(std::lround(ends.back() * rate));
+  expect_clean_log(log, rows);
+  const Log l = read_log(log);
+  EXPECT_EQ(l.experiment, "validation");
+  EXPECT_EQ(l.rows(), rows);
+  ASSERT_TRUE(l.meta("segment_s").has_value());
+  const double ts = 1 / rate;
+  auto duty_at = [&](double time) {  // the schedule's duty, as the firmware quantises it
+    std::size_t i = 0;
+    while (i + 1 < ends.size() && time >= ends[i]) ++i;
+    return static_cast<double>(std::lround(duties[i] * 255)) / 255.0;
+  };
+  std::size_t off_boundary = 0;
+  for (std::size_t i = 0; i < l.rows(); ++i) {
+    const double want = duty_at(l.t_s[i]);
+    EXPECT_EQ(l.duty_left[i], l.duty_right[i]) << "row " << i;
+    if (std::abs(l.duty_left[i] - want) < 1e-6) continue;
+    // A mismatch only beside a boundary, with the neighbouring segment's duty.
+    bool near = false;
+    for (double e : ends) {
+      if (std::abs(l.t_s[i] - e) <= ts * 1.0001 &&
+          (std::abs(l.duty_left[i] - duty_at(e - ts / 2)) < 1e-6 ||
+           std::abs(l.duty_left[i] - duty_at(e + ts / 2)) < 1e-6)) {
+        near = true;
+      }
+    }
+    EXPECT_TRUE(near) << "row " << i << " t " << l.t_s[i] << " duty " << l.duty_left[i] << " want "
+                      << want;
+    ++off_boundary;
+  }
+  EXPECT_LE(off_boundary, duties.size());
+  // Signs through the plant: over the last 0.2 s of each long segment, both
+  // wheels turn in the duty's direction.
+  double start = 0;
+  int checked = 0;
+  for (std::size_t k = 0; k < duties.size(); start = ends[k], ++k) {
+    if (ends[k] - start < 0.9 || duties[k] == 0) continue;
+    const auto a = static_cast<std::size_t>(std::lround((ends[k] - 0.2) * rate));
+    const auto b = static_cast<std::size_t>(std::lround(ends[k] * rate)) - 1;
+    for (const auto* enc : {&l.enc_left, &l.enc_right}) {
+      const double moved = static_cast<double>((*enc)[b] - (*enc)[a]);
+      EXPECT_GT(moved * duties[k], 0) << "segment " << k + 1;
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 6);
 }
 
 // A run cut short keeps every row received, and the file is a valid log:
