@@ -35,8 +35,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   const boram::ExperimentSpec& s = e.spec;
   check(e.path == name, "path");
-  check(s.experiment == "drop-weight" || s.experiment == "torque-speed" || s.experiment == "imu" ||
-            s.experiment == "free",
+  check(s.experiment == "drop-weight" || s.experiment == "torque-speed" ||
+            s.experiment == "validation" || s.experiment == "imu" || s.experiment == "free",
         "experiment '" + s.experiment + "'");
   check(finite_positive(s.sample_rate_hz) && s.sample_rate_hz <= 20000, "sample_rate_hz");
   check(finite_positive(s.duration_s), "duration_s");
@@ -47,6 +47,19 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     check(finite_positive(s.step_s) && finite_non_negative(s.rest_s), "step_s, rest_s");
     const double needed = static_cast<double>(s.duties.size()) * (s.step_s + s.rest_s) - s.rest_s;
     check(s.duration_s >= needed - 1e-9, "duration shorter than the steps");
+  }
+  if (s.experiment == "validation") {
+    check(!s.duties.empty() && s.duties.size() <= 16, "number of segments");
+    check(s.segment_s.size() == s.duties.size(), "one segment_s per duty");
+    double total = 0;
+    for (std::size_t i = 0; i < s.duties.size() && i < s.segment_s.size(); ++i) {
+      check(std::isfinite(s.duties[i]) && std::fabs(s.duties[i]) <= 1, "a duty");
+      check(finite_positive(s.segment_s[i]), "a segment");
+      check(s.segment_s[i] * s.sample_rate_hz <= 65535.5, "a segment beyond 65535 samples");
+      check(s.segment_s[i] * s.sample_rate_hz >= 1, "a segment shorter than one sample");
+      total += s.segment_s[i];
+    }
+    check(s.duration_s >= total - 1e-9, "duration shorter than the segments");
   }
   if (s.experiment == "drop-weight") {
     check(finite_positive(s.load_mass_kg) && finite_positive(s.pulley_radius_m), "drop set-up");

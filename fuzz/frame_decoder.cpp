@@ -68,6 +68,8 @@ int ref_body_length(std::uint8_t type) {
       return 0;
     case 0x02:
       return 35;
+    case 0x06:
+      return 34;  // first, count, 8 x (duty, ticks)
     case 0x81:
       return 33;
     case 0x82:
@@ -100,8 +102,8 @@ bool ref_valid(const std::uint8_t* frame, std::size_t n) {
 using Fields = boram::fuzz::FuzzInput;
 
 bp_message message_from(Fields& f) {
-  static constexpr std::uint8_t kTypes[] = {0x01, 0x02, 0x03, 0x04, 0x05, 0x81,
-                                            0x82, 0x83, 0x84, 0x85, 0x86};
+  static constexpr std::uint8_t kTypes[] = {0x01, 0x02, 0x03, 0x04, 0x05, 0x06,
+                                            0x81, 0x82, 0x83, 0x84, 0x85, 0x86};
   bp_message m;
   std::memset(&m, 0, sizeof m);
   m.type = kTypes[f.u8() % sizeof kTypes];
@@ -118,6 +120,16 @@ bp_message message_from(Fields& f) {
       c.watchdog_ms = f.u16();
       c.n_duties = f.u8();
       for (auto& d : c.duties) d = static_cast<std::int16_t>(f.u16());
+      break;
+    }
+    case BP_SCHEDULE: {
+      bp_schedule& s = m.u.schedule;
+      s.first = f.u8();
+      s.count = f.u8();
+      for (auto& g : s.segments) {
+        g.duty = static_cast<std::int16_t>(f.u16());
+        g.ticks = f.u16();
+      }
       break;
     }
     case BP_HELLO: {
@@ -165,6 +177,15 @@ bool same(const bp_message& a, const bp_message& b) {
   switch (a.type) {
     case BP_CONFIGURE:
       return std::memcmp(&a.u.configure, &b.u.configure, sizeof a.u.configure) == 0;
+    case BP_SCHEDULE:
+      if (a.u.schedule.first != b.u.schedule.first || a.u.schedule.count != b.u.schedule.count) {
+        return false;
+      }
+      for (int i = 0; i < BP_SCHEDULE_CHUNK; ++i) {
+        const bp_segment &x = a.u.schedule.segments[i], &y = b.u.schedule.segments[i];
+        if (x.duty != y.duty || x.ticks != y.ticks) return false;
+      }
+      return true;
     case BP_HELLO:
       return a.u.hello.protocol_version == b.u.hello.protocol_version &&
              a.u.hello.f_cpu_hz == b.u.hello.f_cpu_hz &&

@@ -3,10 +3,13 @@
 // value, the COBS paper's examples) and exhaustive corruption.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <random>
 #include <vector>
 
+#include "core/error.hpp"
+#include "io/capture.hpp"
 #include "serial/boram_protocol.h"
 
 namespace {
@@ -366,6 +369,31 @@ TEST(Protocol, UnknownTypeAndWrongLengthAreRejected) {
     bp_message m;
     EXPECT_EQ(bp_decode(wire.data(), wire.size(), &m), 0);
   }
+}
+
+// The host's schedule in samples: each boundary the round of its running
+// sum, so that lengths that are not whole samples do not drift (rounding each
+// length alone, 13 segments of 0.0031 s at 500 Hz would all come out 2
+// samples: 26 in all against 20.15).
+TEST(CaptureSchedule, BoundariesStayWithinHalfASample) {
+  const double rate = 500;
+  const std::vector<double> lengths(13, 0.0031);
+  const std::vector<std::uint16_t> n = boram::segment_ticks(lengths, rate);
+  ASSERT_EQ(n.size(), lengths.size());
+  double end_s = 0;
+  long sum = 0;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    end_s += lengths[i];
+    sum += n[i];
+    EXPECT_GE(n[i], 1);
+    EXPECT_LE(std::abs(static_cast<double>(sum) - end_s * rate), 0.5) << "boundary " << i;
+  }
+  EXPECT_EQ(sum, 20);
+  // Refused: a segment under one sample, one over 65535, more than 16.
+  EXPECT_THROW(boram::segment_ticks({0.5, 0.0004}, rate), boram::Error);
+  EXPECT_THROW(boram::segment_ticks({131.1}, rate), boram::Error);
+  EXPECT_EQ(boram::segment_ticks({131.07}, rate), (std::vector<std::uint16_t>{65535}));
+  EXPECT_THROW(boram::segment_ticks(std::vector<double>(17, 0.1), rate), boram::Error);
 }
 
 }  // namespace

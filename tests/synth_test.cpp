@@ -142,6 +142,9 @@ TEST(Experiment, ValidationErrorsNameTheKey) {
             "e.toml:4: key 'duration_s' = 3.5: is shorter than the 4 segments (3.6 s)");
   EXPECT_EQ(error_of(validation_with("segment_s = [1.0, 0.5, 0.1, 2.0]\n", "")),
             "e.toml: missing required key 'segment_s'");
+  EXPECT_EQ(error_of(validation_with("0.1, 2.0]", "0.001, 2.0]")),
+            "e.toml:6: key 'segment_s' = [1, 0.5, 0.001, 2]: segment 3 (0.001 s) is shorter "
+            "than one sample at 500 Hz");
   // The firmware counts a segment in 16 bits of samples.
   EXPECT_EQ(error_of("format = \"boram-experiment/1\"\nexperiment = \"validation\"\n"
                      "sample_rate_hz = 500\nduration_s = 400\nduties = [0.5, -0.5]\n"

@@ -36,6 +36,10 @@ void read_validation(const TomlFields& f, ExperimentSpec& s) {
     if (!(len > 0)) f.reject("segment_s", fmt::format("segment {} must be positive", i + 1));
     // The firmware counts a segment in 16 bits of samples.
     const double samples = len * s.sample_rate_hz;
+    if (samples < 1) {
+      f.reject("segment_s", fmt::format("segment {} ({} s) is shorter than one sample at {} Hz",
+                                        i + 1, len, s.sample_rate_hz));
+    }
     if (samples > BP_MAX_SEGMENT_TICKS + 0.5) {
       f.reject(
           "segment_s",
