@@ -34,9 +34,10 @@ file(GLOB BORAM_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.
 file(GLOB BORAM_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
 file(GLOB BORAM_SERIAL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/serial/*.c
      ${PROJECT_SOURCE_DIR}/src/serial/*.cpp)
+file(GLOB BORAM_WORKFLOW_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/workflow/*.cpp)
 file(GLOB BORAM_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 
-# Pure computation: no files, no printing (../DESIGN.md section 3).
+# Pure computation: no files, no printing (docs/architecture.md).
 add_library(boram_core STATIC ${BORAM_CORE_SOURCES})
 target_include_directories(boram_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(boram_core PUBLIC Eigen3::Eigen Ceres::ceres fmt::fmt)
@@ -64,8 +65,16 @@ if(BORAM_SERIAL_SOURCES)
   target_link_libraries(boram_io PUBLIC boram_serial)
 endif()
 
+# The analyses a command runs (read the log, choose the wheel, fit,
+# summarise), each behind one function with its defaults, shared by the
+# commands and the report (docs/architecture.md).
+add_library(boram_workflow STATIC ${BORAM_WORKFLOW_SOURCES})
+target_include_directories(boram_workflow PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(boram_workflow PUBLIC boram_io boram_core)
+target_compile_options(boram_workflow PRIVATE ${BORAM_WARNINGS})
+
 add_executable(boram ${BORAM_CLI_SOURCES})
-target_link_libraries(boram PRIVATE boram_io CLI11::CLI11)
+target_link_libraries(boram PRIVATE boram_workflow boram_io CLI11::CLI11)
 target_compile_options(boram PRIVATE ${BORAM_WARNINGS})
 # CLI11, fmt and nlohmann/json are heavy headers included by every subcommand.
 target_precompile_headers(boram PRIVATE <CLI/CLI.hpp> <fmt/format.h> <nlohmann/json.hpp>

@@ -5,7 +5,7 @@ file(GLOB BORAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_tes
 add_executable(boram_tests ${BORAM_TEST_SOURCES})
 # expat parses the figures' SVG and the report's XHTML (tests/svg_check.hpp).
 find_package(EXPAT REQUIRED)
-target_link_libraries(boram_tests PRIVATE boram_io GTest::gtest GTest::gtest_main EXPAT::EXPAT)
+target_link_libraries(boram_tests PRIVATE boram_workflow boram_io GTest::gtest GTest::gtest_main EXPAT::EXPAT)
 target_compile_options(boram_tests PRIVATE ${BORAM_WARNINGS})
 target_precompile_headers(boram_tests PRIVATE <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Dense>)
 if(BORAM_SANITIZE)

@@ -3,10 +3,11 @@
 // torque-speed`; per PWM frequency, the relative spread of the curves'
 // slopes (an ideal motor's are all -K^2/R); the frequency with the smallest
 // spread is recommended, with its reference curve's K and R.
+#include "workflow/compare_pwm.hpp"
+
 #include <fmt/format.h>
 
 #include <cmath>
-#include <map>
 #include <nlohmann/json.hpp>
 
 #include "cli/command.hpp"
@@ -15,61 +16,37 @@
 #include "cli/plot_option.hpp"
 #include "core/error.hpp"
 #include "io/figures.hpp"
+#include "workflow/torque_speed.hpp"
 
 namespace boram::cli {
 namespace {
 
-struct Frequency {
-  double pwm_hz = 0;
-  std::vector<TorqueSpeedCurve> curves;
-  std::size_t reference = 0;
-  double spread = 0;
-};
-
 int run(const MotorFitOptions& o) {
   std::optional<ParamSet> params = load_params(o);
   const ParamSet* p = params ? &*params : nullptr;
-  Mechanics mech = resolve_mechanics(o, p, true);
-  std::map<long long, Frequency> by_hz;
-  for (const TorqueSpeedRun& run : torque_speed_runs(o, p)) {
-    if (!(run.pwm_hz > 0)) {
-      throw Error(
-          fmt::format("{}: missing metadata 'pwm_hz' (and no drive.pwm_hz in the "
-                      "parameter files): compare-pwm groups the curves by frequency",
-                      run.source));
-    }
-    TorqueSpeedFit fit = fit_torque_speed(run, mech);
-    print_warnings(fit.warnings);
-    Frequency& f = by_hz[std::llround(run.pwm_hz)];
-    f.pwm_hz = run.pwm_hz;
-    f.curves.insert(f.curves.end(), fit.curves.begin(), fit.curves.end());
-  }
-  const Frequency* best = nullptr;
-  for (auto& [hz, f] : by_hz) {
-    f.reference = reference_curve(f.curves);
-    f.spread = f.curves.size() >= 2 ? slope_spread(f.curves) : NAN;
-    if (f.curves.size() >= 2 && (best == nullptr || f.spread < best->spread)) best = &f;
-  }
-  if (best == nullptr) {
+  Mechanics mech = workflow::resolve_mechanics(mechanics_request(o), p, true);
+  workflow::TorqueSpeedAnalysis analysis =
+      workflow::analyse_torque_speed(read_logs(o.logs), wheel_request(o), p, mech);
+  print_warnings(analysis.warnings);
+  const workflow::PwmComparison cmp = workflow::compare_pwm(analysis.curves);
+  if (!cmp.recommended) {
     throw Error(
         "compare-pwm needs at least two curves (steps) at one PWM frequency to measure "
         "the spread of their slopes");
   }
-  if (by_hz.size() < 2) {
+  const workflow::PwmFrequency& best = cmp.frequencies[*cmp.recommended];
+  if (cmp.frequencies.size() < 2) {
     print_warnings({fmt::format("only one PWM frequency ({:g} Hz) in the logs: nothing to compare",
-                                best->pwm_hz)});
+                                best.pwm_hz)});
   }
-  const TorqueSpeedCurve& ref = best->curves[best->reference];
+  const TorqueSpeedCurve& ref = best.curves[best.reference];
   if (!o.plot.empty()) {
-    std::vector<figures::PwmGroup> groups;
-    for (const auto& [hz, f] : by_hz) {
-      groups.push_back({f.pwm_hz, f.curves, f.reference, f.spread, &f == best});
-    }
-    plot::write_figure(figures::compare_pwm(groups, figures::file_names(o.logs)), o.plot);
+    plot::write_figure(
+        figures::compare_pwm(workflow::figure_groups(cmp), figures::file_names(o.logs)), o.plot);
   }
   if (o.json) {
     nlohmann::json j;
-    j["recommended_pwm_hz"] = hz_json(best->pwm_hz);
+    j["recommended_pwm_hz"] = hz_json(best.pwm_hz);
     j["reference_duty"] = ref.duty;
     j["K_Nm_per_A"] = ref.K_Nm_per_A;
     j["K_Nm_per_A_stddev"] = ref.K_Nm_per_A_stddev;
@@ -78,11 +55,11 @@ int run(const MotorFitOptions& o) {
     j["inertia_kgm2"] = mech.inertia_kgm2;
     j["friction_torque_Nm"] = mech.friction_torque_Nm;
     j["frequencies"] = nlohmann::json::array();
-    for (const auto& [hz, f] : by_hz) {
+    for (const workflow::PwmFrequency& f : cmp.frequencies) {
       nlohmann::json fj;
       fj["pwm_hz"] = hz_json(f.pwm_hz);
-      if (std::isfinite(f.spread)) {
-        fj["slope_spread"] = f.spread;
+      if (std::isfinite(f.slope_spread)) {
+        fj["slope_spread"] = f.slope_spread;
       } else {
         fj["slope_spread"] = nullptr;
       }
@@ -103,20 +80,20 @@ int run(const MotorFitOptions& o) {
       mech.inertia_kgm2, mech.friction_torque_Nm);
   fmt::print("{:>10} {:>7} {:>14} {:>10} {:>12} {:>10}\n", "PWM [Hz]", "curves", "slope spread",
              "ref duty", "K [N m/A]", "R [ohm]");
-  for (const auto& [hz, f] : by_hz) {
+  for (const workflow::PwmFrequency& f : cmp.frequencies) {
     const TorqueSpeedCurve& r = f.curves[f.reference];
     fmt::print("{:>10g} {:>7} {:>14} {:>10.3f} {:>12.5g} {:>10.5g}{}\n", f.pwm_hz, f.curves.size(),
-               std::isfinite(f.spread) ? fmt::format("{:.4f}", f.spread) : "-", r.duty,
-               r.K_Nm_per_A, r.R_ohm, &f == best ? "  <- recommended" : "");
+               std::isfinite(f.slope_spread) ? fmt::format("{:.4f}", f.slope_spread) : "-", r.duty,
+               r.K_Nm_per_A, r.R_ohm, &f == &best ? "  <- recommended" : "");
   }
-  for (const auto& [hz, f] : by_hz) {
+  for (const workflow::PwmFrequency& f : cmp.frequencies) {
     fmt::print("\n{:g} Hz:\n", f.pwm_hz);
     print_curve_table(f.curves, f.reference);
   }
   fmt::print(
       "\nrecommended: {:g} Hz (smallest slope spread {:.4f}); reference curve duty {:.3f}: "
       "K = {:.5g} N m/A, R = {:.5g} ohm\n",
-      best->pwm_hz, best->spread, ref.duty, ref.K_Nm_per_A, ref.R_ohm);
+      best.pwm_hz, best.slope_spread, ref.duty, ref.K_Nm_per_A, ref.R_ohm);
   return 0;
 }
 

@@ -16,70 +16,33 @@
 #include "io/figures.hpp"
 #include "io/identified_params.hpp"
 #include "io/log.hpp"
+#include "workflow/drop_weight.hpp"
 
 namespace boram::cli {
 namespace {
 
 struct DropWeightOptionsCli {
   std::string log;
-  std::string wheel;  // "", "left" or "right"
-  std::optional<double> mass_kg;
-  std::optional<double> pulley_radius_m;
-  double gravity_m_s2 = 9.81;
-  double edge_jitter_counts = 0.02;
+  workflow::DropWeightRequest request;  // the flags; its defaults are the command's
   bool json = false;
   std::string write_params;
   std::string plot;
 };
 
-std::int64_t span(const std::vector<std::int64_t>& counts) {
-  if (counts.empty()) return -1;
-  auto [lo, hi] = std::minmax_element(counts.begin(), counts.end());
-  return *hi - *lo;
-}
-
-// The wheel named by --wheel, else the one that turned the most
-// (../CONTRACT.md section 3).
-std::string choose_wheel(const Log& log, const std::string& wanted) {
-  if (!wanted.empty()) {
-    const auto& counts = wanted == "left" ? log.enc_left : log.enc_right;
-    if (counts.empty()) {
-      throw Error(fmt::format("{}: no enc_{} column (--wheel {})", log.path, wanted, wanted));
-    }
-    return wanted;
-  }
-  return span(log.enc_right) > span(log.enc_left) ? "right" : "left";
-}
-
-double setup_value(const Log& log, const std::optional<double>& flag, const char* key,
-                   const char* flag_name) {
-  double v = 0;
-  if (flag) {
-    v = *flag;
-    if (!(std::isfinite(v) && v > 0)) {
-      throw Error(fmt::format("{} {}: must be positive", flag_name, v));
-    }
-    return v;
-  }
-  std::optional<double> meta = log.meta_number(key);
-  if (!meta) {
-    throw Error(fmt::format("{}: missing metadata key '{}' (a '# {} = ...' line) and no {} given",
-                            log.path, key, key, flag_name));
-  }
-  if (!(*meta > 0)) {
-    throw Error(fmt::format("{}: metadata '{}' = {} must be positive", log.path, key, *meta));
-  }
-  return *meta;
-}
-
+// The command as given, for the provenance: the flags that differ from the
+// defaults (workflow/drop_weight.hpp).
 std::string command_line(const DropWeightOptionsCli& o) {
+  const workflow::DropWeightRequest& r = o.request;
+  const workflow::DropWeightRequest defaults;
   std::string s = "boram fit drop-weight " + o.log;
-  if (!o.wheel.empty()) s += " --wheel " + o.wheel;
-  if (o.mass_kg) s += fmt::format(" --mass-kg {}", *o.mass_kg);
-  if (o.pulley_radius_m) s += fmt::format(" --pulley-radius-m {}", *o.pulley_radius_m);
-  if (o.gravity_m_s2 != 9.81) s += fmt::format(" --gravity-m-s2 {}", o.gravity_m_s2);
-  if (o.edge_jitter_counts != 0.02) {
-    s += fmt::format(" --edge-jitter-counts {}", o.edge_jitter_counts);
+  if (r.wheel) s += " --wheel " + *r.wheel;
+  if (r.mass_kg) s += fmt::format(" --mass-kg {}", *r.mass_kg);
+  if (r.pulley_radius_m) s += fmt::format(" --pulley-radius-m {}", *r.pulley_radius_m);
+  if (r.gravity_m_s2 != defaults.gravity_m_s2) {
+    s += fmt::format(" --gravity-m-s2 {}", r.gravity_m_s2);
+  }
+  if (r.edge_jitter_counts != defaults.edge_jitter_counts) {
+    s += fmt::format(" --edge-jitter-counts {}", r.edge_jitter_counts);
   }
   s += " --write-params " + o.write_params;
   return s;
@@ -122,33 +85,12 @@ int run(const DropWeightOptionsCli& o) {
     fmt::print(stderr, "warning: {}: experiment = '{}', not drop-weight\n", log.path,
                log.experiment);
   }
-  const std::string wheel = choose_wheel(log, o.wheel);
-  DropWeightSetup setup;
-  setup.load_mass_kg = setup_value(log, o.mass_kg, "load_mass_kg", "--mass-kg");
-  setup.pulley_radius_m =
-      setup_value(log, o.pulley_radius_m, "pulley_radius_m", "--pulley-radius-m");
-  if (!(std::isfinite(o.gravity_m_s2) && o.gravity_m_s2 > 0)) {
-    throw Error(fmt::format("--gravity-m-s2 {}: must be positive", o.gravity_m_s2));
-  }
-  setup.gravity_m_s2 = o.gravity_m_s2;
-
-  EncoderTrace trace{log.t_s, wheel == "left" ? log.enc_left : log.enc_right, log.encoder_cpr};
-  if (!(std::isfinite(o.edge_jitter_counts) && o.edge_jitter_counts >= 0 &&
-        o.edge_jitter_counts < 0.5)) {
-    throw Error(fmt::format("--edge-jitter-counts {}: must be in [0, 0.5)", o.edge_jitter_counts));
-  }
-  DropWeightOptions options;
-  options.cell_likelihood = o.edge_jitter_counts > 0;
-  if (options.cell_likelihood) options.edge_jitter_counts = o.edge_jitter_counts;
-  DropWeightFit fit;
-  try {
-    fit = fit_drop_weight(trace, setup, options);
-  } catch (const Error& e) {
-    throw Error(fmt::format("{}: {} wheel: {}", log.path, wheel, e.what()));
-  }
-  std::vector<std::string> warnings;
-  for (const std::string& w : fit.warnings) warnings.push_back(log.path + ": " + w);
-  print_warnings(warnings);
+  workflow::DropWeightAnalysis a = workflow::analyse_drop_weight(log, o.request);
+  const std::string& wheel = a.wheel;
+  const DropWeightSetup& setup = a.setup;
+  const DropWeightFit& fit = a.fit;
+  const EncoderTrace& trace = a.trace;
+  print_warnings(a.warnings);
   if (!o.plot.empty()) plot::write_figure(figures::drop_weight(fit, trace, o.log, wheel), o.plot);
 
   if (!o.write_params.empty()) {
@@ -193,7 +135,7 @@ int run(const DropWeightOptionsCli& o) {
     j["chi2_per_dof"] = fit.chi2_per_dof;
     j["converged"] = fit.converged;
     j["quantiser_likelihood"] = fit.cell_likelihood;
-    j["edge_jitter_counts"] = o.edge_jitter_counts;
+    j["edge_jitter_counts"] = o.request.edge_jitter_counts;
     j["iterations"] = fit.iterations;
     j["samples_rest"] = fit.samples_rest;
     j["samples_accelerating"] = fit.samples_accelerating;
@@ -225,16 +167,17 @@ void setup(CLI::App& root, int& exit_code) {
       "Identify the actuator's inertia J and friction torque tau_f from a drop-weight log "
       "(eqs. 23-25), fitting the encoder angle of the whole run");
   sub->add_option("log", opts->log, "The drop-weight log (boram-log/1 CSV)")->required();
-  sub->add_option("--wheel", opts->wheel,
+  sub->add_option("--wheel", opts->request.wheel,
                   "The wheel the weight turned: left or right (default: the one that turned most)")
       ->check(CLI::IsMember({"left", "right"}));
-  sub->add_option("--mass-kg", opts->mass_kg,
+  sub->add_option("--mass-kg", opts->request.mass_kg,
                   "The hanging weight's mass, in kg (default: the log's load_mass_kg)");
-  sub->add_option("--pulley-radius-m", opts->pulley_radius_m,
+  sub->add_option("--pulley-radius-m", opts->request.pulley_radius_m,
                   "The radius of the rim the string is wound on, in m (default: the log's "
                   "pulley_radius_m)");
-  sub->add_option("--gravity-m-s2", opts->gravity_m_s2, "Gravity, in m/s^2")->capture_default_str();
-  sub->add_option("--edge-jitter-counts", opts->edge_jitter_counts,
+  sub->add_option("--gravity-m-s2", opts->request.gravity_m_s2, "Gravity, in m/s^2")
+      ->capture_default_str();
+  sub->add_option("--edge-jitter-counts", opts->request.edge_jitter_counts,
                   "Encoder edge jitter assumed by the second, quantiser-likelihood stage of the "
                   "fit, in counts (standard deviation); 0 keeps the least-squares stage only")
       ->capture_default_str();

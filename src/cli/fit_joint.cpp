@@ -3,6 +3,7 @@
 // fits them one after the other), with their full covariance.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -12,7 +13,9 @@
 #include "core/error.hpp"
 #include "io/identified_params.hpp"
 #include "io/log.hpp"
-#include "io/motor_runs.hpp"
+#include "workflow/drop_weight.hpp"
+#include "workflow/torque_speed.hpp"
+#include "workflow/wheel.hpp"
 
 namespace boram::cli {
 namespace {
@@ -29,28 +32,34 @@ const char* kNames[4] = {"J_kgm2", "tau_f_Nm", "K_Nm_per_A", "R_ohm"};
 int run(const FitJointOptions& o) {
   std::optional<ParamSet> params = load_params(o.fit);
   const ParamSet* p = params ? &*params : nullptr;
-  Mechanics start = resolve_mechanics(o.fit, p, false);
-  RunDefaults defaults = run_defaults(p);
-  std::optional<std::string> wheel;
-  if (!o.fit.wheel.empty()) wheel = o.fit.wheel;
-  std::optional<double> mass, radius;
-  if (o.mass_flag->count() > 0) mass = o.mass_kg;
-  if (o.radius_flag->count() > 0) radius = o.pulley_radius_m;
+  Mechanics start = workflow::resolve_mechanics(mechanics_request(o.fit), p, false);
+  workflow::RunDefaults defaults = workflow::run_defaults(p);
+  const std::optional<std::string> wheel = wheel_request(o.fit);
+  workflow::DropWeightRequest drop_request;
+  if (o.mass_flag->count() > 0) drop_request.mass_kg = o.mass_kg;
+  if (o.radius_flag->count() > 0) drop_request.pulley_radius_m = o.pulley_radius_m;
   std::vector<DropWeightRun> drops;
   std::vector<TorqueSpeedRun> runs;
   for (const std::string& path : o.fit.logs) {
     Log log = read_log(path);
-    std::string w = choose_wheel(log, wheel);
+    std::string w = workflow::choose_wheel(log, wheel);
     if (log.experiment == "drop-weight") {
-      drops.push_back(drop_weight_run(log, w, mass, radius));
+      drops.push_back(workflow::drop_weight_run(log, w, drop_request));
     } else if (log.experiment == "torque-speed") {
-      runs.push_back(torque_speed_run(log, w, defaults));
+      runs.push_back(workflow::torque_speed_run(log, w, defaults));
     } else {
       throw Error(
           fmt::format("{}: experiment = {}: the joint fit takes drop-weight and "
                       "torque-speed logs",
                       path, log.experiment));
     }
+  }
+  const bool loaded = std::any_of(runs.begin(), runs.end(),
+                                  [](const TorqueSpeedRun& r) { return r.load_mass_kg > 0; });
+  if (drops.empty() && loaded && !(start.inertia_kgm2 > 0)) {
+    throw Error(
+        "the joint fit needs a starting J: give --inertia-kgm2 or a parameter file with "
+        "motor.inertia_kgm2 (there is no drop-weight log to take it from)");
   }
   JointFit fit = fit_joint(drops, runs, start);
   print_warnings(fit.warnings);

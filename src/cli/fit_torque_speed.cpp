@@ -32,17 +32,21 @@ std::string joined(const std::vector<std::string>& v) {
 int run(const FitTorqueSpeedOptions& o) {
   std::optional<ParamSet> params = load_params(o.fit);
   const ParamSet* p = params ? &*params : nullptr;
-  Mechanics mech = resolve_mechanics(o.fit, p, true);
-  std::vector<TorqueSpeedCurve> curves;
-  std::vector<TorqueSpeedRun> runs = torque_speed_runs(o.fit, p);
-  for (const TorqueSpeedRun& run : runs) {
-    TorqueSpeedFit fit = fit_torque_speed(run, mech);
-    print_warnings(fit.warnings);
-    curves.insert(curves.end(), fit.curves.begin(), fit.curves.end());
-  }
+  Mechanics mech = workflow::resolve_mechanics(mechanics_request(o.fit), p, true);
+  workflow::TorqueSpeedAnalysis analysis =
+      workflow::analyse_torque_speed(read_logs(o.fit.logs), wheel_request(o.fit), p, mech);
+  print_warnings(analysis.warnings);
+  const std::vector<TorqueSpeedRun>& runs = analysis.runs;
+  const std::vector<TorqueSpeedCurve>& curves = analysis.curves;
   std::optional<double> ref_duty;
   if (o.reference_flag->count() > 0) ref_duty = o.reference_duty;
-  std::size_t ref = reference_curve(curves, ref_duty);
+  if (curves.empty()) throw Error("no torque-speed curve to choose a reference from");
+  std::size_t ref = 0;
+  try {
+    ref = reference_curve(curves, ref_duty);
+  } catch (const Error& e) {
+    throw Error(fmt::format("--reference-duty {}: {}", o.reference_duty, e.what()));
+  }
   const TorqueSpeedCurve& r = curves[ref];
   if (!o.fit.plot.empty()) {
     plot::write_figure(figures::torque_speed(runs, curves, ref, figures::file_names(o.fit.logs)),

@@ -6,8 +6,6 @@
 
 #include "cli/command.hpp"
 #include "core/error.hpp"
-#include "io/log.hpp"
-#include "io/motor_runs.hpp"
 
 namespace boram::cli {
 
@@ -40,53 +38,24 @@ std::optional<ParamSet> load_params(const MotorFitOptions& o) {
   return p;
 }
 
-Mechanics resolve_mechanics(const MotorFitOptions& o, const ParamSet* params, bool required) {
-  Mechanics m;
-  if (params != nullptr) {
-    m.gravity_m_s2 = params->optional_number("environment.gravity_m_s2").value_or(9.81);
-  }
-  if (o.inertia_flag != nullptr && o.inertia_flag->count() > 0) {
-    m.inertia_kgm2 = o.inertia_kgm2;
-    if (!(m.inertia_kgm2 > 0) || !std::isfinite(m.inertia_kgm2)) {
-      throw Error(fmt::format("--inertia-kgm2 {}: must be positive", o.inertia_kgm2));
-    }
-  } else if (params != nullptr && params->has("motor.inertia_kgm2")) {
-    m.inertia_kgm2 = params->number("motor.inertia_kgm2");
-    m.inertia_kgm2_stddev = params->optional_number("motor.inertia_kgm2_stddev").value_or(0);
-  } else if (required) {
-    throw Error(
-        fmt::format("missing J: give --inertia-kgm2 or a parameter file with "
-                    "motor.inertia_kgm2 (e.g. from boram fit drop-weight){}",
-                    params != nullptr ? " (not in " + params->files() + ")" : ""));
-  }
+workflow::MechanicsRequest mechanics_request(const MotorFitOptions& o) {
+  workflow::MechanicsRequest r;
+  if (o.inertia_flag != nullptr && o.inertia_flag->count() > 0) r.inertia_kgm2 = o.inertia_kgm2;
   if (o.friction_flag != nullptr && o.friction_flag->count() > 0) {
-    m.friction_torque_Nm = o.friction_Nm;
-    if (!(m.friction_torque_Nm >= 0) || !std::isfinite(m.friction_torque_Nm)) {
-      throw Error(fmt::format("--friction-Nm {}: must not be negative", o.friction_Nm));
-    }
-  } else if (params != nullptr && params->has("motor.friction_torque_Nm")) {
-    m.friction_torque_Nm = params->number("motor.friction_torque_Nm");
-    m.friction_torque_Nm_stddev =
-        params->optional_number("motor.friction_torque_Nm_stddev").value_or(0);
-  } else if (required) {
-    throw Error(
-        fmt::format("missing tau_f: give --friction-Nm or a parameter file with "
-                    "motor.friction_torque_Nm (e.g. from boram fit drop-weight){}",
-                    params != nullptr ? " (not in " + params->files() + ")" : ""));
+    r.friction_torque_Nm = o.friction_Nm;
   }
-  return m;
+  return r;
 }
 
-std::vector<TorqueSpeedRun> torque_speed_runs(const MotorFitOptions& o, const ParamSet* params) {
-  RunDefaults defaults = run_defaults(params);
-  std::optional<std::string> wheel;
-  if (!o.wheel.empty()) wheel = o.wheel;
-  std::vector<TorqueSpeedRun> runs;
-  for (const std::string& path : o.logs) {
-    Log log = read_log(path);
-    runs.push_back(torque_speed_run(log, choose_wheel(log, wheel), defaults));
-  }
-  return runs;
+std::optional<std::string> wheel_request(const MotorFitOptions& o) {
+  if (o.wheel.empty()) return std::nullopt;
+  return o.wheel;
+}
+
+std::vector<Log> read_logs(const std::vector<std::string>& paths) {
+  std::vector<Log> logs;
+  for (const std::string& path : paths) logs.push_back(read_log(path));
+  return logs;
 }
 
 nlohmann::json hz_json(double hz) {

@@ -1,6 +1,6 @@
 // What `boram fit torque-speed`, `boram fit joint` and `boram compare-pwm`
-// share: J and tau_f from flags or parameter files, logs to runs, and the
-// curves as JSON and as a table.
+// share: their flags, bound to the workflow's requests (workflow/torque_speed.hpp),
+// and the curves as JSON and as a table.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -11,7 +11,9 @@
 #include <vector>
 
 #include "core/torque_speed.hpp"
+#include "io/log.hpp"
 #include "io/params.hpp"
+#include "workflow/torque_speed.hpp"
 
 namespace boram::cli {
 
@@ -34,12 +36,15 @@ void bind_motor_fit_flags(CLI::App& sub, MotorFitOptions& o, bool for_joint);
 // The parameter files, loaded (warnings printed), or nullopt when none.
 std::optional<ParamSet> load_params(const MotorFitOptions& o);
 
-// J and tau_f: the flags override the parameter files; boram::Error naming
-// what is missing when `required`.
-Mechanics resolve_mechanics(const MotorFitOptions& o, const ParamSet* params, bool required);
+// --inertia-kgm2 and --friction-Nm as the workflow's request (unset when
+// not given).
+workflow::MechanicsRequest mechanics_request(const MotorFitOptions& o);
 
-// Each torque-speed log's run (the chosen wheel).
-std::vector<TorqueSpeedRun> torque_speed_runs(const MotorFitOptions& o, const ParamSet* params);
+// --wheel (nullopt when not given: the workflow chooses).
+std::optional<std::string> wheel_request(const MotorFitOptions& o);
+
+// The logs, read.
+std::vector<Log> read_logs(const std::vector<std::string>& paths);
 
 // A frequency as JSON: an integer when it is one (31370, not 31370.0).
 nlohmann::json hz_json(double hz);

@@ -5,19 +5,16 @@
 
 #include <fmt/format.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ctime>
 #include <filesystem>
-#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
 #include "cli/lqr_options.hpp"
-#include "cli/motor_fit_common.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
@@ -30,6 +27,9 @@
 #include "io/plot.hpp"
 #include "io/sha256.hpp"
 #include "io/simulation_params.hpp"
+#include "workflow/compare_pwm.hpp"
+#include "workflow/drop_weight.hpp"
+#include "workflow/torque_speed.hpp"
 
 namespace boram::cli {
 namespace {
@@ -126,25 +126,16 @@ int run(const ReportOptions& o) {
   std::vector<report::Section> fit_sections;
   for (const auto& [path, log] : logs) {
     if (log.experiment != "drop-weight") continue;
-    auto span = [](const std::vector<std::int64_t>& c) -> std::int64_t {
-      if (c.empty()) return -1;
-      auto [lo, hi] = std::minmax_element(c.begin(), c.end());
-      return *hi - *lo;
-    };
-    std::string wheel = span(log.enc_right) > span(log.enc_left) ? "right" : "left";
-    EncoderTrace trace{log.t_s, wheel == "left" ? log.enc_left : log.enc_right, log.encoder_cpr};
-    DropWeightSetup setup;
-    setup.load_mass_kg = log.meta_number("load_mass_kg").value_or(0);
-    setup.pulley_radius_m = log.meta_number("pulley_radius_m").value_or(0);
-    setup.gravity_m_s2 = robot.gravity_m_s2;
     try {
-      // The defaults of `boram fit drop-weight` (least squares, then the
-      // quantiser's likelihood with 0.02 counts of edge jitter).
-      DropWeightOptions options;
-      options.cell_likelihood = true;
-      options.edge_jitter_counts = 0.02;
-      DropWeightFit fit = fit_drop_weight(trace, setup, options);
-      std::string fig = plot::render(figures::drop_weight(fit, trace, path, wheel),
+      // As `boram fit drop-weight` runs it, with its defaults; g from the
+      // parameter files.
+      workflow::DropWeightRequest request;
+      request.gravity_m_s2 = robot.gravity_m_s2;
+      const workflow::DropWeightAnalysis a = workflow::analyse_drop_weight(log, request);
+      const DropWeightFit& fit = a.fit;
+      const std::string& wheel = a.wheel;
+      print_warnings(a.warnings);
+      std::string fig = plot::render(figures::drop_weight(fit, a.trace, path, wheel),
                                      plot::Format::kSvg, "report figure (drop-weight)");
       fit_sections.push_back(report::drop_weight_section(fit, path, wheel, fig));
       if (!identified) {
@@ -169,58 +160,44 @@ int run(const ReportOptions& o) {
 
   // Torque-speed logs: K and R per curve, and the PWM comparison.
   std::vector<std::string> torque_logs;
+  std::vector<Log> torque_speed_logs;
   for (const auto& [path, log] : logs) {
-    if (log.experiment == "torque-speed") torque_logs.push_back(path);
+    if (log.experiment != "torque-speed") continue;
+    torque_logs.push_back(path);
+    torque_speed_logs.push_back(log);
   }
   if (!torque_logs.empty()) {
     try {
-      MotorFitOptions mo;
-      mo.logs = torque_logs;
       Mechanics mech;
       std::string from = "from the parameter files";
       if (identified) {
         mech = *identified;
         from = identified_from;
       } else {
-        mech = resolve_mechanics(mo, &params, true);
+        mech = workflow::resolve_mechanics({}, &params, true);
       }
-      std::vector<TorqueSpeedRun> runs = torque_speed_runs(mo, &params);
-      std::vector<TorqueSpeedCurve> curves;
-      for (const TorqueSpeedRun& run : runs) {
-        TorqueSpeedFit fit = fit_torque_speed(run, mech);
-        curves.insert(curves.end(), fit.curves.begin(), fit.curves.end());
-      }
+      const workflow::TorqueSpeedAnalysis analysis =
+          workflow::analyse_torque_speed(torque_speed_logs, std::nullopt, &params, mech);
+      print_warnings(analysis.warnings);
+      const std::vector<TorqueSpeedCurve>& curves = analysis.curves;
       std::size_t ref = reference_curve(curves);
       std::vector<report::Figure> figs;
-      figs.push_back(
-          {plot::render(figures::torque_speed(runs, curves, ref, figures::file_names(torque_logs)),
-                        plot::Format::kSvg, "report figure (torque-speed)"),
-           "Each step's measured spin-up (points) against its fit (lines), and the "
-           "torque-speed line of each duty (the paper's Figures 10 and 11)."});
-      // Group by PWM frequency, as `boram compare-pwm` does.
-      std::map<long long, figures::PwmGroup> by_hz;
-      for (const TorqueSpeedCurve& c : curves) {
-        auto& g = by_hz[std::llround(c.pwm_hz)];
-        g.pwm_hz = c.pwm_hz;
-        g.curves.push_back(c);
-      }
+      figs.push_back({plot::render(figures::torque_speed(analysis.runs, curves, ref,
+                                                         figures::file_names(torque_logs)),
+                                   plot::Format::kSvg, "report figure (torque-speed)"),
+                      "Each step's measured spin-up (points) against its fit (lines), and the "
+                      "torque-speed line of each duty (the paper's Figures 10 and 11)."});
+      // The PWM comparison, as `boram compare-pwm` makes it, when the logs
+      // hold two frequencies or more.
       std::vector<report::PwmSpread> spreads;
-      if (by_hz.size() >= 2) {
-        std::vector<figures::PwmGroup> groups;
-        figures::PwmGroup* best = nullptr;
-        for (auto& [hz, g] : by_hz) {
-          g.reference = reference_curve(g.curves);
-          g.slope_spread = g.curves.size() >= 2 ? slope_spread(g.curves) : NAN;
-          if (g.curves.size() >= 2 && (best == nullptr || g.slope_spread < best->slope_spread)) {
-            best = &g;
-          }
+      if (workflow::several_pwm_frequencies(curves)) {
+        const workflow::PwmComparison cmp = workflow::compare_pwm(curves);
+        for (std::size_t i = 0; i < cmp.frequencies.size(); ++i) {
+          const workflow::PwmFrequency& f = cmp.frequencies[i];
+          spreads.push_back({f.pwm_hz, f.curves.size(), f.slope_spread, cmp.recommended == i});
         }
-        for (auto& [hz, g] : by_hz) {
-          g.recommended = &g == best;
-          groups.push_back(g);
-          spreads.push_back({g.pwm_hz, g.curves.size(), g.slope_spread, g.recommended});
-        }
-        figs.push_back({plot::render(figures::compare_pwm(groups, figures::file_names(torque_logs)),
+        figs.push_back({plot::render(figures::compare_pwm(workflow::figure_groups(cmp),
+                                                          figures::file_names(torque_logs)),
                                      plot::Format::kSvg, "report figure (compare-pwm)"),
                         "Torque-speed lines per PWM frequency on shared axes, and the slopes "
                         "against duty (an ideal motor's are all -K²/R)."});

@@ -93,9 +93,11 @@ struct DropWeightOptions {
   int max_iterations = 200;
   // Refine the least-squares fit under the quantiser's own likelihood (each
   // count puts the angle inside one cell), with edges jittered by
-  // edge_jitter_counts counts (standard deviation).
+  // edge_jitter_counts counts (standard deviation). 0.02 counts is the
+  // compromise between ideal and imperfect encoders (docs/benchmarks.md); the
+  // commands take this default (workflow/drop_weight.hpp).
   bool cell_likelihood = true;
-  double edge_jitter_counts = 0.05;
+  double edge_jitter_counts = 0.02;
 };
 
 struct DropWeightFit {

@@ -286,15 +286,11 @@ void check_run(const TorqueSpeedRun& run) {
 void check_mechanics(const Mechanics& m, const std::string& where) {
   if (!(m.inertia_kgm2 > 0) || !std::isfinite(m.inertia_kgm2)) {
     throw Error(
-        fmt::format("{}: the inertia J must be positive (motor.inertia_kgm2 or "
-                    "--inertia-kgm2), got {}",
-                    where, m.inertia_kgm2));
+        fmt::format("{}: the inertia J must be positive, got {} kg m^2", where, m.inertia_kgm2));
   }
   if (!(m.friction_torque_Nm >= 0) || !std::isfinite(m.friction_torque_Nm)) {
-    throw Error(
-        fmt::format("{}: the friction torque tau_f must not be negative "
-                    "(motor.friction_torque_Nm or --friction-Nm), got {}",
-                    where, m.friction_torque_Nm));
+    throw Error(fmt::format("{}: the friction torque tau_f must not be negative, got {} N m", where,
+                            m.friction_torque_Nm));
   }
 }
 
@@ -503,8 +499,7 @@ std::size_t reference_curve(const std::vector<TorqueSpeedCurve>& curves,
     std::string duties;
     for (const auto& c : curves)
       duties += fmt::format("{}{:.3f}", duties.empty() ? "" : ", ", c.duty);
-    throw Error(fmt::format("--reference-duty {}: no curve at that duty (the curves' duties: {})",
-                            *reference_duty, duties));
+    throw Error(fmt::format("no curve at that duty (the curves' duties: {})", duties));
   }
   return best;
 }
@@ -543,9 +538,9 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
   for (const DropWeightRun& r : drops) {
     if (!(r.load_mass_kg > 0) || !(r.pulley_radius_m > 0)) {
       throw Error(
-          fmt::format("{}: a drop-weight run needs load_mass_kg and pulley_radius_m "
-                      "(metadata, or --mass-kg and --pulley-radius-m)",
-                      r.source));
+          fmt::format("{}: a drop-weight run needs a positive load_mass_kg and "
+                      "pulley_radius_m, got {} kg and {} m",
+                      r.source, r.load_mass_kg, r.pulley_radius_m));
     }
     try {
       inits.push_back(detect_drop_weight_phases(encoder_trace(r)));
@@ -555,7 +550,9 @@ JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<To
   }
   Mechanics m0 = start;
   if (!(m0.inertia_kgm2 > 0)) {
-    if (drops.empty()) throw Error("the joint fit needs a starting J (--inertia-kgm2)");
+    if (drops.empty()) {
+      throw Error("the joint fit needs a starting J: no drop-weight run to take it from");
+    }
     const DropWeightRun& r = drops.front();
     const DropWeightPhases& d = inits.front();
     try {

@@ -1,4 +1,4 @@
-#include "io/motor_runs.hpp"
+#include "workflow/torque_speed.hpp"
 
 #include <fmt/format.h>
 
@@ -6,22 +6,15 @@
 #include <cstdlib>
 
 #include "core/error.hpp"
+#include "workflow/wheel.hpp"
 
-namespace boram {
+namespace boram::workflow {
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
 
-double travel(const std::vector<std::int64_t>& counts) {
-  double sum = 0;
-  for (std::size_t i = 1; i < counts.size(); ++i) {
-    sum += static_cast<double>(std::llabs(counts[i] - counts[i - 1]));
-  }
-  return sum;
-}
-
 std::vector<double> angles(const Log& log, const std::string& wheel) {
-  const auto& counts = wheel == "left" ? log.enc_left : log.enc_right;
+  const auto& counts = wheel_counts(log, wheel);
   std::vector<double> out;
   out.reserve(counts.size());
   double q = kTwoPi / log.encoder_cpr;
@@ -34,21 +27,6 @@ std::string source_of(const Log& log, const std::string& wheel) {
 }
 
 }  // namespace
-
-std::string choose_wheel(const Log& log, const std::optional<std::string>& wheel) {
-  if (wheel) {
-    if (*wheel != "left" && *wheel != "right") {
-      throw Error(fmt::format("--wheel {}: expected left or right", *wheel));
-    }
-    if ((*wheel == "left" ? log.enc_left : log.enc_right).empty()) {
-      throw Error(fmt::format("{}: no enc_{} column for --wheel {}", log.path, *wheel, *wheel));
-    }
-    return *wheel;
-  }
-  if (log.enc_right.empty()) return "left";
-  if (log.enc_left.empty()) return "right";
-  return travel(log.enc_right) > travel(log.enc_left) ? "right" : "left";
-}
 
 RunDefaults run_defaults(const ParamSet* params) {
   RunDefaults d;
@@ -114,34 +92,67 @@ TorqueSpeedRun torque_speed_run(const Log& log, const std::string& wheel,
   return r;
 }
 
-DropWeightRun drop_weight_run(const Log& log, const std::string& wheel,
-                              std::optional<double> mass_kg,
-                              std::optional<double> pulley_radius_m) {
-  if (log.experiment != "drop-weight") {
+Mechanics resolve_mechanics(const MechanicsRequest& request, const ParamSet* params,
+                            bool required) {
+  Mechanics m;
+  if (params != nullptr) {
+    m.gravity_m_s2 =
+        params->optional_number("environment.gravity_m_s2").value_or(Mechanics{}.gravity_m_s2);
+  }
+  if (request.inertia_kgm2) {
+    m.inertia_kgm2 = *request.inertia_kgm2;
+    if (!(m.inertia_kgm2 > 0) || !std::isfinite(m.inertia_kgm2)) {
+      throw Error(fmt::format("--inertia-kgm2 {}: must be positive", m.inertia_kgm2));
+    }
+  } else if (params != nullptr && params->has("motor.inertia_kgm2")) {
+    m.inertia_kgm2 = params->number("motor.inertia_kgm2");
+    if (!(m.inertia_kgm2 > 0) || !std::isfinite(m.inertia_kgm2)) {
+      throw Error(fmt::format("{}: motor.inertia_kgm2 = {}: the inertia J must be positive",
+                              params->where("motor.inertia_kgm2"), m.inertia_kgm2));
+    }
+    m.inertia_kgm2_stddev = params->optional_number("motor.inertia_kgm2_stddev").value_or(0);
+  } else if (required) {
     throw Error(
-        fmt::format("{}: experiment = {}, not a drop-weight log", log.path, log.experiment));
+        fmt::format("missing J: give --inertia-kgm2 or a parameter file with "
+                    "motor.inertia_kgm2 (e.g. from boram fit drop-weight){}",
+                    params != nullptr ? " (not in " + params->files() + ")" : ""));
   }
-  DropWeightRun r;
-  r.source = source_of(log, wheel);
-  r.t_s = log.t_s;
-  r.counts = wheel == "left" ? log.enc_left : log.enc_right;
-  r.encoder_cpr = log.encoder_cpr;
-  auto mass = mass_kg ? mass_kg : log.meta_number("load_mass_kg");
-  auto radius = pulley_radius_m ? pulley_radius_m : log.meta_number("pulley_radius_m");
-  if (!mass) {
-    throw Error(fmt::format("{}: missing metadata 'load_mass_kg' (or --mass-kg)", log.path));
-  }
-  if (!radius) {
+  if (request.friction_torque_Nm) {
+    m.friction_torque_Nm = *request.friction_torque_Nm;
+    if (!(m.friction_torque_Nm >= 0) || !std::isfinite(m.friction_torque_Nm)) {
+      throw Error(fmt::format("--friction-Nm {}: must not be negative", m.friction_torque_Nm));
+    }
+  } else if (params != nullptr && params->has("motor.friction_torque_Nm")) {
+    m.friction_torque_Nm = params->number("motor.friction_torque_Nm");
+    if (!(m.friction_torque_Nm >= 0) || !std::isfinite(m.friction_torque_Nm)) {
+      throw Error(fmt::format(
+          "{}: motor.friction_torque_Nm = {}: the friction torque tau_f must not be negative",
+          params->where("motor.friction_torque_Nm"), m.friction_torque_Nm));
+    }
+    m.friction_torque_Nm_stddev =
+        params->optional_number("motor.friction_torque_Nm_stddev").value_or(0);
+  } else if (required) {
     throw Error(
-        fmt::format("{}: missing metadata 'pulley_radius_m' (or --pulley-radius-m)", log.path));
+        fmt::format("missing tau_f: give --friction-Nm or a parameter file with "
+                    "motor.friction_torque_Nm (e.g. from boram fit drop-weight){}",
+                    params != nullptr ? " (not in " + params->files() + ")" : ""));
   }
-  if (!(*mass > 0) || !(*radius > 0)) {
-    throw Error(fmt::format("{}: the weight ({} kg) and the pulley radius ({} m) must be positive",
-                            log.path, *mass, *radius));
-  }
-  r.load_mass_kg = *mass;
-  r.pulley_radius_m = *radius;
-  return r;
+  return m;
 }
 
-}  // namespace boram
+TorqueSpeedAnalysis analyse_torque_speed(const std::vector<Log>& logs,
+                                         const std::optional<std::string>& wheel,
+                                         const ParamSet* params, const Mechanics& mech) {
+  const RunDefaults defaults = run_defaults(params);
+  TorqueSpeedAnalysis a;
+  for (const Log& log : logs)
+    a.runs.push_back(torque_speed_run(log, choose_wheel(log, wheel), defaults));
+  for (const TorqueSpeedRun& run : a.runs) {
+    TorqueSpeedFit fit = fit_torque_speed(run, mech);
+    a.warnings.insert(a.warnings.end(), fit.warnings.begin(), fit.warnings.end());
+    a.curves.insert(a.curves.end(), fit.curves.begin(), fit.curves.end());
+  }
+  return a;
+}
+
+}  // namespace boram::workflow

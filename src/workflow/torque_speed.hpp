@@ -1,20 +1,19 @@
-// From logs (../CONTRACT.md section 3) to the plain arrays the motor fits
-// take: one wheel's encoder angle, its duty and the set-up from the metadata.
+// The torque-speed analysis as `boram fit torque-speed`, `boram compare-pwm`,
+// `boram fit joint` and `boram report` run it: logs to the plain runs the
+// core fits take (one wheel's angle and duty, the set-up from the metadata),
+// J and tau_f from flags or parameter files, and every step of every log
+// fitted (core/torque_speed.hpp).
 #pragma once
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/torque_speed.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
 
-namespace boram {
-
-// "left" or "right": `wheel` when given (boram::Error if it is neither, or
-// that wheel's encoder column is missing), else the wheel that turned the
-// most (total travel) among those the log has.
-std::string choose_wheel(const Log& log, const std::optional<std::string>& wheel);
+namespace boram::workflow {
 
 // What a torque-speed fit needs beyond the log: fallbacks from the parameter
 // files for metadata the log lacks.
@@ -34,9 +33,27 @@ RunDefaults run_defaults(const ParamSet* params);
 TorqueSpeedRun torque_speed_run(const Log& log, const std::string& wheel,
                                 const RunDefaults& defaults);
 
-// The drop-weight run of one wheel; `mass_kg` and `pulley_radius_m` override
-// the metadata (the flags --mass-kg, --pulley-radius-m).
-DropWeightRun drop_weight_run(const Log& log, const std::string& wheel,
-                              std::optional<double> mass_kg, std::optional<double> pulley_radius_m);
+// J and tau_f as the user gave them (--inertia-kgm2, --friction-Nm).
+struct MechanicsRequest {
+  std::optional<double> inertia_kgm2;
+  std::optional<double> friction_torque_Nm;
+};
 
-}  // namespace boram
+// J and tau_f: the request overrides the parameter files (motor.inertia_kgm2,
+// motor.friction_torque_Nm, with their _stddev); g from
+// environment.gravity_m_s2. boram::Error naming the flag or the key whose
+// value is not physical, or what is missing when `required`.
+Mechanics resolve_mechanics(const MechanicsRequest& request, const ParamSet* params, bool required);
+
+// Every log's run (its wheel by choose_wheel, workflow/wheel.hpp; `wheel`
+// forces one) and every step of every run fitted with `mech`.
+struct TorqueSpeedAnalysis {
+  std::vector<TorqueSpeedRun> runs;      // one per log, in order
+  std::vector<TorqueSpeedCurve> curves;  // every step of every run, in order
+  std::vector<std::string> warnings;     // the fits' warnings, each naming its step
+};
+TorqueSpeedAnalysis analyse_torque_speed(const std::vector<Log>& logs,
+                                         const std::optional<std::string>& wheel,
+                                         const ParamSet* params, const Mechanics& mech);
+
+}  // namespace boram::workflow

@@ -1,0 +1,89 @@
+#include "workflow/drop_weight.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "core/error.hpp"
+#include "workflow/wheel.hpp"
+
+namespace boram::workflow {
+namespace {
+
+double setup_value(const Log& log, const std::optional<double>& flag, const char* key,
+                   const char* flag_name) {
+  if (flag) {
+    if (!(std::isfinite(*flag) && *flag > 0)) {
+      throw Error(fmt::format("{} {}: must be positive", flag_name, *flag));
+    }
+    return *flag;
+  }
+  std::optional<double> meta = log.meta_number(key);
+  if (!meta) {
+    throw Error(fmt::format("{}: missing metadata key '{}' (a '# {} = ...' line) and no {} given",
+                            log.path, key, key, flag_name));
+  }
+  if (!(std::isfinite(*meta) && *meta > 0)) {
+    throw Error(fmt::format("{}: metadata '{}' = {} must be positive", log.path, key, *meta));
+  }
+  return *meta;
+}
+
+}  // namespace
+
+DropWeightSetup drop_weight_setup(const Log& log, const DropWeightRequest& request) {
+  DropWeightSetup setup;
+  setup.load_mass_kg = setup_value(log, request.mass_kg, "load_mass_kg", "--mass-kg");
+  setup.pulley_radius_m =
+      setup_value(log, request.pulley_radius_m, "pulley_radius_m", "--pulley-radius-m");
+  if (!(std::isfinite(request.gravity_m_s2) && request.gravity_m_s2 > 0)) {
+    throw Error(fmt::format("--gravity-m-s2 {}: must be positive", request.gravity_m_s2));
+  }
+  setup.gravity_m_s2 = request.gravity_m_s2;
+  return setup;
+}
+
+DropWeightOptions drop_weight_options(const DropWeightRequest& request) {
+  const double s = request.edge_jitter_counts;
+  if (!(std::isfinite(s) && s >= 0 && s < 0.5)) {
+    throw Error(fmt::format("--edge-jitter-counts {}: must be in [0, 0.5)", s));
+  }
+  DropWeightOptions options;
+  options.cell_likelihood = s > 0;
+  if (options.cell_likelihood) options.edge_jitter_counts = s;
+  return options;
+}
+
+DropWeightAnalysis analyse_drop_weight(const Log& log, const DropWeightRequest& request) {
+  DropWeightAnalysis a;
+  a.wheel = choose_wheel(log, request.wheel);
+  a.setup = drop_weight_setup(log, request);
+  const DropWeightOptions options = drop_weight_options(request);
+  a.trace = EncoderTrace{log.t_s, wheel_counts(log, a.wheel), log.encoder_cpr};
+  try {
+    a.fit = fit_drop_weight(a.trace, a.setup, options);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {} wheel: {}", log.path, a.wheel, e.what()));
+  }
+  for (const std::string& w : a.fit.warnings) a.warnings.push_back(log.path + ": " + w);
+  return a;
+}
+
+DropWeightRun drop_weight_run(const Log& log, const std::string& wheel,
+                              const DropWeightRequest& request) {
+  if (log.experiment != "drop-weight") {
+    throw Error(
+        fmt::format("{}: experiment = {}, not a drop-weight log", log.path, log.experiment));
+  }
+  const DropWeightSetup setup = drop_weight_setup(log, request);
+  DropWeightRun r;
+  r.source = fmt::format("{} ({} wheel)", log.path, wheel);
+  r.t_s = log.t_s;
+  r.counts = wheel_counts(log, wheel);
+  r.encoder_cpr = log.encoder_cpr;
+  r.load_mass_kg = setup.load_mass_kg;
+  r.pulley_radius_m = setup.pulley_radius_m;
+  return r;
+}
+
+}  // namespace boram::workflow
