@@ -107,6 +107,17 @@ void print_human(const DropWeightFit& f, const Log& log, const std::string& whee
       f.samples_rest, f.release_time_s, f.release_time_s_stddev, f.samples_accelerating,
       f.detach_time_s, f.detach_time_s_stddev, f.samples_coasting, f.stop_time_s,
       f.samples_stopped);
+  fmt::print("friction: {}", drop_weight_friction_name(f.friction));
+  if (f.friction == DropWeightFriction::kCoulombViscous) {
+    fmt::print(", b = {:.5g} +- {:.2g} N m s/rad", f.viscous_friction_Nm_s_per_rad,
+               f.viscous_friction_Nm_s_per_rad_stddev);
+  }
+  fmt::print(" (chosen by BIC and a likelihood-ratio test of b: p = {:.3g})\n", f.viscous_p_value);
+  for (const DropWeightStructureFit& m : f.structures) {
+    fmt::print("  {:<16} BIC {:>12.2f}  AIC {:>12.2f}  J {:.5g}  tau_f {:.5g}  b {:.3g}\n",
+               drop_weight_friction_name(m.friction), m.bic, m.aic, m.inertia_kgm2,
+               m.friction_torque_Nm, m.viscous_friction_Nm_s_per_rad);
+  }
   fmt::print(
       "residual RMS {:.4g} rad = {:.3f} counts (quantisation alone: {:.3f}); "
       "Ceres converged in {} iterations{}\n",
@@ -153,10 +164,13 @@ int run(const DropWeightOptionsCli& o) {
 
   if (!o.write_params.empty()) {
     IdentifiedUpdate update;
-    update.values = {{"motor.inertia_kgm2", fit.inertia_kgm2},
-                     {"motor.inertia_kgm2_stddev", fit.inertia_kgm2_stddev},
-                     {"motor.friction_torque_Nm", fit.friction_torque_Nm},
-                     {"motor.friction_torque_Nm_stddev", fit.friction_torque_Nm_stddev}};
+    update.values = {
+        {"motor.inertia_kgm2", fit.inertia_kgm2},
+        {"motor.inertia_kgm2_stddev", fit.inertia_kgm2_stddev},
+        {"motor.friction_torque_Nm", fit.friction_torque_Nm},
+        {"motor.friction_torque_Nm_stddev", fit.friction_torque_Nm_stddev},
+        {"motor.viscous_friction_Nm_s_per_rad", fit.viscous_friction_Nm_s_per_rad},
+        {"motor.viscous_friction_Nm_s_per_rad_stddev", fit.viscous_friction_Nm_s_per_rad_stddev}};
     update.provenance_name = "drop_weight";
     update.provenance = {{"log", o.log},
                          {"wheel", wheel},
@@ -167,6 +181,7 @@ int run(const DropWeightOptionsCli& o) {
                          {"gravity_m_s2", setup.gravity_m_s2},
                          {"accel_rad_s2", fit.accel_rad_s2},
                          {"decel_rad_s2", fit.decel_rad_s2},
+                         {"friction_model", drop_weight_friction_name(fit.friction)},
                          {"rmse_rad", fit.rmse_rad}};
     write_identified_params(o.write_params, update);
   }
@@ -177,6 +192,25 @@ int run(const DropWeightOptionsCli& o) {
     j["J_kgm2_stddev"] = fit.inertia_kgm2_stddev;
     j["tau_f_Nm"] = fit.friction_torque_Nm;
     j["tau_f_Nm_stddev"] = fit.friction_torque_Nm_stddev;
+    j["viscous_friction_Nm_s_per_rad"] = fit.viscous_friction_Nm_s_per_rad;
+    j["viscous_friction_Nm_s_per_rad_stddev"] = fit.viscous_friction_Nm_s_per_rad_stddev;
+    j["friction_model"] = drop_weight_friction_name(fit.friction);
+    nlohmann::json models = nlohmann::json::array();
+    for (const DropWeightStructureFit& m : fit.structures) {
+      models.push_back({{"friction_model", drop_weight_friction_name(m.friction)},
+                        {"parameters", m.parameters},
+                        {"chi2", m.chi2},
+                        {"bic", m.bic},
+                        {"aic", m.aic},
+                        {"J_kgm2", m.inertia_kgm2},
+                        {"tau_f_Nm", m.friction_torque_Nm},
+                        {"viscous_friction_Nm_s_per_rad", m.viscous_friction_Nm_s_per_rad}});
+    }
+    j["friction_models"] = models;
+    j["viscous_likelihood_ratio"] = fit.likelihood_ratio;
+    j["viscous_p_value"] = fit.viscous_p_value;
+    j["braking_detected"] = fit.braking.detected;
+    if (fit.braking.detected) j["braked_above_rad_s"] = fit.braking.hinge_rate_rad_s;
     j["accel_rad_s2"] = fit.accel_rad_s2;
     j["accel_rad_s2_stddev"] = fit.accel_rad_s2_stddev;
     j["decel_rad_s2"] = fit.decel_rad_s2;

@@ -25,47 +25,112 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
 
 #include "core/error.hpp"
 
 namespace boram {
 namespace {
 
-// The piecewise model of drop_weight.hpp, for doubles and Ceres jets.
+double scalar_of(double v) { return v; }
+template <typename T, int N>
+double scalar_of(const ceres::Jet<T, N>& v) {
+  return v.a;
+}
+
+// The exponential approach of w_dot = a - k w from w(0) = w0 (k >= 0):
+//   w(u) = w0 e^{-k u} + a u f1(k u),  theta(u) = theta0 + w0 u f1(k u) + a u^2 f2(k u)
+// with f1(x) = (1 - e^{-x}) / x and f2(x) = (x - 1 + e^{-x}) / x^2, both 1 and
+// 1/2 at x = 0 (the constant-acceleration parabola). Near 0 they are taken
+// from their series, where the closed forms cancel.
 template <typename T>
-T piecewise_angle(double t, const T* p) {
+T decay_f1(const T& x) {
+  using std::expm1;
+  if (std::abs(scalar_of(x)) < 1e-2) {
+    return 1.0 - x * (1.0 / 2 - x * (1.0 / 6 - x * (1.0 / 24 - x / 120.0)));
+  }
+  return -expm1(-x) / x;
+}
+template <typename T>
+T decay_f2(const T& x) {
+  using std::expm1;
+  if (std::abs(scalar_of(x)) < 1e-2) {
+    return 0.5 - x * (1.0 / 6 - x * (1.0 / 24 - x * (1.0 / 120 - x / 720.0)));
+  }
+  return (x + expm1(-x)) / (x * x);
+}
+// log(1 + x) / x, 1 at x = 0.
+template <typename T>
+T log1p_ratio(const T& x) {
+  using std::log1p;
+  if (std::abs(scalar_of(x)) < 1e-2) {
+    return 1.0 - x * (0.5 - x * (1.0 / 3 - x * (0.25 - x / 5.0)));
+  }
+  return log1p(x) / x;
+}
+
+// The model of drop_weight.hpp, for doubles and Ceres jets; p = [c, t0, td,
+// a1, a2], k = b / J.
+//   accelerating (eqs. 23-24 with b w): (J + m r^2) w_dot = m g r - tau_f - b w,
+//     so w_dot = a1 - k1 w with a1 = (m g r - tau_f) / (J + m r^2) and
+//     k1 = b / (J + m r^2) = k (g - r a1) / (g - r a2) (from J = m r (g - r a1)
+//     / (a1 - a2), eqs. 23-25);
+//   coasting (eq. 25 with b w): J w_dot = -tau_f - b w, so w_dot = a2 - k w
+//     with a2 = -tau_f / J;
+//   stopped when w reaches 0: u_s = log(1 + k w_d / |a2|) / k after the detach.
+// k = 0 is the piecewise parabola. `rate` (optional) receives d theta / dt.
+template <typename T>
+T model_angle(double t, const T* p, const T& k, double rp, double g, T* rate = nullptr) {
   const T& c = p[0];
   const T& t0 = p[1];
   const T& td = p[2];
   const T& a1 = p[3];
   const T& a2 = p[4];
-  if (t < t0) return c;  // rest
-  if (t < td) {          // accelerating: theta = c + a1 (t - t0)^2 / 2
+  if (t < t0) {  // rest
+    if (rate) *rate = T(0.0);
+    return c;
+  }
+  const T k1 = k * (g - rp * a1) / (g - rp * a2);
+  if (t < td) {  // accelerating from rest
     const T u = t - t0;
-    return c + 0.5 * a1 * u * u;
+    const T x = k1 * u;
+    if (rate) *rate = a1 * u * decay_f1(x);
+    return c + a1 * u * u * decay_f2(x);
   }
   const T d = td - t0;  // coasting from the detach angle and rate
-  const T wd = a1 * d;
+  const T xd = k1 * d;
+  const T wd = a1 * d * decay_f1(xd);
+  const T theta_d = c + a1 * d * d * decay_f2(xd);
   T u = t - td;
+  bool stopped = false;
   if (a2 < 0.0) {
-    const T us = -wd / a2;  // stopped: the rate reached zero at ts = td + us
-    if (u > us) u = us;
+    const T us = wd / -a2 * log1p_ratio(k * wd / -a2);  // the rate reaches zero
+    if (u > us) {
+      u = us;
+      stopped = true;
+    }
   }
-  return c + 0.5 * a1 * d * d + wd * u + 0.5 * a2 * u * u;
+  const T x = k * u;
+  if (rate) {
+    using std::exp;
+    *rate = stopped ? T(0.0) : wd * exp(-x) + a2 * u * decay_f1(x);
+  }
+  return theta_d + wd * u * decay_f1(x) + a2 * u * u * decay_f2(x);
 }
 
-// One encoder sample: r = w (theta(t; p) - theta_measured) / sigma_q.
+// One encoder sample: r = w (theta(t; p, k) - theta_measured) / sigma_q.
 struct AngleResidual {
   template <typename T>
-  bool operator()(const T* const p, T* residual) const {
-    residual[0] = scale * (piecewise_angle(t_s, p) - theta_rad);
+  bool operator()(const T* const p, const T* const k, T* residual) const {
+    residual[0] = scale * (model_angle(t_s, p, k[0], rp, g) - theta_rad);
     return true;
   }
-  static ceres::CostFunction* Create(double t_s, double theta_rad, double scale) {
-    return new ceres::AutoDiffCostFunction<AngleResidual, 1, 5>(
-        new AngleResidual{t_s, theta_rad, scale});
+  static ceres::CostFunction* Create(double t_s, double theta_rad, double scale, double rp,
+                                     double g) {
+    return new ceres::AutoDiffCostFunction<AngleResidual, 1, 5, 1>(
+        new AngleResidual{t_s, theta_rad, scale, rp, g});
   }
-  const double t_s, theta_rad, scale;
+  const double t_s, theta_rad, scale, rp, g;
 };
 
 // The quantiser's own likelihood. A count n says the angle lies in one cell,
@@ -108,27 +173,33 @@ std::pair<double, double> drop_weight_cell_residual(double e, double q, double s
 
 namespace {
 
-// One encoder sample under the quantiser's likelihood (analytic derivatives,
-// from drop_weight_angle's gradient).
-class CellResidual : public ceres::SizedCostFunction<1, 5> {
+// One encoder sample under the quantiser's likelihood (derivatives of the
+// model by forward-mode jets, then the chain rule through dr/de).
+class CellResidual : public ceres::SizedCostFunction<1, 5, 1> {
  public:
-  CellResidual(double t_s, double theta_rad, double q, double s)
-      : t_s_(t_s), theta_rad_(theta_rad), q_(q), s_(s) {}
+  CellResidual(double t_s, double theta_rad, double q, double s, double rp, double g)
+      : t_s_(t_s), theta_rad_(theta_rad), q_(q), s_(s), rp_(rp), g_(g) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
-    const DropWeightParams p = Eigen::Map<const DropWeightParams>(parameters[0]);
-    DropWeightParams g;
-    const double e = drop_weight_angle(t_s_, p, &g) - theta_rad_;
+    using Jet = ceres::Jet<double, 6>;
+    Jet p[5];
+    for (int i = 0; i < 5; ++i) p[i] = Jet(parameters[0][i], i);
+    const Jet k(parameters[1][0], 5);
+    const Jet theta = model_angle(t_s_, p, k, rp_, g_);
+    const double e = theta.a - theta_rad_;
     auto [r, dr] = drop_weight_cell_residual(e, q_, s_);
     residuals[0] = r;
-    if (jacobians != nullptr && jacobians[0] != nullptr) {
-      for (int k = 0; k < 5; ++k) jacobians[0][k] = dr * g(k);
+    if (jacobians != nullptr) {
+      if (jacobians[0] != nullptr) {
+        for (int i = 0; i < 5; ++i) jacobians[0][i] = dr * theta.v[i];
+      }
+      if (jacobians[1] != nullptr) jacobians[1][0] = dr * theta.v[5];
     }
     return std::isfinite(r);
   }
 
  private:
-  double t_s_, theta_rad_, q_, s_;
+  double t_s_, theta_rad_, q_, s_, rp_, g_;
 };
 
 void check_setup(const DropWeightSetup& s) {
@@ -258,7 +329,7 @@ Eigen::Matrix<double, 3, 2> drop_weight_torques_jacobian(double a1, double a2,
 }
 
 double drop_weight_angle(double t, const DropWeightParams& p, DropWeightParams* gradient) {
-  const double theta = piecewise_angle(t, p.data());
+  const double theta = model_angle(t, p.data(), 0.0, 0.0, 1.0);  // k = 0
   if (gradient == nullptr) return theta;
   const double t0 = p(1), td = p(2), a1 = p(3), a2 = p(4);
   DropWeightParams& g = *gradient;
@@ -373,39 +444,55 @@ DropWeightPhases detect_drop_weight_phases(const EncoderTrace& trace,
   return ph;
 }
 
-DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& setup,
-                              const DropWeightOptions& options) {
-  check_setup(setup);
-  const DropWeightPhases ph = detect_drop_weight_phases(trace, options.min_phase_samples);
-  const std::size_t n = trace.t_s.size();
-  const double q = ph.quantum_rad;
-  const double sigma_q = q / std::sqrt(12.0);
+const char* drop_weight_friction_name(DropWeightFriction f) {
+  return f == DropWeightFriction::kCoulomb ? "coulomb" : "coulomb+viscous";
+}
 
-  // Weights: 1/sqrt(k) for each sample of a run of k equal counts.
-  std::vector<double> weight(n, 1.0);
-  if (options.collapse_repeated_counts) {
-    std::size_t start = 0;
-    for (std::size_t i = 1; i <= n; ++i) {
-      if (i == n || trace.counts[i] != trace.counts[start]) {
-        const double w = 1 / std::sqrt(static_cast<double>(i - start));
-        for (std::size_t j = start; j < i; ++j) weight[j] = w;
-        start = i;
-      }
-    }
-  }
-  std::vector<double> theta(n);
-  const std::int64_t c0 = trace.counts.front();
-  for (std::size_t i = 0; i < n; ++i) {
-    theta[i] = static_cast<double>(ph.direction * (trace.counts[i] - c0)) * q;
-  }
+double drop_weight_viscous_angle(double t, const DropWeightParams& p, double k, double rp,
+                                 double g) {
+  return model_angle(t, p.data(), k, rp, g);
+}
 
-  DropWeightParams p;
-  p << ph.initial_angle_rad, ph.release_time_s, ph.detach_time_s, ph.accel_rad_s2, ph.decel_rad_s2;
-  ceres::Problem problem;
-  for (std::size_t i = 0; i < n; ++i) {
-    problem.AddResidualBlock(AngleResidual::Create(trace.t_s[i], theta[i], weight[i] / sigma_q),
-                             nullptr, p.data());
-  }
+double drop_weight_viscous_rate(double t, const DropWeightParams& p, double k, double rp,
+                                double g) {
+  double rate = 0;
+  model_angle(t, p.data(), k, rp, g, &rate);
+  return rate;
+}
+
+Eigen::Matrix<double, 4, 3> drop_weight_viscous_jacobian(double a1, double a2, double k,
+                                                         const DropWeightSetup& s) {
+  const Eigen::Matrix<double, 3, 2> G = drop_weight_torques_jacobian(a1, a2, s);
+  const double J = drop_weight_torques(a1, a2, s).inertia_kgm2;
+  Eigen::Matrix<double, 4, 3> out = Eigen::Matrix<double, 4, 3>::Zero();
+  out.block<3, 2>(0, 0) = G;
+  out(3, 0) = k * G(1, 0);  // b = k J
+  out(3, 1) = k * G(1, 1);
+  out(3, 2) = J;
+  return out;
+}
+
+namespace {
+
+// What every structure's fit shares: the samples as angles in the direction
+// of motion, and their weights.
+struct FitData {
+  const std::vector<double>& t;
+  std::vector<double> theta, weight;
+  double q = 0, sigma_q = 0, weight_sq = 0, rp = 0, g = 0;
+};
+
+struct StructureResult {
+  DropWeightParams p = DropWeightParams::Zero();
+  double k = 0;
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  double chi2 = 0, chi2_per_dof = 0;
+  bool cell_likelihood = false;
+  int iterations = 0;
+  std::vector<std::string> warnings;
+};
+
+ceres::Solver::Options solver_options(const DropWeightOptions& options) {
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_QR;
   solver.max_num_iterations = options.max_iterations;
@@ -415,39 +502,72 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
   solver.logging_type = ceres::SILENT;
   solver.minimizer_progress_to_stdout = false;
   solver.num_threads = 1;
+  return solver;
+}
+
+// One structure: stage 1 (least squares, covariance), then stage 2 (the
+// quantiser's likelihood). Coulomb holds k at 0; viscous bounds it below by
+// 0. Throws boram::Error when stage 1 does not converge or its covariance
+// cannot be computed.
+StructureResult fit_structure(const FitData& d, DropWeightParams p, double k, bool viscous,
+                              const DropWeightOptions& options) {
+  const std::size_t n = d.t.size();
+  const int parameters = viscous ? 6 : 5;
+  if (!viscous) k = 0;
+  ceres::Problem problem;
+  for (std::size_t i = 0; i < n; ++i) {
+    problem.AddResidualBlock(
+        AngleResidual::Create(d.t[i], d.theta[i], d.weight[i] / d.sigma_q, d.rp, d.g), nullptr,
+        p.data(), &k);
+  }
+  if (viscous) {
+    problem.SetParameterLowerBound(&k, 0, 0.0);
+  } else {
+    problem.SetParameterBlockConstant(&k);
+  }
+  const ceres::Solver::Options solver = solver_options(options);
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &problem, &summary);
-
-  DropWeightFit fit;
-  fit.direction = ph.direction;
-  fit.quantum_rad = q;
-  fit.params = p;
-  fit.iterations = static_cast<int>(summary.iterations.size());
-  fit.converged =
-      summary.IsSolutionUsable() && summary.termination_type == ceres::CONVERGENCE && p.allFinite();
-  if (!fit.converged) {
+  StructureResult out;
+  out.iterations = static_cast<int>(summary.iterations.size());
+  if (!(summary.IsSolutionUsable() && summary.termination_type == ceres::CONVERGENCE &&
+        p.allFinite() && std::isfinite(k))) {
     throw Error(fmt::format("the fit did not converge ({} after {} iterations): {}",
                             ceres::TerminationTypeToString(summary.termination_type),
-                            fit.iterations, summary.message));
+                            out.iterations, summary.message));
   }
   // The uncertainty: the least-squares covariance at its own solution, in
   // units of sigma_q^2, scaled up by the chi-square per degree of freedom when
   // the residuals exceed quantisation.
-  double weight_sq = 0;
-  for (double w : weight) weight_sq += w * w;
-  fit.chi2_per_dof = 2 * summary.final_cost / std::max(weight_sq - 5, 1.0);
+  out.chi2 = 2 * summary.final_cost;
+  out.chi2_per_dof = out.chi2 / std::max(d.weight_sq - parameters, 1.0);
   {
     ceres::Covariance::Options cov_options;
     cov_options.algorithm_type = ceres::DENSE_SVD;
     cov_options.num_threads = 1;
     ceres::Covariance covariance(cov_options);
     std::vector<std::pair<const double*, const double*>> blocks = {{p.data(), p.data()}};
+    if (viscous) {
+      blocks.emplace_back(p.data(), &k);
+      blocks.emplace_back(&k, &k);
+    }
     Eigen::Matrix<double, 5, 5, Eigen::RowMajor> cov;
-    if (!covariance.Compute(blocks, &problem) ||
-        !covariance.GetCovarianceBlock(p.data(), p.data(), cov.data()) || !cov.allFinite()) {
+    Eigen::Matrix<double, 5, 1> cross = Eigen::Matrix<double, 5, 1>::Zero();
+    double kk = 0;
+    bool ok = covariance.Compute(blocks, &problem) &&
+              covariance.GetCovarianceBlock(p.data(), p.data(), cov.data());
+    if (ok && viscous) {
+      ok = covariance.GetCovarianceBlock(p.data(), &k, cross.data()) &&
+           covariance.GetCovarianceBlock(&k, &k, &kk);
+    }
+    if (!ok || !cov.allFinite() || !cross.allFinite() || !std::isfinite(kk)) {
       throw Error("the fit is degenerate: its covariance cannot be computed");
     }
-    fit.covariance = cov * std::max(1.0, fit.chi2_per_dof);
+    out.covariance.block<5, 5>(0, 0) = cov;
+    out.covariance.block<5, 1>(0, 5) = cross;
+    out.covariance.block<1, 5>(5, 0) = cross.transpose();
+    out.covariance(5, 5) = kk;
+    out.covariance *= std::max(1.0, out.chi2_per_dof);
   }
 
   // Stage 2: the quantiser's own likelihood, started from the least-squares
@@ -457,29 +577,265 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
   // covariance above stays the reported one: conservative for this estimate.
   if (options.cell_likelihood) {
     const DropWeightParams least_squares = p;
-    const double s = options.edge_jitter_counts * q;
+    const double least_squares_k = k;
+    const double s = options.edge_jitter_counts * d.q;
     ceres::Problem cells;
     for (std::size_t i = 0; i < n; ++i) {
       // A Cauchy loss beyond 3 edge-jitter deviations outside the cell: a
       // glitched count must not pull the fit.
-      cells.AddResidualBlock(new CellResidual(trace.t_s[i], theta[i], q, s),
-                             new ceres::CauchyLoss(3.0), p.data());
+      cells.AddResidualBlock(new CellResidual(d.t[i], d.theta[i], d.q, s, d.rp, d.g),
+                             new ceres::CauchyLoss(3.0), p.data(), &k);
+    }
+    if (viscous) {
+      cells.SetParameterLowerBound(&k, 0, 0.0);
+    } else {
+      cells.SetParameterBlockConstant(&k);
     }
     ceres::Solver::Summary cell_summary;
     ceres::Solve(solver, &cells, &cell_summary);
     if (cell_summary.IsSolutionUsable() && cell_summary.termination_type == ceres::CONVERGENCE &&
-        p.allFinite() && p(2) > p(1) && p(3) > 0) {
-      fit.cell_likelihood = true;
-      fit.iterations += static_cast<int>(cell_summary.iterations.size());
+        p.allFinite() && std::isfinite(k) && p(2) > p(1) && p(3) > 0) {
+      out.cell_likelihood = true;
+      out.iterations += static_cast<int>(cell_summary.iterations.size());
     } else {
       p = least_squares;
-      fit.warnings.push_back(
+      k = least_squares_k;
+      out.warnings.push_back(
           fmt::format("the quantiser-likelihood refinement did not converge ({}); reporting the "
                       "least-squares fit",
                       ceres::TerminationTypeToString(cell_summary.termination_type)));
     }
   }
+  out.p = p;
+  out.k = k;
+  return out;
+}
 
+// Least-squares straight line, or line with a hinge, through (w_i, y_i) with
+// standard deviations s_i: y = alpha + beta w [+ h max(0, w - w_c)].
+// Returns the chi-square; `coef` receives (alpha, beta, h).
+double weighted_fit(const std::vector<double>& w, const std::vector<double>& y,
+                    const std::vector<double>& sd, double hinge, bool with_hinge,
+                    Eigen::Vector3d& coef) {
+  const int m = with_hinge ? 3 : 2;
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(w.size()), m);
+  Eigen::VectorXd b(static_cast<Eigen::Index>(w.size()));
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    const auto r = static_cast<Eigen::Index>(i);
+    A(r, 0) = 1 / sd[i];
+    A(r, 1) = w[i] / sd[i];
+    if (with_hinge) A(r, 2) = std::max(0.0, w[i] - hinge) / sd[i];
+    b(r) = y[i] / sd[i];
+  }
+  Eigen::VectorXd x = A.colPivHouseholderQr().solve(b);
+  coef.setZero();
+  for (int i = 0; i < m; ++i) coef(i) = x(i);
+  return (A * x - b).squaredNorm();
+}
+
+}  // namespace
+
+DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t,
+                                             const std::vector<double>& theta, double q, double td,
+                                             double ts) {
+  DropWeightBraking out;
+  // The coasting samples, a little away from the detach and the stop.
+  const std::size_t begin = first_at_or_after(t, td);
+  const std::size_t end = first_at_or_after(t, ts);
+  if (end <= begin + 40) return out;
+  const double dt = (t[end - 1] - t[begin]) / static_cast<double>(end - 1 - begin);
+  const std::size_t from = first_at_or_after(t, td + 2 * dt);
+  const std::size_t to = first_at_or_after(t, ts - 2 * dt);
+  if (to <= from + 40) return out;
+  // Windows of equal travel: the angle left to the stop goes as the square of
+  // the rate, so the windows crowd where the wheel is fast.
+  constexpr int kWindows = 20;
+  constexpr std::size_t kMinSamples = 8;
+  const double start_angle = theta[from], travel = theta[to - 1] - theta[from];
+  if (!(travel > 40 * q)) return out;
+  const double sigma_q = q / std::sqrt(12.0);
+  std::vector<double> rate, decel, sd;
+  std::size_t lo = from;
+  for (int k = 1; k <= kWindows; ++k) {
+    const double bound = start_angle + travel * k / kWindows;
+    std::size_t hi = lo;
+    while (hi < to && (theta[hi] < bound || k == kWindows)) ++hi;
+    if (hi >= lo + kMinSamples && theta[hi - 1] - theta[lo] >= 6 * q) {
+      Parabola pb;
+      if (fit_parabola(t, theta, lo, hi, pb)) {
+        // The variance of gamma under independent errors of sigma_q: the
+        // (2, 2) entry of (X^T X)^-1 sigma_q^2.
+        Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+        for (std::size_t i = lo; i < hi; ++i) {
+          const double u = t[i] - pb.centre;
+          const Eigen::Vector3d row(1, u, u * u);
+          A += row * row.transpose();
+        }
+        const double var_gamma = A.inverse()(2, 2) * sigma_q * sigma_q;
+        rate.push_back(pb.beta);
+        decel.push_back(2 * pb.gamma);
+        sd.push_back(2 * std::sqrt(std::max(var_gamma, 0.0)));
+      }
+    }
+    lo = hi;
+  }
+  out.windows = rate.size();
+  if (out.windows < 8) return out;
+  Eigen::Vector3d line;
+  out.chi2_line = weighted_fit(rate, decel, sd, 0, false, line);
+  // The hinge at each window's rate, keeping at least 2 windows above it and
+  // 4 below.
+  std::vector<double> sorted = rate;
+  std::sort(sorted.begin(), sorted.end());
+  double best = HUGE_VAL;
+  Eigen::Vector3d best_coef = Eigen::Vector3d::Zero();
+  for (std::size_t i = 3; i + 2 < sorted.size(); ++i) {
+    Eigen::Vector3d coef;
+    const double chi2 = weighted_fit(rate, decel, sd, sorted[i], true, coef);
+    if (chi2 < best) {
+      best = chi2;
+      best_coef = coef;
+      out.hinge_rate_rad_s = sorted[i];
+    }
+  }
+  if (!std::isfinite(best)) return out;
+  // Scale both by the hinge model's own scatter when it exceeds the
+  // quantisation (window errors beyond sigma_q).
+  const double dof = static_cast<double>(out.windows) - 4;
+  const double scale = std::max(1.0, best / dof);
+  out.chi2_line /= scale;
+  out.chi2_hinge = best / scale;
+  out.top_rate_rad_s = sorted.back();
+  std::size_t top = 0;
+  for (std::size_t i = 0; i < rate.size(); ++i) {
+    if (rate[i] > rate[top]) top = i;
+  }
+  out.top_decel_rad_s2 = decel[top];
+  const double below = best_coef(0) + best_coef(1) * out.top_rate_rad_s;  // friction alone
+  const double with_hinge = below + best_coef(2) * (out.top_rate_rad_s - out.hinge_rate_rad_s);
+  out.line_decel_rad_s2 = below;
+  // Braked: the hinge explains the windows far better than any line (a
+  // chi-square drop of 25 for two extra parameters, the hinge's slope and
+  // place), and it adds deceleration at speed: at the top rate at least a
+  // quarter more than friction below the hinge gives.
+  const double extra = below - with_hinge;  // > 0: more deceleration
+  out.detected = out.chi2_line - out.chi2_hinge > 25 && best_coef(2) < 0 &&
+                 extra > 0.25 * std::abs(below) && std::abs(below) > 0;
+  return out;
+}
+
+DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& setup,
+                              const DropWeightOptions& options) {
+  check_setup(setup);
+  const DropWeightPhases ph = detect_drop_weight_phases(trace, options.min_phase_samples);
+  const std::size_t n = trace.t_s.size();
+  FitData data{trace.t_s,
+               {},
+               {},
+               ph.quantum_rad,
+               ph.quantum_rad / std::sqrt(12.0),
+               0,
+               setup.pulley_radius_m,
+               setup.gravity_m_s2};
+  const double q = data.q;
+
+  // Weights: 1/sqrt(k) for each sample of a run of k equal counts.
+  data.weight.assign(n, 1.0);
+  if (options.collapse_repeated_counts) {
+    std::size_t start = 0;
+    for (std::size_t i = 1; i <= n; ++i) {
+      if (i == n || trace.counts[i] != trace.counts[start]) {
+        const double w = 1 / std::sqrt(static_cast<double>(i - start));
+        for (std::size_t j = start; j < i; ++j) data.weight[j] = w;
+        start = i;
+      }
+    }
+  }
+  for (double w : data.weight) data.weight_sq += w * w;
+  data.theta.resize(n);
+  const std::int64_t c0 = trace.counts.front();
+  for (std::size_t i = 0; i < n; ++i) {
+    data.theta[i] = static_cast<double>(ph.direction * (trace.counts[i] - c0)) * q;
+  }
+
+  DropWeightParams start;
+  start << ph.initial_angle_rad, ph.release_time_s, ph.detach_time_s, ph.accel_rad_s2,
+      ph.decel_rad_s2;
+  const StructureResult coulomb = fit_structure(data, start, 0, false, options);
+
+  // Coulomb + viscous, started from the Coulomb solution with a tenth of the
+  // deceleration at the detach rate given to b.
+  std::optional<StructureResult> viscous;
+  std::vector<std::string> viscous_notes;
+  if (options.consider_viscous) {
+    const double wd = coulomb.p(3) * (coulomb.p(2) - coulomb.p(1));
+    const double k0 = wd > 0 ? 0.1 * std::abs(coulomb.p(4)) / wd : 0.0;
+    try {
+      viscous = fit_structure(data, coulomb.p, k0, true, options);
+      const DropWeightTorques tv = drop_weight_torques(viscous->p(3), viscous->p(4), setup);
+      if (!(tv.inertia_kgm2 > 0 && tv.friction_torque_Nm > 0 && viscous->p(2) > viscous->p(1))) {
+        viscous_notes.push_back(fmt::format(
+            "the Coulomb + viscous fit is not physical (J {:.4g} kg m^2, tau_f {:.4g} N m); "
+            "reporting Coulomb friction",
+            tv.inertia_kgm2, tv.friction_torque_Nm));
+        viscous.reset();
+      }
+    } catch (const Error& e) {
+      viscous_notes.push_back(fmt::format(
+          "the Coulomb + viscous fit failed ({}); reporting Coulomb friction", e.what()));
+      viscous.reset();
+    }
+  }
+
+  DropWeightFit fit;
+  fit.direction = ph.direction;
+  fit.quantum_rad = q;
+  fit.pulley_radius_m = setup.pulley_radius_m;
+  fit.gravity_m_s2 = setup.gravity_m_s2;
+  fit.n_effective = data.weight_sq;
+  // The evidence. Both structures' stage-1 chi-squares are in units of
+  // sigma_q^2; s, the larger model's chi-square per degree of freedom when
+  // above one, puts them in units of the noise actually seen (the same
+  // factor the covariance takes).
+  const StructureResult& larger = viscous ? *viscous : coulomb;
+  fit.noise_scale = std::max(1.0, larger.chi2_per_dof);
+  const double log_n = std::log(std::max(data.weight_sq, 2.0));
+  auto entry = [&](const StructureResult& r, DropWeightFriction f) {
+    DropWeightStructureFit e;
+    e.friction = f;
+    e.parameters = f == DropWeightFriction::kCoulomb ? 5 : 6;
+    e.chi2 = r.chi2;
+    e.bic = r.chi2 / fit.noise_scale + e.parameters * log_n;
+    e.aic = r.chi2 / fit.noise_scale + 2 * e.parameters;
+    const DropWeightTorques tq = drop_weight_torques(r.p(3), r.p(4), setup);
+    e.inertia_kgm2 = tq.inertia_kgm2;
+    e.friction_torque_Nm = tq.friction_torque_Nm;
+    e.viscous_friction_Nm_s_per_rad = r.k * tq.inertia_kgm2;
+    return e;
+  };
+  fit.structures.push_back(entry(coulomb, DropWeightFriction::kCoulomb));
+  bool choose_viscous = false;
+  if (viscous) {
+    fit.structures.push_back(entry(*viscous, DropWeightFriction::kCoulombViscous));
+    fit.likelihood_ratio = std::max(0.0, (coulomb.chi2 - viscous->chi2) / fit.noise_scale);
+    // Chi-square with one degree of freedom: P(X > L) = erfc(sqrt(L / 2)).
+    fit.viscous_p_value = std::erfc(std::sqrt(fit.likelihood_ratio / 2));
+    choose_viscous = fit.structures[1].bic < fit.structures[0].bic &&
+                     fit.viscous_p_value < options.viscous_significance && viscous->k > 0;
+  }
+  const StructureResult& chosen = choose_viscous ? *viscous : coulomb;
+  fit.friction =
+      choose_viscous ? DropWeightFriction::kCoulombViscous : DropWeightFriction::kCoulomb;
+  fit.warnings = chosen.warnings;
+  for (const std::string& w : viscous_notes) fit.warnings.push_back(w);
+  fit.converged = true;
+  fit.cell_likelihood = chosen.cell_likelihood;
+  fit.iterations = coulomb.iterations + (viscous ? viscous->iterations : 0);
+  fit.chi2_per_dof = chosen.chi2_per_dof;
+  fit.covariance = chosen.covariance.block<5, 5>(0, 0);
+  fit.decay_per_s = choose_viscous ? chosen.k : 0;
+
+  const DropWeightParams& p = chosen.p;
   fit.params = p;
   fit.initial_angle_rad = p(0);
   fit.release_time_s = p(1);
@@ -492,9 +848,19 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
                     "{:.4g} s, acceleration {:.4g} rad/s^2)",
                     fit.release_time_s, fit.detach_time_s, fit.accel_rad_s2));
   }
-  const double detach_rate = fit.accel_rad_s2 * (fit.detach_time_s - fit.release_time_s);
-  fit.stop_time_s =
-      fit.decel_rad_s2 < 0 ? fit.detach_time_s - detach_rate / fit.decel_rad_s2 : HUGE_VAL;
+  {
+    // The stop: where the model's rate reaches zero (drop_weight_angle's
+    // clamp), td + log(1 + k w_d / |a2|) / k.
+    const double k = fit.decay_per_s;
+    const double k1 = k * (setup.gravity_m_s2 - setup.pulley_radius_m * fit.accel_rad_s2) /
+                      (setup.gravity_m_s2 - setup.pulley_radius_m * fit.decel_rad_s2);
+    const double d = fit.detach_time_s - fit.release_time_s;
+    const double wd = fit.accel_rad_s2 * d * decay_f1(k1 * d);
+    fit.stop_time_s =
+        fit.decel_rad_s2 < 0
+            ? fit.detach_time_s + wd / -fit.decel_rad_s2 * log1p_ratio(k * wd / -fit.decel_rad_s2)
+            : HUGE_VAL;
+  }
   for (double ti : trace.t_s) {
     if (ti < fit.release_time_s) {
       ++fit.samples_rest;
@@ -511,11 +877,11 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
   // Residual RMS (unweighted, rad) of the reported solution.
   double sum_sq = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double r = drop_weight_angle(trace.t_s[i], p) - theta[i];
+    const double r = drop_weight_fitted_angle(trace.t_s[i], fit) - data.theta[i];
     sum_sq += r * r;
   }
   fit.rmse_rad = std::sqrt(sum_sq / static_cast<double>(n));
-  auto sd = [&](int i) { return std::sqrt(std::max(0.0, fit.covariance(i, i))); };
+  auto sd = [&](int i) { return std::sqrt(std::max(0.0, chosen.covariance(i, i))); };
   fit.release_time_s_stddev = sd(1);
   fit.detach_time_s_stddev = sd(2);
   fit.accel_rad_s2_stddev = sd(3);
@@ -525,20 +891,108 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
   fit.tau_g_Nm = torques.tau_g_Nm;
   fit.inertia_kgm2 = torques.inertia_kgm2;
   fit.friction_torque_Nm = torques.friction_torque_Nm;
-  const Eigen::Matrix<double, 3, 2> G =
-      drop_weight_torques_jacobian(fit.accel_rad_s2, fit.decel_rad_s2, setup);
-  const Eigen::Matrix3d torque_cov = G * fit.covariance.block<2, 2>(3, 3) * G.transpose();
+  // (a1, a2, k) -> (tau_g, J, tau_f, b); for Coulomb the k row and column
+  // are zero.
+  const Eigen::Matrix<double, 4, 3> G =
+      drop_weight_viscous_jacobian(fit.accel_rad_s2, fit.decel_rad_s2, fit.decay_per_s, setup);
+  Eigen::Matrix3d acc_cov = chosen.covariance.block<3, 3>(3, 3);
+  if (!choose_viscous) acc_cov.row(2).setZero(), acc_cov.col(2).setZero();
+  const Eigen::Matrix4d torque_cov = G * acc_cov * G.transpose();
   fit.tau_g_Nm_stddev = std::sqrt(std::max(0.0, torque_cov(0, 0)));
   fit.inertia_kgm2_stddev = std::sqrt(std::max(0.0, torque_cov(1, 1)));
   fit.friction_torque_Nm_stddev = std::sqrt(std::max(0.0, torque_cov(2, 2)));
+  if (choose_viscous) {
+    fit.viscous_friction_Nm_s_per_rad = fit.decay_per_s * fit.inertia_kgm2;
+    fit.viscous_friction_Nm_s_per_rad_stddev = std::sqrt(std::max(0.0, torque_cov(3, 3)));
+  }
   check_drop_weight_physical(fit);
+
+  if (options.detect_braking) {
+    fit.braking =
+        detect_drop_weight_braking(trace.t_s, data.theta, q, fit.detach_time_s, fit.stop_time_s);
+    if (fit.braking.detected) {
+      const DropWeightBraking& b = fit.braking;
+      fit.warnings.push_back(fmt::format(
+          "the wheel is braked above {:.3g} rad/s: coasting at {:.3g} rad/s it decelerates at "
+          "{:.3g} rad/s^2 where the friction seen below {:.3g} rad/s predicts {:.3g} rad/s^2 "
+          "(over {} windows of the coast, a hinge at {:.3g} rad/s lowers the chi-square from "
+          "{:.1f} to {:.1f}), which neither Coulomb nor viscous friction explains: the motor "
+          "leads are probably still connected to the driver, whose clamp diodes conduct once "
+          "the back-emf K w exceeds supply + 2 diode drops; unplug the motor leads for a "
+          "drop-weight run (J and tau_f above are biased; `boram plan-drop` gives the drops "
+          "that stay below the clamp voltage)",
+          b.hinge_rate_rad_s, b.top_rate_rad_s, -b.top_decel_rad_s2, b.hinge_rate_rad_s,
+          -b.line_decel_rad_s2, b.windows, b.hinge_rate_rad_s, b.chi2_line, b.chi2_hinge));
+    }
+  }
   if (fit.rmse_rad > 2 * q) {
     fit.warnings.push_back(fmt::format(
-        "the residual RMS is {:.2f} counts (quantisation alone gives 0.29): constant "
-        "accelerations fit this run poorly (viscous friction, backlash, a slipping string?)",
-        fit.rmse_rad / q));
+        "the residual RMS is {:.2f} counts (quantisation alone gives 0.29): the {} friction "
+        "model fits this run poorly (backlash, a slipping string, braking?)",
+        fit.rmse_rad / q, choose_viscous ? "Coulomb + viscous" : "Coulomb"));
   }
   return fit;
+}
+
+double drop_weight_fitted_angle(double t, const DropWeightFit& fit) {
+  return model_angle(t, fit.params.data(), fit.decay_per_s, fit.pulley_radius_m,
+                     fit.gravity_m_s2 > 0 ? fit.gravity_m_s2 : 1.0);
+}
+
+double drop_weight_fitted_rate(double t, const DropWeightFit& fit) {
+  double rate = 0;
+  model_angle(t, fit.params.data(), fit.decay_per_s, fit.pulley_radius_m,
+              fit.gravity_m_s2 > 0 ? fit.gravity_m_s2 : 1.0, &rate);
+  return rate;
+}
+
+DropWeightPlan plan_drop_weight(const DropWeightPlanInput& in) {
+  auto positive = [](double v, const char* name) {
+    if (!(std::isfinite(v) && v > 0)) {
+      throw Error(fmt::format("{} = {} must be positive and finite", name, v));
+    }
+  };
+  auto non_negative = [](double v, const char* name) {
+    if (!(std::isfinite(v) && v >= 0)) {
+      throw Error(fmt::format("{} = {} must not be negative", name, v));
+    }
+  };
+  positive(in.inertia_kgm2, "inertia_kgm2");
+  non_negative(in.friction_torque_Nm, "friction_torque_Nm");
+  positive(in.torque_constant_Nm_per_A, "torque_constant_Nm_per_A");
+  positive(in.supply_V, "supply_V");
+  non_negative(in.diode_drop_V, "diode_drop_V");
+  positive(in.drop_m, "drop_m");
+  check_setup(in.setup);
+  const double m = in.setup.load_mass_kg, r = in.setup.pulley_radius_m, g = in.setup.gravity_m_s2;
+  const double J = in.inertia_kgm2, tf = in.friction_torque_Nm, K = in.torque_constant_Nm_per_A;
+  DropWeightPlan out;
+  // Eqs. 23-24: (J + m r^2) a1 = m g r - tau_f.
+  out.accel_rad_s2 = (m * g * r - tf) / (J + m * r * r);
+  if (!(out.accel_rad_s2 > 0)) {
+    throw Error(fmt::format(
+        "the weight's torque m g r_p = {:.4g} N m does not overcome the friction tau_f = {:.4g} "
+        "N m: the wheel would not turn",
+        m * g * r, tf));
+  }
+  // The string leaves the rim after D / r_p radians: w^2 = 2 a1 D / r_p.
+  out.detach_rate_rad_s = std::sqrt(2 * out.accel_rad_s2 * in.drop_m / r);
+  out.back_emf_V = K * out.detach_rate_rad_s;
+  out.clamp_V = in.supply_V + 2 * in.diode_drop_V;
+  out.clamp_rate_rad_s = out.clamp_V / K;
+  out.leads_must_be_unplugged = out.back_emf_V > out.clamp_V;
+  const double wc = out.clamp_rate_rad_s;
+  out.max_drop_m = r * wc * wc / (2 * out.accel_rad_s2);
+  // The largest mass for this drop: a1(m) <= A = r_p w_c^2 / (2 D), and a1
+  // rises with m towards g / r_p, so m g r - tau_f = A (J + m r^2) gives it.
+  const double A = r * wc * wc / (2 * in.drop_m);
+  if (A >= g / r) {
+    out.max_mass_unbounded = true;
+    out.max_mass_kg = HUGE_VAL;
+  } else {
+    out.max_mass_kg = (tf + A * J) / (g * r - A * r * r);
+  }
+  return out;
 }
 
 }  // namespace boram

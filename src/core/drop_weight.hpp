@@ -1,6 +1,7 @@
-// Drop-weight identification of the actuator assembly's inertia J and Coulomb
-// friction tau_f (the seed paper's section 6.1, eqs. 23-25), from the encoder
-// counts of one run. Pure computation: no files, no printing.
+// Drop-weight identification of the actuator assembly's inertia J, Coulomb
+// friction tau_f and (when the evidence asks for it) viscous friction b (the
+// seed paper's section 6.1, eqs. 23-25), from the encoder counts of one run.
+// Pure computation: no files, no printing.
 //
 // Instead of the paper's differentiated velocity and one straight line per
 // phase, one least-squares problem (Ceres) fits the encoder angle itself with
@@ -13,6 +14,15 @@
 // continuous at the release t0, at the detach td and at the stop ts. The
 // unknowns are c, t0, td, a1 and a2. Angles are taken in the direction of
 // motion (a wheel turning backwards is mirrored), so a1 > 0 > a2.
+//
+// With viscous friction b the two phases are linear ODEs instead,
+//   (J + m_w r_p^2) w_dot = m_w g r_p - tau_f - b w    (eqs. 23-24)
+//   J w_dot = -tau_f - b w                             (eq. 25 plus b w)
+// whose solutions approach a terminal rate exponentially (drop_weight.cpp).
+// a1 and a2 are then the accelerations at zero rate, so eqs. 23-25 still
+// give J and tau_f from them, and b = k J with k the coasting decay rate.
+// Both structures are fitted and one is chosen by evidence (BIC, with a
+// likelihood-ratio test of b; docs/drop-weight.md).
 #pragma once
 
 #include <Eigen/Core>
@@ -85,6 +95,53 @@ struct DropWeightPhases {
 DropWeightPhases detect_drop_weight_phases(const EncoderTrace& trace,
                                            std::size_t min_phase_samples = 10);
 
+// The friction structure of a fit.
+enum class DropWeightFriction { kCoulomb, kCoulombViscous };
+// "coulomb" or "coulomb+viscous".
+const char* drop_weight_friction_name(DropWeightFriction f);
+
+// The angle of the viscous model: p = [c, t0, td, a1, a2] as above,
+// decay_per_s = k = b / J >= 0 (the coasting phase's decay rate; the
+// accelerating phase's is k (g - r_p a1) / (g - r_p a2) = b / (J + m_w r_p^2)).
+// k = 0 is exactly drop_weight_angle.
+double drop_weight_viscous_angle(double t_s, const DropWeightParams& p, double decay_per_s,
+                                 double pulley_radius_m, double gravity_m_s2);
+double drop_weight_viscous_rate(double t_s, const DropWeightParams& p, double decay_per_s,
+                                double pulley_radius_m, double gravity_m_s2);
+
+// Eqs. 23-25 with b = k J: d(tau_g, J, tau_f, b) / d(a1, a2, k).
+Eigen::Matrix<double, 4, 3> drop_weight_viscous_jacobian(double accel_rad_s2, double decel_rad_s2,
+                                                         double decay_per_s,
+                                                         const DropWeightSetup& setup);
+
+// One structure's fit, for the comparison.
+struct DropWeightStructureFit {
+  DropWeightFriction friction = DropWeightFriction::kCoulomb;
+  int parameters = 5;  // 5 (Coulomb) or 6 (Coulomb + viscous)
+  double chi2 = 0;     // weighted least-squares sum, in units of sigma_q^2 (stage 1)
+  double bic = 0;      // chi2 / s + parameters ln(n_eff), s the shared noise scale
+  double aic = 0;      // chi2 / s + 2 parameters (reported, not used to choose)
+  double inertia_kgm2 = 0, friction_torque_Nm = 0, viscous_friction_Nm_s_per_rad = 0;
+};
+
+// Speed-dependent braking that neither friction structure explains (the
+// driver's clamp diodes conducting on a connected motor): the coasting phase
+// cut into windows, each window's deceleration against its rate, a straight
+// line (Coulomb + viscous) against a line with a hinge at the rate w_c.
+struct DropWeightBraking {
+  bool detected = false;
+  std::size_t windows = 0;
+  double hinge_rate_rad_s = 0;           // w_c: braked above this rate
+  double chi2_line = 0, chi2_hinge = 0;  // of the window decelerations, noise-scaled
+  double top_rate_rad_s = 0;             // the fastest window's rate
+  double top_decel_rad_s2 = 0;           // its measured deceleration (negative)
+  double line_decel_rad_s2 = 0;          // what friction below w_c predicts there
+};
+DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t_s,
+                                             const std::vector<double>& theta_rad,
+                                             double quantum_rad, double detach_time_s,
+                                             double stop_time_s);
+
 struct DropWeightOptions {
   std::size_t min_phase_samples = 10;  // accelerating and coasting, each
   // Samples in a run of equal counts share one quantisation error; weight each
@@ -96,6 +153,13 @@ struct DropWeightOptions {
   // edge_jitter_counts counts (standard deviation).
   bool cell_likelihood = true;
   double edge_jitter_counts = 0.05;
+  // Fit Coulomb + viscous friction too and choose by evidence; false fits
+  // Coulomb friction only.
+  bool consider_viscous = true;
+  // The likelihood-ratio test of b > 0 must also pass at this level.
+  double viscous_significance = 0.01;
+  // Look for speed-dependent braking in the coasting phase.
+  bool detect_braking = true;
 };
 
 struct DropWeightFit {
@@ -111,9 +175,24 @@ struct DropWeightFit {
   double accel_rad_s2 = 0, accel_rad_s2_stddev = 0;  // a1
   double decel_rad_s2 = 0, decel_rad_s2_stddev = 0;  // a2
   // Eqs. 23-25 and their standard deviations (m_w, r_p, g taken as exact).
+  // With viscous friction, a1 and a2 are the accelerations at zero rate and
+  // tau_g is the string's torque at the release.
   double tau_g_Nm = 0, tau_g_Nm_stddev = 0;
   double inertia_kgm2 = 0, inertia_kgm2_stddev = 0;
   double friction_torque_Nm = 0, friction_torque_Nm_stddev = 0;
+  // The chosen friction structure; b and k are 0 (stddev 0) for Coulomb.
+  DropWeightFriction friction = DropWeightFriction::kCoulomb;
+  double viscous_friction_Nm_s_per_rad = 0, viscous_friction_Nm_s_per_rad_stddev = 0;
+  double decay_per_s = 0;                        // k = b / J
+  double pulley_radius_m = 0, gravity_m_s2 = 0;  // for the model's rate term
+  // The evidence: both structures (coulomb first; one entry when the viscous
+  // structure was not fitted), the likelihood ratio of b and its p-value.
+  std::vector<DropWeightStructureFit> structures;
+  double n_effective = 0;       // sum of squared weights: the readings
+  double noise_scale = 1;       // s = max(1, chi2 / dof of the larger model)
+  double likelihood_ratio = 0;  // (chi2_coulomb - chi2_viscous) / s
+  double viscous_p_value = 1;   // of likelihood_ratio under b = 0 (chi-square, 1 dof)
+  DropWeightBraking braking;
   // Quality.
   double rmse_rad = 0;      // unweighted residual RMS over all samples
   double chi2_per_dof = 0;  // weighted, in units of q^2 / 12
@@ -134,5 +213,36 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
 // Throws boram::Error when the fit's J or tau_f is not positive (called by
 // fit_drop_weight).
 void check_drop_weight_physical(const DropWeightFit& fit);
+
+// The fitted model's angle and rate at t (the chosen structure).
+double drop_weight_fitted_angle(double t_s, const DropWeightFit& fit);
+double drop_weight_fitted_rate(double t_s, const DropWeightFit& fit);
+
+// Planning a run (eqs. 23-24): how fast the wheel turns at the detach for a
+// drop and a weight, against the speed at which a connected driver's clamp
+// diodes start to brake it (back-emf K w above supply + 2 diode drops).
+struct DropWeightPlanInput {
+  double inertia_kgm2 = 0;              // J
+  double friction_torque_Nm = 0;        // tau_f
+  double torque_constant_Nm_per_A = 0;  // K (V s/rad)
+  double supply_V = 0;
+  double diode_drop_V = 0.7;
+  double drop_m = 0;  // D: string unwound when it leaves the rim
+  DropWeightSetup setup;
+};
+struct DropWeightPlan {
+  double accel_rad_s2 = 0;               // a1 = (m g r_p - tau_f) / (J + m r_p^2)
+  double detach_rate_rad_s = 0;          // w = sqrt(2 a1 D / r_p)
+  double back_emf_V = 0;                 // K w
+  double clamp_V = 0;                    // supply + 2 V_diode
+  double clamp_rate_rad_s = 0;           // clamp_V / K
+  double max_drop_m = 0;                 // the largest D with K w <= clamp_V, this mass
+  double max_mass_kg = 0;                // the largest mass with K w <= clamp_V, this drop
+  bool max_mass_unbounded = false;       // any mass keeps K w below clamp_V (a1 < g / r_p bound)
+  bool leads_must_be_unplugged = false;  // K w > clamp_V
+};
+// Throws boram::Error naming a value that is not positive (tau_f, diode drop:
+// not negative), or a weight too light to overcome tau_f.
+DropWeightPlan plan_drop_weight(const DropWeightPlanInput& in);
 
 }  // namespace boram

@@ -1,5 +1,6 @@
 #include "core/drop_weight_synth.hpp"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 
@@ -63,6 +64,33 @@ SyntheticEncoder ideal_drop_weight_encoder(const DropWeightTruth& w) {
     cell -= std::floor(w.encoder_phase);
     out.t_s.push_back(t);
     out.counts.push_back(static_cast<std::int64_t>(cell));
+  }
+  return out;
+}
+
+SyntheticEncoder plant_drop_weight_encoder(const RobotParams& robot, const SimulationParams& sim,
+                                           const Apparatus& apparatus, const DriveInput& drive,
+                                           double release_s, double duration_s,
+                                           double sample_rate_hz) {
+  assert(sample_rate_hz > 0 && duration_s > 0 && apparatus.kind == ApparatusKind::kDropWeight);
+  Plant plant(robot, sim, apparatus);
+  const auto wheel = static_cast<std::size_t>(apparatus.wheel);
+  const auto n = static_cast<std::size_t>(std::floor(duration_s * sample_rate_hz)) + 1;
+  SyntheticEncoder out;
+  out.t_s.reserve(n);
+  out.counts.reserve(n);
+  double now = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i) / sample_rate_hz;
+    if (!plant.state().weight_released && t >= release_s) {
+      if (release_s > now) plant.step(release_s - now, drive);
+      now = std::max(now, release_s);
+      plant.release_weight();
+    }
+    if (t > now) plant.step(t - now, drive);
+    now = std::max(now, t);
+    out.t_s.push_back(t);
+    out.counts.push_back(plant.sense().encoder_counts[wheel]);
   }
   return out;
 }

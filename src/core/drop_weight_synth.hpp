@@ -10,6 +10,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/plant.hpp"
+
 namespace boram {
 
 struct DropWeightTruth {
@@ -54,5 +56,17 @@ struct SyntheticEncoder {
   std::vector<std::int64_t> counts;
 };
 SyntheticEncoder ideal_drop_weight_encoder(const DropWeightTruth& truth);
+
+// The same run on the simulated plant (core/plant.hpp): the drop-weight
+// apparatus on `apparatus.wheel`, the motor driven by `drive` throughout
+// (DriveInput::disconnected(): leads unplugged; DriveInput::coasting(): leads
+// on an idle driver, whose clamp diodes brake the wheel once K w exceeds
+// supply_V + 2 diode drops), the weight let go at release_s, the encoder
+// sampled at sample_rate_hz until duration_s. Viscous friction comes from
+// sim.drive.viscous_friction_Nm_s_per_rad.
+SyntheticEncoder plant_drop_weight_encoder(const RobotParams& robot, const SimulationParams& sim,
+                                           const Apparatus& apparatus, const DriveInput& drive,
+                                           double release_s, double duration_s,
+                                           double sample_rate_hz);
 
 }  // namespace boram

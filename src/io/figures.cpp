@@ -163,8 +163,8 @@ plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
   std::vector<double> theta = drop_weight_measured_angle(trace, fit);
   std::vector<double> model(t.size()), model_rate(t.size()), residual(t.size());
   for (std::size_t i = 0; i < t.size(); ++i) {
-    model[i] = drop_weight_angle(t[i], fit.params);
-    model_rate[i] = drop_weight_rate(t[i], fit.params);
+    model[i] = drop_weight_fitted_angle(t[i], fit);
+    model_rate[i] = drop_weight_fitted_rate(t[i], fit);
     residual[i] = (theta[i] - model[i]) / fit.quantum_rad;
   }
   // The measured rate: differences over a window long enough that one count

@@ -42,6 +42,9 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.resistance_ohm", Rule::kPositive, "a resistance"},
     {"motor.inertia_kgm2", Rule::kPositive, "an inertia"},
     {"motor.friction_torque_Nm", Rule::kNonNegative, "a friction torque"},
+    // Optional: viscous friction b (torque -b w), written by `fit drop-weight`
+    // (0 when the evidence chose Coulomb friction alone).
+    {"motor.viscous_friction_Nm_s_per_rad", Rule::kNonNegative, "a viscous friction"},
     {"drive.supply_V", Rule::kPositive, "a supply voltage"},
     {"drive.pwm_hz", Rule::kPositive, "a PWM frequency"},
     {"environment.gravity_m_s2", Rule::kPositive, "gravity"},
@@ -50,6 +53,7 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.resistance_ohm_stddev", Rule::kNonNegative, "a standard deviation"},
     {"motor.inertia_kgm2_stddev", Rule::kNonNegative, "a standard deviation"},
     {"motor.friction_torque_Nm_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"motor.viscous_friction_Nm_s_per_rad_stddev", Rule::kNonNegative, "a standard deviation"},
     // Where identified values came from: free-form strings and numbers.
     {"provenance.*", Rule::kNumber, "provenance"},
     // The simulated robot (src/core/plant.hpp, docs/simulation.md): opt-in
