@@ -488,6 +488,7 @@ struct StructureResult {
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   double chi2 = 0, chi2_per_dof = 0;
   bool cell_likelihood = false;
+  bool at_bound = false;  // viscous, stopped at k = 0 without converging: Coulomb again
   int iterations = 0;
   std::vector<std::string> warnings;
 };
@@ -530,6 +531,18 @@ StructureResult fit_structure(const FitData& d, DropWeightParams p, double k, bo
   ceres::Solve(solver, &problem, &summary);
   StructureResult out;
   out.iterations = static_cast<int>(summary.iterations.size());
+  // The viscous structure creeping along its bound k = 0 may run out of
+  // iterations there: that is the Coulomb solution again, not a failure.
+  const bool at_bound = viscous && summary.IsSolutionUsable() &&
+                        summary.termination_type == ceres::NO_CONVERGENCE && p.allFinite() &&
+                        std::isfinite(k) && k * (p(2) - p(1)) < 1e-6;
+  out.at_bound = at_bound;
+  if (at_bound) {
+    out.p = p;
+    out.k = k;
+    out.chi2 = 2 * summary.final_cost;
+    return out;
+  }
   if (!(summary.IsSolutionUsable() && summary.termination_type == ceres::CONVERGENCE &&
         p.allFinite() && std::isfinite(k))) {
     throw Error(fmt::format("the fit did not converge ({} after {} iterations): {}",
@@ -649,12 +662,16 @@ DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t,
   if (to <= from + 40) return out;
   // Windows of equal travel: the angle left to the stop goes as the square of
   // the rate, so the windows crowd where the wheel is fast.
-  constexpr int kWindows = 20;
+  constexpr int kWindows = 40;
   constexpr std::size_t kMinSamples = 8;
   const double start_angle = theta[from], travel = theta[to - 1] - theta[from];
   if (!(travel > 40 * q)) return out;
   const double sigma_q = q / std::sqrt(12.0);
-  std::vector<double> rate, decel, sd;
+  // Each window's rate at its centre (a local parabola) and its variance
+  // under independent errors of sigma_q; the deceleration at a window is the
+  // central difference of its neighbours' rates (the rates are far better
+  // determined than one window's own curvature).
+  std::vector<double> centre, beta, var_beta;
   std::size_t lo = from;
   for (int k = 1; k <= kWindows; ++k) {
     const double bound = start_angle + travel * k / kWindows;
@@ -663,22 +680,35 @@ DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t,
     if (hi >= lo + kMinSamples && theta[hi - 1] - theta[lo] >= 6 * q) {
       Parabola pb;
       if (fit_parabola(t, theta, lo, hi, pb)) {
-        // The variance of gamma under independent errors of sigma_q: the
-        // (2, 2) entry of (X^T X)^-1 sigma_q^2.
         Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
         for (std::size_t i = lo; i < hi; ++i) {
           const double u = t[i] - pb.centre;
           const Eigen::Vector3d row(1, u, u * u);
           A += row * row.transpose();
         }
-        const double var_gamma = A.inverse()(2, 2) * sigma_q * sigma_q;
-        rate.push_back(pb.beta);
-        decel.push_back(2 * pb.gamma);
-        sd.push_back(2 * std::sqrt(std::max(var_gamma, 0.0)));
+        centre.push_back(pb.centre);
+        beta.push_back(pb.beta);
+        var_beta.push_back(std::max(A.inverse()(1, 1), 0.0) * sigma_q * sigma_q);
       }
     }
     lo = hi;
   }
+  std::vector<double> rate, decel, sd;
+  for (std::size_t i = 1; i + 1 < beta.size(); ++i) {
+    const double span = centre[i + 1] - centre[i - 1];
+    if (!(span > 0)) continue;
+    rate.push_back(beta[i]);
+    decel.push_back((beta[i + 1] - beta[i - 1]) / span);
+    sd.push_back(std::sqrt(var_beta[i + 1] + var_beta[i - 1]) / span);
+  }
+  if (rate.empty()) return out;
+  // Start after the fastest window: a braked run's fitted detach can sit
+  // early, and a difference across the peak rate is not coasting.
+  const auto fastest =
+      static_cast<std::size_t>(std::max_element(rate.begin(), rate.end()) - rate.begin()) + 1;
+  rate.erase(rate.begin(), rate.begin() + static_cast<std::ptrdiff_t>(fastest));
+  decel.erase(decel.begin(), decel.begin() + static_cast<std::ptrdiff_t>(fastest));
+  sd.erase(sd.begin(), sd.begin() + static_cast<std::ptrdiff_t>(fastest));
   out.windows = rate.size();
   if (out.windows < 8) return out;
   Eigen::Vector3d line;
@@ -772,6 +802,13 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
     const double k0 = wd > 0 ? 0.1 * std::abs(coulomb.p(4)) / wd : 0.0;
     try {
       viscous = fit_structure(data, coulomb.p, k0, true, options);
+      if (viscous->at_bound) {
+        // b = 0 is the best viscous fit: the Coulomb fit is it, with one
+        // parameter more.
+        StructureResult same = coulomb;
+        same.chi2_per_dof = coulomb.chi2 / std::max(data.weight_sq - 6, 1.0);
+        viscous = same;
+      }
       const DropWeightTorques tv = drop_weight_torques(viscous->p(3), viscous->p(4), setup);
       if (!(tv.inertia_kgm2 > 0 && tv.friction_torque_Nm > 0 && viscous->p(2) > viscous->p(1))) {
         viscous_notes.push_back(fmt::format(
