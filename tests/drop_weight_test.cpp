@@ -334,8 +334,7 @@ TEST(DropWeightFrictionChoice, CoulombPlantKeepsCoulomb) {
     truth.encoder_phase = c.phase;
     DropWeightFit fit = fit_drop_weight(trace_of(truth), setup_of(truth));
     EXPECT_EQ(fit.friction, DropWeightFriction::kCoulomb) << c.cpr << " " << c.rate_hz;
-    for (const std::string& w : fit.warnings)
-      std::printf("%d %g: %s\n", c.cpr, c.rate_hz, w.c_str());
+    EXPECT_TRUE(fit.warnings.empty()) << fit.warnings.front();
     ASSERT_EQ(fit.structures.size(), 2u);
     EXPECT_LT(fit.structures[0].bic, fit.structures[1].bic);
     EXPECT_EQ(fit.viscous_friction_Nm_s_per_rad, 0.0);

@@ -12,7 +12,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "core/drop_weight.hpp"
 #include "core/drop_weight_synth.hpp"
+#include "core/plant.hpp"
 #include "io/atomic_file.hpp"
 #include "io/drop_weight_synth_log.hpp"
 #include "io/log.hpp"
@@ -367,6 +369,131 @@ TEST(FitDropWeightCli, NeverRewritesAHandWrittenFile) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("not rewriting it"), std::string::npos) << r.err;
   EXPECT_EQ(read_file(other), "just some notes\n");
+}
+
+// A plant run (core/plant.hpp) of the paper's motor as a log: 0.059 kg on
+// the 0.0293 m rim, 500 Hz, 128 counts per turn, right wheel.
+Log plant_log(double viscous_Nm_s_per_rad, const DriveInput& drive) {
+  RobotParams r;
+  r.torque_constant_Nm_per_A = 0.4199;
+  r.resistance_ohm = 119.1;
+  r.motor_inertia_kgm2 = 0.00053;
+  r.friction_torque_Nm = 0.0019;
+  r.supply_V = 9;
+  r.pwm_hz = 31370;
+  SimulationParams sim;
+  sim.drive.viscous_friction_Nm_s_per_rad = viscous_Nm_s_per_rad;
+  Apparatus a;
+  a.kind = ApparatusKind::kDropWeight;
+  a.load_mass_kg = 0.059;
+  a.pulley_radius_m = 0.0293;
+  a.drop_m = 0.5;
+  a.wheel = 1;
+  SyntheticEncoder enc = plant_drop_weight_encoder(r, sim, a, drive, 1.0, 12, 500);
+  Log log;
+  log.experiment = "drop-weight";
+  log.encoder_cpr = 128;
+  log.set_meta("load_mass_kg", "0.059");
+  log.set_meta("pulley_radius_m", "0.0293");
+  const std::size_t n = enc.t_s.size();
+  log.t_s = enc.t_s;
+  log.seq.resize(n);
+  for (std::size_t i = 0; i < n; ++i) log.seq[i] = static_cast<std::int64_t>(i);
+  log.enc_left.assign(n, 0);
+  log.enc_right = enc.counts;
+  log.duty_left.assign(n, 0.0);
+  log.duty_right.assign(n, 0.0);
+  return log;
+}
+
+TEST(FitDropWeightCli, ViscousFrictionIsChosenReportedAndWritten) {
+  const double b = 2e-5;
+  const std::string path = write_log_file("viscous.csv", plant_log(b, DriveInput::disconnected()));
+  const std::string out = dir() + "/viscous.toml";
+  std::remove(out.c_str());
+  Outcome r = boram("fit drop-weight " + path + " --json --write-params " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["friction_model"], "coulomb+viscous");
+  EXPECT_NEAR(j["viscous_friction_Nm_s_per_rad"].get<double>(), b, 0.1 * b);
+  EXPECT_GT(j["viscous_friction_Nm_s_per_rad_stddev"].get<double>(), 0);
+  EXPECT_NEAR(j["J_kgm2"].get<double>(), 0.00053, 0.01 * 0.00053);
+  ASSERT_EQ(j["friction_models"].size(), 2u);
+  EXPECT_LT(j["friction_models"][1]["bic"].get<double>(),
+            j["friction_models"][0]["bic"].get<double>());
+  ParamSet written = ParamSet::load({out});
+  EXPECT_NEAR(written.number("motor.viscous_friction_Nm_s_per_rad"), b, 0.1 * b);
+  EXPECT_EQ(written.optional_string("provenance.drop_weight.friction_model"), "coulomb+viscous");
+  // The text summary names the choice and both criteria.
+  r = boram("fit drop-weight " + path);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("friction: coulomb+viscous, b = "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("BIC"), std::string::npos);
+}
+
+TEST(FitDropWeightCli, CoulombRunWritesZeroViscousFriction) {
+  const std::string path = write_log_file("ok.csv", ideal_drop_weight_log(DropWeightTruth{}));
+  const std::string out = dir() + "/coulomb.toml";
+  std::remove(out.c_str());
+  Outcome r = boram("fit drop-weight " + path + " --json --write-params " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["friction_model"], "coulomb");
+  EXPECT_EQ(j["viscous_friction_Nm_s_per_rad"], 0.0);
+  EXPECT_EQ(j["braking_detected"], false);
+  EXPECT_EQ(ParamSet::load({out}).number("motor.viscous_friction_Nm_s_per_rad"), 0.0);
+}
+
+TEST(FitDropWeightCli, ClampBrakedRunWarnsAndStillExitsZero) {
+  const std::string path = write_log_file("braked.csv", plant_log(0, DriveInput::coasting()));
+  Outcome r = boram("fit drop-weight " + path + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: " + path + ": the wheel is braked above "), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("unplug the motor leads for a drop-weight run"), std::string::npos);
+  EXPECT_EQ(nlohmann::json::parse(r.out)["braking_detected"], true);
+}
+
+TEST(FitDropWeightCli, NegativeViscousFrictionInAParameterFileIsRejected) {
+  const std::string p = write("neg.toml",
+                              "format = \"boram-params/1\"\n[motor]\n"
+                              "viscous_friction_Nm_s_per_rad = -1e-5\n");
+  Outcome r = boram("plan-drop --params " + p);
+  expect_error(r, p + ":3: key 'motor.viscous_friction_Nm_s_per_rad' = -1e-05: must not be "
+                      "negative (a viscous friction)");
+}
+
+// plan-drop against eqs. 23-24 computed here, on the paper's robot file.
+TEST(PlanDropCli, NumbersMatchTheClosedFormAndSayWhetherToUnplug) {
+  const std::string robot = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/robot.toml";
+  Outcome r = boram("plan-drop --params " + robot + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  const double m = 0.059, rp = 0.0293, g = 9.81, J = 0.00053, tf = 0.0019, K = 0.4199;
+  const double a1 = (m * g * rp - tf) / (J + m * rp * rp);
+  const double w = std::sqrt(2 * a1 * 0.5 / rp);
+  const double clamp = 9 + 2 * 0.7;
+  EXPECT_NEAR(j["accel_rad_s2"].get<double>(), a1, 1e-9 * a1);
+  EXPECT_NEAR(j["detach_rate_rad_s"].get<double>(), w, 1e-9 * w);
+  EXPECT_NEAR(j["back_emf_V"].get<double>(), K * w, 1e-9);
+  EXPECT_NEAR(j["clamp_V"].get<double>(), clamp, 1e-12);
+  const double wc = clamp / K;
+  EXPECT_NEAR(j["max_drop_m"].get<double>(), rp * wc * wc / (2 * a1), 1e-9);
+  const double A = rp * wc * wc / (2 * 0.5);
+  EXPECT_NEAR(j["max_mass_kg"].get<double>(), (tf + A * J) / (g * rp - A * rp * rp), 1e-9);
+  EXPECT_EQ(j["leads_must_be_unplugged"], true);
+  r = boram("plan-drop --params " + robot);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("UNPLUG THE MOTOR LEADS"), std::string::npos) << r.out;
+  // A short drop stays below the clamp voltage.
+  r = boram("plan-drop --params " + robot + " --drop-m 0.2 --diode-drop-V 0.7");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("The motor leads may stay connected"), std::string::npos) << r.out;
+  // Usage errors exit 2; a bad value exits 1.
+  EXPECT_EQ(boram("plan-drop").code, 2);
+  r = boram("plan-drop --params " + robot + " --drop-m -1");
+  expect_error(r, "--drop-m -1: must be positive");
 }
 
 }  // namespace
