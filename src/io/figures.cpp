@@ -478,4 +478,34 @@ plot::Figure kalman(const ImuAnalysis& a, const std::string& source) {
   return f;
 }
 
+plot::Figure validation(const std::vector<ValidationTrace>& traces, const std::string& model) {
+  plot::Figure f;
+  f.title = "boram validate: " + model;
+  f.columns = 1;
+  f.height_px = 300 * static_cast<int>(2 * traces.size());
+  for (const ValidationTrace& t : traces) {
+    Panel speed;
+    speed.title = fmt::format("{}: fit {:.1f} % (simulated open loop from the first row)", t.name,
+                              t.fit_percent);
+    speed.x = Axis{"time", "s", std::nullopt, std::nullopt, false};
+    speed.y = Axis{"wheel speed ω", "rad/s", std::nullopt, std::nullopt, false};
+    speed.series.push_back(plot::thinned(
+        line("measured", t.t_s, t.measured_rad_s, plot::colour::kBlack, Style::kPoints)));
+    speed.series.push_back(plot::thinned(
+        line("predicted", t.t_s, t.predicted_rad_s, plot::colour::kVermillion, Style::kLine, 2)));
+    Panel residual;
+    residual.title = "residual: measured minus predicted";
+    residual.x = speed.x;
+    residual.y = Axis{"ω − ω̂", "rad/s", std::nullopt, std::nullopt, false};
+    std::vector<double> e(t.t_s.size());
+    for (std::size_t i = 0; i < e.size(); ++i) e[i] = t.measured_rad_s[i] - t.predicted_rad_s[i];
+    residual.series.push_back(
+        plot::thinned(line("", t.t_s, e, plot::colour::kBlue, Style::kLine, 1)));
+    residual.hlines.push_back({0.0, "", plot::colour::kGrey});
+    f.panels.push_back(std::move(speed));
+    f.panels.push_back(std::move(residual));
+  }
+  return f;
+}
+
 }  // namespace boram::figures

@@ -62,4 +62,13 @@ plot::Figure simulate(const ClosedLoopResult& result, const Scenario& scenario,
 // with the bias measured on the still stretch. `source` names the log.
 plot::Figure kalman(const ImuAnalysis& analysis, const std::string& source);
 
+// `boram validate`: per log, the measured and predicted wheel speed against
+// time (with the duty on a second panel scale), and the residual.
+struct ValidationTrace {
+  std::string name;  // the log
+  std::vector<double> t_s, measured_rad_s, predicted_rad_s, duty;
+  double fit_percent = 0;
+};
+plot::Figure validation(const std::vector<ValidationTrace>& traces, const std::string& model);
+
 }  // namespace boram::figures

@@ -94,14 +94,16 @@ std::string updated_identified_params(const std::optional<std::string>& existing
     }
   }
   root.insert_or_assign("format", std::string(kParamsFormat));
-  for (const auto& [key, value] : update.values) {
+  auto put = [&root](const std::string& key, auto value) {
     auto dot = key.find('.');
     if (dot == std::string::npos) {
       root.insert_or_assign(key, value);
     } else {
       subtable(root, key.substr(0, dot)).insert_or_assign(key.substr(dot + 1), value);
     }
-  }
+  };
+  for (const auto& [key, value] : update.values) put(key, value);
+  for (const auto& [key, value] : update.strings) put(key, value);
   toml::table prov;
   for (const auto& [key, value] : update.provenance) {
     std::visit([&prov, &k = key](auto&& v) { prov.insert_or_assign(k, v); }, value);

@@ -21,6 +21,8 @@ namespace boram {
 struct IdentifiedUpdate {
   // Full keys and values: {"motor.inertia_kgm2", 0.00053}.
   std::vector<std::pair<std::string, double>> values;
+  // Full keys and string values: {"drive_model.structure", "h-bridge-slow-decay"}.
+  std::vector<std::pair<std::string, std::string>> strings;
   // The provenance table this fit owns, replaced whole: "drop_weight" is
   // [provenance.drop_weight].
   std::string provenance_name;

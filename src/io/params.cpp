@@ -58,6 +58,24 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.inertia_kgm2_stddev", Rule::kNonNegative, "a standard deviation"},
     {"motor.friction_torque_Nm_stddev", Rule::kNonNegative, "a standard deviation"},
     {"motor.viscous_friction_Nm_s_per_rad_stddev", Rule::kNonNegative, "a standard deviation"},
+    // The drive between the duty and the motor, identified with it by `boram
+    // fit motor` (src/core/drive_model.hpp, docs/drive-model.md). Without the
+    // table the drive is the paper's: v = duty * supply_V.
+    {"drive_model.structure", Rule::kString,
+     "a drive structure (\"ideal\", \"resistive-drop\", \"h-bridge-slow-decay\" or "
+     "\"h-bridge-fast-decay\")"},
+    {"drive_model.driver_drop_V", Rule::kNonNegative, "a voltage drop"},
+    {"drive_model.diode_drop_V", Rule::kNonNegative, "a voltage drop"},
+    {"drive_model.inductance_H", Rule::kNonNegative, "an inductance"},
+    {"drive_model.driver_drop_V_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"drive_model.diode_drop_V_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"drive_model.inductance_H_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"drive_model.dead_band_duty_forward", Rule::kNonNegative, "a duty"},
+    {"drive_model.dead_band_duty_backward", Rule::kNonNegative, "a duty"},
+    {"drive_model.torque_per_volt_Nm_per_V", Rule::kPositive, "a torque per volt"},
+    {"drive_model.torque_per_volt_Nm_per_V_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"drive_model.damping_Nm_s_per_rad", Rule::kPositive, "a damping"},
+    {"drive_model.damping_Nm_s_per_rad_stddev", Rule::kNonNegative, "a standard deviation"},
     // Where identified values came from: free-form strings and numbers.
     {"provenance.*", Rule::kNumber, "provenance"},
     // The simulated robot (src/core/plant.hpp, docs/simulation.md): opt-in

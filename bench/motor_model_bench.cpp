@@ -1,0 +1,225 @@
+// Section "motor-model": K, R and the drive identified on simulated hardware
+// whose truth is known (core/plant.hpp, every PWM period stepped), by the
+// paper's method (eq. 26 per curve, v = duty * supply_V, the reference curve)
+// and by `boram fit motor` (core/motor_model_fit.hpp), with each model then
+// judged on a held-out validation run. docs/benchmarks.md.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "bench.hpp"
+#include "core/drive_model.hpp"
+#include "core/error.hpp"
+#include "core/motor_model_fit.hpp"
+#include "core/plant.hpp"
+#include "core/torque_speed.hpp"
+#include "core/validation.hpp"
+#include "io/params.hpp"
+#include "io/simulation_params.hpp"
+
+namespace boram::bench {
+namespace {
+
+struct Config {
+  std::string name;
+  RobotParams robot;
+  SimulationParams sim;
+};
+
+using Schedule = std::vector<std::pair<double, double>>;  // (duty, seconds)
+
+MotorRun bench_run(const Config& c, const Schedule& schedule, double pwm_hz, std::uint64_t seed) {
+  Plant plant(c.robot, c.sim, Apparatus{}, seed);
+  MotorRun run;
+  run.source = c.name;
+  run.pwm_hz = pwm_hz;
+  run.supply_V = c.robot.supply_V;
+  run.encoder_resolution_rad = 2 * kPi / c.sim.sensors.encoder_cpr;
+  const double dt = 0.002;
+  double t = 0;
+  for (const auto& [duty, seconds] : schedule) {
+    const long rows = std::lround(seconds / dt);
+    for (long k = 0; k < rows; ++k) {
+      SensorReading s = plant.sense();
+      run.t_s.push_back(t);
+      run.duty.push_back(duty);
+      run.angle_rad.push_back(static_cast<double>(s.encoder_counts[1]) *
+                              run.encoder_resolution_rad);
+      DriveInput in = DriveInput::duties(duty, duty);
+      in.pwm_hz = pwm_hz;
+      plant.step(dt, in);
+      t += dt;
+    }
+  }
+  return run;
+}
+
+Schedule paper_schedule() {
+  Schedule s = {{0, 1.0}};
+  for (double d : {0.333, 0.556, 0.778, 1.0}) {
+    s.push_back({d, 3.0});
+    s.push_back({0, 4.0});
+  }
+  return s;
+}
+
+// Both directions, varied lengths, no full rests (experiments/validation.toml).
+Schedule validation_schedule() {
+  return {{0, 0.5},     {0.45, 1.6}, {-0.6, 0.9}, {0.8, 2.3},  {0.3, 0.7},
+          {-0.35, 1.9}, {1.0, 1.1},  {-0.9, 2.7}, {0.55, 1.2}, {0, 1.0}};
+}
+
+WheelModel truth_model(const Config& c) {
+  WheelModel w;
+  w.motor = {c.robot.torque_constant_Nm_per_A, c.robot.resistance_ohm};
+  w.drive.decay = c.sim.drive.slow_decay ? DecayMode::kSlow : DecayMode::kFast;
+  w.drive.driver_drop_V = c.sim.drive.driver_drop_V;
+  w.drive.diode_drop_V = c.sim.drive.diode_drop_V;
+  w.drive.inductance_H = c.sim.drive.inductance_H;
+  w.inertia_kgm2 = c.robot.motor_inertia_kgm2;
+  w.friction_torque_Nm = c.robot.friction_torque_Nm;
+  w.viscous_friction_Nm_s_per_rad = c.sim.drive.viscous_friction_Nm_s_per_rad;
+  w.supply_V = c.robot.supply_V;
+  return w;
+}
+
+double torque_per_volt(const WheelModel& w, double pwm_hz) {
+  const double K = w.motor.K_Nm_per_A;
+  const double hi = K * hbridge_mean_current_A(w.motor, w.drive, 1.0, pwm_hz, w.supply_V, 0);
+  const double mid = K * hbridge_mean_current_A(w.motor, w.drive, 0.5, pwm_hz, w.supply_V, 0);
+  return (hi - mid) / (0.5 * w.supply_V);
+}
+
+double validation_fit(const WheelModel& w, const MotorRun& v) {
+  WheelTrace p = simulate_run(w, v, false);
+  std::vector<double> meas(v.angle_rad.size());
+  for (std::size_t i = 0; i < meas.size(); ++i) meas[i] = v.angle_rad[i] - v.angle_rad.front();
+  return compare_speeds(centred_speed(v.t_s, meas, 5), centred_speed(v.t_s, p.angle_rad, 5))
+      .fit_percent;
+}
+
+double pct(double value, double truth) { return 100 * (value - truth) / truth; }
+
+std::vector<Config> configs() {
+  ParamSet p =
+      ParamSet::load({std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/sim-hardware.toml"});
+  Config bundled{"bundled (slow, 1.0 V)", robot_params(p), simulation_params(p)};
+  bundled.sim.sensors.sample_jitter_s = 0;
+  std::vector<Config> out = {bundled};
+  Config strong = bundled;
+  strong.name = "strong motor, slow, 1.4 V";
+  strong.robot.torque_constant_Nm_per_A = 0.6;
+  strong.robot.resistance_ohm = 60;
+  strong.sim.drive.driver_drop_V = 1.4;
+  strong.sim.drive.inductance_H = 0.005;
+  out.push_back(strong);
+  Config fast = bundled;
+  fast.name = "high R, fast decay, 1.0 V";
+  fast.robot.torque_constant_Nm_per_A = 1.2;
+  fast.robot.resistance_ohm = 400;
+  fast.sim.drive.slow_decay = false;
+  fast.sim.drive.inductance_H = 0.02;
+  out.push_back(fast);
+  Config mosfet = bundled;
+  mosfet.name = "small drop 0.2 V, viscous";
+  mosfet.sim.drive.driver_drop_V = 0.2;
+  mosfet.sim.drive.diode_drop_V = 0.5;
+  mosfet.sim.drive.viscous_friction_Nm_s_per_rad = 2e-5;
+  out.push_back(mosfet);
+  return out;
+}
+
+void run(const Options& options) {
+  std::vector<Config> all = configs();
+  if (options.quick) all.resize(1);
+  fmt::print(
+      "Simulated hardware (every PWM period stepped, 128 CPR, 500 Hz); J, tau_f and b given "
+      "true.\nThe paper's run (4 steps of 3 s, braked rests) fitted; a held-out validation run "
+      "(both directions, no rests) predicted open loop.\n\n");
+  fmt::print(
+      "{:<28} {:>6} | {:>8} {:>8} | {:>8} {:>8} {:>7} {:>7} {:>6} {:>7} | {:>7} {:>7} {:>7} "
+      "| {:>6}\n",
+      "hardware", "PWM", "paper K", "paper R", "K", "R", "tq/V", "K2/R", "dband", "corr", "fit pap",
+      "fit bor", "floor", "time");
+  fmt::print(
+      "{:<28} {:>6} | {:>8} {:>8} | {:>8} {:>8} {:>7} {:>7} {:>6} {:>7} | {:>7} {:>7} {:>7} "
+      "| {:>6}\n",
+      "", "[Hz]", "[%]", "[%]", "[%]", "[%]", "[%]", "[%]", "[V]", "", "[%]", "[%]", "[%]", "[s]");
+  for (const Config& c : all) {
+    for (double hz : {31370.0, 3921.0}) {
+      const WheelModel truth = truth_model(c);
+      MotorRun fit_run = bench_run(c, paper_schedule(), hz, options.seed);
+      MotorRun val_run = bench_run(c, validation_schedule(), hz, options.seed + 1);
+      Mechanics mech;
+      mech.inertia_kgm2 = truth.inertia_kgm2;
+      mech.friction_torque_Nm = truth.friction_torque_Nm;
+      std::string paper_K = "-", paper_R = "-", paper_fit = "-";
+      try {
+        TorqueSpeedRun ts;
+        ts.source = c.name;
+        ts.t_s = fit_run.t_s;
+        ts.angle_rad = fit_run.angle_rad;
+        ts.duty = fit_run.duty;
+        ts.supply_V = fit_run.supply_V;
+        ts.encoder_resolution_rad = fit_run.encoder_resolution_rad;
+        ts.pwm_hz = hz;
+        TorqueSpeedFit f = fit_torque_speed(ts, mech);
+        const TorqueSpeedCurve& r = f.curves[reference_curve(f.curves)];
+        paper_K = fmt::format("{:+.1f}", pct(r.K_Nm_per_A, truth.motor.K_Nm_per_A));
+        paper_R = fmt::format("{:+.1f}", pct(r.R_ohm, truth.motor.R_ohm));
+        WheelModel pm = truth;
+        pm.drive = HBridge{};
+        pm.drive.ideal = true;
+        pm.motor = {r.K_Nm_per_A, r.R_ohm};
+        paper_fit = fmt::format("{:.1f}", validation_fit(pm, val_run));
+      } catch (const Error&) {
+        paper_K = paper_R = "refused";
+      }
+      WheelMechanics wm{truth.inertia_kgm2, truth.friction_torque_Nm,
+                        truth.viscous_friction_Nm_s_per_rad};
+      const auto t0 = std::chrono::steady_clock::now();
+      std::string row;
+      try {
+        MotorModelFit f = fit_motor_model({fit_run}, wm);
+        const double secs =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const StructureFit& b = f.candidates[f.chosen];
+        const Identifiability& id = f.identifiability;
+        const double dead_true = hbridge_dead_band_duty(
+            truth.motor, truth.drive, hz, truth.supply_V, truth.friction_torque_Nm, 1);
+        const double dead_V = (f.dead_band_duty[0] - dead_true) * truth.supply_V;
+        row = fmt::format(
+            "{:>+8.1f} {:>+8.1f} {:>+7.2f} {:>+7.2f} {:>+6.3f} {:>7.3f} | {:>7} {:>7.1f} {:>7.1f} "
+            "| "
+            "{:>6.1f}",
+            pct(b.model.motor.K_Nm_per_A, truth.motor.K_Nm_per_A),
+            pct(b.model.motor.R_ohm, truth.motor.R_ohm),
+            pct(id.torque_per_volt_Nm_per_V, torque_per_volt(truth, hz)),
+            pct(id.damping_Nm_s_per_rad,
+                truth.motor.K_Nm_per_A * truth.motor.K_Nm_per_A / truth.motor.R_ohm),
+            dead_V, id.K_R_correlation, paper_fit, validation_fit(b.model, val_run),
+            validation_fit(truth, val_run), secs);
+        row += "  " + to_string(b.structure);
+      } catch (const Error& e) {
+        row = std::string("fit refused: ") + e.what();
+      }
+      fmt::print("{:<28} {:>6.0f} | {:>8} {:>8} | {}\n", c.name, hz, paper_K, paper_R, row);
+    }
+  }
+  fmt::print(
+      "\nK, R: error of the reference curve (paper) and of the chosen drive model (boram); tq/V: "
+      "stall torque per commanded volt; K2/R: damping; dband: dead band error x supply; corr: "
+      "K-R correlation; fit: validation fit % of wheel speed (paper's K, R with v = duty x "
+      "supply; boram's model; the true model: the floor of quantisation and averaging).\n");
+}
+
+SectionRegistration registration("motor-model",
+                                 "K, R and the drive on simulated hardware: the paper's method "
+                                 "against boram fit motor, with held-out validation",
+                                 run);
+
+}  // namespace
+}  // namespace boram::bench

@@ -1,0 +1,220 @@
+// boram fit motor LOG... --params P... : the motor's K and R identified
+// together with its drive (the L293D's drop, clamp diodes, decay path and the
+// motor's inductance; core/drive_model.hpp), over every row of every run,
+// with the drive's structure chosen by evidence (docs/drive-model.md).
+#include <fmt/format.h>
+#include <glog/logging.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "cli/command.hpp"
+#include "cli/json_out.hpp"
+#include "core/error.hpp"
+#include "io/identified_params.hpp"
+#include "workflow/motor_model.hpp"
+
+namespace boram::cli {
+namespace {
+
+using namespace boram::workflow;
+
+struct FitMotorOptions {
+  std::vector<std::string> logs, params;
+  std::string wheel;
+  double measured_K = 0, measured_K_stddev = 0;
+  CLI::Option* measured_K_flag = nullptr;
+  std::vector<std::string> structures;
+  bool json = false;
+  std::string write_params;
+};
+
+const FittedValue* value(const StructureFit& f, const std::string& name) {
+  for (const FittedValue& v : f.values) {
+    if (v.name == name) return &v;
+  }
+  return nullptr;
+}
+
+nlohmann::json structure_json(const StructureFit& f) {
+  nlohmann::json j;
+  j["structure"] = to_string(f.structure);
+  j["converged"] = f.converged;
+  if (!f.converged) j["message"] = f.message;
+  j["parameters"] = f.values.size();
+  j["rmse_counts"] = f.rmse_counts;
+  j["bic"] = f.bic;
+  j["aic"] = f.aic;
+  j["residual_lag1_autocorrelation"] = f.residual_lag1_autocorrelation;
+  j["iterations"] = f.iterations;
+  for (const FittedValue& v : f.values) {
+    j[v.name] = v.value;
+    j[v.name + "_stddev"] = v.stddev;
+  }
+  return j;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string out;
+  for (const std::string& s : v) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+int run(const FitMotorOptions& o) {
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  if (o.measured_K_flag->count() > 0 && !(o.measured_K > 0 && o.measured_K_stddev > 0)) {
+    throw Error(fmt::format(
+        "--measured-K-Nm-per-A {} needs a positive value and a positive --measured-K-stddev "
+        "(got {})",
+        o.measured_K, o.measured_K_stddev));
+  }
+  ParamSet params = ParamSet::load(o.params);
+  print_warnings(params.warnings());
+  std::vector<Log> logs;
+  for (const std::string& path : o.logs) logs.push_back(read_log(path));
+  MotorModelRequest request;
+  if (!o.wheel.empty()) request.wheel = o.wheel;
+  if (o.measured_K_flag->count() > 0) {
+    request.measured_K_Nm_per_A = o.measured_K;
+    request.measured_K_Nm_per_A_stddev = o.measured_K_stddev;
+  }
+  if (!o.structures.empty()) {
+    request.structures.clear();
+    for (const std::string& name : o.structures) {
+      bool found = false;
+      for (DriveStructure s : MotorModelOptions{}.structures) {
+        if (to_string(s) == name) {
+          request.structures.push_back(s);
+          found = true;
+        }
+      }
+      if (!found) throw Error(fmt::format("--structure {}: unknown drive structure", name));
+    }
+  }
+  MotorModelAnalysis a = analyse_motor_model(logs, params, request);
+  print_warnings(a.warnings);
+  const StructureFit& best = a.fit.candidates[a.fit.chosen];
+  const Identifiability& id = a.fit.identifiability;
+  const FittedValue& K = *value(best, "K_Nm_per_A");
+  const FittedValue& R = *value(best, "R_ohm");
+
+  if (!o.write_params.empty()) {
+    IdentifiedUpdate update;
+    update.values = {
+        {"motor.torque_constant_Nm_per_A", K.value},
+        {"motor.torque_constant_Nm_per_A_stddev", K.stddev},
+        {"motor.resistance_ohm", R.value},
+        {"motor.resistance_ohm_stddev", R.stddev},
+        {"drive_model.dead_band_duty_forward", a.fit.dead_band_duty[0]},
+        {"drive_model.dead_band_duty_backward", a.fit.dead_band_duty[1]},
+        {"drive_model.torque_per_volt_Nm_per_V", id.torque_per_volt_Nm_per_V},
+        {"drive_model.torque_per_volt_Nm_per_V_stddev", id.torque_per_volt_Nm_per_V_stddev},
+        {"drive_model.damping_Nm_s_per_rad", id.damping_Nm_s_per_rad},
+        {"drive_model.damping_Nm_s_per_rad_stddev", id.damping_Nm_s_per_rad_stddev}};
+    for (const char* name : {"driver_drop_V", "diode_drop_V", "inductance_H"}) {
+      const FittedValue* v = value(best, name);
+      update.values.push_back({std::string("drive_model.") + name, v ? v->value : 0.0});
+      update.values.push_back(
+          {std::string("drive_model.") + name + "_stddev", v ? v->stddev : 0.0});
+    }
+    update.strings = {{"drive_model.structure", to_string(best.structure)}};
+    update.provenance_name = "motor";
+    update.provenance = {
+        {"command", std::string("boram fit motor")},
+        {"logs", joined(o.logs)},
+        {"inertia_kgm2", a.mech.inertia_kgm2},
+        {"friction_torque_Nm", a.mech.friction_torque_Nm},
+        {"rmse_counts", best.rmse_counts},
+        {"K_R_correlation", id.K_R_correlation},
+        {"K_and_R_rest_on_structure", std::string(id.K_and_R_rest_on_structure ? "yes" : "no")}};
+    write_identified_params(o.write_params, update);
+  }
+
+  if (o.json) {
+    nlohmann::json j = structure_json(best);
+    j["structure"] = to_string(best.structure);
+    j["dead_band_duty"] = {{"forward", a.fit.dead_band_duty[0]},
+                           {"backward", a.fit.dead_band_duty[1]}};
+    j["identifiability"] = {{"K_R_correlation", id.K_R_correlation},
+                            {"condition_number", id.condition_number},
+                            {"K_relative_stddev", id.K_relative_stddev},
+                            {"R_relative_stddev", id.R_relative_stddev},
+                            {"torque_per_volt_Nm_per_V", id.torque_per_volt_Nm_per_V},
+                            {"torque_per_volt_Nm_per_V_stddev", id.torque_per_volt_Nm_per_V_stddev},
+                            {"damping_Nm_s_per_rad", id.damping_Nm_s_per_rad},
+                            {"damping_Nm_s_per_rad_stddev", id.damping_Nm_s_per_rad_stddev},
+                            {"K_and_R_rest_on_structure", id.K_and_R_rest_on_structure},
+                            {"explanation", id.explanation}};
+    j["inertia_kgm2"] = a.mech.inertia_kgm2;
+    j["friction_torque_Nm"] = a.mech.friction_torque_Nm;
+    j["viscous_friction_Nm_s_per_rad"] = a.mech.viscous_friction_Nm_s_per_rad;
+    j["candidates"] = nlohmann::json::array();
+    for (const StructureFit& f : a.fit.candidates) j["candidates"].push_back(structure_json(f));
+    j["logs"] = o.logs;
+    if (!o.write_params.empty()) j["params_file"] = o.write_params;
+    print_json(j);
+    return 0;
+  }
+  fmt::print(
+      "Motor and drive fit over every row of {} run(s); J = {:.6g} kg m^2, tau_f = {:.6g} N m, "
+      "b = {:.3g} N m s/rad (from {})\n\n",
+      a.runs.size(), a.mech.inertia_kgm2, a.mech.friction_torque_Nm,
+      a.mech.viscous_friction_Nm_s_per_rad, params.files());
+  fmt::print("{:<22} {:>4} {:>12} {:>12} {:>10} {:>10}\n", "drive structure", "k", "RMSE [cnt]",
+             "BIC", "K [N m/A]", "R [ohm]");
+  for (std::size_t i = 0; i < a.fit.candidates.size(); ++i) {
+    const StructureFit& f = a.fit.candidates[i];
+    if (!f.converged) {
+      fmt::print("{:<22} {:>4} {}\n", to_string(f.structure), f.values.size(), f.message);
+      continue;
+    }
+    fmt::print("{:<22} {:>4} {:>12.3f} {:>12.1f} {:>10.5g} {:>10.5g}{}\n", to_string(f.structure),
+               f.values.size(), f.rmse_counts, f.bic, value(f, "K_Nm_per_A")->value,
+               value(f, "R_ohm")->value, i == a.fit.chosen ? "  <- chosen (smallest BIC)" : "");
+  }
+  fmt::print("\nchosen: {}\n", to_string(best.structure));
+  for (const FittedValue& v : best.values) {
+    fmt::print("  {:<16} {:>12.5g} +- {:.2g}\n", v.name, v.value, v.stddev);
+  }
+  fmt::print("  dead band        duty {:.3f} forward, {:.3f} backward (stall torque = tau_f)\n",
+             a.fit.dead_band_duty[0], a.fit.dead_band_duty[1]);
+  fmt::print("  torque per volt  {:.5g} +- {:.2g} N m/V (stall, half to full duty)\n",
+             id.torque_per_volt_Nm_per_V, id.torque_per_volt_Nm_per_V_stddev);
+  fmt::print("  damping K^2/R    {:.5g} +- {:.2g} N m s/rad\n", id.damping_Nm_s_per_rad,
+             id.damping_Nm_s_per_rad_stddev);
+  fmt::print("\n{}\n", id.explanation);
+  if (!o.write_params.empty()) fmt::print("wrote {}\n", o.write_params);
+  return 0;
+}
+
+void setup(CLI::App& root, int& exit_code) {
+  auto opts = std::make_shared<FitMotorOptions>();
+  CLI::App& fit = group(root, "fit", "Identify the actuator's parameters from logs");
+  CLI::App* sub = fit.add_subcommand(
+      "motor",
+      "Identify K and R together with the drive (driver drop, clamp diodes, decay, inductance) "
+      "over every row of torque-speed and validation logs; J and tau_f from the parameter files");
+  sub->add_option("logs", opts->logs, "Torque-speed or validation logs (CSV, boram-log/1)")
+      ->required();
+  sub->add_option("--params", opts->params,
+                  "Parameter files (J, tau_f and the supply; later files override earlier ones)")
+      ->required();
+  sub->add_option("--wheel", opts->wheel, "left or right (default: the one that turned the most)")
+      ->check(CLI::IsMember({"left", "right"}));
+  opts->measured_K_flag = sub->add_option(
+      "--measured-K-Nm-per-A", opts->measured_K,
+      "A torque constant measured directly (back-emf of a wheel turned at a known speed): pins K");
+  sub->add_option("--measured-K-stddev", opts->measured_K_stddev, "Its standard deviation [N m/A]");
+  sub->add_option("--structure", opts->structures,
+                  "Drive structures to compare (ideal, resistive-drop, h-bridge-slow-decay, "
+                  "h-bridge-fast-decay; default: all)");
+  sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
+  sub->add_option("--write-params", opts->write_params,
+                  "Write K, R and the [drive_model] table to this file of identified values");
+  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+}
+
+Registration registration(23, setup);
+
+}  // namespace
+}  // namespace boram::cli

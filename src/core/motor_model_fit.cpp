@@ -1,0 +1,504 @@
+// The only translation unit of the motor-and-drive fit that sees Ceres.
+#include "core/motor_model_fit.hpp"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "core/error.hpp"
+
+namespace boram {
+namespace {
+
+constexpr double kQuantumSigma = 0.28867513459481287;  // 1/sqrt(12): one count, uniform
+
+std::size_t parameter_count(DriveStructure s) {
+  switch (s) {
+    case DriveStructure::kIdeal:
+      return 2;
+    case DriveStructure::kResistiveDrop:
+      return 3;
+    default:
+      return 5;
+  }
+}
+
+// Parameters in the solver's space: [ln K, ln R, drop_V, diode_V, ln L].
+WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mech,
+                    double supply_V) {
+  WheelModel w;
+  w.motor.K_Nm_per_A = std::exp(p[0]);
+  w.motor.R_ohm = std::exp(p[1]);
+  w.inertia_kgm2 = mech.inertia_kgm2;
+  w.friction_torque_Nm = mech.friction_torque_Nm;
+  w.viscous_friction_Nm_s_per_rad = mech.viscous_friction_Nm_s_per_rad;
+  w.supply_V = supply_V;
+  switch (s) {
+    case DriveStructure::kIdeal:
+      w.drive.ideal = true;
+      break;
+    case DriveStructure::kResistiveDrop:
+      w.drive.driver_drop_V = p[2];
+      w.drive.diode_drop_V = 0;
+      w.drive.inductance_H = 0;
+      break;
+    case DriveStructure::kSlowDecay:
+    case DriveStructure::kFastDecay:
+      w.drive.decay = s == DriveStructure::kSlowDecay ? DecayMode::kSlow : DecayMode::kFast;
+      w.drive.driver_drop_V = p[2];
+      w.drive.diode_drop_V = p[3];
+      w.drive.inductance_H = std::exp(p[4]);
+      break;
+  }
+  return w;
+}
+
+std::vector<char> segment_starts(const std::vector<double>& duty) {
+  std::vector<char> reset(duty.size(), 0);
+  for (std::size_t i = 1; i < duty.size(); ++i) reset[i] = duty[i] != duty[i - 1];
+  return reset;
+}
+
+std::vector<double> relative(const std::vector<double>& a) {
+  std::vector<double> out(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) out[i] = a[i] - a.front();
+  return out;
+}
+
+// Output error of every row of every run, in units of the quantisation's
+// standard deviation (q / sqrt(12)): the simulated angle (reset to the
+// measured one at each change of duty, the rate carried on) minus the
+// encoder's.
+struct RunsResidual {
+  bool operator()(double const* const* parameters, double* residual) const {
+    const double* p = parameters[0];
+    std::size_t k = 0;
+    for (std::size_t r = 0; r < runs->size(); ++r) {
+      const MotorRun& run = (*runs)[r];
+      WheelModel w = model_of(structure, p, mech, run.supply_V);
+      WheelTrace t = simulate_wheel(w, run.t_s, run.duty, pwm[r], run.zero_duty, max_step_s, 0,
+                                    &resets[r], &measured[r]);
+      const double scale = 1 / (run.encoder_resolution_rad * kQuantumSigma);
+      for (std::size_t i = 0; i < run.t_s.size(); ++i) {
+        residual[k++] = (t.angle_rad[i] - measured[r][i]) * scale;
+      }
+    }
+    if (has_measured_K) residual[k] = (std::exp(p[0]) - measured_K) / measured_K_stddev;
+    return true;
+  }
+  const std::vector<MotorRun>* runs;
+  std::vector<std::vector<double>> pwm, measured;
+  std::vector<std::vector<char>> resets;
+  DriveStructure structure;
+  WheelMechanics mech;
+  double max_step_s;
+  bool has_measured_K;
+  double measured_K, measured_K_stddev;
+};
+
+void check_runs(const std::vector<MotorRun>& runs, const WheelMechanics& mech) {
+  if (runs.empty()) throw Error("the motor fit needs at least one run");
+  if (!(mech.inertia_kgm2 > 0) || !std::isfinite(mech.inertia_kgm2)) {
+    throw Error(fmt::format("the inertia J must be positive, got {}", mech.inertia_kgm2));
+  }
+  if (!(mech.friction_torque_Nm >= 0) || !(mech.viscous_friction_Nm_s_per_rad >= 0)) {
+    throw Error("the friction torque and the viscous friction must not be negative");
+  }
+  for (const MotorRun& r : runs) {
+    if (r.t_s.size() != r.angle_rad.size() || r.t_s.size() != r.duty.size()) {
+      throw Error(fmt::format("{}: the time, encoder and duty columns differ in length", r.source));
+    }
+    if (r.t_s.size() < 20) throw Error(fmt::format("{}: too few rows to fit", r.source));
+    if (!(r.supply_V > 0)) {
+      throw Error(
+          fmt::format("{}: the supply voltage must be positive, got {}", r.source, r.supply_V));
+    }
+    if (!(r.pwm_hz > 0)) {
+      throw Error(fmt::format("{}: the PWM frequency must be known and positive", r.source));
+    }
+    if (!(r.encoder_resolution_rad > 0)) {
+      throw Error(fmt::format("{}: the encoder resolution must be positive", r.source));
+    }
+    auto [lo, hi] = std::minmax_element(r.angle_rad.begin(), r.angle_rad.end());
+    if (*hi - *lo < 10 * r.encoder_resolution_rad) {
+      throw Error(fmt::format("{}: the wheel barely moved ({:.0f} counts): nothing to fit",
+                              r.source, (*hi - *lo) / r.encoder_resolution_rad));
+    }
+  }
+}
+
+// Starting K and R from the run with the largest duty segment: its late speed
+// (no-load, ideal drive: w = duty supply / K) and the time it took to reach
+// 63 % of it (T = J R / K^2).
+void initial_motor(const std::vector<MotorRun>& runs, const WheelMechanics& mech, double& K,
+                   double& R) {
+  K = 0;
+  for (const MotorRun& r : runs) {
+    std::size_t best_first = 0, best_end = 0;
+    double best_duty = 0;
+    for (std::size_t i = 0; i < r.duty.size();) {
+      std::size_t j = i;
+      while (j < r.duty.size() && r.duty[j] == r.duty[i]) ++j;
+      if (std::abs(r.duty[i]) > std::abs(best_duty) && j - i >= 20) {
+        best_duty = r.duty[i];
+        best_first = i;
+        best_end = j;
+      }
+      i = j;
+    }
+    if (best_duty == 0) continue;
+    const std::size_t late = best_first + (best_end - best_first) * 2 / 3;
+    const double w_ss =
+        (r.angle_rad[best_end - 1] - r.angle_rad[late]) / (r.t_s[best_end - 1] - r.t_s[late]);
+    if (!(std::abs(w_ss) > 0) || w_ss * best_duty <= 0) continue;
+    double t63 = r.t_s[best_end - 1] - r.t_s[best_first];
+    for (std::size_t i = best_first + 5; i + 5 < best_end; ++i) {
+      const double w = (r.angle_rad[i + 5] - r.angle_rad[i - 5]) / (r.t_s[i + 5] - r.t_s[i - 5]);
+      if (std::abs(w) >= 0.632 * std::abs(w_ss)) {
+        t63 = r.t_s[i] - r.t_s[best_first];
+        break;
+      }
+    }
+    K = std::abs(best_duty) * r.supply_V / std::abs(w_ss);
+    R = K * K * std::max(t63, 1e-3) / mech.inertia_kgm2;
+    return;
+  }
+  K = 1;
+  R = 100;
+}
+
+ceres::Solver::Options solver_options(int max_iterations) {
+  ceres::Solver::Options o;
+  o.linear_solver_type = ceres::DENSE_QR;
+  o.max_num_iterations = max_iterations;
+  o.function_tolerance = 1e-10;
+  o.gradient_tolerance = 1e-12;
+  o.parameter_tolerance = 1e-9;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  return o;
+}
+
+double lag1_autocorrelation(const std::vector<double>& e) {
+  if (e.size() < 3) return 0;
+  const double mean = std::accumulate(e.begin(), e.end(), 0.0) / static_cast<double>(e.size());
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    den += (e[i] - mean) * (e[i] - mean);
+    if (i > 0) num += (e[i] - mean) * (e[i - 1] - mean);
+  }
+  return den > 0 ? num / den : 0;
+}
+
+std::vector<std::string> value_names(DriveStructure s) {
+  std::vector<std::string> all = {"K_Nm_per_A", "R_ohm", "driver_drop_V", "diode_drop_V",
+                                  "inductance_H"};
+  all.resize(parameter_count(s));
+  return all;
+}
+
+StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
+                           const MotorModelOptions& options, DriveStructure s,
+                           std::vector<double> start) {
+  const std::size_t k = parameter_count(s);
+  start.resize(k);
+  auto cost = std::make_unique<RunsResidual>();
+  cost->runs = &runs;
+  cost->structure = s;
+  cost->mech = mech;
+  cost->max_step_s = 1e-3;
+  cost->has_measured_K = options.measured_K_Nm_per_A.has_value();
+  cost->measured_K = options.measured_K_Nm_per_A.value_or(0);
+  cost->measured_K_stddev = options.measured_K_Nm_per_A_stddev;
+  std::size_t n = 0;
+  for (const MotorRun& r : runs) {
+    cost->pwm.emplace_back(r.t_s.size(), r.pwm_hz);
+    cost->measured.push_back(relative(r.angle_rad));
+    cost->resets.push_back(segment_starts(r.duty));
+    n += r.t_s.size();
+  }
+  const std::size_t n_res = n + (cost->has_measured_K ? 1 : 0);
+  const bool cost_has_measured_K = cost->has_measured_K;
+  RunsResidual* functor = cost.release();
+  auto* fn = new ceres::DynamicNumericDiffCostFunction<RunsResidual, ceres::CENTRAL>(
+      functor, ceres::TAKE_OWNERSHIP);
+  fn->AddParameterBlock(static_cast<int>(k));
+  fn->SetNumResiduals(static_cast<int>(n_res));
+  std::vector<double> x = start;
+  ceres::Problem problem;
+  problem.AddResidualBlock(fn, nullptr, x.data());
+  const double supply = runs.front().supply_V;
+  // The drive's scaling symmetry: (K, R, L, every drive voltage) -> (c K,
+  // c^2 R, c^2 L, c V) leaves the torque unchanged at every duty and speed,
+  // and V_on = supply - drop absorbs c. Without a measured K the drop is held
+  // at zero: the fit is then of the equivalent motor behind a drop-free drive.
+  const bool hold_drop = k == 5 && !cost_has_measured_K;
+  if (hold_drop) {
+    x[2] = 0;
+    problem.SetManifold(x.data(), new ceres::SubsetManifold(5, {2}));
+  }
+  if (k >= 3 && !hold_drop) {
+    problem.SetParameterLowerBound(x.data(), 2, 0);
+    problem.SetParameterUpperBound(x.data(), 2, 0.8 * supply);
+  }
+  if (k >= 5) {
+    problem.SetParameterLowerBound(x.data(), 3, 0);
+    problem.SetParameterUpperBound(x.data(), 3, 3.0);
+    problem.SetParameterLowerBound(x.data(), 4, std::log(1e-6));
+    problem.SetParameterUpperBound(x.data(), 4, std::log(1.0));
+  }
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options(options.max_iterations), &problem, &summary);
+
+  StructureFit f;
+  f.structure = s;
+  f.iterations = summary.iterations.empty() ? 0 : static_cast<int>(summary.iterations.size()) - 1;
+  f.converged = summary.termination_type == ceres::CONVERGENCE && summary.IsSolutionUsable();
+  if (!f.converged) {
+    f.message =
+        fmt::format("did not converge after {} iterations ({})", f.iterations, summary.message);
+  }
+  f.model = model_of(s, x.data(), mech, supply);
+  // Residuals at the solution.
+  std::vector<double> res(n_res);
+  const double* blocks[] = {x.data()};
+  (*functor)(blocks, res.data());
+  double rss_sigma = 0;
+  for (std::size_t i = 0; i < n; ++i) rss_sigma += res[i] * res[i];
+  f.samples = n;
+  f.rss = rss_sigma * kQuantumSigma * kQuantumSigma;  // in counts^2
+  f.rmse_counts = std::sqrt(f.rss / static_cast<double>(n));
+  f.drop_held = hold_drop;
+  const double dn = static_cast<double>(n), dk = static_cast<double>(hold_drop ? k - 1 : k);
+  const double ll = dn * std::log(std::max(f.rss / dn, 1e-300));
+  f.bic = ll + dk * std::log(dn);
+  f.aic = ll + 2 * dk;
+  f.residual_lag1_autocorrelation = lag1_autocorrelation({res.begin(), res.begin() + n});
+  const double rho = std::clamp(f.residual_lag1_autocorrelation, 0.0, 0.999);
+  f.covariance_inflation = (1 + rho) / (1 - rho);
+
+  // Covariance (Ceres, from the Jacobian at the solution), scaled by the
+  // reduced chi-square and by the residuals' correlation: neighbouring
+  // samples of an output error are not independent, so n of them carry the
+  // information of n (1 - rho) / (1 + rho) (an AR(1) residual).
+  std::vector<std::string> names = value_names(s);
+  Eigen::MatrixXd cov =
+      Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(k));
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = -1;
+  ceres::Covariance covariance(co);
+  std::vector<std::pair<const double*, const double*>> pairs = {{x.data(), x.data()}};
+  bool have_cov = covariance.Compute(pairs, &problem);
+  if (have_cov) {
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(k, k);
+    covariance.GetCovarianceBlock(x.data(), x.data(), C.data());
+    const double scale = rss_sigma / std::max(dn - dk, 1.0) * f.covariance_inflation;
+    cov = C * scale;
+  } else if (f.converged) {
+    f.converged = false;
+    f.message = "the parameters are not identifiable from these runs (singular information)";
+  }
+  // Values and standard deviations in SI: K, R and L are fitted as logs.
+  Eigen::VectorXd sd(static_cast<Eigen::Index>(k));
+  for (std::size_t i = 0; i < k; ++i) {
+    const auto ii = static_cast<Eigen::Index>(i);
+    const bool log_space = i == 0 || i == 1 || i == 4;
+    const double value = log_space ? std::exp(x[i]) : x[i];
+    sd(ii) = std::sqrt(std::max(cov(ii, ii), 0.0)) * (log_space ? value : 1.0);
+    f.values.push_back({names[i], value, sd(ii)});
+  }
+  f.correlation =
+      Eigen::MatrixXd::Identity(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(k));
+  for (Eigen::Index i = 0; i < cov.rows(); ++i) {
+    for (Eigen::Index j = 0; j < cov.cols(); ++j) {
+      const double den = std::sqrt(cov(i, i) * cov(j, j));
+      if (i != j && den > 0) f.correlation(i, j) = cov(i, j) / den;
+    }
+  }
+  f.solver_parameters = x;
+  f.solver_covariance = cov;
+  return f;
+}
+
+// d(f)/d(x) by central differences in the solver's space.
+template <typename F>
+Eigen::VectorXd gradient(const F& f, const std::vector<double>& x) {
+  Eigen::VectorXd g(static_cast<Eigen::Index>(x.size()));
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double h = 1e-6 * std::max(1.0, std::abs(x[i]));
+    std::vector<double> a = x, b = x;
+    a[i] += h;
+    b[i] -= h;
+    g(static_cast<Eigen::Index>(i)) = (f(a) - f(b)) / (2 * h);
+  }
+  return g;
+}
+
+Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& mech, double pwm_hz,
+                                   double supply_V, bool K_measured) {
+  Identifiability id;
+  id.K_measured = K_measured;
+  const Eigen::MatrixXd& C = f.solver_covariance;
+  const std::vector<double>& x = f.solver_parameters;
+  id.K_R_correlation = f.correlation.rows() >= 2 ? f.correlation(0, 1) : 0;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(f.correlation);
+  const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
+  id.condition_number = lo > 0 ? hi / lo : std::numeric_limits<double>::infinity();
+  id.K_relative_stddev = f.values[0].stddev / f.values[0].value;
+  id.R_relative_stddev = f.values[1].stddev / f.values[1].value;
+  auto torque_per_volt = [&](const std::vector<double>& p) {
+    WheelModel w = model_of(f.structure, p.data(), mech, supply_V);
+    const double K = w.motor.K_Nm_per_A;
+    const double t_hi = K * hbridge_mean_current_A(w.motor, w.drive, 1.0, pwm_hz, supply_V, 0);
+    const double t_mid = K * hbridge_mean_current_A(w.motor, w.drive, 0.5, pwm_hz, supply_V, 0);
+    return (t_hi - t_mid) / (0.5 * supply_V);
+  };
+  auto damping = [&](const std::vector<double>& p) {
+    return std::exp(2 * p[0] - p[1]);  // K^2 / R
+  };
+  id.torque_per_volt_Nm_per_V = torque_per_volt(x);
+  Eigen::VectorXd g = gradient(torque_per_volt, x);
+  id.torque_per_volt_Nm_per_V_stddev = std::sqrt(std::max(g.dot(C * g), 0.0));
+  id.damping_Nm_s_per_rad = damping(x);
+  g = gradient(damping, x);
+  id.damping_Nm_s_per_rad_stddev = std::sqrt(std::max(g.dot(C * g), 0.0));
+  const double K = f.values[0].value, R = f.values[1].value;
+  if (!K_measured && f.structure != DriveStructure::kIdeal) {
+    // The drive's scaling symmetry (docs/drive-model.md): the runs fix the
+    // equivalent drop-free motor; a real drop V_d scales it by (Vs - V_d)/Vs.
+    id.K_and_R_rest_on_structure = true;
+    const double c = (supply_V - 1.0) / supply_V;
+    id.explanation = fmt::format(
+        "K and R are not separately determined by encoder runs: the drive's drop trades off "
+        "exactly against them ((K, R, L, drive voltages) -> (c K, c^2 R, c^2 L, c V) gives the "
+        "same torque everywhere). The runs fix the torque per volt ({:.5g} +- {:.2g} N m/V) and "
+        "the damping K^2/R ({:.5g} +- {:.2g} N m s/rad); the K = {:.5g} N m/A and R = {:.5g} ohm "
+        "reported are those of the equivalent motor behind a drop-free drive, upper bounds of "
+        "the true ones. For the driver's real drop V_d: K = {:.5g} (Vs - V_d)/Vs, R = {:.5g} "
+        "((Vs - V_d)/Vs)^2 (V_d = 1.0 V: K = {:.4g}, R = {:.4g}). The controller needs only the "
+        "two combinations. To pin K, measure it from the back-emf (boram fit back-emf, "
+        "docs/drive-model.md) and fit again.",
+        id.torque_per_volt_Nm_per_V, id.torque_per_volt_Nm_per_V_stddev, id.damping_Nm_s_per_rad,
+        id.damping_Nm_s_per_rad_stddev, K, R, K, R, K * c, R * c * c);
+  } else {
+    id.K_and_R_rest_on_structure = std::abs(id.K_R_correlation) > 0.95 ||
+                                   id.K_relative_stddev > 0.05 || id.R_relative_stddev > 0.05;
+    const char* how = K_measured ? "with the measured K" : "with the paper's ideal drive";
+    if (id.K_and_R_rest_on_structure) {
+      id.explanation = fmt::format(
+          "K and R are not separately determined by these runs {} (correlation {:.3f}, K +- "
+          "{:.1f} %, R +- {:.1f} %)",
+          how, id.K_R_correlation, 100 * id.K_relative_stddev, 100 * id.R_relative_stddev);
+    } else {
+      id.explanation = fmt::format(
+          "K and R are determined {} (correlation {:.3f}, K +- {:.2f} %, R +- {:.2f} %)", how,
+          id.K_R_correlation, 100 * id.K_relative_stddev, 100 * id.R_relative_stddev);
+    }
+  }
+  return id;
+}
+
+}  // namespace
+
+std::string to_string(DriveStructure s) {
+  switch (s) {
+    case DriveStructure::kIdeal:
+      return "ideal";
+    case DriveStructure::kResistiveDrop:
+      return "resistive-drop";
+    case DriveStructure::kSlowDecay:
+      return "h-bridge-slow-decay";
+    case DriveStructure::kFastDecay:
+      return "h-bridge-fast-decay";
+  }
+  return "?";
+}
+
+WheelTrace simulate_run(const WheelModel& model, const MotorRun& run, bool segment_reset) {
+  std::vector<double> pwm(run.t_s.size(), run.pwm_hz);
+  if (!segment_reset) return simulate_wheel(model, run.t_s, run.duty, pwm, run.zero_duty);
+  std::vector<char> reset = segment_starts(run.duty);
+  std::vector<double> measured = relative(run.angle_rad);
+  return simulate_wheel(model, run.t_s, run.duty, pwm, run.zero_duty, 1e-3, 0, &reset, &measured);
+}
+
+MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
+                              const MotorModelOptions& options) {
+  check_runs(runs, mech);
+  if (options.measured_K_Nm_per_A &&
+      !(*options.measured_K_Nm_per_A > 0 && options.measured_K_Nm_per_A_stddev > 0)) {
+    throw Error("a measured K needs a positive value and a positive standard deviation");
+  }
+  double K0 = options.initial_K_Nm_per_A, R0 = options.initial_R_ohm;
+  if (!(K0 > 0) || !(R0 > 0)) initial_motor(runs, mech, K0, R0);
+  MotorModelFit out;
+  // Each structure starts from the simpler one before it.
+  const bool pinned = options.measured_K_Nm_per_A.has_value();
+  std::vector<double> start = {std::log(K0), std::log(R0), 0.5, 0.7, std::log(R0 * 50e-6)};
+  for (DriveStructure s : options.structures) {
+    if (s == DriveStructure::kResistiveDrop && !pinned) {
+      StructureFit skipped;
+      skipped.structure = s;
+      skipped.message =
+          "not fitted: without a measured K it is the ideal drive rescaled (the drive's scaling "
+          "symmetry)";
+      out.candidates.push_back(std::move(skipped));
+      continue;
+    }
+    if ((s == DriveStructure::kSlowDecay || s == DriveStructure::kFastDecay) && pinned) {
+      // From the measured K and the damping found so far.
+      const double damping = std::exp(2 * start[0] - start[1]);
+      start[0] = std::log(*options.measured_K_Nm_per_A);
+      start[1] = std::log(*options.measured_K_Nm_per_A * *options.measured_K_Nm_per_A / damping);
+      start[2] = std::max(start[2], 0.5);
+      start[4] = std::log(std::exp(start[1]) * 50e-6);
+    }
+    StructureFit f = fit_structure(runs, mech, options, s, start);
+    if (f.converged) {
+      for (std::size_t i = 0; i < f.solver_parameters.size(); ++i) {
+        if (s == DriveStructure::kResistiveDrop || s == DriveStructure::kIdeal) {
+          start[i] = f.solver_parameters[i];
+        }
+      }
+    }
+    out.candidates.push_back(std::move(f));
+  }
+  bool any = false;
+  for (std::size_t i = 0; i < out.candidates.size(); ++i) {
+    const StructureFit& f = out.candidates[i];
+    if (!f.converged) continue;
+    if (!any || f.bic < out.candidates[out.chosen].bic) out.chosen = i;
+    any = true;
+  }
+  if (!any) {
+    std::string why;
+    for (const StructureFit& f : out.candidates) {
+      why += fmt::format("{}{}: {}", why.empty() ? "" : "; ", to_string(f.structure), f.message);
+    }
+    throw Error(fmt::format("{}: the motor fit did not converge for any drive model ({})",
+                            runs.front().source, why));
+  }
+  const StructureFit& best = out.candidates[out.chosen];
+  out.identifiability =
+      identifiability_of(best, mech, runs.front().pwm_hz, runs.front().supply_V, pinned);
+  for (double sgn : {1.0, -1.0}) {
+    out.dead_band_duty.push_back(hbridge_dead_band_duty(best.model.motor, best.model.drive,
+                                                        runs.front().pwm_hz, runs.front().supply_V,
+                                                        mech.friction_torque_Nm, sgn));
+  }
+  if (best.rmse_counts > 3) {
+    out.warnings.push_back(fmt::format(
+        "the chosen drive model ({}) leaves {:.1f} encoder counts RMS of output error: the "
+        "runs hold behaviour no model here explains (a slipping wheel, a wrong J or tau_f, or "
+        "a drive unlike an H-bridge)",
+        to_string(best.structure), best.rmse_counts));
+  }
+  return out;
+}
+
+}  // namespace boram

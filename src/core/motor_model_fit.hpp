@@ -1,0 +1,130 @@
+// The motor and its drive identified together (docs/drive-model.md): K and R
+// of eq. 26 with the L293D's drop, clamp diodes, decay path and the motor's
+// inductance (core/drive_model.hpp), fitted over every row of one or more
+// runs (torque-speed steps, braked rests, validation runs: every duty, both
+// directions, every PWM frequency given) by simulating the wheel under the
+// recorded duties and comparing its angle with the encoder's. J, tau_f and
+// the viscous friction b come from the drop-weight fit: on the bench b and the
+// back-emf damping K^2/R act alike on every sample, so a torque-speed run
+// cannot tell them apart. Pure computation; no files, no printing.
+#pragma once
+
+#include <Eigen/Dense>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/drive_model.hpp"
+
+namespace boram {
+
+// One wheel of one log, as plain arrays.
+struct MotorRun {
+  std::string source;  // names the log and wheel in messages
+  std::vector<double> t_s;
+  std::vector<double> angle_rad;  // encoder angle: counts * 2 pi / cpr
+  std::vector<double> duty;       // signed duty held over [t_i, t_i+1)
+  double pwm_hz = 0;
+  double supply_V = 0;
+  double encoder_resolution_rad = 0;
+  ZeroDuty zero_duty = ZeroDuty::kBrake;
+};
+
+// The drive structures compared, from the paper's to the full H-bridge.
+enum class DriveStructure {
+  kIdeal,          // v = duty * supply_V (the paper's section 6.2): K, R
+  kResistiveDrop,  // v = duty * (supply_V - drop), no inductance: K, R, drop
+  kSlowDecay,      // the H-bridge with slow decay: K, R, drop, diode, L
+  kFastDecay,      // the H-bridge with fast decay: K, R, drop, diode, L
+};
+std::string to_string(DriveStructure s);
+
+struct WheelMechanics {
+  double inertia_kgm2 = 0;                   // J
+  double friction_torque_Nm = 0;             // tau_f
+  double viscous_friction_Nm_s_per_rad = 0;  // b
+};
+
+struct MotorModelOptions {
+  std::vector<DriveStructure> structures = {DriveStructure::kIdeal, DriveStructure::kResistiveDrop,
+                                            DriveStructure::kSlowDecay, DriveStructure::kFastDecay};
+  double initial_K_Nm_per_A = 0;  // 0: from the braked spin-downs and the first step
+  double initial_R_ohm = 0;
+  int max_iterations = 100;
+  // A torque constant measured directly (the back-emf of a wheel turned by
+  // hand or by a weight, read on an ADC pin): K then enters the fit as a
+  // measurement with this standard deviation, and pins K and R apart.
+  std::optional<double> measured_K_Nm_per_A;
+  double measured_K_Nm_per_A_stddev = 0;
+};
+
+// A named parameter of one structure's fit, with its standard deviation.
+struct FittedValue {
+  std::string name;  // "K_Nm_per_A", "R_ohm", "driver_drop_V", "diode_drop_V", "inductance_H"
+  double value = 0;
+  double stddev = 0;
+};
+
+struct StructureFit {
+  DriveStructure structure = DriveStructure::kIdeal;
+  bool converged = false;
+  std::string message;  // why not, when it did not converge
+  WheelModel model;
+  std::vector<FittedValue> values;
+  Eigen::MatrixXd correlation;  // of `values`, in their order
+  double rss = 0;               // sum of squared residuals, in encoder counts^2
+  std::size_t samples = 0;
+  double rmse_counts = 0;
+  double bic = 0;  // n ln(RSS/n) + k ln n
+  double aic = 0;  // n ln(RSS/n) + 2 k
+  double residual_lag1_autocorrelation = 0;
+  double covariance_inflation = 1;  // (1 + rho) / (1 - rho): the residuals' correlation
+  int iterations = 0;
+  // The driver's drop held at zero (no measured K): K, R, L and the diode drop
+  // are then those of the equivalent motor behind a drop-free drive.
+  bool drop_held = false;
+  // The solver's own parameters, [ln K, ln R, drop_V, diode_V, ln L] (as many
+  // as the structure has), and their covariance (scaled as the values').
+  std::vector<double> solver_parameters;
+  Eigen::MatrixXd solver_covariance;
+};
+
+// What the data determine: K and R's correlation, the conditioning of the
+// fit, and the two combinations the controller needs.
+struct Identifiability {
+  double K_R_correlation = 0;
+  double condition_number = 0;  // of the parameters' correlation matrix
+  double K_relative_stddev = 0, R_relative_stddev = 0;
+  // Torque per commanded volt at stall, d(tau)/d(duty * supply_V) at w = 0
+  // between the dead band and full duty [N m/V], and the back-emf damping
+  // K^2/R [N m s/rad], with their standard deviations.
+  double torque_per_volt_Nm_per_V = 0, torque_per_volt_Nm_per_V_stddev = 0;
+  double damping_Nm_s_per_rad = 0, damping_Nm_s_per_rad_stddev = 0;
+  // True when K and R separately rest on the drive model's structure rather
+  // than on the data: always without a measured K (the drive's scaling
+  // symmetry, docs/drive-model.md), else when |correlation| > 0.95 or K or R
+  // is known to worse than 5 %.
+  bool K_and_R_rest_on_structure = false;
+  bool K_measured = false;
+  std::string explanation;
+};
+
+struct MotorModelFit {
+  std::vector<StructureFit> candidates;  // in the order asked
+  std::size_t chosen = 0;                // the smallest BIC among those that converged
+  Identifiability identifiability;
+  std::vector<double> dead_band_duty;  // forward and backward, for the chosen model
+  std::vector<std::string> warnings;
+};
+
+// Throws boram::Error naming the run for unusable input (no motion, columns
+// of different lengths, no supply voltage, J not positive), and when no
+// structure converged.
+MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
+                              const MotorModelOptions& options = {});
+
+// The model's simulation of one run (the fit's own: angle reset to the
+// measured one at each change of duty when `segment_reset`).
+WheelTrace simulate_run(const WheelModel& model, const MotorRun& run, bool segment_reset);
+
+}  // namespace boram

@@ -1,0 +1,40 @@
+// A model judged on a run it was not fitted on: the simulated wheel speed
+// against the measured one (the NRMSE fit of MATLAB's `compare`) and the
+// whiteness of the residual (the autocorrelation test of `resid`). Pure
+// computation; docs/validate.md.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+namespace boram {
+
+// The speed estimator applied alike to the measured and the predicted angle:
+// the centred difference over +-half_window rows,
+//   w_i = (theta_{i+h} - theta_{i-h}) / (t_{i+h} - t_{i-h}),
+// defined for rows h .. n-1-h (NaN elsewhere). At 500 Hz and h = 5 it is the
+// mean speed over 20 ms: one 128-count encoder edge at 1.6 rad/s.
+std::vector<double> centred_speed(const std::vector<double>& t_s,
+                                  const std::vector<double>& angle_rad, int half_window);
+
+struct SpeedComparison {
+  double fit_percent = 0;          // 100 (1 - |w - w_hat| / |w - mean(w)|)
+  double rmse_rad_s = 0;           // of w - w_hat
+  double autocorrelation_max = 0;  // max |r_k| of the residual over lags 1..max_lag
+  double bound_99 = 0;             // 2.576 / sqrt(N): the 99 % bound of a white residual
+  bool white = false;
+  std::size_t samples = 0;
+  // The pieces, for pooling several logs: sum of squared residuals and of
+  // squared deviations of w from its mean.
+  double sum_sq_residual = 0, sum_sq_deviation = 0;
+};
+
+// Compares measured and predicted speeds over the rows where both are finite.
+SpeedComparison compare_speeds(const std::vector<double>& measured_rad_s,
+                               const std::vector<double>& predicted_rad_s, int max_lag = 25);
+
+// The pooled fit of several comparisons (each log's residual and deviation
+// from its own mean, summed); autocorrelation: the largest of the logs'.
+SpeedComparison pool(const std::vector<SpeedComparison>& parts);
+
+}  // namespace boram

@@ -1,0 +1,223 @@
+#include "workflow/motor_model.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "core/error.hpp"
+#include "core/torque_speed.hpp"
+#include "workflow/torque_speed.hpp"
+#include "workflow/wheel.hpp"
+
+namespace boram::workflow {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+
+DriveStructure structure_named(const std::string& name, const std::string& where) {
+  for (DriveStructure s : {DriveStructure::kIdeal, DriveStructure::kResistiveDrop,
+                           DriveStructure::kSlowDecay, DriveStructure::kFastDecay}) {
+    if (to_string(s) == name) return s;
+  }
+  throw Error(fmt::format(
+      "{}: key 'drive_model.structure' = \"{}\": unknown drive structure (expected \"ideal\", "
+      "\"resistive-drop\", \"h-bridge-slow-decay\" or \"h-bridge-fast-decay\")",
+      where, name));
+}
+
+// Starting K and R for the motor fit: the per-step fit's reference curve
+// (eq. 26 with v = duty * supply_V), when the log has torque-speed steps.
+void initial_from_curves(const std::vector<Log>& logs, const std::vector<MotorRun>& runs,
+                         const ParamSet& params, const WheelMechanics& mech,
+                         MotorModelOptions& options) {
+  Mechanics m;
+  m.inertia_kgm2 = mech.inertia_kgm2;
+  m.friction_torque_Nm = mech.friction_torque_Nm;
+  RunDefaults defaults = run_defaults(&params);
+  for (std::size_t i = 0; i < logs.size(); ++i) {
+    if (logs[i].experiment != "torque-speed") continue;
+    try {
+      const std::string wheel =
+          runs[i].source.find("(left") != std::string::npos ? "left" : "right";
+      TorqueSpeedFit f = fit_torque_speed(torque_speed_run(logs[i], wheel, defaults), m);
+      const TorqueSpeedCurve& c = f.curves[reference_curve(f.curves)];
+      options.initial_K_Nm_per_A = c.K_Nm_per_A;
+      options.initial_R_ohm = c.R_ohm;
+      return;
+    } catch (const Error&) {
+      // The per-step fit refuses some runs the motor fit takes (steps that
+      // do not start from rest, a step that never moves): start elsewhere.
+    }
+  }
+}
+
+}  // namespace
+
+std::optional<MeasuredK> measured_K(const ParamSet& params) {
+  const char* key = "motor.measured_torque_constant_Nm_per_A";
+  if (!params.has(key)) return std::nullopt;
+  MeasuredK m;
+  m.K_Nm_per_A = params.number(key);
+  m.stddev = params.optional_number(std::string(key) + "_stddev").value_or(0);
+  m.where = params.where(key);
+  if (!(m.stddev > 0)) {
+    throw Error(
+        fmt::format("{}: {} needs a positive {}_stddev (how well the back-emf run knows "
+                    "it)",
+                    m.where, key, key));
+  }
+  return m;
+}
+
+bool is_motor_log(const Log& log) {
+  return log.experiment == "torque-speed" || log.experiment == "validation";
+}
+
+MotorRun motor_run(const Log& log, const std::string& wheel, const ParamSet* params,
+                   std::vector<std::string>* warnings) {
+  if (!is_motor_log(log)) {
+    throw Error(fmt::format(
+        "{}: experiment = {}: the motor model is fitted and validated on torque-speed and "
+        "validation logs (duty steps with the motor braked at duty 0)",
+        log.path, log.experiment));
+  }
+  if (!(log.encoder_cpr > 0)) {
+    throw Error(fmt::format("{}: encoder_cpr must be positive, got {}", log.path, log.encoder_cpr));
+  }
+  const auto& counts = wheel == "left" ? log.enc_left : log.enc_right;
+  const auto& duty = wheel == "left" ? log.duty_left : log.duty_right;
+  if (counts.empty()) throw Error(fmt::format("{}: no enc_{} column", log.path, wheel));
+  if (duty.empty()) throw Error(fmt::format("{}: no duty_{} column", log.path, wheel));
+  MotorRun r;
+  r.source = fmt::format("{} ({} wheel)", log.path, wheel);
+  r.t_s = log.t_s;
+  r.duty = duty;
+  r.encoder_resolution_rad = kTwoPi / log.encoder_cpr;
+  for (std::int64_t c : counts)
+    r.angle_rad.push_back(static_cast<double>(c) * r.encoder_resolution_rad);
+  const bool file_has_supply = params != nullptr && params->has("drive.supply_V");
+  const double file_supply = file_has_supply ? params->number("drive.supply_V") : 0.0;
+  if (auto v = log.meta_number("supply_V")) {
+    r.supply_V = *v;
+    if (file_has_supply && std::abs(file_supply - *v) > 1e-9 * std::abs(*v) &&
+        warnings != nullptr) {
+      warnings->push_back(fmt::format(
+          "{}: the log's supply_V = {} V differs from drive.supply_V = {} V ({}); using the "
+          "log's, as it records the run",
+          log.path, *v, file_supply, params->where("drive.supply_V")));
+    }
+  } else if (file_has_supply) {
+    r.supply_V = file_supply;
+  } else {
+    throw Error(fmt::format(
+        "{}: missing metadata 'supply_V' (the voltage at full duty), and no drive.supply_V in the "
+        "parameter files",
+        log.path));
+  }
+  if (auto f = log.meta_number("pwm_hz")) {
+    r.pwm_hz = *f;
+  } else if (auto fp = params != nullptr ? params->optional_number("drive.pwm_hz") : std::nullopt) {
+    r.pwm_hz = *fp;
+  } else {
+    throw Error(fmt::format(
+        "{}: missing metadata 'pwm_hz', and no drive.pwm_hz in the parameter files: the drive "
+        "model depends on the PWM frequency",
+        log.path));
+  }
+  r.zero_duty = ZeroDuty::kBrake;
+  return r;
+}
+
+MotorModelAnalysis analyse_motor_model(const std::vector<Log>& logs, const ParamSet& params,
+                                       const MotorModelRequest& request) {
+  if (logs.empty()) throw Error("fit motor needs at least one torque-speed or validation log");
+  MotorModelAnalysis a;
+  a.mech.inertia_kgm2 = params.number("motor.inertia_kgm2");
+  a.mech.friction_torque_Nm = params.number("motor.friction_torque_Nm");
+  a.mech.viscous_friction_Nm_s_per_rad =
+      params.optional_number("motor.viscous_friction_Nm_s_per_rad").value_or(0);
+  for (const Log& log : logs) {
+    a.runs.push_back(motor_run(log, choose_wheel(log, request.wheel), &params, &a.warnings));
+  }
+  MotorModelOptions options;
+  options.structures = request.structures;
+  if (request.measured_K_Nm_per_A) {
+    a.K_pin = MeasuredK{*request.measured_K_Nm_per_A, request.measured_K_Nm_per_A_stddev,
+                        "--measured-K-Nm-per-A"};
+  } else {
+    a.K_pin = measured_K(params);
+  }
+  if (a.K_pin) {
+    options.measured_K_Nm_per_A = a.K_pin->K_Nm_per_A;
+    options.measured_K_Nm_per_A_stddev = a.K_pin->stddev;
+  }
+  initial_from_curves(logs, a.runs, params, a.mech, options);
+  try {
+    a.fit = fit_motor_model(a.runs, a.mech, options);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{} (J and tau_f from {})", e.what(), params.files()));
+  }
+  a.warnings.insert(a.warnings.end(), a.fit.warnings.begin(), a.fit.warnings.end());
+  return a;
+}
+
+WheelModel wheel_model(const ParamSet& params) {
+  WheelModel w;
+  w.motor.K_Nm_per_A = params.number("motor.torque_constant_Nm_per_A");
+  w.motor.R_ohm = params.number("motor.resistance_ohm");
+  w.inertia_kgm2 = params.number("motor.inertia_kgm2");
+  w.friction_torque_Nm = params.number("motor.friction_torque_Nm");
+  w.viscous_friction_Nm_s_per_rad =
+      params.optional_number("motor.viscous_friction_Nm_s_per_rad").value_or(0);
+  w.supply_V = params.number("drive.supply_V");
+  const std::optional<std::string> name = params.optional_string("drive_model.structure");
+  if (!name) {
+    w.drive.ideal = true;
+    return w;
+  }
+  const DriveStructure s = structure_named(*name, params.where("drive_model.structure"));
+  w.drive.ideal = s == DriveStructure::kIdeal;
+  w.drive.decay = s == DriveStructure::kFastDecay ? DecayMode::kFast : DecayMode::kSlow;
+  w.drive.driver_drop_V = params.optional_number("drive_model.driver_drop_V").value_or(0);
+  w.drive.diode_drop_V = params.optional_number("drive_model.diode_drop_V").value_or(0);
+  w.drive.inductance_H = params.optional_number("drive_model.inductance_H").value_or(0);
+  if (s == DriveStructure::kResistiveDrop) w.drive.diode_drop_V = w.drive.inductance_H = 0;
+  return w;
+}
+
+ValidationAnalysis validate_model(const std::vector<Log>& logs, const ParamSet& params,
+                                  const std::optional<std::string>& wheel) {
+  if (logs.empty()) throw Error("validate needs at least one log");
+  ValidationAnalysis a;
+  a.model = wheel_model(params);
+  a.drive_description = params.optional_string("drive_model.structure").value_or("ideal");
+  std::vector<SpeedComparison> parts;
+  for (const Log& log : logs) {
+    LogValidation v;
+    v.path = log.path;
+    v.wheel = choose_wheel(log, wheel);
+    v.run = motor_run(log, v.wheel, &params, &a.warnings);
+    WheelModel m = a.model;
+    m.supply_V = v.run.supply_V;
+    v.predicted = simulate_run(m, v.run, false);
+    std::vector<double> measured(v.run.angle_rad.size());
+    for (std::size_t i = 0; i < measured.size(); ++i) {
+      measured[i] = v.run.angle_rad[i] - v.run.angle_rad.front();
+    }
+    v.run.angle_rad = measured;
+    v.measured_speed_rad_s = centred_speed(v.run.t_s, measured, kValidationHalfWindow);
+    v.predicted_speed_rad_s =
+        centred_speed(v.run.t_s, v.predicted.angle_rad, kValidationHalfWindow);
+    try {
+      v.comparison = compare_speeds(v.measured_speed_rad_s, v.predicted_speed_rad_s);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", log.path, e.what()));
+    }
+    parts.push_back(v.comparison);
+    a.logs.push_back(std::move(v));
+  }
+  a.pooled = pool(parts);
+  return a;
+}
+
+}  // namespace boram::workflow

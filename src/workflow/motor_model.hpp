@@ -1,0 +1,85 @@
+// The analyses behind `boram fit motor` and `boram validate` (and the report):
+// logs and parameter files in, the motor-and-drive fit or the validation out.
+// Each default is held here once; the commands only parse, call and print.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/motor_model_fit.hpp"
+#include "core/validation.hpp"
+#include "io/log.hpp"
+#include "io/params.hpp"
+
+namespace boram::workflow {
+
+// The runs the motor fit and validation read: torque-speed and validation
+// logs (duty 0 brakes the motor, as the logging firmware's rests do).
+bool is_motor_log(const Log& log);
+
+// One wheel of one log as a MotorRun: supply_V and pwm_hz from the metadata,
+// else the parameter files (drive.supply_V, drive.pwm_hz), else boram::Error.
+// A disagreement between the log's supply_V and the files' is a warning
+// (appended to `warnings`) that names both; the log's value is used.
+MotorRun motor_run(const Log& log, const std::string& wheel, const ParamSet* params,
+                   std::vector<std::string>* warnings);
+
+// A torque constant measured directly (`boram fit back-emf`), from the
+// parameter files' motor.measured_torque_constant_Nm_per_A and its _stddev.
+struct MeasuredK {
+  double K_Nm_per_A = 0, stddev = 0;
+  std::string where;
+};
+std::optional<MeasuredK> measured_K(const ParamSet& params);
+
+struct MotorModelRequest {
+  std::optional<std::string> wheel;  // "left" | "right"; default: the one that turned most
+  std::optional<double> measured_K_Nm_per_A;
+  double measured_K_Nm_per_A_stddev = 0;
+  std::vector<DriveStructure> structures = MotorModelOptions{}.structures;
+};
+
+struct MotorModelAnalysis {
+  std::vector<MotorRun> runs;
+  std::optional<MeasuredK> K_pin;  // what pinned K, when something did
+  WheelMechanics mech;
+  MotorModelFit fit;
+  std::vector<std::string> warnings;
+};
+
+// J, tau_f (and b when the files have motor.viscous_friction_Nm_s_per_rad)
+// from the parameter files; every log's chosen wheel; the fit. Throws
+// boram::Error naming the file for unusable input.
+MotorModelAnalysis analyse_motor_model(const std::vector<Log>& logs, const ParamSet& params,
+                                       const MotorModelRequest& request);
+
+// The identified wheel the parameter files describe: the motor's K, R, J,
+// tau_f, b, and the [drive_model] table (the paper's ideal drive without it).
+WheelModel wheel_model(const ParamSet& params);
+
+// The speed estimator's half window, in rows (docs/validate.md).
+inline constexpr int kValidationHalfWindow = 5;
+
+struct LogValidation {
+  std::string path, wheel;
+  MotorRun run;
+  WheelTrace predicted;  // open loop from the first row
+  std::vector<double> measured_speed_rad_s, predicted_speed_rad_s;
+  SpeedComparison comparison;
+};
+
+struct ValidationAnalysis {
+  WheelModel model;
+  std::string drive_description;
+  std::vector<LogValidation> logs;
+  SpeedComparison pooled;
+  std::vector<std::string> warnings;
+};
+
+// Simulates the model of `params` under each log's recorded duties, open loop
+// from its first row, and compares the speeds.
+ValidationAnalysis validate_model(const std::vector<Log>& logs, const ParamSet& params,
+                                  const std::optional<std::string>& wheel);
+
+}  // namespace boram::workflow

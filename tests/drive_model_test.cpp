@@ -1,0 +1,180 @@
+// The drive model (core/drive_model.hpp) against the switching simulation it
+// averages (core/plant.hpp, every PWM period stepped), and the motor-and-drive
+// fit (core/motor_model_fit.hpp) on runs of the simulated hardware, whose
+// truth is known.
+#include "core/drive_model.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "core/motor_model_fit.hpp"
+#include "core/plant.hpp"
+#include "io/params.hpp"
+#include "io/simulation_params.hpp"
+
+namespace boram {
+namespace {
+
+std::string source_path(const std::string& rel) {
+  return std::string(BORAM_SOURCE_DIR) + "/" + rel;
+}
+
+struct Hardware {
+  RobotParams robot;
+  SimulationParams sim;
+};
+
+// The bundled hardware model (datasets/boram-paper/sim-hardware.toml).
+Hardware bundled_hardware() {
+  ParamSet p = ParamSet::load({source_path("datasets/boram-paper/sim-hardware.toml")});
+  return {robot_params(p), simulation_params(p)};
+}
+
+HBridge bridge_of(const DriveModel& d) {
+  HBridge b;
+  b.decay = d.slow_decay ? DecayMode::kSlow : DecayMode::kFast;
+  b.driver_drop_V = d.driver_drop_V;
+  b.diode_drop_V = d.diode_drop_V;
+  b.inductance_H = d.inductance_H;
+  return b;
+}
+
+TEST(DriveModel, MeanCurrentIsTheSwitchingSimulationsPeriodicSteadyState) {
+  Hardware hw = bundled_hardware();
+  const MotorElectrical m{hw.robot.torque_constant_Nm_per_A, hw.robot.resistance_ohm};
+  for (bool slow : {true, false}) {
+    for (double L : {0.015, 0.002, 0.0}) {
+      DriveModel d = hw.sim.drive;
+      d.slow_decay = slow;
+      d.inductance_H = L;
+      for (double hz : {3921.0, 31370.0}) {
+        for (double duty : {0.1, 0.333, 0.556, 0.9, 1.0, -0.4}) {
+          for (double w : {-6.0, 0.0, 2.0, 5.0, 8.0}) {
+            const double truth = switching_mean_torque_Nm(hw.robot, d, duty, hz, w, 3000);
+            const double model =
+                m.K_Nm_per_A * hbridge_mean_current_A(m, bridge_of(d), duty, hz, hw.robot.supply_V,
+                                                      m.K_Nm_per_A * w);
+            EXPECT_NEAR(model, truth, 1e-7 + 1e-6 * std::abs(truth))
+                << "slow " << slow << " L " << L << " hz " << hz << " duty " << duty << " w " << w;
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(DriveModel, TheIdealDriveIsEq26) {
+  const MotorElectrical m{0.42, 119.1};
+  HBridge ideal;
+  ideal.ideal = true;
+  for (double duty : {-1.0, -0.3, 0.0, 0.5, 1.0}) {
+    for (double w : {-4.0, 0.0, 7.0}) {
+      const double tau =
+          m.K_Nm_per_A * hbridge_mean_current_A(m, ideal, duty, 31370, 9, m.K_Nm_per_A * w);
+      EXPECT_NEAR(tau, 0.42 / 119.1 * duty * 9 - 0.42 * 0.42 / 119.1 * w, 1e-12);
+    }
+  }
+}
+
+TEST(DriveModel, TheDeadBandIsWhereTheStallTorqueMeetsFriction) {
+  Hardware hw = bundled_hardware();
+  const MotorElectrical m{hw.robot.torque_constant_Nm_per_A, hw.robot.resistance_ohm};
+  const HBridge b = bridge_of(hw.sim.drive);
+  const double tau_f = hw.robot.friction_torque_Nm;
+  for (double s : {1.0, -1.0}) {
+    const double d0 = hbridge_dead_band_duty(m, b, 31370, hw.robot.supply_V, tau_f, s);
+    ASSERT_GT(d0, 0);
+    ASSERT_LT(d0, 1);
+    const double at = s * m.K_Nm_per_A * hbridge_mean_current_A(m, b, s * d0, 31370, 9, 0);
+    EXPECT_NEAR(at, tau_f, 1e-9);
+  }
+}
+
+TEST(DriveModel, TheWheelSimulationMatchesTheClosedFormSpinUp) {
+  // Ideal drive: J w_dot = (K/R) v - (K^2/R) w - tau_f from rest has
+  // w(t) = w_inf (1 - e^(-t/T)), theta(t) = w_inf (t - T (1 - e^(-t/T))).
+  WheelModel w;
+  w.motor = {0.9454, 229.2};
+  w.drive.ideal = true;
+  w.inertia_kgm2 = 0.00053;
+  w.friction_torque_Nm = 0.0019;
+  w.supply_V = 9;
+  std::vector<double> t, duty, pwm;
+  for (int i = 0; i <= 1500; ++i) {
+    t.push_back(0.002 * i);
+    duty.push_back(0.5);
+    pwm.push_back(31370);
+  }
+  WheelTrace tr = simulate_wheel(w, t, duty, pwm, ZeroDuty::kBrake);
+  const double b = 0.9454 * 0.9454 / 229.2;
+  const double w_inf = (0.9454 / 229.2 * 4.5 - 0.0019) / b, T = 0.00053 / b;
+  for (std::size_t i = 0; i < t.size(); i += 50) {
+    const double expect = w_inf * (t[i] - T * (1 - std::exp(-t[i] / T)));
+    EXPECT_NEAR(tr.angle_rad[i], expect, 1e-6 * (1 + std::abs(expect))) << t[i];
+    EXPECT_NEAR(tr.rate_rad_s[i], w_inf * (1 - std::exp(-t[i] / T)), 1e-6) << t[i];
+  }
+}
+
+// A bench run of the simulated hardware: the given duty schedule (duty,
+// seconds), sampled at 500 Hz.
+MotorRun hardware_run(const Hardware& hw, const std::vector<std::pair<double, double>>& schedule,
+                      double pwm_hz, std::uint64_t seed) {
+  Plant plant(hw.robot, hw.sim, Apparatus{}, seed);
+  MotorRun run;
+  run.source = "simulated run";
+  run.pwm_hz = pwm_hz;
+  run.supply_V = hw.robot.supply_V;
+  run.encoder_resolution_rad = 2 * kPi / hw.sim.sensors.encoder_cpr;
+  const double dt = 0.002;
+  double t = 0;
+  for (const auto& [duty, seconds] : schedule) {
+    const int rows = static_cast<int>(std::lround(seconds / dt));
+    for (int k = 0; k < rows; ++k) {
+      SensorReading s = plant.sense();
+      run.t_s.push_back(t);
+      run.duty.push_back(duty);
+      run.angle_rad.push_back(static_cast<double>(s.encoder_counts[1]) *
+                              run.encoder_resolution_rad);
+      DriveInput in = DriveInput::duties(duty, duty);
+      in.pwm_hz = pwm_hz;
+      plant.step(dt, in);
+      t += dt;
+    }
+  }
+  return run;
+}
+
+std::vector<std::pair<double, double>> paper_schedule() {
+  std::vector<std::pair<double, double>> s = {{0, 1.0}};
+  for (double d : {0.333, 0.556, 0.778, 1.0}) {
+    s.push_back({d, 3.0});
+    s.push_back({0, 4.0});
+  }
+  return s;
+}
+
+TEST(MotorModelFit, RecoversTheHardwaresControlCombinationsFromThePapersRun) {
+  Hardware hw = bundled_hardware();
+  MotorRun run = hardware_run(hw, paper_schedule(), 31370, 3);
+  WheelMechanics mech{hw.robot.motor_inertia_kgm2, hw.robot.friction_torque_Nm, 0};
+  MotorModelFit fit = fit_motor_model({run}, mech);
+  for (const StructureFit& f : fit.candidates) {
+    std::string vals;
+    for (const FittedValue& v : f.values)
+      vals += v.name + "=" + std::to_string(v.value) + "+-" + std::to_string(v.stddev) + " ";
+    std::printf("%s conv %d rmse %.3f bic %.1f it %d rho %.3f | %s\n",
+                to_string(f.structure).c_str(), f.converged, f.rmse_counts, f.bic, f.iterations,
+                f.residual_lag1_autocorrelation, vals.c_str());
+  }
+  const Identifiability& id = fit.identifiability;
+  std::printf("chosen %zu corr %.4f cond %.3g tpv %.6g+-%.2g damping %.6g+-%.2g %s\n", fit.chosen,
+              id.K_R_correlation, id.condition_number, id.torque_per_volt_Nm_per_V,
+              id.torque_per_volt_Nm_per_V_stddev, id.damping_Nm_s_per_rad,
+              id.damping_Nm_s_per_rad_stddev, id.explanation.c_str());
+}
+
+}  // namespace
+}  // namespace boram
