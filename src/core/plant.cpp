@@ -211,9 +211,27 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
     require(apparatus.wheel == 0 || apparatus.wheel == 1, "drop-weight wheel must be 0 or 1",
             apparatus.wheel);
   }
+  require(sim.sensors.emf_divider_gain >= 0 && sim.sensors.emf_divider_gain < 1,
+          "the back-emf divider gain must be in [0, 1)", sim.sensors.emf_divider_gain);
+  require(sim.sensors.emf_wheel == 0 || sim.sensors.emf_wheel == 1,
+          "the back-emf wheel must be 0 or 1", sim.sensors.emf_wheel);
+  require(sim.sensors.emf_filter_tau_s >= 0, "simulation.emf_filter_tau_s must be >= 0",
+          sim.sensors.emf_filter_tau_s);
   gyro_bias_ = sim.sensors.gyro_bias_rad_s;
   input_ = DriveInput::coasting();
   update_derived();
+  emf_filtered_V_ = emf_divider_V();
+}
+
+double Plant::emf_divider_V() const {
+  // Lead B on ground, lead A through R1 to A5, A5 through R2 to the bias: with
+  // no current in the motor (leads off the driver, the divider's ~30 uA
+  // neglected), lead A sits at e = K w_enc and A5 at the divider's point,
+  //   V = V_bias R1/(R1+R2) + e R2/(R1+R2) = V_bias (1 - g) + g e.
+  const SensorModel& sm = sim_.sensors;
+  const double e = robot_.torque_constant_Nm_per_A *
+                   state_.wheel_rate_rad_s[static_cast<std::size_t>(sm.emf_wheel)];
+  return sm.emf_bias_V * (1 - sm.emf_divider_gain) + sm.emf_divider_gain * e;
 }
 
 Plant::Vec Plant::pack() const {
@@ -405,6 +423,12 @@ void Plant::step(double dt_s, const DriveInput& input) {
       rk4(h, nullptr);
     }
     state_.t_s += h;
+    if (sim_.sensors.emf_divider_gain > 0) {
+      // The capacitor charged through R1 || R2 towards the divider's voltage
+      // (held at its end-of-step value: h << tau).
+      const double target = emf_divider_V(), tau = sim_.sensors.emf_filter_tau_s;
+      emf_filtered_V_ = tau > 0 ? target + (emf_filtered_V_ - target) * std::exp(-h / tau) : target;
+    }
     if (apparatus_.kind == ApparatusKind::kBalance) {
       const double w = state_.x_dot_m_s / robot_.wheel_radius_m - state_.theta_dot_rad_s -
                        body_rate_disturbance_;
@@ -516,6 +540,10 @@ SensorReading Plant::sense() {
   out.gyro =
       adc(sm.gyro_null_V + sm.gyro_sensitivity_V_per_rad_s * (thd + gyro_bias_) + gyro_noise);
   out.reference = adc(2.5);
+  if (sm.emf_divider_gain > 0) {
+    const double emf_noise = sm.emf_noise_V > 0 ? sm.emf_noise_V * n(rng_) : 0;
+    out.emf_adc = adc(emf_filtered_V_ + emf_noise);
+  }
   out.gyro_bias_rad_s = gyro_bias_;
   return out;
 }

@@ -54,6 +54,17 @@ struct SensorModel {
   double gyro_bias_drift_rad_s_per_sqrt_s = 0;  // simulation.gyro_bias_drift_rad_s_per_sqrt_s
   double imu_height_m = -1;                     // simulation.imu_height_m (< 0: at the CG, l)
   double sample_jitter_s = 0;                   // simulation.sample_jitter_s (used by samplers)
+  // The back-emf channel of a drop-weight run (docs/drop-weight.md, "Measuring
+  // K from the back-emf"): one motor's leads across a divider into A5,
+  //   V_A5 = emf_bias_V (1 - g) + g e,  e = K w_enc,  g = emf_divider_gain,
+  // seen through the divider's RC low-pass (time constant emf_filter_tau_s =
+  // C R1 R2 / (R1 + R2)). g = 0: no such channel (the experiment file's
+  // `emf_divider_gain` turns it on).
+  double emf_divider_gain = 0;
+  int emf_wheel = 1;                  // 0 left, 1 right
+  double emf_bias_V = 2.5;            // simulation.emf_bias_V: the bias end of R2
+  double emf_filter_tau_s = 8.27e-3;  // simulation.emf_filter_tau_s (910k || 91k, 100 nF)
+  double emf_noise_V = 0;             // simulation.emf_noise_V (standard deviation at A5)
 };
 
 struct SimulationParams {
@@ -135,7 +146,8 @@ struct SensorReading {
   std::array<std::int64_t, 2> encoder_counts{};  // cumulative, signed
   int accel_x = 0, accel_y = 0, gyro = 0;        // 10-bit ADC counts (A1, A2, A3)
   int reference = 0;                             // the 2.5 V reference (A0)
-  double gyro_bias_rad_s = 0;                    // the true bias at this sample
+  int emf_adc = -1;            // A5, 10-bit counts: the back-emf channel (-1 when off)
+  double gyro_bias_rad_s = 0;  // the true bias at this sample
 };
 
 // The quadrature channels (A, B) of an encoder at `count`: the Gray sequence
@@ -230,6 +242,7 @@ class Plant {
   double motor_torque_average(int wheel, double w_enc) const;
   void rk4(double h, const std::array<double, 2>* fixed_motor_torque, bool locate_detach = true);
   void update_derived();
+  double emf_divider_V() const;  // the divider's open-circuit (Thevenin) voltage now
   double weight_drop(const Vec& s) const;
 
   RobotParams robot_;
@@ -244,6 +257,7 @@ class Plant {
   double gyro_bias_ = 0;
   double x_ddot_ = 0, theta_ddot_ = 0;
   std::array<double, 2> last_torque_{};
+  double emf_filtered_V_ = 0;  // the voltage on the divider's capacitor (A5)
   bool fallen_ = false;
   std::mt19937_64 rng_;
 };

@@ -64,7 +64,12 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     throw Error("experiment '" + spec.experiment +
                 "' cannot be synthesised (drop-weight, torque-speed, validation or imu)");
   }
-  Plant plant(robot, sim, apparatus, seed);
+  SimulationParams plant_sim = sim;
+  if (spec.experiment == "drop-weight" && spec.emf_divider_gain > 0) {
+    plant_sim.sensors.emf_divider_gain = spec.emf_divider_gain;
+    plant_sim.sensors.emf_wheel = spec.emf_wheel;
+  }
+  Plant plant(robot, plant_sim, apparatus, seed);
   std::mt19937_64 timing(seed ^ 0x9e3779b97f4a7c15ULL);
   std::normal_distribution<double> normal(0, 1);
 
@@ -182,7 +187,7 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
       r = plant.sense();
     }
     run.rows.push_back({t_k, k, r.encoder_counts[0], r.encoder_counts[1], in.motor[0].duty,
-                        in.motor[1].duty, r.accel_x, r.accel_y, r.gyro});
+                        in.motor[1].duty, r.accel_x, r.accel_y, r.gyro, r.emf_adc});
     truth.gyro_bias_end_rad_s = r.gyro_bias_rad_s;
   }
   truth.release_time_s = plant.state().release_time_s;

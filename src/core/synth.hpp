@@ -30,6 +30,10 @@ struct ExperimentSpec {
   double load_mass_kg = 0, pulley_radius_m = 0;
   double drop_m = 0.5, release_s = 1.0;
   int drop_wheel = 1;  // 0 left, 1 right (the paper's Table 2: right motor)
+  // drop-weight: the back-emf channel on A5 (docs/drop-weight.md): that
+  // wheel's motor leads across a divider of gain R2 / (R1 + R2); 0: none.
+  double emf_divider_gain = 0;
+  int emf_wheel = 1;
   // imu (synthetic runs only): the robot held still on its wheels for
   // still_s, then tilted by hand, theta = A sin(phase), period tilt_period_s
   // in the first half of the swinging and tilt_fast_period_s in the second.
@@ -42,6 +46,7 @@ struct SynthRow {
   std::int64_t enc_left, enc_right;
   double duty_left, duty_right;
   int accel_x, accel_y, gyro;
+  int emf_adc = -1;  // A5 (10-bit counts) with the back-emf channel, else -1
 };
 
 struct SynthTorqueStep {

@@ -107,7 +107,8 @@ Experiment from_fields(const TomlFields& f) {
   only_for({"torque-speed", "validation"}, {"duties"});
   only_for({"torque-speed"}, {"step_s", "rest_s"});
   only_for({"validation"}, {"segment_s"});
-  only_for({"drop-weight"}, {"load_mass_kg", "pulley_radius_m", "drop_m", "release_s", "wheel"});
+  only_for({"drop-weight"}, {"load_mass_kg", "pulley_radius_m", "drop_m", "release_s", "wheel",
+                             "emf_divider_gain", "emf_wheel"});
   only_for({"imu"}, {"still_s", "tilt_amplitude_rad", "tilt_period_s", "tilt_fast_period_s"});
 
   if (s.experiment == "torque-speed") {
@@ -142,6 +143,22 @@ Experiment from_fields(const TomlFields& f) {
     if (auto w = f.string("wheel")) {
       if (*w != "left" && *w != "right") f.reject("wheel", "must be \"left\" or \"right\"");
       s.drop_wheel = *w == "left" ? 0 : 1;
+    }
+    // The back-emf channel (docs/drop-weight.md): the measured wheel's motor
+    // leads across a divider into A5.
+    if (auto g = f.number("emf_divider_gain", Sign::kPositive)) {
+      if (*g >= 1) f.reject("emf_divider_gain", "must be below 1 (R2 / (R1 + R2))");
+      s.emf_divider_gain = *g;
+    }
+    s.emf_wheel = s.drop_wheel;
+    if (auto w = f.string("emf_wheel")) {
+      if (*w != "left" && *w != "right") f.reject("emf_wheel", "must be \"left\" or \"right\"");
+      if (s.emf_divider_gain == 0) {
+        e.warnings.push_back(fmt::format(
+            "{}: key 'emf_wheel' without 'emf_divider_gain' (no back-emf channel); ignored",
+            f.where("emf_wheel")));
+      }
+      s.emf_wheel = *w == "left" ? 0 : 1;
     }
   }
   if (s.experiment == "imu") {

@@ -38,7 +38,9 @@ struct Experiment {
 // duration per duty, at most 65535 samples each), whose sum fits in
 // `duration_s`; drop-weight needs `load_mass_kg` > 0 and `pulley_radius_m` > 0
 // (optional, for synthetic runs: `drop_m` > 0, `release_s` >= 0 before the
-// end, `wheel` "left" | "right"); imu takes optional `still_s`,
+// end, `wheel` "left" | "right"; for the back-emf channel on A5:
+// `emf_divider_gain` in (0, 1), `emf_wheel` "left" | "right", default the
+// `wheel`); imu takes optional `still_s`,
 // `tilt_amplitude_rad`, `tilt_period_s`, `tilt_fast_period_s`. Throws
 // boram::Error.
 Experiment read_experiment(const std::string& path);

@@ -36,12 +36,14 @@ enum Column : int {
   kAccelX,
   kAccelY,
   kGyro,
+  kEmfAdc,
   kColumnCount,
   kIgnored = -1,
 };
 
 constexpr std::array<std::string_view, kColumnCount> kColumnNames = {
-    "t_s", "seq", "enc_left", "enc_right", "duty_left", "duty_right", "accel_x", "accel_y", "gyro"};
+    "t_s",        "seq",     "enc_left", "enc_right", "duty_left",
+    "duty_right", "accel_x", "accel_y",  "gyro",      "emf_adc"};
 
 constexpr bool is_integer_column(int c) { return c == kSeq || c == kEncLeft || c == kEncRight; }
 
@@ -275,6 +277,8 @@ class Parser {
         return log_.accel_x;
       case kAccelY:
         return log_.accel_y;
+      case kEmfAdc:
+        return log_.emf_adc;
       default:
         return log_.gyro;
     }
@@ -316,6 +320,9 @@ class Parser {
     }
     if ((c == kDutyLeft || c == kDutyRight) && std::fabs(*v) > 1) {
       fail(fmt::format("column '{}': {} is outside [-1, 1]", name, s));
+    }
+    if (c == kEmfAdc && (*v < 0 || *v > 1023 || *v != std::floor(*v))) {
+      fail(fmt::format("column '{}': {} is not a 10-bit ADC count (0..1023)", name, s));
     }
     doubles(c).push_back(*v);
   }
@@ -435,12 +442,15 @@ std::string format_log(const Log& log) {
   };
   const std::array<const std::vector<std::int64_t>*, 3> int_cols = {&log.seq, &log.enc_left,
                                                                     &log.enc_right};
-  const std::array<const std::vector<double>*, 5> dbl_cols = {
-      &log.duty_left, &log.duty_right, &log.accel_x, &log.accel_y, &log.gyro};
+  constexpr std::size_t kDbl = 6;
+  const std::array<const std::vector<double>*, kDbl> dbl_cols = {
+      &log.duty_left, &log.duty_right, &log.accel_x, &log.accel_y, &log.gyro, &log.emf_adc};
   std::array<bool, 3> has_int{};
-  std::array<bool, 5> has_dbl{};
+  std::array<bool, kDbl> has_dbl{};
   for (std::size_t c = 0; c < 3; ++c) has_int[c] = check(int_cols[c]->size(), kColumnNames[1 + c]);
-  for (std::size_t c = 0; c < 5; ++c) has_dbl[c] = check(dbl_cols[c]->size(), kColumnNames[4 + c]);
+  for (std::size_t c = 0; c < kDbl; ++c) {
+    has_dbl[c] = check(dbl_cols[c]->size(), kColumnNames[4 + c]);
+  }
   if (n == 0) has_int[1] = true;  // an empty log still names an encoder column
   if (!has_int[1] && !has_int[2]) {
     throw Error(fmt::format("{}: a log needs enc_left or enc_right", log.path));
@@ -449,7 +459,7 @@ std::string format_log(const Log& log) {
   for (std::size_t c = 0; c < 3; ++c) {
     if (has_int[c]) fmt::format_to(it, ",{}", kColumnNames[1 + c]);
   }
-  for (std::size_t c = 0; c < 5; ++c) {
+  for (std::size_t c = 0; c < kDbl; ++c) {
     if (has_dbl[c]) fmt::format_to(it, ",{}", kColumnNames[4 + c]);
   }
   out.push_back('\n');
@@ -459,7 +469,7 @@ std::string format_log(const Log& log) {
     for (std::size_t c = 0; c < 3; ++c) {
       if (has_int[c]) fmt::format_to(it, ",{}", (*int_cols[c])[i]);
     }
-    for (std::size_t c = 0; c < 5; ++c) {
+    for (std::size_t c = 0; c < kDbl; ++c) {
       if (has_dbl[c]) fmt::format_to(it, ",{}", (*dbl_cols[c])[i]);
     }
     out.push_back('\n');

@@ -34,6 +34,9 @@ struct Log {
   std::vector<std::int64_t> enc_left, enc_right;  // cumulative counts (at least one present)
   std::vector<double> duty_left, duty_right;      // signed, [-1, 1]
   std::vector<double> accel_x, accel_y, gyro;     // raw 10-bit ADC counts
+  // Optional: A5's raw 10-bit counts, the back-emf divider of a drop-weight
+  // run (docs/drop-weight.md, "Measuring K from the back-emf").
+  std::vector<double> emf_adc;
 
   std::size_t rows() const { return t_s.size(); }
   // Metadata lookups. The required forms throw boram::Error naming the file

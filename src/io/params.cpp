@@ -54,6 +54,10 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.resistance_ohm_stddev", Rule::kNonNegative, "a standard deviation"},
     {"motor.inertia_kgm2_stddev", Rule::kNonNegative, "a standard deviation"},
     {"motor.friction_torque_Nm_stddev", Rule::kNonNegative, "a standard deviation"},
+    // K measured directly (`boram fit back-emf --write-params`), a prior for
+    // the motor and drive fit.
+    {"motor.measured_torque_constant_Nm_per_A", Rule::kPositive, "a torque constant"},
+    {"motor.measured_torque_constant_Nm_per_A_stddev", Rule::kNonNegative, "a standard deviation"},
     // Where identified values came from: free-form strings and numbers.
     {"provenance.*", Rule::kNumber, "provenance"},
     // The simulated robot (src/core/plant.hpp, docs/simulation.md): opt-in
@@ -80,6 +84,9 @@ constexpr KeySpec kKnownKeys[] = {
     {"simulation.gyro_bias_drift_rad_s_per_sqrt_s", Rule::kNonNegative, "a random-walk intensity"},
     {"simulation.imu_height_m", Rule::kPositive, "a length"},
     {"simulation.sample_jitter_s", Rule::kNonNegative, "a standard deviation"},
+    {"simulation.emf_bias_V", Rule::kNonNegative, "a voltage"},
+    {"simulation.emf_filter_tau_s", Rule::kNonNegative, "a time constant"},
+    {"simulation.emf_noise_V", Rule::kNonNegative, "a standard deviation"},
     // The attitude filter (src/core/imu_kalman.hpp, docs/kalman.md): its
     // tuning, written by `boram kalman --write-params`, read by `boram gains`,
     // and what the still stretch measured.

@@ -18,6 +18,11 @@ Log synth_log(const SynthRun& run, const ExperimentSpec& spec, const RobotParams
   if (spec.experiment == "drop-weight") {
     log.set_meta("load_mass_kg", fmt::format("{}", spec.load_mass_kg));
     log.set_meta("pulley_radius_m", fmt::format("{}", spec.pulley_radius_m));
+    if (spec.emf_divider_gain > 0) {
+      log.set_meta("emf_divider_gain", fmt::format("{}", spec.emf_divider_gain));
+      log.set_meta("emf_wheel", spec.emf_wheel == 0 ? "left" : "right");
+      log.set_meta("adc_reference_V", fmt::format("{}", sim.sensors.adc_reference_V));
+    }
   }
   if (spec.experiment == "torque-speed") {
     log.set_meta("step_s", fmt::format("{}", spec.step_s));
@@ -49,6 +54,7 @@ Log synth_log(const SynthRun& run, const ExperimentSpec& spec, const RobotParams
     log.accel_x.push_back(r.accel_x);
     log.accel_y.push_back(r.accel_y);
     log.gyro.push_back(r.gyro);
+    if (r.emf_adc >= 0) log.emf_adc.push_back(r.emf_adc);
   }
   return log;
 }
@@ -99,6 +105,17 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
     line(fmt::format("accel_rad_s2 = {}", t.accel_rad_s2));
     line(fmt::format("decel_rad_s2 = {}", t.decel_rad_s2));
     line(fmt::format("tau_g_Nm = {}", t.tau_g_Nm));
+    if (spec.emf_divider_gain > 0) {
+      line("");
+      line("[back_emf]  # A5 = bias_V (1 - g) + g K w_enc through the RC low-pass");
+      line(fmt::format("wheel = \"{}\"", spec.emf_wheel == 0 ? "left" : "right"));
+      line(fmt::format("divider_gain = {}", spec.emf_divider_gain));
+      line(fmt::format("bias_V = {}", sim.sensors.emf_bias_V));
+      line(fmt::format("a5_at_zero_emf_V = {}",
+                       sim.sensors.emf_bias_V * (1 - spec.emf_divider_gain)));
+      line(fmt::format("filter_tau_s = {}", sim.sensors.emf_filter_tau_s));
+      line(fmt::format("noise_V = {}", sim.sensors.emf_noise_V));
+    }
   }
   if (t.experiment == "torque-speed") {
     line("# One table per step; the lines are eq. 26 with v = duty * supply_V, exact only");

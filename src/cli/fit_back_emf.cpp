@@ -1,0 +1,226 @@
+// boram fit back-emf LOG: the motor's torque constant K from the back-emf of
+// a wheel turned by the drop weight, read on A5 through a divider
+// (docs/drop-weight.md, "Measuring K from the back-emf"; core/back_emf.hpp).
+#include <fmt/format.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "cli/command.hpp"
+#include "cli/json_out.hpp"
+#include "core/back_emf.hpp"
+#include "core/error.hpp"
+#include "io/identified_params.hpp"
+#include "io/log.hpp"
+
+namespace boram::cli {
+namespace {
+
+struct BackEmfOptionsCli {
+  std::string log;
+  std::string wheel;  // "", "left" or "right"
+  std::optional<double> divider_gain;
+  std::optional<double> divider_gain_stddev;
+  bool json = false;
+  std::string write_params;
+};
+
+// --wheel, else the log's emf_wheel, else the one wheel that turned.
+std::string choose_wheel(const Log& log, const std::string& wanted) {
+  std::string w = wanted;
+  if (w.empty()) {
+    if (auto m = log.meta("emf_wheel")) {
+      if (*m != "left" && *m != "right") {
+        throw Error(
+            fmt::format("{}: metadata 'emf_wheel' = '{}' must be left or right", log.path, *m));
+      }
+      w = *m;
+    }
+  }
+  if (w.empty()) {
+    auto moved = [](const std::vector<std::int64_t>& c) {
+      return !c.empty() &&
+             *std::max_element(c.begin(), c.end()) != *std::min_element(c.begin(), c.end());
+    };
+    const bool l = moved(log.enc_left), r = moved(log.enc_right);
+    if (l == r) {
+      throw Error(fmt::format("{}: no metadata 'emf_wheel' and {} wheel turned: give --wheel",
+                              log.path, l ? "each" : "no"));
+    }
+    w = l ? "left" : "right";
+  }
+  const auto& counts = w == "left" ? log.enc_left : log.enc_right;
+  if (counts.empty()) throw Error(fmt::format("{}: no enc_{} column", log.path, w));
+  return w;
+}
+
+double gain_value(const Log& log, const std::optional<double>& flag) {
+  double g = 0;
+  if (flag) {
+    g = *flag;
+    if (!(std::isfinite(g) && g > 0 && g < 1)) {
+      throw Error(fmt::format("--divider-gain {}: must be in (0, 1) (R2 / (R1 + R2))", g));
+    }
+    return g;
+  }
+  const std::optional<double> m = log.meta_number("emf_divider_gain");
+  if (!m) {
+    throw Error(fmt::format(
+        "{}: missing metadata key 'emf_divider_gain' (a '# emf_divider_gain = ...' line) and "
+        "no --divider-gain given",
+        log.path));
+  }
+  if (!(*m > 0 && *m < 1)) {
+    throw Error(
+        fmt::format("{}: metadata 'emf_divider_gain' = {} must be in (0, 1)", log.path, *m));
+  }
+  return *m;
+}
+
+std::string command_line(const BackEmfOptionsCli& o) {
+  std::string s = "boram fit back-emf " + o.log;
+  if (!o.wheel.empty()) s += " --wheel " + o.wheel;
+  if (o.divider_gain) s += fmt::format(" --divider-gain {}", *o.divider_gain);
+  if (o.divider_gain_stddev) s += fmt::format(" --divider-gain-stddev {}", *o.divider_gain_stddev);
+  s += " --write-params " + o.write_params;
+  return s;
+}
+
+int run(const BackEmfOptionsCli& o) {
+  Log log = read_log(o.log);
+  if (log.experiment != "drop-weight") {
+    fmt::print(stderr, "warning: {}: experiment = '{}', not drop-weight\n", log.path,
+               log.experiment);
+  }
+  if (log.emf_adc.empty()) {
+    throw Error(fmt::format(
+        "{}: no emf_adc column (a drop-weight run captured with emf_divider_gain in its "
+        "experiment file; docs/drop-weight.md)",
+        log.path));
+  }
+  const std::string wheel = choose_wheel(log, o.wheel);
+  BackEmfData data;
+  data.t_s = log.t_s;
+  data.counts = wheel == "left" ? log.enc_left : log.enc_right;
+  data.adc = log.emf_adc;
+  data.encoder_cpr = log.encoder_cpr;
+  data.divider_gain = gain_value(log, o.divider_gain);
+  data.adc_reference_V = 5;
+  if (auto v = log.meta_number("adc_reference_V")) {
+    if (!(*v > 0)) {
+      throw Error(
+          fmt::format("{}: metadata 'adc_reference_V' = {} must be positive", log.path, *v));
+    }
+    data.adc_reference_V = *v;
+  }
+  std::vector<std::string> warnings;
+  if (o.divider_gain_stddev) {
+    if (!(std::isfinite(*o.divider_gain_stddev) && *o.divider_gain_stddev >= 0)) {
+      throw Error(fmt::format("--divider-gain-stddev {}: must be >= 0", *o.divider_gain_stddev));
+    }
+    data.divider_gain_stddev = *o.divider_gain_stddev;
+  } else {
+    warnings.push_back(
+        "no --divider-gain-stddev: K's standard deviation leaves out the divider gain's own "
+        "tolerance (1 % resistors: about 1.3 % of g)");
+  }
+  BackEmfFit fit;
+  try {
+    fit = fit_back_emf(data);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {} wheel: {}", log.path, wheel, e.what()));
+  }
+  for (const std::string& w : fit.warnings) warnings.push_back(log.path + ": " + w);
+  print_warnings(warnings);
+
+  if (!o.write_params.empty()) {
+    IdentifiedUpdate update;
+    update.values = {{"motor.measured_torque_constant_Nm_per_A", fit.K_Nm_per_A},
+                     {"motor.measured_torque_constant_Nm_per_A_stddev", fit.K_Nm_per_A_stddev}};
+    update.provenance_name = "back_emf";
+    update.provenance = {{"log", o.log},
+                         {"wheel", wheel},
+                         {"command", command_line(o)},
+                         {"boram_version", std::string(BORAM_VERSION)},
+                         {"divider_gain", data.divider_gain},
+                         {"divider_gain_stddev", data.divider_gain_stddev},
+                         {"adc_reference_V", data.adc_reference_V},
+                         {"a5_zero_emf_V", fit.a5_zero_emf_V},
+                         {"filter_tau_s", fit.filter_tau_s},
+                         {"rmse_V_s", fit.rmse_V_s},
+                         {"samples", static_cast<double>(fit.samples)}};
+    write_identified_params(o.write_params, update);
+  }
+  if (o.json) {
+    nlohmann::json j;
+    j["K_Nm_per_A"] = fit.K_Nm_per_A;
+    j["K_Nm_per_A_stddev"] = fit.K_Nm_per_A_stddev;
+    j["K_Nm_per_A_stddev_fit"] = fit.K_Nm_per_A_stddev_fit;
+    j["bias_V"] = fit.a5_zero_emf_V;
+    j["bias_source_V"] = fit.bias_source_V;
+    j["filter_tau_s"] = fit.filter_tau_s;
+    j["rmse_V_s"] = fit.rmse_V_s;
+    j["residual_lag1_correlation"] = fit.residual_lag1_correlation;
+    j["variance_inflation"] = fit.variance_inflation;
+    j["peak_emf_V"] = fit.peak_emf_V;
+    j["reversed"] = fit.reversed;
+    j["samples"] = fit.samples;
+    j["wheel"] = wheel;
+    j["divider_gain"] = data.divider_gain;
+    j["divider_gain_stddev"] = data.divider_gain_stddev;
+    j["adc_reference_V"] = data.adc_reference_V;
+    j["log"] = o.log;
+    if (!o.write_params.empty()) j["params_file"] = o.write_params;
+    print_json(j);
+  } else {
+    fmt::print("Back-emf fit of {} ({} wheel, divider gain {}, Vref {} V)\n\n", log.path, wheel,
+               data.divider_gain, data.adc_reference_V);
+    fmt::print(
+        "K = {:.6g} +- {:.2g} N m/A  (the residuals' part: {:.2g}; +- one standard "
+        "deviation)\n",
+        fit.K_Nm_per_A, fit.K_Nm_per_A_stddev, fit.K_Nm_per_A_stddev_fit);
+    fmt::print(
+        "A5 at zero emf {:.5g} V (bias source {:.4g} V), low-pass {:.3g} ms, peak emf "
+        "{:.3g} V\n",
+        fit.a5_zero_emf_V, fit.bias_source_V, 1e3 * fit.filter_tau_s, fit.peak_emf_V);
+    fmt::print("{} rows; residual RMS {:.3g} V s, lag-1 correlation {:.3f} (variance x {:.3g})\n",
+               fit.samples, fit.rmse_V_s, fit.residual_lag1_correlation, fit.variance_inflation);
+    if (!o.write_params.empty()) {
+      fmt::print(
+          "\nwrote {} (motor.measured_torque_constant_Nm_per_A: a prior for boram fit "
+          "motor)\n",
+          o.write_params);
+    }
+  }
+  return 0;
+}
+
+void setup(CLI::App& root, int& exit_code) {
+  auto opts = std::make_shared<BackEmfOptionsCli>();
+  CLI::App& fit = group(root, "fit", "Identify actuator parameters from logged experiments");
+  CLI::App* sub = fit.add_subcommand(
+      "back-emf",
+      "Measure the motor's torque constant K from a drop-weight log with the back-emf on A5 "
+      "(the integral of the emf against the encoder angle)");
+  sub->add_option("log", opts->log, "The drop-weight log with an emf_adc column")->required();
+  sub->add_option("--wheel", opts->wheel,
+                  "The wheel whose motor is on the divider: left or right (default: the log's "
+                  "emf_wheel)")
+      ->check(CLI::IsMember({"left", "right"}));
+  sub->add_option("--divider-gain", opts->divider_gain,
+                  "The divider's gain R2 / (R1 + R2) (default: the log's emf_divider_gain)");
+  sub->add_option("--divider-gain-stddev", opts->divider_gain_stddev,
+                  "The divider gain's standard deviation (resistor tolerance or calibration), "
+                  "added to K's");
+  sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
+  sub->add_option("--write-params", opts->write_params,
+                  "Write motor.measured_torque_constant_Nm_per_A and its _stddev to this file "
+                  "of identified parameters (created, or updated if it is one)");
+  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+}
+
+Registration registration(23, setup);
+
+}  // namespace
+}  // namespace boram::cli
