@@ -7,7 +7,8 @@
 //   D3  INT1  ENCODER_1A (left)      D11 PB3  ENCODER_1B (PCINT3)
 //   D5  OC0B  L293D 1,2EN (motor 1 = left PWM)    D4 PD4 1A   D9 PB1 2A
 //   D6  OC0A  L293D 3,4EN (motor 2 = right PWM)   D7 PD7 3A   D8 PB0 4A
-//   A0 2.5 V reference, A1 accel x, A2 accel y, A3 gyro; D13 debug (high
+//   A0 2.5 V reference, A1 accel x, A2 accel y, A3 gyro, A5 the back-emf
+//   divider of a drop-weight run (docs/drop-weight.md); D13 debug (high
 //   while the sampling interrupt runs: a scope, or simavr, measures it).
 //
 // Timer0: phase-correct PWM (WGM 1) on OC0A/OC0B, prescaler 1 (31.37 kHz) or
@@ -44,15 +45,18 @@ static const char kFirmwareName[] = "boram-logger 1.0";
 // The UART rings, the encoders and the motors: boram_board.h (shared with the
 // balancing firmware).
 
-// ---- ADC: A1, A2, A3 converted in turn by the ADC interrupt -----------------
+// ---- ADC: A1, A2, A3 (or A5) converted in turn by the ADC interrupt ---------
 static volatile uint16_t adc_value[3];
 static volatile uint8_t adc_channel;
+// The third input: A3 (gyro), or A5 (the back-emf divider, BP_OPT_EMF_A5).
+static volatile uint8_t adc_third_mux = 3;
 
 ISR(ADC_vect) {
   uint16_t v = ADC;
   adc_value[adc_channel] = v;
   adc_channel = (uint8_t)(adc_channel == 2 ? 0 : adc_channel + 1);
-  ADMUX = (uint8_t)((1 << REFS0) | (adc_channel + 1));  // AVcc reference
+  const uint8_t mux = adc_channel == 2 ? adc_third_mux : (uint8_t)(adc_channel + 1);
+  ADMUX = (uint8_t)((1 << REFS0) | mux);  // AVcc reference
   ADCSRA |= (uint8_t)(1 << ADSC);
 }
 
@@ -182,6 +186,7 @@ ISR(TIMER1_COMPA_vect) {
     }
     if (resting) flags |= BP_FLAG_RESTING;
     if (config.pwm == BP_PWM_3921_HZ) flags |= BP_FLAG_PWM_3921;
+    if (config.options & BP_OPT_EMF_A5) flags |= BP_FLAG_EMF_A5;  // gyro field: A5
     pending.flags = flags;
     pending_full = 1;
     // What runs from this sample to the next one.
@@ -235,6 +240,11 @@ static uint8_t configure(const struct bp_configure* c) {
   segments_received = 0;  // a schedule serves one CONFIGURE
   if (c->experiment > BP_EXP_VALIDATION || c->pwm > BP_PWM_3921_HZ || c->sample_rate_hz < 31 ||
       c->sample_rate_hz > 10000) {
+    return 0;
+  }
+  // Options: the back-emf channel, for drop-weight runs only.
+  if ((c->options & (uint8_t)~BP_OPT_EMF_A5) != 0 ||
+      ((c->options & BP_OPT_EMF_A5) && c->experiment != BP_EXP_DROP_WEIGHT)) {
     return 0;
   }
   if (c->experiment == BP_EXP_VALIDATION) {
@@ -304,6 +314,9 @@ static void start_run(void) {
   silent_ticks = 0;
   schedule_begin();
   motors_off();
+  // The ADC's third input for this run (the conversion under way finishes on
+  // the old one: the first samples may hold an A3 reading, within 312 us).
+  adc_third_mux = (uint8_t)((config.options & BP_OPT_EMF_A5) ? 5 : 3);
   if (config.experiment == BP_EXP_TORQUE_SPEED || config.experiment == BP_EXP_FREE ||
       config.experiment == BP_EXP_VALIDATION) {
     pwm_start(config.pwm == BP_PWM_3921_HZ);

@@ -112,7 +112,12 @@ bp_message message_from(Fields& f) {
     case BP_CONFIGURE: {
       bp_configure& c = m.u.configure;
       c.experiment = f.u8();
-      c.pwm = f.u8();
+      {
+        // The wire's pwm byte: the PWM in bits 0-3, options in bits 4-7.
+        const std::uint8_t b = f.u8();
+        c.pwm = static_cast<std::uint8_t>(b & BP_PWM_MASK);
+        c.options = static_cast<std::uint8_t>(b & ~BP_PWM_MASK);
+      }
       c.sample_rate_hz = f.u16();
       c.duration_ticks = f.u32();
       c.step_ticks = f.u32();

@@ -2,11 +2,12 @@
 // known J, tau_f, K and R (the paper's values, datasets/boram-paper/robot.toml);
 // boram capture records a drop-weight and a torque-speed experiment over the
 // pseudo-terminal; the fits must give the plant's values back (drop-weight
-// within 1 %, torque-speed within 2 %), with no frame lost or corrupt. And `boram gains --upload` against the
-// balancing firmware on `boram-simrig --apparatus balance`.
+// within 1 %, torque-speed within 2 %), with no frame lost or corrupt. And `boram gains --upload`
+// against the balancing firmware on `boram-simrig --apparatus balance`.
 #if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_LOGGER_ELF) && defined(BORAM_SIMRIG_EXE)
 
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <stdlib.h>
@@ -100,6 +101,63 @@ TEST(CaptureSimrig, DropWeightAboveTheClampNeedsTheLeadsUnplugged) {
   ASSERT_TRUE(j.contains("J_kgm2")) << j.dump();
   EXPECT_NEAR(j["J_kgm2"].get<double>(), 0.00053, 0.01 * 0.00053) << j.dump();
   EXPECT_NEAR(j["tau_f_Nm"].get<double>(), 0.0019, 0.01 * 0.0019) << j.dump();
+}
+
+// The back-emf run (docs/drop-weight.md, "Measuring K from the back-emf"):
+// the right wheel's motor on the 910k / 91k divider into A5, the logger told
+// (BP_OPT_EMF_A5) to sample A5 in place of the gyro, `boram capture` writing
+// the emf_adc column and the divider's metadata, and `boram fit back-emf`
+// giving the plant's K (robot.toml: 0.4199 N m/A) within 1.5 %.
+TEST(CaptureSimrig, BackEmfDropWeightGivesThePlantsK) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  const double gain = 91.0 / 1001.0;
+  Simrig rig({"--firmware",
+              BORAM_FIRMWARE_LOGGER_ELF,
+              "--plant",
+              kRobot,
+              "--pty",
+              pty,
+              "--apparatus",
+              "drop-weight",
+              "--load-mass-kg",
+              "0.059",
+              "--pulley-radius-m",
+              "0.0293",
+              "--drop-m",
+              "0.5",
+              "--release-after-s",
+              "0.5",
+              "--wheel",
+              "right",
+              "--emf-divider-gain",
+              fmt::format("{}", gain),
+              "--fast"});
+  EXPECT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string exp = write(dir.file("drop-emf.toml"),
+                                fmt::format("format = \"boram-experiment/1\"\n"
+                                            "experiment = \"drop-weight\"\n"
+                                            "sample_rate_hz = 500\nduration_s = 9\n"
+                                            "load_mass_kg = 0.059\npulley_radius_m = 0.0293\n"
+                                            "wheel = \"right\"\nemf_divider_gain = {}\n",
+                                            gain));
+  const std::string log_path = dir.file("drop-emf.csv");
+  RunResult cap = run_boram(
+      {"capture", "--port", pty, "--experiment", exp, "-o", log_path, "--params", kRobot});
+  EXPECT_EQ(cap.exit_code, 0) << cap.err;
+  expect_clean_log(log_path, 4000);
+  EXPECT_EQ(rig.stop(), 0);
+  const Log log = read_log(log_path);
+  ASSERT_EQ(log.emf_adc.size(), log.rows());
+  EXPECT_TRUE(log.gyro.empty());
+  EXPECT_EQ(log.meta("emf_wheel").value_or("?"), "right");
+  EXPECT_EQ(log.meta("adc_reference_V").value_or("?"), "5");
+  EXPECT_NEAR(log.meta_number("emf_divider_gain").value_or(0), gain, 1e-6);
+  RunResult fit = run_boram({"fit", "back-emf", log_path, "--json", "--divider-gain-stddev", "0"});
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  const auto j = nlohmann::json::parse(fit.out);
+  EXPECT_NEAR(j["K_Nm_per_A"].get<double>(), 0.4199, 0.015 * 0.4199) << j.dump();
+  EXPECT_NEAR(j["bias_V"].get<double>(), 2.5 * (1 - gain), 0.01) << j.dump();
 }
 
 TEST(CaptureSimrig, TorqueSpeedFitGivesThePlantsMotorConstants) {

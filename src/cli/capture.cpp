@@ -74,6 +74,13 @@ CaptureSetup read_setup(const std::string& path, Experiment& x) {
     s.extra_metadata.emplace_back("load_mass_kg", fmt::format("{}", e.load_mass_kg));
     s.extra_metadata.emplace_back("pulley_radius_m", fmt::format("{}", e.pulley_radius_m));
   }
+  if (e.experiment == "drop-weight" && e.emf_divider_gain > 0) {
+    // The back-emf channel (docs/drop-weight.md): A5 in place of the gyro.
+    s.emf_a5 = true;
+    s.extra_metadata.emplace_back("emf_divider_gain", fmt::format("{}", e.emf_divider_gain));
+    s.extra_metadata.emplace_back("emf_wheel", e.emf_wheel == 0 ? "left" : "right");
+    s.extra_metadata.emplace_back("adc_reference_V", "5");
+  }
   s.extra_metadata.emplace_back("experiment_file", path);
   return s;
 }

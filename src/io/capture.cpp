@@ -252,6 +252,11 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   else
     throw Error(fmt::format("unknown experiment '{}'", setup.experiment));
   c.pwm = std::fabs(setup.pwm_hz - 3921) < 10 ? BP_PWM_3921_HZ : BP_PWM_31370_HZ;
+  if (setup.emf_a5 && c.experiment != BP_EXP_DROP_WEIGHT) {
+    throw Error(
+        fmt::format("the back-emf channel (A5) is for drop-weight runs, not {}", setup.experiment));
+  }
+  c.options = setup.emf_a5 ? BP_OPT_EMF_A5 : 0;
   c.sample_rate_hz = static_cast<std::uint16_t>(std::lround(setup.sample_rate_hz));
   const double rate = setup.sample_rate_hz;
   auto ticks = [rate](double secs) {
@@ -341,7 +346,10 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   log.patchable("frames_skipped", "0");
   log.patchable("frames_out_of_order", "0");
   log.patchable("end", "running");
-  log.append("t_s,seq,enc_left,enc_right,duty_left,duty_right,accel_x,accel_y,gyro,flags\n");
+  // With BP_OPT_EMF_A5 the samples' third ADC field is A5, not A3.
+  log.append(
+      fmt::format("t_s,seq,enc_left,enc_right,duty_left,duty_right,accel_x,accel_y,{},flags\n",
+                  setup.emf_a5 ? "emf_adc" : "gyro"));
   log.flush();
 
   // 4. Start and record.
@@ -354,9 +362,17 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   std::uint64_t fw_ticks = 0;
   int error_code = 0;
   std::int64_t last_row_tick = 0;
+  bool emf_mismatch = false;
   auto on_message = [&](const bp_message& msg) {
     if (msg.type == BP_SAMPLE) {
       const bp_sample& x = msg.u.sample;
+      // The column was named from the configuration: a sample flagged
+      // otherwise is not written under it.
+      const bool emf = (x.flags & BP_FLAG_DRIVER_ON) == 0 && (x.flags & BP_FLAG_EMF_A5) != 0;
+      if (emf != setup.emf_a5) {
+        emf_mismatch = true;
+        return;
+      }
       if (!have_first) {
         tick = x.tick;
         enc[0] = x.enc_left;
@@ -426,7 +442,9 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
       update_counters();
       last_flush = Clock::now();
     }
-    if (restarted)
+    if (emf_mismatch)
+      end = "firmware-error";
+    else if (restarted)
       end = "firmware-reset";
     else if (finished)
       end = error_code != 0 ? "firmware-error" : "done";
@@ -467,6 +485,10 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   update_counters();
   result.firmware_error = error_code;
   if (error_code != 0) result.firmware_error_text = error_name(error_code);
+  if (emf_mismatch) {
+    result.firmware_error_text = setup.emf_a5 ? "samples without the A5 (back-emf) flag"
+                                              : "samples flagged A5 (back-emf) unasked";
+  }
   log.update("end", end);
   result.end = end;
   p.wall_s = seconds_since(t0);

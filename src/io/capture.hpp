@@ -25,6 +25,9 @@ struct CaptureSetup {
   std::vector<double> duties;
   double step_s = 0, rest_s = 0;
   std::vector<double> segment_s;  // validation: one duration per duty, no rests
+  // Drop-weight: the logger samples A5 (the back-emf divider) in place of A3
+  // (BP_OPT_EMF_A5); the log's column is then emf_adc, not gyro.
+  bool emf_a5 = false;
   // The set-up the log records; never guessed: run_capture refuses a value
   // that is not positive (`boram capture` takes them from its flags, the
   // experiment file or the parameter files).

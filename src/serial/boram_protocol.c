@@ -166,7 +166,7 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out) {
     case BP_CONFIGURE: {
       const struct bp_configure* c = &msg->u.configure;
       *p++ = c->experiment;
-      *p++ = c->pwm;
+      *p++ = (uint8_t)((c->pwm & BP_PWM_MASK) | (c->options & (uint8_t)~BP_PWM_MASK));
       p = put16(p, c->sample_rate_hz);
       p = put32(p, c->duration_ticks);
       p = put32(p, c->step_ticks);
@@ -249,7 +249,8 @@ int bp_decode(const uint8_t* frame, size_t len, struct bp_message* msg) {
     case BP_CONFIGURE: {
       struct bp_configure* c = &msg->u.configure;
       c->experiment = p[0];
-      c->pwm = p[1];
+      c->pwm = (uint8_t)(p[1] & BP_PWM_MASK);
+      c->options = (uint8_t)(p[1] & (uint8_t)~BP_PWM_MASK);
       c->sample_rate_hz = get16(p + 2);
       c->duration_ticks = get32(p + 4);
       c->step_ticks = get32(p + 8);

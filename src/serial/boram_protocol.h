@@ -53,6 +53,14 @@ enum bp_experiment {
 
 enum bp_pwm { BP_PWM_31370_HZ = 0, BP_PWM_3921_HZ = 1 };
 
+/* Options of a CONFIGURE, sent in the high bits of its pwm byte (so the frame
+ * keeps its length; a logger that predates an option refuses it as a bad pwm).
+ * BP_OPT_EMF_A5: drop-weight only: the ADC converts A5 (the back-emf divider,
+ * docs/drop-weight.md) in place of A3, and the samples carry it in the gyro
+ * field, flagged BP_FLAG_EMF_A5. */
+#define BP_OPT_EMF_A5 0x80
+#define BP_PWM_MASK 0x0f
+
 enum bp_error_code {
   BP_ERR_NONE = 0,
   BP_ERR_BAD_FRAME = 1,      /* a host frame failed its check */
@@ -76,8 +84,11 @@ enum bp_finish_reason {
   0x04                        /* torque-speed: in a rest between steps; validation: after \
                                  the last segment (braked at duty 0) */
 #define BP_FLAG_PWM_3921 0x08 /* Timer0 prescaler 8 (3.92 kHz), else 31.37 kHz */
-/* Bits 4-7: torque-speed step index or validation segment index (0-15). */
+/* Bits 4-7 with BP_FLAG_DRIVER_ON: torque-speed step index or validation
+ * segment index (0-15). Without it (drop-weight, imu: no schedule) bit 4 is
+ * BP_FLAG_EMF_A5: the gyro field holds A5's reading, not A3's. */
 #define BP_FLAG_STEP_SHIFT 4
+#define BP_FLAG_EMF_A5 0x10
 
 #define BP_NAME_LEN 16
 #define BP_MCU_LEN 12
@@ -98,7 +109,8 @@ struct bp_hello {
 
 struct bp_configure {
   uint8_t experiment;            /* enum bp_experiment */
-  uint8_t pwm;                   /* enum bp_pwm */
+  uint8_t pwm;                   /* enum bp_pwm (bits 0-3 on the wire) */
+  uint8_t options;               /* BP_OPT_* (bits 4-7 of the pwm byte on the wire) */
   uint16_t sample_rate_hz;       /* 31..10000 */
   uint32_t duration_ticks;       /* samples to take; 0 = until stopped or the schedule ends */
   uint32_t step_ticks;           /* torque-speed: samples at each duty */
@@ -137,7 +149,7 @@ struct bp_sample {
   int16_t duty_right;
   uint16_t accel_x; /* A1, 10 bits */
   uint16_t accel_y; /* A2, 10 bits */
-  uint16_t gyro;    /* A3, 10 bits */
+  uint16_t gyro;    /* A3, 10 bits; A5 with BP_FLAG_EMF_A5 */
   uint8_t flags;    /* BP_FLAG_* */
 };
 

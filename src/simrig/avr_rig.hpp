@@ -5,7 +5,8 @@
 //
 // Pins: encoders 1A D3 (PD3), 1B D11 (PB3) for the left wheel, 2A D2 (PD2),
 // 2B D10 (PB2) for the right; L293D enables D5 (OC0B, left) and D6 (OC0A,
-// right), inputs D4/D9 (left) and D7/D8 (right); ADC A0-A3 in millivolts;
+// right), inputs D4/D9 (left) and D7/D8 (right); ADC A0-A3 (the IMU) and A5 (the
+// back-emf divider of a drop-weight run) in millivolts;
 // D13 is the firmware's debug pin (high while its sampling interrupt runs).
 #pragma once
 

@@ -39,6 +39,7 @@ struct Options {
   std::string pty;
   std::string apparatus = "free";
   double load_mass_kg = 0.059, pulley_radius_m = 0.0293, drop_m = 0.5, release_after_s = 1.0;
+  double emf_divider_gain = 0;  // > 0: the drop-weight wheel's motor on the A5 divider
   std::string wheel = "left";
   std::string motor_leads = "connected";
   bool fast = false;
@@ -138,7 +139,7 @@ int run(const Options& o) {
   boram::ParamSet params = boram::ParamSet::load(o.plant);
   for (const auto& w : params.warnings()) fmt::print(stderr, "warning: {}\n", w);
   const boram::RobotParams robot = boram::robot_params(params);
-  const boram::SimulationParams sim = boram::simulation_params(params);
+  boram::SimulationParams sim = boram::simulation_params(params);
   boram::simrig::RigOptions ro;
   ro.seed = o.seed;
   ro.leads_unplugged = o.motor_leads == "unplugged";
@@ -151,6 +152,13 @@ int run(const Options& o) {
     ro.apparatus.drop_m = o.drop_m;
     ro.apparatus.wheel = o.wheel == "right" ? 1 : 0;
     ro.release_after_s = o.release_after_s;
+    if (o.emf_divider_gain > 0) {
+      // docs/drop-weight.md, "Measuring K from the back-emf": that wheel's
+      // motor leads off the L293D and across the divider into A5.
+      sim.sensors.emf_divider_gain = o.emf_divider_gain;
+      sim.sensors.emf_wheel = ro.apparatus.wheel;
+      ro.emf_wheel = ro.apparatus.wheel;
+    }
   } else {
     ro.apparatus.kind = boram::ApparatusKind::kBalance;
   }
@@ -286,6 +294,10 @@ int main(int argc, char** argv) {
                  "connected | unplugged: the motors' leads at the L293D (default connected; "
                  "unplugged: no motor current at all, as docs/drop-weight.md asks for fast drops)")
       ->check(CLI::IsMember({"connected", "unplugged"}));
+  app.add_option("--emf-divider-gain", o.emf_divider_gain,
+                 "drop-weight: the weight's wheel's motor leads on the back-emf divider into A5, "
+                 "of this gain R2/(R1+R2) (docs/drop-weight.md; default: no divider)")
+      ->check(CLI::Range(0.0, 0.999));
   app.add_option("--seed", o.seed, "seed of the plant's sensor noise (default 1)");
   app.add_flag("--fast", o.fast,
                "run as fast as possible instead of paced to real time (and wait for the host "
@@ -306,6 +318,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
     if (o.trace.empty() && o.pty.empty()) throw CLI::RequiredError("--pty (or --trace)");
+    if (o.emf_divider_gain > 0 && o.apparatus != "drop-weight") {
+      throw CLI::ValidationError("--emf-divider-gain", "needs --apparatus drop-weight");
+    }
     if (!o.trace.empty() && o.apparatus != "balance") {
       throw CLI::ValidationError("--trace", "needs --apparatus balance");
     }

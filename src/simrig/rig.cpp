@@ -38,7 +38,7 @@ void Rig::step() {
   for (int m = 0; m < 2; ++m) {
     in.motor[m].duty = options_.motor_sign[static_cast<std::size_t>(m)] * d.motor[m].duty;
     in.motor[m].coast = d.motor[m].coast;
-    in.motor[m].disconnected = options_.leads_unplugged;
+    in.motor[m].disconnected = options_.leads_unplugged || m == options_.emf_wheel;
   }
   in.pwm_hz = d.pwm_hz;
   // The plant follows the board's clock exactly (run_until may end a few
@@ -66,6 +66,7 @@ void Rig::step() {
   board_.set_adc_counts(1, r.accel_x);
   board_.set_adc_counts(2, r.accel_y);
   board_.set_adc_counts(3, r.gyro);
+  if (r.emf_adc >= 0) board_.set_adc_counts(5, r.emf_adc);
   plant_cycle_ = target;
   board_.run_until(target);
 }

@@ -27,6 +27,10 @@ struct RigOptions {
   // The motors' leads pulled off the driver (docs/drop-weight.md): no current
   // whatever the firmware does, not even through the clamp diodes.
   bool leads_unplugged = false;
+  // The wheel (0, 1) whose motor leads are on the back-emf divider into A5
+  // instead of the driver (docs/drop-weight.md); -1: none. The plant's
+  // SensorModel::emf_divider_gain gives A5's reading.
+  int emf_wheel = -1;
 };
 
 class Rig {
