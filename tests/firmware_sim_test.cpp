@@ -205,6 +205,65 @@ TEST(FirmwareSim, AdcChannelsMapAsSpecified) {
   EXPECT_EQ(samples[1].u.sample.gyro, 1234 * 1023 / 5000);
 }
 
+// The back-emf option (BP_OPT_EMF_A5, docs/protocol.md): a drop-weight run
+// converts A5 in place of A3 and flags every sample; any other experiment,
+// or an option bit the logger does not know, is refused; without the option
+// the gyro field is A3 again.
+TEST(FirmwareSim, EmfOptionSamplesA5InPlaceOfTheGyroInDropWeightRunsOnly) {
+  Board b;
+  b.rig.set_adc_counts(1, 300);
+  b.rig.set_adc_counts(2, 400);
+  b.rig.set_adc_counts(3, 512);
+  b.rig.set_adc_counts(5, 777);
+  b.run_s(0.002);
+  bp_configure c = make_config(BP_EXP_DROP_WEIGHT, 500, 4);
+  c.options = BP_OPT_EMF_A5;
+  for (std::uint8_t other : {BP_EXP_TORQUE_SPEED, BP_EXP_IMU, BP_EXP_VALIDATION}) {
+    bp_configure bad = c;
+    bad.experiment = other;
+    if (other == BP_EXP_TORQUE_SPEED) {
+      bad.n_duties = 1;
+      bad.duties[0] = 100;
+      bad.step_ticks = 2;
+    }
+    b.messages.clear();
+    b.send(BP_CONFIGURE, &bad);
+    auto err = b.wait_for(BP_ERROR, 0.05);
+    ASSERT_TRUE(err.has_value()) << int(other);
+    EXPECT_EQ(err->u.error.code, BP_ERR_BAD_CONFIG);
+  }
+  bp_configure unknown = c;
+  unknown.options = 0x40;
+  b.messages.clear();
+  b.send(BP_CONFIGURE, &unknown);
+  auto err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_BAD_CONFIG);
+
+  b.messages.clear();
+  EXPECT_GT(b.configure(c), 0u);
+  b.send(BP_START);
+  ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.1).has_value());
+  auto samples = b.of_type(BP_SAMPLE);
+  ASSERT_EQ(samples.size(), 4u);
+  for (const auto& m : samples) {
+    EXPECT_EQ(m.u.sample.gyro, 777);
+    EXPECT_EQ(m.u.sample.accel_x, 300);
+    EXPECT_EQ(m.u.sample.accel_y, 400);
+    EXPECT_EQ(m.u.sample.flags & (BP_FLAG_EMF_A5 | BP_FLAG_DRIVER_ON), BP_FLAG_EMF_A5);
+  }
+  c.options = 0;
+  b.messages.clear();
+  b.configure(c);
+  b.send(BP_START);
+  ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.1).has_value());
+  samples = b.of_type(BP_SAMPLE);
+  ASSERT_EQ(samples.size(), 4u);
+  // The conversion under way at the start may still be A5's; then A3.
+  EXPECT_EQ(samples.back().u.sample.gyro, 512);
+  for (const auto& m : samples) EXPECT_EQ(m.u.sample.flags & BP_FLAG_EMF_A5, 0);
+}
+
 // Torque-speed: Timer0 phase-correct at prescaler 1 or 8, the compare
 // registers and the L293D inputs hold each step's duty while it runs, and a
 // rest brakes (enable on, inputs low).
