@@ -97,7 +97,7 @@ double validation_fit(const WheelModel& w, const MotorRun& v) {
   WheelTrace p = simulate_run(w, v, false);
   std::vector<double> meas(v.angle_rad.size());
   for (std::size_t i = 0; i < meas.size(); ++i) meas[i] = v.angle_rad[i] - v.angle_rad.front();
-  return compare_speeds(centred_speed(v.t_s, meas, 5), centred_speed(v.t_s, p.angle_rad, 5))
+  return compare_speeds(centred_speed(v.t_s, meas, 25), centred_speed(v.t_s, p.angle_rad, 25))
       .fit_percent;
 }
 

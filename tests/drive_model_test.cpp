@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -156,24 +157,101 @@ std::vector<std::pair<double, double>> paper_schedule() {
   return s;
 }
 
-TEST(MotorModelFit, RecoversTheHardwaresControlCombinationsFromThePapersRun) {
+WheelModel truth_of(const Hardware& hw) {
+  WheelModel w;
+  w.motor = {hw.robot.torque_constant_Nm_per_A, hw.robot.resistance_ohm};
+  w.drive = bridge_of(hw.sim.drive);
+  w.inertia_kgm2 = hw.robot.motor_inertia_kgm2;
+  w.friction_torque_Nm = hw.robot.friction_torque_Nm;
+  w.supply_V = hw.robot.supply_V;
+  return w;
+}
+
+double stall_torque_per_volt(const WheelModel& w, double hz) {
+  const double K = w.motor.K_Nm_per_A;
+  return K *
+         (hbridge_mean_current_A(w.motor, w.drive, 1.0, hz, w.supply_V, 0) -
+          hbridge_mean_current_A(w.motor, w.drive, 0.5, hz, w.supply_V, 0)) /
+         (0.5 * w.supply_V);
+}
+
+const FittedValue& value_of(const StructureFit& f, const std::string& name) {
+  for (const FittedValue& v : f.values) {
+    if (v.name == name) return v;
+  }
+  throw std::runtime_error("no value " + name);
+}
+
+// The bundled hardware model (slow decay, 1 V drop, 0.7 V diodes, 15 mH) on
+// the paper's run at 31.37 kHz: the drive structure is found, and the two
+// combinations the controller needs come out within 2 % (docs/benchmarks.md:
+// -1.3 % on both, a bias the statistical standard deviations do not cover).
+// Encoder runs alone cannot split K and R (the drive's scaling symmetry): the
+// fit says so, and reports the equivalent drop-free motor, K = K_true
+// supply / (supply - drop). With K measured (0.5 %), K, R and the drive's
+// voltages come out.
+TEST(MotorModelFit, FindsTheDriveAndTheControlCombinationsAndNeedsAMeasuredKForKAndR) {
   Hardware hw = bundled_hardware();
+  hw.sim.sensors.sample_jitter_s = 0;
   MotorRun run = hardware_run(hw, paper_schedule(), 31370, 3);
   WheelMechanics mech{hw.robot.motor_inertia_kgm2, hw.robot.friction_torque_Nm, 0};
+  const WheelModel truth = truth_of(hw);
+  const double K = truth.motor.K_Nm_per_A, R = truth.motor.R_ohm;
+
   MotorModelFit fit = fit_motor_model({run}, mech);
-  for (const StructureFit& f : fit.candidates) {
-    std::string vals;
-    for (const FittedValue& v : f.values)
-      vals += v.name + "=" + std::to_string(v.value) + "+-" + std::to_string(v.stddev) + " ";
-    std::printf("%s conv %d rmse %.3f bic %.1f it %d rho %.3f | %s\n",
-                to_string(f.structure).c_str(), f.converged, f.rmse_counts, f.bic, f.iterations,
-                f.residual_lag1_autocorrelation, vals.c_str());
-  }
+  const StructureFit& best = fit.candidates[fit.chosen];
+  EXPECT_EQ(best.structure, DriveStructure::kSlowDecay);
+  EXPECT_LT(best.rmse_counts, 0.6);                                // the quantisation alone: 0.29
+  EXPECT_GT(fit.candidates[0].rmse_counts, 5 * best.rmse_counts);  // the paper's ideal drive
   const Identifiability& id = fit.identifiability;
-  std::printf("chosen %zu corr %.4f cond %.3g tpv %.6g+-%.2g damping %.6g+-%.2g %s\n", fit.chosen,
-              id.K_R_correlation, id.condition_number, id.torque_per_volt_Nm_per_V,
-              id.torque_per_volt_Nm_per_V_stddev, id.damping_Nm_s_per_rad,
-              id.damping_Nm_s_per_rad_stddev, id.explanation.c_str());
+  EXPECT_NEAR(id.damping_Nm_s_per_rad / (K * K / R), 1, 0.02);
+  EXPECT_NEAR(id.torque_per_volt_Nm_per_V / stall_torque_per_volt(truth, 31370), 1, 0.02);
+  EXPECT_TRUE(id.K_and_R_rest_on_structure);
+  EXPECT_TRUE(best.drop_held);
+  EXPECT_NEAR(value_of(best, "K_Nm_per_A").value, K * 9 / 8, 0.02 * K);
+  const double dead_true =
+      hbridge_dead_band_duty(truth.motor, truth.drive, 31370, 9, truth.friction_torque_Nm, 1);
+  EXPECT_NEAR(fit.dead_band_duty[0] * 9, dead_true * 9, 0.1);  // within 0.1 V
+
+  MotorModelOptions pinned;
+  pinned.measured_K_Nm_per_A = K * 1.002;
+  pinned.measured_K_Nm_per_A_stddev = 0.005 * K;
+  MotorModelFit with_K = fit_motor_model({run}, mech, pinned);
+  const StructureFit& b = with_K.candidates[with_K.chosen];
+  EXPECT_EQ(b.structure, DriveStructure::kSlowDecay);
+  EXPECT_FALSE(with_K.identifiability.K_and_R_rest_on_structure);
+  EXPECT_NEAR(value_of(b, "K_Nm_per_A").value, K, 0.01 * K);
+  EXPECT_NEAR(value_of(b, "R_ohm").value, R, 0.03 * R);
+  EXPECT_NEAR(value_of(b, "driver_drop_V").value, hw.sim.drive.driver_drop_V, 0.1);
+  EXPECT_NEAR(value_of(b, "diode_drop_V").value, hw.sim.drive.diode_drop_V, 0.1);
+  EXPECT_NEAR(value_of(b, "inductance_H").value, hw.sim.drive.inductance_H,
+              0.1 * hw.sim.drive.inductance_H);
+  // The move along the symmetry leaves every residual as it was.
+  EXPECT_DOUBLE_EQ(b.rss, best.rss);
+}
+
+// The symmetry itself: (K, R, L, drive voltages) -> (c K, c^2 R, c^2 L, c V)
+// gives the same torque at every duty and speed (docs/drive-model.md).
+TEST(DriveModel, TheScalingSymmetryLeavesTheTorqueUnchanged) {
+  Hardware hw = bundled_hardware();
+  const WheelModel a = truth_of(hw);
+  const double c = 9.0 / 8.0;  // the equivalent drop-free motor: V_on = c (9 - 1) = 9
+  WheelModel b = a;
+  b.motor = {c * a.motor.K_Nm_per_A, c * c * a.motor.R_ohm};
+  b.drive.driver_drop_V = 0;
+  b.drive.diode_drop_V = c * (a.drive.diode_drop_V + a.drive.driver_drop_V / 2);
+  b.drive.inductance_H = c * c * a.drive.inductance_H;
+  for (double hz : {3921.0, 31370.0}) {
+    for (double duty : {0.2, 0.5, 0.9, -0.7}) {
+      for (double w : {-3.0, 0.0, 2.5, 6.0}) {
+        const double ta = a.motor.K_Nm_per_A * hbridge_mean_current_A(a.motor, a.drive, duty, hz, 9,
+                                                                      a.motor.K_Nm_per_A * w);
+        const double tb = b.motor.K_Nm_per_A * hbridge_mean_current_A(b.motor, b.drive, duty, hz, 9,
+                                                                      b.motor.K_Nm_per_A * w);
+        EXPECT_NEAR(ta, tb, 1e-12 + 1e-9 * std::abs(ta)) << hz << " " << duty << " " << w;
+      }
+    }
+  }
 }
 
 }  // namespace

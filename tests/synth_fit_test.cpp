@@ -81,7 +81,8 @@ TEST(Datasets, BundledLogsAreReproducedByTheirCommands) {
                                                                  {"torque-speed-3921", "2"},
                                                                  {"torque-speed-31370", "3"},
                                                                  {"imu", "4"},
-                                                                 {"validation", "5"}};
+                                                                 {"validation", "5"},
+                                                                 {"drop-weight-emf", "6"}};
   // Run from the dataset folder, as the README does, so that the recorded
   // relative paths match.
   for (const auto& [name, seed] : runs) {

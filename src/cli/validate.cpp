@@ -76,7 +76,8 @@ int run(const ValidateOptions& o) {
     nlohmann::json j = comparison_json(a.pooled);
     j["wheel"] = a.logs.front().wheel;
     j["drive_model"] = a.drive_description;
-    j["speed_estimator"] = fmt::format("centred difference over +-{} rows", kValidationHalfWindow);
+    j["speed_estimator"] = fmt::format("centred difference over +-{} s ({} rows)",
+                                       kValidationHalfWindow_s, a.logs.front().half_window_rows);
     j["logs"] = nlohmann::json::array();
     for (const LogValidation& v : a.logs) {
       nlohmann::json lj = comparison_json(v.comparison);
@@ -89,8 +90,10 @@ int run(const ValidateOptions& o) {
   }
   fmt::print(
       "Validation: the model of {} (drive: {}) simulated open loop under each log's duties\n"
-      "wheel speed: centred difference over +-{} rows, alike for measured and predicted\n\n",
-      params.files(), a.drive_description, kValidationHalfWindow);
+      "wheel speed: centred difference over +-{} s ({} rows), alike for measured and "
+      "predicted\n\n",
+      params.files(), a.drive_description, kValidationHalfWindow_s,
+      a.logs.front().half_window_rows);
   fmt::print("{:<40} {:>6} {:>10} {:>12} {:>12} {:>9} {:>6}\n", "log", "wheel", "fit [%]",
              "RMSE [rad/s]", "max |r_k|", "99 % bnd", "white");
   for (const LogValidation& v : a.logs) {

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 
 #include "core/error.hpp"
 
@@ -15,6 +16,9 @@ namespace boram {
 namespace {
 
 constexpr double kQuantumSigma = 0.28867513459481287;  // 1/sqrt(12): one count, uniform
+// The wheel simulation's longest RK4 step: against the mechanical time
+// constant J R / K^2 (0.1 to 0.5 s) its error is below 1e-7 of the angle.
+constexpr double kMaxStep_s = 2.5e-3;
 
 std::size_t parameter_count(DriveStructure s) {
   switch (s) {
@@ -87,7 +91,6 @@ struct RunsResidual {
         residual[k++] = (t.angle_rad[i] - measured[r][i]) * scale;
       }
     }
-    if (has_measured_K) residual[k] = (std::exp(p[0]) - measured_K) / measured_K_stddev;
     return true;
   }
   const std::vector<MotorRun>* runs;
@@ -96,8 +99,6 @@ struct RunsResidual {
   DriveStructure structure;
   WheelMechanics mech;
   double max_step_s;
-  bool has_measured_K;
-  double measured_K, measured_K_stddev;
 };
 
 void check_runs(const std::vector<MotorRun>& runs, const WheelMechanics& mech) {
@@ -201,19 +202,102 @@ std::vector<std::string> value_names(DriveStructure s) {
   return all;
 }
 
+// The sum of squared residuals of `x` (the solver's space) over the runs.
+double cost_at(const std::vector<MotorRun>& runs, const WheelMechanics& mech, DriveStructure s,
+               const std::vector<double>& x) {
+  RunsResidual r;
+  r.runs = &runs;
+  r.structure = s;
+  r.mech = mech;
+  r.max_step_s = kMaxStep_s;
+  std::size_t n = 0;
+  for (const MotorRun& run : runs) {
+    r.pwm.emplace_back(run.t_s.size(), run.pwm_hz);
+    r.measured.push_back(relative(run.angle_rad));
+    r.resets.push_back(segment_starts(run.duty));
+    n += run.t_s.size();
+  }
+  std::vector<double> res(n);
+  const double* blocks[] = {x.data()};
+  r(blocks, res.data());
+  double ss = 0;
+  for (double e : res) ss += e * e;
+  return std::isfinite(ss) ? ss : std::numeric_limits<double>::infinity();
+}
+
 StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
                            const MotorModelOptions& options, DriveStructure s,
-                           std::vector<double> start) {
+                           std::vector<double> start, bool hold_inductance);
+
+// A starting point for an H-bridge structure (drop held at zero), in two
+// stages. First the continuous-conduction average model: the inductance held
+// large (tau_e = 10 ms, far above any PWM period), so the drive is affine in
+// duty, (K/R) (duty (supply + V_off) - V_off) - (K^2/R) w, and K, R and the
+// off-path voltage are fitted alone. Then the electrical time constant that
+// best explains the rest (discontinuous conduction), from a grid; the full
+// fit starts there.
+std::vector<double> hbridge_start(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
+                                  const MotorModelOptions& options, DriveStructure s, double K_i,
+                                  double R_i) {
+  const double supply = runs.front().supply_V;
+  const double diode = 0.7;
+  const double v_off = s == DriveStructure::kSlowDecay ? diode : supply + 2 * diode;
+  const double K = K_i * (supply + v_off) / supply, R = K * K * R_i / (K_i * K_i);
+  std::vector<double> x = {std::log(K), std::log(R), 0, diode, std::log(R * 1e-2)};
+  StructureFit ccm = fit_structure(runs, mech, options, s, x, true);
+  if (ccm.converged) x = ccm.solver_parameters;
+  std::vector<double> best = x;
+  double best_cost = std::numeric_limits<double>::infinity();
+  const double R_fit = std::exp(x[1]);
+  // The cost is sharp and has several basins in L (where discontinuous
+  // conduction sets in at each duty's steady speed): a grid 5 % apart.
+  for (double tau_e = 5e-6; tau_e < 2e-3; tau_e *= 1.05) {
+    std::vector<double> y = x;
+    y[4] = std::log(R_fit * tau_e);
+    const double c = cost_at(runs, mech, s, y);
+    if (c < best_cost) {
+      best_cost = c;
+      best = y;
+    }
+  }
+  return best;
+}
+
+// Values and standard deviations in SI (K, R and L are fitted as logs), and
+// their correlation, from the solver's parameters and covariance.
+void fill_values(StructureFit& f) {
+  const std::vector<double>& x = f.solver_parameters;
+  const Eigen::MatrixXd& cov = f.solver_covariance;
+  const std::size_t k = x.size();
+  std::vector<std::string> names = value_names(f.structure);
+  f.values.clear();
+  for (std::size_t i = 0; i < k; ++i) {
+    const auto ii = static_cast<Eigen::Index>(i);
+    const bool log_space = i == 0 || i == 1 || i == 4;
+    const double value = log_space ? std::exp(x[i]) : x[i];
+    const double sd = std::sqrt(std::max(cov(ii, ii), 0.0)) * (log_space ? value : 1.0);
+    f.values.push_back({names[i], value, sd});
+  }
+  f.correlation =
+      Eigen::MatrixXd::Identity(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(k));
+  for (Eigen::Index i = 0; i < cov.rows(); ++i) {
+    for (Eigen::Index j = 0; j < cov.cols(); ++j) {
+      const double den = std::sqrt(cov(i, i) * cov(j, j));
+      if (i != j && den > 0) f.correlation(i, j) = cov(i, j) / den;
+    }
+  }
+}
+
+StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
+                           const MotorModelOptions& options, DriveStructure s,
+                           std::vector<double> start, bool hold_inductance) {
   const std::size_t k = parameter_count(s);
   start.resize(k);
   auto cost = std::make_unique<RunsResidual>();
   cost->runs = &runs;
   cost->structure = s;
   cost->mech = mech;
-  cost->max_step_s = 1e-3;
-  cost->has_measured_K = options.measured_K_Nm_per_A.has_value();
-  cost->measured_K = options.measured_K_Nm_per_A.value_or(0);
-  cost->measured_K_stddev = options.measured_K_Nm_per_A_stddev;
+  cost->max_step_s = kMaxStep_s;
   std::size_t n = 0;
   for (const MotorRun& r : runs) {
     cost->pwm.emplace_back(r.t_s.size(), r.pwm_hz);
@@ -221,8 +305,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     cost->resets.push_back(segment_starts(r.duty));
     n += r.t_s.size();
   }
-  const std::size_t n_res = n + (cost->has_measured_K ? 1 : 0);
-  const bool cost_has_measured_K = cost->has_measured_K;
+  const std::size_t n_res = n;
   RunsResidual* functor = cost.release();
   auto* fn = new ceres::DynamicNumericDiffCostFunction<RunsResidual, ceres::CENTRAL>(
       functor, ceres::TAKE_OWNERSHIP);
@@ -235,11 +318,14 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   // The drive's scaling symmetry: (K, R, L, every drive voltage) -> (c K,
   // c^2 R, c^2 L, c V) leaves the torque unchanged at every duty and speed,
   // and V_on = supply - drop absorbs c. Without a measured K the drop is held
-  // at zero: the fit is then of the equivalent motor behind a drop-free drive.
-  const bool hold_drop = k == 5 && !cost_has_measured_K;
+  // at zero: the fit is of the equivalent motor behind a drop-free drive, and
+  // a measured K then moves it along the symmetry (pin_measured_K).
+  const bool hold_drop = k == 5;
   if (hold_drop) {
     x[2] = 0;
-    problem.SetManifold(x.data(), new ceres::SubsetManifold(5, {2}));
+    std::vector<int> held = {2};
+    if (hold_inductance) held.push_back(4);
+    problem.SetManifold(x.data(), new ceres::SubsetManifold(5, held));
   }
   if (k >= 3 && !hold_drop) {
     problem.SetParameterLowerBound(x.data(), 2, 0);
@@ -249,7 +335,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     problem.SetParameterLowerBound(x.data(), 3, 0);
     problem.SetParameterUpperBound(x.data(), 3, 3.0);
     problem.SetParameterLowerBound(x.data(), 4, std::log(1e-6));
-    problem.SetParameterUpperBound(x.data(), 4, std::log(1.0));
+    problem.SetParameterUpperBound(x.data(), 4, std::log(1e3));
   }
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options(options.max_iterations), &problem, &summary);
@@ -273,7 +359,8 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   f.rss = rss_sigma * kQuantumSigma * kQuantumSigma;  // in counts^2
   f.rmse_counts = std::sqrt(f.rss / static_cast<double>(n));
   f.drop_held = hold_drop;
-  const double dn = static_cast<double>(n), dk = static_cast<double>(hold_drop ? k - 1 : k);
+  const double dn = static_cast<double>(n);
+  const double dk = static_cast<double>(k) - (hold_drop ? 1 : 0) - (hold_inductance ? 1 : 0);
   const double ll = dn * std::log(std::max(f.rss / dn, 1e-300));
   f.bic = ll + dk * std::log(dn);
   f.aic = ll + 2 * dk;
@@ -285,7 +372,6 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   // reduced chi-square and by the residuals' correlation: neighbouring
   // samples of an output error are not independent, so n of them carry the
   // information of n (1 - rho) / (1 + rho) (an AR(1) residual).
-  std::vector<std::string> names = value_names(s);
   Eigen::MatrixXd cov =
       Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(k));
   ceres::Covariance::Options co;
@@ -303,26 +389,77 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     f.converged = false;
     f.message = "the parameters are not identifiable from these runs (singular information)";
   }
-  // Values and standard deviations in SI: K, R and L are fitted as logs.
-  Eigen::VectorXd sd(static_cast<Eigen::Index>(k));
-  for (std::size_t i = 0; i < k; ++i) {
-    const auto ii = static_cast<Eigen::Index>(i);
-    const bool log_space = i == 0 || i == 1 || i == 4;
-    const double value = log_space ? std::exp(x[i]) : x[i];
-    sd(ii) = std::sqrt(std::max(cov(ii, ii), 0.0)) * (log_space ? value : 1.0);
-    f.values.push_back({names[i], value, sd(ii)});
-  }
-  f.correlation =
-      Eigen::MatrixXd::Identity(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(k));
-  for (Eigen::Index i = 0; i < cov.rows(); ++i) {
-    for (Eigen::Index j = 0; j < cov.cols(); ++j) {
-      const double den = std::sqrt(cov(i, i) * cov(j, j));
-      if (i != j && den > 0) f.correlation(i, j) = cov(i, j) / den;
-    }
-  }
   f.solver_parameters = x;
   f.solver_covariance = cov;
+  fill_values(f);
   return f;
+}
+
+// Moves a fit of the equivalent drop-free motor along the drive's scaling
+// symmetry to the measured K: with c = K_m / K_eq,
+//   K = c K_eq, R = c^2 R_eq, L = c^2 L_eq, V_on = c supply (drop = supply (1 - c)),
+//   V_off = c V_off_eq (slow: diode + drop/2; fast: supply + 2 diode),
+// which leaves the torque at every duty and speed, and so every residual,
+// unchanged. The covariance follows to first order, with K_m's own variance.
+void pin_measured_K(StructureFit& f, DriveStructure target, double K_m, double K_m_stddev,
+                    const WheelMechanics& mech, double supply_V) {
+  const std::vector<double> x = f.solver_parameters;
+  const std::size_t k_in = x.size();
+  const std::size_t k_out = parameter_count(target);
+  auto map = [&](const std::vector<double>& p, double lnK_m) {
+    const double lnc = lnK_m - p[0], c = std::exp(lnc);
+    std::vector<double> q(k_out);
+    q[0] = lnK_m;
+    q[1] = p[1] + 2 * lnc;
+    if (k_out >= 3) q[2] = supply_V * (1 - c);
+    if (k_out == 5) {
+      q[3] = target == DriveStructure::kSlowDecay ? c * p[3] - q[2] / 2
+                                                  : (c * (supply_V + 2 * p[3]) - supply_V) / 2;
+      q[4] = p[4] + 2 * lnc;
+    }
+    return q;
+  };
+  const double lnK_m = std::log(K_m);
+  const std::vector<double> y = map(x, lnK_m);
+  // Jacobian of the map over [x, ln K_m].
+  Eigen::MatrixXd G(static_cast<Eigen::Index>(k_out), static_cast<Eigen::Index>(k_in + 1));
+  for (std::size_t j = 0; j <= k_in; ++j) {
+    std::vector<double> a = x, b = x;
+    double la = lnK_m, lb = lnK_m;
+    const double h = 1e-7;
+    if (j < k_in) {
+      a[j] += h;
+      b[j] -= h;
+    } else {
+      la += h;
+      lb -= h;
+    }
+    const std::vector<double> ya = map(a, la), yb = map(b, lb);
+    for (std::size_t i = 0; i < k_out; ++i) {
+      G(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = (ya[i] - yb[i]) / (2 * h);
+    }
+  }
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(k_in + 1),
+                                            static_cast<Eigen::Index>(k_in + 1));
+  C.topLeftCorner(static_cast<Eigen::Index>(k_in), static_cast<Eigen::Index>(k_in)) =
+      f.solver_covariance;
+  const double rel = K_m_stddev / K_m;
+  C(static_cast<Eigen::Index>(k_in), static_cast<Eigen::Index>(k_in)) = rel * rel;
+  f.structure = target;
+  f.solver_parameters = y;
+  f.solver_covariance = G * C * G.transpose();
+  f.drop_held = false;
+  f.model = model_of(target, y.data(), mech, supply_V);
+  const double c = std::exp(lnK_m - x[0]);
+  if (c > 1 + 1e-9 || (k_out == 5 && y[3] < 0)) {
+    f.converged = false;
+    f.message = fmt::format(
+        "the measured K = {:.5g} N m/A does not fit this drive: it needs a negative {} (the "
+        "runs' equivalent drop-free motor has K = {:.5g}); check the divider gain of the "
+        "back-emf run",
+        K_m, c > 1 ? "driver drop" : "diode drop", std::exp(x[0]));
+  }
+  fill_values(f);
 }
 
 // d(f)/d(x) by central differences in the solver's space.
@@ -386,7 +523,10 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
         id.torque_per_volt_Nm_per_V, id.torque_per_volt_Nm_per_V_stddev, id.damping_Nm_s_per_rad,
         id.damping_Nm_s_per_rad_stddev, K, R, K, R, K * c, R * c * c);
   } else {
-    id.K_and_R_rest_on_structure = std::abs(id.K_R_correlation) > 0.95 ||
+    // With a measured K, R follows from it and the damping, so K and R are
+    // correlated through K's own uncertainty; what matters is how well each
+    // is known.
+    id.K_and_R_rest_on_structure = (!K_measured && std::abs(id.K_R_correlation) > 0.95) ||
                                    id.K_relative_stddev > 0.05 || id.R_relative_stddev > 0.05;
     const char* how = K_measured ? "with the measured K" : "with the paper's ideal drive";
     if (id.K_and_R_rest_on_structure) {
@@ -439,32 +579,42 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
   MotorModelFit out;
   // Each structure starts from the simpler one before it.
   const bool pinned = options.measured_K_Nm_per_A.has_value();
-  std::vector<double> start = {std::log(K0), std::log(R0), 0.5, 0.7, std::log(R0 * 50e-6)};
+  const double supply = runs.front().supply_V;
+  std::vector<double> start = {std::log(K0), std::log(R0), 0, 0.7, std::log(R0 * 50e-6)};
+  std::optional<StructureFit> ideal;
   for (DriveStructure s : options.structures) {
-    if (s == DriveStructure::kResistiveDrop && !pinned) {
-      StructureFit skipped;
-      skipped.structure = s;
-      skipped.message =
-          "not fitted: without a measured K it is the ideal drive rescaled (the drive's scaling "
-          "symmetry)";
-      out.candidates.push_back(std::move(skipped));
+    if (s == DriveStructure::kResistiveDrop) {
+      // The ideal drive moved along the symmetry to the measured K.
+      StructureFit f;
+      f.structure = s;
+      if (!pinned) {
+        f.message =
+            "not fitted: without a measured K it is the ideal drive rescaled (the drive's "
+            "scaling symmetry)";
+      } else if (!ideal || !ideal->converged) {
+        f.message = "not fitted: it is the ideal drive's fit moved to the measured K";
+      } else {
+        f = *ideal;
+        pin_measured_K(f, s, *options.measured_K_Nm_per_A, options.measured_K_Nm_per_A_stddev, mech,
+                       supply);
+      }
+      out.candidates.push_back(std::move(f));
       continue;
     }
-    if ((s == DriveStructure::kSlowDecay || s == DriveStructure::kFastDecay) && pinned) {
-      // From the measured K and the damping found so far.
-      const double damping = std::exp(2 * start[0] - start[1]);
-      start[0] = std::log(*options.measured_K_Nm_per_A);
-      start[1] = std::log(*options.measured_K_Nm_per_A * *options.measured_K_Nm_per_A / damping);
-      start[2] = std::max(start[2], 0.5);
-      start[4] = std::log(std::exp(start[1]) * 50e-6);
+    std::vector<double> from = start;
+    if (s != DriveStructure::kIdeal) {
+      from = hbridge_start(runs, mech, options, s, std::exp(start[0]), std::exp(start[1]));
     }
-    StructureFit f = fit_structure(runs, mech, options, s, start);
-    if (f.converged) {
-      for (std::size_t i = 0; i < f.solver_parameters.size(); ++i) {
-        if (s == DriveStructure::kResistiveDrop || s == DriveStructure::kIdeal) {
-          start[i] = f.solver_parameters[i];
-        }
+    StructureFit f = fit_structure(runs, mech, options, s, from, false);
+    if (s == DriveStructure::kIdeal) {
+      ideal = f;
+      if (f.converged) {
+        start[0] = f.solver_parameters[0];
+        start[1] = f.solver_parameters[1];
       }
+    } else if (pinned && f.converged) {
+      pin_measured_K(f, s, *options.measured_K_Nm_per_A, options.measured_K_Nm_per_A_stddev, mech,
+                     supply);
     }
     out.candidates.push_back(std::move(f));
   }

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.hpp"
@@ -185,6 +186,11 @@ WheelModel wheel_model(const ParamSet& params) {
   return w;
 }
 
+int validation_half_window_rows(double period_s) {
+  if (!(period_s > 0)) return 1;
+  return std::max(1, static_cast<int>(std::lround(kValidationHalfWindow_s / period_s)));
+}
+
 ValidationAnalysis validate_model(const std::vector<Log>& logs, const ParamSet& params,
                                   const std::optional<std::string>& wheel) {
   if (logs.empty()) throw Error("validate needs at least one log");
@@ -205,9 +211,11 @@ ValidationAnalysis validate_model(const std::vector<Log>& logs, const ParamSet& 
       measured[i] = v.run.angle_rad[i] - v.run.angle_rad.front();
     }
     v.run.angle_rad = measured;
-    v.measured_speed_rad_s = centred_speed(v.run.t_s, measured, kValidationHalfWindow);
-    v.predicted_speed_rad_s =
-        centred_speed(v.run.t_s, v.predicted.angle_rad, kValidationHalfWindow);
+    const double period_s = (v.run.t_s.back() - v.run.t_s.front()) /
+                            static_cast<double>(std::max<std::size_t>(v.run.t_s.size() - 1, 1));
+    v.half_window_rows = validation_half_window_rows(period_s);
+    v.measured_speed_rad_s = centred_speed(v.run.t_s, measured, v.half_window_rows);
+    v.predicted_speed_rad_s = centred_speed(v.run.t_s, v.predicted.angle_rad, v.half_window_rows);
     try {
       v.comparison = compare_speeds(v.measured_speed_rad_s, v.predicted_speed_rad_s);
     } catch (const Error& e) {

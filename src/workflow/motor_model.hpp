@@ -58,8 +58,13 @@ MotorModelAnalysis analyse_motor_model(const std::vector<Log>& logs, const Param
 // tau_f, b, and the [drive_model] table (the paper's ideal drive without it).
 WheelModel wheel_model(const ParamSet& params);
 
-// The speed estimator's half window, in rows (docs/validate.md).
-inline constexpr int kValidationHalfWindow = 5;
+// The speed estimator's half window (docs/drive-model.md, "Validation"): the
+// centred difference over +-50 ms, applied alike to the measured and the
+// predicted angle. At 128 counts per turn one count over 100 ms is
+// 0.49 rad/s, a few per cent of a step's speed.
+inline constexpr double kValidationHalfWindow_s = 0.05;
+// That window in rows of a log sampled every `period_s` (at least one).
+int validation_half_window_rows(double period_s);
 
 struct LogValidation {
   std::string path, wheel;
@@ -67,6 +72,7 @@ struct LogValidation {
   WheelTrace predicted;  // open loop from the first row
   std::vector<double> measured_speed_rad_s, predicted_speed_rad_s;
   SpeedComparison comparison;
+  int half_window_rows = 0;
 };
 
 struct ValidationAnalysis {
