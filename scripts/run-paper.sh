@@ -24,28 +24,40 @@ step() { printf '\n== %s\n' "$*"; }
 step "1. boram fit drop-weight (J and tau_f)"
 "$boram" fit drop-weight "$data/drop-weight.csv" --write-params "$out/identified.toml"
 
-step "2. boram compare-pwm (which PWM frequency is the most linear)"
+step "2. boram fit back-emf (K from the back-emf, divider gain known to 0.5 %)"
+"$boram" fit back-emf "$data/drop-weight-emf.csv" --divider-gain-stddev 0.00045 \
+  --write-params "$out/identified.toml"
+
+step "3. boram compare-pwm (which PWM frequency is the most linear)"
 "$boram" compare-pwm "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
   --params "$robot" "$out/identified.toml"
 best=$("$boram" compare-pwm "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
   --params "$robot" "$out/identified.toml" --json | sed -n 's/.*"recommended_pwm_hz":\([0-9]*\).*/\1/p')
 
-step "3. boram fit torque-speed at the recommended ${best} Hz (K and R)"
-"$boram" fit torque-speed "$data/torque-speed-${best}.csv" --params "$robot" "$out/identified.toml" \
+step "4. boram fit torque-speed at ${best} Hz (the paper's eq. 26 per curve, v = duty x supply: a report)"
+"$boram" fit torque-speed "$data/torque-speed-${best}.csv" --params "$robot" "$out/identified.toml"
+
+step "5. boram fit motor at ${best} Hz (K, R and the L293D's drive, over every row)"
+"$boram" fit motor "$data/torque-speed-${best}.csv" --params "$robot" "$out/identified.toml" \
   --write-params "$out/identified.toml"
 
-step "4. boram gains (model, discrete LQR, firmware header)"
+step "6. boram validate (the identified model on the held-out validation run)"
+"$boram" validate "$data/validation.csv" --params "$robot" "$out/identified.toml" \
+  -o "$out/validation.csv" --plot "$out/validation.svg"
+
+step "7. boram gains (model, discrete LQR, firmware header)"
 "$boram" gains "$robot" "$data/filter.toml" "$out/identified.toml" -o "$out/boram_gains.h"
 
-step "5. boram simulate (the paper's section 10 scenario)"
+step "8. boram simulate (the paper's section 10 scenario)"
 if "$boram" simulate "$robot" "$out/identified.toml" -o "$out/closed_loop.csv"; then
   verdict="stayed up"
 else
   verdict="fell: the gains do not hold this robot through the scenario (report above)"
 fi
-step "6. boram report (one HTML page: figures, every value with its uncertainty, the verdict)"
+step "9. boram report (one HTML page: figures, every value with its uncertainty, the verdict)"
 "$boram" report "$robot" "$out/identified.toml" "$data/drop-weight.csv" \
-  "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" -o "$out/report"
+  "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" "$data/validation.csv" \
+  -o "$out/report"
 
 printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nreport:            %s\n' \
   "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv" \

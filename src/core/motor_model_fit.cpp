@@ -87,9 +87,28 @@ struct RunsResidual {
       WheelTrace t = simulate_wheel(w, run.t_s, run.duty, pwm[r], run.zero_duty, max_step_s, 0,
                                     &resets[r], &measured[r]);
       const double scale = 1 / (run.encoder_resolution_rad * kQuantumSigma);
-      for (std::size_t i = 0; i < run.t_s.size(); ++i) {
-        residual[k++] = (t.angle_rad[i] - measured[r][i]) * scale;
+      // Each segment's angle offset is a nuisance parameter, eliminated in
+      // closed form (variable projection): the least-squares offset is the
+      // segment's mean residual. The reset to a quantised reading would
+      // otherwise carry up to a count of error through the whole segment.
+      const std::vector<char>& starts = resets[r];
+      std::size_t first = 0;
+      const std::size_t n = run.t_s.size();
+      for (std::size_t i = 1; i <= n; ++i) {
+        if (i < n && !starts[i]) continue;
+        double mean = 0;
+        for (std::size_t j = first; j < i; ++j) mean += t.angle_rad[j] - measured[r][j];
+        mean /= static_cast<double>(i - first);
+        for (std::size_t j = first; j < i; ++j) {
+          residual[k++] = (t.angle_rad[j] - measured[r][j] - mean) * scale;
+        }
+        first = i;
       }
+    }
+    // A trial step the model cannot simulate (an overflowing exponential at
+    // far-off parameters) is a failed evaluation: Ceres shortens the step.
+    for (std::size_t i = 0; i < k; ++i) {
+      if (!std::isfinite(residual[i])) return false;
     }
     return true;
   }
@@ -219,7 +238,7 @@ double cost_at(const std::vector<MotorRun>& runs, const WheelMechanics& mech, Dr
   }
   std::vector<double> res(n);
   const double* blocks[] = {x.data()};
-  r(blocks, res.data());
+  if (!r(blocks, res.data())) return std::numeric_limits<double>::infinity();
   double ss = 0;
   for (double e : res) ss += e * e;
   return std::isfinite(ss) ? ss : std::numeric_limits<double>::infinity();
@@ -352,7 +371,10 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   // Residuals at the solution.
   std::vector<double> res(n_res);
   const double* blocks[] = {x.data()};
-  (*functor)(blocks, res.data());
+  if (!(*functor)(blocks, res.data())) {
+    f.converged = false;
+    f.message = "the model cannot be simulated at the solver's final parameters";
+  }
   double rss_sigma = 0;
   for (std::size_t i = 0; i < n; ++i) rss_sigma += res[i] * res[i];
   f.samples = n;
@@ -361,6 +383,10 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   f.drop_held = hold_drop;
   const double dn = static_cast<double>(n);
   const double dk = static_cast<double>(k) - (hold_drop ? 1 : 0) - (hold_inductance ? 1 : 0);
+  double segments = 0;
+  for (const auto& starts : functor->resets) {
+    segments += 1 + static_cast<double>(std::count(starts.begin() + 1, starts.end(), 1));
+  }
   const double ll = dn * std::log(std::max(f.rss / dn, 1e-300));
   f.bic = ll + dk * std::log(dn);
   f.aic = ll + 2 * dk;
@@ -383,7 +409,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   if (have_cov) {
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(k, k);
     covariance.GetCovarianceBlock(x.data(), x.data(), C.data());
-    const double scale = rss_sigma / std::max(dn - dk, 1.0) * f.covariance_inflation;
+    const double scale = rss_sigma / std::max(dn - dk - segments, 1.0) * f.covariance_inflation;
     cov = C * scale;
   } else if (f.converged) {
     f.converged = false;
