@@ -9,6 +9,7 @@
 //   drive:  supply = 9 V, PWM = 31370 Hz; g = 9.81 m/s^2
 //   LQR:    Ts = 0.02 s, Q = diag(100, 100, 1, 1), R = 1
 //   Kalman: Q_angle = 0.001 rad^2/s, Q_gyro = 0.0003 rad^2/s^3, R_angle = 0.3 rad^2
+//   Drive:  no [drive_model]: the paper's ideal drive, v = duty * supply
 //
 // Control law (BoRam paper, section 8.2): v = -K x + Nbar x_ref, with the state
 // x = [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s] (wheel travel, body tilt,
@@ -18,8 +19,8 @@
 #ifndef BORAM_GAINS_H
 #define BORAM_GAINS_H
 
-#define BORAM_GAINS_HEADER_VERSION 2
-#define BORAM_GAINS_INPUT_HASH "183921a93e804fb3"
+#define BORAM_GAINS_HEADER_VERSION 3
+#define BORAM_GAINS_INPUT_HASH "9854b5b897b4ba53"
 
 #define BORAM_TS_S 0.02f
 #define BORAM_TS_US 20000L
@@ -39,5 +40,20 @@
 #define BORAM_KALMAN_Q_ANGLE 0.001f  // rad^2/s
 #define BORAM_KALMAN_Q_GYRO 0.0003f  // rad^2/s^3
 #define BORAM_KALMAN_R_ANGLE 0.3f  // rad^2
+
+// The drive's inverse (docs/drive-model.md, "The inverse in the firmware"): each
+// motor's duty for the voltage v is sign(v) (OFFSET_DUTY + |v| DUTY_PER_V) per
+// direction (FORWARD: v > 0), clamped to +-1, and 0 (the brake) when
+// |v| <= BORAM_DRIVE_THRESHOLD_V.
+// The ideal drive's: offset 0, gain 1 / BORAM_SUPPLY_V.
+#define BORAM_DRIVE_LEFT_FORWARD_OFFSET_DUTY 0.0f
+#define BORAM_DRIVE_LEFT_FORWARD_DUTY_PER_V 0.111111111f
+#define BORAM_DRIVE_LEFT_BACKWARD_OFFSET_DUTY 0.0f
+#define BORAM_DRIVE_LEFT_BACKWARD_DUTY_PER_V 0.111111111f
+#define BORAM_DRIVE_RIGHT_FORWARD_OFFSET_DUTY 0.0f
+#define BORAM_DRIVE_RIGHT_FORWARD_DUTY_PER_V 0.111111111f
+#define BORAM_DRIVE_RIGHT_BACKWARD_OFFSET_DUTY 0.0f
+#define BORAM_DRIVE_RIGHT_BACKWARD_DUTY_PER_V 0.111111111f
+#define BORAM_DRIVE_THRESHOLD_V 0.0176470588f
 
 #endif  // BORAM_GAINS_H

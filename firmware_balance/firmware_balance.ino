@@ -13,7 +13,8 @@
 // Every BORAM_TS_US (Timer1 CTC) the tick interrupt takes the encoder counts
 // and the latest ADC readings; the main loop then runs the control step
 // (boram_balance.c: the paper's Kalman filter, eq. 22 for the wheels,
-// v = -K x + Nbar x_ref saturated to the supply) and sets both motors through
+// v = -K x + Nbar x_ref saturated to the supply), maps v to each motor's duty
+// by the drive's inverse (the header's BORAM_DRIVE_*), and sets the motors through
 // Timer0 phase-correct PWM on D5/D6 and the L293D direction pins. The motors
 // are off until the robot is held upright, beyond the tilt limit, and after
 // any fault (a step that overran the period, a missing IMU, quadrature
@@ -38,7 +39,7 @@
 #include "boram_kalman.h"
 #include "boram_protocol.h"
 
-#if BORAM_GAINS_HEADER_VERSION != 2
+#if BORAM_GAINS_HEADER_VERSION != 3
 #error "boram_gains.h has another layout: regenerate it with boram gains"
 #endif
 
@@ -110,15 +111,26 @@ static void motors_coast(void) {
   pwm_on = 0;
 }
 
-// Signed duty -255..255 on both motors; zero brakes (v = 0 across the motor).
-static void drive_both(int16_t duty) {
+// Signed duties -255..255; zero brakes (v = 0 across the motor).
+static void drive_both(int16_t left, int16_t right) {
   if (!pwm_on) {
     // 31.37 kHz (prescaler 1) or 3.92 kHz (8): the frequency the motor was identified at.
     pwm_start(BORAM_PWM_HZ > 10000L ? 0 : 1);
     pwm_on = 1;
   }
-  set_duty(duty, duty);
+  set_duty(left, right);
 }
+
+// The drive's inverse from the header (docs/drive-model.md): each motor's duty
+// for the controller's voltage, with the dead band and gain per direction.
+static const struct bb_drive_inverse drive_left = {
+    {BORAM_DRIVE_LEFT_FORWARD_OFFSET_DUTY, BORAM_DRIVE_LEFT_BACKWARD_OFFSET_DUTY},
+    {BORAM_DRIVE_LEFT_FORWARD_DUTY_PER_V, BORAM_DRIVE_LEFT_BACKWARD_DUTY_PER_V},
+    BORAM_DRIVE_THRESHOLD_V};
+static const struct bb_drive_inverse drive_right = {
+    {BORAM_DRIVE_RIGHT_FORWARD_OFFSET_DUTY, BORAM_DRIVE_RIGHT_BACKWARD_OFFSET_DUTY},
+    {BORAM_DRIVE_RIGHT_FORWARD_DUTY_PER_V, BORAM_DRIVE_RIGHT_BACKWARD_DUTY_PER_V},
+    BORAM_DRIVE_THRESHOLD_V};
 
 // ---- Gains: EEPROM record or the header ---------------------------------------
 static struct bb_gains gains;
@@ -217,8 +229,7 @@ static void control_step(void) {
 #endif
   float v = bb_controller_step(&ctl, &gains, &cfg, adc, count_left, count_right, x_ref_m);
   if (ctl.mode == BB_MODE_BALANCING) {
-    float duty = v / cfg.supply_V * 255.0f;
-    drive_both((int16_t)(duty >= 0 ? duty + 0.5f : duty - 0.5f));
+    drive_both(bb_drive_duty(&drive_left, v, 255), bb_drive_duty(&drive_right, v, 255));
   } else {
     motors_coast();
   }

@@ -18,6 +18,7 @@
 #include "io/kalman_params.hpp"
 #include "io/params.hpp"
 #include "io/serial_port.hpp"
+#include "workflow/drive_inverse.hpp"
 
 namespace boram::cli {
 namespace {
@@ -101,7 +102,10 @@ int run(const GainsOptions& o) {
   }
   // The attitude filter's constants: [kalman] when present, the paper's otherwise.
   const KalmanTuning kalman = kalman_tuning(params);
-  std::string header = gains_header(robot, d, names, kalman);
+  // The drive's inverse: [drive_model] when present, the ideal drive's otherwise.
+  const HeaderDrive drive = workflow::header_drive(params);
+  std::string header = gains_header(robot, d, names, kalman, drive);
+  const std::string hash = gains_input_hash(robot, d.ts_s, d.weights, kalman, drive);
 
   if (!o.check.empty()) {
     std::string existing = read_file(o.check);
@@ -114,7 +118,6 @@ int run(const GainsOptions& o) {
   if (!o.output.empty()) write_file_atomically(o.output, header);
   std::string uploaded_to;
   if (o.upload) {
-    const std::string hash = gains_input_hash(robot, d.ts_s, d.weights, kalman);
     SerialPort port(o.port, o.baud);
     const GainsUploadResult up = upload_gains(port, firmware_gains(d, kalman, hash));
     uploaded_to = up.firmware;
@@ -140,7 +143,21 @@ int run(const GainsOptions& o) {
     j["open_loop_poles"] = poles_json(d.open_loop_poles);
     j["dare_iterations"] = d.dare_iterations;
     j["dare_relative_residual"] = d.dare_relative_residual;
-    j["input_hash"] = gains_input_hash(robot, d.ts_s, d.weights, kalman);
+    j["input_hash"] = hash;
+    auto law = [](const DriveInverseDirection& l) {
+      return nlohmann::json{{"offset_duty", l.offset_duty}, {"duty_per_volt", l.duty_per_volt}};
+    };
+    const nlohmann::json wheel = {{"forward", law(drive.inverse.forward)},
+                                  {"backward", law(drive.inverse.backward)}};
+    j["drive_inverse"] = {{"structure", drive.structure},
+                          {"from_drive_model", drive.from_files},
+                          {"driver_drop_V", drive.drive.driver_drop_V},
+                          {"diode_drop_V", drive.drive.diode_drop_V},
+                          {"inductance_H", drive.drive.inductance_H},
+                          {"threshold_V", drive.inverse.threshold_V},
+                          {"exact_at_rest_only", drive.inverse.exact_at_rest_only},
+                          {"left", wheel},
+                          {"right", wheel}};
     j["kalman"] = {{"q_angle_rad2_per_s", kalman.q_angle_rad2_per_s},
                    {"q_gyro_rad2_per_s3", kalman.q_gyro_rad2_per_s3},
                    {"r_angle_rad2", kalman.r_angle_rad2}};
@@ -149,6 +166,15 @@ int run(const GainsOptions& o) {
     print_json(j);
   } else {
     print_human(d, params.files());
+    fmt::print(
+        "\ndrive inverse ({}): duty = sign(v) (offset + |v| gain) for |v| > {:.4g} V\n"
+        "  forward   offset {:.6g}, gain {:.6g} 1/V\n  backward  offset {:.6g}, gain {:.6g} "
+        "1/V\n",
+        drive.from_files ? "structure " + drive.structure + " from [drive_model]"
+                         : std::string("no [drive_model]: the ideal drive"),
+        drive.inverse.threshold_V, drive.inverse.forward.offset_duty,
+        drive.inverse.forward.duty_per_volt, drive.inverse.backward.offset_duty,
+        drive.inverse.backward.duty_per_volt);
     if (!o.output.empty()) fmt::print("\nwrote {}\n", o.output);
   }
   return 0;

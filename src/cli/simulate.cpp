@@ -20,6 +20,7 @@
 #include "io/scenario.hpp"
 #include "io/simulation_params.hpp"
 #include "io/trace_csv.hpp"
+#include "workflow/drive_inverse.hpp"
 
 namespace boram::cli {
 namespace {
@@ -63,6 +64,21 @@ int run(const SimulateOptions& o) {
   }
   ClosedLoopOptions options;
   options.gain_scale = o.gain_scale;
+  // The drive: with [drive_model] the plant's motors see the averaged L293D
+  // (unless [simulation] switches every PWM period), and the controller's
+  // voltage goes through the inverse the firmware's header carries.
+  std::string plant_drive = sim.drive.switching ? "switching" : "ideal";
+  if (plant_set.has("drive_model.structure") && !sim.drive.switching) {
+    const HeaderDrive drive = workflow::header_drive(plant_set);
+    if (!drive.drive.ideal) {
+      sim.drive.averaged_hbridge = true;
+      sim.drive.hbridge = drive.drive;
+      plant_drive = "averaged " + drive.structure;
+    }
+  }
+  if (params.has("drive_model.structure")) {
+    options.drive_inverse = workflow::header_drive(params).inverse;
+  }
   ClosedLoopResult result;
   try {
     result = simulate_closed_loop(design, plant_robot, sim, scenario, options);
@@ -92,11 +108,15 @@ int run(const SimulateOptions& o) {
     j["K"] = vector_json(design.K.transpose());
     j["Nbar"] = design.Nbar;
     j["ts_s"] = design.ts_s;
+    j["plant_drive"] = plant_drive;
+    j["drive_inverse"] = options.drive_inverse.has_value();
     if (!o.output.empty()) j["trace"] = o.output;
     print_json(j);
   } else {
     fmt::print("Closed loop: {} under the LQR designed for {} (Ts = {} s, gain scale {})\n",
                plant_set.files(), params.files(), design.ts_s, o.gain_scale);
+    fmt::print("  drive                {} plant, duty by {}\n", plant_drive,
+               options.drive_inverse ? "the drive's inverse" : "v / supply");
     fmt::print("  stayed up            {}\n", result.stayed_up ? "yes" : "no");
     if (!result.stayed_up) fmt::print("  fell at              {:.3f} s\n", result.fall_time_s);
     fmt::print("  max |theta|          {:.4f} rad ({:.2f} deg)\n", result.max_abs_theta_rad,

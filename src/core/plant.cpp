@@ -265,6 +265,13 @@ double Plant::motor_torque_average(int wheel, double w_enc) const {
   }
   const double limit = duty_limit(robot_, sim_.drive);
   const double duty = std::clamp(m.duty, -limit, limit);
+  if (sim_.drive.averaged_hbridge) {
+    const double K = robot_.torque_constant_Nm_per_A;
+    const MotorElectrical motor{K, robot_.resistance_ohm};
+    const double hz = input_.pwm_hz > 0 ? input_.pwm_hz : robot_.pwm_hz;
+    return K * hbridge_mean_current_A(motor, sim_.drive.hbridge, duty, hz, robot_.supply_V,
+                                      K * w_enc);  // eq. 1 with the drive's mean current
+  }
   const double v =
       sign(duty) * std::abs(duty) * std::max(robot_.supply_V - sim_.drive.driver_drop_V, 0.0);
   return average_motor_torque_Nm(robot_, v, w_enc);  // eq. 26

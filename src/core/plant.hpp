@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <random>
 
+#include "core/drive_model.hpp"
 #include "core/robot.hpp"
 
 namespace boram {
@@ -35,6 +36,13 @@ struct DriveModel {
   double viscous_friction_Nm_s_per_rad = 0;  // simulation.viscous_friction_Nm_s_per_rad
   double voltage_limit_V = 0;                // simulation.voltage_limit_V (0: supply_V)
   double friction_smoothing_rad_s = 1e-3;    // simulation.friction_smoothing_rad_s
+  // The averaged H-bridge (when not switching): each motor's torque is K
+  // times the mean current of the L293D's periodic steady state
+  // (hbridge_mean_current_A with `hbridge`, core/drive_model.hpp) at its duty
+  // and back-emf, instead of eq. 26 with v = duty * (supply_V - driver_drop_V).
+  // `boram simulate` sets it from the parameter files' [drive_model].
+  bool averaged_hbridge = false;
+  HBridge hbridge;
 };
 
 // Sensor constants: DESIGN.md section 2 (ADXL203 1000 mV/g, ADXRS300

@@ -8,23 +8,35 @@ namespace boram {
 namespace {
 
 // 2: the attitude filter's constants (BORAM_KALMAN_*).
-constexpr int kHeaderVersion = 2;
+// 3: the drive's inverse (BORAM_DRIVE_*).
+constexpr int kHeaderVersion = 3;
 
 std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights& w,
-                             const KalmanTuning& k) {
+                             const KalmanTuning& k, const HeaderDrive& d) {
+  const DriveInverse& inv = d.inverse;
   return fmt::format(
-      "boram-gains-header/{}\n"
-      "body.mass_kg={:.17g}\nbody.inertia_kgm2={:.17g}\nbody.cg_distance_m={:.17g}\n"
-      "wheel.mass_kg={:.17g}\nwheel.radius_m={:.17g}\n"
-      "motor.torque_constant_Nm_per_A={:.17g}\nmotor.resistance_ohm={:.17g}\n"
-      "motor.inertia_kgm2={:.17g}\nmotor.friction_torque_Nm={:.17g}\n"
-      "drive.supply_V={:.17g}\ndrive.pwm_hz={:.17g}\nenvironment.gravity_m_s2={:.17g}\n"
-      "ts_s={:.17g}\nq={:.17g},{:.17g},{:.17g},{:.17g}\nr={:.17g}\n"
-      "kalman.q_angle={:.17g}\nkalman.q_gyro={:.17g}\nkalman.r_angle={:.17g}\n",
-      kHeaderVersion, p.body_mass_kg, p.body_inertia_kgm2, p.body_cg_distance_m, p.wheel_mass_kg,
-      p.wheel_radius_m, p.torque_constant_Nm_per_A, p.resistance_ohm, p.motor_inertia_kgm2,
-      p.friction_torque_Nm, p.supply_V, p.pwm_hz, p.gravity_m_s2, ts_s, w.q(0), w.q(1), w.q(2),
-      w.q(3), w.r, k.q_angle_rad2_per_s, k.q_gyro_rad2_per_s3, k.r_angle_rad2);
+             "boram-gains-header/{}\n"
+             "body.mass_kg={:.17g}\nbody.inertia_kgm2={:.17g}\nbody.cg_distance_m={:.17g}\n"
+             "wheel.mass_kg={:.17g}\nwheel.radius_m={:.17g}\n"
+             "motor.torque_constant_Nm_per_A={:.17g}\nmotor.resistance_ohm={:.17g}\n"
+             "motor.inertia_kgm2={:.17g}\nmotor.friction_torque_Nm={:.17g}\n"
+             "drive.supply_V={:.17g}\ndrive.pwm_hz={:.17g}\nenvironment.gravity_m_s2={:.17g}\n"
+             "ts_s={:.17g}\nq={:.17g},{:.17g},{:.17g},{:.17g}\nr={:.17g}\n"
+             "kalman.q_angle={:.17g}\nkalman.q_gyro={:.17g}\nkalman.r_angle={:.17g}\n",
+             kHeaderVersion, p.body_mass_kg, p.body_inertia_kgm2, p.body_cg_distance_m,
+             p.wheel_mass_kg, p.wheel_radius_m, p.torque_constant_Nm_per_A, p.resistance_ohm,
+             p.motor_inertia_kgm2, p.friction_torque_Nm, p.supply_V, p.pwm_hz, p.gravity_m_s2, ts_s,
+             w.q(0), w.q(1), w.q(2), w.q(3), w.r, k.q_angle_rad2_per_s, k.q_gyro_rad2_per_s3,
+             k.r_angle_rad2) +
+         fmt::format(
+             "drive_model.structure={}\ndrive_model.from_files={}\n"
+             "drive_model.driver_drop_V={:.17g}\ndrive_model.diode_drop_V={:.17g}\n"
+             "drive_model.inductance_H={:.17g}\n"
+             "inverse.forward={:.17g},{:.17g}\ninverse.backward={:.17g},{:.17g}\n"
+             "inverse.threshold_V={:.17g}\n",
+             d.structure, d.from_files ? 1 : 0, d.drive.driver_drop_V, d.drive.diode_drop_V,
+             d.drive.inductance_H, inv.forward.offset_duty, inv.forward.duty_per_volt,
+             inv.backward.offset_duty, inv.backward.duty_per_volt, inv.threshold_V);
 }
 
 // A C float literal that survives the round trip to float: "9.0f", "-8.31543204f".
@@ -45,10 +57,17 @@ std::string find_hash(const std::string& header) {
 
 }  // namespace
 
+HeaderDrive ideal_header_drive(double supply_V) {
+  HeaderDrive d;
+  d.drive.ideal = true;
+  d.inverse = drive_inverse(d.drive, supply_V);
+  return d;
+}
+
 std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w,
-                             const KalmanTuning& kalman) {
+                             const KalmanTuning& kalman, const HeaderDrive& drive) {
   std::uint64_t h = 1469598103934665603ULL;
-  for (unsigned char c : canonical_inputs(p, ts_s, w, kalman)) {
+  for (unsigned char c : canonical_inputs(p, ts_s, w, kalman, drive)) {
     h ^= c;
     h *= 1099511628211ULL;
   }
@@ -56,7 +75,7 @@ std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights
 }
 
 std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std::string& sources,
-                         const KalmanTuning& kalman) {
+                         const KalmanTuning& kalman, const HeaderDrive& drive) {
   const LqrWeights& w = d.weights;
   std::string out;
   auto add = [&out](std::string_view s) { out.append(s); };
@@ -76,6 +95,15 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                   w.q(1), w.q(2), w.q(3), w.r));
   add(fmt::format("//   Kalman: Q_angle = {} rad^2/s, Q_gyro = {} rad^2/s^3, R_angle = {} rad^2\n",
                   kalman.q_angle_rad2_per_s, kalman.q_gyro_rad2_per_s3, kalman.r_angle_rad2));
+  if (drive.from_files) {
+    add(
+        fmt::format("//   Drive:  [drive_model] structure = {}, V_drop = {} V, V_diode = {} V, "
+                    "L = {} H\n",
+                    drive.structure, drive.drive.driver_drop_V, drive.drive.diode_drop_V,
+                    drive.drive.inductance_H));
+  } else {
+    add("//   Drive:  no [drive_model]: the paper's ideal drive, v = duty * supply\n");
+  }
   add("//\n// Control law (BoRam paper, section 8.2): v = -K x + Nbar x_ref, with the state\n");
   add("// x = [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s] (wheel travel, body tilt,\n");
   add("// their rates) and v the voltage on both motors, saturated to +-BORAM_SUPPLY_V.\n");
@@ -84,7 +112,7 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   add("\n\n#ifndef BORAM_GAINS_H\n#define BORAM_GAINS_H\n\n");
   add(fmt::format("#define BORAM_GAINS_HEADER_VERSION {}\n", kHeaderVersion));
   add(fmt::format("#define BORAM_GAINS_INPUT_HASH \"{}\"\n\n",
-                  gains_input_hash(p, d.ts_s, d.weights, kalman)));
+                  gains_input_hash(p, d.ts_s, d.weights, kalman, drive)));
   add(fmt::format("#define BORAM_TS_S {}\n", float_literal(d.ts_s)));
   add(fmt::format("#define BORAM_TS_US {}L\n", static_cast<long>(d.ts_s * 1e6 + 0.5)));
   add(fmt::format("#define BORAM_SUPPLY_V {}\n", float_literal(p.supply_V)));
@@ -104,6 +132,30 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                   float_literal(kalman.q_gyro_rad2_per_s3)));
   add(fmt::format("#define BORAM_KALMAN_R_ANGLE {}  // rad^2\n\n",
                   float_literal(kalman.r_angle_rad2)));
+  const DriveInverse& inv = drive.inverse;
+  add("// The drive's inverse (docs/drive-model.md, \"The inverse in the firmware\"): each\n");
+  add("// motor's duty for the voltage v is sign(v) (OFFSET_DUTY + |v| DUTY_PER_V) per\n");
+  add("// direction (FORWARD: v > 0), clamped to +-1, and 0 (the brake) when\n");
+  add("// |v| <= BORAM_DRIVE_THRESHOLD_V.\n// ");
+  if (drive.from_files) {
+    add(inv.exact_at_rest_only
+            ? "The drive has no inductance: the law is exact at rest.\n"
+            : "Exact in continuous conduction: v = d (V_on + V_off) - V_off inverted.\n");
+    add("// One wheel was fitted: the left and right constants are the same.\n");
+  } else {
+    add("The ideal drive's: offset 0, gain 1 / BORAM_SUPPLY_V.\n");
+  }
+  for (const char* wheel : {"LEFT", "RIGHT"}) {
+    for (int dir = 0; dir < 2; ++dir) {
+      const DriveInverseDirection& law = dir == 0 ? inv.forward : inv.backward;
+      const char* name = dir == 0 ? "FORWARD" : "BACKWARD";
+      add(fmt::format("#define BORAM_DRIVE_{}_{}_OFFSET_DUTY {}\n", wheel, name,
+                      float_literal(law.offset_duty)));
+      add(fmt::format("#define BORAM_DRIVE_{}_{}_DUTY_PER_V {}\n", wheel, name,
+                      float_literal(law.duty_per_volt)));
+    }
+  }
+  add(fmt::format("#define BORAM_DRIVE_THRESHOLD_V {}\n\n", float_literal(inv.threshold_V)));
   add("#endif  // BORAM_GAINS_H\n");
   return out;
 }

@@ -8,21 +8,36 @@
 #include <string>
 
 #include "core/balance_model.hpp"
+#include "core/drive_inverse.hpp"
 #include "core/imu_kalman.hpp"
 #include "core/robot.hpp"
 
 namespace boram {
 
+// The drive the header's inverse is of: the parameter files' [drive_model]
+// (`boram fit motor`), or the paper's ideal drive without it. One fitted
+// wheel's model serves both wheels.
+struct HeaderDrive {
+  std::string structure = "ideal";  // drive_model.structure, "ideal" without the table
+  bool from_files = false;          // the files have [drive_model]
+  HBridge drive;                    // drive.ideal without the table
+  DriveInverse inverse;
+};
+// The ideal drive's (offset 0, gain 1 / supply_V).
+HeaderDrive ideal_header_drive(double supply_V);
+
 // FNV-1a, 64 bits, of the canonical text of every input that shapes the gains
 // and the attitude filter's constants.
 std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w,
-                             const KalmanTuning& kalman = {});
+                             const KalmanTuning& kalman, const HeaderDrive& drive);
 
 // The header text for `design`, designed from `p`, with the attitude filter's
-// tuning `kalman` (the paper's section 5.3 by default). `sources` names the
-// parameter files (recorded in a comment).
+// tuning `kalman` (the paper's section 5.3) and the drive's inverse (per
+// wheel and direction). `sources` names the parameter files (recorded in a
+// comment).
 std::string gains_header(const RobotParams& p, const BalanceDesign& design,
-                         const std::string& sources, const KalmanTuning& kalman = {});
+                         const std::string& sources, const KalmanTuning& kalman,
+                         const HeaderDrive& drive);
 
 // Compares an existing header with the one these inputs give. Returns an empty
 // string when it is current, otherwise why it is stale.

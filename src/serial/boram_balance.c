@@ -186,6 +186,19 @@ float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
   return v;
 }
 
+/* ---- The drive's inverse ---------------------------------------------------- */
+
+int16_t bb_drive_duty(const struct bb_drive_inverse* d, float v_V, int16_t full_scale) {
+  const uint8_t back = v_V < 0.0f;
+  const float magnitude = back ? -v_V : v_V;
+  float counts;
+  int16_t n;
+  if (!(magnitude > d->threshold_V)) return 0; /* also NaN */
+  counts = (d->offset_duty[back] + magnitude * d->duty_per_volt[back]) * (float)full_scale;
+  n = counts >= (float)full_scale ? full_scale : (int16_t)(counts + 0.5f);
+  return back ? (int16_t)-n : n;
+}
+
 /* ---- Messages ------------------------------------------------------------- */
 
 int bb_body_length(uint8_t type) {

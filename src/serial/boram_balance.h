@@ -103,6 +103,23 @@ float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
                          const struct bb_config* cfg, const uint16_t adc[4], int32_t enc_left,
                          int32_t enc_right, float x_ref_m);
 
+/* ---- The drive's inverse (`boram gains`, docs/drive-model.md) ----------- */
+
+/* One motor's law from the commanded voltage to the signed duty, per
+ * direction ([0] forward, v > 0; [1] backward): the dead-band compensation
+ * offset_duty and the gain duty_per_volt of the drive model's inverse. */
+struct bb_drive_inverse {
+  float offset_duty[2];
+  float duty_per_volt[2];
+  float threshold_V; /* |v| at or below this: duty 0 (the brake) */
+};
+
+/* The signed duty in counts of `full_scale` (255 for the 8-bit Timer0 PWM):
+ * sign(v) (offset_duty + |v| duty_per_volt) rounded to the nearest count and
+ * clamped to +-full_scale, or 0 when |v| <= threshold_V (or v is not
+ * finite). */
+int16_t bb_drive_duty(const struct bb_drive_inverse* d, float v_V, int16_t full_scale);
+
 /* Latches fault bits: motors off from now on. */
 void bb_controller_fault(struct bb_controller* c, uint8_t faults);
 

@@ -1,0 +1,50 @@
+#include "core/drive_inverse.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.hpp"
+
+namespace boram {
+
+DriveInverse drive_inverse(const HBridge& d, double supply_V, double duty_step) {
+  if (!(supply_V > 0)) throw Error("the drive's supply voltage must be positive");
+  if (!(duty_step > 0 && duty_step < 1)) throw Error("the duty step must be in (0, 1)");
+  DriveInverseDirection law;
+  bool at_rest_only = false;
+  if (d.ideal) {
+    law.duty_per_volt = 1 / supply_V;  // the paper's v = duty * supply_V (section 6.2)
+  } else {
+    const double v_on = supply_V - d.driver_drop_V;
+    if (!(v_on > 0)) {
+      throw Error("the driver's drop is not below the supply: the drive delivers no voltage");
+    }
+    if (d.inductance_H > 0) {
+      // Continuous conduction (core/drive_model.cpp, the CCM mean current):
+      // v_mean = duty (V_on + V_off) - V_off, inverted.
+      const double v_off = d.decay == DecayMode::kSlow ? d.diode_drop_V + d.driver_drop_V / 2
+                                                       : supply_V + 2 * d.diode_drop_V;
+      law.offset_duty = v_off / (v_on + v_off);
+      law.duty_per_volt = 1 / (v_on + v_off);
+    } else {
+      // No inductance: no current while the enable pin is low, so at rest
+      // v_mean = duty V_on.
+      law.duty_per_volt = 1 / v_on;
+      at_rest_only = true;
+    }
+  }
+  DriveInverse out;
+  out.forward = out.backward = law;  // the L293D's two directions are mirror images
+  out.threshold_V = 0.5 * duty_step / law.duty_per_volt;
+  out.exact_at_rest_only = at_rest_only;
+  return out;
+}
+
+double drive_inverse_duty(const DriveInverse& inv, double v_V) {
+  if (!(std::abs(v_V) > inv.threshold_V)) return 0;
+  const DriveInverseDirection& law = v_V > 0 ? inv.forward : inv.backward;
+  const double magnitude = std::min(law.offset_duty + std::abs(v_V) * law.duty_per_volt, 1.0);
+  return v_V > 0 ? magnitude : -magnitude;
+}
+
+}  // namespace boram
