@@ -100,6 +100,58 @@ TEST(GainsCli, CheckAcceptsCurrentAndRefusesStaleHeaders) {
   expect_one_error_line(hand, "edited by hand");
 }
 
+// [drive_model] (as `boram fit motor --write-params` writes it): the header
+// and the JSON carry its inverse, per wheel and direction, in closed form:
+// slow decay, V_on = 9 - 1 = 8 V, V_off = 0.7 + 1/2 = 1.2 V, so offset
+// 1.2 / 9.2 and gain 1 / 9.2 per volt. Without the table: the ideal drive's.
+TEST(GainsCli, DriveModelGivesItsInverseInTheHeaderAndJson) {
+  TempDir dir;
+  write_text(dir.file("drive.toml"),
+             "format = \"boram-params/1\"\n[drive_model]\nstructure = \"h-bridge-slow-decay\"\n"
+             "driver_drop_V = 1.0\ndiode_drop_V = 0.7\ninductance_H = 0.015\n");
+  auto r = run_boram({"gains", source_path(kPaperRobot), dir.file("drive.toml"), "--json", "-o",
+                      dir.file("gains.h")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json inv = nlohmann::json::parse(r.out)["drive_inverse"];
+  EXPECT_EQ(inv["structure"], "h-bridge-slow-decay");
+  EXPECT_EQ(inv["from_drive_model"], true);
+  for (const char* wheel : {"left", "right"}) {
+    for (const char* dir_name : {"forward", "backward"}) {
+      EXPECT_NEAR(inv[wheel][dir_name]["offset_duty"].get<double>(), 1.2 / 9.2, 1e-12);
+      EXPECT_NEAR(inv[wheel][dir_name]["duty_per_volt"].get<double>(), 1 / 9.2, 1e-12);
+    }
+  }
+  EXPECT_NEAR(inv["threshold_V"].get<double>(), 0.5 / 255 * 9.2, 1e-12);
+  const std::string header = read_text(dir.file("gains.h"));
+  EXPECT_NE(header.find("#define BORAM_DRIVE_RIGHT_BACKWARD_OFFSET_DUTY 0.130434783f"),
+            std::string::npos)
+      << header;
+  EXPECT_NE(header.find("#define BORAM_DRIVE_LEFT_FORWARD_DUTY_PER_V 0.108695652f"),
+            std::string::npos);
+  EXPECT_NE(header.find("structure = h-bridge-slow-decay"), std::string::npos);
+  auto cc = run_program("/usr/bin/cc",
+                        {"-fsyntax-only", "-Wall", "-Werror", "-x", "c", dir.file("gains.h")});
+  EXPECT_EQ(cc.exit_code, 0) << cc.err;
+  // The committed header (no [drive_model]) is stale for these files.
+  auto stale = run_boram({"gains", source_path(kPaperRobot), source_path(kFilter),
+                          dir.file("drive.toml"), "--check", source_path(kGolden)});
+  EXPECT_EQ(stale.exit_code, 1);
+  expect_one_error_line(stale, "it was made from other inputs");
+  // Without the table: the ideal drive (offset 0, gain 1 / supply_V).
+  auto ideal = run_boram({"gains", source_path(kPaperRobot), "--json"});
+  const nlohmann::json id = nlohmann::json::parse(ideal.out)["drive_inverse"];
+  EXPECT_EQ(id["from_drive_model"], false);
+  EXPECT_EQ(id["left"]["forward"]["offset_duty"].get<double>(), 0.0);
+  EXPECT_NEAR(id["left"]["forward"]["duty_per_volt"].get<double>(), 1 / 9.0, 1e-15);
+  // A drop at or above the supply delivers nothing: one error line naming the file.
+  write_text(dir.file("dead.toml"),
+             "format = \"boram-params/1\"\n[drive_model]\nstructure = \"h-bridge-slow-decay\"\n"
+             "driver_drop_V = 9.5\ndiode_drop_V = 0.7\ninductance_H = 0.015\n");
+  auto dead = run_boram({"gains", source_path(kPaperRobot), dir.file("dead.toml")});
+  EXPECT_EQ(dead.exit_code, 1);
+  expect_one_error_line(dead, "dead.toml");
+}
+
 TEST(GainsCli, LaterParameterFilesOverrideEarlierOnes) {
   TempDir dir;
   write_text(dir.file("r.toml"), "format = \"boram-params/1\"\n[motor]\nresistance_ohm = 200\n");
