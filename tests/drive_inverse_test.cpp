@@ -91,8 +91,8 @@ TEST(DriveInverse, WithoutInductanceExactAtRest) {
 // L 15 mH: tau 65 us against the 32 us period; datasets/boram-paper/sim-hardware.toml). The current
 // stops within the off-time at small currents, the terminals then see the back-emf, not -V_off, and
 // the drive delivers more than commanded. What the docs state: at rest within 0.1 V of the command
-// from 1.5 V up, and at most 0.75 V over it at any command; the error vanishes once the conduction
-// is continuous.
+// from 1.5 V up, and at most 0.2 V (0.16 measured) over it at any command; the error vanishes once
+// the conduction is continuous.
 TEST(DriveInverse, HowFarInDiscontinuousConduction) {
   const MotorElectrical motor{0.945, 229};
   HBridge d = bridge(DecayMode::kSlow, 0.015);
@@ -104,9 +104,11 @@ TEST(DriveInverse, HowFarInDiscontinuousConduction) {
         hbridge_mean_voltage_V(motor, d, drive_inverse_duty(inv, v), kPwm, kSupply, 0);
     EXPECT_GE(got, v - 1e-9) << v;  // never less: the off-time clamp is the most negative
     worst = std::max(worst, got - v);
-    if (v >= 1.5) EXPECT_LT(got - v, 0.1) << v;
+    if (v >= 1.5) {
+      EXPECT_LT(got - v, 0.1) << v;
+    }
   }
-  EXPECT_LT(worst, 0.75);
+  EXPECT_LT(worst, 0.2);   // measured 0.161 V
   EXPECT_GT(worst, 0.05);  // DCM is really there at small commands
 }
 
