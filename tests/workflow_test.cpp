@@ -320,16 +320,17 @@ TEST(ComparePwmRuleCli, ReportAndComparePwmRecommendTheSameFrequency) {
   auto rep = run_boram(rargs);
   ASSERT_EQ(rep.exit_code, 0) << rep.err;
   const std::string html = read_text(dir.file("out/report.html"));
-  // The spread table's rows: frequency, curves, spread, "recommended" or "".
+  // The spread table's rows: frequency, curves, spread, validated fit,
+  // validation method, "recommended" or "".
   std::regex row(
       "<tr><td[^>]*>([0-9.]+)</td><td[^>]*>([0-9]+)</td><td[^>]*>([0-9.e+-]+)</td>"
-      "<td[^>]*>(recommended)?</td></tr>");
+      "<td[^>]*>([0-9.-]+)</td><td[^>]*>([^<]*)</td><td[^>]*>(recommended)?</td></tr>");
   std::vector<std::pair<double, double>> rows;
   double recommended = 0;
   for (auto it = std::sregex_iterator(html.begin(), html.end(), row); it != std::sregex_iterator();
        ++it) {
     rows.emplace_back(std::stod((*it)[1]), std::stod((*it)[3]));
-    if ((*it)[4].matched) recommended = std::stod((*it)[1]);
+    if ((*it)[6].matched) recommended = std::stod((*it)[1]);
   }
   ASSERT_EQ(rows.size(), 3u) << html.substr(html.find("Slope spread"), 2000);
   EXPECT_EQ(recommended, j["recommended_pwm_hz"].get<double>());

@@ -4,6 +4,7 @@
 #include "io/report.hpp"
 
 #include <fmt/format.h>
+#include <glog/logging.h>
 
 #include <chrono>
 #include <cmath>
@@ -29,6 +30,7 @@
 #include "io/simulation_params.hpp"
 #include "workflow/compare_pwm.hpp"
 #include "workflow/drop_weight.hpp"
+#include "workflow/motor_model.hpp"
 #include "workflow/torque_speed.hpp"
 
 namespace boram::cli {
@@ -62,6 +64,7 @@ std::string utc_now() {
 std::string base_name(const std::string& path) { return path.substr(path.find_last_of('/') + 1); }
 
 int run(const ReportOptions& o) {
+  FLAGS_minloglevel = google::GLOG_FATAL;  // Ceres's solver notes (the motor fits)
   const LqrWeights weights = lqr_weights(o.lqr);
   report::Page page;
   page.title = "boram report";
@@ -160,8 +163,9 @@ int run(const ReportOptions& o) {
 
   // Torque-speed logs: K and R per curve, and the PWM comparison.
   std::vector<std::string> torque_logs;
-  std::vector<Log> torque_speed_logs;
+  std::vector<Log> torque_speed_logs, validation_logs;
   for (const auto& [path, log] : logs) {
+    if (log.experiment == "validation") validation_logs.push_back(log);
     if (log.experiment != "torque-speed") continue;
     torque_logs.push_back(path);
     torque_speed_logs.push_back(log);
@@ -190,11 +194,33 @@ int run(const ReportOptions& o) {
       // The PWM comparison, as `boram compare-pwm` makes it, when the logs
       // hold two frequencies or more.
       std::vector<report::PwmSpread> spreads;
+      report::PwmRecommendation recommendation;
       if (workflow::several_pwm_frequencies(curves)) {
-        const workflow::PwmComparison cmp = workflow::compare_pwm(curves);
+        workflow::PwmComparison cmp = workflow::compare_pwm(curves);
+        if (cmp.recommended) {
+          // The one rule of `boram compare-pwm`: by the validated fit.
+          workflow::PwmValidationRequest vr;
+          vr.mech.inertia_kgm2 = mech.inertia_kgm2;
+          vr.mech.friction_torque_Nm = mech.friction_torque_Nm;
+          vr.mech.viscous_friction_Nm_s_per_rad =
+              params.optional_number("motor.viscous_friction_Nm_s_per_rad").value_or(0);
+          workflow::validate_pwm(cmp, torque_speed_logs, validation_logs, &params, vr);
+          print_warnings(cmp.warnings);
+        }
+        recommendation = {cmp.recommended_by, cmp.warnings};
         for (std::size_t i = 0; i < cmp.frequencies.size(); ++i) {
           const workflow::PwmFrequency& f = cmp.frequencies[i];
-          spreads.push_back({f.pwm_hz, f.curves.size(), f.slope_spread, cmp.recommended == i});
+          report::PwmSpread x;
+          x.pwm_hz = f.pwm_hz;
+          x.curves = f.curves.size();
+          x.slope_spread = f.slope_spread;
+          x.recommended = cmp.recommended == i;
+          if (f.validation) {
+            x.validated_fit_percent = f.validation->pooled.fit_percent;
+            x.validation_method = f.validation->method;
+          }
+          x.validation_refused = f.validation_refused;
+          spreads.push_back(x);
         }
         figs.push_back({plot::render(figures::compare_pwm(workflow::figure_groups(cmp),
                                                           figures::file_names(torque_logs)),
@@ -202,7 +228,8 @@ int run(const ReportOptions& o) {
                         "Torque-speed lines per PWM frequency on shared axes, and the slopes "
                         "against duty (an ideal motor's are all -K²/R)."});
       }
-      fit_sections.push_back(report::torque_speed_section(curves, ref, mech, from, spreads, figs));
+      fit_sections.push_back(
+          report::torque_speed_section(curves, ref, mech, from, spreads, recommendation, figs));
     } catch (const Error& e) {
       report::Section failed;
       failed.id = "torque-speed";
@@ -211,6 +238,68 @@ int run(const ReportOptions& o) {
                                   e.what());
       fit_sections.push_back(failed);
     }
+  }
+  // The motor and its drive over every torque-speed log, as `boram fit motor`.
+  if (!torque_speed_logs.empty()) {
+    try {
+      ParamSet motor_params = params;
+      std::string from = "from the parameter files";
+      if (identified) {
+        // J and tau_f of the drop-weight fit, as the torque-speed section uses them.
+        motor_params.merge(ParamSet::parse(
+            fmt::format("format = \"boram-params/1\"\n[motor]\ninertia_kgm2 = {:.17g}\n"
+                        "friction_torque_Nm = {:.17g}\n",
+                        identified->inertia_kgm2, identified->friction_torque_Nm),
+            identified_from));
+        from = identified_from;
+      }
+      const workflow::MotorModelAnalysis a =
+          workflow::analyse_motor_model(torque_speed_logs, motor_params, {});
+      print_warnings(a.warnings);
+      std::string names_of_logs;
+      for (const MotorRun& r : a.runs)
+        names_of_logs += (names_of_logs.empty() ? "" : ", ") + r.source;
+      fit_sections.push_back(
+          report::motor_model_section(a.fit, a.mech, names_of_logs, from, a.warnings));
+    } catch (const Error& e) {
+      report::Section failed;
+      failed.id = "motor-model";
+      failed.title = "Motor and drive (boram fit motor)";
+      failed.paragraphs.push_back(std::string("The fit was refused, so no values are reported: ") +
+                                  e.what());
+      fit_sections.push_back(failed);
+    }
+  } else {
+    page.missing.push_back("Motor and drive: no torque-speed log among the inputs.");
+  }
+  // The model of the parameter files judged on the validation logs.
+  if (!validation_logs.empty()) {
+    try {
+      const workflow::ValidationAnalysis a =
+          workflow::validate_model(validation_logs, params, std::nullopt);
+      print_warnings(a.warnings);
+      std::vector<report::ValidationRow> rows;
+      std::vector<figures::ValidationTrace> traces;
+      for (const workflow::LogValidation& v : a.logs) {
+        rows.push_back({v.path, v.wheel, v.comparison});
+        traces.push_back({v.path, v.run.t_s, v.measured_speed_rad_s, v.predicted_speed_rad_s,
+                          v.run.duty, v.comparison.fit_percent});
+      }
+      const std::string fig = plot::render(figures::validation(traces, params.files()),
+                                           plot::Format::kSvg, "report figure (validation)");
+      fit_sections.push_back(report::validation_section(params.files(), a.drive_description,
+                                                        workflow::kValidationHalfWindow, rows,
+                                                        a.pooled, fig));
+    } catch (const Error& e) {
+      report::Section failed;
+      failed.id = "validation";
+      failed.title = "Validation (boram validate)";
+      failed.paragraphs.push_back(
+          std::string("The validation was refused, so no values are reported: ") + e.what());
+      fit_sections.push_back(failed);
+    }
+  } else {
+    page.missing.push_back("Validation: no validation log among the inputs.");
   }
   if (fit_sections.empty()) {
     page.missing.push_back(

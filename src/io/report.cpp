@@ -316,6 +316,7 @@ Section drop_weight_section(const DropWeightFit& f, const std::string& log,
 Section torque_speed_section(const std::vector<TorqueSpeedCurve>& curves, std::size_t reference,
                              const Mechanics& m, const std::string& mechanics_from,
                              const std::vector<PwmSpread>& spreads,
+                             const PwmRecommendation& recommendation,
                              const std::vector<Figure>& figures) {
   Section s;
   s.id = "torque-speed";
@@ -347,18 +348,158 @@ Section torque_speed_section(const std::vector<TorqueSpeedCurve>& curves, std::s
   }
   s.tables.push_back(t);
   if (!spreads.empty()) {
+    const bool by_fit = recommendation.recommended_by == "validated_fit";
+    s.paragraphs.push_back(
+        by_fit ? "PWM comparison, as boram compare-pwm makes it: the frequency whose "
+                 "motor-and-drive model predicts its held-out data best is recommended (the "
+                 "validated fit: the model fitted on part of the data, simulated open loop over "
+                 "the rest, wheel speeds compared)."
+               : "PWM comparison, as boram compare-pwm makes it: recommended by the smallest "
+                 "slope spread, as the motor model could not be cross-validated at every "
+                 "frequency.");
+    for (const std::string& w : recommendation.warnings) s.paragraphs.push_back("warning: " + w);
     Table p;
-    p.caption = "Slope spread per PWM frequency (σ / |mean| of the slopes; smallest recommended)";
-    p.header = {"PWM [Hz]", "curves", "slope spread", ""};
-    p.numeric = {true, true, true, false};
+    p.caption = by_fit ? "Slope spread and validated fit per PWM frequency (best fit recommended)"
+                       : "Slope spread and validated fit per PWM frequency (smallest spread "
+                         "recommended)";
+    p.header = {"PWM [Hz]", "curves", "slope spread", "validated fit [%]", "validation", ""};
+    p.numeric = {true, true, true, true, false, false};
     for (const PwmSpread& x : spreads) {
       p.rows.push_back({fmt::format("{:g}", x.pwm_hz), std::to_string(x.curves),
                         std::isfinite(x.slope_spread) ? fmt::format("{:.4g}", x.slope_spread) : "-",
+                        std::isfinite(x.validated_fit_percent)
+                            ? fmt::format("{:.2f}", x.validated_fit_percent)
+                            : "-",
+                        x.validation_method.empty() ? "not cross-validated: " + x.validation_refused
+                                                    : x.validation_method,
                         x.recommended ? "recommended" : ""});
     }
     s.tables.push_back(p);
   }
   s.figures = figures;
+  return s;
+}
+
+Section torque_speed_section(const std::vector<TorqueSpeedCurve>& curves, std::size_t reference,
+                             const Mechanics& m, const std::string& mechanics_from,
+                             const std::vector<PwmSpread>& spreads,
+                             const std::vector<Figure>& figures) {
+  return torque_speed_section(curves, reference, m, mechanics_from, spreads,
+                              PwmRecommendation{"slope_spread", {}}, figures);
+}
+
+namespace {
+const FittedValue* fitted(const StructureFit& f, const std::string& name) {
+  for (const FittedValue& v : f.values) {
+    if (v.name == name) return &v;
+  }
+  return nullptr;
+}
+}  // namespace
+
+Section motor_model_section(const MotorModelFit& fit, const WheelMechanics& mech,
+                            const std::string& logs, const std::string& mechanics_from,
+                            const std::vector<std::string>& warnings) {
+  Section s;
+  s.id = "motor-model";
+  s.title = "Motor and drive (boram fit motor)";
+  const StructureFit& best = fit.candidates[fit.chosen];
+  s.paragraphs.push_back(fmt::format(
+      "boram fit motor on {}: K and R fitted together with the L293D drive (driver drop, clamp "
+      "diodes, decay path, the motor's inductance) over every row, by simulating the wheel under "
+      "the recorded duties; J = {} kg·m², τf = {} N·m, b = {} N·m·s/rad {}. The drive structure "
+      "is chosen by the smallest BIC: {}.",
+      logs, num(mech.inertia_kgm2), num(mech.friction_torque_Nm),
+      num(mech.viscous_friction_Nm_s_per_rad), mechanics_from, to_string(best.structure)));
+  Table c;
+  c.caption = "Drive structures compared (output error in encoder counts)";
+  c.header = {"structure", "parameters", "RMS [counts]", "BIC", "AIC", "K [N·m/A]", "R [Ω]", ""};
+  c.numeric = {false, true, true, true, true, true, true, false};
+  for (std::size_t i = 0; i < fit.candidates.size(); ++i) {
+    const StructureFit& f = fit.candidates[i];
+    if (!f.converged) {
+      c.rows.push_back({to_string(f.structure),
+                        f.values.empty() ? "-" : std::to_string(f.values.size()), "-", "-", "-",
+                        "-", "-", f.message});
+      continue;
+    }
+    const FittedValue* K = fitted(f, "K_Nm_per_A");
+    const FittedValue* R = fitted(f, "R_ohm");
+    c.rows.push_back({to_string(f.structure), std::to_string(f.values.size()),
+                      fmt::format("{:.3f}", f.rmse_counts), fmt::format("{:.1f}", f.bic),
+                      fmt::format("{:.1f}", f.aic), K ? num(K->value) : "-",
+                      R ? num(R->value) : "-", i == fit.chosen ? "chosen (smallest BIC)" : ""});
+  }
+  s.tables.push_back(c);
+  Table v;
+  v.caption = "The chosen model (± one standard deviation)";
+  v.header = {"quantity", "value ± 1σ", "unit"};
+  v.numeric = {false, true, false};
+  const struct {
+    const char* name;
+    const char* label;
+    const char* unit;
+  } rows[] = {{"K_Nm_per_A", "K (torque constant)", "N·m/A"},
+              {"R_ohm", "R (armature resistance)", "Ω"},
+              {"driver_drop_V", "driver drop (source + sink)", "V"},
+              {"diode_drop_V", "clamp diode drop", "V"},
+              {"inductance_H", "inductance L", "H"}};
+  for (const auto& r : rows) {
+    if (const FittedValue* x = fitted(best, r.name)) {
+      v.rows.push_back(
+          {std::string(r.label) +
+               (best.drop_held && std::string(r.name) == "driver_drop_V" ? " (held at 0)" : ""),
+           pm(x->value, x->stddev), r.unit});
+    }
+  }
+  const Identifiability& id = fit.identifiability;
+  v.rows.push_back({"torque per volt (stall)",
+                    pm(id.torque_per_volt_Nm_per_V, id.torque_per_volt_Nm_per_V_stddev), "N·m/V"});
+  v.rows.push_back({"back-emf damping K²/R",
+                    pm(id.damping_Nm_s_per_rad, id.damping_Nm_s_per_rad_stddev), "N·m·s/rad"});
+  if (fit.dead_band_duty.size() == 2) {
+    v.rows.push_back(
+        {"dead band, forward (duty)", fmt::format("{:.4f}", fit.dead_band_duty[0]), ""});
+    v.rows.push_back(
+        {"dead band, backward (duty)", fmt::format("{:.4f}", fit.dead_band_duty[1]), ""});
+  }
+  v.rows.push_back({"K–R correlation", fmt::format("{:.4f}", id.K_R_correlation), ""});
+  v.rows.push_back({"condition number", num(id.condition_number), ""});
+  s.tables.push_back(v);
+  s.paragraphs.push_back("What the data determine: " + id.explanation);
+  for (const std::string& w : warnings) s.paragraphs.push_back("warning: " + w);
+  return s;
+}
+
+Section validation_section(const std::string& model_files, const std::string& drive,
+                           int half_window, const std::vector<ValidationRow>& rows,
+                           const SpeedComparison& pooled, const std::string& figure_svg) {
+  Section s;
+  s.id = "validation";
+  s.title = "Validation (boram validate)";
+  s.paragraphs.push_back(fmt::format(
+      "The model of {} (drive: {}) simulated open loop from each log's first row under its "
+      "recorded duties, and compared with the encoder: fit = 100 (1 − |w − ŵ| / |w − mean(w)|) "
+      "on wheel speed, both speeds by a centred difference over ±{} rows; the residual is white "
+      "when every autocorrelation at lags 1-25 lies within the 99 % bound.",
+      model_files, drive, half_window));
+  Table t;
+  t.caption = "Fit of wheel speed";
+  t.header = {"log", "wheel", "fit [%]", "RMSE [rad/s]", "max |r_k|", "99 % bound", "white"};
+  t.numeric = {false, false, true, true, true, true, false};
+  auto add = [&](const std::string& log, const std::string& wheel, const SpeedComparison& c) {
+    t.rows.push_back({log, wheel, fmt::format("{:.2f}", c.fit_percent), num(c.rmse_rad_s),
+                      fmt::format("{:.3f}", c.autocorrelation_max),
+                      fmt::format("{:.3f}", c.bound_99), c.white ? "yes" : "no"});
+  };
+  for (const ValidationRow& r : rows) add(r.log, r.wheel, r.comparison);
+  if (rows.size() > 1) add("all (pooled)", "", pooled);
+  s.tables.push_back(t);
+  if (!figure_svg.empty()) {
+    s.figures.push_back({figure_svg,
+                         "Measured and predicted wheel speed against time with the duty, and "
+                         "the residual (measured − predicted)."});
+  }
   return s;
 }
 

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -16,7 +17,9 @@
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
+#include "core/motor_model_fit.hpp"
 #include "core/torque_speed.hpp"
+#include "core/validation.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
 
@@ -104,11 +107,47 @@ struct PwmSpread {
   std::size_t curves = 0;
   double slope_spread = 0;
   bool recommended = false;
+  // The motor model's cross-validated fit % at this frequency (NaN when it
+  // could not be cross-validated), how, and why not.
+  double validated_fit_percent = std::numeric_limits<double>::quiet_NaN();
+  std::string validation_method;
+  std::string validation_refused;
 };
 Section torque_speed_section(const std::vector<TorqueSpeedCurve>& curves, std::size_t reference,
                              const Mechanics& mechanics, const std::string& mechanics_from,
                              const std::vector<PwmSpread>& spreads,
                              const std::vector<Figure>& figures);
+
+// How the PWM comparison recommended: "validated_fit" or "slope_spread", and
+// the warnings that say why the spread rule was used.
+struct PwmRecommendation {
+  std::string recommended_by;
+  std::vector<std::string> warnings;
+};
+// The torque-speed section with the recommendation's rule stated.
+Section torque_speed_section(const std::vector<TorqueSpeedCurve>& curves, std::size_t reference,
+                             const Mechanics& mechanics, const std::string& mechanics_from,
+                             const std::vector<PwmSpread>& spreads,
+                             const PwmRecommendation& recommendation,
+                             const std::vector<Figure>& figures);
+
+// `boram fit motor` over the torque-speed logs: the chosen drive structure,
+// every candidate's BIC, K, R and the drive's values with their standard
+// deviations, what the data determine (the identifiability explanation,
+// verbatim) and the dead band.
+Section motor_model_section(const MotorModelFit& fit, const WheelMechanics& mech,
+                            const std::string& logs, const std::string& mechanics_from,
+                            const std::vector<std::string>& warnings);
+
+// `boram validate` on the validation logs: per log and pooled, the fit % of
+// wheel speed and the residual's whiteness; `figure_svg` is figures::validation.
+struct ValidationRow {
+  std::string log, wheel;
+  SpeedComparison comparison;
+};
+Section validation_section(const std::string& model_files, const std::string& drive,
+                           int half_window, const std::vector<ValidationRow>& rows,
+                           const SpeedComparison& pooled, const std::string& figure_svg);
 
 // `boram simulate` with the paper's section 10 scenario.
 Section simulation_section(const ClosedLoopResult& result, const std::string& figure_svg);

@@ -6,6 +6,8 @@
 #include <map>
 
 #include "core/error.hpp"
+#include "workflow/motor_model.hpp"
+#include "workflow/wheel.hpp"
 
 namespace boram::workflow {
 
@@ -33,7 +35,74 @@ PwmComparison compare_pwm(const std::vector<TorqueSpeedCurve>& curves) {
     }
     out.frequencies.push_back(std::move(f));
   }
+  out.smallest_spread = out.recommended;
   return out;
+}
+
+void validate_pwm(PwmComparison& cmp, const std::vector<Log>& torque_speed_logs,
+                  const std::vector<Log>& validation_logs, const ParamSet* params,
+                  const PwmValidationRequest& request) {
+  std::map<long long, std::vector<MotorRun>> runs, held_out;
+  std::vector<std::string> run_warnings;
+  auto add = [&](const Log& log, std::map<long long, std::vector<MotorRun>>& to) {
+    MotorRun r = motor_run(log, choose_wheel(log, request.wheel), params, &run_warnings);
+    to[std::llround(r.pwm_hz)].push_back(std::move(r));
+  };
+  for (const Log& log : torque_speed_logs) add(log, runs);
+  for (const Log& log : validation_logs) add(log, held_out);
+  for (const auto& [hz, v] : held_out) {
+    bool known = false;
+    for (const PwmFrequency& f : cmp.frequencies) known |= std::llround(f.pwm_hz) == hz;
+    if (!known) {
+      cmp.warnings.push_back(fmt::format(
+          "{}: a validation log at {} Hz, where no torque-speed log was taken: not used",
+          v.front().source, hz));
+    }
+  }
+  std::optional<std::size_t> best;
+  std::string why_not;
+  for (std::size_t i = 0; i < cmp.frequencies.size(); ++i) {
+    PwmFrequency& f = cmp.frequencies[i];
+    const long long hz = std::llround(f.pwm_hz);
+    CrossValidationOptions options;
+    options.motor.structures = request.structures;
+    if (auto h = held_out.find(hz); h != held_out.end()) options.held_out = h->second;
+    try {
+      if (runs[hz].empty()) throw Error("no torque-speed run at this frequency");
+      f.validation = cross_validate(runs[hz], request.mech, options);
+      if (!best || f.validation->pooled.fit_percent >
+                       cmp.frequencies[*best].validation->pooled.fit_percent) {
+        best = i;
+      }
+    } catch (const Error& e) {
+      f.validation_refused = e.what();
+      why_not += fmt::format("{}{:g} Hz: {}", why_not.empty() ? "" : "; ", f.pwm_hz, e.what());
+    }
+  }
+  if (why_not.empty() && best) {
+    cmp.recommended = best;
+    cmp.recommended_by = "validated_fit";
+    std::string methods;
+    bool mixed = false;
+    for (const PwmFrequency& f : cmp.frequencies) {
+      mixed |= f.validation->method != cmp.frequencies.front().validation->method;
+      methods +=
+          fmt::format("{}{:g} Hz: {}", methods.empty() ? "" : ", ", f.pwm_hz, f.validation->method);
+    }
+    if (mixed) {
+      cmp.warnings.push_back(fmt::format(
+          "the frequencies were validated differently ({}): give a validation log at every "
+          "frequency, or none, for fits that compare alike",
+          methods));
+    }
+  } else {
+    cmp.recommended = cmp.smallest_spread;
+    cmp.recommended_by = "slope_spread";
+    cmp.warnings.push_back(
+        fmt::format("recommending by the slope spread: the motor model could not be "
+                    "cross-validated at every frequency ({})",
+                    why_not));
+  }
 }
 
 bool several_pwm_frequencies(const std::vector<TorqueSpeedCurve>& curves) {

@@ -1,7 +1,10 @@
 // The PWM-frequency comparison (the paper's section 6.2 and Table 3, from
 // data) as `boram compare-pwm` and `boram report` run it: the curves grouped
 // by PWM frequency, each group's reference curve and relative slope spread
-// (an ideal motor's slopes are all -K^2/R), and the recommended frequency.
+// (an ideal motor's slopes are all -K^2/R), each group's motor-and-drive
+// model cross-validated (workflow/cross_validation.hpp), and the recommended
+// frequency: the one whose model predicts its held-out data best, or, when a
+// frequency cannot be cross-validated, the smallest slope spread.
 #pragma once
 
 #include <cstddef>
@@ -10,6 +13,9 @@
 
 #include "core/torque_speed.hpp"
 #include "io/figures.hpp"
+#include "io/log.hpp"
+#include "io/params.hpp"
+#include "workflow/cross_validation.hpp"
 
 namespace boram::workflow {
 
@@ -18,18 +24,46 @@ struct PwmFrequency {
   std::vector<TorqueSpeedCurve> curves;  // in the order given
   std::size_t reference = 0;             // reference_curve(curves): the smallest |slope|
   double slope_spread = 0;               // slope_spread(curves); NaN with fewer than two curves
+  // The motor model's cross-validation at this frequency (validate_pwm),
+  // or why there is none.
+  std::optional<CrossValidation> validation;
+  std::string validation_refused;
 };
 
 struct PwmComparison {
   std::vector<PwmFrequency> frequencies;  // ascending frequency (grouped to the nearest Hz)
   // The frequency with the smallest slope spread among those with at least
-  // two curves; nullopt when none has two.
+  // two curves; nullopt when none has two. After validate_pwm: the one whose
+  // model predicts its held-out data best, when every frequency has a
+  // cross-validation.
   std::optional<std::size_t> recommended;
+  std::optional<std::size_t> smallest_spread;   // the spread rule's choice
+  std::string recommended_by = "slope_spread";  // or "validated_fit"
+  std::vector<std::string> warnings;            // why the spread rule, when it is used
 };
 
 // boram::Error naming the curve's source when a curve's pwm_hz is unknown
 // (not positive), or when `curves` is empty.
 PwmComparison compare_pwm(const std::vector<TorqueSpeedCurve>& curves);
+
+// What the cross-validation of each frequency reads: the torque-speed logs
+// the curves came from (each split over its steps) and any validation logs
+// (held out whole, at their own PWM frequency).
+struct PwmValidationRequest {
+  std::optional<std::string> wheel;  // default: the wheel that turned most (workflow/wheel.hpp)
+  WheelMechanics mech;               // J, tau_f and b
+  std::vector<DriveStructure> structures = MotorModelOptions{}.structures;
+};
+
+// Cross-validates the motor model of each frequency of `cmp` (compare_pwm's)
+// and recommends by the validated fit: the largest pooled fit % of wheel
+// speed, when every frequency could be validated; else by the slope spread,
+// with a warning naming the frequency and why (a single step, no rest to
+// split at, the fit refused). Validation logs at a frequency with no
+// torque-speed log are named in a warning and not used.
+void validate_pwm(PwmComparison& cmp, const std::vector<Log>& torque_speed_logs,
+                  const std::vector<Log>& validation_logs, const ParamSet* params,
+                  const PwmValidationRequest& request);
 
 // True when every curve's pwm_hz is known and there are at least two
 // frequencies: what the report needs to show the comparison.
