@@ -41,7 +41,7 @@ nlohmann::json validation_json(const workflow::PwmFrequency& f) {
   nlohmann::json j = comparison_json(cv.pooled);
   j["method"] = cv.method;
   j["speed_estimator"] =
-      fmt::format("centred difference over +-{} rows", workflow::kValidationHalfWindow);
+      fmt::format("centred difference over +-{} s", workflow::kValidationHalfWindow_s);
   if (!cv.split_time_s.empty()) j["split_time_s"] = cv.split_time_s;
   j["folds"] = nlohmann::json::array();
   for (const workflow::CrossValidationFold& fold : cv.folds) {
@@ -161,8 +161,8 @@ int run(const MotorFitOptions& o) {
   fmt::print(
       "\nvalidated fit: the motor-and-drive model (boram fit motor) fitted on part of the data "
       "and simulated open loop over the rest; wheel speed by a centred difference over +-{} "
-      "rows\n",
-      workflow::kValidationHalfWindow);
+      "s\n",
+      workflow::kValidationHalfWindow_s);
   for (const workflow::PwmFrequency& f : cmp.frequencies) {
     if (!f.validation) {
       fmt::print("{:>10g} Hz: not cross-validated: {}\n", f.pwm_hz, f.validation_refused);
@@ -187,6 +187,11 @@ int run(const MotorFitOptions& o) {
           ? fmt::format("best validated fit {:.2f} %; smallest slope spread at {:g} Hz",
                         best.validation->pooled.fit_percent,
                         cmp.frequencies[*cmp.smallest_spread].pwm_hz)
+      : cmp.recommended_by == "validated_fit_tie_slope_spread"
+          ? fmt::format("validated fits within {:g} points of the best ({:.2f} %): the smallest "
+                        "slope spread {:.4f} among them",
+                        workflow::kValidatedFitTie_percent, best.validation->pooled.fit_percent,
+                        best.slope_spread)
           : fmt::format("smallest slope spread {:.4f}", best.slope_spread);
   fmt::print(
       "\nrecommended: {:g} Hz ({}); reference curve duty {:.3f}: K = {:.5g} N m/A, R = {:.5g} "

@@ -288,7 +288,7 @@ int run(const ReportOptions& o) {
       const std::string fig = plot::render(figures::validation(traces, params.files()),
                                            plot::Format::kSvg, "report figure (validation)");
       fit_sections.push_back(report::validation_section(params.files(), a.drive_description,
-                                                        workflow::kValidationHalfWindow, rows,
+                                                        a.logs.front().half_window_rows, rows,
                                                         a.pooled, fig));
     } catch (const Error& e) {
       report::Section failed;

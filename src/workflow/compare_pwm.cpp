@@ -80,8 +80,20 @@ void validate_pwm(PwmComparison& cmp, const std::vector<Log>& torque_speed_logs,
     }
   }
   if (why_not.empty() && best) {
-    cmp.recommended = best;
-    cmp.recommended_by = "validated_fit";
+    // Fits within kValidatedFitTie_percent of the best are not told apart by
+    // two folds of one run: among them, the paper's rule (the smallest slope
+    // spread) decides.
+    const double top = cmp.frequencies[*best].validation->pooled.fit_percent;
+    std::optional<std::size_t> pick;
+    std::size_t tied = 0;
+    for (std::size_t i = 0; i < cmp.frequencies.size(); ++i) {
+      const PwmFrequency& f = cmp.frequencies[i];
+      if (f.validation->pooled.fit_percent < top - kValidatedFitTie_percent) continue;
+      ++tied;
+      if (!pick || f.slope_spread < cmp.frequencies[*pick].slope_spread) pick = i;
+    }
+    cmp.recommended = pick;
+    cmp.recommended_by = tied > 1 ? "validated_fit_tie_slope_spread" : "validated_fit";
     std::string methods;
     bool mixed = false;
     for (const PwmFrequency& f : cmp.frequencies) {

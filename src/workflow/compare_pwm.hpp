@@ -38,7 +38,7 @@ struct PwmComparison {
   // cross-validation.
   std::optional<std::size_t> recommended;
   std::optional<std::size_t> smallest_spread;   // the spread rule's choice
-  std::string recommended_by = "slope_spread";  // or "validated_fit"
+  std::string recommended_by = "slope_spread";  // or "validated_fit", "validated_fit_tie_slope_spread"
   std::vector<std::string> warnings;            // why the spread rule, when it is used
 };
 
@@ -55,9 +55,14 @@ struct PwmValidationRequest {
   std::vector<DriveStructure> structures = MotorModelOptions{}.structures;
 };
 
+// Validated fits closer than this [percentage points] are a tie.
+inline constexpr double kValidatedFitTie_percent = 2.0;
+
 // Cross-validates the motor model of each frequency of `cmp` (compare_pwm's)
 // and recommends by the validated fit: the largest pooled fit % of wheel
-// speed, when every frequency could be validated; else by the slope spread,
+// speed, when every frequency could be validated (fits within
+// kValidatedFitTie_percent of the best are tied, and the smallest slope
+// spread among them decides: recommended_by "validated_fit_tie_slope_spread"); else by the slope spread,
 // with a warning naming the frequency and why (a single step, no rest to
 // split at, the fit refused). Validation logs at a frequency with no
 // torque-speed log are named in a warning and not used.

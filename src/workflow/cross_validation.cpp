@@ -59,10 +59,13 @@ CrossValidationFold run_fold(const std::vector<MotorRun>& training,
     }
     CrossValidationPart part;
     part.source = run.source;
+    const double period_s = (run.t_s.back() - run.t_s.front()) /
+                            static_cast<double>(std::max<std::size_t>(run.t_s.size() - 1, 1));
+    const int half =
+        options.half_window > 0 ? options.half_window : validation_half_window_rows(period_s);
     try {
-      part.comparison =
-          compare_speeds(centred_speed(run.t_s, measured, options.half_window),
-                         centred_speed(run.t_s, predicted.angle_rad, options.half_window));
+      part.comparison = compare_speeds(centred_speed(run.t_s, measured, half),
+                                       centred_speed(run.t_s, predicted.angle_rad, half));
     } catch (const Error& e) {
       throw Error(fmt::format("{}: {}", run.source, e.what()));
     }

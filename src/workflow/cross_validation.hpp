@@ -46,7 +46,9 @@ struct CrossValidationOptions {
   // When given, validate on these (fitted on every row of the runs) instead
   // of 2-fold over steps.
   std::vector<MotorRun> held_out;
-  int half_window = kValidationHalfWindow;  // the speed estimator's, as `boram validate`
+  // The speed estimator's half window in rows; 0: `boram validate`'s +-50 ms
+  // at the run's own sample period.
+  int half_window = 0;
 };
 
 struct CrossValidationPart {
