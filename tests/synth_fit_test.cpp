@@ -101,14 +101,17 @@ TEST(Datasets, BundledLogsAreReproducedByTheirCommands) {
 }
 
 // The switching model makes the paper's point: the slopes spread more at
-// 3.92 kHz, so compare-pwm recommends 31.37 kHz (the paper's Table 3).
+// 3.92 kHz, so the spread rule picks 31.37 kHz (the paper's Table 3). The
+// recommendation itself goes by the validated fit (what predicts best,
+// tests/compare_pwm_validation_cli_test.cpp), which on these logs is 3921 Hz.
 TEST(Datasets, ComparePwmRecommendsThePapersFrequency) {
   auto r = run_boram({"compare-pwm", source_path("datasets/boram-paper/torque-speed-3921.csv"),
                       source_path("datasets/boram-paper/torque-speed-31370.csv"), "--params",
                       source_path("datasets/boram-paper/sim-hardware.toml"), "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["recommended_pwm_hz"].get<double>(), 31370);
+  EXPECT_EQ(j["smallest_spread_pwm_hz"].get<double>(), 31370);
+  EXPECT_EQ(j["recommended_by"], "validated_fit");
   double low = 0, high = 0;
   for (const auto& f : j["frequencies"]) {
     (f["pwm_hz"].get<double>() == 3921 ? low : high) = f["slope_spread"].get<double>();
