@@ -39,7 +39,6 @@ TEST(ComparePwmValidationCli, RecommendsTheFrequencyWhoseModelPredictsItsHeldOut
                           "smallest_spread_pwm_hz", "viscous_friction_Nm_s_per_rad"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
-  EXPECT_EQ(j["recommended_by"], "validated_fit");
   ASSERT_EQ(j["frequencies"].size(), 2u);
   double best_fit = -1e300, best_hz = 0, smallest_spread = 1e300, smallest_hz = 0;
   for (const auto& f : j["frequencies"]) {
@@ -75,7 +74,15 @@ TEST(ComparePwmValidationCli, RecommendsTheFrequencyWhoseModelPredictsItsHeldOut
       smallest_hz = f["pwm_hz"].get<double>();
     }
   }
-  EXPECT_EQ(j["recommended_pwm_hz"].get<double>(), best_hz);
+  // The rule: the best validated fit, unless the other is within the tie
+  // (kValidatedFitTie_percent, 2 points): then the smallest slope spread.
+  double other_fit = 0;
+  for (const auto& f : j["frequencies"]) {
+    if (f["pwm_hz"].get<double>() != best_hz) other_fit = f["validated_fit_percent"].get<double>();
+  }
+  const bool tie = best_fit - other_fit <= 2.0;
+  EXPECT_EQ(j["recommended_by"], tie ? "validated_fit_tie_slope_spread" : "validated_fit");
+  EXPECT_EQ(j["recommended_pwm_hz"].get<double>(), tie ? smallest_hz : best_hz);
   EXPECT_EQ(j["smallest_spread_pwm_hz"].get<double>(), smallest_hz);
   std::printf("compare-pwm on the two bundled logs: %.1f s\n", seconds);
 
@@ -85,7 +92,8 @@ TEST(ComparePwmValidationCli, RecommendsTheFrequencyWhoseModelPredictsItsHeldOut
                       source_path(kDir + "sim-hardware.toml")});
   ASSERT_EQ(t.exit_code, 0) << t.err;
   EXPECT_NE(t.out.find("validated fit"), std::string::npos);
-  EXPECT_NE(t.out.find("best validated fit"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find(tie ? "validated fits within" : "best validated fit"), std::string::npos)
+      << t.out;
 }
 
 // The first `seconds` of a log (its metadata kept).
