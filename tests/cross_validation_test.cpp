@@ -135,7 +135,9 @@ TEST(CrossValidation, HeldOutLogsAreJudgedWhole) {
   ASSERT_EQ(cv.folds.size(), 1u);
   ASSERT_EQ(cv.folds[0].parts.size(), 1u);
   EXPECT_EQ(cv.folds[0].held_out, "held-out run");
-  EXPECT_EQ(cv.pooled.samples, held.t_s.size() - 2 * static_cast<std::size_t>(workflow::validation_half_window_rows(0.002)));
+  EXPECT_EQ(
+      cv.pooled.samples,
+      held.t_s.size() - 2 * static_cast<std::size_t>(workflow::validation_half_window_rows(0.002)));
   std::printf("held-out run: %.2f %%\n", cv.pooled.fit_percent);
   EXPECT_GE(cv.pooled.fit_percent, 95);
   EXPECT_GE(cv.pooled.fit_percent, true_model_fit_percent(hw, held) - 3);

@@ -77,12 +77,9 @@ TEST(SynthFit, TorqueSpeedRecoversKAndRAtBothFrequencies) {
 // The bundled logs are exactly what the README's commands make.
 TEST(Datasets, BundledLogsAreReproducedByTheirCommands) {
   TempDir dir;
-  const std::vector<std::pair<std::string, std::string>> runs = {{"drop-weight", "1"},
-                                                                 {"torque-speed-3921", "2"},
-                                                                 {"torque-speed-31370", "3"},
-                                                                 {"imu", "4"},
-                                                                 {"validation", "5"},
-                                                                 {"drop-weight-emf", "6"}};
+  const std::vector<std::pair<std::string, std::string>> runs = {
+      {"drop-weight", "1"}, {"torque-speed-3921", "2"}, {"torque-speed-31370", "3"},
+      {"imu", "4"},         {"validation", "5"},        {"drop-weight-emf", "6"}};
   // Run from the dataset folder, as the README does, so that the recorded
   // relative paths match.
   for (const auto& [name, seed] : runs) {

@@ -12,6 +12,7 @@
 #include <glog/logging.h>
 
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "cli/command.hpp"
@@ -182,16 +183,20 @@ int run(const MotorFitOptions& o) {
     fmt::print("\n{:g} Hz:\n", f.pwm_hz);
     print_curve_table(f.curves, f.reference);
   }
+  double top_fit = -std::numeric_limits<double>::infinity();
+  for (const workflow::PwmFrequency& f : cmp.frequencies) {
+    if (f.validation) top_fit = std::max(top_fit, f.validation->pooled.fit_percent);
+  }
   const std::string by =
       cmp.recommended_by == "validated_fit"
           ? fmt::format("best validated fit {:.2f} %; smallest slope spread at {:g} Hz",
                         best.validation->pooled.fit_percent,
                         cmp.frequencies[*cmp.smallest_spread].pwm_hz)
       : cmp.recommended_by == "validated_fit_tie_slope_spread"
-          ? fmt::format("validated fits within {:g} points of the best ({:.2f} %): the smallest "
-                        "slope spread {:.4f} among them",
-                        workflow::kValidatedFitTie_percent, best.validation->pooled.fit_percent,
-                        best.slope_spread)
+          ? fmt::format(
+                "validated fits within {:g} points of the best ({:.2f} %): the smallest "
+                "slope spread {:.4f} among them",
+                workflow::kValidatedFitTie_percent, top_fit, best.slope_spread)
           : fmt::format("smallest slope spread {:.4f}", best.slope_spread);
   fmt::print(
       "\nrecommended: {:g} Hz ({}); reference curve duty {:.3f}: K = {:.5g} N m/A, R = {:.5g} "

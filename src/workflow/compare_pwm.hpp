@@ -37,9 +37,10 @@ struct PwmComparison {
   // model predicts its held-out data best, when every frequency has a
   // cross-validation.
   std::optional<std::size_t> recommended;
-  std::optional<std::size_t> smallest_spread;   // the spread rule's choice
-  std::string recommended_by = "slope_spread";  // or "validated_fit", "validated_fit_tie_slope_spread"
-  std::vector<std::string> warnings;            // why the spread rule, when it is used
+  std::optional<std::size_t> smallest_spread;  // the spread rule's choice
+  std::string recommended_by =
+      "slope_spread";                 // or "validated_fit", "validated_fit_tie_slope_spread"
+  std::vector<std::string> warnings;  // why the spread rule, when it is used
 };
 
 // boram::Error naming the curve's source when a curve's pwm_hz is unknown
@@ -62,10 +63,10 @@ inline constexpr double kValidatedFitTie_percent = 2.0;
 // and recommends by the validated fit: the largest pooled fit % of wheel
 // speed, when every frequency could be validated (fits within
 // kValidatedFitTie_percent of the best are tied, and the smallest slope
-// spread among them decides: recommended_by "validated_fit_tie_slope_spread"); else by the slope spread,
-// with a warning naming the frequency and why (a single step, no rest to
-// split at, the fit refused). Validation logs at a frequency with no
-// torque-speed log are named in a warning and not used.
+// spread among them decides: recommended_by "validated_fit_tie_slope_spread"); else by the slope
+// spread, with a warning naming the frequency and why (a single step, no rest to split at, the fit
+// refused). Validation logs at a frequency with no torque-speed log are named in a warning and not
+// used.
 void validate_pwm(PwmComparison& cmp, const std::vector<Log>& torque_speed_logs,
                   const std::vector<Log>& validation_logs, const ParamSet* params,
                   const PwmValidationRequest& request);
