@@ -13,26 +13,17 @@
 
 #include "core/motor_model_fit.hpp"
 #include "core/plant.hpp"
+#include "hardware_runs.hpp"
 #include "io/params.hpp"
 #include "io/simulation_params.hpp"
 
 namespace boram {
 namespace {
 
-std::string source_path(const std::string& rel) {
-  return std::string(BORAM_SOURCE_DIR) + "/" + rel;
-}
-
-struct Hardware {
-  RobotParams robot;
-  SimulationParams sim;
-};
-
-// The bundled hardware model (datasets/boram-paper/sim-hardware.toml).
-Hardware bundled_hardware() {
-  ParamSet p = ParamSet::load({source_path("datasets/boram-paper/sim-hardware.toml")});
-  return {robot_params(p), simulation_params(p)};
-}
+using test::bundled_hardware;
+using test::Hardware;
+using test::hardware_run;
+using test::paper_schedule;
 
 HBridge bridge_of(const DriveModel& d) {
   HBridge b;
@@ -117,44 +108,6 @@ TEST(DriveModel, TheWheelSimulationMatchesTheClosedFormSpinUp) {
     EXPECT_NEAR(tr.angle_rad[i], expect, 1e-6 * (1 + std::abs(expect))) << t[i];
     EXPECT_NEAR(tr.rate_rad_s[i], w_inf * (1 - std::exp(-t[i] / T)), 1e-6) << t[i];
   }
-}
-
-// A bench run of the simulated hardware: the given duty schedule (duty,
-// seconds), sampled at 500 Hz.
-MotorRun hardware_run(const Hardware& hw, const std::vector<std::pair<double, double>>& schedule,
-                      double pwm_hz, std::uint64_t seed) {
-  Plant plant(hw.robot, hw.sim, Apparatus{}, seed);
-  MotorRun run;
-  run.source = "simulated run";
-  run.pwm_hz = pwm_hz;
-  run.supply_V = hw.robot.supply_V;
-  run.encoder_resolution_rad = 2 * kPi / hw.sim.sensors.encoder_cpr;
-  const double dt = 0.002;
-  double t = 0;
-  for (const auto& [duty, seconds] : schedule) {
-    const int rows = static_cast<int>(std::lround(seconds / dt));
-    for (int k = 0; k < rows; ++k) {
-      SensorReading s = plant.sense();
-      run.t_s.push_back(t);
-      run.duty.push_back(duty);
-      run.angle_rad.push_back(static_cast<double>(s.encoder_counts[1]) *
-                              run.encoder_resolution_rad);
-      DriveInput in = DriveInput::duties(duty, duty);
-      in.pwm_hz = pwm_hz;
-      plant.step(dt, in);
-      t += dt;
-    }
-  }
-  return run;
-}
-
-std::vector<std::pair<double, double>> paper_schedule() {
-  std::vector<std::pair<double, double>> s = {{0, 1.0}};
-  for (double d : {0.333, 0.556, 0.778, 1.0}) {
-    s.push_back({d, 3.0});
-    s.push_back({0, 4.0});
-  }
-  return s;
 }
 
 WheelModel truth_of(const Hardware& hw) {

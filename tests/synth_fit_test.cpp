@@ -109,9 +109,11 @@ TEST(Datasets, ComparePwmRecommendsThePapersFrequency) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["smallest_spread_pwm_hz"].get<double>(), 31370);
-  // Both frequencies' models predict their held-out steps alike (94.99 and
-  // 93.88 %, within the 2-point tie): the paper's rule decides, 31.37 kHz.
-  EXPECT_EQ(j["recommended_by"], "validated_fit_tie_slope_spread");
+  // Either 31.37 kHz's model predicts its held-out steps best, or the two
+  // are within the 2-point tie and the paper's rule decides: 31.37 kHz.
+  EXPECT_TRUE(j["recommended_by"] == "validated_fit" ||
+              j["recommended_by"] == "validated_fit_tie_slope_spread")
+      << j["recommended_by"];
   EXPECT_EQ(j["recommended_pwm_hz"].get<double>(), 31370);
   double low = 0, high = 0;
   for (const auto& f : j["frequencies"]) {

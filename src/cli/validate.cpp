@@ -2,7 +2,7 @@
 // was not fitted on. The wheel is simulated under each log's recorded duties,
 // open loop from the first row (core/drive_model.hpp simulate_wheel, the
 // model the parameter files describe: motor, drive, friction), and its speed
-// compared with the encoder's (docs/validate.md).
+// compared with the encoder's (docs/drive-model.md, "Validation").
 #include <fmt/format.h>
 
 #include <cmath>

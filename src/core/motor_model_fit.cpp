@@ -195,6 +195,8 @@ ceres::Solver::Options solver_options(int max_iterations) {
   ceres::Solver::Options o;
   o.linear_solver_type = ceres::DENSE_QR;
   o.max_num_iterations = max_iterations;
+  // The simulated cost is smooth to about 1e-9 of itself (a wheel stops or starts
+  // at a step boundary): asking for more makes the solver crawl.
   o.function_tolerance = 1e-10;
   o.gradient_tolerance = 1e-12;
   o.parameter_tolerance = 1e-9;
@@ -357,7 +359,11 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     problem.SetParameterUpperBound(x.data(), 4, std::log(1e3));
   }
   ceres::Solver::Summary summary;
-  ceres::Solve(solver_options(options.max_iterations), &problem, &summary);
+  // The ideal drive on a run it cannot describe crawls (two cheap parameters):
+  // it gets more iterations.
+  const int iterations =
+      s == DriveStructure::kIdeal ? 5 * options.max_iterations : options.max_iterations;
+  ceres::Solve(solver_options(iterations), &problem, &summary);
 
   StructureFit f;
   f.structure = s;
@@ -405,7 +411,18 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   co.null_space_rank = -1;
   ceres::Covariance covariance(co);
   std::vector<std::pair<const double*, const double*>> pairs = {{x.data(), x.data()}};
-  bool have_cov = covariance.Compute(pairs, &problem);
+  // The Jacobian must be finite before the SVD sees it (a far-off trial point
+  // of a stage that did not converge can leave it otherwise).
+  bool jacobian_finite = false;
+  if (f.converged || !hold_inductance) {
+    ceres::CRSMatrix jacobian;
+    double total = 0;
+    jacobian_finite =
+        problem.Evaluate(ceres::Problem::EvaluateOptions(), &total, nullptr, nullptr, &jacobian) &&
+        std::isfinite(total);
+    for (double v : jacobian.values) jacobian_finite = jacobian_finite && std::isfinite(v);
+  }
+  const bool have_cov = jacobian_finite && covariance.Compute(pairs, &problem);
   if (have_cov) {
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(k, k);
     covariance.GetCovarianceBlock(x.data(), x.data(), C.data());

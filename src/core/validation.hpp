@@ -1,7 +1,7 @@
 // A model judged on a run it was not fitted on: the simulated wheel speed
 // against the measured one (the NRMSE fit of MATLAB's `compare`) and the
 // whiteness of the residual (the autocorrelation test of `resid`). Pure
-// computation; docs/validate.md.
+// computation; docs/drive-model.md, "Validation".
 #pragma once
 
 #include <cstddef>
