@@ -400,35 +400,64 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   const double rho = std::clamp(f.residual_lag1_autocorrelation, 0.0, 0.999);
   f.covariance_inflation = (1 + rho) / (1 - rho);
 
-  // Covariance (Ceres, from the Jacobian at the solution), scaled by the
-  // reduced chi-square and by the residuals' correlation: neighbouring
-  // samples of an output error are not independent, so n of them carry the
-  // information of n (1 - rho) / (1 + rho) (an AR(1) residual).
+  // Covariance from the Jacobian at the solution, (J^T J)^-1 over the free
+  // parameters (the held ones get none), scaled by the reduced chi-square and
+  // by the residuals' correlation: neighbouring samples of an output error
+  // are not independent, so n of them carry the information of
+  // n (1 - rho) / (1 + rho) (an AR(1) residual). Computed here rather than by
+  // ceres::Covariance, whose ambient-space blocks under a SubsetManifold mix
+  // Eigen allocations with the library's (AddressSanitizer: a free of memory
+  // that malloc did not give).
   Eigen::MatrixXd cov =
       Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(k));
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::DENSE_SVD;
-  co.null_space_rank = -1;
-  ceres::Covariance covariance(co);
-  std::vector<std::pair<const double*, const double*>> pairs = {{x.data(), x.data()}};
-  // The Jacobian must be finite before the SVD sees it (a far-off trial point
-  // of a stage that did not converge can leave it otherwise).
-  bool jacobian_finite = false;
+  std::vector<int> free_index;
+  for (std::size_t i = 0; i < k; ++i) {
+    const bool held = hold_drop && (i == 2 || (hold_inductance && i == 4));
+    if (!held) free_index.push_back(static_cast<int>(i));
+  }
+  bool have_cov = false;
   if (f.converged || !hold_inductance) {
     ceres::CRSMatrix jacobian;
     double total = 0;
-    jacobian_finite =
+    bool finite =
         problem.Evaluate(ceres::Problem::EvaluateOptions(), &total, nullptr, nullptr, &jacobian) &&
-        std::isfinite(total);
-    for (double v : jacobian.values) jacobian_finite = jacobian_finite && std::isfinite(v);
+        std::isfinite(total) && jacobian.num_cols == static_cast<int>(free_index.size());
+    for (double v : jacobian.values) finite = finite && std::isfinite(v);
+    if (finite) {
+      const auto m = static_cast<Eigen::Index>(free_index.size());
+      Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(m, m);
+      for (int r = 0; r < jacobian.num_rows; ++r) {
+        for (int p = jacobian.rows[r]; p < jacobian.rows[r + 1]; ++p) {
+          for (int q = jacobian.rows[r]; q < jacobian.rows[r + 1]; ++q) {
+            JtJ(jacobian.cols[p], jacobian.cols[q]) += jacobian.values[p] * jacobian.values[q];
+          }
+        }
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(JtJ);
+      const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
+      // The pseudo-inverse (ceres::Covariance's DENSE_SVD with null_space_rank
+      // -1): directions the runs do not determine (relative eigenvalue below
+      // 1e-14) are dropped.
+      (void)lo;
+      if (hi > 0) {
+        Eigen::VectorXd inv = eig.eigenvalues();
+        for (Eigen::Index i = 0; i < inv.size(); ++i) {
+          inv(i) = inv(i) > 1e-14 * hi ? 1 / inv(i) : 0;
+        }
+        const Eigen::MatrixXd C =
+            eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+        const double scale = rss_sigma / std::max(dn - dk - segments, 1.0) * f.covariance_inflation;
+        for (Eigen::Index i = 0; i < m; ++i) {
+          for (Eigen::Index j = 0; j < m; ++j) {
+            cov(free_index[static_cast<std::size_t>(i)], free_index[static_cast<std::size_t>(j)]) =
+                C(i, j) * scale;
+          }
+        }
+        have_cov = true;
+      }
+    }
   }
-  const bool have_cov = jacobian_finite && covariance.Compute(pairs, &problem);
-  if (have_cov) {
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(k, k);
-    covariance.GetCovarianceBlock(x.data(), x.data(), C.data());
-    const double scale = rss_sigma / std::max(dn - dk - segments, 1.0) * f.covariance_inflation;
-    cov = C * scale;
-  } else if (f.converged) {
+  if (!have_cov && f.converged) {
     f.converged = false;
     f.message = "the parameters are not identifiable from these runs (singular information)";
   }
