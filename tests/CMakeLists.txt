@@ -17,7 +17,15 @@ target_compile_definitions(
   boram_tests PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                       BORAM_EXE="$<TARGET_FILE:boram>")
 add_dependencies(boram_tests boram)
-gtest_discover_tests(boram_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# The sanitizer build runs the same tests several times slower (the
+# interrupted-write test kills a fit at each of its system calls): a longer
+# per-test limit there.
+if(BORAM_SANITIZE)
+  set(BORAM_TEST_TIMEOUT_S 900)
+else()
+  set(BORAM_TEST_TIMEOUT_S 300)
+endif()
+gtest_discover_tests(boram_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${BORAM_TEST_TIMEOUT_S})
 
 # The soak (capture_soak.cpp, docs/reliability.md): half an hour of firmware
 # time at most, so an executable and a CTest test of its own, in the release
