@@ -218,7 +218,9 @@ void run_case(const Case& c, const TempDir& dir) {
   w.tally() = Tally{};
 
   // 1. Delays over the whole run, denser over its last fifth, a little past it.
-  const int sweep = std::getenv("BORAM_SANITIZED") ? 20 : 50;
+  // Under the sanitizers a run is about ten times longer (fit drop-weight
+  // now fits two friction structures): fewer delays there.
+  const int sweep = std::getenv("BORAM_SANITIZED") ? 8 : 50;
   std::vector<double> delays;
   for (int i = 0; i < sweep; ++i) delays.push_back(run_s * 1.1 * i / sweep);
   for (int i = 0; i < sweep; ++i) delays.push_back(run_s * (0.8 + 0.3 * i / sweep));
