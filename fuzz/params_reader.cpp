@@ -1,6 +1,6 @@
 // The parameter file reader (src/io/params.hpp) on arbitrary text. Either it
 // throws boram::Error naming the file and line (or the missing `format`), or
-// every value it returns passed the checks of ../CONTRACT.md section 2.
+// every value it returns passed the sign rules of docs/formats.md.
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -22,9 +22,16 @@ bool ends_with(std::string_view s, std::string_view tail) {
   return s.size() >= tail.size() && s.substr(s.size() - tail.size()) == tail;
 }
 
-// The contract's sign rules, by the key's unit: masses, inertias, lengths,
-// radii, resistances, torque constants, voltages and gravity are positive;
-// frictions and standard deviations are not negative.
+// The format's sign rules, by the key's quantity: masses, inertias, lengths,
+// radii, resistances, torque constants, supply voltages and gravity are
+// positive; frictions, standard deviations, the drive's voltage drops,
+// inductance and dead bands are not negative (zero is a physical value).
+bool may_be_zero(const std::string& key) {
+  return ends_with(key, "_stddev") || key.find("friction") != std::string::npos ||
+         ends_with(key, "_drop_V") || ends_with(key, "inductance_H") ||
+         key.find("dead_band_duty") != std::string::npos;
+}
+
 void check_value(const boram::ParamEntry& e) {
   const std::string where = e.key + " (" + e.file + ":" + std::to_string(e.line) + ")";
   if (const double* v = std::get_if<double>(&e.value)) {
@@ -33,7 +40,7 @@ void check_value(const boram::ParamEntry& e) {
         e.key.rfind("kalman.", 0) == 0) {
       return;
     }
-    if (ends_with(e.key, "_stddev") || e.key == "motor.friction_torque_Nm") {
+    if (may_be_zero(e.key)) {
       check(*v >= 0, "negative: " + where);
     } else {
       check(*v > 0, "not positive: " + where);

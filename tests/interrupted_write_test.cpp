@@ -1,5 +1,5 @@
-// Interrupted writes (docs/reliability.md, "Interrupted writes"; ../CONTRACT.md
-// section 1): `boram fit ... --write-params` and `boram gains -o` killed with
+// Interrupted writes (docs/reliability.md, "Interrupted writes"):
+// `boram fit ... --write-params` and `boram gains -o` killed with
 // SIGKILL at many points of their run never leave a half-written output. After
 // every kill the output is absent (nothing was there before), byte for byte
 // the previous complete version, or the new complete version; every other
@@ -18,6 +18,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -173,8 +174,8 @@ class InterruptedWrite {
 };
 
 // The traced system calls of a complete run from the first that names `dir`
-// (after the execve, whose arguments do) on, each as {name, its occurrence among the calls of that
-// name}.
+// (a folder, or the start of a path; after the execve, whose arguments name the folder) on, each as
+// {name, its occurrence among the calls of that name}.
 std::vector<std::pair<std::string, int>> syscalls_after(const std::vector<std::string>& args,
                                                         const std::string& dir,
                                                         const std::string& trace) {
@@ -184,6 +185,7 @@ std::vector<std::pair<std::string, int>> syscalls_after(const std::vector<std::s
   std::istringstream in(read_text(trace));
   std::vector<std::pair<std::string, int>> out;
   std::map<std::string, int> seen;
+  std::set<int> probe_fds;
   bool on = false;
   for (std::string line; std::getline(in, line);) {
     // "PID name(args) = result"
@@ -198,9 +200,25 @@ std::vector<std::pair<std::string, int>> syscalls_after(const std::vector<std::s
     const int k = ++seen[name];
     on = on || (name != "execve" && line.find(dir) != std::string::npos);
     // Memory management touches no file (and the sanitizer build makes many
-    // such calls): a kill there is one of the delays'.
+    // such calls): a kill there is one of the delays'. So do the sanitizers'
+    // probes of whether memory is readable: a pipe2, a write into the pipe,
+    // and two closes, over a hundred times in a run.
     static const std::set<std::string> kMemory = {"mmap",    "munmap", "mprotect",  "brk",
                                                   "madvise", "mremap", "exit_group"};
+    if (name == "pipe2") {
+      int a = -1, b = -1;
+      if (std::sscanf(line.c_str() + paren, "([%d, %d]", &a, &b) == 2) {
+        probe_fds.insert(a);
+        probe_fds.insert(b);
+      }
+      continue;
+    }
+    int fd = -1;
+    if ((name == "write" || name == "close") &&
+        std::sscanf(line.c_str() + paren, "(%d", &fd) == 1 && probe_fds.count(fd) != 0) {
+      if (name == "close") probe_fds.erase(fd);
+      continue;
+    }
     if (on && kMemory.count(name) == 0) out.emplace_back(name, k);
   }
   return out;
@@ -232,7 +250,12 @@ void run_case(const Case& c, const TempDir& dir) {
   // 2. At the entry of each system call of the write, where strace works.
   const std::string trace =
       dir.path() + "/../" + std::filesystem::path(dir.path()).filename().string() + ".trace";
-  const auto calls = syscalls_after(c.args, dir.path(), trace);
+  // Under the sanitizers a run is up to twenty times longer and each kill
+  // point is a whole run: there the points start at the creation of the
+  // temporary, the write proper, rather than at the first touch of the folder.
+  const std::string from =
+      std::getenv("BORAM_SANITIZED") ? dir.path() + "/." + c.output + ".tmp-" : dir.path();
+  const auto calls = syscalls_after(c.args, from, trace);
   std::filesystem::remove(trace);
   const Tally before_trace = w.tally();
   w.check_and_restore("after the traced run");
@@ -300,6 +323,11 @@ TEST(InterruptedWrite, FitDropWeightUpdatingAnExistingParameterFile) {
           "--write-params", dir.file("identified.toml")},
          "identified.toml",
          read_text(dir.file("identified.toml"))};
+  // Under the sanitizers the quantiser-likelihood stage makes the run five
+  // times longer (10 s); the least-squares stage alone writes the same way.
+  if (std::getenv("BORAM_SANITIZED")) {
+    c.args.insert(c.args.end(), {"--edge-jitter-counts", "0"});
+  }
   run_case(c, dir);
   // Both versions are parameter files.
   EXPECT_NO_THROW(ParamSet::parse(c.previous, "previous"));
