@@ -52,6 +52,14 @@ TEST(GainsCli, JsonHasTheContractKeysAndMatchesTheIndependentSolution) {
     }
   }
   EXPECT_LT(rel(j["Nbar"], ref["Nbar"]), 1e-6);
+  // The margins of the loop broken at the plant input, against root finding
+  // on the closed loop's poles and on |L| = 1 in tests/reference/paper_gains.py.
+  ASSERT_TRUE(j.contains("margins"));
+  for (const char* key :
+       {"gain_margin_upper", "gain_margin_lower", "phase_margin_deg", "delay_margin_s"}) {
+    ASSERT_TRUE(j["margins"][key].is_number()) << key;
+    EXPECT_LT(rel(j["margins"][key], ref["margins"][key]), 1e-6) << key;
+  }
   ASSERT_EQ(j["closed_loop_poles"].size(), 4u);
   for (const auto& pole : j["closed_loop_poles"]) {
     EXPECT_LT(std::hypot(pole["re"].get<double>(), pole["im"].get<double>()), 1.0);

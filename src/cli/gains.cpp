@@ -41,6 +41,55 @@ nlohmann::json poles_json(const std::vector<std::complex<double>>& poles) {
   return out;
 }
 
+// A margin that does not exist (no crossing) is infinite: JSON null.
+nlohmann::json finite_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+nlohmann::json margins_json(const LoopMargins& m) {
+  return {{"gain_margin_upper", finite_or_null(m.gain_margin_upper)},
+          {"gain_margin_lower", m.gain_margin_lower},
+          {"phase_margin_deg", finite_or_null(m.phase_margin_deg)},
+          {"delay_margin_s", finite_or_null(m.delay_margin_s)},
+          {"gain_margin_upper_at_rad_s", m.gain_margin_upper_at_rad_s},
+          {"gain_margin_lower_at_rad_s", m.gain_margin_lower_at_rad_s},
+          {"phase_margin_at_rad_s", m.phase_margin_at_rad_s},
+          {"delay_margin_at_rad_s", m.delay_margin_at_rad_s},
+          {"gain_crossovers_rad_s", m.gain_crossovers_rad_s},
+          {"phase_crossovers_rad_s", m.phase_crossovers_rad_s},
+          {"firmware_latency_s", kFirmwareSampleToActuation_s}};
+}
+
+void print_margins(const LoopMargins& m) {
+  fmt::print("\nmargins of the loop broken at the plant input (u = -K x, discrete):\n");
+  if (m.gain_margin_lower > 0) {
+    fmt::print(
+        "  gain margin, lower  {:>8.4g} x  ({:+.1f} dB, at {:.4g} rad/s): below it the "
+        "robot falls\n",
+        m.gain_margin_lower, 20 * std::log10(m.gain_margin_lower), m.gain_margin_lower_at_rad_s);
+  } else {
+    fmt::print("  gain margin, lower  none (the plant is stable without feedback)\n");
+  }
+  if (std::isfinite(m.gain_margin_upper)) {
+    fmt::print("  gain margin, upper  {:>8.4g} x  ({:+.1f} dB, at {:.4g} rad/s)\n",
+               m.gain_margin_upper, 20 * std::log10(m.gain_margin_upper),
+               m.gain_margin_upper_at_rad_s);
+  } else {
+    fmt::print("  gain margin, upper  none (no gain above 1 destabilises the loop)\n");
+  }
+  if (std::isfinite(m.phase_margin_deg)) {
+    fmt::print("  phase margin        {:>8.4g} deg (at {:.4g} rad/s)\n", m.phase_margin_deg,
+               m.phase_margin_at_rad_s);
+    fmt::print(
+        "  delay margin        {:>8.4g} ms  (at {:.4g} rad/s); the firmware acts {:.2g} ms "
+        "after it samples: {:.0f}x that\n",
+        m.delay_margin_s * 1e3, m.delay_margin_at_rad_s, kFirmwareSampleToActuation_s * 1e3,
+        m.delay_margin_s / kFirmwareSampleToActuation_s);
+  } else {
+    fmt::print("  phase and delay margin: none (|L| never crosses 1)\n");
+  }
+}
+
 void print_human(const BalanceDesign& d, const std::string& sources) {
   fmt::print("Balancing model from {}\n", sources);
   fmt::print("state [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s], input v [V] on both motors\n\n");
@@ -107,6 +156,13 @@ int run(const GainsOptions& o) {
   std::string header = gains_header(robot, d, names, kalman, drive);
   const std::string hash = gains_input_hash(robot, d.ts_s, d.weights, kalman, drive);
 
+  if (d.margins.delay_margin_s < kFirmwareSampleToActuation_s) {
+    fmt::print(stderr,
+               "warning: {}: the delay margin, {:.3g} ms, is below the {:.2g} ms the firmware "
+               "takes from sampling to driving the motors: the robot will oscillate or fall with "
+               "these gains\n",
+               params.files(), d.margins.delay_margin_s * 1e3, kFirmwareSampleToActuation_s * 1e3);
+  }
   if (!o.check.empty()) {
     std::string existing = read_file(o.check);
     std::string why = gains_header_staleness(existing, header);
@@ -141,6 +197,7 @@ int run(const GainsOptions& o) {
     j["Nbar"] = d.Nbar;
     j["closed_loop_poles"] = poles_json(d.closed_loop_poles);
     j["open_loop_poles"] = poles_json(d.open_loop_poles);
+    j["margins"] = margins_json(d.margins);
     j["dare_iterations"] = d.dare_iterations;
     j["dare_relative_residual"] = d.dare_relative_residual;
     j["input_hash"] = hash;
@@ -166,6 +223,7 @@ int run(const GainsOptions& o) {
     print_json(j);
   } else {
     print_human(d, params.files());
+    print_margins(d.margins);
     fmt::print(
         "\ndrive inverse ({}): duty = sign(v) (offset + |v| gain) for |v| > {:.4g} V\n"
         "  forward   offset {:.6g}, gain {:.6g} 1/V\n  backward  offset {:.6g}, gain {:.6g} "

@@ -107,6 +107,7 @@ BalanceDesign design_balance_controller(const RobotParams& p, double ts_s,
   d.Nbar = reference_gain(d.Ad, d.Bd, d.K, C);
   d.open_loop_poles = eigenvalues(d.Ad);
   d.closed_loop_poles = eigenvalues(d.Ad - d.Bd * d.K);
+  d.margins = loop_margins(d.Ad, d.Bd, d.K, ts_s);
   return d;
 }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/control.hpp"
+#include "core/margins.hpp"
 #include "core/robot.hpp"
 
 namespace boram {
@@ -49,7 +50,15 @@ struct BalanceDesign {
   double Nbar = 0;                                      // wheel-position reference scale
   std::vector<std::complex<double>> open_loop_poles;    // eigenvalues of Ad
   std::vector<std::complex<double>> closed_loop_poles;  // eigenvalues of Ad - Bd K
+  LoopMargins margins;  // of the loop broken at the plant input (core/margins.hpp)
 };
+
+// The balancing firmware's delay from sampling its sensors to driving the
+// motors, as measured in simavr (docs/benchmarks.md, "The balancing firmware
+// in simavr"): the worst control step, 16560 cycles at 16 MHz, plus the ADC
+// readings, up to 0.4 ms old when the step starts. The delay margin is set
+// against it.
+inline constexpr double kFirmwareSampleToActuation_s = 16560.0 / 16e6 + 0.4e-3;
 
 // Model, zero-order hold, controllability, DARE, K, Nbar and poles, as
 // `boram gains` and `boram simulate` both use it. Throws boram::Error for a

@@ -7,6 +7,7 @@
 #include <complex>
 
 #include "core/fitted_curves.hpp"
+#include "core/margins.hpp"
 
 namespace boram::figures {
 namespace {
@@ -151,6 +152,81 @@ plot::Figure gains(const BalanceDesign& d, const std::string& sources) {
 
   f.panels.push_back(whole);
   f.panels.push_back(zoom);
+
+  // The loop broken at the plant input: |L| and arg L against frequency,
+  // with the crossovers and the margins (core/margins.hpp).
+  const LoopMargins& m = d.margins;
+  const double nyquist = 3.14159265358979323846 / d.ts_s;
+  double low = nyquist * 1e-4;
+  for (double w : m.gain_crossovers_rad_s) low = std::min(low, w / 10);
+  for (double w : m.phase_crossovers_rad_s) {
+    if (w > 0) low = std::min(low, w / 10);
+  }
+  const auto response = loop_frequency_response(d.Ad, d.Bd, d.K, d.ts_s, low, 600);
+  Series mag{"|L|", {}, {}, Style::kLine, colour::kBlue};
+  Series phase{"arg L", {}, {}, Style::kLine, colour::kBlue};
+  for (const FrequencyPoint& p : response) {
+    mag.x.push_back(p.omega_rad_s);
+    mag.y.push_back(p.magnitude);
+    phase.x.push_back(p.omega_rad_s);
+    phase.y.push_back(p.phase_deg);
+  }
+  Panel gain_panel;
+  gain_panel.title = "loop gain at the plant input, L = K (zI - Ad)^-1 Bd";
+  gain_panel.x = Axis{"frequency", "rad/s", low, nyquist, true};
+  gain_panel.y = Axis{"|L|", "", std::nullopt, std::nullopt, true};
+  gain_panel.series.push_back(mag);
+  gain_panel.hlines.push_back({1.0, "|L| = 1", colour::kGrey});
+  for (double w : m.gain_crossovers_rad_s) {
+    gain_panel.vlines.push_back({w, "gain crossover", colour::kGreen});
+  }
+  gain_panel.key = "off";
+  auto margin_text = [](double v, const char* fmt_none) {
+    return std::isfinite(v) ? short_g(v) : std::string(fmt_none);
+  };
+  gain_panel.notes.push_back(
+      {fmt::format("gain margins: {} (lower) to {} (upper)",
+                   m.gain_margin_lower > 0 ? short_g(m.gain_margin_lower) : std::string("none"),
+                   margin_text(m.gain_margin_upper, "none")),
+       0.03, 0.12});
+  Panel phase_panel;
+  phase_panel.title = "loop phase";
+  phase_panel.x = Axis{"frequency", "rad/s", low, nyquist, true};
+  phase_panel.y = Axis{"arg L", "deg", std::nullopt, std::nullopt, false};
+  phase_panel.series.push_back(phase);
+  for (double w : m.gain_crossovers_rad_s) {
+    phase_panel.vlines.push_back({w, "", colour::kGreen});
+  }
+  for (double w : m.phase_crossovers_rad_s) {
+    // Labelled where the label fits (not at the Nyquist frequency, the edge).
+    if (w > low) {
+      phase_panel.vlines.push_back(
+          {w, w < 0.5 * nyquist ? "phase crossover" : "", colour::kVermillion});
+    }
+  }
+  // -180 deg and its odd multiples across the plotted range.
+  double lo_deg = 0, hi_deg = 0;
+  for (const FrequencyPoint& p : response) {
+    lo_deg = std::min(lo_deg, p.phase_deg);
+    hi_deg = std::max(hi_deg, p.phase_deg);
+  }
+  for (int k = -5; k <= 5; ++k) {
+    const double y = -180.0 + 360.0 * k;
+    if (y >= lo_deg - 30 && y <= hi_deg + 30) {
+      phase_panel.hlines.push_back({y, fmt::format("{} deg", y), colour::kGrey});
+    }
+  }
+  phase_panel.key = "off";
+  phase_panel.notes.push_back(
+      {fmt::format("phase margin {} deg", margin_text(m.phase_margin_deg, "none")), 0.03, 0.19});
+  phase_panel.notes.push_back(
+      {fmt::format("delay margin {} ms, firmware {} ms",
+                   std::isfinite(m.delay_margin_s) ? short_g(m.delay_margin_s * 1e3) : "none",
+                   short_g(kFirmwareSampleToActuation_s * 1e3)),
+       0.03, 0.11});
+  f.panels.push_back(gain_panel);
+  f.panels.push_back(phase_panel);
+  f.height_px = 900;
   return f;
 }
 
