@@ -109,18 +109,14 @@ TEST(CrossValidation, TheHBridgeModelPredictsTheHeldOutStepsAndTheIdealDriveDoes
       }
       EXPECT_NEAR(bridge.fit_percent, 100 * (1 - std::sqrt(res / dev)), 1e-9);
       EXPECT_LT(ideal.fit_percent, bridge.fit_percent - 5) << cpr << " " << hz;
-      if (hz == 31370) {
-        EXPECT_GE(bridge.fit_percent, floor - 3) << cpr << " " << hz;
-        if (cpr == 2048) {
-          EXPECT_GE(bridge.fit_percent, 95) << hz;
-        }
+      // At both frequencies, a fold fitted on two steps predicts the other
+      // two near the floor. (At 3921 Hz, before the fit's start also began
+      // from the largest step's own K and R, the folds ended in a wrong basin
+      // of the inductance: 43 % against a floor of 96 %.)
+      EXPECT_GE(bridge.fit_percent, floor - 3) << cpr << " " << hz;
+      if (cpr == 2048) {
+        EXPECT_GE(bridge.fit_percent, 95) << hz;
       }
-      // At 3921 Hz a fold fitted on two steps and asked for the other two
-      // misses the floor (43 % against 96 % at 128 counts/rev, 43 % against
-      // 99.7 % at 2048): the fit's start does not find the right basin of
-      // the inductance from half a run in strong discontinuous conduction
-      // (docs/benchmarks.md, "Two cells fail"). The whole run fits (the
-      // benchmark's 3921 Hz cells of the bundled drive are at the floor).
     }
   }
 }

@@ -7,12 +7,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "core/motor_model_fit.hpp"
 #include "core/plant.hpp"
+#include "core/validation.hpp"
 #include "hardware_runs.hpp"
 #include "io/params.hpp"
 #include "io/simulation_params.hpp"
@@ -181,6 +183,90 @@ TEST(MotorModelFit, FindsTheDriveAndTheControlCombinationsAndNeedsAMeasuredKForK
               0.1 * hw.sim.drive.inductance_H);
   // The move along the symmetry leaves every residual as it was.
   EXPECT_DOUBLE_EQ(b.rss, best.rss);
+}
+
+// The fit's wheel speed against the encoder's on a held-out run (both
+// directions, varied steps, no full rests), as docs/benchmarks.md scores it.
+double validation_fit_percent(const WheelModel& w, const MotorRun& v) {
+  const WheelTrace p = simulate_run(w, v, false);
+  std::vector<double> measured(v.angle_rad.size());
+  for (std::size_t i = 0; i < measured.size(); ++i) {
+    measured[i] = v.angle_rad[i] - v.angle_rad.front();
+  }
+  return compare_speeds(centred_speed(v.t_s, measured, 25), centred_speed(v.t_s, p.angle_rad, 25))
+      .fit_percent;
+}
+
+// Against the simulator's truth: the structure, the two control
+// combinations within 2 %, the dead band within 0.1 V, and a held-out run
+// predicted as well as the true model predicts it (the quantisation floor).
+void expect_the_drive_is_found(const Hardware& hw, double hz, DriveStructure structure) {
+  MotorRun run = hardware_run(hw, paper_schedule(), hz, 11);
+  MotorRun held = hardware_run(hw,
+                               {{0, 0.5},
+                                {0.45, 1.6},
+                                {-0.6, 0.9},
+                                {0.8, 2.3},
+                                {0.3, 0.7},
+                                {-0.35, 1.9},
+                                {1.0, 1.1},
+                                {-0.9, 2.7},
+                                {0.55, 1.2},
+                                {0, 1.0}},
+                               hz, 12);
+  WheelMechanics mech{hw.robot.motor_inertia_kgm2, hw.robot.friction_torque_Nm, 0};
+  const WheelModel truth = truth_of(hw);
+  const double K = truth.motor.K_Nm_per_A, R = truth.motor.R_ohm;
+  const MotorModelFit fit = fit_motor_model({run}, mech);
+  const StructureFit& best = fit.candidates[fit.chosen];
+  const Identifiability& id = fit.identifiability;
+  const double tq = id.torque_per_volt_Nm_per_V / stall_torque_per_volt(truth, hz) - 1;
+  const double damping = id.damping_Nm_s_per_rad / (K * K / R) - 1;
+  const double dead_true = hbridge_dead_band_duty(truth.motor, truth.drive, hz, truth.supply_V,
+                                                  truth.friction_torque_Nm, 1);
+  const double dead_V = (fit.dead_band_duty[0] - dead_true) * truth.supply_V;
+  const double floor = validation_fit_percent(truth, held);
+  const double fitted = validation_fit_percent(best.model, held);
+  std::printf(
+      "%s at %g Hz: %s, tq/V %+.2f %%, K2/R %+.2f %%, dead band %+.3f V, validation %.2f %% "
+      "(floor %.2f %%)\n",
+      run.source.c_str(), hz, to_string(best.structure).c_str(), 100 * tq, 100 * damping, dead_V,
+      fitted, floor);
+  EXPECT_EQ(best.structure, structure);
+  EXPECT_LT(std::abs(tq), 0.02);
+  EXPECT_LT(std::abs(damping), 0.02);
+  EXPECT_LT(std::abs(dead_V), 0.1);
+  EXPECT_GE(fitted, floor - 0.5);
+}
+
+// A strong motor (K 0.6 N m/A, R 60 ohm) behind a 1.4 V drop at 3.92 kHz:
+// the ideal drive's fit runs off to R below 1 ohm (the wheel at each
+// duty's speed at once), and a start from it alone ended in a wrong basin
+// (R -99 %, validation 69 % against a floor of 98 %). The start from the
+// largest step's own K and R finds the drive.
+TEST(MotorModelFit, FindsAStrongMotorBehindALargeDropInDiscontinuousConduction) {
+  Hardware hw = bundled_hardware();
+  hw.sim.sensors.sample_jitter_s = 0;
+  hw.robot.torque_constant_Nm_per_A = 0.6;
+  hw.robot.resistance_ohm = 60;
+  hw.sim.drive.driver_drop_V = 1.4;
+  hw.sim.drive.inductance_H = 0.005;
+  expect_the_drive_is_found(hw, 3921, DriveStructure::kSlowDecay);
+}
+
+// A high-resistance motor (K 1.2, R 400 ohm, 20 mH) with fast decay at
+// 31.37 kHz, whose 33 % step never moves: the fast-decay fit from the
+// average model alone did not converge (its average voltage is negative at
+// small duties, and R ran off to a few ohm), so slow decay was chosen with
+// the torque per volt -53 %.
+TEST(MotorModelFit, FindsFastDecayOnAHighResistanceMotorWhoseSmallStepNeverMoves) {
+  Hardware hw = bundled_hardware();
+  hw.sim.sensors.sample_jitter_s = 0;
+  hw.robot.torque_constant_Nm_per_A = 1.2;
+  hw.robot.resistance_ohm = 400;
+  hw.sim.drive.slow_decay = false;
+  hw.sim.drive.inductance_H = 0.02;
+  expect_the_drive_is_found(hw, 31370, DriveStructure::kFastDecay);
 }
 
 // The symmetry itself: (K, R, L, drive voltages) -> (c K, c^2 R, c^2 L, c V)

@@ -9,6 +9,7 @@
 #include <limits>
 #include <numeric>
 #include <optional>
+#include <utility>
 
 #include "core/error.hpp"
 
@@ -32,8 +33,10 @@ std::size_t parameter_count(DriveStructure s) {
 }
 
 // Parameters in the solver's space: [ln K, ln R, drop_V, diode_V, ln L].
-WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mech,
-                    double supply_V) {
+// With `tau_parameter` the last is ln(L/R), the electrical time constant,
+// instead of ln L.
+WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mech, double supply_V,
+                    bool tau_parameter = false) {
   WheelModel w;
   w.motor.K_Nm_per_A = std::exp(p[0]);
   w.motor.R_ohm = std::exp(p[1]);
@@ -55,7 +58,7 @@ WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mec
       w.drive.decay = s == DriveStructure::kSlowDecay ? DecayMode::kSlow : DecayMode::kFast;
       w.drive.driver_drop_V = p[2];
       w.drive.diode_drop_V = p[3];
-      w.drive.inductance_H = std::exp(p[4]);
+      w.drive.inductance_H = std::exp(tau_parameter ? p[1] + p[4] : p[4]);
       break;
   }
   return w;
@@ -83,7 +86,7 @@ struct RunsResidual {
     std::size_t k = 0;
     for (std::size_t r = 0; r < runs->size(); ++r) {
       const MotorRun& run = (*runs)[r];
-      WheelModel w = model_of(structure, p, mech, run.supply_V);
+      WheelModel w = model_of(structure, p, mech, run.supply_V, tau_parameter);
       WheelTrace t = simulate_wheel(w, run.t_s, run.duty, pwm[r], run.zero_duty, max_step_s, 0,
                                     &resets[r], &measured[r]);
       const double scale = 1 / (run.encoder_resolution_rad * kQuantumSigma);
@@ -118,6 +121,7 @@ struct RunsResidual {
   DriveStructure structure;
   WheelMechanics mech;
   double max_step_s;
+  bool tau_parameter = false;  // model_of's
 };
 
 void check_runs(const std::vector<MotorRun>& runs, const WheelMechanics& mech) {
@@ -250,38 +254,69 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
                            const MotorModelOptions& options, DriveStructure s,
                            std::vector<double> start, bool hold_inductance);
 
-// A starting point for an H-bridge structure (drop held at zero), in two
-// stages. First the continuous-conduction average model: the inductance held
-// large (tau_e = 10 ms, far above any PWM period), so the drive is affine in
-// duty, (K/R) (duty (supply + V_off) - V_off) - (K^2/R) w, and K, R and the
-// off-path voltage are fitted alone. Then the electrical time constant that
-// best explains the rest (discontinuous conduction), from a grid; the full
-// fit starts there.
-std::vector<double> hbridge_start(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
-                                  const MotorModelOptions& options, DriveStructure s, double K_i,
-                                  double R_i) {
-  const double supply = runs.front().supply_V;
-  const double diode = 0.7;
-  const double v_off = s == DriveStructure::kSlowDecay ? diode : supply + 2 * diode;
-  const double K = K_i * (supply + v_off) / supply, R = K * K * R_i / (K_i * K_i);
-  std::vector<double> x = {std::log(K), std::log(R), 0, diode, std::log(R * 1e-2)};
-  StructureFit ccm = fit_structure(runs, mech, options, s, x, true);
-  if (ccm.converged) x = ccm.solver_parameters;
+// The best point of a grid over the electrical time constant L/R from 5 us
+// to 2 ms, 5 % apart, at `x`'s other parameters: the cost is sharp and has
+// several basins in L (where discontinuous conduction sets in at each duty's
+// steady speed).
+std::vector<double> best_on_tau_grid(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
+                                     DriveStructure s, const std::vector<double>& x) {
   std::vector<double> best = x;
   double best_cost = std::numeric_limits<double>::infinity();
-  const double R_fit = std::exp(x[1]);
-  // The cost is sharp and has several basins in L (where discontinuous
-  // conduction sets in at each duty's steady speed): a grid 5 % apart.
   for (double tau_e = 5e-6; tau_e < 2e-3; tau_e *= 1.05) {
     std::vector<double> y = x;
-    y[4] = std::log(R_fit * tau_e);
+    y[4] = x[1] + std::log(tau_e);
     const double c = cost_at(runs, mech, s, y);
     if (c < best_cost) {
       best_cost = c;
-      best = y;
+      best = std::move(y);
     }
   }
   return best;
+}
+
+// Starting points for an H-bridge structure (drop held at zero), from two
+// bases. The first: the continuous-conduction average model fitted from the
+// ideal drive's K and R, with the electrical time constant held large
+// (tau_e = 10 ms, far above any PWM period), so the drive is affine in
+// duty, (K/R) (duty (supply + V_off) - V_off) - (K^2/R) w, and K, R and the
+// off-path voltage are fitted alone. The second: the raw K and R of the
+// largest step (its no-load speed and its time to 63 %), with 0.7 V diodes,
+// for runs where the average model is far from the truth (strong
+// discontinuous conduction; fast decay, whose average voltage is negative
+// at small duties) and its fit runs off to a degenerate R. From each base,
+// the time constant that best explains the rest comes from a grid; the full
+// fit starts from both, and the better fit is kept (better_fit).
+std::vector<std::vector<double>> hbridge_start(const std::vector<MotorRun>& runs,
+                                               const WheelMechanics& mech,
+                                               const MotorModelOptions& options, DriveStructure s,
+                                               double K_ideal, double R_ideal, double K_step,
+                                               double R_step) {
+  const double supply = runs.front().supply_V;
+  const double diode = 0.7;
+  const double v_off = s == DriveStructure::kSlowDecay ? diode : supply + 2 * diode;
+  const double K = K_ideal * (supply + v_off) / supply, R = K * K * R_ideal / (K_ideal * K_ideal);
+  std::vector<double> x = {std::log(K), std::log(R), 0, diode, std::log(R * 1e-2)};
+  StructureFit ccm = fit_structure(runs, mech, options, s, x, true);
+  if (ccm.converged) x = ccm.solver_parameters;
+  const std::vector<double> step = {std::log(K_step), std::log(R_step), 0, diode,
+                                    std::log(R_step * 1e-2)};
+  return {best_on_tau_grid(runs, mech, s, x), best_on_tau_grid(runs, mech, s, step)};
+}
+
+// Whether `a` is the better of two fits of one structure from different
+// starts: converged before not, then off the diode's and the inductance's
+// bounds (a real clamp diode conducts at a positive voltage; a solution on a
+// bound is a start that ran away), then the smaller cost.
+bool better_fit(const StructureFit& a, const StructureFit& b) {
+  if (a.converged != b.converged) return a.converged;
+  auto on_bound = [](const StructureFit& f) {
+    if (f.solver_parameters.size() < 5) return false;
+    const double diode = f.solver_parameters[3], lnL = f.solver_parameters[4];
+    return diode < 1e-6 || diode > 3.0 - 1e-6 || lnL < std::log(1e-6) + 1e-6 ||
+           lnL > std::log(1e3) - 1e-6;
+  };
+  if (on_bound(a) != on_bound(b)) return !on_bound(a);
+  return a.rss < b.rss;
 }
 
 // Values and standard deviations in SI (K, R and L are fitted as logs), and
@@ -332,7 +367,12 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
       functor, ceres::TAKE_OWNERSHIP);
   fn->AddParameterBlock(static_cast<int>(k));
   fn->SetNumResiduals(static_cast<int>(n_res));
+  // With the inductance held, what is held is the electrical time constant
+  // L/R (the solver's last parameter is then ln(L/R)): a held L would let R
+  // wander to where tau_e is no longer far above the PWM period.
+  functor->tau_parameter = hold_inductance && k == 5;
   std::vector<double> x = start;
+  if (functor->tau_parameter) x[4] = start[4] - start[1];
   ceres::Problem problem;
   problem.AddResidualBlock(fn, nullptr, x.data());
   const double supply = runs.front().supply_V;
@@ -373,7 +413,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     f.message =
         fmt::format("did not converge after {} iterations ({})", f.iterations, summary.message);
   }
-  f.model = model_of(s, x.data(), mech, supply);
+  f.model = model_of(s, x.data(), mech, supply, functor->tau_parameter);
   // Residuals at the solution.
   std::vector<double> res(n_res);
   const double* blocks[] = {x.data()};
@@ -461,6 +501,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     f.converged = false;
     f.message = "the parameters are not identifiable from these runs (singular information)";
   }
+  if (functor->tau_parameter) x[4] += x[1];  // back to ln L
   f.solver_parameters = x;
   f.solver_covariance = cov;
   fill_values(f);
@@ -647,7 +688,14 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
     throw Error("a measured K needs a positive value and a positive standard deviation");
   }
   double K0 = options.initial_K_Nm_per_A, R0 = options.initial_R_ohm;
-  if (!(K0 > 0) || !(R0 > 0)) initial_motor(runs, mech, K0, R0);
+  // The largest step's own K and R: the second base of every H-bridge start
+  // (hbridge_start), whatever start the caller gave the ideal drive.
+  double K_step = 0, R_step = 0;
+  initial_motor(runs, mech, K_step, R_step);
+  if (!(K0 > 0) || !(R0 > 0)) {
+    K0 = K_step;
+    R0 = R_step;
+  }
   MotorModelFit out;
   // Each structure starts from the simpler one before it.
   const bool pinned = options.measured_K_Nm_per_A.has_value();
@@ -673,11 +721,16 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
       out.candidates.push_back(std::move(f));
       continue;
     }
-    std::vector<double> from = start;
+    std::vector<std::vector<double>> from = {start};
     if (s != DriveStructure::kIdeal) {
-      from = hbridge_start(runs, mech, options, s, std::exp(start[0]), std::exp(start[1]));
+      from = hbridge_start(runs, mech, options, s, std::exp(start[0]), std::exp(start[1]), K_step,
+                           R_step);
     }
-    StructureFit f = fit_structure(runs, mech, options, s, from, false);
+    StructureFit f;
+    for (const std::vector<double>& x0 : from) {
+      StructureFit g = fit_structure(runs, mech, options, s, x0, false);
+      if (&x0 == &from.front() || better_fit(g, f)) f = std::move(g);
+    }
     if (s == DriveStructure::kIdeal) {
       ideal = f;
       if (f.converged) {
