@@ -19,6 +19,16 @@ mkdir -p "$out"
   --plot "$out/torque-speed.png" >/dev/null
 "$boram" compare-pwm "$tmp/ts-31370.csv" "$tmp/ts-3921.csv" --params "$robot" \
   --plot "$out/compare-pwm.png" >/dev/null
+# The drive model on the bundled hardware logs (datasets/boram-paper/), with K
+# measured from the back-emf as in scripts/run-paper.sh.
+data=$root/datasets/boram-paper
+"$boram" fit drop-weight "$data/drop-weight.csv" --write-params "$tmp/identified.toml" >/dev/null
+"$boram" fit back-emf "$data/drop-weight-emf.csv" --divider-gain-stddev 0.00045 \
+  --write-params "$tmp/identified.toml" >/dev/null
+for f in 31370 3921; do
+  "$boram" fit motor "$data/torque-speed-$f.csv" --params "$robot" "$tmp/identified.toml" \
+    --plot "$out/fit-motor-$f.png" >/dev/null
+done
 "$boram" simulate "$robot" --plot "$out/simulate.png" >/dev/null
 "$boram" kalman "$root/datasets/boram-paper/imu.csv" --plot "$out/kalman.png" >/dev/null 2>&1
 "$boram" report "$robot" "$tmp/drop.csv" "$tmp/ts-31370.csv" "$tmp/ts-3921.csv" -o "$tmp/report" 2>/dev/null

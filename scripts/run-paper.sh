@@ -2,11 +2,14 @@
 # The main job on the bundled data (datasets/boram-paper/, logs of the
 # simulated robot with known truth): the whole loop of the BoRam paper.
 #   1. fit drop-weight     -> J, tau_f            (paper section 6.1, Table 2)
-#   2. compare-pwm         -> the PWM frequency   (section 6.2, Table 3)
-#   3. fit torque-speed    -> K, R at that frequency
-#   4. gains               -> the balancing firmware's header (section 8.2)
-#   5. simulate            -> the section 10 scenario on the nonlinear plant
-#   6. report              -> out/report/report.html
+#   2. fit back-emf        -> K measured from the back-emf of a dropped wheel
+#   3. compare-pwm         -> the PWM frequency whose model predicts best (section 6.2)
+#   4. fit torque-speed    -> the paper's eq. 26 per curve, for comparison
+#   5. fit motor           -> K, R and the L293D's drive model, over every row
+#   6. validate            -> the model on the held-out validation run
+#   7. gains               -> the balancing firmware's header, with margins (section 8.2)
+#   8. simulate            -> the section 10 scenario on the nonlinear plant
+#   9. report              -> out/report/report.html
 # Identified values go to out/identified.toml, layered after the hand-measured
 # robot file; the header goes to out/boram_gains.h.
 set -euo pipefail

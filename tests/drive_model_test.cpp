@@ -87,6 +87,90 @@ TEST(DriveModel, TheDeadBandIsWhereTheStallTorqueMeetsFriction) {
   }
 }
 
+// The steady speed: eq. 26's closed form on the ideal drive; on the bundled
+// L293D, the root put back into the torque balance, zero inside the dead
+// band, and the speed a long simulated run settles at.
+TEST(DriveModel, SteadySpeedBalancesTheTorques) {
+  WheelModel ideal;
+  ideal.motor = {0.42, 119.1};
+  ideal.drive.ideal = true;
+  ideal.inertia_kgm2 = 0.00053;
+  ideal.friction_torque_Nm = 0.002;
+  ideal.viscous_friction_Nm_s_per_rad = 1e-4;
+  ideal.supply_V = 9;
+  const double K = 0.42, R = 119.1;
+  for (double duty : {-1.0, -0.5, 0.3, 1.0}) {
+    // K (d V - K w) / R = tau_f sgn(w) + b w
+    const double s = duty > 0 ? 1 : -1;
+    const double want = (K * duty * 9 / R - s * 0.002) / (K * K / R + 1e-4);
+    EXPECT_NEAR(steady_speed_rad_s(ideal, duty, 31370), want, 1e-9 * std::abs(want)) << duty;
+  }
+  EXPECT_EQ(steady_speed_rad_s(ideal, 0.0, 31370), 0.0);
+  EXPECT_EQ(steady_speed_rad_s(ideal, 0.05, 31370), 0.0);  // below the dead band
+
+  Hardware hw = bundled_hardware();
+  WheelModel w;
+  w.motor = {hw.robot.torque_constant_Nm_per_A, hw.robot.resistance_ohm};
+  w.drive = bridge_of(hw.sim.drive);
+  w.inertia_kgm2 = hw.robot.motor_inertia_kgm2;
+  w.friction_torque_Nm = hw.robot.friction_torque_Nm;
+  w.supply_V = hw.robot.supply_V;
+  for (double pwm : {3921.0, 31370.0}) {
+    const double d0 =
+        hbridge_dead_band_duty(w.motor, w.drive, pwm, w.supply_V, w.friction_torque_Nm, 1);
+    EXPECT_EQ(steady_speed_rad_s(w, 0.98 * d0, pwm), 0.0) << pwm;
+    for (double duty : {-1.0, -0.6, 0.4, 0.8}) {
+      const double speed = steady_speed_rad_s(w, duty, pwm);
+      ASSERT_NE(speed, 0.0) << duty;
+      EXPECT_EQ(speed > 0, duty > 0);
+      const double torque =
+          w.motor.K_Nm_per_A * hbridge_mean_current_A(w.motor, w.drive, duty, pwm, w.supply_V,
+                                                      w.motor.K_Nm_per_A * speed);
+      EXPECT_NEAR(torque, (speed > 0 ? 1 : -1) * w.friction_torque_Nm, 1e-9) << duty << " " << pwm;
+      // A 6 s run from rest settles there.
+      std::vector<double> t, d, f;
+      for (int i = 0; i <= 3000; ++i) {
+        t.push_back(0.002 * i);
+        d.push_back(duty);
+        f.push_back(pwm);
+      }
+      const WheelTrace tr = simulate_wheel(w, t, d, f, ZeroDuty::kBrake);
+      EXPECT_NEAR(tr.rate_rad_s.back(), speed, 1e-4 * std::abs(speed)) << duty << " " << pwm;
+    }
+  }
+}
+
+// Steady segments: the late slope of each long constant-duty stretch.
+TEST(DriveModel, SteadySegmentsAreTheLateSlopeOfEachLongStep) {
+  MotorRun run;
+  run.pwm_hz = 3921;
+  double angle = 0;
+  // 2 s at duty 0.5 settling to 3 rad/s, 0.4 s at 0.8 (too short), 1.5 s
+  // braked, 1.2 s at -1 settling to -6 rad/s.
+  auto add = [&](double duty, double length_s, double final_rad_s) {
+    const int n = static_cast<int>(length_s / 0.002 + 0.5);
+    for (int i = 0; i < n; ++i) {
+      const double t = (run.t_s.empty() ? 0 : run.t_s.back() + 0.002);
+      run.t_s.push_back(t);
+      run.angle_rad.push_back(angle);
+      run.duty.push_back(duty);
+      const double tau = 0.1;
+      angle += 0.002 * final_rad_s * (1 - std::exp(-(i * 0.002) / tau));
+    }
+  };
+  add(0.5, 2.0, 3.0);
+  add(0.8, 0.4, 5.0);
+  add(0.0, 1.5, 0.0);
+  add(-1.0, 1.2, -6.0);
+  const auto segs = steady_segments(run);
+  ASSERT_EQ(segs.size(), 2u);
+  EXPECT_EQ(segs[0].duty, 0.5);
+  EXPECT_NEAR(segs[0].speed_rad_s, 3.0, 1e-4);
+  EXPECT_EQ(segs[1].duty, -1.0);
+  EXPECT_NEAR(segs[1].speed_rad_s, -6.0, 5e-3);
+  EXPECT_EQ(segs[1].pwm_hz, 3921);
+}
+
 TEST(DriveModel, TheWheelSimulationMatchesTheClosedFormSpinUp) {
   // Ideal drive: J w_dot = (K/R) v - (K^2/R) w - tau_f from rest has
   // w(t) = w_inf (1 - e^(-t/T)), theta(t) = w_inf (t - T (1 - e^(-t/T))).

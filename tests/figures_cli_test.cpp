@@ -152,6 +152,25 @@ TEST(FiguresCli, TorqueSpeedPlotHasOneSpinUpAndOneLinePerCurve) {
   EXPECT_TRUE(s.has_text("(reference)"));
 }
 
+// fit motor --plot: per PWM frequency the model's steady speed, the ideal
+// drive's and the measured steady speeds; the voltages at rest and running
+// beside duty x supply.
+TEST(FiguresCli, FitMotorPlotShowsTheDriveAgainstTheIdealOne) {
+  TempDir dir;
+  auto r = run_boram({"fit", "motor", source_path("datasets/boram-paper/torque-speed-31370.csv"),
+                      "--params", source_path(kPaperRobot), "--plot", dir.file("m.svg")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto s = check_svg(read_text(dir.file("m.svg")));
+  ASSERT_TRUE(s.well_formed) << s.error;
+  EXPECT_EQ(s.data_plots(), 6u);
+  for (const char* title : {"model, 31370 Hz", "ideal drive fitted, 31370 Hz", "measured, 31370 Hz",
+                            "duty x supply (the paper's eq. 26)", "at rest, 31370 Hz",
+                            "at the steady speed, 31370 Hz"}) {
+    EXPECT_TRUE(s.has_text(title)) << title;
+  }
+  EXPECT_TRUE(s.has_text("dead band: duty"));
+}
+
 TEST(FiguresCli, ComparePwmPlotShowsEveryFrequencyAndItsSpread) {
   TempDir dir;
   std::string a = synth(dir, "torque-speed-31370.toml", "a.csv");

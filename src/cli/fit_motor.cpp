@@ -10,8 +10,11 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/plot_option.hpp"
 #include "core/error.hpp"
+#include "io/figures.hpp"
 #include "io/identified_params.hpp"
+#include "io/plot.hpp"
 #include "workflow/motor_model.hpp"
 
 namespace boram::cli {
@@ -26,6 +29,7 @@ struct FitMotorOptions {
   CLI::Option* measured_K_flag = nullptr;
   std::vector<std::string> structures;
   bool json = false;
+  std::string plot;
   std::string write_params;
 };
 
@@ -98,6 +102,9 @@ int run(const FitMotorOptions& o) {
   const FittedValue& K = *value(best, "K_Nm_per_A");
   const FittedValue& R = *value(best, "R_ohm");
 
+  if (!o.plot.empty()) {
+    plot::write_figure(figures::motor_model(a.fit, a.runs, figures::file_names(o.logs)), o.plot);
+  }
   if (!o.write_params.empty()) {
     IdentifiedUpdate update;
     update.values = {
@@ -208,6 +215,9 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_option("--structure", opts->structures,
                   "Drive structures to compare (ideal, resistive-drop, h-bridge-slow-decay, "
                   "h-bridge-fast-decay; default: all)");
+  add_plot_option(sub, opts->plot,
+                  "the steady speed and the motor's mean voltage against duty: the fitted drive, "
+                  "the ideal drive and the speeds the runs settled at");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   sub->add_option("--write-params", opts->write_params,
                   "Write K, R and the [drive_model] table to this file of identified values");

@@ -172,6 +172,28 @@ double hbridge_dead_band_duty(const MotorElectrical& m, const HBridge& d, double
   return hi;
 }
 
+double steady_speed_rad_s(const WheelModel& w, double duty, double pwm_hz) {
+  const double K = w.motor.K_Nm_per_A;
+  if (!(K > 0) || duty == 0) return 0;
+  const double s = duty > 0 ? 1.0 : -1.0;
+  // Net torque in the direction of the duty at speed s * speed.
+  auto net = [&](double speed) {
+    const double i =
+        hbridge_mean_current_A(w.motor, w.drive, duty, pwm_hz, w.supply_V, K * s * speed);
+    return s * K * i - w.friction_torque_Nm - w.viscous_friction_Nm_s_per_rad * speed;
+  };
+  if (net(0) <= 0) return 0;
+  // Above the supply plus both clamp diodes the back-emf drives current back.
+  double hi = (w.supply_V + 2 * w.drive.diode_drop_V + 1) / K;
+  for (int k = 0; k < 40 && net(hi) > 0; ++k) hi *= 2;
+  double lo = 0;
+  for (int k = 0; k < 80; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (net(mid) > 0 ? lo : hi) = mid;
+  }
+  return s * 0.5 * (lo + hi);
+}
+
 WheelTrace simulate_wheel(const WheelModel& w, const std::vector<double>& t_s,
                           const std::vector<double>& duty, const std::vector<double>& pwm_hz,
                           ZeroDuty zero_duty, double max_step_s, double initial_rate,

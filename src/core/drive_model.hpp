@@ -77,6 +77,11 @@ struct WheelModel {
   double supply_V = 0;
 };
 
+// The wheel's steady speed [rad/s] under a constant signed `duty` at
+// `pwm_hz`: the root of K i_mean(duty, K w) = tau_f sgn(w) + b w (eqs. 1 and
+// 26 with w_dot = 0), by bisection. 0 inside the dead band.
+double steady_speed_rad_s(const WheelModel& model, double duty, double pwm_hz);
+
 // What the duty column's zeros mean: the brake (torque-speed and validation
 // runs), an open driver (enable low), or leads unplugged (drop-weight runs).
 enum class ZeroDuty { kBrake, kCoast, kDisconnected };

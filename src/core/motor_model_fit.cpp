@@ -672,6 +672,34 @@ std::string to_string(DriveStructure s) {
   return "?";
 }
 
+std::vector<SteadySegment> steady_segments(const MotorRun& run, double min_length_s) {
+  std::vector<SteadySegment> out;
+  const std::size_t n = std::min({run.t_s.size(), run.angle_rad.size(), run.duty.size()});
+  std::size_t start = 0;
+  for (std::size_t i = 1; i <= n; ++i) {
+    if (i < n && run.duty[i] == run.duty[start]) continue;
+    // Rows [start, i) hold one duty until t_s[i] (or the last row).
+    const std::size_t last = i - 1;
+    if (run.duty[start] != 0 && last > start && run.t_s[last] - run.t_s[start] >= min_length_s) {
+      const double t_from = run.t_s[start] + 0.7 * (run.t_s[last] - run.t_s[start]);
+      double st = 0, sa = 0, stt = 0, sta = 0, m = 0;
+      for (std::size_t k = start; k <= last; ++k) {
+        if (run.t_s[k] < t_from) continue;
+        st += run.t_s[k];
+        sa += run.angle_rad[k];
+        stt += run.t_s[k] * run.t_s[k];
+        sta += run.t_s[k] * run.angle_rad[k];
+        m += 1;
+      }
+      const double det = m * stt - st * st;
+      if (m >= 3 && det > 0)
+        out.push_back({run.duty[start], run.pwm_hz, (m * sta - st * sa) / det});
+    }
+    start = i;
+  }
+  return out;
+}
+
 WheelTrace simulate_run(const WheelModel& model, const MotorRun& run, bool segment_reset) {
   std::vector<double> pwm(run.t_s.size(), run.pwm_hz);
   if (!segment_reset) return simulate_wheel(model, run.t_s, run.duty, pwm, run.zero_duty);

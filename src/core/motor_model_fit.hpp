@@ -123,6 +123,16 @@ struct MotorModelFit {
 MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
                               const MotorModelOptions& options = {});
 
+// A stretch of constant duty long enough to settle, and the wheel's speed
+// over its last 30 % (the least-squares slope of the encoder angle).
+struct SteadySegment {
+  double duty = 0;
+  double pwm_hz = 0;
+  double speed_rad_s = 0;
+};
+// The segments of `run` with a non-zero duty held for at least `min_length_s`.
+std::vector<SteadySegment> steady_segments(const MotorRun& run, double min_length_s = 1.0);
+
 // The model's simulation of one run (the fit's own: angle reset to the
 // measured one at each change of duty when `segment_reset`).
 WheelTrace simulate_run(const WheelModel& model, const MotorRun& run, bool segment_reset);

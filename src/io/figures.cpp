@@ -584,4 +584,85 @@ plot::Figure validation(const std::vector<ValidationTrace>& traces, const std::s
   return f;
 }
 
+plot::Figure motor_model(const MotorModelFit& fit, const std::vector<MotorRun>& runs,
+                         const std::string& sources) {
+  const StructureFit& chosen = fit.candidates.at(fit.chosen);
+  const WheelModel& model = chosen.model;
+  plot::Figure f;
+  f.title = fmt::format("boram fit motor: {}  (chosen: {})", sources, to_string(chosen.structure));
+  f.columns = 1;
+  f.height_px = 820;
+  std::vector<double> pwm;
+  for (const MotorRun& r : runs) {
+    if (std::find(pwm.begin(), pwm.end(), r.pwm_hz) == pwm.end()) pwm.push_back(r.pwm_hz);
+  }
+  const StructureFit* ideal = nullptr;
+  for (const StructureFit& c : fit.candidates) {
+    if (c.structure == DriveStructure::kIdeal && c.converged && &c != &chosen) ideal = &c;
+  }
+  constexpr int kPoints = 241;
+  std::vector<double> duty(kPoints);
+  for (int i = 0; i < kPoints; ++i)
+    duty[static_cast<std::size_t>(i)] = -1.0 + 2.0 * i / (kPoints - 1);
+  const char* colours[] = {plot::colour::kVermillion, plot::colour::kBlue, plot::colour::kGreen,
+                           plot::colour::kPurple};
+
+  Panel speed;
+  speed.title = "steady wheel speed against the commanded duty";
+  speed.x = Axis{"duty", "", -1.0, 1.0, false};
+  speed.y = Axis{"steady speed ω", "rad/s", std::nullopt, std::nullopt, false};
+  speed.key = "top left";
+  Panel volts;
+  volts.title = "mean voltage across the motor";
+  volts.x = speed.x;
+  volts.y = Axis{"mean motor voltage", "V", std::nullopt, std::nullopt, false};
+  volts.key = "top left";
+  std::vector<double> ideal_volts(duty.size());
+  for (std::size_t i = 0; i < duty.size(); ++i) ideal_volts[i] = duty[i] * model.supply_V;
+  volts.series.push_back(line("duty x supply (the paper's eq. 26)", duty, ideal_volts,
+                              plot::colour::kGrey, Style::kDashed, 1.4));
+  for (std::size_t k = 0; k < pwm.size(); ++k) {
+    const char* col = colours[k % 4];
+    std::vector<double> w(duty.size()), v_rest(duty.size()), v_run(duty.size());
+    for (std::size_t i = 0; i < duty.size(); ++i) {
+      w[i] = steady_speed_rad_s(model, duty[i], pwm[k]);
+      v_rest[i] =
+          hbridge_mean_voltage_V(model.motor, model.drive, duty[i], pwm[k], model.supply_V, 0);
+      v_run[i] = hbridge_mean_voltage_V(model.motor, model.drive, duty[i], pwm[k], model.supply_V,
+                                        model.motor.K_Nm_per_A * w[i]);
+    }
+    const std::string at = fmt::format("{:g} Hz", pwm[k]);
+    speed.series.push_back(line("model, " + at, duty, w, col, Style::kLine, 2));
+    volts.series.push_back(line("at rest, " + at, duty, v_rest, col, Style::kDashed, 1.4));
+    volts.series.push_back(line("at the steady speed, " + at, duty, v_run, col, Style::kLine, 2));
+    if (ideal != nullptr) {
+      std::vector<double> wi(duty.size());
+      for (std::size_t i = 0; i < duty.size(); ++i) {
+        wi[i] = steady_speed_rad_s(ideal->model, duty[i], pwm[k]);
+      }
+      speed.series.push_back(line("ideal drive fitted, " + at, duty, wi, col, Style::kDashed, 1.2));
+    }
+    std::vector<double> md, mw;
+    for (const MotorRun& r : runs) {
+      if (r.pwm_hz != pwm[k]) continue;
+      for (const SteadySegment& s : steady_segments(r)) {
+        md.push_back(s.duty);
+        mw.push_back(s.speed_rad_s);
+      }
+    }
+    if (!md.empty())
+      speed.series.push_back(line("measured, " + at, md, mw, col, Style::kCircles, 1.6));
+  }
+  speed.hlines.push_back({0.0, "", plot::colour::kGrey});
+  volts.hlines.push_back({0.0, "", plot::colour::kGrey});
+  if (fit.dead_band_duty.size() == 2) {
+    speed.notes.push_back({fmt::format("dead band: duty {:.3f} forward, {:.3f} backward",
+                                       fit.dead_band_duty[0], fit.dead_band_duty[1]),
+                           0.55, 0.1});
+  }
+  f.panels.push_back(std::move(speed));
+  f.panels.push_back(std::move(volts));
+  return f;
+}
+
 }  // namespace boram::figures

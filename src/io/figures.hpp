@@ -11,6 +11,7 @@
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
 #include "core/imu_kalman.hpp"
+#include "core/motor_model_fit.hpp"
 #include "core/torque_speed.hpp"
 #include "io/plot.hpp"
 
@@ -70,5 +71,14 @@ struct ValidationTrace {
   double fit_percent = 0;
 };
 plot::Figure validation(const std::vector<ValidationTrace>& traces, const std::string& model);
+
+// `boram fit motor`: what the drive does. Above, the wheel's steady speed
+// against the commanded duty: the chosen model's at each PWM frequency of
+// the runs, the ideal drive's (v = duty x supply, eq. 26) and the speeds the
+// runs settled at. Below, the mean voltage the motor sees against duty, at
+// rest and at the steady speed, beside duty x supply: the driver's drop,
+// the dead band and, in discontinuous conduction, the voltage above it.
+plot::Figure motor_model(const MotorModelFit& fit, const std::vector<MotorRun>& runs,
+                         const std::string& sources);
 
 }  // namespace boram::figures
