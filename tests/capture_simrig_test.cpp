@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -381,6 +382,54 @@ TEST(SimrigBalance, TraceRunExitsZeroWhenUpAndOneWhenFallen) {
   RunResult free = run_program(BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_ELF,
                                                   "--plant", kRobot, "--trace", trace});
   EXPECT_EQ(free.exit_code, 2) << free.err;
+}
+
+// scripts/build-balance-firmware.sh builds the firmware around a header of
+// the user's own: gains designed for a robot with its centre of gravity five
+// times higher keep that robot up in simavr, where the committed header's
+// let it fall (above). Unusable headers are one error line, exit 1, and
+// nothing written.
+TEST(BuildBalanceFirmware, TheUsersHeaderReachesTheFirmware) {
+  TempDir dir;
+  const std::string script = source_path("scripts/build-balance-firmware.sh");
+  const std::string filter = source_path("datasets/boram-paper/filter.toml");
+  write(dir.file("tall.toml"),
+        "format = \"boram-params/1\"\n[body]\ncg_distance_m = 0.3\ninertia_kgm2 = 0.04\n");
+  RunResult gains =
+      run_boram({"gains", kRobot, filter, dir.file("tall.toml"), "-o", dir.file("tall.h")});
+  ASSERT_EQ(gains.exit_code, 0) << gains.err;
+  RunResult build = run_program(script, {dir.file("tall.h"), dir.file("fw"), "--scenario"});
+  ASSERT_EQ(build.exit_code, 0) << build.err;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("fw/firmware_balance.hex")));
+  RunResult up =
+      run_program(BORAM_SIMRIG_EXE, {"--firmware", dir.file("fw/firmware_balance.elf"), "--plant",
+                                     kRobot, dir.file("tall.toml"), "--apparatus", "balance",
+                                     "--duration", "6", "--trace", dir.file("trace.csv")});
+  EXPECT_EQ(up.exit_code, 0) << up.out << up.err;
+  EXPECT_NE(up.out.find("stayed up for 6.000 s"), std::string::npos) << up.out;
+  // The other microcontroller builds too, within its budgets.
+  RunResult uno = run_program(script, {dir.file("tall.h"), dir.file("uno"), "--mcu", "atmega328p"});
+  EXPECT_EQ(uno.exit_code, 0) << uno.err;
+  EXPECT_NE(uno.out.find("(atmega328p)"), std::string::npos) << uno.out;
+  // Unusable: not a header, another layout, a header that does not compile.
+  write(dir.file("not.h"), "int x;\n");
+  std::string v2 = read_text(dir.file("tall.h"));
+  v2.replace(v2.find("BORAM_GAINS_HEADER_VERSION 3"), 28, "BORAM_GAINS_HEADER_VERSION 2");
+  write(dir.file("v2.h"), v2);
+  std::string broken = read_text(dir.file("tall.h"));
+  broken.replace(broken.find("#define BORAM_K_X "), 18, "#define BORAM_K_X }");
+  write(dir.file("broken.h"), broken);
+  for (const char* bad : {"not.h", "v2.h", "broken.h", "absent.h"}) {
+    RunResult r = run_program(script, {dir.file(bad), dir.file("bad")});
+    EXPECT_EQ(r.exit_code, 1) << bad;
+    EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << bad << ": " << r.err;
+    EXPECT_NE(r.err.find(bad), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.file("bad/firmware_balance.elf"))) << bad;
+  }
+  RunResult mcu = run_program(script, {dir.file("tall.h"), dir.file("bad"), "--mcu", "atmega8"});
+  EXPECT_EQ(mcu.exit_code, 1);
+  RunResult usage = run_program(script, {dir.file("tall.h")});
+  EXPECT_EQ(usage.exit_code, 2);
 }
 
 TEST(GainsUploadSimrig, TheLoggingFirmwareIsNotTakenForTheBalancingOne) {

@@ -1,0 +1,106 @@
+#!/usr/bin/env bash
+# Builds the balancing firmware (firmware_balance/) with a gains header made
+# by `boram gains -o HEADER`, without touching the CMake build:
+#   scripts/build-balance-firmware.sh HEADER OUTDIR [--scenario] [--mcu atmega168|atmega328p]
+# writes OUTDIR/firmware_balance.elf and OUTDIR/firmware_balance.hex.
+# --scenario: the variant that balances from its first step and makes the
+# paper's section 10 reference step itself (for boram-simrig --apparatus
+# balance). --mcu: the board's microcontroller; atmega168 (the Diecimila, the
+# default) or atmega328p (an Uno or a Nano). Needs Debian's gcc-avr, avr-libc,
+# arduino-core-avr and arduino-mk (scripts/setup.sh installs them).
+# Exit 1 with one `error:` line when the header is unusable or the build fails
+# (the compiler's log follows that line).
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+usage() {
+  echo "usage: $0 HEADER OUTDIR [--scenario] [--mcu atmega168|atmega328p]" >&2
+  exit 2
+}
+(($# >= 2)) || usage
+header=$1 outdir=$2
+shift 2
+scenario=0 mcu=atmega168
+while (($# > 0)); do
+  case $1 in
+    --scenario) scenario=1 ;;
+    --mcu)
+      (($# >= 2)) || usage
+      mcu=$2
+      shift
+      ;;
+    *) usage ;;
+  esac
+  shift
+done
+
+fail() {
+  echo "error: $*" >&2
+  exit 1
+}
+
+case $mcu in
+  # Flash: 2 KiB of the ATmega168's 16 KiB hold the Diecimila's boot loader,
+  # 0.5 KiB of the ATmega328P's 32 KiB hold optiboot. RAM: 256 bytes kept
+  # for the stack.
+  atmega168) board_tag=diecimila board_sub=atmega168 flash_limit=14336 ram_limit=768 ;;
+  atmega328p) board_tag=uno board_sub= flash_limit=32256 ram_limit=1792 ;;
+  *) fail "--mcu $mcu: unknown microcontroller (atmega168 or atmega328p)" ;;
+esac
+
+[[ -f $header && -r $header ]] || fail "$header: no such readable file"
+# The layout the sketch includes (firmware_balance.ino refuses any other).
+version=$(sed -n 's/^#define BORAM_GAINS_HEADER_VERSION \([0-9][0-9]*\).*/\1/p' "$header")
+[[ -n $version ]] || fail "$header: not a boram gains header (no BORAM_GAINS_HEADER_VERSION line; make one with boram gains PARAMS... -o HEADER)"
+[[ $version == 3 ]] || fail "$header: gains header layout $version, this firmware needs 3 (regenerate it with boram gains PARAMS... -o HEADER)"
+for key in BORAM_TS_US BORAM_SUPPLY_V BORAM_K_X BORAM_K_THETA BORAM_K_X_DOT BORAM_K_THETA_DOT \
+  BORAM_NBAR BORAM_KALMAN_Q_ANGLE BORAM_KALMAN_Q_GYRO BORAM_KALMAN_R_ANGLE BORAM_DRIVE_THRESHOLD_V; do
+  grep -q "^#define $key " "$header" || fail "$header: $key is missing (regenerate it with boram gains PARAMS... -o HEADER)"
+done
+for tool in avr-gcc avr-size avr-objcopy make; do
+  command -v "$tool" >/dev/null || fail "$tool not found (install Debian's gcc-avr, binutils-avr, arduino-mk: scripts/setup.sh)"
+done
+arduino_dir=/usr/share/arduino
+[[ -f $arduino_dir/Arduino.mk && -d $arduino_dir/hardware/arduino/avr/cores/arduino ]] ||
+  fail "$arduino_dir: Arduino.mk or the Arduino core missing (install arduino-mk and arduino-core-avr: scripts/setup.sh)"
+
+mkdir -p "$outdir" || fail "$outdir: cannot create the folder"
+stage=$(mktemp -d "${TMPDIR:-/tmp}/boram-balance-XXXXXX")
+trap 'rm -rf "$stage"' EXIT
+cp "$root/firmware_balance/firmware_balance.ino" "$root/src/serial/boram_kalman.c" \
+  "$root/src/serial/boram_kalman.h" "$root/src/serial/boram_balance.c" \
+  "$root/src/serial/boram_balance.h" "$root/src/serial/boram_protocol.c" \
+  "$root/src/serial/boram_protocol.h" "$root/src/serial/boram_board.h" "$stage/"
+cp "$header" "$stage/boram_gains.h"
+cppflags="-DDECIMAL_DIG=17 -DBORAM_BAUD=250000UL"
+if ((scenario)); then
+  # As cmake/firmware_balance.cmake's firmware_balance_scenario_atmega168.
+  cppflags+=" -DBORAM_SCENARIO -DBORAM_ARM_TIME_S=0.0f -DBORAM_REFERENCE_STEP_M=0.2f"
+  cppflags+=" -DBORAM_REFERENCE_STEP_S=1.0f"
+fi
+{
+  echo "ARDUINO_DIR = $arduino_dir"
+  echo "BOARD_TAG = $board_tag"
+  [[ -z $board_sub ]] || echo "BOARD_SUB = $board_sub"
+  echo "TARGET = firmware_balance"
+  echo "OBJDIR = obj"
+  echo "ARDUINO_LIBS ="
+  echo "CPPFLAGS += $cppflags"
+  echo "CFLAGS += -Wextra -std=gnu99"
+  echo "include $arduino_dir/Arduino.mk"
+} >"$stage/Makefile"
+unset MAKEFLAGS MFLAGS MAKELEVEL
+if ! make -C "$stage" >"$stage/make.log" 2>&1; then
+  echo "error: $header: the balancing firmware does not build for $mcu with this header; the compiler says:" >&2
+  grep -E "error|Error" "$stage/make.log" | head -20 >&2 || true
+  exit 1
+fi
+elf=$stage/obj/firmware_balance.elf
+"$root/scripts/firmware-size.sh" "$elf" "$mcu" "$flash_limit" "$ram_limit" >"$stage/size.log" ||
+  { cat "$stage/size.log" >&2; exit 1; }
+# Written whole or not at all: each file goes in under a temporary name first.
+cp "$elf" "$outdir/.firmware_balance.elf.tmp-$$"
+avr-objcopy -O ihex -R .eeprom "$elf" "$outdir/.firmware_balance.hex.tmp-$$"
+mv -f "$outdir/.firmware_balance.elf.tmp-$$" "$outdir/firmware_balance.elf"
+mv -f "$outdir/.firmware_balance.hex.tmp-$$" "$outdir/firmware_balance.hex"
+cat "$stage/size.log"
+echo "wrote $outdir/firmware_balance.elf and $outdir/firmware_balance.hex"
