@@ -4,6 +4,7 @@
 // the nonlinear plant say, reported honestly.
 #include "core/closed_loop.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -209,6 +210,71 @@ TEST(SimulateCli, TallerPlantWithoutRedesignAndBadScenario) {
   EXPECT_NE(r.err.find("bad.toml:2: key 'impulse_period_s' = 0: must be positive"),
             std::string::npos)
       << r.err;
+}
+
+// simulate --envelope: each bound agrees with `simulate --scenario` on the
+// scenario file that holds the same disturbance alone (1 s after standing
+// still, no reference step, 8 s): the largest survived stays up, the smallest
+// fallen falls, and they are within 2 %.
+TEST(SimulateCli, EnvelopeAgreesWithTheScenarioRunsOfEachDisturbance) {
+  TempDir dir;
+  auto r = run_boram({"simulate", source_path(kPaperRobot), "--envelope", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json e = nlohmann::json::parse(r.out)["envelope"];
+  for (const char* key : {"max_tilt_rad", "max_cg_shift_rad", "max_push_rad_s"}) {
+    ASSERT_TRUE(e[key].is_number()) << key;
+    EXPECT_GT(e[key].get<double>(), 0) << key;
+  }
+  struct Kind {
+    const char* bound;
+    std::string (*file)(double);
+  };
+  const Kind kinds[] = {
+      {"tilt_rad",
+       [](double a) {
+         return fmt::format(
+             "format = \"boram-scenario/1\"\ntheta_step_rad = {:.17g}\ntheta_step_kind = "
+             "\"tilt\"\ntheta_step_time_s = 1.0\nx_step_m = 0\nimpulse_rad_s = 0\nduration_s = 8\n",
+             a);
+       }},
+      {"cg_shift_rad",
+       [](double a) {
+         return fmt::format(
+             "format = \"boram-scenario/1\"\ntheta_step_rad = {:.17g}\ntheta_step_kind = "
+             "\"cg\"\ntheta_step_time_s = 1.0\nx_step_m = 0\nimpulse_rad_s = 0\nduration_s = 8\n",
+             a);
+       }},
+      {"push_rad_s",
+       [](double a) {
+         return fmt::format(
+             "format = \"boram-scenario/1\"\ntheta_step_rad = 0\nx_step_m = 0\nimpulse_rad_s = "
+             "{:.17g}\nimpulse_start_s = 1.0\nimpulse_width_s = 0.2\nimpulse_period_s = "
+             "8\nduration_s = 8\n",
+             a);
+       }},
+  };
+  for (const Kind& k : kinds) {
+    const double up = e[k.bound]["largest_survived"];
+    const double down = e[k.bound]["smallest_fallen"];
+    EXPECT_FALSE(e[k.bound]["capped"].get<bool>()) << k.bound;
+    EXPECT_LE(down, 1.02 * up) << k.bound;
+    write_text(dir.file("up.toml"), k.file(up));
+    write_text(dir.file("down.toml"), k.file(down));
+    EXPECT_EQ(run_boram({"simulate", source_path(kPaperRobot), "--scenario", dir.file("up.toml")})
+                  .exit_code,
+              0)
+        << k.bound << " " << up;
+    EXPECT_EQ(run_boram({"simulate", source_path(kPaperRobot), "--scenario", dir.file("down.toml")})
+                  .exit_code,
+              1)
+        << k.bound << " " << down;
+  }
+  EXPECT_EQ(e["max_tilt_rad"], e["tilt_rad"]["largest_survived"]);
+  // Gains scaled by 0.75 survive a smaller shift of the centre of gravity.
+  auto half = run_boram(
+      {"simulate", source_path(kPaperRobot), "--envelope", "--json", "--gain-scale", "0.75"});
+  const nlohmann::json h = nlohmann::json::parse(half.out)["envelope"];
+  EXPECT_LT(h["max_cg_shift_rad"].get<double>(), e["max_cg_shift_rad"].get<double>());
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
@@ -13,6 +14,7 @@
 #include "cli/plot_option.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
+#include "core/envelope.hpp"
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
 #include "io/figures.hpp"
@@ -34,7 +36,25 @@ struct SimulateOptions {
   std::string output;
   bool json = false;
   std::string plot;
+  bool envelope = false;
 };
+
+// A bound that the search's cap did not reach: JSON null for "none fell".
+nlohmann::json bound_json(const EnvelopeBound& b) {
+  return {{"largest_survived", b.largest_survived},
+          {"smallest_fallen", std::isfinite(b.smallest_fallen) ? nlohmann::json(b.smallest_fallen)
+                                                               : nlohmann::json(nullptr)},
+          {"capped", b.capped}};
+}
+
+void print_bound(const char* name, const EnvelopeBound& b, const char* unit) {
+  if (b.capped) {
+    fmt::print("  {:<20} at least {:.4g} {} (the search's cap)\n", name, b.largest_survived, unit);
+  } else {
+    fmt::print("  {:<20} {:.4g} {} (falls at {:.4g})\n", name, b.largest_survived, unit,
+               b.smallest_fallen);
+  }
+}
 
 int run(const SimulateOptions& o) {
   const LqrWeights weights = lqr_weights(o.lqr);
@@ -86,6 +106,8 @@ int run(const SimulateOptions& o) {
     throw Error(
         fmt::format("{}: {}", o.scenario.empty() ? plant_set.files() : o.scenario, e.what()));
   }
+  std::optional<Envelope> envelope;
+  if (o.envelope) envelope = find_envelope(design, plant_robot, sim, options);
   if (!o.plot.empty()) {
     std::vector<std::string> files = o.params;
     files.insert(files.end(), o.plant.begin(), o.plant.end());
@@ -111,6 +133,20 @@ int run(const SimulateOptions& o) {
     j["plant_drive"] = plant_drive;
     j["drive_inverse"] = options.drive_inverse.has_value();
     if (!o.output.empty()) j["trace"] = o.output;
+    if (envelope) {
+      j["envelope"] = {{"max_tilt_rad", envelope->tilt_rad.largest_survived},
+                       {"max_cg_shift_rad", envelope->cg_shift_rad.largest_survived},
+                       {"max_push_rad_s", envelope->push_rad_s.largest_survived},
+                       {"tilt_rad", bound_json(envelope->tilt_rad)},
+                       {"cg_shift_rad", bound_json(envelope->cg_shift_rad)},
+                       {"push_rad_s", bound_json(envelope->push_rad_s)},
+                       {"push_width_s", kEnvelopePushWidth_s},
+                       {"disturbance_time_s", kEnvelopeStart_s},
+                       {"duration_s", kEnvelopeDuration_s},
+                       {"relative_resolution", envelope->relative_resolution},
+                       {"stands_still", envelope->stands_still},
+                       {"runs", envelope->runs}};
+    }
     print_json(j);
   } else {
     fmt::print("Closed loop: {} under the LQR designed for {} (Ts = {} s, gain scale {})\n",
@@ -131,6 +167,22 @@ int run(const SimulateOptions& o) {
     fmt::print("  time in saturation   {:.1f} % of samples (limit {} V, max |v| asked {:.2f} V)\n",
                100 * result.saturation_fraction, result.voltage_limit_V, result.max_abs_voltage_V);
     fmt::print("  duration             {} s\n", result.duration_s);
+    if (envelope) {
+      fmt::print(
+          "\nEnvelope: the largest single disturbance survived within the {} V supply, applied "
+          "{} s after standing still, no reference step, {} s runs, to {:.0f} %:\n",
+          result.voltage_limit_V, kEnvelopeStart_s, kEnvelopeDuration_s,
+          100 * envelope->relative_resolution);
+      if (!envelope->stands_still) {
+        fmt::print("  none: the robot does not even stand still\n");
+      } else {
+        print_bound("tilt knock", envelope->tilt_rad, "rad");
+        print_bound("centre-of-gravity", envelope->cg_shift_rad, "rad");
+        print_bound(fmt::format("push ({} s)", kEnvelopePushWidth_s).c_str(), envelope->push_rad_s,
+                    "rad/s");
+      }
+      fmt::print("  ({} closed-loop runs)\n", envelope->runs);
+    }
     if (!o.output.empty()) fmt::print("wrote {}\n", o.output);
   }
   if (!result.stayed_up) {
@@ -168,6 +220,9 @@ void setup(CLI::App& root, int& exit_code) {
                   "Write the trace (CSV: t_s, x_m, theta_rad, x_dot_m_s, theta_dot_rad_s, "
                   "v_left_V, v_right_V, x_ref_m, x_est_m) to this file");
   add_plot_option(sub, opts->plot, "x, theta and the voltage against time, saturation shaded");
+  sub->add_flag("--envelope", opts->envelope,
+                "Also find the largest tilt knock, centre-of-gravity shift and push (a 0.2 s "
+                "body-rate pulse) the loop survives, each alone, 1 s after standing still, to 2 %");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   sub->callback([opts, &exit_code] { exit_code = run(*opts); });
 }
