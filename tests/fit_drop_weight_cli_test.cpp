@@ -64,6 +64,12 @@ bool exists(const std::string& path) {
 }
 
 // A failure: exit 1, nothing on stdout, one "error: ..." line on stderr.
+void expect_error(const Outcome& r, int code, const std::string& message) {
+  EXPECT_EQ(r.code, code) << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(r.err, "error: " + message + "\n");
+}
+
 void expect_error(const Outcome& r, const std::string& message) {
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_EQ(r.out, "");
@@ -248,8 +254,24 @@ TEST(FitDropWeightCli, RefusesMissingOrBadSetup) {
                    ": missing metadata key 'load_mass_kg' (a '# load_mass_kg = ...' line) and "
                    "no --mass-kg given");
   EXPECT_EQ(boram("fit drop-weight " + path + " --mass-kg 0.059").code, 0);
-  expect_error(boram("fit drop-weight " + path + " --mass-kg -1"),
-               "--mass-kg -1: must be positive");
+  // A flag's value out of its plausible range is a usage error (exit 2).
+  expect_error(boram("fit drop-weight " + path + " --mass-kg -1"), 2,
+               "--mass-kg: -1 is out of range: must be above 0 and at most 50 kg (a hanging "
+               "weight's mass) (run with --help for usage)");
+  expect_error(boram("fit drop-weight " + path + " --mass-kg 1e300"), 2,
+               "--mass-kg: 1e300 is out of range: must be above 0 and at most 50 kg (a hanging "
+               "weight's mass) (run with --help for usage)");
+  // So is metadata out of its range, as bad input (exit 1).
+  Log heavy = ideal_drop_weight_log(DropWeightTruth{});
+  for (auto& [k, v] : heavy.metadata) {
+    if (k == "load_mass_kg") v = "59";  // grams typed as kilograms
+  }
+  heavy.metadata_line.clear();
+  const std::string heavy_path = write_log_file("heavy.csv", heavy);
+  expect_error(boram("fit drop-weight " + heavy_path),
+               heavy_path +
+                   ": metadata 'load_mass_kg' = 59: must be above 0 and at most 50 kg (a hanging "
+                   "weight's mass)");
 }
 
 TEST(FitDropWeightCli, EdgeJitterChoosesTheStages) {
@@ -357,16 +379,19 @@ TEST(FitDropWeightCli, WritesItsOwnFileThatLayersOverTheRobotFile) {
 TEST(FitDropWeightCli, NeverRewritesAHandWrittenFile) {
   const std::string path = write_log_file("ok.csv", ideal_drop_weight_log(DropWeightTruth{}));
   const std::string robot = write("robot.toml", kRobot);
+  // Refused before the fit runs, as a usage error (exit 2): the output flag
+  // names a file that is not its kind (src/io/output_guard.hpp).
   Outcome r = boram("fit drop-weight " + path + " --write-params " + robot);
-  expect_error(r, robot +
-                      ": has no [provenance] table, so it is not a file of identified values "
-                      "written by boram; not rewriting it (write to a new file, e.g. "
-                      "identified.toml, and layer it: boram gains " +
-                      robot + " identified.toml)");
+  expect_error(r, 2,
+               robot +
+                   ": has no [provenance] table, so it is not a file of identified values "
+                   "written by boram; not rewriting it (write to a new file, e.g. "
+                   "identified.toml, and layer it: boram gains " +
+                   robot + " identified.toml)");
   EXPECT_EQ(read_file(robot), kRobot);
   const std::string other = write("notes.toml", "just some notes\n");
   r = boram("fit drop-weight " + path + " --write-params " + other);
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("not rewriting it"), std::string::npos) << r.err;
   EXPECT_EQ(read_file(other), "just some notes\n");
 }
@@ -494,6 +519,42 @@ TEST(PlanDropCli, NumbersMatchTheClosedFormAndSayWhetherToUnplug) {
   EXPECT_EQ(boram("plan-drop").code, 2);
   r = boram("plan-drop --params " + robot + " --drop-m -1");
   expect_error(r, "--drop-m -1: must be positive");
+}
+
+}  // namespace
+}  // namespace boram
+
+namespace boram {
+namespace {
+
+TEST(FitDropWeightCli, AMissingEncoderColumnIsNamedAsTheCause) {
+  // The weight hung on the right wheel, but the log lacks enc_right: the
+  // left wheel, the only one recorded, never moved.
+  Log log = ideal_drop_weight_log(DropWeightTruth{}, true);
+  log.enc_right.clear();
+  const std::string path = write_log_file("noright.csv", log);
+  ASSERT_EQ(read_file(path).find("enc_right"), std::string::npos);
+  Outcome r = boram("fit drop-weight " + path);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(r.err.rfind("error: " + path + ": left wheel: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("never moved"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("(the log has no enc_right column, so the left wheel is the only one it "
+                       "records; if the weight hung on the right wheel, its encoder was not "
+                       "logged)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
+}
+
+TEST(FitDropWeightCli, ALogOfAnotherExperimentIsNamedAsSuch) {
+  const std::string ts =
+      std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/torque-speed-31370.csv";
+  Outcome r = boram("fit drop-weight " + ts);
+  expect_error(r, ts + ": experiment = torque-speed, not a drop-weight log (its command is boram "
+                       "fit torque-speed)");
+  const std::string imu = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/imu.csv";
+  expect_error(boram("fit drop-weight " + imu),
+               imu + ": experiment = imu, not a drop-weight log (its command is boram kalman)");
 }
 
 }  // namespace

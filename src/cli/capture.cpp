@@ -11,6 +11,8 @@
 #include <cmath>
 
 #include "cli/command.hpp"
+#include "cli/paths.hpp"
+#include "cli/ranges.hpp"
 #include "core/error.hpp"
 #include "io/experiment.hpp"
 #include "io/params.hpp"
@@ -34,17 +36,6 @@ struct CaptureOptions {
   CLI::Option* encoder_cpr_flag = nullptr;
   CLI::Option* supply_flag = nullptr;
 };
-
-// A finite number > 0 (CLI::PositiveNumber lets "nan" through).
-const CLI::Validator kPositive(
-    [](std::string& text) -> std::string {
-      double v = 0;
-      if (!CLI::detail::lexical_cast(text, v) || !std::isfinite(v) || !(v > 0)) {
-        return "must be a positive number, got " + text;
-      }
-      return {};
-    },
-    "POSITIVE");
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop = true; }
@@ -198,32 +189,36 @@ void setup(CLI::App& root, int& exit_code) {
       "capture", "talk to the logging firmware over a serial port and record one experiment");
   cmd->add_option("--port", opts->port, "serial port (or boram-simrig's pty link)")->required();
   cmd->add_option("--baud", opts->baud, "baud rate (default 250000, the firmware's)")
-      ->check(kPositive);
-  cmd->add_option("--experiment", opts->experiment, "experiment file (TOML, boram-experiment/1)")
-      ->required();
-  cmd->add_option("-o,--output", opts->output, "log file to write (CSV, boram-log/1)")->required();
-  cmd->add_option("--params", opts->params,
-                  "parameter files (TOML), later ones override earlier ones: drive.supply_V and "
-                  "sensors.encoder_cpr for the log")
-      ->expected(1, -1);
+      ->check(plausible("capture.baud"));
+  reads_files(cmd->add_option("--experiment", opts->experiment,
+                              "experiment file (TOML, boram-experiment/1)")
+                  ->required());
+  writes_file(cmd->add_option("-o,--output", opts->output, "log file to write (CSV, boram-log/1)")
+                  ->required(),
+              output_kinds::log());
+  reads_files(cmd->add_option(
+                     "--params", opts->params,
+                     "parameter files (TOML), later ones override earlier ones: drive.supply_V and "
+                     "sensors.encoder_cpr for the log")
+                  ->expected(1, -1));
   opts->duration_flag =
       cmd->add_option("--duration", opts->duration_s,
                       "seconds of firmware time to log [s] (default: the experiment's duration_s)")
-          ->check(kPositive);
+          ->check(plausible("experiment.duration_s"));
   opts->encoder_cpr_flag =
       cmd->add_option("--encoder-cpr", opts->encoder_cpr,
                       "encoder counts per wheel revolution, for the log (default: encoder_cpr of "
                       "the experiment file, else sensors.encoder_cpr of --params)")
-          ->check(kPositive);
+          ->check(plausible("sensors.encoder_cpr"));
   opts->supply_flag =
       cmd->add_option("--supply-v", opts->supply_V,
                       "motor supply voltage for the log [V] (default: supply_V of the experiment "
                       "file, else drive.supply_V of --params)")
-          ->check(kPositive);
+          ->check(plausible("drive.supply_V"));
   cmd->add_option("--handshake-timeout", opts->handshake_s,
                   "seconds to wait for the firmware to answer [s] (default 3)")
-      ->check(kPositive);
-  cmd->callback([opts, &exit_code]() { exit_code = run(*opts); });
+      ->check(plausible("capture.handshake_timeout_s"));
+  set_run(cmd, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(10, setup);

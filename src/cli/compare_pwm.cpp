@@ -18,6 +18,7 @@
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
 #include "cli/motor_fit_common.hpp"
+#include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "core/error.hpp"
 #include "io/figures.hpp"
@@ -212,13 +213,14 @@ void setup(CLI::App& root, int& exit_code) {
       "Compare torque-speed logs taken at different PWM frequencies: fit every step, measure "
       "the spread of the slopes per frequency, cross-validate the motor-and-drive model per "
       "frequency, recommend the one whose model predicts best");
-  sub->add_option("logs", opts->logs,
-                  "Torque-speed logs (CSV, boram-log/1) with pwm_hz metadata, and optionally "
-                  "validation logs (held out for their frequency's model)")
-      ->required();
+  reads_files(
+      sub->add_option("logs", opts->logs,
+                      "Torque-speed logs (CSV, boram-log/1) with pwm_hz metadata, and optionally "
+                      "validation logs (held out for their frequency's model)")
+          ->required());
   bind_motor_fit_flags(*sub, *opts, false);
   add_plot_option(sub, opts->plot, "the torque-speed lines per frequency and their slopes");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(30, setup);

@@ -9,6 +9,7 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/paths.hpp"
 #include "core/back_emf.hpp"
 #include "core/error.hpp"
 #include "io/identified_params.hpp"
@@ -203,7 +204,8 @@ void setup(CLI::App& root, int& exit_code) {
       "back-emf",
       "Measure the motor's torque constant K from a drop-weight log with the back-emf on A5 "
       "(the integral of the emf against the encoder angle)");
-  sub->add_option("log", opts->log, "The drop-weight log with an emf_adc column")->required();
+  reads_files(
+      sub->add_option("log", opts->log, "The drop-weight log with an emf_adc column")->required());
   sub->add_option("--wheel", opts->wheel,
                   "The wheel whose motor is on the divider: left or right (default: the log's "
                   "emf_wheel)")
@@ -214,10 +216,12 @@ void setup(CLI::App& root, int& exit_code) {
                   "The divider gain's standard deviation (resistor tolerance or calibration), "
                   "added to K's");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
-  sub->add_option("--write-params", opts->write_params,
-                  "Write motor.measured_torque_constant_Nm_per_A and its _stddev to this file "
-                  "of identified parameters (created, or updated if it is one)");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  writes_file(
+      sub->add_option("--write-params", opts->write_params,
+                      "Write motor.measured_torque_constant_Nm_per_A and its _stddev to this file "
+                      "of identified parameters (created, or updated if it is one)"),
+      output_kinds::identified_params());
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(23, setup);

@@ -10,7 +10,9 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
+#include "cli/ranges.hpp"
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
 #include "io/figures.hpp"
@@ -92,11 +94,13 @@ int run(const DropWeightOptionsCli& o) {
   // Ceres reports through glog; failures reach the user as one "error:" line.
   FLAGS_minloglevel = google::GLOG_FATAL;
   Log log = read_log(o.log);
+  // A log of another named experiment is refused by the analysis; a "free"
+  // one is fitted with a warning.
+  workflow::DropWeightAnalysis a = workflow::analyse_drop_weight(log, o.request);
   if (log.experiment != "drop-weight") {
     fmt::print(stderr, "warning: {}: experiment = '{}', not drop-weight\n", log.path,
                log.experiment);
   }
-  workflow::DropWeightAnalysis a = workflow::analyse_drop_weight(log, o.request);
   const std::string& wheel = a.wheel;
   const DropWeightSetup& setup = a.setup;
   const DropWeightFit& fit = a.fit;
@@ -200,28 +204,34 @@ void setup(CLI::App& root, int& exit_code) {
       "drop-weight",
       "Identify the actuator's inertia J and friction torque tau_f from a drop-weight log "
       "(eqs. 23-25), fitting the encoder angle of the whole run");
-  sub->add_option("log", opts->log, "The drop-weight log (boram-log/1 CSV)")->required();
+  reads_files(
+      sub->add_option("log", opts->log, "The drop-weight log (boram-log/1 CSV)")->required());
   sub->add_option("--wheel", opts->request.wheel,
                   "The wheel the weight turned: left or right (default: the one that turned most)")
       ->check(CLI::IsMember({"left", "right"}));
   sub->add_option("--mass-kg", opts->request.mass_kg,
-                  "The hanging weight's mass, in kg (default: the log's load_mass_kg)");
+                  "The hanging weight's mass, in kg (default: the log's load_mass_kg)")
+      ->check(plausible("load.mass_kg"));
   sub->add_option("--pulley-radius-m", opts->request.pulley_radius_m,
                   "The radius of the rim the string is wound on, in m (default: the log's "
-                  "pulley_radius_m)");
+                  "pulley_radius_m)")
+      ->check(plausible("load.pulley_radius_m"));
   sub->add_option("--gravity-m-s2", opts->request.gravity_m_s2, "Gravity, in m/s^2")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(plausible("environment.gravity_m_s2"));
   sub->add_option("--edge-jitter-counts", opts->request.edge_jitter_counts,
                   "Encoder edge jitter assumed by the second, quantiser-likelihood stage of the "
                   "fit, in counts (standard deviation); 0 keeps the least-squares stage only")
       ->capture_default_str();
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
-  sub->add_option("--write-params", opts->write_params,
-                  "Write J, tau_f and their standard deviations to this file of identified "
-                  "parameters (created, or updated if it is one; never a hand-written file)");
+  writes_file(
+      sub->add_option("--write-params", opts->write_params,
+                      "Write J, tau_f and their standard deviations to this file of identified "
+                      "parameters (created, or updated if it is one; never a hand-written file)"),
+      output_kinds::identified_params());
   add_plot_option(sub, opts->plot,
                   "the angle, rate and residuals against time with the fitted phases");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(20, setup);

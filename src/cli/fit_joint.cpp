@@ -10,6 +10,8 @@
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
 #include "cli/motor_fit_common.hpp"
+#include "cli/paths.hpp"
+#include "cli/ranges.hpp"
 #include "core/error.hpp"
 #include "io/identified_params.hpp"
 #include "io/log.hpp"
@@ -144,21 +146,27 @@ void setup(CLI::App& root, int& exit_code) {
       "joint",
       "Identify J, tau_f, K and R together, with their full covariance, in one fit over "
       "drop-weight and torque-speed logs (told apart by their experiment metadata)");
-  sub->add_option("logs", opts->fit.logs,
-                  "Logs (CSV, boram-log/1): at least one torque-speed log, and a drop-weight log "
-                  "or a loaded torque-speed log")
-      ->required();
+  reads_files(
+      sub->add_option(
+             "logs", opts->fit.logs,
+             "Logs (CSV, boram-log/1): at least one torque-speed log, and a drop-weight log "
+             "or a loaded torque-speed log")
+          ->required());
   bind_motor_fit_flags(*sub, opts->fit, true);
   opts->mass_flag = sub->add_option("--mass-kg", opts->mass_kg,
                                     "Hanging weight of the drop-weight logs in kg (default: their "
-                                    "load_mass_kg metadata)");
+                                    "load_mass_kg metadata)")
+                        ->check(plausible("load.mass_kg"));
   opts->radius_flag = sub->add_option("--pulley-radius-m", opts->pulley_radius_m,
                                       "Pulley (rim) radius of the drop-weight logs in m (default: "
-                                      "their pulley_radius_m metadata)");
-  sub->add_option("--write-params", opts->fit.write_params,
-                  "Write J, tau_f, K and R (and their standard deviations) to this parameter "
-                  "file, updating only those keys if it exists");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+                                      "their pulley_radius_m metadata)")
+                          ->check(plausible("load.pulley_radius_m"));
+  writes_file(
+      sub->add_option("--write-params", opts->fit.write_params,
+                      "Write J, tau_f, K and R (and their standard deviations) to this parameter "
+                      "file, updating only those keys if it exists"),
+      output_kinds::identified_params());
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(22, setup);

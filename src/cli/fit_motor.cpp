@@ -10,6 +10,8 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/paths.hpp"
+#include "cli/ranges.hpp"
 #include "core/error.hpp"
 #include "io/identified_params.hpp"
 #include "workflow/motor_model.hpp"
@@ -194,24 +196,29 @@ void setup(CLI::App& root, int& exit_code) {
       "motor",
       "Identify K and R together with the drive (driver drop, clamp diodes, decay, inductance) "
       "over every row of torque-speed and validation logs; J and tau_f from the parameter files");
-  sub->add_option("logs", opts->logs, "Torque-speed or validation logs (CSV, boram-log/1)")
-      ->required();
-  sub->add_option("--params", opts->params,
-                  "Parameter files (J, tau_f and the supply; later files override earlier ones)")
-      ->required();
+  reads_files(
+      sub->add_option("logs", opts->logs, "Torque-speed or validation logs (CSV, boram-log/1)")
+          ->required());
+  reads_files(sub->add_option(
+                     "--params", opts->params,
+                     "Parameter files (J, tau_f and the supply; later files override earlier ones)")
+                  ->required());
   sub->add_option("--wheel", opts->wheel, "left or right (default: the one that turned the most)")
       ->check(CLI::IsMember({"left", "right"}));
-  opts->measured_K_flag = sub->add_option(
-      "--measured-K-Nm-per-A", opts->measured_K,
-      "A torque constant measured directly (back-emf of a wheel turned at a known speed): pins K");
+  opts->measured_K_flag = sub->add_option("--measured-K-Nm-per-A", opts->measured_K,
+                                          "A torque constant measured directly (back-emf of a "
+                                          "wheel turned at a known speed): pins K")
+                              ->check(plausible("motor.measured_torque_constant_Nm_per_A"));
   sub->add_option("--measured-K-stddev", opts->measured_K_stddev, "Its standard deviation [N m/A]");
   sub->add_option("--structure", opts->structures,
                   "Drive structures to compare (ideal, resistive-drop, h-bridge-slow-decay, "
                   "h-bridge-fast-decay; default: all)");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
-  sub->add_option("--write-params", opts->write_params,
-                  "Write K, R and the [drive_model] table to this file of identified values");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  writes_file(
+      sub->add_option("--write-params", opts->write_params,
+                      "Write K, R and the [drive_model] table to this file of identified values"),
+      output_kinds::identified_params());
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(23, setup);

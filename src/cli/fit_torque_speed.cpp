@@ -9,6 +9,7 @@
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
 #include "cli/motor_fit_common.hpp"
+#include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "core/error.hpp"
 #include "io/figures.hpp"
@@ -105,17 +106,20 @@ void setup(CLI::App& root, int& exit_code) {
       "torque-speed",
       "Identify K and R from torque-speed logs: each constant-duty step's spin-up from rest is "
       "fitted (the paper's section 6.2, eq. 26); J and tau_f must be known");
-  sub->add_option("logs", opts->fit.logs, "Torque-speed logs (CSV, boram-log/1)")->required();
+  reads_files(
+      sub->add_option("logs", opts->fit.logs, "Torque-speed logs (CSV, boram-log/1)")->required());
   bind_motor_fit_flags(*sub, opts->fit, false);
   opts->reference_flag = sub->add_option(
       "--reference-duty", opts->reference_duty,
       "Duty (signed, [-1, 1]) of the curve whose K and R are reported at the top (default: the "
       "curve with the smallest |slope|, the paper's choice)");
-  sub->add_option("--write-params", opts->fit.write_params,
+  writes_file(sub->add_option(
+                  "--write-params", opts->fit.write_params,
                   "Write K and R (and their standard deviations) to this parameter file, updating "
-                  "only those keys if it exists; layer it after the robot file");
+                  "only those keys if it exists; layer it after the robot file"),
+              output_kinds::identified_params());
   add_plot_option(sub, opts->fit.plot, "each spin-up against its fit and the torque-speed lines");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(21, setup);

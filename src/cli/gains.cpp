@@ -8,7 +8,9 @@
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
 #include "cli/lqr_options.hpp"
+#include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
+#include "cli/ranges.hpp"
 #include "core/balance_model.hpp"
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
@@ -186,15 +188,18 @@ void setup(CLI::App& root, int& exit_code) {
       "gains",
       "Build the balancing model (eqs. 18-20), design the discrete LQR and write the "
       "balancing firmware's gains header");
-  sub->add_option("params", opts->params,
-                  "Parameter files (TOML); a key in a later file overrides an earlier one")
-      ->required();
+  reads_files(
+      sub->add_option("params", opts->params,
+                      "Parameter files (TOML); a key in a later file overrides an earlier one")
+          ->required());
   add_lqr_options(*sub, opts->lqr);
-  sub->add_option("-o,--output", opts->output,
-                  "Write the firmware gains header to this file (written whole or not at all)");
-  sub->add_option("--check", opts->check,
-                  "Exit 1 when this existing header is stale for the given parameters")
-      ->excludes("--output");
+  writes_file(
+      sub->add_option("-o,--output", opts->output,
+                      "Write the firmware gains header to this file (written whole or not at all)"),
+      output_kinds::gains_header());
+  reads_files(sub->add_option("--check", opts->check,
+                              "Exit 1 when this existing header is stale for the given parameters")
+                  ->excludes("--output"));
   add_plot_option(sub, opts->plot, "the closed- and open-loop poles in the z-plane");
   auto* upload = sub->add_flag(
       "--upload", opts->upload,
@@ -202,12 +207,13 @@ void setup(CLI::App& root, int& exit_code) {
       "by a CRC) and uses them from its next boot");
   auto* port = sub->add_option("--port", opts->port, "Serial port of the balancing firmware");
   sub->add_option("--baud", opts->baud, "Baud rate for --upload (default 250000, the firmware's)")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::PositiveNumber)
+      ->check(plausible("capture.baud"));
   upload->needs(port);
   port->needs(upload);
   upload->excludes("--check");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(50, setup);

@@ -9,7 +9,9 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
+#include "cli/ranges.hpp"
 #include "core/error.hpp"
 #include "core/imu_kalman.hpp"
 #include "io/atomic_file.hpp"
@@ -42,11 +44,13 @@ struct KalmanOptions {
   bool json = false;
 };
 
+constexpr std::string_view kTraceHeader =
+    "t_s,accel_angle_rad,gyro_rate_rad_s,gyro_angle_rad,kalman_angle_rad,kalman_bias_rad_s,"
+    "kalman_rate_rad_s,still";
+
 std::string trace_csv(const ImuAnalysis& a) {
   const ImuTrace& t = a.trace;
-  std::string out =
-      "t_s,accel_angle_rad,gyro_rate_rad_s,gyro_angle_rad,kalman_angle_rad,kalman_bias_rad_s,"
-      "kalman_rate_rad_s,still\n";
+  std::string out = std::string(kTraceHeader) + "\n";
   for (std::size_t i = 0; i < a.samples; ++i) {
     const bool still = i >= a.still.first && i < a.still.first + a.still.count;
     out += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{}\n", t.t_s[i],
@@ -300,16 +304,20 @@ void setup(CLI::App& root, int& exit_code) {
       "kalman",
       "Replay an IMU log through the firmware's Kalman filter (paper section 5.3), measure the "
       "gyro bias and the sensors' noise on its stillest stretch, and suggest Q and R");
-  sub->add_option("log", opts->log, "IMU log (CSV with accel_x, accel_y, gyro columns)")
-      ->required();
-  sub->add_option("--params", opts->params,
-                  "Parameter files whose [kalman] keys set the replayed tuning (flags override)");
+  reads_files(sub->add_option("log", opts->log, "IMU log (CSV with accel_x, accel_y, gyro columns)")
+                  ->required());
+  reads_files(sub->add_option(
+      "--params", opts->params,
+      "Parameter files whose [kalman] keys set the replayed tuning (flags override)"));
   sub->add_option("--q-angle", opts->q_angle,
-                  "Angle process noise density Q_angle, in rad^2/s (default 0.001, the paper's)");
+                  "Angle process noise density Q_angle, in rad^2/s (default 0.001, the paper's)")
+      ->check(plausible("kalman.q_angle_rad2_per_s"));
   sub->add_option("--q-gyro", opts->q_gyro,
-                  "Gyro-bias process noise density Q_gyro, in rad^2/s^3 (default 0.003)");
+                  "Gyro-bias process noise density Q_gyro, in rad^2/s^3 (default 0.003)")
+      ->check(plausible("kalman.q_gyro_rad2_per_s3"));
   sub->add_option("--r-angle", opts->r_angle,
-                  "Accelerometer-angle variance R_angle, in rad^2 (default 0.3)");
+                  "Accelerometer-angle variance R_angle, in rad^2 (default 0.3)")
+      ->check(plausible("kalman.r_angle_rad2"));
   sub->add_option("--still-s", opts->still_s, "Length of the still stretch to find, in seconds")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -319,17 +327,22 @@ void setup(CLI::App& root, int& exit_code) {
       ->capture_default_str();
   sub->add_option("--zero-counts", opts->zero_counts,
                   "ADC counts of the sensors' 2.5 V zero (the A0 reference), in counts")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(plausible("imu.zero_counts"));
   add_plot_option(sub, opts->plot,
                   "the accelerometer, integrated-gyro and filter angles and the bias estimate "
                   "against time (the paper's Figures 4 and 5)");
-  sub->add_option("-o,--output", opts->output,
-                  "Write the trace (accelerometer angle, integrated gyro, filter) as CSV");
-  sub->add_option("--write-params", opts->write_params,
-                  "Write the suggested tuning into this identified-values parameter file "
-                  "([kalman] keys; an existing file is updated)");
+  writes_file(
+      sub->add_option("-o,--output", opts->output,
+                      "Write the trace (accelerometer angle, integrated gyro, filter) as CSV"),
+      output_kinds::csv("a trace CSV written by boram kalman", std::string(kTraceHeader)));
+  writes_file(
+      sub->add_option("--write-params", opts->write_params,
+                      "Write the suggested tuning into this identified-values parameter file "
+                      "([kalman] keys; an existing file is updated)"),
+      output_kinds::identified_params());
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(45, setup);

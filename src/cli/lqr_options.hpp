@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <vector>
 
+#include "cli/ranges.hpp"
 #include "core/balance_model.hpp"
 #include "core/error.hpp"
 
@@ -21,15 +22,18 @@ struct LqrOptions {
 
 inline void add_lqr_options(CLI::App& sub, LqrOptions& o) {
   sub.add_option("--ts", o.ts_s, "Sample period of the controller, in seconds")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(plausible("lqr.ts_s"));
   sub.add_option("--q", o.q,
                  "State weights q for Q = diag(q), comma-separated, in the state order "
                  "x [1/m^2], theta [1/rad^2], x_dot [s^2/m^2], theta_dot [s^2/rad^2]")
       ->delimiter(',')
       ->expected(4)
-      ->default_str("100,100,1,1");
+      ->default_str("100,100,1,1")
+      ->check(plausible("lqr.q"));
   sub.add_option("--r", o.r, "Input weight R on the motor voltage, in 1/V^2")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(plausible("lqr.r"));
 }
 
 // The LQR weights of the options; throws boram::Error unless q has 4 weights.

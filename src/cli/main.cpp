@@ -6,6 +6,7 @@
 #include <new>
 
 #include "cli/command.hpp"
+#include "cli/paths.hpp"
 #include "core/error.hpp"
 
 namespace boram::cli {
@@ -46,6 +47,7 @@ int main(int argc, char** argv) {
   std::stable_sort(commands.begin(), commands.end(),
                    [](const auto& a, const auto& b) { return a.order < b.order; });
   for (const auto& command : commands) command.setup(app, exit_code);
+  boram::cli::verify_path_checks(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -57,6 +59,9 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     // Usage errors: unknown flag, missing argument, bad flag value (exit 2).
     fmt::print(stderr, "error: {} (run with --help for usage)\n", e.what());
+    return 2;
+  } catch (const boram::UsageError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
     return 2;
   } catch (const boram::Error& e) {
     fmt::print(stderr, "error: {}\n", e.what());

@@ -5,6 +5,8 @@
 #include <cmath>
 
 #include "cli/command.hpp"
+#include "cli/paths.hpp"
+#include "cli/ranges.hpp"
 #include "core/error.hpp"
 #include "io/log.hpp"
 #include "io/setup_metadata.hpp"
@@ -12,20 +14,28 @@
 namespace boram::cli {
 
 void bind_motor_fit_flags(CLI::App& sub, MotorFitOptions& o, bool for_joint) {
-  sub.add_option("--params", o.params,
-                 "Parameter files (TOML), later ones override earlier ones: J "
-                 "(motor.inertia_kgm2), tau_f (motor.friction_torque_Nm), and the supply voltage "
-                 "and PWM frequency (drive.*) for logs whose metadata lacks them")
-      ->expected(1, -1);
-  o.inertia_flag = sub.add_option(
-      "--inertia-kgm2", o.inertia_kgm2,
-      for_joint ? "Starting J in kg m^2 (default: from the drop-weight log, eqs. 23-25)"
-                : "J, the actuator's inertia in kg m^2 (default: motor.inertia_kgm2 of --params)");
-  o.friction_flag = sub.add_option(
-      "--friction-Nm", o.friction_Nm,
-      for_joint ? "Starting tau_f in N m (default: from the drop-weight log, eqs. 23-25)"
-                : "tau_f, the constant friction torque in N m (default: motor.friction_torque_Nm "
-                  "of --params)");
+  reads_files(
+      sub.add_option(
+             "--params", o.params,
+             "Parameter files (TOML), later ones override earlier ones: J "
+             "(motor.inertia_kgm2), tau_f (motor.friction_torque_Nm), and the supply voltage "
+             "and PWM frequency (drive.*) for logs whose metadata lacks them")
+          ->expected(1, -1));
+  o.inertia_flag =
+      sub.add_option(
+             "--inertia-kgm2", o.inertia_kgm2,
+             for_joint
+                 ? "Starting J in kg m^2 (default: from the drop-weight log, eqs. 23-25)"
+                 : "J, the actuator's inertia in kg m^2 (default: motor.inertia_kgm2 of --params)")
+          ->check(plausible("motor.inertia_kgm2"));
+  o.friction_flag =
+      sub.add_option(
+             "--friction-Nm", o.friction_Nm,
+             for_joint
+                 ? "Starting tau_f in N m (default: from the drop-weight log, eqs. 23-25)"
+                 : "tau_f, the constant friction torque in N m (default: motor.friction_torque_Nm "
+                   "of --params)")
+          ->check(plausible("motor.friction_torque_Nm"));
   sub.add_option("--wheel", o.wheel,
                  "Wheel whose encoder and duty to fit: left or right (default: the one that "
                  "turned the most)")

@@ -10,6 +10,8 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/paths.hpp"
+#include "cli/ranges.hpp"
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
 #include "io/params.hpp"
@@ -123,23 +125,28 @@ void setup(CLI::App& root, int& exit_code) {
       "plan-drop",
       "Plan a drop-weight run: the wheel's rate at the detach (eqs. 23-24) against the "
       "clamp voltage of the driver, and whether the motor leads must be unplugged");
-  sub->add_option("--params", opts->params,
-                  "Parameter files (layered in order): motor.inertia_kgm2, "
-                  "motor.friction_torque_Nm, motor.torque_constant_Nm_per_A, drive.supply_V")
-      ->required();
+  reads_files(
+      sub->add_option("--params", opts->params,
+                      "Parameter files (layered in order): motor.inertia_kgm2, "
+                      "motor.friction_torque_Nm, motor.torque_constant_Nm_per_A, drive.supply_V")
+          ->required());
   sub->add_option("--drop-m", opts->drop_m,
                   "How far the weight falls before the string leaves the rim, in m")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(plausible("load.drop_m"));
   sub->add_option("--mass-kg", opts->mass_kg, "The hanging weight's mass, in kg")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(plausible("load.mass_kg"));
   sub->add_option("--pulley-radius-m", opts->pulley_radius_m,
                   "The radius of the rim the string is wound on, in m")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(plausible("load.pulley_radius_m"));
   sub->add_option("--diode-drop-V", opts->diode_drop_V,
                   "The forward drop of each of the driver's clamp diodes, in V")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(plausible("drive.diode_drop_V"));
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(25, setup);

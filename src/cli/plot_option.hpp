@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include "cli/paths.hpp"
 #include "core/error.hpp"
 #include "io/plot.hpp"
 
@@ -22,12 +23,13 @@ inline CLI::Option* add_plot_option(CLI::App* sub, std::string& path, const std:
         }
       },
       "FILE.svg|.png|.pdf");
-  return sub
-      ->add_option("--plot", path,
-                   "Draw " + what +
-                       " into this file: SVG, or PNG/PDF by the extension .png/.pdf "
-                       "(needs gnuplot, Debian package gnuplot-nox)")
-      ->check(figure_path);
+  return writes_file(
+      sub->add_option("--plot", path,
+                      "Draw " + what +
+                          " into this file: SVG, or PNG/PDF by the extension .png/.pdf "
+                          "(needs gnuplot, Debian package gnuplot-nox)")
+          ->check(figure_path),
+      output_kinds::figure());
 }
 
 }  // namespace boram::cli

@@ -16,6 +16,7 @@
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
 #include "cli/lqr_options.hpp"
+#include "cli/paths.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
@@ -356,16 +357,21 @@ void setup(CLI::App& root, int& exit_code) {
       "report",
       "Write one self-contained HTML page (figures, identified values with uncertainties, "
       "gains, simulation verdict, input files with SHA-256) from parameter files and logs");
-  sub->add_option("files", opts->files,
-                  "Parameter files (TOML, layered in order) and experiment logs (CSV), in any "
-                  "order; logs are recognised by their '# format = boram-log/1' line")
-      ->required();
-  sub->add_option("-o,--output", opts->output_dir,
-                  "Folder to write report.html into (created if missing)")
-      ->required();
+  reads_files(
+      sub->add_option("files", opts->files,
+                      "Parameter files (TOML, layered in order) and experiment logs (CSV), in any "
+                      "order; logs are recognised by their '# format = boram-log/1' line")
+          ->required());
+  writes_files(sub->add_option("-o,--output", opts->output_dir,
+                               "Folder to write report.html into (created if missing)")
+                   ->required(),
+               {WrittenFile{[](const std::string& dir) {
+                              return (std::filesystem::path(dir) / "report.html").string();
+                            },
+                            output_kinds::report_page()}});
   add_lqr_options(*sub, opts->lqr);
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(90, setup);

@@ -10,7 +10,9 @@
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
 #include "cli/lqr_options.hpp"
+#include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
+#include "cli/ranges.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/error.hpp"
@@ -150,26 +152,32 @@ void setup(CLI::App& root, int& exit_code) {
       "simulate",
       "Closed-loop simulation of the balancing robot (nonlinear plant, discrete LQR "
       "as designed by `gains`); exit 1 when it falls");
-  sub->add_option("params", opts->params,
-                  "Parameter files (TOML) the controller is designed for; a key in a later file "
-                  "overrides an earlier one")
-      ->required();
-  sub->add_option("--plant", opts->plant,
-                  "Extra parameter files layered on top for the simulated robot only (e.g. a "
-                  "taller pendulum, without redesigning the controller)");
+  reads_files(sub->add_option(
+                     "params", opts->params,
+                     "Parameter files (TOML) the controller is designed for; a key in a later file "
+                     "overrides an earlier one")
+                  ->required());
+  reads_files(
+      sub->add_option("--plant", opts->plant,
+                      "Extra parameter files layered on top for the simulated robot only (e.g. a "
+                      "taller pendulum, without redesigning the controller)"));
   add_lqr_options(*sub, opts->lqr);
   sub->add_option("--gain-scale", opts->gain_scale,
                   "Multiply the designed K and Nbar by this factor (dimensionless, e.g. 0.5 "
                   "halves the gains)")
-      ->capture_default_str();
-  sub->add_option("--scenario", opts->scenario,
-                  "Scenario file (TOML, docs/simulation.md); default: the paper's section 10");
-  sub->add_option("-o,--output", opts->output,
-                  "Write the trace (CSV: t_s, x_m, theta_rad, x_dot_m_s, theta_dot_rad_s, "
-                  "v_left_V, v_right_V, x_ref_m, x_est_m) to this file");
+      ->capture_default_str()
+      ->check(plausible("simulate.gain_scale"));
+  reads_files(
+      sub->add_option("--scenario", opts->scenario,
+                      "Scenario file (TOML, docs/simulation.md); default: the paper's section 10"));
+  writes_file(
+      sub->add_option("-o,--output", opts->output,
+                      "Write the trace (CSV: t_s, x_m, theta_rad, x_dot_m_s, theta_dot_rad_s, "
+                      "v_left_V, v_right_V, x_ref_m, x_est_m) to this file"),
+      output_kinds::csv("a trace CSV written by boram simulate", closed_loop_trace_header(true)));
   add_plot_option(sub, opts->plot, "x, theta and the voltage against time, saturation shaded");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(60, setup);

@@ -9,6 +9,7 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/paths.hpp"
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
 #include "io/experiment.hpp"
@@ -92,21 +93,25 @@ void setup(CLI::App& root, int& exit_code) {
       root.add_subcommand("synth",
                           "Run an experiment file on the simulated robot and write its log (and a "
                           "LOG.truth.toml with the true values beside it)");
-  sub->add_option("experiment", opts->experiment,
-                  "Experiment file (TOML, CONTRACT section 5): drop-weight, torque-speed, "
-                  "validation or imu")
-      ->required();
-  sub->add_option("--plant", opts->plant,
-                  "Parameter files of the simulated robot (TOML, with an optional [simulation] "
-                  "table); a key in a later file overrides an earlier one")
-      ->required();
-  sub->add_option("-o,--output", opts->output,
-                  "The log to write (CSV, written whole or not at all)")
-      ->required();
+  reads_files(
+      sub->add_option("experiment", opts->experiment,
+                      "Experiment file (TOML, CONTRACT section 5): drop-weight, torque-speed, "
+                      "validation or imu")
+          ->required());
+  reads_files(
+      sub->add_option("--plant", opts->plant,
+                      "Parameter files of the simulated robot (TOML, with an optional [simulation] "
+                      "table); a key in a later file overrides an earlier one")
+          ->required());
+  writes_files(sub->add_option("-o,--output", opts->output,
+                               "The log to write (CSV, written whole or not at all)")
+                   ->required(),
+               {WrittenFile{{}, output_kinds::log()},
+                WrittenFile{truth_path_for, output_kinds::synth_truth()}});
   sub->add_option("--seed", opts->seed, "Seed of the noise generators (same seed, same log)")
       ->capture_default_str();
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(70, setup);

@@ -10,6 +10,7 @@
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
+#include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
@@ -37,9 +38,11 @@ nlohmann::json comparison_json(const SpeedComparison& c) {
   return j;
 }
 
+constexpr std::string_view kTraceHeader =
+    "log,t_s,duty,theta_measured_rad,theta_predicted_rad,w_measured_rad_s,w_predicted_rad_s";
+
 std::string trace_csv(const ValidationAnalysis& a) {
-  std::string out =
-      "log,t_s,duty,theta_measured_rad,theta_predicted_rad,w_measured_rad_s,w_predicted_rad_s\n";
+  std::string out = std::string(kTraceHeader) + "\n";
   for (std::size_t k = 0; k < a.logs.size(); ++k) {
     const LogValidation& v = a.logs[k];
     for (std::size_t i = 0; i < v.run.t_s.size(); ++i) {
@@ -116,18 +119,23 @@ void setup(CLI::App& root, int& exit_code) {
       "validate",
       "Judge the identified model on runs it was not fitted on: simulate the wheel under each "
       "log's recorded duties, open loop, and compare speeds (fit %, residual whiteness)");
-  sub->add_option("logs", opts->logs, "Torque-speed or validation logs (CSV, boram-log/1)")
-      ->required();
-  sub->add_option("--params", opts->params,
-                  "Parameter files describing the model (motor, [drive_model], friction)")
-      ->required();
+  reads_files(
+      sub->add_option("logs", opts->logs, "Torque-speed or validation logs (CSV, boram-log/1)")
+          ->required());
+  reads_files(
+      sub->add_option("--params", opts->params,
+                      "Parameter files describing the model (motor, [drive_model], friction)")
+          ->required());
   sub->add_option("--wheel", opts->wheel, "left or right (default: the one that turned the most)")
       ->check(CLI::IsMember({"left", "right"}));
-  sub->add_option("-o,--trace", opts->trace,
-                  "Write the measured and predicted angle and speed, one row per log row (CSV)");
+  writes_file(
+      sub->add_option(
+          "-o,--trace", opts->trace,
+          "Write the measured and predicted angle and speed, one row per log row (CSV)"),
+      output_kinds::csv("a trace CSV written by boram validate", std::string(kTraceHeader)));
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   add_plot_option(sub, opts->plot, "measured against predicted wheel speed, and the residual");
-  sub->callback([opts, &exit_code] { exit_code = run(*opts); });
+  set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 
 Registration registration(40, setup);

@@ -72,19 +72,18 @@ Experiment from_fields(const TomlFields& f) {
   }
   s.sample_rate_hz = f.required_number("sample_rate_hz", Sign::kPositive);
   if (s.sample_rate_hz > 20000) f.reject("sample_rate_hz", "must be at most 20000 Hz");
-  s.duration_s = f.required_number("duration_s", Sign::kPositive);
+  s.duration_s = f.required_plausible_number("duration_s", "experiment.duration_s");
   if (auto v = f.number("pwm_hz", Sign::kPositive)) {
     if (*v != 31370 && *v != 3921) {
       f.reject("pwm_hz", "must be 31370 or 3921 (Timer0 phase-correct, prescaler 1 or 8)");
     }
     s.pwm_hz = *v;
   }
-  if (auto v = f.number("supply_V", Sign::kPositive)) {
+  if (auto v = f.plausible_number("supply_V", "drive.supply_V")) {
     e.supply_V = *v;
     e.supply_V_where = f.where("supply_V");
   }
-  if (auto v = f.number("encoder_cpr", Sign::kPositive)) {
-    if (*v != std::floor(*v) || *v > 1e9) f.reject("encoder_cpr", "must be a whole number");
+  if (auto v = f.plausible_number("encoder_cpr", "sensors.encoder_cpr")) {
     e.encoder_cpr = static_cast<int>(*v);
     e.encoder_cpr_where = f.where("encoder_cpr");
   }
@@ -129,9 +128,9 @@ Experiment from_fields(const TomlFields& f) {
   }
   if (s.experiment == "validation") read_validation(f, s);
   if (s.experiment == "drop-weight") {
-    s.load_mass_kg = f.required_number("load_mass_kg", Sign::kPositive);
-    s.pulley_radius_m = f.required_number("pulley_radius_m", Sign::kPositive);
-    if (auto v = f.number("drop_m", Sign::kPositive)) s.drop_m = *v;
+    s.load_mass_kg = f.required_plausible_number("load_mass_kg", "load.mass_kg");
+    s.pulley_radius_m = f.required_plausible_number("pulley_radius_m", "load.pulley_radius_m");
+    if (auto v = f.plausible_number("drop_m", "load.drop_m")) s.drop_m = *v;
     if (auto v = f.number("release_s", Sign::kNonNegative)) s.release_s = *v;
     if (s.release_s >= s.duration_s) {
       // Name the key the file holds: without release_s, the default is too late.

@@ -72,26 +72,34 @@ toml::table& subtable(toml::table& t, std::string_view name) {
 
 }  // namespace
 
+std::optional<std::string> identified_params_refusal(const std::string& existing,
+                                                     const std::string& path) {
+  if (existing.find_first_not_of(" \t\r\n") == std::string::npos) return std::nullopt;
+  try {
+    ParamSet::parse(existing, path);  // a boram parameter file, valid as such
+  } catch (const Error& e) {
+    return fmt::format(
+        "{} (not rewriting it: --write-params updates only boram's own files of identified "
+        "values)",
+        e.what());
+  }
+  toml::table root = toml::parse(existing, path);
+  if (!root.contains("provenance")) {
+    return fmt::format(
+        "{}: has no [provenance] table, so it is not a file of identified values written by "
+        "boram; not rewriting it (write to a new file, e.g. identified.toml, and layer it: "
+        "boram gains {} identified.toml)",
+        path, path);
+  }
+  return std::nullopt;
+}
+
 std::string updated_identified_params(const std::optional<std::string>& existing,
                                       const std::string& path, const IdentifiedUpdate& update) {
   toml::table root;
   if (existing && existing->find_first_not_of(" \t\r\n") != std::string::npos) {
-    try {
-      ParamSet::parse(*existing, path);  // a boram parameter file, valid as such
-    } catch (const Error& e) {
-      throw Error(
-          fmt::format("{} (not rewriting it: --write-params updates only boram's own "
-                      "files of identified values)",
-                      e.what()));
-    }
+    if (auto why = identified_params_refusal(*existing, path)) throw Error(*why);
     root = toml::parse(*existing, path);
-    if (!root.contains("provenance")) {
-      throw Error(fmt::format(
-          "{}: has no [provenance] table, so it is not a file of identified values written by "
-          "boram; not rewriting it (write to a new file, e.g. identified.toml, and layer it: "
-          "boram gains {} identified.toml)",
-          path, path));
-    }
   }
   root.insert_or_assign("format", std::string(kParamsFormat));
   auto put = [&root](const std::string& key, auto value) {

@@ -29,6 +29,14 @@ struct IdentifiedUpdate {
   std::vector<std::pair<std::string, std::variant<double, std::string>>> provenance;
 };
 
+// Why the file at `path` whose contents are `existing` must not be updated
+// by --write-params (not a boram parameter file, or one without a
+// [provenance] table: a hand-written file); nullopt when it may (blank, or a
+// file of identified values). The one rule, used by the update below and by
+// the output check before a command reads anything (io/output_guard.hpp).
+std::optional<std::string> identified_params_refusal(const std::string& existing,
+                                                     const std::string& path);
+
 // The new text of the file at `path` whose current contents are `existing`
 // (nullopt or blank: a new file). Throws boram::Error naming `path` when the
 // existing file is not a boram parameter file, or has no [provenance] table

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "core/plausible.hpp"
 #include "io/atomic_file.hpp"
 
 namespace boram {
@@ -183,6 +184,7 @@ double checked_number(const std::string& file, const toml::node& node, std::stri
   if (spec.rule == Rule::kNonNegative && *value < 0) {
     reject(file, node, key, fmt::format("must not be negative ({})", spec.what));
   }
+  if (auto why = implausible(key, *value)) reject(file, node, key, *why);
   return *value;
 }
 

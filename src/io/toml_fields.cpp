@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "core/plausible.hpp"
 #include "io/atomic_file.hpp"
 
 namespace boram {
@@ -115,6 +116,21 @@ std::optional<std::vector<double>> TomlFields::numbers(std::string_view key, Sig
     out.push_back(*v);
   }
   return out;
+}
+
+std::optional<double> TomlFields::plausible_number(std::string_view key,
+                                                   std::string_view quantity) const {
+  std::optional<double> v = number(key);
+  if (v) {
+    if (auto why = implausible(quantity, *v)) reject(key, *why);
+  }
+  return v;
+}
+
+double TomlFields::required_plausible_number(std::string_view key,
+                                             std::string_view quantity) const {
+  if (auto v = plausible_number(key, quantity)) return *v;
+  throw Error(fmt::format("{}: missing required key '{}'", name_, key));
 }
 
 double TomlFields::required_number(std::string_view key, Sign sign) const {

@@ -26,6 +26,10 @@ class TomlFields {
   std::optional<double> number(std::string_view key, Sign sign = Sign::kAny) const;
   std::optional<std::string> string(std::string_view key) const;
   std::optional<std::vector<double>> numbers(std::string_view key, Sign sign = Sign::kAny) const;
+  // A number checked against the plausibility table (core/plausible.hpp)
+  // under `quantity` ("load.mass_kg"): the key's value must lie in its range.
+  std::optional<double> plausible_number(std::string_view key, std::string_view quantity) const;
+  double required_plausible_number(std::string_view key, std::string_view quantity) const;
   // The required forms throw "FILE: missing required key 'KEY'".
   double required_number(std::string_view key, Sign sign = Sign::kAny) const;
   std::string required_string(std::string_view key) const;

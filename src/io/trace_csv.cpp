@@ -4,9 +4,14 @@
 
 namespace boram {
 
-std::string closed_loop_trace_csv(const std::vector<TraceRow>& rows, bool with_reference) {
+std::string closed_loop_trace_header(bool with_reference) {
   std::string out = "t_s,x_m,theta_rad,x_dot_m_s,theta_dot_rad_s,v_left_V,v_right_V";
-  out += with_reference ? ",x_ref_m,x_est_m\n" : "\n";
+  if (with_reference) out += ",x_ref_m,x_est_m";
+  return out;
+}
+
+std::string closed_loop_trace_csv(const std::vector<TraceRow>& rows, bool with_reference) {
+  std::string out = closed_loop_trace_header(with_reference) + "\n";
   for (const TraceRow& r : rows) {
     out += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.6g},{:.6g}", r.t_s, r.x_m,
                        r.theta_rad, r.x_dot_m_s, r.theta_dot_rad_s, r.v_left_V, r.v_right_V);

@@ -5,16 +5,20 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "core/plausible.hpp"
 #include "workflow/wheel.hpp"
 
 namespace boram::workflow {
 namespace {
 
 double setup_value(const Log& log, const std::optional<double>& flag, const char* key,
-                   const char* flag_name) {
+                   const char* flag_name, const char* quantity) {
   if (flag) {
     if (!(std::isfinite(*flag) && *flag > 0)) {
-      throw Error(fmt::format("{} {}: must be positive", flag_name, *flag));
+      throw UsageError(fmt::format("{} {}: must be positive", flag_name, *flag));
+    }
+    if (auto why = implausible(quantity, *flag)) {
+      throw UsageError(fmt::format("{} {}: {}", flag_name, *flag, *why));
     }
     return *flag;
   }
@@ -26,6 +30,9 @@ double setup_value(const Log& log, const std::optional<double>& flag, const char
   if (!(std::isfinite(*meta) && *meta > 0)) {
     throw Error(fmt::format("{}: metadata '{}' = {} must be positive", log.path, key, *meta));
   }
+  if (auto why = implausible(quantity, *meta)) {
+    throw Error(fmt::format("{}: metadata '{}' = {}: {}", log.path, key, *meta, *why));
+  }
   return *meta;
 }
 
@@ -33,9 +40,10 @@ double setup_value(const Log& log, const std::optional<double>& flag, const char
 
 DropWeightSetup drop_weight_setup(const Log& log, const DropWeightRequest& request) {
   DropWeightSetup setup;
-  setup.load_mass_kg = setup_value(log, request.mass_kg, "load_mass_kg", "--mass-kg");
-  setup.pulley_radius_m =
-      setup_value(log, request.pulley_radius_m, "pulley_radius_m", "--pulley-radius-m");
+  setup.load_mass_kg =
+      setup_value(log, request.mass_kg, "load_mass_kg", "--mass-kg", "load.mass_kg");
+  setup.pulley_radius_m = setup_value(log, request.pulley_radius_m, "pulley_radius_m",
+                                      "--pulley-radius-m", "load.pulley_radius_m");
   if (!(std::isfinite(request.gravity_m_s2) && request.gravity_m_s2 > 0)) {
     throw Error(fmt::format("--gravity-m-s2 {}: must be positive", request.gravity_m_s2));
   }
@@ -55,6 +63,18 @@ DropWeightOptions drop_weight_options(const DropWeightRequest& request) {
 }
 
 DropWeightAnalysis analyse_drop_weight(const Log& log, const DropWeightRequest& request) {
+  // A log of another experiment is named as such (not by the first metadata
+  // key it happens to lack).
+  const std::pair<const char*, const char*> other_kinds[] = {
+      {"torque-speed", "boram fit torque-speed"},
+      {"validation", "boram validate"},
+      {"imu", "boram kalman"}};
+  for (const auto& [kind, command] : other_kinds) {
+    if (log.experiment == kind) {
+      throw Error(fmt::format("{}: experiment = {}, not a drop-weight log (its command is {})",
+                              log.path, log.experiment, command));
+    }
+  }
   DropWeightAnalysis a;
   a.wheel = choose_wheel(log, request.wheel);
   a.setup = drop_weight_setup(log, request);
@@ -63,7 +83,18 @@ DropWeightAnalysis analyse_drop_weight(const Log& log, const DropWeightRequest& 
   try {
     a.fit = fit_drop_weight(a.trace, a.setup, options);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {} wheel: {}", log.path, a.wheel, e.what()));
+    // The wheel was chosen because the other one's column is missing: say so,
+    // the true cause when the weight hung on that wheel.
+    const std::string other = a.wheel == "left" ? "right" : "left";
+    const std::string note =
+        !request.wheel && wheel_counts(log, other).empty()
+            ? fmt::format(
+                  " (the log has no enc_{} column, so the {} wheel is the only one it "
+                  "records; if the weight hung on the {} wheel, its encoder was not "
+                  "logged)",
+                  other, a.wheel, other)
+            : std::string();
+    throw Error(fmt::format("{}: {} wheel: {}{}", log.path, a.wheel, e.what(), note));
   }
   for (const std::string& w : a.fit.warnings) a.warnings.push_back(log.path + ": " + w);
   return a;
