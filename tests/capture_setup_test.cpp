@@ -77,17 +77,20 @@ TEST(CaptureSetup, ExperimentAndParameterFilesStateTheSetupWithTheirLines) {
   };
   EXPECT_EQ(
       message([] { parse_experiment(std::string(kExperiment) + "encoder_cpr = 12.5\n", "r"); }),
-      "r:5: key 'encoder_cpr' = 12.5: must be a whole number");
+      "r:5: key 'encoder_cpr' = 12.5: must be a whole number (an encoder resolution, in "
+      "counts/rev)");
   EXPECT_EQ(message([] { parse_experiment(std::string(kExperiment) + "supply_V = 0\n", "r"); }),
             "r:5: key 'supply_V' = 0: must be positive");
   ParamSet p = ParamSet::parse("format = \"boram-params/1\"\n[sensors]\nencoder_cpr = 64\n", "p");
   EXPECT_TRUE(p.warnings().empty());
   EXPECT_EQ(params_encoder_cpr(p)->value, 64);
   EXPECT_EQ(params_encoder_cpr(p)->source, "p:3 (sensors.encoder_cpr)");
-  ParamSet bad =
-      ParamSet::parse("format = \"boram-params/1\"\n[sensors]\nencoder_cpr = 6.5\n", "p");
-  EXPECT_EQ(message([&] { params_encoder_cpr(bad); }),
-            "p:3: key 'sensors.encoder_cpr' = 6.5: must be a whole number");
+  // A fractional count is refused when the file is read (core/plausible.hpp).
+  EXPECT_EQ(message([] {
+              ParamSet::parse("format = \"boram-params/1\"\n[sensors]\nencoder_cpr = 6.5\n", "p");
+            }),
+            "p:3: key 'sensors.encoder_cpr' = 6.5: must be a whole number (an encoder "
+            "resolution, in counts/rev)");
 }
 
 // Nothing gives a value: one error line naming what to give, exit 2 (a usage

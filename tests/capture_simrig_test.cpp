@@ -295,7 +295,7 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   write(log, "keep me\n");
   // No port at all.
   RunResult missing = run_boram({"capture", "--port", dir.file("no-such-port"), "--experiment", exp,
-                                 "-o", log, "--params", kRobot});
+                                 "-o", log, "--params", kRobot, "--force"});
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.err.find("error: " + dir.file("no-such-port")), std::string::npos)
       << missing.err;
@@ -306,8 +306,8 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   ASSERT_EQ(unlockpt(master), 0);
   const std::string slave = ptsname(master);
   const auto t0 = std::chrono::steady_clock::now();
-  RunResult quiet =
-      run_boram({"capture", "--port", slave, "--experiment", exp, "-o", log, "--params", kRobot});
+  RunResult quiet = run_boram(
+      {"capture", "--port", slave, "--experiment", exp, "-o", log, "--params", kRobot, "--force"});
   const double waited =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   close(master);

@@ -518,7 +518,9 @@ TEST(PlanDropCli, NumbersMatchTheClosedFormAndSayWhetherToUnplug) {
   // Usage errors exit 2; a bad value exits 1.
   EXPECT_EQ(boram("plan-drop").code, 2);
   r = boram("plan-drop --params " + robot + " --drop-m -1");
-  expect_error(r, "--drop-m -1: must be positive");
+  expect_error(r, 2,
+               "--drop-m: -1 is out of range: must be above 0 and at most 10 m (a drop height) "
+               "(run with --help for usage)");
 }
 
 }  // namespace

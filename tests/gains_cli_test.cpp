@@ -179,7 +179,7 @@ TEST(GainsCli, BadParameterFilesExitOneNamingFileLineAndKey) {
     text.replace(text.find(c.from), c.from.size(), c.to);
     write_text(dir.file("robot.toml"), text);
     write_text(dir.file("out.h"), "previous contents\n");
-    auto r = run_boram({"gains", dir.file("robot.toml"), "-o", dir.file("out.h")});
+    auto r = run_boram({"gains", dir.file("robot.toml"), "-o", dir.file("out.h"), "--force"});
     EXPECT_EQ(r.exit_code, 1) << c.to;
     expect_one_error_line(r, c.message);
     EXPECT_EQ(read_text(dir.file("out.h")), "previous contents\n") << c.to;
@@ -210,17 +210,19 @@ TEST(GainsCli, BadWeightsExitOneAndUsageErrorsExitTwo) {
     int code;
     std::string message;
   } cases[] = {
-      {{"--r", "0"}, 1, "input weight r = 0 must be positive"},
-      {{"--r", "-1"}, 1, "input weight r = -1 must be positive"},
-      {{"--q", "100,-1,1,1"}, 1, "positive semi-definite"},
+      // Out of their plausible ranges (core/plausible.hpp): usage errors.
+      {{"--r", "0"}, 2, "--r: 0 is out of range: must be above 0 and at most 1e+12 1/V^2"},
+      {{"--r", "-1"}, 2, "--r: -1 is out of range"},
+      {{"--q", "100,-1,1,1"}, 2, "--q: -1 is out of range: must be between 0 and 1e+12"},
+      {{"--ts", "0"}, 2, "--ts: 0 is out of range: must be between 0.0001 s and 1 s"},
       {{"--q", "0,100,1,1"}, 1, "no stabilising solution"},
-      {{"--ts", "0"}, 1, "sample period 0 s must be positive"},
       {{"--q", "1,2,3"}, 2, "--q"},
       {{"--ts", "fast"}, 2, "--ts"},
       {{"--frobnicate"}, 2, "--frobnicate"},
   };
   for (const Case& c : cases) {
-    std::vector<std::string> args = {"gains", robot, "-o", dir.file("out.h")};
+    // --force: out.h is not a header, and the failure must leave it anyway.
+    std::vector<std::string> args = {"gains", robot, "-o", dir.file("out.h"), "--force"};
     args.insert(args.end(), c.args.begin(), c.args.end());
     auto r = run_boram(args);
     EXPECT_EQ(r.exit_code, c.code) << c.args[0] << " " << r.err;

@@ -268,22 +268,24 @@ TEST(KalmanCli, BadInputFailsWithOneErrorLine) {
   r = run_boram({"kalman", short_log});
   EXPECT_EQ(r.exit_code, 1);
   expect_one_error_line(r, "short.csv: IMU record: 2 samples, at least 10 needed");
-  // A bad tuning value (exit 1) and a bad window (usage, exit 2).
+  // A tuning value out of its range and a bad window (usage, exit 2).
   const std::string log = dir.file("imu.csv");
   write_log(log, synthetic_imu_log(Truth{}));
   r = run_boram({"kalman", log, "--q-angle", "-1"});
-  EXPECT_EQ(r.exit_code, 1);
-  expect_one_error_line(r, "--q-angle");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err.rfind("error: --q-angle: -1 is out of range", 0), 0u) << r.err;
   r = run_boram({"kalman", log, "--still-s", "0"});
   EXPECT_EQ(r.exit_code, 2);
   r = run_boram({"kalman"});
   EXPECT_EQ(r.exit_code, 2);
-  // A bad parameter file for --write-params is left untouched.
+  // A bad parameter file for --write-params is refused (usage, exit 2,
+  // before the log is read) and left untouched.
   const std::string bad = dir.file("bad.toml");
   write_text(bad, "format = \"something-else/9\"\n");
   r = run_boram({"kalman", log, "--write-params", bad});
-  EXPECT_EQ(r.exit_code, 1);
-  expect_one_error_line(r, "bad.toml");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err.rfind("error: " + bad, 0), 0u) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
   EXPECT_EQ(read_text(bad), "format = \"something-else/9\"\n");
 }
 

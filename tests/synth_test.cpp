@@ -411,7 +411,8 @@ TEST(SimulationParams, RejectsBadValuesNamingFileLineAndKey) {
   EXPECT_EQ(simulation_error("inductance_H = -1\n"),
             "hw.toml:18: key 'simulation.inductance_H' = -1: must not be negative (an inductance)");
   EXPECT_EQ(simulation_error("encoder_cpr = 12.5\n"),
-            "hw.toml:18: key 'simulation.encoder_cpr' = 12.5: must be a whole number");
+            "hw.toml:18: key 'simulation.encoder_cpr' = 12.5: must be a whole number (an encoder "
+            "resolution, in counts/rev)");
   EXPECT_EQ(
       simulation_error("pwm_switching = 1\n"),
       "hw.toml:18: key 'simulation.pwm_switching' = 1: must be true or false, not an integer");

@@ -182,11 +182,12 @@ TEST(FitTorqueSpeedCli, RefusalsWriteNothing) {
   Log reversed = read_log(dir.file("good.csv"));
   for (auto& c : reversed.enc_left) c = -c;
   write_log(dir.file("reversed.csv"), reversed);
-  write_text(out, "format = \"boram-params/1\"\n");
+  write_text(out, "format = \"boram-params/1\"\n[provenance.other]\nlog = \"x.csv\"\n");
   auto r = run_boram({"fit", "torque-speed", dir.file("reversed.csv"), "--params",
                       source_path(kPaperRobot), "--write-params", out});
   expect_one_error_line(r, "non-physical result");
-  EXPECT_EQ(read_text(out), "format = \"boram-params/1\"\n");  // untouched
+  EXPECT_EQ(read_text(out),
+            "format = \"boram-params/1\"\n[provenance.other]\nlog = \"x.csv\"\n");  // untouched
   // Missing J, missing tau_f.
   auto j = run_boram({"fit", "torque-speed", dir.file("good.csv"), "--friction-Nm", "0.0019",
                       "--write-params", out});
@@ -194,7 +195,7 @@ TEST(FitTorqueSpeedCli, RefusalsWriteNothing) {
   auto f = run_boram({"fit", "torque-speed", dir.file("good.csv"), "--inertia-kgm2", "0.00053",
                       "--write-params", out});
   expect_one_error_line(f, "missing tau_f");
-  EXPECT_EQ(read_text(out), "format = \"boram-params/1\"\n");
+  EXPECT_EQ(read_text(out), "format = \"boram-params/1\"\n[provenance.other]\nlog = \"x.csv\"\n");
   // Not a torque-speed log; a wrong --reference-duty; a usage error (exit 2).
   Log drop = read_log(dir.file("good.csv"));
   drop.experiment = "drop-weight";

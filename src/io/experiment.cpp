@@ -72,18 +72,19 @@ Experiment from_fields(const TomlFields& f) {
   }
   s.sample_rate_hz = f.required_number("sample_rate_hz", Sign::kPositive);
   if (s.sample_rate_hz > 20000) f.reject("sample_rate_hz", "must be at most 20000 Hz");
-  s.duration_s = f.required_plausible_number("duration_s", "experiment.duration_s");
+  s.duration_s =
+      f.required_plausible_number("duration_s", "experiment.duration_s", Sign::kPositive);
   if (auto v = f.number("pwm_hz", Sign::kPositive)) {
     if (*v != 31370 && *v != 3921) {
       f.reject("pwm_hz", "must be 31370 or 3921 (Timer0 phase-correct, prescaler 1 or 8)");
     }
     s.pwm_hz = *v;
   }
-  if (auto v = f.plausible_number("supply_V", "drive.supply_V")) {
+  if (auto v = f.plausible_number("supply_V", "drive.supply_V", Sign::kPositive)) {
     e.supply_V = *v;
     e.supply_V_where = f.where("supply_V");
   }
-  if (auto v = f.plausible_number("encoder_cpr", "sensors.encoder_cpr")) {
+  if (auto v = f.plausible_number("encoder_cpr", "sensors.encoder_cpr", Sign::kPositive)) {
     e.encoder_cpr = static_cast<int>(*v);
     e.encoder_cpr_where = f.where("encoder_cpr");
   }
@@ -128,9 +129,10 @@ Experiment from_fields(const TomlFields& f) {
   }
   if (s.experiment == "validation") read_validation(f, s);
   if (s.experiment == "drop-weight") {
-    s.load_mass_kg = f.required_plausible_number("load_mass_kg", "load.mass_kg");
-    s.pulley_radius_m = f.required_plausible_number("pulley_radius_m", "load.pulley_radius_m");
-    if (auto v = f.plausible_number("drop_m", "load.drop_m")) s.drop_m = *v;
+    s.load_mass_kg = f.required_plausible_number("load_mass_kg", "load.mass_kg", Sign::kPositive);
+    s.pulley_radius_m =
+        f.required_plausible_number("pulley_radius_m", "load.pulley_radius_m", Sign::kPositive);
+    if (auto v = f.plausible_number("drop_m", "load.drop_m", Sign::kPositive)) s.drop_m = *v;
     if (auto v = f.number("release_s", Sign::kNonNegative)) s.release_s = *v;
     if (s.release_s >= s.duration_s) {
       // Name the key the file holds: without release_s, the default is too late.

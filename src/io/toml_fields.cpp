@@ -118,18 +118,18 @@ std::optional<std::vector<double>> TomlFields::numbers(std::string_view key, Sig
   return out;
 }
 
-std::optional<double> TomlFields::plausible_number(std::string_view key,
-                                                   std::string_view quantity) const {
-  std::optional<double> v = number(key);
+std::optional<double> TomlFields::plausible_number(std::string_view key, std::string_view quantity,
+                                                   Sign sign) const {
+  std::optional<double> v = number(key, sign);
   if (v) {
     if (auto why = implausible(quantity, *v)) reject(key, *why);
   }
   return v;
 }
 
-double TomlFields::required_plausible_number(std::string_view key,
-                                             std::string_view quantity) const {
-  if (auto v = plausible_number(key, quantity)) return *v;
+double TomlFields::required_plausible_number(std::string_view key, std::string_view quantity,
+                                             Sign sign) const {
+  if (auto v = plausible_number(key, quantity, sign)) return *v;
   throw Error(fmt::format("{}: missing required key '{}'", name_, key));
 }
 

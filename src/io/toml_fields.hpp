@@ -28,8 +28,11 @@ class TomlFields {
   std::optional<std::vector<double>> numbers(std::string_view key, Sign sign = Sign::kAny) const;
   // A number checked against the plausibility table (core/plausible.hpp)
   // under `quantity` ("load.mass_kg"): the key's value must lie in its range.
-  std::optional<double> plausible_number(std::string_view key, std::string_view quantity) const;
-  double required_plausible_number(std::string_view key, std::string_view quantity) const;
+  // `sign` is checked first, with its own words.
+  std::optional<double> plausible_number(std::string_view key, std::string_view quantity,
+                                         Sign sign = Sign::kAny) const;
+  double required_plausible_number(std::string_view key, std::string_view quantity,
+                                   Sign sign = Sign::kAny) const;
   // The required forms throw "FILE: missing required key 'KEY'".
   double required_number(std::string_view key, Sign sign = Sign::kAny) const;
   std::string required_string(std::string_view key) const;
