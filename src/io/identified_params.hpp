@@ -2,7 +2,7 @@
 // writes. Identified values never go into the user's hand-written parameter
 // file; they go to a file of their own that the user layers after it
 // (`boram gains robot.toml identified.toml`, a later file overriding an
-// earlier one, ../CONTRACT.md section 1). Each fit owns some keys (drop-weight:
+// earlier one, docs/formats.md). Each fit owns some keys (drop-weight:
 // motor.inertia_kgm2, motor.friction_torque_Nm,
 // motor.viscous_friction_Nm_s_per_rad and their _stddev) and one
 // provenance table ([provenance.drop_weight]); several fits can share one
