@@ -2,7 +2,7 @@
 // writes. Identified values never go into the user's hand-written parameter
 // file; they go to a file of their own that the user layers after it
 // (`boram gains robot.toml identified.toml`, a later file overriding an
-// earlier one, ../CONTRACT.md section 1). Each fit owns some keys (drop-weight:
+// earlier one, docs/formats.md). Each fit owns some keys (drop-weight:
 // motor.inertia_kgm2, motor.friction_torque_Nm,
 // motor.viscous_friction_Nm_s_per_rad and their _stddev) and one
 // provenance table ([provenance.drop_weight]); several fits can share one
@@ -28,6 +28,14 @@ struct IdentifiedUpdate {
   std::string provenance_name;
   std::vector<std::pair<std::string, std::variant<double, std::string>>> provenance;
 };
+
+// Why the file at `path` whose contents are `existing` must not be updated
+// by --write-params (not a boram parameter file, or one without a
+// [provenance] table: a hand-written file); nullopt when it may (blank, or a
+// file of identified values). The one rule, used by the update below and by
+// the output check before a command reads anything (io/output_guard.hpp).
+std::optional<std::string> identified_params_refusal(const std::string& existing,
+                                                     const std::string& path);
 
 // The new text of the file at `path` whose current contents are `existing`
 // (nullopt or blank: a new file). Throws boram::Error naming `path` when the
