@@ -1,6 +1,6 @@
 // What the fuzz targets share: a property check that stops the fuzzer with a
 // message (libFuzzer then saves the input as a crash), and the rule every
-// boram::Error must follow (../CONTRACT.md section 1: it names the file, and
+// boram::Error must follow (docs/usage.md and docs/reliability.md: it names the file, and
 // the line where there is one).
 #pragma once
 

@@ -1,6 +1,6 @@
 // The experiment file reader (src/io/experiment.hpp) on arbitrary text.
 // Either it throws boram::Error naming the file and line (or the missing
-// key), or the experiment keeps every rule of ../CONTRACT.md section 5.
+// key), or the experiment keeps every rule of docs/formats.md.
 #include <array>
 #include <cmath>
 #include <cstdint>

@@ -1,6 +1,6 @@
 // The log reader (src/io/log.hpp) on arbitrary text. Either it throws
 // boram::Error naming the file and line (or a file-level fault), or it returns
-// a log that keeps every promise of ../CONTRACT.md section 3, and that
+// a log that keeps every promise of docs/formats.md, and that
 // format_log writes back to text that reads the same.
 #include <array>
 #include <cmath>

@@ -297,7 +297,7 @@ TEST(FitDropWeightCli, RecoversTheSimulatedRobotsValues) {
       boram(std::string("synth ") + BORAM_SOURCE_DIR + "/experiments/drop-weight.toml --plant " +
             BORAM_SOURCE_DIR + "/datasets/boram-paper/robot.toml -o " + log);
   ASSERT_EQ(r.code, 0) << r.err;
-  // The truth: the plant's parameter file (CONTRACT section 6: with no
+  // The truth: the plant's parameter file (docs/firmware.md: with no
   // [simulation] table a fit must give back the file's J and tau_f).
   const RobotParams plant = robot_params(
       ParamSet::load({std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/robot.toml"}));

@@ -1,4 +1,4 @@
-// Experiment logs: ../CONTRACT.md section 3. Every malformed case names the
+// Experiment logs: docs/formats.md. Every malformed case names the
 // file and line and says what is wrong.
 #include "io/log.hpp"
 

@@ -1,4 +1,4 @@
-// Parameter files: ../CONTRACT.md section 2.
+// Parameter files: docs/formats.md.
 #include "io/params.hpp"
 
 #include <gtest/gtest.h>

@@ -40,7 +40,7 @@ struct CaptureOptions {
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop = true; }
 
-// The experiment file (../CONTRACT.md section 5, io/experiment.hpp) as the
+// The experiment file (docs/formats.md, io/experiment.hpp) as the
 // capture's set-up.
 CaptureSetup read_setup(const std::string& path, Experiment& x) {
   x = read_experiment(path);

@@ -93,11 +93,10 @@ void setup(CLI::App& root, int& exit_code) {
       root.add_subcommand("synth",
                           "Run an experiment file on the simulated robot and write its log (and a "
                           "LOG.truth.toml with the true values beside it)");
-  reads_files(
-      sub->add_option("experiment", opts->experiment,
-                      "Experiment file (TOML, CONTRACT section 5): drop-weight, torque-speed, "
-                      "validation or imu")
-          ->required());
+  reads_files(sub->add_option("experiment", opts->experiment,
+                              "Experiment file (TOML, docs/formats.md): drop-weight, torque-speed, "
+                              "validation or imu")
+                  ->required());
   reads_files(
       sub->add_option("--plant", opts->plant,
                       "Parameter files of the simulated robot (TOML, with an optional [simulation] "

@@ -34,7 +34,7 @@ struct KalmanSteadyState {
 KalmanSteadyState kalman_steady_state(const KalmanTuning& tuning, double dt_s);
 
 // Raw 10-bit counts, one entry per sample (the log columns accel_x, accel_y,
-// gyro of ../CONTRACT.md section 3).
+// gyro of docs/formats.md).
 struct ImuSamples {
   std::vector<double> t_s, accel_x, accel_y, gyro;
 };

@@ -45,7 +45,7 @@ struct DriveModel {
   HBridge hbridge;
 };
 
-// Sensor constants: DESIGN.md section 2 (ADXL203 1000 mV/g, ADXRS300
+// Sensor constants: docs/kalman.md (ADXL203 1000 mV/g, ADXRS300
 // 5 mV/(deg/s), both 2.5 V at zero, on a 5 V 10-bit ADC).
 struct SensorModel {
   int encoder_cpr = 128;         // simulation.encoder_cpr: counts per wheel turn

@@ -1,4 +1,4 @@
-// Physical parameters of the robot, in SI units, as in ../CONTRACT.md section 2
+// Physical parameters of the robot, in SI units, as in docs/formats.md
 // and the BoRam paper's nomenclature (its Appendix A).
 #pragma once
 

@@ -1,5 +1,5 @@
 // Synthetic experiments: the plant (core/plant.hpp) run through the protocol
-// an experiment file describes (../CONTRACT.md section 5), sampled as the
+// an experiment file describes (docs/formats.md), sampled as the
 // logging firmware samples it, with the truth kept beside the samples.
 #pragma once
 

@@ -27,7 +27,7 @@ struct IdealMotor {
   double pulley_radius_m = 0;           // r_p
   double load_torque_sign = -1;         // s_g: -1 when positive duty lifts the weight
   double gravity_m_s2 = 9.81;
-  // At duty 0 the motor sees v = 0 (../CONTRACT.md section 6: exactly duty *
+  // At duty 0 the motor sees v = 0 (docs/firmware.md: exactly duty *
   // supply_V), so the back-emf brakes it with -(K^2/R) w. False: the bridge
   // is off and the motor coasts against friction alone.
   bool brake_at_zero_duty = true;

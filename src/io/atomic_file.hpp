@@ -1,4 +1,4 @@
-// Output files are written completely or not at all (../CONTRACT.md section 1):
+// Output files are written completely or not at all (docs/usage.md and docs/reliability.md):
 // the contents go to a temporary file ".NAME.tmp-PID-XXXXXX" in the same
 // folder, are flushed to disk (fsync), the temporary file is renamed over the
 // target and the folder is flushed too. A write killed before the rename

@@ -1,5 +1,5 @@
 // One experiment recorded from the logging firmware (docs/protocol.md) into a
-// log (../CONTRACT.md sections 3 and 5): handshake, configure, start, rows
+// log (docs/formats.md, logs and experiment files): handshake, configure, start, rows
 // written as the sample frames arrive, stop. The file is a valid log at every
 // moment: whole rows only, and the counters (frames_lost, frames_corrupt, ...)
 // are fixed-width metadata lines patched in place as the run goes.

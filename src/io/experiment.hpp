@@ -1,4 +1,4 @@
-// Experiment files (TOML, ../CONTRACT.md section 5): what the logging firmware
+// Experiment files (TOML, docs/formats.md): what the logging firmware
 // is told to do and what the log must record about the set-up. Read by
 // `boram synth` and `boram capture`; validated like parameter files (errors
 // name the file, line, key and value; unknown keys warn).

@@ -1,4 +1,4 @@
-// Experiment logs (CSV, ../CONTRACT.md section 3). Numbers are parsed with
+// Experiment logs (CSV, docs/formats.md). Numbers are parsed with
 // std::from_chars over one buffer holding the whole file: no streams, no
 // per-field allocation, so a million-row log reads in a fraction of a second.
 #include "io/log.hpp"

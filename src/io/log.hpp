@@ -1,4 +1,4 @@
-// Experiment logs (CSV, ../CONTRACT.md section 3): the reader every command
+// Experiment logs (CSV, docs/formats.md): the reader every command
 // uses and the writer beside it (capture, synthetic data). Columns are found
 // by name in any order; unknown columns are ignored.
 //

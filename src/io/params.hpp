@@ -1,4 +1,4 @@
-// Parameter files (TOML, ../CONTRACT.md section 2): reading, validation and
+// Parameter files (TOML, docs/formats.md): reading, validation and
 // layering. Each file is checked on its own (types, signs, finiteness, known
 // keys); a key in a later file overrides the same key in an earlier one, and
 // every value remembers the file and line it came from, so that an error about
@@ -60,7 +60,7 @@ class ParamSet {
   std::vector<std::string> warnings_;
 };
 
-// The robot of ../CONTRACT.md section 2; every key but gravity (default
+// The robot of docs/formats.md; every key but gravity (default
 // 9.81 m/s^2) is required. Throws boram::Error naming a missing key.
 RobotParams robot_params(const ParamSet& params);
 

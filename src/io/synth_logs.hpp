@@ -1,4 +1,4 @@
-// Logs (../CONTRACT.md section 3) from the ideal actuator's closed-form
+// Logs (docs/formats.md) from the ideal actuator's closed-form
 // traces (core/torque_speed_synth.hpp), for tests and benchmarks.
 #pragma once
 

@@ -1,4 +1,4 @@
-// What `boram synth` writes: the log (../CONTRACT.md section 3) and the truth
+// What `boram synth` writes: the log (docs/formats.md) and the truth
 // file beside it (LOG.truth.toml, format "boram-truth/1", docs/simulation.md).
 #pragma once
 

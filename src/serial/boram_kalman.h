@@ -6,7 +6,7 @@
  *
  * - IMU counts to physical units: ADXL203 (1000 mV/g) and ADXRS300
  *   (5 mV/(deg/s)), both 2.5 V at zero, through the ATmega168's 10-bit ADC
- *   with a 5 V reference; the IMU's 2.5 V reference is read on A0 (DESIGN.md
+ *   with a 5 V reference; the IMU's 2.5 V reference is read on A0 (docs/kalman.md
  *   section 2, the paper's Table 6).
  * - Body angle from the accelerometers, theta = atan2(ax, -ay) (eq. 21).
  * - The two-state (angle, gyro bias) Kalman filter of the paper's section 5.3.
@@ -32,7 +32,7 @@ extern "C" {
 #define BK_PI 3.14159265358979f
 
 /* The count a 2.5 V input reads (512): the zero to use when the A0 reference
- * was not recorded (the logs of ../CONTRACT.md section 3 hold A1-A3 only). */
+ * was not recorded (the logs of docs/formats.md hold A1-A3 only). */
 #define BK_NOMINAL_ZERO_COUNTS (BK_SENSOR_ZERO_V / BK_ADC_REFERENCE_V * BK_ADC_COUNTS)
 /* One ADC count in g (4.88 mg) and in rad/s (0.0170 rad/s = 0.977 deg/s). */
 #define BK_ACCEL_G_PER_COUNT (BK_ADC_REFERENCE_V / BK_ADC_COUNTS / BK_ACCEL_V_PER_G)

@@ -42,7 +42,7 @@ enum bp_type {
   BP_OVERRUN = 0x86        /* struct bp_overrun */
 };
 
-/* Experiments (../CONTRACT.md section 5). */
+/* Experiments (docs/formats.md). */
 enum bp_experiment {
   BP_EXP_DROP_WEIGHT = 0,  /* driver disabled, motors coasting */
   BP_EXP_TORQUE_SPEED = 1, /* duty steps with rests, both motors */

@@ -48,7 +48,7 @@ namespace {
 // simavr's messages go to stderr, errors only (stdout is
 // boram-simrig's "ready PATH" channel).
 void quiet_logger(avr_t*, const int level, const char* format, va_list ap) {
-  if (level > LOG_ERROR) return;  // not the Timer0 "UNSUPPORTED" warnings (DESIGN.md 5)
+  if (level > LOG_ERROR) return;  // not the Timer0 "UNSUPPORTED" warnings (docs/firmware.md)
   std::vfprintf(stderr, format, ap);
 }
 }  // namespace

@@ -1,5 +1,5 @@
 // The balancing firmware on the simulated board standing on the floor
-// (../CONTRACT.md section 6, `--apparatus balance`): the scenario's
+// (docs/firmware.md, `--apparatus balance`): the scenario's
 // disturbances applied to the plant, timed from the firmware's first tick (the
 // scenario build of firmware_balance.ino makes the wheel-position step
 // itself, timed the same way), the plant's trace and the firmware's

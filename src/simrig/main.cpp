@@ -1,5 +1,5 @@
 // boram-simrig: a firmware ELF in simavr against the simulated robot, its
-// serial port on a pseudo-terminal (../CONTRACT.md section 6); with
+// serial port on a pseudo-terminal (docs/firmware.md); with
 // `--apparatus balance --trace`, the balancing firmware through a scenario
 // (simrig/balance_run.hpp) with no pty.
 #include <fcntl.h>
@@ -325,7 +325,7 @@ int main(int argc, char** argv) {
       throw CLI::ValidationError("--trace", "needs --apparatus balance");
     }
   } catch (const CLI::ParseError& e) {
-    // Usage errors exit 2, as boram's (../CONTRACT.md section 1).
+    // Usage errors exit 2, as boram's (docs/usage.md and docs/reliability.md).
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
   }

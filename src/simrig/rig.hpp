@@ -1,4 +1,4 @@
-// The simulated robot of boram-simrig (../CONTRACT.md section 6): the
+// The simulated robot of boram-simrig (docs/firmware.md): the
 // firmware on the simulated board (simrig/avr_rig.hpp) wired to the plant
 // (core/plant.hpp). Each plant step (20 us) reads the L293D drive from the
 // board, advances the plant, and schedules the encoder edges that the step's
