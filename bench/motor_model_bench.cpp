@@ -12,6 +12,8 @@
 
 #include "bench.hpp"
 #include "core/drive_model.hpp"
+#include "core/drop_weight.hpp"
+#include "core/drop_weight_synth.hpp"
 #include "core/error.hpp"
 #include "core/motor_model_fit.hpp"
 #include "core/plant.hpp"
@@ -132,6 +134,49 @@ std::vector<Config> configs() {
   return out;
 }
 
+// J, tau_f (and b) from a drop-weight run on each drive's plant: 0.059 kg on
+// the 0.0293 m rim dropped 0.5 m, 128 counts at 500 Hz. Once with the motor
+// leads unplugged, as docs/drop-weight.md asks above the clamp speed, once
+// with them on the idle driver, whose clamp diodes brake the wheel above
+// K w = supply + 2 diode drops.
+void drop_weight_table(const std::vector<Config>& all) {
+  fmt::print(
+      "\nDrop-weight on the same plants (0.059 kg, 0.0293 m rim, 0.5 m drop, 128 CPR, 500 Hz):\n"
+      "{:<28} {:<14} | {:>7} {:>8} {:>11} {:>16} {:>8}\n{:<28} {:<14} | {:>7} {:>8} {:>11} {:>16} "
+      "{:>8}\n",
+      "hardware", "motor leads", "J", "tau_f", "b", "friction", "braking", "", "", "[%]", "[%]",
+      "[N m s/rad]", "chosen", "warned");
+  for (const Config& c : all) {
+    for (bool unplugged : {true, false}) {
+      Apparatus a;
+      a.kind = ApparatusKind::kDropWeight;
+      a.load_mass_kg = 0.059;
+      a.pulley_radius_m = 0.0293;
+      a.drop_m = 0.5;
+      a.wheel = 1;
+      SimulationParams sim = c.sim;
+      sim.sensors.encoder_cpr = 128;
+      const DriveInput drive = unplugged ? DriveInput::disconnected() : DriveInput::coasting();
+      const SyntheticEncoder enc = plant_drop_weight_encoder(c.robot, sim, a, drive, 1.0, 12, 500);
+      std::string row;
+      try {
+        const DropWeightFit f =
+            fit_drop_weight({enc.t_s, enc.counts, 128}, {a.load_mass_kg, a.pulley_radius_m, 9.81});
+        row = fmt::format("{:>+7.2f} {:>+8.2f} {:>11.2g} {:>16} {:>8}",
+                          pct(f.inertia_kgm2, c.robot.motor_inertia_kgm2),
+                          pct(f.friction_torque_Nm, c.robot.friction_torque_Nm),
+                          f.viscous_friction_Nm_s_per_rad, drop_weight_friction_name(f.friction),
+                          f.braking.detected ? "yes" : "no");
+      } catch (const Error& e) {
+        row = std::string("refused: ") + e.what();
+      }
+      fmt::print("{:<28} {:<14} | {}\n", c.name, unplugged ? "unplugged" : "on the driver", row);
+    }
+  }
+  fmt::print("(true b: 0 but on the viscous plant, {:.2g} N m s/rad)\n",
+             all.back().sim.drive.viscous_friction_Nm_s_per_rad);
+}
+
 void run(const Options& options) {
   std::vector<Config> all = configs();
   if (options.quick) all.resize(1);
@@ -220,6 +265,15 @@ SectionRegistration registration("motor-model",
                                  "K, R and the drive on simulated hardware: the paper's method "
                                  "against boram fit motor, with held-out validation",
                                  run);
+SectionRegistration drop_weight_registration(
+    "drive-drop-weight",
+    "J, tau_f and b from drop-weight runs on the motor-model section's plants, leads unplugged "
+    "and on the driver",
+    [](const Options& options) {
+      std::vector<Config> all = configs();
+      if (options.quick) all.resize(1);
+      drop_weight_table(all);
+    });
 
 }  // namespace
 }  // namespace boram::bench
