@@ -185,6 +185,8 @@ void check_output_paths(const std::vector<InputPath>& inputs,
     }
     if (out.kind == nullptr || !exists(out.path)) continue;
     const std::string head = head_of(out.path);
+    // An empty file (made by mktemp, or touched beforehand) holds nothing to lose.
+    if (head.find_first_not_of(" \t\r\n") == std::string::npos) continue;
     if (out.kind->recognises(out.path, head)) continue;
     if (out.kind->updates_in_place) {
       throw UsageError(out.kind->refusal
