@@ -13,6 +13,8 @@
 #include "core/drop_weight_synth.hpp"
 #include "core/error.hpp"
 #include "core/plant.hpp"
+#include "io/params.hpp"
+#include "io/simulation_params.hpp"
 
 namespace boram {
 namespace {
@@ -414,6 +416,57 @@ TEST(DropWeightBrakingDetection, ClampDiodesOnAConnectedMotorAreNamed) {
   // The same wheel with its leads unplugged: no warning.
   PlantRun unplugged = plant_run(robot, 0, DriveInput::disconnected());
   expect_no_braking_warning(fit_drop_weight(unplugged.trace, unplugged.setup));
+}
+
+// A motor with a large K reaches the clamp speed early in the pull: the
+// braking then holds the wheel back while the weight still pulls, and the
+// coast that follows is too short to show it (the bundled hardware model with
+// K 1.2 N m/A, R 400 ohm, as boram_bench drive-drop-weight runs it). The
+// pull's own hinge test names it (J is off by about 2x there); unplugged, the
+// same wheel gives J and tau_f and no warning.
+TEST(DropWeightBrakingDetection, ClampBrakingInThePullIsNamed) {
+  const ParamSet p =
+      ParamSet::load({std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/sim-hardware.toml"});
+  RobotParams robot = robot_params(p);
+  SimulationParams sim = simulation_params(p);
+  robot.torque_constant_Nm_per_A = 1.2;
+  robot.resistance_ohm = 400;
+  sim.drive.slow_decay = false;
+  sim.drive.inductance_H = 0.02;
+  sim.sensors.sample_jitter_s = 0;
+  sim.sensors.encoder_cpr = 128;
+  Apparatus a;
+  a.kind = ApparatusKind::kDropWeight;
+  a.load_mass_kg = 0.059;
+  a.pulley_radius_m = 0.0293;
+  a.drop_m = 0.5;
+  a.wheel = 1;
+  const double clamp_rate =
+      (robot.supply_V + 2 * sim.drive.diode_drop_V) / robot.torque_constant_Nm_per_A;
+  auto fit_of = [&](const DriveInput& drive) {
+    const SyntheticEncoder enc = plant_drop_weight_encoder(robot, sim, a, drive, 1.0, 12, 500);
+    return fit_drop_weight({enc.t_s, enc.counts, 128}, {a.load_mass_kg, a.pulley_radius_m, 9.81});
+  };
+  const DropWeightFit fit = fit_of(DriveInput::coasting());
+  std::printf(
+      "pull-braked plant: J %+.1f %%, braked above %.3g rad/s (true %.3g), chi2 %.1f -> "
+      "%.1f over %zu windows, in the pull: %d\n",
+      100 * (fit.inertia_kgm2 / robot.motor_inertia_kgm2 - 1), fit.braking.hinge_rate_rad_s,
+      clamp_rate, fit.braking.chi2_line, fit.braking.chi2_hinge, fit.braking.windows,
+      fit.braking.in_pull);
+  ASSERT_TRUE(fit.braking.detected);
+  EXPECT_TRUE(fit.braking.in_pull);
+  EXPECT_NEAR(fit.braking.hinge_rate_rad_s, clamp_rate, 0.15 * clamp_rate);
+  bool named = false;
+  for (const std::string& w : fit.warnings) {
+    named = named || (w.find("pulled by the weight") != std::string::npos &&
+                      w.find("unplug the motor leads") != std::string::npos);
+  }
+  EXPECT_TRUE(named);
+  const DropWeightFit clean = fit_of(DriveInput::disconnected());
+  expect_no_braking_warning(clean);
+  EXPECT_NEAR(clean.inertia_kgm2, robot.motor_inertia_kgm2, 0.01 * robot.motor_inertia_kgm2);
+  EXPECT_NEAR(clean.friction_torque_Nm, robot.friction_torque_Nm, 0.02 * robot.friction_torque_Nm);
 }
 
 // (d) The plan against the closed form of eqs. 23-24, computed here.

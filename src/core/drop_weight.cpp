@@ -648,10 +648,15 @@ double weighted_fit(const std::vector<double>& w, const std::vector<double>& y,
 
 }  // namespace
 
-DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t,
-                                             const std::vector<double>& theta, double q, double td,
-                                             double ts) {
+namespace {
+
+// The hinge test on one phase, [t_from, t_to]: the coast (the wheel slows,
+// y = its deceleration) or the pull (the wheel speeds up, y = its
+// acceleration). Either way a brake above w_c lowers y there.
+DropWeightBraking hinge_test(const std::vector<double>& t, const std::vector<double>& theta,
+                             double q, double td, double ts, bool coasting) {
   DropWeightBraking out;
+  out.in_pull = !coasting;
   // The coasting samples, a little away from the detach and the stop.
   const std::size_t begin = first_at_or_after(t, td);
   const std::size_t end = first_at_or_after(t, ts);
@@ -662,10 +667,12 @@ DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t,
   if (to <= from + 40) return out;
   // Windows of equal travel: the angle left to the stop goes as the square of
   // the rate, so the windows crowd where the wheel is fast.
-  constexpr int kWindows = 40;
   constexpr std::size_t kMinSamples = 8;
   const double start_angle = theta[from], travel = theta[to - 1] - theta[from];
   if (!(travel > 40 * q)) return out;
+  // 40 windows on the coast; on the pull, which is shorter, windows of at
+  // least 8 counts each (10 to 40 of them).
+  const int kWindows = coasting ? 40 : std::clamp(static_cast<int>(travel / (8 * q)), 10, 40);
   const double sigma_q = q / std::sqrt(12.0);
   // Each window's rate at its centre (a local parabola) and its variance
   // under independent errors of sigma_q; the deceleration at a window is the
@@ -702,13 +709,21 @@ DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t,
     sd.push_back(std::sqrt(var_beta[i + 1] + var_beta[i - 1]) / span);
   }
   if (rate.empty()) return out;
-  // Start after the fastest window: a braked run's fitted detach can sit
-  // early, and a difference across the peak rate is not coasting.
-  const auto fastest =
-      static_cast<std::size_t>(std::max_element(rate.begin(), rate.end()) - rate.begin()) + 1;
-  rate.erase(rate.begin(), rate.begin() + static_cast<std::ptrdiff_t>(fastest));
-  decel.erase(decel.begin(), decel.begin() + static_cast<std::ptrdiff_t>(fastest));
-  sd.erase(sd.begin(), sd.begin() + static_cast<std::ptrdiff_t>(fastest));
+  if (coasting) {
+    // Start after the fastest window: a braked run's fitted detach can sit
+    // early, and a difference across the peak rate is not coasting.
+    const auto fastest =
+        static_cast<std::size_t>(std::max_element(rate.begin(), rate.end()) - rate.begin()) + 1;
+    rate.erase(rate.begin(), rate.begin() + static_cast<std::ptrdiff_t>(fastest));
+    decel.erase(decel.begin(), decel.begin() + static_cast<std::ptrdiff_t>(fastest));
+    sd.erase(sd.begin(), sd.begin() + static_cast<std::ptrdiff_t>(fastest));
+  } else if (rate.size() > 2) {
+    // End two windows before the detach: a difference across the detach is
+    // not the pull.
+    rate.resize(rate.size() - 2);
+    decel.resize(decel.size() - 2);
+    sd.resize(sd.size() - 2);
+  }
   out.windows = rate.size();
   if (out.windows < 8) return out;
   Eigen::Vector3d line;
@@ -749,9 +764,26 @@ DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t,
   // place), and it adds deceleration at speed: at the top rate at least a
   // quarter more than friction below the hinge gives.
   const double extra = below - with_hinge;  // > 0: more deceleration
-  out.detected = out.chi2_line - out.chi2_hinge > 25 && best_coef(2) < 0 &&
+  // On the pull, with fewer windows, a drop of 10 (p = 0.007 for two
+  // parameters) with the same size of effect.
+  const double min_drop = coasting ? 25 : 10;
+  out.detected = out.chi2_line - out.chi2_hinge > min_drop && best_coef(2) < 0 &&
                  extra > 0.25 * std::abs(below) && std::abs(below) > 0;
   return out;
+}
+
+}  // namespace
+
+DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t,
+                                             const std::vector<double>& theta, double q, double td,
+                                             double ts) {
+  return hinge_test(t, theta, q, td, ts, true);
+}
+
+DropWeightBraking detect_drop_weight_braking_in_pull(const std::vector<double>& t,
+                                                     const std::vector<double>& theta, double q,
+                                                     double release_s, double td) {
+  return hinge_test(t, theta, q, release_s, td, false);
 }
 
 DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& setup,
@@ -947,7 +979,30 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
   if (options.detect_braking) {
     fit.braking =
         detect_drop_weight_braking(trace.t_s, data.theta, q, fit.detach_time_s, fit.stop_time_s);
-    if (fit.braking.detected) {
+    if (!fit.braking.detected) {
+      // The clamp can act in the pull, when the weight drives the wheel past
+      // the clamp speed and the coast that follows is short.
+      // From the first count that moved: a braked pull, fitted with a
+      // constant torque, can put the fitted release well before it.
+      const double pull_from = std::max(fit.release_time_s, trace.t_s[ph.first_move]);
+      const DropWeightBraking pull = detect_drop_weight_braking_in_pull(
+          trace.t_s, data.theta, q, pull_from, fit.detach_time_s);
+      if (pull.detected) fit.braking = pull;
+    }
+    if (fit.braking.detected && fit.braking.in_pull) {
+      const DropWeightBraking& b = fit.braking;
+      fit.warnings.push_back(fmt::format(
+          "the wheel is braked above {:.3g} rad/s: pulled by the weight at {:.3g} rad/s it "
+          "accelerates at {:.3g} rad/s^2 where the pull seen below {:.3g} rad/s predicts {:.3g} "
+          "rad/s^2 (over {} windows of the pull, a hinge at {:.3g} rad/s lowers the chi-square "
+          "from {:.1f} to {:.1f}), which neither Coulomb nor viscous friction explains: the "
+          "motor leads are probably still connected to the driver, whose clamp diodes conduct "
+          "once the back-emf K w exceeds supply + 2 diode drops; unplug the motor leads for a "
+          "drop-weight run (J and tau_f above are biased; `boram plan-drop` gives the drops "
+          "that stay below the clamp voltage)",
+          b.hinge_rate_rad_s, b.top_rate_rad_s, b.top_decel_rad_s2, b.hinge_rate_rad_s,
+          b.line_decel_rad_s2, b.windows, b.hinge_rate_rad_s, b.chi2_line, b.chi2_hinge));
+    } else if (fit.braking.detected) {
       const DropWeightBraking& b = fit.braking;
       fit.warnings.push_back(fmt::format(
           "the wheel is braked above {:.3g} rad/s: coasting at {:.3g} rad/s it decelerates at "

@@ -130,6 +130,7 @@ struct DropWeightStructureFit {
 // line (Coulomb + viscous) against a line with a hinge at the rate w_c.
 struct DropWeightBraking {
   bool detected = false;
+  bool in_pull = false;  // found in the pull (the wheel speeding up), not the coast
   std::size_t windows = 0;
   double hinge_rate_rad_s = 0;           // w_c: braked above this rate
   double chi2_line = 0, chi2_hinge = 0;  // of the window decelerations, noise-scaled
@@ -141,6 +142,15 @@ DropWeightBraking detect_drop_weight_braking(const std::vector<double>& t_s,
                                              const std::vector<double>& theta_rad,
                                              double quantum_rad, double detach_time_s,
                                              double stop_time_s);
+// The same test on the pull, from the release to the detach: each window's
+// acceleration against its rate (constant for Coulomb friction, a line for
+// viscous), so a brake that acts while the weight still pulls is seen when
+// the coast that follows is too short to show it. `top_decel_rad_s2` and
+// `line_decel_rad_s2` then hold accelerations (positive).
+DropWeightBraking detect_drop_weight_braking_in_pull(const std::vector<double>& t_s,
+                                                     const std::vector<double>& theta_rad,
+                                                     double quantum_rad, double release_time_s,
+                                                     double detach_time_s);
 
 struct DropWeightOptions {
   std::size_t min_phase_samples = 10;  // accelerating and coasting, each
