@@ -79,6 +79,15 @@ target_compile_options(boram PRIVATE ${BORAM_WARNINGS})
 # CLI11, fmt and nlohmann/json are heavy headers included by every subcommand.
 target_precompile_headers(boram PRIVATE <CLI/CLI.hpp> <fmt/format.h> <nlohmann/json.hpp>
                           <Eigen/Dense>)
+# Unity build: the subcommands' code generation is mostly the same CLI11, fmt
+# and json templates, so compiling them in three batches instead of one file
+# each saves two thirds of this target's time. Each subcommand's file-local
+# names live in a namespace named after the file (fit_motor_cmd, ...) so
+# that batched files cannot clash; paths.cpp keeps its anonymous namespace
+# and compiles alone.
+set_target_properties(boram PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 7)
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/cli/paths.cpp
+                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 # Optional parts (simulated rig, firmware, benchmarks) add themselves here.
 file(GLOB BORAM_EXTRA_CMAKE CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/*.cmake)

@@ -3,7 +3,7 @@
 # simrig parts. Run: cmake --build build --target bench-firmware
 # Included before firmware.cmake and simrig.cmake: wait for their targets.
 function(boram_bench_firmware)
-  if(NOT TARGET boram_simrig_core OR NOT TARGET firmware_logger_atmega168)
+  if(BORAM_SANITIZE OR NOT TARGET boram_simrig_core OR NOT TARGET firmware_logger_atmega168)
       return()
     endif()
   add_executable(boram-bench-firmware ${PROJECT_SOURCE_DIR}/bench/firmware/firmware_bench.cpp)

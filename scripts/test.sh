@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, runs every test through
-# CTest, then builds and runs the whole suite again under the address and
-# undefined-behaviour sanitizers, then fuzzes each reader for a bounded time
+# CTest, then builds and runs the suite again under the address and
+# undefined-behaviour sanitizers (all but the eight slowest repeats, below),
+# then fuzzes each reader for a bounded time
 # (scripts/fuzz.sh; BORAM_FUZZ_SECONDS per target, default 30).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -9,14 +10,31 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 
 echo "== release build and tests" >&2
 BORAM_BUILD_DIR=$root/build "$root/scripts/build.sh" -DBORAM_WERROR=ON
-ctest --test-dir "$root/build" -j2 --output-on-failure
+# The soak runs 10 firmware minutes here (750 000 rows; 30 when run by
+# itself: docs/reliability.md, "Soak").
+BORAM_SOAK_MINUTES=${BORAM_SOAK_MINUTES:-10} ctest --test-dir "$root/build" -j2 --output-on-failure
 
 echo "== sanitizer build (address, undefined) and tests" >&2
 BORAM_BUILD_DIR=$root/build-asan "$root/scripts/build.sh" -DBORAM_SANITIZE=ON \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DBORAM_WERROR=ON
+# Every test runs under the sanitizers but these, the slowest there (45-180 s
+# each, 13 minutes of the run together): each repeats, on other data, a whole
+# fit that the tests named beside it already run under the sanitizers, so
+# they add time and no code. The release run above has them all.
+release_only=(
+  ComparePwmRuleCli.ReportAndComparePwmRecommendTheSameFrequency              # ComparePwmCli.*, ReportCli.*
+  ComparePwmValidationCli.RecommendsTheFrequencyWhoseModelPredictsItsHeldOutStepsBest  # ...AValidationLogIsHeldOutForItsFrequency
+  Datasets.ComparePwmRecommendsThePapersFrequency                             # ComparePwmCli.*
+  DropWeightFrictionChoice.CoulombPlantKeepsCoulomb                           # ...ViscousPlantChoosesViscous
+  DropWeightBrakingDetection.ClampBrakingInThePullIsNamed                     # ...ClampDiodesOnAConnectedMotorAreNamed
+  FitDropWeightCli.RecoversTheTruthForEitherWheelAndDirection                 # FitDropWeightCli.* (the rest)
+  FitDropWeightCli.FlagsOverrideTheLogsMassAndRadius
+  FitDropWeightCli.WritesItsOwnFileThatLayersOverTheRobotFile
+)
+skip=$(IFS='|'; echo "^(${release_only[*]})\$")
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  BORAM_SANITIZED=1 ctest --test-dir "$root/build-asan" -j2 --output-on-failure
+  BORAM_SANITIZED=1 ctest --test-dir "$root/build-asan" -j2 --output-on-failure -E "$skip"
 
 echo "== fuzzing (libFuzzer, address, undefined)" >&2
 "$root/scripts/fuzz.sh"

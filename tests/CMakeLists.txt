@@ -8,6 +8,10 @@ find_package(EXPAT REQUIRED)
 target_link_libraries(boram_tests PRIVATE boram_workflow boram_io GTest::gtest GTest::gtest_main EXPAT::EXPAT)
 target_compile_options(boram_tests PRIVATE ${BORAM_WARNINGS})
 target_precompile_headers(boram_tests PRIVATE <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Dense>)
+# Unity build in batches of eight files (half the compile time of one file
+# each); every test file's helpers live in a namespace named after the file
+# (plant_test, ...), so batched files cannot clash.
+set_target_properties(boram_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 if(BORAM_SANITIZE)
   # GCC 12 at -O1 with the sanitizers reports std::regex internals as maybe
   # uninitialised (a false positive); the release build keeps the warning.

@@ -23,7 +23,7 @@
 #include "serial/boram_protocol.h"
 
 namespace boram {
-namespace {
+namespace back_emf_test {
 
 using testing::run_boram;
 using testing::source_path;
@@ -268,5 +268,5 @@ TEST(BackEmfCli, FitsASynthLogWritesTheMeasuredKAndRefusesBadInput) {
           "--divider-gain");
 }
 
-}  // namespace
+}  // namespace back_emf_test
 }  // namespace boram

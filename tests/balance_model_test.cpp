@@ -11,7 +11,7 @@
 #include "core/error.hpp"
 
 namespace boram {
-namespace {
+namespace balance_model_test {
 
 RobotParams paper_robot() {
   RobotParams p;
@@ -137,5 +137,5 @@ TEST(BalanceDesign, RejectsBadWeightsAndParameters) {
   EXPECT_THROW(design_balance_controller(paper_robot(), -0.02, LqrWeights{}), Error);
 }
 
-}  // namespace
+}  // namespace balance_model_test
 }  // namespace boram

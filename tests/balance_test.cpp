@@ -30,7 +30,7 @@
 #endif
 
 namespace boram {
-namespace {
+namespace balance_test {
 
 // The paper's robot, from the file the committed header is made from.
 RobotParams paper_robot() {
@@ -605,7 +605,7 @@ TEST(FirmwareBalanceSim, AReversedMotorFallsAndTheFirmwareCutsTheMotors) {
 }
 #endif
 
-}  // namespace
+}  // namespace balance_test
 }  // namespace boram
 
 #endif  // the logger's protocol is present

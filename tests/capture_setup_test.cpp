@@ -18,7 +18,7 @@
 #include "io/setup_metadata.hpp"
 
 namespace boram::testing {
-namespace {
+namespace capture_setup_test {
 
 constexpr const char* kExperiment =
     "format = \"boram-experiment/1\"\nexperiment = \"imu\"\n"
@@ -228,5 +228,5 @@ TEST(CaptureSetup, TheFitsWarnWhenALogDisagreesWithTheParameterFiles) {
   }
 }
 
-}  // namespace
+}  // namespace capture_setup_test
 }  // namespace boram::testing

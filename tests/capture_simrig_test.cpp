@@ -26,7 +26,7 @@
 #include "io/log.hpp"
 
 namespace boram::testing {
-namespace {
+namespace capture_simrig_test {
 
 const std::string kRobot = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/robot.toml";
 
@@ -443,7 +443,7 @@ TEST(GainsUploadSimrig, TheLoggingFirmwareIsNotTakenForTheBalancingOne) {
 }
 #endif
 
-}  // namespace
+}  // namespace capture_simrig_test
 }  // namespace boram::testing
 
 #endif

@@ -16,7 +16,7 @@
 #include "io/scenario.hpp"
 
 namespace boram {
-namespace {
+namespace closed_loop_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -277,5 +277,5 @@ TEST(SimulateCli, EnvelopeAgreesWithTheScenarioRunsOfEachDisturbance) {
   EXPECT_LT(h["max_cg_shift_rad"].get<double>(), e["max_cg_shift_rad"].get<double>());
 }
 
-}  // namespace
+}  // namespace closed_loop_test
 }  // namespace boram

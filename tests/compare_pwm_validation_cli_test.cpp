@@ -14,7 +14,7 @@
 #include "svg_check.hpp"
 
 namespace boram {
-namespace {
+namespace compare_pwm_validation_cli_test {
 
 using testing::check_svg;
 using testing::read_text;
@@ -205,5 +205,5 @@ TEST(ReportCli, ShowsTheMotorAndDriveAndTheValidation) {
   EXPECT_NE(html.find("h-bridge"), std::string::npos);
 }
 
-}  // namespace
+}  // namespace compare_pwm_validation_cli_test
 }  // namespace boram

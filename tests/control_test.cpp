@@ -8,7 +8,7 @@
 #include "core/error.hpp"
 
 namespace boram {
-namespace {
+namespace control_test {
 
 // The Riccati recursion P <- Q + A'PA - A'PB (R + B'PB)^-1 B'PA iterated to
 // convergence: a different algorithm from the doubling in solve_dare.
@@ -145,5 +145,5 @@ TEST(Poles, DiscreteToContinuous) {
   EXPECT_NEAR(p.time_constant_s, 1.0 / 3, 1e-9);
 }
 
-}  // namespace
+}  // namespace control_test
 }  // namespace boram

@@ -11,7 +11,7 @@
 #include "hardware_runs.hpp"
 
 namespace boram {
-namespace {
+namespace cross_validation_test {
 
 using test::bundled_hardware;
 using test::Hardware;
@@ -147,5 +147,5 @@ TEST(CrossValidation, HeldOutLogsAreJudgedWhole) {
   EXPECT_GE(cv.pooled.fit_percent, true_model_fit_percent(hw, held) - 3);
 }
 
-}  // namespace
+}  // namespace cross_validation_test
 }  // namespace boram

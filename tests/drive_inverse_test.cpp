@@ -16,7 +16,7 @@
 #include "serial/boram_balance.h"
 
 namespace boram {
-namespace {
+namespace drive_inverse_test {
 
 constexpr double kSupply = 9, kPwm = 31370;
 
@@ -190,5 +190,5 @@ TEST(DriveInverse, ClosedLoopWithTheInverseIsTheIdealLoop) {
   EXPECT_GT(plain_err, 5 * with_err);
 }
 
-}  // namespace
+}  // namespace drive_inverse_test
 }  // namespace boram

@@ -20,7 +20,7 @@
 #include "io/simulation_params.hpp"
 
 namespace boram {
-namespace {
+namespace drive_model_test {
 
 using test::bundled_hardware;
 using test::Hardware;
@@ -377,5 +377,5 @@ TEST(DriveModel, TheScalingSymmetryLeavesTheTorqueUnchanged) {
   }
 }
 
-}  // namespace
+}  // namespace drive_model_test
 }  // namespace boram

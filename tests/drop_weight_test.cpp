@@ -17,7 +17,7 @@
 #include "io/simulation_params.hpp"
 
 namespace boram {
-namespace {
+namespace drop_weight_test {
 
 EncoderTrace trace_of(const DropWeightTruth& truth) {
   SyntheticEncoder enc = ideal_drop_weight_encoder(truth);
@@ -504,5 +504,5 @@ TEST(DropWeightPlan, MatchesTheClosedForm) {
   EXPECT_EQ(message_of([&] { plan_drop_weight(in); }).rfind("the weight's torque", 0), 0u);
 }
 
-}  // namespace
+}  // namespace drop_weight_test
 }  // namespace boram

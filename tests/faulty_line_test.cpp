@@ -29,7 +29,7 @@
 #include "io/log.hpp"
 
 namespace boram::testing {
-namespace {
+namespace faulty_line_test {
 
 // One sample as the firmware sent it; tick and encoder counts unwrapped over
 // every sample the firmware sent.
@@ -410,7 +410,7 @@ TEST_P(FaultyLineCase, LogHoldsExactlyWhatArrivedAndCountsTheRest) {
 INSTANTIATE_TEST_SUITE_P(Cases, FaultyLineCase, ::testing::ValuesIn(line_cases()),
                          [](const ::testing::TestParamInfo<LineCase>& i) { return i.param.name; });
 
-}  // namespace
+}  // namespace faulty_line_test
 }  // namespace boram::testing
 
 #endif

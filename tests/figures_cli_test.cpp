@@ -11,7 +11,7 @@
 #include "svg_check.hpp"
 
 namespace boram {
-namespace {
+namespace figures_cli_test {
 
 using testing::check_svg;
 using testing::read_text;
@@ -89,11 +89,11 @@ TEST(FiguresCli, MissingGnuplotIsOneErrorLineNamingThePackage) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("gains.h")));  // nothing half done
 }
 
-}  // namespace
+}  // namespace figures_cli_test
 }  // namespace boram
 
 namespace boram {
-namespace {
+namespace figures_cli_test {
 
 // Synthetic logs from `boram synth` on the paper's robot (exact motor, no
 // [simulation] effects), one experiment file each.
@@ -240,5 +240,5 @@ TEST(FiguresCli, SimulatePlotShadesSaturationWhenTheVoltageClips) {
   EXPECT_TRUE(any_title_starts_with(s, "saturated ("));
 }
 
-}  // namespace
+}  // namespace figures_cli_test
 }  // namespace boram

@@ -16,7 +16,7 @@
 #include "firmware_board.hpp"
 
 namespace boram::test {
-namespace {
+namespace firmware_sim_test {
 
 TEST(FirmwareSim, AnswersHello) {
   Board b;
@@ -622,7 +622,7 @@ TEST(FirmwareSim, RejectsBadConfigurationAndStartBeforeConfigure) {
   EXPECT_TRUE(b.of_type(BP_SAMPLE).empty());
 }
 
-}  // namespace
+}  // namespace firmware_sim_test
 }  // namespace boram::test
 
 #endif

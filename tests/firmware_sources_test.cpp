@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <string>
 
-namespace {
+namespace firmware_sources_test {
 
 namespace fs = std::filesystem;
 
@@ -31,4 +31,4 @@ TEST(FirmwareSources, BalanceSketchLinksTheSharedCode) {
                            "boram_protocol.c", "boram_protocol.h", "boram_board.h"});
 }
 
-}  // namespace
+}  // namespace firmware_sources_test

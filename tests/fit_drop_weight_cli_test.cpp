@@ -21,7 +21,7 @@
 #include "io/params.hpp"
 
 namespace boram {
-namespace {
+namespace fit_drop_weight_cli_test {
 
 struct Outcome {
   int code;
@@ -523,11 +523,11 @@ TEST(PlanDropCli, NumbersMatchTheClosedFormAndSayWhetherToUnplug) {
                "(run with --help for usage)");
 }
 
-}  // namespace
+}  // namespace fit_drop_weight_cli_test
 }  // namespace boram
 
 namespace boram {
-namespace {
+namespace fit_drop_weight_cli_test {
 
 TEST(FitDropWeightCli, AMissingEncoderColumnIsNamedAsTheCause) {
   // The weight hung on the right wheel, but the log lacks enc_right: the
@@ -559,5 +559,5 @@ TEST(FitDropWeightCli, ALogOfAnotherExperimentIsNamedAsSuch) {
                imu + ": experiment = imu, not a drop-weight log (its command is boram kalman)");
 }
 
-}  // namespace
+}  // namespace fit_drop_weight_cli_test
 }  // namespace boram

@@ -7,7 +7,7 @@
 #include <cmath>
 
 namespace boram {
-namespace {
+namespace fitted_curves_test {
 
 TEST(FittedCurves, DropWeightRateIsTheDerivativeOfTheAngleModel) {
   DropWeightParams p;
@@ -63,5 +63,5 @@ TEST(FittedCurves, DifferenceRateIsExactForQuadraticsAndAveragesQuantisation) {
   }
 }
 
-}  // namespace
+}  // namespace fitted_curves_test
 }  // namespace boram

@@ -19,7 +19,7 @@
 #include "serial/boram_protocol.h"
 
 namespace boram {
-namespace {
+namespace fuzz_findings_test {
 
 template <typename F>
 std::string error_of(F&& f) {
@@ -158,5 +158,5 @@ TEST(FuzzFindings, CaptureDropsARepeatedSampleFrame) {
   EXPECT_EQ(log.meta("frames_lost"), "0");
 }
 
-}  // namespace
+}  // namespace fuzz_findings_test
 }  // namespace boram

@@ -7,7 +7,7 @@
 #include "cli_runner.hpp"
 
 namespace boram {
-namespace {
+namespace gains_cli_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -253,5 +253,5 @@ TEST(GainsCli, HelpNamesUnitsAndDefaults) {
   }
 }
 
-}  // namespace
+}  // namespace gains_cli_test
 }  // namespace boram

@@ -32,7 +32,7 @@
 #include "io/params.hpp"
 
 namespace boram {
-namespace {
+namespace interrupted_write_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -360,5 +360,5 @@ TEST(InterruptedWrite, GainsReplacingAnExistingHeader) {
   EXPECT_EQ(check.exit_code, 0) << check.err;
 }
 
-}  // namespace
+}  // namespace interrupted_write_test
 }  // namespace boram

@@ -20,7 +20,7 @@
 #include "io/params.hpp"
 
 namespace boram {
-namespace {
+namespace kalman_cli_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -303,5 +303,5 @@ TEST(ImuAnalysis, FindsTheStillestStretch) {
   EXPECT_EQ(a.trace.kalman_angle_rad.size(), log.rows());
 }
 
-}  // namespace
+}  // namespace kalman_cli_test
 }  // namespace boram

@@ -17,7 +17,7 @@
 #include "serial/boram_kalman.h"
 
 namespace boram {
-namespace {
+namespace kalman_test {
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -289,5 +289,5 @@ TEST(EncoderCoupling, Figure6WithThePapersEncoderIsBoundedByQuantisation) {
   EXPECT_LT(r.max_angle, r.max_filter_error + kPi / cpr + 1e-6);
 }
 
-}  // namespace
+}  // namespace kalman_test
 }  // namespace boram

@@ -12,7 +12,7 @@
 #include "core/error.hpp"
 
 namespace boram {
-namespace {
+namespace log_test {
 
 const char* kLog =
     "# format = boram-log/1\n"
@@ -263,5 +263,5 @@ TEST(Log, UnreadableFile) {
   }
 }
 
-}  // namespace
+}  // namespace log_test
 }  // namespace boram

@@ -15,7 +15,7 @@
 #include "io/params.hpp"
 
 namespace boram {
-namespace {
+namespace margins_test {
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -178,5 +178,5 @@ TEST_F(PapersRobot, FrequencyResponseIsTheLoopAtEachFrequency) {
   }
 }
 
-}  // namespace
+}  // namespace margins_test
 }  // namespace boram

@@ -15,7 +15,7 @@
 #include "io/synth_logs.hpp"
 
 namespace boram {
-namespace {
+namespace motor_model_cli_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -149,5 +149,5 @@ TEST(MotorModelCli, LogsItCannotUseAreRefusedWithOneLine) {
   expect_one_error_line(r, "drive_model.structure");
 }
 
-}  // namespace
+}  // namespace motor_model_cli_test
 }  // namespace boram

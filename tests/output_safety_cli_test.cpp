@@ -15,7 +15,7 @@
 #include "cli_runner.hpp"
 
 namespace boram {
-namespace {
+namespace output_safety_cli_test {
 
 namespace fs = std::filesystem;
 using testing::read_text;
@@ -219,5 +219,5 @@ TEST(OutputSafetyCli, WriteParamsUpdatesItsOwnFileEvenWhenItIsAnInput) {
   }
 }
 
-}  // namespace
+}  // namespace output_safety_cli_test
 }  // namespace boram

@@ -6,7 +6,7 @@
 #include "core/error.hpp"
 
 namespace boram {
-namespace {
+namespace params_test {
 
 const char* kRobot = R"(format = "boram-params/1"
 [body]
@@ -115,5 +115,5 @@ TEST(Params, LoadNamesUnreadableFiles) {
   }
 }
 
-}  // namespace
+}  // namespace params_test
 }  // namespace boram

@@ -11,7 +11,7 @@
 #include "core/error.hpp"
 
 namespace boram {
-namespace {
+namespace plant_test {
 
 // The paper's robot (Tables 2, 3, 8).
 RobotParams paper() {
@@ -435,11 +435,11 @@ TEST(MotorCurrent, TimeDomainMatchesPeriodicSteadyState) {
   EXPECT_NEAR(torque, expected, 1e-3 * std::abs(expected));
 }
 
-}  // namespace
+}  // namespace plant_test
 }  // namespace boram
 
 namespace boram {
-namespace {
+namespace plant_test {
 
 // A coasting (enable low) motor carries no current until its back-emf
 // exceeds supply_V + 2 diode drops; above, it charges the supply through the
@@ -468,5 +468,5 @@ TEST(Plant, CoastingMotorBrakesOnlyAboveTheSupply) {
   }
 }
 
-}  // namespace
+}  // namespace plant_test
 }  // namespace boram

@@ -17,7 +17,7 @@
 #include "io/params.hpp"
 
 namespace boram {
-namespace {
+namespace plausible_ranges_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -216,5 +216,5 @@ TEST(PlausibleFlagsCli, CaptureChecksEveryFlagBeforeOpeningThePort) {
   EXPECT_EQ(r.exit_code, 1) << r.err;
 }
 
-}  // namespace
+}  // namespace plausible_ranges_test
 }  // namespace boram

@@ -14,7 +14,7 @@
 #include "svg_check.hpp"
 
 namespace boram {
-namespace {
+namespace plot_test {
 
 using testing::check_svg;
 using testing::read_text;
@@ -187,5 +187,5 @@ TEST(Plot, ThinningKeepsTheEnvelopeAndTheOrder) {
   EXPECT_EQ(plot::thinned(small).y, small.y);
 }
 
-}  // namespace
+}  // namespace plot_test
 }  // namespace boram

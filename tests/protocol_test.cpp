@@ -12,7 +12,7 @@
 #include "io/capture.hpp"
 #include "serial/boram_protocol.h"
 
-namespace {
+namespace protocol_test {
 
 using Bytes = std::vector<std::uint8_t>;
 
@@ -396,4 +396,4 @@ TEST(CaptureSchedule, BoundariesStayWithinHalfASample) {
   EXPECT_THROW(boram::segment_ticks(std::vector<double>(17, 0.1), rate), boram::Error);
 }
 
-}  // namespace
+}  // namespace protocol_test

@@ -14,7 +14,7 @@
 #include "svg_check.hpp"
 
 namespace boram {
-namespace {
+namespace report_cli_test {
 
 using testing::check_svg;
 using testing::read_text;
@@ -224,5 +224,5 @@ TEST(ReportCli, ChromiumConsoleErrorsAreCaught) {
   EXPECT_NE(b.console[0].find("boram-probe"), std::string::npos) << b.console[0];
 }
 
-}  // namespace
+}  // namespace report_cli_test
 }  // namespace boram

@@ -6,7 +6,7 @@
 #include "cli_runner.hpp"
 
 namespace boram {
-namespace {
+namespace sha256_test {
 
 TEST(Sha256, MatchesTheStandardsExamples) {
   EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
@@ -30,5 +30,5 @@ TEST(Sha256, AgreesWithSha256sumAtEveryPaddingBoundary) {
   }
 }
 
-}  // namespace
+}  // namespace sha256_test
 }  // namespace boram

@@ -11,7 +11,7 @@
 #include "cli_runner.hpp"
 
 namespace boram {
-namespace {
+namespace synth_fit_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -129,5 +129,5 @@ TEST(Datasets, ComparePwmRecommendsThePapersFrequency) {
   expect_recovers(d, "tau_f_Nm", 0.0019, 0.005);
 }
 
-}  // namespace
+}  // namespace synth_fit_test
 }  // namespace boram

@@ -16,7 +16,7 @@
 #include "io/simulation_params.hpp"
 
 namespace boram {
-namespace {
+namespace synth_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -348,11 +348,11 @@ TEST(SynthCli, BadExperimentLeavesNoFile) {
   EXPECT_EQ(r.exit_code, 2);  // --plant is required
 }
 
-}  // namespace
+}  // namespace synth_test
 }  // namespace boram
 
 namespace boram {
-namespace {
+namespace synth_test {
 
 const char* kRobotWith = R"(format = "boram-params/1"
 [body]
@@ -422,5 +422,5 @@ TEST(SimulationParams, RejectsBadValuesNamingFileLineAndKey) {
   EXPECT_EQ(typo.warnings()[0], "hw.toml:18: unknown key 'simulation.inductance_mH' ignored");
 }
 
-}  // namespace
+}  // namespace synth_test
 }  // namespace boram

@@ -16,7 +16,7 @@
 #include "io/synth_logs.hpp"
 
 namespace boram {
-namespace {
+namespace torque_speed_cli_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -298,11 +298,11 @@ TEST(FitJointCli, RecoversAllFourWithTheirCovariance) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("no.toml")));
 }
 
-}  // namespace
+}  // namespace torque_speed_cli_test
 }  // namespace boram
 
 namespace boram {
-namespace {
+namespace torque_speed_cli_test {
 
 // The simulated robot of the plant module (boram synth, an independent
 // integration of the motor and wheel) runs the paper's experiment files; the
@@ -340,5 +340,5 @@ TEST(TorqueSpeedOnThePlant, FitsGiveThePlantsValuesBack) {
                         "still.csv");
 }
 
-}  // namespace
+}  // namespace torque_speed_cli_test
 }  // namespace boram

@@ -13,7 +13,7 @@
 #include "core/torque_speed_synth.hpp"
 
 namespace boram {
-namespace {
+namespace torque_speed_test {
 
 constexpr double kTwoPi = 6.283185307179586;
 
@@ -322,5 +322,5 @@ TEST(TorqueSpeedJoint, ALoadedRunAloneFixesTheScale) {
   EXPECT_THROW(fit_joint({}, {runs[0]}, start), Error);
 }
 
-}  // namespace
+}  // namespace torque_speed_test
 }  // namespace boram

@@ -20,7 +20,7 @@
 #include "workflow/wheel.hpp"
 
 namespace boram {
-namespace {
+namespace workflow_test {
 
 using testing::read_text;
 using testing::run_boram;
@@ -341,5 +341,5 @@ TEST(ComparePwmRuleCli, ReportAndComparePwmRecommendTheSameFrequency) {
   }
 }
 
-}  // namespace
+}  // namespace workflow_test
 }  // namespace boram

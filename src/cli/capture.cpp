@@ -20,7 +20,7 @@
 #include "io/setup_metadata.hpp"
 
 namespace boram::cli {
-namespace {
+namespace capture_cmd {
 
 struct CaptureOptions {
   std::string port;
@@ -223,5 +223,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(10, setup);
 
-}  // namespace
+}  // namespace capture_cmd
 }  // namespace boram::cli

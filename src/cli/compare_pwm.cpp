@@ -25,7 +25,7 @@
 #include "workflow/torque_speed.hpp"
 
 namespace boram::cli {
-namespace {
+namespace compare_pwm_cmd {
 
 nlohmann::json comparison_json(const SpeedComparison& c) {
   return {{"fit_percent", c.fit_percent},
@@ -225,5 +225,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(30, setup);
 
-}  // namespace
+}  // namespace compare_pwm_cmd
 }  // namespace boram::cli

@@ -16,7 +16,7 @@
 #include "io/log.hpp"
 
 namespace boram::cli {
-namespace {
+namespace fit_back_emf_cmd {
 
 struct BackEmfOptionsCli {
   std::string log;
@@ -226,5 +226,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(23, setup);
 
-}  // namespace
+}  // namespace fit_back_emf_cmd
 }  // namespace boram::cli

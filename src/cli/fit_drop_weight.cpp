@@ -21,7 +21,7 @@
 #include "workflow/drop_weight.hpp"
 
 namespace boram::cli {
-namespace {
+namespace fit_drop_weight_cmd {
 
 struct DropWeightOptionsCli {
   std::string log;
@@ -236,5 +236,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(20, setup);
 
-}  // namespace
+}  // namespace fit_drop_weight_cmd
 }  // namespace boram::cli

@@ -21,7 +21,7 @@
 #include "workflow/wheel.hpp"
 
 namespace boram::cli {
-namespace {
+namespace fit_joint_cmd {
 
 struct FitJointOptions {
   MotorFitOptions fit;
@@ -171,5 +171,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(22, setup);
 
-}  // namespace
+}  // namespace fit_joint_cmd
 }  // namespace boram::cli

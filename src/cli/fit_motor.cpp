@@ -20,7 +20,7 @@
 #include "workflow/motor_model.hpp"
 
 namespace boram::cli {
-namespace {
+namespace fit_motor_cmd {
 
 using namespace boram::workflow;
 
@@ -233,5 +233,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(23, setup);
 
-}  // namespace
+}  // namespace fit_motor_cmd
 }  // namespace boram::cli

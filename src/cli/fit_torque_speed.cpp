@@ -16,7 +16,7 @@
 #include "io/identified_params.hpp"
 
 namespace boram::cli {
-namespace {
+namespace fit_torque_speed_cmd {
 
 struct FitTorqueSpeedOptions {
   MotorFitOptions fit;
@@ -124,5 +124,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(21, setup);
 
-}  // namespace
+}  // namespace fit_torque_speed_cmd
 }  // namespace boram::cli

@@ -23,7 +23,7 @@
 #include "workflow/drive_inverse.hpp"
 
 namespace boram::cli {
-namespace {
+namespace gains_cmd {
 
 struct GainsOptions {
   std::vector<std::string> params;
@@ -276,5 +276,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(50, setup);
 
-}  // namespace
+}  // namespace gains_cmd
 }  // namespace boram::cli

@@ -22,7 +22,7 @@
 #include "io/params.hpp"
 
 namespace boram::cli {
-namespace {
+namespace kalman_cmd {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegPerRad = 180 / kPi;
@@ -347,5 +347,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(45, setup);
 
-}  // namespace
+}  // namespace kalman_cmd
 }  // namespace boram::cli

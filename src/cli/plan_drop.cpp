@@ -17,7 +17,7 @@
 #include "io/params.hpp"
 
 namespace boram::cli {
-namespace {
+namespace plan_drop_cmd {
 
 // The bundled experiment (experiments/drop-weight.toml, the paper's Table 2
 // apparatus).
@@ -151,5 +151,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(25, setup);
 
-}  // namespace
+}  // namespace plan_drop_cmd
 }  // namespace boram::cli

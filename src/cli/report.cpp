@@ -35,7 +35,7 @@
 #include "workflow/torque_speed.hpp"
 
 namespace boram::cli {
-namespace {
+namespace report_cmd {
 
 struct ReportOptions {
   std::vector<std::string> files;
@@ -376,5 +376,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(90, setup);
 
-}  // namespace
+}  // namespace report_cmd
 }  // namespace boram::cli

@@ -27,7 +27,7 @@
 #include "workflow/drive_inverse.hpp"
 
 namespace boram::cli {
-namespace {
+namespace simulate_cmd {
 
 struct SimulateOptions {
   std::vector<std::string> params;
@@ -237,5 +237,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(60, setup);
 
-}  // namespace
+}  // namespace simulate_cmd
 }  // namespace boram::cli

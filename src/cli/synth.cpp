@@ -20,7 +20,7 @@
 #include "io/synth_output.hpp"
 
 namespace boram::cli {
-namespace {
+namespace synth_cmd {
 
 struct SynthOptions {
   std::string experiment;
@@ -115,5 +115,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(70, setup);
 
-}  // namespace
+}  // namespace synth_cmd
 }  // namespace boram::cli

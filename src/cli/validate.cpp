@@ -18,7 +18,7 @@
 #include "workflow/motor_model.hpp"
 
 namespace boram::cli {
-namespace {
+namespace validate_cmd {
 
 using namespace boram::workflow;
 
@@ -140,5 +140,5 @@ void setup(CLI::App& root, int& exit_code) {
 
 Registration registration(40, setup);
 
-}  // namespace
+}  // namespace validate_cmd
 }  // namespace boram::cli
