@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,7 +34,8 @@ struct Config {
 
 using Schedule = std::vector<std::pair<double, double>>;  // (duty, seconds)
 
-MotorRun bench_run(const Config& c, const Schedule& schedule, double pwm_hz, std::uint64_t seed) {
+MotorRun bench_run(const Config& c, const Schedule& schedule, double pwm_hz, std::uint64_t seed,
+                   std::size_t wheel = 1) {
   Plant plant(c.robot, c.sim, Apparatus{}, seed);
   MotorRun run;
   run.source = c.name;
@@ -48,7 +50,7 @@ MotorRun bench_run(const Config& c, const Schedule& schedule, double pwm_hz, std
       SensorReading s = plant.sense();
       run.t_s.push_back(t);
       run.duty.push_back(duty);
-      run.angle_rad.push_back(static_cast<double>(s.encoder_counts[1]) *
+      run.angle_rad.push_back(static_cast<double>(s.encoder_counts[wheel]) *
                               run.encoder_resolution_rad);
       DriveInput in = DriveInput::duties(duty, duty);
       in.pwm_hz = pwm_hz;
@@ -260,6 +262,68 @@ void run(const Options& options) {
       "K-R correlation; fit: validation fit % of wheel speed (paper's K, R with v = duty x "
       "supply; boram's model; the true model: the floor of quantisation and averaging).\n");
 }
+
+// Two motors that differ (docs/drive-model.md, "Two wheels"): each
+// configuration's right wheel gets K -10 %, R +9 % and 0.3 V more drop. The
+// same run's two encoder columns are fitted as `fit motor --wheel both`
+// does: the left over every structure, the right with the left's structure.
+void two_wheel_table(const std::vector<Config>& all, std::uint64_t seed) {
+  fmt::print(
+      "\nTwo wheels: the right motor K -10 %, R +9 %, drop +0.3 V; the paper's run at 31370 Hz, "
+      "both encoders.\n\n{:<28} | {:>8} {:>8} | {:>8} {:>8} | {:>9} {:>9} | {:>9} {:>9}\n",
+      "hardware", "L tq/V", "L K2/R", "R tq/V", "R K2/R", "tq/V mis", "true", "K2/R mis", "true");
+  fmt::print("{:<28} | {:>8} {:>8} | {:>8} {:>8} | {:>9} {:>9} | {:>9} {:>9}\n", "", "[%]", "[%]",
+             "[%]", "[%]", "[%]", "[%]", "[%]", "[%]");
+  const double hz = 31370;
+  for (Config c : all) {
+    c.sim.wheel[1].torque_constant_Nm_per_A = 0.9 * c.robot.torque_constant_Nm_per_A;
+    c.sim.wheel[1].resistance_ohm = 1.09 * c.robot.resistance_ohm;
+    c.sim.wheel[1].driver_drop_V = c.sim.drive.driver_drop_V + 0.3;
+    std::array<WheelModel, 2> truth = {truth_model(c), truth_model(c)};
+    truth[1].motor = {*c.sim.wheel[1].torque_constant_Nm_per_A, *c.sim.wheel[1].resistance_ohm};
+    truth[1].drive.driver_drop_V = *c.sim.wheel[1].driver_drop_V;
+    WheelMechanics wm{truth[0].inertia_kgm2, truth[0].friction_torque_Nm,
+                      truth[0].viscous_friction_Nm_s_per_rad};
+    std::array<double, 2> tpv{}, damping{}, tpv_true{}, damping_true{};
+    try {
+      std::optional<DriveStructure> chosen;
+      for (std::size_t w = 0; w < 2; ++w) {
+        MotorModelOptions o;
+        if (chosen) o.structures = {*chosen};
+        MotorModelFit f = fit_motor_model({bench_run(c, paper_schedule(), hz, seed, w)}, wm, o);
+        chosen = f.candidates[f.chosen].structure;
+        tpv[w] = f.identifiability.torque_per_volt_Nm_per_V;
+        damping[w] = f.identifiability.damping_Nm_s_per_rad;
+        tpv_true[w] = torque_per_volt(truth[w], hz);
+        damping_true[w] =
+            truth[w].motor.K_Nm_per_A * truth[w].motor.K_Nm_per_A / truth[w].motor.R_ohm;
+      }
+    } catch (const Error& e) {
+      fmt::print("{:<28} | fit refused: {}\n", c.name, e.what());
+      continue;
+    }
+    fmt::print(
+        "{:<28} | {:>+8.2f} {:>+8.2f} | {:>+8.2f} {:>+8.2f} | {:>+9.2f} {:>+9.2f} | {:>+9.2f} "
+        "{:>+9.2f}\n",
+        c.name, pct(tpv[0], tpv_true[0]), pct(damping[0], damping_true[0]),
+        pct(tpv[1], tpv_true[1]), pct(damping[1], damping_true[1]), 100 * (tpv[1] / tpv[0] - 1),
+        100 * (tpv_true[1] / tpv_true[0] - 1), 100 * (damping[1] / damping[0] - 1),
+        100 * (damping_true[1] / damping_true[0] - 1));
+  }
+  fmt::print(
+      "\nL, R: each wheel's torque per commanded volt (tq/V) and damping (K2/R) against its own "
+      "truth; mis: the mismatch right / left - 1, measured and true.\n");
+}
+
+SectionRegistration two_wheel_registration(
+    "two-wheels",
+    "each wheel's own motor and drive from one run's two encoders, and their mismatch, on the "
+    "motor-model section's plants with a weaker right motor",
+    [](const Options& options) {
+      std::vector<Config> all = configs();
+      if (options.quick) all.resize(1);
+      two_wheel_table(all, options.seed);
+    });
 
 SectionRegistration registration("motor-model",
                                  "K, R and the drive on simulated hardware: the paper's method "

@@ -5,11 +5,12 @@
 #   2. fit back-emf        -> K measured from the back-emf of a dropped wheel
 #   3. compare-pwm         -> the PWM frequency whose model predicts best (section 6.2)
 #   4. fit torque-speed    -> the paper's eq. 26 per curve, for comparison
-#   5. fit motor           -> K, R and the L293D's drive model, over every row
+#   5. fit motor           -> K, R and the L293D's drive model of each wheel, over every row
 #   6. validate            -> the model on the held-out validation run
 #   7. gains               -> the balancing firmware's header, with margins (section 8.2)
 #   8. simulate            -> the section 10 scenario on the nonlinear plant
-#   9. report              -> out/report/report.html
+#   9. the firmware        -> built from that header, run in simavr on the true hardware model
+#  10. report              -> out/report/report.html
 # Identified values go to out/identified.toml, layered after the hand-measured
 # robot file; the header goes to out/boram_gains.h.
 set -euo pipefail
@@ -40,8 +41,8 @@ best=$("$boram" compare-pwm "$data/torque-speed-3921.csv" "$data/torque-speed-31
 step "4. boram fit torque-speed at ${best} Hz (the paper's eq. 26 per curve, v = duty x supply: a report)"
 "$boram" fit torque-speed "$data/torque-speed-${best}.csv" --params "$robot" "$out/identified.toml"
 
-step "5. boram fit motor at ${best} Hz (K, R and the L293D's drive, over every row)"
-"$boram" fit motor "$data/torque-speed-${best}.csv" --params "$robot" "$out/identified.toml" \
+step "5. boram fit motor at ${best} Hz (K, R and the L293D's drive of each wheel, over every row)"
+"$boram" fit motor "$data/torque-speed-${best}.csv" --params "$robot" "$out/identified.toml" --wheel both \
   --write-params "$out/identified.toml"
 
 step "6. boram validate (the identified model on the held-out validation run)"
@@ -57,11 +58,25 @@ if "$boram" simulate "$robot" "$out/identified.toml" -o "$out/closed_loop.csv"; 
 else
   verdict="fell: the gains do not hold this robot through the scenario (report above)"
 fi
-step "9. boram report (one HTML page: figures, every value with its uncertainty, the verdict)"
+step "9. the compiled firmware with that header, in simavr on the hardware behind the logs"
+# The balancing firmware built from out/boram_gains.h (the scenario build:
+# it makes the section 10 reference step itself) runs in boram-simrig against
+# sim-hardware.toml, the simulated robot that made the bundled logs (the
+# true K, R and switching L293D, not the identified model), through the
+# same scenario. Exit 0: stayed up; 1: fell.
+"$root/scripts/build-balance-firmware.sh" "$out/boram_gains.h" "$out/firmware" --scenario
+if "$root/build/boram-simrig" --firmware "$out/firmware/firmware_balance.elf" \
+  --plant "$data/sim-hardware.toml" --apparatus balance --trace "$out/firmware_trace.csv"; then
+  firmware_verdict="stayed up"
+else
+  firmware_verdict="fell (the trace's last row is where)"
+fi
+
+step "10. boram report (one HTML page: figures, every value with its uncertainty, the verdict)"
 "$boram" report "$robot" "$out/identified.toml" "$data/drop-weight.csv" \
   "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" "$data/validation.csv" \
   -o "$out/report"
 
-printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nreport:            %s\n' \
+printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nfirmware, simavr:  %s (trace %s)\nreport:            %s\n' \
   "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv" \
-  "$out/report/report.html"
+  "$firmware_verdict" "$out/firmware_trace.csv" "$out/report/report.html"

@@ -5,15 +5,19 @@
 // H-bridge and the inverse is the paper's ideal loop again.
 #include "core/drive_inverse.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 
 #include "cli_runner.hpp"
 #include "core/closed_loop.hpp"
 #include "core/error.hpp"
+#include "io/gains_header.hpp"
 #include "io/params.hpp"
 #include "serial/boram_balance.h"
+#include "workflow/drive_inverse.hpp"
 
 namespace boram {
 namespace drive_inverse_test {
@@ -156,6 +160,16 @@ TEST(DriveInverse, IdealDriveIsThePapersLaw) {
   }
 }
 
+// The largest |x - x_ideal| over the rows both traces have (a fallen run's
+// trace is shorter).
+double max_x_error(const ClosedLoopResult& run, const ClosedLoopResult& ideal) {
+  double err = 0;
+  for (std::size_t i = 0; i < ideal.trace.size() && i < run.trace.size(); ++i) {
+    err = std::max(err, std::abs(run.trace[i].x_m - ideal.trace[i].x_m));
+  }
+  return err;
+}
+
 // The averaged H-bridge plant under the inverse is the ideal plant under
 // v / supply, in continuous conduction (a large inductance): the inverse
 // undoes the drive. Without the inverse the same plant balances differently.
@@ -173,21 +187,66 @@ TEST(DriveInverse, ClosedLoopWithTheInverseIsTheIdealLoop) {
   sim.drive.averaged_hbridge = true;
   sim.drive.hbridge = bridge(DecayMode::kSlow, 20.0);  // tau = L/R = 0.17 s >> 32 us
   ClosedLoopOptions with;
-  with.drive_inverse = drive_inverse(sim.drive.hbridge, p.supply_V);
+  const DriveInverse law = drive_inverse(sim.drive.hbridge, p.supply_V);
+  with.drive_inverse = std::array<DriveInverse, 2>{law, law};
   const ClosedLoopResult inverted = simulate_closed_loop(design, p, sim, s, with);
   const ClosedLoopResult plain = simulate_closed_loop(design, p, sim, s);
   ASSERT_TRUE(ideal.stayed_up);
   ASSERT_TRUE(inverted.stayed_up);
   ASSERT_EQ(ideal.trace.size(), inverted.trace.size());
-  double with_err = 0, plain_err = 0;
-  for (std::size_t i = 0; i < ideal.trace.size(); ++i) {
-    with_err = std::max(with_err, std::abs(inverted.trace[i].x_m - ideal.trace[i].x_m));
-    if (i < plain.trace.size()) {
-      plain_err = std::max(plain_err, std::abs(plain.trace[i].x_m - ideal.trace[i].x_m));
-    }
-  }
+  const double with_err = max_x_error(inverted, ideal), plain_err = max_x_error(plain, ideal);
   EXPECT_LT(with_err, 2e-3);
   EXPECT_GT(plain_err, 5 * with_err);
+}
+
+// Two unequal motors (docs/drive-model.md, "Two wheels"): the right one has
+// K x 0.9 and R x 0.81 (the same damping K^2/R, 11 % more torque per volt)
+// on a channel that drops 1.5 V where the left drops 1.0 V. Each wheel's own
+// law from [drive_model.left] and [drive_model.right] (workflow::header_drive,
+// as `boram gains` writes it) makes both push as the design model's motor: the
+// loop is the ideal loop again. The common law on the same plant is not.
+TEST(DriveInverse, EachWheelsOwnLawMakesTwoUnequalMotorsTheModelsMotor) {
+  const std::string robot_file = testing::source_path("datasets/boram-paper/robot.toml");
+  const RobotParams p = robot_params(ParamSet::load({robot_file}));
+  const BalanceDesign design = design_balance_controller(p, 0.02, LqrWeights{});
+  Scenario s;
+  s.duration_s = 6;
+  s.x_step_m = 0.05;
+  s.impulse_rad_s = 0.05;
+  s.theta_step_rad = 0.02;
+  const ClosedLoopResult ideal = simulate_closed_loop(design, p, SimulationParams{}, s);
+  testing::TempDir dir;
+  const std::string id = dir.file("id.toml");
+  const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm;
+  testing::write_text(
+      id, fmt::format("format = \"boram-params/1\"\n[drive_model]\nstructure = "
+                      "\"h-bridge-slow-decay\"\ndriver_drop_V = 1.0\ndiode_drop_V = 0.7\n"
+                      "inductance_H = 0.5\n[drive_model.left]\ntorque_constant_Nm_per_A = {}\n"
+                      "resistance_ohm = {}\ndriver_drop_V = 1.0\n[drive_model.right]\n"
+                      "torque_constant_Nm_per_A = {}\nresistance_ohm = {}\ndriver_drop_V = 1.5\n",
+                      K, R, 0.9 * K, 0.81 * R));
+  const ParamSet set = ParamSet::load({robot_file, id});
+  const HeaderDrive drive = workflow::header_drive(set);
+  ASSERT_TRUE(drive.per_wheel);
+  EXPECT_DOUBLE_EQ(drive.gain_scale[0], 1.0);
+  EXPECT_NEAR(drive.gain_scale[1], 0.9, 1e-12);  // (K/R) / (0.9 K / 0.81 R)
+  SimulationParams sim;
+  sim.drive.averaged_hbridge = true;
+  sim.drive.hbridge = drive.drive;  // L/R = 4 ms >> 32 us: continuous conduction
+  sim.wheel = workflow::identified_wheel_differences(set);
+  ASSERT_TRUE(sim.wheel[1].driver_drop_V.has_value());
+  ClosedLoopOptions own, common;
+  own.drive_inverse = drive.wheel_inverse;
+  common.drive_inverse = std::array<DriveInverse, 2>{drive.inverse, drive.inverse};
+  const ClosedLoopResult with_own = simulate_closed_loop(design, p, sim, s, own);
+  const ClosedLoopResult with_common = simulate_closed_loop(design, p, sim, s, common);
+  ASSERT_TRUE(ideal.stayed_up);
+  ASSERT_TRUE(with_own.stayed_up);
+  ASSERT_EQ(ideal.trace.size(), with_own.trace.size());
+  const double own_err = max_x_error(with_own, ideal);
+  const double common_err = max_x_error(with_common, ideal);
+  EXPECT_LT(own_err, 2e-3);
+  EXPECT_GT(common_err, 5 * own_err);
 }
 
 }  // namespace drive_inverse_test

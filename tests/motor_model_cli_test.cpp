@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
+#include "core/drive_model.hpp"
 #include "core/torque_speed_synth.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
@@ -94,6 +95,100 @@ TEST(FitMotorCli, TheBundledRunWithAMeasuredKGivesTheHardwaresMotorAndDrive) {
   EXPECT_EQ(p.optional_string("drive_model.structure").value_or(""), "h-bridge-slow-decay");
   EXPECT_NEAR(p.number("motor.torque_constant_Nm_per_A"), j["K_Nm_per_A"].get<double>(), 1e-12);
   EXPECT_TRUE(p.has("drive_model.inductance_H_stddev"));
+}
+
+// Two motors that differ: the bundled hardware model with a weaker right
+// motor on a worse channel (K -10 %, R +9 %, drop 1.3 V). `--wheel both` fits
+// each wheel; each wheel's control-relevant combinations come back within the
+// issue's 2 % of that wheel's own truth (the forward model at the true
+// constants), the mismatch within 2 points of the true one, and the header's
+// per-wheel laws are the closed form of docs/drive-model.md with their gains
+// scaled by the torque-per-volt ratio (put back into their equation).
+TEST(FitMotorCli, BothWheelsGetTheirOwnMotorDriveAndMismatch) {
+  TempDir dir;
+  const std::string plant = dir.file("two-motors.toml");
+  write_text(plant, read_text(source_path(kData + "sim-hardware.toml")) +
+                        "\n[simulation.right]\ntorque_constant_Nm_per_A = 0.851\n"
+                        "resistance_ohm = 250.0\ndriver_drop_V = 1.3\n");
+  const std::string log = dir.file("ts.csv");
+  auto synth = run_boram({"synth", source_path("experiments/torque-speed-31370.toml"), "--plant",
+                          plant, "-o", log, "--seed", "7"});
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const std::string out = dir.file("identified.toml");
+  auto r = run_boram({"fit", "motor", log, "--params", mechanics_file(dir), "--wheel", "both",
+                      "--write-params", out, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j.contains("wheels")) << r.out;
+  struct Truth {
+    double K, R, drop;
+  };
+  const Truth truth[2] = {{0.9454, 229.2, 1.0}, {0.851, 250.0, 1.3}};
+  double torque_per_volt[2], damping[2];
+  for (std::size_t w = 0; w < 2; ++w) {
+    const MotorElectrical m{truth[w].K, truth[w].R};
+    HBridge bridge;
+    bridge.decay = DecayMode::kSlow;
+    bridge.driver_drop_V = truth[w].drop;
+    bridge.diode_drop_V = 0.7;
+    bridge.inductance_H = 0.015;
+    const double hi = m.K_Nm_per_A * hbridge_mean_current_A(m, bridge, 1.0, 31370, 9.0, 0);
+    const double mid = m.K_Nm_per_A * hbridge_mean_current_A(m, bridge, 0.5, 31370, 9.0, 0);
+    torque_per_volt[w] = (hi - mid) / 4.5;
+    damping[w] = truth[w].K * truth[w].K / truth[w].R;
+    const auto& wheel = j["wheels"][w == 0 ? "left" : "right"];
+    EXPECT_NEAR(wheel["torque_per_volt_Nm_per_V"].get<double>(), torque_per_volt[w],
+                0.02 * torque_per_volt[w])
+        << w;
+    EXPECT_NEAR(wheel["damping_Nm_s_per_rad"].get<double>(), damping[w], 0.02 * damping[w]) << w;
+    EXPECT_GT(wheel["torque_per_volt_Nm_per_V_stddev"].get<double>(), 0) << w;
+  }
+  const double true_mismatch = torque_per_volt[1] / torque_per_volt[0] - 1;  // about -15 %
+  EXPECT_LT(true_mismatch, -0.1);
+  EXPECT_NEAR(j["wheels"]["mismatch"]["torque_per_volt"].get<double>(), true_mismatch, 0.02);
+  EXPECT_NEAR(j["wheels"]["mismatch"]["damping"].get<double>(), damping[1] / damping[0] - 1, 0.02);
+
+  // The written tables, and the header built from them.
+  const std::string written = read_text(out);
+  EXPECT_NE(written.find("\n[drive_model.left]\n"), std::string::npos) << written;
+  EXPECT_NE(written.find("\n[drive_model.right]\n"), std::string::npos) << written;
+  const ParamSet p = ParamSet::load({out});
+  for (const char* side : {"left", "right"}) {
+    for (const char* key : {"torque_constant_Nm_per_A", "resistance_ohm", "driver_drop_V",
+                            "diode_drop_V", "torque_per_volt_Nm_per_V", "dead_band_duty_forward"}) {
+      EXPECT_TRUE(p.has(fmt::format("drive_model.{}.{}", side, key))) << side << " " << key;
+    }
+  }
+  auto g = run_boram(
+      {"gains", source_path(kData + "robot.toml"), out, "-o", dir.file("boram_gains.h"), "--json"});
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  const auto gj = nlohmann::json::parse(g.out);
+  const auto& inv = gj["drive_inverse"];
+  EXPECT_TRUE(inv["per_wheel"].get<bool>());
+  const double model =
+      p.number("motor.torque_constant_Nm_per_A") / p.number("motor.resistance_ohm");
+  for (const char* side : {"left", "right"}) {
+    const std::string t = std::string("drive_model.") + side + ".";
+    const double scale =
+        model / (p.number(t + "torque_constant_Nm_per_A") / p.number(t + "resistance_ohm"));
+    EXPECT_NEAR(inv[side]["gain_scale"].get<double>(), scale, 1e-12) << side;
+    // Slow decay (drive_inverse.hpp): V_on = V - V_drop, V_off = V_diode + V_drop / 2.
+    const double drop = p.number(t + "driver_drop_V"), diode = p.number(t + "diode_drop_V");
+    const double v_on = 9.0 - drop, v_off = diode + drop / 2;
+    EXPECT_NEAR(inv[side]["forward"]["duty_per_volt"].get<double>(), scale / (v_on + v_off), 1e-9)
+        << side;
+    EXPECT_NEAR(inv[side]["forward"]["offset_duty"].get<double>(), v_off / (v_on + v_off), 1e-9)
+        << side;
+  }
+  // The weaker right wheel gets the larger gain; the header carries both.
+  EXPECT_GT(inv["right"]["forward"]["duty_per_volt"].get<double>(),
+            1.1 * inv["left"]["forward"]["duty_per_volt"].get<double>());
+  const std::string header = read_text(dir.file("boram_gains.h"));
+  EXPECT_NE(header.find("Each wheel's own drive"), std::string::npos);
+  EXPECT_NE(header.find(fmt::format("#define BORAM_DRIVE_RIGHT_FORWARD_DUTY_PER_V {:.9g}f",
+                                    inv["right"]["forward"]["duty_per_volt"].get<double>())),
+            std::string::npos)
+      << header;
 }
 
 TEST(ValidateCli, TheTrueModelReachesTheQuantisationFloorAndThePapersDoesNot) {

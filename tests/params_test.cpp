@@ -93,6 +93,33 @@ TEST(Params, UnknownKeysWarn) {
   EXPECT_FALSE(p.has("wheel.radius_mm"));
 }
 
+// One wheel's own values ([drive_model.left], [simulation.right]): the rule
+// and range of the common key of the same name, or of [motor] for K and R;
+// any other key there is unknown, and warned about.
+TEST(Params, PerWheelKeysHaveTheirCommonKeysRules) {
+  const std::string head = "format = \"boram-params/1\"\n";
+  ParamSet ok = ParamSet::parse(head +
+                                    "[drive_model.left]\ntorque_constant_Nm_per_A = 0.9\n"
+                                    "driver_drop_V = 1.2\n[simulation.right]\nresistance_ohm = "
+                                    "250.0\nencoder_cpr = 64\n[drive_model.right]\nstructure = "
+                                    "\"ideal\"\n",
+                                "id.toml");
+  EXPECT_DOUBLE_EQ(ok.number("drive_model.left.torque_constant_Nm_per_A"), 0.9);
+  EXPECT_DOUBLE_EQ(ok.number("simulation.right.resistance_ohm"), 250.0);
+  ASSERT_EQ(ok.warnings().size(), 2u);
+  EXPECT_EQ(ok.warnings()[0], "id.toml:9: unknown key 'drive_model.right.structure' ignored");
+  EXPECT_EQ(ok.warnings()[1], "id.toml:7: unknown key 'simulation.right.encoder_cpr' ignored");
+  EXPECT_EQ(message_of(head + "[simulation.right]\nresistance_ohm = -5.0\n"),
+            "robot.toml:3: key 'simulation.right.resistance_ohm' = -5: must be positive (a "
+            "resistance)");
+  EXPECT_NE(message_of(head + "[drive_model.left]\ntorque_constant_Nm_per_A = 500.0\n")
+                .find("key 'drive_model.left.torque_constant_Nm_per_A' = 500: must be"),
+            std::string::npos);
+  EXPECT_EQ(message_of(head + "[drive_model.left]\ndriver_drop_V = -0.1\n"),
+            "robot.toml:3: key 'drive_model.left.driver_drop_V' = -0.1: must not be negative (a "
+            "voltage drop)");
+}
+
 TEST(Params, LaterFilesOverrideEarlierOnes) {
   ParamSet base = ParamSet::parse(kRobot, "robot.toml");
   base.merge(ParamSet::parse(

@@ -136,6 +136,76 @@ TEST(Plant, MotorStepResponse) {
   }
 }
 
+// Each wheel its own motor and driver channel (SimulationParams::wheel): the
+// right wheel's K, R and driver drop differ, and each wheel follows eq. 26's
+// step response with its own constants (the closed form of the test above).
+TEST(Plant, EachWheelFollowsItsOwnMotorAndDrop) {
+  const RobotParams p = paper();
+  SimulationParams sim;
+  sim.drive.driver_drop_V = 1.0;
+  sim.wheel[1].torque_constant_Nm_per_A = 0.8 * p.torque_constant_Nm_per_A;
+  sim.wheel[1].resistance_ohm = 1.2 * p.resistance_ohm;
+  sim.wheel[1].driver_drop_V = 1.4;
+  Plant plant(p, sim, clamped());
+  const double duty = 0.778, J = p.motor_inertia_kgm2;
+  const double K[2] = {p.torque_constant_Nm_per_A, 0.8 * p.torque_constant_Nm_per_A};
+  const double R[2] = {p.resistance_ohm, 1.2 * p.resistance_ohm};
+  const double drop[2] = {1.0, 1.4};
+  double t = 0;
+  for (double dt : {0.1, 0.4, 1.5}) {
+    plant.step(dt, DriveInput::duties(duty, duty));
+    t += dt;
+    for (std::size_t i = 0; i < 2; ++i) {
+      const double v = duty * (p.supply_V - drop[i]);
+      const double w_inf = (K[i] * v / R[i] - p.friction_torque_Nm) * R[i] / (K[i] * K[i]);
+      const double tau_m = J * R[i] / (K[i] * K[i]);
+      const double w = w_inf * (1 - std::exp(-t / tau_m));
+      EXPECT_NEAR(plant.state().wheel_rate_rad_s[i], w, 1e-5 * w_inf) << i << " at " << t;
+      EXPECT_NEAR(plant.state().current_A[i], (v - K[i] * plant.state().wheel_rate_rad_s[i]) / R[i],
+                  1e-12);
+    }
+  }
+  // The two wheels do differ (so that one constant set for both would fail).
+  EXPECT_GT(std::abs(plant.state().wheel_rate_rad_s[1] - plant.state().wheel_rate_rad_s[0]),
+            0.05 * plant.state().wheel_rate_rad_s[0]);
+
+  // Switching every PWM period: each wheel's mean torque is its own motor's
+  // periodic steady state (switching_mean_torque_Nm with its constants).
+  RobotParams flywheel = p;
+  flywheel.motor_inertia_kgm2 = 10;
+  flywheel.friction_torque_Nm = 0;
+  SimulationParams sw = sim;
+  sw.drive.switching = true;
+  sw.drive.inductance_H = 0.01;
+  sw.wheel[1].diode_drop_V = 0.9;
+  Plant spinning(flywheel, sw, clamped());
+  PlantState s;
+  s.wheel_rate_rad_s = {4, 4};
+  spinning.set_state(s);
+  DriveInput in = DriveInput::duties(0.556, 0.556);
+  in.pwm_hz = 3921;
+  spinning.step(0.05, in);
+  const std::array<double, 2> w0 = spinning.state().wheel_rate_rad_s;
+  const double t0 = spinning.state().t_s;
+  spinning.step(0.2, in);
+  for (std::size_t i = 0; i < 2; ++i) {
+    RobotParams own = flywheel;
+    own.torque_constant_Nm_per_A = K[i];
+    own.resistance_ohm = R[i];
+    DriveModel d = sw.drive;
+    d.driver_drop_V = drop[i];
+    if (i == 1) d.diode_drop_V = 0.9;
+    const double torque =
+        (spinning.state().wheel_rate_rad_s[i] - w0[i]) / (spinning.state().t_s - t0) * 10;
+    const double expected = switching_mean_torque_Nm(own, d, 0.556, 3921, w0[i]);
+    EXPECT_NEAR(torque, expected, 1e-3 * std::abs(expected)) << i;
+  }
+
+  SimulationParams bad;
+  bad.wheel[0].resistance_ohm = -5;
+  EXPECT_THROW(Plant(p, bad, clamped()), Error);
+}
+
 // The balancing robot with the motors braked (v = 0) and no friction: the
 // mechanical energy changes only by the motors' work, which is the resistive
 // loss -R i^2 (eq. 6 with v = 0); with the motors open it is conserved.

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
@@ -60,6 +61,58 @@ nlohmann::json structure_json(const StructureFit& f) {
   return j;
 }
 
+constexpr const char* kWheelName[] = {"left", "right"};
+
+// One wheel's own values, as [drive_model.left] / [drive_model.right] keys.
+std::vector<std::pair<std::string, double>> wheel_values(const MotorModelAnalysis& a) {
+  const StructureFit& f = a.fit.candidates[a.fit.chosen];
+  const Identifiability& id = a.fit.identifiability;
+  std::vector<std::pair<std::string, double>> out;
+  const FittedValue& K = *value(f, "K_Nm_per_A");
+  const FittedValue& R = *value(f, "R_ohm");
+  out.emplace_back("torque_constant_Nm_per_A", K.value);
+  out.emplace_back("torque_constant_Nm_per_A_stddev", K.stddev);
+  out.emplace_back("resistance_ohm", R.value);
+  out.emplace_back("resistance_ohm_stddev", R.stddev);
+  for (const char* name : {"driver_drop_V", "diode_drop_V", "inductance_H"}) {
+    const FittedValue* v = value(f, name);
+    out.emplace_back(name, v ? v->value : 0.0);
+    out.emplace_back(std::string(name) + "_stddev", v ? v->stddev : 0.0);
+  }
+  out.emplace_back("dead_band_duty_forward", a.fit.dead_band_duty[0]);
+  out.emplace_back("dead_band_duty_backward", a.fit.dead_band_duty[1]);
+  out.emplace_back("torque_per_volt_Nm_per_V", id.torque_per_volt_Nm_per_V);
+  out.emplace_back("torque_per_volt_Nm_per_V_stddev", id.torque_per_volt_Nm_per_V_stddev);
+  out.emplace_back("damping_Nm_s_per_rad", id.damping_Nm_s_per_rad);
+  out.emplace_back("damping_Nm_s_per_rad_stddev", id.damping_Nm_s_per_rad_stddev);
+  return out;
+}
+
+void print_wheel_pair(const WheelPairAnalysis& p) {
+  fmt::print("\nboth wheels ({} fitted over every structure, {} with its structure):\n",
+             kWheelName[p.reference], kWheelName[1 - p.reference]);
+  fmt::print("  {:<6} {:>10} {:>10} {:>10} {:>10} {:>14} {:>14} {:>9}\n", "wheel", "K [N m/A]",
+             "R [ohm]", "drop [V]", "diode [V]", "T/V [N m/V]", "K^2/R", "dead band");
+  for (std::size_t w = 0; w < 2; ++w) {
+    const MotorModelAnalysis& a = p.wheel[w];
+    const StructureFit& f = a.fit.candidates[a.fit.chosen];
+    const FittedValue* drop = value(f, "driver_drop_V");
+    const FittedValue* diode = value(f, "diode_drop_V");
+    fmt::print(
+        "  {:<6} {:>10.5g} {:>10.5g} {:>10.3g} {:>10.3g} {:>14.5g} {:>14.5g} {:>4.3f}/{:.3f}\n",
+        kWheelName[w], value(f, "K_Nm_per_A")->value, value(f, "R_ohm")->value,
+        drop ? drop->value : 0.0, diode ? diode->value : 0.0,
+        a.fit.identifiability.torque_per_volt_Nm_per_V, a.fit.identifiability.damping_Nm_s_per_rad,
+        a.fit.dead_band_duty[0], a.fit.dead_band_duty[1]);
+  }
+  fmt::print(
+      "  mismatch (right / left - 1): torque per volt {:+.2f} +- {:.2f} %, damping {:+.2f} +- "
+      "{:.2f} %; dead band right - left {:+.3f} forward, {:+.3f} backward (duty)\n",
+      100 * p.torque_per_volt_mismatch, 100 * p.torque_per_volt_mismatch_stddev,
+      100 * p.damping_mismatch, 100 * p.damping_mismatch_stddev, p.dead_band_difference_duty[0],
+      p.dead_band_difference_duty[1]);
+}
+
 std::string joined(const std::vector<std::string>& v) {
   std::string out;
   for (const std::string& s : v) out += (out.empty() ? "" : ", ") + s;
@@ -79,7 +132,6 @@ int run(const FitMotorOptions& o) {
   std::vector<Log> logs;
   for (const std::string& path : o.logs) logs.push_back(read_log(path));
   MotorModelRequest request;
-  if (!o.wheel.empty()) request.wheel = o.wheel;
   if (o.measured_K_flag->count() > 0) {
     request.measured_K_Nm_per_A = o.measured_K;
     request.measured_K_Nm_per_A_stddev = o.measured_K_stddev;
@@ -97,7 +149,16 @@ int run(const FitMotorOptions& o) {
       if (!found) throw Error(fmt::format("--structure {}: unknown drive structure", name));
     }
   }
-  MotorModelAnalysis a = analyse_motor_model(logs, params, request);
+  std::optional<WheelPairAnalysis> pair;
+  MotorModelAnalysis a;
+  if (o.wheel == "both") {
+    pair = analyse_both_wheels(logs, params, request);
+    a = pair->wheel[pair->reference];
+    print_warnings(pair->wheel[1 - pair->reference].warnings);
+  } else {
+    if (!o.wheel.empty()) request.wheel = o.wheel;
+    a = analyse_motor_model(logs, params, request);
+  }
   print_warnings(a.warnings);
   const StructureFit& best = a.fit.candidates[a.fit.chosen];
   const Identifiability& id = a.fit.identifiability;
@@ -125,6 +186,13 @@ int run(const FitMotorOptions& o) {
       update.values.push_back({std::string("drive_model.") + name, v ? v->value : 0.0});
       update.values.push_back(
           {std::string("drive_model.") + name + "_stddev", v ? v->stddev : 0.0});
+    }
+    if (pair) {
+      for (std::size_t w = 0; w < 2; ++w) {
+        for (const auto& [key, v] : wheel_values(pair->wheel[w])) {
+          update.values.push_back({std::string("drive_model.") + kWheelName[w] + "." + key, v});
+        }
+      }
     }
     update.strings = {{"drive_model.structure", to_string(best.structure)}};
     update.provenance_name = "motor";
@@ -159,6 +227,23 @@ int run(const FitMotorOptions& o) {
     j["viscous_friction_Nm_s_per_rad"] = a.mech.viscous_friction_Nm_s_per_rad;
     j["candidates"] = nlohmann::json::array();
     for (const StructureFit& f : a.fit.candidates) j["candidates"].push_back(structure_json(f));
+    if (pair) {
+      nlohmann::json wheels;
+      for (std::size_t w = 0; w < 2; ++w) {
+        nlohmann::json one;
+        for (const auto& [key, v] : wheel_values(pair->wheel[w])) one[key] = v;
+        one["rmse_counts"] = pair->wheel[w].fit.candidates[pair->wheel[w].fit.chosen].rmse_counts;
+        wheels[kWheelName[w]] = one;
+      }
+      wheels["reference"] = kWheelName[pair->reference];
+      wheels["mismatch"] = {{"torque_per_volt", pair->torque_per_volt_mismatch},
+                            {"torque_per_volt_stddev", pair->torque_per_volt_mismatch_stddev},
+                            {"damping", pair->damping_mismatch},
+                            {"damping_stddev", pair->damping_mismatch_stddev},
+                            {"dead_band_duty_forward", pair->dead_band_difference_duty[0]},
+                            {"dead_band_duty_backward", pair->dead_band_difference_duty[1]}};
+      j["wheels"] = wheels;
+    }
     j["logs"] = o.logs;
     if (!o.write_params.empty()) j["params_file"] = o.write_params;
     print_json(j);
@@ -192,6 +277,7 @@ int run(const FitMotorOptions& o) {
   fmt::print("  damping K^2/R    {:.5g} +- {:.2g} N m s/rad\n", id.damping_Nm_s_per_rad,
              id.damping_Nm_s_per_rad_stddev);
   fmt::print("\n{}\n", id.explanation);
+  if (pair) print_wheel_pair(*pair);
   if (!o.write_params.empty()) fmt::print("wrote {}\n", o.write_params);
   return 0;
 }
@@ -210,8 +296,10 @@ void setup(CLI::App& root, int& exit_code) {
                      "--params", opts->params,
                      "Parameter files (J, tau_f and the supply; later files override earlier ones)")
                   ->required());
-  sub->add_option("--wheel", opts->wheel, "left or right (default: the one that turned the most)")
-      ->check(CLI::IsMember({"left", "right"}));
+  sub->add_option("--wheel", opts->wheel,
+                  "left, right, or both (each wheel's own K, R and drive, and their mismatch; "
+                  "default: the one that turned the most)")
+      ->check(CLI::IsMember({"left", "right", "both"}));
   opts->measured_K_flag = sub->add_option("--measured-K-Nm-per-A", opts->measured_K,
                                           "A torque constant measured directly (back-emf of a "
                                           "wheel turned at a known speed): pins K")

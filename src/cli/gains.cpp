@@ -206,8 +206,11 @@ int run(const GainsOptions& o) {
     auto law = [](const DriveInverseDirection& l) {
       return nlohmann::json{{"offset_duty", l.offset_duty}, {"duty_per_volt", l.duty_per_volt}};
     };
-    const nlohmann::json wheel = {{"forward", law(drive.inverse.forward)},
-                                  {"backward", law(drive.inverse.backward)}};
+    auto wheel = [&](std::size_t w) {
+      return nlohmann::json{{"forward", law(drive.wheel_inverse[w].forward)},
+                            {"backward", law(drive.wheel_inverse[w].backward)},
+                            {"gain_scale", drive.gain_scale[w]}};
+    };
     j["drive_inverse"] = {{"structure", drive.structure},
                           {"from_drive_model", drive.from_files},
                           {"driver_drop_V", drive.drive.driver_drop_V},
@@ -215,8 +218,9 @@ int run(const GainsOptions& o) {
                           {"inductance_H", drive.drive.inductance_H},
                           {"threshold_V", drive.inverse.threshold_V},
                           {"exact_at_rest_only", drive.inverse.exact_at_rest_only},
-                          {"left", wheel},
-                          {"right", wheel}};
+                          {"per_wheel", drive.per_wheel},
+                          {"left", wheel(0)},
+                          {"right", wheel(1)}};
     j["kalman"] = {{"q_angle_rad2_per_s", kalman.q_angle_rad2_per_s},
                    {"q_gyro_rad2_per_s3", kalman.q_gyro_rad2_per_s3},
                    {"r_angle_rad2", kalman.r_angle_rad2}};
@@ -235,6 +239,16 @@ int run(const GainsOptions& o) {
         drive.inverse.threshold_V, drive.inverse.forward.offset_duty,
         drive.inverse.forward.duty_per_volt, drive.inverse.backward.offset_duty,
         drive.inverse.backward.duty_per_volt);
+    if (drive.per_wheel) {
+      for (std::size_t w = 0; w < 2; ++w) {
+        const DriveInverse& inv = drive.wheel_inverse[w];
+        fmt::print(
+            "  {:<5}     forward offset {:.6g}, gain {:.6g} 1/V; backward offset {:.6g}, gain "
+            "{:.6g} 1/V (its own drive, gain x {:.5g})\n",
+            w == 0 ? "left" : "right", inv.forward.offset_duty, inv.forward.duty_per_volt,
+            inv.backward.offset_duty, inv.backward.duty_per_volt, drive.gain_scale[w]);
+      }
+    }
     if (!o.output.empty()) fmt::print("\nwrote {}\n", o.output);
   }
   return 0;

@@ -98,8 +98,21 @@ int run(const SimulateOptions& o) {
       plant_drive = "averaged " + drive.structure;
     }
   }
+  // Each wheel's own motor and drops when the plant's files have both
+  // ([drive_model.left] and [drive_model.right]); [simulation.left] and
+  // [simulation.right] of a simulated robot's file come first.
+  const std::array<WheelDifference, 2> identified =
+      workflow::identified_wheel_differences(plant_set);
+  for (std::size_t w = 0; w < 2; ++w) {
+    WheelDifference& d = sim.wheel[w];
+    if (!d.torque_constant_Nm_per_A)
+      d.torque_constant_Nm_per_A = identified[w].torque_constant_Nm_per_A;
+    if (!d.resistance_ohm) d.resistance_ohm = identified[w].resistance_ohm;
+    if (!d.driver_drop_V) d.driver_drop_V = identified[w].driver_drop_V;
+    if (!d.diode_drop_V) d.diode_drop_V = identified[w].diode_drop_V;
+  }
   if (params.has("drive_model.structure")) {
-    options.drive_inverse = workflow::header_drive(params).inverse;
+    options.drive_inverse = workflow::header_drive(params).wheel_inverse;
   }
   ClosedLoopResult result;
   try {

@@ -99,8 +99,10 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
     out.max_abs_voltage_V = std::max(out.max_abs_voltage_V, std::abs(v_cmd));
     const double v = std::clamp(v_cmd, -out.voltage_limit_V, out.voltage_limit_V);
     if (std::abs(v_cmd) > out.voltage_limit_V) ++saturated;
-    const double duty = o.drive_inverse ? drive_inverse_duty(*o.drive_inverse, v) : v / p.supply_V;
-    const DriveInput input = DriveInput::duties(duty, duty);
+    const DriveInput input = o.drive_inverse
+                                 ? DriveInput::duties(drive_inverse_duty((*o.drive_inverse)[0], v),
+                                                      drive_inverse_duty((*o.drive_inverse)[1], v))
+                                 : DriveInput::duties(v / p.supply_V, v / p.supply_V);
     // Hold v for one period, in chunks cut at the disturbances' edges.
     for (int c = 0; c < chunks; ++c) {
       const double t0 = t + ts * c / chunks, t1 = t + ts * (c + 1) / chunks;

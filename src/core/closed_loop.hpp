@@ -67,10 +67,10 @@ struct ClosedLoopResult {
 struct ClosedLoopOptions {
   double gain_scale = 1;          // multiplies K and Nbar (detuning without redesign)
   double trace_period_s = 0.002;  // trace rows (and plant chunks) per controller sample
-  // The duty for the controller's voltage: the drive's inverse, as the
-  // firmware applies it (drive_inverse_duty); without it the paper's
-  // v / supply_V.
-  std::optional<DriveInverse> drive_inverse;
+  // The duty for the controller's voltage: each wheel's (left, right) drive
+  // inverse, as the firmware applies it (drive_inverse_duty); without it the
+  // paper's v / supply_V.
+  std::optional<std::array<DriveInverse, 2>> drive_inverse;
 };
 
 // Runs the scenario on a plant with `plant_params` under the controller of

@@ -1,5 +1,7 @@
 #include "core/plant.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -13,7 +15,7 @@ namespace {
 // phi_dot_r, motor work, friction work].
 enum : std::size_t { kX, kTh, kXd, kThd, kPhi0, kPhi1, kPhid0, kPhid1, kWm, kWf };
 
-void require(bool ok, const char* what, double value) {
+void require(bool ok, const std::string& what, double value) {
   if (!ok) {
     std::ostringstream why;
     why << what << " = " << value;
@@ -217,6 +219,27 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
           "the back-emf wheel must be 0 or 1", sim.sensors.emf_wheel);
   require(sim.sensors.emf_filter_tau_s >= 0, "simulation.emf_filter_tau_s must be >= 0",
           sim.sensors.emf_filter_tau_s);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const WheelDifference& w = sim.wheel[i];
+    const char* name = i == 0 ? "left" : "right";
+    RobotParams& rp = wheel_robot_[i];
+    DriveModel& dm = wheel_drive_[i];
+    rp = robot;
+    dm = sim.drive;
+    if (w.torque_constant_Nm_per_A) rp.torque_constant_Nm_per_A = *w.torque_constant_Nm_per_A;
+    if (w.resistance_ohm) rp.resistance_ohm = *w.resistance_ohm;
+    if (w.driver_drop_V) dm.driver_drop_V = dm.hbridge.driver_drop_V = *w.driver_drop_V;
+    if (w.diode_drop_V) dm.diode_drop_V = dm.hbridge.diode_drop_V = *w.diode_drop_V;
+    require(rp.torque_constant_Nm_per_A > 0,
+            fmt::format("the {} wheel's torque constant K [N m/A] must be positive", name),
+            rp.torque_constant_Nm_per_A);
+    require(rp.resistance_ohm > 0,
+            fmt::format("the {} wheel's resistance R [ohm] must be positive", name),
+            rp.resistance_ohm);
+    require(dm.driver_drop_V >= 0 && dm.diode_drop_V >= 0,
+            fmt::format("the {} wheel's driver and diode drops [V] must not be negative", name),
+            std::min(dm.driver_drop_V, dm.diode_drop_V));
+  }
   gyro_bias_ = sim.sensors.gyro_bias_rad_s;
   input_ = DriveInput::coasting();
   update_derived();
@@ -229,8 +252,8 @@ double Plant::emf_divider_V() const {
   // neglected), lead A sits at e = K w_enc and A5 at the divider's point,
   //   V = V_bias R1/(R1+R2) + e R2/(R1+R2) = V_bias (1 - g) + g e.
   const SensorModel& sm = sim_.sensors;
-  const double e = robot_.torque_constant_Nm_per_A *
-                   state_.wheel_rate_rad_s[static_cast<std::size_t>(sm.emf_wheel)];
+  const std::size_t w = static_cast<std::size_t>(sm.emf_wheel);
+  const double e = wheel_robot_[w].torque_constant_Nm_per_A * state_.wheel_rate_rad_s[w];
   return sm.emf_bias_V * (1 - sm.emf_divider_gain) + sm.emf_divider_gain * e;
 }
 
@@ -254,27 +277,29 @@ void Plant::unpack(const Vec& v) {
 }
 
 double Plant::motor_torque_average(int wheel, double w_enc) const {
-  const MotorCommand& m = input_.motor[static_cast<std::size_t>(wheel)];
+  const std::size_t w = static_cast<std::size_t>(wheel);
+  const MotorCommand& m = input_.motor[w];
+  const RobotParams& rp = wheel_robot_[w];
+  const DriveModel& dm = wheel_drive_[w];
   if (m.disconnected) return 0;
+  const double K = rp.torque_constant_Nm_per_A;
   if (m.coast) {
     // Open: no current (eq. 1 with i = 0) unless the back-emf drives it
     // through the clamp diodes into the supply.
-    const double K = robot_.torque_constant_Nm_per_A, e = K * w_enc;
-    const double clamp = robot_.supply_V + 2 * sim_.drive.diode_drop_V;
-    return std::abs(e) > clamp ? -K * sign(e) * (std::abs(e) - clamp) / robot_.resistance_ohm : 0;
+    const double e = K * w_enc;
+    const double clamp = rp.supply_V + 2 * dm.diode_drop_V;
+    return std::abs(e) > clamp ? -K * sign(e) * (std::abs(e) - clamp) / rp.resistance_ohm : 0;
   }
-  const double limit = duty_limit(robot_, sim_.drive);
+  const double limit = duty_limit(rp, dm);
   const double duty = std::clamp(m.duty, -limit, limit);
-  if (sim_.drive.averaged_hbridge) {
-    const double K = robot_.torque_constant_Nm_per_A;
-    const MotorElectrical motor{K, robot_.resistance_ohm};
-    const double hz = input_.pwm_hz > 0 ? input_.pwm_hz : robot_.pwm_hz;
-    return K * hbridge_mean_current_A(motor, sim_.drive.hbridge, duty, hz, robot_.supply_V,
+  if (dm.averaged_hbridge) {
+    const MotorElectrical motor{K, rp.resistance_ohm};
+    const double hz = input_.pwm_hz > 0 ? input_.pwm_hz : rp.pwm_hz;
+    return K * hbridge_mean_current_A(motor, dm.hbridge, duty, hz, rp.supply_V,
                                       K * w_enc);  // eq. 1 with the drive's mean current
   }
-  const double v =
-      sign(duty) * std::abs(duty) * std::max(robot_.supply_V - sim_.drive.driver_drop_V, 0.0);
-  return average_motor_torque_Nm(robot_, v, w_enc);  // eq. 26
+  const double v = sign(duty) * std::abs(duty) * std::max(rp.supply_V - dm.driver_drop_V, 0.0);
+  return average_motor_torque_Nm(rp, v, w_enc);  // eq. 26
 }
 
 double Plant::weight_drop(const Vec& s) const {
@@ -388,7 +413,6 @@ void Plant::step(double dt_s, const DriveInput& input) {
     throw Error("simulation step dt_s = " + std::to_string(dt_s) + " must be >= 0 and finite");
   }
   input_ = input;
-  const double K = robot_.torque_constant_Nm_per_A, R = robot_.resistance_ohm;
   const DriveModel& dm = sim_.drive;
   const double pwm_hz = input.pwm_hz > 0 ? input.pwm_hz : robot_.pwm_hz;
   const double T = 1 / pwm_hz;
@@ -415,11 +439,14 @@ void Plant::step(double dt_s, const DriveInput& input) {
           state_.current_A[i] = torque[i] = 0;
           continue;
         }
-        Drive drv = drive_of(m, on, robot_.supply_V, dm);
+        const RobotParams& rp = wheel_robot_[i];
+        const DriveModel& wd = wheel_drive_[i];
+        const double K = rp.torque_constant_Nm_per_A;
+        Drive drv = drive_of(m, on, rp.supply_V, wd);
         const double e = K * state_.wheel_rate_rad_s[i];
-        const double mean =
-            advance_motor_current(state_.current_A[i], h, drv.connection, drv.v_source, e, R,
-                                  dm.inductance_H, clamp_for(drv.connection, robot_, dm));
+        const double mean = advance_motor_current(
+            state_.current_A[i], h, drv.connection, drv.v_source, e, rp.resistance_ohm,
+            wd.inductance_H, clamp_for(drv.connection, rp, wd));
         torque[i] = K * mean;  // eq. 1
       }
       rk4(h, &torque);
@@ -452,8 +479,8 @@ void Plant::step(double dt_s, const DriveInput& input) {
     if (fallen_) {
       state_.current_A[i] = 0;
     } else if (!dm.switching) {  // eq. 6 at the end of the step
-      state_.current_A[i] =
-          motor_torque_average(static_cast<int>(i), state_.wheel_rate_rad_s[i]) / K;
+      state_.current_A[i] = motor_torque_average(static_cast<int>(i), state_.wheel_rate_rad_s[i]) /
+                            wheel_robot_[i].torque_constant_Nm_per_A;
     }  // with switching, current_A is the inductor's current (a state)
   }
   state_.t_s = t_end;  // no drift from summing sub-steps

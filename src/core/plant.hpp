@@ -14,6 +14,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <random>
 
 #include "core/drive_model.hpp"
@@ -75,8 +76,20 @@ struct SensorModel {
   double emf_noise_V = 0;             // simulation.emf_noise_V (standard deviation at A5)
 };
 
+// Where one wheel's motor or driver channel differs from the robot's [motor]
+// and the drive model above (no two motors or L293D channels are alike):
+// keys simulation.left.* and simulation.right.*; an unset field keeps the
+// common value. With `averaged_hbridge` the drops also replace the hbridge's.
+struct WheelDifference {
+  std::optional<double> torque_constant_Nm_per_A;  // simulation.<wheel>.torque_constant_Nm_per_A
+  std::optional<double> resistance_ohm;            // simulation.<wheel>.resistance_ohm
+  std::optional<double> driver_drop_V;             // simulation.<wheel>.driver_drop_V
+  std::optional<double> diode_drop_V;              // simulation.<wheel>.diode_drop_V
+};
+
 struct SimulationParams {
   DriveModel drive;
+  std::array<WheelDifference, 2> wheel{};  // left, right
   SensorModel sensors;
   double step_s = 1e-4;  // simulation.step_s: longest integration step
 };
@@ -256,6 +269,10 @@ class Plant {
   RobotParams robot_;
   SimulationParams sim_;
   Apparatus apparatus_;
+  // Each wheel's motor (robot_ with that wheel's K and R) and drive (sim_.drive
+  // with its drops): SimulationParams::wheel applied.
+  std::array<RobotParams, 2> wheel_robot_;
+  std::array<DriveModel, 2> wheel_drive_;
   PlantState state_;
   DriveInput input_;
   double pwm_phase_s_ = 0;

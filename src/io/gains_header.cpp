@@ -11,6 +11,20 @@ namespace {
 // 3: the drive's inverse (BORAM_DRIVE_*).
 constexpr int kHeaderVersion = 3;
 
+// Only with per-wheel laws, so that every other header keeps its hash.
+std::string per_wheel_inputs(const HeaderDrive& d) {
+  if (!d.per_wheel) return {};
+  std::string out;
+  for (std::size_t w = 0; w < 2; ++w) {
+    const DriveInverse& inv = d.wheel_inverse[w];
+    out +=
+        fmt::format("inverse.{}={:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n",
+                    w == 0 ? "left" : "right", inv.forward.offset_duty, inv.forward.duty_per_volt,
+                    inv.backward.offset_duty, inv.backward.duty_per_volt, d.gain_scale[w]);
+  }
+  return out;
+}
+
 std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights& w,
                              const KalmanTuning& k, const HeaderDrive& d) {
   const DriveInverse& inv = d.inverse;
@@ -36,7 +50,8 @@ std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights
              "inverse.threshold_V={:.17g}\n",
              d.structure, d.from_files ? 1 : 0, d.drive.driver_drop_V, d.drive.diode_drop_V,
              d.drive.inductance_H, inv.forward.offset_duty, inv.forward.duty_per_volt,
-             inv.backward.offset_duty, inv.backward.duty_per_volt, inv.threshold_V);
+             inv.backward.offset_duty, inv.backward.duty_per_volt, inv.threshold_V) +
+         per_wheel_inputs(d);
 }
 
 // A C float literal that survives the round trip to float: "9.0f", "-8.31543204f".
@@ -61,6 +76,7 @@ HeaderDrive ideal_header_drive(double supply_V) {
   HeaderDrive d;
   d.drive.ideal = true;
   d.inverse = drive_inverse(d.drive, supply_V);
+  d.wheel_inverse = {d.inverse, d.inverse};
   return d;
 }
 
@@ -141,13 +157,23 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
     add(inv.exact_at_rest_only
             ? "The drive has no inductance: the law is exact at rest.\n"
             : "Exact in continuous conduction: v = d (V_on + V_off) - V_off inverted.\n");
-    add("// One wheel was fitted: the left and right constants are the same.\n");
+    if (drive.per_wheel) {
+      add(fmt::format(
+          "// Each wheel's own drive ([drive_model.left], [drive_model.right]), its gain\n"
+          "// scaled by {:.6g} (left) and {:.6g} (right) to the design model's torque per\n"
+          "// volt (K/R of [motor]).\n",
+          drive.gain_scale[0], drive.gain_scale[1]));
+    } else {
+      add("// One wheel was fitted: the left and right constants are the same.\n");
+    }
   } else {
     add("The ideal drive's: offset 0, gain 1 / BORAM_SUPPLY_V.\n");
   }
-  for (const char* wheel : {"LEFT", "RIGHT"}) {
+  for (std::size_t side = 0; side < 2; ++side) {
+    const char* wheel = side == 0 ? "LEFT" : "RIGHT";
+    const DriveInverse& wheel_law = drive.wheel_inverse[side];
     for (int dir = 0; dir < 2; ++dir) {
-      const DriveInverseDirection& law = dir == 0 ? inv.forward : inv.backward;
+      const DriveInverseDirection& law = dir == 0 ? wheel_law.forward : wheel_law.backward;
       const char* name = dir == 0 ? "FORWARD" : "BACKWARD";
       add(fmt::format("#define BORAM_DRIVE_{}_{}_OFFSET_DUTY {}\n", wheel, name,
                       float_literal(law.offset_duty)));

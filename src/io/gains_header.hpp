@@ -4,6 +4,7 @@
 // header that is stale for the current parameter files.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -21,7 +22,16 @@ struct HeaderDrive {
   std::string structure = "ideal";  // drive_model.structure, "ideal" without the table
   bool from_files = false;          // the files have [drive_model]
   HBridge drive;                    // drive.ideal without the table
-  DriveInverse inverse;
+  DriveInverse inverse;             // the common drive's
+  // Each wheel's law (left, right): `inverse` for both unless the files have
+  // [drive_model.left] and [drive_model.right] (`boram fit motor --wheel
+  // both`). Then each wheel's own drops give its law, and its gain is scaled
+  // by gain_scale = (K/R of [motor]) / (K/R of that wheel), so that both
+  // wheels give the torque per volt the design model assumes
+  // (docs/drive-model.md, "Two wheels").
+  bool per_wheel = false;
+  std::array<DriveInverse, 2> wheel_inverse;
+  std::array<double, 2> gain_scale{1, 1};
 };
 // The ideal drive's (offset 0, gain 1 / supply_V).
 HeaderDrive ideal_header_drive(double supply_V);

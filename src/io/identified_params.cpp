@@ -102,13 +102,15 @@ std::string updated_identified_params(const std::optional<std::string>& existing
     root = toml::parse(*existing, path);
   }
   root.insert_or_assign("format", std::string(kParamsFormat));
+  // "drive_model.left.resistance_ohm" goes into [drive_model.left].
   auto put = [&root](const std::string& key, auto value) {
-    auto dot = key.find('.');
-    if (dot == std::string::npos) {
-      root.insert_or_assign(key, value);
-    } else {
-      subtable(root, key.substr(0, dot)).insert_or_assign(key.substr(dot + 1), value);
+    toml::table* t = &root;
+    std::size_t start = 0;
+    for (auto dot = key.find('.'); dot != std::string::npos; dot = key.find('.', start)) {
+      t = &subtable(*t, std::string_view(key).substr(start, dot - start));
+      start = dot + 1;
     }
+    t->insert_or_assign(key.substr(start), value);
   };
   for (const auto& [key, value] : update.values) put(key, value);
   for (const auto& [key, value] : update.strings) put(key, value);

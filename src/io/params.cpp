@@ -121,7 +121,7 @@ constexpr KeySpec kKnownKeys[] = {
     {"kalman.accel_angle_noise_rad", Rule::kNonNegative, "a standard deviation"},
 };
 
-const KeySpec* find_spec(std::string_view key) {
+const KeySpec* find_common_spec(std::string_view key) {
   for (const KeySpec& spec : kKnownKeys) {
     if (spec.key == key) return &spec;
     if (spec.key.size() > 2 && spec.key.substr(spec.key.size() - 2) == ".*") {
@@ -131,6 +131,55 @@ const KeySpec* find_spec(std::string_view key) {
   }
   return nullptr;
 }
+
+// One wheel's own values (docs/formats.md, "Per-wheel values"): a key of
+// [drive_model.left], [drive_model.right], [simulation.left] or
+// [simulation.right] has the rule and range of the same name in the common
+// table, or in [motor] for the wheel's K and R. Returns the common key, or
+// the key itself when it is not a per-wheel key.
+// The structure and everything else stay common (both wheels share the
+// driver chip and the simulated sensors).
+constexpr std::string_view kPerWheelKeys[] = {"torque_constant_Nm_per_A",
+                                              "torque_constant_Nm_per_A_stddev",
+                                              "resistance_ohm",
+                                              "resistance_ohm_stddev",
+                                              "driver_drop_V",
+                                              "driver_drop_V_stddev",
+                                              "diode_drop_V",
+                                              "diode_drop_V_stddev",
+                                              "inductance_H",
+                                              "inductance_H_stddev",
+                                              "dead_band_duty_forward",
+                                              "dead_band_duty_backward",
+                                              "torque_per_volt_Nm_per_V",
+                                              "torque_per_volt_Nm_per_V_stddev",
+                                              "damping_Nm_s_per_rad",
+                                              "damping_Nm_s_per_rad_stddev"};
+constexpr std::string_view kSimulatedPerWheelKeys[] = {"torque_constant_Nm_per_A", "resistance_ohm",
+                                                       "driver_drop_V", "diode_drop_V"};
+
+std::string common_key(std::string_view key) {
+  for (std::string_view table : {"drive_model.", "simulation."}) {
+    for (std::string_view wheel : {"left.", "right."}) {
+      const std::string prefix = std::string(table) + std::string(wheel);
+      if (key.substr(0, prefix.size()) != prefix) continue;
+      const std::string_view rest = key.substr(prefix.size());
+      bool allowed = false;
+      if (table == "drive_model.") {
+        for (std::string_view k : kPerWheelKeys) allowed = allowed || k == rest;
+      } else {
+        for (std::string_view k : kSimulatedPerWheelKeys) allowed = allowed || k == rest;
+      }
+      if (!allowed) return std::string(key);  // unknown: warned
+      const std::string in_table = std::string(table) + std::string(rest);
+      if (find_common_spec(in_table) != nullptr) return in_table;
+      return "motor." + std::string(rest);
+    }
+  }
+  return std::string(key);
+}
+
+const KeySpec* find_spec(std::string_view key) { return find_common_spec(common_key(key)); }
 
 std::string show(const toml::node& node) {
   std::ostringstream out;
@@ -184,7 +233,7 @@ double checked_number(const std::string& file, const toml::node& node, std::stri
   if (spec.rule == Rule::kNonNegative && *value < 0) {
     reject(file, node, key, fmt::format("must not be negative ({})", spec.what));
   }
-  if (auto why = implausible(key, *value)) reject(file, node, key, *why);
+  if (auto why = implausible(common_key(key), *value)) reject(file, node, key, *why);
   return *value;
 }
 

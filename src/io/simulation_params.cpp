@@ -30,6 +30,15 @@ SimulationParams simulation_params(const ParamSet& p) {
   number("simulation.inductance_H", s.drive.inductance_H);
   number("simulation.driver_drop_V", s.drive.driver_drop_V);
   number("simulation.diode_drop_V", s.drive.diode_drop_V);
+  // One wheel's own motor and driver channel (core/plant.hpp WheelDifference).
+  for (std::size_t i = 0; i < 2; ++i) {
+    const std::string w = i == 0 ? "simulation.left." : "simulation.right.";
+    WheelDifference& d = s.wheel[i];
+    d.torque_constant_Nm_per_A = p.optional_number(w + "torque_constant_Nm_per_A");
+    d.resistance_ohm = p.optional_number(w + "resistance_ohm");
+    d.driver_drop_V = p.optional_number(w + "driver_drop_V");
+    d.diode_drop_V = p.optional_number(w + "diode_drop_V");
+  }
   number("simulation.viscous_friction_Nm_s_per_rad", s.drive.viscous_friction_Nm_s_per_rad);
   number("simulation.voltage_limit_V", s.drive.voltage_limit_V);
   number("simulation.friction_smoothing_rad_s", s.drive.friction_smoothing_rad_s);

@@ -20,7 +20,58 @@ HeaderDrive header_drive(const ParamSet& params) {
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", params.where("drive_model.driver_drop_V"), e.what()));
   }
+  d.wheel_inverse = {d.inverse, d.inverse};
+  if (!has_per_wheel_drive(params)) return d;
+  // Each wheel's own law, its gain scaled to the design model's torque per
+  // volt: at rest the wheel's torque is (K_w / R_w) v_w (eq. 26), so the
+  // voltage that gives the model's (K / R) v is v_w = v (K / R) / (K_w / R_w).
+  d.per_wheel = true;
+  const double model_torque_per_volt =
+      params.number("motor.torque_constant_Nm_per_A") / params.number("motor.resistance_ohm");
+  for (std::size_t w = 0; w < 2; ++w) {
+    const std::string prefix = w == 0 ? "drive_model.left." : "drive_model.right.";
+    HBridge bridge = d.drive;
+    bridge.driver_drop_V =
+        params.optional_number(prefix + "driver_drop_V").value_or(bridge.driver_drop_V);
+    bridge.diode_drop_V =
+        params.optional_number(prefix + "diode_drop_V").value_or(bridge.diode_drop_V);
+    bridge.inductance_H =
+        params.optional_number(prefix + "inductance_H").value_or(bridge.inductance_H);
+    const double wheel_torque_per_volt = params.number(prefix + "torque_constant_Nm_per_A") /
+                                         params.number(prefix + "resistance_ohm");
+    DriveInverse inv;
+    try {
+      inv = drive_inverse(bridge, supply_V);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", params.where(prefix + "driver_drop_V"), e.what()));
+    }
+    d.gain_scale[w] = model_torque_per_volt / wheel_torque_per_volt;
+    inv.forward.duty_per_volt *= d.gain_scale[w];
+    inv.backward.duty_per_volt *= d.gain_scale[w];
+    inv.threshold_V = d.inverse.threshold_V;  // one threshold for both wheels
+    d.wheel_inverse[w] = inv;
+  }
   return d;
+}
+
+bool has_per_wheel_drive(const ParamSet& params) {
+  return params.has("drive_model.left.torque_constant_Nm_per_A") &&
+         params.has("drive_model.left.resistance_ohm") &&
+         params.has("drive_model.right.torque_constant_Nm_per_A") &&
+         params.has("drive_model.right.resistance_ohm");
+}
+
+std::array<WheelDifference, 2> identified_wheel_differences(const ParamSet& params) {
+  std::array<WheelDifference, 2> out{};
+  if (!has_per_wheel_drive(params)) return out;
+  for (std::size_t w = 0; w < 2; ++w) {
+    const std::string prefix = w == 0 ? "drive_model.left." : "drive_model.right.";
+    out[w].torque_constant_Nm_per_A = params.optional_number(prefix + "torque_constant_Nm_per_A");
+    out[w].resistance_ohm = params.optional_number(prefix + "resistance_ohm");
+    out[w].driver_drop_V = params.optional_number(prefix + "driver_drop_V");
+    out[w].diode_drop_V = params.optional_number(prefix + "diode_drop_V");
+  }
+  return out;
 }
 
 }  // namespace boram::workflow

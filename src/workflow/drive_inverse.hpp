@@ -3,6 +3,9 @@
 // (workflow::wheel_model), or the paper's ideal drive without the table.
 #pragma once
 
+#include <array>
+
+#include "core/plant.hpp"
 #include "io/gains_header.hpp"
 #include "io/params.hpp"
 
@@ -10,6 +13,16 @@ namespace boram::workflow {
 
 // The drive of `params` and its inverse at drive.supply_V. Throws
 // boram::Error naming the file and key when the drive delivers no voltage.
+// With [drive_model.left] and [drive_model.right], each wheel's own law
+// (HeaderDrive::per_wheel).
 HeaderDrive header_drive(const ParamSet& params);
+
+// Whether the files hold both wheels' own K and R ([drive_model.left] and
+// [drive_model.right], written by `boram fit motor --wheel both`).
+bool has_per_wheel_drive(const ParamSet& params);
+
+// Those wheels' K, R and drops, for the simulated plant (core/plant.hpp
+// WheelDifference); all unset without them.
+std::array<WheelDifference, 2> identified_wheel_differences(const ParamSet& params);
 
 }  // namespace boram::workflow

@@ -142,7 +142,9 @@ MotorModelAnalysis analyse_motor_model(const std::vector<Log>& logs, const Param
   }
   MotorModelOptions options;
   options.structures = request.structures;
-  if (request.measured_K_Nm_per_A) {
+  if (!request.pin_measured_K) {
+    a.K_pin.reset();
+  } else if (request.measured_K_Nm_per_A) {
     a.K_pin = MeasuredK{*request.measured_K_Nm_per_A, request.measured_K_Nm_per_A_stddev,
                         "--measured-K-Nm-per-A"};
   } else {
@@ -162,7 +164,50 @@ MotorModelAnalysis analyse_motor_model(const std::vector<Log>& logs, const Param
   return a;
 }
 
-WheelModel wheel_model(const ParamSet& params) {
+WheelPairAnalysis analyse_both_wheels(const std::vector<Log>& logs, const ParamSet& params,
+                                      const MotorModelRequest& request) {
+  if (logs.empty()) throw Error("fit motor needs at least one torque-speed or validation log");
+  WheelPairAnalysis p;
+  p.reference = choose_wheel(logs.front(), std::nullopt) == "left" ? 0 : 1;
+  // A measured K is one motor's, and the wheel it pins has the best K and R:
+  // that wheel is the reference when the files record it
+  // (provenance.back_emf.wheel, with the files' measured K).
+  if (!request.measured_K_Nm_per_A && measured_K(params)) {
+    if (auto w = params.optional_string("provenance.back_emf.wheel")) {
+      if (*w == "left" || *w == "right") p.reference = *w == "left" ? 0 : 1;
+    }
+  }
+  const std::size_t other = 1 - p.reference, pinned = p.reference;
+  MotorModelRequest r = request;
+  r.wheel = p.reference == 0 ? "left" : "right";
+  r.pin_measured_K = pinned == p.reference;
+  p.wheel[p.reference] = analyse_motor_model(logs, params, r);
+  const MotorModelFit& ref = p.wheel[p.reference].fit;
+  r.wheel = other == 0 ? "left" : "right";
+  r.structures = {ref.candidates[ref.chosen].structure};
+  r.pin_measured_K = pinned == other;
+  p.wheel[other] = analyse_motor_model(logs, params, r);
+  const Identifiability& left = p.wheel[0].fit.identifiability;
+  const Identifiability& right = p.wheel[1].fit.identifiability;
+  auto relative = [](double sd, double value) { return value > 0 ? sd / value : 0.0; };
+  p.torque_per_volt_mismatch = right.torque_per_volt_Nm_per_V / left.torque_per_volt_Nm_per_V - 1;
+  p.torque_per_volt_mismatch_stddev =
+      (1 + p.torque_per_volt_mismatch) *
+      std::hypot(relative(left.torque_per_volt_Nm_per_V_stddev, left.torque_per_volt_Nm_per_V),
+                 relative(right.torque_per_volt_Nm_per_V_stddev, right.torque_per_volt_Nm_per_V));
+  p.damping_mismatch = right.damping_Nm_s_per_rad / left.damping_Nm_s_per_rad - 1;
+  p.damping_mismatch_stddev =
+      (1 + p.damping_mismatch) *
+      std::hypot(relative(left.damping_Nm_s_per_rad_stddev, left.damping_Nm_s_per_rad),
+                 relative(right.damping_Nm_s_per_rad_stddev, right.damping_Nm_s_per_rad));
+  for (std::size_t d = 0; d < 2; ++d) {
+    p.dead_band_difference_duty[d] =
+        p.wheel[1].fit.dead_band_duty[d] - p.wheel[0].fit.dead_band_duty[d];
+  }
+  return p;
+}
+
+WheelModel wheel_model(const ParamSet& params, const std::string& wheel) {
   WheelModel w;
   w.motor.K_Nm_per_A = params.number("motor.torque_constant_Nm_per_A");
   w.motor.R_ohm = params.number("motor.resistance_ohm");
@@ -182,6 +227,18 @@ WheelModel wheel_model(const ParamSet& params) {
   w.drive.driver_drop_V = params.optional_number("drive_model.driver_drop_V").value_or(0);
   w.drive.diode_drop_V = params.optional_number("drive_model.diode_drop_V").value_or(0);
   w.drive.inductance_H = params.optional_number("drive_model.inductance_H").value_or(0);
+  if (!wheel.empty() && params.has("drive_model.left.torque_constant_Nm_per_A") &&
+      params.has("drive_model.right.torque_constant_Nm_per_A")) {
+    const std::string prefix = "drive_model." + wheel + ".";
+    w.motor.K_Nm_per_A = params.number(prefix + "torque_constant_Nm_per_A");
+    w.motor.R_ohm = params.optional_number(prefix + "resistance_ohm").value_or(w.motor.R_ohm);
+    w.drive.driver_drop_V =
+        params.optional_number(prefix + "driver_drop_V").value_or(w.drive.driver_drop_V);
+    w.drive.diode_drop_V =
+        params.optional_number(prefix + "diode_drop_V").value_or(w.drive.diode_drop_V);
+    w.drive.inductance_H =
+        params.optional_number(prefix + "inductance_H").value_or(w.drive.inductance_H);
+  }
   if (s == DriveStructure::kResistiveDrop) w.drive.diode_drop_V = w.drive.inductance_H = 0;
   return w;
 }
@@ -203,7 +260,7 @@ ValidationAnalysis validate_model(const std::vector<Log>& logs, const ParamSet& 
     v.path = log.path;
     v.wheel = choose_wheel(log, wheel);
     v.run = motor_run(log, v.wheel, &params, &a.warnings);
-    WheelModel m = a.model;
+    WheelModel m = wheel_model(params, v.wheel);
     m.supply_V = v.run.supply_V;
     v.predicted = simulate_run(m, v.run, false);
     std::vector<double> measured(v.run.angle_rad.size());

@@ -3,6 +3,7 @@
 // Each default is held here once; the commands only parse, call and print.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,6 +38,9 @@ struct MotorModelRequest {
   std::optional<std::string> wheel;  // "left" | "right"; default: the one that turned most
   std::optional<double> measured_K_Nm_per_A;
   double measured_K_Nm_per_A_stddev = 0;
+  // false: no K pin, neither the flag's nor the files' (the wheel of
+  // analyse_both_wheels that the measured K is not of).
+  bool pin_measured_K = true;
   std::vector<DriveStructure> structures = MotorModelOptions{}.structures;
 };
 
@@ -54,9 +58,32 @@ struct MotorModelAnalysis {
 MotorModelAnalysis analyse_motor_model(const std::vector<Log>& logs, const ParamSet& params,
                                        const MotorModelRequest& request);
 
+// Both wheels (`boram fit motor --wheel both`, docs/drive-model.md "Two
+// wheels"): the reference wheel is fitted over every requested drive
+// structure, the other with the structure chosen for the reference (one
+// L293D drives both). The reference is the wheel whose K the files' measured
+// K is (provenance.back_emf.wheel), else the wheel that turned most in the
+// first log. J and tau_f are the files' for both; a measured K pins the
+// reference only.
+struct WheelPairAnalysis {
+  std::array<MotorModelAnalysis, 2> wheel;  // left, right
+  std::size_t reference = 0;                // 0 left, 1 right
+  // The mismatch, right relative to left: ratio - 1 of the torque per volt
+  // and of the damping K^2/R, with standard deviations (the two fits'
+  // relative ones in quadrature), and the dead bands' difference (right -
+  // left; forward, backward) in duty.
+  double torque_per_volt_mismatch = 0, torque_per_volt_mismatch_stddev = 0;
+  double damping_mismatch = 0, damping_mismatch_stddev = 0;
+  std::array<double, 2> dead_band_difference_duty{};
+};
+WheelPairAnalysis analyse_both_wheels(const std::vector<Log>& logs, const ParamSet& params,
+                                      const MotorModelRequest& request);
+
 // The identified wheel the parameter files describe: the motor's K, R, J,
 // tau_f, b, and the [drive_model] table (the paper's ideal drive without it).
-WheelModel wheel_model(const ParamSet& params);
+// With `wheel` ("left" or "right") and both wheels' own tables
+// ([drive_model.left], [drive_model.right]), that wheel's K, R and drops.
+WheelModel wheel_model(const ParamSet& params, const std::string& wheel = "");
 
 // The speed estimator's half window (docs/drive-model.md, "Validation"): the
 // centred difference over +-50 ms, applied alike to the measured and the
