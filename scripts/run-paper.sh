@@ -74,6 +74,7 @@ fi
 
 step "10. boram report (one HTML page: figures, every value with its uncertainty, the verdict)"
 "$boram" report "$robot" "$out/identified.toml" "$data/drop-weight.csv" \
+  --firmware-trace "$out/firmware_trace.csv" \
   "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" "$data/validation.csv" \
   -o "$out/report"
 

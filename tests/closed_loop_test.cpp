@@ -14,6 +14,7 @@
 #include "core/error.hpp"
 #include "io/params.hpp"
 #include "io/scenario.hpp"
+#include "io/trace_csv.hpp"
 
 namespace boram {
 namespace closed_loop_test {
@@ -115,6 +116,38 @@ TEST(ClosedLoop, HalvedGainsFall) {
   EXPECT_FALSE(r.stayed_up);
   EXPECT_GT(r.fall_time_s, 1.0);  // after the x step
   EXPECT_TRUE(std::isnan(r.final_x_error_m));
+}
+
+// A trace written and read back (io/trace_csv.hpp) gives the run's own rows
+// to the file's precision, and its summary is the run's: the halved-gains
+// run falls, and the trace says when (the first row at pi/2, within one
+// trace period of the simulation's fall time) and how far it leaned before.
+TEST(ClosedLoop, ATraceReadBackSaysWhatTheRunDid) {
+  ClosedLoopOptions o;
+  o.gain_scale = 0.5;
+  const ClosedLoopResult r =
+      simulate_closed_loop(paper_design(), paper(), SimulationParams{}, Scenario{}, o);
+  ASSERT_FALSE(r.stayed_up);
+  TempDir dir;
+  for (bool with_reference : {false, true}) {
+    write_text(dir.file("t.csv"), closed_loop_trace_csv(r.trace, with_reference));
+    const std::vector<TraceRow> back = read_closed_loop_trace(dir.file("t.csv"));
+    ASSERT_EQ(back.size(), r.trace.size());
+    for (std::size_t i = 0; i < back.size(); i += 97) {
+      EXPECT_NEAR(back[i].t_s, r.trace[i].t_s, 1e-6);
+      EXPECT_NEAR(back[i].theta_rad, r.trace[i].theta_rad,
+                  1e-8 * (1 + std::abs(back[i].theta_rad)));
+      EXPECT_NEAR(back[i].v_left_V, r.trace[i].v_left_V, 1e-5 * (1 + std::abs(back[i].v_left_V)));
+      EXPECT_EQ(std::isnan(back[i].x_ref_m), !with_reference);
+    }
+    const TraceSummary sum = summarise_trace(back);
+    EXPECT_FALSE(sum.stayed_up);
+    EXPECT_NEAR(sum.fall_time_s, r.fall_time_s, 0.0021);
+    EXPECT_LT(sum.max_abs_theta_rad, kPi / 2);
+    EXPECT_GT(sum.max_abs_theta_rad, 1.0);  // it leaned far before it lay down
+  }
+  write_text(dir.file("other.csv"), "t,x\n0,0\n");
+  EXPECT_THROW(read_closed_loop_trace(dir.file("other.csv")), Error);
 }
 
 // A pendulum twice as tall (l x 2, I x 4) under the gains designed for the

@@ -11,6 +11,7 @@
 
 #include "cli_runner.hpp"
 #include "io/log.hpp"
+#include "io/trace_csv.hpp"
 #include "svg_check.hpp"
 
 namespace boram {
@@ -131,6 +132,43 @@ TEST(ReportCli, RefusesInputsWithoutParameters) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("out/report.html")));
   auto usage = run_boram({"report", source_path(kPaperRobot)});  // no -o
   EXPECT_EQ(usage.exit_code, 2);
+}
+
+// The compiled firmware's run in simavr beside the host simulation: a trace
+// as boram-simrig writes it, whose body lies at pi/2 from 2.5 s, gives the
+// section, the verdict's "FALLS at t = 2.500 s" and an input row with its
+// SHA-256; a trace that is not one is refused with its file and line.
+TEST(ReportCli, ShowsTheFirmwaresRunBesideTheHostSimulation) {
+  TempDir dir;
+  std::vector<TraceRow> rows;
+  for (int k = 0; k <= 300; ++k) {
+    const double t = 0.01 * k;
+    const double theta = k < 250 ? 0.05 * std::sin(3 * t) : 1.57079633;  // on the floor
+    rows.push_back({t, 0.1 * t, theta, 0.1, 0, 1.5, 1.5, 0, 0});
+  }
+  testing::write_text(dir.file("fw.csv"), closed_loop_trace_csv(rows, false));
+  auto r = run_boram({"report", source_path(kPaperRobot), "--firmware-trace", dir.file("fw.csv"),
+                      "-o", dir.file("out"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  bool has_section = false;
+  for (const auto& id : j["sections"]) has_section = has_section || id == "firmware";
+  EXPECT_TRUE(has_section) << r.out;
+  bool has_input = false;
+  for (const auto& f : j["inputs"]) has_input = has_input || f["path"] == dir.file("fw.csv");
+  EXPECT_TRUE(has_input) << r.out;
+  const std::string html = read_text(dir.file("out/report.html"));
+  EXPECT_NE(html.find("Firmware in simavr: FALLS at t = 2.500 s."), std::string::npos);
+  EXPECT_NE(html.find("The compiled firmware in simavr"), std::string::npos);
+
+  testing::write_text(dir.file("bad.csv"),
+                      closed_loop_trace_header(false) + "\n0,0,0,0,0,0,0\n0.01,0,zero,0,0,0,0\n");
+  auto bad = run_boram({"report", source_path(kPaperRobot), "--firmware-trace", dir.file("bad.csv"),
+                        "-o", dir.file("out2")});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("bad.csv:3: column 3 = 'zero' is not a finite number"), std::string::npos)
+      << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("out2/report.html")));
 }
 
 // --- headless Chromium ------------------------------------------------------

@@ -29,6 +29,7 @@
 #include "io/plot.hpp"
 #include "io/sha256.hpp"
 #include "io/simulation_params.hpp"
+#include "io/trace_csv.hpp"
 #include "workflow/compare_pwm.hpp"
 #include "workflow/drop_weight.hpp"
 #include "workflow/motor_model.hpp"
@@ -39,6 +40,7 @@ namespace report_cmd {
 
 struct ReportOptions {
   std::vector<std::string> files;
+  std::string firmware_trace;
   std::string output_dir;
   LqrOptions lqr;
   bool json = false;
@@ -73,6 +75,7 @@ int run(const ReportOptions& o) {
   page.generated_utc = utc_now();
   page.command_line = "boram report";
   for (const std::string& f : o.files) page.command_line += " " + f;
+  if (!o.firmware_trace.empty()) page.command_line += " --firmware-trace " + o.firmware_trace;
   page.command_line += " -o " + o.output_dir;
 
   std::vector<std::string> param_files;
@@ -325,6 +328,22 @@ int run(const ReportOptions& o) {
   std::string sim_svg = plot::render(figures::simulate(sim, scenario, names), plot::Format::kSvg,
                                      "report figure (simulate)");
   page.sections.push_back(report::simulation_section(sim, sim_svg));
+  if (!o.firmware_trace.empty()) {
+    const std::string bytes = read_file(o.firmware_trace);
+    const TraceSummary fw = summarise_trace(read_closed_loop_trace(o.firmware_trace));
+    report::InputFile f;
+    f.path = o.firmware_trace;
+    f.kind = "firmware trace (boram-simrig)";
+    f.bytes = bytes.size();
+    f.sha256 = sha256_hex(bytes);
+    page.inputs.push_back(f);
+    page.verdict.text +=
+        fw.stayed_up ? fmt::format(" Firmware in simavr: stays up (max |θ| {:.3g} rad).",
+                                   fw.max_abs_theta_rad)
+                     : fmt::format(" Firmware in simavr: FALLS at t = {:.3f} s.", fw.fall_time_s);
+    page.verdict.ok = page.verdict.ok && fw.stayed_up;
+    page.sections.push_back(report::firmware_section(fw, sim, base_name(o.firmware_trace)));
+  }
 
   std::filesystem::path dir(o.output_dir);
   std::error_code ec;
@@ -362,6 +381,9 @@ void setup(CLI::App& root, int& exit_code) {
                       "Parameter files (TOML, layered in order) and experiment logs (CSV), in any "
                       "order; logs are recognised by their '# format = boram-log/1' line")
           ->required());
+  reads_files(sub->add_option("--firmware-trace", opts->firmware_trace,
+                              "The balancing firmware's run in simavr (boram-simrig --apparatus "
+                              "balance --trace FILE), shown beside the host simulation"));
   writes_files(sub->add_option("-o,--output", opts->output_dir,
                                "Folder to write report.html into (created if missing)")
                    ->required(),

@@ -175,4 +175,20 @@ ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotPa
   return result;
 }
 
+TraceSummary summarise_trace(const std::vector<TraceRow>& rows) {
+  TraceSummary out;
+  for (const TraceRow& r : rows) {
+    if (std::abs(r.theta_rad) >= kPi / 2 - 1e-6) {
+      out.stayed_up = false;
+      out.fall_time_s = r.t_s;
+      break;
+    }
+    out.max_abs_theta_rad = std::max(out.max_abs_theta_rad, std::abs(r.theta_rad));
+    out.max_abs_voltage_V =
+        std::max({out.max_abs_voltage_V, std::abs(r.v_left_V), std::abs(r.v_right_V)});
+  }
+  if (!rows.empty()) out.duration_s = rows.back().t_s - rows.front().t_s;
+  return out;
+}
+
 }  // namespace boram

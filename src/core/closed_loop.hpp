@@ -73,6 +73,19 @@ struct ClosedLoopOptions {
   std::optional<std::array<DriveInverse, 2>> drive_inverse;
 };
 
+// What a trace says of its run (the compiled firmware's in simavr, read back
+// from `boram-simrig --trace`): fallen from the first row where |theta|
+// reaches pi/2 (the plant's own criterion), the largest |theta| and |v|
+// before then, and the trace's length.
+struct TraceSummary {
+  bool stayed_up = true;
+  double fall_time_s = std::numeric_limits<double>::quiet_NaN();
+  double max_abs_theta_rad = 0;
+  double max_abs_voltage_V = 0;
+  double duration_s = 0;
+};
+TraceSummary summarise_trace(const std::vector<TraceRow>& rows);
+
 // Runs the scenario on a plant with `plant_params` under the controller of
 // `design` (designed for possibly different parameters). The controller
 // measures theta and theta_dot exactly (the IMU and its Kalman filter are the

@@ -535,6 +535,32 @@ Section simulation_section(const ClosedLoopResult& r, const std::string& figure_
   return s;
 }
 
+Section firmware_section(const TraceSummary& fw, const ClosedLoopResult& host,
+                         const std::string& trace) {
+  Section s;
+  s.id = "firmware";
+  s.title = "The compiled firmware in simavr (boram-simrig)";
+  s.paragraphs.push_back(
+      "The balancing firmware built from this page's gains header, run in simavr against a "
+      "simulated robot through the same scenario (its trace: " +
+      trace +
+      "), beside the host simulation above. The firmware adds what the host simulation leaves "
+      "out: its own Kalman filter on the simulated IMU, the encoder counts, the 8-bit PWM and "
+      "its latency.");
+  Table t;
+  t.caption = "Host simulation and firmware";
+  t.header = {"quantity", "host simulation", "firmware in simavr", "unit"};
+  t.numeric = {false, true, true, false};
+  auto fell = [](bool up, double at) { return up ? std::string("no") : num(at); };
+  t.rows = {
+      {"stayed up", host.stayed_up ? "yes" : "no", fw.stayed_up ? "yes" : "no", ""},
+      {"fell at", fell(host.stayed_up, host.fall_time_s), fell(fw.stayed_up, fw.fall_time_s), "s"},
+      {"max |θ| (before a fall)", num(host.max_abs_theta_rad), num(fw.max_abs_theta_rad), "rad"},
+      {"duration", num(host.duration_s), num(fw.duration_s), "s"}};
+  s.tables.push_back(t);
+  return s;
+}
+
 InputFile log_input(const std::string& path, const Log& log, const std::string& bytes) {
   InputFile f;
   f.path = path;

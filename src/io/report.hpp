@@ -152,6 +152,11 @@ Section validation_section(const std::string& model_files, const std::string& dr
 // `boram simulate` with the paper's section 10 scenario.
 Section simulation_section(const ClosedLoopResult& result, const std::string& figure_svg);
 
+// The compiled firmware's run in simavr (`boram-simrig --trace`, the file
+// `trace`) beside the host simulation `host` of the same scenario.
+Section firmware_section(const TraceSummary& firmware, const ClosedLoopResult& host,
+                         const std::string& trace);
+
 // One row of the inputs table for a log.
 InputFile log_input(const std::string& path, const Log& log, const std::string& bytes);
 

@@ -16,4 +16,10 @@ std::string closed_loop_trace_header(bool with_reference);
 // x_ref_m,x_est_m when `with_reference`.
 std::string closed_loop_trace_csv(const std::vector<TraceRow>& rows, bool with_reference);
 
+// That file read back, either form (x_ref_m and x_est_m are NaN without the
+// reference columns). Throws boram::Error naming the file, and the line and
+// column, for a header that is not one of the two or a row that is not
+// finite numbers in order of time.
+std::vector<TraceRow> read_closed_loop_trace(const std::string& path);
+
 }  // namespace boram
