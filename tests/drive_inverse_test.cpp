@@ -170,6 +170,17 @@ double max_x_error(const ClosedLoopResult& run, const ClosedLoopResult& ideal) {
   return err;
 }
 
+// Small steps, pushes and a knock, well inside the supply: the loops below
+// stay linear enough to compare with the ideal one.
+Scenario small_scenario() {
+  Scenario s;
+  s.duration_s = 6;
+  s.x_step_m = 0.05;
+  s.impulse_rad_s = 0.05;
+  s.theta_step_rad = 0.02;
+  return s;
+}
+
 // The averaged H-bridge plant under the inverse is the ideal plant under
 // v / supply, in continuous conduction (a large inductance): the inverse
 // undoes the drive. Without the inverse the same plant balances differently.
@@ -177,11 +188,7 @@ TEST(DriveInverse, ClosedLoopWithTheInverseIsTheIdealLoop) {
   const RobotParams p =
       robot_params(ParamSet::load({testing::source_path("datasets/boram-paper/robot.toml")}));
   const BalanceDesign design = design_balance_controller(p, 0.02, LqrWeights{});
-  Scenario s;
-  s.duration_s = 6;
-  s.x_step_m = 0.05;
-  s.impulse_rad_s = 0.05;
-  s.theta_step_rad = 0.02;
+  const Scenario s = small_scenario();
   const ClosedLoopResult ideal = simulate_closed_loop(design, p, SimulationParams{}, s);
   SimulationParams sim;
   sim.drive.averaged_hbridge = true;
@@ -209,11 +216,7 @@ TEST(DriveInverse, EachWheelsOwnLawMakesTwoUnequalMotorsTheModelsMotor) {
   const std::string robot_file = testing::source_path("datasets/boram-paper/robot.toml");
   const RobotParams p = robot_params(ParamSet::load({robot_file}));
   const BalanceDesign design = design_balance_controller(p, 0.02, LqrWeights{});
-  Scenario s;
-  s.duration_s = 6;
-  s.x_step_m = 0.05;
-  s.impulse_rad_s = 0.05;
-  s.theta_step_rad = 0.02;
+  const Scenario s = small_scenario();
   const ClosedLoopResult ideal = simulate_closed_loop(design, p, SimulationParams{}, s);
   testing::TempDir dir;
   const std::string id = dir.file("id.toml");

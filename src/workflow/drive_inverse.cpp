@@ -14,7 +14,8 @@ HeaderDrive header_drive(const ParamSet& params) {
   HeaderDrive d;
   d.structure = *structure;
   d.from_files = true;
-  d.drive = wheel_model(params).drive;
+  const WheelModel common = wheel_model(params);
+  d.drive = common.drive;
   try {
     d.inverse = drive_inverse(d.drive, supply_V);
   } catch (const Error& e) {
@@ -26,39 +27,24 @@ HeaderDrive header_drive(const ParamSet& params) {
   // volt: at rest the wheel's torque is (K_w / R_w) v_w (eq. 26), so the
   // voltage that gives the model's (K / R) v is v_w = v (K / R) / (K_w / R_w).
   d.per_wheel = true;
-  const double model_torque_per_volt =
-      params.number("motor.torque_constant_Nm_per_A") / params.number("motor.resistance_ohm");
+  const double model_torque_per_volt = common.motor.K_Nm_per_A / common.motor.R_ohm;
   for (std::size_t w = 0; w < 2; ++w) {
-    const std::string prefix = w == 0 ? "drive_model.left." : "drive_model.right.";
-    HBridge bridge = d.drive;
-    bridge.driver_drop_V =
-        params.optional_number(prefix + "driver_drop_V").value_or(bridge.driver_drop_V);
-    bridge.diode_drop_V =
-        params.optional_number(prefix + "diode_drop_V").value_or(bridge.diode_drop_V);
-    bridge.inductance_H =
-        params.optional_number(prefix + "inductance_H").value_or(bridge.inductance_H);
-    const double wheel_torque_per_volt = params.number(prefix + "torque_constant_Nm_per_A") /
-                                         params.number(prefix + "resistance_ohm");
+    const std::string name = w == 0 ? "left" : "right";
+    const WheelModel own = wheel_model(params, name);
     DriveInverse inv;
     try {
-      inv = drive_inverse(bridge, supply_V);
+      inv = drive_inverse(own.drive, supply_V);
     } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", params.where(prefix + "driver_drop_V"), e.what()));
+      throw Error(
+          fmt::format("{}: {}", params.where("drive_model." + name + ".driver_drop_V"), e.what()));
     }
-    d.gain_scale[w] = model_torque_per_volt / wheel_torque_per_volt;
+    d.gain_scale[w] = model_torque_per_volt / (own.motor.K_Nm_per_A / own.motor.R_ohm);
     inv.forward.duty_per_volt *= d.gain_scale[w];
     inv.backward.duty_per_volt *= d.gain_scale[w];
     inv.threshold_V = d.inverse.threshold_V;  // one threshold for both wheels
     d.wheel_inverse[w] = inv;
   }
   return d;
-}
-
-bool has_per_wheel_drive(const ParamSet& params) {
-  return params.has("drive_model.left.torque_constant_Nm_per_A") &&
-         params.has("drive_model.left.resistance_ohm") &&
-         params.has("drive_model.right.torque_constant_Nm_per_A") &&
-         params.has("drive_model.right.resistance_ohm");
 }
 
 std::array<WheelDifference, 2> identified_wheel_differences(const ParamSet& params) {

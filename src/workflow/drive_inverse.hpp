@@ -17,10 +17,6 @@ namespace boram::workflow {
 // (HeaderDrive::per_wheel).
 HeaderDrive header_drive(const ParamSet& params);
 
-// Whether the files hold both wheels' own K and R ([drive_model.left] and
-// [drive_model.right], written by `boram fit motor --wheel both`).
-bool has_per_wheel_drive(const ParamSet& params);
-
 // Those wheels' K, R and drops, for the simulated plant (core/plant.hpp
 // WheelDifference); all unset without them.
 std::array<WheelDifference, 2> identified_wheel_differences(const ParamSet& params);

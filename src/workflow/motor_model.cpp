@@ -207,6 +207,13 @@ WheelPairAnalysis analyse_both_wheels(const std::vector<Log>& logs, const ParamS
   return p;
 }
 
+bool has_per_wheel_drive(const ParamSet& params) {
+  return params.has("drive_model.left.torque_constant_Nm_per_A") &&
+         params.has("drive_model.left.resistance_ohm") &&
+         params.has("drive_model.right.torque_constant_Nm_per_A") &&
+         params.has("drive_model.right.resistance_ohm");
+}
+
 WheelModel wheel_model(const ParamSet& params, const std::string& wheel) {
   WheelModel w;
   w.motor.K_Nm_per_A = params.number("motor.torque_constant_Nm_per_A");
@@ -227,11 +234,10 @@ WheelModel wheel_model(const ParamSet& params, const std::string& wheel) {
   w.drive.driver_drop_V = params.optional_number("drive_model.driver_drop_V").value_or(0);
   w.drive.diode_drop_V = params.optional_number("drive_model.diode_drop_V").value_or(0);
   w.drive.inductance_H = params.optional_number("drive_model.inductance_H").value_or(0);
-  if (!wheel.empty() && params.has("drive_model.left.torque_constant_Nm_per_A") &&
-      params.has("drive_model.right.torque_constant_Nm_per_A")) {
+  if (!wheel.empty() && has_per_wheel_drive(params)) {
     const std::string prefix = "drive_model." + wheel + ".";
     w.motor.K_Nm_per_A = params.number(prefix + "torque_constant_Nm_per_A");
-    w.motor.R_ohm = params.optional_number(prefix + "resistance_ohm").value_or(w.motor.R_ohm);
+    w.motor.R_ohm = params.number(prefix + "resistance_ohm");
     w.drive.driver_drop_V =
         params.optional_number(prefix + "driver_drop_V").value_or(w.drive.driver_drop_V);
     w.drive.diode_drop_V =

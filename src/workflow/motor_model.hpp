@@ -79,6 +79,10 @@ struct WheelPairAnalysis {
 WheelPairAnalysis analyse_both_wheels(const std::vector<Log>& logs, const ParamSet& params,
                                       const MotorModelRequest& request);
 
+// Whether the files hold both wheels' own K and R ([drive_model.left] and
+// [drive_model.right], written by `boram fit motor --wheel both`).
+bool has_per_wheel_drive(const ParamSet& params);
+
 // The identified wheel the parameter files describe: the motor's K, R, J,
 // tau_f, b, and the [drive_model] table (the paper's ideal drive without it).
 // With `wheel` ("left" or "right") and both wheels' own tables
