@@ -315,6 +315,121 @@ void two_wheel_table(const std::vector<Config>& all, std::uint64_t seed) {
       "truth; mis: the mismatch right / left - 1, measured and true.\n");
 }
 
+// Torque-speed steps in each direction (each duty forward, then backward,
+// from rest, braked between): what a drop per direction needs.
+Schedule two_way_schedule() {
+  Schedule s = {{0, 1.0}};
+  for (double d : {0.333, 0.556, 0.778, 1.0}) {
+    for (double sign : {1.0, -1.0}) {
+      s.push_back({sign * d, 2.0});
+      s.push_back({0, 2.0});
+    }
+  }
+  return s;
+}
+
+double torque_per_volt_in(const WheelModel& w, double pwm_hz, double direction) {
+  const double K = w.motor.K_Nm_per_A;
+  const double hi = K * hbridge_mean_current_A(w.motor, w.drive, direction, pwm_hz, w.supply_V, 0);
+  const double mid =
+      K * hbridge_mean_current_A(w.motor, w.drive, 0.5 * direction, pwm_hz, w.supply_V, 0);
+  return direction * (hi - mid) / (0.5 * w.supply_V);
+}
+
+// Each direction's drop (docs/drive-model.md, "Each direction"): the
+// section's plants with the forward pair of outputs dropping more or less
+// than the backward, and the bundled one with equal drops, fitted on a run
+// that turns both ways; the per-direction candidate against the chosen
+// structure with equal drops.
+void per_direction_table(std::vector<Config> all, std::uint64_t seed) {
+  const double asymmetry[] = {0.4, -0.3, 0.3, 0.15};
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    all[i].sim.drive.drop_asymmetry_V = asymmetry[i % 4];
+    all[i].name += fmt::format(", {:+.2f} V", asymmetry[i % 4]);
+  }
+  Config same = all.front();
+  same.sim.drive.drop_asymmetry_V = 0;
+  same.name = "bundled, equal drops";
+  all.push_back(same);
+  const double hz = 31370;
+  fmt::print(
+      "\nEach direction's drop: a run of every duty forward and backward (2 s steps, 2 s braked "
+      "rests) at 31370 Hz.\n\n{:<36} | {:>5} {:>8} | {:>7} {:>7} {:>7} {:>7} | {:>7} {:>7} "
+      "| {:>6} {:>6} {:>6} | {:>6}\n",
+      "hardware (forward - backward drop)", "per d", "dBIC", "tq/V f", "tq/V b", "dband f",
+      "dband b", "eq tq b", "eq db b", "fit", "eq fit", "floor", "time");
+  fmt::print(
+      "{:<36} | {:>5} {:>8} | {:>7} {:>7} {:>7} {:>7} | {:>7} {:>7} | {:>6} {:>6} {:>6} | {:>6}\n",
+      "", "", "", "[%]", "[%]", "[V]", "[V]", "[%]", "[V]", "[%]", "[%]", "[%]", "[s]");
+  for (const Config& c : all) {
+    const WheelModel truth = [&] {
+      WheelModel w = truth_model(c);
+      w.drive.drop_asymmetry_V = c.sim.drive.drop_asymmetry_V;
+      return w;
+    }();
+    const MotorRun run = bench_run(c, two_way_schedule(), hz, seed);
+    const MotorRun held = bench_run(c, validation_schedule(), hz, seed + 1);
+    const WheelMechanics wm{truth.inertia_kgm2, truth.friction_torque_Nm,
+                            truth.viscous_friction_Nm_s_per_rad};
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      const MotorModelFit f = fit_motor_model({run}, wm);
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const StructureFit& best = f.candidates[f.chosen];
+      // The same structure with equal drops.
+      const StructureFit* equal = nullptr;
+      const StructureFit* split = nullptr;
+      for (const StructureFit& k : f.candidates) {
+        if (!k.converged || k.structure != best.structure) continue;
+        (k.per_direction ? split : equal) = &k;
+      }
+      if (equal == nullptr || split == nullptr) {
+        fmt::print("{:<36} | the per-direction candidate did not converge\n", c.name);
+        continue;
+      }
+      auto dead_V = [&](const WheelModel& m, double sign) {
+        return (hbridge_dead_band_duty(m.motor, m.drive, hz, m.supply_V, m.friction_torque_Nm,
+                                       sign) -
+                hbridge_dead_band_duty(truth.motor, truth.drive, hz, truth.supply_V,
+                                       truth.friction_torque_Nm, sign)) *
+               truth.supply_V;
+      };
+      const Identifiability& id = f.identifiability;
+      fmt::print(
+          "{:<36} | {:>5} {:>8.1f} | {:>+7.2f} {:>+7.2f} {:>+7.3f} {:>+7.3f} | {:>+7.2f} {:>+7.3f} "
+          "| "
+          "{:>6.1f} {:>6.1f} {:>6.1f} | {:>6.1f}\n",
+          c.name, best.per_direction ? "yes" : "no", equal->bic - split->bic,
+          pct(id.torque_per_volt_Nm_per_V, torque_per_volt_in(truth, hz, 1)),
+          pct(id.torque_per_volt_backward_Nm_per_V, torque_per_volt_in(truth, hz, -1)),
+          dead_V(best.model, 1), dead_V(best.model, -1),
+          pct(torque_per_volt_in(equal->model, hz, -1), torque_per_volt_in(truth, hz, -1)),
+          dead_V(equal->model, -1), validation_fit(best.model, held),
+          validation_fit(equal->model, held), validation_fit(truth, held), secs);
+    } catch (const Error& e) {
+      fmt::print("{:<36} | fit refused: {}\n", c.name, e.what());
+    }
+  }
+  fmt::print(
+      "\nper d: the BIC chose the drop per direction; dBIC: the equal-drop fit's BIC minus the "
+      "per-direction one's (> 0 favours per direction); tq/V, dband: the chosen model's stall "
+      "torque per volt and dead band, forward and backward, against the truth; eq: the same "
+      "structure with equal drops, backward; fit: validation fit % of wheel speed on a held-out "
+      "run (both directions), chosen and equal-drop models, and the true model's (the floor of "
+      "quantisation and averaging).\n");
+}
+
+SectionRegistration per_direction_registration(
+    "per-direction",
+    "each direction's drive (the forward and backward pairs of outputs dropping differently) "
+    "from a run that turns both ways, on the motor-model section's plants",
+    [](const Options& options) {
+      std::vector<Config> all = configs();
+      if (options.quick) all.resize(1);
+      per_direction_table(all, options.seed);
+    });
+
 SectionRegistration two_wheel_registration(
     "two-wheels",
     "each wheel's own motor and drive from one run's two encoders, and their mismatch, on the "

@@ -5,7 +5,8 @@
 #   2. fit back-emf        -> K measured from the back-emf of a dropped wheel
 #   3. compare-pwm         -> the PWM frequency whose model predicts best (section 6.2)
 #   4. fit torque-speed    -> the paper's eq. 26 per curve, for comparison
-#   5. fit motor           -> K, R and the L293D's drive model of each wheel, over every row
+#   5. fit motor           -> K, R and the L293D's drive model of each wheel and direction,
+#                             over every row of the forward run and its mirror image
 #   6. validate            -> the model on the held-out validation run
 #   7. gains               -> the balancing firmware's header, with margins (section 8.2)
 #   8. simulate            -> the section 10 scenario on the nonlinear plant
@@ -41,8 +42,14 @@ best=$("$boram" compare-pwm "$data/torque-speed-3921.csv" "$data/torque-speed-31
 step "4. boram fit torque-speed at ${best} Hz (the paper's eq. 26 per curve, v = duty x supply: a report)"
 "$boram" fit torque-speed "$data/torque-speed-${best}.csv" --params "$robot" "$out/identified.toml"
 
-step "5. boram fit motor at ${best} Hz (K, R and the L293D's drive of each wheel, over every row)"
-"$boram" fit motor "$data/torque-speed-${best}.csv" --params "$robot" "$out/identified.toml" --wheel both \
+step "5. boram fit motor at ${best} Hz (K, R and the L293D's drive of each wheel and direction, over every row)"
+# The paper's run turns the wheels forward only; its mirror image (every
+# step backward) gives each direction its own drop, dead band and gain.
+motor_logs=("$data/torque-speed-${best}.csv")
+if [[ -f "$data/torque-speed-${best}-backward.csv" ]]; then
+  motor_logs+=("$data/torque-speed-${best}-backward.csv")
+fi
+"$boram" fit motor "${motor_logs[@]}" --params "$robot" "$out/identified.toml" --wheel both \
   --write-params "$out/identified.toml"
 
 step "6. boram validate (the identified model on the held-out validation run)"
@@ -75,7 +82,8 @@ fi
 step "10. boram report (one HTML page: figures, every value with its uncertainty, the verdict)"
 "$boram" report "$robot" "$out/identified.toml" "$data/drop-weight.csv" \
   --firmware-trace "$out/firmware_trace.csv" \
-  "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" "$data/validation.csv" \
+  "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
+  "$data/torque-speed-31370-backward.csv" "$data/validation.csv" \
   -o "$out/report"
 
 printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nfirmware, simavr:  %s (trace %s)\nreport:            %s\n' \

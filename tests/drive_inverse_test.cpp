@@ -10,6 +10,8 @@
 
 #include <array>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "cli_runner.hpp"
 #include "core/closed_loop.hpp"
@@ -59,9 +61,19 @@ TEST(DriveInverse, ClosedFormConstantsOfEachDecayMode) {
 TEST(DriveInverse, ForwardModelDeliversTheCommandedVoltageInContinuousConduction) {
   const MotorElectrical motor{0.4, 10};
   int checked = 0;
-  for (DecayMode decay : {DecayMode::kSlow, DecayMode::kFast}) {
-    const HBridge d = bridge(decay, 1e-2);
+  // Equal drops, and the forward pair of outputs dropping 0.5 V more than the
+  // backward pair (1.45 V and 0.95 V): each direction's law is its own.
+  for (const auto& [decay, asymmetry] :
+       std::vector<std::pair<DecayMode, double>>{{DecayMode::kSlow, 0.0},
+                                                 {DecayMode::kFast, 0.0},
+                                                 {DecayMode::kSlow, 0.5},
+                                                 {DecayMode::kFast, 0.5}}) {
+    HBridge d = bridge(decay, 1e-2);
+    d.drop_asymmetry_V = asymmetry;
     const DriveInverse inv = drive_inverse(d, kSupply);
+    if (asymmetry != 0) {
+      EXPECT_GT(inv.forward.duty_per_volt, inv.backward.duty_per_volt);  // the weaker direction
+    }
     for (double v : {-6.0, -2.5, -0.4, 0.3, 1.0, 3.0, 6.5}) {
       for (double e : {-3.0, -1.0, 0.0, 0.8, 2.0}) {
         if (std::abs(v - e) < 0.1) continue;  // |i| >= 10 mA
@@ -70,12 +82,12 @@ TEST(DriveInverse, ForwardModelDeliversTheCommandedVoltageInContinuousConduction
         // The current's sign must be the voltage's for the affine law.
         if ((v - e) * v < 0) continue;
         EXPECT_NEAR(hbridge_mean_voltage_V(motor, d, duty, kPwm, kSupply, e), v, 1e-9)
-            << to_string(decay) << " v " << v << " e " << e;
+            << to_string(decay) << " asymmetry " << asymmetry << " v " << v << " e " << e;
         ++checked;
       }
     }
   }
-  EXPECT_GT(checked, 30);
+  EXPECT_GT(checked, 60);
 }
 
 // No inductance (the resistive-drop structure): exact at rest.

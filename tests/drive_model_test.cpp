@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/motor_model_fit.hpp"
@@ -33,6 +34,7 @@ HBridge bridge_of(const DriveModel& d) {
   b.driver_drop_V = d.driver_drop_V;
   b.diode_drop_V = d.diode_drop_V;
   b.inductance_H = d.inductance_H;
+  b.drop_asymmetry_V = d.drop_asymmetry_V;
   return b;
 }
 
@@ -44,6 +46,8 @@ TEST(DriveModel, MeanCurrentIsTheSwitchingSimulationsPeriodicSteadyState) {
       DriveModel d = hw.sim.drive;
       d.slow_decay = slow;
       d.inductance_H = L;
+      // The forward pair of outputs dropping 0.4 V more than the backward.
+      if (L == 0.002) d.drop_asymmetry_V = 0.4;
       for (double hz : {3921.0, 31370.0}) {
         for (double duty : {0.1, 0.333, 0.556, 0.9, 1.0, -0.4}) {
           for (double w : {-6.0, 0.0, 2.0, 5.0, 8.0}) {
@@ -251,6 +255,12 @@ TEST(MotorModelFit, FindsTheDriveAndTheControlCombinationsAndNeedsAMeasuredKForK
   const double dead_true =
       hbridge_dead_band_duty(truth.motor, truth.drive, 31370, 9, truth.friction_torque_Nm, 1);
   EXPECT_NEAR(fit.dead_band_duty[0] * 9, dead_true * 9, 0.1);  // within 0.1 V
+  // The paper's run turns the wheel forward only: no per-direction
+  // candidate, and the fit says that the backward values are assumed.
+  for (const StructureFit& f : fit.candidates) EXPECT_FALSE(f.per_direction);
+  ASSERT_EQ(fit.warnings.size(), 1u);
+  EXPECT_NE(fit.warnings[0].find("turns the wheel forward"), std::string::npos) << fit.warnings[0];
+  EXPECT_NE(fit.warnings[0].find("negative duties"), std::string::npos);
 
   MotorModelOptions pinned;
   pinned.measured_K_Nm_per_A = K * 1.002;
@@ -351,6 +361,97 @@ TEST(MotorModelFit, FindsFastDecayOnAHighResistanceMotorWhoseSmallStepNeverMoves
   hw.sim.drive.slow_decay = false;
   hw.sim.drive.inductance_H = 0.02;
   expect_the_drive_is_found(hw, 31370, DriveStructure::kFastDecay);
+}
+
+// Torque-speed steps in both directions (each duty forward, then backward,
+// from rest, braked between; the wheel's time constant J R / K^2 is 0.14 s):
+// the per-direction candidate is fitted beside the others.
+std::vector<std::pair<double, double>> two_way_schedule() {
+  std::vector<std::pair<double, double>> s = {{0, 0.5}};
+  for (double d : {0.333, 0.667, 1.0}) {
+    for (double sign : {1.0, -1.0}) {
+      s.push_back({sign * d, 1.5});
+      s.push_back({0, 1.5});
+    }
+  }
+  return s;
+}
+
+// The bundled hardware with the forward pair of outputs dropping 0.4 V more
+// than the backward (1.2 V and 0.8 V): the BIC takes the drop per direction,
+// each direction's torque per volt comes out within 2 % and its dead band
+// within 0.1 V of the truth, and with K measured the asymmetry itself within
+// 0.1 V. On the symmetric hardware the same runs leave the extra parameter
+// out, and each direction's values agree. The structure is the one the other
+// tests find (slow decay): what is tested here is the drop per direction.
+TEST(MotorModelFit, FindsEachDirectionsDropWhenTheRunsTurnBothWays) {
+  Hardware hw = bundled_hardware();
+  hw.sim.sensors.sample_jitter_s = 0;
+  hw.sim.drive.drop_asymmetry_V = 0.4;
+  const double hz = 31370;
+  MotorRun run = hardware_run(hw, two_way_schedule(), hz, 5);
+  WheelMechanics mech{hw.robot.motor_inertia_kgm2, hw.robot.friction_torque_Nm, 0};
+  const WheelModel truth = truth_of(hw);
+  auto torque_per_volt = [&](const WheelModel& w, double direction) {
+    const double K = w.motor.K_Nm_per_A;
+    return direction * K *
+           (hbridge_mean_current_A(w.motor, w.drive, direction, hz, w.supply_V, 0) -
+            hbridge_mean_current_A(w.motor, w.drive, 0.5 * direction, hz, w.supply_V, 0)) /
+           (0.5 * w.supply_V);
+  };
+  MotorModelOptions slow;
+  slow.structures = {DriveStructure::kSlowDecay};
+  const MotorModelFit fit = fit_motor_model({run}, mech, slow);
+  const StructureFit& best = fit.candidates[fit.chosen];
+  EXPECT_TRUE(best.per_direction) << label(best);
+  EXPECT_EQ(best.structure, DriveStructure::kSlowDecay);
+  const Identifiability& id = fit.identifiability;
+  EXPECT_NEAR(id.torque_per_volt_Nm_per_V / torque_per_volt(truth, 1), 1, 0.02);
+  EXPECT_NEAR(id.torque_per_volt_backward_Nm_per_V / torque_per_volt(truth, -1), 1, 0.02);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const double sign = k == 0 ? 1 : -1;
+    const double dead_true = hbridge_dead_band_duty(truth.motor, truth.drive, hz, truth.supply_V,
+                                                    truth.friction_torque_Nm, sign);
+    EXPECT_NEAR(fit.dead_band_duty[k] * truth.supply_V, dead_true * truth.supply_V, 0.1) << k;
+  }
+  // The backward direction is the stronger one.
+  EXPECT_GT(id.torque_per_volt_backward_Nm_per_V, id.torque_per_volt_Nm_per_V);
+  double symmetric_bic = 0;
+  for (const StructureFit& f : fit.candidates) {
+    if (f.converged && f.structure == best.structure && !f.per_direction) symmetric_bic = f.bic;
+  }
+  std::printf(
+      "asymmetric drive: %s, BIC %.1f against %.1f with equal drops; tq/V %+.2f %% forward, "
+      "%+.2f %% backward\n",
+      label(best).c_str(), best.bic, symmetric_bic,
+      100 * (id.torque_per_volt_Nm_per_V / torque_per_volt(truth, 1) - 1),
+      100 * (id.torque_per_volt_backward_Nm_per_V / torque_per_volt(truth, -1) - 1));
+  EXPECT_TRUE(fit.warnings.empty());
+
+  MotorModelOptions pinned = slow;
+  pinned.measured_K_Nm_per_A = truth.motor.K_Nm_per_A;
+  pinned.measured_K_Nm_per_A_stddev = 0.005 * truth.motor.K_Nm_per_A;
+  const MotorModelFit with_K = fit_motor_model({run}, mech, pinned);
+  const StructureFit& b = with_K.candidates[with_K.chosen];
+  ASSERT_TRUE(b.per_direction);
+  std::printf("with K measured: asymmetry %.3f +- %.3f V, drops %.3f V forward, %.3f V backward\n",
+              value_of(b, "driver_drop_asymmetry_V").value,
+              value_of(b, "driver_drop_asymmetry_V").stddev, hbridge_drop_V(b.model.drive, 1),
+              hbridge_drop_V(b.model.drive, -1));
+  EXPECT_NEAR(value_of(b, "driver_drop_asymmetry_V").value, 0.4, 0.1);
+  EXPECT_NEAR(hbridge_drop_V(b.model.drive, 1), 1.2, 0.15);
+  EXPECT_NEAR(hbridge_drop_V(b.model.drive, -1), 0.8, 0.15);
+
+  hw.sim.drive.drop_asymmetry_V = 0;
+  const MotorModelFit same =
+      fit_motor_model({hardware_run(hw, two_way_schedule(), hz, 5)}, mech, slow);
+  const StructureFit& s = same.candidates[same.chosen];
+  std::printf("symmetric drive: %s, per-direction BIC %.1f against %.1f, asymmetry %.3f V\n",
+              label(s).c_str(), same.candidates.back().bic, s.bic,
+              value_of(same.candidates.back(), "driver_drop_asymmetry_V").value);
+  EXPECT_FALSE(s.per_direction);
+  EXPECT_TRUE(same.candidates.back().per_direction);  // fitted, and left out
+  EXPECT_DOUBLE_EQ(same.dead_band_duty[0], same.dead_band_duty[1]);
 }
 
 // The symmetry itself: (K, R, L, drive voltages) -> (c K, c^2 R, c^2 L, c V)

@@ -160,6 +160,36 @@ TEST(GainsCli, DriveModelGivesItsInverseInTheHeaderAndJson) {
   expect_one_error_line(dead, "dead.toml");
 }
 
+// A drop per direction (driver_drop_asymmetry_V, forward minus backward):
+// each direction's law from its own drop, in closed form. Forward drops
+// 1 + 0.2 = 1.2 V: V_on 7.8, V_off 0.7 + 0.6 = 1.3, offset 1.3 / 9.1, gain
+// 1 / 9.1; backward drops 0.8 V: V_on 8.2, V_off 1.1, offset 1.1 / 9.3, gain
+// 1 / 9.3. `simulate` runs the same files as its plant, each direction with
+// its drop.
+TEST(GainsCli, EachDirectionGetsTheLawOfItsOwnDrop) {
+  TempDir dir;
+  write_text(dir.file("drive.toml"),
+             "format = \"boram-params/1\"\n[drive_model]\nstructure = \"h-bridge-slow-decay\"\n"
+             "driver_drop_V = 1.0\ndiode_drop_V = 0.7\ninductance_H = 0.015\n"
+             "driver_drop_asymmetry_V = 0.4\n");
+  auto r = run_boram({"gains", source_path(kPaperRobot), dir.file("drive.toml"), "--json", "-o",
+                      dir.file("gains.h")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json inv = nlohmann::json::parse(r.out)["drive_inverse"];
+  EXPECT_DOUBLE_EQ(inv["driver_drop_asymmetry_V"].get<double>(), 0.4);
+  for (const char* wheel : {"left", "right"}) {
+    EXPECT_NEAR(inv[wheel]["forward"]["offset_duty"].get<double>(), 1.3 / 9.1, 1e-12);
+    EXPECT_NEAR(inv[wheel]["forward"]["duty_per_volt"].get<double>(), 1 / 9.1, 1e-12);
+    EXPECT_NEAR(inv[wheel]["backward"]["offset_duty"].get<double>(), 1.1 / 9.3, 1e-12);
+    EXPECT_NEAR(inv[wheel]["backward"]["duty_per_volt"].get<double>(), 1 / 9.3, 1e-12);
+  }
+  const std::string header = read_text(dir.file("gains.h"));
+  EXPECT_NE(header.find("(forward - backward 0.4 V)"), std::string::npos) << header;
+  auto sim = run_boram({"simulate", source_path(kPaperRobot), dir.file("drive.toml"), "--json"});
+  EXPECT_NE(sim.exit_code, 2) << sim.err;
+  EXPECT_EQ(sim.err.find("error:"), std::string::npos) << sim.err;
+}
+
 TEST(GainsCli, LaterParameterFilesOverrideEarlierOnes) {
   TempDir dir;
   write_text(dir.file("r.toml"), "format = \"boram-params/1\"\n[motor]\nresistance_ohm = 200\n");

@@ -78,8 +78,13 @@ TEST(SynthFit, TorqueSpeedRecoversKAndRAtBothFrequencies) {
 TEST(Datasets, BundledLogsAreReproducedByTheirCommands) {
   TempDir dir;
   const std::vector<std::pair<std::string, std::string>> runs = {
-      {"drop-weight", "1"}, {"torque-speed-3921", "2"}, {"torque-speed-31370", "3"},
-      {"imu", "4"},         {"validation", "5"},        {"drop-weight-emf", "6"}};
+      {"drop-weight", "1"},
+      {"torque-speed-3921", "2"},
+      {"torque-speed-31370", "3"},
+      {"imu", "4"},
+      {"validation", "5"},
+      {"drop-weight-emf", "6"},
+      {"torque-speed-31370-backward", "7"}};
   // Run from the dataset folder, as the README does, so that the recorded
   // relative paths match.
   for (const auto& [name, seed] : runs) {

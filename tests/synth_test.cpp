@@ -386,6 +386,7 @@ TEST(SimulationParams, ReadsEveryKeyWithItsUnit) {
   const ParamSet set = ParamSet::parse(std::string(kRobotWith) +
                                            "pwm_switching = true\npwm_decay = \"slow\"\n"
                                            "inductance_H = 0.015\ndriver_drop_V = 1.0\n"
+                                           "driver_drop_asymmetry_V = -0.3\n"
                                            "gyro_sensitivity_V_per_deg_s = 0.005\n"
                                            "encoder_cpr = 256\nsample_jitter_s = 2e-5\n",
                                        "hw.toml");
@@ -395,6 +396,7 @@ TEST(SimulationParams, ReadsEveryKeyWithItsUnit) {
   EXPECT_TRUE(s.drive.slow_decay);
   EXPECT_EQ(s.drive.inductance_H, 0.015);
   EXPECT_EQ(s.drive.driver_drop_V, 1.0);
+  EXPECT_EQ(s.drive.drop_asymmetry_V, -0.3);
   EXPECT_NEAR(s.sensors.gyro_sensitivity_V_per_rad_s, 0.005 * 180 / kPi, 1e-15);
   EXPECT_EQ(s.sensors.encoder_cpr, 256);
   EXPECT_EQ(s.sensors.sample_jitter_s, 2e-5);
@@ -416,6 +418,11 @@ TEST(SimulationParams, RejectsBadValuesNamingFileLineAndKey) {
   EXPECT_EQ(
       simulation_error("pwm_switching = 1\n"),
       "hw.toml:18: key 'simulation.pwm_switching' = 1: must be true or false, not an integer");
+  // Each direction drops driver_drop_V +- driver_drop_asymmetry_V / 2.
+  EXPECT_EQ(simulation_error("driver_drop_V = 0.2\ndriver_drop_asymmetry_V = -0.6\n"),
+            "hw.toml:19: key 'simulation.driver_drop_asymmetry_V' = -0.6: leaves one direction's "
+            "drop below zero (driver_drop_V = 0.2 V; each direction drops driver_drop_V +- "
+            "driver_drop_asymmetry_V / 2)");
   const ParamSet typo =
       ParamSet::parse(std::string(kRobotWith) + "inductance_mH = 15\n", "hw.toml");
   ASSERT_EQ(typo.warnings().size(), 1u);

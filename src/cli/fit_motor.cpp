@@ -8,6 +8,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string>
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
@@ -46,6 +47,7 @@ const FittedValue* value(const StructureFit& f, const std::string& name) {
 nlohmann::json structure_json(const StructureFit& f) {
   nlohmann::json j;
   j["structure"] = to_string(f.structure);
+  j["per_direction"] = f.per_direction;
   j["converged"] = f.converged;
   if (!f.converged) j["message"] = f.message;
   j["parameters"] = f.values.size();
@@ -74,7 +76,8 @@ std::vector<std::pair<std::string, double>> wheel_values(const MotorModelAnalysi
   out.emplace_back("torque_constant_Nm_per_A_stddev", K.stddev);
   out.emplace_back("resistance_ohm", R.value);
   out.emplace_back("resistance_ohm_stddev", R.stddev);
-  for (const char* name : {"driver_drop_V", "diode_drop_V", "inductance_H"}) {
+  for (const char* name :
+       {"driver_drop_V", "diode_drop_V", "inductance_H", "driver_drop_asymmetry_V"}) {
     const FittedValue* v = value(f, name);
     out.emplace_back(name, v ? v->value : 0.0);
     out.emplace_back(std::string(name) + "_stddev", v ? v->stddev : 0.0);
@@ -83,6 +86,9 @@ std::vector<std::pair<std::string, double>> wheel_values(const MotorModelAnalysi
   out.emplace_back("dead_band_duty_backward", a.fit.dead_band_duty[1]);
   out.emplace_back("torque_per_volt_Nm_per_V", id.torque_per_volt_Nm_per_V);
   out.emplace_back("torque_per_volt_Nm_per_V_stddev", id.torque_per_volt_Nm_per_V_stddev);
+  out.emplace_back("torque_per_volt_backward_Nm_per_V", id.torque_per_volt_backward_Nm_per_V);
+  out.emplace_back("torque_per_volt_backward_Nm_per_V_stddev",
+                   id.torque_per_volt_backward_Nm_per_V_stddev);
   out.emplace_back("damping_Nm_s_per_rad", id.damping_Nm_s_per_rad);
   out.emplace_back("damping_Nm_s_per_rad_stddev", id.damping_Nm_s_per_rad_stddev);
   return out;
@@ -91,19 +97,20 @@ std::vector<std::pair<std::string, double>> wheel_values(const MotorModelAnalysi
 void print_wheel_pair(const WheelPairAnalysis& p) {
   fmt::print("\nboth wheels ({} fitted over every structure, {} with its structure):\n",
              kWheelName[p.reference], kWheelName[1 - p.reference]);
-  fmt::print("  {:<6} {:>10} {:>10} {:>10} {:>10} {:>14} {:>14} {:>9}\n", "wheel", "K [N m/A]",
-             "R [ohm]", "drop [V]", "diode [V]", "T/V [N m/V]", "K^2/R", "dead band");
+  fmt::print("  {:<6} {:>10} {:>10} {:>13} {:>10} {:>14} {:>14} {:>9}\n", "wheel", "K [N m/A]",
+             "R [ohm]", "drop f/b [V]", "diode [V]", "T/V [N m/V]", "K^2/R", "dead band f/b");
   for (std::size_t w = 0; w < 2; ++w) {
     const MotorModelAnalysis& a = p.wheel[w];
     const StructureFit& f = a.fit.candidates[a.fit.chosen];
-    const FittedValue* drop = value(f, "driver_drop_V");
     const FittedValue* diode = value(f, "diode_drop_V");
-    fmt::print(
-        "  {:<6} {:>10.5g} {:>10.5g} {:>10.3g} {:>10.3g} {:>14.5g} {:>14.5g} {:>4.3f}/{:.3f}\n",
-        kWheelName[w], value(f, "K_Nm_per_A")->value, value(f, "R_ohm")->value,
-        drop ? drop->value : 0.0, diode ? diode->value : 0.0,
-        a.fit.identifiability.torque_per_volt_Nm_per_V, a.fit.identifiability.damping_Nm_s_per_rad,
-        a.fit.dead_band_duty[0], a.fit.dead_band_duty[1]);
+    const std::string drops = fmt::format("{:.3f}/{:.3f}", hbridge_drop_V(f.model.drive, 1),
+                                          hbridge_drop_V(f.model.drive, -1));
+    fmt::print("  {:<6} {:>10.5g} {:>10.5g} {:>13} {:>10.3g} {:>14.5g} {:>14.5g} {:>4.3f}/{:.3f}\n",
+               kWheelName[w], value(f, "K_Nm_per_A")->value, value(f, "R_ohm")->value,
+               f.model.drive.ideal ? std::string("-") : drops, diode ? diode->value : 0.0,
+               a.fit.identifiability.torque_per_volt_Nm_per_V,
+               a.fit.identifiability.damping_Nm_s_per_rad, a.fit.dead_band_duty[0],
+               a.fit.dead_band_duty[1]);
   }
   fmt::print(
       "  mismatch (right / left - 1): torque per volt {:+.2f} +- {:.2f} %, damping {:+.2f} +- "
@@ -179,9 +186,15 @@ int run(const FitMotorOptions& o) {
         {"drive_model.dead_band_duty_backward", a.fit.dead_band_duty[1]},
         {"drive_model.torque_per_volt_Nm_per_V", id.torque_per_volt_Nm_per_V},
         {"drive_model.torque_per_volt_Nm_per_V_stddev", id.torque_per_volt_Nm_per_V_stddev},
+        {"drive_model.torque_per_volt_backward_Nm_per_V", id.torque_per_volt_backward_Nm_per_V},
+        {"drive_model.torque_per_volt_backward_Nm_per_V_stddev",
+         id.torque_per_volt_backward_Nm_per_V_stddev},
         {"drive_model.damping_Nm_s_per_rad", id.damping_Nm_s_per_rad},
         {"drive_model.damping_Nm_s_per_rad_stddev", id.damping_Nm_s_per_rad_stddev}};
-    for (const char* name : {"driver_drop_V", "diode_drop_V", "inductance_H"}) {
+    // Every drive key, 0 where the structure has none, so that a fit
+    // written over an earlier one leaves none of its values behind.
+    for (const char* name :
+         {"driver_drop_V", "diode_drop_V", "inductance_H", "driver_drop_asymmetry_V"}) {
       const FittedValue* v = value(best, name);
       update.values.push_back({std::string("drive_model.") + name, v ? v->value : 0.0});
       update.values.push_back(
@@ -212,16 +225,19 @@ int run(const FitMotorOptions& o) {
     j["structure"] = to_string(best.structure);
     j["dead_band_duty"] = {{"forward", a.fit.dead_band_duty[0]},
                            {"backward", a.fit.dead_band_duty[1]}};
-    j["identifiability"] = {{"K_R_correlation", id.K_R_correlation},
-                            {"condition_number", id.condition_number},
-                            {"K_relative_stddev", id.K_relative_stddev},
-                            {"R_relative_stddev", id.R_relative_stddev},
-                            {"torque_per_volt_Nm_per_V", id.torque_per_volt_Nm_per_V},
-                            {"torque_per_volt_Nm_per_V_stddev", id.torque_per_volt_Nm_per_V_stddev},
-                            {"damping_Nm_s_per_rad", id.damping_Nm_s_per_rad},
-                            {"damping_Nm_s_per_rad_stddev", id.damping_Nm_s_per_rad_stddev},
-                            {"K_and_R_rest_on_structure", id.K_and_R_rest_on_structure},
-                            {"explanation", id.explanation}};
+    j["identifiability"] = {
+        {"K_R_correlation", id.K_R_correlation},
+        {"condition_number", id.condition_number},
+        {"K_relative_stddev", id.K_relative_stddev},
+        {"R_relative_stddev", id.R_relative_stddev},
+        {"torque_per_volt_Nm_per_V", id.torque_per_volt_Nm_per_V},
+        {"torque_per_volt_Nm_per_V_stddev", id.torque_per_volt_Nm_per_V_stddev},
+        {"torque_per_volt_backward_Nm_per_V", id.torque_per_volt_backward_Nm_per_V},
+        {"torque_per_volt_backward_Nm_per_V_stddev", id.torque_per_volt_backward_Nm_per_V_stddev},
+        {"damping_Nm_s_per_rad", id.damping_Nm_s_per_rad},
+        {"damping_Nm_s_per_rad_stddev", id.damping_Nm_s_per_rad_stddev},
+        {"K_and_R_rest_on_structure", id.K_and_R_rest_on_structure},
+        {"explanation", id.explanation}};
     j["inertia_kgm2"] = a.mech.inertia_kgm2;
     j["friction_torque_Nm"] = a.mech.friction_torque_Nm;
     j["viscous_friction_Nm_s_per_rad"] = a.mech.viscous_friction_Nm_s_per_rad;
@@ -254,26 +270,33 @@ int run(const FitMotorOptions& o) {
       "b = {:.3g} N m s/rad (from {})\n\n",
       a.runs.size(), a.mech.inertia_kgm2, a.mech.friction_torque_Nm,
       a.mech.viscous_friction_Nm_s_per_rad, params.files());
-  fmt::print("{:<22} {:>4} {:>12} {:>12} {:>10} {:>10}\n", "drive structure", "k", "RMSE [cnt]",
+  fmt::print("{:<37} {:>4} {:>12} {:>12} {:>10} {:>10}\n", "drive structure", "k", "RMSE [cnt]",
              "BIC", "K [N m/A]", "R [ohm]");
   for (std::size_t i = 0; i < a.fit.candidates.size(); ++i) {
     const StructureFit& f = a.fit.candidates[i];
     if (!f.converged) {
-      fmt::print("{:<22} {:>4} {}\n", to_string(f.structure), f.values.size(), f.message);
+      fmt::print("{:<37} {:>4} {}\n", label(f), f.values.size(), f.message);
       continue;
     }
-    fmt::print("{:<22} {:>4} {:>12.3f} {:>12.1f} {:>10.5g} {:>10.5g}{}\n", to_string(f.structure),
+    fmt::print("{:<37} {:>4} {:>12.3f} {:>12.1f} {:>10.5g} {:>10.5g}{}\n", label(f),
                f.values.size(), f.rmse_counts, f.bic, value(f, "K_Nm_per_A")->value,
                value(f, "R_ohm")->value, i == a.fit.chosen ? "  <- chosen (smallest BIC)" : "");
   }
-  fmt::print("\nchosen: {}\n", to_string(best.structure));
+  fmt::print("\nchosen: {}\n", label(best));
   for (const FittedValue& v : best.values) {
-    fmt::print("  {:<16} {:>12.5g} +- {:.2g}\n", v.name, v.value, v.stddev);
+    fmt::print("  {:<23} {:>12.5g} +- {:.2g}\n", v.name, v.value, v.stddev);
+  }
+  if (best.per_direction) {
+    fmt::print("  driver drop      {:.3f} V forward, {:.3f} V backward\n",
+               hbridge_drop_V(best.model.drive, 1), hbridge_drop_V(best.model.drive, -1));
   }
   fmt::print("  dead band        duty {:.3f} forward, {:.3f} backward (stall torque = tau_f)\n",
              a.fit.dead_band_duty[0], a.fit.dead_band_duty[1]);
-  fmt::print("  torque per volt  {:.5g} +- {:.2g} N m/V (stall, half to full duty)\n",
-             id.torque_per_volt_Nm_per_V, id.torque_per_volt_Nm_per_V_stddev);
+  fmt::print(
+      "  torque per volt  {:.5g} +- {:.2g} N m/V forward, {:.5g} +- {:.2g} backward (stall, half "
+      "to full duty)\n",
+      id.torque_per_volt_Nm_per_V, id.torque_per_volt_Nm_per_V_stddev,
+      id.torque_per_volt_backward_Nm_per_V, id.torque_per_volt_backward_Nm_per_V_stddev);
   fmt::print("  damping K^2/R    {:.5g} +- {:.2g} N m s/rad\n", id.damping_Nm_s_per_rad,
              id.damping_Nm_s_per_rad_stddev);
   fmt::print("\n{}\n", id.explanation);

@@ -216,6 +216,7 @@ int run(const GainsOptions& o) {
                           {"driver_drop_V", drive.drive.driver_drop_V},
                           {"diode_drop_V", drive.drive.diode_drop_V},
                           {"inductance_H", drive.drive.inductance_H},
+                          {"driver_drop_asymmetry_V", drive.drive.drop_asymmetry_V},
                           {"threshold_V", drive.inverse.threshold_V},
                           {"exact_at_rest_only", drive.inverse.exact_at_rest_only},
                           {"per_wheel", drive.per_wheel},

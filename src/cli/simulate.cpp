@@ -110,6 +110,7 @@ int run(const SimulateOptions& o) {
     if (!d.resistance_ohm) d.resistance_ohm = identified[w].resistance_ohm;
     if (!d.driver_drop_V) d.driver_drop_V = identified[w].driver_drop_V;
     if (!d.diode_drop_V) d.diode_drop_V = identified[w].diode_drop_V;
+    if (!d.drop_asymmetry_V) d.drop_asymmetry_V = identified[w].drop_asymmetry_V;
   }
   if (params.has("drive_model.structure")) {
     options.drive_inverse = workflow::header_drive(params).wheel_inverse;

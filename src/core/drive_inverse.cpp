@@ -10,20 +10,23 @@ namespace boram {
 DriveInverse drive_inverse(const HBridge& d, double supply_V, double duty_step) {
   if (!(supply_V > 0)) throw Error("the drive's supply voltage must be positive");
   if (!(duty_step > 0 && duty_step < 1)) throw Error("the duty step must be in (0, 1)");
-  DriveInverseDirection law;
-  bool at_rest_only = false;
-  if (d.ideal) {
-    law.duty_per_volt = 1 / supply_V;  // the paper's v = duty * supply_V (section 6.2)
-  } else {
-    const double v_on = supply_V - d.driver_drop_V;
+  // Each direction's law from its own drop (HBridge::drop_asymmetry_V).
+  auto law_for = [&](double direction, bool& at_rest_only) {
+    DriveInverseDirection law;
+    if (d.ideal) {
+      law.duty_per_volt = 1 / supply_V;  // the paper's v = duty * supply_V (section 6.2)
+      return law;
+    }
+    const double drop = hbridge_drop_V(d, direction);
+    const double v_on = supply_V - drop;
     if (!(v_on > 0)) {
       throw Error("the driver's drop is not below the supply: the drive delivers no voltage");
     }
     if (d.inductance_H > 0) {
       // Continuous conduction (core/drive_model.cpp, the CCM mean current):
       // v_mean = duty (V_on + V_off) - V_off, inverted.
-      const double v_off = d.decay == DecayMode::kSlow ? d.diode_drop_V + d.driver_drop_V / 2
-                                                       : supply_V + 2 * d.diode_drop_V;
+      const double v_off =
+          d.decay == DecayMode::kSlow ? d.diode_drop_V + drop / 2 : supply_V + 2 * d.diode_drop_V;
       law.offset_duty = v_off / (v_on + v_off);
       law.duty_per_volt = 1 / (v_on + v_off);
     } else {
@@ -32,9 +35,13 @@ DriveInverse drive_inverse(const HBridge& d, double supply_V, double duty_step) 
       law.duty_per_volt = 1 / v_on;
       at_rest_only = true;
     }
-  }
+    return law;
+  };
+  bool at_rest_only = false;
   DriveInverse out;
-  out.forward = out.backward = law;  // the L293D's two directions are mirror images
+  out.forward = law_for(1, at_rest_only);
+  out.backward = law_for(-1, at_rest_only);
+  const DriveInverseDirection& law = out.forward;
   out.threshold_V = 0.5 * duty_step / law.duty_per_volt;
   out.exact_at_rest_only = at_rest_only;
   return out;

@@ -16,8 +16,10 @@ struct OffPath {
   bool generates;  // fast decay: from zero current the back-emf can drive current (|e| > clamp)
 };
 
-OffPath off_path(const HBridge& d, double supply_V) {
-  if (d.decay == DecayMode::kSlow) return {d.diode_drop_V + d.driver_drop_V / 2, false};
+// While the enable pin is low in `direction`'s drive (> 0 forward).
+OffPath off_path(const HBridge& d, double supply_V, double direction) {
+  if (d.decay == DecayMode::kSlow)
+    return {d.diode_drop_V + hbridge_drop_V(d, direction) / 2, false};
   return {supply_V + 2 * d.diode_drop_V, true};
 }
 
@@ -28,9 +30,9 @@ OffPath off_path(const HBridge& d, double supply_V) {
 double mean_current_by_iteration(const MotorElectrical& m, const HBridge& d, double duty,
                                  double pwm_hz, double supply_V, double e) {
   const double T = 1 / pwm_hz, t_on = std::abs(duty) * T, t_off = T - t_on;
-  const double v_on = sign(duty) * std::max(supply_V - d.driver_drop_V, 0.0);
+  const double v_on = sign(duty) * std::max(supply_V - hbridge_drop_V(d, duty), 0.0);
   const Connection off = d.decay == DecayMode::kSlow ? Connection::kRecirculate : Connection::kOpen;
-  const double clamp_off = off_path(d, supply_V).clamp_V;
+  const double clamp_off = off_path(d, supply_V, duty).clamp_V;
   double i = 0, mean = 0;
   for (int k = 0; k < 4000; ++k) {
     const double before = i;
@@ -65,8 +67,11 @@ class OperatingPoint {
     t1_ = a * T;
     t2_ = T - t1_;
     tau_ = d_.inductance_H / m_.R_ohm;
+    // This direction's drop, so that the mirrored positive duty below sees it.
+    d_.driver_drop_V = hbridge_drop_V(d, duty_);
+    d_.drop_asymmetry_V = 0;
     v_on_ = std::max(supply_V - d_.driver_drop_V, 0.0);
-    off_ = off_path(d_, supply_V);
+    off_ = off_path(d_, supply_V, 1);
     if (tau_ > 0) {
       em1_ = std::expm1(-t1_ / tau_);  // a1 - 1
       a1_ = 1 + em1_;
@@ -147,6 +152,10 @@ class OperatingPoint {
 }  // namespace
 
 std::string to_string(DecayMode m) { return m == DecayMode::kSlow ? "slow" : "fast"; }
+
+double hbridge_drop_V(const HBridge& d, double direction) {
+  return d.driver_drop_V + sign(direction) * d.drop_asymmetry_V / 2;
+}
 
 double hbridge_mean_current_A(const MotorElectrical& m, const HBridge& d, double duty,
                               double pwm_hz, double supply_V, double e, bool coast) {

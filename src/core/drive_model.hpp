@@ -35,7 +35,16 @@ struct HBridge {
   double driver_drop_V = 0;   // source + sink saturation of the two conducting outputs
   double diode_drop_V = 0.7;  // each clamp diode
   double inductance_H = 0;    // the motor's armature inductance
+  // Forward drop minus backward drop. Forward (duty > 0) conducts through one
+  // output's source and the other's sink, backward through the other pair,
+  // and no two output stages of an L293D are alike: the drop of each
+  // direction is driver_drop_V +- drop_asymmetry_V / 2 (hbridge_drop_V).
+  double drop_asymmetry_V = 0;
 };
+
+// The drop of the two outputs conducting in `direction` (> 0 forward, < 0
+// backward): driver_drop_V + sign(direction) drop_asymmetry_V / 2.
+double hbridge_drop_V(const HBridge& drive, double direction);
 
 // The motor's electrical constants, referred to the wheel axle (eqs. 1-6).
 struct MotorElectrical {

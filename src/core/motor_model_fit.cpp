@@ -21,22 +21,26 @@ constexpr double kQuantumSigma = 0.28867513459481287;  // 1/sqrt(12): one count,
 // constant J R / K^2 (0.1 to 0.5 s) its error is below 1e-7 of the angle.
 constexpr double kMaxStep_s = 2.5e-3;
 
-std::size_t parameter_count(DriveStructure s) {
+// Where the drop's asymmetry sits among an H-bridge's parameters.
+constexpr std::size_t kAsymmetry = 5;
+
+std::size_t parameter_count(DriveStructure s, bool per_direction = false) {
   switch (s) {
     case DriveStructure::kIdeal:
       return 2;
     case DriveStructure::kResistiveDrop:
       return 3;
     default:
-      return 5;
+      return per_direction ? 6 : 5;
   }
 }
 
-// Parameters in the solver's space: [ln K, ln R, drop_V, diode_V, ln L].
-// With `tau_parameter` the last is ln(L/R), the electrical time constant,
+// Parameters in the solver's space: [ln K, ln R, drop_V, diode_V, ln L,
+// asymmetry_V]; the last only `per_direction` (H-bridge structures). With
+// `tau_parameter` the fifth is ln(L/R), the electrical time constant,
 // instead of ln L.
 WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mech, double supply_V,
-                    bool tau_parameter = false) {
+                    bool tau_parameter = false, bool per_direction = false) {
   WheelModel w;
   w.motor.K_Nm_per_A = std::exp(p[0]);
   w.motor.R_ohm = std::exp(p[1]);
@@ -59,6 +63,7 @@ WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mec
       w.drive.driver_drop_V = p[2];
       w.drive.diode_drop_V = p[3];
       w.drive.inductance_H = std::exp(tau_parameter ? p[1] + p[4] : p[4]);
+      if (per_direction) w.drive.drop_asymmetry_V = p[kAsymmetry];
       break;
   }
   return w;
@@ -86,7 +91,7 @@ struct RunsResidual {
     std::size_t k = 0;
     for (std::size_t r = 0; r < runs->size(); ++r) {
       const MotorRun& run = (*runs)[r];
-      WheelModel w = model_of(structure, p, mech, run.supply_V, tau_parameter);
+      WheelModel w = model_of(structure, p, mech, run.supply_V, tau_parameter, per_direction);
       WheelTrace t = simulate_wheel(w, run.t_s, run.duty, pwm[r], run.zero_duty, max_step_s, 0,
                                     &resets[r], &measured[r]);
       const double scale = 1 / (run.encoder_resolution_rad * kQuantumSigma);
@@ -122,6 +127,7 @@ struct RunsResidual {
   WheelMechanics mech;
   double max_step_s;
   bool tau_parameter = false;  // model_of's
+  bool per_direction = false;  // model_of's
 };
 
 void check_runs(const std::vector<MotorRun>& runs, const WheelMechanics& mech) {
@@ -220,10 +226,11 @@ double lag1_autocorrelation(const std::vector<double>& e) {
   return den > 0 ? num / den : 0;
 }
 
-std::vector<std::string> value_names(DriveStructure s) {
+std::vector<std::string> value_names(DriveStructure s, bool per_direction) {
   std::vector<std::string> all = {"K_Nm_per_A", "R_ohm", "driver_drop_V", "diode_drop_V",
                                   "inductance_H"};
   all.resize(parameter_count(s));
+  if (parameter_count(s, per_direction) > all.size()) all.push_back("driver_drop_asymmetry_V");
   return all;
 }
 
@@ -252,7 +259,8 @@ double cost_at(const std::vector<MotorRun>& runs, const WheelMechanics& mech, Dr
 
 StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
                            const MotorModelOptions& options, DriveStructure s,
-                           std::vector<double> start, bool hold_inductance);
+                           std::vector<double> start, bool hold_inductance,
+                           bool per_direction = false);
 
 // The best point of a grid over the electrical time constant L/R from 5 us
 // to 2 ms, 5 % apart, at `x`'s other parameters: the cost is sharp and has
@@ -325,7 +333,7 @@ void fill_values(StructureFit& f) {
   const std::vector<double>& x = f.solver_parameters;
   const Eigen::MatrixXd& cov = f.solver_covariance;
   const std::size_t k = x.size();
-  std::vector<std::string> names = value_names(f.structure);
+  std::vector<std::string> names = value_names(f.structure, f.per_direction);
   f.values.clear();
   for (std::size_t i = 0; i < k; ++i) {
     const auto ii = static_cast<Eigen::Index>(i);
@@ -346,14 +354,16 @@ void fill_values(StructureFit& f) {
 
 StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
                            const MotorModelOptions& options, DriveStructure s,
-                           std::vector<double> start, bool hold_inductance) {
-  const std::size_t k = parameter_count(s);
+                           std::vector<double> start, bool hold_inductance, bool per_direction) {
+  const std::size_t k = parameter_count(s, per_direction);
+  per_direction = k > kAsymmetry;
   start.resize(k);
   auto cost = std::make_unique<RunsResidual>();
   cost->runs = &runs;
   cost->structure = s;
   cost->mech = mech;
   cost->max_step_s = kMaxStep_s;
+  cost->per_direction = per_direction;
   std::size_t n = 0;
   for (const MotorRun& r : runs) {
     cost->pwm.emplace_back(r.t_s.size(), r.pwm_hz);
@@ -370,7 +380,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   // With the inductance held, what is held is the electrical time constant
   // L/R (the solver's last parameter is then ln(L/R)): a held L would let R
   // wander to where tau_e is no longer far above the PWM period.
-  functor->tau_parameter = hold_inductance && k == 5;
+  functor->tau_parameter = hold_inductance && k >= 5;
   std::vector<double> x = start;
   if (functor->tau_parameter) x[4] = start[4] - start[1];
   ceres::Problem problem;
@@ -381,12 +391,14 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   // and V_on = supply - drop absorbs c. Without a measured K the drop is held
   // at zero: the fit is of the equivalent motor behind a drop-free drive, and
   // a measured K then moves it along the symmetry (pin_measured_K).
-  const bool hold_drop = k == 5;
+  // With the drop per direction, what is held is the mean of the two
+  // directions' drops; their difference is fitted.
+  const bool hold_drop = k >= 5;
   if (hold_drop) {
     x[2] = 0;
     std::vector<int> held = {2};
     if (hold_inductance) held.push_back(4);
-    problem.SetManifold(x.data(), new ceres::SubsetManifold(5, held));
+    problem.SetManifold(x.data(), new ceres::SubsetManifold(static_cast<int>(k), held));
   }
   if (k >= 3 && !hold_drop) {
     problem.SetParameterLowerBound(x.data(), 2, 0);
@@ -398,6 +410,12 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     problem.SetParameterLowerBound(x.data(), 4, std::log(1e-6));
     problem.SetParameterUpperBound(x.data(), 4, std::log(1e3));
   }
+  if (per_direction) {
+    // Two channels of one chip: their drops differ by tenths of a volt, not
+    // by a large part of the supply.
+    problem.SetParameterLowerBound(x.data(), kAsymmetry, -0.25 * supply);
+    problem.SetParameterUpperBound(x.data(), kAsymmetry, 0.25 * supply);
+  }
   ceres::Solver::Summary summary;
   // The ideal drive on a run it cannot describe crawls (two cheap parameters):
   // it gets more iterations.
@@ -407,13 +425,14 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
 
   StructureFit f;
   f.structure = s;
+  f.per_direction = per_direction;
   f.iterations = summary.iterations.empty() ? 0 : static_cast<int>(summary.iterations.size()) - 1;
   f.converged = summary.termination_type == ceres::CONVERGENCE && summary.IsSolutionUsable();
   if (!f.converged) {
     f.message =
         fmt::format("did not converge after {} iterations ({})", f.iterations, summary.message);
   }
-  f.model = model_of(s, x.data(), mech, supply, functor->tau_parameter);
+  f.model = model_of(s, x.data(), mech, supply, functor->tau_parameter, per_direction);
   // Residuals at the solution.
   std::vector<double> res(n_res);
   const double* blocks[] = {x.data()};
@@ -518,18 +537,21 @@ void pin_measured_K(StructureFit& f, DriveStructure target, double K_m, double K
                     const WheelMechanics& mech, double supply_V) {
   const std::vector<double> x = f.solver_parameters;
   const std::size_t k_in = x.size();
-  const std::size_t k_out = parameter_count(target);
+  const std::size_t k_out = parameter_count(target, f.per_direction);
   auto map = [&](const std::vector<double>& p, double lnK_m) {
     const double lnc = lnK_m - p[0], c = std::exp(lnc);
     std::vector<double> q(k_out);
     q[0] = lnK_m;
     q[1] = p[1] + 2 * lnc;
     if (k_out >= 3) q[2] = supply_V * (1 - c);
-    if (k_out == 5) {
+    if (k_out >= 5) {
       q[3] = target == DriveStructure::kSlowDecay ? c * p[3] - q[2] / 2
                                                   : (c * (supply_V + 2 * p[3]) - supply_V) / 2;
       q[4] = p[4] + 2 * lnc;
     }
+    // Each direction's V_on = supply - drop scales by c, and so does their
+    // difference.
+    if (k_out > kAsymmetry) q[kAsymmetry] = c * p[kAsymmetry];
     return q;
   };
   const double lnK_m = std::log(K_m);
@@ -562,15 +584,18 @@ void pin_measured_K(StructureFit& f, DriveStructure target, double K_m, double K
   f.solver_parameters = y;
   f.solver_covariance = G * C * G.transpose();
   f.drop_held = false;
-  f.model = model_of(target, y.data(), mech, supply_V);
+  f.model = model_of(target, y.data(), mech, supply_V, false, f.per_direction);
   const double c = std::exp(lnK_m - x[0]);
-  if (c > 1 + 1e-9 || (k_out == 5 && y[3] < 0)) {
+  // The weaker direction's drop, when it is fitted per direction.
+  const bool negative_drop =
+      c > 1 + 1e-9 || (k_out > kAsymmetry && y[2] - std::abs(y[kAsymmetry]) / 2 < 0);
+  if (negative_drop || (k_out >= 5 && y[3] < 0)) {
     f.converged = false;
     f.message = fmt::format(
         "the measured K = {:.5g} N m/A does not fit this drive: it needs a negative {} (the "
         "runs' equivalent drop-free motor has K = {:.5g}); check the divider gain of the "
         "back-emf run",
-        K_m, c > 1 ? "driver drop" : "diode drop", std::exp(x[0]));
+        K_m, negative_drop ? "driver drop" : "diode drop", std::exp(x[0]));
   }
   fill_values(f);
 }
@@ -601,12 +626,19 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
   id.condition_number = lo > 0 ? hi / lo : std::numeric_limits<double>::infinity();
   id.K_relative_stddev = f.values[0].stddev / f.values[0].value;
   id.R_relative_stddev = f.values[1].stddev / f.values[1].value;
-  auto torque_per_volt = [&](const std::vector<double>& p) {
-    WheelModel w = model_of(f.structure, p.data(), mech, supply_V);
+  // The stall torque's slope between half and full duty in `direction`.
+  auto torque_per_volt_in = [&](const std::vector<double>& p, double direction) {
+    WheelModel w = model_of(f.structure, p.data(), mech, supply_V, false, f.per_direction);
     const double K = w.motor.K_Nm_per_A;
-    const double t_hi = K * hbridge_mean_current_A(w.motor, w.drive, 1.0, pwm_hz, supply_V, 0);
-    const double t_mid = K * hbridge_mean_current_A(w.motor, w.drive, 0.5, pwm_hz, supply_V, 0);
-    return (t_hi - t_mid) / (0.5 * supply_V);
+    const double t_hi =
+        K * hbridge_mean_current_A(w.motor, w.drive, direction, pwm_hz, supply_V, 0);
+    const double t_mid =
+        K * hbridge_mean_current_A(w.motor, w.drive, 0.5 * direction, pwm_hz, supply_V, 0);
+    return direction * (t_hi - t_mid) / (0.5 * supply_V);
+  };
+  auto torque_per_volt = [&](const std::vector<double>& p) { return torque_per_volt_in(p, 1); };
+  auto torque_per_volt_backward = [&](const std::vector<double>& p) {
+    return torque_per_volt_in(p, -1);
   };
   auto damping = [&](const std::vector<double>& p) {
     return std::exp(2 * p[0] - p[1]);  // K^2 / R
@@ -614,6 +646,9 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
   id.torque_per_volt_Nm_per_V = torque_per_volt(x);
   Eigen::VectorXd g = gradient(torque_per_volt, x);
   id.torque_per_volt_Nm_per_V_stddev = std::sqrt(std::max(g.dot(C * g), 0.0));
+  id.torque_per_volt_backward_Nm_per_V = torque_per_volt_backward(x);
+  g = gradient(torque_per_volt_backward, x);
+  id.torque_per_volt_backward_Nm_per_V_stddev = std::sqrt(std::max(g.dot(C * g), 0.0));
   id.damping_Nm_s_per_rad = damping(x);
   g = gradient(damping, x);
   id.damping_Nm_s_per_rad_stddev = std::sqrt(std::max(g.dot(C * g), 0.0));
@@ -670,6 +705,10 @@ std::string to_string(DriveStructure s) {
       return "h-bridge-fast-decay";
   }
   return "?";
+}
+
+std::string label(const StructureFit& f) {
+  return to_string(f.structure) + (f.per_direction ? ", per direction" : "");
 }
 
 std::vector<SteadySegment> steady_segments(const MotorRun& run, double min_length_s) {
@@ -730,6 +769,10 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
   const double supply = runs.front().supply_V;
   std::vector<double> start = {std::log(K0), std::log(R0), 0, 0.7, std::log(R0 * 50e-6)};
   std::optional<StructureFit> ideal;
+  // Each H-bridge candidate's fit before a measured K moved it, in the order
+  // of `out.candidates` (empty for the others): where its per-direction
+  // variant starts.
+  std::vector<std::optional<StructureFit>> unpinned;
   for (DriveStructure s : options.structures) {
     if (s == DriveStructure::kResistiveDrop) {
       // The ideal drive moved along the symmetry to the measured K.
@@ -747,6 +790,7 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
                        supply);
       }
       out.candidates.push_back(std::move(f));
+      unpinned.emplace_back();
       continue;
     }
     std::vector<std::vector<double>> from = {start};
@@ -759,29 +803,67 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
       StructureFit g = fit_structure(runs, mech, options, s, x0, false);
       if (&x0 == &from.front() || better_fit(g, f)) f = std::move(g);
     }
+    unpinned.emplace_back();
     if (s == DriveStructure::kIdeal) {
       ideal = f;
       if (f.converged) {
         start[0] = f.solver_parameters[0];
         start[1] = f.solver_parameters[1];
       }
-    } else if (pinned && f.converged) {
-      pin_measured_K(f, s, *options.measured_K_Nm_per_A, options.measured_K_Nm_per_A_stddev, mech,
-                     supply);
+    } else {
+      if (f.converged) unpinned.back() = f;
+      if (pinned && f.converged) {
+        pin_measured_K(f, s, *options.measured_K_Nm_per_A, options.measured_K_Nm_per_A_stddev, mech,
+                       supply);
+      }
     }
     out.candidates.push_back(std::move(f));
   }
-  bool any = false;
-  for (std::size_t i = 0; i < out.candidates.size(); ++i) {
-    const StructureFit& f = out.candidates[i];
-    if (!f.converged) continue;
-    if (!any || f.bic < out.candidates[out.chosen].bic) out.chosen = i;
-    any = true;
+  // The smallest BIC among the converged candidates.
+  auto choose = [&out] {
+    bool any = false;
+    for (std::size_t i = 0; i < out.candidates.size(); ++i) {
+      const StructureFit& f = out.candidates[i];
+      if (!f.converged) continue;
+      if (!any || f.bic < out.candidates[out.chosen].bic) out.chosen = i;
+      any = true;
+    }
+    return any;
+  };
+  bool any = choose();
+  // Each direction's drop needs steps in each direction.
+  std::size_t forward_rows = 0, backward_rows = 0;
+  for (const MotorRun& r : runs) {
+    for (double d : r.duty) (d > 0 ? forward_rows : backward_rows) += d != 0;
+  }
+  const bool both_directions = std::min(forward_rows, backward_rows) >= 100;
+  if (any && options.per_direction && unpinned[out.chosen] && !both_directions) {
+    out.warnings.push_back(fmt::format(
+        "every step of the runs turns the wheel {}: the {} dead band and gain assume the "
+        "drive's two directions alike (an L293D's two pairs of outputs can differ by tenths of "
+        "a volt); add steps with negative duties to the experiment to measure them",
+        backward_rows < forward_rows ? "forward" : "backward",
+        backward_rows < forward_rows ? "backward" : "forward"));
+  }
+  if (any && options.per_direction && unpinned[out.chosen] && both_directions) {
+    // The chosen H-bridge with a drop per direction, from its own solution
+    // with equal drops: one more parameter, kept only when the BIC says the
+    // runs' two directions differ by more than the noise.
+    const StructureFit& base = *unpinned[out.chosen];
+    std::vector<double> x0 = base.solver_parameters;
+    x0.push_back(0);
+    StructureFit f = fit_structure(runs, mech, options, base.structure, x0, false, true);
+    if (pinned && f.converged) {
+      pin_measured_K(f, base.structure, *options.measured_K_Nm_per_A,
+                     options.measured_K_Nm_per_A_stddev, mech, supply);
+    }
+    out.candidates.push_back(std::move(f));
+    choose();
   }
   if (!any) {
     std::string why;
     for (const StructureFit& f : out.candidates) {
-      why += fmt::format("{}{}: {}", why.empty() ? "" : "; ", to_string(f.structure), f.message);
+      why += fmt::format("{}{}: {}", why.empty() ? "" : "; ", label(f), f.message);
     }
     throw Error(fmt::format("{}: the motor fit did not converge for any drive model ({})",
                             runs.front().source, why));
@@ -799,7 +881,7 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
         "the chosen drive model ({}) leaves {:.1f} encoder counts RMS of output error: the "
         "runs hold behaviour no model here explains (a slipping wheel, a wrong J or tau_f, or "
         "a drive unlike an H-bridge)",
-        to_string(best.structure), best.rmse_counts));
+        label(best), best.rmse_counts));
   }
   return out;
 }

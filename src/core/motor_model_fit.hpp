@@ -56,17 +56,26 @@ struct MotorModelOptions {
   // measurement with this standard deviation, and pins K and R apart.
   std::optional<double> measured_K_Nm_per_A;
   double measured_K_Nm_per_A_stddev = 0;
+  // Also fit the chosen H-bridge structure with a drop per direction (the
+  // forward and backward pairs of outputs differ, HBridge::drop_asymmetry_V),
+  // as one more candidate that the information criterion takes or leaves.
+  bool per_direction = true;
 };
 
 // A named parameter of one structure's fit, with its standard deviation.
 struct FittedValue {
-  std::string name;  // "K_Nm_per_A", "R_ohm", "driver_drop_V", "diode_drop_V", "inductance_H"
+  // "K_Nm_per_A", "R_ohm", "driver_drop_V", "diode_drop_V", "inductance_H",
+  // "driver_drop_asymmetry_V"
+  std::string name;
   double value = 0;
   double stddev = 0;
 };
 
 struct StructureFit {
   DriveStructure structure = DriveStructure::kIdeal;
+  // The drop fitted per direction: one more parameter, the forward drop
+  // minus the backward one (driver_drop_asymmetry_V).
+  bool per_direction = false;
   bool converged = false;
   std::string message;  // why not, when it did not converge
   WheelModel model;
@@ -83,8 +92,9 @@ struct StructureFit {
   // The driver's drop held at zero (no measured K): K, R, L and the diode drop
   // are then those of the equivalent motor behind a drop-free drive.
   bool drop_held = false;
-  // The solver's own parameters, [ln K, ln R, drop_V, diode_V, ln L] (as many
-  // as the structure has), and their covariance (scaled as the values').
+  // The solver's own parameters, [ln K, ln R, drop_V, diode_V, ln L,
+  // asymmetry_V] (as many as the structure has), and their covariance (scaled
+  // as the values').
   std::vector<double> solver_parameters;
   Eigen::MatrixXd solver_covariance;
 };
@@ -99,6 +109,9 @@ struct Identifiability {
   // between the dead band and full duty [N m/V], and the back-emf damping
   // K^2/R [N m s/rad], with their standard deviations.
   double torque_per_volt_Nm_per_V = 0, torque_per_volt_Nm_per_V_stddev = 0;
+  // The same backward (duty -0.5 to -1): equal to the forward one unless the
+  // drop is fitted per direction.
+  double torque_per_volt_backward_Nm_per_V = 0, torque_per_volt_backward_Nm_per_V_stddev = 0;
   double damping_Nm_s_per_rad = 0, damping_Nm_s_per_rad_stddev = 0;
   // True when K and R separately rest on the drive model's structure rather
   // than on the data: always without a measured K (the drive's scaling
@@ -116,6 +129,10 @@ struct MotorModelFit {
   std::vector<double> dead_band_duty;  // forward and backward, for the chosen model
   std::vector<std::string> warnings;
 };
+
+// A candidate's name: the structure's, with ", per direction" when its drop
+// is fitted per direction.
+std::string label(const StructureFit& f);
 
 // Throws boram::Error naming the run for unusable input (no motion, columns
 // of different lengths, no supply voltage, J not positive), and when no

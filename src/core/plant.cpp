@@ -136,17 +136,22 @@ struct Drive {
   double v_source;
 };
 
+// The drop of the outputs that conduct for `duty`'s direction.
+double drop_for(const DriveModel& d, double duty) {
+  return d.driver_drop_V + sign(duty) * d.drop_asymmetry_V / 2;
+}
+
 Drive drive_of(const MotorCommand& m, bool on, double supply_V, const DriveModel& d) {
   if (m.coast) return {Connection::kOpen, 0};
   if (m.duty == 0) return {Connection::kSource, 0};  // brake: both outputs low
   if (!on) return {d.slow_decay ? Connection::kRecirculate : Connection::kOpen, 0};
-  return {Connection::kSource, sign(m.duty) * std::max(supply_V - d.driver_drop_V, 0.0)};
+  return {Connection::kSource, sign(m.duty) * std::max(supply_V - drop_for(d, m.duty), 0.0)};
 }
 
 // Fast decay: through two clamp diodes into the supply. Slow decay: through
-// one conducting output and one clamp diode.
-double clamp_for(Connection c, const RobotParams& p, const DriveModel& d) {
-  if (c == Connection::kRecirculate) return d.diode_drop_V + d.driver_drop_V / 2;
+// one conducting output (of `duty`'s direction) and one clamp diode.
+double clamp_for(Connection c, const RobotParams& p, const DriveModel& d, double duty) {
+  if (c == Connection::kRecirculate) return d.diode_drop_V + drop_for(d, duty) / 2;
   return p.supply_V + 2 * d.diode_drop_V;
 }
 
@@ -168,10 +173,10 @@ double switching_mean_torque_Nm(const RobotParams& p, const DriveModel& d, doubl
   for (int k = 0; k < periods; ++k) {
     Drive on = drive_of(m, true, p.supply_V, d), off = drive_of(m, false, p.supply_V, d);
     double q = advance_motor_current(i, t_on, on.connection, on.v_source, e, R, d.inductance_H,
-                                     clamp_for(on.connection, p, d)) *
+                                     clamp_for(on.connection, p, d, m.duty)) *
                t_on;
     q += advance_motor_current(i, T - t_on, off.connection, off.v_source, e, R, d.inductance_H,
-                               clamp_for(off.connection, p, d)) *
+                               clamp_for(off.connection, p, d, m.duty)) *
          (T - t_on);
     mean = q / T;
   }
@@ -230,6 +235,9 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
     if (w.resistance_ohm) rp.resistance_ohm = *w.resistance_ohm;
     if (w.driver_drop_V) dm.driver_drop_V = dm.hbridge.driver_drop_V = *w.driver_drop_V;
     if (w.diode_drop_V) dm.diode_drop_V = dm.hbridge.diode_drop_V = *w.diode_drop_V;
+    if (w.drop_asymmetry_V) {
+      dm.drop_asymmetry_V = dm.hbridge.drop_asymmetry_V = *w.drop_asymmetry_V;
+    }
     require(rp.torque_constant_Nm_per_A > 0,
             fmt::format("the {} wheel's torque constant K [N m/A] must be positive", name),
             rp.torque_constant_Nm_per_A);
@@ -239,6 +247,14 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
     require(dm.driver_drop_V >= 0 && dm.diode_drop_V >= 0,
             fmt::format("the {} wheel's driver and diode drops [V] must not be negative", name),
             std::min(dm.driver_drop_V, dm.diode_drop_V));
+    // An identified model's equivalent drop-free drive (docs/drive-model.md)
+    // holds the mean of the two directions' drops at zero, so one of them is
+    // below zero there: only the simulated hardware must be physical.
+    require(dm.averaged_hbridge || dm.driver_drop_V - std::abs(dm.drop_asymmetry_V) / 2 >= 0,
+            fmt::format("the {} wheel's driver drop in each direction, driver_drop_V +- "
+                        "driver_drop_asymmetry_V / 2 [V], must not be negative",
+                        name),
+            dm.driver_drop_V - std::abs(dm.drop_asymmetry_V) / 2);
   }
   gyro_bias_ = sim.sensors.gyro_bias_rad_s;
   input_ = DriveInput::coasting();
@@ -298,7 +314,7 @@ double Plant::motor_torque_average(int wheel, double w_enc) const {
     return K * hbridge_mean_current_A(motor, dm.hbridge, duty, hz, rp.supply_V,
                                       K * w_enc);  // eq. 1 with the drive's mean current
   }
-  const double v = sign(duty) * std::abs(duty) * std::max(rp.supply_V - dm.driver_drop_V, 0.0);
+  const double v = sign(duty) * std::abs(duty) * std::max(rp.supply_V - drop_for(dm, duty), 0.0);
   return average_motor_torque_Nm(rp, v, w_enc);  // eq. 26
 }
 
@@ -446,7 +462,7 @@ void Plant::step(double dt_s, const DriveInput& input) {
         const double e = K * state_.wheel_rate_rad_s[i];
         const double mean = advance_motor_current(
             state_.current_A[i], h, drv.connection, drv.v_source, e, rp.resistance_ohm,
-            wd.inductance_H, clamp_for(drv.connection, rp, wd));
+            wd.inductance_H, clamp_for(drv.connection, rp, wd, m.duty));
         torque[i] = K * mean;  // eq. 1
       }
       rk4(h, &torque);

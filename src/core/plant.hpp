@@ -34,6 +34,10 @@ struct DriveModel {
   double inductance_H = 0;    // simulation.inductance_H (switching only)
   double driver_drop_V = 0;   // simulation.driver_drop_V: source + sink saturation
   double diode_drop_V = 0.7;  // simulation.diode_drop_V: each clamp diode (switching)
+  // simulation.driver_drop_asymmetry_V: forward drop minus backward drop
+  // (each direction conducts through its own pair of outputs); each
+  // direction's drop is driver_drop_V +- drop_asymmetry_V / 2.
+  double drop_asymmetry_V = 0;
   double viscous_friction_Nm_s_per_rad = 0;  // simulation.viscous_friction_Nm_s_per_rad
   double voltage_limit_V = 0;                // simulation.voltage_limit_V (0: supply_V)
   double friction_smoothing_rad_s = 1e-3;    // simulation.friction_smoothing_rad_s
@@ -85,6 +89,7 @@ struct WheelDifference {
   std::optional<double> resistance_ohm;            // simulation.<wheel>.resistance_ohm
   std::optional<double> driver_drop_V;             // simulation.<wheel>.driver_drop_V
   std::optional<double> diode_drop_V;              // simulation.<wheel>.diode_drop_V
+  std::optional<double> drop_asymmetry_V;          // simulation.<wheel>.driver_drop_asymmetry_V
 };
 
 struct SimulationParams {

@@ -589,7 +589,7 @@ plot::Figure motor_model(const MotorModelFit& fit, const std::vector<MotorRun>& 
   const StructureFit& chosen = fit.candidates.at(fit.chosen);
   const WheelModel& model = chosen.model;
   plot::Figure f;
-  f.title = fmt::format("boram fit motor: {}  (chosen: {})", sources, to_string(chosen.structure));
+  f.title = fmt::format("boram fit motor: {}  (chosen: {})", sources, label(chosen));
   f.columns = 1;
   f.height_px = 820;
   std::vector<double> pwm;

@@ -113,10 +113,13 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                   kalman.q_angle_rad2_per_s, kalman.q_gyro_rad2_per_s3, kalman.r_angle_rad2));
   if (drive.from_files) {
     add(
-        fmt::format("//   Drive:  [drive_model] structure = {}, V_drop = {} V, V_diode = {} V, "
+        fmt::format("//   Drive:  [drive_model] structure = {}, V_drop = {} V{}, V_diode = {} V, "
                     "L = {} H\n",
-                    drive.structure, drive.drive.driver_drop_V, drive.drive.diode_drop_V,
-                    drive.drive.inductance_H));
+                    drive.structure, drive.drive.driver_drop_V,
+                    drive.drive.drop_asymmetry_V == 0
+                        ? std::string()
+                        : fmt::format(" (forward - backward {} V)", drive.drive.drop_asymmetry_V),
+                    drive.drive.diode_drop_V, drive.drive.inductance_H));
   } else {
     add("//   Drive:  no [drive_model]: the paper's ideal drive, v = duty * supply\n");
   }

@@ -68,6 +68,8 @@ constexpr KeySpec kKnownKeys[] = {
     {"drive_model.driver_drop_V", Rule::kNonNegative, "a voltage drop"},
     {"drive_model.diode_drop_V", Rule::kNonNegative, "a voltage drop"},
     {"drive_model.inductance_H", Rule::kNonNegative, "an inductance"},
+    {"drive_model.driver_drop_asymmetry_V", Rule::kNumber, "a difference of voltage drops"},
+    {"drive_model.driver_drop_asymmetry_V_stddev", Rule::kNonNegative, "a standard deviation"},
     {"drive_model.driver_drop_V_stddev", Rule::kNonNegative, "a standard deviation"},
     {"drive_model.diode_drop_V_stddev", Rule::kNonNegative, "a standard deviation"},
     {"drive_model.inductance_H_stddev", Rule::kNonNegative, "a standard deviation"},
@@ -75,6 +77,9 @@ constexpr KeySpec kKnownKeys[] = {
     {"drive_model.dead_band_duty_backward", Rule::kNonNegative, "a duty"},
     {"drive_model.torque_per_volt_Nm_per_V", Rule::kPositive, "a torque per volt"},
     {"drive_model.torque_per_volt_Nm_per_V_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"drive_model.torque_per_volt_backward_Nm_per_V", Rule::kPositive, "a torque per volt"},
+    {"drive_model.torque_per_volt_backward_Nm_per_V_stddev", Rule::kNonNegative,
+     "a standard deviation"},
     {"drive_model.damping_Nm_s_per_rad", Rule::kPositive, "a damping"},
     {"drive_model.damping_Nm_s_per_rad_stddev", Rule::kNonNegative, "a standard deviation"},
     // K measured directly (`boram fit back-emf --write-params`), a prior for
@@ -91,6 +96,7 @@ constexpr KeySpec kKnownKeys[] = {
     {"simulation.inductance_H", Rule::kNonNegative, "an inductance"},
     {"simulation.driver_drop_V", Rule::kNonNegative, "a voltage drop"},
     {"simulation.diode_drop_V", Rule::kNonNegative, "a voltage drop"},
+    {"simulation.driver_drop_asymmetry_V", Rule::kNumber, "a difference of voltage drops"},
     {"simulation.viscous_friction_Nm_s_per_rad", Rule::kNonNegative, "a viscous friction"},
     {"simulation.voltage_limit_V", Rule::kPositive, "a voltage limit"},
     {"simulation.friction_smoothing_rad_s", Rule::kPositive, "a speed"},
@@ -149,14 +155,19 @@ constexpr std::string_view kPerWheelKeys[] = {"torque_constant_Nm_per_A",
                                               "diode_drop_V_stddev",
                                               "inductance_H",
                                               "inductance_H_stddev",
+                                              "driver_drop_asymmetry_V",
+                                              "driver_drop_asymmetry_V_stddev",
                                               "dead_band_duty_forward",
                                               "dead_band_duty_backward",
                                               "torque_per_volt_Nm_per_V",
                                               "torque_per_volt_Nm_per_V_stddev",
+                                              "torque_per_volt_backward_Nm_per_V",
+                                              "torque_per_volt_backward_Nm_per_V_stddev",
                                               "damping_Nm_s_per_rad",
                                               "damping_Nm_s_per_rad_stddev"};
 constexpr std::string_view kSimulatedPerWheelKeys[] = {"torque_constant_Nm_per_A", "resistance_ohm",
-                                                       "driver_drop_V", "diode_drop_V"};
+                                                       "driver_drop_V", "diode_drop_V",
+                                                       "driver_drop_asymmetry_V"};
 
 std::string common_key(std::string_view key) {
   for (std::string_view table : {"drive_model.", "simulation."}) {

@@ -410,7 +410,7 @@ Section motor_model_section(const MotorModelFit& fit, const WheelMechanics& mech
       "the recorded duties; J = {} kg·m², τf = {} N·m, b = {} N·m·s/rad {}. The drive structure "
       "is chosen by the smallest BIC: {}.",
       logs, num(mech.inertia_kgm2), num(mech.friction_torque_Nm),
-      num(mech.viscous_friction_Nm_s_per_rad), mechanics_from, to_string(best.structure)));
+      num(mech.viscous_friction_Nm_s_per_rad), mechanics_from, label(best)));
   Table c;
   c.caption = "Drive structures compared (output error in encoder counts)";
   c.header = {"structure", "parameters", "RMS [counts]", "BIC", "AIC", "K [N·m/A]", "R [Ω]", ""};
@@ -418,14 +418,13 @@ Section motor_model_section(const MotorModelFit& fit, const WheelMechanics& mech
   for (std::size_t i = 0; i < fit.candidates.size(); ++i) {
     const StructureFit& f = fit.candidates[i];
     if (!f.converged) {
-      c.rows.push_back({to_string(f.structure),
-                        f.values.empty() ? "-" : std::to_string(f.values.size()), "-", "-", "-",
-                        "-", "-", f.message});
+      c.rows.push_back({label(f), f.values.empty() ? "-" : std::to_string(f.values.size()), "-",
+                        "-", "-", "-", "-", f.message});
       continue;
     }
     const FittedValue* K = fitted(f, "K_Nm_per_A");
     const FittedValue* R = fitted(f, "R_ohm");
-    c.rows.push_back({to_string(f.structure), std::to_string(f.values.size()),
+    c.rows.push_back({label(f), std::to_string(f.values.size()),
                       fmt::format("{:.3f}", f.rmse_counts), fmt::format("{:.1f}", f.bic),
                       fmt::format("{:.1f}", f.aic), K ? num(K->value) : "-",
                       R ? num(R->value) : "-", i == fit.chosen ? "chosen (smallest BIC)" : ""});
@@ -443,18 +442,26 @@ Section motor_model_section(const MotorModelFit& fit, const WheelMechanics& mech
               {"R_ohm", "R (armature resistance)", "Ω"},
               {"driver_drop_V", "driver drop (source + sink)", "V"},
               {"diode_drop_V", "clamp diode drop", "V"},
-              {"inductance_H", "inductance L", "H"}};
+              {"inductance_H", "inductance L", "H"},
+              {"driver_drop_asymmetry_V", "driver drop, forward − backward", "V"}};
   for (const auto& r : rows) {
     if (const FittedValue* x = fitted(best, r.name)) {
       v.rows.push_back(
           {std::string(r.label) +
+               (best.per_direction && std::string(r.name) == "driver_drop_V"
+                    ? ", mean of both directions"
+                    : "") +
                (best.drop_held && std::string(r.name) == "driver_drop_V" ? " (held at 0)" : ""),
            pm(x->value, x->stddev), r.unit});
     }
   }
   const Identifiability& id = fit.identifiability;
-  v.rows.push_back({"torque per volt (stall)",
+  v.rows.push_back({"torque per volt (stall, forward)",
                     pm(id.torque_per_volt_Nm_per_V, id.torque_per_volt_Nm_per_V_stddev), "N·m/V"});
+  v.rows.push_back(
+      {"torque per volt (stall, backward)",
+       pm(id.torque_per_volt_backward_Nm_per_V, id.torque_per_volt_backward_Nm_per_V_stddev),
+       "N·m/V"});
   v.rows.push_back({"back-emf damping K²/R",
                     pm(id.damping_Nm_s_per_rad, id.damping_Nm_s_per_rad_stddev), "N·m·s/rad"});
   if (fit.dead_band_duty.size() == 2) {

@@ -30,6 +30,7 @@ SimulationParams simulation_params(const ParamSet& p) {
   number("simulation.inductance_H", s.drive.inductance_H);
   number("simulation.driver_drop_V", s.drive.driver_drop_V);
   number("simulation.diode_drop_V", s.drive.diode_drop_V);
+  number("simulation.driver_drop_asymmetry_V", s.drive.drop_asymmetry_V);
   // One wheel's own motor and driver channel (core/plant.hpp WheelDifference).
   for (std::size_t i = 0; i < 2; ++i) {
     const std::string w = i == 0 ? "simulation.left." : "simulation.right.";
@@ -38,6 +39,16 @@ SimulationParams simulation_params(const ParamSet& p) {
     d.resistance_ohm = p.optional_number(w + "resistance_ohm");
     d.driver_drop_V = p.optional_number(w + "driver_drop_V");
     d.diode_drop_V = p.optional_number(w + "diode_drop_V");
+    d.drop_asymmetry_V = p.optional_number(w + "driver_drop_asymmetry_V");
+  }
+  // Each direction's drop, driver_drop_V +- driver_drop_asymmetry_V / 2.
+  if (s.drive.driver_drop_V - std::abs(s.drive.drop_asymmetry_V) / 2 < 0) {
+    const std::string why = fmt::format(
+        "leaves one direction's drop below zero (driver_drop_V = {} V; each "
+        "direction drops driver_drop_V +- driver_drop_asymmetry_V / 2)",
+        s.drive.driver_drop_V);
+    throw bad("simulation.driver_drop_asymmetry_V", fmt::format("{}", s.drive.drop_asymmetry_V),
+              why.c_str());
   }
   number("simulation.viscous_friction_Nm_s_per_rad", s.drive.viscous_friction_Nm_s_per_rad);
   number("simulation.voltage_limit_V", s.drive.voltage_limit_V);

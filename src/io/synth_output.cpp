@@ -85,6 +85,9 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
   line(fmt::format("inductance_H = {}", sim.drive.inductance_H));
   line(fmt::format("driver_drop_V = {}", sim.drive.driver_drop_V));
   line(fmt::format("diode_drop_V = {}", sim.drive.diode_drop_V));
+  if (sim.drive.drop_asymmetry_V != 0) {  // the bundled truth files predate the key
+    line(fmt::format("driver_drop_asymmetry_V = {}", sim.drive.drop_asymmetry_V));
+  }
   line(fmt::format("viscous_friction_Nm_s_per_rad = {}", sim.drive.viscous_friction_Nm_s_per_rad));
   line(fmt::format("encoder_cpr = {}", sim.sensors.encoder_cpr));
   line(fmt::format("accel_noise_V = {}", sim.sensors.accel_noise_V));

@@ -56,6 +56,7 @@ std::array<WheelDifference, 2> identified_wheel_differences(const ParamSet& para
     out[w].resistance_ohm = params.optional_number(prefix + "resistance_ohm");
     out[w].driver_drop_V = params.optional_number(prefix + "driver_drop_V");
     out[w].diode_drop_V = params.optional_number(prefix + "diode_drop_V");
+    out[w].drop_asymmetry_V = params.optional_number(prefix + "driver_drop_asymmetry_V");
   }
   return out;
 }
