@@ -19,7 +19,9 @@
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <string>
 #include <thread>
+#include <utility>
 
 #include "background_program.hpp"
 #include "cli_runner.hpp"
@@ -382,6 +384,23 @@ TEST(SimrigBalance, TraceRunExitsZeroWhenUpAndOneWhenFallen) {
   RunResult free = run_program(BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_ELF,
                                                   "--plant", kRobot, "--trace", trace});
   EXPECT_EQ(free.exit_code, 2) << free.err;
+  // Every usage error is one `error:` line; a file that is not firmware is
+  // named as such, with nothing of simavr's own ("could not read", "Success").
+  for (const RunResult& r : {neither, free}) {
+    EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
+  }
+  write(dir.file("robot.elf"), "format = \"boram-params/1\"\n");
+  write(dir.file("empty.elf"), "");
+  for (const auto& [file, why] :
+       {std::pair<std::string, std::string>{"robot.elf", "not an ELF file"},
+        {"empty.elf", "the firmware file is empty"}}) {
+    RunResult bad = run_program(BORAM_SIMRIG_EXE, {"--firmware", dir.file(file), "--plant", kRobot,
+                                                   "--apparatus", "balance", "--trace", trace});
+    EXPECT_EQ(bad.exit_code, 1) << bad.err;
+    EXPECT_EQ(bad.err.rfind("error: " + dir.file(file) + ": " + why, 0), 0u) << bad.err;
+    EXPECT_EQ(bad.err.find('\n'), bad.err.size() - 1) << bad.err;
+  }
 }
 
 // scripts/build-balance-firmware.sh builds the firmware around a header of

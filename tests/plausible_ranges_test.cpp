@@ -183,6 +183,28 @@ TEST(PlausibleFlagsCli, NonsenseFlagsAreUsageErrors) {
   expect_flag_refused({"gains", robot, "--ts", "abc"}, "--ts");
 }
 
+// A mistyped command is named with the nearest known one (exit 2); a word
+// near none is named with the known ones only; `boram help` is --help.
+TEST(PlausibleFlagsCli, AnUnknownCommandIsNamedWithTheNearestKnownOne) {
+  expect_flag_refused({"fitt", "drop-weight"},
+                      "'boram fitt' is not a command (did you mean 'boram fit'?); the commands "
+                      "of 'boram' are: ");
+  expect_flag_refused({"fit", "motr", "x.csv"},
+                      "'boram fit motr' is not a command (did you mean 'boram fit motor'?)");
+  expect_flag_refused({"fit", "drop-weigth"}, "(did you mean 'boram fit drop-weight'?)");
+  RunResult far = run_boram({"balance"});
+  EXPECT_EQ(far.exit_code, 2);
+  EXPECT_EQ(far.err.find("did you mean"), std::string::npos) << far.err;
+  EXPECT_NE(far.err.find("'boram balance' is not a command; the commands of 'boram' are: "),
+            std::string::npos)
+      << far.err;
+  EXPECT_NE(far.err.find("gains"), std::string::npos) << far.err;
+  RunResult help = run_boram({"help"});
+  EXPECT_EQ(help.exit_code, 0) << help.err;
+  EXPECT_NE(help.out.find("Subcommands:"), std::string::npos) << help.out;
+  EXPECT_EQ(help.err, "");
+}
+
 TEST(PlausibleFlagsCli, CaptureChecksEveryFlagBeforeOpeningThePort) {
   // The port and the experiment file do not exist: a flag checked after
   // opening or reading them would fail with another message, exit 1.

@@ -31,4 +31,9 @@ CLI::App& group(CLI::App& root, const std::string& name, const std::string& desc
 // Prints each parameter-file warning to stderr as "warning: ...".
 void print_warnings(const std::vector<std::string>& warnings);
 
+// When the leading words of `args` (argv without the program) name a command
+// that `app` does not have, the message that names it, the nearest known
+// one when it is near, and the known ones; else empty.
+std::string unknown_subcommand(const CLI::App& app, const std::vector<std::string>& args);
+
 }  // namespace boram::cli

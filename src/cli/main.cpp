@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <exception>
 #include <new>
+#include <string>
+#include <vector>
 
 #include "cli/command.hpp"
 #include "cli/paths.hpp"
@@ -33,6 +35,61 @@ void print_warnings(const std::vector<std::string>& warnings) {
   for (const std::string& w : warnings) fmt::print(stderr, "warning: {}\n", w);
 }
 
+namespace {
+
+// Edits (insertions, deletions, substitutions) between two names.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+std::string unknown_subcommand(const CLI::App& app, const std::vector<std::string>& args) {
+  const CLI::App* at = &app;
+  std::string path = app.get_name();
+  for (const std::string& word : args) {
+    if (word.empty() || word[0] == '-') return "";  // a flag: CLI11 judges the rest
+    const std::vector<const CLI::App*> subs = at->get_subcommands({});
+    if (subs.empty()) return "";  // a command's positional argument
+    const CLI::App* next = nullptr;
+    for (const CLI::App* sub : subs) {
+      if (sub->get_name() == word) next = sub;
+    }
+    if (next != nullptr) {
+      at = next;
+      path += " " + word;
+      continue;
+    }
+    std::string names, closest;
+    std::size_t best = 0;
+    for (const CLI::App* sub : subs) {
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+      const std::size_t d = edit_distance(word, sub->get_name());
+      if (closest.empty() || d < best) {
+        best = d;
+        closest = sub->get_name();
+      }
+    }
+    // A hint only when the word is near a name: at most a third of it wrong.
+    const bool near = best * 3 <= std::max<std::size_t>(word.size(), 3);
+    return fmt::format("'{} {}' is not a command{}; the commands of '{}' are: {}", path, word,
+                       near ? fmt::format(" (did you mean '{} {}'?)", path, closest) : "", path,
+                       names);
+  }
+  return "";
+}
+
 }  // namespace boram::cli
 
 int main(int argc, char** argv) {
@@ -48,6 +105,17 @@ int main(int argc, char** argv) {
                    [](const auto& a, const auto& b) { return a.order < b.order; });
   for (const auto& command : commands) command.setup(app, exit_code);
   boram::cli::verify_path_checks(app);
+  // `boram help` is `boram --help`; a mistyped command is named, with the
+  // nearest known one, before CLI11 can call it a missing subcommand.
+  const std::vector<std::string> args(argv + std::min(argc, 1), argv + argc);
+  if (args.size() == 1 && args[0] == "help") {
+    fmt::print("{}", app.help());
+    return 0;
+  }
+  if (const std::string unknown = boram::cli::unknown_subcommand(app, args); !unknown.empty()) {
+    fmt::print(stderr, "error: {} (run with --help for usage)\n", unknown);
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

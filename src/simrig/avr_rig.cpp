@@ -7,6 +7,8 @@
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <string>
 
 extern "C" {
 #include <simavr/avr_adc.h>
@@ -51,10 +53,36 @@ void quiet_logger(avr_t*, const int level, const char* format, va_list ap) {
   if (level > LOG_ERROR) return;  // not the Timer0 "UNSUPPORTED" warnings (docs/firmware.md)
   std::vfprintf(stderr, format, ap);
 }
+
+// Refuses, with the cause, a file that simavr's reader would only answer
+// with its own lines on stderr ("could not read", "PATH: Success").
+void check_elf(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open the firmware file", path));
+  char magic[4] = {};
+  in.read(magic, sizeof magic);
+  const std::streamsize got = in.gcount();
+  if (got == 0) {
+    throw Error(
+        fmt::format("{}: the firmware file is empty (give the .elf that "
+                    "scripts/build-balance-firmware.sh or the firmware build writes)",
+                    path));
+  }
+  if (got < 4 || std::memcmp(magic,
+                             "\x7f"
+                             "ELF",
+                             4) != 0) {
+    throw Error(
+        fmt::format("{}: not an ELF file (a firmware build writes one: "
+                    "firmware_balance.elf or firmware_logger.elf, not a .hex or a text file)",
+                    path));
+  }
+}
 }  // namespace
 
 AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu) {
   avr_global_logger_set(&quiet_logger);
+  check_elf(elf_path);
   elf_firmware_t firmware;
   std::memset(&firmware, 0, sizeof firmware);
   if (elf_read_firmware(elf_path.c_str(), &firmware) != 0) {

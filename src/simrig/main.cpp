@@ -324,10 +324,17 @@ int main(int argc, char** argv) {
     if (!o.trace.empty() && o.apparatus != "balance") {
       throw CLI::ValidationError("--trace", "needs --apparatus balance");
     }
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    // Usage errors exit 2, as boram's (docs/usage.md and docs/reliability.md).
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
+    // Usage errors exit 2 with one `error:` line, as boram's (docs/usage.md
+    // and docs/reliability.md).
+    fmt::print(stderr, "error: {} (run with --help for usage)\n", e.what());
+    return 2;
   }
   try {
     return run(o);
