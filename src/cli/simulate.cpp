@@ -3,10 +3,14 @@
 // 10 scenario or a scenario file.
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <thread>
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
@@ -24,6 +28,7 @@
 #include "io/scenario.hpp"
 #include "io/simulation_params.hpp"
 #include "io/trace_csv.hpp"
+#include "workflow/closed_loop.hpp"
 #include "workflow/drive_inverse.hpp"
 
 namespace boram::cli {
@@ -39,6 +44,8 @@ struct SimulateOptions {
   bool json = false;
   std::string plot;
   bool envelope = false;
+  std::size_t robustness = 0;
+  std::uint64_t seed = 1;
 };
 
 // A bound that the search's cap did not reach: JSON null for "none fell".
@@ -58,11 +65,37 @@ void print_bound(const char* name, const EnvelopeBound& b, const char* unit) {
   }
 }
 
+void print_robustness(const workflow::RobustnessResult& r, double seconds) {
+  const std::size_t n = r.samples.size();
+  fmt::print(
+      "\nRobustness: {} plants drawn around the files' values, under the same gains, through the "
+      "same scenario ({:.1f} s):\n",
+      n, seconds);
+  for (const workflow::UncertainValue& v : r.values) {
+    fmt::print("  {:<38} {:.6g} +- {:.2g} ({:.2g} %)\n", v.key, v.nominal, v.stddev,
+               100 * v.stddev / v.nominal);
+  }
+  if (r.K_R_correlation != 0) {
+    fmt::print("  K and R drawn with their fit's correlation {:.3f}\n", r.K_R_correlation);
+  }
+  fmt::print("  stayed up            {} of {} ({:.1f} %)\n", r.stayed_up, n,
+             100.0 * static_cast<double>(r.stayed_up) / static_cast<double>(n));
+  const workflow::RobustnessSample& w = r.samples[r.worst];
+  if (w.stayed_up) {
+    fmt::print("  worst                max |theta| {:.4f} rad, at:\n", w.max_abs_theta_rad);
+  } else {
+    fmt::print("  worst                fell at {:.3f} s, at:\n", w.fall_time_s);
+  }
+  for (std::size_t i = 0; i < r.values.size(); ++i) {
+    fmt::print("    {:<36} {:.6g} ({:+.2f} sigma)\n", r.values[i].key, w.values[i],
+               (w.values[i] - r.values[i].nominal) / r.values[i].stddev);
+  }
+}
+
 int run(const SimulateOptions& o) {
   const LqrWeights weights = lqr_weights(o.lqr);
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
-  RobotParams design_robot = robot_params(params);
   // The plant: the design's files, with the --plant files layered on top.
   ParamSet plant_set = params;
   if (!o.plant.empty()) {
@@ -70,50 +103,23 @@ int run(const SimulateOptions& o) {
     print_warnings(extra.warnings());
     plant_set.merge(extra);
   }
-  RobotParams plant_robot = robot_params(plant_set);
-  SimulationParams sim = simulation_params(plant_set);
   Scenario scenario;
   if (!o.scenario.empty()) {
     ScenarioFile file = read_scenario(o.scenario);
     print_warnings(file.warnings);
     scenario = file.scenario;
   }
+  workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, plant_set);
+  setup.options.gain_scale = o.gain_scale;
+  const RobotParams& plant_robot = setup.plant_robot;
+  const SimulationParams& sim = setup.sim;
+  const ClosedLoopOptions& options = setup.options;
+  const std::string& plant_drive = setup.plant_drive;
   BalanceDesign design;
   try {
-    design = design_balance_controller(design_robot, o.lqr.ts_s, weights);
+    design = design_balance_controller(setup.design_robot, o.lqr.ts_s, weights);
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", params.files(), e.what()));
-  }
-  ClosedLoopOptions options;
-  options.gain_scale = o.gain_scale;
-  // The drive: with [drive_model] the plant's motors see the averaged L293D
-  // (unless [simulation] switches every PWM period), and the controller's
-  // voltage goes through the inverse the firmware's header carries.
-  std::string plant_drive = sim.drive.switching ? "switching" : "ideal";
-  if (plant_set.has("drive_model.structure") && !sim.drive.switching) {
-    const HeaderDrive drive = workflow::header_drive(plant_set);
-    if (!drive.drive.ideal) {
-      sim.drive.averaged_hbridge = true;
-      sim.drive.hbridge = drive.drive;
-      plant_drive = "averaged " + drive.structure;
-    }
-  }
-  // Each wheel's own motor and drops when the plant's files have both
-  // ([drive_model.left] and [drive_model.right]); [simulation.left] and
-  // [simulation.right] of a simulated robot's file come first.
-  const std::array<WheelDifference, 2> identified =
-      workflow::identified_wheel_differences(plant_set);
-  for (std::size_t w = 0; w < 2; ++w) {
-    WheelDifference& d = sim.wheel[w];
-    if (!d.torque_constant_Nm_per_A)
-      d.torque_constant_Nm_per_A = identified[w].torque_constant_Nm_per_A;
-    if (!d.resistance_ohm) d.resistance_ohm = identified[w].resistance_ohm;
-    if (!d.driver_drop_V) d.driver_drop_V = identified[w].driver_drop_V;
-    if (!d.diode_drop_V) d.diode_drop_V = identified[w].diode_drop_V;
-    if (!d.drop_asymmetry_V) d.drop_asymmetry_V = identified[w].drop_asymmetry_V;
-  }
-  if (params.has("drive_model.structure")) {
-    options.drive_inverse = workflow::header_drive(params).wheel_inverse;
   }
   ClosedLoopResult result;
   try {
@@ -124,6 +130,14 @@ int run(const SimulateOptions& o) {
   }
   std::optional<Envelope> envelope;
   if (o.envelope) envelope = find_envelope(design, plant_robot, sim, options);
+  std::optional<workflow::RobustnessResult> robust;
+  double robust_s = 0;
+  if (o.robustness > 0) {
+    const auto t0 = std::chrono::steady_clock::now();
+    robust = workflow::sample_robustness(design, setup, plant_set, scenario, o.robustness, o.seed,
+                                         std::max(1u, std::thread::hardware_concurrency()));
+    robust_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
   if (!o.plot.empty()) {
     std::vector<std::string> files = o.params;
     files.insert(files.end(), o.plant.begin(), o.plant.end());
@@ -163,6 +177,30 @@ int run(const SimulateOptions& o) {
                        {"stands_still", envelope->stands_still},
                        {"runs", envelope->runs}};
     }
+    if (robust) {
+      const workflow::RobustnessSample& w = robust->samples[robust->worst];
+      nlohmann::json values = nlohmann::json::array();
+      nlohmann::json worst = nlohmann::json::object();
+      for (std::size_t i = 0; i < robust->values.size(); ++i) {
+        values.push_back({{"key", robust->values[i].key},
+                          {"nominal", robust->values[i].nominal},
+                          {"stddev", robust->values[i].stddev}});
+        worst[robust->values[i].key] = w.values[i];
+      }
+      j["robustness"] = {
+          {"samples", robust->samples.size()},
+          {"stayed_up", robust->stayed_up},
+          {"stayed_up_fraction",
+           static_cast<double>(robust->stayed_up) / static_cast<double>(robust->samples.size())},
+          {"seed", o.seed},
+          {"values", values},
+          {"K_R_correlation", robust->K_R_correlation},
+          {"worst",
+           {{"stayed_up", w.stayed_up},
+            {"fall_time_s", w.stayed_up ? nlohmann::json(nullptr) : nlohmann::json(w.fall_time_s)},
+            {"max_abs_theta_rad", w.max_abs_theta_rad},
+            {"values", worst}}}};
+    }
     print_json(j);
   } else {
     fmt::print("Closed loop: {} under the LQR designed for {} (Ts = {} s, gain scale {})\n",
@@ -176,6 +214,8 @@ int run(const SimulateOptions& o) {
     if (std::isfinite(result.settling_time_s)) {
       fmt::print("  settling time        {:.3f} s (2 % of the x step, without disturbances)\n",
                  result.settling_time_s);
+    } else if (scenario.x_step_m == 0) {
+      fmt::print("  settling time        - (the scenario has no x step)\n");
     } else {
       fmt::print("  settling time        none (the x step never settled within 2 %)\n");
     }
@@ -199,6 +239,7 @@ int run(const SimulateOptions& o) {
       }
       fmt::print("  ({} closed-loop runs)\n", envelope->runs);
     }
+    if (robust) print_robustness(*robust, robust_s);
     if (!o.output.empty()) fmt::print("wrote {}\n", o.output);
   }
   if (!result.stayed_up) {
@@ -245,6 +286,13 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_flag("--envelope", opts->envelope,
                 "Also find the largest tilt knock, centre-of-gravity shift and push (a 0.2 s "
                 "body-rate pulse) the loop survives, each alone, 1 s after standing still, to 2 %");
+  sub->add_option("--robustness", opts->robustness,
+                  "Also run this many plants drawn around the files' values (each value with a "
+                  "_stddev key: the fits' uncertainties, hand-written tolerances) under the same "
+                  "gains through the same scenario, and report how many stay up")
+      ->check(plausible("simulate.robustness"));
+  sub->add_option("--seed", opts->seed, "Seed of the robustness draws (same seed, same plants)")
+      ->capture_default_str();
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }

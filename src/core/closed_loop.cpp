@@ -175,6 +175,16 @@ ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotPa
   return result;
 }
 
+ClosedLoopResult closed_loop_outcome(const BalanceDesign& design, const RobotParams& plant_params,
+                                     const SimulationParams& sim, const Scenario& scenario,
+                                     const ClosedLoopOptions& options) {
+  check_scenario(scenario);
+  if (!(options.gain_scale > 0) || !std::isfinite(options.gain_scale)) {
+    throw Error("gain scale = " + std::to_string(options.gain_scale) + " must be positive");
+  }
+  return run(design, plant_params, sim, scenario, options, false);
+}
+
 TraceSummary summarise_trace(const std::vector<TraceRow>& rows) {
   TraceSummary out;
   for (const TraceRow& r : rows) {

@@ -96,4 +96,11 @@ ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotPa
                                       const SimulationParams& sim, const Scenario& scenario,
                                       const ClosedLoopOptions& options = {});
 
+// The scenario's run alone, as simulate_closed_loop's first: no trace and no
+// second run for the settling time (left NaN). For callers that run a loop
+// many times (robustness sampling).
+ClosedLoopResult closed_loop_outcome(const BalanceDesign& design, const RobotParams& plant_params,
+                                     const SimulationParams& sim, const Scenario& scenario,
+                                     const ClosedLoopOptions& options = {});
+
 }  // namespace boram

@@ -59,6 +59,13 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.inertia_kgm2_stddev", Rule::kNonNegative, "a standard deviation"},
     {"motor.friction_torque_Nm_stddev", Rule::kNonNegative, "a standard deviation"},
     {"motor.viscous_friction_Nm_s_per_rad_stddev", Rule::kNonNegative, "a standard deviation"},
+    // Tolerances of hand-measured values (`boram simulate --robustness`).
+    {"body.mass_kg_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"body.inertia_kgm2_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"body.cg_distance_m_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"wheel.mass_kg_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"wheel.radius_m_stddev", Rule::kNonNegative, "a standard deviation"},
+    {"drive.supply_V_stddev", Rule::kNonNegative, "a standard deviation"},
     // The drive between the duty and the motor, identified with it by `boram
     // fit motor` (src/core/drive_model.hpp, docs/drive-model.md). Without the
     // table the drive is the paper's: v = duty * supply_V.
