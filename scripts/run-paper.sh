@@ -9,7 +9,8 @@
 #                             over every row of the forward run and its mirror image
 #   6. validate            -> the model on the held-out validation run
 #   7. gains               -> the balancing firmware's header, with margins (section 8.2)
-#   8. simulate            -> the section 10 scenario on the nonlinear plant
+#   8. simulate            -> the section 10 scenario on the nonlinear plant, and on 200
+#                             plants drawn within the fit's error bars
 #   9. the firmware        -> built from that header, run in simavr on the true hardware model
 #  10. report              -> out/report/report.html
 # Identified values go to out/identified.toml, layered after the hand-measured
@@ -59,8 +60,8 @@ step "6. boram validate (the identified model on the held-out validation run)"
 step "7. boram gains (model, discrete LQR, firmware header)"
 "$boram" gains "$robot" "$data/filter.toml" "$out/identified.toml" -o "$out/boram_gains.h"
 
-step "8. boram simulate (the paper's section 10 scenario)"
-if "$boram" simulate "$robot" "$out/identified.toml" -o "$out/closed_loop.csv"; then
+step "8. boram simulate (the paper's section 10 scenario; 200 plants within the fit's error bars)"
+if "$boram" simulate "$robot" "$out/identified.toml" -o "$out/closed_loop.csv" --robustness 200; then
   verdict="stayed up"
 else
   verdict="fell: the gains do not hold this robot through the scenario (report above)"
@@ -84,7 +85,7 @@ step "10. boram report (one HTML page: figures, every value with its uncertainty
   --firmware-trace "$out/firmware_trace.csv" \
   "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
   "$data/torque-speed-31370-backward.csv" "$data/validation.csv" \
-  -o "$out/report"
+  --robustness 200 -o "$out/report"
 
 printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nfirmware, simavr:  %s (trace %s)\nreport:            %s\n' \
   "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv" \

@@ -1,9 +1,12 @@
 // Robustness sampling (workflow/closed_loop.hpp, `boram simulate
 // --robustness`): the draws against their distributions, each sampled run
 // against the same plant simulated directly, and the command's report.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -16,6 +19,7 @@
 namespace boram {
 namespace robustness_test {
 
+using testing::read_text;
 using testing::run_boram;
 using testing::source_path;
 using testing::TempDir;
@@ -195,6 +199,73 @@ TEST(RobustnessCli, SimulateReportsTheFractionThatStaysUpAndTheWorst) {
   EXPECT_EQ(none.err.find('\n'), none.err.size() - 1) << none.err;
   auto bad = run_boram({"simulate", source_path(kRobot), "--robustness", "2.5"});
   EXPECT_EQ(bad.exit_code, 2) << bad.err;
+}
+
+// `gains --robustness N --scenario F`: the same sampling on the files the
+// gains are designed from. Plants that fall are a warning (the header is
+// still written, exit 0); files without any _stddev are one error line
+// (exit 1) before the header is written.
+TEST(RobustnessCli, GainsWarnsWhenSampledPlantsFallAndWritesNothingWithoutAnySpread) {
+  TempDir dir;
+  write_text(dir.file("tolerance.toml"),
+             "format = \"boram-params/1\"\n[body]\ncg_distance_m_stddev = 0.02\n");
+  write_text(dir.file("knock.toml"),
+             "format = \"boram-scenario/1\"\nduration_s = 4\nx_step_m = 0\nimpulse_rad_s = 0\n"
+             "theta_step_rad = 0.3\ntheta_step_kind = \"tilt\"\ntheta_step_time_s = 1.0\n");
+  auto r =
+      run_boram({"gains", source_path(kRobot), dir.file("tolerance.toml"), "--robustness", "40",
+                 "--scenario", dir.file("knock.toml"), "-o", dir.file("gains.h"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out)["robustness"];
+  EXPECT_EQ(j["samples"], 40);
+  const int up = j["stayed_up"].get<int>();
+  EXPECT_GT(up, 0);
+  EXPECT_LT(up, 40);
+  EXPECT_FALSE(j["worst"]["stayed_up"].get<bool>());
+  EXPECT_NE(r.err.find(fmt::format("warning: {}, {}: {} of 40 plants", source_path(kRobot),
+                                   dir.file("tolerance.toml"), 40 - up)),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(read_text(dir.file("gains.h")).find("#define"), std::string::npos);
+
+  auto none =
+      run_boram({"gains", source_path(kRobot), "--robustness", "8", "-o", dir.file("none.h")});
+  EXPECT_EQ(none.exit_code, 1);
+  EXPECT_EQ(none.err.rfind("error: ", 0), 0u) << none.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("none.h")));
+  auto stray = run_boram({"gains", source_path(kRobot), "--scenario", dir.file("knock.toml")});
+  EXPECT_EQ(stray.exit_code, 2) << stray.err;
+}
+
+// `report --robustness N`: a robustness section, its count in the verdict,
+// and the report's own simulation on the plant and drive `simulate` sets up
+// (the same fall time as `boram simulate` on the same files).
+TEST(RobustnessCli, ReportShowsTheSampledPlantsAndSimulatesTheDriveAsSimulateDoes) {
+  TempDir dir;
+  write_text(dir.file("tolerance.toml"),
+             "format = \"boram-params/1\"\n[motor]\ntorque_constant_Nm_per_A_stddev = 0.02\n"
+             "resistance_ohm_stddev = 6\n[drive_model]\nstructure = \"h-bridge-slow-decay\"\n"
+             "driver_drop_V = 1.0\ndiode_drop_V = 0.7\ninductance_H = 0.015\n");
+  auto r = run_boram({"report", source_path(kRobot), dir.file("tolerance.toml"), "--robustness",
+                      "6", "-o", dir.file("out"), "--json"});
+  auto sim = run_boram({"simulate", source_path(kRobot), dir.file("tolerance.toml"), "--json"});
+  const nlohmann::json s = nlohmann::json::parse(sim.out);
+  ASSERT_EQ(s["plant_drive"], "averaged h-bridge-slow-decay");
+  const std::string verdict =
+      s["stayed_up"].get<bool>()
+          ? fmt::format("stays up through the paper's scenario (max |θ| {:.3g} rad",
+                        s["max_abs_theta_rad"].get<double>())
+          : fmt::format("FALLS at t = {:.3f} s", s["fall_time_s"].get<double>());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  const auto& sections = j["sections"];
+  EXPECT_NE(std::find(sections.begin(), sections.end(), "robustness"), sections.end()) << j;
+  const std::string html = read_text(dir.file("out/report.html"));
+  EXPECT_NE(html.find("Robustness (boram simulate --robustness)"), std::string::npos);
+  EXPECT_NE(html.find("error bars stay up."), std::string::npos);
+  EXPECT_NE(html.find(verdict), std::string::npos) << verdict;
+  EXPECT_NE(html.find("The plant's drive: averaged h-bridge-slow-decay"), std::string::npos);
+  EXPECT_NE(html.find("motor.resistance_ohm"), std::string::npos);
 }
 
 }  // namespace robustness_test

@@ -9,7 +9,6 @@
 #include "workflow/compare_pwm.hpp"
 
 #include <fmt/format.h>
-#include <glog/logging.h>
 
 #include <cmath>
 #include <limits>
@@ -60,7 +59,6 @@ nlohmann::json validation_json(const workflow::PwmFrequency& f) {
 }
 
 int run(const MotorFitOptions& o) {
-  FLAGS_minloglevel = google::GLOG_FATAL;
   std::optional<ParamSet> params = load_params(o);
   const ParamSet* p = params ? &*params : nullptr;
   Mechanics mech = workflow::resolve_mechanics(mechanics_request(o), p, true);

@@ -2,7 +2,6 @@
 // friction tau_f from one drop-weight run (the seed paper's section 6.1,
 // eqs. 23-25), fitted on the encoder angle itself (core/drop_weight.hpp).
 #include <fmt/format.h>
-#include <glog/logging.h>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -91,8 +90,6 @@ void print_human(const DropWeightFit& f, const Log& log, const std::string& whee
 }
 
 int run(const DropWeightOptionsCli& o) {
-  // Ceres reports through glog; failures reach the user as one "error:" line.
-  FLAGS_minloglevel = google::GLOG_FATAL;
   Log log = read_log(o.log);
   // A log of another named experiment is refused by the analysis; a "free"
   // one is fitted with a warning.

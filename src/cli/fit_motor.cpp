@@ -3,7 +3,6 @@
 // motor's inductance; core/drive_model.hpp), over every row of every run,
 // with the drive's structure chosen by evidence (docs/drive-model.md).
 #include <fmt/format.h>
-#include <glog/logging.h>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -127,7 +126,6 @@ std::string joined(const std::vector<std::string>& v) {
 }
 
 int run(const FitMotorOptions& o) {
-  FLAGS_minloglevel = google::GLOG_FATAL;
   if (o.measured_K_flag->count() > 0 && !(o.measured_K > 0 && o.measured_K_stddev > 0)) {
     throw Error(fmt::format(
         "--measured-K-Nm-per-A {} needs a positive value and a positive --measured-K-stddev "

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
@@ -11,6 +12,7 @@
 #include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "cli/ranges.hpp"
+#include "cli/robustness_out.hpp"
 #include "core/balance_model.hpp"
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
@@ -19,7 +21,9 @@
 #include "io/gains_upload.hpp"
 #include "io/kalman_params.hpp"
 #include "io/params.hpp"
+#include "io/scenario.hpp"
 #include "io/serial_port.hpp"
+#include "workflow/closed_loop.hpp"
 #include "workflow/drive_inverse.hpp"
 
 namespace boram::cli {
@@ -35,6 +39,8 @@ struct GainsOptions {
   bool upload = false;
   std::string port;
   int baud = 250000;
+  RobustnessOptions robustness;
+  std::string scenario;
 };
 
 nlohmann::json poles_json(const std::vector<std::complex<double>>& poles) {
@@ -172,6 +178,30 @@ int run(const GainsOptions& o) {
     fmt::print(stderr, "{}: up to date\n", o.check);
     return 0;
   }
+  // Before anything is written: the gains on plants drawn within the files' error bars and tolerances
+  // (the files are the plant: the robot the gains are for).
+  std::optional<RobustnessRun> robust;
+  if (o.robustness.samples > 0) {
+    Scenario scenario;
+    if (!o.scenario.empty()) {
+      ScenarioFile file = read_scenario(o.scenario);
+      print_warnings(file.warnings);
+      scenario = file.scenario;
+    }
+    const workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
+    robust = run_robustness(o.robustness, d, setup, params, scenario);
+    const workflow::RobustnessResult& r = robust->result;
+    if (r.stayed_up < r.samples.size()) {
+      const workflow::RobustnessSample& w = r.samples[r.worst];
+      fmt::print(stderr,
+                 "warning: {}: {} of {} plants drawn within the files' error bars and tolerances "
+                 "fall under these gains through {} (the first at {:.3f} s)\n",
+                 params.files(), r.samples.size() - r.stayed_up, r.samples.size(),
+                 o.scenario.empty() ? std::string("the paper's section 10 scenario") : o.scenario,
+                 w.fall_time_s);
+    }
+  }
+
   if (!o.plot.empty()) plot::write_figure(figures::gains(d, names), o.plot);
   if (!o.output.empty()) write_file_atomically(o.output, header);
   std::string uploaded_to;
@@ -227,6 +257,7 @@ int run(const GainsOptions& o) {
                    {"r_angle_rad2", kalman.r_angle_rad2}};
     if (!o.output.empty()) j["header"] = o.output;
     if (o.upload) j["uploaded"] = {{"port", o.port}, {"firmware", uploaded_to}};
+    if (robust) j["robustness"] = robustness_json(*robust);
     print_json(j);
   } else {
     print_human(d, params.files());
@@ -250,6 +281,7 @@ int run(const GainsOptions& o) {
             inv.backward.offset_duty, inv.backward.duty_per_volt, drive.gain_scale[w]);
       }
     }
+    if (robust) print_robustness(*robust);
     if (!o.output.empty()) fmt::print("\nwrote {}\n", o.output);
   }
   return 0;
@@ -285,6 +317,10 @@ void setup(CLI::App& root, int& exit_code) {
   upload->needs(port);
   port->needs(upload);
   upload->excludes("--check");
+  add_robustness_options(*sub, opts->robustness, "the paper's section 10 scenario (or --scenario)");
+  reads_files(sub->add_option("--scenario", opts->scenario,
+                              "Scenario file (TOML) the --robustness samples run through")
+                  ->needs("--robustness"));
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }

@@ -1,5 +1,6 @@
 // boram: system identification and LQR design for two-wheel balancing robots.
 #include <fmt/core.h>
+#include <glog/logging.h>
 
 #include <algorithm>
 #include <exception>
@@ -93,6 +94,10 @@ std::string unknown_subcommand(const CLI::App& app, const std::vector<std::strin
 }  // namespace boram::cli
 
 int main(int argc, char** argv) {
+  // Ceres reports through glog: its solver notes and warnings never reach
+  // stderr, where only boram's own lines belong (a failed fit reaches the
+  // user as one "error:" line). Set once, before any command runs.
+  FLAGS_minloglevel = google::GLOG_FATAL;
   CLI::App app{
       "boram: identify a two-wheel balancing robot (drop-weight and torque-speed runs),\n"
       "design its discrete LQR and write the balancing firmware's gains header.",

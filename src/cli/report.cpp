@@ -4,7 +4,6 @@
 #include "io/report.hpp"
 
 #include <fmt/format.h>
-#include <glog/logging.h>
 
 #include <chrono>
 #include <cmath>
@@ -17,6 +16,7 @@
 #include "cli/json_out.hpp"
 #include "cli/lqr_options.hpp"
 #include "cli/paths.hpp"
+#include "cli/robustness_out.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
@@ -30,6 +30,7 @@
 #include "io/sha256.hpp"
 #include "io/simulation_params.hpp"
 #include "io/trace_csv.hpp"
+#include "workflow/closed_loop.hpp"
 #include "workflow/compare_pwm.hpp"
 #include "workflow/drop_weight.hpp"
 #include "workflow/motor_model.hpp"
@@ -43,6 +44,7 @@ struct ReportOptions {
   std::string firmware_trace;
   std::string output_dir;
   LqrOptions lqr;
+  RobustnessOptions robustness;
   bool json = false;
 };
 
@@ -67,7 +69,6 @@ std::string utc_now() {
 std::string base_name(const std::string& path) { return path.substr(path.find_last_of('/') + 1); }
 
 int run(const ReportOptions& o) {
-  FLAGS_minloglevel = google::GLOG_FATAL;  // Ceres's solver notes (the motor fits)
   const LqrWeights weights = lqr_weights(o.lqr);
   report::Page page;
   page.title = "boram report";
@@ -314,7 +315,10 @@ int run(const ReportOptions& o) {
 
   // The closed loop through the paper's section 10 scenario.
   Scenario scenario;
-  ClosedLoopResult sim = simulate_closed_loop(design, robot, simulation_params(params), scenario);
+  // The plant and the drive's inverse as `boram simulate` sets them up.
+  const workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
+  ClosedLoopResult sim =
+      simulate_closed_loop(design, setup.plant_robot, setup.sim, scenario, setup.options);
   page.verdict.present = true;
   page.verdict.ok = sim.stayed_up;
   page.verdict.text =
@@ -328,6 +332,20 @@ int run(const ReportOptions& o) {
   std::string sim_svg = plot::render(figures::simulate(sim, scenario, names), plot::Format::kSvg,
                                      "report figure (simulate)");
   page.sections.push_back(report::simulation_section(sim, sim_svg));
+  page.sections.back().paragraphs.push_back(
+      "The plant's drive: " + setup.plant_drive +
+      (setup.options.drive_inverse ? "; the controller's voltage goes through the drive's inverse "
+                                     "that the gains header carries."
+                                   : "; duty = v / supply."));
+  if (o.robustness.samples > 0) {
+    const RobustnessRun robust = run_robustness(o.robustness, design, setup, params, scenario);
+    const workflow::RobustnessResult& r = robust.result;
+    page.verdict.text += fmt::format(
+        " Robustness: {} of {} plants within the files' error bars "
+        "stay up.",
+        r.stayed_up, r.samples.size());
+    page.sections.push_back(report::robustness_section(r, robust.seed));
+  }
   if (!o.firmware_trace.empty()) {
     const std::string bytes = read_file(o.firmware_trace);
     const TraceSummary fw = summarise_trace(read_closed_loop_trace(o.firmware_trace));
@@ -392,6 +410,7 @@ void setup(CLI::App& root, int& exit_code) {
                             },
                             output_kinds::report_page()}});
   add_lqr_options(*sub, opts->lqr);
+  add_robustness_options(*sub, opts->robustness, "the paper's section 10 scenario");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }

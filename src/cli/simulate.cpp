@@ -4,13 +4,10 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <thread>
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
@@ -18,6 +15,7 @@
 #include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "cli/ranges.hpp"
+#include "cli/robustness_out.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/envelope.hpp"
@@ -44,8 +42,7 @@ struct SimulateOptions {
   bool json = false;
   std::string plot;
   bool envelope = false;
-  std::size_t robustness = 0;
-  std::uint64_t seed = 1;
+  RobustnessOptions robustness;
 };
 
 // A bound that the search's cap did not reach: JSON null for "none fell".
@@ -62,33 +59,6 @@ void print_bound(const char* name, const EnvelopeBound& b, const char* unit) {
   } else {
     fmt::print("  {:<20} {:.4g} {} (falls at {:.4g})\n", name, b.largest_survived, unit,
                b.smallest_fallen);
-  }
-}
-
-void print_robustness(const workflow::RobustnessResult& r, double seconds) {
-  const std::size_t n = r.samples.size();
-  fmt::print(
-      "\nRobustness: {} plants drawn around the files' values, under the same gains, through the "
-      "same scenario ({:.1f} s):\n",
-      n, seconds);
-  for (const workflow::UncertainValue& v : r.values) {
-    fmt::print("  {:<38} {:.6g} +- {:.2g} ({:.2g} %)\n", v.key, v.nominal, v.stddev,
-               100 * v.stddev / v.nominal);
-  }
-  if (r.K_R_correlation != 0) {
-    fmt::print("  K and R drawn with their fit's correlation {:.3f}\n", r.K_R_correlation);
-  }
-  fmt::print("  stayed up            {} of {} ({:.1f} %)\n", r.stayed_up, n,
-             100.0 * static_cast<double>(r.stayed_up) / static_cast<double>(n));
-  const workflow::RobustnessSample& w = r.samples[r.worst];
-  if (w.stayed_up) {
-    fmt::print("  worst                max |theta| {:.4f} rad, at:\n", w.max_abs_theta_rad);
-  } else {
-    fmt::print("  worst                fell at {:.3f} s, at:\n", w.fall_time_s);
-  }
-  for (std::size_t i = 0; i < r.values.size(); ++i) {
-    fmt::print("    {:<36} {:.6g} ({:+.2f} sigma)\n", r.values[i].key, w.values[i],
-               (w.values[i] - r.values[i].nominal) / r.values[i].stddev);
   }
 }
 
@@ -130,13 +100,9 @@ int run(const SimulateOptions& o) {
   }
   std::optional<Envelope> envelope;
   if (o.envelope) envelope = find_envelope(design, plant_robot, sim, options);
-  std::optional<workflow::RobustnessResult> robust;
-  double robust_s = 0;
-  if (o.robustness > 0) {
-    const auto t0 = std::chrono::steady_clock::now();
-    robust = workflow::sample_robustness(design, setup, plant_set, scenario, o.robustness, o.seed,
-                                         std::max(1u, std::thread::hardware_concurrency()));
-    robust_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::optional<RobustnessRun> robust;
+  if (o.robustness.samples > 0) {
+    robust = run_robustness(o.robustness, design, setup, plant_set, scenario);
   }
   if (!o.plot.empty()) {
     std::vector<std::string> files = o.params;
@@ -177,30 +143,7 @@ int run(const SimulateOptions& o) {
                        {"stands_still", envelope->stands_still},
                        {"runs", envelope->runs}};
     }
-    if (robust) {
-      const workflow::RobustnessSample& w = robust->samples[robust->worst];
-      nlohmann::json values = nlohmann::json::array();
-      nlohmann::json worst = nlohmann::json::object();
-      for (std::size_t i = 0; i < robust->values.size(); ++i) {
-        values.push_back({{"key", robust->values[i].key},
-                          {"nominal", robust->values[i].nominal},
-                          {"stddev", robust->values[i].stddev}});
-        worst[robust->values[i].key] = w.values[i];
-      }
-      j["robustness"] = {
-          {"samples", robust->samples.size()},
-          {"stayed_up", robust->stayed_up},
-          {"stayed_up_fraction",
-           static_cast<double>(robust->stayed_up) / static_cast<double>(robust->samples.size())},
-          {"seed", o.seed},
-          {"values", values},
-          {"K_R_correlation", robust->K_R_correlation},
-          {"worst",
-           {{"stayed_up", w.stayed_up},
-            {"fall_time_s", w.stayed_up ? nlohmann::json(nullptr) : nlohmann::json(w.fall_time_s)},
-            {"max_abs_theta_rad", w.max_abs_theta_rad},
-            {"values", worst}}}};
-    }
+    if (robust) j["robustness"] = robustness_json(*robust);
     print_json(j);
   } else {
     fmt::print("Closed loop: {} under the LQR designed for {} (Ts = {} s, gain scale {})\n",
@@ -239,7 +182,7 @@ int run(const SimulateOptions& o) {
       }
       fmt::print("  ({} closed-loop runs)\n", envelope->runs);
     }
-    if (robust) print_robustness(*robust, robust_s);
+    if (robust) print_robustness(*robust);
     if (!o.output.empty()) fmt::print("wrote {}\n", o.output);
   }
   if (!result.stayed_up) {
@@ -286,13 +229,7 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_flag("--envelope", opts->envelope,
                 "Also find the largest tilt knock, centre-of-gravity shift and push (a 0.2 s "
                 "body-rate pulse) the loop survives, each alone, 1 s after standing still, to 2 %");
-  sub->add_option("--robustness", opts->robustness,
-                  "Also run this many plants drawn around the files' values (each value with a "
-                  "_stddev key: the fits' uncertainties, hand-written tolerances) under the same "
-                  "gains through the same scenario, and report how many stay up")
-      ->check(plausible("simulate.robustness"));
-  sub->add_option("--seed", opts->seed, "Seed of the robustness draws (same seed, same plants)")
-      ->capture_default_str();
+  add_robustness_options(*sub, opts->robustness, "the same scenario");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }

@@ -47,7 +47,7 @@ constexpr PlausibleRange kRanges[] = {
     {"lqr.q", "a state weight", "", 0, 1e12},
     {"lqr.r", "an input weight", "1/V^2", 0, 1e12, kExclusive},
     {"simulate.gain_scale", "a gain scale", "", 0, 100},
-    {"simulate.robustness", "a number of samples", "samples", 0, 100000, false, kWhole},
+    {"robustness.samples", "a number of samples", "samples", 0, 100000, false, kWhole},
     // Experiments and captures.
     {"experiment.duration_s", "an experiment duration", "s", 0, 3600, kExclusive},
     {"capture.baud", "a baud rate", "baud", 300, 4e6, false, kWhole},

@@ -542,6 +542,36 @@ Section simulation_section(const ClosedLoopResult& r, const std::string& figure_
   return s;
 }
 
+Section robustness_section(const RobustnessResult& r, std::uint64_t seed) {
+  Section s;
+  s.id = "robustness";
+  s.title = "Robustness (boram simulate --robustness)";
+  const std::size_t n = r.samples.size();
+  const RobustnessSample& w = r.samples[r.worst];
+  s.paragraphs.push_back(fmt::format(
+      "{} plants drawn around the files' values (each from its normal distribution with the "
+      "file's standard deviation{}, seed {}), each under the same gains through the same "
+      "scenario: {} of them stayed up ({:.1f} %). The worst {}.",
+      n,
+      r.K_R_correlation != 0
+          ? fmt::format("; K and R with their fit's correlation {:.3f}", r.K_R_correlation)
+          : std::string(),
+      seed, r.stayed_up, 100.0 * static_cast<double>(r.stayed_up) / static_cast<double>(n),
+      w.stayed_up ? fmt::format("leaned to {} rad", num(w.max_abs_theta_rad))
+                  : fmt::format("fell at {} s", num(w.fall_time_s))));
+  Table t;
+  t.caption = "The values drawn, and the worst sample's";
+  t.header = {"value", "file's", "standard deviation", "worst sample", "in standard deviations"};
+  t.numeric = {false, true, true, true, true};
+  for (std::size_t i = 0; i < r.values.size(); ++i) {
+    const UncertainValue& v = r.values[i];
+    t.rows.push_back({v.key, num(v.nominal), num(v.stddev), num(w.values[i]),
+                      fmt::format("{:+.2f}", (w.values[i] - v.nominal) / v.stddev)});
+  }
+  s.tables.push_back(t);
+  return s;
+}
+
 Section firmware_section(const TraceSummary& fw, const ClosedLoopResult& host,
                          const std::string& trace) {
   Section s;

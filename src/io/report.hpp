@@ -18,6 +18,7 @@
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
 #include "core/motor_model_fit.hpp"
+#include "core/robustness.hpp"
 #include "core/torque_speed.hpp"
 #include "core/validation.hpp"
 #include "io/log.hpp"
@@ -151,6 +152,10 @@ Section validation_section(const std::string& model_files, const std::string& dr
 
 // `boram simulate` with the paper's section 10 scenario.
 Section simulation_section(const ClosedLoopResult& result, const std::string& figure_svg);
+
+// `--robustness N`: the plants drawn within the files' error bars and
+// tolerances (seed `seed`) through the same scenario under the same gains.
+Section robustness_section(const RobustnessResult& result, std::uint64_t seed);
 
 // The compiled firmware's run in simavr (`boram-simrig --trace`, the file
 // `trace`) beside the host simulation `host` of the same scenario.

@@ -9,9 +9,14 @@
 #include <vector>
 
 #include "core/closed_loop.hpp"
+#include "core/robustness.hpp"
 #include "io/params.hpp"
 
 namespace boram::workflow {
+
+using boram::RobustnessResult;
+using boram::RobustnessSample;
+using boram::UncertainValue;
 
 // The design's robot, the plant (the design's files with the plant's layered
 // on top: its [simulation] table, and with a [drive_model] the averaged
@@ -25,37 +30,9 @@ struct ClosedLoopSetup {
 };
 ClosedLoopSetup closed_loop_setup(const ParamSet& params, const ParamSet& plant_set);
 
-// One plant value that the files give with a standard deviation: an
-// identified value's (`motor.*_stddev`, written by the fits) or a hand-written
-// tolerance (`body.mass_kg_stddev`, ...).
-struct UncertainValue {
-  std::string key;  // "motor.torque_constant_Nm_per_A", ...
-  double nominal = 0;
-  double stddev = 0;
-};
-
 // The plant's values with a positive standard deviation in `plant_set`, in a
 // fixed order (body, wheel, motor, drive).
 std::vector<UncertainValue> uncertain_values(const ParamSet& plant_set);
-
-struct RobustnessSample {
-  std::vector<double> values;  // in the order of RobustnessResult::values
-  bool stayed_up = true;
-  double fall_time_s = 0;  // NaN when it stayed up
-  double max_abs_theta_rad = 0;
-};
-
-struct RobustnessResult {
-  std::vector<UncertainValue> values;
-  // K and R drawn with this correlation (the motor fit's,
-  // provenance.motor.K_R_correlation), else independently.
-  double K_R_correlation = 0;
-  std::vector<RobustnessSample> samples;
-  std::size_t stayed_up = 0;
-  // The sample that fell first, or, when none fell, the one that leaned
-  // furthest.
-  std::size_t worst = 0;
-};
 
 // `count` draws of `values` from their normal distributions, K and R
 // (when both are there) with the correlation `K_R_correlation`, each value
