@@ -178,8 +178,9 @@ int run(const GainsOptions& o) {
     fmt::print(stderr, "{}: up to date\n", o.check);
     return 0;
   }
-  // Before anything is written: the gains on plants drawn within the files' error bars and tolerances
-  // (the files are the plant: the robot the gains are for).
+  // Before anything is written: the gains on plants drawn within the files'
+  // error bars and tolerances (the files are the plant: the robot the gains
+  // are for).
   std::optional<RobustnessRun> robust;
   if (o.robustness.samples > 0) {
     Scenario scenario;
