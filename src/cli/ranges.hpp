@@ -30,7 +30,8 @@ inline CLI::Validator plausible(std::string_view quantity) {
           return fmt::format("'{}' is not a number", text);
         }
         if (used != text.size()) return fmt::format("'{}' is not a number", text);
-        if (auto why = implausible(*range, value)) return fmt::format("{} is out of range: {}", text, *why);
+        if (auto why = implausible(*range, value))
+          return fmt::format("{} is out of range: {}", text, *why);
         return std::string();
       },
       "NUMBER" + unit);
