@@ -27,6 +27,32 @@ using testing::write_text;
 
 const std::string kRobot = "datasets/boram-paper/robot.toml";
 
+// The paper's robot (Tables 2 and 3) with a loose tolerance on its centre
+// of gravity: 0.06 m +- 0.02 m.
+ParamSet paper_robot_with_cg_tolerance() {
+  return ParamSet::parse(
+      "format = \"boram-params/1\"\n"
+      "[body]\nmass_kg = 0.462\ninertia_kgm2 = 0.002\ncg_distance_m = 0.06\n"
+      "cg_distance_m_stddev = 0.02\n"
+      "[wheel]\nmass_kg = 0.0295\nradius_m = 0.041\n"
+      "[motor]\ntorque_constant_Nm_per_A = 0.4199\nresistance_ohm = 119.1\n"
+      "inertia_kgm2 = 0.00053\nfriction_torque_Nm = 0.0019\n"
+      "[drive]\nsupply_V = 9.0\npwm_hz = 31370\n[environment]\ngravity_m_s2 = 9.81\n",
+      "robot.toml");
+}
+
+// A tilt knock of `rad` at 1 s in a 4 s run, nothing else.
+Scenario tilt_knock(double rad) {
+  Scenario knock;
+  knock.duration_s = 4;
+  knock.x_step_m = 0;
+  knock.impulse_rad_s = 0;
+  knock.theta_step_rad = rad;
+  knock.theta_step_kind = ThetaStepKind::kTilt;
+  knock.theta_step_time_s = 1;
+  return knock;
+}
+
 // The draws have the files' means, standard deviations and the K-R
 // correlation (4000 draws: the sample mean within 4 standard errors, the
 // standard deviation within 5 %, the correlation within 0.03), every draw is
@@ -67,24 +93,10 @@ TEST(Robustness, DrawsHaveTheFilesMeansSpreadsAndCorrelation) {
 // each sample's outcome is that of its plant simulated on its own (the
 // solution put back), on two threads as on one.
 TEST(Robustness, EachSampleIsItsPlantSimulatedAlone) {
-  const ParamSet params = ParamSet::parse(
-      "format = \"boram-params/1\"\n"
-      "[body]\nmass_kg = 0.462\ninertia_kgm2 = 0.002\ncg_distance_m = 0.06\n"
-      "cg_distance_m_stddev = 0.02\n"
-      "[wheel]\nmass_kg = 0.0295\nradius_m = 0.041\n"
-      "[motor]\ntorque_constant_Nm_per_A = 0.4199\nresistance_ohm = 119.1\n"
-      "inertia_kgm2 = 0.00053\nfriction_torque_Nm = 0.0019\n"
-      "[drive]\nsupply_V = 9.0\npwm_hz = 31370\n[environment]\ngravity_m_s2 = 9.81\n",
-      "robot.toml");
+  const ParamSet params = paper_robot_with_cg_tolerance();
   const workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
   const BalanceDesign design = design_balance_controller(setup.design_robot, 0.02, LqrWeights{});
-  Scenario knock;
-  knock.duration_s = 4;
-  knock.x_step_m = 0;
-  knock.impulse_rad_s = 0;
-  knock.theta_step_rad = 0.3;
-  knock.theta_step_kind = ThetaStepKind::kTilt;
-  knock.theta_step_time_s = 1;
+  const Scenario knock = tilt_knock(0.3);
   const workflow::RobustnessResult r =
       workflow::sample_robustness(design, setup, params, knock, 24, 3, 2);
   ASSERT_EQ(r.values.size(), 1u);
@@ -114,24 +126,10 @@ TEST(Robustness, EachSampleIsItsPlantSimulatedAlone) {
 // distribution's mass below c* (truncated at zero, as the draws are),
 // within 4 binomial standard errors.
 TEST(Robustness, FractionUpIsTheNormalMassBelowTheThreshold) {
-  const ParamSet params = ParamSet::parse(
-      "format = \"boram-params/1\"\n"
-      "[body]\nmass_kg = 0.462\ninertia_kgm2 = 0.002\ncg_distance_m = 0.06\n"
-      "cg_distance_m_stddev = 0.02\n"
-      "[wheel]\nmass_kg = 0.0295\nradius_m = 0.041\n"
-      "[motor]\ntorque_constant_Nm_per_A = 0.4199\nresistance_ohm = 119.1\n"
-      "inertia_kgm2 = 0.00053\nfriction_torque_Nm = 0.0019\n"
-      "[drive]\nsupply_V = 9.0\npwm_hz = 31370\n[environment]\ngravity_m_s2 = 9.81\n",
-      "robot.toml");
+  const ParamSet params = paper_robot_with_cg_tolerance();
   const workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
   const BalanceDesign design = design_balance_controller(setup.design_robot, 0.02, LqrWeights{});
-  Scenario knock;
-  knock.duration_s = 4;
-  knock.x_step_m = 0;
-  knock.impulse_rad_s = 0;
-  knock.theta_step_rad = 0.3;
-  knock.theta_step_kind = ThetaStepKind::kTilt;
-  knock.theta_step_time_s = 1;
+  const Scenario knock = tilt_knock(0.3);
   auto up = [&](double cg_m) {
     RobotParams robot = setup.plant_robot;
     robot.body_cg_distance_m = cg_m;

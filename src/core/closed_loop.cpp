@@ -32,6 +32,18 @@ void check_scenario(const Scenario& s) {
   }
 }
 
+namespace {
+
+// The scenario's ranges and a usable gain scale, before any run.
+void check_inputs(const Scenario& scenario, const ClosedLoopOptions& options) {
+  check_scenario(scenario);
+  if (!(options.gain_scale > 0) || !std::isfinite(options.gain_scale)) {
+    throw Error("gain scale = " + std::to_string(options.gain_scale) + " must be positive");
+  }
+}
+
+}  // namespace
+
 ScenarioDisturbance scenario_disturbance(const Scenario& s, double t) {
   ScenarioDisturbance d;
   if (s.impulse_rad_s != 0 && t >= s.impulse_start_s) {
@@ -150,10 +162,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
 ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotParams& plant_params,
                                       const SimulationParams& sim, const Scenario& scenario,
                                       const ClosedLoopOptions& options) {
-  check_scenario(scenario);
-  if (!(options.gain_scale > 0) || !std::isfinite(options.gain_scale)) {
-    throw Error("gain scale = " + std::to_string(options.gain_scale) + " must be positive");
-  }
+  check_inputs(scenario, options);
   ClosedLoopResult result = run(design, plant_params, sim, scenario, options, true);
   // Settling time of the step alone: the same loop without disturbances.
   Scenario clean = scenario;
@@ -178,10 +187,7 @@ ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotPa
 ClosedLoopResult closed_loop_outcome(const BalanceDesign& design, const RobotParams& plant_params,
                                      const SimulationParams& sim, const Scenario& scenario,
                                      const ClosedLoopOptions& options) {
-  check_scenario(scenario);
-  if (!(options.gain_scale > 0) || !std::isfinite(options.gain_scale)) {
-    throw Error("gain scale = " + std::to_string(options.gain_scale) + " must be positive");
-  }
+  check_inputs(scenario, options);
   return run(design, plant_params, sim, scenario, options, false);
 }
 
