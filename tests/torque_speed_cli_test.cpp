@@ -145,6 +145,10 @@ TEST(FitTorqueSpeedCli, WriteParamsUpdatesOnlyItsKeys) {
   EXPECT_DOUBLE_EQ(p.number("motor.torque_constant_Nm_per_A"), j["K_Nm_per_A"].get<double>());
   EXPECT_DOUBLE_EQ(p.number("motor.resistance_ohm"), j["R_ohm"].get<double>());  // replaced
   EXPECT_GT(p.number("motor.resistance_ohm_stddev"), 0);
+  // The provenance records the command line as it was typed.
+  EXPECT_EQ(p.optional_string("provenance.torque_speed.command").value_or(""),
+            "boram fit torque-speed " + dir.file("ts.csv") + " --params " + out +
+                " --write-params " + out + " --json");
   // Layered after the paper's robot file, it makes a complete model.
   auto g = run_boram({"gains", source_path(kPaperRobot), out, "--json"});
   EXPECT_EQ(g.exit_code, 0) << g.err;

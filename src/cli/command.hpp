@@ -36,4 +36,10 @@ void print_warnings(const std::vector<std::string>& warnings);
 // one when it is near, and the known ones; else empty.
 std::string unknown_subcommand(const CLI::App& app, const std::vector<std::string>& args);
 
+// The command line this run was started with, "boram ARGS...", each argument
+// that a shell would split or expand in single quotes: what the fits record
+// as `provenance.*.command` and the report as how it was made. Set by main.
+const std::string& invocation();
+void set_invocation(const std::vector<std::string>& args);
+
 }  // namespace boram::cli

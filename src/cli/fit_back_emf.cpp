@@ -79,15 +79,6 @@ double gain_value(const Log& log, const std::optional<double>& flag) {
   return *m;
 }
 
-std::string command_line(const BackEmfOptionsCli& o) {
-  std::string s = "boram fit back-emf " + o.log;
-  if (!o.wheel.empty()) s += " --wheel " + o.wheel;
-  if (o.divider_gain) s += fmt::format(" --divider-gain {}", *o.divider_gain);
-  if (o.divider_gain_stddev) s += fmt::format(" --divider-gain-stddev {}", *o.divider_gain_stddev);
-  s += " --write-params " + o.write_params;
-  return s;
-}
-
 int run(const BackEmfOptionsCli& o) {
   Log log = read_log(o.log);
   if (log.experiment != "drop-weight") {
@@ -142,7 +133,7 @@ int run(const BackEmfOptionsCli& o) {
     update.provenance_name = "back_emf";
     update.provenance = {{"log", o.log},
                          {"wheel", wheel},
-                         {"command", command_line(o)},
+                         {"command", invocation()},
                          {"boram_version", std::string(BORAM_VERSION)},
                          {"divider_gain", data.divider_gain},
                          {"divider_gain_stddev", data.divider_gain_stddev},

@@ -32,23 +32,6 @@ struct DropWeightOptionsCli {
 
 // The command as given, for the provenance: the flags that differ from the
 // defaults (workflow/drop_weight.hpp).
-std::string command_line(const DropWeightOptionsCli& o) {
-  const workflow::DropWeightRequest& r = o.request;
-  const workflow::DropWeightRequest defaults;
-  std::string s = "boram fit drop-weight " + o.log;
-  if (r.wheel) s += " --wheel " + *r.wheel;
-  if (r.mass_kg) s += fmt::format(" --mass-kg {}", *r.mass_kg);
-  if (r.pulley_radius_m) s += fmt::format(" --pulley-radius-m {}", *r.pulley_radius_m);
-  if (r.gravity_m_s2 != defaults.gravity_m_s2) {
-    s += fmt::format(" --gravity-m-s2 {}", r.gravity_m_s2);
-  }
-  if (r.edge_jitter_counts != defaults.edge_jitter_counts) {
-    s += fmt::format(" --edge-jitter-counts {}", r.edge_jitter_counts);
-  }
-  s += " --write-params " + o.write_params;
-  return s;
-}
-
 void print_human(const DropWeightFit& f, const Log& log, const std::string& wheel,
                  const DropWeightSetup& s) {
   fmt::print(
@@ -117,7 +100,7 @@ int run(const DropWeightOptionsCli& o) {
     update.provenance_name = "drop_weight";
     update.provenance = {{"log", o.log},
                          {"wheel", wheel},
-                         {"command", command_line(o)},
+                         {"command", invocation()},
                          {"boram_version", std::string(BORAM_VERSION)},
                          {"load_mass_kg", setup.load_mass_kg},
                          {"pulley_radius_m", setup.pulley_radius_m},

@@ -82,7 +82,7 @@ int run(const FitJointOptions& o) {
                      {"motor.resistance_ohm", fit.values(3)},
                      {"motor.resistance_ohm_stddev", sd(3)}};
     update.provenance_name = "joint";
-    update.provenance = {{"command", std::string("boram fit joint")},
+    update.provenance = {{"command", invocation()},
                          {"logs", logs},
                          {"rmse_rad", fit.rmse_rad},
                          {"steps", static_cast<double>(fit.curves.size())}};

@@ -208,7 +208,7 @@ int run(const FitMotorOptions& o) {
     update.strings = {{"drive_model.structure", to_string(best.structure)}};
     update.provenance_name = "motor";
     update.provenance = {
-        {"command", std::string("boram fit motor")},
+        {"command", invocation()},
         {"logs", joined(o.logs)},
         {"inertia_kgm2", a.mech.inertia_kgm2},
         {"friction_torque_Nm", a.mech.friction_torque_Nm},

@@ -61,7 +61,7 @@ int run(const FitTorqueSpeedOptions& o) {
                      {"motor.resistance_ohm", r.R_ohm},
                      {"motor.resistance_ohm_stddev", r.R_ohm_stddev}};
     update.provenance_name = "torque_speed";
-    update.provenance = {{"command", std::string("boram fit torque-speed")},
+    update.provenance = {{"command", invocation()},
                          {"logs", joined(o.fit.logs)},
                          {"reference_duty", r.duty},
                          {"reference_log", r.source},

@@ -54,7 +54,31 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
   return row[b.size()];
 }
 
+std::string& invocation_text() {
+  static std::string text = "boram";
+  return text;
+}
+
 }  // namespace
+
+const std::string& invocation() { return invocation_text(); }
+
+void set_invocation(const std::vector<std::string>& args) {
+  std::string text = "boram";
+  for (const std::string& a : args) {
+    const bool plain = !a.empty() && a.find_first_not_of(
+                                         "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                         "0123456789-_./=:,+@%") == std::string::npos;
+    if (plain) {
+      text += " " + a;
+    } else {
+      std::string quoted = "'";
+      for (char c : a) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+      text += " " + quoted + "'";
+    }
+  }
+  invocation_text() = text;
+}
 
 std::string unknown_subcommand(const CLI::App& app, const std::vector<std::string>& args) {
   const CLI::App* at = &app;
@@ -113,6 +137,7 @@ int main(int argc, char** argv) {
   // `boram help` is `boram --help`; a mistyped command is named, with the
   // nearest known one, before CLI11 can call it a missing subcommand.
   const std::vector<std::string> args(argv + std::min(argc, 1), argv + argc);
+  boram::cli::set_invocation(args);
   if (args.size() == 1 && args[0] == "help") {
     fmt::print("{}", app.help());
     return 0;
