@@ -438,7 +438,9 @@ TEST(FitDropWeightCli, ViscousFrictionIsChosenReportedAndWritten) {
   std::remove(out.c_str());
   Outcome r = boram("fit drop-weight " + path + " --json --write-params " + out);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.err, "");
+  // Nothing on stderr but the announcement of the file written.
+  EXPECT_EQ(r.err.rfind("wrote " + out + " (", 0), 0u) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
   nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["friction_model"], "coulomb+viscous");
   EXPECT_NEAR(j["viscous_friction_Nm_s_per_rad"].get<double>(), b, 0.1 * b);

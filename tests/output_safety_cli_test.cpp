@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -216,6 +217,40 @@ TEST(OutputSafetyCli, WriteParamsUpdatesItsOwnFileEvenWhenItIsAnInput) {
     if (force) args.push_back("--force");
     expect_usage_error(w.run(args), "robot.toml: has no [provenance] table");
     EXPECT_EQ(w.snapshot(), before);
+  }
+}
+
+// Every file a command writes is announced on stderr as "wrote PATH", with
+// --json as without, and stdout holds only the result: one JSON object.
+TEST(OutputSafetyCli, EveryWrittenFileIsAnnouncedOnStderrAndStdoutHoldsOnlyTheResult) {
+  TempDir dir;
+  const std::string robot = source_path("datasets/boram-paper/robot.toml");
+  struct Case {
+    std::vector<std::string> args;
+    std::vector<std::string> written;
+  };
+  const std::vector<Case> cases = {
+      {{"gains", robot, "-o", dir.file("g.h"), "--plot", dir.file("g.svg")},
+       {dir.file("g.h"), dir.file("g.svg")}},
+      {{"simulate", robot, "-o", dir.file("s.csv"), "--plot", dir.file("s.svg")},
+       {dir.file("s.csv"), dir.file("s.svg")}},
+      {{"fit", "drop-weight", source_path("datasets/boram-paper/drop-weight.csv"), "--write-params",
+        dir.file("dw.toml")},
+       {dir.file("dw.toml")}}};
+  for (const Case& c : cases) {
+    for (const bool json : {false, true}) {
+      std::vector<std::string> args = c.args;
+      if (json) args.push_back("--json");
+      const RunResult r = run_boram(args);
+      ASSERT_EQ(r.exit_code, 0) << args[0] << ": " << r.err;
+      for (const std::string& path : c.written) {
+        EXPECT_NE(r.err.find("wrote " + path), std::string::npos) << args[0] << ": " << r.err;
+        EXPECT_EQ(r.out.find("wrote "), std::string::npos) << args[0] << ": " << r.out;
+      }
+      if (json) {
+        EXPECT_TRUE(nlohmann::json::accept(r.out)) << args[0] << ": " << r.out.substr(0, 200);
+      }
+    }
   }
 }
 

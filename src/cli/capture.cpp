@@ -142,7 +142,8 @@ int run(const CaptureOptions& o) {
              setup.experiment, o.experiment);
   auto show = [](const CaptureProgress& p) {
     fmt::print(stderr,
-               "capture: {} samples, {:.2f} s firmware time ({:.0f} Hz), lost {}, "
+               "capture: {} samples, {:.2f} s firmware time ({:.0f} samples per wall-clock "
+               "second), lost {}, "
                "corrupt {}, skipped {}, out of order {}\n",
                p.samples, p.t_s, p.wall_s > 0 ? static_cast<double>(p.samples) / p.wall_s : 0.0,
                p.frames_lost, p.frames_corrupt, p.frames_skipped, p.frames_out_of_order);

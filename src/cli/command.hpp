@@ -28,6 +28,11 @@ std::vector<RegisteredCommand>& registered_commands();
 // The group subcommand `name` (e.g. "fit") below `root`, created on first use.
 CLI::App& group(CLI::App& root, const std::string& name, const std::string& description);
 
+// "wrote PATH" (and ` (note)` when a note is given) on stderr: every file a
+// command writes is announced there, in text mode and with --json alike,
+// so that stdout holds only the result.
+void announce_written(const std::string& path, const std::string& note = "");
+
 // Prints each parameter-file warning to stderr as "warning: ...".
 void print_warnings(const std::vector<std::string>& warnings);
 

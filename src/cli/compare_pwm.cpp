@@ -101,8 +101,8 @@ int run(const MotorFitOptions& o) {
   }
   const TorqueSpeedCurve& ref = best.curves[best.reference];
   if (!o.plot.empty()) {
-    plot::write_figure(
-        figures::compare_pwm(workflow::figure_groups(cmp), figures::file_names(o.logs)), o.plot);
+    write_plot(figures::compare_pwm(workflow::figure_groups(cmp), figures::file_names(o.logs)),
+               o.plot);
   }
   if (o.json) {
     nlohmann::json j;

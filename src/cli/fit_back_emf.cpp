@@ -178,12 +178,10 @@ int run(const BackEmfOptionsCli& o) {
         fit.a5_zero_emf_V, fit.bias_source_V, 1e3 * fit.filter_tau_s, fit.peak_emf_V);
     fmt::print("{} rows; residual RMS {:.3g} V s, lag-1 correlation {:.3f} (variance x {:.3g})\n",
                fit.samples, fit.rmse_V_s, fit.residual_lag1_correlation, fit.variance_inflation);
-    if (!o.write_params.empty()) {
-      fmt::print(
-          "\nwrote {} (motor.measured_torque_constant_Nm_per_A: a prior for boram fit "
-          "motor)\n",
-          o.write_params);
-    }
+  }
+  if (!o.write_params.empty()) {
+    announce_written(o.write_params,
+                     "motor.measured_torque_constant_Nm_per_A: a prior for boram fit motor");
   }
   return 0;
 }

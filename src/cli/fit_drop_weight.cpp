@@ -86,7 +86,7 @@ int run(const DropWeightOptionsCli& o) {
   const DropWeightFit& fit = a.fit;
   const EncoderTrace& trace = a.trace;
   print_warnings(a.warnings);
-  if (!o.plot.empty()) plot::write_figure(figures::drop_weight(fit, trace, o.log, wheel), o.plot);
+  if (!o.plot.empty()) write_plot(figures::drop_weight(fit, trace, o.log, wheel), o.plot);
 
   if (!o.write_params.empty()) {
     IdentifiedUpdate update;
@@ -169,10 +169,11 @@ int run(const DropWeightOptionsCli& o) {
     print_json(j);
   } else {
     print_human(fit, log, wheel, setup);
-    if (!o.write_params.empty()) {
-      fmt::print("\nwrote {} (layer it after your parameter file: boram gains robot.toml {})\n",
-                 o.write_params, o.write_params);
-    }
+  }
+  if (!o.write_params.empty()) {
+    announce_written(o.write_params, fmt::format("layer it after your parameter file: boram "
+                                                 "gains robot.toml {}",
+                                                 o.write_params));
   }
   return 0;
 }

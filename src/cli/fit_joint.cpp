@@ -134,8 +134,8 @@ int run(const FitJointOptions& o) {
     }
     fmt::print("\n\n");
     print_curve_table(fit.curves, std::nullopt);
-    if (!o.fit.write_params.empty()) fmt::print("\nwrote {}\n", o.fit.write_params);
   }
+  if (!o.fit.write_params.empty()) announce_written(o.fit.write_params);
   return 0;
 }
 

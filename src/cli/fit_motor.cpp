@@ -171,7 +171,7 @@ int run(const FitMotorOptions& o) {
   const FittedValue& R = *value(best, "R_ohm");
 
   if (!o.plot.empty()) {
-    plot::write_figure(figures::motor_model(a.fit, a.runs, figures::file_names(o.logs)), o.plot);
+    write_plot(figures::motor_model(a.fit, a.runs, figures::file_names(o.logs)), o.plot);
   }
   if (!o.write_params.empty()) {
     IdentifiedUpdate update;
@@ -216,6 +216,7 @@ int run(const FitMotorOptions& o) {
         {"K_R_correlation", id.K_R_correlation},
         {"K_and_R_rest_on_structure", std::string(id.K_and_R_rest_on_structure ? "yes" : "no")}};
     write_identified_params(o.write_params, update);
+    announce_written(o.write_params);
   }
 
   if (o.json) {
@@ -299,7 +300,6 @@ int run(const FitMotorOptions& o) {
              id.damping_Nm_s_per_rad_stddev);
   fmt::print("\n{}\n", id.explanation);
   if (pair) print_wheel_pair(*pair);
-  if (!o.write_params.empty()) fmt::print("wrote {}\n", o.write_params);
   return 0;
 }
 

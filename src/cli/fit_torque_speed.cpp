@@ -50,8 +50,8 @@ int run(const FitTorqueSpeedOptions& o) {
   }
   const TorqueSpeedCurve& r = curves[ref];
   if (!o.fit.plot.empty()) {
-    plot::write_figure(figures::torque_speed(runs, curves, ref, figures::file_names(o.fit.logs)),
-                       o.fit.plot);
+    write_plot(figures::torque_speed(runs, curves, ref, figures::file_names(o.fit.logs)),
+               o.fit.plot);
   }
 
   if (!o.fit.write_params.empty()) {
@@ -94,8 +94,8 @@ int run(const FitTorqueSpeedOptions& o) {
         "\nK = {:.5g} +- {:.2g} N m/A, R = {:.5g} +- {:.2g} ohm (reference: duty {:.3f}, {})\n",
         r.K_Nm_per_A, r.K_Nm_per_A_stddev, r.R_ohm, r.R_ohm_stddev, r.duty,
         ref_duty ? "--reference-duty" : "the smallest |slope|");
-    if (!o.fit.write_params.empty()) fmt::print("wrote {}\n", o.fit.write_params);
   }
+  if (!o.fit.write_params.empty()) announce_written(o.fit.write_params);
   return 0;
 }
 

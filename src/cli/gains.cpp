@@ -203,7 +203,7 @@ int run(const GainsOptions& o) {
     }
   }
 
-  if (!o.plot.empty()) plot::write_figure(figures::gains(d, names), o.plot);
+  if (!o.plot.empty()) write_plot(figures::gains(d, names), o.plot);
   if (!o.output.empty()) write_file_atomically(o.output, header);
   std::string uploaded_to;
   if (o.upload) {
@@ -283,8 +283,8 @@ int run(const GainsOptions& o) {
       }
     }
     if (robust) print_robustness(*robust);
-    if (!o.output.empty()) fmt::print("\nwrote {}\n", o.output);
   }
+  if (!o.output.empty()) announce_written(o.output);
   return 0;
 }
 

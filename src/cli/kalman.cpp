@@ -224,7 +224,7 @@ int run(const KalmanOptions& o) {
   // Printed once the outputs are written: a failure is one error line.
   if (!o.output.empty()) write_file_atomically(o.output, trace_csv(a));
   if (!o.plot.empty()) {
-    plot::write_figure(figures::kalman(a, figures::file_names({o.log})), o.plot);
+    write_plot(figures::kalman(a, figures::file_names({o.log})), o.plot);
   }
   if (!o.write_params.empty()) {
     if (!still) {
@@ -292,9 +292,9 @@ int run(const KalmanOptions& o) {
     print_json(j);
   } else {
     print_human(stdout, a, o.log, source, why);
-    if (!o.output.empty()) fmt::print("\nwrote {}\n", o.output);
-    if (!o.write_params.empty()) fmt::print("wrote the suggestion to {}\n", o.write_params);
   }
+  if (!o.output.empty()) announce_written(o.output);
+  if (!o.write_params.empty()) announce_written(o.write_params, "the suggested [kalman]");
   return 0;
 }
 

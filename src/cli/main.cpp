@@ -32,6 +32,10 @@ CLI::App& group(CLI::App& root, const std::string& name, const std::string& desc
   return *sub;
 }
 
+void announce_written(const std::string& path, const std::string& note) {
+  fmt::print(stderr, "wrote {}{}\n", path, note.empty() ? "" : " (" + note + ")");
+}
+
 void print_warnings(const std::vector<std::string>& warnings) {
   for (const std::string& w : warnings) fmt::print(stderr, "warning: {}\n", w);
 }

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include "cli/command.hpp"
 #include "cli/paths.hpp"
 #include "core/error.hpp"
 #include "io/plot.hpp"
@@ -30,6 +31,13 @@ inline CLI::Option* add_plot_option(CLI::App* sub, std::string& path, const std:
                           "(needs gnuplot, Debian package gnuplot-nox)")
           ->check(figure_path),
       output_kinds::figure());
+}
+
+// Draws `figure` into `path` (plot::write_figure) and says so on stderr, as
+// every written file is announced (announce_written).
+inline void write_plot(const plot::Figure& figure, const std::string& path) {
+  plot::write_figure(figure, path);
+  announce_written(path);
 }
 
 }  // namespace boram::cli

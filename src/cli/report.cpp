@@ -382,7 +382,7 @@ int run(const ReportOptions& o) {
     }
     print_json(j);
   } else {
-    fmt::print(stderr, "wrote {}\n", out_path);
+    announce_written(out_path);
     for (const std::string& m : page.missing) fmt::print(stderr, "not in the report: {}\n", m);
   }
   return 0;

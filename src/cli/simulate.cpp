@@ -107,7 +107,7 @@ int run(const SimulateOptions& o) {
   if (!o.plot.empty()) {
     std::vector<std::string> files = o.params;
     files.insert(files.end(), o.plant.begin(), o.plant.end());
-    plot::write_figure(figures::simulate(result, scenario, figures::file_names(files)), o.plot);
+    write_plot(figures::simulate(result, scenario, figures::file_names(files)), o.plot);
   }
   if (!o.output.empty()) write_file_atomically(o.output, closed_loop_trace_csv(result.trace, true));
 
@@ -183,8 +183,8 @@ int run(const SimulateOptions& o) {
       fmt::print("  ({} closed-loop runs)\n", envelope->runs);
     }
     if (robust) print_robustness(*robust);
-    if (!o.output.empty()) fmt::print("wrote {}\n", o.output);
   }
+  if (!o.output.empty()) announce_written(o.output);
   if (!result.stayed_up) {
     fmt::print(stderr,
                "error: {}: the robot fell at t = {:.3f} s (|theta| reached 90 deg; max |v| asked "

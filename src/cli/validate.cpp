@@ -66,14 +66,17 @@ int run(const ValidateOptions& o) {
   if (!o.wheel.empty()) wheel = o.wheel;
   ValidationAnalysis a = validate_model(logs, params, wheel);
   print_warnings(a.warnings);
-  if (!o.trace.empty()) write_file_atomically(o.trace, trace_csv(a));
+  if (!o.trace.empty()) {
+    write_file_atomically(o.trace, trace_csv(a));
+    announce_written(o.trace);
+  }
   if (!o.plot.empty()) {
     std::vector<figures::ValidationTrace> traces;
     for (const LogValidation& v : a.logs) {
       traces.push_back({v.path, v.run.t_s, v.measured_speed_rad_s, v.predicted_speed_rad_s,
                         v.run.duty, v.comparison.fit_percent});
     }
-    plot::write_figure(figures::validation(traces, params.files()), o.plot);
+    write_plot(figures::validation(traces, params.files()), o.plot);
   }
   if (o.json) {
     nlohmann::json j = comparison_json(a.pooled);
@@ -109,7 +112,6 @@ int run(const ValidateOptions& o) {
     fmt::print("{:<40} {:>6} {:>10.2f} {:>12.4g}\n", "all", "", a.pooled.fit_percent,
                a.pooled.rmse_rad_s);
   }
-  if (!o.trace.empty()) fmt::print("\nwrote {}\n", o.trace);
   return 0;
 }
 
