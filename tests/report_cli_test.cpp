@@ -4,6 +4,7 @@
 // screenshot of it is left in the build tree (its path is printed).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -121,6 +122,29 @@ TEST(ReportCli, PageIsWellFormedSelfContainedAndRecordsItsInputs) {
                           "motor.torque_constant_Nm_per_A", "body.mass_kg"}) {
     EXPECT_NE(html.find(key), std::string::npos) << key;
   }
+}
+
+// The page never shows an infinity or a NaN: the open-loop poles of the
+// paper's robot (unstable at z = 1.186, its tilt, and z = 1, the wheel
+// position) are described in words, the unstable one growing by e every
+// Ts / ln|z| seconds.
+TEST(ReportCli, PolesThatDoNotDecayAreDescribedInWordsNotInfinities) {
+  TempDir dir;
+  auto r = run_boram({"report", source_path(kPaperRobot), "-o", dir.file("out")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string html = read_text(dir.file("out/report.html"));
+  for (const char* bad : {"∞", "NaN", ">inf<", ">nan<", " inf ", " nan "}) {
+    EXPECT_EQ(html.find(bad), std::string::npos) << bad;
+  }
+  const std::size_t row = html.find("<td>open</td><td class=\"num\">1.186");
+  ASSERT_NE(row, std::string::npos);
+  const std::string unstable = html.substr(row, html.find("</tr>", row) - row);
+  EXPECT_NE(unstable.find("(unstable)"), std::string::npos) << unstable;
+  const std::size_t at = unstable.find("grows by e every ");
+  ASSERT_NE(at, std::string::npos) << unstable;
+  const double efold_s = std::stod(unstable.substr(at + 17));
+  EXPECT_NEAR(efold_s, 0.02 / std::log(1.186017), 1e-4);
+  EXPECT_NE(html.find("none: it neither grows nor decays"), std::string::npos);
 }
 
 TEST(ReportCli, RefusesInputsWithoutParameters) {

@@ -256,13 +256,27 @@ Section gains_section(const BalanceDesign& d, const std::string& sources,
   poles.header = {
       "loop", "z", "|z|", "damping ratio", "natural frequency [rad/s]", "time constant [s]"};
   poles.numeric = {false, true, true, true, true, true};
+  // In words where a number would be infinite: a pole at z = 0 (deadbeat),
+  // on the unit circle (an integrator: it neither grows nor decays) or
+  // outside it (it grows, by e every 1 / Re(s) seconds).
   auto add = [&](const char* loop, const std::vector<std::complex<double>>& set) {
     for (const auto& z : set) {
-      PoleInfo p = describe_discrete_pole(z, d.ts_s);
+      const PoleInfo p = describe_discrete_pole(z, d.ts_s);
+      const double rate = p.magnitude > 0 ? std::log(p.magnitude) / d.ts_s : 0;
+      std::string damping = fmt::format("{:.3f}", p.damping_ratio);
+      std::string frequency = num(p.natural_freq_rad_s);
+      std::string tau = num(p.time_constant_s);
+      if (p.magnitude == 0) {
+        frequency = "none (deadbeat)";
+      } else if (std::abs(p.magnitude - 1) < 1e-12) {
+        damping += " (on the unit circle)";
+        tau = "none: it neither grows nor decays";
+      } else if (p.magnitude > 1) {
+        damping += " (unstable)";
+        tau = fmt::format("none: it grows by e every {} s", num(1 / rate));
+      }
       poles.rows.push_back({loop, fmt::format("{:.6f} {:+.6f}i", z.real(), z.imag()),
-                            fmt::format("{:.5f}", p.magnitude),
-                            fmt::format("{:.3f}", p.damping_ratio), num(p.natural_freq_rad_s),
-                            num(p.time_constant_s)});
+                            fmt::format("{:.5f}", p.magnitude), damping, frequency, tau});
     }
   };
   add("closed", d.closed_loop_poles);
