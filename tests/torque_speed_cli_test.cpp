@@ -124,6 +124,21 @@ TEST(FitTorqueSpeedCli, PicksTheWheelThatTurnedAndALoadFromTheMetadata) {
   expect_one_error_line(left, "no enc_left column");
 }
 
+// The bundled run of the simulated L293D: its four curves give K from 1.06
+// to 1.37 N m/A, and the command says that eq. 26 does not hold there and
+// why, rather than print the reference curve's K without comment.
+TEST(FitTorqueSpeedCli, TheBundledDrivesCurvesAreNamedAsDisagreeing) {
+  auto r =
+      run_boram({"fit", "torque-speed", source_path("datasets/boram-paper/torque-speed-31370.csv"),
+                 "--params", source_path(kPaperRobot), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("the 4 curves disagree far beyond their uncertainties (K 1.057 to 1.372"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("L293D"), std::string::npos) << r.err;
+}
+
 TEST(FitTorqueSpeedCli, WriteParamsUpdatesOnlyItsKeys) {
   TempDir dir;
   IdealMotor m = paper_motor();

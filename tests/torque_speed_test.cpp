@@ -189,6 +189,33 @@ INSTANTIATE_TEST_SUITE_P(
              (c.load_kg > 0 ? "_loaded" : "") + "_" + std::to_string(p.index);
     });
 
+// Curves that disagree are named, with the drive as the likely cause, only
+// when they lie beyond both bounds: 5 combined standard deviations and a 3 %
+// spread (the ideal motors of SimulatedRuns, within both, give no warning).
+TEST(TorqueSpeed, CurvesThatDisagreeBeyondTheirUncertaintiesAreNamed) {
+  auto curve = [](double K, double K_sd, double R, double R_sd) {
+    TorqueSpeedCurve c;
+    c.K_Nm_per_A = K;
+    c.K_Nm_per_A_stddev = K_sd;
+    c.R_ohm = R;
+    c.R_ohm_stddev = R_sd;
+    return c;
+  };
+  // K 10 % apart at 10 standard deviations: named.
+  const auto far = curves_disagreement({curve(1.0, 0.007, 200, 1), curve(1.1, 0.007, 200, 1)}, "a");
+  ASSERT_TRUE(far.has_value());
+  EXPECT_NE(far->find("a: the 2 curves disagree"), std::string::npos) << *far;
+  EXPECT_NE(far->find("K 1 to 1.1 N m/A"), std::string::npos) << *far;
+  EXPECT_NE(far->find("boram fit motor"), std::string::npos) << *far;
+  // R 40 % apart: named too.
+  EXPECT_TRUE(curves_disagreement({curve(1.0, 0.01, 200, 2), curve(1.0, 0.01, 280, 2)}, "a"));
+  // 10 standard deviations but 1 %: within the spread bound.
+  EXPECT_FALSE(curves_disagreement({curve(1.0, 0.0007, 200, 1), curve(1.01, 0.0007, 200, 1)}, "a"));
+  // 10 % but 2 standard deviations: within the uncertainty.
+  EXPECT_FALSE(curves_disagreement({curve(1.0, 0.035, 200, 1), curve(1.1, 0.035, 200, 1)}, "a"));
+  EXPECT_FALSE(curves_disagreement({curve(1.0, 0.01, 200, 1)}, "a"));
+}
+
 TEST(TorqueSpeed, ReferenceIsTheSmallestSlopeUnlessADutyIsGiven) {
   std::vector<TorqueSpeedCurve> curves(3);
   curves[0].duty = 0.333;

@@ -504,6 +504,38 @@ std::size_t reference_curve(const std::vector<TorqueSpeedCurve>& curves,
   return best;
 }
 
+std::optional<std::string> curves_disagreement(const std::vector<TorqueSpeedCurve>& curves,
+                                               const std::string& source) {
+  if (curves.size() < 2) return std::nullopt;
+  // The largest distance between two curves' K, and between two R, in
+  // combined standard deviations, and each one's range.
+  double z = 0;
+  double k_lo = curves[0].K_Nm_per_A, k_hi = k_lo, r_lo = curves[0].R_ohm, r_hi = r_lo;
+  for (std::size_t i = 0; i < curves.size(); ++i) {
+    const TorqueSpeedCurve& a = curves[i];
+    k_lo = std::min(k_lo, a.K_Nm_per_A);
+    k_hi = std::max(k_hi, a.K_Nm_per_A);
+    r_lo = std::min(r_lo, a.R_ohm);
+    r_hi = std::max(r_hi, a.R_ohm);
+    for (std::size_t j = i + 1; j < curves.size(); ++j) {
+      const TorqueSpeedCurve& b = curves[j];
+      const double sk = std::hypot(a.K_Nm_per_A_stddev, b.K_Nm_per_A_stddev);
+      const double sr = std::hypot(a.R_ohm_stddev, b.R_ohm_stddev);
+      if (sk > 0) z = std::max(z, std::abs(a.K_Nm_per_A - b.K_Nm_per_A) / sk);
+      if (sr > 0) z = std::max(z, std::abs(a.R_ohm - b.R_ohm) / sr);
+    }
+  }
+  const double spread = std::max((k_hi - k_lo) / k_lo, (r_hi - r_lo) / r_lo);
+  if (z <= kCurvesAgreeSigmas || spread <= kCurvesAgreeRelative) return std::nullopt;
+  return fmt::format(
+      "{}: the {} curves disagree far beyond their uncertainties (K {:.4g} to {:.4g} N m/A, R "
+      "{:.4g} to {:.4g} ohm, up to {:.0f} standard deviations apart): eq. 26 with v = duty x "
+      "supply does not describe this drive (the L293D's drop and clamp diodes, and a current "
+      "that stops within each PWM period, give the motor another voltage), so K and R depend on "
+      "which curve is the reference; fit the motor with its drive (boram fit motor)",
+      source, curves.size(), k_lo, k_hi, r_lo, r_hi, z);
+}
+
 TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech,
                                 const TorqueSpeedOptions& options) {
   check_mechanics(mech, run.source);
@@ -517,6 +549,9 @@ TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech
           d.name, c.rmse_rad, c.rmse_rad / run.encoder_resolution_rad));
     }
     fit.curves.push_back(c);
+  }
+  if (std::optional<std::string> why = curves_disagreement(fit.curves, run.source)) {
+    fit.warnings.push_back(*why);
   }
   return fit;
 }

@@ -80,10 +80,19 @@ struct TorqueSpeedCurve {
   int iterations = 0;
 };
 
+// The per-curve constants of one run are one motor's: curves whose K or R
+// lie more than kCurvesAgreeSigmas combined standard deviations apart, and
+// spread by more than kCurvesAgreeRelative, say that eq. 26 with v = duty x
+// supply does not hold. The warning naming `source`, the ranges and the
+// likely cause (the drive), or nothing when they agree.
+constexpr double kCurvesAgreeSigmas = 5;
+constexpr double kCurvesAgreeRelative = 0.03;
 struct TorqueSpeedFit {
   std::vector<TorqueSpeedCurve> curves;
   std::vector<std::string> warnings;
 };
+std::optional<std::string> curves_disagreement(const std::vector<TorqueSpeedCurve>& curves,
+                                               const std::string& source);
 
 // Fits every step of `run` with J and tau_f given. Throws boram::Error, with
 // `run.source` and the step's time and duty in the message, for: no step in
