@@ -191,11 +191,6 @@ int run(const ReportOptions& o) {
       const std::vector<TorqueSpeedCurve>& curves = analysis.curves;
       std::size_t ref = reference_curve(curves);
       std::vector<report::Figure> figs;
-      figs.push_back({plot::render(figures::torque_speed(analysis.runs, curves, ref,
-                                                         figures::file_names(torque_logs)),
-                                   plot::Format::kSvg, "report figure (torque-speed)"),
-                      "Each step's measured spin-up (points) against its fit (lines), and the "
-                      "torque-speed line of each duty (the paper's Figures 10 and 11)."});
       // The PWM comparison, as `boram compare-pwm` makes it, when the logs
       // hold two frequencies or more.
       std::vector<report::PwmSpread> spreads;
@@ -213,6 +208,8 @@ int run(const ReportOptions& o) {
           print_warnings(cmp.warnings);
         }
         recommendation = {cmp.recommended_by, cmp.warnings};
+        // The headline curve is the recommended frequency's, as in compare-pwm.
+        ref = workflow::recommended_reference(cmp, curves);
         for (std::size_t i = 0; i < cmp.frequencies.size(); ++i) {
           const workflow::PwmFrequency& f = cmp.frequencies[i];
           report::PwmSpread x;
@@ -233,6 +230,12 @@ int run(const ReportOptions& o) {
                         "Torque-speed lines per PWM frequency on shared axes, and the slopes "
                         "against duty (an ideal motor's are all -K²/R)."});
       }
+      figs.insert(figs.begin(),
+                  {plot::render(figures::torque_speed(analysis.runs, curves, ref,
+                                                      figures::file_names(torque_logs)),
+                                plot::Format::kSvg, "report figure (torque-speed)"),
+                   "Each step's measured spin-up (points) against its fit (lines), and the "
+                   "torque-speed line of each duty (the paper's Figures 10 and 11)."});
       fit_sections.push_back(
           report::torque_speed_section(curves, ref, mech, from, spreads, recommendation, figs));
     } catch (const Error& e) {

@@ -117,6 +117,19 @@ void validate_pwm(PwmComparison& cmp, const std::vector<Log>& torque_speed_logs,
   }
 }
 
+std::size_t recommended_reference(const PwmComparison& comparison,
+                                  const std::vector<TorqueSpeedCurve>& curves) {
+  if (comparison.recommended) {
+    const PwmFrequency& f = comparison.frequencies[*comparison.recommended];
+    const TorqueSpeedCurve& r = f.curves[f.reference];
+    for (std::size_t i = 0; i < curves.size(); ++i) {
+      const TorqueSpeedCurve& c = curves[i];
+      if (c.source == r.source && c.start_s == r.start_s && c.duty == r.duty) return i;
+    }
+  }
+  return reference_curve(curves);
+}
+
 bool several_pwm_frequencies(const std::vector<TorqueSpeedCurve>& curves) {
   std::map<long long, int> seen;
   for (const TorqueSpeedCurve& c : curves) {

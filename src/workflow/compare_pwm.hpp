@@ -75,6 +75,13 @@ void validate_pwm(PwmComparison& cmp, const std::vector<Log>& torque_speed_logs,
 // frequencies: what the report needs to show the comparison.
 bool several_pwm_frequencies(const std::vector<TorqueSpeedCurve>& curves);
 
+// The reference curve the comparison stands behind, as an index into
+// `curves` (the curves compare_pwm was given): the recommended frequency's
+// reference (the K and R `boram compare-pwm` prints), else reference_curve
+// over them all.
+std::size_t recommended_reference(const PwmComparison& comparison,
+                                  const std::vector<TorqueSpeedCurve>& curves);
+
 // The comparison as the figure draws it (io/figures.hpp).
 std::vector<figures::PwmGroup> figure_groups(const PwmComparison& comparison);
 
