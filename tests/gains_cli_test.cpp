@@ -106,6 +106,22 @@ TEST(GainsCli, CheckAcceptsCurrentAndRefusesStaleHeaders) {
       {"gains", source_path(kPaperRobot), source_path(kFilter), "--check", dir.file("edited.h")});
   EXPECT_EQ(hand.exit_code, 1);
   expect_one_error_line(hand, "edited by hand");
+  // The same contents under other names: current (the header is made from
+  // what the files hold, not what they are called).
+  write_text(dir.file("my robot.toml"), read_text(source_path(kPaperRobot)));
+  write_text(dir.file("imu.toml"), read_text(source_path(kFilter)));
+  auto renamed = run_boram(
+      {"gains", dir.file("my robot.toml"), dir.file("imu.toml"), "--check", source_path(kGolden)});
+  EXPECT_EQ(renamed.exit_code, 0) << renamed.err;
+  // ... but an edit on the files' line is still an edit elsewhere: only that
+  // line is left out.
+  std::string moved = read_text(source_path(kGolden));
+  moved.replace(moved.find("Parameter files: robot.toml"), 27, "Parameter files: x.toml");
+  moved.replace(moved.find("BORAM_K_X "), 10, "BORAM_K_X  ");
+  write_text(dir.file("moved.h"), moved);
+  auto both = run_boram(
+      {"gains", source_path(kPaperRobot), source_path(kFilter), "--check", dir.file("moved.h")});
+  EXPECT_EQ(both.exit_code, 1);
 }
 
 // [drive_model] (as `boram fit motor --write-params` writes it): the header

@@ -189,8 +189,23 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   return out;
 }
 
+namespace {
+
+// The header without its "// Parameter files: ..." line: the files' names
+// are a note for the reader; what the gains depend on is their contents
+// (the input hash and every value in the text).
+std::string without_file_names(const std::string& text) {
+  const std::string tag = "\n// Parameter files: ";
+  const std::size_t at = text.find(tag);
+  if (at == std::string::npos) return text;
+  const std::size_t end = text.find('\n', at + 1);
+  return text.substr(0, at) + (end == std::string::npos ? "" : text.substr(end));
+}
+
+}  // namespace
+
 std::string gains_header_staleness(const std::string& existing, const std::string& expected) {
-  if (existing == expected) return {};
+  if (without_file_names(existing) == without_file_names(expected)) return {};
   std::string have = find_hash(existing), want = find_hash(expected);
   if (have.empty()) return "it is not a boram gains header (no BORAM_GAINS_INPUT_HASH)";
   if (have != want) {

@@ -50,7 +50,9 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& design,
                          const HeaderDrive& drive);
 
 // Compares an existing header with the one these inputs give. Returns an empty
-// string when it is current, otherwise why it is stale.
+// string when it is current, otherwise why it is stale. The line naming the
+// parameter files is left out of the comparison: a renamed or moved file
+// with the same contents leaves the header current.
 std::string gains_header_staleness(const std::string& existing, const std::string& expected);
 
 }  // namespace boram
