@@ -172,7 +172,14 @@ TEST(KalmanCli, WrittenTuningReachesTheGainsHeader) {
   const auto& sug = j["suggested"];
   EXPECT_EQ(p.number("kalman.q_angle_rad2_per_s"), sug["q_angle_rad2_per_s"].get<double>());
   EXPECT_EQ(p.number("kalman.q_gyro_rad2_per_s3"), sug["q_gyro_rad2_per_s3"].get<double>());
-  EXPECT_EQ(p.number("kalman.r_angle_rad2"), sug["r_angle_rad2"].get<double>());
+  // A still log's R_angle (the accelerometer's noise alone) is below what
+  // the balancing loop holds with: it is kept as provenance, not written
+  // where gains takes it, and the file's own value stays.
+  ASSERT_LT(sug["r_angle_rad2"].get<double>(), kBalancingMinRAngle_rad2);
+  EXPECT_EQ(p.number("kalman.r_angle_rad2"), 99.0);
+  EXPECT_EQ(p.number("provenance.kalman.suggested_r_angle_rad2"),
+            sug["r_angle_rad2"].get<double>());
+  EXPECT_NE(r.err.find(params + " gets no kalman.r_angle_rad2"), std::string::npos) << r.err;
   EXPECT_EQ(p.number("kalman.gyro_bias_rad_s"), j["still"]["gyro_bias_rad_s"].get<double>());
   EXPECT_EQ(p.optional_string("provenance.kalman.log"), "imu.csv");
   EXPECT_EQ(p.optional_string("provenance.drop_weight.log"), "dw.csv");
@@ -181,9 +188,10 @@ TEST(KalmanCli, WrittenTuningReachesTheGainsHeader) {
   auto again = run_boram({"kalman", log, "--params", params, "--json"});
   ASSERT_EQ(again.exit_code, 0) << again.err;
   const nlohmann::json replayed = nlohmann::json::parse(again.out)["tuning"];
-  for (const char* key : {"q_angle_rad2_per_s", "q_gyro_rad2_per_s3", "r_angle_rad2"}) {
+  for (const char* key : {"q_angle_rad2_per_s", "q_gyro_rad2_per_s3"}) {
     EXPECT_EQ(replayed[key], sug[key]) << key;
   }
+  EXPECT_EQ(replayed["r_angle_rad2"], 99.0);
 
   // gains puts them into the header; without [kalman] it writes the paper's.
   const std::string header = dir.file("gains.h");
@@ -200,8 +208,7 @@ TEST(KalmanCli, WrittenTuningReachesTheGainsHeader) {
               1e-7 * sug["q_angle_rad2_per_s"].get<double>());
   EXPECT_NEAR(macro("BORAM_KALMAN_Q_GYRO"), sug["q_gyro_rad2_per_s3"].get<double>(),
               1e-7 * sug["q_gyro_rad2_per_s3"].get<double>());
-  EXPECT_NEAR(macro("BORAM_KALMAN_R_ANGLE"), sug["r_angle_rad2"].get<double>(),
-              1e-7 * sug["r_angle_rad2"].get<double>());
+  EXPECT_NEAR(macro("BORAM_KALMAN_R_ANGLE"), 99.0, 1e-6);
   // A header made without the tuning is stale for the inputs with it.
   auto stale = run_boram({"gains", source_path("datasets/boram-paper/robot.toml"),
                           source_path("datasets/boram-paper/filter.toml"), params, "--check",
@@ -227,6 +234,17 @@ TEST(KalmanCli, WarnsThatAStillLogsRAngleIsTooSmallForBalancing) {
             std::string::npos)
       << r.err;
   EXPECT_NE(r.err.find("below 0.05 rad^2"), std::string::npos) << r.err;
+  // gains takes such a value only with a warning naming its file and line.
+  TempDir dir;
+  write_text(dir.file("k.toml"), "format = \"boram-params/1\"\n[kalman]\nr_angle_rad2 = 0.01\n");
+  auto g = run_boram({"gains", source_path("datasets/boram-paper/robot.toml"), dir.file("k.toml"),
+                      "-o", dir.file("g.h")});
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  EXPECT_NE(g.err.find("warning: " + dir.file("k.toml") +
+                       ":3: kalman.r_angle_rad2 = 0.01 rad^2 "
+                       "is below 0.05"),
+            std::string::npos)
+      << g.err;
 }
 
 TEST(KalmanCli, RefusesToWriteFromALogWithoutAStillStretch) {

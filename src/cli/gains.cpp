@@ -15,6 +15,7 @@
 #include "cli/robustness_out.hpp"
 #include "core/balance_model.hpp"
 #include "core/error.hpp"
+#include "core/imu_kalman.hpp"
 #include "io/atomic_file.hpp"
 #include "io/figures.hpp"
 #include "io/gains_header.hpp"
@@ -159,6 +160,13 @@ int run(const GainsOptions& o) {
   }
   // The attitude filter's constants: [kalman] when present, the paper's otherwise.
   const KalmanTuning kalman = kalman_tuning(params);
+  if (kalman.r_angle_rad2 < kBalancingMinRAngle_rad2) {
+    fmt::print(stderr,
+               "warning: {}: kalman.r_angle_rad2 = {:.3g} rad^2 is below {} rad^2: the filter "
+               "trusts the accelerometer, which takes the wheels' acceleration for tilt, and the "
+               "simulated robot falls with 0.01 (docs/kalman.md); the header gets it as given\n",
+               params.where("kalman.r_angle_rad2"), kalman.r_angle_rad2, kBalancingMinRAngle_rad2);
+  }
   // The drive's inverse: [drive_model] when present, the ideal drive's otherwise.
   const HeaderDrive drive = workflow::header_drive(params);
   std::string header = gains_header(robot, d, names, kalman, drive);

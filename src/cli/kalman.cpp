@@ -210,16 +210,20 @@ int run(const KalmanOptions& o) {
         "bias and noise are not those of a still sensor",
         o.log, o.still_s, a.still.gyro_noise_rad_s, kStillGyroLimit_rad_s));
   }
-  // docs/kalman.md, "A still log's R_angle": the balancing loop falls with
-  // R_angle 0.01 rad^2 and holds with the paper's 0.3 (tests/balance_test.cpp).
-  constexpr double kBalancingMinR_rad2 = 0.05;
-  if (a.suggestion.tuning.r_angle_rad2 < kBalancingMinR_rad2) {
+  // docs/kalman.md, "A still log's R_angle".
+  const bool unsafe_r = a.suggestion.tuning.r_angle_rad2 < kBalancingMinRAngle_rad2;
+  if (unsafe_r) {
     warnings.push_back(fmt::format(
         "{}: the suggested R_angle {:.3g} rad^2 is below {} rad^2: measured without the motion "
         "of balancing, it trusts the accelerometer, which takes the wheels' acceleration for "
         "tilt (the simulated robot falls with 0.01); for the firmware use a log taken while "
-        "balancing, or keep the paper's 0.3 (docs/kalman.md)",
-        o.log, a.suggestion.tuning.r_angle_rad2, kBalancingMinR_rad2));
+        "balancing, or keep the paper's 0.3 (docs/kalman.md){}",
+        o.log, a.suggestion.tuning.r_angle_rad2, kBalancingMinRAngle_rad2,
+        o.write_params.empty()
+            ? std::string()
+            : fmt::format("; {} gets no kalman.r_angle_rad2 (the suggestion is kept as "
+                          "provenance.kalman.suggested_r_angle_rad2)",
+                          o.write_params)));
   }
   // Printed once the outputs are written: a failure is one error line.
   if (!o.output.empty()) write_file_atomically(o.output, trace_csv(a));
@@ -235,15 +239,18 @@ int run(const KalmanOptions& o) {
     IdentifiedUpdate update;
     update.values = {{"kalman.q_angle_rad2_per_s", t.q_angle_rad2_per_s},
                      {"kalman.q_gyro_rad2_per_s3", t.q_gyro_rad2_per_s3},
-                     {"kalman.r_angle_rad2", t.r_angle_rad2},
                      {"kalman.gyro_bias_rad_s", a.still.gyro_bias_rad_s},
                      {"kalman.gyro_noise_rad_s", a.still.gyro_noise_rad_s},
                      {"kalman.accel_angle_noise_rad", a.still.accel_angle_noise_rad}};
+    // An R_angle the balancing loop falls with is not written where gains
+    // would take it.
+    if (!unsafe_r) update.values.push_back({"kalman.r_angle_rad2", t.r_angle_rad2});
     update.provenance_name = "kalman";
     update.provenance = {{"log", o.log.substr(o.log.find_last_of('/') + 1)},
                          {"still_start_s", a.still.t_start_s},
                          {"still_end_s", a.still.t_end_s},
                          {"method", "boram kalman: still-stretch noise (docs/kalman.md)"}};
+    if (unsafe_r) update.provenance.push_back({"suggested_r_angle_rad2", t.r_angle_rad2});
     write_identified_params(o.write_params, update);
   }
   print_warnings(warnings);

@@ -20,6 +20,12 @@ struct KalmanTuning {
   double r_angle_rad2 = 0.3;
 };
 
+// Below this R_angle the balancing loop's filter trusts the accelerometer,
+// which takes the wheels' acceleration for tilt: the simulated robot falls
+// with 0.01 rad^2 and holds with the paper's 0.3 (docs/kalman.md, "A still
+// log's R_angle"; tests/balance_test.cpp).
+constexpr double kBalancingMinRAngle_rad2 = 0.05;
+
 // The steady state of the filter at period dt: the solution of its discrete
 // Riccati equation (the dual of the control DARE, solved by solve_dare).
 struct KalmanSteadyState {
