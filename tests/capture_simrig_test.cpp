@@ -106,6 +106,50 @@ TEST(CaptureSimrig, DropWeightAboveTheClampNeedsTheLeadsUnplugged) {
   EXPECT_NEAR(j["tau_f_Nm"].get<double>(), 0.0019, 0.01 * 0.0019) << j.dump();
 }
 
+// The rig and `boram capture` read one experiment file (--experiment): a
+// 0.08 kg weight on the left wheel, let go at 0.5 s, falling 0.3 m, none of
+// it given as a flag. Had the rig kept its defaults (0.059 kg, the right
+// wheel) the fit, which takes the mass from the log, would be off by a
+// third and on the other wheel.
+TEST(CaptureSimrig, TheRigTakesItsDropWeightSetUpFromTheExperimentFile) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  const std::string exp = write(dir.file("drop.toml"),
+                                "format = \"boram-experiment/1\"\nexperiment = \"drop-weight\"\n"
+                                "sample_rate_hz = 500\nduration_s = 8\nload_mass_kg = 0.08\n"
+                                "pulley_radius_m = 0.0293\ndrop_m = 0.3\nrelease_s = 0.5\n"
+                                "wheel = \"left\"\n");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
+              "--apparatus", "drop-weight", "--experiment", exp, "--motor-leads", "unplugged",
+              "--fast"});
+  EXPECT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string log = dir.file("drop.csv");
+  RunResult cap =
+      run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log, "--params", kRobot});
+  ASSERT_EQ(cap.exit_code, 0) << cap.err;
+  RunResult fit = run_boram({"fit", "drop-weight", log, "--json"});
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  EXPECT_EQ(rig.stop(), 0);
+  const nlohmann::json j = nlohmann::json::parse(fit.out);
+  EXPECT_EQ(j["wheel"], "left");
+  EXPECT_EQ(j["load_mass_kg"], 0.08);
+  EXPECT_NEAR(j["J_kgm2"].get<double>(), 0.00053, 0.01 * 0.00053) << j.dump();
+  EXPECT_NEAR(j["tau_f_Nm"].get<double>(), 0.0019, 0.01 * 0.0019) << j.dump();
+  // Only with the drop-weight apparatus; a file of another experiment is
+  // named.
+  RunResult usage =
+      run_program(BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot,
+                                     "--pty", dir.file("b.pty"), "--experiment", exp});
+  EXPECT_EQ(usage.exit_code, 2) << usage.err;
+  EXPECT_NE(usage.err.find("error: --experiment"), std::string::npos) << usage.err;
+  const std::string ts = std::string(BORAM_SOURCE_DIR) + "/experiments/torque-speed-31370.toml";
+  RunResult other = run_program(
+      BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty",
+                         dir.file("c.pty"), "--apparatus", "drop-weight", "--experiment", ts});
+  EXPECT_EQ(other.exit_code, 1) << other.err;
+  EXPECT_NE(other.err.find("not drop-weight"), std::string::npos) << other.err;
+}
+
 // The back-emf run (docs/drop-weight.md, "Measuring K from the back-emf"):
 // the right wheel's motor on the 910k / 91k divider into A5, the logger told
 // (BP_OPT_EMF_A5) to sample A5 in place of the gyro, `boram capture` writing

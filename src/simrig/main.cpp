@@ -19,6 +19,7 @@
 
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
+#include "io/experiment.hpp"
 #include "io/params.hpp"
 #include "io/scenario.hpp"
 #include "io/simulation_params.hpp"
@@ -40,7 +41,8 @@ struct Options {
   std::string apparatus = "free";
   double load_mass_kg = 0.059, pulley_radius_m = 0.0293, drop_m = 0.5, release_after_s = 1.0;
   double emf_divider_gain = 0;  // > 0: the drop-weight wheel's motor on the A5 divider
-  std::string wheel = "left";
+  std::string wheel = "right";  // the paper's Table 2: the right motor
+  std::string experiment;       // drop-weight: the set-up from this file
   std::string motor_leads = "connected";
   bool fast = false;
   double duration_s = 0;
@@ -262,6 +264,26 @@ int run(const Options& o) {
   return 0;
 }
 
+// The drop-weight set-up from the experiment file (--experiment), under any
+// flag given explicitly: the rig and `boram capture` read one file.
+void apply_experiment(const CLI::App& app, Options& o) {
+  const boram::Experiment e = boram::read_experiment(o.experiment);
+  for (const std::string& w : e.warnings) fmt::print(stderr, "warning: {}\n", w);
+  if (e.spec.experiment != "drop-weight") {
+    throw boram::Error(
+        fmt::format("{}: experiment = '{}', not drop-weight", o.experiment, e.spec.experiment));
+  }
+  auto unless_given = [&app](const char* flag, auto& field, auto value) {
+    if (app.get_option(flag)->count() == 0) field = value;
+  };
+  unless_given("--load-mass-kg", o.load_mass_kg, e.spec.load_mass_kg);
+  unless_given("--pulley-radius-m", o.pulley_radius_m, e.spec.pulley_radius_m);
+  unless_given("--drop-m", o.drop_m, e.spec.drop_m);
+  unless_given("--release-after-s", o.release_after_s, e.spec.release_s);
+  unless_given("--wheel", o.wheel, std::string(e.spec.drop_wheel == 1 ? "right" : "left"));
+  unless_given("--emf-divider-gain", o.emf_divider_gain, e.spec.emf_divider_gain);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -276,6 +298,11 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   auto* pty = app.add_option("--pty", o.pty, "path of the link to the pseudo-terminal");
+  app.add_option(
+      "--experiment", o.experiment,
+      "drop-weight: take the weight's mass, the rim, the fall, the release time, the wheel and "
+      "the back-emf divider from this experiment file (the one boram capture runs); a flag "
+      "given as well overrides it");
   app.add_option("--apparatus", o.apparatus, "free | drop-weight | balance (default free)")
       ->check(CLI::IsMember({"free", "drop-weight", "balance"}));
   app.add_option("--load-mass-kg", o.load_mass_kg, "drop weight's mass [kg] (default 0.059)")
@@ -288,7 +315,8 @@ int main(int argc, char** argv) {
   app.add_option("--release-after-s", o.release_after_s,
                  "let the weight go this long after logging starts [s] (default 1)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--wheel", o.wheel, "wheel the string is wound on: left | right (default left)")
+  app.add_option("--wheel", o.wheel,
+                 "wheel the string is wound on: left | right (default right, the paper's Table 2)")
       ->check(CLI::IsMember({"left", "right"}));
   app.add_option("--motor-leads", o.motor_leads,
                  "connected | unplugged: the motors' leads at the L293D (default connected; "
@@ -324,6 +352,9 @@ int main(int argc, char** argv) {
     if (!o.trace.empty() && o.apparatus != "balance") {
       throw CLI::ValidationError("--trace", "needs --apparatus balance");
     }
+    if (!o.experiment.empty() && o.apparatus != "drop-weight") {
+      throw CLI::ValidationError("--experiment", "needs --apparatus drop-weight");
+    }
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
@@ -337,6 +368,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    if (!o.experiment.empty()) apply_experiment(app, o);
     return run(o);
   } catch (const boram::Error& e) {
     fmt::print(stderr, "error: {}\n", e.what());
