@@ -129,6 +129,20 @@ TEST(CaptureSimrig, TheRigTakesItsDropWeightSetUpFromTheExperimentFile) {
   ASSERT_EQ(cap.exit_code, 0) << cap.err;
   RunResult fit = run_boram({"fit", "drop-weight", log, "--json"});
   ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  EXPECT_EQ(cap.err.find("neither wheel turned"), std::string::npos) << cap.err;
+  // A second capture on the same rig: the weight is already down, nothing
+  // turns, and both capture and the fit say what to do.
+  const std::string again = dir.file("again.csv");
+  RunResult cap2 =
+      run_boram({"capture", "--port", pty, "--experiment", exp, "-o", again, "--params", kRobot});
+  EXPECT_EQ(cap2.exit_code, 0) << cap2.err;
+  EXPECT_NE(cap2.err.find("neither wheel turned in this drop-weight run"), std::string::npos)
+      << cap2.err;
+  EXPECT_NE(cap2.err.find("Wind the string back onto the rim"), std::string::npos) << cap2.err;
+  RunResult fit2 = run_boram({"fit", "drop-weight", again});
+  EXPECT_EQ(fit2.exit_code, 1);
+  EXPECT_NE(fit2.err.find("was the weight already down? (wind the string"), std::string::npos)
+      << fit2.err;
   EXPECT_EQ(rig.stop(), 0);
   const nlohmann::json j = nlohmann::json::parse(fit.out);
   EXPECT_EQ(j["wheel"], "left");

@@ -218,7 +218,8 @@ TEST(DropWeightRefusals, NonPositiveFrictionOrInertia) {
 TEST(DropWeightRefusals, WheelThatNeverMoved) {
   EncoderTrace still{{0, 0.1, 0.2, 0.3}, {5, 5, 6, 5}, 128};
   EXPECT_EQ(message_of([&] { detect_drop_weight_phases(still); }),
-            "the wheel never moved: its count changed by at most 1 (need at least 8 counts)");
+            "the wheel never moved: its count changed by at most 1 (need at least 8 counts); was "
+            "the weight already down? (wind the string back onto the rim)");
 }
 
 TEST(DropWeightRefusals, BadSetup) {

@@ -182,7 +182,8 @@ TEST(FitDropWeightCli, RefusesWhenTheWheelNeverMoved) {
   Outcome r = boram("fit drop-weight " + path + " --wheel right --write-params " + out);
   expect_error(r, path +
                       ": right wheel: the wheel never moved: its count changed by at most 0 "
-                      "(need at least 8 counts)");
+                      "(need at least 8 counts); was the weight already down? (wind the string "
+                      "back onto the rim)");
   EXPECT_FALSE(exists(out));
 }
 

@@ -7,14 +7,17 @@
 #include <fmt/format.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 
 #include "cli/command.hpp"
 #include "cli/paths.hpp"
 #include "cli/ranges.hpp"
+#include "core/drop_weight.hpp"
 #include "core/error.hpp"
 #include "io/experiment.hpp"
+#include "io/log.hpp"
 #include "io/params.hpp"
 #include "io/serial_port.hpp"
 #include "io/setup_metadata.hpp"
@@ -123,6 +126,28 @@ void resolve_metadata(const CaptureOptions& o, const Experiment& x, CaptureSetup
   setup.encoder_cpr = static_cast<int>(cpr->value);
 }
 
+// A drop-weight run in which neither wheel turned: most often a rig whose
+// weight had already fallen (a second capture without winding it back).
+void warn_if_nothing_turned(const std::string& path, const std::string& port) {
+  const Log log = read_log(path);
+  auto travel = [](const std::vector<std::int64_t>& counts) {
+    std::int64_t most = 0;
+    for (const std::int64_t c : counts)
+      most = std::max<std::int64_t>(most, std::llabs(c - counts.front()));
+    return most;
+  };
+  const std::int64_t most =
+      std::max<std::int64_t>(log.enc_left.empty() ? 0 : travel(log.enc_left),
+                             log.enc_right.empty() ? 0 : travel(log.enc_right));
+  if (most < kDropWeightMinMotionCounts) {
+    fmt::print(stderr,
+               "warning: {}: neither wheel turned in this drop-weight run (at most {} counts): "
+               "was the weight already down? Wind the string back onto the rim (or restart "
+               "boram-simrig) and capture again; {} is kept\n",
+               port, most, path);
+  }
+}
+
 int run(const CaptureOptions& o) {
   // Everything the command line and the files say is checked before the
   // port is opened.
@@ -181,6 +206,7 @@ int run(const CaptureOptions& o) {
     fmt::print(stderr, "warning: {}: {} on the line; their samples are not in {} (gaps in seq)\n",
                o.port, damage, o.output);
   }
+  if (setup.experiment == "drop-weight") warn_if_nothing_turned(o.output, o.port);
   return 0;
 }
 

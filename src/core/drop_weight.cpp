@@ -267,8 +267,6 @@ void check_trace(const EncoderTrace& trace) {
   }
 }
 
-constexpr std::int64_t kMinMotionCounts = 8;
-
 void check_phase_samples(std::size_t accelerating, std::size_t coasting, std::size_t min) {
   if (accelerating < min) {
     throw Error(
@@ -370,11 +368,11 @@ DropWeightPhases detect_drop_weight_phases(const EncoderTrace& trace,
     if (std::llabs(counts[i] - c0) > std::llabs(counts[extreme] - c0)) extreme = i;
   }
   const std::int64_t travel = counts[extreme] - c0;
-  if (std::llabs(travel) < kMinMotionCounts) {
-    throw Error(
-        fmt::format("the wheel never moved: its count changed by at most {} (need at "
-                    "least {} counts)",
-                    std::llabs(travel), kMinMotionCounts));
+  if (std::llabs(travel) < kDropWeightMinMotionCounts) {
+    throw Error(fmt::format(
+        "the wheel never moved: its count changed by at most {} (need at "
+        "least {} counts); was the weight already down? (wind the string back onto the rim)",
+        std::llabs(travel), kDropWeightMinMotionCounts));
   }
   DropWeightPhases ph;
   ph.direction = travel > 0 ? 1 : -1;

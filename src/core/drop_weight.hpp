@@ -33,6 +33,10 @@
 
 namespace boram {
 
+// A drop-weight run's wheel must turn at least this many encoder counts from
+// its first sample for there to be a drop to fit.
+constexpr std::int64_t kDropWeightMinMotionCounts = 8;
+
 // The apparatus: the hanging weight and the rim it is wound on.
 struct DropWeightSetup {
   double load_mass_kg = 0;     // m_w
