@@ -382,6 +382,26 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
 }
 
 #if defined(BORAM_FIRMWARE_BALANCE_ELF) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF)
+// capture against the balancing firmware: it answers HELLO but not a
+// configuration; capture names it and writes no log.
+TEST(CaptureSimrig, TheBalancingFirmwareIsNamedAndNoLogIsWritten) {
+  TempDir dir;
+  const std::string pty = dir.file("robot");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_BALANCE_ELF, "--plant", kRobot, "--apparatus", "balance",
+              "--pty", pty});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string log = dir.file("drop.csv");
+  RunResult cap = run_boram({"capture", "--port", pty, "--experiment",
+                             std::string(BORAM_SOURCE_DIR) + "/experiments/drop-weight.toml", "-o",
+                             log, "--params", kRobot});
+  EXPECT_EQ(cap.exit_code, 1);
+  EXPECT_NE(cap.err.find("error: " + pty + ": the firmware is boram-balance 1 (atmega168"),
+            std::string::npos)
+      << cap.err;
+  EXPECT_NE(cap.err.find("not the logging firmware"), std::string::npos) << cap.err;
+  EXPECT_FALSE(std::filesystem::exists(log));
+}
+
 TEST(GainsUploadSimrig, TheBalancingFirmwareStoresGainsForItsPeriodAndRefusesOthers) {
   TempDir dir;
   const std::string pty = dir.file("robot");

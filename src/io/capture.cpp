@@ -236,6 +236,14 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   }
   result.firmware = fmt::format("{} ({}, {} Hz, protocol {})", hello.name, hello.mcu,
                                 hello.f_cpu_hz, hello.protocol_version);
+  // Another boram firmware answers HELLO too, and then ignores the
+  // configuration: name it, as gains --upload does the other way round.
+  if (std::string(hello.name).rfind("boram-logger", 0) != 0) {
+    throw Error(fmt::format(
+        "{}: the firmware is {}, not the logging firmware (flash firmware_logger to capture "
+        "an experiment)",
+        link.name(), result.firmware));
+  }
 
   // 2. Configure.
   bp_configure c{};
