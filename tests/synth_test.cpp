@@ -245,6 +245,26 @@ TEST(Synth, DropWeightCountsFollowTheClosedForm) {
   }
 }
 
+// A long run reports its progress: the 6000 samples of the bundled 12 s
+// drop-weight run at 500 Hz give no call (every 10000 samples), the same
+// run at 2500 Hz (30000 samples) one at 4 s and one at 8 s, and the log is
+// the same with a callback as without.
+TEST(Synth, ProgressIsReportedEveryTenThousandSamples) {
+  const RobotParams p = paper();
+  ExperimentSpec s = spec_of("drop-weight.toml");
+  std::vector<double> calls;
+  const auto record = [&](double t_s) { calls.push_back(t_s); };
+  const SynthRun short_run = synthesize(p, SimulationParams{}, s, 1, record);
+  EXPECT_TRUE(calls.empty());
+  EXPECT_EQ(short_run.rows.back().enc_right,
+            synthesize(p, SimulationParams{}, s, 1).rows.back().enc_right);
+  s.sample_rate_hz = 2500;
+  synthesize(p, SimulationParams{}, s, 1, record);
+  ASSERT_EQ(calls.size(), 2u);
+  EXPECT_DOUBLE_EQ(calls[0], 4.0);
+  EXPECT_DOUBLE_EQ(calls[1], 8.0);
+}
+
 // Each torque-speed step starts from rest and ends near eq. 26's free speed.
 TEST(Synth, TorqueSpeedStepsStartFromRest) {
   const RobotParams p = paper();

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -57,7 +58,17 @@ int run(const SynthOptions& o) {
   print_warnings(setup_warnings);
   SynthRun run;
   try {
-    run = synthesize(robot, sim, experiment.spec, o.seed);
+    // A long run says how far it has got, once a second on stderr.
+    const auto t0 = std::chrono::steady_clock::now();
+    auto last = t0;
+    auto progress = [&](double t_s) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last < std::chrono::seconds(1)) return;
+      last = now;
+      fmt::print(stderr, "synth: {:.0f} of {:g} s simulated ({:.0f} %)\n", t_s,
+                 experiment.spec.duration_s, 100 * t_s / experiment.spec.duration_s);
+    };
+    run = synthesize(robot, sim, experiment.spec, o.seed, progress);
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", o.experiment, e.what()));
   }
@@ -80,10 +91,10 @@ int run(const SynthOptions& o) {
     j["R_ohm"] = robot.resistance_ohm;
     if (run.truth.detach_time_s >= 0) j["detach_time_s"] = run.truth.detach_time_s;
     print_json(j);
-  } else {
-    fmt::print(stderr, "wrote {} ({} rows, {} experiment) and {}\n", o.output, run.rows.size(),
-               experiment.spec.experiment, truth_path);
   }
+  announce_written(
+      o.output, fmt::format("{} rows, {} experiment", run.rows.size(), experiment.spec.experiment));
+  announce_written(truth_path, "its true values");
   return 0;
 }
 

@@ -45,7 +45,8 @@ double imu_tilt_rad(const ExperimentSpec& s, double t) {
 }
 
 SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
-                    const ExperimentSpec& spec, std::uint64_t seed) {
+                    const ExperimentSpec& spec, std::uint64_t seed,
+                    const std::function<void(double t_s)>& progress) {
   if (!(spec.sample_rate_hz > 0) || !(spec.duration_s > 0)) {
     throw Error("experiment: sample_rate_hz and duration_s must be positive");
   }
@@ -166,6 +167,7 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
   };
   for (std::int64_t k = 0; k < n; ++k) {
     const double t_k = static_cast<double>(k) / spec.sample_rate_hz;
+    if (progress && k > 0 && k % 10000 == 0) progress(t_k);
     const DriveInput before = command_at(std::max(t_k - ts, 0.0));
     const DriveInput in = command_at(t_k);
     double sample_t = t_k;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -82,9 +83,11 @@ struct SynthRun {
 };
 
 // Runs the experiment. Deterministic for a given seed. Throws boram::Error
-// for an experiment the simulation cannot run (e.g. "free").
+// for an experiment the simulation cannot run (e.g. "free"). `progress`, when
+// given, is called every 10000 samples with the simulated time so far.
 SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
-                    const ExperimentSpec& spec, std::uint64_t seed);
+                    const ExperimentSpec& spec, std::uint64_t seed,
+                    const std::function<void(double t_s)>& progress = {});
 
 // The body angle of the imu protocol at time t (s), in rad.
 double imu_tilt_rad(const ExperimentSpec& spec, double t_s);
