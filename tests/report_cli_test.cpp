@@ -145,6 +145,19 @@ TEST(ReportCli, PolesThatDoNotDecayAreDescribedInWordsNotInfinities) {
   const double efold_s = std::stod(unstable.substr(at + 17));
   EXPECT_NEAR(efold_s, 0.02 / std::log(1.186017), 1e-4);
   EXPECT_NE(html.find("none: it neither grows nor decays"), std::string::npos);
+  // A robot that falls (the simulated hardware, section 10's shift of the
+  // centre of gravity): no final error and no settling, said in words.
+  auto fell =
+      run_boram({"report", source_path(kPaperRobot),
+                 source_path("datasets/boram-paper/sim-hardware.toml"), "-o", dir.file("fell")});
+  ASSERT_EQ(fell.exit_code, 0) << fell.err;
+  const std::string fallen = read_text(dir.file("fell/report.html"));
+  EXPECT_NE(fallen.find("FALLS at t = "), std::string::npos);
+  for (const char* bad : {"∞", "NaN", ">inf<", ">nan<", " inf ", " nan "}) {
+    EXPECT_EQ(fallen.find(bad), std::string::npos) << bad;
+  }
+  EXPECT_NE(fallen.find("none: it fell"), std::string::npos);
+  EXPECT_NE(fallen.find("never within 2 %"), std::string::npos);
 }
 
 TEST(ReportCli, RefusesInputsWithoutParameters) {

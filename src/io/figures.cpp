@@ -474,11 +474,14 @@ plot::Figure simulate(const ClosedLoopResult& r, const Scenario& sc, const std::
   px.series.push_back(plot::thinned(line("x (true)", t, x, colour::kBlue, Style::kLine, 2)));
   px.series.push_back(
       plot::thinned(line("reference x_ref", t, x_ref, colour::kBlack, Style::kDashed, 1.4)));
-  px.title =
-      fmt::format("wheel position: settling time {}, final x error {:.3g} m",
-                  std::isfinite(r.settling_time_s) ? fmt::format("{:.2f} s", r.settling_time_s)
-                                                   : std::string("none"),
-                  r.final_x_error_m);
+  // In words where there is no number: a step that never settled, a robot
+  // that fell (no final error).
+  px.title = fmt::format(
+      "wheel position: {}, {}",
+      std::isfinite(r.settling_time_s) ? fmt::format("settling time {:.2f} s", r.settling_time_s)
+                                       : std::string("never settled within 2 %"),
+      std::isfinite(r.final_x_error_m) ? fmt::format("final x error {:.3g} m", r.final_x_error_m)
+                                       : fmt::format("fell at {:.2f} s", r.fall_time_s));
 
   Panel pt;
   pt.x = px.x;

@@ -538,9 +538,14 @@ Section simulation_section(const ClosedLoopResult& r, const std::string& figure_
   t.numeric = {false, true, false};
   t.rows = {{"stayed up", r.stayed_up ? "yes" : "no", ""},
             {"max |θ|", num(r.max_abs_theta_rad), "rad"},
-            {"settling time (2 %, without disturbances)",
-             std::isfinite(r.settling_time_s) ? num(r.settling_time_s) : "none", "s"},
-            {"final x error", num(r.final_x_error_m), "m"},
+            std::isfinite(r.settling_time_s)
+                ? std::vector<std::string>{"settling time (2 %, without disturbances)",
+                                           num(r.settling_time_s), "s"}
+                : std::vector<std::string>{"settling time (2 %, without disturbances)",
+                                           "never within 2 %", ""},
+            std::isfinite(r.final_x_error_m)
+                ? std::vector<std::string>{"final x error", num(r.final_x_error_m), "m"}
+                : std::vector<std::string>{"final x error", "none: it fell", ""},
             {"samples in saturation", fmt::format("{:.2f}", 100 * r.saturation_fraction), "%"},
             {"max |v| asked", num(r.max_abs_voltage_V), "V"},
             {"voltage limit", num(r.voltage_limit_V), "V"},
