@@ -228,7 +228,8 @@ struct BrowserRun {
 // Opens `html_path` in headless Chromium with a fresh profile, writes a
 // screenshot to `screenshot` and returns the DOM it built and every console
 // message (Chromium logs them as ":CONSOLE" lines with --enable-logging).
-BrowserRun open_in_chromium(const std::string& html_path, const std::string& screenshot) {
+BrowserRun open_in_chromium(const std::string& html_path, const std::string& screenshot,
+                            const std::string& window_size = "1000,1400") {
   BrowserRun out;
   std::string chromium = find_chromium();
   if (chromium.empty()) return out;
@@ -238,8 +239,8 @@ BrowserRun open_in_chromium(const std::string& html_path, const std::string& scr
       {"60", chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
        "--no-first-run", "--disable-background-networking", "--disable-component-update",
        "--disable-sync", "--user-data-dir=" + profile.path(), "--enable-logging=stderr", "--v=0",
-       "--hide-scrollbars", "--window-size=1000,1400", "--screenshot=" + screenshot, "--dump-dom",
-       "file://" + std::filesystem::absolute(html_path).string()});
+       "--hide-scrollbars", "--window-size=" + window_size, "--screenshot=" + screenshot,
+       "--dump-dom", "file://" + std::filesystem::absolute(html_path).string()});
   out.exit_code = r.exit_code;
   out.dom = r.out;
   out.screenshot = screenshot;
@@ -283,6 +284,48 @@ TEST(ReportCli, OpensInHeadlessChromiumWithoutErrorsAndLeavesAScreenshot) {
   EXPECT_GT(png.size(), 30000u) << "screenshot looks blank";
   std::cout << "report: " << out_dir << "/report.html\nscreenshot: " << shot << std::endl;
   RecordProperty("screenshot", shot);
+}
+
+// The page at a phone's width (390 px) and a laptop's (1366 px), measured
+// by the browser itself (a script added to a copy of the page): the page
+// never scrolls sideways (wide tables scroll in their own box), no number
+// breaks across lines, and no one-word header ("unit") is split.
+TEST(ReportCli, ReadsAtAPhonesAndALaptopsWidthWithoutBrokenNumbersOrSidewaysScrolling) {
+  ASSERT_FALSE(find_chromium().empty()) << "install the Debian package chromium";
+  TempDir dir;
+  auto r = run_boram(
+      {"report", source_path(kPaperRobot), source_path("datasets/boram-paper/sim-hardware.toml"),
+       source_path("datasets/boram-paper/torque-speed-31370.csv"), "-o", dir.file("out")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string page = read_text(dir.file("out/report.html"));
+  const std::string probe =
+      "<script>\n"
+      "const r = {overflow: document.documentElement.scrollWidth - window.innerWidth, "
+      "broken: [], cells: 0};\n"
+      "for (const c of document.querySelectorAll('td.num, th')) {\n"
+      "  r.cells++;\n"
+      "  const range = document.createRange(); range.selectNodeContents(c);\n"
+      "  const lines = new Set([...range.getClientRects()].map(x => Math.round(x.top))).size;\n"
+      "  const words = c.textContent.trim().split(/\\s+/).length;\n"
+      "  if ((c.tagName === 'TD' || words === 1) && lines > 1) r.broken.push(c.textContent);\n"
+      "}\n"
+      "document.body.setAttribute('data-layout', JSON.stringify(r));\n"
+      "</script>\n";
+  page.insert(page.rfind("</body>"), probe);
+  testing::write_text(dir.file("out/probe.html"), page);
+  for (const std::string size : {"390,844", "1366,768"}) {
+    SCOPED_TRACE(size);
+    BrowserRun b = open_in_chromium(dir.file("out/probe.html"), dir.file("shot.png"), size);
+    ASSERT_EQ(b.exit_code, 0);
+    for (const std::string& c : b.console) ADD_FAILURE() << "console: " << c;
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(b.dom, m, std::regex("data-layout=\"([^\"]*)\"")));
+    const std::string json = std::regex_replace(m[1].str(), std::regex("&quot;"), "\"");
+    const nlohmann::json layout = nlohmann::json::parse(json);
+    EXPECT_GT(layout["cells"].get<int>(), 50) << json;
+    EXPECT_LE(layout["overflow"].get<int>(), 0) << json;
+    EXPECT_TRUE(layout["broken"].empty()) << json;
+  }
 }
 
 // The check above can fail: a page with script errors is caught.

@@ -74,10 +74,7 @@ int run(const ReportOptions& o) {
   page.title = "boram report";
   page.version = BORAM_VERSION;
   page.generated_utc = utc_now();
-  page.command_line = invocation();
-  for (const std::string& f : o.files) page.command_line += " " + f;
-  if (!o.firmware_trace.empty()) page.command_line += " --firmware-trace " + o.firmware_trace;
-  page.command_line += " -o " + o.output_dir;
+  page.command_line = invocation();  // as typed, every flag included
 
   std::vector<std::string> param_files;
   std::vector<std::pair<std::string, Log>> logs;

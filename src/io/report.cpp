@@ -30,16 +30,20 @@ nav ol { columns: 2; margin: .4rem 0 1rem; }
 table { border-collapse: collapse; margin: .6rem 0 1.2rem; width: 100%; font-size: .92rem; }
 caption { text-align: left; font-weight: bold; padding: .2rem 0 .4rem; }
 th, td { border-bottom: 1px solid var(--rule); padding: .28rem .5rem; text-align: left;
-         vertical-align: top; overflow-wrap: anywhere; }
-th { background: var(--band); }
-td.num { text-align: right; font-variant-numeric: tabular-nums;
+         vertical-align: top; overflow-wrap: normal; word-break: normal; }
+th { background: var(--band); white-space: nowrap; }
+p.meta code, figcaption code { overflow-wrap: anywhere; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap;
          font-family: "DejaVu Sans Mono", monospace; }
+div.table { overflow-x: auto; margin: .6rem 0 1.2rem; }
+div.table table { margin: 0; }
 td.hash { font-family: "DejaVu Sans Mono", monospace; font-size: .8rem; word-break: break-all; }
 figure { margin: 1rem 0 1.6rem; break-inside: avoid; }
 figure svg { display: block; width: 100%; height: auto; max-width: 900px;
              border: 1px solid var(--rule); }
 figcaption { color: var(--muted); font-size: .9rem; margin-top: .3rem; }
 ul.missing li { color: var(--muted); }
+@media (max-width: 40rem) { nav ol { columns: 1; } }
 @media print { body { max-width: none; font-size: 11pt; } h2 { break-after: avoid; }
                table, figure { break-inside: avoid; } }
 )";
@@ -50,7 +54,9 @@ std::string num(double v) {
 }
 
 std::string table_html(const Table& t) {
-  std::string out = "<table>\n";
+  // In a scrolling box: a table wider than a phone's screen scrolls rather
+  // than breaking its words and numbers.
+  std::string out = "<div class=\"table\"><table>\n";
   if (!t.caption.empty()) out += "<caption>" + escaped(t.caption) + "</caption>\n";
   out += "<thead><tr>";
   for (const std::string& h : t.header) out += "<th>" + escaped(h) + "</th>";
@@ -64,7 +70,7 @@ std::string table_html(const Table& t) {
     }
     out += "</tr>\n";
   }
-  return out + "</tbody>\n</table>\n";
+  return out + "</tbody>\n</table></div>\n";
 }
 
 bool is_id_char(char c) {
@@ -172,7 +178,8 @@ std::string html(const Page& page) {
   inputs.header = {"file", "kind", "contents", "bytes", "SHA-256"};
   inputs.numeric = {false, false, false, true, false};
   out += "<section id=\"inputs\">\n<h2>Inputs and provenance</h2>\n";
-  out += "<table>\n<caption>" + escaped(inputs.caption) + "</caption>\n<thead><tr>";
+  out += "<div class=\"table\"><table>\n<caption>" + escaped(inputs.caption) +
+         "</caption>\n<thead><tr>";
   for (const std::string& h : inputs.header) out += "<th>" + escaped(h) + "</th>";
   out += "</tr></thead>\n<tbody>\n";
   for (const InputFile& f : page.inputs) {
@@ -180,7 +187,7 @@ std::string html(const Page& page) {
            escaped(f.detail) + "</td><td class=\"num\">" + std::to_string(f.bytes) +
            "</td><td class=\"hash\">" + escaped(f.sha256) + "</td></tr>\n";
   }
-  out += "</tbody>\n</table>\n";
+  out += "</tbody>\n</table></div>\n";
   out += "<p>Produced by boram " + escaped(page.version) +
          "; check a file with <code>sha256sum FILE</code>.</p>\n</section>\n";
 
@@ -201,10 +208,18 @@ Section parameters_section(const ParamSet& params) {
                          ", layered in order (a later file overrides an earlier one). "
                          "± is one standard deviation where the files record one.");
   Table t;
+  t.caption = "Values";
   t.header = {"key", "value", "± 1σ", "unit", "from"};
   t.numeric = {false, true, true, false, false};
+  // How each fit was made ([provenance.*]): a table of its own, after the
+  // values, so that they do not crowd them.
+  Table prov;
+  prov.caption = "How the fitted values were made ([provenance])";
+  prov.header = {"key", "value", "from"};
+  prov.numeric = {false, false, false};
   for (const ParamEntry& e : params.entries()) {
     if (e.key.size() > 7 && e.key.compare(e.key.size() - 7, 7, "_stddev") == 0) continue;
+    const bool provenance = e.key.rfind("provenance.", 0) == 0;
     std::string value;
     if (const double* d = std::get_if<double>(&e.value)) {
       value = num(*d);
@@ -216,12 +231,17 @@ Section parameters_section(const ParamSet& params) {
       for (double x : *v) value += (value.empty() ? "" : ", ") + num(x);
       value = "[" + value + "]";
     }
+    if (provenance) {
+      prov.rows.push_back({e.key.substr(11), value, fmt::format("{}:{}", e.file, e.line)});
+      continue;
+    }
     std::string sigma;
     if (auto sd = params.optional_number(e.key + "_stddev")) sigma = num(*sd);
     t.rows.push_back(
         {e.key, value, sigma, unit_of_key(e.key), fmt::format("{}:{}", e.file, e.line)});
   }
   s.tables.push_back(t);
+  if (!prov.rows.empty()) s.tables.push_back(prov);
   return s;
 }
 
