@@ -116,7 +116,7 @@ TEST(CaptureSimrig, TheRigTakesItsDropWeightSetUpFromTheExperimentFile) {
   const std::string pty = dir.file("robot.pty");
   const std::string exp = write(dir.file("drop.toml"),
                                 "format = \"boram-experiment/1\"\nexperiment = \"drop-weight\"\n"
-                                "sample_rate_hz = 500\nduration_s = 8\nload_mass_kg = 0.08\n"
+                                "sample_rate_hz = 500\nduration_s = 11\nload_mass_kg = 0.08\n"
                                 "pulley_radius_m = 0.0293\ndrop_m = 0.3\nrelease_s = 0.5\n"
                                 "wheel = \"left\"\n");
   Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
@@ -130,8 +130,9 @@ TEST(CaptureSimrig, TheRigTakesItsDropWeightSetUpFromTheExperimentFile) {
   RunResult fit = run_boram({"fit", "drop-weight", log, "--json"});
   ASSERT_EQ(fit.exit_code, 0) << fit.err;
   EXPECT_EQ(cap.err.find("neither wheel turned"), std::string::npos) << cap.err;
-  // A second capture on the same rig: the weight is already down, nothing
-  // turns, and both capture and the fit say what to do.
+  // A second capture on the same rig: the weight is already down and the
+  // wheel stopped (at about 8.8 s of the 11 s run), nothing turns, and both
+  // capture and the fit say what to do.
   const std::string again = dir.file("again.csv");
   RunResult cap2 =
       run_boram({"capture", "--port", pty, "--experiment", exp, "-o", again, "--params", kRobot});
