@@ -30,8 +30,6 @@ struct DropWeightOptionsCli {
   std::string plot;
 };
 
-// The command as given, for the provenance: the flags that differ from the
-// defaults (workflow/drop_weight.hpp).
 void print_human(const DropWeightFit& f, const Log& log, const std::string& wheel,
                  const DropWeightSetup& s) {
   fmt::print(

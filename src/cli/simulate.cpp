@@ -3,7 +3,6 @@
 // 10 scenario or a scenario file.
 #include <fmt/format.h>
 
-#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <nlohmann/json.hpp>

@@ -282,7 +282,6 @@ Section gains_section(const BalanceDesign& d, const std::string& sources,
   auto add = [&](const char* loop, const std::vector<std::complex<double>>& set) {
     for (const auto& z : set) {
       const PoleInfo p = describe_discrete_pole(z, d.ts_s);
-      const double rate = p.magnitude > 0 ? std::log(p.magnitude) / d.ts_s : 0;
       std::string damping = fmt::format("{:.3f}", p.damping_ratio);
       std::string frequency = num(p.natural_freq_rad_s);
       std::string tau = num(p.time_constant_s);
@@ -293,7 +292,7 @@ Section gains_section(const BalanceDesign& d, const std::string& sources,
         tau = "none: it neither grows nor decays";
       } else if (p.magnitude > 1) {
         damping += " (unstable)";
-        tau = fmt::format("none: it grows by e every {} s", num(1 / rate));
+        tau = fmt::format("none: it grows by e every {} s", num(d.ts_s / std::log(p.magnitude)));
       }
       poles.rows.push_back({loop, fmt::format("{:.6f} {:+.6f}i", z.real(), z.imag()),
                             fmt::format("{:.5f}", p.magnitude), damping, frequency, tau});
@@ -556,16 +555,14 @@ Section simulation_section(const ClosedLoopResult& r, const std::string& figure_
   t.caption = "Verdict";
   t.header = {"quantity", "value", "unit"};
   t.numeric = {false, true, false};
+  // In words where there is no number: never settled, or fell.
+  const bool settled = std::isfinite(r.settling_time_s);
+  const bool ended = std::isfinite(r.final_x_error_m);
   t.rows = {{"stayed up", r.stayed_up ? "yes" : "no", ""},
             {"max |θ|", num(r.max_abs_theta_rad), "rad"},
-            std::isfinite(r.settling_time_s)
-                ? std::vector<std::string>{"settling time (2 %, without disturbances)",
-                                           num(r.settling_time_s), "s"}
-                : std::vector<std::string>{"settling time (2 %, without disturbances)",
-                                           "never within 2 %", ""},
-            std::isfinite(r.final_x_error_m)
-                ? std::vector<std::string>{"final x error", num(r.final_x_error_m), "m"}
-                : std::vector<std::string>{"final x error", "none: it fell", ""},
+            {"settling time (2 %, without disturbances)",
+             settled ? num(r.settling_time_s) : "never within 2 %", settled ? "s" : ""},
+            {"final x error", ended ? num(r.final_x_error_m) : "none: it fell", ended ? "m" : ""},
             {"samples in saturation", fmt::format("{:.2f}", 100 * r.saturation_fraction), "%"},
             {"max |v| asked", num(r.max_abs_voltage_V), "V"},
             {"voltage limit", num(r.voltage_limit_V), "V"},
