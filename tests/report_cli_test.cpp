@@ -4,6 +4,7 @@
 // screenshot of it is left in the build tree (its path is printed).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -169,6 +170,24 @@ TEST(ReportCli, RefusesInputsWithoutParameters) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("out/report.html")));
   auto usage = run_boram({"report", source_path(kPaperRobot)});  // no -o
   EXPECT_EQ(usage.exit_code, 2);
+}
+
+// A log whose fit is refused: the page says so in its section, and stderr
+// says so too, as the command itself would.
+TEST(ReportCli, AFitThatIsRefusedIsSaidOnThePageAndOnStderr) {
+  TempDir dir;
+  Log log = read_log(synthetic_log(dir.file("drop.csv")));
+  std::fill(log.enc_left.begin(), log.enc_left.end(), 0);  // the wheel never turned
+  write_log(dir.file("still.csv"), log);
+  auto r =
+      run_boram({"report", source_path(kPaperRobot), dir.file("still.csv"), "-o", dir.file("out")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: report: Drop-weight fit: still.csv: the fit was refused, so the "
+                       "page has no values from it: "),
+            std::string::npos)
+      << r.err;
+  const std::string html = read_text(dir.file("out/report.html"));
+  EXPECT_NE(html.find("The fit was refused, so no values are reported"), std::string::npos);
 }
 
 // The compiled firmware's run in simavr beside the host simulation: a trace

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <ostream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "core/error.hpp"
 #include "core/torque_speed_synth.hpp"
@@ -282,6 +284,74 @@ TEST(TorqueSpeed, RefusesWhatItCannotFit) {
   TorqueSpeedRun no_supply = good;
   no_supply.supply_V = 0;
   EXPECT_NE(error_of(no_supply, k).find("supply voltage"), std::string::npos);
+}
+
+// The rows of `t` from row `first` on, as a log that begins there.
+SynthTrace from_row(const SynthTrace& t, std::size_t first) {
+  SynthTrace out;
+  for (std::size_t i = first; i < t.t_s.size(); ++i) {
+    out.t_s.push_back(t.t_s[i] - t.t_s[first]);
+    out.duty.push_back(t.duty[i]);
+    out.angle_rad.push_back(t.angle_rad[i]);
+    out.counts.push_back(t.counts[i]);
+  }
+  return out;
+}
+
+// A log that begins with its first step shows no rest before it: the step's
+// own rows must show that the wheel started still.
+TEST(TorqueSpeed, AStepAtTheLogsFirstRowMustStartFromRest) {
+  IdealMotor m = paper_motor();
+  Mechanics k = mechanics_of(m);
+  for (int cpr : {128, 360}) {
+    for (double phase_rad : {0.0, 0.02, 0.035}) {
+      for (double duty : {0.3, 0.8}) {
+        SCOPED_TRACE(::testing::Message()
+                     << cpr << " counts, phase " << phase_rad << ", duty " << duty);
+        // From rest at row 0, whatever the encoder's phase: accepted.
+        SynthTrace t =
+            synthesize_torque_speed(schedule({duty}, m), 9.0, 0.002, cpr, 0.0, phase_rad);
+        EXPECT_EQ(error_of(run_of(t, 9.0, cpr, m), k), "");
+        // The capture began 100 ms into the spin-up, at a quarter of the final
+        // speed.
+        const std::string late = error_of(run_of(from_row(t, 50), 9.0, cpr, m), k);
+        EXPECT_NE(late.find("step 1 at t = 0.000 s"), std::string::npos) << late;
+        EXPECT_NE(late.find("does not start from rest: the log begins"), std::string::npos) << late;
+      }
+    }
+  }
+  // The wheel still turning from a step before the log begins: faster than
+  // the new step's final speed, slower, and the other way.
+  for (const auto& [before, after] :
+       std::vector<std::pair<double, double>>{{0.8, 0.3}, {0.5, 0.8}, {-0.5, 0.5}}) {
+    std::vector<SynthStep> s = {{before, 3.0, 0.0, m}, {after, 3.0, 4.0, m}};
+    SynthTrace t = from_row(synthesize_torque_speed(s, 9.0, 0.002, 128, 0.0), 1500);
+    const std::string coasting = error_of(run_of(t, 9.0, 128, m), k);
+    EXPECT_NE(coasting.find("show the wheel already turning at"), std::string::npos)
+        << before << " then " << after << ": " << coasting;
+  }
+  // Captured from 50 ms to 2.4 s into a step (from 13 % to all of its final
+  // speed): refused, whichever check sees it (the rows' initial speed, a
+  // spin-up that began before the log, or no spin-up left to measure).
+  SynthTrace whole = synthesize_torque_speed(schedule({0.5}, m), 9.0, 0.002, 128, 0.0);
+  for (std::size_t row : {25, 100, 250, 400, 500, 550, 650, 800, 1200}) {
+    const std::string late = error_of(run_of(from_row(whole, row), 9.0, 128, m), k);
+    EXPECT_TRUE(late.find("does not start from rest") != std::string::npos ||
+                late.find("the spin-up cannot be resolved") != std::string::npos)
+        << "from row " << row << ": " << late;
+  }
+  EXPECT_NE(error_of(run_of(from_row(whole, 650), 9.0, 128, m), k)
+                .find("the wheel was most likely already turning when the step began"),
+            std::string::npos);
+  // A motor whose spin-up is over within two counts of a 64-count encoder.
+  IdealMotor light = m;
+  light.inertia_kgm2 = m.inertia_kgm2 / 30;
+  SynthTrace fast = synthesize_torque_speed(schedule({0.8}, light), 9.0, 0.002, 64, 1.0);
+  const std::string coarse = error_of(run_of(fast, 9.0, 64, light), mechanics_of(light));
+  EXPECT_NE(coarse.find("the spin-up cannot be resolved"), std::string::npos) << coarse;
+  // The same motor on a 4096-count encoder is measured.
+  SynthTrace fine = synthesize_torque_speed(schedule({0.8}, light), 9.0, 0.002, 4096, 1.0);
+  EXPECT_EQ(error_of(run_of(fine, 9.0, 4096, light), mechanics_of(light)), "");
 }
 
 TEST(TorqueSpeed, UnknownStartDelayIsFitted) {

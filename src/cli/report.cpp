@@ -68,6 +68,21 @@ std::string utc_now() {
 
 std::string base_name(const std::string& path) { return path.substr(path.find_last_of('/') + 1); }
 
+// A section whose analysis was refused: the page says why, and so does
+// stderr, as the command would.
+report::Section refused_section(const std::string& id, const std::string& title,
+                                const std::string& what, const Error& e) {
+  print_warnings(
+      {fmt::format("report: {}: the {} was refused, so the page has no values from it: {}", title,
+                   what, e.what())});
+  report::Section failed;
+  failed.id = id;
+  failed.title = title;
+  failed.paragraphs.push_back(
+      fmt::format("The {} was refused, so no values are reported: {}", what, e.what()));
+  return failed;
+}
+
 int run(const ReportOptions& o) {
   const LqrWeights weights = lqr_weights(o.lqr);
   report::Page page;
@@ -154,12 +169,8 @@ int run(const ReportOptions& o) {
         identified_from = "from the drop-weight fit of " + base_name(path);
       }
     } catch (const Error& e) {
-      report::Section failed;
-      failed.id = "drop-weight-refused";
-      failed.title = "Drop-weight fit: " + base_name(path);
-      failed.paragraphs.push_back(std::string("The fit was refused, so no values are reported: ") +
-                                  e.what());
-      fit_sections.push_back(failed);
+      fit_sections.push_back(
+          refused_section("drop-weight-refused", "Drop-weight fit: " + base_name(path), "fit", e));
     }
   }
 
@@ -236,12 +247,7 @@ int run(const ReportOptions& o) {
       fit_sections.push_back(
           report::torque_speed_section(curves, ref, mech, from, spreads, recommendation, figs));
     } catch (const Error& e) {
-      report::Section failed;
-      failed.id = "torque-speed";
-      failed.title = "Torque-speed fit (K, R)";
-      failed.paragraphs.push_back(std::string("The fit was refused, so no values are reported: ") +
-                                  e.what());
-      fit_sections.push_back(failed);
+      fit_sections.push_back(refused_section("torque-speed", "Torque-speed fit (K, R)", "fit", e));
     }
   }
   // The motor and its drive over every torque-speed log, as `boram fit motor`.
@@ -267,12 +273,8 @@ int run(const ReportOptions& o) {
       fit_sections.push_back(
           report::motor_model_section(a.fit, a.mech, names_of_logs, from, a.warnings));
     } catch (const Error& e) {
-      report::Section failed;
-      failed.id = "motor-model";
-      failed.title = "Motor and drive (boram fit motor)";
-      failed.paragraphs.push_back(std::string("The fit was refused, so no values are reported: ") +
-                                  e.what());
-      fit_sections.push_back(failed);
+      fit_sections.push_back(
+          refused_section("motor-model", "Motor and drive (boram fit motor)", "fit", e));
     }
   } else {
     page.missing.push_back("Motor and drive: no torque-speed log among the inputs.");
@@ -296,12 +298,8 @@ int run(const ReportOptions& o) {
                                                         a.logs.front().half_window_rows, rows,
                                                         a.pooled, fig));
     } catch (const Error& e) {
-      report::Section failed;
-      failed.id = "validation";
-      failed.title = "Validation (boram validate)";
-      failed.paragraphs.push_back(
-          std::string("The validation was refused, so no values are reported: ") + e.what());
-      fit_sections.push_back(failed);
+      fit_sections.push_back(
+          refused_section("validation", "Validation (boram validate)", "validation", e));
     }
   } else {
     page.missing.push_back("Validation: no validation log among the inputs.");

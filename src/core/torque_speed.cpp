@@ -4,6 +4,7 @@
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -18,7 +19,12 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586;
 constexpr double kDutyTolerance = 1e-4;  // duties closer than this are the same step
 constexpr std::size_t kMinStepRows = 10;
-constexpr double kRestWindow_s = 0.05;   // the wheel must be still this long before a step
+constexpr double kRestWindow_s = 0.05;  // the wheel must be still this long before a step
+constexpr double kMinLagCounts = 4;     // see fit_step
+// A step the log begins with: see check_not_mid_spin_up and check_not_coasting.
+constexpr double kCoastingSigmas = 5;
+constexpr double kCoastingFraction = 0.02;
+constexpr double kMidSpinUpSsrRatio = 0.35;
 constexpr std::size_t kMaxRestRows = 0;  // rest rows included in a step's fit (see fit_step)
 
 // ---- Model terms (one functor each) -----------------------------------------
@@ -136,6 +142,12 @@ struct StepData {
   double direction = 0;  // sign of the motion seen
   double period_s = 0;   // median sample period around the step
 };
+
+// Whether the log shows the wheel before the step for kRestWindow_s (and 3
+// rows): else only the step's own rows can say that it started from rest.
+bool rest_seen_before(const TorqueSpeedRun& run, const StepData& d) {
+  return d.step.first >= 3 && run.t_s[d.step.first] - run.t_s.front() >= kRestWindow_s;
+}
 
 StepData prepare_step(const TorqueSpeedRun& run, std::size_t index, const DutyStep& s) {
   StepData d;
@@ -358,6 +370,44 @@ TorqueSpeedCurve curve_header(const TorqueSpeedRun& run, const StepData& d) {
   return c;
 }
 
+// A step the log begins with (no rest seen before it) fitted again with its
+// start t0 free to lie before the log: a wheel captured part way through a
+// spin-up fits far better so (the spin-up from rest must then bend where the
+// log begins). Refused when that fit leaves under kMidSpinUpSsrRatio of the
+// from-rest fit's squared residual and puts the wheel above
+// kCoastingFraction of its final speed at the step's first row. A drive whose
+// spin-up is not eq. 26's exponential gains less (the bundled logs: 0.51 and
+// 0.85).
+
+void check_not_mid_spin_up(ceres::Problem& problem, const ceres::Solver::Summary& from_rest,
+                           const StepData& d, double t_lo, double* wT, double* theta0, double* t0) {
+  const std::array<double, 2> wT_rest = {wT[0], wT[1]};
+  const double theta0_rest = *theta0, t0_rest = *t0;
+  problem.SetParameterLowerBound(t0, 0, d.start_s - d.duration_s);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options(), &problem, &summary);
+  const double before_s = d.start_s - *t0;
+  const double speed_fraction = -std::expm1(-before_s / wT[1]);
+  const bool explains = summary.termination_type == ceres::CONVERGENCE &&
+                        summary.final_cost < kMidSpinUpSsrRatio * from_rest.final_cost &&
+                        speed_fraction > kCoastingFraction;
+  if (explains) {
+    throw Error(fmt::format(
+        "{}: does not start from rest: the log begins with the step, and a spin-up that began "
+        "{:.3f} s before the log's first row fits it with {:.0f} % of the squared residual of "
+        "one from rest, the wheel already at {:.0f} % of its final speed {:.3f} rad/s when the "
+        "log begins; start the capture with the wheel still, with a rest at duty 0 before the "
+        "first step",
+        d.name, before_s, 100 * summary.final_cost / from_rest.final_cost, 100 * speed_fraction,
+        wT[0]));
+  }
+  wT[0] = wT_rest[0];
+  wT[1] = wT_rest[1];
+  *theta0 = theta0_rest;
+  *t0 = t0_rest;
+  problem.SetParameterLowerBound(t0, 0, t_lo);
+}
+
 TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Mechanics& m,
                           int max_iterations = 200) {
   double wT[2];
@@ -377,6 +427,7 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options(max_iterations), &problem, &summary);
   check_converged(summary, d.name);
+  if (!rest_seen_before(run, d)) check_not_mid_spin_up(problem, summary, d, t_lo, wT, &theta0, &t0);
 
   TorqueSpeedCurve c = curve_header(run, d);
   c.iterations = static_cast<int>(summary.iterations.size());
@@ -405,8 +456,72 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
         "make the step longer)",
         d.name, d.duration_s, wT[1], 100 * slope_rel_sd));
   }
+  // The spin-up's lag behind its final line, w_inf T, is what separates it
+  // from a wheel already turning at that speed, and what measures T. Under
+  // kMinLagCounts of the encoder it is neither.
+  const double lag_counts = std::abs(wT[0] * wT[1]) / run.encoder_resolution_rad;
+  if (lag_counts < kMinLagCounts) {
+    throw Error(fmt::format(
+        "{}: the spin-up cannot be resolved: it lags its final speed of {:.3f} rad/s by {:.2f} "
+        "encoder counts (fitted time constant {:.4f} s), under the {:.0f} needed to measure "
+        "it; the wheel was most likely already turning when the step began (start the capture "
+        "with the wheel still), else the encoder is too coarse for this motor (add inertia or "
+        "use a finer encoder)",
+        d.name, wT[0], lag_counts, wT[1], kMinLagCounts));
+  }
   check_physical(c, d.name);
   return c;
+}
+
+// A step the log does not show a rest before (it begins less than
+// kRestWindow_s, or 3 rows, before the step) must show in its own rows that
+// it started from rest. Over the step's first rows, a short time after the
+// step against its time constant, any spin-up is its Taylor series
+// theta = theta0 + w0 tau + a tau^2 / 2 (tau = t - start_s), whatever the
+// drive: from rest, w0 = 0. Least squares gives w0 and its deviation (the
+// residual's, at least the encoder's quantisation q / sqrt(12)). Refused when
+// w0 is both significant (kCoastingSigmas) and large enough to bias the fit
+// (kCoastingFraction of the step's mean speed late in the step).
+constexpr std::size_t kCoastingMinRows = 10;
+constexpr double kCoastingMinCounts = 3;
+
+void check_not_coasting(const TorqueSpeedRun& run, const StepData& d) {
+  double w_late = 0, T = 0;
+  initial_spin_up(run, d, w_late, T);
+  const double window_s = std::min(T / 3, d.duration_s / 15);
+  std::size_t last = d.step.first;
+  while (last < d.fit_last && (run.t_s[last + 1] - d.start_s <= window_s ||
+                               last + 1 - d.step.first < kCoastingMinRows)) {
+    ++last;
+  }
+  const auto n = static_cast<Eigen::Index>(last - d.step.first + 1);
+  Eigen::MatrixXd A(n, 3);
+  Eigen::VectorXd y(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const std::size_t i = d.step.first + static_cast<std::size_t>(k);
+    const double tau = run.t_s[i] - d.start_s;
+    A.row(k) << 1, tau, tau * tau / 2;
+    y(k) = run.angle_rad[i];
+  }
+  const Eigen::Matrix3d AtA = A.transpose() * A;
+  const Eigen::Vector3d p = AtA.ldlt().solve(A.transpose() * y);
+  const double rms =
+      std::sqrt((A * p - y).squaredNorm() / std::max(static_cast<double>(n) - 3, 1.0));
+  const double sigma = std::max(rms, run.encoder_resolution_rad / std::sqrt(12.0));
+  const double w0 = p(1);
+  const double w0_sd = sigma * std::sqrt(AtA.inverse()(1, 1));
+  const double window_used_s = run.t_s[last] - d.start_s;
+  if (std::abs(w0) > kCoastingSigmas * w0_sd &&
+      std::abs(w0) > kCoastingFraction * std::abs(w_late) &&
+      std::abs(w0) * window_used_s > kCoastingMinCounts * run.encoder_resolution_rad) {
+    throw Error(fmt::format(
+        "{}: does not start from rest: the log begins {:.3f} s before the step, too soon to "
+        "see the wheel still, and the step's first {:.3f} s show the wheel already turning at "
+        "{:.3f} +- {:.3f} rad/s ({:.0f} % of its speed late in the step, {:.3f} rad/s); "
+        "start the capture with the wheel still, with a rest at duty 0 before the first step",
+        d.name, d.start_s - run.t_s.front(), window_used_s, w0, w0_sd, 100 * std::abs(w0 / w_late),
+        w_late));
+  }
 }
 
 std::vector<StepData> prepare_steps(const TorqueSpeedRun& run) {
@@ -419,7 +534,10 @@ std::vector<StepData> prepare_steps(const TorqueSpeedRun& run) {
                     run.source));
   }
   std::vector<StepData> out;
-  for (std::size_t i = 0; i < steps.size(); ++i) out.push_back(prepare_step(run, i, steps[i]));
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    out.push_back(prepare_step(run, i, steps[i]));
+    if (!rest_seen_before(run, out.back())) check_not_coasting(run, out.back());
+  }
   return out;
 }
 
