@@ -164,6 +164,8 @@ TEST(FitTorqueSpeedCli, WriteParamsUpdatesOnlyItsKeys) {
   EXPECT_EQ(p.optional_string("provenance.torque_speed.command").value_or(""),
             "boram fit torque-speed " + dir.file("ts.csv") + " --params " + out +
                 " --write-params " + out + " --json");
+  // A count is written as an integer.
+  EXPECT_NE(read_text(out).find("\ncurves = 2\n"), std::string::npos) << read_text(out);
   // Layered after the paper's robot file, it makes a complete model.
   auto g = run_boram({"gains", source_path(kPaperRobot), out, "--json"});
   EXPECT_EQ(g.exit_code, 0) << g.err;

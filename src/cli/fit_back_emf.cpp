@@ -141,7 +141,7 @@ int run(const BackEmfOptionsCli& o) {
                          {"a5_zero_emf_V", fit.a5_zero_emf_V},
                          {"filter_tau_s", fit.filter_tau_s},
                          {"rmse_V_s", fit.rmse_V_s},
-                         {"samples", static_cast<double>(fit.samples)}};
+                         {"samples", static_cast<std::int64_t>(fit.samples)}};
     write_identified_params(o.write_params, update);
   }
   if (o.json) {

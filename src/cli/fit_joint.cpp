@@ -85,7 +85,7 @@ int run(const FitJointOptions& o) {
     update.provenance = {{"command", invocation()},
                          {"logs", logs},
                          {"rmse_rad", fit.rmse_rad},
-                         {"steps", static_cast<double>(fit.curves.size())}};
+                         {"steps", static_cast<std::int64_t>(fit.curves.size())}};
     write_identified_params(o.fit.write_params, update);
   }
   if (o.fit.json) {

@@ -65,7 +65,7 @@ int run(const FitTorqueSpeedOptions& o) {
                          {"logs", joined(o.fit.logs)},
                          {"reference_duty", r.duty},
                          {"reference_log", r.source},
-                         {"curves", static_cast<double>(curves.size())},
+                         {"curves", static_cast<std::int64_t>(curves.size())},
                          {"inertia_kgm2", mech.inertia_kgm2},
                          {"friction_torque_Nm", mech.friction_torque_Nm}};
     write_identified_params(o.fit.write_params, update);

@@ -9,6 +9,7 @@
 // file, each updating only what it owns.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -26,7 +27,7 @@ struct IdentifiedUpdate {
   // The provenance table this fit owns, replaced whole: "drop_weight" is
   // [provenance.drop_weight].
   std::string provenance_name;
-  std::vector<std::pair<std::string, std::variant<double, std::string>>> provenance;
+  std::vector<std::pair<std::string, std::variant<double, std::int64_t, std::string>>> provenance;
 };
 
 // Why the file at `path` whose contents are `existing` must not be updated
