@@ -148,8 +148,8 @@ TEST(FiguresCli, TorqueSpeedPlotHasOneSpinUpAndOneLinePerCurve) {
   any_title_starts_with(s, "duty ", &spinups);
   for (const auto& p : s.plots) lines += !p.legend && p.title.find(": K ") != std::string::npos;
   EXPECT_EQ(lines, curves);
-  EXPECT_EQ(spinups, 2 * curves);  // the fitted spin-up and the line both start "duty"
-  EXPECT_TRUE(s.has_text("(reference)"));
+  EXPECT_EQ(spinups, curves);  // the fitted spin-ups are named "duty ..."
+  EXPECT_TRUE(s.has_text("(ref.)"));
 }
 
 // fit motor --plot: per PWM frequency the model's steady speed, the ideal

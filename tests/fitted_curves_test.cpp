@@ -63,5 +63,39 @@ TEST(FittedCurves, DifferenceRateIsExactForQuadraticsAndAveragesQuantisation) {
   }
 }
 
+// A slow wheel on 128 counts (1.5 rad/s, 1.5 counts per 50 ms window): the
+// difference over a window jumps by a count per window (half the speed); the
+// rate timed over 3 counts stays within a sample period over the 0.098 s those
+// take (2 %).
+TEST(FittedCurves, CountTimedRateHasNoCountBands) {
+  const double count = 2 * 3.141592653589793 / 128;
+  std::vector<double> t, slow;
+  for (int i = 0; i < 1500; ++i) {
+    t.push_back(0.002 * i);
+    slow.push_back(std::floor(1.5 * t.back() / count) * count);
+  }
+  auto diff = difference_rate(t, slow, 0.05);
+  double worst_diff = 0;
+  for (std::size_t i = 13; i + 13 < t.size(); ++i) {
+    worst_diff = std::max(worst_diff, std::abs(diff[i] - 1.5));
+  }
+  EXPECT_GT(worst_diff, 0.5);
+  TimedRates timed = count_timed_rate(t, slow, count, 3);
+  ASSERT_GT(timed.t_s.size(), 30u);
+  for (std::size_t k = 0; k < timed.t_s.size(); ++k) {
+    EXPECT_NEAR(timed.rate_rad_s[k], 1.5, 1.5 * 0.002 / (3 * count / 1.5) * 1.01) << k;
+    if (k > 0) {
+      EXPECT_GT(timed.t_s[k], timed.t_s[k - 1]);
+    }
+  }
+  // Backwards, several counts a row: the sign follows the motion.
+  std::vector<double> fast;
+  for (double x : t) fast.push_back(-std::floor(40 * x / count) * count);
+  TimedRates back = count_timed_rate(t, fast, count, 10);
+  ASSERT_FALSE(back.t_s.empty());
+  for (double r : back.rate_rad_s) EXPECT_NEAR(r, -40, 40 * 0.08) << r;
+  EXPECT_TRUE(count_timed_rate(t, std::vector<double>(t.size(), 0.0), count, 3).t_s.empty());
+}
+
 }  // namespace fitted_curves_test
 }  // namespace boram

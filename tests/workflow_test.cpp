@@ -342,12 +342,12 @@ TEST(ComparePwmRuleCli, ReportAndComparePwmRecommendTheSameFrequency) {
   // The page's reference curve is the one compare-pwm stands behind: the
   // recommended frequency's, not the smallest |slope| over every frequency.
   const std::string reference =
-      fmt::format("duty {:.1f} %, {} Hz: K ", 100 * j["reference_duty"].get<double>(),
+      fmt::format("{:.1f} %, {} Hz: K ", 100 * j["reference_duty"].get<double>(),
                   j["recommended_pwm_hz"].get<int>());
   const std::size_t at = html.find(reference);
   ASSERT_NE(at, std::string::npos) << reference;
   const std::string label = html.substr(at, html.find('<', at) - at);
-  EXPECT_EQ(label.substr(label.size() - 11), "(reference)") << label;
+  EXPECT_EQ(label.substr(label.size() - 6), "(ref.)") << label;
 }
 
 }  // namespace workflow_test

@@ -62,4 +62,29 @@ std::vector<double> difference_rate(const std::vector<double>& t, const std::vec
   return rate;
 }
 
+TimedRates count_timed_rate(const std::vector<double>& t, const std::vector<double>& a,
+                            double quantum_rad, int min_counts, double min_interval_s) {
+  TimedRates out;
+  const std::size_t n = std::min(t.size(), a.size());
+  const double span = std::abs(quantum_rad) * std::max(min_counts, 1) * (1 - 1e-9);
+  std::vector<std::size_t> changes;  // rows where the angle differs from the row before
+  for (std::size_t i = 1; i < n; ++i) {
+    if (a[i] != a[i - 1]) changes.push_back(i);
+  }
+  std::size_t j = 0;
+  for (std::size_t k = 0; k < changes.size(); ++k) {
+    const std::size_t from = changes[k];
+    j = std::max(j, k + 1);
+    while (j < changes.size() &&
+           (std::abs(a[changes[j]] - a[from]) < span || t[changes[j]] - t[from] < min_interval_s)) {
+      ++j;
+    }
+    if (j >= changes.size()) break;
+    const std::size_t to = changes[j];
+    out.t_s.push_back((t[from] + t[to]) / 2);
+    out.rate_rad_s.push_back((a[to] - a[from]) / (t[to] - t[from]));
+  }
+  return out;
+}
+
 }  // namespace boram

@@ -36,4 +36,16 @@ double torque_speed_line(const TorqueSpeedCurve& curve, double speed_rad_s);
 std::vector<double> difference_rate(const std::vector<double>& t_s,
                                     const std::vector<double>& angle_rad, double window_s);
 
+// Rates from an encoder's counts timed at their changes, as a slow encoder
+// is read: from each row where the angle changed to the first later row where
+// it has changed again, at least `min_counts` quanta and `min_interval_s` on,
+// the angle moved over the time taken, placed at the middle of that time. Its
+// error is a sample period over the interval, not a count over a fixed
+// window, so a slow wheel's rate does not fall into bands one count apart.
+struct TimedRates {
+  std::vector<double> t_s, rate_rad_s;
+};
+TimedRates count_timed_rate(const std::vector<double>& t_s, const std::vector<double>& angle_rad,
+                            double quantum_rad, int min_counts, double min_interval_s = 0);
+
 }  // namespace boram

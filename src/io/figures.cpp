@@ -243,11 +243,12 @@ plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
     model_rate[i] = drop_weight_fitted_rate(t[i], fit);
     residual[i] = (theta[i] - model[i]) / fit.quantum_rad;
   }
-  // The measured rate: differences over a window long enough that one count
-  // is under 4 % of the peak rate (at least 20 ms).
+  // The measured rate, timed over at least 3 counts and 50 sample periods:
+  // within 2 % of the rate, without the bands of one count per fixed window.
   double peak_rad_s = std::abs(fit.accel_rad_s2 * (fit.detach_time_s - fit.release_time_s));
-  double window_s = std::clamp(25 * fit.quantum_rad / std::max(peak_rad_s, 1e-9), 0.02, 0.2);
-  std::vector<double> rate = difference_rate(t, theta, window_s);
+  const double interval_s =
+      t.size() > 1 ? 50 * (t.back() - t.front()) / static_cast<double>(t.size() - 1) : 0.0;
+  const TimedRates rate = count_timed_rate(t, theta, fit.quantum_rad, 3, interval_s);
 
   std::vector<plot::VerticalLine> events = {{fit.release_time_s, "release", colour::kGreen},
                                             {fit.detach_time_s, "detach", colour::kVermillion},
@@ -262,38 +263,39 @@ plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
   angle.series.push_back(
       plot::thinned(line("fitted model (eqs. 23-25)", t, model, colour::kBlue, Style::kLine, 2)));
 
+  // The fitted values go in the panels' titles, clear of the data.
+  angle.title = fmt::format(
+      "J = {},  τf = {}", plus_minus(fit.inertia_kgm2, fit.inertia_kgm2_stddev, "kg·m²"),
+      plus_minus(fit.friction_torque_Nm, fit.friction_torque_Nm_stddev, "N·m"));
   Panel rates;
+  rates.title = fmt::format("a1 = {},  a2 = {}",
+                            plus_minus(fit.accel_rad_s2, fit.accel_rad_s2_stddev, "rad/s²"),
+                            plus_minus(fit.decel_rad_s2, fit.decel_rad_s2_stddev, "rad/s²"));
   rates.x = angle.x;
   // Headroom above the data for the legend.
   rates.y = Axis{"wheel rate ω", "rad/s", std::nullopt, 1.45 * peak_rad_s, false};
   rates.vlines = events;
   rates.series.push_back(
-      plot::thinned(line(fmt::format("measured ({:.0f} ms differences)", 1000 * window_s), t, rate,
-                         colour::kBlack, Style::kPoints)));
+      plot::thinned(line(fmt::format("measured (≥ 3 counts, ≥ {:.0f} ms)", 1000 * interval_s),
+                         rate.t_s, rate.rate_rad_s, colour::kBlack, Style::kPoints)));
   rates.series.push_back(plot::thinned(
       line("fitted model: slopes a1, a2", t, model_rate, colour::kBlue, Style::kLine, 2)));
-  // The fitted values sit in the angle panel's empty upper left.
-  angle.notes.push_back(
-      {fmt::format("a1 = {},  a2 = {}",
-                   plus_minus(fit.accel_rad_s2, fit.accel_rad_s2_stddev, "rad/s²"),
-                   plus_minus(fit.decel_rad_s2, fit.decel_rad_s2_stddev, "rad/s²")),
-       0.02, 0.80});
-  angle.notes.push_back(
-      {fmt::format("J = {},  τf = {}",
-                   plus_minus(fit.inertia_kgm2, fit.inertia_kgm2_stddev, "kg·m²"),
-                   plus_minus(fit.friction_torque_Nm, fit.friction_torque_Nm_stddev, "N·m")),
-       0.02, 0.69});
 
   Panel res;
   res.x = angle.x;
   double worst = 0.5;
   for (double r : residual) worst = std::isfinite(r) ? std::max(worst, std::abs(r)) : worst;
-  res.y = Axis{"residual", "counts", -1.2 * worst, 2.4 * worst, false};
+  // Symmetric about zero; the RMS in the title, so no legend covers the data.
+  res.title =
+      fmt::format("residual: measured − model, RMS {:.3f} counts", fit.rmse_rad / fit.quantum_rad);
+  res.y = Axis{"residual", "counts", -1.25 * worst, 1.25 * worst, false};
   res.vlines = events;
-  res.hlines = {{0.5, "±½ count (quantisation)", colour::kGrey}, {-0.5, "", colour::kGrey}};
-  res.series.push_back(plot::thinned(
-      line(fmt::format("measured − model (RMS {:.3f} counts)", fit.rmse_rad / fit.quantum_rad), t,
-           residual, colour::kVermillion, Style::kPoints)));
+  // Labelled under the lower bound: the data stay above it, the events' labels
+  // are at the top.
+  res.hlines = {{0.5, "", colour::kGrey}, {-0.5, "±½ count (quantisation)", colour::kGrey}};
+  res.key = "off";
+  res.series.push_back(
+      plot::thinned(line("measured − model", t, residual, colour::kVermillion, Style::kPoints)));
 
   f.panels = {angle, rates, res};
   return f;
@@ -305,13 +307,14 @@ plot::Figure torque_speed(const std::vector<TorqueSpeedRun>& runs,
   plot::Figure f;
   f.title = "boram fit torque-speed: " + sources;
   f.columns = 2;
+  f.width_px = 1100;  // room for the lines' legend inside their panel
   Panel spin;
   spin.title = "spin-ups: points measured, lines fitted";
   spin.x = Axis{"time since the step started", "s", std::nullopt, std::nullopt, false};
   spin.y = Axis{"wheel speed ω", "rad/s", std::nullopt, std::nullopt, false};
   spin.key = "off";  // the colours are named in the lines' legend
   Panel lines;
-  lines.title = "torque-speed lines (eq. 26)";
+  lines.title = "torque-speed lines (eq. 26) per duty; K [N·m/A], R [Ω]";
   lines.x = Axis{"wheel speed ω", "rad/s", std::nullopt, std::nullopt, false};
   lines.y = Axis{"torque τ", "N·m", std::nullopt, std::nullopt, false};
 
@@ -323,36 +326,53 @@ plot::Figure torque_speed(const std::vector<TorqueSpeedRun>& runs,
   // Headroom above the lines for one legend row per curve.
   lines.y.max = tau_max * (1.15 + 0.085 * static_cast<double>(curves.size()));
   lines.y.min = 0.0;
+  // One PWM frequency is named once, in the figure's title; several, per
+  // curve. The units are in the lines' title, so that the legend fits inside
+  // the lines' panel.
+  const bool one_pwm = std::all_of(curves.begin(), curves.end(), [&](const TorqueSpeedCurve& c) {
+    return c.pwm_hz == curves.front().pwm_hz;
+  });
+  if (one_pwm && !curves.empty() && curves.front().pwm_hz > 0) {
+    f.title += fmt::format(" ({:g} Hz)", curves.front().pwm_hz);
+  }
   for (std::size_t i = 0; i < curves.size(); ++i) {
     const TorqueSpeedCurve& c = curves[i];
     const char* col = curve_colour(i);
     std::string name = duty_label(c);
-    if (c.pwm_hz > 0) name += fmt::format(", {:g} Hz", c.pwm_hz);
+    if (c.pwm_hz > 0 && !one_pwm) name += fmt::format(", {:g} Hz", c.pwm_hz);
     // The measured rate over the step, from the run it was fitted on.
     auto run = std::find_if(runs.begin(), runs.end(),
                             [&](const TorqueSpeedRun& r) { return r.source == c.source; });
     if (run != runs.end()) {
-      // Differences over a window in which the wheel turns ten counts at its
-      // final speed (20 to 100 ms): one count is 10 % of that speed.
-      double window_s = std::clamp(
-          10 * run->encoder_resolution_rad / std::max(std::abs(c.final_speed_rad_s), 1e-9), 0.02,
-          0.1);
-      std::vector<double> rate = difference_rate(run->t_s, run->angle_rad, window_s);
+      // Timed over at least 3 counts and 50 sample periods: within 2 %.
+      const double interval_s = run->t_s.size() > 1 ? 50 * (run->t_s.back() - run->t_s.front()) /
+                                                          static_cast<double>(run->t_s.size() - 1)
+                                                    : 0.0;
+      const TimedRates rate =
+          count_timed_rate(run->t_s, run->angle_rad, run->encoder_resolution_rad, 3, interval_s);
       Series measured = line("", {}, {}, col, Style::kPoints);
       Series fitted = line(name, {}, {}, col, Style::kLine, 2);
-      for (std::size_t k = 0; k < run->t_s.size(); ++k) {
-        double tau = run->t_s[k] - c.start_s;
+      for (std::size_t k = 0; k < rate.t_s.size(); ++k) {
+        const double tau = rate.t_s[k] - c.start_s;
         if (tau < 0 || tau > c.duration_s) continue;
         measured.x.push_back(tau);
-        measured.y.push_back(rate[k]);
+        measured.y.push_back(rate.rate_rad_s[k]);
+      }
+      for (std::size_t k = 0; k < run->t_s.size(); ++k) {
+        const double tau = run->t_s[k] - c.start_s;
+        if (tau < 0 || tau > c.duration_s) continue;
         fitted.x.push_back(tau);
         fitted.y.push_back(spin_up_speed(c, run->t_s[k]));
       }
       spin.series.push_back(plot::thinned(measured, 1500));
       spin.series.push_back(plot::thinned(fitted, 1500));
     }
-    std::string line_name = fmt::format("{}: K {:.4g} N·m/A, R {:.4g} Ω{}", name, c.K_Nm_per_A,
-                                        c.R_ohm, i == reference ? " (reference)" : "");
+    // "33.3 %, 3921 Hz: K 0.4198, R 119.2 (ref.)": short enough for eight
+    // rows inside the panel.
+    std::string line_name =
+        fmt::format("{:.1f} %{}: K {:.4g}, R {:.4g}{}", 100 * c.duty,
+                    c.pwm_hz > 0 && !one_pwm ? fmt::format(", {:g} Hz", c.pwm_hz) : "",
+                    c.K_Nm_per_A, c.R_ohm, i == reference ? " (ref.)" : "");
     lines.series.push_back(
         line(line_name, {0.0, c.final_speed_rad_s},
              {torque_speed_line(c, 0.0), torque_speed_line(c, c.final_speed_rad_s)}, col,
@@ -365,8 +385,12 @@ plot::Figure torque_speed(const std::vector<TorqueSpeedRun>& runs,
 plot::Figure compare_pwm(const std::vector<PwmGroup>& groups, const std::string& sources) {
   plot::Figure f;
   f.title = "boram compare-pwm: " + sources;
-  f.columns = 2;
-  f.height_px = groups.size() + 1 > 2 ? 760 : 600;
+  // One row when the slopes and the frequencies fit in three panels, so that
+  // no quarter of the figure is left empty; else rows of two.
+  const std::size_t panels = groups.size() + 1;
+  f.columns = panels <= 3 ? static_cast<int>(panels) : 2;
+  f.width_px = panels == 3 ? 1350 : 900;
+  f.height_px = panels <= 3 ? 480 : 380 * static_cast<int>((panels + 1) / 2);
   // Shared axes, so that the frequencies compare at a glance.
   double w_lo = 0, w_hi = 0, tau_lo = 0, tau_hi = 0;
   for (const PwmGroup& g : groups) {
@@ -384,7 +408,8 @@ plot::Figure compare_pwm(const std::vector<PwmGroup>& groups, const std::string&
   Panel slopes;
   slopes.title = "slopes of the lines (an ideal motor's are all -K²/R)";
   slopes.x = Axis{"duty", "%", std::nullopt, std::nullopt, false};
-  slopes.y = Axis{"slope", "N·m·s/rad", std::nullopt, std::nullopt, false};
+  // In mN·m·s/rad, so that the tick labels leave the axis label room.
+  slopes.y = Axis{"slope", "mN·m·s/rad", std::nullopt, std::nullopt, false};
   std::size_t colour_index = 0;
   for (const PwmGroup& g : groups) {
     std::vector<const TorqueSpeedCurve*> sorted;
@@ -398,7 +423,7 @@ plot::Figure compare_pwm(const std::vector<PwmGroup>& groups, const std::string&
              {}, {}, curve_colour(colour_index++), Style::kLinePoints, 2);
     for (const auto* c : sorted) {
       s.x.push_back(100 * c->duty);
-      s.y.push_back(c->slope_Nm_s_per_rad);
+      s.y.push_back(1e3 * c->slope_Nm_s_per_rad);
     }
     slopes.series.push_back(s);
   }
@@ -408,13 +433,13 @@ plot::Figure compare_pwm(const std::vector<PwmGroup>& groups, const std::string&
     Panel p;
     p.title = fmt::format("{:g} Hz{}", g.pwm_hz, g.recommended ? " (recommended)" : "");
     p.x = Axis{"wheel speed ω", "rad/s", w_lo - w_pad, w_hi + w_pad, false};
-    p.y = Axis{"torque τ", "N·m", tau_lo - tau_pad, tau_hi + tau_pad, false};
+    p.y = Axis{"torque τ", "mN·m", 1e3 * (tau_lo - tau_pad), 1e3 * (tau_hi + tau_pad), false};
     for (std::size_t i = 0; i < g.curves.size(); ++i) {
       const TorqueSpeedCurve& c = g.curves[i];
       p.series.push_back(
           line(fmt::format("{}{}", duty_label(c), i == g.reference ? " (ref.)" : ""),
                {0.0, c.final_speed_rad_s},
-               {torque_speed_line(c, 0.0), torque_speed_line(c, c.final_speed_rad_s)},
+               {1e3 * torque_speed_line(c, 0.0), 1e3 * torque_speed_line(c, c.final_speed_rad_s)},
                curve_colour(i), Style::kLinePoints, i == g.reference ? 3.0 : 1.6));
     }
     p.notes.push_back({std::isfinite(g.slope_spread)

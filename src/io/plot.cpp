@@ -129,6 +129,24 @@ int base_font(Format format) {
 // The corner of the panel where a legend of the panel's named series covers
 // the fewest samples, estimated in data coordinates from the series' extent
 // (or the fixed axis ranges).
+// Where the panel's text lies, in panel fractions: its notes, each vertical
+// line's label (at the top, right of the line) and each horizontal line's
+// label (at the left, under the line).
+std::vector<Note> text_in_panel(const Panel& p, double x0, double x1, double y0, double y1) {
+  std::vector<Note> text = p.notes;
+  for (const VerticalLine& v : p.vlines) {
+    if (std::isfinite(v.x) && !v.label.empty()) {
+      text.push_back({v.label, (v.x - x0) / (x1 - x0) + 0.01, 0.96});
+    }
+  }
+  for (const HorizontalLine& hl : p.hlines) {
+    if (std::isfinite(hl.y) && !hl.label.empty()) {
+      text.push_back({hl.label, 0.01, (hl.y - y0) / (y1 - y0) - 0.04});
+    }
+  }
+  return text;
+}
+
 std::string auto_key(const Panel& p) {
   double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
   std::size_t rows = 0, longest = 0;
@@ -161,6 +179,7 @@ std::string auto_key(const Panel& p) {
   };
   const Corner corners[] = {{"top right", 1 - w, 1 - h},
                             {"top left", 0, 1 - h},
+                            {"top center", 0.5 - w / 2, 1 - h},
                             {"bottom right", 1 - w, 0},
                             {"bottom left", 0, 0}};
   const char* best = "top right";
@@ -184,8 +203,9 @@ std::string auto_key(const Panel& p) {
         }
       }
     }
-    // Notes are text: a key over one is worse than over any number of points.
-    for (const Note& note : p.notes) {
+    // Text (notes, and the labels of vertical and horizontal lines): a key
+    // over any of it is worse than over any number of points.
+    for (const Note& note : text_in_panel(p, x0, x1, y0, y1)) {
       double nw = 0.55 * static_cast<double>(note.text.size()) / 50.0;
       bool apart = note.x > c.fx + w || note.x + nw < c.fx || note.y - 0.06 > c.fy + h ||
                    note.y + 0.06 < c.fy;
@@ -468,7 +488,7 @@ std::string gnuplot_script(const Figure& f, Format format, const std::string& da
           "front\n",
           tag, number(hl.y), number(hl.y), quoted(hl.colour));
       s += fmt::format(
-          "set label {} {} at graph 0.01, first {} offset 0,0.55 left front textcolor rgb {} {}\n",
+          "set label {} {} at graph 0.01, first {} offset 0,-0.6 left front textcolor rgb {} {}\n",
           tag, quoted(hl.label), number(hl.y), quoted(hl.colour), small_font);
       ++tag;
     }

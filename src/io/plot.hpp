@@ -63,7 +63,8 @@ struct VerticalLine {
   std::string colour = colour::kBlack;
 };
 
-// A horizontal line at y (a limit: the supply voltage), labelled at the left.
+// A horizontal line at y (a limit: the supply voltage), labelled at the left,
+// under the line.
 struct HorizontalLine {
   double y = 0;
   std::string label;
