@@ -7,6 +7,7 @@
 //   wheel:  m = 0.0295 kg, r = 0.041 m
 //   motor:  K = 0.4199 N m/A, R = 119.1 ohm, J = 0.00053 kg m^2, tau_f = 0.0019 N m
 //   drive:  supply = 9 V, PWM = 31370 Hz; g = 9.81 m/s^2
+//   sensors: encoder 128 counts per wheel revolution
 //   LQR:    Ts = 0.02 s, Q = diag(100, 100, 1, 1), R = 1
 //   Kalman: Q_angle = 0.001 rad^2/s, Q_gyro = 0.0003 rad^2/s^3, R_angle = 0.3 rad^2
 //   Drive:  no [drive_model]: the paper's ideal drive, v = duty * supply
@@ -19,14 +20,15 @@
 #ifndef BORAM_GAINS_H
 #define BORAM_GAINS_H
 
-#define BORAM_GAINS_HEADER_VERSION 3
-#define BORAM_GAINS_INPUT_HASH "9854b5b897b4ba53"
+#define BORAM_GAINS_HEADER_VERSION 4
+#define BORAM_GAINS_INPUT_HASH "e4563ec136dfc239"
 
 #define BORAM_TS_S 0.02f
 #define BORAM_TS_US 20000L
 #define BORAM_SUPPLY_V 9.0f
 #define BORAM_PWM_HZ 31370L
 #define BORAM_WHEEL_RADIUS_M 0.041f
+#define BORAM_ENCODER_CPR 128L  // counts per wheel revolution
 
 // Gains, in the state order above: V/m, V/rad, V s/m, V s/rad.
 #define BORAM_K_X -8.31543204f

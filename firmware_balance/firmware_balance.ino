@@ -39,7 +39,7 @@
 #include "boram_kalman.h"
 #include "boram_protocol.h"
 
-#if BORAM_GAINS_HEADER_VERSION != 3
+#if BORAM_GAINS_HEADER_VERSION != 4
 #error "boram_gains.h has another layout: regenerate it with boram gains"
 #endif
 
@@ -48,8 +48,10 @@
 #endif
 #include "boram_board.h"
 
+// The encoder's counts per wheel revolution come from the header
+// (sensors.encoder_cpr), never from a default here.
 #ifndef BORAM_ENCODER_CPR
-#define BORAM_ENCODER_CPR 128  // x4 decoding of the paper's 32-line disk
+#error "boram_gains.h has no BORAM_ENCODER_CPR: regenerate it with boram gains"
 #endif
 #ifndef BORAM_TELEMETRY_DIVIDER
 #define BORAM_TELEMETRY_DIVIDER 5  // one telemetry frame every 5 periods (10 Hz at 50 Hz)

@@ -482,6 +482,36 @@ TEST(SimrigBalance, TraceRunExitsZeroWhenUpAndOneWhenFallen) {
   }
 }
 
+// The encoder's counts per revolution reach the firmware through the header
+// (sensors.encoder_cpr): built from a header that says 360, the firmware
+// keeps a robot with a 360-count encoder up, and lets the same robot with
+// the paper's 128 counts fall (it reads 2.8 times too little travel).
+TEST(BuildBalanceFirmware, TheEncodersCountsPerRevolutionComeFromTheHeader) {
+  TempDir dir;
+  const std::string filter = source_path("datasets/boram-paper/filter.toml");
+  write(dir.file("enc360.toml"), "format = \"boram-params/1\"\n[sensors]\nencoder_cpr = 360\n");
+  RunResult gains =
+      run_boram({"gains", kRobot, filter, dir.file("enc360.toml"), "-o", dir.file("g.h")});
+  ASSERT_EQ(gains.exit_code, 0) << gains.err;
+  EXPECT_EQ(gains.err.find("sensors.encoder_cpr is not given"), std::string::npos) << gains.err;
+  EXPECT_NE(read_text(dir.file("g.h")).find("#define BORAM_ENCODER_CPR 360L"), std::string::npos);
+  RunResult build = run_program(source_path("scripts/build-balance-firmware.sh"),
+                                {dir.file("g.h"), dir.file("fw")});
+  ASSERT_EQ(build.exit_code, 0) << build.err;
+  const std::string elf = dir.file("fw/firmware_balance.elf");
+  RunResult right =
+      run_program(BORAM_SIMRIG_EXE,
+                  {"--firmware", elf, "--plant", kRobot, dir.file("enc360.toml"), "--apparatus",
+                   "balance", "--duration", "6", "--trace", dir.file("a.csv")});
+  EXPECT_EQ(right.exit_code, 0) << right.out << right.err;
+  EXPECT_NE(right.out.find("stayed up for 6.000 s"), std::string::npos) << right.out;
+  RunResult wrong =
+      run_program(BORAM_SIMRIG_EXE, {"--firmware", elf, "--plant", kRobot, "--apparatus", "balance",
+                                     "--duration", "6", "--trace", dir.file("b.csv")});
+  EXPECT_EQ(wrong.exit_code, 1) << wrong.out << wrong.err;
+  EXPECT_NE(wrong.out.find("fell at"), std::string::npos) << wrong.out;
+}
+
 // scripts/build-balance-firmware.sh builds the firmware around a header of
 // the user's own: gains designed for a robot with its centre of gravity five
 // times higher keep that robot up in simavr, where the committed header's
@@ -512,7 +542,7 @@ TEST(BuildBalanceFirmware, TheUsersHeaderReachesTheFirmware) {
   // Unusable: not a header, another layout, a header that does not compile.
   write(dir.file("not.h"), "int x;\n");
   std::string v2 = read_text(dir.file("tall.h"));
-  v2.replace(v2.find("BORAM_GAINS_HEADER_VERSION 3"), 28, "BORAM_GAINS_HEADER_VERSION 2");
+  v2.replace(v2.find("BORAM_GAINS_HEADER_VERSION 4"), 28, "BORAM_GAINS_HEADER_VERSION 3");
   write(dir.file("v2.h"), v2);
   std::string broken = read_text(dir.file("tall.h"));
   broken.replace(broken.find("#define BORAM_K_X "), 18, "#define BORAM_K_X }");

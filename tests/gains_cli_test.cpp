@@ -2,6 +2,7 @@
 // and every kind of bad input (exit 1 or 2, one error line, no file touched).
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
@@ -64,6 +65,49 @@ TEST(GainsCli, JsonHasTheContractKeysAndMatchesTheIndependentSolution) {
   for (const auto& pole : j["closed_loop_poles"]) {
     EXPECT_LT(std::hypot(pole["re"].get<double>(), pole["im"].get<double>()), 1.0);
   }
+}
+
+// The encoder's counts per revolution go into the header from
+// sensors.encoder_cpr; without it, the paper's 128, said on stderr and in the
+// header, never in silence. A CPR that is not a whole number is refused (by
+// the reader, as every key's range).
+TEST(GainsCli, TheEncodersCountsPerRevolutionAreTheFilesOrSaid) {
+  TempDir dir;
+  std::string robot = read_text(source_path(kPaperRobot));
+  const std::size_t at = robot.find("[sensors]");
+  ASSERT_NE(at, std::string::npos);
+  robot.erase(at, robot.find("[environment]") - at);
+  write_text(dir.file("no-sensors.toml"), robot);
+  auto r = run_boram({"gains", dir.file("no-sensors.toml"), "-o", dir.file("g.h"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: " + dir.file("no-sensors.toml") +
+                       ": sensors.encoder_cpr is not given: the header gets the paper's 128"),
+            std::string::npos)
+      << r.err;
+  const std::string header = read_text(dir.file("g.h"));
+  EXPECT_NE(header.find("#define BORAM_ENCODER_CPR 128L"), std::string::npos);
+  EXPECT_NE(header.find("(the paper's: sensors.encoder_cpr is not in the parameter files)"),
+            std::string::npos);
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sensors"]["encoder_cpr"], 128);
+  EXPECT_EQ(j["sensors"]["encoder_cpr_from_files"], false);
+  // From the files: the header and its input hash follow it.
+  write_text(dir.file("enc.toml"), "format = \"boram-params/1\"\n[sensors]\nencoder_cpr = 360\n");
+  auto e = run_boram({"gains", source_path(kPaperRobot), dir.file("enc.toml"), "--json"});
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  EXPECT_EQ(e.err.find("encoder_cpr"), std::string::npos) << e.err;
+  nlohmann::json je = nlohmann::json::parse(e.out);
+  EXPECT_EQ(je["sensors"]["encoder_cpr"], 360);
+  EXPECT_EQ(je["sensors"]["encoder_cpr_from_files"], true);
+  EXPECT_NE(je["input_hash"], j["input_hash"]);
+  write_text(dir.file("half.toml"),
+             "format = \"boram-params/1\"\n[sensors]\nencoder_cpr = 127.5\n");
+  auto h =
+      run_boram({"gains", source_path(kPaperRobot), dir.file("half.toml"), "-o", dir.file("h.h")});
+  EXPECT_EQ(h.exit_code, 1);
+  expect_one_error_line(
+      h, dir.file("half.toml") + ":3: key 'sensors.encoder_cpr' = 127.5: must be a whole number");
+  EXPECT_FALSE(std::filesystem::exists(dir.file("h.h")));
 }
 
 TEST(GainsCli, CommittedHeaderIsRegeneratedByteForByte) {

@@ -164,8 +164,11 @@ TEST(FitTorqueSpeedCli, WriteParamsUpdatesOnlyItsKeys) {
   EXPECT_EQ(p.optional_string("provenance.torque_speed.command").value_or(""),
             "boram fit torque-speed " + dir.file("ts.csv") + " --params " + out +
                 " --write-params " + out + " --json");
-  // A count is written as an integer.
+  // A count is written as an integer; the log's encoder resolution goes
+  // with the values, for the firmware's header (sensors.encoder_cpr).
   EXPECT_NE(read_text(out).find("\ncurves = 2\n"), std::string::npos) << read_text(out);
+  EXPECT_NE(read_text(out).find("[sensors]\nencoder_cpr = 128\n"), std::string::npos)
+      << read_text(out);
   // Layered after the paper's robot file, it makes a complete model.
   auto g = run_boram({"gains", source_path(kPaperRobot), out, "--json"});
   EXPECT_EQ(g.exit_code, 0) << g.err;

@@ -14,6 +14,7 @@
 #include "core/error.hpp"
 #include "io/identified_params.hpp"
 #include "io/log.hpp"
+#include "workflow/header_sensors.hpp"
 
 namespace boram::cli {
 namespace fit_back_emf_cmd {
@@ -130,6 +131,9 @@ int run(const BackEmfOptionsCli& o) {
     IdentifiedUpdate update;
     update.values = {{"motor.measured_torque_constant_Nm_per_A", fit.K_Nm_per_A},
                      {"motor.measured_torque_constant_Nm_per_A_stddev", fit.K_Nm_per_A_stddev}};
+    std::vector<std::string> cpr_warnings;
+    workflow::record_encoder_cpr(update, {log}, cpr_warnings);
+    print_warnings(cpr_warnings);
     update.provenance_name = "back_emf";
     update.provenance = {{"log", o.log},
                          {"wheel", wheel},

@@ -18,6 +18,7 @@
 #include "io/identified_params.hpp"
 #include "io/log.hpp"
 #include "workflow/drop_weight.hpp"
+#include "workflow/header_sensors.hpp"
 
 namespace boram::cli {
 namespace fit_drop_weight_cmd {
@@ -95,6 +96,9 @@ int run(const DropWeightOptionsCli& o) {
         {"motor.friction_torque_Nm_stddev", fit.friction_torque_Nm_stddev},
         {"motor.viscous_friction_Nm_s_per_rad", fit.viscous_friction_Nm_s_per_rad},
         {"motor.viscous_friction_Nm_s_per_rad_stddev", fit.viscous_friction_Nm_s_per_rad_stddev}};
+    std::vector<std::string> cpr_warnings;
+    workflow::record_encoder_cpr(update, {log}, cpr_warnings);
+    print_warnings(cpr_warnings);
     update.provenance_name = "drop_weight";
     update.provenance = {{"log", o.log},
                          {"wheel", wheel},

@@ -18,6 +18,7 @@
 #include "io/figures.hpp"
 #include "io/identified_params.hpp"
 #include "io/plot.hpp"
+#include "workflow/header_sensors.hpp"
 #include "workflow/motor_model.hpp"
 
 namespace boram::cli {
@@ -206,6 +207,9 @@ int run(const FitMotorOptions& o) {
       }
     }
     update.strings = {{"drive_model.structure", to_string(best.structure)}};
+    std::vector<std::string> cpr_warnings;
+    workflow::record_encoder_cpr(update, logs, cpr_warnings);
+    print_warnings(cpr_warnings);
     update.provenance_name = "motor";
     update.provenance = {
         {"command", invocation()},

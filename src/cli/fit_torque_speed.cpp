@@ -14,6 +14,7 @@
 #include "core/error.hpp"
 #include "io/figures.hpp"
 #include "io/identified_params.hpp"
+#include "workflow/header_sensors.hpp"
 
 namespace boram::cli {
 namespace fit_torque_speed_cmd {
@@ -34,8 +35,9 @@ int run(const FitTorqueSpeedOptions& o) {
   std::optional<ParamSet> params = load_params(o.fit);
   const ParamSet* p = params ? &*params : nullptr;
   Mechanics mech = workflow::resolve_mechanics(mechanics_request(o.fit), p, true);
+  const std::vector<Log> logs = read_logs(o.fit.logs, p);
   workflow::TorqueSpeedAnalysis analysis =
-      workflow::analyse_torque_speed(read_logs(o.fit.logs, p), wheel_request(o.fit), p, mech);
+      workflow::analyse_torque_speed(logs, wheel_request(o.fit), p, mech);
   print_warnings(analysis.warnings);
   const std::vector<TorqueSpeedRun>& runs = analysis.runs;
   const std::vector<TorqueSpeedCurve>& curves = analysis.curves;
@@ -60,6 +62,9 @@ int run(const FitTorqueSpeedOptions& o) {
                      {"motor.torque_constant_Nm_per_A_stddev", r.K_Nm_per_A_stddev},
                      {"motor.resistance_ohm", r.R_ohm},
                      {"motor.resistance_ohm_stddev", r.R_ohm_stddev}};
+    std::vector<std::string> cpr_warnings;
+    workflow::record_encoder_cpr(update, logs, cpr_warnings);
+    print_warnings(cpr_warnings);
     update.provenance_name = "torque_speed";
     update.provenance = {{"command", invocation()},
                          {"logs", joined(o.fit.logs)},

@@ -26,6 +26,7 @@
 #include "io/serial_port.hpp"
 #include "workflow/closed_loop.hpp"
 #include "workflow/drive_inverse.hpp"
+#include "workflow/header_sensors.hpp"
 
 namespace boram::cli {
 namespace gains_cmd {
@@ -169,8 +170,11 @@ int run(const GainsOptions& o) {
   }
   // The drive's inverse: [drive_model] when present, the ideal drive's otherwise.
   const HeaderDrive drive = workflow::header_drive(params);
-  std::string header = gains_header(robot, d, names, kalman, drive);
-  const std::string hash = gains_input_hash(robot, d.ts_s, d.weights, kalman, drive);
+  std::vector<std::string> sensor_warnings;
+  const HeaderSensors sensors = workflow::header_sensors(params, sensor_warnings);
+  print_warnings(sensor_warnings);
+  std::string header = gains_header(robot, d, names, kalman, drive, sensors);
+  const std::string hash = gains_input_hash(robot, d.ts_s, d.weights, kalman, drive, sensors);
 
   if (d.margins.delay_margin_s < kFirmwareSampleToActuation_s) {
     fmt::print(stderr,
@@ -242,6 +246,8 @@ int run(const GainsOptions& o) {
     j["dare_iterations"] = d.dare_iterations;
     j["dare_relative_residual"] = d.dare_relative_residual;
     j["input_hash"] = hash;
+    j["sensors"] = {{"encoder_cpr", sensors.encoder_cpr},
+                    {"encoder_cpr_from_files", sensors.encoder_cpr_from_files}};
     auto law = [](const DriveInverseDirection& l) {
       return nlohmann::json{{"offset_duty", l.offset_duty}, {"duty_per_volt", l.duty_per_volt}};
     };

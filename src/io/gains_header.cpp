@@ -9,7 +9,8 @@ namespace {
 
 // 2: the attitude filter's constants (BORAM_KALMAN_*).
 // 3: the drive's inverse (BORAM_DRIVE_*).
-constexpr int kHeaderVersion = 3;
+// 4: the encoder's counts per revolution (BORAM_ENCODER_CPR).
+constexpr int kHeaderVersion = 4;
 
 // Only with per-wheel laws, so that every other header keeps its hash.
 std::string per_wheel_inputs(const HeaderDrive& d) {
@@ -26,7 +27,8 @@ std::string per_wheel_inputs(const HeaderDrive& d) {
 }
 
 std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights& w,
-                             const KalmanTuning& k, const HeaderDrive& d) {
+                             const KalmanTuning& k, const HeaderDrive& d,
+                             const HeaderSensors& sensors) {
   const DriveInverse& inv = d.inverse;
   return fmt::format(
              "boram-gains-header/{}\n"
@@ -51,7 +53,7 @@ std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights
              d.structure, d.from_files ? 1 : 0, d.drive.driver_drop_V, d.drive.diode_drop_V,
              d.drive.inductance_H, inv.forward.offset_duty, inv.forward.duty_per_volt,
              inv.backward.offset_duty, inv.backward.duty_per_volt, inv.threshold_V) +
-         per_wheel_inputs(d);
+         per_wheel_inputs(d) + fmt::format("sensors.encoder_cpr={}\n", sensors.encoder_cpr);
 }
 
 // A C float literal that survives the round trip to float: "9.0f", "-8.31543204f".
@@ -81,9 +83,10 @@ HeaderDrive ideal_header_drive(double supply_V) {
 }
 
 std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w,
-                             const KalmanTuning& kalman, const HeaderDrive& drive) {
+                             const KalmanTuning& kalman, const HeaderDrive& drive,
+                             const HeaderSensors& sensors) {
   std::uint64_t h = 1469598103934665603ULL;
-  for (unsigned char c : canonical_inputs(p, ts_s, w, kalman, drive)) {
+  for (unsigned char c : canonical_inputs(p, ts_s, w, kalman, drive, sensors)) {
     h ^= c;
     h *= 1099511628211ULL;
   }
@@ -91,7 +94,8 @@ std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights
 }
 
 std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std::string& sources,
-                         const KalmanTuning& kalman, const HeaderDrive& drive) {
+                         const KalmanTuning& kalman, const HeaderDrive& drive,
+                         const HeaderSensors& sensors) {
   const LqrWeights& w = d.weights;
   std::string out;
   auto add = [&out](std::string_view s) { out.append(s); };
@@ -107,6 +111,10 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                   p.friction_torque_Nm));
   add(fmt::format("//   drive:  supply = {} V, PWM = {} Hz; g = {} m/s^2\n", p.supply_V, p.pwm_hz,
                   p.gravity_m_s2));
+  add(fmt::format("//   sensors: encoder {} counts per wheel revolution{}\n", sensors.encoder_cpr,
+                  sensors.encoder_cpr_from_files
+                      ? ""
+                      : " (the paper's: sensors.encoder_cpr is not in the parameter files)"));
   add(fmt::format("//   LQR:    Ts = {} s, Q = diag({}, {}, {}, {}), R = {}\n", d.ts_s, w.q(0),
                   w.q(1), w.q(2), w.q(3), w.r));
   add(fmt::format("//   Kalman: Q_angle = {} rad^2/s, Q_gyro = {} rad^2/s^3, R_angle = {} rad^2\n",
@@ -131,12 +139,14 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   add("\n\n#ifndef BORAM_GAINS_H\n#define BORAM_GAINS_H\n\n");
   add(fmt::format("#define BORAM_GAINS_HEADER_VERSION {}\n", kHeaderVersion));
   add(fmt::format("#define BORAM_GAINS_INPUT_HASH \"{}\"\n\n",
-                  gains_input_hash(p, d.ts_s, d.weights, kalman, drive)));
+                  gains_input_hash(p, d.ts_s, d.weights, kalman, drive, sensors)));
   add(fmt::format("#define BORAM_TS_S {}\n", float_literal(d.ts_s)));
   add(fmt::format("#define BORAM_TS_US {}L\n", static_cast<long>(d.ts_s * 1e6 + 0.5)));
   add(fmt::format("#define BORAM_SUPPLY_V {}\n", float_literal(p.supply_V)));
   add(fmt::format("#define BORAM_PWM_HZ {}L\n", static_cast<long>(p.pwm_hz + 0.5)));
-  add(fmt::format("#define BORAM_WHEEL_RADIUS_M {}\n\n", float_literal(p.wheel_radius_m)));
+  add(fmt::format("#define BORAM_WHEEL_RADIUS_M {}\n", float_literal(p.wheel_radius_m)));
+  add(fmt::format("#define BORAM_ENCODER_CPR {}L  // counts per wheel revolution\n\n",
+                  sensors.encoder_cpr));
   add("// Gains, in the state order above: V/m, V/rad, V s/m, V s/rad.\n");
   add(fmt::format("#define BORAM_K_X {}\n", float_literal(d.K(0))));
   add(fmt::format("#define BORAM_K_THETA {}\n", float_literal(d.K(1))));

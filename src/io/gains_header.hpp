@@ -36,18 +36,28 @@ struct HeaderDrive {
 // The ideal drive's (offset 0, gain 1 / supply_V).
 HeaderDrive ideal_header_drive(double supply_V);
 
-// FNV-1a, 64 bits, of the canonical text of every input that shapes the gains
-// and the attitude filter's constants.
+// What the firmware needs of the robot's sensors besides the gains: the
+// encoder's counts per wheel revolution (`sensors.encoder_cpr`), else the
+// paper's (x4 decoding of its 32-line disk), which the caller then says.
+inline constexpr int kPaperEncoderCpr = 128;
+struct HeaderSensors {
+  int encoder_cpr = kPaperEncoderCpr;
+  bool encoder_cpr_from_files = false;
+};
+
+// FNV-1a, 64 bits, of the canonical text of every input that shapes the gains,
+// the attitude filter's constants and the sensors' constants.
 std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w,
-                             const KalmanTuning& kalman, const HeaderDrive& drive);
+                             const KalmanTuning& kalman, const HeaderDrive& drive,
+                             const HeaderSensors& sensors);
 
 // The header text for `design`, designed from `p`, with the attitude filter's
-// tuning `kalman` (the paper's section 5.3) and the drive's inverse (per
-// wheel and direction). `sources` names the parameter files (recorded in a
-// comment).
+// tuning `kalman` (the paper's section 5.3), the drive's inverse (per
+// wheel and direction) and the sensors' constants. `sources` names the parameter files (recorded in
+// a comment).
 std::string gains_header(const RobotParams& p, const BalanceDesign& design,
                          const std::string& sources, const KalmanTuning& kalman,
-                         const HeaderDrive& drive);
+                         const HeaderDrive& drive, const HeaderSensors& sensors);
 
 // Compares an existing header with the one these inputs give. Returns an empty
 // string when it is current, otherwise why it is stale. The line naming the

@@ -114,6 +114,7 @@ std::string updated_identified_params(const std::optional<std::string>& existing
   };
   for (const auto& [key, value] : update.values) put(key, value);
   for (const auto& [key, value] : update.strings) put(key, value);
+  for (const auto& [key, value] : update.integers) put(key, value);
   toml::table prov;
   for (const auto& [key, value] : update.provenance) {
     std::visit([&prov, &k = key](auto&& v) { prov.insert_or_assign(k, v); }, value);

@@ -24,6 +24,8 @@ struct IdentifiedUpdate {
   std::vector<std::pair<std::string, double>> values;
   // Full keys and string values: {"drive_model.structure", "h-bridge-slow-decay"}.
   std::vector<std::pair<std::string, std::string>> strings;
+  // Full keys and whole numbers, written as TOML integers: {"sensors.encoder_cpr", 128}.
+  std::vector<std::pair<std::string, std::int64_t>> integers;
   // The provenance table this fit owns, replaced whole: "drop_weight" is
   // [provenance.drop_weight].
   std::string provenance_name;
