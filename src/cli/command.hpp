@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "core/closed_loop.hpp"
+
 namespace boram::cli {
 
 // Binds a subcommand's flags below `root`. Its callback stores the command's
@@ -35,6 +37,10 @@ void announce_written(const std::string& path, const std::string& note = "");
 
 // Prints each parameter-file warning to stderr as "warning: ...".
 void print_warnings(const std::vector<std::string>& warnings);
+
+// The scenario of `--scenario PATH` (its warnings printed), or the paper's
+// section 10 when `path` is empty.
+Scenario scenario_option(const std::string& path);
 
 // When the leading words of `args` (argv without the program) name a command
 // that `app` does not have, the message that names it, the nearest known

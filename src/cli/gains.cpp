@@ -22,7 +22,6 @@
 #include "io/gains_upload.hpp"
 #include "io/kalman_params.hpp"
 #include "io/params.hpp"
-#include "io/scenario.hpp"
 #include "io/serial_port.hpp"
 #include "workflow/closed_loop.hpp"
 #include "workflow/drive_inverse.hpp"
@@ -195,12 +194,7 @@ int run(const GainsOptions& o) {
   // are for).
   std::optional<RobustnessRun> robust;
   if (o.robustness.samples > 0) {
-    Scenario scenario;
-    if (!o.scenario.empty()) {
-      ScenarioFile file = read_scenario(o.scenario);
-      print_warnings(file.warnings);
-      scenario = file.scenario;
-    }
+    const Scenario scenario = scenario_option(o.scenario);
     const workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
     robust = run_robustness(o.robustness, d, setup, params, scenario);
     const workflow::RobustnessResult& r = robust->result;

@@ -11,6 +11,7 @@
 #include "cli/command.hpp"
 #include "cli/paths.hpp"
 #include "core/error.hpp"
+#include "io/scenario.hpp"
 
 namespace boram::cli {
 
@@ -38,6 +39,13 @@ void announce_written(const std::string& path, const std::string& note) {
 
 void print_warnings(const std::vector<std::string>& warnings) {
   for (const std::string& w : warnings) fmt::print(stderr, "warning: {}\n", w);
+}
+
+Scenario scenario_option(const std::string& path) {
+  if (path.empty()) return Scenario{};
+  ScenarioFile file = read_scenario(path);
+  print_warnings(file.warnings);
+  return file.scenario;
 }
 
 namespace {

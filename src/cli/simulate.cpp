@@ -22,7 +22,6 @@
 #include "io/atomic_file.hpp"
 #include "io/figures.hpp"
 #include "io/params.hpp"
-#include "io/scenario.hpp"
 #include "io/simulation_params.hpp"
 #include "io/trace_csv.hpp"
 #include "workflow/closed_loop.hpp"
@@ -72,12 +71,7 @@ int run(const SimulateOptions& o) {
     print_warnings(extra.warnings());
     plant_set.merge(extra);
   }
-  Scenario scenario;
-  if (!o.scenario.empty()) {
-    ScenarioFile file = read_scenario(o.scenario);
-    print_warnings(file.warnings);
-    scenario = file.scenario;
-  }
+  const Scenario scenario = scenario_option(o.scenario);
   workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, plant_set);
   setup.options.gain_scale = o.gain_scale;
   const RobotParams& plant_robot = setup.plant_robot;
