@@ -11,8 +11,9 @@
 #   7. gains               -> the balancing firmware's header, with margins (section 8.2)
 #   8. simulate            -> the section 10 scenario on the nonlinear plant, and on 200
 #                             plants drawn within the fit's error bars
-#   9. the firmware        -> built from that header, run in simavr on the true hardware model
-#  10. report              -> out/report/report.html
+#   9. the firmware        -> built from that header, run in simavr on the true hardware model,
+#                             and its envelope there (the largest knock, shift and push it survives)
+#  10. report              -> out/report/report.html, with the host loop's envelope
 # Identified values go to out/identified.toml, layered after the hand-measured
 # robot file; the header goes to out/boram_gains.h.
 set -euo pipefail
@@ -80,12 +81,20 @@ else
   firmware_verdict="fell (the trace's last row is where)"
 fi
 
+step "9b. the same firmware's envelope in simavr (built without the reference step)"
+# The largest tilt knock, centre-of-gravity shift and push the compiled
+# firmware survives on the hardware model, each alone (as simulate --envelope
+# and the report's envelope section do on the host).
+"$root/scripts/build-balance-firmware.sh" "$out/boram_gains.h" "$out/firmware-plain"
+"$root/build/boram-simrig" --firmware "$out/firmware-plain/firmware_balance.elf" \
+  --plant "$data/sim-hardware.toml" --apparatus balance --envelope
+
 step "10. boram report (one HTML page: figures, every value with its uncertainty, the verdict)"
 "$boram" report "$robot" "$out/identified.toml" "$data/drop-weight.csv" \
   --firmware-trace "$out/firmware_trace.csv" \
   "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
   "$data/torque-speed-31370-backward.csv" "$data/validation.csv" \
-  --robustness 200 -o "$out/report"
+  --robustness 200 --envelope -o "$out/report"
 
 printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nfirmware, simavr:  %s (trace %s)\nreport:            %s\n' \
   "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv" \

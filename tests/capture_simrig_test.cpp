@@ -19,6 +19,7 @@
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <string>
 #include <thread>
 #include <utility>
@@ -427,6 +428,44 @@ TEST(GainsUploadSimrig, TheBalancingFirmwareStoresGainsForItsPeriodAndRefusesOth
             0u)
       << other.err;
   EXPECT_EQ(other.err.find('\n'), other.err.size() - 1) << other.err;
+}
+
+// --envelope runs core/envelope.hpp's search on the compiled firmware: the
+// tilt bound it finds is one scenario file away, as simulate's is (the
+// contract's scenario): at the largest tilt that stayed up the firmware
+// stays up, at the smallest that fell it falls.
+TEST(SimrigBalance, TheEnvelopeOfTheCompiledFirmwareIsItsOwnScenarioRuns) {
+  TempDir dir;
+  RunResult e = run_program(
+      BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_ELF, "--plant", kRobot, "--apparatus",
+                         "balance", "--envelope", "--envelope-resolution", "0.2"});
+  ASSERT_EQ(e.exit_code, 0) << e.out << e.err;
+  std::smatch m;
+  const std::regex tilt(R"(tilt knock +([0-9.]+) rad \(falls at ([0-9.]+)\))");
+  ASSERT_TRUE(std::regex_search(e.out, m, tilt)) << e.out;
+  const double up = std::stod(m[1]), down = std::stod(m[2]);
+  EXPECT_GT(up, 0.05);
+  EXPECT_LE(down, 1.2 * up * 1.001);
+  EXPECT_NE(e.out.find("centre-of-gravity shift"), std::string::npos) << e.out;
+  EXPECT_NE(e.out.find("push (0.2 s body-rate pulse)"), std::string::npos) << e.out;
+  auto run_tilt = [&](double size, const std::string& name) {
+    write(dir.file(name),
+          fmt::format("format = \"boram-scenario/1\"\nduration_s = 8\nx_step_m = 0\n"
+                      "impulse_rad_s = 0\ntheta_step_rad = {:.17g}\ntheta_step_kind = \"tilt\"\n"
+                      "theta_step_time_s = 1.0\n",
+                      size));
+    return run_program(BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_ELF, "--plant",
+                                          kRobot, "--apparatus", "balance", "--scenario",
+                                          dir.file(name), "--trace", dir.file(name + ".csv")});
+  };
+  // The printed values are rounded to 4 digits: just inside each.
+  EXPECT_EQ(run_tilt(up * 0.999, "up.toml").exit_code, 0);
+  EXPECT_EQ(run_tilt(down * 1.001, "down.toml").exit_code, 1);
+  // Only with the balance apparatus, and not with a pty or a trace.
+  RunResult free = run_program(BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_ELF,
+                                                  "--plant", kRobot, "--envelope"});
+  EXPECT_EQ(free.exit_code, 2) << free.err;
+  EXPECT_EQ(free.err.rfind("error: --envelope", 0), 0u) << free.err;
 }
 
 TEST(SimrigBalance, TraceRunExitsZeroWhenUpAndOneWhenFallen) {

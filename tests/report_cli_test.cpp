@@ -2,6 +2,7 @@
 // every input with its SHA-256 (checked against sha256sum) and the gains of
 // `boram gains`; it opens in headless Chromium without console errors, and a
 // screenshot of it is left in the build tree (its path is printed).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -170,6 +171,29 @@ TEST(ReportCli, RefusesInputsWithoutParameters) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("out/report.html")));
   auto usage = run_boram({"report", source_path(kPaperRobot)});  // no -o
   EXPECT_EQ(usage.exit_code, 2);
+}
+
+// --envelope: the page's envelope is `simulate --envelope`'s on the same
+// files, and the paper's centre-of-gravity step is set against it.
+TEST(ReportCli, TheEnvelopeIsSimulatesAndJudgesTheScenariosStep) {
+  TempDir dir;
+  auto r = run_boram(
+      {"report", source_path(kPaperRobot), "--envelope", "-o", dir.file("out"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(nlohmann::json::parse(r.out)["sections"].dump().find("\"envelope\""),
+            std::string::npos);
+  auto sim = run_boram({"simulate", source_path(kPaperRobot), "--envelope", "--json"});
+  ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  const nlohmann::json e = nlohmann::json::parse(sim.out)["envelope"];
+  const std::string html = read_text(dir.file("out/report.html"));
+  EXPECT_NE(html.find(fmt::format("a tilt knock of {:.3g} rad", e["max_tilt_rad"].get<double>())),
+            std::string::npos);
+  EXPECT_NE(html.find(fmt::format("a centre-of-gravity shift of {:.3g} rad",
+                                  e["max_cg_shift_rad"].get<double>())),
+            std::string::npos);
+  // The paper's robot survives its own 0.1 rad step alone (0.143 rad).
+  EXPECT_NE(html.find("The scenario's centre-of-gravity shift of 0.1 rad at 5 s is within"),
+            std::string::npos);
 }
 
 // A log whose fit is refused: the page says so in its section, and stderr

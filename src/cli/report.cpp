@@ -20,6 +20,7 @@
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
+#include "core/envelope.hpp"
 #include "core/error.hpp"
 #include "core/torque_speed.hpp"
 #include "io/atomic_file.hpp"
@@ -42,6 +43,7 @@ namespace report_cmd {
 struct ReportOptions {
   std::vector<std::string> files;
   std::string firmware_trace;
+  bool envelope = false;
   std::string output_dir;
   LqrOptions lqr;
   RobustnessOptions robustness;
@@ -344,6 +346,17 @@ int run(const ReportOptions& o) {
         r.stayed_up, r.samples.size());
     page.sections.push_back(report::robustness_section(r, robust.seed));
   }
+  if (o.envelope) {
+    const Envelope e = find_envelope(design, setup.plant_robot, setup.sim, setup.options);
+    page.sections.push_back(report::envelope_section(e, scenario));
+    if (e.stands_still) {
+      page.verdict.text += fmt::format(
+          " Envelope: a tilt knock of {:.3g} rad, a centre-of-gravity shift of {:.3g} rad, a push "
+          "of {:.3g} rad/s.",
+          e.tilt_rad.largest_survived, e.cg_shift_rad.largest_survived,
+          e.push_rad_s.largest_survived);
+    }
+  }
   if (!o.firmware_trace.empty()) {
     const std::string bytes = read_file(o.firmware_trace);
     const TraceSummary fw = summarise_trace(read_closed_loop_trace(o.firmware_trace));
@@ -409,6 +422,9 @@ void setup(CLI::App& root, int& exit_code) {
                             output_kinds::report_page()}});
   add_lqr_options(*sub, opts->lqr);
   add_robustness_options(*sub, opts->robustness, "the paper's section 10 scenario");
+  sub->add_flag("--envelope", opts->envelope,
+                "Add the envelope: the largest tilt knock, centre-of-gravity shift and push the "
+                "loop survives, each alone (as simulate --envelope), against the scenario's step");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }

@@ -34,15 +34,12 @@ Scenario envelope_scenario(EnvelopeKind kind, double size) {
   return s;
 }
 
-Envelope find_envelope(const BalanceDesign& design, const RobotParams& plant,
-                       const SimulationParams& sim, const ClosedLoopOptions& options,
-                       double resolution) {
+Envelope search_envelope(const std::function<bool(EnvelopeKind, double)>& run, double resolution) {
   Envelope e;
   e.relative_resolution = resolution;
   auto survives = [&](EnvelopeKind kind, double size) {
     ++e.runs;
-    return simulate_closed_loop(design, plant, sim, envelope_scenario(kind, size), options)
-        .stayed_up;
+    return run(kind, size);
   };
   constexpr double kInf = std::numeric_limits<double>::infinity();
   if (!survives(EnvelopeKind::kTilt, 0)) {
@@ -78,6 +75,17 @@ Envelope find_envelope(const BalanceDesign& design, const RobotParams& plant,
   e.cg_shift_rad = search(EnvelopeKind::kCgShift, 0.05, 1.5);
   e.push_rad_s = search(EnvelopeKind::kPush, 0.5, 100);
   return e;
+}
+
+Envelope find_envelope(const BalanceDesign& design, const RobotParams& plant,
+                       const SimulationParams& sim, const ClosedLoopOptions& options,
+                       double resolution) {
+  return search_envelope(
+      [&](EnvelopeKind kind, double size) {
+        return simulate_closed_loop(design, plant, sim, envelope_scenario(kind, size), options)
+            .stayed_up;
+      },
+      resolution);
 }
 
 }  // namespace boram

@@ -5,6 +5,8 @@
 // run, and its size is found by doubling and then bisection.
 #pragma once
 
+#include <functional>
+
 #include "core/closed_loop.hpp"
 
 namespace boram {
@@ -38,8 +40,16 @@ struct Envelope {
   bool stands_still = true;        // the undisturbed run stayed up (else every bound is 0)
 };
 
-// Throws boram::Error as simulate_closed_loop does. `relative_resolution`:
-// the bisection stops when smallest_fallen <= (1 + it) largest_survived.
+// The search alone, on any loop: `survives(kind, size)` runs
+// envelope_scenario(kind, size) and says whether the robot stayed up (the
+// host simulation here, the compiled firmware in simavr in boram-simrig).
+// `relative_resolution`: the bisection stops when smallest_fallen <= (1 +
+// it) largest_survived.
+Envelope search_envelope(const std::function<bool(EnvelopeKind, double)>& survives,
+                         double relative_resolution = 0.02);
+
+// The envelope of the host's closed loop. Throws boram::Error as
+// simulate_closed_loop does.
 Envelope find_envelope(const BalanceDesign& design, const RobotParams& plant_params,
                        const SimulationParams& sim, const ClosedLoopOptions& options,
                        double relative_resolution = 0.02);

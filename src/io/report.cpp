@@ -608,6 +608,50 @@ Section robustness_section(const RobustnessResult& r, std::uint64_t seed) {
   return s;
 }
 
+Section envelope_section(const Envelope& e, const Scenario& scenario) {
+  Section s;
+  s.id = "envelope";
+  s.title = "Envelope (boram simulate --envelope)";
+  if (!e.stands_still) {
+    s.paragraphs.push_back("The loop does not stand still undisturbed: it has no envelope.");
+    return s;
+  }
+  s.paragraphs.push_back(fmt::format(
+      "The largest single disturbance of each kind that the loop survives within the supply: "
+      "each alone, {} s after standing still, no reference step, {} s runs, found to {} % by "
+      "doubling and bisection ({} runs). Each bound is one scenario file away "
+      "(docs/simulation.md).",
+      num(kEnvelopeStart_s), num(kEnvelopeDuration_s), num(100 * e.relative_resolution), e.runs));
+  Table t;
+  t.caption = "Envelope";
+  t.header = {"disturbance", "largest survived", "smallest fallen", "unit"};
+  t.numeric = {false, true, true, false};
+  auto row = [&t](const std::string& what, const EnvelopeBound& b, const char* unit) {
+    t.rows.push_back(
+        {what, num(b.largest_survived),
+         b.capped ? std::string("none up to the search's cap") : num(b.smallest_fallen), unit});
+  };
+  row("tilt knock", e.tilt_rad, "rad");
+  row("centre-of-gravity shift", e.cg_shift_rad, "rad");
+  row(fmt::format("push ({} s body-rate pulse)", num(kEnvelopePushWidth_s)), e.push_rad_s, "rad/s");
+  s.tables.push_back(t);
+  // The scenario's own step against the bound of its kind.
+  if (scenario.theta_step_rad != 0) {
+    const bool cg = scenario.theta_step_kind == ThetaStepKind::kCg;
+    const EnvelopeBound& b = cg ? e.cg_shift_rad : e.tilt_rad;
+    const double step = std::abs(scenario.theta_step_rad);
+    s.paragraphs.push_back(fmt::format(
+        "The scenario's {} of {} rad at {} s is {} this envelope's {} rad{}.",
+        cg ? "centre-of-gravity shift" : "tilt knock", num(step), num(scenario.theta_step_time_s),
+        step > b.largest_survived ? "beyond" : "within", num(b.largest_survived),
+        step > b.largest_survived
+            ? ": on its own, from standing still, this loop does not survive it; the scenario "
+              "adds the reference step and the pulses to it"
+            : ""));
+  }
+  return s;
+}
+
 Section firmware_section(const TraceSummary& fw, const ClosedLoopResult& host,
                          const std::string& trace) {
   Section s;

@@ -17,6 +17,7 @@
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
+#include "core/envelope.hpp"
 #include "core/motor_model_fit.hpp"
 #include "core/robustness.hpp"
 #include "core/torque_speed.hpp"
@@ -156,6 +157,11 @@ Section simulation_section(const ClosedLoopResult& result, const std::string& fi
 // `--robustness N`: the plants drawn within the files' error bars and
 // tolerances (seed `seed`) through the same scenario under the same gains.
 Section robustness_section(const RobustnessResult& result, std::uint64_t seed);
+
+// `--envelope`: the largest single disturbance of each kind the host's loop
+// survives (core/envelope.hpp), set against the scenario's own
+// centre-of-gravity step or tilt knock `scenario`.
+Section envelope_section(const Envelope& envelope, const Scenario& scenario);
 
 // The compiled firmware's run in simavr (`boram-simrig --trace`, the file
 // `trace`) beside the host simulation `host` of the same scenario.

@@ -17,6 +17,7 @@
 #include <cstring>
 #include <thread>
 
+#include "core/envelope.hpp"
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
 #include "io/experiment.hpp"
@@ -47,8 +48,10 @@ struct Options {
   bool fast = false;
   double duration_s = 0;
   std::uint64_t seed = 1;
-  std::string trace;     // balance: run the scenario, write the plant's trace here
-  std::string scenario;  // balance: a scenario file (default: the paper's section 10)
+  std::string trace;      // balance: run the scenario, write the plant's trace here
+  std::string scenario;   // balance: a scenario file (default: the paper's section 10)
+  bool envelope = false;  // balance: the envelope of the compiled firmware
+  double envelope_resolution = 0.02;
 };
 
 // A pseudo-terminal in raw mode, its slave linked at `link`.
@@ -137,6 +140,41 @@ int run_scenario(const Options& o, boram::simrig::Rig& rig) {
   return run.stayed_up ? 0 : 1;
 }
 
+// --apparatus balance --envelope: core/envelope.hpp's search, each run the
+// compiled firmware from its reset on a fresh rig through
+// envelope_scenario(kind, size). Exit 0 when it stands still undisturbed.
+int run_envelope(const Options& o, const boram::RobotParams& robot,
+                 const boram::SimulationParams& sim, const boram::simrig::RigOptions& ro) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const boram::Envelope e = boram::search_envelope(
+      [&](boram::EnvelopeKind kind, double size) {
+        boram::simrig::Rig rig(o.firmware, robot, sim, ro);
+        return boram::simrig::run_balance(rig, boram::envelope_scenario(kind, size)).stayed_up;
+      },
+      o.envelope_resolution);
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (!e.stands_still) {
+    fmt::print("envelope: the robot does not stand still undisturbed (no envelope)\n");
+    return 1;
+  }
+  auto row = [](const char* what, const boram::EnvelopeBound& b, const char* unit) {
+    fmt::print("  {:<28} {:.4g} {} {}\n", what, b.largest_survived, unit,
+               b.capped ? std::string("(the search's cap: stayed up)")
+                        : fmt::format("(falls at {:.4g})", b.smallest_fallen));
+  };
+  fmt::print(
+      "envelope of the compiled firmware (each disturbance alone, {:g} s after standing "
+      "still, {:g} s runs, to {:g} %):\n",
+      boram::kEnvelopeStart_s, boram::kEnvelopeDuration_s, 100 * o.envelope_resolution);
+  row("tilt knock", e.tilt_rad, "rad");
+  row("centre-of-gravity shift", e.cg_shift_rad, "rad");
+  row(fmt::format("push ({:g} s body-rate pulse)", boram::kEnvelopePushWidth_s).c_str(),
+      e.push_rad_s, "rad/s");
+  fmt::print(stderr, "boram-simrig: {} runs in simavr in {:.1f} s\n", e.runs, wall);
+  return 0;
+}
+
 int run(const Options& o) {
   boram::ParamSet params = boram::ParamSet::load(o.plant);
   for (const auto& w : params.warnings()) fmt::print(stderr, "warning: {}\n", w);
@@ -164,6 +202,7 @@ int run(const Options& o) {
   } else {
     ro.apparatus.kind = boram::ApparatusKind::kBalance;
   }
+  if (o.envelope) return run_envelope(o, robot, sim, ro);
   boram::simrig::Rig rig(o.firmware, robot, sim, ro);
   if (!o.trace.empty()) return run_scenario(o, rig);
 
@@ -342,10 +381,26 @@ int main(int argc, char** argv) {
                  "balance with --trace: scenario file (default: the paper's section 10)")
       ->check(CLI::ExistingFile)
       ->needs(trace);
+  auto* envelope = app.add_flag(
+      "--envelope", o.envelope,
+      "balance: find the largest tilt knock, centre-of-gravity shift and push the compiled "
+      "firmware survives, each alone, 1 s after standing still (as boram simulate --envelope; "
+      "use the firmware built without --scenario, which makes no reference step)");
+  app.add_option("--envelope-resolution", o.envelope_resolution,
+                 "--envelope: stop when the smallest size that fell is within this fraction of "
+                 "the largest that stayed up (default 0.02)")
+      ->check(CLI::Range(0.001, 1.0))
+      ->needs(envelope);
   pty->excludes(trace);
+  envelope->excludes(pty)->excludes(trace);
   try {
     app.parse(argc, argv);
-    if (o.trace.empty() && o.pty.empty()) throw CLI::RequiredError("--pty (or --trace)");
+    if (o.trace.empty() && o.pty.empty() && !o.envelope) {
+      throw CLI::RequiredError("--pty (or --trace, or --envelope)");
+    }
+    if (o.envelope && o.apparatus != "balance") {
+      throw CLI::ValidationError("--envelope", "needs --apparatus balance");
+    }
     if (o.emf_divider_gain > 0 && o.apparatus != "drop-weight") {
       throw CLI::ValidationError("--emf-divider-gain", "needs --apparatus drop-weight");
     }
