@@ -377,8 +377,7 @@ TorqueSpeedCurve curve_header(const TorqueSpeedRun& run, const StepData& d) {
 // from-rest fit's squared residual and puts the wheel above
 // kCoastingFraction of its final speed at the step's first row. A drive whose
 // spin-up is not eq. 26's exponential gains less (the bundled logs: 0.51 and
-// 0.85).
-
+// 0.85). The parameters and t0's bound are left as the from-rest fit had them.
 void check_not_mid_spin_up(ceres::Problem& problem, const ceres::Solver::Summary& from_rest,
                            const StepData& d, double t_lo, double* wT, double* theta0, double* t0) {
   const std::array<double, 2> wT_rest = {wT[0], wT[1]};
@@ -480,8 +479,9 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
 // theta = theta0 + w0 tau + a tau^2 / 2 (tau = t - start_s), whatever the
 // drive: from rest, w0 = 0. Least squares gives w0 and its deviation (the
 // residual's, at least the encoder's quantisation q / sqrt(12)). Refused when
-// w0 is both significant (kCoastingSigmas) and large enough to bias the fit
-// (kCoastingFraction of the step's mean speed late in the step).
+// w0 is significant (kCoastingSigmas), large enough to bias the fit
+// (kCoastingFraction of the step's speed late in the step), and more than
+// the encoder could fake (kCoastingMinCounts over the window).
 constexpr std::size_t kCoastingMinRows = 10;
 constexpr double kCoastingMinCounts = 3;
 
