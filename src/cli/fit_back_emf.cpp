@@ -131,9 +131,7 @@ int run(const BackEmfOptionsCli& o) {
     IdentifiedUpdate update;
     update.values = {{"motor.measured_torque_constant_Nm_per_A", fit.K_Nm_per_A},
                      {"motor.measured_torque_constant_Nm_per_A_stddev", fit.K_Nm_per_A_stddev}};
-    std::vector<std::string> cpr_warnings;
-    workflow::record_encoder_cpr(update, {log}, cpr_warnings);
-    print_warnings(cpr_warnings);
+    print_warnings(workflow::record_encoder_cpr(update, {log}));
     update.provenance_name = "back_emf";
     update.provenance = {{"log", o.log},
                          {"wheel", wheel},

@@ -96,9 +96,7 @@ int run(const DropWeightOptionsCli& o) {
         {"motor.friction_torque_Nm_stddev", fit.friction_torque_Nm_stddev},
         {"motor.viscous_friction_Nm_s_per_rad", fit.viscous_friction_Nm_s_per_rad},
         {"motor.viscous_friction_Nm_s_per_rad_stddev", fit.viscous_friction_Nm_s_per_rad_stddev}};
-    std::vector<std::string> cpr_warnings;
-    workflow::record_encoder_cpr(update, {log}, cpr_warnings);
-    print_warnings(cpr_warnings);
+    print_warnings(workflow::record_encoder_cpr(update, {log}));
     update.provenance_name = "drop_weight";
     update.provenance = {{"log", o.log},
                          {"wheel", wheel},

@@ -207,9 +207,7 @@ int run(const FitMotorOptions& o) {
       }
     }
     update.strings = {{"drive_model.structure", to_string(best.structure)}};
-    std::vector<std::string> cpr_warnings;
-    workflow::record_encoder_cpr(update, logs, cpr_warnings);
-    print_warnings(cpr_warnings);
+    print_warnings(workflow::record_encoder_cpr(update, logs));
     update.provenance_name = "motor";
     update.provenance = {
         {"command", invocation()},

@@ -62,9 +62,7 @@ int run(const FitTorqueSpeedOptions& o) {
                      {"motor.torque_constant_Nm_per_A_stddev", r.K_Nm_per_A_stddev},
                      {"motor.resistance_ohm", r.R_ohm},
                      {"motor.resistance_ohm_stddev", r.R_ohm_stddev}};
-    std::vector<std::string> cpr_warnings;
-    workflow::record_encoder_cpr(update, logs, cpr_warnings);
-    print_warnings(cpr_warnings);
+    print_warnings(workflow::record_encoder_cpr(update, logs));
     update.provenance_name = "torque_speed";
     update.provenance = {{"command", invocation()},
                          {"logs", joined(o.fit.logs)},

@@ -44,6 +44,20 @@ const char* const kCurveColours[] = {colour::kBlue,   colour::kVermillion, colou
                                      colour::kBlack,  colour::kGrey};
 const char* curve_colour(std::size_t i) { return kCurveColours[i % 8]; }
 
+// A measured rate for the figures: timed at the encoder's count changes over
+// at least kRateMinCounts counts and kRatePeriods sample periods, so that it
+// is within about 2 % of the rate, without bands one count apart.
+constexpr int kRateMinCounts = 3;
+constexpr double kRatePeriods = 50;
+double rate_interval_s(const std::vector<double>& t) {
+  return t.size() > 1 ? kRatePeriods * (t.back() - t.front()) / static_cast<double>(t.size() - 1)
+                      : 0.0;
+}
+TimedRates measured_rate(const std::vector<double>& t, const std::vector<double>& angle_rad,
+                         double quantum_rad) {
+  return count_timed_rate(t, angle_rad, quantum_rad, kRateMinCounts, rate_interval_s(t));
+}
+
 std::string duty_label(const TorqueSpeedCurve& c) {
   return fmt::format("duty {:.1f} %", 100 * c.duty);
 }
@@ -243,12 +257,8 @@ plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
     model_rate[i] = drop_weight_fitted_rate(t[i], fit);
     residual[i] = (theta[i] - model[i]) / fit.quantum_rad;
   }
-  // The measured rate, timed over at least 3 counts and 50 sample periods:
-  // within 2 % of the rate, without the bands of one count per fixed window.
   double peak_rad_s = std::abs(fit.accel_rad_s2 * (fit.detach_time_s - fit.release_time_s));
-  const double interval_s =
-      t.size() > 1 ? 50 * (t.back() - t.front()) / static_cast<double>(t.size() - 1) : 0.0;
-  const TimedRates rate = count_timed_rate(t, theta, fit.quantum_rad, 3, interval_s);
+  const TimedRates rate = measured_rate(t, theta, fit.quantum_rad);
 
   std::vector<plot::VerticalLine> events = {{fit.release_time_s, "release", colour::kGreen},
                                             {fit.detach_time_s, "detach", colour::kVermillion},
@@ -275,9 +285,9 @@ plot::Figure drop_weight(const DropWeightFit& fit, const EncoderTrace& trace,
   // Headroom above the data for the legend.
   rates.y = Axis{"wheel rate ω", "rad/s", std::nullopt, 1.45 * peak_rad_s, false};
   rates.vlines = events;
-  rates.series.push_back(
-      plot::thinned(line(fmt::format("measured (≥ 3 counts, ≥ {:.0f} ms)", 1000 * interval_s),
-                         rate.t_s, rate.rate_rad_s, colour::kBlack, Style::kPoints)));
+  rates.series.push_back(plot::thinned(line(
+      fmt::format("measured (≥ {} counts, ≥ {:.0f} ms)", kRateMinCounts, 1000 * rate_interval_s(t)),
+      rate.t_s, rate.rate_rad_s, colour::kBlack, Style::kPoints)));
   rates.series.push_back(plot::thinned(
       line("fitted model: slopes a1, a2", t, model_rate, colour::kBlue, Style::kLine, 2)));
 
@@ -344,12 +354,7 @@ plot::Figure torque_speed(const std::vector<TorqueSpeedRun>& runs,
     auto run = std::find_if(runs.begin(), runs.end(),
                             [&](const TorqueSpeedRun& r) { return r.source == c.source; });
     if (run != runs.end()) {
-      // Timed over at least 3 counts and 50 sample periods: within 2 %.
-      const double interval_s = run->t_s.size() > 1 ? 50 * (run->t_s.back() - run->t_s.front()) /
-                                                          static_cast<double>(run->t_s.size() - 1)
-                                                    : 0.0;
-      const TimedRates rate =
-          count_timed_rate(run->t_s, run->angle_rad, run->encoder_resolution_rad, 3, interval_s);
+      const TimedRates rate = measured_rate(run->t_s, run->angle_rad, run->encoder_resolution_rad);
       Series measured = line("", {}, {}, col, Style::kPoints);
       Series fitted = line(name, {}, {}, col, Style::kLine, 2);
       for (std::size_t k = 0; k < rate.t_s.size(); ++k) {

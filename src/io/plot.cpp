@@ -126,9 +126,6 @@ int base_font(Format format) {
   return 12;
 }
 
-// The corner of the panel where a legend of the panel's named series covers
-// the fewest samples, estimated in data coordinates from the series' extent
-// (or the fixed axis ranges).
 // Where the panel's text lies, in panel fractions: its notes, each vertical
 // line's label (at the top, right of the line) and each horizontal line's
 // label (at the left, under the line).
@@ -147,6 +144,9 @@ std::vector<Note> text_in_panel(const Panel& p, double x0, double x1, double y0,
   return text;
 }
 
+// The corner of the panel where a legend of the panel's named series covers
+// the fewest samples, estimated in data coordinates from the series' extent
+// (or the fixed axis ranges).
 std::string auto_key(const Panel& p) {
   double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
   std::size_t rows = 0, longest = 0;
@@ -182,6 +182,7 @@ std::string auto_key(const Panel& p) {
                             {"top center", 0.5 - w / 2, 1 - h},
                             {"bottom right", 1 - w, 0},
                             {"bottom left", 0, 0}};
+  const std::vector<Note> text = text_in_panel(p, x0, x1, y0, y1);
   const char* best = "top right";
   std::size_t best_count = SIZE_MAX;
   for (const Corner& c : corners) {
@@ -205,7 +206,7 @@ std::string auto_key(const Panel& p) {
     }
     // Text (notes, and the labels of vertical and horizontal lines): a key
     // over any of it is worse than over any number of points.
-    for (const Note& note : text_in_panel(p, x0, x1, y0, y1)) {
+    for (const Note& note : text) {
       double nw = 0.55 * static_cast<double>(note.text.size()) / 50.0;
       bool apart = note.x > c.fx + w || note.x + nw < c.fx || note.y - 0.06 > c.fy + h ||
                    note.y + 0.06 < c.fy;

@@ -36,11 +36,13 @@ std::optional<int> logs_encoder_cpr(const std::vector<Log>& logs,
   return logs.front().encoder_cpr;
 }
 
-void record_encoder_cpr(IdentifiedUpdate& update, const std::vector<Log>& logs,
-                        std::vector<std::string>& warnings) {
+std::vector<std::string> record_encoder_cpr(IdentifiedUpdate& update,
+                                            const std::vector<Log>& logs) {
+  std::vector<std::string> warnings;
   if (const std::optional<int> cpr = logs_encoder_cpr(logs, warnings)) {
     update.integers.push_back({"sensors.encoder_cpr", *cpr});
   }
+  return warnings;
 }
 
 }  // namespace boram::workflow

@@ -23,8 +23,7 @@ HeaderSensors header_sensors(const ParamSet& params, std::vector<std::string>& w
 // agree; else nothing, with a warning naming two logs that disagree.
 std::optional<int> logs_encoder_cpr(const std::vector<Log>& logs,
                                     std::vector<std::string>& warnings);
-// Adds it to a fit's update of identified.toml.
-void record_encoder_cpr(IdentifiedUpdate& update, const std::vector<Log>& logs,
-                        std::vector<std::string>& warnings);
+// Adds it to a fit's update of identified.toml; returns the warnings.
+std::vector<std::string> record_encoder_cpr(IdentifiedUpdate& update, const std::vector<Log>& logs);
 
 }  // namespace boram::workflow
