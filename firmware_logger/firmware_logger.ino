@@ -176,12 +176,13 @@ ISR(TIMER1_COMPA_vect) {
     pending.duty_left = duty_now;
     pending.duty_right = duty_now;
     uint8_t flags = (uint8_t)(step_index << BP_FLAG_STEP_SHIFT);
-    /* Drop-weight and IMU runs never drive: the driver stays as start_run's
+    /* Drop-weight, IMU and swing runs never drive: the driver stays as start_run's
      * motors_off() left it, enables driven low, outputs off. That brakes least:
      * current flows only through the L293D's clamp diodes, once the back-emf
      * K w exceeds the supply plus two diode drops (docs/drop-weight.md says
      * when to unplug the motor leads). Zero duty would brake (short). */
-    if (config.experiment != BP_EXP_DROP_WEIGHT && config.experiment != BP_EXP_IMU) {
+    if (config.experiment != BP_EXP_DROP_WEIGHT && config.experiment != BP_EXP_IMU &&
+        config.experiment != BP_EXP_SWING) {
       flags |= BP_FLAG_DRIVER_ON;
     }
     if (resting) flags |= BP_FLAG_RESTING;
@@ -238,7 +239,7 @@ static uint16_t free_ram(void) {
 static uint8_t configure(const struct bp_configure* c) {
   const uint16_t received = segments_received;
   segments_received = 0;  // a schedule serves one CONFIGURE
-  if (c->experiment > BP_EXP_VALIDATION || c->pwm > BP_PWM_3921_HZ || c->sample_rate_hz < 31 ||
+  if (c->experiment > BP_EXP_SWING || c->pwm > BP_PWM_3921_HZ || c->sample_rate_hz < 31 ||
       c->sample_rate_hz > 10000) {
     return 0;
   }

@@ -26,7 +26,9 @@
 
 #include "background_program.hpp"
 #include "cli_runner.hpp"
+#include "core/plant.hpp"
 #include "io/log.hpp"
+#include "io/params.hpp"
 
 namespace boram::testing {
 namespace capture_simrig_test {
@@ -315,6 +317,244 @@ TEST(CaptureSimrig, ValidationRunFollowsTheSchedule) {
     ++checked;
   }
   EXPECT_GE(checked, 6);
+}
+
+// The swing test (docs/swing.md): the period of a frictionless pendulum of
+// inertia `inertia_kgm2` about its pivot and gravity moment `moment_Nm`
+// (M g l), let go from rest `amplitude_rad` from hanging straight down:
+// T = 4 sqrt(I / (M g l)) K(k), k = sin(A / 2), with the complete elliptic
+// integral K(k) = pi / (2 AGM(1, sqrt(1 - k^2))), exact for any amplitude.
+double pendulum_period_s(double inertia_kgm2, double moment_Nm, double amplitude_rad) {
+  const double k = std::sin(amplitude_rad / 2);
+  double a = 1, b = std::sqrt(1 - k * k);
+  for (int i = 0; i < 30 && std::abs(a - b) > 1e-15; ++i) {
+    const double mean = (a + b) / 2;
+    b = std::sqrt(a * b);
+    a = mean;
+  }
+  return 4 * std::sqrt(inertia_kgm2 / moment_Nm) * kPi / (2 * a);
+}
+
+// What a swing log shows: when the encoders first moved, which way, how far
+// the first swing went, and the period from the encoder's upward crossings
+// of its mean (the same count level each time, so the counts' quantisation
+// delays every crossing alike and the differences are exact to a sample).
+struct SwingSeen {
+  double moved_t_s = -1;        // the first row whose count differs from the first row's
+  std::int64_t first_step = 0;  // the count change at that row
+  double first_peak = 0;        // the extreme of the first half swing, in counts from the start
+  double period_s = 0;          // mean of the first `swings` periods
+  int swings = 0;
+};
+
+SwingSeen see_swing(const Log& l, int swings) {
+  SwingSeen s;
+  const std::vector<std::int64_t>& e = l.enc_left;
+  std::size_t start = 0;
+  while (start < e.size() && e[start] == e.front()) ++start;
+  if (start == e.size()) return s;
+  s.moved_t_s = l.t_s[start];
+  s.first_step = e[start] - e.front();
+  double mean = 0;
+  for (std::size_t i = start; i < e.size(); ++i) mean += static_cast<double>(e[i]);
+  mean /= static_cast<double>(e.size() - start);
+  std::vector<double> up;
+  for (std::size_t i = start + 1; i < e.size(); ++i) {
+    if (static_cast<double>(e[i - 1]) < mean && static_cast<double>(e[i]) >= mean) {
+      up.push_back((l.t_s[i - 1] + l.t_s[i]) / 2);
+    }
+  }
+  // The first half swing ends at the first downward crossing after the first peak.
+  for (std::size_t i = start; i < e.size(); ++i) {
+    const double v = static_cast<double>(e[i] - e.front());
+    if (std::abs(v) > std::abs(s.first_peak)) s.first_peak = v;
+    if (!up.empty() && l.t_s[i] > up[0] && static_cast<double>(e[i]) < mean) break;
+  }
+  if (static_cast<int>(up.size()) > swings) {
+    s.swings = swings;
+    s.period_s = (up[static_cast<std::size_t>(swings)] - up[0]) / swings;
+  }
+  return s;
+}
+
+// The rig's swing apparatus (boram-simrig --apparatus swing) through the
+// logging firmware (experiment 5: motors off, every channel logged) and
+// boram capture: the paper's robot, plain body, held 0.8 rad from hanging
+// straight down and let go 1 s after logging starts. The encoders sit still
+// until the release, then the body swings with the large-amplitude period of
+// the plant's pendulum (I_axle = I + M l^2 + the drives' 2 (J - m r^2 / 2),
+// moment M g l; computed here in closed form, friction ignored) to 2 %, and
+// nearer it than the small-angle period (4 % shorter at 0.8 rad); the first
+// motion is theta falling towards pi, so the counts rise (enc = -(theta -
+// theta_0) cpr / 2 pi) to 2 x 0.8 rad of counts; the gyro reads the body's
+// rate falling and the accelerometer the held deflection.
+TEST(CaptureSimrig, SwingRunLogsThePendulumFromItsRelease) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  const double deflection = 0.8, release_s = 1.0;
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
+              "--apparatus", "swing", "--deflection-rad", fmt::format("{}", deflection),
+              "--release-after-s", fmt::format("{}", release_s), "--fast"});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string exp = write(dir.file("swing.toml"),
+                                "format = \"boram-experiment/1\"\nexperiment = \"swing\"\n"
+                                "sample_rate_hz = 500\nduration_s = 5\n");
+  const std::string log_path = dir.file("swing.csv");
+  RunResult cap = run_boram(
+      {"capture", "--port", pty, "--experiment", exp, "-o", log_path, "--params", kRobot});
+  ASSERT_EQ(cap.exit_code, 0) << cap.err;
+  EXPECT_EQ(rig.stop(), 0);
+  expect_clean_log(log_path, 2500);
+  const Log l = read_log(log_path);
+  EXPECT_EQ(l.experiment, "swing");
+  EXPECT_EQ(l.meta("added_mass_kg").value_or("?"), "0");
+  EXPECT_EQ(l.meta("added_mass_distance_m").value_or("?"), "0");
+  ASSERT_EQ(l.encoder_cpr, 128);
+  ASSERT_EQ(l.enc_right.size(), l.rows());
+  ASSERT_EQ(l.gyro.size(), l.rows());
+  for (std::size_t i = 0; i < l.rows(); ++i) {
+    ASSERT_EQ(l.enc_left[i], l.enc_right[i]) << "row " << i << ": both wheels are clamped";
+    ASSERT_EQ(l.duty_left[i], 0) << "row " << i;
+  }
+  const double counts_per_rad = l.encoder_cpr / (2 * kPi);
+
+  // Held still until the release (the log's t_s starts one sample after the
+  // rig's logging start).
+  const SwingSeen s = see_swing(l, 3);
+  EXPECT_EQ(l.enc_left.front(), 0);
+  EXPECT_GT(s.moved_t_s, release_s - 0.01);
+  EXPECT_LT(s.moved_t_s, release_s + 0.05);
+  // Before it: the accelerometer says theta = pi + deflection (eq. 21,
+  // theta = atan2(ax, -ay), each count read at its middle), the gyro is
+  // steady.
+  const double zero = 512;  // 2.5 V of the 5 V reference
+  std::vector<double> held_gyro;
+  for (std::size_t i = 0; i < l.rows() && l.t_s[i] < release_s - 0.05; ++i) {
+    const double ax = l.accel_x[i] + 0.5 - zero, ay = l.accel_y[i] + 0.5 - zero;
+    double theta = std::atan2(ax, -ay);
+    if (theta < 0) theta += 2 * kPi;
+    EXPECT_NEAR(theta, kPi + deflection, 0.02) << "row " << i;
+    held_gyro.push_back(l.gyro[i]);
+  }
+  ASSERT_GT(held_gyro.size(), 400u);
+  const double gyro_rest = held_gyro.front();
+  for (double g : held_gyro) EXPECT_EQ(g, gyro_rest);
+
+  // The first motion: theta decreases towards pi, so enc increases, and the
+  // gyro (null + sensitivity theta_dot) falls below its rest reading.
+  EXPECT_EQ(s.first_step, 1);
+  double gyro_after = 0;
+  int n_after = 0;
+  for (std::size_t i = 0; i < l.rows(); ++i) {
+    if (l.t_s[i] >= s.moved_t_s && l.t_s[i] < s.moved_t_s + 0.1) {
+      gyro_after += l.gyro[i];
+      ++n_after;
+    }
+  }
+  ASSERT_GT(n_after, 0);
+  EXPECT_LT(gyro_after / n_after, gyro_rest - 20);
+  // The first swing reaches the other side: theta = pi - deflection, enc =
+  // 2 deflection cpr / 2 pi (less the friction's loss, under a count).
+  EXPECT_NEAR(s.first_peak, 2 * deflection * counts_per_rad, 1.5);
+
+  // The period, against the plant's pendulum.
+  const RobotParams robot = robot_params(ParamSet::load({kRobot}));
+  const double inertia = swing_inertia_kgm2(robot);
+  const double moment = robot.body_mass_kg * robot.gravity_m_s2 * robot.body_cg_distance_m;
+  const double large = pendulum_period_s(inertia, moment, deflection);
+  const double small = 2 * kPi * std::sqrt(inertia / moment);
+  ASSERT_EQ(s.swings, 3) << "too few swings in the log";
+  RecordProperty("swing_period_s", fmt::format("{:.5f}", s.period_s));
+  RecordProperty("pendulum_period_s", fmt::format("{:.5f}", large));
+  EXPECT_NEAR(s.period_s, large, 0.02 * large) << "small-angle period " << small;
+  EXPECT_LT(std::abs(s.period_s - large), std::abs(s.period_s - small));
+}
+
+// The rig and `boram capture` read one swing experiment file: a 0.1 kg mass
+// 0.12 m from the axle, held 0.6 rad out for hold_s = 0.5 s, none of it a
+// flag. The log carries the added mass; the body swings with the period of
+// the plain body's pendulum plus the point mass (I_axle + m d^2, M g l +
+// m g d: the parallel axes, computed here without core/synth's
+// with_added_mass). Refused: a swing flag without the swing apparatus, a
+// deflection out of (0, 2.5), a mass without its distance, a file of
+// another experiment.
+TEST(CaptureSimrig, TheRigTakesItsSwingSetUpFromTheExperimentFile) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  const double mass = 0.1, distance = 0.12, deflection = 0.6, hold = 0.5;
+  const std::string exp =
+      write(dir.file("swing-mass.toml"),
+            fmt::format("format = \"boram-experiment/1\"\nexperiment = \"swing\"\n"
+                        "sample_rate_hz = 500\nduration_s = 4\nadded_mass_kg = {}\n"
+                        "added_mass_distance_m = {}\ndeflection_rad = {}\nhold_s = {}\n",
+                        mass, distance, deflection, hold));
+  {
+    Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
+                "--apparatus", "swing", "--experiment", exp, "--fast"});
+    ASSERT_EQ(rig.first_line(10), "ready " + pty);
+    const std::string log_path = dir.file("swing-mass.csv");
+    RunResult cap = run_boram(
+        {"capture", "--port", pty, "--experiment", exp, "-o", log_path, "--params", kRobot});
+    ASSERT_EQ(cap.exit_code, 0) << cap.err;
+    EXPECT_EQ(rig.stop(), 0);
+    expect_clean_log(log_path, 1900);
+    const Log l = read_log(log_path);
+    EXPECT_EQ(l.experiment, "swing");
+    EXPECT_NEAR(l.meta_number("added_mass_kg").value_or(-1), mass, 1e-12);
+    EXPECT_NEAR(l.meta_number("added_mass_distance_m").value_or(-1), distance, 1e-12);
+    const SwingSeen s = see_swing(l, 3);
+    EXPECT_GT(s.moved_t_s, hold - 0.01);
+    EXPECT_LT(s.moved_t_s, hold + 0.05);
+    EXPECT_EQ(s.first_step, 1);
+    EXPECT_NEAR(s.first_peak, 2 * deflection * l.encoder_cpr / (2 * kPi), 1.5);
+    const RobotParams robot = robot_params(ParamSet::load({kRobot}));
+    const double g = robot.gravity_m_s2;
+    const double inertia = swing_inertia_kgm2(robot) + mass * distance * distance;
+    const double moment = (robot.body_mass_kg * robot.body_cg_distance_m + mass * distance) * g;
+    const double large = pendulum_period_s(inertia, moment, deflection);
+    ASSERT_EQ(s.swings, 3) << "too few swings in the log";
+    RecordProperty("swing_mass_period_s", fmt::format("{:.5f}", s.period_s));
+    RecordProperty("pendulum_mass_period_s", fmt::format("{:.5f}", large));
+    EXPECT_NEAR(s.period_s, large, 0.02 * large);
+    // The plain body's period is 5 % longer: the mass was really added.
+    const double plain = pendulum_period_s(
+        swing_inertia_kgm2(robot), robot.body_mass_kg * robot.body_cg_distance_m * g, deflection);
+    EXPECT_LT(std::abs(s.period_s - large), std::abs(s.period_s - plain));
+  }
+  auto simrig = [&](std::vector<std::string> more) {
+    std::vector<std::string> args = {"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot,
+                                     "--pty",      dir.file("x.pty")};
+    args.insert(args.end(), more.begin(), more.end());
+    return run_program(BORAM_SIMRIG_EXE, args);
+  };
+  auto one_error_line = [](const RunResult& r, int code, const std::string& start) {
+    EXPECT_EQ(r.exit_code, code) << r.err;
+    EXPECT_EQ(r.err.rfind("error: " + start, 0), 0u) << r.err;
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
+  };
+  // Usage errors (exit 2), as the rig's other flags.
+  for (const char* flag : {"--deflection-rad", "--added-mass-kg", "--added-mass-distance-m"}) {
+    one_error_line(simrig({"--apparatus", "drop-weight", flag, "0.5"}), 2, flag);
+  }
+  for (const char* bad : {"0", "2.5", "-0.1", "nan"}) {
+    one_error_line(simrig({"--apparatus", "swing", "--deflection-rad", bad}), 2,
+                   "--deflection-rad");
+  }
+  one_error_line(simrig({"--apparatus", "free", "--experiment", exp}), 2, "--experiment");
+  // The set-up itself (exit 1): a mass without its distance, from the flags
+  // or a flag over the file; a file of another experiment.
+  one_error_line(simrig({"--apparatus", "swing", "--added-mass-kg", "0.1"}), 1,
+                 "added mass 0.1 kg");
+  one_error_line(simrig({"--apparatus", "swing", "--experiment", exp, "--added-mass-kg", "0"}), 1,
+                 "added mass 0 kg at 0.12 m");
+  const std::string imu = write(dir.file("imu.toml"),
+                                "format = \"boram-experiment/1\"\nexperiment = \"imu\"\n"
+                                "sample_rate_hz = 500\nduration_s = 1\n");
+  one_error_line(simrig({"--apparatus", "swing", "--experiment", imu}), 1,
+                 imu + ": experiment = 'imu', not swing");
+  one_error_line(simrig({"--apparatus", "drop-weight", "--experiment", exp}), 1,
+                 exp + ": experiment = 'swing', not drop-weight");
+  EXPECT_FALSE(std::filesystem::exists(dir.file("x.pty")));
 }
 
 // A run cut short keeps every row received, and the file is a valid log:

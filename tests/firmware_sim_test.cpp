@@ -177,16 +177,19 @@ TEST(FirmwareSim, AdcChannelsMapAsSpecified) {
     for (int ch = 0; ch < 3; ++ch) b.rig.set_adc_counts(ch + 1, v[ch]);
     b.rig.set_adc_counts(0, 512);
     b.run_s(0.002);  // a full round of conversions (3 x 104 us)
-    b.messages.clear();
-    b.configure(make_config(BP_EXP_IMU, 500, 3));
-    b.send(BP_START);
-    ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.1).has_value());
-    auto samples = b.of_type(BP_SAMPLE);
-    ASSERT_EQ(samples.size(), 3u);
-    for (const auto& m : samples) {
-      EXPECT_EQ(m.u.sample.accel_x, v[0]);
-      EXPECT_EQ(m.u.sample.accel_y, v[1]);
-      EXPECT_EQ(m.u.sample.gyro, v[2]);
+    // The swing test logs every channel as an imu run does.
+    for (std::uint8_t experiment : {std::uint8_t{BP_EXP_IMU}, std::uint8_t{BP_EXP_SWING}}) {
+      b.messages.clear();
+      b.configure(make_config(experiment, 500, 3));
+      b.send(BP_START);
+      ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.1).has_value());
+      auto samples = b.of_type(BP_SAMPLE);
+      ASSERT_EQ(samples.size(), 3u) << int{experiment};
+      for (const auto& m : samples) {
+        EXPECT_EQ(m.u.sample.accel_x, v[0]) << int{experiment};
+        EXPECT_EQ(m.u.sample.accel_y, v[1]) << int{experiment};
+        EXPECT_EQ(m.u.sample.gyro, v[2]) << int{experiment};
+      }
     }
   }
   // Millivolts straight in: simavr's conversion.
@@ -218,7 +221,7 @@ TEST(FirmwareSim, EmfOptionSamplesA5InPlaceOfTheGyroInDropWeightRunsOnly) {
   b.run_s(0.002);
   bp_configure c = make_config(BP_EXP_DROP_WEIGHT, 500, 4);
   c.options = BP_OPT_EMF_A5;
-  for (std::uint8_t other : {BP_EXP_TORQUE_SPEED, BP_EXP_IMU, BP_EXP_VALIDATION}) {
+  for (std::uint8_t other : {BP_EXP_TORQUE_SPEED, BP_EXP_IMU, BP_EXP_VALIDATION, BP_EXP_SWING}) {
     bp_configure bad = c;
     bad.experiment = other;
     if (other == BP_EXP_TORQUE_SPEED) {
@@ -316,15 +319,16 @@ TEST(FirmwareSim, PwmRegistersHoldTheCommandedDutyAtBothFrequencies) {
   }
 }
 
-// Drop-weight and IMU runs: the driver stays disabled all along, the state
+// Drop-weight, IMU and swing runs: the driver stays disabled all along, the state
 // that brakes least (docs/drop-weight.md): both enable pins driven low as
 // outputs (a floating TTL input would read high), the PWM disconnected from
 // them, so the L293D's outputs are off and current can flow only through its
 // clamp diodes. The rig maps that to coast, not to brake.
-TEST(FirmwareSim, DropWeightAndImuKeepTheDriverDisabled) {
+TEST(FirmwareSim, DropWeightImuAndSwingKeepTheDriverDisabled) {
   constexpr int kDdrD = 0x2A, kPortD = 0x2B, kTccr0A = 0x44;
   constexpr std::uint8_t kEnables = (1 << 5) | (1 << 6);  // D5 1,2EN; D6 3,4EN
-  for (std::uint8_t experiment : {std::uint8_t{BP_EXP_DROP_WEIGHT}, std::uint8_t{BP_EXP_IMU}}) {
+  for (std::uint8_t experiment :
+       {std::uint8_t{BP_EXP_DROP_WEIGHT}, std::uint8_t{BP_EXP_IMU}, std::uint8_t{BP_EXP_SWING}}) {
     Board b;
     b.configure(make_config(experiment, 500, 50));
     int checked = 0;
@@ -615,6 +619,13 @@ TEST(FirmwareSim, RejectsBadConfigurationAndStartBeforeConfigure) {
   ASSERT_TRUE(err.has_value());
   EXPECT_EQ(err->u.error.code, BP_ERR_NOT_CONFIGURED);
   bp_configure c = make_config(BP_EXP_TORQUE_SPEED, 500, 0);  // no duties
+  b.send(BP_CONFIGURE, &c);
+  err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_BAD_CONFIG);
+  // An experiment past the last one the logger knows (BP_EXP_SWING).
+  c = make_config(BP_EXP_SWING + 1, 500, 10);
+  b.messages.clear();
   b.send(BP_CONFIGURE, &c);
   err = b.wait_for(BP_ERROR, 0.05);
   ASSERT_TRUE(err.has_value());

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -234,6 +235,87 @@ TEST(Plant, EnergyBalanceUnforcedFrictionless) {
     }
     EXPECT_GT(std::abs(plant.state().theta_rad), 0.5);  // it really moved
   }
+}
+
+// The swing test's apparatus (docs/swing.md): held by the axle with the
+// wheels clamped, the body hanging below it. Until release_weight() the body
+// stays where it was put, whatever the time; then, with no friction and the
+// motors coasting (their back-emf far below the clamp) or unplugged, it is a
+// free pendulum of inertia swing_inertia_kgm2 about the axle and its energy
+// 1/2 I_axle th_d^2 + M g l cos(theta) is conserved through many swings; the
+// encoders count -(theta - theta_0) cpr / 2 pi.
+TEST(Plant, SwingIsHeldUntilReleasedThenConservesEnergy) {
+  RobotParams p = paper();
+  p.friction_torque_Nm = 0;
+  Apparatus a;
+  a.kind = ApparatusKind::kSwing;
+  const double deflection = 0.8;
+  for (const DriveInput& in : {DriveInput::coasting(), DriveInput::disconnected()}) {
+    Plant plant(p, SimulationParams{}, a);
+    PlantState s;
+    s.theta_rad = kPi + deflection;
+    plant.set_state(s);
+    plant.reset_encoders();
+    const double e0 = plant.mechanical_energy_J();
+    EXPECT_NEAR(e0, -p.body_mass_kg * p.gravity_m_s2 * p.body_cg_distance_m * std::cos(deflection),
+                1e-12);
+    for (int k = 0; k < 10; ++k) plant.step(0.1, in);
+    EXPECT_NEAR(plant.state().t_s, 1.0, 1e-9);
+    EXPECT_EQ(plant.state().theta_rad, kPi + deflection);
+    EXPECT_EQ(plant.state().theta_dot_rad_s, 0);
+    EXPECT_EQ(plant.sense().encoder_counts[0], 0);
+    EXPECT_EQ(plant.sense().encoder_counts[1], 0);
+    EXPECT_FALSE(plant.state().weight_released);
+    plant.release_weight();
+    EXPECT_TRUE(plant.state().weight_released);
+    EXPECT_NEAR(plant.state().release_time_s, 1.0, 1e-9);
+    const double cpr = SimulationParams{}.sensors.encoder_cpr;
+    double lowest = plant.state().theta_rad, highest = lowest;
+    bool first = true;
+    for (int k = 0; k < 500; ++k) {  // 5 s: about six swings
+      plant.step(0.01, in);
+      const PlantState& now = plant.state();
+      if (first) {
+        EXPECT_LT(now.theta_dot_rad_s, 0);  // towards pi
+        first = false;
+      }
+      lowest = std::min(lowest, now.theta_rad);
+      highest = std::max(highest, now.theta_rad);
+      EXPECT_NEAR(plant.mechanical_energy_J(), e0, 1e-9 * std::abs(e0)) << k;
+      const double expected = -(now.theta_rad - (kPi + deflection)) * cpr / (2 * kPi);
+      for (int w = 0; w < 2; ++w) {
+        EXPECT_LE(std::abs(static_cast<double>(plant.sense().encoder_counts[w]) - expected),
+                  0.5 + 1e-9)
+            << k;
+      }
+    }
+    EXPECT_EQ(plant.state().motor_work_J, 0);
+    EXPECT_EQ(plant.state().friction_work_J, 0);
+    // It swung to the other side and back.
+    EXPECT_NEAR(lowest, kPi - deflection, 2e-3);  // sampled every 10 ms
+    EXPECT_NEAR(highest, kPi + deflection, 1e-6);
+  }
+}
+
+// With friction (tau_f on each wheel's bearing, turning against the body),
+// the mechanical energy falls by exactly the friction's work.
+TEST(Plant, SwingLosesTheFrictionsWork) {
+  RobotParams p = paper();
+  Apparatus a;
+  a.kind = ApparatusKind::kSwing;
+  Plant plant(p, SimulationParams{}, a);
+  PlantState s;
+  s.theta_rad = kPi + 0.5;
+  plant.set_state(s);
+  plant.release_weight();
+  const double e0 = plant.mechanical_energy_J();
+  for (int k = 0; k < 300; ++k) {
+    plant.step(0.01, DriveInput::disconnected());
+    EXPECT_NEAR(plant.mechanical_energy_J() - e0, plant.state().friction_work_J,
+                1e-9 * std::abs(e0))
+        << k;
+  }
+  EXPECT_LT(plant.state().friction_work_J, -1e-3);
 }
 
 // Linearised at the upright rest state, the nonlinear accelerations with the

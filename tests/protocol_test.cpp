@@ -170,6 +170,27 @@ TEST(Protocol, RoundTripEveryMessageType) {
   }
 }
 
+// Every experiment value goes through CONFIGURE unchanged, and the values
+// are the wire's (docs/protocol.md): a logger and a host built apart agree.
+TEST(Protocol, EveryExperimentRoundTripsThroughConfigure) {
+  EXPECT_EQ(BP_EXP_DROP_WEIGHT, 0);
+  EXPECT_EQ(BP_EXP_TORQUE_SPEED, 1);
+  EXPECT_EQ(BP_EXP_IMU, 2);
+  EXPECT_EQ(BP_EXP_FREE, 3);
+  EXPECT_EQ(BP_EXP_VALIDATION, 4);
+  EXPECT_EQ(BP_EXP_SWING, 5);
+  for (int experiment = BP_EXP_DROP_WEIGHT; experiment <= BP_EXP_SWING; ++experiment) {
+    bp_message m = configure_message();
+    m.u.configure.experiment = static_cast<std::uint8_t>(experiment);
+    const Bytes wire = encode(m);
+    bp_message back;
+    ASSERT_EQ(bp_decode(wire.data(), wire.size() - 1, &back), 1) << experiment;
+    EXPECT_EQ(back.u.configure.experiment, experiment);
+    EXPECT_EQ(std::memcmp(&back.u.configure, &m.u.configure, sizeof m.u.configure), 0)
+        << experiment;
+  }
+}
+
 // A full schedule (BP_MAX_SEGMENTS) goes in BP_SCHEDULE_CHUNK-segment frames
 // that fit the buffers every reader has (BP_MAX_WIRE), and comes back whole:
 // signed duties and 16-bit lengths.

@@ -68,6 +68,14 @@ CaptureSetup read_setup(const std::string& path, Experiment& x) {
     s.extra_metadata.emplace_back("load_mass_kg", fmt::format("{}", e.load_mass_kg));
     s.extra_metadata.emplace_back("pulley_radius_m", fmt::format("{}", e.pulley_radius_m));
   }
+  if (e.experiment == "swing") {
+    // The body that swung (docs/swing.md): the added mass and its distance
+    // from the axle, 0 and 0 for the plain body, always written so that the
+    // log alone says which run it is.
+    s.extra_metadata.emplace_back("added_mass_kg", fmt::format("{}", e.added_mass_kg));
+    s.extra_metadata.emplace_back("added_mass_distance_m",
+                                  fmt::format("{}", e.added_mass_distance_m));
+  }
   if (e.experiment == "drop-weight" && e.emf_divider_gain > 0) {
     // The back-emf channel (docs/drop-weight.md): A5 in place of the gyro.
     s.emf_a5 = true;

@@ -253,6 +253,8 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
     c.experiment = BP_EXP_TORQUE_SPEED;
   else if (setup.experiment == "imu")
     c.experiment = BP_EXP_IMU;
+  else if (setup.experiment == "swing")
+    c.experiment = BP_EXP_SWING;
   else if (setup.experiment == "free")
     c.experiment = BP_EXP_FREE;
   else if (setup.experiment == "validation")

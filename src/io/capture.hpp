@@ -18,7 +18,7 @@ namespace boram {
 
 // What the firmware is told to do, and what the log records about the set-up.
 struct CaptureSetup {
-  std::string experiment;  // drop-weight | torque-speed | validation | imu | free
+  std::string experiment;  // drop-weight | torque-speed | validation | imu | swing | free
   double sample_rate_hz = 500;
   double duration_s = 0;  // firmware time; 0: until the schedule ends
   double pwm_hz = 31370;  // 31370 or 3921

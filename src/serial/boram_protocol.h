@@ -48,7 +48,8 @@ enum bp_experiment {
   BP_EXP_TORQUE_SPEED = 1, /* duty steps with rests, both motors */
   BP_EXP_IMU = 2,          /* motors off */
   BP_EXP_FREE = 3,         /* duties[0] on both motors for the whole run */
-  BP_EXP_VALIDATION = 4    /* the BP_SCHEDULE segments in turn, no rests, both motors */
+  BP_EXP_VALIDATION = 4,   /* the BP_SCHEDULE segments in turn, no rests, both motors */
+  BP_EXP_SWING = 5         /* motors off, as BP_EXP_IMU (the swing test, docs/swing.md) */
 };
 
 enum bp_pwm { BP_PWM_31370_HZ = 0, BP_PWM_3921_HZ = 1 };
@@ -85,7 +86,7 @@ enum bp_finish_reason {
                                  the last segment (braked at duty 0) */
 #define BP_FLAG_PWM_3921 0x08 /* Timer0 prescaler 8 (3.92 kHz), else 31.37 kHz */
 /* Bits 4-7 with BP_FLAG_DRIVER_ON: torque-speed step index or validation
- * segment index (0-15). Without it (drop-weight, imu: no schedule) bit 4 is
+ * segment index (0-15). Without it (drop-weight, imu, swing: no schedule) bit 4 is
  * BP_FLAG_EMF_A5: the gyro field holds A5's reading, not A3's. */
 #define BP_FLAG_STEP_SHIFT 4
 #define BP_FLAG_EMF_A5 0x10

@@ -19,6 +19,7 @@
 
 #include "core/envelope.hpp"
 #include "core/error.hpp"
+#include "core/synth.hpp"
 #include "io/atomic_file.hpp"
 #include "io/experiment.hpp"
 #include "io/params.hpp"
@@ -43,7 +44,11 @@ struct Options {
   double load_mass_kg = 0.059, pulley_radius_m = 0.0293, drop_m = 0.5, release_after_s = 1.0;
   double emf_divider_gain = 0;  // > 0: the drop-weight wheel's motor on the A5 divider
   std::string wheel = "right";  // the paper's Table 2: the right motor
-  std::string experiment;       // drop-weight: the set-up from this file
+  std::string experiment;       // drop-weight, swing: the set-up from this file
+  // Swing (docs/swing.md): held this far from hanging straight down, let go
+  // release_after_s after logging starts; a point mass added on the body's
+  // axis (0 and 0: the plain body).
+  double deflection_rad = 0.8, added_mass_kg = 0, added_mass_distance_m = 0;
   std::string motor_leads = "connected";
   bool fast = false;
   double duration_s = 0;
@@ -178,7 +183,7 @@ int run_envelope(const Options& o, const boram::RobotParams& robot,
 int run(const Options& o) {
   boram::ParamSet params = boram::ParamSet::load(o.plant);
   for (const auto& w : params.warnings()) fmt::print(stderr, "warning: {}\n", w);
-  const boram::RobotParams robot = boram::robot_params(params);
+  boram::RobotParams robot = boram::robot_params(params);
   boram::SimulationParams sim = boram::simulation_params(params);
   boram::simrig::RigOptions ro;
   ro.seed = o.seed;
@@ -199,6 +204,13 @@ int run(const Options& o) {
       sim.sensors.emf_wheel = ro.apparatus.wheel;
       ro.emf_wheel = ro.apparatus.wheel;
     }
+  } else if (o.apparatus == "swing") {
+    ro.apparatus.kind = boram::ApparatusKind::kSwing;
+    ro.release_after_s = o.release_after_s;
+    ro.swing_deflection_rad = o.deflection_rad;
+    // The IMU stays where it is on the body when the mass is added.
+    if (sim.sensors.imu_height_m < 0) sim.sensors.imu_height_m = robot.body_cg_distance_m;
+    robot = boram::with_added_mass(robot, o.added_mass_kg, o.added_mass_distance_m);
   } else {
     ro.apparatus.kind = boram::ApparatusKind::kBalance;
   }
@@ -303,18 +315,25 @@ int run(const Options& o) {
   return 0;
 }
 
-// The drop-weight set-up from the experiment file (--experiment), under any
-// flag given explicitly: the rig and `boram capture` read one file.
+// The drop-weight or swing set-up from the experiment file (--experiment),
+// under any flag given explicitly: the rig and `boram capture` read one file.
 void apply_experiment(const CLI::App& app, Options& o) {
   const boram::Experiment e = boram::read_experiment(o.experiment);
   for (const std::string& w : e.warnings) fmt::print(stderr, "warning: {}\n", w);
-  if (e.spec.experiment != "drop-weight") {
+  if (e.spec.experiment != o.apparatus) {
     throw boram::Error(
-        fmt::format("{}: experiment = '{}', not drop-weight", o.experiment, e.spec.experiment));
+        fmt::format("{}: experiment = '{}', not {}", o.experiment, e.spec.experiment, o.apparatus));
   }
   auto unless_given = [&app](const char* flag, auto& field, auto value) {
     if (app.get_option(flag)->count() == 0) field = value;
   };
+  if (o.apparatus == "swing") {
+    unless_given("--deflection-rad", o.deflection_rad, e.spec.deflection_rad);
+    unless_given("--release-after-s", o.release_after_s, e.spec.hold_s);
+    unless_given("--added-mass-kg", o.added_mass_kg, e.spec.added_mass_kg);
+    unless_given("--added-mass-distance-m", o.added_mass_distance_m, e.spec.added_mass_distance_m);
+    return;
+  }
   unless_given("--load-mass-kg", o.load_mass_kg, e.spec.load_mass_kg);
   unless_given("--pulley-radius-m", o.pulley_radius_m, e.spec.pulley_radius_m);
   unless_given("--drop-m", o.drop_m, e.spec.drop_m);
@@ -340,10 +359,15 @@ int main(int argc, char** argv) {
   app.add_option(
       "--experiment", o.experiment,
       "drop-weight: take the weight's mass, the rim, the fall, the release time, the wheel and "
-      "the back-emf divider from this experiment file (the one boram capture runs); a flag "
-      "given as well overrides it");
-  app.add_option("--apparatus", o.apparatus, "free | drop-weight | balance (default free)")
-      ->check(CLI::IsMember({"free", "drop-weight", "balance"}));
+      "the back-emf divider from this experiment file (the one boram capture runs); swing: the "
+      "deflection, the hold (hold_s, the release time) and the added mass; a flag given as well "
+      "overrides it");
+  app.add_option("--apparatus", o.apparatus,
+                 "free (clamped body, wheels free) | drop-weight | balance (standing on the "
+                 "floor) | swing (held by the axle, wheels clamped, the body hanging as a "
+                 "pendulum, let go from --deflection-rad after --release-after-s) "
+                 "(default free)")
+      ->check(CLI::IsMember({"free", "drop-weight", "balance", "swing"}));
   app.add_option("--load-mass-kg", o.load_mass_kg, "drop weight's mass [kg] (default 0.059)")
       ->check(CLI::PositiveNumber);
   app.add_option("--pulley-radius-m", o.pulley_radius_m,
@@ -352,8 +376,32 @@ int main(int argc, char** argv) {
   app.add_option("--drop-m", o.drop_m, "fall before the string leaves the rim [m] (default 0.5)")
       ->check(CLI::PositiveNumber);
   app.add_option("--release-after-s", o.release_after_s,
-                 "let the weight go this long after logging starts [s] (default 1)")
+                 "drop-weight, swing: let the weight (the body) go this long after logging "
+                 "starts [s] (default 1)")
       ->check(CLI::NonNegativeNumber);
+  auto* deflection =
+      app.add_option("--deflection-rad", o.deflection_rad,
+                     "swing: the body held this far from hanging straight down until let go "
+                     "[rad], in (0, 2.5) (default 0.8)")
+          ->check(CLI::Validator(
+              [](const std::string& v) -> std::string {
+                double x = 0;
+                if (!CLI::detail::lexical_cast(v, x) || !(x > 0 && x < 2.5)) {
+                  return "must be above 0 and below 2.5 rad";
+                }
+                return {};
+              },
+              "(0, 2.5)"));
+  auto* added_mass =
+      app.add_option("--added-mass-kg", o.added_mass_kg,
+                     "swing: a point mass added on the body's axis [kg] (default 0: the "
+                     "plain body; needs --added-mass-distance-m)")
+          ->check(CLI::NonNegativeNumber);
+  auto* added_distance =
+      app.add_option("--added-mass-distance-m", o.added_mass_distance_m,
+                     "swing: the added mass's distance from the axle along the body's axis [m] "
+                     "(default 0)")
+          ->check(CLI::NonNegativeNumber);
   app.add_option("--wheel", o.wheel,
                  "wheel the string is wound on: left | right (default right, the paper's Table 2)")
       ->check(CLI::IsMember({"left", "right"}));
@@ -407,8 +455,13 @@ int main(int argc, char** argv) {
     if (!o.trace.empty() && o.apparatus != "balance") {
       throw CLI::ValidationError("--trace", "needs --apparatus balance");
     }
-    if (!o.experiment.empty() && o.apparatus != "drop-weight") {
-      throw CLI::ValidationError("--experiment", "needs --apparatus drop-weight");
+    if (!o.experiment.empty() && o.apparatus != "drop-weight" && o.apparatus != "swing") {
+      throw CLI::ValidationError("--experiment", "needs --apparatus drop-weight or swing");
+    }
+    for (const CLI::Option* swing_only : {deflection, added_mass, added_distance}) {
+      if (swing_only->count() > 0 && o.apparatus != "swing") {
+        throw CLI::ValidationError(swing_only->get_name(), "needs --apparatus swing");
+      }
     }
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
@@ -424,6 +477,13 @@ int main(int argc, char** argv) {
   }
   try {
     if (!o.experiment.empty()) apply_experiment(app, o);
+    if ((o.added_mass_kg > 0) != (o.added_mass_distance_m > 0)) {
+      // Both from the flags, the file or a flag over the file.
+      throw boram::Error(fmt::format(
+          "added mass {} kg at {} m from the axle: give both positive (--added-mass-kg and "
+          "--added-mass-distance-m), or both 0 for the plain body",
+          o.added_mass_kg, o.added_mass_distance_m));
+    }
     return run(o);
   } catch (const boram::Error& e) {
     fmt::print(stderr, "error: {}\n", e.what());

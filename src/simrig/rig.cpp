@@ -12,6 +12,14 @@ Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParam
     : board_(elf), plant_(robot, sim, options.apparatus, options.seed), options_(options) {
   step_cycles_ = static_cast<std::uint64_t>(std::llround(options.step_s * kFcpuHz));
   if (step_cycles_ == 0) step_cycles_ = 1;
+  if (options.apparatus.kind == ApparatusKind::kSwing) {
+    // Held by hand at the deflection until let go; the encoders count from
+    // there (enc = -(theta - theta_0) cpr / 2 pi, the wheels clamped).
+    PlantState held;
+    held.theta_rad = kPi + options.swing_deflection_rad;
+    plant_.set_state(held);
+    plant_.reset_encoders();
+  }
   const SensorReading r = plant_.sense();
   for (int w = 0; w < 2; ++w) {
     count_[w] = r.encoder_counts[w];
@@ -26,8 +34,9 @@ void Rig::step() {
   if (logging_start_cycle_ == 0 && (board_.io_register(kTimsk1) & 0x02) != 0) {
     logging_start_cycle_ = now;
   }
-  if (!released_ && logging_start_cycle_ != 0 &&
-      options_.apparatus.kind == ApparatusKind::kDropWeight &&
+  const bool let_go = options_.apparatus.kind == ApparatusKind::kDropWeight ||
+                      options_.apparatus.kind == ApparatusKind::kSwing;
+  if (!released_ && logging_start_cycle_ != 0 && let_go &&
       static_cast<double>(now - logging_start_cycle_) / kFcpuHz >= options_.release_after_s) {
     plant_.release_weight();
     released_ = true;

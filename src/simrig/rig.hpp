@@ -18,8 +18,11 @@ namespace boram::simrig {
 
 struct RigOptions {
   Apparatus apparatus;
-  // Drop weight: let go this long after the firmware starts logging.
+  // Drop weight, swing: let go this long after the firmware starts logging.
   double release_after_s = 1.0;
+  // Swing (docs/swing.md): the body held this far from hanging straight
+  // down, theta = pi + swing_deflection_rad, until let go.
+  double swing_deflection_rad = 0.8;
   double step_s = 20e-6;   // plant step (320 cycles at 16 MHz)
   std::uint64_t seed = 1;  // the plant's noise (core/plant.hpp)
   // -1: that motor (left, right) wired the other way round at the L293D.
