@@ -84,7 +84,9 @@ TEST(Datasets, BundledLogsAreReproducedByTheirCommands) {
       {"imu", "4"},
       {"validation", "5"},
       {"drop-weight-emf", "6"},
-      {"torque-speed-31370-backward", "7"}};
+      {"torque-speed-31370-backward", "7"},
+      {"swing", "8"},
+      {"swing-added", "9"}};
   // Run from the dataset folder, as the README does, so that the recorded
   // relative paths match.
   for (const auto& [name, seed] : runs) {

@@ -69,6 +69,27 @@ TEST(Experiment, ReadsTheBundledFiles) {
   }
 }
 
+TEST(Experiment, ASwingsAddedMassComesWithItsDistance) {
+  const std::string base =
+      "format = \"boram-experiment/1\"\nexperiment = \"swing\"\nsample_rate_hz = 500\n"
+      "duration_s = 15\n";
+  EXPECT_EQ(error_of(base + "added_mass_kg = 0.1\n"),
+            "e.toml:5: key 'added_mass_kg' = 0.1: needs added_mass_distance_m and added_mass_kg "
+            "together (0 and 0 for the plain body)");
+  EXPECT_EQ(error_of(base + "added_mass_kg = 0.1\nadded_mass_distance_m = 0\n"),
+            "e.toml:6: key 'added_mass_distance_m' = 0: must be positive with a positive "
+            "added_mass_kg, and 0 with 0");
+  EXPECT_EQ(error_of(base + "deflection_rad = 3\n"),
+            "e.toml:5: key 'deflection_rad' = 3: must be below 2.5 rad");
+  EXPECT_EQ(error_of(base + "hold_s = 15\n"),
+            "e.toml:5: key 'hold_s' = 15: must come before the end (duration_s)");
+  const Experiment e =
+      parse_experiment(base + "added_mass_kg = 0.1\nadded_mass_distance_m = 0.12\n", "e.toml");
+  EXPECT_EQ(e.spec.added_mass_kg, 0.1);
+  EXPECT_EQ(e.spec.added_mass_distance_m, 0.12);
+  EXPECT_TRUE(e.warnings.empty());
+}
+
 TEST(Experiment, ErrorsNameFileLineKeyAndValue) {
   EXPECT_EQ(error_of(with("pwm_hz = 31370", "pwm_hz = 1000")),
             "e.toml:5: key 'pwm_hz' = 1000: must be 31370 or 3921 (Timer0 phase-correct, "
@@ -82,7 +103,7 @@ TEST(Experiment, ErrorsNameFileLineKeyAndValue) {
             "e.toml:3: key 'sample_rate_hz' = \"fast\": must be a number");
   EXPECT_EQ(error_of(with("experiment = \"torque-speed\"", "experiment = \"spin\"")),
             "e.toml:2: key 'experiment' = \"spin\": must be one of drop-weight, torque-speed, "
-            "validation, imu, free");
+            "validation, imu, swing, free");
   EXPECT_EQ(error_of(with("step_s = 3.0\n", "")), "e.toml: missing required key 'step_s'");
   EXPECT_EQ(error_of(with("format = \"boram-experiment/1\"", "format = \"x\"")),
             "e.toml:1: key 'format' = \"x\": unknown format (expected \"boram-experiment/1\")");

@@ -59,6 +59,16 @@ BalanceAccel balance_accelerations(const RobotParams& p, double theta_rad, doubl
   return out;
 }
 
+double swing_drive_inertia_kgm2(const RobotParams& p) {
+  const double wheel = 0.5 * p.wheel_mass_kg * p.wheel_radius_m * p.wheel_radius_m;
+  return 2 * std::max(p.motor_inertia_kgm2 - wheel, 0.0);
+}
+
+double swing_inertia_kgm2(const RobotParams& p) {
+  return p.body_inertia_kgm2 + p.body_mass_kg * p.body_cg_distance_m * p.body_cg_distance_m +
+         swing_drive_inertia_kgm2(p);
+}
+
 double average_motor_torque_Nm(const RobotParams& p, double v, double w_enc_rad_s) {
   const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm;
   return (K / R) * v - (K * K / R) * w_enc_rad_s;
@@ -203,11 +213,15 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
           sim.drive.friction_smoothing_rad_s);
   require(sim.sensors.encoder_cpr > 0, "simulation.encoder_cpr must be positive",
           sim.sensors.encoder_cpr);
-  if (apparatus.kind == ApparatusKind::kBalance) {
+  if (apparatus.kind == ApparatusKind::kBalance || apparatus.kind == ApparatusKind::kSwing) {
     require(robot.body_mass_kg > 0, "body mass M [kg] must be positive", robot.body_mass_kg);
     require(robot.body_inertia_kgm2 > 0, "body inertia I [kg m^2] must be positive",
             robot.body_inertia_kgm2);
     require(robot.wheel_radius_m > 0, "wheel radius r [m] must be positive", robot.wheel_radius_m);
+  }
+  if (apparatus.kind == ApparatusKind::kSwing) {
+    require(robot.body_cg_distance_m > 0, "body centre-of-gravity distance l [m] must be positive",
+            robot.body_cg_distance_m);
   }
   if (apparatus.kind == ApparatusKind::kDropWeight) {
     require(apparatus.load_mass_kg > 0, "drop-weight load mass [kg] must be positive",
@@ -329,9 +343,11 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed) c
   const double ws = sim_.drive.friction_smoothing_rad_s;
   std::array<double, 2> w_enc{};
   const bool balance = apparatus_.kind == ApparatusKind::kBalance;
+  const bool swing = apparatus_.kind == ApparatusKind::kSwing;
   const double theta_rate = s[kThd] + body_rate_disturbance_;
   for (std::size_t i = 0; i < 2; ++i) {
-    w_enc[i] = balance ? s[kXd] / robot_.wheel_radius_m - theta_rate : s[kPhid0 + i];
+    w_enc[i] =
+        balance ? s[kXd] / robot_.wheel_radius_m - theta_rate : (swing ? -s[kThd] : s[kPhid0 + i]);
   }
   std::array<double, 2> tau_m{}, tau_fr{};
   for (std::size_t i = 0; i < 2; ++i) {
@@ -349,6 +365,18 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed) c
     d[kXd] = a.x_ddot_m_s2;
     d[kThd] = a.theta_ddot_rad_s2;
     d[kPhi0] = d[kPhi1] = s[kXd] / robot_.wheel_radius_m - theta_rate;
+    return d;
+  }
+  if (swing) {
+    if (!state_.weight_released) return d;  // held still by hand
+    // The pendulum about the held axle: the balance model's eq. 11 with the
+    // axle still (x_dd = 0), the drives' inertia added, and the wheels'
+    // reaction: the body receives -T where the wheels receive T.
+    const double T = tau_m[0] + tau_m[1] + tau_fr[0] + tau_fr[1];
+    const double M = robot_.body_mass_kg, l = robot_.body_cg_distance_m;
+    d[kTh] = s[kThd];
+    d[kThd] = (-T + M * robot_.gravity_m_s2 * l * std::sin(s[kTh])) / swing_inertia_kgm2(robot_);
+    d[kPhi0] = d[kPhi1] = -s[kThd];
     return d;
   }
   for (std::size_t i = 0; i < 2; ++i) {
@@ -418,6 +446,10 @@ void Plant::update_derived() {
     const double w = s[kXd] / robot_.wheel_radius_m - s[kThd] - body_rate_disturbance_;
     state_.wheel_rate_rad_s = {w, w};
     x_ddot_ = d[kXd];
+    theta_ddot_ = d[kThd];
+  } else if (apparatus_.kind == ApparatusKind::kSwing) {
+    state_.wheel_rate_rad_s = {-s[kThd], -s[kThd]};
+    x_ddot_ = 0;
     theta_ddot_ = d[kThd];
   } else {
     x_ddot_ = theta_ddot_ = 0;
@@ -509,6 +541,7 @@ void Plant::set_state(const PlantState& s) {
     const double phi = s.x_m / robot_.wheel_radius_m - s.theta_rad;
     state_.wheel_rad = {phi, phi};
   }
+  if (apparatus_.kind == ApparatusKind::kSwing) state_.wheel_rad = {-s.theta_rad, -s.theta_rad};
   fallen_ = apparatus_.kind == ApparatusKind::kBalance && std::abs(s.theta_rad) >= kPi / 2;
   update_derived();
 }
@@ -526,7 +559,14 @@ void Plant::impose_motion(const PlantState& s, double x_ddot_m_s2, double theta_
 void Plant::reset_encoders() { encoder_zero_rad_ = state_.wheel_rad; }
 
 void Plant::release_weight() {
-  if (apparatus_.kind != ApparatusKind::kDropWeight || state_.weight_released) return;
+  if (state_.weight_released) return;
+  if (apparatus_.kind == ApparatusKind::kSwing) {
+    state_.weight_released = true;
+    state_.release_time_s = state_.t_s;
+    update_derived();
+    return;
+  }
+  if (apparatus_.kind != ApparatusKind::kDropWeight) return;
   state_.weight_released = true;
   state_.release_time_s = state_.t_s;
   release_angle_rad_ = state_.wheel_rad[static_cast<std::size_t>(apparatus_.wheel)];
@@ -543,6 +583,10 @@ double Plant::mechanical_energy_J() const {
            M * l * std::cos(psi) * s.x_dot_m_s * s.theta_dot_rad_s +
            0.5 * (I + M * l * l) * s.theta_dot_rad_s * s.theta_dot_rad_s +
            M * p.gravity_m_s2 * l * std::cos(psi);
+  }
+  if (apparatus_.kind == ApparatusKind::kSwing) {
+    return 0.5 * swing_inertia_kgm2(p) * s.theta_dot_rad_s * s.theta_dot_rad_s +
+           p.body_mass_kg * p.gravity_m_s2 * p.body_cg_distance_m * std::cos(s.theta_rad);
   }
   double e = 0;
   for (std::size_t i = 0; i < 2; ++i) {

@@ -103,6 +103,10 @@ enum class ApparatusKind {
   kClamped,     // body held upright, wheels turn freely (torque-speed, bench)
   kDropWeight,  // clamped, and a weight on a string wound on one wheel's rim
   kBalance,     // standing on the floor, free to tilt and roll
+  // Swing test (docs/swing.md): held by the axle, the wheels clamped to the
+  // holder, the body hanging below the axle (theta = pi straight down) and
+  // swinging about it; held still until release_weight(), then free.
+  kSwing,
 };
 
 struct Apparatus {
@@ -158,7 +162,7 @@ struct PlantState {
   std::array<double, 2> wheel_rad{}, wheel_rate_rad_s{};
   std::array<double, 2>
       current_A{};  // motor currents (eq. 6; with switching the inductor's current)
-  // Drop weight.
+  // Drop weight (and, weight_released, the swing test's body let go).
   bool weight_released = false, weight_detached = false;
   double weight_drop_m = 0;
   double release_time_s = -1, detach_time_s = -1;
@@ -191,6 +195,14 @@ struct BalanceAccel {
 };
 BalanceAccel balance_accelerations(const RobotParams& p, double theta_rad, double theta_dot_rad_s,
                                    double wheel_torque_sum_Nm, double cg_offset_rad = 0);
+
+// The swing test's pendulum inertia about the axle: the body's I + M l^2
+// (parallel axes) plus what turns relative to the body in both drives. The
+// drop-weight J holds the wheel (a uniform disc, m r^2 / 2) and, seen through
+// the gears, the rotor; with the wheels clamped the rotor still turns against
+// the body, so 2 (J - m r^2 / 2) swings with it (floored at 0).
+double swing_drive_inertia_kgm2(const RobotParams& p);
+double swing_inertia_kgm2(const RobotParams& p);
 
 // Eq. 26 with eq. 6 (no inductance): tau = (K/R) v - (K^2/R) w_enc.
 double average_motor_torque_Nm(const RobotParams& p, double v, double w_enc_rad_s);
@@ -238,7 +250,8 @@ class Plant {
   // Prescribed motion (a body moved by hand, as in an imu run): sets the state
   // and the accelerations the accelerometer sees, keeping the encoder zero.
   void impose_motion(const PlantState& s, double x_ddot_m_s2, double theta_ddot_rad_s2);
-  // Lets the drop weight go (it is held still until then).
+  // Lets the drop weight, or the swing test's body, go (each is held still
+  // until then).
   void release_weight();
   // Balance: moves the body's centre of gravity `rad` ahead of the body axis
   // (the paper's section 10 "change in CG").

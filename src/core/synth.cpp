@@ -15,6 +15,18 @@ double smoothstep(double u) {
 
 }  // namespace
 
+RobotParams with_added_mass(const RobotParams& robot, double mass_kg, double distance_m) {
+  if (mass_kg <= 0) return robot;
+  RobotParams out = robot;
+  const double M = robot.body_mass_kg, l = robot.body_cg_distance_m;
+  out.body_mass_kg = M + mass_kg;
+  out.body_cg_distance_m = (M * l + mass_kg * distance_m) / out.body_mass_kg;
+  const double lp = out.body_cg_distance_m;
+  out.body_inertia_kgm2 = robot.body_inertia_kgm2 + M * (l - lp) * (l - lp) +
+                          mass_kg * (distance_m - lp) * (distance_m - lp);
+  return out;
+}
+
 double imu_tilt_rad(const ExperimentSpec& s, double t) {
   const double tau = t - s.still_s;
   if (tau <= 0) return 0;
@@ -51,6 +63,8 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     throw Error("experiment: sample_rate_hz and duration_s must be positive");
   }
   Apparatus apparatus;
+  RobotParams body = robot;
+  SimulationParams plant_sim = sim;
   if (spec.experiment == "drop-weight") {
     apparatus.kind = ApparatusKind::kDropWeight;
     apparatus.load_mass_kg = spec.load_mass_kg;
@@ -61,21 +75,36 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     apparatus.kind = ApparatusKind::kClamped;  // both wheels driven, off the floor
   } else if (spec.experiment == "imu") {
     apparatus.kind = ApparatusKind::kBalance;  // standing on its wheels, moved by hand
+  } else if (spec.experiment == "swing") {
+    apparatus.kind = ApparatusKind::kSwing;  // held by the axle, wheels clamped
+    body = with_added_mass(robot, spec.added_mass_kg, spec.added_mass_distance_m);
+    // The IMU stays where it is on the body when the mass is added.
+    if (plant_sim.sensors.imu_height_m < 0) {
+      plant_sim.sensors.imu_height_m = robot.body_cg_distance_m;
+    }
   } else {
     throw Error("experiment '" + spec.experiment +
-                "' cannot be synthesised (drop-weight, torque-speed, validation or imu)");
+                "' cannot be synthesised (drop-weight, torque-speed, validation, imu or swing)");
   }
-  SimulationParams plant_sim = sim;
   if (spec.experiment == "drop-weight" && spec.emf_divider_gain > 0) {
     plant_sim.sensors.emf_divider_gain = spec.emf_divider_gain;
     plant_sim.sensors.emf_wheel = spec.emf_wheel;
   }
-  Plant plant(robot, plant_sim, apparatus, seed);
+  SynthRun run;
+  SynthTruth& truth = run.truth;
+  Plant plant(body, plant_sim, apparatus, seed);
+  if (spec.experiment == "swing") {
+    PlantState held;
+    held.theta_rad = kPi + spec.deflection_rad;  // theta = pi hanging straight down
+    plant.set_state(held);
+    plant.reset_encoders();
+    truth.swing_inertia_kgm2 = swing_inertia_kgm2(body);
+    truth.swing_moment_kg_m = body.body_mass_kg * body.body_cg_distance_m;
+    truth.max_abs_theta_rad = spec.deflection_rad;
+  }
   std::mt19937_64 timing(seed ^ 0x9e3779b97f4a7c15ULL);
   std::normal_distribution<double> normal(0, 1);
 
-  SynthRun run;
-  SynthTruth& truth = run.truth;
   truth.experiment = spec.experiment;
   truth.seed = seed;
   truth.pwm_hz = spec.pwm_hz;
@@ -144,10 +173,12 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
   const double jitter_limit = 0.45 * ts;
   double now = 0;
   auto advance_to = [&](double target, const DriveInput& in) {
-    if (spec.experiment == "drop-weight" && !plant.state().weight_released &&
-        target >= spec.release_s && now < spec.release_s) {
-      plant.step(spec.release_s - now, in);
-      now = spec.release_s;
+    const bool released_later = spec.experiment == "drop-weight" || spec.experiment == "swing";
+    const double release_s = spec.experiment == "swing" ? spec.hold_s : spec.release_s;
+    if (released_later && !plant.state().weight_released && target >= release_s &&
+        now <= release_s) {
+      plant.step(release_s - now, in);
+      now = release_s;
       plant.release_weight();
     }
     if (target > now) plant.step(target - now, in);

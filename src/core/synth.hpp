@@ -14,7 +14,7 @@ namespace boram {
 
 // What the logging firmware is told to do (an experiment file, parsed).
 struct ExperimentSpec {
-  std::string experiment;  // drop-weight | torque-speed | validation | imu | free
+  std::string experiment;  // drop-weight | torque-speed | validation | imu | swing | free
   double sample_rate_hz = 500;
   double duration_s = 0;
   double pwm_hz = 31370;
@@ -39,6 +39,12 @@ struct ExperimentSpec {
   // still_s, then tilted by hand, theta = A sin(phase), period tilt_period_s
   // in the first half of the swinging and tilt_fast_period_s in the second.
   double still_s = 2, tilt_amplitude_rad = 0.3, tilt_period_s = 2, tilt_fast_period_s = 0.5;
+  // swing (docs/swing.md): a known mass added to the body at a known distance
+  // along its axis from the axle (0 and 0: the plain body); the log records
+  // both. Synthetic runs only: the body is held `deflection_rad` from hanging
+  // straight down for hold_s, then let go.
+  double added_mass_kg = 0, added_mass_distance_m = 0;
+  double deflection_rad = 0.8, hold_s = 1.0;
 };
 
 struct SynthRow {
@@ -75,6 +81,9 @@ struct SynthTruth {
   // imu
   double gyro_bias_start_rad_s = 0, gyro_bias_end_rad_s = 0;
   double max_abs_theta_rad = 0;
+  // swing: the body the plant swung (the added mass included) and when it
+  // was let go.
+  double swing_inertia_kgm2 = 0, swing_moment_kg_m = 0;
 };
 
 struct SynthRun {
@@ -88,6 +97,11 @@ struct SynthRun {
 SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
                     const ExperimentSpec& spec, std::uint64_t seed,
                     const std::function<void(double t_s)>& progress = {});
+
+// The robot with a point mass `mass_kg` added on the body's axis at
+// `distance_m` from the axle: M' = M + m, M' l' = M l + m d, and about the new
+// centre of gravity I' = I + M (l - l')^2 + m (d - l')^2.
+RobotParams with_added_mass(const RobotParams& robot, double mass_kg, double distance_m);
 
 // The body angle of the imu protocol at time t (s), in rad.
 double imu_tilt_rad(const ExperimentSpec& spec, double t_s);

@@ -67,8 +67,10 @@ Experiment from_fields(const TomlFields& f) {
   }
   s.experiment = f.required_string("experiment");
   if (s.experiment != "drop-weight" && s.experiment != "torque-speed" &&
-      s.experiment != "validation" && s.experiment != "imu" && s.experiment != "free") {
-    f.reject("experiment", "must be one of drop-weight, torque-speed, validation, imu, free");
+      s.experiment != "validation" && s.experiment != "imu" && s.experiment != "swing" &&
+      s.experiment != "free") {
+    f.reject("experiment",
+             "must be one of drop-weight, torque-speed, validation, imu, swing, free");
   }
   s.sample_rate_hz = f.required_number("sample_rate_hz", Sign::kPositive);
   if (s.sample_rate_hz > 20000) f.reject("sample_rate_hz", "must be at most 20000 Hz");
@@ -110,6 +112,7 @@ Experiment from_fields(const TomlFields& f) {
   only_for({"drop-weight"}, {"load_mass_kg", "pulley_radius_m", "drop_m", "release_s", "wheel",
                              "emf_divider_gain", "emf_wheel"});
   only_for({"imu"}, {"still_s", "tilt_amplitude_rad", "tilt_period_s", "tilt_fast_period_s"});
+  only_for({"swing"}, {"added_mass_kg", "added_mass_distance_m", "deflection_rad", "hold_s"});
 
   if (s.experiment == "torque-speed") {
     auto duties = f.numbers("duties");
@@ -168,6 +171,30 @@ Experiment from_fields(const TomlFields& f) {
     if (s.tilt_amplitude_rad >= 1.2) f.reject("tilt_amplitude_rad", "must be below 1.2 rad");
     if (auto v = f.number("tilt_period_s", Sign::kPositive)) s.tilt_period_s = *v;
     if (auto v = f.number("tilt_fast_period_s", Sign::kPositive)) s.tilt_fast_period_s = *v;
+  }
+  if (s.experiment == "swing") {
+    // Both or neither: a mass without its place (or a place without a mass)
+    // would give a second run the fit cannot use.
+    const bool has_mass = f.has("added_mass_kg"), has_distance = f.has("added_mass_distance_m");
+    if (has_mass != has_distance) {
+      f.reject(has_mass ? "added_mass_kg" : "added_mass_distance_m",
+               "needs added_mass_distance_m and added_mass_kg together (0 and 0 for the plain "
+               "body)");
+    }
+    if (auto v = f.number("added_mass_kg", Sign::kNonNegative)) s.added_mass_kg = *v;
+    if (auto v = f.number("added_mass_distance_m", Sign::kNonNegative)) {
+      s.added_mass_distance_m = *v;
+    }
+    if ((s.added_mass_kg > 0) != (s.added_mass_distance_m > 0)) {
+      f.reject("added_mass_distance_m",
+               "must be positive with a positive added_mass_kg, and 0 with 0");
+    }
+    if (auto v = f.number("deflection_rad", Sign::kPositive)) {
+      if (*v >= 2.5) f.reject("deflection_rad", "must be below 2.5 rad");
+      s.deflection_rad = *v;
+    }
+    if (auto v = f.number("hold_s", Sign::kNonNegative)) s.hold_s = *v;
+    if (s.hold_s >= s.duration_s) f.reject("hold_s", "must come before the end (duration_s)");
   }
   for (std::string& w : f.unknown_keys(known)) e.warnings.push_back(std::move(w));
   return e;

@@ -30,7 +30,7 @@ struct Experiment {
 };
 
 // Rules: `format`, `experiment` (drop-weight | torque-speed | validation |
-// imu | free), `sample_rate_hz` > 0 and `duration_s` > 0 are required;
+// imu | swing | free), `sample_rate_hz` > 0 and `duration_s` > 0 are required;
 // `pwm_hz` is 31370 or 3921 (default 31370); torque-speed needs `duties`
 // (each non-zero, in [-1, 1]), `step_s` > 0 and `rest_s` >= 0, and a duration
 // that holds every step; validation needs `duties` (each in [-1, 1], 0
@@ -41,7 +41,10 @@ struct Experiment {
 // end, `wheel` "left" | "right"; for the back-emf channel on A5:
 // `emf_divider_gain` in (0, 1), `emf_wheel` "left" | "right", default the
 // `wheel`); imu takes optional `still_s`,
-// `tilt_amplitude_rad`, `tilt_period_s`, `tilt_fast_period_s`. Throws
+// `tilt_amplitude_rad`, `tilt_period_s`, `tilt_fast_period_s`; swing takes
+// `added_mass_kg` >= 0 and `added_mass_distance_m` >= 0 together (both 0 or
+// both positive) and, for synthetic runs, `deflection_rad` in (0, 2.5) and
+// `hold_s` >= 0 before the end. Throws
 // boram::Error.
 Experiment read_experiment(const std::string& path);
 Experiment parse_experiment(std::string_view text, const std::string& name);

@@ -698,4 +698,39 @@ plot::Figure motor_model(const MotorModelFit& fit, const std::vector<MotorRun>& 
   return f;
 }
 
+plot::Figure swing(const SwingFit& fit, const std::string& sources) {
+  plot::Figure f;
+  f.title = "boram fit swing: " + sources;
+  f.columns = 1;
+  f.height_px = 280 * static_cast<int>(2 * fit.runs.size());
+  for (const SwingRunFit& r : fit.runs) {
+    Panel angle;
+    angle.title = r.added_mass_kg > 0 ? fmt::format("{}: {:g} kg added at {:g} m", r.name,
+                                                    r.added_mass_kg, r.added_mass_distance_m)
+                                      : fmt::format("{}: the plain body", r.name);
+    angle.x = Axis{"time", "s", std::nullopt, std::nullopt, false};
+    angle.y = Axis{"body angle θ − π", "rad", std::nullopt, std::nullopt, false};
+    angle.series.push_back(plot::thinned(
+        line("encoders", r.t_s, r.theta_measured_rad, plot::colour::kBlack, Style::kPoints)));
+    angle.series.push_back(plot::thinned(line("fitted pendulum", r.t_s, r.theta_model_rad,
+                                              plot::colour::kVermillion, Style::kLine, 1.5)));
+    Panel residual;
+    residual.title = fmt::format("residual: {:.3f} counts RMS (quantisation alone 0.289)",
+                                 r.enc_rms_rad / r.encoder_quantum_rad);
+    residual.x = angle.x;
+    residual.y = Axis{"measured − fitted", "counts", std::nullopt, std::nullopt, false};
+    std::vector<double> e(r.t_s.size());
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      e[i] = (r.theta_measured_rad[i] - r.theta_model_rad[i]) / r.encoder_quantum_rad;
+    }
+    residual.series.push_back(
+        plot::thinned(line("", r.t_s, e, plot::colour::kBlue, Style::kLine, 1)));
+    residual.hlines.push_back({0.0, "", plot::colour::kGrey});
+    residual.key = "off";
+    f.panels.push_back(std::move(angle));
+    f.panels.push_back(std::move(residual));
+  }
+  return f;
+}
+
 }  // namespace boram::figures

@@ -12,6 +12,7 @@
 #include "core/drop_weight.hpp"
 #include "core/imu_kalman.hpp"
 #include "core/motor_model_fit.hpp"
+#include "core/swing.hpp"
 #include "core/torque_speed.hpp"
 #include "io/plot.hpp"
 
@@ -80,5 +81,10 @@ plot::Figure validation(const std::vector<ValidationTrace>& traces, const std::s
 // the dead band and, in discontinuous conduction, the voltage above it.
 plot::Figure motor_model(const MotorModelFit& fit, const std::vector<MotorRun>& runs,
                          const std::string& sources);
+
+// `boram fit swing`: per run, the body's angle from hanging straight down
+// (the mean of the encoders) measured and as the fitted pendulum swings it,
+// and the residual in encoder counts.
+plot::Figure swing(const SwingFit& fit, const std::string& sources);
 
 }  // namespace boram::figures

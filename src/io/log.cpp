@@ -47,8 +47,8 @@ constexpr std::array<std::string_view, kColumnCount> kColumnNames = {
 
 constexpr bool is_integer_column(int c) { return c == kSeq || c == kEncLeft || c == kEncRight; }
 
-constexpr std::array<std::string_view, 5> kExperiments = {"drop-weight", "torque-speed",
-                                                          "validation", "imu", "free"};
+constexpr std::array<std::string_view, 6> kExperiments = {
+    "drop-weight", "torque-speed", "validation", "imu", "swing", "free"};
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);

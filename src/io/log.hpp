@@ -25,7 +25,7 @@ struct Log {
   // messages; parallel to `metadata`.
   std::vector<int> metadata_line;
   int header_line = 0;     // the line of the column header (0 when built in memory)
-  std::string experiment;  // drop-weight | torque-speed | validation | imu | free
+  std::string experiment;  // drop-weight | torque-speed | validation | imu | swing | free
   int encoder_cpr = 0;
 
   // One entry per row. A column absent from the file is empty here.

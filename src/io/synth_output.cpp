@@ -24,6 +24,10 @@ Log synth_log(const SynthRun& run, const ExperimentSpec& spec, const RobotParams
       log.set_meta("adc_reference_V", fmt::format("{}", sim.sensors.adc_reference_V));
     }
   }
+  if (spec.experiment == "swing") {
+    log.set_meta("added_mass_kg", fmt::format("{}", spec.added_mass_kg));
+    log.set_meta("added_mass_distance_m", fmt::format("{}", spec.added_mass_distance_m));
+  }
   if (spec.experiment == "torque-speed") {
     log.set_meta("step_s", fmt::format("{}", spec.step_s));
     log.set_meta("rest_s", fmt::format("{}", spec.rest_s));
@@ -158,6 +162,26 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
         fmt::format("gyro_sensitivity_V_per_rad_s = {}", sim.sensors.gyro_sensitivity_V_per_rad_s));
     line(fmt::format("gyro_null_V = {}", sim.sensors.gyro_null_V));
     line(fmt::format("adc_reference_V = {}", sim.sensors.adc_reference_V));
+  }
+  if (t.experiment == "swing") {
+    line("[swing]  # the body that swung (docs/swing.md); the added mass as a point mass");
+    line(fmt::format("inertia_kgm2 = {}  # I of the plain body, about its centre of gravity",
+                     p.body_inertia_kgm2));
+    line(fmt::format("cg_distance_m = {}  # l of the plain body", p.body_cg_distance_m));
+    line(fmt::format("body_mass_kg = {}", p.body_mass_kg));
+    line(fmt::format(
+        "axle_inertia_kgm2 = {}  # I + M l^2 of the plain body",
+        p.body_inertia_kgm2 + p.body_mass_kg * p.body_cg_distance_m * p.body_cg_distance_m));
+    line(fmt::format("drive_inertia_kgm2 = {}  # 2 (J - m r^2 / 2), turning against the body",
+                     swing_drive_inertia_kgm2(p)));
+    line(fmt::format("added_mass_kg = {}", spec.added_mass_kg));
+    line(fmt::format("added_mass_distance_m = {}", spec.added_mass_distance_m));
+    line(fmt::format("swing_inertia_kgm2 = {}  # about the axle, this run's body and drives",
+                     t.swing_inertia_kgm2));
+    line(fmt::format("swing_moment_kg_m = {}  # M l of this run's body", t.swing_moment_kg_m));
+    line(fmt::format("deflection_rad = {}", spec.deflection_rad));
+    line(fmt::format("release_time_s = {}", t.release_time_s));
+    line(fmt::format("gyro_bias_rad_s = {}", t.gyro_bias_start_rad_s));
   }
   return out;
 }
