@@ -2,6 +2,7 @@
 # The main job on the bundled data (datasets/boram-paper/, logs of the
 # simulated robot with known truth): the whole loop of the BoRam paper.
 #   1. fit drop-weight     -> J, tau_f            (paper section 6.1, Table 2)
+#  1b. fit swing           -> the body's I and l from two swings (the paper took I from CAD)
 #   2. fit back-emf        -> K measured from the back-emf of a dropped wheel
 #   3. compare-pwm         -> the PWM frequency whose model predicts best (section 6.2)
 #   4. fit torque-speed    -> the paper's eq. 26 per curve, for comparison
@@ -30,6 +31,11 @@ step() { printf '\n== %s\n' "$*"; }
 
 step "1. boram fit drop-weight (J and tau_f)"
 "$boram" fit drop-weight "$data/drop-weight.csv" --write-params "$out/identified.toml"
+
+step "1b. boram fit swing (the body's I and l: the plain body, and 0.1 kg added at 0.1 m)"
+# J from step 1: the drives turn against the swinging body.
+"$boram" fit swing "$data/swing.csv" "$data/swing-added.csv" --params "$robot" \
+  "$out/identified.toml" --write-params "$out/identified.toml"
 
 step "2. boram fit back-emf (K from the back-emf, divider gain known to 0.5 %)"
 "$boram" fit back-emf "$data/drop-weight-emf.csv" --divider-gain-stddev 0.00045 \
@@ -94,6 +100,7 @@ step "10. boram report (one HTML page: figures, every value with its uncertainty
   --firmware-trace "$out/firmware_trace.csv" \
   "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
   "$data/torque-speed-31370-backward.csv" "$data/validation.csv" \
+  "$data/swing.csv" "$data/swing-added.csv" \
   --robustness 200 --envelope -o "$out/report"
 
 printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nfirmware, simavr:  %s (trace %s)\nreport:            %s\n' \

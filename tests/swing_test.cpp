@@ -4,6 +4,7 @@
 // with the bundled hardware model's sensors (128 counts, gyro noise and bias).
 #include "core/swing.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <toml++/toml.h>
 
@@ -282,6 +283,27 @@ TEST(FitSwingCli, ALogWithoutItsAddedMassIsOneErrorLine) {
   EXPECT_NE(r.err.find("no-mass.csv"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("added_mass_kg"), std::string::npos) << r.err;
   EXPECT_TRUE(r.out.empty());
+}
+
+// The report's swing section holds what `boram fit swing` gives.
+TEST(FitSwingCli, TheReportShowsTheSwingFit) {
+  TempDir dir;
+  const std::string data = source_path("datasets/boram-paper/");
+  auto r = run_boram({"fit", "swing", data + "swing.csv", data + "swing-added.csv", "--params",
+                      data + "robot.toml", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  r = run_boram({"report", data + "robot.toml", data + "swing.csv", data + "swing-added.csv", "-o",
+                 dir.file("report")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string page = read_text(dir.file("report/report.html"));
+  EXPECT_NE(page.find("id=\"swing\""), std::string::npos);
+  for (const char* key : {"inertia_kgm2", "cg_distance_m"}) {
+    const std::string value = fmt::format("{:.6g} ± {:.2g}", j[key].get<double>(),
+                                          j[std::string(key) + "_stddev"].get<double>());
+    EXPECT_NE(page.find(value), std::string::npos) << value;
+  }
+  EXPECT_EQ(page.find("no swing log"), std::string::npos);
 }
 
 }  // namespace swing_test

@@ -62,6 +62,15 @@ void print_effect(const SwingEffect& e, const LqrOptions& lqr) {
   };
   row("files", e.files, e.before);
   row("swing", e.measured, e.after);
+  if (e.files_gains_on_measured) {
+    const LoopMargins& m = *e.files_gains_on_measured;
+    fmt::print(
+        "the files' gains on the swing's body: gain margins {:.3f} to {:.3f}, phase margin "
+        "{:.1f} deg, delay margin {:.1f} ms\n",
+        m.gain_margin_lower, m.gain_margin_upper, m.phase_margin_deg, 1e3 * m.delay_margin_s);
+  } else {
+    fmt::print("the files' gains on the swing's body: the loop is NOT stable\n");
+  }
   fmt::print("delay margin {:.1f} ms (files) and {:.1f} ms (swing)\n",
              1e3 * e.before.margins.delay_margin_s, 1e3 * e.after.margins.delay_margin_s);
 }
@@ -205,6 +214,15 @@ int run(const SwingOptionsCli& o) {
       j["effect"] = {{"ts_s", o.lqr.ts_s},
                      {"files", design_json(effect->files, effect->before)},
                      {"swing", design_json(effect->measured, effect->after)}};
+      if (effect->files_gains_on_measured) {
+        const LoopMargins& m = *effect->files_gains_on_measured;
+        j["effect"]["files_gains_on_swing"] = {{"gain_margin_lower", m.gain_margin_lower},
+                                               {"gain_margin_upper", m.gain_margin_upper},
+                                               {"phase_margin_deg", m.phase_margin_deg},
+                                               {"delay_margin_s", m.delay_margin_s}};
+      } else {
+        j["effect"]["files_gains_on_swing"] = nullptr;
+      }
     }
     j["params"] = params.files();
     if (!o.write_params.empty()) j["params_file"] = o.write_params;

@@ -35,6 +35,7 @@
 #include "workflow/compare_pwm.hpp"
 #include "workflow/drop_weight.hpp"
 #include "workflow/motor_model.hpp"
+#include "workflow/swing.hpp"
 #include "workflow/torque_speed.hpp"
 
 namespace boram::cli {
@@ -174,6 +175,31 @@ int run(const ReportOptions& o) {
       fit_sections.push_back(
           refused_section("drop-weight-refused", "Drop-weight fit: " + base_name(path), "fit", e));
     }
+  }
+
+  // Swing logs: I and l, as `boram fit swing` finds them, and what they
+  // change in the LQR designed with this page's options.
+  std::vector<Log> swing_logs;
+  std::vector<std::string> swing_paths;
+  for (const auto& [path, log] : logs) {
+    if (log.experiment == "swing") {
+      swing_logs.push_back(log);
+      swing_paths.push_back(path);
+    }
+  }
+  if (!swing_logs.empty()) {
+    try {
+      const workflow::SwingAnalysis a = workflow::analyse_swing(swing_logs, params);
+      print_warnings(a.warnings);
+      const SwingEffect effect = swing_effect(robot, a.fit, o.lqr.ts_s, weights);
+      const std::string fig = plot::render(figures::swing(a.fit, figures::file_names(swing_paths)),
+                                           plot::Format::kSvg, "report figure (swing)");
+      fit_sections.push_back(report::swing_section(a.fit, a.period, &effect, fig));
+    } catch (const Error& e) {
+      fit_sections.push_back(refused_section("swing", "Swing test", "fit", e));
+    }
+  } else {
+    page.missing.push_back("Swing test (body I and l): no swing log among the inputs.");
   }
 
   // Torque-speed logs: K and R per curve, and the PWM comparison.

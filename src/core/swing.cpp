@@ -722,6 +722,11 @@ SwingEffect swing_effect(const RobotParams& robot, const SwingFit& fit, double t
   e.measured.body_cg_distance_m = fit.cg_distance_m;
   e.before = design_balance_controller(e.files, ts_s, weights);
   e.after = design_balance_controller(e.measured, ts_s, weights);
+  try {
+    e.files_gains_on_measured = loop_margins(e.after.Ad, e.after.Bd, e.before.K, ts_s);
+  } catch (const Error&) {
+    e.files_gains_on_measured = std::nullopt;  // the closed loop is not stable
+  }
   return e;
 }
 

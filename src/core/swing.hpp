@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "core/balance_model.hpp"
+#include "core/margins.hpp"
 #include "core/robot.hpp"
 
 namespace boram {
@@ -135,6 +136,10 @@ SwingPeriodEstimate swing_period_estimate(const std::vector<SwingRun>& runs, con
 struct SwingEffect {
   RobotParams files, measured;
   BalanceDesign before, after;
+  // The files' gains (before.K) on the swing's body (after's Ad, Bd): the
+  // margins the robot really has if the files' I and l are flashed; nullopt
+  // when that loop is not stable.
+  std::optional<LoopMargins> files_gains_on_measured;
 };
 SwingEffect swing_effect(const RobotParams& robot, const SwingFit& fit, double ts_s,
                          const LqrWeights& weights);

@@ -346,6 +346,108 @@ Section drop_weight_section(const DropWeightFit& f, const std::string& log,
   return s;
 }
 
+Section swing_section(const SwingFit& f, const SwingPeriodEstimate& period,
+                      const SwingEffect* effect, const std::string& figure_svg) {
+  Section s;
+  s.id = "swing";
+  s.title = "Swing test: body inertia and centre of gravity";
+  s.paragraphs.push_back(fmt::format(
+      "boram fit swing on {} run{}: the body hanging below its held axle, the wheels clamped, "
+      "fitted as the nonlinear pendulum (I + M l² + J_d) θ̈ = M g l sin θ − friction over every "
+      "sample of both encoders and the gyro; {}. Ceres converged in {} iterations; χ² per "
+      "degree of freedom {:.3f}, residual lag-1 autocorrelation {:.2f} (the covariance is "
+      "inflated for it).",
+      f.runs.size(), f.runs.size() == 1 ? "" : "s",
+      f.cg_identified ? "two set-ups (a known added mass) give I and l together"
+                      : "one set-up: l is the parameter files'",
+      f.iterations, f.chi2_per_dof, f.residual_lag1_autocorrelation));
+  Table t;
+  t.caption = "Identified values (± one standard deviation)";
+  t.header = {"quantity", "value ± 1σ", "unit"};
+  t.numeric = {false, true, false};
+  t.rows = {
+      {"I (body, about its centre of gravity)", pm(f.inertia_kgm2, f.inertia_kgm2_stddev), "kg·m²"},
+      {f.cg_identified ? "l (axle to centre of gravity)" : "l (given)",
+       pm(f.cg_distance_m, f.cg_distance_m_stddev), "m"},
+      {"I + M l² (body, about the axle)", pm(f.axle_inertia_kgm2, f.axle_inertia_kgm2_stddev),
+       "kg·m²"},
+      {"pendulum inertia, the drives included",
+       pm(f.swing_inertia_kgm2, f.swing_inertia_kgm2_stddev), "kg·m²"},
+      {"Coulomb friction, both drives", pm(f.friction_torque_Nm, f.friction_torque_Nm_stddev),
+       "N·m"}};
+  if (f.viscous) {
+    t.rows.push_back({"viscous friction",
+                      pm(f.viscous_friction_Nm_s_per_rad, f.viscous_friction_Nm_s_per_rad_stddev),
+                      "N·m·s/rad"});
+  }
+  t.rows.push_back(
+      {"the stopwatch method's I (small-angle period)", num(period.inertia_kgm2), "kg·m²"});
+  t.rows.push_back(
+      {"the stopwatch method's l", f.cg_identified ? num(period.cg_distance_m) : "—", "m"});
+  s.tables.push_back(t);
+  Table runs;
+  runs.caption = "Each run";
+  runs.header = {"log",
+                 "added mass [kg]",
+                 "at [m]",
+                 "held at [rad]",
+                 "fitted from [s]",
+                 "to [s]",
+                 "encoder residual [counts RMS]",
+                 "gyro residual [rad/s RMS]"};
+  runs.numeric = {false, true, true, true, true, true, true, true};
+  for (const SwingRunFit& r : f.runs) {
+    runs.rows.push_back({r.name, num(r.added_mass_kg), num(r.added_mass_distance_m),
+                         fmt::format("{:.3f}", r.deflection_rad), fmt::format("{:.3f}", r.start_s),
+                         fmt::format("{:.3f}", r.end_s),
+                         fmt::format("{:.3f}", r.enc_rms_rad / r.encoder_quantum_rad),
+                         fmt::format("{:.3g}", r.gyro_rms_rad_s)});
+  }
+  s.tables.push_back(runs);
+  if (effect) {
+    Table e;
+    e.caption =
+        "What it changes: the LQR and its margins from the parameter files' I and l "
+        "and from the swing's";
+    e.header = {
+        "from", "I [kg·m²]", "l [m]", "K", "gain margins", "phase margin [°]", "delay margin [ms]"};
+    e.numeric = {false, true, true, true, true, true, true};
+    auto row = [](const char* from, const RobotParams& p, const BalanceDesign& d) {
+      return std::vector<std::string>{
+          from,
+          num(p.body_inertia_kgm2),
+          num(p.body_cg_distance_m),
+          fmt::format("{:.4g}, {:.4g}, {:.4g}, {:.4g}", d.K(0), d.K(1), d.K(2), d.K(3)),
+          fmt::format("{:.3f} to {:.3f}", d.margins.gain_margin_lower, d.margins.gain_margin_upper),
+          fmt::format("{:.1f}", d.margins.phase_margin_deg),
+          fmt::format("{:.1f}", 1e3 * d.margins.delay_margin_s)};
+    };
+    e.rows = {row("the parameter files", effect->files, effect->before),
+              row("the swing", effect->measured, effect->after)};
+    if (effect->files_gains_on_measured) {
+      const LoopMargins& m = *effect->files_gains_on_measured;
+      e.rows.push_back({"the files' gains on the swing's body",
+                        num(effect->measured.body_inertia_kgm2),
+                        num(effect->measured.body_cg_distance_m), "as the files'",
+                        fmt::format("{:.3f} to {:.3f}", m.gain_margin_lower, m.gain_margin_upper),
+                        fmt::format("{:.1f}", m.phase_margin_deg),
+                        fmt::format("{:.1f}", 1e3 * m.delay_margin_s)});
+    } else {
+      e.rows.push_back(
+          {"the files' gains on the swing's body", num(effect->measured.body_inertia_kgm2),
+           num(effect->measured.body_cg_distance_m), "as the files'", "not stable", "—", "—"});
+    }
+    s.tables.push_back(e);
+  }
+  for (const std::string& w : f.warnings) s.paragraphs.push_back("warning: " + w);
+  if (!figure_svg.empty()) {
+    s.figures.push_back({figure_svg,
+                         "Each run's body angle from hanging straight down, measured by the "
+                         "encoders and as the fitted pendulum swings it; the residual in counts."});
+  }
+  return s;
+}
+
 Section torque_speed_section(const std::vector<TorqueSpeedCurve>& curves, std::size_t reference,
                              const Mechanics& m, const std::string& mechanics_from,
                              const std::vector<PwmSpread>& spreads,

@@ -20,6 +20,7 @@
 #include "core/envelope.hpp"
 #include "core/motor_model_fit.hpp"
 #include "core/robustness.hpp"
+#include "core/swing.hpp"
 #include "core/torque_speed.hpp"
 #include "core/validation.hpp"
 #include "io/log.hpp"
@@ -100,6 +101,13 @@ Section gains_section(const BalanceDesign& design, const std::string& sources,
 // their standard deviations.
 Section drop_weight_section(const DropWeightFit& fit, const std::string& log,
                             const std::string& wheel, const std::string& figure_svg);
+
+// `boram fit swing` over the swing logs: I and l with their standard
+// deviations, the pendulum's other quantities, each run's window and
+// residual, the stopwatch method beside it, and (`effect`, may be null) the
+// LQR and margins from the parameter files' I and l against the swing's.
+Section swing_section(const SwingFit& fit, const SwingPeriodEstimate& period,
+                      const SwingEffect* effect, const std::string& figure_svg);
 
 // `boram fit torque-speed` over the torque-speed logs: every curve's line, K
 // and R with standard deviations, the reference curve, and (with two or more
