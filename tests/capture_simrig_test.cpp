@@ -557,6 +557,57 @@ TEST(CaptureSimrig, TheRigTakesItsSwingSetUpFromTheExperimentFile) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("x.pty")));
 }
 
+// The swing test end to end (docs/swing.md): the bundled pair of swing
+// experiments, the plain body (experiments/swing.toml) and the body with a
+// 0.1 kg mass 0.1 m out (experiments/swing-added.toml), each run through
+// boram-simrig --apparatus swing (the set-up from the same file: 0.6 rad
+// deflection, held 1 s, 15 s logged) with the logging firmware and boram
+// capture; then boram fit swing of both logs with the rig's plant file. Two
+// set-ups identify I and l together (the file's body.cg_distance_m is not
+// used), and they must be the plant's: I within 3 %, l within 2 %, and each
+// within 4 of its own standard deviation.
+TEST(CaptureSimrig, SwingPairFitGivesThePlantsBody) {
+  TempDir dir;
+  std::vector<std::string> logs;
+  for (const char* name : {"swing", "swing-added"}) {
+    const std::string exp = std::string(BORAM_SOURCE_DIR) + "/experiments/" + name + ".toml";
+    const std::string pty = dir.file(std::string(name) + ".pty");
+    Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
+                "--apparatus", "swing", "--experiment", exp, "--fast"});
+    ASSERT_EQ(rig.first_line(10), "ready " + pty);
+    const std::string log_path = dir.file(std::string(name) + ".csv");
+    RunResult cap = run_boram(
+        {"capture", "--port", pty, "--experiment", exp, "-o", log_path, "--params", kRobot});
+    ASSERT_EQ(cap.exit_code, 0) << cap.err;
+    EXPECT_EQ(rig.stop(), 0);
+    expect_clean_log(log_path, 7500);
+    logs.push_back(log_path);
+  }
+  RunResult fit = run_boram({"fit", "swing", logs[0], logs[1], "--params", kRobot, "--json"});
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  const auto j = nlohmann::json::parse(fit.out);
+  ASSERT_EQ(j["runs"].size(), 2u) << fit.out;
+  EXPECT_EQ(j["runs"][1]["added_mass_kg"], 0.1);
+  EXPECT_EQ(j["runs"][1]["added_mass_distance_m"], 0.1);
+  EXPECT_TRUE(j["cg_identified"].get<bool>()) << fit.out;
+  EXPECT_TRUE(j["converged"].get<bool>()) << fit.out;
+  const toml::table plant = toml::parse_file(kRobot);
+  const double inertia = plant["body"]["inertia_kgm2"].value<double>().value();
+  const double cg = plant["body"]["cg_distance_m"].value<double>().value();
+  const double I = j["inertia_kgm2"].get<double>(), I_sd = j["inertia_kgm2_stddev"].get<double>();
+  const double l = j["cg_distance_m"].get<double>(), l_sd = j["cg_distance_m_stddev"].get<double>();
+  RecordProperty("inertia_error", fmt::format("{:+.3f} %", 100 * (I / inertia - 1)));
+  RecordProperty("inertia_error_sigmas", fmt::format("{:+.2f}", (I - inertia) / I_sd));
+  RecordProperty("cg_distance_error", fmt::format("{:+.3f} %", 100 * (l / cg - 1)));
+  RecordProperty("cg_distance_error_sigmas", fmt::format("{:+.2f}", (l - cg) / l_sd));
+  EXPECT_NEAR(I, inertia, 0.03 * inertia) << fit.out;
+  EXPECT_NEAR(l, cg, 0.02 * cg) << fit.out;
+  ASSERT_GT(I_sd, 0) << fit.out;
+  ASSERT_GT(l_sd, 0) << fit.out;
+  EXPECT_LT(std::abs(I - inertia), 4 * I_sd) << fit.out;
+  EXPECT_LT(std::abs(l - cg), 4 * l_sd) << fit.out;
+}
+
 // A run cut short keeps every row received, and the file is a valid log:
 // Ctrl-C ends it cleanly (STOP sent, the counters final), and even SIGKILL
 // leaves whole rows and readable counters.
