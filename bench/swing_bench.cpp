@@ -7,6 +7,7 @@
 // inflation).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <random>
@@ -35,6 +36,11 @@ struct Stats {
     double s = 0;
     for (double v : x) s += v;
     return x.empty() ? NAN : s / static_cast<double>(x.size());
+  }
+  double max_abs() const {
+    double m = 0;
+    for (double v : x) m = std::max(m, std::abs(v));
+    return m;
   }
   double sd() const {
     const double m = mean();
@@ -65,7 +71,7 @@ void run_swing(const Options& o) {
   fmt::print(
       "Swing test: I and l from the plain body and the body with 0.1 kg at 0.1 m, on the\n"
       "bundled hardware model (sim-hardware.toml: 128 counts, gyro noise 0.005 V, bias and\n"
-      "drift, 20 us sample jitter), 20 s at 500 Hz each, {} noise seeds per row, each with\n"
+      "drift, 20 us sample jitter), 15 s at 500 Hz each, {} noise seeds per row, each with\n"
       "its own deflection (+-5 %) and encoder phase.\n"
       "Truth: I = {} kg m^2, l = {} m. Errors and spreads in percent of the truth;\n"
       "CRB: the fit's covariance without its correlation inflation (white noise).\n\n",
@@ -74,7 +80,7 @@ void run_swing(const Options& o) {
       "{:>10} | {:>9} {:>9} {:>9} {:>9} {:>6} | {:>9} {:>9} {:>9} {:>6} | {:>9} {:>9} | {:>8}\n",
       "deflection", "I err %", "I sd %", "I rep %", "I CRB %", "sd/CRB", "l err %", "l sd %",
       "l CRB %", "sd/CRB", "stopw. I", "stopw. l", "CPU s");
-  for (double deflection : {0.3, 0.8, 1.2}) {
+  for (double deflection : {0.3, 0.6, 0.8, 1.2}) {
     Stats di, dl, ri, ci, cl, pi, pl, cpu;
     std::mt19937_64 rng(o.seed);
     std::uniform_real_distribution<double> u(0, 1);
@@ -107,9 +113,10 @@ void run_swing(const Options& o) {
     }
     fmt::print(
         "{:>8.1f}   | {:>+9.3f} {:>9.3f} {:>9.3f} {:>9.3f} {:>6.2f} | {:>+9.3f} {:>9.3f} {:>9.3f} "
-        "{:>6.2f} | {:>+9.2f} {:>+9.2f} | {:>8.2f}\n",
+        "{:>6.2f} | {:>+9.2f} {:>+9.2f} | {:>8.2f} | max |err| I {:.3f} l {:.3f}\n",
         deflection, di.mean(), di.sd(), ri.mean(), ci.mean(), di.sd() / ci.mean(), dl.mean(),
-        dl.sd(), cl.mean(), dl.sd() / cl.mean(), pi.mean(), pl.mean(), cpu.mean());
+        dl.sd(), cl.mean(), dl.sd() / cl.mean(), pi.mean(), pl.mean(), cpu.mean(), di.max_abs(),
+        dl.max_abs());
   }
   fmt::print(
       "\nI err, l err: mean error over the seeds; sd: their spread; rep: the mean reported "

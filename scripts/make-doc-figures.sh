@@ -29,6 +29,8 @@ for f in 31370 3921; do
   "$boram" fit motor "$data/torque-speed-$f.csv" --params "$robot" "$tmp/identified.toml" \
     --plot "$out/fit-motor-$f.png" >/dev/null
 done
+"$boram" fit swing "$data/swing.csv" "$data/swing-added.csv" --params "$robot" \
+  "$tmp/identified.toml" --plot "$out/swing.png" >/dev/null
 "$boram" simulate "$robot" --plot "$out/simulate.png" >/dev/null
 "$boram" kalman "$root/datasets/boram-paper/imu.csv" --plot "$out/kalman.png" >/dev/null 2>&1
 "$boram" report "$robot" "$tmp/drop.csv" "$tmp/ts-31370.csv" "$tmp/ts-3921.csv" -o "$tmp/report" 2>/dev/null

@@ -267,6 +267,24 @@ TEST(FitSwingCli, TheBundledPairGivesItsTruthAndWritesTheBody) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
 }
 
+TEST(FitSwingCli, AGivenCentreOfGravityKeepsItsOwnDeviation) {
+  // Two set-ups write l with its deviation; a later single set-up given the
+  // hand-written l (no deviation) writes that l, and a deviation of 0.
+  TempDir dir;
+  const std::string data = source_path("datasets/boram-paper/");
+  const std::string identified = dir.file("identified.toml");
+  auto r = run_boram({"fit", "swing", data + "swing.csv", data + "swing-added.csv", "--params",
+                      data + "robot.toml", "--write-params", identified});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_GT(toml::parse_file(identified)["body"]["cg_distance_m_stddev"].value_or(0.0), 0);
+  r = run_boram({"fit", "swing", data + "swing.csv", "--params", data + "robot.toml",
+                 "--write-params", identified});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const toml::table t = toml::parse_file(identified);
+  EXPECT_EQ(t["body"]["cg_distance_m"].value<double>(), 0.06);
+  EXPECT_EQ(t["body"]["cg_distance_m_stddev"].value<double>(), 0.0);
+}
+
 TEST(FitSwingCli, ALogWithoutItsAddedMassIsOneErrorLine) {
   TempDir dir;
   const std::string data = source_path("datasets/boram-paper/");

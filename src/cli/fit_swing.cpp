@@ -112,13 +112,15 @@ void print_human(const workflow::SwingAnalysis& a, const ParamSet& params) {
       f.viscous ? "kept" : "not needed", std::max(f.viscous_chi2_drop, 0.0));
   fmt::print("chi-square per degree of freedom {:.3f}, residual lag-1 autocorrelation {:.2f}\n",
              f.chi2_per_dof, f.residual_lag1_autocorrelation);
-  fmt::print("\n{:<32} {:>9} {:>9} {:>9} {:>9} {:>8} {:>10} {:>10}\n", "log", "added kg", "at m",
+  std::size_t w = 32;
+  for (const SwingRunFit& r : f.runs) w = std::max(w, r.name.size() + 1);
+  fmt::print("\n{:<{}} {:>9} {:>9} {:>9} {:>9} {:>8} {:>10} {:>10}\n", "log", w, "added kg", "at m",
              "from s", "to s", "held at", "enc RMS", "gyro RMS");
-  fmt::print("{:<32} {:>9} {:>9} {:>9} {:>9} {:>8} {:>10} {:>10}\n", "", "", "", "", "", "[rad]",
+  fmt::print("{:<{}} {:>9} {:>9} {:>9} {:>9} {:>8} {:>10} {:>10}\n", "", w, "", "", "", "", "[rad]",
              "[counts]", "[rad/s]");
   for (const SwingRunFit& r : f.runs) {
-    fmt::print("{:<32} {:>9.4g} {:>9.4g} {:>9.3f} {:>9.3f} {:>8.3f} {:>10.3f} {:>10.3g}\n", r.name,
-               r.added_mass_kg, r.added_mass_distance_m, r.start_s, r.end_s, r.deflection_rad,
+    fmt::print("{:<{}} {:>9.4g} {:>9.4g} {:>9.3f} {:>9.3f} {:>8.3f} {:>10.3f} {:>10.3g}\n", r.name,
+               w, r.added_mass_kg, r.added_mass_distance_m, r.start_s, r.end_s, r.deflection_rad,
                r.enc_rms_rad / r.encoder_quantum_rad, r.gyro_rms_rad_s);
   }
   fmt::print(
@@ -146,8 +148,12 @@ int run(const SwingOptionsCli& o) {
     update.values = {{"body.inertia_kgm2", f.inertia_kgm2},
                      {"body.inertia_kgm2_stddev", f.inertia_kgm2_stddev},
                      {"body.cg_distance_m", f.cg_distance_m}};
-    if (f.cg_identified)
-      update.values.push_back({"body.cg_distance_m_stddev", f.cg_distance_m_stddev});
+    // Given l (one set-up): its deviation is the files' own, so that a
+    // deviation an earlier two-set-up fit wrote does not stay beside it.
+    update.values.push_back(
+        {"body.cg_distance_m_stddev",
+         f.cg_identified ? f.cg_distance_m_stddev
+                         : params.optional_number("body.cg_distance_m_stddev").value_or(0)});
     print_warnings(workflow::record_encoder_cpr(update, logs));
     update.provenance_name = "swing";
     std::string names;

@@ -193,8 +193,12 @@ Experiment from_fields(const TomlFields& f) {
       if (*v >= 2.5) f.reject("deflection_rad", "must be below 2.5 rad");
       s.deflection_rad = *v;
     }
-    if (auto v = f.number("hold_s", Sign::kNonNegative)) s.hold_s = *v;
-    if (s.hold_s >= s.duration_s) f.reject("hold_s", "must come before the end (duration_s)");
+    if (auto v = f.number("hold_s", Sign::kNonNegative)) {
+      if (*v >= s.duration_s) f.reject("hold_s", "must come before the end (duration_s)");
+      s.hold_s = *v;
+    } else {
+      s.hold_s = std::min(s.hold_s, s.duration_s / 4);  // a short run still swings
+    }
   }
   for (std::string& w : f.unknown_keys(known)) e.warnings.push_back(std::move(w));
   return e;

@@ -44,7 +44,7 @@ struct Experiment {
 // `tilt_amplitude_rad`, `tilt_period_s`, `tilt_fast_period_s`; swing takes
 // `added_mass_kg` >= 0 and `added_mass_distance_m` >= 0 together (both 0 or
 // both positive) and, for synthetic runs, `deflection_rad` in (0, 2.5) and
-// `hold_s` >= 0 before the end. Throws
+// `hold_s` >= 0 before the end (default 1 s, or a quarter of a shorter run). Throws
 // boram::Error.
 Experiment read_experiment(const std::string& path);
 Experiment parse_experiment(std::string_view text, const std::string& name);
