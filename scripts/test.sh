@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, runs every test through
 # CTest, then builds and runs the suite again under the address and
-# undefined-behaviour sanitizers (all but the eight slowest repeats, below),
+# undefined-behaviour sanitizers (all but the nine slowest repeats, below),
 # then fuzzes each reader for a bounded time
 # (scripts/fuzz.sh; BORAM_FUZZ_SECONDS per target, default 30).
 set -euo pipefail
@@ -31,6 +31,7 @@ release_only=(
   FitDropWeightCli.RecoversTheTruthForEitherWheelAndDirection                 # FitDropWeightCli.* (the rest)
   FitDropWeightCli.FlagsOverrideTheLogsMassAndRadius
   FitDropWeightCli.WritesItsOwnFileThatLayersOverTheRobotFile
+  Servo.TheDesignMeetsItsSpecInTheNonlinearLoop                               # ...AnUnreachableSpecIsRefusedWithWhatIsReachable
 )
 skip=$(IFS='|'; echo "^(${release_only[*]})\$")
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \

@@ -733,4 +733,45 @@ plot::Figure swing(const SwingFit& fit, const std::string& sources) {
   return f;
 }
 
+plot::Figure servo(const ServoResponse& r, const ServoController& c, double supply_V, bool linear,
+                   const std::string& sources) {
+  plot::Figure f;
+  f.title = fmt::format("boram servo: {} ({} loop)", sources, linear ? "linear" : "nonlinear");
+  f.columns = 1;
+  f.height_px = 760;
+  Panel angle;
+  auto t = [](double v) {
+    return std::isfinite(v) ? fmt::format("{:.3f} s", v) : std::string("not reached");
+  };
+  angle.title = fmt::format(
+      "C(z) gain {:.4g}, {} zeros, {} poles: overshoot {:.1f} %, rise {}, "
+      "settling (2 %) {}",
+      c.gain, c.zeros.size(), c.poles.size(), r.overshoot_percent, t(r.rise_time_s),
+      t(r.settling_time_s));
+  angle.x = Axis{"time", "s", std::nullopt, std::nullopt, false};
+  angle.y = Axis{"shaft angle θ", "rad", std::nullopt, std::nullopt, false};
+  angle.series.push_back(
+      line("reference", r.t_s, r.reference_rad, plot::colour::kGrey, Style::kDashed, 1.4));
+  if (!linear) {
+    angle.series.push_back(
+        line("encoder", r.t_s, r.measured_rad, plot::colour::kBlack, Style::kPoints));
+  }
+  angle.series.push_back(line(linear ? "θ" : "θ (the shaft)", r.t_s, r.theta_rad,
+                              plot::colour::kVermillion, Style::kLine, 2));
+  Panel volts;
+  volts.title = fmt::format("motor voltage: peak |u| asked {:.2f} V", r.peak_abs_voltage_V);
+  volts.x = angle.x;
+  volts.y = Axis{"u", "V", std::nullopt, std::nullopt, false};
+  volts.series.push_back(line("asked", r.t_s, r.voltage_V, plot::colour::kBlue, Style::kLine, 1.5));
+  if (!linear) {
+    volts.series.push_back(
+        line("applied", r.t_s, r.applied_V, plot::colour::kGreen, Style::kDashed, 1.5));
+  }
+  volts.hlines.push_back({supply_V, "supply limit", plot::colour::kGrey});
+  volts.hlines.push_back({-supply_V, "", plot::colour::kGrey});
+  f.panels.push_back(std::move(angle));
+  f.panels.push_back(std::move(volts));
+  return f;
+}
+
 }  // namespace boram::figures

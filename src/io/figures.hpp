@@ -12,6 +12,7 @@
 #include "core/drop_weight.hpp"
 #include "core/imu_kalman.hpp"
 #include "core/motor_model_fit.hpp"
+#include "core/servo.hpp"
 #include "core/swing.hpp"
 #include "core/torque_speed.hpp"
 #include "io/plot.hpp"
@@ -86,5 +87,11 @@ plot::Figure motor_model(const MotorModelFit& fit, const std::vector<MotorRun>& 
 // (the mean of the encoders) measured and as the fitted pendulum swings it,
 // and the residual in encoder counts.
 plot::Figure swing(const SwingFit& fit, const std::string& sources);
+
+// `boram servo`: the reference step, the shaft's angle (and what the encoder
+// read) against time; below, the voltage the controller asked for and the one
+// the supply gave, with the supply's limits (the paper's Figures 17 and 19).
+plot::Figure servo(const ServoResponse& response, const ServoController& controller,
+                   double supply_V, bool linear, const std::string& sources);
 
 }  // namespace boram::figures

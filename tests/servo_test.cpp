@@ -1,0 +1,175 @@
+// boram servo (core/servo.hpp): the paper's motor position servo against an
+// independent simulation of the discrete loop (the plant's zero-order-hold
+// transfer function in closed form, the controller as its own difference
+// equation), the closed loop's characteristic polynomial, and designs checked
+// on the nonlinear loop by the command itself.
+#include "core/servo.hpp"
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <nlohmann/json.hpp>
+
+#include "cli_runner.hpp"
+
+namespace boram {
+namespace servo_test {
+
+using testing::run_boram;
+using testing::source_path;
+
+const std::string kRobot = "datasets/boram-paper/robot.toml";
+
+nlohmann::json servo_json(const std::vector<std::string>& extra) {
+  std::vector<std::string> args = {"servo", source_path(kRobot), "--json"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const auto r = run_boram(args);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return nlohmann::json::parse(r.out.empty() ? "{}" : r.out);
+}
+
+// The paper's robot.toml motor: J theta_dd = (K/R) u - (K^2/R) theta_d.
+struct Motor {
+  double K = 0.4199, R = 119.1, J = 0.00053;
+  double a() const { return K * K / R / J; }
+  double g() const { return K / (R * J); }
+};
+
+TEST(Servo, ThePapersControllerAsADifferenceEquation) {
+  // C(z) = 7.2686 (z + 0.9733)(z - 0.9038) / ((z - 0.71)(z + 0.98)).
+  const DifferenceEquation d = difference_equation({7.2686, {-0.9733, 0.9038}, {0.71, -0.98}});
+  ASSERT_EQ(d.b.size(), 3u);
+  ASSERT_EQ(d.a.size(), 3u);
+  EXPECT_NEAR(d.b[0], 7.2686, 1e-12);
+  EXPECT_NEAR(d.b[1], 7.2686 * (0.9733 - 0.9038), 1e-12);
+  EXPECT_NEAR(d.b[2], -7.2686 * 0.9733 * 0.9038, 1e-12);
+  EXPECT_NEAR(d.a[1], -0.71 + 0.98, 1e-12);
+  EXPECT_NEAR(d.a[2], -0.71 * 0.98, 1e-12);
+  // A pole without a zero: u_k = g e_{k-1} + p u_{k-1}.
+  const DifferenceEquation lag = difference_equation({3, {}, {0.5}});
+  EXPECT_EQ(lag.b, (std::vector<double>{0, 3}));
+  EXPECT_EQ(lag.a, (std::vector<double>{1, -0.5}));
+  EXPECT_THROW(difference_equation({1, {0.5}, {}}), Error);
+}
+
+// The loop simulated independently: P(z) = theta / u, the zero-order hold of
+// g / (s (s + a)), in closed form,
+//   P(z) = (g / a^2) ((aT - 1 + E) z + (1 - E - aT E)) / ((z - 1)(z - E)),  E = e^(-aT),
+// as its own difference equation, and the controller as another.
+std::vector<double> independent_step(const Motor& m, double T, double step,
+                                     const DifferenceEquation& c, int samples) {
+  const double a = m.a(), g = m.g(), E = std::exp(-a * T);
+  const double n1 = g / (a * a) * (a * T - 1 + E), n2 = g / (a * a) * (1 - E - a * T * E);
+  // theta_k = (1 + E) theta_{k-1} - E theta_{k-2} + n1 u_{k-1} + n2 u_{k-2}
+  std::vector<double> th(static_cast<std::size_t>(samples), 0), u(th.size(), 0), e(th.size(), 0);
+  for (std::size_t k = 0; k < th.size(); ++k) {
+    if (k >= 1) th[k] += (1 + E) * th[k - 1] + n1 * u[k - 1];
+    if (k >= 2) th[k] += -E * th[k - 2] + n2 * u[k - 2];
+    e[k] = step - th[k];
+    for (std::size_t j = 0; j < c.b.size() && j <= k; ++j) u[k] += c.b[j] * e[k - j];
+    for (std::size_t j = 1; j < c.a.size() && j <= k; ++j) u[k] -= c.a[j] * u[k - j];
+  }
+  return th;
+}
+
+TEST(Servo, TheLinearStepIsTheIndependentSimulationsStep) {
+  const Motor m;
+  const double T = 0.02, step = kPi / 2;
+  for (const std::vector<std::string>& c :
+       {std::vector<std::string>{"--controller", "p:2"},
+        std::vector<std::string>{"--controller", "zpk:7.2686:-0.9733,0.9038:0.71,-0.98"}}) {
+    const auto j = servo_json({c[0], c[1], "--linear"});
+    ServoController sc{j["controller"]["gain"].get<double>(),
+                       j["controller"]["zeros"].get<std::vector<double>>(),
+                       j["controller"]["poles"].get<std::vector<double>>()};
+    const std::vector<double> th = independent_step(m, T, step, difference_equation(sc), 251);
+    // Its metrics, computed here.
+    double peak = 0;
+    for (double v : th) peak = std::max(peak, v);
+    const double overshoot = std::max(0.0, 100 * (peak / step - 1));
+    auto crossing = [&](double level) {
+      for (std::size_t k = 1; k < th.size(); ++k) {
+        if (th[k - 1] < level * step && th[k] >= level * step) {
+          return T *
+                 (static_cast<double>(k - 1) + (level * step - th[k - 1]) / (th[k] - th[k - 1]));
+        }
+      }
+      return -1.0;
+    };
+    std::size_t last_out = 0;
+    for (std::size_t k = 0; k < th.size(); ++k) {
+      if (std::abs(th[k] - step) > 0.02 * step) last_out = k;
+    }
+    EXPECT_NEAR(j["overshoot_percent"].get<double>(), overshoot, 1e-6) << c[1];
+    EXPECT_NEAR(j["rise_time_s"].get<double>(), crossing(0.9) - crossing(0.1), 1e-9) << c[1];
+    ASSERT_TRUE(j["settling_time_s"].is_number()) << c[1];
+    EXPECT_NEAR(j["settling_time_s"].get<double>(), T * static_cast<double>(last_out + 1), 1e-9);
+    EXPECT_NEAR(j["ts_s"].get<double>(), T, 0);
+    EXPECT_GT(j["peak_abs_voltage_V"].get<double>(), 0);
+  }
+}
+
+TEST(Servo, TheClosedLoopPolesAreTheCharacteristicPolynomialsRoots) {
+  // P = N / D, C = Nc / Dc: the closed loop's poles are the roots of
+  // D Dc + N Nc. For C = 2: (z - 1)(z - E) + 2 (n1 z + n2).
+  const Motor m;
+  const double T = 0.02, a = m.a(), g = m.g(), E = std::exp(-a * T);
+  const double n1 = g / (a * a) * (a * T - 1 + E), n2 = g / (a * a) * (1 - E - a * T * E);
+  const double c1 = -(1 + E) + 2 * n1, c0 = E + 2 * n2;
+  const std::complex<double> disc = std::sqrt(std::complex<double>(c1 * c1 - 4 * c0));
+  const std::complex<double> r1 = (-c1 + disc) / 2.0, r2 = (-c1 - disc) / 2.0;
+  const auto j = servo_json({"--controller", "p:2", "--linear"});
+  ASSERT_EQ(j["closed_loop_poles"].size(), 2u);
+  for (const auto& p : j["closed_loop_poles"]) {
+    const std::complex<double> z(p[0].get<double>(), p[1].get<double>());
+    EXPECT_LT(std::min(std::abs(z - r1), std::abs(z - r2)), 1e-9) << z;
+  }
+  EXPECT_TRUE(j["margins"].is_object());
+}
+
+TEST(Servo, TheDesignMeetsItsSpecInTheNonlinearLoop) {
+  auto j = servo_json({"--design", "overshoot=10,settling=1"});
+  ASSERT_TRUE(j.contains("controller"));
+  // The designed C(z), run again by the command on the nonlinear loop.
+  const auto& c = j["controller"];
+  std::string zpk = fmt::format("zpk:{}:", c["gain"].get<double>());
+  for (std::size_t i = 0; i < c["zeros"].size(); ++i) {
+    zpk += fmt::format("{}{}", i ? "," : "", c["zeros"][i].get<double>());
+  }
+  zpk += ":";
+  for (std::size_t i = 0; i < c["poles"].size(); ++i) {
+    zpk += fmt::format("{}{}", i ? "," : "", c["poles"][i].get<double>());
+  }
+  j = servo_json({"--controller", zpk});
+  EXPECT_FALSE(j["linear"].get<bool>());
+  EXPECT_LE(j["overshoot_percent"].get<double>(), 10);
+  ASSERT_TRUE(j["settling_time_s"].is_number());
+  EXPECT_LE(j["settling_time_s"].get<double>(), 1);
+  EXPECT_LE(j["peak_abs_voltage_V"].get<double>(), j["supply_V"].get<double>());
+}
+
+TEST(Servo, AnUnreachableSpecIsRefusedWithWhatIsReachable) {
+  const auto r = run_boram({"servo", source_path(kRobot), "--design", "overshoot=5,settling=0.1"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("not reachable"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("settles in"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty());
+}
+
+TEST(Servo, ABadControllerIsOneErrorLine) {
+  for (const char* c : {"p:", "p:x", "zpk:1:0.5", "zpk:1:0.5,0.2:0.1", "pid:1"}) {
+    const auto r = run_boram({"servo", source_path(kRobot), "--controller", c});
+    EXPECT_EQ(r.exit_code, 1) << c;
+    EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << c << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  const auto r = run_boram({"servo", source_path(kRobot)});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+}
+
+}  // namespace servo_test
+}  // namespace boram
