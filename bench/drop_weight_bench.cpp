@@ -21,34 +21,6 @@
 namespace boram::bench {
 namespace {
 
-// CPU time of this process: wall time is meaningless on a shared machine.
-double cpu_seconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-struct Stats {
-  std::vector<double> x;
-  void add(double v) { x.push_back(v); }
-  double mean() const {
-    double s = 0;
-    for (double v : x) s += v;
-    return x.empty() ? NAN : s / static_cast<double>(x.size());
-  }
-  double sd() const {
-    const double m = mean();
-    double s = 0;
-    for (double v : x) s += (v - m) * (v - m);
-    return x.size() < 2 ? NAN : std::sqrt(s / static_cast<double>(x.size() - 1));
-  }
-  double rms() const {
-    double s = 0;
-    for (double v : x) s += v * v;
-    return x.empty() ? NAN : std::sqrt(s / static_cast<double>(x.size()));
-  }
-};
-
 // The seed paper's method (its section 6.1, Figure 8): velocity by finite
 // differences of the encoder angle, w = (theta_{i+1} - theta_i) / (t_{i+1} -
 // t_i) at the interval midpoints, and a least-squares straight line through

@@ -23,33 +23,6 @@
 namespace boram::bench {
 namespace {
 
-double cpu_seconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-struct Stats {
-  std::vector<double> x;
-  void add(double v) { x.push_back(v); }
-  double mean() const {
-    double s = 0;
-    for (double v : x) s += v;
-    return x.empty() ? NAN : s / static_cast<double>(x.size());
-  }
-  double max_abs() const {
-    double m = 0;
-    for (double v : x) m = std::max(m, std::abs(v));
-    return m;
-  }
-  double sd() const {
-    const double m = mean();
-    double s = 0;
-    for (double v : x) s += (v - m) * (v - m);
-    return x.size() < 2 ? NAN : std::sqrt(s / static_cast<double>(x.size() - 1));
-  }
-};
-
 Log make_log(const RobotParams& robot, const SimulationParams& sim, const std::string& experiment,
              double deflection_rad, std::uint64_t seed) {
   Experiment e =

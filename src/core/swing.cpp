@@ -134,6 +134,20 @@ Window find_window(const SwingRun& r) {
   return w;
 }
 
+// The RMS of left minus right over the window, about its mean (0 with one
+// encoder): a wheel that turns in its clamp.
+double wheel_disagreement(const SwingRun& r, const Window& w) {
+  if (r.enc_left_rad.empty() || r.enc_right_rad.empty()) return 0;
+  const std::size_t n = w.last - w.first + 1;
+  double mean = 0, var = 0;
+  for (std::size_t i = w.first; i <= w.last; ++i) mean += r.enc_left_rad[i] - r.enc_right_rad[i];
+  mean /= static_cast<double>(n);
+  for (std::size_t i = w.first; i <= w.last; ++i) {
+    var += std::pow(r.enc_left_rad[i] - r.enc_right_rad[i] - mean, 2);
+  }
+  return std::sqrt(var / static_cast<double>(n));
+}
+
 // One set-up: the added mass and its distance.
 using Setup = std::pair<double, double>;
 
@@ -506,17 +520,8 @@ SwingFit fit_swing(const std::vector<SwingRun>& runs, const SwingBody& body,
     // (T = T0 (1 + A^2 / 16)): the start only.
     const double a = 0.5 * (d.window.amplitude_start_rad + d.window.amplitude_end_rad);
     omega2.push_back(std::pow(2 * kPi / d.window.period_s * (1 + a * a / 16), 2));
-    if (d.has_left && d.has_right) {
-      const std::size_t n = d.window.last - d.window.first + 1;
-      double mean = 0, var = 0;
-      for (std::size_t i = d.window.first; i <= d.window.last; ++i) {
-        mean += runs[k].enc_left_rad[i] - runs[k].enc_right_rad[i];
-      }
-      mean /= static_cast<double>(n);
-      for (std::size_t i = d.window.first; i <= d.window.last; ++i) {
-        var += std::pow(runs[k].enc_left_rad[i] - runs[k].enc_right_rad[i] - mean, 2);
-      }
-      const double rms = std::sqrt(var / static_cast<double>(n));
+    {
+      const double rms = wheel_disagreement(runs[k], d.window);
       if (rms > kWheelDisagreementCounts * runs[k].encoder_quantum_rad) {
         throw Error(fmt::format(
             "{}: the two wheels' encoders disagree by {:.1f} counts RMS during the swing: a wheel "
@@ -671,18 +676,7 @@ SwingFit fit_swing(const std::vector<SwingRun>& runs, const SwingBody& body,
     f.enc_sigma_rad = d.enc_sigma;
     f.encoder_quantum_rad = r.encoder_quantum_rad;
     f.gyro_sigma_rad_s = d.has_gyro ? d.gyro_sigma : 0;
-    if (d.has_left && d.has_right) {
-      double mean = 0, var = 0;
-      const std::size_t n = d.window.last - d.window.first + 1;
-      for (std::size_t i = d.window.first; i <= d.window.last; ++i) {
-        mean += r.enc_left_rad[i] - r.enc_right_rad[i];
-      }
-      mean /= static_cast<double>(n);
-      for (std::size_t i = d.window.first; i <= d.window.last; ++i) {
-        var += std::pow(r.enc_left_rad[i] - r.enc_right_rad[i] - mean, 2);
-      }
-      f.wheel_disagreement_rad = std::sqrt(var / static_cast<double>(n));
-    }
+    f.wheel_disagreement_rad = wheel_disagreement(r, d.window);
     if (f.enc_rms_rad > kModelMismatchCounts * r.encoder_quantum_rad) {
       fit.warnings.push_back(fmt::format(
           "{}: the encoders differ from the pendulum by {:.2f} counts RMS (quantisation alone "
