@@ -171,5 +171,31 @@ TEST(Servo, ABadControllerIsOneErrorLine) {
   EXPECT_EQ(r.exit_code, 2) << r.err;
 }
 
+// The header of the paper's sisotool design: the golden file (made by
+// `boram servo robot.toml --controller zpk:... -o` from datasets/boram-paper)
+// is what the command gives, --check says so, and says stale for another
+// controller; the difference equation in it is the controller's.
+TEST(Servo, TheHeaderIsTheGoldenOneAndCheckTellsStale) {
+  const std::string golden = source_path("tests/reference/servo_sisotool.h");
+  const std::string zpk = "zpk:7.2686:-0.9733,0.9038:0.71,-0.98";
+  auto r = run_boram({"servo", source_path(kRobot), "--controller", zpk, "--check", golden});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("up to date"), std::string::npos) << r.err;
+  r = run_boram({"servo", source_path(kRobot), "--controller", "p:2", "--check", golden});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("stale servo header"), std::string::npos) << r.err;
+  testing::TempDir dir;
+  const std::string out = dir.file("servo.h");
+  r = run_boram({"servo", source_path(kRobot), "--controller", zpk, "-o", out});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string text = testing::read_text(out);
+  for (const char* line : {"#define BORAM_SERVO_B0 7.2686f", "#define BORAM_SERVO_B1 0.5051677f",
+                           "#define BORAM_SERVO_B2 -6.39395875f", "#define BORAM_SERVO_A1 0.27f",
+                           "#define BORAM_SERVO_A2 -0.6958f", "#define BORAM_SERVO_ORDER 2"}) {
+    EXPECT_NE(text.find(line), std::string::npos) << line << "\n" << text;
+  }
+  EXPECT_NE(text.find("#define BORAM_SERVO_TS_US 20000L"), std::string::npos);
+}
+
 }  // namespace servo_test
 }  // namespace boram

@@ -15,8 +15,11 @@
 #include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "core/error.hpp"
+#include "io/atomic_file.hpp"
 #include "io/figures.hpp"
+#include "io/output_guard.hpp"
 #include "io/params.hpp"
+#include "io/servo_header.hpp"
 #include "workflow/closed_loop.hpp"
 
 namespace boram::cli {
@@ -30,6 +33,7 @@ struct ServoOptionsCli {
   bool linear = false;
   bool json = false;
   std::string plot;
+  std::string output, check;  // -o HEADER, --check HEADER
 };
 
 std::vector<double> numbers(const std::string& list, const std::string& what) {
@@ -144,6 +148,23 @@ int run(const ServoOptionsCli& o) {
   }
   so.duration_s = std::max(so.duration_s, design ? 3 * parse_design(o.design).settling_time_s : 0);
   const ServoResponse r = simulate_servo(setup.plant_robot, setup.sim, controller, so);
+  if (!o.output.empty() || !o.check.empty()) {
+    // The header's step is the nonlinear loop's, whatever --linear says.
+    ServoOptions nonlinear = so;
+    nonlinear.linear = false;
+    const ServoResponse step =
+        o.linear ? simulate_servo(setup.plant_robot, setup.sim, controller, nonlinear) : r;
+    const std::string header = servo_header(setup.plant_robot, setup.sim.sensors.encoder_cpr,
+                                            so.ts_s, so.step_rad, controller, step, params.files());
+    if (!o.check.empty()) {
+      const std::string why = servo_header_staleness(read_file(o.check), header);
+      if (!why.empty()) throw Error(fmt::format("{}: stale servo header: {}", o.check, why));
+      fmt::print(stderr, "{}: up to date\n", o.check);
+    } else {
+      write_file_atomically(o.output, header);
+      announce_written(o.output, "the controller's difference equation");
+    }
+  }
   if (!o.plot.empty()) {
     write_plot(figures::servo(r, controller, setup.plant_robot.supply_V, o.linear, params.files()),
                o.plot);
@@ -233,6 +254,13 @@ void setup(CLI::App& root, int& exit_code) {
                 "The linear model only: no friction, quantisation or saturation, an ideal drive");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   add_plot_option(sub, opts->plot, "the step, the voltage asked and applied, the supply limit");
+  writes_file(sub->add_option("-o,--output", opts->output,
+                              "Write the controller's header (its difference equation, Ts and "
+                              "the provenance) for the firmware"),
+              output_kinds::servo_header());
+  reads_files(sub->add_option("--check", opts->check,
+                              "Check that this header is what these inputs give (exit 1 if stale)"))
+      ->excludes("--output");
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 

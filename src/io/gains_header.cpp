@@ -4,6 +4,8 @@
 
 #include <string_view>
 
+#include "io/header_text.hpp"
+
 namespace boram {
 namespace {
 
@@ -56,22 +58,6 @@ std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights
          per_wheel_inputs(d) + fmt::format("sensors.encoder_cpr={}\n", sensors.encoder_cpr);
 }
 
-// A C float literal that survives the round trip to float: "9.0f", "-8.31543204f".
-std::string float_literal(double value) {
-  std::string text = fmt::format("{:.9g}", value);
-  if (text.find_first_of(".en") == std::string::npos) text += ".0";
-  return text + "f";
-}
-
-std::string find_hash(const std::string& header) {
-  constexpr std::string_view tag = "#define BORAM_GAINS_INPUT_HASH \"";
-  auto at = header.find(tag);
-  if (at == std::string::npos) return {};
-  auto start = at + tag.size();
-  auto end = header.find('"', start);
-  return end == std::string::npos ? std::string{} : header.substr(start, end - start);
-}
-
 }  // namespace
 
 HeaderDrive ideal_header_drive(double supply_V) {
@@ -85,12 +71,7 @@ HeaderDrive ideal_header_drive(double supply_V) {
 std::string gains_input_hash(const RobotParams& p, double ts_s, const LqrWeights& w,
                              const KalmanTuning& kalman, const HeaderDrive& drive,
                              const HeaderSensors& sensors) {
-  std::uint64_t h = 1469598103934665603ULL;
-  for (unsigned char c : canonical_inputs(p, ts_s, w, kalman, drive, sensors)) {
-    h ^= c;
-    h *= 1099511628211ULL;
-  }
-  return fmt::format("{:016x}", h);
+  return fnv1a_hex(canonical_inputs(p, ts_s, w, kalman, drive, sensors));
 }
 
 std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std::string& sources,
@@ -199,30 +180,8 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   return out;
 }
 
-namespace {
-
-// The header without its "// Parameter files: ..." line: the files' names
-// are a note for the reader; what the gains depend on is their contents
-// (the input hash and every value in the text).
-std::string without_file_names(const std::string& text) {
-  const std::string tag = "\n// Parameter files: ";
-  const std::size_t at = text.find(tag);
-  if (at == std::string::npos) return text;
-  const std::size_t end = text.find('\n', at + 1);
-  return text.substr(0, at) + (end == std::string::npos ? "" : text.substr(end));
-}
-
-}  // namespace
-
 std::string gains_header_staleness(const std::string& existing, const std::string& expected) {
-  if (without_file_names(existing) == without_file_names(expected)) return {};
-  std::string have = find_hash(existing), want = find_hash(expected);
-  if (have.empty()) return "it is not a boram gains header (no BORAM_GAINS_INPUT_HASH)";
-  if (have != want) {
-    return fmt::format("it was made from other inputs (input hash {}, these inputs give {})", have,
-                       want);
-  }
-  return "its inputs match but its text differs (edited by hand, or made by another version)";
+  return header_staleness(existing, expected, "BORAM_GAINS_INPUT_HASH", "gains header");
 }
 
 }  // namespace boram

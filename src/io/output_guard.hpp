@@ -41,6 +41,7 @@ OutputKind log();
 OutputKind csv(std::string description, std::string header);
 // The header written by `boram gains -o`.
 OutputKind gains_header();
+OutputKind servo_header();
 // A figure (SVG, PNG or PDF by the path's extension, io/plot.hpp).
 OutputKind figure();
 // A file of identified values updated by --write-params.
