@@ -143,10 +143,10 @@ int run(const ServoOptionsCli& o) {
                       spec.overshoot_percent, spec.settling_time_s, design->why_not));
     }
     controller = design->controller;
+    so.duration_s = std::max(so.duration_s, 3 * spec.settling_time_s);
   } else {
     controller = parse_controller(o.controller);
   }
-  so.duration_s = std::max(so.duration_s, design ? 3 * parse_design(o.design).settling_time_s : 0);
   const ServoResponse r = simulate_servo(setup.plant_robot, setup.sim, controller, so);
   if (!o.output.empty() || !o.check.empty()) {
     // The header's step is the nonlinear loop's, whatever --linear says.
