@@ -1,8 +1,8 @@
 # The logging firmware (firmware_logger/), built with Debian's avr-gcc and
 # Arduino core through Arduino.mk when the AVR toolchain is present. The sketch
-# is staged in the build tree with the protocol files and the board from
-# src/serial/ (the one source; firmware_logger/ links to them for Arduino IDE
-# users, checked by tests/firmware_sources_test.cpp).
+# is staged in the build tree with the protocol files, the servo loop and the
+# board from src/serial/ (the one source; firmware_logger/ links to them for
+# Arduino IDE users, checked by tests/firmware_sources_test.cpp).
 #
 # Exports BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud) to the tests.
 if(NOT BORAM_ARDUINO_FOUND)  # cmake/arduino.cmake
@@ -14,6 +14,8 @@ set(BORAM_FIRMWARE_SOURCES
     ${PROJECT_SOURCE_DIR}/firmware_logger/firmware_logger.ino
     ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.c
     ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.h
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_servo.c
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_servo.h
     ${PROJECT_SOURCE_DIR}/src/serial/boram_board.h)
 
 # boram_logger_firmware(NAME BOARD_TAG BOARD_SUB MCU BAUD FLASH_LIMIT RAM_LIMIT)

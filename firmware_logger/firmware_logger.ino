@@ -1,5 +1,9 @@
 // boram logging firmware: samples the BoRam robot at a fixed rate set by the
 // host and streams checked binary frames (docs/protocol.md, docs/firmware.md).
+// Besides the open-loop experiments (duty schedules, motors off) it runs the
+// position servo (BP_EXP_SERVO, docs/servo.md): each motor's loop, the
+// difference equation of a BP_SERVO on its own encoder, computed in the
+// sampling interrupt by boram_servo.c.
 //
 // Board: Arduino Diecimila (ATmega168, 16 MHz) or Uno (ATmega328P). Wiring as
 // in the BoRam paper's Tables 6 and 7:
@@ -18,13 +22,15 @@
 // the transmit buffer can be checked for room before a frame is queued: a
 // sample that does not fit is counted and reported, never dropped silently.
 //
-// The protocol code (boram_protocol.c/.h) and the board (boram_board.h) are
-// symbolic links to the project's src/serial/: edit them there.
+// The protocol code (boram_protocol.c/.h), the servo loop (boram_servo.c/.h)
+// and the board (boram_board.h) are symbolic links to the project's
+// src/serial/: edit them there.
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/sleep.h>
 
 #include "boram_protocol.h"
+#include "boram_servo.h"
 
 #ifndef BORAM_BAUD
 #define BORAM_BAUD 250000UL
@@ -93,6 +99,12 @@ static int16_t duty_now;
 // last CONFIGURE (bit i: segment i).
 static struct bp_segment segments[BP_MAX_SEGMENTS];
 static uint16_t segments_received;
+
+// The servo's controller (BP_SERVO), whether one arrived since the last
+// CONFIGURE, and each motor's loop history (reset at START).
+static struct bp_servo servo;
+static uint8_t servo_received;
+static struct bs_loop loop_left, loop_right;
 
 static void count_skip(void) { ++skipped_total; }
 
@@ -167,14 +179,32 @@ ISR(TIMER1_COMPA_vect) {
   if (running) {
     uint32_t t = tick_count;
     if (pending_full) count_skip();  // the previous sample never left
+    // The counts latched once: the servo loop runs on the very values the
+    // sample reports.
+    const int16_t left = enc_left, right = enc_right;
     pending.tick = (uint16_t)t;
-    pending.enc_left = enc_left;
-    pending.enc_right = enc_right;
+    pending.enc_left = left;
+    pending.enc_right = right;
     pending.accel_x = adc_value[0];
     pending.accel_y = adc_value[1];
     pending.gyro = adc_value[2];
-    pending.duty_left = duty_now;
-    pending.duty_right = duty_now;
+    int16_t duty_left = duty_now, duty_right = duty_now;
+    if (config.experiment == BP_EXP_SERVO) {
+      // Each motor on its own encoder's latched count. The float arithmetic
+      // takes up to 0.3 ms (order 3, docs/firmware.md), so the other
+      // interrupts run meanwhile: the UART keeps sending (blocked that long,
+      // it could not carry a sample a millisecond) and encoder edges are
+      // counted as they come. This vector is masked so that it cannot nest;
+      // a tick falling due waits for the cli() (Timer1 keeps its grid).
+      TIMSK1 = 0;
+      sei();
+      duty_left = bs_loop_step(&loop_left, &servo, left);
+      duty_right = bs_loop_step(&loop_right, &servo, right);
+      cli();
+      TIMSK1 = (uint8_t)(1 << OCIE1A);
+    }
+    pending.duty_left = duty_left;
+    pending.duty_right = duty_right;
     uint8_t flags = (uint8_t)(step_index << BP_FLAG_STEP_SHIFT);
     /* Drop-weight, IMU and swing runs never drive: the driver stays as start_run's
      * motors_off() left it, enables driven low, outputs off. That brakes least:
@@ -191,7 +221,7 @@ ISR(TIMER1_COMPA_vect) {
     pending.flags = flags;
     pending_full = 1;
     // What runs from this sample to the next one.
-    if (flags & BP_FLAG_DRIVER_ON) set_duty(duty_now, duty_now);
+    if (flags & BP_FLAG_DRIVER_ON) set_duty(duty_left, duty_right);
     tick_count = ++t;
     if (!schedule_advance() || (config.duration_ticks != 0 && t >= config.duration_ticks)) {
       stop_run(BP_FINISH_DONE, BP_ERR_NONE);
@@ -238,8 +268,10 @@ static uint16_t free_ram(void) {
 // ---- Host frames ------------------------------------------------------------
 static uint8_t configure(const struct bp_configure* c) {
   const uint16_t received = segments_received;
-  segments_received = 0;  // a schedule serves one CONFIGURE
-  if (c->experiment > BP_EXP_SWING || c->pwm > BP_PWM_3921_HZ || c->sample_rate_hz < 31 ||
+  const uint8_t servo_ready = servo_received;
+  segments_received = 0;  // a schedule, or a servo, serves one CONFIGURE
+  servo_received = 0;
+  if (c->experiment > BP_EXP_SERVO || c->pwm > BP_PWM_3921_HZ || c->sample_rate_hz < 31 ||
       c->sample_rate_hz > 10000) {
     return 0;
   }
@@ -253,6 +285,10 @@ static uint8_t configure(const struct bp_configure* c) {
     if (c->n_duties == 0 || c->n_duties > BP_MAX_SEGMENTS) return 0;
     const uint16_t all = (uint16_t)(c->n_duties == 16 ? 0xffffu : (1u << c->n_duties) - 1u);
     if ((received & all) != all) return 0;
+  } else if (c->experiment == BP_EXP_SERVO) {
+    // The loop's float arithmetic runs in the tick interrupt (0.3 ms at
+    // order 3, docs/firmware.md): at 1000 Hz the main loop keeps the rest.
+    if (!servo_ready || c->n_duties != 0 || c->sample_rate_hz > 1000) return 0;
   } else {
     if (c->n_duties > BP_MAX_DUTIES) return 0;
     if (c->experiment == BP_EXP_TORQUE_SPEED && (c->n_duties == 0 || c->step_ticks == 0)) return 0;
@@ -283,6 +319,20 @@ static uint8_t schedule(const struct bp_schedule* s) {
     segments[s->first + i] = s->segments[i];
     segments_received |= (uint16_t)(1u << (s->first + i));
   }
+  return 1;
+}
+
+// Stores the servo's controller; 0 when bs_servo_valid refuses it (then no
+// servo counts as received: a CONFIGURE must not run an older one).
+static uint8_t store_servo(const struct bp_servo* s) {
+  if (!bs_servo_valid(s)) {
+    servo_received = 0;
+    return 0;
+  }
+  // The configured run's controller changes: it must be configured again.
+  if (config.experiment == BP_EXP_SERVO) configured = 0;
+  servo = *s;
+  servo_received = 1;
   return 1;
 }
 
@@ -318,8 +368,11 @@ static void start_run(void) {
   // The ADC's third input for this run (the conversion under way finishes on
   // the old one: the first samples may hold an A3 reading, within 312 us).
   adc_third_mux = (uint8_t)((config.options & BP_OPT_EMF_A5) ? 5 : 3);
+  // The servo starts from rest: no past errors or outputs.
+  bs_loop_reset(&loop_left);
+  bs_loop_reset(&loop_right);
   if (config.experiment == BP_EXP_TORQUE_SPEED || config.experiment == BP_EXP_FREE ||
-      config.experiment == BP_EXP_VALIDATION) {
+      config.experiment == BP_EXP_VALIDATION || config.experiment == BP_EXP_SERVO) {
     pwm_start(config.pwm == BP_PWM_3921_HZ);
   }
   TCCR1A = 0;
@@ -368,6 +421,13 @@ static void handle(const struct bp_message* m) {
         send_error(BP_ERR_BUSY, 0);
       } else if (!schedule(&m->u.schedule)) {
         send_error(BP_ERR_BAD_CONFIG, m->u.schedule.first);
+      }
+      break;
+    case BP_SERVO:
+      if (running) {
+        send_error(BP_ERR_BUSY, 0);
+      } else if (!store_servo(&m->u.servo)) {
+        send_error(BP_ERR_BAD_CONFIG, 0);
       }
       break;
     case BP_START:
@@ -454,11 +514,15 @@ void loop() {
       sei();
     }
   }
-  if (!pending_full && error_pending) {
+  // The end of the run after its last sample: finish_pending (or
+  // error_pending) is read first, because the interrupt that sets it sets
+  // pending_full before; tested the other way round, a tick between the two
+  // reads would let FINISHED overtake the last sample.
+  if (error_pending && !pending_full) {
     error_pending = 0;
     send_error(error_code, 0);
   }
-  if (!pending_full && finish_pending && skipped_reported == skipped_total) {
+  if (finish_pending && !pending_full && skipped_reported == skipped_total) {
     out.u.finished.reason = finish_reason;
     cli();
     out.u.finished.ticks = tick_count;

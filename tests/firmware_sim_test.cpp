@@ -1,6 +1,7 @@
 // The logging firmware's ELF in simavr (the build's ATmega168 image): the
-// tick, the encoders, the ADC, the PWM registers, overruns and the safety
-// stops, each against what the test itself applied to the pins.
+// tick, the encoders, the ADC, the PWM registers, overruns, the safety
+// stops and the servo loop, each against what the test itself applied to
+// the pins (the servo: against the host's build of the same loop).
 #if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_LOGGER_ELF)
 
 #include <gtest/gtest.h>
@@ -8,12 +9,15 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <numeric>
 #include <string>
 
 #include "firmware_board.hpp"
+#include "serial/boram_servo.h"
 
 namespace boram::test {
 namespace firmware_sim_test {
@@ -612,6 +616,331 @@ TEST(FirmwareSim, ResetMidRunStartsTheFirmwareAgain) {
   EXPECT_EQ(new_samples, ticks);
 }
 
+// ---- The servo experiment (BP_EXP_SERVO, docs/servo.md) --------------------
+
+bp_servo make_servo(std::uint8_t order, std::int16_t step_counts, std::vector<float> b,
+                    std::vector<float> a) {
+  bp_servo sv{};
+  sv.order = order;
+  sv.step_counts = step_counts;
+  std::copy(b.begin(), b.end(), sv.b);
+  std::copy(a.begin(), a.end(), sv.a);
+  return sv;
+}
+
+void send_servo(Board& b, const bp_servo& sv) {
+  bp_message m{};
+  m.type = BP_SERVO;
+  m.u.servo = sv;
+  b.send(m);
+}
+
+// Sends a frame and returns the error it draws within 50 ms (0 when none).
+int error_after(Board& b, const std::function<void()>& send) {
+  b.messages.clear();
+  send();
+  auto err = b.wait_for(BP_ERROR, 0.05);
+  return err ? err->u.error.code : 0;
+}
+
+// One wheel turning at `counts_per_s` from cycle `from` to `to`, its channels
+// continuing from `count`; returns the count at `to`.
+std::int64_t move_wheel(Board& b, int wheel, std::int64_t count, double counts_per_s,
+                        std::uint64_t from, std::uint64_t to) {
+  if (counts_per_s == 0) return count;
+  const double spacing = simrig::kFcpuHz / std::fabs(counts_per_s);
+  for (double c = static_cast<double>(from) + spacing / 2; c < static_cast<double>(to);
+       c += spacing) {
+    count += counts_per_s > 0 ? 1 : -1;
+    const auto ab = gray(count);
+    b.rig.schedule_encoder(wheel, static_cast<std::uint64_t>(c), ab[0], ab[1]);
+  }
+  return count;
+}
+
+// Each wheel through segments of `ticks_per_segment` samples at the speeds
+// given (counts/s), from tick 0 at cycle `t0`.
+void move_wheels(Board& b, std::uint64_t t0, std::uint32_t period, std::uint32_t ticks_per_segment,
+                 const std::vector<std::array<double, 2>>& speeds) {
+  std::int64_t count[2] = {0, 0};
+  for (std::size_t seg = 0; seg < speeds.size(); ++seg) {
+    const std::uint64_t from = t0 + seg * ticks_per_segment * std::uint64_t{period};
+    const std::uint64_t to = from + ticks_per_segment * std::uint64_t{period};
+    for (int w = 0; w < 2; ++w) count[w] = move_wheel(b, w, count[w], speeds[seg][w], from, to);
+  }
+}
+
+// The duties the host's own build of boram_servo.c gives over the samples'
+// own encoder counts: the firmware must have sent exactly these.
+void expect_duties_replay(const bp_servo& sv, const std::vector<bp_message>& samples) {
+  bs_loop left, right;
+  bs_loop_reset(&left);
+  bs_loop_reset(&right);
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    const bp_sample& s = samples[k].u.sample;
+    ASSERT_EQ(s.tick, static_cast<std::uint16_t>(k)) << "a sample missing";
+    EXPECT_EQ(s.duty_left, bs_loop_step(&left, &sv, s.enc_left)) << "tick " << k;
+    EXPECT_EQ(s.duty_right, bs_loop_step(&right, &sv, s.enc_right)) << "tick " << k;
+  }
+}
+
+// A servo CONFIGURE needs a BP_SERVO since the previous CONFIGURE (any
+// CONFIGURE, accepted or not, consumes it), no duties and at most 1000 Hz;
+// a BP_SERVO the loop cannot run, or one while running, is refused.
+TEST(FirmwareSim, ServoConfigureNeedsAFreshServoAndAtMost1000Hz) {
+  Board b;
+  const bp_servo p = make_servo(0, 64, {2.0f}, {});
+  const bp_configure c = make_config(BP_EXP_SERVO, 1000, 20);
+  auto configure_frame = [&b](const bp_configure& cc) {
+    return [&b, cc] { b.send(BP_CONFIGURE, &cc); };
+  };
+  auto servo_frame = [&b](const bp_servo& sv) { return [&b, sv] { send_servo(b, sv); }; };
+  EXPECT_EQ(error_after(b, configure_frame(c)), BP_ERR_BAD_CONFIG) << "no BP_SERVO yet";
+  // Refused BP_SERVOs: an order past 3, a coefficient in use that is not
+  // finite (avr-libc's float checks, not the host's). None counts as received.
+  bp_servo order4 = make_servo(3, 64, {1, 1, 1, 1}, {0, 0, 0});
+  order4.order = BP_SERVO_MAX_ORDER + 1;
+  EXPECT_EQ(error_after(b, servo_frame(order4)), BP_ERR_BAD_CONFIG);
+  EXPECT_EQ(error_after(b, configure_frame(c)), BP_ERR_BAD_CONFIG);
+  EXPECT_EQ(error_after(b, servo_frame(make_servo(1, 64, {1, NAN}, {0}))), BP_ERR_BAD_CONFIG);
+  EXPECT_EQ(error_after(b, servo_frame(make_servo(2, 64, {1, 0, 0}, {0, -INFINITY}))),
+            BP_ERR_BAD_CONFIG);
+  // A valid one, then a refused one: the CONFIGURE must not run the older.
+  EXPECT_EQ(error_after(b, servo_frame(p)), 0);
+  EXPECT_EQ(error_after(b, servo_frame(make_servo(0, 64, {NAN}, {}))), BP_ERR_BAD_CONFIG);
+  EXPECT_EQ(error_after(b, configure_frame(c)), BP_ERR_BAD_CONFIG);
+  // Above 1000 Hz; with duties. Each refusal consumes the servo.
+  bp_configure fast = c;
+  fast.sample_rate_hz = 1001;
+  bp_configure duties = c;
+  duties.n_duties = 1;
+  duties.duties[0] = 100;
+  for (const bp_configure& bad : {fast, duties}) {
+    EXPECT_EQ(error_after(b, servo_frame(p)), 0);
+    EXPECT_EQ(error_after(b, configure_frame(bad)), BP_ERR_BAD_CONFIG) << bad.sample_rate_hz;
+    EXPECT_EQ(error_after(b, configure_frame(c)), BP_ERR_BAD_CONFIG) << "consumed";
+  }
+  // A servo sent before another experiment's CONFIGURE is consumed by it.
+  EXPECT_EQ(error_after(b, servo_frame(p)), 0);
+  EXPECT_GT(b.configure(make_config(BP_EXP_IMU, 500, 5)), 0u);
+  EXPECT_EQ(error_after(b, configure_frame(c)), BP_ERR_BAD_CONFIG);
+  // Accepted at 1000 Hz; then consumed.
+  EXPECT_EQ(error_after(b, servo_frame(p)), 0);
+  EXPECT_EQ(b.configure(c), 16000u);
+  EXPECT_EQ(error_after(b, configure_frame(c)), BP_ERR_BAD_CONFIG);
+  // A BP_SERVO changes the configured run's controller: configure again.
+  EXPECT_EQ(error_after(b, servo_frame(p)), 0);
+  EXPECT_EQ(error_after(b, [&b] { b.send(BP_START); }), BP_ERR_NOT_CONFIGURED);
+  EXPECT_GT(b.configure(c), 0u);
+  // Not while running.
+  b.messages.clear();
+  b.send(BP_START);
+  ASSERT_TRUE(b.wait_for(BP_SAMPLE, 0.05).has_value());
+  EXPECT_EQ(error_after(b, servo_frame(p)), BP_ERR_BUSY);
+  auto fin = b.wait_for(BP_FINISHED, 0.1);
+  ASSERT_TRUE(fin.has_value());
+  EXPECT_EQ(fin->u.finished.reason, BP_FINISH_DONE);
+  EXPECT_EQ(fin->u.finished.ticks, 20u);
+}
+
+// A servo run: each motor's duty is the shared loop (boram_servo.c) on its
+// own encoder's count of the same sample, the duty the sample reports is the
+// one in the PWM registers until the next tick, and the flags say driven,
+// step 0. The wheels are moved by the test (no plant): left towards the
+// step and past it, right away from it, then both still.
+TEST(FirmwareSim, ServoDutiesAreTheSharedLoopOnEachEncoder) {
+  struct Case {
+    bp_servo servo;
+    std::uint8_t pwm;
+  };
+  // A proportional gain, and the lead-lag C(z) = 5.672 (z - 0.840) / (z - 0.607)
+  // of docs/servo.md scaled to duty steps per count (255/9 duty/V, 2 pi/128
+  // rad/count: 1.391 duty/count).
+  const float k = 5.672f * 1.391f;
+  const Case cases[] = {{make_servo(0, 60, {2.5f}, {}), BP_PWM_31370_HZ},
+                        {make_servo(1, 60, {k, -k * 0.840f}, {-0.607f}), BP_PWM_3921_HZ}};
+  for (const Case& cs : cases) {
+    Board b;
+    const std::uint32_t ticks = 200;
+    send_servo(b, cs.servo);
+    bp_configure c = make_config(BP_EXP_SERVO, 500, ticks);
+    c.pwm = cs.pwm;
+    const std::uint32_t period = b.configure(c);
+    ASSERT_EQ(period, 32000u);
+    int checked = 0, forward[2] = {0, 0}, backward[2] = {0, 0}, saturated = 0;
+    b.on_message = [&](const bp_message& m) {
+      if (m.type != BP_SAMPLE) return;
+      const bp_sample& s = m.u.sample;
+      EXPECT_EQ(s.flags, BP_FLAG_DRIVER_ON | (cs.pwm == BP_PWM_3921_HZ ? BP_FLAG_PWM_3921 : 0))
+          << "tick " << s.tick;
+      ++checked;
+      if (s.tick + 1u == ticks) return;  // the run ends in this interrupt
+      EXPECT_EQ(b.rig.io_register(0x44), 0xA1) << "TCCR0A at tick " << s.tick;
+      EXPECT_EQ(b.rig.io_register(0x45), cs.pwm == BP_PWM_3921_HZ ? 0x02 : 0x01) << "TCCR0B";
+      const int duty[2] = {s.duty_left, s.duty_right};
+      // OCR0B drives motor 1 (left), OCR0A motor 2 (right); 0 brakes at 255.
+      EXPECT_EQ(b.rig.io_register(0x48), duty[0] == 0 ? 255 : std::abs(duty[0])) << s.tick;
+      EXPECT_EQ(b.rig.io_register(0x47), duty[1] == 0 ? 255 : std::abs(duty[1])) << s.tick;
+      const simrig::BoardDrive d = b.rig.drive();
+      for (int w = 0; w < 2; ++w) {
+        EXPECT_FALSE(d.motor[w].coast) << "tick " << s.tick;
+        EXPECT_NEAR(d.motor[w].duty, duty[w] / 255.0, 1e-12)
+            << "wheel " << w << ", tick " << s.tick;
+        forward[w] += duty[w] > 0;
+        backward[w] += duty[w] < 0;
+        saturated += std::abs(duty[w]) == 255;
+      }
+    };
+    const std::uint64_t t0 = start_and_find_tick0(b);
+    // 50 ticks a segment (0.1 s): left 0 -> 40 -> 100 -> 70 counts, right 0 -> -50.
+    move_wheels(b, t0, period, 50, {{400, -500}, {600, 0}, {-300, 0}, {0, 0}});
+    auto fin = b.wait_for(BP_FINISHED, 1.0);
+    ASSERT_TRUE(fin.has_value());
+    EXPECT_EQ(fin->u.finished.reason, BP_FINISH_DONE);
+    b.on_message = nullptr;
+    const auto samples = b.of_type(BP_SAMPLE);
+    ASSERT_EQ(samples.size(), ticks);
+    EXPECT_EQ(checked, static_cast<int>(ticks));
+    EXPECT_TRUE(b.of_type(BP_OVERRUN).empty());
+    expect_duties_replay(cs.servo, samples);
+    // The encoders did move as scheduled, and the loop drove both ways.
+    EXPECT_EQ(samples[100].u.sample.enc_left, 100);
+    EXPECT_EQ(samples.back().u.sample.enc_left, 70);
+    EXPECT_EQ(samples.back().u.sample.enc_right, -50);
+    EXPECT_GT(forward[0], 0);
+    EXPECT_GT(backward[0], 0);
+    EXPECT_GT(forward[1], 0);
+    EXPECT_EQ(backward[1], 0);
+    EXPECT_GT(saturated, 0);
+    // After the run: driver disabled, motors coasting.
+    EXPECT_TRUE(b.rig.drive().motor[0].coast);
+    EXPECT_TRUE(b.rig.drive().motor[1].coast);
+  }
+}
+
+// The loop's float arithmetic runs in the tick interrupt: at order 3 and
+// 1000 Hz it must leave most of the 1 ms period to the main loop (the UART's
+// frames, the host's). Measured on the debug pin D13 (high from just after
+// the interrupt's entry to just before its exit, the UART and encoder
+// interrupts it lets in meanwhile included), each pulse on its own, against
+// an IMU run's interrupt; every sample still arrives, and the duties are
+// still the host's replay of the loop.
+TEST(FirmwareSim, ServoInterruptAtOrderThreeFitsTheMillisecond) {
+  // The sisotool design's magnitudes, one more pole: every coefficient
+  // in use and none trivial for the float routines.
+  const bp_servo sv =
+      make_servo(3, 90, {10.11f, -0.3722f, -9.538f, 0.1243f}, {-0.7305f, -0.6917f, 0.4223f});
+  struct Pulses {
+    std::uint64_t max_cycles = 0, total_cycles = 0, count = 0, isr_cycles = 0;
+  };
+  auto measure = [&](std::uint8_t experiment, std::vector<bp_message>* samples_out) {
+    Board b;
+    const std::uint32_t ticks = 1000;
+    if (experiment == BP_EXP_SERVO) send_servo(b, sv);
+    const std::uint32_t period = b.configure(make_config(experiment, 1000, ticks));
+    EXPECT_EQ(period, 16000u);
+    bool finished = false;
+    b.on_message = [&](const bp_message& m) { finished = finished || m.type == BP_FINISHED; };
+    Pulses p;
+    auto& pin = b.rig.debug_pin();
+    const std::uint64_t isr_before = b.rig.sampling_isr_cycles();
+    const std::uint64_t t0 = start_and_find_tick0(b);
+    // Both wheels turning back and forth past the step, up to 1000 counts/s
+    // (over twice the robot's fastest, 436 counts/s).
+    move_wheels(b, t0, period, 125,
+                {{1000, -700},
+                 {-500, 800},
+                 {300, -1000},
+                 {-700, 400},
+                 {900, 0},
+                 {-300, -600},
+                 {600, 1000},
+                 {-1000, -200}});
+    // Each pulse alone: look every 400 cycles (the pulses are 16000 apart),
+    // take the high time added since the pin was last seen low with exactly
+    // one rise between.
+    std::uint64_t seen_high = pin.high_cycles, seen_rises = pin.rise_count;
+    const std::uint64_t end = b.rig.cycle() + 2 * simrig::kFcpuHz;
+    while (!finished && b.rig.cycle() < end) {
+      b.rig.run_until(b.rig.cycle() + 400);
+      b.drain();
+      if (pin.high) continue;
+      if (pin.rise_count == seen_rises + 1) {
+        const std::uint64_t width = pin.high_cycles - seen_high;
+        p.max_cycles = std::max(p.max_cycles, width);
+        p.total_cycles += width;
+        ++p.count;
+      }
+      seen_high = pin.high_cycles;
+      seen_rises = pin.rise_count;
+    }
+    EXPECT_TRUE(finished);
+    p.isr_cycles = b.rig.sampling_isr_cycles() - isr_before;
+    b.on_message = nullptr;
+    *samples_out = b.of_type(BP_SAMPLE);
+    EXPECT_EQ(samples_out->size(), ticks);
+    EXPECT_TRUE(b.of_type(BP_OVERRUN).empty());
+    // Tick 0's pulse may have begun before the watch did.
+    EXPECT_GE(p.count, ticks - 1);
+    return p;
+  };
+  std::vector<bp_message> samples, imu_samples;
+  const Pulses servo = measure(BP_EXP_SERVO, &samples);
+  const Pulses imu = measure(BP_EXP_IMU, &imu_samples);
+  ASSERT_GT(servo.count, 0u);
+  ASSERT_GT(imu.count, 0u);
+  expect_duties_replay(sv, samples);
+  auto us = [](std::uint64_t cycles, std::uint64_t n = 1) {
+    return static_cast<double>(cycles) / static_cast<double>(n) * 1e6 / simrig::kFcpuHz;
+  };
+  const double servo_max_us = us(servo.max_cycles);
+  const double servo_mean_us = us(servo.total_cycles, servo.count);
+  const double imu_mean_us = us(imu.total_cycles, imu.count);
+  std::printf(
+      "[ servo ISR ] order 3 at 1000 Hz, D13 high: max %.1f us, mean %.1f us; whole routine "
+      "(entry to reti) mean %.1f us; imu run: D13 max %.1f us, mean %.1f us\n",
+      servo_max_us, servo_mean_us, us(servo.isr_cycles, servo.count), us(imu.max_cycles),
+      imu_mean_us);
+  // Half the period at most: the rest is the main loop's, which must send a
+  // 19-byte frame (0.76 ms at 250000 baud) every millisecond.
+  EXPECT_LT(servo_max_us, 500.0);
+  EXPECT_GT(servo_mean_us, imu_mean_us);
+}
+
+// The end of a run follows its last sample. A servo run keeps the main loop
+// busy when the last tick comes; had the loop tested "no sample pending"
+// before "finish pending", that tick could fall between the two and
+// FINISHED overtake the last sample (4 of these 60 runs did, before the
+// tests were swapped). Every run length from 1 to 60 ticks: all samples,
+// then FINISHED, then nothing.
+TEST(FirmwareSim, ServoRunsSendTheirLastSampleBeforeFinished) {
+  const bp_servo sv =
+      make_servo(3, 90, {10.11f, -0.3722f, -9.538f, 0.1243f}, {-0.7305f, -0.6917f, 0.4223f});
+  Board b;
+  for (std::uint32_t n = 1; n <= 60; ++n) {
+    send_servo(b, sv);
+    b.configure(make_config(BP_EXP_SERVO, 1000, n));
+    const std::size_t first = b.messages.size();
+    b.send(BP_START);
+    ASSERT_TRUE(b.wait_for(BP_FINISHED, 0.5).has_value()) << n << " ticks";
+    b.run_s(0.005);
+    std::uint32_t samples = 0;
+    bool finished = false;
+    for (std::size_t i = first; i < b.messages.size(); ++i) {
+      const bp_message& m = b.messages[i];
+      if (m.type == BP_FINISHED) {
+        EXPECT_EQ(m.u.finished.ticks, n);
+        finished = true;
+      } else if (m.type == BP_SAMPLE) {
+        EXPECT_FALSE(finished) << "a sample after FINISHED, run of " << n << " ticks";
+        EXPECT_EQ(m.u.sample.tick, samples) << n << " ticks";
+        ++samples;
+      }
+    }
+    EXPECT_EQ(samples, n);
+  }
+}
+
 TEST(FirmwareSim, RejectsBadConfigurationAndStartBeforeConfigure) {
   Board b;
   b.send(BP_START);
@@ -623,8 +952,8 @@ TEST(FirmwareSim, RejectsBadConfigurationAndStartBeforeConfigure) {
   err = b.wait_for(BP_ERROR, 0.05);
   ASSERT_TRUE(err.has_value());
   EXPECT_EQ(err->u.error.code, BP_ERR_BAD_CONFIG);
-  // An experiment past the last one the logger knows (BP_EXP_SWING).
-  c = make_config(BP_EXP_SWING + 1, 500, 10);
+  // An experiment past the last one the logger knows (BP_EXP_SERVO).
+  c = make_config(BP_EXP_SERVO + 1, 500, 10);
   b.messages.clear();
   b.send(BP_CONFIGURE, &c);
   err = b.wait_for(BP_ERROR, 0.05);

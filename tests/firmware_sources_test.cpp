@@ -21,8 +21,9 @@ void expect_links_to_src_serial(const std::string& sketch_dir,
 }
 
 TEST(FirmwareSources, LoggerSketchLinksTheSharedCode) {
-  expect_links_to_src_serial("firmware_logger",
-                             {"boram_protocol.c", "boram_protocol.h", "boram_board.h"});
+  expect_links_to_src_serial(
+      "firmware_logger",
+      {"boram_protocol.c", "boram_protocol.h", "boram_servo.c", "boram_servo.h", "boram_board.h"});
 }
 
 TEST(FirmwareSources, BalanceSketchLinksTheSharedCode) {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -70,6 +71,27 @@ bp_message schedule_message() {
   return m;
 }
 
+// A third-order servo controller (docs/servo.md): every coefficient in use,
+// none exact in few bits, the step negative.
+bp_message servo_message() {
+  bp_message m{};
+  m.type = BP_SERVO;
+  m.seq = 9;
+  bp_servo& sv = m.u.servo;
+  sv.order = 3;
+  sv.step_counts = -32;
+  const float b[] = {94.62f, -2.0925f, -91.14f, 0.3125f}, a[] = {0.27f, -0.6958f, -1.0e-3f};
+  for (int i = 0; i < 4; ++i) sv.b[i] = b[i];
+  for (int i = 0; i < 3; ++i) sv.a[i] = a[i];
+  return m;
+}
+
+std::uint32_t bits(float v) {
+  std::uint32_t u;
+  std::memcpy(&u, &v, 4);
+  return u;
+}
+
 // Feeds bytes to a reader and collects what comes out.
 struct Collected {
   std::vector<bp_message> valid;
@@ -127,6 +149,7 @@ TEST(Protocol, RoundTripEveryMessageType) {
   messages.push_back(sample_message(200, 65535));
   messages.push_back(configure_message());
   messages.push_back(schedule_message());
+  messages.push_back(servo_message());
   bp_message hello{};
   hello.type = BP_HELLO;
   hello.u.hello.protocol_version = BP_PROTOCOL_VERSION;
@@ -179,7 +202,8 @@ TEST(Protocol, EveryExperimentRoundTripsThroughConfigure) {
   EXPECT_EQ(BP_EXP_FREE, 3);
   EXPECT_EQ(BP_EXP_VALIDATION, 4);
   EXPECT_EQ(BP_EXP_SWING, 5);
-  for (int experiment = BP_EXP_DROP_WEIGHT; experiment <= BP_EXP_SWING; ++experiment) {
+  EXPECT_EQ(BP_EXP_SERVO, 6);
+  for (int experiment = BP_EXP_DROP_WEIGHT; experiment <= BP_EXP_SERVO; ++experiment) {
     bp_message m = configure_message();
     m.u.configure.experiment = static_cast<std::uint8_t>(experiment);
     const Bytes wire = encode(m);
@@ -232,6 +256,75 @@ TEST(Protocol, ScheduleFramesCarrySignedDutiesAndLengths) {
   }
   EXPECT_EQ(back[15].ticks, 65535);
   EXPECT_EQ(back[1].duty, -17);
+}
+
+// BP_SERVO (docs/protocol.md): 31 bytes of body, order, step_counts, then
+// b0..b3 and a1..a3 as little-endian binary32. The coefficients come back
+// bit for bit, the special values too (the firmware, not the codec, refuses
+// what is not finite); those past `order` go as zeros whatever the struct
+// held.
+TEST(Protocol, ServoFrameCarriesTheCoefficientsBitExact) {
+  EXPECT_EQ(BP_SERVO, 0x07);
+  EXPECT_EQ(bp_body_length(BP_SERVO), 31);
+  EXPECT_LE(bp_body_length(BP_SERVO), BP_MAX_BODY);
+  const bp_message m = servo_message();
+  Bytes wire = encode(m);
+  ASSERT_LE(wire.size(), static_cast<std::size_t>(BP_MAX_WIRE));
+  // The payload by hand: type, seq, body, CRC.
+  Bytes payload(BP_MAX_PAYLOAD);
+  payload.resize(bp_cobs_decode(wire.data(), wire.size() - 1, payload.data(), payload.size()));
+  ASSERT_EQ(payload.size(), 2u + 31u + 2u);
+  EXPECT_EQ(payload[0], BP_SERVO);
+  EXPECT_EQ(payload[1], 9);
+  EXPECT_EQ(payload[2], 3);     // order
+  EXPECT_EQ(payload[3], 0xe0);  // -32, low byte first
+  EXPECT_EQ(payload[4], 0xff);
+  auto f32_at = [&](std::size_t at) {
+    return static_cast<std::uint32_t>(payload[at] | (payload[at + 1] << 8) |
+                                      (payload[at + 2] << 16) |
+                                      (static_cast<std::uint32_t>(payload[at + 3]) << 24));
+  };
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(f32_at(5 + 4 * i), bits(m.u.servo.b[i])) << "b" << i;
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(f32_at(21 + 4 * i), bits(m.u.servo.a[i])) << "a" << i + 1;
+  bp_message back;
+  ASSERT_EQ(bp_decode(wire.data(), wire.size() - 1, &back), 1);
+  ASSERT_EQ(back.type, BP_SERVO);
+  EXPECT_EQ(back.u.servo.order, 3);
+  EXPECT_EQ(back.u.servo.step_counts, -32);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(bits(back.u.servo.b[i]), bits(m.u.servo.b[i])) << i;
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(back.u.servo.a[i]), bits(m.u.servo.a[i])) << i;
+
+  // Special values: the bits go through unchanged.
+  bp_message odd = servo_message();
+  odd.u.servo.step_counts = 32767;
+  odd.u.servo.b[0] = -0.0f;
+  odd.u.servo.b[1] = std::nanf("0x2a");
+  odd.u.servo.b[2] = std::numeric_limits<float>::denorm_min();
+  odd.u.servo.b[3] = -std::numeric_limits<float>::infinity();
+  odd.u.servo.a[0] = std::numeric_limits<float>::max();
+  wire = encode(odd);
+  ASSERT_EQ(bp_decode(wire.data(), wire.size() - 1, &back), 1);
+  EXPECT_EQ(back.u.servo.step_counts, 32767);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(bits(back.u.servo.b[i]), bits(odd.u.servo.b[i])) << i;
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(bits(back.u.servo.a[i]), bits(odd.u.servo.a[i])) << i;
+
+  // Order 1: b2, b3, a2, a3 are zero on the wire and zero when decoded.
+  bp_message first = servo_message();
+  first.u.servo.order = 1;
+  wire = encode(first);
+  payload.assign(BP_MAX_PAYLOAD, 0);
+  payload.resize(bp_cobs_decode(wire.data(), wire.size() - 1, payload.data(), payload.size()));
+  ASSERT_EQ(payload.size(), 35u);
+  for (std::size_t at : {13u, 17u, 25u, 29u}) EXPECT_EQ(f32_at(at), 0u) << "byte " << at;
+  EXPECT_EQ(f32_at(5), bits(first.u.servo.b[0]));
+  EXPECT_EQ(f32_at(9), bits(first.u.servo.b[1]));
+  EXPECT_EQ(f32_at(21), bits(first.u.servo.a[0]));
+  ASSERT_EQ(bp_decode(wire.data(), wire.size() - 1, &back), 1);
+  EXPECT_EQ(back.u.servo.order, 1);
+  EXPECT_EQ(bits(back.u.servo.b[1]), bits(first.u.servo.b[1]));
+  EXPECT_EQ(bits(back.u.servo.a[0]), bits(first.u.servo.a[0]));
+  for (int i = 2; i < 4; ++i) EXPECT_EQ(bits(back.u.servo.b[i]), 0u) << "b" << i;
+  for (int i = 1; i < 3; ++i) EXPECT_EQ(bits(back.u.servo.a[i]), 0u) << "a" << i + 1;
 }
 
 TEST(Protocol, SampleFieldsKeepTheirExtremes) {

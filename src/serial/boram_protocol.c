@@ -75,6 +75,8 @@ int bp_body_length(uint8_t type) {
       return 19 + 2 * BP_MAX_DUTIES;
     case BP_SCHEDULE:
       return 2 + 4 * BP_SCHEDULE_CHUNK;
+    case BP_SERVO:
+      return 3 + 4 * (2 * BP_SERVO_MAX_ORDER + 1);
     case BP_HELLO:
       return 5 + BP_NAME_LEN + BP_MCU_LEN;
     case BP_CONFIGURED:
@@ -104,6 +106,20 @@ static uint8_t* put32(uint8_t* p, uint32_t v) {
 static uint16_t get16(const uint8_t* p) { return (uint16_t)(p[0] | ((uint16_t)p[1] << 8)); }
 static uint32_t get32(const uint8_t* p) {
   return (uint32_t)get16(p) | ((uint32_t)get16(p + 2) << 16);
+}
+/* IEEE-754 binary32 on both sides (avr-gcc's float and double, the host's
+ * float): the bits go as a little-endian u32. */
+typedef char bp_float_is_32_bits[sizeof(float) == 4 ? 1 : -1];
+static uint8_t* put_f32(uint8_t* p, float v) {
+  uint32_t bits;
+  memcpy(&bits, &v, 4);
+  return put32(p, bits);
+}
+static float get_f32(const uint8_t* p) {
+  uint32_t bits = get32(p);
+  float v;
+  memcpy(&v, &bits, 4);
+  return v;
 }
 static uint8_t magnitude(int16_t duty) {
   int16_t m = duty < 0 ? (int16_t)-duty : duty;
@@ -184,6 +200,14 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out) {
         p = put16(p, (uint16_t)sc->segments[i].duty);
         p = put16(p, sc->segments[i].ticks);
       }
+      break;
+    }
+    case BP_SERVO: {
+      const struct bp_servo* sv = &msg->u.servo;
+      *p++ = sv->order;
+      p = put16(p, (uint16_t)sv->step_counts);
+      for (i = 0; i <= BP_SERVO_MAX_ORDER; ++i) p = put_f32(p, i <= sv->order ? sv->b[i] : 0.0f);
+      for (i = 0; i < BP_SERVO_MAX_ORDER; ++i) p = put_f32(p, i < sv->order ? sv->a[i] : 0.0f);
       break;
     }
     case BP_HELLO:
@@ -268,6 +292,14 @@ int bp_decode(const uint8_t* frame, size_t len, struct bp_message* msg) {
         sc->segments[i].duty = (int16_t)get16(p + 2 + 4 * i);
         sc->segments[i].ticks = get16(p + 4 + 4 * i);
       }
+      break;
+    }
+    case BP_SERVO: {
+      struct bp_servo* sv = &msg->u.servo;
+      sv->order = p[0];
+      sv->step_counts = (int16_t)get16(p + 1);
+      for (i = 0; i <= BP_SERVO_MAX_ORDER; ++i) sv->b[i] = get_f32(p + 3 + 4 * i);
+      for (i = 0; i < BP_SERVO_MAX_ORDER; ++i) sv->a[i] = get_f32(p + 19 + 4 * i);
       break;
     }
     case BP_HELLO:

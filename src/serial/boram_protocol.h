@@ -34,6 +34,8 @@ enum bp_type {
   BP_PING = 0x05,          /* empty; keeps the host-silence watchdog fed */
   BP_SCHEDULE = 0x06,      /* struct bp_schedule; before a validation CONFIGURE; no answer
                               unless refused (BP_ERROR) */
+  BP_SERVO = 0x07,         /* struct bp_servo; before a servo CONFIGURE; no answer unless
+                              refused (BP_ERROR) */
   BP_HELLO = 0x81,         /* struct bp_hello */
   BP_CONFIGURED = 0x82,    /* struct bp_configured */
   BP_SAMPLE = 0x83,        /* struct bp_sample */
@@ -49,7 +51,10 @@ enum bp_experiment {
   BP_EXP_IMU = 2,          /* motors off */
   BP_EXP_FREE = 3,         /* duties[0] on both motors for the whole run */
   BP_EXP_VALIDATION = 4,   /* the BP_SCHEDULE segments in turn, no rests, both motors */
-  BP_EXP_SWING = 5         /* motors off, as BP_EXP_IMU (the swing test, docs/swing.md) */
+  BP_EXP_SWING = 5,        /* motors off, as BP_EXP_IMU (the swing test, docs/swing.md) */
+  BP_EXP_SERVO = 6         /* the position loop of BP_SERVO on each motor from its own
+                              encoder, the reference stepped at the first sample
+                              (docs/servo.md) */
 };
 
 enum bp_pwm { BP_PWM_31370_HZ = 0, BP_PWM_3921_HZ = 1 };
@@ -69,7 +74,7 @@ enum bp_error_code {
   BP_ERR_NOT_CONFIGURED = 3, /* start before configure */
   BP_ERR_HOST_SILENT = 4,    /* no host frame within the watchdog time: motors stopped */
   BP_ERR_UNKNOWN_TYPE = 5,
-  BP_ERR_BUSY = 6 /* configure or schedule while running */
+  BP_ERR_BUSY = 6 /* configure, schedule or servo while running */
 };
 
 enum bp_finish_reason {
@@ -136,6 +141,23 @@ struct bp_schedule {
   struct bp_segment segments[BP_SCHEDULE_CHUNK];
 };
 
+/* The position servo's controller (experiment BP_EXP_SERVO), as the
+ * difference equation of C(z) in the firmware's own units: the error e in
+ * encoder counts, the output u in duty steps (255 = the full supply),
+ *   u_k = sum_{j=0..order} b[j] e_{k-j} - sum_{j=1..order} a[j-1] u_{k-j}.
+ * The host scales C(z)'s V/rad by (2 pi / counts per revolution) rad/count and
+ * 255 / supply_V duty/V (core/servo.hpp). The CONFIGURE that follows is
+ * refused unless one arrived since the previous CONFIGURE. On the wire the
+ * coefficients are IEEE-754 binary32, little-endian; those past `order` are
+ * zero. */
+#define BP_SERVO_MAX_ORDER 3
+struct bp_servo {
+  uint8_t order;                   /* poles of C(z): 0..BP_SERVO_MAX_ORDER */
+  int16_t step_counts;             /* the reference from the first sample on, in encoder counts */
+  float b[BP_SERVO_MAX_ORDER + 1]; /* duty steps per count */
+  float a[BP_SERVO_MAX_ORDER];     /* a_1 .. a_order */
+};
+
 struct bp_configured {
   uint32_t period_cycles; /* CPU cycles between samples (exact) */
   uint16_t free_ram_bytes;
@@ -176,6 +198,7 @@ struct bp_message {
     struct bp_hello hello;
     struct bp_configure configure;
     struct bp_schedule schedule;
+    struct bp_servo servo;
     struct bp_configured configured;
     struct bp_sample sample;
     struct bp_finished finished;
