@@ -11,6 +11,12 @@ endif()
 
 option(BORAM_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 option(BORAM_WERROR "Treat warnings as errors" OFF)
+# Without the AVR toolchain, the Arduino core or simavr the firmware, the rig
+# and the tests that need them are left out; the test command (scripts/test.sh)
+# sets this so that a missing part fails the build instead of shrinking the
+# suite.
+option(BORAM_REQUIRE_SIMULATED_BOARD
+       "Fail when the AVR toolchain, the Arduino core or simavr is missing" OFF)
 
 set(BORAM_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 if(BORAM_WERROR)

@@ -11,6 +11,13 @@ if(BORAM_AVR_GCC AND BORAM_AVR_SIZE AND EXISTS ${BORAM_ARDUINO_MK}
   set(BORAM_ARDUINO_FOUND TRUE)
 else()
   set(BORAM_ARDUINO_FOUND FALSE)
+  if(BORAM_REQUIRE_SIMULATED_BOARD)
+    message(FATAL_ERROR
+            "BORAM_REQUIRE_SIMULATED_BOARD: the AVR toolchain or the Arduino core is missing "
+            "(avr-gcc: ${BORAM_AVR_GCC}, avr-size: ${BORAM_AVR_SIZE}, ${BORAM_ARDUINO_MK}, "
+            "${BORAM_ARDUINO_DIR}/hardware/arduino/avr/cores/arduino); scripts/setup.sh installs "
+            "gcc-avr, binutils-avr, avr-libc, arduino-mk and arduino-core-avr")
+  endif()
 endif()
 
 # boram_arduino_sketch(NAME SKETCH BOARD_TAG BOARD_SUB MCU CPPFLAGS FLASH_LIMIT RAM_LIMIT

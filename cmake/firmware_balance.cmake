@@ -19,10 +19,6 @@ if(NOT BORAM_ARDUINO_FOUND)  # cmake/arduino.cmake
   message(STATUS "firmware_balance: AVR toolchain or Arduino core not found, not built")
   return()
 endif()
-if(NOT EXISTS ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.c)
-  message(STATUS "firmware_balance: src/serial/boram_protocol.c (the logger's protocol) missing, not built")
-  return()
-endif()
 
 set(BORAM_BALANCE_SOURCES
     ${PROJECT_SOURCE_DIR}/firmware_balance/firmware_balance.ino

@@ -6,6 +6,11 @@ find_library(BORAM_SIMAVR_STATIC NAMES libsimavr.a)
 find_library(BORAM_ELF_LIBRARY NAMES elf)
 find_package(ZLIB)
 if(NOT BORAM_SIMAVR_INCLUDE OR NOT BORAM_SIMAVR_STATIC OR NOT BORAM_ELF_LIBRARY OR NOT ZLIB_FOUND)
+  if(BORAM_REQUIRE_SIMULATED_BOARD)
+    message(FATAL_ERROR
+            "BORAM_REQUIRE_SIMULATED_BOARD: simavr (simavr/sim_avr.h, libsimavr.a), libelf or "
+            "zlib is missing; scripts/setup.sh installs libsimavr-dev, libelf-dev and zlib1g-dev")
+  endif()
   message(STATUS "simrig: simavr (libsimavr.a), libelf or zlib not found, boram-simrig not built")
   return()
 endif()

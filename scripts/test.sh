@@ -9,7 +9,10 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/setup.sh"
 
 echo "== release build and tests" >&2
-BORAM_BUILD_DIR=$root/build "$root/scripts/build.sh" -DBORAM_WERROR=ON
+# BORAM_REQUIRE_SIMULATED_BOARD: a missing AVR toolchain, Arduino core or
+# simavr fails the build rather than leaving their tests out.
+BORAM_BUILD_DIR=$root/build "$root/scripts/build.sh" -DBORAM_WERROR=ON \
+  -DBORAM_REQUIRE_SIMULATED_BOARD=ON
 # The soak runs 10 firmware minutes here (750 000 rows; 30 when run by
 # itself: docs/reliability.md, "Soak").
 BORAM_SOAK_MINUTES=${BORAM_SOAK_MINUTES:-10} ctest --test-dir "$root/build" -j2 --output-on-failure
@@ -17,7 +20,7 @@ BORAM_SOAK_MINUTES=${BORAM_SOAK_MINUTES:-10} ctest --test-dir "$root/build" -j2 
 echo "== sanitizer build (address, undefined) and tests" >&2
 BORAM_BUILD_DIR=$root/build-asan "$root/scripts/build.sh" -DBORAM_SANITIZE=ON \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
-  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DBORAM_WERROR=ON
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DBORAM_WERROR=ON -DBORAM_REQUIRE_SIMULATED_BOARD=ON
 # Every test runs under the sanitizers but these, the slowest there (45-180 s
 # each, 13 minutes of the run together): each repeats, on other data, a whole
 # fit that the tests named beside it already run under the sanitizers, so

@@ -8,8 +8,6 @@
 // shared files must be those of src/serial/.
 #include <gtest/gtest.h>
 
-#if __has_include("serial/boram_protocol.h")
-
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -607,5 +605,3 @@ TEST(FirmwareBalanceSim, AReversedMotorFallsAndTheFirmwareCutsTheMotors) {
 
 }  // namespace balance_test
 }  // namespace boram
-
-#endif  // the logger's protocol is present
