@@ -31,6 +31,11 @@ for f in 31370 3921; do
 done
 "$boram" fit swing "$data/swing.csv" "$data/swing-added.csv" --params "$robot" \
   "$tmp/identified.toml" --plot "$out/swing.png" >/dev/null
+"$boram" servo "$robot" --controller zpk:7.2686:-0.9733,0.9038:0.71,-0.98 \
+  --plot "$out/servo.png" >/dev/null
+# The paper's values against the bundled proportional servo run on the hardware.
+"$boram" servo "$robot" --compare "$data/servo-p2.csv" --plot "$out/servo-compare.png" \
+  >/dev/null 2>&1
 "$boram" simulate "$robot" --plot "$out/simulate.png" >/dev/null
 "$boram" kalman "$root/datasets/boram-paper/imu.csv" --plot "$out/kalman.png" >/dev/null 2>&1
 "$boram" report "$robot" "$tmp/drop.csv" "$tmp/ts-31370.csv" "$tmp/ts-3921.csv" -o "$tmp/report" 2>/dev/null

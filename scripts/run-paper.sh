@@ -9,6 +9,7 @@
 #   5. fit motor           -> K, R and the L293D's drive model of each wheel and direction,
 #                             over every row of the forward run and its mirror image
 #   6. validate            -> the model on the held-out validation run
+#  6b. servo --compare     -> the model on the held-out position servo runs (section 8.1)
 #   7. gains               -> the balancing firmware's header, with margins (section 8.2)
 #   8. simulate            -> the section 10 scenario on the nonlinear plant, and on 200
 #                             plants drawn within the fit's error bars
@@ -63,6 +64,11 @@ fi
 step "6. boram validate (the identified model on the held-out validation run)"
 "$boram" validate "$data/validation.csv" --params "$robot" "$out/identified.toml" \
   -o "$out/validation.csv" --plot "$out/validation.svg"
+step "6b. boram servo --compare (the identified model on the paper's two position servo runs)"
+for run in servo-p2 servo-sisotool; do
+  "$boram" servo "$robot" "$out/identified.toml" --compare "$data/$run.csv" \
+    --plot "$out/$run.svg"
+done
 
 step "7. boram gains (model, discrete LQR, firmware header)"
 "$boram" gains "$robot" "$data/filter.toml" "$out/identified.toml" -o "$out/boram_gains.h"

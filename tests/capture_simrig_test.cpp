@@ -27,8 +27,11 @@
 #include "background_program.hpp"
 #include "cli_runner.hpp"
 #include "core/plant.hpp"
+#include "core/servo.hpp"
+#include "io/experiment.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
+#include "serial/boram_servo.h"
 
 namespace boram::testing {
 namespace capture_simrig_test {
@@ -606,6 +609,61 @@ TEST(CaptureSimrig, SwingPairFitGivesThePlantsBody) {
   ASSERT_GT(l_sd, 0) << fit.out;
   EXPECT_LT(std::abs(I - inertia), 4 * I_sd) << fit.out;
   EXPECT_LT(std::abs(l - cg), 4 * l_sd) << fit.out;
+}
+
+// The servo check end to end (docs/servo.md): each bundled servo experiment
+// (the paper's P = 2 and its sisotool design) run by the logging firmware in
+// simavr on the simulated hardware (sim-hardware.toml: the L293D with its
+// drop, friction, 128 counts), captured by boram capture; the log's duties
+// are the firmware's loop (serial/boram_servo.c) on the log's own counts, and
+// boram servo --compare with the hardware's own files predicts each wheel's
+// step within an encoder count RMS, with no warning. (Where friction stops
+// the wheel can move by a count with the loop's timing: the firmware drives
+// its duty up to 0.37 ms after it samples, the model at once. On the sisotool
+// run that count costs the fit 10 %.)
+TEST(CaptureSimrig, ServoRunIsTheFirmwaresLoopAndTheHardwareModelPredictsIt) {
+  TempDir dir;
+  const std::string hardware =
+      std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/sim-hardware.toml";
+  for (const char* name : {"servo-p2", "servo-sisotool"}) {
+    const std::string exp = std::string(BORAM_SOURCE_DIR) + "/experiments/" + name + ".toml";
+    const std::string pty = dir.file(std::string(name) + ".pty");
+    Simrig rig(
+        {"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", hardware, "--pty", pty, "--fast"});
+    ASSERT_EQ(rig.first_line(10), "ready " + pty);
+    const std::string log_path = dir.file(std::string(name) + ".csv");
+    RunResult cap = run_boram(
+        {"capture", "--port", pty, "--experiment", exp, "-o", log_path, "--params", kRobot});
+    ASSERT_EQ(cap.exit_code, 0) << cap.err;
+    EXPECT_EQ(rig.stop(), 0);
+    const ExperimentSpec spec = read_experiment(exp).spec;
+    expect_clean_log(log_path, static_cast<std::size_t>(spec.duration_s * spec.sample_rate_hz));
+    const Log log = read_log(log_path);
+    EXPECT_EQ(parse_controller(log.meta("controller").value_or("?")).gain, spec.controller.gain);
+    // The duties are the shared loop replayed on the logged counts.
+    const bp_servo fw = firmware_servo(spec.controller, spec.step_rad, 9, 128);
+    bs_loop loops[2];
+    bs_loop_reset(&loops[0]);
+    bs_loop_reset(&loops[1]);
+    for (std::size_t k = 0; k < log.rows(); ++k) {
+      const std::int64_t counts[2] = {log.enc_left[k], log.enc_right[k]};
+      const double duties[2] = {log.duty_left[k], log.duty_right[k]};
+      for (int w = 0; w < 2; ++w) {
+        const int want = bs_loop_step(&loops[w], &fw, static_cast<std::int16_t>(counts[w]));
+        ASSERT_NEAR(duties[w] * 255, want, 1e-3) << name << " row " << k << " wheel " << w;
+      }
+    }
+    RunResult cmp = run_boram({"servo", hardware, "--compare", log_path, "--json"});
+    ASSERT_EQ(cmp.exit_code, 0) << cmp.err;
+    const auto j = nlohmann::json::parse(cmp.out);
+    for (const auto& w : j["wheels"]) {
+      RecordProperty(std::string(name) + "_" + w["wheel"].get<std::string>() + "_fit_percent",
+                     fmt::format("{:.2f}", w["fit_percent"].get<double>()));
+      EXPECT_GE(w["fit_percent"].get<double>(), 85) << name << " " << w;
+      EXPECT_LE(w["rms_error_rad"].get<double>(), 2 * kPi / 128) << name << " " << w;
+    }
+    EXPECT_TRUE(j["warnings"].empty()) << name << " " << j["warnings"];
+  }
 }
 
 // A run cut short keeps every row received, and the file is a valid log:

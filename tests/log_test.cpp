@@ -166,7 +166,7 @@ TEST(Log, MissingOrBadRequiredKeys) {
             "before the column header)");
   EXPECT_EQ(message_of(with("= drop-weight", "= dropweight")),
             "run.csv:2: unknown experiment 'dropweight' (expected drop-weight, torque-speed, "
-            "validation, imu or free)");
+            "validation, imu, swing, servo or free)");
   EXPECT_EQ(message_of(with("= 128", "= 12.8")),
             "run.csv:3: encoder_cpr = '12.8' must be a positive integer (counts per wheel "
             "revolution)");

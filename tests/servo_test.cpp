@@ -14,6 +14,8 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
+#include "core/error.hpp"
+#include "serial/boram_servo.h"
 
 namespace boram {
 namespace servo_test {
@@ -195,6 +197,159 @@ TEST(Servo, TheHeaderIsTheGoldenOneAndCheckTellsStale) {
     EXPECT_NE(text.find(line), std::string::npos) << line << "\n" << text;
   }
   EXPECT_NE(text.find("#define BORAM_SERVO_TS_US 20000L"), std::string::npos);
+}
+
+// The controller's text (what a servo log records) reads back as the same
+// controller.
+TEST(Servo, TheControllersTextReadsBackAsTheSameController) {
+  for (const ServoController& c :
+       {ServoController{2, {}, {}}, ServoController{7.2686, {-0.9733, 0.9038}, {0.71, -0.98}},
+        ServoController{5.672, {0.84}, {0.607}}, ServoController{-1.5, {}, {0.3}}}) {
+    const std::string text = controller_text(c);
+    const ServoController back = parse_controller(text);
+    EXPECT_EQ(back.gain, c.gain) << text;
+    EXPECT_EQ(back.zeros, c.zeros) << text;
+    EXPECT_EQ(back.poles, c.poles) << text;
+  }
+  EXPECT_EQ(controller_text(ServoController{2, {}, {}}), "p:2");
+  EXPECT_EQ(controller_text(ServoController{1, {}, {0.5}}), "zpk:1::0.5");
+  EXPECT_EQ(parse_controller("zpk:1::0.5").poles, std::vector<double>{0.5});
+}
+
+// The firmware's units (bp_servo): b_j in duty steps per count is b_j in V/rad
+// times (2 pi / 128) rad/count times 255 / 9 duty/V, by hand for the paper's
+// P = 2; the step rounds to whole counts; and the firmware's own loop
+// (serial/boram_servo.c) on a run of counts gives the difference equation in
+// volts, scaled and rounded, sample by sample.
+TEST(Servo, TheFirmwaresCoefficientsAreTheControllerInCountsAndDutySteps) {
+  const bp_servo p2 = firmware_servo(ServoController{2, {}, {}}, kPi / 2, 9, 128);
+  EXPECT_EQ(p2.order, 0);
+  EXPECT_EQ(p2.step_counts, 32);
+  EXPECT_FLOAT_EQ(p2.b[0], static_cast<float>(2 * (2 * kPi / 128) * 255 / 9));  // 2.7813
+  EXPECT_NEAR(firmware_step_rad(p2, 128), kPi / 2, 1e-12);
+  // 1 rad at 128 counts is 20.37 counts: 20 are run.
+  EXPECT_EQ(firmware_servo(ServoController{2, {}, {}}, 1.0, 9, 128).step_counts, 20);
+
+  const ServoController siso{7.2686, {-0.9733, 0.9038}, {0.71, -0.98}};
+  const bp_servo fw = firmware_servo(siso, kPi / 2, 9, 128);
+  ASSERT_EQ(fw.order, 2);
+  const DifferenceEquation de = difference_equation(siso);
+  bs_loop loop;
+  bs_loop_reset(&loop);
+  std::vector<double> e(3, 0), u(3, 0);
+  const double q = 2 * kPi / 128;
+  for (int counts : {0, 0, 1, 3, 6, 10, 15, 20, 24, 27, 29, 31, 32, 33, 33, 32, 32}) {
+    const int duty = bs_loop_step(&loop, &fw, static_cast<std::int16_t>(counts));
+    std::rotate(e.rbegin(), e.rbegin() + 1, e.rend());
+    std::rotate(u.rbegin(), u.rbegin() + 1, u.rend());
+    e[0] = (32 - counts) * q;
+    u[0] = de.b[0] * e[0] + de.b[1] * e[1] + de.b[2] * e[2] - de.a[1] * u[1] - de.a[2] * u[2];
+    const double want = std::clamp(u[0] * 255 / 9, -255.0, 255.0);
+    // The firmware computes in binary32: within a rounding of the half step.
+    EXPECT_LE(std::abs(duty - want), 0.5 + 1e-4) << counts << ": " << duty << " vs " << want;
+  }
+  EXPECT_THROW(firmware_servo(ServoController{1, {}, {0.1, 0.2, 0.3, 0.4}}, 1, 9, 128), Error);
+  EXPECT_THROW(firmware_servo(ServoController{1, {}, {}}, 0.01, 9, 128), Error);  // 0 counts
+  EXPECT_THROW(firmware_servo(ServoController{1, {}, {}}, 1, 0, 128), Error);
+}
+
+// The step's metrics of a first-order response theta = s (1 - e^(-t / tau)),
+// sampled finely: no overshoot, the 10-90 % rise tau ln 9, the 2 % settling
+// tau ln 50; and of a response that overshoots by a known amount.
+TEST(Servo, StepMetricsOfKnownResponses) {
+  const double tau = 0.2, step = 1.5, dt = 1e-5;
+  std::vector<double> t, first, over;
+  for (double x = 0; x <= 3; x += dt) {
+    t.push_back(x);
+    first.push_back(step * (1 - std::exp(-x / tau)));
+    // Second order, damping 0.5, natural 10 rad/s: overshoot e^(-pi z / sqrt(1 - z^2)).
+    const double z = 0.5, wn = 10, wd = wn * std::sqrt(1 - z * z);
+    over.push_back(step *
+                   (1 - std::exp(-z * wn * x) *
+                            (std::cos(wd * x) + z / std::sqrt(1 - z * z) * std::sin(wd * x))));
+  }
+  const StepMetrics m = step_metrics(t, first, step);
+  EXPECT_EQ(m.overshoot_percent, 0);
+  EXPECT_NEAR(m.rise_time_s, tau * std::log(9), 1e-4);
+  EXPECT_NEAR(m.settling_time_s, tau * std::log(50), 1e-4);
+  EXPECT_NEAR(m.final_error_rad, step * std::exp(-3 / tau), 1e-9);
+  const StepMetrics o = step_metrics(t, over, step);
+  EXPECT_NEAR(o.overshoot_percent, 100 * std::exp(-kPi * 0.5 / std::sqrt(0.75)), 1e-3);  // 16.3 %
+  EXPECT_TRUE(std::isnan(step_metrics(t, std::vector<double>(t.size(), 0.5), step).rise_time_s));
+}
+
+// The fit is MATLAB's compare: 100 (1 - |y - y_sim| / |y - mean(y)|).
+TEST(Servo, FitPercentIsTheNormalisedFit) {
+  const std::vector<double> y = {0, 1, 2, 3};  // mean 1.5, |y - mean| = sqrt(5)
+  EXPECT_DOUBLE_EQ(fit_percent(y, y), 100);
+  EXPECT_DOUBLE_EQ(fit_percent(y, {1.5, 1.5, 1.5, 1.5}), 0);
+  EXPECT_NEAR(fit_percent(y, {0, 1, 2, 4}), 100 * (1 - 1 / std::sqrt(5.0)), 1e-12);
+  EXPECT_THROW(fit_percent(y, {0, 1}), Error);
+  EXPECT_THROW(fit_percent({1, 1, 1}, {1, 1, 1}), Error);
+}
+
+nlohmann::json compare_json(const std::string& params, const std::string& log,
+                            const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {"servo", source_path(params), "--compare", source_path(log),
+                                   "--json"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const auto r = run_boram(args);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return nlohmann::json::parse(r.out.empty() ? "{}" : r.out);
+}
+
+const std::string kHardware = "datasets/boram-paper/sim-hardware.toml";
+
+// The bundled servo logs were made by the firmware's loop on the simulated
+// hardware (boram synth): simulated on the hardware's own files, the model's
+// loop is the log, to the count, and nothing is warned.
+TEST(Servo, CompareOnTheTrueHardwareReproducesTheBundledLogs) {
+  for (const char* log :
+       {"datasets/boram-paper/servo-sisotool.csv", "datasets/boram-paper/servo-p2.csv"}) {
+    const auto j = compare_json(kHardware, log);
+    ASSERT_EQ(j["wheels"].size(), 2u) << log;
+    for (const auto& w : j["wheels"]) {
+      EXPECT_GE(w["fit_percent"].get<double>(), 99.5) << log << " " << w;
+      EXPECT_EQ(w["measured"]["final_error_rad"], w["simulated"]["final_error_rad"]) << log;
+    }
+    EXPECT_TRUE(j["warnings"].empty()) << j["warnings"];
+    EXPECT_EQ(j["controller"]["gain"].get<double>() > 0, true);
+  }
+}
+
+// The paper's values with v = duty x supply (no driver drop) do not predict
+// the proportional loop on hardware whose L293D drops 1 V: the wheel sticks
+// 0.7 rad short of the target (2 V/rad x 0.7 rad is no more than the drop
+// and friction take), the model gets within two counts. The command says so
+// on stderr and names the drive as the likely cause.
+TEST(Servo, ComparePaperModelOnTheHardwareNamesTheDrive) {
+  const auto r = run_boram({"servo", source_path(kRobot), "--compare",
+                            source_path("datasets/boram-paper/servo-p2.csv")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("does not predict the left wheel"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("voltage drop"), std::string::npos) << r.err;
+  const auto j = compare_json(kRobot, "datasets/boram-paper/servo-p2.csv");
+  for (const auto& w : j["wheels"]) {
+    EXPECT_LT(w["fit_percent"].get<double>(), 0) << w;
+    EXPECT_GT(w["measured"]["final_error_rad"].get<double>(), 0.6) << w;
+    EXPECT_LT(std::abs(w["simulated"]["final_error_rad"].get<double>()), 0.11) << w;
+  }
+}
+
+// A log that is not a servo run, or lacks what the comparison needs, is one
+// error line naming the log and key.
+TEST(Servo, CompareRefusesALogThatIsNotAServoRun) {
+  const auto r = run_boram({"servo", source_path(kRobot), "--compare",
+                            source_path("datasets/boram-paper/validation.csv")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("not servo"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  const auto both =
+      run_boram({"servo", source_path(kRobot), "--compare",
+                 source_path("datasets/boram-paper/servo-p2.csv"), "--controller", "p:2"});
+  EXPECT_EQ(both.exit_code, 2) << both.err;
 }
 
 }  // namespace servo_test

@@ -86,7 +86,9 @@ TEST(Datasets, BundledLogsAreReproducedByTheirCommands) {
       {"drop-weight-emf", "6"},
       {"torque-speed-31370-backward", "7"},
       {"swing", "8"},
-      {"swing-added", "9"}};
+      {"swing-added", "9"},
+      {"servo-sisotool", "10"},
+      {"servo-p2", "11"}};
   // Run from the dataset folder, as the README does, so that the recorded
   // relative paths match.
   for (const auto& [name, seed] : runs) {

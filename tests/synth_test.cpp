@@ -90,6 +90,48 @@ TEST(Experiment, ASwingsAddedMassComesWithItsDistance) {
   EXPECT_TRUE(e.warnings.empty());
 }
 
+// The servo experiment (docs/servo.md): the bundled pair reads as the
+// paper's two controllers; a controller the firmware cannot run, or a rate
+// above its limit, names the key.
+TEST(Experiment, AServoRunNamesAControllerTheFirmwareCanRun) {
+  const ExperimentSpec siso = spec_of("servo-sisotool.toml");
+  EXPECT_EQ(siso.experiment, "servo");
+  EXPECT_EQ(siso.sample_rate_hz, 50);
+  EXPECT_EQ(siso.controller.gain, 7.2686);
+  EXPECT_EQ(siso.controller.zeros, (std::vector<double>{-0.9733, 0.9038}));
+  EXPECT_EQ(siso.controller.poles, (std::vector<double>{0.71, -0.98}));
+  EXPECT_DOUBLE_EQ(siso.step_rad, kPi / 2);
+  const ExperimentSpec p2 = spec_of("servo-p2.toml");
+  EXPECT_EQ(p2.controller.gain, 2);
+  EXPECT_TRUE(p2.controller.poles.empty());
+  for (const char* f : {"servo-sisotool.toml", "servo-p2.toml"}) {
+    EXPECT_TRUE(read_experiment(source_path(std::string("experiments/") + f)).warnings.empty())
+        << f;
+  }
+  const std::string base =
+      "format = \"boram-experiment/1\"\nexperiment = \"servo\"\nsample_rate_hz = 50\n"
+      "duration_s = 3\n";
+  EXPECT_EQ(error_of(base), "e.toml: missing required key 'controller'");
+  EXPECT_EQ(error_of(base + "controller = \"pid:1\"\n"),
+            "e.toml:5: key 'controller' = \"pid:1\": the controller 'pid:1': expected p:GAIN or "
+            "zpk:GAIN:ZEROS:POLES");
+  EXPECT_EQ(error_of(base + "controller = \"zpk:1::0.1,0.2,0.3,0.4\"\n"),
+            "e.toml:5: key 'controller' = \"zpk:1::0.1,0.2,0.3,0.4\": has 4 poles; the logging "
+            "firmware runs at most 3");
+  EXPECT_EQ(error_of(base + "controller = \"p:2\"\nstep_rad = 0\n"),
+            "e.toml:6: key 'step_rad' = 0: must be non-zero, at most 100 rad");
+  std::string fast = base + "controller = \"p:2\"\n";
+  fast.replace(fast.find("= 50"), 4, "= 2000");
+  EXPECT_EQ(error_of(fast),
+            "e.toml:3: key 'sample_rate_hz' = 2000: must be at most 1000 Hz for a servo run (the "
+            "firmware's loop runs in the sample interrupt)");
+  const Experiment w = parse_experiment(base + "controller = \"p:2\"\nduties = [0.5]\n", "e.toml");
+  ASSERT_EQ(w.warnings.size(), 1u);
+  EXPECT_EQ(w.warnings[0],
+            "e.toml: key 'duties' applies to torque-speed and validation runs only; "
+            "ignored");
+}
+
 TEST(Experiment, ErrorsNameFileLineKeyAndValue) {
   EXPECT_EQ(error_of(with("pwm_hz = 31370", "pwm_hz = 1000")),
             "e.toml:5: key 'pwm_hz' = 1000: must be 31370 or 3921 (Timer0 phase-correct, "
@@ -103,7 +145,7 @@ TEST(Experiment, ErrorsNameFileLineKeyAndValue) {
             "e.toml:3: key 'sample_rate_hz' = \"fast\": must be a number");
   EXPECT_EQ(error_of(with("experiment = \"torque-speed\"", "experiment = \"spin\"")),
             "e.toml:2: key 'experiment' = \"spin\": must be one of drop-weight, torque-speed, "
-            "validation, imu, swing, free");
+            "validation, imu, swing, servo, free");
   EXPECT_EQ(error_of(with("step_s = 3.0\n", "")), "e.toml: missing required key 'step_s'");
   EXPECT_EQ(error_of(with("format = \"boram-experiment/1\"", "format = \"x\"")),
             "e.toml:1: key 'format' = \"x\": unknown format (expected \"boram-experiment/1\")");

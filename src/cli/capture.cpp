@@ -76,6 +76,10 @@ CaptureSetup read_setup(const std::string& path, Experiment& x) {
     s.extra_metadata.emplace_back("added_mass_distance_m",
                                   fmt::format("{}", e.added_mass_distance_m));
   }
+  if (e.experiment == "servo") {
+    s.controller = e.controller;
+    s.step_rad = e.step_rad;
+  }
   if (e.experiment == "drop-weight" && e.emf_divider_gain > 0) {
     // The back-emf channel (docs/drop-weight.md): A5 in place of the gyro.
     s.emf_a5 = true;

@@ -8,7 +8,6 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "cli/command.hpp"
 #include "cli/json_out.hpp"
@@ -17,10 +16,12 @@
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
 #include "io/figures.hpp"
+#include "io/log.hpp"
 #include "io/output_guard.hpp"
 #include "io/params.hpp"
 #include "io/servo_header.hpp"
 #include "workflow/closed_loop.hpp"
+#include "workflow/servo.hpp"
 
 namespace boram::cli {
 namespace servo_cmd {
@@ -34,84 +35,8 @@ struct ServoOptionsCli {
   bool json = false;
   std::string plot;
   std::string output, check;  // -o HEADER, --check HEADER
+  std::string compare;        // --compare LOG
 };
-
-std::vector<double> numbers(const std::string& list, const std::string& what) {
-  std::vector<double> out;
-  std::stringstream in(list);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (item.empty()) continue;
-    try {
-      std::size_t used = 0;
-      const double v = std::stod(item, &used);
-      if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
-      out.push_back(v);
-    } catch (const std::exception&) {
-      throw Error(fmt::format("--controller: {} '{}' is not a number", what, item));
-    }
-  }
-  return out;
-}
-
-// "p:GAIN" or "zpk:GAIN:Z1,Z2,...:P1,P2,..." (an empty list: none).
-ServoController parse_controller(const std::string& text) {
-  ServoController c;
-  if (text.rfind("p:", 0) == 0) {
-    const auto v = numbers(text.substr(2), "the gain");
-    if (v.size() != 1) throw Error("--controller p:GAIN takes one gain, e.g. p:2");
-    c.gain = v[0];
-    return c;
-  }
-  if (text.rfind("zpk:", 0) == 0) {
-    std::vector<std::string> parts;
-    std::stringstream in(text.substr(4));
-    std::string part;
-    while (std::getline(in, part, ':')) parts.push_back(part);
-    if (text.back() == ':') parts.emplace_back();
-    if (parts.size() != 3) {
-      throw Error(
-          "--controller zpk:GAIN:Z1,Z2,...:P1,P2,... takes a gain, the zeros and the poles, "
-          "e.g. zpk:7.2686:-0.9733,0.9038:0.71,-0.98");
-    }
-    const auto g = numbers(parts[0], "the gain");
-    if (g.size() != 1) throw Error("--controller zpk: one gain before the first ':'");
-    c.gain = g[0];
-    c.zeros = numbers(parts[1], "a zero");
-    c.poles = numbers(parts[2], "a pole");
-    return c;
-  }
-  throw Error(fmt::format("--controller '{}': expected p:GAIN or zpk:GAIN:ZEROS:POLES", text));
-}
-
-// "overshoot=PCT,settling=S".
-ServoSpec parse_design(const std::string& text) {
-  ServoSpec s;
-  bool has_o = false, has_s = false;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    const auto eq = item.find('=');
-    const std::string key = item.substr(0, eq);
-    const auto v =
-        eq == std::string::npos ? std::vector<double>{} : numbers(item.substr(eq + 1), key);
-    if (v.size() != 1) throw Error(fmt::format("--design: '{}' is not KEY=NUMBER", item));
-    if (key == "overshoot") {
-      s.overshoot_percent = v[0];
-      has_o = true;
-    } else if (key == "settling") {
-      s.settling_time_s = v[0];
-      has_s = true;
-    } else {
-      throw Error(fmt::format("--design: unknown key '{}' (overshoot, settling)", key));
-    }
-  }
-  if (!has_o || !has_s) throw Error("--design needs overshoot=PCT,settling=S");
-  if (!(s.overshoot_percent >= 0) || !(s.settling_time_s > 0)) {
-    throw Error("--design: the overshoot must be >= 0 % and the settling time > 0 s");
-  }
-  return s;
-}
 
 std::string list(const std::vector<double>& v) {
   std::string s;
@@ -121,9 +46,80 @@ std::string list(const std::vector<double>& v) {
 
 nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; }
 
+nlohmann::json metrics_json(const StepMetrics& m) {
+  return {{"overshoot_percent", m.overshoot_percent},
+          {"rise_time_s", number_or_null(m.rise_time_s)},
+          {"settling_time_s", number_or_null(m.settling_time_s)},
+          {"final_error_rad", m.final_error_rad}};
+}
+
+// --compare LOG: the log's loop (its controller, step, ts, counts and
+// supply) simulated on the parameter files' motor, wheel by wheel.
+int run_compare(const ServoOptionsCli& o) {
+  ParamSet params = ParamSet::load(o.params);
+  print_warnings(params.warnings());
+  const Log log = read_log(o.compare);
+  const workflow::ServoComparison c = workflow::compare_servo(log, params, o.linear);
+  print_warnings(c.warnings);
+  const ServoRun& run = c.run;
+  if (!o.plot.empty()) {
+    write_plot(figures::servo_compare(run, c.wheels, c.plant_drive, params.files()), o.plot);
+  }
+  if (o.json) {
+    nlohmann::json j;
+    j["log"] = o.compare;
+    j["params"] = params.files();
+    j["model"] = c.plant_drive;
+    j["linear"] = c.linear;
+    j["ts_s"] = run.ts_s;
+    j["step_rad"] = run.step_rad;
+    j["supply_V"] = run.supply_V;
+    j["encoder_cpr"] = run.encoder_cpr;
+    j["controller"] = {{"gain", run.controller.gain},
+                       {"zeros", run.controller.zeros},
+                       {"poles", run.controller.poles}};
+    nlohmann::json wheels = nlohmann::json::array();
+    for (const ServoWheelComparison& w : c.wheels) {
+      wheels.push_back({{"wheel", w.wheel == 0 ? "left" : "right"},
+                        {"fit_percent", number_or_null(w.fit_percent)},
+                        {"rms_error_rad", w.rms_error_rad},
+                        {"measured", metrics_json(w.measured_metrics)},
+                        {"simulated", metrics_json(w.simulated_metrics)}});
+    }
+    j["wheels"] = wheels;
+    j["warnings"] = c.warnings;
+    print_json(j);
+    return 0;
+  }
+  fmt::print("Servo run {} ({} samples, ts {:g} s, step {:.4g} rad, {:g} V, {} counts)\n", run.name,
+             run.t_s.size(), run.ts_s, run.step_rad, run.supply_V, run.encoder_cpr);
+  fmt::print("controller C(z) = {:.6g} x zeros [{}] / poles [{}]\n", run.controller.gain,
+             list(run.controller.zeros), list(run.controller.poles));
+  fmt::print("against {} ({} model)\n", params.files(), c.plant_drive);
+  auto t = [](double v) {
+    return std::isfinite(v) ? fmt::format("{:.3f} s", v) : std::string("not reached");
+  };
+  auto row = [&](const char* what, const StepMetrics& m) {
+    fmt::print(
+        "  {:<9} overshoot {:6.2f} %, rise {:>11}, settling (2 %) {:>11}, final error "
+        "{:+.4f} rad\n",
+        what, m.overshoot_percent, t(m.rise_time_s), t(m.settling_time_s), m.final_error_rad);
+  };
+  for (const ServoWheelComparison& w : c.wheels) {
+    fmt::print("{} wheel: fit {} (RMS {:.4f} rad)\n", w.wheel == 0 ? "left" : "right",
+               std::isfinite(w.fit_percent) ? fmt::format("{:.1f} %", w.fit_percent)
+                                            : std::string("none (it never moved)"),
+               w.rms_error_rad);
+    row("measured", w.measured_metrics);
+    row("model", w.simulated_metrics);
+  }
+  return 0;
+}
+
 int run(const ServoOptionsCli& o) {
+  if (!o.compare.empty()) return run_compare(o);
   if (o.controller.empty() && o.design.empty())
-    throw CLI::RequiredError("--controller or --design");
+    throw CLI::RequiredError("--controller or --design (or --compare LOG)");
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
   const workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
@@ -134,7 +130,12 @@ int run(const ServoOptionsCli& o) {
   ServoController controller;
   std::optional<ServoDesign> design;
   if (!o.design.empty()) {
-    const ServoSpec spec = parse_design(o.design);
+    ServoSpec spec;
+    try {
+      spec = parse_servo_spec(o.design);
+    } catch (const Error& e) {
+      throw Error(fmt::format("--design: {}", e.what()));
+    }
     design = design_servo(setup.plant_robot, setup.sim, spec, so);
     if (!design->meets) {
       throw Error(
@@ -145,7 +146,11 @@ int run(const ServoOptionsCli& o) {
     controller = design->controller;
     so.duration_s = std::max(so.duration_s, 3 * spec.settling_time_s);
   } else {
-    controller = parse_controller(o.controller);
+    try {
+      controller = parse_controller(o.controller);
+    } catch (const Error& e) {
+      throw Error(fmt::format("--controller: {}", e.what()));
+    }
   }
   const ServoResponse r = simulate_servo(setup.plant_robot, setup.sim, controller, so);
   if (!o.output.empty() || !o.check.empty()) {
@@ -250,6 +255,12 @@ void setup(CLI::App& root, int& exit_code) {
                             "overshoot=PCT,settling=S: design a lead-lag C(z) for the step");
   c->excludes(d);
   d->excludes(c);
+  auto* cmp = reads_files(sub->add_option(
+      "--compare", opts->compare,
+      "A servo log (experiment servo): simulate its loop (controller, step, ts, counts and "
+      "supply from the log) on these files' motor and give each wheel's fit"));
+  cmp->excludes(c);
+  cmp->excludes(d);
   sub->add_flag("--linear", opts->linear,
                 "The linear model only: no friction, quantisation or saturation, an ideal drive");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
@@ -257,10 +268,12 @@ void setup(CLI::App& root, int& exit_code) {
   writes_file(sub->add_option("-o,--output", opts->output,
                               "Write the controller's header (its difference equation, Ts and "
                               "the provenance) for the firmware"),
-              output_kinds::servo_header());
+              output_kinds::servo_header())
+      ->excludes(cmp);
   reads_files(sub->add_option("--check", opts->check,
                               "Check that this header is what these inputs give (exit 1 if stale)"))
-      ->excludes("--output");
+      ->excludes("--output")
+      ->excludes(cmp);
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }
 

@@ -106,7 +106,7 @@ void setup(CLI::App& root, int& exit_code) {
                           "LOG.truth.toml with the true values beside it)");
   reads_files(sub->add_option("experiment", opts->experiment,
                               "Experiment file (TOML, docs/formats.md): drop-weight, torque-speed, "
-                              "validation or imu")
+                              "validation, imu, swing or servo")
                   ->required());
   reads_files(
       sub->add_option("--plant", opts->plant,

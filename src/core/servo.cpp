@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "core/error.hpp"
 
@@ -28,37 +29,182 @@ std::vector<double> poly(const std::vector<double>& roots) {
   return c;
 }
 
-// The step's metrics from the angle at the samples.
-void metrics(ServoResponse& r, double step) {
-  const std::size_t n = r.t_s.size();
+// A comma-separated list of finite numbers; `context` starts the message
+// of the error that names the item that is not one.
+std::vector<double> numbers(const std::string& list, const std::string& what,
+                            const std::string& context) {
+  std::vector<double> out;
+  std::stringstream in(list);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (item.empty()) continue;
+    try {
+      std::size_t used = 0;
+      const double v = std::stod(item, &used);
+      if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
+      out.push_back(v);
+    } catch (const std::exception&) {
+      throw Error(fmt::format("{}: {} '{}' is not a number", context, what, item));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+ServoController parse_controller(const std::string& text) {
+  ServoController c;
+  if (text.rfind("p:", 0) == 0) {
+    const auto v = numbers(text.substr(2), "the gain", fmt::format("the controller '{}'", text));
+    if (v.size() != 1) {
+      throw Error(fmt::format("the controller '{}': p:GAIN takes one gain, e.g. p:2", text));
+    }
+    c.gain = v[0];
+    return c;
+  }
+  if (text.rfind("zpk:", 0) == 0) {
+    std::vector<std::string> parts;
+    std::stringstream in(text.substr(4));
+    std::string part;
+    while (std::getline(in, part, ':')) parts.push_back(part);
+    if (text.back() == ':') parts.emplace_back();
+    if (parts.size() != 3) {
+      throw Error(fmt::format(
+          "the controller '{}': zpk:GAIN:Z1,Z2,...:P1,P2,... takes a gain, the zeros and the "
+          "poles, e.g. zpk:7.2686:-0.9733,0.9038:0.71,-0.98",
+          text));
+    }
+    const auto g = numbers(parts[0], "the gain", fmt::format("the controller '{}'", text));
+    if (g.size() != 1) {
+      throw Error(fmt::format("the controller '{}': zpk: one gain before the first ':'", text));
+    }
+    c.gain = g[0];
+    c.zeros = numbers(parts[1], "a zero", fmt::format("the controller '{}'", text));
+    c.poles = numbers(parts[2], "a pole", fmt::format("the controller '{}'", text));
+    return c;
+  }
+  throw Error(fmt::format("the controller '{}': expected p:GAIN or zpk:GAIN:ZEROS:POLES", text));
+}
+
+ServoSpec parse_servo_spec(const std::string& text) {
+  ServoSpec s;
+  bool has_o = false, has_s = false;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    const auto eq = item.find('=');
+    const std::string key = item.substr(0, eq);
+    const auto v = eq == std::string::npos ? std::vector<double>{}
+                                           : numbers(item.substr(eq + 1), key, "the spec");
+    if (v.size() != 1) throw Error(fmt::format("'{}' is not KEY=NUMBER", item));
+    if (key == "overshoot") {
+      s.overshoot_percent = v[0];
+      has_o = true;
+    } else if (key == "settling") {
+      s.settling_time_s = v[0];
+      has_s = true;
+    } else {
+      throw Error(fmt::format("unknown key '{}' (overshoot, settling)", key));
+    }
+  }
+  if (!has_o || !has_s) throw Error("the spec needs overshoot=PCT,settling=S");
+  if (!(s.overshoot_percent >= 0) || !(s.settling_time_s > 0)) {
+    throw Error("the overshoot must be >= 0 % and the settling time > 0 s");
+  }
+  return s;
+}
+
+std::string controller_text(const ServoController& c) {
+  if (c.zeros.empty() && c.poles.empty()) return fmt::format("p:{:.9g}", c.gain);
+  auto join = [](const std::vector<double>& v) {
+    std::string s;
+    for (double x : v) s += fmt::format("{}{:.9g}", s.empty() ? "" : ",", x);
+    return s;
+  };
+  return fmt::format("zpk:{:.9g}:{}:{}", c.gain, join(c.zeros), join(c.poles));
+}
+
+StepMetrics step_metrics(const std::vector<double>& t_s, const std::vector<double>& theta,
+                         double step) {
+  StepMetrics r;
+  const std::size_t n = std::min(t_s.size(), theta.size());
   double peak = 0;
-  for (double th : r.theta_rad) peak = std::max(peak, th / step);
+  for (std::size_t k = 0; k < n; ++k) peak = std::max(peak, theta[k] / step);
   r.overshoot_percent = std::max(0.0, 100 * (peak - 1));
   auto crossing = [&](double level) {
     for (std::size_t k = 1; k < n; ++k) {
-      const double a = r.theta_rad[k - 1] / step, b = r.theta_rad[k] / step;
-      if (a < level && b >= level) {
-        return r.t_s[k - 1] + (r.t_s[k] - r.t_s[k - 1]) * (level - a) / (b - a);
-      }
+      const double a = theta[k - 1] / step, b = theta[k] / step;
+      if (a < level && b >= level)
+        return t_s[k - 1] + (t_s[k] - t_s[k - 1]) * (level - a) / (b - a);
     }
     return kNaN;
   };
   r.rise_time_s = crossing(0.9) - crossing(0.1);
   std::size_t last_out = n;
   for (std::size_t k = 0; k < n; ++k) {
-    if (std::abs(r.theta_rad[k] - step) > 0.02 * std::abs(step)) last_out = k;
+    if (std::abs(theta[k] - step) > 0.02 * std::abs(step)) last_out = k;
   }
   if (last_out == n) {
     r.settling_time_s = 0;
   } else if (last_out + 1 >= n) {
     r.settling_time_s = kNaN;  // still outside at the end
   } else {
-    r.settling_time_s = r.t_s[last_out + 1];
+    r.settling_time_s = t_s[last_out + 1];
   }
-  r.final_error_rad = n ? step - r.theta_rad.back() : 0;
+  r.final_error_rad = n ? step - theta[n - 1] : 0;
+  return r;
 }
 
-}  // namespace
+double fit_percent(const std::vector<double>& y, const std::vector<double>& y_sim) {
+  if (y.size() != y_sim.size() || y.empty()) {
+    throw Error(fmt::format("the fit compares {} measured samples with {} simulated", y.size(),
+                            y_sim.size()));
+  }
+  double mean = 0;
+  for (double v : y) mean += v / static_cast<double>(y.size());
+  double err = 0, spread = 0;
+  for (std::size_t k = 0; k < y.size(); ++k) {
+    err += (y[k] - y_sim[k]) * (y[k] - y_sim[k]);
+    spread += (y[k] - mean) * (y[k] - mean);
+  }
+  if (!(spread > 0)) throw Error("the measured response is constant: there is nothing to fit");
+  return 100 * (1 - std::sqrt(err / spread));
+}
+
+bp_servo firmware_servo(const ServoController& c, double step_rad, double supply_V,
+                        int encoder_cpr) {
+  if (!(supply_V > 0) || encoder_cpr <= 0) {
+    throw Error(
+        fmt::format("the firmware's controller needs a supply > 0 V and encoder counts > 0 "
+                    "(got {} V, {} counts)",
+                    supply_V, encoder_cpr));
+  }
+  const DifferenceEquation de = difference_equation(c);
+  const std::size_t n = de.a.size() - 1;
+  if (n > BP_SERVO_MAX_ORDER) {
+    throw Error(fmt::format("the controller has {} poles: the logging firmware runs at most {}", n,
+                            BP_SERVO_MAX_ORDER));
+  }
+  const double rad_per_count = 2 * kPi / encoder_cpr;
+  const double counts = std::round(step_rad / rad_per_count);
+  if (!(std::abs(counts) >= 1) || std::abs(counts) > 16000) {
+    throw Error(fmt::format(
+        "the step of {} rad is {} encoder counts at {} counts per revolution: the firmware needs "
+        "1 to 16000",
+        step_rad, counts, encoder_cpr));
+  }
+  bp_servo s{};
+  s.order = static_cast<std::uint8_t>(n);
+  s.step_counts = static_cast<std::int16_t>(counts);
+  const double scale = rad_per_count * 255 / supply_V;  // (V/rad) to (duty steps/count)
+  for (std::size_t j = 0; j <= n; ++j) s.b[j] = static_cast<float>(de.b[j] * scale);
+  for (std::size_t j = 1; j <= n; ++j) s.a[j - 1] = static_cast<float>(de.a[j]);
+  return s;
+}
+
+double firmware_step_rad(const bp_servo& s, int encoder_cpr) {
+  return s.step_counts * 2 * kPi / encoder_cpr;
+}
 
 DifferenceEquation difference_equation(const ServoController& c) {
   if (c.zeros.size() > c.poles.size()) {
@@ -167,7 +313,11 @@ ServoResponse simulate_servo(const RobotParams& robot, const SimulationParams& s
     for (std::size_t j = 0; j <= n; ++j) u += de.b[j] * e_hist[j];
     for (std::size_t j = 1; j <= n; ++j) u -= de.a[j] * u_hist[j];
     u_hist[0] = u;
-    const double applied = o.linear ? u : std::clamp(u, -supply, supply);
+    // The nonlinear loop drives the motor as the firmware does: the request
+    // clipped to the supply and rounded to the PWM's whole duty steps
+    // (255 = the supply; serial/boram_servo.c).
+    const double applied =
+        o.linear ? u : std::round(std::clamp(u, -supply, supply) / supply * 255) / 255 * supply;
     if (std::abs(u) > supply) ++saturated;
     r.t_s.push_back(t);
     r.reference_rad.push_back(o.step_rad);
@@ -187,8 +337,96 @@ ServoResponse simulate_servo(const RobotParams& robot, const SimulationParams& s
     }
   }
   r.saturated_fraction = static_cast<double>(saturated) / static_cast<double>(r.t_s.size());
-  metrics(r, o.step_rad);
+  const StepMetrics m = step_metrics(r.t_s, r.theta_rad, o.step_rad);
+  r.overshoot_percent = m.overshoot_percent;
+  r.rise_time_s = m.rise_time_s;
+  r.settling_time_s = m.settling_time_s;
+  r.final_error_rad = m.final_error_rad;
   return r;
+}
+
+namespace {
+
+// What a poor fit most likely means, from how the model's step differs from
+// the wheel's.
+std::string likely_cause_of(const ServoWheelComparison& c, double quantum_rad) {
+  const StepMetrics &m = c.measured_metrics, &s = c.simulated_metrics;
+  if (std::isfinite(m.rise_time_s) && std::isfinite(s.rise_time_s)) {
+    if (s.rise_time_s < 0.8 * m.rise_time_s) {
+      return fmt::format(
+          "the model rises in {:.3f} s, the wheel in {:.3f} s: the model's motor is stronger "
+          "than the wheel's. Likely the driver's voltage drop (an L293D loses 1-2 V; `boram fit "
+          "motor` identifies the drive), or K/R overstated",
+          s.rise_time_s, m.rise_time_s);
+    }
+    if (m.rise_time_s < 0.8 * s.rise_time_s) {
+      return fmt::format(
+          "the wheel rises in {:.3f} s, the model in {:.3f} s: the wheel's motor is stronger "
+          "than the model's. Likely K/R understated, J overstated, or a supply above the log's",
+          m.rise_time_s, s.rise_time_s);
+    }
+  }
+  if (m.overshoot_percent > s.overshoot_percent + 5) {
+    return fmt::format(
+        "the wheel overshoots {:.1f} %, the model {:.1f} %: the wheel has less damping than the "
+        "model (friction tau_f or viscous friction overstated)",
+        m.overshoot_percent, s.overshoot_percent);
+  }
+  if (std::abs(m.final_error_rad - s.final_error_rad) > 1.5 * quantum_rad) {
+    if (std::abs(m.final_error_rad) > std::abs(s.final_error_rad)) {
+      return fmt::format(
+          "the wheel sticks {:.3f} rad from the target, the model {:.3f} rad: the motor needs "
+          "more voltage to turn than the model says. Likely the driver's voltage drop (an "
+          "L293D loses 1-2 V; `boram fit motor` identifies the drive) or friction tau_f "
+          "understated",
+          m.final_error_rad, s.final_error_rad);
+    }
+    return fmt::format(
+        "the wheel stops {:.3f} rad from the target, the model {:.3f} rad: the motor turns "
+        "on less voltage than the model says (friction tau_f or the drive's drop overstated)",
+        m.final_error_rad, s.final_error_rad);
+  }
+  if (s.overshoot_percent > m.overshoot_percent + 2) {
+    return fmt::format(
+        "the model overshoots {:.1f} %, the wheel {:.1f} %: the wheel is braked more than the "
+        "model says (the drive's braking through its diodes, or friction, understated)",
+        s.overshoot_percent, m.overshoot_percent);
+  }
+  return "no single cause stands out (check the log's counters, the encoder counts and the "
+         "supply)";
+}
+
+}  // namespace
+
+ServoWheelComparison compare_servo_wheel(const ServoRun& run, int wheel, RobotParams plant,
+                                         SimulationParams sim, bool linear) {
+  // The loop ran at the run's supply and counts: the capture scaled C(z) by them.
+  plant.supply_V = run.supply_V;
+  sim.sensors.encoder_cpr = run.encoder_cpr;
+  ServoOptions o;
+  o.ts_s = run.ts_s;
+  o.step_rad = run.step_rad;
+  o.duration_s = static_cast<double>(run.t_s.size() - 1) * run.ts_s;
+  o.linear = linear;
+  o.wheel = wheel;
+  ServoWheelComparison c;
+  c.wheel = wheel;
+  c.simulated = simulate_servo(plant, sim, run.controller, o);
+  std::vector<double> model = c.simulated.measured_rad;
+  model.resize(run.t_s.size(), model.empty() ? 0 : model.back());
+  const std::vector<double>& y = run.angle_rad[static_cast<std::size_t>(wheel)];
+  c.measured_metrics = step_metrics(run.t_s, y, run.step_rad);
+  c.simulated_metrics = step_metrics(run.t_s, model, run.step_rad);
+  double sq = 0;
+  for (std::size_t k = 0; k < y.size(); ++k) sq += (y[k] - model[k]) * (y[k] - model[k]);
+  c.rms_error_rad = std::sqrt(sq / static_cast<double>(y.size()));
+  if (std::all_of(y.begin(), y.end(), [&](double v) { return v == y.front(); })) {
+    c.fit_percent = kNaN;  // the wheel never moved
+    return c;
+  }
+  c.fit_percent = fit_percent(y, model);
+  c.likely_cause = likely_cause_of(c, 2 * kPi / run.encoder_cpr);
+  return c;
 }
 
 namespace {

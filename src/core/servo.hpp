@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <array>
 #include <complex>
 #include <optional>
 #include <string>
@@ -17,6 +18,7 @@
 #include "core/margins.hpp"
 #include "core/plant.hpp"
 #include "core/robot.hpp"
+#include "serial/boram_protocol.h"
 
 namespace boram {
 
@@ -25,6 +27,14 @@ struct ServoController {
   std::vector<double> zeros, poles;  // real, at most as many zeros as poles
 };
 
+// "p:GAIN" or "zpk:GAIN:Z1,Z2,...:P1,P2,..." (an empty list: none), the
+// syntax of `boram servo --controller` and of a servo experiment's
+// `controller`. Throws boram::Error naming what is wrong.
+ServoController parse_controller(const std::string& text);
+// The controller in that syntax, every number to 9 significant digits (what
+// a servo log records).
+std::string controller_text(const ServoController& c);
+
 // The controller as a difference equation in z^-1:
 //   u_k = sum_j b_j e_{k-j} - sum_{j>=1} a_j u_{k-j},  a_0 = 1.
 struct DifferenceEquation {
@@ -32,6 +42,18 @@ struct DifferenceEquation {
 };
 // Throws boram::Error for more zeros than poles, or a value that is not finite.
 DifferenceEquation difference_equation(const ServoController& c);
+
+// The controller as the logging firmware runs it (BP_EXP_SERVO, struct
+// bp_servo): the difference equation with the error in encoder counts and the
+// output in duty steps, b_j scaled by (2 pi / encoder_cpr) rad/count and
+// 255 / supply_V duty/V (a_j unchanged), and the step rounded to whole counts.
+// Throws boram::Error for more than BP_SERVO_MAX_ORDER poles, a step that
+// rounds to no count or past the 16-bit counter, or a non-positive supply or
+// count.
+bp_servo firmware_servo(const ServoController& c, double step_rad, double supply_V,
+                        int encoder_cpr);
+// The step the firmware runs: whole counts, in rad.
+double firmware_step_rad(const bp_servo& s, int encoder_cpr);
 
 struct ServoOptions {
   double ts_s = 0.02;
@@ -63,16 +85,72 @@ struct ServoResponse {
       margins;  // of the linear loop broken at the plant input; nullopt: unstable
 };
 
+// The step's metrics from the angle at the samples (the fields of
+// ServoResponse from overshoot_percent to final_error_rad that need no
+// voltage): overshoot over the step, 10-90 % rise, 2 % settling from t = 0.
+struct StepMetrics {
+  double overshoot_percent = 0;
+  double rise_time_s = 0;      // NaN when it never gets there
+  double settling_time_s = 0;  // NaN: not settled within the run
+  double final_error_rad = 0;
+};
+StepMetrics step_metrics(const std::vector<double>& t_s, const std::vector<double>& theta_rad,
+                         double step_rad);
+
+// The normalised fit of a simulated to a measured response, in percent, as
+// MATLAB's compare reports it: 100 (1 - |y - y_sim| / |y - mean(y)|). 100 is
+// exact, 0 no better than the measured mean; it can be negative. Throws
+// boram::Error for lengths that differ or a measured response that is
+// constant.
+double fit_percent(const std::vector<double>& measured, const std::vector<double>& simulated);
+
 // Runs the step from rest. `sim` is the plant's hardware (drive, encoder);
 // `viscous` the linear model's b. Throws boram::Error for a controller that
 // is not proper, or a ts or step that is not positive.
 ServoResponse simulate_servo(const RobotParams& plant, const SimulationParams& sim,
                              const ServoController& controller, const ServoOptions& options);
 
+// A servo run as measured (the logging firmware's loop on each wheel,
+// docs/servo.md): the controller and the step it ran, the sample period, the
+// supply the controller was scaled by, and each wheel's encoder angle
+// (count 2 pi / cpr) and voltage (duty x supply_V).
+struct ServoRun {
+  std::string name;
+  ServoController controller;
+  double ts_s = 0, step_rad = 0, supply_V = 0;
+  int encoder_cpr = 0;
+  std::vector<double> t_s;
+  std::array<std::vector<double>, 2> angle_rad, voltage_V;  // left, right
+};
+
+// One wheel of a run set beside the model's simulation of the same loop.
+struct ServoWheelComparison {
+  int wheel = 0;                  // 0 left, 1 right
+  ServoResponse simulated;        // the model's loop at the run's ts, step and counts
+  StepMetrics measured_metrics;   // of the encoder angle
+  StepMetrics simulated_metrics;  // of the simulated encoder angle, alike
+  double fit_percent = 0;         // fit_percent of the encoder angles; NaN: the wheel never moved
+  double rms_error_rad = 0;
+  std::string likely_cause;  // how the model's step differs from the wheel's, in words
+};
+
+// Below this fit (percent), with an RMS error above one encoder count, the
+// model is said not to predict the run.
+inline constexpr double kServoFitWarnPercent = 90;
+
+// Simulates `run`'s loop on `plant` (its supply and encoder counts taken from
+// the run) for wheel `wheel` and compares the encoder angles.
+ServoWheelComparison compare_servo_wheel(const ServoRun& run, int wheel, RobotParams plant,
+                                         SimulationParams sim, bool linear);
+
 struct ServoSpec {
   double overshoot_percent = 10;
   double settling_time_s = 1;
 };
+
+// "overshoot=PCT,settling=S" (`boram servo --design`). Throws boram::Error
+// naming what is wrong.
+ServoSpec parse_servo_spec(const std::string& text);
 
 struct ServoDesign {
   ServoController controller;

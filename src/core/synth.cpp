@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "serial/boram_servo.h"
 
 namespace boram {
 namespace {
@@ -71,7 +72,8 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     apparatus.pulley_radius_m = spec.pulley_radius_m;
     apparatus.drop_m = spec.drop_m;
     apparatus.wheel = spec.drop_wheel;
-  } else if (spec.experiment == "torque-speed" || spec.experiment == "validation") {
+  } else if (spec.experiment == "torque-speed" || spec.experiment == "validation" ||
+             spec.experiment == "servo") {
     apparatus.kind = ApparatusKind::kClamped;  // both wheels driven, off the floor
   } else if (spec.experiment == "imu") {
     apparatus.kind = ApparatusKind::kBalance;  // standing on its wheels, moved by hand
@@ -83,8 +85,9 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
       plant_sim.sensors.imu_height_m = robot.body_cg_distance_m;
     }
   } else {
-    throw Error("experiment '" + spec.experiment +
-                "' cannot be synthesised (drop-weight, torque-speed, validation, imu or swing)");
+    throw Error(
+        "experiment '" + spec.experiment +
+        "' cannot be synthesised (drop-weight, torque-speed, validation, imu, swing or servo)");
   }
   if (spec.experiment == "drop-weight" && spec.emf_divider_gain > 0) {
     plant_sim.sensors.emf_divider_gain = spec.emf_divider_gain;
@@ -196,6 +199,47 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     plant.impose_motion(s, 0, (thp - 2 * th + thm) / (h * h));
     truth.max_abs_theta_rad = std::max(truth.max_abs_theta_rad, std::abs(th));
   };
+  if (spec.experiment == "servo") {
+    // Closed loop: each motor's duty is the firmware's own loop
+    // (serial/boram_servo.c) on that wheel's encoder, computed when the sample
+    // is taken and held until the next.
+    const int cpr = sim.sensors.encoder_cpr;
+    const bp_servo fw = firmware_servo(spec.controller, spec.step_rad, robot.supply_V, cpr);
+    truth.servo_step_rad = firmware_step_rad(fw, cpr);
+    bs_loop loops[2];
+    bs_loop_reset(&loops[0]);
+    bs_loop_reset(&loops[1]);
+    DriveInput in = DriveInput::coasting();  // the driver off until the first sample
+    in.pwm_hz = spec.pwm_hz;
+    std::vector<double> t_true, theta[2];
+    for (std::int64_t k = 0; k < n; ++k) {
+      const double t_k = static_cast<double>(k) / spec.sample_rate_hz;
+      double sample_t = t_k;
+      if (sim.sensors.sample_jitter_s > 0) {
+        sample_t +=
+            std::clamp(sim.sensors.sample_jitter_s * normal(timing), -jitter_limit, jitter_limit);
+      }
+      sample_t = std::max(sample_t, now);
+      advance_to(sample_t, in);
+      const SensorReading r = plant.sense();
+      for (int w = 0; w < 2; ++w) {
+        // The firmware's counter is 16 bits: the loop sees it as it wraps.
+        const auto counts = static_cast<std::int16_t>(r.encoder_counts[w] & 0xffff);
+        const std::int16_t duty = bs_loop_step(&loops[w], &fw, counts);
+        in.motor[w].coast = false;
+        in.motor[w].duty = duty / 255.0;
+        theta[w].push_back(plant.state().wheel_rad[w]);
+      }
+      t_true.push_back(sample_t);
+      run.rows.push_back({t_k, k, r.encoder_counts[0], r.encoder_counts[1], in.motor[0].duty,
+                          in.motor[1].duty, r.accel_x, r.accel_y, r.gyro, r.emf_adc});
+      truth.gyro_bias_end_rad_s = r.gyro_bias_rad_s;
+    }
+    for (int w = 0; w < 2; ++w) {
+      truth.servo_wheel[w] = step_metrics(t_true, theta[w], truth.servo_step_rad);
+    }
+    return run;
+  }
   for (std::int64_t k = 0; k < n; ++k) {
     const double t_k = static_cast<double>(k) / spec.sample_rate_hz;
     if (progress && k > 0 && k % 10000 == 0) progress(t_k);

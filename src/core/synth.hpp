@@ -9,12 +9,13 @@
 #include <vector>
 
 #include "core/plant.hpp"
+#include "core/servo.hpp"
 
 namespace boram {
 
 // What the logging firmware is told to do (an experiment file, parsed).
 struct ExperimentSpec {
-  std::string experiment;  // drop-weight | torque-speed | validation | imu | swing | free
+  std::string experiment;  // drop-weight | torque-speed | validation | imu | swing | servo | free
   double sample_rate_hz = 500;
   double duration_s = 0;
   double pwm_hz = 31370;
@@ -45,6 +46,11 @@ struct ExperimentSpec {
   // straight down for hold_s, then let go.
   double added_mass_kg = 0, added_mass_distance_m = 0;
   double deflection_rad = 0.8, hold_s = 1.0;
+  // servo (docs/servo.md): each motor under the position loop u = C(z) (r -
+  // theta), the reference stepped from 0 to step_rad at the first sample; the
+  // sample period is the controller's ts.
+  ServoController controller;
+  double step_rad = 1.5707963267948966;
 };
 
 struct SynthRow {
@@ -84,6 +90,10 @@ struct SynthTruth {
   // swing: the body the plant swung (the added mass included) and when it
   // was let go.
   double swing_inertia_kgm2 = 0, swing_moment_kg_m = 0;
+  // servo: the step the firmware ran (whole counts) and each wheel's true
+  // shaft angle's metrics (left, right).
+  double servo_step_rad = 0;
+  StepMetrics servo_wheel[2];
 };
 
 struct SynthRun {

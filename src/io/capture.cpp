@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <optional>
 
 #include "core/error.hpp"
 #include "io/log.hpp"
@@ -259,6 +260,8 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
     c.experiment = BP_EXP_FREE;
   else if (setup.experiment == "validation")
     c.experiment = BP_EXP_VALIDATION;
+  else if (setup.experiment == "servo")
+    c.experiment = BP_EXP_SERVO;
   else
     throw Error(fmt::format("unknown experiment '{}'", setup.experiment));
   c.pwm = std::fabs(setup.pwm_hz - 3921) < 10 ? BP_PWM_3921_HZ : BP_PWM_31370_HZ;
@@ -279,6 +282,7 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
   // Validation: the schedule goes first, BP_SCHEDULE_CHUNK segments a frame;
   // the CONFIGURE after it is refused unless every segment arrived.
   std::vector<bp_segment> schedule;
+  std::optional<bp_servo> servo;
   if (c.experiment == BP_EXP_VALIDATION) {
     if (setup.segment_s.size() != setup.duties.size() || setup.duties.empty()) {
       throw Error(fmt::format("a validation run needs one segment_s per duty ({} for {})",
@@ -299,6 +303,16 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
       s.send(frame);
     }
   } else {
+    if (c.experiment == BP_EXP_SERVO) {
+      // The controller goes first; the CONFIGURE after it is refused unless
+      // it arrived (or when the firmware finds it invalid: BP_ERROR).
+      bp_message frame{};
+      frame.type = BP_SERVO;
+      frame.u.servo =
+          firmware_servo(setup.controller, setup.step_rad, setup.supply_V, setup.encoder_cpr);
+      servo = frame.u.servo;
+      s.send(frame);
+    }
     if (setup.duties.size() > BP_MAX_DUTIES) {
       throw Error(fmt::format("{} duties: the firmware takes at most {}", setup.duties.size(),
                               BP_MAX_DUTIES));
@@ -313,6 +327,12 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
     throw Error(fmt::format("{}: no answer to the configuration", link.name()));
   }
   if (m.type == BP_ERROR) {
+    if (servo && m.u.error.code == BP_ERR_UNKNOWN_TYPE) {
+      throw Error(fmt::format(
+          "{}: the firmware '{}' does not know the servo's controller frame: it predates the "
+          "servo experiment (flash the current firmware_logger)",
+          link.name(), result.firmware));
+    }
     throw Error(fmt::format("{}: the firmware refused the configuration: {}", link.name(),
                             error_name(m.u.error.code)));
   }
@@ -343,6 +363,10 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
       d += (i ? "," : "") + fmt::format("{:.9g}", schedule[i].ticks * period_s);
     }
     log.meta("segment_s", d);
+  }
+  if (servo) {
+    log.meta("controller", controller_text(setup.controller));
+    log.meta("step_rad", fmt::format("{:.9g}", firmware_step_rad(*servo, setup.encoder_cpr)));
   }
   if (setup.step_s > 0) log.meta("step_s", number(setup.step_s));
   if (c.experiment == BP_EXP_TORQUE_SPEED) log.meta("rest_s", number(setup.rest_s));

@@ -12,13 +12,14 @@
 #include <utility>
 #include <vector>
 
+#include "core/servo.hpp"
 #include "io/serial_port.hpp"
 
 namespace boram {
 
 // What the firmware is told to do, and what the log records about the set-up.
 struct CaptureSetup {
-  std::string experiment;  // drop-weight | torque-speed | validation | imu | swing | free
+  std::string experiment;  // drop-weight | torque-speed | validation | imu | swing | servo | free
   double sample_rate_hz = 500;
   double duration_s = 0;  // firmware time; 0: until the schedule ends
   double pwm_hz = 31370;  // 31370 or 3921
@@ -28,6 +29,11 @@ struct CaptureSetup {
   // Drop-weight: the logger samples A5 (the back-emf divider) in place of A3
   // (BP_OPT_EMF_A5); the log's column is then emf_adc, not gyro.
   bool emf_a5 = false;
+  // Servo: the position loop's controller (V/rad) and step; the capture sends
+  // it in the firmware's units (core/servo.hpp firmware_servo) and the log
+  // records `controller` and the `step_rad` run (whole counts).
+  ServoController controller;
+  double step_rad = 0;
   // The set-up the log records; never guessed: run_capture refuses a value
   // that is not positive (`boram capture` takes them from its flags, the
   // experiment file or the parameter files).

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "core/servo.hpp"
 #include "io/toml_fields.hpp"
 #include "serial/boram_protocol.h"
 
@@ -68,9 +69,9 @@ Experiment from_fields(const TomlFields& f) {
   s.experiment = f.required_string("experiment");
   if (s.experiment != "drop-weight" && s.experiment != "torque-speed" &&
       s.experiment != "validation" && s.experiment != "imu" && s.experiment != "swing" &&
-      s.experiment != "free") {
+      s.experiment != "servo" && s.experiment != "free") {
     f.reject("experiment",
-             "must be one of drop-weight, torque-speed, validation, imu, swing, free");
+             "must be one of drop-weight, torque-speed, validation, imu, swing, servo, free");
   }
   s.sample_rate_hz = f.required_number("sample_rate_hz", Sign::kPositive);
   if (s.sample_rate_hz > 20000) f.reject("sample_rate_hz", "must be at most 20000 Hz");
@@ -113,6 +114,7 @@ Experiment from_fields(const TomlFields& f) {
                              "emf_divider_gain", "emf_wheel"});
   only_for({"imu"}, {"still_s", "tilt_amplitude_rad", "tilt_period_s", "tilt_fast_period_s"});
   only_for({"swing"}, {"added_mass_kg", "added_mass_distance_m", "deflection_rad", "hold_s"});
+  only_for({"servo"}, {"controller", "step_rad"});
 
   if (s.experiment == "torque-speed") {
     auto duties = f.numbers("duties");
@@ -198,6 +200,30 @@ Experiment from_fields(const TomlFields& f) {
       s.hold_s = *v;
     } else {
       s.hold_s = std::min(s.hold_s, s.duration_s / 4);  // a short run still swings
+    }
+  }
+  if (s.experiment == "servo") {
+    // The firmware's loop runs in the sample interrupt: at most 1000 Hz, at
+    // most BP_SERVO_MAX_ORDER poles (docs/servo.md).
+    if (s.sample_rate_hz > 1000) {
+      f.reject("sample_rate_hz",
+               "must be at most 1000 Hz for a servo run (the firmware's loop "
+               "runs in the sample interrupt)");
+    }
+    const std::string text = f.required_string("controller");
+    try {
+      s.controller = parse_controller(text);
+      const std::size_t poles = difference_equation(s.controller).a.size() - 1;
+      if (poles > BP_SERVO_MAX_ORDER) {
+        throw Error(fmt::format("has {} poles; the logging firmware runs at most {}", poles,
+                                BP_SERVO_MAX_ORDER));
+      }
+    } catch (const Error& err) {
+      f.reject("controller", err.what());
+    }
+    if (auto v = f.number("step_rad")) {
+      if (*v == 0 || std::abs(*v) > 100) f.reject("step_rad", "must be non-zero, at most 100 rad");
+      s.step_rad = *v;
     }
   }
   for (std::string& w : f.unknown_keys(known)) e.warnings.push_back(std::move(w));

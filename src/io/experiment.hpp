@@ -30,7 +30,7 @@ struct Experiment {
 };
 
 // Rules: `format`, `experiment` (drop-weight | torque-speed | validation |
-// imu | swing | free), `sample_rate_hz` > 0 and `duration_s` > 0 are required;
+// imu | swing | servo | free), `sample_rate_hz` > 0 and `duration_s` > 0 are required;
 // `pwm_hz` is 31370 or 3921 (default 31370); torque-speed needs `duties`
 // (each non-zero, in [-1, 1]), `step_s` > 0 and `rest_s` >= 0, and a duration
 // that holds every step; validation needs `duties` (each in [-1, 1], 0
@@ -44,8 +44,10 @@ struct Experiment {
 // `tilt_amplitude_rad`, `tilt_period_s`, `tilt_fast_period_s`; swing takes
 // `added_mass_kg` >= 0 and `added_mass_distance_m` >= 0 together (both 0 or
 // both positive) and, for synthetic runs, `deflection_rad` in (0, 2.5) and
-// `hold_s` >= 0 before the end (default 1 s, or a quarter of a shorter run). Throws
-// boram::Error.
+// `hold_s` >= 0 before the end (default 1 s, or a quarter of a shorter run);
+// servo needs `controller` ("p:GAIN" or "zpk:GAIN:ZEROS:POLES", at most
+// BP_SERVO_MAX_ORDER poles) and takes `step_rad` (non-zero, default pi/2),
+// at most 1000 Hz. Throws boram::Error.
 Experiment read_experiment(const std::string& path);
 Experiment parse_experiment(std::string_view text, const std::string& name);
 

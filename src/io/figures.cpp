@@ -774,4 +774,44 @@ plot::Figure servo(const ServoResponse& r, const ServoController& c, double supp
   return f;
 }
 
+plot::Figure servo_compare(const ServoRun& run, const std::array<ServoWheelComparison, 2>& wheels,
+                           const std::string& model, const std::string& sources) {
+  plot::Figure f;
+  f.title = fmt::format("boram servo --compare: {} against {} ({})", run.name, sources, model);
+  f.columns = 2;
+  f.height_px = 760;
+  const std::vector<double> reference(run.t_s.size(), run.step_rad);
+  Panel angles[2], volts[2];
+  for (std::size_t w = 0; w < 2; ++w) {
+    const ServoWheelComparison& c = wheels[w];
+    const char* name = w == 0 ? "left" : "right";
+    Panel& a = angles[w];
+    a.title = std::isfinite(c.fit_percent) ? fmt::format("{} wheel: fit {:.1f} %, RMS {:.3f} rad",
+                                                         name, c.fit_percent, c.rms_error_rad)
+                                           : fmt::format("{} wheel: never moved", name);
+    a.x = Axis{"time", "s", std::nullopt, std::nullopt, false};
+    a.y = Axis{"encoder angle", "rad", std::nullopt, std::nullopt, false};
+    a.series.push_back(
+        line("reference", run.t_s, reference, plot::colour::kGrey, Style::kDashed, 1.4));
+    a.series.push_back(
+        line("measured", run.t_s, run.angle_rad[w], plot::colour::kBlack, Style::kPoints));
+    a.series.push_back(line("model", c.simulated.t_s, c.simulated.measured_rad,
+                            plot::colour::kVermillion, Style::kLine, 2));
+    Panel& v = volts[w];
+    v.title = fmt::format("{} motor voltage", name);
+    v.x = a.x;
+    // The supply's limits inside the axis, whatever the voltages reached.
+    v.y = Axis{"u", "V", -1.15 * run.supply_V, 1.15 * run.supply_V, false};
+    v.series.push_back(
+        line("measured", run.t_s, run.voltage_V[w], plot::colour::kBlack, Style::kPoints));
+    v.series.push_back(line("model", c.simulated.t_s, c.simulated.applied_V,
+                            plot::colour::kVermillion, Style::kLine, 1.5));
+    v.hlines.push_back({run.supply_V, "supply limit", plot::colour::kGrey});
+    v.hlines.push_back({-run.supply_V, "", plot::colour::kGrey});
+  }
+  for (auto& a : angles) f.panels.push_back(std::move(a));
+  for (auto& v : volts) f.panels.push_back(std::move(v));
+  return f;
+}
+
 }  // namespace boram::figures

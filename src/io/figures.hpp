@@ -94,4 +94,10 @@ plot::Figure swing(const SwingFit& fit, const std::string& sources);
 plot::Figure servo(const ServoResponse& response, const ServoController& controller,
                    double supply_V, bool linear, const std::string& sources);
 
+// `boram servo --compare`: per wheel, the encoder angle measured and as the
+// model's loop gives it, with the reference; below, the voltage each drove
+// (the paper's Figures 17 and 19, measured against simulated).
+plot::Figure servo_compare(const ServoRun& run, const std::array<ServoWheelComparison, 2>& wheels,
+                           const std::string& model, const std::string& sources);
+
 }  // namespace boram::figures

@@ -47,8 +47,8 @@ constexpr std::array<std::string_view, kColumnCount> kColumnNames = {
 
 constexpr bool is_integer_column(int c) { return c == kSeq || c == kEncLeft || c == kEncRight; }
 
-constexpr std::array<std::string_view, 6> kExperiments = {
-    "drop-weight", "torque-speed", "validation", "imu", "swing", "free"};
+constexpr std::array<std::string_view, 7> kExperiments = {
+    "drop-weight", "torque-speed", "validation", "imu", "swing", "servo", "free"};
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -179,8 +179,8 @@ class Parser {
       if (key == "experiment") {
         if (std::find(kExperiments.begin(), kExperiments.end(), value) == kExperiments.end()) {
           fail(fmt::format(
-              "unknown experiment '{}' (expected drop-weight, torque-speed, validation, imu or "
-              "free)",
+              "unknown experiment '{}' (expected drop-weight, torque-speed, validation, imu, "
+              "swing, servo or free)",
               value));
         }
         log_.experiment = std::string(value);

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <filesystem>
 
 namespace boram {
@@ -27,6 +28,10 @@ Log synth_log(const SynthRun& run, const ExperimentSpec& spec, const RobotParams
   if (spec.experiment == "swing") {
     log.set_meta("added_mass_kg", fmt::format("{}", spec.added_mass_kg));
     log.set_meta("added_mass_distance_m", fmt::format("{}", spec.added_mass_distance_m));
+  }
+  if (spec.experiment == "servo") {
+    log.set_meta("controller", controller_text(spec.controller));
+    log.set_meta("step_rad", fmt::format("{:.9g}", run.truth.servo_step_rad));
   }
   if (spec.experiment == "torque-speed") {
     log.set_meta("step_s", fmt::format("{}", spec.step_s));
@@ -182,6 +187,23 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
     line(fmt::format("deflection_rad = {}", spec.deflection_rad));
     line(fmt::format("release_time_s = {}", t.release_time_s));
     line(fmt::format("gyro_bias_rad_s = {}", t.gyro_bias_start_rad_s));
+  }
+  if (t.experiment == "servo") {
+    line("[servo]  # the position loop on each wheel (docs/servo.md), the true shaft angles");
+    line(fmt::format("controller = \"{}\"", controller_text(spec.controller)));
+    line(fmt::format("step_rad = {}  # whole encoder counts", t.servo_step_rad));
+    line(fmt::format("K_Nm_per_A = {}", p.torque_constant_Nm_per_A));
+    line(fmt::format("R_ohm = {}", p.resistance_ohm));
+    const char* names[2] = {"left", "right"};
+    for (int w = 0; w < 2; ++w) {
+      const StepMetrics& m = t.servo_wheel[w];
+      auto num = [](double v) { return std::isfinite(v) ? fmt::format("{}", v) : "nan"; };
+      line(fmt::format("{}_overshoot_percent = {}", names[w], m.overshoot_percent));
+      line(fmt::format("{}_rise_time_s = {}", names[w], num(m.rise_time_s)));
+      line(fmt::format("{}_settling_time_s = {}  # nan: not within 2 % at the end", names[w],
+                       num(m.settling_time_s)));
+      line(fmt::format("{}_final_error_rad = {}", names[w], m.final_error_rad));
+    }
   }
   return out;
 }

@@ -13,7 +13,7 @@
 // run every Ts as the difference equation, e = reference - encoder angle [rad],
 // u the motor voltage [V], saturated to +-BORAM_SERVO_SUPPLY_V:
 //   u_k = sum_{j=0..N} B[j] e_{k-j} - sum_{j=1..N} A[j] u_{k-j}
-// Simulated step on the nonlinear plant: overshoot 0.00 %, rise (10-90 %) 0.417 s,
+// Simulated step on the nonlinear plant: overshoot 0.00 %, rise (10-90 %) 0.419 s,
 // settling (2 %) not reached, peak |u| asked 11.417 V.
 
 #ifndef BORAM_SERVO_H
