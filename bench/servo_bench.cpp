@@ -82,7 +82,7 @@ void run_servo(const Options& o) {
         cpu += cpu_seconds() - t0;
         bool warns = false;
         for (const ServoWheelComparison& w : c.wheels) {
-          fits.push_back(w.fit_percent);
+          if (std::isfinite(w.fit_percent)) fits.push_back(w.fit_percent);
           rms_max = std::max(rms_max, w.rms_error_rad / (2 * kPi / c.run.encoder_cpr));
         }
         for (const std::string& w : c.warnings) {
@@ -91,6 +91,7 @@ void run_servo(const Options& o) {
         warned += warns ? 1 : 0;
       }
       std::sort(fits.begin(), fits.end());
+      if (fits.empty()) fits.push_back(std::nan(""));
       fmt::print("{:>9} | {:>28} | {:8.1f} {:8.1f} {:8.1f} | {:8.2f} | {:3d}/{:<3d} | {:10.1f}\n",
                  experiment + 6, m.name, fits.front(), fits[fits.size() / 2], fits.back(), rms_max,
                  warned, n, 1e3 * cpu / n);

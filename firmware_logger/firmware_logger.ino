@@ -325,12 +325,13 @@ static uint8_t schedule(const struct bp_schedule* s) {
 // Stores the servo's controller; 0 when bs_servo_valid refuses it (then no
 // servo counts as received: a CONFIGURE must not run an older one).
 static uint8_t store_servo(const struct bp_servo* s) {
+  // The configured run's controller changes (or is refused): it must be
+  // configured again.
+  if (config.experiment == BP_EXP_SERVO) configured = 0;
   if (!bs_servo_valid(s)) {
     servo_received = 0;
     return 0;
   }
-  // The configured run's controller changes: it must be configured again.
-  if (config.experiment == BP_EXP_SERVO) configured = 0;
   servo = *s;
   servo_received = 1;
   return 1;

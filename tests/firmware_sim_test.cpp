@@ -731,6 +731,12 @@ TEST(FirmwareSim, ServoConfigureNeedsAFreshServoAndAtMost1000Hz) {
   // A BP_SERVO changes the configured run's controller: configure again.
   EXPECT_EQ(error_after(b, servo_frame(p)), 0);
   EXPECT_EQ(error_after(b, [&b] { b.send(BP_START); }), BP_ERR_NOT_CONFIGURED);
+  // So does one refused: the run never starts on the controller it replaced.
+  EXPECT_EQ(error_after(b, servo_frame(p)), 0);
+  EXPECT_GT(b.configure(c), 0u);
+  EXPECT_EQ(error_after(b, servo_frame(make_servo(0, 64, {NAN}, {}))), BP_ERR_BAD_CONFIG);
+  EXPECT_EQ(error_after(b, [&b] { b.send(BP_START); }), BP_ERR_NOT_CONFIGURED);
+  EXPECT_EQ(error_after(b, servo_frame(p)), 0);
   EXPECT_GT(b.configure(c), 0u);
   // Not while running.
   b.messages.clear();

@@ -11,7 +11,10 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <filesystem>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <tuple>
 
 #include "cli_runner.hpp"
 #include "core/error.hpp"
@@ -225,7 +228,7 @@ TEST(Servo, TheFirmwaresCoefficientsAreTheControllerInCountsAndDutySteps) {
   const bp_servo p2 = firmware_servo(ServoController{2, {}, {}}, kPi / 2, 9, 128);
   EXPECT_EQ(p2.order, 0);
   EXPECT_EQ(p2.step_counts, 32);
-  EXPECT_FLOAT_EQ(p2.b[0], static_cast<float>(2 * (2 * kPi / 128) * 255 / 9));  // 2.7813
+  EXPECT_NEAR(p2.b[0], 2.78161, 1e-5);  // 2 V/rad x (2 pi / 128) rad/count x 255 / 9 duty/V
   EXPECT_NEAR(firmware_step_rad(p2, 128), kPi / 2, 1e-12);
   // 1 rad at 128 counts is 20.37 counts: 20 are run.
   EXPECT_EQ(firmware_servo(ServoController{2, {}, {}}, 1.0, 9, 128).step_counts, 20);
@@ -350,6 +353,80 @@ TEST(Servo, CompareRefusesALogThatIsNotAServoRun) {
       run_boram({"servo", source_path(kRobot), "--compare",
                  source_path("datasets/boram-paper/servo-p2.csv"), "--controller", "p:2"});
   EXPECT_EQ(both.exit_code, 2) << both.err;
+}
+
+// A lost frame is a gap, not a shift: the bundled proportional run with
+// samples 50 to 59 cut out is still the true model's to the count, and the
+// comparison says what is missing. A run without a wheel's duty column, or
+// with samples out of order, is one error line naming the log; --ts and
+// --step-rad belong to the log with --compare.
+TEST(Servo, CompareMatchesTheSamplesAndRefusesALogItCannotUse) {
+  testing::TempDir dir;
+  const std::string text = testing::read_text(source_path("datasets/boram-paper/servo-p2.csv"));
+  std::vector<std::string> lines;
+  std::stringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  const auto header = static_cast<std::size_t>(
+      std::find_if(lines.begin(), lines.end(),
+                   [](const std::string& l) { return l.rfind("t_s,", 0) == 0; }) -
+      lines.begin());
+  ASSERT_LT(header, lines.size());
+  auto join = [](const std::vector<std::string>& v) {
+    std::string out;
+    for (const std::string& l : v) out += l + "\n";
+    return out;
+  };
+  std::vector<std::string> gap = lines;
+  gap.erase(gap.begin() + static_cast<std::ptrdiff_t>(header + 1 + 50),
+            gap.begin() + static_cast<std::ptrdiff_t>(header + 1 + 60));
+  const std::string gap_log = dir.file("gap.csv");
+  testing::write_text(gap_log, join(gap));
+  auto r = run_boram({"servo", source_path(kHardware), "--compare", gap_log, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const auto& w : j["wheels"]) EXPECT_GE(w["fit_percent"].get<double>(), 99.5) << w;
+  ASSERT_EQ(j["warnings"].size(), 1u) << j["warnings"];
+  EXPECT_NE(j["warnings"][0].get<std::string>().find("10 of the run's 200 samples are missing"),
+            std::string::npos)
+      << j["warnings"];
+
+  std::vector<std::string> swapped = lines;
+  std::swap(swapped[header + 5], swapped[header + 6]);
+  std::vector<std::string> no_duty = lines;
+  no_duty[header] = "t_s,seq,enc_left,enc_right,duty_left,duty_r,accel_x,accel_y,gyro";
+  for (const auto& [name, bad, says] :
+       {std::tuple<std::string, std::vector<std::string>, std::string>{"swapped.csv", swapped, ""},
+        {"no_duty.csv", no_duty, "duty_right"}}) {
+    const std::string path = dir.file(name);
+    testing::write_text(path, join(bad));
+    r = run_boram({"servo", source_path(kHardware), "--compare", path});
+    EXPECT_EQ(r.exit_code, 1) << name << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("error: " + path, 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  r = run_boram({"servo", source_path(kHardware), "--compare",
+                 source_path("datasets/boram-paper/servo-p2.csv"), "--ts", "0.01"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+}
+
+// A servo step the firmware cannot run (less than one count at 128 counts
+// per revolution) is refused before the port is opened, naming the
+// experiment file's key, and no log is written.
+TEST(Servo, CaptureRefusesAStepBelowOneCountBeforeThePort) {
+  testing::TempDir dir;
+  const std::string exp = dir.file("tiny.toml");
+  testing::write_text(
+      exp,
+      "format = \"boram-experiment/1\"\nexperiment = \"servo\"\n"
+      "sample_rate_hz = 50\nduration_s = 3\ncontroller = \"p:2\"\nstep_rad = 0.01\n");
+  const std::string log = dir.file("t.csv");
+  const auto r = run_boram({"capture", "--port", dir.file("no-such-port"), "--experiment", exp,
+                            "-o", log, "--params", source_path(kRobot)});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(r.err.rfind("error: " + exp + ": key 'step_rad' = 0.01: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("0 encoder counts at 128"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(log));
 }
 
 }  // namespace servo_test

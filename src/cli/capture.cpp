@@ -16,6 +16,7 @@
 #include "cli/ranges.hpp"
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
+#include "core/servo.hpp"
 #include "io/experiment.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
@@ -136,6 +137,16 @@ void resolve_metadata(const CaptureOptions& o, const Experiment& x, CaptureSetup
   print_warnings(warnings);
   setup.supply_V = supply->value;
   setup.encoder_cpr = static_cast<int>(cpr->value);
+  if (setup.experiment == "servo") {
+    // The firmware runs the step in whole counts of its 16-bit counter:
+    // refused here, before the port is opened, naming the file's key.
+    try {
+      firmware_servo(setup.controller, setup.step_rad, setup.supply_V, setup.encoder_cpr);
+    } catch (const Error& e) {
+      throw Error(
+          fmt::format("{}: key 'step_rad' = {}: {}", o.experiment, setup.step_rad, e.what()));
+    }
+  }
 }
 
 // A drop-weight run in which neither wheel turned: most often a rig whose

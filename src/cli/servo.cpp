@@ -106,10 +106,10 @@ int run_compare(const ServoOptionsCli& o) {
         what, m.overshoot_percent, t(m.rise_time_s), t(m.settling_time_s), m.final_error_rad);
   };
   for (const ServoWheelComparison& w : c.wheels) {
-    fmt::print("{} wheel: fit {} (RMS {:.4f} rad)\n", w.wheel == 0 ? "left" : "right",
-               std::isfinite(w.fit_percent) ? fmt::format("{:.1f} %", w.fit_percent)
-                                            : std::string("none (it never moved)"),
-               w.rms_error_rad);
+    fmt::print(
+        "{} wheel: fit {} (RMS {:.4f} rad)\n", w.wheel == 0 ? "left" : "right",
+        w.moved ? fmt::format("{:.1f} %", w.fit_percent) : std::string("none (it never moved)"),
+        w.rms_error_rad);
     row("measured", w.measured_metrics);
     row("model", w.simulated_metrics);
   }
@@ -245,10 +245,11 @@ void setup(CLI::App& root, int& exit_code) {
   reads_files(sub->add_option("params", opts->params,
                               "Parameter files (the motor: K, R, J, tau_f, the drive model)")
                   ->required());
-  sub->add_option("--ts", opts->ts_s, "Sample period, in seconds")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  sub->add_option("--step-rad", opts->step_rad, "The reference step, in rad (default pi/2)");
+  auto* ts = sub->add_option("--ts", opts->ts_s, "Sample period, in seconds")
+                 ->capture_default_str()
+                 ->check(CLI::PositiveNumber);
+  auto* step =
+      sub->add_option("--step-rad", opts->step_rad, "The reference step, in rad (default pi/2)");
   auto* c = sub->add_option("--controller", opts->controller,
                             "p:GAIN, or zpk:GAIN:Z1,Z2,...:P1,P2,... (C(z) in volts per rad)");
   auto* d = sub->add_option("--design", opts->design,
@@ -261,6 +262,8 @@ void setup(CLI::App& root, int& exit_code) {
       "supply from the log) on these files' motor and give each wheel's fit"));
   cmp->excludes(c);
   cmp->excludes(d);
+  cmp->excludes(ts);  // the log's own
+  cmp->excludes(step);
   sub->add_flag("--linear", opts->linear,
                 "The linear model only: no friction, quantisation or saturation, an ideal drive");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");

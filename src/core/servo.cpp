@@ -331,6 +331,7 @@ ServoResponse simulate_servo(const RobotParams& robot, const SimulationParams& s
       x = lin.A * x + lin.B * applied;
     } else {
       DriveInput in = DriveInput::coasting();
+      in.pwm_hz = o.pwm_hz;
       in.motor[w].coast = false;
       in.motor[w].duty = applied / supply;
       plant->step(o.ts_s, in);
@@ -400,31 +401,40 @@ std::string likely_cause_of(const ServoWheelComparison& c, double quantum_rad) {
 
 ServoWheelComparison compare_servo_wheel(const ServoRun& run, int wheel, RobotParams plant,
                                          SimulationParams sim, bool linear) {
+  const std::vector<double>& y = run.angle_rad[static_cast<std::size_t>(wheel)];
+  if (y.empty() || run.sample.size() != y.size() || run.t_s.size() != y.size()) {
+    throw Error(fmt::format("{}: the servo run's samples and angles differ in number", run.name));
+  }
   // The loop ran at the run's supply and counts: the capture scaled C(z) by them.
   plant.supply_V = run.supply_V;
   sim.sensors.encoder_cpr = run.encoder_cpr;
   ServoOptions o;
   o.ts_s = run.ts_s;
   o.step_rad = run.step_rad;
-  o.duration_s = static_cast<double>(run.t_s.size() - 1) * run.ts_s;
+  o.duration_s = static_cast<double>(run.sample.back()) * run.ts_s;
   o.linear = linear;
   o.wheel = wheel;
+  o.pwm_hz = run.pwm_hz;
   ServoWheelComparison c;
   c.wheel = wheel;
   c.simulated = simulate_servo(plant, sim, run.controller, o);
-  std::vector<double> model = c.simulated.measured_rad;
-  model.resize(run.t_s.size(), model.empty() ? 0 : model.back());
-  const std::vector<double>& y = run.angle_rad[static_cast<std::size_t>(wheel)];
+  // The model at the run's own samples (a lost frame is a gap, not a shift).
+  std::vector<double> model;
+  for (std::size_t k : run.sample) {
+    const std::vector<double>& m = c.simulated.measured_rad;
+    model.push_back(m.empty() ? 0 : m[std::min(k, m.size() - 1)]);
+  }
   c.measured_metrics = step_metrics(run.t_s, y, run.step_rad);
   c.simulated_metrics = step_metrics(run.t_s, model, run.step_rad);
   double sq = 0;
   for (std::size_t k = 0; k < y.size(); ++k) sq += (y[k] - model[k]) * (y[k] - model[k]);
   c.rms_error_rad = std::sqrt(sq / static_cast<double>(y.size()));
-  if (std::all_of(y.begin(), y.end(), [&](double v) { return v == y.front(); })) {
-    c.fit_percent = kNaN;  // the wheel never moved
+  c.moved = !std::all_of(y.begin(), y.end(), [&](double v) { return v == y.front(); });
+  if (!c.moved) {
+    c.fit_percent = kNaN;
     return c;
   }
-  c.fit_percent = fit_percent(y, model);
+  c.fit_percent = fit_percent(y, model);  // NaN or -inf when the model diverges
   c.likely_cause = likely_cause_of(c, 2 * kPi / run.encoder_cpr);
   return c;
 }

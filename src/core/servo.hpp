@@ -61,6 +61,7 @@ struct ServoOptions {
   double duration_s = 5;
   bool linear = false;  // the linear model alone (no friction, quantisation, saturation)
   int wheel = 1;        // 0 left, 1 right (the paper's Table 2 motor)
+  double pwm_hz = 0;    // the PWM frequency driven; 0: the parameter files' drive.pwm_hz
 };
 
 // The linear model: J w_dot = (K/R) u - (K^2/R + b) w, theta_dot = w,
@@ -118,8 +119,12 @@ struct ServoRun {
   std::string name;
   ServoController controller;
   double ts_s = 0, step_rad = 0, supply_V = 0;
+  double pwm_hz = 0;  // 0: the parameter files'
   int encoder_cpr = 0;
   std::vector<double> t_s;
+  // The sample index of each row from the run's start (a lost frame leaves
+  // a gap): the simulation is compared at these samples.
+  std::vector<std::size_t> sample;
   std::array<std::vector<double>, 2> angle_rad, voltage_V;  // left, right
 };
 
@@ -129,7 +134,8 @@ struct ServoWheelComparison {
   ServoResponse simulated;        // the model's loop at the run's ts, step and counts
   StepMetrics measured_metrics;   // of the encoder angle
   StepMetrics simulated_metrics;  // of the simulated encoder angle, alike
-  double fit_percent = 0;         // fit_percent of the encoder angles; NaN: the wheel never moved
+  bool moved = true;              // false: the wheel's encoder never changed (no fit)
+  double fit_percent = 0;         // fit_percent of the encoder angles; NaN: no fit
   double rms_error_rad = 0;
   std::string likely_cause;  // how the model's step differs from the wheel's, in words
 };
