@@ -22,6 +22,7 @@ add_library(
   ${BORAM_FUZZ_SRC}/io/log.cpp ${BORAM_FUZZ_SRC}/io/atomic_file.cpp ${BORAM_FUZZ_SRC}/io/params.cpp
   ${BORAM_FUZZ_SRC}/io/toml_fields.cpp ${BORAM_FUZZ_SRC}/io/experiment.cpp
   ${BORAM_FUZZ_SRC}/io/capture.cpp ${BORAM_FUZZ_SRC}/core/plausible.cpp
+  ${BORAM_FUZZ_SRC}/core/servo_loop.cpp
   ${BORAM_FUZZ_SRC}/serial/boram_protocol.c)
 target_include_directories(boram_fuzz_readers PUBLIC ${BORAM_FUZZ_SRC})
 target_compile_options(boram_fuzz_readers PUBLIC ${BORAM_FUZZ_SANITIZE}

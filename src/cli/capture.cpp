@@ -16,7 +16,7 @@
 #include "cli/ranges.hpp"
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
-#include "core/servo.hpp"
+#include "core/servo_loop.hpp"
 #include "io/experiment.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"

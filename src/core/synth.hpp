@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "core/plant.hpp"
-#include "core/servo.hpp"
+#include "core/servo_loop.hpp"
 
 namespace boram {
 

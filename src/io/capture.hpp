@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "core/servo.hpp"
+#include "core/servo_loop.hpp"
 #include "io/serial_port.hpp"
 
 namespace boram {

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
-#include "core/servo.hpp"
+#include "core/servo_loop.hpp"
 #include "io/toml_fields.hpp"
 #include "serial/boram_protocol.h"
 
