@@ -174,6 +174,14 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
   const auto n =
       static_cast<std::int64_t>(std::floor(spec.duration_s * spec.sample_rate_hz + 1e-9));
   const double jitter_limit = 0.45 * ts;
+  // When the sample of tick t_k is taken: late or early by the sample
+  // jitter (within 0.45 of a period), never before the plant's time.
+  auto sample_time = [&](double t_k, double now_s) {
+    if (!(sim.sensors.sample_jitter_s > 0)) return t_k;
+    const double t =
+        t_k + std::clamp(sim.sensors.sample_jitter_s * normal(timing), -jitter_limit, jitter_limit);
+    return std::max(t, now_s);
+  };
   double now = 0;
   auto advance_to = [&](double target, const DriveInput& in) {
     const bool released_later = spec.experiment == "drop-weight" || spec.experiment == "swing";
@@ -214,12 +222,7 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     std::vector<double> t_true, theta[2];
     for (std::int64_t k = 0; k < n; ++k) {
       const double t_k = static_cast<double>(k) / spec.sample_rate_hz;
-      double sample_t = t_k;
-      if (sim.sensors.sample_jitter_s > 0) {
-        sample_t +=
-            std::clamp(sim.sensors.sample_jitter_s * normal(timing), -jitter_limit, jitter_limit);
-      }
-      sample_t = std::max(sample_t, now);
+      const double sample_t = sample_time(t_k, now);
       advance_to(sample_t, in);
       const SensorReading r = plant.sense();
       for (int w = 0; w < 2; ++w) {
@@ -245,12 +248,7 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     if (progress && k > 0 && k % 10000 == 0) progress(t_k);
     const DriveInput before = command_at(std::max(t_k - ts, 0.0));
     const DriveInput in = command_at(t_k);
-    double sample_t = t_k;
-    if (sim.sensors.sample_jitter_s > 0) {
-      sample_t +=
-          std::clamp(sim.sensors.sample_jitter_s * normal(timing), -jitter_limit, jitter_limit);
-      sample_t = std::max(sample_t, now);
-    }
+    const double sample_t = sample_time(t_k, now);
     // The command changes at t_k; the sensors are read at sample_t.
     advance_to(std::min(t_k, sample_t), before);
     SensorReading r;

@@ -32,8 +32,9 @@ ServoRun servo_run(const Log& log) {
   if (!(r.step_rad != 0) || !std::isfinite(r.step_rad)) {
     throw Error(fmt::format("{}: metadata 'step_rad' must be a non-zero number", log.path));
   }
-  for (const char* key : {"sample_period_s", "supply_V"}) {
-    if (!(log.required_meta_number(key) > 0)) {
+  for (const auto& [key, value] :
+       {std::pair<const char*, double>{"sample_period_s", r.ts_s}, {"supply_V", r.supply_V}}) {
+    if (!(value > 0)) {
       throw Error(fmt::format("{}: metadata '{}' must be positive", log.path, key));
     }
   }
