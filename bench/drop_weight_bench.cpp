@@ -12,6 +12,7 @@
 #include <random>
 
 #include "bench.hpp"
+#include "core/constants.hpp"
 #include "core/drop_weight.hpp"
 #include "core/drop_weight_synth.hpp"
 #include "core/error.hpp"
@@ -48,7 +49,7 @@ struct PaperResult {
 };
 PaperResult paper_method(const SyntheticEncoder& enc, const DropWeightTruth& truth,
                          const DropWeightMotion& m) {
-  const double q = 2 * M_PI / truth.encoder_cpr;
+  const double q = 2 * kPi / truth.encoder_cpr;
   std::vector<double> theta(enc.t_s.size());
   for (std::size_t i = 0; i < theta.size(); ++i) {
     theta[i] = static_cast<double>(truth.direction * enc.counts[i]) * q;
@@ -70,7 +71,7 @@ PaperResult paper_method(const SyntheticEncoder& enc, const DropWeightTruth& tru
 // so this bound is, if anything, optimistic.
 double crb_inertia_sd(const SyntheticEncoder& enc, const DropWeightTruth& truth,
                       const DropWeightMotion& m) {
-  const double q = 2 * M_PI / truth.encoder_cpr;
+  const double q = 2 * kPi / truth.encoder_cpr;
   DropWeightParams p;
   p << 0, truth.release_time_s, m.detach_time_s, m.accel_rad_s2, m.decel_rad_s2;
   Eigen::Matrix<double, 5, 5> F = Eigen::Matrix<double, 5, 5>::Zero();

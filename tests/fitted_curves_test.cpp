@@ -6,6 +6,8 @@
 
 #include <cmath>
 
+#include "core/constants.hpp"
+
 namespace boram {
 namespace fitted_curves_test {
 
@@ -68,7 +70,7 @@ TEST(FittedCurves, DifferenceRateIsExactForQuadraticsAndAveragesQuantisation) {
 // rate timed over 3 counts stays within a sample period over the 0.098 s those
 // take (2 %).
 TEST(FittedCurves, CountTimedRateHasNoCountBands) {
-  const double count = 2 * 3.141592653589793 / 128;
+  const double count = 2 * kPi / 128;
   std::vector<double> t, slow;
   for (int i = 0; i < 1500; ++i) {
     t.push_back(0.002 * i);

@@ -15,6 +15,7 @@
 #include <random>
 
 #include "cli_runner.hpp"
+#include "core/constants.hpp"
 #include "core/imu_kalman.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
@@ -28,7 +29,6 @@ using testing::source_path;
 using testing::TempDir;
 using testing::write_text;
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kLsbV = 5.0 / 1024;
 
 struct Truth {

@@ -12,14 +12,13 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/imu_kalman.hpp"
 #include "serial/boram_kalman.h"
 
 namespace boram {
 namespace kalman_test {
-
-constexpr double kPi = 3.14159265358979323846;
 
 nlohmann::json reference() {
   std::ifstream in(std::string(BORAM_SOURCE_DIR) + "/tests/reference/kalman_reference.json");

@@ -11,13 +11,12 @@
 
 #include "cli_runner.hpp"
 #include "core/balance_model.hpp"
+#include "core/constants.hpp"
 #include "core/error.hpp"
 #include "io/params.hpp"
 
 namespace boram {
 namespace margins_test {
-
-constexpr double kPi = 3.14159265358979323846;
 
 double radius(const Eigen::MatrixXd& M) { return M.eigenvalues().cwiseAbs().maxCoeff(); }
 

@@ -13,6 +13,7 @@
 #include <regex>
 
 #include "cli_runner.hpp"
+#include "core/constants.hpp"
 #include "io/log.hpp"
 #include "io/trace_csv.hpp"
 #include "svg_check.hpp"
@@ -45,7 +46,7 @@ std::string synthetic_log(const std::string& path) {
     double theta = t < 0.5 ? 13.0 * t * t : 3.25 + 13.0 * (t - 0.5) - 1.75 * (t - 0.5) * (t - 0.5);
     log.t_s.push_back(t);
     log.seq.push_back(i);
-    log.enc_left.push_back(static_cast<std::int64_t>(theta * 128 / (2 * 3.14159265358979)));
+    log.enc_left.push_back(static_cast<std::int64_t>(theta * 128 / (2 * kPi)));
   }
   write_log(path, log);
   return path;

@@ -12,6 +12,7 @@
 #include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "cli/ranges.hpp"
+#include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/imu_kalman.hpp"
 #include "io/atomic_file.hpp"
@@ -24,7 +25,6 @@
 namespace boram::cli {
 namespace kalman_cmd {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegPerRad = 180 / kPi;
 // A stretch whose gyro wanders more than this (6 deg/s RMS, ten times the
 // ADXRS300's own noise over its 40 Hz band) was not still: its "bias" and

@@ -27,6 +27,7 @@
 #include <numeric>
 #include <optional>
 
+#include "core/constants.hpp"
 #include "core/error.hpp"
 
 namespace boram {
@@ -147,7 +148,7 @@ std::pair<double, double> drop_weight_cell_residual(double e, double q, double s
   e = std::fabs(e);
   const double x1 = (e - 0.5 * q) / s;  // > 0: outside the cell
   const double x2 = (e + 0.5 * q) / s;
-  const double inv_sqrt2 = 1 / std::sqrt(2.0), inv_sqrt2pi = 1 / std::sqrt(2 * M_PI);
+  const double inv_sqrt2 = 1 / std::sqrt(2.0), inv_sqrt2pi = 1 / std::sqrt(2 * kPi);
   auto pdf = [&](double x) { return inv_sqrt2pi * std::exp(-0.5 * x * x); };
   double f = 0, df = 0;  // f = -log L, df = d f / d e
   if (x1 < 0) {
@@ -163,7 +164,7 @@ std::pair<double, double> drop_weight_cell_residual(double e, double q, double s
     // Far outside: log Phi(-x) = -x^2/2 - log(x sqrt(2 pi)) + log(1 - 1/x^2 + 3/x^4).
     const double x2inv = 1 / (x1 * x1);
     const double series = 1 - x2inv + 3 * x2inv * x2inv;
-    f = 0.5 * x1 * x1 + std::log(x1 * std::sqrt(2 * M_PI)) - std::log(series);
+    f = 0.5 * x1 * x1 + std::log(x1 * std::sqrt(2 * kPi)) - std::log(series);
     df = x1 / (s * series);  // the Mills ratio phi(x) / Phi(-x)
   }
   if (!(f > 1e-300)) return {0.0, 0.0};
@@ -376,7 +377,7 @@ DropWeightPhases detect_drop_weight_phases(const EncoderTrace& trace,
   }
   DropWeightPhases ph;
   ph.direction = travel > 0 ? 1 : -1;
-  ph.quantum_rad = 2 * M_PI / trace.counts_per_rev;
+  ph.quantum_rad = 2 * kPi / trace.counts_per_rev;
   std::vector<double> theta(n);
   for (std::size_t i = 0; i < n; ++i) {
     theta[i] = static_cast<double>(ph.direction * (counts[i] - c0)) * ph.quantum_rad;

@@ -4,6 +4,8 @@
 #include <cassert>
 #include <cmath>
 
+#include "core/constants.hpp"
+
 namespace boram {
 
 DropWeightMotion ideal_drop_weight_motion(const DropWeightTruth& w) {
@@ -37,7 +39,7 @@ double ideal_drop_weight_angle(const DropWeightMotion& m, double release_time_s,
 SyntheticEncoder ideal_drop_weight_encoder(const DropWeightTruth& w) {
   assert(w.sample_rate_hz > 0 && w.encoder_cpr > 0 && (w.direction == 1 || w.direction == -1));
   const DropWeightMotion motion = ideal_drop_weight_motion(w);
-  const double q = 2 * M_PI / w.encoder_cpr;
+  const double q = 2 * kPi / w.encoder_cpr;
   SyntheticEncoder out;
   const auto n = static_cast<std::size_t>(std::floor(motion.duration_s * w.sample_rate_hz)) + 1;
   out.t_s.reserve(n);

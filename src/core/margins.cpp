@@ -6,12 +6,12 @@
 #include <cmath>
 #include <limits>
 
+#include "core/constants.hpp"
 #include "core/error.hpp"
 
 namespace boram {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // L(e^(j theta)) at the normalised frequency theta = omega Ts.

@@ -17,12 +17,11 @@
 #include <optional>
 #include <random>
 
+#include "core/constants.hpp"
 #include "core/drive_model.hpp"
 #include "core/robot.hpp"
 
 namespace boram {
-
-inline constexpr double kPi = 3.14159265358979323846;
 
 // How the L293D drives each motor. The defaults are the ideal average model
 // of the paper (v = duty * supply_V into eq. 26), so that fits give back the

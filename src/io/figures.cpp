@@ -6,6 +6,7 @@
 #include <cmath>
 #include <complex>
 
+#include "core/constants.hpp"
 #include "core/fitted_curves.hpp"
 #include "core/margins.hpp"
 
@@ -170,7 +171,7 @@ plot::Figure gains(const BalanceDesign& d, const std::string& sources) {
   // The loop broken at the plant input: |L| and arg L against frequency,
   // with the crossovers and the margins (core/margins.hpp).
   const LoopMargins& m = d.margins;
-  const double nyquist = 3.14159265358979323846 / d.ts_s;
+  const double nyquist = kPi / d.ts_s;
   double low = nyquist * 1e-4;
   for (double w : m.gain_crossovers_rad_s) low = std::min(low, w / 10);
   for (double w : m.phase_crossovers_rad_s) {
