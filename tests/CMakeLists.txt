@@ -36,7 +36,7 @@ gtest_discover_tests(boram_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${BORAM
 # build only (not under the sanitizers). BORAM_SOAK_MINUTES sets its length.
 if(NOT BORAM_SANITIZE AND TARGET boram-simrig AND TARGET firmware_logger_atmega168)
   add_executable(boram_soak ${CMAKE_CURRENT_SOURCE_DIR}/capture_soak.cpp)
-  target_link_libraries(boram_soak PRIVATE GTest::gtest GTest::gtest_main)
+  target_link_libraries(boram_soak PRIVATE boram_io GTest::gtest GTest::gtest_main)
   target_compile_options(boram_soak PRIVATE ${BORAM_WARNINGS})
   target_compile_definitions(
     boram_soak PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BORAM_EXE="$<TARGET_FILE:boram>"

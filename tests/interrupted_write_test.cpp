@@ -12,7 +12,6 @@
 // the output's folder on (open, write, fsync, close, rename, ...).
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -30,6 +29,7 @@
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
 #include "io/params.hpp"
+#include "io/subprocess.hpp"
 
 namespace boram {
 namespace interrupted_write_test {
@@ -47,41 +47,26 @@ const char* kStrace = "/usr/bin/strace";
 const char* kNoLeakCheck = "ASAN_OPTIONS=detect_leaks=0";
 
 // Starts `program args...` with its output discarded.
-pid_t spawn(const std::string& program, const std::vector<std::string>& args) {
-  pid_t pid = fork();
-  if (pid == 0) {
-    int null = open("/dev/null", O_WRONLY);
-    dup2(null, 1);
-    dup2(null, 2);
-    std::vector<char*> argv;
-    argv.push_back(const_cast<char*>(program.c_str()));
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(program.c_str(), argv.data());
-    _exit(127);
-  }
-  return pid;
+Child spawn(const std::string& program, const std::vector<std::string>& args) {
+  SpawnOptions o;
+  o.out = ChildStream::kNull;
+  o.err = ChildStream::kNull;
+  return Child::spawn(program, args, o);
 }
 
 // Runs boram, SIGKILLed after `delay_s`; true when the kill landed (the
 // program had not finished).
 bool run_killed_after(const std::vector<std::string>& args, double delay_s) {
-  const pid_t pid = spawn(BORAM_EXE, args);
+  Child child = spawn(BORAM_EXE, args);
   timespec t{static_cast<time_t>(delay_s),
              static_cast<long>((delay_s - std::floor(delay_s)) * 1e9)};
   nanosleep(&t, nullptr);
-  kill(pid, SIGKILL);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
+  return child.stop(SIGKILL) == 128 + SIGKILL;
 }
 
 double seconds_of(const std::vector<std::string>& args) {
   const auto t0 = std::chrono::steady_clock::now();
-  const pid_t pid = spawn(BORAM_EXE, args);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  EXPECT_EQ(spawn(BORAM_EXE, args).wait(), 0);
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
@@ -296,9 +281,9 @@ void run_case(const Case& c, const TempDir& dir) {
 // output; those of a writer still running, and of other outputs, stay.
 TEST(InterruptedWrite, NextWriteRemovesOnlyDeadWritersTemporaries) {
   TempDir dir;
-  const pid_t dead = fork();
-  if (dead == 0) _exit(0);
-  waitpid(dead, nullptr, 0);
+  Child finished = Child::spawn("/bin/true", {});
+  finished.wait();
+  const pid_t dead = finished.pid();  // reaped: no process has it now
   const std::string stale = dir.file(".out.csv.tmp-" + std::to_string(dead) + "-aaaaaa");
   const std::string alive = dir.file(".out.csv.tmp-" + std::to_string(getppid()) + "-bbbbbb");
   const std::string other = dir.file(".other.csv.tmp-" + std::to_string(dead) + "-cccccc");

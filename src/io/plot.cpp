@@ -17,6 +17,7 @@
 
 #include "core/error.hpp"
 #include "io/atomic_file.hpp"
+#include "io/subprocess.hpp"
 #include "io/xml_text.hpp"
 
 namespace boram::plot {
@@ -296,43 +297,13 @@ std::optional<std::string> find_on_path(const std::string& name) {
 // Runs `program args...` with stdin and stdout on /dev/null; returns the exit
 // status (128 + signal when killed) and fills `err` with its stderr.
 int run(const std::string& program, const std::vector<std::string>& args, std::string& err) {
-  int pipe_fds[2];
-  if (::pipe(pipe_fds) != 0)
-    throw Error(fmt::format("cannot run {}: {}", program, std::strerror(errno)));
-  pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(pipe_fds[0]);
-    ::close(pipe_fds[1]);
-    throw Error(fmt::format("cannot run {}: {}", program, std::strerror(errno)));
-  }
-  if (pid == 0) {
-    int null_fd = ::open("/dev/null", O_RDWR);
-    if (null_fd >= 0) {
-      ::dup2(null_fd, 0);
-      ::dup2(null_fd, 1);
-    }
-    ::dup2(pipe_fds[1], 2);
-    ::close(pipe_fds[0]);
-    std::vector<char*> argv;
-    argv.push_back(const_cast<char*>(program.c_str()));
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(program.c_str(), argv.data());
-    _exit(127);
-  }
-  ::close(pipe_fds[1]);
-  char buf[4096];
-  for (;;) {
-    ssize_t n = ::read(pipe_fds[0], buf, sizeof buf);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;
-    err.append(buf, static_cast<std::size_t>(n));
-  }
-  ::close(pipe_fds[0]);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  SpawnOptions o;
+  o.in = ChildStream::kNull;
+  o.out = ChildStream::kNull;
+  o.err = ChildStream::kPipe;
+  Child::Output r = Child::spawn(program, args, o).communicate();
+  err = std::move(r.err);
+  return r.exit_code;
 }
 
 // The most telling line of gnuplot's stderr: the one naming the script line,
