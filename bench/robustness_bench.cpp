@@ -34,6 +34,7 @@ void run(const Options& options) {
   knock.theta_step_rad = 0.3;
   knock.theta_step_kind = ThetaStepKind::kTilt;
   knock.theta_step_time_s = 1;
+  knock.theta_step_duration_s = 0;  // the paper's jump of the angle (docs/simulation.md)
   const double mu = setup.plant_robot.body_cg_distance_m, sigma = 0.02;
   auto up = [&](double cg_m) {
     RobotParams robot = setup.plant_robot;

@@ -224,15 +224,10 @@ LoopResult run_loop(const bb_gains& g, const RobotParams& plant_p, const Simulat
     for (int piece = 0; piece < 10; ++piece) {
       const DriveInput& held = piece < o.latency_pieces ? previous : in;
       const double now = t + ts * piece / 10;
-      double rate = 0;
-      if (s.impulse_rad_s != 0 && now >= s.impulse_start_s &&
-          std::fmod(now - s.impulse_start_s, s.impulse_period_s) < s.impulse_width_s - 1e-9) {
-        rate = s.impulse_rad_s;
-      }
-      plant.set_body_rate_disturbance(rate);
-      if (s.theta_step_kind == ThetaStepKind::kCg) {
-        plant.set_cg_offset(now >= s.theta_step_time_s - 1e-9 ? s.theta_step_rad : 0);
-      } else if (!tilted && now >= s.theta_step_time_s - 1e-9) {
+      const ScenarioDisturbance d = scenario_disturbance(s, now + 1e-9);
+      plant.set_body_rate_disturbance(d.body_rate_rad_s);
+      plant.set_cg_offset(d.cg_offset_rad);
+      if (knock_is_a_jump(s) && !tilted && now >= s.theta_step_time_s - 1e-9) {
         PlantState knocked = plant.state();
         knocked.theta_rad += s.theta_step_rad;
         plant.set_state(knocked);
@@ -492,6 +487,26 @@ TEST(FirmwareBalanceSim, StaysUpForEveryNoiseSeed) {
     const simrig::BalanceRun fw = run_in_simavr(Scenario{}, seed);
     EXPECT_TRUE(fw.stayed_up) << "seed " << seed << ": fell at " << fw.fall_time_s;
   }
+}
+
+// A knock turns the body through its angle in a short time, and the gyro
+// sees the rotation; an angle that jumps with no rate at all (the paper's
+// idealised "step in body angle") is seen by no rate sensor, and the filter
+// then takes seconds to find it from the accelerometers alone.
+TEST(FirmwareBalanceSim, AKnockTheGyroSeesIsSurvivedWhereTheSameAngleAsAJumpIsNot) {
+  Scenario s;
+  s.impulse_rad_s = 0;
+  s.theta_step_kind = ThetaStepKind::kTilt;
+  s.theta_step_rad = 0.25;
+  s.duration_s = 8;
+  ASSERT_EQ(s.theta_step_duration_s, kKnockDuration_s);
+  const simrig::BalanceRun knock = run_in_simavr(s);
+  EXPECT_TRUE(knock.stayed_up) << "fell at " << knock.fall_time_s;
+  // The host loop, which measures theta exactly, survives the knock too.
+  EXPECT_TRUE(simulate_closed_loop(paper_design(), paper_robot(), noisy_sensors(), s).stayed_up);
+  s.theta_step_duration_s = 0;
+  const simrig::BalanceRun jump = run_in_simavr(s);
+  EXPECT_FALSE(jump.stayed_up);
 }
 
 TEST(FirmwareBalanceSim, TheCompiledFirmwareLeavesTheMotorsOffBeyondTheTiltLimit) {

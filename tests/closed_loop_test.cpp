@@ -204,6 +204,78 @@ TEST(Scenario, FileOverridesDefaultsAndNamesBadKeys) {
                Error);
 }
 
+TEST(Scenario, AKnockTakesItsDurationAndNamesABadOne) {
+  const ScenarioFile f = parse_scenario(
+      "format = \"boram-scenario/1\"\ntheta_step_kind = \"tilt\"\ntheta_step_duration_s = 0.02\n",
+      "s.toml");
+  EXPECT_EQ(f.scenario.theta_step_duration_s, 0.02);
+  EXPECT_TRUE(f.warnings.empty());
+  EXPECT_EQ(Scenario{}.theta_step_duration_s, kKnockDuration_s);
+  try {
+    parse_scenario("format = \"boram-scenario/1\"\ntheta_step_duration_s = 2\n", "s.toml");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "s.toml:2: key 'theta_step_duration_s' = 2: must be at most 1 s");
+  }
+  EXPECT_THROW(parse_scenario("format = \"boram-scenario/1\"\ntheta_step_duration_s = -0.1\n", "s"),
+               Error);
+}
+
+// The knock's body-rate pulse turns the body through exactly theta_step_rad
+// (its integral), inside [time, time + duration) and nowhere else; with no
+// duration there is no pulse (the angle jumps instead).
+TEST(Scenario, AKnocksPulseIntegratesToItsAngle) {
+  Scenario s;
+  s.impulse_rad_s = 0;
+  s.theta_step_kind = ThetaStepKind::kTilt;
+  s.theta_step_rad = -0.3;
+  s.theta_step_time_s = 2;
+  s.theta_step_duration_s = 0.04;
+  const double h = 1e-5;
+  double turned = 0;
+  for (double t = 0; t < 4; t += h) {
+    const double rate = scenario_disturbance(s, t + 0.5 * h).body_rate_rad_s;
+    turned += rate * h;
+    if (t + h < 2 || t > 2.04) {
+      EXPECT_EQ(rate, 0) << t;
+    }
+  }
+  EXPECT_NEAR(turned, -0.3, 1e-9 + 0.3 * h / 0.04);
+  EXPECT_FALSE(knock_is_a_jump(s));
+  s.theta_step_duration_s = 0;
+  EXPECT_TRUE(knock_is_a_jump(s));
+  EXPECT_EQ(scenario_disturbance(s, 2.0).body_rate_rad_s, 0);
+}
+
+// On the plant, a knock of duration T moves theta by about its angle over T
+// (the loop and gravity add a little), and a jump moves it at once.
+TEST(ClosedLoop, AKnockTurnsTheBodyOverItsDurationAndAJumpAtOnce) {
+  Scenario s;
+  s.impulse_rad_s = 0;
+  s.x_step_m = 0;
+  s.duration_s = 2.5;
+  s.theta_step_kind = ThetaStepKind::kTilt;
+  s.theta_step_rad = 0.1;
+  s.theta_step_time_s = 1.0;
+  auto theta_at = [](const ClosedLoopResult& r, double t) {
+    for (const TraceRow& row : r.trace) {
+      if (row.t_s >= t - 1e-9) return row.theta_rad;
+    }
+    return std::nan("");
+  };
+  const ClosedLoopResult knock = simulate_closed_loop(paper_design(), paper(), {}, s);
+  ASSERT_TRUE(knock.stayed_up);
+  EXPECT_NEAR(theta_at(knock, 1.002) - theta_at(knock, 1.0), 0.1 * 0.002 / 0.05, 0.002);
+  // The loop pushes back while the knock lasts.
+  const double turned = theta_at(knock, 1.05) - theta_at(knock, 1.0);
+  EXPECT_GT(turned, 0.05);
+  EXPECT_LT(turned, 0.1);
+  s.theta_step_duration_s = 0;
+  const ClosedLoopResult jump = simulate_closed_loop(paper_design(), paper(), {}, s);
+  ASSERT_TRUE(jump.stayed_up);
+  EXPECT_NEAR(theta_at(jump, 1.002) - theta_at(jump, 1.0), 0.1, 0.002);
+}
+
 TEST(SimulateCli, StaysUpJsonAndTrace) {
   TempDir dir;
   auto r = run_boram({"simulate", source_path(kPaperRobot), "--json", "-o", dir.file("t.csv")});

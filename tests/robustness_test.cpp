@@ -41,7 +41,9 @@ ParamSet paper_robot_with_cg_tolerance() {
       "robot.toml");
 }
 
-// A tilt knock of `rad` at 1 s in a 4 s run, nothing else.
+// A tilt knock of `rad` at 1 s in a 4 s run, nothing else: as the paper's
+// idealised jump of the angle (the outcome splits over the centre of
+// gravity's tolerance at 0.3 rad, which these tests need).
 Scenario tilt_knock(double rad) {
   Scenario knock;
   knock.duration_s = 4;
@@ -50,6 +52,7 @@ Scenario tilt_knock(double rad) {
   knock.theta_step_rad = rad;
   knock.theta_step_kind = ThetaStepKind::kTilt;
   knock.theta_step_time_s = 1;
+  knock.theta_step_duration_s = 0;
   return knock;
 }
 
@@ -209,7 +212,8 @@ TEST(RobustnessCli, GainsWarnsWhenSampledPlantsFallAndWritesNothingWithoutAnySpr
              "format = \"boram-params/1\"\n[body]\ncg_distance_m_stddev = 0.02\n");
   write_text(dir.file("knock.toml"),
              "format = \"boram-scenario/1\"\nduration_s = 4\nx_step_m = 0\nimpulse_rad_s = 0\n"
-             "theta_step_rad = 0.3\ntheta_step_kind = \"tilt\"\ntheta_step_time_s = 1.0\n");
+             "theta_step_rad = 0.3\ntheta_step_kind = \"tilt\"\ntheta_step_time_s = 1.0\n"
+             "theta_step_duration_s = 0\n");
   auto r =
       run_boram({"gains", source_path(kRobot), dir.file("tolerance.toml"), "--robustness", "40",
                  "--scenario", dir.file("knock.toml"), "-o", dir.file("gains.h"), "--json"});

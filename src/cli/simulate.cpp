@@ -130,6 +130,7 @@ int run(const SimulateOptions& o) {
                        {"cg_shift_rad", bound_json(envelope->cg_shift_rad)},
                        {"push_rad_s", bound_json(envelope->push_rad_s)},
                        {"push_width_s", kEnvelopePushWidth_s},
+                       {"knock_duration_s", kKnockDuration_s},
                        {"disturbance_time_s", kEnvelopeStart_s},
                        {"duration_s", kEnvelopeDuration_s},
                        {"relative_resolution", envelope->relative_resolution},
@@ -168,7 +169,8 @@ int run(const SimulateOptions& o) {
       if (!envelope->stands_still) {
         fmt::print("  none: the robot does not even stand still\n");
       } else {
-        print_bound("tilt knock", envelope->tilt_rad, "rad");
+        print_bound(fmt::format("tilt knock ({} s)", kKnockDuration_s).c_str(), envelope->tilt_rad,
+                    "rad");
         print_bound("centre-of-gravity", envelope->cg_shift_rad, "rad");
         print_bound(fmt::format("push ({} s)", kEnvelopePushWidth_s).c_str(), envelope->push_rad_s,
                     "rad/s");

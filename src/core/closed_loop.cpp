@@ -20,6 +20,9 @@ void check_scenario(const Scenario& s) {
   if (!(std::abs(s.initial_theta_rad) < kPi / 2)) {
     fail("initial_theta_rad must be within +-pi/2", s.initial_theta_rad);
   }
+  if (!(s.theta_step_duration_s >= 0) || s.theta_step_duration_s > 1) {
+    fail("theta_step_duration_s must be in [0, 1] s", s.theta_step_duration_s);
+  }
   if (s.impulse_rad_s != 0 && !(s.impulse_period_s > 0)) {
     fail("impulse_period_s must be positive", s.impulse_period_s);
   }
@@ -27,7 +30,7 @@ void check_scenario(const Scenario& s) {
     fail("impulse_width_s must be in [0, impulse_period_s]", s.impulse_width_s);
   }
   for (double v : {s.x_step_m, s.x_step_time_s, s.impulse_rad_s, s.impulse_start_s,
-                   s.theta_step_rad, s.theta_step_time_s}) {
+                   s.theta_step_rad, s.theta_step_time_s, s.theta_step_duration_s}) {
     if (!std::isfinite(v)) fail("every value must be finite; got", v);
   }
 }
@@ -53,7 +56,15 @@ ScenarioDisturbance scenario_disturbance(const Scenario& s, double t) {
   if (s.theta_step_kind == ThetaStepKind::kCg && t >= s.theta_step_time_s) {
     d.cg_offset_rad = s.theta_step_rad;
   }
+  if (s.theta_step_kind == ThetaStepKind::kTilt && !knock_is_a_jump(s) &&
+      t >= s.theta_step_time_s && t < s.theta_step_time_s + s.theta_step_duration_s) {
+    d.body_rate_rad_s += s.theta_step_rad / s.theta_step_duration_s;
+  }
   return d;
+}
+
+bool knock_is_a_jump(const Scenario& s) {
+  return s.theta_step_kind == ThetaStepKind::kTilt && s.theta_step_duration_s == 0;
 }
 
 namespace {
@@ -67,7 +78,12 @@ std::vector<double> event_times(const Scenario& s) {
       t.push_back(start + s.impulse_width_s);
     }
   }
-  if (s.theta_step_rad != 0) t.push_back(s.theta_step_time_s);
+  if (s.theta_step_rad != 0) {
+    t.push_back(s.theta_step_time_s);
+    if (s.theta_step_kind == ThetaStepKind::kTilt && !knock_is_a_jump(s)) {
+      t.push_back(s.theta_step_time_s + s.theta_step_duration_s);
+    }
+  }
   std::sort(t.begin(), t.end());
   return t;
 }
@@ -126,8 +142,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
         const ScenarioDisturbance d = scenario_disturbance(s, now + 1e-12);
         plant.set_body_rate_disturbance(d.body_rate_rad_s);
         plant.set_cg_offset(d.cg_offset_rad);
-        if (s.theta_step_kind == ThetaStepKind::kTilt && !tilted &&
-            now >= s.theta_step_time_s - 1e-12) {
+        if (knock_is_a_jump(s) && !tilted && now >= s.theta_step_time_s - 1e-12) {
           PlantState knocked = plant.state();
           knocked.theta_rad += s.theta_step_rad;
           plant.set_state(knocked);

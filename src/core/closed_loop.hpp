@@ -16,8 +16,11 @@ namespace boram {
 
 enum class ThetaStepKind {
   kCg,    // the centre of gravity moves theta_step_rad ahead of the body axis (persistent)
-  kTilt,  // the body is knocked theta_step_rad over, once
+  kTilt,  // the body is knocked theta_step_rad over, once (in theta_step_duration_s)
 };
+
+// How long a tilt knock takes by default: a tap by hand, about 50 ms.
+inline constexpr double kKnockDuration_s = 0.05;
 
 // Defaults: the paper's section 10 (docs/simulation.md).
 struct Scenario {
@@ -32,15 +35,25 @@ struct Scenario {
   double theta_step_rad = 0.1;  // body-angle step
   double theta_step_time_s = 5;
   ThetaStepKind theta_step_kind = ThetaStepKind::kCg;
+  // kTilt: the knock turns the body through theta_step_rad at a constant rate
+  // over this time, a body-rate pulse that the gyro sees as it sees any
+  // rotation. 0: the angle jumps with no rate at all, which no real knock
+  // does and no rate sensor can see (docs/simulation.md, "The tilt knock").
+  double theta_step_duration_s = kKnockDuration_s;
 };
 
 // The scenario's disturbances at time t (from its start): the body-rate
-// pulse added to d(theta)/dt and the centre-of-gravity offset (kCg).
+// pulses added to d(theta)/dt (section 10's, and a kTilt knock's) and the
+// centre-of-gravity offset (kCg).
 struct ScenarioDisturbance {
   double body_rate_rad_s = 0;
   double cg_offset_rad = 0;
 };
 ScenarioDisturbance scenario_disturbance(const Scenario& s, double t_s);
+
+// A kTilt knock with no duration: the angle jumps at theta_step_time_s, and
+// the caller sets the plant's state.
+bool knock_is_a_jump(const Scenario& s);
 
 // Throws boram::Error naming the first unusable value of the scenario.
 void check_scenario(const Scenario& s);

@@ -733,7 +733,7 @@ Section envelope_section(const Envelope& e, const Scenario& scenario) {
         {what, num(b.largest_survived),
          b.capped ? std::string("none up to the search's cap") : num(b.smallest_fallen), unit});
   };
-  row("tilt knock", e.tilt_rad, "rad");
+  row(fmt::format("tilt knock (in {} s)", num(kKnockDuration_s)), e.tilt_rad, "rad");
   row("centre-of-gravity shift", e.cg_shift_rad, "rad");
   row(fmt::format("push ({} s body-rate pulse)", num(kEnvelopePushWidth_s)), e.push_rad_s, "rad/s");
   s.tables.push_back(t);

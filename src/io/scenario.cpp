@@ -36,6 +36,8 @@ ScenarioFile from_fields(const TomlFields& f) {
   set("impulse_start_s", s.impulse_start_s, Sign::kNonNegative);
   set("theta_step_rad", s.theta_step_rad, Sign::kAny);
   set("theta_step_time_s", s.theta_step_time_s, Sign::kNonNegative);
+  set("theta_step_duration_s", s.theta_step_duration_s, Sign::kNonNegative);
+  if (s.theta_step_duration_s > 1) f.reject("theta_step_duration_s", "must be at most 1 s");
   if (auto kind = f.string("theta_step_kind")) {
     if (*kind == "cg") {
       s.theta_step_kind = ThetaStepKind::kCg;
@@ -45,10 +47,10 @@ ScenarioFile from_fields(const TomlFields& f) {
       f.reject("theta_step_kind", "must be \"cg\" or \"tilt\"");
     }
   }
-  out.warnings =
-      f.unknown_keys({"format", "duration_s", "initial_theta_rad", "x_step_m", "x_step_time_s",
-                      "impulse_rad_s", "impulse_width_s", "impulse_period_s", "impulse_start_s",
-                      "theta_step_rad", "theta_step_time_s", "theta_step_kind"});
+  out.warnings = f.unknown_keys({"format", "duration_s", "initial_theta_rad", "x_step_m",
+                                 "x_step_time_s", "impulse_rad_s", "impulse_width_s",
+                                 "impulse_period_s", "impulse_start_s", "theta_step_rad",
+                                 "theta_step_time_s", "theta_step_kind", "theta_step_duration_s"});
   return out;
 }
 

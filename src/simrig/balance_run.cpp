@@ -33,7 +33,7 @@ BalanceRun run_balance(Rig& rig, const Scenario& s, double trace_period_s) {
     const ScenarioDisturbance d = scenario_disturbance(s, t);
     rig.plant().set_body_rate_disturbance(d.body_rate_rad_s);
     rig.plant().set_cg_offset(d.cg_offset_rad);
-    if (s.theta_step_kind == ThetaStepKind::kTilt && !tilted && t >= s.theta_step_time_s) {
+    if (knock_is_a_jump(s) && !tilted && t >= s.theta_step_time_s) {
       PlantState knocked = rig.plant().state();
       knocked.theta_rad += s.theta_step_rad;
       rig.plant().set_state(knocked);

@@ -172,7 +172,7 @@ int run_envelope(const Options& o, const boram::RobotParams& robot,
       "envelope of the compiled firmware (each disturbance alone, {:g} s after standing "
       "still, {:g} s runs, to {:g} %):\n",
       boram::kEnvelopeStart_s, boram::kEnvelopeDuration_s, 100 * o.envelope_resolution);
-  row("tilt knock", e.tilt_rad, "rad");
+  row(fmt::format("tilt knock (in {:g} s)", boram::kKnockDuration_s).c_str(), e.tilt_rad, "rad");
   row("centre-of-gravity shift", e.cg_shift_rad, "rad");
   row(fmt::format("push ({:g} s body-rate pulse)", boram::kEnvelopePushWidth_s).c_str(),
       e.push_rad_s, "rad/s");
