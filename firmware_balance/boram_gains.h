@@ -8,6 +8,8 @@
 //   motor:  K = 0.4199 N m/A, R = 119.1 ohm, J = 0.00053 kg m^2, tau_f = 0.0019 N m
 //   drive:  supply = 9 V, PWM = 31370 Hz; g = 9.81 m/s^2
 //   sensors: encoder 128 counts per wheel revolution
+//            accelerometers 1 V/g, zero 2.5 V; gyro 0.005 V/(deg/s), null 2.5 V
+//            motor polarity: left +1, right +1
 //   LQR:    Ts = 0.02 s, Q = diag(100, 100, 1, 1), R = 1
 //   Kalman: Q_angle = 0.001 rad^2/s, Q_gyro = 0.0003 rad^2/s^3, R_angle = 0.3 rad^2
 //   Drive:  no [drive_model]: the paper's ideal drive, v = duty * supply
@@ -20,8 +22,8 @@
 #ifndef BORAM_GAINS_H
 #define BORAM_GAINS_H
 
-#define BORAM_GAINS_HEADER_VERSION 4
-#define BORAM_GAINS_INPUT_HASH "e4563ec136dfc239"
+#define BORAM_GAINS_HEADER_VERSION 5
+#define BORAM_GAINS_INPUT_HASH "8492833bcd3f613a"
 
 #define BORAM_TS_S 0.02f
 #define BORAM_TS_US 20000L
@@ -29,6 +31,12 @@
 #define BORAM_PWM_HZ 31370L
 #define BORAM_WHEEL_RADIUS_M 0.041f
 #define BORAM_ENCODER_CPR 128L  // counts per wheel revolution
+#define BORAM_ACCEL_V_PER_G 1.0f
+#define BORAM_ACCEL_ZERO_V 2.5f
+#define BORAM_GYRO_V_PER_DEG_S 0.005f
+#define BORAM_GYRO_NULL_V 2.5f
+#define BORAM_MOTOR_LEFT_POLARITY 1  // -1: leads reversed against its encoder
+#define BORAM_MOTOR_RIGHT_POLARITY 1
 
 // Gains, in the state order above: V/m, V/rad, V s/m, V s/rad.
 #define BORAM_K_X -8.31543204f

@@ -39,7 +39,7 @@
 #include "boram_kalman.h"
 #include "boram_protocol.h"
 
-#if BORAM_GAINS_HEADER_VERSION != 4
+#if BORAM_GAINS_HEADER_VERSION != 5
 #error "boram_gains.h has another layout: regenerate it with boram gains"
 #endif
 
@@ -52,6 +52,13 @@
 // (sensors.encoder_cpr), never from a default here.
 #ifndef BORAM_ENCODER_CPR
 #error "boram_gains.h has no BORAM_ENCODER_CPR: regenerate it with boram gains"
+#endif
+#if !defined(BORAM_ACCEL_V_PER_G) || !defined(BORAM_ACCEL_ZERO_V) || \
+    !defined(BORAM_GYRO_V_PER_DEG_S) || !defined(BORAM_GYRO_NULL_V)
+#error "boram_gains.h has no IMU constants (BORAM_ACCEL_*, BORAM_GYRO_*): regenerate it"
+#endif
+#if !defined(BORAM_MOTOR_LEFT_POLARITY) || !defined(BORAM_MOTOR_RIGHT_POLARITY)
+#error "boram_gains.h has no motor polarities (BORAM_MOTOR_*_POLARITY): regenerate it"
 #endif
 #ifndef BORAM_TELEMETRY_DIVIDER
 #define BORAM_TELEMETRY_DIVIDER 5  // one telemetry frame every 5 periods (10 Hz at 50 Hz)
@@ -128,11 +135,13 @@ static void drive_both(int16_t left, int16_t right) {
 static const struct bb_drive_inverse drive_left = {
     {BORAM_DRIVE_LEFT_FORWARD_OFFSET_DUTY, BORAM_DRIVE_LEFT_BACKWARD_OFFSET_DUTY},
     {BORAM_DRIVE_LEFT_FORWARD_DUTY_PER_V, BORAM_DRIVE_LEFT_BACKWARD_DUTY_PER_V},
-    BORAM_DRIVE_THRESHOLD_V};
+    BORAM_DRIVE_THRESHOLD_V,
+    BORAM_MOTOR_LEFT_POLARITY};
 static const struct bb_drive_inverse drive_right = {
     {BORAM_DRIVE_RIGHT_FORWARD_OFFSET_DUTY, BORAM_DRIVE_RIGHT_BACKWARD_OFFSET_DUTY},
     {BORAM_DRIVE_RIGHT_FORWARD_DUTY_PER_V, BORAM_DRIVE_RIGHT_BACKWARD_DUTY_PER_V},
-    BORAM_DRIVE_THRESHOLD_V};
+    BORAM_DRIVE_THRESHOLD_V,
+    BORAM_MOTOR_RIGHT_POLARITY};
 
 // ---- Gains: EEPROM record or the header ---------------------------------------
 static struct bb_gains gains;
@@ -337,6 +346,8 @@ void setup() {
   cfg.wheel_radius_m = BORAM_WHEEL_RADIUS_M;
   cfg.supply_V = BORAM_SUPPLY_V;
   cfg.arm_time_s = BORAM_ARM_TIME_S;
+  bk_imu_init(&cfg.imu, BORAM_ACCEL_V_PER_G, BORAM_ACCEL_ZERO_V, BORAM_GYRO_V_PER_DEG_S,
+              BORAM_GYRO_NULL_V);
   bb_controller_init(&ctl, &gains);
   // Timer1 CTC (WGM 4) at the header's period.
   TCCR1A = 0;

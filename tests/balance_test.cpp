@@ -194,6 +194,7 @@ LoopResult run_loop(const bb_gains& g, const RobotParams& plant_p, const Simulat
   cfg.wheel_radius_m = 0.041f;
   cfg.supply_V = 9.0f;
   cfg.arm_time_s = static_cast<float>(o.arm_time_s);
+  bk_imu_init(&cfg.imu, 1.0f, 2.5f, 0.005f, 2.5f);  // the paper's IMU, as the plant's
   bb_controller c;
   bb_controller_init(&c, &g);
   const Scenario& s = o.scenario;
@@ -396,7 +397,8 @@ TEST(BalanceLoop, ATiltTooLargeIsNotFoughtAndAKnockPastTheLimitCutsTheMotors) {
 
 TEST(BalanceLoop, AMissingImuIsAFault) {
   const bb_gains g = gains_of(paper_design());
-  bb_config cfg{0.02f, static_cast<float>(2 * kPi / 128), 0.041f, 9.0f, 0.0f};
+  bb_config cfg{0.02f, static_cast<float>(2 * kPi / 128), 0.041f, 9.0f, 0.0f, {}};
+  bk_imu_init(&cfg.imu, 1.0f, 2.5f, 0.005f, 2.5f);
   bb_controller c;
   bb_controller_init(&c, &g);
   const std::uint16_t ok[4] = {512, 512, 307, 512}, floating[4] = {1023, 1023, 1023, 1023};

@@ -900,6 +900,69 @@ TEST(BuildBalanceFirmware, TheEncodersCountsPerRevolutionComeFromTheHeader) {
   EXPECT_NE(wrong.out.find("fell at"), std::string::npos) << wrong.out;
 }
 
+// The IMU's sensitivities and zeros and the motors' polarity reach the
+// firmware through the header too. A robot with an ADXL335-like
+// accelerometer (0.3 V/g at 1.5 V, where the paper's ADXL203 has 1 V/g at
+// 2.5 V), an ADXRS150-like gyro (12.5 mV/(deg/s), 2.5 times the ADXRS300's)
+// and its left motor wired the other way round stands on a firmware built
+// from a header that says so, and falls on the committed header's (the
+// paper's sensors and wiring). The accelerometers' zero and scale set the
+// tilt the loop holds, so they alone make the paper's header fall; the gyro's
+// scale alone does not (a 2.5 times larger rate gain), nor would a null
+// offset, which the filter's bias state takes up.
+TEST(BuildBalanceFirmware, TheImusScaleAndTheMotorsPolarityComeFromTheHeader) {
+  TempDir dir;
+  const std::string filter = source_path("datasets/boram-paper/filter.toml");
+  const std::string sensors =
+      "accel_sensitivity_V_per_g = 0.3\naccel_zero_V = 1.5\ngyro_sensitivity_V_per_deg_s = "
+      "0.0125\n";
+  write(dir.file("plant.toml"),
+        "format = \"boram-params/1\"\n[simulation]\n" + sensors + "motor_left_polarity = -1\n");
+  write(dir.file("sensors.toml"),
+        "format = \"boram-params/1\"\n[sensors]\n" + sensors + "motor_left_polarity = -1\n");
+  RunResult gains =
+      run_boram({"gains", kRobot, filter, dir.file("sensors.toml"), "-o", dir.file("g.h")});
+  ASSERT_EQ(gains.exit_code, 0) << gains.err;
+  RunResult build = run_program(source_path("scripts/build-balance-firmware.sh"),
+                                {dir.file("g.h"), dir.file("fw"), "--scenario"});
+  ASSERT_EQ(build.exit_code, 0) << build.err;
+  auto run = [&](const std::string& elf, const std::vector<std::string>& plant) {
+    std::vector<std::string> args = {"--firmware", elf, "--plant", kRobot};
+    args.insert(args.end(), plant.begin(), plant.end());
+    for (const char* a : {"--apparatus", "balance", "--duration", "6", "--trace"})
+      args.push_back(a);
+    args.push_back(dir.file("t.csv"));
+    return run_program(BORAM_SIMRIG_EXE, args);
+  };
+  const std::string own = dir.file("fw/firmware_balance.elf");
+  RunResult up = run(own, {dir.file("plant.toml")});
+  EXPECT_EQ(up.exit_code, 0) << up.out << up.err;
+  EXPECT_NE(up.out.find("stayed up for 6.000 s"), std::string::npos) << up.out;
+  EXPECT_EQ(run(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF, {dir.file("plant.toml")}).exit_code, 1);
+  // The accelerometers alone...
+  write(dir.file("accel-only.toml"),
+        "format = \"boram-params/1\"\n[simulation]\naccel_sensitivity_V_per_g = 0.3\n"
+        "accel_zero_V = 1.5\n");
+  EXPECT_EQ(run(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF, {dir.file("accel-only.toml")}).exit_code, 1);
+  // ...and the left motor alone, against the header that has the paper's
+  // sensors but says the motor is reversed.
+  write(dir.file("wiring.toml"),
+        "format = \"boram-params/1\"\n[sensors]\nmotor_left_polarity = -1\n");
+  ASSERT_EQ(run_boram({"gains", kRobot, filter, dir.file("wiring.toml"), "-o", dir.file("w.h")})
+                .exit_code,
+            0);
+  ASSERT_EQ(run_program(source_path("scripts/build-balance-firmware.sh"),
+                        {dir.file("w.h"), dir.file("fw-w"), "--scenario"})
+                .exit_code,
+            0);
+  write(dir.file("reversed.toml"),
+        "format = \"boram-params/1\"\n[simulation]\nmotor_left_polarity = -1\n");
+  const std::string wiring = dir.file("fw-w/firmware_balance.elf");
+  EXPECT_EQ(run(wiring, {dir.file("reversed.toml")}).exit_code, 0);
+  EXPECT_EQ(run(wiring, {}).exit_code, 1);
+  EXPECT_EQ(run(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF, {dir.file("reversed.toml")}).exit_code, 1);
+}
+
 // scripts/build-balance-firmware.sh builds the firmware around a header of
 // the user's own: gains designed for a robot with its centre of gravity five
 // times higher keep that robot up in simavr, where the committed header's
@@ -930,7 +993,7 @@ TEST(BuildBalanceFirmware, TheUsersHeaderReachesTheFirmware) {
   // Unusable: not a header, another layout, a header that does not compile.
   write(dir.file("not.h"), "int x;\n");
   std::string v2 = read_text(dir.file("tall.h"));
-  v2.replace(v2.find("BORAM_GAINS_HEADER_VERSION 4"), 28, "BORAM_GAINS_HEADER_VERSION 3");
+  v2.replace(v2.find("BORAM_GAINS_HEADER_VERSION 5"), 28, "BORAM_GAINS_HEADER_VERSION 4");
   write(dir.file("v2.h"), v2);
   std::string broken = read_text(dir.file("tall.h"));
   broken.replace(broken.find("#define BORAM_K_X "), 18, "#define BORAM_K_X }");

@@ -137,6 +137,7 @@ TEST(DriveInverse, FirmwareLawIsTheCoreLaw) {
     c.duty_per_volt[0] = static_cast<float>(inv.forward.duty_per_volt);
     c.duty_per_volt[1] = static_cast<float>(inv.backward.duty_per_volt);
     c.threshold_V = static_cast<float>(inv.threshold_V);
+    c.polarity = 1;
     int exact = 0, n = 0;
     for (double v = -10; v <= 10; v += 0.0137) {
       const double want = 255 * drive_inverse_duty(inv, v);
@@ -147,11 +148,27 @@ TEST(DriveInverse, FirmwareLawIsTheCoreLaw) {
     }
     EXPECT_GE(exact, n - 3);
   }
-  struct bb_drive_inverse c = {{0.1f, 0.1f}, {0.1f, 0.1f}, 0.01f};
+  struct bb_drive_inverse c = {{0.1f, 0.1f}, {0.1f, 0.1f}, 0.01f, 1};
   EXPECT_EQ(bb_drive_duty(&c, NAN, 255), 0);
   EXPECT_EQ(bb_drive_duty(&c, 0.005f, 255), 0);
   EXPECT_EQ(bb_drive_duty(&c, 100.0f, 255), 255);
   EXPECT_EQ(bb_drive_duty(&c, -100.0f, 255), -255);
+}
+
+// A motor wired the other way round (polarity -1) gets, for the robot's v,
+// the duty its own laws give for -v: the backward law for a forward v.
+TEST(DriveInverse, AReversedMotorTakesTheOtherDirectionsLawForTheRobotsVoltage) {
+  const struct bb_drive_inverse as_wired = {{0.05f, 0.12f}, {0.1f, 0.2f}, 0.3f, 1};
+  struct bb_drive_inverse reversed = as_wired;
+  reversed.polarity = -1;
+  for (float v = -9.0f; v <= 9.0f; v += 0.0173f) {
+    EXPECT_EQ(bb_drive_duty(&reversed, v, 255), bb_drive_duty(&as_wired, -v, 255)) << v;
+  }
+  // 2 V forward on the reversed motor: its backward law, a negative duty,
+  // -(0.12 + 2 x 0.2) x 255 = -132.6, nearest count -133.
+  EXPECT_EQ(bb_drive_duty(&reversed, 2.0f, 255), -133);
+  // As wired: the forward law, (0.05 + 2 x 0.1) x 255 = 63.75, so 64.
+  EXPECT_EQ(bb_drive_duty(&as_wired, 2.0f, 255), 64);
 }
 
 // The ideal drive's inverse is the firmware's old law, duty = v / supply
@@ -164,7 +181,7 @@ TEST(DriveInverse, IdealDriveIsThePapersLaw) {
   const struct bb_drive_inverse c = {{0.0f, 0.0f},
                                      {static_cast<float>(inv.forward.duty_per_volt),
                                       static_cast<float>(inv.backward.duty_per_volt)},
-                                     static_cast<float>(inv.threshold_V)};
+                                     static_cast<float>(inv.threshold_V), 1};
   for (float v = -9.0f; v <= 9.0f; v += 0.0031f) {
     const float duty = v / 9.0f * 255.0f;
     const int old_law = static_cast<int16_t>(duty >= 0 ? duty + 0.5f : duty - 0.5f);

@@ -67,6 +67,68 @@ TEST(GainsCli, JsonHasTheContractKeysAndMatchesTheIndependentSolution) {
   }
 }
 
+// The IMU's sensitivities and zeros and each motor's polarity go into the
+// header from [sensors]; without them, the paper's, said on stderr (naming
+// every key) and in the header, never in silence. A polarity other than 1 or
+// -1 is one error line, and no header.
+TEST(GainsCli, TheImuConstantsAndMotorPolaritiesAreTheFilesOrSaid) {
+  TempDir dir;
+  std::string robot = read_text(source_path(kPaperRobot));
+  const std::size_t at = robot.find("accel_sensitivity_V_per_g");
+  ASSERT_NE(at, std::string::npos);
+  robot.erase(at, robot.find("[environment]") - at);
+  write_text(dir.file("bare.toml"), robot);
+  auto r = run_boram({"gains", dir.file("bare.toml"), "-o", dir.file("g.h"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* key :
+       {"sensors.accel_sensitivity_V_per_g, sensors.accel_zero_V, "
+        "sensors.gyro_sensitivity_V_per_deg_s, sensors.gyro_null_V not given: the header gets "
+        "the paper's IMU",
+        "sensors.motor_left_polarity and sensors.motor_right_polarity not given"}) {
+    EXPECT_NE(r.err.find(key), std::string::npos) << key << "\n" << r.err;
+  }
+  std::string header = read_text(dir.file("g.h"));
+  EXPECT_NE(header.find("#define BORAM_GYRO_V_PER_DEG_S 0.005f"), std::string::npos) << header;
+  EXPECT_NE(header.find("#define BORAM_MOTOR_LEFT_POLARITY 1 "), std::string::npos) << header;
+  EXPECT_NE(header.find("(the paper's, not in the parameter files: sensors.accel_sensitivity"),
+            std::string::npos);
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["sensors"]["defaulted"].size(), 6u);
+  // The bundled robot file gives them all: no warning, no defaulted key.
+  auto paper = run_boram({"gains", source_path(kPaperRobot), "--json"});
+  ASSERT_EQ(paper.exit_code, 0) << paper.err;
+  EXPECT_EQ(paper.err.find("not given"), std::string::npos) << paper.err;
+  EXPECT_TRUE(nlohmann::json::parse(paper.out)["sensors"]["defaulted"].empty());
+  // Another IMU and a reversed motor: the header and its hash follow.
+  write_text(dir.file("other.toml"),
+             "format = \"boram-params/1\"\n[sensors]\ngyro_sensitivity_V_per_deg_s = 0.0125\n"
+             "gyro_null_V = 2.45\naccel_sensitivity_V_per_g = 0.3\naccel_zero_V = 1.5\n"
+             "motor_left_polarity = -1\n");
+  auto o = run_boram(
+      {"gains", source_path(kPaperRobot), dir.file("other.toml"), "-o", dir.file("o.h"), "--json"});
+  ASSERT_EQ(o.exit_code, 0) << o.err;
+  header = read_text(dir.file("o.h"));
+  for (const char* line :
+       {"#define BORAM_GYRO_V_PER_DEG_S 0.0125f", "#define BORAM_GYRO_NULL_V 2.45f",
+        "#define BORAM_ACCEL_V_PER_G 0.3f", "#define BORAM_ACCEL_ZERO_V 1.5f",
+        "#define BORAM_MOTOR_LEFT_POLARITY -1 ", "#define BORAM_MOTOR_RIGHT_POLARITY 1\n"}) {
+    EXPECT_NE(header.find(line), std::string::npos) << line << "\n" << header;
+  }
+  EXPECT_NE(nlohmann::json::parse(o.out)["input_hash"],
+            nlohmann::json::parse(paper.out)["input_hash"]);
+  for (const char* bad : {"0", "2", "-0.5"}) {
+    write_text(dir.file("bad.toml"),
+               std::string("format = \"boram-params/1\"\n[sensors]\nmotor_right_polarity = ") +
+                   bad + "\n");
+    auto b =
+        run_boram({"gains", source_path(kPaperRobot), dir.file("bad.toml"), "-o", dir.file("b.h")});
+    EXPECT_EQ(b.exit_code, 1) << bad;
+    EXPECT_NE(b.err.find("sensors.motor_right_polarity"), std::string::npos) << b.err;
+    EXPECT_EQ(b.err.find('\n'), b.err.size() - 1) << b.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.file("b.h")));
+  }
+}
+
 // The encoder's counts per revolution go into the header from
 // sensors.encoder_cpr; without it, the paper's 128, said on stderr and in the
 // header, never in silence. A CPR that is not a whole number is refused (by

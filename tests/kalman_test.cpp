@@ -195,6 +195,30 @@ TEST(ImuConversion, DataSheetScales) {
   EXPECT_NEAR(bk_gyro_rad_s(520, 520), 0.0, 0);
 }
 
+// Another IMU's sensitivities and zeros, from its data sheet: the paper's
+// numbers give back bk_accel_g and bk_gyro_rad_s exactly, and a sensor with
+// another scale and another zero reads its own volts back in g and rad/s.
+TEST(ImuConversion, AnotherImusSensitivitiesAndZerosComeFromItsDataSheet) {
+  bk_imu paper{};
+  bk_imu_init(&paper, 1.0f, 2.5f, 0.005f, 2.5f);
+  for (float counts = 0; counts <= 1023; counts += 7.3f) {
+    EXPECT_FLOAT_EQ(bk_imu_accel_g(&paper, counts, 509), bk_accel_g(counts, 509));
+    EXPECT_FLOAT_EQ(bk_imu_gyro_rad_s(&paper, counts, 509), bk_gyro_rad_s(counts, 509));
+  }
+  // An ADXL335-like accelerometer (0.3 V/g at 1.5 V on this board's 5 V ADC)
+  // and an ADXRS150-like gyro (12.5 mV/(deg/s) at 2.45 V).
+  bk_imu other{};
+  bk_imu_init(&other, 0.3f, 1.5f, 0.0125f, 2.45f);
+  auto counts_of = [](double volts) { return static_cast<float>(volts / 5.0 * 1024); };
+  const float reference = counts_of(2.5);
+  EXPECT_NEAR(bk_imu_accel_g(&other, counts_of(1.5 + 0.3 * 0.7), reference), 0.7, 1e-5);
+  EXPECT_NEAR(bk_imu_accel_g(&other, counts_of(1.5), reference), 0.0, 1e-5);
+  EXPECT_NEAR(bk_imu_gyro_rad_s(&other, counts_of(2.45 - 0.0125 * 40), reference), -40 * kPi / 180,
+              1e-5);
+  // Still ratiometric: a reference 8 counts high moves every zero with it.
+  EXPECT_NEAR(bk_imu_gyro_rad_s(&other, counts_of(2.45) + 8, reference + 8), 0.0, 1e-5);
+}
+
 TEST(ImuConversion, Eq21AngleFromTheSensorModel) {
   // At rest the IMU's axes read ax = g sin(theta), ay = -g cos(theta)
   // (x along the inertial x, y along the inertial -y).

@@ -241,7 +241,14 @@ int run(const GainsOptions& o) {
     j["dare_relative_residual"] = d.dare_relative_residual;
     j["input_hash"] = hash;
     j["sensors"] = {{"encoder_cpr", sensors.encoder_cpr},
-                    {"encoder_cpr_from_files", sensors.encoder_cpr_from_files}};
+                    {"encoder_cpr_from_files", sensors.encoder_cpr_from_files},
+                    {"accel_sensitivity_V_per_g", sensors.accel_sensitivity_V_per_g},
+                    {"accel_zero_V", sensors.accel_zero_V},
+                    {"gyro_sensitivity_V_per_deg_s", sensors.gyro_sensitivity_V_per_deg_s},
+                    {"gyro_null_V", sensors.gyro_null_V},
+                    {"motor_left_polarity", sensors.motor_polarity[0]},
+                    {"motor_right_polarity", sensors.motor_polarity[1]},
+                    {"defaulted", sensors.defaulted}};
     auto law = [](const DriveInverseDirection& l) {
       return nlohmann::json{{"offset_duty", l.offset_duty}, {"duty_per_volt", l.duty_per_volt}};
     };

@@ -96,6 +96,11 @@ struct SimulationParams {
   std::array<WheelDifference, 2> wheel{};  // left, right
   SensorModel sensors;
   double step_s = 1e-4;  // simulation.step_s: longest integration step
+  // simulation.motor_left_polarity, motor_right_polarity: -1 for a motor
+  // wired the other way round at the driver (a positive duty turns its wheel
+  // the way its encoder counts down). The plant itself is always as wired;
+  // the board between the firmware and the plant applies it (boram-simrig).
+  std::array<int, 2> motor_polarity{1, 1};
 };
 
 enum class ApparatusKind {

@@ -30,6 +30,13 @@ constexpr PlausibleRange kRanges[] = {
     {"drive.pwm_hz", "a PWM frequency", "Hz", 1, 1e6, false, kWhole},
     {"sensors.encoder_cpr", "an encoder resolution", "counts/rev", 1, 1e6, false, kWhole},
     {"simulation.encoder_cpr", "an encoder resolution", "counts/rev", 1, 1e6, false, kWhole},
+    // The IMU on the board's 5 V ADC (data-sheet values for the header).
+    {"sensors.accel_sensitivity_V_per_g", "an accelerometer sensitivity", "V/g", 0.01, 10},
+    {"sensors.accel_zero_V", "an accelerometer zero", "V", 0, 5, kExclusive},
+    {"sensors.gyro_sensitivity_V_per_deg_s", "a gyro sensitivity", "V/(deg/s)", 1e-4, 1},
+    {"sensors.gyro_null_V", "a gyro null", "V", 0, 5, kExclusive},
+    {"sensors.motor_left_polarity", "a motor polarity", "", -1, 1, false, kWhole},
+    {"sensors.motor_right_polarity", "a motor polarity", "", -1, 1, false, kWhole},
     {"environment.gravity_m_s2", "a gravity", "m/s^2", 0, 30, kExclusive},
     {"kalman.q_angle_rad2_per_s", "a process noise density", "rad^2/s", 0, 1e3, kExclusive},
     {"kalman.q_gyro_rad2_per_s3", "a process noise density", "rad^2/s^3", 0, 1e3, kExclusive},

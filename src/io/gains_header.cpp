@@ -12,7 +12,9 @@ namespace {
 // 2: the attitude filter's constants (BORAM_KALMAN_*).
 // 3: the drive's inverse (BORAM_DRIVE_*).
 // 4: the encoder's counts per revolution (BORAM_ENCODER_CPR).
-constexpr int kHeaderVersion = 4;
+// 5: the IMU's sensitivities and zeros (BORAM_ACCEL_*, BORAM_GYRO_*) and each
+//    motor's polarity (BORAM_MOTOR_*_POLARITY).
+constexpr int kHeaderVersion = 5;
 
 // Only with per-wheel laws, so that every other header keeps its hash.
 std::string per_wheel_inputs(const HeaderDrive& d) {
@@ -55,7 +57,13 @@ std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights
              d.structure, d.from_files ? 1 : 0, d.drive.driver_drop_V, d.drive.diode_drop_V,
              d.drive.inductance_H, inv.forward.offset_duty, inv.forward.duty_per_volt,
              inv.backward.offset_duty, inv.backward.duty_per_volt, inv.threshold_V) +
-         per_wheel_inputs(d) + fmt::format("sensors.encoder_cpr={}\n", sensors.encoder_cpr);
+         per_wheel_inputs(d) + fmt::format("sensors.encoder_cpr={}\n", sensors.encoder_cpr) +
+         fmt::format(
+             "sensors.accel={:.17g},{:.17g}\nsensors.gyro={:.17g},{:.17g}\n"
+             "sensors.motor_polarity={},{}\n",
+             sensors.accel_sensitivity_V_per_g, sensors.accel_zero_V,
+             sensors.gyro_sensitivity_V_per_deg_s, sensors.gyro_null_V, sensors.motor_polarity[0],
+             sensors.motor_polarity[1]);
 }
 
 }  // namespace
@@ -96,6 +104,16 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                   sensors.encoder_cpr_from_files
                       ? ""
                       : " (the paper's: sensors.encoder_cpr is not in the parameter files)"));
+  add(fmt::format(
+      "//            accelerometers {} V/g, zero {} V; gyro {} V/(deg/s), null {} V\n"
+      "//            motor polarity: left {:+d}, right {:+d}\n",
+      sensors.accel_sensitivity_V_per_g, sensors.accel_zero_V, sensors.gyro_sensitivity_V_per_deg_s,
+      sensors.gyro_null_V, sensors.motor_polarity[0], sensors.motor_polarity[1]));
+  if (!sensors.defaulted.empty()) {
+    std::string keys;
+    for (const std::string& k : sensors.defaulted) keys += (keys.empty() ? "" : ", ") + k;
+    add(fmt::format("//            (the paper's, not in the parameter files: {})\n", keys));
+  }
   add(fmt::format("//   LQR:    Ts = {} s, Q = diag({}, {}, {}, {}), R = {}\n", d.ts_s, w.q(0),
                   w.q(1), w.q(2), w.q(3), w.r));
   add(fmt::format("//   Kalman: Q_angle = {} rad^2/s, Q_gyro = {} rad^2/s^3, R_angle = {} rad^2\n",
@@ -126,8 +144,18 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   add(fmt::format("#define BORAM_SUPPLY_V {}\n", float_literal(p.supply_V)));
   add(fmt::format("#define BORAM_PWM_HZ {}L\n", static_cast<long>(p.pwm_hz + 0.5)));
   add(fmt::format("#define BORAM_WHEEL_RADIUS_M {}\n", float_literal(p.wheel_radius_m)));
-  add(fmt::format("#define BORAM_ENCODER_CPR {}L  // counts per wheel revolution\n\n",
+  add(fmt::format("#define BORAM_ENCODER_CPR {}L  // counts per wheel revolution\n",
                   sensors.encoder_cpr));
+  add(fmt::format("#define BORAM_ACCEL_V_PER_G {}\n",
+                  float_literal(sensors.accel_sensitivity_V_per_g)));
+  add(fmt::format("#define BORAM_ACCEL_ZERO_V {}\n", float_literal(sensors.accel_zero_V)));
+  add(fmt::format("#define BORAM_GYRO_V_PER_DEG_S {}\n",
+                  float_literal(sensors.gyro_sensitivity_V_per_deg_s)));
+  add(fmt::format("#define BORAM_GYRO_NULL_V {}\n", float_literal(sensors.gyro_null_V)));
+  add(fmt::format(
+      "#define BORAM_MOTOR_LEFT_POLARITY {}  // -1: leads reversed against its encoder\n",
+      sensors.motor_polarity[0]));
+  add(fmt::format("#define BORAM_MOTOR_RIGHT_POLARITY {}\n\n", sensors.motor_polarity[1]));
   add("// Gains, in the state order above: V/m, V/rad, V s/m, V s/rad.\n");
   add(fmt::format("#define BORAM_K_X {}\n", float_literal(d.K(0))));
   add(fmt::format("#define BORAM_K_THETA {}\n", float_literal(d.K(1))));

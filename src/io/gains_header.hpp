@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "core/balance_model.hpp"
 #include "core/drive_inverse.hpp"
@@ -36,13 +37,28 @@ struct HeaderDrive {
 // The ideal drive's (offset 0, gain 1 / supply_V).
 HeaderDrive ideal_header_drive(double supply_V);
 
-// What the firmware needs of the robot's sensors besides the gains: the
-// encoder's counts per wheel revolution (`sensors.encoder_cpr`), else the
-// paper's (x4 decoding of its 32-line disk), which the caller then says.
+// What the firmware needs of the robot's sensors and wiring besides the
+// gains, each from the parameter files' [sensors] or else the paper's, which
+// the caller then says (workflow/header_sensors.hpp):
+// - the encoder's counts per wheel revolution (`sensors.encoder_cpr`; the
+//   paper's x4 decoding of its 32-line disk);
+// - the IMU's sensitivities and zeros (`sensors.accel_sensitivity_V_per_g`,
+//   `accel_zero_V`, `gyro_sensitivity_V_per_deg_s`, `gyro_null_V`; the
+//   paper's ADXL203 and ADXRS300 data sheets);
+// - each motor's polarity against its encoder (`sensors.motor_left_polarity`,
+//   `motor_right_polarity`: 1 as the paper wired it, -1 with the leads the
+//   other way round).
 inline constexpr int kPaperEncoderCpr = 128;
 struct HeaderSensors {
   int encoder_cpr = kPaperEncoderCpr;
   bool encoder_cpr_from_files = false;
+  double accel_sensitivity_V_per_g = 1.0;
+  double accel_zero_V = 2.5;
+  double gyro_sensitivity_V_per_deg_s = 0.005;
+  double gyro_null_V = 2.5;
+  std::array<int, 2> motor_polarity{1, 1};  // left, right
+  // The keys above that the files do not give (the paper's value is used).
+  std::vector<std::string> defaulted;
 };
 
 // FNV-1a, 64 bits, of the canonical text of every input that shapes the gains,

@@ -52,6 +52,14 @@ constexpr KeySpec kKnownKeys[] = {
     // read by `boram capture` for the log, compared with a log's encoder_cpr
     // by the fits).
     {"sensors.encoder_cpr", Rule::kPositive, "counts per revolution"},
+    // The IMU's data-sheet constants and each motor's wiring, for the
+    // balancing firmware's header (`boram gains`).
+    {"sensors.accel_sensitivity_V_per_g", Rule::kPositive, "a sensitivity"},
+    {"sensors.accel_zero_V", Rule::kPositive, "a zero-g voltage"},
+    {"sensors.gyro_sensitivity_V_per_deg_s", Rule::kPositive, "a sensitivity"},
+    {"sensors.gyro_null_V", Rule::kPositive, "a null voltage"},
+    {"sensors.motor_left_polarity", Rule::kNumber, "a polarity (1 or -1)"},
+    {"sensors.motor_right_polarity", Rule::kNumber, "a polarity (1 or -1)"},
     {"environment.gravity_m_s2", Rule::kPositive, "gravity"},
     // Uncertainties of identified values (written by the fits).
     {"motor.torque_constant_Nm_per_A_stddev", Rule::kNonNegative, "a standard deviation"},
@@ -98,6 +106,8 @@ constexpr KeySpec kKnownKeys[] = {
     // The simulated robot (src/core/plant.hpp, docs/simulation.md): opt-in
     // hardware effects; without them the motor sees exactly duty * supply_V.
     {"simulation.step_s", Rule::kPositive, "an integration step"},
+    {"simulation.motor_left_polarity", Rule::kNumber, "a polarity (1 or -1)"},
+    {"simulation.motor_right_polarity", Rule::kNumber, "a polarity (1 or -1)"},
     {"simulation.pwm_switching", Rule::kBool, "whether to simulate each PWM period"},
     {"simulation.pwm_decay", Rule::kString, "the PWM decay mode (\"fast\" or \"slow\")"},
     {"simulation.inductance_H", Rule::kNonNegative, "an inductance"},

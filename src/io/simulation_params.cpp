@@ -85,6 +85,13 @@ SimulationParams simulation_params(const ParamSet& p) {
   number("simulation.emf_bias_V", s.sensors.emf_bias_V);
   number("simulation.emf_filter_tau_s", s.sensors.emf_filter_tau_s);
   number("simulation.emf_noise_V", s.sensors.emf_noise_V);
+  for (std::size_t m = 0; m < 2; ++m) {
+    const char* key = m == 0 ? "simulation.motor_left_polarity" : "simulation.motor_right_polarity";
+    if (auto v = p.optional_number(key)) {
+      if (*v != 1 && *v != -1) throw bad(key, fmt::format("{}", *v), "must be 1 or -1");
+      s.motor_polarity[m] = static_cast<int>(*v);
+    }
+  }
   return s;
 }
 

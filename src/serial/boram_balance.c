@@ -119,10 +119,10 @@ void bb_controller_fault(struct bb_controller* c, uint8_t faults) {
 float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
                          const struct bb_config* cfg, const uint16_t adc[4], int32_t enc_left,
                          int32_t enc_right, float x_ref_m) {
-  const float zero = (float)adc[0];
-  const float ax = bk_accel_g((float)adc[1], zero);
-  const float ay = bk_accel_g((float)adc[2], zero);
-  const float gyro = bk_gyro_rad_s((float)adc[3], zero);
+  const float reference = (float)adc[0];
+  const float ax = bk_imu_accel_g(&cfg->imu, (float)adc[1], reference);
+  const float ay = bk_imu_accel_g(&cfg->imu, (float)adc[2], reference);
+  const float gyro = bk_imu_gyro_rad_s(&cfg->imu, (float)adc[3], reference);
   const float angle_m = bk_accel_angle_rad(ax, ay);
   float phi_l, phi_r, w_l, w_r, x, v;
 
@@ -189,8 +189,9 @@ float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
 /* ---- The drive's inverse ---------------------------------------------------- */
 
 int16_t bb_drive_duty(const struct bb_drive_inverse* d, float v_V, int16_t full_scale) {
-  const uint8_t back = v_V < 0.0f;
-  const float magnitude = back ? -v_V : v_V;
+  const float u_V = d->polarity < 0 ? -v_V : v_V;
+  const uint8_t back = u_V < 0.0f;
+  const float magnitude = back ? -u_V : u_V;
   float counts;
   int16_t n;
   if (!(magnitude > d->threshold_V)) return 0; /* also NaN */

@@ -88,7 +88,8 @@ struct bb_config {
   float rad_per_count; /* 2 pi / encoder counts per wheel turn */
   float wheel_radius_m;
   float supply_V;
-  float arm_time_s; /* upright this long before balancing (0: from the first step) */
+  float arm_time_s;  /* upright this long before balancing (0: from the first step) */
+  struct bk_imu imu; /* the IMU's sensitivities and zeros (the header's) */
 };
 
 void bb_controller_init(struct bb_controller* c, const struct bb_gains* g);
@@ -112,12 +113,17 @@ struct bb_drive_inverse {
   float offset_duty[2];
   float duty_per_volt[2];
   float threshold_V; /* |v| at or below this: duty 0 (the brake) */
+  /* Negative: the motor's leads are the other way round against its encoder
+   * (a positive duty turns the wheel the way its encoder counts down), so
+   * the robot's v is -v on this motor's own laws. Otherwise as wired. */
+  int8_t polarity;
 };
 
-/* The signed duty in counts of `full_scale` (255 for the 8-bit Timer0 PWM):
- * sign(v) (offset_duty + |v| duty_per_volt) rounded to the nearest count and
- * clamped to +-full_scale, or 0 when |v| <= threshold_V (or v is not
- * finite). */
+/* The signed duty in counts of `full_scale` (255 for the 8-bit Timer0 PWM)
+ * for the motor's own voltage u = v (u = -v for a negative polarity):
+ * sign(u) (offset_duty + |u| duty_per_volt) rounded to the nearest count and
+ * clamped to +-full_scale, or 0 when |u| <= threshold_V (or u is not
+ * finite). offset_duty and duty_per_volt are indexed by the sign of u. */
 int16_t bb_drive_duty(const struct bb_drive_inverse* d, float v_V, int16_t full_scale);
 
 /* Latches fault bits: motors off from now on. */

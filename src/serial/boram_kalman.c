@@ -12,6 +12,23 @@ float bk_gyro_rad_s(float counts, float zero_counts) {
   return (counts - zero_counts) * BK_GYRO_RAD_S_PER_COUNT;
 }
 
+void bk_imu_init(struct bk_imu* imu, float accel_V_per_g, float accel_zero_V,
+                 float gyro_V_per_deg_s, float gyro_null_V) {
+  const float counts_per_V = BK_ADC_COUNTS / BK_ADC_REFERENCE_V;
+  imu->accel_g_per_count = 1.0f / (counts_per_V * accel_V_per_g);
+  imu->accel_zero_counts = (accel_zero_V - BK_SENSOR_ZERO_V) * counts_per_V;
+  imu->gyro_rad_s_per_count = (BK_PI / 180.0f) / (counts_per_V * gyro_V_per_deg_s);
+  imu->gyro_zero_counts = (gyro_null_V - BK_SENSOR_ZERO_V) * counts_per_V;
+}
+
+float bk_imu_accel_g(const struct bk_imu* imu, float counts, float reference_counts) {
+  return (counts - reference_counts - imu->accel_zero_counts) * imu->accel_g_per_count;
+}
+
+float bk_imu_gyro_rad_s(const struct bk_imu* imu, float counts, float reference_counts) {
+  return (counts - reference_counts - imu->gyro_zero_counts) * imu->gyro_rad_s_per_count;
+}
+
 /* Eq. 21. */
 float bk_accel_angle_rad(float ax, float ay) { return atan2f(ax, -ay); }
 

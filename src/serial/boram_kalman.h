@@ -46,6 +46,22 @@ float bk_accel_g(float counts, float zero_counts);
 /* The gyro in rad/s, positive for a growing theta: (counts - zero) * 0.0170. */
 float bk_gyro_rad_s(float counts, float zero_counts);
 
+/* Another IMU's (or another reading of this one's) sensitivities and zeros,
+ * from the gains header: counts to g and rad/s with the zeros taken against
+ * the A0 reading of the IMU's 2.5 V reference, so that the conversion stays
+ * ratiometric. bk_imu_init(&imu, 1.0, 2.5, 0.005, 2.5) gives the paper's, the
+ * same numbers as bk_accel_g and bk_gyro_rad_s. */
+struct bk_imu {
+  float accel_g_per_count;
+  float accel_zero_counts; /* accelerometer zero minus the 2.5 V reference, in counts */
+  float gyro_rad_s_per_count;
+  float gyro_zero_counts; /* gyro null minus the 2.5 V reference, in counts */
+};
+void bk_imu_init(struct bk_imu* imu, float accel_V_per_g, float accel_zero_V,
+                 float gyro_V_per_deg_s, float gyro_null_V);
+float bk_imu_accel_g(const struct bk_imu* imu, float counts, float reference_counts);
+float bk_imu_gyro_rad_s(const struct bk_imu* imu, float counts, float reference_counts);
+
 /* Eq. 21: the body angle in rad from the two accelerometer axes (any common
  * unit). The IMU's x axis points along the inertial x, its y axis along the
  * inertial -y, so at rest ax = g sin(theta), ay = -g cos(theta). */

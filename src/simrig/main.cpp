@@ -187,6 +187,7 @@ int run(const Options& o) {
   boram::SimulationParams sim = boram::simulation_params(params);
   boram::simrig::RigOptions ro;
   ro.seed = o.seed;
+  ro.motor_sign = sim.motor_polarity;
   ro.leads_unplugged = o.motor_leads == "unplugged";
   if (o.apparatus == "free") {
     ro.apparatus.kind = boram::ApparatusKind::kClamped;
