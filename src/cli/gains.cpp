@@ -69,8 +69,8 @@ nlohmann::json margins_json(const LoopMargins& m) {
           {"firmware_latency_s", kFirmwareSampleToActuation_s}};
 }
 
-void print_margins(const LoopMargins& m) {
-  fmt::print("\nmargins of the loop broken at the plant input (u = -K x, discrete):\n");
+void print_margins(const LoopMargins& m, const std::string& loop) {
+  fmt::print("\nmargins of the loop broken at the plant input (u = -K x, discrete{}):\n", loop);
   if (m.gain_margin_lower > 0) {
     fmt::print(
         "  gain margin, lower  {:>8.4g} x  ({:+.1f} dB, at {:.4g} rad/s): below it the "
@@ -126,7 +126,19 @@ void print_human(const BalanceDesign& d, const std::string& sources) {
   fmt::print("  K_theta      {:>12.6g} V/rad\n", d.K(1));
   fmt::print("  K_x_dot      {:>12.6g} V s/m\n", d.K(2));
   fmt::print("  K_theta_dot  {:>12.6g} V s/rad\n", d.K(3));
-  fmt::print("  Nbar         {:>12.6g} V/m\n\n", d.Nbar);
+  fmt::print("  Nbar         {:>12.6g} V/m\n", d.Nbar);
+  if (d.integral) {
+    fmt::print(
+        "  K_integral   {:>12.6g} V/(m s)  (on xi, the integral of x - x_ref; q_integral {})\n",
+        d.K_integral, d.weights.q_integral);
+  }
+  if (d.weights.latency_s > 0) {
+    fmt::print(
+        "  K_u_prev     {:>12.6g} V/V  (on the previous command; designed for {:.3g} ms "
+        "from sample to motors)\n",
+        d.K_u, d.weights.latency_s * 1e3);
+  }
+  fmt::print("\n");
   fmt::print("{:<28} {:>8} {:>9} {:>12} {:>10}\n", "closed-loop pole z", "|z|", "damping",
              "w_n [rad/s]", "tau [s]");
   for (const auto& z : d.closed_loop_poles) {
@@ -175,7 +187,8 @@ int run(const GainsOptions& o) {
   std::string header = gains_header(robot, d, names, kalman, drive, sensors);
   const std::string hash = gains_input_hash(robot, d.ts_s, d.weights, kalman, drive, sensors);
 
-  if (d.margins.delay_margin_s < kFirmwareSampleToActuation_s) {
+  // A design for the delay has it inside its loop: its margin is on top of it.
+  if (d.margins.delay_margin_s + d.weights.latency_s < kFirmwareSampleToActuation_s) {
     fmt::print(stderr,
                "warning: {}: the delay margin, {:.3g} ms, is below the {:.2g} ms the firmware "
                "takes from sampling to driving the motors: the robot will oscillate or fall with "
@@ -234,6 +247,11 @@ int run(const GainsOptions& o) {
     j["r"] = o.lqr.r;
     j["K"] = vector_json(d.K.transpose());
     j["Nbar"] = d.Nbar;
+    j["lqi"] = d.integral;
+    j["q_integral"] = d.weights.q_integral;
+    j["K_integral_V_per_m_s"] = d.K_integral;
+    j["latency_s"] = d.weights.latency_s;
+    j["K_u_prev_V_per_V"] = d.K_u;
     j["closed_loop_poles"] = poles_json(d.closed_loop_poles);
     j["open_loop_poles"] = poles_json(d.open_loop_poles);
     j["margins"] = margins_json(d.margins);
@@ -270,7 +288,10 @@ int run(const GainsOptions& o) {
     print_json(j);
   } else {
     print_human(d, params.files());
-    print_margins(d.margins);
+    print_margins(d.margins, std::string(d.integral ? "; with the integrator" : "") +
+                                 (d.K_loop.size() > 4 + (d.integral ? 1 : 0)
+                                      ? "; with the held input of the delay"
+                                      : ""));
     fmt::print(
         "\ndrive inverse ({}): duty = sign(v) (offset + |v| gain) for |v| > {:.4g} V\n"
         "  forward   offset {:.6g}, gain {:.6g} 1/V\n  backward  offset {:.6g}, gain {:.6g} "

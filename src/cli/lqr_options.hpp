@@ -1,6 +1,6 @@
 // The controller-design flags shared by `gains`, `simulate` and `report`
-// (--ts, --q, --r), bound and checked in one place so that every command
-// designs the LQR from the same options with the same defaults.
+// (--ts, --q, --r, --lqi, --q-integral, --latency-s), bound and checked in one place so that every
+// command designs the LQR from the same options with the same defaults.
 #pragma once
 
 #include <fmt/format.h>
@@ -18,6 +18,9 @@ struct LqrOptions {
   double ts_s = 0.02;
   std::vector<double> q{100, 100, 1, 1};
   double r = 1;
+  bool lqi = false;
+  double q_integral = kDefaultIntegralWeight;
+  double latency_s = 0;
 };
 
 inline void add_lqr_options(CLI::App& sub, LqrOptions& o) {
@@ -34,6 +37,20 @@ inline void add_lqr_options(CLI::App& sub, LqrOptions& o) {
   sub.add_option("--r", o.r, "Input weight R on the motor voltage, in 1/V^2")
       ->capture_default_str()
       ->check(plausible("lqr.r"));
+  auto* lqi = sub.add_flag("--lqi", o.lqi,
+                           "Integral action on the wheel position (LQI): the design's state "
+                           "gains xi, the integral of x - x_ref, weighted by --q-integral");
+  sub.add_option("--q-integral", o.q_integral,
+                 "Weight on the integral of the wheel-position error with --lqi, in 1/(m^2 s^2)")
+      ->capture_default_str()
+      ->check(plausible("lqr.q_integral"))
+      ->needs(lqi);
+  sub.add_option("--latency-s", o.latency_s,
+                 "Design for the motors driven this long after the sample (the firmware's "
+                 "computation; the state gains the previous command), in seconds, below --ts; "
+                 "0: none")
+      ->capture_default_str()
+      ->check(plausible("lqr.latency_s"));
 }
 
 // The LQR weights of the options; throws boram::Error unless q has 4 weights.
@@ -45,6 +62,8 @@ inline LqrWeights lqr_weights(const LqrOptions& o) {
   LqrWeights weights;
   weights.q = Eigen::Vector4d(o.q[0], o.q[1], o.q[2], o.q[3]);
   weights.r = o.r;
+  weights.q_integral = o.lqi ? o.q_integral : 0;
+  weights.latency_s = o.latency_s;
   return weights;
 }
 

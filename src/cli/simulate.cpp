@@ -35,6 +35,7 @@ struct SimulateOptions {
   std::vector<std::string> plant;
   LqrOptions lqr;
   double gain_scale = 1;
+  double plant_latency_s = 0;
   std::string scenario;
   std::string output;
   bool json = false;
@@ -74,6 +75,7 @@ int run(const SimulateOptions& o) {
   const Scenario scenario = scenario_option(o.scenario);
   workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, plant_set);
   setup.options.gain_scale = o.gain_scale;
+  setup.options.actuation_delay_s = o.plant_latency_s;
   const RobotParams& plant_robot = setup.plant_robot;
   const SimulationParams& sim = setup.sim;
   const ClosedLoopOptions& options = setup.options;
@@ -118,6 +120,11 @@ int run(const SimulateOptions& o) {
     j["gain_scale"] = o.gain_scale;
     j["K"] = vector_json(design.K.transpose());
     j["Nbar"] = design.Nbar;
+    j["lqi"] = design.integral;
+    j["K_integral_V_per_m_s"] = design.K_integral;
+    j["latency_s"] = design.weights.latency_s;
+    j["K_u_prev_V_per_V"] = design.K_u;
+    j["plant_latency_s"] = o.plant_latency_s;
     j["ts_s"] = design.ts_s;
     j["plant_drive"] = plant_drive;
     j["drive_inverse"] = options.drive_inverse.has_value();
@@ -143,6 +150,15 @@ int run(const SimulateOptions& o) {
                plant_set.files(), params.files(), design.ts_s, o.gain_scale);
     fmt::print("  drive                {} plant, duty by {}\n", plant_drive,
                options.drive_inverse ? "the drive's inverse" : "v / supply");
+    if (design.integral) {
+      fmt::print("  integral action      K_integral {:.4g} V/(m s) (q_integral {})\n",
+                 design.K_integral, design.weights.q_integral);
+    }
+    if (design.weights.latency_s > 0 || o.plant_latency_s > 0) {
+      fmt::print(
+          "  latency              designed for {:.3g} ms (K_u_prev {:.4g}), plant {:.3g} ms\n",
+          design.weights.latency_s * 1e3, design.K_u, o.plant_latency_s * 1e3);
+    }
     fmt::print("  stayed up            {}\n", result.stayed_up ? "yes" : "no");
     if (!result.stayed_up) fmt::print("  fell at              {:.3f} s\n", result.fall_time_s);
     fmt::print("  max |theta|          {:.4f} rad ({:.2f} deg)\n", result.max_abs_theta_rad,
@@ -210,6 +226,11 @@ void setup(CLI::App& root, int& exit_code) {
                   "halves the gains)")
       ->capture_default_str()
       ->check(plausible("simulate.gain_scale"));
+  sub->add_option("--plant-latency-s", opts->plant_latency_s,
+                  "The simulated motors get each command this long after its sample (the "
+                  "previous command until then), in seconds, below --ts; default 0")
+      ->capture_default_str()
+      ->check(plausible("lqr.latency_s"));
   reads_files(
       sub->add_option("--scenario", opts->scenario,
                       "Scenario file (TOML, docs/simulation.md); default: the paper's section 10"));

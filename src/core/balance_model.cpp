@@ -83,6 +83,12 @@ BalanceDesign design_balance_controller(const RobotParams& p, double ts_s,
     why << "input weight r = " << weights.r << " must be positive";
     throw Error(why.str());
   }
+  if (!(weights.q_integral >= 0) || !std::isfinite(weights.q_integral)) {
+    std::ostringstream why;
+    why << "integral weight q_integral = " << weights.q_integral
+        << " must be >= 0 (0: no integrator)";
+    throw Error(why.str());
+  }
   BalanceDesign d;
   d.ts_s = ts_s;
   d.weights = weights;
@@ -95,19 +101,69 @@ BalanceDesign design_balance_controller(const RobotParams& p, double ts_s,
     throw Error("the discrete model is not controllable (controllability matrix rank " +
                 std::to_string(d.controllability.rank) + " < 4)");
   }
-  Eigen::MatrixXd Q = weights.q.asDiagonal();
+  // The loop: the plant, then xi (integral of x - x_ref), then u[k-1].
+  d.integral = weights.q_integral > 0;
+  const bool delayed = weights.latency_s != 0;
+  const DelayedDiscreteSystem held =
+      zero_order_hold_delayed(d.continuous.A, d.continuous.B, ts_s, weights.latency_s);
+  d.Gamma0 = held.Gamma0;
+  d.Gamma1 = held.Gamma1;
+  const int xi = d.integral ? 4 : -1;
+  const int up = delayed ? (d.integral ? 5 : 4) : -1;
+  const int n = 4 + (d.integral ? 1 : 0) + (delayed ? 1 : 0);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n), B = Eigen::MatrixXd::Zero(n, 1);
+  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(n, n);
+  A.topLeftCorner(4, 4) = d.Ad;
+  Q.topLeftCorner(4, 4) = weights.q.asDiagonal();
+  if (delayed) {
+    A.block(0, up, 4, 1) = d.Gamma1;
+    B.topRows(4) = d.Gamma0;
+    B(up, 0) = 1;  // u[k] is the next step's u[k-1]
+  } else {
+    B.topRows(4) = d.Bd;
+  }
+  if (d.integral) {
+    A(xi, 0) = ts_s;  // xi[k+1] = xi[k] + Ts x[k] (- Ts x_ref)
+    A(xi, xi) = 1;
+    Q(xi, xi) = weights.q_integral;
+  }
+  if (n > 4) {
+    const Controllability c = controllability(A, B);
+    if (c.rank < n) {
+      throw Error(
+          "the model augmented with the integrator or the held input is not "
+          "controllable (rank " +
+          std::to_string(c.rank) + " < " + std::to_string(n) + ")");
+    }
+  }
   Eigen::MatrixXd R(1, 1);
   R(0, 0) = weights.r;
-  DareSolution dare = solve_dare(d.Ad, d.Bd, Q, R);
-  d.P = dare.P;
+  DareSolution dare = solve_dare(A, B, Q, R);
+  d.P_loop = dare.P;
+  d.P = dare.P.topLeftCorner(4, 4);
   d.dare_iterations = dare.iterations;
   d.dare_relative_residual = dare.relative_residual;
-  d.K = dlqr_gain(d.Ad, d.Bd, R, dare.P);
-  Eigen::RowVectorXd C = Eigen::RowVector4d(1, 0, 0, 0);
-  d.Nbar = reference_gain(d.Ad, d.Bd, d.K, C);
+  d.K_loop = dlqr_gain(A, B, R, dare.P);
+  d.K = d.K_loop.head(4);
+  if (d.integral) d.K_integral = d.K_loop(xi);
+  if (delayed) d.K_u = d.K_loop(up);
+  d.A_loop = A;
+  d.B_loop = B;
+  if (d.integral) {
+    // The reference enters through the integrator alone (no feedforward):
+    // with the integrator K_x is about 2.5 times the plain design's, and
+    // v = -K_x (x - x_ref) kicks hard enough at a step that the paper's
+    // robot falls at a 0.6 m step, where the plain loop and the integrator
+    // without the kick take 1 m (docs/balancing.md, "Integral action").
+    d.Nbar = 0;
+  } else {
+    Eigen::RowVectorXd C = Eigen::RowVectorXd::Zero(n);
+    C(0) = 1;
+    d.Nbar = reference_gain(A, B, d.K_loop, C);
+  }
   d.open_loop_poles = eigenvalues(d.Ad);
-  d.closed_loop_poles = eigenvalues(d.Ad - d.Bd * d.K);
-  d.margins = loop_margins(d.Ad, d.Bd, d.K, ts_s);
+  d.closed_loop_poles = eigenvalues(A - B * d.K_loop);
+  d.margins = loop_margins(A, B, d.K_loop, ts_s);
   return d;
 }
 

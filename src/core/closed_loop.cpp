@@ -35,10 +35,15 @@ void check_scenario(const Scenario& s) {
 namespace {
 
 // The scenario's ranges and a usable gain scale, before any run.
-void check_inputs(const Scenario& scenario, const ClosedLoopOptions& options) {
+void check_inputs(const BalanceDesign& design, const Scenario& scenario,
+                  const ClosedLoopOptions& options) {
   check_scenario(scenario);
   if (!(options.gain_scale > 0) || !std::isfinite(options.gain_scale)) {
     throw Error("gain scale = " + std::to_string(options.gain_scale) + " must be positive");
+  }
+  if (!(options.actuation_delay_s >= 0) || !(options.actuation_delay_s < design.ts_s)) {
+    throw Error("actuation delay = " + std::to_string(options.actuation_delay_s) +
+                " s must be in [0, Ts)");
   }
 }
 
@@ -92,6 +97,9 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
   const double cpr = sim.sensors.encoder_cpr, r = p.wheel_radius_m;
   const auto n_samples = static_cast<long>(std::ceil(s.duration_s / ts - 1e-9));
   double x_prev = 0;
+  double xi = 0, v_prev = 0;  // the integrator (m s) and the previous command
+  const double delay = o.actuation_delay_s;
+  DriveInput previous = DriveInput::duties(0, 0);
   long saturated = 0;
   bool tilted = false;
   for (long k = 0; k < n_samples && !plant.fallen(); ++k) {
@@ -107,10 +115,14 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
     x_prev = x_est;
     const double x_ref = t >= s.x_step_time_s ? s.x_step_m : 0;
     const Eigen::Vector4d xhat(x_est, st.theta_rad, x_dot_est, theta_rate);
-    const double v_cmd = o.gain_scale * (-(design.K * xhat)(0) + design.Nbar * x_ref);
+    const double v_cmd = o.gain_scale * (-(design.K * xhat)(0) + design.Nbar * x_ref -
+                                         design.K_integral * xi - design.K_u * v_prev);
     out.max_abs_voltage_V = std::max(out.max_abs_voltage_V, std::abs(v_cmd));
     const double v = std::clamp(v_cmd, -out.voltage_limit_V, out.voltage_limit_V);
-    if (std::abs(v_cmd) > out.voltage_limit_V) ++saturated;
+    const bool clipped = std::abs(v_cmd) > out.voltage_limit_V;
+    if (clipped) ++saturated;
+    if (design.integral && !clipped) xi += ts * (x_est - x_ref);
+    v_prev = v;
     const DriveInput input = o.drive_inverse
                                  ? DriveInput::duties(drive_inverse_duty((*o.drive_inverse)[0], v),
                                                       drive_inverse_duty((*o.drive_inverse)[1], v))
@@ -123,6 +135,8 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
         double until = t1;
         auto next = std::upper_bound(events.begin(), events.end(), now + 1e-12);
         if (next != events.end() && *next < until) until = *next;
+        const bool held = now < t + delay - 1e-12;  // the previous command still drives
+        if (held) until = std::min(until, t + delay);
         const ScenarioDisturbance d = scenario_disturbance(s, now + 1e-12);
         plant.set_body_rate_disturbance(d.body_rate_rad_s);
         plant.set_cg_offset(d.cg_offset_rad);
@@ -133,7 +147,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
           plant.set_state(knocked);
           tilted = true;
         }
-        plant.step(until - now, input);
+        plant.step(until - now, held ? previous : input);
         now = until;
       }
       const PlantState& ps = plant.state();
@@ -148,6 +162,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
       }
       if (plant.fallen()) break;
     }
+    previous = input;
   }
   out.saturation_fraction =
       n_samples > 0 ? static_cast<double>(saturated) / static_cast<double>(n_samples) : 0;
@@ -162,7 +177,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
 ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotParams& plant_params,
                                       const SimulationParams& sim, const Scenario& scenario,
                                       const ClosedLoopOptions& options) {
-  check_inputs(scenario, options);
+  check_inputs(design, scenario, options);
   ClosedLoopResult result = run(design, plant_params, sim, scenario, options, true);
   // Settling time of the step alone: the same loop without disturbances.
   Scenario clean = scenario;
@@ -187,7 +202,7 @@ ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotPa
 ClosedLoopResult closed_loop_outcome(const BalanceDesign& design, const RobotParams& plant_params,
                                      const SimulationParams& sim, const Scenario& scenario,
                                      const ClosedLoopOptions& options) {
-  check_inputs(scenario, options);
+  check_inputs(design, scenario, options);
   return run(design, plant_params, sim, scenario, options, false);
 }
 

@@ -71,6 +71,10 @@ struct ClosedLoopOptions {
   // inverse, as the firmware applies it (drive_inverse_duty); without it the
   // paper's v / supply_V.
   std::optional<std::array<DriveInverse, 2>> drive_inverse;
+  // The plant gets each new command this long after its sample (the
+  // firmware's computation), the previous one until then; 0: at the sample.
+  // In [0, Ts).
+  double actuation_delay_s = 0;
 };
 
 // What a trace says of its run (the compiled firmware's in simavr, read back
@@ -90,8 +94,11 @@ TraceSummary summarise_trace(const std::vector<TraceRow>& rows);
 // `design` (designed for possibly different parameters). The controller
 // measures theta and theta_dot exactly (the IMU and its Kalman filter are the
 // firmware's), x from the left encoder's counts with eq. 22, and x_dot by the
-// difference of successive x estimates. Throws boram::Error for an unusable
-// scenario.
+// difference of successive x estimates. With the design's integrator, as the
+// firmware (bb_controller_step): v = -K x + Nbar x_ref - K_integral xi -
+// K_u u[k-1], saturated; xi += Ts (x - x_ref) after each sample whose command
+// was not saturated (the anti-windup: no integration while saturated).
+// Throws boram::Error for an unusable scenario.
 ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotParams& plant_params,
                                       const SimulationParams& sim, const Scenario& scenario,
                                       const ClosedLoopOptions& options = {});

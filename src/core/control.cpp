@@ -47,6 +47,28 @@ DiscreteSystem zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& 
   return {E.topLeftCorner(n, n), E.topRightCorner(n, m)};
 }
 
+DelayedDiscreteSystem zero_order_hold_delayed(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                                              double ts_s, double delay_s) {
+  const DiscreteSystem whole = zero_order_hold(A, B, ts_s);
+  if (!(delay_s >= 0) || !(delay_s < ts_s)) {
+    std::ostringstream why;
+    why << "input delay " << delay_s << " s must be in [0, Ts = " << ts_s << " s)";
+    throw Error(why.str());
+  }
+  DelayedDiscreteSystem out;
+  out.Ad = whole.Ad;
+  if (delay_s == 0) {
+    out.Gamma0 = whole.Bd;
+    out.Gamma1 = Eigen::MatrixXd::Zero(B.rows(), B.cols());
+    return out;
+  }
+  const DiscreteSystem rest = zero_order_hold(A, B, ts_s - delay_s);  // after the new input
+  const DiscreteSystem held = zero_order_hold(A, B, delay_s);         // the old input's part
+  out.Gamma0 = rest.Bd;
+  out.Gamma1 = rest.Ad * held.Bd;
+  return out;
+}
+
 Controllability controllability(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B) {
   const Eigen::Index n = A.rows(), m = B.cols();
   Controllability c;

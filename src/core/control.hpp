@@ -21,6 +21,21 @@ struct DiscreteSystem {
 // a non-positive or non-finite period.
 DiscreteSystem zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, double ts_s);
 
+// Zero-order hold with the input applied `delay_s` after the sample
+// (0 <= delay_s < Ts): x[k+1] = Ad x[k] + Gamma1 u[k-1] + Gamma0 u[k], with
+// Gamma0 = integral_0^(Ts - delay) e^(A s) ds B and
+// Gamma1 = e^(A (Ts - delay)) integral_0^delay e^(A s) ds B (Franklin, Powell
+// and Workman, section 4.3.4). Gamma0 + Gamma1 is the plain hold's Bd; a zero
+// delay gives Gamma0 = Bd, Gamma1 = 0. Throws boram::Error for a period or a
+// delay out of range.
+struct DelayedDiscreteSystem {
+  Eigen::MatrixXd Ad;
+  Eigen::MatrixXd Gamma0;  // the new input's share of the period
+  Eigen::MatrixXd Gamma1;  // the held previous input's
+};
+DelayedDiscreteSystem zero_order_hold_delayed(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                                              double ts_s, double delay_s);
+
 struct Controllability {
   Eigen::MatrixXd matrix;   // [B, A B, A^2 B, ..., A^(n-1) B]
   int rank = 0;             // numerical rank (singular values above n eps s_max)

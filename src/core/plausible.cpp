@@ -46,6 +46,8 @@ constexpr PlausibleRange kRanges[] = {
     {"lqr.ts_s", "a controller sample period", "s", 1e-4, 1},
     {"lqr.q", "a state weight", "", 0, 1e12},
     {"lqr.r", "an input weight", "1/V^2", 0, 1e12, kExclusive},
+    {"lqr.q_integral", "an integral weight", "1/(m^2 s^2)", 0, 1e12, kExclusive},
+    {"lqr.latency_s", "an actuation delay", "s", 0, 1},
     {"simulate.gain_scale", "a gain scale", "", 0, 100},
     {"robustness.samples", "a number of samples", "samples", 0, 100000, false, kWhole},
     // Experiments and captures.

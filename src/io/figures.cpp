@@ -176,7 +176,7 @@ plot::Figure gains(const BalanceDesign& d, const std::string& sources) {
   for (double w : m.phase_crossovers_rad_s) {
     if (w > 0) low = std::min(low, w / 10);
   }
-  const auto response = loop_frequency_response(d.Ad, d.Bd, d.K, d.ts_s, low, 600);
+  const auto response = loop_frequency_response(d.A_loop, d.B_loop, d.K_loop, d.ts_s, low, 600);
   Series mag{"|L|", {}, {}, Style::kLine, colour::kBlue};
   Series phase{"arg L", {}, {}, Style::kLine, colour::kBlue};
   for (const FrequencyPoint& p : response) {
