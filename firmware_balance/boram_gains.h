@@ -9,19 +9,23 @@
 //   drive:  supply = 9 V, PWM = 31370 Hz; g = 9.81 m/s^2
 //   sensors: encoder 128 counts per wheel revolution
 //   LQR:    Ts = 0.02 s, Q = diag(100, 100, 1, 1), R = 1
+//           integral action: off; actuation delay designed for: none
 //   Kalman: Q_angle = 0.001 rad^2/s, Q_gyro = 0.0003 rad^2/s^3, R_angle = 0.3 rad^2
 //   Drive:  no [drive_model]: the paper's ideal drive, v = duty * supply
 //
 // Control law (BoRam paper, section 8.2): v = -K x + Nbar x_ref, with the state
 // x = [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s] (wheel travel, body tilt,
-// their rates) and v the voltage on both motors, saturated to +-BORAM_SUPPLY_V.
+// their rates) and v the voltage on both motors, saturated to +-BORAM_SUPPLY_V;
+// and - K_X_INTEGRAL xi (xi: the integral of x_m - x_ref, m s, not integrated
+// while v is saturated, 0 when balancing begins) - K_U_PREV v_prev (the previous
+// period's v).
 // Closed-loop poles (z, at Ts): 0.978817+0.00852712i 0.978817-0.00852712i 0.836624+0i 0.795969+0i
 
 #ifndef BORAM_GAINS_H
 #define BORAM_GAINS_H
 
-#define BORAM_GAINS_HEADER_VERSION 4
-#define BORAM_GAINS_INPUT_HASH "e4563ec136dfc239"
+#define BORAM_GAINS_HEADER_VERSION 5
+#define BORAM_GAINS_INPUT_HASH "944de9b1078dbbcc"
 
 #define BORAM_TS_S 0.02f
 #define BORAM_TS_US 20000L
@@ -36,6 +40,9 @@
 #define BORAM_K_X_DOT -25.3362164f
 #define BORAM_K_THETA_DOT -6.12844218f
 #define BORAM_NBAR -8.31543204f  // V/m
+#define BORAM_K_X_INTEGRAL 0.0f  // V/(m s), 0: no integral action
+#define BORAM_K_U_PREV 0.0f  // V/V, on the previous period's command
+#define BORAM_DESIGN_LATENCY_S 0.0f  // s, sample to actuation designed for
 
 // The attitude filter (src/serial/boram_kalman.h, the paper's section 5.3):
 // process noise densities and the accelerometer angle's variance.

@@ -13,7 +13,7 @@
 // Every BORAM_TS_US (Timer1 CTC) the tick interrupt takes the encoder counts
 // and the latest ADC readings; the main loop then runs the control step
 // (boram_balance.c: the paper's Kalman filter, eq. 22 for the wheels,
-// v = -K x + Nbar x_ref saturated to the supply), maps v to each motor's duty
+// v = -K x + Nbar x_ref - K_i xi - K_u v_prev saturated to the supply), maps v to each motor's duty
 // by the drive's inverse (the header's BORAM_DRIVE_*), and sets the motors through
 // Timer0 phase-correct PWM on D5/D6 and the L293D direction pins. The motors
 // are off until the robot is held upright, beyond the tilt limit, and after
@@ -39,7 +39,7 @@
 #include "boram_kalman.h"
 #include "boram_protocol.h"
 
-#if BORAM_GAINS_HEADER_VERSION != 4
+#if BORAM_GAINS_HEADER_VERSION != 5
 #error "boram_gains.h has another layout: regenerate it with boram gains"
 #endif
 
@@ -155,6 +155,8 @@ static void header_gains(struct bb_gains* g) {
   g->k[2] = BORAM_K_X_DOT;
   g->k[3] = BORAM_K_THETA_DOT;
   g->nbar = BORAM_NBAR;
+  g->k_integral = BORAM_K_X_INTEGRAL;
+  g->k_u = BORAM_K_U_PREV;
   g->q_angle = BORAM_KALMAN_Q_ANGLE;
   g->q_gyro = BORAM_KALMAN_Q_GYRO;
   g->r_angle = BORAM_KALMAN_R_ANGLE;

@@ -51,9 +51,9 @@ esac
 # The layout the sketch includes (firmware_balance.ino refuses any other).
 version=$(sed -n 's/^#define BORAM_GAINS_HEADER_VERSION \([0-9][0-9]*\).*/\1/p' "$header")
 [[ -n $version ]] || fail "$header: not a boram gains header (no BORAM_GAINS_HEADER_VERSION line; make one with boram gains PARAMS... -o HEADER)"
-[[ $version == 4 ]] || fail "$header: gains header layout $version, this firmware needs 4 (regenerate it with boram gains PARAMS... -o HEADER)"
+[[ $version == 5 ]] || fail "$header: gains header layout $version, this firmware needs 5 (regenerate it with boram gains PARAMS... -o HEADER)"
 for key in BORAM_TS_US BORAM_SUPPLY_V BORAM_K_X BORAM_K_THETA BORAM_K_X_DOT BORAM_K_THETA_DOT \
-  BORAM_NBAR BORAM_KALMAN_Q_ANGLE BORAM_KALMAN_Q_GYRO BORAM_KALMAN_R_ANGLE BORAM_DRIVE_THRESHOLD_V; do
+  BORAM_NBAR BORAM_K_X_INTEGRAL BORAM_K_U_PREV BORAM_KALMAN_Q_ANGLE BORAM_KALMAN_Q_GYRO BORAM_KALMAN_R_ANGLE BORAM_DRIVE_THRESHOLD_V; do
   grep -q "^#define $key " "$header" || fail "$header: $key is missing (regenerate it with boram gains PARAMS... -o HEADER)"
 done
 for tool in avr-gcc avr-size avr-objcopy make; do

@@ -68,6 +68,8 @@ TEST(BalanceRecord, AnUploadCarriesTheCommittedHeadersNumbers) {
   EXPECT_EQ(g.k[2], std::stof(macro("BORAM_K_X_DOT")));
   EXPECT_EQ(g.k[3], std::stof(macro("BORAM_K_THETA_DOT")));
   EXPECT_EQ(g.nbar, std::stof(macro("BORAM_NBAR")));
+  EXPECT_EQ(g.k_integral, std::stof(macro("BORAM_K_X_INTEGRAL")));
+  EXPECT_EQ(g.k_u, std::stof(macro("BORAM_K_U_PREV")));
   EXPECT_EQ(g.q_angle, std::stof(macro("BORAM_KALMAN_Q_ANGLE")));
   EXPECT_EQ(g.q_gyro, std::stof(macro("BORAM_KALMAN_Q_GYRO")));
   EXPECT_EQ(g.r_angle, std::stof(macro("BORAM_KALMAN_R_ANGLE")));

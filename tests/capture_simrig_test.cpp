@@ -31,6 +31,7 @@
 #include "io/experiment.hpp"
 #include "io/log.hpp"
 #include "io/params.hpp"
+#include "io/trace_csv.hpp"
 #include "serial/boram_servo.h"
 
 namespace boram::testing {
@@ -900,6 +901,40 @@ TEST(BuildBalanceFirmware, TheEncodersCountsPerRevolutionComeFromTheHeader) {
   EXPECT_NE(wrong.out.find("fell at"), std::string::npos) << wrong.out;
 }
 
+// Integral action (`boram gains --lqi`) in the compiled firmware: after a
+// persistent 0.1 rad centre-of-gravity shift the paper's loop stands still
+// with the body leaning back and the wheels about K_theta 0.1 / K_x = 0.70 m
+// away; the integrator brings them back. Both firmwares from their reset,
+// built without the reference step (x_ref = 0).
+TEST(BuildBalanceFirmware, IntegralActionRemovesTheStandingOffsetOfACgShift) {
+  TempDir dir;
+  const std::string filter = source_path("datasets/boram-paper/filter.toml");
+  RunResult gains = run_boram({"gains", kRobot, filter, "--lqi", "-o", dir.file("lqi.h")});
+  ASSERT_EQ(gains.exit_code, 0) << gains.err;
+  const std::string header = read_text(dir.file("lqi.h"));
+  EXPECT_EQ(header.find("#define BORAM_K_X_INTEGRAL 0.0f"), std::string::npos) << header;
+  RunResult build = run_program(source_path("scripts/build-balance-firmware.sh"),
+                                {dir.file("lqi.h"), dir.file("fw")});
+  ASSERT_EQ(build.exit_code, 0) << build.err;
+  write(dir.file("cg.toml"),
+        "format = \"boram-scenario/1\"\nduration_s = 16\nx_step_m = 0\nimpulse_rad_s = 0\n"
+        "theta_step_rad = 0.1\ntheta_step_kind = \"cg\"\ntheta_step_time_s = 2\n");
+  auto final_x = [&](const std::string& elf, const std::string& trace) {
+    RunResult r = run_program(BORAM_SIMRIG_EXE,
+                              {"--firmware", elf, "--plant", kRobot, "--apparatus", "balance",
+                               "--scenario", dir.file("cg.toml"), "--trace", trace});
+    EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+    const std::vector<TraceRow> rows = read_closed_loop_trace(trace);
+    return rows.empty() ? NAN : rows.back().x_m;
+  };
+  const double plain = final_x(BORAM_FIRMWARE_BALANCE_ELF, dir.file("plain.csv"));
+  const double lqi = final_x(dir.file("fw/firmware_balance.elf"), dir.file("lqi.csv"));
+  RecordProperty("final_x_plain_m", fmt::format("{:.4f}", plain));
+  RecordProperty("final_x_lqi_m", fmt::format("{:.4f}", lqi));
+  EXPECT_GT(plain, 0.5);
+  EXPECT_LT(std::abs(lqi), 0.05);
+}
+
 // scripts/build-balance-firmware.sh builds the firmware around a header of
 // the user's own: gains designed for a robot with its centre of gravity five
 // times higher keep that robot up in simavr, where the committed header's
@@ -927,15 +962,19 @@ TEST(BuildBalanceFirmware, TheUsersHeaderReachesTheFirmware) {
   RunResult uno = run_program(script, {dir.file("tall.h"), dir.file("uno"), "--mcu", "atmega328p"});
   EXPECT_EQ(uno.exit_code, 0) << uno.err;
   EXPECT_NE(uno.out.find("(atmega328p)"), std::string::npos) << uno.out;
-  // Unusable: not a header, another layout, a header that does not compile.
+  // Unusable: not a header, older layouts (3, and 4: before the integrator),
+  // a header that does not compile.
   write(dir.file("not.h"), "int x;\n");
   std::string v2 = read_text(dir.file("tall.h"));
-  v2.replace(v2.find("BORAM_GAINS_HEADER_VERSION 4"), 28, "BORAM_GAINS_HEADER_VERSION 3");
+  v2.replace(v2.find("BORAM_GAINS_HEADER_VERSION 5"), 28, "BORAM_GAINS_HEADER_VERSION 3");
   write(dir.file("v2.h"), v2);
+  std::string v4 = read_text(dir.file("tall.h"));
+  v4.replace(v4.find("BORAM_GAINS_HEADER_VERSION 5"), 28, "BORAM_GAINS_HEADER_VERSION 4");
+  write(dir.file("v4.h"), v4);
   std::string broken = read_text(dir.file("tall.h"));
   broken.replace(broken.find("#define BORAM_K_X "), 18, "#define BORAM_K_X }");
   write(dir.file("broken.h"), broken);
-  for (const char* bad : {"not.h", "v2.h", "broken.h", "absent.h"}) {
+  for (const char* bad : {"not.h", "v2.h", "v4.h", "broken.h", "absent.h"}) {
     RunResult r = run_program(script, {dir.file(bad), dir.file("bad")});
     EXPECT_EQ(r.exit_code, 1) << bad;
     EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << bad << ": " << r.err;

@@ -12,7 +12,9 @@ namespace {
 // 2: the attitude filter's constants (BORAM_KALMAN_*).
 // 3: the drive's inverse (BORAM_DRIVE_*).
 // 4: the encoder's counts per revolution (BORAM_ENCODER_CPR).
-constexpr int kHeaderVersion = 4;
+// 5: integral action and the actuation delay designed for (BORAM_K_X_INTEGRAL,
+//    BORAM_K_U_PREV, BORAM_DESIGN_LATENCY_S).
+constexpr int kHeaderVersion = 5;
 
 // Only with per-wheel laws, so that every other header keeps its hash.
 std::string per_wheel_inputs(const HeaderDrive& d) {
@@ -55,7 +57,8 @@ std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights
              d.structure, d.from_files ? 1 : 0, d.drive.driver_drop_V, d.drive.diode_drop_V,
              d.drive.inductance_H, inv.forward.offset_duty, inv.forward.duty_per_volt,
              inv.backward.offset_duty, inv.backward.duty_per_volt, inv.threshold_V) +
-         per_wheel_inputs(d) + fmt::format("sensors.encoder_cpr={}\n", sensors.encoder_cpr);
+         per_wheel_inputs(d) + fmt::format("sensors.encoder_cpr={}\n", sensors.encoder_cpr) +
+         fmt::format("q_integral={:.17g}\nlatency_s={:.17g}\n", w.q_integral, w.latency_s);
 }
 
 }  // namespace
@@ -98,6 +101,9 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                       : " (the paper's: sensors.encoder_cpr is not in the parameter files)"));
   add(fmt::format("//   LQR:    Ts = {} s, Q = diag({}, {}, {}, {}), R = {}\n", d.ts_s, w.q(0),
                   w.q(1), w.q(2), w.q(3), w.r));
+  add(fmt::format("//           integral action: {}; actuation delay designed for: {}\n",
+                  d.integral ? fmt::format("weight {} on xi", w.q_integral) : std::string("off"),
+                  w.latency_s > 0 ? fmt::format("{} s", w.latency_s) : std::string("none")));
   add(fmt::format("//   Kalman: Q_angle = {} rad^2/s, Q_gyro = {} rad^2/s^3, R_angle = {} rad^2\n",
                   kalman.q_angle_rad2_per_s, kalman.q_gyro_rad2_per_s3, kalman.r_angle_rad2));
   if (drive.from_files) {
@@ -114,7 +120,10 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   }
   add("//\n// Control law (BoRam paper, section 8.2): v = -K x + Nbar x_ref, with the state\n");
   add("// x = [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s] (wheel travel, body tilt,\n");
-  add("// their rates) and v the voltage on both motors, saturated to +-BORAM_SUPPLY_V.\n");
+  add("// their rates) and v the voltage on both motors, saturated to +-BORAM_SUPPLY_V;\n");
+  add("// and - K_X_INTEGRAL xi (xi: the integral of x_m - x_ref, m s, not integrated\n");
+  add("// while v is saturated, 0 when balancing begins) - K_U_PREV v_prev (the previous\n");
+  add("// period's v).\n");
   add(fmt::format("// Closed-loop poles (z, at Ts):"));
   for (const auto& z : d.closed_loop_poles) add(fmt::format(" {:.6g}{:+.6g}i", z.real(), z.imag()));
   add("\n\n#ifndef BORAM_GAINS_H\n#define BORAM_GAINS_H\n\n");
@@ -133,7 +142,13 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   add(fmt::format("#define BORAM_K_THETA {}\n", float_literal(d.K(1))));
   add(fmt::format("#define BORAM_K_X_DOT {}\n", float_literal(d.K(2))));
   add(fmt::format("#define BORAM_K_THETA_DOT {}\n", float_literal(d.K(3))));
-  add(fmt::format("#define BORAM_NBAR {}  // V/m\n\n", float_literal(d.Nbar)));
+  add(fmt::format("#define BORAM_NBAR {}  // V/m\n", float_literal(d.Nbar)));
+  add(fmt::format("#define BORAM_K_X_INTEGRAL {}  // V/(m s), 0: no integral action\n",
+                  float_literal(d.K_integral)));
+  add(fmt::format("#define BORAM_K_U_PREV {}  // V/V, on the previous period's command\n",
+                  float_literal(d.K_u)));
+  add(fmt::format("#define BORAM_DESIGN_LATENCY_S {}  // s, sample to actuation designed for\n\n",
+                  float_literal(w.latency_s)));
   add("// The attitude filter (src/serial/boram_kalman.h, the paper's section 5.3):\n");
   add("// process noise densities and the accelerometer angle's variance.\n");
   add(fmt::format("#define BORAM_KALMAN_Q_ANGLE {}  // rad^2/s\n",

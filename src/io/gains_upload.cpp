@@ -75,6 +75,8 @@ bb_gains firmware_gains(const BalanceDesign& d, const KalmanTuning& kalman,
   }
   for (int i = 0; i < 4; ++i) g.k[i] = static_cast<float>(d.K(i));
   g.nbar = static_cast<float>(d.Nbar);
+  g.k_integral = static_cast<float>(d.K_integral);
+  g.k_u = static_cast<float>(d.K_u);
   g.q_angle = static_cast<float>(kalman.q_angle_rad2_per_s);
   g.q_gyro = static_cast<float>(kalman.q_gyro_rad2_per_s3);
   g.r_angle = static_cast<float>(kalman.r_angle_rad2);

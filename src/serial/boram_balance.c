@@ -43,6 +43,8 @@ static void pack_gains(const struct bb_gains* g, uint8_t* p) {
   put_f32(p + 28, g->q_angle);
   put_f32(p + 32, g->q_gyro);
   put_f32(p + 36, g->r_angle);
+  put_f32(p + 40, g->k_integral);
+  put_f32(p + 44, g->k_u);
 }
 
 static void unpack_gains(const uint8_t* p, struct bb_gains* g) {
@@ -54,6 +56,8 @@ static void unpack_gains(const uint8_t* p, struct bb_gains* g) {
   g->q_angle = get_f32(p + 28);
   g->q_gyro = get_f32(p + 32);
   g->r_angle = get_f32(p + 36);
+  g->k_integral = get_f32(p + 40);
+  g->k_u = get_f32(p + 44);
 }
 
 static int finite_below(float v, float limit) { return isfinite(v) && fabsf(v) < limit; }
@@ -64,6 +68,7 @@ int bb_gains_valid(const struct bb_gains* g) {
     if (!finite_below(g->k[i], 1e5f)) return 0;
   }
   if (!finite_below(g->nbar, 1e5f)) return 0;
+  if (!finite_below(g->k_integral, 1e5f) || !finite_below(g->k_u, 1e5f)) return 0;
   if (!(finite_below(g->q_angle, 1e5f) && g->q_angle > 0.0f)) return 0;
   if (!(finite_below(g->q_gyro, 1e5f) && g->q_gyro > 0.0f)) return 0;
   if (!(finite_below(g->r_angle, 1e5f) && g->r_angle > 0.0f)) return 0;
@@ -125,6 +130,7 @@ float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
   const float gyro = bk_gyro_rad_s((float)adc[3], zero);
   const float angle_m = bk_accel_angle_rad(ax, ay);
   float phi_l, phi_r, w_l, w_r, x, v;
+  uint8_t clipped = 0;
 
   /* The IMU's 2.5 V reference must read near 512 counts (+-0.25 V). */
   if (adc[0] < 461 || adc[0] > 563) bb_controller_fault(c, BB_FAULT_IMU);
@@ -155,6 +161,7 @@ float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
         if (c->upright_s >= cfg->arm_time_s) {
           c->mode = BB_MODE_BALANCING;
           c->x_zero_m = x;
+          c->xi = 0.0f;
         }
         c->upright_s += cfg->dt_s;
       } else {
@@ -173,15 +180,25 @@ float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
     c->v = 0.0f;
     return 0.0f;
   }
-  /* Section 8.2: v = -K x + Nbar x_ref, saturated to the supply. */
+  /* Section 8.2: v = -K x + Nbar x_ref, saturated to the supply; with the
+   * integrator's and the previous command's terms (c->v: 0 when balancing
+   * begins). */
   v = g->nbar * x_ref_m - (g->k[0] * c->state[0] + g->k[1] * c->state[1] + g->k[2] * c->state[2] +
-                           g->k[3] * c->state[3]);
+                           g->k[3] * c->state[3] + g->k_integral * c->xi + g->k_u * c->v);
   if (!isfinite(v)) {
     bb_controller_fault(c, BB_FAULT_NUMERIC);
     return 0.0f;
   }
-  if (v > cfg->supply_V) v = cfg->supply_V;
-  if (v < -cfg->supply_V) v = -cfg->supply_V;
+  if (v > cfg->supply_V) {
+    v = cfg->supply_V;
+    clipped = 1;
+  }
+  if (v < -cfg->supply_V) {
+    v = -cfg->supply_V;
+    clipped = 1;
+  }
+  /* Anti-windup: the integrator holds while the command is saturated. */
+  if (!clipped) c->xi += cfg->dt_s * (c->state[0] - x_ref_m);
   c->v = v;
   return v;
 }

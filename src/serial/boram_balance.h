@@ -22,8 +22,12 @@ extern "C" {
 
 /* ---- Gains ------------------------------------------------------------ */
 
-/* What the controller needs from `boram gains`: v = -K x + Nbar x_ref with
- * x = [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s], and the filter's tuning.
+/* What the controller needs from `boram gains`:
+ *   v = -K x + Nbar x_ref - k_integral xi - k_u v_prev
+ * with x = [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s], xi the integral of
+ * x_m - x_ref (m s; k_integral 0 without integral action) and v_prev the
+ * previous step's command (k_u 0 for a design without the actuation delay),
+ * and the filter's tuning.
  * `ts_us` is the sample period the gains were designed for and `hash32` the
  * first 32 bits of the header's BORAM_GAINS_INPUT_HASH. */
 struct bb_gains {
@@ -32,15 +36,18 @@ struct bb_gains {
   float k[4];
   float nbar;
   float q_angle, q_gyro, r_angle;
+  float k_integral; /* V/(m s) */
+  float k_u;        /* V/V */
 };
-#define BB_GAINS_BODY_BYTES 40
+#define BB_GAINS_BODY_BYTES 48
 
-/* 1 when every number is finite, |K|, |Nbar| < 1e5 and Q, R > 0. */
+/* 1 when every number is finite, |K|, |Nbar|, |k_integral|, |k_u| < 1e5 and
+ * Q, R > 0. */
 int bb_gains_valid(const struct bb_gains* g);
 
 /* The EEPROM record: magic "BG", layout version, the gains, CRC-16 of all
  * that (the protocol's CRC). */
-#define BB_RECORD_LAYOUT 1
+#define BB_RECORD_LAYOUT 2 /* 2: k_integral and k_u */
 #define BB_RECORD_BYTES (2 + 1 + BB_GAINS_BODY_BYTES + 2)
 enum bb_record_status {
   BB_RECORD_OK = 0,
@@ -79,7 +86,8 @@ struct bb_controller {
   float upright_s; /* time spent within BB_ARM_ANGLE_RAD while not balancing */
   uint8_t started, mode, faults;
   float state[4]; /* x_m, theta_rad, x_dot_m_s, theta_dot_rad_s */
-  float v;        /* the command, saturated */
+  float v;        /* the command, saturated (the next step's v_prev) */
+  float xi;       /* integral of x_m - x_ref, m s; 0 when balancing begins */
 };
 
 /* The controller's fixed set-up. */
@@ -97,8 +105,9 @@ void bb_controller_init(struct bb_controller* c, const struct bb_gains* g);
  * accel y, A3 gyro; cumulative encoder counts of the wheels relative to the
  * body. Filters (predict with the gyro, correct with eq. 21), forms the
  * state (eq. 22 for the wheels, both averaged), and returns the voltage for
- * both motors: v = -K x + Nbar x_ref saturated to +-supply, or 0 when not
- * balancing. */
+ * both motors: v = -K x + Nbar x_ref - k_integral xi - k_u v_prev saturated
+ * to +-supply, or 0 when not balancing. Then, unless v was saturated (the
+ * anti-windup), xi += dt (x_m - x_ref). */
 float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
                          const struct bb_config* cfg, const uint16_t adc[4], int32_t enc_left,
                          int32_t enc_right, float x_ref_m);
@@ -150,7 +159,7 @@ union bb_body {
 
 /* Body length of a balance message type, or -1. */
 int bb_body_length(uint8_t type);
-/* A whole wire frame (COBS and the delimiter) into `out` (at least 48 bytes);
+/* A whole wire frame (COBS and the delimiter) into `out` (BB_MAX_WIRE bytes);
  * returns its length. */
 #define BB_MAX_WIRE (BB_GAINS_BODY_BYTES + 4 + 2 + 1)
 size_t bb_encode(uint8_t type, uint8_t seq, const union bb_body* body, uint8_t* out);
