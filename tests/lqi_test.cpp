@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
 #include "core/balance_model.hpp"
@@ -17,7 +18,11 @@
 namespace boram {
 namespace lqi_test {
 
+using testing::read_text;
+using testing::run_boram;
+using testing::RunResult;
 using testing::source_path;
+using testing::TempDir;
 
 RobotParams paper() {
   return robot_params(ParamSet::load({source_path("datasets/boram-paper/robot.toml")}));
@@ -274,6 +279,51 @@ TEST(Latency, TheDelayedDesignStaysUpWithTheDelayInTheHostLoop) {
   EXPECT_GT(d.margins.delay_margin_s, 0.0);
   o.actuation_delay_s = 0.02;
   EXPECT_THROW(simulate_closed_loop(d, paper(), SimulationParams{}, Scenario{}, o), Error);
+}
+
+// `boram gains --lqi --latency-s`: the JSON keeps K the 4-vector and adds
+// the new gains with their units; the header carries them; --check tells a
+// header of one design from the other's inputs.
+TEST(GainsCliLqi, JsonKeysHeaderMacrosAndCheck) {
+  TempDir dir;
+  const std::string robot = source_path("datasets/boram-paper/robot.toml");
+  const std::string filter = source_path("datasets/boram-paper/filter.toml");
+  RunResult r = run_boram({"gains", robot, filter, "--lqi", "--latency-s", "0.0014", "--json", "-o",
+                           dir.file("lqi.h")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["K"].size(), 4u);
+  EXPECT_TRUE(j["lqi"].get<bool>());
+  EXPECT_EQ(j["q_integral"].get<double>(), kDefaultIntegralWeight);
+  EXPECT_LT(j["K_integral_V_per_m_s"].get<double>(), 0);
+  EXPECT_EQ(j["latency_s"].get<double>(), 0.0014);
+  EXPECT_GT(j["K_u_prev_V_per_V"].get<double>(), 0);
+  EXPECT_EQ(j["Nbar"].get<double>(), 0);
+  EXPECT_EQ(j["closed_loop_poles"].size(), 6u);
+  const std::string h = read_text(dir.file("lqi.h"));
+  for (const char* macro :
+       {"#define BORAM_GAINS_HEADER_VERSION 5\n", "#define BORAM_K_X_INTEGRAL -",
+        "#define BORAM_K_U_PREV 0.0", "#define BORAM_DESIGN_LATENCY_S 0.0014f"}) {
+    EXPECT_NE(h.find(macro), std::string::npos) << macro << "\n" << h;
+  }
+  RunResult same = run_boram(
+      {"gains", robot, filter, "--lqi", "--latency-s", "0.0014", "--check", dir.file("lqi.h")});
+  EXPECT_EQ(same.exit_code, 0) << same.err;
+  RunResult plain = run_boram({"gains", robot, filter, "--check", dir.file("lqi.h")});
+  EXPECT_EQ(plain.exit_code, 1) << plain.err;
+  EXPECT_NE(plain.err.find("stale gains header"), std::string::npos) << plain.err;
+  // The committed header is the plain design's: no integrator, no delay.
+  RunResult committed =
+      run_boram({"gains", robot, filter, "--check", source_path("firmware_balance/boram_gains.h")});
+  EXPECT_EQ(committed.exit_code, 0) << committed.err;
+  EXPECT_NE(read_text(source_path("firmware_balance/boram_gains.h"))
+                .find("#define BORAM_K_X_INTEGRAL 0.0f"),
+            std::string::npos);
+  // --q-integral without --lqi, and a latency of a whole period, are refused.
+  EXPECT_EQ(run_boram({"gains", robot, filter, "--q-integral", "5"}).exit_code, 2);
+  RunResult whole = run_boram({"gains", robot, filter, "--latency-s", "0.02"});
+  EXPECT_EQ(whole.exit_code, 1) << whole.err;
+  EXPECT_EQ(whole.err.rfind("error: ", 0), 0u) << whole.err;
 }
 
 }  // namespace lqi_test
