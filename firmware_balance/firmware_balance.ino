@@ -31,6 +31,7 @@
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/pgmspace.h>
 #include <avr/sleep.h>
 #include <string.h>
 
@@ -74,7 +75,8 @@
 #define BORAM_REFERENCE_STEP_S 1.0f
 #endif
 
-static const char kFirmwareName[] = "boram-balance 1";
+// In flash (PROGMEM), as the drive's laws below: static RAM is 768 bytes.
+static const char kFirmwareName[] PROGMEM = "boram-balance 1";
 
 // ---- Timer1: the control period ---------------------------------------------
 #define PERIOD_CYCLES ((F_CPU / 1000000UL) * BORAM_TS_US)
@@ -132,12 +134,12 @@ static void drive_both(int16_t left, int16_t right) {
 
 // The drive's inverse from the header (docs/drive-model.md): each motor's duty
 // for the controller's voltage, with the dead band and gain per direction.
-static const struct bb_drive_inverse drive_left = {
+static const struct bb_drive_inverse drive_left PROGMEM = {
     {BORAM_DRIVE_LEFT_FORWARD_OFFSET_DUTY, BORAM_DRIVE_LEFT_BACKWARD_OFFSET_DUTY},
     {BORAM_DRIVE_LEFT_FORWARD_DUTY_PER_V, BORAM_DRIVE_LEFT_BACKWARD_DUTY_PER_V},
     BORAM_DRIVE_THRESHOLD_V,
     BORAM_MOTOR_LEFT_POLARITY};
-static const struct bb_drive_inverse drive_right = {
+static const struct bb_drive_inverse drive_right PROGMEM = {
     {BORAM_DRIVE_RIGHT_FORWARD_OFFSET_DUTY, BORAM_DRIVE_RIGHT_BACKWARD_OFFSET_DUTY},
     {BORAM_DRIVE_RIGHT_FORWARD_DUTY_PER_V, BORAM_DRIVE_RIGHT_BACKWARD_DUTY_PER_V},
     BORAM_DRIVE_THRESHOLD_V,
@@ -242,7 +244,10 @@ static void control_step(void) {
 #endif
   float v = bb_controller_step(&ctl, &gains, &cfg, adc, count_left, count_right, x_ref_m);
   if (ctl.mode == BB_MODE_BALANCING) {
-    drive_both(bb_drive_duty(&drive_left, v, 255), bb_drive_duty(&drive_right, v, 255));
+    struct bb_drive_inverse left_law, right_law;
+    memcpy_P(&left_law, &drive_left, sizeof left_law);
+    memcpy_P(&right_law, &drive_right, sizeof right_law);
+    drive_both(bb_drive_duty(&left_law, v, 255), bb_drive_duty(&right_law, v, 255));
   } else {
     motors_coast();
   }
@@ -297,7 +302,9 @@ static void handle_frame(void) {
       msg.u.hello.protocol_version = BP_PROTOCOL_VERSION;
       msg.u.hello.f_cpu_hz = F_CPU;
       uint8_t i;
-      for (i = 0; i < BP_NAME_LEN && kFirmwareName[i]; ++i) msg.u.hello.name[i] = kFirmwareName[i];
+      for (i = 0; i < BP_NAME_LEN && pgm_read_byte(&kFirmwareName[i]); ++i) {
+        msg.u.hello.name[i] = (char)pgm_read_byte(&kFirmwareName[i]);
+      }
       msg.u.hello.name[i] = 0;
       const char* mcu = "atmega168";
       for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) msg.u.hello.mcu[i] = mcu[i];

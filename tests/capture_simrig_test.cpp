@@ -791,7 +791,7 @@ TEST(SimrigBalance, TheEnvelopeOfTheCompiledFirmwareIsItsOwnScenarioRuns) {
                          "balance", "--envelope", "--envelope-resolution", "0.2"});
   ASSERT_EQ(e.exit_code, 0) << e.out << e.err;
   std::smatch m;
-  const std::regex tilt(R"(tilt knock +([0-9.]+) rad \(falls at ([0-9.]+)\))");
+  const std::regex tilt(R"(tilt knock \(in 0\.05 s\) +([0-9.]+) rad \(falls at ([0-9.]+)\))");
   ASSERT_TRUE(std::regex_search(e.out, m, tilt)) << e.out;
   const double up = std::stod(m[1]), down = std::stod(m[2]);
   EXPECT_GT(up, 0.05);
@@ -832,9 +832,9 @@ TEST(SimrigBalance, TraceRunExitsZeroWhenUpAndOneWhenFallen) {
   const std::string text = read_text(trace);
   EXPECT_EQ(text.rfind("t_s,x_m,theta_rad,x_dot_m_s,theta_dot_rad_s,v_left_V,v_right_V\n", 0), 0u);
   EXPECT_NEAR(static_cast<double>(std::count(text.begin(), text.end(), '\n')), 1501, 3);
-  // The same run with the motors wired the other way round cannot be
-  // simulated from the command line; a robot twice as tall as the header's
-  // gains were designed for falls, and the trace is still written.
+  // A robot twice as tall as the header's gains were designed for falls, and
+  // the trace is still written (motors wired the other way round:
+  // BuildBalanceFirmware.TheImusScaleAndTheMotorsPolarityComeFromTheHeader).
   write(dir.file("tall.toml"),
         "format = \"boram-params/1\"\n[body]\ncg_distance_m = 0.3\ninertia_kgm2 = 0.04\n");
   const std::string fell_trace = dir.file("fell.csv");
