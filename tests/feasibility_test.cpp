@@ -1,0 +1,196 @@
+// The feasibility oracle (src/core/feasibility.hpp): its trajectories obey
+// the plant's own equations (core/plant.hpp, re-integrated with a fine
+// step), a shift past the closed-form stall limit is refused, more supply
+// means a larger limit, and no controller beats it (the LQR's envelope on the
+// same plant is below it).
+#include "core/feasibility.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "cli_runner.hpp"
+#include "core/error.hpp"
+#include "io/params.hpp"
+#include "workflow/closed_loop.hpp"
+
+namespace boram {
+namespace feasibility_test {
+
+using testing::source_path;
+
+// The hardware behind the bundled logs: its true robot and drive.
+workflow::ClosedLoopSetup hardware() {
+  const ParamSet set = ParamSet::load({source_path("datasets/boram-paper/sim-hardware.toml")});
+  return workflow::closed_loop_setup(set, set);
+}
+
+FeasibilityPlant hardware_plant() {
+  const workflow::ClosedLoopSetup s = hardware();
+  return feasibility_plant(s.plant_robot, s.sim);
+}
+
+// A CG shift alone from standing still (the envelope's contract), shorter.
+Scenario cg_shift(double rad, double duration_s = 4) {
+  Scenario s = envelope_scenario(EnvelopeKind::kCgShift, rad);
+  s.duration_s = duration_s;
+  return s;
+}
+
+TEST(Feasibility, TheHardwareDriveLosesTheL293dDrop) {
+  const FeasibilityPlant p = hardware_plant();
+  EXPECT_NEAR(p.max_forward_V, 8.0, 1e-12);  // 9 V supply, 1 V driver drop
+  EXPECT_NEAR(p.max_backward_V, 8.0, 1e-12);
+  EXPECT_DOUBLE_EQ(p.K_Nm_per_A[0], 0.9454);
+  EXPECT_DOUBLE_EQ(p.R_ohm[1], 229.2);
+}
+
+// The oracle's equations are the plant's (balance_accelerations with eq. 26):
+// the same accelerations at a few states.
+TEST(Feasibility, EquationsAreThePlants) {
+  const FeasibilityPlant p = hardware_plant();
+  const double ws = 0.05;
+  for (const std::array<double, 5>& c : std::vector<std::array<double, 5>>{
+           {0, 0.1, 0.2, -0.3, 4.0}, {0.3, -0.4, -0.1, 1.0, -6.0}, {0, 0.02, 0.01, 0, 0}}) {
+    const std::array<double, 4> z = {c[0], c[1], c[2], c[3]};
+    const double cg = 0.05, u = c[4];
+    const std::array<double, 4> d = feasibility_derivative(p, z, u, cg, 0, ws);
+    const RobotParams& q = p.robot;
+    const double w = z[2] / q.wheel_radius_m - z[3];
+    const double T =
+        2 * (average_motor_torque_Nm(q, u, w) - q.friction_torque_Nm * std::tanh(w / ws));
+    const BalanceAccel a = balance_accelerations(q, z[1], z[3], T, cg);
+    EXPECT_NEAR(d[2], a.x_ddot_m_s2, 1e-12);
+    EXPECT_NEAR(d[3], a.theta_ddot_rad_s2, 1e-12);
+    EXPECT_DOUBLE_EQ(d[0], z[2]);
+    EXPECT_DOUBLE_EQ(d[1], z[3]);
+  }
+}
+
+// A small shift is feasible, and the trajectory is a certificate: each
+// interval, run in the plant itself (core/plant.hpp: its own RK4 with 0.1 ms
+// steps, the average drive v = duty (supply - drop), the same friction
+// smoothing) from the knot under the knot's input, lands on the next knot.
+TEST(Feasibility, SmallShiftIsFeasibleAndThePlantConfirmsTheTrajectory) {
+  const workflow::ClosedLoopSetup hw = hardware();
+  const FeasibilityPlant p = feasibility_plant(hw.plant_robot, hw.sim);
+  FeasibilityOptions o;
+  const Scenario s = cg_shift(0.03);
+  const FeasibilityResult r = solve_feasibility(p, s, {0, 0, 0, 0}, o);
+  ASSERT_EQ(r.status, FeasibilityStatus::kFeasible) << r.reason;
+  EXPECT_TRUE(r.converged);
+  EXPECT_LE(r.max_defect, o.tolerance);
+  EXPECT_NEAR(r.terminal_state[1], -0.03, 1e-5);
+  EXPECT_LE(r.max_abs_voltage_V, 8.0 + 1e-9);
+  ASSERT_EQ(r.state.size(), r.input_V.size() + 1);
+
+  SimulationParams sim;  // the average drive of the plant with the hardware's drop
+  sim.drive.driver_drop_V = 1.0;
+  sim.drive.friction_smoothing_rad_s = o.friction_smoothing_rad_s;
+  sim.step_s = 1e-4;
+  Apparatus a;
+  a.kind = ApparatusKind::kBalance;
+  double worst = 0;
+  for (std::size_t i = 0; i < r.input_V.size(); ++i) {
+    Plant plant(hw.plant_robot, sim, a);
+    PlantState st;
+    st.x_m = r.state[i][0];
+    st.theta_rad = r.state[i][1];
+    st.x_dot_m_s = r.state[i][2];
+    st.theta_dot_rad_s = r.state[i][3];
+    plant.set_state(st);
+    plant.set_cg_offset(scenario_disturbance(s, r.t_s[i] + 1e-9).cg_offset_rad);
+    const double duty = r.input_V[i] / (hw.plant_robot.supply_V - 1.0);
+    plant.step(r.t_s[i + 1] - r.t_s[i], DriveInput::duties(duty, duty));
+    const PlantState& e = plant.state();
+    const std::array<double, 4> got = {e.x_m, e.theta_rad, e.x_dot_m_s, e.theta_dot_rad_s};
+    for (std::size_t j = 0; j < 4; ++j)
+      worst = std::max(worst, std::abs(got[j] - r.state[i + 1][j]));
+  }
+  EXPECT_LT(worst, 1e-5);
+}
+
+// Past the closed-form stall limit (core/feasibility.hpp: even at full
+// voltage the motors cannot start the body back) the oracle finds nothing,
+// and says so as "infeasible", never "feasible".
+TEST(Feasibility, ShiftPastTheStallLimitIsInfeasible) {
+  const FeasibilityPlant p = hardware_plant();
+  const double stall = stall_cg_limit_rad(p);
+  // By hand: stall torque 2 (K/R) 8 V - 2 tau_f, coupling 1 + M l / (r a11).
+  const RobotParams& q = p.robot;
+  const double a11 = q.body_mass_kg + 2 * q.wheel_mass_kg +
+                     2 * q.motor_inertia_kgm2 / (q.wheel_radius_m * q.wheel_radius_m);
+  const double torque = 2 * 0.9454 / 229.2 * 8 - 2 * q.friction_torque_Nm;
+  const double lhs = torque * (1 + q.body_mass_kg * q.body_cg_distance_m * std::cos(stall) /
+                                       (q.wheel_radius_m * a11));
+  EXPECT_NEAR(lhs, q.body_mass_kg * q.gravity_m_s2 * q.body_cg_distance_m * std::sin(stall), 1e-9);
+  EXPECT_GT(stall, 0.3);
+  EXPECT_LT(stall, 0.4);
+  const FeasibilityResult r = solve_feasibility(p, cg_shift(1.2 * stall), {0, 0, 0, 0});
+  EXPECT_EQ(r.status, FeasibilityStatus::kInfeasible) << r.reason;
+  EXPECT_GT(r.max_defect, 1e-3);
+}
+
+// A run that cannot converge (one iteration allowed) is never "feasible".
+TEST(Feasibility, NotConvergedIsNeverFeasible) {
+  FeasibilityOptions o;
+  o.max_iterations = 1;
+  const FeasibilityResult r = solve_feasibility(hardware_plant(), cg_shift(0.1), {0, 0, 0, 0}, o);
+  EXPECT_NE(r.status, FeasibilityStatus::kFeasible) << r.reason;
+  EXPECT_NE(r.status, FeasibilityStatus::kInfeasible) << r.reason;
+}
+
+TEST(Feasibility, RefusesUnusableOptions) {
+  FeasibilityOptions o;
+  o.fall_threshold_rad = 2;
+  EXPECT_THROW(solve_feasibility(hardware_plant(), cg_shift(0.1), {0, 0, 0, 0}, o), Error);
+  o = {};
+  o.interval_s = 0;
+  EXPECT_THROW(solve_feasibility(hardware_plant(), cg_shift(0.1), {0, 0, 0, 0}, o), Error);
+  EXPECT_THROW(solve_feasibility(hardware_plant(), cg_shift(0.1), {0, NAN, 0, 0}), Error);
+  SimulationParams sim;
+  sim.drive.driver_drop_V = 10;  // more than the 9 V supply
+  EXPECT_THROW(feasibility_plant(hardware().plant_robot, sim), Error);
+}
+
+// More supply, more torque and speed: the physical limit grows.
+TEST(Feasibility, PhysicalLimitGrowsWithTheSupply) {
+  FeasibilityPlant p = hardware_plant();
+  FeasibilityOptions o;
+  o.horizon_s = 3;
+  const PhysicalLimit nominal = find_physical_limit(p, EnvelopeKind::kCgShift, o, 0.05);
+  p.max_forward_V *= 1.5;
+  p.max_backward_V *= 1.5;
+  const PhysicalLimit more = find_physical_limit(p, EnvelopeKind::kCgShift, o, 0.05);
+  EXPECT_GT(nominal.largest_feasible, 0.05);
+  EXPECT_GT(more.largest_feasible, 1.2 * nominal.largest_feasible);
+  EXPECT_LT(nominal.largest_feasible, stall_cg_limit_rad(hardware_plant()));
+}
+
+// No controller beats the physical limit: the LQR (designed from the true
+// values) on the hardware's plant survives a smaller CG shift than the
+// oracle's limit, and the oracle finds that shift feasible.
+TEST(Feasibility, TheLqrsEnvelopeIsWithinThePhysicalLimit) {
+  const workflow::ClosedLoopSetup hw = hardware();
+  const BalanceDesign design = design_balance_controller(hw.design_robot, 0.02, LqrWeights{});
+  SimulationParams sim = hw.sim;
+  sim.drive.switching = false;  // the average drive (with the drop): a faster run
+  double lo = 0, hi = 0.4;
+  while (hi - lo > 0.005) {
+    const double mid = 0.5 * (lo + hi);
+    const bool up = closed_loop_outcome(design, hw.plant_robot, sim,
+                                        envelope_scenario(EnvelopeKind::kCgShift, mid), hw.options)
+                        .stayed_up;
+    (up ? lo : hi) = mid;
+  }
+  ASSERT_GT(lo, 0.02);
+  const FeasibilityPlant p = feasibility_plant(hw.plant_robot, sim);
+  const PhysicalLimit limit = find_physical_limit(p, EnvelopeKind::kCgShift, {}, 0.05);
+  EXPECT_GE(limit.largest_feasible, lo);
+  EXPECT_EQ(
+      solve_feasibility(p, envelope_scenario(EnvelopeKind::kCgShift, lo), {0, 0, 0, 0}).status,
+      FeasibilityStatus::kFeasible);
+}
+
+}  // namespace feasibility_test
+}  // namespace boram
