@@ -7,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
 #include "core/error.hpp"
@@ -190,6 +192,57 @@ TEST(Feasibility, TheLqrsEnvelopeIsWithinThePhysicalLimit) {
   EXPECT_EQ(
       solve_feasibility(p, envelope_scenario(EnvelopeKind::kCgShift, lo), {0, 0, 0, 0}).status,
       FeasibilityStatus::kFeasible);
+}
+
+}  // namespace feasibility_test
+}  // namespace boram
+
+namespace boram {
+namespace feasibility_test {
+
+using testing::run_boram;
+using testing::TempDir;
+using testing::write_text;
+
+// The bundled hardware under gains designed from its own true values: the
+// loop falls after the 0.1 rad CG step, the oracle finds a bounded input
+// that survives it, so the controller is what failed.
+TEST(FeasibilityCli, TheBundledHardwareFallsForWantOfAController) {
+  const std::string hw = source_path("datasets/boram-paper/sim-hardware.toml");
+  const auto r = run_boram({"simulate", hw, "--plant", hw, "--feasibility", "--json"});
+  ASSERT_EQ(r.exit_code, 1) << r.err;  // it fell
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(j["stayed_up"].get<bool>());
+  const nlohmann::json& f = j["feasibility"];
+  EXPECT_EQ(f["status"], "feasible") << f["reason"];
+  EXPECT_LE(f["max_defect"].get<double>(), f["tolerance"].get<double>());
+  EXPECT_LE(f["max_abs_voltage_V"].get<double>(), f["max_forward_V"].get<double>() + 1e-9);
+  EXPECT_NEAR(f["terminal_state"]["theta_rad"].get<double>(), -0.1, 1e-5);
+  EXPECT_TRUE(f["start_from_loop"].get<bool>());
+  EXPECT_GT(f["physical_cg_limit_rad"]["largest_feasible"].get<double>(), 0.1);
+  EXPECT_EQ(j["verdict"]["culprit"], "controller");
+  EXPECT_EQ(j["verdict"]["true_design_stayed_up"], false);
+  EXPECT_TRUE(j["verdict"]["truth_known"].get<bool>());
+}
+
+// The paper's robot stays up: the verdict says so.
+TEST(FeasibilityCli, AStandingLoopSurvives) {
+  const auto r =
+      run_boram({"simulate", source_path("datasets/boram-paper/robot.toml"), "--feasibility"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("Verdict: survived"), std::string::npos) << r.out;
+}
+
+// A theta step too near the end leaves the oracle no horizon: one error line.
+TEST(FeasibilityCli, RefusesAScenarioWithNoHorizon) {
+  TempDir dir;
+  write_text(dir.file("late.toml"), "format = \"boram-scenario/1\"\ntheta_step_time_s = 9.95\n");
+  const auto r = run_boram({"simulate", source_path("datasets/boram-paper/robot.toml"),
+                            "--scenario", dir.file("late.toml"), "--feasibility"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.err.rfind("error: --feasibility: ", 0), 0u) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.out.find("feasible"), std::string::npos) << r.out;
 }
 
 }  // namespace feasibility_test

@@ -26,6 +26,7 @@
 #include "io/trace_csv.hpp"
 #include "workflow/closed_loop.hpp"
 #include "workflow/drive_inverse.hpp"
+#include "workflow/feasibility.hpp"
 
 namespace boram::cli {
 namespace simulate_cmd {
@@ -41,6 +42,7 @@ struct SimulateOptions {
   bool json = false;
   std::string plot;
   bool envelope = false;
+  bool feasibility = false;
   RobustnessOptions robustness;
 };
 
@@ -59,6 +61,92 @@ void print_bound(const char* name, const EnvelopeBound& b, const char* unit) {
     fmt::print("  {:<20} {:.4g} {} (falls at {:.4g})\n", name, b.largest_survived, unit,
                b.smallest_fallen);
   }
+}
+
+nlohmann::json state_json(const std::array<double, 4>& z) {
+  return {{"x_m", z[0]}, {"theta_rad", z[1]}, {"x_dot_m_s", z[2]}, {"theta_dot_rad_s", z[3]}};
+}
+
+nlohmann::json optional_json(const std::optional<bool>& b) {
+  return b ? nlohmann::json(*b) : nlohmann::json(nullptr);
+}
+
+// simulate --feasibility: the oracle's result and the verdict.
+nlohmann::json feasibility_json(const workflow::FeasibilityVerdict& v,
+                                const FeasibilityOptions& o) {
+  const FeasibilityResult& r = v.oracle;
+  nlohmann::json j = {{"status", to_string(r.status)},
+                      {"reason", r.reason},
+                      {"converged", r.converged},
+                      {"max_defect", r.max_defect},
+                      {"terminal_error", r.terminal_error},
+                      {"tolerance", o.tolerance},
+                      {"max_abs_theta_rad", r.max_abs_theta_rad},
+                      {"max_abs_x_dot_m_s", r.max_abs_x_dot_m_s},
+                      {"max_abs_voltage_V", r.max_abs_voltage_V},
+                      {"max_forward_V", r.max_forward_V},
+                      {"max_backward_V", r.max_backward_V},
+                      {"start_s", r.start_s},
+                      {"horizon_s", r.horizon_s},
+                      {"interval_s", r.interval_s},
+                      {"fall_threshold_rad", o.fall_threshold_rad},
+                      {"friction_smoothing_rad_s", o.friction_smoothing_rad_s},
+                      {"start_state", state_json(v.oracle_start)},
+                      {"start_from_loop", v.start_from_loop},
+                      {"terminal_state", state_json(r.terminal_state)},
+                      {"terminal_theta_target_rad", r.terminal_theta_target_rad},
+                      {"iterations", r.iterations},
+                      {"starts", r.starts},
+                      {"solve_time_s", r.solve_time_s},
+                      {"stall_cg_limit_rad", v.stall_cg_limit_rad}};
+  if (v.cg_limit) {
+    const PhysicalLimit& l = *v.cg_limit;
+    j["physical_cg_limit_rad"] = {
+        {"largest_feasible", l.largest_feasible},
+        {"smallest_not_feasible", std::isfinite(l.smallest_not_feasible)
+                                      ? nlohmann::json(l.smallest_not_feasible)
+                                      : nlohmann::json(nullptr)},
+        {"upper_infeasible", l.upper_infeasible},
+        {"capped", l.capped},
+        {"solves", l.solves},
+        {"solve_time_s", l.solve_time_s}};
+  }
+  return j;
+}
+
+void print_feasibility(const workflow::FeasibilityVerdict& v, const Envelope* envelope) {
+  const FeasibilityResult& r = v.oracle;
+  fmt::print(
+      "\nFeasibility (the oracle: any input within [-{:.3g}, {:.3g}] V, from {} at {} s, "
+      "{} s, knots every {} s):\n",
+      r.max_backward_V, r.max_forward_V, v.start_from_loop ? "the loop's state" : "standing still",
+      r.start_s, r.horizon_s, r.interval_s);
+  fmt::print("  status               {}\n", to_string(r.status));
+  fmt::print("  why                  {}\n", r.reason);
+  fmt::print("  peak |theta|         {:.4f} rad, peak |x_dot| {:.4f} m/s, peak |u| {:.2f} V\n",
+             r.max_abs_theta_rad, r.max_abs_x_dot_m_s, r.max_abs_voltage_V);
+  fmt::print(
+      "  defects              {:.3g} (terminal {:.3g}), {} iterations from {} starts, "
+      "{:.2f} s\n",
+      r.max_defect, r.terminal_error, r.iterations, r.starts, r.solve_time_s);
+  if (v.cg_limit) {
+    const PhysicalLimit& l = *v.cg_limit;
+    if (l.capped) {
+      fmt::print("  physical CG limit    at least {:.4g} rad (the search's cap)\n",
+                 l.largest_feasible);
+    } else {
+      fmt::print("  physical CG limit    {:.4g} rad ({} at {:.4g}; {} solves, {:.1f} s)\n",
+                 l.largest_feasible, l.upper_infeasible ? "infeasible" : "undetermined",
+                 l.smallest_not_feasible, l.solves, l.solve_time_s);
+    }
+    if (envelope && envelope->stands_still) {
+      fmt::print("  the LQR's CG bound   {:.4g} rad (the envelope above)\n",
+                 envelope->cg_shift_rad.largest_survived);
+    }
+  }
+  fmt::print("  stall bound          {:.4g} rad (closed form, necessary only)\n",
+             v.stall_cg_limit_rad);
+  fmt::print("Verdict: {}: {}\n", to_string(v.culprit), v.reason);
 }
 
 int run(const SimulateOptions& o) {
@@ -95,6 +183,17 @@ int run(const SimulateOptions& o) {
   }
   std::optional<Envelope> envelope;
   if (o.envelope) envelope = find_envelope(design, plant_robot, sim, options);
+  std::optional<workflow::FeasibilityVerdict> verdict;
+  workflow::FeasibilityRequest feasibility;
+  feasibility.truth_known = !o.plant.empty();
+  if (o.feasibility) {
+    try {
+      verdict = workflow::judge_feasibility(design, weights, params, plant_set, setup, scenario,
+                                            result, feasibility);
+    } catch (const Error& e) {
+      throw Error(fmt::format("--feasibility: {}", e.what()));
+    }
+  }
   std::optional<RobustnessRun> robust;
   if (o.robustness.samples > 0) {
     robust = run_robustness(o.robustness, design, setup, plant_set, scenario);
@@ -145,6 +244,14 @@ int run(const SimulateOptions& o) {
                        {"runs", envelope->runs}};
     }
     if (robust) j["robustness"] = robustness_json(*robust);
+    if (verdict) {
+      j["feasibility"] = feasibility_json(*verdict, feasibility.oracle);
+      j["verdict"] = {{"culprit", to_string(verdict->culprit)},
+                      {"reason", verdict->reason},
+                      {"truth_known", verdict->truth_known},
+                      {"true_design_stayed_up", optional_json(verdict->true_design_stayed_up)},
+                      {"design_model_stayed_up", optional_json(verdict->design_model_stayed_up)}};
+    }
     print_json(j);
   } else {
     fmt::print("Closed loop: {} under the LQR designed for {} (Ts = {} s, gain scale {})\n",
@@ -194,6 +301,7 @@ int run(const SimulateOptions& o) {
       fmt::print("  ({} closed-loop runs)\n", envelope->runs);
     }
     if (robust) print_robustness(*robust);
+    if (verdict) print_feasibility(*verdict, envelope ? &*envelope : nullptr);
   }
   if (!o.output.empty()) announce_written(o.output);
   if (!result.stayed_up) {
@@ -246,6 +354,11 @@ void setup(CLI::App& root, int& exit_code) {
                 "Also find the largest tilt knock, centre-of-gravity shift and push (a 0.2 s "
                 "body-rate pulse) the loop survives, each alone, 1 s after standing still, to 2 %");
   add_robustness_options(*sub, opts->robustness, "the same scenario");
+  sub->add_flag("--feasibility", opts->feasibility,
+                "Also ask the trajectory-optimisation oracle whether any input within the drive's "
+                "voltage limit survives the scenario's theta step on the plant, bisect the largest "
+                "CG shift any bounded input survives, and say which failed: the controller, the "
+                "model (with --plant: the truth) or the physical limit (docs/feasibility.md)");
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }
