@@ -133,6 +133,30 @@ TEST(Feasibility, ShiftPastTheStallLimitIsInfeasible) {
   EXPECT_GT(r.max_defect, 1e-3);
 }
 
+// The evidence that a controller exists where the LQR falls: on the
+// switching hardware plant (PWM periods, slow decay, inductance), the LQR
+// designed from the true values falls after a 0.1 rad CG shift from
+// standing still, while the oracle's trajectory, followed with feedback
+// around it and the drive's inverse, stays up and comes to rest leaning
+// back by the shift.
+TEST(Feasibility, TheOraclesTrajectoryHoldsTheSwitchingPlantWhereTheLqrFalls) {
+  const workflow::ClosedLoopSetup hw = hardware();
+  ASSERT_TRUE(hw.sim.drive.switching);
+  const Scenario s = envelope_scenario(EnvelopeKind::kCgShift, 0.1);
+  const BalanceDesign lqr = design_balance_controller(hw.design_robot, 0.02, LqrWeights{});
+  EXPECT_FALSE(closed_loop_outcome(lqr, hw.plant_robot, hw.sim, s, hw.options).stayed_up);
+  const FeasibilityResult r =
+      solve_feasibility(feasibility_plant(hw.plant_robot, hw.sim), s, {0, 0, 0, 0});
+  ASSERT_EQ(r.status, FeasibilityStatus::kFeasible) << r.reason;
+  const TrackingResult t =
+      track_on_plant(r, s, hw.plant_robot, hw.sim, lqr,
+                     drive_inverse(plant_hbridge(hw.sim), hw.plant_robot.supply_V));
+  EXPECT_TRUE(t.stayed_up);
+  EXPECT_TRUE(t.settled);
+  EXPECT_NEAR(t.final_state[1], -0.1, 0.01);
+  EXPECT_LT(t.max_abs_theta_rad, 0.2);
+}
+
 // A run that cannot converge (one iteration allowed) is never "feasible".
 TEST(Feasibility, NotConvergedIsNeverFeasible) {
   FeasibilityOptions o;
@@ -219,6 +243,7 @@ TEST(FeasibilityCli, TheBundledHardwareFallsForWantOfAController) {
   EXPECT_LE(f["max_abs_voltage_V"].get<double>(), f["max_forward_V"].get<double>() + 1e-9);
   EXPECT_NEAR(f["terminal_state"]["theta_rad"].get<double>(), -0.1, 1e-5);
   EXPECT_TRUE(f["start_from_loop"].get<bool>());
+  EXPECT_TRUE(f["tracked"]["stayed_up"].get<bool>());  // a controller exists on the plant itself
   EXPECT_GT(f["physical_cg_limit_rad"]["largest_feasible"].get<double>(), 0.1);
   EXPECT_EQ(j["verdict"]["culprit"], "controller");
   EXPECT_EQ(j["verdict"]["true_design_stayed_up"], false);

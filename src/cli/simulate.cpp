@@ -99,6 +99,14 @@ nlohmann::json feasibility_json(const workflow::FeasibilityVerdict& v,
                       {"starts", r.starts},
                       {"solve_time_s", r.solve_time_s},
                       {"stall_cg_limit_rad", v.stall_cg_limit_rad}};
+  if (v.tracked) {
+    j["tracked"] = {{"stayed_up", v.tracked->stayed_up},
+                    {"settled", v.tracked->settled},
+                    {"max_abs_theta_rad", v.tracked->max_abs_theta_rad},
+                    {"max_abs_voltage_V", v.tracked->max_abs_voltage_V},
+                    {"final_theta_error_rad", v.tracked->final_theta_error_rad},
+                    {"final_state", state_json(v.tracked->final_state)}};
+  }
   if (v.cg_limit) {
     const PhysicalLimit& l = *v.cg_limit;
     j["physical_cg_limit_rad"] = {
@@ -129,6 +137,14 @@ void print_feasibility(const workflow::FeasibilityVerdict& v, const Envelope* en
       "  defects              {:.3g} (terminal {:.3g}), {} iterations from {} starts, "
       "{:.2f} s\n",
       r.max_defect, r.terminal_error, r.iterations, r.starts, r.solve_time_s);
+  if (v.tracked) {
+    fmt::print(
+        "  on the plant         {} ({}), the trajectory plus LQR feedback: peak |theta| "
+        "{:.4f} rad, |v| asked {:.2f} V, final theta error {:.2g} rad\n",
+        v.tracked->stayed_up ? "stayed up" : "fell", v.tracked->settled ? "settled" : "not settled",
+        v.tracked->max_abs_theta_rad, v.tracked->max_abs_voltage_V,
+        v.tracked->final_theta_error_rad);
+  }
   if (v.cg_limit) {
     const PhysicalLimit& l = *v.cg_limit;
     if (l.capped) {

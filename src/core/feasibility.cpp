@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "core/balance_model.hpp"
+#include "core/drive_inverse.hpp"
 #include "core/drive_model.hpp"
 #include "core/error.hpp"
 
@@ -431,6 +432,80 @@ FeasibilityResult solve_feasibility(const FeasibilityPlant& plant, const Scenari
   out.state = std::move(best.z);
   out.input_V = std::move(best.u);
   return out;
+}
+
+TrackingResult track_on_plant(const FeasibilityResult& traj, const Scenario& scenario,
+                              const RobotParams& robot, const SimulationParams& sim,
+                              const BalanceDesign& feedback, const DriveInverse& inverse) {
+  require(!traj.input_V.empty() && traj.state.size() == traj.input_V.size() + 1,
+          "the trajectory has no intervals", static_cast<double>(traj.input_V.size()));
+  require(std::abs(feedback.ts_s - traj.interval_s) < 1e-9,
+          "the feedback's sample time [s] must be the trajectory's interval", feedback.ts_s);
+  Apparatus apparatus;
+  apparatus.kind = ApparatusKind::kBalance;
+  Plant plant(robot, sim, apparatus);
+  PlantState init;
+  init.x_m = traj.state[0][0];
+  init.theta_rad = traj.state[0][1];
+  init.x_dot_m_s = traj.state[0][2];
+  init.theta_dot_rad_s = traj.state[0][3];
+  plant.set_state(init);
+  TrackingResult out;
+  constexpr int kChunks = 20;  // disturbances looked up every interval / 20
+  for (std::size_t k = 0; k < traj.input_V.size() && !plant.fallen(); ++k) {
+    const PlantState& st = plant.state();
+    const Eigen::Vector4d e(st.x_m - traj.state[k][0], st.theta_rad - traj.state[k][1],
+                            st.x_dot_m_s - traj.state[k][2], st.theta_dot_rad_s - traj.state[k][3]);
+    const double v = traj.input_V[k] - (feedback.K * e)(0);
+    out.max_abs_voltage_V = std::max(out.max_abs_voltage_V, std::abs(v));
+    const double duty = drive_inverse_duty(inverse, v);
+    const DriveInput input = DriveInput::duties(duty, duty);
+    const double t0 = traj.t_s[k], h = (traj.t_s[k + 1] - t0) / kChunks;
+    for (int c = 0; c < kChunks && !plant.fallen(); ++c) {
+      const ScenarioDisturbance d = scenario_disturbance(scenario, t0 + (c + 0.5) * h);
+      plant.set_cg_offset(d.cg_offset_rad);
+      plant.set_body_rate_disturbance(d.body_rate_rad_s);
+      plant.step(h, input);
+      out.max_abs_theta_rad = std::max(out.max_abs_theta_rad, std::abs(plant.state().theta_rad));
+    }
+  }
+  // Then the same feedback holds the terminal knot for kTrackingHold_s, the
+  // centre of gravity where the scenario left it, no more pulses.
+  const std::array<double, 4>& end = traj.state.back();
+  const double cg_end = scenario_disturbance(scenario, traj.t_s.back()).cg_offset_rad;
+  plant.set_cg_offset(cg_end);
+  plant.set_body_rate_disturbance(0);
+  const auto hold = static_cast<long>(std::lround(kTrackingHold_s / traj.interval_s));
+  for (long k = 0; k < hold && !plant.fallen(); ++k) {
+    const PlantState& st = plant.state();
+    const Eigen::Vector4d e(st.x_m - end[0], st.theta_rad - end[1], st.x_dot_m_s - end[2],
+                            st.theta_dot_rad_s - end[3]);
+    const double v = -(feedback.K * e)(0);
+    out.max_abs_voltage_V = std::max(out.max_abs_voltage_V, std::abs(v));
+    const double duty = drive_inverse_duty(inverse, v);
+    plant.step(traj.interval_s, DriveInput::duties(duty, duty));
+    out.max_abs_theta_rad = std::max(out.max_abs_theta_rad, std::abs(plant.state().theta_rad));
+  }
+  const PlantState& f = plant.state();
+  out.stayed_up = !plant.fallen();
+  out.final_state = {f.x_m, f.theta_rad, f.x_dot_m_s, f.theta_dot_rad_s};
+  out.final_theta_error_rad = f.theta_rad - traj.terminal_theta_target_rad;
+  out.settled = out.stayed_up && std::abs(out.final_theta_error_rad) < 0.01 &&
+                std::abs(f.x_dot_m_s) < 0.01 && std::abs(f.theta_dot_rad_s) < 0.05;
+  return out;
+}
+
+HBridge plant_hbridge(const SimulationParams& sim) {
+  if (sim.drive.averaged_hbridge && !sim.drive.switching) return sim.drive.hbridge;
+  HBridge h;
+  h.decay = sim.drive.slow_decay ? DecayMode::kSlow : DecayMode::kFast;
+  h.driver_drop_V = sim.drive.driver_drop_V;
+  h.diode_drop_V = sim.drive.diode_drop_V;
+  h.drop_asymmetry_V = sim.drive.drop_asymmetry_V;
+  // The average model (no switching) carries no current with the enable pin
+  // low: the inverse without inductance (offset 0, gain 1 / V_on).
+  h.inductance_H = sim.drive.switching ? sim.drive.inductance_H : 0;
+  return h;
 }
 
 PhysicalLimit find_physical_limit(const FeasibilityPlant& plant, EnvelopeKind kind,

@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "core/closed_loop.hpp"
+#include "core/drive_inverse.hpp"
 #include "core/envelope.hpp"
 #include "core/plant.hpp"
 #include "core/robot.hpp"
@@ -123,6 +124,34 @@ std::array<double, 4> feasibility_derivative(const FeasibilityPlant& plant,
                                              const std::array<double, 4>& z, double u_V,
                                              double cg_offset_rad, double body_rate_rad_s,
                                              double friction_smoothing_rad_s);
+
+// The oracle's trajectory run on a plant (core/plant.hpp, e.g. the switching
+// L293D the oracle averages out): a controller that exists, feedforward plus
+// feedback, v = u_k - K (z - z_k) with z_k and u_k the knot and input of the
+// sample's interval and K `feedback`'s gains (its ts_s must be the oracle's
+// interval), the state measured exactly, the duty by `inverse` (the
+// drive's inverse as the firmware applies it; plant_hbridge gives the
+// plant's own drive). It starts at the trajectory's first knot and runs its horizon with
+// the scenario's disturbances, then holds the terminal knot with the same
+// feedback for kTrackingHold_s (the shifted centre of gravity, no pulses).
+inline constexpr double kTrackingHold_s = 6.0;
+struct TrackingResult {
+  bool stayed_up = true;
+  double max_abs_theta_rad = 0;
+  double max_abs_voltage_V = 0;         // commanded, before the duty's clamp
+  std::array<double, 4> final_state{};  // x, theta, x_dot, theta_dot
+  double final_theta_error_rad = 0;     // theta - the trajectory's terminal target
+  bool settled = false;                 // within 0.01 rad, 0.01 m/s and 0.05 rad/s after the hold
+};
+TrackingResult track_on_plant(const FeasibilityResult& trajectory, const Scenario& scenario,
+                              const RobotParams& plant_robot, const SimulationParams& sim,
+                              const BalanceDesign& feedback, const DriveInverse& inverse);
+
+// The plant's drive (SimulationParams, core/plant.hpp) as core/drive_model's
+// HBridge, for its inverse (core/drive_inverse.hpp): the switching L293D's
+// decay, drops and inductance, the averaged H-bridge as it is, or the average
+// model (no inductance).
+HBridge plant_hbridge(const SimulationParams& sim);
 
 // The physical limit: the largest disturbance of `kind`
 // (envelope_scenario's contract: from standing still, alone, 1 s into an

@@ -54,6 +54,18 @@ FeasibilityVerdict judge_feasibility(const BalanceDesign& design, const LqrWeigh
     v.start_from_loop = true;
   }
   v.oracle = solve_feasibility(plant, scenario, v.oracle_start, request.oracle);
+  if (v.oracle.status == FeasibilityStatus::kFeasible) {
+    try {
+      const BalanceDesign feedback =
+          design_balance_controller(setup.plant_robot, v.oracle.interval_s, LqrWeights{});
+      const DriveInverse inverse =
+          drive_inverse(plant_hbridge(setup.sim), setup.plant_robot.supply_V);
+      v.tracked =
+          track_on_plant(v.oracle, scenario, setup.plant_robot, setup.sim, feedback, inverse);
+    } catch (const Error&) {
+      v.tracked.reset();  // no feedback designable on the plant's values: the oracle alone
+    }
+  }
   if (request.physical_limit) {
     v.cg_limit = find_physical_limit(plant, EnvelopeKind::kCgShift, request.oracle);
   }
@@ -113,6 +125,16 @@ FeasibilityVerdict judge_feasibility(const BalanceDesign& design, const LqrWeigh
   }
   v.culprit = Culprit::kController;
   v.reason = fmt::format("{}, but {}", fell, feasible);
+  if (v.tracked) {
+    v.reason += v.tracked->stayed_up
+                    ? fmt::format(
+                          "; that trajectory with LQR feedback around it stays up on the "
+                          "plant itself{} (peak |theta| {:.3f} rad): a controller exists",
+                          v.tracked->settled ? " and settles" : " (not settled)",
+                          v.tracked->max_abs_theta_rad)
+                    : "; followed on the plant itself with LQR feedback around it, it falls (the "
+                      "oracle's averaged drive is not the plant's)";
+  }
   if (v.true_design_stayed_up.has_value()) {
     v.reason += "; the LQR designed from the plant's own values falls too";
   }

@@ -51,6 +51,10 @@ struct FeasibilityVerdict {
   std::optional<bool> true_design_stayed_up;
   // The designed loop on its own design model.
   std::optional<bool> design_model_stayed_up;
+  // A feasible trajectory followed on the plant itself (its switching drive
+  // and all): feedforward plus the LQR designed on the plant's values at the
+  // oracle's interval (track_on_plant).
+  std::optional<TrackingResult> tracked;
   std::optional<PhysicalLimit> cg_limit;  // rad
   double stall_cg_limit_rad = 0;          // the closed-form necessary bound
 };
