@@ -13,6 +13,9 @@
 #   7. gains               -> the balancing firmware's header, with margins (section 8.2)
 #   8. simulate            -> the section 10 scenario on the nonlinear plant, and on 200
 #                             plants drawn within the fit's error bars
+#  8b. simulate --feasibility -> on the hardware behind the logs: does any input within the
+#                             supply survive the scenario (a trajectory-optimisation oracle),
+#                             and which failed: the controller, the model or the physical limit
 #   9. the firmware        -> built from that header, run in simavr on the true hardware model,
 #                             and its envelope there (the largest knock, shift and push it survives)
 #  10. report              -> out/report/report.html, with the host loop's envelope
@@ -79,6 +82,16 @@ if "$boram" simulate "$robot" "$out/identified.toml" -o "$out/closed_loop.csv" -
 else
   verdict="fell: the gains do not hold this robot through the scenario (report above)"
 fi
+step "8b. boram simulate --feasibility (on the hardware behind the logs: which failed, the controller, the model or the physical limit?)"
+# The same gains on sim-hardware.toml (the truth), the oracle of
+# docs/feasibility.md on that plant from the loop's state at the CG step, and
+# the same LQR designed from the true values: the verdict names the culprit.
+feasibility_out=$("$boram" simulate "$robot" "$out/identified.toml" --plant "$data/sim-hardware.toml" \
+  --feasibility) || true
+printf '%s\n' "$feasibility_out"
+feasibility_verdict=$(printf '%s\n' "$feasibility_out" | sed -n 's/^Verdict: //p')
+[[ -n "$feasibility_verdict" ]] || feasibility_verdict="none (simulate --feasibility failed, see above)"
+
 step "9. the compiled firmware with that header, in simavr on the hardware behind the logs"
 # The balancing firmware built from out/boram_gains.h (the scenario build:
 # it makes the section 10 reference step itself) runs in boram-simrig against
@@ -112,3 +125,4 @@ step "10. boram report (one HTML page: figures, every value with its uncertainty
 printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nfirmware, simavr:  %s (trace %s)\nreport:            %s\n' \
   "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv" \
   "$firmware_verdict" "$out/firmware_trace.csv" "$out/report/report.html"
+printf 'which failed:      %s\n' "$feasibility_verdict"
