@@ -19,6 +19,7 @@
 #   9. the firmware        -> built from that header, run in simavr on the true hardware model,
 #                             and its envelope there (the largest knock, shift and push it survives)
 #  10. report              -> out/report/report.html, with the host loop's envelope
+#                             and the verdict of 8b (which failed)
 # Identified values go to out/identified.toml, layered after the hand-measured
 # robot file; the header goes to out/boram_gains.h.
 set -euo pipefail
@@ -120,7 +121,7 @@ step "10. boram report (one HTML page: figures, every value with its uncertainty
   "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
   "$data/torque-speed-31370-backward.csv" "$data/validation.csv" \
   "$data/swing.csv" "$data/swing-added.csv" \
-  --robustness 200 --envelope -o "$out/report"
+  --robustness 200 --envelope --feasibility --plant "$data/sim-hardware.toml" -o "$out/report"
 
 printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nfirmware, simavr:  %s (trace %s)\nreport:            %s\n' \
   "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv" \

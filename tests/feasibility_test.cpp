@@ -270,5 +270,21 @@ TEST(FeasibilityCli, RefusesAScenarioWithNoHorizon) {
   EXPECT_EQ(r.out.find("feasible"), std::string::npos) << r.out;
 }
 
+// The report says the same: the verdict box and the section.
+TEST(FeasibilityCli, TheReportNamesWhatFailed) {
+  TempDir dir;
+  const std::string paper = source_path("datasets/boram-paper/robot.toml");
+  const std::string hw = source_path("datasets/boram-paper/sim-hardware.toml");
+  auto r = run_boram({"report", hw, "--feasibility", "--plant", hw, "-o", dir.file("r")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string page = testing::read_text(dir.file("r") + "/report.html");
+  EXPECT_NE(page.find("id=\"feasibility\""), std::string::npos);
+  EXPECT_NE(page.find("Which failed (on the plant): controller"), std::string::npos);
+  EXPECT_NE(page.find("parameters (--plant)"), std::string::npos);
+  // --plant means nothing without --feasibility: a usage error.
+  r = run_boram({"report", paper, "--plant", hw, "-o", dir.file("s")});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+}
+
 }  // namespace feasibility_test
 }  // namespace boram

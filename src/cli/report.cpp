@@ -34,6 +34,7 @@
 #include "workflow/closed_loop.hpp"
 #include "workflow/compare_pwm.hpp"
 #include "workflow/drop_weight.hpp"
+#include "workflow/feasibility.hpp"
 #include "workflow/motor_model.hpp"
 #include "workflow/swing.hpp"
 #include "workflow/torque_speed.hpp"
@@ -45,6 +46,8 @@ struct ReportOptions {
   std::vector<std::string> files;
   std::string firmware_trace;
   bool envelope = false;
+  bool feasibility = false;
+  std::vector<std::string> plant;
   std::string output_dir;
   LqrOptions lqr;
   RobustnessOptions robustness;
@@ -372,8 +375,10 @@ int run(const ReportOptions& o) {
         r.stayed_up, r.samples.size());
     page.sections.push_back(report::robustness_section(r, robust.seed));
   }
+  std::optional<Envelope> envelope;
   if (o.envelope) {
-    const Envelope e = find_envelope(design, setup.plant_robot, setup.sim, setup.options);
+    envelope = find_envelope(design, setup.plant_robot, setup.sim, setup.options);
+    const Envelope& e = *envelope;
     page.sections.push_back(report::envelope_section(e, scenario));
     if (e.stands_still) {
       page.verdict.text += fmt::format(
@@ -382,6 +387,48 @@ int run(const ReportOptions& o) {
           e.tilt_rad.largest_survived, e.cg_shift_rad.largest_survived,
           e.push_rad_s.largest_survived);
     }
+  }
+  if (o.feasibility) {
+    // The same verdict as `simulate --feasibility`, on the --plant files (the
+    // truth) layered on the design's when given, else on the design's model.
+    ParamSet plant_set = params;
+    if (!o.plant.empty()) {
+      ParamSet extra = ParamSet::load(o.plant);
+      print_warnings(extra.warnings());
+      plant_set.merge(extra);
+      for (const std::string& path : o.plant) {
+        const std::string bytes = read_file(path);
+        report::InputFile f;
+        f.path = path;
+        f.kind = "parameters (--plant)";
+        f.bytes = bytes.size();
+        f.sha256 = sha256_hex(bytes);
+        page.inputs.push_back(f);
+      }
+    }
+    const workflow::ClosedLoopSetup truth = workflow::closed_loop_setup(params, plant_set);
+    const ClosedLoopResult on_plant =
+        o.plant.empty()
+            ? sim
+            : simulate_closed_loop(design, truth.plant_robot, truth.sim, scenario, truth.options);
+    workflow::FeasibilityRequest request;
+    request.truth_known = !o.plant.empty();
+    workflow::FeasibilityVerdict v;
+    try {
+      v = workflow::judge_feasibility(design, weights, params, plant_set, truth, scenario, on_plant,
+                                      request);
+    } catch (const Error& e) {
+      throw Error(fmt::format("--feasibility: {}", e.what()));
+    }
+    page.verdict.text +=
+        fmt::format(" Which failed{}: {}: {}.",
+                    o.plant.empty() ? " (on the design's model)" : " (on the plant)",
+                    workflow::to_string(v.culprit), v.reason);
+    page.sections.push_back(report::feasibility_section(
+        v.oracle, v.tracked ? &*v.tracked : nullptr, v.cg_limit ? &*v.cg_limit : nullptr,
+        v.stall_cg_limit_rad, envelope ? &*envelope : nullptr,
+        o.plant.empty() ? "the design's model" : "the plant " + plant_set.files(),
+        workflow::to_string(v.culprit), v.reason));
   }
   if (!o.firmware_trace.empty()) {
     const std::string bytes = read_file(o.firmware_trace);
@@ -451,6 +498,14 @@ void setup(CLI::App& root, int& exit_code) {
   sub->add_flag("--envelope", opts->envelope,
                 "Add the envelope: the largest tilt knock, centre-of-gravity shift and push the "
                 "loop survives, each alone (as simulate --envelope), against the scenario's step");
+  CLI::Option* feasibility =
+      sub->add_flag("--feasibility", opts->feasibility,
+                    "Add the feasibility section and say in the verdict which failed: the "
+                    "controller, the model or the physical limit (as simulate --feasibility)");
+  reads_files(sub->add_option("--plant", opts->plant,
+                              "With --feasibility: parameter files layered on top for the plant "
+                              "(the truth of a simulated robot, e.g. sim-hardware.toml)")
+                  ->needs(feasibility));
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }

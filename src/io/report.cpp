@@ -710,6 +710,56 @@ Section robustness_section(const RobustnessResult& r, std::uint64_t seed) {
   return s;
 }
 
+Section feasibility_section(const FeasibilityResult& r, const TrackingResult* tracked,
+                            const PhysicalLimit* cg_limit, double stall_cg_limit_rad,
+                            const Envelope* envelope, const std::string& plant,
+                            const std::string& culprit, const std::string& reason) {
+  Section s;
+  s.id = "feasibility";
+  s.title = "Feasibility: which failed (boram simulate --feasibility)";
+  s.paragraphs.push_back(fmt::format(
+      "A trajectory-optimisation oracle (Ceres, multiple shooting, docs/feasibility.md) on {}: "
+      "is there any input within the drive's limit [-{}, {}] V, held for {} s at a time, that "
+      "keeps the robot up from the scenario's theta step at {} s for {} s and brings it to rest "
+      "leaning back to θ = {} rad? Answer: {}. {}",
+      plant, num(r.max_backward_V), num(r.max_forward_V), num(r.interval_s), num(r.start_s),
+      num(r.horizon_s), num(r.terminal_theta_target_rad), to_string(r.status), r.reason));
+  Table t;
+  t.caption = "The oracle";
+  t.header = {"quantity", "value", "unit"};
+  t.numeric = {false, true, false};
+  t.rows.push_back({"status", to_string(r.status), ""});
+  t.rows.push_back({"largest defect (the trajectory against the dynamics)", num(r.max_defect),
+                    "m, rad, m/s, rad/s"});
+  t.rows.push_back({"terminal residual", num(r.terminal_error), "rad, m/s, rad/s, V"});
+  t.rows.push_back({"peak |θ|", num(r.max_abs_theta_rad), "rad"});
+  t.rows.push_back({"peak |ẋ|", num(r.max_abs_x_dot_m_s), "m/s"});
+  t.rows.push_back({"peak |u|", num(r.max_abs_voltage_V), "V"});
+  t.rows.push_back({"iterations (starts)", fmt::format("{} ({})", r.iterations, r.starts), ""});
+  t.rows.push_back({"solve time", num(r.solve_time_s), "s"});
+  if (tracked) {
+    t.rows.push_back({"followed on the plant with LQR feedback",
+                      tracked->stayed_up
+                          ? (tracked->settled ? "stays up, settles" : "stays up, not settled")
+                          : "falls",
+                      ""});
+  }
+  if (cg_limit) {
+    t.rows.push_back({"physical limit: largest CG shift any bounded input survives",
+                      cg_limit->capped ? "at least " + num(cg_limit->largest_feasible)
+                                       : num(cg_limit->largest_feasible),
+                      "rad"});
+  }
+  if (envelope && envelope->stands_still) {
+    t.rows.push_back({"the LQR's envelope: largest CG shift survived (the design model)",
+                      num(envelope->cg_shift_rad.largest_survived), "rad"});
+  }
+  t.rows.push_back({"closed-form stall bound (necessary only)", num(stall_cg_limit_rad), "rad"});
+  s.tables.push_back(t);
+  s.paragraphs.push_back(fmt::format("Which failed: {}. {}", culprit, reason));
+  return s;
+}
+
 Section envelope_section(const Envelope& e, const Scenario& scenario) {
   Section s;
   s.id = "envelope";

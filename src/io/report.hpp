@@ -18,6 +18,7 @@
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
 #include "core/envelope.hpp"
+#include "core/feasibility.hpp"
 #include "core/motor_model_fit.hpp"
 #include "core/robustness.hpp"
 #include "core/swing.hpp"
@@ -170,6 +171,16 @@ Section robustness_section(const RobustnessResult& result, std::uint64_t seed);
 // survives (core/envelope.hpp), set against the scenario's own
 // centre-of-gravity step or tilt knock `scenario`.
 Section envelope_section(const Envelope& envelope, const Scenario& scenario);
+
+// `--feasibility` (docs/feasibility.md): the trajectory-optimisation
+// oracle's answer on the plant (`plant` names it), the trajectory followed
+// on the plant (may be null), the physical centre-of-gravity limit (may be
+// null) beside the closed form and the LQR's envelope bound (may be null),
+// and the verdict: which failed (`culprit`) and why.
+Section feasibility_section(const FeasibilityResult& oracle, const TrackingResult* tracked,
+                            const PhysicalLimit* cg_limit, double stall_cg_limit_rad,
+                            const Envelope* envelope, const std::string& plant,
+                            const std::string& culprit, const std::string& reason);
 
 // The compiled firmware's run in simavr (`boram-simrig --trace`, the file
 // `trace`) beside the host simulation `host` of the same scenario.
