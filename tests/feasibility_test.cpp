@@ -82,7 +82,8 @@ TEST(Feasibility, SmallShiftIsFeasibleAndThePlantConfirmsTheTrajectory) {
   ASSERT_EQ(r.status, FeasibilityStatus::kFeasible) << r.reason;
   EXPECT_TRUE(r.converged);
   EXPECT_LE(r.max_defect, o.tolerance);
-  EXPECT_NEAR(r.terminal_state[1], -0.03, 1e-5);
+  EXPECT_NEAR(r.terminal_state[1], -0.03, o.terminal_theta_rad + 1e-12);  // the terminal box
+  EXPECT_LE(std::abs(r.terminal_state[2]), o.terminal_x_dot_m_s + 1e-12);
   EXPECT_LE(r.max_abs_voltage_V, 8.0 + 1e-9);
   ASSERT_EQ(r.state.size(), r.input_V.size() + 1);
 
@@ -157,13 +158,15 @@ TEST(Feasibility, TheOraclesTrajectoryHoldsTheSwitchingPlantWhereTheLqrFalls) {
   EXPECT_LT(t.max_abs_theta_rad, 0.2);
 }
 
-// A run that cannot converge (one iteration allowed) is never "feasible".
+// A run that cannot converge (one iteration allowed) is never "feasible",
+// nor "infeasible": 0.25 rad is past what the LQR rollouts that start the
+// solver survive, so only the solver could show it feasible.
 TEST(Feasibility, NotConvergedIsNeverFeasible) {
   FeasibilityOptions o;
   o.max_iterations = 1;
-  const FeasibilityResult r = solve_feasibility(hardware_plant(), cg_shift(0.1), {0, 0, 0, 0}, o);
-  EXPECT_NE(r.status, FeasibilityStatus::kFeasible) << r.reason;
-  EXPECT_NE(r.status, FeasibilityStatus::kInfeasible) << r.reason;
+  const FeasibilityResult r = solve_feasibility(hardware_plant(), cg_shift(0.25), {0, 0, 0, 0}, o);
+  EXPECT_FALSE(r.converged);
+  EXPECT_EQ(r.status, FeasibilityStatus::kUndetermined) << r.reason;
 }
 
 TEST(Feasibility, RefusesUnusableOptions) {
@@ -183,7 +186,7 @@ TEST(Feasibility, RefusesUnusableOptions) {
 TEST(Feasibility, PhysicalLimitGrowsWithTheSupply) {
   FeasibilityPlant p = hardware_plant();
   FeasibilityOptions o;
-  o.horizon_s = 3;
+  o.horizon_s = 0;  // the envelope contract's 7 s
   const PhysicalLimit nominal = find_physical_limit(p, EnvelopeKind::kCgShift, o, 0.05);
   p.max_forward_V *= 1.5;
   p.max_backward_V *= 1.5;
@@ -241,7 +244,7 @@ TEST(FeasibilityCli, TheBundledHardwareFallsForWantOfAController) {
   EXPECT_EQ(f["status"], "feasible") << f["reason"];
   EXPECT_LE(f["max_defect"].get<double>(), f["tolerance"].get<double>());
   EXPECT_LE(f["max_abs_voltage_V"].get<double>(), f["max_forward_V"].get<double>() + 1e-9);
-  EXPECT_NEAR(f["terminal_state"]["theta_rad"].get<double>(), -0.1, 1e-5);
+  EXPECT_NEAR(f["terminal_state"]["theta_rad"].get<double>(), -0.1, 0.01 + 1e-12);
   EXPECT_TRUE(f["start_from_loop"].get<bool>());
   EXPECT_TRUE(f["tracked"]["stayed_up"].get<bool>());  // a controller exists on the plant itself
   EXPECT_GT(f["physical_cg_limit_rad"]["largest_feasible"].get<double>(), 0.1);

@@ -122,7 +122,7 @@ struct InputCost {
 struct Attempt {
   std::vector<std::array<double, 4>> z;
   std::vector<double> u;
-  double max_defect = 0, terminal_error = 0;
+  double max_defect = 0, terminal_error = 0, outside_box = 0;
   bool converged = false;
   int iterations = 0;
   double time_s = 0;
@@ -145,8 +145,9 @@ struct Setup {
   const FeasibilityPlant* plant;
   std::vector<std::vector<StepDisturbance>> dist;  // per interval
   double h = 0, ws = 0, target = 0, theta_max = 0;
-  double interval = 0;  // knot spacing
-  std::size_t n = 0;    // intervals
+  double interval = 0;          // knot spacing
+  std::array<double, 3> box{};  // the terminal box: theta - target, x_dot, theta_dot
+  std::size_t n = 0;            // intervals
 };
 
 // Evaluates the defects and the terminal residuals in SI units.
@@ -160,12 +161,40 @@ void measure(const Setup& s, Attempt& a) {
     }
   }
   const std::array<double, 4>& e = a.z[s.n];
-  a.terminal_error =
-      std::max({std::abs(e[1] - s.target), std::abs(e[2]), std::abs(e[3]), std::abs(a.u[s.n - 1])});
+  a.terminal_error = std::max({std::abs(e[1] - s.target), std::abs(e[2]), std::abs(e[3])});
+  // Outside the terminal box (the bounds hold it; a guard all the same).
+  a.outside_box = std::max({std::abs(e[1] - s.target) - s.box[0], std::abs(e[2]) - s.box[1],
+                            std::abs(e[3]) - s.box[2], 0.0});
 }
 
+// Puts a start within the bounds (Ceres starts inside them).
+void clamp_to_bounds(const Setup& s, Attempt& a) {
+  for (std::size_t i = 1; i <= s.n; ++i) {
+    a.z[i][1] = std::clamp(a.z[i][1], -s.theta_max, s.theta_max);
+  }
+  for (double& u : a.u) u = std::clamp(u, -s.plant->max_backward_V, s.plant->max_forward_V);
+  std::array<double, 4>& e = a.z[s.n];
+  e[1] = std::clamp(e[1], s.target - s.box[0], s.target + s.box[0]);
+  e[2] = std::clamp(e[2], -s.box[1], s.box[1]);
+  e[3] = std::clamp(e[3], -s.box[2], s.box[2]);
+}
+
+// One start: first the defects alone from the start itself (a rollout obeys
+// the dynamics already: only the terminal box may be missing), then, when
+// that is not feasible, the regularised solve and the defects again.
 void solve_attempt(const Setup& s, const FeasibilityOptions& o, Attempt& a) {
-  for (int phase = 0; phase < 2; ++phase) {
+  clamp_to_bounds(s, a);
+  const Attempt start = a;
+  for (int phase = 1; phase < 4; ++phase) {
+    if (phase == 2) {
+      measure(s, a);
+      if (a.converged && std::max(a.max_defect, a.outside_box) <= o.tolerance) return;
+      const int iterations = a.iterations;
+      const double time_s = a.time_s;
+      a = start;  // the regularised solve from the start again
+      a.iterations = iterations;
+      a.time_s = time_s;
+    }
     ceres::Problem problem;
     for (std::size_t i = 0; i < s.n; ++i) {
       auto* cost = new ceres::AutoDiffCostFunction<Defect, 4, 4, 1, 4>(
@@ -174,10 +203,12 @@ void solve_attempt(const Setup& s, const FeasibilityOptions& o, Attempt& a) {
       problem.SetParameterLowerBound(&a.u[i], 0, -s.plant->max_backward_V);
       problem.SetParameterUpperBound(&a.u[i], 0, s.plant->max_forward_V);
     }
-    problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<Terminal, 4, 4, 1>(new Terminal{s.target}), nullptr,
-        a.z[s.n].data(), &a.u[s.n - 1]);
-    if (phase == 0 && o.input_weight > 0) {
+    if (phase == 2) {  // towards exact rest; the second solve keeps the box only
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<Terminal, 4, 4, 1>(new Terminal{s.target}), nullptr,
+          a.z[s.n].data(), &a.u[s.n - 1]);
+    }
+    if (phase == 2 && o.input_weight > 0) {
       const double w = o.input_weight / std::max(s.plant->max_forward_V, 1e-9);
       for (std::size_t i = 0; i + 1 < s.n; ++i) {
         problem.AddResidualBlock(
@@ -190,6 +221,13 @@ void solve_attempt(const Setup& s, const FeasibilityOptions& o, Attempt& a) {
       problem.SetParameterLowerBound(a.z[i].data(), 1, -s.theta_max);
       problem.SetParameterUpperBound(a.z[i].data(), 1, s.theta_max);
     }
+    double* end = a.z[s.n].data();
+    problem.SetParameterLowerBound(end, 1, std::max(s.target - s.box[0], -s.theta_max));
+    problem.SetParameterUpperBound(end, 1, std::min(s.target + s.box[0], s.theta_max));
+    problem.SetParameterLowerBound(end, 2, -s.box[1]);
+    problem.SetParameterUpperBound(end, 2, s.box[1]);
+    problem.SetParameterLowerBound(end, 3, -s.box[2]);
+    problem.SetParameterUpperBound(end, 3, s.box[2]);
     ceres::Solver::Summary summary;
     ceres::Solve(solver_options(o.max_iterations), &problem, &summary);
     a.iterations += static_cast<int>(summary.iterations.size());
@@ -202,7 +240,7 @@ void solve_attempt(const Setup& s, const FeasibilityOptions& o, Attempt& a) {
 // A start from a rollout of the saturated LQR designed (core/balance_model)
 // on the oracle's robot about the shifted equilibrium, knots clamped to the
 // fall threshold; or, when that cannot be designed, standing still.
-Attempt lqr_guess(const Setup& s, const std::array<double, 4>& z0) {
+Attempt lqr_guess(const Setup& s, const std::array<double, 4>& z0, const Eigen::Vector4d& weight) {
   Attempt a;
   a.z.assign(s.n + 1, z0);
   a.u.assign(s.n, 0.0);
@@ -212,14 +250,16 @@ Attempt lqr_guess(const Setup& s, const std::array<double, 4>& z0) {
   BalanceDesign design;
   try {
     LqrWeights w;
-    w.q = Eigen::Vector4d(1, 100, 1, 1);
+    w.q = weight;
     design = design_balance_controller(q, s.interval, w);
   } catch (const Error&) {
     return a;
   }
   std::array<double, 4> z = z0;
   for (std::size_t i = 0; i < s.n; ++i) {
-    const Eigen::Vector4d e(0, z[1] - s.target, z[2], z[3]);
+    // The rate as a gyro sees it: with the scenario's body-rate pulse.
+    const Eigen::Vector4d e(z[0] - z0[0], z[1] - s.target, z[2],
+                            z[3] + s.dist[i].front().body_rate);
     const double u =
         std::clamp(-(design.K * e)(0), -s.plant->max_backward_V, s.plant->max_forward_V);
     a.u[i] = u;
@@ -363,6 +403,7 @@ FeasibilityResult solve_feasibility(const FeasibilityPlant& plant, const Scenari
     }
   }
   s.target = -scenario_disturbance(scenario, t0 + horizon).cg_offset_rad;
+  s.box = {o.terminal_theta_rad, o.terminal_x_dot_m_s, o.terminal_theta_dot_rad_s};
   std::array<double, 4> z0 = z_before;
   if (scenario.theta_step_kind == ThetaStepKind::kTilt) z0[1] += scenario.theta_step_rad;
 
@@ -382,9 +423,14 @@ FeasibilityResult solve_feasibility(const FeasibilityPlant& plant, const Scenari
 
   Attempt best;
   bool have_best = false, all_converged = true;
-  auto violation = [](const Attempt& a) { return std::max(a.max_defect, a.terminal_error); };
-  for (int start = 0; start < 2; ++start) {
-    Attempt a = start == 0 ? lqr_guess(s, z0) : ramp_guess(s, z0);
+  auto violation = [](const Attempt& a) { return std::max(a.max_defect, a.outside_box); };
+  // Rollouts of LQRs of three weightings (the default first: what a designed
+  // loop would do), then a ramp.
+  const std::array<Eigen::Vector4d, 3> weights = {Eigen::Vector4d(100, 100, 1, 1),
+                                                  Eigen::Vector4d(1, 100, 1, 1),
+                                                  Eigen::Vector4d(10, 1000, 1, 10)};
+  for (std::size_t start = 0; start <= weights.size(); ++start) {
+    Attempt a = start < weights.size() ? lqr_guess(s, z0, weights[start]) : ramp_guess(s, z0);
     solve_attempt(s, o, a);
     ++out.starts;
     out.iterations += a.iterations;
@@ -400,18 +446,20 @@ FeasibilityResult solve_feasibility(const FeasibilityPlant& plant, const Scenari
   out.max_defect = best.max_defect;
   out.terminal_error = best.terminal_error;
   const double v = violation(best);
-  if (v <= o.tolerance && std::isfinite(v)) {
+  if (v <= o.tolerance && std::isfinite(v) && best.converged) {
     out.status = FeasibilityStatus::kFeasible;
     out.reason = fmt::format(
-        "an input within [-{:.3g}, {:.3g}] V brings the robot to rest at theta = {:.4g} rad; "
-        "defects and terminal residuals at most {:.2g} (tolerance {:.2g})",
-        plant.max_backward_V, plant.max_forward_V, s.target, v, o.tolerance);
+        "an input within [-{:.3g}, {:.3g}] V brings the robot nearly to rest at theta = {:.4g} "
+        "rad (within {:.3g} rad, {:.3g} m/s, {:.3g} rad/s); defects at most {:.2g} (tolerance "
+        "{:.2g})",
+        plant.max_backward_V, plant.max_forward_V, s.target, s.box[0], s.box[1], s.box[2], v,
+        o.tolerance);
   } else if (all_converged && v > o.infeasible_above) {
     out.status = FeasibilityStatus::kInfeasible;
     out.reason = fmt::format(
-        "from {} starts the solver converged to trajectories that violate the dynamics or the "
-        "rest at theta = {:.4g} rad by {:.3g} at best (> {:.2g}): no input within [-{:.3g}, "
-        "{:.3g}] V found that keeps |theta| < {} rad",
+        "from {} starts the solver converged to trajectories that violate the dynamics on the "
+        "way to rest at theta = {:.4g} rad by {:.3g} at best (> {:.2g}): no input within "
+        "[-{:.3g}, {:.3g}] V found that keeps |theta| < {} rad",
         out.starts, s.target, v, o.infeasible_above, plant.max_backward_V, plant.max_forward_V,
         o.fall_threshold_rad);
   } else {
@@ -469,9 +517,10 @@ TrackingResult track_on_plant(const FeasibilityResult& traj, const Scenario& sce
       out.max_abs_theta_rad = std::max(out.max_abs_theta_rad, std::abs(plant.state().theta_rad));
     }
   }
-  // Then the same feedback holds the terminal knot for kTrackingHold_s, the
+  // Then the same feedback holds the rest at the shifted equilibrium (the last
+  // knot's x) for kTrackingHold_s, the
   // centre of gravity where the scenario left it, no more pulses.
-  const std::array<double, 4>& end = traj.state.back();
+  const std::array<double, 4> end = {traj.state.back()[0], traj.terminal_theta_target_rad, 0, 0};
   const double cg_end = scenario_disturbance(scenario, traj.t_s.back()).cg_offset_rad;
   plant.set_cg_offset(cg_end);
   plant.set_body_rate_disturbance(0);

@@ -18,12 +18,13 @@
 // Multiple shooting: the states at the knots and the inputs are the
 // parameters; the defects (the knot's state minus the RK4 integration of the
 // previous knot over the interval) are residuals, the input bounds and the
-// fall threshold (on the knots' theta) Ceres parameter bounds, and the
-// terminal rest at the shifted equilibrium (theta = -cg_offset, no speed,
-// no input: the only standstill with zero motor torque) residuals. A first
-// solve adds a small input regularisation (to leave a well-posed problem), a
-// second one drops it and asks for the defects and the terminal residuals
-// alone. Pure computation.
+// fall threshold (on the knots' theta) and the terminal box (the last knot
+// near rest at the shifted equilibrium theta = -cg_offset, no speed: the only
+// standstill with zero motor torque) Ceres parameter bounds. A first solve
+// adds a small input regularisation and a pull towards exact rest (to leave
+// a well-posed problem), a second one drops them and asks for the defects
+// alone. The starts: rollouts of three saturated LQRs on the oracle's own
+// model, then a ramp. Pure computation.
 #pragma once
 
 #include <array>
@@ -66,10 +67,16 @@ struct FeasibilityOptions {
   // The horizon from the disturbance: 0 takes the scenario's remaining time
   // (duration_s - theta_step_time_s).
   double horizon_s = 0;
-  double fall_threshold_rad = 1.5;         // |theta| at every knot stays within this
+  double fall_threshold_rad = 1.5;  // |theta| at every knot stays within this
+  // The terminal box: the last knot within these of rest at the shifted
+  // equilibrium (theta - target, x_dot, theta_dot), from where a linear
+  // feedback takes it the rest of the way (track_on_plant's hold).
+  double terminal_theta_rad = 0.01;
+  double terminal_x_dot_m_s = 0.01;
+  double terminal_theta_dot_rad_s = 0.05;
   double friction_smoothing_rad_s = 0.05;  // ws of tanh(w_enc / ws)
-  // Feasible when every defect and terminal residual (in the state's SI
-  // units: m, rad, m/s, rad/s; V for the last input) is at most this.
+  // Feasible when every defect (in the state's SI units: m, rad, m/s,
+  // rad/s) is at most this, the last knot within the terminal box.
   double tolerance = 1e-6;
   // Infeasible when the pure-feasibility solve converged (from every start)
   // with a residual above this; in between: undetermined.
@@ -88,11 +95,13 @@ std::string to_string(FeasibilityStatus s);
 struct FeasibilityResult {
   FeasibilityStatus status = FeasibilityStatus::kUndetermined;
   std::string reason;
-  double max_defect = std::numeric_limits<double>::quiet_NaN();      // SI, largest over the knots
-  double terminal_error = std::numeric_limits<double>::quiet_NaN();  // SI, largest component
-  double max_abs_theta_rad = 0;                                      // at the knots
-  double max_abs_x_dot_m_s = 0;                                      // at the knots
-  double max_abs_voltage_V = 0;                                      // the largest |u|
+  double max_defect = std::numeric_limits<double>::quiet_NaN();  // SI, largest over the knots
+  // The last knot's distance from exact rest (SI, largest component; within
+  // the terminal box when feasible).
+  double terminal_error = std::numeric_limits<double>::quiet_NaN();
+  double max_abs_theta_rad = 0;            // at the knots
+  double max_abs_x_dot_m_s = 0;            // at the knots
+  double max_abs_voltage_V = 0;            // the largest |u|
   std::array<double, 4> terminal_state{};  // x, theta, x_dot, theta_dot at the end
   double terminal_theta_target_rad = 0;    // -cg_offset
   int iterations = 0;                      // Ceres iterations, both solves, every start
@@ -132,8 +141,9 @@ std::array<double, 4> feasibility_derivative(const FeasibilityPlant& plant,
 // interval), the state measured exactly, the duty by `inverse` (the
 // drive's inverse as the firmware applies it; plant_hbridge gives the
 // plant's own drive). It starts at the trajectory's first knot and runs its horizon with
-// the scenario's disturbances, then holds the terminal knot with the same
-// feedback for kTrackingHold_s (the shifted centre of gravity, no pulses).
+// the scenario's disturbances, then holds the robot with the same
+// feedback about rest there (theta = the target, at the last knot's x) for
+// kTrackingHold_s (the shifted centre of gravity, no pulses).
 inline constexpr double kTrackingHold_s = 6.0;
 struct TrackingResult {
   bool stayed_up = true;
