@@ -151,9 +151,11 @@ void print_feasibility(const workflow::FeasibilityVerdict& v, const Envelope* en
       fmt::print("  physical CG limit    at least {:.4g} rad (the search's cap)\n",
                  l.largest_feasible);
     } else {
-      fmt::print("  physical CG limit    {:.4g} rad ({} at {:.4g}; {} solves, {:.1f} s)\n",
-                 l.largest_feasible, l.upper_infeasible ? "infeasible" : "undetermined",
-                 l.smallest_not_feasible, l.solves, l.solve_time_s);
+      fmt::print(
+          "  physical CG limit    at least {:.4g} rad (a bounded input shown; none found at "
+          "{:.4g}{}; {} solves, {:.1f} s)\n",
+          l.largest_feasible, l.smallest_not_feasible, l.upper_infeasible ? "" : ", undetermined",
+          l.solves, l.solve_time_s);
     }
     if (envelope && envelope->stands_still) {
       fmt::print("  the LQR's CG bound   {:.4g} rad (the envelope above)\n",

@@ -745,10 +745,10 @@ Section feasibility_section(const FeasibilityResult& r, const TrackingResult* tr
                       ""});
   }
   if (cg_limit) {
-    t.rows.push_back({"physical limit: largest CG shift any bounded input survives",
-                      cg_limit->capped ? "at least " + num(cg_limit->largest_feasible)
-                                       : num(cg_limit->largest_feasible),
-                      "rad"});
+    t.rows.push_back(
+        {"physical limit: the largest CG shift a bounded input was shown to survive "
+         "(a lower bound; none found just above)",
+         "at least " + num(cg_limit->largest_feasible), "rad"});
   }
   if (envelope && envelope->stands_still) {
     t.rows.push_back({"the LQR's envelope: largest CG shift survived (the design model)",
