@@ -158,6 +158,33 @@ TEST(Feasibility, TheOraclesTrajectoryHoldsTheSwitchingPlantWhereTheLqrFalls) {
   EXPECT_LT(t.max_abs_theta_rad, 0.2);
 }
 
+// The other disturbances: to the oracle a tilt knock by delta and a CG shift
+// by delta are one problem (the dynamics see psi = theta + cg_offset only;
+// x is free), so the two trajectories are the same, theta shifted by delta;
+// a push (a body-rate pulse) is feasible at a size the LQR survives too.
+TEST(Feasibility, TiltAndCgShiftAreOneProblemAndPushesWork) {
+  const FeasibilityPlant p = hardware_plant();
+  const FeasibilityResult tilt =
+      solve_feasibility(p, envelope_scenario(EnvelopeKind::kTilt, 0.1), {0, 0, 0, 0});
+  const FeasibilityResult cg =
+      solve_feasibility(p, envelope_scenario(EnvelopeKind::kCgShift, 0.1), {0, 0, 0, 0});
+  ASSERT_EQ(tilt.status, FeasibilityStatus::kFeasible) << tilt.reason;
+  ASSERT_EQ(cg.status, FeasibilityStatus::kFeasible) << cg.reason;
+  EXPECT_DOUBLE_EQ(tilt.terminal_theta_target_rad, 0);
+  EXPECT_DOUBLE_EQ(cg.terminal_theta_target_rad, -0.1);
+  ASSERT_EQ(tilt.state.size(), cg.state.size());
+  EXPECT_NEAR(tilt.state[0][1], 0.1, 1e-15);  // the knock is in the first knot
+  double worst = 0;
+  for (std::size_t i = 0; i < cg.state.size(); ++i) {
+    worst = std::max(worst, std::abs(tilt.state[i][1] - (cg.state[i][1] + 0.1)));
+  }
+  EXPECT_LT(worst, 1e-6);
+  const FeasibilityResult push =
+      solve_feasibility(p, envelope_scenario(EnvelopeKind::kPush, 2.0), {0, 0, 0, 0});
+  EXPECT_EQ(push.status, FeasibilityStatus::kFeasible) << push.reason;
+  EXPECT_GT(push.max_abs_theta_rad, 0.01);  // the pulse tips the body
+}
+
 // A run that cannot converge (one iteration allowed) is never "feasible",
 // nor "infeasible": 0.25 rad is past what the LQR rollouts that start the
 // solver survive, so only the solver could show it feasible.
