@@ -164,8 +164,9 @@ TEST(Feasibility, TheOraclesTrajectoryHoldsTheSwitchingPlantWhereTheLqrFalls) {
 // a push (a body-rate pulse) is feasible at a size the LQR survives too.
 TEST(Feasibility, TiltAndCgShiftAreOneProblemAndPushesWork) {
   const FeasibilityPlant p = hardware_plant();
-  const FeasibilityResult tilt =
-      solve_feasibility(p, envelope_scenario(EnvelopeKind::kTilt, 0.1), {0, 0, 0, 0});
+  Scenario jump = envelope_scenario(EnvelopeKind::kTilt, 0.1);
+  jump.theta_step_duration_s = 0;  // the knock as a jump of the angle
+  const FeasibilityResult tilt = solve_feasibility(p, jump, {0, 0, 0, 0});
   const FeasibilityResult cg =
       solve_feasibility(p, envelope_scenario(EnvelopeKind::kCgShift, 0.1), {0, 0, 0, 0});
   ASSERT_EQ(tilt.status, FeasibilityStatus::kFeasible) << tilt.reason;
@@ -179,6 +180,13 @@ TEST(Feasibility, TiltAndCgShiftAreOneProblemAndPushesWork) {
     worst = std::max(worst, std::abs(tilt.state[i][1] - (cg.state[i][1] + 0.1)));
   }
   EXPECT_LT(worst, 1e-6);
+  // The knock taken over 50 ms (the scenario's default): a body-rate pulse.
+  const Scenario pulse = envelope_scenario(EnvelopeKind::kTilt, 0.1);
+  ASSERT_GT(pulse.theta_step_duration_s, 0);
+  const FeasibilityResult knocked = solve_feasibility(p, pulse, {0, 0, 0, 0});
+  EXPECT_EQ(knocked.status, FeasibilityStatus::kFeasible) << knocked.reason;
+  EXPECT_DOUBLE_EQ(knocked.state[0][1], 0);  // not a jump
+  EXPECT_GT(knocked.max_abs_theta_rad, 0.02);
   const FeasibilityResult push =
       solve_feasibility(p, envelope_scenario(EnvelopeKind::kPush, 2.0), {0, 0, 0, 0});
   EXPECT_EQ(push.status, FeasibilityStatus::kFeasible) << push.reason;

@@ -405,7 +405,9 @@ FeasibilityResult solve_feasibility(const FeasibilityPlant& plant, const Scenari
   s.target = -scenario_disturbance(scenario, t0 + horizon).cg_offset_rad;
   s.box = {o.terminal_theta_rad, o.terminal_x_dot_m_s, o.terminal_theta_dot_rad_s};
   std::array<double, 4> z0 = z_before;
-  if (scenario.theta_step_kind == ThetaStepKind::kTilt) z0[1] += scenario.theta_step_rad;
+  // A knock that is a jump moves the first knot; one over theta_step_duration_s
+  // is the scenario's body-rate pulse, in the dynamics like the others.
+  if (knock_is_a_jump(scenario)) z0[1] += scenario.theta_step_rad;
 
   FeasibilityResult out;
   out.max_forward_V = plant.max_forward_V;

@@ -119,7 +119,8 @@ struct FeasibilityResult {
 
 // Searches for an input sequence from `state_at_disturbance` (x, theta,
 // x_dot, theta_dot just before the scenario's theta step at
-// theta_step_time_s; a tilt knock is added to theta) over the horizon, with
+// theta_step_time_s; a tilt knock that is a jump is added to theta, one over
+// theta_step_duration_s is the scenario's body-rate pulse) over the horizon, with
 // the scenario's disturbances (its body-rate pulses and centre-of-gravity
 // offset) in the dynamics. Throws boram::Error for unusable options or
 // scenario.
