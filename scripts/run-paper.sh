@@ -10,7 +10,8 @@
 #                             over every row of the forward run and its mirror image
 #   6. validate            -> the model on the held-out validation run
 #  6b. servo --compare     -> the model on the held-out position servo runs (section 8.1)
-#   7. gains               -> the balancing firmware's header, with margins (section 8.2)
+#   7. gains --lqi         -> the balancing firmware's header, with margins (section 8.2), the
+#                             LQR with integral action on the wheel position
 #   8. simulate            -> the section 10 scenario on the nonlinear plant, and on 200
 #                             plants drawn within the fit's error bars
 #  8b. simulate --feasibility -> on the hardware behind the logs: does any input within the
@@ -74,11 +75,17 @@ for run in servo-p2 servo-sisotool; do
     --plot "$out/$run.svg"
 done
 
-step "7. boram gains (model, discrete LQR, firmware header)"
-"$boram" gains "$robot" "$data/filter.toml" "$out/identified.toml" -o "$out/boram_gains.h"
+step "7. boram gains --lqi (model, discrete LQR with integral action on the wheel position, firmware header)"
+# --lqi: the paper's LQR keeps the wheels about 0.7 m away after a shift of
+# the centre of gravity, and on this hardware falls through the scenario's
+# 0.1 rad shift, which a bounded input survives (8b); the integrator takes
+# the offset out and keeps it up (docs/balancing.md, "Integral action").
+lqr=(--lqi)
+"$boram" gains "$robot" "$data/filter.toml" "$out/identified.toml" "${lqr[@]}" -o "$out/boram_gains.h"
 
 step "8. boram simulate (the paper's section 10 scenario; 200 plants within the fit's error bars)"
-if "$boram" simulate "$robot" "$out/identified.toml" -o "$out/closed_loop.csv" --robustness 200; then
+if "$boram" simulate "$robot" "$out/identified.toml" "${lqr[@]}" -o "$out/closed_loop.csv" \
+  --robustness 200; then
   verdict="stayed up"
 else
   verdict="fell: the gains do not hold this robot through the scenario (report above)"
@@ -87,11 +94,17 @@ step "8b. boram simulate --feasibility (on the hardware behind the logs: which f
 # The same gains on sim-hardware.toml (the truth), the oracle of
 # docs/feasibility.md on that plant from the loop's state at the CG step, and
 # the same LQR designed from the true values: the verdict names the culprit.
-feasibility_out=$("$boram" simulate "$robot" "$out/identified.toml" --plant "$data/sim-hardware.toml" \
-  --feasibility) || true
+feasibility_out=$("$boram" simulate "$robot" "$out/identified.toml" "${lqr[@]}" \
+  --plant "$data/sim-hardware.toml" --feasibility) || true
 printf '%s\n' "$feasibility_out"
 feasibility_verdict=$(printf '%s\n' "$feasibility_out" | sed -n 's/^Verdict: //p')
 [[ -n "$feasibility_verdict" ]] || feasibility_verdict="none (simulate --feasibility failed, see above)"
+# The paper's own loop, the LQR without the integrator, on the same plant:
+# what 7's --lqi is for.
+paper_loop=$("$boram" simulate "$robot" "$out/identified.toml" --plant "$data/sim-hardware.toml" \
+  --feasibility 2>/dev/null | sed -n 's/^Verdict: //p') || true
+[[ -n "$paper_loop" ]] || paper_loop="none (simulate --feasibility failed)"
+printf 'without --lqi (the paper'"'"'s LQR): %s\n' "$paper_loop"
 
 step "9. the compiled firmware with that header, in simavr on the hardware behind the logs"
 # The balancing firmware built from out/boram_gains.h (the scenario build:
@@ -121,9 +134,11 @@ step "10. boram report (one HTML page: figures, every value with its uncertainty
   "$data/torque-speed-3921.csv" "$data/torque-speed-31370.csv" \
   "$data/torque-speed-31370-backward.csv" "$data/validation.csv" \
   "$data/swing.csv" "$data/swing-added.csv" \
-  --robustness 200 --envelope --feasibility --plant "$data/sim-hardware.toml" -o "$out/report"
+  "${lqr[@]}" --robustness 200 --envelope --feasibility --plant "$data/sim-hardware.toml" \
+  -o "$out/report"
 
 printf '\nidentified values: %s\ngains header:      %s\nclosed loop:       %s (trace %s)\nfirmware, simavr:  %s (trace %s)\nreport:            %s\n' \
   "$out/identified.toml" "$out/boram_gains.h" "$verdict" "$out/closed_loop.csv" \
   "$firmware_verdict" "$out/firmware_trace.csv" "$out/report/report.html"
 printf 'which failed:      %s\n' "$feasibility_verdict"
+printf 'without --lqi:     %s\n' "$paper_loop"

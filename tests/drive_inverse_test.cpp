@@ -181,7 +181,8 @@ TEST(DriveInverse, IdealDriveIsThePapersLaw) {
   const struct bb_drive_inverse c = {{0.0f, 0.0f},
                                      {static_cast<float>(inv.forward.duty_per_volt),
                                       static_cast<float>(inv.backward.duty_per_volt)},
-                                     static_cast<float>(inv.threshold_V), 1};
+                                     static_cast<float>(inv.threshold_V),
+                                     1};
   for (float v = -9.0f; v <= 9.0f; v += 0.0031f) {
     const float duty = v / 9.0f * 255.0f;
     const int old_law = static_cast<int16_t>(duty >= 0 ? duty + 0.5f : duty - 0.5f);

@@ -45,8 +45,10 @@ struct LqrWeights {
 };
 
 // The weight on the integral of `boram gains --lqi` (docs/balancing.md,
-// "Integral action": chosen on the section 10 scenario and the envelopes).
-inline constexpr double kDefaultIntegralWeight = 100;
+// "Integral action": the smallest that kept the compiled firmware up on the
+// bundled hardware model through the section 10 scenario for every noise
+// seed tried in simavr).
+inline constexpr double kDefaultIntegralWeight = 300;
 
 struct BalanceDesign {
   double ts_s = 0;
