@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, runs every test through
 # CTest, then builds and runs the suite again under the address and
-# undefined-behaviour sanitizers (all but the nine slowest repeats, below),
+# undefined-behaviour sanitizers (all but the fourteen slowest repeats, below),
 # then fuzzes each reader for a bounded time
 # (scripts/fuzz.sh; BORAM_FUZZ_SECONDS per target, default 30).
 set -euo pipefail
@@ -21,10 +21,11 @@ echo "== sanitizer build (address, undefined) and tests" >&2
 BORAM_BUILD_DIR=$root/build-asan "$root/scripts/build.sh" -DBORAM_SANITIZE=ON \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DBORAM_WERROR=ON -DBORAM_REQUIRE_SIMULATED_BOARD=ON
-# Every test runs under the sanitizers but these, the slowest there (45-180 s
-# each, 13 minutes of the run together): each repeats, on other data, a whole
-# fit that the tests named beside it already run under the sanitizers, so
-# they add time and no code. The release run above has them all.
+# Every test runs under the sanitizers but these, the slowest there (45-310 s
+# each, 31 minutes of the run together): each repeats, on other data or at
+# other sizes, a whole fit or oracle solve that the tests named beside it
+# already run under the sanitizers, so they add time and no code. The
+# release run above has them all.
 release_only=(
   ComparePwmRuleCli.ReportAndComparePwmRecommendTheSameFrequency              # ComparePwmCli.*, ReportCli.*
   ComparePwmValidationCli.RecommendsTheFrequencyWhoseModelPredictsItsHeldOutStepsBest  # ...AValidationLogIsHeldOutForItsFrequency
@@ -35,6 +36,11 @@ release_only=(
   FitDropWeightCli.FlagsOverrideTheLogsMassAndRadius
   FitDropWeightCli.WritesItsOwnFileThatLayersOverTheRobotFile
   Servo.TheDesignMeetsItsSpecInTheNonlinearLoop                               # ...AnUnreachableSpecIsRefusedWithWhatIsReachable
+  Feasibility.PhysicalLimitGrowsWithTheSupply                                 # ...SmallShiftIsFeasible..., ...ShiftPastTheStallLimitIsInfeasible
+  Feasibility.TheLqrsEnvelopeIsWithinThePhysicalLimit                         # the same bisection
+  Feasibility.TiltAndCgShiftAreOneProblemAndPushesWork                        # ...TheOraclesTrajectoryHoldsTheSwitchingPlant...
+  FeasibilityCli.AStandingLoopSurvives                                        # FeasibilityCli.TheBundledHardwareFallsForWantOfAController
+  FeasibilityCli.TheReportNamesWhatFailed                                     # the same verdict, and ReportCli.*
 )
 skip=$(IFS='|'; echo "^(${release_only[*]})\$")
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
