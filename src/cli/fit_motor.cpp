@@ -120,12 +120,6 @@ void print_wheel_pair(const WheelPairAnalysis& p) {
       p.dead_band_difference_duty[1]);
 }
 
-std::string joined(const std::vector<std::string>& v) {
-  std::string out;
-  for (const std::string& s : v) out += (out.empty() ? "" : ", ") + s;
-  return out;
-}
-
 int run(const FitMotorOptions& o) {
   if (o.measured_K_flag->count() > 0 && !(o.measured_K > 0 && o.measured_K_stddev > 0)) {
     throw Error(fmt::format(
@@ -211,7 +205,7 @@ int run(const FitMotorOptions& o) {
     update.provenance_name = "motor";
     update.provenance = {
         {"command", invocation()},
-        {"logs", joined(o.logs)},
+        {"logs", fmt::format("{}", fmt::join(o.logs, ", "))},
         {"inertia_kgm2", a.mech.inertia_kgm2},
         {"friction_torque_Nm", a.mech.friction_torque_Nm},
         {"rmse_counts", best.rmse_counts},

@@ -25,12 +25,6 @@ struct FitTorqueSpeedOptions {
   CLI::Option* reference_flag = nullptr;
 };
 
-std::string joined(const std::vector<std::string>& v) {
-  std::string out;
-  for (const std::string& s : v) out += (out.empty() ? "" : ", ") + s;
-  return out;
-}
-
 int run(const FitTorqueSpeedOptions& o) {
   std::optional<ParamSet> params = load_params(o.fit);
   const ParamSet* p = params ? &*params : nullptr;
@@ -65,7 +59,7 @@ int run(const FitTorqueSpeedOptions& o) {
     print_warnings(workflow::record_encoder_cpr(update, logs));
     update.provenance_name = "torque_speed";
     update.provenance = {{"command", invocation()},
-                         {"logs", joined(o.fit.logs)},
+                         {"logs", fmt::format("{}", fmt::join(o.fit.logs, ", "))},
                          {"reference_duty", r.duty},
                          {"reference_log", r.source},
                          {"curves", static_cast<std::int64_t>(curves.size())},

@@ -113,9 +113,8 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
       sensors.accel_sensitivity_V_per_g, sensors.accel_zero_V, sensors.gyro_sensitivity_V_per_deg_s,
       sensors.gyro_null_V, sensors.motor_polarity[0], sensors.motor_polarity[1]));
   if (!sensors.defaulted.empty()) {
-    std::string keys;
-    for (const std::string& k : sensors.defaulted) keys += (keys.empty() ? "" : ", ") + k;
-    add(fmt::format("//            (the paper's, not in the parameter files: {})\n", keys));
+    add(fmt::format("//            (the paper's, not in the parameter files: {})\n",
+                    fmt::join(sensors.defaulted, ", ")));
   }
   add(fmt::format("//   LQR:    Ts = {} s, Q = diag({}, {}, {}, {}), R = {}\n", d.ts_s, w.q(0),
                   w.q(1), w.q(2), w.q(3), w.r));

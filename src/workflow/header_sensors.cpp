@@ -34,13 +34,11 @@ HeaderSensors header_sensors(const ParamSet& params, std::vector<std::string>& w
   imu("gyro_sensitivity_V_per_deg_s", s.gyro_sensitivity_V_per_deg_s);
   imu("gyro_null_V", s.gyro_null_V);
   if (!imu_missing.empty()) {
-    std::string keys;
-    for (const std::string& k : imu_missing) keys += (keys.empty() ? "" : ", ") + k;
     warnings.push_back(fmt::format(
         "{}: {} not given: the header gets the paper's IMU (ADXL203 1 V/g at 2.5 V, ADXRS300 "
         "5 mV/(deg/s) at 2.5 V); set them from your sensors' data sheets, or the firmware "
         "reads the tilt and its rate wrong",
-        params.files(), keys));
+        params.files(), fmt::join(imu_missing, ", ")));
   }
   std::vector<std::string> polarity_missing;
   for (std::size_t m = 0; m < 2; ++m) {
