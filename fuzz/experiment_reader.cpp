@@ -1,6 +1,7 @@
 // The experiment file reader (src/io/experiment.hpp) on arbitrary text.
 // Either it throws boram::Error naming the file and line (or the missing
 // key), or the experiment keeps every rule of docs/formats.md.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -10,6 +11,7 @@
 #include "check.hpp"
 #include "core/error.hpp"
 #include "io/experiment.hpp"
+#include "io/log.hpp"
 
 namespace {
 
@@ -35,8 +37,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   const boram::ExperimentSpec& s = e.spec;
   check(e.path == name, "path");
-  check(s.experiment == "drop-weight" || s.experiment == "torque-speed" ||
-            s.experiment == "validation" || s.experiment == "imu" || s.experiment == "free",
+  check(std::find(boram::kLogExperiments.begin(), boram::kLogExperiments.end(), s.experiment) !=
+            boram::kLogExperiments.end(),
         "experiment '" + s.experiment + "'");
   check(finite_positive(s.sample_rate_hz) && s.sample_rate_hz <= 20000, "sample_rate_hz");
   check(finite_positive(s.duration_s), "duration_s");

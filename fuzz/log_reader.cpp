@@ -2,6 +2,7 @@
 // boram::Error naming the file and line (or a file-level fault), or it returns
 // a log that keeps every promise of docs/formats.md, and that
 // format_log writes back to text that reads the same.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -28,8 +29,8 @@ void check_column(const std::vector<T>& column, std::size_t rows, const char* na
 
 void check_log(const boram::Log& log) {
   const std::size_t n = log.rows();
-  check(log.experiment == "drop-weight" || log.experiment == "torque-speed" ||
-            log.experiment == "imu" || log.experiment == "free",
+  check(std::find(boram::kLogExperiments.begin(), boram::kLogExperiments.end(), log.experiment) !=
+            boram::kLogExperiments.end(),
         "experiment '" + log.experiment + "'");
   check(log.encoder_cpr > 0, "encoder_cpr not positive");
   check(log.meta("format") == std::string(boram::kLogFormat), "metadata format differs");

@@ -1,12 +1,14 @@
 #include "io/experiment.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
 
 #include "core/error.hpp"
 #include "core/servo_loop.hpp"
+#include "io/log.hpp"
 #include "io/toml_fields.hpp"
 #include "serial/boram_protocol.h"
 
@@ -67,11 +69,9 @@ Experiment from_fields(const TomlFields& f) {
     f.reject("format", fmt::format("unknown format (expected \"{}\")", kExperimentFormat));
   }
   s.experiment = f.required_string("experiment");
-  if (s.experiment != "drop-weight" && s.experiment != "torque-speed" &&
-      s.experiment != "validation" && s.experiment != "imu" && s.experiment != "swing" &&
-      s.experiment != "servo" && s.experiment != "free") {
-    f.reject("experiment",
-             "must be one of drop-weight, torque-speed, validation, imu, swing, servo, free");
+  if (std::find(kLogExperiments.begin(), kLogExperiments.end(), s.experiment) ==
+      kLogExperiments.end()) {
+    f.reject("experiment", fmt::format("must be one of {}", fmt::join(kLogExperiments, ", ")));
   }
   s.sample_rate_hz = f.required_number("sample_rate_hz", Sign::kPositive);
   if (s.sample_rate_hz > 20000) f.reject("sample_rate_hz", "must be at most 20000 Hz");

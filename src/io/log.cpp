@@ -47,9 +47,6 @@ constexpr std::array<std::string_view, kColumnCount> kColumnNames = {
 
 constexpr bool is_integer_column(int c) { return c == kSeq || c == kEncLeft || c == kEncRight; }
 
-constexpr std::array<std::string_view, 7> kExperiments = {
-    "drop-weight", "torque-speed", "validation", "imu", "swing", "servo", "free"};
-
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
   while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) {
@@ -177,7 +174,8 @@ class Parser {
         fail(fmt::format("unknown format '{}' (expected {})", value, kLogFormat));
       }
       if (key == "experiment") {
-        if (std::find(kExperiments.begin(), kExperiments.end(), value) == kExperiments.end()) {
+        if (std::find(kLogExperiments.begin(), kLogExperiments.end(), value) ==
+            kLogExperiments.end()) {
           fail(fmt::format(
               "unknown experiment '{}' (expected drop-weight, torque-speed, validation, imu, "
               "swing, servo or free)",

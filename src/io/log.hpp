@@ -6,6 +6,7 @@
 // and writer live in log.cpp.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -17,6 +18,11 @@ namespace boram {
 
 inline constexpr std::string_view kLogFormat = "boram-log/1";
 
+// The values the `experiment` metadata key may take (docs/formats.md); the
+// reader refuses any other.
+inline constexpr std::array<std::string_view, 7> kLogExperiments = {
+    "drop-weight", "torque-speed", "validation", "imu", "swing", "servo", "free"};
+
 struct Log {
   std::string path;  // for messages ("<memory>" when parsed from text)
   // `# key = value` lines before the column header, in file order.
@@ -25,7 +31,7 @@ struct Log {
   // messages; parallel to `metadata`.
   std::vector<int> metadata_line;
   int header_line = 0;     // the line of the column header (0 when built in memory)
-  std::string experiment;  // drop-weight | torque-speed | validation | imu | swing | free
+  std::string experiment;  // one of kLogExperiments
   int encoder_cpr = 0;
 
   // One entry per row. A column absent from the file is empty here.
