@@ -38,8 +38,7 @@ find_package(nlohmann_json 3 REQUIRED)
 # Source lists are globbed per folder so that adding a module is adding a file.
 file(GLOB BORAM_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp)
 file(GLOB BORAM_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
-file(GLOB BORAM_SERIAL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/serial/*.c
-     ${PROJECT_SOURCE_DIR}/src/serial/*.cpp)
+file(GLOB BORAM_SERIAL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/serial/*.c)
 file(GLOB BORAM_WORKFLOW_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/workflow/*.cpp)
 file(GLOB BORAM_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
 
@@ -61,16 +60,20 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
 target_link_libraries(boram_io PUBLIC PkgConfig::NETTLE)
 
-if(BORAM_SERIAL_SOURCES)
-  add_library(boram_serial STATIC ${BORAM_SERIAL_SOURCES})
-  target_include_directories(boram_serial PUBLIC ${PROJECT_SOURCE_DIR}/src)
-  target_compile_options(boram_serial PRIVATE -Wall -Wextra)
-  pkg_check_modules(SERIALPORT IMPORTED_TARGET libserialport)
-  if(SERIALPORT_FOUND)
-    target_link_libraries(boram_serial PUBLIC PkgConfig::SERIALPORT)
-  endif()
-  target_link_libraries(boram_io PUBLIC boram_serial)
-endif()
+# The plain C the firmwares share with the host (protocol, servo loop,
+# attitude filter, balancing step). The core links it: the host replays logs
+# through the very filter and controller the AVR runs. C99 with the
+# project's full warnings; C99 also keeps GCC from contracting a multiply and
+# an add into one fused operation, so the host computes what the AVR computes.
+add_library(boram_serial STATIC ${BORAM_SERIAL_SOURCES})
+target_include_directories(boram_serial PUBLIC ${PROJECT_SOURCE_DIR}/src)
+set_target_properties(boram_serial PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(boram_serial PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                       -Wdouble-promotion $<$<BOOL:${BORAM_WERROR}>:-Werror>)
+target_link_libraries(boram_core PUBLIC boram_serial)
+# The serial port (src/io/serial_port.cpp) is libserialport's.
+pkg_check_modules(SERIALPORT REQUIRED IMPORTED_TARGET libserialport)
+target_link_libraries(boram_io PUBLIC PkgConfig::SERIALPORT)
 
 # The analyses a command runs (read the log, choose the wheel, fit,
 # summarise), each behind one function with its defaults, shared by the
@@ -96,11 +99,19 @@ set_target_properties(boram PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 7)
 set_source_files_properties(${PROJECT_SOURCE_DIR}/src/cli/paths.cpp
                             PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
-# Optional parts (simulated rig, firmware, benchmarks) add themselves here.
-file(GLOB BORAM_EXTRA_CMAKE CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/*.cmake)
-foreach(extra ${BORAM_EXTRA_CMAKE})
-  include(${extra})
-endforeach()
+# The parts that need more than the host's libraries, in dependency order:
+# the AVR toolchain, then the two firmwares built with it, then the simulated
+# board that runs them, then the benchmarks (the firmware benchmark needs the
+# last three) and the fuzz targets. Each leaves itself out, with a message,
+# when what it needs is missing (BORAM_REQUIRE_SIMULATED_BOARD makes that an
+# error); tests/ comes last and wires in what was built.
+include(cmake/arduino.cmake)
+include(cmake/firmware.cmake)
+include(cmake/firmware_balance.cmake)
+include(cmake/simrig.cmake)
+include(cmake/bench.cmake)
+include(cmake/bench_firmware.cmake)
+include(cmake/fuzz.cmake)
 
 enable_testing()
 add_subdirectory(tests)

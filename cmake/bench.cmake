@@ -4,7 +4,7 @@
 # Monte-Carlo tables go to docs/benchmarks.md, not into tests.
 file(GLOB BORAM_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cpp)
 # Not in the sanitizer build: nothing runs them there.
-if(BORAM_BENCH_SOURCES AND NOT BORAM_SANITIZE)
+if(NOT BORAM_SANITIZE)
   add_executable(boram_bench ${BORAM_BENCH_SOURCES})
   target_include_directories(boram_bench PRIVATE ${PROJECT_SOURCE_DIR}/bench)
   target_link_libraries(boram_bench PRIVATE boram_workflow boram_io)

@@ -4,7 +4,7 @@
 # board from src/serial/ (the one source; firmware_logger/ links to them for
 # Arduino IDE users, checked by tests/firmware_sources_test.cpp).
 #
-# Exports BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud) to the tests.
+# Sets BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud) for tests/.
 if(NOT BORAM_ARDUINO_FOUND)  # cmake/arduino.cmake
   message(STATUS "firmware: AVR toolchain or Arduino core not found, firmware not built")
   return()
@@ -35,16 +35,6 @@ set(BORAM_FIRMWARE_LOGGER_ELF ${CMAKE_BINARY_DIR}/firmware/firmware_logger_atmeg
 boram_logger_firmware(firmware_logger_atmega168_115200 diecimila atmega168 atmega168 115200 14336 768)
 boram_logger_firmware(firmware_logger_atmega168_1000000 diecimila atmega168 atmega168 1000000 14336 768)
 
-# The tests are added after this file: wire them up at the end of the
-# top-level directory.
-function(boram_firmware_wire_tests)
-  if(TARGET boram_tests)
-    target_compile_definitions(boram_tests PRIVATE
-                               BORAM_FIRMWARE_LOGGER_ELF="${BORAM_FIRMWARE_LOGGER_ELF}")
-    add_dependencies(boram_tests firmware_logger_atmega168)
-  endif()
-endfunction()
-cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL boram_firmware_wire_tests)
 # The baud-rate variants are for the benchmark only (bench-firmware builds them).
 set_target_properties(firmware_logger_atmega168_115200 firmware_logger_atmega168_1000000
                       PROPERTIES EXCLUDE_FROM_ALL TRUE)

@@ -51,13 +51,3 @@ set(BORAM_FIRMWARE_BALANCE_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_atmega168/obj/firmware_balance.elf)
 set(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega168/obj/firmware_balance.elf)
-
-function(boram_firmware_balance_wire_tests)
-  if(TARGET boram_tests)
-    target_compile_definitions(
-      boram_tests PRIVATE BORAM_FIRMWARE_BALANCE_ELF="${BORAM_FIRMWARE_BALANCE_ELF}"
-                          BORAM_FIRMWARE_BALANCE_SCENARIO_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_ELF}")
-    add_dependencies(boram_tests firmware_balance_atmega168 firmware_balance_scenario_atmega168)
-  endif()
-endfunction()
-cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL boram_firmware_balance_wire_tests)

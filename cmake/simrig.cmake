@@ -1,6 +1,6 @@
 # boram-simrig (src/simrig/): the firmware ELF in simavr against the plant.
 # Built when simavr is present; only the static libsimavr.a links (with
-# -lelf -lz). Also gives the tests the simulated board (BORAM_HAVE_SIMAVR).
+# -lelf -lz).
 find_path(BORAM_SIMAVR_INCLUDE simavr/sim_avr.h)
 find_library(BORAM_SIMAVR_STATIC NAMES libsimavr.a)
 find_library(BORAM_ELF_LIBRARY NAMES elf)
@@ -28,13 +28,3 @@ target_compile_options(boram_simrig_core PRIVATE ${BORAM_WARNINGS})
 add_executable(boram-simrig ${PROJECT_SOURCE_DIR}/src/simrig/main.cpp)
 target_link_libraries(boram-simrig PRIVATE boram_simrig_core CLI11::CLI11)
 target_compile_options(boram-simrig PRIVATE ${BORAM_WARNINGS})
-
-function(boram_simrig_wire_tests)
-  if(TARGET boram_tests)
-    target_link_libraries(boram_tests PRIVATE boram_simrig_core)
-    target_compile_definitions(boram_tests PRIVATE BORAM_HAVE_SIMAVR=1
-                               BORAM_SIMRIG_EXE="$<TARGET_FILE:boram-simrig>")
-    add_dependencies(boram_tests boram-simrig)
-  endif()
-endfunction()
-cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL boram_simrig_wire_tests)

@@ -21,6 +21,26 @@ target_compile_definitions(
   boram_tests PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                       BORAM_EXE="$<TARGET_FILE:boram>")
 add_dependencies(boram_tests boram)
+# The simulated board: the rig and both firmwares, built by cmake/simrig.cmake,
+# cmake/firmware.cmake and cmake/firmware_balance.cmake. The tests that run
+# them compile only with BORAM_HAVE_SIMULATED_BOARD; without it
+# SimulatedBoard.IsBuilt reports them skipped (and the test command,
+# configured with BORAM_REQUIRE_SIMULATED_BOARD, refuses to build at all).
+if(TARGET boram-simrig AND TARGET firmware_logger_atmega168 AND TARGET firmware_balance_atmega168
+   AND TARGET firmware_balance_scenario_atmega168)
+  target_link_libraries(boram_tests PRIVATE boram_simrig_core)
+  target_compile_definitions(
+    boram_tests
+    PRIVATE BORAM_HAVE_SIMULATED_BOARD=1 BORAM_SIMRIG_EXE="$<TARGET_FILE:boram-simrig>"
+            BORAM_FIRMWARE_LOGGER_ELF="${BORAM_FIRMWARE_LOGGER_ELF}"
+            BORAM_FIRMWARE_BALANCE_ELF="${BORAM_FIRMWARE_BALANCE_ELF}"
+            BORAM_FIRMWARE_BALANCE_SCENARIO_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_ELF}")
+  add_dependencies(boram_tests boram-simrig firmware_logger_atmega168 firmware_balance_atmega168
+                   firmware_balance_scenario_atmega168)
+else()
+  message(STATUS "tests: no simulated board (simavr or the AVR toolchain is missing): the firmware "
+                 "and rig tests are left out, SimulatedBoard.IsBuilt says so")
+endif()
 # The sanitizer build runs the same tests several times slower (the
 # interrupted-write test kills a fit at each of its system calls): a longer
 # per-test limit there.

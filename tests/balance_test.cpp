@@ -23,7 +23,7 @@
 #include "io/simulation_params.hpp"
 #include "serial/boram_balance.h"
 #include "serial/boram_protocol.h"
-#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF)
+#if defined(BORAM_HAVE_SIMULATED_BOARD)
 #include "simrig/balance_run.hpp"
 #endif
 
@@ -412,8 +412,7 @@ TEST(BalanceLoop, AMissingImuIsAFault) {
   EXPECT_EQ(bb_controller_step(&c, &g, &cfg, ok, 0, 0, 0), 0.0f);  // latched
 }
 
-#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF) && \
-    defined(BORAM_FIRMWARE_BALANCE_ELF)
+#if defined(BORAM_HAVE_SIMULATED_BOARD)
 // ---- The compiled firmware in simavr ---------------------------------------------
 
 // The scenario build of firmware_balance.ino (the committed header: the

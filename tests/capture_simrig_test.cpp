@@ -4,7 +4,7 @@
 // pseudo-terminal; the fits must give the plant's values back (drop-weight
 // within 1 %, torque-speed within 2 %), with no frame lost or corrupt. And `boram gains --upload`
 // against the balancing firmware on `boram-simrig --apparatus balance`.
-#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_LOGGER_ELF) && defined(BORAM_SIMRIG_EXE)
+#if defined(BORAM_HAVE_SIMULATED_BOARD)
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -733,7 +733,6 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   EXPECT_EQ(read_text(log), "keep me\n");
 }
 
-#if defined(BORAM_FIRMWARE_BALANCE_ELF) && defined(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF)
 // capture against the balancing firmware: it answers HELLO but not a
 // configuration; capture names it and writes no log.
 TEST(CaptureSimrig, TheBalancingFirmwareIsNamedAndNoLogIsWritten) {
@@ -1059,7 +1058,6 @@ TEST(GainsUploadSimrig, TheLoggingFirmwareIsNotTakenForTheBalancingOne) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("not the balancing firmware"), std::string::npos) << r.err;
 }
-#endif
 
 }  // namespace capture_simrig_test
 }  // namespace boram::testing

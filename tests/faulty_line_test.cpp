@@ -10,7 +10,7 @@
 //     counts worked out from the relay's two streams (line_truth below),
 //   - the log is read by boram's log reader and fitted by `boram fit`,
 //   - one clear warning or error line on stderr, and the right exit code.
-#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_LOGGER_ELF) && defined(BORAM_SIMRIG_EXE)
+#if defined(BORAM_HAVE_SIMULATED_BOARD)
 
 #include "faulty_line.hpp"
 

@@ -2,7 +2,7 @@
 // tick, the encoders, the ADC, the PWM registers, overruns, the safety
 // stops and the servo loop, each against what the test itself applied to
 // the pins (the servo: against the host's build of the same loop).
-#if defined(BORAM_HAVE_SIMAVR) && defined(BORAM_FIRMWARE_LOGGER_ELF)
+#if defined(BORAM_HAVE_SIMULATED_BOARD)
 
 #include <gtest/gtest.h>
 
