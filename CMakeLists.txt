@@ -36,55 +36,73 @@ find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 # Source lists are globbed per folder so that adding a module is adding a file.
-file(GLOB BORAM_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp)
-file(GLOB BORAM_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
-file(GLOB BORAM_SERIAL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/serial/*.c)
-file(GLOB BORAM_WORKFLOW_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/workflow/*.cpp)
-file(GLOB BORAM_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.cpp)
+foreach(folder onboard core formats present link workflow cli)
+  string(TOUPPER ${folder} FOLDER)
+  file(GLOB BORAM_${FOLDER}_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${folder}/*.cpp
+       ${PROJECT_SOURCE_DIR}/src/${folder}/*.c)
+endforeach()
+find_package(PkgConfig REQUIRED)
+
+# The plain C the firmwares share with the host (protocol, servo loop,
+# attitude filter, balancing step, the board). The core links it: the host
+# replays logs through the very filter and controller the AVR runs. C99 with
+# the project's full warnings; C99 also keeps GCC from contracting a multiply
+# and an add into one fused operation, so the host computes what the AVR
+# computes.
+add_library(boram_onboard STATIC ${BORAM_ONBOARD_SOURCES})
+target_include_directories(boram_onboard PUBLIC ${PROJECT_SOURCE_DIR}/src)
+set_target_properties(boram_onboard PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(boram_onboard PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                       -Wdouble-promotion $<$<BOOL:${BORAM_WERROR}>:-Werror>)
 
 # Pure computation: no files, no printing (docs/architecture.md).
 add_library(boram_core STATIC ${BORAM_CORE_SOURCES})
 target_include_directories(boram_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(boram_core PUBLIC Eigen3::Eigen Ceres::ceres fmt::fmt)
+target_link_libraries(boram_core PUBLIC boram_onboard Eigen3::Eigen Ceres::ceres fmt::fmt)
 target_compile_options(boram_core PRIVATE ${BORAM_WARNINGS})
 
-# Files, formats, headers, figures.
-add_library(boram_io STATIC ${BORAM_IO_SOURCES})
-target_include_directories(boram_io PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(boram_io PUBLIC boram_core fmt::fmt tomlplusplus::tomlplusplus
-                      nlohmann_json::nlohmann_json)
-target_compile_options(boram_io PRIVATE ${BORAM_WARNINGS})
-target_compile_definitions(boram_io PUBLIC BORAM_VERSION="${PROJECT_VERSION}")
-# SHA-256 of the report's inputs (src/io/sha256.cpp): nettle.
-find_package(PkgConfig REQUIRED)
+# The file formats: logs, parameter files, experiments, scenarios, headers,
+# traces, atomic writes, hashes (SHA-256 through nettle), the output check.
+add_library(boram_formats STATIC ${BORAM_FORMATS_SOURCES})
+target_include_directories(boram_formats PUBLIC ${PROJECT_SOURCE_DIR}/src)
 pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
-target_link_libraries(boram_io PUBLIC PkgConfig::NETTLE)
+target_link_libraries(boram_formats PUBLIC boram_core fmt::fmt tomlplusplus::tomlplusplus
+                      PkgConfig::NETTLE)
+target_compile_options(boram_formats PRIVATE ${BORAM_WARNINGS})
+target_compile_definitions(boram_formats PUBLIC BORAM_VERSION="${PROJECT_VERSION}")
 
-# The plain C the firmwares share with the host (protocol, servo loop,
-# attitude filter, balancing step). The core links it: the host replays logs
-# through the very filter and controller the AVR runs. C99 with the
-# project's full warnings; C99 also keeps GCC from contracting a multiply and
-# an add into one fused operation, so the host computes what the AVR computes.
-add_library(boram_serial STATIC ${BORAM_SERIAL_SOURCES})
-target_include_directories(boram_serial PUBLIC ${PROJECT_SOURCE_DIR}/src)
-set_target_properties(boram_serial PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-target_compile_options(boram_serial PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
-                       -Wdouble-promotion $<$<BOOL:${BORAM_WERROR}>:-Werror>)
-target_link_libraries(boram_core PUBLIC boram_serial)
-# The serial port (src/io/serial_port.cpp) is libserialport's.
+# Presentation: figures (gnuplot, through subprocess), the report page.
+add_library(boram_present STATIC ${BORAM_PRESENT_SOURCES})
+target_include_directories(boram_present PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(boram_present PUBLIC boram_formats)
+target_compile_options(boram_present PRIVATE ${BORAM_WARNINGS})
+
+# The device link: the serial port (libserialport), capture, gains upload.
+add_library(boram_link STATIC ${BORAM_LINK_SOURCES})
+target_include_directories(boram_link PUBLIC ${PROJECT_SOURCE_DIR}/src)
 pkg_check_modules(SERIALPORT REQUIRED IMPORTED_TARGET libserialport)
-target_link_libraries(boram_io PUBLIC PkgConfig::SERIALPORT)
+target_link_libraries(boram_link PUBLIC boram_formats PkgConfig::SERIALPORT)
+target_compile_options(boram_link PRIVATE ${BORAM_WARNINGS})
+
+# Fixtures that write ideal closed-form runs as logs, for the tests and the
+# benchmarks (tests/fixtures/).
+file(GLOB BORAM_FIXTURE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/fixtures/*.cpp)
+add_library(boram_test_fixtures STATIC ${BORAM_FIXTURE_SOURCES})
+target_include_directories(boram_test_fixtures PUBLIC ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(boram_test_fixtures PUBLIC boram_formats)
+target_compile_options(boram_test_fixtures PRIVATE ${BORAM_WARNINGS})
 
 # The analyses a command runs (read the log, choose the wheel, fit,
 # summarise), each behind one function with its defaults, shared by the
 # commands and the report (docs/architecture.md).
 add_library(boram_workflow STATIC ${BORAM_WORKFLOW_SOURCES})
 target_include_directories(boram_workflow PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(boram_workflow PUBLIC boram_io boram_core)
+target_link_libraries(boram_workflow PUBLIC boram_present boram_formats boram_core)
 target_compile_options(boram_workflow PRIVATE ${BORAM_WARNINGS})
 
 add_executable(boram ${BORAM_CLI_SOURCES})
-target_link_libraries(boram PRIVATE boram_workflow boram_io CLI11::CLI11)
+target_link_libraries(boram PRIVATE boram_workflow boram_link CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
 target_compile_options(boram PRIVATE ${BORAM_WARNINGS})
 # CLI11, fmt and nlohmann/json are heavy headers included by every subcommand.
 target_precompile_headers(boram PRIVATE <CLI/CLI.hpp> <fmt/format.h> <nlohmann/json.hpp>

@@ -16,8 +16,8 @@
 #include "core/drop_weight.hpp"
 #include "core/drop_weight_synth.hpp"
 #include "core/error.hpp"
-#include "io/drop_weight_synth_log.hpp"
-#include "io/log.hpp"
+#include "fixtures/drop_weight_synth_log.hpp"
+#include "formats/log.hpp"
 
 namespace boram::bench {
 namespace {

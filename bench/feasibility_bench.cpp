@@ -9,7 +9,7 @@
 
 #include "bench.hpp"
 #include "core/feasibility.hpp"
-#include "io/params.hpp"
+#include "formats/params.hpp"
 #include "workflow/closed_loop.hpp"
 
 namespace boram::bench {

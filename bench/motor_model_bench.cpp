@@ -20,8 +20,8 @@
 #include "core/plant.hpp"
 #include "core/torque_speed.hpp"
 #include "core/validation.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
 
 namespace boram::bench {
 namespace {

@@ -14,7 +14,7 @@
 
 #include "bench.hpp"
 #include "core/balance_model.hpp"
-#include "io/params.hpp"
+#include "formats/params.hpp"
 #include "workflow/closed_loop.hpp"
 
 namespace boram::bench {

@@ -1,5 +1,5 @@
 // The servo check (docs/servo.md): the paper's two position servos run by
-// the firmware's loop (serial/boram_servo.c) on the bundled hardware model,
+// the firmware's loop (onboard/boram_servo.c) on the bundled hardware model,
 // then `boram servo --compare`'s comparison (workflow::compare_servo)
 // against the hardware's own files, the paper's values and the linear
 // model. And the same on hardware whose K, R, J and tau_f each differ from
@@ -17,10 +17,10 @@
 #include "bench.hpp"
 #include "core/servo.hpp"
 #include "core/synth.hpp"
-#include "io/experiment.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
-#include "io/synth_output.hpp"
+#include "formats/experiment.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
+#include "formats/synth_output.hpp"
 #include "workflow/closed_loop.hpp"
 #include "workflow/servo.hpp"
 

@@ -14,10 +14,10 @@
 
 #include "bench.hpp"
 #include "core/synth.hpp"
-#include "io/experiment.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
-#include "io/synth_output.hpp"
+#include "formats/experiment.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
+#include "formats/synth_output.hpp"
 #include "workflow/swing.hpp"
 
 namespace boram::bench {

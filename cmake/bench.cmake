@@ -7,7 +7,7 @@ file(GLOB BORAM_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cp
 if(NOT BORAM_SANITIZE)
   add_executable(boram_bench ${BORAM_BENCH_SOURCES})
   target_include_directories(boram_bench PRIVATE ${PROJECT_SOURCE_DIR}/bench)
-  target_link_libraries(boram_bench PRIVATE boram_workflow boram_io)
+  target_link_libraries(boram_bench PRIVATE boram_workflow boram_test_fixtures)
   target_compile_definitions(boram_bench PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(boram_bench PRIVATE ${BORAM_WARNINGS})
 endif()

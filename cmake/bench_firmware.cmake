@@ -20,7 +20,7 @@ add_custom_target(
 # firmware through the section 10 scenario over noise seeds.
 if(TARGET firmware_balance_scenario_atmega168)
   add_executable(boram-bench-balance ${PROJECT_SOURCE_DIR}/bench/firmware/balance_bench.cpp)
-  target_link_libraries(boram-bench-balance PRIVATE boram_simrig_core)
+  target_link_libraries(boram-bench-balance PRIVATE boram_simrig_core boram_link)
   target_compile_options(boram-bench-balance PRIVATE ${BORAM_WARNINGS})
   add_custom_target(
     bench-balance

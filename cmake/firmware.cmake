@@ -1,7 +1,7 @@
 # The logging firmware (firmware_logger/), built with Debian's avr-gcc and
 # Arduino core through Arduino.mk when the AVR toolchain is present. The sketch
 # is staged in the build tree with the protocol files, the servo loop and the
-# board from src/serial/ (the one source; firmware_logger/ links to them for
+# board from src/onboard/ (the one source; firmware_logger/ links to them for
 # Arduino IDE users, checked by tests/firmware_sources_test.cpp).
 #
 # Sets BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud) for tests/.
@@ -12,11 +12,11 @@ endif()
 
 set(BORAM_FIRMWARE_SOURCES
     ${PROJECT_SOURCE_DIR}/firmware_logger/firmware_logger.ino
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.c
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.h
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_servo.c
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_servo.h
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_board.h)
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.c
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_servo.c
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_servo.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h)
 
 # boram_logger_firmware(NAME BOARD_TAG BOARD_SUB MCU BAUD FLASH_LIMIT RAM_LIMIT)
 # adds target NAME building ${build}/firmware/NAME/obj/firmware_logger.elf.

@@ -1,6 +1,6 @@
 # The balancing firmware (firmware_balance/), built with Debian's avr-gcc and
 # Arduino core through Arduino.mk, as the logging firmware is. The sketch is
-# staged in the build tree with the shared C files from src/serial/ (the one
+# staged in the build tree with the shared C files from src/onboard/ (the one
 # source; firmware_balance/ links to them for Arduino IDE users). The build
 # refuses a gains header that `boram gains BORAM_BALANCE_PARAMS --check` finds
 # stale.
@@ -22,13 +22,13 @@ endif()
 
 set(BORAM_BALANCE_SOURCES
     ${PROJECT_SOURCE_DIR}/firmware_balance/firmware_balance.ino
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_kalman.c
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_kalman.h
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_balance.c
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_balance.h
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.c
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.h
-    ${PROJECT_SOURCE_DIR}/src/serial/boram_board.h)
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_kalman.c
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_kalman.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_balance.c
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_balance.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.c
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h)
 
 # boram_balance_firmware(NAME EXTRA_CPPFLAGS) adds target NAME building
 # ${build}/firmware/NAME/obj/firmware_balance.elf for the ATmega168. Budgets:

@@ -19,11 +19,11 @@ set(BORAM_FUZZ_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undef
 set(BORAM_FUZZ_SRC ${PROJECT_SOURCE_DIR}/src)
 add_library(
   boram_fuzz_readers STATIC
-  ${BORAM_FUZZ_SRC}/io/log.cpp ${BORAM_FUZZ_SRC}/io/atomic_file.cpp ${BORAM_FUZZ_SRC}/io/params.cpp
-  ${BORAM_FUZZ_SRC}/io/toml_fields.cpp ${BORAM_FUZZ_SRC}/io/experiment.cpp
-  ${BORAM_FUZZ_SRC}/io/capture.cpp ${BORAM_FUZZ_SRC}/core/plausible.cpp
+  ${BORAM_FUZZ_SRC}/formats/log.cpp ${BORAM_FUZZ_SRC}/formats/atomic_file.cpp ${BORAM_FUZZ_SRC}/formats/params.cpp
+  ${BORAM_FUZZ_SRC}/formats/toml_fields.cpp ${BORAM_FUZZ_SRC}/formats/experiment.cpp
+  ${BORAM_FUZZ_SRC}/link/capture.cpp ${BORAM_FUZZ_SRC}/core/plausible.cpp
   ${BORAM_FUZZ_SRC}/core/servo_loop.cpp
-  ${BORAM_FUZZ_SRC}/serial/boram_protocol.c)
+  ${BORAM_FUZZ_SRC}/onboard/boram_protocol.c)
 target_include_directories(boram_fuzz_readers PUBLIC ${BORAM_FUZZ_SRC})
 target_compile_options(boram_fuzz_readers PUBLIC ${BORAM_FUZZ_SANITIZE}
                        PRIVATE -fsanitize=fuzzer-no-link $<$<COMPILE_LANGUAGE:CXX>:${BORAM_WARNINGS}>)

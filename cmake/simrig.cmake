@@ -21,7 +21,7 @@ add_library(boram_simrig_core STATIC ${BORAM_SIMRIG_SOURCES})
 target_include_directories(boram_simrig_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_include_directories(boram_simrig_core SYSTEM PRIVATE ${BORAM_SIMAVR_INCLUDE}
                            ${BORAM_SIMAVR_INCLUDE}/simavr)
-target_link_libraries(boram_simrig_core PUBLIC boram_io ${BORAM_SIMAVR_STATIC}
+target_link_libraries(boram_simrig_core PUBLIC boram_formats ${BORAM_SIMAVR_STATIC}
                       ${BORAM_ELF_LIBRARY} ZLIB::ZLIB)
 target_compile_options(boram_simrig_core PRIVATE ${BORAM_WARNINGS})
 

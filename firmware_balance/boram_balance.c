@@ -1,1 +1,1 @@
-../src/serial/boram_balance.c
+../src/onboard/boram_balance.c

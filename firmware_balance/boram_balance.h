@@ -1,1 +1,1 @@
-../src/serial/boram_balance.h
+../src/onboard/boram_balance.h

@@ -52,7 +52,7 @@
 #define BORAM_K_U_PREV 0.0f  // V/V, on the previous period's command
 #define BORAM_DESIGN_LATENCY_S 0.0f  // s, sample to actuation designed for
 
-// The attitude filter (src/serial/boram_kalman.h, the paper's section 5.3):
+// The attitude filter (src/onboard/boram_kalman.h, the paper's section 5.3):
 // process noise densities and the accelerometer angle's variance.
 #define BORAM_KALMAN_Q_ANGLE 0.001f  // rad^2/s
 #define BORAM_KALMAN_Q_GYRO 0.0003f  // rad^2/s^3

@@ -1,1 +1,1 @@
-../src/serial/boram_kalman.c
+../src/onboard/boram_kalman.c

@@ -1,1 +1,1 @@
-../src/serial/boram_kalman.h
+../src/onboard/boram_kalman.h

@@ -26,7 +26,7 @@
 // same sample period and a good CRC (then those, from boot on).
 //
 // The shared C files (boram_kalman, boram_balance, boram_protocol, and the
-// board: boram_board.h) are symbolic links to the project's src/serial/: edit
+// board: boram_board.h) are symbolic links to the project's src/onboard/: edit
 // them there.
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>

@@ -1,1 +1,1 @@
-../src/serial/boram_board.h
+../src/onboard/boram_board.h

@@ -1,1 +1,1 @@
-../src/serial/boram_protocol.c
+../src/onboard/boram_protocol.c

@@ -1,1 +1,1 @@
-../src/serial/boram_protocol.h
+../src/onboard/boram_protocol.h

@@ -1,1 +1,1 @@
-../src/serial/boram_servo.c
+../src/onboard/boram_servo.c

@@ -1,1 +1,1 @@
-../src/serial/boram_servo.h
+../src/onboard/boram_servo.h

@@ -24,7 +24,7 @@
 //
 // The protocol code (boram_protocol.c/.h), the servo loop (boram_servo.c/.h)
 // and the board (boram_board.h) are symbolic links to the project's
-// src/serial/: edit them there.
+// src/onboard/: edit them there.
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/sleep.h>

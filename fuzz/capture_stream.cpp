@@ -1,4 +1,4 @@
-// The capture's stream handling (src/io/capture.hpp) on arbitrary firmware
+// The capture's stream handling (src/link/capture.hpp) on arbitrary firmware
 // bytes: a fake ByteLink answers the handshake properly, then delivers what
 // the input describes (raw bytes, sample frames with any tick, overruns,
 // finish and error frames, damaged frames, read time-outs, in reads of any
@@ -18,9 +18,9 @@
 
 #include "check.hpp"
 #include "core/error.hpp"
-#include "io/capture.hpp"
-#include "io/log.hpp"
-#include "serial/boram_protocol.h"
+#include "formats/log.hpp"
+#include "link/capture.hpp"
+#include "onboard/boram_protocol.h"
 
 namespace {
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <string_view>
 
-#include "serial/boram_protocol.h"
+#include "onboard/boram_protocol.h"
 
 namespace boram::fuzz {
 

@@ -1,4 +1,4 @@
-// The experiment file reader (src/io/experiment.hpp) on arbitrary text.
+// The experiment file reader (src/formats/experiment.hpp) on arbitrary text.
 // Either it throws boram::Error naming the file and line (or the missing
 // key), or the experiment keeps every rule of docs/formats.md.
 #include <algorithm>
@@ -10,8 +10,8 @@
 
 #include "check.hpp"
 #include "core/error.hpp"
-#include "io/experiment.hpp"
-#include "io/log.hpp"
+#include "formats/experiment.hpp"
+#include "formats/log.hpp"
 
 namespace {
 

@@ -1,4 +1,4 @@
-// The frame codec (src/serial/boram_protocol.h: COBS, CRC-16/CCITT-FALSE) on
+// The frame codec (src/onboard/boram_protocol.h: COBS, CRC-16/CCITT-FALSE) on
 // arbitrary bytes, against an independent reading of docs/protocol.md:
 // - bp_decode accepts a frame exactly when the reference does (COBS well
 //   formed, CRC right, a known type with its body length): never a frame
@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "check.hpp"
-#include "serial/boram_protocol.h"
+#include "onboard/boram_protocol.h"
 
 namespace {
 

@@ -1,4 +1,4 @@
-// The log reader (src/io/log.hpp) on arbitrary text. Either it throws
+// The log reader (src/formats/log.hpp) on arbitrary text. Either it throws
 // boram::Error naming the file and line (or a file-level fault), or it returns
 // a log that keeps every promise of docs/formats.md, and that
 // format_log writes back to text that reads the same.
@@ -11,7 +11,7 @@
 
 #include "check.hpp"
 #include "core/error.hpp"
-#include "io/log.hpp"
+#include "formats/log.hpp"
 
 namespace {
 

@@ -1,4 +1,4 @@
-// The parameter file reader (src/io/params.hpp) on arbitrary text. Either it
+// The parameter file reader (src/formats/params.hpp) on arbitrary text. Either it
 // throws boram::Error naming the file and line (or the missing `format`), or
 // every value it returns passed the sign rules of docs/formats.md.
 #include <array>
@@ -10,7 +10,7 @@
 
 #include "check.hpp"
 #include "core/error.hpp"
-#include "io/params.hpp"
+#include "formats/params.hpp"
 
 namespace {
 

@@ -69,10 +69,10 @@ arduino_dir=/usr/share/arduino
 mkdir -p "$outdir" || fail "$outdir: cannot create the folder"
 stage=$(mktemp -d "${TMPDIR:-/tmp}/boram-balance-XXXXXX")
 trap 'rm -rf "$stage"' EXIT
-cp "$root/firmware_balance/firmware_balance.ino" "$root/src/serial/boram_kalman.c" \
-  "$root/src/serial/boram_kalman.h" "$root/src/serial/boram_balance.c" \
-  "$root/src/serial/boram_balance.h" "$root/src/serial/boram_protocol.c" \
-  "$root/src/serial/boram_protocol.h" "$root/src/serial/boram_board.h" "$stage/"
+cp "$root/firmware_balance/firmware_balance.ino" "$root/src/onboard/boram_kalman.c" \
+  "$root/src/onboard/boram_kalman.h" "$root/src/onboard/boram_balance.c" \
+  "$root/src/onboard/boram_balance.h" "$root/src/onboard/boram_protocol.c" \
+  "$root/src/onboard/boram_protocol.h" "$root/src/onboard/boram_board.h" "$stage/"
 cp "$header" "$stage/boram_gains.h"
 cppflags="-DDECIMAL_DIG=17 -DBORAM_BAUD=250000UL"
 if ((scenario)); then

@@ -5,7 +5,8 @@ file(GLOB BORAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_tes
 add_executable(boram_tests ${BORAM_TEST_SOURCES})
 # expat parses the figures' SVG and the report's XHTML (tests/svg_check.hpp).
 find_package(EXPAT REQUIRED)
-target_link_libraries(boram_tests PRIVATE boram_workflow boram_io GTest::gtest GTest::gtest_main EXPAT::EXPAT)
+target_link_libraries(boram_tests PRIVATE boram_workflow boram_link boram_test_fixtures
+                      nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main EXPAT::EXPAT)
 target_compile_options(boram_tests PRIVATE ${BORAM_WARNINGS})
 target_precompile_headers(boram_tests PRIVATE <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Dense>)
 # Unity build in batches of eight files (half the compile time of one file
@@ -56,7 +57,7 @@ gtest_discover_tests(boram_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${BORAM
 # build only (not under the sanitizers). BORAM_SOAK_MINUTES sets its length.
 if(NOT BORAM_SANITIZE AND TARGET boram-simrig AND TARGET firmware_logger_atmega168)
   add_executable(boram_soak ${CMAKE_CURRENT_SOURCE_DIR}/capture_soak.cpp)
-  target_link_libraries(boram_soak PRIVATE boram_io GTest::gtest GTest::gtest_main)
+  target_link_libraries(boram_soak PRIVATE boram_link boram_present GTest::gtest GTest::gtest_main)
   target_compile_options(boram_soak PRIVATE ${BORAM_WARNINGS})
   target_compile_definitions(
     boram_soak PRIVATE BORAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BORAM_EXE="$<TARGET_FILE:boram>"

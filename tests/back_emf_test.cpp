@@ -15,12 +15,12 @@
 #include "cli_runner.hpp"
 #include "core/error.hpp"
 #include "core/synth.hpp"
-#include "io/experiment.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
-#include "io/synth_output.hpp"
-#include "serial/boram_protocol.h"
+#include "formats/experiment.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
+#include "formats/synth_output.hpp"
+#include "onboard/boram_protocol.h"
 
 namespace boram {
 namespace back_emf_test {

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "io/subprocess.hpp"
+#include "present/subprocess.hpp"
 
 namespace boram::testing {
 

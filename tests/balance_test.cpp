@@ -1,11 +1,11 @@
-// The balancing firmware's shared C (src/serial/boram_balance.c): its gains
+// The balancing firmware's shared C (src/onboard/boram_balance.c): its gains
 // record (every corruption caught, stale and blank records refused), its
 // messages, and its control step closed around the project's nonlinear plant
 // (src/core/plant.hpp) with IMU noise, a gyro bias and encoder quantisation:
 // the paper's section 10 scenario must be survived and agree with `boram
 // simulate`'s loop, and gains for another robot, a reversed motor and a tilt
 // too large must end with the motors cut. The sketch folder's copies of the
-// shared files must be those of src/serial/.
+// shared files must be those of src/onboard/.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -17,12 +17,12 @@
 #include "core/closed_loop.hpp"
 #include "core/imu_kalman.hpp"
 #include "core/plant.hpp"
-#include "io/gains_upload.hpp"
-#include "io/kalman_params.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
-#include "serial/boram_balance.h"
-#include "serial/boram_protocol.h"
+#include "formats/kalman_params.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
+#include "link/gains_upload.hpp"
+#include "onboard/boram_balance.h"
+#include "onboard/boram_protocol.h"
 #if defined(BORAM_HAVE_SIMULATED_BOARD)
 #include "simrig/balance_run.hpp"
 #endif
@@ -37,7 +37,7 @@ RobotParams paper_robot() {
   return p;
 }
 
-// The record `boram gains --upload` sends (io/gains_upload.hpp).
+// The record `boram gains --upload` sends (link/gains_upload.hpp).
 bb_gains gains_of(const BalanceDesign& d, const KalmanTuning& k = {}) {
   return firmware_gains(d, k, "85964e91");
 }

@@ -2,7 +2,7 @@
 // encoder_cpr): `boram capture` takes it from its flags, the experiment file
 // or the parameter files, warns when they disagree, refuses to guess, and
 // checks every flag before it opens the port; the fits warn when a log's
-// values disagree with the parameter files (io/setup_metadata.hpp).
+// values disagree with the parameter files (formats/setup_metadata.hpp).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,10 +12,10 @@
 
 #include "cli_runner.hpp"
 #include "core/error.hpp"
-#include "io/experiment.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
-#include "io/setup_metadata.hpp"
+#include "formats/experiment.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "formats/setup_metadata.hpp"
 
 namespace boram::testing {
 namespace capture_setup_test {

@@ -28,11 +28,11 @@
 #include "cli_runner.hpp"
 #include "core/plant.hpp"
 #include "core/servo.hpp"
-#include "io/experiment.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
-#include "io/trace_csv.hpp"
-#include "serial/boram_servo.h"
+#include "formats/experiment.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "formats/trace_csv.hpp"
+#include "onboard/boram_servo.h"
 
 namespace boram::testing {
 namespace capture_simrig_test {
@@ -616,7 +616,7 @@ TEST(CaptureSimrig, SwingPairFitGivesThePlantsBody) {
 // (the paper's P = 2 and its sisotool design) run by the logging firmware in
 // simavr on the simulated hardware (sim-hardware.toml: the L293D with its
 // drop, friction, 128 counts), captured by boram capture; the log's duties
-// are the firmware's loop (serial/boram_servo.c) on the log's own counts, and
+// are the firmware's loop (onboard/boram_servo.c) on the log's own counts, and
 // boram servo --compare with the hardware's own files predicts each wheel's
 // step within an encoder count RMS, with no warning. (Where friction stops
 // the wheel can move by a count with the loop's timing: the firmware drives

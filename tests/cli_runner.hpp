@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "core/error.hpp"
-#include "io/subprocess.hpp"
+#include "present/subprocess.hpp"
 
 namespace boram::testing {
 

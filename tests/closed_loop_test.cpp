@@ -12,9 +12,9 @@
 
 #include "cli_runner.hpp"
 #include "core/error.hpp"
-#include "io/params.hpp"
-#include "io/scenario.hpp"
-#include "io/trace_csv.hpp"
+#include "formats/params.hpp"
+#include "formats/scenario.hpp"
+#include "formats/trace_csv.hpp"
 
 namespace boram {
 namespace closed_loop_test {
@@ -118,7 +118,7 @@ TEST(ClosedLoop, HalvedGainsFall) {
   EXPECT_TRUE(std::isnan(r.final_x_error_m));
 }
 
-// A trace written and read back (io/trace_csv.hpp) gives the run's own rows
+// A trace written and read back (formats/trace_csv.hpp) gives the run's own rows
 // to the file's precision, and its summary is the run's: the halved-gains
 // run falls, and the trace says when (the first row at pi/2, within one
 // trace period of the simulation's fall time) and how far it leaned before.

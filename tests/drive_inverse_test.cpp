@@ -16,9 +16,9 @@
 #include "cli_runner.hpp"
 #include "core/closed_loop.hpp"
 #include "core/error.hpp"
-#include "io/gains_header.hpp"
-#include "io/params.hpp"
-#include "serial/boram_balance.h"
+#include "formats/gains_header.hpp"
+#include "formats/params.hpp"
+#include "onboard/boram_balance.h"
 #include "workflow/drive_inverse.hpp"
 
 namespace boram {

@@ -16,9 +16,9 @@
 #include "core/motor_model_fit.hpp"
 #include "core/plant.hpp"
 #include "core/validation.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
 #include "hardware_runs.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
 
 namespace boram {
 namespace drive_model_test {

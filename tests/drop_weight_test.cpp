@@ -13,8 +13,8 @@
 #include "core/drop_weight_synth.hpp"
 #include "core/error.hpp"
 #include "core/plant.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
 
 namespace boram {
 namespace drop_weight_test {

@@ -34,7 +34,7 @@
 #include <utility>
 #include <vector>
 
-#include "serial/boram_protocol.h"
+#include "onboard/boram_protocol.h"
 
 namespace boram::testing {
 

@@ -26,7 +26,7 @@
 
 #include "background_program.hpp"
 #include "cli_runner.hpp"
-#include "io/log.hpp"
+#include "formats/log.hpp"
 
 namespace boram::testing {
 namespace faulty_line_test {

@@ -13,7 +13,7 @@
 
 #include "cli_runner.hpp"
 #include "core/error.hpp"
-#include "io/params.hpp"
+#include "formats/params.hpp"
 #include "workflow/closed_loop.hpp"
 
 namespace boram {

@@ -10,7 +10,7 @@
 #include <optional>
 #include <vector>
 
-#include "serial/boram_protocol.h"
+#include "onboard/boram_protocol.h"
 #include "simrig/avr_rig.hpp"
 
 namespace boram::test {

@@ -17,7 +17,7 @@
 #include <string>
 
 #include "firmware_board.hpp"
-#include "serial/boram_servo.h"
+#include "onboard/boram_servo.h"
 
 namespace boram::test {
 namespace firmware_sim_test {

@@ -1,4 +1,4 @@
-// The code the firmware and the host share exists once, in src/serial/. The
+// The code the firmware and the host share exists once, in src/onboard/. The
 // sketch folders hold symbolic links to it, so that the Arduino IDE (which
 // builds what is in the sketch folder) compiles the very same files.
 #include <gtest/gtest.h>
@@ -16,7 +16,7 @@ void expect_links_to_src_serial(const std::string& sketch_dir,
   for (const char* name : names) {
     const fs::path link = root / sketch_dir / name;
     EXPECT_TRUE(fs::is_symlink(fs::symlink_status(link))) << link << " must be a link";
-    EXPECT_EQ(fs::canonical(link), fs::canonical(root / "src/serial" / name)) << link;
+    EXPECT_EQ(fs::canonical(link), fs::canonical(root / "src/onboard" / name)) << link;
   }
 }
 

@@ -15,10 +15,10 @@
 #include "core/drop_weight.hpp"
 #include "core/drop_weight_synth.hpp"
 #include "core/plant.hpp"
-#include "io/atomic_file.hpp"
-#include "io/drop_weight_synth_log.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "fixtures/drop_weight_synth_log.hpp"
+#include "formats/atomic_file.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
 
 namespace boram {
 namespace fit_drop_weight_cli_test {
@@ -381,7 +381,7 @@ TEST(FitDropWeightCli, NeverRewritesAHandWrittenFile) {
   const std::string path = write_log_file("ok.csv", ideal_drop_weight_log(DropWeightTruth{}));
   const std::string robot = write("robot.toml", kRobot);
   // Refused before the fit runs, as a usage error (exit 2): the output flag
-  // names a file that is not its kind (src/io/output_guard.hpp).
+  // names a file that is not its kind (src/formats/output_guard.hpp).
   Outcome r = boram("fit drop-weight " + path + " --write-params " + robot);
   expect_error(r, 2,
                robot +

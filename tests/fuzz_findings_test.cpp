@@ -12,11 +12,11 @@
 
 #include "cli_runner.hpp"
 #include "core/error.hpp"
-#include "io/capture.hpp"
-#include "io/experiment.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
-#include "serial/boram_protocol.h"
+#include "formats/experiment.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "link/capture.hpp"
+#include "onboard/boram_protocol.h"
 
 namespace boram {
 namespace fuzz_findings_test {

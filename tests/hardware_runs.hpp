@@ -11,8 +11,8 @@
 
 #include "core/motor_model_fit.hpp"
 #include "core/plant.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
 
 namespace boram::test {
 

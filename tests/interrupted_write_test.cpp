@@ -27,9 +27,9 @@
 
 #include "cli_runner.hpp"
 #include "core/error.hpp"
-#include "io/atomic_file.hpp"
-#include "io/params.hpp"
-#include "io/subprocess.hpp"
+#include "formats/atomic_file.hpp"
+#include "formats/params.hpp"
+#include "present/subprocess.hpp"
 
 namespace boram {
 namespace interrupted_write_test {

@@ -17,8 +17,8 @@
 #include "cli_runner.hpp"
 #include "core/constants.hpp"
 #include "core/imu_kalman.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
 
 namespace boram {
 namespace kalman_cli_test {
@@ -44,7 +44,7 @@ struct Truth {
 };
 
 // The sensors as the data sheets describe them, independent of
-// src/serial/boram_kalman.c: volts = 2.5 + sensitivity * quantity + noise,
+// src/onboard/boram_kalman.c: volts = 2.5 + sensitivity * quantity + noise,
 // counts = floor(volts / 5 V * 1024).
 Log synthetic_imu_log(const Truth& t, bool still_parts = true) {
   std::mt19937 rng(t.seed);

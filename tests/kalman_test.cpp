@@ -1,4 +1,4 @@
-// The firmware's attitude filter (src/serial/boram_kalman.c) against
+// The firmware's attitude filter (src/onboard/boram_kalman.c) against
 // independent truth: the steady state of scipy's Riccati solver
 // (tests/reference/kalman_reference.py) and of boram's doubling DARE on the
 // dual pair, a Monte Carlo run of the filter's own model (its error variance
@@ -15,7 +15,7 @@
 #include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/imu_kalman.hpp"
-#include "serial/boram_kalman.h"
+#include "onboard/boram_kalman.h"
 
 namespace boram {
 namespace kalman_test {

@@ -1,6 +1,6 @@
 // Experiment logs: docs/formats.md. Every malformed case names the
 // file and line and says what is wrong.
-#include "io/log.hpp"
+#include "formats/log.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

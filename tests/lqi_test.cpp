@@ -12,8 +12,8 @@
 #include "core/closed_loop.hpp"
 #include "core/control.hpp"
 #include "core/error.hpp"
-#include "io/params.hpp"
-#include "serial/boram_balance.h"
+#include "formats/params.hpp"
+#include "onboard/boram_balance.h"
 
 namespace boram {
 namespace lqi_test {

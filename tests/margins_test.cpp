@@ -13,7 +13,7 @@
 #include "core/balance_model.hpp"
 #include "core/constants.hpp"
 #include "core/error.hpp"
-#include "io/params.hpp"
+#include "formats/params.hpp"
 
 namespace boram {
 namespace margins_test {

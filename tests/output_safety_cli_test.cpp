@@ -1,4 +1,4 @@
-// Outputs never destroy inputs (src/io/output_guard.hpp, docs/reliability.md):
+// Outputs never destroy inputs (src/formats/output_guard.hpp, docs/reliability.md):
 // every command refuses, with exit 2 and one error line and before reading
 // anything, an output path that is one of its inputs (also through links and
 // other spellings), two outputs that are one file, and folders; it refuses to

@@ -1,5 +1,5 @@
 // Parameter files: docs/formats.md.
-#include "io/params.hpp"
+#include "formats/params.hpp"
 
 #include <gtest/gtest.h>
 

@@ -13,8 +13,8 @@
 #include "cli_runner.hpp"
 #include "core/error.hpp"
 #include "core/plausible.hpp"
-#include "io/experiment.hpp"
-#include "io/params.hpp"
+#include "formats/experiment.hpp"
+#include "formats/params.hpp"
 
 namespace boram {
 namespace plausible_ranges_test {

@@ -1,7 +1,7 @@
-// The figure layer (io/plot.hpp) against gnuplot itself: the SVG it draws is
+// The figure layer (present/plot.hpp) against gnuplot itself: the SVG it draws is
 // well-formed XML holding exactly the series, labels and markers described;
 // PNG has the requested size; failures leave no file behind.
-#include "io/plot.hpp"
+#include "present/plot.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// The serial protocol (src/serial/boram_protocol.c): framing, checks and
+// The serial protocol (src/onboard/boram_protocol.c): framing, checks and
 // resynchronisation, against independent truth (the CRC's published check
 // value, the COBS paper's examples) and exhaustive corruption.
 #include <gtest/gtest.h>
@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "core/error.hpp"
-#include "io/capture.hpp"
-#include "serial/boram_protocol.h"
+#include "link/capture.hpp"
+#include "onboard/boram_protocol.h"
 
 namespace protocol_test {
 

@@ -14,8 +14,8 @@
 
 #include "cli_runner.hpp"
 #include "core/constants.hpp"
-#include "io/log.hpp"
-#include "io/trace_csv.hpp"
+#include "formats/log.hpp"
+#include "formats/trace_csv.hpp"
 #include "svg_check.hpp"
 
 namespace boram {

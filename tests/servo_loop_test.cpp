@@ -1,4 +1,4 @@
-// The servo loop the logging firmware runs (src/serial/boram_servo.c),
+// The servo loop the logging firmware runs (src/onboard/boram_servo.c),
 // against values worked by hand (a proportional loop) and against the
 // difference equation computed on its own in double (a lead-lag, a
 // third-order controller): the rounding to duty steps, the clip at 255 with
@@ -10,7 +10,7 @@
 #include <limits>
 #include <vector>
 
-#include "serial/boram_servo.h"
+#include "onboard/boram_servo.h"
 
 namespace servo_loop_test {
 

@@ -18,7 +18,7 @@
 
 #include "cli_runner.hpp"
 #include "core/error.hpp"
-#include "serial/boram_servo.h"
+#include "onboard/boram_servo.h"
 
 namespace boram {
 namespace servo_test {
@@ -222,7 +222,7 @@ TEST(Servo, TheControllersTextReadsBackAsTheSameController) {
 // The firmware's units (bp_servo): b_j in duty steps per count is b_j in V/rad
 // times (2 pi / 128) rad/count times 255 / 9 duty/V, by hand for the paper's
 // P = 2; the step rounds to whole counts; and the firmware's own loop
-// (serial/boram_servo.c) on a run of counts gives the difference equation in
+// (onboard/boram_servo.c) on a run of counts gives the difference equation in
 // volts, scaled and rounded, sample by sample.
 TEST(Servo, TheFirmwaresCoefficientsAreTheControllerInCountsAndDutySteps) {
   const bp_servo p2 = firmware_servo(ServoController{2, {}, {}}, kPi / 2, 9, 128);

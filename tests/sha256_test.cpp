@@ -1,5 +1,5 @@
 // SHA-256 against the FIPS 180-2 example vectors and against sha256sum.
-#include "io/sha256.hpp"
+#include "formats/sha256.hpp"
 
 #include <gtest/gtest.h>
 

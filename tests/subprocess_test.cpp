@@ -1,6 +1,6 @@
-// src/io/subprocess.hpp: the one way boram and its tests run another
+// src/present/subprocess.hpp: the one way boram and its tests run another
 // program. Checked on /bin/sh, whose behaviour is known.
-#include "io/subprocess.hpp"
+#include "present/subprocess.hpp"
 
 #include <gtest/gtest.h>
 #include <signal.h>

@@ -1,7 +1,7 @@
 // Checks a figure as a browser would read it: the SVG must parse as XML
 // (expat), and the series it draws are counted from gnuplot's plot groups
 // (<g id="gnuplot_plot_N<panel>"> titled with the series' names by
-// io/plot.cpp), with the markers each one holds.
+// present/plot.cpp), with the markers each one holds.
 #pragma once
 
 #include <expat.h>

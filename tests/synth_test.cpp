@@ -1,5 +1,5 @@
 // Synthetic experiments (src/core/synth.hpp), experiment files
-// (src/io/experiment.hpp) and `boram synth` end to end.
+// (src/formats/experiment.hpp) and `boram synth` end to end.
 #include "core/synth.hpp"
 
 #include <gtest/gtest.h>
@@ -10,10 +10,10 @@
 #include "cli_runner.hpp"
 #include "core/error.hpp"
 #include "core/torque_speed_synth.hpp"
-#include "io/experiment.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
+#include "formats/experiment.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
 
 namespace boram {
 namespace synth_test {

@@ -11,9 +11,9 @@
 
 #include "cli_runner.hpp"
 #include "core/torque_speed_synth.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
-#include "io/synth_logs.hpp"
+#include "fixtures/synth_logs.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
 
 namespace boram {
 namespace torque_speed_cli_test {

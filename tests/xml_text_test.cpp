@@ -1,6 +1,6 @@
-// The XML escaper (io/xml_text.hpp) against XML 1.0's Char production: what
+// The XML escaper (present/xml_text.hpp) against XML 1.0's Char production: what
 // it lets through, expat (a conforming parser) accepts, whatever the input.
-#include "io/xml_text.hpp"
+#include "present/xml_text.hpp"
 
 #include <expat.h>
 #include <gtest/gtest.h>

@@ -17,10 +17,10 @@
 
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
-#include "io/gains_upload.hpp"
-#include "io/params.hpp"
-#include "io/simulation_params.hpp"
-#include "serial/boram_balance.h"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
+#include "link/gains_upload.hpp"
+#include "onboard/boram_balance.h"
 #include "simrig/balance_run.hpp"
 
 namespace {

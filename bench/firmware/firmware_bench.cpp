@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "serial/boram_protocol.h"
+#include "onboard/boram_protocol.h"
 #include "simrig/avr_rig.hpp"
 
 namespace {

@@ -2,7 +2,7 @@
 // experiment from the logging firmware (docs/firmware.md). The set-up the
 // log records and the firmware cannot tell (supply_V, encoder_cpr) comes from
 // the flags, the experiment file or the parameter files, never from a guess.
-#include "io/capture.hpp"
+#include "link/capture.hpp"
 
 #include <fmt/format.h>
 #include <signal.h>
@@ -17,11 +17,11 @@
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
 #include "core/servo_loop.hpp"
-#include "io/experiment.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
-#include "io/serial_port.hpp"
-#include "io/setup_metadata.hpp"
+#include "formats/experiment.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "formats/setup_metadata.hpp"
+#include "link/serial_port.hpp"
 
 namespace boram::cli {
 namespace capture_cmd {
@@ -44,7 +44,7 @@ struct CaptureOptions {
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop = true; }
 
-// The experiment file (docs/formats.md, io/experiment.hpp) as the
+// The experiment file (docs/formats.md, formats/experiment.hpp) as the
 // capture's set-up.
 CaptureSetup read_setup(const std::string& path, Experiment& x) {
   x = read_experiment(path);

@@ -20,7 +20,7 @@
 #include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "core/error.hpp"
-#include "io/figures.hpp"
+#include "present/figures.hpp"
 #include "workflow/torque_speed.hpp"
 
 namespace boram::cli {

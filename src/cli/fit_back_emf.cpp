@@ -12,8 +12,8 @@
 #include "cli/paths.hpp"
 #include "core/back_emf.hpp"
 #include "core/error.hpp"
-#include "io/identified_params.hpp"
-#include "io/log.hpp"
+#include "formats/identified_params.hpp"
+#include "formats/log.hpp"
 #include "workflow/header_sensors.hpp"
 
 namespace boram::cli {

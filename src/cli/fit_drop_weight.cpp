@@ -14,9 +14,9 @@
 #include "cli/ranges.hpp"
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
-#include "io/figures.hpp"
-#include "io/identified_params.hpp"
-#include "io/log.hpp"
+#include "formats/identified_params.hpp"
+#include "formats/log.hpp"
+#include "present/figures.hpp"
 #include "workflow/drop_weight.hpp"
 #include "workflow/header_sensors.hpp"
 

@@ -15,9 +15,9 @@
 #include "cli/plot_option.hpp"
 #include "cli/ranges.hpp"
 #include "core/error.hpp"
-#include "io/figures.hpp"
-#include "io/identified_params.hpp"
-#include "io/plot.hpp"
+#include "formats/identified_params.hpp"
+#include "present/figures.hpp"
+#include "present/plot.hpp"
 #include "workflow/header_sensors.hpp"
 #include "workflow/motor_model.hpp"
 

@@ -12,8 +12,8 @@
 #include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "core/error.hpp"
-#include "io/figures.hpp"
-#include "io/identified_params.hpp"
+#include "formats/identified_params.hpp"
+#include "present/figures.hpp"
 #include "workflow/header_sensors.hpp"
 
 namespace boram::cli {

@@ -15,12 +15,12 @@
 #include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/imu_kalman.hpp"
-#include "io/atomic_file.hpp"
-#include "io/figures.hpp"
-#include "io/identified_params.hpp"
-#include "io/kalman_params.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "formats/atomic_file.hpp"
+#include "formats/identified_params.hpp"
+#include "formats/kalman_params.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "present/figures.hpp"
 
 namespace boram::cli {
 namespace kalman_cmd {

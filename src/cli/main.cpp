@@ -11,7 +11,7 @@
 #include "cli/command.hpp"
 #include "cli/paths.hpp"
 #include "core/error.hpp"
-#include "io/scenario.hpp"
+#include "formats/scenario.hpp"
 
 namespace boram::cli {
 

@@ -8,8 +8,8 @@
 #include "cli/paths.hpp"
 #include "cli/ranges.hpp"
 #include "core/error.hpp"
-#include "io/log.hpp"
-#include "io/setup_metadata.hpp"
+#include "formats/log.hpp"
+#include "formats/setup_metadata.hpp"
 
 namespace boram::cli {
 

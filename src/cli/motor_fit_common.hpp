@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "core/torque_speed.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
 #include "workflow/torque_speed.hpp"
 
 namespace boram::cli {

@@ -1,6 +1,6 @@
 // The files a subcommand reads and writes, declared where its flags are
 // bound, and checked in one place before the subcommand runs
-// (io/output_guard.hpp, docs/reliability.md "Outputs never destroy inputs"):
+// (formats/output_guard.hpp, docs/reliability.md "Outputs never destroy inputs"):
 //
 //   reads_files(sub->add_option("params", ...));
 //   writes_file(sub->add_option("-o,--output", ...), output_kinds::gains_header());
@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "io/output_guard.hpp"
+#include "formats/output_guard.hpp"
 
 namespace boram::cli {
 

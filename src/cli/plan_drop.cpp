@@ -14,7 +14,7 @@
 #include "cli/ranges.hpp"
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
-#include "io/params.hpp"
+#include "formats/params.hpp"
 
 namespace boram::cli {
 namespace plan_drop_cmd {

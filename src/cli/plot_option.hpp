@@ -9,7 +9,7 @@
 #include "cli/command.hpp"
 #include "cli/paths.hpp"
 #include "core/error.hpp"
-#include "io/plot.hpp"
+#include "present/plot.hpp"
 
 namespace boram::cli {
 

@@ -1,7 +1,7 @@
 // boram report FILES... -o DIR : one self-contained HTML page from parameter
 // files and logs: every identified value with its uncertainty, the gains and
 // their figure, and the files (SHA-256) and version that produced it.
-#include "io/report.hpp"
+#include "present/report.hpp"
 
 #include <fmt/format.h>
 
@@ -23,14 +23,14 @@
 #include "core/envelope.hpp"
 #include "core/error.hpp"
 #include "core/torque_speed.hpp"
-#include "io/atomic_file.hpp"
-#include "io/figures.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
-#include "io/plot.hpp"
-#include "io/sha256.hpp"
-#include "io/simulation_params.hpp"
-#include "io/trace_csv.hpp"
+#include "formats/atomic_file.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "formats/sha256.hpp"
+#include "formats/simulation_params.hpp"
+#include "formats/trace_csv.hpp"
+#include "present/figures.hpp"
+#include "present/plot.hpp"
 #include "workflow/closed_loop.hpp"
 #include "workflow/compare_pwm.hpp"
 #include "workflow/drop_weight.hpp"

@@ -12,13 +12,13 @@
 #include "cli/json_out.hpp"
 #include "cli/paths.hpp"
 #include "core/error.hpp"
-#include "io/atomic_file.hpp"
-#include "io/experiment.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
-#include "io/setup_metadata.hpp"
-#include "io/simulation_params.hpp"
-#include "io/synth_output.hpp"
+#include "formats/atomic_file.hpp"
+#include "formats/experiment.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "formats/setup_metadata.hpp"
+#include "formats/simulation_params.hpp"
+#include "formats/synth_output.hpp"
 
 namespace boram::cli {
 namespace synth_cmd {

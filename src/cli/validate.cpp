@@ -13,8 +13,8 @@
 #include "cli/paths.hpp"
 #include "cli/plot_option.hpp"
 #include "core/error.hpp"
-#include "io/atomic_file.hpp"
-#include "io/figures.hpp"
+#include "formats/atomic_file.hpp"
+#include "present/figures.hpp"
 #include "workflow/motor_model.hpp"
 
 namespace boram::cli {

@@ -47,7 +47,7 @@ struct DriveInverse {
 // when the drive cannot deliver any voltage (V_on <= 0) or supply_V <= 0.
 DriveInverse drive_inverse(const HBridge& drive, double supply_V, double duty_step = 1.0 / 255);
 
-// The firmware's law (src/serial/boram_balance.c bb_drive_duty): the signed
+// The firmware's law (src/onboard/boram_balance.c bb_drive_duty): the signed
 // duty in [-1, 1] for the commanded voltage v_V; 0 when |v_V| <= threshold_V.
 double drive_inverse_duty(const DriveInverse& inverse, double v_V);
 

@@ -1,6 +1,6 @@
 // The fitted models of the identification commands evaluated where a figure
 // needs them (rates as well as angles), and rates measured from sampled
-// angles. Pure computation; the figures (io/figures.hpp) only place these on
+// angles. Pure computation; the figures (present/figures.hpp) only place these on
 // axes.
 #pragma once
 

@@ -7,7 +7,7 @@
 
 #include "core/control.hpp"
 #include "core/error.hpp"
-#include "serial/boram_kalman.h"
+#include "onboard/boram_kalman.h"
 
 namespace boram {
 namespace {

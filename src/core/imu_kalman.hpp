@@ -1,5 +1,5 @@
 // Replaying an IMU record through the firmware's attitude filter
-// (src/serial/boram_kalman.h, the paper's section 5.3), finding its stillest
+// (src/onboard/boram_kalman.h, the paper's section 5.3), finding its stillest
 // stretch, and from it the gyro bias, the noise of both sensors and a
 // suggested tuning. docs/kalman.md explains the reasoning.
 #pragma once

@@ -1,5 +1,5 @@
 // Physical plausibility: the one table of the ranges a value may take, with
-// its unit, used by the parameter-file reader (io/params.cpp), the experiment
+// its unit, used by the parameter-file reader (formats/params.cpp), the experiment
 // and scenario readers, and the command-line flags (cli/ranges.hpp). A value
 // outside its range is a typo (grams typed as kilograms, a radius in
 // millimetres) or nonsense (1e300), never a robot. The ranges are generous: a

@@ -102,7 +102,7 @@ ServoResponse simulate_servo(const RobotParams& robot, const SimulationParams& s
     u_hist[0] = u;
     // The nonlinear loop drives the motor as the firmware does: the request
     // clipped to the supply and rounded to the PWM's whole duty steps
-    // (255 = the supply; serial/boram_servo.c).
+    // (255 = the supply; onboard/boram_servo.c).
     const double applied =
         o.linear ? u : std::round(std::clamp(u, -supply, supply) / supply * 255) / 255 * supply;
     if (std::abs(u) > supply) ++saturated;

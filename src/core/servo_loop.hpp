@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "serial/boram_protocol.h"
+#include "onboard/boram_protocol.h"
 
 namespace boram {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
-#include "serial/boram_servo.h"
+#include "onboard/boram_servo.h"
 
 namespace boram {
 namespace {
@@ -209,7 +209,7 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
   };
   if (spec.experiment == "servo") {
     // Closed loop: each motor's duty is the firmware's own loop
-    // (serial/boram_servo.c) on that wheel's encoder, computed when the sample
+    // (onboard/boram_servo.c) on that wheel's encoder, computed when the sample
     // is taken and held until the next.
     const int cpr = sim.sensors.encoder_cpr;
     const bp_servo fw = firmware_servo(spec.controller, spec.step_rad, robot.supply_V, cpr);

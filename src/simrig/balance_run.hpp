@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "core/closed_loop.hpp"
-#include "serial/boram_balance.h"
+#include "onboard/boram_balance.h"
 #include "simrig/rig.hpp"
 
 namespace boram::simrig {

@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "core/error.hpp"
-#include "io/simulation_params.hpp"
+#include "formats/simulation_params.hpp"
 #include "workflow/drive_inverse.hpp"
 
 namespace boram::workflow {

@@ -10,7 +10,7 @@
 
 #include "core/closed_loop.hpp"
 #include "core/robustness.hpp"
-#include "io/params.hpp"
+#include "formats/params.hpp"
 
 namespace boram::workflow {
 

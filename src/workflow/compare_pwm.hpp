@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "core/torque_speed.hpp"
-#include "io/figures.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
+#include "present/figures.hpp"
 #include "workflow/cross_validation.hpp"
 
 namespace boram::workflow {
@@ -82,7 +82,7 @@ bool several_pwm_frequencies(const std::vector<TorqueSpeedCurve>& curves);
 std::size_t recommended_reference(const PwmComparison& comparison,
                                   const std::vector<TorqueSpeedCurve>& curves);
 
-// The comparison as the figure draws it (io/figures.hpp).
+// The comparison as the figure draws it (present/figures.hpp).
 std::vector<figures::PwmGroup> figure_groups(const PwmComparison& comparison);
 
 }  // namespace boram::workflow

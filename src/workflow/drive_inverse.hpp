@@ -6,8 +6,8 @@
 #include <array>
 
 #include "core/plant.hpp"
-#include "io/gains_header.hpp"
-#include "io/params.hpp"
+#include "formats/gains_header.hpp"
+#include "formats/params.hpp"
 
 namespace boram::workflow {
 

@@ -12,7 +12,7 @@
 
 #include "core/drop_weight.hpp"
 #include "core/torque_speed.hpp"
-#include "io/log.hpp"
+#include "formats/log.hpp"
 
 namespace boram::workflow {
 

@@ -11,7 +11,7 @@
 #include "core/closed_loop.hpp"
 #include "core/envelope.hpp"
 #include "core/feasibility.hpp"
-#include "io/params.hpp"
+#include "formats/params.hpp"
 #include "workflow/closed_loop.hpp"
 
 namespace boram::workflow {

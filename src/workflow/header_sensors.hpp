@@ -6,10 +6,10 @@
 #include <string>
 #include <vector>
 
-#include "io/gains_header.hpp"
-#include "io/identified_params.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "formats/gains_header.hpp"
+#include "formats/identified_params.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
 
 namespace boram::workflow {
 

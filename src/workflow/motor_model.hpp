@@ -10,8 +10,8 @@
 
 #include "core/motor_model_fit.hpp"
 #include "core/validation.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
 
 namespace boram::workflow {
 

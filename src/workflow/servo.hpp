@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "core/servo.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
 
 namespace boram::workflow {
 

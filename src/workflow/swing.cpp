@@ -7,7 +7,7 @@
 
 #include "core/error.hpp"
 #include "core/plant.hpp"
-#include "serial/boram_kalman.h"
+#include "onboard/boram_kalman.h"
 
 namespace boram::workflow {
 namespace {

@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "core/swing.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
 
 namespace boram::workflow {
 

@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "core/torque_speed.hpp"
-#include "io/log.hpp"
-#include "io/params.hpp"
+#include "formats/log.hpp"
+#include "formats/params.hpp"
 
 namespace boram::workflow {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "io/log.hpp"
+#include "formats/log.hpp"
 
 namespace boram::workflow {
 

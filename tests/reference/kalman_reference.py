@@ -2,7 +2,7 @@
 """Independent steady state of the two-state (angle, gyro bias) Kalman filter,
 for tests/kalman_test.cpp.
 
-The model of src/serial/boram_kalman.h: x = [angle, bias],
+The model of src/onboard/boram_kalman.h: x = [angle, bias],
 x_k+1 = F x_k + [dt, 0]' gyro, F = [[1, -dt], [0, 1]], process noise
 diag(q_angle, q_gyro) dt, measurement angle = [1 0] x + noise of variance r.
 The prior covariance solves the filter's discrete Riccati equation, the dual

@@ -1,0 +1,482 @@
+// Experiment logs (CSV, docs/formats.md). Numbers are parsed with
+// std::from_chars over one buffer holding the whole file: no streams, no
+// per-field allocation, so a million-row log reads in a fraction of a second.
+#include "formats/log.hpp"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <locale.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+
+#include "core/error.hpp"
+#include "formats/atomic_file.hpp"
+
+namespace boram {
+namespace {
+
+enum Column : int {
+  kT,
+  kSeq,
+  kEncLeft,
+  kEncRight,
+  kDutyLeft,
+  kDutyRight,
+  kAccelX,
+  kAccelY,
+  kGyro,
+  kEmfAdc,
+  kColumnCount,
+  kIgnored = -1,
+};
+
+constexpr std::array<std::string_view, kColumnCount> kColumnNames = {
+    "t_s",        "seq",     "enc_left", "enc_right", "duty_left",
+    "duty_right", "accel_x", "accel_y",  "gyro",      "emf_adc"};
+
+constexpr bool is_integer_column(int c) { return c == kSeq || c == kEncLeft || c == kEncRight; }
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) {
+    s.remove_suffix(1);
+  }
+  return s;
+}
+
+// Parses the whole of `s` as a double; nullopt when it is not a number.
+// Out of range, a number too large ("1e999") parses as infinity, so that it
+// is reported as non-finite rather than as a non-number, and one too small
+// ("1e-400") as the nearest double, a signed zero: from_chars reports both as
+// out of range; strtod in the C locale (the syntax is already checked) tells
+// them apart and rounds.
+std::optional<double> parse_double(std::string_view s) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  if (s.empty()) return std::nullopt;
+  double value = 0;
+  auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (ptr != s.data() + s.size()) return std::nullopt;
+  if (ec == std::errc::result_out_of_range) {
+    static const locale_t c_locale = ::newlocale(LC_ALL_MASK, "C", locale_t{});
+    const std::string text(s);
+    return ::strtod_l(text.c_str(), nullptr, c_locale);
+  }
+  if (ec != std::errc()) return std::nullopt;
+  return value;
+}
+
+std::optional<std::int64_t> parse_int(std::string_view s) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  if (s.empty()) return std::nullopt;
+  std::int64_t value = 0;
+  auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (ec != std::errc() || ptr != s.data() + s.size()) return std::nullopt;
+  return value;
+}
+
+// "# key = value" -> {key, value}; nullopt for a plain comment.
+std::optional<std::pair<std::string_view, std::string_view>> split_meta(std::string_view line) {
+  line.remove_prefix(1);  // '#'
+  auto eq = line.find('=');
+  if (eq == std::string_view::npos) return std::nullopt;
+  std::string_view key = trim(line.substr(0, eq));
+  if (key.empty()) return std::nullopt;
+  return std::make_pair(key, trim(line.substr(eq + 1)));
+}
+
+class Parser {
+ public:
+  Parser(std::string_view text, const std::string& name) : text_(text) { log_.path = name; }
+
+  Log run() {
+    check_text();
+    std::size_t pos = 0;
+    bool have_header = false;
+    while (pos < text_.size()) {
+      std::size_t end = text_.find('\n', pos);
+      if (end == std::string_view::npos) end = text_.size();
+      std::string_view line = text_.substr(pos, end - pos);
+      pos = end + 1;
+      ++line_;
+      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+      std::string_view content = trim(line);
+      if (content.empty()) continue;
+      if (content.front() == '#') {
+        read_meta(content, have_header);
+        continue;
+      }
+      if (!have_header) {
+        check_metadata();
+        read_header(content);
+        reserve(pos);
+        have_header = true;
+        continue;
+      }
+      read_row(line);
+    }
+    if (!have_header) {
+      check_metadata();
+      throw Error(
+          fmt::format("{}: no column header (expected a line such as "
+                      "'t_s,seq,enc_left,enc_right,...' after the metadata)",
+                      log_.path));
+    }
+    return std::move(log_);
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& why) const {
+    throw Error(fmt::format("{}:{}: {}", log_.path, line_, why));
+  }
+
+  void check_text() const {
+    if (trim(text_).find_first_not_of("\r\n \t") == std::string_view::npos) {
+      throw Error(fmt::format("{}: empty file (not a boram log)", log_.path));
+    }
+    // A NUL or other control byte means a binary file, not a log.
+    std::size_t scan = std::min<std::size_t>(text_.size(), 1 << 16);
+    for (std::size_t i = 0; i < scan; ++i) {
+      auto c = static_cast<unsigned char>(text_[i]);
+      if (c < 0x20 && c != '\n' && c != '\r' && c != '\t') {
+        throw Error(
+            fmt::format("{}: not a text log (binary byte 0x{:02x} at offset {})", log_.path, c, i));
+      }
+    }
+    if (std::memchr(text_.data(), '\0', text_.size()) != nullptr) {
+      throw Error(fmt::format("{}: not a text log (contains a NUL byte)", log_.path));
+    }
+  }
+
+  void read_meta(std::string_view content, bool after_header) {
+    auto kv = split_meta(content);
+    if (!kv) return;  // a comment
+    auto [key, value] = *kv;
+    if (after_header && (key == "format" || key == "experiment" || key == "encoder_cpr")) {
+      // The rows were read under the values before the header.
+      fail(
+          fmt::format("'{}' after the column header (line {}): format, experiment and "
+                      "encoder_cpr belong before it",
+                      key, log_.header_line));
+    }
+    if (!after_header) {
+      if (key == "format" && value != kLogFormat) {
+        fail(fmt::format("unknown format '{}' (expected {})", value, kLogFormat));
+      }
+      if (key == "experiment") {
+        if (std::find(kLogExperiments.begin(), kLogExperiments.end(), value) ==
+            kLogExperiments.end()) {
+          fail(fmt::format(
+              "unknown experiment '{}' (expected drop-weight, torque-speed, validation, imu, "
+              "swing, servo or free)",
+              value));
+        }
+        log_.experiment = std::string(value);
+      }
+      if (key == "encoder_cpr") {
+        auto cpr = parse_int(value);
+        if (!cpr || *cpr <= 0 || *cpr > (1 << 30)) {
+          fail(
+              fmt::format("encoder_cpr = '{}' must be a positive integer (counts per wheel "
+                          "revolution)",
+                          value));
+        }
+        log_.encoder_cpr = static_cast<int>(*cpr);
+      }
+    }
+    std::string k(key);
+    for (std::size_t i = 0; i < log_.metadata.size(); ++i) {
+      if (log_.metadata[i].first == k) {
+        log_.metadata[i].second = std::string(value);
+        log_.metadata_line[i] = line_;
+        return;
+      }
+    }
+    log_.metadata.emplace_back(std::move(k), std::string(value));
+    log_.metadata_line.push_back(line_);
+  }
+
+  void check_metadata() const {
+    for (std::string_view key : {"format", "experiment", "encoder_cpr"}) {
+      if (!log_.meta(key)) {
+        throw Error(
+            fmt::format("{}: missing required metadata key '{}' (a '# {} = ...' line "
+                        "before the column header)",
+                        log_.path, key, key));
+      }
+    }
+  }
+
+  void read_header(std::string_view content) {
+    log_.header_line = line_;
+    std::size_t start = 0;
+    while (true) {
+      std::size_t comma = content.find(',', start);
+      std::string_view name = trim(
+          content.substr(start, comma == std::string_view::npos ? content.npos : comma - start));
+      if (name.empty())
+        fail(fmt::format("column {} of the header has no name", columns_.size() + 1));
+      int id = kIgnored;
+      for (int c = 0; c < kColumnCount; ++c) {
+        if (kColumnNames[c] == name) id = c;
+      }
+      if (std::find(names_.begin(), names_.end(), name) != names_.end()) {
+        fail(fmt::format("column '{}' appears twice in the header", name));
+      }
+      names_.push_back(name);
+      columns_.push_back(id);
+      if (id != kIgnored) present_[id] = true;
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+    if (!present_[kT]) fail("missing required column 't_s' in the header");
+    if (!present_[kEncLeft] && !present_[kEncRight]) {
+      fail("missing encoder column in the header (need enc_left or enc_right)");
+    }
+  }
+
+  void reserve(std::size_t from) {
+    auto rows =
+        static_cast<std::size_t>(std::count(
+            text_.begin() + static_cast<long>(std::min(from, text_.size())), text_.end(), '\n')) +
+        1;
+    for (int c = 0; c < kColumnCount; ++c) {
+      if (!present_[c]) continue;
+      if (is_integer_column(c)) {
+        ints(c).reserve(rows);
+      } else {
+        doubles(c).reserve(rows);
+      }
+    }
+  }
+
+  std::vector<std::int64_t>& ints(int c) {
+    return c == kSeq ? log_.seq : c == kEncLeft ? log_.enc_left : log_.enc_right;
+  }
+  std::vector<double>& doubles(int c) {
+    switch (c) {
+      case kT:
+        return log_.t_s;
+      case kDutyLeft:
+        return log_.duty_left;
+      case kDutyRight:
+        return log_.duty_right;
+      case kAccelX:
+        return log_.accel_x;
+      case kAccelY:
+        return log_.accel_y;
+      case kEmfAdc:
+        return log_.emf_adc;
+      default:
+        return log_.gyro;
+    }
+  }
+
+  void read_row(std::string_view line) {
+    std::size_t start = 0;
+    std::size_t field = 0;
+    const std::size_t n = columns_.size();
+    while (true) {
+      std::size_t comma = line.find(',', start);
+      std::size_t stop = comma == std::string_view::npos ? line.size() : comma;
+      if (field < n && columns_[field] != kIgnored) {
+        read_field(columns_[field], trim(line.substr(start, stop - start)));
+      }
+      ++field;
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+    if (field != n) {
+      fail(fmt::format("{} fields, expected {} as in the header (line {})", field, n,
+                       log_.header_line));
+    }
+  }
+
+  void read_field(int c, std::string_view s) {
+    std::string_view name = kColumnNames[c];
+    if (is_integer_column(c)) {
+      auto v = parse_int(s);
+      if (!v) fail(fmt::format("column '{}': '{}' is not an integer", name, s));
+      ints(c).push_back(*v);
+      return;
+    }
+    auto v = parse_double(s);
+    if (!v) fail(fmt::format("column '{}': '{}' is not a number", name, s));
+    if (!std::isfinite(*v)) fail(fmt::format("column '{}': '{}' is not finite", name, s));
+    if (c == kT && !log_.t_s.empty() && !(*v > log_.t_s.back())) {
+      fail(fmt::format("t_s = {} does not increase (previous row: {})", s, log_.t_s.back()));
+    }
+    if ((c == kDutyLeft || c == kDutyRight) && std::fabs(*v) > 1) {
+      fail(fmt::format("column '{}': {} is outside [-1, 1]", name, s));
+    }
+    if (c == kEmfAdc && (*v < 0 || *v > 1023 || *v != std::floor(*v))) {
+      fail(fmt::format("column '{}': {} is not a 10-bit ADC count (0..1023)", name, s));
+    }
+    doubles(c).push_back(*v);
+  }
+
+  std::string_view text_;
+  Log log_;
+  int line_ = 0;
+  std::vector<std::string_view> names_;
+  std::vector<int> columns_;  // per header position: Column, or kIgnored
+  std::array<bool, kColumnCount> present_{};
+};
+
+// The file mapped read-only into memory: no copy of a large log.
+class MappedFile {
+ public:
+  explicit MappedFile(const std::string& path) {
+    int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw Error(fmt::format("{}: cannot open log: {}", path, std::strerror(errno)));
+    struct stat st {};
+    if (::fstat(fd, &st) != 0) {
+      int err = errno;
+      ::close(fd);
+      throw Error(fmt::format("{}: cannot read log: {}", path, std::strerror(err)));
+    }
+    if (!S_ISREG(st.st_mode)) {
+      ::close(fd);
+      throw Error(fmt::format("{}: cannot read log: not a regular file", path));
+    }
+    size_ = static_cast<std::size_t>(st.st_size);
+    if (size_ > 0) {
+      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      if (p == MAP_FAILED) {
+        int err = errno;
+        ::close(fd);
+        throw Error(fmt::format("{}: cannot read log: {}", path, std::strerror(err)));
+      }
+      data_ = static_cast<const char*>(p);
+    }
+    ::close(fd);
+  }
+  ~MappedFile() {
+    if (data_ != nullptr) ::munmap(const_cast<char*>(data_), size_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  std::string_view text() const { return {data_ == nullptr ? "" : data_, size_}; }
+
+ private:
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+};
+
+}  // namespace
+
+std::optional<std::string> Log::meta(std::string_view key) const {
+  for (const auto& [k, v] : metadata) {
+    if (k == key) return v;
+  }
+  return std::nullopt;
+}
+
+std::optional<double> Log::meta_number(std::string_view key) const {
+  for (std::size_t i = 0; i < metadata.size(); ++i) {
+    if (metadata[i].first != key) continue;
+    auto v = parse_double(trim(metadata[i].second));
+    if (!v || !std::isfinite(*v)) {
+      int line = i < metadata_line.size() ? metadata_line[i] : 0;
+      std::string where = line > 0 ? fmt::format("{}:{}", path, line) : path;
+      throw Error(fmt::format("{}: metadata '{}' = '{}' is not a finite number", where, key,
+                              metadata[i].second));
+    }
+    return v;
+  }
+  return std::nullopt;
+}
+
+double Log::required_meta_number(std::string_view key) const {
+  if (auto v = meta_number(key)) return *v;
+  throw Error(fmt::format("{}: missing metadata key '{}' (a '# {} = ...' line)", path, key, key));
+}
+
+void Log::set_meta(const std::string& key, const std::string& value) {
+  metadata_line.resize(metadata.size(), 0);
+  for (auto& [k, v] : metadata) {
+    if (k == key) {
+      v = value;
+      return;
+    }
+  }
+  metadata.emplace_back(key, value);
+  metadata_line.push_back(0);
+}
+
+Log parse_log(std::string_view text, const std::string& name) { return Parser(text, name).run(); }
+
+Log read_log(const std::string& path) {
+  MappedFile file(path);
+  return parse_log(file.text(), path);
+}
+
+std::string format_log(const Log& log) {
+  fmt::memory_buffer out;
+  auto it = std::back_inserter(out);
+  fmt::format_to(it, "# format = {}\n# experiment = {}\n# encoder_cpr = {}\n", kLogFormat,
+                 log.experiment, log.encoder_cpr);
+  for (const auto& [k, v] : log.metadata) {
+    if (k == "format" || k == "experiment" || k == "encoder_cpr") continue;
+    fmt::format_to(it, "# {} = {}\n", k, v);
+  }
+  const std::size_t n = log.rows();
+  auto check = [&](std::size_t size, std::string_view name) {
+    if (size != 0 && size != n) {
+      throw Error(
+          fmt::format("{}: column '{}' has {} values for {} rows", log.path, name, size, n));
+    }
+    return size != 0;
+  };
+  const std::array<const std::vector<std::int64_t>*, 3> int_cols = {&log.seq, &log.enc_left,
+                                                                    &log.enc_right};
+  constexpr std::size_t kDbl = 6;
+  const std::array<const std::vector<double>*, kDbl> dbl_cols = {
+      &log.duty_left, &log.duty_right, &log.accel_x, &log.accel_y, &log.gyro, &log.emf_adc};
+  std::array<bool, 3> has_int{};
+  std::array<bool, kDbl> has_dbl{};
+  for (std::size_t c = 0; c < 3; ++c) has_int[c] = check(int_cols[c]->size(), kColumnNames[1 + c]);
+  for (std::size_t c = 0; c < kDbl; ++c) {
+    has_dbl[c] = check(dbl_cols[c]->size(), kColumnNames[4 + c]);
+  }
+  if (n == 0) has_int[1] = true;  // an empty log still names an encoder column
+  if (!has_int[1] && !has_int[2]) {
+    throw Error(fmt::format("{}: a log needs enc_left or enc_right", log.path));
+  }
+  fmt::format_to(it, "t_s");
+  for (std::size_t c = 0; c < 3; ++c) {
+    if (has_int[c]) fmt::format_to(it, ",{}", kColumnNames[1 + c]);
+  }
+  for (std::size_t c = 0; c < kDbl; ++c) {
+    if (has_dbl[c]) fmt::format_to(it, ",{}", kColumnNames[4 + c]);
+  }
+  out.push_back('\n');
+  for (std::size_t i = 0; i < n; ++i) {
+    // "{}" is the shortest text that reads back to the same double.
+    fmt::format_to(it, "{}", log.t_s[i]);
+    for (std::size_t c = 0; c < 3; ++c) {
+      if (has_int[c]) fmt::format_to(it, ",{}", (*int_cols[c])[i]);
+    }
+    for (std::size_t c = 0; c < kDbl; ++c) {
+      if (has_dbl[c]) fmt::format_to(it, ",{}", (*dbl_cols[c])[i]);
+    }
+    out.push_back('\n');
+  }
+  return fmt::to_string(out);
+}
+
+void write_log(const std::string& path, const Log& log) {
+  write_file_atomically(path, format_log(log));
+}
+
+}  // namespace boram

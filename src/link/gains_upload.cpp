@@ -1,0 +1,141 @@
+#include "link/gains_upload.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "core/error.hpp"
+#include "onboard/boram_protocol.h"
+
+namespace boram {
+namespace {
+
+const char* status_text(int status) {
+  switch (status) {
+    case BB_RECORD_OK:
+      return "stored";
+    case BB_RECORD_STALE:
+      return "gains for another sample period than the firmware's header (rebuild the firmware "
+             "with a header for this --ts, or upload gains for its period)";
+    case BB_RECORD_INVALID:
+      return "unusable values (non-finite gains or non-positive filter constants)";
+    case BB_RECORD_CORRUPT:
+      return "EEPROM did not read back what was written (worn or failing EEPROM)";
+    default:
+      return "an unknown status";
+  }
+}
+
+// Frames from the link, split at the 0x00 delimiters, until `want` accepts
+// one or the deadline passes.
+class FrameReader {
+ public:
+  explicit FrameReader(ByteLink& link) : link_(link) {}
+  template <typename Accept>
+  bool wait(double timeout_s, Accept accept) {
+    using Clock = std::chrono::steady_clock;
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    std::uint8_t buf[256];
+    while (Clock::now() < deadline) {
+      const long n = link_.read(buf, sizeof buf, 50);
+      if (n < 0) throw Error(fmt::format("{}: the link is gone", link_.name()));
+      for (long i = 0; i < n; ++i) {
+        if (buf[i] != 0) {
+          if (frame_.size() < 512) frame_.push_back(buf[i]);
+          continue;
+        }
+        const bool done = accept(frame_);
+        frame_.clear();
+        if (done) return true;
+      }
+    }
+    return false;
+  }
+
+ private:
+  ByteLink& link_;
+  std::vector<std::uint8_t> frame_;
+};
+
+}  // namespace
+
+bb_gains firmware_gains(const BalanceDesign& d, const KalmanTuning& kalman,
+                        const std::string& input_hash) {
+  bb_gains g{};
+  g.ts_us = static_cast<std::uint32_t>(std::lround(d.ts_s * 1e6));
+  g.hash32 = 0;
+  for (std::size_t i = 0; i < 8 && i < input_hash.size(); ++i) {
+    const char c = input_hash[i];
+    const unsigned digit = c >= 'a' ? static_cast<unsigned>(c - 'a' + 10)
+                                    : static_cast<unsigned>(c >= '0' && c <= '9' ? c - '0' : 0);
+    g.hash32 = (g.hash32 << 4) | digit;
+  }
+  for (int i = 0; i < 4; ++i) g.k[i] = static_cast<float>(d.K(i));
+  g.nbar = static_cast<float>(d.Nbar);
+  g.k_integral = static_cast<float>(d.K_integral);
+  g.k_u = static_cast<float>(d.K_u);
+  g.q_angle = static_cast<float>(kalman.q_angle_rad2_per_s);
+  g.q_gyro = static_cast<float>(kalman.q_gyro_rad2_per_s3);
+  g.r_angle = static_cast<float>(kalman.r_angle_rad2);
+  return g;
+}
+
+GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double timeout_s) {
+  if (bb_gains_valid(&gains) == 0) {
+    throw Error(
+        fmt::format("{}: not sending gains the firmware would refuse (non-finite or "
+                    "non-positive values)",
+                    link.name()));
+  }
+  FrameReader reader(link);
+  std::uint8_t wire[BP_MAX_WIRE > BB_MAX_WIRE ? BP_MAX_WIRE : BB_MAX_WIRE];
+  // Which firmware answers?
+  bp_message hello{};
+  hello.type = BP_HELLO_REQUEST;
+  const std::size_t hn = bp_encode(&hello, wire);
+  if (!link.write(wire, hn)) throw Error(fmt::format("{}: the link is gone", link.name()));
+  GainsUploadResult result;
+  bp_message m{};
+  const bool answered = reader.wait(timeout_s, [&](const std::vector<std::uint8_t>& f) {
+    return bp_decode(f.data(), f.size(), &m) != 0 && m.type == BP_HELLO;
+  });
+  if (!answered) {
+    throw Error(
+        fmt::format("{}: no answer from the firmware within {:g} s", link.name(), timeout_s));
+  }
+  const std::string name(m.u.hello.name, strnlen(m.u.hello.name, BP_NAME_LEN));
+  const std::string mcu(m.u.hello.mcu, strnlen(m.u.hello.mcu, BP_MCU_LEN));
+  result.firmware = fmt::format("{} ({}, {} Hz)", name, mcu, m.u.hello.f_cpu_hz);
+  if (name.rfind("boram-balance", 0) != 0) {
+    throw Error(fmt::format("{}: the firmware is {}, not the balancing firmware", link.name(),
+                            result.firmware));
+  }
+  bb_body body{};
+  body.gains = gains;
+  const std::size_t gn = bb_encode(BB_GAINS, 0, &body, wire);
+  if (!link.write(wire, gn)) throw Error(fmt::format("{}: the link is gone", link.name()));
+  int status = -1;
+  const bool acked = reader.wait(timeout_s, [&](const std::vector<std::uint8_t>& f) {
+    std::uint8_t type = 0, seq = 0;
+    bb_body reply{};
+    if (bb_decode(f.data(), f.size(), &type, &seq, &reply) == 0 || type != BB_GAINS_ACK) {
+      return false;
+    }
+    status = reply.ack_status;
+    return true;
+  });
+  if (!acked) {
+    throw Error(fmt::format("{}: {} did not acknowledge the gains within {:g} s", link.name(),
+                            result.firmware, timeout_s));
+  }
+  if (status != BB_RECORD_OK) {
+    throw Error(
+        fmt::format("{}: the firmware refused the gains: {}", link.name(), status_text(status)));
+  }
+  return result;
+}
+
+}  // namespace boram
