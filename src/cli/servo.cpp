@@ -28,7 +28,7 @@ namespace servo_cmd {
 
 struct ServoOptionsCli {
   std::vector<std::string> params;
-  double ts_s = 0.02;
+  double ts_s = ServoOptions{}.ts_s;
   double step_rad = ServoOptions{}.step_rad;
   std::string controller, design;
   bool linear = false;
