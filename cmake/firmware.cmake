@@ -4,7 +4,8 @@
 # board from src/onboard/ (the one source; firmware_logger/ links to them for
 # Arduino IDE users, checked by tests/firmware_sources_test.cpp).
 #
-# Sets BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud) for tests/.
+# Sets BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud) and
+# BORAM_FIRMWARE_LOGGER_328P_ELF (ATmega328P) for tests/.
 if(NOT BORAM_ARDUINO_FOUND)  # cmake/arduino.cmake
   message(STATUS "firmware: AVR toolchain or Arduino core not found, firmware not built")
   return()
@@ -31,6 +32,8 @@ endfunction()
 boram_logger_firmware(firmware_logger_atmega168 diecimila atmega168 atmega168 250000 14336 768)
 boram_logger_firmware(firmware_logger_atmega328p uno "" atmega328p 250000 30720 1536)
 set(BORAM_FIRMWARE_LOGGER_ELF ${CMAKE_BINARY_DIR}/firmware/firmware_logger_atmega168/obj/firmware_logger.elf)
+set(BORAM_FIRMWARE_LOGGER_328P_ELF
+    ${CMAKE_BINARY_DIR}/firmware/firmware_logger_atmega328p/obj/firmware_logger.elf)
 # The baud-rate variants the benchmark runs.
 boram_logger_firmware(firmware_logger_atmega168_115200 diecimila atmega168 atmega168 115200 14336 768)
 boram_logger_firmware(firmware_logger_atmega168_1000000 diecimila atmega168 atmega168 1000000 14336 768)

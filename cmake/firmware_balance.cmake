@@ -6,9 +6,10 @@
 # stale.
 #
 # Targets: firmware_balance_atmega168 (the robot's) and
-# firmware_balance_scenario_atmega168 (balances from the first step and makes
-# the paper's section 10 reference step itself, for simavr). Exports
-# BORAM_FIRMWARE_BALANCE_ELF and BORAM_FIRMWARE_BALANCE_SCENARIO_ELF.
+# firmware_balance_scenario_atmega168 and _atmega328p (balance from the first
+# step and make the paper's section 10 reference step themselves, for
+# simavr). Sets BORAM_FIRMWARE_BALANCE_ELF, BORAM_FIRMWARE_BALANCE_SCENARIO_ELF
+# and BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF for tests/.
 set(BORAM_BALANCE_PARAMS
     "${PROJECT_SOURCE_DIR}/datasets/boram-paper/robot.toml;${PROJECT_SOURCE_DIR}/datasets/boram-paper/filter.toml"
     CACHE STRING "Parameter files the committed gains header must be current for (;-separated)")
@@ -30,24 +31,35 @@ set(BORAM_BALANCE_SOURCES
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h)
 
-# boram_balance_firmware(NAME EXTRA_CPPFLAGS) adds target NAME building
-# ${build}/firmware/NAME/obj/firmware_balance.elf for the ATmega168. Budgets:
-# 2 KiB of the 16 KiB flash hold the boot loader; of the 1 KiB of RAM, 256
-# bytes are left for the stack.
-function(boram_balance_firmware name extra_cppflags)
-  boram_arduino_sketch(
-    ${name} firmware_balance diecimila atmega168 atmega168
-    "-DBORAM_BAUD=250000UL ${extra_cppflags}" 14336 768
-    SOURCES ${BORAM_BALANCE_SOURCES}
-    DEPENDS ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS} boram
-    CHECK $<TARGET_FILE:boram> ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS})
+# boram_balance_firmware(NAME MCU EXTRA_CPPFLAGS) adds target NAME building
+# ${build}/firmware/NAME/obj/firmware_balance.elf for the ATmega168 (the
+# Diecimila) or the ATmega328P (the Uno). Budgets, as
+# scripts/build-balance-firmware.sh's: on the ATmega168 2 KiB of the 16 KiB
+# flash hold the boot loader and of the 1 KiB of RAM 256 bytes are left for
+# the stack; on the ATmega328P optiboot's 0.5 KiB and 256 bytes of its 2 KiB.
+function(boram_balance_firmware name mcu extra_cppflags)
+  set(flags "-DBORAM_BAUD=250000UL ${extra_cppflags}")
+  set(common
+      SOURCES ${BORAM_BALANCE_SOURCES}
+      DEPENDS ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS} boram
+      CHECK $<TARGET_FILE:boram> ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS})
+  if(mcu STREQUAL "atmega168")
+    boram_arduino_sketch(${name} firmware_balance diecimila atmega168 atmega168 "${flags}" 14336
+                         768 ${common})
+  else()
+    boram_arduino_sketch(${name} firmware_balance uno "" atmega328p "${flags}" 32256 1792
+                         ${common})
+  endif()
 endfunction()
 
-boram_balance_firmware(firmware_balance_atmega168 "")
-boram_balance_firmware(
-  firmware_balance_scenario_atmega168
-  "-DBORAM_SCENARIO -DBORAM_ARM_TIME_S=0.0f -DBORAM_REFERENCE_STEP_M=0.2f -DBORAM_REFERENCE_STEP_S=1.0f")
+set(BORAM_BALANCE_SCENARIO_FLAGS
+    "-DBORAM_SCENARIO -DBORAM_ARM_TIME_S=0.0f -DBORAM_REFERENCE_STEP_M=0.2f -DBORAM_REFERENCE_STEP_S=1.0f")
+boram_balance_firmware(firmware_balance_atmega168 atmega168 "")
+boram_balance_firmware(firmware_balance_scenario_atmega168 atmega168 "${BORAM_BALANCE_SCENARIO_FLAGS}")
+boram_balance_firmware(firmware_balance_scenario_atmega328p atmega328p "${BORAM_BALANCE_SCENARIO_FLAGS}")
 set(BORAM_FIRMWARE_BALANCE_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_atmega168/obj/firmware_balance.elf)
 set(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega168/obj/firmware_balance.elf)
+set(BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF
+    ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega328p/obj/firmware_balance.elf)

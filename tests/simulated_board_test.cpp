@@ -12,7 +12,8 @@ namespace simulated_board_test {
 TEST(SimulatedBoard, IsBuilt) {
 #if defined(BORAM_HAVE_SIMULATED_BOARD)
   for (const char* path : {BORAM_SIMRIG_EXE, BORAM_FIRMWARE_LOGGER_ELF, BORAM_FIRMWARE_BALANCE_ELF,
-                           BORAM_FIRMWARE_BALANCE_SCENARIO_ELF}) {
+                           BORAM_FIRMWARE_BALANCE_SCENARIO_ELF, BORAM_FIRMWARE_LOGGER_328P_ELF,
+                           BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF}) {
     EXPECT_TRUE(std::filesystem::is_regular_file(path)) << path;
   }
 #else

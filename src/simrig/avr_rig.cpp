@@ -24,6 +24,7 @@ extern "C" {
 }
 
 #include "core/error.hpp"
+#include "simrig/elf_device.hpp"
 
 namespace boram::simrig {
 namespace {
@@ -83,13 +84,14 @@ void check_elf(const std::string& path) {
 AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu) {
   avr_global_logger_set(&quiet_logger);
   check_elf(elf_path);
+  mcu_ = choose_mcu(elf_path, mcu);
   elf_firmware_t firmware;
   std::memset(&firmware, 0, sizeof firmware);
   if (elf_read_firmware(elf_path.c_str(), &firmware) != 0) {
     throw Error(fmt::format("{}: cannot read the firmware ELF", elf_path));
   }
-  avr_ = avr_make_mcu_by_name(mcu.c_str());
-  if (avr_ == nullptr) throw Error(fmt::format("simavr does not know the MCU '{}'", mcu));
+  avr_ = avr_make_mcu_by_name(mcu_.c_str());
+  if (avr_ == nullptr) throw Error(fmt::format("simavr does not know the MCU '{}'", mcu_));
   avr_init(avr_);
   avr_load_firmware(avr_, &firmware);
   // avr_load_firmware copied what it needs.

@@ -38,12 +38,15 @@ struct BoardDrive {
 
 class AvrRig {
  public:
-  // Loads the ELF; throws boram::Error naming it when it cannot.
-  explicit AvrRig(const std::string& elf_path, const std::string& mcu = "atmega168");
+  // Loads the ELF on the MCU it is built for (simrig/elf_device.hpp), or on
+  // `mcu` when given and the ELF agrees; throws boram::Error naming it when
+  // it cannot.
+  explicit AvrRig(const std::string& elf_path, const std::string& mcu = "");
   ~AvrRig();
   AvrRig(const AvrRig&) = delete;
   AvrRig& operator=(const AvrRig&) = delete;
 
+  const std::string& mcu() const { return mcu_; }
   std::uint64_t cycle() const;
   // Runs instructions until the cycle counter reaches `cycle`. Throws
   // boram::Error if the firmware crashes or stops.
@@ -116,6 +119,7 @@ class AvrRig {
   void feed_uart();
   void fix_uart_timing();
 
+  std::string mcu_;
   avr_t* avr_ = nullptr;
   std::deque<Event> events_;
   std::deque<std::uint8_t> uart_out_, uart_in_;

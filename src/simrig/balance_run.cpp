@@ -1,5 +1,7 @@
 #include "simrig/balance_run.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -26,7 +28,16 @@ BalanceRun run_balance(Rig& rig, const Scenario& s, double trace_period_s) {
   for (;;) {
     rig.step();
     if (t0 < 0 && rig.logging_started()) t0 = rig.time_s();
-    if (t0 < 0) continue;
+    if (t0 < 0) {
+      if (rig.time_s() > kControlStartTimeout_s) {
+        throw Error(fmt::format(
+            "the firmware started no control loop in {:g} s of firmware time: it is not the "
+            "balancing firmware (the logging firmware waits for boram capture: run it with "
+            "--pty and another --apparatus)",
+            kControlStartTimeout_s));
+      }
+      continue;
+    }
     const double t = rig.time_s() - t0;
     if (t >= s.duration_s) break;
     if (!r.stayed_up && t >= r.fall_time_s + 0.3) break;

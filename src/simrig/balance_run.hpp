@@ -34,8 +34,15 @@ struct BalanceRun {
   double duration_s = 0;
 };
 
+// The balancing firmware starts its control loop (Timer1) within a few
+// milliseconds of its reset; a firmware that has not within this much of its
+// time is not the balancing firmware.
+inline constexpr double kControlStartTimeout_s = 2.0;
+
 // Runs the scenario (check_scenario'd) on `rig`, whose apparatus must be
 // kBalance, from the firmware's start. A fall ends the run 0.3 s later.
+// Throws boram::Error when no control loop starts within
+// kControlStartTimeout_s (the logging firmware, which waits for a host).
 BalanceRun run_balance(Rig& rig, const Scenario& scenario, double trace_period_s = 0.002);
 
 }  // namespace boram::simrig

@@ -27,6 +27,7 @@
 #include "formats/simulation_params.hpp"
 #include "formats/trace_csv.hpp"
 #include "simrig/balance_run.hpp"
+#include "simrig/elf_device.hpp"
 #include "simrig/rig.hpp"
 
 namespace {
@@ -38,6 +39,7 @@ extern "C" void on_reset_signal(int) { g_reset = true; }
 
 struct Options {
   std::string firmware;
+  std::string mcu;  // empty: the ELF's own (simrig/elf_device.hpp)
   std::vector<std::string> plant;
   std::string pty;
   std::string apparatus = "free";
@@ -187,6 +189,7 @@ int run(const Options& o) {
   boram::SimulationParams sim = boram::simulation_params(params);
   boram::simrig::RigOptions ro;
   ro.seed = o.seed;
+  ro.mcu = o.mcu;
   ro.motor_sign = sim.motor_polarity;
   ro.leads_unplugged = o.motor_leads == "unplugged";
   if (o.apparatus == "free") {
@@ -347,8 +350,8 @@ void apply_experiment(const CLI::App& app, Options& o) {
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "boram-simrig: the logging firmware in simavr (ATmega168, 16 MHz) against the\n"
-      "simulated robot, its serial port on a pseudo-terminal.\n"
+      "boram-simrig: a firmware in simavr (the ATmega168 or ATmega328P it is built for,\n"
+      "16 MHz) against the simulated robot, its serial port on a pseudo-terminal.\n"
       "Signals: SIGINT/SIGTERM stop it (the link is removed); SIGUSR1 resets the\n"
       "firmware (simavr's avr_reset, as the RESET pin would) and the run goes on"};
   Options o;
@@ -414,6 +417,10 @@ int main(int argc, char** argv) {
                  "drop-weight: the weight's wheel's motor leads on the back-emf divider into A5, "
                  "of this gain R2/(R1+R2) (docs/drop-weight.md; default: no divider)")
       ->check(CLI::Range(0.0, 0.999));
+  app.add_option("--mcu", o.mcu,
+                 "the MCU to run the firmware on: atmega168 | atmega328p (default: the one the "
+                 "ELF is built for; a firmware built for another is refused)")
+      ->check(CLI::IsMember(boram::simrig::supported_mcus()));
   app.add_option("--seed", o.seed, "seed of the plant's sensor noise (default 1)");
   app.add_flag("--fast", o.fast,
                "run as fast as possible instead of paced to real time (and wait for the host "

@@ -9,7 +9,9 @@ constexpr int kTimsk1 = 0x6F;  // Timer1 interrupt mask: set when logging runs
 
 Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParams& sim,
          const RigOptions& options)
-    : board_(elf), plant_(robot, sim, options.apparatus, options.seed), options_(options) {
+    : board_(elf, options.mcu),
+      plant_(robot, sim, options.apparatus, options.seed),
+      options_(options) {
   step_cycles_ = static_cast<std::uint64_t>(std::llround(options.step_s * kFcpuHz));
   if (step_cycles_ == 0) step_cycles_ = 1;
   if (options.apparatus.kind == ApparatusKind::kSwing) {

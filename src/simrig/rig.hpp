@@ -18,6 +18,9 @@ namespace boram::simrig {
 
 struct RigOptions {
   Apparatus apparatus;
+  // The MCU to simulate (simrig/elf_device.hpp); empty: the one the ELF is
+  // built for.
+  std::string mcu;
   // Drop weight, swing: let go this long after the firmware starts logging.
   double release_after_s = 1.0;
   // Swing (docs/swing.md): the body held this far from hanging straight
