@@ -11,6 +11,7 @@
 #include "core/drive_inverse.hpp"
 #include "core/drive_model.hpp"
 #include "core/error.hpp"
+#include "core/least_squares.hpp"
 
 namespace boram {
 namespace {
@@ -128,16 +129,13 @@ struct Attempt {
   double time_s = 0;
 };
 
-ceres::Solver::Options solver_options(int max_iterations) {
-  ceres::Solver::Options o;
-  o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  o.max_num_iterations = max_iterations;
+SolverSettings solver_settings(int max_iterations) {
+  SolverSettings o;
+  o.linear = SolverSettings::Linear::kSparse;
+  o.max_iterations = max_iterations;
   o.function_tolerance = 1e-14;
   o.gradient_tolerance = 1e-14;
   o.parameter_tolerance = 1e-12;
-  o.logging_type = ceres::SILENT;
-  o.minimizer_progress_to_stdout = false;
-  o.num_threads = 1;
   return o;
 }
 
@@ -228,11 +226,10 @@ void solve_attempt(const Setup& s, const FeasibilityOptions& o, Attempt& a) {
     problem.SetParameterUpperBound(end, 2, s.box[1]);
     problem.SetParameterLowerBound(end, 3, -s.box[2]);
     problem.SetParameterUpperBound(end, 3, s.box[2]);
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver_options(o.max_iterations), &problem, &summary);
-    a.iterations += static_cast<int>(summary.iterations.size());
-    a.time_s += summary.total_time_in_seconds;
-    a.converged = summary.termination_type == ceres::CONVERGENCE;
+    const SolveSummary summary = solve_least_squares(problem, solver_settings(o.max_iterations));
+    a.iterations += summary.iterations;
+    a.time_s += summary.time_s;
+    a.converged = summary.converged;
   }
   measure(s, a);
 }

@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "core/error.hpp"
+#include "core/least_squares.hpp"
 
 namespace boram {
 namespace {
@@ -201,17 +202,14 @@ void initial_motor(const std::vector<MotorRun>& runs, const WheelMechanics& mech
   R = 100;
 }
 
-ceres::Solver::Options solver_options(int max_iterations) {
-  ceres::Solver::Options o;
-  o.linear_solver_type = ceres::DENSE_QR;
-  o.max_num_iterations = max_iterations;
+SolverSettings solver_settings(int max_iterations) {
+  SolverSettings o;
+  o.max_iterations = max_iterations;
   // The simulated cost is smooth to about 1e-9 of itself (a wheel stops or starts
   // at a step boundary): asking for more makes the solver crawl.
   o.function_tolerance = 1e-10;
   o.gradient_tolerance = 1e-12;
   o.parameter_tolerance = 1e-9;
-  o.num_threads = 1;
-  o.logging_type = ceres::SILENT;
   return o;
 }
 
@@ -416,18 +414,17 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     problem.SetParameterLowerBound(x.data(), kAsymmetry, -0.25 * supply);
     problem.SetParameterUpperBound(x.data(), kAsymmetry, 0.25 * supply);
   }
-  ceres::Solver::Summary summary;
   // The ideal drive on a run it cannot describe crawls (two cheap parameters):
   // it gets more iterations.
   const int iterations =
       s == DriveStructure::kIdeal ? 5 * options.max_iterations : options.max_iterations;
-  ceres::Solve(solver_options(iterations), &problem, &summary);
+  const SolveSummary summary = solve_least_squares(problem, solver_settings(iterations));
 
   StructureFit f;
   f.structure = s;
   f.per_direction = per_direction;
-  f.iterations = summary.iterations.empty() ? 0 : static_cast<int>(summary.iterations.size()) - 1;
-  f.converged = summary.termination_type == ceres::CONVERGENCE && summary.IsSolutionUsable();
+  f.iterations = summary.steps();
+  f.converged = summary.converged && summary.usable;
   if (!f.converged) {
     f.message =
         fmt::format("did not converge after {} iterations ({})", f.iterations, summary.message);
@@ -476,35 +473,14 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   }
   bool have_cov = false;
   if (f.converged || !hold_inductance) {
-    ceres::CRSMatrix jacobian;
-    double total = 0;
-    bool finite =
-        problem.Evaluate(ceres::Problem::EvaluateOptions(), &total, nullptr, nullptr, &jacobian) &&
-        std::isfinite(total) && jacobian.num_cols == static_cast<int>(free_index.size());
-    for (double v : jacobian.values) finite = finite && std::isfinite(v);
-    if (finite) {
-      const auto m = static_cast<Eigen::Index>(free_index.size());
-      Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(m, m);
-      for (int r = 0; r < jacobian.num_rows; ++r) {
-        for (int p = jacobian.rows[r]; p < jacobian.rows[r + 1]; ++p) {
-          for (int q = jacobian.rows[r]; q < jacobian.rows[r + 1]; ++q) {
-            JtJ(jacobian.cols[p], jacobian.cols[q]) += jacobian.values[p] * jacobian.values[q];
-          }
-        }
-      }
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(JtJ);
-      const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
+    const Linearisation lin = linearise(problem);
+    const auto m = static_cast<Eigen::Index>(free_index.size());
+    if (lin.finite && lin.jtj.cols() == m) {
       // The pseudo-inverse (ceres::Covariance's DENSE_SVD with null_space_rank
       // -1): directions the runs do not determine (relative eigenvalue below
       // 1e-14) are dropped.
-      (void)lo;
-      if (hi > 0) {
-        Eigen::VectorXd inv = eig.eigenvalues();
-        for (Eigen::Index i = 0; i < inv.size(); ++i) {
-          inv(i) = inv(i) > 1e-14 * hi ? 1 / inv(i) : 0;
-        }
-        const Eigen::MatrixXd C =
-            eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+      if (const std::optional<Eigen::MatrixXd> pinv = pseudo_inverse(lin.jtj)) {
+        const Eigen::MatrixXd& C = *pinv;
         const double scale = rss_sigma / std::max(dn - dk - segments, 1.0) * f.covariance_inflation;
         for (Eigen::Index i = 0; i < m; ++i) {
           for (Eigen::Index j = 0; j < m; ++j) {

@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "core/error.hpp"
+#include "core/least_squares.hpp"
 #include "core/plant.hpp"
 
 namespace boram {
@@ -300,27 +301,18 @@ Stage solve_stage(std::vector<RunData>& data, const Stage& start, const Scales& 
   problem.SetParameterLowerBound(st.x.data(), 4, 0.5);
   problem.SetParameterUpperBound(st.x.data(), 4, 2.0);
 
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = o.max_iterations;
-  so.function_tolerance = 1e-12;
-  so.gradient_tolerance = 1e-14;
-  so.parameter_tolerance = 1e-12;
-  so.logging_type = ceres::SILENT;
-  so.num_threads = 1;
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  st.iterations = static_cast<int>(summary.iterations.size());
+  SolverSettings settings;
+  settings.max_iterations = o.max_iterations;
+  const SolveSummary summary = solve_least_squares(problem, settings);
+  st.iterations = summary.iterations;
   bool finite = std::all_of(st.x.begin(), st.x.end(), [](double v) { return std::isfinite(v); });
   for (const auto& y : st.y) {
     finite = finite && std::all_of(y.begin(), y.end(), [](double v) { return std::isfinite(v); });
   }
-  if (!(summary.IsSolutionUsable() && summary.termination_type == ceres::CONVERGENCE && finite)) {
-    throw Error(fmt::format("the swing fit did not converge ({} after {} iterations): {}",
-                            ceres::TerminationTypeToString(summary.termination_type), st.iterations,
-                            summary.message));
+  if (!(summary.usable && summary.converged && finite)) {
+    throw Error(not_converged_message(summary, "the swing fit"));
   }
-  st.chi2 = 2 * summary.final_cost;
+  st.chi2 = summary.chi2();
   if (with_covariance) {
     // Covariance from the Jacobian at the solution, (J^T J)^-1 over the free
     // parameters (a pseudo-inverse: directions the runs do not determine are
@@ -333,32 +325,11 @@ Stage solve_stage(std::vector<RunData>& data, const Stage& start, const Scales& 
     // AR(1) residual: n samples carry the information of n (1 - rho) / (1 + rho)).
     std::vector<double*> blocks = {st.x.data()};
     for (auto& y : st.y) blocks.push_back(y.data());
-    ceres::Problem::EvaluateOptions eo;
-    eo.parameter_blocks = blocks;
-    ceres::CRSMatrix jac;
-    std::vector<double> res;
-    double total = 0;
-    bool ok = problem.Evaluate(eo, &total, &res, nullptr, &jac) && std::isfinite(total);
-    for (double v : jac.values) ok = ok && std::isfinite(v);
-    if (!ok) throw Error("the swing fit is degenerate: its Jacobian is not finite");
-    const auto m = static_cast<Eigen::Index>(jac.num_cols);
-    Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(m, m);
-    for (int r = 0; r < jac.num_rows; ++r) {
-      for (int p = jac.rows[r]; p < jac.rows[r + 1]; ++p) {
-        for (int q = jac.rows[r]; q < jac.rows[r + 1]; ++q) {
-          jtj(jac.cols[p], jac.cols[q]) += jac.values[p] * jac.values[q];
-        }
-      }
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(jtj);
-    const double hi = eig.eigenvalues().maxCoeff();
-    Eigen::VectorXd inv = Eigen::VectorXd::Zero(m);
-    for (Eigen::Index i = 0; i < m; ++i) {
-      const double e = eig.eigenvalues()(i);
-      if (e > 1e-14 * hi) inv(i) = 1 / e;
-    }
-    const Eigen::MatrixXd full =
-        eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+    const Linearisation lin = linearise(problem, blocks);
+    if (!lin.finite) throw Error("the swing fit is degenerate: its Jacobian is not finite");
+    const std::vector<double>& res = lin.residuals;
+    const auto m = lin.jtj.cols();
+    const Eigen::MatrixXd full = pseudo_inverse(lin.jtj).value_or(Eigen::MatrixXd::Zero(m, m));
     // Each channel's lag-1 autocorrelation, pooled: the residuals of one run
     // are interleaved per sample (left, right, gyro).
     double num = 0, den = 0;
