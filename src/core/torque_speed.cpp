@@ -8,10 +8,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <numeric>
+#include <optional>
 
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
+#include "core/least_squares.hpp"
 
 namespace boram {
 namespace {
@@ -81,11 +82,30 @@ struct JointSpinUpResidual {
   std::array<double, 4> scale;
 };
 
-// Joint fit, drop-weight run: the drop-weight fit's own piecewise model
-// (core/drop_weight.hpp, p = [c, t0, td, a1, a2], in the direction of motion)
-// with a1 and a2 from the shared J and tau_f (eqs. 23-25):
+// The hanging weight's torque m g r_p and inertia m r_p^2 about the wheel.
+double weight_torque(const DropWeightSetup& s) {
+  return s.load_mass_kg * s.gravity_m_s2 * s.pulley_radius_m;
+}
+double weight_inertia(const DropWeightSetup& s) {
+  return s.load_mass_kg * s.pulley_radius_m * s.pulley_radius_m;
+}
+
+// The drop-weight fit's parameters p = [c, t0, td, a1, a2]
+// (core/drop_weight.hpp) of a run with inertia J and friction tau_f, with
+// `c_times` = [c, t0, td]: a1 and a2 from eqs. 23-25,
 //   a1 = (m g r_p - tau_f) / (J + m r_p^2),   a2 = -tau_f / J.
-// Analytic derivatives: drop_weight_angle's gradient and the chain rule.
+DropWeightParams joint_drop_params(const double* c_times, double J, double tau_f,
+                                   const DropWeightSetup& s) {
+  DropWeightParams q;
+  q << c_times[0], c_times[1], c_times[2], (weight_torque(s) - tau_f) / (J + weight_inertia(s)),
+      -tau_f / J;
+  return q;
+}
+
+// Joint fit, drop-weight run: the drop-weight fit's own piecewise model
+// (core/drop_weight.hpp, in the direction of motion) with a1 and a2 from the
+// shared J and tau_f (joint_drop_params). Analytic derivatives:
+// drop_weight_angle's gradient and the chain rule.
 class JointDropWeightCost : public ceres::SizedCostFunction<1, 4, 1, 2> {
  public:
   JointDropWeightCost(double t_s, double angle_rad, double weight, double direction,
@@ -95,15 +115,14 @@ class JointDropWeightCost : public ceres::SizedCostFunction<1, 4, 1, 2> {
   // x: [J, tau_f, K, R] / scale; c: the rest angle; times: [t_release, t_detach].
   bool Evaluate(double const* const* p, double* residual, double** jacobians) const override {
     const double J = p[0][0] * scale_[0], tau_f = p[0][1] * scale_[1];
-    const double mr2 = setup_.load_mass_kg * setup_.pulley_radius_m * setup_.pulley_radius_m;
-    const double drive = setup_.load_mass_kg * setup_.gravity_m_s2 * setup_.pulley_radius_m;
-    DropWeightParams q;
-    q << p[1][0], p[2][0], p[2][1], (drive - tau_f) / (J + mr2), -tau_f / J;
+    const double c_times[3] = {p[1][0], p[2][0], p[2][1]};
+    const DropWeightParams q = joint_drop_params(c_times, J, tau_f, setup_);
     DropWeightParams g;
     residual[0] =
         (drop_weight_angle(t_s_, q, jacobians != nullptr ? &g : nullptr) - angle_) * weight_;
     if (jacobians == nullptr) return true;
     if (jacobians[0] != nullptr) {
+      const double mr2 = weight_inertia(setup_), drive = weight_torque(setup_);
       const double da1_dJ = -(drive - tau_f) / ((J + mr2) * (J + mr2));
       const double da1_dtau = -1 / (J + mr2);
       const double da2_dJ = tau_f / (J * J), da2_dtau = -1 / J;
@@ -215,58 +234,24 @@ void initial_spin_up(const TorqueSpeedRun& run, const StepData& d, double& w_inf
   if (!(T > 2 * d.period_s) || T > d.duration_s) T = d.duration_s / 5;
 }
 
-void check_converged(const ceres::Solver::Summary& summary, const std::string& name) {
-  if (summary.termination_type != ceres::CONVERGENCE || !summary.IsSolutionUsable()) {
-    // Ceres lists the starting point as iteration 0.
-    const std::size_t n = summary.iterations.empty() ? 0 : summary.iterations.size() - 1;
-    throw Error(fmt::format("{}: the fit did not converge after {} iterations ({})", name, n,
-                            summary.message));
+void check_converged(const SolveSummary& summary, const std::string& name) {
+  if (!summary.converged || !summary.usable) {
+    throw Error(fmt::format("{}: the fit did not converge after {} iterations ({})", name,
+                            summary.steps(), summary.message));
   }
 }
 
-ceres::Solver::Options solver_options(int max_iterations = 200) {
-  ceres::Solver::Options o;
-  o.linear_solver_type = ceres::DENSE_QR;
-  o.max_num_iterations = max_iterations;
-  o.function_tolerance = 1e-12;
-  o.gradient_tolerance = 1e-14;
-  o.parameter_tolerance = 1e-12;
-  o.num_threads = 1;
-  o.logging_type = ceres::SILENT;
-  return o;
-}
-
-// Covariance of the given blocks (concatenated, in order), unscaled.
+// Covariance of the given blocks (concatenated, in order), times `scale`.
 Eigen::MatrixXd block_covariance(ceres::Problem& problem, const std::vector<double*>& blocks,
-                                 const std::vector<int>& sizes, const std::string& name) {
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::DENSE_SVD;
-  co.num_threads = 1;
-  ceres::Covariance cov(co);
-  std::vector<std::pair<const double*, const double*>> pairs;
-  for (std::size_t i = 0; i < blocks.size(); ++i) {
-    for (std::size_t j = i; j < blocks.size(); ++j) pairs.emplace_back(blocks[i], blocks[j]);
-  }
-  if (!cov.Compute(pairs, &problem)) {
+                                 const std::vector<int>& sizes, const std::string& name,
+                                 double scale = 1.0) {
+  std::optional<Eigen::MatrixXd> C = parameter_covariance(problem, blocks, sizes, scale);
+  if (!C) {
     throw Error(fmt::format(
         "{}: the fitted parameters are not identifiable from the data (singular covariance)",
         name));
   }
-  int n = std::accumulate(sizes.begin(), sizes.end(), 0);
-  Eigen::MatrixXd C(n, n);
-  int oi = 0;
-  for (std::size_t i = 0; i < blocks.size(); ++i) {
-    int oj = oi;
-    for (std::size_t j = i; j < blocks.size(); ++j) {
-      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> B(sizes[i], sizes[j]);
-      cov.GetCovarianceBlock(blocks[i], blocks[j], B.data());
-      C.block(oi, oj, sizes[i], sizes[j]) = B;
-      C.block(oj, oi, sizes[j], sizes[i]) = B.transpose();
-      oj += sizes[j];
-    }
-    oi += sizes[i];
-  }
-  return C;
+  return *C;
 }
 
 double load_torque(const TorqueSpeedRun& run, double g) {
@@ -378,16 +363,15 @@ TorqueSpeedCurve curve_header(const TorqueSpeedRun& run, const StepData& d) {
 // kCoastingFraction of its final speed at the step's first row. A drive whose
 // spin-up is not eq. 26's exponential gains less (the bundled logs: 0.51 and
 // 0.85). The parameters and t0's bound are left as the from-rest fit had them.
-void check_not_mid_spin_up(ceres::Problem& problem, const ceres::Solver::Summary& from_rest,
+void check_not_mid_spin_up(ceres::Problem& problem, const SolveSummary& from_rest,
                            const StepData& d, double t_lo, double* wT, double* theta0, double* t0) {
   const std::array<double, 2> wT_rest = {wT[0], wT[1]};
   const double theta0_rest = *theta0, t0_rest = *t0;
   problem.SetParameterLowerBound(t0, 0, d.start_s - d.duration_s);
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver_options(), &problem, &summary);
+  const SolveSummary summary = solve_least_squares(problem);
   const double before_s = d.start_s - *t0;
   const double speed_fraction = -std::expm1(-before_s / wT[1]);
-  const bool explains = summary.termination_type == ceres::CONVERGENCE &&
+  const bool explains = summary.converged &&
                         summary.final_cost < kMidSpinUpSsrRatio * from_rest.final_cost &&
                         speed_fraction > kCoastingFraction;
   if (explains) {
@@ -423,15 +407,16 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
   double t_lo = d.fit_first < d.step.first ? run.t_s[d.fit_first] : d.start_s - d.period_s;
   problem.SetParameterLowerBound(&t0, 0, t_lo);
   problem.SetParameterUpperBound(&t0, 0, d.start_s + 0.25 * d.duration_s);
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver_options(max_iterations), &problem, &summary);
+  SolverSettings settings;
+  settings.max_iterations = max_iterations;
+  const SolveSummary summary = solve_least_squares(problem, settings);
   check_converged(summary, d.name);
   if (!rest_seen_before(run, d)) check_not_mid_spin_up(problem, summary, d, t_lo, wT, &theta0, &t0);
 
   TorqueSpeedCurve c = curve_header(run, d);
-  c.iterations = static_cast<int>(summary.iterations.size());
+  c.iterations = summary.iterations;
   const double n = static_cast<double>(c.samples);
-  const double ssr = 2 * summary.final_cost;
+  const double ssr = summary.chi2();
   c.rmse_rad = std::sqrt(ssr / n);
   c.start_offset_s = t0 - d.start_s;
   if (wT[0] * d.direction <= 0) {
@@ -440,9 +425,8 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
                     "turned (final speed {:.4g} rad/s)",
                     d.name, wT[0]));
   }
-  Eigen::MatrixXd C = block_covariance(problem, {wT}, {2}, d.name);
-  double dof = std::max(n - 4.0, 1.0);
-  Eigen::Matrix2d cov_wT = C * (ssr / dof);
+  const Eigen::Matrix2d cov_wT =
+      block_covariance(problem, {wT}, {2}, d.name, residual_variance(summary.final_cost, n, 4));
   fill_curve(c, d, wT[0], wT[1], cov_wT, run, m);
   // Too short: the spin-up must get near its steady speed, else w_inf and T
   // (and so the slope) are not separated. Shorter than one time constant is
@@ -557,6 +541,240 @@ DropWeightSetup setup_of(const DropWeightRun& r, double g) {
   s.pulley_radius_m = r.pulley_radius_m;
   s.gravity_m_s2 = g;
   return s;
+}
+
+// The joint problem's parameters: x = [J, tau_f, K, R] / scale, shared, and
+// the nuisance parameters, each drop-weight run's [c, t_release, t_detach]
+// and each step's [theta0, t0].
+struct JointParameters {
+  std::array<double, 4> scale{};
+  double x[4] = {1, 1, 1, 1};
+  std::vector<std::array<double, 3>> drops;
+  std::vector<std::array<double, 2>> steps;
+  std::size_t residuals = 0;
+};
+
+void check_joint_inputs(const std::vector<DropWeightRun>& drops,
+                        const std::vector<TorqueSpeedRun>& runs) {
+  if (runs.empty()) throw Error("the joint fit needs at least one torque-speed log");
+  bool loaded = std::any_of(runs.begin(), runs.end(),
+                            [](const TorqueSpeedRun& r) { return r.load_mass_kg > 0; });
+  if (drops.empty() && !loaded) {
+    throw Error(
+        "the joint fit needs a drop-weight log or a loaded torque-speed log: from unloaded "
+        "spin-ups alone J, tau_f and R are only known up to a common factor");
+  }
+}
+
+// Each drop-weight run's phases by the drop-weight fit's detection
+// (core/drop_weight.hpp): the starting values of its nuisance parameters.
+std::vector<DropWeightPhases> detect_phases(const std::vector<DropWeightRun>& drops) {
+  std::vector<DropWeightPhases> inits;
+  for (const DropWeightRun& r : drops) {
+    if (!(r.load_mass_kg > 0) || !(r.pulley_radius_m > 0)) {
+      throw Error(
+          fmt::format("{}: a drop-weight run needs a positive load_mass_kg and "
+                      "pulley_radius_m, got {} kg and {} m",
+                      r.source, r.load_mass_kg, r.pulley_radius_m));
+    }
+    try {
+      inits.push_back(detect_drop_weight_phases(encoder_trace(r)));
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", r.source, e.what()));
+    }
+  }
+  return inits;
+}
+
+// J and tau_f to start from: `start`'s, else from the first drop-weight run's
+// accelerations (eqs. 23-25). Their deviations are zeroed: the per-step fits
+// under them must not propagate an uncertainty.
+Mechanics starting_mechanics(const Mechanics& start, const std::vector<DropWeightRun>& drops,
+                             const std::vector<DropWeightPhases>& inits) {
+  Mechanics m0 = start;
+  if (!(m0.inertia_kgm2 > 0)) {
+    if (drops.empty()) {
+      throw Error("the joint fit needs a starting J: no drop-weight run to take it from");
+    }
+    const DropWeightRun& r = drops.front();
+    const DropWeightPhases& d = inits.front();
+    try {
+      DropWeightTorques k =
+          drop_weight_torques(d.accel_rad_s2, d.decel_rad_s2, setup_of(r, start.gravity_m_s2));
+      m0.inertia_kgm2 = k.inertia_kgm2;
+      m0.friction_torque_Nm = k.friction_torque_Nm;
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", r.source, e.what()));
+    }
+    if (!(m0.inertia_kgm2 > 0) || !(m0.friction_torque_Nm >= 0)) {
+      throw Error(
+          fmt::format("{}: cannot estimate J and tau_f from this drop-weight run (a1 = "
+                      "{:.4g}, a2 = {:.4g} rad/s^2)",
+                      r.source, d.accel_rad_s2, d.decel_rad_s2));
+    }
+  }
+  m0.inertia_kgm2_stddev = m0.friction_torque_Nm_stddev = 0;
+  return m0;
+}
+
+// Each run's steps, and the scale of x: the starting J and tau_f, and the
+// median K and R of per-step fits under them.
+std::vector<std::vector<StepData>> prepare_joint_steps(const std::vector<TorqueSpeedRun>& runs,
+                                                       const Mechanics& m0,
+                                                       std::array<double, 4>& scale) {
+  std::vector<std::vector<StepData>> steps;
+  std::vector<double> Ks, Rs;
+  for (const TorqueSpeedRun& r : runs) {
+    steps.push_back(prepare_steps(r));
+    for (const StepData& d : steps.back()) {
+      TorqueSpeedCurve c = fit_step(r, d, m0);
+      Ks.push_back(c.K_Nm_per_A);
+      Rs.push_back(c.R_ohm);
+    }
+  }
+  std::sort(Ks.begin(), Ks.end());
+  std::sort(Rs.begin(), Rs.end());
+  scale = {m0.inertia_kgm2, std::max(m0.friction_torque_Nm, 1e-6), Ks[Ks.size() / 2],
+           Rs[Rs.size() / 2]};
+  return steps;
+}
+
+// One residual per row of every drop-weight run (JointDropWeightCost), its
+// release time bounded to the log.
+void add_drop_weight_rows(ceres::Problem& problem, JointParameters& jp,
+                          const std::vector<DropWeightRun>& drops,
+                          const std::vector<DropWeightPhases>& inits, double g) {
+  jp.drops.resize(drops.size());
+  for (std::size_t k = 0; k < drops.size(); ++k) {
+    const DropWeightRun& r = drops[k];
+    const DropWeightPhases& d = inits[k];
+    jp.drops[k] = {d.initial_angle_rad, d.release_time_s, d.detach_time_s};
+    double* p = jp.drops[k].data();
+    const double q = kTwoPi / r.encoder_cpr;
+    for (std::size_t i = 0; i < r.t_s.size(); ++i) {
+      problem.AddResidualBlock(
+          new JointDropWeightCost(r.t_s[i], static_cast<double>(r.counts[i]) * q, 1 / q,
+                                  d.direction, setup_of(r, g), jp.scale),
+          nullptr, jp.x, p, p + 1);
+      ++jp.residuals;
+    }
+    problem.SetParameterLowerBound(p + 1, 0, r.t_s.front() - 1);
+    problem.SetParameterUpperBound(p + 1, 0, r.t_s.back());
+  }
+}
+
+// One residual per fitted row of every torque-speed step (JointSpinUpResidual),
+// its start bounded as in fit_step.
+void add_spin_up_rows(ceres::Problem& problem, JointParameters& jp,
+                      const std::vector<TorqueSpeedRun>& runs,
+                      const std::vector<std::vector<StepData>>& steps, double g) {
+  std::size_t total_steps = 0;
+  for (const auto& s : steps) total_steps += s.size();
+  jp.steps.reserve(total_steps);  // the problem keeps pointers into it
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const TorqueSpeedRun& r = runs[k];
+    for (const StepData& d : steps[k]) {
+      jp.steps.push_back({r.angle_rad[d.step.first], d.start_s});
+      double* p = jp.steps.back().data();
+      for (std::size_t i = d.fit_first; i <= d.fit_last; ++i) {
+        JointSpinUpResidual res{r.t_s[i],        r.angle_rad[i], 1 / r.encoder_resolution_rad,
+                                d.voltage_V,     d.direction,    load_torque(r, g),
+                                load_inertia(r), jp.scale};
+        problem.AddResidualBlock(JointSpinUpResidual::Create(res), nullptr, jp.x, p, p + 1);
+        ++jp.residuals;
+      }
+      double t_lo = d.fit_first < d.step.first ? r.t_s[d.fit_first] : d.start_s - d.period_s;
+      problem.SetParameterLowerBound(p + 1, 0, t_lo);
+      problem.SetParameterUpperBound(p + 1, 0, d.start_s + 0.25 * d.duration_s);
+    }
+  }
+}
+
+// Solves the joint problem; on return jp.x holds [J, tau_f, K, R] (unscaled)
+// and `out` their values, covariance (scaled by the residual variance) and
+// iterations. Throws when it does not converge, its covariance is singular
+// or a value is not positive.
+void solve_joint(ceres::Problem& problem, JointParameters& jp, JointFit& out) {
+  double* x = jp.x;
+  for (int i = 0; i < 4; ++i) problem.SetParameterLowerBound(x, i, 1e-3);
+  SolverSettings settings;
+  settings.linear = SolverSettings::Linear::kSparseIfAvailable;
+  const SolveSummary summary = solve_least_squares(problem, settings);
+  check_converged(summary, "joint fit");
+  Eigen::MatrixXd C = block_covariance(problem, {x}, {4}, "joint fit");
+  const Eigen::Vector4d S(jp.scale[0], jp.scale[1], jp.scale[2], jp.scale[3]);
+  C = S.asDiagonal() * C * S.asDiagonal();
+  for (int i = 0; i < 4; ++i) x[i] *= jp.scale[i];
+  const double parameters = static_cast<double>(4 + 3 * jp.drops.size() + 2 * jp.steps.size());
+  out.values = Eigen::Vector4d(x[0], x[1], x[2], x[3]);
+  out.covariance =
+      C * residual_variance(summary.final_cost, static_cast<double>(jp.residuals), parameters);
+  out.iterations = summary.iterations;
+  for (int i = 0; i < 4; ++i) {
+    if (!(x[i] > 0) || !std::isfinite(x[i])) {
+      throw Error(fmt::format("joint fit: non-physical result J = {}, tau_f = {}, K = {}, R = {}",
+                              x[0], x[1], x[2], x[3]));
+    }
+  }
+}
+
+// Each drop-weight run's residual RMS (rad) under the joint J and tau_f;
+// returns their sum of squares.
+double drop_weight_residuals(const std::vector<DropWeightRun>& drops,
+                             const std::vector<DropWeightPhases>& inits, const JointParameters& jp,
+                             double g, JointFit& out) {
+  double sum_sq = 0;
+  for (std::size_t k = 0; k < drops.size(); ++k) {
+    const DropWeightRun& r = drops[k];
+    const double q = kTwoPi / r.encoder_cpr;
+    const DropWeightParams dp =
+        joint_drop_params(jp.drops[k].data(), jp.x[0], jp.x[1], setup_of(r, g));
+    double ss = 0;
+    for (std::size_t i = 0; i < r.t_s.size(); ++i) {
+      double e = drop_weight_angle(r.t_s[i], dp) -
+                 inits[k].direction * static_cast<double>(r.counts[i]) * q;
+      ss += e * e;
+    }
+    sum_sq += ss;
+    out.drop_weight_rmse_rad.push_back(std::sqrt(ss / static_cast<double>(r.t_s.size())));
+  }
+  return sum_sq;
+}
+
+// One step's line and spin-up under the joint values (eq. 26), its start
+// theta0, t0 = `pr`; adds its sum of squared residuals to `sum_sq`.
+TorqueSpeedCurve joint_curve(const TorqueSpeedRun& r, const StepData& d,
+                             const std::array<double, 2>& pr, const JointFit& fit, double g,
+                             double& sum_sq) {
+  const double J = fit.values[0], tau_f = fit.values[1], K = fit.values[2], R = fit.values[3];
+  const Eigen::Matrix2d cov_KR = fit.covariance.bottomRightCorner<2, 2>();
+  TorqueSpeedCurve c = curve_header(r, d);
+  double b = K * K / R;
+  double v = d.voltage_V;
+  c.slope_Nm_s_per_rad = -b;
+  c.intercept_Nm = K * v / R;
+  Eigen::Matrix2d G;  // d(slope, intercept) / d(K, R)
+  G << -2 * K / R, K * K / (R * R), v / R, -K * v / (R * R);
+  Eigen::Matrix2d cl = G * cov_KR * G.transpose();
+  c.slope_Nm_s_per_rad_stddev = std::sqrt(cl(0, 0));
+  c.intercept_Nm_stddev = std::sqrt(cl(1, 1));
+  c.K_Nm_per_A = K;
+  c.K_Nm_per_A_stddev = std::sqrt(fit.covariance(2, 2));
+  c.R_ohm = R;
+  c.R_ohm_stddev = std::sqrt(fit.covariance(3, 3));
+  c.time_constant_s = (J + load_inertia(r)) / b;
+  c.final_speed_rad_s = (c.intercept_Nm + load_torque(r, g) - d.direction * tau_f) / b;
+  c.start_offset_s = pr[1] - d.start_s;
+  double ss = 0;
+  for (std::size_t i = d.fit_first; i <= d.fit_last; ++i) {
+    double e = spin_up_angle(c.final_speed_rad_s, c.time_constant_s, pr[0], pr[1], r.t_s[i]) -
+               r.angle_rad[i];
+    ss += e * e;
+  }
+  sum_sq += ss;
+  c.rmse_rad = std::sqrt(ss / static_cast<double>(c.samples));
+  c.iterations = fit.iterations;
+  return c;
 }
 
 }  // namespace
@@ -676,196 +894,28 @@ TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech
 
 JointFit fit_joint(const std::vector<DropWeightRun>& drops, const std::vector<TorqueSpeedRun>& runs,
                    const Mechanics& start) {
-  if (runs.empty()) throw Error("the joint fit needs at least one torque-speed log");
-  bool loaded = std::any_of(runs.begin(), runs.end(),
-                            [](const TorqueSpeedRun& r) { return r.load_mass_kg > 0; });
-  if (drops.empty() && !loaded) {
-    throw Error(
-        "the joint fit needs a drop-weight log or a loaded torque-speed log: from unloaded "
-        "spin-ups alone J, tau_f and R are only known up to a common factor");
-  }
+  check_joint_inputs(drops, runs);
   const double g = start.gravity_m_s2;
-  // Starting values: the drop-weight fit's phase detection (core/drop_weight.hpp),
-  // and J and tau_f from its accelerations (eqs. 23-25) unless given.
-  std::vector<DropWeightPhases> inits;
-  for (const DropWeightRun& r : drops) {
-    if (!(r.load_mass_kg > 0) || !(r.pulley_radius_m > 0)) {
-      throw Error(
-          fmt::format("{}: a drop-weight run needs a positive load_mass_kg and "
-                      "pulley_radius_m, got {} kg and {} m",
-                      r.source, r.load_mass_kg, r.pulley_radius_m));
-    }
-    try {
-      inits.push_back(detect_drop_weight_phases(encoder_trace(r)));
-    } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", r.source, e.what()));
-    }
-  }
-  Mechanics m0 = start;
-  if (!(m0.inertia_kgm2 > 0)) {
-    if (drops.empty()) {
-      throw Error("the joint fit needs a starting J: no drop-weight run to take it from");
-    }
-    const DropWeightRun& r = drops.front();
-    const DropWeightPhases& d = inits.front();
-    try {
-      DropWeightTorques k = drop_weight_torques(d.accel_rad_s2, d.decel_rad_s2, setup_of(r, g));
-      m0.inertia_kgm2 = k.inertia_kgm2;
-      m0.friction_torque_Nm = k.friction_torque_Nm;
-    } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", r.source, e.what()));
-    }
-    if (!(m0.inertia_kgm2 > 0) || !(m0.friction_torque_Nm >= 0)) {
-      throw Error(
-          fmt::format("{}: cannot estimate J and tau_f from this drop-weight run (a1 = "
-                      "{:.4g}, a2 = {:.4g} rad/s^2)",
-                      r.source, d.accel_rad_s2, d.decel_rad_s2));
-    }
-  }
-  m0.inertia_kgm2_stddev = m0.friction_torque_Nm_stddev = 0;
-
-  // Per-step fits under the starting J and tau_f give K and R to start from.
-  std::vector<std::vector<StepData>> steps;
-  std::vector<double> Ks, Rs;
-  for (const TorqueSpeedRun& r : runs) {
-    steps.push_back(prepare_steps(r));
-    for (const StepData& d : steps.back()) {
-      TorqueSpeedCurve c = fit_step(r, d, m0);
-      Ks.push_back(c.K_Nm_per_A);
-      Rs.push_back(c.R_ohm);
-    }
-  }
-  std::sort(Ks.begin(), Ks.end());
-  std::sort(Rs.begin(), Rs.end());
-  const std::array<double, 4> scale = {m0.inertia_kgm2, std::max(m0.friction_torque_Nm, 1e-6),
-                                       Ks[Ks.size() / 2], Rs[Rs.size() / 2]};
-  double x[4] = {1, 1, 1, 1};  // [J, tau_f, K, R] / scale
+  const std::vector<DropWeightPhases> inits = detect_phases(drops);
+  const Mechanics m0 = starting_mechanics(start, drops, inits);
+  JointParameters jp;
+  const std::vector<std::vector<StepData>> steps = prepare_joint_steps(runs, m0, jp.scale);
 
   ceres::Problem problem;
-  std::size_t n_res = 0;
-  std::vector<std::array<double, 3>> drop_params(drops.size());  // c, t_release, t_detach
-  for (std::size_t k = 0; k < drops.size(); ++k) {
-    const DropWeightRun& r = drops[k];
-    const DropWeightPhases& d = inits[k];
-    drop_params[k] = {d.initial_angle_rad, d.release_time_s, d.detach_time_s};
-    double* p = drop_params[k].data();
-    const double q = kTwoPi / r.encoder_cpr;
-    for (std::size_t i = 0; i < r.t_s.size(); ++i) {
-      problem.AddResidualBlock(
-          new JointDropWeightCost(r.t_s[i], static_cast<double>(r.counts[i]) * q, 1 / q,
-                                  d.direction, setup_of(r, g), scale),
-          nullptr, x, p, p + 1);
-      ++n_res;
-    }
-    problem.SetParameterLowerBound(p + 1, 0, r.t_s.front() - 1);
-    problem.SetParameterUpperBound(p + 1, 0, r.t_s.back());
-  }
-  std::vector<std::array<double, 2>> step_params;  // theta0, t0
-  std::size_t total_steps = 0;
-  for (const auto& s : steps) total_steps += s.size();
-  step_params.reserve(total_steps);
-  for (std::size_t k = 0; k < runs.size(); ++k) {
-    const TorqueSpeedRun& r = runs[k];
-    for (const StepData& d : steps[k]) {
-      step_params.push_back({r.angle_rad[d.step.first], d.start_s});
-      double* p = step_params.back().data();
-      for (std::size_t i = d.fit_first; i <= d.fit_last; ++i) {
-        JointSpinUpResidual res{r.t_s[i],        r.angle_rad[i], 1 / r.encoder_resolution_rad,
-                                d.voltage_V,     d.direction,    load_torque(r, g),
-                                load_inertia(r), scale};
-        problem.AddResidualBlock(JointSpinUpResidual::Create(res), nullptr, x, p, p + 1);
-        ++n_res;
-      }
-      double t_lo = d.fit_first < d.step.first ? r.t_s[d.fit_first] : d.start_s - d.period_s;
-      problem.SetParameterLowerBound(p + 1, 0, t_lo);
-      problem.SetParameterUpperBound(p + 1, 0, d.start_s + 0.25 * d.duration_s);
-    }
-  }
-  for (int i = 0; i < 4; ++i) problem.SetParameterLowerBound(x, i, 1e-3);
-  ceres::Solver::Summary summary;
-  ceres::Solver::Options options = solver_options();
-  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(options.sparse_linear_algebra_library_type))
-    options.linear_solver_type = ceres::DENSE_QR;
-  ceres::Solve(options, &problem, &summary);
-  check_converged(summary, "joint fit");
-  std::vector<double*> blocks{x};
-  std::vector<int> sizes{4};
-  Eigen::MatrixXd C = block_covariance(problem, blocks, sizes, "joint fit");
-  const Eigen::Vector4d S(scale[0], scale[1], scale[2], scale[3]);
-  C = S.asDiagonal() * C * S.asDiagonal();
-  for (int i = 0; i < 4; ++i) x[i] *= scale[i];
-  const double chi2 = 2 * summary.final_cost;
-  const double p = static_cast<double>(4 + 3 * drops.size() + 2 * total_steps);
-  const double dof = std::max(static_cast<double>(n_res) - p, 1.0);
-
+  add_drop_weight_rows(problem, jp, drops, inits, g);
+  add_spin_up_rows(problem, jp, runs, steps, g);
   JointFit out;
-  out.values = Eigen::Vector4d(x[0], x[1], x[2], x[3]);
-  out.covariance = C * (chi2 / dof);
-  out.iterations = static_cast<int>(summary.iterations.size());
-  for (int i = 0; i < 4; ++i) {
-    if (!(x[i] > 0) || !std::isfinite(x[i])) {
-      throw Error(fmt::format("joint fit: non-physical result J = {}, tau_f = {}, K = {}, R = {}",
-                              x[0], x[1], x[2], x[3]));
-    }
-  }
+  solve_joint(problem, jp, out);
 
   // Residual RMS in rad, overall and per log; each step as a curve.
-  double sum_sq = 0;
-  for (std::size_t k = 0; k < drops.size(); ++k) {
-    const DropWeightRun& r = drops[k];
-    double ss = 0;
-    const double q = kTwoPi / r.encoder_cpr;
-    const DropWeightSetup st = setup_of(r, g);
-    const double mr2 = st.load_mass_kg * st.pulley_radius_m * st.pulley_radius_m;
-    DropWeightParams dp;
-    dp << drop_params[k][0], drop_params[k][1], drop_params[k][2],
-        (st.load_mass_kg * g * st.pulley_radius_m - x[1]) / (x[0] + mr2), -x[1] / x[0];
-    for (std::size_t i = 0; i < r.t_s.size(); ++i) {
-      double e = drop_weight_angle(r.t_s[i], dp) -
-                 inits[k].direction * static_cast<double>(r.counts[i]) * q;
-      ss += e * e;
-    }
-    sum_sq += ss;
-    out.drop_weight_rmse_rad.push_back(std::sqrt(ss / static_cast<double>(r.t_s.size())));
-  }
-  const double K = x[2], R = x[3];
-  Eigen::Matrix2d cov_KR = out.covariance.bottomRightCorner<2, 2>();
+  double sum_sq = drop_weight_residuals(drops, inits, jp, g, out);
   std::size_t sp = 0;
   for (std::size_t k = 0; k < runs.size(); ++k) {
-    const TorqueSpeedRun& r = runs[k];
     for (const StepData& d : steps[k]) {
-      const auto& pr = step_params[sp++];
-      TorqueSpeedCurve c = curve_header(r, d);
-      double b = K * K / R;
-      double v = d.voltage_V;
-      c.slope_Nm_s_per_rad = -b;
-      c.intercept_Nm = K * v / R;
-      Eigen::Matrix2d G;  // d(slope, intercept) / d(K, R)
-      G << -2 * K / R, K * K / (R * R), v / R, -K * v / (R * R);
-      Eigen::Matrix2d cl = G * cov_KR * G.transpose();
-      c.slope_Nm_s_per_rad_stddev = std::sqrt(cl(0, 0));
-      c.intercept_Nm_stddev = std::sqrt(cl(1, 1));
-      c.K_Nm_per_A = K;
-      c.K_Nm_per_A_stddev = std::sqrt(out.covariance(2, 2));
-      c.R_ohm = R;
-      c.R_ohm_stddev = std::sqrt(out.covariance(3, 3));
-      c.time_constant_s = (x[0] + load_inertia(r)) / b;
-      c.final_speed_rad_s = (c.intercept_Nm + load_torque(r, g) - d.direction * x[1]) / b;
-      c.start_offset_s = pr[1] - d.start_s;
-      double ss = 0;
-      for (std::size_t i = d.fit_first; i <= d.fit_last; ++i) {
-        double e = spin_up_angle(c.final_speed_rad_s, c.time_constant_s, pr[0], pr[1], r.t_s[i]) -
-                   r.angle_rad[i];
-        ss += e * e;
-      }
-      sum_sq += ss;
-      c.rmse_rad = std::sqrt(ss / static_cast<double>(c.samples));
-      c.iterations = out.iterations;
-      out.curves.push_back(c);
+      out.curves.push_back(joint_curve(runs[k], d, jp.steps[sp++], out, g, sum_sq));
     }
   }
-  out.rmse_rad = std::sqrt(sum_sq / static_cast<double>(n_res));
+  out.rmse_rad = std::sqrt(sum_sq / static_cast<double>(jp.residuals));
   return out;
 }
 
