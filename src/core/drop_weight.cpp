@@ -29,6 +29,7 @@
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
+#include "core/least_squares.hpp"
 
 namespace boram {
 namespace {
@@ -492,17 +493,72 @@ struct StructureResult {
   std::vector<std::string> warnings;
 };
 
-ceres::Solver::Options solver_options(const DropWeightOptions& options) {
-  ceres::Solver::Options solver;
-  solver.linear_solver_type = ceres::DENSE_QR;
-  solver.max_num_iterations = options.max_iterations;
-  solver.function_tolerance = 1e-12;
-  solver.gradient_tolerance = 1e-14;
-  solver.parameter_tolerance = 1e-12;
-  solver.logging_type = ceres::SILENT;
-  solver.minimizer_progress_to_stdout = false;
-  solver.num_threads = 1;
+SolverSettings solver_settings(const DropWeightOptions& options) {
+  SolverSettings solver;
+  solver.max_iterations = options.max_iterations;
   return solver;
+}
+
+// k's constraint: held at 0 (Coulomb) or bounded below by 0 (viscous).
+void constrain_decay(ceres::Problem& problem, double* k, bool viscous) {
+  if (viscous) {
+    problem.SetParameterLowerBound(k, 0, 0.0);
+  } else {
+    problem.SetParameterBlockConstant(k);
+  }
+}
+
+// The least-squares covariance of [p, k] at its own solution, in units of
+// sigma_q^2, scaled up by the chi-square per degree of freedom when the
+// residuals exceed quantisation (for Coulomb the k row and column are zero).
+Eigen::Matrix<double, 6, 6> least_squares_covariance(ceres::Problem& problem, DropWeightParams& p,
+                                                     double& k, bool viscous, double chi2_per_dof) {
+  const std::vector<double*> blocks =
+      viscous ? std::vector<double*>{p.data(), &k} : std::vector<double*>{p.data()};
+  const std::vector<int> sizes = viscous ? std::vector<int>{5, 1} : std::vector<int>{5};
+  const std::optional<Eigen::MatrixXd> cov =
+      parameter_covariance(problem, blocks, sizes, std::max(1.0, chi2_per_dof));
+  if (!cov || !cov->allFinite()) {
+    throw Error("the fit is degenerate: its covariance cannot be computed");
+  }
+  Eigen::Matrix<double, 6, 6> out = Eigen::Matrix<double, 6, 6>::Zero();
+  out.topLeftCorner(cov->rows(), cov->cols()) = *cov;
+  return out;
+}
+
+// Stage 2: the quantiser's own likelihood, started from the least-squares
+// solution (p, k). Its estimate is kept when it converges; its curvature is
+// not used as the uncertainty (it is overconfident as soon as the encoder's
+// edges are not evenly spaced, docs/drop-weight.md), so the least-squares
+// covariance stays the reported one: conservative for this estimate. When it
+// does not converge, p and k are left at the least-squares solution and
+// `out` gets a warning.
+void refine_by_cell_likelihood(const FitData& d, DropWeightParams& p, double& k, bool viscous,
+                               const DropWeightOptions& options, StructureResult& out) {
+  const DropWeightParams least_squares = p;
+  const double least_squares_k = k;
+  const double s = options.edge_jitter_counts * d.q;
+  ceres::Problem cells;
+  for (std::size_t i = 0; i < d.t.size(); ++i) {
+    // A Cauchy loss beyond 3 edge-jitter deviations outside the cell: a
+    // glitched count must not pull the fit.
+    cells.AddResidualBlock(new CellResidual(d.t[i], d.theta[i], d.q, s, d.rp, d.g),
+                           new ceres::CauchyLoss(3.0), p.data(), &k);
+  }
+  constrain_decay(cells, &k, viscous);
+  const SolveSummary summary = solve_least_squares(cells, solver_settings(options));
+  if (summary.usable && summary.converged && p.allFinite() && std::isfinite(k) && p(2) > p(1) &&
+      p(3) > 0) {
+    out.cell_likelihood = true;
+    out.iterations += summary.iterations;
+  } else {
+    p = least_squares;
+    k = least_squares_k;
+    out.warnings.push_back(
+        fmt::format("the quantiser-likelihood refinement did not converge ({}); reporting the "
+                    "least-squares fit",
+                    summary.termination));
+  }
 }
 
 // One structure: stage 1 (least squares, covariance), then stage 2 (the
@@ -520,104 +576,28 @@ StructureResult fit_structure(const FitData& d, DropWeightParams p, double k, bo
         AngleResidual::Create(d.t[i], d.theta[i], d.weight[i] / d.sigma_q, d.rp, d.g), nullptr,
         p.data(), &k);
   }
-  if (viscous) {
-    problem.SetParameterLowerBound(&k, 0, 0.0);
-  } else {
-    problem.SetParameterBlockConstant(&k);
-  }
-  const ceres::Solver::Options solver = solver_options(options);
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver, &problem, &summary);
+  constrain_decay(problem, &k, viscous);
+  const SolveSummary summary = solve_least_squares(problem, solver_settings(options));
   StructureResult out;
-  out.iterations = static_cast<int>(summary.iterations.size());
+  out.iterations = summary.iterations;
   // The viscous structure creeping along its bound k = 0 may run out of
   // iterations there: that is the Coulomb solution again, not a failure.
-  const bool at_bound = viscous && summary.IsSolutionUsable() &&
-                        summary.termination_type == ceres::NO_CONVERGENCE && p.allFinite() &&
+  const bool at_bound = viscous && summary.usable && summary.out_of_iterations && p.allFinite() &&
                         std::isfinite(k) && k * (p(2) - p(1)) < 1e-6;
   out.at_bound = at_bound;
   if (at_bound) {
     out.p = p;
     out.k = k;
-    out.chi2 = 2 * summary.final_cost;
+    out.chi2 = summary.chi2();
     return out;
   }
-  if (!(summary.IsSolutionUsable() && summary.termination_type == ceres::CONVERGENCE &&
-        p.allFinite() && std::isfinite(k))) {
-    throw Error(fmt::format("the fit did not converge ({} after {} iterations): {}",
-                            ceres::TerminationTypeToString(summary.termination_type),
-                            out.iterations, summary.message));
+  if (!(summary.usable && summary.converged && p.allFinite() && std::isfinite(k))) {
+    throw Error(not_converged_message(summary, "the fit"));
   }
-  // The uncertainty: the least-squares covariance at its own solution, in
-  // units of sigma_q^2, scaled up by the chi-square per degree of freedom when
-  // the residuals exceed quantisation.
-  out.chi2 = 2 * summary.final_cost;
-  out.chi2_per_dof = out.chi2 / std::max(d.weight_sq - parameters, 1.0);
-  {
-    ceres::Covariance::Options cov_options;
-    cov_options.algorithm_type = ceres::DENSE_SVD;
-    cov_options.num_threads = 1;
-    ceres::Covariance covariance(cov_options);
-    std::vector<std::pair<const double*, const double*>> blocks = {{p.data(), p.data()}};
-    if (viscous) {
-      blocks.emplace_back(p.data(), &k);
-      blocks.emplace_back(&k, &k);
-    }
-    Eigen::Matrix<double, 5, 5, Eigen::RowMajor> cov;
-    Eigen::Matrix<double, 5, 1> cross = Eigen::Matrix<double, 5, 1>::Zero();
-    double kk = 0;
-    bool ok = covariance.Compute(blocks, &problem) &&
-              covariance.GetCovarianceBlock(p.data(), p.data(), cov.data());
-    if (ok && viscous) {
-      ok = covariance.GetCovarianceBlock(p.data(), &k, cross.data()) &&
-           covariance.GetCovarianceBlock(&k, &k, &kk);
-    }
-    if (!ok || !cov.allFinite() || !cross.allFinite() || !std::isfinite(kk)) {
-      throw Error("the fit is degenerate: its covariance cannot be computed");
-    }
-    out.covariance.block<5, 5>(0, 0) = cov;
-    out.covariance.block<5, 1>(0, 5) = cross;
-    out.covariance.block<1, 5>(5, 0) = cross.transpose();
-    out.covariance(5, 5) = kk;
-    out.covariance *= std::max(1.0, out.chi2_per_dof);
-  }
-
-  // Stage 2: the quantiser's own likelihood, started from the least-squares
-  // solution. Its estimate is kept when it converges; its curvature is not
-  // used as the uncertainty (it is overconfident as soon as the encoder's
-  // edges are not evenly spaced, docs/drop-weight.md), so the least-squares
-  // covariance above stays the reported one: conservative for this estimate.
-  if (options.cell_likelihood) {
-    const DropWeightParams least_squares = p;
-    const double least_squares_k = k;
-    const double s = options.edge_jitter_counts * d.q;
-    ceres::Problem cells;
-    for (std::size_t i = 0; i < n; ++i) {
-      // A Cauchy loss beyond 3 edge-jitter deviations outside the cell: a
-      // glitched count must not pull the fit.
-      cells.AddResidualBlock(new CellResidual(d.t[i], d.theta[i], d.q, s, d.rp, d.g),
-                             new ceres::CauchyLoss(3.0), p.data(), &k);
-    }
-    if (viscous) {
-      cells.SetParameterLowerBound(&k, 0, 0.0);
-    } else {
-      cells.SetParameterBlockConstant(&k);
-    }
-    ceres::Solver::Summary cell_summary;
-    ceres::Solve(solver, &cells, &cell_summary);
-    if (cell_summary.IsSolutionUsable() && cell_summary.termination_type == ceres::CONVERGENCE &&
-        p.allFinite() && std::isfinite(k) && p(2) > p(1) && p(3) > 0) {
-      out.cell_likelihood = true;
-      out.iterations += static_cast<int>(cell_summary.iterations.size());
-    } else {
-      p = least_squares;
-      k = least_squares_k;
-      out.warnings.push_back(
-          fmt::format("the quantiser-likelihood refinement did not converge ({}); reporting the "
-                      "least-squares fit",
-                      ceres::TerminationTypeToString(cell_summary.termination_type)));
-    }
-  }
+  out.chi2 = summary.chi2();
+  out.chi2_per_dof = residual_variance(summary.final_cost, d.weight_sq, parameters);
+  out.covariance = least_squares_covariance(problem, p, k, viscous, out.chi2_per_dof);
+  if (options.cell_likelihood) refine_by_cell_likelihood(d, p, k, viscous, options, out);
   out.p = p;
   out.k = k;
   return out;
@@ -785,10 +765,13 @@ DropWeightBraking detect_drop_weight_braking_in_pull(const std::vector<double>& 
   return hinge_test(t, theta, q, release_s, td, false);
 }
 
-DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& setup,
-                              const DropWeightOptions& options) {
-  check_setup(setup);
-  const DropWeightPhases ph = detect_drop_weight_phases(trace, options.min_phase_samples);
+namespace {
+
+// The samples as angles in the direction of motion from the first count,
+// and their weights: 1/sqrt(k) for each sample of a run of k equal counts
+// (when options.collapse_repeated_counts).
+FitData fit_data(const EncoderTrace& trace, const DropWeightPhases& ph,
+                 const DropWeightSetup& setup, const DropWeightOptions& options) {
   const std::size_t n = trace.t_s.size();
   FitData data{trace.t_s,
                {},
@@ -798,9 +781,6 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
                0,
                setup.pulley_radius_m,
                setup.gravity_m_s2};
-  const double q = data.q;
-
-  // Weights: 1/sqrt(k) for each sample of a run of k equal counts.
   data.weight.assign(n, 1.0);
   if (options.collapse_repeated_counts) {
     std::size_t start = 0;
@@ -816,55 +796,69 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
   data.theta.resize(n);
   const std::int64_t c0 = trace.counts.front();
   for (std::size_t i = 0; i < n; ++i) {
-    data.theta[i] = static_cast<double>(ph.direction * (trace.counts[i] - c0)) * q;
+    data.theta[i] = static_cast<double>(ph.direction * (trace.counts[i] - c0)) * data.q;
   }
+  return data;
+}
 
+// Both structures' fits: Coulomb from the detected phases, and (when asked)
+// Coulomb + viscous from the Coulomb solution; a viscous fit that fails or
+// is not physical is dropped with a note saying why.
+struct StructureFits {
+  StructureResult coulomb;
+  std::optional<StructureResult> viscous;
+  std::vector<std::string> viscous_notes;
+};
+
+StructureFits fit_structures(const FitData& data, const DropWeightPhases& ph,
+                             const DropWeightSetup& setup, const DropWeightOptions& options) {
   DropWeightParams start;
   start << ph.initial_angle_rad, ph.release_time_s, ph.detach_time_s, ph.accel_rad_s2,
       ph.decel_rad_s2;
-  const StructureResult coulomb = fit_structure(data, start, 0, false, options);
-
+  StructureFits out;
+  out.coulomb = fit_structure(data, start, 0, false, options);
+  if (!options.consider_viscous) return out;
   // Coulomb + viscous, started from the Coulomb solution with a tenth of the
   // deceleration at the detach rate given to b.
-  std::optional<StructureResult> viscous;
-  std::vector<std::string> viscous_notes;
-  if (options.consider_viscous) {
-    const double wd = coulomb.p(3) * (coulomb.p(2) - coulomb.p(1));
-    const double k0 = wd > 0 ? 0.1 * std::abs(coulomb.p(4)) / wd : 0.0;
-    try {
-      viscous = fit_structure(data, coulomb.p, k0, true, options);
-      if (viscous->at_bound) {
-        // b = 0 is the best viscous fit: the Coulomb fit is it, with one
-        // parameter more.
-        StructureResult same = coulomb;
-        same.chi2_per_dof = coulomb.chi2 / std::max(data.weight_sq - 6, 1.0);
-        viscous = same;
-      }
-      const DropWeightTorques tv = drop_weight_torques(viscous->p(3), viscous->p(4), setup);
-      if (!(tv.inertia_kgm2 > 0 && tv.friction_torque_Nm > 0 && viscous->p(2) > viscous->p(1))) {
-        viscous_notes.push_back(fmt::format(
-            "the Coulomb + viscous fit is not physical (J {:.4g} kg m^2, tau_f {:.4g} N m); "
-            "reporting Coulomb friction",
-            tv.inertia_kgm2, tv.friction_torque_Nm));
-        viscous.reset();
-      }
-    } catch (const Error& e) {
-      viscous_notes.push_back(fmt::format(
-          "the Coulomb + viscous fit failed ({}); reporting Coulomb friction", e.what()));
+  const StructureResult& coulomb = out.coulomb;
+  std::optional<StructureResult>& viscous = out.viscous;
+  const double wd = coulomb.p(3) * (coulomb.p(2) - coulomb.p(1));
+  const double k0 = wd > 0 ? 0.1 * std::abs(coulomb.p(4)) / wd : 0.0;
+  try {
+    viscous = fit_structure(data, coulomb.p, k0, true, options);
+    if (viscous->at_bound) {
+      // b = 0 is the best viscous fit: the Coulomb fit is it, with one
+      // parameter more.
+      StructureResult same = coulomb;
+      same.chi2_per_dof = coulomb.chi2 / std::max(data.weight_sq - 6, 1.0);
+      viscous = same;
+    }
+    const DropWeightTorques tv = drop_weight_torques(viscous->p(3), viscous->p(4), setup);
+    if (!(tv.inertia_kgm2 > 0 && tv.friction_torque_Nm > 0 && viscous->p(2) > viscous->p(1))) {
+      out.viscous_notes.push_back(fmt::format(
+          "the Coulomb + viscous fit is not physical (J {:.4g} kg m^2, tau_f {:.4g} N m); "
+          "reporting Coulomb friction",
+          tv.inertia_kgm2, tv.friction_torque_Nm));
       viscous.reset();
     }
+  } catch (const Error& e) {
+    out.viscous_notes.push_back(
+        fmt::format("the Coulomb + viscous fit failed ({}); reporting Coulomb friction", e.what()));
+    viscous.reset();
   }
+  return out;
+}
 
-  DropWeightFit fit;
-  fit.direction = ph.direction;
-  fit.quantum_rad = q;
-  fit.pulley_radius_m = setup.pulley_radius_m;
-  fit.gravity_m_s2 = setup.gravity_m_s2;
-  fit.n_effective = data.weight_sq;
-  // The evidence. Both structures' stage-1 chi-squares are in units of
-  // sigma_q^2; s, the larger model's chi-square per degree of freedom when
-  // above one, puts them in units of the noise actually seen (the same
-  // factor the covariance takes).
+// The evidence for each structure (fit.structures, noise_scale,
+// likelihood_ratio, viscous_p_value); returns whether the viscous one is
+// chosen. Both structures' stage-1 chi-squares are in units of sigma_q^2; s,
+// the larger model's chi-square per degree of freedom when above one, puts
+// them in units of the noise actually seen (the same factor the covariance
+// takes).
+bool weigh_evidence(const StructureFits& fits, const FitData& data, const DropWeightSetup& setup,
+                    const DropWeightOptions& options, DropWeightFit& fit) {
+  const StructureResult& coulomb = fits.coulomb;
+  const std::optional<StructureResult>& viscous = fits.viscous;
   const StructureResult& larger = viscous ? *viscous : coulomb;
   fit.noise_scale = std::max(1.0, larger.chi2_per_dof);
   const double log_n = std::log(std::max(data.weight_sq, 2.0));
@@ -882,27 +876,22 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
     return e;
   };
   fit.structures.push_back(entry(coulomb, DropWeightFriction::kCoulomb));
-  bool choose_viscous = false;
-  if (viscous) {
-    fit.structures.push_back(entry(*viscous, DropWeightFriction::kCoulombViscous));
-    fit.likelihood_ratio = std::max(0.0, (coulomb.chi2 - viscous->chi2) / fit.noise_scale);
-    // Chi-square with one degree of freedom: P(X > L) = erfc(sqrt(L / 2)).
-    fit.viscous_p_value = std::erfc(std::sqrt(fit.likelihood_ratio / 2));
-    choose_viscous = fit.structures[1].bic < fit.structures[0].bic &&
-                     fit.viscous_p_value < options.viscous_significance && viscous->k > 0;
-  }
-  const StructureResult& chosen = choose_viscous ? *viscous : coulomb;
-  fit.friction =
-      choose_viscous ? DropWeightFriction::kCoulombViscous : DropWeightFriction::kCoulomb;
-  fit.warnings = chosen.warnings;
-  for (const std::string& w : viscous_notes) fit.warnings.push_back(w);
-  fit.converged = true;
-  fit.cell_likelihood = chosen.cell_likelihood;
-  fit.iterations = coulomb.iterations + (viscous ? viscous->iterations : 0);
-  fit.chi2_per_dof = chosen.chi2_per_dof;
-  fit.covariance = chosen.covariance.block<5, 5>(0, 0);
-  fit.decay_per_s = choose_viscous ? chosen.k : 0;
+  if (!viscous) return false;
+  fit.structures.push_back(entry(*viscous, DropWeightFriction::kCoulombViscous));
+  fit.likelihood_ratio = std::max(0.0, (coulomb.chi2 - viscous->chi2) / fit.noise_scale);
+  // Chi-square with one degree of freedom: P(X > L) = erfc(sqrt(L / 2)).
+  fit.viscous_p_value = std::erfc(std::sqrt(fit.likelihood_ratio / 2));
+  return fit.structures[1].bic < fit.structures[0].bic &&
+         fit.viscous_p_value < options.viscous_significance && viscous->k > 0;
+}
 
+// The chosen structure's model: its parameters, phase times and each
+// phase's samples. Throws when it has no accelerating phase, or a phase has
+// too few samples.
+void fill_phases(const StructureResult& chosen, bool viscous, const EncoderTrace& trace,
+                 const DropWeightSetup& setup, const DropWeightOptions& options,
+                 DropWeightFit& fit) {
+  fit.decay_per_s = viscous ? chosen.k : 0;
   const DropWeightParams& p = chosen.p;
   fit.params = p;
   fit.initial_angle_rad = p(0);
@@ -941,14 +930,19 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
     }
   }
   check_phase_samples(fit.samples_accelerating, fit.samples_coasting, options.min_phase_samples);
+}
 
-  // Residual RMS (unweighted, rad) of the reported solution.
+// The residual RMS (unweighted, rad) of the reported solution, the
+// deviations of its times and accelerations, and J, tau_f, tau_g (and b)
+// with theirs (eqs. 23-25). Throws when J or tau_f is not physical.
+void fill_torques(const StructureResult& chosen, bool viscous, const FitData& data,
+                  const DropWeightSetup& setup, DropWeightFit& fit) {
   double sum_sq = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double r = drop_weight_fitted_angle(trace.t_s[i], fit) - data.theta[i];
+  for (std::size_t i = 0; i < data.t.size(); ++i) {
+    const double r = drop_weight_fitted_angle(data.t[i], fit) - data.theta[i];
     sum_sq += r * r;
   }
-  fit.rmse_rad = std::sqrt(sum_sq / static_cast<double>(n));
+  fit.rmse_rad = std::sqrt(sum_sq / static_cast<double>(data.t.size()));
   auto sd = [&](int i) { return std::sqrt(std::max(0.0, chosen.covariance(i, i))); };
   fit.release_time_s_stddev = sd(1);
   fit.detach_time_s_stddev = sd(2);
@@ -964,63 +958,98 @@ DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& 
   const Eigen::Matrix<double, 4, 3> G =
       drop_weight_viscous_jacobian(fit.accel_rad_s2, fit.decel_rad_s2, fit.decay_per_s, setup);
   Eigen::Matrix3d acc_cov = chosen.covariance.block<3, 3>(3, 3);
-  if (!choose_viscous) acc_cov.row(2).setZero(), acc_cov.col(2).setZero();
+  if (!viscous) acc_cov.row(2).setZero(), acc_cov.col(2).setZero();
   const Eigen::Matrix4d torque_cov = G * acc_cov * G.transpose();
   fit.tau_g_Nm_stddev = std::sqrt(std::max(0.0, torque_cov(0, 0)));
   fit.inertia_kgm2_stddev = std::sqrt(std::max(0.0, torque_cov(1, 1)));
   fit.friction_torque_Nm_stddev = std::sqrt(std::max(0.0, torque_cov(2, 2)));
-  if (choose_viscous) {
+  if (viscous) {
     fit.viscous_friction_Nm_s_per_rad = fit.decay_per_s * fit.inertia_kgm2;
     fit.viscous_friction_Nm_s_per_rad_stddev = std::sqrt(std::max(0.0, torque_cov(3, 3)));
   }
   check_drop_weight_physical(fit);
+}
 
-  if (options.detect_braking) {
-    fit.braking =
-        detect_drop_weight_braking(trace.t_s, data.theta, q, fit.detach_time_s, fit.stop_time_s);
-    if (!fit.braking.detected) {
-      // The clamp can act in the pull, when the weight drives the wheel past
-      // the clamp speed and the coast that follows is short.
-      // From the first count that moved: a braked pull, fitted with a
-      // constant torque, can put the fitted release well before it.
-      const double pull_from = std::max(fit.release_time_s, trace.t_s[ph.first_move]);
-      const DropWeightBraking pull = detect_drop_weight_braking_in_pull(
-          trace.t_s, data.theta, q, pull_from, fit.detach_time_s);
-      if (pull.detected) fit.braking = pull;
-    }
-    if (fit.braking.detected && fit.braking.in_pull) {
-      const DropWeightBraking& b = fit.braking;
-      fit.warnings.push_back(fmt::format(
-          "the wheel is braked above {:.3g} rad/s: pulled by the weight at {:.3g} rad/s it "
-          "accelerates at {:.3g} rad/s^2 where the pull seen below {:.3g} rad/s predicts {:.3g} "
-          "rad/s^2 (over {} windows of the pull, a hinge at {:.3g} rad/s lowers the chi-square "
-          "from {:.1f} to {:.1f}), which neither Coulomb nor viscous friction explains: the "
-          "motor leads are probably still connected to the driver, whose clamp diodes conduct "
-          "once the back-emf K w exceeds supply + 2 diode drops; unplug the motor leads for a "
-          "drop-weight run (J and tau_f above are biased; `boram plan-drop` gives the drops "
-          "that stay below the clamp voltage)",
-          b.hinge_rate_rad_s, b.top_rate_rad_s, b.top_decel_rad_s2, b.hinge_rate_rad_s,
-          b.line_decel_rad_s2, b.windows, b.hinge_rate_rad_s, b.chi2_line, b.chi2_hinge));
-    } else if (fit.braking.detected) {
-      const DropWeightBraking& b = fit.braking;
-      fit.warnings.push_back(fmt::format(
-          "the wheel is braked above {:.3g} rad/s: coasting at {:.3g} rad/s it decelerates at "
-          "{:.3g} rad/s^2 where the friction seen below {:.3g} rad/s predicts {:.3g} rad/s^2 "
-          "(over {} windows of the coast, a hinge at {:.3g} rad/s lowers the chi-square from "
-          "{:.1f} to {:.1f}), which neither Coulomb nor viscous friction explains: the motor "
-          "leads are probably still connected to the driver, whose clamp diodes conduct once "
-          "the back-emf K w exceeds supply + 2 diode drops; unplug the motor leads for a "
-          "drop-weight run (J and tau_f above are biased; `boram plan-drop` gives the drops "
-          "that stay below the clamp voltage)",
-          b.hinge_rate_rad_s, b.top_rate_rad_s, -b.top_decel_rad_s2, b.hinge_rate_rad_s,
-          -b.line_decel_rad_s2, b.windows, b.hinge_rate_rad_s, b.chi2_line, b.chi2_hinge));
-    }
+// Speed-dependent braking (the driver's clamp diodes), looked for in the
+// coast and then in the pull; a warning when found.
+void look_for_braking(const EncoderTrace& trace, const DropWeightPhases& ph, const FitData& data,
+                      DropWeightFit& fit) {
+  const double q = data.q;
+  fit.braking =
+      detect_drop_weight_braking(trace.t_s, data.theta, q, fit.detach_time_s, fit.stop_time_s);
+  if (!fit.braking.detected) {
+    // The clamp can act in the pull, when the weight drives the wheel past
+    // the clamp speed and the coast that follows is short.
+    // From the first count that moved: a braked pull, fitted with a
+    // constant torque, can put the fitted release well before it.
+    const double pull_from = std::max(fit.release_time_s, trace.t_s[ph.first_move]);
+    const DropWeightBraking pull =
+        detect_drop_weight_braking_in_pull(trace.t_s, data.theta, q, pull_from, fit.detach_time_s);
+    if (pull.detected) fit.braking = pull;
   }
-  if (fit.rmse_rad > 2 * q) {
+  if (fit.braking.detected && fit.braking.in_pull) {
+    const DropWeightBraking& b = fit.braking;
+    fit.warnings.push_back(fmt::format(
+        "the wheel is braked above {:.3g} rad/s: pulled by the weight at {:.3g} rad/s it "
+        "accelerates at {:.3g} rad/s^2 where the pull seen below {:.3g} rad/s predicts {:.3g} "
+        "rad/s^2 (over {} windows of the pull, a hinge at {:.3g} rad/s lowers the chi-square "
+        "from {:.1f} to {:.1f}), which neither Coulomb nor viscous friction explains: the "
+        "motor leads are probably still connected to the driver, whose clamp diodes conduct "
+        "once the back-emf K w exceeds supply + 2 diode drops; unplug the motor leads for a "
+        "drop-weight run (J and tau_f above are biased; `boram plan-drop` gives the drops "
+        "that stay below the clamp voltage)",
+        b.hinge_rate_rad_s, b.top_rate_rad_s, b.top_decel_rad_s2, b.hinge_rate_rad_s,
+        b.line_decel_rad_s2, b.windows, b.hinge_rate_rad_s, b.chi2_line, b.chi2_hinge));
+  } else if (fit.braking.detected) {
+    const DropWeightBraking& b = fit.braking;
+    fit.warnings.push_back(fmt::format(
+        "the wheel is braked above {:.3g} rad/s: coasting at {:.3g} rad/s it decelerates at "
+        "{:.3g} rad/s^2 where the friction seen below {:.3g} rad/s predicts {:.3g} rad/s^2 "
+        "(over {} windows of the coast, a hinge at {:.3g} rad/s lowers the chi-square from "
+        "{:.1f} to {:.1f}), which neither Coulomb nor viscous friction explains: the motor "
+        "leads are probably still connected to the driver, whose clamp diodes conduct once "
+        "the back-emf K w exceeds supply + 2 diode drops; unplug the motor leads for a "
+        "drop-weight run (J and tau_f above are biased; `boram plan-drop` gives the drops "
+        "that stay below the clamp voltage)",
+        b.hinge_rate_rad_s, b.top_rate_rad_s, -b.top_decel_rad_s2, b.hinge_rate_rad_s,
+        -b.line_decel_rad_s2, b.windows, b.hinge_rate_rad_s, b.chi2_line, b.chi2_hinge));
+  }
+}
+
+}  // namespace
+
+DropWeightFit fit_drop_weight(const EncoderTrace& trace, const DropWeightSetup& setup,
+                              const DropWeightOptions& options) {
+  check_setup(setup);
+  const DropWeightPhases ph = detect_drop_weight_phases(trace, options.min_phase_samples);
+  const FitData data = fit_data(trace, ph, setup, options);
+  const StructureFits fits = fit_structures(data, ph, setup, options);
+
+  DropWeightFit fit;
+  fit.direction = ph.direction;
+  fit.quantum_rad = data.q;
+  fit.pulley_radius_m = setup.pulley_radius_m;
+  fit.gravity_m_s2 = setup.gravity_m_s2;
+  fit.n_effective = data.weight_sq;
+  const bool viscous = weigh_evidence(fits, data, setup, options, fit);
+  const StructureResult& chosen = viscous ? *fits.viscous : fits.coulomb;
+  fit.friction = viscous ? DropWeightFriction::kCoulombViscous : DropWeightFriction::kCoulomb;
+  fit.warnings = chosen.warnings;
+  for (const std::string& w : fits.viscous_notes) fit.warnings.push_back(w);
+  fit.converged = true;
+  fit.cell_likelihood = chosen.cell_likelihood;
+  fit.iterations = fits.coulomb.iterations + (fits.viscous ? fits.viscous->iterations : 0);
+  fit.chi2_per_dof = chosen.chi2_per_dof;
+  fit.covariance = chosen.covariance.block<5, 5>(0, 0);
+
+  fill_phases(chosen, viscous, trace, setup, options, fit);
+  fill_torques(chosen, viscous, data, setup, fit);
+  if (options.detect_braking) look_for_braking(trace, ph, data, fit);
+  if (fit.rmse_rad > 2 * data.q) {
     fit.warnings.push_back(fmt::format(
         "the residual RMS is {:.2f} counts (quantisation alone gives 0.29): the {} friction "
         "model fits this run poorly (backlash, a slipping string, braking?)",
-        fit.rmse_rad / q, choose_viscous ? "Coulomb + viscous" : "Coulomb"));
+        fit.rmse_rad / data.q, viscous ? "Coulomb + viscous" : "Coulomb"));
   }
   return fit;
 }
