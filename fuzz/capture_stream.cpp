@@ -185,10 +185,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   check(meta_count(log, "frames_lost") == p.frames_lost, "metadata frames_lost");
   check(meta_count(log, "frames_corrupt") == p.frames_corrupt, "metadata frames_corrupt");
   check(meta_count(log, "frames_skipped") == p.frames_skipped, "metadata frames_skipped");
-  check(log.meta("end") == result.end, "metadata end");
-  check(result.end == "done" || result.end == "port-lost" || result.end == "firmware-error" ||
-            result.end == "firmware-reset",
-        "end '" + result.end + "'");
+  const std::string end = boram::capture_end_name(result.end);
+  check(log.meta("end") == end, "metadata end");
+  check(result.end == boram::CaptureEnd::kDone || result.end == boram::CaptureEnd::kPortLost ||
+            result.end == boram::CaptureEnd::kFirmwareError ||
+            result.end == boram::CaptureEnd::kFirmwareReset,
+        "end '" + end + "'");
   check(log.seq.size() == log.rows() && log.enc_left.size() == log.rows() &&
             log.enc_right.size() == log.rows() && log.duty_left.size() == log.rows() &&
             log.gyro.size() == log.rows(),

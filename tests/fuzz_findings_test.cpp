@@ -150,7 +150,7 @@ TEST(FuzzFindings, CaptureDropsARepeatedSampleFrame) {
   setup.duties = {0.5};
   std::atomic<bool> stop{false};
   const CaptureResult r = run_capture(link, setup, dir.file("run.csv"), stop);
-  EXPECT_EQ(r.end, "port-lost");
+  EXPECT_EQ(r.end, CaptureEnd::kPortLost);
   EXPECT_EQ(r.progress.samples, 3u);
   const Log log = read_log(dir.file("run.csv"));
   EXPECT_EQ(log.t_s, (std::vector<double>{0, 0.002, 0.004}));

@@ -198,7 +198,7 @@ int run(const CaptureOptions& o) {
   };
   CaptureResult r = run_capture(port, setup, o.output, g_stop, show, o.handshake_s);
   fmt::print(stderr, "capture: firmware {}; {} samples to {} ({})\n", r.firmware,
-             r.progress.samples, o.output, r.end);
+             r.progress.samples, o.output, capture_end_name(r.end));
   const CaptureProgress& p = r.progress;
   // What the line did to the run, for the messages below.
   std::string damage;
@@ -210,17 +210,17 @@ int run(const CaptureOptions& o) {
                                        damage.empty() ? std::string() : " (" + damage + ")");
   // A run cut short by the line or the firmware keeps its rows (a valid log
   // up to the fault) and exits 1 with one error line (docs/reliability.md).
-  if (r.end == "port-lost") {
+  if (r.end == CaptureEnd::kPortLost) {
     throw Error(fmt::format("{}: the port went away; {}", o.port, kept));
   }
-  if (r.end == "firmware-error") {
+  if (r.end == CaptureEnd::kFirmwareError) {
     throw Error(fmt::format("{}: the firmware stopped the run: {}; {}", o.port,
                             r.firmware_error_text, kept));
   }
-  if (r.end == "silent") {
+  if (r.end == CaptureEnd::kSilent) {
     throw Error(fmt::format("{}: no data from the firmware for 3 s; {}", o.port, kept));
   }
-  if (r.end == "firmware-reset") {
+  if (r.end == CaptureEnd::kFirmwareReset) {
     throw Error(fmt::format(
         "{}: the firmware restarted mid-run (reset: it answers, but no longer logs); {}", o.port,
         kept));

@@ -84,11 +84,21 @@ class StreamingLog {
   std::map<std::string, std::pair<std::size_t, std::size_t>> patch_;
 };
 
-class Session {
+// The framed link to the firmware: messages sent with their sequence
+// numbers, bytes read and decoded; remembers whether the link went away, how
+// many frames arrived corrupt and when the last byte came.
+class FirmwareLink {
  public:
-  Session(ByteLink& link, const std::atomic<bool>& stop) : link_(link), stop_(stop) {
+  FirmwareLink(ByteLink& link, const std::atomic<bool>& stop) : link_(link), stop_(stop) {
     bp_reader_init(&reader_);
   }
+
+  std::string name() const { return link_.name(); }
+  bool gone() const { return gone_; }
+  std::uint64_t corrupt() const { return corrupt_; }
+  double silent_s() const { return seconds_since(last_byte_); }
+  // Starts the silence clock afresh (the run starts now).
+  void restart_silence() { last_byte_ = Clock::now(); }
 
   void send(std::uint8_t type, const bp_configure* c = nullptr) {
     bp_message m{};
@@ -123,7 +133,8 @@ class Session {
     }
   }
 
-  // Waits for a message of `type` (or an ERROR); nullopt-like: returns false.
+  // Waits for a message of `type` (or an ERROR), resending `resend_type`
+  // every `resend_s` (0: never); false when none came within `timeout_s`.
   bool await(std::uint8_t type, double timeout_s, bp_message& out, double resend_s = 0,
              std::uint8_t resend_type = 0) {
     const auto t0 = Clock::now();
@@ -145,6 +156,7 @@ class Session {
     return got;
   }
 
+ private:
   ByteLink& link_;
   const std::atomic<bool>& stop_;
   bp_reader reader_{};
@@ -152,6 +164,107 @@ class Session {
   bool gone_ = false;
   std::uint64_t corrupt_ = 0;
   Clock::time_point last_byte_ = Clock::now();
+};
+
+// The run's frames as they arrive: sample frames become rows of the log
+// (their tick and encoder counts unwrapped), the counters of `progress`
+// follow, and what the firmware says of the run's end is kept.
+class RunRecorder {
+ public:
+  RunRecorder(StreamingLog& log, CaptureProgress& progress, bool emf_a5, double period_s)
+      : log_(log), p_(progress), emf_a5_(emf_a5), period_s_(period_s) {}
+
+  bool finished() const { return finished_; }
+  bool restarted() const { return restarted_; }
+  bool emf_mismatch() const { return emf_mismatch_; }
+  int error_code() const { return error_code_; }
+
+  void on_message(const bp_message& msg) {
+    if (msg.type == BP_SAMPLE) {
+      on_sample(msg.u.sample);
+    } else if (msg.type == BP_OVERRUN) {
+      p_.frames_skipped = msg.u.overrun.total_skipped;
+    } else if (msg.type == BP_FINISHED) {
+      // Fewer samples taken than rows received: the firmware restarted (a
+      // reset mid-run) and answers the STOP of a run it no longer knows.
+      if (have_first_ && msg.u.finished.ticks < static_cast<std::uint64_t>(tick_) + 1) {
+        restarted_ = true;
+      } else {
+        finished_ = true;
+        fw_ticks_ = msg.u.finished.ticks;
+      }
+    } else if (msg.type == BP_ERROR) {
+      error_code_ = msg.u.error.code;
+    }
+  }
+
+  // The counters from the frames so far, `corrupt` frames failed their
+  // check, patched into the log.
+  void update_counters(std::uint64_t corrupt) {
+    const std::uint64_t taken =
+        finished_ ? fw_ticks_ : (have_first_ ? static_cast<std::uint64_t>(tick_) + 1 : 0);
+    p_.frames_lost =
+        taken > p_.samples + p_.frames_skipped ? taken - p_.samples - p_.frames_skipped : 0;
+    p_.frames_corrupt = corrupt;
+    log_.update("samples", std::to_string(p_.samples));
+    log_.update("frames_lost", std::to_string(p_.frames_lost));
+    log_.update("frames_corrupt", std::to_string(p_.frames_corrupt));
+    log_.update("frames_skipped", std::to_string(p_.frames_skipped));
+    log_.update("frames_out_of_order", std::to_string(p_.frames_out_of_order));
+  }
+
+ private:
+  void on_sample(const bp_sample& x) {
+    // The column was named from the configuration: a sample flagged
+    // otherwise is not written under it.
+    const bool emf = (x.flags & BP_FLAG_DRIVER_ON) == 0 && (x.flags & BP_FLAG_EMF_A5) != 0;
+    if (emf != emf_a5_) {
+      emf_mismatch_ = true;
+      return;
+    }
+    if (!have_first_) {
+      tick_ = x.tick;
+      enc_[0] = x.enc_left;
+      enc_[1] = x.enc_right;
+      have_first_ = true;
+    } else {
+      // A tick not ahead of the last row's (within half the 16-bit range)
+      // is a frame repeated or overtaken on the line: t_s must increase,
+      // so it is not a row (a sample overtaken is counted lost).
+      const std::uint16_t gap = bp_tick_gap(last_tick_, x.tick);
+      if (gap == 0 || gap >= 0x8000) {
+        ++p_.frames_out_of_order;
+        return;
+      }
+      tick_ += gap;
+      enc_[0] += static_cast<std::int16_t>(x.enc_left - last_enc_[0]);
+      enc_[1] += static_cast<std::int16_t>(x.enc_right - last_enc_[1]);
+    }
+    last_tick_ = x.tick;
+    last_enc_[0] = x.enc_left;
+    last_enc_[1] = x.enc_right;
+    // A frame repeated on the line (its tick not ahead of the last row's)
+    // is not a row: t_s must increase.
+    if (p_.samples > 0 && tick_ <= last_row_tick_) return;
+    last_row_tick_ = tick_;
+    p_.t_s = static_cast<double>(tick_) * period_s_;
+    log_.append(fmt::format("{:.6f},{},{},{},{:.6g},{:.6g},{},{},{},{}\n", p_.t_s, tick_, enc_[0],
+                            enc_[1], x.duty_left / 255.0, x.duty_right / 255.0, x.accel_x,
+                            x.accel_y, x.gyro, x.flags));
+    ++p_.samples;
+  }
+
+  StreamingLog& log_;
+  CaptureProgress& p_;
+  const bool emf_a5_;
+  const double period_s_;
+  bool have_first_ = false, finished_ = false, restarted_ = false, emf_mismatch_ = false;
+  std::uint16_t last_tick_ = 0;
+  std::int16_t last_enc_[2] = {0, 0};
+  std::int64_t tick_ = 0, enc_[2] = {0, 0};
+  std::int64_t last_row_tick_ = 0;
+  std::uint64_t fw_ticks_ = 0;
+  int error_code_ = 0;
 };
 
 std::string error_name(int code) {
@@ -175,7 +288,322 @@ std::string error_name(int code) {
 
 std::string number(double v) { return fmt::format("{}", v); }
 
+std::uint8_t experiment_code(const std::string& experiment) {
+  if (experiment == "drop-weight") return BP_EXP_DROP_WEIGHT;
+  if (experiment == "torque-speed") return BP_EXP_TORQUE_SPEED;
+  if (experiment == "imu") return BP_EXP_IMU;
+  if (experiment == "swing") return BP_EXP_SWING;
+  if (experiment == "free") return BP_EXP_FREE;
+  if (experiment == "validation") return BP_EXP_VALIDATION;
+  if (experiment == "servo") return BP_EXP_SERVO;
+  throw Error(fmt::format("unknown experiment '{}'", experiment));
+}
+
+// One capture, phase by phase: handshake, configure, open the log, record,
+// stop (salvaging the last frames), finish. Each phase throws boram::Error
+// naming the link when the firmware does not do its part; from the start of
+// the recording on, a run that goes wrong ends in an end state instead.
+class CaptureSession {
+ public:
+  CaptureSession(ByteLink& link, const CaptureSetup& setup, const std::atomic<bool>& stop)
+      : link_(link, stop), setup_(setup), stop_(stop) {}
+
+  // 1. Handshake (repeated: a board may still be in its boot loader).
+  void handshake(double handshake_s) {
+    bp_message m{};
+    link_.send(BP_HELLO_REQUEST);
+    if (!link_.await(BP_HELLO, handshake_s, m, 0.5, BP_HELLO_REQUEST)) {
+      if (stop_) {
+        throw Error(fmt::format("{}: interrupted before the firmware answered", link_.name()));
+      }
+      throw Error(fmt::format(
+          "{}: the logging firmware did not answer within {} s (is firmware_logger flashed, and "
+          "is the baud rate right?)",
+          link_.name(), handshake_s));
+    }
+    hello_ = m.u.hello;
+    if (hello_.protocol_version != BP_PROTOCOL_VERSION) {
+      throw Error(fmt::format("{}: the firmware '{}' speaks protocol version {}, boram speaks {}",
+                              link_.name(), hello_.name, hello_.protocol_version,
+                              BP_PROTOCOL_VERSION));
+    }
+    result_.firmware = fmt::format("{} ({}, {} Hz, protocol {})", hello_.name, hello_.mcu,
+                                   hello_.f_cpu_hz, hello_.protocol_version);
+    // Another boram firmware answers HELLO too, and then ignores the
+    // configuration: name it, as gains --upload does the other way round.
+    if (std::string(hello_.name).rfind("boram-logger", 0) != 0) {
+      throw Error(fmt::format(
+          "{}: the firmware is {}, not the logging firmware (flash firmware_logger to capture "
+          "an experiment)",
+          link_.name(), result_.firmware));
+    }
+  }
+
+  // 2. Configure: the schedule or the servo's controller first when the
+  // experiment has one, then CONFIGURE, answered by CONFIGURED with the
+  // sample period.
+  void configure() {
+    c_.experiment = experiment_code(setup_.experiment);
+    c_.pwm = std::fabs(setup_.pwm_hz - 3921) < 10 ? BP_PWM_3921_HZ : BP_PWM_31370_HZ;
+    if (setup_.emf_a5 && c_.experiment != BP_EXP_DROP_WEIGHT) {
+      throw Error(fmt::format("the back-emf channel (A5) is for drop-weight runs, not {}",
+                              setup_.experiment));
+    }
+    c_.options = setup_.emf_a5 ? BP_OPT_EMF_A5 : 0;
+    c_.sample_rate_hz = static_cast<std::uint16_t>(std::lround(setup_.sample_rate_hz));
+    const double rate = setup_.sample_rate_hz;
+    auto ticks = [rate](double secs) {
+      return static_cast<std::uint32_t>(std::llround(secs * rate));
+    };
+    c_.duration_ticks = ticks(setup_.duration_s);
+    c_.step_ticks = ticks(setup_.step_s);
+    c_.rest_ticks = ticks(setup_.rest_s);
+    c_.watchdog_ms = static_cast<std::uint16_t>(setup_.watchdog_ms);
+    if (c_.experiment == BP_EXP_VALIDATION) {
+      send_schedule();
+    } else {
+      if (c_.experiment == BP_EXP_SERVO) send_servo();
+      set_duties();
+    }
+    link_.send(BP_CONFIGURE, &c_);
+    bp_message m{};
+    if (!link_.await(BP_CONFIGURED, 1.0, m)) {
+      throw Error(fmt::format("{}: no answer to the configuration", link_.name()));
+    }
+    if (m.type == BP_ERROR) {
+      if (servo_ && m.u.error.code == BP_ERR_UNKNOWN_TYPE) {
+        throw Error(fmt::format(
+            "{}: the firmware '{}' does not know the servo's controller frame: it predates the "
+            "servo experiment (flash the current firmware_logger)",
+            link_.name(), result_.firmware));
+      }
+      throw Error(fmt::format("{}: the firmware refused the configuration: {}", link_.name(),
+                              error_name(m.u.error.code)));
+    }
+    period_s_ = static_cast<double>(m.u.configured.period_cycles) / hello_.f_cpu_hz;
+  }
+
+  // 3. The log: metadata first, counters patched in place later.
+  void open_log(const std::string& out_path) {
+    log_.emplace(out_path);
+    StreamingLog& log = *log_;
+    log.meta("format", std::string(kLogFormat));
+    log.meta("experiment", setup_.experiment);
+    log.meta("encoder_cpr", std::to_string(setup_.encoder_cpr));
+    log.meta("sample_period_s", fmt::format("{:.9g}", period_s_));
+    log.meta("sample_rate_hz", number(setup_.sample_rate_hz));
+    log.meta("supply_V", number(setup_.supply_V));
+    log.meta("pwm_hz", number(setup_.pwm_hz));
+    if (!setup_.duties.empty()) {
+      std::string d;
+      for (std::size_t i = 0; i < setup_.duties.size(); ++i) {
+        const int duty = schedule_.empty() ? c_.duties[i] : schedule_[i].duty;
+        d += (i ? "," : "") + fmt::format("{:.6g}", duty / 255.0);
+      }
+      log.meta("duties", d);
+    }
+    if (!schedule_.empty()) {
+      // The segments as the firmware runs them: whole samples.
+      std::string d;
+      for (std::size_t i = 0; i < schedule_.size(); ++i) {
+        d += (i ? "," : "") + fmt::format("{:.9g}", schedule_[i].ticks * period_s_);
+      }
+      log.meta("segment_s", d);
+    }
+    if (servo_) {
+      log.meta("controller", controller_text(setup_.controller));
+      log.meta("step_rad", fmt::format("{:.9g}", firmware_step_rad(*servo_, setup_.encoder_cpr)));
+    }
+    if (setup_.step_s > 0) log.meta("step_s", number(setup_.step_s));
+    if (c_.experiment == BP_EXP_TORQUE_SPEED) log.meta("rest_s", number(setup_.rest_s));
+    if (setup_.duration_s > 0) log.meta("duration_s", number(setup_.duration_s));
+    for (const auto& [k, v] : setup_.extra_metadata) log.meta(k, v);
+    log.meta("firmware", result_.firmware);
+    log.meta("port", link_.name());
+    log.patchable("samples", "0");
+    log.patchable("frames_lost", "0");
+    log.patchable("frames_corrupt", "0");
+    log.patchable("frames_skipped", "0");
+    log.patchable("frames_out_of_order", "0");
+    log.patchable("end", "running");
+    // With BP_OPT_EMF_A5 the samples' third ADC field is A5, not A3.
+    log.append(
+        fmt::format("t_s,seq,enc_left,enc_right,duty_left,duty_right,accel_x,accel_y,{},flags\n",
+                    setup_.emf_a5 ? "emf_adc" : "gyro"));
+    log.flush();
+    recorder_.emplace(log, result_.progress, setup_.emf_a5, period_s_);
+  }
+
+  // 4. Start and record until the run ends; returns how.
+  CaptureEnd record(const std::function<void(const CaptureProgress&)>& progress) {
+    corrupt_before_ = link_.corrupt();
+    start_ = Clock::now();
+    link_.send(BP_START);
+    auto last_ping = Clock::now(), last_flush = Clock::now(), last_progress = Clock::now();
+    link_.restart_silence();
+    std::optional<CaptureEnd> end;
+    while (!end) {
+      link_.poll(10, on_message());
+      if (seconds_since(last_flush) >= 0.05) {
+        flush();
+        last_flush = Clock::now();
+      }
+      end = end_now();
+      // Keep the firmware's watchdog (1 s of firmware time) fed with a wide
+      // margin even when boram-simrig runs the firmware ~10x faster than real
+      // time: a ping every 20 ms of wall time.
+      if (seconds_since(last_ping) >= 0.02) {
+        link_.send(BP_PING);
+        last_ping = Clock::now();
+      }
+      if (progress && seconds_since(last_progress) >= 1.0) {
+        result_.progress.wall_s = seconds_since(start_);
+        progress(result_.progress);
+        last_progress = Clock::now();
+      }
+    }
+    return *end;
+  }
+
+  // 5. Stop: the motors off, and the last frames in. Returns the end state,
+  // `end` unless the STOP's answer shows that a silence was a reset.
+  CaptureEnd stop_run(CaptureEnd end) {
+    const RunRecorder& r = *recorder_;
+    if (link_.gone() || r.finished() || r.restarted()) return end;
+    link_.send(BP_STOP);
+    const auto ts = Clock::now();
+    while (!r.finished() && !r.restarted() && !link_.gone() && seconds_since(ts) < 1.0) {
+      link_.poll(20, on_message());
+      if (!r.finished() && !r.restarted() && seconds_since(ts) > 0.3) link_.send(BP_STOP);
+    }
+    // A silence that was a reset: the firmware answers the STOP, but with
+    // the sample count of the run it knows since (0), not of ours.
+    if (r.restarted() && end == CaptureEnd::kSilent) return CaptureEnd::kFirmwareReset;
+    return end;
+  }
+
+  // The log's last rows, counters and end state; the result.
+  CaptureResult finish(CaptureEnd end,
+                       const std::function<void(const CaptureProgress&)>& progress) {
+    const RunRecorder& r = *recorder_;
+    flush();
+    result_.firmware_error = r.error_code();
+    if (r.error_code() != 0) result_.firmware_error_text = error_name(r.error_code());
+    if (r.emf_mismatch()) {
+      result_.firmware_error_text = setup_.emf_a5 ? "samples without the A5 (back-emf) flag"
+                                                  : "samples flagged A5 (back-emf) unasked";
+    }
+    log_->update("end", capture_end_name(end));
+    result_.end = end;
+    result_.progress.wall_s = seconds_since(start_);
+    if (progress) progress(result_.progress);
+    return result_;
+  }
+
+ private:
+  // Validation: the schedule goes first, BP_SCHEDULE_CHUNK segments a frame;
+  // the CONFIGURE after it is refused unless every segment arrived.
+  void send_schedule() {
+    if (setup_.segment_s.size() != setup_.duties.size() || setup_.duties.empty()) {
+      throw Error(fmt::format("a validation run needs one segment_s per duty ({} for {})",
+                              setup_.segment_s.size(), setup_.duties.size()));
+    }
+    const std::vector<std::uint16_t> n = segment_ticks(setup_.segment_s, setup_.sample_rate_hz);
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      schedule_.push_back({static_cast<std::int16_t>(duty_to_firmware(setup_.duties[i])), n[i]});
+    }
+    c_.n_duties = static_cast<std::uint8_t>(schedule_.size());
+    for (std::size_t first = 0; first < schedule_.size(); first += BP_SCHEDULE_CHUNK) {
+      bp_message frame{};
+      frame.type = BP_SCHEDULE;
+      frame.u.schedule.first = static_cast<std::uint8_t>(first);
+      const std::size_t count = std::min<std::size_t>(BP_SCHEDULE_CHUNK, schedule_.size() - first);
+      frame.u.schedule.count = static_cast<std::uint8_t>(count);
+      for (std::size_t i = 0; i < count; ++i) frame.u.schedule.segments[i] = schedule_[first + i];
+      link_.send(frame);
+    }
+  }
+
+  // Servo: the controller goes first; the CONFIGURE after it is refused
+  // unless it arrived (or when the firmware finds it invalid: BP_ERROR).
+  void send_servo() {
+    bp_message frame{};
+    frame.type = BP_SERVO;
+    frame.u.servo =
+        firmware_servo(setup_.controller, setup_.step_rad, setup_.supply_V, setup_.encoder_cpr);
+    servo_ = frame.u.servo;
+    link_.send(frame);
+  }
+
+  void set_duties() {
+    if (setup_.duties.size() > BP_MAX_DUTIES) {
+      throw Error(fmt::format("{} duties: the firmware takes at most {}", setup_.duties.size(),
+                              BP_MAX_DUTIES));
+    }
+    c_.n_duties = static_cast<std::uint8_t>(setup_.duties.size());
+    for (std::size_t i = 0; i < setup_.duties.size(); ++i) {
+      c_.duties[i] = static_cast<std::int16_t>(duty_to_firmware(setup_.duties[i]));
+    }
+  }
+
+  std::function<void(const bp_message&)> on_message() {
+    return [this](const bp_message& m) { recorder_->on_message(m); };
+  }
+
+  // The buffered rows written, and the counters.
+  void flush() {
+    log_->flush();
+    recorder_->update_counters(link_.corrupt() - corrupt_before_);
+  }
+
+  // The end state the run has reached, if any: what the firmware said first,
+  // then the link, the user, and a silence of 3 s.
+  std::optional<CaptureEnd> end_now() const {
+    const RunRecorder& r = *recorder_;
+    if (r.emf_mismatch()) return CaptureEnd::kFirmwareError;
+    if (r.restarted()) return CaptureEnd::kFirmwareReset;
+    if (r.finished()) return r.error_code() != 0 ? CaptureEnd::kFirmwareError : CaptureEnd::kDone;
+    if (r.error_code() != 0) return CaptureEnd::kFirmwareError;
+    if (link_.gone()) return CaptureEnd::kPortLost;
+    if (stop_) return CaptureEnd::kInterrupted;
+    if (link_.silent_s() > 3.0) return CaptureEnd::kSilent;
+    return std::nullopt;
+  }
+
+  FirmwareLink link_;
+  const CaptureSetup& setup_;
+  const std::atomic<bool>& stop_;
+  CaptureResult result_;
+  bp_hello hello_{};
+  bp_configure c_{};
+  std::vector<bp_segment> schedule_;
+  std::optional<bp_servo> servo_;
+  double period_s_ = 0;
+  std::optional<StreamingLog> log_;
+  std::optional<RunRecorder> recorder_;
+  std::uint64_t corrupt_before_ = 0;
+  Clock::time_point start_ = Clock::now();
+};
+
 }  // namespace
+
+const char* capture_end_name(CaptureEnd end) {
+  switch (end) {
+    case CaptureEnd::kDone:
+      return "done";
+    case CaptureEnd::kInterrupted:
+      return "interrupted";
+    case CaptureEnd::kPortLost:
+      return "port-lost";
+    case CaptureEnd::kFirmwareError:
+      return "firmware-error";
+    case CaptureEnd::kSilent:
+      return "silent";
+    case CaptureEnd::kFirmwareReset:
+      return "firmware-reset";
+  }
+  return "?";
+}
 
 int duty_to_firmware(double duty) {
   const double d = std::fmax(-1.0, std::fmin(1.0, duty));
@@ -217,317 +645,12 @@ CaptureResult run_capture(ByteLink& link, const CaptureSetup& setup, const std::
         "(got encoder_cpr = {}, supply_V = {})",
         setup.encoder_cpr, setup.supply_V));
   }
-  Session s(link, stop);
-  CaptureResult result;
-
-  // 1. Handshake (repeated: a board may still be in its boot loader).
-  bp_message m{};
-  s.send(BP_HELLO_REQUEST);
-  if (!s.await(BP_HELLO, handshake_s, m, 0.5, BP_HELLO_REQUEST)) {
-    if (stop) throw Error(fmt::format("{}: interrupted before the firmware answered", link.name()));
-    throw Error(fmt::format(
-        "{}: the logging firmware did not answer within {} s (is firmware_logger flashed, and "
-        "is the baud rate right?)",
-        link.name(), handshake_s));
-  }
-  const bp_hello hello = m.u.hello;
-  if (hello.protocol_version != BP_PROTOCOL_VERSION) {
-    throw Error(fmt::format("{}: the firmware '{}' speaks protocol version {}, boram speaks {}",
-                            link.name(), hello.name, hello.protocol_version, BP_PROTOCOL_VERSION));
-  }
-  result.firmware = fmt::format("{} ({}, {} Hz, protocol {})", hello.name, hello.mcu,
-                                hello.f_cpu_hz, hello.protocol_version);
-  // Another boram firmware answers HELLO too, and then ignores the
-  // configuration: name it, as gains --upload does the other way round.
-  if (std::string(hello.name).rfind("boram-logger", 0) != 0) {
-    throw Error(fmt::format(
-        "{}: the firmware is {}, not the logging firmware (flash firmware_logger to capture "
-        "an experiment)",
-        link.name(), result.firmware));
-  }
-
-  // 2. Configure.
-  bp_configure c{};
-  if (setup.experiment == "drop-weight")
-    c.experiment = BP_EXP_DROP_WEIGHT;
-  else if (setup.experiment == "torque-speed")
-    c.experiment = BP_EXP_TORQUE_SPEED;
-  else if (setup.experiment == "imu")
-    c.experiment = BP_EXP_IMU;
-  else if (setup.experiment == "swing")
-    c.experiment = BP_EXP_SWING;
-  else if (setup.experiment == "free")
-    c.experiment = BP_EXP_FREE;
-  else if (setup.experiment == "validation")
-    c.experiment = BP_EXP_VALIDATION;
-  else if (setup.experiment == "servo")
-    c.experiment = BP_EXP_SERVO;
-  else
-    throw Error(fmt::format("unknown experiment '{}'", setup.experiment));
-  c.pwm = std::fabs(setup.pwm_hz - 3921) < 10 ? BP_PWM_3921_HZ : BP_PWM_31370_HZ;
-  if (setup.emf_a5 && c.experiment != BP_EXP_DROP_WEIGHT) {
-    throw Error(
-        fmt::format("the back-emf channel (A5) is for drop-weight runs, not {}", setup.experiment));
-  }
-  c.options = setup.emf_a5 ? BP_OPT_EMF_A5 : 0;
-  c.sample_rate_hz = static_cast<std::uint16_t>(std::lround(setup.sample_rate_hz));
-  const double rate = setup.sample_rate_hz;
-  auto ticks = [rate](double secs) {
-    return static_cast<std::uint32_t>(std::llround(secs * rate));
-  };
-  c.duration_ticks = ticks(setup.duration_s);
-  c.step_ticks = ticks(setup.step_s);
-  c.rest_ticks = ticks(setup.rest_s);
-  c.watchdog_ms = static_cast<std::uint16_t>(setup.watchdog_ms);
-  // Validation: the schedule goes first, BP_SCHEDULE_CHUNK segments a frame;
-  // the CONFIGURE after it is refused unless every segment arrived.
-  std::vector<bp_segment> schedule;
-  std::optional<bp_servo> servo;
-  if (c.experiment == BP_EXP_VALIDATION) {
-    if (setup.segment_s.size() != setup.duties.size() || setup.duties.empty()) {
-      throw Error(fmt::format("a validation run needs one segment_s per duty ({} for {})",
-                              setup.segment_s.size(), setup.duties.size()));
-    }
-    const std::vector<std::uint16_t> n = segment_ticks(setup.segment_s, rate);
-    for (std::size_t i = 0; i < n.size(); ++i) {
-      schedule.push_back({static_cast<std::int16_t>(duty_to_firmware(setup.duties[i])), n[i]});
-    }
-    c.n_duties = static_cast<std::uint8_t>(schedule.size());
-    for (std::size_t first = 0; first < schedule.size(); first += BP_SCHEDULE_CHUNK) {
-      bp_message frame{};
-      frame.type = BP_SCHEDULE;
-      frame.u.schedule.first = static_cast<std::uint8_t>(first);
-      const std::size_t count = std::min<std::size_t>(BP_SCHEDULE_CHUNK, schedule.size() - first);
-      frame.u.schedule.count = static_cast<std::uint8_t>(count);
-      for (std::size_t i = 0; i < count; ++i) frame.u.schedule.segments[i] = schedule[first + i];
-      s.send(frame);
-    }
-  } else {
-    if (c.experiment == BP_EXP_SERVO) {
-      // The controller goes first; the CONFIGURE after it is refused unless
-      // it arrived (or when the firmware finds it invalid: BP_ERROR).
-      bp_message frame{};
-      frame.type = BP_SERVO;
-      frame.u.servo =
-          firmware_servo(setup.controller, setup.step_rad, setup.supply_V, setup.encoder_cpr);
-      servo = frame.u.servo;
-      s.send(frame);
-    }
-    if (setup.duties.size() > BP_MAX_DUTIES) {
-      throw Error(fmt::format("{} duties: the firmware takes at most {}", setup.duties.size(),
-                              BP_MAX_DUTIES));
-    }
-    c.n_duties = static_cast<std::uint8_t>(setup.duties.size());
-    for (std::size_t i = 0; i < setup.duties.size(); ++i) {
-      c.duties[i] = static_cast<std::int16_t>(duty_to_firmware(setup.duties[i]));
-    }
-  }
-  s.send(BP_CONFIGURE, &c);
-  if (!s.await(BP_CONFIGURED, 1.0, m)) {
-    throw Error(fmt::format("{}: no answer to the configuration", link.name()));
-  }
-  if (m.type == BP_ERROR) {
-    if (servo && m.u.error.code == BP_ERR_UNKNOWN_TYPE) {
-      throw Error(fmt::format(
-          "{}: the firmware '{}' does not know the servo's controller frame: it predates the "
-          "servo experiment (flash the current firmware_logger)",
-          link.name(), result.firmware));
-    }
-    throw Error(fmt::format("{}: the firmware refused the configuration: {}", link.name(),
-                            error_name(m.u.error.code)));
-  }
-  const std::uint32_t period_cycles = m.u.configured.period_cycles;
-  const double period_s = static_cast<double>(period_cycles) / hello.f_cpu_hz;
-
-  // 3. The log: metadata first, counters patched in place later.
-  StreamingLog log(out_path);
-  log.meta("format", std::string(kLogFormat));
-  log.meta("experiment", setup.experiment);
-  log.meta("encoder_cpr", std::to_string(setup.encoder_cpr));
-  log.meta("sample_period_s", fmt::format("{:.9g}", period_s));
-  log.meta("sample_rate_hz", number(setup.sample_rate_hz));
-  log.meta("supply_V", number(setup.supply_V));
-  log.meta("pwm_hz", number(setup.pwm_hz));
-  if (!setup.duties.empty()) {
-    std::string d;
-    for (std::size_t i = 0; i < setup.duties.size(); ++i) {
-      const int duty = schedule.empty() ? c.duties[i] : schedule[i].duty;
-      d += (i ? "," : "") + fmt::format("{:.6g}", duty / 255.0);
-    }
-    log.meta("duties", d);
-  }
-  if (!schedule.empty()) {
-    // The segments as the firmware runs them: whole samples.
-    std::string d;
-    for (std::size_t i = 0; i < schedule.size(); ++i) {
-      d += (i ? "," : "") + fmt::format("{:.9g}", schedule[i].ticks * period_s);
-    }
-    log.meta("segment_s", d);
-  }
-  if (servo) {
-    log.meta("controller", controller_text(setup.controller));
-    log.meta("step_rad", fmt::format("{:.9g}", firmware_step_rad(*servo, setup.encoder_cpr)));
-  }
-  if (setup.step_s > 0) log.meta("step_s", number(setup.step_s));
-  if (c.experiment == BP_EXP_TORQUE_SPEED) log.meta("rest_s", number(setup.rest_s));
-  if (setup.duration_s > 0) log.meta("duration_s", number(setup.duration_s));
-  for (const auto& [k, v] : setup.extra_metadata) log.meta(k, v);
-  log.meta("firmware", result.firmware);
-  log.meta("port", link.name());
-  log.patchable("samples", "0");
-  log.patchable("frames_lost", "0");
-  log.patchable("frames_corrupt", "0");
-  log.patchable("frames_skipped", "0");
-  log.patchable("frames_out_of_order", "0");
-  log.patchable("end", "running");
-  // With BP_OPT_EMF_A5 the samples' third ADC field is A5, not A3.
-  log.append(
-      fmt::format("t_s,seq,enc_left,enc_right,duty_left,duty_right,accel_x,accel_y,{},flags\n",
-                  setup.emf_a5 ? "emf_adc" : "gyro"));
-  log.flush();
-
-  // 4. Start and record.
-  CaptureProgress& p = result.progress;
-  const std::uint64_t corrupt_before = s.corrupt_;
-  bool have_first = false, finished = false, restarted = false;
-  std::uint16_t last_tick = 0;
-  std::int16_t last_enc[2] = {0, 0};
-  std::int64_t tick = 0, enc[2] = {0, 0};
-  std::uint64_t fw_ticks = 0;
-  int error_code = 0;
-  std::int64_t last_row_tick = 0;
-  bool emf_mismatch = false;
-  auto on_message = [&](const bp_message& msg) {
-    if (msg.type == BP_SAMPLE) {
-      const bp_sample& x = msg.u.sample;
-      // The column was named from the configuration: a sample flagged
-      // otherwise is not written under it.
-      const bool emf = (x.flags & BP_FLAG_DRIVER_ON) == 0 && (x.flags & BP_FLAG_EMF_A5) != 0;
-      if (emf != setup.emf_a5) {
-        emf_mismatch = true;
-        return;
-      }
-      if (!have_first) {
-        tick = x.tick;
-        enc[0] = x.enc_left;
-        enc[1] = x.enc_right;
-        have_first = true;
-      } else {
-        // A tick not ahead of the last row's (within half the 16-bit range)
-        // is a frame repeated or overtaken on the line: t_s must increase,
-        // so it is not a row (a sample overtaken is counted lost).
-        const std::uint16_t gap = bp_tick_gap(last_tick, x.tick);
-        if (gap == 0 || gap >= 0x8000) {
-          ++p.frames_out_of_order;
-          return;
-        }
-        tick += gap;
-        enc[0] += static_cast<std::int16_t>(x.enc_left - last_enc[0]);
-        enc[1] += static_cast<std::int16_t>(x.enc_right - last_enc[1]);
-      }
-      last_tick = x.tick;
-      last_enc[0] = x.enc_left;
-      last_enc[1] = x.enc_right;
-      // A frame repeated on the line (its tick not ahead of the last row's)
-      // is not a row: t_s must increase.
-      if (p.samples > 0 && tick <= last_row_tick) return;
-      last_row_tick = tick;
-      p.t_s = static_cast<double>(tick) * period_s;
-      log.append(fmt::format("{:.6f},{},{},{},{:.6g},{:.6g},{},{},{},{}\n", p.t_s, tick, enc[0],
-                             enc[1], x.duty_left / 255.0, x.duty_right / 255.0, x.accel_x,
-                             x.accel_y, x.gyro, x.flags));
-      ++p.samples;
-    } else if (msg.type == BP_OVERRUN) {
-      p.frames_skipped = msg.u.overrun.total_skipped;
-    } else if (msg.type == BP_FINISHED) {
-      // Fewer samples taken than rows received: the firmware restarted (a
-      // reset mid-run) and answers the STOP of a run it no longer knows.
-      if (have_first && msg.u.finished.ticks < static_cast<std::uint64_t>(tick) + 1) {
-        restarted = true;
-      } else {
-        finished = true;
-        fw_ticks = msg.u.finished.ticks;
-      }
-    } else if (msg.type == BP_ERROR) {
-      error_code = msg.u.error.code;
-    }
-  };
-  auto update_counters = [&]() {
-    const std::uint64_t taken =
-        finished ? fw_ticks : (have_first ? static_cast<std::uint64_t>(tick) + 1 : 0);
-    p.frames_lost = taken > p.samples + p.frames_skipped ? taken - p.samples - p.frames_skipped : 0;
-    p.frames_corrupt = s.corrupt_ - corrupt_before;
-    log.update("samples", std::to_string(p.samples));
-    log.update("frames_lost", std::to_string(p.frames_lost));
-    log.update("frames_corrupt", std::to_string(p.frames_corrupt));
-    log.update("frames_skipped", std::to_string(p.frames_skipped));
-    log.update("frames_out_of_order", std::to_string(p.frames_out_of_order));
-  };
-
-  const auto t0 = Clock::now();
-  s.send(BP_START);
-  auto last_ping = Clock::now(), last_flush = Clock::now(), last_progress = Clock::now();
-  s.last_byte_ = Clock::now();
-  std::string end;
-  while (end.empty()) {
-    s.poll(10, on_message);
-    if (seconds_since(last_flush) >= 0.05) {
-      log.flush();
-      update_counters();
-      last_flush = Clock::now();
-    }
-    if (emf_mismatch)
-      end = "firmware-error";
-    else if (restarted)
-      end = "firmware-reset";
-    else if (finished)
-      end = error_code != 0 ? "firmware-error" : "done";
-    else if (error_code != 0)
-      end = "firmware-error";
-    else if (s.gone_)
-      end = "port-lost";
-    else if (stop)
-      end = "interrupted";
-    else if (seconds_since(s.last_byte_) > 3.0)
-      end = "silent";
-    // Keep the firmware's watchdog (1 s of firmware time) fed with a wide
-    // margin even when boram-simrig runs the firmware ~10x faster than real
-    // time: a ping every 20 ms of wall time.
-    if (seconds_since(last_ping) >= 0.02) {
-      s.send(BP_PING);
-      last_ping = Clock::now();
-    }
-    if (progress && seconds_since(last_progress) >= 1.0) {
-      p.wall_s = seconds_since(t0);
-      progress(p);
-      last_progress = Clock::now();
-    }
-  }
-  // 5. Stop: the motors off, and the last frames in.
-  if (!s.gone_ && !finished && !restarted) {
-    s.send(BP_STOP);
-    const auto ts = Clock::now();
-    while (!finished && !restarted && !s.gone_ && seconds_since(ts) < 1.0) {
-      s.poll(20, on_message);
-      if (!finished && !restarted && seconds_since(ts) > 0.3) s.send(BP_STOP);
-    }
-    // A silence that was a reset: the firmware answers the STOP, but with
-    // the sample count of the run it knows since (0), not of ours.
-    if (restarted && end == "silent") end = "firmware-reset";
-  }
-  log.flush();
-  update_counters();
-  result.firmware_error = error_code;
-  if (error_code != 0) result.firmware_error_text = error_name(error_code);
-  if (emf_mismatch) {
-    result.firmware_error_text = setup.emf_a5 ? "samples without the A5 (back-emf) flag"
-                                              : "samples flagged A5 (back-emf) unasked";
-  }
-  log.update("end", end);
-  result.end = end;
-  p.wall_s = seconds_since(t0);
-  if (progress) progress(p);
-  return result;
+  CaptureSession session(link, setup, stop);
+  session.handshake(handshake_s);
+  session.configure();
+  session.open_log(out_path);
+  const CaptureEnd end = session.stop_run(session.record(progress));
+  return session.finish(end, progress);
 }
 
 }  // namespace boram

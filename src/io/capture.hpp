@@ -60,12 +60,24 @@ struct CaptureProgress {
   double wall_s = 0;
 };
 
+// How a capture ended, as the log's `end` records it (capture_end_name).
+enum class CaptureEnd {
+  kDone,           // done: the firmware finished the run
+  kInterrupted,    // interrupted: `stop` was set
+  kPortLost,       // port-lost: the link went away
+  kFirmwareError,  // firmware-error: the firmware reported an error, or sent
+                   // samples flagged otherwise than configured
+  kSilent,         // silent: no bytes for 3 s
+  kFirmwareReset,  // firmware-reset: the firmware reports fewer samples taken
+                   // than were received (it restarted)
+};
+// "done", "interrupted", "port-lost", "firmware-error", "silent",
+// "firmware-reset".
+const char* capture_end_name(CaptureEnd end);
+
 struct CaptureResult {
   CaptureProgress progress;
-  // done | interrupted | port-lost | firmware-error | silent (no bytes for
-  // 3 s) | firmware-reset (after a silence, the firmware reports fewer
-  // samples taken than were received: it restarted)
-  std::string end;
+  CaptureEnd end = CaptureEnd::kDone;
   std::string firmware;    // "boram-logger 1.0 (atmega168, 16000000 Hz, protocol 1)"
   int firmware_error = 0;  // the firmware's error code, 0 for none
   std::string firmware_error_text;
