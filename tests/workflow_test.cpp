@@ -17,6 +17,7 @@
 #include "io/synth_logs.hpp"
 #include "workflow/compare_pwm.hpp"
 #include "workflow/drop_weight.hpp"
+#include "workflow/torque_speed.hpp"
 #include "workflow/wheel.hpp"
 
 namespace boram {
@@ -230,6 +231,53 @@ TEST(DropWeightRequest, DefaultsAreTheFitsAndFlagsOverrideTheMetadata) {
               std::string::npos)
         << e.what();
   }
+}
+
+// The workflow names a flag only when the command says it has one (the
+// report has no --mass-kg or --inertia-kgm2).
+TEST(WorkflowMessages, NameTheCommandsFlagsOnly) {
+  Log bare;
+  bare.path = "bare.csv";
+  auto message = [](auto&& f) {
+    try {
+      f();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    ADD_FAILURE() << "no error";
+    return std::string();
+  };
+  workflow::DropWeightRequest none;
+  const std::string plain = message([&] { workflow::drop_weight_setup(bare, none); });
+  EXPECT_EQ(plain, "bare.csv: missing metadata key 'load_mass_kg' (a '# load_mass_kg = ...' line)");
+  workflow::DropWeightRequest flagged;
+  flagged.flags.mass_kg = "--mass-kg";
+  EXPECT_NE(
+      message([&] { workflow::drop_weight_setup(bare, flagged); }).find("and no --mass-kg given"),
+      std::string::npos);
+  none.gravity_m_s2 = -1;
+  flagged.gravity_m_s2 = -1;
+  flagged.flags.gravity_m_s2 = "--gravity-m-s2";
+  bare.set_meta("load_mass_kg", "0.059");
+  bare.set_meta("pulley_radius_m", "0.0293");
+  EXPECT_EQ(message([&] { workflow::drop_weight_setup(bare, none); }),
+            "gravity_m_s2 = -1: must be positive");
+  EXPECT_EQ(message([&] { workflow::drop_weight_setup(bare, flagged); }),
+            "--gravity-m-s2 -1: must be positive");
+
+  const std::string j = message([] { workflow::resolve_mechanics({}, nullptr, true); });
+  EXPECT_EQ(j.find("--"), std::string::npos) << j;
+  EXPECT_NE(j.find("missing J: give a parameter file with motor.inertia_kgm2"), std::string::npos)
+      << j;
+  workflow::MechanicsRequest r;
+  r.inertia_flag = "--inertia-kgm2";
+  EXPECT_NE(message([&] {
+              workflow::resolve_mechanics(r, nullptr, true);
+            }).find("missing J: give --inertia-kgm2 or a parameter file"),
+            std::string::npos);
+  r.inertia_kgm2 = -1;
+  EXPECT_EQ(message([&] { workflow::resolve_mechanics(r, nullptr, true); }),
+            "--inertia-kgm2 -1: must be positive");
 }
 
 TorqueSpeedCurve curve(double pwm_hz, double slope, const std::string& source) {

@@ -187,6 +187,8 @@ void setup(CLI::App& root, int& exit_code) {
       "(eqs. 23-25), fitting the encoder angle of the whole run");
   reads_files(
       sub->add_option("log", opts->log, "The drop-weight log (boram-log/1 CSV)")->required());
+  opts->request.flags = {"--mass-kg", "--pulley-radius-m", "--gravity-m-s2",
+                         "--edge-jitter-counts"};
   sub->add_option("--wheel", opts->request.wheel,
                   "The wheel the weight turned: left or right (default: the one that turned most)")
       ->check(CLI::IsMember({"left", "right"}));

@@ -39,6 +39,8 @@ int run(const FitJointOptions& o) {
   workflow::RunDefaults defaults = workflow::run_defaults(p);
   const std::optional<std::string> wheel = wheel_request(o.fit);
   workflow::DropWeightRequest drop_request;
+  drop_request.flags.mass_kg = "--mass-kg";
+  drop_request.flags.pulley_radius_m = "--pulley-radius-m";
   if (o.mass_flag->count() > 0) drop_request.mass_kg = o.mass_kg;
   if (o.radius_flag->count() > 0) drop_request.pulley_radius_m = o.pulley_radius_m;
   std::vector<DropWeightRun> drops;

@@ -52,6 +52,8 @@ std::optional<ParamSet> load_params(const MotorFitOptions& o) {
 
 workflow::MechanicsRequest mechanics_request(const MotorFitOptions& o) {
   workflow::MechanicsRequest r;
+  if (o.inertia_flag != nullptr) r.inertia_flag = "--inertia-kgm2";
+  if (o.friction_flag != nullptr) r.friction_flag = "--friction-Nm";
   if (o.inertia_flag != nullptr && o.inertia_flag->count() > 0) r.inertia_kgm2 = o.inertia_kgm2;
   if (o.friction_flag != nullptr && o.friction_flag->count() > 0) {
     r.friction_torque_Nm = o.friction_Nm;

@@ -11,21 +11,26 @@
 namespace boram::workflow {
 namespace {
 
+// "FLAG VALUE" when the command has the flag, else "NAME = VALUE".
+std::string given(const std::string& flag, const char* name, double value) {
+  return flag.empty() ? fmt::format("{} = {}", name, value) : fmt::format("{} {}", flag, value);
+}
+
 double setup_value(const Log& log, const std::optional<double>& flag, const char* key,
-                   const char* flag_name, const char* quantity) {
+                   const std::string& flag_name, const char* quantity) {
   if (flag) {
     if (!(std::isfinite(*flag) && *flag > 0)) {
-      throw UsageError(fmt::format("{} {}: must be positive", flag_name, *flag));
+      throw UsageError(fmt::format("{}: must be positive", given(flag_name, key, *flag)));
     }
     if (auto why = implausible(quantity, *flag)) {
-      throw UsageError(fmt::format("{} {}: {}", flag_name, *flag, *why));
+      throw UsageError(fmt::format("{}: {}", given(flag_name, key, *flag), *why));
     }
     return *flag;
   }
   std::optional<double> meta = log.meta_number(key);
   if (!meta) {
-    throw Error(fmt::format("{}: missing metadata key '{}' (a '# {} = ...' line) and no {} given",
-                            log.path, key, key, flag_name));
+    throw Error(fmt::format("{}: missing metadata key '{}' (a '# {} = ...' line){}", log.path, key,
+                            key, flag_name.empty() ? "" : " and no " + flag_name + " given"));
   }
   if (!(std::isfinite(*meta) && *meta > 0)) {
     throw Error(fmt::format("{}: metadata '{}' = {} must be positive", log.path, key, *meta));
@@ -41,11 +46,12 @@ double setup_value(const Log& log, const std::optional<double>& flag, const char
 DropWeightSetup drop_weight_setup(const Log& log, const DropWeightRequest& request) {
   DropWeightSetup setup;
   setup.load_mass_kg =
-      setup_value(log, request.mass_kg, "load_mass_kg", "--mass-kg", "load.mass_kg");
+      setup_value(log, request.mass_kg, "load_mass_kg", request.flags.mass_kg, "load.mass_kg");
   setup.pulley_radius_m = setup_value(log, request.pulley_radius_m, "pulley_radius_m",
-                                      "--pulley-radius-m", "load.pulley_radius_m");
+                                      request.flags.pulley_radius_m, "load.pulley_radius_m");
   if (!(std::isfinite(request.gravity_m_s2) && request.gravity_m_s2 > 0)) {
-    throw Error(fmt::format("--gravity-m-s2 {}: must be positive", request.gravity_m_s2));
+    throw Error(fmt::format("{}: must be positive", given(request.flags.gravity_m_s2,
+                                                          "gravity_m_s2", request.gravity_m_s2)));
   }
   setup.gravity_m_s2 = request.gravity_m_s2;
   return setup;
@@ -54,7 +60,8 @@ DropWeightSetup drop_weight_setup(const Log& log, const DropWeightRequest& reque
 DropWeightOptions drop_weight_options(const DropWeightRequest& request) {
   const double s = request.edge_jitter_counts;
   if (!(std::isfinite(s) && s >= 0 && s < 0.5)) {
-    throw Error(fmt::format("--edge-jitter-counts {}: must be in [0, 0.5)", s));
+    throw Error(fmt::format("{}: must be in [0, 0.5)",
+                            given(request.flags.edge_jitter_counts, "edge_jitter_counts", s)));
   }
   DropWeightOptions options;
   options.cell_likelihood = s > 0;

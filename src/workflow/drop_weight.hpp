@@ -23,12 +23,17 @@ struct DropWeightRequest {
   std::optional<double> pulley_radius_m;  // --pulley-radius-m (default: pulley_radius_m)
   double gravity_m_s2 = DropWeightSetup{}.gravity_m_s2;                // --gravity-m-s2
   double edge_jitter_counts = DropWeightOptions{}.edge_jitter_counts;  // --edge-jitter-counts
+  // The command's flags for the values above (the command sets these; empty
+  // when it has no such flag): the messages about a value name its flag.
+  struct Flags {
+    std::string mass_kg, pulley_radius_m, gravity_m_s2, edge_jitter_counts;
+  } flags;
 };
 
 // m_w and r_p from the request, else from the log's metadata; g from the
-// request. boram::Error naming the flag, or the log and the metadata key,
-// when a value is missing or not positive and finite, or when the edge jitter
-// is outside [0, 0.5).
+// request. boram::Error naming the flag (or the value, when the command has
+// no flag for it), or the log and the metadata key, when a value is missing
+// or not positive and finite, or when the edge jitter is outside [0, 0.5).
 DropWeightSetup drop_weight_setup(const Log& log, const DropWeightRequest& request);
 
 // The fit's options for the request: the quantiser-likelihood stage with the

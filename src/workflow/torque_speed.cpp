@@ -92,6 +92,13 @@ TorqueSpeedRun torque_speed_run(const Log& log, const std::string& wheel,
   return r;
 }
 
+namespace {
+
+// "FLAG or " when the command has the flag, else nothing.
+std::string flag_or(const std::string& flag) { return flag.empty() ? "" : flag + " or "; }
+
+}  // namespace
+
 Mechanics resolve_mechanics(const MechanicsRequest& request, const ParamSet* params,
                             bool required) {
   Mechanics m;
@@ -102,7 +109,10 @@ Mechanics resolve_mechanics(const MechanicsRequest& request, const ParamSet* par
   if (request.inertia_kgm2) {
     m.inertia_kgm2 = *request.inertia_kgm2;
     if (!(m.inertia_kgm2 > 0) || !std::isfinite(m.inertia_kgm2)) {
-      throw Error(fmt::format("--inertia-kgm2 {}: must be positive", m.inertia_kgm2));
+      throw Error(
+          request.inertia_flag.empty()
+              ? fmt::format("the inertia J = {} kg m^2 must be positive", m.inertia_kgm2)
+              : fmt::format("{} {}: must be positive", request.inertia_flag, m.inertia_kgm2));
     }
   } else if (params != nullptr && params->has("motor.inertia_kgm2")) {
     m.inertia_kgm2 = params->number("motor.inertia_kgm2");
@@ -113,14 +123,19 @@ Mechanics resolve_mechanics(const MechanicsRequest& request, const ParamSet* par
     m.inertia_kgm2_stddev = params->optional_number("motor.inertia_kgm2_stddev").value_or(0);
   } else if (required) {
     throw Error(
-        fmt::format("missing J: give --inertia-kgm2 or a parameter file with "
+        fmt::format("missing J: give {}a parameter file with "
                     "motor.inertia_kgm2 (e.g. from boram fit drop-weight){}",
+                    flag_or(request.inertia_flag),
                     params != nullptr ? " (not in " + params->files() + ")" : ""));
   }
   if (request.friction_torque_Nm) {
     m.friction_torque_Nm = *request.friction_torque_Nm;
     if (!(m.friction_torque_Nm >= 0) || !std::isfinite(m.friction_torque_Nm)) {
-      throw Error(fmt::format("--friction-Nm {}: must not be negative", m.friction_torque_Nm));
+      throw Error(request.friction_flag.empty()
+                      ? fmt::format("the friction torque tau_f = {} N m must not be negative",
+                                    m.friction_torque_Nm)
+                      : fmt::format("{} {}: must not be negative", request.friction_flag,
+                                    m.friction_torque_Nm));
     }
   } else if (params != nullptr && params->has("motor.friction_torque_Nm")) {
     m.friction_torque_Nm = params->number("motor.friction_torque_Nm");
@@ -133,8 +148,9 @@ Mechanics resolve_mechanics(const MechanicsRequest& request, const ParamSet* par
         params->optional_number("motor.friction_torque_Nm_stddev").value_or(0);
   } else if (required) {
     throw Error(
-        fmt::format("missing tau_f: give --friction-Nm or a parameter file with "
+        fmt::format("missing tau_f: give {}a parameter file with "
                     "motor.friction_torque_Nm (e.g. from boram fit drop-weight){}",
+                    flag_or(request.friction_flag),
                     params != nullptr ? " (not in " + params->files() + ")" : ""));
   }
   return m;

@@ -33,16 +33,20 @@ RunDefaults run_defaults(const ParamSet* params);
 TorqueSpeedRun torque_speed_run(const Log& log, const std::string& wheel,
                                 const RunDefaults& defaults);
 
-// J and tau_f as the user gave them (--inertia-kgm2, --friction-Nm).
+// J and tau_f as the user gave them.
 struct MechanicsRequest {
   std::optional<double> inertia_kgm2;
   std::optional<double> friction_torque_Nm;
+  // The command's flags for them (the command sets these; empty when it has
+  // none): the messages name them.
+  std::string inertia_flag, friction_flag;
 };
 
 // J and tau_f: the request overrides the parameter files (motor.inertia_kgm2,
 // motor.friction_torque_Nm, with their _stddev); g from
-// environment.gravity_m_s2. boram::Error naming the flag or the key whose
-// value is not physical, or what is missing when `required`.
+// environment.gravity_m_s2. boram::Error naming the flag (the request's
+// name for it) or the key whose value is not physical, or what is missing
+// when `required` (and the flag that would give it, if the command has one).
 Mechanics resolve_mechanics(const MechanicsRequest& request, const ParamSet* params, bool required);
 
 // Every log's run (its wheel by choose_wheel, workflow/wheel.hpp; `wheel`
