@@ -1,13 +1,11 @@
-// A serial port (libserialport), or anything else bytes go through, for
-// `boram capture`. Raw 8N1, no flow control.
+// A serial port, or anything else bytes go through, for `boram capture` and
+// `boram gains --upload`. Raw 8N1, no flow control.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
-
-struct sp_port;
 
 namespace boram {
 
@@ -25,9 +23,11 @@ class ByteLink {
 
 class SerialPort : public ByteLink {
  public:
-  // Opens `path` at `baud`; throws boram::Error naming the port and the
-  // reason. libserialport does not open pseudo-terminals (boram-simrig's
-  // link): a tty it refuses is opened with termios directly, in raw mode.
+  // Opens `path` at `baud`, raw 8N1, through termios2
+  // (link/line_settings.hpp): one path for a USB serial adapter and for
+  // boram-simrig's pseudo-terminal, so the tests run the code a board's
+  // user runs. Throws boram::Error naming the port and the reason, also
+  // when the driver cannot make the rate within 2 %.
   SerialPort(const std::string& path, int baud);
   ~SerialPort() override;
   SerialPort(const SerialPort&) = delete;
@@ -36,10 +36,11 @@ class SerialPort : public ByteLink {
   bool write(const std::uint8_t* data, std::size_t n) override;
   long read(std::uint8_t* buf, std::size_t cap, unsigned timeout_ms) override;
   std::string name() const override { return path_; }
+  // The baud rate the driver holds (termios2's c_ospeed).
+  int baud() const;
 
  private:
-  ::sp_port* port_ = nullptr;  // libserialport, for real serial ports
-  int fd_ = -1;                // plain POSIX, for what libserialport refuses (a pty)
+  int fd_ = -1;
   std::string path_;
 };
 
