@@ -733,6 +733,50 @@ TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   EXPECT_EQ(read_text(log), "keep me\n");
 }
 
+// A board that resets when its port is opened (boram-simrig --reset-on-open:
+// the firmware restarts and its boot loader swallows what arrives for that
+// long): capture's repeated HELLO reaches the sketch once it runs, within the
+// 3 s handshake for a 1.5 s boot loader, and a second capture resets it
+// again. A boot loader longer than the handshake is refused with a message
+// that names it first, and --handshake-timeout reaches past it.
+TEST(CaptureSimrig, ABoardThatResetsWhenThePortOpensIsWaitedFor) {
+  TempDir dir;
+  const std::string exp = write(dir.file("free.toml"),
+                                "format = \"boram-experiment/1\"\nexperiment = \"free\"\n"
+                                "sample_rate_hz = 200\nduration_s = 1\n");
+  for (const char* boot_s : {"1.5", "4"}) {
+    const std::string pty = dir.file(std::string("reset-") + boot_s + ".pty");
+    const std::string err = dir.file(std::string("rig-") + boot_s + ".err");
+    Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
+                "--reset-on-open", boot_s},
+               BORAM_SIMRIG_EXE, err);
+    ASSERT_EQ(rig.first_line(10), "ready " + pty);
+    const std::string log = dir.file(std::string("free-") + boot_s + ".csv");
+    RunResult first =
+        run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log, "--params", kRobot});
+    if (std::string(boot_s) == "1.5") {
+      ASSERT_EQ(first.exit_code, 0) << first.err;
+      expect_clean_log(log, 200);
+      RunResult again = run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log,
+                                   "--params", kRobot, "--force"});
+      ASSERT_EQ(again.exit_code, 0) << again.err;
+      expect_clean_log(log, 200);
+      EXPECT_EQ(rig.stop(), 0);
+      EXPECT_NE(read_text(err).find("(2 on the host's opening the port)"), std::string::npos)
+          << read_text(err);
+    } else {
+      EXPECT_EQ(first.exit_code, 1);
+      EXPECT_NE(first.err.find("did not answer within 3 s; likely: the board is still in its boot "
+                               "loader"),
+                std::string::npos)
+          << first.err;
+      RunResult patient = run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log,
+                                     "--params", kRobot, "--handshake-timeout", "6"});
+      EXPECT_EQ(patient.exit_code, 0) << patient.err;
+    }
+  }
+}
+
 // capture against the balancing firmware: it answers HELLO but not a
 // configuration; capture names it and writes no log.
 TEST(CaptureSimrig, TheBalancingFirmwareIsNamedAndNoLogIsWritten) {

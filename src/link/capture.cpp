@@ -317,8 +317,10 @@ class CaptureSession {
         throw Error(fmt::format("{}: interrupted before the firmware answered", link_.name()));
       }
       throw Error(fmt::format(
-          "{}: the logging firmware did not answer within {} s (is firmware_logger flashed, and "
-          "is the baud rate right?)",
+          "{}: the logging firmware did not answer within {} s; likely: the board is still in "
+          "its boot loader after the reset that opening the port gives an Uno, a Nano or a "
+          "Diecimila (try --handshake-timeout 6), firmware_logger is not flashed (boram-logger "
+          "answers HELLO at once), or the baud rate is not the firmware's (--baud, BORAM_BAUD)",
           link_.name(), handshake_s));
     }
     hello_ = m.u.hello;

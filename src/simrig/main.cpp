@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/ioctl.h>
 #include <sys/stat.h>
 #include <termios.h>
 #include <unistd.h>
@@ -59,6 +60,10 @@ struct Options {
   std::string scenario;   // balance: a scenario file (default: the paper's section 10)
   bool envelope = false;  // balance: the envelope of the compiled firmware
   double envelope_resolution = 0.02;
+  // Emulates a board that resets when the host opens its port (DTR through
+  // the auto-reset capacitor): the boot loader runs this long, swallowing
+  // what the host sends, before the sketch starts again. 0: no reset.
+  double reset_on_open_s = 0;
 };
 
 // A pseudo-terminal in raw mode, its slave linked at `link`.
@@ -78,6 +83,11 @@ class Pty {
     ::cfmakeraw(&t);
     ::tcsetattr(slave_, TCSANOW, &t);
     ::fcntl(master_, F_SETFL, ::fcntl(master_, F_GETFL) | O_NONBLOCK);
+    // Packet mode: each read of the master starts with a status byte, which
+    // tells when the host flushed the line (as every boram command does
+    // right after it opens a port): the rig's stand-in for DTR rising.
+    int on = 1;
+    ::ioctl(master_, TIOCPKT, &on);
     struct stat st {};
     if (::lstat(link.c_str(), &st) == 0) {
       if (!S_ISLNK(st.st_mode)) {
@@ -255,13 +265,26 @@ int run(const Options& o) {
   constexpr double kHostLeadS = 0.25;
   double host_heard_fw_s = -1;  // firmware time of the host's last byte
   auto host_heard = Clock::now();
+  // --reset-on-open: the firmware time until which the boot loader runs
+  // (-1: the sketch is running).
+  double boot_until_s = -1;
+  std::uint64_t opens = 0;
   auto read_host = [&]() {
     bool any = false;
     for (;;) {
       const ssize_t n = ::read(pty.master(), in, sizeof in);
       if (n <= 0) break;
-      rig.board().uart_send(in, static_cast<std::size_t>(n));
+      if (in[0] != TIOCPKT_DATA) {  // a status packet: the host flushed the line
+        if ((in[0] & TIOCPKT_FLUSHREAD) != 0 && o.reset_on_open_s > 0) {
+          rig.reset_firmware();  // the sketch stops at once: motors off
+          boot_until_s = rig.time_s() + o.reset_on_open_s;
+          ++opens;
+        }
+        continue;
+      }
       any = true;
+      if (boot_until_s >= 0) continue;  // the boot loader swallows it
+      rig.board().uart_send(in + 1, static_cast<std::size_t>(n - 1));
     }
     if (any) {
       host_heard_fw_s = rig.time_s();
@@ -276,6 +299,15 @@ int run(const Options& o) {
     }
     rig.step();
     if (++steps % 50 != 0) continue;  // every millisecond of firmware time
+    if (boot_until_s >= 0) {
+      // In the boot loader the sketch does not run: what it would send is
+      // not sent, and it starts from its reset when the loader is done.
+      rig.board().uart_out().clear();
+      if (rig.time_s() >= boot_until_s) {
+        rig.reset_firmware();
+        boot_until_s = -1;
+      }
+    }
     // Host -> firmware.
     read_host();
     while (o.fast && !g_stop && host_heard_fw_s >= 0 &&
@@ -313,9 +345,10 @@ int run(const Options& o) {
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   fmt::print(stderr,
              "boram-simrig: {:.3f} s of firmware time in {:.3f} s ({:.2f}x real time), "
-             "{} encoder edges, {} bytes dropped (host not reading), {} firmware resets\n",
+             "{} encoder edges, {} bytes dropped (host not reading), {} firmware resets ({} on "
+             "the host's opening the port)\n",
              rig.time_s(), wall, wall > 0 ? rig.time_s() / wall : 0.0, rig.edges(), dropped,
-             rig.board().resets());
+             rig.board().resets(), opens);
   return 0;
 }
 
@@ -417,6 +450,12 @@ int main(int argc, char** argv) {
                  "drop-weight: the weight's wheel's motor leads on the back-emf divider into A5, "
                  "of this gain R2/(R1+R2) (docs/drop-weight.md; default: no divider)")
       ->check(CLI::Range(0.0, 0.999));
+  app.add_option("--reset-on-open", o.reset_on_open_s,
+                 "emulate a board that resets when its port is opened (an Uno, a Nano or a "
+                 "Diecimila with auto-reset): each time the host opens the pty the firmware "
+                 "resets and the boot loader runs this long [s], swallowing what the host "
+                 "sends, before the sketch starts (default 0: no reset)")
+      ->check(CLI::Range(0.0, 10.0));
   app.add_option("--mcu", o.mcu,
                  "the MCU to run the firmware on: atmega168 | atmega328p (default: the one the "
                  "ELF is built for; a firmware built for another is refused)")
