@@ -10,6 +10,7 @@
 #include "core/error.hpp"
 #include "core/plausible.hpp"
 #include "formats/atomic_file.hpp"
+#include "formats/toml_fields.hpp"
 
 namespace boram {
 namespace {
@@ -209,20 +210,6 @@ std::string common_key(std::string_view key) {
 
 const KeySpec* find_spec(std::string_view key) { return find_common_spec(common_key(key)); }
 
-std::string show(const toml::node& node) {
-  std::ostringstream out;
-  node.visit([&out](auto&& n) {
-    if constexpr (toml::is_string<decltype(n)>) {
-      out << '"' << n.get() << '"';
-    } else if constexpr (toml::is_floating_point<decltype(n)>) {
-      out << fmt::format("{}", n.get());
-    } else {
-      out << n;
-    }
-  });
-  return out.str();
-}
-
 std::string type_name(const toml::node& node) {
   switch (node.type()) {
     case toml::node_type::string:
@@ -245,7 +232,7 @@ std::string type_name(const toml::node& node) {
 [[noreturn]] void reject(const std::string& file, const toml::node& node, std::string_view key,
                          std::string_view why) {
   throw Error(fmt::format("{}:{}: key '{}' = {}: {}", file, node.source().begin.line, key,
-                          show(node), why));
+                          toml_value_text(node), why));
 }
 
 double checked_number(const std::string& file, const toml::node& node, std::string_view key,

@@ -11,12 +11,13 @@
 #include "formats/atomic_file.hpp"
 
 namespace boram {
-namespace {
 
-std::string show(const toml::node& node) {
+std::string toml_value_text(const toml::node& node) {
   if (const toml::array* array = node.as_array()) {
     std::string out = "[";
-    for (std::size_t i = 0; i < array->size(); ++i) out += (i ? ", " : "") + show(*array->get(i));
+    for (std::size_t i = 0; i < array->size(); ++i) {
+      out += (i ? ", " : "") + toml_value_text(*array->get(i));
+    }
     return out + "]";
   }
   std::ostringstream out;
@@ -31,8 +32,6 @@ std::string show(const toml::node& node) {
   });
   return out.str();
 }
-
-}  // namespace
 
 TomlFields TomlFields::parse(std::string_view text, const std::string& name) {
   TomlFields f;
@@ -71,7 +70,7 @@ void TomlFields::reject(std::string_view key, std::string_view why) const {
   const toml::node* node = table_.get(key);
   if (node == nullptr) throw Error(fmt::format("{}: key '{}': {}", name_, key, why));
   throw Error(fmt::format("{}:{}: key '{}' = {}: {}", name_, node->source().begin.line, key,
-                          show(*node), why));
+                          toml_value_text(*node), why));
 }
 
 namespace {

@@ -11,6 +11,10 @@
 
 namespace boram {
 
+// A TOML value as the messages quote it: strings in double quotes, numbers
+// as fmt writes them, arrays as [a, b].
+std::string toml_value_text(const toml::node& node);
+
 enum class Sign { kAny, kPositive, kNonNegative };
 
 class TomlFields {
