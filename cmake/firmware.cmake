@@ -14,6 +14,8 @@ set(BORAM_FIRMWARE_SOURCES
     ${PROJECT_SOURCE_DIR}/firmware_logger/firmware_logger.ino
     ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.c
     ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.h
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_frame.c
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_frame.h
     ${PROJECT_SOURCE_DIR}/src/serial/boram_servo.c
     ${PROJECT_SOURCE_DIR}/src/serial/boram_servo.h
     ${PROJECT_SOURCE_DIR}/src/serial/boram_board.h)

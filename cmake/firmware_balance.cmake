@@ -28,6 +28,8 @@ set(BORAM_BALANCE_SOURCES
     ${PROJECT_SOURCE_DIR}/src/serial/boram_balance.h
     ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.c
     ${PROJECT_SOURCE_DIR}/src/serial/boram_protocol.h
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_frame.c
+    ${PROJECT_SOURCE_DIR}/src/serial/boram_frame.h
     ${PROJECT_SOURCE_DIR}/src/serial/boram_board.h)
 
 # boram_balance_firmware(NAME EXTRA_CPPFLAGS) adds target NAME building

@@ -23,7 +23,7 @@ add_library(
   ${BORAM_FUZZ_SRC}/io/toml_fields.cpp ${BORAM_FUZZ_SRC}/io/experiment.cpp
   ${BORAM_FUZZ_SRC}/io/capture.cpp ${BORAM_FUZZ_SRC}/core/plausible.cpp
   ${BORAM_FUZZ_SRC}/core/servo_loop.cpp
-  ${BORAM_FUZZ_SRC}/serial/boram_protocol.c)
+  ${BORAM_FUZZ_SRC}/serial/boram_protocol.c ${BORAM_FUZZ_SRC}/serial/boram_frame.c)
 target_include_directories(boram_fuzz_readers PUBLIC ${BORAM_FUZZ_SRC})
 target_compile_options(boram_fuzz_readers PUBLIC ${BORAM_FUZZ_SANITIZE}
                        PRIVATE -fsanitize=fuzzer-no-link $<$<COMPILE_LANGUAGE:CXX>:${BORAM_WARNINGS}>)

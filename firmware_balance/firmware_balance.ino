@@ -25,9 +25,9 @@
 // record uploaded by `boram gains ... --upload` with the right layout, the
 // same sample period and a good CRC (then those, from boot on).
 //
-// The shared C files (boram_kalman, boram_balance, boram_protocol, and the
-// board: boram_board.h) are symbolic links to the project's src/serial/: edit
-// them there.
+// The shared C files (boram_kalman, boram_balance, boram_protocol, the frame
+// layer boram_frame, and the board: boram_board.h) are symbolic links to the
+// project's src/serial/: edit them there.
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -36,6 +36,7 @@
 #include <string.h>
 
 #include "boram_balance.h"
+#include "boram_frame.h"
 #include "boram_gains.h"
 #include "boram_kalman.h"
 #include "boram_protocol.h"
@@ -290,9 +291,9 @@ static void send_telemetry(void) {
 }
 
 static uint8_t frame[BB_MAX_WIRE > BP_MAX_WIRE ? BB_MAX_WIRE : BP_MAX_WIRE];
-static uint8_t frame_len, frame_overflow;
+static struct bf_splitter split;  // zero: no frame begun
 
-static void handle_frame(void) {
+static void handle_frame(uint8_t frame_len) {
   uint8_t type, seq;
   if (bp_decode(frame, frame_len, &msg)) {
     if (msg.type == BP_HELLO_REQUEST) {
@@ -329,15 +330,8 @@ static void read_host(void) {
   while (rx_tail != rx_head) {
     uint8_t b = rx_buf[rx_tail];
     rx_tail = (uint8_t)((rx_tail + 1) & (BOARD_RX_SIZE - 1));
-    if (b == 0) {
-      if (frame_len > 0 && !frame_overflow) handle_frame();
-      frame_len = 0;
-      frame_overflow = 0;
-    } else if (frame_len < sizeof frame) {
-      frame[frame_len++] = b;
-    } else {
-      frame_overflow = 1;
-    }
+    const int n = bf_splitter_feed(&split, frame, (uint8_t)sizeof frame, b);
+    if (n > 0) handle_frame((uint8_t)n);
   }
 }
 

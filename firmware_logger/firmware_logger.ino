@@ -22,8 +22,9 @@
 // the transmit buffer can be checked for room before a frame is queued: a
 // sample that does not fit is counted and reported, never dropped silently.
 //
-// The protocol code (boram_protocol.c/.h), the servo loop (boram_servo.c/.h)
-// and the board (boram_board.h) are symbolic links to the project's
+// The protocol code (boram_protocol.c/.h and its frame layer
+// boram_frame.c/.h), the servo loop (boram_servo.c/.h) and the board
+// (boram_board.h) are symbolic links to the project's
 // src/serial/: edit them there.
 #include <avr/interrupt.h>
 #include <avr/io.h>

@@ -72,7 +72,8 @@ trap 'rm -rf "$stage"' EXIT
 cp "$root/firmware_balance/firmware_balance.ino" "$root/src/serial/boram_kalman.c" \
   "$root/src/serial/boram_kalman.h" "$root/src/serial/boram_balance.c" \
   "$root/src/serial/boram_balance.h" "$root/src/serial/boram_protocol.c" \
-  "$root/src/serial/boram_protocol.h" "$root/src/serial/boram_board.h" "$stage/"
+  "$root/src/serial/boram_protocol.h" "$root/src/serial/boram_frame.c" \
+  "$root/src/serial/boram_frame.h" "$root/src/serial/boram_board.h" "$stage/"
 cp "$header" "$stage/boram_gains.h"
 cppflags="-DDECIMAL_DIG=17 -DBORAM_BAUD=250000UL"
 if ((scenario)); then

@@ -34,6 +34,56 @@ TEST(FirmwareSim, AnswersHello) {
   EXPECT_EQ(b.corrupt, 0);
 }
 
+// The firmware checks the host's frames with avr-libc's CRC routine
+// (_crc_xmodem_update, boram_frame.c) and the host with the portable one:
+// CONFIGURE frames whose free fields (durations, watchdog, the unused duty
+// slots) are random, until every byte value has passed through the CRC, are
+// each accepted, and the replies the AVR checksummed decode; a frame with
+// its CRC off by one bit is refused.
+TEST(FirmwareSim, AvrCrcAgreesWithHost) {
+  Board b;
+  std::uint32_t state = 12345;
+  auto next = [&]() {
+    state = state * 1664525u + 1013904223u;
+    return state >> 8;
+  };
+  std::array<bool, 256> seen{};
+  int frames = 0;
+  while (std::count(seen.begin(), seen.end(), true) < 256 && frames < 200) {
+    bp_configure c = make_config(BP_EXP_IMU, static_cast<std::uint16_t>(31 + next() % 9970), 0);
+    c.duration_ticks = next();
+    c.step_ticks = next();
+    c.rest_ticks = next();
+    c.watchdog_ms = static_cast<std::uint16_t>(next());
+    for (auto& d : c.duties) d = static_cast<std::int16_t>(next());  // n_duties 0: not checked
+    bp_message m{};
+    m.type = BP_CONFIGURE;
+    m.seq = b.tx_seq;
+    m.u.configure = c;
+    std::uint8_t wire[BP_MAX_WIRE], payload[BP_MAX_PAYLOAD];
+    const std::size_t n = bp_encode(&m, wire);
+    const std::size_t p = bf_cobs_decode(wire, n - 1, payload, sizeof payload);
+    for (std::size_t i = 0; i < p; ++i) seen[payload[i]] = true;
+    const std::size_t replies = b.of_type(BP_CONFIGURED).size();
+    b.configure(c);
+    ASSERT_EQ(b.of_type(BP_CONFIGURED).size(), replies + 1) << "frame " << frames;
+    ++frames;
+  }
+  EXPECT_EQ(std::count(seen.begin(), seen.end(), true), 256) << frames << " frames";
+  EXPECT_TRUE(b.of_type(BP_ERROR).empty());
+  EXPECT_EQ(b.corrupt, 0);
+  // The CRC's last bit flipped, the COBS still well formed.
+  std::uint8_t payload[] = {BP_PING, b.tx_seq, 0, 0};
+  bf_put_u16be(payload + 2, static_cast<std::uint16_t>(bf_crc16(payload, 2) ^ 1u));
+  std::uint8_t wire[8];
+  const std::size_t n = bf_cobs_encode(payload, sizeof payload, wire);
+  wire[n] = 0;
+  b.rig.uart_send(wire, n + 1);
+  auto err = b.wait_for(BP_ERROR, 0.05);
+  ASSERT_TRUE(err.has_value());
+  EXPECT_EQ(err->u.error.code, BP_ERR_BAD_FRAME);
+}
+
 // The sample tick is Timer1's compare match: exactly F_CPU / rate cycles
 // apart. The interrupt's entry may wait for the instruction in progress or a
 // short critical section of the main loop, so single periods jitter by a few

@@ -32,4 +32,9 @@ TEST(FirmwareSources, BalanceSketchLinksTheSharedCode) {
                            "boram_protocol.c", "boram_protocol.h", "boram_board.h"});
 }
 
+TEST(FirmwareSources, BothSketchesLinkTheFrameLayer) {
+  expect_links_to_src_serial("firmware_logger", {"boram_frame.c", "boram_frame.h"});
+  expect_links_to_src_serial("firmware_balance", {"boram_frame.c", "boram_frame.h"});
+}
+
 }  // namespace firmware_sources_test

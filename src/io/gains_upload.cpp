@@ -5,9 +5,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <vector>
 
 #include "core/error.hpp"
+#include "serial/boram_frame.h"
 #include "serial/boram_protocol.h"
 
 namespace boram {
@@ -29,11 +29,12 @@ const char* status_text(int status) {
   }
 }
 
-// Frames from the link, split at the 0x00 delimiters, until `want` accepts
-// one or the deadline passes.
+// Frames from the link, split at the 0x00 delimiters by the frame layer's
+// splitter, until `accept` takes one or the deadline passes. A frame longer
+// than either message set's is skipped (neither decoder would accept it).
 class FrameReader {
  public:
-  explicit FrameReader(ByteLink& link) : link_(link) {}
+  explicit FrameReader(ByteLink& link) : link_(link) { bf_splitter_init(&split_); }
   template <typename Accept>
   bool wait(double timeout_s, Accept accept) {
     using Clock = std::chrono::steady_clock;
@@ -43,13 +44,9 @@ class FrameReader {
       const long n = link_.read(buf, sizeof buf, 50);
       if (n < 0) throw Error(fmt::format("{}: the link is gone", link_.name()));
       for (long i = 0; i < n; ++i) {
-        if (buf[i] != 0) {
-          if (frame_.size() < 512) frame_.push_back(buf[i]);
-          continue;
-        }
-        const bool done = accept(frame_);
-        frame_.clear();
-        if (done) return true;
+        const int len =
+            bf_splitter_feed(&split_, frame_, static_cast<std::uint8_t>(sizeof frame_), buf[i]);
+        if (len > 0 && accept(frame_, static_cast<std::size_t>(len))) return true;
       }
     }
     return false;
@@ -57,7 +54,8 @@ class FrameReader {
 
  private:
   ByteLink& link_;
-  std::vector<std::uint8_t> frame_;
+  bf_splitter split_{};
+  std::uint8_t frame_[BP_MAX_WIRE > BB_MAX_WIRE ? BP_MAX_WIRE : BB_MAX_WIRE]{};
 };
 
 }  // namespace
@@ -99,8 +97,8 @@ GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double tim
   if (!link.write(wire, hn)) throw Error(fmt::format("{}: the link is gone", link.name()));
   GainsUploadResult result;
   bp_message m{};
-  const bool answered = reader.wait(timeout_s, [&](const std::vector<std::uint8_t>& f) {
-    return bp_decode(f.data(), f.size(), &m) != 0 && m.type == BP_HELLO;
+  const bool answered = reader.wait(timeout_s, [&](const std::uint8_t* f, std::size_t n) {
+    return bp_decode(f, n, &m) != 0 && m.type == BP_HELLO;
   });
   if (!answered) {
     throw Error(
@@ -118,10 +116,10 @@ GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double tim
   const std::size_t gn = bb_encode(BB_GAINS, 0, &body, wire);
   if (!link.write(wire, gn)) throw Error(fmt::format("{}: the link is gone", link.name()));
   int status = -1;
-  const bool acked = reader.wait(timeout_s, [&](const std::vector<std::uint8_t>& f) {
+  const bool acked = reader.wait(timeout_s, [&](const std::uint8_t* f, std::size_t n) {
     std::uint8_t type = 0, seq = 0;
     bb_body reply{};
-    if (bb_decode(f.data(), f.size(), &type, &seq, &reply) == 0 || type != BB_GAINS_ACK) {
+    if (bb_decode(f, n, &type, &seq, &reply) == 0 || type != BB_GAINS_ACK) {
       return false;
     }
     status = reply.ack_status;

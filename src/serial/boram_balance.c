@@ -4,60 +4,34 @@
 #include <math.h>
 #include <string.h>
 
-#include "boram_protocol.h"
+#include "boram_frame.h"
 
-/* ---- Little-endian packing ---------------------------------------------- */
-
-static void put_u16(uint8_t* p, uint16_t v) {
-  p[0] = (uint8_t)(v & 0xff);
-  p[1] = (uint8_t)(v >> 8);
-}
-static void put_u32(uint8_t* p, uint32_t v) {
-  p[0] = (uint8_t)(v & 0xff);
-  p[1] = (uint8_t)((v >> 8) & 0xff);
-  p[2] = (uint8_t)((v >> 16) & 0xff);
-  p[3] = (uint8_t)(v >> 24);
-}
-static void put_f32(uint8_t* p, float f) {
-  uint32_t v;
-  memcpy(&v, &f, sizeof v);
-  put_u32(p, v);
-}
-static uint16_t get_u16(const uint8_t* p) { return (uint16_t)(p[0] | (uint16_t)(p[1] << 8)); }
-static uint32_t get_u32(const uint8_t* p) {
-  return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
-}
-static float get_f32(const uint8_t* p) {
-  uint32_t v = get_u32(p);
-  float f;
-  memcpy(&f, &v, sizeof f);
-  return f;
-}
+/* ---- The gains' body (little-endian: the frame layer's packers) ----------- */
 
 static void pack_gains(const struct bb_gains* g, uint8_t* p) {
   uint8_t i;
-  put_u32(p, g->ts_us);
-  put_u32(p + 4, g->hash32);
-  for (i = 0; i < 4; ++i) put_f32(p + 8 + 4 * i, g->k[i]);
-  put_f32(p + 24, g->nbar);
-  put_f32(p + 28, g->q_angle);
-  put_f32(p + 32, g->q_gyro);
-  put_f32(p + 36, g->r_angle);
-  put_f32(p + 40, g->k_integral);
-  put_f32(p + 44, g->k_u);
+  bf_put_u32le(p, g->ts_us);
+  bf_put_u32le(p + 4, g->hash32);
+  for (i = 0; i < 4; ++i) bf_put_f32le(p + 8 + 4 * i, g->k[i]);
+  bf_put_f32le(p + 24, g->nbar);
+  bf_put_f32le(p + 28, g->q_angle);
+  bf_put_f32le(p + 32, g->q_gyro);
+  bf_put_f32le(p + 36, g->r_angle);
+  bf_put_f32le(p + 40, g->k_integral);
+  bf_put_f32le(p + 44, g->k_u);
 }
 
 static void unpack_gains(const uint8_t* p, struct bb_gains* g) {
   uint8_t i;
-  g->ts_us = get_u32(p);
-  g->hash32 = get_u32(p + 4);
-  for (i = 0; i < 4; ++i) g->k[i] = get_f32(p + 8 + 4 * i);
-  g->nbar = get_f32(p + 24);
-  g->q_angle = get_f32(p + 28);
-  g->q_gyro = get_f32(p + 32);
-  g->r_angle = get_f32(p + 36);
-  g->k_integral = get_f32(p + 40);
-  g->k_u = get_f32(p + 44);
+  g->ts_us = bf_get_u32le(p);
+  g->hash32 = bf_get_u32le(p + 4);
+  for (i = 0; i < 4; ++i) g->k[i] = bf_get_f32le(p + 8 + 4 * i);
+  g->nbar = bf_get_f32le(p + 24);
+  g->q_angle = bf_get_f32le(p + 28);
+  g->q_gyro = bf_get_f32le(p + 32);
+  g->r_angle = bf_get_f32le(p + 36);
+  g->k_integral = bf_get_f32le(p + 40);
+  g->k_u = bf_get_f32le(p + 44);
 }
 
 static int finite_below(float v, float limit) { return isfinite(v) && fabsf(v) < limit; }
@@ -83,9 +57,8 @@ void bb_record_pack(const struct bb_gains* g, uint8_t out[BB_RECORD_BYTES]) {
   out[1] = 'G';
   out[2] = BB_RECORD_LAYOUT;
   pack_gains(g, out + 3);
-  crc = bp_crc16(out, BB_RECORD_BYTES - 2);
-  out[BB_RECORD_BYTES - 2] = (uint8_t)(crc >> 8);
-  out[BB_RECORD_BYTES - 1] = (uint8_t)(crc & 0xff);
+  crc = bf_crc16(out, BB_RECORD_BYTES - 2);
+  bf_put_u16be(out + BB_RECORD_BYTES - 2, crc);
 }
 
 uint8_t bb_record_unpack(const uint8_t in[BB_RECORD_BYTES], uint32_t expected_ts_us,
@@ -93,8 +66,8 @@ uint8_t bb_record_unpack(const uint8_t in[BB_RECORD_BYTES], uint32_t expected_ts
   struct bb_gains tmp;
   uint16_t crc;
   if (in[0] != 'B' || in[1] != 'G') return BB_RECORD_BLANK;
-  crc = bp_crc16(in, BB_RECORD_BYTES - 2);
-  if (crc != (uint16_t)((in[BB_RECORD_BYTES - 2] << 8) | in[BB_RECORD_BYTES - 1])) {
+  crc = bf_crc16(in, BB_RECORD_BYTES - 2);
+  if (crc != bf_get_u16be(in + BB_RECORD_BYTES - 2)) {
     return BB_RECORD_CORRUPT;
   }
   if (in[2] != BB_RECORD_LAYOUT) return BB_RECORD_STALE;
@@ -235,60 +208,46 @@ int bb_body_length(uint8_t type) {
 }
 
 size_t bb_encode(uint8_t type, uint8_t seq, const union bb_body* body, uint8_t* out) {
-  uint8_t payload[BB_GAINS_BODY_BYTES + 4];
-  uint8_t* p = payload + 2;
+  uint8_t p[BB_GAINS_BODY_BYTES];
   int n = bb_body_length(type);
-  uint16_t crc;
-  size_t wire;
   if (n < 0) return 0;
-  payload[0] = type;
-  payload[1] = seq;
   switch (type) {
     case BB_GAINS:
       pack_gains(&body->gains, p);
       break;
     case BB_REFERENCE:
-      put_f32(p, body->x_ref_m);
+      bf_put_f32le(p, body->x_ref_m);
       break;
     case BB_GAINS_ACK:
       p[0] = body->ack_status;
       break;
     case BB_TELEMETRY: {
       const struct bb_telemetry* t = &body->telemetry;
-      put_u16(p, t->tick);
+      bf_put_u16le(p, t->tick);
       p[2] = t->mode;
       p[3] = t->faults;
       p[4] = t->gains_source;
-      put_f32(p + 5, t->x_m);
-      put_f32(p + 9, t->theta_rad);
-      put_f32(p + 13, t->x_dot_m_s);
-      put_f32(p + 17, t->theta_dot_rad_s);
-      put_f32(p + 21, t->v_V);
-      put_f32(p + 25, t->gyro_bias_rad_s);
-      put_u16(p + 29, t->step_cycles);
-      put_u16(p + 31, t->step_cycles_max);
+      bf_put_f32le(p + 5, t->x_m);
+      bf_put_f32le(p + 9, t->theta_rad);
+      bf_put_f32le(p + 13, t->x_dot_m_s);
+      bf_put_f32le(p + 17, t->theta_dot_rad_s);
+      bf_put_f32le(p + 21, t->v_V);
+      bf_put_f32le(p + 25, t->gyro_bias_rad_s);
+      bf_put_u16le(p + 29, t->step_cycles);
+      bf_put_u16le(p + 31, t->step_cycles_max);
       break;
     }
     default:
       break;
   }
-  crc = bp_crc16(payload, (size_t)n + 2);
-  payload[n + 2] = (uint8_t)(crc >> 8);
-  payload[n + 3] = (uint8_t)(crc & 0xff);
-  wire = bp_cobs_encode(payload, (size_t)n + 4, out);
-  out[wire] = 0;
-  return wire + 1;
+  return bf_encode(type, seq, p, (size_t)n, out);
 }
 
 int bb_decode(const uint8_t* frame, size_t len, uint8_t* type, uint8_t* seq, union bb_body* body) {
   uint8_t payload[BB_GAINS_BODY_BYTES + 4];
   const uint8_t* p = payload + 2;
-  size_t n = bp_cobs_decode(frame, len, payload, sizeof payload);
-  int expect;
-  if (n < 4) return 0;
-  if (bp_crc16(payload, n - 2) != (uint16_t)((payload[n - 2] << 8) | payload[n - 1])) return 0;
-  expect = bb_body_length(payload[0]);
-  if (expect < 0 || (size_t)expect + 4 != n) return 0;
+  const int n = bf_decode(frame, len, payload, sizeof payload);
+  if (n < 0 || bb_body_length(payload[0]) != n) return 0;
   *type = payload[0];
   *seq = payload[1];
   memset(body, 0, sizeof *body);
@@ -297,25 +256,25 @@ int bb_decode(const uint8_t* frame, size_t len, uint8_t* type, uint8_t* seq, uni
       unpack_gains(p, &body->gains);
       break;
     case BB_REFERENCE:
-      body->x_ref_m = get_f32(p);
+      body->x_ref_m = bf_get_f32le(p);
       break;
     case BB_GAINS_ACK:
       body->ack_status = p[0];
       break;
     case BB_TELEMETRY: {
       struct bb_telemetry* t = &body->telemetry;
-      t->tick = get_u16(p);
+      t->tick = bf_get_u16le(p);
       t->mode = p[2];
       t->faults = p[3];
       t->gains_source = p[4];
-      t->x_m = get_f32(p + 5);
-      t->theta_rad = get_f32(p + 9);
-      t->x_dot_m_s = get_f32(p + 13);
-      t->theta_dot_rad_s = get_f32(p + 17);
-      t->v_V = get_f32(p + 21);
-      t->gyro_bias_rad_s = get_f32(p + 25);
-      t->step_cycles = get_u16(p + 29);
-      t->step_cycles_max = get_u16(p + 31);
+      t->x_m = bf_get_f32le(p + 5);
+      t->theta_rad = bf_get_f32le(p + 9);
+      t->x_dot_m_s = bf_get_f32le(p + 13);
+      t->theta_dot_rad_s = bf_get_f32le(p + 17);
+      t->v_V = bf_get_f32le(p + 21);
+      t->gyro_bias_rad_s = bf_get_f32le(p + 25);
+      t->step_cycles = bf_get_u16le(p + 29);
+      t->step_cycles_max = bf_get_u16le(p + 31);
       break;
     }
     default:

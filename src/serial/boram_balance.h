@@ -3,9 +3,10 @@
  * (firmware_balance/) and the host (tests, `boram gains --upload`).
  * docs/balancing.md describes them.
  *
- * Messages use the logger's framing (src/serial/boram_protocol.h: COBS, 0x00
- * delimiter, CRC-16/CCITT-FALSE over type | seq | body) with types of their
- * own; the firmware answers the logger's HELLO_REQUEST with a HELLO named
+ * Messages are frames of the frame layer the logger's protocol uses too
+ * (src/serial/boram_frame.h: COBS, 0x00 delimiter, CRC-16/CCITT-FALSE over
+ * type | seq | body) with types of their own; the firmware answers the
+ * logger's HELLO_REQUEST (boram_protocol.h) with a HELLO named
  * "boram-balance".
  */
 #ifndef BORAM_BALANCE_H
@@ -46,7 +47,7 @@ struct bb_gains {
 int bb_gains_valid(const struct bb_gains* g);
 
 /* The EEPROM record: magic "BG", layout version, the gains, CRC-16 of all
- * that (the protocol's CRC). */
+ * that (the frame layer's bf_crc16, big-endian). */
 #define BB_RECORD_LAYOUT 2 /* 2: k_integral and k_u */
 #define BB_RECORD_BYTES (2 + 1 + BB_GAINS_BODY_BYTES + 2)
 enum bb_record_status {

@@ -3,15 +3,19 @@
  * type. Plain C99, compiled by the firmware (avr-gcc) and by the host, so the
  * frame layout exists once. No allocation, no I/O.
  *
- * Payload (before COBS):  type u8 | seq u8 | body ... | crc16 u16 (big-endian)
+ * The frames are the frame layer's (boram_frame.h, shared with the balancing
+ * firmware's messages):
+ *   payload (before COBS):  type u8 | seq u8 | body ... | crc16 u16 (big-endian)
+ *   on the wire:            COBS(payload) 0x00
  * The CRC covers type, seq and body. Multi-byte body fields are little-endian.
- * On the wire:            COBS(payload) 0x00
  */
 #ifndef BORAM_PROTOCOL_H
 #define BORAM_PROTOCOL_H
 
 #include <stddef.h>
 #include <stdint.h>
+
+#include "boram_frame.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -207,15 +211,18 @@ struct bp_message {
   } u;
 };
 
-/* CRC-16/CCITT-FALSE (poly 0x1021, init 0xffff, no reflection, no xorout). */
-uint16_t bp_crc16(const uint8_t* data, size_t len);
-uint16_t bp_crc16_update(uint16_t crc, uint8_t byte);
-
-/* COBS. bp_cobs_encode writes at most len + len/254 + 1 bytes (no delimiter)
- * and returns the count. bp_cobs_decode returns the decoded length, or 0 when
- * the input is not valid COBS or does not fit in `cap`. */
-size_t bp_cobs_encode(const uint8_t* in, size_t len, uint8_t* out);
-size_t bp_cobs_decode(const uint8_t* in, size_t len, uint8_t* out, size_t cap);
+/* The frame layer's CRC-16/CCITT-FALSE and COBS under the protocol's names
+ * (boram_frame.h has their contracts). */
+static inline uint16_t bp_crc16(const uint8_t* data, size_t len) { return bf_crc16(data, len); }
+static inline uint16_t bp_crc16_update(uint16_t crc, uint8_t byte) {
+  return bf_crc16_update(crc, byte);
+}
+static inline size_t bp_cobs_encode(const uint8_t* in, size_t len, uint8_t* out) {
+  return bf_cobs_encode(in, len, out);
+}
+static inline size_t bp_cobs_decode(const uint8_t* in, size_t len, uint8_t* out, size_t cap) {
+  return bf_cobs_decode(in, len, out, cap);
+}
 
 /* The body length of a message type (every type has a fixed one), or -1 for
  * an unknown type. */
@@ -227,21 +234,21 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out);
 
 /* The bytes on the wire of one sample frame. */
 #define BP_SAMPLE_BODY_BYTES 13
-#define BP_SAMPLE_WIRE_BYTES (BP_SAMPLE_BODY_BYTES + 4 + 1 + 1)
+#define BP_SAMPLE_WIRE_BYTES BF_WIRE_BYTES(BP_SAMPLE_BODY_BYTES)
 
 /* Checks and unpacks one frame's COBS bytes (without the delimiter).
  * Returns 1 and fills `msg` when the frame is valid: COBS well formed, CRC
  * right, a known type, the body length that type requires. Returns 0 otherwise. */
 int bp_decode(const uint8_t* frame, size_t len, struct bp_message* msg);
 
-/* Splits a byte stream into frames. Feed bytes one at a time; after a 0x00
- * returns 1 (valid message in `msg`), -1 (a frame that failed its check,
- * counted as corrupt) or 0 (nothing: no delimiter yet, or an empty frame).
- * Bytes beyond BP_MAX_WIRE before a delimiter make the frame corrupt. */
+/* Splits a byte stream into frames (the frame layer's bf_splitter) and
+ * decodes them. Feed bytes one at a time; after a 0x00 returns 1 (valid
+ * message in `msg`), -1 (a frame that failed its check, counted as corrupt)
+ * or 0 (nothing: no delimiter yet, or an empty frame). Bytes beyond
+ * BP_MAX_WIRE before a delimiter make the frame corrupt. */
 struct bp_reader {
+  struct bf_splitter split;
   uint8_t buf[BP_MAX_WIRE];
-  uint8_t len;
-  uint8_t overflow;
 };
 void bp_reader_init(struct bp_reader* r);
 int bp_reader_feed(struct bp_reader* r, uint8_t byte, struct bp_message* msg);

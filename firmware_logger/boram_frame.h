@@ -1,0 +1,1 @@
+../src/serial/boram_frame.h
