@@ -1,6 +1,10 @@
 /* The frame layer: see boram_frame.h and docs/protocol.md. */
 #include "boram_frame.h"
 
+#ifdef __AVR__
+#include <util/crc16.h>
+#endif
+
 #if defined(__GNUC__)
 #define BF_INLINE static inline __attribute__((always_inline))
 #else
@@ -20,10 +24,16 @@ uint16_t bf_crc16_update_bitwise(uint16_t crc, uint8_t byte) {
   return crc;
 }
 
+/* avr-libc's _crc_xmodem_update is the same CRC (poly 0x1021, most significant
+ * bit first, no reflection) in straight-line inline assembly: about 20 cycles
+ * a byte against about 90 for the bitwise loop on the AVR. */
 BF_INLINE uint16_t crc_step(uint16_t crc, uint8_t byte) {
+#ifdef __AVR__
+  return _crc_xmodem_update(crc, byte);
+#else
   return bf_crc16_update_bitwise(crc, byte);
+#endif
 }
-
 uint16_t bf_crc16_update(uint16_t crc, uint8_t byte) { return crc_step(crc, byte); }
 
 uint16_t bf_crc16(const uint8_t* data, size_t len) {

@@ -22,8 +22,11 @@ extern "C" {
 #endif
 
 /* ---- CRC-16/CCITT-FALSE ----------------------------------------------------
- * bf_crc16_update is bf_crc16_update_bitwise, the portable version (one bit at
- * a time). */
+ * On the AVR bf_crc16_update (and every CRC below) is avr-libc's
+ * _crc_xmodem_update (<util/crc16.h>: inline assembly, the same polynomial,
+ * no reflection); elsewhere it is bf_crc16_update_bitwise, the portable
+ * version (one bit at a time), which every build keeps. tests/frame_test.cpp
+ * and FirmwareSim.AvrCrcAgreesWithHost check that the two agree. */
 #define BF_CRC16_INIT 0xffffu
 uint16_t bf_crc16_update(uint16_t crc, uint8_t byte);
 uint16_t bf_crc16_update_bitwise(uint16_t crc, uint8_t byte);
