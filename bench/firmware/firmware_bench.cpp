@@ -8,6 +8,7 @@
 //  - the frame stream's bytes per second against the UART's capacity
 //    (baud / 10 bits per byte).
 // usage: boram-bench-firmware ELF_115200 ELF_250000 ELF_1000000 [--seconds S]
+//        [--baud B] (only the row of baud rate B)
 #include <fmt/format.h>
 
 #include <cstdlib>
@@ -104,9 +105,12 @@ RunStats run(const std::string& elf, std::uint32_t rate_hz, double seconds) {
 int main(int argc, char** argv) {
   std::vector<std::string> elves;
   double seconds = 60;
+  long only_baud = 0;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc) {
       seconds = std::atof(argv[++i]);
+    } else if (std::strcmp(argv[i], "--baud") == 0 && i + 1 < argc) {
+      only_baud = std::atol(argv[++i]);
     } else {
       elves.emplace_back(argv[i]);
     }
@@ -115,12 +119,13 @@ int main(int argc, char** argv) {
   if (elves.size() != 3) {
     fmt::print(stderr,
                "usage: boram-bench-firmware ELF_115200 ELF_250000 ELF_1000000 "
-               "[--seconds S]\n");
+               "[--seconds S] [--baud B]\n");
     return 2;
   }
-  // Rates whose period is a whole number of cycles.
+  // Rates whose period is a whole number of cycles (5120 Hz: 3125 cycles, the
+  // last below 1 Mbaud's frame limit of 5263 samples/s).
   const std::uint32_t rates[] = {250,  500,  625,  800,  1000, 1250, 1600, 2000,
-                                 2500, 3200, 4000, 5000, 6250, 8000, 10000};
+                                 2500, 3200, 4000, 5000, 5120, 6250, 8000, 10000};
   fmt::print(
       "Logging firmware on the ATmega168 at 16 MHz in simavr, {} bytes per sample "
       "frame, {:.0f} s of firmware time per confirmed rate\n\n",
@@ -131,6 +136,7 @@ int main(int argc, char** argv) {
       "Hz | first failing rate: skipped |\n");
   fmt::print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
   for (int b = 0; b < 3; ++b) {
+    if (only_baud != 0 && only_baud != static_cast<long>(bauds[b])) continue;
     const double capacity = bauds[b] / 10.0;
     RunStats best, fail;
     // Screen with short runs, then confirm the best with the full length.
