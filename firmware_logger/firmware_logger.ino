@@ -503,12 +503,18 @@ void loop() {
     }
   }
   if (pending_full) {
+    // The sample's body packed straight from the interrupt's copy and framed
+    // by the frame layer (not through bp_encode's struct and type switch):
+    // the path every sample takes.
+    uint8_t body[BP_SAMPLE_BODY_BYTES];
     cli();
-    out.u.sample = pending;
+    bp_pack_sample(&pending, body);
     pending_full = 0;
     sei();
-    if (overrun_flag) out.u.sample.flags |= BP_FLAG_OVERRUN;
-    if (send(BP_SAMPLE)) {
+    if (tx_free() >= BP_SAMPLE_WIRE_BYTES) {
+      if (overrun_flag) body[BP_SAMPLE_BODY_BYTES - 1] |= BP_FLAG_OVERRUN;
+      tx_write(wire, (uint8_t)bf_encode(BP_SAMPLE, tx_seq, body, sizeof body, wire));
+      ++tx_seq;
       overrun_flag = 0;
     } else {
       cli();

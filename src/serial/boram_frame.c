@@ -26,7 +26,8 @@ uint16_t bf_crc16_update_bitwise(uint16_t crc, uint8_t byte) {
 
 /* avr-libc's _crc_xmodem_update is the same CRC (poly 0x1021, most significant
  * bit first, no reflection) in straight-line inline assembly: about 20 cycles
- * a byte against about 90 for the bitwise loop on the AVR. */
+ * a byte inlined (25 called) against about 95 for the bitwise loop on the
+ * AVR. */
 BF_INLINE uint16_t crc_step(uint16_t crc, uint8_t byte) {
 #ifdef __AVR__
   return _crc_xmodem_update(crc, byte);
@@ -105,6 +106,11 @@ BF_INLINE void cobs_put(struct cobs_out* c, uint8_t byte) {
   }
 }
 
+/* flatten: the CRC's assembly inlined in the loop (avr-gcc at -Os calls it
+ * otherwise), as is cobs_put. */
+#if defined(__GNUC__)
+__attribute__((flatten))
+#endif
 size_t bf_encode(uint8_t type, uint8_t seq, const uint8_t* body, size_t len, uint8_t* out) {
   struct cobs_out c;
   uint16_t crc = crc_step(crc_step(BF_CRC16_INIT, type), seq);

@@ -48,17 +48,21 @@ static uint8_t magnitude(int16_t duty) {
  *   8-11 u32: accel_x bits 0-9, accel_y bits 10-19, gyro bits 20-29,
  *        bit 30 duty_left < 0, bit 31 duty_right < 0
  *   12   flags         u8 */
-static void pack_sample(const struct bp_sample* s, uint8_t* p) {
-  uint32_t packed = ((uint32_t)(s->accel_x & 0x3ffu)) | ((uint32_t)(s->accel_y & 0x3ffu) << 10) |
-                    ((uint32_t)(s->gyro & 0x3ffu) << 20);
-  if (s->duty_left < 0) packed |= (uint32_t)1 << 30;
-  if (s->duty_right < 0) packed |= (uint32_t)1 << 31;
+void bp_pack_sample(const struct bp_sample* s, uint8_t* p) {
+  /* Bytes 8-11 a byte at a time: avr-gcc shifts a u32 by 10 or 20 one bit a
+   * pass in a loop, about 200 cycles a sample. */
+  const uint16_t ax = (uint16_t)(s->accel_x & 0x3ffu), ay = (uint16_t)(s->accel_y & 0x3ffu),
+                 gyro = (uint16_t)(s->gyro & 0x3ffu);
   p = bf_put_u16le(p, s->tick);
   p = bf_put_u16le(p, (uint16_t)s->enc_left);
   p = bf_put_u16le(p, (uint16_t)s->enc_right);
   *p++ = magnitude(s->duty_left);
   *p++ = magnitude(s->duty_right);
-  p = bf_put_u32le(p, packed);
+  *p++ = (uint8_t)(ax & 0xff);                                 /* bits 0-7 */
+  *p++ = (uint8_t)((ax >> 8) | ((ay & 0x3fu) << 2));           /* 8-15 */
+  *p++ = (uint8_t)((ay >> 6) | ((gyro & 0x0fu) << 4));         /* 16-23 */
+  *p++ = (uint8_t)((gyro >> 4) | (s->duty_left < 0 ? 0x40 : 0) /* 24-31 */
+                   | (s->duty_right < 0 ? 0x80 : 0));
   *p = s->flags;
 }
 
@@ -133,7 +137,7 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out) {
       p = bf_put_u16le(p, msg->u.configured.free_ram_bytes);
       break;
     case BP_SAMPLE:
-      pack_sample(&msg->u.sample, p);
+      bp_pack_sample(&msg->u.sample, p);
       p += BP_SAMPLE_BODY_BYTES;
       break;
     case BP_FINISHED:
