@@ -238,11 +238,12 @@ static uint8_t tx_seq;
 static uint8_t wire[BP_MAX_WIRE];
 static struct bp_message out;
 
-static uint8_t send(uint8_t type) {
+// Queues the frame when it fits with `reserve` bytes to spare.
+static uint8_t send(uint8_t type, uint8_t reserve = 0) {
   out.type = type;
   out.seq = tx_seq;
   uint8_t n = (uint8_t)bp_encode(&out, wire);
-  if (tx_free() < n) return 0;
+  if (tx_free() < n + reserve) return 0;
   tx_write(wire, n);
   ++tx_seq;
   return 1;
@@ -492,14 +493,21 @@ void loop() {
     }
   }
   // Overrun report first, then the newest sample, then the end of the run.
+  // During a run a report goes only with room for a sample after it (the
+  // sample that carries the overrun flag), and no sample overtakes a report
+  // that is due: on a full line the report alone, the smaller frame, would
+  // always fit first and starve the samples.
   cli();
   uint32_t total = skipped_total;
   sei();
+  uint8_t report_due = 0;
   if (total != skipped_reported) {
     out.u.overrun.total_skipped = total;
-    if (send(BP_OVERRUN)) {
+    if (send(BP_OVERRUN, running ? BP_SAMPLE_WIRE_BYTES : 0)) {
       skipped_reported = total;
       overrun_flag = 1;
+    } else {
+      report_due = 1;
     }
   }
   if (pending_full) {
@@ -511,7 +519,7 @@ void loop() {
     bp_pack_sample(&pending, body);
     pending_full = 0;
     sei();
-    if (tx_free() >= BP_SAMPLE_WIRE_BYTES) {
+    if (!report_due && tx_free() >= BP_SAMPLE_WIRE_BYTES) {
       if (overrun_flag) body[BP_SAMPLE_BODY_BYTES - 1] |= BP_FLAG_OVERRUN;
       tx_write(wire, (uint8_t)bf_encode(BP_SAMPLE, tx_seq, body, sizeof body, wire));
       ++tx_seq;
