@@ -90,6 +90,10 @@ static uint32_t skipped_reported;
 static volatile uint8_t overrun_flag;
 static volatile uint8_t finish_pending, finish_reason, error_pending, error_code;
 
+// The flags every sample of the run carries (set by start_run): driver on,
+// PWM frequency, the A5 option.
+static uint8_t run_flags;
+
 // Schedule (torque-speed, validation): the duty and flags for the interval
 // now starting.
 static uint32_t phase_left;
@@ -189,36 +193,25 @@ ISR(TIMER1_COMPA_vect) {
     pending.accel_x = adc_value[0];
     pending.accel_y = adc_value[1];
     pending.gyro = adc_value[2];
+    // The rest with the other interrupts enabled: at 1 Mbaud the UART takes a
+    // byte every 160 cycles, and a transmit interrupt kept waiting for this
+    // routine (about 300 cycles, docs/benchmarks.md) would leave the line
+    // idle; the servo's float arithmetic takes up to 0.3 ms (order 3,
+    // docs/firmware.md); encoder edges are counted as they come. This vector
+    // is masked so that it cannot nest; a tick falling due waits for the cli()
+    // (Timer1 keeps its grid).
+    TIMSK1 = 0;
+    sei();
     int16_t duty_left = duty_now, duty_right = duty_now;
     if (config.experiment == BP_EXP_SERVO) {
-      // Each motor on its own encoder's latched count. The float arithmetic
-      // takes up to 0.3 ms (order 3, docs/firmware.md), so the other
-      // interrupts run meanwhile: the UART keeps sending (blocked that long,
-      // it could not carry a sample a millisecond) and encoder edges are
-      // counted as they come. This vector is masked so that it cannot nest;
-      // a tick falling due waits for the cli() (Timer1 keeps its grid).
-      TIMSK1 = 0;
-      sei();
+      // Each motor on its own encoder's latched count.
       duty_left = bs_loop_step(&loop_left, &servo, left);
       duty_right = bs_loop_step(&loop_right, &servo, right);
-      cli();
-      TIMSK1 = (uint8_t)(1 << OCIE1A);
     }
     pending.duty_left = duty_left;
     pending.duty_right = duty_right;
-    uint8_t flags = (uint8_t)(step_index << BP_FLAG_STEP_SHIFT);
-    /* Drop-weight, IMU and swing runs never drive: the driver stays as start_run's
-     * motors_off() left it, enables driven low, outputs off. That brakes least:
-     * current flows only through the L293D's clamp diodes, once the back-emf
-     * K w exceeds the supply plus two diode drops (docs/drop-weight.md says
-     * when to unplug the motor leads). Zero duty would brake (short). */
-    if (config.experiment != BP_EXP_DROP_WEIGHT && config.experiment != BP_EXP_IMU &&
-        config.experiment != BP_EXP_SWING) {
-      flags |= BP_FLAG_DRIVER_ON;
-    }
-    if (resting) flags |= BP_FLAG_RESTING;
-    if (config.pwm == BP_PWM_3921_HZ) flags |= BP_FLAG_PWM_3921;
-    if (config.options & BP_OPT_EMF_A5) flags |= BP_FLAG_EMF_A5;  // gyro field: A5
+    const uint8_t flags =
+        (uint8_t)(run_flags | (step_index << BP_FLAG_STEP_SHIFT) | (resting ? BP_FLAG_RESTING : 0));
     pending.flags = flags;
     pending_full = 1;
     // What runs from this sample to the next one.
@@ -229,6 +222,8 @@ ISR(TIMER1_COMPA_vect) {
     } else if (++silent_ticks > watchdog_ticks) {
       stop_run(BP_FINISH_ERROR, BP_ERR_HOST_SILENT);
     }
+    cli();
+    if (running) TIMSK1 = (uint8_t)(1 << OCIE1A);  // stop_run leaves it masked
   }
   PORTB &= (uint8_t) ~(1 << 5);
 }
@@ -371,6 +366,18 @@ static void start_run(void) {
   // The ADC's third input for this run (the conversion under way finishes on
   // the old one: the first samples may hold an A3 reading, within 312 us).
   adc_third_mux = (uint8_t)((config.options & BP_OPT_EMF_A5) ? 5 : 3);
+  /* Drop-weight, IMU and swing runs never drive: the driver stays as
+   * motors_off() left it, enables driven low, outputs off. That brakes least:
+   * current flows only through the L293D's clamp diodes, once the back-emf
+   * K w exceeds the supply plus two diode drops (docs/drop-weight.md says
+   * when to unplug the motor leads). Zero duty would brake (short). */
+  run_flags = 0;
+  if (config.experiment != BP_EXP_DROP_WEIGHT && config.experiment != BP_EXP_IMU &&
+      config.experiment != BP_EXP_SWING) {
+    run_flags |= BP_FLAG_DRIVER_ON;
+  }
+  if (config.pwm == BP_PWM_3921_HZ) run_flags |= BP_FLAG_PWM_3921;
+  if (config.options & BP_OPT_EMF_A5) run_flags |= BP_FLAG_EMF_A5;  // gyro field: A5
   // The servo starts from rest: no past errors or outputs.
   bs_loop_reset(&loop_left);
   bs_loop_reset(&loop_right);
@@ -514,11 +521,13 @@ void loop() {
     // The sample's body packed straight from the interrupt's copy and framed
     // by the frame layer (not through bp_encode's struct and type switch):
     // the path every sample takes.
+    struct bp_sample sample;
     uint8_t body[BP_SAMPLE_BODY_BYTES];
     cli();
-    bp_pack_sample(&pending, body);
+    sample = pending;  // a copy (packing takes longer than a UART byte)
     pending_full = 0;
     sei();
+    bp_pack_sample(&sample, body);
     if (!report_due && tx_free() >= BP_SAMPLE_WIRE_BYTES) {
       if (overrun_flag) body[BP_SAMPLE_BODY_BYTES - 1] |= BP_FLAG_OVERRUN;
       tx_write(wire, (uint8_t)bf_encode(BP_SAMPLE, tx_seq, body, sizeof body, wire));
