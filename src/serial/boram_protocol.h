@@ -236,10 +236,10 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out);
 #define BP_SAMPLE_BODY_BYTES 13
 #define BP_SAMPLE_WIRE_BYTES BF_WIRE_BYTES(BP_SAMPLE_BODY_BYTES)
 
-/* The 13 bytes of a sample's body (docs/protocol.md, "Sample body"): what
- * bp_encode sends for a BP_SAMPLE, for a sender that frames it itself
- * (bf_encode). */
-void bp_pack_sample(const struct bp_sample* s, uint8_t body[BP_SAMPLE_BODY_BYTES]);
+/* The BP_SAMPLE_BODY_BYTES bytes of a sample's body (docs/protocol.md,
+ * "Sample body") into `body`: what bp_encode sends for a BP_SAMPLE, for a
+ * sender that frames it itself (bf_encode). */
+void bp_pack_sample(const struct bp_sample* s, uint8_t* body);
 
 /* Checks and unpacks one frame's COBS bytes (without the delimiter).
  * Returns 1 and fills `msg` when the frame is valid: COBS well formed, CRC
