@@ -15,6 +15,8 @@ set(BORAM_FIRMWARE_SOURCES
     ${PROJECT_SOURCE_DIR}/firmware_logger/firmware_logger.ino
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.c
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.c
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_servo.c
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_servo.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h)

@@ -29,6 +29,8 @@ set(BORAM_BALANCE_SOURCES
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_balance.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.c
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.c
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h)
 
 # boram_balance_firmware(NAME MCU EXTRA_CPPFLAGS) adds target NAME building
