@@ -823,6 +823,26 @@ TEST(GainsUploadSimrig, TheBalancingFirmwareStoresGainsForItsPeriodAndRefusesOth
   EXPECT_EQ(other.err.find('\n'), other.err.size() - 1) << other.err;
 }
 
+// gains --upload to a balancing firmware on a board that resets when the
+// port opens: HELLO is repeated until the sketch runs after its 1.5 s boot
+// loader, and the gains are stored.
+TEST(GainsUploadSimrig, ABoardThatResetsWhenThePortOpensIsWaitedFor) {
+  TempDir dir;
+  const std::string pty = dir.file("uno");
+  const std::string err = dir.file("rig.err");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_BALANCE_ELF, "--plant", kRobot, "--apparatus", "balance",
+              "--pty", pty, "--reset-on-open", "1.5"},
+             BORAM_SIMRIG_EXE, err);
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string filter = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/filter.toml";
+  RunResult ok = run_boram({"gains", kRobot, filter, "--upload", "--port", pty});
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NE(ok.err.find("stored the gains"), std::string::npos) << ok.err;
+  EXPECT_EQ(rig.stop(), 0);
+  EXPECT_NE(read_text(err).find("(1 on the host's opening the port)"), std::string::npos)
+      << read_text(err);
+}
+
 // --envelope runs core/envelope.hpp's search on the compiled firmware: the
 // tilt bound it finds is one scenario file away, as simulate's is (the
 // contract's scenario): at the largest tilt that stayed up the firmware

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <functional>
 
 #include "core/error.hpp"
 #include "onboard/boram_frame.h"
@@ -35,12 +36,21 @@ const char* status_text(int status) {
 class FrameReader {
  public:
   explicit FrameReader(ByteLink& link) : link_(link) { bf_splitter_init(&split_); }
+  // `resend`, when given, is called every `resend_s` while nothing is
+  // accepted: a board that reset when the port opened is in its boot loader
+  // for the first second or two and loses what arrives then.
   template <typename Accept>
-  bool wait(double timeout_s, Accept accept) {
+  bool wait(double timeout_s, Accept accept, double resend_s = 0,
+            const std::function<void()>& resend = {}) {
     using Clock = std::chrono::steady_clock;
     const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+    auto last_send = Clock::now();
     std::uint8_t buf[256];
     while (Clock::now() < deadline) {
+      if (resend && std::chrono::duration<double>(Clock::now() - last_send).count() >= resend_s) {
+        resend();
+        last_send = Clock::now();
+      }
       const long n = link_.read(buf, sizeof buf, 50);
       if (n < 0) throw Error(fmt::format("{}: the link is gone", link_.name()));
       for (long i = 0; i < n; ++i) {
@@ -94,15 +104,23 @@ GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double tim
   bp_message hello{};
   hello.type = BP_HELLO_REQUEST;
   const std::size_t hn = bp_encode(&hello, wire);
-  if (!link.write(wire, hn)) throw Error(fmt::format("{}: the link is gone", link.name()));
+  auto send_hello = [&] {
+    if (!link.write(wire, hn)) throw Error(fmt::format("{}: the link is gone", link.name()));
+  };
   GainsUploadResult result;
   bp_message m{};
-  const bool answered = reader.wait(timeout_s, [&](const std::uint8_t* f, std::size_t n) {
-    return bp_decode(f, n, &m) != 0 && m.type == BP_HELLO;
-  });
+  const bool answered = reader.wait(
+      timeout_s,
+      [&](const std::uint8_t* f, std::size_t n) {
+        return bp_decode(f, n, &m) != 0 && m.type == BP_HELLO;
+      },
+      0.5, send_hello);
   if (!answered) {
-    throw Error(
-        fmt::format("{}: no answer from the firmware within {:g} s", link.name(), timeout_s));
+    throw Error(fmt::format(
+        "{}: no answer from the firmware within {:g} s; likely: the board is still in its boot "
+        "loader after the reset that opening the port gives an Uno, a Nano or a Diecimila, the "
+        "balancing firmware is not flashed, or the baud rate is not its (--baud)",
+        link.name(), timeout_s));
   }
   const std::string name(m.u.hello.name, strnlen(m.u.hello.name, BP_NAME_LEN));
   const std::string mcu(m.u.hello.mcu, strnlen(m.u.hello.mcu, BP_MCU_LEN));
