@@ -46,6 +46,9 @@ extern "C" const char* __lsan_default_suppressions() {
   return "leak:avr_init_irq\nleak:avr_irq_register_notify\nleak:avr_extint_irq_notify\n"
          "leak:avr_alloc_irq\nleak:avr_ioport\nleak:avr_make_mcu_by_name\n";
 }
+// ... and without the table of suppressions used, which it would print on
+// stderr at every exit, after a program's one `error:` line.
+extern "C" const char* __lsan_default_options() { return "print_suppressions=0"; }
 
 namespace {
 // simavr's messages go to stderr, errors only (stdout is
