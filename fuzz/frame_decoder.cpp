@@ -268,7 +268,7 @@ void check_round_trip(const std::uint8_t* data, std::size_t size) {
   // 1 to 3 flipped payload bits are always caught (CRC-16/CCITT: Hamming
   // distance 4 up to 32751 bits).
   std::uint8_t payload[BP_MAX_PAYLOAD + 8];
-  const std::size_t p = bp_cobs_decode(wire, n - 1, payload, sizeof payload);
+  const std::size_t p = bf_cobs_decode(wire, n - 1, payload, sizeof payload);
   check(p == static_cast<std::size_t>(ref_body_length(m.type)) + 4, "payload length");
   const std::size_t bits = p * 8;
   const std::size_t flips = 1 + f.u8() % 3;
@@ -278,7 +278,7 @@ void check_round_trip(const std::uint8_t* data, std::size_t size) {
   for (std::size_t k = 0; k < flips; ++k)
     payload[at[k] / 8] ^= static_cast<std::uint8_t>(1u << (at[k] % 8));
   std::uint8_t bad[BP_MAX_WIRE];
-  const std::size_t bn = bp_cobs_encode(payload, p, bad);
+  const std::size_t bn = bf_cobs_encode(payload, p, bad);
   check(bp_decode(bad, bn, &back) == 0,
         "a frame with " + std::to_string(flips) + " flipped bits was accepted");
 }
@@ -286,21 +286,21 @@ void check_round_trip(const std::uint8_t* data, std::size_t size) {
 void check_cobs(const std::uint8_t* data, std::size_t size) {
   const std::size_t len = size < 2048 ? size : 2048;
   Bytes encoded(len + len / 254 + 1);
-  const std::size_t n = bp_cobs_encode(data, len, encoded.data());
+  const std::size_t n = bf_cobs_encode(data, len, encoded.data());
   check(n <= encoded.size(), "COBS wrote more than len + len/254 + 1 bytes");
   check(std::memchr(encoded.data(), 0, n) == nullptr, "a zero in COBS output");
   Bytes decoded(len);  // exactly the room needed: ASan catches a write past it
-  const std::size_t d = bp_cobs_decode(encoded.data(), n, decoded.data(), decoded.size());
+  const std::size_t d = bf_cobs_decode(encoded.data(), n, decoded.data(), decoded.size());
   check(d == len && (len == 0 || std::memcmp(decoded.data(), data, len) == 0),
         "COBS does not round-trip");
   if (len > 0) {
     Bytes small(len - 1);
-    check(bp_cobs_decode(encoded.data(), n, small.data(), small.size()) == 0,
+    check(bf_cobs_decode(encoded.data(), n, small.data(), small.size()) == 0,
           "COBS decoded into a buffer too small");
   }
   // Decoding arbitrary bytes stays inside its buffer and agrees with the reference.
   Bytes out(len);
-  const std::size_t got = bp_cobs_decode(data, len, out.data(), out.size());
+  const std::size_t got = bf_cobs_decode(data, len, out.data(), out.size());
   auto ref = ref_cobs_decode(data, len);
   if (got > 0) {
     check(ref && ref->size() == got && std::memcmp(ref->data(), out.data(), got) == 0,

@@ -160,7 +160,7 @@ TEST(BackEmfProtocol, ConfigureCarriesTheEmfOptionInThePwmByte) {
   // The frame keeps its length: the option rides in the pwm byte.
   EXPECT_EQ(bp_body_length(BP_CONFIGURE), 19 + 2 * BP_MAX_DUTIES);
   std::uint8_t payload[BP_MAX_PAYLOAD];
-  ASSERT_GT(bp_cobs_decode(wire, n - 1, payload, sizeof payload), 3u);
+  ASSERT_GT(bf_cobs_decode(wire, n - 1, payload, sizeof payload), 3u);
   EXPECT_EQ(payload[3], BP_OPT_EMF_A5 | BP_PWM_3921_HZ);
   bp_message back;
   ASSERT_EQ(bp_decode(wire, n - 1, &back), 1);
@@ -170,7 +170,7 @@ TEST(BackEmfProtocol, ConfigureCarriesTheEmfOptionInThePwmByte) {
   // Without the option the byte is the PWM alone, as before.
   m.u.configure.options = 0;
   bp_encode(&m, wire);
-  ASSERT_GT(bp_cobs_decode(wire, n - 1, payload, sizeof payload), 3u);
+  ASSERT_GT(bf_cobs_decode(wire, n - 1, payload, sizeof payload), 3u);
   EXPECT_EQ(payload[3], BP_PWM_3921_HZ);
   // The sample flag: bit 4, apart from the driver-on flag that would make it
   // a step index.

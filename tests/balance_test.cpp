@@ -106,7 +106,7 @@ TEST(BalanceRecord, BlankStaleAndInvalidRecordsAreRefused) {
   EXPECT_EQ(bb_record_unpack(rec, 10000, &out), BB_RECORD_STALE);  // designed for 20 ms
   // Another layout, with a CRC that matches it.
   rec[2] = BB_RECORD_LAYOUT + 1;
-  const std::uint16_t crc = bp_crc16(rec, BB_RECORD_BYTES - 2);
+  const std::uint16_t crc = bf_crc16(rec, BB_RECORD_BYTES - 2);
   rec[BB_RECORD_BYTES - 2] = static_cast<std::uint8_t>(crc >> 8);
   rec[BB_RECORD_BYTES - 1] = static_cast<std::uint8_t>(crc & 0xff);
   EXPECT_EQ(bb_record_unpack(rec, 20000, &out), BB_RECORD_STALE);

@@ -113,7 +113,7 @@ Collected feed(const Bytes& bytes) {
 TEST(Protocol, Crc16CcittFalseCheckValue) {
   // The catalogue's check value of CRC-16/CCITT-FALSE over "123456789".
   const char* text = "123456789";
-  EXPECT_EQ(bp_crc16(reinterpret_cast<const std::uint8_t*>(text), 9), 0x29B1);
+  EXPECT_EQ(bf_crc16(reinterpret_cast<const std::uint8_t*>(text), 9), 0x29B1);
 }
 
 TEST(Protocol, CobsMatchesPublishedExamples) {
@@ -128,10 +128,10 @@ TEST(Protocol, CobsMatchesPublishedExamples) {
                         {{0x11, 0x00, 0x00, 0x00}, {0x02, 0x11, 0x01, 0x01, 0x01}}};
   for (const Case& c : cases) {
     Bytes out(c.in.size() + 2);
-    out.resize(bp_cobs_encode(c.in.data(), c.in.size(), out.data()));
+    out.resize(bf_cobs_encode(c.in.data(), c.in.size(), out.data()));
     EXPECT_EQ(out, c.out);
     Bytes back(c.in.size() + 4);
-    back.resize(bp_cobs_decode(out.data(), out.size(), back.data(), back.size()));
+    back.resize(bf_cobs_decode(out.data(), out.size(), back.data(), back.size()));
     EXPECT_EQ(back, c.in);
   }
 }
@@ -272,7 +272,7 @@ TEST(Protocol, ServoFrameCarriesTheCoefficientsBitExact) {
   ASSERT_LE(wire.size(), static_cast<std::size_t>(BP_MAX_WIRE));
   // The payload by hand: type, seq, body, CRC.
   Bytes payload(BP_MAX_PAYLOAD);
-  payload.resize(bp_cobs_decode(wire.data(), wire.size() - 1, payload.data(), payload.size()));
+  payload.resize(bf_cobs_decode(wire.data(), wire.size() - 1, payload.data(), payload.size()));
   ASSERT_EQ(payload.size(), 2u + 31u + 2u);
   EXPECT_EQ(payload[0], BP_SERVO);
   EXPECT_EQ(payload[1], 9);
@@ -313,7 +313,7 @@ TEST(Protocol, ServoFrameCarriesTheCoefficientsBitExact) {
   first.u.servo.order = 1;
   wire = encode(first);
   payload.assign(BP_MAX_PAYLOAD, 0);
-  payload.resize(bp_cobs_decode(wire.data(), wire.size() - 1, payload.data(), payload.size()));
+  payload.resize(bf_cobs_decode(wire.data(), wire.size() - 1, payload.data(), payload.size()));
   ASSERT_EQ(payload.size(), 35u);
   for (std::size_t at : {13u, 17u, 25u, 29u}) EXPECT_EQ(f32_at(at), 0u) << "byte " << at;
   EXPECT_EQ(f32_at(5), bits(first.u.servo.b[0]));
@@ -475,11 +475,11 @@ TEST(Protocol, UnknownTypeAndWrongLengthAreRejected) {
   // A frame with a good CRC but an unknown type, and one with a known type but
   // the wrong body length.
   for (auto payload : {Bytes{0x42, 0x00}, Bytes{BP_SAMPLE, 0x00, 1, 2, 3}}) {
-    std::uint16_t crc = bp_crc16(payload.data(), payload.size());
+    std::uint16_t crc = bf_crc16(payload.data(), payload.size());
     payload.push_back(static_cast<std::uint8_t>(crc >> 8));
     payload.push_back(static_cast<std::uint8_t>(crc & 0xff));
     Bytes wire(payload.size() + 2);
-    wire.resize(bp_cobs_encode(payload.data(), payload.size(), wire.data()));
+    wire.resize(bf_cobs_encode(payload.data(), payload.size(), wire.data()));
     bp_message m;
     EXPECT_EQ(bp_decode(wire.data(), wire.size(), &m), 0);
   }

@@ -211,19 +211,6 @@ struct bp_message {
   } u;
 };
 
-/* The frame layer's CRC-16/CCITT-FALSE and COBS under the protocol's names
- * (boram_frame.h has their contracts). */
-static inline uint16_t bp_crc16(const uint8_t* data, size_t len) { return bf_crc16(data, len); }
-static inline uint16_t bp_crc16_update(uint16_t crc, uint8_t byte) {
-  return bf_crc16_update(crc, byte);
-}
-static inline size_t bp_cobs_encode(const uint8_t* in, size_t len, uint8_t* out) {
-  return bf_cobs_encode(in, len, out);
-}
-static inline size_t bp_cobs_decode(const uint8_t* in, size_t len, uint8_t* out, size_t cap) {
-  return bf_cobs_decode(in, len, out, cap);
-}
-
 /* The body length of a message type (every type has a fixed one), or -1 for
  * an unknown type. */
 int bp_body_length(uint8_t type);
