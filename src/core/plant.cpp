@@ -154,6 +154,8 @@ double drop_for(const DriveModel& d, double duty) {
 Drive drive_of(const MotorCommand& m, bool on, double supply_V, const DriveModel& d) {
   if (m.coast) return {Connection::kOpen, 0};
   if (m.duty == 0) return {Connection::kSource, 0};  // brake: both outputs low
+  // TB6612: PWM low is the short brake, like the zero duty.
+  if (!on && d.chip == BridgeChip::kTb6612) return {Connection::kSource, 0};
   if (!on) return {d.slow_decay ? Connection::kRecirculate : Connection::kOpen, 0};
   return {Connection::kSource, sign(m.duty) * std::max(supply_V - drop_for(d, m.duty), 0.0)};
 }
@@ -163,6 +165,12 @@ Drive drive_of(const MotorCommand& m, bool on, double supply_V, const DriveModel
 double clamp_for(Connection c, const RobotParams& p, const DriveModel& d, double duty) {
   if (c == Connection::kRecirculate) return d.diode_drop_V + drop_for(d, duty) / 2;
   return p.supply_V + 2 * d.diode_drop_V;
+}
+
+// The resistance in the current's path: the motor's, plus the MOSFETs' while
+// two of them conduct (the diodes' paths are the drop alone).
+double path_ohm(Connection c, double motor_ohm, const DriveModel& d) {
+  return c == Connection::kSource ? motor_ohm + d.on_resistance_ohm : motor_ohm;
 }
 
 double duty_limit(const RobotParams& p, const DriveModel& d) {
@@ -182,10 +190,12 @@ double switching_mean_torque_Nm(const RobotParams& p, const DriveModel& d, doubl
   double i = 0, mean = 0;
   for (int k = 0; k < periods; ++k) {
     Drive on = drive_of(m, true, p.supply_V, d), off = drive_of(m, false, p.supply_V, d);
-    double q = advance_motor_current(i, t_on, on.connection, on.v_source, e, R, d.inductance_H,
-                                     clamp_for(on.connection, p, d, m.duty)) *
-               t_on;
-    q += advance_motor_current(i, T - t_on, off.connection, off.v_source, e, R, d.inductance_H,
+    double q =
+        advance_motor_current(i, t_on, on.connection, on.v_source, e, path_ohm(on.connection, R, d),
+                              d.inductance_H, clamp_for(on.connection, p, d, m.duty)) *
+        t_on;
+    q += advance_motor_current(i, T - t_on, off.connection, off.v_source, e,
+                               path_ohm(off.connection, R, d), d.inductance_H,
                                clamp_for(off.connection, p, d, m.duty)) *
          (T - t_on);
     mean = q / T;
@@ -329,6 +339,13 @@ double Plant::motor_torque_average(int wheel, double w_enc) const {
                                       K * w_enc);  // eq. 1 with the drive's mean current
   }
   const double v = sign(duty) * std::abs(duty) * std::max(rp.supply_V - drop_for(dm, duty), 0.0);
+  if (dm.on_resistance_ohm > 0) {
+    // A MOSFET bridge: two switches in series in the on-time and in the short
+    // brake of the off-time alike, so eq. 26 with R + R_on.
+    RobotParams with_switches = rp;
+    with_switches.resistance_ohm += dm.on_resistance_ohm;
+    return average_motor_torque_Nm(with_switches, v, w_enc);
+  }
   return average_motor_torque_Nm(rp, v, w_enc);  // eq. 26
 }
 
@@ -492,9 +509,10 @@ void Plant::step(double dt_s, const DriveInput& input) {
         const double K = rp.torque_constant_Nm_per_A;
         Drive drv = drive_of(m, on, rp.supply_V, wd);
         const double e = K * state_.wheel_rate_rad_s[i];
-        const double mean = advance_motor_current(
-            state_.current_A[i], h, drv.connection, drv.v_source, e, rp.resistance_ohm,
-            wd.inductance_H, clamp_for(drv.connection, rp, wd, m.duty));
+        const double mean =
+            advance_motor_current(state_.current_A[i], h, drv.connection, drv.v_source, e,
+                                  path_ohm(drv.connection, rp.resistance_ohm, wd), wd.inductance_H,
+                                  clamp_for(drv.connection, rp, wd, m.duty));
         torque[i] = K * mean;  // eq. 1
       }
       rk4(h, &torque);

@@ -27,12 +27,24 @@ namespace boram {
 // of the paper (v = duty * supply_V into eq. 26), so that fits give back the
 // parameter file's J, tau_f, K and R exactly. Keys of the [simulation] table
 // are named in the comments.
+// The H-bridge chip. The L293D's bipolar outputs drop a roughly constant
+// voltage (driver_drop_V) and the PWM on its enables switches the outputs off
+// (fast decay through the clamp diodes, or slow with pwm_decay = "slow"). The
+// TB6612FNG's MOSFET outputs drop their on-resistance times the current
+// (driver_on_resistance_ohm, upper + lower switch), and its PWM-low is a
+// short brake through the two low-side switches: slow decay, the current free
+// to reverse, no diode in its path. STBY low (coast) leaves only the body
+// diodes, as the L293D's clamp diodes (diode_drop_V).
+enum class BridgeChip { kL293d, kTb6612 };
+
 struct DriveModel {
-  bool switching = false;     // simulation.pwm_switching: simulate each PWM period
-  bool slow_decay = false;    // simulation.pwm_decay = "slow" (default "fast", enable-pin PWM)
-  double inductance_H = 0;    // simulation.inductance_H (switching only)
-  double driver_drop_V = 0;   // simulation.driver_drop_V: source + sink saturation
-  double diode_drop_V = 0.7;  // simulation.diode_drop_V: each clamp diode (switching)
+  bool switching = false;                // simulation.pwm_switching: simulate each PWM period
+  BridgeChip chip = BridgeChip::kL293d;  // simulation.driver = "l293d" | "tb6612"
+  double on_resistance_ohm = 0;  // simulation.driver_on_resistance_ohm (both switches in series)
+  bool slow_decay = false;       // simulation.pwm_decay = "slow" (default "fast", enable-pin PWM)
+  double inductance_H = 0;       // simulation.inductance_H (switching only)
+  double driver_drop_V = 0;      // simulation.driver_drop_V: source + sink saturation
+  double diode_drop_V = 0.7;     // simulation.diode_drop_V: each clamp diode (switching)
   // simulation.driver_drop_asymmetry_V: forward drop minus backward drop
   // (each direction conducts through its own pair of outputs); each
   // direction's drop is driver_drop_V +- drop_asymmetry_V / 2.

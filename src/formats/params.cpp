@@ -111,6 +111,8 @@ constexpr KeySpec kKnownKeys[] = {
     {"simulation.motor_right_polarity", Rule::kNumber, "a polarity (1 or -1)"},
     {"simulation.pwm_switching", Rule::kBool, "whether to simulate each PWM period"},
     {"simulation.pwm_decay", Rule::kString, "the PWM decay mode (\"fast\" or \"slow\")"},
+    {"simulation.driver", Rule::kString, "the H-bridge chip (\"l293d\" or \"tb6612\")"},
+    {"simulation.driver_on_resistance_ohm", Rule::kNonNegative, "an on-resistance"},
     {"simulation.inductance_H", Rule::kNonNegative, "an inductance"},
     {"simulation.driver_drop_V", Rule::kNonNegative, "a voltage drop"},
     {"simulation.diode_drop_V", Rule::kNonNegative, "a voltage drop"},

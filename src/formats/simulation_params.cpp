@@ -27,6 +27,22 @@ SimulationParams simulation_params(const ParamSet& p) {
     }
     s.drive.slow_decay = *v == "slow";
   }
+  if (auto v = p.optional_string("simulation.driver")) {
+    if (*v != "l293d" && *v != "tb6612") {
+      throw bad("simulation.driver", "\"" + *v + "\"", "must be \"l293d\" or \"tb6612\"");
+    }
+    s.drive.chip = *v == "tb6612" ? BridgeChip::kTb6612 : BridgeChip::kL293d;
+  }
+  if (s.drive.chip == BridgeChip::kTb6612) {
+    // Its PWM-low is a short brake: slow decay is what the chip does.
+    if (p.optional_string("simulation.pwm_decay").value_or("slow") != "slow") {
+      throw bad("simulation.pwm_decay", "\"fast\"",
+                "the TB6612FNG (simulation.driver) decays slowly, through its short brake");
+    }
+    s.drive.slow_decay = true;
+    s.drive.on_resistance_ohm = 0.5;  // data sheet: upper + lower, typical
+  }
+  number("simulation.driver_on_resistance_ohm", s.drive.on_resistance_ohm);
   number("simulation.inductance_H", s.drive.inductance_H);
   number("simulation.driver_drop_V", s.drive.driver_drop_V);
   number("simulation.diode_drop_V", s.drive.diode_drop_V);
