@@ -4,8 +4,10 @@
 # board from src/onboard/ (the one source; firmware_logger/ links to them for
 # Arduino IDE users, checked by tests/firmware_sources_test.cpp).
 #
-# Sets BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud) and
-# BORAM_FIRMWARE_LOGGER_328P_ELF (ATmega328P) for tests/.
+# Sets BORAM_FIRMWARE_LOGGER_ELF (ATmega168, 250000 baud),
+# BORAM_FIRMWARE_LOGGER_328P_ELF (ATmega328P) and
+# BORAM_FIRMWARE_LOGGER_TB6612_ELF (ATmega328P, the Uno's TB6612FNG wiring)
+# for tests/.
 if(NOT BORAM_ARDUINO_FOUND)  # cmake/arduino.cmake
   message(STATUS "firmware: AVR toolchain or Arduino core not found, firmware not built")
   return()
@@ -19,13 +21,15 @@ set(BORAM_FIRMWARE_SOURCES
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_servo.c
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_servo.h
-    ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h)
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_wiring.h)
 
-# boram_logger_firmware(NAME BOARD_TAG BOARD_SUB MCU BAUD FLASH_LIMIT RAM_LIMIT)
-# adds target NAME building ${build}/firmware/NAME/obj/firmware_logger.elf.
+# boram_logger_firmware(NAME BOARD_TAG BOARD_SUB MCU BAUD FLASH_LIMIT RAM_LIMIT [EXTRA_CPPFLAGS])
+# adds target NAME building ${build}/firmware/NAME/obj/firmware_logger.elf;
+# EXTRA_CPPFLAGS e.g. -DBORAM_WIRING_TB6612 (src/onboard/boram_wiring.h).
 function(boram_logger_firmware name board_tag board_sub mcu baud flash_limit ram_limit)
   boram_arduino_sketch(${name} firmware_logger "${board_tag}" "${board_sub}" ${mcu}
-                       "-DBORAM_BAUD=${baud}UL" ${flash_limit} ${ram_limit}
+                       "-DBORAM_BAUD=${baud}UL ${ARGN}" ${flash_limit} ${ram_limit}
                        SOURCES ${BORAM_FIRMWARE_SOURCES})
   set_property(GLOBAL APPEND PROPERTY BORAM_FIRMWARE_TARGETS ${name})
 endfunction()
@@ -36,6 +40,11 @@ boram_logger_firmware(firmware_logger_atmega328p uno "" atmega328p 250000 30720 
 set(BORAM_FIRMWARE_LOGGER_ELF ${CMAKE_BINARY_DIR}/firmware/firmware_logger_atmega168/obj/firmware_logger.elf)
 set(BORAM_FIRMWARE_LOGGER_328P_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_logger_atmega328p/obj/firmware_logger.elf)
+# The Uno with a TB6612FNG (src/onboard/boram_wiring.h).
+boram_logger_firmware(firmware_logger_tb6612_atmega328p uno "" atmega328p 250000 30720 1536
+                      -DBORAM_WIRING_TB6612)
+set(BORAM_FIRMWARE_LOGGER_TB6612_ELF
+    ${CMAKE_BINARY_DIR}/firmware/firmware_logger_tb6612_atmega328p/obj/firmware_logger.elf)
 # The baud-rate variants the benchmark runs.
 boram_logger_firmware(firmware_logger_atmega168_115200 diecimila atmega168 atmega168 115200 14336 768)
 boram_logger_firmware(firmware_logger_atmega168_1000000 diecimila atmega168 atmega168 1000000 14336 768)

@@ -8,8 +8,11 @@
 # Targets: firmware_balance_atmega168 (the robot's) and
 # firmware_balance_scenario_atmega168 and _atmega328p (balance from the first
 # step and make the paper's section 10 reference step themselves, for
-# simavr). Sets BORAM_FIRMWARE_BALANCE_ELF, BORAM_FIRMWARE_BALANCE_SCENARIO_ELF
-# and BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF for tests/.
+# simavr), and firmware_balance_scenario_tb6612_atmega328p (the same on the
+# Uno's TB6612FNG wiring, src/onboard/boram_wiring.h). Sets
+# BORAM_FIRMWARE_BALANCE_ELF, BORAM_FIRMWARE_BALANCE_SCENARIO_ELF,
+# BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF and
+# BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_ELF for tests/.
 set(BORAM_BALANCE_PARAMS
     "${PROJECT_SOURCE_DIR}/datasets/boram-paper/robot.toml;${PROJECT_SOURCE_DIR}/datasets/boram-paper/filter.toml"
     CACHE STRING "Parameter files the committed gains header must be current for (;-separated)")
@@ -31,7 +34,8 @@ set(BORAM_BALANCE_SOURCES
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_protocol.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.c
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.h
-    ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h)
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_wiring.h)
 
 # boram_balance_firmware(NAME MCU EXTRA_CPPFLAGS) adds target NAME building
 # ${build}/firmware/NAME/obj/firmware_balance.elf for the ATmega168 (the
@@ -65,3 +69,7 @@ set(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega168/obj/firmware_balance.elf)
 set(BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega328p/obj/firmware_balance.elf)
+boram_balance_firmware(firmware_balance_scenario_tb6612_atmega328p atmega328p
+                       "${BORAM_BALANCE_SCENARIO_FLAGS} -DBORAM_WIRING_TB6612")
+set(BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_ELF
+    ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_tb6612_atmega328p/obj/firmware_balance.elf)

@@ -99,19 +99,22 @@ static const char kFirmwareName[] PROGMEM = "boram-balance 1";
 // logging firmware).
 
 // ---- ADC: A0..A3 converted in turn by the ADC interrupt -----------------------
+// adc_value[i] holds input kAdcMux[i] (boram_wiring.h's channels).
+static const uint8_t kAdcMux[4] = {BORAM_ADC_REFERENCE, BORAM_ADC_ACCEL_X, BORAM_ADC_ACCEL_Y,
+                                   BORAM_ADC_GYRO};
 static volatile uint16_t adc_value[4];
 static volatile uint8_t adc_channel;
 
 ISR(ADC_vect) {
   adc_value[adc_channel] = ADC;
   adc_channel = (uint8_t)((adc_channel + 1) & 3);
-  ADMUX = (uint8_t)((1 << REFS0) | adc_channel);  // AVcc reference
+  ADMUX = (uint8_t)((1 << REFS0) | kAdcMux[adc_channel]);  // AVcc reference
   ADCSRA |= (uint8_t)(1 << ADSC);
 }
 
 static void adc_init(void) {
   adc_channel = 0;
-  ADMUX = (uint8_t)(1 << REFS0);
+  ADMUX = (uint8_t)((1 << REFS0) | kAdcMux[0]);
   ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | 7);  // 125 kHz ADC clock
 }
 
@@ -368,9 +371,9 @@ void loop() {
   read_host();
   if (tick_ready) {
     uint16_t start = TCNT1;
-    PORTB |= (uint8_t)(1 << 5);
+    BOARD_DEBUG_HIGH();
     control_step();
-    PORTB &= (uint8_t) ~(1 << 5);
+    BOARD_DEBUG_LOW();
     uint16_t end = TCNT1;
     uint32_t cycles = (uint32_t)(uint16_t)(end - start) * T1_PRESCALE;
     step_cycles = (uint16_t)(cycles > 65535UL ? 65535UL : cycles);

@@ -53,23 +53,26 @@ static const char kFirmwareName[] = "boram-logger 1.0";
 // balancing firmware).
 
 // ---- ADC: A1, A2, A3 (or A5) converted in turn by the ADC interrupt ---------
+// (the channels of boram_wiring.h)
 static volatile uint16_t adc_value[3];
 static volatile uint8_t adc_channel;
 // The third input: A3 (gyro), or A5 (the back-emf divider, BP_OPT_EMF_A5).
-static volatile uint8_t adc_third_mux = 3;
+static volatile uint8_t adc_third_mux = BORAM_ADC_GYRO;
 
 ISR(ADC_vect) {
   uint16_t v = ADC;
   adc_value[adc_channel] = v;
   adc_channel = (uint8_t)(adc_channel == 2 ? 0 : adc_channel + 1);
-  const uint8_t mux = adc_channel == 2 ? adc_third_mux : (uint8_t)(adc_channel + 1);
+  const uint8_t mux = adc_channel == 2   ? adc_third_mux
+                      : adc_channel == 0 ? (uint8_t)BORAM_ADC_ACCEL_X
+                                         : (uint8_t)BORAM_ADC_ACCEL_Y;
   ADMUX = (uint8_t)((1 << REFS0) | mux);  // AVcc reference
   ADCSRA |= (uint8_t)(1 << ADSC);
 }
 
 static void adc_init(void) {
   adc_channel = 0;
-  ADMUX = (uint8_t)((1 << REFS0) | 1);
+  ADMUX = (uint8_t)((1 << REFS0) | BORAM_ADC_ACCEL_X);
   // Prescaler 128: 125 kHz ADC clock, 104 us a conversion.
   ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | 7);
 }
@@ -180,7 +183,7 @@ static uint8_t schedule_advance(void) {
 
 // The sample tick (Timer1 compare match A, CTC).
 ISR(TIMER1_COMPA_vect) {
-  PORTB |= (uint8_t)(1 << 5);
+  BOARD_DEBUG_HIGH();
   if (running) {
     uint32_t t = tick_count;
     if (pending_full) count_skip();  // the previous sample never left
@@ -225,7 +228,7 @@ ISR(TIMER1_COMPA_vect) {
     cli();
     if (running) TIMSK1 = (uint8_t)(1 << OCIE1A);  // stop_run leaves it masked
   }
-  PORTB &= (uint8_t) ~(1 << 5);
+  BOARD_DEBUG_LOW();
 }
 
 // ---- Frames out -------------------------------------------------------------
@@ -365,7 +368,7 @@ static void start_run(void) {
   motors_off();
   // The ADC's third input for this run (the conversion under way finishes on
   // the old one: the first samples may hold an A3 reading, within 312 us).
-  adc_third_mux = (uint8_t)((config.options & BP_OPT_EMF_A5) ? 5 : 3);
+  adc_third_mux = (uint8_t)((config.options & BP_OPT_EMF_A5) ? BORAM_ADC_EMF : BORAM_ADC_GYRO);
   /* Drop-weight, IMU and swing runs never drive: the driver stays as
    * motors_off() left it, enables driven low, outputs off. That brakes least:
    * current flows only through the L293D's clamp diodes, once the back-emf

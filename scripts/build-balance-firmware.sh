@@ -73,7 +73,8 @@ cp "$root/firmware_balance/firmware_balance.ino" "$root/src/onboard/boram_kalman
   "$root/src/onboard/boram_kalman.h" "$root/src/onboard/boram_balance.c" \
   "$root/src/onboard/boram_balance.h" "$root/src/onboard/boram_protocol.c" \
   "$root/src/onboard/boram_protocol.h" "$root/src/onboard/boram_frame.c" \
-  "$root/src/onboard/boram_frame.h" "$root/src/onboard/boram_board.h" "$stage/"
+  "$root/src/onboard/boram_frame.h" "$root/src/onboard/boram_board.h" \
+  "$root/src/onboard/boram_wiring.h" "$stage/"
 cp "$header" "$stage/boram_gains.h"
 cppflags="-DDECIMAL_DIG=17 -DBORAM_BAUD=250000UL"
 if ((scenario)); then

@@ -22,14 +22,15 @@ void expect_links_to_src_serial(const std::string& sketch_dir,
 
 TEST(FirmwareSources, LoggerSketchLinksTheSharedCode) {
   expect_links_to_src_serial(
-      "firmware_logger",
-      {"boram_protocol.c", "boram_protocol.h", "boram_servo.c", "boram_servo.h", "boram_board.h"});
+      "firmware_logger", {"boram_protocol.c", "boram_protocol.h", "boram_servo.c", "boram_servo.h",
+                          "boram_board.h", "boram_wiring.h"});
 }
 
 TEST(FirmwareSources, BalanceSketchLinksTheSharedCode) {
   expect_links_to_src_serial(
-      "firmware_balance", {"boram_kalman.c", "boram_kalman.h", "boram_balance.c", "boram_balance.h",
-                           "boram_protocol.c", "boram_protocol.h", "boram_board.h"});
+      "firmware_balance",
+      {"boram_kalman.c", "boram_kalman.h", "boram_balance.c", "boram_balance.h", "boram_protocol.c",
+       "boram_protocol.h", "boram_board.h", "boram_wiring.h"});
 }
 
 TEST(FirmwareSources, BothSketchesLinkTheFrameLayer) {

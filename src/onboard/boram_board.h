@@ -1,14 +1,10 @@
 /* The BoRam board as both firmwares drive it (firmware_logger.ino and
- * firmware_balance.ino include this once each; AVR only): the wiring of the
- * paper's Tables 6 and 7, the UART's interrupt-driven rings, x4 quadrature
- * decoding of both encoders, and the two motors through Timer0
- * phase-correct PWM and the L293D.
- *
- *   D2  INT0  ENCODER_2A (right)     D10 PB2  ENCODER_2B (PCINT2)
- *   D3  INT1  ENCODER_1A (left)      D11 PB3  ENCODER_1B (PCINT3)
- *   D5  OC0B  L293D 1,2EN (motor 1 = left PWM)    D4 PD4 1A   D9 PB1 2A
- *   D6  OC0A  L293D 3,4EN (motor 2 = right PWM)   D7 PD7 3A   D8 PB0 4A
- *   D13 debug output
+ * firmware_balance.ino include this once each; AVR only): the UART's
+ * interrupt-driven rings, x4 quadrature decoding of both encoders, and the
+ * two motors through Timer0 phase-correct PWM and the driver of the wiring
+ * chosen at build time. Every pin is in boram_wiring.h: the paper's Tables 6
+ * and 7 with an L293D (the default), or an Uno with a TB6612FNG
+ * (-DBORAM_WIRING_TB6612).
  *
  * Timer0 in phase-correct PWM breaks millis()/delay(): neither firmware
  * uses them. The including sketch defines BORAM_BAUD and, before including,
@@ -19,6 +15,31 @@
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <stdint.h>
+
+#include "boram_wiring.h"
+
+/* The wiring's name, in a section of its own that is not loaded into flash:
+ * boram-simrig reads it from the ELF (src/simrig/elf_device.cpp) and refuses
+ * to drive the pins of another wiring. */
+__asm__(
+    ".pushsection .boram.wiring,\"\",@progbits\n"
+    ".asciz \"" BORAM_WIRING_NAME
+    "\"\n"
+    ".popsection\n");
+
+/* One output pin of boram_wiring.h, by its name without _PORT/_BIT: sbi/cbi
+ * on the port (single instructions, so an interrupt cannot tear them). */
+#define BOARD_BIT(pin) (uint8_t)(1u << pin##_BIT)
+#define BOARD_HIGH(pin) (BORAM_PORT(pin##_PORT) |= BOARD_BIT(pin))
+#define BOARD_LOW(pin) (BORAM_PORT(pin##_PORT) &= (uint8_t)~BOARD_BIT(pin))
+#define BOARD_OUTPUT(pin) (BORAM_DDR(pin##_PORT) |= BOARD_BIT(pin))
+#define BOARD_INPUT_PULLUP(pin) \
+  (BORAM_DDR(pin##_PORT) &= (uint8_t)~BOARD_BIT(pin), BORAM_PORT(pin##_PORT) |= BOARD_BIT(pin))
+#define BOARD_READ(pin) ((uint8_t)((BORAM_PIN(pin##_PORT) >> pin##_BIT) & 1u))
+#define BOARD_SET(pin, level) ((level) ? BOARD_HIGH(pin) : BOARD_LOW(pin))
+/* The debug pin (D13 in both wirings). */
+#define BOARD_DEBUG_HIGH() BOARD_HIGH(BORAM_DEBUG)
+#define BOARD_DEBUG_LOW() BOARD_LOW(BORAM_DEBUG)
 
 #ifndef BOARD_TX_SIZE
 #define BOARD_TX_SIZE 128
@@ -78,7 +99,7 @@ ISR(USART_RX_vect) {
 }
 
 /* ---- Encoders: x4 quadrature decoding --------------------------------------
- * Every edge of A (INT0/INT1) and of B (pin change on PB2/PB3) counts one.
+ * Every edge of A (INT0/INT1) and of B (pin change on port B) counts one.
  * Channel state (A << 1) | B runs 0, 2, 3, 1 forwards (A leads B), which is
  * the direction positive duty turns the wheel. */
 static volatile int16_t enc_left, enc_right;
@@ -90,11 +111,11 @@ static int8_t quadrature_step(uint8_t from, uint8_t to) {
   return kStep[(from << 2) | to];
 }
 
-static inline uint8_t left_channels(void) { /* 1A on D3 (PD3), 1B on D11 (PB3) */
-  return (uint8_t)((((PIND >> 3) & 1) << 1) | ((PINB >> 3) & 1));
+static inline uint8_t left_channels(void) { /* 1A, 1B */
+  return (uint8_t)((BOARD_READ(BORAM_ENC_LEFT_A) << 1) | BOARD_READ(BORAM_ENC_LEFT_B));
 }
-static inline uint8_t right_channels(void) { /* 2A on D2 (PD2), 2B on D10 (PB2) */
-  return (uint8_t)((((PIND >> 2) & 1) << 1) | ((PINB >> 2) & 1));
+static inline uint8_t right_channels(void) { /* 2A, 2B */
+  return (uint8_t)((BOARD_READ(BORAM_ENC_RIGHT_A) << 1) | BOARD_READ(BORAM_ENC_RIGHT_B));
 }
 
 static void update_left(void) {
@@ -121,34 +142,62 @@ static void update_right(void) {
 
 ISR(INT1_vect) { update_left(); }
 ISR(INT0_vect) { update_right(); }
-ISR(PCINT0_vect) { /* a B channel changed (PB2 or PB3) */
+ISR(PCINT0_vect) { /* a B channel changed */
   update_left();
   update_right();
 }
 
 /* Inputs with pull-ups, the present state taken, both edges of A and any
  * change of B interrupting. Call with interrupts off. */
+/* The vectors above are INT1 (left A), INT0 (right A) and port B's pin
+ * change (both B): boram_wiring.h must put the channels there. */
+#if BORAM_ENC_LEFT_A_BIT != 3 || BORAM_ENC_RIGHT_A_BIT != 2
+#error "boram_wiring.h: the encoders' A channels must be on INT1 (PD3, left) and INT0 (PD2, right)"
+#endif
+#define BOARD_PORT_IS_B_B 1
+#define BOARD_IS_PORT_B(letter) BORAM_WIRING_CAT(BOARD_PORT_IS_B_, letter)
+#if !BOARD_IS_PORT_B(BORAM_ENC_LEFT_B_PORT) || !BOARD_IS_PORT_B(BORAM_ENC_RIGHT_B_PORT)
+#error "boram_wiring.h: the encoders' B channels must be on port B (PCINT0_vect)"
+#endif
+
+/* Inputs with pull-ups, the present state taken, both edges of A and any
+ * change of B interrupting. Call with interrupts off. */
 static void encoders_init(void) {
-  DDRD &= (uint8_t) ~((1 << 2) | (1 << 3));
-  DDRB &= (uint8_t) ~((1 << 2) | (1 << 3));
-  PORTD |= (uint8_t)((1 << 2) | (1 << 3));
-  PORTB |= (uint8_t)((1 << 2) | (1 << 3));
+  BOARD_INPUT_PULLUP(BORAM_ENC_LEFT_A);
+  BOARD_INPUT_PULLUP(BORAM_ENC_LEFT_B);
+  BOARD_INPUT_PULLUP(BORAM_ENC_RIGHT_A);
+  BOARD_INPUT_PULLUP(BORAM_ENC_RIGHT_B);
   enc_state_left = left_channels();
   enc_state_right = right_channels();
   EICRA = (uint8_t)((1 << ISC10) | (1 << ISC00)); /* any edge on INT0, INT1 */
   EIFR = (uint8_t)((1 << INTF0) | (1 << INTF1));
   EIMSK = (uint8_t)((1 << INT0) | (1 << INT1));
-  PCMSK0 = (uint8_t)((1 << PCINT2) | (1 << PCINT3));
+  /* PCINT0..7 are PB0..PB7. */
+  PCMSK0 = (uint8_t)(BOARD_BIT(BORAM_ENC_LEFT_B) | BOARD_BIT(BORAM_ENC_RIGHT_B));
   PCIFR = (uint8_t)(1 << PCIF0);
   PCICR = (uint8_t)(1 << PCIE0);
 }
 
-/* ---- Motors: Timer0 phase-correct PWM and the L293D direction pins --------- */
+/* ---- Motors: Timer0 phase-correct PWM and the driver's input pins --------- */
 static void motor_pins_init(void) {
-  DDRD |= (uint8_t)((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7)); /* D4 D5 D6 D7 */
-  DDRB |= (uint8_t)((1 << 0) | (1 << 1) | (1 << 5));            /* D8 D9 D13 */
-  PORTD &= (uint8_t) ~((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
-  PORTB &= (uint8_t) ~((1 << 0) | (1 << 1) | (1 << 5));
+  BOARD_LOW(BORAM_LEFT_PWM);
+  BOARD_LOW(BORAM_RIGHT_PWM);
+  BOARD_LOW(BORAM_LEFT_IN1);
+  BOARD_LOW(BORAM_LEFT_IN2);
+  BOARD_LOW(BORAM_RIGHT_IN1);
+  BOARD_LOW(BORAM_RIGHT_IN2);
+  BOARD_LOW(BORAM_DEBUG);
+  BOARD_OUTPUT(BORAM_LEFT_PWM);
+  BOARD_OUTPUT(BORAM_RIGHT_PWM);
+  BOARD_OUTPUT(BORAM_LEFT_IN1);
+  BOARD_OUTPUT(BORAM_LEFT_IN2);
+  BOARD_OUTPUT(BORAM_RIGHT_IN1);
+  BOARD_OUTPUT(BORAM_RIGHT_IN2);
+  BOARD_OUTPUT(BORAM_DEBUG);
+#ifdef BORAM_DRIVER_TB6612
+  BOARD_LOW(BORAM_STBY); /* standby until the first duty */
+  BOARD_OUTPUT(BORAM_STBY);
+#endif
 }
 
 /* Prescaler 1 (31.37 kHz) or, with `slow`, 8 (3.92 kHz). */
@@ -161,32 +210,48 @@ static void pwm_start(uint8_t slow) {
   TCCR0B = (uint8_t)(slow ? (1 << CS01) : (1 << CS00));
 }
 
-/* Disconnects the PWM and drives every driver input low: the L293D outputs go
- * to high impedance and the motors coast. */
+/* Disconnects the PWM and drives every driver input low. The L293D's outputs
+ * go to high impedance (enables low); the TB6612's STBY low turns all its
+ * outputs off. Either way the motors coast: current flows only through the
+ * clamp (L293D) or body (TB6612) diodes once the back-emf exceeds the supply. */
 static void motors_off(void) {
   TCCR0A = 0;
   OCR0A = 0;
   OCR0B = 0;
-  PORTD &= (uint8_t) ~((1 << 4) | (1 << 5) | (1 << 6) | (1 << 7));
-  PORTB &= (uint8_t) ~((1 << 0) | (1 << 1));
+  BOARD_LOW(BORAM_LEFT_PWM);
+  BOARD_LOW(BORAM_RIGHT_PWM);
+  BOARD_LOW(BORAM_LEFT_IN1);
+  BOARD_LOW(BORAM_LEFT_IN2);
+  BOARD_LOW(BORAM_RIGHT_IN1);
+  BOARD_LOW(BORAM_RIGHT_IN2);
+#ifdef BORAM_DRIVER_TB6612
+  BOARD_LOW(BORAM_STBY);
+#endif
 }
 
-/* Signed duty -255..255 on motor 1 (left: EN D5/OC0B, 1A D4, 2A D9) and
- * motor 2 (right: EN D6/OC0A, 3A D7, 4A D8), the PWM running. Zero brakes:
- * enable on, both inputs low, the motor short-circuited through the L293D
- * (v = 0). */
+/* Signed duty -255..255 on the left motor (PWM on OC0B) and the right (OC0A),
+ * the PWM running; IN1 high drives forwards, IN2 high backwards. Zero brakes,
+ * the motor short-circuited (v = 0):
+ * - L293D: enable on, both inputs low, both outputs sinking. The PWM's
+ *   off-time turns both outputs off (fast decay through the clamp diodes).
+ * - TB6612: both inputs high (short brake), STBY high. The PWM's off-time is
+ *   a short brake too (slow decay through the low-side MOSFETs); both inputs
+ *   low would be its stop (outputs off, coast), which set_duty never uses. */
 static void set_duty(int16_t left, int16_t right) {
-  uint8_t d = PORTD, b = PORTB;
-  d &= (uint8_t) ~((1 << 4) | (1 << 7));
-  b &= (uint8_t) ~((1 << 0) | (1 << 1));
-  if (left > 0) d |= (uint8_t)(1 << 4);
-  if (left < 0) b |= (uint8_t)(1 << 1);
-  if (right > 0) d |= (uint8_t)(1 << 7);
-  if (right < 0) b |= (uint8_t)(1 << 0);
+#ifdef BORAM_DRIVER_TB6612
+  const uint8_t brake = 1;
+#else
+  const uint8_t brake = 0;
+#endif
+  BOARD_SET(BORAM_LEFT_IN1, left > 0 || (left == 0 && brake));
+  BOARD_SET(BORAM_LEFT_IN2, left < 0 || (left == 0 && brake));
+  BOARD_SET(BORAM_RIGHT_IN1, right > 0 || (right == 0 && brake));
+  BOARD_SET(BORAM_RIGHT_IN2, right < 0 || (right == 0 && brake));
   OCR0B = (uint8_t)(left == 0 ? 255 : (left < 0 ? -left : left));
   OCR0A = (uint8_t)(right == 0 ? 255 : (right < 0 ? -right : right));
-  PORTD = d;
-  PORTB = b;
+#ifdef BORAM_DRIVER_TB6612
+  BOARD_HIGH(BORAM_STBY);
+#endif
 }
 
 #endif /* BORAM_BOARD_H */

@@ -24,18 +24,61 @@ extern "C" {
 }
 
 #include "core/error.hpp"
+#include "onboard/boram_wiring.h"
 #include "simrig/elf_device.hpp"
 
 namespace boram::simrig {
 namespace {
 
 // ATmega168/328P data-space addresses.
-constexpr int kPinB = 0x23, kPortB = 0x25, kPortD = 0x2B;
+constexpr int kPortB = 0x25, kPortC = 0x28, kPortD = 0x2B;
 constexpr int kTccr0A = 0x44, kTccr0B = 0x45, kOcr0A = 0x47, kOcr0B = 0x48;
 constexpr int kUcsr0A = 0xC0, kUbrr0L = 0xC4, kUbrr0H = 0xC5;
-// Encoder pins: {port, bit} of A and B for the left and right wheels.
-constexpr char kEncPort[2][2] = {{'D', 'B'}, {'D', 'B'}};
-constexpr int kEncBit[2][2] = {{3, 3}, {2, 2}};
+
+// The pins of src/onboard/boram_wiring.h, the firmware's own table.
+#define RIG_STR_(x) #x
+#define RIG_STR(x) RIG_STR_(x)
+struct Pin {
+  char port;
+  int bit;
+};
+#define RIG_PIN(name) \
+  Pin { RIG_STR(name##_PORT)[0], name##_BIT }
+
+constexpr int port_address(char port) {
+  return port == 'B' ? kPortB : port == 'C' ? kPortC : kPortD;
+}
+
+// Encoder pins: A and B for the left and right wheels.
+constexpr Pin kEnc[2][2] = {{RIG_PIN(BORAM_ENC_LEFT_A), RIG_PIN(BORAM_ENC_LEFT_B)},
+                            {RIG_PIN(BORAM_ENC_RIGHT_A), RIG_PIN(BORAM_ENC_RIGHT_B)}};
+constexpr Pin kDebug = RIG_PIN(BORAM_DEBUG);
+
+// The encoder pins on `port`: the rig drives them as external inputs.
+constexpr std::uint8_t encoder_mask(char port) {
+  std::uint8_t m = 0;
+  for (const auto& wheel : kEnc) {
+    for (const Pin& p : wheel) {
+      if (p.port == port) m = static_cast<std::uint8_t>(m | (1u << p.bit));
+    }
+  }
+  return m;
+}
+
+// Each wiring's direction pins (left, right) and the TB6612's STBY.
+struct WiringPins {
+  bool tb6612;
+  Pin in1[2], in2[2];
+  Pin stby;
+};
+const WiringPins kL293d{false,
+                        {RIG_PIN(BORAM_L293D_LEFT_IN1), RIG_PIN(BORAM_L293D_RIGHT_IN1)},
+                        {RIG_PIN(BORAM_L293D_LEFT_IN2), RIG_PIN(BORAM_L293D_RIGHT_IN2)},
+                        {'B', -1}};
+const WiringPins kTb6612{true,
+                         {RIG_PIN(BORAM_TB6612_LEFT_IN1), RIG_PIN(BORAM_TB6612_RIGHT_IN1)},
+                         {RIG_PIN(BORAM_TB6612_LEFT_IN2), RIG_PIN(BORAM_TB6612_RIGHT_IN2)},
+                         RIG_PIN(BORAM_TB6612_STBY)};
 
 }  // namespace
 
@@ -84,10 +127,11 @@ void check_elf(const std::string& path) {
 }
 }  // namespace
 
-AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu) {
+AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu, const std::string& wiring) {
   avr_global_logger_set(&quiet_logger);
   check_elf(elf_path);
   mcu_ = choose_mcu(elf_path, mcu);
+  wiring_ = choose_wiring(elf_path, wiring);
   elf_firmware_t firmware;
   std::memset(&firmware, 0, sizeof firmware);
   if (elf_read_firmware(elf_path.c_str(), &firmware) != 0) {
@@ -122,7 +166,7 @@ AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu) {
                           &AvrRig::on_xon, this);
   avr_irq_register_notify(avr_io_getirq(avr_, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF),
                           &AvrRig::on_xoff, this);
-  avr_irq_register_notify(avr_io_getirq(avr_, AVR_IOCTL_IOPORT_GETIRQ('B'), 5),
+  avr_irq_register_notify(avr_io_getirq(avr_, AVR_IOCTL_IOPORT_GETIRQ(kDebug.port), kDebug.bit),
                           &AvrRig::on_debug_pin, this);
   // TIMER1_COMPA is vector 11 on the ATmega168/328P: its 'pending' IRQ rises
   // at the compare match, its 'running' IRQ spans the interrupt routine.
@@ -321,8 +365,8 @@ void AvrRig::apply(const Event& e) {
   encoder_[e.wheel] = {e.a, e.b};
   const bool level[2] = {e.a, e.b};
   for (int ch = 0; ch < 2; ++ch) {
-    const char port = kEncPort[e.wheel][ch];
-    const int bit = kEncBit[e.wheel][ch];
+    const char port = kEnc[e.wheel][ch].port;
+    const int bit = kEnc[e.wheel][ch].bit;
     std::uint8_t& external = port == 'B' ? external_b_ : external_d_;
     external =
         static_cast<std::uint8_t>(level[ch] ? (external | (1u << bit)) : (external & ~(1u << bit)));
@@ -331,8 +375,8 @@ void AvrRig::apply(const Event& e) {
     avr_ioport_external_t ext;
     std::memset(&ext, 0, sizeof ext);
     ext.name = static_cast<unsigned long>(port) & 0x7f;
-    ext.mask = port == 'B' ? 0x0c : 0x0c;
-    ext.value = external & 0x0c;
+    ext.mask = encoder_mask(port);
+    ext.value = external & ext.mask;
     avr_ioctl(avr_, AVR_IOCTL_IOPORT_SET_EXTERNAL(port), &ext);
     avr_raise_irq(avr_io_getirq(avr_, AVR_IOCTL_IOPORT_GETIRQ(port), bit), level[ch] ? 1 : 0);
   }
@@ -353,7 +397,7 @@ void AvrRig::set_adc_counts(int channel, int counts) {
 BoardDrive AvrRig::drive() const {
   BoardDrive d;
   const std::uint8_t tccr0a = avr_->data[kTccr0A], tccr0b = avr_->data[kTccr0B];
-  const std::uint8_t portb = avr_->data[kPortB], portd = avr_->data[kPortD];
+  const std::uint8_t portd = avr_->data[kPortD];
   const int cs = tccr0b & 0x07;
   const bool phase_correct = (tccr0a & 0x03) == 0x01;
   if (cs == 1) d.pwm_hz = kFcpuHz / (phase_correct ? 510.0 : 256.0);
@@ -364,19 +408,31 @@ BoardDrive AvrRig::drive() const {
     if ((tccr0a & (1u << com_bit)) != 0 && cs != 0) return avr_->data[ocr] / 255.0;
     return (portd & (1u << port_bit)) != 0 ? 1.0 : 0.0;
   };
-  const double en[2] = {enable(5, kOcr0B, 5), enable(7, kOcr0A, 6)};
-  const bool in1[2] = {(portd & (1u << 4)) != 0, (portd & (1u << 7)) != 0};
-  const bool in2[2] = {(portb & (1u << 1)) != 0, (portb & (1u << 0)) != 0};
+  const double en[2] = {enable(5, kOcr0B, BORAM_LEFT_PWM_BIT),
+                        enable(7, kOcr0A, BORAM_RIGHT_PWM_BIT)};
+  const WiringPins& w = wiring_ == BORAM_TB6612_NAME ? kTb6612 : kL293d;
+  auto high = [&](const Pin& p) { return (avr_->data[port_address(p.port)] & (1u << p.bit)) != 0; };
   for (int m = 0; m < 2; ++m) {
-    if (en[m] <= 0) {
-      d.motor[m] = {0.0, true};
-    } else if (in1[m] == in2[m]) {
+    const bool in1 = high(w.in1[m]), in2 = high(w.in2[m]);
+    if (w.tb6612) {
+      // The TB6612FNG's truth table: STBY low, or IN1 = IN2 = L, outputs off;
+      // IN1 = IN2 = H short brake; IN1 != IN2 drives while PWM is high and
+      // short-brakes while it is low (slow decay, the plant's BridgeChip).
+      if (!high(w.stby) || (!in1 && !in2)) {
+        d.motor[m] = {0.0, true};
+      } else if (in1 == in2 || en[m] <= 0) {
+        d.motor[m] = {0.0, false};
+      } else {
+        d.motor[m] = {in1 ? en[m] : -en[m], false};
+      }
+    } else if (en[m] <= 0) {
+      d.motor[m] = {0.0, true};  // L293D enable low: outputs off
+    } else if (in1 == in2) {
       d.motor[m] = {0.0, false};  // brake: both outputs at the same level
     } else {
-      d.motor[m] = {in1[m] ? en[m] : -en[m], false};
+      d.motor[m] = {in1 ? en[m] : -en[m], false};
     }
   }
-  (void)kPinB;
   return d;
 }
 

@@ -1,13 +1,16 @@
-// The logging (or any) firmware ELF running in simavr as an ATmega168 at
-// 16 MHz, wired as in the BoRam paper's Tables 6 and 7: what the outside
-// world sees of the board. Used by boram-simrig (with the plant) and by the
-// firmware tests (which drive the pins themselves).
+// The logging (or any) firmware ELF running in simavr as an ATmega168 or
+// ATmega328P at 16 MHz, wired as the ELF says (src/onboard/boram_wiring.h:
+// the BoRam paper's Tables 6 and 7 with an L293D, or an Uno with a
+// TB6612FNG): what the outside world sees of the board. Used by boram-simrig
+// (with the plant) and by the firmware tests (which drive the pins
+// themselves).
 //
-// Pins: encoders 1A D3 (PD3), 1B D11 (PB3) for the left wheel, 2A D2 (PD2),
-// 2B D10 (PB2) for the right; L293D enables D5 (OC0B, left) and D6 (OC0A,
-// right), inputs D4/D9 (left) and D7/D8 (right); ADC A0-A3 (the IMU) and A5 (the
-// back-emf divider of a drop-weight run) in millivolts;
-// D13 is the firmware's debug pin (high while its sampling interrupt runs).
+// Pins (both wirings): encoders 1A D3 (PD3), 1B D11 (PB3) for the left wheel,
+// 2A D2 (PD2), 2B D10 (PB2) for the right; PWM D5 (OC0B, left) and D6 (OC0A,
+// right); the direction pins (and the TB6612's STBY) of boram_wiring.h; ADC
+// A0-A3 (the IMU) and A5 (the back-emf divider of a drop-weight run) in
+// millivolts; D13 is the firmware's debug pin (high while its sampling
+// interrupt runs).
 #pragma once
 
 #include <array>
@@ -24,11 +27,14 @@ namespace boram::simrig {
 
 inline constexpr std::uint32_t kFcpuHz = 16000000;
 
-// One motor as the L293D drives it, read from the Timer0 compare registers
+// One motor as its driver drives it, read from the Timer0 compare registers
 // and the port pins (simavr does not model Timer0's phase-correct PWM).
+// L293D: duty is the enable's; enable held low = coast. TB6612: duty is
+// PWMx's while IN1 != IN2 (its off-time a short brake); IN1 = IN2 = high, or
+// PWM held low, brakes (duty 0); IN1 = IN2 = low or STBY low = coast.
 struct MotorDrive {
-  double duty = 0;    // signed, [-1, 1]: enable duty with the inputs' direction
-  bool coast = true;  // enable held low: outputs off
+  double duty = 0;    // signed, [-1, 1]: PWM duty with the inputs' direction
+  bool coast = true;  // outputs off
 };
 
 struct BoardDrive {
@@ -41,12 +47,16 @@ class AvrRig {
   // Loads the ELF on the MCU it is built for (simrig/elf_device.hpp), or on
   // `mcu` when given and the ELF agrees; throws boram::Error naming it when
   // it cannot.
-  explicit AvrRig(const std::string& elf_path, const std::string& mcu = "");
+  // Likewise the wiring (simrig/elf_device.hpp choose_wiring): `wiring` when
+  // given must be the ELF's.
+  explicit AvrRig(const std::string& elf_path, const std::string& mcu = "",
+                  const std::string& wiring = "");
   ~AvrRig();
   AvrRig(const AvrRig&) = delete;
   AvrRig& operator=(const AvrRig&) = delete;
 
   const std::string& mcu() const { return mcu_; }
+  const std::string& wiring() const { return wiring_; }  // "l293d" or "tb6612"
   std::uint64_t cycle() const;
   // Runs instructions until the cycle counter reaches `cycle`. Throws
   // boram::Error if the firmware crashes or stops.
@@ -119,7 +129,7 @@ class AvrRig {
   void feed_uart();
   void fix_uart_timing();
 
-  std::string mcu_;
+  std::string mcu_, wiring_;
   avr_t* avr_ = nullptr;
   std::deque<Event> events_;
   std::deque<std::uint8_t> uart_out_, uart_in_;

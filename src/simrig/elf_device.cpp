@@ -11,6 +11,7 @@
 #include <cstring>
 
 #include "core/error.hpp"
+#include "onboard/boram_wiring.h"
 
 namespace boram::simrig {
 namespace {
@@ -47,7 +48,10 @@ ElfDevice parse_desc(const std::string& path, const std::uint8_t* d, std::size_t
 
 }  // namespace
 
-std::optional<ElfDevice> read_elf_device(const std::string& elf_path) {
+namespace {
+// The bytes of the section `wanted`, nullopt when the ELF has none.
+std::optional<std::vector<std::uint8_t>> read_section(const std::string& elf_path,
+                                                      const char* wanted) {
   if (elf_version(EV_CURRENT) == EV_NONE) throw Error("libelf is out of date");
   const int fd = ::open(elf_path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) throw Error(fmt::format("{}: cannot open the firmware file", elf_path));
@@ -68,22 +72,73 @@ std::optional<ElfDevice> read_elf_device(const std::string& elf_path) {
     GElf_Shdr shdr;
     if (gelf_getshdr(scn, &shdr) == nullptr) continue;
     const char* name = elf_strptr(elf, names, shdr.sh_name);
-    if (name == nullptr || std::strcmp(name, kNoteSection) != 0) continue;
+    if (name == nullptr || std::strcmp(name, wanted) != 0) continue;
     Elf_Data* data = elf_getdata(scn, nullptr);
-    if (data == nullptr || data->d_buf == nullptr) break;
-    // The section holds one note: name size, descriptor size, type, the
-    // name ("AVR", padded to four bytes), the descriptor.
+    if (data == nullptr || data->d_buf == nullptr) return std::vector<std::uint8_t>{};
     const auto* p = static_cast<const std::uint8_t*>(data->d_buf);
-    const std::size_t n = data->d_size;
-    if (n < 12) break;
-    const std::size_t name_bytes = (u32_at(p) + 3u) & ~std::size_t{3};
-    const std::size_t desc_bytes = u32_at(p + 4);
-    if (12 + name_bytes + desc_bytes > n) {
-      throw Error(fmt::format("{}: its {} note is malformed (sizes)", elf_path, kNoteSection));
-    }
-    return parse_desc(elf_path, p + 12 + name_bytes, desc_bytes);
+    return std::vector<std::uint8_t>(p, p + data->d_size);
   }
   return std::nullopt;
+}
+}  // namespace
+
+std::optional<ElfDevice> read_elf_device(const std::string& elf_path) {
+  const auto bytes = read_section(elf_path, kNoteSection);
+  if (!bytes || bytes->size() < 12) return std::nullopt;
+  // The section holds one note: name size, descriptor size, type, the
+  // name ("AVR", padded to four bytes), the descriptor.
+  const std::uint8_t* p = bytes->data();
+  const std::size_t n = bytes->size();
+  const std::size_t name_bytes = (u32_at(p) + 3u) & ~std::size_t{3};
+  const std::size_t desc_bytes = u32_at(p + 4);
+  if (12 + name_bytes + desc_bytes > n) {
+    throw Error(fmt::format("{}: its {} note is malformed (sizes)", elf_path, kNoteSection));
+  }
+  return parse_desc(elf_path, p + 12 + name_bytes, desc_bytes);
+}
+
+std::optional<std::string> read_elf_wiring(const std::string& elf_path) {
+  const auto bytes = read_section(elf_path, ".boram.wiring");
+  if (!bytes) return std::nullopt;
+  const char* text = reinterpret_cast<const char*>(bytes->data());
+  return std::string(text, strnlen(text, bytes->size()));
+}
+
+const std::vector<std::string>& supported_wirings() {
+  static const std::vector<std::string> wirings{BORAM_L293D_NAME, BORAM_TB6612_NAME};
+  return wirings;
+}
+
+std::string choose_wiring(const std::string& elf_path, const std::string& requested) {
+  const auto& wirings = supported_wirings();
+  auto supported = [&wirings](const std::string& w) {
+    return std::find(wirings.begin(), wirings.end(), w) != wirings.end();
+  };
+  if (!requested.empty() && !supported(requested)) {
+    throw Error(
+        fmt::format("--wiring {}: the rig decodes {} only", requested, fmt::join(wirings, ", ")));
+  }
+  const std::optional<std::string> own = read_elf_wiring(elf_path);
+  if (!own || own->empty()) {
+    if (requested.empty()) {
+      throw Error(fmt::format(
+          "{}: the ELF does not say which wiring it is built for (no .boram.wiring section, "
+          "which src/onboard/boram_board.h writes); give --wiring ({})",
+          elf_path, fmt::join(wirings, " or ")));
+    }
+    return requested;
+  }
+  if (!requested.empty() && requested != *own) {
+    throw Error(
+        fmt::format("{}: built for the {} wiring, not the {} of --wiring; rebuild it with "
+                    "that wiring (src/onboard/boram_wiring.h) or drop --wiring",
+                    elf_path, *own, requested));
+  }
+  if (!supported(*own)) {
+    throw Error(fmt::format("{}: built for the {} wiring; the rig decodes {} only", elf_path, *own,
+                            fmt::join(wirings, ", ")));
+  }
+  return *own;
 }
 
 const std::vector<std::string>& supported_mcus() {

@@ -30,4 +30,18 @@ const std::vector<std::string>& supported_mcus();
 // built for, or an ELF that does not say and no request.
 std::string choose_mcu(const std::string& elf_path, const std::string& requested);
 
+// The wiring a firmware ELF is built for (src/onboard/boram_wiring.h): the
+// name boram_board.h puts in its `.boram.wiring` section, nullopt when the
+// ELF has no such section. Throws boram::Error naming the file when it is not
+// a readable ELF.
+std::optional<std::string> read_elf_wiring(const std::string& elf_path);
+
+// The wirings the rig decodes: "l293d" (the paper's) and "tb6612" (an Uno
+// with a TB6612FNG).
+const std::vector<std::string>& supported_wirings();
+
+// The wiring to decode `elf_path`'s pins with: `requested` (empty: the ELF's
+// own) checked against the ELF's section, as choose_mcu does for the MCU.
+std::string choose_wiring(const std::string& elf_path, const std::string& requested);
+
 }  // namespace boram::simrig

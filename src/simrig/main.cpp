@@ -40,7 +40,8 @@ extern "C" void on_reset_signal(int) { g_reset = true; }
 
 struct Options {
   std::string firmware;
-  std::string mcu;  // empty: the ELF's own (simrig/elf_device.hpp)
+  std::string mcu;     // empty: the ELF's own (simrig/elf_device.hpp)
+  std::string wiring;  // empty: the ELF's own (src/onboard/boram_wiring.h)
   std::vector<std::string> plant;
   std::string pty;
   std::string apparatus = "free";
@@ -200,6 +201,7 @@ int run(const Options& o) {
   boram::simrig::RigOptions ro;
   ro.seed = o.seed;
   ro.mcu = o.mcu;
+  ro.wiring = o.wiring;
   ro.motor_sign = sim.motor_polarity;
   ro.leads_unplugged = o.motor_leads == "unplugged";
   if (o.apparatus == "free") {
@@ -460,6 +462,11 @@ int main(int argc, char** argv) {
                  "the MCU to run the firmware on: atmega168 | atmega328p (default: the one the "
                  "ELF is built for; a firmware built for another is refused)")
       ->check(CLI::IsMember(boram::simrig::supported_mcus()));
+  app.add_option("--wiring", o.wiring,
+                 "the board's wiring: l293d (the paper's) | tb6612 (an Uno with a TB6612FNG) "
+                 "(default: the one the ELF is built for; a firmware built for another is "
+                 "refused)")
+      ->check(CLI::IsMember(boram::simrig::supported_wirings()));
   app.add_option("--seed", o.seed, "seed of the plant's sensor noise (default 1)");
   app.add_flag("--fast", o.fast,
                "run as fast as possible instead of paced to real time (and wait for the host "

@@ -1,6 +1,10 @@
 #include "simrig/rig.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
+
+#include "core/error.hpp"
 
 namespace boram::simrig {
 namespace {
@@ -9,9 +13,19 @@ constexpr int kTimsk1 = 0x6F;  // Timer1 interrupt mask: set when logging runs
 
 Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParams& sim,
          const RigOptions& options)
-    : board_(elf, options.mcu),
+    : board_(elf, options.mcu, options.wiring),
       plant_(robot, sim, options.apparatus, options.seed),
       options_(options) {
+  // The plant's driver is the one the firmware's pins drive: an L293D plant
+  // under a TB6612 firmware would decay, and drop, as the wrong chip.
+  const bool tb6612 = board_.wiring() == "tb6612";
+  if (tb6612 != (sim.drive.chip == BridgeChip::kTb6612)) {
+    throw Error(fmt::format(
+        "{}: built for the {} wiring, but the plant's driver (simulation.driver) is the {}; "
+        "give a plant file with simulation.driver = \"{}\"",
+        elf, board_.wiring(), tb6612 ? "l293d (the default)" : "tb6612",
+        tb6612 ? "tb6612" : "l293d"));
+  }
   step_cycles_ = static_cast<std::uint64_t>(std::llround(options.step_s * kFcpuHz));
   if (step_cycles_ == 0) step_cycles_ = 1;
   if (options.apparatus.kind == ApparatusKind::kSwing) {

@@ -1,8 +1,8 @@
 // The simulated robot of boram-simrig (docs/firmware.md): the
 // firmware on the simulated board (simrig/avr_rig.hpp) wired to the plant
-// (core/plant.hpp). Each plant step (20 us) reads the L293D drive from the
-// board, advances the plant, and schedules the encoder edges that the step's
-// motion produced at their cycles within the next step; the IMU's ADC inputs
+// (core/plant.hpp). Each plant step (20 us) reads the drive (L293D or
+// TB6612FNG, as the ELF is wired) from the board, advances the plant, and schedules the encoder
+// edges that the step's motion produced at their cycles within the next step; the IMU's ADC inputs
 // follow the plant's sensor model.
 #pragma once
 
@@ -21,6 +21,10 @@ struct RigOptions {
   // The MCU to simulate (simrig/elf_device.hpp); empty: the one the ELF is
   // built for.
   std::string mcu;
+  // The wiring whose pins to decode (simrig/elf_device.hpp choose_wiring);
+  // empty: the one the ELF is built for. The plant's driver
+  // (simulation.driver) must be that wiring's.
+  std::string wiring;
   // Drop weight, swing: let go this long after the firmware starts logging.
   double release_after_s = 1.0;
   // Swing (docs/swing.md): the body held this far from hanging straight
