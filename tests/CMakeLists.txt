@@ -29,7 +29,8 @@ add_dependencies(boram_tests boram)
 # configured with BORAM_REQUIRE_SIMULATED_BOARD, refuses to build at all).
 if(TARGET boram-simrig AND TARGET firmware_logger_atmega168 AND TARGET firmware_balance_atmega168
    AND TARGET firmware_balance_scenario_atmega168 AND TARGET firmware_logger_atmega328p
-   AND TARGET firmware_balance_scenario_atmega328p)
+   AND TARGET firmware_balance_scenario_atmega328p AND TARGET firmware_logger_tb6612_atmega328p
+   AND TARGET firmware_balance_scenario_tb6612_atmega328p)
   target_link_libraries(boram_tests PRIVATE boram_simrig_core)
   target_compile_definitions(
     boram_tests
@@ -38,10 +39,13 @@ if(TARGET boram-simrig AND TARGET firmware_logger_atmega168 AND TARGET firmware_
             BORAM_FIRMWARE_BALANCE_ELF="${BORAM_FIRMWARE_BALANCE_ELF}"
             BORAM_FIRMWARE_BALANCE_SCENARIO_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_ELF}"
             BORAM_FIRMWARE_LOGGER_328P_ELF="${BORAM_FIRMWARE_LOGGER_328P_ELF}"
-            BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF}")
+            BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF}"
+            BORAM_FIRMWARE_LOGGER_TB6612_ELF="${BORAM_FIRMWARE_LOGGER_TB6612_ELF}"
+            BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_ELF}")
   add_dependencies(boram_tests boram-simrig firmware_logger_atmega168 firmware_balance_atmega168
                    firmware_balance_scenario_atmega168 firmware_logger_atmega328p
-                   firmware_balance_scenario_atmega328p)
+                   firmware_balance_scenario_atmega328p firmware_logger_tb6612_atmega328p
+                   firmware_balance_scenario_tb6612_atmega328p)
 else()
   message(STATUS "tests: no simulated board (simavr or the AVR toolchain is missing): the firmware "
                  "and rig tests are left out, SimulatedBoard.IsBuilt says so")
