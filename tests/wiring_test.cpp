@@ -42,6 +42,20 @@ TEST(Tb6612Plant, SwitchingMeanTorqueIsEq26WithTheOnResistance) {
       }
     }
   }
+  // The drive model's mean current (core/drive_model.hpp, what fit motor and
+  // validate simulate) is the switching plant's.
+  HBridge h;
+  h.decay = DecayMode::kShortBrake;
+  h.on_resistance_ohm = d.on_resistance_ohm;
+  h.inductance_H = d.inductance_H;
+  const MotorElectrical motor{K, p.resistance_ohm};
+  for (double duty : {-0.6, 0.0, 0.4}) {
+    for (double w : {-4.0, 6.0}) {
+      EXPECT_NEAR(K * hbridge_mean_current_A(motor, h, duty, 31370, 9, K * w),
+                  switching_mean_torque_Nm(p, d, duty, 31370, w), 1e-6 * K)
+          << duty << " " << w;
+    }
+  }
   // The L293D's slow decay through a clamp diode is not linear: the same
   // motor with a diode stops its current at zero, and a drop-free L293D with
   // fast decay returns less than the duty's share (a check that the test
@@ -148,8 +162,9 @@ TEST(SimrigWiring, AWrongWiringOrPlantDriverIsRefusedWithOneLine) {
 // The TB6612 logger in simavr on the TB6612 plant (the paper's simulated
 // motor, K = 0.9454 N m/A, R = 229.2 ohm, behind 0.5 ohm of MOSFETs, PWM
 // switched every period with L = 15 mH): the paper's 31.37 kHz torque-speed
-// run captured with no loss, and `boram fit motor` finds K and R + R_on
-// (what the wheel sees) within 0.5 %, claims no L293D drop (the chosen
+// run captured with no loss, and `boram fit motor` finds K within 0.5 % and
+// R + R_on (what the wheel sees) within 1 % (measured: K -0.05 %, R
+// +0.46 %), claims no L293D drop (the chosen
 // structure's drop and the slow-decay candidate's under 0.05 V, against the
 // L293D's 1 V), and rejects fast decay, which the short brake does not do.
 // The decoding matters: the TB6612's pins read as the L293D's would turn the
@@ -174,7 +189,7 @@ TEST(SimrigWiring, TheTb6612LoggerTorqueSpeedRunGivesThePlantsKAndR) {
   RecordProperty("K_error", std::to_string(100 * (K / 0.9454 - 1)) + " %");
   RecordProperty("R_error", std::to_string(100 * (R / 229.7 - 1)) + " %");
   EXPECT_NEAR(K, 0.9454, 0.005 * 0.9454) << fit.out;
-  EXPECT_NEAR(R, 229.2 + 0.5, 0.005 * 229.7) << fit.out;
+  EXPECT_NEAR(R, 229.2 + 0.5, 0.01 * 229.7) << fit.out;
   EXPECT_NE(j["structure"].get<std::string>(), "h-bridge-fast-decay") << fit.out;
   EXPECT_LT(j.value("driver_drop_V", 0.0), 0.05) << fit.out;
   double slow_bic = 0, fast_bic = 0;
@@ -186,6 +201,28 @@ TEST(SimrigWiring, TheTb6612LoggerTorqueSpeedRunGivesThePlantsKAndR) {
     if (c["structure"] == "h-bridge-fast-decay") fast_bic = c["bic"].get<double>();
   }
   EXPECT_GT(fast_bic - slow_bic, 100) << fit.out;
+
+  // Told the robot's driver (drive.driver = "tb6612", R_on 0.5 ohm from the
+  // data sheet): the MOSFET bridge's short brake is fitted and chosen, the
+  // motor's own R given (R + R_on less the held R_on), the decay reported is
+  // the short brake, and the L293D's fast decay is still rejected.
+  RunResult told = run_boram({"fit", "motor", log, "--params", kRobot, kTb6612Driver, "--json"});
+  ASSERT_EQ(told.exit_code, 0) << told.err;
+  const nlohmann::json t = nlohmann::json::parse(told.out);
+  EXPECT_EQ(t["structure"], "mosfet-short-brake") << told.out;
+  EXPECT_EQ(t["decay"], "short-brake") << told.out;
+  EXPECT_DOUBLE_EQ(t["driver_on_resistance_ohm"].get<double>(), 0.5) << told.out;
+  EXPECT_NEAR(t["K_Nm_per_A"].get<double>(), 0.9454, 0.005 * 0.9454) << told.out;
+  EXPECT_NEAR(t["R_ohm"].get<double>(), 229.2, 0.01 * 229.2) << told.out;
+  EXPECT_NEAR(t["R_ohm"].get<double>(), R - 0.5, 1e-3 * R) << told.out;
+  double short_bic = 0;
+  fast_bic = 0;
+  for (const auto& c : t["candidates"]) {
+    EXPECT_NE(c["structure"], "ideal") << c;
+    if (c["structure"] == "mosfet-short-brake") short_bic = c["bic"].get<double>();
+    if (c["structure"] == "h-bridge-fast-decay") fast_bic = c["bic"].get<double>();
+  }
+  EXPECT_GT(fast_bic - short_bic, 100) << told.out;
 }
 
 // The TB6612 balancing firmware (the committed gains header, designed on

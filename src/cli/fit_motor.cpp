@@ -140,7 +140,9 @@ int run(const FitMotorOptions& o) {
     request.structures.clear();
     for (const std::string& name : o.structures) {
       bool found = false;
-      for (DriveStructure s : MotorModelOptions{}.structures) {
+      std::vector<DriveStructure> known = MotorModelOptions{}.structures;
+      known.push_back(DriveStructure::kShortBrake);
+      for (DriveStructure s : known) {
         if (to_string(s) == name) {
           request.structures.push_back(s);
           found = true;
@@ -193,6 +195,9 @@ int run(const FitMotorOptions& o) {
       update.values.push_back(
           {std::string("drive_model.") + name + "_stddev", v ? v->stddev : 0.0});
     }
+    // The on-resistance the short-brake structure held (0 for the others).
+    update.values.push_back(
+        {"drive_model.driver_on_resistance_ohm", best.model.drive.on_resistance_ohm});
     if (pair) {
       for (std::size_t w = 0; w < 2; ++w) {
         for (const auto& [key, v] : wheel_values(pair->wheel[w])) {
@@ -218,6 +223,10 @@ int run(const FitMotorOptions& o) {
   if (o.json) {
     nlohmann::json j = structure_json(best);
     j["structure"] = to_string(best.structure);
+    // The off-time's path of the chosen drive ("slow", "fast", "short-brake";
+    // "none" for the paper's ideal drive) and a MOSFET bridge's held R_on.
+    j["decay"] = best.model.drive.ideal ? std::string("none") : to_string(best.model.drive.decay);
+    j["driver_on_resistance_ohm"] = best.model.drive.on_resistance_ohm;
     j["dead_band_duty"] = {{"forward", a.fit.dead_band_duty[0]},
                            {"backward", a.fit.dead_band_duty[1]}};
     j["identifiability"] = {

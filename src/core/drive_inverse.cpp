@@ -22,6 +22,12 @@ DriveInverse drive_inverse(const HBridge& d, double supply_V, double duty_step) 
     if (!(v_on > 0)) {
       throw Error("the driver's drop is not below the supply: the drive delivers no voltage");
     }
+    if (d.decay == DecayMode::kShortBrake) {
+      // A MOSFET bridge: on-time and short brake alike, v_mean = duty V_on
+      // at every speed, the current free to reverse (no dead zone).
+      law.duty_per_volt = 1 / v_on;
+      return law;
+    }
     if (d.inductance_H > 0) {
       // Continuous conduction (core/drive_model.cpp, the CCM mean current):
       // v_mean = duty (V_on + V_off) - V_off, inverted.

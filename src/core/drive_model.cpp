@@ -88,7 +88,15 @@ class OperatingPoint {
       const double clamp = supply_V_ + 2 * d_.diode_drop_V;
       return std::abs(e) > clamp ? (-sign(e) * clamp - e) / R : 0;
     }
-    if (d_.ideal || duty_ == 0) return (duty_ * supply_V_ - e) / R;  // eq. 6; duty 0: the brake
+    if (d_.ideal || duty_ == 0)
+      return (duty_ * supply_V_ - e) / (R + d_.on_resistance_ohm);  // eq. 6; duty 0: the brake
+    if (d_.decay == DecayMode::kShortBrake) {
+      // On-time and short brake are one linear circuit through R + R_on: the
+      // mean current is the mean voltage's, duty (Vs - drop), whatever L (the
+      // inductor's mean voltage is zero), and the current may reverse.
+      return (duty_ * std::max(supply_V_ - hbridge_drop_V(d_, duty_), 0.0) - e) /
+             (R + d_.on_resistance_ohm);
+    }
     return mirror_ * positive(mirror_ * e);
   }
 
@@ -151,7 +159,17 @@ class OperatingPoint {
 
 }  // namespace
 
-std::string to_string(DecayMode m) { return m == DecayMode::kSlow ? "slow" : "fast"; }
+std::string to_string(DecayMode m) {
+  switch (m) {
+    case DecayMode::kSlow:
+      return "slow";
+    case DecayMode::kFast:
+      return "fast";
+    case DecayMode::kShortBrake:
+      return "short-brake";
+  }
+  return "?";
+}
 
 double hbridge_drop_V(const HBridge& d, double direction) {
   return d.driver_drop_V + sign(direction) * d.drop_asymmetry_V / 2;

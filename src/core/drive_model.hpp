@@ -23,6 +23,9 @@ namespace boram {
 enum class DecayMode {
   kSlow,  // off-time: one output stays on, the current recirculates against diode + half the drop
   kFast,  // off-time: both outputs off, the current returns to the supply through two diodes
+  // A MOSFET bridge's (the TB6612FNG's) PWM-low: both low-side switches on, the
+  // motor short-circuited through on_resistance_ohm; the current may reverse.
+  kShortBrake,
 };
 std::string to_string(DecayMode m);
 
@@ -40,6 +43,11 @@ struct HBridge {
   // and no two output stages of an L293D are alike: the drop of each
   // direction is driver_drop_V +- drop_asymmetry_V / 2 (hbridge_drop_V).
   double drop_asymmetry_V = 0;
+  // A MOSFET bridge: the two conducting switches' resistance (upper + lower;
+  // the TB6612FNG's data sheet: 0.5 ohm typical) in series with the motor in
+  // the on-time and in the short brake alike. 0 for the L293D, whose bipolar
+  // outputs drop driver_drop_V instead.
+  double on_resistance_ohm = 0;
 };
 
 // The drop of the two outputs conducting in `direction` (> 0 forward, < 0

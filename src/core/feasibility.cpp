@@ -547,6 +547,10 @@ HBridge plant_hbridge(const SimulationParams& sim) {
   if (sim.drive.averaged_hbridge && !sim.drive.switching) return sim.drive.hbridge;
   HBridge h;
   h.decay = sim.drive.slow_decay ? DecayMode::kSlow : DecayMode::kFast;
+  if (sim.drive.chip == BridgeChip::kTb6612) {
+    h.decay = DecayMode::kShortBrake;
+    h.on_resistance_ohm = sim.drive.on_resistance_ohm;
+  }
   h.driver_drop_V = sim.drive.driver_drop_V;
   h.diode_drop_V = sim.drive.diode_drop_V;
   h.drop_asymmetry_V = sim.drive.drop_asymmetry_V;

@@ -28,6 +28,7 @@ constexpr std::size_t kAsymmetry = 5;
 std::size_t parameter_count(DriveStructure s, bool per_direction = false) {
   switch (s) {
     case DriveStructure::kIdeal:
+    case DriveStructure::kShortBrake:
       return 2;
     case DriveStructure::kResistiveDrop:
       return 3;
@@ -41,7 +42,8 @@ std::size_t parameter_count(DriveStructure s, bool per_direction = false) {
 // `tau_parameter` the fifth is ln(L/R), the electrical time constant,
 // instead of ln L.
 WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mech, double supply_V,
-                    bool tau_parameter = false, bool per_direction = false) {
+                    bool tau_parameter = false, bool per_direction = false,
+                    double on_resistance_ohm = 0) {
   WheelModel w;
   w.motor.K_Nm_per_A = std::exp(p[0]);
   w.motor.R_ohm = std::exp(p[1]);
@@ -52,6 +54,11 @@ WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mec
   switch (s) {
     case DriveStructure::kIdeal:
       w.drive.ideal = true;
+      break;
+    case DriveStructure::kShortBrake:
+      w.drive.decay = DecayMode::kShortBrake;
+      w.drive.on_resistance_ohm = on_resistance_ohm;
+      w.drive.driver_drop_V = 0;
       break;
     case DriveStructure::kResistiveDrop:
       w.drive.driver_drop_V = p[2];
@@ -92,7 +99,8 @@ struct RunsResidual {
     std::size_t k = 0;
     for (std::size_t r = 0; r < runs->size(); ++r) {
       const MotorRun& run = (*runs)[r];
-      WheelModel w = model_of(structure, p, mech, run.supply_V, tau_parameter, per_direction);
+      WheelModel w = model_of(structure, p, mech, run.supply_V, tau_parameter, per_direction,
+                              on_resistance_ohm);
       WheelTrace t = simulate_wheel(w, run.t_s, run.duty, pwm[r], run.zero_duty, max_step_s, 0,
                                     &resets[r], &measured[r]);
       const double scale = 1 / (run.encoder_resolution_rad * kQuantumSigma);
@@ -127,8 +135,9 @@ struct RunsResidual {
   DriveStructure structure;
   WheelMechanics mech;
   double max_step_s;
-  bool tau_parameter = false;  // model_of's
-  bool per_direction = false;  // model_of's
+  bool tau_parameter = false;    // model_of's
+  bool per_direction = false;    // model_of's
+  double on_resistance_ohm = 0;  // model_of's
 };
 
 void check_runs(const std::vector<MotorRun>& runs, const WheelMechanics& mech) {
@@ -362,6 +371,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   cost->mech = mech;
   cost->max_step_s = kMaxStep_s;
   cost->per_direction = per_direction;
+  cost->on_resistance_ohm = options.driver_on_resistance_ohm;
   std::size_t n = 0;
   for (const MotorRun& r : runs) {
     cost->pwm.emplace_back(r.t_s.size(), r.pwm_hz);
@@ -416,8 +426,9 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   }
   // The ideal drive on a run it cannot describe crawls (two cheap parameters):
   // it gets more iterations.
-  const int iterations =
-      s == DriveStructure::kIdeal ? 5 * options.max_iterations : options.max_iterations;
+  const int iterations = s == DriveStructure::kIdeal || s == DriveStructure::kShortBrake
+                             ? 5 * options.max_iterations
+                             : options.max_iterations;
   const SolveSummary summary = solve_least_squares(problem, solver_settings(iterations));
 
   StructureFit f;
@@ -429,7 +440,8 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     f.message =
         fmt::format("did not converge after {} iterations ({})", f.iterations, summary.message);
   }
-  f.model = model_of(s, x.data(), mech, supply, functor->tau_parameter, per_direction);
+  f.model = model_of(s, x.data(), mech, supply, functor->tau_parameter, per_direction,
+                     options.driver_on_resistance_ohm);
   // Residuals at the solution.
   std::vector<double> res(n_res);
   const double* blocks[] = {x.data()};
@@ -560,7 +572,8 @@ void pin_measured_K(StructureFit& f, DriveStructure target, double K_m, double K
   f.solver_parameters = y;
   f.solver_covariance = G * C * G.transpose();
   f.drop_held = false;
-  f.model = model_of(target, y.data(), mech, supply_V, false, f.per_direction);
+  f.model = model_of(target, y.data(), mech, supply_V, false, f.per_direction,
+                     f.model.drive.on_resistance_ohm);
   const double c = std::exp(lnK_m - x[0]);
   // The weaker direction's drop, when it is fitted per direction.
   const bool negative_drop =
@@ -604,7 +617,8 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
   id.R_relative_stddev = f.values[1].stddev / f.values[1].value;
   // The stall torque's slope between half and full duty in `direction`.
   auto torque_per_volt_in = [&](const std::vector<double>& p, double direction) {
-    WheelModel w = model_of(f.structure, p.data(), mech, supply_V, false, f.per_direction);
+    WheelModel w = model_of(f.structure, p.data(), mech, supply_V, false, f.per_direction,
+                            f.model.drive.on_resistance_ohm);
     const double K = w.motor.K_Nm_per_A;
     const double t_hi =
         K * hbridge_mean_current_A(w.motor, w.drive, direction, pwm_hz, supply_V, 0);
@@ -616,8 +630,11 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
   auto torque_per_volt_backward = [&](const std::vector<double>& p) {
     return torque_per_volt_in(p, -1);
   };
+  // K^2 / R, and through a MOSFET bridge's switches K^2 / (R + R_on).
+  const double R_series =
+      f.structure == DriveStructure::kShortBrake ? f.model.drive.on_resistance_ohm : 0.0;
   auto damping = [&](const std::vector<double>& p) {
-    return std::exp(2 * p[0] - p[1]);  // K^2 / R
+    return std::exp(2 * p[0]) / (std::exp(p[1]) + R_series);
   };
   id.torque_per_volt_Nm_per_V = torque_per_volt(x);
   Eigen::VectorXd g = gradient(torque_per_volt, x);
@@ -629,7 +646,8 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
   g = gradient(damping, x);
   id.damping_Nm_s_per_rad_stddev = std::sqrt(std::max(g.dot(C * g), 0.0));
   const double K = f.values[0].value, R = f.values[1].value;
-  if (!K_measured && f.structure != DriveStructure::kIdeal) {
+  if (!K_measured && f.structure != DriveStructure::kIdeal &&
+      f.structure != DriveStructure::kShortBrake) {
     // The drive's scaling symmetry (docs/drive-model.md): the runs fix the
     // equivalent drop-free motor; a real drop V_d scales it by (Vs - V_d)/Vs.
     id.K_and_R_rest_on_structure = true;
@@ -652,7 +670,12 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
     // is known.
     id.K_and_R_rest_on_structure = (!K_measured && std::abs(id.K_R_correlation) > 0.95) ||
                                    id.K_relative_stddev > 0.05 || id.R_relative_stddev > 0.05;
-    const char* how = K_measured ? "with the measured K" : "with the paper's ideal drive";
+    const char* how = K_measured ? "with the measured K"
+                      : f.structure == DriveStructure::kShortBrake
+                          ? "with the MOSFET bridge's short-brake drive (no drop; its "
+                            "on-resistance from the data sheet, subtracted from the R the runs "
+                            "see)"
+                          : "with the paper's ideal drive";
     if (id.K_and_R_rest_on_structure) {
       id.explanation = fmt::format(
           "K and R are not separately determined by these runs {} (correlation {:.3f}, K +- "
@@ -679,6 +702,8 @@ std::string to_string(DriveStructure s) {
       return "h-bridge-slow-decay";
     case DriveStructure::kFastDecay:
       return "h-bridge-fast-decay";
+    case DriveStructure::kShortBrake:
+      return "mosfet-short-brake";
   }
   return "?";
 }
@@ -770,7 +795,8 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
       continue;
     }
     std::vector<std::vector<double>> from = {start};
-    if (s != DriveStructure::kIdeal) {
+    const bool two_parameters = s == DriveStructure::kIdeal || s == DriveStructure::kShortBrake;
+    if (!two_parameters) {
       from = hbridge_start(runs, mech, options, s, std::exp(start[0]), std::exp(start[1]), K_step,
                            R_step);
     }
@@ -780,8 +806,9 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
       if (&x0 == &from.front() || better_fit(g, f)) f = std::move(g);
     }
     unpinned.emplace_back();
-    if (s == DriveStructure::kIdeal) {
-      ideal = f;
+    if (two_parameters) {
+      // The H-bridges start from it; the resistive drop rescales the ideal.
+      if (s == DriveStructure::kIdeal) ideal = f;
       if (f.converged) {
         start[0] = f.solver_parameters[0];
         start[1] = f.solver_parameters[1];

@@ -36,6 +36,10 @@ enum class DriveStructure {
   kResistiveDrop,  // v = duty * (supply_V - drop), no inductance: K, R, drop
   kSlowDecay,      // the H-bridge with slow decay: K, R, drop, diode, L
   kFastDecay,      // the H-bridge with fast decay: K, R, drop, diode, L
+  // A MOSFET bridge (the TB6612FNG) with its short-brake slow decay: K, R,
+  // the on-resistance held at MotorModelOptions::driver_on_resistance_ohm
+  // (the wheel sees only R + R_on), no drop.
+  kShortBrake,
 };
 std::string to_string(DriveStructure s);
 
@@ -60,6 +64,10 @@ struct MotorModelOptions {
   // forward and backward pairs of outputs differ, HBridge::drop_asymmetry_V),
   // as one more candidate that the information criterion takes or leaves.
   bool per_direction = true;
+  // The MOSFET bridge's on-resistance (upper + lower switch) that
+  // DriveStructure::kShortBrake holds: from the data sheet, since encoder
+  // runs see only R + R_on.
+  double driver_on_resistance_ohm = 0;
 };
 
 // A named parameter of one structure's fit, with its standard deviation.

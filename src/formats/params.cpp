@@ -49,6 +49,8 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.viscous_friction_Nm_s_per_rad", Rule::kNonNegative, "a viscous friction"},
     {"drive.supply_V", Rule::kPositive, "a supply voltage"},
     {"drive.pwm_hz", Rule::kPositive, "a PWM frequency"},
+    {"drive.driver", Rule::kString, "the H-bridge chip (\"l293d\" or \"tb6612\")"},
+    {"drive.driver_on_resistance_ohm", Rule::kNonNegative, "an on-resistance"},
     // The robot's encoders: counts per wheel revolution (a whole number;
     // read by `boram capture` for the log, compared with a log's encoder_cpr
     // by the fits).
@@ -79,8 +81,9 @@ constexpr KeySpec kKnownKeys[] = {
     // fit motor` (src/core/drive_model.hpp, docs/drive-model.md). Without the
     // table the drive is the paper's: v = duty * supply_V.
     {"drive_model.structure", Rule::kString,
-     "a drive structure (\"ideal\", \"resistive-drop\", \"h-bridge-slow-decay\" or "
-     "\"h-bridge-fast-decay\")"},
+     "a drive structure (\"ideal\", \"resistive-drop\", \"h-bridge-slow-decay\", "
+     "\"h-bridge-fast-decay\" or \"mosfet-short-brake\")"},
+    {"drive_model.driver_on_resistance_ohm", Rule::kNonNegative, "an on-resistance"},
     {"drive_model.driver_drop_V", Rule::kNonNegative, "a voltage drop"},
     {"drive_model.diode_drop_V", Rule::kNonNegative, "a voltage drop"},
     {"drive_model.inductance_H", Rule::kNonNegative, "an inductance"},

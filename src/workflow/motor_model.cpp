@@ -16,13 +16,15 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586;
 
 DriveStructure structure_named(const std::string& name, const std::string& where) {
-  for (DriveStructure s : {DriveStructure::kIdeal, DriveStructure::kResistiveDrop,
-                           DriveStructure::kSlowDecay, DriveStructure::kFastDecay}) {
+  for (DriveStructure s :
+       {DriveStructure::kIdeal, DriveStructure::kResistiveDrop, DriveStructure::kSlowDecay,
+        DriveStructure::kFastDecay, DriveStructure::kShortBrake}) {
     if (to_string(s) == name) return s;
   }
   throw Error(fmt::format(
       "{}: key 'drive_model.structure' = \"{}\": unknown drive structure (expected \"ideal\", "
-      "\"resistive-drop\", \"h-bridge-slow-decay\" or \"h-bridge-fast-decay\")",
+      "\"resistive-drop\", \"h-bridge-slow-decay\", \"h-bridge-fast-decay\" or "
+      "\"mosfet-short-brake\")",
       where, name));
 }
 
@@ -53,6 +55,21 @@ void initial_from_curves(const std::vector<Log>& logs, const std::vector<MotorRu
 }
 
 }  // namespace
+
+Driver driver_of(const ParamSet& params) {
+  Driver d;
+  d.chip = params.optional_string("drive.driver").value_or("l293d");
+  if (d.chip != "l293d" && d.chip != "tb6612") {
+    throw Error(
+        fmt::format("{}: key 'drive.driver' = \"{}\": unknown driver (expected \"l293d\" "
+                    "or \"tb6612\")",
+                    params.where("drive.driver"), d.chip));
+  }
+  // The TB6612FNG's data sheet: upper + lower switch, typical.
+  d.on_resistance_ohm = params.optional_number("drive.driver_on_resistance_ohm")
+                            .value_or(d.chip == "tb6612" ? 0.5 : 0.0);
+  return d;
+}
 
 std::optional<MeasuredK> measured_K(const ParamSet& params) {
   const char* key = "motor.measured_torque_constant_Nm_per_A";
@@ -142,6 +159,22 @@ MotorModelAnalysis analyse_motor_model(const std::vector<Log>& logs, const Param
   }
   MotorModelOptions options;
   options.structures = request.structures;
+  const Driver driver = driver_of(params);
+  if (driver.chip == "tb6612") {
+    // A MOSFET bridge: its short brake replaces the paper's ideal drive (the
+    // ideal drive is the short brake with R_on = 0) and a drop it does not
+    // have; the L293D's decay paths stay as alternatives the BIC can take.
+    options.driver_on_resistance_ohm = driver.on_resistance_ohm;
+    std::vector<DriveStructure> kept;
+    for (DriveStructure s : options.structures) {
+      if (s == DriveStructure::kIdeal) s = DriveStructure::kShortBrake;
+      if (s != DriveStructure::kResistiveDrop &&
+          std::find(kept.begin(), kept.end(), s) == kept.end()) {
+        kept.push_back(s);
+      }
+    }
+    options.structures = kept;
+  }
   if (!request.pin_measured_K) {
     a.K_pin.reset();
   } else if (request.measured_K_Nm_per_A) {
@@ -231,6 +264,11 @@ WheelModel wheel_model(const ParamSet& params, const std::string& wheel) {
   const DriveStructure s = structure_named(*name, params.where("drive_model.structure"));
   w.drive.ideal = s == DriveStructure::kIdeal;
   w.drive.decay = s == DriveStructure::kFastDecay ? DecayMode::kFast : DecayMode::kSlow;
+  if (s == DriveStructure::kShortBrake) {
+    w.drive.decay = DecayMode::kShortBrake;
+    w.drive.on_resistance_ohm =
+        params.optional_number("drive_model.driver_on_resistance_ohm").value_or(0);
+  }
   w.drive.driver_drop_V = params.optional_number("drive_model.driver_drop_V").value_or(0);
   w.drive.diode_drop_V = params.optional_number("drive_model.diode_drop_V").value_or(0);
   w.drive.inductance_H = params.optional_number("drive_model.inductance_H").value_or(0);

@@ -34,6 +34,17 @@ struct MeasuredK {
 };
 std::optional<MeasuredK> measured_K(const ParamSet& params);
 
+// The robot's H-bridge chip, from the parameter files: drive.driver
+// ("l293d", the default, or "tb6612") and drive.driver_on_resistance_ohm
+// (a MOSFET bridge's upper + lower switch; 0.5 ohm, the TB6612FNG's typical,
+// by default for it, 0 for the L293D). Throws boram::Error naming the key for
+// another chip.
+struct Driver {
+  std::string chip = "l293d";
+  double on_resistance_ohm = 0;
+};
+Driver driver_of(const ParamSet& params);
+
 struct MotorModelRequest {
   std::optional<std::string> wheel;  // "left" | "right"; default: the one that turned most
   std::optional<double> measured_K_Nm_per_A;
