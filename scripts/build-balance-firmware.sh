@@ -2,30 +2,38 @@
 # Builds the balancing firmware (firmware_balance/) with a gains header made
 # by `boram gains -o HEADER`, without touching the CMake build:
 #   scripts/build-balance-firmware.sh HEADER OUTDIR [--scenario] [--mcu atmega168|atmega328p]
+#     [--wiring l293d|tb6612]
 # writes OUTDIR/firmware_balance.elf and OUTDIR/firmware_balance.hex.
 # --scenario: the variant that balances from its first step and makes the
 # paper's section 10 reference step itself (for boram-simrig --apparatus
 # balance). --mcu: the board's microcontroller; atmega168 (the Diecimila, the
-# default) or atmega328p (an Uno or a Nano). Needs Debian's gcc-avr, avr-libc,
+# default) or atmega328p (an Uno or a Nano). --wiring: the board's pins and
+# driver (src/onboard/boram_wiring.h): l293d (the paper's, the default) or
+# tb6612 (an Uno with a TB6612FNG). Needs Debian's gcc-avr, avr-libc,
 # arduino-core-avr and arduino-mk (scripts/setup.sh installs them).
 # Exit 1 with one `error:` line when the header is unusable or the build fails
 # (the compiler's log follows that line).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 usage() {
-  echo "usage: $0 HEADER OUTDIR [--scenario] [--mcu atmega168|atmega328p]" >&2
+  echo "usage: $0 HEADER OUTDIR [--scenario] [--mcu atmega168|atmega328p] [--wiring l293d|tb6612]" >&2
   exit 2
 }
 (($# >= 2)) || usage
 header=$1 outdir=$2
 shift 2
-scenario=0 mcu=atmega168
+scenario=0 mcu=atmega168 wiring=l293d
 while (($# > 0)); do
   case $1 in
     --scenario) scenario=1 ;;
     --mcu)
       (($# >= 2)) || usage
       mcu=$2
+      shift
+      ;;
+    --wiring)
+      (($# >= 2)) || usage
+      wiring=$2
       shift
       ;;
     *) usage ;;
@@ -45,6 +53,11 @@ case $mcu in
   atmega168) board_tag=diecimila board_sub=atmega168 flash_limit=14336 ram_limit=768 ;;
   atmega328p) board_tag=uno board_sub= flash_limit=32256 ram_limit=1792 ;;
   *) fail "--mcu $mcu: unknown microcontroller (atmega168 or atmega328p)" ;;
+esac
+
+case $wiring in
+  l293d | tb6612) ;;
+  *) fail "--wiring $wiring: unknown wiring (l293d or tb6612)" ;;
 esac
 
 [[ -f $header && -r $header ]] || fail "$header: no such readable file"
@@ -77,6 +90,7 @@ cp "$root/firmware_balance/firmware_balance.ino" "$root/src/onboard/boram_kalman
   "$root/src/onboard/boram_wiring.h" "$stage/"
 cp "$header" "$stage/boram_gains.h"
 cppflags="-DDECIMAL_DIG=17 -DBORAM_BAUD=250000UL"
+[[ $wiring == l293d ]] || cppflags+=" -DBORAM_WIRING_TB6612"
 if ((scenario)); then
   # As cmake/firmware_balance.cmake's firmware_balance_scenario_atmega168.
   cppflags+=" -DBORAM_SCENARIO -DBORAM_ARM_TIME_S=0.0f -DBORAM_REFERENCE_STEP_M=0.2f"
