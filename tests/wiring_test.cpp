@@ -168,7 +168,8 @@ TEST(SimrigWiring, AWrongWiringOrPlantDriverIsRefusedWithOneLine) {
 // structure's drop and the slow-decay candidate's under 0.05 V, against the
 // L293D's 1 V), and rejects fast decay, which the short brake does not do.
 // The decoding matters: the TB6612's pins read as the L293D's would turn the
-// right motor backwards (BIN1 is the L293D's 4A, AIN2 its 3A).
+// right motor backwards (BIN1 is the L293D's 4A, AIN2 its 3A), which the
+// right wheel's validation would show.
 TEST(SimrigWiring, TheTb6612LoggerTorqueSpeedRunGivesThePlantsKAndR) {
   TempDir dir;
   const std::string pty = dir.file("uno.pty");
@@ -180,8 +181,14 @@ TEST(SimrigWiring, TheTb6612LoggerTorqueSpeedRunGivesThePlantsKAndR) {
   RunResult cap =
       run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log, "--params", kRobot});
   ASSERT_EQ(cap.exit_code, 0) << cap.err;
-  EXPECT_EQ(rig.stop(), 0);
   EXPECT_EQ(read_log(log).meta("frames_lost").value_or("?"), "0");
+  // The validation run turns both ways, brakes and coasts in its steps.
+  const std::string val = dir.file("val.csv");
+  RunResult cap_val = run_boram({"capture", "--port", pty, "--experiment",
+                                 std::string(BORAM_SOURCE_DIR) + "/experiments/validation.toml",
+                                 "-o", val, "--params", kRobot});
+  ASSERT_EQ(cap_val.exit_code, 0) << cap_val.err;
+  EXPECT_EQ(rig.stop(), 0);
   RunResult fit = run_boram({"fit", "motor", log, "--params", kRobot, "--json"});
   ASSERT_EQ(fit.exit_code, 0) << fit.err;
   const nlohmann::json j = nlohmann::json::parse(fit.out);
@@ -206,7 +213,9 @@ TEST(SimrigWiring, TheTb6612LoggerTorqueSpeedRunGivesThePlantsKAndR) {
   // data sheet): the MOSFET bridge's short brake is fitted and chosen, the
   // motor's own R given (R + R_on less the held R_on), the decay reported is
   // the short brake, and the L293D's fast decay is still rejected.
-  RunResult told = run_boram({"fit", "motor", log, "--params", kRobot, kTb6612Driver, "--json"});
+  const std::string identified = dir.file("identified.toml");
+  RunResult told = run_boram({"fit", "motor", log, "--params", kRobot, kTb6612Driver, "--json",
+                              "--write-params", identified});
   ASSERT_EQ(told.exit_code, 0) << told.err;
   const nlohmann::json t = nlohmann::json::parse(told.out);
   EXPECT_EQ(t["structure"], "mosfet-short-brake") << told.out;
@@ -223,6 +232,20 @@ TEST(SimrigWiring, TheTb6612LoggerTorqueSpeedRunGivesThePlantsKAndR) {
     if (c["structure"] == "h-bridge-fast-decay") fast_bic = c["bic"].get<double>();
   }
   EXPECT_GT(fast_bic - short_bic, 100) << told.out;
+
+  // That model predicts the held-out validation run, forwards and backwards,
+  // on each wheel (each motor's direction pins decoded as the TB6612's), at
+  // the floor the 128-count encoder leaves (measured: 96.3 %, as the L293D's
+  // 96.2 %).
+  for (const char* wheel : {"left", "right"}) {
+    RunResult v = run_boram({"validate", val, "--params", kRobot, kTb6612Driver, identified,
+                             "--wheel", wheel, "--json"});
+    ASSERT_EQ(v.exit_code, 0) << v.err;
+    const nlohmann::json vj = nlohmann::json::parse(v.out);
+    EXPECT_EQ(vj["drive_model"], "mosfet-short-brake") << v.out;
+    EXPECT_EQ(vj["wheel"], wheel) << v.out;
+    EXPECT_GE(vj["fit_percent"].get<double>(), 95) << wheel << " " << v.out;
+  }
 }
 
 // The TB6612 balancing firmware (the committed gains header, designed on
