@@ -10,7 +10,11 @@
 #include <cmath>
 #include <string>
 
+#include "cli_runner.hpp"
+#include "core/error.hpp"
 #include "core/plant.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
 
 namespace boram::testing {
 namespace wiring_test {
@@ -66,6 +70,47 @@ TEST(Tb6612Plant, SwitchingMeanTorqueIsEq26WithTheOnResistance) {
   l293d.slow_decay = false;
   const double fast = switching_mean_torque_Nm(p, l293d, 0.3, 3921, 8.0);
   EXPECT_GT(std::abs(fast - K * (0.3 * 9 - K * 8.0) / p.resistance_ohm), 1e-4);
+}
+
+// Bad driver keys: one error naming the file and key, exit 1.
+TEST(Tb6612Params, AnUnknownDriverOrAFastDecayTb6612IsRefusedNamingTheKey) {
+  TempDir dir;
+  const std::string robot = source_path("datasets/boram-paper/robot.toml");
+  auto sim_error = [&](const std::string& table) {
+    const std::string f = dir.file("sim.toml");
+    write_text(f, "format = \"boram-params/1\"\n[simulation]\n" + table);
+    try {
+      simulation_params(ParamSet::load({robot, f}));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(sim_error("driver = \"drv8833\"\n").find("sim.toml:3: key 'simulation.driver'"),
+            std::string::npos)
+      << sim_error("driver = \"drv8833\"\n");
+  EXPECT_NE(
+      sim_error("driver = \"tb6612\"\npwm_decay = \"fast\"\n").find("key 'simulation.pwm_decay'"),
+      std::string::npos);
+  // The TB6612 defaults to its data sheet's on-resistance and slow decay.
+  const std::string f = dir.file("ok.toml");
+  write_text(f, "format = \"boram-params/1\"\n[simulation]\ndriver = \"tb6612\"\n");
+  const SimulationParams sp = simulation_params(ParamSet::load({robot, f}));
+  EXPECT_EQ(sp.drive.chip, BridgeChip::kTb6612);
+  EXPECT_TRUE(sp.drive.slow_decay);
+  EXPECT_DOUBLE_EQ(sp.drive.on_resistance_ohm, 0.5);
+
+  // fit motor with a drive.driver it does not know.
+  const std::string bad = dir.file("driver.toml");
+  write_text(bad, "format = \"boram-params/1\"\n[drive]\ndriver = \"drv8833\"\n");
+  RunResult r =
+      run_boram({"fit", "motor", source_path("datasets/boram-paper/torque-speed-31370.csv"),
+                 "--params", robot, bad});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("driver.toml:3: key 'drive.driver' = \"drv8833\""), std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
 }
 
 }  // namespace wiring_test
