@@ -88,8 +88,9 @@ class OperatingPoint {
       const double clamp = supply_V_ + 2 * d_.diode_drop_V;
       return std::abs(e) > clamp ? (-sign(e) * clamp - e) / R : 0;
     }
-    if (d_.ideal || duty_ == 0)
+    if (d_.ideal || duty_ == 0) {
       return (duty_ * supply_V_ - e) / (R + d_.on_resistance_ohm);  // eq. 6; duty 0: the brake
+    }
     if (d_.decay == DecayMode::kShortBrake) {
       // On-time and short brake are one linear circuit through R + R_on: the
       // mean current is the mean voltage's, duty (Vs - drop), whatever L (the
