@@ -290,6 +290,13 @@ int run(const FitMotorOptions& o) {
   for (const FittedValue& v : best.values) {
     fmt::print("  {:<23} {:>12.5g} +- {:.2g}\n", v.name, v.value, v.stddev);
   }
+  if (best.model.drive.on_resistance_ohm > 0) {
+    fmt::print(
+        "  R_on (held)      {:.3g} ohm (drive.driver_on_resistance_ohm): the runs see R + R_on "
+        "= {:.5g} ohm\n",
+        best.model.drive.on_resistance_ohm,
+        value(best, "R_ohm")->value + best.model.drive.on_resistance_ohm);
+  }
   if (best.per_direction) {
     fmt::print("  driver drop      {:.3f} V forward, {:.3f} V backward\n",
                hbridge_drop_V(best.model.drive, 1), hbridge_drop_V(best.model.drive, -1));
