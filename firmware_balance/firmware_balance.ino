@@ -1,8 +1,10 @@
 // boram balancing firmware: keeps the BoRam robot upright with the discrete
 // LQR that `boram gains` designed (docs/balancing.md).
 //
-// Board: Arduino Diecimila (ATmega168, 16 MHz). Wiring as in the BoRam
-// paper's Tables 6 and 7 (the same as the logging firmware):
+// Board: Arduino Diecimila (ATmega168, 16 MHz) or Uno (ATmega328P). Every pin
+// is in boram_wiring.h (the same as the logging firmware's); by default the
+// BoRam paper's Tables 6 and 7 (below), with -DBORAM_WIRING_TB6612 an Uno with
+// a TB6612FNG (docs/firmware.md):
 //   D2  INT0  ENCODER_2A (right)     D10 PB2  ENCODER_2B (PCINT2)
 //   D3  INT1  ENCODER_1A (left)      D11 PB3  ENCODER_1B (PCINT3)
 //   D5  OC0B  L293D 1,2EN (motor 1 = left PWM)    D4 PD4 1A   D9 PB1 2A
@@ -15,7 +17,7 @@
 // (boram_balance.c: the paper's Kalman filter, eq. 22 for the wheels,
 // v = -K x + Nbar x_ref - K_i xi - K_u v_prev saturated to the supply), maps v to each motor's duty
 // by the drive's inverse (the header's BORAM_DRIVE_*), and sets the motors through
-// Timer0 phase-correct PWM on D5/D6 and the L293D direction pins. The motors
+// Timer0 phase-correct PWM on D5/D6 and the driver's direction pins. The motors
 // are off until the robot is held upright, beyond the tilt limit, and after
 // any fault (a step that overran the period, a missing IMU, quadrature
 // errors, a non-finite number). Telemetry frames go out at a lower rate in

@@ -5,8 +5,9 @@
 // difference equation of a BP_SERVO on its own encoder, computed in the
 // sampling interrupt by boram_servo.c.
 //
-// Board: Arduino Diecimila (ATmega168, 16 MHz) or Uno (ATmega328P). Wiring as
-// in the BoRam paper's Tables 6 and 7:
+// Board: Arduino Diecimila (ATmega168, 16 MHz) or Uno (ATmega328P). Every pin
+// is in boram_wiring.h; by default the BoRam paper's Tables 6 and 7 (below),
+// with -DBORAM_WIRING_TB6612 an Uno with a TB6612FNG (docs/firmware.md):
 //   D2  INT0  ENCODER_2A (right)     D10 PB2  ENCODER_2B (PCINT2)
 //   D3  INT1  ENCODER_1A (left)      D11 PB3  ENCODER_1B (PCINT3)
 //   D5  OC0B  L293D 1,2EN (motor 1 = left PWM)    D4 PD4 1A   D9 PB1 2A
@@ -370,10 +371,11 @@ static void start_run(void) {
   // the old one: the first samples may hold an A3 reading, within 312 us).
   adc_third_mux = (uint8_t)((config.options & BP_OPT_EMF_A5) ? BORAM_ADC_EMF : BORAM_ADC_GYRO);
   /* Drop-weight, IMU and swing runs never drive: the driver stays as
-   * motors_off() left it, enables driven low, outputs off. That brakes least:
-   * current flows only through the L293D's clamp diodes, once the back-emf
-   * K w exceeds the supply plus two diode drops (docs/drop-weight.md says
-   * when to unplug the motor leads). Zero duty would brake (short). */
+   * motors_off() left it, outputs off (L293D enables low, TB6612 STBY low).
+   * That brakes least: current flows only through the clamp (L293D) or body
+   * (TB6612) diodes, once the back-emf K w exceeds the supply plus two diode
+   * drops (docs/drop-weight.md says when to unplug the motor leads). Zero
+   * duty would brake (short). */
   run_flags = 0;
   if (config.experiment != BP_EXP_DROP_WEIGHT && config.experiment != BP_EXP_IMU &&
       config.experiment != BP_EXP_SWING) {
