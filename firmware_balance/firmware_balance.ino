@@ -101,22 +101,29 @@ static const char kFirmwareName[] PROGMEM = "boram-balance 1";
 // logging firmware).
 
 // ---- ADC: A0..A3 converted in turn by the ADC interrupt -----------------------
-// adc_value[i] holds input kAdcMux[i] (boram_wiring.h's channels).
+// adc_value[i] holds input ADC_MUX(i) (boram_wiring.h's channels); in both
+// wirings they are A0..A3, which costs no table.
+#if BORAM_ADC_REFERENCE == 0 && BORAM_ADC_ACCEL_X == 1 && BORAM_ADC_ACCEL_Y == 2 && \
+    BORAM_ADC_GYRO == 3
+#define ADC_MUX(i) (i)
+#else
 static const uint8_t kAdcMux[4] = {BORAM_ADC_REFERENCE, BORAM_ADC_ACCEL_X, BORAM_ADC_ACCEL_Y,
                                    BORAM_ADC_GYRO};
+#define ADC_MUX(i) kAdcMux[i]
+#endif
 static volatile uint16_t adc_value[4];
 static volatile uint8_t adc_channel;
 
 ISR(ADC_vect) {
   adc_value[adc_channel] = ADC;
   adc_channel = (uint8_t)((adc_channel + 1) & 3);
-  ADMUX = (uint8_t)((1 << REFS0) | kAdcMux[adc_channel]);  // AVcc reference
+  ADMUX = (uint8_t)((1 << REFS0) | ADC_MUX(adc_channel));  // AVcc reference
   ADCSRA |= (uint8_t)(1 << ADSC);
 }
 
 static void adc_init(void) {
   adc_channel = 0;
-  ADMUX = (uint8_t)((1 << REFS0) | kAdcMux[0]);
+  ADMUX = (uint8_t)((1 << REFS0) | ADC_MUX(0));
   ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | 7);  // 125 kHz ADC clock
 }
 
