@@ -66,8 +66,10 @@ target_compile_options(boram_core PRIVATE ${BORAM_WARNINGS})
 add_library(boram_formats STATIC ${BORAM_FORMATS_SOURCES})
 target_include_directories(boram_formats PUBLIC ${PROJECT_SOURCE_DIR}/src)
 pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
+# libelf reads a firmware ELF's device note and flash extent (formats/elf_device).
+pkg_check_modules(LIBELF REQUIRED IMPORTED_TARGET libelf)
 target_link_libraries(boram_formats PUBLIC boram_core fmt::fmt tomlplusplus::tomlplusplus
-                      PkgConfig::NETTLE)
+                      PkgConfig::NETTLE PkgConfig::LIBELF)
 target_compile_options(boram_formats PRIVATE ${BORAM_WARNINGS})
 target_compile_definitions(boram_formats PUBLIC BORAM_VERSION="${PROJECT_VERSION}")
 

@@ -17,6 +17,7 @@
 #include "background_program.hpp"
 #include "cli_runner.hpp"
 #include "core/error.hpp"
+#include "formats/elf_device.hpp"
 #include "formats/log.hpp"
 #include "simrig/elf_device.hpp"
 
@@ -47,7 +48,7 @@ TEST(ElfDevice, EachFirmwareSaysWhichMcuItIsBuiltFor) {
         Case{BORAM_FIRMWARE_BALANCE_ELF, "atmega168", 16384, 1024, 512},
         Case{BORAM_FIRMWARE_LOGGER_328P_ELF, "atmega328p", 32768, 2048, 1024},
         Case{BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF, "atmega328p", 32768, 2048, 1024}}) {
-    const auto dev = simrig::read_elf_device(c.elf);
+    const auto dev = read_elf_device(c.elf);
     ASSERT_TRUE(dev.has_value()) << c.elf;
     EXPECT_EQ(dev->name, c.name) << c.elf;
     EXPECT_EQ(dev->flash_bytes, c.flash) << c.elf;

@@ -24,6 +24,8 @@ extern "C" {
 }
 
 #include "core/error.hpp"
+#include "formats/elf_device.hpp"
+#include "formats/intel_hex.hpp"
 #include "simrig/elf_device.hpp"
 
 namespace boram::simrig {
@@ -84,26 +86,45 @@ void check_elf(const std::string& path) {
 }
 }  // namespace
 
-AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu) {
+AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu, const BootLoader& boot_loader) {
   avr_global_logger_set(&quiet_logger);
-  check_elf(elf_path);
-  mcu_ = choose_mcu(elf_path, mcu);
-  elf_firmware_t firmware;
-  std::memset(&firmware, 0, sizeof firmware);
-  if (elf_read_firmware(elf_path.c_str(), &firmware) != 0) {
-    throw Error(fmt::format("{}: cannot read the firmware ELF", elf_path));
+  const bool boot = !boot_loader.hex_path.empty();
+  if (elf_path.empty()) {
+    // Erased flash: only a boot loader runs.
+    if (!boot) throw Error("no firmware ELF and no boot loader to run");
+    const auto& mcus = supported_mcus();
+    if (std::find(mcus.begin(), mcus.end(), mcu) == mcus.end()) {
+      throw Error(
+          fmt::format("a boot loader alone needs its MCU: atmega168 or atmega328p, not '{}'", mcu));
+    }
+    mcu_ = mcu;
+  } else {
+    check_elf(elf_path);
+    mcu_ = choose_mcu(elf_path, mcu);
+    if (boot && read_elf_flash_extent(elf_path).end_bytes > boot_loader.start_bytes) {
+      throw Error(fmt::format("{}: the firmware reaches past 0x{:04X}, into the boot section",
+                              elf_path, boot_loader.start_bytes));
+    }
   }
   avr_ = avr_make_mcu_by_name(mcu_.c_str());
   if (avr_ == nullptr) throw Error(fmt::format("simavr does not know the MCU '{}'", mcu_));
   avr_init(avr_);
-  avr_load_firmware(avr_, &firmware);
-  // avr_load_firmware copied what it needs.
-  std::free(firmware.flash);
-  std::free(firmware.eeprom);
-  std::free(firmware.fuse);
-  std::free(firmware.lockbits);
-  for (std::uint32_t i = 0; i < firmware.symbolcount; ++i) std::free(firmware.symbol[i]);
-  std::free(firmware.symbol);
+  if (!elf_path.empty()) {
+    elf_firmware_t firmware;
+    std::memset(&firmware, 0, sizeof firmware);
+    if (elf_read_firmware(elf_path.c_str(), &firmware) != 0) {
+      throw Error(fmt::format("{}: cannot read the firmware ELF", elf_path));
+    }
+    avr_load_firmware(avr_, &firmware);
+    // avr_load_firmware copied what it needs.
+    std::free(firmware.flash);
+    std::free(firmware.eeprom);
+    std::free(firmware.fuse);
+    std::free(firmware.lockbits);
+    for (std::uint32_t i = 0; i < firmware.symbolcount; ++i) std::free(firmware.symbol[i]);
+    std::free(firmware.symbol);
+  }
+  if (boot) load_boot_loader(boot_loader);
   avr_->frequency = kFcpuHz;
   avr_->vcc = avr_->avcc = avr_->aref = 5000;
   // simavr paces a sleeping CPU to real time with usleep(); the callers pace
@@ -139,6 +160,30 @@ AvrRig::~AvrRig() {
     avr_terminate(avr_);
     std::free(avr_);
   }
+}
+
+void AvrRig::load_boot_loader(const BootLoader& boot) {
+  const HexImage image = read_intel_hex(boot.hex_path);
+  const std::uint32_t flash_bytes = avr_->flashend + 1;
+  if (boot.start_bytes == 0 || boot.start_bytes >= flash_bytes || boot.start_bytes % 256 != 0) {
+    throw Error(fmt::format("{}: boot section start 0x{:04X} is not in the {}'s flash",
+                            boot.hex_path, boot.start_bytes, mcu_));
+  }
+  if (image.begin_bytes() < boot.start_bytes || image.end_bytes() > flash_bytes) {
+    throw Error(fmt::format(
+        "{}: holds bytes from 0x{:04X} to 0x{:04X}, outside the {}'s boot section (0x{:04X} to "
+        "0x{:04X}); is it the boot loader for this MCU?",
+        boot.hex_path, image.begin_bytes(), image.end_bytes(), mcu_, boot.start_bytes,
+        flash_bytes));
+  }
+  for (const HexChunk& c : image.chunks) {
+    std::memcpy(avr_->flash + c.address_bytes, c.data.data(), c.data.size());
+  }
+  // BOOTRST: every reset starts the boot loader; all of flash may run
+  // (simavr would otherwise stop at the end of the loaded ELF).
+  avr_->reset_pc = boot.start_bytes;
+  avr_->pc = boot.start_bytes;
+  avr_->codeend = avr_->flashend;
 }
 
 std::uint64_t AvrRig::cycle() const { return avr_->cycle; }
@@ -228,15 +273,16 @@ void AvrRig::fix_uart_timing() {
   const std::uint16_t ubrr =
       static_cast<std::uint16_t>(avr_->data[kUbrr0L] | ((avr_->data[kUbrr0H] & 0x0f) << 8));
   const bool u2x = (avr_->data[kUcsr0A] & 0x02) != 0;
-  const std::uint16_t key = static_cast<std::uint16_t>(ubrr | (u2x ? 0x8000 : 0));
-  if (key == uart_ubrr_seen_) return;
+  // Compared with what simavr holds rather than remembered: simavr sets its
+  // own value at every baud change and at every reset, including the
+  // watchdog resets a boot loader makes, which the rig does not see.
+  const std::uint64_t want = 10ull * (u2x ? 8u : 16u) * (ubrr + 1u);
   for (avr_io_t* io = avr_->io_port; io != nullptr; io = io->next) {
     if (io->kind != nullptr && std::strcmp(io->kind, "uart") == 0) {
       auto* uart = reinterpret_cast<avr_uart_t*>(io);
-      uart->cycles_per_byte = 10ull * (u2x ? 8u : 16u) * (ubrr + 1u);
+      if (uart->cycles_per_byte != want) uart->cycles_per_byte = want;
     }
   }
-  uart_ubrr_seen_ = key;
 }
 
 // Cycle timers stop simavr's fast-forward through sleep at exactly the
@@ -291,10 +337,12 @@ void AvrRig::reset() {
   const std::uint64_t now = avr_->cycle;
   avr_reset(avr_);
   avr_->cycle = now;  // simavr 1.6 keeps it too; the plant's clock relies on it
+  // An external reset: optiboot waits for the host only after one (else it
+  // starts the sketch at once), as after DTR's pulse on a board.
+  avr_regbit_set(avr_, avr_->reset_flags.extrf);
   ++resets_;
   uart_in_.clear();
   xon_ = true;
-  uart_ubrr_seen_ = 0xffff;  // the firmware sets the baud again: correct it again
   isr_entry_ = 0;
   // avr_reset cancelled every cycle timer and reset the ports: the encoder
   // levels are driven again and the pending edges rescheduled.

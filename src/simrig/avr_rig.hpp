@@ -36,12 +36,23 @@ struct BoardDrive {
   double pwm_hz = 0;                  // 0: Timer0 stopped
 };
 
+// A boot loader in the boot section at the top of flash (the BOOTRST fuse
+// programmed, as on every Arduino): the MCU starts there at every reset, and
+// what it writes to flash with SPM stays for the rig's lifetime.
+struct BootLoader {
+  std::string hex_path;           // empty: no boot loader, the MCU starts at 0
+  std::uint32_t start_bytes = 0;  // the boot section's start (a byte address)
+};
+
 class AvrRig {
  public:
-  // Loads the ELF on the MCU it is built for (simrig/elf_device.hpp), or on
-  // `mcu` when given and the ELF agrees; throws boram::Error naming it when
-  // it cannot.
-  explicit AvrRig(const std::string& elf_path, const std::string& mcu = "");
+  // Loads the ELF on the MCU it is built for (formats/elf_device.hpp), or on
+  // `mcu` when given and the ELF agrees; with a boot loader the ELF may be
+  // empty (erased flash, as a fresh board's; then `mcu` is needed) and must
+  // end below the boot section. Throws boram::Error naming the file when it
+  // cannot.
+  explicit AvrRig(const std::string& elf_path, const std::string& mcu = "",
+                  const BootLoader& boot_loader = {});
   ~AvrRig();
   AvrRig(const AvrRig&) = delete;
   AvrRig& operator=(const AvrRig&) = delete;
@@ -51,8 +62,9 @@ class AvrRig {
   // Runs instructions until the cycle counter reaches `cycle`. Throws
   // boram::Error if the firmware crashes or stops.
   void run_until(std::uint64_t cycle);
-  // Resets the MCU as its RESET pin would (simavr's avr_reset): the firmware
-  // starts again from its reset vector; the cycle counter, the pins the
+  // Resets the MCU as its RESET pin would (simavr's avr_reset, MCUSR's EXTRF
+  // set): the firmware (or the boot loader) starts again from its reset
+  // vector; flash, the cycle counter, the pins the
   // outside world drives, EEPROM and the bytes already sent are kept, the
   // bytes not yet fed to the UART are lost.
   void reset();
@@ -118,6 +130,7 @@ class AvrRig {
   static std::uint64_t on_event_timer(avr_t* avr, std::uint64_t when, void* self);
   void feed_uart();
   void fix_uart_timing();
+  void load_boot_loader(const BootLoader& boot);
 
   std::string mcu_;
   avr_t* avr_ = nullptr;
@@ -129,7 +142,6 @@ class AvrRig {
   DebugPin debug_;
   std::vector<std::uint64_t> timer1_matches_;
   std::uint64_t isr_entry_ = 0, isr_cycles_ = 0;
-  std::uint16_t uart_ubrr_seen_ = 0xffff;
   unsigned polls_ = 0;
   std::uint64_t resets_ = 0;
 };

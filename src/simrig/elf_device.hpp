@@ -1,24 +1,11 @@
-// Which AVR a firmware ELF is built for: the device record avr-libc's start-up
-// code puts in every ELF it links (the `.note.gnu.avr.deviceinfo` note: the
-// device's name, its flash, RAM and EEPROM), and the MCUs boram-simrig runs.
+// The MCUs boram-simrig runs, and which of them to run an ELF on (from the
+// device record formats/elf_device.hpp reads).
 #pragma once
 
-#include <cstdint>
-#include <optional>
 #include <string>
 #include <vector>
 
 namespace boram::simrig {
-
-struct ElfDevice {
-  std::string name;  // avr-gcc's -mmcu name, e.g. "atmega168"
-  std::uint32_t flash_bytes = 0, ram_bytes = 0, eeprom_bytes = 0;
-};
-
-// The ELF's device record; nullopt when it has none (an ELF linked without
-// avr-libc's start-up code). Throws boram::Error naming the file when it is
-// not a readable ELF or its record is malformed.
-std::optional<ElfDevice> read_elf_device(const std::string& elf_path);
 
 // The MCUs the rig simulates (simavr's names, at 16 MHz): the ATmega168 of the
 // Diecimila and the ATmega328P of the Uno and the Nano.

@@ -23,6 +23,7 @@
 #include "core/synth.hpp"
 #include "formats/atomic_file.hpp"
 #include "formats/experiment.hpp"
+#include "formats/intel_hex.hpp"
 #include "formats/params.hpp"
 #include "formats/scenario.hpp"
 #include "formats/simulation_params.hpp"
@@ -64,7 +65,60 @@ struct Options {
   // the auto-reset capacitor): the boot loader runs this long, swallowing
   // what the host sends, before the sketch starts again. 0: no reset.
   double reset_on_open_s = 0;
+  // diecimila | uno | nano | nano-old | FILE.hex: the board's boot loader at
+  // the top of flash; every reset (and the host's opening the pty) starts it.
+  std::string bootloader;
 };
+
+// The boot loaders of the Arduino core (hardware/arduino/avr/bootloaders/)
+// that each board carries, and where its boot section starts (the BOOTSZ
+// fuses of the core's boards.txt).
+// optiboot is built from the core's source (cmake/simrig.cmake: the core's
+// own HEX overflows the boot section).
+struct BoardBootLoader {
+  const char* board;
+  const char* file;
+  const char* mcu;
+  std::uint32_t start_bytes;
+};
+const BoardBootLoader kBoardBootLoaders[] = {
+    {"diecimila", BORAM_ARDUINO_BOOTLOADERS_DIR "/atmega/ATmegaBOOT_168_diecimila.hex", "atmega168",
+     0x3800},
+    {"uno", BORAM_OPTIBOOT_328_HEX, "atmega328p", 0x7E00},
+    {"nano", BORAM_OPTIBOOT_328_HEX, "atmega328p", 0x7E00},
+    {"nano-old", BORAM_ARDUINO_BOOTLOADERS_DIR "/atmega/ATmegaBOOT_168_atmega328.hex", "atmega328p",
+     0x7800},
+};
+
+// --bootloader: a board's, or a HEX file's on the MCU of --mcu or the ELF
+// (its boot section the smallest of the MCU's four sizes that holds it).
+boram::simrig::BootLoader resolve_boot_loader(Options& o) {
+  for (const BoardBootLoader& b : kBoardBootLoaders) {
+    if (o.bootloader != b.board) continue;
+    if (!o.mcu.empty() && o.mcu != b.mcu) {
+      throw boram::Error(
+          fmt::format("--bootloader {} is the {}'s, not the {} of --mcu", b.board, b.mcu, o.mcu));
+    }
+    o.mcu = b.mcu;
+    return {b.file, b.start_bytes};
+  }
+  if (o.mcu.empty() && !o.firmware.empty()) o.mcu = boram::simrig::choose_mcu(o.firmware, "");
+  if (o.mcu.empty()) {
+    throw boram::Error(
+        fmt::format("--bootloader {}: give --mcu (atmega168 or atmega328p), or "
+                    "a board: diecimila, uno, nano, nano-old",
+                    o.bootloader));
+  }
+  const boram::HexImage image = boram::read_intel_hex(o.bootloader);
+  const std::uint32_t flash = o.mcu == "atmega168" ? 16384 : 32768;
+  const std::uint32_t smallest = o.mcu == "atmega168" ? 256 : 512;
+  for (std::uint32_t size = smallest; size <= 8 * smallest; size *= 2) {
+    if (flash - size <= image.begin_bytes()) return {o.bootloader, flash - size};
+  }
+  throw boram::Error(fmt::format(
+      "{}: starts at 0x{:04X}, below the {}'s largest boot section (0x{:04X}): not a boot loader",
+      o.bootloader, image.begin_bytes(), o.mcu, flash - 8 * smallest));
+}
 
 // A pseudo-terminal in raw mode, its slave linked at `link`.
 class Pty {
@@ -192,13 +246,14 @@ int run_envelope(const Options& o, const boram::RobotParams& robot,
   return 0;
 }
 
-int run(const Options& o) {
+int run(Options& o) {
   boram::ParamSet params = boram::ParamSet::load(o.plant);
   for (const auto& w : params.warnings()) fmt::print(stderr, "warning: {}\n", w);
   boram::RobotParams robot = boram::robot_params(params);
   boram::SimulationParams sim = boram::simulation_params(params);
   boram::simrig::RigOptions ro;
   ro.seed = o.seed;
+  if (!o.bootloader.empty()) ro.boot_loader = resolve_boot_loader(o);
   ro.mcu = o.mcu;
   ro.motor_sign = sim.motor_polarity;
   ro.leads_unplugged = o.motor_leads == "unplugged";
@@ -275,7 +330,12 @@ int run(const Options& o) {
       const ssize_t n = ::read(pty.master(), in, sizeof in);
       if (n <= 0) break;
       if (in[0] != TIOCPKT_DATA) {  // a status packet: the host flushed the line
-        if ((in[0] & TIOCPKT_FLUSHREAD) != 0 && o.reset_on_open_s > 0) {
+        if ((in[0] & TIOCPKT_FLUSHREAD) != 0 && !o.bootloader.empty()) {
+          // DTR's pulse through the auto-reset capacitor: the real boot
+          // loader runs and takes what the host sends.
+          rig.reset_firmware();
+          ++opens;
+        } else if ((in[0] & TIOCPKT_FLUSHREAD) != 0 && o.reset_on_open_s > 0) {
           rig.reset_firmware();  // the sketch stops at once: motors off
           boot_until_s = rig.time_s() + o.reset_on_open_s;
           ++opens;
@@ -388,7 +448,29 @@ int main(int argc, char** argv) {
       "Signals: SIGINT/SIGTERM stop it (the link is removed); SIGUSR1 resets the\n"
       "firmware (simavr's avr_reset, as the RESET pin would) and the run goes on"};
   Options o;
-  app.add_option("--firmware", o.firmware, "firmware ELF")->required()->check(CLI::ExistingFile);
+  auto* firmware = app.add_option("--firmware", o.firmware,
+                                  "firmware ELF (optional with --bootloader: erased flash, as a "
+                                  "fresh board's, for boram flash to write)")
+                       ->check(CLI::ExistingFile);
+  auto* bootloader =
+      app.add_option(
+             "--bootloader", o.bootloader,
+             "diecimila | uno | nano | nano-old | FILE.hex: run that board's boot loader from "
+             "the Arduino core (ATmegaBOOT_168_diecimila; optiboot for the 328P, built from "
+             "the core's source; ATmegaBOOT_168_atmega328) at the top of flash: every reset "
+             "starts it, opening the pty resets the board (DTR), and what it writes to flash "
+             "stays until the rig ends; a FILE.hex needs --mcu or --firmware for its MCU")
+          ->check(CLI::Validator(
+              [](const std::string& v) -> std::string {
+                for (const BoardBootLoader& b : kBoardBootLoaders) {
+                  if (v == b.board) return {};
+                }
+                if (::access(v.c_str(), R_OK) != 0) {
+                  return "not a board (diecimila, uno, nano, nano-old) nor a readable file";
+                }
+                return {};
+              },
+              "BOARD|FILE"));
   app.add_option("--plant", o.plant, "parameter file(s) of the simulated robot (TOML)")
       ->required()
       ->check(CLI::ExistingFile);
@@ -450,12 +532,13 @@ int main(int argc, char** argv) {
                  "drop-weight: the weight's wheel's motor leads on the back-emf divider into A5, "
                  "of this gain R2/(R1+R2) (docs/drop-weight.md; default: no divider)")
       ->check(CLI::Range(0.0, 0.999));
-  app.add_option("--reset-on-open", o.reset_on_open_s,
-                 "emulate a board that resets when its port is opened (an Uno, a Nano or a "
-                 "Diecimila with auto-reset): each time the host opens the pty the firmware "
-                 "resets and the boot loader runs this long [s], swallowing what the host "
-                 "sends, before the sketch starts (default 0: no reset)")
-      ->check(CLI::Range(0.0, 10.0));
+  auto* reset_on_open =
+      app.add_option("--reset-on-open", o.reset_on_open_s,
+                     "emulate a board that resets when its port is opened (an Uno, a Nano or a "
+                     "Diecimila with auto-reset): each time the host opens the pty the firmware "
+                     "resets and the boot loader runs this long [s], swallowing what the host "
+                     "sends, before the sketch starts (default 0: no reset)")
+          ->check(CLI::Range(0.0, 10.0));
   app.add_option("--mcu", o.mcu,
                  "the MCU to run the firmware on: atmega168 | atmega328p (default: the one the "
                  "ELF is built for; a firmware built for another is refused)")
@@ -487,9 +570,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.001, 1.0))
       ->needs(envelope);
   pty->excludes(trace);
+  reset_on_open->excludes(bootloader);  // the real boot loader takes its own time
   envelope->excludes(pty)->excludes(trace);
   try {
     app.parse(argc, argv);
+    if (firmware->count() == 0 && bootloader->count() == 0) {
+      throw CLI::RequiredError("--firmware (or --bootloader)");
+    }
     if (o.trace.empty() && o.pty.empty() && !o.envelope) {
       throw CLI::RequiredError("--pty (or --trace, or --envelope)");
     }

@@ -9,7 +9,7 @@ constexpr int kTimsk1 = 0x6F;  // Timer1 interrupt mask: set when logging runs
 
 Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParams& sim,
          const RigOptions& options)
-    : board_(elf, options.mcu),
+    : board_(elf, options.mcu, options.boot_loader),
       plant_(robot, sim, options.apparatus, options.seed),
       options_(options) {
   step_cycles_ = static_cast<std::uint64_t>(std::llround(options.step_s * kFcpuHz));

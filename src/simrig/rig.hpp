@@ -21,6 +21,9 @@ struct RigOptions {
   // The MCU to simulate (simrig/elf_device.hpp); empty: the one the ELF is
   // built for.
   std::string mcu;
+  // A boot loader at the top of flash (simrig/avr_rig.hpp); with it the ELF
+  // may be empty: erased flash, for `boram flash` to write.
+  BootLoader boot_loader;
   // Drop weight, swing: let go this long after the firmware starts logging.
   double release_after_s = 1.0;
   // Swing (docs/swing.md): the body held this far from hanging straight
