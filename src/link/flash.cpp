@@ -1,0 +1,171 @@
+#include "link/flash.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "formats/elf_device.hpp"
+#include "formats/intel_hex.hpp"
+
+namespace boram {
+
+const std::vector<FlashBoard>& flash_boards() {
+  // The boot loader takes the top of flash: ATmegaBOOT 2 KiB, optiboot 512
+  // bytes (the Arduino core's boards.txt: upload.maximum_size and speed).
+  static const std::vector<FlashBoard> boards{
+      {"diecimila", "Diecimila (ATmega168, ATmegaBOOT)", "atmega168", "atmega168", 19200, 14336},
+      {"uno", "Uno (ATmega328P, optiboot)", "atmega328p", "atmega328p", 115200, 32256},
+      {"nano", "Nano (ATmega328P, optiboot: the boot loader Nanos ship with since 2018)",
+       "atmega328p", "atmega328p", 115200, 32256},
+      {"nano-old", "Nano with the old boot loader (ATmega328P, ATmegaBOOT)", "atmega328p",
+       "atmega328p", 57600, 30720},
+  };
+  return boards;
+}
+
+const FlashBoard& flash_board(const std::string& name) {
+  for (const FlashBoard& b : flash_boards()) {
+    if (b.name == name) return b;
+  }
+  throw Error(
+      fmt::format("--board {}: not a board boram flashes (diecimila, uno, nano, nano-old)", name));
+}
+
+FlashImage check_flash_image(const std::string& path, const FlashBoard& board) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open the firmware file", path));
+  char head[4] = {};
+  in.read(head, sizeof head);
+  FlashImage image;
+  image.path = path;
+  if (in.gcount() == 4 && head[0] == 0x7f && head[1] == 'E' && head[2] == 'L' && head[3] == 'F') {
+    image.elf = true;
+    const std::optional<ElfDevice> dev = read_elf_device(path);
+    if (dev && !dev->name.empty()) {
+      image.mcu = dev->name;
+      if (dev->name != board.mcu) {
+        std::string boards;
+        for (const FlashBoard& b : flash_boards()) {
+          if (b.mcu == dev->name) boards += (boards.empty() ? "" : " or ") + b.name;
+        }
+        throw Error(fmt::format(
+            "{}: built for the {}, not the {} of --board {}; rebuild it for the {} (the "
+            "firmware's {} target, or scripts/build-balance-firmware.sh --mcu {}){}",
+            path, dev->name, board.mcu, board.name, board.mcu, board.mcu, board.mcu,
+            boards.empty() ? std::string() : ", or give --board " + boards));
+      }
+    } else {
+      image.warnings.push_back(fmt::format(
+          "{}: the ELF does not say which MCU it is built for (no .note.gnu.avr.deviceinfo); "
+          "only its size is checked against the {}",
+          path, board.mcu));
+    }
+    const ElfFlashExtent e = read_elf_flash_extent(path);
+    image.end_bytes = e.end_bytes;
+    image.total_bytes = e.total_bytes;
+  } else if (in.gcount() >= 1 && head[0] == ':') {
+    const HexImage hex = read_intel_hex(path);
+    image.end_bytes = hex.end_bytes();
+    image.total_bytes = hex.total_bytes();
+    image.warnings.push_back(fmt::format(
+        "{}: a HEX file does not say which MCU it is built for; only its size and addresses are "
+        "checked (give the .elf to have its MCU checked against the {})",
+        path, board.mcu));
+  } else {
+    throw Error(fmt::format(
+        "{}: neither an ELF nor an Intel HEX file (give the firmware build's .elf or .hex)", path));
+  }
+  if (image.end_bytes > board.app_bytes) {
+    throw Error(fmt::format(
+        "{}: {} bytes reaching 0x{:04X}: more than the {} bytes of flash the {} has below its "
+        "boot loader",
+        path, image.total_bytes, image.end_bytes, board.app_bytes, board.description));
+  }
+  return image;
+}
+
+std::vector<std::string> avrdude_args(const FlashBoard& board, const std::string& port,
+                                      const FlashImage& image, int attempts) {
+  std::vector<std::string> args{
+      "-c", "arduino", "-p", board.avrdude_part, "-b", std::to_string(board.baud), "-P", port};
+  if (attempts > 0) {
+    args.push_back("-x");
+    args.push_back(fmt::format("attempts={}", attempts));
+  }
+  // Debian's avrdude 7.1 reads ELF (it links libelf): the ELF goes as it is.
+  args.push_back("-U");
+  args.push_back(fmt::format("flash:w:{}:{}", image.path, image.elf ? "e" : "i"));
+  return args;
+}
+
+std::optional<std::string> find_on_path(const std::string& program) {
+  const char* path = std::getenv("PATH");
+  if (path == nullptr) return std::nullopt;
+  std::stringstream dirs(path);
+  std::string dir;
+  while (std::getline(dirs, dir, ':')) {
+    if (dir.empty()) dir = ".";
+    const std::string candidate = dir + "/" + program;
+    if (::access(candidate.c_str(), X_OK) == 0) return candidate;
+  }
+  return std::nullopt;
+}
+
+std::string avrdude_failure_message(const std::string& out, const FlashBoard& board,
+                                    const std::string& port) {
+  auto has = [&out](const char* s) { return out.find(s) != std::string::npos; };
+  // avrdude's first "error" line, for what the classes below do not cover.
+  std::string first_error;
+  {
+    std::stringstream lines(out);
+    std::string line;
+    while (std::getline(lines, line)) {
+      if (line.find("error") != std::string::npos && line.find("TIOCM") == std::string::npos) {
+        first_error = line;
+        break;
+      }
+    }
+  }
+  if (has("cannot open port") || has("can't open device")) {
+    return fmt::format(
+        "{}: avrdude cannot open the port ({}): is the board plugged in (boram ports lists the "
+        "ports), and may you open it (the dialout group: adduser $USER dialout, then log in "
+        "again)?",
+        port, first_error);
+  }
+  if (has("not in sync") || has("programmer is not responding")) {
+    std::string other;
+    for (const FlashBoard& b : flash_boards()) {
+      if (b.name != board.name && b.baud != board.baud) {
+        other += fmt::format("{}{} ({} baud)", other.empty() ? "" : ", ", b.name, b.baud);
+      }
+    }
+    return fmt::format(
+        "{}: the board's boot loader does not answer (avrdude: not in sync) at the {}'s {} "
+        "baud; likely causes: the wrong --board (try {}; a Nano bought before 2018, or a "
+        "clone, often has the old boot loader: nano-old), the port busy (close boram capture, "
+        "the Arduino serial monitor or anything else that has it open), or the cable or port "
+        "(a USB cable that carries data; boram ports shows which port is the board)",
+        port, board.name, board.baud, other);
+  }
+  if (has("expected signature") || has("signature")) {
+    return fmt::format(
+        "{}: the chip on the board is not the {} of --board {} ({}); give the --board of "
+        "that chip, or use -F with avrdude yourself if you know better",
+        port, board.mcu, board.name, first_error);
+  }
+  if (has("verification mismatch") || has("verification error")) {
+    return fmt::format(
+        "{}: the flash read back differs from the firmware written ({}): flash again; if it "
+        "keeps failing the board's flash is worn or the line is noisy",
+        port, first_error);
+  }
+  return fmt::format("{}: avrdude failed: {}", port,
+                     first_error.empty() ? std::string("see its output above") : first_error);
+}
+
+}  // namespace boram

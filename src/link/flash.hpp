@@ -1,0 +1,55 @@
+// Writing a firmware to an Arduino through its boot loader with avrdude
+// (Debian's avrdude 7.1, programmer `arduino`: the STK500v1 protocol that
+// ATmegaBOOT and optiboot speak): each board's settings, the checks of the
+// image against the board before avrdude runs, avrdude's command line, and
+// what its failures mean (docs/firmware.md, "Flashing").
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace boram {
+
+struct FlashBoard {
+  std::string name;             // --board: diecimila, uno, nano, nano-old
+  std::string description;      // for messages
+  std::string mcu;              // avr-gcc's -mmcu name, as in the ELF's device note
+  std::string avrdude_part;     // avrdude -p
+  int baud = 0;                 // the boot loader's rate, avrdude -b
+  std::uint32_t app_bytes = 0;  // flash below the boot loader
+};
+
+const std::vector<FlashBoard>& flash_boards();
+// Throws boram::Error listing the boards for an unknown name.
+const FlashBoard& flash_board(const std::string& name);
+
+struct FlashImage {
+  std::string path;
+  bool elf = false;  // else Intel HEX
+  std::string mcu;   // the ELF's device note; empty for a HEX or a silent ELF
+  std::uint32_t end_bytes = 0, total_bytes = 0;
+  std::vector<std::string> warnings;
+};
+
+// Reads `path` (an ELF or an Intel HEX file) and checks it against `board`:
+// the ELF's MCU, and that the image ends below the boot loader. A HEX file
+// does not say its MCU: only its size and addresses are checked (a warning
+// says so). Throws boram::Error naming the file and what to do.
+FlashImage check_flash_image(const std::string& path, const FlashBoard& board);
+
+// avrdude's arguments (without the program): `attempts` > 0 sets the arduino
+// programmer's sync attempts (-x attempts=N; avrdude's own default is 10).
+std::vector<std::string> avrdude_args(const FlashBoard& board, const std::string& port,
+                                      const FlashImage& image, int attempts);
+
+// `program` found on $PATH (the first executable file), or nothing.
+std::optional<std::string> find_on_path(const std::string& program);
+
+// The one-line message for a failed avrdude run, from what it printed: the
+// likely causes and what to try.
+std::string avrdude_failure_message(const std::string& avrdude_output, const FlashBoard& board,
+                                    const std::string& port);
+
+}  // namespace boram
