@@ -1,0 +1,191 @@
+// boram flash end to end through the Arduino boot loaders, with no board:
+// boram-simrig starts with only a boot loader in flash (erased below it, as
+// a fresh board), boram flash writes the logging firmware through avrdude
+// over the rig's pty (the rig resets into the boot loader when avrdude opens
+// the port, as DTR does), the boot loader starts it, and boram capture
+// records a drop-weight run whose fit gives the plant's J and tau_f back.
+// The Diecimila runs Debian's ATmegaBOOT_168_diecimila.hex (19200 baud), the
+// Uno optiboot built from the core's source (115200). Then the refusals.
+#if defined(BORAM_HAVE_SIMULATED_BOARD)
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <stdlib.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "background_program.hpp"
+#include "cli_runner.hpp"
+#include "formats/log.hpp"
+
+namespace boram::testing {
+namespace flash_simrig_test {
+
+const std::string kRobot = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/robot.toml";
+
+std::string hex_of(const std::string& elf) {
+  return elf.substr(0, elf.size() - 4) + ".hex";  // the firmware build writes both
+}
+
+// Flashes `firmware` with `--board board` into a rig that holds only
+// `bootloader`, then captures a 0.3 m drop-weight run and fits it.
+void flash_then_capture(const std::string& bootloader, const std::string& board,
+                        const std::string& firmware, const std::string& mcu) {
+  TempDir dir;
+  const std::string pty = dir.file("board.pty");
+  // Paced to real time: avrdude waits 0.3 s after opening the port before
+  // it speaks, and optiboot gives up after 1 s of its own time.
+  Simrig rig({"--bootloader", bootloader, "--plant", kRobot, "--pty", pty, "--apparatus",
+              "drop-weight", "--drop-m", "0.3", "--release-after-s", "0.5"});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  RunResult flash = run_boram({"flash", "--port", pty, "--board", board, firmware, "--json"});
+  const double flash_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(flash.exit_code, 0) << flash.err;
+  const nlohmann::json j = nlohmann::json::parse(flash.out);
+  EXPECT_TRUE(j["written"].get<bool>());
+  EXPECT_EQ(j["mcu"], mcu);
+  fmt::print(stderr, "flashed {} bytes in {:.1f} s\n", j["bytes"].get<int>(), flash_s);
+
+  const std::string exp = dir.file("drop.toml");
+  write_text(exp,
+             "format = \"boram-experiment/1\"\nexperiment = \"drop-weight\"\n"
+             "sample_rate_hz = 500\nduration_s = 8\nload_mass_kg = 0.059\n"
+             "pulley_radius_m = 0.0293\n");
+  const std::string log_path = dir.file("drop.csv");
+  // Opening the port resets the board again: the boot loader waits for a
+  // programmer first (optiboot up to 1 s, ATmegaBOOT until it has seen
+  // five bytes that are not its protocol), then starts the logger.
+  RunResult cap = run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log_path,
+                             "--params", kRobot, "--handshake-timeout", "8"});
+  ASSERT_EQ(cap.exit_code, 0) << cap.err;
+  Log log = read_log(log_path);
+  EXPECT_EQ(log.meta("end").value_or("?"), "done");
+  EXPECT_GE(log.rows(), 3900u);
+  EXPECT_NE(log.meta("firmware").value_or("").find("(" + mcu + ","), std::string::npos)
+      << "the log does not name the " << mcu;
+  RunResult fit = run_boram({"fit", "drop-weight", log_path, "--json"});
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  const nlohmann::json f = nlohmann::json::parse(fit.out);
+  // The plant's (datasets/boram-paper/robot.toml): the paper's Table 2.
+  EXPECT_NEAR(f["J_kgm2"].get<double>(), 0.00053, 0.01 * 0.00053) << f.dump();
+  EXPECT_NEAR(f["tau_f_Nm"].get<double>(), 0.0019, 0.01 * 0.0019) << f.dump();
+}
+
+TEST(FlashSimrig, TheDiecimilasBootLoaderTakesTheLoggerElf) {
+  flash_then_capture("diecimila", "diecimila", BORAM_FIRMWARE_LOGGER_ELF, "atmega168");
+}
+
+TEST(FlashSimrig, TheUnosOptibootTakesTheLoggerHex) {
+  flash_then_capture("uno", "uno", hex_of(BORAM_FIRMWARE_LOGGER_328P_ELF), "atmega328p");
+}
+
+// Every refusal: exit 1 and one error: line, before avrdude runs (no pty
+// is needed for them, and none is given that exists).
+void expect_refused(const std::vector<std::string>& args, const std::string& says) {
+  RunResult r = run_boram(args);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  std::size_t errors = 0;
+  for (std::size_t at = r.err.find("error:"); at != std::string::npos;
+       at = r.err.find("error:", at + 1)) {
+    ++errors;
+  }
+  EXPECT_EQ(errors, 1u) << r.err;
+  EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+  EXPECT_EQ(r.out, "");
+}
+
+TEST(FlashCli, AnAtmega168ElfIsRefusedForTheUno) {
+  expect_refused(
+      {"flash", "--port", "/nonexistent/tty", "--board", "uno", BORAM_FIRMWARE_LOGGER_ELF},
+      "built for the atmega168, not the atmega328p of --board uno");
+}
+
+// A HEX image checked against each board's flash below its boot loader:
+// the last byte that fits is accepted (the avrdude command printed), one
+// more is refused.
+std::string hex_image(std::uint32_t bytes) {
+  std::string text;
+  for (std::uint32_t at = 0; at < bytes; at += 16) {
+    const std::uint32_t n = std::min<std::uint32_t>(16, bytes - at);
+    unsigned sum = n + (at >> 8 & 0xff) + (at & 0xff);
+    text += fmt::format(":{:02X}{:04X}00", n, at & 0xffff);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      text += "00";  // nop
+    }
+    text += fmt::format("{:02X}\n", (0x100 - (sum & 0xff)) & 0xff);
+  }
+  return text + ":00000001FF\n";
+}
+
+TEST(FlashCli, AnImageReachingIntoTheBootLoaderIsRefused) {
+  TempDir dir;
+  struct Case {
+    const char* board;
+    std::uint32_t app_bytes;  // the boards' upload.maximum_size
+  };
+  for (const Case c : {Case{"diecimila", 14336}, Case{"uno", 32256}, Case{"nano", 32256},
+                       Case{"nano-old", 30720}}) {
+    SCOPED_TRACE(c.board);
+    const std::string fits = dir.file(std::string(c.board) + "-fits.hex");
+    const std::string big = dir.file(std::string(c.board) + "-big.hex");
+    write_text(fits, hex_image(c.app_bytes));
+    write_text(big, hex_image(c.app_bytes + 1));
+    RunResult ok =
+        run_boram({"flash", "--port", "/dev/ttyUSB9", "--board", c.board, fits, "--dry-run"});
+    EXPECT_EQ(ok.exit_code, 0) << ok.err;
+    EXPECT_NE(ok.out.find("-U flash:w:" + fits + ":i"), std::string::npos) << ok.out;
+    EXPECT_NE(ok.err.find("a HEX file does not say which MCU"), std::string::npos) << ok.err;
+    expect_refused({"flash", "--port", "/dev/ttyUSB9", "--board", c.board, big, "--dry-run"},
+                   fmt::format("more than the {} bytes of flash", c.app_bytes));
+  }
+}
+
+TEST(FlashCli, AMissingFileIsRefused) {
+  expect_refused({"flash", "--port", "/dev/ttyUSB9", "--board", "uno", "/nonexistent/fw.elf"},
+                 "/nonexistent/fw.elf: cannot open the firmware file");
+}
+
+TEST(FlashCli, AMissingAvrdudeSaysHowToInstallIt) {
+  const char* path = std::getenv("PATH");
+  const std::string saved = path != nullptr ? path : "";
+  ::setenv("PATH", "/nonexistent", 1);  // boram itself is run by its path
+  RunResult r = run_boram(
+      {"flash", "--port", "/dev/ttyUSB9", "--board", "uno", BORAM_FIRMWARE_LOGGER_328P_ELF});
+  ::setenv("PATH", saved.c_str(), 1);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("error: avrdude is not installed (not on PATH): apt-get install avrdude"),
+            std::string::npos)
+      << r.err;
+}
+
+// A board whose boot loader does not answer (the logger running with no
+// boot loader under it, as on a board whose boot loader was overwritten by
+// a programmer): avrdude's sync error becomes the named causes. One sync
+// attempt (about 6 s) instead of avrdude's ten.
+TEST(FlashSimrig, ABoardThatDoesNotAnswerNamesTheLikelyCauses) {
+  TempDir dir;
+  const std::string pty = dir.file("board.pty");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_328P_ELF, "--plant", kRobot, "--pty", pty});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const auto t0 = std::chrono::steady_clock::now();
+  RunResult r = run_boram({"flash", "--port", pty, "--board", "uno", "--attempts", "1",
+                           BORAM_FIRMWARE_LOGGER_328P_ELF});
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_LT(s, 20.0);
+  for (const char* cause : {"does not answer (avrdude: not in sync)", "try diecimila", "nano-old",
+                            "the port busy", "boram capture", "serial monitor", "the cable"}) {
+    EXPECT_NE(r.err.find(cause), std::string::npos) << cause << "\n" << r.err;
+  }
+  EXPECT_EQ(r.err.find("TIOCM"), std::string::npos) << r.err;
+}
+
+}  // namespace flash_simrig_test
+}  // namespace boram::testing
+
+#endif
