@@ -185,6 +185,41 @@ TEST(FlashSimrig, ABoardThatDoesNotAnswerNamesTheLikelyCauses) {
   EXPECT_EQ(r.err.find("TIOCM"), std::string::npos) << r.err;
 }
 
+// A fresh board: only the boot loader, flash erased below it, no host. On
+// the chip the erased words (0xFFFF) run through to the boot loader at the
+// top, which starts the "sketch" again; simavr runs them the same way, and
+// the rig must keep running, not crash.
+TEST(FlashSimrig, AFreshBoardRunsItsBootLoaderForEver) {
+  for (const char* board : {"diecimila", "uno", "nano-old"}) {
+    SCOPED_TRACE(board);
+    TempDir dir;
+    const std::string pty = dir.file("board.pty");
+    const std::string err = dir.file("rig.err");
+    Simrig rig(
+        {"--bootloader", board, "--plant", kRobot, "--pty", pty, "--duration", "2", "--fast"},
+        BORAM_SIMRIG_EXE, err);
+    ASSERT_EQ(rig.first_line(10), "ready " + pty);
+    EXPECT_EQ(rig.wait(30), 0);
+  }
+}
+
+// Debian's optiboot_atmega328.hex (arduino-core-avr, built with avr-gcc
+// 5.4) is 532 bytes: 20 past the end of the 328P's flash. The rig refuses
+// it, naming where it ends (its --bootloader uno is optiboot built from the
+// same source to 512 bytes, cmake/simrig.cmake).
+TEST(FlashSimrig, ABootLoaderThatOverflowsItsSectionIsRefused) {
+  TempDir dir;
+  const std::string debian_optiboot =
+      std::string(BORAM_ARDUINO_BOOTLOADERS_DIR) + "/optiboot/optiboot_atmega328.hex";
+  RunResult r =
+      run_program(BORAM_SIMRIG_EXE, {"--bootloader", debian_optiboot, "--mcu", "atmega328p",
+                                     "--plant", kRobot, "--pty", dir.file("board.pty")});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("from 0x7E00 to 0x8014, outside the atmega328p's boot section"),
+            std::string::npos)
+      << r.err;
+}
+
 }  // namespace flash_simrig_test
 }  // namespace boram::testing
 

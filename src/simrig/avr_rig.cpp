@@ -136,6 +136,10 @@ AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu, const BootLo
   std::uint32_t flags = 0;
   avr_ioctl(avr_, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
   flags &= ~static_cast<std::uint32_t>(AVR_UART_FLAG_STDIO);
+  // Nor simavr's usleep at each poll of an empty receiver: a boot loader
+  // polling RXC (ATmegaBOOT) would run at a fiftieth of real time. The
+  // callers pace the rig themselves.
+  flags &= ~static_cast<std::uint32_t>(AVR_UART_FLAG_POLL_SLEEP);
   avr_ioctl(avr_, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
   avr_irq_register_notify(avr_io_getirq(avr_, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                           &AvrRig::on_uart_byte, this);
@@ -277,12 +281,14 @@ void AvrRig::fix_uart_timing() {
   // own value at every baud change and at every reset, including the
   // watchdog resets a boot loader makes, which the rig does not see.
   const std::uint64_t want = 10ull * (u2x ? 8u : 16u) * (ubrr + 1u);
-  for (avr_io_t* io = avr_->io_port; io != nullptr; io = io->next) {
-    if (io->kind != nullptr && std::strcmp(io->kind, "uart") == 0) {
-      auto* uart = reinterpret_cast<avr_uart_t*>(io);
-      if (uart->cycles_per_byte != want) uart->cycles_per_byte = want;
+  if (uart_ == nullptr) {
+    for (avr_io_t* io = avr_->io_port; io != nullptr; io = io->next) {
+      if (io->kind != nullptr && std::strcmp(io->kind, "uart") == 0) {
+        uart_ = reinterpret_cast<avr_uart_t*>(io);
+      }
     }
   }
+  if (uart_ != nullptr && uart_->cycles_per_byte != want) uart_->cycles_per_byte = want;
 }
 
 // Cycle timers stop simavr's fast-forward through sleep at exactly the

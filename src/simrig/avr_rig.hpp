@@ -19,6 +19,7 @@
 
 struct avr_t;
 struct avr_irq_t;
+struct avr_uart_t;
 
 namespace boram::simrig {
 
@@ -144,6 +145,7 @@ class AvrRig {
   std::uint64_t isr_entry_ = 0, isr_cycles_ = 0;
   unsigned polls_ = 0;
   std::uint64_t resets_ = 0;
+  avr_uart_t* uart_ = nullptr;  // simavr's UART 0 (fix_uart_timing)
 };
 
 }  // namespace boram::simrig
