@@ -99,6 +99,13 @@ boram::simrig::BootLoader resolve_boot_loader(Options& o) {
       throw boram::Error(
           fmt::format("--bootloader {} is the {}'s, not the {} of --mcu", b.board, b.mcu, o.mcu));
     }
+    if (!o.firmware.empty()) {
+      const std::string elf_mcu = boram::simrig::choose_mcu(o.firmware, o.mcu);
+      if (elf_mcu != b.mcu) {
+        throw boram::Error(fmt::format("{}: built for the {}; --bootloader {} is the {}'s",
+                                       o.firmware, elf_mcu, b.board, b.mcu));
+      }
+    }
     o.mcu = b.mcu;
     return {b.file, b.start_bytes};
   }
