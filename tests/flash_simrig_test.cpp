@@ -185,6 +185,25 @@ TEST(FlashSimrig, ABoardThatDoesNotAnswerNamesTheLikelyCauses) {
   EXPECT_EQ(r.err.find("TIOCM"), std::string::npos) << r.err;
 }
 
+// The wrong board for the chip: a Diecimila given as an Uno. On a board the
+// Uno's 115200 baud would not reach ATmegaBOOT's 19200 (no sync, above);
+// the pty carries any rate, so avrdude gets in and reads the ATmega168's
+// signature, 1E 94 06 (the data sheet's), and the message names the board
+// to give.
+TEST(FlashSimrig, AnotherChipIsNamedWithItsBoard) {
+  TempDir dir;
+  const std::string pty = dir.file("board.pty");
+  Simrig rig({"--bootloader", "diecimila", "--plant", kRobot, "--pty", pty});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  RunResult r = run_boram({"flash", "--port", pty, "--board", "uno", "--attempts", "1",
+                           BORAM_FIRMWARE_LOGGER_328P_ELF});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("the chip on the board is an atmega168 (signature 0x1e9406), not the "
+                       "atmega328p of --board uno: give --board diecimila"),
+            std::string::npos)
+      << r.err;
+}
+
 // A fresh board: only the boot loader, flash erased below it, no host. On
 // the chip the erased words (0xFFFF) run through to the boot loader at the
 // top, which starts the "sketch" again; simavr runs them the same way, and

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 #include "core/error.hpp"
 #include "formats/elf_device.hpp"
@@ -152,11 +153,30 @@ std::string avrdude_failure_message(const std::string& out, const FlashBoard& bo
         "(a USB cable that carries data; boram ports shows which port is the board)",
         port, board.name, board.baud, other);
   }
-  if (has("expected signature") || has("signature")) {
-    return fmt::format(
-        "{}: the chip on the board is not the {} of --board {} ({}); give the --board of "
-        "that chip, or use -F with avrdude yourself if you know better",
-        port, board.mcu, board.name, first_error);
+  if (has("expected signature")) {
+    // The signature avrdude read, as the chip it names.
+    static const std::pair<const char*, const char*> kChips[] = {
+        {"0x1e9406", "atmega168"}, {"0x1e940b", "atmega168p"}, {"0x1e950f", "atmega328p"},
+        {"0x1e9514", "atmega328"}, {"0x1e9307", "atmega8"},    {"0x1e9801", "atmega2560"}};
+    std::string chip, boards;
+    const std::size_t at = out.find("device signature = ");
+    if (at != std::string::npos) {
+      const std::string sig = out.substr(at + 19, 8);
+      chip = "signature " + sig;
+      for (const auto& [code, mcu] : kChips) {
+        if (sig == code) chip = fmt::format("an {} (signature {})", mcu, sig);
+        if (sig != code) continue;
+        for (const FlashBoard& b : flash_boards()) {
+          if (b.mcu == mcu) boards += (boards.empty() ? "" : " or ") + b.name;
+        }
+      }
+    }
+    return fmt::format("{}: the chip on the board is {}, not the {} of --board {}: {}", port,
+                       chip.empty() ? std::string("another MCU (") + first_error + ")" : chip,
+                       board.mcu, board.name,
+                       boards.empty()
+                           ? std::string("boram flash has no board with that chip")
+                           : "give --board " + boards + " (and a firmware built for it)");
   }
   if (has("verification mismatch") || has("verification error")) {
     return fmt::format(
