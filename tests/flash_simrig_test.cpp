@@ -18,6 +18,8 @@
 
 #include "background_program.hpp"
 #include "cli_runner.hpp"
+#include "formats/elf_device.hpp"
+#include "formats/intel_hex.hpp"
 #include "formats/log.hpp"
 
 namespace boram::testing {
@@ -74,6 +76,27 @@ void flash_then_capture(const std::string& bootloader, const std::string& board,
   // The plant's (datasets/boram-paper/robot.toml): the paper's Table 2.
   EXPECT_NEAR(f["J_kgm2"].get<double>(), 0.00053, 0.01 * 0.00053) << f.dump();
   EXPECT_NEAR(f["tau_f_Nm"].get<double>(), 0.0019, 0.01 * 0.0019) << f.dump();
+}
+
+// The two readers boram flash checks an image with agree with each other
+// and with avr-objcopy: the firmware build's HEX holds exactly the bytes
+// the ELF's flash segments hold, from 0; the Diecimila's boot loader sits in
+// its 2 KiB boot section.
+TEST(FlashCli, TheElfAndItsHexHoldTheSameFlash) {
+  for (const std::string elf : {BORAM_FIRMWARE_LOGGER_ELF, BORAM_FIRMWARE_LOGGER_328P_ELF}) {
+    SCOPED_TRACE(elf);
+    const ElfFlashExtent e = read_elf_flash_extent(elf);
+    const HexImage h = read_intel_hex(hex_of(elf));
+    EXPECT_EQ(e.begin_bytes, 0u);
+    EXPECT_EQ(h.begin_bytes(), 0u);
+    EXPECT_EQ(h.end_bytes(), e.end_bytes);
+    EXPECT_EQ(h.total_bytes(), e.total_bytes);
+    EXPECT_GT(e.total_bytes, 4000u);
+  }
+  const HexImage boot = read_intel_hex(std::string(BORAM_ARDUINO_BOOTLOADERS_DIR) +
+                                       "/atmega/ATmegaBOOT_168_diecimila.hex");
+  EXPECT_EQ(boot.begin_bytes(), 0x3800u);
+  EXPECT_LE(boot.end_bytes(), 0x4000u);
 }
 
 TEST(FlashSimrig, TheDiecimilasBootLoaderTakesTheLoggerElf) {
