@@ -60,8 +60,8 @@ void flash_then_capture(const std::string& bootloader, const std::string& board,
              "pulley_radius_m = 0.0293\n");
   const std::string log_path = dir.file("drop.csv");
   // Opening the port resets the board again: the boot loader waits for a
-  // programmer first (optiboot up to 1 s, ATmegaBOOT until it has seen
-  // five bytes that are not its protocol), then starts the logger.
+  // programmer first (optiboot up to 1 s, ATmegaBOOT until five bytes that
+  // are not its protocol arrive), then starts the logger.
   RunResult cap = run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log_path,
                              "--params", kRobot, "--handshake-timeout", "8"});
   ASSERT_EQ(cap.exit_code, 0) << cap.err;
