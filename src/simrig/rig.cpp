@@ -13,7 +13,7 @@ constexpr int kTimsk1 = 0x6F;  // Timer1 interrupt mask: set when logging runs
 
 Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParams& sim,
          const RigOptions& options)
-    : board_(elf, options.mcu, options.wiring),
+    : board_(elf, options.mcu, options.wiring, options.boot_loader),
       plant_(robot, sim, options.apparatus, options.seed),
       options_(options) {
   // The plant's driver is the one the firmware's pins drive: an L293D plant
