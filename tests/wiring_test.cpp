@@ -125,6 +125,7 @@ TEST(Tb6612Params, AnUnknownDriverOrAFastDecayTb6612IsRefusedNamingTheKey) {
 #include "cli_runner.hpp"
 #include "core/error.hpp"
 #include "formats/log.hpp"
+#include "formats/elf_device.hpp"
 #include "simrig/elf_device.hpp"
 
 namespace boram::testing {
@@ -159,7 +160,7 @@ TEST(ElfWiring, EachFirmwareSaysWhichWiringItIsBuiltFor) {
     EXPECT_EQ(simrig::choose_wiring(c.elf, c.wiring), c.wiring) << c.elf;
   }
   // The TB6612 firmware is for the Uno's ATmega328P.
-  EXPECT_EQ(simrig::read_elf_device(BORAM_FIRMWARE_LOGGER_TB6612_ELF)->name, "atmega328p");
+  EXPECT_EQ(read_elf_device(BORAM_FIRMWARE_LOGGER_TB6612_ELF)->name, "atmega328p");
 }
 
 TEST(ElfWiring, AMismatchAnUnknownWiringAndASilentElfAreRefused) {
