@@ -43,3 +43,16 @@ boram_logger_firmware(firmware_logger_atmega168_1000000 diecimila atmega168 atme
 # The baud-rate variants are for the benchmark only (bench-firmware builds them).
 set_target_properties(firmware_logger_atmega168_115200 firmware_logger_atmega168_1000000
                       PROPERTIES EXCLUDE_FROM_ALL TRUE)
+
+# The MPU-6050 option (src/onboard/boram_mpu6050.h, docs/firmware.md): the
+# logger reading an MPU-6050 over I2C instead of the analog IMU, on the Uno's
+# ATmega328P at 250000 baud, as the other logger builds. Sets
+# BORAM_FIRMWARE_LOGGER_MPU6050_ELF for tests/.
+set(BORAM_FIRMWARE_MPU6050_SOURCES ${BORAM_FIRMWARE_SOURCES}
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h)
+boram_arduino_sketch(firmware_logger_atmega328p_mpu6050 firmware_logger uno "" atmega328p
+                     "-DBORAM_BAUD=250000UL -DBORAM_IMU_MPU6050" 30720 1536
+                     SOURCES ${BORAM_FIRMWARE_MPU6050_SOURCES})
+set_property(GLOBAL APPEND PROPERTY BORAM_FIRMWARE_TARGETS firmware_logger_atmega328p_mpu6050)
+set(BORAM_FIRMWARE_LOGGER_MPU6050_ELF
+    ${CMAKE_BINARY_DIR}/firmware/firmware_logger_atmega328p_mpu6050/obj/firmware_logger.elf)

@@ -14,6 +14,8 @@
 //   A0 2.5 V reference, A1 accel x, A2 accel y, A3 gyro, A5 the back-emf
 //   divider of a drop-weight run (docs/drop-weight.md); D13 debug (high
 //   while the sampling interrupt runs: a scope, or simavr, measures it).
+//   Built with -DBORAM_IMU_MPU6050: an MPU-6050 on the TWI instead of the
+//   analog IMU, SDA A4, SCL A5 (so no back-emf channel), boram_mpu6050.h.
 //
 // Timer0: phase-correct PWM (WGM 1) on OC0A/OC0B, prescaler 1 (31.37 kHz) or
 // 8 (3.92 kHz). This breaks millis()/delay(), so nothing here uses them: the
@@ -38,6 +40,9 @@
 #endif
 
 #include "boram_board.h"
+#ifdef BORAM_IMU_MPU6050
+#include "boram_mpu6050.h"
+#endif
 
 #if defined(__AVR_ATmega168__)
 #define BORAM_MCU "atmega168"
@@ -49,6 +54,19 @@
 
 static const char kFirmwareName[] = "boram-logger 1.0";
 
+// The sample frame: the MPU-6050's 16-bit readings need BP_SAMPLE_MPU.
+#ifdef BORAM_IMU_MPU6050
+#define SAMPLE_TYPE BP_SAMPLE_MPU
+#define SAMPLE_BODY_BYTES BP_SAMPLE_MPU_BODY_BYTES
+#define SAMPLE_WIRE_BYTES BP_SAMPLE_MPU_WIRE_BYTES
+#define pack_sample bp_pack_sample_mpu
+#else
+#define SAMPLE_TYPE BP_SAMPLE
+#define SAMPLE_BODY_BYTES BP_SAMPLE_BODY_BYTES
+#define SAMPLE_WIRE_BYTES BP_SAMPLE_WIRE_BYTES
+#define pack_sample bp_pack_sample
+#endif
+
 // The UART rings, the encoders and the motors: boram_board.h (shared with the
 // balancing firmware).
 
@@ -58,6 +76,7 @@ static volatile uint8_t adc_channel;
 // The third input: A3 (gyro), or A5 (the back-emf divider, BP_OPT_EMF_A5).
 static volatile uint8_t adc_third_mux = 3;
 
+#ifndef BORAM_IMU_MPU6050  // the MPU build converts nothing
 ISR(ADC_vect) {
   uint16_t v = ADC;
   adc_value[adc_channel] = v;
@@ -73,6 +92,7 @@ static void adc_init(void) {
   // Prescaler 128: 125 kHz ADC clock, 104 us a conversion.
   ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | 7);
 }
+#endif
 
 // ---- The run: state shared between the tick interrupt and the main loop -----
 static struct bp_configure config;
@@ -112,6 +132,14 @@ static uint8_t servo_received;
 static struct bs_loop loop_left, loop_right;
 
 static void count_skip(void) { ++skipped_total; }
+
+#ifdef BORAM_IMU_MPU6050
+// The self-check of setup(), and the samples between two bursts: a burst
+// every bm_every samples, so the bus runs no faster than the sensor's
+// registers update (BM_RATE_HZ).
+static uint8_t imu_status;
+static uint8_t bm_every, bm_countdown;
+#endif
 
 // Stops the run from interrupt context: motors off, a FINISHED (and an ERROR)
 // queued for the main loop.
@@ -190,9 +218,21 @@ ISR(TIMER1_COMPA_vect) {
     pending.tick = (uint16_t)t;
     pending.enc_left = left;
     pending.enc_right = right;
+#ifdef BORAM_IMU_MPU6050
+    // The last complete burst (docs/formats.md: the MPU's X, Y and Z axes);
+    // the next one starts in the background.
+    pending.accel_x = (uint16_t)bm_latest[0];
+    pending.accel_y = (uint16_t)bm_latest[1];
+    pending.gyro = (uint16_t)bm_latest[6];
+    if (++bm_countdown >= bm_every) {
+      bm_countdown = 0;
+      bm_kick();
+    }
+#else
     pending.accel_x = adc_value[0];
     pending.accel_y = adc_value[1];
     pending.gyro = adc_value[2];
+#endif
     // The rest with the other interrupts enabled: at 1 Mbaud the UART takes a
     // byte every 160 cycles, and a transmit interrupt kept waiting for this
     // routine (about 300 cycles, docs/benchmarks.md) would leave the line
@@ -219,6 +259,10 @@ ISR(TIMER1_COMPA_vect) {
     tick_count = ++t;
     if (!schedule_advance() || (config.duration_ticks != 0 && t >= config.duration_ticks)) {
       stop_run(BP_FINISH_DONE, BP_ERR_NONE);
+#ifdef BORAM_IMU_MPU6050
+    } else if (bm_fault != BP_IMU_OK) {
+      stop_run(BP_FINISH_ERROR, BP_ERR_IMU);  // the sensor stopped answering
+#endif
     } else if (++silent_ticks > watchdog_ticks) {
       stop_run(BP_FINISH_ERROR, BP_ERR_HOST_SILENT);
     }
@@ -272,7 +316,11 @@ static uint8_t configure(const struct bp_configure* c) {
       c->sample_rate_hz > 10000) {
     return 0;
   }
-  // Options: the back-emf channel, for drop-weight runs only.
+  // Options: the back-emf channel, for drop-weight runs only (and not with
+  // the MPU-6050, whose SCL is A5).
+#ifdef BORAM_IMU_MPU6050
+  if (c->options & BP_OPT_EMF_A5) return 0;
+#endif
   if ((c->options & (uint8_t)~BP_OPT_EMF_A5) != 0 ||
       ((c->options & BP_OPT_EMF_A5) && c->experiment != BP_EXP_DROP_WEIGHT)) {
     return 0;
@@ -352,6 +400,18 @@ static void start_run(void) {
   uint8_t prescale;
   uint16_t top;
   tick_period_cycles(&prescale, &top);
+#ifdef BORAM_IMU_MPU6050
+  // One burst before the first sample, so that it holds a reading (0.4 ms;
+  // the TWI interrupt runs it).
+  bm_every = (uint8_t)((config.sample_rate_hz + BM_RATE_HZ - 1) / BM_RATE_HZ);
+  bm_countdown = 0;
+  cli();
+  const uint16_t before = bm_bursts;
+  bm_kick();
+  sei();
+  for (uint16_t i = 0; i < 60000u && bm_bursts == before && bm_fault == BP_IMU_OK; ++i) {
+  }
+#endif
   cli();
   enc_left = 0;
   enc_right = 0;
@@ -410,12 +470,31 @@ static void handle(const struct bp_message* m) {
       const char* mcu = BORAM_MCU;
       for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) out.u.hello.mcu[i] = mcu[i];
       out.u.hello.mcu[i] = 0;
+#ifdef BORAM_IMU_MPU6050
+      out.u.hello.imu = BP_IMU_MPU6050;
+      out.u.hello.imu_status = imu_status;
+      out.u.hello.imu_who_am_i = bm_who_am_i;
+      out.u.hello.imu_accel_afs_sel = BM_ACCEL_AFS_SEL;
+      out.u.hello.imu_gyro_fs_sel = BM_GYRO_FS_SEL;
+      out.u.hello.imu_rate_hz = BM_RATE_HZ;
+#else
+      out.u.hello.imu = BP_IMU_ANALOG;
+      out.u.hello.imu_status = BP_IMU_OK;
+      out.u.hello.imu_who_am_i = 0;
+      out.u.hello.imu_accel_afs_sel = 0;
+      out.u.hello.imu_gyro_fs_sel = 0;
+      out.u.hello.imu_rate_hz = 0;
+#endif
       send_reply(BP_HELLO);
       break;
     }
     case BP_CONFIGURE:
       if (running) {
         send_error(BP_ERR_BUSY, 0);
+#ifdef BORAM_IMU_MPU6050
+      } else if (imu_status != BP_IMU_OK) {
+        send_error(BP_ERR_IMU, imu_status);  // no run without the sensor
+#endif
       } else if (!configure(&m->u.configure)) {
         send_error(BP_ERR_BAD_CONFIG, 0);
       } else {
@@ -477,8 +556,14 @@ void setup() {
   motor_pins_init();
   motors_off();
   encoders_init();
-  adc_init();
   uart_init();
+#ifdef BORAM_IMU_MPU6050
+  sei();  // bm_init polls the bus; the UART may run meanwhile
+  imu_status = bm_init();
+  cli();
+#else
+  adc_init();
+#endif
   set_sleep_mode(SLEEP_MODE_IDLE);
   bp_reader_init(&reader);
   sei();
@@ -510,7 +595,7 @@ void loop() {
   uint8_t report_due = 0;
   if (total != skipped_reported) {
     out.u.overrun.total_skipped = total;
-    if (send(BP_OVERRUN, running ? BP_SAMPLE_WIRE_BYTES : 0)) {
+    if (send(BP_OVERRUN, running ? SAMPLE_WIRE_BYTES : 0)) {
       skipped_reported = total;
       overrun_flag = 1;
     } else {
@@ -522,15 +607,15 @@ void loop() {
     // by the frame layer (not through bp_encode's struct and type switch):
     // the path every sample takes.
     struct bp_sample sample;
-    uint8_t body[BP_SAMPLE_BODY_BYTES];
+    uint8_t body[SAMPLE_BODY_BYTES];
     cli();
     sample = pending;  // a copy (packing takes longer than a UART byte)
     pending_full = 0;
     sei();
-    bp_pack_sample(&sample, body);
-    if (!report_due && tx_free() >= BP_SAMPLE_WIRE_BYTES) {
-      if (overrun_flag) body[BP_SAMPLE_BODY_BYTES - 1] |= BP_FLAG_OVERRUN;
-      tx_write(wire, (uint8_t)bf_encode(BP_SAMPLE, tx_seq, body, sizeof body, wire));
+    pack_sample(&sample, body);
+    if (!report_due && tx_free() >= SAMPLE_WIRE_BYTES) {
+      if (overrun_flag) body[SAMPLE_BODY_BYTES - 1] |= BP_FLAG_OVERRUN;
+      tx_write(wire, (uint8_t)bf_encode(SAMPLE_TYPE, tx_seq, body, sizeof body, wire));
       ++tx_seq;
       overrun_flag = 0;
     } else {

@@ -37,4 +37,9 @@ TEST(FirmwareSources, BothSketchesLinkTheFrameLayer) {
   expect_links_to_src_serial("firmware_balance", {"boram_frame.c", "boram_frame.h"});
 }
 
+TEST(FirmwareSources, BothSketchesLinkTheMpu6050Driver) {
+  expect_links_to_src_serial("firmware_logger", {"boram_mpu6050.h"});
+  expect_links_to_src_serial("firmware_balance", {"boram_mpu6050.h"});
+}
+
 }  // namespace firmware_sources_test

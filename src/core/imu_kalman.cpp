@@ -146,7 +146,19 @@ ImuAnalysis analyze_imu(const ImuSamples& s, const KalmanTuning& tuning,
   a.steady = kalman_steady_state(tuning, a.sample_period_s);
 
   // Replay, in float, through the firmware's code.
-  const auto zero = static_cast<float>(o.zero_counts);
+  bk_imu imu;
+  if (o.sensor.mpu6050) {
+    if (!(o.sensor.accel_lsb_per_g > 0 && o.sensor.gyro_lsb_per_deg_s > 0)) {
+      throw Error("IMU record: the MPU-6050's scales must be positive");
+    }
+    bk_imu_init_mpu6050(&imu, static_cast<float>(o.sensor.accel_lsb_per_g),
+                        static_cast<float>(o.sensor.gyro_lsb_per_deg_s));
+  } else {
+    bk_imu_init(&imu, BK_ACCEL_V_PER_G, BK_SENSOR_ZERO_V, BK_GYRO_V_PER_DEG_S, BK_SENSOR_ZERO_V);
+  }
+  const auto zero = o.sensor.mpu6050 ? 0.0f : static_cast<float>(o.zero_counts);
+  const double accel_g_per_count = std::abs(static_cast<double>(imu.accel_g_per_count));
+  const double gyro_rad_s_per_count = std::abs(static_cast<double>(imu.gyro_rad_s_per_count));
   ImuTrace& tr = a.trace;
   tr.t_s = s.t_s;
   for (auto* v : {&tr.accel_angle_rad, &tr.gyro_rate_rad_s, &tr.gyro_angle_rad,
@@ -156,9 +168,9 @@ ImuAnalysis analyze_imu(const ImuSamples& s, const KalmanTuning& tuning,
   bk_kalman kf;
   float gyro_angle = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const float ax = bk_accel_g(static_cast<float>(s.accel_x[i]), zero);
-    const float ay = bk_accel_g(static_cast<float>(s.accel_y[i]), zero);
-    const float gyro = bk_gyro_rad_s(static_cast<float>(s.gyro[i]), zero);
+    const float ax = bk_imu_accel_g(&imu, static_cast<float>(s.accel_x[i]), zero);
+    const float ay = bk_imu_accel_g(&imu, static_cast<float>(s.accel_y[i]), zero);
+    const float gyro = bk_imu_gyro_rad_s(&imu, static_cast<float>(s.gyro[i]), zero);
     const float angle_m = bk_accel_angle_rad(ax, ay);
     if (i == 0) {
       bk_kalman_init(&kf, static_cast<float>(tuning.q_angle_rad2_per_s),
@@ -184,7 +196,7 @@ ImuAnalysis analyze_imu(const ImuSamples& s, const KalmanTuning& tuning,
   StillStretch& st = a.still;
   std::size_t window = static_cast<std::size_t>(std::lround(o.still_window_s / a.sample_period_s));
   window = std::clamp<std::size_t>(window, 10, n);
-  auto [first, score] = stillest_window(s, window, o.zero_counts);
+  auto [first, score] = stillest_window(s, window, zero);
   st.first = first;
   st.count = window;
   st.t_start_s = s.t_s[first];
@@ -197,10 +209,8 @@ ImuAnalysis analyze_imu(const ImuSamples& s, const KalmanTuning& tuning,
   st.gyro_bias_stddev_rad_s = st.gyro_noise_rad_s / std::sqrt(static_cast<double>(window));
   st.accel_angle_mean_rad = angle.mean;
   st.accel_angle_noise_rad = std::sqrt(angle.variance);
-  st.accel_x_noise_g = std::sqrt(moments(s.accel_x, first, window).variance) *
-                       static_cast<double>(BK_ACCEL_G_PER_COUNT);
-  st.accel_y_noise_g = std::sqrt(moments(s.accel_y, first, window).variance) *
-                       static_cast<double>(BK_ACCEL_G_PER_COUNT);
+  st.accel_x_noise_g = std::sqrt(moments(s.accel_x, first, window).variance) * accel_g_per_count;
+  st.accel_y_noise_g = std::sqrt(moments(s.accel_y, first, window).variance) * accel_g_per_count;
   const std::size_t half = window / 2;
   st.gyro_bias_change_rad_s = moments(tr.gyro_rate_rad_s, first + half, half).mean -
                               moments(tr.gyro_rate_rad_s, first, half).mean;
@@ -210,9 +220,10 @@ ImuAnalysis analyze_imu(const ImuSamples& s, const KalmanTuning& tuning,
   // The suggestion (docs/kalman.md).
   KalmanSuggestion& sg = a.suggestion;
   const double dt = a.sample_period_s;
-  sg.gyro_quantisation_rad_s = static_cast<double>(BK_GYRO_RAD_S_PER_COUNT) / std::sqrt(12.0);
-  // Near upright the angle moves by one accel count in ax per 4.88 mrad.
-  sg.accel_quantisation_rad = static_cast<double>(BK_ACCEL_G_PER_COUNT) / std::sqrt(12.0);
+  sg.gyro_quantisation_rad_s = gyro_rad_s_per_count / std::sqrt(12.0);
+  // Near upright the angle moves by one accel count in ax per count's g
+  // (4.88 mrad for the analog IMU, 0.061 mrad for the MPU-6050 at +-2 g).
+  sg.accel_quantisation_rad = accel_g_per_count / std::sqrt(12.0);
   sg.gyro_noise_floored = st.gyro_noise_rad_s < sg.gyro_quantisation_rad_s;
   sg.gyro_noise_used_rad_s = std::max(st.gyro_noise_rad_s, sg.gyro_quantisation_rad_s);
   sg.accel_noise_floored = st.accel_angle_noise_rad < sg.accel_quantisation_rad;

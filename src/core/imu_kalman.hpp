@@ -39,14 +39,26 @@ struct KalmanSteadyState {
 // Throws boram::Error for a non-positive or non-finite value.
 KalmanSteadyState kalman_steady_state(const KalmanTuning& tuning, double dt_s);
 
-// Raw 10-bit counts, one entry per sample (the log columns accel_x, accel_y,
-// gyro of docs/formats.md).
+// Raw readings, one entry per sample (the log columns accel_x, accel_y,
+// gyro of docs/formats.md): 10-bit ADC counts of the analog IMU, or an
+// MPU-6050's int16 readings (ImuScale).
 struct ImuSamples {
   std::vector<double> t_s, accel_x, accel_y, gyro;
 };
 
+// Which sensor the readings are from (the log's `imu` metadata,
+// docs/formats.md): the analog IMU (ADXL203, ADXRS300 through the 10-bit
+// ADC, zero at zero_counts), or an MPU-6050 at these scales (zero at 0; the
+// gyro column is GYRO_ZOUT, the pitch rate's negative).
+struct ImuScale {
+  bool mpu6050 = false;
+  double accel_lsb_per_g = 16384;
+  double gyro_lsb_per_deg_s = 65.5;
+};
+
 struct ImuAnalysisOptions {
   double zero_counts = 512;  // the 2.5 V zero of all three channels (A0 not logged)
+  ImuScale sensor;           // the analog IMU unless told
   double still_window_s = 2.0;
   // Q_gyro is at least the value that lets the filter follow a change of
   // bias with this (slowest) time constant.

@@ -639,6 +639,9 @@ SensorReading Plant::sense() {
     out.emf_adc = adc(emf_filtered_V_ + emf_noise);
   }
   out.gyro_bias_rad_s = gyro_bias_;
+  out.accel_x_g = ax / g;
+  out.accel_y_g = ay / g;
+  out.body_rate_rad_s = thd;
   return out;
 }
 

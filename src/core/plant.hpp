@@ -182,6 +182,9 @@ struct SensorReading {
   int reference = 0;                             // the 2.5 V reference (A0)
   int emf_adc = -1;            // A5, 10-bit counts: the back-emf channel (-1 when off)
   double gyro_bias_rad_s = 0;  // the true bias at this sample
+  // The same specific force and body rate in physical units, without noise,
+  // bias or quantisation, for a digital IMU's model (simrig/mpu6050_model).
+  double accel_x_g = 0, accel_y_g = 0, body_rate_rad_s = 0;
 };
 
 // The quadrature channels (A, B) of an encoder at `count`: the Gray sequence

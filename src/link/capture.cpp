@@ -180,8 +180,9 @@ class RunRecorder {
   int error_code() const { return error_code_; }
 
   void on_message(const bp_message& msg) {
-    if (msg.type == BP_SAMPLE) {
-      on_sample(msg.u.sample);
+    if (msg.type == BP_SAMPLE || msg.type == BP_SAMPLE_MPU) {
+      // BP_SAMPLE_MPU: the IMU fields are an MPU-6050's int16 readings.
+      on_sample(msg.u.sample, msg.type == BP_SAMPLE_MPU);
     } else if (msg.type == BP_OVERRUN) {
       p_.frames_skipped = msg.u.overrun.total_skipped;
     } else if (msg.type == BP_FINISHED) {
@@ -214,7 +215,7 @@ class RunRecorder {
   }
 
  private:
-  void on_sample(const bp_sample& x) {
+  void on_sample(const bp_sample& x, bool signed_imu) {
     // The column was named from the configuration: a sample flagged
     // otherwise is not written under it.
     const bool emf = (x.flags & BP_FLAG_DRIVER_ON) == 0 && (x.flags & BP_FLAG_EMF_A5) != 0;
@@ -248,9 +249,12 @@ class RunRecorder {
     if (p_.samples > 0 && tick_ <= last_row_tick_) return;
     last_row_tick_ = tick_;
     p_.t_s = static_cast<double>(tick_) * period_s_;
+    auto imu = [signed_imu](std::uint16_t v) {
+      return signed_imu ? static_cast<int>(static_cast<std::int16_t>(v)) : static_cast<int>(v);
+    };
     log_.append(fmt::format("{:.6f},{},{},{},{:.6g},{:.6g},{},{},{},{}\n", p_.t_s, tick_, enc_[0],
-                            enc_[1], x.duty_left / 255.0, x.duty_right / 255.0, x.accel_x,
-                            x.accel_y, x.gyro, x.flags));
+                            enc_[1], x.duty_left / 255.0, x.duty_right / 255.0, imu(x.accel_x),
+                            imu(x.accel_y), imu(x.gyro), x.flags));
     ++p_.samples;
   }
 
@@ -281,12 +285,37 @@ std::string error_name(int code) {
       return "unknown message type";
     case BP_ERR_BUSY:
       return "configure while running";
+    case BP_ERR_IMU:
+      return "the MPU-6050 stopped answering on I2C (check SDA on A4, SCL on A5, VCC, GND)";
     default:
       return fmt::format("error code {}", code);
   }
 }
 
 std::string number(double v) { return fmt::format("{}", v); }
+
+// The MPU-6050's self-check as the firmware reported it (HELLO, BP_ERR_IMU).
+std::string mpu6050_fault(const std::string& port, int status, int who_am_i) {
+  const char* wiring =
+      "check its wiring: SDA to A4, SCL to A5, VCC to 5 V (the module's regulator) or 3.3 V, "
+      "GND to GND, AD0 to GND (address 0x68), and the SDA/SCL pull-ups (docs/firmware.md)";
+  if (status == BP_IMU_WRONG_ID) {
+    return fmt::format(
+        "{}: the firmware's MPU-6050 is not one: WHO_AM_I (0x75) at I2C address 0x68 reads "
+        "0x{:02x}, not 0x68; {}",
+        port, who_am_i, wiring);
+  }
+  return fmt::format(
+      "{}: the firmware's MPU-6050 does not answer at I2C address 0x68 (no acknowledge); {}", port,
+      wiring);
+}
+
+// Data-sheet scales (RM-MPU-6000A: ACCEL_CONFIG AFS_SEL, GYRO_CONFIG FS_SEL).
+double mpu_accel_lsb_per_g(int afs_sel) { return 16384.0 / (1 << (afs_sel & 3)); }
+double mpu_gyro_lsb_per_deg_s(int fs_sel) {
+  static constexpr double kLsb[4] = {131, 65.5, 32.8, 16.4};
+  return kLsb[fs_sel & 3];
+}
 
 std::uint8_t experiment_code(const std::string& experiment) {
   if (experiment == "drop-weight") return BP_EXP_DROP_WEIGHT;
@@ -339,6 +368,15 @@ class CaptureSession {
           "an experiment)",
           link_.name(), result_.firmware));
     }
+    if (hello_.imu == BP_IMU_MPU6050 && hello_.imu_status != BP_IMU_OK) {
+      throw Error(mpu6050_fault(link_.name(), hello_.imu_status, hello_.imu_who_am_i));
+    }
+    if (hello_.imu == BP_IMU_MPU6050 && setup_.emf_a5) {
+      throw Error(fmt::format(
+          "{}: the firmware reads an MPU-6050, whose SCL is A5: it has no back-emf channel "
+          "(emf_divider_gain needs the analog-IMU logger)",
+          link_.name()));
+    }
   }
 
   // 2. Configure: the schedule or the servo's controller first when the
@@ -378,6 +416,9 @@ class CaptureSession {
             "{}: the firmware '{}' does not know the servo's controller frame: it predates the "
             "servo experiment (flash the current firmware_logger)",
             link_.name(), result_.firmware));
+      }
+      if (m.u.error.code == BP_ERR_IMU) {
+        throw Error(mpu6050_fault(link_.name(), m.u.error.detail, hello_.imu_who_am_i));
       }
       throw Error(fmt::format("{}: the firmware refused the configuration: {}", link_.name(),
                               error_name(m.u.error.code)));
@@ -421,6 +462,16 @@ class CaptureSession {
     if (setup_.duration_s > 0) log.meta("duration_s", number(setup_.duration_s));
     for (const auto& [k, v] : setup_.extra_metadata) log.meta(k, v);
     log.meta("firmware", result_.firmware);
+    // The sensor behind accel_x, accel_y and gyro (docs/formats.md, "IMU").
+    if (hello_.imu == BP_IMU_MPU6050) {
+      log.meta("imu", "mpu6050");
+      log.meta("imu_accel_lsb_per_g", number(mpu_accel_lsb_per_g(hello_.imu_accel_afs_sel)));
+      log.meta("imu_gyro_lsb_per_deg_s", number(mpu_gyro_lsb_per_deg_s(hello_.imu_gyro_fs_sel)));
+      log.meta("imu_rate_hz", number(hello_.imu_rate_hz));
+      log.meta("imu_axes", "accel_x ACCEL_XOUT, accel_y ACCEL_YOUT, gyro GYRO_ZOUT");
+    } else {
+      log.meta("imu", "adxl203+adxrs300");
+    }
     log.meta("port", link_.name());
     log.patchable("samples", "0");
     log.patchable("frames_lost", "0");

@@ -21,6 +21,13 @@ void bk_imu_init(struct bk_imu* imu, float accel_V_per_g, float accel_zero_V,
   imu->gyro_zero_counts = (gyro_null_V - BK_SENSOR_ZERO_V) * counts_per_V;
 }
 
+void bk_imu_init_mpu6050(struct bk_imu* imu, float accel_lsb_per_g, float gyro_lsb_per_deg_s) {
+  imu->accel_g_per_count = 1.0f / accel_lsb_per_g;
+  imu->accel_zero_counts = 0.0f;
+  imu->gyro_rad_s_per_count = -(BK_PI / 180.0f) / gyro_lsb_per_deg_s; /* theta_dot = -gyro_z */
+  imu->gyro_zero_counts = 0.0f;
+}
+
 float bk_imu_accel_g(const struct bk_imu* imu, float counts, float reference_counts) {
   return (counts - reference_counts - imu->accel_zero_counts) * imu->accel_g_per_count;
 }

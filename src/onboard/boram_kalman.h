@@ -59,6 +59,12 @@ struct bk_imu {
 };
 void bk_imu_init(struct bk_imu* imu, float accel_V_per_g, float accel_zero_V,
                  float gyro_V_per_deg_s, float gyro_null_V);
+/* An MPU-6050 (docs/kalman.md, "The MPU-6050"): its int16 readings at
+ * `accel_lsb_per_g` (16384 at +-2 g) and `gyro_lsb_per_deg_s` (65.5 at
+ * +-500 deg/s), zero at 0, converted with reference_counts = 0. The board
+ * mounts it with X and Y in the pitch plane and Z = X x Y along the axle, so
+ * the pitch rate is -gyro_z: the gyro's scale is negative. */
+void bk_imu_init_mpu6050(struct bk_imu* imu, float accel_lsb_per_g, float gyro_lsb_per_deg_s);
 float bk_imu_accel_g(const struct bk_imu* imu, float counts, float reference_counts);
 float bk_imu_gyro_rad_s(const struct bk_imu* imu, float counts, float reference_counts);
 

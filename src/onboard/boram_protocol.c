@@ -18,11 +18,13 @@ int bp_body_length(uint8_t type) {
     case BP_SERVO:
       return 3 + 4 * (2 * BP_SERVO_MAX_ORDER + 1);
     case BP_HELLO:
-      return 5 + BP_NAME_LEN + BP_MCU_LEN;
+      return 5 + BP_NAME_LEN + BP_MCU_LEN + 6;
     case BP_CONFIGURED:
       return 6;
     case BP_SAMPLE:
       return BP_SAMPLE_BODY_BYTES;
+    case BP_SAMPLE_MPU:
+      return BP_SAMPLE_MPU_BODY_BYTES;
     case BP_FINISHED:
       return 5;
     case BP_ERROR:
@@ -64,6 +66,36 @@ void bp_pack_sample(const struct bp_sample* s, uint8_t* p) {
   *p++ = (uint8_t)((gyro >> 4) | (s->duty_left < 0 ? 0x40 : 0) /* 24-31 */
                    | (s->duty_right < 0 ? 0x80 : 0));
   *p = s->flags;
+}
+
+/* BP_SAMPLE_MPU's body:
+ *   0-7   as BP_SAMPLE's
+ *   8-9   accel_x i16, 10-11 accel_y i16, 12-13 gyro i16
+ *   14    bit 0 duty_left < 0, bit 1 duty_right < 0
+ *   15    flags */
+void bp_pack_sample_mpu(const struct bp_sample* s, uint8_t* p) {
+  p = bf_put_u16le(p, s->tick);
+  p = bf_put_u16le(p, (uint16_t)s->enc_left);
+  p = bf_put_u16le(p, (uint16_t)s->enc_right);
+  *p++ = magnitude(s->duty_left);
+  *p++ = magnitude(s->duty_right);
+  p = bf_put_u16le(p, s->accel_x);
+  p = bf_put_u16le(p, s->accel_y);
+  p = bf_put_u16le(p, s->gyro);
+  *p++ = (uint8_t)((s->duty_left < 0 ? 1 : 0) | (s->duty_right < 0 ? 2 : 0));
+  *p = s->flags;
+}
+
+static void unpack_sample_mpu(const uint8_t* p, struct bp_sample* s) {
+  s->tick = bf_get_u16le(p);
+  s->enc_left = (int16_t)bf_get_u16le(p + 2);
+  s->enc_right = (int16_t)bf_get_u16le(p + 4);
+  s->duty_left = (int16_t)(p[14] & 1 ? -(int16_t)p[6] : (int16_t)p[6]);
+  s->duty_right = (int16_t)(p[14] & 2 ? -(int16_t)p[7] : (int16_t)p[7]);
+  s->accel_x = bf_get_u16le(p + 8);
+  s->accel_y = bf_get_u16le(p + 10);
+  s->gyro = bf_get_u16le(p + 12);
+  s->flags = p[15];
 }
 
 static void unpack_sample(const uint8_t* p, struct bp_sample* s) {
@@ -131,6 +163,12 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out) {
       p += BP_NAME_LEN;
       pack_fixed_string(p, msg->u.hello.mcu, BP_MCU_LEN);
       p += BP_MCU_LEN;
+      *p++ = msg->u.hello.imu;
+      *p++ = msg->u.hello.imu_status;
+      *p++ = msg->u.hello.imu_who_am_i;
+      *p++ =
+          (uint8_t)((msg->u.hello.imu_accel_afs_sel & 3) | (msg->u.hello.imu_gyro_fs_sel & 3) << 2);
+      p = bf_put_u16le(p, msg->u.hello.imu_rate_hz);
       break;
     case BP_CONFIGURED:
       p = bf_put_u32le(p, msg->u.configured.period_cycles);
@@ -139,6 +177,10 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out) {
     case BP_SAMPLE:
       bp_pack_sample(&msg->u.sample, p);
       p += BP_SAMPLE_BODY_BYTES;
+      break;
+    case BP_SAMPLE_MPU:
+      bp_pack_sample_mpu(&msg->u.sample, p);
+      p += BP_SAMPLE_MPU_BODY_BYTES;
       break;
     case BP_FINISHED:
       *p++ = msg->u.finished.reason;
@@ -211,6 +253,13 @@ int bp_decode(const uint8_t* frame, size_t len, struct bp_message* msg) {
       msg->u.hello.f_cpu_hz = bf_get_u32le(p + 1);
       unpack_fixed_string(msg->u.hello.name, p + 5, BP_NAME_LEN);
       unpack_fixed_string(msg->u.hello.mcu, p + 5 + BP_NAME_LEN, BP_MCU_LEN);
+      p += 5 + BP_NAME_LEN + BP_MCU_LEN;
+      msg->u.hello.imu = p[0];
+      msg->u.hello.imu_status = p[1];
+      msg->u.hello.imu_who_am_i = p[2];
+      msg->u.hello.imu_accel_afs_sel = (uint8_t)(p[3] & 3);
+      msg->u.hello.imu_gyro_fs_sel = (uint8_t)((p[3] >> 2) & 3);
+      msg->u.hello.imu_rate_hz = bf_get_u16le(p + 4);
       break;
     case BP_CONFIGURED:
       msg->u.configured.period_cycles = bf_get_u32le(p);
@@ -218,6 +267,9 @@ int bp_decode(const uint8_t* frame, size_t len, struct bp_message* msg) {
       break;
     case BP_SAMPLE:
       unpack_sample(p, &msg->u.sample);
+      break;
+    case BP_SAMPLE_MPU:
+      unpack_sample_mpu(p, &msg->u.sample);
       break;
     case BP_FINISHED:
       msg->u.finished.reason = p[0];

@@ -21,7 +21,8 @@
 extern "C" {
 #endif
 
-#define BP_PROTOCOL_VERSION 1
+/* 2: the HELLO names the firmware's IMU (struct bp_hello's imu fields). */
+#define BP_PROTOCOL_VERSION 2
 
 /* Largest body of any message, and the buffers that hold a frame. */
 #define BP_MAX_BODY 40
@@ -45,7 +46,9 @@ enum bp_type {
   BP_SAMPLE = 0x83,        /* struct bp_sample */
   BP_FINISHED = 0x84,      /* struct bp_finished */
   BP_ERROR = 0x85,         /* struct bp_error */
-  BP_OVERRUN = 0x86        /* struct bp_overrun */
+  BP_OVERRUN = 0x86,       /* struct bp_overrun */
+  BP_SAMPLE_MPU = 0x87     /* struct bp_sample with 16-bit IMU fields: the MPU-6050 logger's
+                              samples (protocol 2) */
 };
 
 /* Experiments (docs/formats.md). */
@@ -78,7 +81,19 @@ enum bp_error_code {
   BP_ERR_NOT_CONFIGURED = 3, /* start before configure */
   BP_ERR_HOST_SILENT = 4,    /* no host frame within the watchdog time: motors stopped */
   BP_ERR_UNKNOWN_TYPE = 5,
-  BP_ERR_BUSY = 6 /* configure, schedule or servo while running */
+  BP_ERR_BUSY = 6, /* configure, schedule or servo while running */
+  BP_ERR_IMU = 7   /* the MPU-6050 build: the sensor did not answer or is not one (detail:
+                      enum bp_imu_status) */
+};
+
+/* The IMU a firmware is built with (HELLO's imu), and how its self-check went
+ * (HELLO's imu_status, BP_ERR_IMU's detail). */
+enum bp_imu { BP_IMU_ANALOG = 0 /* ADXL203 + ADXRS300 on A1-A3 */, BP_IMU_MPU6050 = 1 };
+enum bp_imu_status {
+  BP_IMU_OK = 0,
+  BP_IMU_NO_ANSWER = 1,  /* no ACK at I2C address 0x68 (or the bus is stuck) */
+  BP_IMU_WRONG_ID = 2,   /* WHO_AM_I (0x75) did not read 0x68: who_am_i holds it */
+  BP_IMU_READ_FAILED = 3 /* a burst read failed during a run */
 };
 
 enum bp_finish_reason {
@@ -115,6 +130,16 @@ struct bp_hello {
   uint32_t f_cpu_hz;
   char name[BP_NAME_LEN + 1]; /* NUL-terminated, e.g. "boram-logger 1.0" */
   char mcu[BP_MCU_LEN + 1];   /* e.g. "atmega168" */
+  /* Protocol 2: the IMU (docs/protocol.md, "HELLO"). For BP_IMU_ANALOG the
+   * rest is 0. For BP_IMU_MPU6050: the self-check at power-up, the WHO_AM_I
+   * it read, the full scales (AFS_SEL, FS_SEL of the data sheet) and the
+   * rate at which the sensor's data registers update. */
+  uint8_t imu;               /* enum bp_imu */
+  uint8_t imu_status;        /* enum bp_imu_status */
+  uint8_t imu_who_am_i;      /* WHO_AM_I as read (0x68 for an MPU-6050) */
+  uint8_t imu_accel_afs_sel; /* 0..3: +-2, 4, 8, 16 g */
+  uint8_t imu_gyro_fs_sel;   /* 0..3: +-250, 500, 1000, 2000 deg/s */
+  uint16_t imu_rate_hz;      /* the data registers' update rate */
 };
 
 struct bp_configure {
@@ -174,9 +199,9 @@ struct bp_sample {
   int16_t enc_right; /* motor 2: D2/D10 */
   int16_t duty_left; /* -255..255 as applied during this sample */
   int16_t duty_right;
-  uint16_t accel_x; /* A1, 10 bits */
-  uint16_t accel_y; /* A2, 10 bits */
-  uint16_t gyro;    /* A3, 10 bits; A5 with BP_FLAG_EMF_A5 */
+  uint16_t accel_x; /* A1, 10 bits; MPU-6050 build: ACCEL_XOUT, int16 two's complement */
+  uint16_t accel_y; /* A2, 10 bits; MPU-6050 build: ACCEL_YOUT */
+  uint16_t gyro;    /* A3, 10 bits; A5 with BP_FLAG_EMF_A5; MPU-6050 build: GYRO_ZOUT */
   uint8_t flags;    /* BP_FLAG_* */
 };
 
@@ -222,11 +247,17 @@ size_t bp_encode(const struct bp_message* msg, uint8_t* out);
 /* The bytes on the wire of one sample frame. */
 #define BP_SAMPLE_BODY_BYTES 13
 #define BP_SAMPLE_WIRE_BYTES BF_WIRE_BYTES(BP_SAMPLE_BODY_BYTES)
+/* BP_SAMPLE_MPU: the MPU-6050's readings whole (int16), not in 10 bits. */
+#define BP_SAMPLE_MPU_BODY_BYTES 16
+#define BP_SAMPLE_MPU_WIRE_BYTES BF_WIRE_BYTES(BP_SAMPLE_MPU_BODY_BYTES)
 
 /* The BP_SAMPLE_BODY_BYTES bytes of a sample's body (docs/protocol.md,
  * "Sample body") into `body`: what bp_encode sends for a BP_SAMPLE, for a
  * sender that frames it itself (bf_encode). */
 void bp_pack_sample(const struct bp_sample* s, uint8_t* body);
+/* The BP_SAMPLE_MPU_BODY_BYTES of a BP_SAMPLE_MPU (docs/protocol.md,
+ * "Sample body"): accel_x, accel_y and gyro as 16-bit two's complement. */
+void bp_pack_sample_mpu(const struct bp_sample* s, uint8_t* body);
 
 /* Checks and unpacks one frame's COBS bytes (without the delimiter).
  * Returns 1 and fills `msg` when the frame is valid: COBS well formed, CRC

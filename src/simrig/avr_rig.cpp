@@ -14,6 +14,7 @@ extern "C" {
 #include <simavr/avr_adc.h>
 #include <simavr/avr_eeprom.h>
 #include <simavr/avr_ioport.h>
+#include <simavr/avr_twi.h>
 #include <simavr/avr_uart.h>
 #include <simavr/sim_avr.h>
 #include <simavr/sim_cycle_timers.h>
@@ -25,6 +26,7 @@ extern "C" {
 
 #include "core/error.hpp"
 #include "simrig/elf_device.hpp"
+#include "simrig/mpu6050_model.hpp"
 
 namespace boram::simrig {
 namespace {
@@ -142,6 +144,44 @@ AvrRig::~AvrRig() {
 }
 
 std::uint64_t AvrRig::cycle() const { return avr_->cycle; }
+
+void AvrRig::attach_mpu6050(Mpu6050Model& sensor) {
+  mpu_ = &sensor;
+  static const char* names[2] = {"8>mpu6050.out", "32<mpu6050.in"};
+  twi_irq_ = avr_alloc_irq(&avr_->irq_pool, 0, 2, names);
+  avr_irq_register_notify(twi_irq_ + TWI_IRQ_OUTPUT, &AvrRig::on_twi, this);
+  avr_connect_irq(twi_irq_ + TWI_IRQ_INPUT,
+                  avr_io_getirq(avr_, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT));
+  avr_connect_irq(avr_io_getirq(avr_, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT),
+                  twi_irq_ + TWI_IRQ_OUTPUT);
+}
+
+// simavr 1.6's TWI master (avr_twi.c) announces an address byte as
+// TWI_COND_START with the byte in `addr`, each byte written as TWI_COND_WRITE,
+// each byte it wants as TWI_COND_READ, the STOP as TWI_COND_STOP; it takes
+// the slave's answer (TWI_COND_ACK, or TWI_COND_READ with the byte) only
+// within that very call, and an unanswered address or byte as a NACK.
+void AvrRig::on_twi(avr_irq_t*, std::uint32_t value, void* self) {
+  auto* rig = static_cast<AvrRig*>(self);
+  avr_twi_msg_irq_t m;
+  m.u.v = value;
+  Mpu6050Model& s = *rig->mpu_;
+  avr_irq_t* to_twi = rig->twi_irq_ + TWI_IRQ_INPUT;
+  const std::uint8_t cond = static_cast<std::uint8_t>(m.u.twi.msg);
+  const auto addr = static_cast<std::uint8_t>(m.u.twi.addr);
+  if (cond & TWI_COND_STOP) s.stop();
+  if (cond & TWI_COND_START) {
+    if (s.start(addr)) avr_raise_irq(to_twi, avr_twi_irq_msg(TWI_COND_ACK, addr, 1));
+    return;
+  }
+  if (cond & TWI_COND_WRITE) {
+    if (s.write(static_cast<std::uint8_t>(m.u.twi.data))) {
+      avr_raise_irq(to_twi, avr_twi_irq_msg(TWI_COND_ACK, addr, 1));
+    }
+  } else if (cond & TWI_COND_READ) {
+    avr_raise_irq(to_twi, avr_twi_irq_msg(TWI_COND_READ, addr, s.read()));
+  }
+}
 
 std::vector<std::uint8_t> AvrRig::eeprom(std::size_t offset, std::size_t n) const {
   // simavr 1.6's EEPROM ioctls answer -1 when done and -2 for a bad range;

@@ -22,6 +22,8 @@ struct avr_irq_t;
 
 namespace boram::simrig {
 
+class Mpu6050Model;
+
 inline constexpr std::uint32_t kFcpuHz = 16000000;
 
 // One motor as the L293D drives it, read from the Timer0 compare registers
@@ -73,6 +75,11 @@ class AvrRig {
   std::vector<std::uint8_t> eeprom(std::size_t offset, std::size_t n) const;
   void set_eeprom(std::size_t offset, const std::vector<std::uint8_t>& bytes);
 
+  // An MPU-6050 on the TWI (A4/A5, simrig/mpu6050_model.hpp), kept by the
+  // caller for the rig's life: the master's bus events go to it and its
+  // ACKs and bytes come back at once, as simavr's TWI expects.
+  void attach_mpu6050(Mpu6050Model& sensor);
+
   BoardDrive drive() const;
   std::uint8_t io_register(int data_address) const;
 
@@ -112,6 +119,7 @@ class AvrRig {
   static void on_timer1_compare(avr_irq_t* irq, std::uint32_t value, void* self);
   static void on_timer1_running(avr_irq_t* irq, std::uint32_t value, void* self);
   static void on_debug_pin(avr_irq_t* irq, std::uint32_t value, void* self);
+  static void on_twi(avr_irq_t* irq, std::uint32_t value, void* self);
   void apply(const Event& e);
   void arm_event_timer();
   static std::uint64_t on_stop_timer(avr_t* avr, std::uint64_t when, void* self);
@@ -132,6 +140,8 @@ class AvrRig {
   std::uint16_t uart_ubrr_seen_ = 0xffff;
   unsigned polls_ = 0;
   std::uint64_t resets_ = 0;
+  Mpu6050Model* mpu_ = nullptr;
+  avr_irq_t* twi_irq_ = nullptr;  // the sensor's side: [0] to the TWI, [1] from it
 };
 
 }  // namespace boram::simrig

@@ -86,6 +86,36 @@ std::optional<ElfDevice> read_elf_device(const std::string& elf_path) {
   return std::nullopt;
 }
 
+std::string read_elf_imu(const std::string& elf_path) {
+  if (elf_version(EV_CURRENT) == EV_NONE) throw Error("libelf is out of date");
+  const int fd = ::open(elf_path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw Error(fmt::format("{}: cannot open the firmware file", elf_path));
+  Elf* elf = elf_begin(fd, ELF_C_READ, nullptr);
+  struct Closer {
+    int fd;
+    Elf* elf;
+    ~Closer() {
+      if (elf != nullptr) elf_end(elf);
+      ::close(fd);
+    }
+  } closer{fd, elf};
+  std::size_t names = 0;
+  if (elf == nullptr || elf_kind(elf) != ELF_K_ELF || elf_getshdrstrndx(elf, &names) != 0) {
+    throw Error(fmt::format("{}: not a readable ELF file", elf_path));
+  }
+  for (Elf_Scn* scn = elf_nextscn(elf, nullptr); scn != nullptr; scn = elf_nextscn(elf, scn)) {
+    GElf_Shdr shdr;
+    if (gelf_getshdr(scn, &shdr) == nullptr) continue;
+    const char* name = elf_strptr(elf, names, shdr.sh_name);
+    if (name == nullptr || std::strcmp(name, ".boram.imu") != 0) continue;
+    Elf_Data* data = elf_getdata(scn, nullptr);
+    if (data == nullptr || data->d_buf == nullptr) return "";
+    const char* text = static_cast<const char*>(data->d_buf);
+    return std::string(text, strnlen(text, data->d_size));
+  }
+  return "";
+}
+
 const std::vector<std::string>& supported_mcus() {
   static const std::vector<std::string> mcus{"atmega168", "atmega328p"};
   return mcus;

@@ -20,6 +20,12 @@ struct ElfDevice {
 // not a readable ELF or its record is malformed.
 std::optional<ElfDevice> read_elf_device(const std::string& elf_path);
 
+// The IMU the firmware is built for, from its `.boram.imu` section (a
+// non-loaded section src/onboard/boram_mpu6050.h puts in the MPU-6050
+// builds): "mpu6050", or "" for the analog IMU (no such section). Throws
+// boram::Error naming the file when it is not a readable ELF.
+std::string read_elf_imu(const std::string& elf_path);
+
 // The MCUs the rig simulates (simavr's names, at 16 MHz): the ATmega168 of the
 // Diecimila and the ATmega328P of the Uno and the Nano.
 const std::vector<std::string>& supported_mcus();

@@ -53,6 +53,7 @@ struct Options {
   // axis (0 and 0: the plain body).
   double deflection_rad = 0.8, added_mass_kg = 0, added_mass_distance_m = 0;
   std::string motor_leads = "connected";
+  std::string imu = "connected";  // an MPU-6050 build's sensor on the TWI, or unplugged
   bool fast = false;
   double duration_s = 0;
   std::uint64_t seed = 1;
@@ -202,6 +203,7 @@ int run(const Options& o) {
   ro.mcu = o.mcu;
   ro.motor_sign = sim.motor_polarity;
   ro.leads_unplugged = o.motor_leads == "unplugged";
+  ro.imu_unplugged = o.imu == "unplugged";
   if (o.apparatus == "free") {
     ro.apparatus.kind = boram::ApparatusKind::kClamped;
   } else if (o.apparatus == "drop-weight") {
@@ -445,6 +447,11 @@ int main(int argc, char** argv) {
   app.add_option("--motor-leads", o.motor_leads,
                  "connected | unplugged: the motors' leads at the L293D (default connected; "
                  "unplugged: no motor current at all, as docs/drop-weight.md asks for fast drops)")
+      ->check(CLI::IsMember({"connected", "unplugged"}));
+  app.add_option("--imu", o.imu,
+                 "connected | unplugged: an MPU-6050 firmware's sensor on the TWI (A4/A5), "
+                 "attached for an ELF built with it (default connected; unplugged: nothing "
+                 "answers at 0x68, the firmware's fault)")
       ->check(CLI::IsMember({"connected", "unplugged"}));
   app.add_option("--emf-divider-gain", o.emf_divider_gain,
                  "drop-weight: the weight's wheel's motor leads on the back-emf divider into A5, "

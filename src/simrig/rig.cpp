@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "simrig/elf_device.hpp"
+
 namespace boram::simrig {
 namespace {
 constexpr int kTimsk1 = 0x6F;  // Timer1 interrupt mask: set when logging runs
@@ -9,7 +11,8 @@ constexpr int kTimsk1 = 0x6F;  // Timer1 interrupt mask: set when logging runs
 
 Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParams& sim,
          const RigOptions& options)
-    : board_(elf, options.mcu),
+    : imu_(read_elf_imu(elf)),
+      board_(elf, options.mcu),
       plant_(robot, sim, options.apparatus, options.seed),
       options_(options) {
   step_cycles_ = static_cast<std::uint64_t>(std::llround(options.step_s * kFcpuHz));
@@ -21,6 +24,11 @@ Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParam
     held.theta_rad = kPi + options.swing_deflection_rad;
     plant_.set_state(held);
     plant_.reset_encoders();
+  }
+  if (imu_ == "mpu6050" && !options.imu_unplugged) {
+    // Its own noise stream, so that the plant's draws do not change with it.
+    mpu_ = std::make_unique<Mpu6050Model>(options.seed * 2654435761u + 17);
+    board_.attach_mpu6050(*mpu_);
   }
   const SensorReading r = plant_.sense();
   for (int w = 0; w < 2; ++w) {
@@ -78,8 +86,26 @@ void Rig::step() {
   board_.set_adc_counts(2, r.accel_y);
   board_.set_adc_counts(3, r.gyro);
   if (r.emf_adc >= 0) board_.set_adc_counts(5, r.emf_adc);
+  if (mpu_) feed_mpu6050(r, static_cast<double>(target) / kFcpuHz);
   plant_cycle_ = target;
   board_.run_until(target);
+}
+
+// The board as docs/firmware.md mounts the MPU-6050: its X along the IMU's x
+// (the log's accel_x), Y along its y (accel_y), Z = X x Y along the axle, so
+// that the body's pitch rate theta_dot is -gyro_z. The analog path's noise
+// and gyro bias, turned into g and rad/s.
+void Rig::feed_mpu6050(const SensorReading& r, double t_s) {
+  const SensorModel& sm = plant_.sim().sensors;
+  MpuNoise noise;
+  noise.accel_noise_g = sm.accel_noise_V / sm.accel_sensitivity_V_per_g;
+  noise.gyro_noise_rad_s = sm.gyro_noise_V / sm.gyro_sensitivity_V_per_rad_s;
+  noise.gyro_bias_rad_s = {0, 0, -r.gyro_bias_rad_s};
+  mpu_->set_noise(noise);
+  MpuMotion m;
+  m.accel_g = {r.accel_x_g, r.accel_y_g, 0};
+  m.gyro_rad_s = {0, 0, -r.body_rate_rad_s};
+  mpu_->advance(t_s, m);
 }
 
 }  // namespace boram::simrig

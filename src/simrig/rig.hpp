@@ -13,6 +13,7 @@
 
 #include "core/plant.hpp"
 #include "simrig/avr_rig.hpp"
+#include "simrig/mpu6050_model.hpp"
 
 namespace boram::simrig {
 
@@ -37,6 +38,9 @@ struct RigOptions {
   // instead of the driver (docs/drop-weight.md); -1: none. The plant's
   // SensorModel::emf_divider_gain gives A5's reading.
   int emf_wheel = -1;
+  // An ELF built with the MPU-6050 (its .boram.imu section) gets the rig's
+  // sensor model on the TWI; this leaves it unplugged (the firmware's fault).
+  bool imu_unplugged = false;
 };
 
 class Rig {
@@ -55,11 +59,18 @@ class Rig {
   AvrRig& board() { return board_; }
   Plant& plant() { return plant_; }
   bool logging_started() const { return logging_start_cycle_ != 0; }
+  // The IMU the ELF is built for: "mpu6050" or "" (the analog one).
+  const std::string& imu() const { return imu_; }
+  // The attached MPU-6050 model, or null (analog IMU, or unplugged).
+  Mpu6050Model* mpu6050() { return mpu_.get(); }
   std::uint64_t edges() const { return edges_; }
 
  private:
+  std::string imu_;
+  std::unique_ptr<Mpu6050Model> mpu_;  // before board_: it outlives the board's callbacks
   AvrRig board_;
   Plant plant_;
+  void feed_mpu6050(const SensorReading& r, double t_s);
   RigOptions options_;
   std::uint64_t step_cycles_;
   std::uint64_t plant_cycle_ = 0;  // the plant's time, in board cycles
