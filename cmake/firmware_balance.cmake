@@ -65,3 +65,17 @@ set(BORAM_FIRMWARE_BALANCE_SCENARIO_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega168/obj/firmware_balance.elf)
 set(BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega328p/obj/firmware_balance.elf)
+
+# The MPU-6050 option (src/onboard/boram_mpu6050.h, docs/firmware.md): the
+# scenario firmware on the ATmega328P reading an MPU-6050 over I2C. Sets
+# BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF for tests/.
+set(BORAM_BALANCE_MPU6050_SOURCES ${BORAM_BALANCE_SOURCES}
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h)
+boram_arduino_sketch(
+  firmware_balance_scenario_atmega328p_mpu6050 firmware_balance uno "" atmega328p
+  "-DBORAM_BAUD=250000UL ${BORAM_BALANCE_SCENARIO_FLAGS} -DBORAM_IMU_MPU6050" 32256 1792
+  SOURCES ${BORAM_BALANCE_MPU6050_SOURCES}
+  DEPENDS ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS} boram
+  CHECK $<TARGET_FILE:boram> ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS})
+set(BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF
+    ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega328p_mpu6050/obj/firmware_balance.elf)

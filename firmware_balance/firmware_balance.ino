@@ -7,7 +7,10 @@
 //   D3  INT1  ENCODER_1A (left)      D11 PB3  ENCODER_1B (PCINT3)
 //   D5  OC0B  L293D 1,2EN (motor 1 = left PWM)    D4 PD4 1A   D9 PB1 2A
 //   D6  OC0A  L293D 3,4EN (motor 2 = right PWM)   D7 PD7 3A   D8 PB0 4A
-//   A0 2.5 V reference, A1 accel x, A2 accel y, A3 gyro; D13 debug (high
+//   A0 2.5 V reference, A1 accel x, A2 accel y, A3 gyro (built with
+//   -DBORAM_IMU_MPU6050: an MPU-6050 on the TWI instead, SDA A4, SCL A5,
+//   boram_mpu6050.h; a sensor that fails its WHO_AM_I check or stops
+//   answering latches BB_FAULT_IMU: never armed); D13 debug (high
 //   while the control step runs: a scope, or simavr, measures it).
 //
 // Every BORAM_TS_US (Timer1 CTC) the tick interrupt takes the encoder counts
@@ -49,6 +52,10 @@
 #define BORAM_BAUD 250000UL
 #endif
 #include "boram_board.h"
+#ifdef BORAM_IMU_MPU6050
+#include "boram_mpu6050.h"
+static uint8_t imu_status;  // bm_init's self-check
+#endif
 
 // The encoder's counts per wheel revolution come from the header
 // (sensors.encoder_cpr), never from a default here.
@@ -98,6 +105,7 @@ static const char kFirmwareName[] PROGMEM = "boram-balance 1";
 // The UART rings, the encoders and the motors: boram_board.h (shared with the
 // logging firmware).
 
+#ifndef BORAM_IMU_MPU6050
 // ---- ADC: A0..A3 converted in turn by the ADC interrupt -----------------------
 static volatile uint16_t adc_value[4];
 static volatile uint8_t adc_channel;
@@ -114,6 +122,7 @@ static void adc_init(void) {
   ADMUX = (uint8_t)(1 << REFS0);
   ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | 7);  // 125 kHz ADC clock
 }
+#endif
 
 // ---- Motors: the board's, with the PWM started on the first duty -----------
 static uint8_t pwm_on;
@@ -209,7 +218,17 @@ ISR(TIMER1_COMPA_vect) {
   if (tick_ready) overrun = 1;  // the previous step has not finished
   snap_left = enc_left;
   snap_right = enc_right;
+#ifdef BORAM_IMU_MPU6050
+  // The last complete burst (the MPU's X, Y, Z: docs/firmware.md), and the
+  // next one started in the background for the next period.
+  snap_adc[0] = 0;
+  snap_adc[1] = (uint16_t)bm_latest[0];
+  snap_adc[2] = (uint16_t)bm_latest[1];
+  snap_adc[3] = (uint16_t)bm_latest[6];
+  bm_kick();
+#else
   for (uint8_t i = 0; i < 4; ++i) snap_adc[i] = adc_value[i];
+#endif
   ++tick_count;
   tick_ready = 1;
 }
@@ -232,6 +251,9 @@ static void control_step(void) {
   tick = tick_count;
   uint8_t faults = overrun ? BB_FAULT_OVERRUN : 0;
   if (enc_errors > 8) faults |= BB_FAULT_ENCODER;
+#ifdef BORAM_IMU_MPU6050
+  if (bm_fault != BP_IMU_OK) faults |= BB_FAULT_IMU;
+#endif
   sei();
   count_left += (int16_t)(left - last_left);
   count_right += (int16_t)(right - last_right);
@@ -310,6 +332,14 @@ static void handle_frame(uint8_t frame_len) {
       const char* mcu = "atmega168";
       for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) msg.u.hello.mcu[i] = mcu[i];
       msg.u.hello.mcu[i] = 0;
+#ifdef BORAM_IMU_MPU6050
+      msg.u.hello.imu = BP_IMU_MPU6050;
+      msg.u.hello.imu_status = imu_status;
+      msg.u.hello.imu_who_am_i = bm_who_am_i;
+      msg.u.hello.imu_accel_afs_sel = BM_ACCEL_AFS_SEL;
+      msg.u.hello.imu_gyro_fs_sel = BM_GYRO_FS_SEL;
+      msg.u.hello.imu_rate_hz = BM_RATE_HZ;
+#endif
       send_reply_wire((uint8_t)bp_encode(&msg, wire));
     }
     return;
@@ -341,17 +371,47 @@ void setup() {
   motor_pins_init();
   motors_coast();
   encoders_init();
-  adc_init();
   uart_init();
+#ifdef BORAM_IMU_MPU6050
+  sei();  // the set-up's transfers run on the TWI interrupt
+  imu_status = bm_init();
+  if (imu_status == BP_IMU_OK) {
+    // One reading before the first period (0.4 ms).
+    cli();
+    bm_kick();
+    sei();
+    for (uint16_t i = 0; i < 60000u && bm_bursts == 0 && bm_fault == BP_IMU_OK; ++i) {
+    }
+  }
+  cli();
+#else
+  adc_init();
+#endif
   load_gains();
   cfg.dt_s = BORAM_TS_S;
   cfg.rad_per_count = 2.0f * BK_PI / (float)BORAM_ENCODER_CPR;
   cfg.wheel_radius_m = BORAM_WHEEL_RADIUS_M;
   cfg.supply_V = BORAM_SUPPLY_V;
   cfg.arm_time_s = BORAM_ARM_TIME_S;
+#ifdef BORAM_IMU_MPU6050
+  // The scales this build sets the sensor to (boram_mpu6050.h), not the
+  // header's analog V/g: they are the firmware's own register values.
+  bk_imu_init_mpu6050(&cfg.imu, 16384.0f / (float)(1 << BM_ACCEL_AFS_SEL),
+                      BM_GYRO_FS_SEL == 0   ? 131.0f
+                      : BM_GYRO_FS_SEL == 1 ? 65.5f
+                      : BM_GYRO_FS_SEL == 2 ? 32.8f
+                                            : 16.4f);
+  cfg.imu_mpu6050 = 1;
+#else
   bk_imu_init(&cfg.imu, BORAM_ACCEL_V_PER_G, BORAM_ACCEL_ZERO_V, BORAM_GYRO_V_PER_DEG_S,
               BORAM_GYRO_NULL_V);
+#endif
   bb_controller_init(&ctl, &gains);
+#ifdef BORAM_IMU_MPU6050
+  // No sensor, no balancing: the fault latches before the first period
+  // (the telemetry's faults say BB_FAULT_IMU, HELLO's imu_status why).
+  if (imu_status != BP_IMU_OK) bb_controller_fault(&ctl, BB_FAULT_IMU);
+#endif
   // Timer1 CTC (WGM 4) at the header's period.
   TCCR1A = 0;
   TCCR1B = 0;

@@ -399,7 +399,7 @@ TEST(BalanceLoop, ATiltTooLargeIsNotFoughtAndAKnockPastTheLimitCutsTheMotors) {
 
 TEST(BalanceLoop, AMissingImuIsAFault) {
   const bb_gains g = gains_of(paper_design());
-  bb_config cfg{0.02f, static_cast<float>(2 * kPi / 128), 0.041f, 9.0f, 0.0f, {}};
+  bb_config cfg{0.02f, static_cast<float>(2 * kPi / 128), 0.041f, 9.0f, 0.0f, {}, 0};
   bk_imu_init(&cfg.imu, 1.0f, 2.5f, 0.005f, 2.5f);
   bb_controller c;
   bb_controller_init(&c, &g);

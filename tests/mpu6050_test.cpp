@@ -284,6 +284,33 @@ TEST(Mpu6050Capture, AnUnpluggedSensorIsOneErrorLineNamingItsWiring) {
   EXPECT_FALSE(std::ifstream(log_path).good()) << "a log was written";
 }
 
+// The balancing firmware with the MPU-6050 through the paper's section 10
+// scenario (the reference step, the centre-of-gravity shift at 5 s) on the
+// simulated robot: it stays up; the sensor unplugged, the self-check's fault
+// latches and the motors are never driven (the robot, standing free, falls).
+TEST(Mpu6050Balance, TheBalancingFirmwareKeepsTheRobotUpThroughTheScenario) {
+  TempDir dir;
+  EXPECT_EQ(simrig::read_elf_imu(BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF), "mpu6050");
+  RunResult up =
+      run_program(BORAM_SIMRIG_EXE,
+                  {"--firmware", BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF, "--plant", kRobot,
+                   noisy_plant(dir), "--apparatus", "balance", "--trace", dir.file("trace.csv")});
+  ASSERT_EQ(up.exit_code, 0) << up.out << up.err;
+  EXPECT_NE(up.out.find("stayed up for 10.000 s"), std::string::npos) << up.out;
+  EXPECT_NE(up.out.find("firmware: mode balancing, faults 0x00"), std::string::npos) << up.out;
+}
+
+TEST(Mpu6050Balance, WithoutTheSensorItNeverArms) {
+  TempDir dir;
+  RunResult r = run_program(
+      BORAM_SIMRIG_EXE,
+      {"--firmware", BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF, "--plant", kRobot, "--apparatus",
+       "balance", "--imu", "unplugged", "--duration", "3", "--trace", dir.file("trace.csv")});
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_NE(r.out.find("motors never driven"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("firmware: mode fault, faults 0x02"), std::string::npos) << r.out;
+}
+
 }  // namespace mpu6050_test
 }  // namespace boram::testing
 

@@ -97,16 +97,20 @@ void bb_controller_fault(struct bb_controller* c, uint8_t faults) {
 float bb_controller_step(struct bb_controller* c, const struct bb_gains* g,
                          const struct bb_config* cfg, const uint16_t adc[4], int32_t enc_left,
                          int32_t enc_right, float x_ref_m) {
-  const float reference = (float)adc[0];
-  const float ax = bk_imu_accel_g(&cfg->imu, (float)adc[1], reference);
-  const float ay = bk_imu_accel_g(&cfg->imu, (float)adc[2], reference);
-  const float gyro = bk_imu_gyro_rad_s(&cfg->imu, (float)adc[3], reference);
+  const uint8_t mpu = cfg->imu_mpu6050;
+  const float reference = mpu ? 0.0f : (float)adc[0];
+  const float ax =
+      bk_imu_accel_g(&cfg->imu, mpu ? (float)(int16_t)adc[1] : (float)adc[1], reference);
+  const float ay =
+      bk_imu_accel_g(&cfg->imu, mpu ? (float)(int16_t)adc[2] : (float)adc[2], reference);
+  const float gyro =
+      bk_imu_gyro_rad_s(&cfg->imu, mpu ? (float)(int16_t)adc[3] : (float)adc[3], reference);
   const float angle_m = bk_accel_angle_rad(ax, ay);
   float phi_l, phi_r, w_l, w_r, x, v;
   uint8_t clipped = 0;
 
   /* The IMU's 2.5 V reference must read near 512 counts (+-0.25 V). */
-  if (adc[0] < 461 || adc[0] > 563) bb_controller_fault(c, BB_FAULT_IMU);
+  if (!mpu && (adc[0] < 461 || adc[0] > 563)) bb_controller_fault(c, BB_FAULT_IMU);
 
   if (!c->started) {
     bk_kalman_init(&c->kf, g->q_angle, g->q_gyro, g->r_angle, angle_m);

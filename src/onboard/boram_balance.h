@@ -72,7 +72,9 @@ uint8_t bb_record_unpack(const uint8_t in[BB_RECORD_BYTES], uint32_t expected_ts
 
 /* Fault bits (latched). */
 #define BB_FAULT_OVERRUN 0x01 /* a control step was still running at the next tick */
-#define BB_FAULT_IMU 0x02     /* the A0 2.5 V reference is not near 2.5 V: IMU missing */
+#define BB_FAULT_IMU                                                                           \
+  0x02                        /* the A0 2.5 V reference is not near 2.5 V: IMU missing; or the \
+                                 MPU-6050 does not answer (its build) */
 #define BB_FAULT_ENCODER 0x04 /* quadrature errors (both channels changed at once) */
 #define BB_FAULT_NUMERIC 0x08 /* a state or voltage is not finite */
 
@@ -99,6 +101,10 @@ struct bb_config {
   float supply_V;
   float arm_time_s;  /* upright this long before balancing (0: from the first step) */
   struct bk_imu imu; /* the IMU's sensitivities and zeros (the header's) */
+  /* 1: adc[1..3] are an MPU-6050's int16 readings (bk_imu_init_mpu6050),
+   * adc[0] unused: no A0 reference to check, the firmware checks the sensor
+   * itself (BB_FAULT_IMU). */
+  uint8_t imu_mpu6050;
 };
 
 void bb_controller_init(struct bb_controller* c, const struct bb_gains* g);

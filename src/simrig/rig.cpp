@@ -11,8 +11,7 @@ constexpr int kTimsk1 = 0x6F;  // Timer1 interrupt mask: set when logging runs
 
 Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParams& sim,
          const RigOptions& options)
-    : imu_(read_elf_imu(elf)),
-      board_(elf, options.mcu),
+    : board_(elf, options.mcu),
       plant_(robot, sim, options.apparatus, options.seed),
       options_(options) {
   step_cycles_ = static_cast<std::uint64_t>(std::llround(options.step_s * kFcpuHz));
@@ -25,6 +24,8 @@ Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParam
     plant_.set_state(held);
     plant_.reset_encoders();
   }
+  // Read once the board has loaded the ELF (which names a bad file best).
+  imu_ = read_elf_imu(elf);
   if (imu_ == "mpu6050" && !options.imu_unplugged) {
     // Its own noise stream, so that the plant's draws do not change with it.
     mpu_ = std::make_unique<Mpu6050Model>(options.seed * 2654435761u + 17);
