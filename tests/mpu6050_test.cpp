@@ -284,6 +284,41 @@ TEST(Mpu6050Capture, AnUnpluggedSensorIsOneErrorLineNamingItsWiring) {
   EXPECT_FALSE(std::ifstream(log_path).good()) << "a log was written";
 }
 
+// A log that says mpu6050 must give its scales; an unknown sensor is
+// refused: one error line naming the log and the key.
+TEST(Mpu6050Kalman, ALogWithoutItsScalesOrOfAnUnknownSensorIsOneErrorLine) {
+  TempDir dir;
+  std::string rows = "t_s,seq,enc_left,enc_right,accel_x,accel_y,gyro\n";
+  for (int i = 0; i < 50; ++i) {
+    rows += std::to_string(i * 0.002) + "," + std::to_string(i) + ",0,0,0,-16384,0\n";
+  }
+  const std::string head = "# format = boram-log/1\n# experiment = imu\n# encoder_cpr = 128\n";
+  const std::string no_gyro = write_text(
+      dir.file("a.csv"), head + "# imu = mpu6050\n# imu_accel_lsb_per_g = 16384\n" + rows);
+  const std::string unknown = write_text(dir.file("b.csv"), head + "# imu = bno055\n" + rows);
+  const std::string good =
+      write_text(dir.file("c.csv"), head +
+                                        "# imu = mpu6050\n# imu_accel_lsb_per_g = 16384\n"
+                                        "# imu_gyro_lsb_per_deg_s = 65.5\n" +
+                                        rows);
+  for (const auto& [log, what] :
+       {std::pair<std::string, std::string>{no_gyro, "imu_gyro_lsb_per_deg_s"},
+        {unknown, "imu = bno055"}}) {
+    RunResult r = run_boram({"kalman", log});
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
+    EXPECT_NE(r.err.find(log), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
+  }
+  // Upright and still at -1 g on y: angle 0 (read as the analog IMU's counts
+  // the same numbers would be far off scale).
+  RunResult ok = run_boram({"kalman", good, "--json"});
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NEAR(nlohmann::json::parse(ok.out)["summary"]["final_kalman_angle_rad"].get<double>(), 0,
+              1e-6);
+}
+
 // The balancing firmware with the MPU-6050 through the paper's section 10
 // scenario (the reference step, the centre-of-gravity shift at 5 s) on the
 // simulated robot: it stays up; the sensor unplugged, the self-check's fault
