@@ -489,12 +489,19 @@ static void handle(const struct bp_message* m) {
       break;
     }
     case BP_CONFIGURE:
+#ifdef BORAM_IMU_MPU6050
+      if (!running && (imu_status != BP_IMU_OK || bm_fault != BP_IMU_OK)) {
+        // Set up again: a sensor plugged in since, or one that stopped
+        // answering in the last run. No run without it.
+        imu_status = bm_init();
+        if (imu_status != BP_IMU_OK) {
+          send_error(BP_ERR_IMU, imu_status);
+          break;
+        }
+      }
+#endif
       if (running) {
         send_error(BP_ERR_BUSY, 0);
-#ifdef BORAM_IMU_MPU6050
-      } else if (imu_status != BP_IMU_OK) {
-        send_error(BP_ERR_IMU, imu_status);  // no run without the sensor
-#endif
       } else if (!configure(&m->u.configure)) {
         send_error(BP_ERR_BAD_CONFIG, 0);
       } else {
