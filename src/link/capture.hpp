@@ -78,7 +78,7 @@ const char* capture_end_name(CaptureEnd end);
 struct CaptureResult {
   CaptureProgress progress;
   CaptureEnd end = CaptureEnd::kDone;
-  std::string firmware;    // "boram-logger 1.0 (atmega168, 16000000 Hz, protocol 1)"
+  std::string firmware;    // "boram-logger 1.0 (atmega168, 16000000 Hz, protocol 2)"
   int firmware_error = 0;  // the firmware's error code, 0 for none
   std::string firmware_error_text;
 };
