@@ -58,6 +58,13 @@ std::string choose_wiring(const std::string& elf_path, const std::string& reques
   return *own;
 }
 
+std::string read_elf_imu(const std::string& elf_path) {
+  const auto bytes = read_elf_section(elf_path, ".boram.imu");
+  if (!bytes || bytes->empty()) return "";
+  const char* text = reinterpret_cast<const char*>(bytes->data());
+  return std::string(text, strnlen(text, bytes->size()));
+}
+
 const std::vector<std::string>& supported_mcus() {
   static const std::vector<std::string> mcus{"atmega168", "atmega328p"};
   return mcus;
