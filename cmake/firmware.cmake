@@ -65,3 +65,11 @@ boram_arduino_sketch(firmware_logger_atmega328p_mpu6050 firmware_logger uno "" a
 set_property(GLOBAL APPEND PROPERTY BORAM_FIRMWARE_TARGETS firmware_logger_atmega328p_mpu6050)
 set(BORAM_FIRMWARE_LOGGER_MPU6050_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_logger_atmega328p_mpu6050/obj/firmware_logger.elf)
+# The build most robots have today: an Uno with a TB6612FNG and an MPU-6050
+# (docs/hardware.md). Sets BORAM_FIRMWARE_LOGGER_TB6612_MPU6050_ELF.
+boram_arduino_sketch(firmware_logger_tb6612_atmega328p_mpu6050 firmware_logger uno "" atmega328p
+                     "-DBORAM_BAUD=250000UL -DBORAM_IMU_MPU6050 -DBORAM_WIRING_TB6612" 30720 1536
+                     SOURCES ${BORAM_FIRMWARE_MPU6050_SOURCES})
+set_property(GLOBAL APPEND PROPERTY BORAM_FIRMWARE_TARGETS firmware_logger_tb6612_atmega328p_mpu6050)
+set(BORAM_FIRMWARE_LOGGER_TB6612_MPU6050_ELF
+    ${CMAKE_BINARY_DIR}/firmware/firmware_logger_tb6612_atmega328p_mpu6050/obj/firmware_logger.elf)

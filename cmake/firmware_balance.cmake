@@ -87,3 +87,14 @@ boram_arduino_sketch(
   CHECK $<TARGET_FILE:boram> ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS})
 set(BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega328p_mpu6050/obj/firmware_balance.elf)
+# The Uno with a TB6612FNG and an MPU-6050 (docs/hardware.md). Sets
+# BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_MPU6050_ELF.
+boram_arduino_sketch(
+  firmware_balance_scenario_tb6612_atmega328p_mpu6050 firmware_balance uno "" atmega328p
+  "-DBORAM_BAUD=250000UL ${BORAM_BALANCE_SCENARIO_FLAGS} -DBORAM_IMU_MPU6050 -DBORAM_WIRING_TB6612"
+  32256 1792
+  SOURCES ${BORAM_BALANCE_MPU6050_SOURCES}
+  DEPENDS ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS} boram
+  CHECK $<TARGET_FILE:boram> ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS})
+set(BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_MPU6050_ELF
+    ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_tb6612_atmega328p_mpu6050/obj/firmware_balance.elf)

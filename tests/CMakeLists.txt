@@ -43,12 +43,16 @@ if(TARGET boram-simrig AND TARGET firmware_logger_atmega168 AND TARGET firmware_
             BORAM_FIRMWARE_LOGGER_TB6612_ELF="${BORAM_FIRMWARE_LOGGER_TB6612_ELF}"
             BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_ELF}"
             BORAM_FIRMWARE_LOGGER_MPU6050_ELF="${BORAM_FIRMWARE_LOGGER_MPU6050_ELF}"
-            BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF}")
+            BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF}"
+            BORAM_FIRMWARE_LOGGER_TB6612_MPU6050_ELF="${BORAM_FIRMWARE_LOGGER_TB6612_MPU6050_ELF}"
+            BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_MPU6050_ELF="${BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_MPU6050_ELF}")
   add_dependencies(boram_tests boram-simrig firmware_logger_atmega168 firmware_balance_atmega168
                    firmware_balance_scenario_atmega168 firmware_logger_atmega328p
                    firmware_balance_scenario_atmega328p firmware_logger_tb6612_atmega328p
                    firmware_balance_scenario_tb6612_atmega328p firmware_logger_atmega328p_mpu6050
-                   firmware_balance_scenario_atmega328p_mpu6050)
+                   firmware_balance_scenario_atmega328p_mpu6050
+                   firmware_logger_tb6612_atmega328p_mpu6050
+                   firmware_balance_scenario_tb6612_atmega328p_mpu6050)
 else()
   message(STATUS "tests: no simulated board (simavr or the AVR toolchain is missing): the firmware "
                  "and rig tests are left out, SimulatedBoard.IsBuilt says so")
