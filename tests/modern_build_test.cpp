@@ -49,8 +49,8 @@ TEST(ModernBuild, TheLoggersTorqueSpeedRunGivesThePlantsMotor) {
   ASSERT_EQ(rig.first_line(10), "ready " + pty);
   const std::string exp = std::string(BORAM_SOURCE_DIR) + "/experiments/torque-speed-31370.toml";
   const std::string log_path = dir.file("ts.csv");
-  RunResult cap =
-      run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log_path, "--params", kRobot});
+  RunResult cap = run_boram(
+      {"capture", "--port", pty, "--experiment", exp, "-o", log_path, "--params", kRobot});
   ASSERT_EQ(cap.exit_code, 0) << cap.err;
   EXPECT_EQ(rig.stop(), 0);
   const Log log = read_log(log_path);
@@ -74,11 +74,10 @@ TEST(ModernBuild, TheBalancingFirmwareStaysUpThroughTheScenario) {
   const std::string noisy = dir.file("noisy.toml");
   std::ofstream(noisy) << "format = \"boram-params/1\"\n[simulation]\naccel_noise_V = 0.01\n"
                           "gyro_noise_V = 0.005\ngyro_bias_rad_s = 0.02\n";
-  RunResult r = run_program(
-      BORAM_SIMRIG_EXE,
-      {"--firmware", BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_MPU6050_ELF, "--plant", kRobot,
-       kTb6612Driver, noisy, "--apparatus", "balance", "--duration", "10", "--trace",
-       dir.file("trace.csv")});
+  RunResult r = run_program(BORAM_SIMRIG_EXE,
+                            {"--firmware", BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_MPU6050_ELF,
+                             "--plant", kRobot, kTb6612Driver, noisy, "--apparatus", "balance",
+                             "--duration", "10", "--trace", dir.file("trace.csv")});
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("stayed up for 10.000 s"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("faults 0x00"), std::string::npos) << r.out;

@@ -124,8 +124,8 @@ TEST(Tb6612Params, AnUnknownDriverOrAFastDecayTb6612IsRefusedNamingTheKey) {
 #include "background_program.hpp"
 #include "cli_runner.hpp"
 #include "core/error.hpp"
-#include "formats/log.hpp"
 #include "formats/elf_device.hpp"
+#include "formats/log.hpp"
 #include "simrig/elf_device.hpp"
 
 namespace boram::testing {
