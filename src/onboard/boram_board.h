@@ -179,13 +179,18 @@ static void encoders_init(void) {
 }
 
 /* ---- Motors: Timer0 phase-correct PWM and the driver's input pins --------- */
-static void motor_pins_init(void) {
+/* Every driver input low: PWM (enable) and direction pins of both motors. */
+static void driver_inputs_low(void) {
   BOARD_LOW(BORAM_LEFT_PWM);
   BOARD_LOW(BORAM_RIGHT_PWM);
   BOARD_LOW(BORAM_LEFT_IN1);
   BOARD_LOW(BORAM_LEFT_IN2);
   BOARD_LOW(BORAM_RIGHT_IN1);
   BOARD_LOW(BORAM_RIGHT_IN2);
+}
+
+static void motor_pins_init(void) {
+  driver_inputs_low();
   BOARD_LOW(BORAM_DEBUG);
   BOARD_OUTPUT(BORAM_LEFT_PWM);
   BOARD_OUTPUT(BORAM_RIGHT_PWM);
@@ -218,12 +223,7 @@ static void motors_off(void) {
   TCCR0A = 0;
   OCR0A = 0;
   OCR0B = 0;
-  BOARD_LOW(BORAM_LEFT_PWM);
-  BOARD_LOW(BORAM_RIGHT_PWM);
-  BOARD_LOW(BORAM_LEFT_IN1);
-  BOARD_LOW(BORAM_LEFT_IN2);
-  BOARD_LOW(BORAM_RIGHT_IN1);
-  BOARD_LOW(BORAM_RIGHT_IN2);
+  driver_inputs_low();
 #ifdef BORAM_DRIVER_TB6612
   BOARD_LOW(BORAM_STBY);
 #endif
