@@ -341,7 +341,7 @@ static void handle_frame(uint8_t frame_len) {
         msg.u.hello.name[i] = (char)pgm_read_byte(&kFirmwareName[i]);
       }
       msg.u.hello.name[i] = 0;
-      const char* mcu = "atmega168";
+      const char* mcu = BORAM_MCU;  // boram_board.h: the MCU of this build
       for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) msg.u.hello.mcu[i] = mcu[i];
       msg.u.hello.mcu[i] = 0;
 #ifdef BORAM_IMU_MPU6050

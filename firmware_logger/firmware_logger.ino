@@ -45,14 +45,6 @@
 #include "boram_mpu6050.h"
 #endif
 
-#if defined(__AVR_ATmega168__)
-#define BORAM_MCU "atmega168"
-#elif defined(__AVR_ATmega328P__)
-#define BORAM_MCU "atmega328p"
-#else
-#define BORAM_MCU "avr"
-#endif
-
 static const char kFirmwareName[] = "boram-logger 1.0";
 
 // The sample frame: the MPU-6050's 16-bit readings need BP_SAMPLE_MPU.

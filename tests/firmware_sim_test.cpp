@@ -15,6 +15,7 @@
 #include <functional>
 #include <numeric>
 #include <string>
+#include <utility>
 
 #include "firmware_board.hpp"
 #include "onboard/boram_servo.h"
@@ -32,6 +33,27 @@ TEST(FirmwareSim, AnswersHello) {
   EXPECT_STREQ(hello->u.hello.name, "boram-logger 1.0");
   EXPECT_STREQ(hello->u.hello.mcu, "atmega168");
   EXPECT_EQ(b.corrupt, 0);
+}
+
+// Both firmwares' HELLO names the MCU the build is for (boram_board.h's
+// BORAM_MCU), which boram capture and boram gains --upload show: the
+// balancing firmware said "atmega168" in its ATmega328P builds too.
+TEST(FirmwareSim, EachFirmwaresHelloNamesItsMcu) {
+  const std::pair<const char*, const char*> cases[] = {
+      {BORAM_FIRMWARE_LOGGER_ELF, "atmega168"},
+      {BORAM_FIRMWARE_LOGGER_328P_ELF, "atmega328p"},
+      {BORAM_FIRMWARE_BALANCE_ELF, "atmega168"},
+      {BORAM_FIRMWARE_BALANCE_SCENARIO_328P_ELF, "atmega328p"},
+      {BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_ELF, "atmega328p"},
+  };
+  for (const auto& [elf, mcu] : cases) {
+    SCOPED_TRACE(elf);
+    Board b(elf);
+    b.send(BP_HELLO_REQUEST);
+    auto hello = b.wait_for(BP_HELLO, 0.2);
+    ASSERT_TRUE(hello.has_value());
+    EXPECT_STREQ(hello->u.hello.mcu, mcu);
+  }
 }
 
 // The firmware checks the host's frames with avr-libc's CRC routine

@@ -27,6 +27,17 @@ __asm__(
     "\"\n"
     ".popsection\n");
 
+/* The MCU the firmware is built for, by avr-gcc's -mmcu name (avr-libc
+ * defines __AVR_<device>__): what both firmwares' HELLO reports
+ * (docs/protocol.md) and boram-simrig and boram flash check ELFs against. */
+#if defined(__AVR_ATmega168__)
+#define BORAM_MCU "atmega168"
+#elif defined(__AVR_ATmega328P__)
+#define BORAM_MCU "atmega328p"
+#else
+#define BORAM_MCU "avr" /* another AVR: the host shows it, and checks nothing */
+#endif
+
 /* One output pin of boram_wiring.h, by its name without _PORT/_BIT: sbi/cbi
  * on the port (single instructions, so an interrupt cannot tear them). */
 #define BOARD_BIT(pin) (uint8_t)(1u << pin##_BIT)
