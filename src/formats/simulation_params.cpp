@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "onboard/boram_wiring.h"
 
 namespace boram {
 
@@ -28,10 +29,12 @@ SimulationParams simulation_params(const ParamSet& p) {
     s.drive.slow_decay = *v == "slow";
   }
   if (auto v = p.optional_string("simulation.driver")) {
-    if (*v != "l293d" && *v != "tb6612") {
-      throw bad("simulation.driver", "\"" + *v + "\"", "must be \"l293d\" or \"tb6612\"");
+    // The wirings' names (src/onboard/boram_wiring.h): the driver each drives.
+    if (*v != BORAM_L293D_NAME && *v != BORAM_TB6612_NAME) {
+      throw bad("simulation.driver", "\"" + *v + "\"",
+                "must be \"" BORAM_L293D_NAME "\" or \"" BORAM_TB6612_NAME "\"");
     }
-    s.drive.chip = *v == "tb6612" ? BridgeChip::kTb6612 : BridgeChip::kL293d;
+    s.drive.chip = *v == BORAM_TB6612_NAME ? BridgeChip::kTb6612 : BridgeChip::kL293d;
   }
   if (s.drive.chip == BridgeChip::kTb6612) {
     // Its PWM-low is a short brake: slow decay is what the chip does.

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "onboard/boram_wiring.h"
 #include "simrig/elf_device.hpp"
 
 namespace boram::simrig {
@@ -19,13 +20,13 @@ Rig::Rig(const std::string& elf, const RobotParams& robot, const SimulationParam
       options_(options) {
   // The plant's driver is the one the firmware's pins drive: an L293D plant
   // under a TB6612 firmware would decay, and drop, as the wrong chip.
-  const bool tb6612 = board_.wiring() == "tb6612";
+  const bool tb6612 = board_.wiring() == BORAM_TB6612_NAME;
   if (tb6612 != (sim.drive.chip == BridgeChip::kTb6612)) {
     throw Error(fmt::format(
         "{}: built for the {} wiring, but the plant's driver (simulation.driver) is the {}; "
         "give a plant file with simulation.driver = \"{}\"",
-        elf, board_.wiring(), tb6612 ? "l293d (the default)" : "tb6612",
-        tb6612 ? "tb6612" : "l293d"));
+        elf, board_.wiring(), tb6612 ? BORAM_L293D_NAME " (the default)" : BORAM_TB6612_NAME,
+        tb6612 ? BORAM_TB6612_NAME : BORAM_L293D_NAME));
   }
   step_cycles_ = static_cast<std::uint64_t>(std::llround(options.step_s * kFcpuHz));
   if (step_cycles_ == 0) step_cycles_ = 1;

@@ -58,16 +58,16 @@ void initial_from_curves(const std::vector<Log>& logs, const std::vector<MotorRu
 
 Driver driver_of(const ParamSet& params) {
   Driver d;
-  d.chip = params.optional_string("drive.driver").value_or("l293d");
-  if (d.chip != "l293d" && d.chip != "tb6612") {
+  d.chip = params.optional_string("drive.driver").value_or(BORAM_L293D_NAME);
+  if (d.chip != BORAM_L293D_NAME && d.chip != BORAM_TB6612_NAME) {
     throw Error(
-        fmt::format("{}: key 'drive.driver' = \"{}\": unknown driver (expected \"l293d\" "
-                    "or \"tb6612\")",
+        fmt::format("{}: key 'drive.driver' = \"{}\": unknown driver (expected \"" BORAM_L293D_NAME
+                    "\" or \"" BORAM_TB6612_NAME "\")",
                     params.where("drive.driver"), d.chip));
   }
   // The TB6612FNG's data sheet: upper + lower switch, typical.
   d.on_resistance_ohm = params.optional_number("drive.driver_on_resistance_ohm")
-                            .value_or(d.chip == "tb6612" ? 0.5 : 0.0);
+                            .value_or(d.chip == BORAM_TB6612_NAME ? 0.5 : 0.0);
   return d;
 }
 
@@ -160,7 +160,7 @@ MotorModelAnalysis analyse_motor_model(const std::vector<Log>& logs, const Param
   MotorModelOptions options;
   options.structures = request.structures;
   const Driver driver = driver_of(params);
-  if (driver.chip == "tb6612") {
+  if (driver.chip == BORAM_TB6612_NAME) {
     // A MOSFET bridge: its short brake replaces the paper's ideal drive (the
     // ideal drive is the short brake with R_on = 0) and a drop it does not
     // have; the L293D's decay paths stay as alternatives the BIC can take.

@@ -12,6 +12,7 @@
 #include "core/validation.hpp"
 #include "formats/log.hpp"
 #include "formats/params.hpp"
+#include "onboard/boram_wiring.h"
 
 namespace boram::workflow {
 
@@ -40,7 +41,7 @@ std::optional<MeasuredK> measured_K(const ParamSet& params);
 // by default for it, 0 for the L293D). Throws boram::Error naming the key for
 // another chip.
 struct Driver {
-  std::string chip = "l293d";
+  std::string chip = BORAM_L293D_NAME;
   double on_resistance_ohm = 0;
 };
 Driver driver_of(const ParamSet& params);
