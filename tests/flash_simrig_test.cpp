@@ -18,9 +18,11 @@
 
 #include "background_program.hpp"
 #include "cli_runner.hpp"
+#include "core/error.hpp"
 #include "formats/elf_device.hpp"
 #include "formats/intel_hex.hpp"
 #include "formats/log.hpp"
+#include "simrig/avr_rig.hpp"
 
 namespace boram::testing {
 namespace flash_simrig_test {
@@ -260,6 +262,51 @@ TEST(FlashSimrig, ABootLoaderThatOverflowsItsSectionIsRefused) {
   EXPECT_NE(r.err.find("from 0x7E00 to 0x8014, outside the atmega328p's boot section"),
             std::string::npos)
       << r.err;
+}
+
+// A boot loader whose chunk starts at 0xFFFFFFF0 and ends past 4 GiB: its
+// end wraps to 0x10 in 32 bits, which passed the boot-section check and
+// copied 32 bytes outside simavr's flash. Refused, before anything is copied,
+// in process (where the sanitizer build also sees that the MCU the rig had
+// made is freed) and by boram-simrig.
+TEST(FlashSimrig, ABootLoaderEndingPastFourGibibytesIsRefused) {
+  TempDir dir;
+  const std::string hex = dir.file("wrap.hex");
+  write_text(hex,
+             ":02000004FFFFFC\n"
+             ":20FFF0000000000000000000000000000000000000000000000000000000000000000000F1\n"
+             ":00000001FF\n");
+  const std::string says =
+      "wrap.hex: holds bytes from 0xFFFFFFF0 to 0x100000010, outside the atmega328p's boot "
+      "section (0x7E00 to 0x8000)";
+  try {
+    simrig::AvrRig rig("", "atmega328p", "", simrig::BootLoader{hex, 0x7E00});
+    ADD_FAILURE() << "the rig took the boot loader";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+  }
+  RunResult r = run_program(BORAM_SIMRIG_EXE, {"--bootloader", hex, "--mcu", "atmega328p",
+                                               "--plant", kRobot, "--pty", dir.file("board.pty")});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+}
+
+// Every failure after the rig has made its MCU (a firmware simavr cannot
+// read, a boot loader that is missing or does not fit) throws from the
+// constructor, whose destructor then never runs: the MCU and the ELF's
+// buffers must be freed all the same (the sanitizer build's LeakSanitizer
+// fails this test otherwise).
+TEST(FlashSimrig, ARigThatFailsToStartFreesItsMcu) {
+  TempDir dir;
+  const std::string missing = dir.file("none.hex");
+  EXPECT_THROW(
+      simrig::AvrRig(BORAM_FIRMWARE_LOGGER_328P_ELF, "", "", simrig::BootLoader{missing, 0x7E00}),
+      Error);
+  EXPECT_THROW(simrig::AvrRig("", "atmega168", "", simrig::BootLoader{missing, 0x3800}), Error);
+  // A boot section start that is not in the MCU's flash.
+  const std::string boot =
+      std::string(BORAM_ARDUINO_BOOTLOADERS_DIR) + "/atmega/ATmegaBOOT_168_diecimila.hex";
+  EXPECT_THROW(simrig::AvrRig("", "atmega168", "", simrig::BootLoader{boot, 0x4000}), Error);
 }
 
 }  // namespace flash_simrig_test

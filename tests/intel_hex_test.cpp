@@ -45,6 +45,44 @@ TEST(IntelHex, ReadsDataAtItsAddresses) {
   EXPECT_EQ(image.total_bytes(), 6u);
 }
 
+// A linear base of 0xFFFF0000 and 32 bytes at its 0xFFF0: the chunk starts
+// at 0xFFFFFFF0 and ends past the 32-bit address space. Its end is
+// 0x100000010, not the 0x10 a 32-bit sum wraps to (which would pass every
+// "ends below the boot loader" check and let the bytes land anywhere).
+const char kWrappingHex[] =
+    ":02000004FFFFFC\n"
+    ":20FFF0000000000000000000000000000000000000000000000000000000000000000000F1\n"
+    ":00000001FF\n";
+
+TEST(IntelHex, AChunkEndingPastFourGibibytesKeepsItsEnd) {
+  TempDir dir;
+  const std::string path = dir.file("wrap.hex");
+  write_text(path, kWrappingHex);
+  const HexImage image = read_intel_hex(path);
+  ASSERT_EQ(image.chunks.size(), 1u);
+  EXPECT_EQ(image.chunks[0].address_bytes, 0xFFFFFFF0u);
+  EXPECT_EQ(image.begin_bytes(), 0xFFFFFFF0u);
+  EXPECT_EQ(image.end_bytes(), 0x100000010ull);
+}
+
+// boram flash refuses it: it does not fit below any board's boot loader.
+TEST(IntelHex, FlashRefusesAnImageEndingPastFourGibibytes) {
+  TempDir dir;
+  const std::string path = dir.file("wrap.hex");
+  write_text(path, kWrappingHex);
+  for (const char* board : {"diecimila", "uno"}) {
+    SCOPED_TRACE(board);
+    RunResult r =
+        run_boram({"flash", "--port", "/dev/ttyUSB9", "--board", board, path, "--dry-run"});
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("error: " + path + ": 32 bytes reaching 0x100000010: more than the"),
+              std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.err.find("error:"), r.err.rfind("error:")) << r.err;  // one error line
+    EXPECT_EQ(r.out, "");
+  }
+}
+
 TEST(IntelHex, MalformedFilesAreRefusedWithTheirLine) {
   TempDir dir;
   struct Case {

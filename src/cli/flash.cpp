@@ -39,7 +39,7 @@ std::string shell_line(const std::string& program, const std::vector<std::string
 }
 
 int run(const FlashOptions& o) {
-  const FlashBoard& board = flash_board(o.board);
+  const ArduinoBoard& board = flash_board(o.board);
   const FlashImage image = check_flash_image(o.firmware, board);
   for (const std::string& w : image.warnings) fmt::print(stderr, "warning: {}\n", w);
   const std::vector<std::string> args = avrdude_args(board, o.port, image, o.attempts);
@@ -51,7 +51,7 @@ int run(const FlashOptions& o) {
                           {"firmware", image.path},
                           {"format", image.elf ? "elf" : "hex"},
                           {"bytes", image.total_bytes},
-                          {"app_flash_bytes", board.app_bytes},
+                          {"app_flash_bytes", board.boot_start_bytes},
                           {"baud", board.baud},
                           {"avrdude", shell_line(avrdude.value_or("avrdude"), args)},
                           {"written", written}};
@@ -90,11 +90,14 @@ void setup(CLI::App& root, int& exit_code) {
       "for the board's MCU (a HEX does not say its MCU: only its size is checked)");
   sub->add_option("--port", opts->port, "the board's serial port (boram ports lists them)")
       ->required();
-  sub->add_option("--board", opts->board,
-                  "diecimila (ATmega168, 19200 baud) | uno (ATmega328P, optiboot, 115200) | "
-                  "nano (optiboot, 115200) | nano-old (a Nano with the old boot loader, 57600)")
+  std::string boards;  // formats/boards.hpp's table: each name, what it is, its rate
+  for (const ArduinoBoard& b : arduino_boards()) {
+    boards += fmt::format("{}{} ({}, {} baud)", boards.empty() ? "" : " | ", b.name, b.description,
+                          b.baud);
+  }
+  sub->add_option("--board", opts->board, boards)
       ->required()
-      ->check(CLI::IsMember({"diecimila", "uno", "nano", "nano-old"}));
+      ->check(CLI::IsMember(arduino_board_names()));
   sub->add_option("FIRMWARE", opts->firmware, "firmware_logger.elf, firmware_balance.elf or .hex")
       ->required();
   sub->add_option("--attempts", opts->attempts,

@@ -108,6 +108,14 @@ std::optional<ElfDevice> read_elf_device(const std::string& elf_path) {
   return parse_desc(elf_path, p + 12 + name_bytes, desc_bytes);
 }
 
+std::optional<std::string> read_elf_section_string(const std::string& elf_path,
+                                                   const std::string& section) {
+  const auto bytes = read_elf_section(elf_path, section);
+  if (!bytes) return std::nullopt;
+  const char* text = reinterpret_cast<const char*>(bytes->data());
+  return std::string(text, strnlen(text, bytes->size()));
+}
+
 ElfFlashExtent read_elf_flash_extent(const std::string& elf_path) {
   const OpenElf file(elf_path);
   std::size_t segments = 0;
@@ -124,10 +132,10 @@ ElfFlashExtent read_elf_flash_extent(const std::string& elf_path) {
     if (gelf_getphdr(file.elf, static_cast<int>(i), &ph) == nullptr) continue;
     if (ph.p_type != PT_LOAD || ph.p_filesz == 0 || ph.p_paddr >= kDataSpace) continue;
     const auto begin = static_cast<std::uint32_t>(ph.p_paddr);
-    const auto end = static_cast<std::uint32_t>(ph.p_paddr + ph.p_filesz);
+    const std::uint64_t end = std::uint64_t{ph.p_paddr} + ph.p_filesz;
     e.begin_bytes = any ? std::min(e.begin_bytes, begin) : begin;
     e.end_bytes = std::max(e.end_bytes, end);
-    e.total_bytes += static_cast<std::uint32_t>(ph.p_filesz);
+    e.total_bytes += ph.p_filesz;
     any = true;
   }
   if (!any) throw Error(fmt::format("{}: the ELF puts nothing in flash", elf_path));

@@ -28,12 +28,22 @@ std::optional<ElfDevice> read_elf_device(const std::string& elf_path);
 std::optional<std::vector<std::uint8_t>> read_elf_section(const std::string& elf_path,
                                                           const std::string& section);
 
+// The section `section` read as a NUL-terminated string (its bytes up to the
+// first NUL, or all of them), "" when it has no contents, nullopt when the
+// ELF has no such section: the names boram's firmwares put in their ELF
+// (src/onboard/boram_board.h's .boram.wiring, boram_mpu6050.h's .boram.imu).
+// Throws as read_elf_section.
+std::optional<std::string> read_elf_section_string(const std::string& elf_path,
+                                                   const std::string& section);
+
 // The bytes an ELF puts in flash: its loadable segments below the AVR's data
 // space (0x800000), that is .text and .data's initial values. `end_bytes`:
 // one past the highest flash address written (what must fit below a boot
 // loader).
 struct ElfFlashExtent {
-  std::uint32_t begin_bytes = 0, end_bytes = 0, total_bytes = 0;
+  std::uint32_t begin_bytes = 0;
+  std::uint64_t end_bytes = 0;  // 64 bits: a crafted segment may end past 4 GiB
+  std::uint64_t total_bytes = 0;
 };
 // Throws boram::Error naming the file when it is not a readable ELF or
 // writes nothing to flash.

@@ -15,10 +15,10 @@ std::uint32_t HexImage::begin_bytes() const {
   return b;
 }
 
-std::uint32_t HexImage::end_bytes() const {
-  std::uint32_t e = 0;
+std::uint64_t HexImage::end_bytes() const {
+  std::uint64_t e = 0;
   for (const HexChunk& c : chunks) {
-    e = std::max(e, c.address_bytes + static_cast<std::uint32_t>(c.data.size()));
+    e = std::max(e, std::uint64_t{c.address_bytes} + c.data.size());
   }
   return e;
 }
@@ -77,7 +77,8 @@ HexImage read_intel_hex(const std::string& path) {
       case 0x00: {
         const std::uint32_t at = base + offset;
         if (!image.chunks.empty() &&
-            image.chunks.back().address_bytes + image.chunks.back().data.size() == at) {
+            std::uint64_t{image.chunks.back().address_bytes} + image.chunks.back().data.size() ==
+                at) {
           image.chunks.back().data.insert(image.chunks.back().data.end(), data, data + count);
         } else {
           image.chunks.push_back({at, std::vector<std::uint8_t>(data, data + count)});

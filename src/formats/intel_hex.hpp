@@ -19,7 +19,10 @@ struct HexChunk {
 struct HexImage {
   std::vector<HexChunk> chunks;  // in file order, contiguous records merged
   std::uint32_t begin_bytes() const;
-  std::uint32_t end_bytes() const;  // one past the highest byte written
+  // One past the highest byte written, in 64 bits: a chunk may end past
+  // the 32-bit address space (a record at 0xFFFFFFF0 of 32 bytes ends at
+  // 0x100000010), which the callers' size checks must see rather than 0x10.
+  std::uint64_t end_bytes() const;
   std::uint32_t total_bytes() const;
 };
 

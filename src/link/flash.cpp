@@ -14,29 +14,13 @@
 
 namespace boram {
 
-const std::vector<FlashBoard>& flash_boards() {
-  // The boot loader takes the top of flash: ATmegaBOOT 2 KiB, optiboot 512
-  // bytes (the Arduino core's boards.txt: upload.maximum_size and speed).
-  static const std::vector<FlashBoard> boards{
-      {"diecimila", "Diecimila (ATmega168, ATmegaBOOT)", "atmega168", "atmega168", 19200, 14336},
-      {"uno", "Uno (ATmega328P, optiboot)", "atmega328p", "atmega328p", 115200, 32256},
-      {"nano", "Nano (ATmega328P, optiboot: the boot loader Nanos ship with since 2018)",
-       "atmega328p", "atmega328p", 115200, 32256},
-      {"nano-old", "Nano with the old boot loader (ATmega328P, ATmegaBOOT)", "atmega328p",
-       "atmega328p", 57600, 30720},
-  };
-  return boards;
-}
-
-const FlashBoard& flash_board(const std::string& name) {
-  for (const FlashBoard& b : flash_boards()) {
-    if (b.name == name) return b;
-  }
+const ArduinoBoard& flash_board(const std::string& name) {
+  if (const ArduinoBoard* b = find_arduino_board(name)) return *b;
   throw Error(
-      fmt::format("--board {}: not a board boram flashes (diecimila, uno, nano, nano-old)", name));
+      fmt::format("--board {}: not a board boram flashes ({})", name, arduino_board_list()));
 }
 
-FlashImage check_flash_image(const std::string& path, const FlashBoard& board) {
+FlashImage check_flash_image(const std::string& path, const ArduinoBoard& board) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(fmt::format("{}: cannot open the firmware file", path));
   char head[4] = {};
@@ -50,7 +34,7 @@ FlashImage check_flash_image(const std::string& path, const FlashBoard& board) {
       image.mcu = dev->name;
       if (dev->name != board.mcu) {
         std::string boards;
-        for (const FlashBoard& b : flash_boards()) {
+        for (const ArduinoBoard& b : arduino_boards()) {
           if (b.mcu == dev->name) boards += (boards.empty() ? "" : " or ") + b.name;
         }
         throw Error(fmt::format(
@@ -80,16 +64,16 @@ FlashImage check_flash_image(const std::string& path, const FlashBoard& board) {
     throw Error(fmt::format(
         "{}: neither an ELF nor an Intel HEX file (give the firmware build's .elf or .hex)", path));
   }
-  if (image.end_bytes > board.app_bytes) {
+  if (image.end_bytes > board.boot_start_bytes) {
     throw Error(fmt::format(
         "{}: {} bytes reaching 0x{:04X}: more than the {} bytes of flash the {} has below its "
         "boot loader",
-        path, image.total_bytes, image.end_bytes, board.app_bytes, board.description));
+        path, image.total_bytes, image.end_bytes, board.boot_start_bytes, board.description));
   }
   return image;
 }
 
-std::vector<std::string> avrdude_args(const FlashBoard& board, const std::string& port,
+std::vector<std::string> avrdude_args(const ArduinoBoard& board, const std::string& port,
                                       const FlashImage& image, int attempts) {
   std::vector<std::string> args{
       "-c", "arduino", "-p", board.avrdude_part, "-b", std::to_string(board.baud), "-P", port};
@@ -116,7 +100,7 @@ std::optional<std::string> find_on_path(const std::string& program) {
   return std::nullopt;
 }
 
-std::string avrdude_failure_message(const std::string& out, const FlashBoard& board,
+std::string avrdude_failure_message(const std::string& out, const ArduinoBoard& board,
                                     const std::string& port) {
   auto has = [&out](const char* s) { return out.find(s) != std::string::npos; };
   // avrdude's first "error" line, for what the classes below do not cover.
@@ -140,7 +124,7 @@ std::string avrdude_failure_message(const std::string& out, const FlashBoard& bo
   }
   if (has("not in sync") || has("programmer is not responding")) {
     std::string other;
-    for (const FlashBoard& b : flash_boards()) {
+    for (const ArduinoBoard& b : arduino_boards()) {
       if (b.name != board.name && b.baud != board.baud) {
         other += fmt::format("{}{} ({} baud)", other.empty() ? "" : ", ", b.name, b.baud);
       }
@@ -166,7 +150,7 @@ std::string avrdude_failure_message(const std::string& out, const FlashBoard& bo
       for (const auto& [code, mcu] : kChips) {
         if (sig == code) chip = fmt::format("an {} (signature {})", mcu, sig);
         if (sig != code) continue;
-        for (const FlashBoard& b : flash_boards()) {
+        for (const ArduinoBoard& b : arduino_boards()) {
           if (b.mcu == mcu) boards += (boards.empty() ? "" : " or ") + b.name;
         }
       }

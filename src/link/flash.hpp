@@ -10,26 +10,19 @@
 #include <string>
 #include <vector>
 
+#include "formats/boards.hpp"
+
 namespace boram {
 
-struct FlashBoard {
-  std::string name;             // --board: diecimila, uno, nano, nano-old
-  std::string description;      // for messages
-  std::string mcu;              // avr-gcc's -mmcu name, as in the ELF's device note
-  std::string avrdude_part;     // avrdude -p
-  int baud = 0;                 // the boot loader's rate, avrdude -b
-  std::uint32_t app_bytes = 0;  // flash below the boot loader
-};
-
-const std::vector<FlashBoard>& flash_boards();
-// Throws boram::Error listing the boards for an unknown name.
-const FlashBoard& flash_board(const std::string& name);
+// The board of --board (formats/boards.hpp). Throws boram::Error listing the
+// boards for an unknown name.
+const ArduinoBoard& flash_board(const std::string& name);
 
 struct FlashImage {
   std::string path;
   bool elf = false;  // else Intel HEX
   std::string mcu;   // the ELF's device note; empty for a HEX or a silent ELF
-  std::uint32_t end_bytes = 0, total_bytes = 0;
+  std::uint64_t end_bytes = 0, total_bytes = 0;  // 64 bits: see HexImage::end_bytes
   std::vector<std::string> warnings;
 };
 
@@ -37,11 +30,11 @@ struct FlashImage {
 // the ELF's MCU, and that the image ends below the boot loader. A HEX file
 // does not say its MCU: only its size and addresses are checked (a warning
 // says so). Throws boram::Error naming the file and what to do.
-FlashImage check_flash_image(const std::string& path, const FlashBoard& board);
+FlashImage check_flash_image(const std::string& path, const ArduinoBoard& board);
 
 // avrdude's arguments (without the program): `attempts` > 0 sets the arduino
 // programmer's sync attempts (-x attempts=N; avrdude's own default is 10).
-std::vector<std::string> avrdude_args(const FlashBoard& board, const std::string& port,
+std::vector<std::string> avrdude_args(const ArduinoBoard& board, const std::string& port,
                                       const FlashImage& image, int attempts);
 
 // `program` found on $PATH (the first executable file), or nothing.
@@ -49,7 +42,7 @@ std::optional<std::string> find_on_path(const std::string& program);
 
 // The one-line message for a failed avrdude run, from what it printed: the
 // likely causes and what to try.
-std::string avrdude_failure_message(const std::string& avrdude_output, const FlashBoard& board,
+std::string avrdude_failure_message(const std::string& avrdude_output, const ArduinoBoard& board,
                                     const std::string& port);
 
 }  // namespace boram

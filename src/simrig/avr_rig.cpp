@@ -1,13 +1,16 @@
 #include "simrig/avr_rig.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <string>
 
 extern "C" {
@@ -129,6 +132,33 @@ void check_elf(const std::string& path) {
                     path));
   }
 }
+// What the rig frees of a simavr MCU: everything avr_init allocated, then the
+// MCU itself (avr_make_mcu_by_name's). The destructor's, and the
+// constructor's guard while it may still throw.
+void free_avr(avr_t* avr) {
+  avr_terminate(avr);
+  std::free(avr);
+}
+struct AvrFree {
+  void operator()(avr_t* avr) const { free_avr(avr); }
+};
+
+// The buffers simavr's ELF reader allocates (all of them also when it fails
+// half way): avr_load_firmware copies what it needs.
+struct ElfFirmware {
+  elf_firmware_t f;
+  ElfFirmware() { std::memset(&f, 0, sizeof f); }
+  ~ElfFirmware() {
+    std::free(f.flash);
+    std::free(f.eeprom);
+    std::free(f.fuse);
+    std::free(f.lockbits);
+    for (std::uint32_t i = 0; i < f.symbolcount; ++i) std::free(f.symbol[i]);
+    std::free(f.symbol);
+  }
+  ElfFirmware(const ElfFirmware&) = delete;
+  ElfFirmware& operator=(const ElfFirmware&) = delete;
+};
 }  // namespace
 
 AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu, const std::string& wiring,
@@ -138,19 +168,16 @@ AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu, const std::s
   if (elf_path.empty()) {
     // Erased flash: only a boot loader runs.
     if (!boot) throw Error("no firmware ELF and no boot loader to run");
-    const auto& mcus = supported_mcus();
-    if (std::find(mcus.begin(), mcus.end(), mcu) == mcus.end()) {
-      throw Error(
-          fmt::format("a boot loader alone needs its MCU: atmega168 or atmega328p, not '{}'", mcu));
+    if (mcu.empty()) {
+      throw Error(fmt::format("a boot loader alone needs its MCU (--mcu {})",
+                              fmt::join(supported_mcus(), " or ")));
     }
+    check_mcu(mcu);
     mcu_ = mcu;
     // The firmware the boot loader will be given says nothing here: the
     // wiring is --wiring's, else the paper's.
-    const auto& wirings = supported_wirings();
     wiring_ = wiring.empty() ? std::string(BORAM_L293D_NAME) : wiring;
-    if (std::find(wirings.begin(), wirings.end(), wiring_) == wirings.end()) {
-      throw Error(fmt::format("--wiring {}: the rig decodes l293d and tb6612 only", wiring_));
-    }
+    check_wiring(wiring_);
   } else {
     check_elf(elf_path);
     mcu_ = choose_mcu(elf_path, mcu);
@@ -160,23 +187,18 @@ AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu, const std::s
                               elf_path, boot_loader.start_bytes));
     }
   }
-  avr_ = avr_make_mcu_by_name(mcu_.c_str());
-  if (avr_ == nullptr) throw Error(fmt::format("simavr does not know the MCU '{}'", mcu_));
+  // Until the constructor returns, a throw (the ELF simavr cannot read, the
+  // boot loader) runs no destructor: the guard frees the MCU then.
+  std::unique_ptr<avr_t, AvrFree> made(avr_make_mcu_by_name(mcu_.c_str()));
+  if (made == nullptr) throw Error(fmt::format("simavr does not know the MCU '{}'", mcu_));
+  avr_ = made.get();
   avr_init(avr_);
   if (!elf_path.empty()) {
-    elf_firmware_t firmware;
-    std::memset(&firmware, 0, sizeof firmware);
-    if (elf_read_firmware(elf_path.c_str(), &firmware) != 0) {
+    ElfFirmware firmware;
+    if (elf_read_firmware(elf_path.c_str(), &firmware.f) != 0) {
       throw Error(fmt::format("{}: cannot read the firmware ELF", elf_path));
     }
-    avr_load_firmware(avr_, &firmware);
-    // avr_load_firmware copied what it needs.
-    std::free(firmware.flash);
-    std::free(firmware.eeprom);
-    std::free(firmware.fuse);
-    std::free(firmware.lockbits);
-    for (std::uint32_t i = 0; i < firmware.symbolcount; ++i) std::free(firmware.symbol[i]);
-    std::free(firmware.symbol);
+    avr_load_firmware(avr_, &firmware.f);
   }
   if (boot) load_boot_loader(boot_loader);
   avr_->frequency = kFcpuHz;
@@ -211,13 +233,11 @@ AvrRig::AvrRig(const std::string& elf_path, const std::string& mcu, const std::s
   // Encoders start at channel state 00; the IMU at mid-scale.
   for (int w = 0; w < 2; ++w) set_encoder(w, false, false);
   for (int ch = 0; ch < 4; ++ch) set_adc_mV(ch, 2500);
+  made.release();  // the rig's own from here: the destructor frees it
 }
 
 AvrRig::~AvrRig() {
-  if (avr_ != nullptr) {
-    avr_terminate(avr_);
-    std::free(avr_);
-  }
+  if (avr_ != nullptr) free_avr(avr_);
 }
 
 void AvrRig::load_boot_loader(const BootLoader& boot) {
@@ -227,12 +247,17 @@ void AvrRig::load_boot_loader(const BootLoader& boot) {
     throw Error(fmt::format("{}: boot section start 0x{:04X} is not in the {}'s flash",
                             boot.hex_path, boot.start_bytes, mcu_));
   }
-  if (image.begin_bytes() < boot.start_bytes || image.end_bytes() > flash_bytes) {
-    throw Error(fmt::format(
-        "{}: holds bytes from 0x{:04X} to 0x{:04X}, outside the {}'s boot section (0x{:04X} to "
-        "0x{:04X}); is it the boot loader for this MCU?",
-        boot.hex_path, image.begin_bytes(), image.end_bytes(), mcu_, boot.start_bytes,
-        flash_bytes));
+  // Every chunk inside the boot section before any is copied (in 64 bits:
+  // a chunk's end may lie past 4 GiB).
+  for (const HexChunk& c : image.chunks) {
+    const std::uint64_t end = std::uint64_t{c.address_bytes} + c.data.size();
+    if (c.address_bytes < boot.start_bytes || end > flash_bytes) {
+      throw Error(fmt::format(
+          "{}: holds bytes from 0x{:04X} to 0x{:04X}, outside the {}'s boot section (0x{:04X} "
+          "to 0x{:04X}); is it the boot loader for this MCU?",
+          boot.hex_path, image.begin_bytes(), image.end_bytes(), mcu_, boot.start_bytes,
+          flash_bytes));
+    }
   }
   for (const HexChunk& c : image.chunks) {
     std::memcpy(avr_->flash + c.address_bytes, c.data.data(), c.data.size());

@@ -8,17 +8,14 @@
 #include <optional>
 
 #include "core/error.hpp"
+#include "formats/boards.hpp"
 #include "formats/elf_device.hpp"
 #include "onboard/boram_wiring.h"
 
 namespace boram::simrig {
 
 std::optional<std::string> read_elf_wiring(const std::string& elf_path) {
-  const auto bytes = read_elf_section(elf_path, ".boram.wiring");
-  if (!bytes) return std::nullopt;
-  if (bytes->empty()) return std::string();
-  const char* text = reinterpret_cast<const char*>(bytes->data());
-  return std::string(text, strnlen(text, bytes->size()));
+  return read_elf_section_string(elf_path, ".boram.wiring");
 }
 
 const std::vector<std::string>& supported_wirings() {
@@ -26,15 +23,34 @@ const std::vector<std::string>& supported_wirings() {
   return wirings;
 }
 
+namespace {
+bool is_supported_wiring(const std::string& wiring) {
+  const auto& wirings = supported_wirings();
+  return std::find(wirings.begin(), wirings.end(), wiring) != wirings.end();
+}
+bool is_supported_mcu(const std::string& mcu) {
+  const auto& mcus = supported_mcus();
+  return std::find(mcus.begin(), mcus.end(), mcu) != mcus.end();
+}
+}  // namespace
+
+void check_wiring(const std::string& requested) {
+  if (!is_supported_wiring(requested)) {
+    throw Error(fmt::format("--wiring {}: the rig decodes {} only", requested,
+                            fmt::join(supported_wirings(), ", ")));
+  }
+}
+
+void check_mcu(const std::string& requested) {
+  if (!is_supported_mcu(requested)) {
+    throw Error(fmt::format("--mcu {}: the rig simulates {} only", requested,
+                            fmt::join(supported_mcus(), ", ")));
+  }
+}
+
 std::string choose_wiring(const std::string& elf_path, const std::string& requested) {
   const auto& wirings = supported_wirings();
-  auto supported = [&wirings](const std::string& w) {
-    return std::find(wirings.begin(), wirings.end(), w) != wirings.end();
-  };
-  if (!requested.empty() && !supported(requested)) {
-    throw Error(
-        fmt::format("--wiring {}: the rig decodes {} only", requested, fmt::join(wirings, ", ")));
-  }
+  if (!requested.empty()) check_wiring(requested);
   const std::optional<std::string> own = read_elf_wiring(elf_path);
   if (!own || own->empty()) {
     if (requested.empty()) {
@@ -51,7 +67,7 @@ std::string choose_wiring(const std::string& elf_path, const std::string& reques
                     "that wiring (src/onboard/boram_wiring.h) or drop --wiring",
                     elf_path, *own, requested));
   }
-  if (!supported(*own)) {
+  if (!is_supported_wiring(*own)) {
     throw Error(fmt::format("{}: built for the {} wiring; the rig decodes {} only", elf_path, *own,
                             fmt::join(wirings, ", ")));
   }
@@ -59,26 +75,21 @@ std::string choose_wiring(const std::string& elf_path, const std::string& reques
 }
 
 std::string read_elf_imu(const std::string& elf_path) {
-  const auto bytes = read_elf_section(elf_path, ".boram.imu");
-  if (!bytes || bytes->empty()) return "";
-  const char* text = reinterpret_cast<const char*>(bytes->data());
-  return std::string(text, strnlen(text, bytes->size()));
+  return read_elf_section_string(elf_path, ".boram.imu").value_or("");
 }
 
 const std::vector<std::string>& supported_mcus() {
-  static const std::vector<std::string> mcus{"atmega168", "atmega328p"};
+  static const std::vector<std::string> mcus = [] {
+    std::vector<std::string> names;
+    for (const AvrMcu& m : avr_mcus()) names.push_back(m.name);
+    return names;
+  }();
   return mcus;
 }
 
 std::string choose_mcu(const std::string& elf_path, const std::string& requested) {
   const auto& mcus = supported_mcus();
-  auto supported = [&mcus](const std::string& m) {
-    return std::find(mcus.begin(), mcus.end(), m) != mcus.end();
-  };
-  if (!requested.empty() && !supported(requested)) {
-    throw Error(
-        fmt::format("--mcu {}: the rig simulates {} only", requested, fmt::join(mcus, ", ")));
-  }
+  if (!requested.empty()) check_mcu(requested);
   const std::optional<ElfDevice> dev = read_elf_device(elf_path);
   if (!dev || dev->name.empty()) {
     if (requested.empty()) {
@@ -94,7 +105,7 @@ std::string choose_mcu(const std::string& elf_path, const std::string& requested
                     "or drop --mcu",
                     elf_path, dev->name, requested, requested));
   }
-  if (!supported(dev->name)) {
+  if (!is_supported_mcu(dev->name)) {
     throw Error(fmt::format("{}: built for the {}; the rig simulates {} only", elf_path, dev->name,
                             fmt::join(mcus, ", ")));
   }

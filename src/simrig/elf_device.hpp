@@ -35,6 +35,11 @@ std::optional<std::string> read_elf_wiring(const std::string& elf_path);
 // with a TB6612FNG).
 const std::vector<std::string>& supported_wirings();
 
+// Throw boram::Error, naming --wiring (--mcu) and what the rig supports, for
+// a wiring (an MCU) the rig does not decode (simulate).
+void check_wiring(const std::string& requested);
+void check_mcu(const std::string& requested);
+
 // The wiring to decode `elf_path`'s pins with: `requested` (empty: the ELF's
 // own) checked against the ELF's section, as choose_mcu does for the MCU.
 std::string choose_wiring(const std::string& elf_path, const std::string& requested);

@@ -4,6 +4,7 @@
 // (simrig/balance_run.hpp) with no pty.
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/ioctl.h>
@@ -22,6 +23,7 @@
 #include "core/error.hpp"
 #include "core/synth.hpp"
 #include "formats/atomic_file.hpp"
+#include "formats/boards.hpp"
 #include "formats/experiment.hpp"
 #include "formats/intel_hex.hpp"
 #include "formats/params.hpp"
@@ -72,55 +74,43 @@ struct Options {
   std::string bootloader;
 };
 
-// The boot loaders of the Arduino core (hardware/arduino/avr/bootloaders/)
-// that each board carries, and where its boot section starts (the BOOTSZ
-// fuses of the core's boards.txt).
-// optiboot is built from the core's source (cmake/simrig.cmake: the core's
-// own HEX overflows the boot section).
-struct BoardBootLoader {
-  const char* board;
-  const char* file;
-  const char* mcu;
-  std::uint32_t start_bytes;
-};
-const BoardBootLoader kBoardBootLoaders[] = {
-    {"diecimila", BORAM_ARDUINO_BOOTLOADERS_DIR "/atmega/ATmegaBOOT_168_diecimila.hex", "atmega168",
-     0x3800},
-    {"uno", BORAM_OPTIBOOT_328_HEX, "atmega328p", 0x7E00},
-    {"nano", BORAM_OPTIBOOT_328_HEX, "atmega328p", 0x7E00},
-    {"nano-old", BORAM_ARDUINO_BOOTLOADERS_DIR "/atmega/ATmegaBOOT_168_atmega328.hex", "atmega328p",
-     0x7800},
-};
+// The boot loader file a board of formats/boards.hpp carries: the Arduino
+// core's (hardware/arduino/avr/bootloaders/), but optiboot built from the
+// core's source (cmake/simrig.cmake: the core's own HEX overflows the boot
+// section).
+std::string boot_loader_file(const boram::ArduinoBoard& b) {
+  return b.optiboot ? std::string(BORAM_OPTIBOOT_328_HEX)
+                    : std::string(BORAM_ARDUINO_BOOTLOADERS_DIR) + "/" + b.boot_loader_hex;
+}
 
 // --bootloader: a board's, or a HEX file's on the MCU of --mcu or the ELF
 // (its boot section the smallest of the MCU's four sizes that holds it).
 boram::simrig::BootLoader resolve_boot_loader(Options& o) {
-  for (const BoardBootLoader& b : kBoardBootLoaders) {
-    if (o.bootloader != b.board) continue;
-    if (!o.mcu.empty() && o.mcu != b.mcu) {
+  if (const boram::ArduinoBoard* b = boram::find_arduino_board(o.bootloader)) {
+    if (!o.mcu.empty() && o.mcu != b->mcu) {
       throw boram::Error(
-          fmt::format("--bootloader {} is the {}'s, not the {} of --mcu", b.board, b.mcu, o.mcu));
+          fmt::format("--bootloader {} is the {}'s, not the {} of --mcu", b->name, b->mcu, o.mcu));
     }
     if (!o.firmware.empty()) {
       const std::string elf_mcu = boram::simrig::choose_mcu(o.firmware, o.mcu);
-      if (elf_mcu != b.mcu) {
+      if (elf_mcu != b->mcu) {
         throw boram::Error(fmt::format("{}: built for the {}; --bootloader {} is the {}'s",
-                                       o.firmware, elf_mcu, b.board, b.mcu));
+                                       o.firmware, elf_mcu, b->name, b->mcu));
       }
     }
-    o.mcu = b.mcu;
-    return {b.file, b.start_bytes};
+    o.mcu = b->mcu;
+    return {boot_loader_file(*b), b->boot_start_bytes};
   }
   if (o.mcu.empty() && !o.firmware.empty()) o.mcu = boram::simrig::choose_mcu(o.firmware, "");
-  if (o.mcu.empty()) {
-    throw boram::Error(
-        fmt::format("--bootloader {}: give --mcu (atmega168 or atmega328p), or "
-                    "a board: diecimila, uno, nano, nano-old",
-                    o.bootloader));
+  const boram::AvrMcu* mcu = boram::find_avr_mcu(o.mcu);
+  if (mcu == nullptr) {
+    throw boram::Error(fmt::format("--bootloader {}: give --mcu ({}), or a board: {}", o.bootloader,
+                                   fmt::join(boram::simrig::supported_mcus(), " or "),
+                                   boram::arduino_board_list()));
   }
   const boram::HexImage image = boram::read_intel_hex(o.bootloader);
-  const std::uint32_t flash = o.mcu == "atmega168" ? 16384 : 32768;
-  const std::uint32_t smallest = o.mcu == "atmega168" ? 256 : 512;
+  const std::uint32_t flash = mcu->flash_bytes;
+  const std::uint32_t smallest = mcu->smallest_boot_bytes;
   for (std::uint32_t size = smallest; size <= 8 * smallest; size *= 2) {
     if (flash - size <= image.begin_bytes()) return {o.bootloader, flash - size};
   }
@@ -466,18 +456,17 @@ int main(int argc, char** argv) {
   auto* bootloader =
       app.add_option(
              "--bootloader", o.bootloader,
-             "diecimila | uno | nano | nano-old | FILE.hex: run that board's boot loader from "
-             "the Arduino core (ATmegaBOOT_168_diecimila; optiboot for the 328P, built from "
-             "the core's source; ATmegaBOOT_168_atmega328) at the top of flash: every reset "
-             "starts it, opening the pty resets the board (DTR), and what it writes to flash "
-             "stays until the rig ends; a FILE.hex needs --mcu or --firmware for its MCU")
+             boram::arduino_board_list(" | ") +
+                 " | FILE.hex: run that board's boot loader from "
+                 "the Arduino core (ATmegaBOOT_168_diecimila; optiboot for the 328P, built from "
+                 "the core's source; ATmegaBOOT_168_atmega328) at the top of flash: every reset "
+                 "starts it, opening the pty resets the board (DTR), and what it writes to flash "
+                 "stays until the rig ends; a FILE.hex needs --mcu or --firmware for its MCU")
           ->check(CLI::Validator(
               [](const std::string& v) -> std::string {
-                for (const BoardBootLoader& b : kBoardBootLoaders) {
-                  if (v == b.board) return {};
-                }
+                if (boram::find_arduino_board(v) != nullptr) return {};
                 if (::access(v.c_str(), R_OK) != 0) {
-                  return "not a board (diecimila, uno, nano, nano-old) nor a readable file";
+                  return "not a board (" + boram::arduino_board_list() + ") nor a readable file";
                 }
                 return {};
               },
