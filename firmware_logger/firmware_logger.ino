@@ -140,9 +140,13 @@ static void count_skip(void) { ++skipped_total; }
 #ifdef BORAM_IMU_MPU6050
 // The self-check of setup(), and the samples between two bursts: a burst
 // every bm_every samples, so the bus runs no faster than the sensor's
-// registers update (BM_RATE_HZ).
+// registers update (BM_RATE_HZ) and no faster than 1 kHz (a burst takes
+// ~0.4 ms, and bm_kick counts a burst still under way at the next kick as a
+// stalled bus). 16 bits: with BM_SMPLRT_DIV overridden the sensor may run
+// at 1000 / 256 Hz, and the logger samples at up to 10 kHz.
 static uint8_t imu_status;
-static uint8_t bm_every, bm_countdown;
+static uint16_t bm_every, bm_countdown;
+#define BM_KICK_HZ (BM_RATE_HZ < 1000u ? BM_RATE_HZ : 1000u)
 #endif
 
 // Stops the run from interrupt context: motors off, a FINISHED (and an ERROR)
@@ -407,7 +411,7 @@ static void start_run(void) {
 #ifdef BORAM_IMU_MPU6050
   // One burst before the first sample, so that it holds a reading (0.4 ms;
   // the TWI interrupt runs it).
-  bm_every = (uint8_t)((config.sample_rate_hz + BM_RATE_HZ - 1) / BM_RATE_HZ);
+  bm_every = (uint16_t)((config.sample_rate_hz + BM_KICK_HZ - 1) / BM_KICK_HZ);
   bm_countdown = 0;
   cli();
   const uint16_t before = bm_bursts;

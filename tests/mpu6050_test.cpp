@@ -346,6 +346,42 @@ TEST(Mpu6050Balance, WithoutTheSensorItNeverArms) {
   EXPECT_NE(r.out.find("firmware: mode fault, faults 0x02"), std::string::npos) << r.out;
 }
 
+// The sensor holds the bus low 4 s in (boram-simrig --imu-fails-after-s): no
+// START completes and no TWI interrupt reports it, so the firmware must see
+// the burst still under way at its next kicks; it faults (BB_FAULT_IMU) and
+// cuts the motors instead of balancing on the last, frozen reading.
+TEST(Mpu6050Balance, ABusHeldLowMidRunFaultsAndCutsTheMotors) {
+  TempDir dir;
+  RunResult r = run_program(
+      BORAM_SIMRIG_EXE,
+      {"--firmware", BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF, "--plant", kRobot, "--apparatus",
+       "balance", "--imu-fails-after-s", "4", "--duration", "6", "--trace", dir.file("trace.csv")});
+  EXPECT_NE(r.out.find("firmware: mode fault, faults 0x02"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("motors cut"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("motors still driven"), std::string::npos) << r.out;
+}
+
+// The same stall under the logger: the capture ends with the firmware's
+// ERROR 7 (the sensor stopped answering) instead of logging constants.
+TEST(Mpu6050Capture, ABusHeldLowMidRunEndsTheCaptureWithTheFirmwaresError) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_MPU6050_ELF, "--plant", kRobot, "--pty", pty,
+              "--apparatus", "swing", "--imu-fails-after-s", "2", "--fast"});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string exp = write_text(dir.file("imu.toml"), kImuExperiment);
+  const std::string log_path = dir.file("imu.csv");
+  RunResult cap = run_boram(
+      {"capture", "--port", pty, "--experiment", exp, "-o", log_path, "--params", kRobot});
+  EXPECT_EQ(rig.stop(), 0);
+  EXPECT_EQ(cap.exit_code, 1) << cap.err;
+  const auto at = cap.err.find("error: ");
+  ASSERT_NE(at, std::string::npos) << cap.err;
+  const std::string error = cap.err.substr(at);
+  EXPECT_NE(error.find("the MPU-6050 stopped answering on I2C"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), error.size() - 1) << error;  // one line
+}
+
 }  // namespace mpu6050_test
 }  // namespace boram::testing
 

@@ -77,6 +77,7 @@ static volatile int16_t bm_latest[7];
 static volatile uint16_t bm_bursts; /* complete bursts since bm_init */
 static volatile uint8_t bm_fault;   /* enum bp_imu_status of the last failure, 0 for none */
 static volatile uint8_t bm_busy;    /* a burst is under way */
+static uint8_t bm_misses;           /* kicks in a row that found the last burst unfinished */
 static uint8_t bm_who_am_i;         /* as read by bm_init */
 static uint8_t bm_buf[BM_BURST_BYTES];
 static volatile uint8_t bm_state, bm_index;
@@ -219,6 +220,7 @@ static uint8_t bm_init(void) {
   TWSR = 0; /* prescaler 1 */
   TWBR = (uint8_t)BM_TWBR;
   bm_busy = 0;
+  bm_misses = 0;
   bm_bursts = 0;
   bm_who_am_i = 0;
   bm_fault = BP_IMU_OK;
@@ -238,10 +240,27 @@ static uint8_t bm_init(void) {
   return bm_fault = BP_IMU_OK;
 }
 
+/* Kicks in a row that may find the previous burst unfinished before the
+ * bus counts as stalled. A burst takes ~0.4 ms and the kicks come >= 1 ms
+ * apart, so one miss is already odd; a bus held low (a sensor hung mid-byte)
+ * never completes a START, and no interrupt would ever report it. */
+#define BM_MAX_MISSES 2
+
 /* Starts a burst unless one is under way or the sensor failed (call with
- * interrupts off, e.g. from the sampling interrupt). */
+ * interrupts off, e.g. from the sampling interrupt). A burst still under way
+ * at BM_MAX_MISSES kicks in a row is a stalled bus: the transfer is
+ * abandoned and bm_fault set (BP_IMU_READ_FAILED). */
 static void bm_kick(void) {
-  if (bm_busy || bm_fault != BP_IMU_OK) return;
+  if (bm_fault != BP_IMU_OK) return;
+  if (bm_busy) {
+    if (++bm_misses >= BM_MAX_MISSES) {
+      TWCR = 0; /* give up the bus */
+      bm_busy = 0;
+      bm_fault = BP_IMU_READ_FAILED;
+    }
+    return;
+  }
+  bm_misses = 0;
   bm_is_burst = 1;
   bm_begin(BM_REG_ACCEL_XOUT_H, 0, 0, BM_BURST_BYTES, bm_buf);
 }

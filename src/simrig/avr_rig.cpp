@@ -38,6 +38,7 @@ namespace {
 constexpr int kPortB = 0x25, kPortC = 0x28, kPortD = 0x2B;
 constexpr int kTccr0A = 0x44, kTccr0B = 0x45, kOcr0A = 0x47, kOcr0B = 0x48;
 constexpr int kUcsr0A = 0xC0, kUbrr0L = 0xC4, kUbrr0H = 0xC5;
+constexpr int kTwcr = 0xBC;  // the TWI control register (ATmega168 and 328P alike)
 
 // The pins of src/onboard/boram_wiring.h, the firmware's own table.
 #define RIG_STR_(x) #x
@@ -255,6 +256,25 @@ void AvrRig::attach_mpu6050(Mpu6050Model& sensor) {
                   avr_io_getirq(avr_, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_INPUT));
   avr_connect_irq(avr_io_getirq(avr_, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT),
                   twi_irq_ + TWI_IRQ_OUTPUT);
+  // TWCR's write goes through the rig first (hold_twi_bus_low): simavr keeps
+  // one handler per I/O address, so the rig wraps the TWI's own.
+  auto& w = avr_->io[AVR_DATA_TO_IO(kTwcr)].w;
+  twcr_write_ = w.c;
+  twcr_param_ = w.param;
+  w.c = &AvrRig::on_twcr_write;
+  w.param = this;
+}
+
+void AvrRig::hold_twi_bus_low() { twi_held_low_ = true; }
+
+void AvrRig::on_twcr_write(avr_t* avr, std::uint16_t addr, std::uint8_t v, void* self) {
+  auto* rig = static_cast<AvrRig*>(self);
+  constexpr std::uint8_t kTwint = 0x80, kTwsta = 0x20;
+  if (rig->twi_held_low_ && (v & kTwsta) != 0) {
+    avr->data[addr] = static_cast<std::uint8_t>(v & ~kTwint);  // waiting for the bus
+    return;
+  }
+  rig->twcr_write_(avr, addr, v, rig->twcr_param_);
 }
 
 // simavr 1.6's TWI master (avr_twi.c) announces an address byte as

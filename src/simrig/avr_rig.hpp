@@ -101,6 +101,12 @@ class AvrRig {
   // caller for the rig's life: the master's bus events go to it and its
   // ACKs and bytes come back at once, as simavr's TWI expects.
   void attach_mpu6050(Mpu6050Model& sensor);
+  // The sensor holds SDA low (a sensor that hangs mid-byte, a short): from
+  // now on a START the firmware asks for never completes, so the TWI raises
+  // no interrupt and TWINT stays clear, as on the ATmega, whose TWI waits for
+  // a free bus (data sheet 22.7.1). Writes that do not ask for a START (an
+  // abort with TWEN cleared, a STOP) still reach simavr's TWI.
+  void hold_twi_bus_low();
 
   BoardDrive drive() const;
   std::uint8_t io_register(int data_address) const;
@@ -165,6 +171,11 @@ class AvrRig {
   avr_uart_t* uart_ = nullptr;  // simavr's UART 0 (fix_uart_timing)
   Mpu6050Model* mpu_ = nullptr;
   avr_irq_t* twi_irq_ = nullptr;  // the sensor's side: [0] to the TWI, [1] from it
+  bool twi_held_low_ = false;
+  void (*twcr_write_)(avr_t*, std::uint16_t, std::uint8_t,
+                      void*) = nullptr;  // simavr's own TWCR handler, wrapped
+  void* twcr_param_ = nullptr;
+  static void on_twcr_write(avr_t* avr, std::uint16_t addr, std::uint8_t v, void* self);
 };
 
 }  // namespace boram::simrig

@@ -56,6 +56,7 @@ struct Options {
   double deflection_rad = 0.8, added_mass_kg = 0, added_mass_distance_m = 0;
   std::string motor_leads = "connected";
   std::string imu = "connected";  // an MPU-6050 build's sensor on the TWI, or unplugged
+  double imu_fails_after_s = -1;  // >= 0: the sensor holds the bus low from then on
   bool fast = false;
   double duration_s = 0;
   std::uint64_t seed = 1;
@@ -268,6 +269,7 @@ int run(Options& o) {
   ro.motor_sign = sim.motor_polarity;
   ro.leads_unplugged = o.motor_leads == "unplugged";
   ro.imu_unplugged = o.imu == "unplugged";
+  ro.imu_fails_after_s = o.imu_fails_after_s;
   if (o.apparatus == "free") {
     ro.apparatus.kind = boram::ApparatusKind::kClamped;
   } else if (o.apparatus == "drop-weight") {
@@ -544,6 +546,10 @@ int main(int argc, char** argv) {
                  "attached for an ELF built with it (default connected; unplugged: nothing "
                  "answers at 0x68, the firmware's fault)")
       ->check(CLI::IsMember({"connected", "unplugged"}));
+  app.add_option("--imu-fails-after-s", o.imu_fails_after_s,
+                 "an MPU-6050 firmware's sensor holds the bus (SDA) low from this many seconds "
+                 "of simulated time on: no START completes, its readings stop (default: never)")
+      ->check(CLI::Range(0.0, 1e6));
   app.add_option("--emf-divider-gain", o.emf_divider_gain,
                  "drop-weight: the weight's wheel's motor leads on the back-emf divider into A5, "
                  "of this gain R2/(R1+R2) (docs/drop-weight.md; default: no divider)")

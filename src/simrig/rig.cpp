@@ -68,6 +68,11 @@ void Rig::step() {
     plant_.release_weight();
     released_ = true;
   }
+  if (mpu_ && !imu_failed_ && options_.imu_fails_after_s >= 0 &&
+      static_cast<double>(now) / kFcpuHz >= options_.imu_fails_after_s) {
+    board_.hold_twi_bus_low();
+    imu_failed_ = true;
+  }
   // The drive the firmware holds now, for the coming step.
   const BoardDrive d = board_.drive();
   DriveInput in;

@@ -48,6 +48,9 @@ struct RigOptions {
   // An ELF built with the MPU-6050 (its .boram.imu section) gets the rig's
   // sensor model on the TWI; this leaves it unplugged (the firmware's fault).
   bool imu_unplugged = false;
+  // >= 0: the MPU-6050 holds the bus low from this many seconds after the
+  // firmware starts (AvrRig::hold_twi_bus_low): its readings stop mid-run.
+  double imu_fails_after_s = -1;
 };
 
 class Rig {
@@ -84,6 +87,7 @@ class Rig {
   std::array<std::int64_t, 2> count_{};
   std::uint64_t logging_start_cycle_ = 0;
   bool released_ = false;
+  bool imu_failed_ = false;  // RigOptions::imu_fails_after_s has passed
   std::uint64_t edges_ = 0;
 };
 
