@@ -3,14 +3,16 @@
  * MPU-6050 option"). AVR only; include it from one sketch (it defines the
  * TWI interrupt).
  *
- * - bm_init(): 400 kHz, wake the sensor (it sleeps at power-up), WHO_AM_I,
+ * - bm_init(): the bus recovered (SCL clocked until SDA is free, a STOP),
+ *   400 kHz, wake the sensor (it sleeps at power-up), WHO_AM_I,
  *   the full scales, the DLPF and the sample-rate divider, each waited for
  *   with a time limit (interrupts on), before the sampling starts. Returns
  *   enum bp_imu_status.
  * - bm_kick(): starts one 14-byte burst read of ACCEL_XOUT_H..GYRO_ZOUT_L in
  *   the background (an interrupt-driven state machine; ~0.4 ms at 400 kHz),
  *   unless one is under way. The sampling interrupt never waits for the bus:
- *   it takes bm_latest, the last complete burst.
+ *   it takes bm_latest, the last complete burst. A burst still under way at
+ *   two kicks in a row (a bus held low) is abandoned: BP_IMU_READ_FAILED.
  *
  * Registers and scales from the MPU-6000/6050 register map (RM-MPU-6000A):
  * address 0x68 (AD0 low), WHO_AM_I 0x75 = 0x68, PWR_MGMT_1 0x6B, SMPLRT_DIV
@@ -22,6 +24,7 @@
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <stdint.h>
+#include <util/delay.h>
 
 #include "boram_protocol.h"
 
@@ -57,6 +60,10 @@
 /* Sample rate = gyro output rate / (1 + SMPLRT_DIV); the gyro runs at 8 kHz
  * with DLPF_CFG 0 or 7, 1 kHz otherwise. */
 #define BM_RATE_HZ ((BM_DLPF_CFG == 0 || BM_DLPF_CFG == 7 ? 8000u : 1000u) / (1u + BM_SMPLRT_DIV))
+#if BM_SMPLRT_DIV < 0 || BM_SMPLRT_DIV > 255 || BM_DLPF_CFG < 0 || BM_DLPF_CFG > 7 || \
+    BM_ACCEL_AFS_SEL < 0 || BM_ACCEL_AFS_SEL > 3 || BM_GYRO_FS_SEL < 0 || BM_GYRO_FS_SEL > 3
+#error "BM_SMPLRT_DIV is 0..255, BM_DLPF_CFG 0..7, BM_ACCEL_AFS_SEL and BM_GYRO_FS_SEL 0..3"
+#endif
 
 /* The bus: 400 kHz = F_CPU / (16 + 2 TWBR * prescaler), TWBR 12 at 16 MHz. */
 #define BM_TWBR ((F_CPU / 400000UL - 16UL) / 2UL)
@@ -104,6 +111,11 @@ static volatile uint8_t bm_is_burst; /* bm_latest takes the bytes at the end */
 
 static void bm_begin(uint8_t reg, uint8_t write_len, uint8_t value, uint8_t read_len,
                      uint8_t* into) {
+  /* The last transaction's STOP must be on the bus before a START is asked
+   * for (TWSTO clears itself once it is, within an SCL period: ~2.5 us at
+   * 400 kHz; the bound, ~100 iterations of ~5 cycles, is ~30 us). */
+  for (uint8_t i = 0; (TWCR & (1 << TWSTO)) && i < 100; ++i) {
+  }
   bm_busy = 1;
   bm_ok = 0;
   bm_reg = reg;
@@ -196,14 +208,17 @@ ISR(TWI_vect) {
 }
 
 /* One set-up transaction, waited for (interrupts must be enabled); 0 when the
- * sensor did not answer, or nothing happened for ~10 ms (a bus held low: no
- * pull-ups, no sensor power). */
+ * sensor did not answer, or nothing happened for 10 ms (a bus held low: no
+ * pull-ups, no sensor power): BM_WAIT_MS in steps of 10 us (_delay_us counts
+ * F_CPU's cycles; the loop's own few cycles and the interrupts add little). */
+#define BM_WAIT_MS 10u
 static uint8_t bm_wait_for(uint8_t reg, uint8_t write_len, uint8_t value, uint8_t read_len,
                            uint8_t* into) {
   bm_is_burst = 0;
   bm_begin(reg, write_len, value, read_len, into);
-  for (uint32_t i = 0; bm_busy; ++i) {
-    if (i > 40000UL) {
+  for (uint16_t i = 0; bm_busy; ++i) {
+    _delay_us(10);
+    if (i >= BM_WAIT_MS * 100u) {
       TWCR = 0; /* give up the bus */
       bm_busy = 0;
       return 0;
@@ -212,11 +227,45 @@ static uint8_t bm_wait_for(uint8_t reg, uint8_t write_len, uint8_t value, uint8_
   return bm_ok;
 }
 
+/* I2C bus recovery (NXP UM10204 3.1.16): an AVR reset does not reset the
+ * sensor, and one that lands mid-byte leaves it holding SDA low until it has
+ * clocked out its byte. With SDA low, SCL is clocked as a GPIO (open drain:
+ * driven low, released to the pull-ups) up to 9 times, until SDA is free,
+ * then a STOP (SDA low to high with SCL high) resets its interface. ~100 us
+ * at 100 kHz; nothing when SDA is high. Called with the TWI off. */
+#define BM_SDA_BIT 4 /* PC4 = A4 */
+#define BM_SCL_BIT 5 /* PC5 = A5 */
+static void bm_line(uint8_t bit, uint8_t high) {
+  if (high) {
+    DDRC &= (uint8_t) ~(1 << bit);
+    PORTC |= (uint8_t)(1 << bit); /* released, the pull-up */
+  } else {
+    PORTC &= (uint8_t) ~(1 << bit);
+    DDRC |= (uint8_t)(1 << bit); /* driven low */
+  }
+  _delay_us(5);
+}
+
+static void bm_recover_bus(void) {
+  bm_line(BM_SDA_BIT, 1);
+  bm_line(BM_SCL_BIT, 1);
+  if (PINC & (1 << BM_SDA_BIT)) return;
+  for (uint8_t i = 0; i < 9 && !(PINC & (1 << BM_SDA_BIT)); ++i) {
+    bm_line(BM_SCL_BIT, 0);
+    bm_line(BM_SCL_BIT, 1);
+  }
+  bm_line(BM_SCL_BIT, 0);
+  bm_line(BM_SDA_BIT, 0);
+  bm_line(BM_SCL_BIT, 1);
+  bm_line(BM_SDA_BIT, 1); /* the STOP */
+}
+
 /* Sets the sensor up; returns BP_IMU_OK, BP_IMU_NO_ANSWER or BP_IMU_WRONG_ID. */
 static uint8_t bm_init(void) {
   TWCR = 0;
-  /* The internal pull-ups too (the module's 4.7k do the work). */
-  PORTC |= (uint8_t)((1 << 4) | (1 << 5));
+  /* Both lines released with the internal pull-ups too (the module's 4.7k do
+   * the work). */
+  bm_recover_bus();
   TWSR = 0; /* prescaler 1 */
   TWBR = (uint8_t)BM_TWBR;
   bm_busy = 0;
