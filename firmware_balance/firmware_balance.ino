@@ -345,12 +345,7 @@ static void handle_frame(uint8_t frame_len) {
       for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) msg.u.hello.mcu[i] = mcu[i];
       msg.u.hello.mcu[i] = 0;
 #ifdef BORAM_IMU_MPU6050
-      msg.u.hello.imu = BP_IMU_MPU6050;
-      msg.u.hello.imu_status = imu_status;
-      msg.u.hello.imu_who_am_i = bm_who_am_i;
-      msg.u.hello.imu_accel_afs_sel = BM_ACCEL_AFS_SEL;
-      msg.u.hello.imu_gyro_fs_sel = BM_GYRO_FS_SEL;
-      msg.u.hello.imu_rate_hz = BM_RATE_HZ;
+      bm_hello(&msg.u.hello, imu_status);
 #endif
       send_reply_wire((uint8_t)bp_encode(&msg, wire));
     }
@@ -388,12 +383,7 @@ void setup() {
   sei();  // the set-up's transfers run on the TWI interrupt
   imu_status = bm_init();
   if (imu_status == BP_IMU_OK) {
-    // One reading before the first period (0.4 ms).
-    cli();
-    bm_kick();
-    sei();
-    for (uint16_t i = 0; i < 60000u && bm_bursts == 0 && bm_fault == BP_IMU_OK; ++i) {
-    }
+    bm_first_burst();  // one reading before the first period
   }
   cli();
 #else

@@ -413,12 +413,7 @@ static void start_run(void) {
   // the TWI interrupt runs it).
   bm_every = (uint16_t)((config.sample_rate_hz + BM_KICK_HZ - 1) / BM_KICK_HZ);
   bm_countdown = 0;
-  cli();
-  const uint16_t before = bm_bursts;
-  bm_kick();
-  sei();
-  for (uint16_t i = 0; i < 60000u && bm_bursts == before && bm_fault == BP_IMU_OK; ++i) {
-  }
+  bm_first_burst();
 #endif
   cli();
   enc_left = 0;
@@ -480,12 +475,11 @@ static void handle(const struct bp_message* m) {
       for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) out.u.hello.mcu[i] = mcu[i];
       out.u.hello.mcu[i] = 0;
 #ifdef BORAM_IMU_MPU6050
-      out.u.hello.imu = BP_IMU_MPU6050;
-      out.u.hello.imu_status = imu_status;
-      out.u.hello.imu_who_am_i = bm_who_am_i;
-      out.u.hello.imu_accel_afs_sel = BM_ACCEL_AFS_SEL;
-      out.u.hello.imu_gyro_fs_sel = BM_GYRO_FS_SEL;
-      out.u.hello.imu_rate_hz = BM_RATE_HZ;
+      // A sensor that failed its set-up is set up again, so that HELLO is
+      // fresh (boram capture decides on it before it configures): a sensor
+      // plugged in since power-up, and WHO_AM_I as it reads now.
+      if (!running && imu_status != BP_IMU_OK) imu_status = bm_init();
+      bm_hello(&out.u.hello, imu_status);
 #else
       out.u.hello.imu = BP_IMU_ANALOG;
       out.u.hello.imu_status = BP_IMU_OK;

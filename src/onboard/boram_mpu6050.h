@@ -314,4 +314,27 @@ static void bm_kick(void) {
   bm_begin(BM_REG_ACCEL_XOUT_H, 0, 0, BM_BURST_BYTES, bm_buf);
 }
 
+/* One reading before the first sample: a burst kicked and waited for
+ * (~0.4 ms; the wait gives up after 60000 turns, or at a fault). Leaves the
+ * interrupts enabled. */
+static void bm_first_burst(void) {
+  cli();
+  const uint16_t before = bm_bursts;
+  bm_kick();
+  sei();
+  for (uint16_t i = 0; i < 60000u && bm_bursts == before && bm_fault == BP_IMU_OK; ++i) {
+  }
+}
+
+/* HELLO's IMU fields: this build's sensor and set-up, `status` its
+ * self-check (bm_init's). */
+static void bm_hello(struct bp_hello* h, uint8_t status) {
+  h->imu = BP_IMU_MPU6050;
+  h->imu_status = status;
+  h->imu_who_am_i = bm_who_am_i;
+  h->imu_accel_afs_sel = BM_ACCEL_AFS_SEL;
+  h->imu_gyro_fs_sel = BM_GYRO_FS_SEL;
+  h->imu_rate_hz = BM_RATE_HZ;
+}
+
 #endif /* BORAM_MPU6050_H */
