@@ -398,11 +398,8 @@ void setup() {
 #ifdef BORAM_IMU_MPU6050
   // The scales this build sets the sensor to (boram_mpu6050.h), not the
   // header's analog V/g: they are the firmware's own register values.
-  bk_imu_init_mpu6050(&cfg.imu, 16384.0f / (float)(1 << BM_ACCEL_AFS_SEL),
-                      BM_GYRO_FS_SEL == 0   ? 131.0f
-                      : BM_GYRO_FS_SEL == 1 ? 65.5f
-                      : BM_GYRO_FS_SEL == 2 ? 32.8f
-                                            : 16.4f);
+  bk_imu_init_mpu6050(&cfg.imu, (float)bk_mpu6050_accel_lsb_per_g(BM_ACCEL_AFS_SEL),
+                      (float)bk_mpu6050_gyro_lsb_per_deg_s(BM_GYRO_FS_SEL));
   cfg.imu_mpu6050 = 1;
 #else
   bk_imu_init(&cfg.imu, BORAM_ACCEL_V_PER_G, BORAM_ACCEL_ZERO_V, BORAM_GYRO_V_PER_DEG_S,

@@ -13,6 +13,7 @@
 
 #include "core/error.hpp"
 #include "formats/log.hpp"
+#include "onboard/boram_kalman.h"
 #include "onboard/boram_protocol.h"
 
 namespace boram {
@@ -311,12 +312,6 @@ std::string mpu6050_fault(const std::string& port, int status, int who_am_i) {
 }
 
 // Data-sheet scales (RM-MPU-6000A: ACCEL_CONFIG AFS_SEL, GYRO_CONFIG FS_SEL).
-double mpu_accel_lsb_per_g(int afs_sel) { return 16384.0 / (1 << (afs_sel & 3)); }
-double mpu_gyro_lsb_per_deg_s(int fs_sel) {
-  static constexpr double kLsb[4] = {131, 65.5, 32.8, 16.4};
-  return kLsb[fs_sel & 3];
-}
-
 std::uint8_t experiment_code(const std::string& experiment) {
   if (experiment == "drop-weight") return BP_EXP_DROP_WEIGHT;
   if (experiment == "torque-speed") return BP_EXP_TORQUE_SPEED;
@@ -465,8 +460,9 @@ class CaptureSession {
     // The sensor behind accel_x, accel_y and gyro (docs/formats.md, "IMU").
     if (hello_.imu == BP_IMU_MPU6050) {
       log.meta("imu", "mpu6050");
-      log.meta("imu_accel_lsb_per_g", number(mpu_accel_lsb_per_g(hello_.imu_accel_afs_sel)));
-      log.meta("imu_gyro_lsb_per_deg_s", number(mpu_gyro_lsb_per_deg_s(hello_.imu_gyro_fs_sel)));
+      log.meta("imu_accel_lsb_per_g", number(bk_mpu6050_accel_lsb_per_g(hello_.imu_accel_afs_sel)));
+      log.meta("imu_gyro_lsb_per_deg_s",
+               number(bk_mpu6050_gyro_lsb_per_deg_s(hello_.imu_gyro_fs_sel)));
       log.meta("imu_rate_hz", number(hello_.imu_rate_hz));
       log.meta("imu_axes", "accel_x ACCEL_XOUT, accel_y ACCEL_YOUT, gyro GYRO_ZOUT");
     } else {

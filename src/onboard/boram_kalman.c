@@ -28,6 +28,21 @@ void bk_imu_init_mpu6050(struct bk_imu* imu, float accel_lsb_per_g, float gyro_l
   imu->gyro_zero_counts = 0.0f;
 }
 
+double bk_mpu6050_accel_lsb_per_g(int afs_sel) { return 16384.0 / (double)(1 << (afs_sel & 3)); }
+
+double bk_mpu6050_gyro_lsb_per_deg_s(int fs_sel) {
+  switch (fs_sel & 3) { /* no table: on the AVR it would take RAM */
+    case 0:
+      return 131.0;
+    case 1:
+      return 65.5;
+    case 2:
+      return 32.8;
+    default:
+      return 16.4;
+  }
+}
+
 float bk_imu_accel_g(const struct bk_imu* imu, float counts, float reference_counts) {
   return (counts - reference_counts - imu->accel_zero_counts) * imu->accel_g_per_count;
 }

@@ -65,6 +65,12 @@ void bk_imu_init(struct bk_imu* imu, float accel_V_per_g, float accel_zero_V,
  * mounts it with X and Y in the pitch plane and Z = X x Y along the axle, so
  * the pitch rate is -gyro_z: the gyro's scale is negative. */
 void bk_imu_init_mpu6050(struct bk_imu* imu, float accel_lsb_per_g, float gyro_lsb_per_deg_s);
+/* The MPU-6050's sensitivities by full-scale select (RM-MPU-6000A, ACCEL_CONFIG
+ * AFS_SEL 0..3: 16384, 8192, 4096, 2048 LSB/g; GYRO_CONFIG FS_SEL 0..3: 131,
+ * 65.5, 32.8, 16.4 LSB/(deg/s)); the select is taken modulo 4. The one table
+ * the firmware, boram capture and the rig's sensor model use. */
+double bk_mpu6050_accel_lsb_per_g(int afs_sel);
+double bk_mpu6050_gyro_lsb_per_deg_s(int fs_sel);
 float bk_imu_accel_g(const struct bk_imu* imu, float counts, float reference_counts);
 float bk_imu_gyro_rad_s(const struct bk_imu* imu, float counts, float reference_counts);
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "onboard/boram_kalman.h"
+
 namespace boram::simrig {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
@@ -28,12 +30,11 @@ double Mpu6050Model::sample_rate_Hz() const {
 }
 
 double Mpu6050Model::accel_lsb_per_g() const {
-  return 16384.0 / (1 << ((regs_[kMpuRegAccelConfig] >> 3) & 3));
+  return bk_mpu6050_accel_lsb_per_g(regs_[kMpuRegAccelConfig] >> 3);
 }
 
 double Mpu6050Model::gyro_lsb_per_deg_s() const {
-  static constexpr double kLsb[4] = {131, 65.5, 32.8, 16.4};
-  return kLsb[(regs_[kMpuRegGyroConfig] >> 3) & 3];
+  return bk_mpu6050_gyro_lsb_per_deg_s(regs_[kMpuRegGyroConfig] >> 3);
 }
 
 bool Mpu6050Model::start(std::uint8_t address_byte) {
