@@ -2,27 +2,29 @@
 # Builds the balancing firmware (firmware_balance/) with a gains header made
 # by `boram gains -o HEADER`, without touching the CMake build:
 #   scripts/build-balance-firmware.sh HEADER OUTDIR [--scenario] [--mcu atmega168|atmega328p]
-#     [--wiring l293d|tb6612]
+#     [--wiring l293d|tb6612] [--imu analog|mpu6050]
 # writes OUTDIR/firmware_balance.elf and OUTDIR/firmware_balance.hex.
 # --scenario: the variant that balances from its first step and makes the
 # paper's section 10 reference step itself (for boram-simrig --apparatus
 # balance). --mcu: the board's microcontroller; atmega168 (the Diecimila, the
 # default) or atmega328p (an Uno or a Nano). --wiring: the board's pins and
 # driver (src/onboard/boram_wiring.h): l293d (the paper's, the default) or
-# tb6612 (an Uno with a TB6612FNG). Needs Debian's gcc-avr, avr-libc,
+# tb6612 (an Uno with a TB6612FNG). --imu: the board's IMU; analog (the
+# paper's ADXL203 and ADXRS300 on A1-A3, the default) or mpu6050 (an MPU-6050
+# on the TWI, SDA A4, SCL A5: boram_mpu6050.h, -DBORAM_IMU_MPU6050). Needs Debian's gcc-avr, avr-libc,
 # arduino-core-avr and arduino-mk (scripts/setup.sh installs them).
 # Exit 1 with one `error:` line when the header is unusable or the build fails
 # (the compiler's log follows that line).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 usage() {
-  echo "usage: $0 HEADER OUTDIR [--scenario] [--mcu atmega168|atmega328p] [--wiring l293d|tb6612]" >&2
+  echo "usage: $0 HEADER OUTDIR [--scenario] [--mcu atmega168|atmega328p] [--wiring l293d|tb6612] [--imu analog|mpu6050]" >&2
   exit 2
 }
 (($# >= 2)) || usage
 header=$1 outdir=$2
 shift 2
-scenario=0 mcu=atmega168 wiring=l293d
+scenario=0 mcu=atmega168 wiring=l293d imu=analog
 while (($# > 0)); do
   case $1 in
     --scenario) scenario=1 ;;
@@ -34,6 +36,11 @@ while (($# > 0)); do
     --wiring)
       (($# >= 2)) || usage
       wiring=$2
+      shift
+      ;;
+    --imu)
+      (($# >= 2)) || usage
+      imu=$2
       shift
       ;;
     *) usage ;;
@@ -58,6 +65,11 @@ esac
 case $wiring in
   l293d | tb6612) ;;
   *) fail "--wiring $wiring: unknown wiring (l293d or tb6612)" ;;
+esac
+
+case $imu in
+  analog | mpu6050) ;;
+  *) fail "--imu $imu: unknown IMU (analog or mpu6050)" ;;
 esac
 
 [[ -f $header && -r $header ]] || fail "$header: no such readable file"
@@ -88,9 +100,11 @@ cp "$root/firmware_balance/firmware_balance.ino" "$root/src/onboard/boram_kalman
   "$root/src/onboard/boram_protocol.h" "$root/src/onboard/boram_frame.c" \
   "$root/src/onboard/boram_frame.h" "$root/src/onboard/boram_board.h" \
   "$root/src/onboard/boram_wiring.h" "$stage/"
+[[ $imu == analog ]] || cp "$root/src/onboard/boram_mpu6050.h" "$stage/"
 cp "$header" "$stage/boram_gains.h"
 cppflags="-DDECIMAL_DIG=17 -DBORAM_BAUD=250000UL"
 [[ $wiring == l293d ]] || cppflags+=" -DBORAM_WIRING_TB6612"
+[[ $imu == analog ]] || cppflags+=" -DBORAM_IMU_MPU6050"
 if ((scenario)); then
   # As cmake/firmware_balance.cmake's firmware_balance_scenario_atmega168.
   cppflags+=" -DBORAM_SCENARIO -DBORAM_ARM_TIME_S=0.0f -DBORAM_REFERENCE_STEP_M=0.2f"

@@ -33,6 +33,7 @@
 #include "formats/params.hpp"
 #include "formats/trace_csv.hpp"
 #include "onboard/boram_servo.h"
+#include "simrig/elf_device.hpp"
 
 namespace boram::testing {
 namespace capture_simrig_test {
@@ -1109,6 +1110,22 @@ TEST(BuildBalanceFirmware, TheUsersHeaderReachesTheFirmware) {
   }
   RunResult mcu = run_program(script, {dir.file("tall.h"), dir.file("bad"), "--mcu", "atmega8"});
   EXPECT_EQ(mcu.exit_code, 1);
+  // An MPU-6050 build: the rig finds its sensor section, and the firmware
+  // balances on it; an unknown IMU is one error line naming the flag.
+  RunResult mpu = run_program(script, {dir.file("tall.h"), dir.file("mpu"), "--scenario", "--mcu",
+                                       "atmega328p", "--imu", "mpu6050"});
+  ASSERT_EQ(mpu.exit_code, 0) << mpu.err;
+  EXPECT_EQ(simrig::read_elf_imu(dir.file("mpu/firmware_balance.elf")), "mpu6050");
+  EXPECT_EQ(simrig::read_elf_imu(dir.file("fw/firmware_balance.elf")), "");
+  RunResult mpu_up =
+      run_program(BORAM_SIMRIG_EXE, {"--firmware", dir.file("mpu/firmware_balance.elf"), "--plant",
+                                     kRobot, dir.file("tall.toml"), "--apparatus", "balance",
+                                     "--duration", "6", "--trace", dir.file("mpu-trace.csv")});
+  EXPECT_EQ(mpu_up.exit_code, 0) << mpu_up.out << mpu_up.err;
+  EXPECT_NE(mpu_up.out.find("stayed up for 6.000 s"), std::string::npos) << mpu_up.out;
+  RunResult imu = run_program(script, {dir.file("tall.h"), dir.file("bad"), "--imu", "bno055"});
+  EXPECT_EQ(imu.exit_code, 1);
+  EXPECT_EQ(imu.err, "error: --imu bno055: unknown IMU (analog or mpu6050)\n") << imu.err;
   RunResult usage = run_program(script, {dir.file("tall.h")});
   EXPECT_EQ(usage.exit_code, 2);
 }
