@@ -21,6 +21,7 @@
 #include "formats/log.hpp"
 #include "formats/params.hpp"
 #include "present/figures.hpp"
+#include "workflow/imu_scale.hpp"
 
 namespace boram::cli {
 namespace kalman_cmd {
@@ -160,27 +161,6 @@ void print_human(std::FILE* to, const ImuAnalysis& a, const std::string& log,
   steady(a.suggested_steady);
 }
 
-// The sensor of the log's IMU columns from its metadata (docs/formats.md,
-// "IMU"): `imu = mpu6050` with its scales, else (`imu` absent, as in the logs
-// before it, or adxl203+adxrs300) the analog IMU's ADC counts.
-ImuScale imu_scale(const Log& log) {
-  ImuScale scale;
-  const std::optional<std::string> imu = log.meta("imu");
-  if (!imu || *imu == "adxl203+adxrs300") return scale;
-  if (*imu != "mpu6050") {
-    throw Error(fmt::format("{}: imu = {}: not a sensor boram knows (mpu6050, adxl203+adxrs300)",
-                            log.path, *imu));
-  }
-  scale.mpu6050 = true;
-  scale.accel_lsb_per_g = log.required_meta_number("imu_accel_lsb_per_g");
-  scale.gyro_lsb_per_deg_s = log.required_meta_number("imu_gyro_lsb_per_deg_s");
-  for (auto [key, v] : {std::pair{"imu_accel_lsb_per_g", scale.accel_lsb_per_g},
-                        std::pair{"imu_gyro_lsb_per_deg_s", scale.gyro_lsb_per_deg_s}}) {
-    if (!(v > 0)) throw Error(fmt::format("{}: {} = {}: must be positive", log.path, key, v));
-  }
-  return scale;
-}
-
 int run(const KalmanOptions& o) {
   // The replayed tuning: the paper's, then [kalman] of --params, then flags.
   KalmanTuning tuning;
@@ -209,7 +189,7 @@ int run(const KalmanOptions& o) {
   }
   ImuSamples samples{log.t_s, log.accel_x, log.accel_y, log.gyro};
   ImuAnalysisOptions options;
-  options.sensor = imu_scale(log);
+  options.sensor = workflow::imu_scale(log);
   options.still_window_s = o.still_s;
   options.bias_time_constant_s = o.bias_time_s;
   options.zero_counts = o.zero_counts;

@@ -8,6 +8,7 @@
 #include "core/error.hpp"
 #include "core/plant.hpp"
 #include "onboard/boram_kalman.h"
+#include "workflow/imu_scale.hpp"
 
 namespace boram::workflow {
 namespace {
@@ -28,7 +29,13 @@ SwingRun swing_run(const Log& log) {
   // Clamped wheels: each encoder counts -(theta - theta_0) cpr / 2 pi.
   for (std::int64_t c : log.enc_left) r.enc_left_rad.push_back(-static_cast<double>(c) * q);
   for (std::int64_t c : log.enc_right) r.enc_right_rad.push_back(-static_cast<double>(c) * q);
-  if (!log.gyro.empty()) {
+  const ImuScale imu = imu_scale(log);
+  if (!log.gyro.empty() && imu.mpu6050) {
+    // An MPU-6050's GYRO_ZOUT (docs/formats.md, "IMU"): theta_dot = -gyro_z.
+    const double rad_s_per_lsb = kPi / 180 / imu.gyro_lsb_per_deg_s;
+    for (double c : log.gyro) r.gyro_rad_s.push_back(-c * rad_s_per_lsb);
+    r.gyro_quantum_rad_s = rad_s_per_lsb;
+  } else if (!log.gyro.empty()) {
     for (double c : log.gyro) {
       // At the converter's rails the rate is clipped: not a measurement.
       r.gyro_rad_s.push_back(
