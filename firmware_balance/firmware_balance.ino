@@ -345,12 +345,7 @@ static void handle_frame(uint8_t frame_len) {
       for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) msg.u.hello.mcu[i] = mcu[i];
       msg.u.hello.mcu[i] = 0;
 #ifdef BORAM_IMU_MPU6050
-      msg.u.hello.imu = BP_IMU_MPU6050;
-      msg.u.hello.imu_status = imu_status;
-      msg.u.hello.imu_who_am_i = bm_who_am_i;
-      msg.u.hello.imu_accel_afs_sel = BM_ACCEL_AFS_SEL;
-      msg.u.hello.imu_gyro_fs_sel = BM_GYRO_FS_SEL;
-      msg.u.hello.imu_rate_hz = BM_RATE_HZ;
+      bm_hello(&msg.u.hello, imu_status);
 #endif
       send_reply_wire((uint8_t)bp_encode(&msg, wire));
     }
@@ -388,12 +383,7 @@ void setup() {
   sei();  // the set-up's transfers run on the TWI interrupt
   imu_status = bm_init();
   if (imu_status == BP_IMU_OK) {
-    // One reading before the first period (0.4 ms).
-    cli();
-    bm_kick();
-    sei();
-    for (uint16_t i = 0; i < 60000u && bm_bursts == 0 && bm_fault == BP_IMU_OK; ++i) {
-    }
+    bm_first_burst();  // one reading before the first period
   }
   cli();
 #else
@@ -408,11 +398,8 @@ void setup() {
 #ifdef BORAM_IMU_MPU6050
   // The scales this build sets the sensor to (boram_mpu6050.h), not the
   // header's analog V/g: they are the firmware's own register values.
-  bk_imu_init_mpu6050(&cfg.imu, 16384.0f / (float)(1 << BM_ACCEL_AFS_SEL),
-                      BM_GYRO_FS_SEL == 0   ? 131.0f
-                      : BM_GYRO_FS_SEL == 1 ? 65.5f
-                      : BM_GYRO_FS_SEL == 2 ? 32.8f
-                                            : 16.4f);
+  bk_imu_init_mpu6050(&cfg.imu, (float)bk_mpu6050_accel_lsb_per_g(BM_ACCEL_AFS_SEL),
+                      (float)bk_mpu6050_gyro_lsb_per_deg_s(BM_GYRO_FS_SEL));
   cfg.imu_mpu6050 = 1;
 #else
   bk_imu_init(&cfg.imu, BORAM_ACCEL_V_PER_G, BORAM_ACCEL_ZERO_V, BORAM_GYRO_V_PER_DEG_S,

@@ -132,9 +132,13 @@ static void count_skip(void) { ++skipped_total; }
 #ifdef BORAM_IMU_MPU6050
 // The self-check of setup(), and the samples between two bursts: a burst
 // every bm_every samples, so the bus runs no faster than the sensor's
-// registers update (BM_RATE_HZ).
+// registers update (BM_RATE_HZ) and no faster than 1 kHz (a burst takes
+// ~0.4 ms, and bm_kick counts a burst still under way at the next kick as a
+// stalled bus). 16 bits: with BM_SMPLRT_DIV overridden the sensor may run
+// at 1000 / 256 Hz, and the logger samples at up to 10 kHz.
 static uint8_t imu_status;
-static uint8_t bm_every, bm_countdown;
+static uint16_t bm_every, bm_countdown;
+#define BM_KICK_HZ (BM_RATE_HZ < 1000u ? BM_RATE_HZ : 1000u)
 #endif
 
 // Stops the run from interrupt context: motors off, a FINISHED (and an ERROR)
@@ -399,14 +403,9 @@ static void start_run(void) {
 #ifdef BORAM_IMU_MPU6050
   // One burst before the first sample, so that it holds a reading (0.4 ms;
   // the TWI interrupt runs it).
-  bm_every = (uint8_t)((config.sample_rate_hz + BM_RATE_HZ - 1) / BM_RATE_HZ);
+  bm_every = (uint16_t)((config.sample_rate_hz + BM_KICK_HZ - 1) / BM_KICK_HZ);
   bm_countdown = 0;
-  cli();
-  const uint16_t before = bm_bursts;
-  bm_kick();
-  sei();
-  for (uint16_t i = 0; i < 60000u && bm_bursts == before && bm_fault == BP_IMU_OK; ++i) {
-  }
+  bm_first_burst();
 #endif
   cli();
   enc_left = 0;
@@ -468,12 +467,11 @@ static void handle(const struct bp_message* m) {
       for (i = 0; mcu[i] != 0 && i < BP_MCU_LEN; ++i) out.u.hello.mcu[i] = mcu[i];
       out.u.hello.mcu[i] = 0;
 #ifdef BORAM_IMU_MPU6050
-      out.u.hello.imu = BP_IMU_MPU6050;
-      out.u.hello.imu_status = imu_status;
-      out.u.hello.imu_who_am_i = bm_who_am_i;
-      out.u.hello.imu_accel_afs_sel = BM_ACCEL_AFS_SEL;
-      out.u.hello.imu_gyro_fs_sel = BM_GYRO_FS_SEL;
-      out.u.hello.imu_rate_hz = BM_RATE_HZ;
+      // A sensor that failed its set-up is set up again, so that HELLO is
+      // fresh (boram capture decides on it before it configures): a sensor
+      // plugged in since power-up, and WHO_AM_I as it reads now.
+      if (!running && imu_status != BP_IMU_OK) imu_status = bm_init();
+      bm_hello(&out.u.hello, imu_status);
 #else
       out.u.hello.imu = BP_IMU_ANALOG;
       out.u.hello.imu_status = BP_IMU_OK;
