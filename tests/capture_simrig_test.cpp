@@ -570,15 +570,16 @@ TEST(CaptureSimrig, TheRigTakesItsSwingSetUpFromTheExperimentFile) {
 // capture; then boram fit swing of both logs with the rig's plant file. Two
 // set-ups identify I and l together (the file's body.cg_distance_m is not
 // used), and they must be the plant's: I within 3 %, l within 2 %, and each
-// within 4 of its own standard deviation.
-TEST(CaptureSimrig, SwingPairFitGivesThePlantsBody) {
+// within 4 of its own standard deviation. The same with the MPU-6050 build
+// (its signed GYRO_ZOUT, theta_dot = -gyro_z at the log's scale).
+void swing_pair_fit_gives_the_plants_body(const std::string& elf, const std::string& imu) {
   TempDir dir;
   std::vector<std::string> logs;
   for (const char* name : {"swing", "swing-added"}) {
     const std::string exp = std::string(BORAM_SOURCE_DIR) + "/experiments/" + name + ".toml";
     const std::string pty = dir.file(std::string(name) + ".pty");
-    Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty,
-                "--apparatus", "swing", "--experiment", exp, "--fast"});
+    Simrig rig({"--firmware", elf, "--plant", kRobot, "--pty", pty, "--apparatus", "swing",
+                "--experiment", exp, "--fast"});
     ASSERT_EQ(rig.first_line(10), "ready " + pty);
     const std::string log_path = dir.file(std::string(name) + ".csv");
     RunResult cap = run_boram(
@@ -586,6 +587,7 @@ TEST(CaptureSimrig, SwingPairFitGivesThePlantsBody) {
     ASSERT_EQ(cap.exit_code, 0) << cap.err;
     EXPECT_EQ(rig.stop(), 0);
     expect_clean_log(log_path, 7500);
+    EXPECT_EQ(read_log(log_path).meta("imu").value_or("?"), imu);
     logs.push_back(log_path);
   }
   RunResult fit = run_boram({"fit", "swing", logs[0], logs[1], "--params", kRobot, "--json"});
@@ -601,16 +603,28 @@ TEST(CaptureSimrig, SwingPairFitGivesThePlantsBody) {
   const double cg = plant["body"]["cg_distance_m"].value<double>().value();
   const double I = j["inertia_kgm2"].get<double>(), I_sd = j["inertia_kgm2_stddev"].get<double>();
   const double l = j["cg_distance_m"].get<double>(), l_sd = j["cg_distance_m_stddev"].get<double>();
-  RecordProperty("inertia_error", fmt::format("{:+.3f} %", 100 * (I / inertia - 1)));
-  RecordProperty("inertia_error_sigmas", fmt::format("{:+.2f}", (I - inertia) / I_sd));
-  RecordProperty("cg_distance_error", fmt::format("{:+.3f} %", 100 * (l / cg - 1)));
-  RecordProperty("cg_distance_error_sigmas", fmt::format("{:+.2f}", (l - cg) / l_sd));
+  ::testing::Test::RecordProperty("inertia_error",
+                                  fmt::format("{:+.3f} %", 100 * (I / inertia - 1)));
+  ::testing::Test::RecordProperty("inertia_error_sigmas",
+                                  fmt::format("{:+.2f}", (I - inertia) / I_sd));
+  ::testing::Test::RecordProperty("cg_distance_error",
+                                  fmt::format("{:+.3f} %", 100 * (l / cg - 1)));
+  ::testing::Test::RecordProperty("cg_distance_error_sigmas",
+                                  fmt::format("{:+.2f}", (l - cg) / l_sd));
   EXPECT_NEAR(I, inertia, 0.03 * inertia) << fit.out;
   EXPECT_NEAR(l, cg, 0.02 * cg) << fit.out;
   ASSERT_GT(I_sd, 0) << fit.out;
   ASSERT_GT(l_sd, 0) << fit.out;
   EXPECT_LT(std::abs(I - inertia), 4 * I_sd) << fit.out;
   EXPECT_LT(std::abs(l - cg), 4 * l_sd) << fit.out;
+}
+
+TEST(CaptureSimrig, SwingPairFitGivesThePlantsBody) {
+  swing_pair_fit_gives_the_plants_body(BORAM_FIRMWARE_LOGGER_ELF, "adxl203+adxrs300");
+}
+
+TEST(CaptureSimrig, SwingPairFitWithTheMpu6050GivesThePlantsBody) {
+  swing_pair_fit_gives_the_plants_body(BORAM_FIRMWARE_LOGGER_MPU6050_ELF, "mpu6050");
 }
 
 // The servo check end to end (docs/servo.md): each bundled servo experiment
