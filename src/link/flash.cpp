@@ -87,19 +87,6 @@ std::vector<std::string> avrdude_args(const ArduinoBoard& board, const std::stri
   return args;
 }
 
-std::optional<std::string> find_on_path(const std::string& program) {
-  const char* path = std::getenv("PATH");
-  if (path == nullptr) return std::nullopt;
-  std::stringstream dirs(path);
-  std::string dir;
-  while (std::getline(dirs, dir, ':')) {
-    if (dir.empty()) dir = ".";
-    const std::string candidate = dir + "/" + program;
-    if (::access(candidate.c_str(), X_OK) == 0) return candidate;
-  }
-  return std::nullopt;
-}
-
 std::string avrdude_failure_message(const std::string& out, const ArduinoBoard& board,
                                     const std::string& port) {
   auto has = [&out](const char* s) { return out.find(s) != std::string::npos; };

@@ -37,9 +37,6 @@ FlashImage check_flash_image(const std::string& path, const ArduinoBoard& board)
 std::vector<std::string> avrdude_args(const ArduinoBoard& board, const std::string& port,
                                       const FlashImage& image, int attempts);
 
-// `program` found on $PATH (the first executable file), or nothing.
-std::optional<std::string> find_on_path(const std::string& program);
-
 // The one-line message for a failed avrdude run, from what it printed: the
 // likely causes and what to try.
 std::string avrdude_failure_message(const std::string& avrdude_output, const ArduinoBoard& board,

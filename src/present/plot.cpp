@@ -279,21 +279,6 @@ std::string name_svg_groups(std::string svg, const Figure& f,
   return svg;
 }
 
-std::optional<std::string> find_on_path(const std::string& name) {
-  const char* path = std::getenv("PATH");
-  if (path == nullptr) return std::nullopt;
-  std::stringstream dirs(path);
-  std::string dir;
-  while (std::getline(dirs, dir, ':')) {
-    if (dir.empty()) dir = ".";
-    std::string candidate = dir + "/" + name;
-    if (::access(candidate.c_str(), X_OK) == 0 && !std::filesystem::is_directory(candidate)) {
-      return candidate;
-    }
-  }
-  return std::nullopt;
-}
-
 // Runs `program args...` with stdin and stdout on /dev/null; returns the exit
 // status (128 + signal when killed) and fills `err` with its stderr.
 int run(const std::string& program, const std::vector<std::string>& args, std::string& err) {

@@ -10,7 +10,10 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <sstream>
 #include <thread>
 
 #include "core/error.hpp"
@@ -176,6 +179,21 @@ Child::Output run_captured(const std::string& program, const std::vector<std::st
   o.out = ChildStream::kPipe;
   o.err = ChildStream::kPipe;
   return Child::spawn(program, args, o).communicate();
+}
+
+std::optional<std::string> find_on_path(const std::string& program) {
+  const char* path = std::getenv("PATH");
+  if (path == nullptr) return std::nullopt;
+  std::stringstream dirs(path);
+  std::string dir;
+  while (std::getline(dirs, dir, ':')) {
+    if (dir.empty()) dir = ".";
+    std::string candidate = dir + "/" + program;
+    if (::access(candidate.c_str(), X_OK) == 0 && !std::filesystem::is_directory(candidate)) {
+      return candidate;
+    }
+  }
+  return std::nullopt;
 }
 
 }  // namespace boram

@@ -30,6 +30,10 @@ struct SpawnOptions {
 // that ended it.
 int exit_code_of_wait_status(int status);
 
+// `program` found on $PATH: the first executable file of that name (not a
+// directory), or nothing.
+std::optional<std::string> find_on_path(const std::string& program);
+
 // A started program. Not copyable; the destructor does not stop it (call
 // stop() or wait()), but closes this side's pipes.
 class Child {
