@@ -23,7 +23,8 @@ add_library(
   ${BORAM_FUZZ_SRC}/formats/toml_fields.cpp ${BORAM_FUZZ_SRC}/formats/experiment.cpp
   ${BORAM_FUZZ_SRC}/link/capture.cpp ${BORAM_FUZZ_SRC}/core/plausible.cpp
   ${BORAM_FUZZ_SRC}/core/servo_loop.cpp
-  ${BORAM_FUZZ_SRC}/onboard/boram_protocol.c ${BORAM_FUZZ_SRC}/onboard/boram_frame.c)
+  ${BORAM_FUZZ_SRC}/onboard/boram_protocol.c ${BORAM_FUZZ_SRC}/onboard/boram_frame.c
+  ${BORAM_FUZZ_SRC}/onboard/boram_kalman.c)
 target_include_directories(boram_fuzz_readers PUBLIC ${BORAM_FUZZ_SRC})
 target_compile_options(boram_fuzz_readers PUBLIC ${BORAM_FUZZ_SANITIZE}
                        PRIVATE -fsanitize=fuzzer-no-link $<$<COMPILE_LANGUAGE:CXX>:${BORAM_WARNINGS}>)
