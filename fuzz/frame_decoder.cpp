@@ -71,7 +71,7 @@ int ref_body_length(std::uint8_t type) {
     case 0x06:
       return 34;  // first, count, 8 x (duty, ticks)
     case 0x81:
-      return 33;
+      return 39;  // protocol 2: version, F_CPU, name, MCU, then the IMU's 6 bytes
     case 0x82:
       return 6;
     case 0x83:
@@ -82,6 +82,8 @@ int ref_body_length(std::uint8_t type) {
       return 2;
     case 0x86:
       return 4;
+    case 0x87:
+      return 16;  // SAMPLE_MPU: the sample with the MPU-6050's int16 readings
     default:
       return -1;
   }
@@ -195,7 +197,10 @@ bool same(const bp_message& a, const bp_message& b) {
       return a.u.hello.protocol_version == b.u.hello.protocol_version &&
              a.u.hello.f_cpu_hz == b.u.hello.f_cpu_hz &&
              std::memcmp(a.u.hello.name, b.u.hello.name, sizeof a.u.hello.name) == 0 &&
-             std::memcmp(a.u.hello.mcu, b.u.hello.mcu, sizeof a.u.hello.mcu) == 0;
+             std::memcmp(a.u.hello.mcu, b.u.hello.mcu, sizeof a.u.hello.mcu) == 0 &&
+             a.u.hello.imu == b.u.hello.imu && a.u.hello.imu_status == b.u.hello.imu_status &&
+             a.u.hello.imu_who_am_i == b.u.hello.imu_who_am_i &&
+             a.u.hello.imu_rate_hz == b.u.hello.imu_rate_hz;
     case BP_CONFIGURED:
       return a.u.configured.period_cycles == b.u.configured.period_cycles &&
              a.u.configured.free_ram_bytes == b.u.configured.free_ram_bytes;
