@@ -22,7 +22,8 @@ set(BORAM_FIRMWARE_SOURCES
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_servo.c
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_servo.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h
-    ${PROJECT_SOURCE_DIR}/src/onboard/boram_wiring.h)
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_wiring.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h)
 
 # boram_logger_firmware(NAME BOARD_TAG BOARD_SUB MCU BAUD FLASH_LIMIT RAM_LIMIT [EXTRA_CPPFLAGS])
 # adds target NAME building ${build}/firmware/NAME/obj/firmware_logger.elf;
@@ -57,19 +58,13 @@ set_target_properties(firmware_logger_atmega168_115200 firmware_logger_atmega168
 # logger reading an MPU-6050 over I2C instead of the analog IMU, on the Uno's
 # ATmega328P at 250000 baud, as the other logger builds. Sets
 # BORAM_FIRMWARE_LOGGER_MPU6050_ELF for tests/.
-set(BORAM_FIRMWARE_MPU6050_SOURCES ${BORAM_FIRMWARE_SOURCES}
-    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h)
-boram_arduino_sketch(firmware_logger_atmega328p_mpu6050 firmware_logger uno "" atmega328p
-                     "-DBORAM_BAUD=250000UL -DBORAM_IMU_MPU6050" 30720 1536
-                     SOURCES ${BORAM_FIRMWARE_MPU6050_SOURCES})
-set_property(GLOBAL APPEND PROPERTY BORAM_FIRMWARE_TARGETS firmware_logger_atmega328p_mpu6050)
+boram_logger_firmware(firmware_logger_atmega328p_mpu6050 uno "" atmega328p 250000 30720 1536
+                      -DBORAM_IMU_MPU6050)
 set(BORAM_FIRMWARE_LOGGER_MPU6050_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_logger_atmega328p_mpu6050/obj/firmware_logger.elf)
 # The build most robots have today: an Uno with a TB6612FNG and an MPU-6050
 # (docs/hardware.md). Sets BORAM_FIRMWARE_LOGGER_TB6612_MPU6050_ELF.
-boram_arduino_sketch(firmware_logger_tb6612_atmega328p_mpu6050 firmware_logger uno "" atmega328p
-                     "-DBORAM_BAUD=250000UL -DBORAM_IMU_MPU6050 -DBORAM_WIRING_TB6612" 30720 1536
-                     SOURCES ${BORAM_FIRMWARE_MPU6050_SOURCES})
-set_property(GLOBAL APPEND PROPERTY BORAM_FIRMWARE_TARGETS firmware_logger_tb6612_atmega328p_mpu6050)
+boram_logger_firmware(firmware_logger_tb6612_atmega328p_mpu6050 uno "" atmega328p 250000 30720 1536
+                      "-DBORAM_IMU_MPU6050 -DBORAM_WIRING_TB6612")
 set(BORAM_FIRMWARE_LOGGER_TB6612_MPU6050_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_logger_tb6612_atmega328p_mpu6050/obj/firmware_logger.elf)

@@ -35,7 +35,8 @@ set(BORAM_BALANCE_SOURCES
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.c
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h
-    ${PROJECT_SOURCE_DIR}/src/onboard/boram_wiring.h)
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_wiring.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h)
 
 # boram_balance_firmware(NAME MCU EXTRA_CPPFLAGS) adds target NAME building
 # ${build}/firmware/NAME/obj/firmware_balance.elf for the ATmega168 (the
@@ -77,24 +78,13 @@ set(BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_ELF
 # The MPU-6050 option (src/onboard/boram_mpu6050.h, docs/firmware.md): the
 # scenario firmware on the ATmega328P reading an MPU-6050 over I2C. Sets
 # BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF for tests/.
-set(BORAM_BALANCE_MPU6050_SOURCES ${BORAM_BALANCE_SOURCES}
-    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h)
-boram_arduino_sketch(
-  firmware_balance_scenario_atmega328p_mpu6050 firmware_balance uno "" atmega328p
-  "-DBORAM_BAUD=250000UL ${BORAM_BALANCE_SCENARIO_FLAGS} -DBORAM_IMU_MPU6050" 32256 1792
-  SOURCES ${BORAM_BALANCE_MPU6050_SOURCES}
-  DEPENDS ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS} boram
-  CHECK $<TARGET_FILE:boram> ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS})
+boram_balance_firmware(firmware_balance_scenario_atmega328p_mpu6050 atmega328p
+                       "${BORAM_BALANCE_SCENARIO_FLAGS} -DBORAM_IMU_MPU6050")
 set(BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_atmega328p_mpu6050/obj/firmware_balance.elf)
 # The Uno with a TB6612FNG and an MPU-6050 (docs/hardware.md). Sets
 # BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_MPU6050_ELF.
-boram_arduino_sketch(
-  firmware_balance_scenario_tb6612_atmega328p_mpu6050 firmware_balance uno "" atmega328p
-  "-DBORAM_BAUD=250000UL ${BORAM_BALANCE_SCENARIO_FLAGS} -DBORAM_IMU_MPU6050 -DBORAM_WIRING_TB6612"
-  32256 1792
-  SOURCES ${BORAM_BALANCE_MPU6050_SOURCES}
-  DEPENDS ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS} boram
-  CHECK $<TARGET_FILE:boram> ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS})
+boram_balance_firmware(firmware_balance_scenario_tb6612_atmega328p_mpu6050 atmega328p
+                       "${BORAM_BALANCE_SCENARIO_FLAGS} -DBORAM_IMU_MPU6050 -DBORAM_WIRING_TB6612")
 set(BORAM_FIRMWARE_BALANCE_SCENARIO_TB6612_MPU6050_ELF
     ${CMAKE_BINARY_DIR}/firmware/firmware_balance_scenario_tb6612_atmega328p_mpu6050/obj/firmware_balance.elf)
