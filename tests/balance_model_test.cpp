@@ -13,8 +13,13 @@
 namespace boram {
 namespace balance_model_test {
 
+// The paper's robot in the paper's mechanics (the whole of J on the wheel),
+// as tests/reference/paper_gains.py derives it from eqs. 18-19; the
+// drive-on-body mechanics is tested against its own derivation in
+// tests/balance_mechanics_test.cpp.
 RobotParams paper_robot() {
   RobotParams p;
+  p.mechanics = BalanceMechanics::kPaper;
   p.body_mass_kg = 0.462;  // Table 8
   p.body_inertia_kgm2 = 0.002;
   p.body_cg_distance_m = 0.06;

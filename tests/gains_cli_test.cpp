@@ -30,7 +30,8 @@ void expect_one_error_line(const testing::RunResult& r, const std::string& part)
 }
 
 TEST(GainsCli, JsonHasTheContractKeysAndMatchesTheIndependentSolution) {
-  auto r = run_boram({"gains", source_path(kPaperRobot), "--json"});
+  // The reference solves the paper's eqs. 18-19: its mechanics, --model paper.
+  auto r = run_boram({"gains", source_path(kPaperRobot), "--model", "paper", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   nlohmann::json j = nlohmann::json::parse(r.out);  // exactly one object
   std::ifstream ref_in(source_path("tests/reference/paper_gains.json"));
@@ -65,6 +66,42 @@ TEST(GainsCli, JsonHasTheContractKeysAndMatchesTheIndependentSolution) {
   for (const auto& pole : j["closed_loop_poles"]) {
     EXPECT_LT(std::hypot(pole["re"].get<double>(), pole["im"].get<double>()), 1.0);
   }
+}
+
+// The default model turns the drive's inertia with the body (docs/theory.md):
+// the JSON says how J was split and where J_w came from, the header's hash
+// follows the model, and a wheel inertia above J is one error line naming
+// the file, line and key.
+TEST(GainsCli, TheDefaultModelTurnsTheDriveWithTheBody) {
+  auto physical = run_boram({"gains", source_path(kPaperRobot), "--json"});
+  auto paper = run_boram({"gains", source_path(kPaperRobot), "--model", "paper", "--json"});
+  ASSERT_EQ(physical.exit_code, 0) << physical.err;
+  ASSERT_EQ(paper.exit_code, 0) << paper.err;
+  const nlohmann::json j = nlohmann::json::parse(physical.out);
+  const nlohmann::json p = nlohmann::json::parse(paper.out);
+  EXPECT_EQ(j["mechanics"]["model"], "drive-on-body");
+  EXPECT_EQ(p["mechanics"]["model"], "paper");
+  const double jw = 0.5 * 0.0295 * 0.041 * 0.041;  // a disc of the wheel's mass and radius
+  EXPECT_NEAR(j["mechanics"]["wheel_inertia_kgm2"].get<double>(), jw, 1e-15);
+  EXPECT_NEAR(j["mechanics"]["drive_inertia_kgm2"].get<double>(), 0.00053 - jw, 1e-15);
+  EXPECT_EQ(p["mechanics"]["drive_inertia_kgm2"].get<double>(), 0);
+  // tests/balance_mechanics_test.cpp's hand-worked figures.
+  EXPECT_NEAR(j["A"][3][1].get<double>(), 58.3, 0.1);
+  EXPECT_NEAR(p["A"][3][1].get<double>(), 90.77, 0.01);
+  EXPECT_NE(j["input_hash"], p["input_hash"]);
+  TempDir dir;
+  write_text(dir.file("wheel.toml"), "format = \"boram-params/1\"\n[wheel]\ninertia_kgm2 = 1e-4\n");
+  auto given = run_boram({"gains", source_path(kPaperRobot), dir.file("wheel.toml"), "--json"});
+  ASSERT_EQ(given.exit_code, 0) << given.err;
+  const nlohmann::json g = nlohmann::json::parse(given.out);
+  EXPECT_EQ(g["mechanics"]["wheel_inertia_from"], "wheel.inertia_kgm2");
+  EXPECT_NEAR(g["mechanics"]["drive_inertia_kgm2"].get<double>(), 0.00043, 1e-15);
+  write_text(dir.file("big.toml"), "format = \"boram-params/1\"\n[wheel]\ninertia_kgm2 = 0.001\n");
+  auto big =
+      run_boram({"gains", source_path(kPaperRobot), dir.file("big.toml"), "-o", dir.file("big.h")});
+  EXPECT_EQ(big.exit_code, 1);
+  expect_one_error_line(big, dir.file("big.toml") + ":3: wheel.inertia_kgm2");
+  EXPECT_FALSE(std::filesystem::exists(dir.file("big.h")));
 }
 
 // The IMU's sensitivities and zeros and each motor's polarity go into the

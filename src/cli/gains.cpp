@@ -99,8 +99,21 @@ void print_margins(const LoopMargins& m, const std::string& loop) {
   }
 }
 
-void print_human(const BalanceDesign& d, const std::string& sources) {
+// Where J turns: the wheel's own part and the drive's (core/robot.hpp).
+std::string wheel_inertia_source(const RobotParams& robot, const InertiaSplit& split) {
+  if (split.wheel_from_file) return "wheel.inertia_kgm2";
+  return robot.mechanics == BalanceMechanics::kPaper ? "the whole of J (the paper's model)"
+                                                     : "a uniform disc, m r^2 / 2";
+}
+
+void print_human(const BalanceDesign& d, const RobotParams& robot, const std::string& sources) {
   fmt::print("Balancing model from {}\n", sources);
+  const InertiaSplit split = inertia_split(robot);
+  fmt::print(
+      "mechanics: {} (--model): of J = {:.6g} kg m^2, J_w = {:.6g} turns with the wheel ({}) "
+      "and J_d = {:.6g} with the drive, relative to the body\n",
+      to_string(robot.mechanics), robot.motor_inertia_kgm2, split.wheel_kgm2,
+      wheel_inertia_source(robot, split), split.drive_kgm2);
   fmt::print("state [x_m, theta_rad, x_dot_m_s, theta_dot_rad_s], input v [V] on both motors\n\n");
   auto matrix = [](const char* name, const Eigen::MatrixXd& M) {
     fmt::print("{} =\n", name);
@@ -157,6 +170,7 @@ int run(const GainsOptions& o) {
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
   RobotParams robot = robot_params(params);
+  apply_model(o.lqr, robot);
   BalanceDesign d;
   try {
     d = design_balance_controller(robot, o.lqr.ts_s, weights);
@@ -237,6 +251,11 @@ int run(const GainsOptions& o) {
   if (o.json) {
     nlohmann::json j;
     j["ts_s"] = d.ts_s;
+    const InertiaSplit split = inertia_split(robot);
+    j["mechanics"] = {{"model", to_string(robot.mechanics)},
+                      {"wheel_inertia_kgm2", split.wheel_kgm2},
+                      {"drive_inertia_kgm2", split.drive_kgm2},
+                      {"wheel_inertia_from", wheel_inertia_source(robot, split)}};
     j["A"] = matrix_json(d.continuous.A);
     j["B"] = vector_json(d.continuous.B);
     j["Ad"] = matrix_json(d.Ad);
@@ -294,7 +313,7 @@ int run(const GainsOptions& o) {
     if (robust) j["robustness"] = robustness_json(*robust);
     print_json(j);
   } else {
-    print_human(d, params.files());
+    print_human(d, robot, params.files());
     print_margins(d.margins, std::string(d.integral ? "; with the integrator" : "") +
                                  (d.K_loop.size() > 4 + (d.integral ? 1 : 0)
                                       ? "; with the held input of the delay"

@@ -1,11 +1,12 @@
 // The controller-design flags shared by `gains`, `simulate` and `report`
-// (--ts, --q, --r, --lqi, --q-integral, --latency-s), bound and checked in one place so that every
-// command designs the LQR from the same options with the same defaults.
+// (--ts, --q, --r, --lqi, --q-integral, --latency-s, --model), bound and checked in one place so
+// that every command designs the LQR from the same options with the same defaults.
 #pragma once
 
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
+#include <string>
 #include <vector>
 
 #include "cli/ranges.hpp"
@@ -21,6 +22,7 @@ struct LqrOptions {
   bool lqi = false;
   double q_integral = kDefaultIntegralWeight;
   double latency_s = 0;
+  std::string model = "drive-on-body";  // --model: the design model's mechanics
 };
 
 inline void add_lqr_options(CLI::App& sub, LqrOptions& o) {
@@ -51,6 +53,18 @@ inline void add_lqr_options(CLI::App& sub, LqrOptions& o) {
                  "0: none")
       ->capture_default_str()
       ->check(plausible("lqr.latency_s"));
+  sub.add_option("--model", o.model,
+                 "The design model's mechanics: drive-on-body (the rotor and gears, J minus the "
+                 "wheel's own inertia, turn with the body's motor housings) or paper (the paper's "
+                 "eqs. 18-19: the whole of J turns with the wheel), docs/theory.md")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"drive-on-body", "paper"}));
+}
+
+// The mechanics --model names, set on the robot a design is made for.
+inline void apply_model(const LqrOptions& o, RobotParams& design_robot) {
+  design_robot.mechanics =
+      o.model == "paper" ? BalanceMechanics::kPaper : BalanceMechanics::kDriveOnBody;
 }
 
 // The LQR weights of the options; throws boram::Error unless q has 4 weights.

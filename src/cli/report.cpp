@@ -137,6 +137,7 @@ int run(const ReportOptions& o) {
   page.sections.push_back(report::parameters_section(params));
 
   RobotParams robot = robot_params(params);
+  apply_model(o.lqr, robot);
   BalanceDesign design;
   try {
     design = design_balance_controller(robot, o.lqr.ts_s, weights);

@@ -180,6 +180,7 @@ int run(const SimulateOptions& o) {
   }
   const Scenario scenario = scenario_option(o.scenario);
   workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, plant_set);
+  apply_model(o.lqr, setup.design_robot);  // the plant keeps the physical mechanics
   setup.options.gain_scale = o.gain_scale;
   setup.options.actuation_delay_s = o.plant_latency_s;
   const RobotParams& plant_robot = setup.plant_robot;

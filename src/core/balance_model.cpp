@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/balance_mechanics.hpp"
 #include "core/error.hpp"
 
 namespace boram {
@@ -18,20 +19,6 @@ void require_positive(double value, const char* name) {
 
 }  // namespace
 
-BalanceCoefficients balance_coefficients(const RobotParams& p) {
-  const double M = p.body_mass_kg, I = p.body_inertia_kgm2, l = p.body_cg_distance_m;
-  const double m = p.wheel_mass_kg, r = p.wheel_radius_m;
-  const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm, J = p.motor_inertia_kgm2;
-  // Eq. 17: tau = (J/r + r m + r M/2) x_ddot + (r M l / 2) theta_ddot.
-  const double tau_per_xddot = J / r + r * m + r * M / 2;
-  BalanceCoefficients k;
-  k.a = (R / K) * tau_per_xddot;                    // eq. 18, x_ddot
-  k.b = R * r * M * l / (2 * K);                    // eq. 18, theta_ddot
-  k.c = 2 * (J / r + r * m + (r * M + l * M) / 2);  // eq. 19, x_ddot
-  k.d = I + r * M * l + M * l * l;                  // eq. 19, theta_ddot
-  return k;
-}
-
 BalanceModel balance_model(const RobotParams& p) {
   require_positive(p.body_mass_kg, "body mass M [kg]");
   require_positive(p.body_inertia_kgm2, "body inertia I [kg m^2]");
@@ -42,29 +29,36 @@ BalanceModel balance_model(const RobotParams& p) {
   require_positive(p.resistance_ohm, "resistance R [ohm]");
   require_positive(p.motor_inertia_kgm2, "actuator inertia J [kg m^2]");
   require_positive(p.gravity_m_s2, "gravity g [m/s^2]");
-  const BalanceCoefficients k = balance_coefficients(p);
-  const double Mgl = p.body_mass_kg * p.gravity_m_s2 * p.body_cg_distance_m;
-  const double K = p.torque_constant_Nm_per_A, r = p.wheel_radius_m;
-  // Solve eqs. 18-19 for [x_ddot, theta_ddot] by Cramer's rule.
-  const double det = k.a * k.d - k.b * k.c;
-  if (!(std::abs(det) > 0) || !std::isfinite(det)) {
-    throw Error("eqs. 18-19 are singular for these parameters");
+  // The mechanics of core/balance_mechanics.hpp linearised about upright and
+  // still on level ground (sin psi = theta, cos psi = 1, theta_dot^2 = 0),
+  // with both motors' torque from eq. 26 and eq. 22,
+  //   T = 2 (K/R) (v - K (x_dot / r - theta_dot)):
+  // each column of A and B is the accelerations for that state's (or the
+  // input's) unit torque and gravity moment. In the paper's mechanics
+  // (J_d = 0) this is eq. 20 from eqs. 18-19.
+  const BalanceMassTerms k = balance_mass_terms(p);
+  const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm, r = p.wheel_radius_m;
+  const double a12 = k.body_moment_kg_m - k.drive_coupling_kg_m;
+  const double det = k.mass_x_kg * k.tilt_inertia_kgm2 - a12 * a12;
+  if (!(det > 0) || !std::isfinite(det)) {
+    throw Error("the balance model's mass matrix is singular for these parameters");
   }
+  // [x_ddot, theta_ddot] for a torque sum T and a gravity moment G on the body.
+  auto accelerations = [&](double T, double G) {
+    const double b1 = T / r, b2 = -T + G;
+    return Eigen::Vector2d((b1 * k.tilt_inertia_kgm2 - a12 * b2) / det,
+                           (k.mass_x_kg * b2 - a12 * b1) / det);
+  };
+  const double torque_per_volt = 2 * K / R;  // both motors, eq. 26
   BalanceModel model;
   model.A.setZero();
   model.B.setZero();
   model.A(0, 2) = 1;
   model.A(1, 3) = 1;
-  // x_ddot = (d (v - (K/r) x_dot + K theta_dot) - b M g l theta) / det
-  model.A(2, 1) = -k.b * Mgl / det;
-  model.A(2, 2) = -k.d * K / (r * det);
-  model.A(2, 3) = k.d * K / det;
-  model.B(2) = k.d / det;
-  // theta_ddot = (a M g l theta - c (v - (K/r) x_dot + K theta_dot)) / det
-  model.A(3, 1) = k.a * Mgl / det;
-  model.A(3, 2) = k.c * K / (r * det);
-  model.A(3, 3) = -k.c * K / det;
-  model.B(3) = -k.c / det;
+  model.A.block<2, 1>(2, 1) = accelerations(0, k.gravity_moment_Nm);
+  model.A.block<2, 1>(2, 2) = accelerations(-torque_per_volt * K / r, 0);
+  model.A.block<2, 1>(2, 3) = accelerations(torque_per_volt * K, 0);
+  model.B.segment<2>(2) = accelerations(torque_per_volt, 0);
   return model;
 }
 

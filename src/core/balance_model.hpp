@@ -19,15 +19,9 @@ struct BalanceModel {
   Eigen::Vector4d B;  // eq. 20
 };
 
-// The coefficients of eqs. 18 and 19 written as
-//   a x_ddot + b theta_ddot = v - (K/r) x_dot + K theta_dot     (eq. 18)
-//   c x_ddot + d theta_ddot = M g l theta                        (eq. 19)
-struct BalanceCoefficients {
-  double a, b, c, d;
-};
-BalanceCoefficients balance_coefficients(const RobotParams& p);
-
-// A and B of eq. 20 from the physical parameters. Throws boram::Error when a
+// A and B of eq. 20 from the physical parameters, in the mechanics that
+// p.mechanics names (core/balance_mechanics.hpp: the drive's inertia turning
+// with the body, or the paper's eqs. 18-19). Throws boram::Error when a
 // parameter is not positive or the equations are singular.
 BalanceModel balance_model(const RobotParams& p);
 

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 
+#include "core/balance_mechanics.hpp"
 #include "core/balance_model.hpp"
 #include "core/drive_inverse.hpp"
 #include "core/drive_model.hpp"
@@ -20,19 +21,16 @@ void require(bool ok, const std::string& what, double value) {
   if (!ok) throw Error(fmt::format("{} (got {})", what, value));
 }
 
-// The equations of motion (see the header): eqs. 7-13 as
-// balance_accelerations has them, with eq. 26 for each motor and smoothed
-// Coulomb friction. T is double or a ceres::Jet.
+// The equations of motion (see the header): core/balance_mechanics.hpp, with
+// eq. 26 for each motor and smoothed Coulomb friction. T is double or a
+// ceres::Jet.
 template <typename T>
 void derivative(const FeasibilityPlant& p, const T* z, const T& u, double cg, double body_rate,
                 double ws, T* dz) {
-  using std::cos;
-  using std::sin;
   using std::tanh;
   const RobotParams& q = p.robot;
-  const double M = q.body_mass_kg, I = q.body_inertia_kgm2, l = q.body_cg_distance_m;
-  const double m = q.wheel_mass_kg, r = q.wheel_radius_m, J = q.motor_inertia_kgm2;
-  const double g = q.gravity_m_s2, tau_f = q.friction_torque_Nm;
+  const BalanceMassTerms k = balance_mass_terms(q);
+  const double r = q.wheel_radius_m, tau_f = q.friction_torque_Nm;
   const double b = p.viscous_friction_Nm_s_per_rad;
   const T theta_rate = z[3] + body_rate;
   const T w_enc = z[2] / r - theta_rate;  // eq. 22
@@ -42,17 +40,9 @@ void derivative(const FeasibilityPlant& p, const T* z, const T& u, double cg, do
     torque += (K / R) * u - (K * K / R) * w_enc;  // eq. 26 with eq. 6
     torque += -tau_f * tanh(w_enc / ws) - b * w_enc;
   }
-  const T psi = z[1] + cg;
-  const T c = cos(psi), s = sin(psi);
-  const double a11 = M + 2 * m + 2 * J / (r * r), a22 = I + M * l * l;
-  const T a12 = M * l * c;
-  const T b1 = torque / r + M * l * s * z[3] * z[3];
-  const T b2 = -torque + M * g * l * s;
-  const T det = a11 * a22 - a12 * a12;
   dz[0] = z[2];
   dz[1] = theta_rate;
-  dz[2] = (b1 * a22 - a12 * b2) / det;
-  dz[3] = (a11 * b2 - a12 * b1) / det;
+  balance_accelerations(k, z[1] + cg, z[3], torque, 0.0, dz[2], dz[3]);
 }
 
 // The disturbances of one RK4 step, at its midpoint (the scenario's edges
@@ -607,16 +597,20 @@ PhysicalLimit find_physical_limit(const FeasibilityPlant& plant, EnvelopeKind ki
 
 double stall_cg_limit_rad(const FeasibilityPlant& p) {
   const RobotParams& q = p.robot;
-  const double M = q.body_mass_kg, l = q.body_cg_distance_m, r = q.wheel_radius_m;
-  const double a11 = q.wheel_mass_kg * 2 + M + 2 * q.motor_inertia_kgm2 / (r * r);
+  const BalanceMassTerms k = balance_mass_terms(q);
+  const double r = q.wheel_radius_m;
   const double u = std::min(p.max_forward_V, p.max_backward_V);
   const double stall =
       (p.K_Nm_per_A[0] / p.R_ohm[0] + p.K_Nm_per_A[1] / p.R_ohm[1]) * u - 2 * q.friction_torque_Nm;
   if (stall <= 0) return 0;
-  // Largest psi in [0, pi/2] with stall (1 + M l cos psi / (r a11)) >= M g l sin psi: the
-  // left side falls and the right rises with psi, so bisect.
+  // The body held at psi (th_dd = 0, th_d = 0) by the stall torque T: the x
+  // equation of core/balance_mechanics.hpp gives x_dd = T / (r m_x), and the
+  // theta equation then asks T (1 + (M l cos psi - 2 J_d / r) / (r m_x)) >=
+  // M g l sin psi. Largest psi in [0, pi/2] where it holds: the left side falls
+  // and the right rises with psi, so bisect.
   auto margin = [&](double psi) {
-    return stall * (1 + M * l * std::cos(psi) / (r * a11)) - M * q.gravity_m_s2 * l * std::sin(psi);
+    const double a12 = k.body_moment_kg_m * std::cos(psi) - k.drive_coupling_kg_m;
+    return stall * (1 + a12 / (r * k.mass_x_kg)) - k.gravity_moment_Nm * std::sin(psi);
   };
   if (margin(kPi / 2) >= 0) return kPi / 2;
   double lo = 0, hi = kPi / 2;

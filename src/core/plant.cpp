@@ -6,6 +6,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/balance_mechanics.hpp"
 #include "core/error.hpp"
 
 namespace boram {
@@ -40,28 +41,20 @@ std::array<bool, 2> quadrature_channels(std::int64_t count) {
 }
 
 BalanceAccel balance_accelerations(const RobotParams& p, double theta_rad, double theta_dot_rad_s,
-                                   double wheel_torque_sum_Nm, double cg_offset_rad) {
-  const double M = p.body_mass_kg, I = p.body_inertia_kgm2, l = p.body_cg_distance_m;
-  const double m = p.wheel_mass_kg, r = p.wheel_radius_m, J = p.motor_inertia_kgm2;
-  const double g = p.gravity_m_s2, T = wheel_torque_sum_Nm;
-  const double psi = theta_rad + cg_offset_rad;
-  const double c = std::cos(psi), s = std::sin(psi);
-  // Eqs. 7-10 (both wheels) with eq. 12: T/r = (M + 2m + 2J/r^2) x_dd + M l (c th_dd - s th_d^2).
-  // Eq. 11 with eqs. 12-13: (I + M l^2) th_dd + M l c x_dd = -T + M g l s.
-  const double a11 = M + 2 * m + 2 * J / (r * r), a12 = M * l * c;
-  const double a21 = M * l * c, a22 = I + M * l * l;
-  const double b1 = T / r + M * l * s * theta_dot_rad_s * theta_dot_rad_s;
-  const double b2 = -T + M * g * l * s;
-  const double det = a11 * a22 - a12 * a21;  // > 0: the mass matrix is positive definite
+                                   double wheel_torque_sum_Nm, double cg_offset_rad,
+                                   double slope_rad) {
   BalanceAccel out;
-  out.x_ddot_m_s2 = (b1 * a22 - a12 * b2) / det;
-  out.theta_ddot_rad_s2 = (a11 * b2 - a21 * b1) / det;
+  balance_accelerations(balance_mass_terms(p), theta_rad + cg_offset_rad, theta_dot_rad_s,
+                        wheel_torque_sum_Nm, slope_rad, out.x_ddot_m_s2, out.theta_ddot_rad_s2);
   return out;
 }
 
 double swing_drive_inertia_kgm2(const RobotParams& p) {
-  const double wheel = 0.5 * p.wheel_mass_kg * p.wheel_radius_m * p.wheel_radius_m;
-  return 2 * std::max(p.motor_inertia_kgm2 - wheel, 0.0);
+  // The swing is measured physics: the drives turn against the body whatever
+  // mechanics a design model assumes.
+  RobotParams physical = p;
+  physical.mechanics = BalanceMechanics::kDriveOnBody;
+  return 2 * inertia_split(physical).drive_kgm2;
 }
 
 double swing_inertia_kgm2(const RobotParams& p) {
@@ -206,6 +199,7 @@ double switching_mean_torque_Nm(const RobotParams& p, const DriveModel& d, doubl
 Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Apparatus& apparatus,
              std::uint64_t seed)
     : robot_(robot), sim_(sim), apparatus_(apparatus), rng_(seed) {
+  if (apparatus.kind == ApparatusKind::kBalance) mass_terms_ = balance_mass_terms(robot);
   require(robot.motor_inertia_kgm2 > 0, "actuator inertia J [kg m^2] must be positive",
           robot.motor_inertia_kgm2);
   require(robot.resistance_ohm > 0, "resistance R [ohm] must be positive", robot.resistance_ohm);
@@ -376,11 +370,10 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed) c
   d[kWf] = tau_fr[0] * w_enc[0] + tau_fr[1] * w_enc[1];
   if (balance) {
     const double T = tau_m[0] + tau_m[1] + tau_fr[0] + tau_fr[1];
-    BalanceAccel a = balance_accelerations(robot_, s[kTh], s[kThd], T, cg_offset_rad_);
     d[kX] = s[kXd];
     d[kTh] = theta_rate;
-    d[kXd] = a.x_ddot_m_s2;
-    d[kThd] = a.theta_ddot_rad_s2;
+    balance_accelerations(mass_terms_, s[kTh] + cg_offset_rad_, s[kThd], T, slope_rad_, d[kXd],
+                          d[kThd]);
     d[kPhi0] = d[kPhi1] = s[kXd] / robot_.wheel_radius_m - theta_rate;
     return d;
   }
@@ -594,13 +587,8 @@ double Plant::mechanical_energy_J() const {
   const RobotParams& p = robot_;
   const PlantState& s = state_;
   if (apparatus_.kind == ApparatusKind::kBalance) {
-    const double M = p.body_mass_kg, I = p.body_inertia_kgm2, l = p.body_cg_distance_m;
-    const double r = p.wheel_radius_m, psi = s.theta_rad + cg_offset_rad_;
-    const double mx = M + 2 * p.wheel_mass_kg + 2 * p.motor_inertia_kgm2 / (r * r);
-    return 0.5 * mx * s.x_dot_m_s * s.x_dot_m_s +
-           M * l * std::cos(psi) * s.x_dot_m_s * s.theta_dot_rad_s +
-           0.5 * (I + M * l * l) * s.theta_dot_rad_s * s.theta_dot_rad_s +
-           M * p.gravity_m_s2 * l * std::cos(psi);
+    return balance_energy_J(mass_terms_, s.x_m, s.theta_rad + cg_offset_rad_, s.x_dot_m_s,
+                            s.theta_dot_rad_s, slope_rad_);
   }
   if (apparatus_.kind == ApparatusKind::kSwing) {
     return 0.5 * swing_inertia_kgm2(p) * s.theta_dot_rad_s * s.theta_dot_rad_s +
@@ -635,10 +623,14 @@ SensorReading Plant::sense() {
   const double h = sm.imu_height_m >= 0 ? sm.imu_height_m : robot_.body_cg_distance_m;
   const double g = robot_.gravity_m_s2;
   const double c = std::cos(th), s = std::sin(th);
-  const double ax_in = x_ddot_ + h * c * theta_ddot_ - h * s * thd * thd;
-  const double ay_in = -h * s * theta_ddot_ - h * c * thd * thd + g;  // + g: specific force
-  const double ax = -ax_in * c + ay_in * s;
-  const double ay = -ax_in * s - ay_in * c;
+  // The axle accelerates along the floor (slope_rad_ from the horizontal).
+  const double ax_in = x_ddot_ * std::cos(slope_rad_) + h * c * theta_ddot_ - h * s * thd * thd;
+  const double ay_in = x_ddot_ * std::sin(slope_rad_) - h * s * theta_ddot_ - h * c * thd * thd +
+                       g;  // + g: specific force
+  // The IMU's axes: the body's, turned by its mounting error imu_tilt_rad.
+  const double ci = std::cos(th + sm.imu_tilt_rad), si = std::sin(th + sm.imu_tilt_rad);
+  const double ax = -ax_in * ci + ay_in * si;
+  const double ay = -ax_in * si - ay_in * ci;
   std::normal_distribution<double> n(0, 1);
   auto adc = [&](double volts) {
     const double code = std::floor(volts / sm.adc_reference_V * 1024);

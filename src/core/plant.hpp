@@ -17,6 +17,7 @@
 #include <optional>
 #include <random>
 
+#include "core/balance_mechanics.hpp"
 #include "core/constants.hpp"
 #include "core/drive_model.hpp"
 #include "core/robot.hpp"
@@ -77,7 +78,11 @@ struct SensorModel {
   double gyro_bias_rad_s = 0;                   // simulation.gyro_bias_rad_s (initial)
   double gyro_bias_drift_rad_s_per_sqrt_s = 0;  // simulation.gyro_bias_drift_rad_s_per_sqrt_s
   double imu_height_m = -1;                     // simulation.imu_height_m (< 0: at the CG, l)
-  double sample_jitter_s = 0;                   // simulation.sample_jitter_s (used by samplers)
+  // simulation.imu_tilt_rad: the IMU mounted turned by this from the body's
+  // axis (the board not square to the body): the accelerometers read the
+  // tilt plus it; the gyro, about the same axis, is unchanged.
+  double imu_tilt_rad = 0;
+  double sample_jitter_s = 0;  // simulation.sample_jitter_s (used by samplers)
   // The back-emf channel of a drop-weight run (docs/drop-weight.md, "Measuring
   // K from the back-emf"): one motor's leads across a divider into A5,
   //   V_A5 = emf_bias_V (1 - g) + g e,  e = K w_enc,  g = emf_divider_gain,
@@ -204,22 +209,22 @@ struct SensorReading {
 std::array<bool, 2> quadrature_channels(std::int64_t count);
 
 // Accelerations of eqs. 11-13 without linearisation for the balance
-// apparatus: the 2x2 system
-//   (M + 2m + 2J/r^2) x_dd + M l cos(psi) th_dd = T/r + M l sin(psi) th_d^2
-//   M l cos(psi) x_dd + (I + M l^2) th_dd       = -T + M g l sin(psi)
-// with T the sum of the torques the wheels receive from the body (motor minus
-// friction), psi = theta + cg_offset_rad.
+// apparatus, in the mechanics p.mechanics names: core/balance_mechanics.hpp
+// (the drive's inertia turning with the body), with T the sum of the torques
+// the wheels receive from the body (motor minus friction), psi = theta +
+// cg_offset_rad, and the ground rising by slope_rad ahead.
 struct BalanceAccel {
   double x_ddot_m_s2 = 0, theta_ddot_rad_s2 = 0;
 };
 BalanceAccel balance_accelerations(const RobotParams& p, double theta_rad, double theta_dot_rad_s,
-                                   double wheel_torque_sum_Nm, double cg_offset_rad = 0);
+                                   double wheel_torque_sum_Nm, double cg_offset_rad = 0,
+                                   double slope_rad = 0);
 
 // The swing test's pendulum inertia about the axle: the body's I + M l^2
-// (parallel axes) plus what turns relative to the body in both drives. The
-// drop-weight J holds the wheel (a uniform disc, m r^2 / 2) and, seen through
-// the gears, the rotor; with the wheels clamped the rotor still turns against
-// the body, so 2 (J - m r^2 / 2) swings with it (floored at 0).
+// (parallel axes) plus what turns relative to the body in both drives,
+// 2 J_d = 2 (J - J_w) (inertia_split; J_w the wheel's, m r^2 / 2 unless the
+// file gives wheel.inertia_kgm2): with the wheels clamped the rotor still
+// turns against the body. Physical whatever p.mechanics says.
 double swing_drive_inertia_kgm2(const RobotParams& p);
 double swing_inertia_kgm2(const RobotParams& p);
 
@@ -278,6 +283,9 @@ class Plant {
   // Balance: an extra body rate added to d(theta)/dt (the paper's section 10
   // pulse on the theta-dot state).
   void set_body_rate_disturbance(double rad_s) { body_rate_disturbance_ = rad_s; }
+  // Balance: the floor rises by `rad` ahead (+x); theta stays the tilt from
+  // the true vertical.
+  void set_slope(double rad) { slope_rad_ = rad; }
   bool fallen() const { return fallen_; }
   // Kinetic plus potential energy of the moving parts (body, wheels and
   // actuators, the weight while it hangs on the string).
@@ -313,7 +321,8 @@ class Plant {
   PlantState state_;
   DriveInput input_;
   double pwm_phase_s_ = 0;
-  double cg_offset_rad_ = 0, body_rate_disturbance_ = 0;
+  double cg_offset_rad_ = 0, body_rate_disturbance_ = 0, slope_rad_ = 0;
+  BalanceMassTerms mass_terms_;  // balance: the mechanics' constants
   double release_angle_rad_ = 0;
   std::array<double, 2> encoder_zero_rad_{};
   double gyro_bias_ = 0;

@@ -4,6 +4,19 @@
 
 namespace boram {
 
+// Where the balance model turns each actuator's inertia J (docs/theory.md,
+// "Where the drive's inertia turns").
+enum class BalanceMechanics {
+  // The wheel's own inertia J_w turns with the wheel; the rest of J, the
+  // rotor and gears reflected through the gearbox, turns with the motor's
+  // shaft, whose housing is bolted to the body: at the wheel's rate relative
+  // to the body. What a real robot has.
+  kDriveOnBody,
+  // The paper's eqs. 17-19: the whole of J turns with the wheel (as if the
+  // motor's housing were fixed in the ground frame).
+  kPaper,
+};
+
 struct RobotParams {
   double body_mass_kg = 0;              // M: everything that tilts above the axle
   double body_inertia_kgm2 = 0;         // I: body about its centre of gravity
@@ -17,6 +30,26 @@ struct RobotParams {
   double supply_V = 0;                  // battery voltage at full duty
   double pwm_hz = 0;                    // motor PWM frequency
   double gravity_m_s2 = 9.81;           // g
+  // J_w: the wheel's own part of J (wheel.inertia_kgm2); < 0: a uniform disc,
+  // m r^2 / 2. The drive's part is J - J_w (inertia_split).
+  double wheel_inertia_kgm2 = -1;
+  BalanceMechanics mechanics = BalanceMechanics::kDriveOnBody;
 };
+
+// J split into what turns with the wheel and what turns with the drive
+// (relative to the body). With BalanceMechanics::kPaper the drive's share is
+// 0 and the wheel's the whole of J.
+struct InertiaSplit {
+  double wheel_kgm2 = 0;         // J_w, per wheel
+  double drive_kgm2 = 0;         // J_d = J - J_w, per wheel
+  bool wheel_from_file = false;  // J_w given (wheel.inertia_kgm2), not the disc's m r^2 / 2
+};
+
+// "drive-on-body" or "paper" (the names of `--model`).
+const char* to_string(BalanceMechanics m);
+
+// Throws boram::Error when a given J_w is negative or exceeds J; the disc's
+// m r^2 / 2 is capped at J (the drive then has none).
+InertiaSplit inertia_split(const RobotParams& p);
 
 }  // namespace boram

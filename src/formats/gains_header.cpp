@@ -32,6 +32,13 @@ std::string per_wheel_inputs(const HeaderDrive& d) {
   return out;
 }
 
+// The mechanics the model was built in, and how J was split (core/robot.hpp).
+std::string mechanics_inputs(const RobotParams& p) {
+  const InertiaSplit split = inertia_split(p);
+  return fmt::format("mechanics={}\nwheel.inertia_kgm2={:.17g}\ndrive.inertia_kgm2={:.17g}\n",
+                     to_string(p.mechanics), split.wheel_kgm2, split.drive_kgm2);
+}
+
 std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights& w,
                              const KalmanTuning& k, const HeaderDrive& d,
                              const HeaderSensors& sensors) {
@@ -66,7 +73,8 @@ std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights
              sensors.accel_sensitivity_V_per_g, sensors.accel_zero_V,
              sensors.gyro_sensitivity_V_per_deg_s, sensors.gyro_null_V, sensors.motor_polarity[0],
              sensors.motor_polarity[1]) +
-         fmt::format("q_integral={:.17g}\nlatency_s={:.17g}\n", w.q_integral, w.latency_s);
+         fmt::format("q_integral={:.17g}\nlatency_s={:.17g}\n", w.q_integral, w.latency_s) +
+         mechanics_inputs(p);
 }
 
 }  // namespace
@@ -103,6 +111,15 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                   p.friction_torque_Nm));
   add(fmt::format("//   drive:  supply = {} V, PWM = {} Hz; g = {} m/s^2\n", p.supply_V, p.pwm_hz,
                   p.gravity_m_s2));
+  const InertiaSplit split = inertia_split(p);
+  add(fmt::format(
+      "//   mechanics: {}: J_w = {:.6g} kg m^2 turns with each wheel ({}), J_d = {:.6g} kg m^2 "
+      "with its drive, relative to the body\n",
+      to_string(p.mechanics), split.wheel_kgm2,
+      split.wheel_from_file                     ? "wheel.inertia_kgm2"
+      : p.mechanics == BalanceMechanics::kPaper ? "the whole of J, the paper's eqs. 18-19"
+                                                : "a uniform disc, m r^2 / 2",
+      split.drive_kgm2));
   add(fmt::format("//   sensors: encoder {} counts per wheel revolution{}\n", sensors.encoder_cpr,
                   sensors.encoder_cpr_from_files
                       ? ""

@@ -40,6 +40,10 @@ constexpr KeySpec kKnownKeys[] = {
     {"body.cg_distance_m", Rule::kPositive, "a length"},
     {"wheel.mass_kg", Rule::kPositive, "a mass"},
     {"wheel.radius_m", Rule::kPositive, "a radius"},
+    // Optional: the wheel's own inertia J_w about its axle, the part of the
+    // drop-weight's J that turns with the wheel (default: a uniform disc,
+    // m r^2 / 2); the rest of J turns with the drive, relative to the body.
+    {"wheel.inertia_kgm2", Rule::kNonNegative, "an inertia"},
     {"motor.torque_constant_Nm_per_A", Rule::kPositive, "a torque constant"},
     {"motor.resistance_ohm", Rule::kPositive, "a resistance"},
     {"motor.inertia_kgm2", Rule::kPositive, "an inertia"},
@@ -135,6 +139,7 @@ constexpr KeySpec kKnownKeys[] = {
     {"simulation.gyro_bias_rad_s", Rule::kNumber, "a gyro bias"},
     {"simulation.gyro_bias_drift_rad_s_per_sqrt_s", Rule::kNonNegative, "a random-walk intensity"},
     {"simulation.imu_height_m", Rule::kPositive, "a length"},
+    {"simulation.imu_tilt_rad", Rule::kNumber, "an angle"},
     {"simulation.sample_jitter_s", Rule::kNonNegative, "a standard deviation"},
     {"simulation.emf_bias_V", Rule::kNonNegative, "a voltage"},
     {"simulation.emf_filter_tau_s", Rule::kNonNegative, "a time constant"},
@@ -437,6 +442,15 @@ RobotParams robot_params(const ParamSet& p) {
   r.supply_V = p.number("drive.supply_V");
   r.pwm_hz = p.number("drive.pwm_hz");
   r.gravity_m_s2 = p.optional_number("environment.gravity_m_s2").value_or(9.81);
+  if (auto jw = p.optional_number("wheel.inertia_kgm2")) {
+    r.wheel_inertia_kgm2 = *jw;
+    try {
+      inertia_split(r);
+    } catch (const Error& e) {
+      const ParamEntry* entry = p.find("wheel.inertia_kgm2");
+      throw Error(fmt::format("{}:{}: wheel.inertia_kgm2: {}", entry->file, entry->line, e.what()));
+    }
+  }
   return r;
 }
 

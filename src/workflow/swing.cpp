@@ -67,10 +67,12 @@ SwingBody swing_body(const ParamSet& params) {
   p.motor_inertia_kgm2 = params.number("motor.inertia_kgm2");
   p.wheel_mass_kg = params.number("wheel.mass_kg");
   p.wheel_radius_m = params.number("wheel.radius_m");
+  p.wheel_inertia_kgm2 = params.optional_number("wheel.inertia_kgm2").value_or(-1);
   SwingBody b;
   b.body_mass_kg = p.body_mass_kg;
   b.drive_inertia_kgm2 = swing_drive_inertia_kgm2(p);
-  // J_d = 2 J - m r^2 while J exceeds the wheel's m r^2 / 2.
+  // Both drives' 2 (J - J_w), J_w the wheel's own (m r^2 / 2 unless the file
+  // gives wheel.inertia_kgm2).
   if (b.drive_inertia_kgm2 > 0) {
     b.drive_inertia_kgm2_stddev =
         2 * params.optional_number("motor.inertia_kgm2_stddev").value_or(0);
