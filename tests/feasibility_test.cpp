@@ -119,16 +119,22 @@ TEST(Feasibility, SmallShiftIsFeasibleAndThePlantConfirmsTheTrajectory) {
 TEST(Feasibility, ShiftPastTheStallLimitIsInfeasible) {
   const FeasibilityPlant p = hardware_plant();
   const double stall = stall_cg_limit_rad(p);
-  // By hand: stall torque 2 (K/R) 8 V - 2 tau_f, coupling 1 + M l / (r a11).
+  // By hand: stall torque 2 (K/R) 8 V - 2 tau_f, coupling
+  // 1 + (M l cos psi - 2 J_d / r) / (r a11), the drives' J_d = J - m r^2 / 2
+  // turning with the body (core/balance_mechanics.hpp).
   const RobotParams& q = p.robot;
-  const double a11 = q.body_mass_kg + 2 * q.wheel_mass_kg +
-                     2 * q.motor_inertia_kgm2 / (q.wheel_radius_m * q.wheel_radius_m);
+  const double rw = q.wheel_radius_m;
+  const double a11 = q.body_mass_kg + 2 * q.wheel_mass_kg + 2 * q.motor_inertia_kgm2 / (rw * rw);
+  const double Jd = q.motor_inertia_kgm2 - 0.5 * q.wheel_mass_kg * rw * rw;
   const double torque = 2 * 0.9454 / 229.2 * 8 - 2 * q.friction_torque_Nm;
-  const double lhs = torque * (1 + q.body_mass_kg * q.body_cg_distance_m * std::cos(stall) /
-                                       (q.wheel_radius_m * a11));
+  const double lhs =
+      torque *
+      (1 + (q.body_mass_kg * q.body_cg_distance_m * std::cos(stall) - 2 * Jd / rw) / (rw * a11));
   EXPECT_NEAR(lhs, q.body_mass_kg * q.gravity_m_s2 * q.body_cg_distance_m * std::sin(stall), 1e-9);
-  EXPECT_GT(stall, 0.3);
-  EXPECT_LT(stall, 0.4);
+  // About 0.24 rad (0.37 in the paper's mechanics, where the wheels' push
+  // also rights the body).
+  EXPECT_GT(stall, 0.2);
+  EXPECT_LT(stall, 0.3);
   const FeasibilityResult r = solve_feasibility(p, cg_shift(1.2 * stall), {0, 0, 0, 0});
   EXPECT_EQ(r.status, FeasibilityStatus::kInfeasible) << r.reason;
   EXPECT_GT(r.max_defect, 1e-3);
@@ -161,7 +167,8 @@ TEST(Feasibility, TheOraclesTrajectoryHoldsTheSwitchingPlantWhereTheLqrFalls) {
 // The other disturbances: to the oracle a tilt knock by delta and a CG shift
 // by delta are one problem (the dynamics see psi = theta + cg_offset only;
 // x is free), so the two trajectories are the same, theta shifted by delta;
-// a push (a body-rate pulse) is feasible at a size the LQR survives too.
+// a push (a body-rate pulse) is feasible at a size the LQR survives too
+// (1.5 rad/s: the plant's own LQR survives 1.70, `simulate --envelope`).
 TEST(Feasibility, TiltAndCgShiftAreOneProblemAndPushesWork) {
   const FeasibilityPlant p = hardware_plant();
   Scenario jump = envelope_scenario(EnvelopeKind::kTilt, 0.1);
@@ -188,7 +195,7 @@ TEST(Feasibility, TiltAndCgShiftAreOneProblemAndPushesWork) {
   EXPECT_DOUBLE_EQ(knocked.state[0][1], 0);  // not a jump
   EXPECT_GT(knocked.max_abs_theta_rad, 0.02);
   const FeasibilityResult push =
-      solve_feasibility(p, envelope_scenario(EnvelopeKind::kPush, 2.0), {0, 0, 0, 0});
+      solve_feasibility(p, envelope_scenario(EnvelopeKind::kPush, 1.5), {0, 0, 0, 0});
   EXPECT_EQ(push.status, FeasibilityStatus::kFeasible) << push.reason;
   EXPECT_GT(push.max_abs_theta_rad, 0.01);  // the pulse tips the body
 }

@@ -344,7 +344,10 @@ TEST(GainsCli, EachDirectionGetsTheLawOfItsOwnDrop) {
   }
   const std::string header = read_text(dir.file("gains.h"));
   EXPECT_NE(header.find("(forward - backward 0.4 V)"), std::string::npos) << header;
-  auto sim = run_boram({"simulate", source_path(kPaperRobot), dir.file("drive.toml"), "--json"});
+  // With the integrator: the plain LQR falls at the scenario's CG shift
+  // (docs/balancing.md), which is not what this test is about.
+  auto sim =
+      run_boram({"simulate", source_path(kPaperRobot), dir.file("drive.toml"), "--lqi", "--json"});
   EXPECT_NE(sim.exit_code, 2) << sim.err;
   EXPECT_EQ(sim.err.find("error:"), std::string::npos) << sim.err;
 }

@@ -129,7 +129,7 @@ Scenario cg_shift_only() {
   return s;
 }
 
-// The paper's loop keeps 0.70 m after the section 10 centre-of-gravity shift
+// The paper's loop keeps about 1 m after the section 10 centre-of-gravity shift
 // (closed_loop_test's MovedCentreOfGravityCostsTheLqrsPositionOffset); the
 // integrator removes it, in the nonlinear plant, through the firmware's
 // anti-windup.
@@ -139,13 +139,17 @@ TEST(Lqi, IntegralActionRemovesTheStandingOffsetOfTheCgShift) {
   SimulationParams sim;
   sim.sensors.encoder_cpr = 100000000;
   const Scenario s = cg_shift_only();
-  const ClosedLoopResult plain =
-      simulate_closed_loop(design_balance_controller(p, 0.02, LqrWeights{}), p, sim, s);
+  const BalanceDesign plain_design = design_balance_controller(p, 0.02, LqrWeights{});
+  const ClosedLoopResult plain = simulate_closed_loop(plain_design, p, sim, s);
   const ClosedLoopResult with =
       simulate_closed_loop(design_balance_controller(p, 0.02, lqi()), p, sim, s);
   ASSERT_TRUE(plain.stayed_up);
   ASSERT_TRUE(with.stayed_up);
-  EXPECT_NEAR(plain.final_x_error_m, 0.70, 0.01);
+  // At rest with the body leant back under its shifted CG (theta = -delta)
+  // and no friction, v = 0: K_x x + K_theta theta = 0, x = K_theta delta / K_x.
+  EXPECT_NEAR(plain.final_x_error_m, plain_design.K(1) * s.theta_step_rad / plain_design.K(0),
+              0.01);
+  EXPECT_GT(plain.final_x_error_m, 0.5);
   EXPECT_LT(std::abs(with.final_x_error_m), 0.01);
   EXPECT_NEAR(with.trace.back().theta_rad, -s.theta_step_rad, 1e-3);
   // And with the paper's friction and encoder, through the whole scenario.

@@ -365,7 +365,7 @@ TEST(Plant, ConvergesWithStepSize) {
     PlantState s;
     s.theta_rad = 0.05;
     plant.set_state(s);
-    plant.step(0.4, DriveInput::duties(0.3, 0.3));
+    plant.step(0.5, DriveInput::duties(0.3, 0.3));
     return plant.state();
   };
   const PlantState ref = run(2.5e-5);

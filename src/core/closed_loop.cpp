@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <sstream>
 
 #include "core/error.hpp"
@@ -38,15 +39,17 @@ void check_scenario(const Scenario& s) {
 namespace {
 
 // The scenario's ranges and a usable gain scale, before any run.
-void check_inputs(const BalanceDesign& design, const Scenario& scenario,
-                  const ClosedLoopOptions& options) {
+void check_inputs(const Scenario& scenario, const ClosedLoopOptions& options) {
   check_scenario(scenario);
   if (!(options.gain_scale > 0) || !std::isfinite(options.gain_scale)) {
     throw Error("gain scale = " + std::to_string(options.gain_scale) + " must be positive");
   }
-  if (!(options.actuation_delay_s >= 0) || !(options.actuation_delay_s < design.ts_s)) {
+  if (!(options.actuation_delay_s >= 0) || !(options.actuation_delay_s < 1)) {
     throw Error("actuation delay = " + std::to_string(options.actuation_delay_s) +
-                " s must be in [0, Ts)");
+                " s must be in [0, 1) s");
+  }
+  if (!(std::abs(options.slope_rad) < 0.5)) {
+    throw Error("slope = " + std::to_string(options.slope_rad) + " rad must be within +-0.5 rad");
   }
 }
 
@@ -97,7 +100,8 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
                      const Scenario& s, const ClosedLoopOptions& o, bool keep_trace) {
   Apparatus apparatus;
   apparatus.kind = ApparatusKind::kBalance;
-  Plant plant(p, sim, apparatus);
+  Plant plant(p, sim, apparatus, o.noise_seed);
+  plant.set_slope(o.slope_rad);
   PlantState init;
   init.theta_rad = s.initial_theta_rad;
   plant.set_state(init);
@@ -114,45 +118,76 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
   const auto n_samples = static_cast<long>(std::ceil(s.duration_s / ts - 1e-9));
   double x_prev = 0;
   double xi = 0, v_prev = 0;  // the integrator (m s) and the previous command
+  bb_controller firmware{};
+  if (o.firmware) bb_controller_init(&firmware, &o.firmware->gains);
   const double delay = o.actuation_delay_s;
-  DriveInput previous = DriveInput::duties(0, 0);
+  // The commands not yet in effect, each with the time it takes effect.
+  std::deque<std::pair<double, DriveInput>> pending;
+  DriveInput active = DriveInput::duties(0, 0);
   long saturated = 0;
   bool tilted = false;
   for (long k = 0; k < n_samples && !plant.fallen(); ++k) {
     const double t = static_cast<double>(k) * ts;
-    // Sample: encoder counts (quantised), theta and theta_dot (exact).
     SensorReading sensed = plant.sense();
-    const PlantState& st = plant.state();
-    const double theta_rate = st.theta_dot_rad_s + scenario_disturbance(s, t).body_rate_rad_s;
-    // Eq. 22: the wheel's inertial angle is the encoder's plus the body's.
-    const double x_est = r * (2 * kPi * static_cast<double>(sensed.encoder_counts[0]) / cpr +
-                              st.theta_rad - s.initial_theta_rad);
-    const double x_dot_est = k == 0 ? 0 : (x_est - x_prev) / ts;
-    x_prev = x_est;
     const double x_ref = t >= s.x_step_time_s ? s.x_step_m : 0;
-    const Eigen::Vector4d xhat(x_est, st.theta_rad, x_dot_est, theta_rate);
-    const double v_cmd = o.gain_scale * (-(design.K * xhat)(0) + design.Nbar * x_ref -
-                                         design.K_integral * xi - design.K_u * v_prev);
-    out.max_abs_voltage_V = std::max(out.max_abs_voltage_V, std::abs(v_cmd));
-    const double v = std::clamp(v_cmd, -out.voltage_limit_V, out.voltage_limit_V);
-    const bool clipped = std::abs(v_cmd) > out.voltage_limit_V;
-    if (clipped) ++saturated;
-    if (design.integral && !clipped) xi += ts * (x_est - x_ref);
-    v_prev = v;
-    const DriveInput input = o.drive_inverse
-                                 ? DriveInput::duties(drive_inverse_duty((*o.drive_inverse)[0], v),
-                                                      drive_inverse_duty((*o.drive_inverse)[1], v))
-                                 : DriveInput::duties(v / p.supply_V, v / p.supply_V);
-    // Hold v for one period, in chunks cut at the disturbances' edges.
+    double v = 0, x_est = 0;
+    DriveInput input;
+    if (o.firmware) {
+      // The firmware's step on what its ADC and counters read.
+      const std::uint16_t adc[4] = {
+          static_cast<std::uint16_t>(sensed.reference), static_cast<std::uint16_t>(sensed.accel_x),
+          static_cast<std::uint16_t>(sensed.accel_y), static_cast<std::uint16_t>(sensed.gyro)};
+      v = bb_controller_step(&firmware, &o.firmware->gains, &o.firmware->config, adc,
+                             static_cast<std::int32_t>(sensed.encoder_counts[0]),
+                             static_cast<std::int32_t>(sensed.encoder_counts[1]),
+                             static_cast<float>(x_ref));
+      x_est = firmware.state[0];
+      out.max_abs_voltage_V = std::max(out.max_abs_voltage_V, std::abs(v));
+      if (std::abs(v) >= o.firmware->config.supply_V) ++saturated;
+      if (firmware.mode == BB_MODE_BALANCING) {
+        input = DriveInput::duties(
+            bb_drive_duty(&o.firmware->drive[0], static_cast<float>(v), 255) / 255.0,
+            bb_drive_duty(&o.firmware->drive[1], static_cast<float>(v), 255) / 255.0);
+      } else {
+        input = DriveInput::coasting();
+      }
+    } else {
+      // Encoder counts (quantised), theta and theta_dot (exact).
+      const PlantState& st = plant.state();
+      const double theta_rate = st.theta_dot_rad_s + scenario_disturbance(s, t).body_rate_rad_s;
+      // Eq. 22: the wheel's inertial angle is the encoder's plus the body's.
+      x_est = r * (2 * kPi * static_cast<double>(sensed.encoder_counts[0]) / cpr + st.theta_rad -
+                   s.initial_theta_rad);
+      const double x_dot_est = k == 0 ? 0 : (x_est - x_prev) / ts;
+      x_prev = x_est;
+      const Eigen::Vector4d xhat(x_est, st.theta_rad, x_dot_est, theta_rate);
+      const double v_cmd = o.gain_scale * (-(design.K * xhat)(0) + design.Nbar * x_ref -
+                                           design.K_integral * xi - design.K_u * v_prev);
+      out.max_abs_voltage_V = std::max(out.max_abs_voltage_V, std::abs(v_cmd));
+      v = std::clamp(v_cmd, -out.voltage_limit_V, out.voltage_limit_V);
+      const bool clipped = std::abs(v_cmd) > out.voltage_limit_V;
+      if (clipped) ++saturated;
+      if (design.integral && !clipped) xi += ts * (x_est - x_ref);
+      v_prev = v;
+      input = o.drive_inverse ? DriveInput::duties(drive_inverse_duty((*o.drive_inverse)[0], v),
+                                                   drive_inverse_duty((*o.drive_inverse)[1], v))
+                              : DriveInput::duties(v / p.supply_V, v / p.supply_V);
+    }
+    pending.emplace_back(t + delay, input);
+    // Hold each command from when it takes effect, in chunks cut at the
+    // disturbances' edges and at the commands' effect times.
     for (int c = 0; c < chunks; ++c) {
       const double t0 = t + ts * c / chunks, t1 = t + ts * (c + 1) / chunks;
       double now = t0;
       while (now < t1 - 1e-12) {
+        while (!pending.empty() && pending.front().first <= now + 1e-12) {
+          active = pending.front().second;
+          pending.pop_front();
+        }
         double until = t1;
         auto next = std::upper_bound(events.begin(), events.end(), now + 1e-12);
         if (next != events.end() && *next < until) until = *next;
-        const bool held = now < t + delay - 1e-12;  // the previous command still drives
-        if (held) until = std::min(until, t + delay);
+        if (!pending.empty()) until = std::min(until, pending.front().first);
         const ScenarioDisturbance d = scenario_disturbance(s, now + 1e-12);
         plant.set_body_rate_disturbance(d.body_rate_rad_s);
         plant.set_cg_offset(d.cg_offset_rad);
@@ -162,7 +197,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
           plant.set_state(knocked);
           tilted = true;
         }
-        plant.step(until - now, held ? previous : input);
+        plant.step(until - now, active);
         now = until;
       }
       const PlantState& ps = plant.state();
@@ -177,7 +212,6 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
       }
       if (plant.fallen()) break;
     }
-    previous = input;
   }
   out.saturation_fraction =
       n_samples > 0 ? static_cast<double>(saturated) / static_cast<double>(n_samples) : 0;
@@ -192,7 +226,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
 ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotParams& plant_params,
                                       const SimulationParams& sim, const Scenario& scenario,
                                       const ClosedLoopOptions& options) {
-  check_inputs(design, scenario, options);
+  check_inputs(scenario, options);
   ClosedLoopResult result = run(design, plant_params, sim, scenario, options, true);
   // Settling time of the step alone: the same loop without disturbances.
   Scenario clean = scenario;
@@ -217,7 +251,7 @@ ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotPa
 ClosedLoopResult closed_loop_outcome(const BalanceDesign& design, const RobotParams& plant_params,
                                      const SimulationParams& sim, const Scenario& scenario,
                                      const ClosedLoopOptions& options) {
-  check_inputs(design, scenario, options);
+  check_inputs(scenario, options);
   return run(design, plant_params, sim, scenario, options, false);
 }
 

@@ -4,13 +4,17 @@
 // through the BoRam paper's section 10 scenario or another.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <limits>
 #include <optional>
 #include <vector>
 
 #include "core/balance_model.hpp"
 #include "core/drive_inverse.hpp"
+#include "core/firmware_gains.hpp"
 #include "core/plant.hpp"
+#include "onboard/boram_balance.h"
 
 namespace boram {
 
@@ -85,9 +89,26 @@ struct ClosedLoopOptions {
   // paper's v / supply_V.
   std::optional<std::array<DriveInverse, 2>> drive_inverse;
   // The plant gets each new command this long after its sample (the
-  // firmware's computation), the previous one until then; 0: at the sample.
-  // In [0, Ts).
+  // firmware's computation, and any latency beyond it), the earlier ones
+  // until then; 0: at the sample. In [0, 1) s: longer than Ts, the commands
+  // queue.
   double actuation_delay_s = 0;
+  // The floor rises by this ahead (+x): the robot stands on a slope.
+  double slope_rad = 0;
+  // Software in the loop: the firmware's own control step
+  // (bb_controller_step: the paper's Kalman filter on the plant's IMU read
+  // through the 10-bit ADC, with the sensor model's noise and bias, eq. 22 on
+  // the encoders, the gains in float, the anti-windup), its voltage mapped by
+  // each wheel's law in the firmware's floats to 8-bit duty counts
+  // (bb_drive_duty). Without it the controller measures theta and theta_dot
+  // exactly (below).
+  struct Firmware {
+    bb_gains gains{};
+    bb_config config{};
+    std::array<bb_drive_inverse, 2> drive{};
+  };
+  std::optional<Firmware> firmware;
+  std::uint64_t noise_seed = 1;  // the plant's sensor noise (with `firmware`)
 };
 
 // What a trace says of its run (the compiled firmware's in simavr, read back
@@ -104,14 +125,14 @@ struct TraceSummary {
 TraceSummary summarise_trace(const std::vector<TraceRow>& rows);
 
 // Runs the scenario on a plant with `plant_params` under the controller of
-// `design` (designed for possibly different parameters). The controller
-// measures theta and theta_dot exactly (the IMU and its Kalman filter are the
-// firmware's), x from the left encoder's counts with eq. 22, and x_dot by the
-// difference of successive x estimates. With the design's integrator, as the
-// firmware (bb_controller_step): v = -K x + Nbar x_ref - K_integral xi -
-// K_u u[k-1], saturated; xi += Ts (x - x_ref) after each sample whose command
-// was not saturated (the anti-windup: no integration while saturated).
-// Throws boram::Error for an unusable scenario.
+// `design` (designed for possibly different parameters). Without
+// options.firmware the controller measures theta and theta_dot exactly (the
+// IMU and its Kalman filter are the firmware's), x from the left encoder's
+// counts with eq. 22, and x_dot by the difference of successive x estimates;
+// with it, the firmware's step does all of that from the sensors. With the design's integrator, as
+// the firmware (bb_controller_step): v = -K x + Nbar x_ref - K_integral xi - K_u u[k-1], saturated;
+// xi += Ts (x - x_ref) after each sample whose command was not saturated (the anti-windup: no
+// integration while saturated). Throws boram::Error for an unusable scenario.
 ClosedLoopResult simulate_closed_loop(const BalanceDesign& design, const RobotParams& plant_params,
                                       const SimulationParams& sim, const Scenario& scenario,
                                       const ClosedLoopOptions& options = {});

@@ -70,27 +70,6 @@ class FrameReader {
 
 }  // namespace
 
-bb_gains firmware_gains(const BalanceDesign& d, const KalmanTuning& kalman,
-                        const std::string& input_hash) {
-  bb_gains g{};
-  g.ts_us = static_cast<std::uint32_t>(std::lround(d.ts_s * 1e6));
-  g.hash32 = 0;
-  for (std::size_t i = 0; i < 8 && i < input_hash.size(); ++i) {
-    const char c = input_hash[i];
-    const unsigned digit = c >= 'a' ? static_cast<unsigned>(c - 'a' + 10)
-                                    : static_cast<unsigned>(c >= '0' && c <= '9' ? c - '0' : 0);
-    g.hash32 = (g.hash32 << 4) | digit;
-  }
-  for (int i = 0; i < 4; ++i) g.k[i] = static_cast<float>(d.K(i));
-  g.nbar = static_cast<float>(d.Nbar);
-  g.k_integral = static_cast<float>(d.K_integral);
-  g.k_u = static_cast<float>(d.K_u);
-  g.q_angle = static_cast<float>(kalman.q_angle_rad2_per_s);
-  g.q_gyro = static_cast<float>(kalman.q_gyro_rad2_per_s3);
-  g.r_angle = static_cast<float>(kalman.r_angle_rad2);
-  return g;
-}
-
 GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double timeout_s) {
   if (bb_gains_valid(&gains) == 0) {
     throw Error(

@@ -7,17 +7,11 @@
 
 #include <string>
 
-#include "core/balance_model.hpp"
-#include "core/imu_kalman.hpp"
+#include "core/firmware_gains.hpp"
 #include "link/serial_port.hpp"
 #include "onboard/boram_balance.h"
 
 namespace boram {
-
-// The record the firmware stores: the same numbers as the gains header
-// (formats/gains_header.hpp), whose input hash's first 8 hex digits it carries.
-bb_gains firmware_gains(const BalanceDesign& design, const KalmanTuning& kalman,
-                        const std::string& input_hash);
 
 struct GainsUploadResult {
   std::string firmware;  // the firmware's hello: "boram-balance 1 (atmega168, 16000000 Hz)"
