@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <vector>
 
 #include "core/balance_model.hpp"
@@ -618,6 +620,243 @@ TEST(Plant, CoastingMotorBrakesOnlyAboveTheSupply) {
       EXPECT_EQ(off.state().wheel_rate_rad_s[0], w);
     }
   }
+}
+
+}  // namespace plant_test
+}  // namespace boram
+
+namespace boram {
+namespace plant_test {
+
+// Backlash (SimulationParams::backlash_rad, docs/simulation.md "Backlash"):
+// the drives free within the gap, a stiff contact beyond it.
+SimulationParams with_backlash(double gap_rad, double damping_ratio = 0.3) {
+  SimulationParams sim;
+  sim.backlash_rad = gap_rad;
+  sim.backlash_damping_ratio = damping_ratio;
+  return sim;
+}
+
+// The wheel relative to its drive, minus or plus half the gap where the
+// teeth touch.
+double gap_coordinate(const Plant& plant) {
+  return plant.state().wheel_rad[0] - plant.state().drive_rad[0];
+}
+
+// Tipping from a small tilt with the motors open (coasting: their back-emf
+// far below the clamp; or unplugged) and no friction: the body, the wheels,
+// the free drives and the contact's springs exchange energy and conserve it
+// through the teeth's impacts. With the contact's damping the energy falls by
+// the ledger's friction work (the damper's), and by nothing else.
+TEST(PlantBacklash, ConservesEnergyThroughTheGap) {
+  RobotParams p = paper();
+  p.friction_torque_Nm = 0;
+  const double gap = kPi / 180;
+  for (const DriveInput& in : {DriveInput::coasting(), DriveInput::disconnected()}) {
+    Plant plant(p, with_backlash(gap, 0), balance());
+    PlantState s;
+    s.theta_rad = 0.05;
+    plant.set_state(s);
+    EXPECT_EQ(plant.state().drive_rad[0], plant.state().wheel_rad[0]);  // the gap's centre
+    const double e0 = plant.mechanical_energy_J();
+    double widest = 0, worst = 0;
+    for (int k = 0; k < 60; ++k) {
+      plant.step(0.01, in);
+      worst = std::max(worst, std::abs(plant.mechanical_energy_J() - e0));
+      widest = std::max(widest, std::abs(gap_coordinate(plant)));
+    }
+    EXPECT_LT(worst, 3e-8 * std::abs(e0));
+    EXPECT_EQ(plant.state().motor_work_J, 0);
+    EXPECT_EQ(plant.state().friction_work_J, 0);
+    EXPECT_GT(std::abs(plant.state().theta_rad), 0.5);  // it really fell
+    EXPECT_GT(widest, gap / 2);                         // and the teeth met
+    EXPECT_NE(plant.state().drive_rate_rad_s[0], plant.state().wheel_rate_rad_s[0]);
+  }
+  Plant damped(p, with_backlash(gap, 0.3), balance());
+  PlantState s;
+  s.theta_rad = 0.05;
+  damped.set_state(s);
+  const double e0 = damped.mechanical_energy_J();
+  for (int k = 0; k < 60; ++k) {
+    damped.step(0.01, DriveInput::coasting());
+    EXPECT_NEAR(damped.mechanical_energy_J() - e0, damped.state().friction_work_J,
+                3e-8 * std::abs(e0))
+        << k;
+  }
+  EXPECT_LT(damped.state().friction_work_J, -1e-6);  // the damper did take some
+}
+
+// A balancing-like run (a proportional-derivative law on the tilt, 1 kHz) with
+// a gap of 1e-6 rad follows the robot without backlash (the drives rigid on
+// the wheels, J_d in the mass matrix): the contact's compliance is all that
+// differs. A gap of one degree does not.
+TEST(PlantBacklash, TinyGapIsTheRigidDrive) {
+  const RobotParams p = paper();
+  auto run = [&p](const SimulationParams& sim) {
+    Plant plant(p, sim, balance());
+    PlantState s;
+    s.theta_rad = 0.05;
+    plant.set_state(s);
+    std::vector<PlantState> out;
+    for (int k = 0; k < 1000; ++k) {
+      const PlantState& now = plant.state();
+      const double duty = std::clamp(12.0 * now.theta_rad + 0.6 * now.theta_dot_rad_s, -1.0, 1.0);
+      plant.step(1e-3, DriveInput::duties(duty, duty));
+      out.push_back(plant.state());
+    }
+    return out;
+  };
+  const std::vector<PlantState> rigid = run(SimulationParams{});
+  const std::vector<PlantState> tiny = run(with_backlash(1e-6));
+  const std::vector<PlantState> degree = run(with_backlash(kPi / 180));
+  double tilt = 0, travel = 0, tilt_degree = 0, moved = 0;
+  for (std::size_t k = 0; k < rigid.size(); ++k) {
+    tilt = std::max(tilt, std::abs(tiny[k].theta_rad - rigid[k].theta_rad));
+    travel = std::max(travel, std::abs(tiny[k].x_m - rigid[k].x_m));
+    tilt_degree = std::max(tilt_degree, std::abs(degree[k].theta_rad - rigid[k].theta_rad));
+    moved = std::max(moved, std::abs(rigid[k].theta_rad - rigid[0].theta_rad));
+    EXPECT_LT(std::abs(rigid[k].theta_rad), 0.3) << k;  // it does balance
+  }
+  std::printf("rigid vs 1e-6 rad gap: max |d theta| %.3g rad, max |d x| %.3g m; 1 deg: %.3g rad\n",
+              tilt, travel, tilt_degree);
+  EXPECT_GT(moved, 0.02);
+  EXPECT_LT(tilt, 1e-5);    // 1.8e-6 rad measured
+  EXPECT_LT(travel, 1e-5);  // 7.7e-7 m
+  EXPECT_GT(tilt_degree, 10 * tilt);
+}
+
+// One degree of play and a torque reversal: the drive answers at once, the
+// wheel coasts on until the drive has crossed the gap and meets the other
+// flank. The crossing time from the open-gap equations, the drive's
+// 2 J_d phi_dd = 2 T_m (eq. 26 at its own rate) and the wheels' and body's
+// free motion (their mechanics without J_d, no torque), matches the plant's.
+TEST(PlantBacklash, TorqueReversalCrossesTheGap) {
+  RobotParams p = paper();
+  p.friction_torque_Nm = 0;
+  const double gap = kPi / 180, h = gap / 2;
+  const SimulationParams sim = with_backlash(gap);
+  Plant plant(p, sim, balance());
+  plant.set_state(PlantState{});
+  plant.step(0.06, DriveInput::duties(0.5, 0.5));
+  ASSERT_LT(gap_coordinate(plant), -h);  // the drive pushes the wheel on
+  const double t_reverse = plant.state().t_s;
+  const double w_wheel_0 = plant.state().wheel_rate_rad_s[0];
+  const double w_drive_0 = plant.state().drive_rate_rad_s[0];
+  // Reversed: step by step until the teeth meet on the other flank.
+  const DriveInput back = DriveInput::duties(-0.5, -0.5);
+  PlantState opened, before_close, closed;
+  bool open = false;
+  for (int k = 0; k < 2000; ++k) {
+    const PlantState prev = plant.state();
+    plant.step(sim.step_s, back);
+    const double delta = gap_coordinate(plant);
+    if (!open && std::abs(delta) <= h) {
+      open = true;
+      opened = plant.state();
+    }
+    if (open && delta > h) {
+      before_close = prev;
+      closed = plant.state();
+      break;
+    }
+  }
+  ASSERT_TRUE(open);
+  ASSERT_GT(closed.t_s, 0);
+  // The compressed teeth let go at once (within a millisecond)...
+  EXPECT_LT(opened.t_s - t_reverse, 1e-3);
+  // ...and while the gap is open the wheel barely changes speed, the drive does.
+  EXPECT_LT(std::abs(before_close.wheel_rate_rad_s[0] - w_wheel_0),
+            0.2 * std::abs(before_close.drive_rate_rad_s[0] - w_drive_0));
+  // The crossing at t_c interpolated between the two steps around it.
+  auto crossing = [h](double t0, double d0, double t1, double d1) {
+    return t0 + (h - d0) / (d1 - d0) * (t1 - t0);
+  };
+  const double t_closed =
+      crossing(before_close.t_s, before_close.wheel_rad[0] - before_close.drive_rad[0], closed.t_s,
+               closed.wheel_rad[0] - closed.drive_rad[0]);
+  // The prediction, from the state when the gap opened.
+  const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm, v = -0.5 * p.supply_V;
+  const double J_d = p.motor_inertia_kgm2 - 0.5 * p.wheel_mass_kg * std::pow(p.wheel_radius_m, 2);
+  const double tau = J_d * R / (K * K), w_inf = v / K;
+  const double w0 = opened.drive_rate_rad_s[0];
+  auto drive_angle = [&](double t) {
+    return opened.drive_rad[0] + w_inf * t + (w0 - w_inf) * tau * (1 - std::exp(-t / tau));
+  };
+  RobotParams wheels_only = p;
+  wheels_only.motor_inertia_kgm2 = wheels_only.wheel_inertia_kgm2 =
+      0.5 * p.wheel_mass_kg * std::pow(p.wheel_radius_m, 2);
+  std::array<double, 4> y = {opened.x_m, opened.theta_rad, opened.x_dot_m_s,
+                             opened.theta_dot_rad_s};
+  auto f = [&wheels_only](const std::array<double, 4>& q) {
+    const BalanceAccel a = balance_accelerations(wheels_only, q[1], q[3], 0);
+    return std::array<double, 4>{q[2], q[3], a.x_ddot_m_s2, a.theta_ddot_rad_s2};
+  };
+  const double dt = 1e-6, r = p.wheel_radius_m;
+  const double phi_offset = opened.wheel_rad[0] - (opened.x_m / r - opened.theta_rad);
+  double t = 0, prev_delta = opened.wheel_rad[0] - opened.drive_rad[0], t_predicted = -1;
+  while (t < 0.2) {
+    auto add = [](const std::array<double, 4>& a, double k, const std::array<double, 4>& b) {
+      std::array<double, 4> out{};
+      for (std::size_t i = 0; i < 4; ++i) out[i] = a[i] + k * b[i];
+      return out;
+    };
+    const auto k1 = f(y), k2 = f(add(y, dt / 2, k1)), k3 = f(add(y, dt / 2, k2)),
+               k4 = f(add(y, dt, k3));
+    for (std::size_t i = 0; i < 4; ++i) y[i] += dt / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    t += dt;
+    const double delta = y[0] / r - y[1] + phi_offset - drive_angle(t);
+    if (delta > h) {
+      t_predicted = opened.t_s + crossing(t - dt, prev_delta, t, delta);
+      break;
+    }
+    prev_delta = delta;
+  }
+  ASSERT_GT(t_predicted, 0);
+  std::printf("dead time %.4f s (opened after %.2g s); predicted close %.6f s, plant %.6f s\n",
+              t_closed - t_reverse, opened.t_s - t_reverse, t_predicted, t_closed);
+  EXPECT_GT(t_closed - t_reverse, 0.005);  // a real dead time: many steps
+  EXPECT_NEAR(t_closed, t_predicted, 2 * sim.step_s);
+  // Once the teeth meet, the reversed torque reaches the wheel.
+  plant.step(0.005, back);
+  EXPECT_LT(plant.state().wheel_rate_rad_s[0], closed.wheel_rate_rad_s[0] - 0.05);
+}
+
+// Values the plant cannot use are refused, naming the key.
+TEST(PlantBacklash, RefusesBadValues) {
+  auto message = [](const RobotParams& p, const SimulationParams& sim, const Apparatus& a) {
+    try {
+      Plant plant(p, sim, a);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  for (double bad : {-1e-3, 0.2, 0.5, std::nan(""), HUGE_VAL}) {
+    const std::string why = message(paper(), with_backlash(bad), balance());
+    EXPECT_NE(why.find("simulation.backlash_rad"), std::string::npos) << bad << ": " << why;
+  }
+  for (double bad : {-0.1, std::nan(""), HUGE_VAL}) {
+    const std::string why = message(paper(), with_backlash(0.01, bad), balance());
+    EXPECT_NE(why.find("simulation.backlash_damping_ratio"), std::string::npos) << bad;
+  }
+  // No drive to be free: the paper's mechanics, or the wheel holding all of J.
+  RobotParams paper_model = paper();
+  paper_model.mechanics = BalanceMechanics::kPaper;
+  EXPECT_NE(message(paper_model, with_backlash(0.01), balance()).find("simulation.backlash_rad"),
+            std::string::npos);
+  RobotParams all_wheel = paper();
+  all_wheel.wheel_inertia_kgm2 = all_wheel.motor_inertia_kgm2;
+  EXPECT_NE(message(all_wheel, with_backlash(0.01), balance()).find("simulation.backlash_rad"),
+            std::string::npos);
+  EXPECT_EQ(message(paper_model, with_backlash(0), balance()), "");
+  EXPECT_EQ(message(paper(), with_backlash(0.19), balance()), "");
+  // The bench's apparatus ignore the play: the same motor step response.
+  Plant plain(paper(), SimulationParams{}, clamped()),
+      played(paper(), with_backlash(0.02), clamped());
+  plain.step(0.3, DriveInput::duties(0.5, -0.3));
+  played.step(0.3, DriveInput::duties(0.5, -0.3));
+  EXPECT_EQ(played.state().wheel_rad, plain.state().wheel_rad);
+  EXPECT_EQ(played.state().drive_rad, plain.state().wheel_rad);
 }
 
 }  // namespace plant_test

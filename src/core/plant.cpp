@@ -13,8 +13,20 @@ namespace boram {
 namespace {
 
 // State packing: [x, theta, x_dot, theta_dot, phi_l, phi_r, phi_dot_l,
-// phi_dot_r, motor work, friction work].
-enum : std::size_t { kX, kTh, kXd, kThd, kPhi0, kPhi1, kPhid0, kPhid1, kWm, kWf };
+// phi_dot_r, motor work, friction work, drive angle, drive rate] (the drive's
+// only with backlash: both sides' drives turn alike).
+enum : std::size_t { kX, kTh, kXd, kThd, kPhi0, kPhi1, kPhid0, kPhid1, kWm, kWf, kDrv, kDrvd };
+
+// The gear contact's stiffness per side, k = J_d (2 pi f)^2: the drive alone
+// on a rigid wheel would ring at f = 200 Hz (a stiff Lego gear mesh).
+constexpr double kContactHz = 200;
+// The longest RK4 step against the contact's fastest mode, |lambda| h. That
+// mode, the drives against the wheels and the body, is faster than the drive
+// alone (415 Hz for the paper's robot upright, |lambda| h = 0.26 at the
+// default 1e-4 s): with backlash the steps are cut to 0.15 (5.8e-5 s there),
+// where RK4's own damping of the contact's ringing, (|lambda| h)^6 / 72 of
+// its energy per step, is 1.6e-7.
+constexpr double kContactStepRadians = 0.15;
 
 void require(bool ok, const std::string& what, double value) {
   if (!ok) {
@@ -274,6 +286,45 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
                         name),
             dm.driver_drop_V - std::abs(dm.drop_asymmetry_V) / 2);
   }
+  require(std::isfinite(sim.backlash_rad) && sim.backlash_rad >= 0 && sim.backlash_rad < 0.2,
+          "simulation.backlash_rad [rad] must be in [0, 0.2)", sim.backlash_rad);
+  require(std::isfinite(sim.backlash_damping_ratio) && sim.backlash_damping_ratio >= 0,
+          "simulation.backlash_damping_ratio must be finite and >= 0", sim.backlash_damping_ratio);
+  max_step_s_ = sim.step_s;
+  backlash_ = apparatus.kind == ApparatusKind::kBalance && sim.backlash_rad > 0;
+  if (backlash_) {
+    // The drive J_d = J - J_w becomes its own body; the wheels and the body
+    // keep the mechanics without it (J_w alone turning with the wheel).
+    const double J_d = inertia_split(robot).drive_kgm2;
+    require(J_d > 0,
+            "simulation.backlash_rad needs a drive with inertia, J - J_w > 0 (the paper's "
+            "mechanics, or wheel.inertia_kgm2 = J, has none) [kg m^2]",
+            J_d);
+    RobotParams wheels_only = robot;
+    wheels_only.mechanics = BalanceMechanics::kDriveOnBody;
+    wheels_only.motor_inertia_kgm2 = wheels_only.wheel_inertia_kgm2 =
+        inertia_split(robot).wheel_kgm2;
+    wheel_terms_ = balance_mass_terms(wheels_only);
+    drive_inertia_kgm2_ = J_d;
+    const double omega_d = 2 * kPi * kContactHz;
+    contact_stiffness_Nm_per_rad_ = J_d * omega_d * omega_d;
+    contact_damping_Nm_s_per_rad_ =
+        2 * sim.backlash_damping_ratio * std::sqrt(contact_stiffness_Nm_per_rad_ * J_d);
+    half_gap_rad_ = sim.backlash_rad / 2;
+    // The contact's mode: the gap's coordinate delta = phi_w - phi_d has the
+    // inverse inertia mu = 1 / (2 J_d) + g' M^-1 g (M the wheels' and body's
+    // mass matrix, g = (1/r, -1): phi_w = x/r - theta), largest upright
+    // (cos = 1), against the stiffness 2k and damping 2c of both sides.
+    const BalanceMassTerms& w = wheel_terms_;
+    const double r = w.wheel_radius_m, a12 = w.body_moment_kg_m;
+    const double det = w.mass_x_kg * w.tilt_inertia_kgm2 - a12 * a12;
+    const double mu =
+        1 / (2 * J_d) + (w.tilt_inertia_kgm2 / (r * r) + 2 * a12 / r + w.mass_x_kg) / det;
+    const double omega = std::sqrt(2 * contact_stiffness_Nm_per_rad_ * mu);
+    const double zeta = contact_damping_Nm_s_per_rad_ * mu / omega;
+    const double fastest = omega * std::max(1.0, zeta + std::sqrt(std::max(zeta * zeta - 1, 0.0)));
+    max_step_s_ = std::min(sim.step_s, kContactStepRadians / fastest);
+  }
   gyro_bias_ = sim.sensors.gyro_bias_rad_s;
   input_ = DriveInput::coasting();
   update_derived();
@@ -287,15 +338,15 @@ double Plant::emf_divider_V() const {
   //   V = V_bias R1/(R1+R2) + e R2/(R1+R2) = V_bias (1 - g) + g e.
   const SensorModel& sm = sim_.sensors;
   const std::size_t w = static_cast<std::size_t>(sm.emf_wheel);
-  const double e = wheel_robot_[w].torque_constant_Nm_per_A * state_.wheel_rate_rad_s[w];
+  const double e = wheel_robot_[w].torque_constant_Nm_per_A * motor_rate(w);
   return sm.emf_bias_V * (1 - sm.emf_divider_gain) + sm.emf_divider_gain * e;
 }
 
 Plant::Vec Plant::pack() const {
   const PlantState& s = state_;
-  return {s.x_m,          s.theta_rad,      s.x_dot_m_s,           s.theta_dot_rad_s,
-          s.wheel_rad[0], s.wheel_rad[1],   s.wheel_rate_rad_s[0], s.wheel_rate_rad_s[1],
-          s.motor_work_J, s.friction_work_J};
+  return {s.x_m,          s.theta_rad,       s.x_dot_m_s,           s.theta_dot_rad_s,
+          s.wheel_rad[0], s.wheel_rad[1],    s.wheel_rate_rad_s[0], s.wheel_rate_rad_s[1],
+          s.motor_work_J, s.friction_work_J, s.drive_rad[0],        s.drive_rate_rad_s[0]};
 }
 
 void Plant::unpack(const Vec& v) {
@@ -308,6 +359,100 @@ void Plant::unpack(const Vec& v) {
   s.wheel_rate_rad_s = {v[kPhid0], v[kPhid1]};
   s.motor_work_J = v[kWm];
   s.friction_work_J = v[kWf];
+  if (backlash_) {
+    s.drive_rad = {v[kDrv], v[kDrv]};
+    s.drive_rate_rad_s = {v[kDrvd], v[kDrvd]};
+  } else {
+    sync_drive();
+  }
+}
+
+void Plant::sync_drive() {
+  if (backlash_) return;
+  state_.drive_rad = state_.wheel_rad;
+  state_.drive_rate_rad_s = state_.wheel_rate_rad_s;
+}
+
+double Plant::contact_margin(const Vec& s, int side) const {
+  // The teeth meet once the wheel is half the gap h from the drive either
+  // way: per side, a spring k on the penetration dz = delta - h side and a
+  // damper c push the wheel back towards the drive (and the drive on). They
+  // can only push (the damper never holds the teeth together): in contact
+  // while both side dz and side (k dz + c delta_rate) are positive.
+  const double w_wheel = s[kXd] / robot_.wheel_radius_m - (s[kThd] + body_rate_disturbance_);
+  const double delta = s[kPhi0] - s[kDrv], delta_rate = w_wheel - s[kDrvd];
+  const double dz = side * delta - half_gap_rad_;
+  const double push =
+      dz + side * contact_damping_Nm_s_per_rad_ / contact_stiffness_Nm_per_rad_ * delta_rate;
+  return std::min(dz, push);
+}
+
+int Plant::contact_mode(const Vec& s) const {
+  if (contact_margin(s, 1) > 0) return 1;
+  if (contact_margin(s, -1) > 0) return -1;
+  return 0;
+}
+
+double Plant::contact_torque(int contact, double delta, double delta_rate) const {
+  if (contact == 0) return 0;
+  const double dz = delta - half_gap_rad_ * contact;
+  return -2 * (contact_stiffness_Nm_per_rad_ * dz + contact_damping_Nm_s_per_rad_ * delta_rate);
+}
+
+Plant::Vec Plant::rk4_state(const Vec& s0, double h, const std::array<double, 2>* fixed,
+                            int contact) const {
+  auto axpy = [](const Vec& a, double k, const Vec& b) {
+    Vec out;
+    for (std::size_t i = 0; i < a.size(); ++i) out[i] = a[i] + k * b[i];
+    return out;
+  };
+  const Vec k1 = derivative(s0, fixed, contact);
+  const Vec k2 = derivative(axpy(s0, h / 2, k1), fixed, contact);
+  const Vec k3 = derivative(axpy(s0, h / 2, k2), fixed, contact);
+  const Vec k4 = derivative(axpy(s0, h, k3), fixed, contact);
+  Vec s1;
+  for (std::size_t i = 0; i < s0.size(); ++i) {
+    s1[i] = s0[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+  }
+  return s1;
+}
+
+Plant::Vec Plant::rk4_contacts(const Vec& s0, double h, const std::array<double, 2>* fixed,
+                               int depth) const {
+  // The contact's mode held over the step (its force smooth, extended past
+  // where the teeth meet or part), so that RK4 keeps its order.
+  const int before = contact_mode(s0);
+  const Vec s1 = rk4_state(s0, h, fixed, before);
+  if (contact_mode(s1) == before || depth >= 8) return s1;
+  // The teeth meet or part within the step (the force's kink, and with
+  // damping its jump where they meet). Find the instant (regula falsi,
+  // Illinois, on the margin that changes sign), step to just past it and go
+  // on from there in the new mode.
+  auto after = [&](const Vec& s) {  // >= 0 once the contact has changed
+    if (before != 0) return -contact_margin(s, before);
+    return std::max(contact_margin(s, 1), contact_margin(s, -1));
+  };
+  auto changed = [&](const Vec& s) { return contact_mode(s) != before; };
+  double lo = 0, hi = h, g_lo = after(s0), g_hi = after(s1);
+  Vec s_hi = s1;
+  int kept = 0;  // which end the last two trials kept (Illinois)
+  for (int it = 0; it < 100 && hi - lo > 1e-9 * h; ++it) {
+    double t = g_hi > g_lo ? lo + (hi - lo) * (-g_lo) / (g_hi - g_lo) : 0.5 * (lo + hi);
+    if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
+    const Vec s_t = rk4_state(s0, t, fixed, before);
+    const double g = after(s_t);
+    if (changed(s_t)) {
+      hi = t, g_hi = g, s_hi = s_t;
+      if (kept == 1) g_lo /= 2;
+      kept = 1;
+    } else {
+      lo = t, g_lo = g;
+      if (kept == -1) g_hi /= 2;
+      kept = -1;
+    }
+  }
+  if (h - hi <= 0) return s_hi;
+  return rk4_contacts(s_hi, h - hi, fixed, depth + 1);
 }
 
 double Plant::motor_torque_average(int wheel, double w_enc) const {
@@ -348,7 +493,7 @@ double Plant::weight_drop(const Vec& s) const {
          (s[kPhi0 + static_cast<std::size_t>(apparatus_.wheel)] - release_angle_rad_);
 }
 
-Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed) const {
+Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed, int contact) const {
   Vec d{};
   const double tau_f = robot_.friction_torque_Nm, b = sim_.drive.viscous_friction_Nm_s_per_rad;
   const double ws = sim_.drive.friction_smoothing_rad_s;
@@ -357,8 +502,10 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed) c
   const bool swing = apparatus_.kind == ApparatusKind::kSwing;
   const double theta_rate = s[kThd] + body_rate_disturbance_;
   for (std::size_t i = 0; i < 2; ++i) {
+    // The rate each motor (and its friction) turns at: the drive's.
     w_enc[i] =
         balance ? s[kXd] / robot_.wheel_radius_m - theta_rate : (swing ? -s[kThd] : s[kPhid0 + i]);
+    if (backlash_) w_enc[i] = s[kDrvd];
   }
   std::array<double, 2> tau_m{}, tau_fr{};
   for (std::size_t i = 0; i < 2; ++i) {
@@ -368,6 +515,33 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed) c
   }
   d[kWm] = tau_m[0] * w_enc[0] + tau_m[1] * w_enc[1];
   d[kWf] = tau_fr[0] * w_enc[0] + tau_fr[1] * w_enc[1];
+  if (balance && backlash_) {
+    // The drives between the body and the wheels: the motors (and their
+    // friction) turn them, they turn the wheels through the gear contact.
+    const double T_m = tau_m[0] + tau_m[1] + tau_fr[0] + tau_fr[1];
+    const double w_wheel = s[kXd] / robot_.wheel_radius_m - theta_rate;
+    const double delta = s[kPhi0] - s[kDrv], delta_rate = w_wheel - s[kDrvd];
+    const int mode = contact == kContactOfState ? contact_mode(s) : contact;
+    const double T_c = contact_torque(mode, delta, delta_rate);
+    d[kX] = s[kXd];
+    d[kTh] = theta_rate;
+    balance_accelerations(wheel_terms_, s[kTh] + cg_offset_rad_, s[kThd], T_c, slope_rad_, d[kXd],
+                          d[kThd]);
+    d[kPhi0] = d[kPhi1] = w_wheel;
+    d[kDrv] = s[kDrvd];
+    d[kDrvd] = (T_m - T_c) / (2 * drive_inertia_kgm2_);
+    // What the contact does beyond its springs' potential (k dz^2 for both
+    // sides, mechanical_energy_J) is lost, with the friction's work: the
+    // dampers' 2 c delta_rate^2 while the teeth push, and the potential of a
+    // penetration they have let go of (the damper would have pulled).
+    if (mode != 0) {
+      d[kWf] -= 2 * contact_damping_Nm_s_per_rad_ * delta_rate * delta_rate;
+    } else if (std::abs(delta) > half_gap_rad_ && contact_mode(s) == 0) {
+      const double dz = delta - half_gap_rad_ * sign(delta);
+      d[kWf] += 2 * contact_stiffness_Nm_per_rad_ * dz * delta_rate;
+    }
+    return d;
+  }
   if (balance) {
     const double T = tau_m[0] + tau_m[1] + tau_fr[0] + tau_fr[1];
     d[kX] = s[kXd];
@@ -407,6 +581,10 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed) c
 }
 
 void Plant::rk4(double h, const std::array<double, 2>* fixed, bool locate_detach) {
+  if (backlash_) {  // the balance apparatus: no weight to detach
+    unpack(rk4_contacts(pack(), h, fixed, 0));
+    return;
+  }
   auto axpy = [](const Vec& a, double k, const Vec& b) {
     Vec out;
     for (std::size_t i = 0; i < a.size(); ++i) out[i] = a[i] + k * b[i];
@@ -464,6 +642,7 @@ void Plant::update_derived() {
   } else {
     x_ddot_ = theta_ddot_ = 0;
   }
+  sync_drive();
 }
 
 void Plant::step(double dt_s, const DriveInput& input) {
@@ -477,7 +656,7 @@ void Plant::step(double dt_s, const DriveInput& input) {
   const double limit = duty_limit(robot_, dm);
   const double t_end = state_.t_s + dt_s;
   while (!fallen_ && state_.t_s < t_end - 1e-12) {
-    double h = std::min(sim_.step_s, t_end - state_.t_s);
+    double h = std::min(max_step_s_, t_end - state_.t_s);
     if (dm.switching) {
       pwm_phase_s_ = std::fmod(pwm_phase_s_, T);
       // On during [0, duty T) of each period; cut the step at the next edge.
@@ -501,7 +680,7 @@ void Plant::step(double dt_s, const DriveInput& input) {
         const DriveModel& wd = wheel_drive_[i];
         const double K = rp.torque_constant_Nm_per_A;
         Drive drv = drive_of(m, on, rp.supply_V, wd);
-        const double e = K * state_.wheel_rate_rad_s[i];
+        const double e = K * motor_rate(i);
         const double mean =
             advance_motor_current(state_.current_A[i], h, drv.connection, drv.v_source, e,
                                   path_ohm(drv.connection, rp.resistance_ohm, wd), wd.inductance_H,
@@ -526,6 +705,7 @@ void Plant::step(double dt_s, const DriveInput& input) {
       const double w = state_.x_dot_m_s / robot_.wheel_radius_m - state_.theta_dot_rad_s -
                        body_rate_disturbance_;
       state_.wheel_rate_rad_s = {w, w};
+      sync_drive();
       if (std::abs(state_.theta_rad) >= kPi / 2) fallen_ = true;
     }
     // Gyro bias random walk.
@@ -538,7 +718,7 @@ void Plant::step(double dt_s, const DriveInput& input) {
     if (fallen_) {
       state_.current_A[i] = 0;
     } else if (!dm.switching) {  // eq. 6 at the end of the step
-      state_.current_A[i] = motor_torque_average(static_cast<int>(i), state_.wheel_rate_rad_s[i]) /
+      state_.current_A[i] = motor_torque_average(static_cast<int>(i), motor_rate(i)) /
                             wheel_robot_[i].torque_constant_Nm_per_A;
     }  // with switching, current_A is the inductor's current (a state)
   }
@@ -551,6 +731,13 @@ void Plant::set_state(const PlantState& s) {
   if (apparatus_.kind == ApparatusKind::kBalance) {
     const double phi = s.x_m / robot_.wheel_radius_m - s.theta_rad;
     state_.wheel_rad = {phi, phi};
+    if (backlash_) {
+      // The drive starts at the gap's centre, turning with the wheel.
+      const double w =
+          s.x_dot_m_s / robot_.wheel_radius_m - s.theta_dot_rad_s - body_rate_disturbance_;
+      state_.drive_rad = {phi, phi};
+      state_.drive_rate_rad_s = {w, w};
+    }
   }
   if (apparatus_.kind == ApparatusKind::kSwing) state_.wheel_rad = {-s.theta_rad, -s.theta_rad};
   fallen_ = apparatus_.kind == ApparatusKind::kBalance && std::abs(s.theta_rad) >= kPi / 2;
@@ -562,7 +749,9 @@ void Plant::impose_motion(const PlantState& s, double x_ddot_m_s2, double theta_
   if (apparatus_.kind == ApparatusKind::kBalance) {
     const double w = s.x_dot_m_s / robot_.wheel_radius_m - s.theta_dot_rad_s;
     state_.wheel_rate_rad_s = {w, w};
+    if (backlash_) state_.drive_rate_rad_s = {w, w};
   }
+  sync_drive();
   x_ddot_ = x_ddot_m_s2;
   theta_ddot_ = theta_ddot_rad_s2;
 }
@@ -586,6 +775,15 @@ void Plant::release_weight() {
 double Plant::mechanical_energy_J() const {
   const RobotParams& p = robot_;
   const PlantState& s = state_;
+  if (backlash_) {
+    // The wheels and body, the drives (2 J_d / 2) and the contact's springs
+    // (2 k / 2) while the teeth touch.
+    const double w_d = s.drive_rate_rad_s[0], delta = s.wheel_rad[0] - s.drive_rad[0];
+    const double dz = std::abs(delta) > half_gap_rad_ ? delta - half_gap_rad_ * sign(delta) : 0.0;
+    return balance_energy_J(wheel_terms_, s.x_m, s.theta_rad + cg_offset_rad_, s.x_dot_m_s,
+                            s.theta_dot_rad_s, slope_rad_) +
+           drive_inertia_kgm2_ * w_d * w_d + contact_stiffness_Nm_per_rad_ * dz * dz;
+  }
   if (apparatus_.kind == ApparatusKind::kBalance) {
     return balance_energy_J(mass_terms_, s.x_m, s.theta_rad + cg_offset_rad_, s.x_dot_m_s,
                             s.theta_dot_rad_s, slope_rad_);

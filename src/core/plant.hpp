@@ -118,6 +118,17 @@ struct SimulationParams {
   // the way its encoder counts down). The plant itself is always as wired;
   // the board between the firmware and the plant applies it (boram-simrig).
   std::array<int, 2> motor_polarity{1, 1};
+  // simulation.backlash_rad: the gear train's total free play between each
+  // drive's output and its wheel, measured at the wheel, in [0, 0.2) rad (a
+  // Lego train has 1-2 degrees). 0: none, the drive rigid on the wheel (the
+  // plant exactly as without the key). Balance apparatus only (the bench's
+  // ignore it): the drive, J - J_w, becomes its own degree of freedom, meeting
+  // the wheel through a stiff, lightly damped gear contact once the gap is
+  // taken up (docs/simulation.md, "Backlash").
+  double backlash_rad = 0;
+  // simulation.backlash_damping_ratio: the contact's damping c = 2 zeta
+  // sqrt(k J_d), as a ratio zeta of the drive's own contact mode (>= 0).
+  double backlash_damping_ratio = 0.3;
 };
 
 enum class ApparatusKind {
@@ -181,6 +192,11 @@ struct PlantState {
   // Each wheel's angle relative to the body (what its encoder sees) and its
   // rate w_enc = w - theta_dot (eq. 22).
   std::array<double, 2> wheel_rad{}, wheel_rate_rad_s{};
+  // Each drive's output angle and rate relative to the body (measured at the
+  // wheel: the rotor's through the gear ratio), the rate its back-emf and
+  // friction see. The wheel's without backlash; with it (balance), the drive
+  // is free within the gap (both sides alike).
+  std::array<double, 2> drive_rad{}, drive_rate_rad_s{};
   std::array<double, 2>
       current_A{};  // motor currents (eq. 6; with switching the inductor's current)
   // Drop weight (and, weight_released, the swing test's body let go).
@@ -188,7 +204,8 @@ struct PlantState {
   double weight_drop_m = 0;
   double release_time_s = -1, detach_time_s = -1;
   // Energy ledger, integrated with the state: work done on the wheels (relative
-  // to the body) by the motors and by friction.
+  // to the body) by the motors and by friction. With backlash, on the drives
+  // (at their rate), and the friction's includes the gear contact's damping.
   double motor_work_J = 0, friction_work_J = 0;
 };
 
@@ -288,7 +305,8 @@ class Plant {
   void set_slope(double rad) { slope_rad_ = rad; }
   bool fallen() const { return fallen_; }
   // Kinetic plus potential energy of the moving parts (body, wheels and
-  // actuators, the weight while it hangs on the string).
+  // actuators, the weight while it hangs on the string; with backlash the
+  // drives' own and the gear contact's spring).
   double mechanical_energy_J() const;
   // Last accelerations, for the accelerometer.
   double x_ddot_m_s2() const { return x_ddot_; }
@@ -299,13 +317,36 @@ class Plant {
   const Apparatus& apparatus() const { return apparatus_; }
 
  private:
-  using Vec = std::array<double, 10>;
+  using Vec = std::array<double, 12>;
   Vec pack() const;
   void unpack(const Vec& s);
   // Derivative of the packed state; `motor_torque` per wheel is either fixed
-  // (switching) or computed from the state (average model).
-  Vec derivative(const Vec& s, const std::array<double, 2>* fixed_motor_torque) const;
+  // (switching) or computed from the state (average model). With backlash,
+  // `contact` is the gear contact's mode (contact_mode) to apply, or
+  // kContactOfState for the state's own.
+  static constexpr int kContactOfState = 2;
+  Vec derivative(const Vec& s, const std::array<double, 2>* fixed_motor_torque,
+                 int contact = kContactOfState) const;
   double motor_torque_average(int wheel, double w_enc) const;
+  // The rate each motor turns at relative to the body: its drive's with
+  // backlash, else its wheel's (the same number).
+  double motor_rate(std::size_t wheel) const {
+    return backlash_ ? state_.drive_rate_rad_s[wheel] : state_.wheel_rate_rad_s[wheel];
+  }
+  // Without backlash the drive is the wheel: copies the wheel's angle and rate.
+  void sync_drive();
+  // Backlash: > 0 while the teeth on `side` (+1: the wheel ahead of the
+  // drive, -1: behind) push; which side pushes (0: none), for a packed state.
+  double contact_margin(const Vec& s, int side) const;
+  int contact_mode(const Vec& s) const;
+  // Backlash: the torque (both sides) the wheels receive from the drives
+  // through the gear contact in mode `contact`, for delta = wheel angle -
+  // drive angle.
+  double contact_torque(int contact, double delta_rad, double delta_rate_rad_s) const;
+  // One classical RK4 step of the packed state, the contact held in `contact`.
+  Vec rk4_state(const Vec& s0, double h, const std::array<double, 2>* fixed, int contact) const;
+  // Backlash: RK4 over h, the step cut where the teeth meet or part.
+  Vec rk4_contacts(const Vec& s0, double h, const std::array<double, 2>* fixed, int depth) const;
   void rk4(double h, const std::array<double, 2>* fixed_motor_torque, bool locate_detach = true);
   void update_derived();
   double emf_divider_V() const;  // the divider's open-circuit (Thevenin) voltage now
@@ -323,6 +364,14 @@ class Plant {
   double pwm_phase_s_ = 0;
   double cg_offset_rad_ = 0, body_rate_disturbance_ = 0, slope_rad_ = 0;
   BalanceMassTerms mass_terms_;  // balance: the mechanics' constants
+  // Backlash (balance, sim.backlash_rad > 0): the wheels' and body's terms
+  // without the drives' inertia, which is its own degree of freedom; per
+  // side J_d, the contact's stiffness k and damping c, and half the gap.
+  bool backlash_ = false;
+  BalanceMassTerms wheel_terms_;
+  double drive_inertia_kgm2_ = 0, contact_stiffness_Nm_per_rad_ = 0;
+  double contact_damping_Nm_s_per_rad_ = 0, half_gap_rad_ = 0;
+  double max_step_s_ = 0;  // sim.step_s, or shorter to resolve the contact
   double release_angle_rad_ = 0;
   std::array<double, 2> encoder_zero_rad_{};
   double gyro_bias_ = 0;
