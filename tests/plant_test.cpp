@@ -12,6 +12,8 @@
 
 #include "core/balance_model.hpp"
 #include "core/error.hpp"
+#include "formats/params.hpp"
+#include "formats/simulation_params.hpp"
 
 namespace boram {
 namespace plant_test {
@@ -857,6 +859,53 @@ TEST(PlantBacklash, RefusesBadValues) {
   played.step(0.3, DriveInput::duties(0.5, -0.3));
   EXPECT_EQ(played.state().wheel_rad, plain.state().wheel_rad);
   EXPECT_EQ(played.state().drive_rad, plain.state().wheel_rad);
+}
+
+// The keys of the [simulation] table.
+TEST(PlantBacklash, ReadFromTheSimulationTable) {
+  const std::string robot = R"(format = "boram-params/1"
+[body]
+mass_kg = 0.462
+inertia_kgm2 = 0.002
+cg_distance_m = 0.06
+[wheel]
+mass_kg = 0.0295
+radius_m = 0.041
+[motor]
+torque_constant_Nm_per_A = 0.4199
+resistance_ohm = 119.1
+inertia_kgm2 = 0.00053
+friction_torque_Nm = 0.0019
+[drive]
+supply_V = 9.0
+pwm_hz = 31370
+[simulation]
+)";
+  const ParamSet set =
+      ParamSet::parse(robot + "backlash_rad = 0.0175\nbacklash_damping_ratio = 0.1\n", "hw.toml");
+  EXPECT_TRUE(set.warnings().empty());
+  const SimulationParams s = simulation_params(set);
+  EXPECT_EQ(s.backlash_rad, 0.0175);
+  EXPECT_EQ(s.backlash_damping_ratio, 0.1);
+  const SimulationParams ideal = simulation_params(ParamSet::parse(robot, "hw.toml"));
+  EXPECT_EQ(ideal.backlash_rad, 0);
+  EXPECT_EQ(ideal.backlash_damping_ratio, 0.3);
+  auto error = [&robot](const std::string& table) {
+    try {
+      simulation_params(ParamSet::parse(robot + table, "hw.toml"));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(error("backlash_rad = -0.01\n"),
+            "hw.toml:18: key 'simulation.backlash_rad' = -0.01: must not be negative (an angle)");
+  EXPECT_EQ(error("backlash_rad = 0.25\n"),
+            "hw.toml:18: key 'simulation.backlash_rad' = 0.25: must be below 0.2 rad (a gear "
+            "train's free play: Lego's is 1-2 degrees)");
+  EXPECT_EQ(error("backlash_damping_ratio = -1\n"),
+            "hw.toml:18: key 'simulation.backlash_damping_ratio' = -1: must not be negative (a "
+            "damping ratio)");
 }
 
 }  // namespace plant_test

@@ -144,6 +144,8 @@ constexpr KeySpec kKnownKeys[] = {
     {"simulation.emf_bias_V", Rule::kNonNegative, "a voltage"},
     {"simulation.emf_filter_tau_s", Rule::kNonNegative, "a time constant"},
     {"simulation.emf_noise_V", Rule::kNonNegative, "a standard deviation"},
+    {"simulation.backlash_rad", Rule::kNonNegative, "an angle"},
+    {"simulation.backlash_damping_ratio", Rule::kNonNegative, "a damping ratio"},
     // The attitude filter (src/core/imu_kalman.hpp, docs/kalman.md): its
     // tuning, written by `boram kalman --write-params`, read by `boram gains`,
     // and what the still stretch measured.

@@ -105,6 +105,14 @@ SimulationParams simulation_params(const ParamSet& p) {
   number("simulation.emf_bias_V", s.sensors.emf_bias_V);
   number("simulation.emf_filter_tau_s", s.sensors.emf_filter_tau_s);
   number("simulation.emf_noise_V", s.sensors.emf_noise_V);
+  // The gear trains' free play (core/plant.hpp; the plant refuses 0.2 rad and
+  // more too, but here the error can name the file and line).
+  number("simulation.backlash_rad", s.backlash_rad);
+  if (s.backlash_rad >= 0.2) {
+    throw bad("simulation.backlash_rad", fmt::format("{}", s.backlash_rad),
+              "must be below 0.2 rad (a gear train's free play: Lego's is 1-2 degrees)");
+  }
+  number("simulation.backlash_damping_ratio", s.backlash_damping_ratio);
   for (std::size_t m = 0; m < 2; ++m) {
     const char* key = m == 0 ? "simulation.motor_left_polarity" : "simulation.motor_right_polarity";
     if (auto v = p.optional_number(key)) {
