@@ -10,6 +10,7 @@
 #include "cli/json_out.hpp"
 #include "cli/lqr_options.hpp"
 #include "cli/paths.hpp"
+#include "cli/perturbations_out.hpp"
 #include "cli/plot_option.hpp"
 #include "cli/ranges.hpp"
 #include "cli/robustness_out.hpp"
@@ -41,6 +42,7 @@ struct GainsOptions {
   std::string port;
   int baud = 250000;
   RobustnessOptions robustness;
+  PerturbationOptions perturb;
   std::string scenario;
 };
 
@@ -220,9 +222,19 @@ int run(const GainsOptions& o) {
   // error bars and tolerances (the files are the plant: the robot the gains
   // are for).
   std::optional<RobustnessRun> robust;
+  PerturbationRuns perturbed;
+  if (o.robustness.samples > 0 || o.perturb.firmware_step || o.perturb.nonlinear_margins) {
+    const Scenario scenario = scenario_option(o.scenario);
+    workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
+    setup.design_robot = robot;
+    perturbed = run_perturbations(o.perturb, d, setup, params, scenario);
+    warn_perturbation_runs(perturbed, params.files());
+  }
   if (o.robustness.samples > 0) {
     const Scenario scenario = scenario_option(o.scenario);
-    const workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
+    workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
+    setup.design_robot = robot;
+    if (o.perturb.firmware_step) workflow::use_firmware_step(setup, d, params);
     robust = run_robustness(o.robustness, d, setup, params, scenario);
     const workflow::RobustnessResult& r = robust->result;
     if (r.stayed_up < r.samples.size()) {
@@ -311,6 +323,7 @@ int run(const GainsOptions& o) {
     if (!o.output.empty()) j["header"] = o.output;
     if (o.upload) j["uploaded"] = {{"port", o.port}, {"firmware", uploaded_to}};
     if (robust) j["robustness"] = robustness_json(*robust);
+    add_perturbation_json(perturbed, j);
     print_json(j);
   } else {
     print_human(d, robot, params.files());
@@ -338,6 +351,7 @@ int run(const GainsOptions& o) {
       }
     }
     if (robust) print_robustness(*robust);
+    print_perturbation_runs(perturbed);
   }
   if (!o.output.empty()) announce_written(o.output);
   return 0;
@@ -374,9 +388,10 @@ void setup(CLI::App& root, int& exit_code) {
   port->needs(upload);
   upload->excludes("--check");
   add_robustness_options(*sub, opts->robustness, "the paper's section 10 scenario (or --scenario)");
+  add_perturbation_options(*sub, opts->perturb, false);
   reads_files(sub->add_option("--scenario", opts->scenario,
-                              "Scenario file (TOML) the --robustness samples run through")
-                  ->needs("--robustness"));
+                              "Scenario file (TOML) the --robustness samples and "
+                              "--nonlinear-margins run through"));
   sub->add_flag("--json", opts->json, "Print one JSON object on stdout");
   set_run(sub, exit_code, [opts] { return run(*opts); });
 }

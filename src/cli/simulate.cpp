@@ -12,6 +12,7 @@
 #include "cli/json_out.hpp"
 #include "cli/lqr_options.hpp"
 #include "cli/paths.hpp"
+#include "cli/perturbations_out.hpp"
 #include "cli/plot_option.hpp"
 #include "cli/ranges.hpp"
 #include "cli/robustness_out.hpp"
@@ -44,6 +45,7 @@ struct SimulateOptions {
   bool envelope = false;
   bool feasibility = false;
   RobustnessOptions robustness;
+  PerturbationOptions perturb;
 };
 
 // A bound that the search's cap did not reach: JSON null for "none fell".
@@ -193,6 +195,9 @@ int run(const SimulateOptions& o) {
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", params.files(), e.what()));
   }
+  // The firmware's step, the perturbations and the nonlinear margins (on the
+  // design files' header): before the main run, which then runs on that step too.
+  const PerturbationRuns perturbed = run_perturbations(o.perturb, design, setup, params, scenario);
   ClosedLoopResult result;
   try {
     result = simulate_closed_loop(design, plant_robot, sim, scenario, options);
@@ -246,6 +251,8 @@ int run(const SimulateOptions& o) {
     j["ts_s"] = design.ts_s;
     j["plant_drive"] = plant_drive;
     j["drive_inverse"] = options.drive_inverse.has_value();
+    j["firmware_step"] = options.firmware.has_value();
+    add_perturbation_json(perturbed, j);
     if (!o.output.empty()) j["trace"] = o.output;
     if (envelope) {
       j["envelope"] = {{"max_tilt_rad", envelope->tilt_rad.largest_survived},
@@ -277,6 +284,12 @@ int run(const SimulateOptions& o) {
                plant_set.files(), params.files(), design.ts_s, o.gain_scale);
     fmt::print("  drive                {} plant, duty by {}\n", plant_drive,
                options.drive_inverse ? "the drive's inverse" : "v / supply");
+    if (options.firmware) {
+      fmt::print(
+          "  controller           the firmware's step (Kalman filter on the IMU, float gains, "
+          "8-bit duties), acting {:.3g} ms after each sample\n",
+          options.actuation_delay_s * 1e3);
+    }
     if (design.integral) {
       fmt::print("  integral action      K_integral {:.4g} V/(m s) (q_integral {})\n",
                  design.K_integral, design.weights.q_integral);
@@ -321,6 +334,15 @@ int run(const SimulateOptions& o) {
     }
     if (robust) print_robustness(*robust);
     if (verdict) print_feasibility(*verdict, envelope ? &*envelope : nullptr);
+    print_perturbation_runs(perturbed);
+  }
+  warn_perturbation_runs(perturbed, plant_set.files());
+  if (result.saturation_fraction > workflow::kSaturationWarningShare) {
+    fmt::print(stderr,
+               "warning: {}: the loop spends {:.0f} % of the scenario's samples in saturation "
+               "(above {:.0f} %): it runs on the supply's limit, not on its design\n",
+               plant_set.files(), 100 * result.saturation_fraction,
+               100 * workflow::kSaturationWarningShare);
   }
   if (!o.output.empty()) announce_written(o.output);
   if (!result.stayed_up) {
@@ -373,6 +395,7 @@ void setup(CLI::App& root, int& exit_code) {
                 "Also find the largest tilt knock, centre-of-gravity shift and push (a 0.2 s "
                 "body-rate pulse) the loop survives, each alone, 1 s after standing still, to 2 %");
   add_robustness_options(*sub, opts->robustness, "the same scenario");
+  add_perturbation_options(*sub, opts->perturb, true);
   sub->add_flag("--feasibility", opts->feasibility,
                 "Also ask the trajectory-optimisation oracle whether any input within the drive's "
                 "voltage limit survives the scenario's theta step on the plant, bisect the largest "

@@ -329,6 +329,7 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
   input_ = DriveInput::coasting();
   update_derived();
   emf_filtered_V_ = emf_divider_V();
+  accel_filtered_ = imu_specific_force(x_ddot_, theta_ddot_);
 }
 
 double Plant::emf_divider_V() const {
@@ -701,6 +702,21 @@ void Plant::step(double dt_s, const DriveInput& input) {
       const double target = emf_divider_V(), tau = sim_.sensors.emf_filter_tau_s;
       emf_filtered_V_ = tau > 0 ? target + (emf_filtered_V_ - target) * std::exp(-h / tau) : target;
     }
+    if (sim_.sensors.accel_bandwidth_hz > 0) {
+      // The accelerometers' single-pole output filter (the ADXL203's C_x, C_y)
+      // driven by the specific force at the end of the step.
+      // On the bench (and under impose_motion) the accelerations are the
+      // ones set; balancing and swinging, the dynamics' now.
+      std::array<double, 2> in = imu_specific_force(x_ddot_, theta_ddot_);
+      const bool balance = apparatus_.kind == ApparatusKind::kBalance;
+      if (balance || (apparatus_.kind == ApparatusKind::kSwing && state_.weight_released)) {
+        const Vec d = derivative(pack(), dm.switching ? &last_torque_ : nullptr);
+        in = imu_specific_force(balance ? d[kXd] : 0, d[kThd]);
+      }
+      const double a = std::exp(-2 * kPi * sim_.sensors.accel_bandwidth_hz * h);
+      for (std::size_t i = 0; i < 2; ++i)
+        accel_filtered_[i] = in[i] + (accel_filtered_[i] - in[i]) * a;
+    }
     if (apparatus_.kind == ApparatusKind::kBalance) {
       const double w = state_.x_dot_m_s / robot_.wheel_radius_m - state_.theta_dot_rad_s -
                        body_rate_disturbance_;
@@ -742,6 +758,7 @@ void Plant::set_state(const PlantState& s) {
   if (apparatus_.kind == ApparatusKind::kSwing) state_.wheel_rad = {-s.theta_rad, -s.theta_rad};
   fallen_ = apparatus_.kind == ApparatusKind::kBalance && std::abs(s.theta_rad) >= kPi / 2;
   update_derived();
+  accel_filtered_ = imu_specific_force(x_ddot_, theta_ddot_);  // settled
 }
 
 void Plant::impose_motion(const PlantState& s, double x_ddot_m_s2, double theta_ddot_rad_s2) {
@@ -754,6 +771,7 @@ void Plant::impose_motion(const PlantState& s, double x_ddot_m_s2, double theta_
   sync_drive();
   x_ddot_ = x_ddot_m_s2;
   theta_ddot_ = theta_ddot_rad_s2;
+  accel_filtered_ = imu_specific_force(x_ddot_, theta_ddot_);
 }
 
 void Plant::reset_encoders() { encoder_zero_rad_ = state_.wheel_rad; }
@@ -805,6 +823,23 @@ double Plant::mechanical_energy_J() const {
   return e;
 }
 
+std::array<double, 2> Plant::imu_specific_force(double x_ddot, double theta_ddot) const {
+  const SensorModel& sm = sim_.sensors;
+  // Specific force at the IMU (height h on the body axis), in the IMU's axes,
+  // oriented so that eq. 21, theta = atan2(ax, -ay), holds at rest.
+  const double th = state_.theta_rad, thd = state_.theta_dot_rad_s + body_rate_disturbance_;
+  const double h = sm.imu_height_m >= 0 ? sm.imu_height_m : robot_.body_cg_distance_m;
+  const double g = robot_.gravity_m_s2;
+  const double c = std::cos(th), s = std::sin(th);
+  // The axle accelerates along the floor (slope_rad_ from the horizontal).
+  const double ax_in = x_ddot * std::cos(slope_rad_) + h * c * theta_ddot - h * s * thd * thd;
+  const double ay_in = x_ddot * std::sin(slope_rad_) - h * s * theta_ddot - h * c * thd * thd +
+                       g;  // + g: specific force
+  // The IMU's axes: the body's, turned by its mounting error imu_tilt_rad.
+  const double ci = std::cos(th + sm.imu_tilt_rad), si = std::sin(th + sm.imu_tilt_rad);
+  return {-ax_in * ci + ay_in * si, -ax_in * si - ay_in * ci};
+}
+
 SensorReading Plant::sense() {
   const SensorModel& sm = sim_.sensors;
   SensorReading out;
@@ -817,18 +852,12 @@ SensorReading Plant::sense() {
   }
   // Specific force at the IMU (height h on the body axis), in the IMU's axes,
   // oriented so that eq. 21, theta = atan2(ax, -ay), holds at rest.
-  const double th = state_.theta_rad, thd = state_.theta_dot_rad_s + body_rate_disturbance_;
-  const double h = sm.imu_height_m >= 0 ? sm.imu_height_m : robot_.body_cg_distance_m;
+  const double thd = state_.theta_dot_rad_s + body_rate_disturbance_;
   const double g = robot_.gravity_m_s2;
-  const double c = std::cos(th), s = std::sin(th);
-  // The axle accelerates along the floor (slope_rad_ from the horizontal).
-  const double ax_in = x_ddot_ * std::cos(slope_rad_) + h * c * theta_ddot_ - h * s * thd * thd;
-  const double ay_in = x_ddot_ * std::sin(slope_rad_) - h * s * theta_ddot_ - h * c * thd * thd +
-                       g;  // + g: specific force
-  // The IMU's axes: the body's, turned by its mounting error imu_tilt_rad.
-  const double ci = std::cos(th + sm.imu_tilt_rad), si = std::sin(th + sm.imu_tilt_rad);
-  const double ax = -ax_in * ci + ay_in * si;
-  const double ay = -ax_in * si - ay_in * ci;
+  // The accelerometers' output filter (accel_bandwidth_hz), or their input now.
+  const std::array<double, 2> f =
+      sm.accel_bandwidth_hz > 0 ? accel_filtered_ : imu_specific_force(x_ddot_, theta_ddot_);
+  const double ax = f[0], ay = f[1];
   std::normal_distribution<double> n(0, 1);
   auto adc = [&](double volts) {
     const double code = std::floor(volts / sm.adc_reference_V * 1024);

@@ -82,6 +82,10 @@ struct SensorModel {
   // axis (the board not square to the body): the accelerometers read the
   // tilt plus it; the gyro, about the same axis, is unchanged.
   double imu_tilt_rad = 0;
+  // simulation.accel_bandwidth_hz: the accelerometers' output low-pass (the
+  // ADXL203's filter capacitors: f = 5 uF / C Hz, 50 Hz with the 0.1 uF of
+  // the paper's breakout board); 0: none, the specific force as it is now.
+  double accel_bandwidth_hz = 0;
   double sample_jitter_s = 0;  // simulation.sample_jitter_s (used by samplers)
   // The back-emf channel of a drop-weight run (docs/drop-weight.md, "Measuring
   // K from the back-emf"): one motor's leads across a divider into A5,
@@ -378,6 +382,10 @@ class Plant {
   double x_ddot_ = 0, theta_ddot_ = 0;
   std::array<double, 2> last_torque_{};
   double emf_filtered_V_ = 0;  // the voltage on the divider's capacitor (A5)
+  // The accelerometers' filtered outputs (x, y, in g units times g), and
+  // their input: the specific force at the IMU for these accelerations.
+  std::array<double, 2> accel_filtered_{};
+  std::array<double, 2> imu_specific_force(double x_ddot, double theta_ddot) const;
   bool fallen_ = false;
   std::mt19937_64 rng_;
 };

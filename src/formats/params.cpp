@@ -140,6 +140,7 @@ constexpr KeySpec kKnownKeys[] = {
     {"simulation.gyro_bias_drift_rad_s_per_sqrt_s", Rule::kNonNegative, "a random-walk intensity"},
     {"simulation.imu_height_m", Rule::kPositive, "a length"},
     {"simulation.imu_tilt_rad", Rule::kNumber, "an angle"},
+    {"simulation.accel_bandwidth_hz", Rule::kNonNegative, "a bandwidth"},
     {"simulation.sample_jitter_s", Rule::kNonNegative, "a standard deviation"},
     {"simulation.emf_bias_V", Rule::kNonNegative, "a voltage"},
     {"simulation.emf_filter_tau_s", Rule::kNonNegative, "a time constant"},

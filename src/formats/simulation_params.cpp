@@ -101,6 +101,7 @@ SimulationParams simulation_params(const ParamSet& p) {
   number("simulation.gyro_bias_drift_rad_s_per_sqrt_s", s.sensors.gyro_bias_drift_rad_s_per_sqrt_s);
   number("simulation.imu_height_m", s.sensors.imu_height_m);
   number("simulation.imu_tilt_rad", s.sensors.imu_tilt_rad);
+  number("simulation.accel_bandwidth_hz", s.sensors.accel_bandwidth_hz);
   number("simulation.sample_jitter_s", s.sensors.sample_jitter_s);
   number("simulation.emf_bias_V", s.sensors.emf_bias_V);
   number("simulation.emf_filter_tau_s", s.sensors.emf_filter_tau_s);
