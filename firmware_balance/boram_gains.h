@@ -7,7 +7,6 @@
 //   wheel:  m = 0.0295 kg, r = 0.041 m
 //   motor:  K = 0.4199 N m/A, R = 119.1 ohm, J = 0.00053 kg m^2, tau_f = 0.0019 N m
 //   drive:  supply = 9 V, PWM = 31370 Hz; g = 9.81 m/s^2
-//   mechanics: drive-on-body: J_w = 2.47948e-05 kg m^2 turns with each wheel (a uniform disc, m r^2 / 2), J_d = 0.000505205 kg m^2 with its drive, relative to the body
 //   sensors: encoder 128 counts per wheel revolution
 //            accelerometers 1 V/g, zero 2.5 V; gyro 0.005 V/(deg/s), null 2.5 V
 //            motor polarity: left +1, right +1
@@ -22,13 +21,13 @@
 // and - K_X_INTEGRAL xi (xi: the integral of x_m - x_ref, m s, not integrated
 // while v is saturated, 0 when balancing begins) - K_U_PREV v_prev (the previous
 // period's v).
-// Closed-loop poles (z, at Ts): 0.977985+0.00822281i 0.977985-0.00822281i 0.854938+0.00934352i 0.854938-0.00934352i
+// Closed-loop poles (z, at Ts): 0.978817+0.00852712i 0.978817-0.00852712i 0.836624+0i 0.795969+0i
 
 #ifndef BORAM_GAINS_H
 #define BORAM_GAINS_H
 
 #define BORAM_GAINS_HEADER_VERSION 5
-#define BORAM_GAINS_INPUT_HASH "c35af3059d282920"
+#define BORAM_GAINS_INPUT_HASH "ef328add5742b64a"
 
 #define BORAM_TS_S 0.02f
 #define BORAM_TS_US 20000L
@@ -44,11 +43,11 @@
 #define BORAM_MOTOR_RIGHT_POLARITY 1
 
 // Gains, in the state order above: V/m, V/rad, V s/m, V s/rad.
-#define BORAM_K_X -8.55219652f
-#define BORAM_K_THETA -90.4477591f
-#define BORAM_K_X_DOT -25.9690274f
-#define BORAM_K_THETA_DOT -11.4819179f
-#define BORAM_NBAR -8.55219652f  // V/m
+#define BORAM_K_X -8.31543204f
+#define BORAM_K_THETA -58.3919671f
+#define BORAM_K_X_DOT -25.3362164f
+#define BORAM_K_THETA_DOT -6.12844218f
+#define BORAM_NBAR -8.31543204f  // V/m
 #define BORAM_K_X_INTEGRAL 0.0f  // V/(m s), 0: no integral action
 #define BORAM_K_U_PREV 0.0f  // V/V, on the previous period's command
 #define BORAM_DESIGN_LATENCY_S 0.0f  // s, sample to actuation designed for

@@ -156,7 +156,8 @@ TEST(BalanceMechanics, AgreesWithTheLagrangianOfTheParts) {
 TEST(BalanceMechanics, TheEnergyIsTheLagrangiansHamiltonian) {
   // With the floor's potential: E = sum qd_i dL/dqd_i - L (the kinetic plus
   // potential energy of the parts).
-  const RobotParams p = paper_robot();
+  RobotParams p = paper_robot();
+  p.mechanics = BalanceMechanics::kDriveOnBody;
   const BalanceMassTerms k = balance_mass_terms(p);
   const World w = world_of(p, 0.03, 0.05);
   const double z[4] = {0.7, -0.4, 1.1, -2.2};
@@ -169,8 +170,10 @@ TEST(BalanceMechanics, TheEnergyIsTheLagrangiansHamiltonian) {
 
 TEST(BalanceMechanics, TheDriveTurnsWithTheBody) {
   // The drive's J_d = J - m r^2 / 2 enters the body's inertia and its
-  // coupling to the wheels; the paper's model has none of it.
+  // coupling to the wheels; the paper's model (the default) has none of it.
+  EXPECT_EQ(inertia_split(paper_robot()).drive_kgm2, 0);
   RobotParams p = paper_robot();
+  p.mechanics = BalanceMechanics::kDriveOnBody;
   const InertiaSplit split = inertia_split(p);
   EXPECT_NEAR(split.wheel_kgm2, 0.5 * 0.0295 * 0.041 * 0.041, 1e-15);
   EXPECT_NEAR(split.drive_kgm2, 0.00053 - split.wheel_kgm2, 1e-15);
@@ -189,6 +192,7 @@ TEST(BalanceMechanics, TheDriveTurnsWithTheBody) {
 
 TEST(BalanceMechanics, AWheelInertiaFromTheFileSplitsJ) {
   RobotParams p = paper_robot();
+  p.mechanics = BalanceMechanics::kDriveOnBody;
   p.wheel_inertia_kgm2 = 1e-4;
   const InertiaSplit split = inertia_split(p);
   EXPECT_TRUE(split.wheel_from_file);
@@ -258,6 +262,7 @@ TEST(BalanceModel, TheDriveOnTheBodyHalvesTheMotorsKickOnTheBody) {
   // wheels, M l - 2 J_d / r), B4 from -3.735 to -1.61 rad/(V s^2) and B3 from
   // 0.2393 to 0.1537 m/(V s^2).
   RobotParams p = paper_robot();
+  p.mechanics = BalanceMechanics::kDriveOnBody;
   const BalanceModel physical = balance_model(p);
   p.mechanics = BalanceMechanics::kPaper;
   const BalanceModel paper = balance_model(p);

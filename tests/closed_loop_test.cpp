@@ -151,10 +151,9 @@ TEST(ClosedLoop, ATraceReadBackSaysWhatTheRunDid) {
 }
 
 // A pendulum twice as tall (l x 2, I x 4) under the gains designed for the
-// paper's robot: the linear loop is still stable but slower (|z| = 0.986;
-// 0.9987 in the paper's mechanics, where the drives' inertia does not tilt
-// with the body); the nonlinear robot survives the x step and the pushes but
-// falls after the 0.1 rad CG step, when its motors saturate.
+// paper's robot: the linear loop is still stable but barely damped (|z| =
+// 0.9987 at 0.76 Hz); the nonlinear robot survives the x step and the pushes
+// but falls after the 0.1 rad CG step, when its motors saturate.
 TEST(ClosedLoop, TwiceAsTallWithoutRedesign) {
   RobotParams tall = paper();
   tall.body_cg_distance_m *= 2;
@@ -164,7 +163,7 @@ TEST(ClosedLoop, TwiceAsTallWithoutRedesign) {
   const DiscreteSystem ds = zero_order_hold(m.A, m.B, 0.02);
   const double pole = max_pole_magnitude(ds.Ad - ds.Bd * d.K);
   EXPECT_LT(pole, 1.0);
-  EXPECT_GT(pole, 0.98);
+  EXPECT_GT(pole, 0.995);
   const ClosedLoopResult r = simulate_closed_loop(d, tall, SimulationParams{}, Scenario{});
   EXPECT_FALSE(r.stayed_up);
   EXPECT_GT(r.fall_time_s, Scenario{}.theta_step_time_s);

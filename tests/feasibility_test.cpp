@@ -121,20 +121,30 @@ TEST(Feasibility, ShiftPastTheStallLimitIsInfeasible) {
   const double stall = stall_cg_limit_rad(p);
   // By hand: stall torque 2 (K/R) 8 V - 2 tau_f, coupling
   // 1 + (M l cos psi - 2 J_d / r) / (r a11), the drives' J_d = J - m r^2 / 2
-  // turning with the body (core/balance_mechanics.hpp).
-  const RobotParams& q = p.robot;
-  const double rw = q.wheel_radius_m;
-  const double a11 = q.body_mass_kg + 2 * q.wheel_mass_kg + 2 * q.motor_inertia_kgm2 / (rw * rw);
-  const double Jd = q.motor_inertia_kgm2 - 0.5 * q.wheel_mass_kg * rw * rw;
-  const double torque = 2 * 0.9454 / 229.2 * 8 - 2 * q.friction_torque_Nm;
-  const double lhs =
-      torque *
-      (1 + (q.body_mass_kg * q.body_cg_distance_m * std::cos(stall) - 2 * Jd / rw) / (rw * a11));
-  EXPECT_NEAR(lhs, q.body_mass_kg * q.gravity_m_s2 * q.body_cg_distance_m * std::sin(stall), 1e-9);
-  // About 0.24 rad (0.37 in the paper's mechanics, where the wheels' push
-  // also rights the body).
-  EXPECT_GT(stall, 0.2);
-  EXPECT_LT(stall, 0.3);
+  // turning with the body in the drive-on-body mechanics, 0 in the paper's
+  // (core/balance_mechanics.hpp).
+  auto closed_form = [](const RobotParams& q, double psi) {
+    const double rw = q.wheel_radius_m;
+    const double a11 = q.body_mass_kg + 2 * q.wheel_mass_kg + 2 * q.motor_inertia_kgm2 / (rw * rw);
+    const double Jd = q.mechanics == BalanceMechanics::kDriveOnBody
+                          ? q.motor_inertia_kgm2 - 0.5 * q.wheel_mass_kg * rw * rw
+                          : 0;
+    const double torque = 2 * 0.9454 / 229.2 * 8 - 2 * q.friction_torque_Nm;
+    return torque * (1 + (q.body_mass_kg * q.body_cg_distance_m * std::cos(psi) - 2 * Jd / rw) /
+                             (rw * a11)) -
+           q.body_mass_kg * q.gravity_m_s2 * q.body_cg_distance_m * std::sin(psi);
+  };
+  EXPECT_NEAR(closed_form(p.robot, stall), 0, 1e-9);
+  EXPECT_GT(stall, 0.3);
+  EXPECT_LT(stall, 0.4);
+  // With the drives turning with the body the wheels' push rights the body
+  // less: about 0.24 rad.
+  FeasibilityPlant physical = p;
+  physical.robot.mechanics = BalanceMechanics::kDriveOnBody;
+  const double physical_stall = stall_cg_limit_rad(physical);
+  EXPECT_NEAR(closed_form(physical.robot, physical_stall), 0, 1e-9);
+  EXPECT_GT(physical_stall, 0.2);
+  EXPECT_LT(physical_stall, 0.3);
   const FeasibilityResult r = solve_feasibility(p, cg_shift(1.2 * stall), {0, 0, 0, 0});
   EXPECT_EQ(r.status, FeasibilityStatus::kInfeasible) << r.reason;
   EXPECT_GT(r.max_defect, 1e-3);

@@ -68,13 +68,15 @@ TEST(GainsCli, JsonHasTheContractKeysAndMatchesTheIndependentSolution) {
   }
 }
 
-// The default model turns the drive's inertia with the body (docs/theory.md):
-// the JSON says how J was split and where J_w came from, the header's hash
-// follows the model, and a wheel inertia above J is one error line naming
-// the file, line and key.
-TEST(GainsCli, TheDefaultModelTurnsTheDriveWithTheBody) {
-  auto physical = run_boram({"gains", source_path(kPaperRobot), "--json"});
-  auto paper = run_boram({"gains", source_path(kPaperRobot), "--model", "paper", "--json"});
+// The drive-on-body model (docs/theory.md) turns the drive's inertia with the
+// body: the JSON says how J was split and where J_w came from, the header's
+// hash follows the model, a file's simulation.mechanics sets the default,
+// and a wheel inertia above J is one error line naming the file, line and
+// key. The paper's mechanics stays the default, with the header unchanged.
+TEST(GainsCli, TheDriveOnBodyModelTurnsTheDriveWithTheBody) {
+  auto physical =
+      run_boram({"gains", source_path(kPaperRobot), "--model", "drive-on-body", "--json"});
+  auto paper = run_boram({"gains", source_path(kPaperRobot), "--json"});
   ASSERT_EQ(physical.exit_code, 0) << physical.err;
   ASSERT_EQ(paper.exit_code, 0) << paper.err;
   const nlohmann::json j = nlohmann::json::parse(physical.out);
@@ -89,9 +91,28 @@ TEST(GainsCli, TheDefaultModelTurnsTheDriveWithTheBody) {
   EXPECT_NEAR(j["A"][3][1].get<double>(), 58.3, 0.1);
   EXPECT_NEAR(p["A"][3][1].get<double>(), 90.77, 0.01);
   EXPECT_NE(j["input_hash"], p["input_hash"]);
+  // Designed in the paper's mechanics, the same gains' margins on the
+  // drive-on-body one are reported, and warned of when they are thin.
+  ASSERT_TRUE(p.contains("margins_drive_on_body"));
+  EXPECT_FALSE(j.contains("margins_drive_on_body"));
+  const double thin = p["margins_drive_on_body"]["phase_margin_deg"].get<double>();
+  EXPECT_LT(thin, p["margins"]["phase_margin_deg"].get<double>());
+  EXPECT_EQ(paper.err.find("on the drive-on-body mechanics") != std::string::npos, thin < 30)
+      << paper.err;
   TempDir dir;
+  write_text(dir.file("mech.toml"),
+             "format = \"boram-params/1\"\n[simulation]\nmechanics = \"drive-on-body\"\n");
+  auto from_file = run_boram({"gains", source_path(kPaperRobot), dir.file("mech.toml"), "--json"});
+  ASSERT_EQ(from_file.exit_code, 0) << from_file.err;
+  EXPECT_EQ(nlohmann::json::parse(from_file.out)["A"], j["A"]);
+  write_text(dir.file("odd.toml"),
+             "format = \"boram-params/1\"\n[simulation]\nmechanics = \"lagrange\"\n");
+  auto odd = run_boram({"gains", source_path(kPaperRobot), dir.file("odd.toml")});
+  EXPECT_EQ(odd.exit_code, 1);
+  expect_one_error_line(odd, dir.file("odd.toml") + ":3: simulation.mechanics");
   write_text(dir.file("wheel.toml"), "format = \"boram-params/1\"\n[wheel]\ninertia_kgm2 = 1e-4\n");
-  auto given = run_boram({"gains", source_path(kPaperRobot), dir.file("wheel.toml"), "--json"});
+  auto given = run_boram({"gains", source_path(kPaperRobot), dir.file("wheel.toml"), "--model",
+                          "drive-on-body", "--json"});
   ASSERT_EQ(given.exit_code, 0) << given.err;
   const nlohmann::json g = nlohmann::json::parse(given.out);
   EXPECT_EQ(g["mechanics"]["wheel_inertia_from"], "wheel.inertia_kgm2");

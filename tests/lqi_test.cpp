@@ -281,7 +281,9 @@ TEST(Latency, TheDelayedDesignStaysUpWithTheDelayInTheHostLoop) {
   const ClosedLoopResult r = simulate_closed_loop(d, paper(), SimulationParams{}, Scenario{}, o);
   EXPECT_TRUE(r.stayed_up);
   EXPECT_GT(d.margins.delay_margin_s, 0.0);
-  o.actuation_delay_s = 0.02;
+  // A delay past the period queues the commands (tests/perturbations_test.cpp);
+  // one of a second or more is refused.
+  o.actuation_delay_s = 1.0;
   EXPECT_THROW(simulate_closed_loop(d, paper(), SimulationParams{}, Scenario{}, o), Error);
 }
 

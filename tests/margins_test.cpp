@@ -85,8 +85,11 @@ TEST(LoopMargins, RefusesAnUnstableLoopAndSizesThatDoNotMatch) {
 class PapersRobot : public ::testing::Test {
  protected:
   void SetUp() override {
+    // The paper's mechanics (eqs. 18-19), as the independent computation below.
     const ParamSet set = ParamSet::load({testing::source_path("datasets/boram-paper/robot.toml")});
-    d_ = design_balance_controller(robot_params(set), 0.02, LqrWeights{});
+    RobotParams p = robot_params(set);
+    p.mechanics = BalanceMechanics::kPaper;
+    d_ = design_balance_controller(p, 0.02, LqrWeights{});
     Ad_ = d_.Ad;
     Bd_ = d_.Bd;
     K_ = d_.K;
@@ -151,8 +154,9 @@ TEST_F(PapersRobot, DelayMarginSeparatesStableAndUnstableDelayedLoops) {
   EXPECT_GT(delayed_radius(fine.Ad, fine.Bd, fine.K, fine_below + 1), 1.0);
 }
 
-// An independent computation for the paper's robot at its default design
-// (Q = diag(100, 100, 1, 1), R = 1, Ts = 20 ms), quoted to the digits given:
+// An independent computation for the paper's robot in the paper's mechanics at
+// its default design (Q = diag(100, 100, 1, 1), R = 1, Ts = 20 ms), quoted to
+// the digits given:
 // lower gain margin 0.52, upper 5.96, phase margin 50 deg, delay margin 60 ms.
 TEST_F(PapersRobot, MatchesTheIndependentComputation) {
   const LoopMargins m = loop_margins(Ad_, Bd_, K_, 0.02);

@@ -631,7 +631,14 @@ namespace boram {
 namespace plant_test {
 
 // Backlash (SimulationParams::backlash_rad, docs/simulation.md "Backlash"):
-// the drives free within the gap, a stiff contact beyond it.
+// the drives free within the gap, a stiff contact beyond it. It needs the
+// drive's own inertia: the drive-on-body mechanics.
+RobotParams drive_on_body() {
+  RobotParams p = paper();
+  p.mechanics = BalanceMechanics::kDriveOnBody;
+  return p;
+}
+
 SimulationParams with_backlash(double gap_rad, double damping_ratio = 0.3) {
   SimulationParams sim;
   sim.backlash_rad = gap_rad;
@@ -651,7 +658,7 @@ double gap_coordinate(const Plant& plant) {
 // through the teeth's impacts. With the contact's damping the energy falls by
 // the ledger's friction work (the damper's), and by nothing else.
 TEST(PlantBacklash, ConservesEnergyThroughTheGap) {
-  RobotParams p = paper();
+  RobotParams p = drive_on_body();
   p.friction_torque_Nm = 0;
   const double gap = kPi / 180;
   for (const DriveInput& in : {DriveInput::coasting(), DriveInput::disconnected()}) {
@@ -693,7 +700,7 @@ TEST(PlantBacklash, ConservesEnergyThroughTheGap) {
 // the wheels, J_d in the mass matrix): the contact's compliance is all that
 // differs. A gap of one degree does not.
 TEST(PlantBacklash, TinyGapIsTheRigidDrive) {
-  const RobotParams p = paper();
+  const RobotParams p = drive_on_body();
   auto run = [&p](const SimulationParams& sim) {
     Plant plant(p, sim, balance());
     PlantState s;
@@ -733,7 +740,7 @@ TEST(PlantBacklash, TinyGapIsTheRigidDrive) {
 // 2 J_d phi_dd = 2 T_m (eq. 26 at its own rate) and the wheels' and body's
 // free motion (their mechanics without J_d, no torque), matches the plant's.
 TEST(PlantBacklash, TorqueReversalCrossesTheGap) {
-  RobotParams p = paper();
+  RobotParams p = drive_on_body();
   p.friction_torque_Nm = 0;
   const double gap = kPi / 180, h = gap / 2;
   const SimulationParams sim = with_backlash(gap);
@@ -834,27 +841,27 @@ TEST(PlantBacklash, RefusesBadValues) {
     return std::string();
   };
   for (double bad : {-1e-3, 0.2, 0.5, std::nan(""), HUGE_VAL}) {
-    const std::string why = message(paper(), with_backlash(bad), balance());
+    const std::string why = message(drive_on_body(), with_backlash(bad), balance());
     EXPECT_NE(why.find("simulation.backlash_rad"), std::string::npos) << bad << ": " << why;
   }
   for (double bad : {-0.1, std::nan(""), HUGE_VAL}) {
-    const std::string why = message(paper(), with_backlash(0.01, bad), balance());
+    const std::string why = message(drive_on_body(), with_backlash(0.01, bad), balance());
     EXPECT_NE(why.find("simulation.backlash_damping_ratio"), std::string::npos) << bad;
   }
   // No drive to be free: the paper's mechanics, or the wheel holding all of J.
-  RobotParams paper_model = paper();
+  RobotParams paper_model = drive_on_body();
   paper_model.mechanics = BalanceMechanics::kPaper;
   EXPECT_NE(message(paper_model, with_backlash(0.01), balance()).find("simulation.backlash_rad"),
             std::string::npos);
-  RobotParams all_wheel = paper();
+  RobotParams all_wheel = drive_on_body();
   all_wheel.wheel_inertia_kgm2 = all_wheel.motor_inertia_kgm2;
   EXPECT_NE(message(all_wheel, with_backlash(0.01), balance()).find("simulation.backlash_rad"),
             std::string::npos);
   EXPECT_EQ(message(paper_model, with_backlash(0), balance()), "");
-  EXPECT_EQ(message(paper(), with_backlash(0.19), balance()), "");
+  EXPECT_EQ(message(drive_on_body(), with_backlash(0.19), balance()), "");
   // The bench's apparatus ignore the play: the same motor step response.
-  Plant plain(paper(), SimulationParams{}, clamped()),
-      played(paper(), with_backlash(0.02), clamped());
+  Plant plain(drive_on_body(), SimulationParams{}, clamped()),
+      played(drive_on_body(), with_backlash(0.02), clamped());
   plain.step(0.3, DriveInput::duties(0.5, -0.3));
   played.step(0.3, DriveInput::duties(0.5, -0.3));
   EXPECT_EQ(played.state().wheel_rad, plain.state().wheel_rad);

@@ -168,6 +168,9 @@ void print_human(const BalanceDesign& d, const RobotParams& robot, const std::st
 }
 
 int run(const GainsOptions& o) {
+  if (!o.scenario.empty() && o.robustness.samples == 0 && !o.perturb.nonlinear_margins) {
+    throw UsageError("--scenario: only --robustness and --nonlinear-margins run a scenario");
+  }
   const LqrWeights weights = lqr_weights(o.lqr);
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
@@ -178,6 +181,24 @@ int run(const GainsOptions& o) {
     d = design_balance_controller(robot, o.lqr.ts_s, weights);
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", params.files(), e.what()));
+  }
+  // The same gains on the drive-on-body mechanics (docs/theory.md, "Where the
+  // drive's inertia turns"), when the design was made in the paper's: the
+  // margins a robot whose motor housings tilt with its body would have.
+  std::optional<LoopMargins> physical;
+  if (robot.mechanics == BalanceMechanics::kPaper) {
+    RobotParams other = robot;
+    other.mechanics = BalanceMechanics::kDriveOnBody;
+    const BalanceDesign od = design_balance_controller(other, o.lqr.ts_s, weights);
+    physical = loop_margins(od.A_loop, od.B_loop, d.K_loop, d.ts_s);
+    if (!(physical->phase_margin_deg >= 30) || !(physical->delay_margin_s >= 0.03)) {
+      fmt::print(stderr,
+                 "warning: {}: designed in the paper's mechanics; on the drive-on-body mechanics "
+                 "(the rotor and gears turning with the body) these gains have a phase margin of "
+                 "{:.3g} deg and a delay margin of {:.3g} ms (--model drive-on-body designs for "
+                 "it)\n",
+                 params.files(), physical->phase_margin_deg, physical->delay_margin_s * 1e3);
+    }
   }
   // The header names the files without their folders, so that it does not
   // depend on where the command ran.
@@ -286,6 +307,7 @@ int run(const GainsOptions& o) {
     j["closed_loop_poles"] = poles_json(d.closed_loop_poles);
     j["open_loop_poles"] = poles_json(d.open_loop_poles);
     j["margins"] = margins_json(d.margins);
+    if (physical) j["margins_drive_on_body"] = margins_json(*physical);
     j["dare_iterations"] = d.dare_iterations;
     j["dare_relative_residual"] = d.dare_relative_residual;
     j["input_hash"] = hash;
@@ -331,6 +353,13 @@ int run(const GainsOptions& o) {
                                  (d.K_loop.size() > 4 + (d.integral ? 1 : 0)
                                       ? "; with the held input of the delay"
                                       : ""));
+    if (physical) {
+      fmt::print(
+          "  on the drive-on-body mechanics: phase margin {:.4g} deg, delay margin {:.4g} ms, "
+          "gain margin {:.4g} to {:.4g} x\n",
+          physical->phase_margin_deg, physical->delay_margin_s * 1e3, physical->gain_margin_lower,
+          physical->gain_margin_upper);
+    }
     fmt::print(
         "\ndrive inverse ({}): duty = sign(v) (offset + |v| gain) for |v| > {:.4g} V\n"
         "  forward   offset {:.6g}, gain {:.6g} 1/V\n  backward  offset {:.6g}, gain {:.6g} "

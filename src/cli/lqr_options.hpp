@@ -22,7 +22,7 @@ struct LqrOptions {
   bool lqi = false;
   double q_integral = kDefaultIntegralWeight;
   double latency_s = 0;
-  std::string model = "drive-on-body";  // --model: the design model's mechanics
+  std::string model;  // --model: the design model's mechanics; empty: the files'
 };
 
 inline void add_lqr_options(CLI::App& sub, LqrOptions& o) {
@@ -56,15 +56,14 @@ inline void add_lqr_options(CLI::App& sub, LqrOptions& o) {
   sub.add_option("--model", o.model,
                  "The design model's mechanics: drive-on-body (the rotor and gears, J minus the "
                  "wheel's own inertia, turn with the body's motor housings) or paper (the paper's "
-                 "eqs. 18-19: the whole of J turns with the wheel), docs/theory.md")
-      ->capture_default_str()
+                 "eqs. 18-19: the whole of J turns with the wheel); default: the files' "
+                 "simulation.mechanics, else paper (docs/theory.md)")
       ->check(CLI::IsMember({"drive-on-body", "paper"}));
 }
 
 // The mechanics --model names, set on the robot a design is made for.
 inline void apply_model(const LqrOptions& o, RobotParams& design_robot) {
-  design_robot.mechanics =
-      o.model == "paper" ? BalanceMechanics::kPaper : BalanceMechanics::kDriveOnBody;
+  if (!o.model.empty()) design_robot.mechanics = balance_mechanics_of(o.model);
 }
 
 // The LQR weights of the options; throws boram::Error unless q has 4 weights.

@@ -2,6 +2,8 @@
 // and the BoRam paper's nomenclature (its Appendix A).
 #pragma once
 
+#include <string>
+
 namespace boram {
 
 // Where the balance model turns each actuator's inertia J (docs/theory.md,
@@ -33,7 +35,9 @@ struct RobotParams {
   // J_w: the wheel's own part of J (wheel.inertia_kgm2); < 0: a uniform disc,
   // m r^2 / 2. The drive's part is J - J_w (inertia_split).
   double wheel_inertia_kgm2 = -1;
-  BalanceMechanics mechanics = BalanceMechanics::kDriveOnBody;
+  // The default stays the paper's for now (docs/theory.md, "Where the
+  // drive's inertia turns"): `--model` and simulation.mechanics choose.
+  BalanceMechanics mechanics = BalanceMechanics::kPaper;
 };
 
 // J split into what turns with the wheel and what turns with the drive
@@ -45,8 +49,10 @@ struct InertiaSplit {
   bool wheel_from_file = false;  // J_w given (wheel.inertia_kgm2), not the disc's m r^2 / 2
 };
 
-// "drive-on-body" or "paper" (the names of `--model`).
+// "drive-on-body" or "paper" (the names of `--model` and simulation.mechanics).
 const char* to_string(BalanceMechanics m);
+// The mechanics of that name; throws boram::Error for another.
+BalanceMechanics balance_mechanics_of(const std::string& name);
 
 // Throws boram::Error when a given J_w is negative or exceeds J; the disc's
 // m r^2 / 2 is capped at J (the drive then has none).

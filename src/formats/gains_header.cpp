@@ -32,8 +32,15 @@ std::string per_wheel_inputs(const HeaderDrive& d) {
   return out;
 }
 
-// The mechanics the model was built in, and how J was split (core/robot.hpp).
+// The mechanics the model was built in, and how J was split (core/robot.hpp);
+// nothing for the paper's mechanics with no wheel inertia given (the inputs,
+// and so the hash, of every header made before the choice existed).
+bool default_mechanics(const RobotParams& p) {
+  return p.mechanics == BalanceMechanics::kPaper && p.wheel_inertia_kgm2 < 0;
+}
+
 std::string mechanics_inputs(const RobotParams& p) {
+  if (default_mechanics(p)) return "";
   const InertiaSplit split = inertia_split(p);
   return fmt::format("mechanics={}\nwheel.inertia_kgm2={:.17g}\ndrive.inertia_kgm2={:.17g}\n",
                      to_string(p.mechanics), split.wheel_kgm2, split.drive_kgm2);
@@ -112,14 +119,15 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
   add(fmt::format("//   drive:  supply = {} V, PWM = {} Hz; g = {} m/s^2\n", p.supply_V, p.pwm_hz,
                   p.gravity_m_s2));
   const InertiaSplit split = inertia_split(p);
-  add(fmt::format(
-      "//   mechanics: {}: J_w = {:.6g} kg m^2 turns with each wheel ({}), J_d = {:.6g} kg m^2 "
-      "with its drive, relative to the body\n",
-      to_string(p.mechanics), split.wheel_kgm2,
-      split.wheel_from_file                     ? "wheel.inertia_kgm2"
-      : p.mechanics == BalanceMechanics::kPaper ? "the whole of J, the paper's eqs. 18-19"
-                                                : "a uniform disc, m r^2 / 2",
-      split.drive_kgm2));
+  if (!default_mechanics(p))
+    add(fmt::format(
+        "//   mechanics: {}: J_w = {:.6g} kg m^2 turns with each wheel ({}), J_d = {:.6g} kg m^2 "
+        "with its drive, relative to the body\n",
+        to_string(p.mechanics), split.wheel_kgm2,
+        split.wheel_from_file                     ? "wheel.inertia_kgm2"
+        : p.mechanics == BalanceMechanics::kPaper ? "the whole of J, the paper's eqs. 18-19"
+                                                  : "a uniform disc, m r^2 / 2",
+        split.drive_kgm2));
   add(fmt::format("//   sensors: encoder {} counts per wheel revolution{}\n", sensors.encoder_cpr,
                   sensors.encoder_cpr_from_files
                       ? ""

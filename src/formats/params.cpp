@@ -140,6 +140,8 @@ constexpr KeySpec kKnownKeys[] = {
     {"simulation.gyro_bias_drift_rad_s_per_sqrt_s", Rule::kNonNegative, "a random-walk intensity"},
     {"simulation.imu_height_m", Rule::kPositive, "a length"},
     {"simulation.imu_tilt_rad", Rule::kNumber, "an angle"},
+    {"simulation.mechanics", Rule::kString,
+     "the balance mechanics (\"paper\" or \"drive-on-body\")"},
     {"simulation.accel_bandwidth_hz", Rule::kNonNegative, "a bandwidth"},
     {"simulation.sample_jitter_s", Rule::kNonNegative, "a standard deviation"},
     {"simulation.emf_bias_V", Rule::kNonNegative, "a voltage"},
@@ -445,6 +447,15 @@ RobotParams robot_params(const ParamSet& p) {
   r.supply_V = p.number("drive.supply_V");
   r.pwm_hz = p.number("drive.pwm_hz");
   r.gravity_m_s2 = p.optional_number("environment.gravity_m_s2").value_or(9.81);
+  if (auto m = p.optional_string("simulation.mechanics")) {
+    try {
+      r.mechanics = balance_mechanics_of(*m);
+    } catch (const Error& e) {
+      const ParamEntry* entry = p.find("simulation.mechanics");
+      throw Error(
+          fmt::format("{}:{}: simulation.mechanics: {}", entry->file, entry->line, e.what()));
+    }
+  }
   if (auto jw = p.optional_number("wheel.inertia_kgm2")) {
     r.wheel_inertia_kgm2 = *jw;
     try {
