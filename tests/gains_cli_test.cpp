@@ -97,8 +97,8 @@ TEST(GainsCli, TheDriveOnBodyModelTurnsTheDriveWithTheBody) {
   EXPECT_FALSE(j.contains("margins_drive_on_body"));
   const double thin = p["margins_drive_on_body"]["phase_margin_deg"].get<double>();
   EXPECT_LT(thin, p["margins"]["phase_margin_deg"].get<double>());
-  EXPECT_EQ(paper.err.find("on the drive-on-body mechanics") != std::string::npos, thin < 30)
-      << paper.err;
+  auto text = run_boram({"gains", source_path(kPaperRobot)});
+  EXPECT_EQ(text.out.find("THIN, below 30 deg") != std::string::npos, thin < 30) << text.out;
   TempDir dir;
   write_text(dir.file("mech.toml"),
              "format = \"boram-params/1\"\n[simulation]\nmechanics = \"drive-on-body\"\n");

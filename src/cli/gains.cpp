@@ -191,14 +191,6 @@ int run(const GainsOptions& o) {
     other.mechanics = BalanceMechanics::kDriveOnBody;
     const BalanceDesign od = design_balance_controller(other, o.lqr.ts_s, weights);
     physical = loop_margins(od.A_loop, od.B_loop, d.K_loop, d.ts_s);
-    if (!(physical->phase_margin_deg >= 30) || !(physical->delay_margin_s >= 0.03)) {
-      fmt::print(stderr,
-                 "warning: {}: designed in the paper's mechanics; on the drive-on-body mechanics "
-                 "(the rotor and gears turning with the body) these gains have a phase margin of "
-                 "{:.3g} deg and a delay margin of {:.3g} ms (--model drive-on-body designs for "
-                 "it)\n",
-                 params.files(), physical->phase_margin_deg, physical->delay_margin_s * 1e3);
-    }
   }
   // The header names the files without their folders, so that it does not
   // depend on where the command ran.
@@ -354,11 +346,14 @@ int run(const GainsOptions& o) {
                                       ? "; with the held input of the delay"
                                       : ""));
     if (physical) {
+      const bool thin = !(physical->phase_margin_deg >= 30) || !(physical->delay_margin_s >= 0.03);
       fmt::print(
-          "  on the drive-on-body mechanics: phase margin {:.4g} deg, delay margin {:.4g} ms, "
-          "gain margin {:.4g} to {:.4g} x\n",
+          "  on the drive-on-body mechanics (the rotor and gears turning with the body, "
+          "--model drive-on-body): phase margin {:.4g} deg, delay margin {:.4g} ms, gain margin "
+          "{:.4g} to {:.4g} x{}\n",
           physical->phase_margin_deg, physical->delay_margin_s * 1e3, physical->gain_margin_lower,
-          physical->gain_margin_upper);
+          physical->gain_margin_upper,
+          thin ? ": THIN, below 30 deg or 30 ms (docs/balancing.md)" : "");
     }
     fmt::print(
         "\ndrive inverse ({}): duty = sign(v) (offset + |v| gain) for |v| > {:.4g} V\n"
