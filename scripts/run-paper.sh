@@ -17,6 +17,9 @@
 #  8b. simulate --feasibility -> on the hardware behind the logs: does any input within the
 #                             supply survive the scenario (a trajectory-optimisation oracle),
 #                             and which failed: the controller, the model or the physical limit
+#  8c. simulate --perturbations --nonlinear-margins -> the header, and a design in the
+#                             drive-on-body mechanics, on that hardware with its drives turning
+#                             with the body: what a real robot has, each alone, over 20 seeds
 #   9. the firmware        -> built from that header, run in simavr on the true hardware model,
 #                             and its envelope there (the largest knock, shift and push it survives)
 #  10. report              -> out/report/report.html, with the host loop's envelope
@@ -105,6 +108,22 @@ paper_loop=$("$boram" simulate "$robot" "$out/identified.toml" --plant "$data/si
   --feasibility 2>/dev/null | sed -n 's/^Verdict: //p') || true
 [[ -n "$paper_loop" ]] || paper_loop="none (simulate --feasibility failed)"
 printf 'without --lqi (the paper'"'"'s LQR): %s\n' "$paper_loop"
+
+step "8c. the same header on the hardware with its drives turning with the body (docs/balancing.md)"
+# The header is designed in the paper's mechanics, whose model spins the
+# rotor and gears with the wheel; a real robot's turn with its body
+# (datasets/boram-paper/drive-on-body.toml). Each perturbation a real robot
+# has, alone, standing 10 s on the firmware's own control step over 20 noise
+# seeds, the scenario over the same seeds, and the loop's nonlinear margins;
+# then the same for gains designed in that mechanics (--model drive-on-body,
+# with the attitude filter of filter-drive-on-body.toml).
+dob=("$data/sim-hardware.toml" "$data/drive-on-body.toml")
+"$boram" simulate "$robot" "$data/filter.toml" "$out/identified.toml" "${lqr[@]}" --plant "${dob[@]}" \
+  --perturbations --nonlinear-margins 2>/dev/null | sed -n '/^Perturbations/,$p' || true
+printf '\nwith --model drive-on-body and filter-drive-on-body.toml:\n'
+"$boram" simulate "$robot" "$data/filter-drive-on-body.toml" "$out/identified.toml" "${lqr[@]}" \
+  --model drive-on-body --plant "${dob[@]}" --perturbations --nonlinear-margins 2>/dev/null |
+  sed -n '/^Perturbations/,$p' || true
 
 step "9. the compiled firmware with that header, in simavr on the hardware behind the logs"
 # The balancing firmware built from out/boram_gains.h (the scenario build:
