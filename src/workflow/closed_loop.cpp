@@ -3,16 +3,13 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <exception>
-#include <mutex>
 #include <random>
-#include <thread>
 
 #include "core/error.hpp"
 #include "formats/simulation_params.hpp"
 #include "workflow/drive_inverse.hpp"
+#include "workflow/parallel.hpp"
 
 namespace boram::workflow {
 namespace {
@@ -151,33 +148,15 @@ RobustnessResult sample_robustness(const BalanceDesign& design, const ClosedLoop
   r.samples.resize(count);
   for (std::size_t k = 0; k < count; ++k) r.samples[k].values = draws[k];
   // The runs, on `threads` workers taking the next sample in turn.
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
-  auto work = [&] {
-    for (std::size_t k = next++; k < count; k = next++) {
-      try {
-        RobotParams robot = setup.plant_robot;
-        SimulationParams sim = setup.sim;
-        apply_values(r.values, r.samples[k].values, robot, sim);
-        const ClosedLoopResult run =
-            closed_loop_outcome(design, robot, sim, scenario, setup.options);
-        r.samples[k].stayed_up = run.stayed_up;
-        r.samples[k].fall_time_s = run.fall_time_s;
-        r.samples[k].max_abs_theta_rad = run.max_abs_theta_rad;
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-      }
-    }
-  };
-  const unsigned n_threads =
-      std::max(1u, std::min<unsigned>(threads, static_cast<unsigned>(count)));
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < n_threads; ++t) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+  run_parallel(count, threads, [&](std::size_t k) {
+    RobotParams robot = setup.plant_robot;
+    SimulationParams sim = setup.sim;
+    apply_values(r.values, r.samples[k].values, robot, sim);
+    const ClosedLoopResult run = closed_loop_outcome(design, robot, sim, scenario, setup.options);
+    r.samples[k].stayed_up = run.stayed_up;
+    r.samples[k].fall_time_s = run.fall_time_s;
+    r.samples[k].max_abs_theta_rad = run.max_abs_theta_rad;
+  });
   for (std::size_t k = 0; k < count; ++k) {
     const RobustnessSample& s = r.samples[k];
     const RobustnessSample& w = r.samples[r.worst];

@@ -3,45 +3,24 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <exception>
 #include <functional>
-#include <mutex>
-#include <thread>
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
 #include "formats/kalman_params.hpp"
 #include "workflow/drive_inverse.hpp"
 #include "workflow/header_sensors.hpp"
+#include "workflow/parallel.hpp"
 
 namespace boram::workflow {
 namespace {
 
 constexpr double kDeg = kPi / 180;
 
-// Runs `jobs` on up to `threads` workers; the first exception is rethrown.
+// The jobs on up to `threads` workers.
 void run_parallel(const std::vector<std::function<void()>>& jobs, unsigned threads) {
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
-  auto work = [&] {
-    for (std::size_t k = next++; k < jobs.size(); k = next++) {
-      try {
-        jobs[k]();
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-      }
-    }
-  };
-  const unsigned n = std::max(1u, std::min<unsigned>(threads, static_cast<unsigned>(jobs.size())));
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < n; ++t) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+  workflow::run_parallel(jobs.size(), threads, [&](std::size_t k) { jobs[k](); });
 }
 
 // The plant's K or R (and each wheel's own) scaled by `factor`.
