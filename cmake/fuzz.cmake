@@ -22,7 +22,7 @@ add_library(
   ${BORAM_FUZZ_SRC}/formats/log.cpp ${BORAM_FUZZ_SRC}/formats/atomic_file.cpp ${BORAM_FUZZ_SRC}/formats/params.cpp
   ${BORAM_FUZZ_SRC}/formats/toml_fields.cpp ${BORAM_FUZZ_SRC}/formats/experiment.cpp
   ${BORAM_FUZZ_SRC}/link/capture.cpp ${BORAM_FUZZ_SRC}/core/plausible.cpp
-  ${BORAM_FUZZ_SRC}/core/servo_loop.cpp
+  ${BORAM_FUZZ_SRC}/core/servo_loop.cpp ${BORAM_FUZZ_SRC}/core/robot.cpp
   ${BORAM_FUZZ_SRC}/onboard/boram_protocol.c ${BORAM_FUZZ_SRC}/onboard/boram_frame.c
   ${BORAM_FUZZ_SRC}/onboard/boram_kalman.c)
 target_include_directories(boram_fuzz_readers PUBLIC ${BORAM_FUZZ_SRC})
