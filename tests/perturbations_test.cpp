@@ -8,7 +8,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
+#include "cli_runner.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/constants.hpp"
@@ -203,7 +205,8 @@ TEST(ClosedLoopLatency, ACommandPastThePeriodTakesEffectLate) {
 TEST(Perturbations, EachOneChangesWhatItNames) {
   using workflow::Perturbation;
   using workflow::PerturbationKind;
-  const std::vector<Perturbation> all = workflow::standard_perturbations(9);
+  EXPECT_EQ(workflow::standard_perturbations(9, false).size(), 12u);  // no backlash
+  const std::vector<Perturbation> all = workflow::standard_perturbations(9, true);
   EXPECT_EQ(all.size(), 13u);
   for (const Perturbation& q : all) {
     RobotParams plant = paper();
@@ -305,4 +308,48 @@ TEST(NonlinearMargins, TheLatencyMarginMeetsTheLinearDelayMargin) {
 }
 
 }  // namespace perturbations_test
+}  // namespace boram
+
+namespace boram {
+namespace perturbations_cli_test {
+
+// `simulate --perturbations --nonlinear-margins --json`: one object with both
+// blocks, every perturbation of the standard list once, counts within the
+// seeds; the exit code stays the scenario run's.
+TEST(PerturbationsCli, SimulateReportsEachPerturbationAndTheMargins) {
+  auto r = testing::run_boram({"simulate", testing::source_path("datasets/boram-paper/robot.toml"),
+                               "--lqi", "--perturbations", "--seeds", "2", "--standing-s", "2",
+                               "--nonlinear-margins", "--json"});
+  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["firmware_step"].get<bool>());
+  EXPECT_EQ(j["stayed_up"].get<bool>(), r.exit_code == 0);
+  const nlohmann::json& p = j["perturbations"];
+  EXPECT_EQ(p["seeds"], 2);
+  EXPECT_EQ(p["standing_s"], 2.0);
+  ASSERT_EQ(p["standing"].size(), 12u);  // the paper's mechanics: no drive to play in a gap
+  for (const nlohmann::json& o : p["standing"]) {
+    EXPECT_EQ(o["runs"], 2) << o;
+    EXPECT_LE(o["stayed_up"].get<int>(), 2) << o;
+    EXPECT_FALSE(o["key"].get<std::string>().empty()) << o;
+  }
+  EXPECT_EQ(p["scenario"]["runs"], 2);
+  const nlohmann::json& m = j["nonlinear_margins"];
+  ASSERT_TRUE(m["standing"]["stands"].get<bool>()) << m;
+  EXPECT_GT(m["standing"]["extra_latency_s"].get<double>(), 0.0);
+  EXPECT_LT(m["standing"]["K_scale_low"].get<double>(), 1.0);
+  EXPECT_GT(m["standing"]["K_scale_high"].get<double>(), 1.0);
+  EXPECT_GE(m["scenario_saturation_fraction"].get<double>(), 0.0);
+  // gains has the margins (and refuses a stray --scenario).
+  auto g = testing::run_boram({"gains", testing::source_path("datasets/boram-paper/robot.toml"),
+                               "--nonlinear-margins", "--standing-s", "2", "--json"});
+  ASSERT_EQ(g.exit_code, 0) << g.err;
+  EXPECT_TRUE(nlohmann::json::parse(g.out).contains("nonlinear_margins"));
+  auto stray =
+      testing::run_boram({"gains", testing::source_path("datasets/boram-paper/robot.toml"),
+                          "--scenario", testing::source_path("datasets/boram-paper/robot.toml")});
+  EXPECT_EQ(stray.exit_code, 2) << stray.err;
+}
+
+}  // namespace perturbations_cli_test
 }  // namespace boram

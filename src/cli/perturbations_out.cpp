@@ -83,8 +83,10 @@ PerturbationRuns run_perturbations(const PerturbationOptions& o, const BalanceDe
   const unsigned threads = std::max(1u, std::thread::hardware_concurrency());
   if (o.perturbations) {
     runs.report = workflow::check_perturbations(
-        design, setup, workflow::standard_perturbations(setup.design_robot.supply_V), scenario,
-        o.standing_s, o.seeds, threads);
+        design, setup,
+        workflow::standard_perturbations(setup.design_robot.supply_V,
+                                         inertia_split(setup.plant_robot).drive_kgm2 > 0),
+        scenario, o.standing_s, o.seeds, threads);
   }
   if (o.nonlinear_margins) {
     runs.margins = workflow::nonlinear_margins(design, setup, scenario, o.standing_s, threads);

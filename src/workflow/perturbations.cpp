@@ -79,15 +79,19 @@ std::string describe(const Perturbation& p) {
   return "";
 }
 
-std::vector<Perturbation> standard_perturbations(double supply_V) {
+std::vector<Perturbation> standard_perturbations(double supply_V, bool drive_inertia) {
   using K = PerturbationKind;
-  return {{K::kCgOffset, kDeg},      {K::kCgOffset, -kDeg},
-          {K::kImuTilt, kDeg},       {K::kImuTilt, -kDeg},
-          {K::kSlope, kDeg},         {K::kSlope, -kDeg},
-          {K::kBacklash, kDeg},      {K::kSupply, supply_V * 8.4 / 9},
-          {K::kTorqueConstant, 0.9}, {K::kTorqueConstant, 1.1},
-          {K::kResistance, 0.9},     {K::kResistance, 1.1},
-          {K::kLatency, 0.02}};
+  std::vector<Perturbation> out = {{K::kCgOffset, kDeg}, {K::kCgOffset, -kDeg}, {K::kImuTilt, kDeg},
+                                   {K::kImuTilt, -kDeg}, {K::kSlope, kDeg},     {K::kSlope, -kDeg}};
+  if (drive_inertia) out.push_back({K::kBacklash, kDeg});
+  const std::vector<Perturbation> rest = {{K::kSupply, supply_V * 8.4 / 9},
+                                          {K::kTorqueConstant, 0.9},
+                                          {K::kTorqueConstant, 1.1},
+                                          {K::kResistance, 0.9},
+                                          {K::kResistance, 1.1},
+                                          {K::kLatency, 0.02}};
+  out.insert(out.end(), rest.begin(), rest.end());
+  return out;
 }
 
 void apply(const Perturbation& p, RobotParams& plant, SimulationParams& sim,

@@ -40,9 +40,11 @@ std::string describe(const Perturbation& p);
 const char* key_of(PerturbationKind kind);
 
 // The list a design must stand (docs/balancing.md): CG offset and IMU tilt of
-// +-1 degree, a +-1 degree slope, 1 degree of backlash, the supply at
-// 8.4/9 of its nominal `supply_V`, K and R +-10 %, 20 ms of extra latency.
-std::vector<Perturbation> standard_perturbations(double supply_V);
+// +-1 degree, a +-1 degree slope, 1 degree of backlash (only for a plant whose
+// drives have inertia of their own to play in the gap: `drive_inertia`), the
+// supply at 8.4/9 of its nominal `supply_V`, K and R +-10 %, 20 ms of extra
+// latency.
+std::vector<Perturbation> standard_perturbations(double supply_V, bool drive_inertia);
 
 // The perturbation put into a plant, its simulation, the loop's options and
 // the scenario.
