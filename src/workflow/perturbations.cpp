@@ -146,6 +146,12 @@ void use_firmware_step(ClosedLoopSetup& setup, const BalanceDesign& design,
   imu.gyro_null_V = sensors.gyro_null_V;
   ClosedLoopOptions::Firmware f;
   f.gains = firmware_gains(design, kalman_tuning(params), "");
+  // --gain-scale detunes the firmware's gains as it does the exact loop's.
+  const auto scale = static_cast<float>(setup.options.gain_scale);
+  for (float& k : f.gains.k) k *= scale;
+  f.gains.nbar *= scale;
+  f.gains.k_integral *= scale;
+  f.gains.k_u *= scale;
   f.config = firmware_config(design.ts_s, sensors.encoder_cpr, setup.design_robot.wheel_radius_m,
                              setup.design_robot.supply_V, imu);
   for (std::size_t w = 0; w < 2; ++w) f.drive[w] = firmware_drive_inverse(drive.wheel_inverse[w]);

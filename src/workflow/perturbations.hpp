@@ -88,8 +88,8 @@ PerturbationReport check_perturbations(const BalanceDesign& design, const Closed
 
 // What the loop survives, each alone, found by bisection: the largest extra
 // latency (to 1 ms, up to 0.5 s) and the smallest and largest factors on the
-// plant's K and on its R (to 1 %, within [1/20, 20]). A bound the search
-// reached is reported as that bound (`capped`).
+// plant's K and on its R (to 1 %, within [1/20, 20]). When the loop survives
+// the search's bound itself, the bound is what is reported.
 struct SurvivedRange {
   double extra_latency_s = 0;
   double K_scale_low = 1, K_scale_high = 1;
