@@ -15,6 +15,7 @@
 #include "core/closed_loop.hpp"
 #include "core/constants.hpp"
 #include "core/plant.hpp"
+#include "formats/params.hpp"
 
 namespace boram {
 namespace perturbations_test {
@@ -127,11 +128,12 @@ TEST(PlantSlope, UprightAndStillTheSlopePullsTheRobotDownhill) {
   EXPECT_LT(a.x_ddot_m_s2, 0);  // downhill
 }
 
-ClosedLoopOptions firmware_options(const BalanceDesign& d, const RobotParams& p) {
+ClosedLoopOptions firmware_options(const BalanceDesign& d, const RobotParams& p,
+                                   double r_angle_rad2 = 3) {
   ClosedLoopOptions o;
   ClosedLoopOptions::Firmware f;
   KalmanTuning kalman;
-  kalman.r_angle_rad2 = 3;
+  kalman.r_angle_rad2 = r_angle_rad2;
   f.gains = firmware_gains(d, kalman, "");
   f.config = firmware_config(d.ts_s, 128, p.wheel_radius_m, p.supply_V, FirmwareImu{});
   DriveInverse ideal;
@@ -213,13 +215,10 @@ TEST(Perturbations, EachOneChangesWhatItNames) {
     SimulationParams sim;
     sim.wheel[0].torque_constant_Nm_per_A = 0.5;
     ClosedLoopOptions o;
-    Scenario s = workflow::standing_scenario(10);
-    workflow::apply(q, plant, sim, o, s);
+    workflow::apply(q, plant, sim, o);
     switch (q.kind) {
       case PerturbationKind::kCgOffset:
-        EXPECT_EQ(s.theta_step_rad, q.value);
-        EXPECT_EQ(s.theta_step_time_s, 0);
-        EXPECT_EQ(s.theta_step_kind, ThetaStepKind::kCg);
+        EXPECT_EQ(o.cg_offset_rad, q.value);
         break;
       case PerturbationKind::kImuTilt:
         EXPECT_EQ(sim.sensors.imu_tilt_rad, q.value);
@@ -258,7 +257,7 @@ TEST(Perturbations, TheCheckCountsEachSeedAndIsRepeatable) {
   setup.options = firmware_options(d, p);
   const std::vector<workflow::Perturbation> list = {
       {workflow::PerturbationKind::kLatency, 0.02},
-      {workflow::PerturbationKind::kCgOffset, 1.0}};  // 57 degrees: nothing stands that
+      {workflow::PerturbationKind::kCgOffset, 0.45}};  // 26 degrees: nothing stands that
   Scenario gentle;
   gentle.theta_step_rad = 0.02;
   const workflow::PerturbationReport a =
@@ -274,6 +273,41 @@ TEST(Perturbations, TheCheckCountsEachSeedAndIsRepeatable) {
   for (std::size_t i = 0; i < 2; ++i) {
     EXPECT_EQ(a.standing[i].worst_max_abs_theta_rad, b.standing[i].worst_max_abs_theta_rad);
   }
+}
+
+// `--robustness N --perturbed`: each sample draws the perturbations within
+// their ranges, on a stream of its own (the values' draws are those without),
+// the same for any number of threads; the paper-mechanics design on the
+// drive-on-body plant stands fewer of them than unperturbed.
+TEST(RobustnessPerturbed, EachSampleDrawsWhatARealRobotHasWithinItsRanges) {
+  RobotParams design_robot = paper();
+  const BalanceDesign d = design_balance_controller(design_robot, 0.02, LqrWeights{});
+  workflow::ClosedLoopSetup setup;
+  setup.design_robot = design_robot;
+  setup.plant_robot = design_robot;
+  setup.plant_robot.mechanics = BalanceMechanics::kDriveOnBody;
+  setup.sim.sensors.gyro_noise_V = setup.sim.sensors.accel_noise_V = 0.005;
+  setup.options = firmware_options(d, design_robot, 0.3);  // the paper's filter
+  const ParamSet none = ParamSet::load({testing::source_path("datasets/boram-paper/robot.toml")});
+  Scenario s = workflow::standing_scenario(4);
+  const RobustnessResult a = workflow::sample_robustness(d, setup, none, s, 12, 7, 2, true);
+  const RobustnessResult b = workflow::sample_robustness(d, setup, none, s, 12, 7, 1, true);
+  ASSERT_EQ(a.perturbation_keys.size(), 6u);  // with backlash: the plant's drives have inertia
+  ASSERT_EQ(a.samples.size(), 12u);
+  for (std::size_t k = 0; k < a.samples.size(); ++k) {
+    ASSERT_EQ(a.samples[k].perturbations.size(), 6u);
+    for (std::size_t i = 0; i < 6; ++i) {
+      EXPECT_GE(a.samples[k].perturbations[i], a.perturbation_low[i]);
+      EXPECT_LE(a.samples[k].perturbations[i], a.perturbation_high[i]);
+      EXPECT_EQ(a.samples[k].perturbations[i], b.samples[k].perturbations[i]);
+    }
+    EXPECT_EQ(a.samples[k].stayed_up, b.samples[k].stayed_up);
+  }
+  // Unperturbed the design stands still on the plant; perturbed, not always.
+  EXPECT_TRUE(closed_loop_outcome(d, setup.plant_robot, setup.sim, s, setup.options).stayed_up);
+  EXPECT_LT(a.stayed_up, a.samples.size());
+  // Nothing to draw without --perturbed: refused, as before.
+  EXPECT_THROW(workflow::sample_robustness(d, setup, none, s, 4, 7, 1, false), Error);
 }
 
 TEST(NonlinearMargins, TheLatencyMarginMeetsTheLinearDelayMargin) {
@@ -340,6 +374,19 @@ TEST(PerturbationsCli, SimulateReportsEachPerturbationAndTheMargins) {
   EXPECT_LT(m["standing"]["K_scale_low"].get<double>(), 1.0);
   EXPECT_GT(m["standing"]["K_scale_high"].get<double>(), 1.0);
   EXPECT_GE(m["scenario_saturation_fraction"].get<double>(), 0.0);
+  // The robustness draw with the perturbations: each sample's, and their ranges
+  // (the paper's mechanics: no backlash); --perturbed alone is a usage error.
+  auto rob =
+      testing::run_boram({"simulate", testing::source_path("datasets/boram-paper/robot.toml"),
+                          "--lqi", "--robustness", "4", "--perturbed", "--json"});
+  ASSERT_TRUE(rob.exit_code == 0 || rob.exit_code == 1) << rob.err;
+  const nlohmann::json rj = nlohmann::json::parse(rob.out)["robustness"];
+  EXPECT_TRUE(rj["perturbed"].get<bool>());
+  EXPECT_EQ(rj["perturbations"].size(), 5u);
+  EXPECT_EQ(rj["worst"]["perturbations"].size(), 5u);
+  auto alone = testing::run_boram(
+      {"simulate", testing::source_path("datasets/boram-paper/robot.toml"), "--perturbed"});
+  EXPECT_EQ(alone.exit_code, 2) << alone.err;
   // gains has the margins (and refuses a stray --scenario).
   auto g = testing::run_boram({"gains", testing::source_path("datasets/boram-paper/robot.toml"),
                                "--nonlinear-margins", "--standing-s", "2", "--json"});

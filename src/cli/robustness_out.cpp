@@ -19,6 +19,11 @@ void add_robustness_options(CLI::App& sub, RobustnessOptions& o, const std::stri
       ->check(plausible("robustness.samples"));
   sub.add_option("--seed", o.seed, "Seed of the robustness draws (same seed, same plants)")
       ->capture_default_str();
+  sub.add_flag("--perturbed", o.perturbed,
+               "With --robustness: each plant also draws what a real robot has, uniformly: CG "
+               "offset, IMU tilt and slope within +-1 deg, backlash up to 1 deg (drive-on-body "
+               "plants), the supply down to 8.4/9 of its value, up to 20 ms more latency")
+      ->needs("--robustness");
 }
 
 RobustnessRun run_robustness(const RobustnessOptions& o, const BalanceDesign& design,
@@ -27,8 +32,9 @@ RobustnessRun run_robustness(const RobustnessOptions& o, const BalanceDesign& de
   RobustnessRun run;
   run.seed = o.seed;
   const auto t0 = std::chrono::steady_clock::now();
-  run.result = workflow::sample_robustness(design, setup, plant_set, scenario, o.samples, o.seed,
-                                           std::max(1u, std::thread::hardware_concurrency()));
+  run.result =
+      workflow::sample_robustness(design, setup, plant_set, scenario, o.samples, o.seed,
+                                  std::max(1u, std::thread::hardware_concurrency()), o.perturbed);
   run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
 }
@@ -47,6 +53,10 @@ void print_robustness(const RobustnessRun& run) {
   if (r.K_R_correlation != 0) {
     fmt::print("  K and R drawn with their fit's correlation {:.3f}\n", r.K_R_correlation);
   }
+  for (std::size_t i = 0; i < r.perturbation_keys.size(); ++i) {
+    fmt::print("  {:<38} uniform in [{:.4g}, {:.4g}]\n", r.perturbation_keys[i],
+               r.perturbation_low[i], r.perturbation_high[i]);
+  }
   fmt::print("  stayed up            {} of {} ({:.1f} %)\n", r.stayed_up, n,
              100.0 * static_cast<double>(r.stayed_up) / static_cast<double>(n));
   const workflow::RobustnessSample& w = r.samples[r.worst];
@@ -58,6 +68,9 @@ void print_robustness(const RobustnessRun& run) {
   for (std::size_t i = 0; i < r.values.size(); ++i) {
     fmt::print("    {:<36} {:.6g} ({:+.2f} sigma)\n", r.values[i].key, w.values[i],
                (w.values[i] - r.values[i].nominal) / r.values[i].stddev);
+  }
+  for (std::size_t i = 0; i < r.perturbation_keys.size(); ++i) {
+    fmt::print("    {:<36} {:.4g}\n", r.perturbation_keys[i], w.perturbations[i]);
   }
 }
 
@@ -72,6 +85,14 @@ nlohmann::json robustness_json(const RobustnessRun& run) {
                       {"stddev", r.values[i].stddev}});
     worst[r.values[i].key] = w.values[i];
   }
+  nlohmann::json perturbations = nlohmann::json::array();
+  nlohmann::json worst_perturbations = nlohmann::json::object();
+  for (std::size_t i = 0; i < r.perturbation_keys.size(); ++i) {
+    perturbations.push_back({{"key", r.perturbation_keys[i]},
+                             {"low", r.perturbation_low[i]},
+                             {"high", r.perturbation_high[i]}});
+    worst_perturbations[r.perturbation_keys[i]] = w.perturbations[i];
+  }
   return {{"samples", r.samples.size()},
           {"stayed_up", r.stayed_up},
           {"stayed_up_fraction",
@@ -79,11 +100,14 @@ nlohmann::json robustness_json(const RobustnessRun& run) {
           {"seed", run.seed},
           {"values", values},
           {"K_R_correlation", r.K_R_correlation},
+          {"perturbed", !r.perturbation_keys.empty()},
+          {"perturbations", perturbations},
           {"worst",
            {{"stayed_up", w.stayed_up},
             {"fall_time_s", w.stayed_up ? nlohmann::json(nullptr) : nlohmann::json(w.fall_time_s)},
             {"max_abs_theta_rad", w.max_abs_theta_rad},
-            {"values", worst}}}};
+            {"values", worst},
+            {"perturbations", worst_perturbations}}}};
 }
 
 }  // namespace boram::cli

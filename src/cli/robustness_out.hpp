@@ -15,6 +15,7 @@ namespace boram::cli {
 struct RobustnessOptions {
   std::size_t samples = 0;  // 0: no sampling
   std::uint64_t seed = 1;
+  bool perturbed = false;  // --perturbed: draw what a real robot has too
 };
 
 // Adds --robustness and --seed; `what` says what the samples run through.

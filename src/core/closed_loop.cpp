@@ -48,6 +48,10 @@ void check_inputs(const Scenario& scenario, const ClosedLoopOptions& options) {
     throw Error("actuation delay = " + std::to_string(options.actuation_delay_s) +
                 " s must be in [0, 1) s");
   }
+  if (!(std::abs(options.cg_offset_rad) < 0.5)) {
+    throw Error("CG offset = " + std::to_string(options.cg_offset_rad) +
+                " rad must be within +-0.5 rad");
+  }
   if (!(std::abs(options.slope_rad) < 0.5)) {
     throw Error("slope = " + std::to_string(options.slope_rad) + " rad must be within +-0.5 rad");
   }
@@ -190,7 +194,7 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
         if (!pending.empty()) until = std::min(until, pending.front().first);
         const ScenarioDisturbance d = scenario_disturbance(s, now + 1e-12);
         plant.set_body_rate_disturbance(d.body_rate_rad_s);
-        plant.set_cg_offset(d.cg_offset_rad);
+        plant.set_cg_offset(d.cg_offset_rad + o.cg_offset_rad);
         if (knock_is_a_jump(s) && !tilted && now >= s.theta_step_time_s - 1e-12) {
           PlantState knocked = plant.state();
           knocked.theta_rad += s.theta_step_rad;

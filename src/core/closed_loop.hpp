@@ -95,6 +95,9 @@ struct ClosedLoopOptions {
   double actuation_delay_s = 0;
   // The floor rises by this ahead (+x): the robot stands on a slope.
   double slope_rad = 0;
+  // The centre of gravity this far ahead of the body's axis from the start,
+  // on top of the scenario's CG step.
+  double cg_offset_rad = 0;
   // Software in the loop: the firmware's own control step
   // (bb_controller_step: the paper's Kalman filter on the plant's IMU read
   // through the 10-bit ADC, with the sensor model's noise and bias, eq. 22 on

@@ -20,6 +20,9 @@ struct UncertainValue {
 
 struct RobustnessSample {
   std::vector<double> values;  // in the order of RobustnessResult::values
+  // With the perturbations drawn too: in the order of
+  // RobustnessResult::perturbation_keys.
+  std::vector<double> perturbations;
   bool stayed_up = true;
   double fall_time_s = 0;  // NaN when it stayed up
   double max_abs_theta_rad = 0;
@@ -30,6 +33,10 @@ struct RobustnessResult {
   // K and R drawn with this correlation (the motor fit's,
   // provenance.motor.K_R_correlation), else independently.
   double K_R_correlation = 0;
+  // What a real robot has, drawn uniformly within [low, high] for each sample
+  // (workflow/perturbations.hpp, perturbation_ranges); empty without.
+  std::vector<std::string> perturbation_keys;
+  std::vector<double> perturbation_low, perturbation_high;
   std::vector<RobustnessSample> samples;
   std::size_t stayed_up = 0;
   // The sample that fell first, or, when none fell, the one that leaned

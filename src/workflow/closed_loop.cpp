@@ -10,6 +10,7 @@
 #include "formats/simulation_params.hpp"
 #include "workflow/drive_inverse.hpp"
 #include "workflow/parallel.hpp"
+#include "workflow/perturbations.hpp"
 
 namespace boram::workflow {
 namespace {
@@ -132,10 +133,11 @@ std::vector<std::vector<double>> draw_values(const std::vector<UncertainValue>& 
 
 RobustnessResult sample_robustness(const BalanceDesign& design, const ClosedLoopSetup& setup,
                                    const ParamSet& plant_set, const Scenario& scenario,
-                                   std::size_t count, std::uint64_t seed, unsigned threads) {
+                                   std::size_t count, std::uint64_t seed, unsigned threads,
+                                   bool perturbed) {
   RobustnessResult r;
   r.values = uncertain_values(plant_set);
-  if (r.values.empty()) {
+  if (r.values.empty() && !perturbed) {
     throw Error(fmt::format(
         "{}: no value has a standard deviation to sample (the fits write motor.*_stddev; "
         "a hand-written tolerance is a key like body.cg_distance_m_stddev)",
@@ -147,12 +149,34 @@ RobustnessResult sample_robustness(const BalanceDesign& design, const ClosedLoop
       draw_values(r.values, r.K_R_correlation, count, seed);
   r.samples.resize(count);
   for (std::size_t k = 0; k < count; ++k) r.samples[k].values = draws[k];
+  std::vector<PerturbationRange> ranges;
+  if (perturbed) {
+    ranges = perturbation_ranges(setup.design_robot.supply_V,
+                                 inertia_split(setup.plant_robot).drive_kgm2 > 0);
+    for (const PerturbationRange& q : ranges) {
+      r.perturbation_keys.push_back(key_of(q.kind));
+      r.perturbation_low.push_back(q.low);
+      r.perturbation_high.push_back(q.high);
+    }
+    // A stream of their own, so that the values' draws stay those without.
+    std::mt19937_64 rng(seed ^ 0x5deece66dULL);
+    std::uniform_real_distribution<double> unit(0, 1);
+    for (RobustnessSample& sample : r.samples) {
+      for (const PerturbationRange& q : ranges) {
+        sample.perturbations.push_back(q.low + (q.high - q.low) * unit(rng));
+      }
+    }
+  }
   // The runs, on `threads` workers taking the next sample in turn.
   run_parallel(count, threads, [&](std::size_t k) {
     RobotParams robot = setup.plant_robot;
     SimulationParams sim = setup.sim;
+    ClosedLoopOptions options = setup.options;
     apply_values(r.values, r.samples[k].values, robot, sim);
-    const ClosedLoopResult run = closed_loop_outcome(design, robot, sim, scenario, setup.options);
+    for (std::size_t i = 0; i < ranges.size(); ++i) {
+      apply({ranges[i].kind, r.samples[k].perturbations[i]}, robot, sim, options);
+    }
+    const ClosedLoopResult run = closed_loop_outcome(design, robot, sim, scenario, options);
     r.samples[k].stayed_up = run.stayed_up;
     r.samples[k].fall_time_s = run.fall_time_s;
     r.samples[k].max_abs_theta_rad = run.max_abs_theta_rad;

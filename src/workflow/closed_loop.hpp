@@ -51,9 +51,13 @@ void apply_values(const std::vector<UncertainValue>& values, const std::vector<d
 // positive: a draw at or below zero is drawn again), each run through
 // `scenario` under `design` with the setup's controller options, on up to
 // `threads` threads. The draws depend only on `seed`, not on the threads.
-// Throws boram::Error when no value has a standard deviation.
+// `perturbed`: each sample also draws what a real robot has
+// (workflow/perturbations.hpp, perturbation_ranges), uniformly. Throws
+// boram::Error when nothing is drawn (no value with a standard deviation and
+// not `perturbed`).
 RobustnessResult sample_robustness(const BalanceDesign& design, const ClosedLoopSetup& setup,
                                    const ParamSet& plant_set, const Scenario& scenario,
-                                   std::size_t count, std::uint64_t seed, unsigned threads);
+                                   std::size_t count, std::uint64_t seed, unsigned threads,
+                                   bool perturbed = false);
 
 }  // namespace boram::workflow

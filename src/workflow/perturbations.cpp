@@ -95,13 +95,11 @@ std::vector<Perturbation> standard_perturbations(double supply_V, bool drive_ine
 }
 
 void apply(const Perturbation& p, RobotParams& plant, SimulationParams& sim,
-           ClosedLoopOptions& options, Scenario& scenario) {
+           ClosedLoopOptions& options) {
   switch (p.kind) {
     case PerturbationKind::kCgOffset:
-      // From the start and for good: a CG "step" at t = 0.
-      scenario.theta_step_kind = ThetaStepKind::kCg;
-      scenario.theta_step_time_s = 0;
-      scenario.theta_step_rad = p.value;
+      // From the start and for good, on top of the scenario's own CG step.
+      options.cg_offset_rad += p.value;
       break;
     case PerturbationKind::kImuTilt:
       sim.sensors.imu_tilt_rad = p.value;
@@ -123,6 +121,16 @@ void apply(const Perturbation& p, RobotParams& plant, SimulationParams& sim,
       options.actuation_delay_s += p.value;
       break;
   }
+}
+
+std::vector<PerturbationRange> perturbation_ranges(double supply_V, bool drive_inertia) {
+  using K = PerturbationKind;
+  std::vector<PerturbationRange> out = {
+      {K::kCgOffset, -kDeg, kDeg}, {K::kImuTilt, -kDeg, kDeg}, {K::kSlope, -kDeg, kDeg}};
+  if (drive_inertia) out.push_back({K::kBacklash, 0, kDeg});
+  out.push_back({K::kSupply, supply_V * 8.4 / 9, supply_V});
+  out.push_back({K::kLatency, 0, 0.02});
+  return out;
 }
 
 Scenario standing_scenario(double duration_s) {
@@ -193,7 +201,7 @@ PerturbationReport check_perturbations(const BalanceDesign& design, const Closed
         Scenario s = scenario;
         if (c < perturbations.size()) {
           s = standing_scenario(standing_s);
-          apply(perturbations[c], plant, sim, options, s);
+          apply(perturbations[c], plant, sim, options);
         }
         const ClosedLoopResult r = closed_loop_outcome(design, plant, sim, s, options);
         runs[c * seeds + k] = {r.stayed_up, r.fall_time_s, r.max_abs_theta_rad,
@@ -246,9 +254,8 @@ NonlinearMargins nonlinear_margins(const BalanceDesign& design, const ClosedLoop
     RobotParams plant = setup.plant_robot;
     SimulationParams sim = setup.sim;
     ClosedLoopOptions options = setup.options;
-    Scenario s = base;
-    apply(p, plant, sim, options, s);
-    return closed_loop_outcome(design, plant, sim, s, options).stayed_up;
+    apply(p, plant, sim, options);
+    return closed_loop_outcome(design, plant, sim, base, options).stayed_up;
   };
   const ClosedLoopResult nominal =
       closed_loop_outcome(design, setup.plant_robot, setup.sim, scenario, setup.options);

@@ -46,10 +46,20 @@ const char* key_of(PerturbationKind kind);
 // latency.
 std::vector<Perturbation> standard_perturbations(double supply_V, bool drive_inertia);
 
-// The perturbation put into a plant, its simulation, the loop's options and
-// the scenario.
+// The perturbation put into a plant, its simulation and the loop's options.
 void apply(const Perturbation& p, RobotParams& plant, SimulationParams& sim,
-           ClosedLoopOptions& options, Scenario& scenario);
+           ClosedLoopOptions& options);
+
+// The same, as ranges for the robustness draw (`--robustness N --perturbed`):
+// each drawn uniformly, CG offset, IMU tilt and slope within +-1 degree,
+// backlash within [0, 1] degree (`drive_inertia`), the supply within
+// [8.4/9, 1] of `supply_V`, the extra latency within [0, 20] ms. K and R are
+// drawn from their files' standard deviations.
+struct PerturbationRange {
+  PerturbationKind kind;
+  double low, high;
+};
+std::vector<PerturbationRange> perturbation_ranges(double supply_V, bool drive_inertia);
 
 // Standing still: no reference step, no push, no CG step.
 Scenario standing_scenario(double duration_s);
