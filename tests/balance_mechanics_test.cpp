@@ -17,6 +17,7 @@
 #include "core/balance_model.hpp"
 #include "core/error.hpp"
 #include "core/plant.hpp"
+#include "paper_robot.hpp"
 
 namespace boram {
 namespace balance_mechanics_test {
@@ -101,21 +102,7 @@ std::array<double, 2> euler_lagrange(const World& w, const double z[4], double T
           (Mm[0][0] * rhs[1] - Mm[1][0] * rhs[0]) / det};
 }
 
-RobotParams paper_robot() {
-  RobotParams p;
-  p.body_mass_kg = 0.462;  // the paper's Table 8
-  p.body_inertia_kgm2 = 0.002;
-  p.body_cg_distance_m = 0.06;
-  p.wheel_mass_kg = 0.0295;
-  p.wheel_radius_m = 0.041;
-  p.torque_constant_Nm_per_A = 0.4199;  // Table 3
-  p.resistance_ohm = 119.1;
-  p.motor_inertia_kgm2 = 0.00053;  // Table 2
-  p.friction_torque_Nm = 0.0019;
-  p.supply_V = 9;
-  p.pwm_hz = 31370;
-  return p;
-}
+using testing::paper_robot;
 
 World world_of(const RobotParams& p, double slope, double cg) {
   const InertiaSplit s = inertia_split(p);

@@ -16,25 +16,12 @@
 #include "core/constants.hpp"
 #include "core/plant.hpp"
 #include "formats/params.hpp"
+#include "paper_robot.hpp"
 
 namespace boram {
 namespace perturbations_test {
 
-RobotParams paper() {
-  RobotParams p;
-  p.body_mass_kg = 0.462;  // the paper's Tables 2, 3 and 8
-  p.body_inertia_kgm2 = 0.002;
-  p.body_cg_distance_m = 0.06;
-  p.wheel_mass_kg = 0.0295;
-  p.wheel_radius_m = 0.041;
-  p.torque_constant_Nm_per_A = 0.4199;
-  p.resistance_ohm = 119.1;
-  p.motor_inertia_kgm2 = 0.00053;
-  p.friction_torque_Nm = 0.0019;
-  p.supply_V = 9;
-  p.pwm_hz = 31370;
-  return p;
-}
+RobotParams paper() { return testing::paper_robot(); }
 
 Apparatus balance() {
   Apparatus a;

@@ -1,0 +1,26 @@
+// The BoRam paper's robot (its Tables 2, 3 and 8) as RobotParams, for tests
+// that need it in code rather than from datasets/boram-paper/robot.toml.
+#pragma once
+
+#include "core/robot.hpp"
+
+namespace boram::testing {
+
+inline RobotParams paper_robot() {
+  RobotParams p;
+  p.body_mass_kg = 0.462;  // Table 8: 0.418 kg body with electronics + 0.044 kg battery
+  p.body_inertia_kgm2 = 0.002;
+  p.body_cg_distance_m = 0.06;
+  p.wheel_mass_kg = 0.0295;
+  p.wheel_radius_m = 0.041;
+  p.torque_constant_Nm_per_A = 0.4199;  // Table 3: 31.37 kHz, 33.3 %
+  p.resistance_ohm = 119.1;
+  p.motor_inertia_kgm2 = 0.00053;  // Table 2
+  p.friction_torque_Nm = 0.0019;
+  p.supply_V = 9;
+  p.pwm_hz = 31370;
+  p.gravity_m_s2 = 9.81;
+  return p;
+}
+
+}  // namespace boram::testing
