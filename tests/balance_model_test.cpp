@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
+#include "paper_robot.hpp"
 
 namespace boram {
 namespace balance_model_test {
@@ -18,20 +19,8 @@ namespace balance_model_test {
 // drive-on-body mechanics is tested against its own derivation in
 // tests/balance_mechanics_test.cpp.
 RobotParams paper_robot() {
-  RobotParams p;
+  RobotParams p = testing::paper_robot();
   p.mechanics = BalanceMechanics::kPaper;
-  p.body_mass_kg = 0.462;  // Table 8
-  p.body_inertia_kgm2 = 0.002;
-  p.body_cg_distance_m = 0.06;
-  p.wheel_mass_kg = 0.0295;
-  p.wheel_radius_m = 0.041;
-  p.torque_constant_Nm_per_A = 0.4199;  // Table 3
-  p.resistance_ohm = 119.1;
-  p.motor_inertia_kgm2 = 0.00053;  // Table 2
-  p.friction_torque_Nm = 0.0019;
-  p.supply_V = 9;
-  p.pwm_hz = 31370;
-  p.gravity_m_s2 = 9.81;
   return p;
 }
 

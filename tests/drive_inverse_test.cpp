@@ -16,6 +16,7 @@
 #include "cli_runner.hpp"
 #include "core/closed_loop.hpp"
 #include "core/error.hpp"
+#include "core/firmware_gains.hpp"
 #include "formats/gains_header.hpp"
 #include "formats/params.hpp"
 #include "onboard/boram_balance.h"
@@ -131,13 +132,8 @@ TEST(DriveInverse, HowFarInDiscontinuousConduction) {
 TEST(DriveInverse, FirmwareLawIsTheCoreLaw) {
   for (DecayMode decay : {DecayMode::kSlow, DecayMode::kFast}) {
     const DriveInverse inv = drive_inverse(bridge(decay, 1e-2), kSupply);
-    struct bb_drive_inverse c;
-    c.offset_duty[0] = static_cast<float>(inv.forward.offset_duty);
-    c.offset_duty[1] = static_cast<float>(inv.backward.offset_duty);
-    c.duty_per_volt[0] = static_cast<float>(inv.forward.duty_per_volt);
-    c.duty_per_volt[1] = static_cast<float>(inv.backward.duty_per_volt);
-    c.threshold_V = static_cast<float>(inv.threshold_V);
-    c.polarity = 1;
+    // The firmware's floats, as the host loop's firmware step gets them.
+    const struct bb_drive_inverse c = firmware_drive_inverse(inv);
     int exact = 0, n = 0;
     for (double v = -10; v <= 10; v += 0.0137) {
       const double want = 255 * drive_inverse_duty(inv, v);
