@@ -25,11 +25,12 @@ bool ends_with(std::string_view s, std::string_view tail) {
 // The format's sign rules, by the key's quantity: masses, inertias, lengths,
 // radii, resistances, torque constants, supply voltages and gravity are
 // positive; frictions, standard deviations, the drive's voltage drops,
-// inductance and dead bands are not negative (zero is a physical value).
+// inductance, dead bands and the wheel's own share of J (zero puts all of J on
+// the drive) are not negative (zero is a physical value).
 bool may_be_zero(const std::string& key) {
   return ends_with(key, "_stddev") || key.find("friction") != std::string::npos ||
          ends_with(key, "_drop_V") || ends_with(key, "inductance_H") ||
-         key.find("dead_band_duty") != std::string::npos;
+         key.find("dead_band_duty") != std::string::npos || key == "wheel.inertia_kgm2";
 }
 
 void check_value(const boram::ParamEntry& e) {
@@ -40,7 +41,9 @@ void check_value(const boram::ParamEntry& e) {
         e.key.rfind("kalman.", 0) == 0) {
       return;
     }
-    if (may_be_zero(e.key)) {
+    if (ends_with(e.key, "_polarity")) {
+      check(*v == 1 || *v == -1, "not a polarity: " + where);
+    } else if (may_be_zero(e.key)) {
       check(*v >= 0, "negative: " + where);
     } else {
       check(*v > 0, "not positive: " + where);

@@ -66,6 +66,14 @@ TEST(Params, ErrorsNameFileLineKeyValueAndWhy) {
             "robot.toml:8: key 'wheel.radius_m' = nan: must be finite");
   EXPECT_EQ(message_of(with("gravity_m_s2 = 9.81", "gravity_m_s2 = inf")),
             "robot.toml:18: key 'environment.gravity_m_s2' = inf: must be finite");
+  // A polarity is a sign: 0 would silence a motor, 0.5 halve it.
+  const std::string head = "format = \"boram-params/1\"\n";
+  EXPECT_EQ(message_of(head + "[sensors]\nmotor_left_polarity = 0\n"),
+            "robot.toml:3: key 'sensors.motor_left_polarity' = 0: must be 1 or -1 (a motor's "
+            "polarity)");
+  EXPECT_EQ(message_of(head + "[simulation]\nmotor_right_polarity = 0.5\n"),
+            "robot.toml:3: key 'simulation.motor_right_polarity' = 0.5: must be 1 or -1 (a "
+            "motor's polarity)");
   EXPECT_EQ(message_of(with("boram-params/1", "boram-params/2")),
             "robot.toml:1: key 'format' = \"boram-params/2\": unknown format (expected "
             "\"boram-params/1\")");

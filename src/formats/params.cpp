@@ -19,6 +19,7 @@ enum class Rule {
   kPositive,     // a number > 0 (masses, inertias, lengths, R, K, voltages, g)
   kNonNegative,  // a number >= 0 (friction, standard deviations)
   kNumber,       // any finite number
+  kSign,         // 1 or -1 (a motor's polarity)
   kString,
   kBool,
   kNumberArray,  // an array of finite numbers
@@ -65,8 +66,8 @@ constexpr KeySpec kKnownKeys[] = {
     {"sensors.accel_zero_V", Rule::kPositive, "a zero-g voltage"},
     {"sensors.gyro_sensitivity_V_per_deg_s", Rule::kPositive, "a sensitivity"},
     {"sensors.gyro_null_V", Rule::kPositive, "a null voltage"},
-    {"sensors.motor_left_polarity", Rule::kNumber, "a polarity (1 or -1)"},
-    {"sensors.motor_right_polarity", Rule::kNumber, "a polarity (1 or -1)"},
+    {"sensors.motor_left_polarity", Rule::kSign, "a motor's polarity"},
+    {"sensors.motor_right_polarity", Rule::kSign, "a motor's polarity"},
     {"environment.gravity_m_s2", Rule::kPositive, "gravity"},
     // Uncertainties of identified values (written by the fits).
     {"motor.torque_constant_Nm_per_A_stddev", Rule::kNonNegative, "a standard deviation"},
@@ -114,8 +115,8 @@ constexpr KeySpec kKnownKeys[] = {
     // The simulated robot (src/core/plant.hpp, docs/simulation.md): opt-in
     // hardware effects; without them the motor sees exactly duty * supply_V.
     {"simulation.step_s", Rule::kPositive, "an integration step"},
-    {"simulation.motor_left_polarity", Rule::kNumber, "a polarity (1 or -1)"},
-    {"simulation.motor_right_polarity", Rule::kNumber, "a polarity (1 or -1)"},
+    {"simulation.motor_left_polarity", Rule::kSign, "a motor's polarity"},
+    {"simulation.motor_right_polarity", Rule::kSign, "a motor's polarity"},
     {"simulation.pwm_switching", Rule::kBool, "whether to simulate each PWM period"},
     {"simulation.pwm_decay", Rule::kString, "the PWM decay mode (\"fast\" or \"slow\")"},
     {"simulation.driver", Rule::kString, "the H-bridge chip (\"l293d\" or \"tb6612\")"},
@@ -262,6 +263,9 @@ double checked_number(const std::string& file, const toml::node& node, std::stri
   }
   if (spec.rule == Rule::kNonNegative && *value < 0) {
     reject(file, node, key, fmt::format("must not be negative ({})", spec.what));
+  }
+  if (spec.rule == Rule::kSign && *value != 1 && *value != -1) {
+    reject(file, node, key, fmt::format("must be 1 or -1 ({})", spec.what));
   }
   if (auto why = implausible(common_key(key), *value)) reject(file, node, key, *why);
   return *value;
