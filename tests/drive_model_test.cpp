@@ -4,8 +4,10 @@
 // truth is known.
 #include "core/drive_model.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -62,6 +64,38 @@ TEST(DriveModel, MeanCurrentIsTheSwitchingSimulationsPeriodicSteadyState) {
       }
     }
   }
+}
+
+// The L293D's brake as its outputs are (DriveModel::sink_diode_brake): the
+// switching simulation's brake (each inductor current stepped) against the
+// average model's dead zone, brake_drop_V = V_F + half the drop (1.2 V on
+// the bundled hardware), and against the closed form
+// i = -sgn(e) max(|e| - 1.2 V, 0) / R, at speeds inside and outside it.
+TEST(DriveModel, TheL293dsBrakeStopsBelowItsSinkAndDiodeDrop) {
+  Hardware hw = bundled_hardware();
+  const MotorElectrical m{hw.robot.torque_constant_Nm_per_A, hw.robot.resistance_ohm};
+  DriveModel d = hw.sim.drive;
+  d.sink_diode_brake = true;
+  HBridge b = bridge_of(d);
+  b.brake_drop_V = d.diode_drop_V + d.driver_drop_V / 2;
+  ASSERT_NEAR(b.brake_drop_V, 1.2, 1e-12);
+  for (double w : {-8.0, -1.0, 0.0, 0.9, 1.3, 3.0, 8.0}) {
+    const double e = m.K_Nm_per_A * w;
+    const double closed =
+        -m.K_Nm_per_A * (e > 0 ? 1 : -1) * std::max(std::abs(e) - 1.2, 0.0) / m.R_ohm;
+    const double model =
+        m.K_Nm_per_A * hbridge_mean_current_A(m, b, 0, 31370, hw.robot.supply_V, e);
+    const double truth = switching_mean_torque_Nm(hw.robot, d, 0, 31370, w, 3000);
+    EXPECT_NEAR(model, closed, 1e-12) << w;
+    EXPECT_NEAR(truth, closed, 1e-9) << w;
+    if (std::abs(e) < 1.2) {
+      EXPECT_EQ(truth, 0) << w;
+    }
+  }
+  // The short brake of the paper and the TB6612FNG: -e / R.
+  d.sink_diode_brake = false;
+  EXPECT_NEAR(switching_mean_torque_Nm(hw.robot, d, 0, 31370, 1.0, 3000),
+              -m.K_Nm_per_A * m.K_Nm_per_A / m.R_ohm, 1e-9);
 }
 
 TEST(DriveModel, TheIdealDriveIsEq26) {
@@ -361,6 +395,88 @@ TEST(MotorModelFit, FindsFastDecayOnAHighResistanceMotorWhoseSmallStepNeverMoves
   hw.sim.drive.slow_decay = false;
   hw.sim.drive.inductance_H = 0.02;
   expect_the_drive_is_found(hw, 31370, DriveStructure::kFastDecay);
+}
+
+// The L293D's brake as its outputs are (simulation.brake = "sink-diode"): the
+// braking current flows into one output's sink transistor and out through
+// the other's lower clamp diode, and stops below 1.2 V of back-emf (the 0.7 V
+// diode and half the 1 V drop). With only the short brake to choose from, the
+// braked rests cannot be explained, and with K measured the H-bridges need a
+// negative drop: the ideal drive was kept, R wrong by 99 % (the issue's
+// finding). With the brake's dead zone as a candidate, it is chosen, the
+// control combinations come within 2 %, and with K measured R within 3 % and
+// the dead zone within 0.15 V of the truth; a held-out run with braked rests
+// is predicted as well as the true model predicts it.
+TEST(MotorModelFit, FindsTheL293dsBrakeDeadZone) {
+  Hardware hw = bundled_hardware();
+  hw.sim.sensors.sample_jitter_s = 0;
+  hw.sim.drive.sink_diode_brake = true;
+  const double hz = 31370;
+  const MotorRun run = hardware_run(hw, paper_schedule(), hz, 7);
+  const MotorRun held = hardware_run(
+      hw, {{0, 0.5}, {0.45, 1.6}, {0, 1.2}, {-0.8, 1.5}, {0, 1.5}, {1.0, 1.1}, {0, 2.0}}, hz, 8);
+  const WheelMechanics mech{hw.robot.motor_inertia_kgm2, hw.robot.friction_torque_Nm, 0};
+  WheelModel truth = truth_of(hw);
+  truth.drive.brake_drop_V = hw.sim.drive.diode_drop_V + hw.sim.drive.driver_drop_V / 2;
+  const double K = truth.motor.K_Nm_per_A, R = truth.motor.R_ohm;
+  MotorModelOptions pinned;
+  pinned.measured_K_Nm_per_A = K * 1.002;
+  pinned.measured_K_Nm_per_A_stddev = 0.005 * K;
+
+  MotorModelOptions short_only = pinned;
+  short_only.brake_dead_zone = false;
+  const MotorModelFit before = fit_motor_model({run}, mech, short_only);
+  const StructureFit& old = before.candidates[before.chosen];
+  std::printf("short brake only: %s, R %+.1f %%, %.2f counts RMS\n", label(old).c_str(),
+              100 * (value_of(old, "R_ohm").value / R - 1), old.rmse_counts);
+
+  const MotorModelFit fit = fit_motor_model({run}, mech, pinned);
+  const StructureFit& best = fit.candidates[fit.chosen];
+  const Identifiability& id = fit.identifiability;
+  const double floor = validation_fit_percent(truth, held);
+  const double fitted = validation_fit_percent(best.model, held);
+  std::printf(
+      "with the brake's dead zone: %s, K %+.2f %%, R %+.2f %%, brake %.3f +- %.3f V, tq/V %+.2f "
+      "%%, K2/R %+.2f %%, %.2f counts RMS, validation %.2f %% (floor %.2f %%)\n",
+      label(best).c_str(), 100 * (value_of(best, "K_Nm_per_A").value / K - 1),
+      100 * (value_of(best, "R_ohm").value / R - 1), value_of(best, "brake_drop_V").value,
+      value_of(best, "brake_drop_V").stddev,
+      100 * (id.torque_per_volt_Nm_per_V / stall_torque_per_volt(truth, hz) - 1),
+      100 * (id.damping_Nm_s_per_rad / (K * K / R) - 1), best.rmse_counts, fitted, floor);
+  EXPECT_TRUE(best.brake_dead_zone) << label(best);
+  EXPECT_EQ(best.structure, DriveStructure::kSlowDecay);
+  EXPECT_NEAR(value_of(best, "R_ohm").value / R, 1, 0.03);
+  EXPECT_NEAR(value_of(best, "brake_drop_V").value, truth.drive.brake_drop_V, 0.15);
+  EXPECT_NEAR(id.torque_per_volt_Nm_per_V / stall_torque_per_volt(truth, hz), 1, 0.02);
+  EXPECT_NEAR(id.damping_Nm_s_per_rad / (K * K / R), 1, 0.02);
+  EXPECT_LT(best.rmse_counts, 0.6);
+  EXPECT_GE(fitted, floor - 0.5);
+  EXPECT_GT(old.rmse_counts, 2 * best.rmse_counts);
+
+  // On the short brake the dead zone is fitted, comes out below any diode
+  // (0.063 V on the slow decay, which the BIC alone would take), and is
+  // refused.
+  hw.sim.drive.sink_diode_brake = false;
+  const MotorModelFit plain = fit_motor_model({hardware_run(hw, paper_schedule(), hz, 7)}, mech);
+  const StructureFit& p = plain.candidates[plain.chosen];
+  bool tried = false;
+  std::string labels;
+  for (const StructureFit& f : plain.candidates) {
+    tried = tried || f.brake_dead_zone;
+    labels += label(f) + (f.converged ? "" : " (" + f.message + ")") + "; ";
+  }
+  EXPECT_TRUE(tried) << labels;
+  for (const StructureFit& f : plain.candidates) {
+    if (!f.converged) continue;
+    std::printf("short-brake hardware: %s: BIC %.1f, %.3f counts RMS%s\n", label(f).c_str(), f.bic,
+                f.rmse_counts,
+                f.brake_dead_zone
+                    ? fmt::format(", brake {:.4f} +- {:.4f} V", value_of(f, "brake_drop_V").value,
+                                  value_of(f, "brake_drop_V").stddev)
+                          .c_str()
+                    : "");
+  }
+  EXPECT_FALSE(p.brake_dead_zone) << label(p);
 }
 
 // Torque-speed steps in both directions (each duty forward, then backward,

@@ -72,9 +72,42 @@ TEST(FitMotorCli, AnIdealMotorGetsThePapersDriveAndItsOwnKAndR) {
   for (const char* key : {"K_Nm_per_A_stddev", "R_ohm_stddev", "rmse_counts", "bic"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
-  EXPECT_EQ(j["candidates"].size(), 4u);
+  // The four structures, and each H-bridge again with a dead zone in its
+  // brake (the runs brake a turning wheel), which the BIC leaves out.
+  EXPECT_EQ(j["candidates"].size(), 6u);
+  EXPECT_EQ(j["brake"], "short");
+  EXPECT_EQ(j["candidates"][5]["brake"], "dead-zone");
   EXPECT_TRUE(j["identifiability"].contains("K_and_R_rest_on_structure"));
   EXPECT_LT(j["rmse_counts"].get<double>(), 0.5);
+}
+
+// Encoder runs alone cannot split K and R behind an H-bridge (the drive's
+// scaling symmetry): the JSON gives no standard deviation for them (null),
+// and an interval from the structure that holds the hardware's truth (K
+// 0.9454 N m/A, R 229.2 ohm), where the statistical sigma of the equivalent
+// motor (K 12 % high) was 0.006 %.
+TEST(FitMotorCli, WithoutAMeasuredKTheJsonGivesAnIntervalNotASigma) {
+  TempDir dir;
+  auto r = run_boram({"fit", "motor", source_path(kData + "torque-speed-31370.csv"), "--params",
+                      mechanics_file(dir), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["structure"], "h-bridge-slow-decay");
+  EXPECT_TRUE(j["identifiability"]["K_and_R_undetermined"].get<bool>());
+  for (const char* key : {"K_Nm_per_A_stddev", "R_ohm_stddev", "diode_drop_V_stddev"}) {
+    EXPECT_TRUE(j[key].is_null()) << key;
+  }
+  const double K_lo = j["K_Nm_per_A_interval"][0].get<double>();
+  const double K_hi = j["K_Nm_per_A_interval"][1].get<double>();
+  const double R_lo = j["R_ohm_interval"][0].get<double>();
+  const double R_hi = j["R_ohm_interval"][1].get<double>();
+  EXPECT_LT(K_lo, 0.9454);
+  EXPECT_GT(K_hi, 0.9454);
+  EXPECT_LT(R_lo, 229.2);
+  EXPECT_GT(R_hi, 229.2);
+  EXPECT_DOUBLE_EQ(K_hi, j["K_Nm_per_A"].get<double>());  // the drop-free equivalent: an upper end
+  // What the runs do fix keeps its sigma.
+  EXPECT_GT(j["identifiability"]["torque_per_volt_Nm_per_V_stddev"].get<double>(), 0);
 }
 
 TEST(FitMotorCli, TheBundledRunWithAMeasuredKGivesTheHardwaresMotorAndDrive) {
@@ -91,6 +124,9 @@ TEST(FitMotorCli, TheBundledRunWithAMeasuredKGivesTheHardwaresMotorAndDrive) {
   EXPECT_NEAR(j["driver_drop_V"].get<double>(), 1.0, 0.1);
   EXPECT_NEAR(j["diode_drop_V"].get<double>(), 0.7, 0.1);
   EXPECT_FALSE(j["identifiability"]["K_and_R_rest_on_structure"].get<bool>());
+  EXPECT_FALSE(j["identifiability"]["K_and_R_undetermined"].get<bool>());
+  EXPECT_GT(j["K_Nm_per_A_stddev"].get<double>(), 0);
+  EXPECT_FALSE(j.contains("K_Nm_per_A_interval"));
   const ParamSet p = ParamSet::load({out});
   EXPECT_EQ(p.optional_string("drive_model.structure").value_or(""), "h-bridge-slow-decay");
   EXPECT_NEAR(p.number("motor.torque_constant_Nm_per_A"), j["K_Nm_per_A"].get<double>(), 1e-12);

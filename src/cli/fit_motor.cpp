@@ -48,6 +48,9 @@ nlohmann::json structure_json(const StructureFit& f) {
   nlohmann::json j;
   j["structure"] = to_string(f.structure);
   j["per_direction"] = f.per_direction;
+  // The brake: a short, or through a sink transistor and a clamp diode (its
+  // dead zone in brake_drop_V).
+  j["brake"] = f.brake_dead_zone ? "dead-zone" : "short";
   j["converged"] = f.converged;
   if (!f.converged) j["message"] = f.message;
   j["parameters"] = f.values.size();
@@ -58,7 +61,14 @@ nlohmann::json structure_json(const StructureFit& f) {
   j["iterations"] = f.iterations;
   for (const FittedValue& v : f.values) {
     j[v.name] = v.value;
-    j[v.name + "_stddev"] = v.stddev;
+    // With the drop held (no measured K) every value is the equivalent
+    // drop-free motor's, fixed only up to the drive's scaling symmetry: its
+    // statistical standard deviation is not the value's uncertainty.
+    if (f.drop_held) {
+      j[v.name + "_stddev"] = nullptr;
+    } else {
+      j[v.name + "_stddev"] = v.stddev;
+    }
   }
   return j;
 }
@@ -76,8 +86,8 @@ std::vector<std::pair<std::string, double>> wheel_values(const MotorModelAnalysi
   out.emplace_back("torque_constant_Nm_per_A_stddev", K.stddev);
   out.emplace_back("resistance_ohm", R.value);
   out.emplace_back("resistance_ohm_stddev", R.stddev);
-  for (const char* name :
-       {"driver_drop_V", "diode_drop_V", "inductance_H", "driver_drop_asymmetry_V"}) {
+  for (const char* name : {"driver_drop_V", "diode_drop_V", "inductance_H",
+                           "driver_drop_asymmetry_V", "brake_drop_V"}) {
     const FittedValue* v = value(f, name);
     out.emplace_back(name, v ? v->value : 0.0);
     out.emplace_back(std::string(name) + "_stddev", v ? v->stddev : 0.0);
@@ -188,8 +198,8 @@ int run(const FitMotorOptions& o) {
         {"drive_model.damping_Nm_s_per_rad_stddev", id.damping_Nm_s_per_rad_stddev}};
     // Every drive key, 0 where the structure has none, so that a fit
     // written over an earlier one leaves none of its values behind.
-    for (const char* name :
-         {"driver_drop_V", "diode_drop_V", "inductance_H", "driver_drop_asymmetry_V"}) {
+    for (const char* name : {"driver_drop_V", "diode_drop_V", "inductance_H",
+                             "driver_drop_asymmetry_V", "brake_drop_V"}) {
       const FittedValue* v = value(best, name);
       update.values.push_back({std::string("drive_model.") + name, v ? v->value : 0.0});
       update.values.push_back(
@@ -241,7 +251,14 @@ int run(const FitMotorOptions& o) {
         {"damping_Nm_s_per_rad", id.damping_Nm_s_per_rad},
         {"damping_Nm_s_per_rad_stddev", id.damping_Nm_s_per_rad_stddev},
         {"K_and_R_rest_on_structure", id.K_and_R_rest_on_structure},
+        {"K_and_R_undetermined", id.K_and_R_undetermined},
         {"explanation", id.explanation}};
+    if (id.K_and_R_undetermined) {
+      // What the runs do say of K and R: an interval from the structure (the
+      // driver's drop between 0 and the L293D's largest), not a sigma.
+      j["K_Nm_per_A_interval"] = {id.K_interval_Nm_per_A[0], id.K_interval_Nm_per_A[1]};
+      j["R_ohm_interval"] = {id.R_interval_ohm[0], id.R_interval_ohm[1]};
+    }
     j["inertia_kgm2"] = a.mech.inertia_kgm2;
     j["friction_torque_Nm"] = a.mech.friction_torque_Nm;
     j["viscous_friction_Nm_s_per_rad"] = a.mech.viscous_friction_Nm_s_per_rad;
@@ -252,6 +269,15 @@ int run(const FitMotorOptions& o) {
       for (std::size_t w = 0; w < 2; ++w) {
         nlohmann::json one;
         for (const auto& [key, v] : wheel_values(pair->wheel[w])) one[key] = v;
+        const MotorModelFit& fw = pair->wheel[w].fit;
+        if (fw.candidates[fw.chosen].drop_held) {
+          for (const char* key :
+               {"torque_constant_Nm_per_A_stddev", "resistance_ohm_stddev", "driver_drop_V_stddev",
+                "diode_drop_V_stddev", "inductance_H_stddev", "driver_drop_asymmetry_V_stddev",
+                "brake_drop_V_stddev"}) {
+            one[key] = nullptr;
+          }
+        }
         one["rmse_counts"] = pair->wheel[w].fit.candidates[pair->wheel[w].fit.chosen].rmse_counts;
         wheels[kWheelName[w]] = one;
       }
@@ -288,7 +314,18 @@ int run(const FitMotorOptions& o) {
   }
   fmt::print("\nchosen: {}\n", label(best));
   for (const FittedValue& v : best.values) {
-    fmt::print("  {:<23} {:>12.5g} +- {:.2g}\n", v.name, v.value, v.stddev);
+    if (best.drop_held) {
+      fmt::print("  {:<23} {:>12.5g}  (the equivalent drop-free motor's)\n", v.name, v.value);
+    } else {
+      fmt::print("  {:<23} {:>12.5g} +- {:.2g}\n", v.name, v.value, v.stddev);
+    }
+  }
+  if (id.K_and_R_undetermined) {
+    fmt::print(
+        "  K and R not determined by these runs: K in [{:.4g}, {:.4g}] N m/A, R in [{:.4g}, "
+        "{:.4g}] ohm (the driver's drop from {:.1f} V to 0)\n",
+        id.K_interval_Nm_per_A[0], id.K_interval_Nm_per_A[1], id.R_interval_ohm[0],
+        id.R_interval_ohm[1], kMaxDriverDrop_V);
   }
   if (best.model.drive.on_resistance_ohm > 0) {
     fmt::print(

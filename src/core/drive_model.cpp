@@ -88,6 +88,12 @@ class OperatingPoint {
       const double clamp = supply_V_ + 2 * d_.diode_drop_V;
       return std::abs(e) > clamp ? (-sign(e) * clamp - e) / R : 0;
     }
+    if (duty_ == 0 && !d_.ideal && d_.brake_drop_V > 0) {
+      // The bipolar brake: the back-emf against a sink transistor and a clamp
+      // diode (HBridge::brake_drop_V); at a steady duty of 0 the inductor
+      // carries the mean current, whatever L.
+      return -sign(e) * std::max(std::abs(e) - d_.brake_drop_V, 0.0) / R;
+    }
     if (d_.ideal || duty_ == 0) {
       return (duty_ * supply_V_ - e) / (R + d_.on_resistance_ohm);  // eq. 6; duty 0: the brake
     }

@@ -48,6 +48,13 @@ struct HBridge {
   // the on-time and in the short brake alike. 0 for the L293D, whose bipolar
   // outputs drop driver_drop_V instead.
   double on_resistance_ohm = 0;
+  // The brake (duty 0: both outputs low). 0: a short through the motor's R
+  // (a MOSFET bridge's two low-side switches; the paper's model). An L293D's
+  // outputs are bipolar: the braking current flows into one output's sink
+  // transistor and out of the other's lower clamp diode, so it stops once the
+  // back-emf falls below V_CE(sat) + V_F, about 1.2 V (the data sheet's
+  // V_OL and V_F): i = -sgn(e) max(|e| - brake_drop_V, 0) / R.
+  double brake_drop_V = 0;
 };
 
 // The drop of the two outputs conducting in `direction` (> 0 forward, < 0

@@ -24,8 +24,21 @@ constexpr double kMaxStep_s = 2.5e-3;
 
 // Where the drop's asymmetry sits among an H-bridge's parameters.
 constexpr std::size_t kAsymmetry = 5;
+// Where the brake's dead zone starts: below the L293D's V_CE(sat) + V_F
+// (about 1.2 V), in the equivalent drop-free motor's volts.
+constexpr double kBrakeStart_V = 0.6;
+// The smallest physical dead zone of a bipolar brake: one silicon clamp
+// diode's forward voltage at a few milliamperes (refuse_unphysical_brake).
+constexpr double kMinBrakeDeadZone_V = 0.5;
 
-std::size_t parameter_count(DriveStructure s, bool per_direction = false) {
+bool is_hbridge(DriveStructure s) {
+  return s == DriveStructure::kSlowDecay || s == DriveStructure::kFastDecay;
+}
+
+// An H-bridge's parameters: [ln K, ln R, drop_V, diode_V, ln L], then the
+// drop's asymmetry (per direction), then the brake's dead zone (brake_drop_V,
+// HBridge::brake_drop_V), each only when asked for.
+std::size_t parameter_count(DriveStructure s, bool per_direction = false, bool brake = false) {
   switch (s) {
     case DriveStructure::kIdeal:
     case DriveStructure::kShortBrake:
@@ -33,9 +46,12 @@ std::size_t parameter_count(DriveStructure s, bool per_direction = false) {
     case DriveStructure::kResistiveDrop:
       return 3;
     default:
-      return per_direction ? 6 : 5;
+      return 5 + (per_direction ? 1 : 0) + (brake ? 1 : 0);
   }
 }
+
+// Where the brake's dead zone sits (the last H-bridge parameter).
+std::size_t brake_index(bool per_direction) { return per_direction ? 6 : 5; }
 
 // Parameters in the solver's space: [ln K, ln R, drop_V, diode_V, ln L,
 // asymmetry_V]; the last only `per_direction` (H-bridge structures). With
@@ -43,7 +59,7 @@ std::size_t parameter_count(DriveStructure s, bool per_direction = false) {
 // instead of ln L.
 WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mech, double supply_V,
                     bool tau_parameter = false, bool per_direction = false,
-                    double on_resistance_ohm = 0) {
+                    double on_resistance_ohm = 0, bool brake = false) {
   WheelModel w;
   w.motor.K_Nm_per_A = std::exp(p[0]);
   w.motor.R_ohm = std::exp(p[1]);
@@ -72,6 +88,7 @@ WheelModel model_of(DriveStructure s, const double* p, const WheelMechanics& mec
       w.drive.diode_drop_V = p[3];
       w.drive.inductance_H = std::exp(tau_parameter ? p[1] + p[4] : p[4]);
       if (per_direction) w.drive.drop_asymmetry_V = p[kAsymmetry];
+      if (brake) w.drive.brake_drop_V = p[brake_index(per_direction)];
       break;
   }
   return w;
@@ -100,7 +117,7 @@ struct RunsResidual {
     for (std::size_t r = 0; r < runs->size(); ++r) {
       const MotorRun& run = (*runs)[r];
       WheelModel w = model_of(structure, p, mech, run.supply_V, tau_parameter, per_direction,
-                              on_resistance_ohm);
+                              on_resistance_ohm, brake);
       WheelTrace t = simulate_wheel(w, run.t_s, run.duty, pwm[r], run.zero_duty, max_step_s, 0,
                                     &resets[r], &measured[r]);
       const double scale = 1 / (run.encoder_resolution_rad * kQuantumSigma);
@@ -138,7 +155,28 @@ struct RunsResidual {
   bool tau_parameter = false;    // model_of's
   bool per_direction = false;    // model_of's
   double on_resistance_ohm = 0;  // model_of's
+  bool brake = false;            // model_of's
 };
+
+// Whether a run brakes a turning wheel: a stretch of zero duty (the brake,
+// not a coast) of at least 20 rows over which the wheel turns 3 counts or
+// more (a short brake stops the bundled wheel from full speed in about 20).
+// Only then can the runs tell a short brake from one with a dead zone.
+bool brakes_a_turning_wheel(const std::vector<MotorRun>& runs) {
+  for (const MotorRun& r : runs) {
+    if (r.zero_duty != ZeroDuty::kBrake) continue;
+    for (std::size_t i = 0; i < r.duty.size();) {
+      std::size_t j = i;
+      while (j < r.duty.size() && r.duty[j] == r.duty[i]) ++j;
+      if (r.duty[i] == 0 && j - i >= 20 &&
+          std::abs(r.angle_rad[j - 1] - r.angle_rad[i]) >= 3 * r.encoder_resolution_rad) {
+        return true;
+      }
+      i = j;
+    }
+  }
+  return false;
+}
 
 void check_runs(const std::vector<MotorRun>& runs, const WheelMechanics& mech) {
   if (runs.empty()) throw Error("the motor fit needs at least one run");
@@ -233,11 +271,13 @@ double lag1_autocorrelation(const std::vector<double>& e) {
   return den > 0 ? num / den : 0;
 }
 
-std::vector<std::string> value_names(DriveStructure s, bool per_direction) {
+std::vector<std::string> value_names(DriveStructure s, bool per_direction, bool brake) {
   std::vector<std::string> all = {"K_Nm_per_A", "R_ohm", "driver_drop_V", "diode_drop_V",
                                   "inductance_H"};
   all.resize(parameter_count(s));
-  if (parameter_count(s, per_direction) > all.size()) all.push_back("driver_drop_asymmetry_V");
+  if (!is_hbridge(s)) return all;
+  if (per_direction) all.push_back("driver_drop_asymmetry_V");
+  if (brake) all.push_back("brake_drop_V");
   return all;
 }
 
@@ -267,7 +307,7 @@ double cost_at(const std::vector<MotorRun>& runs, const WheelMechanics& mech, Dr
 StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
                            const MotorModelOptions& options, DriveStructure s,
                            std::vector<double> start, bool hold_inductance,
-                           bool per_direction = false);
+                           bool per_direction = false, bool brake = false);
 
 // The best point of a grid over the electrical time constant L/R from 5 us
 // to 2 ms, 5 % apart, at `x`'s other parameters: the cost is sharp and has
@@ -340,7 +380,7 @@ void fill_values(StructureFit& f) {
   const std::vector<double>& x = f.solver_parameters;
   const Eigen::MatrixXd& cov = f.solver_covariance;
   const std::size_t k = x.size();
-  std::vector<std::string> names = value_names(f.structure, f.per_direction);
+  std::vector<std::string> names = value_names(f.structure, f.per_direction, f.brake_dead_zone);
   f.values.clear();
   for (std::size_t i = 0; i < k; ++i) {
     const auto ii = static_cast<Eigen::Index>(i);
@@ -361,9 +401,11 @@ void fill_values(StructureFit& f) {
 
 StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechanics& mech,
                            const MotorModelOptions& options, DriveStructure s,
-                           std::vector<double> start, bool hold_inductance, bool per_direction) {
-  const std::size_t k = parameter_count(s, per_direction);
-  per_direction = k > kAsymmetry;
+                           std::vector<double> start, bool hold_inductance, bool per_direction,
+                           bool brake) {
+  per_direction = per_direction && is_hbridge(s);
+  brake = brake && is_hbridge(s);
+  const std::size_t k = parameter_count(s, per_direction, brake);
   start.resize(k);
   auto cost = std::make_unique<RunsResidual>();
   cost->runs = &runs;
@@ -372,6 +414,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   cost->max_step_s = kMaxStep_s;
   cost->per_direction = per_direction;
   cost->on_resistance_ohm = options.driver_on_resistance_ohm;
+  cost->brake = brake;
   std::size_t n = 0;
   for (const MotorRun& r : runs) {
     cost->pwm.emplace_back(r.t_s.size(), r.pwm_hz);
@@ -424,6 +467,13 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
     problem.SetParameterLowerBound(x.data(), kAsymmetry, -0.25 * supply);
     problem.SetParameterUpperBound(x.data(), kAsymmetry, 0.25 * supply);
   }
+  if (brake) {
+    // A sink transistor and a diode: about a volt, never a large part of the
+    // supply.
+    const auto b = static_cast<int>(brake_index(per_direction));
+    problem.SetParameterLowerBound(x.data(), b, 0);
+    problem.SetParameterUpperBound(x.data(), b, 0.5 * supply);
+  }
   // The ideal drive on a run it cannot describe crawls (two cheap parameters):
   // it gets more iterations.
   const int iterations = s == DriveStructure::kIdeal || s == DriveStructure::kShortBrake
@@ -434,6 +484,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   StructureFit f;
   f.structure = s;
   f.per_direction = per_direction;
+  f.brake_dead_zone = brake;
   f.iterations = summary.steps();
   f.converged = summary.converged && summary.usable;
   if (!f.converged) {
@@ -441,7 +492,7 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
         fmt::format("did not converge after {} iterations ({})", f.iterations, summary.message);
   }
   f.model = model_of(s, x.data(), mech, supply, functor->tau_parameter, per_direction,
-                     options.driver_on_resistance_ohm);
+                     options.driver_on_resistance_ohm, brake);
   // Residuals at the solution.
   std::vector<double> res(n_res);
   const double* blocks[] = {x.data()};
@@ -525,7 +576,7 @@ void pin_measured_K(StructureFit& f, DriveStructure target, double K_m, double K
                     const WheelMechanics& mech, double supply_V) {
   const std::vector<double> x = f.solver_parameters;
   const std::size_t k_in = x.size();
-  const std::size_t k_out = parameter_count(target, f.per_direction);
+  const std::size_t k_out = parameter_count(target, f.per_direction, f.brake_dead_zone);
   auto map = [&](const std::vector<double>& p, double lnK_m) {
     const double lnc = lnK_m - p[0], c = std::exp(lnc);
     std::vector<double> q(k_out);
@@ -539,7 +590,9 @@ void pin_measured_K(StructureFit& f, DriveStructure target, double K_m, double K
     }
     // Each direction's V_on = supply - drop scales by c, and so does their
     // difference.
-    if (k_out > kAsymmetry) q[kAsymmetry] = c * p[kAsymmetry];
+    if (f.per_direction) q[kAsymmetry] = c * p[kAsymmetry];
+    // So does the brake's dead zone.
+    if (f.brake_dead_zone) q[brake_index(f.per_direction)] = c * p[brake_index(f.per_direction)];
     return q;
   };
   const double lnK_m = std::log(K_m);
@@ -573,11 +626,11 @@ void pin_measured_K(StructureFit& f, DriveStructure target, double K_m, double K
   f.solver_covariance = G * C * G.transpose();
   f.drop_held = false;
   f.model = model_of(target, y.data(), mech, supply_V, false, f.per_direction,
-                     f.model.drive.on_resistance_ohm);
+                     f.model.drive.on_resistance_ohm, f.brake_dead_zone);
   const double c = std::exp(lnK_m - x[0]);
   // The weaker direction's drop, when it is fitted per direction.
   const bool negative_drop =
-      c > 1 + 1e-9 || (k_out > kAsymmetry && y[2] - std::abs(y[kAsymmetry]) / 2 < 0);
+      c > 1 + 1e-9 || (f.per_direction && y[2] - std::abs(y[kAsymmetry]) / 2 < 0);
   if (negative_drop || (k_out >= 5 && y[3] < 0)) {
     f.converged = false;
     f.message = fmt::format(
@@ -587,6 +640,24 @@ void pin_measured_K(StructureFit& f, DriveStructure target, double K_m, double K
         K_m, negative_drop ? "driver drop" : "diode drop", std::exp(x[0]));
   }
   fill_values(f);
+}
+
+// A brake dead zone is a sink transistor and a clamp diode in series: a
+// silicon diode alone conducts from about 0.5 V. A smaller one fitted (a
+// better residual by a hundredth, which the BIC takes at this many samples)
+// is no L293D's brake but a short with something else unmodelled: the
+// candidate is refused, not chosen. The equivalent drop-free motor's volts
+// are at least the real ones (c <= 1), so the test holds before and after
+// a measured K moves the fit.
+void refuse_unphysical_brake(StructureFit& f) {
+  if (!f.converged || !f.brake_dead_zone) return;
+  const double v = f.model.drive.brake_drop_V;
+  if (v >= kMinBrakeDeadZone_V) return;
+  f.converged = false;
+  f.message = fmt::format(
+      "the brake's dead zone came out at {:.3f} V, below any sink transistor and clamp diode "
+      "({:.1f} V): the brake is a short",
+      v, kMinBrakeDeadZone_V);
 }
 
 // d(f)/d(x) by central differences in the solver's space.
@@ -618,7 +689,7 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
   // The stall torque's slope between half and full duty in `direction`.
   auto torque_per_volt_in = [&](const std::vector<double>& p, double direction) {
     WheelModel w = model_of(f.structure, p.data(), mech, supply_V, false, f.per_direction,
-                            f.model.drive.on_resistance_ohm);
+                            f.model.drive.on_resistance_ohm, f.brake_dead_zone);
     const double K = w.motor.K_Nm_per_A;
     const double t_hi =
         K * hbridge_mean_current_A(w.motor, w.drive, direction, pwm_hz, supply_V, 0);
@@ -651,6 +722,12 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
     // The drive's scaling symmetry (docs/drive-model.md): the runs fix the
     // equivalent drop-free motor; a real drop V_d scales it by (Vs - V_d)/Vs.
     id.K_and_R_rest_on_structure = true;
+    id.K_and_R_undetermined = true;
+    const double c_min = std::max(supply_V - kMaxDriverDrop_V, 0.0) / supply_V;
+    id.K_interval_Nm_per_A[0] = K * c_min;
+    id.K_interval_Nm_per_A[1] = K;
+    id.R_interval_ohm[0] = R * c_min * c_min;
+    id.R_interval_ohm[1] = R;
     const double c = (supply_V - 1.0) / supply_V;
     id.explanation = fmt::format(
         "K and R are not separately determined by encoder runs: the drive's drop trades off "
@@ -709,7 +786,8 @@ std::string to_string(DriveStructure s) {
 }
 
 std::string label(const StructureFit& f) {
-  return to_string(f.structure) + (f.per_direction ? ", per direction" : "");
+  return to_string(f.structure) + (f.per_direction ? ", per direction" : "") +
+         (f.brake_dead_zone ? ", brake dead zone" : "");
 }
 
 std::vector<SteadySegment> steady_segments(const MotorRun& run, double min_length_s) {
@@ -822,6 +900,29 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
     }
     out.candidates.push_back(std::move(f));
   }
+  // The brake's dead zone: each H-bridge again, from its own solution, with
+  // the brake through a sink transistor and a clamp diode (an L293D's, which
+  // stops braking below about 1.2 V of back-emf) when the runs brake a
+  // turning wheel; one more parameter, kept only when the BIC says so.
+  if (options.brake_dead_zone && brakes_a_turning_wheel(runs)) {
+    const std::size_t fitted = out.candidates.size();
+    for (std::size_t i = 0; i < fitted; ++i) {
+      if (!unpinned[i]) continue;
+      const DriveStructure structure = unpinned[i]->structure;
+      std::vector<double> x0 = unpinned[i]->solver_parameters;
+      x0.push_back(kBrakeStart_V);
+      StructureFit f = fit_structure(runs, mech, options, structure, x0, false, false, true);
+      std::optional<StructureFit> before_pin;
+      if (f.converged) before_pin = f;
+      unpinned.push_back(std::move(before_pin));  // may move unpinned[i]
+      if (pinned && f.converged) {
+        pin_measured_K(f, structure, *options.measured_K_Nm_per_A,
+                       options.measured_K_Nm_per_A_stddev, mech, supply);
+      }
+      refuse_unphysical_brake(f);
+      out.candidates.push_back(std::move(f));
+    }
+  }
   // The smallest BIC among the converged candidates.
   auto choose = [&out] {
     bool any = false;
@@ -854,8 +955,9 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
     // runs' two directions differ by more than the noise.
     const StructureFit& base = *unpinned[out.chosen];
     std::vector<double> x0 = base.solver_parameters;
-    x0.push_back(0);
-    StructureFit f = fit_structure(runs, mech, options, base.structure, x0, false, true);
+    x0.insert(x0.begin() + kAsymmetry, 0.0);
+    StructureFit f =
+        fit_structure(runs, mech, options, base.structure, x0, false, true, base.brake_dead_zone);
     if (pinned && f.converged) {
       pin_measured_K(f, base.structure, *options.measured_K_Nm_per_A,
                      options.measured_K_Nm_per_A_stddev, mech, supply);

@@ -64,6 +64,10 @@ struct MotorModelOptions {
   // forward and backward pairs of outputs differ, HBridge::drop_asymmetry_V),
   // as one more candidate that the information criterion takes or leaves.
   bool per_direction = true;
+  // Also fit each H-bridge structure with a dead zone in its brake (the
+  // L293D's sink transistor and clamp diode, HBridge::brake_drop_V), as one
+  // more candidate each, when the runs brake a turning wheel.
+  bool brake_dead_zone = true;
   // The MOSFET bridge's on-resistance (upper + lower switch) that
   // DriveStructure::kShortBrake holds: from the data sheet, since encoder
   // runs see only R + R_on.
@@ -73,7 +77,7 @@ struct MotorModelOptions {
 // A named parameter of one structure's fit, with its standard deviation.
 struct FittedValue {
   // "K_Nm_per_A", "R_ohm", "driver_drop_V", "diode_drop_V", "inductance_H",
-  // "driver_drop_asymmetry_V"
+  // "driver_drop_asymmetry_V", "brake_drop_V"
   std::string name;
   double value = 0;
   double stddev = 0;
@@ -84,6 +88,10 @@ struct StructureFit {
   // The drop fitted per direction: one more parameter, the forward drop
   // minus the backward one (driver_drop_asymmetry_V).
   bool per_direction = false;
+  // The brake fitted with a dead zone (brake_drop_V, HBridge::brake_drop_V):
+  // an L293D's brake through a sink transistor and a clamp diode, which
+  // stops braking below about 1.2 V of back-emf. One more parameter.
+  bool brake_dead_zone = false;
   bool converged = false;
   std::string message;  // why not, when it did not converge
   WheelModel model;
@@ -101,8 +109,9 @@ struct StructureFit {
   // are then those of the equivalent motor behind a drop-free drive.
   bool drop_held = false;
   // The solver's own parameters, [ln K, ln R, drop_V, diode_V, ln L,
-  // asymmetry_V] (as many as the structure has), and their covariance (scaled
-  // as the values').
+  // asymmetry_V, brake_V] (as many as the structure has; the asymmetry only
+  // per direction, the brake only with its dead zone), and their covariance
+  // (scaled as the values').
   std::vector<double> solver_parameters;
   Eigen::MatrixXd solver_covariance;
 };
@@ -127,8 +136,23 @@ struct Identifiability {
   // is known to worse than 5 %.
   bool K_and_R_rest_on_structure = false;
   bool K_measured = false;
+  // Without a measured K, an H-bridge's K and R are fixed only up to the
+  // drive's scaling symmetry: the runs fit the equivalent drop-free motor,
+  // and the true one lies along (c K, c^2 R) for the driver's real drop
+  // V_d = supply (1 - c). `K_and_R_undetermined` says so; the intervals then
+  // run from V_d = kMaxDriverDrop_V (low ends) to V_d = 0 (high ends), and
+  // the statistical standard deviations of K, R and the drive's voltages
+  // mean nothing (they are of the equivalent motor).
+  bool K_and_R_undetermined = false;
+  double K_interval_Nm_per_A[2] = {0, 0};
+  double R_interval_ohm[2] = {0, 0};
   std::string explanation;
 };
+
+// The largest drop of an L293D's two conducting outputs (the data sheet's
+// V_CE(sat) of a source and a sink at 1 A, 1.8 V each, at most): the low end
+// of K's and R's intervals when the runs cannot fix them.
+inline constexpr double kMaxDriverDrop_V = 3.6;
 
 struct MotorModelFit {
   std::vector<StructureFit> candidates;  // in the order asked

@@ -149,6 +149,7 @@ namespace {
 struct Drive {
   Connection connection;
   double v_source;
+  double clamp_V;  // advance_motor_current's, for kOpen and kRecirculate
 };
 
 // The drop of the outputs that conduct for `duty`'s direction.
@@ -156,20 +157,31 @@ double drop_for(const DriveModel& d, double duty) {
   return d.driver_drop_V + sign(duty) * d.drop_asymmetry_V / 2;
 }
 
-Drive drive_of(const MotorCommand& m, bool on, double supply_V, const DriveModel& d) {
-  if (m.coast) return {Connection::kOpen, 0};
-  if (m.duty == 0) return {Connection::kSource, 0};  // brake: both outputs low
-  // TB6612: PWM low is the short brake, like the zero duty.
-  if (!on && d.chip == BridgeChip::kTb6612) return {Connection::kSource, 0};
-  if (!on) return {d.slow_decay ? Connection::kRecirculate : Connection::kOpen, 0};
-  return {Connection::kSource, sign(m.duty) * std::max(supply_V - drop_for(d, m.duty), 0.0)};
-}
+// The brake's dead zone (DriveModel::sink_diode_brake): one clamp diode and
+// one output's sink saturation, half the two outputs' drop.
+double brake_clamp_V(const DriveModel& d) { return d.diode_drop_V + d.driver_drop_V / 2; }
 
-// Fast decay: through two clamp diodes into the supply. Slow decay: through
-// one conducting output (of `duty`'s direction) and one clamp diode.
-double clamp_for(Connection c, const RobotParams& p, const DriveModel& d, double duty) {
-  if (c == Connection::kRecirculate) return d.diode_drop_V + drop_for(d, duty) / 2;
-  return p.supply_V + 2 * d.diode_drop_V;
+bool diode_brake(const DriveModel& d) { return d.sink_diode_brake && d.chip == BridgeChip::kL293d; }
+
+// The voltage an open or recirculating path clamps at (clamp_V): fast decay
+// through two clamp diodes into the supply; slow decay through one
+// conducting output (of `duty`'s direction) and one clamp diode; the L293D's
+// brake through a sink transistor and a clamp diode, from zero current too
+// (Connection::kOpen: the back-emf drives current once it exceeds the clamp).
+Drive drive_of(const MotorCommand& m, bool on, double supply_V, const DriveModel& d) {
+  const double open_clamp = supply_V + 2 * d.diode_drop_V;
+  if (m.coast) return {Connection::kOpen, 0, open_clamp};
+  if (m.duty == 0) {  // brake: both outputs low
+    if (diode_brake(d)) return {Connection::kOpen, 0, brake_clamp_V(d)};
+    return {Connection::kSource, 0, 0};
+  }
+  // TB6612: PWM low is the short brake, like the zero duty.
+  if (!on && d.chip == BridgeChip::kTb6612) return {Connection::kSource, 0, 0};
+  if (!on && d.slow_decay) {
+    return {Connection::kRecirculate, 0, d.diode_drop_V + drop_for(d, m.duty) / 2};
+  }
+  if (!on) return {Connection::kOpen, 0, open_clamp};
+  return {Connection::kSource, sign(m.duty) * std::max(supply_V - drop_for(d, m.duty), 0.0), 0};
 }
 
 // The resistance in the current's path: the motor's, plus the MOSFETs' while
@@ -195,13 +207,11 @@ double switching_mean_torque_Nm(const RobotParams& p, const DriveModel& d, doubl
   double i = 0, mean = 0;
   for (int k = 0; k < periods; ++k) {
     Drive on = drive_of(m, true, p.supply_V, d), off = drive_of(m, false, p.supply_V, d);
-    double q =
-        advance_motor_current(i, t_on, on.connection, on.v_source, e, path_ohm(on.connection, R, d),
-                              d.inductance_H, clamp_for(on.connection, p, d, m.duty)) *
-        t_on;
+    double q = advance_motor_current(i, t_on, on.connection, on.v_source, e,
+                                     path_ohm(on.connection, R, d), d.inductance_H, on.clamp_V) *
+               t_on;
     q += advance_motor_current(i, T - t_on, off.connection, off.v_source, e,
-                               path_ohm(off.connection, R, d), d.inductance_H,
-                               clamp_for(off.connection, p, d, m.duty)) *
+                               path_ohm(off.connection, R, d), d.inductance_H, off.clamp_V) *
          (T - t_on);
     mean = q / T;
   }
@@ -472,6 +482,11 @@ double Plant::motor_torque_average(int wheel, double w_enc) const {
   }
   const double limit = duty_limit(rp, dm);
   const double duty = std::clamp(m.duty, -limit, limit);
+  if (duty == 0 && !dm.averaged_hbridge && diode_brake(dm)) {
+    // The L293D's brake: no current until the back-emf passes the clamp.
+    const double e = K * w_enc;
+    return -K * sign(e) * std::max(std::abs(e) - brake_clamp_V(dm), 0.0) / rp.resistance_ohm;
+  }
   if (dm.averaged_hbridge) {
     const MotorElectrical motor{K, rp.resistance_ohm};
     const double hz = input_.pwm_hz > 0 ? input_.pwm_hz : rp.pwm_hz;
@@ -682,10 +697,9 @@ void Plant::step(double dt_s, const DriveInput& input) {
         const double K = rp.torque_constant_Nm_per_A;
         Drive drv = drive_of(m, on, rp.supply_V, wd);
         const double e = K * motor_rate(i);
-        const double mean =
-            advance_motor_current(state_.current_A[i], h, drv.connection, drv.v_source, e,
-                                  path_ohm(drv.connection, rp.resistance_ohm, wd), wd.inductance_H,
-                                  clamp_for(drv.connection, rp, wd, m.duty));
+        const double mean = advance_motor_current(
+            state_.current_A[i], h, drv.connection, drv.v_source, e,
+            path_ohm(drv.connection, rp.resistance_ohm, wd), wd.inductance_H, drv.clamp_V);
         torque[i] = K * mean;  // eq. 1
       }
       rk4(h, &torque);

@@ -50,6 +50,13 @@ struct DriveModel {
   // (each direction conducts through its own pair of outputs); each
   // direction's drop is driver_drop_V +- drop_asymmetry_V / 2.
   double drop_asymmetry_V = 0;
+  // simulation.brake = "sink-diode": the L293D's brake as its outputs are
+  // (both low: the braking current flows into one output's sink transistor
+  // and out through the other's lower clamp diode), so that it stops below
+  // a back-emf of diode_drop_V + driver_drop_V / 2 (V_F + V_CE(sat) of one
+  // sink). "short" (the default): the motor shorted, the paper's brake. The
+  // TB6612FNG's brake is a short through its low-side switches either way.
+  bool sink_diode_brake = false;
   double viscous_friction_Nm_s_per_rad = 0;  // simulation.viscous_friction_Nm_s_per_rad
   double voltage_limit_V = 0;                // simulation.voltage_limit_V (0: supply_V)
   double friction_smoothing_rad_s = 1e-3;    // simulation.friction_smoothing_rad_s

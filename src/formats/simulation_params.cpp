@@ -36,6 +36,12 @@ SimulationParams simulation_params(const ParamSet& p) {
     }
     s.drive.chip = *v == BORAM_TB6612_NAME ? BridgeChip::kTb6612 : BridgeChip::kL293d;
   }
+  if (auto v = p.optional_string("simulation.brake")) {
+    if (*v != "short" && *v != "sink-diode") {
+      throw bad("simulation.brake", "\"" + *v + "\"", "must be \"short\" or \"sink-diode\"");
+    }
+    s.drive.sink_diode_brake = *v == "sink-diode";
+  }
   if (s.drive.chip == BridgeChip::kTb6612) {
     // Its PWM-low is a short brake: slow decay is what the chip does.
     if (p.optional_string("simulation.pwm_decay").value_or("slow") != "slow") {

@@ -97,6 +97,7 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
   if (sim.drive.drop_asymmetry_V != 0) {  // the bundled truth files predate the key
     line(fmt::format("driver_drop_asymmetry_V = {}", sim.drive.drop_asymmetry_V));
   }
+  if (sim.drive.sink_diode_brake) line("brake = \"sink-diode\"");
   line(fmt::format("viscous_friction_Nm_s_per_rad = {}", sim.drive.viscous_friction_Nm_s_per_rad));
   line(fmt::format("encoder_cpr = {}", sim.sensors.encoder_cpr));
   line(fmt::format("accel_noise_V = {}", sim.sensors.accel_noise_V));

@@ -578,8 +578,19 @@ Section motor_model_section(const MotorModelFit& fit, const WheelMechanics& mech
               {"driver_drop_V", "driver drop (source + sink)", "V"},
               {"diode_drop_V", "clamp diode drop", "V"},
               {"inductance_H", "inductance L", "H"},
-              {"driver_drop_asymmetry_V", "driver drop, forward − backward", "V"}};
+              {"driver_drop_asymmetry_V", "driver drop, forward − backward", "V"},
+              {"brake_drop_V", "brake dead zone (sink + diode)", "V"}};
+  const Identifiability& id = fit.identifiability;
   for (const auto& r : rows) {
+    const std::string name = r.name;
+    if (id.K_and_R_undetermined && (name == "K_Nm_per_A" || name == "R_ohm")) {
+      // Not a sigma: the runs fix only the equivalent motor (the drive's
+      // scaling symmetry); the interval comes from the structure.
+      const double* span = name == "K_Nm_per_A" ? id.K_interval_Nm_per_A : id.R_interval_ohm;
+      v.rows.push_back({std::string(r.label) + ", not determined by these runs",
+                        fmt::format("{} to {}", num(span[0]), num(span[1])), r.unit});
+      continue;
+    }
     if (const FittedValue* x = fitted(best, r.name)) {
       v.rows.push_back(
           {std::string(r.label) +
@@ -587,10 +598,11 @@ Section motor_model_section(const MotorModelFit& fit, const WheelMechanics& mech
                     ? ", mean of both directions"
                     : "") +
                (best.drop_held && std::string(r.name) == "driver_drop_V" ? " (held at 0)" : ""),
-           pm(x->value, x->stddev), r.unit});
+           best.drop_held ? num(x->value) + " (the equivalent drop-free motor's)"
+                          : pm(x->value, x->stddev),
+           r.unit});
     }
   }
-  const Identifiability& id = fit.identifiability;
   v.rows.push_back({"torque per volt (stall, forward)",
                     pm(id.torque_per_volt_Nm_per_V, id.torque_per_volt_Nm_per_V_stddev), "N·m/V"});
   v.rows.push_back(

@@ -274,6 +274,7 @@ WheelModel wheel_model(const ParamSet& params, const std::string& wheel) {
   w.drive.inductance_H = params.optional_number("drive_model.inductance_H").value_or(0);
   w.drive.drop_asymmetry_V =
       params.optional_number("drive_model.driver_drop_asymmetry_V").value_or(0);
+  w.drive.brake_drop_V = params.optional_number("drive_model.brake_drop_V").value_or(0);
   if (!wheel.empty() && has_per_wheel_drive(params)) {
     const std::string prefix = "drive_model." + wheel + ".";
     w.motor.K_Nm_per_A = params.number(prefix + "torque_constant_Nm_per_A");
@@ -286,6 +287,8 @@ WheelModel wheel_model(const ParamSet& params, const std::string& wheel) {
         params.optional_number(prefix + "inductance_H").value_or(w.drive.inductance_H);
     w.drive.drop_asymmetry_V = params.optional_number(prefix + "driver_drop_asymmetry_V")
                                    .value_or(w.drive.drop_asymmetry_V);
+    w.drive.brake_drop_V =
+        params.optional_number(prefix + "brake_drop_V").value_or(w.drive.brake_drop_V);
   }
   if (s == DriveStructure::kResistiveDrop) w.drive.diode_drop_V = w.drive.inductance_H = 0;
   return w;
