@@ -767,6 +767,71 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
   return id;
 }
 
+// The encoder's quantisation is not noise: the same wheel with its encoder's
+// edges a fraction of a count elsewhere gives other counts, and the fit other
+// values, by far more than the residuals' statistics say (the bundled run at
+// 31.37 kHz: K^2/R from -0.79 % to +0.71 % over seven encoder phases, against
+// a sigma of 0.10 %). So a parametric bootstrap over the unknown phase: the
+// chosen model's own run, simulated open loop from rest under each run's
+// duties, quantised with its edges at `replicates` phases spread over a
+// count, and fitted again from the solution (the structure, its flags and a
+// measured K as chosen). The replicates' sample covariance in the solver's
+// space is added to the statistical one.
+void add_quantisation_covariance(StructureFit& best, const StructureFit* unpinned_fit,
+                                 const StructureFit* ideal_fit, const std::vector<MotorRun>& runs,
+                                 const WheelMechanics& mech, const MotorModelOptions& options) {
+  if (!best.converged) return;
+  // Where the refits start, and what they fit before a measured K moves
+  // them: the resistive drop is the ideal drive moved.
+  DriveStructure fit_as = best.structure;
+  const StructureFit* from = unpinned_fit != nullptr ? unpinned_fit : &best;
+  if (best.structure == DriveStructure::kResistiveDrop) {
+    if (ideal_fit == nullptr) return;
+    fit_as = DriveStructure::kIdeal;
+    from = ideal_fit;
+  }
+  const bool pin = options.measured_K_Nm_per_A.has_value() &&
+                   (is_hbridge(best.structure) || best.structure == DriveStructure::kResistiveDrop);
+  const int n = options.quantisation_replicates;
+  std::vector<std::vector<double>> replicas;
+  for (int b = 0; b < n; ++b) {
+    const double phase = (b + 0.5) / n;
+    std::vector<MotorRun> quantised = runs;
+    for (MotorRun& r : quantised) {
+      const WheelTrace t = simulate_run(best.model, r, false);
+      const double q = r.encoder_resolution_rad;
+      for (std::size_t i = 0; i < r.angle_rad.size(); ++i) {
+        r.angle_rad[i] = q * std::floor(phase + t.angle_rad[i] / q);
+      }
+    }
+    StructureFit f = fit_structure(quantised, mech, options, fit_as, from->solver_parameters, false,
+                                   best.per_direction, best.brake_dead_zone);
+    if (!f.converged) continue;
+    if (pin) {
+      pin_measured_K(f, best.structure, *options.measured_K_Nm_per_A,
+                     options.measured_K_Nm_per_A_stddev, mech, runs.front().supply_V);
+      if (!f.converged) continue;
+    }
+    if (f.solver_parameters.size() != best.solver_parameters.size()) continue;
+    replicas.push_back(f.solver_parameters);
+  }
+  if (replicas.size() < 2) return;
+  const auto k = static_cast<Eigen::Index>(best.solver_parameters.size());
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(k);
+  for (const std::vector<double>& y : replicas)
+    mean += Eigen::Map<const Eigen::VectorXd>(y.data(), k);
+  mean /= static_cast<double>(replicas.size());
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(k, k);
+  for (const std::vector<double>& y : replicas) {
+    const Eigen::VectorXd d = Eigen::Map<const Eigen::VectorXd>(y.data(), k) - mean;
+    cov += d * d.transpose();
+  }
+  cov /= static_cast<double>(replicas.size() - 1);
+  best.solver_covariance += cov;
+  best.quantisation_replicates = static_cast<int>(replicas.size());
+  fill_values(best);
+}
+
 }  // namespace
 
 std::string to_string(DriveStructure s) {
@@ -972,6 +1037,11 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
     }
     throw Error(fmt::format("{}: the motor fit did not converge for any drive model ({})",
                             runs.front().source, why));
+  }
+  if (options.quantisation_replicates >= 2) {
+    add_quantisation_covariance(out.candidates[out.chosen],
+                                unpinned[out.chosen] ? &*unpinned[out.chosen] : nullptr,
+                                ideal ? &*ideal : nullptr, runs, mech, options);
   }
   const StructureFit& best = out.candidates[out.chosen];
   out.identifiability =

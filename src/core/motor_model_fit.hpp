@@ -64,6 +64,11 @@ struct MotorModelOptions {
   // forward and backward pairs of outputs differ, HBridge::drop_asymmetry_V),
   // as one more candidate that the information criterion takes or leaves.
   bool per_direction = true;
+  // The encoder's quantisation in the chosen fit's uncertainty: refits of
+  // the chosen model's own run quantised at this many encoder phases
+  // (docs/drive-model.md, "Error bars and the encoder's quantisation"); 0 or
+  // 1: the residuals' statistics alone.
+  int quantisation_replicates = 8;
   // Also fit each H-bridge structure with a dead zone in its brake (the
   // L293D's sink transistor and clamp diode, HBridge::brake_drop_V), as one
   // more candidate each, when the runs brake a turning wheel.
@@ -114,6 +119,9 @@ struct StructureFit {
   // (scaled as the values').
   std::vector<double> solver_parameters;
   Eigen::MatrixXd solver_covariance;
+  // How many refits at other encoder phases the covariance includes (0: the
+  // residuals' statistics alone; MotorModelOptions::quantisation_replicates).
+  int quantisation_replicates = 0;
 };
 
 // What the data determine: K and R's correlation, the conditioning of the
