@@ -366,3 +366,135 @@ TEST(TorqueSpeedOnThePlant, FitsGiveThePlantsValuesBack) {
 
 }  // namespace torque_speed_cli_test
 }  // namespace boram
+
+namespace boram {
+namespace torque_speed_cli_test {
+
+// A fast motor on the simulated L293D (every PWM period, L/R = 0.1 ms): K =
+// 0.25 N m/A, R = 5 ohm, J = 0.001 kg m^2 (J R / K^2 = 0.08 s), tau_f =
+// 0.005 N m, 7.4 V, 360 counts per turn, no driver drop (so that the 100 %
+// step, never switched, is eq. 26 with v = supply_V and gives K and R back).
+std::string fast_motor_plant(const TempDir& dir, const std::string& decay) {
+  const std::string path = dir.file("fast-" + decay + ".toml");
+  write_text(path, fmt::format(R"(format = "boram-params/1"
+[body]
+mass_kg = 0.462
+inertia_kgm2 = 0.002
+cg_distance_m = 0.06
+[wheel]
+mass_kg = 0.0295
+radius_m = 0.041
+[motor]
+torque_constant_Nm_per_A = 0.25
+resistance_ohm = 5.0
+inertia_kgm2 = 0.001
+friction_torque_Nm = 0.005
+[drive]
+supply_V = 7.4
+pwm_hz = 3921
+[sensors]
+encoder_cpr = 360
+[environment]
+gravity_m_s2 = 9.81
+[simulation]
+pwm_switching = true
+pwm_decay = "{}"
+inductance_H = 0.0005
+driver_drop_V = 0
+encoder_cpr = 360
+)",
+                               decay));
+  return path;
+}
+
+// The paper's torque-speed experiment at `pwm_hz`: its first step at the
+// log's first row.
+std::string torque_speed_experiment(const TempDir& dir, int pwm_hz) {
+  const std::string path = dir.file(fmt::format("ts-{}.toml", pwm_hz));
+  write_text(path, fmt::format(R"(format = "boram-experiment/1"
+experiment = "torque-speed"
+sample_rate_hz = 500
+duration_s = 28
+pwm_hz = {}
+duties = [0.333, 0.556, 0.778, 1.0]
+step_s = 3.0
+rest_s = 4.0
+)",
+                               pwm_hz));
+  return path;
+}
+
+// The fast motor's spin-up on an L293D is not eq. 26's exponential (a fast
+// rise, then a slow creep to the final speed); started from rest at the
+// log's first row it was refused as "does not start from rest" (the
+// initial-speed check read the rise's bend as a speed; the free-start fit
+// moved the start 0.03 to 0.6 s back). From rest it is fitted, and the 100 %
+// step gives the plant's K and R; a wheel really turning is still refused.
+TEST(TorqueSpeedOnThePlant, AFastMotorStartedFromRestIsFittedAndATurningOneRefused) {
+  TempDir dir;
+  for (const std::string decay : {"slow", "fast"}) {
+    const std::string plant = fast_motor_plant(dir, decay);
+    std::vector<std::string> logs;
+    for (int hz : {3921, 31370}) {
+      SCOPED_TRACE(decay + " decay, " + std::to_string(hz) + " Hz");
+      const std::string log = dir.file(fmt::format("{}-{}.csv", decay, hz));
+      auto s = run_boram({"synth", torque_speed_experiment(dir, hz), "--plant", plant, "-o", log});
+      ASSERT_EQ(s.exit_code, 0) << s.err;
+      logs.push_back(log);
+      auto r = run_boram(
+          {"fit", "torque-speed", log, "--params", plant, "--reference-duty", "1.0", "--json"});
+      ASSERT_EQ(r.exit_code, 0) << r.err;
+      nlohmann::json j = nlohmann::json::parse(r.out);
+      ASSERT_EQ(j["curves"].size(), 4u);
+      // Measured: K within 0.01 %, R within 0.3 %, T within 0.3 %.
+      EXPECT_NEAR(j["K_Nm_per_A"].get<double>(), 0.25, 0.0025);
+      EXPECT_NEAR(j["R_ohm"].get<double>(), 5.0, 0.05);
+      EXPECT_NEAR(j["curves"][3]["time_constant_s"].get<double>(), 0.08, 0.0008);
+    }
+    if (decay == "slow") {
+      auto c = run_boram({"compare-pwm", logs[0], logs[1], "--params", plant, "--json"});
+      ASSERT_EQ(c.exit_code, 0) << c.err;
+      for (const auto& f : nlohmann::json::parse(c.out)["frequencies"]) {
+        EXPECT_EQ(f["curves"].size(), 4u);
+      }
+    }
+  }
+  // Still refused: the capture begun 50 ms into the first step (the wheel
+  // at 45 % of its speed), or 2 s into it (at full speed); a step whose
+  // wheel still turned in the 0.05 s before it (the duty column says the
+  // 0.556 step began 0.05 s after the 0.333 step ended).
+  const Log whole = read_log(dir.file("slow-3921.csv"));
+  for (std::size_t row : {25, 1000}) {
+    SCOPED_TRACE(row);
+    Log late = whole;
+    auto crop = [row](auto& v) {
+      if (!v.empty()) v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(row));
+    };
+    crop(late.t_s);
+    crop(late.seq);
+    crop(late.enc_left);
+    crop(late.enc_right);
+    crop(late.duty_left);
+    crop(late.duty_right);
+    crop(late.accel_x);
+    crop(late.accel_y);
+    crop(late.gyro);
+    for (double& t : late.t_s) t -= whole.t_s[row];
+    write_log(dir.file("late.csv"), late);
+    auto r = run_boram(
+        {"fit", "torque-speed", dir.file("late.csv"), "--params", fast_motor_plant(dir, "slow")});
+    EXPECT_EQ(r.exit_code, 1) << r.out;
+    EXPECT_TRUE(r.err.find("does not start from rest") != std::string::npos ||
+                r.err.find("the spin-up cannot be resolved") != std::string::npos)
+        << r.err;
+  }
+  Log early = whole;
+  for (std::size_t i = 1525; i < 3500; ++i) early.duty_left[i] = early.duty_right[i] = 0.556;
+  write_log(dir.file("early.csv"), early);
+  auto r = run_boram(
+      {"fit", "torque-speed", dir.file("early.csv"), "--params", fast_motor_plant(dir, "slow")});
+  expect_one_error_line(r, "step 2 at t = 3.050 s (duty 0.556): does not start from rest");
+}
+
+}  // namespace torque_speed_cli_test
+}  // namespace boram

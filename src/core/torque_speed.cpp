@@ -151,6 +151,14 @@ std::string step_name(const TorqueSpeedRun& run, std::size_t index, const DutySt
                      run.t_s[s.first], s.duty);
 }
 
+// A step's speed at its first row, w0 of the Taylor polynomial of its first
+// rows (check_not_coasting), and its standard deviation.
+struct InitialSpeed {
+  double speed_rad_s = 0, stddev_rad_s = 0;
+  double window_s = 0;          // the rows fitted span [start_s, start_s + window_s]
+  double late_speed_rad_s = 0;  // the step's speed late in the step
+};
+
 // The rows of one step's fit and what the data say about it.
 struct StepData {
   std::string name;
@@ -160,6 +168,9 @@ struct StepData {
   double start_s = 0, duration_s = 0;
   double direction = 0;  // sign of the motion seen
   double period_s = 0;   // median sample period around the step
+  // A step the log shows no rest before: its speed at the first row, from
+  // its first rows (check_not_coasting).
+  std::optional<InitialSpeed> initial;
 };
 
 // Whether the log shows the wheel before the step for kRestWindow_s (and 3
@@ -355,25 +366,115 @@ TorqueSpeedCurve curve_header(const TorqueSpeedRun& run, const StepData& d) {
   return c;
 }
 
+// A step the log does not show a rest before (it begins less than
+// kRestWindow_s, or 3 rows, before the step) must show in its own rows that
+// it started from rest. Over the step's first rows, a short time after the
+// step against its time constant, any spin-up is its Taylor series
+// theta = theta0 + w0 tau + a tau^2 / 2 + j tau^3 / 6 (tau = t - start_s),
+// whatever the drive: from rest, w0 = 0. The window: a third of the
+// time constant the late part's line gives (at most a fifteenth of the
+// step), and a third of the acceleration's own time scale |a / j| when that
+// is shorter: an L293D's spin-up is not eq. 26's exponential (a fast rise,
+// then a slow creep to the final speed, whose line lags by far more than the
+// rise takes), and a quadratic over the late line's window reads the rise's
+// bend as an initial speed (a fast motor from rest at 7 % of its final
+// speed). Least squares gives w0 and its deviation (the residual's, at least
+// the encoder's quantisation q / sqrt(12)). Refused when w0 is significant
+// (kCoastingSigmas), large enough to bias the fit (kCoastingFraction of the
+// step's speed late in the step), and more than the encoder could fake
+// (kCoastingMinCounts over the window).
+constexpr std::size_t kCoastingMinRows = 10;
+constexpr double kCoastingMinCounts = 3;
+constexpr double kTaylorTermSigmas = 3;  // a Taylor term the rows measure
+
+// The Taylor polynomial of `degree` fitted over rows [first, last] (tau = t -
+// start_s): its coefficients [theta0, w0, a, j...] and w0's standard
+// deviation.
+struct TaylorFit {
+  Eigen::VectorXd p, sd;  // coefficients and their standard deviations
+  double w0_sd = 0;
+};
+TaylorFit fit_taylor(const TorqueSpeedRun& run, std::size_t first, std::size_t last, double start_s,
+                     int degree) {
+  const auto n = static_cast<Eigen::Index>(last - first + 1);
+  const Eigen::Index k = degree + 1;
+  Eigen::MatrixXd A(n, k);
+  Eigen::VectorXd y(n);
+  for (Eigen::Index r = 0; r < n; ++r) {
+    const std::size_t i = first + static_cast<std::size_t>(r);
+    const double tau = run.t_s[i] - start_s;
+    double term = 1, factorial = 1;
+    for (Eigen::Index c = 0; c < k; ++c) {
+      if (c > 0) factorial *= static_cast<double>(c);
+      A(r, c) = term / factorial;
+      term *= tau;
+    }
+    y(r) = run.angle_rad[i];
+  }
+  const Eigen::MatrixXd AtA = A.transpose() * A;
+  TaylorFit f;
+  f.p = AtA.ldlt().solve(A.transpose() * y);
+  const double rms =
+      std::sqrt((A * f.p - y).squaredNorm() / std::max(static_cast<double>(n - k), 1.0));
+  const double sigma = std::max(rms, run.encoder_resolution_rad / std::sqrt(12.0));
+  f.sd = sigma * AtA.inverse().diagonal().cwiseSqrt();
+  f.w0_sd = f.sd(1);
+  return f;
+}
+
+// The last row of the window [start_s, start_s + window_s], at least
+// kCoastingMinRows rows.
+std::size_t window_last(const TorqueSpeedRun& run, const StepData& d, double window_s) {
+  std::size_t last = d.step.first;
+  while (last < d.fit_last && (run.t_s[last + 1] - d.start_s <= window_s ||
+                               last + 1 - d.step.first < kCoastingMinRows)) {
+    ++last;
+  }
+  return last;
+}
+
 // A step the log begins with (no rest seen before it) fitted again with its
 // start t0 free to lie before the log: a wheel captured part way through a
 // spin-up fits far better so (the spin-up from rest must then bend where the
 // log begins). Refused when that fit leaves under kMidSpinUpSsrRatio of the
 // from-rest fit's squared residual and puts the wheel above
-// kCoastingFraction of its final speed at the step's first row. A drive whose
-// spin-up is not eq. 26's exponential gains less (the bundled logs: 0.51 and
-// 0.85). The parameters and t0's bound are left as the from-rest fit had them.
+// kCoastingFraction of its final speed at the step's first row, fits the
+// step's first rows (check_not_coasting's window) better than the from-rest
+// fit, and gives the wheel at that row a speed that agrees (within
+// kCoastingSigmas of their deviation) with those rows' own w0. A
+// drive whose spin-up is not eq. 26's exponential also gains, by moving t0
+// far back (a fast motor on an L293D: to 34 % with the wheel at 75 % of its
+// final speed), but its first rows show the wheel starting still, so that
+// fit is a misfit of the drive, not a wheel already turning. The parameters
+// and t0's bound are left as the from-rest fit had them.
 void check_not_mid_spin_up(ceres::Problem& problem, const SolveSummary& from_rest,
-                           const StepData& d, double t_lo, double* wT, double* theta0, double* t0) {
+                           const TorqueSpeedRun& run, const StepData& d, double t_lo, double* wT,
+                           double* theta0, double* t0) {
   const std::array<double, 2> wT_rest = {wT[0], wT[1]};
   const double theta0_rest = *theta0, t0_rest = *t0;
   problem.SetParameterLowerBound(t0, 0, d.start_s - d.duration_s);
   const SolveSummary summary = solve_least_squares(problem);
   const double before_s = d.start_s - *t0;
   const double speed_fraction = -std::expm1(-before_s / wT[1]);
-  const bool explains = summary.converged &&
-                        summary.final_cost < kMidSpinUpSsrRatio * from_rest.final_cost &&
-                        speed_fraction > kCoastingFraction;
+  // Over the step's first rows (check_not_coasting's window), where a wheel
+  // from rest and one already turning differ, the earlier start must fit
+  // better too.
+  double early_rest = 0, early_before = 0;
+  const std::size_t early_last =
+      window_last(run, d, d.initial ? d.initial->window_s : d.duration_s / 15);
+  for (std::size_t i = d.step.first; i <= early_last; ++i) {
+    const double rest = spin_up_angle(wT_rest[0], wT_rest[1], theta0_rest, t0_rest, run.t_s[i]);
+    const double before = spin_up_angle(wT[0], wT[1], *theta0, *t0, run.t_s[i]);
+    early_rest += (rest - run.angle_rad[i]) * (rest - run.angle_rad[i]);
+    early_before += (before - run.angle_rad[i]) * (before - run.angle_rad[i]);
+  }
+  // And the speed it gives the wheel at the first row must agree with the
+  // first rows' own (check_not_coasting's w0, within kCoastingSigmas).
+  const bool rows_agree = !d.initial || std::abs(wT[0] * speed_fraction - d.initial->speed_rad_s) <=
+                                            kCoastingSigmas * d.initial->stddev_rad_s;
+  const bool explains =
+      summary.converged && summary.final_cost < kMidSpinUpSsrRatio * from_rest.final_cost &&
+      speed_fraction > kCoastingFraction && early_before < early_rest && rows_agree;
   if (explains) {
     throw Error(fmt::format(
         "{}: does not start from rest: the log begins with the step, and a spin-up that began "
@@ -411,7 +512,8 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
   settings.max_iterations = max_iterations;
   const SolveSummary summary = solve_least_squares(problem, settings);
   check_converged(summary, d.name);
-  if (!rest_seen_before(run, d)) check_not_mid_spin_up(problem, summary, d, t_lo, wT, &theta0, &t0);
+  if (!rest_seen_before(run, d))
+    check_not_mid_spin_up(problem, summary, run, d, t_lo, wT, &theta0, &t0);
 
   TorqueSpeedCurve c = curve_header(run, d);
   c.iterations = summary.iterations;
@@ -456,56 +558,47 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
   return c;
 }
 
-// A step the log does not show a rest before (it begins less than
-// kRestWindow_s, or 3 rows, before the step) must show in its own rows that
-// it started from rest. Over the step's first rows, a short time after the
-// step against its time constant, any spin-up is its Taylor series
-// theta = theta0 + w0 tau + a tau^2 / 2 (tau = t - start_s), whatever the
-// drive: from rest, w0 = 0. Least squares gives w0 and its deviation (the
-// residual's, at least the encoder's quantisation q / sqrt(12)). Refused when
-// w0 is significant (kCoastingSigmas), large enough to bias the fit
-// (kCoastingFraction of the step's speed late in the step), and more than
-// the encoder could fake (kCoastingMinCounts over the window).
-constexpr std::size_t kCoastingMinRows = 10;
-constexpr double kCoastingMinCounts = 3;
-
-void check_not_coasting(const TorqueSpeedRun& run, const StepData& d) {
+// The step's initial speed from its first rows (see check_not_coasting).
+InitialSpeed measure_initial_speed(const TorqueSpeedRun& run, const StepData& d) {
   double w_late = 0, T = 0;
   initial_spin_up(run, d, w_late, T);
-  const double window_s = std::min(T / 3, d.duration_s / 15);
-  std::size_t last = d.step.first;
-  while (last < d.fit_last && (run.t_s[last + 1] - d.start_s <= window_s ||
-                               last + 1 - d.step.first < kCoastingMinRows)) {
-    ++last;
+  std::size_t last = window_last(run, d, std::min(T / 3, d.duration_s / 15));
+  TaylorFit fit = fit_taylor(run, d.step.first, last, d.start_s, 3);
+  // The bend of the acceleration, j, when the rows measure it: a window of a
+  // third of the acceleration's own time scale |a / j| at most.
+  const double a = fit.p(2), j = fit.p(3);
+  const bool bends = std::abs(j) > kTaylorTermSigmas * fit.sd(3);
+  if (bends && a * j < 0 && std::abs(a / j) / 3 < run.t_s[last] - d.start_s) {
+    last = window_last(run, d, std::abs(a / j) / 3);
+    fit = fit_taylor(run, d.step.first, last, d.start_s, 3);
   }
-  const auto n = static_cast<Eigen::Index>(last - d.step.first + 1);
-  Eigen::MatrixXd A(n, 3);
-  Eigen::VectorXd y(n);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const std::size_t i = d.step.first + static_cast<std::size_t>(k);
-    const double tau = run.t_s[i] - d.start_s;
-    A.row(k) << 1, tau, tau * tau / 2;
-    y(k) = run.angle_rad[i];
+  // Where the rows do not measure j, the quadratic (a more precise w0).
+  if (!(std::abs(fit.p(3)) > kTaylorTermSigmas * fit.sd(3))) {
+    fit = fit_taylor(run, d.step.first, last, d.start_s, 2);
   }
-  const Eigen::Matrix3d AtA = A.transpose() * A;
-  const Eigen::Vector3d p = AtA.ldlt().solve(A.transpose() * y);
-  const double rms =
-      std::sqrt((A * p - y).squaredNorm() / std::max(static_cast<double>(n) - 3, 1.0));
-  const double sigma = std::max(rms, run.encoder_resolution_rad / std::sqrt(12.0));
-  const double w0 = p(1);
-  const double w0_sd = sigma * std::sqrt(AtA.inverse()(1, 1));
-  const double window_used_s = run.t_s[last] - d.start_s;
+  InitialSpeed s;
+  s.speed_rad_s = fit.p(1);
+  s.stddev_rad_s = fit.w0_sd;
+  s.window_s = run.t_s[last] - d.start_s;
+  s.late_speed_rad_s = w_late;
+  return s;
+}
+
+InitialSpeed check_not_coasting(const TorqueSpeedRun& run, const StepData& d) {
+  const InitialSpeed s = measure_initial_speed(run, d);
+  const double w0 = s.speed_rad_s, w0_sd = s.stddev_rad_s, w_late = s.late_speed_rad_s;
   if (std::abs(w0) > kCoastingSigmas * w0_sd &&
       std::abs(w0) > kCoastingFraction * std::abs(w_late) &&
-      std::abs(w0) * window_used_s > kCoastingMinCounts * run.encoder_resolution_rad) {
+      std::abs(w0) * s.window_s > kCoastingMinCounts * run.encoder_resolution_rad) {
     throw Error(fmt::format(
         "{}: does not start from rest: the log begins {:.3f} s before the step, too soon to "
         "see the wheel still, and the step's first {:.3f} s show the wheel already turning at "
         "{:.3f} +- {:.3f} rad/s ({:.0f} % of its speed late in the step, {:.3f} rad/s); "
         "start the capture with the wheel still, with a rest at duty 0 before the first step",
-        d.name, d.start_s - run.t_s.front(), window_used_s, w0, w0_sd, 100 * std::abs(w0 / w_late),
+        d.name, d.start_s - run.t_s.front(), s.window_s, w0, w0_sd, 100 * std::abs(w0 / w_late),
         w_late));
   }
+  return s;
 }
 
 std::vector<StepData> prepare_steps(const TorqueSpeedRun& run) {
@@ -520,7 +613,8 @@ std::vector<StepData> prepare_steps(const TorqueSpeedRun& run) {
   std::vector<StepData> out;
   for (std::size_t i = 0; i < steps.size(); ++i) {
     out.push_back(prepare_step(run, i, steps[i]));
-    if (!rest_seen_before(run, out.back())) check_not_coasting(run, out.back());
+    if (!rest_seen_before(run, out.back()))
+      out.back().initial = check_not_coasting(run, out.back());
   }
   return out;
 }
