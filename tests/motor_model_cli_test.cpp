@@ -14,6 +14,7 @@
 #include "fixtures/synth_logs.hpp"
 #include "formats/log.hpp"
 #include "formats/params.hpp"
+#include "plant_files.hpp"
 
 namespace boram {
 namespace motor_model_cli_test {
@@ -242,6 +243,31 @@ TEST(MotorModelCli, LogsItCannotUseAreRefusedWithOneLine) {
   auto r = run_boram({"validate", source_path(kData + "validation.csv"), "--params",
                       source_path(kData + "robot.toml"), odd});
   expect_one_error_line(r, "drive_model.structure");
+}
+
+// The fast motor (tests/plant_files.hpp) on the L293D's fast decay at 3.92
+// kHz: the ideal drive's solve stepped ln R to -1130 (R = 0), and the
+// simulation's "the motor's resistance must be positive" ended the command.
+// The step is a failed evaluation now, and K and R are bounded: the fit
+// chooses the fast decay and gives the plant's K, R and L back.
+TEST(FitMotorCli, AFastMotorOnTheFastDecayGetsItsOwnKRAndL) {
+  TempDir dir;
+  const std::string plant = testing::fast_motor_plant(dir, "fast");
+  const std::string log = dir.file("fast-3921.csv");
+  auto s = run_boram(
+      {"synth", testing::torque_speed_experiment(dir, 3921), "--plant", plant, "-o", log});
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  auto r = run_boram({"fit", "motor", log, "--params", plant, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err.find("resistance must be positive"), std::string::npos) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["structure"], "h-bridge-fast-decay");
+  // Measured: K 0.001 %, R 0.11 %, L 0.02 %, the diodes 0.6 % off.
+  EXPECT_NEAR(j["K_Nm_per_A"].get<double>(), 0.25, 0.0025);
+  EXPECT_NEAR(j["R_ohm"].get<double>(), 5.0, 0.05);
+  EXPECT_NEAR(j["inductance_H"].get<double>(), 0.0005, 0.00001);
+  EXPECT_NEAR(j["diode_drop_V"].get<double>(), 0.7, 0.02);
+  EXPECT_LT(j["rmse_counts"].get<double>(), 0.5);
 }
 
 }  // namespace motor_model_cli_test

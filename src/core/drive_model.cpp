@@ -1,5 +1,7 @@
 #include "core/drive_model.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -58,7 +60,9 @@ class OperatingPoint {
         pwm_hz_(pwm_hz),
         supply_V_(supply_V),
         coast_(coast) {
-    if (!(m.R_ohm > 0)) throw Error("the motor's resistance must be positive");
+    if (!(m.R_ohm > 0)) {
+      throw Error(fmt::format("the motor's resistance must be positive, got R = {} ohm", m.R_ohm));
+    }
     if (coast_ || d_.ideal || duty_ == 0) return;
     if (!(pwm_hz > 0)) throw Error("the PWM frequency must be positive");
     mirror_ = duty_ < 0 ? -1 : 1;

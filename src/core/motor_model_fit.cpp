@@ -22,6 +22,13 @@ constexpr double kQuantumSigma = 0.28867513459481287;  // 1/sqrt(12): one count,
 // constant J R / K^2 (0.1 to 0.5 s) its error is below 1e-7 of the angle.
 constexpr double kMaxStep_s = 2.5e-3;
 
+// The solver's ln K and ln R bounds: K from 1e-4 to 100 N m/A, R from 1 mohm
+// to 1 Mohm, far beyond any motor this fits, so that a drive that cannot
+// describe the runs stops at a bound (and is named so) instead of stepping
+// to R = e^-1100 = 0.
+constexpr double kLnKRange[2] = {-9.210340371976184, 4.605170185988092};
+constexpr double kLnRRange[2] = {-6.907755278982137, 13.815510557964274};
+
 // Where the drop's asymmetry sits among an H-bridge's parameters.
 constexpr std::size_t kAsymmetry = 5;
 
@@ -101,8 +108,21 @@ struct RunsResidual {
       const MotorRun& run = (*runs)[r];
       WheelModel w = model_of(structure, p, mech, run.supply_V, tau_parameter, per_direction,
                               on_resistance_ohm);
-      WheelTrace t = simulate_wheel(w, run.t_s, run.duty, pwm[r], run.zero_duty, max_step_s, 0,
-                                    &resets[r], &measured[r]);
+      // A trial point whose K or R the exponential took out of range (a
+      // step of ln R to -1100: R = 0) is a failed evaluation, as is any
+      // model the simulation refuses: Ceres shortens the step, and the fit
+      // does not end with the simulation's error.
+      if (!(w.motor.K_Nm_per_A > 0) || !(w.motor.R_ohm > 0) || !std::isfinite(w.motor.K_Nm_per_A) ||
+          !std::isfinite(w.motor.R_ohm)) {
+        return false;
+      }
+      WheelTrace t;
+      try {
+        t = simulate_wheel(w, run.t_s, run.duty, pwm[r], run.zero_duty, max_step_s, 0, &resets[r],
+                           &measured[r]);
+      } catch (const Error&) {
+        return false;
+      }
       const double scale = 1 / (run.encoder_resolution_rad * kQuantumSigma);
       // Each segment's angle offset is a nuisance parameter, eliminated in
       // closed form (variable projection): the least-squares offset is the
@@ -394,6 +414,14 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   ceres::Problem problem;
   problem.AddResidualBlock(fn, nullptr, x.data());
   const double supply = runs.front().supply_V;
+  // K and R within physical bounds (kLnKRange, kLnRRange): a drive that
+  // cannot describe the runs otherwise runs off to R -> 0 or K -> infinity.
+  x[0] = std::clamp(x[0], kLnKRange[0], kLnKRange[1]);
+  x[1] = std::clamp(x[1], kLnRRange[0], kLnRRange[1]);
+  problem.SetParameterLowerBound(x.data(), 0, kLnKRange[0]);
+  problem.SetParameterUpperBound(x.data(), 0, kLnKRange[1]);
+  problem.SetParameterLowerBound(x.data(), 1, kLnRRange[0]);
+  problem.SetParameterUpperBound(x.data(), 1, kLnRRange[1]);
   // The drive's scaling symmetry: (K, R, L, every drive voltage) -> (c K,
   // c^2 R, c^2 L, c V) leaves the torque unchanged at every duty and speed,
   // and V_on = supply - drop absorbs c. Without a measured K the drop is held
@@ -439,6 +467,17 @@ StructureFit fit_structure(const std::vector<MotorRun>& runs, const WheelMechani
   if (!f.converged) {
     f.message =
         fmt::format("did not converge after {} iterations ({})", f.iterations, summary.message);
+  }
+  const bool K_bound = x[0] <= kLnKRange[0] + 1e-6 || x[0] >= kLnKRange[1] - 1e-6;
+  const bool R_bound = x[1] <= kLnRRange[0] + 1e-6 || x[1] >= kLnRRange[1] - 1e-6;
+  if (f.converged && (K_bound || R_bound)) {
+    f.converged = false;
+    f.message = fmt::format(
+        "ran to the bound {} = {:.4g} {} (K within [{:g}, {:g}] N m/A, R within [{:g}, {:g}] "
+        "ohm): this drive does not describe the runs",
+        K_bound ? "K" : "R", std::exp(K_bound ? x[0] : x[1]), K_bound ? "N m/A" : "ohm",
+        std::exp(kLnKRange[0]), std::exp(kLnKRange[1]), std::exp(kLnRRange[0]),
+        std::exp(kLnRRange[1]));
   }
   f.model = model_of(s, x.data(), mech, supply, functor->tau_parameter, per_direction,
                      options.driver_on_resistance_ohm);
