@@ -64,4 +64,17 @@ rest_s = 4.0
   return path;
 }
 
+// The bundled hardware model (datasets/boram-paper/sim-hardware.toml: K =
+// 0.9454 N m/A, R = 229.2 ohm, a 1 V driver drop, L = 15 mH) with the
+// L293D's fast decay instead of its slow: at 31.37 kHz the 0.333 step is
+// inside the dead band (the wheel never moves), at 3.92 kHz it turns.
+inline std::string high_resistance_fast_decay_plant(const TempDir& dir) {
+  std::string text = read_text(source_path("datasets/boram-paper/sim-hardware.toml"));
+  const std::string slow = "pwm_decay = \"slow\"";
+  text.replace(text.find(slow), slow.size(), "pwm_decay = \"fast\"");
+  const std::string path = dir.file("high-resistance-fast-decay.toml");
+  write_text(path, text);
+  return path;
+}
+
 }  // namespace boram::testing

@@ -447,3 +447,83 @@ TEST(TorqueSpeedOnThePlant, AFastMotorStartedFromRestIsFittedAndATurningOneRefus
 
 }  // namespace torque_speed_cli_test
 }  // namespace boram
+
+namespace boram {
+namespace torque_speed_cli_test {
+
+// The duty-0.333 step of a high-resistance motor on the fast decay at 31.37
+// kHz never moves. compare-pwm refused the whole run ("the motor never
+// moves"), where fit motor takes the step as dead-band evidence; now the
+// step is reported inside the dead band, the other steps are the curves, and
+// the workflow carries on. The 100 % steps (never switched) give the plant's
+// motor behind its 1 V drop, K 9/8 and R (9/8)^2 (sim-hardware.toml).
+TEST(ComparePwmCli, AStepInsideTheDeadBandIsEvidenceNotARefusal) {
+  TempDir dir;
+  const std::string plant = testing::high_resistance_fast_decay_plant(dir);
+  std::vector<std::string> logs;
+  for (int hz : {3921, 31370}) {
+    logs.push_back(dir.file(fmt::format("ts-{}.csv", hz)));
+    auto s =
+        run_boram({"synth", torque_speed_experiment(dir, hz), "--plant", plant, "-o", logs.back()});
+    ASSERT_EQ(s.exit_code, 0) << s.err;
+  }
+  const double K_eq = 0.9454 * 9 / 8, R_eq = 229.2 * 81 / 64;
+  auto r = run_boram({"compare-pwm", logs[0], logs[1], "--params", plant, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["frequencies"].size(), 2u);
+  for (const auto& f : j["frequencies"]) {
+    const bool high = f["pwm_hz"] == 31370;
+    SCOPED_TRACE(f["pwm_hz"].get<int>());
+    ASSERT_EQ(f["curves"].size(), high ? 3u : 4u);
+    ASSERT_EQ(f["dead_band_steps"].size(), high ? 1u : 0u);
+    if (high) {
+      const auto& b = f["dead_band_steps"][0];
+      EXPECT_NEAR(b["duty"].get<double>(), 0.333, 1e-9);
+      EXPECT_EQ(b["start_s"].get<double>(), 0.0);
+      EXPECT_LT(std::abs(b["moved_counts"].get<double>()), 3);
+      EXPECT_EQ(b["log"].get<std::string>(), logs[1] + " (left wheel)");
+    }
+    const auto& full = f["curves"][f["curves"].size() - 1];
+    EXPECT_NEAR(full["duty"].get<double>(), 1.0, 1e-9);
+    EXPECT_NEAR(full["K_Nm_per_A"].get<double>(), K_eq, 0.01 * K_eq);
+    EXPECT_NEAR(full["R_ohm"].get<double>(), R_eq, 0.01 * R_eq);
+    // Each frequency's motor-and-drive model is cross-validated (at 31.37
+    // kHz the first fold has the dead-band step and the 0.556 one), the
+    // fast decay chosen.
+    ASSERT_TRUE(f["validated_fit_percent"].is_number()) << f["validation"].dump();
+    for (const auto& fold : f["validation"]["folds"]) {
+      EXPECT_EQ(fold["structure"], "h-bridge-fast-decay");
+    }
+  }
+  // fit motor on the same 31.37 kHz log: the equivalent motor (measured: K
+  // 0.07 %, R 0.8 % off) and a dead band beyond the 0.333 step (0.394).
+  auto m = run_boram({"fit", "motor", logs[1], "--params", plant, "--json"});
+  ASSERT_EQ(m.exit_code, 0) << m.err;
+  const nlohmann::json mj = nlohmann::json::parse(m.out);
+  EXPECT_EQ(mj["structure"], "h-bridge-fast-decay");
+  EXPECT_NEAR(mj["K_Nm_per_A"].get<double>(), K_eq, 0.01 * K_eq);
+  EXPECT_NEAR(mj["R_ohm"].get<double>(), R_eq, 0.02 * R_eq);
+  EXPECT_GT(mj["dead_band_duty"]["forward"].get<double>(), 0.333);
+  // fit torque-speed keeps it as evidence too, in JSON and in its table.
+  auto t = run_boram({"fit", "torque-speed", logs[1], "--params", plant});
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.out.find("(duty 0.333): inside the dead band (0 encoder counts in 3.000 s)"),
+            std::string::npos)
+      << t.out;
+  // A run whose every step is inside the dead band is refused, naming why.
+  Log still = read_log(logs[1]);
+  for (auto* duty : {&still.duty_left, &still.duty_right}) {
+    for (double& d : *duty) d = std::min(d, 0.333);
+  }
+  for (auto* counts : {&still.enc_left, &still.enc_right}) {
+    for (auto& c : *counts) c = counts->front();
+  }
+  write_log(dir.file("still.csv"), still);
+  expect_one_error_line(run_boram({"compare-pwm", dir.file("still.csv"), "--params", plant}),
+                        "the motor never moves: none of its 4 steps turns the wheel 3 encoder "
+                        "counts (at the largest duty, 0.333, 0 counts in 3.000 s)");
+}
+
+}  // namespace torque_speed_cli_test
+}  // namespace boram

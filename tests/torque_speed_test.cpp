@@ -260,10 +260,32 @@ TEST(TorqueSpeed, RefusesWhatItCannotFit) {
   EXPECT_NE(error_of(run_of(spin_up_only, 9.0, 128, m), k).find("for a fitted time constant of"),
             std::string::npos);
 
-  // Duty too low to overcome friction: (K/R) v < tau_f.
+  // Duty too low to overcome friction: (K/R) v < tau_f. Alone, refused; with
+  // a step that turns the wheel, a step inside the dead band, not a curve.
   SynthTrace stuck = synthesize_torque_speed(schedule({0.05}, m), 9.0, 0.002, 128, 1.0);
-  EXPECT_NE(error_of(run_of(stuck, 9.0, 128, m), k).find("the motor never moves"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of(run_of(stuck, 9.0, 128, m), k).find("the motor never moves: none of its 1 step"),
+      std::string::npos);
+  SynthTrace stuck_then_turning =
+      synthesize_torque_speed(schedule({0.05, 0.5}, m), 9.0, 0.002, 128, 1.0);
+  const TorqueSpeedFit with_dead_band =
+      fit_torque_speed(run_of(stuck_then_turning, 9.0, 128, m), k);
+  ASSERT_EQ(with_dead_band.curves.size(), 1u);
+  ASSERT_EQ(with_dead_band.dead_band_steps.size(), 1u);
+  EXPECT_NEAR(with_dead_band.curves[0].K_Nm_per_A, 0.4199, 0.004);
+  EXPECT_NEAR(with_dead_band.curves[0].R_ohm, 119.1, 1.2);
+  EXPECT_NEAR(with_dead_band.dead_band_steps[0].duty, 0.05, 1e-12);
+  EXPECT_EQ(with_dead_band.dead_band_steps[0].moved_counts, 0);
+  EXPECT_TRUE(with_dead_band.warnings.empty());  // K v / R = 0.0016 N m < tau_f
+  // Told a friction too small, eq. 26 says the wheel should have turned.
+  Mechanics low_friction = k;
+  low_friction.friction_torque_Nm = 0.001;
+  const TorqueSpeedFit told =
+      fit_torque_speed(run_of(stuck_then_turning, 9.0, 128, m), low_friction);
+  ASSERT_EQ(told.warnings.size(), 1u);
+  EXPECT_NE(told.warnings[0].find("step 1 at t = 1.000 s (duty 0.050): inside the dead band"),
+            std::string::npos)
+      << told.warnings[0];
 
   // The encoder counts backwards: K would be negative.
   TorqueSpeedRun reversed = good;

@@ -76,7 +76,7 @@ int run(const MotorFitOptions& o) {
   workflow::TorqueSpeedAnalysis analysis =
       workflow::analyse_torque_speed(torque_speed_logs, wheel_request(o), p, mech);
   print_warnings(analysis.warnings);
-  workflow::PwmComparison cmp = workflow::compare_pwm(analysis.curves);
+  workflow::PwmComparison cmp = workflow::compare_pwm(analysis.curves, analysis.dead_band_steps);
   workflow::PwmValidationRequest vr;
   vr.wheel = wheel_request(o);
   vr.mech.inertia_kgm2 = mech.inertia_kgm2;
@@ -139,6 +139,8 @@ int run(const MotorFitOptions& o) {
       fj["R_ohm"] = r.R_ohm;
       fj["curves"] = nlohmann::json::array();
       for (const auto& c : f.curves) fj["curves"].push_back(curve_json(c));
+      fj["dead_band_steps"] = nlohmann::json::array();
+      for (const auto& b : f.dead_band_steps) fj["dead_band_steps"].push_back(dead_band_json(b));
       j["frequencies"].push_back(fj);
     }
     print_json(j);
@@ -181,6 +183,7 @@ int run(const MotorFitOptions& o) {
   for (const workflow::PwmFrequency& f : cmp.frequencies) {
     fmt::print("\n{:g} Hz:\n", f.pwm_hz);
     print_curve_table(f.curves, f.reference);
+    print_dead_band_steps(f.dead_band_steps, mech);
   }
   double top_fit = -std::numeric_limits<double>::infinity();
   for (const workflow::PwmFrequency& f : cmp.frequencies) {

@@ -79,6 +79,9 @@ int run(const FitTorqueSpeedOptions& o) {
     j["friction_torque_Nm"] = mech.friction_torque_Nm;
     j["curves"] = nlohmann::json::array();
     for (const auto& c : curves) j["curves"].push_back(curve_json(c));
+    j["dead_band_steps"] = nlohmann::json::array();
+    for (const auto& b : analysis.dead_band_steps)
+      j["dead_band_steps"].push_back(dead_band_json(b));
     if (!o.fit.write_params.empty()) j["params_file"] = o.fit.write_params;
     print_json(j);
   } else {
@@ -87,6 +90,7 @@ int run(const FitTorqueSpeedOptions& o) {
         "tau_f = {:.6g} N m\n\n",
         mech.inertia_kgm2, mech.friction_torque_Nm);
     print_curve_table(curves, ref);
+    print_dead_band_steps(analysis.dead_band_steps, mech);
     fmt::print(
         "\nK = {:.5g} +- {:.2g} N m/A, R = {:.5g} +- {:.2g} ohm (reference: duty {:.3f}, {})\n",
         r.K_Nm_per_A, r.K_Nm_per_A_stddev, r.R_ohm, r.R_ohm_stddev, r.duty,

@@ -112,6 +112,31 @@ nlohmann::json curve_json(const TorqueSpeedCurve& c) {
   return j;
 }
 
+nlohmann::json dead_band_json(const DeadBandStep& b) {
+  nlohmann::json j;
+  j["log"] = b.source;
+  if (b.pwm_hz > 0) {
+    j["pwm_hz"] = hz_json(b.pwm_hz);
+  } else {
+    j["pwm_hz"] = nullptr;
+  }
+  j["duty"] = b.duty;
+  j["voltage_V"] = b.voltage_V;
+  j["start_s"] = b.start_s;
+  j["duration_s"] = b.duration_s;
+  j["moved_counts"] = b.moved_counts;
+  return j;
+}
+
+void print_dead_band_steps(const std::vector<DeadBandStep>& steps, const Mechanics& mech) {
+  for (const DeadBandStep& b : steps) {
+    fmt::print(
+        "{}: inside the dead band ({:.0f} encoder counts in {:.3f} s): the drive's torque at "
+        "rest is at most tau_f = {:.4g} N m there; kept as evidence, not a curve\n",
+        b.name, b.moved_counts, b.duration_s, mech.friction_torque_Nm);
+  }
+}
+
 void print_curve_table(const std::vector<TorqueSpeedCurve>& curves,
                        std::optional<std::size_t> reference) {
   fmt::print("{:>8} {:>7} {:>7} {:>20} {:>18} {:>17} {:>16} {:>8} {:>9}  {}\n", "PWM [Hz]", "duty",

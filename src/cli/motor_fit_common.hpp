@@ -51,6 +51,11 @@ std::vector<Log> read_logs(const std::vector<std::string>& paths, const ParamSet
 // A frequency as JSON: an integer when it is one (31370, not 31370.0).
 nlohmann::json hz_json(double hz);
 nlohmann::json curve_json(const TorqueSpeedCurve& c);
+// A step inside the dead band: {"log", "pwm_hz", "duty", "voltage_V",
+// "start_s", "duration_s", "moved_counts"}.
+nlohmann::json dead_band_json(const DeadBandStep& b);
+// One line per step inside the dead band (nothing when there is none).
+void print_dead_band_steps(const std::vector<DeadBandStep>& steps, const Mechanics& mech);
 void print_curve_table(const std::vector<TorqueSpeedCurve>& curves,
                        std::optional<std::size_t> reference);
 

@@ -22,6 +22,10 @@ constexpr double kDutyTolerance = 1e-4;  // duties closer than this are the same
 constexpr std::size_t kMinStepRows = 10;
 constexpr double kRestWindow_s = 0.05;  // the wheel must be still this long before a step
 constexpr double kMinLagCounts = 4;     // see fit_step
+constexpr double kMinMoveCounts = 3;    // a step the wheel moves less in is inside the dead band
+// A dead-band step whose eq. 26 stall torque exceeds tau_f by more than this
+// factor is warned about (fit_torque_speed).
+constexpr double kDeadBandTorqueMargin = 1.2;
 // A step the log begins with: see check_not_mid_spin_up and check_not_coasting.
 constexpr double kCoastingSigmas = 5;
 constexpr double kCoastingFraction = 0.02;
@@ -171,6 +175,9 @@ struct StepData {
   // A step the log shows no rest before: its speed at the first row, from
   // its first rows (check_not_coasting).
   std::optional<InitialSpeed> initial;
+  // Inside the dead band: the wheel moved under kMinMoveCounts in the step.
+  bool still = false;
+  double moved_counts = 0;
 };
 
 // Whether the log shows the wheel before the step for kRestWindow_s (and 3
@@ -211,12 +218,11 @@ StepData prepare_step(const TorqueSpeedRun& run, std::size_t index, const DutySt
   d.fit_first = fit_first;
   d.fit_last = last;
   double moved = run.angle_rad[last] - at_start;
-  if (std::abs(moved) < 3 * q) {
-    throw Error(fmt::format(
-        "{}: the motor never moves ({:.0f} encoder counts in {:.3f} s); the duty may be too low "
-        "to overcome friction, or the wheel or encoder is not connected",
-        d.name, moved / q, d.duration_s));
-  }
+  d.moved_counts = moved / q;
+  // Inside the dead band: evidence that the drive's torque at this duty is
+  // at most the friction, not a spin-up to fit (prepare_steps refuses a run
+  // whose every step is so).
+  d.still = std::abs(moved) < kMinMoveCounts * q;
   d.direction = moved > 0 ? 1 : -1;
   return d;
 }
@@ -613,8 +619,21 @@ std::vector<StepData> prepare_steps(const TorqueSpeedRun& run) {
   std::vector<StepData> out;
   for (std::size_t i = 0; i < steps.size(); ++i) {
     out.push_back(prepare_step(run, i, steps[i]));
-    if (!rest_seen_before(run, out.back()))
+    if (!out.back().still && !rest_seen_before(run, out.back())) {
       out.back().initial = check_not_coasting(run, out.back());
+    }
+  }
+  if (std::all_of(out.begin(), out.end(), [](const StepData& d) { return d.still; })) {
+    const StepData& top =
+        *std::max_element(out.begin(), out.end(), [](const StepData& a, const StepData& b) {
+          return std::abs(a.step.duty) < std::abs(b.step.duty);
+        });
+    throw Error(fmt::format(
+        "{}: the motor never moves: none of its {} step{} turns the wheel {:.0f} encoder counts "
+        "(at the largest duty, {:.3f}, {:.0f} counts in {:.3f} s); every duty is inside the dead "
+        "band (too low to overcome friction), or the wheel or encoder is not connected",
+        run.source, out.size(), out.size() == 1 ? "" : "s", kMinMoveCounts, top.step.duty,
+        top.moved_counts, top.duration_s));
   }
   return out;
 }
@@ -719,7 +738,12 @@ std::vector<std::vector<StepData>> prepare_joint_steps(const std::vector<TorqueS
   std::vector<std::vector<StepData>> steps;
   std::vector<double> Ks, Rs;
   for (const TorqueSpeedRun& r : runs) {
-    steps.push_back(prepare_steps(r));
+    // Dead-band steps say nothing of the spin-up the joint fit models.
+    std::vector<StepData> moving = prepare_steps(r);
+    moving.erase(
+        std::remove_if(moving.begin(), moving.end(), [](const StepData& d) { return d.still; }),
+        moving.end());
+    steps.push_back(std::move(moving));
     for (const StepData& d : steps.back()) {
       TorqueSpeedCurve c = fit_step(r, d, m0);
       Ks.push_back(c.K_Nm_per_A);
@@ -970,7 +994,13 @@ TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech
                                 const TorqueSpeedOptions& options) {
   check_mechanics(mech, run.source);
   TorqueSpeedFit fit;
-  for (const StepData& d : prepare_steps(run)) {
+  std::vector<const StepData*> still;
+  const std::vector<StepData> steps = prepare_steps(run);
+  for (const StepData& d : steps) {
+    if (d.still) {
+      still.push_back(&d);
+      continue;
+    }
     TorqueSpeedCurve c = fit_step(run, d, mech, options.max_iterations);
     if (c.rmse_rad > 3 * run.encoder_resolution_rad) {
       fit.warnings.push_back(fmt::format(
@@ -982,6 +1012,33 @@ TorqueSpeedFit fit_torque_speed(const TorqueSpeedRun& run, const Mechanics& mech
   }
   if (std::optional<std::string> why = curves_disagreement(fit.curves, run.source)) {
     fit.warnings.push_back(*why);
+  }
+  // Each dead-band step against the reference curve's eq. 26: its stall
+  // torque K v / R at most tau_f, else the drive gives less than duty x
+  // supply there.
+  const TorqueSpeedCurve& ref = fit.curves[reference_curve(fit.curves)];
+  for (const StepData* d : still) {
+    DeadBandStep b;
+    b.source = run.source;
+    b.name = d->name;
+    b.pwm_hz = run.pwm_hz;
+    b.duty = d->step.duty;
+    b.voltage_V = d->voltage_V;
+    b.start_s = d->start_s;
+    b.duration_s = d->duration_s;
+    b.moved_counts = d->moved_counts;
+    fit.dead_band_steps.push_back(b);
+    const double stall_Nm = ref.K_Nm_per_A * std::abs(d->voltage_V) / ref.R_ohm;
+    if (stall_Nm > kDeadBandTorqueMargin * mech.friction_torque_Nm) {
+      fit.warnings.push_back(fmt::format(
+          "{}: inside the dead band ({:.0f} encoder counts in {:.3f} s), though eq. 26 with the "
+          "reference curve's K = {:.4g} N m/A and R = {:.4g} ohm gives it a stall torque K v / R "
+          "= {:.4g} N m, {:.1f} times the friction tau_f = {:.4g} N m: the drive gives the motor "
+          "less than duty x supply at this duty (the L293D's drops and decay); the step is kept "
+          "as dead-band evidence, not fitted, and boram fit motor models it with the drive",
+          d->name, d->moved_counts, d->duration_s, ref.K_Nm_per_A, ref.R_ohm, stall_Nm,
+          stall_Nm / std::max(mech.friction_torque_Nm, 1e-300), mech.friction_torque_Nm));
+    }
   }
   return fit;
 }

@@ -87,20 +87,36 @@ struct TorqueSpeedCurve {
 // likely cause (the drive), or nothing when they agree.
 constexpr double kCurvesAgreeSigmas = 5;
 constexpr double kCurvesAgreeRelative = 0.03;
+// A step the wheel did not turn in (under 3 encoder counts from its first
+// row to its last): inside the dead band, where the drive's torque at rest
+// is at most the friction tau_f. Evidence about the drive (boram fit motor
+// fits it so), not a torque-speed curve: eq. 26 has nothing to fit there.
+struct DeadBandStep {
+  std::string source;  // the log, as TorqueSpeedRun::source
+  std::string name;    // the step, as the messages name it ("... step 1 at t = ... (duty ...)")
+  double pwm_hz = 0;
+  double duty = 0;
+  double voltage_V = 0;  // duty * supply_V
+  double start_s = 0, duration_s = 0;
+  double moved_counts = 0;  // encoder counts from the step's first row to its last
+};
 struct TorqueSpeedFit {
-  std::vector<TorqueSpeedCurve> curves;
+  std::vector<TorqueSpeedCurve> curves;  // the steps the wheel turned in, in order
+  std::vector<DeadBandStep> dead_band_steps;
   std::vector<std::string> warnings;
 };
 std::optional<std::string> curves_disagreement(const std::vector<TorqueSpeedCurve>& curves,
                                                const std::string& source);
 
-// Fits every step of `run` with J and tau_f given. Throws boram::Error, with
+// Fits every step of `run` with J and tau_f given; a step the wheel does not
+// turn in is a DeadBandStep (with a warning when the curves' eq. 26 says
+// the wheel should have turned there). Throws boram::Error, with
 // `run.source` and the step's time and duty in the message, for: no step in
 // the duty column, a step that does not start from rest, a step too short
 // (fewer than 10 rows; shorter than its fitted time constant, or than three
-// of them with the slope uncertain to more than 2 %), a
-// motor that never moves, a fit that does not converge or whose parameters
-// are not identifiable, non-physical results (K or R not positive), a
+// of them with the slope uncertain to more than 2 %), a motor that never
+// moves in any step, a fit that does not converge or whose parameters are
+// not identifiable, non-physical results (K or R not positive), a
 // non-positive J, negative tau_f or missing supply voltage.
 struct TorqueSpeedOptions {
   int max_iterations = 200;  // per step's Ceres solve

@@ -11,7 +11,8 @@
 
 namespace boram::workflow {
 
-PwmComparison compare_pwm(const std::vector<TorqueSpeedCurve>& curves) {
+PwmComparison compare_pwm(const std::vector<TorqueSpeedCurve>& curves,
+                          const std::vector<DeadBandStep>& dead_band_steps) {
   if (curves.empty()) throw Error("the PWM comparison needs at least one torque-speed curve");
   std::map<long long, PwmFrequency> by_hz;
   for (const TorqueSpeedCurve& c : curves) {
@@ -24,6 +25,12 @@ PwmComparison compare_pwm(const std::vector<TorqueSpeedCurve>& curves) {
     PwmFrequency& f = by_hz[std::llround(c.pwm_hz)];
     if (f.curves.empty()) f.pwm_hz = c.pwm_hz;
     f.curves.push_back(c);
+  }
+  for (const DeadBandStep& b : dead_band_steps) {
+    // A run's dead-band steps share its curves' frequency (fit_torque_speed
+    // refuses a run with no curve).
+    auto f = by_hz.find(std::llround(b.pwm_hz));
+    if (f != by_hz.end()) f->second.dead_band_steps.push_back(b);
   }
   PwmComparison out;
   for (auto& [hz, f] : by_hz) {

@@ -24,6 +24,10 @@ struct PwmFrequency {
   std::vector<TorqueSpeedCurve> curves;  // in the order given
   std::size_t reference = 0;             // reference_curve(curves): the smallest |slope|
   double slope_spread = 0;               // slope_spread(curves); NaN with fewer than two curves
+  // Its steps inside the dead band (the wheel did not turn): evidence of the
+  // drive's torque (at most tau_f there), not curves; in no spread or
+  // reference.
+  std::vector<DeadBandStep> dead_band_steps;
   // The motor model's cross-validation at this frequency (validate_pwm),
   // or why there is none.
   std::optional<CrossValidation> validation;
@@ -44,8 +48,10 @@ struct PwmComparison {
 };
 
 // boram::Error naming the curve's source when a curve's pwm_hz is unknown
-// (not positive), or when `curves` is empty.
-PwmComparison compare_pwm(const std::vector<TorqueSpeedCurve>& curves);
+// (not positive), or when `curves` is empty. `dead_band_steps` go to their
+// frequency's group as they are.
+PwmComparison compare_pwm(const std::vector<TorqueSpeedCurve>& curves,
+                          const std::vector<DeadBandStep>& dead_band_steps = {});
 
 // What the cross-validation of each frequency reads: the torque-speed logs
 // the curves came from (each split over its steps) and any validation logs

@@ -167,6 +167,8 @@ TorqueSpeedAnalysis analyse_torque_speed(const std::vector<Log>& logs,
     TorqueSpeedFit fit = fit_torque_speed(run, mech);
     a.warnings.insert(a.warnings.end(), fit.warnings.begin(), fit.warnings.end());
     a.curves.insert(a.curves.end(), fit.curves.begin(), fit.curves.end());
+    a.dead_band_steps.insert(a.dead_band_steps.end(), fit.dead_band_steps.begin(),
+                             fit.dead_band_steps.end());
   }
   return a;
 }

@@ -52,9 +52,10 @@ Mechanics resolve_mechanics(const MechanicsRequest& request, const ParamSet* par
 // Every log's run (its wheel by choose_wheel, workflow/wheel.hpp; `wheel`
 // forces one) and every step of every run fitted with `mech`.
 struct TorqueSpeedAnalysis {
-  std::vector<TorqueSpeedRun> runs;      // one per log, in order
-  std::vector<TorqueSpeedCurve> curves;  // every step of every run, in order
-  std::vector<std::string> warnings;     // the fits' warnings, each naming its step
+  std::vector<TorqueSpeedRun> runs;           // one per log, in order
+  std::vector<TorqueSpeedCurve> curves;       // every step the wheel turned in, in order
+  std::vector<DeadBandStep> dead_band_steps;  // every step it did not (inside the dead band)
+  std::vector<std::string> warnings;          // the fits' warnings, each naming its step
 };
 TorqueSpeedAnalysis analyse_torque_speed(const std::vector<Log>& logs,
                                          const std::optional<std::string>& wheel,
