@@ -14,14 +14,17 @@
 #include "fixtures/synth_logs.hpp"
 #include "formats/log.hpp"
 #include "formats/params.hpp"
+#include "plant_files.hpp"
 
 namespace boram {
 namespace torque_speed_cli_test {
 
+using testing::fast_motor_plant;
 using testing::read_text;
 using testing::run_boram;
 using testing::source_path;
 using testing::TempDir;
+using testing::torque_speed_experiment;
 using testing::write_text;
 
 const std::string kPaperRobot = "datasets/boram-paper/robot.toml";
@@ -362,6 +365,164 @@ TEST(TorqueSpeedOnThePlant, FitsGiveThePlantsValuesBack) {
   write_log(dir.file("still.csv"), still);
   expect_one_error_line(run_boram({"fit", "joint", dir.file("still.csv"), dir.file("ts.csv")}),
                         "still.csv");
+}
+
+}  // namespace torque_speed_cli_test
+}  // namespace boram
+
+namespace boram {
+namespace torque_speed_cli_test {
+
+// The fast motor's spin-up on an L293D is not eq. 26's exponential (a fast
+// rise, then a slow creep to the final speed); started from rest at the
+// log's first row it was refused as "does not start from rest" (the
+// initial-speed check read the rise's bend as a speed; the free-start fit
+// moved the start 0.03 to 0.6 s back). From rest it is fitted, and the 100 %
+// step gives the plant's K and R; a wheel really turning is still refused.
+TEST(TorqueSpeedOnThePlant, AFastMotorStartedFromRestIsFittedAndATurningOneRefused) {
+  TempDir dir;
+  for (const std::string decay : {"slow", "fast"}) {
+    const std::string plant = fast_motor_plant(dir, decay);
+    std::vector<std::string> logs;
+    for (int hz : {3921, 31370}) {
+      SCOPED_TRACE(decay + " decay, " + std::to_string(hz) + " Hz");
+      const std::string log = dir.file(fmt::format("{}-{}.csv", decay, hz));
+      auto s = run_boram({"synth", torque_speed_experiment(dir, hz), "--plant", plant, "-o", log});
+      ASSERT_EQ(s.exit_code, 0) << s.err;
+      logs.push_back(log);
+      auto r = run_boram(
+          {"fit", "torque-speed", log, "--params", plant, "--reference-duty", "1.0", "--json"});
+      ASSERT_EQ(r.exit_code, 0) << r.err;
+      nlohmann::json j = nlohmann::json::parse(r.out);
+      ASSERT_EQ(j["curves"].size(), 4u);
+      // Measured: K within 0.01 %, R within 0.3 %, T within 0.3 %.
+      EXPECT_NEAR(j["K_Nm_per_A"].get<double>(), 0.25, 0.0025);
+      EXPECT_NEAR(j["R_ohm"].get<double>(), 5.0, 0.05);
+      EXPECT_NEAR(j["curves"][3]["time_constant_s"].get<double>(), 0.08, 0.0008);
+    }
+    if (decay == "slow") {
+      auto c = run_boram({"compare-pwm", logs[0], logs[1], "--params", plant, "--json"});
+      ASSERT_EQ(c.exit_code, 0) << c.err;
+      for (const auto& f : nlohmann::json::parse(c.out)["frequencies"]) {
+        EXPECT_EQ(f["curves"].size(), 4u);
+      }
+    }
+  }
+  // Still refused: the capture begun 50 ms into the first step (the wheel
+  // at 45 % of its speed), or 2 s into it (at full speed); a step whose
+  // wheel still turned in the 0.05 s before it (the duty column says the
+  // 0.556 step began 0.05 s after the 0.333 step ended).
+  const Log whole = read_log(dir.file("slow-3921.csv"));
+  for (std::size_t row : {25, 1000}) {
+    SCOPED_TRACE(row);
+    Log late = whole;
+    auto crop = [row](auto& v) {
+      if (!v.empty()) v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(row));
+    };
+    crop(late.t_s);
+    crop(late.seq);
+    crop(late.enc_left);
+    crop(late.enc_right);
+    crop(late.duty_left);
+    crop(late.duty_right);
+    crop(late.accel_x);
+    crop(late.accel_y);
+    crop(late.gyro);
+    for (double& t : late.t_s) t -= whole.t_s[row];
+    write_log(dir.file("late.csv"), late);
+    auto r = run_boram(
+        {"fit", "torque-speed", dir.file("late.csv"), "--params", fast_motor_plant(dir, "slow")});
+    EXPECT_EQ(r.exit_code, 1) << r.out;
+    EXPECT_TRUE(r.err.find("does not start from rest") != std::string::npos ||
+                r.err.find("the spin-up cannot be resolved") != std::string::npos)
+        << r.err;
+  }
+  Log early = whole;
+  for (std::size_t i = 1525; i < 3500; ++i) early.duty_left[i] = early.duty_right[i] = 0.556;
+  write_log(dir.file("early.csv"), early);
+  auto r = run_boram(
+      {"fit", "torque-speed", dir.file("early.csv"), "--params", fast_motor_plant(dir, "slow")});
+  expect_one_error_line(r, "step 2 at t = 3.050 s (duty 0.556): does not start from rest");
+}
+
+}  // namespace torque_speed_cli_test
+}  // namespace boram
+
+namespace boram {
+namespace torque_speed_cli_test {
+
+// The duty-0.333 step of a high-resistance motor on the fast decay at 31.37
+// kHz never moves. compare-pwm refused the whole run ("the motor never
+// moves"), where fit motor takes the step as dead-band evidence; now the
+// step is reported inside the dead band, the other steps are the curves, and
+// the workflow carries on. The 100 % steps (never switched) give the plant's
+// motor behind its 1 V drop, K 9/8 and R (9/8)^2 (sim-hardware.toml).
+TEST(ComparePwmCli, AStepInsideTheDeadBandIsEvidenceNotARefusal) {
+  TempDir dir;
+  const std::string plant = testing::high_resistance_fast_decay_plant(dir);
+  std::vector<std::string> logs;
+  for (int hz : {3921, 31370}) {
+    logs.push_back(dir.file(fmt::format("ts-{}.csv", hz)));
+    auto s =
+        run_boram({"synth", torque_speed_experiment(dir, hz), "--plant", plant, "-o", logs.back()});
+    ASSERT_EQ(s.exit_code, 0) << s.err;
+  }
+  const double K_eq = 0.9454 * 9 / 8, R_eq = 229.2 * 81 / 64;
+  auto r = run_boram({"compare-pwm", logs[0], logs[1], "--params", plant, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["frequencies"].size(), 2u);
+  for (const auto& f : j["frequencies"]) {
+    const bool high = f["pwm_hz"] == 31370;
+    SCOPED_TRACE(f["pwm_hz"].get<int>());
+    ASSERT_EQ(f["curves"].size(), high ? 3u : 4u);
+    ASSERT_EQ(f["dead_band_steps"].size(), high ? 1u : 0u);
+    if (high) {
+      const auto& b = f["dead_band_steps"][0];
+      EXPECT_NEAR(b["duty"].get<double>(), 0.333, 1e-9);
+      EXPECT_EQ(b["start_s"].get<double>(), 0.0);
+      EXPECT_LT(std::abs(b["moved_counts"].get<double>()), 3);
+      EXPECT_EQ(b["log"].get<std::string>(), logs[1] + " (left wheel)");
+    }
+    const auto& full = f["curves"][f["curves"].size() - 1];
+    EXPECT_NEAR(full["duty"].get<double>(), 1.0, 1e-9);
+    EXPECT_NEAR(full["K_Nm_per_A"].get<double>(), K_eq, 0.01 * K_eq);
+    EXPECT_NEAR(full["R_ohm"].get<double>(), R_eq, 0.01 * R_eq);
+    // Each frequency's motor-and-drive model is cross-validated (at 31.37
+    // kHz the first fold has the dead-band step and the 0.556 one), the
+    // fast decay chosen.
+    ASSERT_TRUE(f["validated_fit_percent"].is_number()) << f["validation"].dump();
+    for (const auto& fold : f["validation"]["folds"]) {
+      EXPECT_EQ(fold["structure"], "h-bridge-fast-decay");
+    }
+  }
+  // fit motor on the same 31.37 kHz log: the equivalent motor (measured: K
+  // 0.07 %, R 0.8 % off) and a dead band beyond the 0.333 step (0.394).
+  auto m = run_boram({"fit", "motor", logs[1], "--params", plant, "--json"});
+  ASSERT_EQ(m.exit_code, 0) << m.err;
+  const nlohmann::json mj = nlohmann::json::parse(m.out);
+  EXPECT_EQ(mj["structure"], "h-bridge-fast-decay");
+  EXPECT_NEAR(mj["K_Nm_per_A"].get<double>(), K_eq, 0.01 * K_eq);
+  EXPECT_NEAR(mj["R_ohm"].get<double>(), R_eq, 0.02 * R_eq);
+  EXPECT_GT(mj["dead_band_duty"]["forward"].get<double>(), 0.333);
+  // fit torque-speed keeps it as evidence too, in JSON and in its table.
+  auto t = run_boram({"fit", "torque-speed", logs[1], "--params", plant});
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.out.find("(duty 0.333): inside the dead band (0 encoder counts in 3.000 s)"),
+            std::string::npos)
+      << t.out;
+  // A run whose every step is inside the dead band is refused, naming why.
+  Log still = read_log(logs[1]);
+  for (auto* duty : {&still.duty_left, &still.duty_right}) {
+    for (double& d : *duty) d = std::min(d, 0.333);
+  }
+  for (auto* counts : {&still.enc_left, &still.enc_right}) {
+    for (auto& c : *counts) c = counts->front();
+  }
+  write_log(dir.file("still.csv"), still);
+  expect_one_error_line(run_boram({"compare-pwm", dir.file("still.csv"), "--params", plant}),
+                        "the motor never moves: none of its 4 steps turns the wheel 3 encoder "
+                        "counts (at the largest duty, 0.333, 0 counts in 3.000 s)");
 }
 
 }  // namespace torque_speed_cli_test
