@@ -59,11 +59,10 @@ std::vector<Config> configs() {
   low.pwm_hz = 3921;
   out.push_back(low);
   Config fast = bundled;
-  fast.name = "fast decay, K 1.2, R 400, 20 mH";
-  fast.robot.torque_constant_Nm_per_A = 1.2;
-  fast.robot.resistance_ohm = 400;
+  // Fast decay: what the paper's enable-pin PWM does by the L293D's
+  // function table (docs/drive-model.md).
+  fast.name = "bundled with fast decay";
   fast.sim.drive.slow_decay = false;
-  fast.sim.drive.inductance_H = 0.02;
   out.push_back(fast);
   Config fine = bundled;
   fine.name = "bundled, 360 CPR";

@@ -181,14 +181,19 @@ TEST(ReportCli, ShowsTheMotorAndDriveAndTheValidation) {
   // torque-speed, validation, gains, simulate.
   EXPECT_EQ(page.svg_elements, 4);
   // The motor section is `boram fit motor`'s on the same log: structure, K
-  // and R with their deviations, the explanation verbatim, the BIC table.
+  // and R (encoder runs alone: the interval from the structure, not a
+  // sigma), the explanation verbatim, the BIC table.
   EXPECT_NE(html.find("Motor and drive"), std::string::npos);
   EXPECT_NE(html.find("chosen (smallest BIC)"), std::string::npos);
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g ± ", fj["K_Nm_per_A"].get<double>());
+  ASSERT_TRUE(fj["identifiability"]["K_and_R_undetermined"].get<bool>());
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%.6g to %.6g", fj["K_Nm_per_A_interval"][0].get<double>(),
+                fj["K_Nm_per_A_interval"][1].get<double>());
   EXPECT_NE(html.find(buf), std::string::npos) << buf;
-  std::snprintf(buf, sizeof buf, "%.6g ± ", fj["R_ohm"].get<double>());
+  std::snprintf(buf, sizeof buf, "%.6g to %.6g", fj["R_ohm_interval"][0].get<double>(),
+                fj["R_ohm_interval"][1].get<double>());
   EXPECT_NE(html.find(buf), std::string::npos) << buf;
+  EXPECT_NE(html.find("not determined by these runs"), std::string::npos);
   std::string explanation = fj["identifiability"]["explanation"].get<std::string>();
   // As the page escapes it.
   for (std::size_t p = 0; (p = explanation.find('>', p)) != std::string::npos; p += 4) {

@@ -1062,9 +1062,13 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
     x0.insert(x0.begin() + kAsymmetry, 0.0);
     StructureFit f =
         fit_structure(runs, mech, options, base.structure, x0, false, true, base.brake_dead_zone);
+    const DriveStructure structure = base.structure;
+    std::optional<StructureFit> before_pin;
+    if (f.converged) before_pin = f;
+    unpinned.push_back(std::move(before_pin));  // may move `base`
     if (pinned && f.converged) {
-      pin_measured_K(f, base.structure, *options.measured_K_Nm_per_A,
-                     options.measured_K_Nm_per_A_stddev, mech, supply);
+      pin_measured_K(f, structure, *options.measured_K_Nm_per_A, options.measured_K_Nm_per_A_stddev,
+                     mech, supply);
     }
     out.candidates.push_back(std::move(f));
     choose();
@@ -1078,8 +1082,9 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
                             runs.front().source, why));
   }
   if (options.quantisation_replicates >= 2) {
+    const bool have_unpinned = out.chosen < unpinned.size() && unpinned[out.chosen];
     add_quantisation_covariance(out.candidates[out.chosen],
-                                unpinned[out.chosen] ? &*unpinned[out.chosen] : nullptr,
+                                have_unpinned ? &*unpinned[out.chosen] : nullptr,
                                 ideal ? &*ideal : nullptr, runs, mech, options);
   }
   const StructureFit& best = out.candidates[out.chosen];
