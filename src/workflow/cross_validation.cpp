@@ -36,8 +36,12 @@ CrossValidationFold run_fold(const std::vector<MotorRun>& training,
   fold.fitted_on = joined_sources(training);
   fold.held_out = joined_sources(testing);
   MotorModelFit fit;
+  // A fold is judged by its prediction, not by its error bars: no refits at
+  // other encoder phases.
+  MotorModelOptions motor = options.motor;
+  motor.quantisation_replicates = 0;
   try {
-    fit = fit_motor_model(training, mech, options.motor);
+    fit = fit_motor_model(training, mech, motor);
   } catch (const Error& e) {
     throw Error(
         fmt::format("cross-validation: the fit on {} was refused: {}", fold.fitted_on, e.what()));
