@@ -150,6 +150,10 @@ struct Drive {
   Connection connection;
   double v_source;
   double clamp_V;  // advance_motor_current's, for kOpen and kRecirculate
+  // The current flows through the battery: out of it while a pair of
+  // outputs drives (kSource, duty != 0), back into it through two clamp
+  // diodes (kOpen against supply_V + 2 diode drops).
+  bool via_supply = false;
 };
 
 // The drop of the outputs that conduct for `duty`'s direction.
@@ -170,7 +174,7 @@ bool diode_brake(const DriveModel& d) { return d.sink_diode_brake && d.chip == B
 // (Connection::kOpen: the back-emf drives current once it exceeds the clamp).
 Drive drive_of(const MotorCommand& m, bool on, double supply_V, const DriveModel& d) {
   const double open_clamp = supply_V + 2 * d.diode_drop_V;
-  if (m.coast) return {Connection::kOpen, 0, open_clamp};
+  if (m.coast) return {Connection::kOpen, 0, open_clamp, true};
   if (m.duty == 0) {  // brake: both outputs low
     if (diode_brake(d)) return {Connection::kOpen, 0, brake_clamp_V(d)};
     return {Connection::kSource, 0, 0};
@@ -180,14 +184,39 @@ Drive drive_of(const MotorCommand& m, bool on, double supply_V, const DriveModel
   if (!on && d.slow_decay) {
     return {Connection::kRecirculate, 0, d.diode_drop_V + drop_for(d, m.duty) / 2};
   }
-  if (!on) return {Connection::kOpen, 0, open_clamp};
-  return {Connection::kSource, sign(m.duty) * std::max(supply_V - drop_for(d, m.duty), 0.0), 0};
+  if (!on) return {Connection::kOpen, 0, open_clamp, true};
+  return {Connection::kSource, sign(m.duty) * std::max(supply_V - drop_for(d, m.duty), 0.0), 0,
+          true};
 }
 
 // The resistance in the current's path: the motor's, plus the MOSFETs' while
-// two of them conduct (the diodes' paths are the drop alone).
-double path_ohm(Connection c, double motor_ohm, const DriveModel& d) {
-  return c == Connection::kSource ? motor_ohm + d.on_resistance_ohm : motor_ohm;
+// two of them conduct (the diodes' paths are the drop alone). With
+// driver_drop_ohm, the driving pair of outputs' (in series: the drop
+// driver_drop_V + driver_drop_ohm |i|, against the current either way), half
+// of it where one output conducts (recirculation, the sink-diode brake); the
+// short brake stays the paper's ideal short. With battery_resistance_ohm,
+// the motor's own share of the battery's drop (the supply's sag by this
+// motor's current, exact in every stretch; the other motor's share is in
+// the supply voltage drive_of was given).
+double path_ohm(const Drive& drv, double motor_ohm, const DriveModel& d) {
+  double ohm = drv.connection == Connection::kSource ? motor_ohm + d.on_resistance_ohm : motor_ohm;
+  if (d.driver_drop_ohm > 0) {
+    if (drv.connection == Connection::kSource && drv.via_supply) ohm += d.driver_drop_ohm;
+    if (drv.connection == Connection::kRecirculate ||
+        (drv.connection == Connection::kOpen && !drv.via_supply)) {
+      ohm += d.driver_drop_ohm / 2;
+    }
+  }
+  if (d.battery_resistance_ohm > 0 && drv.via_supply) ohm += d.battery_resistance_ohm;
+  return ohm;
+}
+
+// The mean current the battery delivers for a motor whose mean current over
+// a stretch was `mean_A` (negative: returned into the supply).
+double battery_current_A(const Drive& drv, double duty, double mean_A) {
+  if (!drv.via_supply) return 0;
+  if (drv.connection == Connection::kSource) return sign(duty) * mean_A;
+  return -std::abs(mean_A);  // through the clamp diodes into the supply
 }
 
 double duty_limit(const RobotParams& p, const DriveModel& d) {
@@ -207,11 +236,11 @@ double switching_mean_torque_Nm(const RobotParams& p, const DriveModel& d, doubl
   double i = 0, mean = 0;
   for (int k = 0; k < periods; ++k) {
     Drive on = drive_of(m, true, p.supply_V, d), off = drive_of(m, false, p.supply_V, d);
-    double q = advance_motor_current(i, t_on, on.connection, on.v_source, e,
-                                     path_ohm(on.connection, R, d), d.inductance_H, on.clamp_V) *
+    double q = advance_motor_current(i, t_on, on.connection, on.v_source, e, path_ohm(on, R, d),
+                                     d.inductance_H, on.clamp_V) *
                t_on;
-    q += advance_motor_current(i, T - t_on, off.connection, off.v_source, e,
-                               path_ohm(off.connection, R, d), d.inductance_H, off.clamp_V) *
+    q += advance_motor_current(i, T - t_on, off.connection, off.v_source, e, path_ohm(off, R, d),
+                               d.inductance_H, off.clamp_V) *
          (T - t_on);
     mean = q / T;
   }
@@ -300,6 +329,43 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
           "simulation.backlash_rad [rad] must be in [0, 0.2)", sim.backlash_rad);
   require(std::isfinite(sim.backlash_damping_ratio) && sim.backlash_damping_ratio >= 0,
           "simulation.backlash_damping_ratio must be finite and >= 0", sim.backlash_damping_ratio);
+  const DriveModel& dm = sim.drive;
+  require(std::isfinite(dm.battery_resistance_ohm) && dm.battery_resistance_ohm >= 0,
+          "simulation.battery_resistance_ohm [ohm] must be finite and >= 0",
+          dm.battery_resistance_ohm);
+  require(std::isfinite(dm.driver_drop_ohm) && dm.driver_drop_ohm >= 0,
+          "simulation.driver_drop_ohm [ohm] must be finite and >= 0", dm.driver_drop_ohm);
+  require(std::isfinite(dm.breakaway_friction_ratio) && dm.breakaway_friction_ratio >= 1,
+          "simulation.breakaway_friction_ratio must be finite and >= 1 (1: no breakaway)",
+          dm.breakaway_friction_ratio);
+  require(std::isfinite(dm.stribeck_speed_rad_s) && dm.stribeck_speed_rad_s > 0,
+          "simulation.stribeck_speed_rad_s [rad/s] must be finite and positive",
+          dm.stribeck_speed_rad_s);
+  require(std::isfinite(sim.gear_efficiency) && sim.gear_efficiency > 0 && sim.gear_efficiency <= 1,
+          "simulation.gear_efficiency must be in (0, 1]", sim.gear_efficiency);
+  supply_losses_ = dm.battery_resistance_ohm > 0 || dm.driver_drop_ohm > 0;
+  if (supply_losses_ && dm.averaged_hbridge) {
+    throw Error(
+        "simulation.battery_resistance_ohm and simulation.driver_drop_ohm are not modelled with "
+        "the averaged H-bridge of an identified [drive_model]: set simulation.pwm_switching = "
+        "true, or leave them out");
+  }
+  gear_losses_ = sim.gear_efficiency < 1;
+  if (gear_losses_) {
+    if (apparatus.kind == ApparatusKind::kBalance || apparatus.kind == ApparatusKind::kSwing) {
+      throw Error(fmt::format(
+          "simulation.gear_efficiency = {} is modelled on the bench only (clamped body, drop "
+          "weight), not on the {} apparatus: leave it out (or at 1) there",
+          sim.gear_efficiency, apparatus.kind == ApparatusKind::kBalance ? "balance" : "swing"));
+    }
+    // The physical split, whatever mechanics a design model assumes (as the
+    // swing's): J_w turns with the wheel, J - J_w is the rotor side.
+    RobotParams physical = robot;
+    physical.mechanics = BalanceMechanics::kDriveOnBody;
+    const InertiaSplit split = inertia_split(physical);
+    wheel_side_inertia_kgm2_ = split.wheel_kgm2;
+    rotor_inertia_kgm2_ = split.drive_kgm2;
+  }
   max_step_s_ = sim.step_s;
   backlash_ = apparatus.kind == ApparatusKind::kBalance && sim.backlash_rad > 0;
   if (backlash_) {
@@ -504,6 +570,101 @@ double Plant::motor_torque_average(int wheel, double w_enc) const {
   return average_motor_torque_Nm(rp, v, w_enc);  // eq. 26
 }
 
+std::array<double, 2> Plant::motor_torques_average(const std::array<double, 2>& w_enc) const {
+  if (!supply_losses_)
+    return {motor_torque_average(0, w_enc[0]), motor_torque_average(1, w_enc[1])};
+  // The average model (eq. 26's continuous conduction, zero volts off) with
+  // the battery and the driver's resistance. Motor k is on the supply, with
+  // polarity p_k, for the fraction f_k of each period from its start (the
+  // two enables' PWM on one timer, aligned, as the switching model has
+  // them): f = |duty| while driving, 1 for a coasting motor whose clamp
+  // diodes conduct (p = -sign(e)). The battery delivers J(t) = sum_j p_j i_j
+  // [t < f_j T] and the drivers see E - R_b J(t), so motor k's mean terminal
+  // voltage is
+  //   f_k p_k (E + o_k) - f_k r_d i_k - R_b p_k sum_j p_j min(f_k, f_j) i_j
+  // (o = -drop driving, +2 diode drops coasting; r_d driving only), and eq. 6
+  // for both motors is a 2x2 linear system. A coasting motor's regime (its
+  // diodes on or off) is found by iterating.
+  const double R_b = sim_.drive.battery_resistance_ohm;
+  std::array<double, 2> current{}, f{}, p{}, offset{}, series{}, e{};
+  std::array<bool, 2> on_supply{}, coasting{};
+  for (std::size_t k = 0; k < 2; ++k) {
+    const MotorCommand& m = input_.motor[k];
+    const RobotParams& rp = wheel_robot_[k];
+    const DriveModel& dm = wheel_drive_[k];
+    const double K = rp.torque_constant_Nm_per_A;
+    e[k] = K * w_enc[k];
+    const double limit = duty_limit(rp, dm);
+    const double duty = std::clamp(m.duty, -limit, limit);
+    if (m.disconnected) continue;
+    if (m.coast) {
+      coasting[k] = true;
+      on_supply[k] = std::abs(e[k]) > rp.supply_V + 2 * dm.diode_drop_V;
+      f[k] = 1;
+      p[k] = sign(e[k]);  // the terminal at sign(e) (V_s + 2 V_d), i = -|i| sign(e)
+      offset[k] = 2 * dm.diode_drop_V;
+      series[k] = rp.resistance_ohm;
+      continue;
+    }
+    if (duty == 0) {  // brake: off the supply
+      if (diode_brake(dm)) {
+        current[k] = -sign(e[k]) * std::max(std::abs(e[k]) - brake_clamp_V(dm), 0.0) /
+                     (rp.resistance_ohm + dm.driver_drop_ohm / 2);
+      } else {
+        current[k] = -e[k] / (rp.resistance_ohm + dm.on_resistance_ohm);
+      }
+      continue;
+    }
+    on_supply[k] = true;
+    f[k] = std::abs(duty);
+    p[k] = sign(duty);
+    offset[k] = -std::min(drop_for(dm, duty), rp.supply_V);  // E - drop >= 0 as in eq. 26's
+    series[k] = rp.resistance_ohm + dm.on_resistance_ohm + f[k] * dm.driver_drop_ohm;
+  }
+  for (int pass = 0; pass < 4; ++pass) {
+    // A x = b over the motors on the supply; the others' currents are known.
+    double A[2][2] = {{1, 0}, {0, 1}}, b[2] = {0, 0};
+    for (std::size_t k = 0; k < 2; ++k) {
+      if (!on_supply[k]) {
+        b[k] = coasting[k] ? 0.0 : current[k];
+        continue;
+      }
+      const double E = wheel_robot_[k].supply_V;
+      A[k][k] = series[k] + R_b * f[k];
+      const std::size_t j = 1 - k;
+      A[k][j] = on_supply[j] ? R_b * p[k] * p[j] * std::min(f[k], f[j]) : 0.0;
+      b[k] = f[k] * p[k] * (E + offset[k]) - e[k];
+    }
+    const double det = A[0][0] * A[1][1] - A[0][1] * A[1][0];
+    const std::array<double, 2> x = {(b[0] * A[1][1] - A[0][1] * b[1]) / det,
+                                     (A[0][0] * b[1] - A[1][0] * b[0]) / det};
+    // A coasting motor's diodes conduct while its current flows against its
+    // back-emf (p i < 0: into the supply), and start once the back-emf
+    // exceeds the supply the drivers see now plus two diode drops.
+    double J = 0;
+    for (std::size_t k = 0; k < 2; ++k) {
+      if (on_supply[k]) J += p[k] * f[k] * x[k];
+    }
+    bool changed = false;
+    for (std::size_t k = 0; k < 2; ++k) {
+      if (!coasting[k]) continue;
+      const double clamp = wheel_robot_[k].supply_V - R_b * J + offset[k];
+      const bool conducts = on_supply[k] ? p[k] * x[k] < 0 : std::abs(e[k]) > clamp;
+      if (conducts != on_supply[k]) {
+        on_supply[k] = conducts;
+        changed = true;
+      }
+    }
+    current = x;
+    for (std::size_t k = 0; k < 2; ++k) {
+      if (coasting[k] && !on_supply[k]) current[k] = 0;
+    }
+    if (!changed) break;
+  }
+  return {wheel_robot_[0].torque_constant_Nm_per_A * current[0],
+          wheel_robot_[1].torque_constant_Nm_per_A * current[1]};
+}
+
 double Plant::weight_drop(const Vec& s) const {
   return apparatus_.pulley_radius_m *
          (s[kPhi0 + static_cast<std::size_t>(apparatus_.wheel)] - release_angle_rad_);
@@ -524,10 +685,25 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed, i
     if (backlash_) w_enc[i] = s[kDrvd];
   }
   std::array<double, 2> tau_m{}, tau_fr{};
+  if (fixed) {
+    tau_m = *fixed;
+  } else if (supply_losses_) {
+    tau_m = motor_torques_average(w_enc);
+  } else {
+    for (std::size_t i = 0; i < 2; ++i) {
+      tau_m[i] = motor_torque_average(static_cast<int>(i), w_enc[i]);
+    }
+  }
+  const double ratio = sim_.drive.breakaway_friction_ratio;
   for (std::size_t i = 0; i < 2; ++i) {
-    tau_m[i] = fixed ? (*fixed)[i] : motor_torque_average(static_cast<int>(i), w_enc[i]);
-    // Coulomb friction tau_f, smoothed over +-ws, plus viscous friction.
-    tau_fr[i] = -tau_f * std::tanh(w_enc[i] / ws) - b * w_enc[i];
+    // Coulomb friction tau_f, smoothed over +-ws, plus viscous friction;
+    // raised to ratio tau_f towards standstill (Stribeck).
+    double coulomb = tau_f;
+    if (ratio != 1) {
+      const double u = w_enc[i] / sim_.drive.stribeck_speed_rad_s;
+      coulomb = tau_f * (1 + (ratio - 1) * std::exp(-u * u));
+    }
+    tau_fr[i] = -coulomb * std::tanh(w_enc[i] / ws) - b * w_enc[i];
   }
   d[kWm] = tau_m[0] * w_enc[0] + tau_m[1] * w_enc[1];
   d[kWf] = tau_fr[0] * w_enc[0] + tau_fr[1] * w_enc[1];
@@ -591,6 +767,25 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed, i
       load = mw * robot_.gravity_m_s2 * rp;
     }
     d[kPhi0 + i] = s[kPhid0 + i];
+    if (gear_losses_) {
+      // The rotor side (J_r = J - J_w: the motor's torque and friction, Q_r)
+      // and the wheel side (J_w' = J_w and the weight, its pull Q_w), rigid
+      // at one rate w, the gear passing T_w = eta' T_r of the torque T_r the
+      // rotor side puts in: eta' = eta while the rotor side drives (T_r w >
+      // 0), 1 / eta while the wheel side does, smoothed over w_s as the
+      // friction is: eta' = eta^(sign(T_r) tanh(w / w_s)). From
+      // J_r a = Q_r - T_r and J_w' a = eta' T_r + Q_w:
+      //   T_r = (J_w' Q_r - J_r Q_w) / (eta' J_r + J_w'),
+      //   a   = (eta' Q_r + Q_w) / (eta' J_r + J_w').
+      const double J_r = rotor_inertia_kgm2_, J_w = inertia - rotor_inertia_kgm2_;
+      const double Q_r = tau_m[i] + tau_fr[i], Q_w = load, w = s[kPhid0 + i];
+      const double N = J_w * Q_r - J_r * Q_w;
+      const double eta = std::pow(sim_.gear_efficiency, sign(N) * std::tanh(w / ws));
+      const double T_r = N / (eta * J_r + J_w);
+      d[kPhid0 + i] = (eta * Q_r + Q_w) / (eta * J_r + J_w);
+      d[kWf] -= (1 - eta) * T_r * w;  // the gear's loss, (T_r - T_w) w >= 0
+      continue;
+    }
     d[kPhid0 + i] = (tau_m[i] + tau_fr[i] + load) / inertia;
   }
   return d;
@@ -684,23 +879,40 @@ void Plant::step(double dt_s, const DriveInput& input) {
       }
       h = std::min(h, edge);
       std::array<double, 2> torque{};
-      for (std::size_t i = 0; i < 2; ++i) {
-        const bool on = pwm_phase_s_ < t_on[i];
-        MotorCommand m = input.motor[i];
-        m.duty = std::clamp(m.duty, -limit, limit);
-        if (m.disconnected) {
-          state_.current_A[i] = torque[i] = 0;
-          continue;
+      // With the battery's resistance each motor's own share of the sag is
+      // in its path (path_ohm, exact); the other's is its mean battery
+      // current over this stretch, found by iterating the stretch from the
+      // same start (Jacobi; converges as (R_b / R)^n).
+      const double R_b = dm.battery_resistance_ohm;
+      const std::array<double, 2> start = state_.current_A;
+      std::array<double, 2> battery{};
+      for (int pass = 0; pass < (R_b > 0 ? 50 : 1); ++pass) {
+        std::array<double, 2> drawn{};
+        state_.current_A = start;
+        for (std::size_t i = 0; i < 2; ++i) {
+          const bool on = pwm_phase_s_ < t_on[i];
+          MotorCommand m = input.motor[i];
+          m.duty = std::clamp(m.duty, -limit, limit);
+          if (m.disconnected) {
+            state_.current_A[i] = torque[i] = 0;
+            continue;
+          }
+          const RobotParams& rp = wheel_robot_[i];
+          const DriveModel& wd = wheel_drive_[i];
+          const double K = rp.torque_constant_Nm_per_A;
+          const double supply = R_b > 0 ? rp.supply_V - R_b * battery[1 - i] : rp.supply_V;
+          Drive drv = drive_of(m, on, supply, wd);
+          const double e = K * motor_rate(i);
+          const double mean = advance_motor_current(
+              state_.current_A[i], h, drv.connection, drv.v_source, e,
+              path_ohm(drv, rp.resistance_ohm, wd), wd.inductance_H, drv.clamp_V);
+          torque[i] = K * mean;  // eq. 1
+          drawn[i] = battery_current_A(drv, m.duty, mean);
         }
-        const RobotParams& rp = wheel_robot_[i];
-        const DriveModel& wd = wheel_drive_[i];
-        const double K = rp.torque_constant_Nm_per_A;
-        Drive drv = drive_of(m, on, rp.supply_V, wd);
-        const double e = K * motor_rate(i);
-        const double mean = advance_motor_current(
-            state_.current_A[i], h, drv.connection, drv.v_source, e,
-            path_ohm(drv.connection, rp.resistance_ohm, wd), wd.inductance_H, drv.clamp_V);
-        torque[i] = K * mean;  // eq. 1
+        const double change =
+            std::max(std::abs(drawn[0] - battery[0]), std::abs(drawn[1] - battery[1]));
+        battery = drawn;
+        if (change <= 1e-12 + 1e-12 * (std::abs(drawn[0]) + std::abs(drawn[1]))) break;
       }
       rk4(h, &torque);
       last_torque_ = torque;
@@ -744,12 +956,17 @@ void Plant::step(double dt_s, const DriveInput& input) {
       gyro_bias_ += sim_.sensors.gyro_bias_drift_rad_s_per_sqrt_s * std::sqrt(h) * n(rng_);
     }
   }
+  const std::array<double, 2> average_torque =
+      fallen_ || dm.switching || !supply_losses_
+          ? std::array<double, 2>{}
+          : motor_torques_average({motor_rate(0), motor_rate(1)});
   for (std::size_t i = 0; i < 2; ++i) {
     if (fallen_) {
       state_.current_A[i] = 0;
     } else if (!dm.switching) {  // eq. 6 at the end of the step
-      state_.current_A[i] = motor_torque_average(static_cast<int>(i), motor_rate(i)) /
-                            wheel_robot_[i].torque_constant_Nm_per_A;
+      const double tau = supply_losses_ ? average_torque[i]
+                                        : motor_torque_average(static_cast<int>(i), motor_rate(i));
+      state_.current_A[i] = tau / wheel_robot_[i].torque_constant_Nm_per_A;
     }  // with switching, current_A is the inductor's current (a state)
   }
   state_.t_s = t_end;  // no drift from summing sub-steps

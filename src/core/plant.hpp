@@ -57,9 +57,28 @@ struct DriveModel {
   // sink). "short" (the default): the motor shorted, the paper's brake. The
   // TB6612FNG's brake is a short through its low-side switches either way.
   bool sink_diode_brake = false;
+  // simulation.battery_resistance_ohm: the battery's internal resistance
+  // R_b. The drivers see V_s = supply_V - R_b J, J the current the battery
+  // delivers (both motors): a motor's current while its outputs conduct in
+  // the on-time, minus what a fast-decay off-time or a coasting motor's
+  // clamp diodes return into the supply. No capacitor across the supply: V_s
+  // follows J within the PWM period (docs/simulation.md, "Supply, driver
+  // and gear losses"). 0: a stiff supply, the plant as without the key.
+  double battery_resistance_ohm = 0;
+  // simulation.driver_drop_ohm: the L293D's saturation drop rising with the
+  // current, a resistance in series with a conducting pair of outputs (the
+  // drop driver_drop_V + driver_drop_ohm |i|), half of it where one output
+  // conducts (slow decay's recirculation, the sink-diode brake).
+  double driver_drop_ohm = 0;
   double viscous_friction_Nm_s_per_rad = 0;  // simulation.viscous_friction_Nm_s_per_rad
-  double voltage_limit_V = 0;                // simulation.voltage_limit_V (0: supply_V)
-  double friction_smoothing_rad_s = 1e-3;    // simulation.friction_smoothing_rad_s
+  // simulation.breakaway_friction_ratio (>= 1) and stribeck_speed_rad_s
+  // (> 0): the Coulomb friction raised near standstill (Stribeck),
+  //   tau_f (1 + (ratio - 1) exp(-(w / w_st)^2)) tanh(w / w_s);
+  // ratio 1: none, the plant as without the key.
+  double breakaway_friction_ratio = 1;
+  double stribeck_speed_rad_s = 0.1;
+  double voltage_limit_V = 0;              // simulation.voltage_limit_V (0: supply_V)
+  double friction_smoothing_rad_s = 1e-3;  // simulation.friction_smoothing_rad_s
   // The averaged H-bridge (when not switching): each motor's torque is K
   // times the mean current of the L293D's periodic steady state
   // (hbridge_mean_current_A with `hbridge`, core/drive_model.hpp) at its duty
@@ -140,6 +159,15 @@ struct SimulationParams {
   // simulation.backlash_damping_ratio: the contact's damping c = 2 zeta
   // sqrt(k J_d), as a ratio zeta of the drive's own contact mode (>= 0).
   double backlash_damping_ratio = 0.3;
+  // simulation.gear_efficiency, in (0, 1]: the gear train between the rotor
+  // side (J - J_w, the motor's torque and friction) and the wheel (J_w, the
+  // drop weight) passes eta of the torque it transmits when the rotor side
+  // drives, and asks 1 / eta of it when the wheel side drives (the loss
+  // always against the power's flow; docs/simulation.md, "Gear
+  // efficiency"). 1: lossless, the plant as without the key. The bench
+  // apparatus (clamped, drop weight) only: the balance and swing apparatus
+  // refuse an efficiency below 1.
+  double gear_efficiency = 1;
 };
 
 enum class ApparatusKind {
@@ -339,6 +367,10 @@ class Plant {
   Vec derivative(const Vec& s, const std::array<double, 2>* fixed_motor_torque,
                  int contact = kContactOfState) const;
   double motor_torque_average(int wheel, double w_enc) const;
+  // Both motors' torques of the average model: motor_torque_average's unless
+  // the battery's resistance couples the two or the driver's drop rises
+  // with the current (supply_losses_).
+  std::array<double, 2> motor_torques_average(const std::array<double, 2>& w_enc) const;
   // The rate each motor turns at relative to the body: its drive's with
   // backlash, else its wheel's (the same number).
   double motor_rate(std::size_t wheel) const {
@@ -383,6 +415,13 @@ class Plant {
   double drive_inertia_kgm2_ = 0, contact_stiffness_Nm_per_rad_ = 0;
   double contact_damping_Nm_s_per_rad_ = 0, half_gap_rad_ = 0;
   double max_step_s_ = 0;  // sim.step_s, or shorter to resolve the contact
+  // battery_resistance_ohm or driver_drop_ohm set (else the plant's motor
+  // models are exactly the ones without them).
+  bool supply_losses_ = false;
+  // gear_efficiency below 1 (bench): the rotor side's inertia J - J_w and the
+  // wheel's J_w (inertia_split with the drive on the body, as the swing's).
+  bool gear_losses_ = false;
+  double rotor_inertia_kgm2_ = 0, wheel_side_inertia_kgm2_ = 0;
   double release_angle_rad_ = 0;
   std::array<double, 2> encoder_zero_rad_{};
   double gyro_bias_ = 0;

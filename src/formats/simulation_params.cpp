@@ -75,7 +75,22 @@ SimulationParams simulation_params(const ParamSet& p) {
     throw bad("simulation.driver_drop_asymmetry_V", fmt::format("{}", s.drive.drop_asymmetry_V),
               why.c_str());
   }
+  number("simulation.battery_resistance_ohm", s.drive.battery_resistance_ohm);
+  number("simulation.driver_drop_ohm", s.drive.driver_drop_ohm);
   number("simulation.viscous_friction_Nm_s_per_rad", s.drive.viscous_friction_Nm_s_per_rad);
+  number("simulation.breakaway_friction_ratio", s.drive.breakaway_friction_ratio);
+  if (s.drive.breakaway_friction_ratio < 1) {
+    throw bad("simulation.breakaway_friction_ratio",
+              fmt::format("{}", s.drive.breakaway_friction_ratio),
+              "must be at least 1 (the friction to start over the friction to keep turning; 1: "
+              "none)");
+  }
+  number("simulation.stribeck_speed_rad_s", s.drive.stribeck_speed_rad_s);
+  number("simulation.gear_efficiency", s.gear_efficiency);
+  if (s.gear_efficiency > 1) {
+    throw bad("simulation.gear_efficiency", fmt::format("{}", s.gear_efficiency),
+              "must be in (0, 1] (1: a lossless gear train)");
+  }
   number("simulation.voltage_limit_V", s.drive.voltage_limit_V);
   number("simulation.friction_smoothing_rad_s", s.drive.friction_smoothing_rad_s);
   // The simulated encoder: simulation.encoder_cpr, else the robot's own

@@ -99,6 +99,18 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
   }
   if (sim.drive.sink_diode_brake) line("brake = \"sink-diode\"");
   line(fmt::format("viscous_friction_Nm_s_per_rad = {}", sim.drive.viscous_friction_Nm_s_per_rad));
+  // The effects the bundled truth files predate: written only when on.
+  if (sim.drive.battery_resistance_ohm != 0) {
+    line(fmt::format("battery_resistance_ohm = {}", sim.drive.battery_resistance_ohm));
+  }
+  if (sim.drive.driver_drop_ohm != 0) {
+    line(fmt::format("driver_drop_ohm = {}", sim.drive.driver_drop_ohm));
+  }
+  if (sim.drive.breakaway_friction_ratio != 1) {
+    line(fmt::format("breakaway_friction_ratio = {}", sim.drive.breakaway_friction_ratio));
+    line(fmt::format("stribeck_speed_rad_s = {}", sim.drive.stribeck_speed_rad_s));
+  }
+  if (sim.gear_efficiency != 1) line(fmt::format("gear_efficiency = {}", sim.gear_efficiency));
   line(fmt::format("encoder_cpr = {}", sim.sensors.encoder_cpr));
   line(fmt::format("accel_noise_V = {}", sim.sensors.accel_noise_V));
   line(fmt::format("gyro_noise_V = {}", sim.sensors.gyro_noise_V));
