@@ -79,6 +79,25 @@ std::vector<Config> configs() {
   tb.sim.drive.on_resistance_ohm = 0.5;
   tb.sim.drive.driver_drop_V = 0;
   out.push_back(tb);
+  // What real parts add (docs/simulation.md, "Supply, driver and gear
+  // losses"), one at a time on the bundled hardware.
+  Config battery = bundled;
+  battery.name = "battery 1.7 ohm";
+  battery.sim.drive.battery_resistance_ohm = 1.7;
+  out.push_back(battery);
+  Config driver = bundled;
+  driver.name = "driver drop + 2.7 ohm x i";
+  driver.sim.drive.driver_drop_ohm = 2.7;
+  out.push_back(driver);
+  Config breakaway = bundled;
+  breakaway.name = "breakaway 1.5 tau_f";
+  breakaway.sim.drive.breakaway_friction_ratio = 1.5;
+  breakaway.sim.drive.stribeck_speed_rad_s = 0.05;
+  out.push_back(breakaway);
+  Config gear = bundled;
+  gear.name = "gear efficiency 0.85";
+  gear.sim.gear_efficiency = 0.85;
+  out.push_back(gear);
   return out;
 }
 
@@ -265,7 +284,7 @@ void run(const Options& options) {
 SectionRegistration registration(
     "coverage",
     "whether the reported standard deviations of J, tau_f, K, R, K^2/R and the torque per volt "
-    "cover their errors, over seeds of six drive configurations",
+    "cover their errors, over seeds of ten drive configurations",
     run);
 
 }  // namespace
