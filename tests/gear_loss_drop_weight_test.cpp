@@ -108,9 +108,8 @@ TEST(GearLossDropWeight, AccelerationsSeeOnlyTheWheelSideEquivalents) {
 
 // The simulated plant: a gear at eta = 0.85 and a lossless one with
 // J = J_w + J_r / eta, tau_f / eta give the same encoder counts, for both
-// masses, to within one count (the plant fades eta in over the friction's
-// smoothing, a few mrad/s at the release and at the stop, so an edge can
-// land on the other side of a sample).
+// masses, to within one count (likely where the plant fades eta in, over the
+// friction's smoothing near rest).
 TEST(GearLossDropWeight, ALosslessPlantWithTheEquivalentsGivesTheSameCounts) {
   Hardware lossy = bundled_hardware();
   lossy.sim.sensors.sample_jitter_s = 0;
