@@ -98,6 +98,27 @@ TEST(DriveModel, TheL293dsBrakeStopsBelowItsSinkAndDiodeDrop) {
               -m.K_Nm_per_A * m.K_Nm_per_A / m.R_ohm, 1e-9);
 }
 
+// The quantisation floor of a wheel at constant speed: the centred
+// difference over T = 2 h dt counts n or n + 1 edges, n + 1 with the
+// probability f = frac(w T / q), so its error has the RMS
+// (q / T) sqrt(f (1 - f)) whatever the encoder's phase.
+TEST(Validation, TheQuantisationFloorOfAConstantSpeedIsTheClosedForm) {
+  const double q = 2 * kPi / 128, dt = 0.002;
+  const int h = 25;
+  const double T = 2 * h * dt;
+  for (double f : {0.5, 0.25, 0.1}) {
+    const double w = (7 + f) * q / T + 1e-9;
+    std::vector<double> t, a;
+    for (int i = 0; i < 20000; ++i) {
+      t.push_back(i * dt);
+      a.push_back(0.3 * q + w * i * dt);
+    }
+    const QuantisationFloor floor = quantisation_floor(t, a, q, h);
+    EXPECT_NEAR(floor.rmse_rad_s, q / T * std::sqrt(f * (1 - f)), 0.01 * q / T) << f;
+    EXPECT_LT(floor.rmse_spread_rad_s, 0.02 * floor.rmse_rad_s) << f;
+  }
+}
+
 TEST(DriveModel, TheIdealDriveIsEq26) {
   const MotorElectrical m{0.42, 119.1};
   HBridge ideal;

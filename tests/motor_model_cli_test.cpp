@@ -249,6 +249,14 @@ TEST(ValidateCli, TheTrueModelReachesTheQuantisationFloorAndThePapersDoesNot) {
   }
   ASSERT_EQ(j["logs"].size(), 1u);
   EXPECT_DOUBLE_EQ(j["logs"][0]["fit_percent"].get<double>(), j["fit_percent"].get<double>());
+  // The residual against the floor of the encoder's quantisation: the true
+  // model leaves what the encoder alone would (1.00 times it), where the
+  // whiteness test has no power at 128 counts and flags the truth itself.
+  const auto& floor = j["quantisation_floor"];
+  EXPECT_NEAR(floor["rmse_over_floor"].get<double>(), 1.0, 0.05);
+  EXPECT_TRUE(floor["at_the_floor"].get<bool>());
+  EXPECT_FALSE(j["residual"]["white"].get<bool>());
+  EXPECT_EQ(r.err.find("times what the encoder"), std::string::npos) << r.err;
   const std::string csv = read_text(trace);
   EXPECT_EQ(csv.rfind("log,t_s,duty,theta_measured_rad,theta_predicted_rad", 0), 0u);
   const Log validation = read_log(source_path(kData + "validation.csv"));
@@ -259,7 +267,29 @@ TEST(ValidateCli, TheTrueModelReachesTheQuantisationFloorAndThePapersDoesNot) {
   auto paper = run_boram({"validate", source_path(kData + "validation.csv"), "--params",
                           source_path(kData + "robot.toml"), "--json"});
   ASSERT_EQ(paper.exit_code, 0) << paper.err;
-  EXPECT_LT(nlohmann::json::parse(paper.out)["fit_percent"].get<double>(), 50.0);
+  const auto pj = nlohmann::json::parse(paper.out);
+  EXPECT_LT(pj["fit_percent"].get<double>(), 50.0);
+  EXPECT_GT(pj["quantisation_floor"]["rmse_over_floor"].get<double>(), 10.0);
+  EXPECT_FALSE(pj["quantisation_floor"]["at_the_floor"].get<bool>());
+  EXPECT_NE(paper.err.find("times what the encoder's quantisation alone would leave"),
+            std::string::npos)
+      << paper.err;
+
+  // A wrong structure that fits nearly as well by the fit %: the bundled
+  // hardware's slow-decay model on a log of the same hardware with fast
+  // decay (what the paper's enable-pin PWM does): 8 times the floor.
+  const std::string fast = dir.file("fast.toml");
+  write_text(fast, "format = \"boram-params/1\"\n[simulation]\npwm_decay = \"fast\"\n");
+  const std::string log = dir.file("fast-validation.csv");
+  auto s = run_boram({"synth", source_path("experiments/validation.toml"), "--plant",
+                      source_path(kData + "sim-hardware.toml"), fast, "-o", log, "--seed", "3"});
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  auto wrong = run_boram(
+      {"validate", log, "--params", source_path(kData + "sim-hardware.toml"), truth, "--json"});
+  ASSERT_EQ(wrong.exit_code, 0) << wrong.err;
+  const auto wj = nlohmann::json::parse(wrong.out);
+  EXPECT_GT(wj["quantisation_floor"]["rmse_over_floor"].get<double>(), 3.0);
+  EXPECT_FALSE(wj["quantisation_floor"]["at_the_floor"].get<bool>());
 }
 
 TEST(MotorModelCli, LogsItCannotUseAreRefusedWithOneLine) {

@@ -84,11 +84,19 @@ int run(const ValidateOptions& o) {
     j["drive_model"] = a.drive_description;
     j["speed_estimator"] = fmt::format("centred difference over +-{} s ({} rows)",
                                        kValidationHalfWindow_s, a.logs.front().half_window_rows);
+    // The residual against what the encoder alone would leave.
+    j["quantisation_floor"] = {{"rmse_rad_s", a.pooled_floor_rmse_rad_s},
+                               {"rmse_over_floor", a.pooled_rmse_over_floor},
+                               {"tolerance", kFloorTolerance},
+                               {"at_the_floor", a.at_the_floor}};
     j["logs"] = nlohmann::json::array();
     for (const LogValidation& v : a.logs) {
       nlohmann::json lj = comparison_json(v.comparison);
       lj["log"] = v.path;
       lj["wheel"] = v.wheel;
+      lj["quantisation_floor"] = {{"rmse_rad_s", v.floor.rmse_rad_s},
+                                  {"rmse_spread_rad_s", v.floor.rmse_spread_rad_s},
+                                  {"rmse_over_floor", v.rmse_over_floor}};
       j["logs"].push_back(lj);
     }
     print_json(j);
@@ -100,18 +108,25 @@ int run(const ValidateOptions& o) {
       "predicted\n\n",
       params.files(), a.drive_description, kValidationHalfWindow_s,
       a.logs.front().half_window_rows);
-  fmt::print("{:<40} {:>6} {:>10} {:>12} {:>12} {:>9} {:>6}\n", "log", "wheel", "fit [%]",
-             "RMSE [rad/s]", "max |r_k|", "99 % bnd", "white");
+  fmt::print("{:<40} {:>6} {:>10} {:>12} {:>12} {:>8} {:>12} {:>9} {:>6}\n", "log", "wheel",
+             "fit [%]", "RMSE [rad/s]", "floor", "/ floor", "max |r_k|", "99 % bnd", "white");
   for (const LogValidation& v : a.logs) {
     const SpeedComparison& c = v.comparison;
-    fmt::print("{:<40} {:>6} {:>10.2f} {:>12.4g} {:>12.3f} {:>9.3f} {:>6}\n", v.path, v.wheel,
-               c.fit_percent, c.rmse_rad_s, c.autocorrelation_max, c.bound_99,
-               c.white ? "yes" : "no");
+    fmt::print("{:<40} {:>6} {:>10.2f} {:>12.4g} {:>12.4g} {:>8.2f} {:>12.3f} {:>9.3f} {:>6}\n",
+               v.path, v.wheel, c.fit_percent, c.rmse_rad_s, v.floor.rmse_rad_s, v.rmse_over_floor,
+               c.autocorrelation_max, c.bound_99, c.white ? "yes" : "no");
   }
   if (a.logs.size() > 1) {
-    fmt::print("{:<40} {:>6} {:>10.2f} {:>12.4g}\n", "all", "", a.pooled.fit_percent,
-               a.pooled.rmse_rad_s);
+    fmt::print("{:<40} {:>6} {:>10.2f} {:>12.4g} {:>12.4g} {:>8.2f}\n", "all", "",
+               a.pooled.fit_percent, a.pooled.rmse_rad_s, a.pooled_floor_rmse_rad_s,
+               a.pooled_rmse_over_floor);
   }
+  fmt::print(
+      "\nfloor: the RMSE the model itself would leave through this encoder (its prediction "
+      "quantised at 8 phases). {} ({:.2f} times the floor; a right model stays within {:.1f})\n",
+      a.at_the_floor ? "The model explains the runs down to the encoder's quantisation"
+                     : "The runs hold behaviour the model does not explain",
+      a.pooled_rmse_over_floor, kFloorTolerance);
   return 0;
 }
 

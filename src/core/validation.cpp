@@ -59,6 +59,35 @@ SpeedComparison compare_speeds(const std::vector<double>& w, const std::vector<d
   return c;
 }
 
+QuantisationFloor quantisation_floor(const std::vector<double>& t_s,
+                                     const std::vector<double>& predicted, double q,
+                                     int half_window, int phases) {
+  if (!(q > 0)) throw Error("quantisation_floor: the encoder resolution must be positive");
+  if (phases < 2) throw Error("quantisation_floor: at least two phases");
+  const std::vector<double> exact = centred_speed(t_s, predicted, half_window);
+  std::vector<double> rmse;
+  QuantisationFloor f;
+  for (int b = 0; b < phases; ++b) {
+    const double phase = (b + 0.5) / phases;
+    std::vector<double> counted(predicted.size());
+    const double first = std::floor(phase + predicted.front() / q);
+    for (std::size_t i = 0; i < predicted.size(); ++i) {
+      counted[i] = q * (std::floor(phase + predicted[i] / q) - first);
+    }
+    const SpeedComparison c = compare_speeds(centred_speed(t_s, counted, half_window), exact);
+    rmse.push_back(c.rmse_rad_s);
+    f.samples = c.samples;
+  }
+  double mean = 0;
+  for (double r : rmse) mean += r;
+  mean /= static_cast<double>(rmse.size());
+  double ss = 0;
+  for (double r : rmse) ss += (r - mean) * (r - mean);
+  f.rmse_rad_s = mean;
+  f.rmse_spread_rad_s = std::sqrt(ss / static_cast<double>(rmse.size() - 1));
+  return f;
+}
+
 SpeedComparison pool(const std::vector<SpeedComparison>& parts) {
   SpeedComparison c;
   for (const SpeedComparison& p : parts) {

@@ -33,6 +33,22 @@ struct SpeedComparison {
 SpeedComparison compare_speeds(const std::vector<double>& measured_rad_s,
                                const std::vector<double>& predicted_rad_s, int max_lag = 25);
 
+// The residual a right model would leave: the prediction itself, quantised
+// by the encoder (q = resolution_rad) with its edges at `phases` phases
+// spread over a count, through the same speed estimator, against the
+// unquantised prediction. A model whose residual is near this floor
+// explains the run down to the encoder; one well above it leaves something
+// the encoder did see. (A whiteness test has no such floor: at 128 counts
+// the quantisation's own residual is far from white.)
+struct QuantisationFloor {
+  double rmse_rad_s = 0;         // the mean over the phases
+  double rmse_spread_rad_s = 0;  // their standard deviation
+  std::size_t samples = 0;
+};
+QuantisationFloor quantisation_floor(const std::vector<double>& t_s,
+                                     const std::vector<double>& predicted_angle_rad,
+                                     double resolution_rad, int half_window, int phases = 8);
+
 // The pooled fit of several comparisons (each log's residual and deviation
 // from its own mean, summed); autocorrelation: the largest of the logs'.
 SpeedComparison pool(const std::vector<SpeedComparison>& parts);

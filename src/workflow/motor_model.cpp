@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/error.hpp"
 #include "core/torque_speed.hpp"
@@ -329,10 +330,32 @@ ValidationAnalysis validate_model(const std::vector<Log>& logs, const ParamSet& 
     } catch (const Error& e) {
       throw Error(fmt::format("{}: {}", log.path, e.what()));
     }
+    v.floor = quantisation_floor(v.run.t_s, v.predicted.angle_rad, v.run.encoder_resolution_rad,
+                                 v.half_window_rows);
+    v.rmse_over_floor = v.floor.rmse_rad_s > 0 ? v.comparison.rmse_rad_s / v.floor.rmse_rad_s
+                                               : std::numeric_limits<double>::infinity();
     parts.push_back(v.comparison);
     a.logs.push_back(std::move(v));
   }
   a.pooled = pool(parts);
+  double ss = 0, n = 0;
+  for (const LogValidation& v : a.logs) {
+    ss += static_cast<double>(v.floor.samples) * v.floor.rmse_rad_s * v.floor.rmse_rad_s;
+    n += static_cast<double>(v.floor.samples);
+  }
+  a.pooled_floor_rmse_rad_s = n > 0 ? std::sqrt(ss / n) : 0;
+  a.pooled_rmse_over_floor = a.pooled_floor_rmse_rad_s > 0
+                                 ? a.pooled.rmse_rad_s / a.pooled_floor_rmse_rad_s
+                                 : std::numeric_limits<double>::infinity();
+  a.at_the_floor = a.pooled_rmse_over_floor <= kFloorTolerance;
+  if (!a.at_the_floor) {
+    a.warnings.push_back(fmt::format(
+        "the model leaves {:.3g} rad/s RMS of speed residual, {:.2f} times what the encoder's "
+        "quantisation alone would leave ({:.3g} rad/s): the runs hold behaviour the model does "
+        "not (a brake unlike the model's, a drive structure not compared, wrong J or tau_f, or "
+        "a slipping wheel); fit the motor again over these runs too, and compare its structure",
+        a.pooled.rmse_rad_s, a.pooled_rmse_over_floor, a.pooled_floor_rmse_rad_s));
+  }
   return a;
 }
 

@@ -116,6 +116,10 @@ struct LogValidation {
   std::vector<double> measured_speed_rad_s, predicted_speed_rad_s;
   SpeedComparison comparison;
   int half_window_rows = 0;
+  // The residual the model itself would leave through this encoder
+  // (core/validation.hpp), and the measured RMSE over it.
+  QuantisationFloor floor;
+  double rmse_over_floor = 0;
 };
 
 struct ValidationAnalysis {
@@ -123,8 +127,18 @@ struct ValidationAnalysis {
   std::string drive_description;
   std::vector<LogValidation> logs;
   SpeedComparison pooled;
+  // Over every log: sqrt(sum n floor^2 / sum n), and the pooled RMSE over it.
+  double pooled_floor_rmse_rad_s = 0;
+  double pooled_rmse_over_floor = 0;
+  // Whether the residual lies within kFloorTolerance of the floor: the model
+  // explains the runs down to the encoder's quantisation.
+  bool at_the_floor = false;
   std::vector<std::string> warnings;
 };
+
+// How far above the quantisation floor a right model's residual may lie:
+// docs/drive-model.md, "Validation" (measured on right and wrong models).
+inline constexpr double kFloorTolerance = 1.25;
 
 // Simulates the model of `params` under each log's recorded duties, open loop
 // from its first row, and compares the speeds.
