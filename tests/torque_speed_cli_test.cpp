@@ -403,7 +403,8 @@ TEST(TorqueSpeedOnThePlant, AFastMotorStartedFromRestIsFittedAndATurningOneRefus
     if (decay == "slow") {
       auto c = run_boram({"compare-pwm", logs[0], logs[1], "--params", plant, "--json"});
       ASSERT_EQ(c.exit_code, 0) << c.err;
-      for (const auto& f : nlohmann::json::parse(c.out)["frequencies"]) {
+      const nlohmann::json cj = nlohmann::json::parse(c.out);  // outlives the loop
+      for (const auto& f : cj["frequencies"]) {
         EXPECT_EQ(f["curves"].size(), 4u);
       }
     }
