@@ -122,14 +122,6 @@ WheelModel truth_of(const Config& c) {
   return w;
 }
 
-double stall_torque_per_volt(const WheelModel& w, double hz) {
-  const double K = w.motor.K_Nm_per_A;
-  return K *
-         (hbridge_mean_current_A(w.motor, w.drive, 1.0, hz, w.supply_V, 0) -
-          hbridge_mean_current_A(w.motor, w.drive, 0.5, hz, w.supply_V, 0)) /
-         (0.5 * w.supply_V);
-}
-
 enum Quantity { kJ, kTauF, kK, kR, kDamping, kTorquePerVolt, kQuantities };
 constexpr const char* kNames[kQuantities] = {"J", "tau_f", "K", "R", "K^2/R", "tq/V"};
 
@@ -150,7 +142,7 @@ Outcome one_seed(const Config& c, std::uint64_t seed) {
   real[kR] = truth.motor.R_ohm;
   real[kDamping] = truth.motor.K_Nm_per_A * truth.motor.K_Nm_per_A /
                    (truth.motor.R_ohm + truth.drive.on_resistance_ohm);
-  real[kTorquePerVolt] = stall_torque_per_volt(truth, c.pwm_hz);
+  real[kTorquePerVolt] = stall_torque_per_volt_Nm_per_V(truth, c.pwm_hz);
   // The seed draws what differs between two runs of one robot: where in a
   // count each run's encoder starts (the quantisation is a deterministic
   // function of it) and the divider's real gain; the noise generators of the

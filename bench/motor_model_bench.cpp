@@ -90,13 +90,6 @@ WheelModel truth_model(const Config& c) {
   return w;
 }
 
-double torque_per_volt(const WheelModel& w, double pwm_hz) {
-  const double K = w.motor.K_Nm_per_A;
-  const double hi = K * hbridge_mean_current_A(w.motor, w.drive, 1.0, pwm_hz, w.supply_V, 0);
-  const double mid = K * hbridge_mean_current_A(w.motor, w.drive, 0.5, pwm_hz, w.supply_V, 0);
-  return (hi - mid) / (0.5 * w.supply_V);
-}
-
 double validation_fit(const WheelModel& w, const MotorRun& v) {
   WheelTrace p = simulate_run(w, v, false);
   std::vector<double> meas(v.angle_rad.size());
@@ -244,7 +237,7 @@ void run(const Options& options) {
             "{:>6.1f}",
             pct(b.model.motor.K_Nm_per_A, truth.motor.K_Nm_per_A),
             pct(b.model.motor.R_ohm, truth.motor.R_ohm),
-            pct(id.torque_per_volt_Nm_per_V, torque_per_volt(truth, hz)),
+            pct(id.torque_per_volt_Nm_per_V, stall_torque_per_volt_Nm_per_V(truth, hz)),
             pct(id.damping_Nm_s_per_rad,
                 truth.motor.K_Nm_per_A * truth.motor.K_Nm_per_A / truth.motor.R_ohm),
             dead_V, id.K_R_correlation, paper_fit, validation_fit(b.model, val_run),
@@ -294,7 +287,7 @@ void two_wheel_table(const std::vector<Config>& all, std::uint64_t seed) {
         chosen = f.candidates[f.chosen].structure;
         tpv[w] = f.identifiability.torque_per_volt_Nm_per_V;
         damping[w] = f.identifiability.damping_Nm_s_per_rad;
-        tpv_true[w] = torque_per_volt(truth[w], hz);
+        tpv_true[w] = stall_torque_per_volt_Nm_per_V(truth[w], hz);
         damping_true[w] =
             truth[w].motor.K_Nm_per_A * truth[w].motor.K_Nm_per_A / truth[w].motor.R_ohm;
       }
@@ -326,14 +319,6 @@ Schedule two_way_schedule() {
     }
   }
   return s;
-}
-
-double torque_per_volt_in(const WheelModel& w, double pwm_hz, double direction) {
-  const double K = w.motor.K_Nm_per_A;
-  const double hi = K * hbridge_mean_current_A(w.motor, w.drive, direction, pwm_hz, w.supply_V, 0);
-  const double mid =
-      K * hbridge_mean_current_A(w.motor, w.drive, 0.5 * direction, pwm_hz, w.supply_V, 0);
-  return direction * (hi - mid) / (0.5 * w.supply_V);
 }
 
 // Each direction's drop (docs/drive-model.md, "Each direction"): the
@@ -401,10 +386,11 @@ void per_direction_table(std::vector<Config> all, std::uint64_t seed) {
           "| "
           "{:>6.1f} {:>6.1f} {:>6.1f} | {:>6.1f}\n",
           c.name, best.per_direction ? "yes" : "no", equal->bic - split->bic,
-          pct(id.torque_per_volt_Nm_per_V, torque_per_volt_in(truth, hz, 1)),
-          pct(id.torque_per_volt_backward_Nm_per_V, torque_per_volt_in(truth, hz, -1)),
+          pct(id.torque_per_volt_Nm_per_V, stall_torque_per_volt_Nm_per_V(truth, hz, 1)),
+          pct(id.torque_per_volt_backward_Nm_per_V, stall_torque_per_volt_Nm_per_V(truth, hz, -1)),
           dead_V(best.model, 1), dead_V(best.model, -1),
-          pct(torque_per_volt_in(equal->model, hz, -1), torque_per_volt_in(truth, hz, -1)),
+          pct(stall_torque_per_volt_Nm_per_V(equal->model, hz, -1),
+              stall_torque_per_volt_Nm_per_V(truth, hz, -1)),
           dead_V(equal->model, -1), validation_fit(best.model, held),
           validation_fit(equal->model, held), validation_fit(truth, held), secs);
     } catch (const Error& e) {

@@ -232,6 +232,15 @@ double steady_speed_rad_s(const WheelModel& w, double duty, double pwm_hz) {
   return s * 0.5 * (lo + hi);
 }
 
+double stall_torque_per_volt_Nm_per_V(const WheelModel& w, double pwm_hz, double direction) {
+  const double K = w.motor.K_Nm_per_A;
+  const double full =
+      K * hbridge_mean_current_A(w.motor, w.drive, direction, pwm_hz, w.supply_V, 0);
+  const double half =
+      K * hbridge_mean_current_A(w.motor, w.drive, 0.5 * direction, pwm_hz, w.supply_V, 0);
+  return direction * (full - half) / (0.5 * w.supply_V);
+}
+
 WheelTrace simulate_wheel(const WheelModel& w, const std::vector<double>& t_s,
                           const std::vector<double>& duty, const std::vector<double>& pwm_hz,
                           ZeroDuty zero_duty, double max_step_s, double initial_rate,

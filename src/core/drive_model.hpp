@@ -106,6 +106,12 @@ struct WheelModel {
 // 26 with w_dot = 0), by bisection. 0 inside the dead band.
 double steady_speed_rad_s(const WheelModel& model, double duty, double pwm_hz);
 
+// The torque per commanded volt at stall in `direction` (> 0 forward): the
+// stall torque's slope between half and full duty, d(tau)/d(duty supply_V)
+// at w = 0 [N m/V], what the controller's gain rests on (`boram fit motor`'s
+// torque_per_volt_Nm_per_V).
+double stall_torque_per_volt_Nm_per_V(const WheelModel& model, double pwm_hz, double direction = 1);
+
 // What the duty column's zeros mean: the brake (torque-speed and validation
 // runs), an open driver (enable low), or leads unplugged (drop-weight runs).
 enum class ZeroDuty { kBrake, kCoast, kDisconnected };

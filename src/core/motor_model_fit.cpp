@@ -727,14 +727,10 @@ Identifiability identifiability_of(const StructureFit& f, const WheelMechanics& 
   id.R_relative_stddev = f.values[1].stddev / f.values[1].value;
   // The stall torque's slope between half and full duty in `direction`.
   auto torque_per_volt_in = [&](const std::vector<double>& p, double direction) {
-    WheelModel w = model_of(f.structure, p.data(), mech, supply_V, false, f.per_direction,
-                            f.model.drive.on_resistance_ohm, f.brake_dead_zone);
-    const double K = w.motor.K_Nm_per_A;
-    const double t_hi =
-        K * hbridge_mean_current_A(w.motor, w.drive, direction, pwm_hz, supply_V, 0);
-    const double t_mid =
-        K * hbridge_mean_current_A(w.motor, w.drive, 0.5 * direction, pwm_hz, supply_V, 0);
-    return direction * (t_hi - t_mid) / (0.5 * supply_V);
+    return stall_torque_per_volt_Nm_per_V(
+        model_of(f.structure, p.data(), mech, supply_V, false, f.per_direction,
+                 f.model.drive.on_resistance_ohm, f.brake_dead_zone),
+        pwm_hz, direction);
   };
   auto torque_per_volt = [&](const std::vector<double>& p) { return torque_per_volt_in(p, 1); };
   auto torque_per_volt_backward = [&](const std::vector<double>& p) {
