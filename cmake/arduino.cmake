@@ -6,6 +6,10 @@ find_program(BORAM_AVR_GCC avr-gcc)
 find_program(BORAM_AVR_SIZE avr-size)
 set(BORAM_ARDUINO_MK /usr/share/arduino/Arduino.mk CACHE FILEPATH "Arduino.mk of arduino-mk")
 set(BORAM_ARDUINO_DIR /usr/share/arduino CACHE PATH "Arduino core (arduino-core-avr)")
+# Another build tree of this checkout whose firmware images this one takes
+# instead of building them again (scripts/test.sh: the sanitizer build takes
+# the release build's; the images do not depend on the host's flags).
+set(BORAM_FIRMWARE_FROM "" CACHE PATH "Build tree to take the firmware images from")
 if(BORAM_AVR_GCC AND BORAM_AVR_SIZE AND EXISTS ${BORAM_ARDUINO_MK}
    AND EXISTS ${BORAM_ARDUINO_DIR}/hardware/arduino/avr/cores/arduino)
   set(BORAM_ARDUINO_FOUND TRUE)
@@ -49,6 +53,23 @@ function(boram_arduino_sketch name sketch board_tag board_sub mcu cppflags flash
     list(APPEND stage COMMAND ${CMAKE_COMMAND} -E copy_if_different ${header}
          ${dir}/boram_gains.h)
     set(check_args ${arg_CHECK})
+  endif()
+  if(BORAM_FIRMWARE_FROM)
+    # The same image from the other build tree (scripts/firmware-copy.sh
+    # refuses one older than its sources); its budgets and gains check ran
+    # there.
+    set(sources ${arg_SOURCES} ${arg_DEPENDS})
+    list(FILTER sources INCLUDE REGEX "/")
+    add_custom_command(
+      OUTPUT ${elf}
+      COMMAND ${PROJECT_SOURCE_DIR}/scripts/firmware-copy.sh ${BORAM_FIRMWARE_FROM}/firmware/${name}
+              ${dir} ${sketch} ${sources}
+      DEPENDS ${sources}
+      COMMENT "firmware ${name}: from ${BORAM_FIRMWARE_FROM}"
+      VERBATIM)
+    add_custom_target(${name} ALL DEPENDS ${elf})
+    set(${name}_ELF ${elf} PARENT_SCOPE)
+    return()
   endif()
   add_custom_command(
     OUTPUT ${elf}

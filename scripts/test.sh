@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, runs every test through
 # CTest, then builds and runs the suite again under the address and
-# undefined-behaviour sanitizers (all but the fourteen slowest repeats, below),
+# undefined-behaviour sanitizers (all but the fifteen slowest repeats, below),
 # then fuzzes each reader for a bounded time
 # (scripts/fuzz.sh; BORAM_FUZZ_SECONDS per target, default 30).
 set -euo pipefail
@@ -18,14 +18,19 @@ BORAM_BUILD_DIR=$root/build "$root/scripts/build.sh" -DBORAM_WERROR=ON \
 BORAM_SOAK_MINUTES=${BORAM_SOAK_MINUTES:-10} ctest --test-dir "$root/build" -j2 --output-on-failure
 
 echo "== sanitizer build (address, undefined) and tests" >&2
+# The AVR images do not depend on the host's flags: the sanitizer build takes
+# the release build's (BORAM_FIRMWARE_FROM, cmake/arduino.cmake) instead of
+# compiling the same firmwares again.
 BORAM_BUILD_DIR=$root/build-asan "$root/scripts/build.sh" -DBORAM_SANITIZE=ON \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
-  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DBORAM_WERROR=ON -DBORAM_REQUIRE_SIMULATED_BOARD=ON
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DBORAM_WERROR=ON -DBORAM_REQUIRE_SIMULATED_BOARD=ON \
+  -DBORAM_FIRMWARE_FROM="$root/build"
 # Every test runs under the sanitizers but these, the slowest there (45-310 s
-# each, 31 minutes of the run together): each repeats, on other data or at
+# each, 35 minutes of the run together): each repeats, on other data or at
 # other sizes, a whole fit or oracle solve that the tests named beside it
-# already run under the sanitizers, so they add time and no code. The
-# release run above has them all.
+# already run under the sanitizers, so they add time and little code (the
+# feasibility verdict's text and JSON, and the physical limit's bisection,
+# run under them in no other test). The release run above has them all.
 release_only=(
   ComparePwmRuleCli.ReportAndComparePwmRecommendTheSameFrequency              # ComparePwmCli.*, ReportCli.*
   ComparePwmValidationCli.RecommendsTheFrequencyWhoseModelPredictsItsHeldOutStepsBest  # ...AValidationLogIsHeldOutForItsFrequency
@@ -39,7 +44,8 @@ release_only=(
   Feasibility.PhysicalLimitGrowsWithTheSupply                                 # ...SmallShiftIsFeasible..., ...ShiftPastTheStallLimitIsInfeasible
   Feasibility.TheLqrsEnvelopeIsWithinThePhysicalLimit                         # the same bisection
   Feasibility.TiltAndCgShiftAreOneProblemAndPushesWork                        # ...TheOraclesTrajectoryHoldsTheSwitchingPlant...
-  FeasibilityCli.AStandingLoopSurvives                                        # FeasibilityCli.TheBundledHardwareFallsForWantOfAController
+  FeasibilityCli.AStandingLoopSurvives                                        # Feasibility.* (the oracle's solves)
+  FeasibilityCli.TheBundledHardwareFallsForWantOfAController                  # Feasibility.*: 260 s here, 34 times its release time
   FeasibilityCli.TheReportNamesWhatFailed                                     # the same verdict, and ReportCli.*
 )
 skip=$(IFS='|'; echo "^(${release_only[*]})\$")
