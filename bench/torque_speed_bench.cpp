@@ -10,14 +10,13 @@
 #include <vector>
 
 #include "bench.hpp"
+#include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/torque_speed.hpp"
 #include "core/torque_speed_synth.hpp"
 
 namespace boram::bench {
 namespace {
-
-constexpr double kTwoPi = 6.283185307179586;
 
 IdealMotor paper_motor() {
   IdealMotor m;

@@ -22,8 +22,8 @@ namespace plan_drop_cmd {
 // The bundled experiment (experiments/drop-weight.toml, the paper's Table 2
 // apparatus).
 constexpr double kDefaultDrop_m = 0.5;
-constexpr double kDefaultMass_kg = 0.059;
-constexpr double kDefaultPulleyRadius_m = 0.0293;
+constexpr double kDefaultMass_kg = kPaperRigLoadMass_kg;
+constexpr double kDefaultPulleyRadius_m = kPaperRigPulleyRadius_m;
 
 struct PlanDropOptions {
   std::vector<std::string> params;
@@ -57,7 +57,7 @@ int run(const PlanDropOptions& o) {
   in.drop_m = o.drop_m;
   in.setup.load_mass_kg = o.mass_kg;
   in.setup.pulley_radius_m = o.pulley_radius_m;
-  in.setup.gravity_m_s2 = params.optional_number("environment.gravity_m_s2").value_or(9.81);
+  in.setup.gravity_m_s2 = gravity_m_s2(params);
   const DropWeightPlan plan = plan_drop_weight(in);
 
   if (o.json) {

@@ -6,11 +6,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/constants.hpp"
 #include "core/error.hpp"
 
 namespace boram {
 namespace {
-constexpr double kTwoPi = 6.28318530717958647692;
 constexpr std::size_t kMinRows = 20;
 }  // namespace
 

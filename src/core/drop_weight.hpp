@@ -31,7 +31,14 @@
 #include <utility>
 #include <vector>
 
+#include "core/constants.hpp"
+
 namespace boram {
+
+// The paper's drop-weight rig (Table 2; experiments/drop-weight.toml): the
+// load's mass and the radius of the rim its string is wound on.
+inline constexpr double kPaperRigLoadMass_kg = 0.059;
+inline constexpr double kPaperRigPulleyRadius_m = 0.0293;
 
 // A drop-weight run's wheel must turn at least this many encoder counts from
 // its first sample for there to be a drop to fit.
@@ -39,9 +46,9 @@ constexpr std::int64_t kDropWeightMinMotionCounts = 8;
 
 // The apparatus: the hanging weight and the rim it is wound on.
 struct DropWeightSetup {
-  double load_mass_kg = 0;     // m_w
-  double pulley_radius_m = 0;  // r_p
-  double gravity_m_s2 = 9.81;  // g
+  double load_mass_kg = 0;                      // m_w
+  double pulley_radius_m = 0;                   // r_p
+  double gravity_m_s2 = kStandardGravity_m_s2;  // g
 };
 
 // Eqs. 23-25: tau_g = m_w r_p (g - r_p a1), J = tau_g / (a1 - a2),

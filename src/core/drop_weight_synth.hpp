@@ -10,19 +10,20 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/drop_weight.hpp"
 #include "core/plant.hpp"
 
 namespace boram {
 
 struct DropWeightTruth {
-  double inertia_kgm2 = 0.00053;       // J
-  double friction_torque_Nm = 0.0019;  // tau_f
-  double load_mass_kg = 0.059;         // m_w
-  double pulley_radius_m = 0.0293;     // r_p
-  double gravity_m_s2 = 9.81;          // g
-  double drop_m = 0.5;                 // string unwound when it leaves the rim
-  double release_time_s = 0.5;         // when the weight is let go
-  double rest_after_stop_s = 1.0;      // logging goes on this long after the stop
+  double inertia_kgm2 = 0.00053;                     // J
+  double friction_torque_Nm = 0.0019;                // tau_f
+  double load_mass_kg = kPaperRigLoadMass_kg;        // m_w
+  double pulley_radius_m = kPaperRigPulleyRadius_m;  // r_p
+  double gravity_m_s2 = 9.81;                        // g
+  double drop_m = 0.5;                               // string unwound when it leaves the rim
+  double release_time_s = 0.5;                       // when the weight is let go
+  double rest_after_stop_s = 1.0;                    // logging goes on this long after the stop
   double sample_rate_hz = 500;
   int encoder_cpr = 128;       // counts per wheel revolution
   double encoder_phase = 0.3;  // [0, 1): where in a count the wheel rests at first

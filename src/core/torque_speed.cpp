@@ -10,6 +10,7 @@
 #include <cmath>
 #include <optional>
 
+#include "core/constants.hpp"
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
 #include "core/least_squares.hpp"
@@ -17,7 +18,6 @@
 namespace boram {
 namespace {
 
-constexpr double kTwoPi = 6.283185307179586;
 constexpr double kDutyTolerance = 1e-4;  // duties closer than this are the same step
 constexpr std::size_t kMinStepRows = 10;
 constexpr double kRestWindow_s = 0.05;  // the wheel must be still this long before a step

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <limits>
 
+#include "core/constants.hpp"
+
 namespace boram {
 namespace {
-
-constexpr double kTwoPi = 6.283185307179586;
 
 double load_torque_Nm(const IdealMotor& m) {
   return m.load_torque_sign * m.load_mass_kg * m.gravity_m_s2 * m.pulley_radius_m;

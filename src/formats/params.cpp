@@ -7,6 +7,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/plausible.hpp"
 #include "formats/atomic_file.hpp"
@@ -447,6 +448,10 @@ double ParamSet::number(std::string_view key) const {
   throw Error(fmt::format("{}: missing required key '{}'", files(), key));
 }
 
+double gravity_m_s2(const ParamSet& params) {
+  return params.optional_number("environment.gravity_m_s2").value_or(kStandardGravity_m_s2);
+}
+
 RobotParams robot_params(const ParamSet& p) {
   RobotParams r;
   r.body_mass_kg = p.number("body.mass_kg");
@@ -460,7 +465,7 @@ RobotParams robot_params(const ParamSet& p) {
   r.friction_torque_Nm = p.number("motor.friction_torque_Nm");
   r.supply_V = p.number("drive.supply_V");
   r.pwm_hz = p.number("drive.pwm_hz");
-  r.gravity_m_s2 = p.optional_number("environment.gravity_m_s2").value_or(9.81);
+  r.gravity_m_s2 = gravity_m_s2(p);
   if (auto m = p.optional_string("simulation.mechanics")) {
     try {
       r.mechanics = balance_mechanics_of(*m);

@@ -64,4 +64,7 @@ class ParamSet {
 // 9.81 m/s^2) is required. Throws boram::Error naming a missing key.
 RobotParams robot_params(const ParamSet& params);
 
+// environment.gravity_m_s2, or its default (kStandardGravity_m_s2).
+double gravity_m_s2(const ParamSet& params);
+
 }  // namespace boram

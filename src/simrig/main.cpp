@@ -19,6 +19,7 @@
 #include <cstring>
 #include <thread>
 
+#include "core/drop_weight.hpp"
 #include "core/envelope.hpp"
 #include "core/error.hpp"
 #include "core/synth.hpp"
@@ -48,7 +49,9 @@ struct Options {
   std::vector<std::string> plant;
   std::string pty;
   std::string apparatus = "free";
-  double load_mass_kg = 0.059, pulley_radius_m = 0.0293, drop_m = 0.5, release_after_s = 1.0;
+  double load_mass_kg = boram::kPaperRigLoadMass_kg,
+         pulley_radius_m = boram::kPaperRigPulleyRadius_m;
+  double drop_m = 0.5, release_after_s = 1.0;
   double emf_divider_gain = 0;  // > 0: the drop-weight wheel's motor on the A5 divider
   std::string wheel = "right";  // the paper's Table 2: the right motor
   std::string experiment;       // drop-weight, swing: the set-up from this file
@@ -489,10 +492,12 @@ int main(int argc, char** argv) {
                  "pendulum, let go from --deflection-rad after --release-after-s) "
                  "(default free)")
       ->check(CLI::IsMember({"free", "drop-weight", "balance", "swing"}));
-  app.add_option("--load-mass-kg", o.load_mass_kg, "drop weight's mass [kg] (default 0.059)")
+  app.add_option("--load-mass-kg", o.load_mass_kg,
+                 fmt::format("drop weight's mass [kg] (default {})", boram::kPaperRigLoadMass_kg))
       ->check(CLI::PositiveNumber);
-  app.add_option("--pulley-radius-m", o.pulley_radius_m,
-                 "rim the string is wound on [m] (default 0.0293)")
+  app.add_option(
+         "--pulley-radius-m", o.pulley_radius_m,
+         fmt::format("rim the string is wound on [m] (default {})", boram::kPaperRigPulleyRadius_m))
       ->check(CLI::PositiveNumber);
   app.add_option("--drop-m", o.drop_m, "fall before the string leaves the rim [m] (default 0.5)")
       ->check(CLI::PositiveNumber);

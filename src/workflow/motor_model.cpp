@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/torque_speed.hpp"
 #include "workflow/torque_speed.hpp"
@@ -13,8 +14,6 @@
 
 namespace boram::workflow {
 namespace {
-
-constexpr double kTwoPi = 6.283185307179586;
 
 DriveStructure structure_named(const std::string& name, const std::string& where) {
   for (DriveStructure s :

@@ -77,7 +77,7 @@ SwingBody swing_body(const ParamSet& params) {
     b.drive_inertia_kgm2_stddev =
         2 * params.optional_number("motor.inertia_kgm2_stddev").value_or(0);
   }
-  b.gravity_m_s2 = params.optional_number("environment.gravity_m_s2").value_or(9.81);
+  b.gravity_m_s2 = gravity_m_s2(params);
   b.cg_distance_m = params.optional_number("body.cg_distance_m");
   return b;
 }

@@ -5,13 +5,12 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "core/constants.hpp"
 #include "core/error.hpp"
 #include "workflow/wheel.hpp"
 
 namespace boram::workflow {
 namespace {
-
-constexpr double kTwoPi = 6.283185307179586;
 
 std::vector<double> angles(const Log& log, const std::string& wheel) {
   const auto& counts = wheel_counts(log, wheel);
