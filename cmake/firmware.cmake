@@ -23,7 +23,8 @@ set(BORAM_FIRMWARE_SOURCES
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_servo.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_wiring.h
-    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h)
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050_setup.h)
 
 # boram_logger_firmware(NAME BOARD_TAG BOARD_SUB MCU BAUD FLASH_LIMIT RAM_LIMIT [EXTRA_CPPFLAGS])
 # adds target NAME building ${build}/firmware/NAME/obj/firmware_logger.elf;

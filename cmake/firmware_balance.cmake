@@ -36,7 +36,8 @@ set(BORAM_BALANCE_SOURCES
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_frame.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_board.h
     ${PROJECT_SOURCE_DIR}/src/onboard/boram_wiring.h
-    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h)
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050.h
+    ${PROJECT_SOURCE_DIR}/src/onboard/boram_mpu6050_setup.h)
 
 # boram_balance_firmware(NAME MCU EXTRA_CPPFLAGS) adds target NAME building
 # ${build}/firmware/NAME/obj/firmware_balance.elf for the ATmega168 (the

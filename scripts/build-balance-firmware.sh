@@ -100,7 +100,7 @@ cp "$root/firmware_balance/firmware_balance.ino" "$root/src/onboard/boram_kalman
   "$root/src/onboard/boram_protocol.h" "$root/src/onboard/boram_frame.c" \
   "$root/src/onboard/boram_frame.h" "$root/src/onboard/boram_board.h" \
   "$root/src/onboard/boram_wiring.h" "$stage/"
-[[ $imu == analog ]] || cp "$root/src/onboard/boram_mpu6050.h" "$stage/"
+[[ $imu == analog ]] || cp "$root/src/onboard/boram_mpu6050.h" "$root/src/onboard/boram_mpu6050_setup.h" "$stage/"
 cp "$header" "$stage/boram_gains.h"
 cppflags="-DDECIMAL_DIG=17 -DBORAM_BAUD=250000UL"
 [[ $wiring == l293d ]] || cppflags+=" -DBORAM_WIRING_TB6612"

@@ -39,8 +39,8 @@ TEST(FirmwareSources, BothSketchesLinkTheFrameLayer) {
 }
 
 TEST(FirmwareSources, BothSketchesLinkTheMpu6050Driver) {
-  expect_links_to_src_serial("firmware_logger", {"boram_mpu6050.h"});
-  expect_links_to_src_serial("firmware_balance", {"boram_mpu6050.h"});
+  expect_links_to_src_serial("firmware_logger", {"boram_mpu6050.h", "boram_mpu6050_setup.h"});
+  expect_links_to_src_serial("firmware_balance", {"boram_mpu6050.h", "boram_mpu6050_setup.h"});
 }
 
 }  // namespace firmware_sources_test

@@ -18,14 +18,15 @@
 #include "cli_runner.hpp"
 #include "core/constants.hpp"
 #include "formats/log.hpp"
+#include "formats/trace_csv.hpp"
 #include "simrig/elf_device.hpp"
 #include "simrig/mpu6050_model.hpp"
 
 namespace boram::testing {
 namespace mpu6050_test {
 
+using boram::MpuMotion;
 using simrig::Mpu6050Model;
-using simrig::MpuMotion;
 
 const std::string kRobot = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/robot.toml";
 constexpr std::uint8_t kWrite = 0x68 << 1, kRead = 0x68 << 1 | 1;
@@ -333,6 +334,60 @@ TEST(Mpu6050Balance, TheBalancingFirmwareKeepsTheRobotUpThroughTheScenario) {
   ASSERT_EQ(up.exit_code, 0) << up.out << up.err;
   EXPECT_NE(up.out.find("stayed up for 10.000 s"), std::string::npos) << up.out;
   EXPECT_NE(up.out.find("firmware: mode balancing, faults 0x00"), std::string::npos) << up.out;
+}
+
+// RMS differences of b's theta and x from a's at a's times (b's row at or
+// after each), over the rows both have.
+struct TraceGap {
+  double theta_rad = 0, x_m = 0;
+};
+TraceGap trace_gap(const std::vector<TraceRow>& a, const std::vector<TraceRow>& b) {
+  double th = 0, x = 0;
+  std::size_t n = 0, j = 0;
+  for (const TraceRow& row : a) {
+    while (j < b.size() && b[j].t_s < row.t_s - 1e-9) ++j;
+    if (j == b.size()) break;
+    th += (row.theta_rad - b[j].theta_rad) * (row.theta_rad - b[j].theta_rad);
+    x += (row.x_m - b[j].x_m) * (row.x_m - b[j].x_m);
+    ++n;
+  }
+  if (n == 0) return {1e9, 1e9};
+  return {std::sqrt(th / static_cast<double>(n)), std::sqrt(x / static_cast<double>(n))};
+}
+
+// The host's run of the balancing firmware's step with an MPU-6050
+// (`simulate --firmware-step --imu mpu6050`: core/mpu6050's readings, each the
+// burst the firmware started one period before) against the compiled MPU-6050
+// build in simavr, through the section 10 scenario on the quiet paper robot.
+// Measured: RMS 0.0023 rad and 0.0010 m apart; the analog build's host step,
+// whose sensor is read at the sample, is 0.0095 rad and 0.026 m from the same
+// firmware.
+TEST(Mpu6050Balance, TheHostsFirmwareStepFollowsTheCompiledFirmware) {
+  TempDir dir;
+  const std::string filter = std::string(BORAM_SOURCE_DIR) + "/datasets/boram-paper/filter.toml";
+  const RunResult fw = run_program(
+      BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_SCENARIO_MPU6050_ELF, "--plant",
+                         kRobot, "--apparatus", "balance", "--trace", dir.file("firmware.csv")});
+  ASSERT_EQ(fw.exit_code, 0) << fw.out << fw.err;
+  const auto mpu = run_boram({"simulate", kRobot, filter, "--firmware-step", "--imu", "mpu6050",
+                              "-o", dir.file("mpu.csv")});
+  ASSERT_EQ(mpu.exit_code, 0) << mpu.err;
+  const auto analog =
+      run_boram({"simulate", kRobot, filter, "--firmware-step", "-o", dir.file("analog.csv")});
+  ASSERT_EQ(analog.exit_code, 0) << analog.err;
+  const std::vector<TraceRow> firmware = read_closed_loop_trace(dir.file("firmware.csv"));
+  ASSERT_GT(firmware.size(), 4000u);
+  const TraceGap to_mpu = trace_gap(firmware, read_closed_loop_trace(dir.file("mpu.csv")));
+  const TraceGap to_analog = trace_gap(firmware, read_closed_loop_trace(dir.file("analog.csv")));
+  EXPECT_LT(to_mpu.theta_rad, 0.005);
+  EXPECT_LT(to_mpu.x_m, 0.005);
+  EXPECT_GT(to_analog.theta_rad, 2 * to_mpu.theta_rad);
+  EXPECT_GT(to_analog.x_m, 4 * to_mpu.x_m);
+  // Only the firmware's step reads an IMU: one error line without it.
+  const auto bare = run_boram({"simulate", kRobot, filter, "--imu", "mpu6050"});
+  EXPECT_EQ(bare.exit_code, 1);
+  EXPECT_EQ(bare.err.rfind("error: --imu mpu6050: only the firmware's step reads an IMU", 0), 0u)
+      << bare.err;
 }
 
 TEST(Mpu6050Balance, WithoutTheSensorItNeverArms) {

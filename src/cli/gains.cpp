@@ -236,7 +236,8 @@ int run(const GainsOptions& o) {
   // are for).
   std::optional<RobustnessRun> robust;
   PerturbationRuns perturbed;
-  if (o.robustness.samples > 0 || o.perturb.firmware_step || o.perturb.nonlinear_margins) {
+  if (o.robustness.samples > 0 || o.perturb.firmware_step || o.perturb.nonlinear_margins ||
+      o.perturb.imu != "analog") {
     const Scenario scenario = scenario_option(o.scenario);
     workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
     setup.design_robot = robot;
@@ -247,7 +248,9 @@ int run(const GainsOptions& o) {
     const Scenario scenario = scenario_option(o.scenario);
     workflow::ClosedLoopSetup setup = workflow::closed_loop_setup(params, params);
     setup.design_robot = robot;
-    if (o.perturb.firmware_step) workflow::use_firmware_step(setup, d, params);
+    if (o.perturb.firmware_step) {
+      workflow::use_firmware_step(setup, d, params, o.perturb.imu == "mpu6050");
+    }
     robust = run_robustness(o.robustness, d, setup, params, scenario);
     const workflow::RobustnessResult& r = robust->result;
     if (r.stayed_up < r.samples.size()) {

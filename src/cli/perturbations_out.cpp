@@ -5,6 +5,8 @@
 #include <cmath>
 #include <thread>
 
+#include "core/error.hpp"
+
 namespace boram::cli {
 namespace {
 
@@ -53,6 +55,12 @@ void add_perturbation_options(CLI::App& sub, PerturbationOptions& o, bool pertur
                "Run the loop on the firmware's own control step (its Kalman filter on the "
                "plant's IMU through the ADC, with the plant's sensor noise, its float gains and "
                "8-bit duties, its sample-to-motor delay) instead of exact theta and theta_dot");
+  sub.add_option("--imu", o.imu,
+                 "The firmware build's IMU for its step: analog (the paper's ADXL203 and ADXRS300 "
+                 "through the ADC) or mpu6050 (built with --imu mpu6050: the sensor's int16 "
+                 "readings at the build's full scales, one period old)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"analog", "mpu6050"}));
   if (perturbations) {
     sub.add_flag("--perturbations", o.perturbations,
                  "Stand each perturbation a real robot has (CG and IMU +-1 deg, slope +-1 deg, "
@@ -77,8 +85,14 @@ PerturbationRuns run_perturbations(const PerturbationOptions& o, const BalanceDe
                                    workflow::ClosedLoopSetup& setup, const ParamSet& params,
                                    const Scenario& scenario) {
   PerturbationRuns runs;
+  if (o.imu != "analog" && !(o.firmware_step || o.perturbations || o.nonlinear_margins)) {
+    throw Error(
+        fmt::format("--imu {}: only the firmware's step reads an IMU; add --firmware-step, "
+                    "--perturbations or --nonlinear-margins",
+                    o.imu));
+  }
   if (o.firmware_step || o.perturbations || o.nonlinear_margins) {
-    workflow::use_firmware_step(setup, design, params);
+    workflow::use_firmware_step(setup, design, params, o.imu == "mpu6050");
   }
   const unsigned threads = std::max(1u, std::thread::hardware_concurrency());
   if (o.perturbations) {

@@ -15,6 +15,7 @@ namespace boram::cli {
 
 struct PerturbationOptions {
   bool firmware_step = false;  // the loop runs the firmware's own control step
+  std::string imu = "analog";  // --imu: the build's sensor, "analog" or "mpu6050"
   bool perturbations = false;  // each of standard_perturbations alone, over seeds
   bool nonlinear_margins = false;
   std::size_t seeds = 20;

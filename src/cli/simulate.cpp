@@ -252,6 +252,7 @@ int run(const SimulateOptions& o) {
     j["plant_drive"] = plant_drive;
     j["drive_inverse"] = options.drive_inverse.has_value();
     j["firmware_step"] = options.firmware.has_value();
+    if (options.firmware) j["imu"] = o.perturb.imu;
     add_perturbation_json(perturbed, j);
     if (!o.output.empty()) j["trace"] = o.output;
     if (envelope) {
@@ -286,8 +287,9 @@ int run(const SimulateOptions& o) {
                options.drive_inverse ? "the drive's inverse" : "v / supply");
     if (options.firmware) {
       fmt::print(
-          "  controller           the firmware's step (Kalman filter on the IMU, float gains, "
+          "  controller           the firmware's step (Kalman filter on the {}, float gains, "
           "8-bit duties), acting {:.3g} ms after each sample\n",
+          options.firmware->config.imu_mpu6050 != 0 ? "MPU-6050, one period old" : "analog IMU",
           options.actuation_delay_s * 1e3);
     }
     if (design.integral) {

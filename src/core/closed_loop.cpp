@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <random>
 #include <sstream>
 
 #include "core/error.hpp"
+#include "core/mpu6050.hpp"
 
 namespace boram {
 
@@ -124,6 +126,12 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
   double xi = 0, v_prev = 0;  // the integrator (m s) and the previous command
   bb_controller firmware{};
   if (o.firmware) bb_controller_init(&firmware, &o.firmware->gains);
+  // An MPU-6050 build's sensor, set to the build's full scales (as the
+  // firmware sets the rig's), its noise drawn from a stream of its own.
+  std::mt19937_64 mpu_rng(o.noise_seed ^ 0x6d70753630353055ULL);
+  std::array<std::int16_t, 6> mpu_burst{};
+  const double mpu_accel_lsb_per_g = mpu6050_build_accel_lsb_per_g(),
+               mpu_gyro_lsb_per_rad_s = mpu6050_build_gyro_lsb_per_deg_s() * 180 / kPi;
   const double delay = o.actuation_delay_s;
   // The commands not yet in effect, each with the time it takes effect.
   std::deque<std::pair<double, DriveInput>> pending;
@@ -138,9 +146,23 @@ ClosedLoopResult run(const BalanceDesign& design, const RobotParams& p, const Si
     DriveInput input;
     if (o.firmware) {
       // The firmware's step on what its ADC and counters read.
-      const std::uint16_t adc[4] = {
+      std::uint16_t adc[4] = {
           static_cast<std::uint16_t>(sensed.reference), static_cast<std::uint16_t>(sensed.accel_x),
           static_cast<std::uint16_t>(sensed.accel_y), static_cast<std::uint16_t>(sensed.gyro)};
+      if (o.firmware->config.imu_mpu6050 != 0) {
+        // An MPU-6050 build reads the burst it started at the previous
+        // period (firmware_balance.ino): the sample one period old, the
+        // first period the set-up's own burst, taken at the start.
+        const std::array<std::int16_t, 6> now =
+            mpu6050_sample(mpu6050_motion(sensed), mpu6050_noise(sim.sensors, sensed),
+                           mpu_accel_lsb_per_g, mpu_gyro_lsb_per_rad_s, mpu_rng);
+        const std::array<std::int16_t, 6>& burst = k == 0 ? now : mpu_burst;
+        adc[0] = 0;
+        adc[1] = static_cast<std::uint16_t>(burst[0]);
+        adc[2] = static_cast<std::uint16_t>(burst[1]);
+        adc[3] = static_cast<std::uint16_t>(burst[5]);
+        mpu_burst = now;
+      }
       v = bb_controller_step(&firmware, &o.firmware->gains, &o.firmware->config, adc,
                              static_cast<std::int32_t>(sensed.encoder_counts[0]),
                              static_cast<std::int32_t>(sensed.encoder_counts[1]),

@@ -103,8 +103,11 @@ struct ClosedLoopOptions {
   // through the 10-bit ADC, with the sensor model's noise and bias, eq. 22 on
   // the encoders, the gains in float, the anti-windup), its voltage mapped by
   // each wheel's law in the firmware's floats to 8-bit duty counts
-  // (bb_drive_duty). Without it the controller measures theta and theta_dot
-  // exactly (below).
+  // (bb_drive_duty). With config.imu_mpu6050 (firmware_config's
+  // FirmwareImu::mpu6050) the IMU is an MPU-6050's int16 readings instead
+  // (core/mpu6050: the rig's motion, noise and rounding), each the burst the
+  // firmware started one period before. Without it the controller measures
+  // theta and theta_dot exactly (below).
   struct Firmware {
     bb_gains gains{};
     bb_config config{};

@@ -4,6 +4,7 @@
 #include <cstdint>
 
 #include "core/constants.hpp"
+#include "core/mpu6050.hpp"
 
 namespace boram {
 
@@ -36,6 +37,13 @@ bb_config firmware_config(double ts_s, int encoder_cpr, double wheel_radius_m, d
   c.wheel_radius_m = static_cast<float>(wheel_radius_m);
   c.supply_V = static_cast<float>(supply_V);
   c.arm_time_s = 0;
+  if (imu.mpu6050) {
+    // As firmware_balance.ino's setup() for -DBORAM_IMU_MPU6050.
+    bk_imu_init_mpu6050(&c.imu, static_cast<float>(mpu6050_build_accel_lsb_per_g()),
+                        static_cast<float>(mpu6050_build_gyro_lsb_per_deg_s()));
+    c.imu_mpu6050 = 1;
+    return c;
+  }
   bk_imu_init(&c.imu, static_cast<float>(imu.accel_sensitivity_V_per_g),
               static_cast<float>(imu.accel_zero_V),
               static_cast<float>(imu.gyro_sensitivity_V_per_deg_s),

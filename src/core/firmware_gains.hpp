@@ -19,10 +19,13 @@ namespace boram {
 bb_gains firmware_gains(const BalanceDesign& design, const KalmanTuning& kalman,
                         const std::string& input_hash);
 
-// The analog IMU's constants (the header's BORAM_ACCEL_* and BORAM_GYRO_*).
+// The analog IMU's constants (the header's BORAM_ACCEL_* and BORAM_GYRO_*),
+// or a build with an MPU-6050 (-DBORAM_IMU_MPU6050), which sets its own
+// scales (src/onboard/boram_mpu6050_setup.h) and ignores them.
 struct FirmwareImu {
   double accel_sensitivity_V_per_g = 1.0, accel_zero_V = 2.5;
   double gyro_sensitivity_V_per_deg_s = 0.005, gyro_null_V = 2.5;
+  bool mpu6050 = false;
 };
 
 // The firmware's set-up as its sketch makes it from the header (the scenario

@@ -77,24 +77,19 @@ void Mpu6050Model::stop() {
 }
 
 void Mpu6050Model::latch(const MpuMotion& m) {
-  std::normal_distribution<double> n(0, 1);
-  auto put = [this](int reg, double value) {
-    const double raw = std::clamp(std::round(value), -32768.0, 32767.0);
-    const auto v = static_cast<std::uint16_t>(static_cast<std::int16_t>(raw));
-    regs_[static_cast<std::size_t>(reg)] = static_cast<std::uint8_t>(v >> 8);
-    regs_[static_cast<std::size_t>(reg + 1)] = static_cast<std::uint8_t>(v & 0xff);
+  const std::array<std::int16_t, 6> v =
+      mpu6050_sample(m, noise_, accel_lsb_per_g(), gyro_lsb_per_deg_s() * 180 / kPi, rng_);
+  auto put = [this](int reg, std::int16_t value) {
+    const auto u = static_cast<std::uint16_t>(value);
+    regs_[static_cast<std::size_t>(reg)] = static_cast<std::uint8_t>(u >> 8);
+    regs_[static_cast<std::size_t>(reg + 1)] = static_cast<std::uint8_t>(u & 0xff);
   };
-  const double a_lsb = accel_lsb_per_g(), g_lsb = gyro_lsb_per_deg_s() * 180 / kPi;
-  for (int i = 0; i < 3; ++i) {
-    const double a = m.accel_g[static_cast<std::size_t>(i)] +
-                     (noise_.accel_noise_g > 0 ? noise_.accel_noise_g * n(rng_) : 0);
-    put(kMpuRegAccelXoutH + 2 * i, a * a_lsb);
-    const double w = m.gyro_rad_s[static_cast<std::size_t>(i)] +
-                     noise_.gyro_bias_rad_s[static_cast<std::size_t>(i)] +
-                     (noise_.gyro_noise_rad_s > 0 ? noise_.gyro_noise_rad_s * n(rng_) : 0);
-    put(0x43 + 2 * i, w * g_lsb);
+  for (std::size_t i = 0; i < 3; ++i) {
+    put(kMpuRegAccelXoutH + 2 * static_cast<int>(i), v[i]);
+    put(0x43 + 2 * static_cast<int>(i), v[3 + i]);
   }
-  put(0x41, (m.temperature_C - 36.53) * 340);
+  const double raw = std::clamp(std::round((m.temperature_C - 36.53) * 340), -32768.0, 32767.0);
+  put(0x41, static_cast<std::int16_t>(raw));
   ++samples_;
 }
 

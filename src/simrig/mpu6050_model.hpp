@@ -24,6 +24,8 @@
 #include <cstdint>
 #include <random>
 
+#include "core/mpu6050.hpp"
+
 namespace boram::simrig {
 
 inline constexpr std::uint8_t kMpuAddress = 0x68;
@@ -32,18 +34,8 @@ inline constexpr std::uint8_t kMpuRegSmplrtDiv = 0x19, kMpuRegConfig = 0x1A,
                               kMpuRegAccelXoutH = 0x3B, kMpuRegPwrMgmt1 = 0x6B,
                               kMpuRegWhoAmI = 0x75;
 
-// What the sensor feels, in its own axes.
-struct MpuMotion {
-  std::array<double, 3> accel_g{};     // specific force, in g
-  std::array<double, 3> gyro_rad_s{};  // angular rate, bias excluded
-  double temperature_C = 25;
-};
-
-struct MpuNoise {
-  double accel_noise_g = 0;                 // standard deviation per sample and axis
-  double gyro_noise_rad_s = 0;              // standard deviation per sample and axis
-  std::array<double, 3> gyro_bias_rad_s{};  // added to every gyro reading
-};
+// MpuMotion and MpuNoise: core/mpu6050.hpp (the host's firmware step reads
+// the same samples).
 
 class Mpu6050Model {
  public:

@@ -114,21 +114,12 @@ void Rig::step() {
   board_.run_until(target);
 }
 
-// The board as docs/firmware.md mounts the MPU-6050: its X along the IMU's x
-// (the log's accel_x), Y along its y (accel_y), Z = X x Y along the axle, so
-// that the body's pitch rate theta_dot is -gyro_z. The analog path's noise
-// and gyro bias, turned into g and rad/s.
+// The MPU-6050 as docs/firmware.md mounts it, with the analog path's noise
+// and gyro bias in its units (core/mpu6050, which the host's run of the
+// firmware's step shares).
 void Rig::feed_mpu6050(const SensorReading& r, double t_s) {
-  const SensorModel& sm = plant_.sim().sensors;
-  MpuNoise noise;
-  noise.accel_noise_g = sm.accel_noise_V / sm.accel_sensitivity_V_per_g;
-  noise.gyro_noise_rad_s = sm.gyro_noise_V / sm.gyro_sensitivity_V_per_rad_s;
-  noise.gyro_bias_rad_s = {0, 0, -r.gyro_bias_rad_s};
-  mpu_->set_noise(noise);
-  MpuMotion m;
-  m.accel_g = {r.accel_x_g, r.accel_y_g, 0};
-  m.gyro_rad_s = {0, 0, -r.body_rate_rad_s};
-  mpu_->advance(t_s, m);
+  mpu_->set_noise(mpu6050_noise(plant_.sim().sensors, r));
+  mpu_->advance(t_s, mpu6050_motion(r));
 }
 
 }  // namespace boram::simrig

@@ -142,8 +142,8 @@ Scenario standing_scenario(double duration_s) {
   return s;
 }
 
-void use_firmware_step(ClosedLoopSetup& setup, const BalanceDesign& design,
-                       const ParamSet& params) {
+void use_firmware_step(ClosedLoopSetup& setup, const BalanceDesign& design, const ParamSet& params,
+                       bool mpu6050) {
   std::vector<std::string> ignored;  // `gains` says what the header defaults
   const HeaderSensors sensors = header_sensors(params, ignored);
   const HeaderDrive drive = header_drive(params);
@@ -152,6 +152,7 @@ void use_firmware_step(ClosedLoopSetup& setup, const BalanceDesign& design,
   imu.accel_zero_V = sensors.accel_zero_V;
   imu.gyro_sensitivity_V_per_deg_s = sensors.gyro_sensitivity_V_per_deg_s;
   imu.gyro_null_V = sensors.gyro_null_V;
+  imu.mpu6050 = mpu6050;
   ClosedLoopOptions::Firmware f;
   f.gains = firmware_gains(design, kalman_tuning(params), "");
   // --gain-scale detunes the firmware's gains as it does the exact loop's.

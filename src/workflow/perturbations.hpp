@@ -68,8 +68,11 @@ Scenario standing_scenario(double duration_s);
 // firmware) with the gains of `design`, the attitude filter's tuning, the
 // sensors' constants and the drive's inverse the header of these files
 // carries, acting the firmware's measured sample-to-motor delay after each
-// sample.
-void use_firmware_step(ClosedLoopSetup& setup, const BalanceDesign& design, const ParamSet& params);
+// sample. `mpu6050`: a build with an MPU-6050 (-DBORAM_IMU_MPU6050), which
+// reads the sensor's int16 samples at its own full scales, each one period
+// old (core/closed_loop.hpp).
+void use_firmware_step(ClosedLoopSetup& setup, const BalanceDesign& design, const ParamSet& params,
+                       bool mpu6050 = false);
 
 struct PerturbationOutcome {
   std::string name;  // describe(), or "none" for the scenario's

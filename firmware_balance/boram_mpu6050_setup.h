@@ -1,0 +1,1 @@
+../src/onboard/boram_mpu6050_setup.h
