@@ -10,6 +10,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "allow_unknown_keys.hpp"
 #include "cli_runner.hpp"
 #include "core/error.hpp"
 #include "formats/params.hpp"
@@ -183,6 +184,16 @@ TEST(ClosedLoop, RejectsBadScenarios) {
 }
 
 TEST(Scenario, FileOverridesDefaultsAndNamesBadKeys) {
+  const std::string typo =
+      "format = \"boram-scenario/1\"\nduration_s = 4\ninitial_theta_rad = 0.05\n"
+      "theta_step_kind = \"tilt\"\ntypo = 1\n";
+  try {
+    parse_scenario(typo, "s.toml");
+    ADD_FAILURE() << "an unknown key was not refused";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("s.toml:5: unknown key 'typo'", 0), 0u) << e.what();
+  }
+  testing::AllowUnknownKeys allowed;
   const ScenarioFile f = parse_scenario(
       "format = \"boram-scenario/1\"\nduration_s = 4\ninitial_theta_rad = 0.05\n"
       "theta_step_kind = \"tilt\"\ntypo = 1\n",

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "allow_unknown_keys.hpp"
 #include "core/error.hpp"
 
 namespace boram {
@@ -93,9 +94,25 @@ TEST(Params, MissingRequiredKeyIsNamed) {
   }
 }
 
-TEST(Params, UnknownKeysWarn) {
-  ParamSet p =
-      ParamSet::parse(with("radius_m = 0.041", "radius_m = 0.041\nradius_mm = 41"), "robot.toml");
+// An unknown key is refused, naming the nearest known key (issue 30, item
+// 4): a typo must not leave the value it meant unset. With unknown keys
+// allowed (--allow-unknown-keys) it is a warning.
+TEST(Params, UnknownKeysAreRefusedNamingTheNearestUnlessAllowed) {
+  const std::string typo = with("radius_m = 0.041", "radius_m = 0.041\nradius_mm = 41");
+  EXPECT_EQ(message_of(typo),
+            "robot.toml:9: unknown key 'wheel.radius_mm' (did you mean 'wheel.radius_m'?); a "
+            "misspelt key would leave its value unset (give --allow-unknown-keys to ignore "
+            "unknown keys)");
+  EXPECT_EQ(message_of(with("mass_kg = 0.462", "mass_kgg = 0.462")),
+            "robot.toml:3: unknown key 'body.mass_kgg' (did you mean 'body.mass_kg'?); a "
+            "misspelt key would leave its value unset (give --allow-unknown-keys to ignore "
+            "unknown keys)");
+  // Nothing near: no guess.
+  EXPECT_EQ(message_of(with("[environment]", "[environment]\ncolour = \"red\"")),
+            "robot.toml:18: unknown key 'environment.colour'; a misspelt key would leave its "
+            "value unset (give --allow-unknown-keys to ignore unknown keys)");
+  testing::AllowUnknownKeys allowed;
+  ParamSet p = ParamSet::parse(typo, "robot.toml");
   ASSERT_EQ(p.warnings().size(), 1u);
   EXPECT_EQ(p.warnings()[0], "robot.toml:9: unknown key 'wheel.radius_mm' ignored");
   EXPECT_FALSE(p.has("wheel.radius_mm"));
@@ -106,17 +123,24 @@ TEST(Params, UnknownKeysWarn) {
 // any other key there is unknown, and warned about.
 TEST(Params, PerWheelKeysHaveTheirCommonKeysRules) {
   const std::string head = "format = \"boram-params/1\"\n";
-  ParamSet ok = ParamSet::parse(head +
-                                    "[drive_model.left]\ntorque_constant_Nm_per_A = 0.9\n"
-                                    "driver_drop_V = 1.2\n[simulation.right]\nresistance_ohm = "
-                                    "250.0\nencoder_cpr = 64\n[drive_model.right]\nstructure = "
-                                    "\"ideal\"\n",
-                                "id.toml");
+  const std::string two_unknown = head +
+                                  "[drive_model.left]\ntorque_constant_Nm_per_A = 0.9\n"
+                                  "driver_drop_V = 1.2\n[simulation.right]\nresistance_ohm = "
+                                  "250.0\nencoder_cpr = 64\n[drive_model.right]\nstructure = "
+                                  "\"ideal\"\n";
+  // Refused at the first by line.
+  EXPECT_EQ(
+      message_of(two_unknown).rfind("robot.toml:7: unknown key 'simulation.right.encoder_cpr'", 0),
+      0u)
+      << message_of(two_unknown);
+  testing::AllowUnknownKeys allowed;
+  ParamSet ok = ParamSet::parse(two_unknown, "id.toml");
   EXPECT_DOUBLE_EQ(ok.number("drive_model.left.torque_constant_Nm_per_A"), 0.9);
   EXPECT_DOUBLE_EQ(ok.number("simulation.right.resistance_ohm"), 250.0);
   ASSERT_EQ(ok.warnings().size(), 2u);
-  EXPECT_EQ(ok.warnings()[0], "id.toml:9: unknown key 'drive_model.right.structure' ignored");
-  EXPECT_EQ(ok.warnings()[1], "id.toml:7: unknown key 'simulation.right.encoder_cpr' ignored");
+  // In line order.
+  EXPECT_EQ(ok.warnings()[0], "id.toml:7: unknown key 'simulation.right.encoder_cpr' ignored");
+  EXPECT_EQ(ok.warnings()[1], "id.toml:9: unknown key 'drive_model.right.structure' ignored");
   EXPECT_EQ(message_of(head + "[simulation.right]\nresistance_ohm = -5.0\n"),
             "robot.toml:3: key 'simulation.right.resistance_ohm' = -5: must be positive (a "
             "resistance)");

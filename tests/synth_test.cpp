@@ -7,6 +7,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "allow_unknown_keys.hpp"
 #include "cli_runner.hpp"
 #include "core/error.hpp"
 #include "core/torque_speed_synth.hpp"
@@ -152,6 +153,13 @@ TEST(Experiment, ErrorsNameFileLineKeyAndValue) {
   EXPECT_EQ(error_of("format = \"boram-experiment/1\"\nexperiment = \"drop-weight\"\n"
                      "sample_rate_hz = 500\nduration_s = 12\npulley_radius_m = 0.0293\n"),
             "e.toml: missing required key 'load_mass_kg'");
+  EXPECT_EQ(error_of(kTorqueSpeed + "load_mass_kg = 1\nspeed = 3\n"),
+            "e.toml:10: unknown key 'speed'; a misspelt key would leave its value unset (give "
+            "--allow-unknown-keys to ignore unknown keys)");
+  EXPECT_EQ(error_of(kTorqueSpeed + "rest_ss = 3\n"),
+            "e.toml:9: unknown key 'rest_ss' (did you mean 'rest_s'?); a misspelt key would "
+            "leave its value unset (give --allow-unknown-keys to ignore unknown keys)");
+  testing::AllowUnknownKeys allowed;
   const Experiment e = parse_experiment(kTorqueSpeed + "load_mass_kg = 1\nspeed = 3\n", "e.toml");
   ASSERT_EQ(e.warnings.size(), 2u);
   EXPECT_EQ(e.warnings[0], "e.toml: key 'load_mass_kg' applies to drop-weight runs only; ignored");
@@ -506,6 +514,12 @@ TEST(SimulationParams, RejectsBadValuesNamingFileLineAndKey) {
             "hw.toml:19: key 'simulation.driver_drop_asymmetry_V' = -0.6: leaves one direction's "
             "drop below zero (driver_drop_V = 0.2 V; each direction drops driver_drop_V +- "
             "driver_drop_asymmetry_V / 2)");
+  EXPECT_NE(simulation_error("inductance_mH = 15\n")
+                .find("hw.toml:18: unknown key 'simulation.inductance_mH' (did you mean "
+                      "'simulation.inductance_H'?)"),
+            std::string::npos)
+      << simulation_error("inductance_mH = 15\n");
+  testing::AllowUnknownKeys allowed;
   const ParamSet typo =
       ParamSet::parse(std::string(kRobotWith) + "inductance_mH = 15\n", "hw.toml");
   ASSERT_EQ(typo.warnings().size(), 1u);

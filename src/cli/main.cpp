@@ -12,6 +12,8 @@
 #include "cli/paths.hpp"
 #include "core/error.hpp"
 #include "formats/scenario.hpp"
+#include "formats/setup_metadata.hpp"
+#include "formats/toml_fields.hpp"
 
 namespace boram::cli {
 
@@ -49,22 +51,6 @@ Scenario scenario_option(const std::string& path) {
 }
 
 namespace {
-
-// Edits (insertions, deletions, substitutions) between two names.
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
 
 std::string& invocation_text() {
   static std::string text = "boram";
@@ -108,18 +94,14 @@ std::string unknown_subcommand(const CLI::App& app, const std::vector<std::strin
       path += " " + word;
       continue;
     }
-    std::string names, closest;
-    std::size_t best = 0;
+    std::string names;
+    std::vector<std::string> known;
     for (const CLI::App* sub : subs) {
       names += (names.empty() ? "" : ", ") + sub->get_name();
-      const std::size_t d = edit_distance(word, sub->get_name());
-      if (closest.empty() || d < best) {
-        best = d;
-        closest = sub->get_name();
-      }
+      known.push_back(sub->get_name());
     }
-    // A hint only when the word is near a name: at most a third of it wrong.
-    const bool near = best * 3 <= std::max<std::size_t>(word.size(), 3);
+    const std::string closest = nearest_name(word, known);
+    const bool near = !closest.empty();
     return fmt::format("'{} {}' is not a command{}; the commands of '{}' are: {}", path, word,
                        near ? fmt::format(" (did you mean '{} {}'?)", path, closest) : "", path,
                        names);

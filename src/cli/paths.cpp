@@ -4,6 +4,8 @@
 #include <set>
 #include <stdexcept>
 
+#include "formats/toml_fields.hpp"
+
 namespace boram::cli {
 namespace {
 
@@ -70,14 +72,27 @@ void set_run(CLI::App* sub, int& exit_code, std::function<int()> run) {
     auto it = roles().find(option);
     writes = writes || (it != roles().end() && !it->second.written.empty());
   }
+  bool reads = false;
+  for (const CLI::Option* option : sub->get_options()) {
+    auto it = roles().find(option);
+    reads = reads || (it != roles().end() && it->second.input);
+  }
+  CLI::Option* allow_unknown = nullptr;
+  if (reads) {
+    allow_unknown = sub->add_flag(
+        "--allow-unknown-keys",
+        "Warn about a key that parameter, experiment or scenario files do not define, instead "
+        "of refusing the file (a misspelt key leaves its value unset)");
+  }
   CLI::Option* force = nullptr;
   if (writes) {
     force = sub->add_flag("--force",
                           "Replace an existing output file even when it is not this command's "
                           "own kind of output (an input is never overwritten)");
   }
-  sub->callback([sub, force, &exit_code, run = std::move(run)] {
+  sub->callback([sub, force, allow_unknown, &exit_code, run = std::move(run)] {
     check(sub, force);
+    set_unknown_keys_allowed(allow_unknown != nullptr && allow_unknown->count() > 0);
     exit_code = run();
   });
 }

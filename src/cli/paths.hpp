@@ -7,7 +7,8 @@
 //   set_run(sub, exit_code, [opts] { return run(*opts); });
 //
 // set_run also gives a subcommand that writes files a --force flag (replace an existing
-// file that is not the output's own kind).
+// file that is not the output's own kind, or a captured log), and one that reads files
+// --allow-unknown-keys (formats/toml_fields.hpp: unknown keys warn instead of refusing).
 #pragma once
 
 #include <CLI/CLI.hpp>

@@ -281,13 +281,32 @@ double checked_number(const std::string& file, const toml::node& node, std::stri
   return *value;
 }
 
+// Every key a file may hold, spelt out (for the nearest to an unknown one).
+std::vector<std::string> known_key_names() {
+  std::vector<std::string> out;
+  for (const KeySpec& spec : kKnownKeys) {
+    if (spec.key.size() > 2 && spec.key.substr(spec.key.size() - 2) == ".*") continue;
+    out.emplace_back(spec.key);
+  }
+  for (std::string_view wheel : {"left.", "right."}) {
+    for (std::string_view k : kPerWheelKeys) {
+      out.push_back("drive_model." + std::string(wheel) + std::string(k));
+    }
+    for (std::string_view k : kSimulatedPerWheelKeys) {
+      out.push_back("simulation." + std::string(wheel) + std::string(k));
+    }
+  }
+  return out;
+}
+
+// `unknown`: {line, key} of each key no spec matches.
 void flatten(const toml::table& table, const std::string& prefix, const std::string& file,
-             std::vector<ParamEntry>& out, std::vector<std::string>& warnings) {
+             std::vector<ParamEntry>& out, std::vector<std::pair<int, std::string>>& unknown) {
   for (auto&& [name, node] : table) {
     std::string key =
         prefix.empty() ? std::string(name.str()) : prefix + "." + std::string(name.str());
     if (auto sub = node.as_table()) {
-      flatten(*sub, key, file, out, warnings);
+      flatten(*sub, key, file, out, unknown);
       continue;
     }
     ParamEntry entry;
@@ -296,7 +315,7 @@ void flatten(const toml::table& table, const std::string& prefix, const std::str
     entry.line = static_cast<int>(node.source().begin.line);
     const KeySpec* spec = find_spec(key);
     if (spec == nullptr) {
-      warnings.push_back(fmt::format("{}:{}: unknown key '{}' ignored", file, entry.line, key));
+      unknown.emplace_back(entry.line, key);
       continue;
     }
     switch (spec->rule) {
@@ -348,7 +367,8 @@ ParamSet ParamSet::parse(std::string_view text, const std::string& name) {
   }
   ParamSet set;
   set.files_.push_back(name);
-  flatten(table, "", name, set.entries_, set.warnings_);
+  std::vector<std::pair<int, std::string>> unknown;
+  flatten(table, "", name, set.entries_, unknown);
   std::sort(set.entries_.begin(), set.entries_.end(), by_key);
   const ParamEntry* format = set.find("format");
   if (format == nullptr) {
@@ -359,6 +379,8 @@ ParamSet ParamSet::parse(std::string_view text, const std::string& name) {
     throw Error(fmt::format("{}:{}: key 'format' = \"{}\": unknown format (expected \"{}\")", name,
                             format->line, std::get<std::string>(format->value), kParamsFormat));
   }
+  // After the format: a file of another kind is named as such first.
+  set.warnings_ = unknown_key_warnings(name, std::move(unknown), known_key_names());
   return set;
 }
 

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <sstream>
 
@@ -144,12 +145,71 @@ std::string TomlFields::required_string(std::string_view key) const {
 
 std::vector<std::string> TomlFields::unknown_keys(
     const std::vector<std::string_view>& known) const {
-  std::vector<std::string> out;
+  std::vector<std::pair<int, std::string>> unknown;
   for (auto&& [k, node] : table_) {
     if (std::find(known.begin(), known.end(), k.str()) == known.end()) {
-      out.push_back(
-          fmt::format("{}:{}: unknown key '{}' ignored", name_, node.source().begin.line, k.str()));
+      unknown.emplace_back(static_cast<int>(node.source().begin.line), std::string(k.str()));
     }
+  }
+  return unknown_key_warnings(name_, std::move(unknown),
+                              std::vector<std::string>(known.begin(), known.end()));
+}
+
+namespace {
+
+std::atomic<bool> g_unknown_keys_allowed{false};
+
+// Edits (insertions, deletions, substitutions) between two names.
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+void set_unknown_keys_allowed(bool allowed) { g_unknown_keys_allowed = allowed; }
+bool unknown_keys_allowed() { return g_unknown_keys_allowed; }
+
+std::string nearest_name(std::string_view name, const std::vector<std::string>& known) {
+  std::string closest;
+  std::size_t best = 0;
+  for (const std::string& k : known) {
+    const std::size_t d = edit_distance(name, k);
+    if (closest.empty() || d < best) {
+      best = d;
+      closest = k;
+    }
+  }
+  // Near: at most a third of the name wrong.
+  if (closest.empty() || best * 3 > std::max<std::size_t>(name.size(), 3)) return "";
+  return closest;
+}
+
+std::vector<std::string> unknown_key_warnings(const std::string& file,
+                                              std::vector<std::pair<int, std::string>> keys,
+                                              const std::vector<std::string>& known) {
+  std::stable_sort(keys.begin(), keys.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::string> out;
+  for (const auto& [line, key] : keys) {
+    if (!unknown_keys_allowed()) {
+      const std::string near = nearest_name(key, known);
+      throw Error(fmt::format(
+          "{}:{}: unknown key '{}'{}; a misspelt key would leave its value unset (give "
+          "--allow-unknown-keys to ignore unknown keys)",
+          file, line, key, near.empty() ? "" : fmt::format(" (did you mean '{}'?)", near)));
+    }
+    out.push_back(fmt::format("{}:{}: unknown key '{}' ignored", file, line, key));
   }
   return out;
 }

@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace boram {
@@ -16,6 +17,26 @@ namespace boram {
 std::string toml_value_text(const toml::node& node);
 
 enum class Sign { kAny, kPositive, kNonNegative };
+
+// Unknown keys, in parameter, experiment and scenario files alike
+// (docs/usage.md, "Common rules"): a typo must not pass. By default an
+// unknown key is an error naming the nearest known key; a command given
+// --allow-unknown-keys sets this once, before it reads anything, and they
+// are then warnings. Process-wide, like the locale.
+void set_unknown_keys_allowed(bool allowed);
+bool unknown_keys_allowed();
+
+// The name in `known` nearest to `name` (fewest edits), when at most a
+// third of it differs; else empty. Used for keys and for commands.
+std::string nearest_name(std::string_view name, const std::vector<std::string>& known);
+
+// The unknown keys of one file, `{line, key}` in any order: with unknown
+// keys allowed, one warning each in line order ("FILE:LINE: unknown key
+// 'KEY' ignored"); else throws boram::Error for the first by line,
+// "FILE:LINE: unknown key 'KEY' (did you mean 'NEAR'?); ...".
+std::vector<std::string> unknown_key_warnings(const std::string& file,
+                                              std::vector<std::pair<int, std::string>> keys,
+                                              const std::vector<std::string>& known);
 
 class TomlFields {
  public:
@@ -44,7 +65,8 @@ class TomlFields {
   std::string where(std::string_view key) const;
   // "FILE:LINE: key 'KEY' = VALUE: WHY".
   [[noreturn]] void reject(std::string_view key, std::string_view why) const;
-  // Warnings for the top-level keys not in `known`.
+  // Warnings for the top-level keys not in `known` (unknown_key_warnings:
+  // throws unless unknown keys are allowed).
   std::vector<std::string> unknown_keys(const std::vector<std::string_view>& known) const;
 
  private:
