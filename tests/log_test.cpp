@@ -226,6 +226,41 @@ TEST(Log, WrongFieldCount) {
             "run.csv:9: 10 fields, expected 9 as in the header (line 7)");
 }
 
+// A file cut in the middle of its last row (issue 30, item 3) is named as
+// truncated, with the last whole row, not as the bad value the cut makes;
+// the same bad value on a line that ends with a newline is a bad value.
+TEST(Log, AFileCutMidRowIsNamedAsTruncated) {
+  const std::string whole = kLog;
+  // Cut inside t_s of the last row ("0.004000" -> "0.00": it does not increase).
+  const std::string in_time = whole.substr(0, whole.rfind("0.004000") + 4);
+  EXPECT_EQ(message_of(in_time),
+            "run.csv:10: the file is truncated: it ends in the middle of this row (no newline "
+            "after it; as read: t_s = 0.00 does not increase (previous row: 0.002)); the last "
+            "whole row is line 9 (t_s = 0.002). Remove line 10 to use the rows before it");
+  // Cut just after t_s: an empty field.
+  const std::string after_time = whole.substr(0, whole.rfind("0.004000,") + 9);
+  EXPECT_EQ(message_of(after_time),
+            "run.csv:10: the file is truncated: it ends in the middle of this row (no newline "
+            "after it; as read: column 'seq': '' is not an integer); the last whole row is line 9 "
+            "(t_s = 0.002). Remove line 10 to use the rows before it");
+  // Cut among the fields: too few of them.
+  const std::string fields = whole.substr(0, whole.rfind(",408"));
+  EXPECT_NE(message_of(fields).find("run.csv:10: the file is truncated: it ends in the middle of "
+                                    "this row (no newline after it; as read: 7 fields, expected 9"),
+            std::string::npos)
+      << message_of(fields);
+  // The first row cut: no whole row before it.
+  const std::string first = whole.substr(0, whole.find("0.000000,0,") + 5);
+  EXPECT_NE(message_of(first).find("there is no whole row before it"), std::string::npos)
+      << message_of(first);
+  // A whole last row without a final newline reads; a bad value that is not
+  // at the end of the file is still a bad value.
+  const std::string no_newline = whole.substr(0, whole.size() - 1);
+  EXPECT_EQ(parse_log(no_newline, "run.csv").rows(), 3u);
+  EXPECT_EQ(message_of(with("0.004000,2", "0.001,2")),
+            "run.csv:10: t_s = 0.001 does not increase (previous row: 0.002)");
+}
+
 TEST(Log, DutyOutOfRange) {
   EXPECT_EQ(message_of(with("0.5,-1", "1.5,-1")),
             "run.csv:9: column 'duty_left': 1.5 is outside [-1, 1]");

@@ -105,6 +105,7 @@ class Parser {
     bool have_header = false;
     while (pos < text_.size()) {
       std::size_t end = text_.find('\n', pos);
+      unterminated_ = end == std::string_view::npos;
       if (end == std::string_view::npos) end = text_.size();
       std::string_view line = text_.substr(pos, end - pos);
       pos = end + 1;
@@ -124,6 +125,8 @@ class Parser {
         continue;
       }
       read_row(line);
+      last_row_line_ = line_;
+      last_row_t_ = log_.t_s.back();
     }
     if (!have_header) {
       check_metadata();
@@ -137,6 +140,19 @@ class Parser {
 
  private:
   [[noreturn]] void fail(const std::string& why) const {
+    if (unterminated_ && in_row_) {
+      // The last line, with no newline after it, does not read as a row:
+      // the file was cut in the middle of one (a copy or a disk that ran
+      // out, a writer killed), not a bad value.
+      const std::string last_whole =
+          last_row_line_ > 0
+              ? fmt::format("the last whole row is line {} (t_s = {})", last_row_line_, last_row_t_)
+              : std::string("there is no whole row before it");
+      throw Error(fmt::format(
+          "{}:{}: the file is truncated: it ends in the middle of this row (no newline after it; "
+          "as read: {}); {}. Remove line {} to use the rows before it",
+          log_.path, line_, why, last_whole, line_));
+    }
     throw Error(fmt::format("{}:{}: {}", log_.path, line_, why));
   }
 
@@ -283,6 +299,7 @@ class Parser {
   }
 
   void read_row(std::string_view line) {
+    in_row_ = true;
     std::size_t start = 0;
     std::size_t field = 0;
     const std::size_t n = columns_.size();
@@ -300,6 +317,7 @@ class Parser {
       fail(fmt::format("{} fields, expected {} as in the header (line {})", field, n,
                        log_.header_line));
     }
+    in_row_ = false;
   }
 
   void read_field(int c, std::string_view s) {
@@ -328,6 +346,10 @@ class Parser {
   std::string_view text_;
   Log log_;
   int line_ = 0;
+  bool unterminated_ = false;  // the line being read is the last, with no newline after it
+  bool in_row_ = false;        // a row is being read
+  int last_row_line_ = 0;      // the line of the last row read whole
+  double last_row_t_ = 0;      // and its t_s
   std::vector<std::string_view> names_;
   std::vector<int> columns_;  // per header position: Column, or kIgnored
   std::array<bool, kColumnCount> present_{};
