@@ -167,6 +167,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   setup.duties = {0.5};
   std::atomic<bool> stop{false};
   boram::CaptureResult result;
+  // run_capture never replaces a log it does not back up: start afresh.
+  std::remove(out_path().c_str());
   try {
     result = boram::run_capture(link, setup, out_path(), stop);
   } catch (const std::exception& e) {

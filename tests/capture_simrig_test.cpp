@@ -152,6 +152,29 @@ TEST(CaptureSimrig, TheRigTakesItsDropWeightSetUpFromTheExperimentFile) {
   EXPECT_EQ(fit2.exit_code, 1);
   EXPECT_NE(fit2.err.find("was the weight already down? (wind the string"), std::string::npos)
       << fit2.err;
+  // The good log is never replaced by such a run without a word (issue 30,
+  // item 1): refused (exit 2, nothing sent); with --force, replaced, the old
+  // log kept byte for byte as drop.csv.~1~ and named by both messages.
+  const std::string good = read_text(log);
+  RunResult over =
+      run_boram({"capture", "--port", pty, "--experiment", exp, "-o", log, "--params", kRobot});
+  EXPECT_EQ(over.exit_code, 2) << over.err;
+  EXPECT_NE(over.err.find("exists and is a boram log; not replacing it"), std::string::npos)
+      << over.err;
+  EXPECT_EQ(read_text(log), good);
+  RunResult forced = run_boram(
+      {"capture", "--port", pty, "--experiment", exp, "-o", log, "--params", kRobot, "--force"});
+  EXPECT_EQ(forced.exit_code, 0) << forced.err;
+  EXPECT_EQ(read_text(log + ".~1~"), good);
+  EXPECT_NE(read_text(log), good);
+  EXPECT_NE(forced.err.find("the log that was in " + log + " is kept in " + log + ".~1~"),
+            std::string::npos)
+      << forced.err;
+  EXPECT_NE(
+      forced.err.find("this run is kept in " + log + ", the log it replaced in " + log + ".~1~"),
+      std::string::npos)
+      << forced.err;
+  EXPECT_EQ(forced.err.find(log + " is kept\n"), std::string::npos) << forced.err;
   EXPECT_EQ(rig.stop(), 0);
   const nlohmann::json j = nlohmann::json::parse(fit.out);
   EXPECT_EQ(j["wheel"], "left");

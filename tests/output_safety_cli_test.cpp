@@ -197,6 +197,30 @@ TEST(OutputSafetyCli, AForeignFileIsReplacedOnlyWithForce) {
   EXPECT_EQ(w.snapshot(), before);
 }
 
+// A captured log is the one thing a user cannot make again at a keyboard:
+// `capture -o` refuses any existing log (issue 30, item 1), not only a
+// foreign file, before the port is opened; with --force the old log is kept
+// as LOG.~N~, and only once the firmware has answered (capture_simrig_test).
+TEST(OutputSafetyCli, CaptureRefusesAnExistingLogUnlessForced) {
+  Workspace w;
+  const auto before = w.snapshot();
+  for (const char* log : {"drop-weight.csv", "torque-speed-31370.csv"}) {
+    expect_usage_error(
+        w.run({"capture", "--port", "no-such-port", "--experiment", "e.toml", "-o", log,
+               "--supply-v", "9", "--encoder-cpr", "128"}),
+        std::string("--output ") + log +
+            ": exists and is a boram log; not replacing it (choose another file, or give "
+            "--force to replace it; the old one is then kept beside it as " +
+            log + ".~N~)");
+    EXPECT_EQ(w.snapshot(), before) << log;
+  }
+  // With --force, a port that does not answer leaves the old log where it was.
+  RunResult r = w.run({"capture", "--port", "no-such-port", "--experiment", "e.toml", "-o",
+                       "drop-weight.csv", "--supply-v", "9", "--encoder-cpr", "128", "--force"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(w.snapshot(), before);
+}
+
 TEST(OutputSafetyCli, WriteParamsUpdatesItsOwnFileEvenWhenItIsAnInput) {
   Workspace w;
   // The README's workflow: the file of identified values is read and updated.

@@ -39,6 +39,7 @@ struct CaptureOptions {
   CLI::Option* duration_flag = nullptr;
   CLI::Option* encoder_cpr_flag = nullptr;
   CLI::Option* supply_flag = nullptr;
+  CLI::Option* force_flag = nullptr;
 };
 
 std::atomic<bool> g_stop{false};
@@ -151,7 +152,9 @@ void resolve_metadata(const CaptureOptions& o, const Experiment& x, CaptureSetup
 
 // A drop-weight run in which neither wheel turned: most often a rig whose
 // weight had already fallen (a second capture without winding it back).
-void warn_if_nothing_turned(const std::string& path, const std::string& port) {
+// `backup`: where the file the log replaced was kept (--force), or empty.
+void warn_if_nothing_turned(const std::string& path, const std::string& port,
+                            const std::string& backup) {
   const Log log = read_log(path);
   auto travel = [](const std::vector<std::int64_t>& counts) {
     std::int64_t most = 0;
@@ -166,8 +169,9 @@ void warn_if_nothing_turned(const std::string& path, const std::string& port) {
     fmt::print(stderr,
                "warning: {}: neither wheel turned in this drop-weight run (at most {} counts): "
                "was the weight already down? Wind the string back onto the rim (or restart "
-               "boram-simrig) and capture again; {} is kept\n",
-               port, most, path);
+               "boram-simrig) and capture again; this run is kept in {}{}\n",
+               port, most, path,
+               backup.empty() ? std::string() : fmt::format(", the log it replaced in {}", backup));
   }
 }
 
@@ -177,6 +181,7 @@ int run(const CaptureOptions& o) {
   Experiment x;
   CaptureSetup setup = read_setup(o.experiment, x);
   if (o.duration_flag != nullptr && o.duration_flag->count() > 0) setup.duration_s = o.duration_s;
+  setup.replace_existing = o.force_flag != nullptr && o.force_flag->count() > 0;
   resolve_metadata(o, x, setup);
 
   struct sigaction sa {};
@@ -199,6 +204,10 @@ int run(const CaptureOptions& o) {
   CaptureResult r = run_capture(port, setup, o.output, g_stop, show, o.handshake_s);
   fmt::print(stderr, "capture: firmware {}; {} samples to {} ({})\n", r.firmware,
              r.progress.samples, o.output, capture_end_name(r.end));
+  if (!r.backup.empty()) {
+    fmt::print(stderr, "capture: the log that was in {} is kept in {} (--force)\n", o.output,
+               r.backup);
+  }
   const CaptureProgress& p = r.progress;
   // What the line did to the run, for the messages below.
   std::string damage;
@@ -229,23 +238,27 @@ int run(const CaptureOptions& o) {
     fmt::print(stderr, "warning: {}: {} on the line; their samples are not in {} (gaps in seq)\n",
                o.port, damage, o.output);
   }
-  if (setup.experiment == "drop-weight") warn_if_nothing_turned(o.output, o.port);
+  if (setup.experiment == "drop-weight") warn_if_nothing_turned(o.output, o.port, r.backup);
   return 0;
 }
 
 void setup(CLI::App& root, int& exit_code) {
   auto opts = std::make_shared<CaptureOptions>();
   CLI::App* cmd = root.add_subcommand(
-      "capture", "talk to the logging firmware over a serial port and record one experiment");
+      "capture", "Talk to the logging firmware over a serial port and record one experiment");
   cmd->add_option("--port", opts->port, "serial port (or boram-simrig's pty link)")->required();
   cmd->add_option("--baud", opts->baud, "baud rate (default 250000, the firmware's)")
       ->check(plausible("capture.baud"));
   reads_files(cmd->add_option("--experiment", opts->experiment,
                               "experiment file (TOML, boram-experiment/1)")
                   ->required());
-  writes_file(cmd->add_option("-o,--output", opts->output, "log file to write (CSV, boram-log/1)")
-                  ->required(),
-              output_kinds::log());
+  writes_file(
+      cmd->add_option(
+             "-o,--output", opts->output,
+             "log file to write (CSV, boram-log/1); an existing one is refused unless --force, "
+             "which keeps it as LOG.~N~")
+          ->required(),
+      output_kinds::captured_log());
   reads_files(cmd->add_option(
                      "--params", opts->params,
                      "parameter files (TOML), later ones override earlier ones: drive.supply_V and "
@@ -269,6 +282,7 @@ void setup(CLI::App& root, int& exit_code) {
                   "seconds to wait for the firmware to answer [s] (default 3)")
       ->check(plausible("capture.handshake_timeout_s"));
   set_run(cmd, exit_code, [opts] { return run(*opts); });
+  opts->force_flag = cmd->get_option_no_throw("--force");
 }
 
 Registration registration(10, setup);

@@ -95,6 +95,31 @@ void write_file_atomically(const std::string& path, std::string_view contents) {
   }
 }
 
+std::string move_to_numbered_backup(const std::string& path) {
+  for (int n = 1; n < 100000; ++n) {
+    const std::string backup = fmt::format("{}.~{}~", path, n);
+    // A hard link under the new name fails rather than replace a file; the
+    // old name is removed once the new one holds the file.
+    if (::link(path.c_str(), backup.c_str()) == 0) {
+      if (::unlink(path.c_str()) != 0) {
+        const int err = errno;
+        ::unlink(backup.c_str());
+        throw Error(fmt::format("{}: cannot move it aside: {}", path, std::strerror(err)));
+      }
+      return backup;
+    }
+    if (errno == EEXIST) continue;
+    // A file system without hard links: rename, checking first.
+    if (errno == EPERM || errno == EOPNOTSUPP || errno == EXDEV) {
+      struct stat st {};
+      if (::lstat(backup.c_str(), &st) == 0) continue;
+      if (std::rename(path.c_str(), backup.c_str()) == 0) return backup;
+    }
+    throw Error(fmt::format("{}: cannot keep it as {}: {}", path, backup, std::strerror(errno)));
+  }
+  throw Error(fmt::format("{}: no free backup name {}.~N~", path, path));
+}
+
 std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(fmt::format("{}: cannot open", path));

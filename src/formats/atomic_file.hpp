@@ -16,6 +16,11 @@ namespace boram {
 // existing file at `path` is then left untouched.
 void write_file_atomically(const std::string& path, std::string_view contents);
 
+// Moves the file at `path` to the first free name `PATH.~1~`, `PATH.~2~`,
+// ... (as `cp --backup=numbered` names them) without ever replacing a file,
+// and returns that name; throws boram::Error naming `path` when it cannot.
+std::string move_to_numbered_backup(const std::string& path);
+
 // The whole contents of a file; throws boram::Error naming `path`.
 std::string read_file(const std::string& path);
 

@@ -32,11 +32,20 @@ struct OutputKind {
   // For a refusal that --force cannot lift: the reason, from the same rule
   // the writer applies (formats/identified_params.hpp).
   std::function<std::string(const std::string& path, const std::string& head)> refusal;
+  // Whether an existing file of this kind is precious too (a captured log:
+  // the one thing a user cannot make again at a keyboard): refused unless
+  // `force`, like a foreign file; `force_note` then says what --force does
+  // with the old one at `path` ("; the old one is then kept as LOG.~N~").
+  bool keeps_own_kind = false;
+  std::function<std::string(const std::string& path)> force_note;
 };
 
 namespace output_kinds {
 // A boram log: "# format = boram-log/1" first.
 OutputKind log();
+// The log `boram capture` writes: any existing log is refused without
+// --force (which keeps the old one as a numbered backup, link/capture.hpp).
+OutputKind captured_log();
 // A CSV whose first line is exactly `header` (without the newline).
 OutputKind csv(std::string description, std::string header);
 // The header written by `boram gains -o`.

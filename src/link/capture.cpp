@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "core/error.hpp"
+#include "formats/atomic_file.hpp"
 #include "formats/log.hpp"
 #include "onboard/boram_kalman.h"
 #include "onboard/boram_protocol.h"
@@ -29,12 +30,28 @@ double seconds_since(Clock::time_point t0) {
 // metadata values rewritten in place.
 class StreamingLog {
  public:
-  explicit StreamingLog(const std::string& path) : path_(path) {
-    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // Never truncates a file that holds anything: with `replace` it is moved
+  // to a numbered backup (its name in backup()), else refused.
+  StreamingLog(const std::string& path, bool replace) : path_(path) {
+    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd_ < 0 && errno == EEXIST) {
+      if (holds_nothing(path)) {
+        fd_ = ::open(path.c_str(), O_WRONLY | O_TRUNC | O_CLOEXEC);
+      } else if (replace) {
+        backup_ = move_to_numbered_backup(path);
+        fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+      } else {
+        throw Error(
+            fmt::format("{}: exists; not replacing it (a log is kept unless replacing "
+                        "it is asked for, --force)",
+                        path));
+      }
+    }
     if (fd_ < 0) {
       throw Error(fmt::format("{}: cannot write the log: {}", path, std::strerror(errno)));
     }
   }
+  const std::string& backup() const { return backup_; }
   ~StreamingLog() {
     if (fd_ >= 0) ::close(fd_);
   }
@@ -78,7 +95,23 @@ class StreamingLog {
   [[noreturn]] void failed() {
     throw Error(fmt::format("{}: cannot write the log: {}", path_, std::strerror(errno)));
   }
+  // An empty file, or one of white space only (made by mktemp): nothing to lose.
+  static bool holds_nothing(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return false;
+    char buf[4096];
+    bool blank = true;
+    for (ssize_t n; blank && (n = ::read(fd, buf, sizeof buf)) > 0;) {
+      for (ssize_t i = 0; i < n; ++i) {
+        blank = blank && (buf[i] == ' ' || buf[i] == '\t' || buf[i] == '\r' || buf[i] == '\n');
+      }
+    }
+    ::close(fd);
+    return blank;
+  }
+
   std::string path_;
+  std::string backup_;
   int fd_ = -1;
   std::size_t offset_ = 0;
   std::string pending_;
@@ -423,7 +456,8 @@ class CaptureSession {
 
   // 3. The log: metadata first, counters patched in place later.
   void open_log(const std::string& out_path) {
-    log_.emplace(out_path);
+    log_.emplace(out_path, setup_.replace_existing);
+    result_.backup = log_->backup();
     StreamingLog& log = *log_;
     log.meta("format", std::string(kLogFormat));
     log.meta("experiment", setup_.experiment);

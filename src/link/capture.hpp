@@ -42,6 +42,12 @@ struct CaptureSetup {
   // Copied into the log's metadata after the fixed keys (load_mass_kg, ...).
   std::vector<std::pair<std::string, std::string>> extra_metadata;
   unsigned watchdog_ms = 1000;
+  // What to do with a file that already holds something at the log's path
+  // (an empty one is simply written): false, refuse it (boram::Error naming
+  // it, before anything is sent); true (`capture --force`), move it to the
+  // first free `LOG.~N~` (formats/atomic_file.hpp) when the log is opened,
+  // after the handshake: a captured log is never lost.
+  bool replace_existing = false;
 };
 
 // The counters, as defined in docs/firmware.md ("The log") and
@@ -81,6 +87,8 @@ struct CaptureResult {
   std::string firmware;    // "boram-logger 1.0 (atmega168, 16000000 Hz, protocol 2)"
   int firmware_error = 0;  // the firmware's error code, 0 for none
   std::string firmware_error_text;
+  // Where the file that was at the log's path went (replace_existing), or empty.
+  std::string backup;
 };
 
 // Throws boram::Error, before anything is sent, when setup.encoder_cpr or
