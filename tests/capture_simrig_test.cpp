@@ -737,6 +737,48 @@ TEST(CaptureSimrig, RunCutShortKeepsAValidLog) {
   }
 }
 
+// A second capture on a port the first still records on (issue 30, item
+// 6): refused at once, exit 1, saying that the port is in use and by which
+// process (the first capture, by its pid and command line), not blamed on
+// the boot loader or the baud rate; the first run goes on and ends well.
+TEST(CaptureSimrig, ASecondCaptureOnABusyPortNamesTheOneThatHoldsIt) {
+  TempDir dir;
+  const std::string pty = dir.file("robot.pty");
+  Simrig rig({"--firmware", BORAM_FIRMWARE_LOGGER_ELF, "--plant", kRobot, "--pty", pty});
+  ASSERT_EQ(rig.first_line(10), "ready " + pty);
+  const std::string exp = write(dir.file("free.toml"),
+                                "format = \"boram-experiment/1\"\nexperiment = \"free\"\n"
+                                "sample_rate_hz = 500\nduration_s = 60\n");
+  const std::string first_log = dir.file("first.csv");
+  Simrig first({"capture", "--port", pty, "--experiment", exp, "-o", first_log, "--supply-v", "9",
+                "--encoder-cpr", "128"},
+               BORAM_EXE, dir.file("first.err"));
+  // Until the first capture writes rows (it holds the port from its open).
+  const auto t0 = std::chrono::steady_clock::now();
+  while (read_text(first_log).find("\n0.") == std::string::npos &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+  RunResult second = run_boram({"capture", "--port", pty, "--experiment", exp, "-o",
+                                dir.file("second.csv"), "--supply-v", "9", "--encoder-cpr", "128"});
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  EXPECT_EQ(second.exit_code, 1) << second.err;
+  EXPECT_EQ(second.err.rfind("error: " + pty + ": the port is in use by another program: pid " +
+                                 std::to_string(first.pid()) + " (" + BORAM_EXE +
+                                 " capture --port " + pty,
+                             0),
+            0u)
+      << second.err;
+  EXPECT_EQ(second.err.find("boot loader"), std::string::npos) << second.err;
+  EXPECT_LT(took, 2.0);  // at once, not after a handshake's 3 s
+  EXPECT_FALSE(std::filesystem::exists(dir.file("second.csv")));
+  EXPECT_EQ(first.stop(SIGINT), 0) << read_text(dir.file("first.err"));
+  const Log l = read_log(first_log);
+  EXPECT_EQ(l.meta("end").value_or("?"), "interrupted");
+  EXPECT_EQ(l.meta("frames_lost").value_or("?"), "0");
+}
+
 TEST(CaptureSimrig, NoAnswerWithinThreeSecondsNamesThePortAndKeepsTheOutput) {
   TempDir dir;
   const std::string exp = write(dir.file("imu.toml"),
