@@ -10,11 +10,14 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <stdlib.h>
+#include <sys/stat.h>
 
 #include <chrono>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 
 #include "background_program.hpp"
 #include "cli_runner.hpp"
@@ -186,6 +189,51 @@ TEST(FlashCli, AMissingAvrdudeSaysHowToInstallIt) {
   EXPECT_NE(r.err.find("error: avrdude is not installed (not on PATH): apt-get install avrdude"),
             std::string::npos)
       << r.err;
+}
+
+// A signal to boram alone while avrdude writes (issue 30, item 7): boram
+// forwards it, waits for avrdude to end (so nothing writes on after boram
+// has gone), and says that the board may hold a partial image and that
+// flashing again fixes it. avrdude here is a stand-in that writes its pid
+// and then waits as a long write would.
+TEST(FlashCli, AnInterruptedFlashStopsAvrdudeAndSaysToFlashAgain) {
+  TempDir dir;
+  const std::string bin = dir.file("bin");
+  ASSERT_EQ(::mkdir(bin.c_str(), 0755), 0);
+  const std::string started = dir.file("avrdude.pid");
+  write_text(bin + "/avrdude", "#!/bin/sh\necho $$ > " + started + ".tmp\nmv " + started + ".tmp " +
+                                   started + "\nexec sleep 30\n");
+  ASSERT_EQ(::chmod((bin + "/avrdude").c_str(), 0755), 0);
+  const char* path = std::getenv("PATH");
+  const std::string saved = path != nullptr ? path : "";
+  ::setenv("PATH", (bin + ":" + saved).c_str(), 1);
+  const std::string err = dir.file("flash.err");
+  Simrig flash(
+      {"flash", "--port", "/dev/ttyUSB9", "--board", "uno", BORAM_FIRMWARE_LOGGER_328P_ELF},
+      BORAM_EXE, err);
+  ::setenv("PATH", saved.c_str(), 1);
+  const auto t0 = std::chrono::steady_clock::now();
+  while (read_text(started).empty() &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  const pid_t avrdude = static_cast<pid_t>(std::atol(read_text(started).c_str()));
+  ASSERT_GT(avrdude, 0) << read_text(err);
+  ASSERT_EQ(::kill(flash.pid(), SIGINT), 0);
+  EXPECT_EQ(flash.wait(10), 1) << read_text(err);
+  // avrdude has ended, and boram waited for it (no process of that pid).
+  EXPECT_EQ(::kill(avrdude, 0), -1);
+  EXPECT_EQ(errno, ESRCH);
+  if (::kill(avrdude, 0) == 0) ::kill(avrdude, SIGKILL);
+  const std::string text = read_text(err);
+  EXPECT_NE(text.find("error: /dev/ttyUSB9: flashing interrupted (SIGINT): avrdude was stopped "
+                      "and has ended; the board may hold a partial image of "),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("Flashing again fixes it (the boot loader is not written): boram flash "
+                      "--port /dev/ttyUSB9 --board uno"),
+            std::string::npos)
+      << text;
 }
 
 // A board whose boot loader does not answer (the logger running with no

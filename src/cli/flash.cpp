@@ -4,7 +4,10 @@
 #include "link/flash.hpp"
 
 #include <fmt/format.h>
+#include <signal.h>
+#include <unistd.h>
 
+#include <atomic>
 #include <nlohmann/json.hpp>
 
 #include "cli/command.hpp"
@@ -21,6 +24,54 @@ struct FlashOptions {
   int attempts = 0;  // 0: avrdude's own (10)
   bool dry_run = false, json = false, verbose = false;
 };
+
+// A signal that reaches boram while avrdude writes is forwarded to avrdude
+// (a kill of boram's pid alone would otherwise leave it writing), and boram
+// waits for it to end; avrdude gets SIGKILL if it has not ended 5 s later.
+std::atomic<pid_t> g_avrdude{0};
+std::atomic<int> g_signal{0};
+extern "C" void forward_signal(int sig) {
+  g_signal = sig;
+  if (const pid_t pid = g_avrdude; pid > 0) {
+    ::kill(pid, sig);
+    ::alarm(5);
+  }
+}
+extern "C" void kill_avrdude(int) {
+  if (const pid_t pid = g_avrdude; pid > 0) ::kill(pid, SIGKILL);
+}
+
+// avrdude run to its end, its output captured, with SIGINT, SIGTERM and
+// SIGHUP forwarded to it; `interrupted` is the signal that came, or 0.
+Child::Output run_avrdude(const std::string& avrdude, const std::vector<std::string>& args,
+                          int& interrupted) {
+  SpawnOptions spawn;
+  spawn.in = ChildStream::kNull;
+  spawn.out = ChildStream::kPipe;
+  spawn.err = ChildStream::kPipe;
+  Child child = Child::spawn(avrdude, args, spawn);
+  g_signal = 0;
+  g_avrdude = child.pid();
+  struct sigaction forward {
+  }, alarm_kill{}, old_int{}, old_term{}, old_hup{}, old_alarm{};
+  forward.sa_handler = forward_signal;
+  sigemptyset(&forward.sa_mask);
+  alarm_kill.sa_handler = kill_avrdude;
+  sigemptyset(&alarm_kill.sa_mask);
+  sigaction(SIGINT, &forward, &old_int);
+  sigaction(SIGTERM, &forward, &old_term);
+  sigaction(SIGHUP, &forward, &old_hup);
+  sigaction(SIGALRM, &alarm_kill, &old_alarm);
+  Child::Output r = child.communicate();
+  g_avrdude = 0;
+  ::alarm(0);
+  sigaction(SIGINT, &old_int, nullptr);
+  sigaction(SIGTERM, &old_term, nullptr);
+  sigaction(SIGHUP, &old_hup, nullptr);
+  sigaction(SIGALRM, &old_alarm, nullptr);
+  interrupted = g_signal;
+  return r;
+}
 
 // The command as a shell would take it back (for --dry-run).
 std::string shell_line(const std::string& program, const std::vector<std::string>& args) {
@@ -69,8 +120,20 @@ int run(const FlashOptions& o) {
   }
   fmt::print(stderr, "flash: {} bytes of {} to the {} on {} ({} baud), through avrdude\n",
              image.total_bytes, image.path, board.description, o.port, board.baud);
-  const Child::Output r = run_captured(*avrdude, args, ChildStream::kNull);
+  int interrupted = 0;
+  const Child::Output r = run_avrdude(*avrdude, args, interrupted);
   if (o.verbose) fmt::print(stderr, "{}{}", r.out, r.err);
+  if (interrupted != 0) {
+    throw Error(fmt::format(
+        "{}: flashing interrupted ({}): avrdude was stopped and has ended; the board may hold a "
+        "partial image of {} and not run it. Flashing again fixes it (the boot loader is not "
+        "written): {}",
+        o.port,
+        interrupted == SIGINT    ? "SIGINT"
+        : interrupted == SIGTERM ? "SIGTERM"
+                                 : "SIGHUP",
+        image.path, invocation()));
+  }
   if (r.exit_code != 0) throw Error(avrdude_failure_message(r.out + r.err, board, o.port));
   if (o.json) {
     print_json(result(true));
