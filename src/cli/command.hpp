@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/closed_loop.hpp"
+#include "formats/log.hpp"
 
 namespace boram::cli {
 
@@ -37,6 +38,15 @@ void announce_written(const std::string& path, const std::string& note = "");
 
 // Prints each parameter-file warning to stderr as "warning: ...".
 void print_warnings(const std::vector<std::string>& warnings);
+
+// read_log, and on stderr the warning for a run that did not end as `done`
+// (formats/log.hpp incomplete_run_warning): every command that fits or
+// uses a log reads it through this.
+Log read_input_log(const std::string& path);
+// The logs of one fit: each through read_input_log, then refused when they
+// are of different robots, or with `one_drive` of different PWM frequencies
+// (formats/setup_metadata.hpp refuse_mixed_setup).
+std::vector<Log> read_input_logs(const std::vector<std::string>& paths, bool one_drive = false);
 
 // The scenario of `--scenario PATH` (its warnings printed), or the paper's
 // section 10 when `path` is empty.

@@ -72,7 +72,7 @@ void print_human(const DropWeightFit& f, const Log& log, const std::string& whee
 }
 
 int run(const DropWeightOptionsCli& o) {
-  Log log = read_log(o.log);
+  Log log = read_input_log(o.log);
   // A log of another named experiment is refused by the analysis; a "free"
   // one is fitted with a warning.
   workflow::DropWeightAnalysis a = workflow::analyse_drop_weight(log, o.request);

@@ -45,8 +45,8 @@ int run(const FitJointOptions& o) {
   if (o.radius_flag->count() > 0) drop_request.pulley_radius_m = o.pulley_radius_m;
   std::vector<DropWeightRun> drops;
   std::vector<TorqueSpeedRun> runs;
-  for (const std::string& path : o.fit.logs) {
-    Log log = read_log(path);
+  for (const Log& log : read_input_logs(o.fit.logs)) {
+    const std::string& path = log.path;
     std::string w = workflow::choose_wheel(log, wheel);
     print_warnings(log_setup_disagreements(log, p, log.experiment == "torque-speed"));
     if (log.experiment == "drop-weight") {

@@ -139,8 +139,8 @@ int run(const FitMotorOptions& o) {
   }
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
-  std::vector<Log> logs;
-  for (const std::string& path : o.logs) logs.push_back(read_log(path));
+  // One drive model for all the logs: one robot, one PWM frequency.
+  std::vector<Log> logs = read_input_logs(o.logs, true);
   MotorModelRequest request;
   if (o.measured_K_flag->count() > 0) {
     request.measured_K_Nm_per_A = o.measured_K;

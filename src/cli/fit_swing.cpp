@@ -132,8 +132,7 @@ void print_human(const workflow::SwingAnalysis& a, const ParamSet& params) {
 int run(const SwingOptionsCli& o) {
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
-  std::vector<Log> logs;
-  for (const std::string& path : o.logs) logs.push_back(read_log(path));
+  std::vector<Log> logs = read_input_logs(o.logs);
   const workflow::SwingAnalysis a = workflow::analyse_swing(logs, params);
   print_warnings(a.warnings);
   const SwingFit& f = a.fit;

@@ -183,7 +183,7 @@ int run(const KalmanOptions& o) {
   flag(o.q_gyro, tuning.q_gyro_rad2_per_s3, "--q-gyro");
   flag(o.r_angle, tuning.r_angle_rad2, "--r-angle");
 
-  Log log = read_log(o.log);
+  Log log = read_input_log(o.log);
   if (log.accel_x.empty() || log.accel_y.empty() || log.gyro.empty()) {
     throw Error(fmt::format("{}: an IMU log needs the columns accel_x, accel_y and gyro", o.log));
   }

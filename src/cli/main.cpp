@@ -43,6 +43,19 @@ void print_warnings(const std::vector<std::string>& warnings) {
   for (const std::string& w : warnings) fmt::print(stderr, "warning: {}\n", w);
 }
 
+Log read_input_log(const std::string& path) {
+  Log log = read_log(path);
+  if (const auto warning = incomplete_run_warning(log)) print_warnings({*warning});
+  return log;
+}
+
+std::vector<Log> read_input_logs(const std::vector<std::string>& paths, bool one_drive) {
+  std::vector<Log> logs;
+  for (const std::string& path : paths) logs.push_back(read_input_log(path));
+  refuse_mixed_setup(logs, one_drive);
+  return logs;
+}
+
 Scenario scenario_option(const std::string& path) {
   if (path.empty()) return Scenario{};
   ScenarioFile file = read_scenario(path);

@@ -67,13 +67,10 @@ std::optional<std::string> wheel_request(const MotorFitOptions& o) {
 }
 
 std::vector<Log> read_logs(const std::vector<std::string>& paths, const ParamSet* params) {
-  std::vector<Log> logs;
-  for (const std::string& path : paths) {
-    logs.push_back(read_log(path));
-    // The log's supply_V and encoder_cpr record the run: a parameter file
-    // that says otherwise warns, naming both (stderr; --json stays clean).
-    print_warnings(log_setup_disagreements(logs.back(), params, true));
-  }
+  std::vector<Log> logs = read_input_logs(paths);
+  // The log's supply_V and encoder_cpr record the run: a parameter file
+  // that says otherwise warns, naming both (stderr; --json stays clean).
+  for (const Log& log : logs) print_warnings(log_setup_disagreements(log, params, true));
   return logs;
 }
 

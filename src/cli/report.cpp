@@ -26,11 +26,13 @@
 #include "formats/atomic_file.hpp"
 #include "formats/log.hpp"
 #include "formats/params.hpp"
+#include "formats/setup_metadata.hpp"
 #include "formats/sha256.hpp"
 #include "formats/simulation_params.hpp"
 #include "formats/trace_csv.hpp"
 #include "present/figures.hpp"
 #include "present/plot.hpp"
+#include "workflow/back_emf.hpp"
 #include "workflow/closed_loop.hpp"
 #include "workflow/compare_pwm.hpp"
 #include "workflow/drop_weight.hpp"
@@ -103,6 +105,7 @@ int run(const ReportOptions& o) {
     std::string bytes = read_file(path);
     if (looks_like_log(bytes)) {
       Log log = parse_log(bytes, path);
+      if (const auto warning = incomplete_run_warning(log)) print_warnings({*warning});
       page.inputs.push_back(report::log_input(path, log, bytes));
       page.inputs.back().sha256 = sha256_hex(bytes);
       logs.emplace_back(path, std::move(log));
@@ -115,6 +118,12 @@ int run(const ReportOptions& o) {
       f.sha256 = sha256_hex(bytes);
       page.inputs.push_back(f);
     }
+  }
+  {
+    // One robot on one page: logs of different set-ups are refused.
+    std::vector<Log> all;
+    for (const auto& entry : logs) all.push_back(entry.second);
+    refuse_mixed_setup(all, false);
   }
   if (param_files.empty()) {
     throw Error(fmt::format("{}: no parameter file among the inputs (a report needs at least one)",
@@ -178,6 +187,18 @@ int run(const ReportOptions& o) {
     } catch (const Error& e) {
       fit_sections.push_back(
           refused_section("drop-weight-refused", "Drop-weight fit: " + base_name(path), "fit", e));
+    }
+    // Its back-emf channel, as `boram fit back-emf` measures K from it.
+    if (!log.emf_adc.empty()) {
+      try {
+        const workflow::BackEmfAnalysis a = workflow::analyse_back_emf(log, {});
+        print_warnings(a.warnings);
+        fit_sections.push_back(report::back_emf_section(a.fit, path, a.wheel, a.data.divider_gain,
+                                                        a.data.adc_reference_V));
+      } catch (const Error& e) {
+        fit_sections.push_back(
+            refused_section("back-emf-refused", "Back-emf K: " + base_name(path), "fit", e));
+      }
     }
   }
 
@@ -282,8 +303,25 @@ int run(const ReportOptions& o) {
       fit_sections.push_back(refused_section("torque-speed", "Torque-speed fit (K, R)", "fit", e));
     }
   }
-  // The motor and its drive over every torque-speed log, as `boram fit motor`.
-  if (!torque_speed_logs.empty()) {
+  // The motor and its drive, as `boram fit motor`: one fit for each PWM
+  // frequency among the torque-speed logs, since each is its own drive (fit
+  // motor refuses a mix, formats/setup_metadata.hpp).
+  std::vector<std::pair<std::optional<double>, std::vector<Log>>> drives;
+  for (const Log& log : torque_speed_logs) {
+    const std::optional<double> hz = log.meta_number("pwm_hz");
+    auto same =
+        std::find_if(drives.begin(), drives.end(), [&](const auto& d) { return d.first == hz; });
+    if (same == drives.end()) {
+      drives.push_back({hz, {log}});
+    } else {
+      same->second.push_back(log);
+    }
+  }
+  for (const auto& [pwm_hz, drive_logs] : drives) {
+    const std::string at =
+        drives.size() > 1 && pwm_hz ? fmt::format(" at {:g} Hz PWM", *pwm_hz) : std::string();
+    const std::string id_suffix =
+        drives.size() > 1 && pwm_hz ? fmt::format("-{:g}hz", *pwm_hz) : std::string();
     try {
       ParamSet motor_params = params;
       std::string from = "from the parameter files";
@@ -297,20 +335,45 @@ int run(const ReportOptions& o) {
         from = identified_from;
       }
       const workflow::MotorModelAnalysis a =
-          workflow::analyse_motor_model(torque_speed_logs, motor_params, {});
+          workflow::analyse_motor_model(drive_logs, motor_params, {});
       print_warnings(a.warnings);
       std::string names_of_logs;
       for (const MotorRun& r : a.runs)
         names_of_logs += (names_of_logs.empty() ? "" : ", ") + r.source;
-      fit_sections.push_back(
-          report::motor_model_section(a.fit, a.mech, names_of_logs, from, a.warnings));
+      report::Section section =
+          report::motor_model_section(a.fit, a.mech, names_of_logs, from, a.warnings);
+      section.id += id_suffix;
+      section.title += at;
+      fit_sections.push_back(std::move(section));
     } catch (const Error& e) {
-      fit_sections.push_back(
-          refused_section("motor-model", "Motor and drive (boram fit motor)", "fit", e));
+      fit_sections.push_back(refused_section("motor-model" + id_suffix,
+                                             "Motor and drive (boram fit motor)" + at, "fit", e));
     }
-  } else {
+  }
+  if (torque_speed_logs.empty()) {
     page.missing.push_back("Motor and drive: no torque-speed log among the inputs.");
   }
+  // Every log has its section above, or a line here saying why not.
+  for (const auto& [path, log] : logs) {
+    const std::string& x = log.experiment;
+    if (x == "drop-weight" || x == "swing" || x == "torque-speed" || x == "validation") continue;
+    std::string why;
+    if (x == "imu") {
+      why = fmt::format(
+          "the report has no attitude-filter section: `boram kalman {}` estimates the IMU's "
+          "noise and runs the filter on it",
+          path);
+    } else if (x == "servo") {
+      why = fmt::format(
+          "the report has no servo section: `boram servo ... --compare {}` sets the run against "
+          "its model",
+          path);
+    } else {
+      why = "a free run is recorded for inspection; no fit or section uses it";
+    }
+    page.missing.push_back(fmt::format("{} ({} log): {}.", base_name(path), x, why));
+  }
+
   // The model of the parameter files judged on the validation logs.
   if (!validation_logs.empty()) {
     try {

@@ -58,7 +58,7 @@ nlohmann::json metrics_json(const StepMetrics& m) {
 int run_compare(const ServoOptionsCli& o) {
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
-  const Log log = read_log(o.compare);
+  const Log log = read_input_log(o.compare);
   const workflow::ServoComparison c = workflow::compare_servo(log, params, o.linear);
   print_warnings(c.warnings);
   const ServoRun& run = c.run;

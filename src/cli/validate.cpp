@@ -60,8 +60,7 @@ std::string trace_csv(const ValidationAnalysis& a) {
 int run(const ValidateOptions& o) {
   ParamSet params = ParamSet::load(o.params);
   print_warnings(params.warnings());
-  std::vector<Log> logs;
-  for (const std::string& path : o.logs) logs.push_back(read_log(path));
+  std::vector<Log> logs = read_input_logs(o.logs);
   std::optional<std::string> wheel;
   if (!o.wheel.empty()) wheel = o.wheel;
   ValidationAnalysis a = validate_model(logs, params, wheel);

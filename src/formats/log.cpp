@@ -443,6 +443,122 @@ Log read_log(const std::string& path) {
   return parse_log(file.text(), path);
 }
 
+namespace {
+
+// A comma-separated list of numbers in the metadata; empty when absent or
+// not all numbers.
+std::vector<double> meta_numbers(const Log& log, std::string_view key) {
+  std::vector<double> out;
+  const std::optional<std::string> text = log.meta(key);
+  if (!text) return out;
+  std::string_view rest = *text;
+  while (!rest.empty()) {
+    const std::size_t comma = rest.find(',');
+    const std::optional<double> v = parse_double(trim(rest.substr(0, comma)));
+    if (!v || !std::isfinite(*v)) return {};
+    out.push_back(*v);
+    if (comma == std::string_view::npos) break;
+    rest.remove_prefix(comma + 1);
+  }
+  return out;
+}
+
+std::optional<double> meta_finite(const Log& log, std::string_view key) {
+  const std::vector<double> v = meta_numbers(log, key);
+  if (v.size() != 1) return std::nullopt;
+  return v[0];
+}
+
+std::string end_reason(const std::string& end) {
+  if (end == "port-lost") return "the port went away";
+  if (end == "silent") return "the firmware fell silent";
+  if (end == "firmware-reset") return "the firmware restarted mid-run";
+  if (end == "firmware-error") return "the firmware stopped the run with an error";
+  if (end == "interrupted") return "the capture was interrupted (Ctrl-C)";
+  if (end == "running") return "the capture was killed mid-run";
+  return "the run ended early";
+}
+
+// "2" or "2 to 4".
+std::string span(std::size_t first, std::size_t last) {
+  return first == last ? fmt::format("{}", first) : fmt::format("{} to {}", first, last);
+}
+
+}  // namespace
+
+std::optional<std::string> incomplete_run_warning(const Log& log) {
+  std::size_t at = log.metadata.size();
+  for (std::size_t i = 0; i < log.metadata.size(); ++i) {
+    if (log.metadata[i].first == "end") at = i;
+  }
+  if (at == log.metadata.size()) return std::nullopt;
+  const std::string end(trim(log.metadata[at].second));
+  if (end == "done") return std::nullopt;
+  const int line = at < log.metadata_line.size() ? log.metadata_line[at] : 0;
+  const std::string where = line > 0 ? fmt::format("{}:{}", log.path, line) : log.path;
+  const double last_t = log.rows() > 0 ? log.t_s.back() : 0.0;
+  // The run as asked for: its steps (torque-speed) or segments (validation).
+  const std::vector<double> duties = meta_numbers(log, "duties");
+  std::vector<std::pair<double, double>> parts;  // [start, end) of each step or segment
+  std::string part_name;
+  if (log.experiment == "torque-speed") {
+    const std::optional<double> step = meta_finite(log, "step_s");
+    const double rest = meta_finite(log, "rest_s").value_or(0.0);
+    if (step && *step > 0) {
+      for (std::size_t i = 0; i < duties.size(); ++i) {
+        const double t0 = static_cast<double>(i) * (*step + rest);
+        parts.emplace_back(t0, t0 + *step);
+      }
+      part_name = "step";
+    }
+  } else if (log.experiment == "validation") {
+    const std::vector<double> segments = meta_numbers(log, "segment_s");
+    double t0 = 0;
+    for (const double d : segments) {
+      parts.emplace_back(t0, t0 + d);
+      t0 += d;
+    }
+    part_name = "segment";
+  }
+  std::optional<double> duration = meta_finite(log, "duration_s");
+  if (!duration && !parts.empty()) duration = parts.back().second;
+  std::string text = fmt::format("{}: the run did not end as 'done' but as '{}' ({}): ", where, end,
+                                 end_reason(end));
+  if (log.rows() == 0) {
+    text += "it has no rows";
+  } else if (duration && *duration > 0) {
+    text +=
+        fmt::format("its rows stop at t_s = {:.4g} s of the {:.4g} s asked for ({:.4g} s missing)",
+                    last_t, *duration, std::max(0.0, *duration - last_t));
+  } else {
+    text += fmt::format("its rows stop at t_s = {:.4g} s", last_t);
+  }
+  // The sample period: a part that ends within one of the last row is whole.
+  const double period = meta_finite(log, "sample_period_s").value_or(0.0);
+  std::size_t first_missing = parts.size();
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    if (parts[i].second > last_t + period + 1e-9) {
+      first_missing = i;
+      break;
+    }
+  }
+  if (first_missing < parts.size()) {
+    std::string values;
+    for (std::size_t i = first_missing; i < parts.size() && i < duties.size(); ++i) {
+      values += fmt::format("{}{:g}", values.empty() ? "" : ", ", duties[i]);
+    }
+    const bool cut = parts[first_missing].first < last_t;
+    text += fmt::format(
+        "; {} {} of {} ({} {}) {} missing{}", part_name + "s",
+        span(first_missing + 1, parts.size()), parts.size(),
+        parts.size() - first_missing == 1 ? "duty" : "duties", values,
+        parts.size() - first_missing == 1 ? "is" : "are",
+        cut ? fmt::format(" ({} {} cut short)", part_name, first_missing + 1) : std::string());
+  }
+  text += "; what follows uses the rows there are";
+  return text;
+}
+
 std::string format_log(const Log& log) {
   fmt::memory_buffer out;
   auto it = std::back_inserter(out);

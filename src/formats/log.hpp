@@ -67,6 +67,15 @@ struct Log {
 Log read_log(const std::string& path);
 Log parse_log(std::string_view text, const std::string& name);
 
+// For a log whose metadata `end` (written by `boram capture`) is not `done`
+// (port-lost, silent, firmware-reset, firmware-error, interrupted, or still
+// `running`: the capture was killed), the warning every command that fits or
+// uses it prints: how the run ended, where its rows stop against the
+// duration asked for, and which torque-speed steps or validation segments
+// are missing or cut short. nullopt for a log that ended `done` or has no
+// `end` (a synthetic or hand-made log).
+std::optional<std::string> incomplete_run_warning(const Log& log);
+
 // The text of a log: metadata (format, experiment and encoder_cpr first), the
 // header, then the rows of every non-empty column. read_log(format_log(x))
 // gives x back.

@@ -80,4 +80,51 @@ std::vector<std::string> log_setup_disagreements(const Log& log, const ParamSet*
   return out;
 }
 
+namespace {
+
+// "run.csv:5" for the line of `key` in the log's metadata.
+std::string meta_where(const Log& log, std::string_view key) {
+  for (std::size_t i = 0; i < log.metadata.size(); ++i) {
+    if (log.metadata[i].first == key && i < log.metadata_line.size() && log.metadata_line[i] > 0) {
+      return fmt::format("{}:{}", log.path, log.metadata_line[i]);
+    }
+  }
+  return log.path;
+}
+
+}  // namespace
+
+void refuse_mixed_setup(const std::vector<Log>& logs, bool one_drive) {
+  struct Key {
+    std::string_view name, unit;
+    bool drive;
+  };
+  for (const Key& key :
+       {Key{"supply_V", "V", false}, Key{"encoder_cpr", "", false}, Key{"pwm_hz", "Hz", true}}) {
+    if (key.drive && !one_drive) continue;
+    const Log* first = nullptr;
+    double first_value = 0;
+    for (const Log& log : logs) {
+      const std::optional<double> v = key.name == "encoder_cpr"
+                                          ? std::optional<double>(log.encoder_cpr)
+                                          : log.meta_number(key.name);
+      if (!v) continue;
+      if (first == nullptr) {
+        first = &log;
+        first_value = *v;
+        continue;
+      }
+      if (!differ(*v, first_value)) continue;
+      const std::string why =
+          key.drive ? "each PWM frequency is its own drive (its dead band and losses differ): "
+                      "fit one frequency at a time (boram compare-pwm compares them)"
+                    : "logs of different robots or set-ups cannot be fitted together: give each "
+                      "robot's logs on their own";
+      throw Error(fmt::format("{}: {} = {}, but {}: {} = {}: {}", meta_where(log, key.name),
+                              key.name, with_unit(*v, key.unit), meta_where(*first, key.name),
+                              key.name, with_unit(first_value, key.unit), why));
+    }
+  }
+}
+
 }  // namespace boram

@@ -43,4 +43,13 @@ std::optional<SetupValue> params_encoder_cpr(const ParamSet& params);
 std::vector<std::string> log_setup_disagreements(const Log& log, const ParamSet* params,
                                                  bool uses_supply);
 
+// Logs given together to one fit or report must be of one robot: throws
+// boram::Error when two of them record a different `supply_V` or
+// `encoder_cpr`, naming both files, lines and values (a log without the key
+// is not compared). With `one_drive` (`fit motor`: one drive model for all
+// its logs), `pwm_hz` too: each PWM frequency is its own drive. The first
+// disagreement is named, in that order of keys, against the first log that
+// holds the key.
+void refuse_mixed_setup(const std::vector<Log>& logs, bool one_drive);
+
 }  // namespace boram

@@ -346,6 +346,28 @@ Section drop_weight_section(const DropWeightFit& f, const std::string& log,
   return s;
 }
 
+Section back_emf_section(const BackEmfFit& f, const std::string& log, const std::string& wheel,
+                         double divider_gain, double adc_reference_V) {
+  Section s;
+  s.id = "back-emf-" + std::to_string(std::hash<std::string>{}(log) % 100000);
+  s.title = "Back-emf K: " + log.substr(log.find_last_of('/') + 1);
+  s.paragraphs.push_back(fmt::format(
+      "boram fit back-emf on {} ({} wheel, divider gain {}, ADC reference {} V): the integral of "
+      "the motor's back-emf on A5 against the encoder angle; {} rows, residual RMS {:.3g} V·s, "
+      "peak emf {:.3g} V. It is a measurement of K independent of the torque-speed fits "
+      "(docs/drop-weight.md), a prior for boram fit motor (--measured-K-Nm-per-A).",
+      log, wheel, divider_gain, adc_reference_V, f.samples, f.rmse_V_s, f.peak_emf_V));
+  Table t;
+  t.caption = "Measured value (± one standard deviation)";
+  t.header = {"quantity", "value ± 1σ", "unit"};
+  t.numeric = {false, true, false};
+  t.rows = {{"K (torque constant, = Ke)", pm(f.K_Nm_per_A, f.K_Nm_per_A_stddev), "N·m/A"},
+            {"A5 at zero emf", num(f.a5_zero_emf_V), "V"}};
+  s.tables.push_back(t);
+  for (const std::string& w : f.warnings) s.paragraphs.push_back("warning: " + w);
+  return s;
+}
+
 Section swing_section(const SwingFit& f, const SwingPeriodEstimate& period,
                       const SwingEffect* effect, const std::string& figure_svg) {
   Section s;

@@ -14,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/back_emf.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
 #include "core/drop_weight.hpp"
@@ -97,6 +98,11 @@ Section parameters_section(const ParamSet& params);
 // poles; `figure_svg` is the gains figure (may be empty).
 Section gains_section(const BalanceDesign& design, const std::string& sources,
                       const std::string& figure_svg);
+
+// `boram fit back-emf` on a drop-weight log with the back-emf channel: K
+// from the emf against the encoder angle, with its standard deviation.
+Section back_emf_section(const BackEmfFit& fit, const std::string& log, const std::string& wheel,
+                         double divider_gain, double adc_reference_V);
 
 // `boram fit drop-weight` on one log: J, tau_f and the fit's quantities with
 // their standard deviations.
