@@ -317,6 +317,16 @@ TEST(Mpu6050Kalman, ALogWithoutItsScalesOrOfAnUnknownSensorIsOneErrorLine) {
   ASSERT_EQ(ok.exit_code, 0) << ok.err;
   EXPECT_NEAR(nlohmann::json::parse(ok.out)["summary"]["final_kalman_angle_rad"].get<double>(), 0,
               1e-6);
+  EXPECT_EQ(ok.err.find("--zero-counts"), std::string::npos) << ok.err;
+  // --zero-counts is the analog sensors' ADC zero: on this log it changes
+  // nothing, and says so (issue 30, item 14).
+  RunResult zero = run_boram({"kalman", good, "--json", "--zero-counts", "500"});
+  ASSERT_EQ(zero.exit_code, 0) << zero.err;
+  EXPECT_EQ(zero.out, ok.out);
+  EXPECT_NE(zero.err.find("warning: " + good +
+                          ": --zero-counts 500 is ignored: the log's IMU is an MPU-6050"),
+            std::string::npos)
+      << zero.err;
 }
 
 // The balancing firmware with the MPU-6050 through the paper's section 10

@@ -41,6 +41,12 @@ TEST(PortsCli, ListsThisMachinesPorts) {
   ASSERT_TRUE(j["ports"].is_array());
   for (const auto& p : j["ports"]) {
     EXPECT_EQ(p["path"].get<std::string>().rfind("/dev/", 0), 0u) << p.dump();
+    // What the system does not say is null, never "" (issue 30, item 14).
+    for (const char* key : {"description", "manufacturer", "product", "serial_number"}) {
+      ASSERT_TRUE(p.contains(key)) << key;
+      EXPECT_TRUE(p[key].is_null() || (p[key].is_string() && !p[key].get<std::string>().empty()))
+          << key << ": " << p.dump();
+    }
     EXPECT_NE(text.out.find(p["path"].get<std::string>()), std::string::npos) << text.out;
   }
   if (j["ports"].empty()) {

@@ -369,10 +369,20 @@ int run(const GainsOptions& o) {
         const DriveInverse& inv = drive.wheel_inverse[w];
         fmt::print(
             "  {:<5}     forward offset {:.6g}, gain {:.6g} 1/V; backward offset {:.6g}, gain "
-            "{:.6g} 1/V (its own drive, gain x {:.5g})\n",
+            "{:.6g} 1/V (its own drive's law)\n",
             w == 0 ? "left" : "right", inv.forward.offset_duty, inv.forward.duty_per_volt,
-            inv.backward.offset_duty, inv.backward.duty_per_volt, drive.gain_scale[w]);
+            inv.backward.offset_duty, inv.backward.duty_per_volt);
       }
+      // What the scale is: each wheel's law times (K/R of [motor]) / (its own
+      // K/R), so that it gives the design model's torque per volt; it is not
+      // the left wheel against the right, which the difference below is.
+      const double left = drive.wheel_inverse[0].forward.duty_per_volt;
+      const double right = drive.wheel_inverse[1].forward.duty_per_volt;
+      fmt::print(
+          "  the wheels' forward gains differ by {:.2g} % (right against left); each is its own "
+          "drive's gain scaled to the design model's torque per volt (K/R of [motor]): left x "
+          "{:.5g}, right x {:.5g}\n",
+          100 * (right / left - 1), drive.gain_scale[0], drive.gain_scale[1]);
     }
     if (robust) print_robustness(*robust);
     print_perturbation_runs(perturbed);

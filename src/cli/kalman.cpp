@@ -39,6 +39,7 @@ struct KalmanOptions {
   double still_s = 2.0;
   double bias_time_s = 10.0;
   double zero_counts = 512;
+  CLI::Option* zero_counts_flag = nullptr;
   std::string output;
   std::string plot;
   std::string write_params;
@@ -193,6 +194,13 @@ int run(const KalmanOptions& o) {
   options.still_window_s = o.still_s;
   options.bias_time_constant_s = o.bias_time_s;
   options.zero_counts = o.zero_counts;
+  if (options.sensor.mpu6050 && o.zero_counts_flag != nullptr && o.zero_counts_flag->count() > 0) {
+    // The MPU-6050's readings are signed, zero at 0: there is no ADC zero.
+    print_warnings({fmt::format(
+        "{}: --zero-counts {} is ignored: the log's IMU is an MPU-6050 (imu = mpu6050), whose "
+        "readings are signed and zero at 0 counts; it applies to the analog sensors on the ADC",
+        o.log, o.zero_counts)});
+  }
   ImuAnalysis a;
   try {
     a = analyze_imu(samples, tuning, options);
@@ -334,10 +342,11 @@ void setup(CLI::App& root, int& exit_code) {
                   "Slowest bias-tracking time constant the suggested Q_gyro allows, in seconds")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  sub->add_option("--zero-counts", opts->zero_counts,
-                  "ADC counts of the sensors' 2.5 V zero (the A0 reference), in counts")
-      ->capture_default_str()
-      ->check(plausible("imu.zero_counts"));
+  opts->zero_counts_flag =
+      sub->add_option("--zero-counts", opts->zero_counts,
+                      "ADC counts of the sensors' 2.5 V zero (the A0 reference), in counts")
+          ->capture_default_str()
+          ->check(plausible("imu.zero_counts"));
   add_plot_option(sub, opts->plot,
                   "the accelerometer, integrated-gyro and filter angles and the bias estimate "
                   "against time (the paper's Figures 4 and 5)");

@@ -21,6 +21,11 @@ std::string usb_id(const PortInfo& p) {
   return p.vid >= 0 ? fmt::format("{:04x}:{:04x}", p.vid, p.pid) : std::string("-");
 }
 
+// A text the system may not give: null in the JSON when it gave none.
+nlohmann::json text_or_null(const std::string& s) {
+  return s.empty() ? nlohmann::json() : nlohmann::json(s);
+}
+
 int run(const PortsOptions& o) {
   const std::vector<PortInfo> ports = list_ports();
   const std::optional<std::string> use = port_to_use(ports);
@@ -29,13 +34,13 @@ int run(const PortsOptions& o) {
     for (const PortInfo& p : ports) {
       const auto guess = arduino_guess(p.vid, p.pid);
       list.push_back({{"path", p.path},
-                      {"description", p.description},
+                      {"description", text_or_null(p.description)},
                       {"usb", p.usb},
                       {"usb_vid", p.vid >= 0 ? nlohmann::json(p.vid) : nlohmann::json()},
                       {"usb_pid", p.pid >= 0 ? nlohmann::json(p.pid) : nlohmann::json()},
-                      {"manufacturer", p.manufacturer},
-                      {"product", p.product},
-                      {"serial_number", p.serial_number},
+                      {"manufacturer", text_or_null(p.manufacturer)},
+                      {"product", text_or_null(p.product)},
+                      {"serial_number", text_or_null(p.serial_number)},
                       {"arduino", guess ? nlohmann::json(*guess) : nlohmann::json()}});
     }
     print_json({{"ports", list}, {"use", use ? nlohmann::json(*use) : nlohmann::json()}});

@@ -550,13 +550,25 @@ void setup(CLI::App& root, int& exit_code) {
   reads_files(sub->add_option("--firmware-trace", opts->firmware_trace,
                               "The balancing firmware's run in simavr (boram-simrig --apparatus "
                               "balance --trace FILE), shown beside the host simulation"));
-  writes_files(sub->add_option("-o,--output", opts->output_dir,
-                               "Folder to write report.html into (created if missing)")
-                   ->required(),
-               {WrittenFile{[](const std::string& dir) {
-                              return (std::filesystem::path(dir) / "report.html").string();
-                            },
-                            output_kinds::report_page()}});
+  writes_files(
+      sub->add_option("-o,--output", opts->output_dir,
+                      "Folder to write report.html into (created if missing)")
+          ->required()
+          ->check(CLI::Validator(
+              [](const std::string& dir) -> std::string {
+                std::error_code ec;
+                if (std::filesystem::exists(dir, ec) && !std::filesystem::is_directory(dir, ec)) {
+                  return dir +
+                         ": is a file; -o names the folder to write report.html "
+                         "into";
+                }
+                return {};
+              },
+              "FOLDER")),
+      {WrittenFile{[](const std::string& dir) {
+                     return (std::filesystem::path(dir) / "report.html").string();
+                   },
+                   output_kinds::report_page()}});
   add_lqr_options(*sub, opts->lqr);
   add_robustness_options(*sub, opts->robustness, "the paper's section 10 scenario");
   sub->add_flag("--envelope", opts->envelope,

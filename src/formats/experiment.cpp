@@ -8,6 +8,7 @@
 
 #include "core/error.hpp"
 #include "core/servo_loop.hpp"
+#include "formats/atomic_file.hpp"
 #include "formats/log.hpp"
 #include "formats/toml_fields.hpp"
 #include "onboard/boram_protocol.h"
@@ -232,10 +233,43 @@ Experiment from_fields(const TomlFields& f) {
 
 }  // namespace
 
+namespace {
+
+// A log given where an experiment file goes (`capture --experiment run.csv`):
+// named as such, with the experiment file it was run from when it says.
+void refuse_a_log(std::string_view text, const std::string& name) {
+  const std::string first = fmt::format("# format = {}", kLogFormat);
+  if (text.substr(0, first.size()) != first) return;
+  std::string experiment = "?", from;
+  try {
+    const Log log = parse_log(text, name);
+    experiment = log.experiment;
+    from = log.meta("experiment_file").value_or("");
+  } catch (const Error&) {
+    // A damaged log is still a log.
+  }
+  throw Error(fmt::format(
+      "{}:1: is a boram log (experiment = {}), not an experiment file: give --experiment the TOML "
+      "file a run is made from{}",
+      name, experiment, from.empty() ? std::string() : " (this log's was " + from + ")"));
+}
+
+}  // namespace
+
 Experiment parse_experiment(std::string_view text, const std::string& name) {
+  refuse_a_log(text, name);
   return from_fields(TomlFields::parse(text, name));
 }
 
-Experiment read_experiment(const std::string& path) { return from_fields(TomlFields::load(path)); }
+Experiment read_experiment(const std::string& path) {
+  std::string text;
+  try {
+    text = read_file(path);
+  } catch (const Error&) {
+    // TomlFields::load names a file it cannot read.
+  }
+  refuse_a_log(text, path);
+  return from_fields(TomlFields::load(path));
+}
 
 }  // namespace boram

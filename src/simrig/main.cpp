@@ -450,6 +450,7 @@ int main(int argc, char** argv) {
       "16 MHz) against the simulated robot, its serial port on a pseudo-terminal.\n"
       "Signals: SIGINT/SIGTERM stop it (the link is removed); SIGUSR1 resets the\n"
       "firmware (simavr's avr_reset, as the RESET pin would) and the run goes on"};
+  app.set_version_flag("--version", "boram-simrig " BORAM_VERSION);
   Options o;
   auto* firmware = app.add_option("--firmware", o.firmware,
                                   "firmware ELF (optional with --bootloader: erased flash, as a "
