@@ -410,12 +410,26 @@ TEST(GainsCli, BadParameterFilesExitOneNamingFileLineAndKey) {
   expect_one_error_line(missing, "nonexistent.toml: cannot open parameter file");
 }
 
-TEST(GainsCli, UnknownKeysWarnButDoNotFail) {
+// A typo'd key (issue 30, item 4): refused, exit 1, one error line naming
+// the file, line, key and the key meant, and no header written with the
+// value the typo left unset (the issue's mass_kgg in a layered file); with
+// --allow-unknown-keys a warning, and the command runs.
+TEST(GainsCli, UnknownKeysAreRefusedUnlessAllowed) {
   TempDir dir;
   std::string robot = read_text(source_path(kPaperRobot));
   robot.replace(robot.find("radius_m = 0.041"), 16, "radius_m = 0.041\nradius_cm = 4.1");
   write_text(dir.file("robot.toml"), robot);
-  auto r = run_boram({"gains", dir.file("robot.toml"), "--json"});
+  write_text(dir.file("heavier.toml"), "format = \"boram-params/1\"\n[body]\nmass_kgg = 0.6\n");
+  auto refused = run_boram(
+      {"gains", source_path(kPaperRobot), dir.file("heavier.toml"), "-o", dir.file("g.h")});
+  EXPECT_EQ(refused.exit_code, 1) << refused.err;
+  EXPECT_EQ(refused.out, "");
+  EXPECT_EQ(refused.err, "error: " + dir.file("heavier.toml") +
+                             ":3: unknown key 'body.mass_kgg' (did you mean 'body.mass_kg'?); a "
+                             "misspelt key would leave its value unset (give --allow-unknown-keys "
+                             "to ignore unknown keys)\n");
+  EXPECT_FALSE(std::filesystem::exists(dir.file("g.h")));
+  auto r = run_boram({"gains", dir.file("robot.toml"), "--json", "--allow-unknown-keys"});
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.err.find("warning: "), std::string::npos);
   EXPECT_NE(r.err.find("wheel.radius_cm"), std::string::npos);

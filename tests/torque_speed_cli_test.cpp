@@ -301,7 +301,8 @@ TEST(FitJointCli, RecoversAllFourWithTheirCovariance) {
   write_log(dir.file("drop.csv"),
             synthetic_log(drop, "drop-weight", 256, 0.002,
                           {{"load_mass_kg", "0.059"}, {"pulley_radius_m", "0.0293"}}));
-  write_ts_log(dir.file("ts.csv"), steps_of({0.333, 0.556, 0.778, 1.0}, m), 31370);
+  // One robot, one encoder (logs of two are refused, issue 30 item 5).
+  write_ts_log(dir.file("ts.csv"), steps_of({0.333, 0.556, 0.778, 1.0}, m), 31370, 256);
   const std::string out = dir.file("identified.toml");
   auto r = run_boram(
       {"fit", "joint", dir.file("drop.csv"), dir.file("ts.csv"), "--json", "--write-params", out});
