@@ -221,6 +221,26 @@ TEST(OutputSafetyCli, CaptureRefusesAnExistingLogUnlessForced) {
   EXPECT_EQ(w.snapshot(), before);
 }
 
+// synth replaces its own earlier logs only (`# source = boram synth`): a
+// captured log, or any other, is refused without --force, so that a
+// synthetic run never overwrites a real one.
+TEST(OutputSafetyCli, SynthReplacesOnlyItsOwnLogs) {
+  Workspace w;
+  std::string text = read_text(w.file("imu.csv"));
+  const std::size_t at = text.find("# source = boram synth (simulated robot)\n");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 41, "# firmware = boram-logger 1.0\n# port = /dev/ttyUSB0\n");
+  write_text(w.file("captured.csv"), text);
+  const auto before = w.snapshot();
+  expect_usage_error(w.run({"synth", "e.toml", "--plant", "plant.toml", "-o", "captured.csv"}),
+                     "--output captured.csv: exists and is not a log written by boram synth; not "
+                     "overwriting it (give --force to replace it)");
+  EXPECT_EQ(w.snapshot(), before);
+  // Its own earlier log is replaced as before.
+  const RunResult r = w.run({"synth", "e.toml", "--plant", "plant.toml", "-o", "imu.csv"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
 TEST(OutputSafetyCli, WriteParamsUpdatesItsOwnFileEvenWhenItIsAnInput) {
   Workspace w;
   // The README's workflow: the file of identified values is read and updated.

@@ -116,7 +116,7 @@ void setup(CLI::App& root, int& exit_code) {
   writes_files(sub->add_option("-o,--output", opts->output,
                                "The log to write (CSV, written whole or not at all)")
                    ->required(),
-               {WrittenFile{{}, output_kinds::log()},
+               {WrittenFile{{}, output_kinds::synthetic_log()},
                 WrittenFile{truth_path_for, output_kinds::synth_truth()}});
   sub->add_option("--seed", opts->seed, "Seed of the noise generators (same seed, same log)")
       ->capture_default_str();

@@ -82,6 +82,21 @@ OutputKind log() {
           {}};
 }
 
+OutputKind synthetic_log() {
+  return {"a log written by boram synth",
+          [](const std::string&, const std::string& head) {
+            if (first_line(head) != fmt::format("# format = {}", kLogFormat)) return false;
+            // In the metadata, before the column header.
+            const std::size_t header = head.find("\nt_s");
+            const std::size_t source = head.find("\n# source = boram synth");
+            return source != std::string::npos && (header == std::string::npos || source < header);
+          },
+          false,
+          {},
+          false,
+          {}};
+}
+
 OutputKind captured_log() {
   OutputKind kind = log();
   kind.keeps_own_kind = true;

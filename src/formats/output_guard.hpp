@@ -43,6 +43,10 @@ struct OutputKind {
 namespace output_kinds {
 // A boram log: "# format = boram-log/1" first.
 OutputKind log();
+// A log `boram synth` wrote (a boram log with `# source = boram synth`): the
+// only log synth replaces without --force, so that it never overwrites a
+// captured one.
+OutputKind synthetic_log();
 // The log `boram capture` writes: any existing log is refused without
 // --force (which keeps the old one as a numbered backup, link/capture.hpp).
 OutputKind captured_log();
