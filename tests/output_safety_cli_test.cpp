@@ -197,6 +197,50 @@ TEST(OutputSafetyCli, AForeignFileIsReplacedOnlyWithForce) {
   EXPECT_EQ(w.snapshot(), before);
 }
 
+// A captured log is the one thing a user cannot make again at a keyboard:
+// `capture -o` refuses any existing log (issue 30, item 1), not only a
+// foreign file, before the port is opened; with --force the old log is kept
+// as LOG.~N~, and only once the firmware has answered (capture_simrig_test).
+TEST(OutputSafetyCli, CaptureRefusesAnExistingLogUnlessForced) {
+  Workspace w;
+  const auto before = w.snapshot();
+  for (const char* log : {"drop-weight.csv", "torque-speed-31370.csv"}) {
+    expect_usage_error(
+        w.run({"capture", "--port", "no-such-port", "--experiment", "e.toml", "-o", log,
+               "--supply-v", "9", "--encoder-cpr", "128"}),
+        std::string("--output ") + log +
+            ": exists and is a boram log; not replacing it (choose another file, or give "
+            "--force to replace it; the old one is then kept beside it as " +
+            log + ".~N~)");
+    EXPECT_EQ(w.snapshot(), before) << log;
+  }
+  // With --force, a port that does not answer leaves the old log where it was.
+  RunResult r = w.run({"capture", "--port", "no-such-port", "--experiment", "e.toml", "-o",
+                       "drop-weight.csv", "--supply-v", "9", "--encoder-cpr", "128", "--force"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(w.snapshot(), before);
+}
+
+// synth replaces its own earlier logs only (`# source = boram synth`): a
+// captured log, or any other, is refused without --force, so that a
+// synthetic run never overwrites a real one.
+TEST(OutputSafetyCli, SynthReplacesOnlyItsOwnLogs) {
+  Workspace w;
+  std::string text = read_text(w.file("imu.csv"));
+  const std::size_t at = text.find("# source = boram synth (simulated robot)\n");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 41, "# firmware = boram-logger 1.0\n# port = /dev/ttyUSB0\n");
+  write_text(w.file("captured.csv"), text);
+  const auto before = w.snapshot();
+  expect_usage_error(w.run({"synth", "e.toml", "--plant", "plant.toml", "-o", "captured.csv"}),
+                     "--output captured.csv: exists and is not a log written by boram synth; not "
+                     "overwriting it (give --force to replace it)");
+  EXPECT_EQ(w.snapshot(), before);
+  // Its own earlier log is replaced as before.
+  const RunResult r = w.run({"synth", "e.toml", "--plant", "plant.toml", "-o", "imu.csv"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
 TEST(OutputSafetyCli, WriteParamsUpdatesItsOwnFileEvenWhenItIsAnInput) {
   Workspace w;
   // The README's workflow: the file of identified values is read and updated.
