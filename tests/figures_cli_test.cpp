@@ -18,8 +18,17 @@ using testing::read_text;
 using testing::run_boram;
 using testing::source_path;
 using testing::TempDir;
+using testing::text_layout_faults;
 
 const std::string kPaperRobot = "datasets/boram-paper/robot.toml";
+
+// No text of the figure overlaps another or runs off the picture
+// (tests/svg_check.hpp; tests/figure_layout_test.cpp for the other figures).
+void expect_text_laid_out(const testing::SvgSummary& s) {
+  std::string all;
+  for (const std::string& f : text_layout_faults(s)) all += f + "\n";
+  EXPECT_TRUE(all.empty()) << all;
+}
 
 class ScopedPath {
  public:
@@ -41,6 +50,7 @@ TEST(FiguresCli, GainsPlotShowsEveryPoleInTheZPlane) {
   nlohmann::json j = nlohmann::json::parse(r.out);
   auto s = check_svg(read_text(dir.file("g.svg")));
   ASSERT_TRUE(s.well_formed) << s.error;
+  expect_text_laid_out(s);
   // Both panels draw the unit circle, the open- and the closed-loop poles.
   auto closed = s.named("closed loop: eig(Ad - Bd K)");
   auto open = s.named("open loop: eig(Ad)");
@@ -119,6 +129,7 @@ TEST(FiguresCli, DropWeightPlotShowsAngleRateResidualsAndEvents) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto s = check_svg(read_text(dir.file("d.svg")));
   ASSERT_TRUE(s.well_formed) << s.error;
+  expect_text_laid_out(s);
   EXPECT_EQ(s.data_plots(), 5u);  // angle: data, model; rate: data, model; residuals
   EXPECT_EQ(s.named("encoder angle (measured)").size(), 1u);
   EXPECT_EQ(s.named("fitted model (eqs. 23-25)").size(), 1u);
@@ -142,6 +153,7 @@ TEST(FiguresCli, TorqueSpeedPlotHasOneSpinUpAndOneLinePerCurve) {
   ASSERT_GE(curves, 2u);
   auto s = check_svg(read_text(dir.file("t.svg")));
   ASSERT_TRUE(s.well_formed) << s.error;
+  expect_text_laid_out(s);
   // Per curve: measured points and fitted spin-up (panel a), its line (panel b).
   EXPECT_EQ(s.data_plots(), 3 * curves);
   std::size_t spinups = 0, lines = 0;
@@ -162,6 +174,7 @@ TEST(FiguresCli, FitMotorPlotShowsTheDriveAgainstTheIdealOne) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto s = check_svg(read_text(dir.file("m.svg")));
   ASSERT_TRUE(s.well_formed) << s.error;
+  expect_text_laid_out(s);
   EXPECT_EQ(s.data_plots(), 6u);
   for (const char* title : {"model, 31370 Hz", "ideal drive fitted, 31370 Hz", "measured, 31370 Hz",
                             "duty x supply (the paper's eq. 26)", "at rest, 31370 Hz",
@@ -181,6 +194,7 @@ TEST(FiguresCli, ComparePwmPlotShowsEveryFrequencyAndItsSpread) {
   nlohmann::json j = nlohmann::json::parse(r.out);
   auto s = check_svg(read_text(dir.file("c.svg")));
   ASSERT_TRUE(s.well_formed) << s.error;
+  expect_text_laid_out(s);
   std::size_t slope_series = 0;
   for (const auto& p : s.plots)
     slope_series += !p.legend && p.title.find(" Hz: spread ") != std::string::npos;
@@ -202,6 +216,7 @@ TEST(FiguresCli, SimulatePlotShowsStatesVoltageAndLimits) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto s = check_svg(read_text(dir.file("s.svg")));
   ASSERT_TRUE(s.well_formed) << s.error;
+  expect_text_laid_out(s);
   for (const char* name : {"x (true)", "reference x_ref", "θ", "v (both motors)"}) {
     EXPECT_EQ(s.named(name).size(), 1u) << name;
   }
@@ -217,6 +232,7 @@ TEST(FiguresCli, KalmanPlotShowsTheThreeAnglesAndTheBias) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto s = check_svg(read_text(dir.file("k.svg")));
   ASSERT_TRUE(s.well_formed) << s.error;
+  expect_text_laid_out(s);
   for (const char* name :
        {"accelerometer (eq. 21)", "gyro integrated", "Kalman filter", "filter's bias estimate"}) {
     EXPECT_EQ(s.named(name).size(), 1u) << name;

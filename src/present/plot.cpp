@@ -45,6 +45,55 @@ std::string quoted(const std::string& text) {
 
 std::string number(double v) { return fmt::format("{:.10g}", v); }
 
+std::size_t characters(const std::string& s) {
+  std::size_t n = 0;
+  for (unsigned char c : s) n += (c & 0xC0) != 0x80;
+  return n;
+}
+
+// `text` broken at blanks into lines of at most `max_chars` characters (a
+// longer word keeps a line of its own).
+std::vector<std::string> wrapped(const std::string& text, std::size_t max_chars) {
+  std::vector<std::string> lines;
+  std::string line;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    std::size_t end = text.find(' ', start);
+    if (end == std::string::npos) end = text.size();
+    const std::string word = text.substr(start, end - start);
+    if (!word.empty()) {
+      if (!line.empty() && characters(line) + 1 + characters(word) > max_chars) {
+        lines.push_back(line);
+        line.clear();
+      }
+      line += (line.empty() ? "" : " ") + word;
+    }
+    start = end + 1;
+  }
+  if (!line.empty() || lines.empty()) lines.push_back(line);
+  return lines;
+}
+
+// Lines as one gnuplot double-quoted string (\n between them; backslashes
+// and double quotes escaped).
+std::string quoted_lines(const std::vector<std::string>& lines) {
+  std::string out = "\"";
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    if (i > 0) out += "\\n";
+    for (char c : lines[i]) {
+      if (c == '\\' || c == '"') {
+        out += '\\';
+        out += c;
+      } else if (c == '\n' || c == '\r') {
+        out += ' ';
+      } else {
+        out += c;
+      }
+    }
+  }
+  return out + "\"";
+}
+
 bool has_finite_point(const Series& s) {
   std::size_t n = std::min(s.x.size(), s.y.size());
   for (std::size_t i = 0; i < n; ++i) {
@@ -373,11 +422,32 @@ std::string gnuplot_script(const Figure& f, Format format, const std::string& da
                                   [](const Panel& p) { return !p.title.empty(); });
   double w = f.width_px, h = f.height_px;
   // Margins and spacing in screen fractions, from sizes in ems (about 15 px
-  // in every format) that hold the tic labels and axis labels.
+  // in every format) that hold the tic labels and axis labels (on the left,
+  // tic labels of six characters, "-1.484", and the rotated y label beside
+  // them inside the picture).
   const double em = 15;
-  double left = 6.2 * em / w, right = 1 - 1.6 * em / w, bottom = 4.8 * em / h;
-  double top = 1 - ((f.title.empty() ? 1 : 3.0) + (panel_titles ? 2.3 : 0)) * em / h;
-  double space_x = 6.6 * em / w, space_y = (4.9 + (panel_titles ? 1.9 : 0)) * em / h;
+  double left = 7.0 * em / w, right = 1 - 1.6 * em / w, bottom = 4.8 * em / h;
+  double space_x = 6.6 * em / w;
+  // Titles wider than their room are broken into lines (a character of
+  // the title fonts is at most about 0.6 em wide): the figure's across the
+  // picture, a panel's across its panel.
+  const auto chars_in = [&](double px) {
+    return static_cast<std::size_t>(std::max(10.0, px / (0.6 * em)));
+  };
+  const std::vector<std::string> title_lines = wrapped(f.title, chars_in(w - 2 * em));
+  const double panel_px = ((right - left) * w - (columns - 1) * space_x * w) / columns;
+  std::size_t panel_title_lines = 1;
+  for (const Panel& p : f.panels) {
+    panel_title_lines = std::max(panel_title_lines, wrapped(p.title, chars_in(panel_px)).size());
+  }
+  const double extra_title = 1.6 * static_cast<double>(title_lines.size() - 1);
+  const double extra_panel_title = 1.5 * static_cast<double>(panel_title_lines - 1);
+  double top = 1 - ((f.title.empty() ? 1 : 3.0 + extra_title) +
+                    (panel_titles ? 2.3 + extra_panel_title : 0)) *
+                       em / h;
+  // Between stacked panels: the x tic labels and the x label below, and the
+  // next panel's title above (its line of text and the gap under it).
+  double space_y = (4.9 + (panel_titles ? 2.9 + extra_panel_title : 0)) * em / h;
   const int font = base_font(format);
   const std::string small_font = fmt::format("font ',{}'", font - 2);
 
@@ -387,7 +457,7 @@ std::string gnuplot_script(const Figure& f, Format format, const std::string& da
   s += terminal(format, f) + "\n";
   s += "set output " + quoted(output) + "\n";
   s += fmt::format("set multiplot layout {},{} rowsfirst title {} font ',{}' ", rows, columns,
-                   quoted(f.title), font + 2);
+                   quoted_lines(title_lines), font + 2);
   s += fmt::format("margins {},{},{},{} spacing {},{}\n", number(left), number(right),
                    number(bottom), number(top), number(space_x), number(space_y));
   s += "set grid back lc rgb '#d4d4d4' lw 1 dt 1\n";
@@ -400,14 +470,20 @@ std::string gnuplot_script(const Figure& f, Format format, const std::string& da
     const Panel& p = f.panels[i];
     s += fmt::format("\n# panel {}: {}\n", i, p.title);
     s += "unset arrow\nunset label\nunset object\nunset logscale\nset size noratio\n";
-    s += fmt::format("set title {} font ',{}'\n", quoted(p.title), font + 1);
+    s += fmt::format("set title {} font ',{}'\n",
+                     quoted_lines(wrapped(p.title, chars_in(panel_px))), font + 1);
     s += "set xlabel " + quoted(p.x.label()) + "\n";
     s += "set ylabel " + quoted(p.y.label()) + "\n";
     s += "set xrange " + range(p.x) + "\nset yrange " + range(p.y) + "\n";
     if (p.x.log) s += "set logscale x\n";
     if (p.y.log) s += "set logscale y\n";
     if (p.equal_aspect) s += "set size ratio -1\n";
-    if (p.key == "off") {
+    // A key with no entry would be an empty box.
+    const bool named =
+        std::any_of(p.series.begin(), p.series.end(),
+                    [](const Series& x) { return !x.name.empty() && has_finite_point(x); }) ||
+        (!p.bands.empty() && !p.bands_name.empty());
+    if (p.key == "off" || !named) {
       s += "unset key\n";
     } else {
       s += "set key " + (p.key == "auto" ? auto_key(p) : p.key) +
