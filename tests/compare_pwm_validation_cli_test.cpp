@@ -178,8 +178,9 @@ TEST(ReportCli, ShowsTheMotorAndDriveAndTheValidation) {
   auto page = check_svg(html);
   ASSERT_TRUE(page.well_formed) << page.error;
   EXPECT_EQ(page.duplicate_id(), "");
-  // torque-speed, validation, gains, simulate.
-  EXPECT_EQ(page.svg_elements, 4);
+  // torque-speed, validation, gains, simulate; the validation overlay and the
+  // balance trace again at the top (the "At a glance" section).
+  EXPECT_EQ(page.svg_elements, 6);
   // The motor section is `boram fit motor`'s on the same log: structure, K
   // and R (encoder runs alone: the interval from the structure, not a
   // sigma), the explanation verbatim, the BIC table.

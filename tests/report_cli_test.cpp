@@ -91,7 +91,9 @@ TEST(ReportCli, PageIsWellFormedSelfContainedAndRecordsItsInputs) {
   for (const char* id : {"parameters", "drop-weight", "torque-speed", "gains", "simulation"}) {
     EXPECT_NE(sections.find(id), std::string::npos) << id;
   }
-  EXPECT_EQ(page.svg_elements, 4);  // drop-weight, torque-speed, gains, simulate
+  // drop-weight, torque-speed, gains, simulate, and the balance trace again at
+  // the top (the "At a glance" section).
+  EXPECT_EQ(page.svg_elements, 5);
   EXPECT_NE(html.find("class=\"verdict ok\""), std::string::npos);
   // The drop-weight values are those of `boram fit drop-weight` on the same log.
   auto dw = run_boram({"fit", "drop-weight", log, "--json"});

@@ -134,8 +134,7 @@ int run(const ReportOptions& o) {
     page.title = "boram report: " + names;
   }
 
-  page.sections.push_back(report::parameters_section(params));
-
+  // The full parameter table goes at the end of the page (issue 30, item 11).
   RobotParams robot = robot_params(params);
   apply_model(o.lqr, robot);
   BalanceDesign design;
@@ -312,6 +311,7 @@ int run(const ReportOptions& o) {
     page.missing.push_back("Motor and drive: no torque-speed log among the inputs.");
   }
   // The model of the parameter files judged on the validation logs.
+  std::string validation_svg;  // also in the page's first section
   if (!validation_logs.empty()) {
     try {
       const workflow::ValidationAnalysis a =
@@ -326,6 +326,7 @@ int run(const ReportOptions& o) {
       }
       const std::string fig = plot::render(figures::validation(traces, params.files()),
                                            plot::Format::kSvg, "report figure (validation)");
+      validation_svg = fig;
       fit_sections.push_back(report::validation_section(params.files(), a.drive_description,
                                                         a.logs.front().half_window_rows, rows,
                                                         a.pooled, fig));
@@ -447,6 +448,13 @@ int run(const ReportOptions& o) {
     page.verdict.ok = page.verdict.ok && fw.stayed_up;
     page.sections.push_back(report::firmware_section(fw, sim, base_name(o.firmware_trace)));
   }
+
+  // What a person looks at first, ahead of the sections; the full parameter
+  // table last.
+  page.sections.insert(page.sections.begin(),
+                       report::glance_section(params, design, sim, sim_svg, validation_svg,
+                                              envelope ? &*envelope : nullptr));
+  page.sections.push_back(report::parameters_section(params));
 
   std::filesystem::path dir(o.output_dir);
   std::error_code ec;

@@ -150,16 +150,8 @@ std::string html(const Page& page) {
     out += std::string("<div class=\"verdict ") + (page.verdict.ok ? "ok" : "bad") + "\">" +
            escaped(page.verdict.text) + "</div>\n";
   }
-  out += "<nav><ol>\n";
-  for (const Section& s : page.sections) {
-    out += "<li><a href=\"#" + escaped(s.id) + "\">" + escaped(s.title) + "</a></li>\n";
-  }
-  out += "<li><a href=\"#inputs\">Inputs and provenance</a></li>\n";
-  if (!page.missing.empty()) out += "<li><a href=\"#missing\">Not in this report</a></li>\n";
-  out += "</ol></nav>\n";
-
   int figure_number = 0;
-  for (const Section& s : page.sections) {
+  auto section_html = [&](const Section& s) {
     out += "<section id=\"" + escaped(s.id) + "\">\n<h2>" + escaped(s.title) + "</h2>\n";
     for (const std::string& p : s.paragraphs) out += "<p>" + escaped(p) + "</p>\n";
     for (const Table& t : s.tables) out += table_html(t);
@@ -171,7 +163,19 @@ std::string html(const Page& page) {
                          escaped(f.caption));
     }
     out += "</section>\n";
+  };
+  // The page's summary (glance_section) comes straight after the verdict,
+  // ahead of the contents, so that it is on the first screen of a phone.
+  const bool lead = !page.sections.empty() && page.sections.front().id == "glance";
+  if (lead) section_html(page.sections.front());
+  out += "<nav><ol>\n";
+  for (const Section& s : page.sections) {
+    out += "<li><a href=\"#" + escaped(s.id) + "\">" + escaped(s.title) + "</a></li>\n";
   }
+  out += "<li><a href=\"#inputs\">Inputs and provenance</a></li>\n";
+  if (!page.missing.empty()) out += "<li><a href=\"#missing\">Not in this report</a></li>\n";
+  out += "</ol></nav>\n";
+  for (std::size_t i = lead ? 1 : 0; i < page.sections.size(); ++i) section_html(page.sections[i]);
 
   Table inputs;
   inputs.caption = "Files that produced this report";
@@ -242,6 +246,111 @@ Section parameters_section(const ParamSet& params) {
   }
   s.tables.push_back(t);
   if (!prov.rows.empty()) s.tables.push_back(prov);
+  return s;
+}
+
+namespace {
+
+std::string file_name_of(const std::string& path) {
+  return path.substr(path.find_last_of('/') + 1);
+}
+
+// How a value of the parameter files was measured: the fit whose
+// [provenance.*] table is in the value's own file (with the log it names),
+// else given in that file.
+std::string how_measured(const ParamSet& params, const ParamEntry& e,
+                         const std::vector<std::pair<const char*, const char*>>& fits) {
+  for (const auto& [table, what] : fits) {
+    const std::string prefix = std::string("provenance.") + table + ".";
+    for (const ParamEntry& p : params.entries()) {
+      if (p.key.rfind(prefix, 0) != 0 || p.file != e.file) continue;
+      std::string how = what;
+      if (auto log = params.optional_string(prefix + "log")) how += " of " + file_name_of(*log);
+      return how;
+    }
+  }
+  return fmt::format("given ({}:{})", file_name_of(e.file), e.line);
+}
+
+}  // namespace
+
+Section glance_section(const ParamSet& params, const BalanceDesign& design,
+                       const ClosedLoopResult& sim, const std::string& simulation_svg,
+                       const std::string& validation_svg, const Envelope* envelope) {
+  Section s;
+  s.id = "glance";
+  s.title = "At a glance";
+  s.paragraphs.push_back(
+      "The values the gains are designed from; every value follows below, the full parameter "
+      "table last.");
+  Table t;
+  t.caption = "The identified values that matter";
+  t.header = {"quantity", "value", "± 1σ", "unit", "how measured"};
+  t.numeric = {false, true, true, false, false};
+  struct Row {
+    const char* key;
+    const char* name;
+    std::vector<std::pair<const char*, const char*>> fits;
+  };
+  const std::vector<Row> rows = {
+      {"motor.inertia_kgm2",
+       "J (motor and wheel inertia)",
+       {{"joint", "fit joint"}, {"drop_weight", "drop-weight fit"}}},
+      {"motor.friction_torque_Nm",
+       "τ_f (Coulomb friction)",
+       {{"joint", "fit joint"}, {"drop_weight", "drop-weight fit"}}},
+      {"motor.torque_constant_Nm_per_A",
+       "K (torque constant)",
+       {{"back_emf", "back-emf fit"},
+        {"motor", "fit motor (torque-speed runs)"},
+        {"torque_speed", "torque-speed fit"}}},
+      {"motor.resistance_ohm",
+       "R (winding resistance)",
+       {{"motor", "fit motor (torque-speed runs)"}, {"torque_speed", "torque-speed fit"}}},
+      {"body.inertia_kgm2", "I (body about its centre of gravity)", {{"swing", "swing fit"}}},
+      {"body.cg_distance_m", "l (axle to centre of gravity)", {{"swing", "swing fit"}}},
+  };
+  for (const Row& r : rows) {
+    const ParamEntry* e = params.find(r.key);
+    if (!e) {
+      t.rows.push_back({r.name, "not in the files", "", unit_of_key(r.key), ""});
+      continue;
+    }
+    const double* v = std::get_if<double>(&e->value);
+    std::string sigma;
+    if (auto sd = params.optional_number(std::string(r.key) + "_stddev")) sigma = num(*sd);
+    t.rows.push_back({r.name, v ? num(*v) : std::string("?"), sigma, unit_of_key(r.key),
+                      how_measured(params, *e, r.fits)});
+  }
+  s.tables.push_back(t);
+  if (!validation_svg.empty()) {
+    s.figures.push_back({validation_svg,
+                         "Validation: the measured wheel speed against the model's open-loop "
+                         "prediction, and the residual (the section \"Validation\" below)."});
+  }
+  std::string balance =
+      sim.stayed_up
+          ? fmt::format("stays up through the scenario, max |θ| {} rad", num(sim.max_abs_theta_rad))
+          : fmt::format("FALLS at t = {} s in the scenario", num(sim.fall_time_s));
+  if (envelope && envelope->stands_still) {
+    balance += fmt::format(
+        "; its envelope, each alone from standing still: a tilt knock of {} rad, a "
+        "centre-of-gravity shift of {} rad, a push of {} rad/s",
+        num(envelope->tilt_rad.largest_survived), num(envelope->cg_shift_rad.largest_survived),
+        num(envelope->push_rad_s.largest_survived));
+  }
+  s.figures.push_back({simulation_svg, "Balancing: the simulated robot " + balance + "."});
+  const LoopMargins& m = design.margins;
+  Table margins;
+  margins.caption = "Margins of the balancing loop (broken at the plant input)";
+  margins.header = {"margin", "value", "unit"};
+  margins.numeric = {false, true, false};
+  margins.rows.push_back(
+      {"gain margins (stable for a gain factor between)",
+       fmt::format("{} to {}", num(m.gain_margin_lower), num(m.gain_margin_upper)), ""});
+  margins.rows.push_back({"phase margin", num(m.phase_margin_deg), "°"});
+  margins.rows.push_back({"delay margin", num(1e3 * m.delay_margin_s), "ms"});
+  s.tables.push_back(margins);
   return s;
 }
 
@@ -651,8 +760,8 @@ Section validation_section(const std::string& model_files, const std::string& dr
   s.tables.push_back(t);
   if (!figure_svg.empty()) {
     s.figures.push_back({figure_svg,
-                         "Measured and predicted wheel speed against time with the duty, and "
-                         "the residual (measured − predicted)."});
+                         "Measured and predicted wheel speed against time, and the residual "
+                         "(measured − predicted)."});
   }
   return s;
 }

@@ -93,6 +93,17 @@ std::string unit_of_key(std::string_view key);
 // files give one (KEY_stddev) and the file and line it came from.
 Section parameters_section(const ParamSet& params);
 
+// The page's first section (issue 30, item 11): what a person looks at
+// first, ahead of the full tables. The identified values that matter (J,
+// tau_f, K, R, I, l) as the gains use them, each with its standard deviation
+// and how it was measured (the fit whose [provenance.*] table its file holds,
+// or given in a file); the validation overlay (`validation_svg`, may be
+// empty); the balance trace of the scenario with its envelope (`envelope`,
+// may be null); the loop's margins.
+Section glance_section(const ParamSet& params, const BalanceDesign& design,
+                       const ClosedLoopResult& simulation, const std::string& simulation_svg,
+                       const std::string& validation_svg, const Envelope* envelope);
+
 // The balancing model, controllability, the LQR gains and the closed-loop
 // poles; `figure_svg` is the gains figure (may be empty).
 Section gains_section(const BalanceDesign& design, const std::string& sources,
