@@ -135,10 +135,29 @@ TEST(Servo, TheClosedLoopPolesAreTheCharacteristicPolynomialsRoots) {
   EXPECT_TRUE(j["margins"].is_object());
 }
 
-TEST(Servo, TheDesignMeetsItsSpecInTheNonlinearLoop) {
-  auto j = servo_json({"--design", "overshoot=10,settling=1"});
+// A parameter layer with the motor's Coulomb and viscous friction.
+std::string friction_layer(const std::string& dir, double tau_f, double viscous) {
+  const std::string path = dir + fmt::format("/friction-{}.toml", tau_f);
+  testing::write_text(path,
+                      fmt::format("format = \"boram-params/1\"\n[motor]\nfriction_torque_Nm = "
+                                  "{:.17g}\n[simulation]\nviscous_friction_Nm_s_per_rad = "
+                                  "{:.17g}\n",
+                                  tau_f, viscous));
+  return path;
+}
+
+// A design holds with the friction anywhere from none to twice the
+// identified (issue 30, item 10): the designed C(z), run again by the command
+// itself on the nonlinear loop with the friction at 0, 1 and 2 times the
+// design's, meets the spec each time. A motor with little friction (0.1 mN m
+// against the paper's 1.9), where a lead-lag can.
+TEST(Servo, TheDesignMeetsItsSpecFromNoFrictionToTwiceTheIdentified) {
+  testing::TempDir dir;
+  const double tau_f = 1e-4;
+  auto j =
+      servo_json({friction_layer(dir.path(), tau_f, 0), "--design", "overshoot=10,settling=1"});
   ASSERT_TRUE(j.contains("controller"));
-  // The designed C(z), run again by the command on the nonlinear loop.
+  ASSERT_EQ(j["design_friction"].size(), 5u);
   const auto& c = j["controller"];
   std::string zpk = fmt::format("zpk:{}:", c["gain"].get<double>());
   for (std::size_t i = 0; i < c["zeros"].size(); ++i) {
@@ -148,20 +167,29 @@ TEST(Servo, TheDesignMeetsItsSpecInTheNonlinearLoop) {
   for (std::size_t i = 0; i < c["poles"].size(); ++i) {
     zpk += fmt::format("{}{}", i ? "," : "", c["poles"][i].get<double>());
   }
-  j = servo_json({"--controller", zpk});
-  EXPECT_FALSE(j["linear"].get<bool>());
-  EXPECT_LE(j["overshoot_percent"].get<double>(), 10);
-  ASSERT_TRUE(j["settling_time_s"].is_number());
-  EXPECT_LE(j["settling_time_s"].get<double>(), 1);
-  EXPECT_LE(j["peak_abs_voltage_V"].get<double>(), j["supply_V"].get<double>());
+  for (double factor : {0.0, 1.0, 2.0}) {
+    SCOPED_TRACE(factor);
+    j = servo_json({friction_layer(dir.path(), factor * tau_f, 0), "--controller", zpk});
+    EXPECT_FALSE(j["linear"].get<bool>());
+    EXPECT_LE(j["overshoot_percent"].get<double>(), 10);
+    ASSERT_TRUE(j["settling_time_s"].is_number());
+    EXPECT_LE(j["settling_time_s"].get<double>(), 1);
+    EXPECT_LE(j["peak_abs_voltage_V"].get<double>(), j["supply_V"].get<double>());
+  }
 }
 
+// The issue's case: on the paper's motor `--design overshoot=5,settling=1.2`
+// gave a C(z) that met the spec only because Coulomb friction stopped the
+// wheel (19 % overshoot and 2.0 s without it). A lead-lag cannot hold that
+// spec from no friction to twice the paper's: refused, with what the best
+// design reached at the friction where it misses.
 TEST(Servo, AnUnreachableSpecIsRefusedWithWhatIsReachable) {
-  const auto r = run_boram({"servo", source_path(kRobot), "--design", "overshoot=5,settling=0.1"});
-  EXPECT_EQ(r.exit_code, 1);
+  const auto r = run_boram({"servo", source_path(kRobot), "--design", "overshoot=5,settling=1.2"});
+  EXPECT_EQ(r.exit_code, 1) << r.out;
   EXPECT_EQ(r.err.rfind("error: ", 0), 0u) << r.err;
   EXPECT_NE(r.err.find("not reachable"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("settles in"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("from none to twice the identified"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("times the identified friction: settling"), std::string::npos) << r.err;
   EXPECT_TRUE(r.out.empty());
 }
 

@@ -199,7 +199,18 @@ int run(const ServoOptionsCli& o) {
     } else {
       j["margins"] = nullptr;
     }
-    if (design) j["design_evaluations"] = design->evaluations;
+    if (design) {
+      j["design_evaluations"] = design->evaluations;
+      nlohmann::json cases = nlohmann::json::array();
+      for (const ServoFrictionCase& c : design->friction_cases) {
+        cases.push_back({{"friction_factor", c.factor},
+                         {"overshoot_percent", c.response.overshoot_percent},
+                         {"settling_time_s", number_or_null(c.response.settling_time_s)},
+                         {"peak_abs_voltage_V", c.response.peak_abs_voltage_V},
+                         {"meets", c.meets}});
+      }
+      j["design_friction"] = cases;
+    }
     j["params"] = params.files();
     print_json(j);
     return 0;
@@ -214,6 +225,14 @@ int run(const ServoOptionsCli& o) {
   auto t = [](double v) {
     return std::isfinite(v) ? fmt::format("{:.3f} s", v) : std::string("not reached");
   };
+  if (design) {
+    std::string cases;
+    for (const ServoFrictionCase& c : design->friction_cases) {
+      cases += fmt::format("{}{:g}x: {:.1f} %, {}", cases.empty() ? "" : "; ", c.factor,
+                           c.response.overshoot_percent, t(c.response.settling_time_s));
+    }
+    fmt::print("the design with the friction from none to twice the identified: {}\n", cases);
+  }
   fmt::print(
       "overshoot {:.2f} %, rise time {}, settling time (2 %) {}, peak |u| {:.3f} V of "
       "{:.3g} V ({:.1f} % of samples over), final error {:.4f} rad\n",

@@ -240,6 +240,23 @@ double cost(const ServoResponse& r, const ServoSpec& spec, double supply, double
 
 }  // namespace
 
+void scale_servo_friction(RobotParams& plant, SimulationParams& sim, double factor) {
+  plant.friction_torque_Nm *= factor;
+  sim.drive.viscous_friction_Nm_s_per_rad *= factor;
+}
+
+namespace {
+
+bool meets_spec(const ServoResponse& r, const ServoSpec& spec, double supply) {
+  const bool overshoot_ok = r.overshoot_percent <= spec.overshoot_percent + 1e-9;
+  const bool settled_ok =
+      std::isfinite(r.settling_time_s) && r.settling_time_s <= spec.settling_time_s;
+  const bool supply_ok = r.peak_abs_voltage_V <= supply * (1 + 1e-9);
+  return overshoot_ok && settled_ok && supply_ok && r.margins.has_value();
+}
+
+}  // namespace
+
 ServoDesign design_servo(const RobotParams& robot, const SimulationParams& sim,
                          const ServoSpec& spec, const ServoOptions& o) {
   if (!(spec.overshoot_percent >= 0) || !(spec.settling_time_s > 0)) {
@@ -256,19 +273,37 @@ ServoDesign design_servo(const RobotParams& robot, const SimulationParams& sim,
   SimulationParams coarse = sim;
   coarse.step_s = std::max(sim.step_s, 1e-3);
   coarse.drive.friction_smoothing_rad_s = std::max(sim.drive.friction_smoothing_rad_s, 0.01);
+  // The coarse plant at each of the search's friction factors.
+  struct FrictionPlant {
+    RobotParams robot;
+    SimulationParams sim;
+  };
+  std::vector<FrictionPlant> search_plants;
+  for (double factor : kServoSearchFrictionFactors) {
+    FrictionPlant p{robot, coarse};
+    scale_servo_friction(p.robot, p.sim, factor);
+    search_plants.push_back(p);
+  }
   ServoDesign best;
   double best_cost = std::numeric_limits<double>::infinity();
   int evaluations = 0;
+  // On the grid a candidate is dropped at the first friction where it is
+  // already worse than the best; Nelder-Mead needs every cost whole.
+  bool prune = true;
   auto evaluate = [&](double log_gain, double zero, double pole) {
     ServoController c{std::exp(log_gain), {zero}, {pole}};
     ++evaluations;
     if (std::abs(zero) >= 1 || std::abs(pole) >= 1) return std::numeric_limits<double>::infinity();
-    const ServoResponse r = simulate_servo(robot, coarse, c, run);
-    const double v = cost(r, spec, supply, run.duration_s);
+    // The worst over the friction: a design that meets the spec only where
+    // friction stops the wheel is no design.
+    double v = 0;
+    for (const FrictionPlant& p : search_plants) {
+      v = std::max(v, cost(simulate_servo(p.robot, p.sim, c, run), spec, supply, run.duration_s));
+      if (prune && v >= best_cost) break;
+    }
     if (v < best_cost) {
       best_cost = v;
       best.controller = c;
-      best.response = r;
     }
     return v;
   };
@@ -281,6 +316,7 @@ ServoDesign design_servo(const RobotParams& robot, const SimulationParams& sim,
     }
   }
   // Nelder-Mead from the grid's best.
+  prune = false;
   using V = Eigen::Vector3d;
   std::vector<V> simplex = {
       V(std::log(best.controller.gain), best.controller.zeros[0], best.controller.poles[0])};
@@ -320,20 +356,36 @@ ServoDesign design_servo(const RobotParams& robot, const SimulationParams& sim,
     }
   }
   best.evaluations = evaluations;
-  best.response = simulate_servo(robot, sim, best.controller, run);
-  const ServoResponse& r = best.response;
-  const bool overshoot_ok = r.overshoot_percent <= spec.overshoot_percent + 1e-9;
-  const bool settled_ok =
-      std::isfinite(r.settling_time_s) && r.settling_time_s <= spec.settling_time_s;
-  const bool supply_ok = r.peak_abs_voltage_V <= supply * (1 + 1e-9);
-  best.meets = overshoot_ok && settled_ok && supply_ok && r.margins.has_value();
-  if (!best.meets) {
-    best.why_not = fmt::format(
-        "the best lead-lag found settles in {} with {:.1f} % overshoot, asking {:.2f} V of the "
-        "{:.2f} V supply",
+  // The design found, judged on the plant itself at every friction factor.
+  best.meets = true;
+  for (double factor : kServoFrictionFactors) {
+    RobotParams r = robot;
+    SimulationParams s = sim;
+    scale_servo_friction(r, s, factor);
+    ServoFrictionCase c;
+    c.factor = factor;
+    c.response = simulate_servo(r, s, best.controller, run);
+    c.meets = meets_spec(c.response, spec, supply);
+    best.meets = best.meets && c.meets;
+    if (factor == 1) best.response = c.response;
+    best.friction_cases.push_back(std::move(c));
+  }
+  std::string failures;
+  for (const ServoFrictionCase& c : best.friction_cases) {
+    if (c.meets) continue;
+    const ServoResponse& r = c.response;
+    failures += fmt::format(
+        "{}{:g} times the identified friction: settling {}, {:.1f} % overshoot, {:.2f} V asked",
+        failures.empty() ? "" : "; ", c.factor,
         std::isfinite(r.settling_time_s) ? fmt::format("{:.3f} s", r.settling_time_s)
                                          : std::string("never (within the run)"),
-        r.overshoot_percent, r.peak_abs_voltage_V, supply);
+        r.overshoot_percent, r.peak_abs_voltage_V);
+  }
+  if (!failures.empty()) {
+    best.why_not = fmt::format(
+        "a design must hold with the friction from none to twice the identified, and the best "
+        "lead-lag found misses the spec at {} (supply {:.2f} V)",
+        failures, supply);
   }
   return best;
 }

@@ -97,17 +97,37 @@ inline constexpr double kServoFitWarnPercent = 90;
 ServoWheelComparison compare_servo_wheel(const ServoRun& run, int wheel, RobotParams plant,
                                          SimulationParams sim, bool linear);
 
+// A design must hold with the friction anywhere from none to twice the
+// identified (docs/servo.md, "Design"): the Coulomb friction tau_f and the
+// viscous friction b both times each of these factors. The search judges a
+// candidate at kServoSearchFrictionFactors, the design found is checked at
+// every one of kServoFrictionFactors.
+inline constexpr double kServoFrictionFactors[] = {0, 0.5, 1, 1.5, 2};
+inline constexpr double kServoSearchFrictionFactors[] = {0, 1, 2};
+
+// The plant with its friction (tau_f and the viscous b) times `factor`.
+void scale_servo_friction(RobotParams& plant, SimulationParams& sim, double factor);
+
+struct ServoFrictionCase {
+  double factor = 1;       // times the identified friction
+  ServoResponse response;  // in the nonlinear loop with that friction
+  bool meets = false;      // overshoot, settling, the supply and a stable linear loop
+};
+
 struct ServoDesign {
   ServoController controller;
-  ServoResponse response;  // in the nonlinear loop
-  bool meets = false;      // overshoot, settling and the supply all met
-  std::string why_not;     // when not: which, and the best reached
+  ServoResponse response;  // in the nonlinear loop, with the identified friction
+  // The design at each of kServoFrictionFactors; `meets` only when every one does.
+  std::vector<ServoFrictionCase> friction_cases;
+  bool meets = false;   // overshoot, settling and the supply all met at every friction
+  std::string why_not;  // when not: where, and what the best design reached there
   int evaluations = 0;
 };
 
 // A lead-lag C(z) = gain (z - z1) / (z - p1), searched on a grid and refined by
 // Nelder-Mead, for the fastest settling in the nonlinear loop with the
-// overshoot at most the spec's and the voltage asked at most the supply.
+// overshoot at most the spec's and the voltage asked at most the supply, the
+// worst over the friction factors above.
 ServoDesign design_servo(const RobotParams& plant, const SimulationParams& sim,
                          const ServoSpec& spec, const ServoOptions& options);
 
