@@ -3,6 +3,15 @@
 // core/closed_loop.hpp survives within the supply. Each disturbance is
 // applied alone, 1 s after standing still, with no reference step, in an 8 s
 // run, and its size is found by doubling and then bisection.
+//
+// The host's loop is the same at any time of its run, so a bound here is
+// also the bound of that disturbance at the section 10 scenario's 5 s. The
+// compiled firmware's is not (boram-simrig --envelope): 1 s into its control
+// loop it has balanced for 0.5 s (it arms after BB_ARM_TIME_S upright) and
+// its Kalman filter is still settling, and it holds less then than at 5 s
+// (docs/balancing.md, "Measured": on the paper's robot it falls with a 0.1 rad
+// shift at 1 s and stays up with it at 2 s and 5 s). boram-simrig says so
+// beside the bounds.
 #pragma once
 
 #include <functional>

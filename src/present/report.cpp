@@ -918,8 +918,9 @@ Section envelope_section(const Envelope& e, const Scenario& scenario) {
         cg ? "centre-of-gravity shift" : "tilt knock", num(step), num(scenario.theta_step_time_s),
         step > b.largest_survived ? "beyond" : "within", num(b.largest_survived),
         step > b.largest_survived
-            ? ": on its own, from standing still, this loop does not survive it; the scenario "
-              "adds the reference step and the pulses to it"
+            ? ": alone, from standing still, this loop falls. In the scenario the step comes "
+              "after the reference step and the pulses, which can leave the loop better or "
+              "worse placed to take it: the simulation above says which"
             : ""));
   }
   return s;

@@ -242,6 +242,17 @@ int run_envelope(const Options& o, const boram::RobotParams& robot,
   row("centre-of-gravity shift", e.cg_shift_rad, "rad");
   row(fmt::format("push ({:g} s body-rate pulse)", boram::kEnvelopePushWidth_s).c_str(),
       e.push_rad_s, "rad/s");
+  // Why this bound and the section 10 scenario's run can disagree
+  // (docs/balancing.md, "Measured"): not the same moment of the firmware's run.
+  fmt::print(
+      "note: each disturbance comes {:g} s into the firmware's control loop, {:g} s after it "
+      "arms (it balances once held upright {:g} s); the section 10 scenario's "
+      "centre-of-gravity shift comes at {:g} s. The compiled firmware holds less in its first "
+      "seconds of balancing, while its Kalman filter settles: on the paper's robot it falls "
+      "with a 0.1 rad shift at 1 s and stays up with it at 2 s and at 5 s. A scenario file "
+      "(--scenario, theta_step_time_s) runs a disturbance at another time.\n",
+      boram::kEnvelopeStart_s, boram::kEnvelopeStart_s - static_cast<double>(BB_ARM_TIME_S),
+      static_cast<double>(BB_ARM_TIME_S), boram::Scenario{}.theta_step_time_s);
   fmt::print(stderr, "boram-simrig: {} runs in simavr in {:.1f} s\n", e.runs, wall);
   return 0;
 }
