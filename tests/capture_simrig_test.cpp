@@ -876,6 +876,15 @@ TEST(SimrigBalance, TheEnvelopeOfTheCompiledFirmwareIsItsOwnScenarioRuns) {
   EXPECT_LE(down, 1.2 * up * 1.001);
   EXPECT_NE(e.out.find("centre-of-gravity shift"), std::string::npos) << e.out;
   EXPECT_NE(e.out.find("push (0.2 s body-rate pulse)"), std::string::npos) << e.out;
+  // Why its CG shift and the scenario's can disagree (issue 30, item 9;
+  // tests/envelope_timing_test.cpp runs the two moments).
+  EXPECT_NE(e.out.find("note: each disturbance comes 1 s into the firmware's control loop, 0.5 s "
+                       "after it arms"),
+            std::string::npos)
+      << e.out;
+  EXPECT_NE(e.out.find("the section 10 scenario's centre-of-gravity shift comes at 5 s"),
+            std::string::npos)
+      << e.out;
   auto run_tilt = [&](double size, const std::string& name) {
     write(dir.file(name),
           fmt::format("format = \"boram-scenario/1\"\nduration_s = 8\nx_step_m = 0\n"

@@ -2,8 +2,7 @@
 // (issue 30, item 9): the envelope's centre-of-gravity shift comes 1 s into
 // the firmware's control loop, 0.5 s after it arms, the scenario's at 5 s, and
 // the firmware holds less in its first seconds of balancing. The same 0.1 rad
-// shift, alone, at each time, in simavr; and `boram-simrig --envelope` saying
-// so beside its bounds.
+// shift, alone, at each time, in simavr.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
@@ -44,21 +43,9 @@ TEST(EnvelopeTiming, TheFirmwareTakesAtFiveSecondsTheShiftItFallsWithAtOne) {
   EXPECT_EQ(shift_alone(dir, 0.1, 5, 10), 0);
 }
 
-TEST(EnvelopeTiming, TheFirmwaresEnvelopeSaysWhenItsDisturbancesComeAgainstTheScenario) {
-  // A coarse search: only the note is looked at.
-  const auto e =
-      run_program(BORAM_SIMRIG_EXE, {"--firmware", BORAM_FIRMWARE_BALANCE_ELF, "--plant",
-                                     source_path("datasets/boram-paper/robot.toml"), "--apparatus",
-                                     "balance", "--envelope", "--envelope-resolution", "1"});
-  ASSERT_EQ(e.exit_code, 0) << e.out << e.err;
-  EXPECT_NE(e.out.find("note: each disturbance comes 1 s into the firmware's control loop, 0.5 s "
-                       "after it arms"),
-            std::string::npos)
-      << e.out;
-  EXPECT_NE(e.out.find("the section 10 scenario's centre-of-gravity shift comes at 5 s"),
-            std::string::npos)
-      << e.out;
-}
+// boram-simrig --envelope prints the note: checked in
+// SimrigBalance.TheEnvelopeOfTheCompiledFirmwareIsItsOwnScenarioRuns
+// (tests/capture_simrig_test.cpp), which runs the search anyway.
 
 #endif
 
