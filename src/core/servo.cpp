@@ -230,8 +230,14 @@ namespace {
 
 // The design's cost: the settling time, plus penalties for overshoot over the
 // spec, voltage over the supply and not settling at all.
-double cost(const ServoResponse& r, const ServoSpec& spec, double supply, double duration) {
-  double c = std::isfinite(r.settling_time_s) ? r.settling_time_s : 2 * duration;
+double cost(const ServoResponse& r, const ServoSpec& spec, double supply, double duration,
+            double step) {
+  // A step that never settles costs twice the run, and more the further from
+  // the target it ends: where no candidate settles (twice the friction
+  // sticks most of them), the search still moves towards the target.
+  double c = std::isfinite(r.settling_time_s)
+                 ? r.settling_time_s
+                 : 2 * duration + duration * std::min(1.0, std::abs(r.final_error_rad / step));
   c += 0.5 * duration * std::max(0.0, r.overshoot_percent - spec.overshoot_percent);
   c += 2 * duration * std::max(0.0, r.peak_abs_voltage_V / supply - 1);
   if (!r.margins) c += 10 * duration;
@@ -298,7 +304,8 @@ ServoDesign design_servo(const RobotParams& robot, const SimulationParams& sim,
     // friction stops the wheel is no design.
     double v = 0;
     for (const FrictionPlant& p : search_plants) {
-      v = std::max(v, cost(simulate_servo(p.robot, p.sim, c, run), spec, supply, run.duration_s));
+      v = std::max(v, cost(simulate_servo(p.robot, p.sim, c, run), spec, supply, run.duration_s,
+                           run.step_rad));
       if (prune && v >= best_cost) break;
     }
     if (v < best_cost) {
@@ -377,8 +384,9 @@ ServoDesign design_servo(const RobotParams& robot, const SimulationParams& sim,
     failures += fmt::format(
         "{}{:g} times the identified friction: settling {}, {:.1f} % overshoot, {:.2f} V asked",
         failures.empty() ? "" : "; ", c.factor,
-        std::isfinite(r.settling_time_s) ? fmt::format("{:.3f} s", r.settling_time_s)
-                                         : std::string("never (within the run)"),
+        std::isfinite(r.settling_time_s)
+            ? fmt::format("{:.3f} s", r.settling_time_s)
+            : fmt::format("never (it ends {:.3f} rad from the target)", r.final_error_rad),
         r.overshoot_percent, r.peak_abs_voltage_V);
   }
   if (!failures.empty()) {
