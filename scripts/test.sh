@@ -40,7 +40,7 @@ release_only=(
   FitDropWeightCli.RecoversTheTruthForEitherWheelAndDirection                 # FitDropWeightCli.* (the rest)
   FitDropWeightCli.FlagsOverrideTheLogsMassAndRadius
   FitDropWeightCli.WritesItsOwnFileThatLayersOverTheRobotFile
-  Servo.TheDesignMeetsItsSpecInTheNonlinearLoop                               # ...AnUnreachableSpecIsRefusedWithWhatIsReachable
+  Servo.TheDesignMeetsItsSpecFromNoFrictionToTwiceTheIdentified              # ...AnUnreachableSpecIsRefusedWithWhatIsReachable
   Feasibility.PhysicalLimitGrowsWithTheSupply                                 # ...SmallShiftIsFeasible..., ...ShiftPastTheStallLimitIsInfeasible
   Feasibility.TheLqrsEnvelopeIsWithinThePhysicalLimit                         # the same bisection
   Feasibility.TiltAndCgShiftAreOneProblemAndPushesWork                        # ...TheOraclesTrajectoryHoldsTheSwitchingPlant...

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -28,15 +29,24 @@ struct Outcome {
   std::string out, err;
 };
 
-std::string dir() {
-  static const std::string d = [] {
-    // One folder per test process: CTest runs tests (and other checkouts run
-    // theirs) at the same time.
-    std::string path = ::testing::TempDir() + "/boram_fit_drop_weight_cli-XXXXXX";
+// One folder per test process (CTest runs tests, and other checkouts run
+// theirs, at the same time), removed when the process ends.
+struct ProcessDir {
+  std::string path = ::testing::TempDir() + "/boram_fit_drop_weight_cli-XXXXXX";
+  ProcessDir() {
     if (::mkdtemp(path.data()) == nullptr) std::abort();
-    return path;
-  }();
-  return d;
+  }
+  ~ProcessDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  ProcessDir(const ProcessDir&) = delete;
+  ProcessDir& operator=(const ProcessDir&) = delete;
+};
+
+std::string dir() {
+  static const ProcessDir d;
+  return d.path;
 }
 
 Outcome boram(const std::string& args) {
