@@ -52,7 +52,9 @@ Log read_input_log(const std::string& path) {
 std::vector<Log> read_input_logs(const std::vector<std::string>& paths, bool one_drive) {
   std::vector<Log> logs;
   for (const std::string& path : paths) logs.push_back(read_input_log(path));
-  refuse_mixed_setup(logs, one_drive);
+  std::vector<const Log*> each;
+  for (const Log& log : logs) each.push_back(&log);
+  refuse_mixed_setup(each, one_drive);
   return logs;
 }
 

@@ -121,8 +121,8 @@ int run(const ReportOptions& o) {
   }
   {
     // One robot on one page: logs of different set-ups are refused.
-    std::vector<Log> all;
-    for (const auto& entry : logs) all.push_back(entry.second);
+    std::vector<const Log*> all;
+    for (const auto& entry : logs) all.push_back(&entry.second);
     refuse_mixed_setup(all, false);
   }
   if (param_files.empty()) {

@@ -409,14 +409,21 @@ std::optional<double> Log::meta_number(std::string_view key) const {
     if (metadata[i].first != key) continue;
     auto v = parse_double(trim(metadata[i].second));
     if (!v || !std::isfinite(*v)) {
-      int line = i < metadata_line.size() ? metadata_line[i] : 0;
-      std::string where = line > 0 ? fmt::format("{}:{}", path, line) : path;
-      throw Error(fmt::format("{}: metadata '{}' = '{}' is not a finite number", where, key,
-                              metadata[i].second));
+      throw Error(fmt::format("{}: metadata '{}' = '{}' is not a finite number", meta_where(key),
+                              key, metadata[i].second));
     }
     return v;
   }
   return std::nullopt;
+}
+
+std::string Log::meta_where(std::string_view key) const {
+  for (std::size_t i = 0; i < metadata.size(); ++i) {
+    if (metadata[i].first == key && i < metadata_line.size() && metadata_line[i] > 0) {
+      return fmt::format("{}:{}", path, metadata_line[i]);
+    }
+  }
+  return path;
 }
 
 double Log::required_meta_number(std::string_view key) const {
@@ -487,15 +494,11 @@ std::string span(std::size_t first, std::size_t last) {
 }  // namespace
 
 std::optional<std::string> incomplete_run_warning(const Log& log) {
-  std::size_t at = log.metadata.size();
-  for (std::size_t i = 0; i < log.metadata.size(); ++i) {
-    if (log.metadata[i].first == "end") at = i;
-  }
-  if (at == log.metadata.size()) return std::nullopt;
-  const std::string end(trim(log.metadata[at].second));
+  const std::optional<std::string> end_value = log.meta("end");
+  if (!end_value) return std::nullopt;
+  const std::string end(trim(*end_value));
   if (end == "done") return std::nullopt;
-  const int line = at < log.metadata_line.size() ? log.metadata_line[at] : 0;
-  const std::string where = line > 0 ? fmt::format("{}:{}", log.path, line) : log.path;
+  const std::string where = log.meta_where("end");
   const double last_t = log.rows() > 0 ? log.t_s.back() : 0.0;
   // The run as asked for: its steps (torque-speed) or segments (validation).
   const std::vector<double> duties = meta_numbers(log, "duties");

@@ -50,6 +50,9 @@ struct Log {
   std::optional<std::string> meta(std::string_view key) const;
   std::optional<double> meta_number(std::string_view key) const;
   double required_meta_number(std::string_view key) const;
+  // "FILE:LINE" of `key`'s metadata line, for messages; the file alone when
+  // the key is absent or was set in memory.
+  std::string meta_where(std::string_view key) const;
   // Sets or replaces a metadata value (kept in file order).
   void set_meta(const std::string& key, const std::string& value);
 };

@@ -80,21 +80,7 @@ std::vector<std::string> log_setup_disagreements(const Log& log, const ParamSet*
   return out;
 }
 
-namespace {
-
-// "run.csv:5" for the line of `key` in the log's metadata.
-std::string meta_where(const Log& log, std::string_view key) {
-  for (std::size_t i = 0; i < log.metadata.size(); ++i) {
-    if (log.metadata[i].first == key && i < log.metadata_line.size() && log.metadata_line[i] > 0) {
-      return fmt::format("{}:{}", log.path, log.metadata_line[i]);
-    }
-  }
-  return log.path;
-}
-
-}  // namespace
-
-void refuse_mixed_setup(const std::vector<Log>& logs, bool one_drive) {
+void refuse_mixed_setup(const std::vector<const Log*>& logs, bool one_drive) {
   struct Key {
     std::string_view name, unit;
     bool drive;
@@ -104,7 +90,8 @@ void refuse_mixed_setup(const std::vector<Log>& logs, bool one_drive) {
     if (key.drive && !one_drive) continue;
     const Log* first = nullptr;
     double first_value = 0;
-    for (const Log& log : logs) {
+    for (const Log* each : logs) {
+      const Log& log = *each;
       const std::optional<double> v = key.name == "encoder_cpr"
                                           ? std::optional<double>(log.encoder_cpr)
                                           : log.meta_number(key.name);
@@ -120,8 +107,8 @@ void refuse_mixed_setup(const std::vector<Log>& logs, bool one_drive) {
                       "fit one frequency at a time (boram compare-pwm compares them)"
                     : "logs of different robots or set-ups cannot be fitted together: give each "
                       "robot's logs on their own";
-      throw Error(fmt::format("{}: {} = {}, but {}: {} = {}: {}", meta_where(log, key.name),
-                              key.name, with_unit(*v, key.unit), meta_where(*first, key.name),
+      throw Error(fmt::format("{}: {} = {}, but {}: {} = {}: {}", log.meta_where(key.name),
+                              key.name, with_unit(*v, key.unit), first->meta_where(key.name),
                               key.name, with_unit(first_value, key.unit), why));
     }
   }

@@ -50,6 +50,6 @@ std::vector<std::string> log_setup_disagreements(const Log& log, const ParamSet*
 // its logs), `pwm_hz` too: each PWM frequency is its own drive. The first
 // disagreement is named, in that order of keys, against the first log that
 // holds the key.
-void refuse_mixed_setup(const std::vector<Log>& logs, bool one_drive);
+void refuse_mixed_setup(const std::vector<const Log*>& logs, bool one_drive);
 
 }  // namespace boram
