@@ -29,7 +29,9 @@
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/setup.sh"
-"$root/scripts/build.sh"
+# Only what this job runs: the command line and the rig (the firmware it runs
+# is built below from its own header); the tests are the test command's.
+BORAM_BUILD_TARGETS="boram boram-simrig" "$root/scripts/build.sh"
 boram=$root/build/boram
 data=$root/datasets/boram-paper
 out=$root/out
