@@ -24,15 +24,54 @@ else()
   endif()
 endif()
 
-# boram_arduino_sketch(NAME SKETCH BOARD_TAG BOARD_SUB MCU CPPFLAGS FLASH_LIMIT RAM_LIMIT
-#                      SOURCES files... [EXTRA_COMMANDS_DEPENDS files...] [CHECK args...])
+# boram_mcu_budget(MCU) sets, in the caller's scope, BORAM_MCU_BOARD_TAG,
+# BORAM_MCU_BOARD_SUB, BORAM_MCU_FLASH_LIMIT and BORAM_MCU_RAM_LIMIT from
+# MCU's BORAM_MCU row of src/formats/boards.def, the one table of boards and
+# AVRs (boram flash and boram-simrig read the same rows).
+set(BORAM_BOARDS_DEF ${PROJECT_SOURCE_DIR}/src/formats/boards.def)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${BORAM_BOARDS_DEF})
+function(boram_mcu_budget mcu)
+  file(STRINGS ${BORAM_BOARDS_DEF} rows REGEX "^BORAM_MCU\\(\"${mcu}\",")
+  list(LENGTH rows n)
+  if(NOT n EQUAL 1)
+    message(FATAL_ERROR "src/formats/boards.def: ${n} BORAM_MCU rows for ${mcu}, want 1")
+  endif()
+  string(REGEX REPLACE "^BORAM_MCU\\((.*)\\)[ \t]*$" "\\1" fields "${rows}")
+  string(REPLACE "\"" "" fields "${fields}")
+  string(REPLACE "," ";" fields "${fields}")
+  set(values)
+  foreach(field IN LISTS fields)
+    string(STRIP "${field}" field)
+    list(APPEND values "${field}")
+  endforeach()
+  list(LENGTH values n)
+  if(NOT n EQUAL 8)
+    message(FATAL_ERROR "src/formats/boards.def: the BORAM_MCU row of ${mcu} has ${n} fields, want 8")
+  endif()
+  list(GET values 4 flash)
+  list(GET values 5 ram)
+  list(GET values 6 tag)
+  list(GET values 7 sub)
+  set(BORAM_MCU_FLASH_LIMIT ${flash} PARENT_SCOPE)
+  set(BORAM_MCU_RAM_LIMIT ${ram} PARENT_SCOPE)
+  set(BORAM_MCU_BOARD_TAG ${tag} PARENT_SCOPE)
+  set(BORAM_MCU_BOARD_SUB "${sub}" PARENT_SCOPE)
+endfunction()
+
+# boram_arduino_sketch(NAME SKETCH MCU CPPFLAGS SOURCES files... [DEPENDS files...]
+#                      [CHECK args...])
 # adds target NAME building ${build}/firmware/NAME/obj/SKETCH.elf: the
 # sources staged in ${build}/firmware/NAME with a generated Makefile, built by
-# scripts/firmware-build.sh within the budgets. CHECK: BORAM HEADER PARAMS...
+# scripts/firmware-build.sh within MCU's budgets (boram_mcu_budget). CHECK: BORAM HEADER PARAMS...
 # for the gains-header check of the balancing firmware (HEADER is staged as
 # boram_gains.h). Sets NAME_ELF in the caller's scope.
-function(boram_arduino_sketch name sketch board_tag board_sub mcu cppflags flash_limit ram_limit)
-  cmake_parse_arguments(PARSE_ARGV 8 arg "" "" "SOURCES;DEPENDS;CHECK")
+function(boram_arduino_sketch name sketch mcu cppflags)
+  cmake_parse_arguments(PARSE_ARGV 4 arg "" "" "SOURCES;DEPENDS;CHECK")
+  boram_mcu_budget(${mcu})
+  set(board_tag ${BORAM_MCU_BOARD_TAG})
+  set(board_sub "${BORAM_MCU_BOARD_SUB}")
+  set(flash_limit ${BORAM_MCU_FLASH_LIMIT})
+  set(ram_limit ${BORAM_MCU_RAM_LIMIT})
   set(dir ${CMAKE_BINARY_DIR}/firmware/${name})
   set(elf ${dir}/obj/${sketch}.elf)
   set(makefile "ARDUINO_DIR = ${BORAM_ARDUINO_DIR}\nBOARD_TAG = ${board_tag}\n")

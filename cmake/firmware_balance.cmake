@@ -41,23 +41,13 @@ set(BORAM_BALANCE_SOURCES
 
 # boram_balance_firmware(NAME MCU EXTRA_CPPFLAGS) adds target NAME building
 # ${build}/firmware/NAME/obj/firmware_balance.elf for the ATmega168 (the
-# Diecimila) or the ATmega328P (the Uno). Budgets, as
-# scripts/build-balance-firmware.sh's: on the ATmega168 2 KiB of the 16 KiB
-# flash hold the boot loader and of the 1 KiB of RAM 256 bytes are left for
-# the stack; on the ATmega328P optiboot's 0.5 KiB and 256 bytes of its 2 KiB.
+# Diecimila) or the ATmega328P (the Uno), within that MCU's budgets in
+# src/formats/boards.def (scripts/build-balance-firmware.sh reads the same).
 function(boram_balance_firmware name mcu extra_cppflags)
-  set(flags "-DBORAM_BAUD=250000UL ${extra_cppflags}")
-  set(common
-      SOURCES ${BORAM_BALANCE_SOURCES}
-      DEPENDS ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS} boram
-      CHECK $<TARGET_FILE:boram> ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS})
-  if(mcu STREQUAL "atmega168")
-    boram_arduino_sketch(${name} firmware_balance diecimila atmega168 atmega168 "${flags}" 14336
-                         768 ${common})
-  else()
-    boram_arduino_sketch(${name} firmware_balance uno "" atmega328p "${flags}" 32256 1792
-                         ${common})
-  endif()
+  boram_arduino_sketch(${name} firmware_balance ${mcu} "-DBORAM_BAUD=250000UL ${extra_cppflags}"
+                       SOURCES ${BORAM_BALANCE_SOURCES}
+                       DEPENDS ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS} boram
+                       CHECK $<TARGET_FILE:boram> ${BORAM_BALANCE_HEADER} ${BORAM_BALANCE_PARAMS})
 endfunction()
 
 set(BORAM_BALANCE_SCENARIO_FLAGS

@@ -53,14 +53,13 @@ fail() {
   exit 1
 }
 
-case $mcu in
-  # Flash: 2 KiB of the ATmega168's 16 KiB hold the Diecimila's boot loader,
-  # 0.5 KiB of the ATmega328P's 32 KiB hold optiboot. RAM: 256 bytes kept
-  # for the stack.
-  atmega168) board_tag=diecimila board_sub=atmega168 flash_limit=14336 ram_limit=768 ;;
-  atmega328p) board_tag=uno board_sub= flash_limit=32256 ram_limit=1792 ;;
-  *) fail "--mcu $mcu: unknown microcontroller (atmega168 or atmega328p)" ;;
-esac
+# The board tag and budgets of --mcu: its BORAM_MCU row of src/formats/boards.def,
+# the one table of boards and AVRs (the CMake build reads the same row):
+# BORAM_MCU(name, flash, ram, smallest_boot, sketch_flash, sketch_ram, tag, sub).
+row=$(grep -F "BORAM_MCU(\"$mcu\"," "$root/src/formats/boards.def" || true)
+[[ -n $row ]] || fail "--mcu $mcu: unknown microcontroller (atmega168 or atmega328p)"
+IFS=, read -r _ _ _ _ flash_limit ram_limit board_tag board_sub < <(
+  sed -E 's/^BORAM_MCU\((.*)\)[[:space:]]*$/\1/; s/[" ]//g' <<<"$row")
 
 case $wiring in
   l293d | tb6612) ;;

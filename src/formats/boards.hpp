@@ -1,5 +1,6 @@
 // The Arduino boards boram flashes and boram-simrig emulates, and the AVRs
-// they carry, in one table: each board's MCU, the boot loader it ships with,
+// they carry, in one table (formats/boards.def, which the firmware's build
+// reads too): each board's MCU, the boot loader it ships with,
 // where that boot loader's section starts and the rate it speaks at (the
 // Arduino core's boards.txt: upload.maximum_size, upload.speed,
 // bootloader.file). Used by link/flash (avrdude's settings, the image's
@@ -36,7 +37,14 @@ std::string arduino_board_list(const std::string& separator = ", ");
 struct AvrMcu {
   std::string name;  // avr-gcc's -mmcu name and simavr's
   std::uint32_t flash_bytes = 0;
+  std::uint32_t ram_bytes = 0;
   std::uint32_t smallest_boot_bytes = 0;  // BOOTSZ's smallest section; the others double it
+  // Every firmware built for this MCU is held to these (the build fails
+  // beyond them): the flash below the lowest boot loader of the boards that
+  // carry it, and the RAM less 256 bytes for the stack.
+  std::uint32_t sketch_flash_bytes = 0;
+  std::uint32_t sketch_ram_bytes = 0;
+  std::string board_tag, board_sub;  // Arduino.mk's BOARD_TAG and BOARD_SUB
 };
 
 const std::vector<AvrMcu>& avr_mcus();
