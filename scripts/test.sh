@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, runs every test through
 # CTest, then builds and runs the suite again under the address and
-# undefined-behaviour sanitizers (all but the fifteen slowest repeats, below),
+# undefined-behaviour sanitizers (all but the eighteen slowest repeats, below),
 # then fuzzes each reader for a bounded time
 # (scripts/fuzz.sh; BORAM_FUZZ_SECONDS per target, default 30).
 set -euo pipefail
@@ -26,13 +26,14 @@ BORAM_BUILD_DIR=$root/build-asan "$root/scripts/build.sh" -DBORAM_SANITIZE=ON \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DBORAM_WERROR=ON -DBORAM_REQUIRE_SIMULATED_BOARD=ON \
   -DBORAM_FIRMWARE_FROM="$root/build"
 # Every test runs under the sanitizers but these, the slowest there (45-310 s
-# each, 35 minutes of the run together): each repeats, on other data or at
+# each, about 38 CPU minutes together): each repeats, on other data or at
 # other sizes, a whole fit or oracle solve that the tests named beside it
 # already run under the sanitizers, so they add time and little code (the
 # feasibility verdict's text and JSON, and the physical limit's bisection,
 # run under them in no other test). The release run above has them all.
 release_only=(
   ComparePwmRuleCli.ReportAndComparePwmRecommendTheSameFrequency              # ComparePwmCli.*, ReportCli.*
+  ComparePwmCli.RecommendsTheFrequencyWhoseSlopesAgree                        # ...AStepInsideTheDeadBandIsEvidenceNotARefusal
   ComparePwmValidationCli.RecommendsTheFrequencyWhoseModelPredictsItsHeldOutStepsBest  # ...AValidationLogIsHeldOutForItsFrequency
   Datasets.ComparePwmRecommendsThePapersFrequency                             # ComparePwmCli.*
   DropWeightFrictionChoice.CoulombPlantKeepsCoulomb                           # ...ViscousPlantChoosesViscous
@@ -47,6 +48,8 @@ release_only=(
   FeasibilityCli.AStandingLoopSurvives                                        # Feasibility.* (the oracle's solves)
   FeasibilityCli.TheBundledHardwareFallsForWantOfAController                  # Feasibility.*: 260 s here, 34 times its release time
   FeasibilityCli.TheReportNamesWhatFailed                                     # the same verdict, and ReportCli.*
+  InputIntegrityCli.TheReportFitsEachPwmFrequencyAsItsOwnDrive                # ReportCli.ShowsTheMotorAndDriveAndTheValidation
+  SimrigWiring.TheTb6612LoggerTorqueSpeedRunGivesThePlantsKAndR               # ...TheTb6612BalancingFirmwareStaysUp..., CaptureSimrig.TorqueSpeedFit...
 )
 skip=$(IFS='|'; echo "^(${release_only[*]})\$")
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \

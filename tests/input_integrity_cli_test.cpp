@@ -152,9 +152,16 @@ TEST(InputIntegrityCli, MixedDrivesAndRobotsAreNamedNotFittedAsOne) {
     EXPECT_EQ(r.err, refusal) << args[0] << " " << args[1];
   }
   EXPECT_FALSE(std::filesystem::exists(dir.file("r")));
-  // report: one motor section per frequency, each the fit of its own logs
-  // alone (its K equal to `fit motor` on that log by itself).
-  r = run_boram({"report", kRobot, kTorqueSpeed, slow, "-o", dir.file("both"), "--json"});
+}
+
+// report, given both frequencies: one motor section per frequency, each the
+// fit of its own logs alone (its K equal to `fit motor` on that log by
+// itself). Two motor fits: release suite only (scripts/test.sh).
+TEST(InputIntegrityCli, TheReportFitsEachPwmFrequencyAsItsOwnDrive) {
+  TempDir dir;
+  const std::string slow = source_path("datasets/boram-paper/torque-speed-3921.csv");
+  const RunResult r =
+      run_boram({"report", kRobot, kTorqueSpeed, slow, "-o", dir.file("both"), "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string sections = nlohmann::json::parse(r.out)["sections"].dump();
   EXPECT_NE(sections.find("\"motor-model-31370hz\""), std::string::npos) << sections;
