@@ -159,6 +159,7 @@ int run(const ReportOptions& o) {
   std::optional<Mechanics> identified;
   std::string identified_from;
   std::vector<report::Section> fit_sections;
+  std::vector<DropWeightRunFit> drop_weight_runs;  // for the cross-checks
   for (const auto& [path, log] : logs) {
     if (log.experiment != "drop-weight") continue;
     try {
@@ -173,6 +174,7 @@ int run(const ReportOptions& o) {
       std::string fig = plot::render(figures::drop_weight(fit, a.trace, path, wheel),
                                      plot::Format::kSvg, "report figure (drop-weight)");
       fit_sections.push_back(report::drop_weight_section(fit, path, wheel, fig));
+      drop_weight_runs.push_back({base_name(path), a.setup.load_mass_kg, fit});
       if (!identified) {
         Mechanics m;
         m.inertia_kgm2 = fit.inertia_kgm2;
@@ -200,6 +202,14 @@ int run(const ReportOptions& o) {
       }
     }
   }
+
+  // Two or more drop-weight runs (two weights, or one twice): J and tau_f of
+  // each against the first's.
+  const std::vector<CrossCheck> checks = drop_weight_mass_checks(drop_weight_runs);
+  for (const CrossCheck& c : checks) {
+    if (!c.agrees) print_warnings({c.message});
+  }
+  if (!checks.empty()) fit_sections.push_back(report::cross_checks_section(checks));
 
   // Swing logs: I and l, as `boram fit swing` finds them, and what they
   // change in the LQR designed with this page's options.

@@ -284,6 +284,9 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
     require(apparatus.pulley_radius_m > 0, "drop-weight pulley radius [m] must be positive",
             apparatus.pulley_radius_m);
     require(apparatus.drop_m > 0, "drop-weight drop [m] must be positive", apparatus.drop_m);
+    require(apparatus.pull_drag_N >= 0 &&
+                apparatus.pull_drag_N < apparatus.load_mass_kg * robot.gravity_m_s2,
+            "drop-weight pull drag [N] must be in [0, the weight)", apparatus.pull_drag_N);
     require(apparatus.wheel == 0 || apparatus.wheel == 1, "drop-weight wheel must be 0 or 1",
             apparatus.wheel);
   }
@@ -765,6 +768,11 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed, i
       const double mw = apparatus_.load_mass_kg, rp = apparatus_.pulley_radius_m;
       inertia += mw * rp * rp;
       load = mw * robot_.gravity_m_s2 * rp;
+      if (apparatus_.pull_drag_N != 0) {
+        const double drag = -apparatus_.pull_drag_N * rp * std::tanh(s[kPhid0 + i] / ws);
+        load += drag;
+        d[kWf] += drag * s[kPhid0 + i];
+      }
     }
     d[kPhi0 + i] = s[kPhid0 + i];
     if (gear_losses_) {

@@ -187,6 +187,12 @@ struct Apparatus {
   double pulley_radius_m = 0;
   double drop_m = 0;
   int wheel = 0;  // 0 left, 1 right
+  // A drag on the string while it pulls, in N, the same for any weight: a
+  // pulley's bearing, the string rubbing on the table's edge. It opposes the
+  // string's motion (smoothed as the friction is) and ends with the detach.
+  // 0: the paper's eqs. 23-24. Not a [simulation] key: the rig's, for tests
+  // of what two drop-weight masses can show (docs/drop-weight.md).
+  double pull_drag_N = 0;
 };
 
 // One motor's drive for a step: signed duty in [-1, 1] (sign: the direction

@@ -455,6 +455,32 @@ Section drop_weight_section(const DropWeightFit& f, const std::string& log,
   return s;
 }
 
+Section cross_checks_section(const std::vector<CrossCheck>& checks) {
+  Section s;
+  s.id = "cross-checks";
+  s.title = "Cross-checks between runs";
+  std::size_t disagreeing = 0;
+  for (const CrossCheck& c : checks) disagreeing += c.agrees ? 0 : 1;
+  s.paragraphs.push_back(fmt::format(
+      "Quantities that more than one run measured, side by side: they disagree beyond {:g} "
+      "standard deviations of their difference. {} of {} disagree.",
+      kCrossCheckSigmas, disagreeing, checks.size()));
+  Table t;
+  t.caption = "Each check (± one standard deviation)";
+  t.header = {"quantity",   "first run", "value ± 1σ", "second run",
+              "value ± 1σ", "apart [σ]", "verdict"};
+  t.numeric = {false, false, true, false, true, true, false};
+  for (const CrossCheck& c : checks) {
+    t.rows.push_back({c.quantity + " [" + c.unit + "]", c.first_run, pm(c.first, c.first_stddev),
+                      c.second_run, pm(c.second, c.second_stddev),
+                      fmt::format("{:.1f}", c.difference_sigmas), c.agrees ? "agree" : "disagree"});
+  }
+  s.tables.push_back(t);
+  for (const CrossCheck& c : checks)
+    s.paragraphs.push_back((c.agrees ? "" : "warning: ") + c.message);
+  return s;
+}
+
 Section back_emf_section(const BackEmfFit& f, const std::string& log, const std::string& wheel,
                          double divider_gain, double adc_reference_V) {
   Section s;

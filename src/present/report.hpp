@@ -17,6 +17,7 @@
 #include "core/back_emf.hpp"
 #include "core/balance_model.hpp"
 #include "core/closed_loop.hpp"
+#include "core/cross_checks.hpp"
 #include "core/drop_weight.hpp"
 #include "core/envelope.hpp"
 #include "core/feasibility.hpp"
@@ -119,6 +120,11 @@ Section back_emf_section(const BackEmfFit& fit, const std::string& log, const st
 // their standard deviations.
 Section drop_weight_section(const DropWeightFit& fit, const std::string& log,
                             const std::string& wheel, const std::string& figure_svg);
+
+// Checks across experiments (core/cross_checks.hpp): each quantity two runs
+// measured, both values, how many standard deviations apart, and what a
+// disagreement most likely means and which run settles it.
+Section cross_checks_section(const std::vector<CrossCheck>& checks);
 
 // `boram fit swing` over the swing logs: I and l with their standard
 // deviations, the pendulum's other quantities, each run's window and
