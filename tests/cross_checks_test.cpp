@@ -16,6 +16,7 @@
 #include "core/plant.hpp"
 #include "formats/params.hpp"
 #include "formats/simulation_params.hpp"
+#include "paper_robot.hpp"
 
 namespace boram {
 namespace {
@@ -34,12 +35,7 @@ Hardware bundled_hardware() {
 // One drop-weight run of the paper's rig (0.0293 m rim, 0.5 m drop, leads
 // unplugged) with `mass_kg` and a drag of `drag_N` on the string, fitted.
 DropWeightRunFit run(const Hardware& h, double mass_kg, double drag_N) {
-  Apparatus a;
-  a.kind = ApparatusKind::kDropWeight;
-  a.load_mass_kg = mass_kg;
-  a.pulley_radius_m = 0.0293;
-  a.drop_m = 0.5;
-  a.wheel = 1;
+  Apparatus a = testing::paper_drop_weight_rig(mass_kg);
   a.pull_drag_N = drag_N;
   const SyntheticEncoder enc =
       plant_drop_weight_encoder(h.robot, h.sim, a, DriveInput::disconnected(), 1.0, 15, 500);

@@ -15,6 +15,7 @@
 #include "core/plant.hpp"
 #include "formats/params.hpp"
 #include "formats/simulation_params.hpp"
+#include "paper_robot.hpp"
 
 namespace boram {
 namespace drop_weight_test {
@@ -259,12 +260,8 @@ PlantRun plant_run(const RobotParams& robot, double viscous_Nm_s_per_rad, const 
   sim.drive.viscous_friction_Nm_s_per_rad = viscous_Nm_s_per_rad;
   sim.sensors.encoder_cpr = 128;
   sim.sensors.encoder_phase = 0.3;
-  Apparatus a;
-  a.kind = ApparatusKind::kDropWeight;
-  a.load_mass_kg = 0.059;
-  a.pulley_radius_m = 0.0293;
+  Apparatus a = testing::paper_drop_weight_rig();
   a.drop_m = drop_m;
-  a.wheel = 1;
   SyntheticEncoder enc = plant_drop_weight_encoder(robot, sim, a, drive, 1.0, duration_s, 500);
   return {{enc.t_s, enc.counts, 128}, {a.load_mass_kg, a.pulley_radius_m, robot.gravity_m_s2}};
 }
@@ -436,12 +433,7 @@ TEST(DropWeightBrakingDetection, ClampBrakingInThePullIsNamed) {
   sim.drive.inductance_H = 0.02;
   sim.sensors.sample_jitter_s = 0;
   sim.sensors.encoder_cpr = 128;
-  Apparatus a;
-  a.kind = ApparatusKind::kDropWeight;
-  a.load_mass_kg = 0.059;
-  a.pulley_radius_m = 0.0293;
-  a.drop_m = 0.5;
-  a.wheel = 1;
+  Apparatus a = testing::paper_drop_weight_rig();
   const double clamp_rate =
       (robot.supply_V + 2 * sim.drive.diode_drop_V) / robot.torque_constant_Nm_per_A;
   auto fit_of = [&](const DriveInput& drive) {

@@ -20,6 +20,7 @@
 #include "formats/atomic_file.hpp"
 #include "formats/log.hpp"
 #include "formats/params.hpp"
+#include "paper_robot.hpp"
 
 namespace boram {
 namespace fit_drop_weight_cli_test {
@@ -419,12 +420,7 @@ Log plant_log(double viscous_Nm_s_per_rad, const DriveInput& drive) {
   r.pwm_hz = 31370;
   SimulationParams sim;
   sim.drive.viscous_friction_Nm_s_per_rad = viscous_Nm_s_per_rad;
-  Apparatus a;
-  a.kind = ApparatusKind::kDropWeight;
-  a.load_mass_kg = 0.059;
-  a.pulley_radius_m = 0.0293;
-  a.drop_m = 0.5;
-  a.wheel = 1;
+  Apparatus a = testing::paper_drop_weight_rig();
   SyntheticEncoder enc = plant_drop_weight_encoder(r, sim, a, drive, 1.0, 12, 500);
   Log log;
   log.experiment = "drop-weight";

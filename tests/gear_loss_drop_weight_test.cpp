@@ -21,6 +21,7 @@
 #include "core/plant.hpp"
 #include "formats/params.hpp"
 #include "formats/simulation_params.hpp"
+#include "paper_robot.hpp"
 
 namespace boram {
 namespace gear_loss_drop_weight_test {
@@ -57,15 +58,7 @@ Accelerations accelerations(double J_r, double tau_f, double eta, double J_w, do
           -tau_f / (J_r + eta * J_w)};
 }
 
-Apparatus drop_weight(double mass_kg) {
-  Apparatus a;
-  a.kind = ApparatusKind::kDropWeight;
-  a.load_mass_kg = mass_kg;
-  a.pulley_radius_m = 0.0293;
-  a.drop_m = 0.5;
-  a.wheel = 1;
-  return a;
-}
+Apparatus drop_weight(double mass_kg) { return testing::paper_drop_weight_rig(mass_kg); }
 
 // Scaling (J_r, tau_f, eta) by any k > 0 leaves every a1 and a2 unchanged
 // (multiply the numerators and denominators by eta): the Jacobian of

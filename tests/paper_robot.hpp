@@ -2,6 +2,8 @@
 // that need it in code rather than from datasets/boram-paper/robot.toml.
 #pragma once
 
+#include "core/drop_weight.hpp"
+#include "core/plant.hpp"
 #include "core/robot.hpp"
 
 namespace boram::testing {
@@ -21,6 +23,18 @@ inline RobotParams paper_robot() {
   p.pwm_hz = 31370;
   p.gravity_m_s2 = 9.81;
   return p;
+}
+
+// The paper's drop-weight rig on the simulated plant: `mass_kg` on the
+// 0.0293 m rim of the right wheel, the string leaving it after 0.5 m.
+inline Apparatus paper_drop_weight_rig(double mass_kg = kPaperRigLoadMass_kg) {
+  Apparatus a;
+  a.kind = ApparatusKind::kDropWeight;
+  a.load_mass_kg = mass_kg;
+  a.pulley_radius_m = kPaperRigPulleyRadius_m;
+  a.drop_m = 0.5;
+  a.wheel = 1;
+  return a;
 }
 
 }  // namespace boram::testing

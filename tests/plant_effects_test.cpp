@@ -22,6 +22,7 @@
 #include "formats/params.hpp"
 #include "formats/simulation_params.hpp"
 #include "hardware_runs.hpp"
+#include "paper_robot.hpp"
 
 namespace boram {
 namespace plant_effects_test {
@@ -306,15 +307,7 @@ Split split_of(const RobotParams& p) {
   return {p.motor_inertia_kgm2 - J_w, J_w};
 }
 
-Apparatus drop_weight_apparatus() {
-  Apparatus a;
-  a.kind = ApparatusKind::kDropWeight;
-  a.load_mass_kg = 0.059;
-  a.pulley_radius_m = 0.0293;
-  a.drop_m = 0.5;
-  a.wheel = 1;
-  return a;
-}
+Apparatus drop_weight_apparatus() { return testing::paper_drop_weight_rig(); }
 
 // The weight drives the wheel, the wheel the rotor (power to the rotor side):
 // J_r a = -tau_f - T_r, (J_w + m r_p^2) a = T_r / eta + m g r_p, so

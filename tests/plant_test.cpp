@@ -14,6 +14,7 @@
 #include "core/error.hpp"
 #include "formats/params.hpp"
 #include "formats/simulation_params.hpp"
+#include "paper_robot.hpp"
 
 namespace boram {
 namespace plant_test {
@@ -43,15 +44,7 @@ Apparatus balance() {
   return a;
 }
 
-Apparatus drop_weight() {
-  Apparatus a;
-  a.kind = ApparatusKind::kDropWeight;
-  a.load_mass_kg = 0.059;
-  a.pulley_radius_m = 0.0293;
-  a.drop_m = 0.5;
-  a.wheel = 1;
-  return a;
-}
+Apparatus drop_weight() { return testing::paper_drop_weight_rig(); }
 
 // Eqs. 23-25: the weight falls with constant angular acceleration
 // a1 = (m g r_p - tau_f) / (J + m r_p^2), the string leaves after drop_m, then
