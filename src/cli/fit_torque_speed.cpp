@@ -42,7 +42,7 @@ int run(const FitTorqueSpeedOptions& o) {
   try {
     ref = reference_curve(curves, ref_duty);
   } catch (const Error& e) {
-    throw Error(fmt::format("--reference-duty {}: {}", o.reference_duty, e.what()));
+    throw e.within(fmt::format("--reference-duty {}", o.reference_duty));
   }
   const TorqueSpeedCurve& r = curves[ref];
   if (!o.fit.plot.empty()) {

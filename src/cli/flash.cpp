@@ -134,7 +134,8 @@ int run(const FlashOptions& o) {
                                  : "SIGHUP",
         image.path, invocation()));
   }
-  if (r.exit_code != 0) throw Error(avrdude_failure_message(r.out + r.err, board, o.port));
+  if (r.exit_code != 0)
+    throw Error(avrdude_failure_message(r.out + r.err, board, o.port), ErrorKind::kDevice);
   if (o.json) {
     print_json(result(true));
   } else {

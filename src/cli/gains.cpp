@@ -180,7 +180,7 @@ int run(const GainsOptions& o) {
   try {
     d = design_balance_controller(robot, o.lqr.ts_s, weights);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", params.files(), e.what()));
+    throw e.within(params.files());
   }
   // The same gains on the drive-on-body mechanics (docs/theory.md, "Where the
   // drive's inertia turns"), when the design was made in the paper's: the

@@ -205,7 +205,7 @@ int run(const KalmanOptions& o) {
   try {
     a = analyze_imu(samples, tuning, options);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", o.log, e.what()));
+    throw e.within(o.log);
   }
   const std::vector<std::string> why = reasoning(a, options);
   std::vector<std::string> warnings;

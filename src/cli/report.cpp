@@ -150,7 +150,7 @@ int run(const ReportOptions& o) {
   try {
     design = design_balance_controller(robot, o.lqr.ts_s, weights);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", params.files(), e.what()));
+    throw e.within(params.files());
   }
   std::string svg =
       plot::render(figures::gains(design, names), plot::Format::kSvg, "report figure (gains)");
@@ -493,7 +493,7 @@ int run(const ReportOptions& o) {
       v = workflow::judge_feasibility(design, weights, params, plant_set, truth, scenario, on_plant,
                                       request);
     } catch (const Error& e) {
-      throw Error(fmt::format("--feasibility: {}", e.what()));
+      throw e.within("--feasibility");
     }
     page.verdict.text +=
         fmt::format(" Which failed{}: {}: {}.",

@@ -134,7 +134,7 @@ int run(const ServoOptionsCli& o) {
     try {
       spec = parse_servo_spec(o.design);
     } catch (const Error& e) {
-      throw Error(fmt::format("--design: {}", e.what()));
+      throw e.within("--design");
     }
     design = design_servo(setup.plant_robot, setup.sim, spec, so);
     if (!design->meets) {
@@ -149,7 +149,7 @@ int run(const ServoOptionsCli& o) {
     try {
       controller = parse_controller(o.controller);
     } catch (const Error& e) {
-      throw Error(fmt::format("--controller: {}", e.what()));
+      throw e.within("--controller");
     }
   }
   const ServoResponse r = simulate_servo(setup.plant_robot, setup.sim, controller, so);

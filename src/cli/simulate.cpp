@@ -193,7 +193,7 @@ int run(const SimulateOptions& o) {
   try {
     design = design_balance_controller(setup.design_robot, o.lqr.ts_s, weights);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", params.files(), e.what()));
+    throw e.within(params.files());
   }
   // The firmware's step, the perturbations and the nonlinear margins (on the
   // design files' header): before the main run, which then runs on that step too.
@@ -215,7 +215,7 @@ int run(const SimulateOptions& o) {
       verdict = workflow::judge_feasibility(design, weights, params, plant_set, setup, scenario,
                                             result, feasibility);
     } catch (const Error& e) {
-      throw Error(fmt::format("--feasibility: {}", e.what()));
+      throw e.within("--feasibility");
     }
   }
   std::optional<RobustnessRun> robust;

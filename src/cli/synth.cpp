@@ -70,7 +70,7 @@ int run(const SynthOptions& o) {
     };
     run = synthesize(robot, sim, experiment.spec, o.seed, progress);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", o.experiment, e.what()));
+    throw e.within(o.experiment);
   }
   SynthSource source{o.experiment, params.files()};
   Log log = synth_log(run, experiment.spec, robot, sim, source);

@@ -130,7 +130,8 @@ BackEmfFit fit_back_emf(const BackEmfData& d) {
   const Eigen::Matrix4d normal = Xs.transpose() * Xs;
   const Eigen::LDLT<Eigen::Matrix4d> ldlt(normal);
   if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-14)) {
-    throw Error("the back-emf equations are singular (does the wheel's speed vary?)");
+    throw Error("the back-emf equations are singular (does the wheel's speed vary?)",
+                ErrorKind::kFitFailed);
   }
   const Eigen::Vector4d beta_s = ldlt.solve(Xs.transpose() * Y);
   const Eigen::Vector4d beta = beta_s.cwiseQuotient(scale);

@@ -519,7 +519,7 @@ Eigen::Matrix<double, 6, 6> least_squares_covariance(ceres::Problem& problem, Dr
   const std::optional<Eigen::MatrixXd> cov =
       parameter_covariance(problem, blocks, sizes, std::max(1.0, chi2_per_dof));
   if (!cov || !cov->allFinite()) {
-    throw Error("the fit is degenerate: its covariance cannot be computed");
+    throw Error("the fit is degenerate: its covariance cannot be computed", ErrorKind::kFitFailed);
   }
   Eigen::Matrix<double, 6, 6> out = Eigen::Matrix<double, 6, 6>::Zero();
   out.topLeftCorner(cov->rows(), cov->cols()) = *cov;
@@ -592,7 +592,7 @@ StructureResult fit_structure(const FitData& d, DropWeightParams p, double k, bo
     return out;
   }
   if (!(summary.usable && summary.converged && p.allFinite() && std::isfinite(k))) {
-    throw Error(not_converged_message(summary, "the fit"));
+    throw Error(not_converged_message(summary, "the fit"), ErrorKind::kFitFailed);
   }
   out.chi2 = summary.chi2();
   out.chi2_per_dof = residual_variance(summary.final_cost, d.weight_sq, parameters);

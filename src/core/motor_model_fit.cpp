@@ -1075,7 +1075,8 @@ MotorModelFit fit_motor_model(const std::vector<MotorRun>& runs, const WheelMech
       why += fmt::format("{}{}: {}", why.empty() ? "" : "; ", label(f), f.message);
     }
     throw Error(fmt::format("{}: the motor fit did not converge for any drive model ({})",
-                            runs.front().source, why));
+                            runs.front().source, why),
+                ErrorKind::kFitFailed);
   }
   if (options.quantisation_replicates >= 2) {
     const bool have_unpinned = out.chosen < unpinned.size() && unpinned[out.chosen];

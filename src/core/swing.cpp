@@ -310,7 +310,7 @@ Stage solve_stage(std::vector<RunData>& data, const Stage& start, const Scales& 
     finite = finite && std::all_of(y.begin(), y.end(), [](double v) { return std::isfinite(v); });
   }
   if (!(summary.usable && summary.converged && finite)) {
-    throw Error(not_converged_message(summary, "the swing fit"));
+    throw Error(not_converged_message(summary, "the swing fit"), ErrorKind::kFitFailed);
   }
   st.chi2 = summary.chi2();
   if (with_covariance) {
@@ -326,7 +326,8 @@ Stage solve_stage(std::vector<RunData>& data, const Stage& start, const Scales& 
     std::vector<double*> blocks = {st.x.data()};
     for (auto& y : st.y) blocks.push_back(y.data());
     const Linearisation lin = linearise(problem, blocks);
-    if (!lin.finite) throw Error("the swing fit is degenerate: its Jacobian is not finite");
+    if (!lin.finite)
+      throw Error("the swing fit is degenerate: its Jacobian is not finite", ErrorKind::kFitFailed);
     const std::vector<double>& res = lin.residuals;
     const auto m = lin.jtj.cols();
     const Eigen::MatrixXd full = pseudo_inverse(lin.jtj).value_or(Eigen::MatrixXd::Zero(m, m));

@@ -254,7 +254,8 @@ void initial_spin_up(const TorqueSpeedRun& run, const StepData& d, double& w_inf
 void check_converged(const SolveSummary& summary, const std::string& name) {
   if (!summary.converged || !summary.usable) {
     throw Error(fmt::format("{}: the fit did not converge after {} iterations ({})", name,
-                            summary.steps(), summary.message));
+                            summary.steps(), summary.message),
+                ErrorKind::kFitFailed);
   }
 }
 
@@ -693,7 +694,7 @@ std::vector<DropWeightPhases> detect_phases(const std::vector<DropWeightRun>& dr
     try {
       inits.push_back(detect_drop_weight_phases(encoder_trace(r)));
     } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", r.source, e.what()));
+      throw e.within(r.source);
     }
   }
   return inits;
@@ -717,7 +718,7 @@ Mechanics starting_mechanics(const Mechanics& start, const std::vector<DropWeigh
       m0.inertia_kgm2 = k.inertia_kgm2;
       m0.friction_torque_Nm = k.friction_torque_Nm;
     } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", r.source, e.what()));
+      throw e.within(r.source);
     }
     if (!(m0.inertia_kgm2 > 0) || !(m0.friction_torque_Nm >= 0)) {
       throw Error(

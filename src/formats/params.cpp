@@ -503,7 +503,7 @@ RobotParams robot_params(const ParamSet& p) {
       inertia_split(r);
     } catch (const Error& e) {
       const ParamEntry* entry = p.find("wheel.inertia_kgm2");
-      throw Error(fmt::format("{}:{}: wheel.inertia_kgm2: {}", entry->file, entry->line, e.what()));
+      throw e.within(fmt::format("{}:{}: wheel.inertia_kgm2", entry->file, entry->line));
     }
   }
   return r;

@@ -371,39 +371,48 @@ class CaptureSession {
     link_.send(BP_HELLO_REQUEST);
     if (!link_.await(BP_HELLO, handshake_s, m, 0.5, BP_HELLO_REQUEST)) {
       if (stop_) {
-        throw Error(fmt::format("{}: interrupted before the firmware answered", link_.name()));
+        throw Error(fmt::format("{}: interrupted before the firmware answered", link_.name()),
+                    ErrorKind::kDevice);
       }
-      throw Error(fmt::format(
-          "{}: the logging firmware did not answer within {} s; likely: the board is still in "
-          "its boot loader after the reset that opening the port gives an Uno, a Nano or a "
-          "Diecimila (try --handshake-timeout 6), firmware_logger is not flashed (boram-logger "
-          "answers HELLO at once), or the baud rate is not the firmware's (--baud, BORAM_BAUD)",
-          link_.name(), handshake_s));
+      throw Error(
+          fmt::format(
+              "{}: the logging firmware did not answer within {} s; likely: the board is still in "
+              "its boot loader after the reset that opening the port gives an Uno, a Nano or a "
+              "Diecimila (try --handshake-timeout 6), firmware_logger is not flashed (boram-logger "
+              "answers HELLO at once), or the baud rate is not the firmware's (--baud, BORAM_BAUD)",
+              link_.name(), handshake_s),
+          ErrorKind::kDevice);
     }
     hello_ = m.u.hello;
     if (hello_.protocol_version != BP_PROTOCOL_VERSION) {
-      throw Error(fmt::format("{}: the firmware '{}' speaks protocol version {}, boram speaks {}",
-                              link_.name(), hello_.name, hello_.protocol_version,
-                              BP_PROTOCOL_VERSION));
+      throw Error(
+          fmt::format("{}: the firmware '{}' speaks protocol version {}, boram speaks {}",
+                      link_.name(), hello_.name, hello_.protocol_version, BP_PROTOCOL_VERSION),
+          ErrorKind::kDevice);
     }
     result_.firmware = fmt::format("{} ({}, {} Hz, protocol {})", hello_.name, hello_.mcu,
                                    hello_.f_cpu_hz, hello_.protocol_version);
     // Another boram firmware answers HELLO too, and then ignores the
     // configuration: name it, as gains --upload does the other way round.
     if (std::string(hello_.name).rfind("boram-logger", 0) != 0) {
-      throw Error(fmt::format(
-          "{}: the firmware is {}, not the logging firmware (flash firmware_logger to capture "
-          "an experiment)",
-          link_.name(), result_.firmware));
+      throw Error(
+          fmt::format(
+              "{}: the firmware is {}, not the logging firmware (flash firmware_logger to capture "
+              "an experiment)",
+              link_.name(), result_.firmware),
+          ErrorKind::kDevice);
     }
     if (hello_.imu == BP_IMU_MPU6050 && hello_.imu_status != BP_IMU_OK) {
-      throw Error(mpu6050_fault(link_.name(), hello_.imu_status, hello_.imu_who_am_i));
+      throw Error(mpu6050_fault(link_.name(), hello_.imu_status, hello_.imu_who_am_i),
+                  ErrorKind::kDevice);
     }
     if (hello_.imu == BP_IMU_MPU6050 && setup_.emf_a5) {
-      throw Error(fmt::format(
-          "{}: the firmware reads an MPU-6050, whose SCL is A5: it has no back-emf channel "
-          "(emf_divider_gain needs the analog-IMU logger)",
-          link_.name()));
+      throw Error(
+          fmt::format(
+              "{}: the firmware reads an MPU-6050, whose SCL is A5: it has no back-emf channel "
+              "(emf_divider_gain needs the analog-IMU logger)",
+              link_.name()),
+          ErrorKind::kDevice);
     }
   }
 
@@ -436,20 +445,25 @@ class CaptureSession {
     link_.send(BP_CONFIGURE, &c_);
     bp_message m{};
     if (!link_.await(BP_CONFIGURED, 1.0, m)) {
-      throw Error(fmt::format("{}: no answer to the configuration", link_.name()));
+      throw Error(fmt::format("{}: no answer to the configuration", link_.name()),
+                  ErrorKind::kDevice);
     }
     if (m.type == BP_ERROR) {
       if (servo_ && m.u.error.code == BP_ERR_UNKNOWN_TYPE) {
-        throw Error(fmt::format(
-            "{}: the firmware '{}' does not know the servo's controller frame: it predates the "
-            "servo experiment (flash the current firmware_logger)",
-            link_.name(), result_.firmware));
+        throw Error(
+            fmt::format(
+                "{}: the firmware '{}' does not know the servo's controller frame: it predates the "
+                "servo experiment (flash the current firmware_logger)",
+                link_.name(), result_.firmware),
+            ErrorKind::kDevice);
       }
       if (m.u.error.code == BP_ERR_IMU) {
-        throw Error(mpu6050_fault(link_.name(), m.u.error.detail, hello_.imu_who_am_i));
+        throw Error(mpu6050_fault(link_.name(), m.u.error.detail, hello_.imu_who_am_i),
+                    ErrorKind::kDevice);
       }
       throw Error(fmt::format("{}: the firmware refused the configuration: {}", link_.name(),
-                              error_name(m.u.error.code)));
+                              error_name(m.u.error.code)),
+                  ErrorKind::kDevice);
     }
     period_s_ = static_cast<double>(m.u.configured.period_cycles) / hello_.f_cpu_hz;
   }

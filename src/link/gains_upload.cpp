@@ -52,7 +52,7 @@ class FrameReader {
         last_send = Clock::now();
       }
       const long n = link_.read(buf, sizeof buf, 50);
-      if (n < 0) throw Error(fmt::format("{}: the link is gone", link_.name()));
+      if (n < 0) throw Error(fmt::format("{}: the link is gone", link_.name()), ErrorKind::kDevice);
       for (long i = 0; i < n; ++i) {
         const int len =
             bf_splitter_feed(&split_, frame_, static_cast<std::uint8_t>(sizeof frame_), buf[i]);
@@ -72,10 +72,10 @@ class FrameReader {
 
 GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double timeout_s) {
   if (bb_gains_valid(&gains) == 0) {
-    throw Error(
-        fmt::format("{}: not sending gains the firmware would refuse (non-finite or "
-                    "non-positive values)",
-                    link.name()));
+    throw Error(fmt::format("{}: not sending gains the firmware would refuse (non-finite or "
+                            "non-positive values)",
+                            link.name()),
+                ErrorKind::kDevice);
   }
   FrameReader reader(link);
   std::uint8_t wire[BP_MAX_WIRE > BB_MAX_WIRE ? BP_MAX_WIRE : BB_MAX_WIRE];
@@ -84,7 +84,8 @@ GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double tim
   hello.type = BP_HELLO_REQUEST;
   const std::size_t hn = bp_encode(&hello, wire);
   auto send_hello = [&] {
-    if (!link.write(wire, hn)) throw Error(fmt::format("{}: the link is gone", link.name()));
+    if (!link.write(wire, hn))
+      throw Error(fmt::format("{}: the link is gone", link.name()), ErrorKind::kDevice);
   };
   GainsUploadResult result;
   bp_message m{};
@@ -95,23 +96,27 @@ GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double tim
       },
       0.5, send_hello);
   if (!answered) {
-    throw Error(fmt::format(
-        "{}: no answer from the firmware within {:g} s; likely: the board is still in its boot "
-        "loader after the reset that opening the port gives an Uno, a Nano or a Diecimila, the "
-        "balancing firmware is not flashed, or the baud rate is not its (--baud)",
-        link.name(), timeout_s));
+    throw Error(
+        fmt::format(
+            "{}: no answer from the firmware within {:g} s; likely: the board is still in its boot "
+            "loader after the reset that opening the port gives an Uno, a Nano or a Diecimila, the "
+            "balancing firmware is not flashed, or the baud rate is not its (--baud)",
+            link.name(), timeout_s),
+        ErrorKind::kDevice);
   }
   const std::string name(m.u.hello.name, strnlen(m.u.hello.name, BP_NAME_LEN));
   const std::string mcu(m.u.hello.mcu, strnlen(m.u.hello.mcu, BP_MCU_LEN));
   result.firmware = fmt::format("{} ({}, {} Hz)", name, mcu, m.u.hello.f_cpu_hz);
   if (name.rfind("boram-balance", 0) != 0) {
     throw Error(fmt::format("{}: the firmware is {}, not the balancing firmware", link.name(),
-                            result.firmware));
+                            result.firmware),
+                ErrorKind::kDevice);
   }
   bb_body body{};
   body.gains = gains;
   const std::size_t gn = bb_encode(BB_GAINS, 0, &body, wire);
-  if (!link.write(wire, gn)) throw Error(fmt::format("{}: the link is gone", link.name()));
+  if (!link.write(wire, gn))
+    throw Error(fmt::format("{}: the link is gone", link.name()), ErrorKind::kDevice);
   int status = -1;
   const bool acked = reader.wait(timeout_s, [&](const std::uint8_t* f, std::size_t n) {
     std::uint8_t type = 0, seq = 0;
@@ -124,11 +129,13 @@ GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double tim
   });
   if (!acked) {
     throw Error(fmt::format("{}: {} did not acknowledge the gains within {:g} s", link.name(),
-                            result.firmware, timeout_s));
+                            result.firmware, timeout_s),
+                ErrorKind::kDevice);
   }
   if (status != BB_RECORD_OK) {
     throw Error(
-        fmt::format("{}: the firmware refused the gains: {}", link.name(), status_text(status)));
+        fmt::format("{}: the firmware refused the gains: {}", link.name(), status_text(status)),
+        ErrorKind::kDevice);
   }
   return result;
 }

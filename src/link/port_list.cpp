@@ -45,7 +45,7 @@ std::vector<PortInfo> list_ports() {
     char* msg = sp_last_error_message();
     const std::string why = or_empty(msg);
     sp_free_error_message(msg);
-    throw Error(fmt::format("cannot list the serial ports: {}", why));
+    throw Error(fmt::format("cannot list the serial ports: {}", why), ErrorKind::kDevice);
   }
   std::vector<PortInfo> out;
   for (sp_port** p = ports; *p != nullptr; ++p) {

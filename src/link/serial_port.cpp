@@ -130,7 +130,8 @@ SerialPort::SerialPort(const std::string& path, int baud) : path_(path) {
   const std::string device = ::realpath(path.c_str(), resolved) != nullptr ? resolved : path;
   if (const std::optional<long> pid = uucp_lock_holder(device)) {
     throw Error(in_use(path, describe_process(*pid) + ", by its lock file /var/lock/LCK.." +
-                                 device.substr(device.rfind('/') + 1)));
+                                 device.substr(device.rfind('/') + 1)),
+                ErrorKind::kDevice);
   }
   fd_ = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   if (fd_ < 0 && errno == EBUSY) {
@@ -139,10 +140,11 @@ SerialPort::SerialPort(const std::string& path, int baud) : path_(path) {
     for (const long pid : processes_with_open(device)) {
       who += (who.empty() ? "" : ", ") + describe_process(pid);
     }
-    throw Error(in_use(path, who));
+    throw Error(in_use(path, who), ErrorKind::kDevice);
   }
   if (fd_ < 0) {
-    throw Error(fmt::format("{}: cannot open the serial port: {}", path, std::strerror(errno)));
+    throw Error(fmt::format("{}: cannot open the serial port: {}", path, std::strerror(errno)),
+                ErrorKind::kDevice);
   }
   auto fail = [this](const std::string& why) {
     ::close(fd_);
@@ -165,7 +167,7 @@ SerialPort::SerialPort(const std::string& path, int baud) : path_(path) {
     }
     ::close(fd_);
     fd_ = -1;
-    throw Error(in_use(path, who));
+    throw Error(in_use(path, who), ErrorKind::kDevice);
   }
   ::ioctl(fd_, TIOCEXCL);
   if (const int err = line::set_raw_8n1(fd_, baud); err != 0) {

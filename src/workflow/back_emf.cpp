@@ -102,7 +102,7 @@ BackEmfAnalysis analyse_back_emf(const Log& log, const BackEmfRequest& request) 
   try {
     fit = fit_back_emf(data);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {} wheel: {}", log.path, wheel, e.what()));
+    throw e.within(fmt::format("{}: {} wheel", log.path, wheel));
   }
   for (const std::string& w : fit.warnings) warnings.push_back(log.path + ": " + w);
   BackEmfAnalysis a;

@@ -71,7 +71,7 @@ CrossValidationFold run_fold(const std::vector<MotorRun>& training,
       part.comparison = compare_speeds(centred_speed(run.t_s, measured, half),
                                        centred_speed(run.t_s, predicted.angle_rad, half));
     } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", run.source, e.what()));
+      throw e.within(run.source);
     }
     comparisons.push_back(part.comparison);
     fold.parts.push_back(std::move(part));

@@ -19,7 +19,7 @@ HeaderDrive header_drive(const ParamSet& params) {
   try {
     d.inverse = drive_inverse(d.drive, supply_V);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", params.where("drive_model.driver_drop_V"), e.what()));
+    throw e.within(params.where("drive_model.driver_drop_V"));
   }
   d.wheel_inverse = {d.inverse, d.inverse};
   if (!has_per_wheel_drive(params)) return d;

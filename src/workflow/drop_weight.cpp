@@ -101,7 +101,7 @@ DropWeightAnalysis analyse_drop_weight(const Log& log, const DropWeightRequest& 
                   "logged)",
                   other, a.wheel, other)
             : std::string();
-    throw Error(fmt::format("{}: {} wheel: {}{}", log.path, a.wheel, e.what(), note));
+    throw e.within(fmt::format("{}: {} wheel", log.path, a.wheel)).noted(note);
   }
   for (const std::string& w : a.fit.warnings) a.warnings.push_back(log.path + ": " + w);
   return a;

@@ -37,7 +37,7 @@ FeasibilityVerdict judge_feasibility(const BalanceDesign& design, const LqrWeigh
   try {
     plant = feasibility_plant(setup.plant_robot, setup.sim);
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: {}", plant_set.files(), e.what()));
+    throw e.within(plant_set.files());
   }
   v.stall_cg_limit_rad = stall_cg_limit_rad(plant);
 

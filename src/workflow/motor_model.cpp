@@ -191,7 +191,7 @@ MotorModelAnalysis analyse_motor_model(const std::vector<Log>& logs, const Param
   try {
     a.fit = fit_motor_model(a.runs, a.mech, options);
   } catch (const Error& e) {
-    throw Error(fmt::format("{} (J and tau_f from {})", e.what(), params.files()));
+    throw e.noted(fmt::format(" (J and tau_f from {})", params.files()));
   }
   a.warnings.insert(a.warnings.end(), a.fit.warnings.begin(), a.fit.warnings.end());
   return a;
@@ -327,7 +327,7 @@ ValidationAnalysis validate_model(const std::vector<Log>& logs, const ParamSet& 
     try {
       v.comparison = compare_speeds(v.measured_speed_rad_s, v.predicted_speed_rad_s);
     } catch (const Error& e) {
-      throw Error(fmt::format("{}: {}", log.path, e.what()));
+      throw e.within(log.path);
     }
     v.floor = quantisation_floor(v.run.t_s, v.predicted.angle_rad, v.run.encoder_resolution_rad,
                                  v.half_window_rows);

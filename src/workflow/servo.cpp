@@ -24,7 +24,7 @@ ServoRun servo_run(const Log& log) {
     r.controller = parse_controller(*text);
     difference_equation(r.controller);  // proper and finite
   } catch (const Error& e) {
-    throw Error(fmt::format("{}: metadata 'controller': {}", log.path, e.what()));
+    throw e.within(fmt::format("{}: metadata 'controller'", log.path));
   }
   r.step_rad = log.required_meta_number("step_rad");
   r.ts_s = log.required_meta_number("sample_period_s");
