@@ -153,16 +153,16 @@ TEST(Experiment, ErrorsNameFileLineKeyAndValue) {
   EXPECT_EQ(error_of("format = \"boram-experiment/1\"\nexperiment = \"drop-weight\"\n"
                      "sample_rate_hz = 500\nduration_s = 12\npulley_radius_m = 0.0293\n"),
             "e.toml: missing required key 'load_mass_kg'");
-  EXPECT_EQ(error_of(kTorqueSpeed + "load_mass_kg = 1\nspeed = 3\n"),
+  EXPECT_EQ(error_of(kTorqueSpeed + "drop_m = 1\nspeed = 3\n"),
             "e.toml:10: unknown key 'speed'; a misspelt key would leave its value unset (give "
             "--allow-unknown-keys to ignore unknown keys)");
   EXPECT_EQ(error_of(kTorqueSpeed + "rest_ss = 3\n"),
             "e.toml:9: unknown key 'rest_ss' (did you mean 'rest_s'?); a misspelt key would "
             "leave its value unset (give --allow-unknown-keys to ignore unknown keys)");
   testing::AllowUnknownKeys allowed;
-  const Experiment e = parse_experiment(kTorqueSpeed + "load_mass_kg = 1\nspeed = 3\n", "e.toml");
+  const Experiment e = parse_experiment(kTorqueSpeed + "drop_m = 1\nspeed = 3\n", "e.toml");
   ASSERT_EQ(e.warnings.size(), 2u);
-  EXPECT_EQ(e.warnings[0], "e.toml: key 'load_mass_kg' applies to drop-weight runs only; ignored");
+  EXPECT_EQ(e.warnings[0], "e.toml: key 'drop_m' applies to drop-weight runs only; ignored");
   EXPECT_EQ(e.warnings[1], "e.toml:10: unknown key 'speed' ignored");
 }
 

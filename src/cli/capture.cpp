@@ -70,6 +70,11 @@ CaptureSetup read_setup(const std::string& path, Experiment& x) {
     s.extra_metadata.emplace_back("load_mass_kg", fmt::format("{}", e.load_mass_kg));
     s.extra_metadata.emplace_back("pulley_radius_m", fmt::format("{}", e.pulley_radius_m));
   }
+  if (e.experiment == "torque-speed" && e.load_mass_kg > 0) {
+    // A lift (experiments/lift.toml): positive duty winds the weight up.
+    s.extra_metadata.emplace_back("load_torque_sign", "-1");
+    s.extra_metadata.emplace_back("load_wheel", e.drop_wheel == 0 ? "left" : "right");
+  }
   if (e.experiment == "swing") {
     // The body that swung (docs/swing.md): the added mass and its distance
     // from the axle, 0 and 0 for the plain body, always written so that the

@@ -286,6 +286,8 @@ Plant::Plant(const RobotParams& robot, const SimulationParams& sim, const Appara
     require(apparatus.drop_m > 0, "drop-weight drop [m] must be positive", apparatus.drop_m);
     require(apparatus.wheel == 0 || apparatus.wheel == 1, "drop-weight wheel must be 0 or 1",
             apparatus.wheel);
+    require(apparatus.load_sign == 1 || apparatus.load_sign == -1,
+            "drop-weight load sign must be 1 or -1", apparatus.load_sign);
   }
   require(sim.sensors.emf_divider_gain >= 0 && sim.sensors.emf_divider_gain < 1,
           "the back-emf divider gain must be in [0, 1)", sim.sensors.emf_divider_gain);
@@ -666,7 +668,7 @@ std::array<double, 2> Plant::motor_torques_average(const std::array<double, 2>& 
 }
 
 double Plant::weight_drop(const Vec& s) const {
-  return apparatus_.pulley_radius_m *
+  return apparatus_.load_sign * apparatus_.pulley_radius_m *
          (s[kPhi0 + static_cast<std::size_t>(apparatus_.wheel)] - release_angle_rad_);
 }
 
@@ -764,7 +766,7 @@ Plant::Vec Plant::derivative(const Vec& s, const std::array<double, 2>* fixed, i
       // Eqs. 23-24: the string's tension, m_w (g - r_p w_dot), on the rim.
       const double mw = apparatus_.load_mass_kg, rp = apparatus_.pulley_radius_m;
       inertia += mw * rp * rp;
-      load = mw * robot_.gravity_m_s2 * rp;
+      load = apparatus_.load_sign * mw * robot_.gravity_m_s2 * rp;
     }
     d[kPhi0 + i] = s[kPhid0 + i];
     if (gear_losses_) {

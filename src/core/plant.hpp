@@ -187,6 +187,11 @@ struct Apparatus {
   double pulley_radius_m = 0;
   double drop_m = 0;
   int wheel = 0;  // 0 left, 1 right
+  // Which way the weight pulls the wheel: +1 forward (a drop-weight run, the
+  // weight falls as the wheel turns forward), -1 backward (a lift run, the
+  // motor winds the string up at positive duty). weight_drop_m is measured
+  // downwards either way, so a lift's is negative and never reaches drop_m.
+  double load_sign = 1;
 };
 
 // One motor's drive for a step: signed duty in [-1, 1] (sign: the direction

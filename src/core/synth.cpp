@@ -72,6 +72,17 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     apparatus.pulley_radius_m = spec.pulley_radius_m;
     apparatus.drop_m = spec.drop_m;
     apparatus.wheel = spec.drop_wheel;
+  } else if (spec.experiment == "torque-speed" && spec.load_mass_kg > 0) {
+    // A lift (experiments/lift.toml): the weight hangs on the string wound on
+    // one wheel's rim so that positive duty winds it up. It rests on the floor
+    // with the string taut until the first step, whose stall torque lifts it
+    // at once; the string is long enough never to leave the rim.
+    apparatus.kind = ApparatusKind::kDropWeight;
+    apparatus.load_mass_kg = spec.load_mass_kg;
+    apparatus.pulley_radius_m = spec.pulley_radius_m;
+    apparatus.drop_m = 1e3;
+    apparatus.wheel = spec.drop_wheel;
+    apparatus.load_sign = -1;
   } else if (spec.experiment == "torque-speed" || spec.experiment == "validation" ||
              spec.experiment == "servo") {
     apparatus.kind = ApparatusKind::kClamped;  // both wheels driven, off the floor
@@ -121,6 +132,7 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
     truth.tau_g_Nm = mw * rp * (g - rp * truth.accel_rad_s2);
     truth.wheel = spec.drop_wheel;
   }
+  if (spec.experiment == "torque-speed" && spec.load_mass_kg > 0) truth.wheel = spec.drop_wheel;
   if (spec.experiment == "torque-speed") {
     double t = 0;
     for (double duty : spec.duties) {
@@ -184,8 +196,13 @@ SynthRun synthesize(const RobotParams& robot, const SimulationParams& sim,
   };
   double now = 0;
   auto advance_to = [&](double target, const DriveInput& in) {
-    const bool released_later = spec.experiment == "drop-weight" || spec.experiment == "swing";
-    const double release_s = spec.experiment == "swing" ? spec.hold_s : spec.release_s;
+    const bool lift = spec.experiment == "torque-speed" && spec.load_mass_kg > 0;
+    const bool released_later =
+        spec.experiment == "drop-weight" || spec.experiment == "swing" || lift;
+    // A lift's weight leaves the floor when the first step starts.
+    const double release_s = spec.experiment == "swing" ? spec.hold_s
+                             : lift                     ? truth.steps.front().start_s
+                                                        : spec.release_s;
     if (released_later && !plant.state().weight_released && target >= release_s &&
         now <= release_s) {
       plant.step(release_s - now, in);

@@ -111,8 +111,8 @@ Experiment from_fields(const TomlFields& f) {
   only_for({"torque-speed", "validation"}, {"duties"});
   only_for({"torque-speed"}, {"step_s", "rest_s"});
   only_for({"validation"}, {"segment_s"});
-  only_for({"drop-weight"}, {"load_mass_kg", "pulley_radius_m", "drop_m", "release_s", "wheel",
-                             "emf_divider_gain", "emf_wheel"});
+  only_for({"drop-weight", "torque-speed"}, {"load_mass_kg", "pulley_radius_m", "wheel"});
+  only_for({"drop-weight"}, {"drop_m", "release_s", "emf_divider_gain", "emf_wheel"});
   only_for({"imu"}, {"still_s", "tilt_amplitude_rad", "tilt_period_s", "tilt_fast_period_s"});
   only_for({"swing"}, {"added_mass_kg", "added_mass_distance_m", "deflection_rad", "hold_s"});
   only_for({"servo"}, {"controller", "step_rad"});
@@ -131,6 +131,26 @@ Experiment from_fields(const TomlFields& f) {
     if (s.duration_s < needed - 1e-9) {
       f.reject("duration_s",
                fmt::format("is shorter than the {} steps need ({} s)", s.duties.size(), needed));
+    }
+    // A lift (experiments/lift.toml): a weight on the rim that positive duty
+    // winds up. Both keys or neither.
+    const bool has_mass = f.has("load_mass_kg"), has_radius = f.has("pulley_radius_m");
+    if (has_mass != has_radius) {
+      f.reject(has_mass ? "load_mass_kg" : "pulley_radius_m",
+               "a lift needs load_mass_kg and pulley_radius_m together");
+    }
+    if (has_mass) {
+      s.load_mass_kg = f.required_plausible_number("load_mass_kg", "load.mass_kg", Sign::kPositive);
+      s.pulley_radius_m =
+          f.required_plausible_number("pulley_radius_m", "load.pulley_radius_m", Sign::kPositive);
+      for (double d : s.duties) {
+        if (d < 0) f.reject("duties", "a lift's duties must be positive (positive duty lifts)");
+      }
+    }
+    if (auto w = f.string("wheel")) {
+      if (!has_mass) f.reject("wheel", "applies to a lift only (with load_mass_kg)");
+      if (*w != "left" && *w != "right") f.reject("wheel", "must be \"left\" or \"right\"");
+      s.drop_wheel = *w == "left" ? 0 : 1;
     }
   }
   if (s.experiment == "validation") read_validation(f, s);

@@ -36,6 +36,12 @@ Log synth_log(const SynthRun& run, const ExperimentSpec& spec, const RobotParams
   if (spec.experiment == "torque-speed") {
     log.set_meta("step_s", fmt::format("{}", spec.step_s));
     log.set_meta("rest_s", fmt::format("{}", spec.rest_s));
+    if (spec.load_mass_kg > 0) {  // a lift: positive duty winds the string up
+      log.set_meta("load_mass_kg", fmt::format("{}", spec.load_mass_kg));
+      log.set_meta("pulley_radius_m", fmt::format("{}", spec.pulley_radius_m));
+      log.set_meta("load_torque_sign", "-1");
+      log.set_meta("load_wheel", spec.drop_wheel == 0 ? "left" : "right");
+    }
   }
   if (spec.experiment == "validation") {
     std::string duties, segments;
@@ -143,6 +149,14 @@ std::string synth_truth_toml(const SynthRun& run, const ExperimentSpec& spec, co
     }
   }
   if (t.experiment == "torque-speed") {
+    if (spec.load_mass_kg > 0) {
+      line("[lift]  # the weight the motor lifts at positive duty (docs/drop-weight.md)");
+      line(fmt::format("wheel = \"{}\"", spec.drop_wheel == 0 ? "left" : "right"));
+      line(fmt::format("load_mass_kg = {}", spec.load_mass_kg));
+      line(fmt::format("pulley_radius_m = {}", spec.pulley_radius_m));
+      line(fmt::format("gear_efficiency = {}", sim.gear_efficiency));
+      line("");
+    }
     line("# One table per step; the lines are eq. 26 with v = duty * supply_V, exact only");
     line("# without [simulation] effects.");
     for (const SynthTorqueStep& s : t.steps) {
