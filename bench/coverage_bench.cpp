@@ -23,6 +23,7 @@
 #include "core/drive_model.hpp"
 #include "core/drop_weight.hpp"
 #include "core/error.hpp"
+#include "core/gear_efficiency.hpp"
 #include "core/motor_model_fit.hpp"
 #include "core/plant.hpp"
 #include "core/synth.hpp"
@@ -44,6 +45,10 @@ struct Config {
   RobotParams robot;
   SimulationParams sim;
   double pwm_hz = 31370;
+  // Also the lift (experiments/lift.toml) and fit gear: J, tau_f, R, K^2/R
+  // and the torque per volt are then fit gear's corrected values, and eta
+  // is a seventh quantity (docs/drop-weight.md, "Lifting the weight").
+  bool lift = false;
 };
 
 std::string source(const std::string& rel) { return std::string(BORAM_SOURCE_DIR) + "/" + rel; }
@@ -98,6 +103,18 @@ std::vector<Config> configs() {
   gear.name = "gear efficiency 0.85";
   gear.sim.gear_efficiency = 0.85;
   out.push_back(gear);
+  Config gear_lift = gear;
+  gear_lift.name = "gear efficiency 0.85 + lift, fit gear";
+  gear_lift.lift = true;
+  out.push_back(gear_lift);
+  Config gear_lift_07 = gear_lift;
+  gear_lift_07.name = "gear efficiency 0.7 + lift, fit gear";
+  gear_lift_07.sim.gear_efficiency = 0.7;
+  out.push_back(gear_lift_07);
+  Config lossless_lift = bundled;
+  lossless_lift.name = "bundled (lossless) + lift, fit gear";
+  lossless_lift.lift = true;
+  out.push_back(lossless_lift);
   return out;
 }
 
@@ -122,8 +139,8 @@ WheelModel truth_of(const Config& c) {
   return w;
 }
 
-enum Quantity { kJ, kTauF, kK, kR, kDamping, kTorquePerVolt, kQuantities };
-constexpr const char* kNames[kQuantities] = {"J", "tau_f", "K", "R", "K^2/R", "tq/V"};
+enum Quantity { kJ, kTauF, kK, kR, kDamping, kTorquePerVolt, kEta, kQuantities };
+constexpr const char* kNames[kQuantities] = {"J", "tau_f", "K", "R", "K^2/R", "tq/V", "eta"};
 
 // One seed's estimates and standard deviations, relative to the truth.
 struct Outcome {
@@ -143,6 +160,7 @@ Outcome one_seed(const Config& c, std::uint64_t seed) {
   real[kDamping] = truth.motor.K_Nm_per_A * truth.motor.K_Nm_per_A /
                    (truth.motor.R_ohm + truth.drive.on_resistance_ohm);
   real[kTorquePerVolt] = stall_torque_per_volt_Nm_per_V(truth, c.pwm_hz);
+  real[kEta] = c.sim.gear_efficiency;
   // The seed draws what differs between two runs of one robot: where in a
   // count each run's encoder starts (the quantisation is a deterministic
   // function of it) and the divider's real gain; the noise generators of the
@@ -217,10 +235,66 @@ Outcome one_seed(const Config& c, std::uint64_t seed) {
     sd[kDamping] = id.damping_Nm_s_per_rad_stddev;
     value[kTorquePerVolt] = id.torque_per_volt_Nm_per_V;
     sd[kTorquePerVolt] = id.torque_per_volt_Nm_per_V_stddev;
+    if (c.lift) {
+      // 4. The lift, its steady speed against the unloaded 100 % step's.
+      ExperimentSpec ls = read_experiment(source("experiments/lift.toml")).spec;
+      ls.pwm_hz = c.pwm_hz;
+      const SynthRun l = synthesize(c.robot, sim_at_a_phase(), ls, 3 * seed + 3);
+      const double q = run.encoder_resolution_rad;
+      std::vector<double> lt, la;
+      for (const SynthRow& r : l.rows) {
+        lt.push_back(r.t_s);
+        la.push_back(static_cast<double>(ls.drop_wheel == 0 ? r.enc_left : r.enc_right) * q);
+      }
+      const SynthTorqueStep& lstep = l.truth.steps.front();
+      const SteadySpeed lift = steady_speed(lt, la, lstep.start_s, lstep.end_s, q);
+      SteadySpeed free;
+      for (const SynthTorqueStep& st : t.truth.steps) {
+        if (st.duty == lstep.duty)
+          free = steady_speed(run.t_s, run.angle_rad, st.start_s, st.end_s, q);
+      }
+      if (!lift.steady || !free.steady) throw Error("the lift or its reference did not settle");
+      GearInputs in;
+      in.load_mass_kg = ls.load_mass_kg;
+      in.pulley_radius_m = ls.pulley_radius_m;
+      in.gravity_m_s2 = c.robot.gravity_m_s2;
+      in.unloaded_speed_rad_s = free.speed_rad_s;
+      in.unloaded_speed_rad_s_stddev = free.speed_rad_s_stddev;
+      in.lift_speed_rad_s = lift.speed_rad_s;
+      in.lift_speed_rad_s_stddev = lift.speed_rad_s_stddev;
+      in.equivalent_inertia_kgm2 = dw.inertia_kgm2;
+      in.equivalent_inertia_kgm2_stddev = dw.inertia_kgm2_stddev;
+      in.equivalent_friction_Nm = dw.friction_torque_Nm;
+      in.equivalent_friction_Nm_stddev = dw.friction_torque_Nm_stddev;
+      in.wheel_inertia_kgm2 =
+          c.robot.wheel_inertia_kgm2 >= 0
+              ? c.robot.wheel_inertia_kgm2
+              : 0.5 * c.robot.wheel_mass_kg * c.robot.wheel_radius_m * c.robot.wheel_radius_m;
+      in.apparent_damping_Nm_s_per_rad = id.damping_Nm_s_per_rad;
+      in.apparent_damping_Nm_s_per_rad_stddev = id.damping_Nm_s_per_rad_stddev;
+      in.apparent_torque_per_volt_Nm_per_V = id.torque_per_volt_Nm_per_V;
+      in.apparent_torque_per_volt_Nm_per_V_stddev = id.torque_per_volt_Nm_per_V_stddev;
+      in.K_Nm_per_A = k.K_Nm_per_A;
+      in.K_Nm_per_A_stddev = k.K_Nm_per_A_stddev;
+      const GearFit g = solve_gear(in);
+      value[kEta] = g.eta;
+      sd[kEta] = g.eta_raw.stddev;
+      value[kJ] = g.inertia_kgm2.value;
+      sd[kJ] = g.inertia_kgm2.stddev;
+      value[kTauF] = g.friction_torque_Nm.value;
+      sd[kTauF] = g.friction_torque_Nm.stddev;
+      value[kR] = g.resistance_ohm.value;
+      sd[kR] = g.resistance_ohm.stddev;
+      value[kDamping] = g.damping_Nm_s_per_rad.value;
+      sd[kDamping] = g.damping_Nm_s_per_rad.stddev;
+      value[kTorquePerVolt] = g.torque_per_volt_Nm_per_V.value;
+      sd[kTorquePerVolt] = g.torque_per_volt_Nm_per_V.stddev;
+    }
   } catch (const Error& ex) {
     o.failure = ex.what();
     return o;
   }
+  if (!c.lift) value[kEta] = real[kEta];  // not estimated
   for (int q = 0; q < kQuantities; ++q) {
     o.error[q] = (value[q] - real[q]) / real[q];
     o.sigma[q] = sd[q] / real[q];
@@ -258,6 +332,7 @@ void run(const Options& options) {
                cpu, failure.empty() ? "" : "; first refusal: " + failure);
     fmt::print("  {:<7} {:>6} {:>9} {:>8} {:>9}\n", "", "cover", "mean", "sd", "sigma");
     for (int q = 0; q < kQuantities; ++q) {
+      if (q == kEta && !c.lift) continue;
       Stats err, sig;
       int covered = 0;
       for (const Outcome& o : out) {
@@ -276,7 +351,8 @@ void run(const Options& options) {
 SectionRegistration registration(
     "coverage",
     "whether the reported standard deviations of J, tau_f, K, R, K^2/R and the torque per volt "
-    "cover their errors, over seeds of ten drive configurations",
+    "cover their errors, over seeds of thirteen drive configurations (three with the lift and "
+    "fit gear, which add eta)",
     run);
 
 }  // namespace
