@@ -292,6 +292,14 @@ TEST(GearEfficiencyOnThePlant, RefusesWhatItCannotUse) {
           "brief.csv (right wheel): the lift at duty 1 never reached a steady speed");
   // The reference run without a step at the lift's duty.
   refused({lift, lift}, "no unloaded torque-speed step at duty 1 on the right wheel");
+  // fit motor has no hanging weight: it refuses the lifting wheel.
+  {
+    const auto r = run_boram({"fit", "motor", lift, "--wheel", "right", "--params", robot, id});
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("lift.csv:12: load_wheel = right: the right wheel lifts a weight"),
+              std::string::npos)
+        << r.err;
+  }
   // The experiment file: the load's two keys together.
   EXPECT_THROW(parse_experiment(replace(lift_toml, "pulley_radius_m = 0.0293\n", ""), "l.toml"),
                Error);

@@ -106,6 +106,13 @@ MotorRun motor_run(const Log& log, const std::string& wheel, const ParamSet* par
   const auto& duty = wheel == "left" ? log.duty_left : log.duty_right;
   if (counts.empty()) throw Error(fmt::format("{}: no enc_{} column", log.path, wheel));
   if (duty.empty()) throw Error(fmt::format("{}: no duty_{} column", log.path, wheel));
+  if (log.meta("load_wheel") == wheel && log.meta_number("load_mass_kg").value_or(0) > 0) {
+    // A lift (experiments/lift.toml): the motor model has no hanging weight.
+    throw Error(fmt::format(
+        "{}: load_wheel = {}: the {} wheel lifts a weight in this log, which the motor model "
+        "does not include; give the lift to boram fit gear (or fit the other wheel)",
+        log.meta_where("load_wheel"), wheel, wheel));
+  }
   MotorRun r;
   r.source = fmt::format("{} ({} wheel)", log.path, wheel);
   r.t_s = log.t_s;
