@@ -193,6 +193,11 @@ struct Apparatus {
   // 0: the paper's eqs. 23-24. Not a [simulation] key: the rig's, for tests
   // of what two drop-weight masses can show (docs/drop-weight.md).
   double pull_drag_N = 0;
+  // Which way the weight pulls the wheel: +1 forward (a drop-weight run, the
+  // weight falls as the wheel turns forward), -1 backward (a lift run, the
+  // motor winds the string up at positive duty). weight_drop_m is measured
+  // downwards either way, so a lift's is negative and never reaches drop_m.
+  double load_sign = 1;
 };
 
 // One motor's drive for a step: signed duty in [-1, 1] (sign: the direction
