@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, runs every test through
 # CTest, then builds and runs the suite again under the address and
-# undefined-behaviour sanitizers (all but the eighteen slowest repeats, below),
+# undefined-behaviour sanitizers (all but the twenty slowest repeats, below),
 # then fuzzes each reader for a bounded time
 # (scripts/fuzz.sh; BORAM_FUZZ_SECONDS per target, default 30).
 set -euo pipefail
@@ -25,8 +25,8 @@ BORAM_BUILD_DIR=$root/build-asan "$root/scripts/build.sh" -DBORAM_SANITIZE=ON \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DBORAM_WERROR=ON -DBORAM_REQUIRE_SIMULATED_BOARD=ON \
   -DBORAM_FIRMWARE_FROM="$root/build"
-# Every test runs under the sanitizers but these, the slowest there (45-310 s
-# each, about 38 CPU minutes together): each repeats, on other data or at
+# Every test runs under the sanitizers but these, the slowest there (25-310 s
+# each, about 39 CPU minutes together): each repeats, on other data or at
 # other sizes, a whole fit or oracle solve that the tests named beside it
 # already run under the sanitizers, so they add time and little code (the
 # feasibility verdict's text and JSON, and the physical limit's bisection,
@@ -50,6 +50,8 @@ release_only=(
   FeasibilityCli.TheReportNamesWhatFailed                                     # the same verdict, and ReportCli.*
   InputIntegrityCli.TheReportFitsEachPwmFrequencyAsItsOwnDrive                # ReportCli.ShowsTheMotorAndDriveAndTheValidation
   SimrigWiring.TheTb6612LoggerTorqueSpeedRunGivesThePlantsKAndR               # ...TheTb6612BalancingFirmwareStaysUp..., CaptureSimrig.TorqueSpeedFit...
+  GearEfficiencyOnThePlant.RecoversEta07                                      # ...RecoversEta085, the same lift and fits
+  GearEfficiencyOnThePlant.RecoversALosslessGear
 )
 skip=$(IFS='|'; echo "^(${release_only[*]})\$")
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
