@@ -300,6 +300,18 @@ TEST(GearEfficiencyOnThePlant, RefusesWhatItCannotUse) {
               std::string::npos)
         << r.err;
   }
+  // The report leaves the lift out of its motor fits and says where it goes.
+  {
+    const auto r = run_boram({"report", robot, lift, "-o", dir.file("report"), "--json"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string missing = nlohmann::json::parse(r.out)["missing"].dump();
+    EXPECT_NE(missing.find("lift.csv (lift log): a lift, which the motor fits leave out"),
+              std::string::npos)
+        << missing;
+    EXPECT_NE(missing.find("Motor and drive: no torque-speed log among the inputs."),
+              std::string::npos)
+        << missing;
+  }
   // The experiment file: the load's two keys together.
   EXPECT_THROW(parse_experiment(replace(lift_toml, "pulley_radius_m = 0.0293\n", ""), "l.toml"),
                Error);

@@ -37,6 +37,7 @@
 #include "workflow/compare_pwm.hpp"
 #include "workflow/drop_weight.hpp"
 #include "workflow/feasibility.hpp"
+#include "workflow/gear.hpp"
 #include "workflow/motor_model.hpp"
 #include "workflow/swing.hpp"
 #include "workflow/torque_speed.hpp"
@@ -241,7 +242,7 @@ int run(const ReportOptions& o) {
   std::vector<Log> torque_speed_logs, validation_logs;
   for (const auto& [path, log] : logs) {
     if (log.experiment == "validation") validation_logs.push_back(log);
-    if (log.experiment != "torque-speed") continue;
+    if (log.experiment != "torque-speed" || workflow::is_lift_log(log)) continue;
     torque_logs.push_back(path);
     torque_speed_logs.push_back(log);
   }
@@ -365,9 +366,17 @@ int run(const ReportOptions& o) {
   // Every log has its section above, or a line here saying why not.
   for (const auto& [path, log] : logs) {
     const std::string& x = log.experiment;
-    if (x == "drop-weight" || x == "swing" || x == "torque-speed" || x == "validation") continue;
+    const bool lift = workflow::is_lift_log(log);
+    if (!lift && (x == "drop-weight" || x == "swing" || x == "torque-speed" || x == "validation")) {
+      continue;
+    }
     std::string why;
-    if (x == "imu") {
+    if (lift) {
+      why = fmt::format(
+          "a lift, which the motor fits leave out; the report has no gear section: `boram fit "
+          "gear {} TORQUE_SPEED... --params ...` gives the gear's efficiency from it",
+          path);
+    } else if (x == "imu") {
       why = fmt::format(
           "the report has no attitude-filter section: `boram kalman {}` estimates the IMU's "
           "noise and runs the filter on it",
@@ -380,7 +389,8 @@ int run(const ReportOptions& o) {
     } else {
       why = "a free run is recorded for inspection; no fit or section uses it";
     }
-    page.missing.push_back(fmt::format("{} ({} log): {}.", base_name(path), x, why));
+    page.missing.push_back(
+        fmt::format("{} ({} log): {}.", base_name(path), lift ? "lift" : x, why));
   }
 
   // The model of the parameter files judged on the validation logs.

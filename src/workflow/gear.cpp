@@ -51,6 +51,11 @@ const std::vector<double>& duty_column(const Log& log, const std::string& wheel)
 
 }  // namespace
 
+bool is_lift_log(const Log& log) {
+  return log.experiment == "torque-speed" && log.meta("load_wheel") &&
+         log.meta_number("load_mass_kg").value_or(0) > 0;
+}
+
 GearAnalysis analyse_gear(const Log& lift, const std::vector<Log>& unloaded,
                           const ParamSet& params) {
   GearAnalysis a;

@@ -27,6 +27,11 @@ struct GearAnalysis {
   std::vector<std::string> warnings;
 };
 
+// Whether the log is a lift (a torque-speed log whose metadata hang a weight
+// on a wheel: load_wheel, and load_mass_kg above 0): fit gear's input, which
+// the motor fits and the report's torque-speed sections leave out.
+bool is_lift_log(const Log& log);
+
 // boram::Error (one line naming the log and its metadata line or the
 // parameter file and key) when the lift log lacks its load, the lift or the
 // unloaded step never reached a steady speed, no unloaded step matches the
