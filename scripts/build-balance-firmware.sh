@@ -56,7 +56,7 @@ fail() {
 # The board tag and budgets of --mcu: its BORAM_MCU row of src/formats/boards.def,
 # the one table of boards and AVRs (the CMake build reads the same row):
 # BORAM_MCU(name, flash, ram, smallest_boot, sketch_flash, sketch_ram, tag, sub).
-row=$(grep -F "BORAM_MCU(\"$mcu\"," "$root/src/formats/boards.def" || true)
+row=$(grep -F "BORAM_MCU(\"$mcu\"," "$root/src/formats/boards.def" | grep '^BORAM_MCU(' || true)
 [[ -n $row ]] || fail "--mcu $mcu: unknown microcontroller (atmega168 or atmega328p)"
 IFS=, read -r _ _ _ _ flash_limit ram_limit board_tag board_sub < <(
   sed -E 's/^BORAM_MCU\((.*)\)[[:space:]]*$/\1/; s/[" ]//g' <<<"$row")

@@ -8,4 +8,4 @@ build=${BORAM_BUILD_DIR:-$root/build}
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
 targets=()
 for t in ${BORAM_BUILD_TARGETS:-}; do targets+=(--target "$t"); done
-cmake --build "$build" -j2 "${targets[@]}"
+cmake --build "$build" -j2 ${targets[@]+"${targets[@]}"}

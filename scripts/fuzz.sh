@@ -45,6 +45,8 @@ fuzz_one() {
 # BORAM_FUZZ_JOBS targets at a time (default: one per core): each still runs
 # its full BORAM_FUZZ_SECONDS on a core of its own.
 jobs=${BORAM_FUZZ_JOBS:-$(nproc)}
+((jobs >= 1)) || jobs=1
+rm -f "$build"/status-*
 running=0
 for t in "${targets[@]}"; do
   if ((running >= jobs)); then

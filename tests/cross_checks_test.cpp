@@ -41,11 +41,11 @@ DropWeightRunFit run(const Hardware& h, double mass_kg, double drag_N) {
       plant_drop_weight_encoder(h.robot, h.sim, a, DriveInput::disconnected(), 1.0, 15, 500);
   const DropWeightFit fit = fit_drop_weight({enc.t_s, enc.counts, h.sim.sensors.encoder_cpr},
                                             {mass_kg, a.pulley_radius_m, h.robot.gravity_m_s2});
-  return {mass_kg == 0.059 ? "light.csv" : "heavy.csv", mass_kg, fit};
+  return {mass_kg == 0.059 ? "light.csv" : "heavy.csv", mass_kg, fit, "right"};
 }
 
 TEST(CrossChecks, TheDifferenceIsInStandardDeviationsOfTheDifference) {
-  DropWeightRunFit a{"a.csv", 0.059, {}}, b{"b.csv", 0.118, {}};
+  DropWeightRunFit a{"a.csv", 0.059, {}, ""}, b{"b.csv", 0.118, {}, ""};
   a.fit.inertia_kgm2 = 1.0;
   a.fit.inertia_kgm2_stddev = 0.03;
   b.fit.inertia_kgm2 = 0.8;  // the lighter weight's the larger, as a drag on the string makes it
@@ -62,6 +62,15 @@ TEST(CrossChecks, TheDifferenceIsInStandardDeviationsOfTheDifference) {
   EXPECT_EQ(c[1].difference_sigmas, 0);
   EXPECT_TRUE(c[1].agrees);
   EXPECT_TRUE(drop_weight_mass_checks({a}).empty());
+  // Runs on two wheels are two drives: each is checked against its own
+  // wheel's first run only.
+  DropWeightRunFit left = a, right = b;
+  left.wheel = "left";
+  right.wheel = "right";
+  EXPECT_TRUE(drop_weight_mass_checks({left, right}).empty());
+  EXPECT_EQ(drop_weight_mass_checks({left, right, left}).size(), 2u);
+  EXPECT_NE(drop_weight_mass_checks({right, left, right})[0].first_run.find("right wheel"),
+            std::string::npos);
   // A value without an error bar never agrees: nothing says it should.
   a.fit.friction_torque_Nm_stddev = b.fit.friction_torque_Nm_stddev = 0;
   EXPECT_FALSE(drop_weight_mass_checks({a, b})[1].agrees);

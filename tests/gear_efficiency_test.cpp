@@ -284,6 +284,7 @@ TEST(GearEfficiencyOnThePlant, RefusesWhatItCannotUse) {
   const std::string heavy =
       synth(replace(lift_toml, "load_mass_kg = 0.059", "load_mass_kg = 0.2"), "heavy.csv");
   refused({heavy, unloaded}, "never reached a steady speed");
+  refused({heavy, unloaded}, "the weight was not lifted");
   // A step too short to settle.
   const std::string brief = synth(replace(replace(lift_toml, "step_s = 3.0", "step_s = 0.3"),
                                           "duration_s = 3.0", "duration_s = 0.3"),

@@ -149,8 +149,7 @@ void resolve_metadata(const CaptureOptions& o, const Experiment& x, CaptureSetup
     try {
       firmware_servo(setup.controller, setup.step_rad, setup.supply_V, setup.encoder_cpr);
     } catch (const Error& e) {
-      throw Error(
-          fmt::format("{}: key 'step_rad' = {}: {}", o.experiment, setup.step_rad, e.what()));
+      throw e.within(fmt::format("{}: key 'step_rad' = {}", o.experiment, setup.step_rad));
     }
   }
 }

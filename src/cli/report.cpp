@@ -175,7 +175,7 @@ int run(const ReportOptions& o) {
       std::string fig = plot::render(figures::drop_weight(fit, a.trace, path, wheel),
                                      plot::Format::kSvg, "report figure (drop-weight)");
       fit_sections.push_back(report::drop_weight_section(fit, path, wheel, fig));
-      drop_weight_runs.push_back({base_name(path), a.setup.load_mass_kg, fit});
+      drop_weight_runs.push_back({base_name(path), a.setup.load_mass_kg, fit, wheel});
       if (!identified) {
         Mechanics m;
         m.inertia_kgm2 = fit.inertia_kgm2;

@@ -202,8 +202,7 @@ int run(const SimulateOptions& o) {
   try {
     result = simulate_closed_loop(design, plant_robot, sim, scenario, options);
   } catch (const Error& e) {
-    throw Error(
-        fmt::format("{}: {}", o.scenario.empty() ? plant_set.files() : o.scenario, e.what()));
+    throw e.within(o.scenario.empty() ? plant_set.files() : o.scenario);
   }
   std::optional<Envelope> envelope;
   if (o.envelope) envelope = find_envelope(design, plant_robot, sim, options);

@@ -8,7 +8,9 @@ namespace boram {
 namespace {
 
 std::string run_name(const DropWeightRunFit& r) {
-  return fmt::format("{} (m_w = {:g} kg)", r.log, r.load_mass_kg);
+  return r.wheel.empty()
+             ? fmt::format("{} (m_w = {:g} kg)", r.log, r.load_mass_kg)
+             : fmt::format("{} ({} wheel, m_w = {:g} kg)", r.log, r.wheel, r.load_mass_kg);
 }
 
 CrossCheck compare(const std::string& quantity, const std::string& unit, const DropWeightRunFit& a,
@@ -71,7 +73,10 @@ CrossCheck compare(const std::string& quantity, const std::string& unit, const D
 std::vector<CrossCheck> drop_weight_mass_checks(const std::vector<DropWeightRunFit>& runs) {
   std::vector<CrossCheck> checks;
   for (std::size_t i = 1; i < runs.size(); ++i) {
-    const DropWeightRunFit &a = runs[0], &b = runs[i];
+    std::size_t first = 0;
+    while (runs[first].wheel != runs[i].wheel) ++first;  // stops at i at the latest
+    if (first == i) continue;                            // this wheel's first run
+    const DropWeightRunFit &a = runs[first], &b = runs[i];
     checks.push_back(compare("J", "kg m^2", a, a.fit.inertia_kgm2, a.fit.inertia_kgm2_stddev, b,
                              b.fit.inertia_kgm2, b.fit.inertia_kgm2_stddev));
     checks.push_back(compare("tau_f", "N m", a, a.fit.friction_torque_Nm,

@@ -28,16 +28,18 @@ struct CrossCheck {
   std::string message;  // one paragraph: the agreement, or the likely cause and what settles it
 };
 
-// One drop-weight run's fit and the weight it hung.
+// One drop-weight run's fit, the weight it hung and the wheel it turned.
 struct DropWeightRunFit {
   std::string log;
   double load_mass_kg = 0;
   DropWeightFit fit;
+  std::string wheel;  // "left", "right" (or "" when not known)
 };
 
-// J and tau_f of every run after the first against the first's. Nothing in
-// eqs. 23-25 depends on the weight, so runs with any weights (or the same
-// one) must agree; empty for fewer than two runs.
+// J and tau_f of every run against the first run on the same wheel (two
+// wheels are two drives, compared by fit motor --wheel both, not here).
+// Nothing in eqs. 23-25 depends on the weight, so runs of one wheel with any
+// weights (or the same one) must agree; empty when no wheel has two runs.
 std::vector<CrossCheck> drop_weight_mass_checks(const std::vector<DropWeightRunFit>& runs);
 
 }  // namespace boram

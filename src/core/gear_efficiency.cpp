@@ -187,12 +187,20 @@ GearFit solve_gear(const GearInputs& in) {
   GearFit f;
   f.forward_damping = est(kDf);
   f.eta_raw = {raw[kEta], std::sqrt(var[kEta])};
-  const double eta_sq = (Jp * raw[kDf] / x[kDapp] - Jw) / (Jp - Jw);
-  if (!(eta_sq > 0) || !std::isfinite(eta_sq)) {
+  // The equation evaluate's fixed point solves, put back at its solution: a
+  // solution clamped at eta^2 <= 0, or a fixed point that did not settle, is
+  // none.
+  const double eta_s = raw[kEta], Jr_s = eta_s * (Jp - Jw);
+  const double rho_s = (Jr_s + Jw / eta_s) / (Jr_s + eta_s * Jw);
+  const double lhs = Jp * raw[kDf] * (1 + x[kMix] * (rho_s - 1)) / x[kDapp];
+  const double eta_sq = (lhs - Jw) / (Jp - Jw);
+  if (!(eta_sq > 0) || !std::isfinite(eta_sq) ||
+      !(std::abs(std::sqrt(eta_sq) - eta_s) <= 1e-9 * std::max(1.0, eta_s))) {
     throw Error(fmt::format(
-        "no gear efficiency fits: J' D_f / D_app = {:.6g} kg m^2 is not above J_w = {:.6g} "
-        "kg m^2 (the lift's damping D_f = {:.6g} N m s/rad against fit motor's {:.6g})",
-        Jp * raw[kDf] / x[kDapp], Jw, raw[kDf], x[kDapp]));
+        "no gear efficiency fits: J' D_f / D_app = {:.6g} kg m^2 (with fit motor's braked "
+        "rows) is not above J_w = {:.6g} kg m^2, or gives no eta (the lift's damping D_f = "
+        "{:.6g} N m s/rad against fit motor's {:.6g})",
+        lhs, Jw, raw[kDf], x[kDapp]));
   }
   if (raw[kEta] - 3 * f.eta_raw.stddev > 1) {
     throw Error(fmt::format(

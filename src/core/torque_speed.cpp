@@ -265,9 +265,11 @@ Eigen::MatrixXd block_covariance(ceres::Problem& problem, const std::vector<doub
                                  double scale = 1.0) {
   std::optional<Eigen::MatrixXd> C = parameter_covariance(problem, blocks, sizes, scale);
   if (!C) {
-    throw Error(fmt::format(
-        "{}: the fitted parameters are not identifiable from the data (singular covariance)",
-        name));
+    throw Error(
+        fmt::format("{}: the fitted parameters are not identifiable from the data (singular "
+                    "covariance)",
+                    name),
+        ErrorKind::kFitFailed);
   }
   return *C;
 }
@@ -529,10 +531,10 @@ TorqueSpeedCurve fit_step(const TorqueSpeedRun& run, const StepData& d, const Me
   c.rmse_rad = std::sqrt(ssr / n);
   c.start_offset_s = t0 - d.start_s;
   if (wT[0] * d.direction <= 0) {
-    throw Error(
-        fmt::format("{}: the fit did not converge to a spin-up in the direction the wheel "
-                    "turned (final speed {:.4g} rad/s)",
-                    d.name, wT[0]));
+    throw Error(fmt::format("{}: the fit did not converge to a spin-up in the direction the wheel "
+                            "turned (final speed {:.4g} rad/s)",
+                            d.name, wT[0]),
+                ErrorKind::kFitFailed);
   }
   const Eigen::Matrix2d cov_wT =
       block_covariance(problem, {wT}, {2}, d.name, residual_variance(summary.final_cost, n, 4));

@@ -517,8 +517,7 @@ RobotParams robot_params(const ParamSet& p) {
       r.mechanics = balance_mechanics_of(*m);
     } catch (const Error& e) {
       const ParamEntry* entry = p.find("simulation.mechanics");
-      throw Error(
-          fmt::format("{}:{}: simulation.mechanics: {}", entry->file, entry->line, e.what()));
+      throw e.within(fmt::format("{}:{}: simulation.mechanics", entry->file, entry->line));
     }
   }
   if (auto jw = p.optional_number("wheel.inertia_kgm2")) {

@@ -72,10 +72,10 @@ class FrameReader {
 
 GainsUploadResult upload_gains(ByteLink& link, const bb_gains& gains, double timeout_s) {
   if (bb_gains_valid(&gains) == 0) {
-    throw Error(fmt::format("{}: not sending gains the firmware would refuse (non-finite or "
-                            "non-positive values)",
-                            link.name()),
-                ErrorKind::kDevice);
+    throw Error(
+        fmt::format("{}: not sending gains the firmware would refuse (non-finite or "
+                    "non-positive values)",
+                    link.name()));
   }
   FrameReader reader(link);
   std::uint8_t wire[BP_MAX_WIRE > BB_MAX_WIRE ? BP_MAX_WIRE : BB_MAX_WIRE];

@@ -149,7 +149,7 @@ SerialPort::SerialPort(const std::string& path, int baud) : path_(path) {
   auto fail = [this](const std::string& why) {
     ::close(fd_);
     fd_ = -1;
-    return Error(fmt::format("{}: {}", path_, why));
+    return Error(fmt::format("{}: {}", path_, why), ErrorKind::kDevice);
   };
   if (!::isatty(fd_)) throw fail("not a serial port (not a terminal device)");
   // The port is this process's alone: an advisory lock that every boram

@@ -43,8 +43,7 @@ CrossValidationFold run_fold(const std::vector<MotorRun>& training,
   try {
     fit = fit_motor_model(training, mech, motor);
   } catch (const Error& e) {
-    throw Error(
-        fmt::format("cross-validation: the fit on {} was refused: {}", fold.fitted_on, e.what()));
+    throw e.within(fmt::format("cross-validation: the fit on {} was refused", fold.fitted_on));
   }
   for (const std::string& w : fit.warnings) warnings.push_back("cross-validation fold: " + w);
   const StructureFit& best = fit.candidates[fit.chosen];

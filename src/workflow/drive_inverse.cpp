@@ -35,8 +35,7 @@ HeaderDrive header_drive(const ParamSet& params) {
     try {
       inv = drive_inverse(own.drive, supply_V);
     } catch (const Error& e) {
-      throw Error(
-          fmt::format("{}: {}", params.where("drive_model." + name + ".driver_drop_V"), e.what()));
+      throw e.within(params.where("drive_model." + name + ".driver_drop_V"));
     }
     d.gain_scale[w] = model_torque_per_volt / (own.motor.K_Nm_per_A / own.motor.R_ohm);
     inv.forward.duty_per_volt *= d.gain_scale[w];

@@ -128,6 +128,13 @@ GearAnalysis analyse_gear(const Log& lift, const std::vector<Log>& unloaded,
                     what, a.wheel, lift.path == what ? "the lift" : "the unloaded step", step.duty,
                     s.speed_rad_s, s.begin_s, s.end_s, step.begin_s, step.end_s, why));
   };
+  if (!a.lift.steady && !(a.lift.speed_rad_s > 4 * a.lift.speed_rad_s_stddev)) {
+    // steady_speed's other condition: turning forward, beyond 4 sigma.
+    throw unsteady(lift.path, a.lift, ls,
+                   fmt::format("the weight was not lifted ({:+.3g} +- {:.2g} rad/s, not forward "
+                               "by more than 4 sigma); a lighter weight or a higher duty",
+                               a.lift.speed_rad_s, a.lift.speed_rad_s_stddev));
+  }
   if (!a.lift.steady) {
     throw unsteady(lift.path, a.lift, ls,
                    fmt::format("its second half {:+.3g} +- {:.2g} rad/s faster than the first; a "
@@ -231,7 +238,7 @@ GearAnalysis analyse_gear(const Log& lift, const std::vector<Log>& unloaded,
   try {
     a.fit = solve_gear(in);
   } catch (const Error& e) {
-    throw Error(fmt::format("{} ({} wheel, duty {}): {}", lift.path, a.wheel, ls.duty, e.what()));
+    throw e.within(fmt::format("{} ({} wheel, duty {})", lift.path, a.wheel, ls.duty));
   }
   return a;
 }
