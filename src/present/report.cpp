@@ -462,8 +462,8 @@ Section cross_checks_section(const std::vector<CrossCheck>& checks) {
   std::size_t disagreeing = 0;
   for (const CrossCheck& c : checks) disagreeing += c.agrees ? 0 : 1;
   s.paragraphs.push_back(fmt::format(
-      "Quantities that more than one run measured, side by side: they disagree beyond {:g} "
-      "standard deviations of their difference. {} of {} disagree.",
+      "Quantities that more than one run measured, side by side; a pair disagrees when it is "
+      "more than {:g} standard deviations of its difference apart. {} of {} disagree.",
       kCrossCheckSigmas, disagreeing, checks.size()));
   Table t;
   t.caption = "Each check (± one standard deviation)";
