@@ -26,6 +26,7 @@
 #include "core/gear_efficiency.hpp"
 #include "core/motor_model_fit.hpp"
 #include "core/plant.hpp"
+#include "core/robot.hpp"
 #include "core/synth.hpp"
 #include "formats/experiment.hpp"
 #include "formats/params.hpp"
@@ -266,10 +267,7 @@ Outcome one_seed(const Config& c, std::uint64_t seed) {
       in.equivalent_inertia_kgm2_stddev = dw.inertia_kgm2_stddev;
       in.equivalent_friction_Nm = dw.friction_torque_Nm;
       in.equivalent_friction_Nm_stddev = dw.friction_torque_Nm_stddev;
-      in.wheel_inertia_kgm2 =
-          c.robot.wheel_inertia_kgm2 >= 0
-              ? c.robot.wheel_inertia_kgm2
-              : 0.5 * c.robot.wheel_mass_kg * c.robot.wheel_radius_m * c.robot.wheel_radius_m;
+      in.wheel_inertia_kgm2 = wheel_own_inertia_kgm2(c.robot);
       in.apparent_damping_Nm_s_per_rad = id.damping_Nm_s_per_rad;
       in.apparent_damping_Nm_s_per_rad_stddev = id.damping_Nm_s_per_rad_stddev;
       in.apparent_torque_per_volt_Nm_per_V = id.torque_per_volt_Nm_per_V;

@@ -18,6 +18,11 @@ BalanceMechanics balance_mechanics_of(const std::string& name) {
   throw Error(fmt::format("mechanics '{}': expected \"paper\" or \"drive-on-body\"", name));
 }
 
+double wheel_own_inertia_kgm2(const RobotParams& p) {
+  return p.wheel_inertia_kgm2 >= 0 ? p.wheel_inertia_kgm2
+                                   : 0.5 * p.wheel_mass_kg * p.wheel_radius_m * p.wheel_radius_m;
+}
+
 InertiaSplit inertia_split(const RobotParams& p) {
   InertiaSplit s;
   const double J = p.motor_inertia_kgm2;
@@ -32,10 +37,8 @@ InertiaSplit inertia_split(const RobotParams& p) {
     s.wheel_kgm2 = J;
     return s;
   }
-  // Given, or a uniform disc of the wheel's mass and radius.
-  s.wheel_kgm2 = s.wheel_from_file
-                     ? p.wheel_inertia_kgm2
-                     : std::min(0.5 * p.wheel_mass_kg * p.wheel_radius_m * p.wheel_radius_m, J);
+  // Given, or a uniform disc of the wheel's mass and radius (capped at J).
+  s.wheel_kgm2 = s.wheel_from_file ? p.wheel_inertia_kgm2 : std::min(wheel_own_inertia_kgm2(p), J);
   s.drive_kgm2 = std::max(J - s.wheel_kgm2, 0.0);
   return s;
 }

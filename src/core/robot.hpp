@@ -56,6 +56,10 @@ const char* to_string(BalanceMechanics m);
 // The mechanics of that name; throws boram::Error for another.
 BalanceMechanics balance_mechanics_of(const std::string& name);
 
+// The wheel's own inertia J_w: wheel.inertia_kgm2 when given (>= 0), else a
+// uniform disc of the wheel's mass and radius, m r^2 / 2.
+double wheel_own_inertia_kgm2(const RobotParams& p);
+
 // Throws boram::Error when a given J_w is negative or exceeds J; the disc's
 // m r^2 / 2 is capped at J (the drive then has none).
 InertiaSplit inertia_split(const RobotParams& p);
