@@ -148,6 +148,9 @@ struct Outcome {
   bool ok = false;
   std::string failure;
   std::array<double, kQuantities> error{}, sigma{};  // (estimate - truth) / truth, sigma / truth
+  // Without a lift: whether the truth lies in fit motor's interval over eta
+  // in [kDefaultGearEfficiencyMin, 1], widened by 2 sigma at each end.
+  std::array<bool, kQuantities> in_range{};
 };
 
 Outcome one_seed(const Config& c, std::uint64_t seed) {
@@ -236,6 +239,31 @@ Outcome one_seed(const Config& c, std::uint64_t seed) {
     sd[kDamping] = id.damping_Nm_s_per_rad_stddev;
     value[kTorquePerVolt] = id.torque_per_volt_Nm_per_V;
     sd[kTorquePerVolt] = id.torque_per_volt_Nm_per_V_stddev;
+    if (!c.lift) {
+      // What fit motor says without a lift: each value's interval over the
+      // efficiencies the data leave open (workflow::read_for_gear).
+      GearInputs in;
+      in.equivalent_inertia_kgm2 = dw.inertia_kgm2;
+      in.equivalent_friction_Nm = dw.friction_torque_Nm;
+      in.wheel_inertia_kgm2 = wheel_own_inertia_kgm2(c.robot);
+      in.apparent_damping_Nm_s_per_rad = id.damping_Nm_s_per_rad;
+      in.apparent_torque_per_volt_Nm_per_V = id.torque_per_volt_Nm_per_V;
+      in.K_Nm_per_A = value[kK];
+      const GearValueRange g = gear_value_range(in, kDefaultGearEfficiencyMin);
+      const std::array<std::pair<double, double>, kQuantities> span = {
+          {{g.low.inertia_kgm2, g.high.inertia_kgm2},
+           {g.low.friction_torque_Nm, g.high.friction_torque_Nm},
+           {value[kK], value[kK]},
+           {g.low.resistance_ohm, g.high.resistance_ohm},
+           {g.low.damping_Nm_s_per_rad, g.high.damping_Nm_s_per_rad},
+           {g.low.torque_per_volt_Nm_per_V, g.high.torque_per_volt_Nm_per_V},
+           {1, 1}}};
+      for (int q = 0; q < kEta; ++q) {
+        const double rel = value[q] > 0 ? sd[q] / value[q] : 0;
+        o.in_range[q] =
+            real[q] >= span[q].first * (1 - 2 * rel) && real[q] <= span[q].second * (1 + 2 * rel);
+      }
+    }
     if (c.lift) {
       // 4. The lift, its steady speed against the unloaded 100 % step's.
       ExperimentSpec ls = read_experiment(source("experiments/lift.toml")).spec;
@@ -311,8 +339,9 @@ void run(const Options& options) {
       "encoder starting at a random phase, {} seeds per configuration.\ncover: the share of seeds "
       "whose error is within 2 reported sigma (0.95 "
       "for a right sigma); mean, sd: the error's mean and spread over the seeds; sigma: the mean "
-      "reported sigma. All in % of the truth.\n\n",
-      kDividerGainStddev, seeds);
+      "reported sigma; interval (without a lift): the share whose truth lies in fit motor's "
+      "interval over a gear efficiency in [{}, 1], widened by 2 sigma. All in % of the truth.\n\n",
+      kDividerGainStddev, seeds, kDefaultGearEfficiencyMin);
   const unsigned threads = std::max(1u, std::min(2u, std::thread::hardware_concurrency()));
   for (const Config& c : all) {
     std::vector<Outcome> out(static_cast<std::size_t>(seeds));
@@ -328,20 +357,24 @@ void run(const Options& options) {
     }
     fmt::print("{} ({} Hz): {} of {} seeds fitted, {:.0f} s CPU{}\n", c.name, c.pwm_hz, ok, seeds,
                cpu, failure.empty() ? "" : "; first refusal: " + failure);
-    fmt::print("  {:<7} {:>6} {:>9} {:>8} {:>9}\n", "", "cover", "mean", "sd", "sigma");
+    fmt::print("  {:<7} {:>6} {:>9} {:>8} {:>9} {:>9}\n", "", "cover", "mean", "sd", "sigma",
+               c.lift ? "" : "interval");
     for (int q = 0; q < kQuantities; ++q) {
       if (q == kEta && !c.lift) continue;
       Stats err, sig;
-      int covered = 0;
+      int covered = 0, in_range = 0;
       for (const Outcome& o : out) {
         if (!o.ok) continue;
         err.add(100 * o.error[q]);
         sig.add(100 * o.sigma[q]);
         covered += std::abs(o.error[q]) <= 2 * o.sigma[q];
+        in_range += o.in_range[q];
       }
-      fmt::print("  {:<7} {:>6.2f} {:>+9.3f} {:>8.3f} {:>9.3f}\n", kNames[q],
-                 ok > 0 ? static_cast<double>(covered) / ok : NAN, err.mean(), err.sd(),
-                 sig.mean());
+      const std::string interval =
+          c.lift ? "" : fmt::format("{:.2f}", ok > 0 ? static_cast<double>(in_range) / ok : NAN);
+      fmt::print("  {:<7} {:>6.2f} {:>+9.3f} {:>8.3f} {:>9.3f} {:>9}\n", kNames[q],
+                 ok > 0 ? static_cast<double>(covered) / ok : NAN, err.mean(), err.sd(), sig.mean(),
+                 interval);
     }
   }
 }

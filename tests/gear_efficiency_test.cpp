@@ -1,6 +1,7 @@
 // The gear's efficiency from a lift (core/gear_efficiency.hpp, `boram fit
 // gear`, docs/drop-weight.md "Lifting the weight: the gear's efficiency"):
-// the closed form put back into its equations, the steady-speed windows, the
+// the closed form put back into its equations, the values run forward from a
+// given eta and fit motor's intervals without one, the steady-speed windows, the
 // whole bench identification on the simulated hardware at eta = 0.85, 0.7
 // and 1 against the plant's truth, and the refusals.
 #include "core/gear_efficiency.hpp"
@@ -123,6 +124,65 @@ TEST(GearEfficiency, AboveOneWithinItsErrorIsReportedAsOne) {
   EXPECT_THROW(solve_gear(in), Error);
 }
 
+// Run forward from the true efficiency, the bench's lossless values become
+// the truth; at eta = 1 they stay the bench's.
+TEST(GearEfficiency, ValuesAtTheTrueEfficiencyAreTheTruth) {
+  for (double eta : {0.55, 0.7, 0.85, 1.0}) {
+    Truth t;
+    t.eta = eta;
+    const GearInputs in = bench_inputs(t);
+    const GearValues v = gear_values_at(in, eta);
+    const double D = t.K * t.K / t.R;
+    EXPECT_NEAR(v.inertia_kgm2 / (t.J_w + t.J_r), 1, 1e-12) << eta;
+    EXPECT_NEAR(v.rotor_inertia_kgm2 / t.J_r, 1, 1e-12) << eta;
+    EXPECT_NEAR(v.friction_torque_Nm / t.tau_f, 1, 1e-12) << eta;
+    EXPECT_NEAR(v.damping_Nm_s_per_rad / D, 1, 1e-12) << eta;
+    EXPECT_NEAR(v.resistance_ohm / t.R, 1, 1e-12) << eta;
+    EXPECT_NEAR(v.torque_per_volt_Nm_per_V / (t.K / t.R), 1, 1e-12) << eta;
+    EXPECT_NEAR(v.forward_damping_Nm_s_per_rad / (eta * D), 1, 1e-12) << eta;
+    EXPECT_NEAR(v.forward_torque_per_volt_Nm_per_V / (eta * t.K / t.R), 1, 1e-12) << eta;
+    const GearValues lossless = gear_values_at(in, 1.0);
+    EXPECT_NEAR(lossless.inertia_kgm2 / in.equivalent_inertia_kgm2, 1, 1e-12);
+    EXPECT_NEAR(lossless.friction_torque_Nm / in.equivalent_friction_Nm, 1, 1e-12);
+    EXPECT_NEAR(lossless.damping_Nm_s_per_rad / in.apparent_damping_Nm_s_per_rad, 1, 1e-12);
+    EXPECT_NEAR(lossless.torque_per_volt_Nm_per_V / in.apparent_torque_per_volt_Nm_per_V, 1, 1e-12);
+  }
+  Truth t;
+  EXPECT_THROW(gear_values_at(bench_inputs(t), 0), Error);
+  EXPECT_THROW(gear_values_at(bench_inputs(t), 1.01), Error);
+}
+
+// Without a lift: the interval over [eta_min, 1] holds every true value
+// when the true eta is in that range, and misses them when it is not.
+TEST(GearEfficiency, TheIntervalHoldsTheTruthWhenEtaIsInItsRange) {
+  for (double eta : {0.4, 0.55, 0.85, 1.0}) {
+    Truth t;
+    t.eta = eta;
+    const GearValueRange r = gear_value_range(bench_inputs(t), 0.5);
+    EXPECT_EQ(r.eta_min, 0.5);
+    auto in = [](double x, double lo, double hi) {
+      return x >= lo * (1 - 1e-12) && x <= hi * (1 + 1e-12);
+    };
+    const double D = t.K * t.K / t.R;
+    const bool J = in(t.J_w + t.J_r, r.low.inertia_kgm2, r.high.inertia_kgm2);
+    const bool tau_f = in(t.tau_f, r.low.friction_torque_Nm, r.high.friction_torque_Nm);
+    const bool R = in(t.R, r.low.resistance_ohm, r.high.resistance_ohm);
+    const bool damping = in(D, r.low.damping_Nm_s_per_rad, r.high.damping_Nm_s_per_rad);
+    const bool tpv = in(t.K / t.R, r.low.torque_per_volt_Nm_per_V, r.high.torque_per_volt_Nm_per_V);
+    const bool inside = eta >= 0.5;
+    EXPECT_EQ(J, inside) << eta;
+    EXPECT_EQ(tau_f, inside) << eta;
+    EXPECT_EQ(R, inside) << eta;
+    EXPECT_EQ(damping, inside) << eta;
+    EXPECT_EQ(tpv, inside) << eta;
+    // The lossless values are one end of each interval.
+    EXPECT_NEAR(r.high.inertia_kgm2, bench_inputs(t).equivalent_inertia_kgm2, 1e-15);
+  }
+  Truth t;
+  EXPECT_THROW(gear_value_range(bench_inputs(t), 0), Error);
+  EXPECT_THROW(gear_value_range(bench_inputs(t), 1.5), Error);
+}
+
 // A quantised ramp is steady, with its speed within its sigma; the start of
 // an exponential spin-up is not.
 TEST(GearEfficiency, SteadySpeedSeesARampAndRefusesASpinUp) {
@@ -145,6 +205,7 @@ TEST(GearEfficiency, SteadySpeedSeesARampAndRefusesASpinUp) {
 
 struct Measured {
   double eta, eta_sd, J, tau_f, damping, R, tpv;
+  nlohmann::json motor_gear;  // fit motor's "gear", before the lift
 };
 
 // The bench identification on the simulated hardware (the documented
@@ -168,8 +229,13 @@ Measured identify(double eta, const TempDir& dir) {
   ok(run_boram({"fit", "drop-weight", dir.file("drop-weight.csv"), "--write-params", id}));
   ok(run_boram({"fit", "back-emf", dir.file("drop-weight-emf.csv"), "--divider-gain-stddev",
                 "0.00045", "--write-params", id}));
-  ok(run_boram({"fit", "motor", dir.file("torque-speed-31370.csv"), "--params", robot, id,
-                "--write-params", id}));
+  // Before the lift, fit motor says that the gear's efficiency is not
+  // measured, and gives each value's interval over eta in [0.5, 1].
+  const auto motor = ok(run_boram({"fit", "motor", dir.file("torque-speed-31370.csv"), "--params",
+                                   robot, id, "--json", "--write-params", id}));
+  const nlohmann::json gear = nlohmann::json::parse(motor.out)["gear"];
+  EXPECT_TRUE(gear["efficiency"].is_null()) << gear.dump();
+  EXPECT_EQ(gear["efficiency_interval"], nlohmann::json::array({0.5, 1.0}));
   const auto r =
       ok(run_boram({"fit", "gear", dir.file("lift.csv"), dir.file("torque-speed-31370.csv"),
                     "--params", robot, id, "--json", "--write-params", id}));
@@ -179,13 +245,15 @@ Measured identify(double eta, const TempDir& dir) {
   EXPECT_EQ(written.number("motor.gear_efficiency"), j["gear_efficiency"].get<double>());
   EXPECT_TRUE(written.has("gear.inertia_kgm2"));
   EXPECT_TRUE(written.warnings().empty());
-  return {j["gear_efficiency"].get<double>(),
-          j["gear_efficiency_stddev"].get<double>(),
-          j["inertia_kgm2"]["value"].get<double>(),
-          j["friction_torque_Nm"]["value"].get<double>(),
-          j["damping_Nm_s_per_rad"]["value"].get<double>(),
-          j["resistance_ohm"]["value"].get<double>(),
-          j["torque_per_volt_Nm_per_V"]["value"].get<double>()};
+  Measured m{j["gear_efficiency"].get<double>(),
+             j["gear_efficiency_stddev"].get<double>(),
+             j["inertia_kgm2"]["value"].get<double>(),
+             j["friction_torque_Nm"]["value"].get<double>(),
+             j["damping_Nm_s_per_rad"]["value"].get<double>(),
+             j["resistance_ohm"]["value"].get<double>(),
+             j["torque_per_volt_Nm_per_V"]["value"].get<double>(),
+             gear};
+  return m;
 }
 
 void check_against_truth(double eta) {
@@ -215,6 +283,31 @@ void check_against_truth(double eta) {
       "R %+.2f %%, torque per volt %+.2f %% (%.1f s)\n",
       eta, m.eta, m.eta_sd, (m.eta - eta) / m.eta_sd, 100 * err[0], 100 * err[1], 100 * err[2],
       100 * err[3], 100 * err[4], seconds);
+  // fit motor's intervals (central values) hold each truth, within the
+  // 2 % this test allows the corrected values.
+  const nlohmann::json& g = m.motor_gear;
+  const std::pair<const char*, double> truths[] = {{"inertia_kgm2_interval", J},
+                                                   {"friction_torque_Nm_interval", tau_f},
+                                                   {"resistance_ohm_interval", R},
+                                                   {"damping_Nm_s_per_rad_interval", K * K / R},
+                                                   {"torque_per_volt_Nm_per_V_interval", tpv}};
+  for (const auto& [key, value] : truths) {
+    EXPECT_GE(value, 0.98 * g[key][0].get<double>()) << key << " " << g.dump();
+    EXPECT_LE(value, 1.02 * g[key][1].get<double>()) << key << " " << g.dump();
+  }
+  if (eta == 0.7) {
+    // With fit gear's efficiency in the files, fit motor reads its values
+    // for it (one case: it is one more motor fit).
+    const auto again = run_boram({"fit", "motor", dir.file("torque-speed-31370.csv"), "--params",
+                                  source_path("datasets/boram-paper/robot.toml"),
+                                  dir.file("identified.toml"), "--json"});
+    ASSERT_EQ(again.exit_code, 0) << again.err;
+    const nlohmann::json at = nlohmann::json::parse(again.out)["gear"];
+    EXPECT_EQ(at["efficiency"].get<double>(), m.eta) << at.dump();
+    EXPECT_NEAR(at["resistance_ohm"].get<double>() / R, 1, 0.02) << at.dump();
+    EXPECT_NEAR(at["inertia_kgm2"].get<double>() / J, 1, 0.02) << at.dump();
+    EXPECT_NEAR(at["torque_per_volt_Nm_per_V"].get<double>() / tpv, 1, 0.02) << at.dump();
+  }
   EXPECT_LE(m.eta, 1);
   EXPECT_NEAR(m.eta, eta, 2 * m.eta_sd);
   EXPECT_LT(m.eta_sd, 0.01);

@@ -18,6 +18,7 @@
 #include "formats/identified_params.hpp"
 #include "present/figures.hpp"
 #include "present/plot.hpp"
+#include "workflow/gear.hpp"
 #include "workflow/header_sensors.hpp"
 #include "workflow/motor_model.hpp"
 
@@ -130,6 +131,38 @@ void print_wheel_pair(const WheelPairAnalysis& p) {
       p.dead_band_difference_duty[1]);
 }
 
+// The gear's reading of the values (workflow::read_for_gear): at the
+// measured efficiency, or each value's interval over the efficiencies the
+// data leave open.
+nlohmann::json gear_json(const GearReading& g) {
+  nlohmann::json j;
+  j["wheel_inertia_from"] = g.wheel_from;
+  auto pair = [](double lo, double hi) { return nlohmann::json::array({lo, hi}); };
+  if (g.eta) {
+    const GearValues& v = g.at_eta;
+    j["efficiency"] = *g.eta;
+    j["efficiency_stddev"] = g.eta_stddev;
+    j["efficiency_from"] = g.eta_where;
+    j["inertia_kgm2"] = v.inertia_kgm2;
+    j["friction_torque_Nm"] = v.friction_torque_Nm;
+    j["resistance_ohm"] = v.resistance_ohm;
+    j["damping_Nm_s_per_rad"] = v.damping_Nm_s_per_rad;
+    j["torque_per_volt_Nm_per_V"] = v.torque_per_volt_Nm_per_V;
+    return j;
+  }
+  const GearValues &lo = g.range.low, &hi = g.range.high;
+  j["efficiency"] = nullptr;
+  j["efficiency_interval"] = pair(g.range.eta_min, 1.0);
+  j["efficiency_min_from"] = g.range_from;
+  j["inertia_kgm2_interval"] = pair(lo.inertia_kgm2, hi.inertia_kgm2);
+  j["friction_torque_Nm_interval"] = pair(lo.friction_torque_Nm, hi.friction_torque_Nm);
+  j["resistance_ohm_interval"] = pair(lo.resistance_ohm, hi.resistance_ohm);
+  j["damping_Nm_s_per_rad_interval"] = pair(lo.damping_Nm_s_per_rad, hi.damping_Nm_s_per_rad);
+  j["torque_per_volt_Nm_per_V_interval"] =
+      pair(lo.torque_per_volt_Nm_per_V, hi.torque_per_volt_Nm_per_V);
+  return j;
+}
+
 int run(const FitMotorOptions& o) {
   if (o.measured_K_flag->count() > 0 && !(o.measured_K > 0 && o.measured_K_stddev > 0)) {
     throw Error(fmt::format(
@@ -172,6 +205,9 @@ int run(const FitMotorOptions& o) {
     a = analyse_motor_model(logs, params, request);
   }
   print_warnings(a.warnings);
+  std::vector<std::string> gear_warnings;
+  const std::optional<GearReading> gear = read_for_gear(a, params, &gear_warnings);
+  print_warnings(gear_warnings);
   const StructureFit& best = a.fit.candidates[a.fit.chosen];
   const Identifiability& id = a.fit.identifiability;
   const FittedValue& K = *value(best, "K_Nm_per_A");
@@ -225,7 +261,13 @@ int run(const FitMotorOptions& o) {
         {"friction_torque_Nm", a.mech.friction_torque_Nm},
         {"rmse_counts", best.rmse_counts},
         {"K_R_correlation", id.K_R_correlation},
-        {"K_and_R_rest_on_structure", std::string(id.K_and_R_rest_on_structure ? "yes" : "no")}};
+        {"K_and_R_rest_on_structure", std::string(id.K_and_R_rest_on_structure ? "yes" : "no")},
+        {"gear_efficiency",
+         gear && gear->eta
+             ? fmt::format("{} ({}): these values are a lossless gear's; [gear] corrects them",
+                           *gear->eta, gear->eta_where)
+             : std::string("not measured: the values are a lossless gear's (fit motor's gear "
+                           "intervals, or a lift and boram fit gear)")}};
     write_identified_params(o.write_params, update);
     announce_written(o.write_params);
   }
@@ -261,6 +303,7 @@ int run(const FitMotorOptions& o) {
     }
     j["inertia_kgm2"] = a.mech.inertia_kgm2;
     j["friction_torque_Nm"] = a.mech.friction_torque_Nm;
+    j["gear"] = gear ? gear_json(*gear) : nlohmann::json(nullptr);
     j["viscous_friction_Nm_s_per_rad"] = a.mech.viscous_friction_Nm_s_per_rad;
     j["candidates"] = nlohmann::json::array();
     for (const StructureFit& f : a.fit.candidates) j["candidates"].push_back(structure_json(f));
@@ -347,6 +390,7 @@ int run(const FitMotorOptions& o) {
       id.torque_per_volt_backward_Nm_per_V, id.torque_per_volt_backward_Nm_per_V_stddev);
   fmt::print("  damping K^2/R    {:.5g} +- {:.2g} N m s/rad\n", id.damping_Nm_s_per_rad,
              id.damping_Nm_s_per_rad_stddev);
+  if (gear) fmt::print("\n{}\n", describe(*gear));
   fmt::print("\n{}\n", id.explanation);
   if (pair) print_wheel_pair(*pair);
   return 0;

@@ -350,8 +350,12 @@ int run(const ReportOptions& o) {
       std::string names_of_logs;
       for (const MotorRun& r : a.runs)
         names_of_logs += (names_of_logs.empty() ? "" : ", ") + r.source;
+      std::vector<std::string> notes = a.warnings;
+      const std::optional<workflow::GearReading> gear =
+          workflow::read_for_gear(a, motor_params, &notes);
       report::Section section =
-          report::motor_model_section(a.fit, a.mech, names_of_logs, from, a.warnings);
+          report::motor_model_section(a.fit, a.mech, names_of_logs, from, notes);
+      if (gear) section.paragraphs.push_back(workflow::describe(*gear));
       section.id += id_suffix;
       section.title += at;
       fit_sections.push_back(std::move(section));

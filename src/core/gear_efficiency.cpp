@@ -84,6 +84,32 @@ enum Input { kW0, kWl, kJp, kTfp, kDapp, kTpv, kK, kMix, kInputs };
 // The outputs, in this order.
 enum Output { kDf, kEta, kJr, kJ, kTf, kDamp, kR, kTpvOut, kJd, kTfFwd, kTpvFwd, kOutputs };
 
+// Every value for a gear of efficiency eta (docs/drop-weight.md, "Lifting
+// the weight"): J_r = eta (J' - J_w), tau_f = eta tau_f', the driving
+// direction's J_d = J_w + eta J_r, and, from fit motor's D_app = D_drive (1 +
+// u (rho - 1)), D_drive = eta K^2/R = D_app J_d / (J' (1 + u (rho - 1))).
+GearValues values_at(double Jw, double Jp, double tau_fp, double D_app, double tpv, double K,
+                     double mix, double eta) {
+  GearValues v;
+  v.eta = eta;
+  v.rotor_inertia_kgm2 = eta * (Jp - Jw);
+  v.inertia_kgm2 = Jw + v.rotor_inertia_kgm2;
+  v.friction_torque_Nm = eta * tau_fp;
+  v.forward_inertia_kgm2 = Jw + eta * v.rotor_inertia_kgm2;
+  const double Jr = v.rotor_inertia_kgm2;
+  const double rho = (Jr + Jw / eta) / (Jr + eta * Jw);
+  const double dilation = 1 + mix * (rho - 1);
+  v.forward_damping_Nm_s_per_rad = D_app * v.forward_inertia_kgm2 / (Jp * dilation);
+  v.damping_Nm_s_per_rad = v.forward_damping_Nm_s_per_rad / eta;
+  v.resistance_ohm = K * K / v.damping_Nm_s_per_rad;
+  // fit motor's torque per volt is (eta K/R) J' / J_d (its model turns J'
+  // with the torque the wheel really gets, eta K/R per volt, over J_d).
+  v.forward_torque_per_volt_Nm_per_V = tpv / dilation * v.forward_inertia_kgm2 / Jp;
+  v.torque_per_volt_Nm_per_V = v.forward_torque_per_volt_Nm_per_V / eta;
+  v.forward_friction_torque_Nm = eta * v.friction_torque_Nm;
+  return v;
+}
+
 std::array<double, kOutputs> evaluate(const GearInputs& in, const std::array<double, kInputs>& x,
                                       bool clip) {
   std::array<double, kOutputs> o{};
@@ -110,17 +136,18 @@ std::array<double, kOutputs> evaluate(const GearInputs& in, const std::array<dou
   }
   o[kEta] = eta;
   if (clip) eta = std::min(eta, 1.0);
-  o[kJr] = eta * (Jp - Jw);
-  o[kJ] = Jw + o[kJr];
-  o[kTf] = eta * x[kTfp];
+  const GearValues v = values_at(Jw, Jp, x[kTfp], x[kDapp], x[kTpv], x[kK], x[kMix], eta);
+  o[kJr] = v.rotor_inertia_kgm2;
+  o[kJ] = v.inertia_kgm2;
+  o[kTf] = v.friction_torque_Nm;
+  o[kJd] = v.forward_inertia_kgm2;
+  o[kTpvFwd] = v.forward_torque_per_volt_Nm_per_V;
+  o[kTfFwd] = v.forward_friction_torque_Nm;
+  // The lift's own D_f, not the one eta implies: their agreement is the
+  // damping residual solve_gear reports.
   o[kDamp] = o[kDf] / eta;
   o[kR] = x[kK] * x[kK] / o[kDamp];
-  o[kJd] = Jw + eta * o[kJr];
-  // fit motor's torque per volt is (eta K/R) J' / J_d (its model turns J'
-  // with the torque the wheel really gets, eta K/R per volt, over J_d).
-  o[kTpvFwd] = x[kTpv] / dilation * o[kJd] / Jp;
   o[kTpvOut] = o[kTpvFwd] / eta;
-  o[kTfFwd] = eta * o[kTf];
   return o;
 }
 
@@ -231,6 +258,56 @@ GearFit solve_gear(const GearInputs& in) {
   f.lift_residual =
       eta * damp * (x[kW0] - x[kWl]) / (in.load_mass_kg * in.gravity_m_s2 * in.pulley_radius_m) - 1;
   return f;
+}
+
+GearValues gear_values_at(const GearInputs& in, double eta) {
+  const double Jw = in.wheel_inertia_kgm2, Jp = in.equivalent_inertia_kgm2;
+  if (!(eta > 0) || !(eta <= 1)) {
+    throw Error(fmt::format("a gear efficiency must be in (0, 1] (got {})", eta));
+  }
+  if (!(Jp > Jw) || !(Jw >= 0)) {
+    throw Error(fmt::format(
+        "the drop weight's J' = {:.6g} kg m^2 must exceed the wheel's own J_w = {:.6g} kg m^2", Jp,
+        Jw));
+  }
+  if (!(in.apparent_damping_Nm_s_per_rad > 0) || !(in.apparent_torque_per_volt_Nm_per_V > 0) ||
+      !(in.K_Nm_per_A > 0)) {
+    throw Error("fit motor's K^2/R, torque per volt and the back-emf K must be positive");
+  }
+  return values_at(Jw, Jp, in.equivalent_friction_Nm, in.apparent_damping_Nm_s_per_rad,
+                   in.apparent_torque_per_volt_Nm_per_V, in.K_Nm_per_A, 0.5, eta);
+}
+
+GearValueRange gear_value_range(const GearInputs& in, double eta_min) {
+  if (!(eta_min > 0) || !(eta_min <= 1)) {
+    throw Error(fmt::format("the smallest gear efficiency must be in (0, 1] (got {})", eta_min));
+  }
+  GearValueRange r;
+  r.eta_min = eta_min;
+  r.low = r.high = gear_values_at(in, 1.0);
+  // A fine grid, not the two ends: the torque per volt and the damping are
+  // not monotonic in eta everywhere (the braked rows' dilation).
+  constexpr int kSteps = 200;
+  for (int i = 0; i <= kSteps; ++i) {
+    const double eta = eta_min + (1 - eta_min) * i / kSteps;
+    const GearValues v = gear_values_at(in, eta);
+    auto widen = [](double GearValues::*m, const GearValues& x, GearValues& lo, GearValues& hi) {
+      lo.*m = std::min(lo.*m, x.*m);
+      hi.*m = std::max(hi.*m, x.*m);
+    };
+    for (double GearValues::*m :
+         {&GearValues::rotor_inertia_kgm2, &GearValues::inertia_kgm2,
+          &GearValues::friction_torque_Nm, &GearValues::damping_Nm_s_per_rad,
+          &GearValues::resistance_ohm, &GearValues::torque_per_volt_Nm_per_V,
+          &GearValues::forward_inertia_kgm2, &GearValues::forward_friction_torque_Nm,
+          &GearValues::forward_damping_Nm_s_per_rad,
+          &GearValues::forward_torque_per_volt_Nm_per_V}) {
+      widen(m, v, r.low, r.high);
+    }
+  }
+  r.low.eta = eta_min;
+  r.high.eta = 1;
+  return r;
 }
 
 }  // namespace boram

@@ -86,6 +86,38 @@ struct GearFit {
   double drive_brake_ratio = 1;
 };
 
+// The values for a gear of a given efficiency eta, from the inputs' drop
+// weight (J', tau_f'), fit motor's K^2/R and torque per volt and K (the
+// lift's fields are not used), with fit motor's braked rows the uniform mix
+// solve_gear takes (u = 0.5). The same equations as solve_gear's, run
+// forward from eta instead of solved for it: at eta = 1 every value is the
+// lossless one fit motor reports (J', tau_f', K^2/R, K^2 / (K^2/R)).
+struct GearValues {
+  double eta = 1;
+  double rotor_inertia_kgm2 = 0, inertia_kgm2 = 0, friction_torque_Nm = 0;
+  double damping_Nm_s_per_rad = 0, resistance_ohm = 0, torque_per_volt_Nm_per_V = 0;
+  double forward_inertia_kgm2 = 0, forward_friction_torque_Nm = 0;
+  double forward_damping_Nm_s_per_rad = 0, forward_torque_per_volt_Nm_per_V = 0;
+};
+GearValues gear_values_at(const GearInputs& in, double eta);
+
+// Where the data do not fix eta (no lift): each value's smallest and largest
+// over eta in [eta_min, 1], the central values (the inputs' own standard
+// deviations come on top). Throws boram::Error for eta_min outside (0, 1] or
+// inputs gear_values_at cannot use (J' not above J_w, a damping or K not
+// positive).
+// The smallest efficiency taken when none is measured or given
+// (motor.gear_efficiency_min): a spur stage of moulded plastic passes about
+// 0.85-0.95 of its torque, and a small gear motor has three to five of them
+// with their bearings, so a train below one half would be a damaged one.
+inline constexpr double kDefaultGearEfficiencyMin = 0.5;
+
+struct GearValueRange {
+  double eta_min = 0;
+  GearValues low, high;
+};
+GearValueRange gear_value_range(const GearInputs& in, double eta_min);
+
 // Throws boram::Error when the inputs are not physical (the lift as fast as
 // or faster than the unloaded wheel, J' not above J_w) or give no eta in
 // (0, 1] within 3 sigma.

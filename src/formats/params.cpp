@@ -117,6 +117,8 @@ constexpr KeySpec kKnownKeys[] = {
     // docs/drop-weight.md "Lifting the weight: the gear's efficiency").
     {"motor.gear_efficiency", Rule::kPositive, "an efficiency"},
     {"motor.gear_efficiency_stddev", Rule::kNonNegative, "a standard deviation"},
+    // The smallest efficiency fit motor's intervals take when none is measured.
+    {"motor.gear_efficiency_min", Rule::kPositive, "an efficiency"},
     {"gear.inertia_kgm2", Rule::kPositive, "an inertia"},
     {"gear.rotor_inertia_kgm2", Rule::kPositive, "an inertia"},
     {"gear.friction_torque_Nm", Rule::kNonNegative, "a friction torque"},

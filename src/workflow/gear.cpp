@@ -207,15 +207,15 @@ GearAnalysis analyse_gear(const Log& lift, const std::vector<Log>& unloaded,
                          "boram fit back-emf --write-params or boram fit motor --write-params");
     in.K_Nm_per_A_stddev = maybe("motor.torque_constant_Nm_per_A_stddev");
   }
-  // J_w: given, or a uniform disc of the wheel's mass and radius (as the
-  // simulator splits J, core/robot.hpp inertia_split).
-  if (auto jw = params.optional_number("wheel.inertia_kgm2")) {
+  std::string wheel_from;
+  if (auto jw = wheel_own_inertia_kgm2(params, &wheel_from)) {
     in.wheel_inertia_kgm2 = *jw;
-    a.sources.emplace_back("wheel.inertia_kgm2", params.where("wheel.inertia_kgm2"));
+    a.sources.emplace_back("wheel.inertia_kgm2", wheel_from);
   } else {
-    const double m = need("wheel.mass_kg", "J_w = m r^2 / 2, or give wheel.inertia_kgm2");
-    const double r = need("wheel.radius_m", "J_w = m r^2 / 2, or give wheel.inertia_kgm2");
-    in.wheel_inertia_kgm2 = 0.5 * m * r * r;
+    throw Error(
+        fmt::format("missing wheel.mass_kg and wheel.radius_m, or wheel.inertia_kgm2, in {} "
+                    "(J_w = m r^2 / 2, the wheel's own inertia)",
+                    params.files()));
   }
   // Settled: the window starts at least 5 time constants into each step
   // (the transient below e^-5 of the change), the time constant about
@@ -241,6 +241,93 @@ GearAnalysis analyse_gear(const Log& lift, const std::vector<Log>& unloaded,
     throw e.within(fmt::format("{} ({} wheel, duty {})", lift.path, a.wheel, ls.duty));
   }
   return a;
+}
+
+std::optional<double> wheel_own_inertia_kgm2(const ParamSet& params, std::string* where) {
+  if (auto jw = params.optional_number("wheel.inertia_kgm2")) {
+    if (where) *where = params.where("wheel.inertia_kgm2");
+    return *jw;
+  }
+  auto m = params.optional_number("wheel.mass_kg");
+  auto r = params.optional_number("wheel.radius_m");
+  if (!m || !r) return std::nullopt;
+  if (where) {
+    *where = fmt::format("m r^2 / 2 of wheel.mass_kg ({}) and wheel.radius_m ({})",
+                         params.where("wheel.mass_kg"), params.where("wheel.radius_m"));
+  }
+  return 0.5 * *m * *r * *r;
+}
+
+std::optional<GearReading> read_for_gear(const MotorModelAnalysis& a, const ParamSet& params,
+                                         std::vector<std::string>* warnings) {
+  const StructureFit& best = a.fit.candidates[a.fit.chosen];
+  GearInputs in;
+  in.equivalent_inertia_kgm2 = a.mech.inertia_kgm2;
+  in.equivalent_friction_Nm = a.mech.friction_torque_Nm;
+  in.apparent_damping_Nm_s_per_rad = a.fit.identifiability.damping_Nm_s_per_rad;
+  in.apparent_torque_per_volt_Nm_per_V = a.fit.identifiability.torque_per_volt_Nm_per_V;
+  for (const FittedValue& v : best.values) {
+    if (v.name == "K_Nm_per_A") in.K_Nm_per_A = v.value;
+  }
+  GearReading g;
+  if (auto jw = wheel_own_inertia_kgm2(params, &g.wheel_from)) {
+    in.wheel_inertia_kgm2 = *jw;
+  } else {
+    g.wheel_from = "not given (wheel.mass_kg and wheel.radius_m): J_w = 0";
+  }
+  for (const char* key : {"motor.gear_efficiency", "motor.gear_efficiency_min"}) {
+    if (params.optional_number(key).value_or(0) > 1) {
+      throw Error(fmt::format("{}: {} = {} is above 1 (an efficiency is at most 1)",
+                              params.where(key), key, params.number(key)),
+                  ErrorKind::kBadInput);
+    }
+  }
+  try {
+    if (auto eta = params.optional_number("motor.gear_efficiency")) {
+      g.eta = *eta;
+      g.eta_stddev = params.optional_number("motor.gear_efficiency_stddev").value_or(0);
+      g.eta_where = params.where("motor.gear_efficiency");
+      g.at_eta = gear_values_at(in, *eta);
+    } else {
+      double eta_min = kDefaultGearEfficiencyMin;
+      g.range_from = fmt::format("the default {}", kDefaultGearEfficiencyMin);
+      if (auto m = params.optional_number("motor.gear_efficiency_min")) {
+        eta_min = *m;
+        g.range_from = fmt::format("motor.gear_efficiency_min ({})",
+                                   params.where("motor.gear_efficiency_min"));
+      }
+      g.range = gear_value_range(in, eta_min);
+    }
+  } catch (const Error& e) {
+    if (warnings) {
+      warnings->push_back(fmt::format("the values are not read for a lossy gear: {}", e.what()));
+    }
+    return std::nullopt;
+  }
+  return g;
+}
+
+std::string describe(const GearReading& g) {
+  if (g.eta) {
+    const GearValues& v = g.at_eta;
+    return fmt::format(
+        "The gear's efficiency is {:.4g} +- {:.2g} ({}): the values above are a lossless gear's, "
+        "and for that efficiency J is {:.5g} kg m^2, tau_f {:.5g} N m, R {:.5g} ohm, K^2/R {:.5g} "
+        "N m s/rad and the torque per volt {:.5g} N m/V.",
+        *g.eta, g.eta_stddev, g.eta_where, v.inertia_kgm2, v.friction_torque_Nm, v.resistance_ohm,
+        v.damping_Nm_s_per_rad, v.torque_per_volt_Nm_per_V);
+  }
+  const GearValues &lo = g.range.low, &hi = g.range.high;
+  return fmt::format(
+      "The gear's efficiency eta is not measured (a lift and boram fit gear measure it): the "
+      "values and standard deviations above are those of a lossless gear, which these runs cannot "
+      "tell from a lossy one. For eta in [{:.2g}, 1] ({}), J is in [{:.5g}, {:.5g}] kg m^2, tau_f "
+      "in [{:.5g}, {:.5g}] N m, R in [{:.5g}, {:.5g}] ohm, K^2/R in [{:.5g}, {:.5g}] N m s/rad "
+      "and the torque per volt in [{:.5g}, {:.5g}] N m/V (J_w {}).",
+      g.range.eta_min, g.range_from, lo.inertia_kgm2, hi.inertia_kgm2, lo.friction_torque_Nm,
+      hi.friction_torque_Nm, lo.resistance_ohm, hi.resistance_ohm, lo.damping_Nm_s_per_rad,
+      hi.damping_Nm_s_per_rad, lo.torque_per_volt_Nm_per_V, hi.torque_per_volt_Nm_per_V,
+      g.wheel_from);
 }
 
 }  // namespace boram::workflow
