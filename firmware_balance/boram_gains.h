@@ -7,6 +7,8 @@
 //   wheel:  m = 0.0295 kg, r = 0.041 m
 //   motor:  K = 0.4199 N m/A, R = 119.1 ohm, J = 0.00053 kg m^2, tau_f = 0.0019 N m
 //   drive:  supply = 9 V, PWM = 31370 Hz; g = 9.81 m/s^2
+//   the saturation and the drive's inverse assume 8.695 V, the geometric
+//   middle of the supply's range down to drive.supply_min_V
 //   sensors: encoder 128 counts per wheel revolution
 //            accelerometers 1 V/g, zero 2.5 V; gyro 0.005 V/(deg/s), null 2.5 V
 //            motor polarity: left +1, right +1
@@ -27,11 +29,11 @@
 #define BORAM_GAINS_H
 
 #define BORAM_GAINS_HEADER_VERSION 5
-#define BORAM_GAINS_INPUT_HASH "ef328add5742b64a"
+#define BORAM_GAINS_INPUT_HASH "da86184be33f673e"
 
 #define BORAM_TS_S 0.02f
 #define BORAM_TS_US 20000L
-#define BORAM_SUPPLY_V 9.0f
+#define BORAM_SUPPLY_V 8.69482605f
 #define BORAM_PWM_HZ 31370L
 #define BORAM_WHEEL_RADIUS_M 0.041f
 #define BORAM_ENCODER_CPR 128L  // counts per wheel revolution
@@ -64,13 +66,13 @@
 // |v| <= BORAM_DRIVE_THRESHOLD_V.
 // The ideal drive's: offset 0, gain 1 / BORAM_SUPPLY_V.
 #define BORAM_DRIVE_LEFT_FORWARD_OFFSET_DUTY 0.0f
-#define BORAM_DRIVE_LEFT_FORWARD_DUTY_PER_V 0.111111111f
+#define BORAM_DRIVE_LEFT_FORWARD_DUTY_PER_V 0.115010927f
 #define BORAM_DRIVE_LEFT_BACKWARD_OFFSET_DUTY 0.0f
-#define BORAM_DRIVE_LEFT_BACKWARD_DUTY_PER_V 0.111111111f
+#define BORAM_DRIVE_LEFT_BACKWARD_DUTY_PER_V 0.115010927f
 #define BORAM_DRIVE_RIGHT_FORWARD_OFFSET_DUTY 0.0f
-#define BORAM_DRIVE_RIGHT_FORWARD_DUTY_PER_V 0.111111111f
+#define BORAM_DRIVE_RIGHT_FORWARD_DUTY_PER_V 0.115010927f
 #define BORAM_DRIVE_RIGHT_BACKWARD_OFFSET_DUTY 0.0f
-#define BORAM_DRIVE_RIGHT_BACKWARD_DUTY_PER_V 0.111111111f
-#define BORAM_DRIVE_THRESHOLD_V 0.0176470588f
+#define BORAM_DRIVE_RIGHT_BACKWARD_DUTY_PER_V 0.115010927f
+#define BORAM_DRIVE_THRESHOLD_V 0.0170486785f
 
 #endif  // BORAM_GAINS_H

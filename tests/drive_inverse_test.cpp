@@ -248,12 +248,16 @@ TEST(DriveInverse, EachWheelsOwnLawMakesTwoUnequalMotorsTheModelsMotor) {
   const std::string id = dir.file("id.toml");
   const double K = p.torque_constant_Nm_per_A, R = p.resistance_ohm;
   testing::write_text(
-      id, fmt::format("format = \"boram-params/1\"\n[drive_model]\nstructure = "
-                      "\"h-bridge-slow-decay\"\ndriver_drop_V = 1.0\ndiode_drop_V = 0.7\n"
-                      "inductance_H = 0.5\n[drive_model.left]\ntorque_constant_Nm_per_A = {}\n"
-                      "resistance_ohm = {}\ndriver_drop_V = 1.0\n[drive_model.right]\n"
-                      "torque_constant_Nm_per_A = {}\nresistance_ohm = {}\ndriver_drop_V = 1.5\n",
-                      K, R, 0.9 * K, 0.81 * R));
+      // The inverse at the plant's own supply (drive.supply_min_V = the 9 V):
+      // exact, so the loop is the ideal loop.
+      id,
+      fmt::format(
+          "format = \"boram-params/1\"\n[drive]\nsupply_min_V = 9.0\n[drive_model]\nstructure = "
+          "\"h-bridge-slow-decay\"\ndriver_drop_V = 1.0\ndiode_drop_V = 0.7\n"
+          "inductance_H = 0.5\n[drive_model.left]\ntorque_constant_Nm_per_A = {}\n"
+          "resistance_ohm = {}\ndriver_drop_V = 1.0\n[drive_model.right]\n"
+          "torque_constant_Nm_per_A = {}\nresistance_ohm = {}\ndriver_drop_V = 1.5\n",
+          K, R, 0.9 * K, 0.81 * R));
   const ParamSet set = ParamSet::load({robot_file, id});
   const HeaderDrive drive = workflow::header_drive(set);
   ASSERT_TRUE(drive.per_wheel);

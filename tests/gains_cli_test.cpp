@@ -2,10 +2,12 @@
 // and every kind of bad input (exit 1 or 2, one error line, no file touched).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
+#include "formats/header_text.hpp"
 
 namespace boram {
 namespace gains_cli_test {
@@ -291,11 +293,13 @@ TEST(GainsCli, CheckAcceptsCurrentAndRefusesStaleHeaders) {
 // [drive_model] (as `boram fit motor --write-params` writes it): the header
 // and the JSON carry its inverse, per wheel and direction, in closed form:
 // slow decay, V_on = 9 - 1 = 8 V, V_off = 0.7 + 1/2 = 1.2 V, so offset
-// 1.2 / 9.2 and gain 1 / 9.2 per volt. Without the table: the ideal drive's.
+// 1.2 / 9.2 and gain 1 / 9.2 per volt (the inverse at drive.supply_min_V =
+// 9, the full supply). Without the table: the ideal drive's.
 TEST(GainsCli, DriveModelGivesItsInverseInTheHeaderAndJson) {
   TempDir dir;
   write_text(dir.file("drive.toml"),
-             "format = \"boram-params/1\"\n[drive_model]\nstructure = \"h-bridge-slow-decay\"\n"
+             "format = \"boram-params/1\"\n[drive]\nsupply_min_V = 9.0\n[drive_model]\n"
+             "structure = \"h-bridge-slow-decay\"\n"
              "driver_drop_V = 1.0\ndiode_drop_V = 0.7\ninductance_H = 0.015\n");
   auto r = run_boram({"gains", source_path(kPaperRobot), dir.file("drive.toml"), "--json", "-o",
                       dir.file("gains.h")});
@@ -325,12 +329,13 @@ TEST(GainsCli, DriveModelGivesItsInverseInTheHeaderAndJson) {
                           dir.file("drive.toml"), "--check", source_path(kGolden)});
   EXPECT_EQ(stale.exit_code, 1);
   expect_one_error_line(stale, "it was made from other inputs");
-  // Without the table: the ideal drive (offset 0, gain 1 / supply_V).
+  // Without the table: the ideal drive (offset 0, gain 1 / the supply the
+  // firmware assumes, by default sqrt(8.4 x 9) V).
   auto ideal = run_boram({"gains", source_path(kPaperRobot), "--json"});
   const nlohmann::json id = nlohmann::json::parse(ideal.out)["drive_inverse"];
   EXPECT_EQ(id["from_drive_model"], false);
   EXPECT_EQ(id["left"]["forward"]["offset_duty"].get<double>(), 0.0);
-  EXPECT_NEAR(id["left"]["forward"]["duty_per_volt"].get<double>(), 1 / 9.0, 1e-15);
+  EXPECT_NEAR(id["left"]["forward"]["duty_per_volt"].get<double>(), 1 / std::sqrt(8.4 * 9), 1e-12);
   // A drop at or above the supply delivers nothing: one error line naming the file.
   write_text(dir.file("dead.toml"),
              "format = \"boram-params/1\"\n[drive_model]\nstructure = \"h-bridge-slow-decay\"\n"
@@ -338,6 +343,41 @@ TEST(GainsCli, DriveModelGivesItsInverseInTheHeaderAndJson) {
   auto dead = run_boram({"gains", source_path(kPaperRobot), dir.file("dead.toml")});
   EXPECT_EQ(dead.exit_code, 1);
   expect_one_error_line(dead, "dead.toml");
+}
+
+// The firmware measures no supply: its saturation and drive inverse take
+// the geometric middle of the battery's range, sqrt(drive.supply_min_V x
+// drive.supply_V) (by default sqrt(8.4 x 9) = 8.695 V), so the voltage the
+// motors get is within sqrt(9 / 8.4) of the one asked for at any charge.
+TEST(GainsCli, TheFirmwareAssumesTheMiddleOfTheSuppliesRange) {
+  TempDir dir;
+  auto by_default = run_boram({"gains", source_path(kPaperRobot), "-o", dir.file("a.h"), "--json"});
+  ASSERT_EQ(by_default.exit_code, 0) << by_default.err;
+  const std::string a = read_text(dir.file("a.h"));
+  const double middle = std::sqrt(8.4 * 9.0);
+  EXPECT_NE(a.find("#define BORAM_SUPPLY_V " + float_literal(middle) + "\n"), std::string::npos)
+      << a;
+  EXPECT_NEAR(
+      nlohmann::json::parse(by_default.out)["drive_inverse"]["left"]["forward"]["duty_per_volt"]
+          .get<double>(),
+      1 / middle, 1e-9);
+  EXPECT_NE(a.find("supply = 9 V"), std::string::npos);
+  write_text(dir.file("low.toml"), "format = \"boram-params/1\"\n[drive]\nsupply_min_V = 7.5\n");
+  auto low = run_boram(
+      {"gains", source_path(kPaperRobot), dir.file("low.toml"), "-o", dir.file("b.h"), "--json"});
+  ASSERT_EQ(low.exit_code, 0) << low.err;
+  EXPECT_NEAR(nlohmann::json::parse(low.out)["drive_inverse"]["left"]["forward"]["duty_per_volt"]
+                  .get<double>(),
+              1 / std::sqrt(7.5 * 9.0), 1e-9);
+  // The header made for one range is stale for another.
+  auto stale = run_boram(
+      {"gains", source_path(kPaperRobot), dir.file("low.toml"), "--check", dir.file("a.h")});
+  EXPECT_EQ(stale.exit_code, 1);
+  // Above the supply itself: one error line naming the key's line.
+  write_text(dir.file("high.toml"), "format = \"boram-params/1\"\n[drive]\nsupply_min_V = 9.5\n");
+  auto high = run_boram({"gains", source_path(kPaperRobot), dir.file("high.toml")});
+  EXPECT_EQ(high.exit_code, 1);
+  expect_one_error_line(high, dir.file("high.toml") + ":3: drive.supply_min_V = 9.5 V is above");
 }
 
 // A drop per direction (driver_drop_asymmetry_V, forward minus backward):
@@ -349,7 +389,8 @@ TEST(GainsCli, DriveModelGivesItsInverseInTheHeaderAndJson) {
 TEST(GainsCli, EachDirectionGetsTheLawOfItsOwnDrop) {
   TempDir dir;
   write_text(dir.file("drive.toml"),
-             "format = \"boram-params/1\"\n[drive_model]\nstructure = \"h-bridge-slow-decay\"\n"
+             "format = \"boram-params/1\"\n[drive]\nsupply_min_V = 9.0\n[drive_model]\n"
+             "structure = \"h-bridge-slow-decay\"\n"
              "driver_drop_V = 1.0\ndiode_drop_V = 0.7\ninductance_H = 0.015\n"
              "driver_drop_asymmetry_V = 0.4\n");
   auto r = run_boram({"gains", source_path(kPaperRobot), dir.file("drive.toml"), "--json", "-o",

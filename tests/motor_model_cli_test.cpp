@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "cli_runner.hpp"
@@ -209,9 +210,10 @@ TEST(FitMotorCli, BothWheelsGetTheirOwnMotorDriveAndMismatch) {
     const double scale =
         model / (p.number(t + "torque_constant_Nm_per_A") / p.number(t + "resistance_ohm"));
     EXPECT_NEAR(inv[side]["gain_scale"].get<double>(), scale, 1e-12) << side;
-    // Slow decay (drive_inverse.hpp): V_on = V - V_drop, V_off = V_diode + V_drop / 2.
+    // Slow decay (drive_inverse.hpp): V_on = V - V_drop, V_off = V_diode + V_drop / 2,
+    // V the supply the firmware assumes (by default sqrt(8.4 x 9) V).
     const double drop = p.number(t + "driver_drop_V"), diode = p.number(t + "diode_drop_V");
-    const double v_on = 9.0 - drop, v_off = diode + drop / 2;
+    const double v_on = std::sqrt(kDefaultSupplyMinFraction) * 9.0 - drop, v_off = diode + drop / 2;
     EXPECT_NEAR(inv[side]["forward"]["duty_per_volt"].get<double>(), scale / (v_on + v_off), 1e-9)
         << side;
     EXPECT_NEAR(inv[side]["forward"]["offset_duty"].get<double>(), v_off / (v_on + v_off), 1e-9)

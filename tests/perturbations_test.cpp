@@ -194,8 +194,9 @@ TEST(ClosedLoopLatency, ACommandPastThePeriodTakesEffectLate) {
 TEST(Perturbations, EachOneChangesWhatItNames) {
   using workflow::Perturbation;
   using workflow::PerturbationKind;
-  EXPECT_EQ(workflow::standard_perturbations(9, false).size(), 12u);  // no backlash
-  const std::vector<Perturbation> all = workflow::standard_perturbations(9, true);
+  EXPECT_EQ(workflow::standard_perturbations(8.4, false).size(), 12u);  // no backlash
+  // The supply at the battery's lowest (drive.supply_min_V).
+  const std::vector<Perturbation> all = workflow::standard_perturbations(8.4, true);
   EXPECT_EQ(all.size(), 13u);
   for (const Perturbation& q : all) {
     RobotParams plant = paper();

@@ -64,7 +64,8 @@ void add_perturbation_options(CLI::App& sub, PerturbationOptions& o, bool pertur
   if (perturbations) {
     sub.add_flag("--perturbations", o.perturbations,
                  "Stand each perturbation a real robot has (CG and IMU +-1 deg, slope +-1 deg, "
-                 "1 deg backlash, supply 8.4/9, K and R +-10 %, 20 ms latency) alone, standing "
+                 "1 deg backlash, the supply at drive.supply_min_V, K and R +-10 %, 20 ms latency) "
+                 "alone, standing "
                  "--standing-s over --seeds noise seeds, and the scenario over the same seeds, "
                  "on the firmware's step");
     sub.add_option("--seeds", o.seeds, "Noise seeds for --perturbations")
@@ -98,7 +99,7 @@ PerturbationRuns run_perturbations(const PerturbationOptions& o, const BalanceDe
   if (o.perturbations) {
     runs.report = workflow::check_perturbations(
         design, setup,
-        workflow::standard_perturbations(setup.design_robot.supply_V,
+        workflow::standard_perturbations(lowest_supply_V(setup.design_robot),
                                          inertia_split(setup.plant_robot).drive_kgm2 > 0),
         scenario, o.standing_s, o.seeds, threads);
   }

@@ -22,7 +22,7 @@ void add_robustness_options(CLI::App& sub, RobustnessOptions& o, const std::stri
   sub.add_flag("--perturbed", o.perturbed,
                "With --robustness: each plant also draws what a real robot has, uniformly: CG "
                "offset, IMU tilt and slope within +-1 deg, backlash up to 1 deg (drive-on-body "
-               "plants), the supply down to 8.4/9 of its value, up to 20 ms more latency")
+               "plants), the supply down to drive.supply_min_V, up to 20 ms more latency")
       ->needs("--robustness");
 }
 

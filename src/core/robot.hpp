@@ -2,6 +2,7 @@
 // and the BoRam paper's nomenclature (its Appendix A).
 #pragma once
 
+#include <cmath>
 #include <string>
 
 #include "core/constants.hpp"
@@ -32,6 +33,7 @@ struct RobotParams {
   double motor_inertia_kgm2 = 0;                // J: rotor, gears, shaft and wheel
   double friction_torque_Nm = 0;                // tau_f: constant (Coulomb) friction
   double supply_V = 0;                          // battery voltage at full duty
+  double supply_min_V = 0;                      // the battery's lowest; 0: supply_V
   double pwm_hz = 0;                            // motor PWM frequency
   double gravity_m_s2 = kStandardGravity_m_s2;  // g
   // J_w: the wheel's own part of J (wheel.inertia_kgm2); < 0: a uniform disc,
@@ -55,6 +57,19 @@ struct InertiaSplit {
 const char* to_string(BalanceMechanics m);
 // The mechanics of that name; throws boram::Error for another.
 BalanceMechanics balance_mechanics_of(const std::string& name);
+
+// The battery's lowest supply: supply_min_V, or supply_V when that is 0.
+inline double lowest_supply_V(const RobotParams& p) {
+  return p.supply_min_V > 0 ? p.supply_min_V : p.supply_V;
+}
+
+// The supply the balancing firmware's saturation and drive inverse assume,
+// the geometric middle of the battery's range, sqrt(V_min V)
+// (formats/params.hpp controller_supply_V, docs/balancing.md "The supply the
+// firmware assumes").
+inline double assumed_supply_V(const RobotParams& p) {
+  return std::sqrt(lowest_supply_V(p) * p.supply_V);
+}
 
 // The wheel's own inertia J_w: wheel.inertia_kgm2 when given (>= 0), else a
 // uniform disc of the wheel's mass and radius, m r^2 / 2.

@@ -56,14 +56,15 @@ std::string canonical_inputs(const RobotParams& p, double ts_s, const LqrWeights
              "wheel.mass_kg={:.17g}\nwheel.radius_m={:.17g}\n"
              "motor.torque_constant_Nm_per_A={:.17g}\nmotor.resistance_ohm={:.17g}\n"
              "motor.inertia_kgm2={:.17g}\nmotor.friction_torque_Nm={:.17g}\n"
-             "drive.supply_V={:.17g}\ndrive.pwm_hz={:.17g}\nenvironment.gravity_m_s2={:.17g}\n"
+             "drive.supply_V={:.17g}\ndrive.supply_min_V={:.17g}\ndrive.pwm_hz={:.17g}\n"
+             "environment.gravity_m_s2={:.17g}\n"
              "ts_s={:.17g}\nq={:.17g},{:.17g},{:.17g},{:.17g}\nr={:.17g}\n"
              "kalman.q_angle={:.17g}\nkalman.q_gyro={:.17g}\nkalman.r_angle={:.17g}\n",
              kHeaderVersion, p.body_mass_kg, p.body_inertia_kgm2, p.body_cg_distance_m,
              p.wheel_mass_kg, p.wheel_radius_m, p.torque_constant_Nm_per_A, p.resistance_ohm,
-             p.motor_inertia_kgm2, p.friction_torque_Nm, p.supply_V, p.pwm_hz, p.gravity_m_s2, ts_s,
-             w.q(0), w.q(1), w.q(2), w.q(3), w.r, k.q_angle_rad2_per_s, k.q_gyro_rad2_per_s3,
-             k.r_angle_rad2) +
+             p.motor_inertia_kgm2, p.friction_torque_Nm, p.supply_V, assumed_supply_V(p), p.pwm_hz,
+             p.gravity_m_s2, ts_s, w.q(0), w.q(1), w.q(2), w.q(3), w.r, k.q_angle_rad2_per_s,
+             k.q_gyro_rad2_per_s3, k.r_angle_rad2) +
          fmt::format(
              "drive_model.structure={}\ndrive_model.from_files={}\n"
              "drive_model.driver_drop_V={:.17g}\ndrive_model.diode_drop_V={:.17g}\n"
@@ -118,6 +119,10 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                   p.friction_torque_Nm));
   add(fmt::format("//   drive:  supply = {} V, PWM = {} Hz; g = {} m/s^2\n", p.supply_V, p.pwm_hz,
                   p.gravity_m_s2));
+  add(
+      fmt::format("//   the saturation and the drive's inverse assume {:.4g} V, the geometric\n"
+                  "//   middle of the supply's range down to drive.supply_min_V\n",
+                  assumed_supply_V(p)));
   const InertiaSplit split = inertia_split(p);
   if (!default_mechanics(p))
     add(fmt::format(
@@ -174,7 +179,7 @@ std::string gains_header(const RobotParams& p, const BalanceDesign& d, const std
                   gains_input_hash(p, d.ts_s, d.weights, kalman, drive, sensors)));
   add(fmt::format("#define BORAM_TS_S {}\n", float_literal(d.ts_s)));
   add(fmt::format("#define BORAM_TS_US {}L\n", static_cast<long>(d.ts_s * 1e6 + 0.5)));
-  add(fmt::format("#define BORAM_SUPPLY_V {}\n", float_literal(p.supply_V)));
+  add(fmt::format("#define BORAM_SUPPLY_V {}\n", float_literal(assumed_supply_V(p))));
   add(fmt::format("#define BORAM_PWM_HZ {}L\n", static_cast<long>(p.pwm_hz + 0.5)));
   add(fmt::format("#define BORAM_WHEEL_RADIUS_M {}\n", float_literal(p.wheel_radius_m)));
   add(fmt::format("#define BORAM_ENCODER_CPR {}L  // counts per wheel revolution\n",

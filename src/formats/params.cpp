@@ -83,6 +83,9 @@ constexpr KeySpec kKnownKeys[] = {
     {"wheel.mass_kg_stddev", Rule::kNonNegative, "a standard deviation"},
     {"wheel.radius_m_stddev", Rule::kNonNegative, "a standard deviation"},
     {"drive.supply_V_stddev", Rule::kNonNegative, "a standard deviation"},
+    // The lowest supply the robot runs on, the bottom of the range the
+    // balancing firmware's drive inverse is built for (controller_supply_V).
+    {"drive.supply_min_V", Rule::kPositive, "a supply voltage"},
     // The drive between the duty and the motor, identified with it by `boram
     // fit motor` (src/core/drive_model.hpp, docs/drive-model.md). Without the
     // table the drive is the paper's: v = duty * supply_V.
@@ -500,6 +503,21 @@ double gravity_m_s2(const ParamSet& params) {
   return params.optional_number("environment.gravity_m_s2").value_or(kStandardGravity_m_s2);
 }
 
+double supply_min_V(const ParamSet& p) {
+  const double nominal = p.number("drive.supply_V");
+  const auto min = p.optional_number("drive.supply_min_V");
+  if (min && *min > nominal) {
+    throw Error(fmt::format("{}: drive.supply_min_V = {} V is above drive.supply_V = {} V ({})",
+                            p.where("drive.supply_min_V"), *min, nominal,
+                            p.where("drive.supply_V")));
+  }
+  return min.value_or(kDefaultSupplyMinFraction * nominal);
+}
+
+double controller_supply_V(const ParamSet& p) {
+  return std::sqrt(supply_min_V(p) * p.number("drive.supply_V"));
+}
+
 RobotParams robot_params(const ParamSet& p) {
   RobotParams r;
   r.body_mass_kg = p.number("body.mass_kg");
@@ -512,6 +530,7 @@ RobotParams robot_params(const ParamSet& p) {
   r.motor_inertia_kgm2 = p.number("motor.inertia_kgm2");
   r.friction_torque_Nm = p.number("motor.friction_torque_Nm");
   r.supply_V = p.number("drive.supply_V");
+  r.supply_min_V = supply_min_V(p);
   r.pwm_hz = p.number("drive.pwm_hz");
   r.gravity_m_s2 = gravity_m_s2(p);
   if (auto m = p.optional_string("simulation.mechanics")) {

@@ -67,4 +67,21 @@ RobotParams robot_params(const ParamSet& params);
 // environment.gravity_m_s2, or its default (kStandardGravity_m_s2).
 double gravity_m_s2(const ParamSet& params);
 
+// The balancing firmware has no supply measurement, and the battery runs
+// from drive.supply_V down to drive.supply_min_V as it discharges. Its
+// saturation and drive inverse take the geometric middle of that range,
+// sqrt(V_min V), at which the voltage the motors get is within
+// sqrt(V / V_min) of the one asked for at any charge, either way: the
+// smallest worst-case error of the loop's gain (docs/balancing.md, "The
+// supply the firmware assumes"). drive.supply_min_V defaults to this share of
+// drive.supply_V: six 1.5 V cells at 1.4 V each (8.4 of 9 V), an alkaline
+// pack part-way through its charge or a NiMH pack near its nominal voltage.
+inline constexpr double kDefaultSupplyMinFraction = 8.4 / 9.0;
+// drive.supply_min_V, or its default share of drive.supply_V; and the
+// supply the firmware assumes, sqrt(that x drive.supply_V). Both throw
+// boram::Error naming both keys when drive.supply_min_V is above
+// drive.supply_V.
+double supply_min_V(const ParamSet& params);
+double controller_supply_V(const ParamSet& params);
+
 }  // namespace boram

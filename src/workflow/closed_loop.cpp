@@ -151,7 +151,7 @@ RobustnessResult sample_robustness(const BalanceDesign& design, const ClosedLoop
   for (std::size_t k = 0; k < count; ++k) r.samples[k].values = draws[k];
   std::vector<PerturbationRange> ranges;
   if (perturbed) {
-    ranges = perturbation_ranges(setup.design_robot.supply_V,
+    ranges = perturbation_ranges(setup.design_robot.supply_V, lowest_supply_V(setup.design_robot),
                                  inertia_split(setup.plant_robot).drive_kgm2 > 0);
     for (const PerturbationRange& q : ranges) {
       r.perturbation_keys.push_back(key_of(q.kind));

@@ -8,7 +8,7 @@
 namespace boram::workflow {
 
 HeaderDrive header_drive(const ParamSet& params) {
-  const double supply_V = params.number("drive.supply_V");
+  const double supply_V = controller_supply_V(params);
   const std::optional<std::string> structure = params.optional_string("drive_model.structure");
   if (!structure) return ideal_header_drive(supply_V);
   HeaderDrive d;

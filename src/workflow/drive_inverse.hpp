@@ -11,7 +11,8 @@
 
 namespace boram::workflow {
 
-// The drive of `params` and its inverse at drive.supply_V. Throws
+// The drive of `params` and its inverse at the supply the firmware assumes
+// (controller_supply_V: drive.supply_min_V, or its default share). Throws
 // boram::Error naming the file and key when the drive delivers no voltage.
 // With [drive_model.left] and [drive_model.right], each wheel's own law
 // (HeaderDrive::per_wheel).

@@ -79,17 +79,14 @@ std::string describe(const Perturbation& p) {
   return "";
 }
 
-std::vector<Perturbation> standard_perturbations(double supply_V, bool drive_inertia) {
+std::vector<Perturbation> standard_perturbations(double supply_min_V, bool drive_inertia) {
   using K = PerturbationKind;
   std::vector<Perturbation> out = {{K::kCgOffset, kDeg}, {K::kCgOffset, -kDeg}, {K::kImuTilt, kDeg},
                                    {K::kImuTilt, -kDeg}, {K::kSlope, kDeg},     {K::kSlope, -kDeg}};
   if (drive_inertia) out.push_back({K::kBacklash, kDeg});
-  const std::vector<Perturbation> rest = {{K::kSupply, supply_V * 8.4 / 9},
-                                          {K::kTorqueConstant, 0.9},
-                                          {K::kTorqueConstant, 1.1},
-                                          {K::kResistance, 0.9},
-                                          {K::kResistance, 1.1},
-                                          {K::kLatency, 0.02}};
+  const std::vector<Perturbation> rest = {{K::kSupply, supply_min_V}, {K::kTorqueConstant, 0.9},
+                                          {K::kTorqueConstant, 1.1},  {K::kResistance, 0.9},
+                                          {K::kResistance, 1.1},      {K::kLatency, 0.02}};
   out.insert(out.end(), rest.begin(), rest.end());
   return out;
 }
@@ -123,12 +120,13 @@ void apply(const Perturbation& p, RobotParams& plant, SimulationParams& sim,
   }
 }
 
-std::vector<PerturbationRange> perturbation_ranges(double supply_V, bool drive_inertia) {
+std::vector<PerturbationRange> perturbation_ranges(double supply_V, double supply_min_V,
+                                                   bool drive_inertia) {
   using K = PerturbationKind;
   std::vector<PerturbationRange> out = {
       {K::kCgOffset, -kDeg, kDeg}, {K::kImuTilt, -kDeg, kDeg}, {K::kSlope, -kDeg, kDeg}};
   if (drive_inertia) out.push_back({K::kBacklash, 0, kDeg});
-  out.push_back({K::kSupply, supply_V * 8.4 / 9, supply_V});
+  out.push_back({K::kSupply, supply_min_V, supply_V});
   out.push_back({K::kLatency, 0, 0.02});
   return out;
 }
@@ -162,7 +160,7 @@ void use_firmware_step(ClosedLoopSetup& setup, const BalanceDesign& design, cons
   f.gains.k_integral *= scale;
   f.gains.k_u *= scale;
   f.config = firmware_config(design.ts_s, sensors.encoder_cpr, setup.design_robot.wheel_radius_m,
-                             setup.design_robot.supply_V, imu);
+                             assumed_supply_V(setup.design_robot), imu);
   for (std::size_t w = 0; w < 2; ++w) f.drive[w] = firmware_drive_inverse(drive.wheel_inverse[w]);
   setup.options.firmware = f;
   setup.options.actuation_delay_s =

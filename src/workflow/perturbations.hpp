@@ -42,9 +42,9 @@ const char* key_of(PerturbationKind kind);
 // The list a design must stand (docs/balancing.md): CG offset and IMU tilt of
 // +-1 degree, a +-1 degree slope, 1 degree of backlash (only for a plant whose
 // drives have inertia of their own to play in the gap: `drive_inertia`), the
-// supply at 8.4/9 of its nominal `supply_V`, K and R +-10 %, 20 ms of extra
-// latency.
-std::vector<Perturbation> standard_perturbations(double supply_V, bool drive_inertia);
+// supply at the battery's lowest, `supply_min_V` (drive.supply_min_V, by
+// default 8.4/9 of the nominal), K and R +-10 %, 20 ms of extra latency.
+std::vector<Perturbation> standard_perturbations(double supply_min_V, bool drive_inertia);
 
 // The perturbation put into a plant, its simulation and the loop's options.
 void apply(const Perturbation& p, RobotParams& plant, SimulationParams& sim,
@@ -53,13 +53,14 @@ void apply(const Perturbation& p, RobotParams& plant, SimulationParams& sim,
 // The same, as ranges for the robustness draw (`--robustness N --perturbed`):
 // each drawn uniformly, CG offset, IMU tilt and slope within +-1 degree,
 // backlash within [0, 1] degree (`drive_inertia`), the supply within
-// [8.4/9, 1] of `supply_V`, the extra latency within [0, 20] ms. K and R are
-// drawn from their files' standard deviations.
+// [`supply_min_V`, `supply_V`], the extra latency within [0, 20] ms. K and R
+// are drawn from their files' standard deviations.
 struct PerturbationRange {
   PerturbationKind kind;
   double low, high;
 };
-std::vector<PerturbationRange> perturbation_ranges(double supply_V, bool drive_inertia);
+std::vector<PerturbationRange> perturbation_ranges(double supply_V, double supply_min_V,
+                                                   bool drive_inertia);
 
 // Standing still: no reference step, no push, no CG step.
 Scenario standing_scenario(double duration_s);
