@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, runs every test through
 # CTest, then builds and runs the suite again under the address and
-# undefined-behaviour sanitizers (all but the twenty slowest repeats, below),
+# undefined-behaviour sanitizers (all but the slowest repeats, below),
 # then fuzzes each reader for a bounded time
 # (scripts/fuzz.sh; BORAM_FUZZ_SECONDS per target, default 30).
 set -euo pipefail
@@ -52,6 +52,9 @@ release_only=(
   SimrigWiring.TheTb6612LoggerTorqueSpeedRunGivesThePlantsKAndR               # ...TheTb6612BalancingFirmwareStaysUp..., CaptureSimrig.TorqueSpeedFit...
   GearEfficiencyOnThePlant.RecoversEta07                                      # ...RecoversEta085, the same lift and fits
   GearEfficiencyOnThePlant.RecoversALosslessGear
+  CrossChecks.TwoWeightsAgreeOnTheBundledHardwareAndADragOnTheStringIsFound  # ...TheDifferenceIsInStandardDeviationsOfTheDifference
+  GearLossDropWeight.TwoMassesFitTheSameEquivalentJ                           # GearEfficiencyOnThePlant.RecoversEta085
+  InterruptedWrite.FitTorqueSpeedWritingANewParameterFile                     # ...FitDropWeightUpdatingAnExistingParameterFile
 )
 skip=$(IFS='|'; echo "^(${release_only[*]})\$")
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \

@@ -110,6 +110,21 @@ GearValues values_at(double Jw, double Jp, double tau_fp, double D_app, double t
   return v;
 }
 
+// The bench's inputs every reading for a gear needs: J' above J_w, and fit
+// motor's K^2/R, torque per volt and K positive.
+void check_bench_inputs(const GearInputs& in) {
+  const double Jw = in.wheel_inertia_kgm2, Jp = in.equivalent_inertia_kgm2;
+  if (!(Jp > Jw) || !(Jw >= 0)) {
+    throw Error(fmt::format(
+        "the drop weight's J' = {:.6g} kg m^2 must exceed the wheel's own J_w = {:.6g} kg m^2", Jp,
+        Jw));
+  }
+  if (!(in.apparent_damping_Nm_s_per_rad > 0) || !(in.apparent_torque_per_volt_Nm_per_V > 0) ||
+      !(in.K_Nm_per_A > 0)) {
+    throw Error("fit motor's K^2/R, torque per volt and the back-emf K must be positive");
+  }
+}
+
 std::array<double, kOutputs> evaluate(const GearInputs& in, const std::array<double, kInputs>& x,
                                       bool clip) {
   std::array<double, kOutputs> o{};
@@ -168,15 +183,7 @@ GearFit solve_gear(const GearInputs& in) {
         "same duty: no load torque seen",
         in.lift_speed_rad_s, in.unloaded_speed_rad_s));
   }
-  if (!(Jp > Jw) || !(Jw >= 0)) {
-    throw Error(fmt::format(
-        "the drop weight's J' = {:.6g} kg m^2 must exceed the wheel's own J_w = {:.6g} kg m^2", Jp,
-        Jw));
-  }
-  if (!(in.apparent_damping_Nm_s_per_rad > 0) || !(in.apparent_torque_per_volt_Nm_per_V > 0) ||
-      !(in.K_Nm_per_A > 0)) {
-    throw Error("fit motor's K^2/R, torque per volt and the back-emf K must be positive");
-  }
+  check_bench_inputs(in);
   const std::array<double, kInputs> x = {in.unloaded_speed_rad_s,
                                          in.lift_speed_rad_s,
                                          Jp,
@@ -265,15 +272,7 @@ GearValues gear_values_at(const GearInputs& in, double eta) {
   if (!(eta > 0) || !(eta <= 1)) {
     throw Error(fmt::format("a gear efficiency must be in (0, 1] (got {})", eta));
   }
-  if (!(Jp > Jw) || !(Jw >= 0)) {
-    throw Error(fmt::format(
-        "the drop weight's J' = {:.6g} kg m^2 must exceed the wheel's own J_w = {:.6g} kg m^2", Jp,
-        Jw));
-  }
-  if (!(in.apparent_damping_Nm_s_per_rad > 0) || !(in.apparent_torque_per_volt_Nm_per_V > 0) ||
-      !(in.K_Nm_per_A > 0)) {
-    throw Error("fit motor's K^2/R, torque per volt and the back-emf K must be positive");
-  }
+  check_bench_inputs(in);
   return values_at(Jw, Jp, in.equivalent_friction_Nm, in.apparent_damping_Nm_s_per_rad,
                    in.apparent_torque_per_volt_Nm_per_V, in.K_Nm_per_A, 0.5, eta);
 }
