@@ -55,6 +55,8 @@ release_only=(
   CrossChecks.TwoWeightsAgreeOnTheBundledHardwareAndADragOnTheStringIsFound  # ...TheDifferenceIsInStandardDeviationsOfTheDifference
   GearLossDropWeight.TwoMassesFitTheSameEquivalentJ                           # GearEfficiencyOnThePlant.RecoversEta085
   InterruptedWrite.FitTorqueSpeedWritingANewParameterFile                     # ...FitDropWeightUpdatingAnExistingParameterFile
+  TorqueSpeedOnThePlant.AFastMotorStartedFromRestIsFittedAndATurningOneRefused  # TorqueSpeed.AStepAtTheLogsFirstRowMustStartFromRest, FitMotorCli.AFastMotorOnTheFastDecayGetsItsOwnKRAndL
+  MotorModelFit.FindsAStrongMotorBehindALargeDropInDiscontinuousConduction    # MotorModelFit.FindsTheL293dsBrakeDeadZone, ...FindsFastDecayOnAHighResistanceMotor...
 )
 skip=$(IFS='|'; echo "^(${release_only[*]})\$")
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
