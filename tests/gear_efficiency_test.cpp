@@ -6,6 +6,7 @@
 // and 1 against the plant's truth, and the refusals.
 #include "core/gear_efficiency.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -181,6 +182,27 @@ TEST(GearEfficiency, TheIntervalHoldsTheTruthWhenEtaIsInItsRange) {
   Truth t;
   EXPECT_THROW(gear_value_range(bench_inputs(t), 0), Error);
   EXPECT_THROW(gear_value_range(bench_inputs(t), 1.5), Error);
+}
+
+// An efficiency is in (0, 1]: the parameter files refuse another, naming
+// the file, its line and the key.
+TEST(GearEfficiency, TheFilesRefuseAnEfficiencyOutsideZeroToOne) {
+  for (const char* key : {"gear_efficiency", "gear_efficiency_min"}) {
+    for (const char* value : {"1.2", "0"}) {
+      try {
+        ParamSet::parse(fmt::format("format = \"boram-params/1\"\n[motor]\n{} = {}\n", key, value),
+                        "eta.toml");
+        ADD_FAILURE() << key << " = " << value << " was accepted";
+      } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find(fmt::format("eta.toml:3: key 'motor.{}'", key)),
+                  std::string::npos)
+            << e.what();
+        EXPECT_NE(std::string(e.what()).find("must be in (0, 1]"), std::string::npos) << e.what();
+      }
+    }
+    EXPECT_NO_THROW(ParamSet::parse(
+        fmt::format("format = \"boram-params/1\"\n[motor]\n{} = 1\n", key), "eta.toml"));
+  }
 }
 
 // A quantised ramp is steady, with its speed within its sigma; the start of

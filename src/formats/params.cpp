@@ -21,6 +21,7 @@ enum class Rule {
   kNonNegative,  // a number >= 0 (friction, standard deviations)
   kNumber,       // any finite number
   kSign,         // 1 or -1 (a motor's polarity)
+  kFraction,     // a number in (0, 1] (an efficiency)
   kString,
   kBool,
   kNumberArray,  // an array of finite numbers
@@ -118,10 +119,10 @@ constexpr KeySpec kKnownKeys[] = {
     {"motor.measured_torque_constant_Nm_per_A_stddev", Rule::kNonNegative, "a standard deviation"},
     // The gear's efficiency and the values corrected for it (`boram fit gear`,
     // docs/drop-weight.md "Lifting the weight: the gear's efficiency").
-    {"motor.gear_efficiency", Rule::kPositive, "an efficiency"},
+    {"motor.gear_efficiency", Rule::kFraction, "an efficiency"},
     {"motor.gear_efficiency_stddev", Rule::kNonNegative, "a standard deviation"},
     // The smallest efficiency fit motor's intervals take when none is measured.
-    {"motor.gear_efficiency_min", Rule::kPositive, "an efficiency"},
+    {"motor.gear_efficiency_min", Rule::kFraction, "an efficiency"},
     {"gear.inertia_kgm2", Rule::kPositive, "an inertia"},
     {"gear.rotor_inertia_kgm2", Rule::kPositive, "an inertia"},
     {"gear.friction_torque_Nm", Rule::kNonNegative, "a friction torque"},
@@ -303,6 +304,9 @@ double checked_number(const std::string& file, const toml::node& node, std::stri
   }
   if (spec.rule == Rule::kNonNegative && *value < 0) {
     reject(file, node, key, fmt::format("must not be negative ({})", spec.what));
+  }
+  if (spec.rule == Rule::kFraction && !(*value > 0 && *value <= 1)) {
+    reject(file, node, key, fmt::format("must be in (0, 1] ({})", spec.what));
   }
   if (spec.rule == Rule::kSign && *value != 1 && *value != -1) {
     reject(file, node, key, fmt::format("must be 1 or -1 ({})", spec.what));

@@ -275,13 +275,6 @@ std::optional<GearReading> read_for_gear(const MotorModelAnalysis& a, const Para
   } else {
     g.wheel_from = "not given (wheel.mass_kg and wheel.radius_m): J_w = 0";
   }
-  for (const char* key : {"motor.gear_efficiency", "motor.gear_efficiency_min"}) {
-    if (params.optional_number(key).value_or(0) > 1) {
-      throw Error(fmt::format("{}: {} = {} is above 1 (an efficiency is at most 1)",
-                              params.where(key), key, params.number(key)),
-                  ErrorKind::kBadInput);
-    }
-  }
   try {
     if (auto eta = params.optional_number("motor.gear_efficiency")) {
       g.eta = *eta;
