@@ -519,7 +519,10 @@ double supply_min_V(const ParamSet& p) {
 }
 
 double controller_supply_V(const ParamSet& p) {
-  return std::sqrt(supply_min_V(p) * p.number("drive.supply_V"));
+  RobotParams supply;
+  supply.supply_V = p.number("drive.supply_V");
+  supply.supply_min_V = supply_min_V(p);
+  return assumed_supply_V(supply);
 }
 
 RobotParams robot_params(const ParamSet& p) {
